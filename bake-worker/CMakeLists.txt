@@ -1,0 +1,22 @@
+# patina_bake_lib: the bake pipeline (stages over shared state); patina-bake: its thin CLI.
+# Sources are listed per area; keep each list explicit.
+set(patina_bake_sources
+  # --- cli (subcommands of patina-bake) ---
+  src/cli.cpp
+  # --- mesh + ingest (parsers, validation, generator) ---
+  # --- pipeline (stage planning from the scene) ---
+  # --- hierarchy (buildHierarchy, encodePatches, publish) ---
+  # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
+  # --- worker (job loop) ---
+)
+add_library(patina_bake_lib STATIC ${patina_bake_sources})
+target_include_directories(patina_bake_lib PUBLIC src)
+target_link_libraries(patina_bake_lib
+  PUBLIC patina_protocol patina_catalog
+  PRIVATE draco::draco OpenMeshCore embree meshoptimizer::meshoptimizer
+          SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
+patina_set_warnings(patina_bake_lib)
+
+add_executable(patina-bake src/main.cpp)
+target_link_libraries(patina-bake PRIVATE patina_bake_lib)
+patina_set_warnings(patina-bake)

@@ -1,0 +1,67 @@
+#include "cli.h"
+
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <iostream>
+#include <string_view>
+
+namespace patina::bake {
+
+int exitCodeFor(const protocol::Status& status) {
+  using protocol::StatusCode;
+  switch (status.code()) {
+    case StatusCode::kOk: return kExitOk;
+    case StatusCode::kInvalidArgument: return 65;
+    case StatusCode::kNotFound: return 66;
+    case StatusCode::kUnsupported: return 67;
+    case StatusCode::kResourceExhausted: return 68;
+    case StatusCode::kFailedPrecondition: return 69;
+    case StatusCode::kIoError: return 74;
+    case StatusCode::kInternal: return 70;
+  }
+  return 70;
+}
+
+int reportFailure(const protocol::Status& status) {
+  std::cerr << "patina-bake: " << status.message() << "\n";
+  return exitCodeFor(status);
+}
+
+namespace {
+
+struct Command {
+  std::string_view name;
+  std::string_view usage;
+  std::function<int(const Args&)> run;
+};
+
+// The subcommands, in the order `patina-bake --help` lists them.
+const Command kCommands[] = {
+    // Entries are added here as each subcommand lands (see cli.h for their contracts).
+};
+
+void printUsage(std::ostream& out) {
+  out << "usage: patina-bake <command> [options]\n\ncommands:\n";
+  for (const Command& c : kCommands) out << "  " << c.usage << "\n";
+  out << "\nexit codes: 0 ok, 64 usage, 65 invalid input, 66 not found, 67 unsupported,\n"
+         "            68 resource limit, 69 failed precondition, 70 internal, 74 I/O error\n";
+}
+
+}  // namespace
+
+int runCli(int argc, char** argv) {
+  Args args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    printUsage(args.empty() ? std::cerr : std::cout);
+    return args.empty() ? kExitUsage : kExitOk;
+  }
+  for (const Command& c : kCommands) {
+    if (args[0] == c.name) return c.run(Args(args.begin() + 1, args.end()));
+  }
+  std::cerr << "patina-bake: unknown command '" << args[0] << "'\n";
+  printUsage(std::cerr);
+  return kExitUsage;
+}
+
+}  // namespace patina::bake

@@ -1,0 +1,7 @@
+# patina_catalog: the SQLite catalog shared by server and workers (DESIGN.md "Storage").
+add_library(patina_catalog STATIC
+  src/catalog.cpp
+)
+target_include_directories(patina_catalog PUBLIC include)
+target_link_libraries(patina_catalog PUBLIC patina_protocol PRIVATE SQLite::SQLite3 Threads::Threads)
+patina_set_warnings(patina_catalog)

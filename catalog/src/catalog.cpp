@@ -1,0 +1,2 @@
+// The catalog (DESIGN.md "Storage"): see catalog.h.
+#include "patina/catalog/catalog.h"

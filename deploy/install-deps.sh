@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Installs everything Patina's build, tests and demo need, from Debian's packages and the
+# web client's committed npm lockfile. Idempotent: when everything is present it only checks
+# (a few seconds) and installs nothing.
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  clang libclang-rt-14-dev                       # fuzzers (libFuzzer) and sanitizers
+  libboost1.81-dev                               # Asio + Beast (header-only)
+  nlohmann-json3-dev
+  libdraco-dev draco                             # Draco library and draco_encoder/decoder tools
+  libopenmesh-dev
+  libembree-dev
+  libopenimageio-dev openimageio-tools
+  libmeshoptimizer-dev
+  libsqlite3-dev sqlite3
+  libssl-dev zlib1g-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  chromium
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+# Node.js 20 with npm: any install that provides both commands will do (Debian's nodejs+npm
+# if none is present).
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then missing+=(nodejs npm); fi
+
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${#missing[@]} Debian packages: ${missing[*]}"
+  sudo_cmd=()
+  if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -qq
+  "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps: all ${#packages[@]} Debian packages present"
+fi
+
+# Web client packages from the committed lockfile (skipped when node_modules matches it).
+if [ -f "$here/web-client/package-lock.json" ]; then
+  stamp="$here/web-client/node_modules/.patina-lock-sha256"
+  want="$(sha256sum "$here/web-client/package-lock.json" | cut -d' ' -f1)"
+  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+    echo "install-deps: npm ci in web-client/"
+    (cd "$here/web-client" && npm ci --no-audit --no-fund --loglevel=error)
+    echo "$want" > "$stamp"
+  else
+    echo "install-deps: web-client/node_modules matches package-lock.json"
+  fi
+fi
