@@ -5,6 +5,7 @@
 #include <functional>
 #include <iostream>
 #include <string_view>
+#include <vector>
 
 namespace patina::bake {
 
@@ -37,8 +38,8 @@ struct Command {
 };
 
 // The subcommands, in the order `patina-bake --help` lists them.
-const Command kCommands[] = {
-    // Entries are added here as each subcommand lands (see cli.h for their contracts).
+const std::vector<Command> kCommands = {
+    // One entry per subcommand (see cli.h for their contracts).
 };
 
 void printUsage(std::ostream& out) {
