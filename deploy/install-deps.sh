@@ -7,7 +7,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git curl ca-certificates
   clang libclang-rt-14-dev                       # fuzzers (libFuzzer) and sanitizers
   libboost1.81-dev                               # Asio + Beast (header-only)
   nlohmann-json3-dev
