@@ -1,0 +1,146 @@
+// The multiresolution patch DAG (DESIGN.md "Multiresolution structure"): a Nexus-style batched
+// multi-triangulation. The full-resolution triangles are partitioned into cells (<= 32K
+// triangles); each cell becomes a finest-level node whose one patch points to the sink. Every
+// node is simplified to about half with its border locked; the simplified triangles of all nodes
+// of a level are repartitioned with shifted split planes into the next level's nodes, each split
+// into patches by the finer node (child) its triangles came from; repeat until a level fits in
+// one root of <= ~4K triangles.
+//
+// Rendering a node means drawing those of its patches whose child node is not selected; a
+// selection ("cut") is valid when it contains every root and, with every node, all of that
+// node's parents. Every valid cut is crack-free, because the simplifier never moves or removes a
+// vertex on a cell border: the simplified output of a node has exactly that node's border.
+//
+// Vertices are never moved either (edge collapses onto existing vertices): every vertex of every
+// node is a full-resolution input vertex, named by `source_vertices`. A bake stage may therefore
+// compute a per-vertex value once per input vertex and scatter it to all nodes.
+//
+// Based on: Cignoni, Ganovelli, Gobbetti, Marton, Ponchio, Scopigno 2005, "Batched
+// Multi Triangulation" (IEEE Visualization), and Ponchio's Nexus (nxsbuild).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mesh/mesh.h"
+#include "patina/protocol/status.h"
+
+namespace patina::bake {
+
+// Component type of a per-vertex attribute. Names in the index: "int8", "uint8", "int16",
+// "uint16", "int32", "uint32", "float32".
+enum class AttributeType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32 };
+
+const char* attributeTypeName(AttributeType type);
+std::size_t attributeTypeSize(AttributeType type);  // bytes per component
+
+// A per-vertex attribute a bake stage attaches to a node, e.g. {"ao", kUint8, 1, ...,
+// {"scale": 1/255}}. `data` holds node.vertexCount() * components values of `type`, vertex
+// after vertex, little-endian. encodePatches writes it into each of the node's Draco patches as
+// a GENERIC attribute (lossless: no Draco quantization) and lists it in the index `attributes`
+// array as {"name","dracoId","type","components", ...encoding}. Every node of a model must carry
+// the same attributes (same name, type, components, encoding), in the same order.
+struct VertexAttribute {
+  std::string name;            // unique per node; not "position" / "normal"
+  AttributeType type = AttributeType::kUint8;
+  int components = 1;          // 1..16
+  std::vector<std::uint8_t> data;
+  nlohmann::json encoding = nlohmann::json::object();  // merged into the index entry
+};
+
+inline constexpr std::uint32_t kSinkNode = 0xffffffffu;
+
+// The triangles [triangle_begin, triangle_begin + triangle_count) of a node that replace the
+// child node `child` (kSinkNode for full-resolution triangles: the finest level).
+struct Patch {
+  std::uint32_t child = kSinkNode;
+  std::uint32_t triangle_begin = 0;
+  std::uint32_t triangle_count = 0;
+};
+
+using Triangle16 = std::array<std::uint16_t, 3>;
+
+struct PatchNode {
+  std::uint32_t id = 0;        // index in PatchDag::nodes
+  int level = 0;               // 0 = finest
+  // Per-vertex data (<= 65,535 vertices). Positions are relative to the mesh origin, exactly the
+  // input's floats; normals are unit (from the input, or area-weighted when the input has none);
+  // colours are present when the input has them.
+  std::vector<Vec3f> positions;
+  std::vector<Vec3f> normals;
+  std::vector<Rgba8> colors;
+  std::vector<std::uint32_t> source_vertices;  // input vertex index of each vertex
+  std::vector<Triangle16> triangles;           // grouped by patch, in `patches` order
+  std::vector<Patch> patches;                  // sorted by child; the sink (if any) last
+  std::vector<VertexAttribute> attributes;     // attached by bake stages
+  // Geometric error in model units: a (sampled two-sided Hausdorff) bound on the distance between
+  // this node's triangles and the full-resolution surface of its region. 0 for finest nodes.
+  // Saturated: >= every child's error.
+  double error = 0;
+  // Bounding sphere {x, y, z, r} relative to the mesh origin, containing the node's vertices and
+  // every child's sphere (saturated).
+  std::array<double, 4> sphere{0, 0, 0, 0};
+  std::vector<std::uint32_t> children;         // distinct non-sink children, ascending
+  std::vector<std::uint32_t> parents;          // ascending
+
+  std::size_t vertexCount() const { return positions.size(); }
+  std::size_t triangleCount() const { return triangles.size(); }
+};
+
+struct HierarchyOptions {
+  std::uint32_t max_cell_triangles = 32768;    // per node
+  std::uint32_t max_node_vertices = 65535;     // per node (16-bit indices)
+  std::uint32_t root_triangles = 4096;         // stop when a level fits one node of this size
+  double simplify_ratio = 0.5;                 // target triangles / cell triangles per level
+  // Error samples per triangle for the Hausdorff estimate (besides vertices and centroids).
+  int error_samples = 3;
+  int threads = 0;                             // 0 = std::thread::hardware_concurrency()
+  // Progress in [0, 1]; return false from `cancelled` to keep going.
+  std::function<void(double)> on_progress;
+  std::function<bool()> cancelled;
+};
+
+struct HierarchyStats {
+  std::uint64_t input_triangles = 0;
+  std::uint64_t stored_triangles = 0;          // over all nodes
+  std::uint64_t stored_vertices = 0;
+  int levels = 0;
+  std::vector<std::uint64_t> triangles_per_level;  // [0] = finest
+  double seconds = 0;
+  nlohmann::json toJson() const;
+};
+
+// Nodes are stored coarse to fine: the roots come first (node 0 is a root). A model has one root
+// unless simplification stalls (e.g. thousands of open single-triangle components, whose borders
+// are all locked); then every node of the last level is a root.
+struct PatchDag {
+  Vec3d origin{0, 0, 0};                       // the mesh origin (world units)
+  std::vector<PatchNode> nodes;
+  std::vector<std::uint32_t> roots;
+  HierarchyStats stats;
+  bool has_colors = false;
+};
+
+// Builds the DAG of `mesh` (which must have >= 1 triangle and fewer than 2^32 vertices). Throws
+// std::runtime_error on an internal failure; returns kFailedPrecondition("bake cancelled") when
+// options.cancelled() says so.
+protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options = {});
+
+// Calls visit(node) once for every node, on up to `threads` threads (0 = all cores); `visit` may
+// change the node's `attributes` (nothing else) and must be thread-safe across nodes.
+void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads = 0);
+
+// The nodes to draw for a selection: `selected[id]` says whether node id is in the cut. Returns
+// kInvalidArgument when the selection is not valid (a root missing, or a node selected without
+// all its parents). For each selected node, the patches to draw are those whose child is the
+// sink or not selected.
+protocol::Status validateCut(const PatchDag& dag, const std::vector<bool>& selected);
+
+}  // namespace patina::bake

@@ -1,0 +1,120 @@
+// The bake pipeline (DESIGN.md "The walk of one scan", step 2): a flat list of named stages
+// planned from the scene,
+//   ingest -> buildHierarchy -> [bakeColor] -> [bakeAmbientOcclusion] -> [bakeShOcclusion]
+//          -> [bakeSunShadows] -> [encodeSky] -> encodePatches -> publish,
+// run in that order over one shared BakeState. A stage in brackets runs only when the scene asks
+// for its effect. The same runBake() serves `patina-bake bake` (offline) and the worker loop.
+//
+// Each stage is one function in bake-worker/src/stages/<stage>.cpp with the StageFunction
+// signature, declared in stages/stages.h and listed once in pipeline.cpp's stage table. Stages
+// may throw (StageError carries a Status; any other std::exception becomes kInternal); runBake()
+// catches in one place and returns the Status, naming the stage.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hierarchy/hierarchy.h"
+#include "mesh/mesh.h"
+#include "patina/protocol/scene.h"
+#include "patina/protocol/status.h"
+
+namespace patina::bake {
+
+struct BakeInputs {
+  std::filesystem::path mesh;
+  std::optional<std::filesystem::path> photos_dir, cameras;
+  protocol::Scene scene;
+  std::filesystem::path out;   // the published model file (patina-model/1)
+};
+
+struct StageReport {
+  std::string name;
+  double seconds = 0;
+  nlohmann::json metrics = nlohmann::json::object();
+};
+
+struct BakeObserver {
+  // fraction in [0, 1] of the named stage; called from the thread running the stage.
+  std::function<void(std::string_view stage, double fraction)> on_progress;
+  // Polled between stages and inside long stages; true stops the bake (no file is published).
+  std::function<bool()> cancelled;
+};
+
+// Tuning knobs of the geometry stages (defaults chosen in docs/benchmarks.md).
+struct BakeSettings {
+  HierarchyOptions hierarchy;
+  int position_bits = 16;          // global quantization grid, 10..30
+  int normal_bits = 10;            // octahedral, 4..30
+  int draco_level = 7;             // 0 (fastest) .. 10 (smallest); Draco speed = 10 - level
+  int threads = 0;                 // 0 = all cores
+};
+
+// What the stages share. Every field is filled by the stage named in its comment.
+struct BakeState {
+  const BakeInputs* inputs = nullptr;
+  BakeSettings settings;
+  Mesh mesh;                                   // ingest: the full-resolution mesh
+  nlohmann::json ingest_report;                // ingest: IngestReport::toJson()
+  PatchDag dag;                                // buildHierarchy; bake stages attach attributes
+  // Extra top-level members of the index (e.g. "sky"), added by bake stages; encodePatches
+  // merges them into the index it builds.
+  nlohmann::json index_extensions = nlohmann::json::object();
+  // encodePatches: one chunk per node (concatenated standalone Draco bitstreams) and the index.
+  std::vector<std::vector<std::uint8_t>> chunks;
+  nlohmann::json index;
+  std::vector<StageReport> reports;            // runBake: the stages run so far
+};
+
+// What a stage sees besides the state: its name, progress and cancellation.
+class StageContext {
+ public:
+  StageContext(std::string_view name, const BakeObserver& observer) : name_(name), observer_(observer) {}
+  std::string_view name() const { return name_; }
+  void progress(double fraction) const {
+    if (observer_.on_progress) observer_.on_progress(name_, fraction);
+  }
+  bool cancelled() const { return observer_.cancelled && observer_.cancelled(); }
+
+ private:
+  std::string_view name_;
+  const BakeObserver& observer_;
+};
+
+// Thrown by a stage to fail the bake with a specific Status.
+class StageError : public std::runtime_error {
+ public:
+  explicit StageError(protocol::Status status)
+      : std::runtime_error(status.message()), status_(std::move(status)) {}
+  const protocol::Status& status() const { return status_; }
+
+ private:
+  protocol::Status status_;
+};
+
+// A stage: reads and updates the state, returns its quality metrics (JSON object).
+using StageFunction = nlohmann::json (*)(BakeState& state, const StageContext& context);
+
+// The stage names for a scene, in run order (see the header comment). Stages whose effect the
+// scene does not have are not listed.
+std::vector<std::string> planStages(const protocol::Scene& scene);
+
+// Runs the planned stages and writes inputs.out (temporary name + atomic rename; nothing is left
+// behind on failure). Returns one report per stage run, or the failure: the stage's Status with
+// its message prefixed by "<stage>: ", kFailedPrecondition("bake cancelled") on cancellation,
+// kUnsupported("<stage>: stage is not built into this patina-bake") for a planned stage whose
+// implementation is absent.
+protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer);
+protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer,
+                                                     const BakeSettings& settings);
+
+}  // namespace patina::bake

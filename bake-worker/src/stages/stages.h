@@ -1,0 +1,26 @@
+// The bake stages, one function per file in this folder (see pipeline.h for the contract and
+// pipeline.cpp for the table that runs them in order). To add a stage: write
+// stages/<stage>.cpp, declare it here, list it in pipeline.cpp's kStageTable and its source in
+// bake-worker/CMakeLists.txt.
+#pragma once
+
+#include "pipeline.h"
+
+namespace patina::bake {
+
+// ingest: reads inputs->mesh into state.mesh (ingestMesh), fills state.ingest_report.
+nlohmann::json ingestStage(BakeState& state, const StageContext& context);
+
+// buildHierarchy: state.mesh -> state.dag (buildPatchDag with state.settings.hierarchy).
+nlohmann::json buildHierarchy(BakeState& state, const StageContext& context);
+
+// encodePatches: state.dag -> state.chunks + state.index (Draco, one global position grid).
+nlohmann::json encodePatches(BakeState& state, const StageContext& context);
+
+// publish: writes state.index + state.chunks + state.reports to inputs->out (patina-model/1),
+// under a temporary name, fsynced, then renamed into place.
+nlohmann::json publish(BakeState& state, const StageContext& context);
+
+// --- bake stages of the lighting and colour engineers (declared by their owners) ---
+
+}  // namespace patina::bake
