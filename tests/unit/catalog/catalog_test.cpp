@@ -1,0 +1,424 @@
+// The catalog on real files (catalog/include/patina/catalog/catalog.h).
+#include "patina/catalog/catalog.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+
+namespace fs = std::filesystem;
+using patina::catalog::Catalog;
+using patina::catalog::JobState;
+using patina::catalog::Role;
+using patina::protocol::StatusCode;
+
+namespace {
+
+class CatalogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("patina-catalog-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    file_ = dir_ / "patina.sqlite";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<Catalog> openCatalog() {
+    auto opened = Catalog::open(file_);
+    EXPECT_TRUE(opened.isOk()) << opened.status().toString();
+    return std::move(opened).value();
+  }
+
+  fs::path dir_;
+  fs::path file_;
+};
+
+// Every row of every table, in a stable order: the logical content of the file.
+std::string dumpCatalog(const fs::path& file) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  std::string out;
+  std::vector<std::string> tables;
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "SELECT name, sql FROM sqlite_master ORDER BY name", -1, &s, nullptr);
+  while (sqlite3_step(s) == SQLITE_ROW) {
+    std::string name = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
+    const unsigned char* sql = sqlite3_column_text(s, 1);
+    out += name + ": " + (sql ? reinterpret_cast<const char*>(sql) : "") + "\n";
+    if (sql && std::string(reinterpret_cast<const char*>(sql)).starts_with("CREATE TABLE")) tables.push_back(name);
+  }
+  sqlite3_finalize(s);
+  for (const std::string& t : tables) {
+    sqlite3_prepare_v2(db, ("SELECT * FROM \"" + t + "\" ORDER BY rowid").c_str(), -1, &s, nullptr);
+    while (sqlite3_step(s) == SQLITE_ROW) {
+      out += t + ":";
+      for (int c = 0; c < sqlite3_column_count(s); ++c) {
+        const unsigned char* v = sqlite3_column_text(s, c);
+        out += " " + std::string(v ? reinterpret_cast<const char*>(v) : "NULL");
+      }
+      out += "\n";
+    }
+    sqlite3_finalize(s);
+  }
+  sqlite3_close_v2(db);
+  return out;
+}
+
+std::string pragmaText(const fs::path& file, const char* pragma) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, pragma, -1, &s, nullptr);
+  std::string out;
+  if (sqlite3_step(s) == SQLITE_ROW) out = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
+  sqlite3_finalize(s);
+  sqlite3_close_v2(db);
+  return out;
+}
+
+}  // namespace
+
+TEST_F(CatalogTest, opensEmptyFileAtLatestSchemaInWalMode) {
+  auto catalog = openCatalog();
+  EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
+  EXPECT_EQ(pragmaText(file_, "PRAGMA user_version"), std::to_string(patina::catalog::kSchemaVersion));
+  EXPECT_EQ(pragmaText(file_, "PRAGMA journal_mode"), "wal");
+  std::string dump = dumpCatalog(file_);
+  for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
+    EXPECT_NE(dump.find(std::string(table) + ": CREATE TABLE"), std::string::npos) << table;
+  }
+}
+
+TEST_F(CatalogTest, migratesForwardFromEveryOlderVersionKeepingRows) {
+  for (int from = 1; from < patina::catalog::kSchemaVersion; ++from) {
+    fs::remove(file_);
+    fs::remove(fs::path(file_.string() + "-wal"));
+    fs::remove(fs::path(file_.string() + "-shm"));
+    {
+      auto old = Catalog::openAtVersion(file_, from);
+      ASSERT_TRUE(old.isOk()) << old.status().toString();
+      EXPECT_EQ(old.value()->schemaVersion(), from);
+      ASSERT_TRUE(old.value()->createModel("igea", "{}", true).isOk());
+    }
+    auto catalog = openCatalog();
+    EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion) << "from " << from;
+    auto model = catalog->model(1);
+    ASSERT_TRUE(model.isOk());
+    EXPECT_EQ(model->name, "igea");
+    patina::catalog::Hotspot h;
+    h.model_id = 1;
+    h.title = "nose";
+    EXPECT_TRUE(catalog->createHotspot(h).isOk()) << "from " << from;
+    // Opening again is a no-op.
+    std::string before = dumpCatalog(file_);
+    catalog.reset();
+    catalog = openCatalog();
+    EXPECT_EQ(dumpCatalog(file_), before);
+  }
+}
+
+TEST_F(CatalogTest, rejectsFileFromNewerBuild) {
+  { openCatalog(); }
+  sqlite3* db = nullptr;
+  sqlite3_open(file_.c_str(), &db);
+  sqlite3_exec(db, "PRAGMA user_version = 99", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  auto opened = Catalog::open(file_);
+  ASSERT_FALSE(opened.isOk());
+  EXPECT_EQ(opened.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(opened.status().message(),
+            "catalog: " + file_.string() + " has schema version 99, newer than this build's 2");
+}
+
+TEST_F(CatalogTest, enforcesForeignKeys) {
+  auto catalog = openCatalog();
+  patina::catalog::Hotspot h;
+  h.model_id = 42;
+  h.title = "orphan";
+  auto created = catalog->createHotspot(h);
+  ASSERT_FALSE(created.isOk());
+  EXPECT_EQ(created.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(created.status().message(), "catalog: cannot create hotspot: FOREIGN KEY constraint failed");
+  auto job = catalog->enqueueJob(42, "{}");
+  ASSERT_FALSE(job.isOk());
+  EXPECT_EQ(job.status().message(), "catalog: cannot enqueue job: FOREIGN KEY constraint failed");
+}
+
+TEST_F(CatalogTest, failedPublishLeavesFileUnchanged) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("igea", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  auto claimed = catalog->claimJob("w1", 60000);
+  ASSERT_TRUE(claimed.isOk() && claimed->has_value());
+  std::string before = dumpCatalog(file_);
+  // The staged file does not exist: the rename fails after the rows were written in the
+  // transaction, which must roll back entirely.
+  auto published = catalog->publishVersion(1, "w1", dir_, dir_ / "missing.job1.tmp", "[]");
+  ASSERT_FALSE(published.isOk());
+  EXPECT_EQ(published.status().code(), StatusCode::kIoError);
+  EXPECT_EQ(dumpCatalog(file_), before);
+  // Another worker cannot publish it either.
+  std::ofstream(dir_ / "staged.job1.tmp") << "model";
+  auto stolen = catalog->publishVersion(1, "w2", dir_, dir_ / "staged.job1.tmp", "[]");
+  ASSERT_FALSE(stolen.isOk());
+  EXPECT_EQ(stolen.status().message(), "job 1 is not leased by w2");
+  EXPECT_EQ(dumpCatalog(file_), before);
+  EXPECT_TRUE(fs::exists(dir_ / "staged.job1.tmp"));
+  // The lease holder can.
+  auto ok = catalog->publishVersion(1, "w1", dir_, dir_ / "staged.job1.tmp", "[{\"name\":\"ingest\"}]");
+  ASSERT_TRUE(ok.isOk()) << ok.status().toString();
+  EXPECT_EQ(ok->number, 1);
+  EXPECT_EQ(ok->path, "models/1/1.sqlite");
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/1.sqlite"));
+  EXPECT_FALSE(fs::exists(dir_ / "staged.job1.tmp"));
+  EXPECT_EQ(catalog->model(1)->current_version, ok->id);
+  auto job = catalog->job(1);
+  EXPECT_EQ(job->state, JobState::kDone);
+  EXPECT_EQ(job->version_id, ok->id);
+  EXPECT_EQ(job->stages_json, "[{\"name\":\"ingest\"}]");
+}
+
+TEST_F(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
+  { auto catalog = openCatalog(); ASSERT_TRUE(catalog->createModel("shared", "{}", true).isOk()); }
+  constexpr int kPerProcess = 150;
+  pid_t children[2];
+  for (int p = 0; p < 2; ++p) {
+    pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      auto catalog = Catalog::open(file_);
+      if (!catalog.isOk()) ::_exit(10);
+      for (int i = 0; i < kPerProcess; ++i) {
+        if (!catalog.value()->enqueueJob(1, "{\"writer\":" + std::to_string(p) + "}").isOk()) ::_exit(11);
+        patina::catalog::Hotspot h;
+        h.model_id = 1;
+        h.title = "p" + std::to_string(p) + "-" + std::to_string(i);
+        if (!catalog.value()->createHotspot(h).isOk()) ::_exit(12);
+      }
+      ::_exit(0);
+    }
+    children[p] = pid;
+  }
+  for (pid_t pid : children) {
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+  }
+  auto catalog = openCatalog();
+  EXPECT_EQ(catalog->listJobs(1)->size(), 2u * kPerProcess);
+  auto hotspots = catalog->listHotspots(1);
+  ASSERT_TRUE(hotspots.isOk());
+  std::set<std::string> titles;
+  for (const auto& h : *hotspots) titles.insert(h.title);
+  EXPECT_EQ(titles.size(), 2u * kPerProcess);
+}
+
+TEST_F(CatalogTest, twoProcessesClaimingNeverShareAJob) {
+  {
+    auto catalog = openCatalog();
+    ASSERT_TRUE(catalog->createModel("queue", "{}", true).isOk());
+    for (int i = 0; i < 60; ++i) ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  }
+  pid_t children[2];
+  for (int p = 0; p < 2; ++p) {
+    pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      auto catalog = Catalog::open(file_);
+      if (!catalog.isOk()) ::_exit(10);
+      std::string worker = "w" + std::to_string(p);
+      for (;;) {
+        auto job = catalog.value()->claimJob(worker, 60000);
+        if (!job.isOk()) ::_exit(11);
+        if (!job->has_value()) break;
+        auto st = catalog.value()->heartbeat((*job)->id, worker, 60000, "ingest", 0.5, "[]");
+        if (!st.isOk()) ::_exit(12);
+        if (!catalog.value()->failJob((*job)->id, worker, "done by " + worker, false).isOk()) ::_exit(13);
+      }
+      ::_exit(0);
+    }
+    children[p] = pid;
+  }
+  for (pid_t pid : children) {
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+  }
+  auto catalog = openCatalog();
+  auto jobs = catalog->listJobs(1);
+  ASSERT_EQ(jobs->size(), 60u);
+  for (const auto& j : *jobs) {
+    EXPECT_EQ(j.state, JobState::kFailed);
+    EXPECT_EQ(j.attempts, 1) << "job " << j.id << " was claimed twice";
+  }
+}
+
+TEST_F(CatalogTest, expiredLeaseIsRetriedThenFailsAfterMaxAttempts) {
+  auto catalog = openCatalog();
+  std::int64_t now = 1'000'000;
+  catalog->setClock([&] { return now; });
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}", 2).isOk());
+  auto first = catalog->claimJob("w1", 1000);
+  ASSERT_TRUE(first->has_value());
+  EXPECT_EQ((*first)->attempts, 1);
+  EXPECT_EQ((*first)->lease_until_ms, now + 1000);
+  // Lease alive: nobody else can claim it.
+  now += 500;
+  EXPECT_FALSE(catalog->claimJob("w2", 1000)->has_value());
+  ASSERT_TRUE(catalog->heartbeat(1, "w1", 1000, "buildHierarchy", 0.25, "[]").isOk());
+  now += 900;  // still inside the renewed lease
+  EXPECT_FALSE(catalog->claimJob("w2", 1000)->has_value());
+  now += 200;  // w1 is dead: lease expired
+  auto second = catalog->claimJob("w2", 1000);
+  ASSERT_TRUE(second->has_value());
+  EXPECT_EQ((*second)->attempts, 2);
+  EXPECT_EQ((*second)->worker, "w2");
+  EXPECT_EQ((*second)->error, "worker lease expired");
+  // The dead worker's late heartbeat is refused.
+  auto late = catalog->heartbeat(1, "w1", 1000, "x", 0.5, "[]");
+  EXPECT_EQ(late.message(), "job 1 is not leased by w1");
+  now += 5000;  // w2 dies too: attempts used up
+  EXPECT_FALSE(catalog->claimJob("w3", 1000)->has_value());
+  auto job = catalog->job(1);
+  EXPECT_EQ(job->state, JobState::kFailed);
+  EXPECT_EQ(job->error, "worker lease expired (after 2 attempts)");
+}
+
+TEST_F(CatalogTest, failJobRetriesOnlyRetryableErrors) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 1000)->has_value());
+  ASSERT_TRUE(catalog->failJob(1, "w", "disk full", true).isOk());
+  EXPECT_EQ(catalog->job(1)->state, JobState::kQueued);
+  EXPECT_EQ(catalog->job(1)->error, "disk full");
+  auto again = catalog->claimJob("w", 1000);
+  EXPECT_EQ((*again)->id, 1);
+  ASSERT_TRUE(catalog->failJob(1, "w", "igea.ply: vertex 3: coordinate is NaN", false).isOk());
+  EXPECT_EQ(catalog->job(1)->state, JobState::kFailed);
+  EXPECT_EQ(catalog->job(1)->error, "igea.ply: vertex 3: coordinate is NaN");
+}
+
+TEST_F(CatalogTest, cancelStopsHeartbeatsAndIsFinal) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  ASSERT_TRUE(catalog->cancelJob(1).isOk());
+  EXPECT_EQ(catalog->heartbeat(1, "w", 60000, "ingest", 0.1, "[]").message(), "job 1 is cancelled");
+  EXPECT_EQ(catalog->cancelJob(1).message(), "job 1 is already cancelled");
+  EXPECT_EQ(catalog->cancelJob(9).message(), "job 9 not found");
+  EXPECT_FALSE(catalog->claimJob("w", 60000)->has_value());
+}
+
+TEST_F(CatalogTest, tokensAreStoredHashedAndAuthenticate) {
+  auto catalog = openCatalog();
+  auto created = catalog->createToken(Role::kStaff, "archive desk");
+  ASSERT_TRUE(created.isOk());
+  const std::string& secret = created->first;
+  EXPECT_EQ(dumpCatalog(file_).find(secret), std::string::npos) << "secret stored in clear";
+  EXPECT_NE(dumpCatalog(file_).find(patina::catalog::sha256Hex(secret)), std::string::npos);
+  auto token = catalog->authenticate(secret);
+  ASSERT_TRUE(token.isOk());
+  EXPECT_EQ(token->role, Role::kStaff);
+  EXPECT_EQ(token->label, "archive desk");
+  EXPECT_EQ(catalog->authenticate(secret + "x").status().message(), "unknown token");
+  EXPECT_EQ(catalog->ensureToken("short", Role::kAdmin, "").status().message(),
+            "token must have at least 16 characters");
+}
+
+TEST_F(CatalogTest, namesWithSqlMetacharactersAreStoredVerbatim) {
+  auto catalog = openCatalog();
+  std::string evil = "x'); DROP TABLE models; --";
+  auto model = catalog->createModel(evil, "{}", true);
+  ASSERT_TRUE(model.isOk());
+  EXPECT_EQ(catalog->model(model->id)->name, evil);
+  EXPECT_EQ(catalog->listModels()->size(), 1u);
+}
+
+TEST_F(CatalogTest, hotspotUpdatesNeedTheCurrentRevision) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  patina::catalog::Hotspot h;
+  h.model_id = 1;
+  h.title = "eye";
+  auto created = catalog->createHotspot(h);
+  ASSERT_TRUE(created.isOk());
+  EXPECT_EQ(created->revision, 1);
+  patina::catalog::Hotspot edit = *created;
+  edit.title = "left eye";
+  auto first = catalog->updateHotspot(edit, 1);
+  ASSERT_TRUE(first.isOk());
+  EXPECT_EQ(first->revision, 2);
+  edit.title = "right eye";
+  auto stale = catalog->updateHotspot(edit, 1);
+  ASSERT_FALSE(stale.isOk());
+  EXPECT_EQ(stale.status().message(), "hotspot 1 changed (revision 2)");
+  EXPECT_EQ(catalog->hotspot(1, 1)->title, "left eye");
+  EXPECT_EQ(catalog->deleteHotspot(1, 1, 1).message(), "hotspot 1 changed (revision 2)");
+  EXPECT_TRUE(catalog->deleteHotspot(1, 1, 2).isOk());
+  EXPECT_EQ(catalog->hotspot(1, 1).status().message(), "hotspot 1 not found");
+}
+
+TEST_F(CatalogTest, layoutRevisionsGuardAgainstLostUpdates) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  EXPECT_EQ(catalog->layout(1)->revision, 0);
+  auto first = catalog->putLayout(1, "{\"panels\":[]}", 0);
+  ASSERT_TRUE(first.isOk());
+  EXPECT_EQ(first->revision, 1);
+  auto stale = catalog->putLayout(1, "{\"panels\":[1]}", 0);
+  EXPECT_EQ(stale.status().message(), "layout of model 1 changed (revision 1)");
+  EXPECT_EQ(catalog->putLayout(1, "{\"panels\":[2]}", 1)->revision, 2);
+  EXPECT_EQ(catalog->layout(1)->document_json, "{\"panels\":[2]}");
+}
+
+TEST_F(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
+  auto catalog = openCatalog();
+  auto upload = catalog->createUpload(100, "igea.ply", "{}");
+  ASSERT_TRUE(upload.isOk());
+  EXPECT_EQ(upload->id.size(), 32u);
+  ASSERT_TRUE(catalog->advanceUpload(upload->id, 0, 40).isOk());
+  EXPECT_EQ(catalog->advanceUpload(upload->id, 0, 80).message(),
+            "upload " + upload->id + " is at offset 40, not 0");
+  EXPECT_FALSE(catalog->advanceUpload(upload->id, 40, 101).isOk()) << "past the declared length";
+  EXPECT_EQ(catalog->completeUpload(upload->id, std::string(64, 'a')).message(),
+            "upload " + upload->id + " is not a finished partial upload");
+  ASSERT_TRUE(catalog->advanceUpload(upload->id, 40, 100).isOk());
+  ASSERT_TRUE(catalog->completeUpload(upload->id, std::string(64, 'a')).isOk());
+  EXPECT_EQ(catalog->upload(upload->id)->state, "complete");
+  EXPECT_EQ(catalog->upload("nope").status().message(), "upload nope not found");
+}
+
+TEST_F(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models/1");
+  std::ofstream(dir_ / "models/1/staged.job1.tmp") << "a";
+  ASSERT_TRUE(catalog->publishVersion(1, "w", dir_, dir_ / "models/1/staged.job1.tmp", "[]").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  std::ofstream(dir_ / "models/1/2.sqlite.job2.tmp") << "live";
+  std::ofstream(dir_ / "models/1/9.sqlite") << "orphan";
+  std::ofstream(dir_ / "models/1/x.sqlite.job7.tmp") << "dead job";
+  auto removed = catalog->sweepOrphanFiles(1, dir_);
+  ASSERT_TRUE(removed.isOk());
+  EXPECT_EQ(*removed, 2);
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/1.sqlite"));
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/2.sqlite.job2.tmp"));
+  EXPECT_FALSE(fs::exists(dir_ / "models/1/9.sqlite"));
+  EXPECT_FALSE(fs::exists(dir_ / "models/1/x.sqlite.job7.tmp"));
+}
