@@ -1,6 +1,7 @@
 # patina_protocol: the one source of truth for what crosses a process boundary.
 add_library(patina_protocol STATIC
   src/status.cpp
+  src/scene.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)

@@ -1,9 +1,11 @@
 // The scene document (DESIGN.md "Scene", a contract): what an object is and which effects it
 // needs. "Simulate only the effects a scene calls for": an effect that is absent here is not
 // baked, not stored, not sent and not shaded. parseScene() is safe for untrusted input.
+// The JSON format, its validation rules and the versioning promise are in protocol/README.md.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -15,12 +17,20 @@
 
 namespace patina::protocol {
 
+// The only scene document version this build reads and writes.
+inline constexpr int kSceneVersion = 1;
+// Documents longer than this are refused (kResourceExhausted) before parsing.
+inline constexpr std::size_t kMaxSceneBytes = 64 * 1024;
+
 enum class SceneKind { kObject, kSite, kPrint };
 
+// Per-image weight masks of the colour bake (thesis §3.4), combined by product.
 enum class ColorMask { kAngle, kDepth, kBorder, kStencil, kFocus };
 
 struct ColorEffect {
+  // Kept in enum order without duplicates (the canonical form); empty = plain average.
   std::vector<ColorMask> masks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder};
+  friend bool operator==(const ColorEffect&, const ColorEffect&) = default;
 };
 
 struct AmbientOcclusionEffect {
@@ -28,49 +38,58 @@ struct AmbientOcclusionEffect {
   std::optional<double> max_distance;        // model units, > 0; absent = unbounded
   bool obscurance = false;                   // distance-weighted obscurance instead of AO
   int bounces = 0;                           // diffuse interreflection bounces, 0..3
+  friend bool operator==(const AmbientOcclusionEffect&, const AmbientOcclusionEffect&) = default;
 };
 
 struct ShOcclusionEffect {
   int order = 1;                             // 1 (4 coefficients) or 2 (9)
   int rays = 256;                            // 1..4096
   int bounces = 0;                           // 0..3
+  friend bool operator==(const ShOcclusionEffect&, const ShOcclusionEffect&) = default;
 };
 
 struct SunEffect {
   double latitude = 0;                       // degrees, [-90, 90]
   double longitude = 0;                      // degrees, [-180, 180]
-  std::string date;                          // "YYYY-MM-DD"
-  std::string time_zone = "+00:00";          // "+HH:MM" / "-HH:MM"
+  std::string date = "2000-03-20";           // "YYYY-MM-DD", a real Gregorian date
+  std::string time_zone = "+00:00";          // "+HH:MM" / "-HH:MM", in [-12:00, +14:00]
   int steps = 92;                            // time steps over the day, 1..1024
   double north_azimuth_deg = 0;              // [0, 360)
+  friend bool operator==(const SunEffect&, const SunEffect&) = default;
 };
 
 struct SkyEffect {
   std::string probes;                        // "upload" or "" (none)
-  std::string model = "analytic";            // fallback model
+  std::string model = "analytic";            // fallback model ("analytic")
   double turbidity = 3;                      // [1, 10]
+  friend bool operator==(const SkyEffect&, const SkyEffect&) = default;
 };
 
 struct Scene {
-  int version = 1;
+  int version = kSceneVersion;
   SceneKind kind = SceneKind::kObject;
-  std::string units = "mm";
+  std::string units = "mm";                  // "mm", "cm", "m", "km", "in", "ft"
   std::optional<ColorEffect> color;
   std::optional<AmbientOcclusionEffect> ambient_occlusion;
   std::optional<ShOcclusionEffect> sh_occlusion;
   std::optional<SunEffect> sun;
   std::optional<SkyEffect> sky;
+  friend bool operator==(const Scene&, const Scene&) = default;
 };
 
-// Parses and validates a scene document. A field the document omits takes the kind preset
-// (object: color + ambientOcclusion; site: sun + sky + shOcclusion; print: ambientOcclusion only)
-// when `effects` itself is absent; an `effects` object that is present is taken as the complete
-// list. Errors name the field by JSON path, e.g.
+// Parses and validates a scene document. When `effects` is absent the kind preset applies
+// (object: color + ambientOcclusion; site: sun + sky + shOcclusion; print: ambientOcclusion only);
+// an `effects` object that is present is taken as the complete list, and a field an effect
+// omits takes its default above. Unknown fields and effects are errors, never ignored.
+// Errors are kInvalidArgument (kUnsupported for another version, kResourceExhausted for a
+// document over kMaxSceneBytes) and name the field by JSON path, e.g.
 //   "scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got 0".
+// Safe for untrusted input.
 StatusOr<Scene> parseScene(std::string_view json_text);
 StatusOr<Scene> sceneFromJson(const nlohmann::json& document);
 
-// The canonical JSON form (every default written out), stable for hashing and diffing.
+// The canonical JSON form (every default written out, masks in enum order), stable for
+// hashing and diffing: sceneFromJson(sceneToJson(s)) == s for every valid s.
 nlohmann::json sceneToJson(const Scene& scene);
 
 // The preset for a kind, as used when a document has no `effects`.
@@ -78,5 +97,15 @@ Scene scenePreset(SceneKind kind);
 
 const char* sceneKindName(SceneKind kind);
 const char* colorMaskName(ColorMask mask);
+
+// Helpers for the sun bake, over strings already validated by parseScene (nullopt otherwise).
+struct CalendarDate {
+  int year = 0;
+  int month = 0;  // 1..12
+  int day = 0;    // 1..31
+  friend bool operator==(const CalendarDate&, const CalendarDate&) = default;
+};
+std::optional<CalendarDate> parseCalendarDate(std::string_view text);  // "YYYY-MM-DD"
+std::optional<int> parseUtcOffsetMinutes(std::string_view text);       // "+03:00" -> 180
 
 }  // namespace patina::protocol

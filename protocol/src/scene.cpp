@@ -1,0 +1,441 @@
+// Scene document parsing and validation (DESIGN.md "Scene"; format in protocol/README.md).
+// Every check names the offending field by its JSON path so an upload page can point at it.
+#include "patina/protocol/scene.h"
+
+#include <cmath>
+#include <cstdio>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+
+namespace patina::protocol {
+namespace {
+
+using nlohmann::json;
+
+constexpr std::array<ColorMask, 5> kAllMasks{ColorMask::kAngle, ColorMask::kDepth,
+                                             ColorMask::kBorder, ColorMask::kStencil,
+                                             ColorMask::kFocus};
+constexpr std::array<SceneKind, 3> kAllKinds{SceneKind::kObject, SceneKind::kSite,
+                                             SceneKind::kPrint};
+
+// A JSON value as it appears in a message: compact, at most ~60 bytes, valid UTF-8.
+std::string describe(const json& value) {
+  std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  constexpr std::size_t kMax = 60;
+  if (text.size() > kMax) {
+    std::size_t cut = kMax;
+    while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
+    text = text.substr(0, cut) + "...";
+  }
+  return text;
+}
+
+// "scene.effects" + "rays" -> "scene.effects.rays"; odd keys are quoted: scene["a b"].
+std::string child(const std::string& path, const std::string& key) {
+  bool plain = !key.empty() && key.size() <= 40;
+  for (char c : key) {
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_')) {
+      plain = false;
+      break;
+    }
+  }
+  if (plain) return path + "." + key;
+  return path + "[" + describe(json(key)) + "]";
+}
+
+std::string formatNumber(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.10g", v);
+  return buffer;
+}
+
+std::string quotedList(std::initializer_list<std::string_view> names) {
+  std::string out;
+  for (std::string_view n : names) {
+    if (!out.empty()) out += ", ";
+    out += "\"";
+    out += n;
+    out += "\"";
+  }
+  return out;
+}
+
+Status fieldError(const std::string& path, const std::string& expectation, const json& got) {
+  return invalidArgument(path + ": must be " + expectation + ", got " + describe(got));
+}
+
+// Rejects any key of `object` that is not in `known` (reported in key order, so deterministic).
+Status checkFields(const json& object, const std::string& path,
+                   std::initializer_list<std::string_view> known, const char* what) {
+  for (const auto& item : object.items()) {
+    bool found = false;
+    for (std::string_view k : known) found = found || item.key() == k;
+    if (!found) {
+      std::string list;
+      for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+      return invalidArgument(child(path, item.key()) + ": unknown " + what + " (expected one of " +
+                             list + ")");
+    }
+  }
+  return Status::ok();
+}
+
+Status requireObject(const json& value, const std::string& path) {
+  if (!value.is_object()) return fieldError(path, "an object", value);
+  return Status::ok();
+}
+
+// Reads `object[name]` into `out` when present; leaves the default otherwise.
+Status readInt(const json& object, const std::string& path, const char* name, int lo, int hi,
+               int& out) {
+  auto it = object.find(name);
+  if (it == object.end()) return Status::ok();
+  const std::string field = child(path, name);
+  const std::string expectation =
+      "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (it->is_number_unsigned()) {
+    auto v = it->get<std::uint64_t>();
+    if (v > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(v) < lo) {
+      return fieldError(field, expectation, *it);
+    }
+    out = static_cast<int>(v);
+    return Status::ok();
+  }
+  if (it->is_number_integer()) {
+    auto v = it->get<std::int64_t>();
+    if (v < lo || v > hi) return fieldError(field, expectation, *it);
+    out = static_cast<int>(v);
+    return Status::ok();
+  }
+  return fieldError(field, expectation, *it);
+}
+
+enum class Upper { kInclusive, kExclusive };
+
+Status readNumber(const json& object, const std::string& path, const char* name, double lo,
+                  double hi, Upper upper, double& out) {
+  auto it = object.find(name);
+  if (it == object.end()) return Status::ok();
+  const std::string expectation = "a number in [" + formatNumber(lo) + ", " + formatNumber(hi) +
+                                  (upper == Upper::kInclusive ? "]" : ")");
+  if (!it->is_number()) return fieldError(child(path, name), expectation, *it);
+  double v = it->get<double>();
+  bool in_range = std::isfinite(v) && v >= lo && (upper == Upper::kInclusive ? v <= hi : v < hi);
+  if (!in_range) return fieldError(child(path, name), expectation, *it);
+  out = v;
+  return Status::ok();
+}
+
+Status readBool(const json& object, const std::string& path, const char* name, bool& out) {
+  auto it = object.find(name);
+  if (it == object.end()) return Status::ok();
+  if (!it->is_boolean()) return fieldError(child(path, name), "a boolean", *it);
+  out = it->get<bool>();
+  return Status::ok();
+}
+
+Status readChoice(const json& object, const std::string& path, const char* name,
+                  std::initializer_list<std::string_view> choices, std::string& out) {
+  auto it = object.find(name);
+  if (it == object.end()) return Status::ok();
+  const std::string expectation = "one of " + quotedList(choices);
+  if (!it->is_string()) return fieldError(child(path, name), expectation, *it);
+  const auto& s = it->get_ref<const std::string&>();
+  for (std::string_view c : choices) {
+    if (s == c) {
+      out = s;
+      return Status::ok();
+    }
+  }
+  return fieldError(child(path, name), expectation, *it);
+}
+
+// --- one function per effect ---------------------------------------------------------------
+
+Status readColor(const json& value, const std::string& path, ColorEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks"}, "field"));
+  auto it = value.find("masks");
+  if (it == value.end()) return Status::ok();
+  const std::string field = child(path, "masks");
+  if (!it->is_array()) return fieldError(field, "an array of mask names", *it);
+  std::array<bool, kAllMasks.size()> seen{};
+  for (std::size_t i = 0; i < it->size(); ++i) {
+    const json& element = (*it)[i];
+    const std::string element_path = field + "[" + std::to_string(i) + "]";
+    const std::string expectation = "one of \"angle\", \"depth\", \"border\", \"stencil\", \"focus\"";
+    if (!element.is_string()) return fieldError(element_path, expectation, element);
+    const auto& name = element.get_ref<const std::string&>();
+    bool known = false;
+    for (std::size_t m = 0; m < kAllMasks.size(); ++m) {
+      if (name != colorMaskName(kAllMasks[m])) continue;
+      known = true;
+      if (seen[m]) return invalidArgument(element_path + ": duplicate mask " + describe(element));
+      seen[m] = true;
+    }
+    if (!known) return fieldError(element_path, expectation, element);
+  }
+  out.masks.clear();
+  for (std::size_t m = 0; m < kAllMasks.size(); ++m) {
+    if (seen[m]) out.masks.push_back(kAllMasks[m]);
+  }
+  return Status::ok();
+}
+
+Status readAmbientOcclusion(const json& value, const std::string& path,
+                            AmbientOcclusionEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(
+      checkFields(value, path, {"rays", "maxDistance", "obscurance", "bounces"}, "field"));
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "rays", 1, 4096, out.rays));
+  auto it = value.find("maxDistance");
+  if (it != value.end() && !it->is_null()) {
+    const double d = it->is_number() ? it->get<double>() : 0.0;
+    if (!std::isfinite(d) || d <= 0) {
+      return fieldError(child(path, "maxDistance"), "null or a number > 0", *it);
+    }
+    out.max_distance = d;
+  }
+  PATINA_RETURN_IF_ERROR(readBool(value, path, "obscurance", out.obscurance));
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "bounces", 0, 3, out.bounces));
+  return Status::ok();
+}
+
+Status readShOcclusion(const json& value, const std::string& path, ShOcclusionEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"order", "rays", "bounces"}, "field"));
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "order", 1, 2, out.order));
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "rays", 1, 4096, out.rays));
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "bounces", 0, 3, out.bounces));
+  return Status::ok();
+}
+
+Status readSun(const json& value, const std::string& path, SunEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(
+      value, path, {"latitude", "longitude", "date", "timeZone", "steps", "northAzimuthDeg"},
+      "field"));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "latitude", -90, 90, Upper::kInclusive,
+                                    out.latitude));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "longitude", -180, 180, Upper::kInclusive,
+                                    out.longitude));
+  if (auto it = value.find("date"); it != value.end()) {
+    if (!it->is_string() || !parseCalendarDate(it->get_ref<const std::string&>())) {
+      return fieldError(child(path, "date"), "a calendar date \"YYYY-MM-DD\"", *it);
+    }
+    out.date = it->get<std::string>();
+  }
+  if (auto it = value.find("timeZone"); it != value.end()) {
+    if (!it->is_string() || !parseUtcOffsetMinutes(it->get_ref<const std::string&>())) {
+      return fieldError(child(path, "timeZone"), "a UTC offset \"+HH:MM\" in [-12:00, +14:00]",
+                        *it);
+    }
+    out.time_zone = it->get<std::string>();
+  }
+  PATINA_RETURN_IF_ERROR(readInt(value, path, "steps", 1, 1024, out.steps));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "northAzimuthDeg", 0, 360, Upper::kExclusive,
+                                    out.north_azimuth_deg));
+  return Status::ok();
+}
+
+Status readSky(const json& value, const std::string& path, SkyEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"probes", "or"}, "field"));
+  if (auto it = value.find("probes"); it != value.end() && !it->is_null()) {
+    PATINA_RETURN_IF_ERROR(readChoice(value, path, "probes", {"upload"}, out.probes));
+  }
+  if (auto it = value.find("or"); it != value.end()) {
+    const std::string fallback = child(path, "or");
+    PATINA_RETURN_IF_ERROR(requireObject(*it, fallback));
+    PATINA_RETURN_IF_ERROR(checkFields(*it, fallback, {"model", "turbidity"}, "field"));
+    PATINA_RETURN_IF_ERROR(readChoice(*it, fallback, "model", {"analytic"}, out.model));
+    PATINA_RETURN_IF_ERROR(
+        readNumber(*it, fallback, "turbidity", 1, 10, Upper::kInclusive, out.turbidity));
+  }
+  return Status::ok();
+}
+
+Status readEffects(const json& value, Scene& scene) {
+  const std::string path = "scene.effects";
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(
+      value, path, {"color", "ambientOcclusion", "shOcclusion", "sun", "sky"}, "effect"));
+  if (auto it = value.find("color"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(readColor(*it, child(path, "color"), scene.color.emplace()));
+  }
+  if (auto it = value.find("ambientOcclusion"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(readAmbientOcclusion(*it, child(path, "ambientOcclusion"),
+                                                scene.ambient_occlusion.emplace()));
+  }
+  if (auto it = value.find("shOcclusion"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(
+        readShOcclusion(*it, child(path, "shOcclusion"), scene.sh_occlusion.emplace()));
+  }
+  if (auto it = value.find("sun"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(readSun(*it, child(path, "sun"), scene.sun.emplace()));
+  }
+  if (auto it = value.find("sky"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(readSky(*it, child(path, "sky"), scene.sky.emplace()));
+  }
+  return Status::ok();
+}
+
+bool isDigit(char c) { return c >= '0' && c <= '9'; }
+int twoDigits(std::string_view s, std::size_t at) { return (s[at] - '0') * 10 + (s[at + 1] - '0'); }
+
+}  // namespace
+
+const char* sceneKindName(SceneKind kind) {
+  switch (kind) {
+    case SceneKind::kObject: return "object";
+    case SceneKind::kSite: return "site";
+    case SceneKind::kPrint: return "print";
+  }
+  return "object";
+}
+
+const char* colorMaskName(ColorMask mask) {
+  switch (mask) {
+    case ColorMask::kAngle: return "angle";
+    case ColorMask::kDepth: return "depth";
+    case ColorMask::kBorder: return "border";
+    case ColorMask::kStencil: return "stencil";
+    case ColorMask::kFocus: return "focus";
+  }
+  return "angle";
+}
+
+Scene scenePreset(SceneKind kind) {
+  Scene scene;
+  scene.kind = kind;
+  switch (kind) {
+    case SceneKind::kObject:
+      scene.color.emplace();
+      scene.ambient_occlusion.emplace();
+      break;
+    case SceneKind::kSite:
+      scene.sun.emplace();
+      scene.sky.emplace();
+      scene.sh_occlusion.emplace();
+      break;
+    case SceneKind::kPrint:
+      scene.ambient_occlusion.emplace();
+      break;
+  }
+  return scene;
+}
+
+std::optional<CalendarDate> parseCalendarDate(std::string_view text) {
+  if (text.size() != 10 || text[4] != '-' || text[7] != '-') return std::nullopt;
+  for (std::size_t i : {0, 1, 2, 3, 5, 6, 8, 9}) {
+    if (!isDigit(text[i])) return std::nullopt;
+  }
+  CalendarDate date{twoDigits(text, 0) * 100 + twoDigits(text, 2), twoDigits(text, 5),
+                    twoDigits(text, 8)};
+  if (date.year < 1 || date.month < 1 || date.month > 12 || date.day < 1) return std::nullopt;
+  static constexpr std::array<int, 12> kDays{31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  bool leap = (date.year % 4 == 0 && date.year % 100 != 0) || date.year % 400 == 0;
+  int days = kDays[static_cast<std::size_t>(date.month - 1)] + (date.month == 2 && leap ? 1 : 0);
+  if (date.day > days) return std::nullopt;
+  return date;
+}
+
+std::optional<int> parseUtcOffsetMinutes(std::string_view text) {
+  if (text.size() != 6 || (text[0] != '+' && text[0] != '-') || text[3] != ':') return std::nullopt;
+  if (!isDigit(text[1]) || !isDigit(text[2]) || !isDigit(text[4]) || !isDigit(text[5])) {
+    return std::nullopt;
+  }
+  int hours = twoDigits(text, 1);
+  int minutes = twoDigits(text, 4);
+  if (minutes >= 60) return std::nullopt;
+  int total = (hours * 60 + minutes) * (text[0] == '-' ? -1 : 1);
+  if (total < -12 * 60 || total > 14 * 60) return std::nullopt;
+  return total;
+}
+
+StatusOr<Scene> sceneFromJson(const json& document) {
+  const std::string path = "scene";
+  PATINA_RETURN_IF_ERROR(requireObject(document, path));
+  PATINA_RETURN_IF_ERROR(
+      checkFields(document, path, {"version", "kind", "units", "effects"}, "field"));
+
+  int version = kSceneVersion;
+  if (auto it = document.find("version"); it != document.end()) {
+    if (!it->is_number_integer()) return fieldError("scene.version", "an integer", *it);
+    if (it->is_number_unsigned() ? it->get<std::uint64_t>() != kSceneVersion
+                                 : it->get<std::int64_t>() != kSceneVersion) {
+      return unsupported("scene.version: version " + describe(*it) +
+                         " is not supported (this build reads version 1)");
+    }
+  }
+
+  std::string kind_name = "object";
+  PATINA_RETURN_IF_ERROR(readChoice(document, path, "kind", {"object", "site", "print"}, kind_name));
+  SceneKind kind = SceneKind::kObject;
+  for (SceneKind k : kAllKinds) {
+    if (kind_name == sceneKindName(k)) kind = k;
+  }
+
+  Scene scene;
+  if (auto it = document.find("effects"); it != document.end()) {
+    scene.kind = kind;
+    PATINA_RETURN_IF_ERROR(readEffects(*it, scene));
+  } else {
+    scene = scenePreset(kind);
+  }
+  scene.version = version;
+  PATINA_RETURN_IF_ERROR(
+      readChoice(document, path, "units", {"mm", "cm", "m", "km", "in", "ft"}, scene.units));
+  return scene;
+}
+
+StatusOr<Scene> parseScene(std::string_view json_text) {
+  if (json_text.size() > kMaxSceneBytes) {
+    return resourceExhausted("scene: document is " + std::to_string(json_text.size()) +
+                             " bytes, the limit is " + std::to_string(kMaxSceneBytes));
+  }
+  json document;
+  try {
+    document = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    return invalidArgument("scene: not valid JSON (byte " + std::to_string(e.byte) + ")");
+  } catch (const json::exception&) {
+    // out_of_range.406: a number literal beyond double range (found by scene_fuzzer).
+    return invalidArgument("scene: not valid JSON (a number is out of range)");
+  }
+  return sceneFromJson(document);
+}
+
+json sceneToJson(const Scene& scene) {
+  json effects = json::object();
+  if (scene.color) {
+    json masks = json::array();
+    for (ColorMask m : scene.color->masks) masks.push_back(colorMaskName(m));
+    effects["color"] = {{"masks", masks}};
+  }
+  if (const auto& ao = scene.ambient_occlusion) {
+    effects["ambientOcclusion"] = {
+        {"rays", ao->rays},
+        {"maxDistance", ao->max_distance ? json(*ao->max_distance) : json(nullptr)},
+        {"obscurance", ao->obscurance},
+        {"bounces", ao->bounces}};
+  }
+  if (const auto& sh = scene.sh_occlusion) {
+    effects["shOcclusion"] = {{"order", sh->order}, {"rays", sh->rays}, {"bounces", sh->bounces}};
+  }
+  if (const auto& sun = scene.sun) {
+    effects["sun"] = {{"latitude", sun->latitude},   {"longitude", sun->longitude},
+                      {"date", sun->date},           {"timeZone", sun->time_zone},
+                      {"steps", sun->steps},         {"northAzimuthDeg", sun->north_azimuth_deg}};
+  }
+  if (const auto& sky = scene.sky) {
+    effects["sky"] = {{"probes", sky->probes.empty() ? json(nullptr) : json(sky->probes)},
+                      {"or", {{"model", sky->model}, {"turbidity", sky->turbidity}}}};
+  }
+  return {{"version", scene.version},
+          {"kind", sceneKindName(scene.kind)},
+          {"units", scene.units},
+          {"effects", effects}};
+}
+
+}  // namespace patina::protocol

@@ -1,0 +1,3 @@
+# libFuzzer targets, one per parser of untrusted bytes (patina_add_fuzzer in cmake/PatinaTesting.cmake).
+# Each is also a ctest test that runs for a bounded time from its seed corpus in corpus/<name>/.
+patina_add_fuzzer(NAME scene_fuzzer SOURCES scene_fuzzer.cpp LIBS patina_protocol CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/scene)

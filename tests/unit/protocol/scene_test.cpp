@@ -1,0 +1,295 @@
+#include "patina/protocol/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace patina::protocol {
+namespace {
+
+using nlohmann::json;
+
+// The message of a document that must be rejected (fails the test if it parses).
+std::string rejection(std::string_view text) {
+  StatusOr<Scene> scene = parseScene(text);
+  EXPECT_FALSE(scene.isOk()) << text;
+  return scene.isOk() ? std::string("<parsed>") : scene.status().message();
+}
+
+Scene parsed(std::string_view text) {
+  StatusOr<Scene> scene = parseScene(text);
+  EXPECT_TRUE(scene.isOk()) << scene.status().toString();
+  return scene.isOk() ? *scene : Scene{};
+}
+
+std::string withEffect(std::string_view effect) {
+  return std::string(R"({"version":1,"kind":"object","effects":{)") + std::string(effect) + "}}";
+}
+
+TEST(Scene, parsesTheDesignDocumentExample) {
+  Scene s = parsed(R"({ "version": 1, "kind": "site", "units": "mm",
+    "effects": {
+      "color":            { "masks": ["angle","depth","border","stencil","focus"] },
+      "ambientOcclusion": { "rays": 128, "maxDistance": null, "obscurance": false, "bounces": 0 },
+      "shOcclusion":      { "order": 1, "rays": 256, "bounces": 2 },
+      "sun":              { "latitude": 37.9715, "longitude": 23.7267, "date": "2004-08-01",
+                            "timeZone": "+03:00", "steps": 92, "northAzimuthDeg": 0 },
+      "sky":              { "probes": "upload", "or": { "model": "analytic", "turbidity": 3 } } } })");
+  EXPECT_EQ(s.kind, SceneKind::kSite);
+  ASSERT_TRUE(s.color);
+  EXPECT_EQ(s.color->masks.size(), 5u);
+  ASSERT_TRUE(s.ambient_occlusion);
+  EXPECT_EQ(s.ambient_occlusion->rays, 128);
+  EXPECT_FALSE(s.ambient_occlusion->max_distance);
+  ASSERT_TRUE(s.sh_occlusion);
+  EXPECT_EQ(s.sh_occlusion->bounces, 2);
+  ASSERT_TRUE(s.sun);
+  EXPECT_DOUBLE_EQ(s.sun->latitude, 37.9715);
+  EXPECT_DOUBLE_EQ(s.sun->longitude, 23.7267);
+  EXPECT_EQ(s.sun->date, "2004-08-01");
+  EXPECT_EQ(s.sun->time_zone, "+03:00");
+  ASSERT_TRUE(s.sky);
+  EXPECT_EQ(s.sky->probes, "upload");
+  EXPECT_DOUBLE_EQ(s.sky->turbidity, 3);
+}
+
+TEST(Scene, objectPresetIsColorPlusAmbientOcclusion) {
+  Scene s = parsed(R"({"version":1,"kind":"object"})");
+  EXPECT_TRUE(s.color);
+  EXPECT_TRUE(s.ambient_occlusion);
+  EXPECT_FALSE(s.sh_occlusion);
+  EXPECT_FALSE(s.sun);
+  EXPECT_FALSE(s.sky);
+  EXPECT_EQ(s, scenePreset(SceneKind::kObject));
+}
+
+TEST(Scene, sitePresetIsSunSkyAndShOcclusion) {
+  Scene s = parsed(R"({"version":1,"kind":"site"})");
+  EXPECT_FALSE(s.color);
+  EXPECT_FALSE(s.ambient_occlusion);
+  EXPECT_TRUE(s.sh_occlusion);
+  EXPECT_TRUE(s.sun);
+  EXPECT_TRUE(s.sky);
+}
+
+TEST(Scene, printPresetIsAmbientOcclusionOnly) {
+  Scene s = parsed(R"({"version":1,"kind":"print"})");
+  EXPECT_FALSE(s.color);
+  EXPECT_TRUE(s.ambient_occlusion);
+  EXPECT_FALSE(s.sh_occlusion);
+  EXPECT_FALSE(s.sun);
+  EXPECT_FALSE(s.sky);
+}
+
+TEST(Scene, missingKindAndVersionMeanObjectVersionOne) {
+  EXPECT_EQ(parsed("{}"), scenePreset(SceneKind::kObject));
+}
+
+TEST(Scene, presentEffectsAreTheCompleteList) {
+  Scene s = parsed(R"({"version":1,"kind":"object","effects":{"ambientOcclusion":{}}})");
+  EXPECT_FALSE(s.color);  // not filled from the preset
+  ASSERT_TRUE(s.ambient_occlusion);
+  EXPECT_EQ(*s.ambient_occlusion, AmbientOcclusionEffect{});
+  Scene none = parsed(R"({"version":1,"kind":"site","effects":{}})");
+  EXPECT_FALSE(none.sun || none.sky || none.sh_occlusion || none.color || none.ambient_occlusion);
+}
+
+TEST(Scene, omittedKnobsTakeTheirDefaults) {
+  Scene s = parsed(withEffect(R"("sun":{"latitude":45.5})"));
+  ASSERT_TRUE(s.sun);
+  EXPECT_DOUBLE_EQ(s.sun->latitude, 45.5);
+  EXPECT_EQ(s.sun->date, "2000-03-20");
+  EXPECT_EQ(s.sun->time_zone, "+00:00");
+  EXPECT_EQ(s.sun->steps, 92);
+}
+
+TEST(Scene, masksAreCanonicalisedToEnumOrder) {
+  Scene s = parsed(withEffect(R"("color":{"masks":["focus","angle"]})"));
+  ASSERT_TRUE(s.color);
+  EXPECT_EQ(s.color->masks, (std::vector<ColorMask>{ColorMask::kAngle, ColorMask::kFocus}));
+  Scene none = parsed(withEffect(R"("color":{"masks":[]})"));
+  EXPECT_TRUE(none.color->masks.empty());
+}
+
+TEST(Scene, canonicalJsonRoundTrips) {
+  for (const char* text :
+       {R"({"kind":"object"})", R"({"kind":"site"})", R"({"kind":"print","units":"m"})",
+        R"({"effects":{"ambientOcclusion":{"rays":7,"maxDistance":2.5,"obscurance":true,"bounces":3}}})",
+        R"({"effects":{"sun":{"latitude":-33.5,"longitude":151.2,"date":"2024-02-29","timeZone":"-09:30","steps":1024,"northAzimuthDeg":359.5}}})",
+        R"({"effects":{"sky":{"or":{"turbidity":10}},"color":{"masks":["stencil"]}}})"}) {
+    Scene s = parsed(text);
+    json canonical = sceneToJson(s);
+    StatusOr<Scene> again = sceneFromJson(canonical);
+    ASSERT_TRUE(again.isOk()) << again.status().toString();
+    EXPECT_EQ(*again, s) << text;
+    EXPECT_EQ(sceneToJson(*again).dump(), canonical.dump());
+  }
+}
+
+TEST(Scene, canonicalJsonWritesEveryDefault) {
+  EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kPrint)).dump(),
+            R"({"effects":{"ambientOcclusion":{"bounces":0,"maxDistance":null,"obscurance":false,"rays":128}},"kind":"print","units":"mm","version":1})");
+  EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kSite)).dump(),
+            R"({"effects":{"shOcclusion":{"bounces":0,"order":1,"rays":256},"sky":{"or":{"model":"analytic","turbidity":3.0},"probes":null},"sun":{"date":"2000-03-20","latitude":0.0,"longitude":0.0,"northAzimuthDeg":0.0,"steps":92,"timeZone":"+00:00"}},"kind":"site","units":"mm","version":1})");
+}
+
+// --- rejections, each with its exact message -------------------------------------------------
+
+TEST(Scene, rejectsInvalidJson) {
+  EXPECT_EQ(rejection(R"({"kind": )"), "scene: not valid JSON (byte 10)");
+  EXPECT_EQ(rejection(""), "scene: not valid JSON (byte 1)");
+}
+
+// Found by scene_fuzzer: nlohmann throws out_of_range (not parse_error) for 1e400-size literals.
+TEST(Scene, rejectsOverflowingNumberLiteralFuzzRegression) {
+  EXPECT_EQ(rejection("44000530e36976976923557"), "scene: not valid JSON (a number is out of range)");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"latitude":1e400})")),
+            "scene: not valid JSON (a number is out of range)");
+}
+
+TEST(Scene, rejectsANonObjectDocument) {
+  EXPECT_EQ(rejection("[1,2]"), "scene: must be an object, got [1,2]");
+}
+
+TEST(Scene, rejectsAnOversizedDocument) {
+  std::string big = R"({"units":")" + std::string(kMaxSceneBytes, 'x') + R"("})";
+  StatusOr<Scene> s = parseScene(big);
+  ASSERT_FALSE(s.isOk());
+  EXPECT_EQ(s.status().code(), StatusCode::kResourceExhausted);
+  EXPECT_EQ(s.status().message(), "scene: document is 65548 bytes, the limit is 65536");
+}
+
+TEST(Scene, rejectsAnotherVersionAsUnsupported) {
+  StatusOr<Scene> s = parseScene(R"({"version":2})");
+  ASSERT_FALSE(s.isOk());
+  EXPECT_EQ(s.status().code(), StatusCode::kUnsupported);
+  EXPECT_EQ(s.status().message(), "scene.version: version 2 is not supported (this build reads version 1)");
+  EXPECT_EQ(rejection(R"({"version":"1"})"), R"(scene.version: must be an integer, got "1")");
+}
+
+TEST(Scene, rejectsUnknownTopLevelField) {
+  EXPECT_EQ(rejection(R"({"version":1,"colour":true})"),
+            "scene.colour: unknown field (expected one of version, kind, units, effects)");
+}
+
+TEST(Scene, rejectsUnknownKindAndUnits) {
+  EXPECT_EQ(rejection(R"({"kind":"statue"})"),
+            R"(scene.kind: must be one of "object", "site", "print", got "statue")");
+  EXPECT_EQ(rejection(R"({"units":"furlong"})"),
+            R"(scene.units: must be one of "mm", "cm", "m", "km", "in", "ft", got "furlong")");
+}
+
+TEST(Scene, rejectsUnknownEffect) {
+  EXPECT_EQ(rejection(withEffect(R"("caustics":{})")),
+            "scene.effects.caustics: unknown effect (expected one of color, ambientOcclusion, "
+            "shOcclusion, sun, sky)");
+}
+
+TEST(Scene, rejectsUnknownFieldInsideAnEffect) {
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"ray":64})")),
+            "scene.effects.ambientOcclusion.ray: unknown field (expected one of rays, "
+            "maxDistance, obscurance, bounces)");
+  EXPECT_EQ(rejection(withEffect(R"("sky":{"or":{"model":"analytic","haze":1}})")),
+            "scene.effects.sky.or.haze: unknown field (expected one of model, turbidity)");
+}
+
+TEST(Scene, quotesOddKeysInPaths) {
+  EXPECT_EQ(rejection(R"({"a b":1})"),
+            R"(scene["a b"]: unknown field (expected one of version, kind, units, effects))");
+}
+
+TEST(Scene, rejectsWrongTypes) {
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"rays":"many"})")),
+            R"(scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got "many")");
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"rays":12.5})")),
+            "scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got 12.5");
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"obscurance":1})")),
+            "scene.effects.ambientOcclusion.obscurance: must be a boolean, got 1");
+  EXPECT_EQ(rejection(withEffect(R"("color":true)")),
+            "scene.effects.color: must be an object, got true");
+  EXPECT_EQ(rejection(R"({"effects":[]})"), "scene.effects: must be an object, got []");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"masks":"angle"})")),
+            R"(scene.effects.color.masks: must be an array of mask names, got "angle")");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"latitude":"north"})")),
+            R"(scene.effects.sun.latitude: must be a number in [-90, 90], got "north")");
+}
+
+TEST(Scene, rejectsOutOfRangeKnobs) {
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"rays":0})")),
+            "scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got 0");
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"rays":18446744073709551615})")),
+            "scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got "
+            "18446744073709551615");
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"bounces":-1})")),
+            "scene.effects.ambientOcclusion.bounces: must be an integer in [0, 3], got -1");
+  EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"maxDistance":0})")),
+            "scene.effects.ambientOcclusion.maxDistance: must be null or a number > 0, got 0");
+  EXPECT_EQ(rejection(withEffect(R"("shOcclusion":{"order":3})")),
+            "scene.effects.shOcclusion.order: must be an integer in [1, 2], got 3");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"steps":10000})")),
+            "scene.effects.sun.steps: must be an integer in [1, 1024], got 10000");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"latitude":95})")),
+            "scene.effects.sun.latitude: must be a number in [-90, 90], got 95");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"longitude":-180.5})")),
+            "scene.effects.sun.longitude: must be a number in [-180, 180], got -180.5");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"northAzimuthDeg":360})")),
+            "scene.effects.sun.northAzimuthDeg: must be a number in [0, 360), got 360");
+  EXPECT_EQ(rejection(withEffect(R"("sky":{"or":{"turbidity":0.5}})")),
+            "scene.effects.sky.or.turbidity: must be a number in [1, 10], got 0.5");
+}
+
+TEST(Scene, rejectsBadDates) {
+  for (const char* date : {"2004-02-30", "2003-02-29", "1900-02-29", "2004-13-01", "2004-8-1",
+                           "01/08/2004", "0000-01-01", "2004-08-01T00:00"}) {
+    EXPECT_EQ(rejection(withEffect(std::string(R"("sun":{"date":")") + date + "\"}")),
+              std::string(R"(scene.effects.sun.date: must be a calendar date "YYYY-MM-DD", got ")") +
+                  date + "\"");
+  }
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"date":20040801})")),
+            R"(scene.effects.sun.date: must be a calendar date "YYYY-MM-DD", got 20040801)");
+  EXPECT_TRUE(parseScene(withEffect(R"("sun":{"date":"2000-02-29"})")).isOk());
+}
+
+TEST(Scene, rejectsBadTimeZones) {
+  for (const char* zone : {"+25:00", "+14:30", "-12:01", "+03:60", "03:00", "+3:00", "UTC", "Z"}) {
+    EXPECT_EQ(rejection(withEffect(std::string(R"("sun":{"timeZone":")") + zone + "\"}")),
+              std::string(R"(scene.effects.sun.timeZone: must be a UTC offset "+HH:MM" in )"
+                          R"([-12:00, +14:00], got ")") + zone + "\"");
+  }
+}
+
+TEST(Scene, rejectsUnknownAndDuplicateMasks) {
+  EXPECT_EQ(rejection(withEffect(R"("color":{"masks":["angle","blur"]})")),
+            R"(scene.effects.color.masks[1]: must be one of "angle", "depth", "border", )"
+            R"("stencil", "focus", got "blur")");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"masks":["depth","depth"]})")),
+            R"(scene.effects.color.masks[1]: duplicate mask "depth")");
+}
+
+TEST(Scene, rejectsUnknownSkyModelAndProbes) {
+  EXPECT_EQ(rejection(withEffect(R"("sky":{"or":{"model":"hosek"}})")),
+            R"(scene.effects.sky.or.model: must be one of "analytic", got "hosek")");
+  EXPECT_EQ(rejection(withEffect(R"("sky":{"probes":"download"})")),
+            R"(scene.effects.sky.probes: must be one of "upload", got "download")");
+}
+
+TEST(Scene, truncatesLongValuesInMessages) {
+  std::string long_kind(200, 'k');
+  EXPECT_EQ(rejection(R"({"kind":")" + long_kind + "\"}"),
+            R"(scene.kind: must be one of "object", "site", "print", got ")" +
+                std::string(59, 'k') + "...");
+}
+
+TEST(Scene, calendarDateAndUtcOffsetHelpers) {
+  EXPECT_EQ(parseCalendarDate("2004-08-01"), (CalendarDate{2004, 8, 1}));
+  EXPECT_FALSE(parseCalendarDate("2004-08-32"));
+  EXPECT_EQ(parseUtcOffsetMinutes("+03:00"), 180);
+  EXPECT_EQ(parseUtcOffsetMinutes("-09:30"), -570);
+  EXPECT_EQ(parseUtcOffsetMinutes("+14:00"), 840);
+  EXPECT_EQ(parseUtcOffsetMinutes("-12:00"), -720);
+  EXPECT_FALSE(parseUtcOffsetMinutes("+14:01"));
+}
+
+}  // namespace
+}  // namespace patina::protocol
