@@ -1,0 +1,156 @@
+// The model index of DESIGN.md "HTTP API v1": the patch DAG (nodes, their patches, errors and
+// bounding spheres) plus the attribute list the chunks carry. Parsing is safe for untrusted
+// input: every problem is reported as an Error whose message reads
+// `<source>: <element> <n>: <reason>` and nothing is asserted.
+
+export class IndexError extends Error {}
+
+const kAttributeTypes = new Set(['int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'float32']);
+
+function isFiniteNumber(x) {
+  return typeof x === 'number' && Number.isFinite(x);
+}
+
+function isCount(x) {
+  return Number.isInteger(x) && x >= 0;
+}
+
+export class PatchIndex {
+  /**
+   * Parses and validates an index document (already JSON-decoded, or a JSON string).
+   * `source` names the document in error messages (usually its URL); `baseUrl`, when given,
+   * is the absolute URL node `url`s are resolved against.
+   * Throws IndexError on any malformed field.
+   */
+  static parse(document, source = 'index', baseUrl = null) {
+    let json = document;
+    if (typeof document === 'string') {
+      try {
+        json = JSON.parse(document);
+      } catch (e) {
+        throw new IndexError(`${source}: document 0: not JSON (${e.message})`);
+      }
+    }
+    return new PatchIndex(json, source, baseUrl);
+  }
+
+  constructor(json, source, baseUrl) {
+    const fail = (element, n, reason) => {
+      throw new IndexError(`${source}: ${element} ${n}: ${reason}`);
+    };
+    if (json === null || typeof json !== 'object' || Array.isArray(json)) fail('document', 0, 'not an object');
+    if (!Array.isArray(json.nodes)) fail('document', 0, 'missing "nodes" array');
+    if (!Array.isArray(json.attributes)) fail('document', 0, 'missing "attributes" array');
+    this.source = source;
+    this.version = json.version;
+    this.units = json.units;
+    this.bounds = json.bounds;
+    this.raw = json;
+
+    this.attributes = json.attributes.map((a, i) => {
+      if (a === null || typeof a !== 'object') fail('attribute', i, 'not an object');
+      if (typeof a.name !== 'string' || a.name.length === 0) fail('attribute', i, 'missing "name"');
+      if (!isCount(a.dracoId)) fail('attribute', i, '"dracoId" is not a non-negative integer');
+      if (!kAttributeTypes.has(a.type)) fail('attribute', i, `unknown type "${a.type}"`);
+      if (!Number.isInteger(a.components) || a.components < 1 || a.components > 16) {
+        fail('attribute', i, '"components" is not an integer in [1,16]');
+      }
+      return { ...a };
+    });
+    const names = new Set();
+    this.attributes.forEach((a, i) => {
+      if (names.has(a.name)) fail('attribute', i, `duplicate name "${a.name}"`);
+      names.add(a.name);
+    });
+    if (!names.has('position')) fail('document', 0, 'attributes lack "position"');
+
+    this.nodes = [];
+    this.byId_ = new Map();
+    json.nodes.forEach((n, i) => {
+      if (n === null || typeof n !== 'object') fail('node', i, 'not an object');
+      if (!isCount(n.id)) fail('node', i, '"id" is not a non-negative integer');
+      if (this.byId_.has(n.id)) fail('node', n.id, 'duplicate id');
+      if (!isFiniteNumber(n.error) || n.error < 0) fail('node', n.id, '"error" is not a finite number >= 0');
+      if (!Array.isArray(n.sphere) || n.sphere.length !== 4 || !n.sphere.every(isFiniteNumber) || n.sphere[3] < 0) {
+        fail('node', n.id, '"sphere" is not [x,y,z,r] with finite numbers and r >= 0');
+      }
+      for (const key of ['triangles', 'vertices', 'bytes']) {
+        if (!isCount(n[key])) fail('node', n.id, `"${key}" is not a non-negative integer`);
+      }
+      if (n.vertices > 65535) fail('node', n.id, `${n.vertices} vertices exceed 65535`);
+      if (typeof n.url !== 'string') fail('node', n.id, 'missing "url"');
+      if (!Array.isArray(n.children) || !n.children.every(isCount)) fail('node', n.id, '"children" is not an array of ids');
+      if (!Array.isArray(n.patches) || n.patches.length === 0) fail('node', n.id, '"patches" is not a non-empty array');
+      let end = 0;
+      let triangles = 0;
+      const patches = n.patches.map((p, k) => {
+        if (p === null || typeof p !== 'object') fail('node', n.id, `patch ${k} is not an object`);
+        if (!(p.child === null || isCount(p.child))) fail('node', n.id, `patch ${k} "child" is neither null nor an id`);
+        if (p.child !== null && !n.children.includes(p.child)) fail('node', n.id, `patch ${k} child ${p.child} is not among the node's children`);
+        for (const key of ['triangles', 'offset', 'size']) {
+          if (!isCount(p[key])) fail('node', n.id, `patch ${k} "${key}" is not a non-negative integer`);
+        }
+        if (p.offset < end) fail('node', n.id, `patch ${k} overlaps the previous patch`);
+        end = p.offset + p.size;
+        if (end > n.bytes) fail('node', n.id, `patch ${k} ends at byte ${end}, past the chunk's ${n.bytes} bytes`);
+        triangles += p.triangles;
+        return { child: p.child, triangles: p.triangles, offset: p.offset, size: p.size };
+      });
+      if (triangles !== n.triangles) fail('node', n.id, `patch triangles sum to ${triangles}, not ${n.triangles}`);
+      const node = {
+        id: n.id,
+        error: n.error,
+        sphere: n.sphere.slice(),
+        triangles: n.triangles,
+        vertices: n.vertices,
+        bytes: n.bytes,
+        url: baseUrl ? new URL(n.url, baseUrl).href : n.url,
+        children: n.children.slice(),
+        patches,
+        parents: [],
+      };
+      this.nodes.push(node);
+      this.byId_.set(n.id, node);
+    });
+    if (this.nodes.length === 0) fail('document', 0, 'no nodes');
+
+    for (const node of this.nodes) {
+      for (const c of node.children) {
+        const child = this.byId_.get(c);
+        if (!child) fail('node', node.id, `child ${c} does not exist`);
+        if (child === node) fail('node', node.id, 'is its own child');
+        if (!child.parents.includes(node.id)) child.parents.push(node.id);
+      }
+    }
+    this.roots = this.nodes.filter((n) => n.parents.length === 0).map((n) => n.id);
+    if (this.roots.length === 0) fail('document', 0, 'no root node (every node has a parent)');
+    // Kahn's algorithm: a DAG sorts completely, a cycle leaves nodes behind.
+    const pending = new Map(this.nodes.map((n) => [n.id, n.parents.length]));
+    const order = [...this.roots];
+    for (let i = 0; i < order.length; ++i) {
+      for (const c of this.byId_.get(order[i]).children) {
+        const left = pending.get(c) - 1;
+        pending.set(c, left);
+        if (left === 0) order.push(c);
+      }
+    }
+    if (order.length !== this.nodes.length) {
+      const stuck = this.nodes.find((n) => pending.get(n.id) > 0);
+      fail('node', stuck.id, 'is part of a cycle');
+    }
+    this.topologicalOrder = order;
+  }
+
+  node(id) {
+    return this.byId_.get(id);
+  }
+
+  attribute(name) {
+    return this.attributes.find((a) => a.name === name);
+  }
+
+  /** Sum of the chunk bytes of all nodes: what a client would download to hold everything. */
+  get totalBytes() {
+    return this.nodes.reduce((s, n) => s + n.bytes, 0);
+  }
+}
