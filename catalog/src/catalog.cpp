@@ -698,35 +698,41 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   return version;
 }
 
-StatusOr<int> Catalog::sweepOrphanFiles(std::int64_t model_id, const std::filesystem::path& data_dir) {
+StatusOr<int> Catalog::sweepOrphanFiles(const std::filesystem::path& data_dir) {
   std::lock_guard lock(mutex_);
-  std::filesystem::path dir = data_dir / "models" / std::to_string(model_id);
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) return 0;
+  // Under the write lock: publishVersion renames while holding it, so no renamed file is ever
+  // seen here without its row.
   Transaction tx(db_);
   PATINA_RETURN_IF_ERROR(tx.begin());
   std::int64_t now = nowMs();
   int removed = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    std::string name = entry.path().filename().string();
-    std::string relative = "models/" + std::to_string(model_id) + "/" + name;
-    bool keep = false;
-    auto job_pos = name.find(".job");
-    if (name.size() > 4 && name.ends_with(".tmp") && job_pos != std::string::npos) {
-      // "<anything>.job<id>.tmp": kept while job <id> runs under a live lease.
-      std::string id_text = name.substr(job_pos + 4, name.size() - 4 - (job_pos + 4));
-      std::int64_t id = std::atoll(id_text.c_str());
-      Statement live(db_, "SELECT 1 FROM jobs WHERE id = ? AND state = 'running' AND lease_until_ms >= ?");
-      live.bind(1, id).bind(2, now);
-      keep = live.step();
-    } else {
+  std::error_code ec;
+  for (const auto& model_dir : std::filesystem::directory_iterator(data_dir / "models", ec)) {
+    if (!model_dir.is_directory(ec)) continue;
+    std::string model = model_dir.path().filename().string();
+    for (const auto& entry : std::filesystem::directory_iterator(model_dir.path(), ec)) {
+      std::string relative = "models/" + model + "/" + entry.path().filename().string();
       Statement named(db_, "SELECT 1 FROM versions WHERE path = ?");
       named.bind(1, relative);
-      keep = named.step();
+      if (named.step()) continue;
+      std::error_code rm;
+      std::filesystem::remove_all(entry.path(), rm);
+      if (!rm) ++removed;
+    }
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(data_dir / "staging", ec)) {
+    std::string name = entry.path().filename().string();
+    bool keep = false;
+    if (name.starts_with("job") && name.size() > 3 &&
+        name.find_first_not_of("0123456789", 3) == std::string::npos && name.size() < 19) {
+      Statement live(db_, "SELECT 1 FROM jobs WHERE id = ? AND state = 'running' AND lease_until_ms >= ?");
+      live.bind(1, static_cast<std::int64_t>(std::stoll(name.substr(3)))).bind(2, now);
+      keep = live.step();
     }
     if (!keep) {
-      std::filesystem::remove_all(entry.path(), ec);
-      if (!ec) ++removed;
+      std::error_code rm;
+      std::filesystem::remove_all(entry.path(), rm);
+      if (!rm) ++removed;
     }
   }
   PATINA_RETURN_IF_ERROR(tx.commit());

@@ -407,18 +407,21 @@ TEST_F(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
   ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
-  fs::create_directories(dir_ / "models/1");
-  std::ofstream(dir_ / "models/1/staged.job1.tmp") << "a";
-  ASSERT_TRUE(catalog->publishVersion(1, "w", dir_, dir_ / "models/1/staged.job1.tmp", "[]").isOk());
+  fs::create_directories(dir_ / "staging/job1");
+  std::ofstream(dir_ / "staging/job1/model.sqlite") << "a";
+  ASSERT_TRUE(catalog->publishVersion(1, "w", dir_, dir_ / "staging/job1/model.sqlite", "[]").isOk());
   ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
-  std::ofstream(dir_ / "models/1/2.sqlite.job2.tmp") << "live";
+  fs::create_directories(dir_ / "staging/job2");
+  fs::create_directories(dir_ / "staging/job7");
+  std::ofstream(dir_ / "staging/job2/model.sqlite") << "live";
+  std::ofstream(dir_ / "staging/job7/model.sqlite") << "dead job";
   std::ofstream(dir_ / "models/1/9.sqlite") << "orphan";
-  std::ofstream(dir_ / "models/1/x.sqlite.job7.tmp") << "dead job";
-  auto removed = catalog->sweepOrphanFiles(1, dir_);
+  auto removed = catalog->sweepOrphanFiles(dir_);
   ASSERT_TRUE(removed.isOk());
-  EXPECT_EQ(*removed, 2);
+  EXPECT_EQ(*removed, 3);  // models/1/9.sqlite, staging/job1 (done), staging/job7 (unknown)
   EXPECT_TRUE(fs::exists(dir_ / "models/1/1.sqlite"));
-  EXPECT_TRUE(fs::exists(dir_ / "models/1/2.sqlite.job2.tmp"));
+  EXPECT_TRUE(fs::exists(dir_ / "staging/job2/model.sqlite"));
   EXPECT_FALSE(fs::exists(dir_ / "models/1/9.sqlite"));
-  EXPECT_FALSE(fs::exists(dir_ / "models/1/x.sqlite.job7.tmp"));
+  EXPECT_FALSE(fs::exists(dir_ / "staging/job7"));
+  EXPECT_FALSE(fs::exists(dir_ / "staging/job1"));
 }

@@ -194,9 +194,11 @@ class Catalog {
                                              const std::filesystem::path& data_dir,
                                              const std::filesystem::path& staged_file,
                                              const std::string& stages_json);
-  // Deletes files under DATA/models/<model>/ that no version row names and that no running
-  // job with a live lease is writing (staged files are "<name>.job<id>.tmp"). Returns how many.
-  protocol::StatusOr<int> sweepOrphanFiles(std::int64_t model_id, const std::filesystem::path& data_dir);
+  // Deletes what no bake needs any more: files under DATA/models/<model>/ that no version row
+  // names (a publisher killed between rename and COMMIT), and DATA/staging/job<id>/ folders of
+  // jobs that are not running under a live lease (a killed worker's partial bake). A live
+  // worker's own staging folder and every published file are kept. Returns how many were removed.
+  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir);
 
   // --- tokens (only SHA-256 hashes are stored) ---
   // Creates a token; returns the secret (shown once) and its row.
