@@ -6,6 +6,8 @@ set(patina_bake_sources
   # --- mesh + ingest (parsers, validation, generator) ---
   # --- pipeline (stage planning from the scene) ---
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
+  src/hierarchy/hierarchy.cpp
+  src/hierarchy/triangle_distance.cpp
   # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
   # --- worker (job loop) ---
 )

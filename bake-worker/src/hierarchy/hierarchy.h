@@ -133,6 +133,10 @@ struct PatchDag {
 // options.cancelled() says so.
 protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options = {});
 
+// Area-weighted unit vertex normals of `mesh` (accumulated in double); (0, 0, 1) for vertices
+// no non-degenerate triangle uses. Used when the input has no normals.
+std::vector<Vec3f> computeVertexNormals(const Mesh& mesh);
+
 // Calls visit(node) once for every node, on up to `threads` threads (0 = all cores); `visit` may
 // change the node's `attributes` (nothing else) and must be thread-safe across nodes.
 void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads = 0);

@@ -1,0 +1,221 @@
+#include "hierarchy/triangle_distance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace patina::bake {
+namespace {
+
+using D3 = std::array<double, 3>;
+
+D3 toD(const Vec3f& v) { return {v[0], v[1], v[2]}; }
+D3 sub(const D3& a, const D3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+double dot(const D3& a, const D3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm2(const D3& a) { return dot(a, a); }
+
+double pointSegmentDistance2(const D3& p, const D3& a, const D3& b) {
+  D3 ab = sub(b, a);
+  double len2 = norm2(ab);
+  double t = len2 > 0 ? std::clamp(dot(sub(p, a), ab) / len2, 0.0, 1.0) : 0.0;
+  D3 q{a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2]};
+  return norm2(sub(p, q));
+}
+
+}  // namespace
+
+// Based on: Ericson 2005, "Real-Time Collision Detection", §5.1.5 (closest point on triangle).
+double pointTriangleDistance(const Vec3f& pf, const Vec3f& af, const Vec3f& bf, const Vec3f& cf) {
+  D3 p = toD(pf), a = toD(af), b = toD(bf), c = toD(cf);
+  D3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
+  D3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+  double n2 = norm2(n);
+  if (n2 <= 1e-30 * std::max(norm2(ab), norm2(ac)) || n2 == 0) {
+    // Degenerate (a segment or a point): the nearest of its three edges.
+    double d = std::min({pointSegmentDistance2(p, a, b), pointSegmentDistance2(p, b, c),
+                         pointSegmentDistance2(p, c, a)});
+    return std::sqrt(d);
+  }
+  double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return std::sqrt(norm2(ap));
+  D3 bp = sub(p, b);
+  double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return std::sqrt(norm2(bp));
+  double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return std::sqrt(pointSegmentDistance2(p, a, b));
+  D3 cp = sub(p, c);
+  double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return std::sqrt(norm2(cp));
+  double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return std::sqrt(pointSegmentDistance2(p, a, c));
+  double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return std::sqrt(pointSegmentDistance2(p, b, c));
+  // Inside the face: distance to the plane.
+  double dist = dot(ap, n) / std::sqrt(n2);
+  return std::abs(dist);
+}
+
+TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
+                           const std::vector<std::array<std::uint32_t, 3>>& triangles)
+    : positions_(positions), triangles_(triangles), stamp_(triangles.size(), 0) {
+  if (triangles.empty()) {
+    cell_start_.assign(2, 0);
+    return;
+  }
+  D3 lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  D3 hi{-lo[0], -lo[1], -lo[2]};
+  double area = 0;
+  for (const auto& t : triangles) {
+    for (std::uint32_t v : t) {
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min<double>(lo[k], positions[v][k]);
+        hi[k] = std::max<double>(hi[k], positions[v][k]);
+      }
+    }
+    D3 a = toD(positions[t[0]]);
+    D3 ab = sub(toD(positions[t[1]]), a), ac = sub(toD(positions[t[2]]), a);
+    D3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+    area += 0.5 * std::sqrt(norm2(n));
+  }
+  double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-12});
+  // About two triangles per occupied cell on a surface.
+  double cell = std::sqrt(std::max(area, 1e-30) / static_cast<double>(triangles.size())) * 1.5;
+  cell = std::max(cell, extent / 512.0);
+  const double budget = 8.0 * static_cast<double>(triangles.size()) + 64;
+  for (;;) {
+    double cells = 1;
+    for (int k = 0; k < 3; ++k) cells *= std::max(1.0, std::ceil((hi[k] - lo[k]) / cell));
+    if (cells <= budget) break;
+    cell *= 1.25;
+  }
+  cell_ = cell;
+  min_ = lo;
+  for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, static_cast<int>(std::ceil((hi[k] - lo[k]) / cell)));
+  const std::size_t cell_count = static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2];
+  auto cellRange = [&](const std::array<std::uint32_t, 3>& t, std::array<int, 3>& c0, std::array<int, 3>& c1) {
+    for (int k = 0; k < 3; ++k) {
+      double a = std::min({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+      double b = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+      c0[k] = std::clamp(static_cast<int>((a - min_[k]) / cell_), 0, dims_[k] - 1);
+      c1[k] = std::clamp(static_cast<int>((b - min_[k]) / cell_), 0, dims_[k] - 1);
+    }
+  };
+  std::vector<std::uint32_t> counts(cell_count + 1, 0);
+  std::array<int, 3> c0, c1;
+  for (const auto& t : triangles) {
+    cellRange(t, c0, c1);
+    for (int z = c0[2]; z <= c1[2]; ++z)
+      for (int y = c0[1]; y <= c1[1]; ++y)
+        for (int x = c0[0]; x <= c1[0]; ++x)
+          ++counts[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x];
+  }
+  cell_start_.assign(cell_count + 1, 0);
+  for (std::size_t i = 0; i < cell_count; ++i) cell_start_[i + 1] = cell_start_[i] + counts[i];
+  cell_triangles_.resize(cell_start_[cell_count]);
+  std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::uint32_t i = 0; i < triangles.size(); ++i) {
+    cellRange(triangles[i], c0, c1);
+    for (int z = c0[2]; z <= c1[2]; ++z)
+      for (int y = c0[1]; y <= c1[1]; ++y)
+        for (int x = c0[0]; x <= c1[0]; ++x)
+          cell_triangles_[fill[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x]++] = i;
+  }
+}
+
+double TriangleGrid::distance(const Vec3f& p) {
+  if (triangles_.empty()) return std::numeric_limits<double>::infinity();
+  if (++query_ == 0) {
+    std::fill(stamp_.begin(), stamp_.end(), 0);
+    query_ = 1;
+  }
+  std::array<int, 3> c;
+  for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
+  double best = std::numeric_limits<double>::infinity();
+  const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
+  for (int r = 0; r <= max_ring; ++r) {
+    std::array<int, 3> lo, hi;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::max(0, c[k] - r);
+      hi[k] = std::min(dims_[k] - 1, c[k] + r);
+    }
+    for (int z = lo[2]; z <= hi[2]; ++z) {
+      for (int y = lo[1]; y <= hi[1]; ++y) {
+        const bool inner_zy = std::abs(z - c[2]) < r && std::abs(y - c[1]) < r;
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          if (inner_zy && std::abs(x - c[0]) < r) {
+            // Skip to the ring's far face along x.
+            x = c[0] + r - 1;
+            continue;
+          }
+          const std::size_t cell = (static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x;
+          for (std::uint32_t i = cell_start_[cell]; i < cell_start_[cell + 1]; ++i) {
+            std::uint32_t t = cell_triangles_[i];
+            if (stamp_[t] == query_) continue;
+            stamp_[t] = query_;
+            const auto& tri = triangles_[t];
+            best = std::min(best, pointTriangleDistance(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
+          }
+        }
+      }
+    }
+    // Anything not yet visited lies outside the box of cells [c - r, c + r].
+    double bound = std::numeric_limits<double>::infinity();
+    bool whole = true;
+    for (int k = 0; k < 3; ++k) {
+      if (c[k] - r > 0) {
+        whole = false;
+        bound = std::min(bound, p[k] - (min_[k] + (c[k] - r) * cell_));
+      }
+      if (c[k] + r < dims_[k] - 1) {
+        whole = false;
+        bound = std::min(bound, (min_[k] + (c[k] + r + 1) * cell_) - p[k]);
+      }
+    }
+    if (whole || best <= bound) break;
+  }
+  return best;
+}
+
+double sampledHausdorff(const std::vector<Vec3f>& positions,
+                        const std::vector<std::array<std::uint32_t, 3>>& a,
+                        const std::vector<std::array<std::uint32_t, 3>>& b) {
+  double worst = 0;
+  auto centroid = [&](const std::array<std::uint32_t, 3>& t) {
+    Vec3f c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = static_cast<float>((static_cast<double>(positions[t[0]][k]) + positions[t[1]][k] + positions[t[2]][k]) / 3.0);
+    return c;
+  };
+  auto midpoint = [&](std::uint32_t i, std::uint32_t j) {
+    Vec3f m;
+    for (int k = 0; k < 3; ++k) m[k] = static_cast<float>(0.5 * (static_cast<double>(positions[i][k]) + positions[j][k]));
+    return m;
+  };
+  {
+    TriangleGrid grid_b(positions, b);
+    for (const auto& t : a) {
+      worst = std::max(worst, grid_b.distance(centroid(t)));
+      worst = std::max(worst, grid_b.distance(midpoint(t[0], t[1])));
+      worst = std::max(worst, grid_b.distance(midpoint(t[1], t[2])));
+      worst = std::max(worst, grid_b.distance(midpoint(t[2], t[0])));
+    }
+  }
+  {
+    std::vector<bool> used_by_a(positions.size(), false);
+    for (const auto& t : a)
+      for (std::uint32_t v : t) used_by_a[v] = true;
+    std::vector<bool> done(positions.size(), false);
+    TriangleGrid grid_a(positions, a);
+    for (const auto& t : b) {
+      for (std::uint32_t v : t) {
+        if (used_by_a[v] || done[v]) continue;
+        done[v] = true;
+        worst = std::max(worst, grid_a.distance(positions[v]));
+      }
+      worst = std::max(worst, grid_a.distance(centroid(t)));
+    }
+  }
+  return worst;
+}
+
+}  // namespace patina::bake

@@ -1,0 +1,45 @@
+// Point-to-surface distance over one cell's triangles (a uniform grid of triangle references),
+// used for the sampled two-sided Hausdorff error of a simplification. Not thread-safe (one grid
+// per task): a query stamps the triangles it has visited.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "mesh/mesh.h"
+
+namespace patina::bake {
+
+// Closest distance from p to the triangle (a, b, c); degenerate triangles are handled.
+double pointTriangleDistance(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c);
+
+class TriangleGrid {
+ public:
+  // `positions` and `triangles` must outlive the grid; triangles index positions.
+  TriangleGrid(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& triangles);
+
+  // Distance from p to the nearest triangle (infinity when there are none).
+  double distance(const Vec3f& p);
+
+ private:
+  const std::vector<Vec3f>& positions_;
+  const std::vector<std::array<std::uint32_t, 3>>& triangles_;
+  std::array<double, 3> min_{0, 0, 0};
+  double cell_ = 1;
+  std::array<int, 3> dims_{1, 1, 1};
+  std::vector<std::uint32_t> cell_start_;  // dims product + 1
+  std::vector<std::uint32_t> cell_triangles_;
+  std::vector<std::uint32_t> stamp_;
+  std::uint32_t query_ = 0;
+};
+
+// Sampled two-sided Hausdorff distance between two triangle sets over the same vertex array:
+// samples of `a` (triangle centroids and edge midpoints) against `b`, and samples of `b` (its
+// vertices that `a` does not use, triangle centroids) against `a`. Vertices both sets use are
+// at distance 0 and are skipped.
+double sampledHausdorff(const std::vector<Vec3f>& positions,
+                        const std::vector<std::array<std::uint32_t, 3>>& a,
+                        const std::vector<std::array<std::uint32_t, 3>>& b);
+
+}  // namespace patina::bake

@@ -1,0 +1,188 @@
+#include "hierarchy/hierarchy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "dag_checks.h"
+#include "hierarchy/triangle_distance.h"
+
+namespace patina::bake {
+namespace {
+
+using testing::boundaryEdges;
+using testing::cutTriangles;
+using testing::inputTriangles;
+
+HierarchyOptions smallCells() {
+  HierarchyOptions o;
+  o.max_cell_triangles = 2000;
+  o.root_triangles = 500;
+  o.threads = 2;
+  return o;
+}
+
+TEST(PointTriangleDistance, MatchesClosedForms) {
+  Vec3f a{0, 0, 0}, b{1, 0, 0}, c{0, 1, 0};
+  EXPECT_NEAR(pointTriangleDistance({0.2f, 0.2f, 2.0f}, a, b, c), 2.0, 1e-6);   // above the face
+  EXPECT_NEAR(pointTriangleDistance({-3, 0, 4}, a, b, c), 5.0, 1e-6);           // nearest vertex a
+  EXPECT_NEAR(pointTriangleDistance({0.5f, -1, 0}, a, b, c), 1.0, 1e-6);        // nearest edge ab
+  EXPECT_NEAR(pointTriangleDistance({2, 0, 0}, a, b, b), 1.0, 1e-6);            // degenerate
+}
+
+TEST(TriangleGrid, AgreesWithBruteForce) {
+  Mesh m = testing::makeHeightField(30, 20, 2.0);
+  std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
+  TriangleGrid grid(m.positions, tris);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-25, 25);
+  for (int i = 0; i < 300; ++i) {
+    Vec3f p{u(rng), u(rng), u(rng) * 0.2f};
+    double brute = 1e30;
+    for (const auto& t : tris) brute = std::min(brute, pointTriangleDistance(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    ASSERT_NEAR(grid.distance(p), brute, 1e-9) << i;
+  }
+}
+
+TEST(SampledHausdorff, IsZeroForIdenticalSetsAndSeesARemovedPeak) {
+  Mesh m = testing::makeHeightField(4, 4, 0.0);
+  std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
+  EXPECT_EQ(sampledHausdorff(m.positions, tris, tris), 0.0);
+  // Lift the centre vertex (2,2) by 1 and compare with the fan that skips it.
+  m.positions[2 * 5 + 2][2] = 1.0f;
+  std::vector<std::array<std::uint32_t, 3>> flat;
+  for (const auto& t : tris)
+    if (t[0] != 12 && t[1] != 12 && t[2] != 12) flat.push_back(t);
+  // Close the hole around vertex 12 with a 2-triangle fan over (1,1)-(3,1)-(3,3)-(1,3)... the
+  // ring is 6 vertices for this diagonal pattern; use its convex hull corners.
+  flat.push_back({6, 8, 18});
+  flat.push_back({6, 18, 16});
+  EXPECT_NEAR(sampledHausdorff(m.positions, flat, tris), 1.0, 1e-6);
+}
+
+TEST(BuildPatchDag, FinestCutIsTheInputAndErrorsAreZero) {
+  Mesh m = testing::makeHeightField(100, 60);
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk()) << dag.status().message();
+  auto finest = cutTriangles(*dag, testing::finestCut(*dag));
+  ASSERT_EQ(finest.size(), m.triangles.size());
+  std::multiset<std::array<std::uint32_t, 3>> a(finest.begin(), finest.end()), b;
+  for (const auto& t : m.triangles) b.insert(t);
+  EXPECT_EQ(a, b);
+  for (const PatchNode& n : dag->nodes) {
+    if (n.level == 0) EXPECT_EQ(n.error, 0.0);
+    EXPECT_LE(n.triangleCount(), 2000u);
+    EXPECT_LE(n.vertexCount(), 65535u);
+  }
+}
+
+TEST(BuildPatchDag, HasOneSmallRootAndRoughlyHalvesEachLevel) {
+  Mesh m = testing::makeHeightField(150, 100);  // 30,000 triangles
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  ASSERT_EQ(dag->roots, std::vector<std::uint32_t>{0});
+  EXPECT_LE(dag->nodes[0].triangleCount(), 500u);
+  const auto& per_level = dag->stats.triangles_per_level;
+  ASSERT_GE(per_level.size(), 4u);
+  for (std::size_t l = 1; l < per_level.size(); ++l) {
+    EXPECT_LE(per_level[l], per_level[l - 1] * 0.7) << "level " << l;
+  }
+  EXPECT_LT(dag->stats.stored_triangles, 2.3 * m.triangles.size());
+}
+
+TEST(BuildPatchDag, EveryCutHasTheInputBoundaryAndEachInnerEdgeTwice) {
+  Mesh m = testing::makeHeightField(120, 80);
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  const auto input_boundary = boundaryEdges(inputTriangles(m));
+  std::vector<std::vector<bool>> cuts = {testing::finestCut(*dag), testing::coarsestCut(*dag)};
+  for (std::uint32_t seed = 1; seed <= 8; ++seed) cuts.push_back(testing::randomCut(*dag, seed, 0.1 * seed));
+  for (std::size_t c = 0; c < cuts.size(); ++c) {
+    ASSERT_TRUE(validateCut(*dag, cuts[c]).isOk()) << c;
+    auto tris = cutTriangles(*dag, cuts[c]);
+    EXPECT_EQ(boundaryEdges(tris), input_boundary) << "cut " << c;
+    for (const auto& [edge, uses] : testing::edgeUse(tris)) ASSERT_LE(uses, 2) << "cut " << c;
+  }
+}
+
+TEST(BuildPatchDag, ErrorsAndSpheresAreSaturated) {
+  Mesh m = testing::makeHeightField(120, 80, 2.0);
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  for (const PatchNode& n : dag->nodes) {
+    for (std::uint32_t c : n.children) {
+      const PatchNode& child = dag->nodes[c];
+      EXPECT_GE(n.error, child.error);
+      double d = std::sqrt(std::pow(n.sphere[0] - child.sphere[0], 2) + std::pow(n.sphere[1] - child.sphere[1], 2) +
+                           std::pow(n.sphere[2] - child.sphere[2], 2));
+      EXPECT_GE(n.sphere[3] + 1e-9, d + child.sphere[3]);
+    }
+    for (const Vec3f& p : n.positions) {
+      double d = std::sqrt(std::pow(p[0] - n.sphere[0], 2) + std::pow(p[1] - n.sphere[1], 2) + std::pow(p[2] - n.sphere[2], 2));
+      EXPECT_LE(d, n.sphere[3]);
+    }
+  }
+  EXPECT_GT(dag->nodes[0].error, 0.0);
+}
+
+// The stated error bounds the distance of a node's surface from the full-resolution surface:
+// points on the node's triangles (centroids and edge midpoints) lie within `error` of the input.
+TEST(BuildPatchDag, ErrorBoundsDistanceToTheFullResolutionSurface) {
+  Mesh m = testing::makeHeightField(80, 60, 3.0);
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  std::vector<std::array<std::uint32_t, 3>> full(m.triangles.begin(), m.triangles.end());
+  TriangleGrid grid(m.positions, full);
+  int checked = 0;
+  for (const PatchNode& n : dag->nodes) {
+    if (n.level == 0) continue;
+    double worst = 0;
+    for (const auto& t : n.triangles) {
+      for (int k = 0; k < 3; ++k) {
+        const Vec3f& a = n.positions[t[k]];
+        const Vec3f& b = n.positions[t[(k + 1) % 3]];
+        const Vec3f& c = n.positions[t[(k + 2) % 3]];
+        Vec3f mid{(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2};
+        Vec3f third{(2 * a[0] + b[0] + c[0]) / 4, (2 * a[1] + b[1] + c[1]) / 4, (2 * a[2] + b[2] + c[2]) / 4};
+        worst = std::max({worst, grid.distance(mid), grid.distance(third)});
+      }
+    }
+    EXPECT_LE(worst, n.error * 1.05 + 1e-6) << "node " << n.id << " level " << n.level;
+    ++checked;
+  }
+  EXPECT_GT(checked, 3);
+}
+
+TEST(BuildPatchDag, RejectsAnEmptyMesh) {
+  Mesh m;
+  auto dag = buildPatchDag(m);
+  ASSERT_FALSE(dag.isOk());
+  EXPECT_EQ(dag.status().message(), "buildHierarchy: the mesh has no triangles");
+}
+
+TEST(BuildPatchDag, StopsWhenCancelled) {
+  Mesh m = testing::makeHeightField(100, 60);
+  HierarchyOptions o = smallCells();
+  o.cancelled = [] { return true; };
+  auto dag = buildPatchDag(m, o);
+  ASSERT_FALSE(dag.isOk());
+  EXPECT_EQ(dag.status().message(), "bake cancelled");
+}
+
+TEST(ValidateCut, RejectsANodeWithoutItsParent) {
+  Mesh m = testing::makeHeightField(100, 60);
+  auto dag = buildPatchDag(m, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  std::vector<bool> s(dag->nodes.size(), false);
+  EXPECT_EQ(validateCut(*dag, s).message(), "cut: root node 0 is not selected");
+  s[0] = true;
+  const PatchNode& leaf = dag->nodes.back();
+  s[leaf.id] = true;
+  EXPECT_EQ(validateCut(*dag, s).message(), "cut: node " + std::to_string(leaf.id) +
+                                                " is selected without its parent " + std::to_string(leaf.parents[0]));
+}
+
+}  // namespace
+}  // namespace patina::bake
