@@ -9,6 +9,11 @@ set(patina_bake_sources
   src/hierarchy/hierarchy.cpp
   src/hierarchy/triangle_distance.cpp
   # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
+  src/raycast/ray_scene.cpp
+  src/lighting/hemisphere_sampling.cpp
+  src/lighting/spherical_harmonics.cpp
+  src/lighting/occlusion_transfer.cpp
+  src/lighting/attribute_encoding.cpp
   # --- worker (job loop) ---
 )
 add_library(patina_bake_lib STATIC ${patina_bake_sources})

@@ -71,8 +71,8 @@ class RayScene {
   void intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const;
 
   // Offset for ray origins near `point` (mesh frame), in world units: the larger of a few float
-  // ulps of |point| (the coordinates' own precision) and a fixed fraction (1e-3) of the mesh's
-  // mean edge length (so the result scales with the model and does not change when the model
+  // ulps of |point| (the coordinates' own precision) and a fixed fraction of the mesh's
+  // mean edge length (1e-4; so the result scales with the model and does not change when the model
   // is moved via Mesh::origin). Start secondary rays at `point + normal * rayEpsilon(point)`
   // (offsetOrigin) with tnear = 0, or at `point` with tnear = rayEpsilon(point) when no normal
   // is known.

@@ -1,0 +1,314 @@
+// Based on: thesis ch. 4 (4.1 AO term, 4.4 multiple bounces, 4.5.1 SH), §5.5.2 (SH vertex
+// response with interreflection); Zhukov, Iones, Kronin 1998 (obscurance); Malley's method and
+// Cranley-Patterson rotated Hammersley sets for the directions.
+#include "lighting/occlusion_transfer.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "lighting/hemisphere_sampling.h"
+#include "lighting/spherical_harmonics.h"
+
+namespace patina::bake::lighting {
+namespace {
+
+constexpr std::size_t kBlock = 32;  // points per work item (keeps spatial order per thread)
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+struct Pass {
+  const RayScene* scene;
+  const Mesh* mesh;
+  std::span<const Vec3f> positions;
+  std::span<const Vec3f> normals;
+  std::span<const std::uint64_t> ids;  // empty: hash position + normal
+  bool index_ids = false;              // use the point index as its id (full-res passes)
+  const TransferOptions* options;
+  int components;                       // 1 or 4/9
+  const std::vector<float>* previous;   // per full-res vertex, `components` each; null = none
+  float tfar;
+  float dmax;                           // obscurance distance
+  std::vector<float>* out;
+};
+
+struct Scratch {
+  std::vector<Ray> rays;
+  std::vector<std::uint8_t> occluded;
+  std::vector<RayHit> hits;
+  std::vector<Vec3f> directions;
+};
+
+float obscuranceWeight(float d, float dmax) {
+  if (!(d < dmax)) return 1.0f;
+  static const float norm = 1.0f / (1.0f - std::exp(-4.0f));
+  return (1.0f - std::exp(-4.0f * d / dmax)) * norm;
+}
+
+void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
+  const TransferOptions& o = *pass.options;
+  const int c = pass.components;
+  float* out = pass.out->data() + index * std::size_t(c);
+  const Vec3f& p = pass.positions[index];
+  const Vec3f& raw_n = pass.normals[index];
+  const bool scalar = o.sh_order < 0;
+  if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+    std::fill(out, out + c, 0.0f);
+    out[0] = scalar ? 1.0f : 0.28209479f;
+    return;
+  }
+  const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] +
+                              double(raw_n[2]) * raw_n[2]);
+  const bool has_normal = std::isfinite(nl) && nl > 1e-6;
+  const std::uint32_t k = std::uint32_t(o.rays);
+  const std::uint64_t hash =
+      pass.index_ids ? vertexIdHash(index, o.seed)
+      : pass.ids.empty() ? vertexHash(p, raw_n, o.seed)
+                         : vertexIdHash(pass.ids[index], o.seed);
+  const auto shift = shiftsFromHash(hash);
+  s.rays.resize(k);
+  s.directions.resize(k);
+
+  Vec3f origin = p;
+  float tnear = 0.0f;
+  if (has_normal) {
+    const Vec3f n{float(raw_n[0] / nl), float(raw_n[1] / nl), float(raw_n[2] / nl)};
+    Vec3f t, b;
+    orthonormalBasis(n, t, b);
+    origin = pass.scene->offsetOrigin(p, n);
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
+      const Vec3f l = cosineHemisphereDirection(uv[0], uv[1]);
+      s.directions[i] = {t[0] * l[0] + b[0] * l[1] + n[0] * l[2],
+                         t[1] * l[0] + b[1] * l[1] + n[1] * l[2],
+                         t[2] * l[0] + b[2] * l[1] + n[2] * l[2]};
+    }
+  } else {
+    tnear = pass.scene->rayEpsilon(p);
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
+      s.directions[i] = uniformSphereDirection(uv[0], uv[1]);
+    }
+  }
+  for (std::uint32_t i = 0; i < k; ++i) s.rays[i] = Ray{origin, s.directions[i], tnear, pass.tfar};
+
+  double acc[kMaxShCoefficients] = {};
+  float y[kMaxShCoefficients];
+  auto addBasis = [&](const Vec3f& d, double weight) {
+    if (scalar) {
+      acc[0] += weight;
+      return;
+    }
+    evaluateShBasis(o.sh_order, d, y);
+    for (int j = 0; j < c; ++j) acc[j] += weight * double(y[j]);
+  };
+
+  const bool need_hits = o.obscurance || (pass.previous != nullptr && has_normal);
+  if (!need_hits) {
+    s.occluded.resize(k);
+    pass.scene->occludedBatch(s.rays, s.occluded);
+    for (std::uint32_t i = 0; i < k; ++i) {
+      if (!s.occluded[i]) addBasis(s.directions[i], 1.0);
+    }
+  } else {
+    s.hits.resize(k);
+    pass.scene->intersectBatch(s.rays, s.hits);
+    const Mesh& mesh = *pass.mesh;
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const RayHit& h = s.hits[i];
+      if (!h.hit) {
+        addBasis(s.directions[i], 1.0);
+        continue;
+      }
+      if (o.obscurance) {
+        addBasis(s.directions[i], obscuranceWeight(h.distance, pass.dmax));
+        continue;
+      }
+      // Bounce gather: light re-emitted by the hit point, E_prev interpolated.
+      const Triangle& tri = mesh.triangles[h.triangle];
+      const double w0 = 1.0 - double(h.u) - double(h.v), w1 = h.u, w2 = h.v;
+      const float* e0 = pass.previous->data() + std::size_t(tri[0]) * c;
+      const float* e1 = pass.previous->data() + std::size_t(tri[1]) * c;
+      const float* e2 = pass.previous->data() + std::size_t(tri[2]) * c;
+      for (int j = 0; j < c; ++j) {
+        acc[j] += double(o.albedo) * (w0 * e0[j] + w1 * e1[j] + w2 * e2[j]);
+      }
+    }
+  }
+  for (int j = 0; j < c; ++j) {
+    double v = acc[j] / double(k);
+    if (!has_normal && j > 0) v = 0.0;
+    if (!std::isfinite(v)) v = 0.0;
+    out[j] = float(v);
+  }
+  if (scalar) out[0] = std::clamp(out[0], 0.0f, 1.0f);
+}
+
+// Runs one pass over all points on `threads` threads; returns false when cancelled.
+bool runPass(const Pass& pass, int threads, const ProgressCallback& progress, double progress_lo,
+             double progress_hi) {
+  const std::size_t count = pass.positions.size();
+  const std::size_t blocks = (count + kBlock - 1) / kBlock;
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::size_t> done{0};
+  std::atomic<bool> cancelled{false};
+  auto worker = [&](bool reports) {
+    ScopedFlushDenormals ftz;
+    Scratch scratch;
+    for (;;) {
+      if (cancelled.load(std::memory_order_relaxed)) return;
+      const std::size_t b = next.fetch_add(1, std::memory_order_relaxed);
+      if (b >= blocks) return;
+      const std::size_t end = std::min(count, (b + 1) * kBlock);
+      for (std::size_t i = b * kBlock; i < end; ++i) shadePoint(pass, i, scratch);
+      const std::size_t finished = done.fetch_add(1, std::memory_order_relaxed) + 1;
+      if (reports && progress && finished % 64 == 0) {
+        const double f = progress_lo + (progress_hi - progress_lo) * double(finished) / double(blocks);
+        if (!progress(f)) cancelled.store(true);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, false);
+  worker(true);
+  for (std::thread& t : pool) t.join();
+  if (cancelled.load()) return false;
+  return !progress || progress(progress_hi);
+}
+
+}  // namespace
+
+std::vector<Vec3f> areaWeightedNormals(const Mesh& mesh) {
+  std::vector<Vec3d> sum(mesh.positions.size(), Vec3d{0.0, 0.0, 0.0});
+  for (const Triangle& t : mesh.triangles) {
+    if (t[0] >= sum.size() || t[1] >= sum.size() || t[2] >= sum.size()) continue;
+    const Vec3f& a = mesh.positions[t[0]];
+    const Vec3f& b = mesh.positions[t[1]];
+    const Vec3f& c = mesh.positions[t[2]];
+    const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+    const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+    const double e3[3] = {double(c[0]) - b[0], double(c[1]) - b[1], double(c[2]) - b[2]};
+    const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                         e1[0] * e2[1] - e1[1] * e2[0]};  // 2 x area x unit normal
+    const double twice_area = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    auto len2 = [](const double* e) { return e[0] * e[0] + e[1] * e[1] + e[2] * e[2]; };
+    const double longest2 = std::max({len2(e1), len2(e2), len2(e3)});
+    if (!std::isfinite(twice_area) || !(twice_area > 2e-12 * longest2)) continue;
+    for (int v = 0; v < 3; ++v) {
+      for (int a3 = 0; a3 < 3; ++a3) sum[t[v]][a3] += n[a3];
+    }
+  }
+  std::vector<Vec3f> normals(sum.size(), Vec3f{0.0f, 0.0f, 0.0f});
+  for (std::size_t i = 0; i < sum.size(); ++i) {
+    const double l = std::sqrt(sum[i][0] * sum[i][0] + sum[i][1] * sum[i][1] + sum[i][2] * sum[i][2]);
+    if (l > 0.0 && std::isfinite(l)) {
+      normals[i] = {float(sum[i][0] / l), float(sum[i][1] / l), float(sum[i][2] / l)};
+    }
+  }
+  return normals;
+}
+
+std::uint64_t tracedRayCount(std::size_t query_points, std::size_t full_resolution_vertices,
+                             const TransferOptions& options) {
+  const std::uint64_t k = std::uint64_t(std::max(options.rays, 0));
+  const int full_passes = options.obscurance ? 0 : options.bounces;
+  return k * (std::uint64_t(query_points) + std::uint64_t(full_passes) * full_resolution_vertices);
+}
+
+std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution,
+                                   const SurfacePoints& points, const TransferOptions& options,
+                                   const ProgressCallback& progress) {
+  const std::span<const Vec3f> positions = points.positions;
+  const std::span<const Vec3f> normals = points.normals;
+  if (options.rays < 1 || options.rays > (1 << 20)) {
+    throw std::invalid_argument("computeTransfer: rays must be in [1, 1048576], got " +
+                                std::to_string(options.rays));
+  }
+  if (options.bounces < 0 || options.bounces > 3) {
+    throw std::invalid_argument("computeTransfer: bounces must be in [0, 3], got " +
+                                std::to_string(options.bounces));
+  }
+  if (options.sh_order != -1 && options.sh_order != 1 && options.sh_order != 2) {
+    throw std::invalid_argument("computeTransfer: sh_order must be -1, 1 or 2, got " +
+                                std::to_string(options.sh_order));
+  }
+  if (!(options.albedo >= 0.0f && options.albedo <= 1.0f)) {
+    throw std::invalid_argument("computeTransfer: albedo must be in [0, 1]");
+  }
+  if (options.max_distance && !(*options.max_distance > 0.0f)) {
+    throw std::invalid_argument("computeTransfer: max_distance must be > 0");
+  }
+  if (!points.ids.empty() && points.ids.size() != positions.size()) {
+    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) +
+                                " positions but " + std::to_string(points.ids.size()) + " ids");
+  }
+  if (positions.size() != normals.size()) {
+    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) +
+                                " positions but " + std::to_string(normals.size()) + " normals");
+  }
+  const int components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, int(std::thread::hardware_concurrency()));
+  Pass base{};
+  base.scene = &scene;
+  base.mesh = &full_resolution;
+  base.options = &options;
+  base.components = components;
+  base.tfar = options.max_distance ? *options.max_distance : kInfinity;
+  base.dmax = options.obscurance_distance > 0.0f ? options.obscurance_distance
+              : options.max_distance             ? *options.max_distance
+                                                 : 0.1f * scene.diagonal();
+  if (!(base.dmax > 0.0f)) base.dmax = 1.0f;
+
+  const int full_passes = options.obscurance ? 0 : options.bounces;
+  const double total = double(positions.size()) +
+                       double(full_passes) * double(full_resolution.positions.size());
+  double done = 0.0;
+  auto span_of = [&](double n) { return total > 0.0 ? n / total : 1.0; };
+
+  std::vector<float> previous;
+  std::vector<Vec3f> computed_normals;
+  if (full_passes > 0) {
+    std::span<const Vec3f> full_normals = full_resolution.normals;
+    if (full_resolution.normals.size() != full_resolution.positions.size()) {
+      computed_normals = areaWeightedNormals(full_resolution);
+      full_normals = computed_normals;
+    }
+    for (int b = 0; b < full_passes; ++b) {
+      std::vector<float> current(full_resolution.positions.size() * std::size_t(components));
+      Pass pass = base;
+      pass.positions = full_resolution.positions;
+      pass.normals = full_normals;
+      pass.index_ids = true;
+      pass.previous = b == 0 ? nullptr : &previous;
+      pass.out = &current;
+      const double n = double(full_resolution.positions.size());
+      if (!runPass(pass, threads, progress, span_of(done), span_of(done + n))) return {};
+      done += n;
+      previous = std::move(current);
+    }
+  }
+  std::vector<float> result(positions.size() * std::size_t(components));
+  Pass pass = base;
+  pass.positions = positions;
+  pass.normals = normals;
+  pass.ids = points.ids;
+  pass.previous = full_passes > 0 ? &previous : nullptr;
+  pass.out = &result;
+  if (!runPass(pass, threads, progress, span_of(done), 1.0)) return {};
+  return result;
+}
+
+std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& full_resolution,
+                                           const SurfacePoints& points, TransferOptions options,
+                                           const ProgressCallback& progress) {
+  options.sh_order = -1;
+  return computeTransfer(scene, full_resolution, points, options, progress);
+}
+
+}  // namespace patina::bake::lighting

@@ -1,0 +1,277 @@
+// Embree 3 scene of the full-resolution mesh. Notes that shaped it (../shared/BAKE-NOTES.md):
+// ROBUST + MEDIUM quality (robust turns HIGH into binned SAH anyway); no "set_affinity" (it pins
+// every later thread to CPU 0); FTZ/DAZ in every tracing thread; positions re-centred in double
+// so a far-from-zero mesh frame does not eat the float mantissa inside the BVH.
+#include "raycast/ray_scene.h"
+
+#include <embree3/rtcore.h>
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace patina::bake {
+namespace {
+
+constexpr float kEpsilonEdgeFraction = 1e-4f;  // of the mean edge length
+constexpr float kEpsilonUlps = 16.0f;          // of the point's largest coordinate
+constexpr unsigned kStreamChunk = 256;         // rays per rtcOccluded1M / rtcIntersect1M call
+static_assert(sizeof(Vec3f) == 12 && sizeof(Triangle) == 12, "Embree shares these buffers");
+
+void throwIfDeviceError(RTCDevice device, const char* what) {
+  const RTCError error = rtcGetDeviceError(device);
+  if (error != RTC_ERROR_NONE) {
+    throw std::runtime_error(std::string("RayScene: ") + what + " failed (Embree error " +
+                             std::to_string(static_cast<int>(error)) + ")");
+  }
+}
+
+float ulpOf(float magnitude) {
+  const float a = std::fabs(magnitude);
+  return std::nextafter(a, std::numeric_limits<float>::infinity()) - a;
+}
+
+}  // namespace
+
+struct RayScene::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  Vec3d centre{0.0, 0.0, 0.0};     // mesh-frame bounding-box centre; Embree sees p - centre
+  std::vector<Vec3f> local;        // re-centred vertex positions (copy kept for normals)
+  std::vector<Triangle> triangles;
+  Vec3d mesh_origin{0.0, 0.0, 0.0};
+  float mean_edge = 0.0f;
+  float diagonal = 0.0f;
+
+  ~Impl() {
+    if (scene != nullptr) rtcReleaseScene(scene);
+    if (device != nullptr) rtcReleaseDevice(device);
+  }
+
+  void toLocal(const Vec3f& p, float* out) const {
+    for (int a = 0; a < 3; ++a) {
+      out[a] = static_cast<float>(static_cast<double>(p[a]) - centre[a]);
+    }
+  }
+
+  void fillRay(const Ray& ray, RTCRay& r) const {
+    float o[3];
+    toLocal(ray.origin, o);
+    r.org_x = o[0];
+    r.org_y = o[1];
+    r.org_z = o[2];
+    r.tnear = ray.tnear;
+    r.dir_x = ray.direction[0];
+    r.dir_y = ray.direction[1];
+    r.dir_z = ray.direction[2];
+    r.time = 0.0f;
+    r.tfar = ray.tfar;
+    r.mask = 0xFFFFFFFFu;
+    r.id = 0;
+    r.flags = 0;
+  }
+
+  RayHit readHit(const RTCRayHit& rh) const {
+    RayHit hit;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return hit;
+    hit.hit = true;
+    hit.distance = rh.ray.tfar;
+    hit.triangle = rh.hit.primID;
+    hit.u = rh.hit.u;
+    hit.v = rh.hit.v;
+    const Triangle& t = triangles[hit.triangle];
+    const Vec3f& a = local[t[0]];
+    const Vec3f& b = local[t[1]];
+    const Vec3f& c = local[t[2]];
+    const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+    const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                   e1[0] * e2[1] - e1[1] * e2[0]};
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (len > 0.0) {
+      hit.geometric_normal = {float(n[0] / len), float(n[1] / len), float(n[2] / len)};
+    }
+    return hit;
+  }
+};
+
+RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.mesh_origin = mesh.origin;
+  const std::size_t n = mesh.positions.size();
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      if (mesh.triangles[i][c] >= n) {
+        throw std::invalid_argument("RayScene: triangle " + std::to_string(i) + ": vertex index " +
+                                    std::to_string(mesh.triangles[i][c]) + " out of range (" +
+                                    std::to_string(n) + " vertices)");
+      }
+    }
+  }
+
+  Vec3d lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+           std::numeric_limits<double>::infinity()};
+  Vec3d hi{-lo[0], -lo[1], -lo[2]};
+  for (const Vec3f& p : mesh.positions) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], double(p[a]));
+      hi[a] = std::max(hi[a], double(p[a]));
+    }
+  }
+  if (n > 0) {
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      s.centre[a] = 0.5 * (lo[a] + hi[a]);
+      d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    }
+    s.diagonal = float(std::sqrt(d2));
+  }
+  s.local.resize(n);
+  for (std::size_t i = 0; i < n; ++i) s.toLocal(mesh.positions[i], s.local[i].data());
+  s.triangles = mesh.triangles;
+
+  double edge_sum = 0.0;
+  std::size_t edge_count = 0;
+  for (const Triangle& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const Vec3f& a = mesh.positions[t[e]];
+      const Vec3f& b = mesh.positions[t[(e + 1) % 3]];
+      const double dx = double(a[0]) - b[0], dy = double(a[1]) - b[1], dz = double(a[2]) - b[2];
+      const double len = std::sqrt(dx * dx + dy * dy + dz * dz);
+      if (len > 0.0 && std::isfinite(len)) {
+        edge_sum += len;
+        ++edge_count;
+      }
+    }
+  }
+  s.mean_edge = edge_count > 0 ? float(edge_sum / double(edge_count)) : 0.0f;
+
+  const std::string config =
+      options.build_threads > 0 ? "threads=" + std::to_string(options.build_threads) : std::string();
+  s.device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
+  if (s.device == nullptr) {
+    throw std::runtime_error("RayScene: rtcNewDevice failed (Embree error " +
+                             std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
+  }
+  s.scene = rtcNewScene(s.device);
+  throwIfDeviceError(s.device, "rtcNewScene");
+  rtcSetSceneFlags(s.scene, RTCSceneFlags(RTC_SCENE_FLAG_ROBUST |
+                                          (options.compact ? RTC_SCENE_FLAG_COMPACT : 0)));
+  rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_MEDIUM);
+
+  if (!mesh.triangles.empty()) {
+    RTCGeometry geometry = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    throwIfDeviceError(s.device, "rtcNewGeometry");
+    // Shared buffers: the copies kept for normals are the ones Embree reads (no duplicate).
+    // Embree reads vertex buffers with 16-byte loads, hence the spare padding vertex.
+    s.local.push_back({0.0f, 0.0f, 0.0f});
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                               s.local.data(), 0, sizeof(Vec3f), n);
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                               s.triangles.data(), 0, sizeof(Triangle), s.triangles.size());
+    throwIfDeviceError(s.device, "rtcSetSharedGeometryBuffer");
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometry(s.scene, geometry);
+    rtcReleaseGeometry(geometry);
+  }
+  {
+    ScopedFlushDenormals ftz;
+    rtcCommitScene(s.scene);
+  }
+  throwIfDeviceError(s.device, "rtcCommitScene");
+}
+
+RayScene::~RayScene() = default;
+RayScene::RayScene(RayScene&&) noexcept = default;
+RayScene& RayScene::operator=(RayScene&&) noexcept = default;
+
+bool RayScene::occluded(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay r;
+  impl_->fillRay(Ray{origin, direction, tnear, tfar}, r);
+  rtcOccluded1(impl_->scene, &context, &r);
+  return r.tfar < 0.0f;  // Embree sets tfar to -inf on a hit
+}
+
+RayHit RayScene::intersect(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  impl_->fillRay(Ray{origin, direction, tnear, tfar}, rh.ray);
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &context, &rh);
+  return impl_->readHit(rh);
+}
+
+void RayScene::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const {
+  if (rays.size() != occluded_out.size()) {
+    throw std::invalid_argument("RayScene::occludedBatch: " + std::to_string(rays.size()) +
+                                " rays but " + std::to_string(occluded_out.size()) + " outputs");
+  }
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay chunk[kStreamChunk];
+  for (std::size_t start = 0; start < rays.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, rays.size() - start));
+    for (unsigned i = 0; i < m; ++i) impl_->fillRay(rays[start + i], chunk[i]);
+    rtcOccluded1M(impl_->scene, &context, chunk, m, sizeof(RTCRay));
+    for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
+  }
+}
+
+void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const {
+  if (rays.size() != hits_out.size()) {
+    throw std::invalid_argument("RayScene::intersectBatch: " + std::to_string(rays.size()) +
+                                " rays but " + std::to_string(hits_out.size()) + " outputs");
+  }
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  std::vector<RTCRayHit> chunk(kStreamChunk);
+  for (std::size_t start = 0; start < rays.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, rays.size() - start));
+    for (unsigned i = 0; i < m; ++i) {
+      impl_->fillRay(rays[start + i], chunk[i].ray);
+      chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect1M(impl_->scene, &context, chunk.data(), m, sizeof(RTCRayHit));
+    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = impl_->readHit(chunk[i]);
+  }
+}
+
+float RayScene::rayEpsilon(const Vec3f& point) const {
+  const float magnitude =
+      std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
+  const float from_ulp = kEpsilonUlps * ulpOf(std::isfinite(magnitude) ? magnitude : 0.0f);
+  const float from_model = kEpsilonEdgeFraction * impl_->mean_edge;
+  return std::max(from_ulp, from_model);
+}
+
+Vec3f RayScene::offsetOrigin(const Vec3f& point, const Vec3f& unit_normal) const {
+  const float eps = rayEpsilon(point);
+  return {point[0] + unit_normal[0] * eps, point[1] + unit_normal[1] * eps,
+          point[2] + unit_normal[2] * eps};
+}
+
+float RayScene::meanEdgeLength() const { return impl_->mean_edge; }
+float RayScene::diagonal() const { return impl_->diagonal; }
+std::size_t RayScene::triangleCount() const { return impl_->triangles.size(); }
+const Vec3d& RayScene::meshOrigin() const { return impl_->mesh_origin; }
+
+ScopedFlushDenormals::ScopedFlushDenormals() : saved_csr_(_mm_getcsr()) {
+  _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+  _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+}
+
+ScopedFlushDenormals::~ScopedFlushDenormals() { _mm_setcsr(saved_csr_); }
+
+}  // namespace patina::bake
