@@ -4,6 +4,14 @@ set(patina_bake_sources
   # --- cli (subcommands of patina-bake) ---
   src/cli.cpp
   # --- mesh + ingest (parsers, validation, generator) ---
+  src/cli_ingest.cpp
+  src/cli_generate.cpp
+  src/mesh/mesh_edges.cpp
+  src/ingest/ply_reader.cpp
+  src/ingest/obj_reader.cpp
+  src/ingest/stl_reader.cpp
+  src/ingest/ingest.cpp
+  src/generate/generate.cpp
   # --- pipeline (stage planning from the scene) ---
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
   src/hierarchy/hierarchy.cpp

@@ -40,6 +40,10 @@ struct Command {
 // The subcommands, in the order `patina-bake --help` lists them.
 const std::vector<Command> kCommands = {
     // One entry per subcommand (see cli.h for their contracts).
+    {"ingest", "ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]",
+     runIngestCommand},
+    {"generate", "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj",
+     runGenerateCommand},
 };
 
 void printUsage(std::ostream& out) {

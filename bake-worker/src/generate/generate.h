@@ -1,6 +1,6 @@
 // Synthetic scan-like meshes of any size, for tests and benchmarks sizes no real file here has.
-// Deterministic: the same options give the same mesh, byte for byte, on every platform (own
-// PRNG and hash noise, no <random> distributions).
+// Deterministic: the same options give the same mesh, byte for byte (own hash noise and IEEE
+// arithmetic, no <random> distributions; blob also uses libm sin/cos).
 //   relief: a carved bas-relief slab (height field with terraces, grooves and fine noise),
 //   blob:   a closed genus-0 surface (a lat-long sphere with low-frequency radial noise),
 //   grid:   a regular height field (gentle multi-octave displacement), colour by height.

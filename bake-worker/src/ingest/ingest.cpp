@@ -1,0 +1,336 @@
+// Ingest: sniff the format from the bytes, run its reader over a memory map (pages behind the
+// reader are dropped as it goes, so peak memory is the mesh plus a small window), then repair
+// and measure: weld, drop degenerate faces, count unreferenced vertices and edge classes, and
+// move the origin to the bounding-box centre.
+#include "ingest/ingest.h"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ingest/obj_reader.h"
+#include "ingest/ply_reader.h"
+#include "ingest/stl_reader.h"
+#include "mesh/mesh_edges.h"
+
+namespace patina::bake {
+namespace {
+
+using protocol::Status;
+using protocol::StatusOr;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// A read-only private mapping of a whole file. release(n) drops the pages of the first n bytes
+// from this process (they stay in the page cache), keeping the resident set small while a
+// reader streams through a file larger than the mesh it produces.
+class MappedFile {
+ public:
+  MappedFile() = default;
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  ~MappedFile() {
+    if (data_ != nullptr) munmap(data_, size_);
+    if (fd_ >= 0) close(fd_);
+  }
+
+  Status open(const std::filesystem::path& file, const std::string& name) {
+    fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) {
+      if (errno == ENOENT) return protocol::notFound(name + ": no such file");
+      return protocol::ioError(name + ": cannot open: " + std::strerror(errno));
+    }
+    struct stat st {};
+    if (fstat(fd_, &st) != 0) return protocol::ioError(name + ": cannot stat: " + std::strerror(errno));
+    if (!S_ISREG(st.st_mode)) return protocol::ioError(name + ": not a regular file");
+    size_ = static_cast<std::size_t>(st.st_size);
+    if (size_ == 0) return Status::ok();
+    void* p = mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
+    if (p == MAP_FAILED) return protocol::ioError(name + ": cannot map: " + std::strerror(errno));
+    data_ = static_cast<char*>(p);
+    madvise(data_, size_, MADV_SEQUENTIAL);
+    return Status::ok();
+  }
+
+  std::string_view bytes() const { return {data_, size_}; }
+
+  void release(std::size_t upto) {
+    static const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    upto = std::min(upto, size_) / page * page;
+    if (upto < released_) released_ = 0;  // a new pass over the file faulted the pages back in
+    if (data_ == nullptr || upto <= released_ + (std::size_t{4} << 20)) return;
+    madvise(data_ + released_, upto - released_, MADV_DONTNEED);
+    released_ = upto;
+  }
+
+ private:
+  int fd_ = -1;
+  char* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::size_t released_ = 0;
+};
+
+bool endsWithStl(const std::string& name) {
+  if (name.size() < 4) return false;
+  std::string ext = name.substr(name.size() - 4);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext == ".stl";
+}
+
+StatusOr<ParsedMesh> readAny(std::string_view bytes, const std::string& name, const ReadOptions& options) {
+  if (bytes.empty()) return protocol::invalidArgument(name + ": empty file");
+  if (bytes.substr(0, 4) == "ply\n" || bytes.substr(0, 5) == "ply\r\n") return readPly(bytes, name, options);
+  if (looksLikeBinaryStl(bytes, false)) return readBinaryStl(bytes, name, options);
+  if (looksLikeAsciiStl(bytes)) return readAsciiStl(bytes, name, options);
+  if (looksLikeObj(bytes)) return readObj(bytes, name, options);
+  if (looksLikeBinaryStl(bytes, endsWithStl(name))) return readBinaryStl(bytes, name, options);
+  return protocol::unsupported(name + ": unknown format (not PLY, OBJ or STL)");
+}
+
+struct PositionKey {
+  std::uint32_t x, y, z;
+  bool operator==(const PositionKey&) const = default;
+};
+
+PositionKey keyOf(const Vec3f& p) {
+  auto bits = [](float f) {
+    if (f == 0.0f) f = 0.0f;  // -0 and +0 are the same place
+    std::uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+  };
+  return {bits(p[0]), bits(p[1]), bits(p[2])};
+}
+
+std::uint64_t hashKey(const PositionKey& k) {
+  std::uint64_t h = (static_cast<std::uint64_t>(k.x) * 0x9E3779B185EBCA87ull) ^
+                    (static_cast<std::uint64_t>(k.y) * 0xC2B2AE3D27D4EB4Full) ^
+                    (static_cast<std::uint64_t>(k.z) * 0x165667B19E3779F9ull);
+  h ^= h >> 29;
+  return h * 0xBF58476D1CE4E5B9ull;
+}
+
+// Merges vertices at bit-identical positions into the first one (attributes of the first
+// are kept). Returns how many vertices were merged away.
+std::uint64_t weldExact(Mesh& mesh) {
+  const std::size_t nv = mesh.positions.size();
+  if (nv < 2) return 0;
+  std::size_t capacity = 16;
+  while (capacity < nv * 2) capacity <<= 1;
+  constexpr std::uint32_t kEmpty = 0xffffffffu;
+  std::vector<std::uint32_t> table(capacity, kEmpty);
+  std::vector<std::uint32_t> remap(nv);
+  std::uint32_t next = 0;
+  for (std::size_t i = 0; i < nv; ++i) {
+    const PositionKey key = keyOf(mesh.positions[i]);
+    std::size_t slot = hashKey(key) & (capacity - 1);
+    while (true) {
+      const std::uint32_t there = table[slot];
+      if (there == kEmpty) {
+        table[slot] = next;
+        remap[i] = next;
+        mesh.positions[next] = mesh.positions[i];
+        if (mesh.hasNormals()) mesh.normals[next] = mesh.normals[i];
+        if (mesh.hasColors()) mesh.colors[next] = mesh.colors[i];
+        ++next;
+        break;
+      }
+      if (keyOf(mesh.positions[there]) == key) {
+        remap[i] = there;
+        break;
+      }
+      slot = (slot + 1) & (capacity - 1);
+    }
+  }
+  table = {};
+  for (Triangle& t : mesh.triangles) t = {remap[t[0]], remap[t[1]], remap[t[2]]};
+  const std::uint64_t welded = nv - next;
+  mesh.positions.resize(next);
+  mesh.positions.shrink_to_fit();
+  if (mesh.hasNormals()) mesh.normals.resize(next);
+  if (mesh.hasColors()) mesh.colors.resize(next);
+  return welded;
+}
+
+bool zeroArea(const Mesh& mesh, const Triangle& t) {
+  const Vec3f& a = mesh.positions[t[0]];
+  const Vec3f& b = mesh.positions[t[1]];
+  const Vec3f& c = mesh.positions[t[2]];
+  const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
+  const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
+  return uy * vz - uz * vy == 0.0 && uz * vx - ux * vz == 0.0 && ux * vy - uy * vx == 0.0;
+}
+
+Vec3d chooseOrigin(const Vec3d& lo, const Vec3d& hi) {
+  const Vec3d c{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
+  if (std::max({std::fabs(c[0]), std::fabs(c[1]), std::fabs(c[2])}) <= 1024.0) return {0, 0, 0};
+  return {std::round(c[0]), std::round(c[1]), std::round(c[2])};
+}
+
+StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes, const std::string& name,
+                                    const IngestOptions& options, Clock::time_point t0, double parse_seconds) {
+  IngestResult result;
+  IngestReport& r = result.report;
+  Mesh& mesh = parsed.mesh;
+  r.file = name;
+  r.format = parsed.format;
+  r.file_bytes = file_bytes;
+  r.parse_seconds = parse_seconds;
+  const std::uint64_t faces_read = mesh.triangles.size();
+
+  if (options.weld == WeldMode::kAlways || (options.weld == WeldMode::kAuto && parsed.is_soup)) {
+    r.welded_vertices = weldExact(mesh);
+  }
+
+  // Degenerate faces: dropped and counted, in place.
+  std::size_t kept = 0;
+  for (const Triangle& t : mesh.triangles) {
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+      ++r.dropped_repeated_index;
+    } else if (zeroArea(mesh, t)) {
+      ++r.dropped_zero_area;
+    } else {
+      mesh.triangles[kept++] = t;
+    }
+  }
+  mesh.triangles.resize(kept);
+  if (mesh.triangles.empty()) {
+    if (faces_read == 0) {
+      return protocol::invalidArgument(name + ": no triangles (the file has " + std::to_string(mesh.positions.size()) +
+                                       " vertices and no faces)");
+    }
+    return protocol::invalidArgument(name + ": no triangles (all " + std::to_string(faces_read) + " are degenerate: " +
+                                     std::to_string(r.dropped_repeated_index) + " with a repeated vertex, " +
+                                     std::to_string(r.dropped_zero_area) + " of zero area)");
+  }
+
+  // Unreferenced vertices: counted, and removed when asked.
+  {
+    std::vector<bool> used(mesh.positions.size(), false);
+    for (const Triangle& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;
+    r.unreferenced_vertices = static_cast<std::uint64_t>(std::count(used.begin(), used.end(), false));
+    if (options.remove_unreferenced && r.unreferenced_vertices > 0) {
+      std::vector<std::uint32_t> remap(mesh.positions.size());
+      std::uint32_t next = 0;
+      for (std::size_t i = 0; i < used.size(); ++i) {
+        if (!used[i]) continue;
+        remap[i] = next;
+        mesh.positions[next] = mesh.positions[i];
+        if (mesh.hasNormals()) mesh.normals[next] = mesh.normals[i];
+        if (mesh.hasColors()) mesh.colors[next] = mesh.colors[i];
+        ++next;
+      }
+      mesh.positions.resize(next);
+      if (mesh.hasNormals()) mesh.normals.resize(next);
+      if (mesh.hasColors()) mesh.colors.resize(next);
+      for (Triangle& t : mesh.triangles) t = {remap[t[0]], remap[t[1]], remap[t[2]]};
+      // The box shrinks to what is left.
+      Vec3d lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+      for (const Vec3f& p : mesh.positions) {
+        for (int k = 0; k < 3; ++k) {
+          const double w = mesh.origin[k] + p[k];
+          lo[k] = std::min(lo[k], w);
+          hi[k] = std::max(hi[k], w);
+        }
+      }
+      parsed.bbox_min = lo;
+      parsed.bbox_max = hi;
+    }
+  }
+
+  // Final origin; positions move with it (the provisional one came from the first vertex).
+  const Vec3d origin = chooseOrigin(parsed.bbox_min, parsed.bbox_max);
+  if (origin != mesh.origin) {
+    const Vec3d delta{mesh.origin[0] - origin[0], mesh.origin[1] - origin[1], mesh.origin[2] - origin[2]};
+    for (Vec3f& p : mesh.positions) {
+      p = {static_cast<float>(p[0] + delta[0]), static_cast<float>(p[1] + delta[1]), static_cast<float>(p[2] + delta[2])};
+    }
+    mesh.origin = origin;
+  }
+
+  if (options.count_non_manifold) {
+    const EdgeCensus census = countEdges(mesh);
+    r.non_manifold_edges = census.non_manifold_edges;
+    r.boundary_edges = census.boundary_edges;
+  }
+
+  r.vertices = mesh.positions.size();
+  r.triangles = mesh.triangles.size();
+  r.has_normals = mesh.hasNormals();
+  r.has_colors = mesh.hasColors();
+  r.bbox_min = parsed.bbox_min;
+  r.bbox_max = parsed.bbox_max;
+  r.origin = mesh.origin;
+  result.mesh = std::move(mesh);
+  r.seconds = secondsSince(t0);
+  return result;
+}
+
+ReadOptions readOptionsFor(const IngestOptions& options) {
+  ReadOptions ro;
+  ro.keep_normals = options.keep_normals;
+  ro.keep_colors = options.keep_colors;
+  return ro;
+}
+
+}  // namespace
+
+nlohmann::json IngestReport::toJson() const {
+  return {
+      {"file", file},
+      {"format", format},
+      {"bytes", file_bytes},
+      {"vertices", vertices},
+      {"triangles", triangles},
+      {"droppedFaces", {{"repeatedIndex", dropped_repeated_index}, {"zeroArea", dropped_zero_area}}},
+      {"weldedVertices", welded_vertices},
+      {"unreferencedVertices", unreferenced_vertices},
+      {"nonManifoldEdges", non_manifold_edges},
+      {"boundaryEdges", boundary_edges},
+      {"normals", has_normals},
+      {"colors", has_colors},
+      {"bounds", {{"min", bbox_min}, {"max", bbox_max}}},
+      {"origin", origin},
+      {"parseSeconds", parse_seconds},
+      {"seconds", seconds},
+  };
+}
+
+StatusOr<IngestResult> ingestMeshBytes(std::string_view bytes, const std::string& name, const IngestOptions& options) {
+  const auto t0 = Clock::now();
+  PATINA_ASSIGN_OR_RETURN(ParsedMesh parsed, readAny(bytes, name, readOptionsFor(options)));
+  return finishIngest(std::move(parsed), bytes.size(), name, options, t0, secondsSince(t0));
+}
+
+StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const IngestOptions& options) {
+  const auto t0 = Clock::now();
+  const std::string name = file.string();
+  std::uint64_t size = 0;
+  // The mapping ends with the reader, before repairs allocate anything.
+  StatusOr<ParsedMesh> parsed = [&]() -> StatusOr<ParsedMesh> {
+    MappedFile mapped;
+    PATINA_RETURN_IF_ERROR(mapped.open(file, name));
+    size = mapped.bytes().size();
+    ReadOptions ro = readOptionsFor(options);
+    ro.consumed = [&mapped](std::size_t n) { mapped.release(n); };
+    return readAny(mapped.bytes(), name, ro);
+  }();
+  if (!parsed.isOk()) return parsed.status();
+  const double parse_seconds = secondsSince(t0);
+  return finishIngest(std::move(parsed).value(), size, name, options, t0, parse_seconds);
+}
+
+}  // namespace patina::bake

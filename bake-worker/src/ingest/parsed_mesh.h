@@ -1,0 +1,122 @@
+// What the format readers (ply_reader, obj_reader, stl_reader) hand to ingest, and the small
+// helpers they share. Header-only on purpose: the fuzz targets compile the readers directly
+// with no other Patina library than protocol's Status.
+#pragma once
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include "mesh/mesh.h"
+#include "patina/protocol/status.h"
+
+namespace patina::bake {
+
+// Reader output. Positions are relative to mesh.origin, a provisional origin picked from the
+// first vertex; ingest moves it to the final one (ingest.h). The bounding box is exact, in
+// double world units, over every vertex of the file.
+struct ParsedMesh {
+  Mesh mesh;
+  Vec3d bbox_min{0, 0, 0};
+  Vec3d bbox_max{0, 0, 0};
+  std::string format;       // "ply-ascii", "obj", "stl-binary", ...
+  bool is_soup = false;     // every triangle has its own three vertices (STL)
+};
+
+struct ReadOptions {
+  bool keep_normals = true;
+  bool keep_colors = true;
+  // Called now and then with the number of leading input bytes the reader will not read again,
+  // so a memory-mapped caller can drop those pages (peak memory stays near the mesh size).
+  std::function<void(std::size_t)> consumed;
+};
+
+// Collects vertices: checks they are finite, keeps the exact bounding box in double and stores
+// float positions relative to the provisional origin (0, or the first vertex rounded to whole
+// units when that vertex is far from 0).
+class PositionSink {
+ public:
+  explicit PositionSink(ParsedMesh& out) : out_(out) {}
+
+  // Returns the name of the first non-finite coordinate ("x", "y" or "z"), or nullptr.
+  const char* add(double x, double y, double z) {
+    if (!std::isfinite(x)) return "x";
+    if (!std::isfinite(y)) return "y";
+    if (!std::isfinite(z)) return "z";
+    Mesh& m = out_.mesh;
+    if (m.positions.empty()) {
+      const double far = std::max({std::fabs(x), std::fabs(y), std::fabs(z)});
+      m.origin = far > kFarFromZero ? Vec3d{std::round(x), std::round(y), std::round(z)}
+                                    : Vec3d{0, 0, 0};
+      out_.bbox_min = out_.bbox_max = {x, y, z};
+    } else {
+      out_.bbox_min = {std::min(out_.bbox_min[0], x), std::min(out_.bbox_min[1], y),
+                       std::min(out_.bbox_min[2], z)};
+      out_.bbox_max = {std::max(out_.bbox_max[0], x), std::max(out_.bbox_max[1], y),
+                       std::max(out_.bbox_max[2], z)};
+    }
+    m.positions.push_back({static_cast<float>(x - m.origin[0]), static_cast<float>(y - m.origin[1]),
+                           static_cast<float>(z - m.origin[2])});
+    return nullptr;
+  }
+
+ private:
+  // Beyond this, float positions would lose more than ~1e-4 relative detail: work offset.
+  static constexpr double kFarFromZero = 1024.0;
+  ParsedMesh& out_;
+};
+
+// "NaN" or "infinite", for messages about a coordinate.
+inline const char* describeNonFinite(double v) { return std::isnan(v) ? "NaN" : "infinite"; }
+
+// Parses a decimal number at [p, end) (an optional leading '+' is accepted, as C's strtod
+// does). Returns the end of the number, or nullptr when there is none.
+inline const char* parseDouble(const char* p, const char* end, double& value) {
+  if (p < end && *p == '+') ++p;
+  auto [ptr, ec] = std::from_chars(p, end, value);
+  if (ec == std::errc::result_out_of_range) {
+    // from_chars leaves value untouched on overflow; an overflowing literal is infinite.
+    value = (p < end && *p == '-') ? -HUGE_VAL : HUGE_VAL;
+    return ptr;
+  }
+  if (ec != std::errc()) return nullptr;
+  return ptr;
+}
+
+template <typename Int>
+inline const char* parseInteger(const char* p, const char* end, Int& value) {
+  if (p < end && *p == '+') ++p;
+  auto [ptr, ec] = std::from_chars(p, end, value);
+  if (ec != std::errc()) return nullptr;
+  return ptr;
+}
+
+inline bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+inline bool isSpace(char c) { return isBlank(c) || c == '\n'; }
+
+// Quotes a short piece of untrusted text for a message: printable ASCII, at most 32 characters.
+inline std::string quoteToken(std::string_view token) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < token.size() && i < 32; ++i) {
+    const unsigned char c = static_cast<unsigned char>(token[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (token.size() > 32) out += "...";
+  return out + "'";
+}
+
+// Colour channel from a float in [0, 1] (OBJ and float PLY colours), clamped.
+inline std::uint8_t unitToByte(double v) {
+  if (!(v > 0.0)) return 0;
+  if (v >= 1.0) return 255;
+  return static_cast<std::uint8_t>(std::lround(v * 255.0));
+}
+
+}  // namespace patina::bake

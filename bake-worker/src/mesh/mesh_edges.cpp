@@ -1,0 +1,70 @@
+// Bucketed by the smaller endpoint: pass 1 counts each vertex's edges to higher-numbered
+// vertices; then vertex ranges whose edges fit the bucket buffer are filled and each vertex's
+// short bucket sorted, so equal edges are adjacent. OpenMesh's half-edge structure would answer
+// the same question but costs ~100 bytes per vertex, several times the mesh (docs/benchmarks.md).
+#include "mesh/mesh_edges.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace patina::bake {
+
+EdgeCensus countEdges(const Mesh& mesh) {
+  constexpr std::size_t kBucketEntries = std::size_t{8} << 20;  // 32 MiB of uint32
+  EdgeCensus census;
+  const std::size_t nv = mesh.positions.size();
+  if (nv == 0 || mesh.triangles.empty()) return census;
+  // Entries per vertex (as smaller endpoint), later turned into per-range offsets in place.
+  std::vector<std::uint32_t> slot(nv, 0);
+  for (const Triangle& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+      ++slot[std::min(a, b)];
+    }
+  }
+  std::vector<std::uint32_t> bucket;
+  std::size_t lo = 0;
+  while (lo < nv) {
+    // The range [lo, hi) whose entries fit the buffer (at least one vertex).
+    std::size_t hi = lo;
+    std::size_t total = 0;
+    while (hi < nv && (hi == lo || total + slot[hi] <= kBucketEntries)) total += slot[hi++];
+    // Counts -> start offsets within the range, in place; filling advances each vertex's
+    // offset to its end, which is the next vertex's start.
+    std::uint32_t running = 0;
+    for (std::size_t v = lo; v < hi; ++v) {
+      const std::uint32_t c = slot[v];
+      slot[v] = running;
+      running += c;
+    }
+    bucket.resize(total);
+    for (const Triangle& t : mesh.triangles) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+        const std::uint32_t small = std::min(a, b);
+        if (small < lo || small >= hi) continue;
+        bucket[slot[small]++] = std::max(a, b);
+      }
+    }
+    std::uint32_t start = 0;
+    for (std::size_t v = lo; v < hi; ++v) {
+      auto first = bucket.begin() + start;
+      auto last = bucket.begin() + slot[v];
+      start = slot[v];
+      if (last - first > 1) std::sort(first, last);
+      for (auto it = first; it != last;) {
+        auto run_end = it + 1;
+        while (run_end != last && *run_end == *it) ++run_end;
+        const auto uses = run_end - it;
+        ++census.edges;
+        if (uses == 1) ++census.boundary_edges;
+        else if (uses > 2) ++census.non_manifold_edges;
+        it = run_end;
+      }
+    }
+    lo = hi;
+  }
+  return census;
+}
+
+}  // namespace patina::bake
