@@ -1,0 +1,73 @@
+// The dummy mini-view: a small inset that always shows the whole object (the roots, drawn in
+// full) from the main view's direction, with a marker at the main view's target. Clicking the
+// object there recentres the main view on the clicked surface point.
+import * as THREE from 'three';
+
+export class MiniView {
+  constructor({ size = 160, onPick }) {
+    this.size = size;
+    this.onPick = onPick;
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(35, 1, 0.01, 100);
+    this.meshes_ = [];
+    this.sphere = [0, 0, 0, 1];
+    const markerGeometry = new THREE.SphereGeometry(1, 12, 8);
+    this.marker = new THREE.Mesh(markerGeometry, new THREE.MeshBasicMaterial({ color: 0xff3030, depthTest: false }));
+    this.marker.renderOrder = 10;
+    this.scene.add(this.marker);
+  }
+
+  /** Adds a root node's geometry (drawn whole, ignoring patch groups). */
+  addRoot(geometry, material) {
+    const mesh = new THREE.Mesh(geometry, material);
+    mesh.frustumCulled = false;
+    this.scene.add(mesh);
+    this.meshes_.push(mesh);
+  }
+
+  setBounds(sphere) {
+    this.sphere = sphere;
+    this.marker.scale.setScalar(sphere[3] * 0.04);
+  }
+
+  /** Rectangle of the inset in canvas CSS pixels (bottom-right corner). */
+  rect(canvasWidth, canvasHeight) {
+    return { x: canvasWidth - this.size - 10, y: canvasHeight - this.size - 10, w: this.size, h: this.size };
+  }
+
+  render(renderer, mainCamera, target) {
+    const s = this.sphere;
+    const dir = new THREE.Vector3(0, 0, 1).applyQuaternion(mainCamera.quaternion);
+    const d = (s[3] / Math.sin(THREE.MathUtils.degToRad(this.camera.fov) / 2)) * 1.02;
+    this.camera.position.set(s[0], s[1], s[2]).addScaledVector(dir, d);
+    this.camera.quaternion.copy(mainCamera.quaternion);
+    this.camera.near = d - s[3] * 1.5 > 0 ? d - s[3] * 1.5 : s[3] * 0.01;
+    this.camera.far = d + s[3] * 1.5;
+    this.camera.updateProjectionMatrix();
+    this.camera.updateMatrixWorld();
+    this.marker.position.copy(target);
+    const size = renderer.getSize(new THREE.Vector2());
+    const r = this.rect(size.x, size.y);
+    const y = size.y - r.y - r.h; // WebGL's origin is bottom-left
+    renderer.setScissorTest(true);
+    renderer.setScissor(r.x, y, r.w, r.h);
+    renderer.setViewport(r.x, y, r.w, r.h);
+    renderer.setClearColor(0x1b1f24, 1);
+    renderer.clear();
+    renderer.render(this.scene, this.camera);
+    renderer.setScissorTest(false);
+    renderer.setViewport(0, 0, size.x, size.y);
+  }
+
+  /** Handles a click at canvas CSS pixel (x, y); true when it was inside the inset. */
+  click(x, y, canvasWidth, canvasHeight) {
+    const r = this.rect(canvasWidth, canvasHeight);
+    if (x < r.x || y < r.y || x > r.x + r.w || y > r.y + r.h) return false;
+    const ndc = new THREE.Vector2(((x - r.x) / r.w) * 2 - 1, -((y - r.y) / r.h) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const hit = ray.intersectObjects(this.meshes_, false)[0];
+    if (hit) this.onPick(hit.point.clone());
+    return true;
+  }
+}

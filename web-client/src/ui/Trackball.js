@@ -1,0 +1,165 @@
+// Camera trackball for inspecting an object: drag rotates about the target (virtual trackball),
+// right/middle-drag or shift-drag pans, the wheel zooms towards the point under the cursor, two
+// fingers pinch-zoom and pan; reset() and animateTo() move with an eased transition. Mouse and
+// touch both go through pointer events. Calls onChange() whenever the camera moved.
+import * as THREE from 'three';
+
+export class Trackball {
+  constructor(camera, element, { onChange = () => {} } = {}) {
+    this.camera = camera;
+    this.element = element;
+    this.onChange = onChange;
+    this.target = new THREE.Vector3();
+    this.distance = 1;
+    this.orientation = new THREE.Quaternion();
+    this.home = null;
+    this.animation_ = null;
+    this.pointers_ = new Map();
+    this.enabled = true;
+    this.pickPlanePoint = null; // optional (clientX, clientY) -> Vector3 on the surface
+    element.style.touchAction = 'none';
+    element.addEventListener('pointerdown', (e) => this.onPointerDown_(e));
+    element.addEventListener('pointermove', (e) => this.onPointerMove_(e));
+    element.addEventListener('pointerup', (e) => this.onPointerUp_(e));
+    element.addEventListener('pointercancel', (e) => this.onPointerUp_(e));
+    element.addEventListener('wheel', (e) => this.onWheel_(e), { passive: false });
+    element.addEventListener('contextmenu', (e) => e.preventDefault());
+  }
+
+  /** Frames a bounding sphere [x,y,z,r] and remembers it as the reset view. */
+  frame(sphere, orientation = new THREE.Quaternion()) {
+    const fov = THREE.MathUtils.degToRad(this.camera.fov);
+    this.target.set(sphere[0], sphere[1], sphere[2]);
+    this.distance = (sphere[3] / Math.sin(fov / 2)) * 1.05;
+    this.orientation.copy(orientation);
+    this.camera.near = sphere[3] * 0.001;
+    this.camera.far = sphere[3] * 100;
+    this.camera.updateProjectionMatrix();
+    this.home = { target: this.target.clone(), distance: this.distance, orientation: this.orientation.clone() };
+    this.apply_();
+  }
+
+  reset() {
+    if (this.home) this.animateTo(this.home);
+  }
+
+  /** Eased transition to {target?, distance?, orientation?} over `ms`. */
+  animateTo({ target = this.target, distance = this.distance, orientation = this.orientation }, ms = 450) {
+    this.animation_ = {
+      from: { target: this.target.clone(), distance: this.distance, orientation: this.orientation.clone() },
+      to: { target: target.clone(), distance, orientation: orientation.clone() },
+      start: performance.now(),
+      ms,
+    };
+    this.onChange();
+  }
+
+  get animating() {
+    return this.animation_ !== null;
+  }
+
+  /** Advances an animation; returns true while one runs. Call once per frame. */
+  update(now = performance.now()) {
+    const a = this.animation_;
+    if (!a) return false;
+    const t = Math.min(1, (now - a.start) / a.ms);
+    const s = t * t * (3 - 2 * t);
+    this.target.lerpVectors(a.from.target, a.to.target, s);
+    this.distance = a.from.distance + (a.to.distance - a.from.distance) * s;
+    this.orientation.slerpQuaternions(a.from.orientation, a.to.orientation, s);
+    this.apply_();
+    if (t >= 1) this.animation_ = null;
+    return true;
+  }
+
+  rotate(dx, dy) {
+    // drag of (dx, dy) pixels rotates about the screen axis perpendicular to it
+    const size = Math.min(this.element.clientWidth, this.element.clientHeight) || 1;
+    const angle = (Math.hypot(dx, dy) / size) * Math.PI;
+    if (angle === 0) return;
+    const axis = new THREE.Vector3(dy, dx, 0).normalize().applyQuaternion(this.orientation);
+    const q = new THREE.Quaternion().setFromAxisAngle(axis, -angle);
+    this.orientation.premultiply(q).normalize();
+    this.apply_();
+  }
+
+  pan(dx, dy) {
+    const h = this.element.clientHeight || 1;
+    const scale = (2 * this.distance * Math.tan(THREE.MathUtils.degToRad(this.camera.fov) / 2)) / h;
+    const offset = new THREE.Vector3(-dx * scale, dy * scale, 0).applyQuaternion(this.orientation);
+    this.target.add(offset);
+    this.apply_();
+  }
+
+  /** Zooms by `factor` (< 1 closer) keeping the point under (clientX, clientY) fixed on screen. */
+  zoom(factor, clientX, clientY) {
+    const point = clientX === undefined ? null : this.pointUnder_(clientX, clientY);
+    const newDistance = Math.max(this.camera.near * 2, this.distance * factor);
+    if (point) {
+      // move the target towards the point by the same fraction the eye moves
+      this.target.lerp(point, 1 - newDistance / this.distance);
+    }
+    this.distance = newDistance;
+    this.apply_();
+  }
+
+  pointUnder_(clientX, clientY) {
+    if (this.pickPlanePoint) {
+      const hit = this.pickPlanePoint(clientX, clientY);
+      if (hit) return hit;
+    }
+    // the cursor ray against the plane through the target facing the camera
+    const rect = this.element.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const normal = new THREE.Vector3(0, 0, 1).applyQuaternion(this.orientation);
+    const plane = new THREE.Plane().setFromNormalAndCoplanarPoint(normal, this.target);
+    return ray.ray.intersectPlane(plane, new THREE.Vector3());
+  }
+
+  apply_() {
+    const offset = new THREE.Vector3(0, 0, this.distance).applyQuaternion(this.orientation);
+    this.camera.position.copy(this.target).add(offset);
+    this.camera.quaternion.copy(this.orientation);
+    this.camera.updateMatrixWorld();
+    this.onChange();
+  }
+
+  onPointerDown_(e) {
+    if (!this.enabled) return;
+    this.element.setPointerCapture(e.pointerId);
+    this.pointers_.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey });
+    this.animation_ = null;
+  }
+
+  onPointerMove_(e) {
+    const p = this.pointers_.get(e.pointerId);
+    if (!p) return;
+    const dx = e.clientX - p.x;
+    const dy = e.clientY - p.y;
+    if (this.pointers_.size === 2) {
+      const [a, b] = [...this.pointers_.values()];
+      const before = Math.hypot(a.x - b.x, a.y - b.y);
+      p.x = e.clientX;
+      p.y = e.clientY;
+      const after = Math.hypot(a.x - b.x, a.y - b.y);
+      if (before > 0 && after > 0) this.zoom(before / after, (a.x + b.x) / 2, (a.y + b.y) / 2);
+      this.pan(dx / 2, dy / 2);
+      return;
+    }
+    p.x = e.clientX;
+    p.y = e.clientY;
+    if (p.button === 1 || p.button === 2 || p.shift) this.pan(dx, dy);
+    else this.rotate(dx, dy);
+  }
+
+  onPointerUp_(e) {
+    this.pointers_.delete(e.pointerId);
+  }
+
+  onWheel_(e) {
+    e.preventDefault();
+    this.zoom(Math.pow(1.0015, e.deltaY), e.clientX, e.clientY);
+  }
+}

@@ -1,0 +1,218 @@
+// The upload page (/upload) for archive staff: token (session storage), scene preset and its
+// effects, files; creates the model (POST /api/models), uploads the mesh with a byte progress
+// bar, then follows the bake job stage by stage (WebSocket push, polling GET /api/jobs/{job} as
+// the fallback) until it is done — then links to the viewer — or failed, showing its error.
+// A reload during the upload or the bake resumes following the same model/job (session storage).
+import { ApiClient } from './ApiClient.js';
+
+const kPresets = {
+  object: { color: true, ambientOcclusion: true },
+  site: { sun: true, sky: true, shOcclusion: true },
+  print: { ambientOcclusion: true },
+};
+
+export class UploadPage {
+  constructor(root) {
+    this.root = root;
+    this.api = new ApiClient();
+    this.form = root.querySelector('form');
+    this.stageBars = new Map();
+  }
+
+  start() {
+    const f = this.form.elements;
+    f.token.value = this.api.token;
+    const applyPreset = () => {
+      const preset = kPresets[f.kind.value];
+      for (const e of ['color', 'ambientOcclusion', 'shOcclusion', 'sun', 'sky']) f[e].checked = Boolean(preset[e]);
+      this.showPhotos_();
+    };
+    f.kind.onchange = applyPreset;
+    f.color.onchange = () => this.showPhotos_();
+    applyPreset();
+    this.form.onsubmit = (e) => {
+      e.preventDefault();
+      this.submit_().catch((err) => this.fail_(err.message));
+    };
+    const saved = sessionStorage.getItem('patina.upload');
+    if (saved) {
+      const state = JSON.parse(saved);
+      if (state.job) {
+        this.showProgress_();
+        this.setUploadProgress_(1);
+        this.follow_(state.model, state.job);
+      }
+    }
+  }
+
+  showPhotos_() {
+    for (const el of this.root.querySelectorAll('.photos')) el.hidden = !this.form.elements.color.checked;
+  }
+
+  scene_() {
+    const f = this.form.elements;
+    const effects = {};
+    if (f.color.checked) effects.color = {};
+    if (f.ambientOcclusion.checked) effects.ambientOcclusion = { rays: Number(f.aoRays.value) };
+    if (f.shOcclusion.checked) effects.shOcclusion = { order: Number(f.shOrder.value) };
+    if (f.sun.checked) effects.sun = {};
+    if (f.sky.checked) effects.sky = {};
+    return { version: 1, kind: f.kind.value, effects };
+  }
+
+  async submit_() {
+    const f = this.form.elements;
+    this.api.setToken(f.token.value.trim());
+    const file = f.mesh.files[0];
+    if (!file) throw new Error('choose a mesh file');
+    this.showProgress_();
+    const created = await this.api.send('POST', '/api/models', { name: f.name.value, scene: this.scene_() });
+    if (!created.ok) throw new Error(`creating the model: ${await this.api.errorText(created)}`);
+    const model = await created.json();
+    sessionStorage.setItem('patina.upload', JSON.stringify({ model: model.id, file: file.name, size: file.size }));
+    for (const photo of f.color.checked ? f.photos.files : []) {
+      const r = await this.api.get(`/api/models/${model.id}/photos/${encodeURIComponent(photo.name)}`, { method: 'PUT', body: photo });
+      if (!r.ok) throw new Error(`photo ${photo.name}: ${await this.api.errorText(r)}`);
+    }
+    if (f.color.checked && f.cameras.files[0]) {
+      const r = await this.api.get(`/api/models/${model.id}/cameras`, { method: 'PUT', body: f.cameras.files[0] });
+      if (!r.ok) throw new Error(`cameras: ${await this.api.errorText(r)}`);
+    }
+    const job = await this.uploadMesh_(model.id, file);
+    sessionStorage.setItem('patina.upload', JSON.stringify({ model: model.id, job }));
+    await this.follow_(model.id, job);
+  }
+
+  /** PUT /api/models/{id}/mesh with upload progress (XHR: fetch has no upload progress). */
+  uploadMesh_(modelId, file) {
+    return new Promise((resolve, reject) => {
+      const xhr = new XMLHttpRequest();
+      xhr.open('PUT', `/api/models/${modelId}/mesh?filename=${encodeURIComponent(file.name)}`);
+      for (const [k, v] of Object.entries(this.api.headers())) xhr.setRequestHeader(k, v);
+      xhr.upload.onprogress = (e) => e.lengthComputable && this.setUploadProgress_(e.loaded / e.total);
+      xhr.onload = () => {
+        if (xhr.status === 202 || xhr.status === 200 || xhr.status === 201) {
+          this.setUploadProgress_(1);
+          resolve(JSON.parse(xhr.responseText).job);
+        } else {
+          let message = xhr.responseText;
+          try {
+            const e = JSON.parse(xhr.responseText).error;
+            message = `${e.code}: ${e.message}`;
+          } catch {
+            // not JSON
+          }
+          reject(new Error(`mesh upload: ${xhr.status} ${message}`));
+        }
+      };
+      xhr.onerror = () => reject(new Error('mesh upload: connection failed'));
+      xhr.send(file);
+    });
+  }
+
+  async follow_(modelId, jobId) {
+    this.root.querySelector('.state').textContent = `job ${jobId}: queued`;
+    const update = (job) => this.showJob_(modelId, jobId, job);
+    const socket = this.openSocket_(jobId, update);
+    for (;;) {
+      const r = await this.api.get(`/api/jobs/${jobId}`);
+      if (!r.ok) throw new Error(`job ${jobId}: ${await this.api.errorText(r)}`);
+      const job = await r.json();
+      if (update(job)) break;
+      await new Promise((res) => setTimeout(res, socket.live ? 2000 : 400));
+    }
+    socket.close();
+  }
+
+  // Job updates pushed over /api/ws ({"subscribe": {"job": id}}; messages carry the job JSON).
+  openSocket_(jobId, update) {
+    const state = { live: false, close: () => {} };
+    try {
+      const url = new URL('/api/ws', location.href);
+      url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
+      if (this.api.token) url.searchParams.set('token', this.api.token);
+      const ws = new WebSocket(url);
+      ws.onopen = () => {
+        state.live = true;
+        ws.send(JSON.stringify({ type: 'subscribe', job: jobId }));
+      };
+      ws.onmessage = (e) => {
+        try {
+          const m = JSON.parse(e.data);
+          const job = m.job && typeof m.job === 'object' ? m.job : m.type === 'job' ? m : null;
+          if (job && job.state) update(job);
+        } catch {
+          // ignore non-JSON frames
+        }
+      };
+      ws.onerror = () => (state.live = false);
+      ws.onclose = () => (state.live = false);
+      state.close = () => ws.close();
+    } catch {
+      // no WebSocket: polling only
+    }
+    return state;
+  }
+
+  /** Shows a job's state; returns true when it is final. */
+  showJob_(modelId, jobId, job) {
+    const stages = this.root.querySelector('.stages');
+    const done = new Map((job.stages ?? []).map((s) => [s.name, s]));
+    for (const s of job.stages ?? []) this.stageBar_(stages, s.name).set(1, `${s.seconds.toFixed(1)} s`);
+    if (job.stage && !done.has(job.stage)) this.stageBar_(stages, job.stage).set(job.progress ?? 0);
+    this.root.querySelector('.state').textContent = `job ${jobId}: ${job.state}${job.stage ? ` (${job.stage})` : ''}`;
+    if (job.state === 'done') {
+      sessionStorage.removeItem('patina.upload');
+      const link = this.root.querySelector('.view-link');
+      link.href = `/view/${encodeURIComponent(modelId)}`;
+      this.root.querySelector('.done').hidden = false;
+      return true;
+    }
+    if (job.state === 'failed' || job.state === 'cancelled') {
+      sessionStorage.removeItem('patina.upload');
+      this.fail_(job.error ? `bake ${job.state}: ${job.error}` : `bake ${job.state}`);
+      return true;
+    }
+    return false;
+  }
+
+  stageBar_(container, name) {
+    let bar = this.stageBars.get(name);
+    if (!bar) {
+      const row = document.createElement('div');
+      row.className = 'progress stage';
+      row.dataset.stage = name;
+      const label = document.createElement('span');
+      label.textContent = name;
+      const progress = document.createElement('progress');
+      progress.max = 1;
+      const pct = document.createElement('span');
+      row.append(label, progress, pct);
+      container.append(row);
+      bar = {
+        set: (fraction, text) => {
+          progress.value = fraction;
+          pct.textContent = text ?? `${Math.round(fraction * 100)}%`;
+        },
+      };
+      this.stageBars.set(name, bar);
+    }
+    return bar;
+  }
+
+  showProgress_() {
+    this.root.querySelector('.progress-area').hidden = false;
+  }
+
+  setUploadProgress_(fraction) {
+    const bar = this.root.querySelector('.upload-bar');
+    bar.querySelector('progress').value = fraction;
+    bar.querySelector('.pct').textContent = `${Math.round(fraction * 100)}%`;
+  }
+
+  fail_(message) {
+    const e = this.root.querySelector('.error');
+    e.hidden = false;
+    e.textContent = message;
+  }
+}

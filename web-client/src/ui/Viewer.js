@@ -1,0 +1,308 @@
+// The viewer page (/view/{id}, or /view.html?index=URL for a bare index): loads the model and its
+// index, streams the cut with a StreamingModel, draws it with ModelRenderer, and wires the
+// trackball, light disc, mini-view, stats overlay, hot spots and keyboard shortcuts.
+// Renders on demand: a frame is drawn while the camera moves, chunks arrive or requests are out.
+import * as THREE from 'three';
+import { PatchIndex } from '../core/PatchIndex.js';
+import { StreamingModel } from '../core/StreamingModel.js';
+import { ViewFrustum } from '../core/ViewFrustum.js';
+import { FrameRateController } from '../core/FrameRateController.js';
+import { DracoDecoderPool } from '../render/DracoDecoderPool.js';
+import { ModelRenderer } from '../render/ModelRenderer.js';
+import { ApiClient } from './ApiClient.js';
+import { HotSpots } from './HotSpots.js';
+import { LightControl } from './LightControl.js';
+import { MiniView } from './MiniView.js';
+import { StatsOverlay } from './StatsOverlay.js';
+import { Trackball } from './Trackball.js';
+
+export class Viewer {
+  constructor(root) {
+    this.root = root;
+    this.api = new ApiClient();
+    this.params = new URLSearchParams(location.search);
+    this.canvas = root.querySelector('canvas.main');
+    this.statusLine = root.querySelector('.status');
+    this.stats = new StatsOverlay(root.querySelector('.stats'));
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(1);
+    this.renderer.autoClear = false;
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
+    this.trackball = new Trackball(this.camera, this.canvas, { onChange: () => this.invalidate() });
+    this.pending_ = false;
+    this.frameTimes_ = [];
+    this.firstFrameMs = null;
+    this.adaptive = this.params.get('adaptive') === '1' ? new FrameRateController({ targetFps: 30, minError: 1, maxError: 6 }) : null;
+    window.patinaViewer = this;
+    window.patinaStats = { ready: false };
+    window.addEventListener('resize', () => this.resize_());
+  }
+
+  async open() {
+    const path = location.pathname.match(/\/view\/([^/]+)/);
+    const modelId = path ? decodeURIComponent(path[1]) : this.params.get('model');
+    let indexUrl = this.params.get('index');
+    if (!indexUrl) {
+      if (!modelId) throw new Error('no model: open /view/{id}');
+      this.model = await this.api.json(`/api/models/${encodeURIComponent(modelId)}`);
+      if (!this.model.index) throw new Error(`model ${modelId} has no published version yet (state: ${this.model.state})`);
+      indexUrl = this.model.index;
+      this.root.querySelector('.title').textContent = this.model.name ?? `model ${modelId}`;
+    }
+    this.modelId = modelId;
+    const absolute = new URL(indexUrl, location.href).href;
+    this.pool = new DracoDecoderPool();
+    const [indexJson] = await Promise.all([this.api.json(absolute), this.pool.ready]);
+    this.index = PatchIndex.parse(indexJson, absolute, absolute);
+    this.modelRenderer = new ModelRenderer(this.index, this.pool);
+    this.scene.add(this.modelRenderer.group);
+    this.miniView = new MiniView({ size: 160, onPick: (p) => this.recentre(p) });
+    const bounds = this.boundingSphere_();
+    this.miniView.setBounds(bounds);
+    this.streaming = new StreamingModel({
+      index: this.index,
+      maxInFlight: Number(this.params.get('inflight') ?? 6),
+      cacheBudget: Number(this.params.get('gpuMB') ?? 512) * 1024 * 1024,
+      selector: {
+        targetError: Number(this.params.get('error') ?? 1.5),
+        triangleBudget: Number(this.params.get('triangles') ?? 2e6),
+      },
+      fetchChunk: (node, signal) => this.fetchChunk_(node, signal),
+      decodeChunk: async (node, buffer) => {
+        const r = await this.modelRenderer.decodeChunk(node, buffer);
+        if (this.index.roots.includes(node.id)) this.miniView.addRoot(r.value.geometry, this.modelRenderer.material);
+        return r;
+      },
+      releaseChunk: (node, mesh) => this.modelRenderer.releaseChunk(node, mesh),
+      onResident: () => this.invalidate(),
+      onError: (node, error) => this.reportError_(`${node.url}: ${error.message}`),
+    });
+    this.resize_();
+    this.trackball.frame(bounds);
+    this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
+    this.setupControls_();
+    if (this.modelId && !this.params.get('index')) {
+      this.hotSpots = new HotSpots({
+        modelId: this.modelId, api: this.api, panel: this.root.querySelector('.hotspot-panel'), scene: this.scene,
+        onSwitchModel: (id) => (location.href = `/view/${encodeURIComponent(id)}`),
+      });
+      this.hotSpots.setMarkerSize(bounds[3] * 0.015);
+      this.hotSpots.load().then(() => this.invalidate(), (e) => this.reportError_(`hot spots: ${e.message}`));
+    }
+    this.statusLine.textContent = `${this.index.nodes.length} nodes, ${(this.index.totalBytes / 1048576).toFixed(1)} MB, attributes: ${this.index.attributes.map((a) => a.name).join(', ')}`;
+    window.patinaStats.ready = true;
+    this.invalidate();
+  }
+
+  boundingSphere_() {
+    // the roots' spheres are saturated: their union bounds the model
+    const roots = this.index.roots.map((r) => this.index.node(r).sphere);
+    if (roots.length === 1) return roots[0].slice();
+    const c = [0, 1, 2].map((i) => roots.reduce((s, r) => s + r[i], 0) / roots.length);
+    const r = Math.max(...roots.map((s) => Math.hypot(s[0] - c[0], s[1] - c[1], s[2] - c[2]) + s[3]));
+    return [...c, r];
+  }
+
+  async fetchChunk_(node, signal) {
+    const response = await fetch(node.url, { signal, headers: this.api.headers() });
+    if (!response.ok) throw new Error(`HTTP ${response.status}`);
+    return response.arrayBuffer();
+  }
+
+  reportError_(message) {
+    console.warn(message);
+    const line = this.root.querySelector('.errors');
+    line.hidden = false;
+    line.textContent = message;
+  }
+
+  resize_() {
+    const w = this.canvas.clientWidth || window.innerWidth;
+    const h = this.canvas.clientHeight || window.innerHeight;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.invalidate();
+  }
+
+  invalidate() {
+    if (this.pending_) return;
+    this.pending_ = true;
+    requestAnimationFrame((t) => this.frame_(t));
+  }
+
+  view_() {
+    const m = new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse);
+    return ViewFrustum.fromMatrix({
+      eye: this.camera.position.toArray(),
+      matrix: m.elements,
+      fovY: THREE.MathUtils.degToRad(this.camera.fov),
+      viewportHeight: this.renderer.getSize(new THREE.Vector2()).y,
+      near: this.camera.near,
+    });
+  }
+
+  frame_(now) {
+    this.pending_ = false;
+    if (!this.streaming) return;
+    const animating = this.trackball.update(now);
+    this.camera.updateMatrixWorld();
+    const view = this.view_();
+    const started = performance.now();
+    const cut = this.streaming.update(view);
+    this.modelRenderer.applyCut(cut, view);
+    this.updateLight_();
+    this.renderer.setClearColor(0x2a2f36, 1);
+    this.renderer.clear();
+    this.renderer.render(this.scene, this.camera);
+    this.miniView.render(this.renderer, this.camera, this.trackball.target);
+    const frameMs = performance.now() - started;
+    if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
+    this.stats.frameRendered(now);
+    const s = this.streaming.stats();
+    this.stats.show(s);
+    if (this.firstFrameMs === null && cut.selected.size > 0) this.firstFrameMs = performance.now();
+    Object.assign(window.patinaStats, s, {
+      ready: true, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs,
+      target: this.trackball.target.toArray(), distance: this.trackball.distance,
+      idle: s.requestsInFlight === 0 && s.decoding === 0 && !animating,
+    });
+    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
+  }
+
+  updateLight_() {
+    // the light disc gives a view-space direction; SH relighting wants it in model space
+    const d = new THREE.Vector3(...(this.lightControl?.direction ?? [0.5, 0.5, 0.7])).normalize();
+    this.modelRenderer.uniforms.uLightDirection.value.copy(d);
+    if (this.modelRenderer.features.sh) {
+      const world = d.clone().applyQuaternion(this.camera.quaternion);
+      this.modelRenderer.setShLighting(this.shPreset ?? 'overcast', world.toArray());
+    }
+  }
+
+  /** The loaded surface under canvas client point (x, y): {point, normal, nodeId} or null. */
+  pickSurface(clientX, clientY) {
+    const rect = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const hit = ray.intersectObjects(this.modelRenderer.visibleMeshes(), false)[0];
+    if (!hit) return null;
+    const normal = hit.face ? hit.face.normal.clone() : new THREE.Vector3(0, 0, 1);
+    return { point: hit.point.clone(), normal, nodeId: hit.object.userData.nodeId };
+  }
+
+  recentre(point) {
+    this.trackball.animateTo({ target: point, distance: this.trackball.distance });
+  }
+
+  setupControls_() {
+    const $ = (sel) => this.root.querySelector(sel);
+    const u = this.modelRenderer.uniforms;
+    const f = this.modelRenderer.features;
+    this.lightControl = new LightControl($('canvas.light'), { onChange: () => this.invalidate() });
+    $('.reset').onclick = () => this.trackball.reset();
+    const term = $('select.term');
+    // offer only the terms this model has
+    for (const option of [...term.options]) {
+      if (option.value === '1' && !f.ao && !f.sh) option.remove();
+      if (option.value === '3' && !f.color) option.remove();
+    }
+    term.onchange = () => {
+      u.uTerm.value = Number(term.value);
+      this.invalidate();
+    };
+    const noData = $('.nodata');
+    noData.hidden = !f.coverage;
+    noData.querySelector('input').onchange = (e) => {
+      u.uShowNoData.value = e.target.checked;
+      this.invalidate();
+    };
+    const sh = $('.shpreset');
+    sh.hidden = !f.sh;
+    sh.querySelector('select').onchange = (e) => {
+      this.shPreset = e.target.value;
+      this.invalidate();
+    };
+    $('input.exposure').oninput = (e) => {
+      u.uExposure.value = Number(e.target.value);
+      this.invalidate();
+    };
+    $('input.gamma').oninput = (e) => {
+      u.uGamma.value = Number(e.target.value);
+      this.invalidate();
+    };
+    $('input.error').value = String(this.streaming.selector.targetError);
+    $('input.error').oninput = (e) => {
+      this.streaming.selector.targetError = Number(e.target.value);
+      this.invalidate();
+    };
+    const place = $('.place');
+    place.hidden = !this.api.token || !this.modelId;
+    place.onclick = () => {
+      this.placing = !this.placing;
+      place.classList.toggle('active', this.placing);
+    };
+    let down = null;
+    this.canvas.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
+    this.canvas.addEventListener('pointerup', (e) => {
+      if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) return;
+      const rect = this.canvas.getBoundingClientRect();
+      if (this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
+      this.onClick_(e);
+    });
+    window.addEventListener('keydown', (e) => {
+      if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+      const actions = {
+        r: () => this.trackball.reset(),
+        '+': () => this.trackball.zoom(0.8),
+        '-': () => this.trackball.zoom(1.25),
+        s: () => ($('.stats').hidden = !$('.stats').hidden),
+        n: () => f.coverage && noData.querySelector('input').click(),
+        1: () => term.querySelector('option[value="0"]') && ((term.value = '0'), term.onchange()),
+        2: () => term.querySelector('option[value="1"]') && ((term.value = '1'), term.onchange()),
+        3: () => term.querySelector('option[value="2"]') && ((term.value = '2'), term.onchange()),
+        4: () => term.querySelector('option[value="3"]') && ((term.value = '3'), term.onchange()),
+        ArrowLeft: () => this.trackball.rotate(-20, 0),
+        ArrowRight: () => this.trackball.rotate(20, 0),
+        ArrowUp: () => this.trackball.rotate(0, -20),
+        ArrowDown: () => this.trackball.rotate(0, 20),
+      };
+      const action = actions[e.key];
+      if (action) {
+        action();
+        this.invalidate();
+      }
+    });
+  }
+
+  async onClick_(e) {
+    const rect = this.canvas.getBoundingClientRect();
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1), this.camera);
+    if (this.hotSpots && !this.placing) {
+      const h = this.hotSpots.pick(ray);
+      if (h) {
+        this.hotSpots.open(h);
+        return;
+      }
+    }
+    if (this.placing) {
+      const hit = this.pickSurface(e.clientX, e.clientY);
+      if (!hit) return;
+      const title = prompt('Hot spot title');
+      if (title === null) return;
+      try {
+        await this.hotSpots.place(hit.point, hit.normal, title, prompt('Text') ?? '');
+      } catch (err) {
+        this.reportError_(err.message);
+      }
+      this.invalidate();
+    } else if (e.detail === 2 || e.altKey) {
+      // double-click: recentre on the surface point
+      const hit = this.pickSurface(e.clientX, e.clientY);
+      if (hit) this.recentre(hit.point);
+    }
+  }
+}

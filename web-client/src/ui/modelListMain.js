@@ -1,0 +1,3 @@
+import { ModelList } from './ModelList.js';
+
+new ModelList(document.querySelector('main')).load();

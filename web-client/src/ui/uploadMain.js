@@ -1,0 +1,3 @@
+import { UploadPage } from './UploadPage.js';
+
+new UploadPage(document.querySelector('main.upload')).start();
