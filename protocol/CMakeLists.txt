@@ -2,6 +2,7 @@
 add_library(patina_protocol STATIC
   src/status.cpp
   src/scene.cpp
+  src/camera.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)
