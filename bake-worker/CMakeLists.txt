@@ -22,6 +22,10 @@ set(patina_bake_sources
   src/lighting/spherical_harmonics.cpp
   src/lighting/occlusion_transfer.cpp
   src/lighting/attribute_encoding.cpp
+  src/lighting/dag_vertices.cpp
+  src/raycast/shared_ray_scene.cpp
+  src/stages/bake_ambient_occlusion.cpp
+  src/stages/bake_sh_occlusion.cpp
   # --- worker (job loop) ---
 )
 add_library(patina_bake_lib STATIC ${patina_bake_sources})

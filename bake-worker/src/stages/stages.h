@@ -23,4 +23,12 @@ nlohmann::json publish(BakeState& state, const StageContext& context);
 
 // --- bake stages of the lighting and colour engineers (declared by their owners) ---
 
+// bakeAmbientOcclusion (lighting): per-vertex AO / obscurance / bounced irradiance of every
+// node's vertices against the full-resolution mesh -> the `ao` attribute. Scene: ambientOcclusion.
+nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& context);
+
+// bakeShOcclusion (lighting): per-vertex SH transfer (order 1 or 2, optional bounces) -> the
+// `sh` attribute (int16 + scale). Scene: shOcclusion.
+nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context);
+
 }  // namespace patina::bake

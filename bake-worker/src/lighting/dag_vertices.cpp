@@ -1,0 +1,51 @@
+#include "lighting/dag_vertices.h"
+
+#include <stdexcept>
+#include <string>
+
+namespace patina::bake::lighting {
+
+DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh) {
+  DagVertices out;
+  const std::size_t n = mesh.positions.size();
+  std::vector<Vec3f> normal_of(n, Vec3f{0, 0, 0});
+  std::vector<std::uint8_t> used(n, 0);
+  for (const PatchNode& node : dag.nodes) {
+    for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
+      const std::uint32_t s = node.source_vertices[i];
+      if (s >= n) {
+        throw std::invalid_argument("node " + std::to_string(node.id) + ": source vertex " +
+                                    std::to_string(s) + " out of range (" + std::to_string(n) +
+                                    " vertices)");
+      }
+      if (!used[s]) {
+        used[s] = 1;
+        if (i < node.normals.size()) normal_of[s] = node.normals[i];
+      }
+    }
+  }
+  out.point_of_source.assign(n, kNoPoint);
+  for (std::uint32_t s = 0; s < n; ++s) {
+    if (!used[s]) continue;
+    out.point_of_source[s] = std::uint32_t(out.source.size());
+    out.source.push_back(s);
+    out.positions.push_back(mesh.positions[s]);
+    out.normals.push_back(normal_of[s]);
+    out.ids.push_back(s);
+  }
+  return out;
+}
+
+std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points,
+                              const std::vector<float>& values, int components) {
+  std::vector<float> out(node.source_vertices.size() * std::size_t(components));
+  for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
+    const std::uint32_t p = points.point_of_source[node.source_vertices[i]];
+    for (int c = 0; c < components; ++c) {
+      out[i * components + c] = values[std::size_t(p) * components + c];
+    }
+  }
+  return out;
+}
+
+}  // namespace patina::bake::lighting

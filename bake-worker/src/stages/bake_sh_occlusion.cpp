@@ -1,0 +1,90 @@
+// bakeShOcclusion: per-vertex SH transfer (visibility x cosine, optionally with interreflection
+// bounces) projected on real SH of order 1 (4 coefficients, the thesis's choice) or 2 (9), of
+// every node's vertices against the full-resolution mesh; attached as the `sh` attribute
+// (int16 with one scale per model, protocol/README.md "sh").
+// Based on: thesis 4.5.1 and §5.5.2 (SH vertex response, scattering included); Sloan, Kautz,
+// Snyder 2002 (precomputed radiance transfer, diffuse shadowed interreflected transfer).
+// Runs only when the scene has `shOcclusion` (planStages).
+#include <chrono>
+#include <cmath>
+
+#include "lighting/attribute_encoding.h"
+#include "lighting/dag_vertices.h"
+#include "lighting/occlusion_transfer.h"
+#include "lighting/spherical_harmonics.h"
+#include "raycast/shared_ray_scene.h"
+#include "stages/stages.h"
+
+namespace patina::bake {
+
+nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
+  const protocol::Scene& scene_doc = state.inputs->scene;
+  if (!scene_doc.sh_occlusion) {
+    throw StageError(protocol::failedPrecondition("the scene has no shOcclusion effect"));
+  }
+  const protocol::ShOcclusionEffect& effect = *scene_doc.sh_occlusion;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
+  const double build_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+  lighting::TransferOptions options;
+  options.rays = effect.rays;
+  options.bounces = effect.bounces;
+  options.sh_order = effect.order;
+  options.threads = state.settings.threads;
+  const int components = lighting::shCoefficientCount(effect.order);
+  const auto t1 = std::chrono::steady_clock::now();
+  const std::vector<float> values = lighting::computeTransfer(
+      *scene, state.mesh, {points.positions, points.normals, points.ids}, options, [&](double f) {
+        context.progress(f);
+        return !context.cancelled();
+      });
+  const double trace_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  if (values.size() != points.positions.size() * std::size_t(components)) {
+    throw StageError(protocol::failedPrecondition("bake cancelled"));
+  }
+  const double scale = lighting::shEncodingScale(values);
+  forEachNode(
+      state.dag,
+      [&](PatchNode& node) {
+        VertexAttribute attribute;
+        attribute.name = "sh";
+        attribute.type = AttributeType::kInt16;
+        attribute.components = components;
+        attribute.data = lighting::encodeShInt16(lighting::nodeValues(node, points, values, components), scale);
+        attribute.encoding = {{"encoding", "int16-scaled"},
+                              {"scale", scale},
+                              {"order", effect.order},
+                              {"basis", "sh-real-orthonormal"},
+                              {"bounces", effect.bounces}};
+        node.attributes.push_back(std::move(attribute));
+      },
+      state.settings.threads);
+
+  // The one later stage that traces the same scene (pipeline.h order): bakeSunShadows.
+  if (!scene_doc.sun) {
+    releaseSharedRayScene(state.mesh);
+  }
+  // The unit-sky irradiance E = 2 sqrt(pi) t_0: the same quantity the AO stage reports.
+  double sum = 0.0;
+  for (std::size_t i = 0; i < points.positions.size(); ++i) sum += values[i * components];
+  const std::uint64_t rays = lighting::tracedRayCount(points.positions.size(), state.mesh.vertexCount(), options);
+  return {{"vertices", points.positions.size()},
+          {"order", effect.order},
+          {"coefficients", components},
+          {"raysPerVertex", effect.rays},
+          {"bounces", effect.bounces},
+          {"scale", scale},
+          {"rays", rays},
+          {"bvhSeconds", build_seconds},
+          {"traceSeconds", trace_seconds},
+          {"raysPerSecond", trace_seconds > 0 ? double(rays) / trace_seconds : 0.0},
+          {"meanUnitSkyIrradiance",
+           points.positions.empty() ? 0.0
+                                    : 2.0 * std::sqrt(3.14159265358979323846) * sum / double(points.positions.size())}};
+}
+
+}  // namespace patina::bake
