@@ -15,6 +15,7 @@ set(patina_bake_sources
   # --- pipeline (stage planning from the scene) ---
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
   src/hierarchy/hierarchy.cpp
+  src/hierarchy/patch_encoder.cpp
   src/hierarchy/triangle_distance.cpp
   # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
   src/raycast/ray_scene.cpp

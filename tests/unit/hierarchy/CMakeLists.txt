@@ -1,3 +1,3 @@
 patina_add_gtest(NAME hierarchy_unit_tests
-  SOURCES hierarchy_test.cpp
-  LIBS patina_bake_lib)
+  SOURCES hierarchy_test.cpp patch_encoder_test.cpp
+  LIBS patina_bake_lib draco::draco)

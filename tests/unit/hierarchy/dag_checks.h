@@ -9,9 +9,17 @@
 #include <map>
 #include <random>
 #include <utility>
+#include <memory>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
+#include <draco/compression/decode.h>
+#include <draco/mesh/mesh.h>
+#include <nlohmann/json.hpp>
+
 #include "hierarchy/hierarchy.h"
+#include "hierarchy/patch_encoder.h"
 #include "mesh/mesh.h"
 
 namespace patina::bake::testing {
@@ -106,6 +114,113 @@ inline std::map<Edge, int> edgeUse(const std::vector<Tri>& tris) {
       ++count[{std::min(a, b), std::max(a, b)}];
     }
   return count;
+}
+
+}  // namespace patina::bake::testing
+
+// --- decoded chunks (Draco) ---
+
+namespace patina::bake::testing {
+
+struct DecodedPatch {
+  std::vector<std::array<float, 3>> positions;  // per decoded point
+  std::vector<Tri> triangles;                   // decoded point indices
+  std::unique_ptr<draco::Mesh> mesh;
+};
+
+// Decodes one standalone Draco bitstream; empty mesh pointer on failure (message in `error`).
+inline DecodedPatch decodePatch(const std::uint8_t* data, std::size_t size, std::string* error = nullptr) {
+  DecodedPatch out;
+  draco::DecoderBuffer buffer;
+  buffer.Init(reinterpret_cast<const char*>(data), size);
+  draco::Decoder decoder;
+  auto result = decoder.DecodeMeshFromBuffer(&buffer);
+  if (!result.ok()) {
+    if (error) *error = result.status().error_msg_string();
+    return out;
+  }
+  out.mesh = std::move(result).value();
+  const draco::PointAttribute* pos = out.mesh->GetAttributeByUniqueId(0);
+  if (!pos) {
+    if (error) *error = "no attribute with unique id 0";
+    out.mesh.reset();
+    return out;
+  }
+  out.positions.resize(out.mesh->num_points());
+  for (draco::PointIndex i(0); i < out.mesh->num_points(); ++i)
+    pos->GetMappedValue(i, out.positions[i.value()].data());
+  for (draco::FaceIndex f(0); f < out.mesh->num_faces(); ++f) {
+    const auto& face = out.mesh->face(f);
+    out.triangles.push_back({face[0].value(), face[1].value(), face[2].value()});
+  }
+  return out;
+}
+
+using GridKey = std::array<std::int32_t, 3>;
+
+// The grid cell of a decoded position (Draco dequantizes to origin + q * step in float, within an
+// ulp of the grid point, far below step / 2).
+inline GridKey gridKey(const nlohmann::json& grid, const std::array<float, 3>& p) {
+  const double step = static_cast<double>(grid["range"].get<float>()) / ((1u << grid["bits"].get<int>()) - 1u);
+  GridKey q;
+  for (int k = 0; k < 3; ++k) q[k] = static_cast<std::int32_t>(std::llround((p[k] - grid["origin"][k].get<double>()) / step));
+  return q;
+}
+
+// The triangles a cut draws, decoded from the chunks and welded by quantized position: vertex
+// ids are the values of `weld` (grid cell -> id), which callers may pre-fill with the input's.
+struct WeldedCut {  // NOLINT
+  std::vector<Tri> triangles;
+  std::size_t degenerate = 0;  // triangles whose corners weld together (dropped)
+};
+
+inline WeldedCut decodeCut(const nlohmann::json& index, const std::vector<std::vector<std::uint8_t>>& chunks,
+                           const std::vector<bool>& selected, std::map<GridKey, std::uint32_t>& weld) {
+  WeldedCut cut;
+  for (const auto& node : index["nodes"]) {
+    const std::uint32_t id = node["id"];
+    if (!selected[id]) continue;
+    for (const auto& patch : node["patches"]) {
+      if (!patch["child"].is_null() && selected[patch["child"].get<std::uint32_t>()]) continue;
+      const std::size_t offset = patch["offset"], size = patch["size"];
+      DecodedPatch decoded = decodePatch(chunks[id].data() + offset, size);
+      if (!decoded.mesh) throw std::runtime_error("patch of node " + std::to_string(id) + " does not decode");
+      if (decoded.triangles.size() != patch["triangles"].get<std::size_t>())
+        throw std::runtime_error("patch of node " + std::to_string(id) + " has the wrong triangle count");
+      std::vector<std::uint32_t> ids(decoded.positions.size());
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        auto [it, inserted] = weld.emplace(gridKey(index["grid"], decoded.positions[i]), static_cast<std::uint32_t>(weld.size()));
+        ids[i] = it->second;
+      }
+      for (const Tri& t : decoded.triangles) {
+        Tri w{ids[t[0]], ids[t[1]], ids[t[2]]};
+        if (w[0] == w[1] || w[1] == w[2] || w[0] == w[2]) {
+          ++cut.degenerate;
+          continue;
+        }
+        cut.triangles.push_back(w);
+      }
+    }
+  }
+  return cut;
+}
+
+// The input's triangles welded by quantized position on the model's grid (Draco's arithmetic),
+// with ids from `weld`; degenerate triangles after welding are dropped.
+inline std::vector<Tri> weldedInput(const Mesh& mesh, const nlohmann::json& grid_json, std::map<GridKey, std::uint32_t>& weld) {
+  PositionGrid grid;
+  grid.bits = grid_json["bits"];
+  grid.range = grid_json["range"];
+  for (int k = 0; k < 3; ++k) grid.origin[k] = grid_json["origin"][k];
+  std::vector<std::uint32_t> ids(mesh.positions.size());
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    ids[i] = weld.emplace(quantizePosition(grid, mesh.positions[i]), static_cast<std::uint32_t>(weld.size())).first->second;
+  std::vector<Tri> out;
+  for (const auto& t : mesh.triangles) {
+    Tri w{ids[t[0]], ids[t[1]], ids[t[2]]};
+    if (w[0] != w[1] && w[1] != w[2] && w[0] != w[2]) out.push_back(w);
+  }
+  return out;
 }
 
 }  // namespace patina::bake::testing

@@ -1,0 +1,286 @@
+#include "hierarchy/patch_encoder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+#include <draco/metadata/geometry_metadata.h>
+
+namespace patina::bake {
+namespace {
+
+draco::DataType dracoType(AttributeType type) {
+  switch (type) {
+    case AttributeType::kInt8: return draco::DT_INT8;
+    case AttributeType::kUint8: return draco::DT_UINT8;
+    case AttributeType::kInt16: return draco::DT_INT16;
+    case AttributeType::kUint16: return draco::DT_UINT16;
+    case AttributeType::kInt32: return draco::DT_INT32;
+    case AttributeType::kUint32: return draco::DT_UINT32;
+    case AttributeType::kFloat32: return draco::DT_FLOAT32;
+  }
+  return draco::DT_UINT8;
+}
+
+bool hasAttribute(const PatchNode& node, const std::string& name) {
+  return std::any_of(node.attributes.begin(), node.attributes.end(),
+                     [&](const VertexAttribute& a) { return a.name == name; });
+}
+
+int addAttribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, int components, draco::DataType data_type,
+                 bool normalized, std::size_t component_size, std::uint32_t points, const std::string& name) {
+  draco::GeometryAttribute ga;
+  ga.Init(type, nullptr, static_cast<std::uint8_t>(components), data_type, normalized,
+          static_cast<std::int64_t>(component_size * components), 0);
+  int id = mesh.AddAttribute(ga, true, points);
+  auto metadata = std::make_unique<draco::AttributeMetadata>();
+  metadata->AddEntryString("name", name);
+  mesh.AddAttributeMetadata(id, std::move(metadata));
+  return id;
+}
+
+struct NodeEncoder {
+  const PatchDag& dag;
+  const PatchEncoding& encoding;
+  const PositionGrid& grid;
+
+  // Encodes one patch of `node` (its triangles [begin, begin + count)).
+  protocol::StatusOr<std::vector<std::uint8_t>> encodePatch(const PatchNode& node, const Patch& patch,
+                                                            std::vector<std::int32_t>& remap) const {
+    // Vertices in first-use order.
+    std::vector<std::uint32_t> used;
+    draco::Mesh mesh;
+    mesh.SetNumFaces(patch.triangle_count);
+    for (std::uint32_t f = 0; f < patch.triangle_count; ++f) {
+      const Triangle16& t = node.triangles[patch.triangle_begin + f];
+      draco::Mesh::Face face;
+      for (int k = 0; k < 3; ++k) {
+        if (remap[t[k]] < 0) {
+          remap[t[k]] = static_cast<std::int32_t>(used.size());
+          used.push_back(t[k]);
+        }
+        face[k] = draco::PointIndex(static_cast<std::uint32_t>(remap[t[k]]));
+      }
+      mesh.SetFace(draco::FaceIndex(f), face);
+    }
+    const auto points = static_cast<std::uint32_t>(used.size());
+    mesh.set_num_points(points);
+    int position = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, 4, points, "position");
+    int normal = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, false, 4, points, "normal");
+    for (std::uint32_t i = 0; i < points; ++i) {
+      mesh.attribute(position)->SetAttributeValue(draco::AttributeValueIndex(i), node.positions[used[i]].data());
+      mesh.attribute(normal)->SetAttributeValue(draco::AttributeValueIndex(i), node.normals[used[i]].data());
+    }
+    if (dag.has_colors && !hasAttribute(node, "color")) {
+      int color = addAttribute(mesh, draco::GeometryAttribute::COLOR, 4, draco::DT_UINT8, true, 1, points, "color");
+      for (std::uint32_t i = 0; i < points; ++i)
+        mesh.attribute(color)->SetAttributeValue(draco::AttributeValueIndex(i), node.colors[used[i]].data());
+    }
+    for (const VertexAttribute& a : node.attributes) {
+      const std::size_t stride = attributeTypeSize(a.type) * static_cast<std::size_t>(a.components);
+      int id = addAttribute(mesh, draco::GeometryAttribute::GENERIC, a.components, dracoType(a.type), false,
+                            attributeTypeSize(a.type), points, a.name);
+      for (std::uint32_t i = 0; i < points; ++i)
+        mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(i), a.data.data() + used[i] * stride);
+    }
+    for (std::uint32_t v : used) remap[v] = -1;
+
+    draco::Encoder encoder;
+    const int speed = 10 - encoding.draco_level;
+    encoder.SetSpeedOptions(speed, speed);
+    encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, grid.bits, 3, grid.origin.data(),
+                                             grid.range);
+    encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, encoding.normal_bits);
+    draco::EncoderBuffer buffer;
+    draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
+    if (!status.ok())
+      return protocol::internalError("encodePatches: node " + std::to_string(node.id) + ": Draco: " +
+                                     status.error_msg_string());
+    return std::vector<std::uint8_t>(buffer.data(), buffer.data() + buffer.size());
+  }
+};
+
+nlohmann::json vec(const std::array<double, 3>& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
+
+}  // namespace
+
+std::array<std::int32_t, 3> quantizePosition(const PositionGrid& grid, const Vec3f& p) {
+  const float inverse_delta = static_cast<float>((1u << grid.bits) - 1u) / grid.range;
+  std::array<std::int32_t, 3> q;
+  for (int k = 0; k < 3; ++k) {
+    const float value = p[k] - grid.origin[k];
+    q[k] = static_cast<std::int32_t>(std::floor(value * inverse_delta + 0.5f));
+  }
+  return q;
+}
+
+PositionGrid positionGridFor(const PatchDag& dag, int bits) {
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  for (const PatchNode& node : dag.nodes)
+    if (node.level == 0)
+      for (const Vec3f& p : node.positions)
+        for (int k = 0; k < 3; ++k) {
+          lo[k] = std::min(lo[k], p[k]);
+          hi[k] = std::max(hi[k], p[k]);
+        }
+  PositionGrid grid;
+  grid.bits = bits;
+  if (lo[0] > hi[0]) return grid;
+  grid.origin = {lo[0], lo[1], lo[2]};
+  grid.range = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+  if (!(grid.range > 0)) grid.range = 1;
+  return grid;
+}
+
+protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const PatchEncoding& encoding,
+                                                const std::string& units) {
+  const auto start = std::chrono::steady_clock::now();
+  if (encoding.position_bits < 10 || encoding.position_bits > 30)
+    return protocol::invalidArgument("encodePatches: position bits must be in [10, 30], got " +
+                                     std::to_string(encoding.position_bits));
+  if (encoding.normal_bits < 4 || encoding.normal_bits > 30)
+    return protocol::invalidArgument("encodePatches: normal bits must be in [4, 30], got " +
+                                     std::to_string(encoding.normal_bits));
+  if (encoding.draco_level < 0 || encoding.draco_level > 10)
+    return protocol::invalidArgument("encodePatches: Draco level must be in [0, 10], got " +
+                                     std::to_string(encoding.draco_level));
+  if (dag.nodes.empty()) return protocol::invalidArgument("encodePatches: the hierarchy has no nodes");
+  // Every node carries the same attributes (the index declares them once).
+  const PatchNode& first = dag.nodes.front();
+  for (const PatchNode& node : dag.nodes) {
+    if (node.attributes.size() != first.attributes.size())
+      return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": has " +
+                                       std::to_string(node.attributes.size()) + " attributes, node 0 has " +
+                                       std::to_string(first.attributes.size()));
+    for (std::size_t i = 0; i < node.attributes.size(); ++i) {
+      const VertexAttribute& a = node.attributes[i];
+      const VertexAttribute& b = first.attributes[i];
+      if (a.name != b.name || a.type != b.type || a.components != b.components || a.encoding != b.encoding)
+        return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute \"" + a.name +
+                                         "\" differs from node 0's attribute " + std::to_string(i) + " \"" + b.name + "\"");
+      if (a.name == "position" || a.name == "normal" || a.name.empty())
+        return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute name \"" +
+                                         a.name + "\" is reserved");
+      if (a.components < 1 || a.components > 16)
+        return protocol::invalidArgument("encodePatches: attribute \"" + a.name + "\": components must be in [1, 16]");
+      const std::size_t expected = node.vertexCount() * attributeTypeSize(a.type) * static_cast<std::size_t>(a.components);
+      if (a.data.size() != expected)
+        return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute \"" + a.name +
+                                         "\" has " + std::to_string(a.data.size()) + " bytes, expected " +
+                                         std::to_string(expected));
+    }
+  }
+  const PositionGrid grid = positionGridFor(dag, encoding.position_bits);
+  NodeEncoder encoder{dag, encoding, grid};
+
+  EncodedModel model;
+  model.chunks.resize(dag.nodes.size());
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> ranges(dag.nodes.size());  // offset, size
+  std::atomic<std::size_t> next{0};
+  std::mutex failure_mutex;
+  std::optional<protocol::Status> failure;
+  auto worker = [&] {
+    std::vector<std::int32_t> remap(65536, -1);
+    for (;;) {
+      std::size_t i = next.fetch_add(1);
+      if (i >= dag.nodes.size()) return;
+      const PatchNode& node = dag.nodes[i];
+      std::vector<std::uint8_t>& chunk = model.chunks[i];
+      for (const Patch& patch : node.patches) {
+        auto bytes = encoder.encodePatch(node, patch, remap);
+        if (!bytes.isOk()) {
+          std::lock_guard<std::mutex> lock(failure_mutex);
+          if (!failure) failure = bytes.status();
+          next = dag.nodes.size();
+          return;
+        }
+        ranges[i].push_back({static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
+        chunk.insert(chunk.end(), bytes->begin(), bytes->end());
+      }
+    }
+  };
+  int threads = encoding.threads > 0 ? encoding.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), dag.nodes.size()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (failure) return *failure;
+
+  // The index.
+  nlohmann::json attributes = nlohmann::json::array();
+  attributes.push_back({{"name", "position"}, {"dracoId", 0}, {"type", "float32"}, {"components", 3},
+                        {"quantization", {{"bits", grid.bits},
+                                          {"origin", {grid.origin[0], grid.origin[1], grid.origin[2]}},
+                                          {"range", grid.range},
+                                          {"step", grid.step()}}}});
+  attributes.push_back({{"name", "normal"}, {"dracoId", 1}, {"type", "float32"}, {"components", 3},
+                        {"encoding", "octahedral"}, {"bits", encoding.normal_bits}});
+  int draco_id = 2;
+  if (dag.has_colors && !hasAttribute(first, "color"))
+    attributes.push_back({{"name", "color"}, {"dracoId", draco_id++}, {"type", "uint8"}, {"components", 4},
+                          {"normalized", true}, {"encoding", "srgb+alpha"}});
+  for (const VertexAttribute& a : first.attributes) {
+    nlohmann::json entry = a.encoding.is_object() ? a.encoding : nlohmann::json::object();
+    entry["name"] = a.name;
+    entry["dracoId"] = draco_id++;
+    entry["type"] = attributeTypeName(a.type);
+    entry["components"] = a.components;
+    attributes.push_back(std::move(entry));
+  }
+  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
+  nlohmann::json nodes = nlohmann::json::array();
+  for (const PatchNode& node : dag.nodes) {
+    if (node.level == 0)
+      for (const Vec3f& p : node.positions)
+        for (int k = 0; k < 3; ++k) {
+          lo[k] = std::min<double>(lo[k], p[k]);
+          hi[k] = std::max<double>(hi[k], p[k]);
+        }
+    nlohmann::json patches = nlohmann::json::array();
+    for (std::size_t k = 0; k < node.patches.size(); ++k) {
+      const Patch& p = node.patches[k];
+      patches.push_back({{"child", p.child == kSinkNode ? nlohmann::json(nullptr) : nlohmann::json(p.child)},
+                         {"triangles", p.triangle_count},
+                         {"offset", ranges[node.id][k].first},
+                         {"size", ranges[node.id][k].second}});
+    }
+    nodes.push_back({{"id", node.id},
+                     {"level", node.level},
+                     {"error", node.error},
+                     {"sphere", {node.sphere[0], node.sphere[1], node.sphere[2], node.sphere[3]}},
+                     {"triangles", node.triangleCount()},
+                     {"vertices", node.vertexCount()},
+                     {"bytes", model.chunks[node.id].size()},
+                     {"url", "nodes/" + std::to_string(node.id)},
+                     {"children", node.children},
+                     {"patches", std::move(patches)}});
+    model.bytes += model.chunks[node.id].size();
+  }
+  model.index = {{"version", 1},
+                 {"format", "patina-model/1"},
+                 {"units", units},
+                 {"origin", vec(dag.origin)},
+                 {"bounds", {{"min", vec(lo)}, {"max", vec(hi)}}},
+                 {"grid", {{"bits", grid.bits},
+                           {"origin", {grid.origin[0], grid.origin[1], grid.origin[2]}},
+                           {"range", grid.range},
+                           {"step", grid.step()}}},
+                 {"attributes", std::move(attributes)},
+                 {"roots", dag.roots},
+                 {"triangles", dag.stats.input_triangles},
+                 {"nodes", std::move(nodes)}};
+  model.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return model;
+}
+
+}  // namespace patina::bake

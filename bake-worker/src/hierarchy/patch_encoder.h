@@ -1,0 +1,65 @@
+// Chunks (DESIGN.md "Chunks", a contract): a node's chunk is the concatenation of standalone
+// Draco bitstreams, one per patch, in the order of the node's patches. Every bitstream has the
+// same attributes with the same Draco unique ids, listed in the index `attributes` array:
+//   position  float32 x3, quantized by Draco on ONE global grid for the model (explicit
+//             quantization origin + range, `bits` bits): a border vertex shared by several
+//             nodes decodes to bit-identical floats in all of them; decoders read float32,
+//             relative to the index `origin` (world = origin + position, in double).
+//   normal    float32 x3, Draco octahedral quantization (`bits`).
+//   color     uint8 x4 (sRGB + alpha), lossless, when the input has colours and no bake stage
+//             attached its own "color".
+//   <name>    every VertexAttribute a bake stage attached, lossless in its declared type, with
+//             its `encoding` members merged into the index entry.
+// Decodable by Google's reference `draco_decoder` and by draco3d in the browser.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hierarchy/hierarchy.h"
+#include "patina/protocol/status.h"
+
+namespace patina::bake {
+
+struct PatchEncoding {
+  int position_bits = 16;   // 10..30
+  int normal_bits = 10;     // 4..30 (octahedral)
+  int draco_level = 7;      // 0..10; Draco encoder/decoder speed = 10 - level
+  int threads = 0;          // 0 = all cores
+};
+
+// The model-wide position grid: quantized q = round((p - origin) / step), step = range / (2^bits - 1).
+struct PositionGrid {
+  std::array<float, 3> origin{0, 0, 0};   // relative to the mesh origin
+  float range = 1;                        // the largest bounding-box extent
+  int bits = 16;
+  double step() const { return static_cast<double>(range) / static_cast<double>((1u << bits) - 1u); }
+};
+
+// Draco's own quantization of a position on `grid` (float arithmetic exactly as Draco's
+// AttributeQuantizationTransform: q = floor((p - origin) * ((2^bits - 1) / range) + 0.5)).
+std::array<std::int32_t, 3> quantizePosition(const PositionGrid& grid, const Vec3f& p);
+
+// The grid covering every vertex of every node.
+PositionGrid positionGridFor(const PatchDag& dag, int bits);
+
+struct EncodedModel {
+  std::vector<std::vector<std::uint8_t>> chunks;  // by node id
+  // DESIGN.md index: {"version","format","units","origin","bounds","grid","attributes","roots",
+  // "triangles","nodes":[{"id","level","error","sphere","triangles","vertices","bytes","url",
+  // "children","patches":[{"child","triangles","offset","size"}]}]}; urls are "nodes/<id>".
+  nlohmann::json index;
+  double seconds = 0;
+  std::uint64_t bytes = 0;
+};
+
+// Encodes every patch of every node. Errors: kInvalidArgument for out-of-range options or node
+// attributes that differ between nodes / have the wrong data size; kInternal when Draco fails.
+protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const PatchEncoding& encoding,
+                                                const std::string& units);
+
+}  // namespace patina::bake
