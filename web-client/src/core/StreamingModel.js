@@ -67,7 +67,10 @@ export class StreamingModel {
   /** Snapshot for the stats overlay. */
   stats() {
     const cut = this.lastCut;
+    let finestError = Infinity;
+    if (cut) for (const id of cut.selected) finestError = Math.min(finestError, this.index.node(id).error);
     return {
+      finestError,
       nodes: cut ? cut.selected.size : 0,
       triangles: cut ? cut.triangles : 0,
       errorTarget: this.selector.targetError,

@@ -40,7 +40,11 @@ export class UploadPage {
       if (state.job) {
         this.showProgress_();
         this.setUploadProgress_(1);
-        this.follow_(state.model, state.job);
+        this.follow_(state.model, state.job).catch((err) => this.fail_(err.message));
+      } else if (state.location) {
+        const note = this.root.querySelector('.resume');
+        note.hidden = false;
+        note.textContent = `An upload of ${state.key.split(':')[0]} was interrupted: choose the same file and submit to resume it.`;
       }
     }
   }
@@ -66,10 +70,15 @@ export class UploadPage {
     const file = f.mesh.files[0];
     if (!file) throw new Error('choose a mesh file');
     this.showProgress_();
-    const created = await this.api.send('POST', '/api/models', { name: f.name.value, scene: this.scene_() });
-    if (!created.ok) throw new Error(`creating the model: ${await this.api.errorText(created)}`);
-    const model = await created.json();
-    sessionStorage.setItem('patina.upload', JSON.stringify({ model: model.id, file: file.name, size: file.size }));
+    const saved = JSON.parse(sessionStorage.getItem('patina.upload') || '{}');
+    let model;
+    if (saved.location && saved.key === `${file.name}:${file.size}:${file.lastModified}`) {
+      model = { id: saved.model }; // a reload: resume the interrupted upload of the same file
+    } else {
+      const created = await this.api.send('POST', '/api/models', { name: f.name.value, scene: this.scene_() });
+      if (!created.ok) throw new Error(`creating the model: ${await this.api.errorText(created)}`);
+      model = await created.json();
+    }
     for (const photo of f.color.checked ? f.photos.files : []) {
       const r = await this.api.get(`/api/models/${model.id}/photos/${encodeURIComponent(photo.name)}`, { method: 'PUT', body: photo });
       if (!r.ok) throw new Error(`photo ${photo.name}: ${await this.api.errorText(r)}`);
@@ -83,18 +92,53 @@ export class UploadPage {
     await this.follow_(model.id, job);
   }
 
-  /** PUT /api/models/{id}/mesh with upload progress (XHR: fetch has no upload progress). */
-  uploadMesh_(modelId, file) {
+  /**
+   * Resumable mesh upload (tus 1.0 at /api/uploads): create the upload, PATCH it in pieces with
+   * XHR upload progress, remember it in session storage so a reload continues from the server's
+   * offset (HEAD), then attach it to the model (POST /api/models/{id}/attach) -> the bake job.
+   */
+  async uploadMesh_(modelId, file) {
+    const key = `${file.name}:${file.size}:${file.lastModified}`;
+    const saved = JSON.parse(sessionStorage.getItem('patina.upload') || '{}');
+    let location = saved.key === key && saved.model === modelId ? saved.location : null;
+    let offset = 0;
+    if (location) {
+      const head = await this.api.get(location, { method: 'HEAD', headers: { 'Tus-Resumable': '1.0.0' } });
+      if (head.ok) offset = Number(head.headers.get('Upload-Offset') ?? 0);
+      else location = null;
+    }
+    if (!location) {
+      const created = await this.api.get('/api/uploads', {
+        method: 'POST',
+        headers: { 'Tus-Resumable': '1.0.0', 'Upload-Length': String(file.size), 'Upload-Metadata': `filename ${btoa(unescape(encodeURIComponent(file.name)))}` },
+      });
+      if (created.status !== 201) throw new Error(`mesh upload: ${await this.api.errorText(created)}`);
+      location = new URL(created.headers.get('Location'), window.location.href).pathname;
+      sessionStorage.setItem('patina.upload', JSON.stringify({ model: modelId, key, location }));
+    }
+    const piece = 8 * 1024 * 1024;
+    while (offset < file.size) {
+      offset = await this.patch_(location, file, offset, Math.min(file.size, offset + piece));
+    }
+    this.setUploadProgress_(1);
+    const uploadId = location.split('/').pop();
+    const attached = await this.api.send('POST', `/api/models/${modelId}/attach`, { upload: uploadId, as: 'mesh', filename: file.name });
+    if (!attached.ok) throw new Error(`attaching the mesh: ${await this.api.errorText(attached)}`);
+    return (await attached.json()).job;
+  }
+
+  patch_(location, file, from, to) {
     return new Promise((resolve, reject) => {
       const xhr = new XMLHttpRequest();
-      xhr.open('PUT', `/api/models/${modelId}/mesh?filename=${encodeURIComponent(file.name)}`);
+      xhr.open('PATCH', location);
       for (const [k, v] of Object.entries(this.api.headers())) xhr.setRequestHeader(k, v);
-      xhr.upload.onprogress = (e) => e.lengthComputable && this.setUploadProgress_(e.loaded / e.total);
+      xhr.setRequestHeader('Tus-Resumable', '1.0.0');
+      xhr.setRequestHeader('Upload-Offset', String(from));
+      xhr.setRequestHeader('Content-Type', 'application/offset+octet-stream');
+      xhr.upload.onprogress = (e) => this.setUploadProgress_((from + e.loaded) / file.size);
       xhr.onload = () => {
-        if (xhr.status === 202 || xhr.status === 200 || xhr.status === 201) {
-          this.setUploadProgress_(1);
-          resolve(JSON.parse(xhr.responseText).job);
-        } else {
+        if (xhr.status === 204) resolve(Number(xhr.getResponseHeader('Upload-Offset')));
+        else {
           let message = xhr.responseText;
           try {
             const e = JSON.parse(xhr.responseText).error;
@@ -105,8 +149,8 @@ export class UploadPage {
           reject(new Error(`mesh upload: ${xhr.status} ${message}`));
         }
       };
-      xhr.onerror = () => reject(new Error('mesh upload: connection failed'));
-      xhr.send(file);
+      xhr.onerror = () => reject(new Error('mesh upload: connection failed (reload the page and choose the same file to resume)'));
+      xhr.send(file.slice(from, to));
     });
   }
 

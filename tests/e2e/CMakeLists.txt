@@ -1,0 +1,12 @@
+# End-to-end tests of the web client: a real patina-server (+ one patina-bake worker) on
+# 127.0.0.1 and Debian's chromium, headless with SwiftShader, driven by playwright-core from
+# web-client/node_modules. Needs the bundle (PATINA_BUILD_WEB) and the two binaries.
+find_program(NODE node)
+if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
+  add_test(NAME e2e.web
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/web_viewer.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.web PROPERTIES
+    TIMEOUT 240 LABELS "e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+endif()

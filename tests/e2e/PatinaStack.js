@@ -1,0 +1,189 @@
+// A real patina-server (with one supervised patina-bake worker) on 127.0.0.1 over a fresh data
+// directory, and headless Debian Chromium driven by playwright-core (SwiftShader, no GPU), for
+// the web client's end-to-end tests and benchmarks. Paths come from the environment that
+// tests/e2e/CMakeLists.txt sets (PATINA_SERVER, PATINA_WEB_DIST, PATINA_ARTIFACTS), with
+// defaults for a run from the repo root against build/.
+import { spawn } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+
+const root = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../..');
+const require = createRequire(path.join(root, 'web-client/package.json'));
+
+export const paths = {
+  root,
+  server: process.env.PATINA_SERVER ?? path.join(root, 'build/bin/patina-server'),
+  web: process.env.PATINA_WEB_DIST ?? path.join(root, 'web-client/dist'),
+  artifacts: process.env.PATINA_ARTIFACTS ?? path.join(root, 'build/test-artifacts'),
+  shared: path.join(root, '../shared/data'),
+  chromium: process.env.PATINA_CHROMIUM ?? '/usr/bin/chromium',
+};
+
+/** Fails with a message naming what is missing (never skips). */
+export function requireFiles() {
+  const need = [
+    [paths.server, 'patina-server (build it: cmake --build build --target patina-server patina-bake)'],
+    [path.join(paths.web, 'index.html'), 'web-client/dist (cd web-client && npm ci && npm run build)'],
+    [path.join(paths.web, 'view.html'), 'web-client/dist/view.html'],
+    [path.join(paths.shared, 'igea.ply'), '../shared/data/igea.ply (the shared test data)'],
+    [path.join(paths.shared, 'stanford-bunny.obj'), '../shared/data/stanford-bunny.obj'],
+    [paths.chromium, 'Debian chromium (apt-get install chromium)'],
+  ];
+  for (const [file, what] of need) {
+    if (!fs.existsSync(file)) throw new Error(`missing ${file}: ${what}`);
+  }
+}
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+export class PatinaServer {
+  constructor({ workers = 1 } = {}) {
+    this.workers = workers;
+    this.token = `e2e-admin-${process.pid}-${Date.now()}`;
+    this.dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-'));
+    this.log = '';
+  }
+
+  async start() {
+    for (let attempt = 0; attempt < 5; ++attempt) {
+      this.port = 20000 + Math.floor(Math.random() * 20000);
+      this.process = spawn(paths.server, ['--data', this.dataDir, '--port', String(this.port), '--workers', String(this.workers), '--web', paths.web], {
+        env: { ...process.env, PATINA_ADMIN_TOKEN: this.token },
+        stdio: ['ignore', 'pipe', 'pipe'],
+      });
+      this.process.stdout.on('data', (d) => (this.log += d));
+      this.process.stderr.on('data', (d) => (this.log += d));
+      const exited = new Promise((r) => this.process.once('exit', (code) => r(code)));
+      const deadline = Date.now() + 15000;
+      let code = null;
+      exited.then((c) => (code = c));
+      while (Date.now() < deadline && code === null) {
+        try {
+          const r = await fetch(`${this.url}/api/health`);
+          if (r.ok) return this;
+        } catch {
+          // not listening yet
+        }
+        await sleep(100);
+      }
+      if (code === null) {
+        this.process.kill('SIGKILL');
+        throw new Error(`patina-server did not answer /api/health within 15 s:\n${this.log}`);
+      }
+      if (!/address|in use|bind/i.test(this.log)) throw new Error(`patina-server exited with ${code}:\n${this.log}`);
+    }
+    throw new Error(`patina-server could not bind a port:\n${this.log}`);
+  }
+
+  get url() {
+    return `http://127.0.0.1:${this.port}`;
+  }
+
+  async api(method, p, body, headers = {}) {
+    const r = await fetch(`${this.url}${p}`, {
+      method,
+      headers: { Authorization: `Bearer ${this.token}`, ...(body && !(body instanceof Uint8Array) ? { 'Content-Type': 'application/json' } : {}), ...headers },
+      body: body instanceof Uint8Array ? body : body ? JSON.stringify(body) : undefined,
+    });
+    const text = await r.text();
+    if (!r.ok) throw new Error(`${method} ${p}: ${r.status} ${text}`);
+    return text ? JSON.parse(text) : null;
+  }
+
+  /** Creates a model, PUTs the mesh, waits for the bake; returns {model, job, seconds}. */
+  async bake(name, meshFile, scene, timeoutMs = 90000) {
+    const started = Date.now();
+    const model = await this.api('POST', '/api/models', { name, scene });
+    const bytes = new Uint8Array(fs.readFileSync(meshFile));
+    const put = await this.api('PUT', `/api/models/${model.id}/mesh?filename=${encodeURIComponent(path.basename(meshFile))}`, bytes, { 'Content-Type': 'application/octet-stream' });
+    for (;;) {
+      const job = await this.api('GET', `/api/jobs/${put.job}`);
+      if (job.state === 'done') return { model: await this.api('GET', `/api/models/${model.id}`), job, seconds: (Date.now() - started) / 1000 };
+      if (job.state === 'failed' || job.state === 'cancelled') throw new Error(`bake of ${name} ${job.state}: ${job.error}`);
+      if (Date.now() - started > timeoutMs) throw new Error(`bake of ${name} still ${job.state} (${job.stage}) after ${timeoutMs} ms:\n${this.log}`);
+      await sleep(250);
+    }
+  }
+
+  async stop() {
+    if (this.process && this.process.exitCode === null) {
+      const exited = new Promise((r) => this.process.once('exit', r));
+      this.process.kill('SIGTERM');
+      const timer = setTimeout(() => this.process.kill('SIGKILL'), 10000);
+      await exited;
+      clearTimeout(timer);
+    }
+    fs.rmSync(this.dataDir, { recursive: true, force: true });
+  }
+}
+
+export async function launchChromium() {
+  const { chromium } = require('playwright-core');
+  return chromium.launch({
+    executablePath: paths.chromium,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+}
+
+/** A page that records console errors and page errors into `page.errors`. */
+export async function openPage(browser, viewport = { width: 960, height: 640 }) {
+  const context = await browser.newContext({ viewport });
+  const page = await context.newPage();
+  page.errors = [];
+  page.on('console', (m) => {
+    if (m.type() === 'error') page.errors.push(`console: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => page.errors.push(`pageerror: ${e.message}`));
+  return page;
+}
+
+export function artifact(name) {
+  fs.mkdirSync(paths.artifacts, { recursive: true });
+  return path.join(paths.artifacts, name);
+}
+
+/**
+ * Pixel statistics of the viewer's main canvas, outside the mini-view inset: the share of pixels
+ * that differ from the background colour, and the standard deviation of their luminance.
+ */
+export function canvasStatistics(page) {
+  return page.evaluate(() => {
+    const canvas = document.querySelector('canvas.main');
+    const gl = canvas.getContext('webgl2');
+    const w = gl.drawingBufferWidth;
+    const h = gl.drawingBufferHeight;
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const bg = [0x2a, 0x2f, 0x36];
+    let object = 0;
+    let total = 0;
+    let sum = 0;
+    let sum2 = 0;
+    for (let y = 0; y < h; ++y) {
+      for (let x = 0; x < w; ++x) {
+        if (x > w - 180 && y < 180) continue; // mini-view (bottom right; GL origin bottom-left)
+        const i = (y * w + x) * 4;
+        ++total;
+        const d = Math.abs(px[i] - bg[0]) + Math.abs(px[i + 1] - bg[1]) + Math.abs(px[i + 2] - bg[2]);
+        if (d > 12) {
+          ++object;
+          const l = 0.2126 * px[i] + 0.7152 * px[i + 1] + 0.0722 * px[i + 2];
+          sum += l;
+          sum2 += l * l;
+        }
+      }
+    }
+    const mean = object ? sum / object : 0;
+    return { coverage: object / total, luminanceStd: object ? Math.sqrt(Math.max(0, sum2 / object - mean * mean)) : 0, mean };
+  });
+}
+
+/** Waits until the viewer has nothing in flight and nothing decoding (and has drawn). */
+export async function waitIdle(page, timeout = 20000) {
+  await page.waitForFunction(() => window.patinaStats?.firstFrameMs && window.patinaStats.idle, null, { timeout, polling: 100 });
+  // two frames more so the last resident chunks are drawn
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  return page.evaluate(() => ({ ...window.patinaStats }));
+}

@@ -1,0 +1,101 @@
+// End-to-end: a real patina-server bakes igea and the bunny, Debian Chromium (headless,
+// SwiftShader) opens the web client. Screenshots go to build/test-artifacts/.
+import { after, before, test } from 'node:test';
+import assert from 'node:assert/strict';
+import path from 'node:path';
+import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+
+let server;
+let browser;
+let igea;
+
+before(async () => {
+  requireFiles();
+  server = await new PatinaServer({ workers: 1 }).start();
+  browser = await launchChromium();
+  igea = await server.bake('igea', path.join(paths.shared, 'igea.ply'),
+    { version: 1, kind: 'print', effects: { ambientOcclusion: { rays: 16 } } });
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+test('viewerShowsIgeaWithinTenSecondsStreamsFinerNodesOnZoomAndRecentresFromTheMiniView', async () => {
+  const page = await openPage(browser);
+  const opened = Date.now();
+  await page.goto(`${server.url}/view/${igea.model.id}`);
+  await page.waitForFunction(() => window.patinaStats?.firstFrameMs, null, { timeout: 10000 });
+  const first = await waitIdle(page, 10000 - (Date.now() - opened) + 5000);
+  const pixels = await canvasStatistics(page);
+  await page.screenshot({ path: artifact('viewer-igea.png') });
+  assert.ok(pixels.coverage > 0.08 && pixels.coverage < 0.95, `object covers ${(pixels.coverage * 100).toFixed(1)}% of the frame`);
+  assert.ok(pixels.luminanceStd > 8, `image is flat: luminance std ${pixels.luminanceStd.toFixed(2)}`);
+  assert.ok(first.errorReached <= first.errorTarget, `reached ${first.errorReached} px > target ${first.errorTarget}`);
+
+  // zoom towards the centre: finer nodes load, the finest error drawn drops
+  const box = await page.locator('canvas.main').boundingBox();
+  await page.mouse.move(box.width * 0.45, box.height * 0.45);
+  for (let i = 0; i < 6; ++i) {
+    await page.mouse.wheel(0, -250);
+    await page.waitForTimeout(60);
+  }
+  const zoomed = await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-igea-zoomed.png') });
+  assert.ok(zoomed.distance < first.distance * 0.5, 'the wheel zoomed in');
+  assert.ok(zoomed.bytesLoaded > first.bytesLoaded, 'zooming loaded more chunks');
+  assert.ok(zoomed.finestError < first.finestError, `finest drawn error ${zoomed.finestError} !< ${first.finestError}`);
+  assert.ok(zoomed.errorReached <= zoomed.errorTarget, `zoomed: reached ${zoomed.errorReached} px`);
+
+  // a click on the mini-view (bottom right inset, 160 px) recentres the target there
+  const before = zoomed.target;
+  await page.mouse.click(box.width - 10 - 80 + 25, box.height - 10 - 80 - 20);
+  await page.waitForFunction((t) => {
+    const s = window.patinaStats.target;
+    return Math.hypot(s[0] - t[0], s[1] - t[1], s[2] - t[2]) > 1e-3 && !window.patinaViewer.trackball.animating;
+  }, before, { timeout: 5000 });
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-igea-minimap.png') });
+
+  // the occlusion term alone (issue 7: restorers read it by itself)
+  await page.keyboard.press('2');
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-igea-ao-term.png') });
+  const ao = await canvasStatistics(page);
+  assert.ok(ao.luminanceStd > 4, `AO term is flat: ${ao.luminanceStd}`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/upload`);
+  await page.fill('input[name=token]', server.token);
+  await page.fill('input[name=name]', 'bunny e2e');
+  await page.selectOption('select[name=kind]', 'print');
+  await page.fill('input[name=aoRays]', '8');
+  await page.setInputFiles('input[name=mesh]', path.join(paths.shared, 'stanford-bunny.obj'));
+  await page.click('button[type=submit]');
+  await page.waitForSelector('.done:not([hidden])', { timeout: 60000 }).catch(async (e) => {
+    throw new Error(`${e.message}; page says: ${await page.locator('.error').textContent()} / ${await page.locator('.state').textContent()}`);
+  });
+  await page.screenshot({ path: artifact('upload-bunny.png') });
+  assert.equal(await page.locator('.upload-bar progress').evaluate((p) => p.value), 1);
+  const stages = await page.locator('.stage').evaluateAll((rows) => rows.map((r) => [r.dataset.stage, r.querySelector('progress').value]));
+  const names = stages.map((s) => s[0]);
+  for (const stage of ['ingest', 'buildHierarchy', 'bakeAmbientOcclusion', 'encodePatches', 'publish']) {
+    assert.ok(names.includes(stage), `no progress row for ${stage}: ${names}`);
+  }
+  for (const [name, value] of stages) assert.equal(value, 1, `${name} at ${value}`);
+  const href = await page.locator('.view-link').getAttribute('href');
+  assert.match(href, /^\/view\/\d+$/);
+  await page.click('.view-link');
+  await page.waitForFunction(() => window.patinaStats?.firstFrameMs, null, { timeout: 10000 });
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-bunny.png') });
+  const pixels = await canvasStatistics(page);
+  assert.ok(pixels.coverage > 0.05, `bunny covers ${(pixels.coverage * 100).toFixed(1)}%`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});

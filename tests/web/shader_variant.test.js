@@ -1,0 +1,55 @@
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { buildShaderVariant, featuresOf, shAttributeSlices, shBasis } from '../../web-client/src/render/ShaderVariant.js';
+
+const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
+const normal = { name: 'normal', dracoId: 1, type: 'float32', components: 3 };
+
+test('geometryOnlyModelCompilesNoAttributeCode', () => {
+  const { vertexShader, fragmentShader } = buildShaderVariant([position, normal]);
+  for (const word of ['ao', 'vAo', 'color', 'vColor', 'sh0', 'uShLight', 'coverage', 'NoData']) {
+    assert.ok(!new RegExp(`\\b${word}\\b`).test(vertexShader + fragmentShader), `"${word}" in a geometry-only shader`);
+  }
+  assert.match(fragmentShader, /float staticLight = uAmbient;/);
+});
+
+test('aoModulatesAmbient', () => {
+  const { features, vertexShader, fragmentShader } = buildShaderVariant([position, normal, { name: 'ao', dracoId: 2, type: 'uint8', components: 1 }]);
+  assert.equal(features.ao, true);
+  assert.match(vertexShader, /in float ao;/);
+  assert.match(fragmentShader, /float staticLight = uAmbient \* vAo;/);
+  assert.ok(!/uShLight/.test(vertexShader));
+});
+
+test('shVariantDeclaresSplitAttributesAndReplacesAmbient', () => {
+  const sh9 = { name: 'sh', dracoId: 3, type: 'int16', components: 9, scale: 1 / 32767 };
+  const { features, vertexShader, fragmentShader } = buildShaderVariant([position, normal, sh9]);
+  assert.equal(features.sh, 9);
+  assert.deepEqual(shAttributeSlices(9).map((s) => [s.name, s.size]), [['sh0', 4], ['sh1', 4], ['sh2', 1]]);
+  assert.match(vertexShader, /in vec4 sh0;\nin vec4 sh1;\nin float sh2;/);
+  assert.match(vertexShader, /sh2 \* uShLight\[8\]/);
+  assert.match(fragmentShader, /float staticLight = vShIrradiance;/);
+});
+
+test('colourWithCoverageGetsTheNoDataTint', () => {
+  const color = { name: 'color', dracoId: 4, type: 'uint8', components: 4 };
+  const { features, fragmentShader } = buildShaderVariant([position, color]);
+  assert.equal(features.coverage, true);
+  assert.equal(features.normal, false);
+  assert.match(fragmentShader, /if \(uShowNoData && vColor.a < 0.5\) rgb = uNoDataTint/);
+  assert.match(fragmentShader, /dFdx/, 'no normals: flat shading from derivatives');
+});
+
+test('shBasisIsOrthonormalOverTheSphere', () => {
+  // Monte-Carlo-free check: a Fibonacci sphere quadrature of Y_i Y_j ≈ δ_ij
+  const n = 20000;
+  const acc = Array.from({ length: 9 }, () => new Array(9).fill(0));
+  for (let k = 0; k < n; ++k) {
+    const z = 1 - (2 * (k + 0.5)) / n;
+    const r = Math.sqrt(1 - z * z);
+    const phi = k * Math.PI * (3 - Math.sqrt(5));
+    const y = shBasis([r * Math.cos(phi), r * Math.sin(phi), z], 9);
+    for (let i = 0; i < 9; ++i) for (let j = 0; j < 9; ++j) acc[i][j] += (y[i] * y[j] * 4 * Math.PI) / n;
+  }
+  for (let i = 0; i < 9; ++i) for (let j = 0; j < 9; ++j) assert.ok(Math.abs(acc[i][j] - (i === j ? 1 : 0)) < 2e-3, `<Y${i},Y${j}> = ${acc[i][j]}`);
+});
