@@ -1,6 +1,6 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { buildShaderVariant, featuresOf, shAttributeSlices, shBasis } from '../../web-client/src/render/ShaderVariant.js';
+import { buildShaderVariant, featuresOf, shAttributeSlices, shBasis, shLighting } from '../../web-client/src/render/ShaderVariant.js';
 
 const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
 const normal = { name: 'normal', dracoId: 1, type: 'float32', components: 3 };
@@ -28,7 +28,8 @@ test('shVariantDeclaresSplitAttributesAndReplacesAmbient', () => {
   assert.deepEqual(shAttributeSlices(9).map((s) => [s.name, s.size]), [['sh0', 4], ['sh1', 4], ['sh2', 1]]);
   assert.match(vertexShader, /in vec4 sh0;\nin vec4 sh1;\nin float sh2;/);
   assert.match(vertexShader, /sh2 \* uShLight\[8\]/);
-  assert.match(fragmentShader, /float staticLight = vShIrradiance;/);
+  assert.match(fragmentShader, /float staticLight = uAmbient \* vShIrradiance;/);
+  assert.ok(!/vAo/.test(fragmentShader));
 });
 
 test('colourWithCoverageGetsTheNoDataTint', () => {
@@ -52,4 +53,25 @@ test('shBasisIsOrthonormalOverTheSphere', () => {
     for (let i = 0; i < 9; ++i) for (let j = 0; j < 9; ++j) acc[i][j] += (y[i] * y[j] * 4 * Math.PI) / n;
   }
   for (let i = 0; i < 9; ++i) for (let j = 0; j < 9; ++j) assert.ok(Math.abs(acc[i][j] - (i === j ? 1 : 0)) < 2e-3, `<Y${i},Y${j}> = ${acc[i][j]}`);
+});
+
+test('overcastSkyLightingIntegratesLikeItsRadiance', () => {
+  // Σ t_i L_i for the transfer of an unoccluded surface facing `up` (t = projection of max(cos,0))
+  // must equal ∫ L(ω) max(cos θ, 0) dω of the radiance (1 + 2 cos θ)/3 — within order-1 truncation.
+  const L = shLighting('overcast', 4, { up: [0, 0, 1] });
+  const n = 40000;
+  let t = [0, 0, 0, 0];
+  let exact = 0;
+  for (let k = 0; k < n; ++k) {
+    const z = 1 - (2 * (k + 0.5)) / n;
+    const r = Math.sqrt(1 - z * z);
+    const phi = k * Math.PI * (3 - Math.sqrt(5));
+    const d = [r * Math.cos(phi), r * Math.sin(phi), z];
+    const w = (4 * Math.PI) / n;
+    const cos = Math.max(z, 0);
+    t = t.map((v, i) => v + shBasis(d, 4)[i] * cos * w);
+    exact += ((1 + 2 * z) / 3) * cos * w;
+  }
+  const e = t.reduce((s, v, i) => s + v * L[i], 0);
+  assert.ok(Math.abs(e - exact) / exact < 0.05, `SH ${e} vs exact ${exact}`);
 });

@@ -32,7 +32,7 @@ export class ModelRenderer {
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
     if (this.features.sh) {
       this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh) };
-      this.uniforms.uShScale = { value: sh.scale ?? 1 };
+      this.uniforms.uShScale = { value: (sh.scale ?? 1) / Math.PI };
     }
     this.material = new THREE.RawShaderMaterial({
       glslVersion: THREE.GLSL3,

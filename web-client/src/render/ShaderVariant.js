@@ -80,7 +80,7 @@ export function buildShaderVariant(attributes) {
     '}',
   ].filter((l) => l !== '').join('\n');
 
-  const staticField = f.sh ? 'vShIrradiance' : f.ao ? 'uAmbient * vAo' : 'uAmbient';
+  const staticField = f.sh ? 'uAmbient * vShIrradiance' : f.ao ? 'uAmbient * vAo' : 'uAmbient';
   const fragmentShader = [
     'precision highp float;',
     'uniform vec3 uLightDirection;', // view space, towards the light
@@ -97,7 +97,7 @@ export function buildShaderVariant(attributes) {
     '  vec3 toEye = normalize(-vViewPosition);',
     '  float dynamicLight = uHeadLight * max(dot(n, toEye), 0.0) + uLightIntensity * max(dot(n, normalize(uLightDirection)), 0.0);',
     `  float staticLight = ${staticField};`,
-    f.color ? '  vec3 albedo = vColor.rgb;' : '  vec3 albedo = vec3(0.8);',
+    f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
     '  vec3 rgb;',
     '  if (uTerm == 1) rgb = vec3(staticLight);',
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
@@ -123,20 +123,22 @@ export function shBasis(d, count) {
 }
 
 /**
- * SH coefficients of a lighting preset (world space). 'overcast': the CIE overcast sky
- * (L ∝ (1 + 2 cos θ)/3 about `up`), projected on the basis; 'raking': a directional light from
- * `direction` (its SH projection, which rotates with the direction at no cost).
+ * SH coefficients (radiance) of a lighting preset in world space, for transfer vectors t with
+ * irradiance E = Σ t_i L_i (protocol/README.md "sh": a unit sky gives E = 2√π t_0).
+ * 'overcast': radiance (1 + 2 cos θ)/3 about `up` (a CIE-like overcast sky, brightest at the
+ * zenith); 'raking': a directional light of irradiance π from `direction` (L_i = π Y_i(d)),
+ * which rotates at run time at no cost. The shader divides by π, so an open surface under a
+ * unit sky shows 1 — the same range as AO.
  */
-export function shLighting(preset, count, { direction = [0, 0, 1], up = [0, 0, 1] } = {}) {
-  if (preset === 'raking') return shBasis(direction, count).map((v) => v * 3);
-  // overcast: zonal about `up`; coefficients from ∫(1+2cosθ)/3 Y_l0: c0 = 2√π/3 · 1 ... scaled
-  const zonal = [Math.sqrt(Math.PI) * (2 / 3) * 1.0, Math.sqrt(Math.PI / 3) * (4 / 9) * 1.0];
-  const y = shBasis(up, count);
+export function shLighting(preset, count, { direction = [0, 0, 1], up = [0, 1, 0] } = {}) {
+  if (preset === 'raking') return shBasis(direction, count).map((v) => v * Math.PI);
   const out = new Array(count).fill(0);
-  out[0] = zonal[0];
+  out[0] = (1 / 3) * 2 * Math.sqrt(Math.PI); // a · ∫Y00 dω
   if (count >= 4) {
-    // rotate the zonal l=1 term onto `up`: coefficient_m = zonal * sqrt(4π/3) * Y_1m(up)
-    for (let i = 1; i < 4; ++i) out[i] = zonal[1] * Math.sqrt((4 * Math.PI) / 3) * y[i];
+    const b = (2 / 3) * 0.488603 * ((4 * Math.PI) / 3); // b · ∫cos θ · Y10 dω
+    out[1] = b * up[1];
+    out[2] = b * up[2];
+    out[3] = b * up[0];
   }
   return out;
 }

@@ -80,6 +80,14 @@ export class Viewer {
     });
     this.resize_();
     this.trackball.frame(bounds);
+    // camera=tx,ty,tz,distance,qx,qy,qz,qw: a fixed view (benchmarks, shared links)
+    const camera = this.params.get('camera')?.split(',').map(Number);
+    if (camera && camera.length === 8 && camera.every(Number.isFinite)) {
+      this.trackball.target.set(camera[0], camera[1], camera[2]);
+      this.trackball.distance = camera[3];
+      this.trackball.orientation.set(camera[4], camera[5], camera[6], camera[7]).normalize();
+      this.trackball.apply_();
+    }
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
     this.setupControls_();
     if (this.modelId && !this.params.get('index')) {
@@ -166,6 +174,8 @@ export class Viewer {
     Object.assign(window.patinaStats, s, {
       ready: true, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
+      view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
+        fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
       idle: s.requestsInFlight === 0 && s.decoding === 0 && !animating,
     });
     if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
