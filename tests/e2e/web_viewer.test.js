@@ -68,6 +68,29 @@ test('viewerShowsIgeaWithinTenSecondsStreamsFinerNodesOnZoomAndRecentresFromTheM
   await page.context().close();
 });
 
+test('hotSpotMarkersAreDrawnAndOpenTheirPanel', async () => {
+  const centre = (await (await fetch(`${server.url}${igea.model.index}`)).json()).nodes[0].sphere;
+  await server.api('POST', `/api/models/${igea.model.id}/hotspots`, {
+    position: centre.slice(0, 3), normal: [0, 0, 1], title: 'Centre of the head', body: 'A note for restorers.', kind: 'text', target: null,
+  });
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/view/${igea.model.id}`);
+  await waitIdle(page);
+  await page.waitForFunction(() => window.patinaViewer.hotSpots?.list.length === 1, null, { timeout: 5000 });
+  const at = await page.evaluate(() => {
+    const v = window.patinaViewer;
+    const p = v.hotSpots.group.children[0].position.clone().project(v.camera);
+    const r = v.canvas.getBoundingClientRect();
+    return { x: r.left + ((p.x + 1) / 2) * r.width, y: r.top + ((1 - p.y) / 2) * r.height };
+  });
+  await page.mouse.click(at.x, at.y);
+  await page.waitForSelector('.hotspot-panel:not([hidden])', { timeout: 3000 });
+  assert.equal(await page.locator('.hotspot-panel h3').textContent(), 'Centre of the head');
+  await page.screenshot({ path: artifact('viewer-igea-hotspot.png') });
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
 test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () => {
   const page = await openPage(browser);
   await page.goto(`${server.url}/upload`);

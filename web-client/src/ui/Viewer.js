@@ -34,6 +34,15 @@ export class Viewer {
     this.frameTimes_ = [];
     this.firstFrameMs = null;
     this.adaptive = this.params.get('adaptive') === '1' ? new FrameRateController({ targetFps: 30, minError: 1, maxError: 6 }) : null;
+    // main-thread tasks over 50 ms (decoding runs in workers; this shows what is left)
+    this.longestTaskMs = 0;
+    try {
+      new PerformanceObserver((list) => {
+        for (const e of list.getEntries()) this.longestTaskMs = Math.max(this.longestTaskMs, e.duration);
+      }).observe({ entryTypes: ['longtask'] });
+    } catch {
+      // no Long Tasks API
+    }
     window.patinaViewer = this;
     window.patinaStats = { ready: false };
     window.addEventListener('resize', () => this.resize_());
@@ -172,7 +181,7 @@ export class Viewer {
     this.stats.show(s);
     if (this.firstFrameMs === null && cut.selected.size > 0) this.firstFrameMs = performance.now();
     Object.assign(window.patinaStats, s, {
-      ready: true, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs,
+      ready: true, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
