@@ -13,9 +13,16 @@ set(patina_bake_sources
   src/ingest/ingest.cpp
   src/generate/generate.cpp
   # --- pipeline (stage planning from the scene) ---
+  src/pipeline.cpp
+  src/cli_bake.cpp
+  src/stages/ingest.cpp
+  src/stages/build_hierarchy.cpp
+  src/stages/encode_patches.cpp
+  src/stages/publish.cpp
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
   src/hierarchy/hierarchy.cpp
   src/hierarchy/patch_encoder.cpp
+  src/hierarchy/model_writer.cpp
   src/hierarchy/triangle_distance.cpp
   # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
   src/raycast/ray_scene.cpp

@@ -44,6 +44,7 @@ const std::vector<Command> kCommands = {
      runIngestCommand},
     {"generate", "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj",
      runGenerateCommand},
+    {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite", runBakeCommand},
 };
 
 void printUsage(std::ostream& out) {

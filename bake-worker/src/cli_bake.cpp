@@ -1,0 +1,111 @@
+// `patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite`:
+// the offline bake, the same runBake() pipeline the workers run. Prints the stage reports as
+// JSON on stdout, stage progress on stderr; exit codes as in cli.h.
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "cli_args.h"
+#include "pipeline.h"
+
+namespace patina::bake {
+namespace {
+
+constexpr const char* kBakeUsage =
+    "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite\n"
+    "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
+    "       [--threads N] [--quiet]";
+
+bool parseInt(const std::string& text, int lo, int hi, int& out) {
+  try {
+    std::size_t used = 0;
+    long v = std::stol(text, &used);
+    if (used != text.size() || v < lo || v > hi) return false;
+    out = static_cast<int>(v);
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
+}  // namespace
+
+int runBakeCommand(const Args& args) {
+  const ParsedArgs a = parseArgs(args,
+                                 {"--mesh", "--scene", "--out", "--photos", "--cameras", "--position-bits",
+                                  "--normal-bits", "--draco-level", "--cell-triangles", "--threads"},
+                                 {"--quiet"});
+  auto usage = [](const std::string& why) {
+    std::cerr << "patina-bake bake: " << why << "\n" << kBakeUsage << "\n";
+    return kExitUsage;
+  };
+  if (!a.error.empty()) return usage(a.error);
+  for (const char* required : {"--mesh", "--scene", "--out"})
+    if (!a.values.count(required)) return usage(std::string(required) + " is required");
+  if (a.values.count("--photos") != a.values.count("--cameras"))
+    return usage("--photos and --cameras go together");
+
+  BakeSettings settings;
+  struct IntOption {
+    const char* name;
+    int lo, hi;
+    int* target;
+  };
+  int cell_triangles = static_cast<int>(settings.hierarchy.max_cell_triangles);
+  const IntOption int_options[] = {{"--position-bits", 10, 30, &settings.position_bits},
+                                   {"--normal-bits", 4, 30, &settings.normal_bits},
+                                   {"--draco-level", 0, 10, &settings.draco_level},
+                                   {"--cell-triangles", 64, 1 << 20, &cell_triangles},
+                                   {"--threads", 1, 1024, &settings.threads}};
+  for (const IntOption& o : int_options) {
+    auto it = a.values.find(o.name);
+    if (it != a.values.end() && !parseInt(it->second, o.lo, o.hi, *o.target))
+      return usage(std::string(o.name) + " must be an integer in [" + std::to_string(o.lo) + ", " +
+                   std::to_string(o.hi) + "], got '" + it->second + "'");
+  }
+  settings.hierarchy.max_cell_triangles = static_cast<std::uint32_t>(cell_triangles);
+
+  BakeInputs inputs;
+  inputs.mesh = a.values.at("--mesh");
+  inputs.out = a.values.at("--out");
+  if (a.values.count("--photos")) {
+    inputs.photos_dir = a.values.at("--photos");
+    inputs.cameras = a.values.at("--cameras");
+  }
+  const std::string scene_path = a.values.at("--scene");
+  std::ifstream scene_file(scene_path, std::ios::binary);
+  if (!scene_file) return reportFailure(protocol::notFound(scene_path + ": cannot open scene"));
+  std::stringstream scene_text;
+  scene_text << scene_file.rdbuf();
+  auto scene = protocol::parseScene(scene_text.str());
+  if (!scene.isOk())
+    return reportFailure(protocol::Status(scene.status().code(), scene_path + ": " + scene.status().message()));
+  inputs.scene = std::move(scene).value();
+
+  const bool quiet = a.flags.count("--quiet") > 0;
+  std::mutex progress_mutex;
+  int last_percent = -1;
+  std::string last_stage;
+  BakeObserver observer;
+  observer.on_progress = [&](std::string_view stage, double fraction) {
+    if (quiet) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    int percent = static_cast<int>(fraction * 100);
+    if (stage == last_stage && percent / 10 == last_percent / 10) return;
+    last_stage = std::string(stage);
+    last_percent = percent;
+    std::cerr << "patina-bake: " << stage << " " << percent << "%\n";
+  };
+  auto reports = runBake(inputs, observer, settings);
+  if (!reports.isOk()) return reportFailure(reports.status());
+  nlohmann::json out = nlohmann::json::array();
+  for (const StageReport& r : *reports) out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}});
+  std::cout << nlohmann::json({{"out", inputs.out.string()}, {"stages", out}}).dump(2) << "\n";
+  return kExitOk;
+}
+
+}  // namespace patina::bake

@@ -1,0 +1,140 @@
+#include "hierarchy/model_writer.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+
+#include <openssl/evp.h>
+#include <sqlite3.h>
+
+namespace patina::bake {
+namespace {
+
+protocol::Status sqliteError(const std::filesystem::path& out, sqlite3* db, const std::string& what) {
+  return protocol::ioError(out.string() + ": " + what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
+}
+
+protocol::Status fsyncPath(const std::filesystem::path& path, bool directory) {
+  int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return protocol::ioError(path.string() + ": cannot open for fsync");
+  int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) return protocol::ioError(path.string() + ": fsync failed");
+  return protocol::Status::ok();
+}
+
+protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::filesystem::path& out,
+                               const ModelFileContents& contents) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(tmp.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr) !=
+      SQLITE_OK) {
+    protocol::Status s = sqliteError(out, db, "cannot create " + tmp.filename().string());
+    sqlite3_close_v2(db);
+    return s;
+  }
+  struct Closer {
+    sqlite3* db;
+    ~Closer() { sqlite3_close_v2(db); }
+  } closer{db};
+  const char* schema =
+      "PRAGMA journal_mode=OFF; PRAGMA synchronous=OFF;"
+      "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+      "CREATE TABLE nodes(id INTEGER PRIMARY KEY, chunk BLOB NOT NULL, sha256 TEXT NOT NULL);"
+      "CREATE TABLE stats(stage TEXT PRIMARY KEY, seconds REAL NOT NULL, metrics TEXT NOT NULL);"
+      "BEGIN;";
+  if (sqlite3_exec(db, schema, nullptr, nullptr, nullptr) != SQLITE_OK) return sqliteError(out, db, "schema");
+  auto prepare = [&](const char* sql, sqlite3_stmt** stmt) { return sqlite3_prepare_v2(db, sql, -1, stmt, nullptr) == SQLITE_OK; };
+  {
+    sqlite3_stmt* stmt = nullptr;
+    if (!prepare("INSERT INTO meta(key, value) VALUES(?, ?)", &stmt)) return sqliteError(out, db, "meta");
+    const std::string index = contents.index.dump();
+    const std::string scene = contents.scene.dump();
+    const std::pair<const char*, const std::string*> rows[] = {
+        {"index", &index}, {"scene", &scene}};
+    bool ok = true;
+    auto insert = [&](const char* key, const std::string& value) {
+      sqlite3_bind_text(stmt, 1, key, -1, SQLITE_STATIC);
+      sqlite3_bind_text(stmt, 2, value.data(), static_cast<int>(value.size()), SQLITE_STATIC);
+      ok = ok && sqlite3_step(stmt) == SQLITE_DONE;
+      sqlite3_reset(stmt);
+    };
+    insert("format", std::string("patina-model/1"));
+    for (const auto& [key, value] : rows) insert(key, *value);
+    sqlite3_finalize(stmt);
+    if (!ok) return sqliteError(out, db, "meta");
+  }
+  {
+    sqlite3_stmt* stmt = nullptr;
+    if (!prepare("INSERT INTO nodes(id, chunk, sha256) VALUES(?, ?, ?)", &stmt)) return sqliteError(out, db, "nodes");
+    bool ok = true;
+    for (std::size_t id = 0; contents.chunks && id < contents.chunks->size() && ok; ++id) {
+      const auto& chunk = (*contents.chunks)[id];
+      const std::string hash = sha256Hex(chunk.data(), chunk.size());
+      sqlite3_bind_int64(stmt, 1, static_cast<sqlite3_int64>(id));
+      sqlite3_bind_blob64(stmt, 2, chunk.data(), chunk.size(), SQLITE_STATIC);
+      sqlite3_bind_text(stmt, 3, hash.c_str(), -1, SQLITE_TRANSIENT);
+      ok = sqlite3_step(stmt) == SQLITE_DONE;
+      sqlite3_reset(stmt);
+    }
+    sqlite3_finalize(stmt);
+    if (!ok) return sqliteError(out, db, "nodes");
+  }
+  {
+    sqlite3_stmt* stmt = nullptr;
+    if (!prepare("INSERT INTO stats(stage, seconds, metrics) VALUES(?, ?, ?)", &stmt)) return sqliteError(out, db, "stats");
+    bool ok = true;
+    for (const auto& s : contents.stats) {
+      const std::string name = s.value("name", "");
+      const std::string metrics = s.value("metrics", nlohmann::json::object()).dump();
+      sqlite3_bind_text(stmt, 1, name.c_str(), -1, SQLITE_TRANSIENT);
+      sqlite3_bind_double(stmt, 2, s.value("seconds", 0.0));
+      sqlite3_bind_text(stmt, 3, metrics.c_str(), -1, SQLITE_TRANSIENT);
+      ok = ok && sqlite3_step(stmt) == SQLITE_DONE;
+      sqlite3_reset(stmt);
+    }
+    sqlite3_finalize(stmt);
+    if (!ok) return sqliteError(out, db, "stats");
+  }
+  if (sqlite3_exec(db, "COMMIT;", nullptr, nullptr, nullptr) != SQLITE_OK) return sqliteError(out, db, "commit");
+  return protocol::Status::ok();
+}
+
+}  // namespace
+
+std::string sha256Hex(const std::uint8_t* data, std::size_t size) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(data, size, digest, &length, EVP_sha256(), nullptr);
+  static const char* kHex = "0123456789abcdef";
+  std::string hex;
+  for (unsigned int i = 0; i < length; ++i) {
+    hex.push_back(kHex[digest[i] >> 4]);
+    hex.push_back(kHex[digest[i] & 15]);
+  }
+  return hex;
+}
+
+protocol::Status writeModelFile(const std::filesystem::path& out, const ModelFileContents& contents) {
+  static std::atomic<unsigned> counter{0};
+  std::filesystem::path dir = out.parent_path().empty() ? std::filesystem::path(".") : out.parent_path();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return protocol::ioError(out.string() + ": folder does not exist");
+  const std::filesystem::path tmp =
+      dir / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  std::filesystem::remove(tmp, ec);
+  protocol::Status status = writeDatabase(tmp, out, contents);
+  if (status.isOk()) status = fsyncPath(tmp, false);
+  if (status.isOk()) {
+    std::filesystem::rename(tmp, out, ec);
+    if (ec) status = protocol::ioError(out.string() + ": cannot rename into place: " + ec.message());
+  }
+  if (!status.isOk()) {
+    std::filesystem::remove(tmp, ec);
+    return status;
+  }
+  return fsyncPath(dir, true);
+}
+
+}  // namespace patina::bake

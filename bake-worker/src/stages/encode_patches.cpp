@@ -1,0 +1,31 @@
+// encodePatches: every node's chunk (standalone Draco bitstreams per patch on one global
+// position grid) and the index (hierarchy/patch_encoder.h, DESIGN.md "Chunks").
+#include "hierarchy/patch_encoder.h"
+
+#include "stages/stages.h"
+
+namespace patina::bake {
+
+nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
+  PatchEncoding encoding;
+  encoding.position_bits = state.settings.position_bits;
+  encoding.normal_bits = state.settings.normal_bits;
+  encoding.draco_level = state.settings.draco_level;
+  encoding.threads = state.settings.threads;
+  auto model = encodePatchDag(state.dag, encoding, state.inputs->scene.units);
+  if (!model.isOk()) throw StageError(model.status());
+  state.index = std::move(model->index);
+  for (const auto& [key, value] : state.index_extensions.items()) state.index[key] = value;
+  state.chunks = std::move(model->chunks);
+  context.progress(1.0);
+  const double triangles = static_cast<double>(state.dag.stats.input_triangles);
+  return {{"bytes", model->bytes},
+          {"bytesPerInputTriangle", triangles > 0 ? static_cast<double>(model->bytes) / triangles : 0.0},
+          {"positionBits", encoding.position_bits},
+          {"gridStep", state.index["grid"]["step"]},
+          {"normalBits", encoding.normal_bits},
+          {"dracoLevel", encoding.draco_level},
+          {"attributes", state.index["attributes"].size()}};
+}
+
+}  // namespace patina::bake

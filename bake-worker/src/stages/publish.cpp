@@ -1,0 +1,25 @@
+// publish: the model file of this version (hierarchy/model_writer.h), written under a temporary
+// name and renamed into place, so a failed or killed bake never leaves a partial file.
+#include <filesystem>
+
+#include "hierarchy/model_writer.h"
+#include "stages/stages.h"
+
+namespace patina::bake {
+
+nlohmann::json publish(BakeState& state, const StageContext& context) {
+  ModelFileContents contents;
+  contents.index = state.index;
+  contents.scene = protocol::sceneToJson(state.inputs->scene);
+  contents.chunks = &state.chunks;
+  for (const StageReport& r : state.reports)
+    contents.stats.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}});
+  protocol::Status status = writeModelFile(state.inputs->out, contents);
+  if (!status.isOk()) throw StageError(status);
+  context.progress(1.0);
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(state.inputs->out, ec);
+  return {{"file", state.inputs->out.string()}, {"bytes", ec ? 0 : bytes}, {"nodes", state.chunks.size()}};
+}
+
+}  // namespace patina::bake
