@@ -31,6 +31,21 @@ export class LightControl {
     this.draw();
   }
 
+  /** Rotates the direction by a drag of (dx, dy) pixels (a light trackball on the main view). */
+  rotateBy(dx, dy, size) {
+    let [x, y] = this.direction;
+    x += (2 * dx) / size;
+    y -= (2 * dy) / size;
+    const l = Math.hypot(x, y);
+    if (l > 1) {
+      x /= l;
+      y /= l;
+    }
+    this.direction = [x, y, Math.sqrt(Math.max(0, 1 - x * x - y * y))];
+    this.draw();
+    this.onChange(this.direction);
+  }
+
   draw() {
     const c = this.canvas.getContext('2d');
     const w = this.canvas.width;

@@ -1,7 +1,7 @@
 // Camera trackball for inspecting an object: drag rotates about the target (virtual trackball),
 // right/middle-drag or shift-drag pans, the wheel zooms towards the point under the cursor, two
 // fingers pinch-zoom and pan; reset() and animateTo() move with an eased transition. Mouse and
-// touch both go through pointer events. Calls onChange() whenever the camera moved.
+// touch both go through pointer events; ctrl-drag is handed to onLightDrag (the light trackball). Calls onChange() whenever the camera moved.
 import * as THREE from 'three';
 
 export class Trackball {
@@ -17,6 +17,7 @@ export class Trackball {
     this.pointers_ = new Map();
     this.enabled = true;
     this.pickPlanePoint = null; // optional (clientX, clientY) -> Vector3 on the surface
+    this.onLightDrag = null; // optional (dx, dy): ctrl-drag moves the light instead of the camera
     element.style.touchAction = 'none';
     element.addEventListener('pointerdown', (e) => this.onPointerDown_(e));
     element.addEventListener('pointermove', (e) => this.onPointerMove_(e));
@@ -129,7 +130,7 @@ export class Trackball {
   onPointerDown_(e) {
     if (!this.enabled) return;
     this.element.setPointerCapture(e.pointerId);
-    this.pointers_.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey });
+    this.pointers_.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey, light: e.ctrlKey || e.metaKey });
     this.animation_ = null;
   }
 
@@ -150,7 +151,8 @@ export class Trackball {
     }
     p.x = e.clientX;
     p.y = e.clientY;
-    if (p.button === 1 || p.button === 2 || p.shift) this.pan(dx, dy);
+    if (p.light && this.onLightDrag) this.onLightDrag(dx, dy);
+    else if (p.button === 1 || p.button === 2 || p.shift) this.pan(dx, dy);
     else this.rotate(dx, dy);
   }
 

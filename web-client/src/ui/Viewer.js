@@ -221,6 +221,7 @@ export class Viewer {
     const u = this.modelRenderer.uniforms;
     const f = this.modelRenderer.features;
     this.lightControl = new LightControl($('canvas.light'), { onChange: () => this.invalidate() });
+    this.trackball.onLightDrag = (dx, dy) => this.lightControl.rotateBy(dx, dy, Math.min(this.canvas.clientWidth, this.canvas.clientHeight));
     $('.reset').onclick = () => this.trackball.reset();
     const term = $('select.term');
     // offer only the terms this model has
