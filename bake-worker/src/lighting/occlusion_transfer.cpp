@@ -49,6 +49,42 @@ float obscuranceWeight(float d, float dmax) {
   return (1.0f - std::exp(-4.0f * d / dmax)) * norm;
 }
 
+// The k rays of one point (origin offset along the normal, cosine-weighted rotated Hammersley
+// directions; uniform sphere directions from the point itself when the normal is unusable).
+// Returns whether the normal was usable.
+bool buildPointRays(const RayScene& scene, const Vec3f& p, const Vec3f& raw_n, std::uint64_t hash,
+                    std::uint32_t k, float tfar, std::vector<Ray>& rays, std::vector<Vec3f>& directions) {
+  const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] +
+                              double(raw_n[2]) * raw_n[2]);
+  const bool has_normal = std::isfinite(nl) && nl > 1e-6;
+  const auto shift = shiftsFromHash(hash);
+  rays.resize(k);
+  directions.resize(k);
+  Vec3f origin = p;
+  float tnear = 0.0f;
+  if (has_normal) {
+    const Vec3f n{float(raw_n[0] / nl), float(raw_n[1] / nl), float(raw_n[2] / nl)};
+    Vec3f t, b;
+    orthonormalBasis(n, t, b);
+    origin = scene.offsetOrigin(p, n);
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
+      const Vec3f l = cosineHemisphereDirection(uv[0], uv[1]);
+      directions[i] = {t[0] * l[0] + b[0] * l[1] + n[0] * l[2],
+                       t[1] * l[0] + b[1] * l[1] + n[1] * l[2],
+                       t[2] * l[0] + b[2] * l[1] + n[2] * l[2]};
+    }
+  } else {
+    tnear = scene.rayEpsilon(p);
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
+      directions[i] = uniformSphereDirection(uv[0], uv[1]);
+    }
+  }
+  for (std::uint32_t i = 0; i < k; ++i) rays[i] = Ray{origin, directions[i], tnear, tfar};
+  return has_normal;
+}
+
 void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
   const TransferOptions& o = *pass.options;
   const int c = pass.components;
@@ -61,40 +97,12 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
     out[0] = scalar ? 1.0f : 0.28209479f;
     return;
   }
-  const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] +
-                              double(raw_n[2]) * raw_n[2]);
-  const bool has_normal = std::isfinite(nl) && nl > 1e-6;
   const std::uint32_t k = std::uint32_t(o.rays);
   const std::uint64_t hash =
       pass.index_ids ? vertexIdHash(index, o.seed)
       : pass.ids.empty() ? vertexHash(p, raw_n, o.seed)
                          : vertexIdHash(pass.ids[index], o.seed);
-  const auto shift = shiftsFromHash(hash);
-  s.rays.resize(k);
-  s.directions.resize(k);
-
-  Vec3f origin = p;
-  float tnear = 0.0f;
-  if (has_normal) {
-    const Vec3f n{float(raw_n[0] / nl), float(raw_n[1] / nl), float(raw_n[2] / nl)};
-    Vec3f t, b;
-    orthonormalBasis(n, t, b);
-    origin = pass.scene->offsetOrigin(p, n);
-    for (std::uint32_t i = 0; i < k; ++i) {
-      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
-      const Vec3f l = cosineHemisphereDirection(uv[0], uv[1]);
-      s.directions[i] = {t[0] * l[0] + b[0] * l[1] + n[0] * l[2],
-                         t[1] * l[0] + b[1] * l[1] + n[1] * l[2],
-                         t[2] * l[0] + b[2] * l[1] + n[2] * l[2]};
-    }
-  } else {
-    tnear = pass.scene->rayEpsilon(p);
-    for (std::uint32_t i = 0; i < k; ++i) {
-      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
-      s.directions[i] = uniformSphereDirection(uv[0], uv[1]);
-    }
-  }
-  for (std::uint32_t i = 0; i < k; ++i) s.rays[i] = Ray{origin, s.directions[i], tnear, pass.tfar};
+  const bool has_normal = buildPointRays(*pass.scene, p, raw_n, hash, k, pass.tfar, s.rays, s.directions);
 
   double acc[kMaxShCoefficients] = {};
   float y[kMaxShCoefficients];
@@ -302,6 +310,18 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
   pass.out = &result;
   if (!runPass(pass, threads, progress, span_of(done), 1.0)) return {};
   return result;
+}
+
+void pointRays(const RayScene& scene, const Vec3f& position, const Vec3f& normal, std::uint64_t id,
+               const TransferOptions& options, std::vector<Ray>& rays) {
+  std::vector<Vec3f> directions;
+  const float tfar = options.max_distance ? *options.max_distance : kInfinity;
+  if (!std::isfinite(position[0]) || !std::isfinite(position[1]) || !std::isfinite(position[2])) {
+    rays.clear();
+    return;
+  }
+  buildPointRays(scene, position, normal, vertexIdHash(id, options.seed), std::uint32_t(options.rays),
+                 tfar, rays, directions);
 }
 
 std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& full_resolution,

@@ -76,6 +76,11 @@ std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& fu
                                            const SurfacePoints& points, TransferOptions options,
                                            const ProgressCallback& progress = {});
 
+// The rays the first pass traces for one point named `id` (as in SurfacePoints::ids): for the
+// speed benchmark's bare Embree loop over the very same rays. Empty for a non-finite position.
+void pointRays(const RayScene& scene, const Vec3f& position, const Vec3f& normal, std::uint64_t id,
+               const TransferOptions& options, std::vector<Ray>& rays);
+
 // Area-weighted vertex normals computed in double; faces with area below 1e-12 x (longest
 // edge)^2 are skipped (OpenMesh counts slivers fully, BAKE-NOTES). A vertex with no usable face
 // gets (0,0,0).

@@ -7,6 +7,7 @@
 // Runs only when the scene has `shOcclusion` (planStages).
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include "lighting/attribute_encoding.h"
 #include "lighting/dag_vertices.h"
@@ -46,7 +47,11 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
   if (values.size() != points.positions.size() * std::size_t(components)) {
     throw StageError(protocol::failedPrecondition("bake cancelled"));
   }
-  const double scale = lighting::shEncodingScale(values);
+  // Stored as irradiance transfer t_j = integral V (n.w) Y_j dw = pi x the kernel's normalised
+  // values (protocol/README.md "sh"): E = sum_j L_j t_j, and E / pi is in the AO range.
+  std::vector<float> stored(values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) stored[i] = float(double(values[i]) * std::numbers::pi);
+  const double scale = lighting::shEncodingScale(stored);
   forEachNode(
       state.dag,
       [&](PatchNode& node) {
@@ -54,11 +59,12 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
         attribute.name = "sh";
         attribute.type = AttributeType::kInt16;
         attribute.components = components;
-        attribute.data = lighting::encodeShInt16(lighting::nodeValues(node, points, values, components), scale);
+        attribute.data = lighting::encodeShInt16(lighting::nodeValues(node, points, stored, components), scale);
         attribute.encoding = {{"encoding", "int16-scaled"},
                               {"scale", scale},
                               {"order", effect.order},
                               {"basis", "sh-real-orthonormal"},
+                              {"transfer", "irradiance"},
                               {"bounces", effect.bounces}};
         node.attributes.push_back(std::move(attribute));
       },
@@ -68,7 +74,7 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
   if (!scene_doc.sun) {
     releaseSharedRayScene(state.mesh);
   }
-  // The unit-sky irradiance E = 2 sqrt(pi) t_0: the same quantity the AO stage reports.
+  // The unit-sky irradiance over pi, 2 sqrt(pi) t_0 / pi: the quantity the AO stage reports.
   double sum = 0.0;
   for (std::size_t i = 0; i < points.positions.size(); ++i) sum += values[i * components];
   const std::uint64_t rays = lighting::tracedRayCount(points.positions.size(), state.mesh.vertexCount(), options);
@@ -82,9 +88,9 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
           {"bvhSeconds", build_seconds},
           {"traceSeconds", trace_seconds},
           {"raysPerSecond", trace_seconds > 0 ? double(rays) / trace_seconds : 0.0},
-          {"meanUnitSkyIrradiance",
+          {"meanUnitSkyAo",
            points.positions.empty() ? 0.0
-                                    : 2.0 * std::sqrt(3.14159265358979323846) * sum / double(points.positions.size())}};
+                                    : 2.0 * std::sqrt(std::numbers::pi) * sum / double(points.positions.size())}};
 }
 
 }  // namespace patina::bake

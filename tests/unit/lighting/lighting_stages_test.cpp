@@ -90,6 +90,15 @@ TEST(LightingStages, shOcclusionStoresScaledInt16ThatDecodesToTheTransfer) {
   EXPECT_EQ(metrics["coefficients"], 9);
   const double scale = metrics["scale"];
   EXPECT_GT(scale, 0.0);
+  const RayScene scene(f.state.mesh);
+  std::vector<std::uint64_t> ids(f.state.mesh.vertexCount());
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
+  lighting::TransferOptions options;
+  options.rays = 32;
+  options.bounces = 1;
+  options.sh_order = 2;
+  const auto expected = lighting::computeTransfer(
+      scene, f.state.mesh, {f.state.mesh.positions, f.state.mesh.normals, ids}, options);
   for (const PatchNode& node : f.state.dag.nodes) {
     const VertexAttribute* sh = findAttribute(node, "sh");
     ASSERT_NE(sh, nullptr) << "node " << node.id;
@@ -99,9 +108,14 @@ TEST(LightingStages, shOcclusionStoresScaledInt16ThatDecodesToTheTransfer) {
     EXPECT_EQ(sh->encoding["order"], 2);
     ASSERT_EQ(sh->data.size(), node.vertexCount() * 9 * 2);
     for (std::size_t i = 0; i < node.vertexCount(); ++i) {
+      // Unit sky: E = 2 sqrt(pi) t_0 is the irradiance; E / pi is in the AO range.
       const float e = 2.0f * std::sqrt(std::numbers::pi_v<float>) *
-                      lighting::decodeShInt16(sh->data, scale, i * 9);
+                      lighting::decodeShInt16(sh->data, scale, i * 9) / std::numbers::pi_v<float>;
       ASSERT_TRUE(std::isfinite(e));
+      for (int j = 0; j < 9; ++j) {
+        ASSERT_NEAR(lighting::decodeShInt16(sh->data, scale, i * 9 + j),
+                    std::numbers::pi * expected[node.source_vertices[i] * 9 + j], 0.5 * scale + 1e-6);
+      }
       ASSERT_GE(e, -1e-3f);
       ASSERT_LE(e, 1.0f + 1e-3f);
     }

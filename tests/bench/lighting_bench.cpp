@@ -1,0 +1,367 @@
+// Lighting bake benchmarks (issue 7; not part of ctest). Modes:
+//   lighting_bench speed  [--triangles N] [--rays K] [--vertices M]
+//       AO kernel rays/s vs a bare Embree occlusion loop (rtcOccluded1M and rtcOccluded1, same
+//       scene flags, same rays, same 2 threads), alternated 3x in one run, best of each.
+//   lighting_bench big    [--triangles N] [--rays K]
+//       BVH build + AO of every vertex of an N-triangle relief (the 4M x 128 rays <= 60 s target).
+//   lighting_bench curves --mesh igea|relief [--triangles N] [--subset S] [--csv FILE]
+//       error vs rays vs seconds against a 4096-ray reference; SH order 1 vs 2; bounces 0-3.
+// Prints markdown tables (docs/benchmarks.md "Lighting bakes").
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "generate/generate.h"
+#include "ingest/ingest.h"
+#include "lighting/occlusion_transfer.h"
+#include "lighting/spherical_harmonics.h"
+#include "raycast/ray_scene.h"
+
+using namespace patina::bake;
+using namespace patina::bake::lighting;
+
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::string arg(int argc, char** argv, const char* name, const char* fallback) {
+  for (int i = 2; i + 1 < argc; ++i) {
+    if (std::strcmp(argv[i], name) == 0) return argv[i + 1];
+  }
+  return fallback;
+}
+
+Mesh reliefMesh(std::uint64_t triangles) {
+  GenerateOptions g;
+  g.kind = "relief";
+  g.triangles = triangles;
+  g.seed = 7;
+  auto mesh = generateMesh(g);
+  if (!mesh.isOk()) {
+    std::fprintf(stderr, "generate: %s\n", mesh.status().toString().c_str());
+    std::exit(1);
+  }
+  return std::move(mesh).value();
+}
+
+Mesh igeaMesh() {
+  auto r = ingestMesh(PATINA_SHARED_DATA "/igea.ply");
+  if (!r.isOk()) {
+    std::fprintf(stderr, "ingest: %s\n", r.status().toString().c_str());
+    std::exit(1);
+  }
+  return std::move(r).value().mesh;
+}
+
+void ensureNormals(Mesh& mesh) {
+  if (mesh.normals.size() != mesh.positions.size()) mesh.normals = areaWeightedNormals(mesh);
+}
+
+// A bare Embree scene with RayScene's flags (ROBUST, MEDIUM), positions as given.
+struct BareScene {
+  RTCDevice device;
+  RTCScene scene;
+  explicit BareScene(const Mesh& mesh) {
+    device = rtcNewDevice(nullptr);
+    scene = rtcNewScene(device);
+    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                          12, mesh.positions.size() + 1));
+    std::memcpy(v, mesh.positions.data(), mesh.positions.size() * 12);
+    auto* t = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                  12, mesh.triangles.size()));
+    std::memcpy(t, mesh.triangles.data(), mesh.triangles.size() * 12);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(scene);
+  }
+  ~BareScene() {
+    rtcReleaseScene(scene);
+    rtcReleaseDevice(device);
+  }
+};
+
+template <typename F>
+void onThreads(int threads, F&& body) {
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back([&, t] {
+    patina::bake::ScopedFlushDenormals ftz;
+    body(t);
+  });
+  for (auto& th : pool) th.join();
+}
+
+int speed(int argc, char** argv) {
+  const auto triangles = std::stoull(arg(argc, argv, "--triangles", "1000000"));
+  const int k = std::stoi(arg(argc, argv, "--rays", "64"));
+  const auto max_vertices = std::stoull(arg(argc, argv, "--vertices", "100000"));
+  const int threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  Mesh mesh = reliefMesh(triangles);
+  ensureNormals(mesh);
+  const std::size_t n = std::min<std::size_t>(mesh.positions.size(), max_vertices);
+  std::vector<std::uint64_t> ids(n);
+  for (std::size_t i = 0; i < n; ++i) ids[i] = i;
+  const RayScene scene(mesh);
+  const BareScene bare(mesh);
+  TransferOptions options;
+  options.rays = k;
+  options.threads = threads;
+  // The very rays the kernel traces, precomputed for the bare loops.
+  std::vector<RTCRay> rays;
+  rays.reserve(n * std::size_t(k));
+  std::vector<Ray> tmp;
+  for (std::size_t i = 0; i < n; ++i) {
+    pointRays(scene, mesh.positions[i], mesh.normals[i], ids[i], options, tmp);
+    for (const Ray& r : tmp) {
+      RTCRay x{};
+      x.org_x = r.origin[0]; x.org_y = r.origin[1]; x.org_z = r.origin[2];
+      x.dir_x = r.direction[0]; x.dir_y = r.direction[1]; x.dir_z = r.direction[2];
+      x.tnear = r.tnear; x.tfar = r.tfar; x.mask = 0xFFFFFFFFu;
+      rays.push_back(x);
+    }
+  }
+  const std::size_t total = rays.size();
+  std::vector<RTCRay> work(total);
+  auto bareLoop = [&](bool stream) {
+    std::memcpy(work.data(), rays.data(), total * sizeof(RTCRay));
+    const double t0 = now();
+    onThreads(threads, [&](int t) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      // Interleaved chunks of one vertex's rays (k), like the kernel's blocks.
+      for (std::size_t v = std::size_t(t) * 32; v < n; v += std::size_t(threads) * 32) {
+        const std::size_t end = std::min(n, v + 32);
+        for (std::size_t u = v; u < end; ++u) {
+          RTCRay* chunk = work.data() + u * std::size_t(k);
+          if (stream) {
+            rtcOccluded1M(bare.scene, &ctx, chunk, unsigned(k), sizeof(RTCRay));
+          } else {
+            for (int i = 0; i < k; ++i) rtcOccluded1(bare.scene, &ctx, chunk + i);
+          }
+        }
+      }
+    });
+    return now() - t0;
+  };
+  double best_stream = 1e9, best_single = 1e9, best_kernel = 1e9;
+  std::size_t occluded = 0;
+  double ao_mean = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    best_stream = std::min(best_stream, bareLoop(true));
+    occluded = 0;
+    for (const RTCRay& r : work) occluded += r.tfar < 0;
+    best_single = std::min(best_single, bareLoop(false));
+    const double t0 = now();
+    const auto ao = computeAmbientOcclusion(scene, mesh, {std::span(mesh.positions).first(n),
+                                                          std::span(mesh.normals).first(n), ids}, options);
+    best_kernel = std::min(best_kernel, now() - t0);
+    ao_mean = 0;
+    for (float a : ao) ao_mean += a;
+    ao_mean /= double(ao.size());
+  }
+  std::printf("| mesh | vertices | rays/vertex | occluded | bare rtcOccluded1M Mrays/s | bare rtcOccluded1 Mrays/s | AO kernel Mrays/s | kernel / best bare |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  const double m = double(total) / 1e6;
+  std::printf("| relief %llu tri | %zu | %d | %.1f%% (AO mean %.3f) | %.2f | %.2f | %.2f | %.0f%% |\n",
+              (unsigned long long)mesh.triangleCount(), n, k, 100.0 * double(occluded) / double(total), ao_mean,
+              m / best_stream, m / best_single, m / best_kernel,
+              100.0 * std::min(best_stream, best_single) / best_kernel);
+  return 0;
+}
+
+int big(int argc, char** argv) {
+  const auto triangles = std::stoull(arg(argc, argv, "--triangles", "4000000"));
+  const int k = std::stoi(arg(argc, argv, "--rays", "128"));
+  const double t_gen = now();
+  Mesh mesh = reliefMesh(triangles);
+  ensureNormals(mesh);
+  const double t0 = now();
+  const RayScene scene(mesh);
+  const double t1 = now();
+  TransferOptions options;
+  options.rays = k;
+  std::vector<std::uint64_t> ids(mesh.positions.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
+  const auto ao = computeAmbientOcclusion(scene, mesh, {mesh.positions, mesh.normals, ids}, options);
+  const double t2 = now();
+  double mean = 0;
+  for (float a : ao) mean += a;
+  std::printf("| triangles | vertices | rays/vertex | generate s | BVH s | AO s | total (BVH+AO) s | Mrays/s | AO mean |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| %zu | %zu | %d | %.1f | %.2f | %.1f | %.1f | %.2f | %.3f |\n", mesh.triangleCount(),
+              mesh.vertexCount(), k, t0 - t_gen, t1 - t0, t2 - t1, t2 - t0,
+              double(mesh.vertexCount()) * k / (t2 - t1) / 1e6, mean / double(ao.size()));
+  return 0;
+}
+
+struct Subset {
+  std::vector<Vec3f> p, n;
+  std::vector<std::uint64_t> ids;
+};
+
+Subset subsetOf(const Mesh& mesh, std::size_t count) {
+  Subset s;
+  const std::size_t stride = std::max<std::size_t>(1, mesh.positions.size() / count);
+  for (std::size_t i = 0; i < mesh.positions.size(); i += stride) {
+    const Vec3f& nn = mesh.normals[i];
+    if (nn[0] == 0 && nn[1] == 0 && nn[2] == 0) continue;
+    s.p.push_back(mesh.positions[i]);
+    s.n.push_back(nn);
+    s.ids.push_back(i);
+  }
+  return s;
+}
+
+void errors(const std::vector<float>& a, const std::vector<float>& ref, double& rms, double& mx) {
+  double s = 0;
+  mx = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double d = std::fabs(double(a[i]) - ref[i]);
+    s += d * d;
+    mx = std::max(mx, d);
+  }
+  rms = std::sqrt(s / double(a.size()));
+}
+
+int curves(int argc, char** argv) {
+  const std::string which = arg(argc, argv, "--mesh", "relief");
+  const std::size_t subset_size = std::stoull(arg(argc, argv, "--subset", "2000"));
+  const std::string csv_path = arg(argc, argv, "--csv", "");
+  Mesh mesh = which == "igea" ? igeaMesh() : reliefMesh(std::stoull(arg(argc, argv, "--triangles", "1000000")));
+  ensureNormals(mesh);
+  const std::string name = which == "igea" ? "igea" : "relief " + std::to_string(mesh.triangleCount() / 1000) + "k";
+  const double tb = now();
+  const RayScene scene(mesh);
+  const double bvh = now() - tb;
+  const Subset s = subsetOf(mesh, subset_size);
+  const double scale_up = double(mesh.vertexCount()) / double(s.p.size());
+  std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "a");
+  std::printf("\n%s: %zu vertices, %zu triangles, BVH %.2f s; errors on %zu vertices vs 4096 rays (other directions)\n\n",
+              name.c_str(), mesh.vertexCount(), mesh.triangleCount(), bvh, s.p.size());
+  TransferOptions options;
+  options.seed = 4096;
+  options.rays = 4096;
+  const auto ref = computeAmbientOcclusion(scene, mesh, {s.p, s.n, s.ids}, options);
+  std::printf("| rays/vertex | RMS error | max error | seconds (subset) | seconds, whole mesh (projected) |\n|---|---|---|---|---|\n");
+  for (const int k : {8, 16, 32, 64, 128, 256, 512, 1024}) {
+    options.rays = k;
+    options.seed = 1;
+    const double t0 = now();
+    const auto a = computeAmbientOcclusion(scene, mesh, {s.p, s.n, s.ids}, options);
+    const double secs = now() - t0;
+    double rms, mx;
+    errors(a, ref, rms, mx);
+    std::printf("| %d | %.4f | %.4f | %.3f | %.1f |\n", k, rms, mx, secs, secs * scale_up);
+    if (csv) std::fprintf(csv, "%s,ao,%d,%.6f,%.6f,%.4f\n", name.c_str(), k, rms, mx, secs * scale_up);
+  }
+  // Whole-mesh measurement at the default (128) to check the projection.
+  {
+    options.rays = 128;
+    std::vector<std::uint64_t> ids(mesh.vertexCount());
+    for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
+    const double t0 = now();
+    (void)computeAmbientOcclusion(scene, mesh, {mesh.positions, mesh.normals, ids}, options);
+    std::printf("\nmeasured whole mesh at 128 rays: %.1f s (%.2f Mrays/s)\n", now() - t0,
+                double(mesh.vertexCount()) * 128 / (now() - t0) / 1e6);
+  }
+  // SH order 1 vs 2: Monte-Carlo error of the unit-sky and raking-light irradiance vs a 4096-ray
+  // reference of the same order, and the truncation error of the raking light vs the exact
+  // shadowed cosine V(p,s) max(n.s, 0) (a directional light of unit irradiance: L_j = pi Y_j(s)).
+  const Vec3d sun{std::cos(0.3) * 0.8, std::sin(0.3) * 0.8, 0.6};
+  std::vector<float> exact(s.p.size());
+  for (std::size_t i = 0; i < s.p.size(); ++i) {
+    const double d = s.n[i][0] * sun[0] + s.n[i][1] * sun[1] + s.n[i][2] * sun[2];
+    const Vec3f o = scene.offsetOrigin(s.p[i], s.n[i]);
+    const bool blocked = scene.occluded(o, {float(sun[0]), float(sun[1]), float(sun[2])}, 0, 3e38f);
+    exact[i] = blocked ? 0.0f : float(std::max(0.0, d));
+  }
+  std::printf("\n| SH order | rays/vertex | RMS error unit sky | RMS error raking light (MC) | RMS truncation error raking light | seconds, whole mesh (projected) |\n|---|---|---|---|---|---|\n");
+  for (const int order : {1, 2}) {
+    const int c = shCoefficientCount(order);
+    double ysun[9];
+    evaluateShBasis(order, sun, ysun);
+    auto shade = [&](const std::vector<float>& t, std::vector<float>& sky, std::vector<float>& raking) {
+      sky.resize(s.p.size());
+      raking.resize(s.p.size());
+      for (std::size_t i = 0; i < s.p.size(); ++i) {
+        sky[i] = float(2.0 * std::sqrt(std::numbers::pi) * t[i * c]);
+        double e = 0;
+        for (int j = 0; j < c; ++j) e += std::numbers::pi * ysun[j] * t[i * c + j];
+        raking[i] = float(e);
+      }
+    };
+    TransferOptions sh;
+    sh.sh_order = order;
+    sh.rays = 4096;
+    sh.seed = 4096;
+    std::vector<float> ref_sky, ref_raking;
+    shade(computeTransfer(scene, mesh, {s.p, s.n, s.ids}, sh), ref_sky, ref_raking);
+    for (const int k : {16, 64, 256, 1024}) {
+      sh.rays = k;
+      sh.seed = 1;
+      const double t0 = now();
+      const auto t = computeTransfer(scene, mesh, {s.p, s.n, s.ids}, sh);
+      const double secs = now() - t0;
+      std::vector<float> sky, raking;
+      shade(t, sky, raking);
+      double r1, r2, r3, mx;
+      errors(sky, ref_sky, r1, mx);
+      errors(raking, ref_raking, r2, mx);
+      errors(raking, exact, r3, mx);
+      std::printf("| %d | %d | %.4f | %.4f | %.4f | %.1f |\n", order, k, r1, r2, r3, secs * scale_up);
+      if (csv) std::fprintf(csv, "%s,sh%d,%d,%.6f,%.6f,%.4f\n", name.c_str(), order, k, r2, r3, secs * scale_up);
+    }
+  }
+  // Bounces 0-3 (albedo 0.5, 64 rays): what each bounce adds, and what it costs (the bounce
+  // passes run over every full-resolution vertex, measured, not projected).
+  std::printf("\n| bounces | mean irradiance | RMS change vs 3 bounces | seconds, whole mesh (measured full-res passes + projected subset pass) |\n|---|---|---|---|\n");
+  std::vector<std::vector<float>> by_bounce;
+  std::vector<double> secs_by_bounce;
+  for (int b = 0; b <= 3; ++b) {
+    TransferOptions bo;
+    bo.rays = 64;
+    bo.bounces = b;
+    const double t0 = now();
+    const auto e = computeAmbientOcclusion(scene, mesh, {s.p, s.n, s.ids}, bo);
+    const double total = now() - t0;
+    // Split: full-res passes (measured) + subset pass scaled to the whole mesh.
+    const double subset_pass_est = total / (double(b) * scale_up + 1.0);
+    secs_by_bounce.push_back(total - subset_pass_est + subset_pass_est * scale_up);
+    by_bounce.push_back(e);
+  }
+  for (int b = 0; b <= 3; ++b) {
+    double rms, mx, mean = 0;
+    errors(by_bounce[b], by_bounce[3], rms, mx);
+    for (float v : by_bounce[b]) mean += v;
+    std::printf("| %d | %.4f | %.4f | %.1f |\n", b, mean / double(by_bounce[b].size()), rms, secs_by_bounce[b]);
+    if (csv) std::fprintf(csv, "%s,bounce,%d,%.6f,%.6f,%.4f\n", name.c_str(), b, rms, mx, secs_by_bounce[b]);
+  }
+  if (csv) std::fclose(csv);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string mode = argc > 1 ? argv[1] : "";
+  if (mode == "speed") return speed(argc, argv);
+  if (mode == "big") return big(argc, argv);
+  if (mode == "curves") return curves(argc, argv);
+  std::fprintf(stderr, "usage: lighting_bench speed|big|curves [options] (see the file header)\n");
+  return 2;
+}
