@@ -58,7 +58,10 @@ test('viewerShowsIgeaWithinTenSecondsStreamsFinerNodesOnZoomAndRecentresFromTheM
   await waitIdle(page);
   await page.screenshot({ path: artifact('viewer-igea-minimap.png') });
 
-  // the occlusion term alone (issue 7: restorers read it by itself)
+  // the occlusion term alone (issue 7: restorers read it by itself), from the reset view
+  await page.keyboard.press('r');
+  await page.waitForFunction(() => !window.patinaViewer.trackball.animating, null, { timeout: 5000 });
+  await waitIdle(page);
   await page.keyboard.press('2');
   await waitIdle(page);
   await page.screenshot({ path: artifact('viewer-igea-ao-term.png') });

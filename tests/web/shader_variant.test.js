@@ -10,14 +10,14 @@ test('geometryOnlyModelCompilesNoAttributeCode', () => {
   for (const word of ['ao', 'vAo', 'color', 'vColor', 'sh0', 'uShLight', 'coverage', 'NoData']) {
     assert.ok(!new RegExp(`\\b${word}\\b`).test(vertexShader + fragmentShader), `"${word}" in a geometry-only shader`);
   }
-  assert.match(fragmentShader, /float staticLight = uAmbient;/);
+  assert.match(fragmentShader, /float occlusion = 1.0;/);
 });
 
 test('aoModulatesAmbient', () => {
   const { features, vertexShader, fragmentShader } = buildShaderVariant([position, normal, { name: 'ao', dracoId: 2, type: 'uint8', components: 1 }]);
   assert.equal(features.ao, true);
   assert.match(vertexShader, /in float ao;/);
-  assert.match(fragmentShader, /float staticLight = uAmbient \* vAo;/);
+  assert.match(fragmentShader, /float occlusion = vAo;\n  float staticLight = uAmbient \* occlusion;/);
   assert.ok(!/uShLight/.test(vertexShader));
 });
 
@@ -28,7 +28,7 @@ test('shVariantDeclaresSplitAttributesAndReplacesAmbient', () => {
   assert.deepEqual(shAttributeSlices(9).map((s) => [s.name, s.size]), [['sh0', 4], ['sh1', 4], ['sh2', 1]]);
   assert.match(vertexShader, /in vec4 sh0;\nin vec4 sh1;\nin float sh2;/);
   assert.match(vertexShader, /sh2 \* uShLight\[8\]/);
-  assert.match(fragmentShader, /float staticLight = uAmbient \* vShIrradiance;/);
+  assert.match(fragmentShader, /float occlusion = vShIrradiance;/);
   assert.ok(!/vAo/.test(fragmentShader));
 });
 

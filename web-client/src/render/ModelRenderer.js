@@ -20,7 +20,7 @@ export class ModelRenderer {
       uLightDirection: { value: new THREE.Vector3(0.5, 0.5, 0.7).normalize() },
       uLightIntensity: { value: 0.3 },
       uHeadLight: { value: 0.45 },
-      uAmbient: { value: 0.4 },
+      uAmbient: { value: 0.35 },
       uExposure: { value: 1.0 },
       uGamma: { value: 2.2 },
       uTerm: { value: 0 },

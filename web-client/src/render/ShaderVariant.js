@@ -80,7 +80,7 @@ export function buildShaderVariant(attributes) {
     '}',
   ].filter((l) => l !== '').join('\n');
 
-  const staticField = f.sh ? 'uAmbient * vShIrradiance' : f.ao ? 'uAmbient * vAo' : 'uAmbient';
+  const occlusion = f.sh ? 'vShIrradiance' : f.ao ? 'vAo' : '1.0';
   const fragmentShader = [
     'precision highp float;',
     'uniform vec3 uLightDirection;', // view space, towards the light
@@ -96,10 +96,11 @@ export function buildShaderVariant(attributes) {
     '  if (!gl_FrontFacing) n = -n;',
     '  vec3 toEye = normalize(-vViewPosition);',
     '  float dynamicLight = uHeadLight * max(dot(n, toEye), 0.0) + uLightIntensity * max(dot(n, normalize(uLightDirection)), 0.0);',
-    `  float staticLight = ${staticField};`,
+    `  float occlusion = ${occlusion};`,
+    '  float staticLight = uAmbient * occlusion;',
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
     '  vec3 rgb;',
-    '  if (uTerm == 1) rgb = vec3(staticLight);',
+    '  if (uTerm == 1) rgb = vec3(occlusion);',
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
     '  else if (uTerm == 3) rgb = albedo;',
     '  else rgb = albedo * (staticLight + dynamicLight);',

@@ -113,7 +113,14 @@ export class Viewer {
   }
 
   boundingSphere_() {
-    // the roots' spheres are saturated: their union bounds the model
+    // the index's bounding box when it has one (the roots' saturated spheres can be loose)
+    const b = this.index.bounds;
+    if (b && Array.isArray(b.min) && Array.isArray(b.max) && b.min.length === 3 && b.max.length === 3) {
+      const c = [0, 1, 2].map((i) => (b.min[i] + b.max[i]) / 2);
+      const r = Math.hypot(b.max[0] - b.min[0], b.max[1] - b.min[1], b.max[2] - b.min[2]) / 2;
+      if (r > 0 && [...c, r].every(Number.isFinite)) return [...c, r];
+    }
+    // otherwise the roots' spheres, which are saturated: their union bounds the model
     const roots = this.index.roots.map((r) => this.index.node(r).sphere);
     if (roots.length === 1) return roots[0].slice();
     const c = [0, 1, 2].map((i) => roots.reduce((s, r) => s + r[i], 0) / roots.length);
