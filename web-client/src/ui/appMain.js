@@ -1,0 +1,34 @@
+// The one entry of every page: routes by path — /view/{id} (or view.html) the viewer, /upload
+// the upload page, anything else the model list — and loads only that page's code.
+import { listMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+
+const path = location.pathname;
+const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan' };
+
+async function route() {
+  let page = 'list';
+  if (path.startsWith('/view/') || path.endsWith('/view.html')) page = 'viewer';
+  else if (path === '/upload' || path.endsWith('/upload.html')) page = 'upload';
+  document.title = titles[page];
+  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup }[page];
+  if (page === 'viewer') {
+    const { Viewer } = await import('./Viewer.js');
+    const viewer = new Viewer(document.querySelector('.viewer'));
+    await viewer.open();
+  } else if (page === 'upload') {
+    const { UploadPage } = await import('./UploadPage.js');
+    new UploadPage(document.querySelector('main.upload')).start();
+  } else {
+    const { ModelList } = await import('./ModelList.js');
+    await new ModelList(document.querySelector('main')).load();
+  }
+}
+
+route().catch((e) => {
+  console.error(e);
+  const line = document.querySelector('.errors') ?? document.querySelector('p.error');
+  if (line) {
+    line.hidden = false;
+    line.textContent = e.message;
+  }
+});

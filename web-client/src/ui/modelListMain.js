@@ -1,3 +1,0 @@
-import { ModelList } from './ModelList.js';
-
-new ModelList(document.querySelector('main')).load();

@@ -1,0 +1,86 @@
+// The markup of the three pages. The server answers /, /view/{id} (and /upload when
+// upload.html is absent) with index.html, so one entry routes by path (appMain.js) and puts
+// the page's markup in place before its module runs.
+
+export const listMarkup = `
+  <header><h1>Patina</h1><a href="/upload">Upload a scan</a></header>
+  <main class="page">
+    <h2>Models</h2>
+    <p class="error" hidden></p>
+    <table class="models"><thead><tr><th>name</th><th>state</th><th>version</th><th>attributes</th></tr></thead><tbody></tbody></table>
+  </main>
+`;
+
+export const viewerMarkup = `
+  <div class="viewer">
+    <canvas class="main"></canvas>
+    <div class="toolbar">
+      <a href="/">◀</a><span class="title">Patina</span>
+      <button class="reset" title="Reset view (R)">Reset</button>
+      <label>Show <select class="term" title="Terms (1–4)">
+        <option value="0">everything</option>
+        <option value="1">occlusion only</option>
+        <option value="2">lights only</option>
+        <option value="3">colour only</option>
+      </select></label>
+      <label class="nodata" hidden><input type="checkbox" checked> no-data tint (N)</label>
+      <label class="shpreset" hidden>Sky <select><option value="overcast">overcast</option><option value="raking">raking light</option></select></label>
+      <label>Exposure <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
+      <label>Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
+      <label>Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
+      <button class="place" hidden title="Click the surface to place a hot spot">Place hot spot</button>
+    </div>
+    <div class="stats"></div>
+    <canvas class="light" width="90" height="90" title="Light direction"></canvas>
+    <div class="status"></div>
+    <div class="errors" hidden></div>
+    <div class="hotspot-panel" hidden></div>
+  </div>
+`;
+
+export const uploadMarkup = `
+  <header><h1>Patina</h1><a href="/">Models</a></header>
+  <main class="page upload">
+    <h2>Upload a scan</h2>
+    <form>
+      <fieldset>
+        <legend>Staff token</legend>
+        <input name="token" type="password" autocomplete="off" size="48" placeholder="Bearer token (kept for this tab only)">
+      </fieldset>
+      <fieldset>
+        <legend>Model</legend>
+        <label>Name <input name="name" required size="32"></label>
+        <label>Scene preset
+          <select name="kind">
+            <option value="object">object (colour + ambient occlusion, head-light)</option>
+            <option value="site">site (sun + sky + SH occlusion)</option>
+            <option value="print">print (ambient occlusion only)</option>
+          </select>
+        </label>
+        <div class="effects">
+          <label><input type="checkbox" name="color"> colour from photos</label>
+          <label><input type="checkbox" name="ambientOcclusion"> ambient occlusion, rays <input name="aoRays" type="number" min="1" max="4096" value="128" style="width:5rem"></label>
+          <label><input type="checkbox" name="shOcclusion"> SH occlusion, order <select name="shOrder"><option>1</option><option>2</option></select></label>
+          <label><input type="checkbox" name="sun"> sun shadows</label>
+          <label><input type="checkbox" name="sky"> sky</label>
+        </div>
+      </fieldset>
+      <fieldset>
+        <legend>Files</legend>
+        <label>Mesh (PLY / OBJ / STL) <input name="mesh" type="file" accept=".ply,.obj,.stl" required></label>
+        <label class="photos">Photos <input name="photos" type="file" multiple accept="image/*,.exr,.tif,.tiff"></label>
+        <label class="photos">Cameras <input name="cameras" type="file" accept=".json,.txt,.out"></label>
+      </fieldset>
+      <p class="resume" hidden></p>
+      <button type="submit">Upload and bake</button>
+    </form>
+    <section class="progress-area" hidden>
+      <h3>Progress</h3>
+      <div class="progress upload-bar"><span>mesh upload</span><progress max="1" value="0"></progress><span class="pct">0%</span></div>
+      <div class="stages"></div>
+      <p class="state"></p>
+      <p class="error" hidden></p>
+      <p class="done" hidden><a class="view-link" href="#">Open the viewer</a></p>
+    </section>
+  </main>
+`;

@@ -1,3 +1,0 @@
-import { UploadPage } from './UploadPage.js';
-
-new UploadPage(document.querySelector('main.upload')).start();
