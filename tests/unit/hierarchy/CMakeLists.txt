@@ -1,3 +1,3 @@
 patina_add_gtest(NAME hierarchy_unit_tests
-  SOURCES hierarchy_test.cpp patch_encoder_test.cpp
+  SOURCES hierarchy_test.cpp patch_encoder_test.cpp igea_test.cpp
   LIBS patina_bake_lib draco::draco)

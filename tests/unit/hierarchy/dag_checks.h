@@ -105,7 +105,13 @@ inline std::vector<bool> randomCut(const PatchDag& dag, std::uint32_t seed, doub
   return s;
 }
 
-// Number of times each undirected edge is used, for the no-T-junction check.
+// Undirected edges used an odd number of times (the boundary modulo 2: an edge used 3 times is a
+// hidden crack). For a crack-free cut these are exactly the input's boundary edges. (Edges used 4
+// times do occur: two cells' simplifications may both add a chord between the same two locked
+// border vertices; that folds no surface open.)
+inline std::vector<Edge> oddEdges(const std::vector<Tri>& tris);
+
+// Number of times each undirected edge is used.
 inline std::map<Edge, int> edgeUse(const std::vector<Tri>& tris) {
   std::map<Edge, int> count;
   for (const Tri& t : tris)
@@ -220,6 +226,13 @@ inline std::vector<Tri> weldedInput(const Mesh& mesh, const nlohmann::json& grid
     Tri w{ids[t[0]], ids[t[1]], ids[t[2]]};
     if (w[0] != w[1] && w[1] != w[2] && w[0] != w[2]) out.push_back(w);
   }
+  return out;
+}
+
+inline std::vector<Edge> oddEdges(const std::vector<Tri>& tris) {
+  std::vector<Edge> out;
+  for (const auto& [e, n] : edgeUse(tris))
+    if (n % 2 == 1) out.push_back(e);
   return out;
 }
 

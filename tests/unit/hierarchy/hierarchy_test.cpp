@@ -92,7 +92,7 @@ TEST(BuildPatchDag, HasOneSmallRootAndRoughlyHalvesEachLevel) {
   EXPECT_LT(dag->stats.stored_triangles, 2.3 * m.triangles.size());
 }
 
-TEST(BuildPatchDag, EveryCutHasTheInputBoundaryAndEachInnerEdgeTwice) {
+TEST(BuildPatchDag, EveryCutHasExactlyTheInputBoundary) {
   Mesh m = testing::makeHeightField(120, 80);
   auto dag = buildPatchDag(m, smallCells());
   ASSERT_TRUE(dag.isOk());
@@ -103,7 +103,7 @@ TEST(BuildPatchDag, EveryCutHasTheInputBoundaryAndEachInnerEdgeTwice) {
     ASSERT_TRUE(validateCut(*dag, cuts[c]).isOk()) << c;
     auto tris = cutTriangles(*dag, cuts[c]);
     EXPECT_EQ(boundaryEdges(tris), input_boundary) << "cut " << c;
-    for (const auto& [edge, uses] : testing::edgeUse(tris)) ASSERT_LE(uses, 2) << "cut " << c;
+    EXPECT_EQ(testing::oddEdges(tris), input_boundary) << "cut " << c;
   }
 }
 

@@ -100,7 +100,7 @@ TEST(EncodePatchDag, DecodedCutsAreCrackFree) {
     auto cut = testing::decodeCut(e.model.index, e.model.chunks, cuts[c], weld);
     EXPECT_EQ(cut.degenerate, 0u);
     EXPECT_EQ(boundaryEdges(cut.triangles), input_boundary) << "cut " << c;
-    for (const auto& [edge, uses] : testing::edgeUse(cut.triangles)) ASSERT_LE(uses, 2) << "cut " << c;
+    EXPECT_EQ(testing::oddEdges(cut.triangles), input_boundary) << "cut " << c;
     if (c == 0) EXPECT_EQ(cut.triangles.size(), e.mesh.triangles.size());
   }
 }

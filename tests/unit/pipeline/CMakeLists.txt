@@ -1,0 +1,3 @@
+patina_add_gtest(NAME pipeline_unit_tests
+  SOURCES pipeline_test.cpp
+  LIBS patina_bake_lib patina_catalog)
