@@ -4,7 +4,7 @@
 // sooner than `retryDelayMs` later.
 export class RequestQueue {
   /**
-   * fetchChunk(id, signal) -> Promise<ArrayBuffer>; onLoaded(id, buffer); onFailed(id, error).
+   * fetchChunk(id, signal, priority) -> Promise<ArrayBuffer>; onLoaded(id, buffer); onFailed(id, error).
    * now() -> milliseconds (injectable for tests).
    */
   constructor({ fetchChunk, onLoaded, onFailed = () => {}, maxInFlight = 4, retryDelayMs = 2000, now = () => Date.now() }) {
@@ -47,12 +47,12 @@ export class RequestQueue {
     }
     const started = [];
     const t = this.now();
-    for (const { id } of requests) {
+    for (const { id, priority } of requests) {
       if (this.inFlight_.size >= this.maxInFlight) break;
       if (this.inFlight_.has(id)) continue;
       const failedAt = this.failedAt_.get(id);
       if (failedAt !== undefined && t - failedAt < this.retryDelayMs) continue;
-      this.start_(id);
+      this.start_(id, priority);
       started.push(id);
     }
     return started;
@@ -63,13 +63,13 @@ export class RequestQueue {
     this.update([]);
   }
 
-  start_(id) {
+  start_(id, priority) {
     const controller = new AbortController();
     this.inFlight_.set(id, controller);
     ++this.started;
     let promise;
     try {
-      promise = Promise.resolve(this.fetchChunk(id, controller.signal));
+      promise = Promise.resolve(this.fetchChunk(id, controller.signal, priority));
     } catch (e) {
       promise = Promise.reject(e);
     }

@@ -12,7 +12,7 @@ import { RequestQueue } from './RequestQueue.js';
 export class StreamingModel {
   /**
    * index: PatchIndex.
-   * fetchChunk(node, signal) -> Promise<ArrayBuffer>
+   * fetchChunk(node, signal, priority) -> Promise<ArrayBuffer>
    * decodeChunk(node, buffer) -> Promise<{ value, gpuBytes }>
    * releaseChunk(node, value)
    * onResident(node): called when a chunk becomes drawable (schedule a redraw).
@@ -39,7 +39,7 @@ export class StreamingModel {
     });
     this.queue = new RequestQueue({
       maxInFlight,
-      fetchChunk: (id, signal) => fetchChunk(index.node(id), signal),
+      fetchChunk: (id, signal, priority) => fetchChunk(index.node(id), signal, priority),
       onLoaded: (id, buffer) => this.onFetched_(id, buffer),
       onFailed: (id, error) => {
         if (error?.name !== 'AbortError') this.onError(index.node(id), error);

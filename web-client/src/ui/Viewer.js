@@ -6,6 +6,7 @@ import * as THREE from 'three';
 import { PatchIndex } from '../core/PatchIndex.js';
 import { StreamingModel } from '../core/StreamingModel.js';
 import { ViewFrustum } from '../core/ViewFrustum.js';
+import { WebSocketChunkTransport } from '../core/WebSocketChunkTransport.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { DracoDecoderPool } from '../render/DracoDecoderPool.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
@@ -62,7 +63,7 @@ export class Viewer {
     this.modelId = modelId;
     const absolute = new URL(indexUrl, location.href).href;
     this.pool = new DracoDecoderPool();
-    const [indexJson] = await Promise.all([this.api.json(absolute), this.pool.ready]);
+    const [indexJson] = await Promise.all([this.api.json(absolute), this.pool.ready, this.connectSocket_()]);
     this.index = PatchIndex.parse(indexJson, absolute, absolute);
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
@@ -77,7 +78,7 @@ export class Viewer {
         targetError: Number(this.params.get('error') ?? 1.5),
         triangleBudget: Number(this.params.get('triangles') ?? 2e6),
       },
-      fetchChunk: (node, signal) => this.fetchChunk_(node, signal),
+      fetchChunk: (node, signal, priority) => this.fetchChunk_(node, signal, priority),
       decodeChunk: async (node, buffer) => {
         const r = await this.modelRenderer.decodeChunk(node, buffer);
         if (this.index.roots.includes(node.id)) this.miniView.addRoot(r.value.geometry, this.modelRenderer.material);
@@ -128,7 +129,24 @@ export class Viewer {
     return [...c, r];
   }
 
-  async fetchChunk_(node, signal) {
+  // Chunks over the server's WebSocket (priorities and cancellation reach the server's queue);
+  // HTTP when it cannot connect, is closed, or ?transport=http.
+  async connectSocket_() {
+    this.transport = 'http';
+    if (this.params.get('transport') === 'http' || this.params.get('index')) return;
+    const url = new URL('/api/ws', location.href);
+    url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
+    if (this.api.token) url.searchParams.set('token', this.api.token);
+    const socket = new WebSocketChunkTransport({ url: url.href });
+    if (await socket.connect()) {
+      this.socket = socket;
+      this.transport = 'websocket';
+    }
+  }
+
+  async fetchChunk_(node, signal, priority) {
+    if (this.socket?.open) return this.socket.fetchChunk(new URL(node.url).pathname, priority, signal);
+    this.transport = 'http';
     const response = await fetch(node.url, { signal, headers: this.api.headers() });
     if (!response.ok) throw new Error(`HTTP ${response.status}`);
     return response.arrayBuffer();
@@ -188,7 +206,7 @@ export class Viewer {
     this.stats.show(s);
     if (this.firstFrameMs === null && cut.selected.size > 0) this.firstFrameMs = performance.now();
     Object.assign(window.patinaStats, s, {
-      ready: true, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, longestTaskMs: this.longestTaskMs,
+      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
