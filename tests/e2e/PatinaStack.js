@@ -92,14 +92,37 @@ export class PatinaServer {
     return text ? JSON.parse(text) : null;
   }
 
-  /** Creates a model, PUTs the mesh, waits for the bake; returns {model, job, seconds}. */
+  /** Uploads a file as tus 1.0 in 1 MiB pieces (as the upload page does); returns the upload id. */
+  async tusUpload(file) {
+    const bytes = new Uint8Array(fs.readFileSync(file));
+    const created = await fetch(`${this.url}/api/uploads`, {
+      method: 'POST',
+      headers: { Authorization: `Bearer ${this.token}`, 'Tus-Resumable': '1.0.0', 'Upload-Length': String(bytes.length),
+        'Upload-Metadata': `filename ${Buffer.from(path.basename(file)).toString('base64')}` },
+    });
+    if (created.status !== 201) throw new Error(`POST /api/uploads: ${created.status} ${await created.text()}`);
+    const location = created.headers.get('Location');
+    for (let offset = 0; offset < bytes.length;) {
+      const end = Math.min(bytes.length, offset + 1024 * 1024);
+      const r = await fetch(`${this.url}${location}`, {
+        method: 'PATCH',
+        headers: { Authorization: `Bearer ${this.token}`, 'Tus-Resumable': '1.0.0', 'Upload-Offset': String(offset), 'Content-Type': 'application/offset+octet-stream' },
+        body: bytes.subarray(offset, end),
+      });
+      if (r.status !== 204) throw new Error(`PATCH ${location}: ${r.status} ${await r.text()}`);
+      offset = Number(r.headers.get('Upload-Offset'));
+    }
+    return location.split('/').pop();
+  }
+
+  /** Creates a model, uploads and attaches the mesh, waits for the bake; returns {model, job, seconds}. */
   async bake(name, meshFile, scene, timeoutMs = 90000) {
     const started = Date.now();
     const model = await this.api('POST', '/api/models', { name, scene });
-    const bytes = new Uint8Array(fs.readFileSync(meshFile));
-    const put = await this.api('PUT', `/api/models/${model.id}/mesh?filename=${encodeURIComponent(path.basename(meshFile))}`, bytes, { 'Content-Type': 'application/octet-stream' });
+    const upload = await this.tusUpload(meshFile);
+    const attached = await this.api('POST', `/api/models/${model.id}/attach`, { upload, as: 'mesh', filename: path.basename(meshFile) });
     for (;;) {
-      const job = await this.api('GET', `/api/jobs/${put.job}`);
+      const job = await this.api('GET', `/api/jobs/${attached.job}`);
       if (job.state === 'done') return { model: await this.api('GET', `/api/models/${model.id}`), job, seconds: (Date.now() - started) / 1000 };
       if (job.state === 'failed' || job.state === 'cancelled') throw new Error(`bake of ${name} ${job.state}: ${job.error}`);
       if (Date.now() - started > timeoutMs) throw new Error(`bake of ${name} still ${job.state} (${job.stage}) after ${timeoutMs} ms:\n${this.log}`);

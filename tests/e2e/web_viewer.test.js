@@ -33,6 +33,7 @@ test('viewerShowsIgeaWithinTenSecondsStreamsFinerNodesOnZoomAndRecentresFromTheM
   assert.ok(pixels.coverage > 0.08 && pixels.coverage < 0.95, `object covers ${(pixels.coverage * 100).toFixed(1)}% of the frame`);
   assert.ok(pixels.luminanceStd > 8, `image is flat: luminance std ${pixels.luminanceStd.toFixed(2)}`);
   assert.ok(first.errorReached <= first.errorTarget, `reached ${first.errorReached} px > target ${first.errorTarget}`);
+  assert.equal(first.transport, 'websocket', 'chunks come over the WebSocket');
 
   // zoom towards the centre: finer nodes load, the finest error drawn drops
   const box = await page.locator('canvas.main').boundingBox();

@@ -116,7 +116,7 @@ export class UploadPage {
       location = new URL(created.headers.get('Location'), window.location.href).pathname;
       sessionStorage.setItem('patina.upload', JSON.stringify({ model: modelId, key, location }));
     }
-    const piece = 8 * 1024 * 1024;
+    const piece = 1024 * 1024; // short requests: a dropped connection loses at most 1 MiB
     while (offset < file.size) {
       offset = await this.patch_(location, file, offset, Math.min(file.size, offset + piece));
     }
