@@ -35,6 +35,8 @@ set(patina_bake_sources
   src/stages/bake_ambient_occlusion.cpp
   src/stages/bake_sh_occlusion.cpp
   # --- worker (job loop) ---
+  src/worker/job_runner.cpp
+  src/cli_worker.cpp
 )
 add_library(patina_bake_lib STATIC ${patina_bake_sources})
 target_include_directories(patina_bake_lib PUBLIC src)

@@ -1,8 +1,18 @@
 # patina_server_lib: HTTP/WebSocket API v1 over the catalog; patina-server: its thin main.
 add_library(patina_server_lib STATIC
+  src/http_util.cpp
+  src/upload_store.cpp
+  src/routes.cpp
+  src/static_files.cpp
+  src/http_session.cpp
+  src/websocket_session.cpp
+  src/listener.cpp
+  src/worker_supervisor.cpp
   src/server.cpp
+  src/server_cli.cpp
 )
 target_include_directories(patina_server_lib PUBLIC src)
+target_compile_definitions(patina_server_lib PRIVATE PATINA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(patina_server_lib
   PUBLIC patina_protocol patina_catalog Boost::headers Threads::Threads
   PRIVATE SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB)

@@ -45,6 +45,8 @@ const std::vector<Command> kCommands = {
     {"generate", "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj",
      runGenerateCommand},
     {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite", runBakeCommand},
+    {"worker", "worker --data DIR [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
+     runWorkerCommand},
 };
 
 void printUsage(std::ostream& out) {
@@ -62,6 +64,8 @@ int runCli(int argc, char** argv) {
     printUsage(args.empty() ? std::cerr : std::cout);
     return args.empty() ? kExitUsage : kExitOk;
   }
+  // The worker loop is started as `patina-bake --data DIR` (DESIGN.md "Binaries and CLI").
+  if (args[0] == "--data") return runWorkerCommand(args);
   for (const Command& c : kCommands) {
     if (args[0] == c.name) return c.run(Args(args.begin() + 1, args.end()));
   }

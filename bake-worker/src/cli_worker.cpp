@@ -1,0 +1,70 @@
+// `patina-bake --data DIR` (also `patina-bake worker --data DIR`): the worker loop over the
+// catalog's job queue (worker/job_runner.h) with the real pipeline (runBake, planStages).
+#include <csignal>
+#include <iostream>
+#include <string>
+
+#include "cli.h"
+#include "pipeline.h"
+#include "worker/job_runner.h"
+
+namespace patina::bake {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void onStopSignal(int /*signal*/) { g_stop = true; }
+
+bool parseInt(const std::string& text, std::int64_t& out) {
+  try {
+    std::size_t used = 0;
+    out = std::stoll(text, &used);
+    return used == text.size() && out > 0;
+  } catch (...) {
+    return false;
+  }
+}
+
+}  // namespace
+
+int runWorkerCommand(const Args& args) {
+  WorkerOptions options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](std::string& out) {
+      if (i + 1 >= args.size()) return false;
+      out = args[++i];
+      return true;
+    };
+    std::string v;
+    if (a == "--data" && value(v)) {
+      options.data_dir = v;
+    } else if (a == "--worker-id" && value(v)) {
+      options.worker_id = v;
+    } else if (a == "--lease-ms" && value(v) && parseInt(v, options.lease_ms)) {
+    } else if (a == "--heartbeat-ms" && value(v) && parseInt(v, options.heartbeat_ms)) {
+    } else if (a == "--poll-ms" && value(v) && parseInt(v, options.poll_ms)) {
+    } else if (a == "--exit-when-idle") {
+      options.exit_when_idle = true;
+    } else {
+      std::cerr << "patina-bake: worker: bad argument '" << a << "'\n"
+                << "usage: patina-bake --data DIR [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
+                   " [--poll-ms N] [--exit-when-idle]\n";
+      return kExitUsage;
+    }
+  }
+  if (options.data_dir.empty()) {
+    std::cerr << "patina-bake: worker: --data DIR is required\n";
+    return kExitUsage;
+  }
+  if (options.worker_id.empty()) options.worker_id = defaultWorkerId();
+  std::signal(SIGTERM, onStopSignal);
+  std::signal(SIGINT, onStopSignal);
+  BakeBackend backend;
+  backend.bake = [](const BakeInputs& inputs, const BakeObserver& observer) { return runBake(inputs, observer); };
+  backend.plan = [](const protocol::Scene& scene) { return planStages(scene); };
+  return runWorkerLoop(options, backend, g_stop);
+}
+
+}  // namespace patina::bake

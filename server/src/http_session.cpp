@@ -1,0 +1,372 @@
+#include "http_session.h"
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <iostream>
+#include <limits>
+
+#include "server_context.h"
+#include "websocket_session.h"
+
+namespace patina::server {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+void fail(beast::error_code ec, const char* what) {
+  if (ec == net::error::operation_aborted || ec == websocket::error::closed || ec == http::error::end_of_stream ||
+      ec == net::error::eof || ec == net::error::connection_reset || ec == net::error::broken_pipe ||
+      ec == beast::error::timeout) {
+    return;
+  }
+  std::cerr << "patina-server: " << what << ": " << ec.message() << "\n";
+}
+
+HttpSession::HttpSession(tcp::socket&& socket, ServerContext& server, bool reject)
+    : stream_(std::move(socket)), server_(server), reject_(reject) {}
+
+HttpSession::~HttpSession() {
+  if (sink_) sink_->abort();
+  --server_.connections;
+  if (session_id_ != 0) {
+    std::lock_guard lock(server_.sessions_mutex);
+    server_.idle_closers.erase(session_id_);
+  }
+}
+
+void HttpSession::run() {
+  net::dispatch(stream_.get_executor(), [self = shared_from_this()] {
+    if (self->reject_) {
+      self->respond(jsonError(http::status::service_unavailable, "resource_exhausted", "too many connections"), true);
+      return;
+    }
+    {
+      std::lock_guard lock(self->server_.sessions_mutex);
+      self->session_id_ = self->server_.next_session++;
+      std::weak_ptr<HttpSession> weak = self;
+      auto executor = self->stream_.get_executor();
+      self->server_.idle_closers[self->session_id_] = [weak, executor] {
+        net::post(executor, [weak] {
+          if (auto s = weak.lock()) s->closeIfIdle();
+        });
+      };
+    }
+    self->doWaitForRequest();
+  });
+}
+
+void HttpSession::closeIfIdle() {
+  if (idle_) {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+    stream_.socket().close(ec);
+  }
+}
+
+// Phase 1: wait (idle timeout) for the first byte of the next request.
+void HttpSession::doWaitForRequest() {
+  ctx_.reset();
+  route_ = nullptr;
+  sink_.reset();
+  if (server_.shutting_down) return doClose();
+  if (buffer_.size() > 0) return doReadHeader();
+  idle_ = true;
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.idle_timeout_ms));
+  stream_.async_read_some(buffer_.prepare(4096),
+                          beast::bind_front_handler(&HttpSession::onWaitForRequest, shared_from_this()));
+}
+
+void HttpSession::onWaitForRequest(beast::error_code ec, std::size_t n) {
+  idle_ = false;
+  if (ec) return doClose();
+  buffer_.commit(n);
+  doReadHeader();
+}
+
+// Phase 2: the whole header within the header timeout and size limit (slowloris).
+void HttpSession::doReadHeader() {
+  header_parser_.emplace();
+  header_parser_->header_limit(static_cast<std::uint32_t>(server_.options.limits.header_bytes));
+  header_parser_->eager(false);
+  header_parser_->body_limit(std::numeric_limits<std::uint64_t>::max());  // per route, later
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.header_timeout_ms));
+  http::async_read_header(stream_, buffer_, *header_parser_,
+                          beast::bind_front_handler(&HttpSession::onReadHeader, shared_from_this()));
+}
+
+bool HttpSession::requestHasBody() const {
+  const auto& h = header_parser_->get();
+  if (header_parser_->chunked()) return true;
+  auto length = header_parser_->content_length();
+  return length && *length > 0 && !h[http::field::content_length].empty();
+}
+
+void HttpSession::onReadHeader(beast::error_code ec, std::size_t) {
+  if (ec == http::error::end_of_stream) return doClose();
+  if (ec == http::error::header_limit) {
+    return respond(jsonError(http::status::request_header_fields_too_large, "resource_exhausted",
+                             "request header exceeds " + std::to_string(server_.options.limits.header_bytes) +
+                                 " bytes"),
+                   true);
+  }
+  if (ec == beast::error::timeout) {
+    return respond(jsonError(http::status::request_timeout, "invalid_argument", "request header timed out"), true);
+  }
+  if (ec) {
+    if (ec == net::error::eof || ec == net::error::connection_reset || ec == net::error::operation_aborted) {
+      return doClose();
+    }
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "malformed request: " + ec.message()), true);
+  }
+  dispatch();
+}
+
+void HttpSession::dispatch() {
+  const auto& header = header_parser_->get();
+  keep_alive_ = header_parser_->keep_alive();
+  std::string_view target(header.target().data(), header.target().size());
+  std::size_t q = target.find('?');
+  std::string_view raw_path = target.substr(0, q);
+  std::string_view raw_query = q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
+  bool has_body = requestHasBody();
+  auto path = percentDecode(raw_path, false);
+  if (!path || path->empty() || (*path)[0] != '/' || !isValidUtf8(*path)) {
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "request target is not a valid path"), true);
+  }
+  ctx_ = std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}});
+
+  // Authentication: a bearer token, when given, must be known.
+  auto auth = header[http::field::authorization];
+  std::string secret;
+  if (!auth.empty()) {
+    if (!auth.starts_with("Bearer ")) {
+      return respond(jsonError(http::status::unauthorized, "unauthorized", "Authorization must be 'Bearer <token>'"),
+                     has_body);
+    }
+    secret = std::string(auth.substr(7));
+  } else if (*path == "/api/ws" && ctx_->query.count("token")) {
+    secret = ctx_->query["token"];  // browsers cannot set headers on a WebSocket
+  }
+  if (!secret.empty()) {
+    auto token = server_.catalog->authenticate(secret);
+    if (!token.isOk()) return respond(jsonError(http::status::unauthorized, "unauthorized", "unknown token"), has_body);
+    ctx_->token = *token;
+  }
+
+  if (*path == "/api/ws" && websocket::is_upgrade(header)) {
+    stream_.expires_never();
+    {
+      std::lock_guard lock(server_.sessions_mutex);
+      server_.idle_closers.erase(session_id_);
+      session_id_ = 0;
+    }
+    auto ws = std::make_shared<WebSocketSession>(std::move(stream_), server_, ctx_->token);
+    ws->run(header_parser_->release(), std::move(buffer_));
+    return;
+  }
+
+  // CORS preflight.
+  if (header.method() == http::verb::options && !header["Access-Control-Request-Method"].empty()) {
+    Response res{http::status::no_content, 11};
+    if (!server_.options.cors_origin.empty()) {
+      res.set(http::field::access_control_allow_methods, "GET, HEAD, POST, PUT, PATCH, DELETE, OPTIONS");
+      res.set(http::field::access_control_allow_headers,
+              "Authorization, Range, Content-Type, If-Match, If-None-Match, Tus-Resumable, Upload-Length, "
+              "Upload-Offset, Upload-Metadata");
+      res.set(http::field::access_control_max_age, "600");
+    }
+    return respond(std::move(res), has_body);
+  }
+
+  if (!ctx_->path.starts_with("/api/")) {
+    return respond(serveStatic(*ctx_), has_body);
+  }
+  bool path_exists = false;
+  route_ = server_.router.match(header.method(), ctx_->path, ctx_->params, path_exists);
+  if (!route_) {
+    if (path_exists) {
+      return respond(jsonError(http::status::method_not_allowed, "invalid_argument",
+                               std::string(header.method_string()) + " is not allowed on " + ctx_->path),
+                     has_body);
+    }
+    return respond(jsonError(http::status::not_found, "not_found", "no route for " + ctx_->path), has_body);
+  }
+  // Decode the {param}s now that the route is known.
+  for (std::string& p : ctx_->params) {
+    auto decoded = percentDecode(p, false);
+    if (!decoded) return respond(jsonError(http::status::bad_request, "invalid_argument", "bad path parameter"), true);
+    p = *decoded;
+  }
+
+  switch (route_->body) {
+    case BodyPolicy::kNone: {
+      Response res = route_->handle(*ctx_);
+      return respond(std::move(res), has_body);
+    }
+    case BodyPolicy::kBuffered: {
+      std::uint64_t limit = route_->body_limit ? route_->body_limit : server_.options.limits.json_body_bytes;
+      auto length = header_parser_->content_length();
+      if (length && *length > limit) {
+        return respond(jsonError(http::status::payload_too_large, "resource_exhausted",
+                                 "request body exceeds " + std::to_string(limit) + " bytes"),
+                       true);
+      }
+      break;
+    }
+    case BodyPolicy::kStreamed: {
+      auto opened = route_->open(*ctx_);
+      if (auto* refusal = std::get_if<Response>(&opened)) return respond(std::move(*refusal), has_body);
+      sink_ = std::move(std::get<std::unique_ptr<BodySink>>(opened));
+      break;
+    }
+  }
+  if (beast::iequals(header[http::field::expect], "100-continue")) return doContinue();
+  startBody();
+}
+
+void HttpSession::doContinue() {
+  continue_ = std::make_shared<http::response<http::empty_body>>(http::status::continue_, 11);
+  http::async_write(stream_, *continue_, beast::bind_front_handler(&HttpSession::onContinue, shared_from_this()));
+}
+
+void HttpSession::onContinue(beast::error_code ec, std::size_t) {
+  continue_.reset();
+  if (ec) {
+    fail(ec, "write 100-continue");
+    return doClose();
+  }
+  startBody();
+}
+
+void HttpSession::startBody() {
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+  if (route_->body == BodyPolicy::kBuffered) {
+    std::uint64_t limit = route_->body_limit ? route_->body_limit : server_.options.limits.json_body_bytes;
+    string_parser_.emplace(std::move(*header_parser_));
+    string_parser_->body_limit(limit);
+    http::async_read(stream_, buffer_, *string_parser_,
+                     beast::bind_front_handler(&HttpSession::onReadBody, shared_from_this()));
+    return;
+  }
+  chunk_.resize(64 * 1024);
+  stream_parser_.emplace(std::move(*header_parser_));
+  stream_parser_->body_limit(server_.options.limits.upload_bytes);
+  doStreamBody();
+}
+
+void HttpSession::onReadBody(beast::error_code ec, std::size_t) {
+  if (ec == http::error::body_limit) {
+    std::uint64_t limit = route_->body_limit ? route_->body_limit : server_.options.limits.json_body_bytes;
+    return respond(jsonError(http::status::payload_too_large, "resource_exhausted",
+                             "request body exceeds " + std::to_string(limit) + " bytes"),
+                   true);
+  }
+  if (ec) {
+    fail(ec, "read body");
+    return doClose();
+  }
+  ctx_->body = std::move(string_parser_->get().body());
+  string_parser_.reset();
+  Response res = route_->handle(*ctx_);
+  respond(std::move(res), false);
+}
+
+void HttpSession::doStreamBody() {
+  auto& body = stream_parser_->get().body();
+  body.data = chunk_.data();
+  body.size = chunk_.size();
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+  http::async_read_some(stream_, buffer_, *stream_parser_,
+                        beast::bind_front_handler(&HttpSession::onStreamBody, shared_from_this()));
+}
+
+void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
+  if (ec == http::error::need_buffer) ec = {};
+  if (ec == http::error::body_limit) {
+    sink_->abort();
+    sink_.reset();
+    return respond(jsonError(http::status::payload_too_large, "resource_exhausted",
+                             "upload exceeds the limit of " + std::to_string(server_.options.limits.upload_bytes) +
+                                 " bytes"),
+                   true);
+  }
+  if (ec) {
+    // The client went away or stalled mid-body: nothing is published (a tus upload keeps the
+    // bytes it stored, and its offset).
+    sink_->abort();
+    sink_.reset();
+    fail(ec, "read upload");
+    return doClose();
+  }
+  std::size_t got = chunk_.size() - stream_parser_->get().body().size;
+  if (got > 0) {
+    protocol::Status st = sink_->write(chunk_.data(), got);
+    if (!st.isOk()) {
+      sink_->abort();
+      sink_.reset();
+      return respond(jsonError(st), true);
+    }
+  }
+  if (!stream_parser_->is_done()) return doStreamBody();
+  Response res = sink_->finish(*ctx_);
+  sink_.reset();
+  stream_parser_.reset();
+  respond(std::move(res), false);
+}
+
+void HttpSession::respond(Response res, bool close) {
+  http::request_header<> fallback;
+  const http::request_header<>& request = ctx_ ? ctx_->header : fallback;
+  finalizeResponse(server_, request, res);
+  bool keep = !close && !server_.shutting_down && ctx_ && keep_alive_;
+  res.keep_alive(keep);
+  response_ = std::make_shared<Response>(std::move(res));
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+  http::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::onWrite, shared_from_this(), !keep));
+}
+
+void HttpSession::onWrite(bool close, beast::error_code ec, std::size_t) {
+  response_.reset();
+  if (ec) {
+    fail(ec, "write");
+    return doClose();
+  }
+  if (close) return doClose();
+  header_parser_.reset();
+  doWaitForRequest();
+}
+
+// Lingering close: stop sending, then drain (for at most a second) what the client still sends,
+// so an early error response (413, 401 before the body) is not lost to a TCP reset.
+void HttpSession::doClose() {
+  beast::error_code ec;
+  stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  if (ec) {
+    stream_.close();
+    return;
+  }
+  chunk_.resize(16 * 1024);
+  stream_.expires_after(std::chrono::seconds(1));
+  stream_.async_read_some(net::buffer(chunk_), [self = shared_from_this()](beast::error_code e, std::size_t) {
+    if (e) {
+      self->stream_.close();
+      return;
+    }
+    self->doDrain();
+  });
+}
+
+void HttpSession::doDrain() {
+  stream_.async_read_some(net::buffer(chunk_), [self = shared_from_this()](beast::error_code e, std::size_t) {
+    if (e) {
+      self->stream_.close();
+      return;
+    }
+    self->doDrain();
+  });
+}
+
+}  // namespace patina::server

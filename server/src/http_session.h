@@ -1,0 +1,67 @@
+// One HTTP/1.1 connection (keep-alive): reads a header under the header-size limit and timeout,
+// matches the route, then reads the body as the route says (none, buffered under its limit, or
+// streamed into a BodySink) and writes the response. Upgrades GET /api/ws to a WebSocket.
+#pragma once
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "routes.h"
+
+namespace patina::server {
+
+struct ServerContext;
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  // `reject`: answer 503 (too many connections) and close.
+  HttpSession(boost::asio::ip::tcp::socket&& socket, ServerContext& server, bool reject);
+  ~HttpSession();
+  void run();
+
+ private:
+  void doWaitForRequest();
+  void onWaitForRequest(boost::beast::error_code ec, std::size_t n);
+  void doReadHeader();
+  void onReadHeader(boost::beast::error_code ec, std::size_t n);
+  void dispatch();
+  void doContinue();
+  void onContinue(boost::beast::error_code ec, std::size_t n);
+  void startBody();
+  void onReadBody(boost::beast::error_code ec, std::size_t n);
+  void doStreamBody();
+  void onStreamBody(boost::beast::error_code ec, std::size_t n);
+  void respond(Response res, bool close);
+  void onWrite(bool close, boost::beast::error_code ec, std::size_t n);
+  void doClose();
+  void doDrain();
+  void closeIfIdle();
+  bool requestHasBody() const;
+
+  boost::beast::tcp_stream stream_;
+  boost::beast::flat_buffer buffer_;
+  ServerContext& server_;
+  bool reject_;
+  bool idle_ = false;
+  bool keep_alive_ = false;
+  std::uint64_t session_id_ = 0;
+  std::optional<http::request_parser<http::empty_body>> header_parser_;
+  std::optional<http::request_parser<http::string_body>> string_parser_;
+  std::optional<http::request_parser<http::buffer_body>> stream_parser_;
+  std::unique_ptr<RequestContext> ctx_;
+  const Route* route_ = nullptr;
+  std::unique_ptr<BodySink> sink_;
+  std::vector<char> chunk_;
+  std::shared_ptr<Response> response_;
+  std::shared_ptr<http::response<http::empty_body>> continue_;
+};
+
+// Logs a failed async operation (one place; a normal close is not an error).
+void fail(boost::beast::error_code ec, const char* what);
+
+}  // namespace patina::server

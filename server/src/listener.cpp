@@ -1,0 +1,63 @@
+#include "listener.h"
+
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core/bind_handler.hpp>
+
+#include "http_session.h"
+#include "server_context.h"
+
+namespace patina::server {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+using tcp = net::ip::tcp;
+
+Listener::Listener(net::io_context& ioc, ServerContext& server)
+    : ioc_(ioc), acceptor_(net::make_strand(ioc)), server_(server) {}
+
+protocol::Status Listener::open(const tcp::endpoint& endpoint) {
+  beast::error_code ec;
+  acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) acceptor_.set_option(net::socket_base::reuse_address(true), ec);
+  if (!ec) acceptor_.bind(endpoint, ec);
+  if (!ec) acceptor_.listen(net::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return protocol::ioError("cannot listen on " + endpoint.address().to_string() + ":" +
+                             std::to_string(endpoint.port()) + ": " + ec.message());
+  }
+  return protocol::Status::ok();
+}
+
+unsigned short Listener::port() const {
+  beast::error_code ec;
+  auto ep = acceptor_.local_endpoint(ec);
+  return ec ? 0 : ep.port();
+}
+
+void Listener::run() { doAccept(); }
+
+void Listener::stop() {
+  net::post(acceptor_.get_executor(), [self = shared_from_this()] {
+    beast::error_code ec;
+    self->acceptor_.close(ec);
+  });
+}
+
+void Listener::doAccept() {
+  acceptor_.async_accept(net::make_strand(ioc_), beast::bind_front_handler(&Listener::onAccept, shared_from_this()));
+}
+
+void Listener::onAccept(beast::error_code ec, tcp::socket socket) {
+  if (ec) {
+    if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;
+    fail(ec, "accept");
+  } else {
+    bool reject = ++server_.connections > server_.options.limits.max_connections;
+    beast::error_code nodelay;
+    socket.set_option(tcp::no_delay(true), nodelay);
+    std::make_shared<HttpSession>(std::move(socket), server_, reject)->run();
+  }
+  if (acceptor_.is_open()) doAccept();
+}
+
+}  // namespace patina::server

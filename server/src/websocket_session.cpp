@@ -1,0 +1,268 @@
+#include "websocket_session.h"
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+
+#include "http_session.h"
+#include "server_context.h"
+
+namespace patina::server {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+namespace websocket = beast::websocket;
+using nlohmann::json;
+
+WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, ServerContext& server,
+                                   std::optional<catalog::Token> token)
+    : ws_(std::move(stream)), server_(server), token_(std::move(token)) {}
+
+WebSocketSession::~WebSocketSession() {
+  for (const auto& [job, sub] : subscriptions_) server_.jobs->unsubscribe(sub);
+  if (session_id_ != 0) {
+    std::lock_guard lock(server_.sessions_mutex);
+    server_.idle_closers.erase(session_id_);
+  }
+  --server_.connections;
+}
+
+void WebSocketSession::run(http::request<http::empty_body> request, beast::flat_buffer buffer) {
+  request_ = std::move(request);
+  read_buffer_ = std::move(buffer);
+  ++server_.connections;  // the HTTP session that upgraded gives its count back when it ends
+  {
+    std::lock_guard lock(server_.sessions_mutex);
+    session_id_ = server_.next_session++;
+    std::weak_ptr<WebSocketSession> weak = shared_from_this();
+    auto executor = ws_.get_executor();
+    server_.idle_closers[session_id_] = [weak, executor] {
+      net::post(executor, [weak] {
+        if (auto s = weak.lock()) s->closeForShutdown();
+      });
+    };
+  }
+  net::dispatch(ws_.get_executor(), [self = shared_from_this()] {
+    self->ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    self->ws_.read_message_max(self->server_.options.limits.ws_message_bytes);
+    self->ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "patina-server"); }));
+    self->ws_.async_accept(self->request_, beast::bind_front_handler(&WebSocketSession::onAccept, self));
+  });
+}
+
+void WebSocketSession::closeForShutdown() {
+  if (closed_) return;
+  closed_ = true;
+  ws_.async_close(websocket::close_code::going_away, [self = shared_from_this()](beast::error_code) {});
+}
+
+void WebSocketSession::onAccept(beast::error_code ec) {
+  if (ec) return fail(ec, "websocket accept");
+  doRead();
+}
+
+void WebSocketSession::doRead() {
+  ws_.async_read(read_buffer_, beast::bind_front_handler(&WebSocketSession::onRead, shared_from_this()));
+}
+
+void WebSocketSession::onRead(beast::error_code ec, std::size_t) {
+  if (ec) {
+    closed_ = true;
+    return fail(ec, "websocket read");
+  }
+  if (!ws_.got_text()) {
+    read_buffer_.consume(read_buffer_.size());
+    sendError(nullptr, 400, "messages must be JSON text");
+  } else {
+    std::string text = beast::buffers_to_string(read_buffer_.data());
+    read_buffer_.consume(read_buffer_.size());
+    handleMessage(text);
+  }
+  doRead();
+}
+
+void WebSocketSession::sendError(const json& id, int status, const std::string& message) {
+  if (texts_.size() >= 64) return;  // a client flooding bad messages gets no unbounded backlog
+  sendText(json{{"type", "error"}, {"id", id}, {"status", status}, {"message", message}}.dump());
+}
+
+void WebSocketSession::sendText(std::string text) {
+  texts_.push_back(std::move(text));
+  pump();
+}
+
+void WebSocketSession::handleMessage(const std::string& text) {
+  json msg = json::parse(text, nullptr, false);
+  if (msg.is_discarded() || !msg.is_object() || !msg["type"].is_string()) {
+    return sendError(nullptr, 400, "message is not a JSON object with a type");
+  }
+  std::string type = msg["type"].get<std::string>();
+  if (type == "subscribe" || type == "unsubscribe") {
+    if (!msg["job"].is_number_integer()) return sendError(nullptr, 400, "job: must be an integer");
+    std::int64_t job = msg["job"].get<std::int64_t>();
+    if (type == "unsubscribe") {
+      auto it = subscriptions_.find(job);
+      if (it != subscriptions_.end()) {
+        server_.jobs->unsubscribe(it->second);
+        subscriptions_.erase(it);
+      }
+      return;
+    }
+    if (!token_ || static_cast<int>(token_->role) < static_cast<int>(catalog::Role::kStaff)) {
+      return sendError(nullptr, token_ ? 403 : 401, "subscribing to jobs needs a staff token");
+    }
+    if (subscriptions_.count(job)) return;
+    if (subscriptions_.size() >= 64) return sendError(nullptr, 429, "at most 64 job subscriptions per connection");
+    auto found = server_.catalog->job(job);
+    if (!found.isOk()) return sendError(nullptr, 404, found.status().message());
+    std::weak_ptr<WebSocketSession> weak = shared_from_this();
+    auto executor = ws_.get_executor();
+    subscriptions_[job] = server_.jobs->subscribe(job, [weak, executor, job](const std::string& job_json) {
+      net::post(executor, [weak, job, job_json] {
+        if (auto s = weak.lock()) s->onJobChanged(job, job_json);
+      });
+    });
+    return;
+  }
+  if (type == "request") {
+    if (!msg["id"].is_number_integer() || !msg["url"].is_string()) {
+      return sendError(msg.value("id", json(nullptr)), 400, "request needs an integer id and a url");
+    }
+    std::int64_t id = msg["id"].get<std::int64_t>();
+    double priority = msg.contains("priority") && msg["priority"].is_number() ? msg["priority"].get<double>() : 0.0;
+    if (pending_by_id_.count(id)) return sendError(id, 400, "request id is already pending");
+    if (static_cast<int>(pending_.size()) >= server_.options.limits.ws_max_pending_requests) {
+      return sendError(id, 429, "too many pending requests");
+    }
+    auto key = std::make_pair(-priority, sequence_++);
+    pending_[key] = Pending{id, msg["url"].get<std::string>()};
+    pending_by_id_[id] = key;
+    return pump();
+  }
+  if (type == "cancel") {
+    if (!msg["id"].is_number_integer()) return sendError(nullptr, 400, "cancel needs an integer id");
+    auto it = pending_by_id_.find(msg["id"].get<std::int64_t>());
+    if (it != pending_by_id_.end()) {
+      pending_.erase(it->second);
+      pending_by_id_.erase(it);
+    }
+    return;
+  }
+  sendError(nullptr, 400, "unknown message type '" + type + "'");
+}
+
+void WebSocketSession::onJobChanged(std::int64_t job_id, std::string job_json) {
+  if (!subscriptions_.count(job_id)) return;
+  job_updates_[job_id] = "{\"type\":\"job\",\"job\":" + job_json + "}";
+  pump();
+}
+
+// The binary frame for a chunk request, or "" with status/error set.
+std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url, int& status, std::string& error) {
+  // /api/models/{id}/versions/{v}/nodes/{node}
+  std::vector<std::string> parts;
+  std::size_t i = 0;
+  std::string_view u(url);
+  if (!u.starts_with("/api/models/")) {
+    status = 404;
+    error = "not a chunk URL";
+    return {};
+  }
+  while (i < u.size()) {
+    std::size_t j = u.find('/', i + 1);
+    if (j == std::string_view::npos) j = u.size();
+    parts.emplace_back(u.substr(i + 1, j - i - 1));
+    i = j;
+  }
+  if (parts.size() != 7 || parts[0] != "api" || parts[1] != "models" || parts[3] != "versions" || parts[5] != "nodes") {
+    status = 404;
+    error = "not a chunk URL";
+    return {};
+  }
+  auto model_id = parseId(parts[2]);
+  auto number = parseId(parts[4]);
+  auto node = parts[6] == "0" ? std::optional<std::int64_t>(0) : parseId(parts[6]);
+  if (!model_id || !number || !node || *number > 1000000) {
+    status = 404;
+    error = "not a chunk URL";
+    return {};
+  }
+  auto model = server_.catalog->model(*model_id);
+  if (!model.isOk()) {
+    status = 404;
+    error = model.status().message();
+    return {};
+  }
+  if (!model->is_public && !token_) {
+    status = 401;
+    error = "this model needs a viewer token";
+    return {};
+  }
+  auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model_id, static_cast<int>(*number));
+  if (!version.isOk()) {
+    status = static_cast<int>(httpStatusFor(version.status().code()));
+    error = version.status().message();
+    return {};
+  }
+  auto chunk = server_.versions->chunk(**version, *node);
+  if (!chunk.isOk()) {
+    status = static_cast<int>(httpStatusFor(chunk.status().code()));
+    error = chunk.status().message();
+    return {};
+  }
+  std::string header = json{{"type", "chunk"}, {"id", id}, {"url", url}, {"etag", strongEtag(chunk->sha256)},
+                            {"bytes", chunk->bytes->size()}}
+                           .dump();
+  std::string frame;
+  frame.reserve(4 + header.size() + chunk->bytes->size());
+  auto n = static_cast<std::uint32_t>(header.size());
+  for (int k = 0; k < 4; ++k) frame += static_cast<char>((n >> (8 * k)) & 0xff);
+  frame += header;
+  frame += *chunk->bytes;
+  return frame;
+}
+
+void WebSocketSession::pump() {
+  if (writing_ || closed_) return;
+  if (!job_updates_.empty()) {
+    out_ = std::move(job_updates_.begin()->second);
+    job_updates_.erase(job_updates_.begin());
+    out_binary_ = false;
+  } else if (!texts_.empty()) {
+    out_ = std::move(texts_.front());
+    texts_.pop_front();
+    out_binary_ = false;
+  } else if (!pending_.empty()) {
+    auto it = pending_.begin();
+    Pending p = std::move(it->second);
+    pending_.erase(it);
+    pending_by_id_.erase(p.id);
+    int status = 200;
+    std::string error;
+    out_ = chunkFrame(p.id, p.url, status, error);
+    if (out_.empty()) {
+      out_ = json{{"type", "error"}, {"id", p.id}, {"status", status}, {"message", error}}.dump();
+      out_binary_ = false;
+    } else {
+      out_binary_ = true;
+    }
+  } else {
+    return;
+  }
+  writing_ = true;
+  ws_.binary(out_binary_);
+  ws_.async_write(net::buffer(out_), beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
+}
+
+void WebSocketSession::onWrite(beast::error_code ec, std::size_t) {
+  writing_ = false;
+  out_.clear();
+  out_.shrink_to_fit();
+  if (ec) {
+    closed_ = true;
+    return fail(ec, "websocket write");
+  }
+  pump();
+}
+
+}  // namespace patina::server

@@ -1,0 +1,77 @@
+// GET /api/ws: one WebSocket per client. Text messages from the client (JSON):
+//   {"type":"subscribe","job":N}     push {"type":"job","job":{...}} on every change of job N
+//   {"type":"unsubscribe","job":N}
+//   {"type":"request","id":R,"url":"/api/models/1/versions/1/nodes/7","priority":P}
+//   {"type":"cancel","id":R}         drop a request that has not been sent yet
+// Chunks come back as one binary message each: a 4-byte little-endian length L, L bytes of
+// JSON header {"type":"chunk","id":R,"url":...,"etag":...,"bytes":N}, then the N chunk bytes.
+// Failures: text {"type":"error","id":R|null,"status":S,"message":...}.
+// Requests wait in a priority queue (highest priority first, FIFO among equals) and only one
+// message is in flight at a time, so a slow client holds at most one message plus its bounded
+// request queue: server memory does not grow with a client's slowness.
+#pragma once
+
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "http_util.h"
+#include "patina/catalog/catalog.h"
+
+namespace patina::server {
+
+struct ServerContext;
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(boost::beast::tcp_stream&& stream, ServerContext& server, std::optional<catalog::Token> token);
+  ~WebSocketSession();
+  void run(boost::beast::http::request<boost::beast::http::empty_body> request, boost::beast::flat_buffer buffer);
+
+ private:
+  void onAccept(boost::beast::error_code ec);
+  void doRead();
+  void onRead(boost::beast::error_code ec, std::size_t n);
+  void handleMessage(const std::string& text);
+  void sendText(std::string text);
+  void sendError(const nlohmann::json& id, int status, const std::string& message);
+  void pump();
+  void onWrite(boost::beast::error_code ec, std::size_t n);
+  void onJobChanged(std::int64_t job_id, std::string job_json);
+  std::string chunkFrame(std::int64_t id, const std::string& url, int& status, std::string& error);
+  void closeForShutdown();
+
+  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::flat_buffer read_buffer_;
+  http::request<http::empty_body> request_;
+  ServerContext& server_;
+  std::optional<catalog::Token> token_;
+  std::uint64_t session_id_ = 0;
+  bool writing_ = false;
+  bool closed_ = false;
+  std::string out_;          // the message being written
+  bool out_binary_ = false;
+  // Waiting work: job updates first (latest per job), control texts, then chunk requests.
+  std::map<std::int64_t, std::string> job_updates_;
+  std::deque<std::string> texts_;
+  struct Pending {
+    std::int64_t id;
+    std::string url;
+  };
+  // key: (-priority, sequence) so begin() is the most urgent, oldest request.
+  std::map<std::pair<double, std::uint64_t>, Pending> pending_;
+  std::map<std::int64_t, std::pair<double, std::uint64_t>> pending_by_id_;
+  std::uint64_t sequence_ = 0;
+  std::map<std::int64_t, std::uint64_t> subscriptions_;  // job -> watcher subscription
+};
+
+}  // namespace patina::server
