@@ -21,6 +21,8 @@ namespace {
 constexpr std::size_t kBlock = 32;  // points per work item (keeps spatial order per thread)
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
+struct DirectionTable;
+
 struct Pass {
   const RayScene* scene;
   const Mesh* mesh;
@@ -33,6 +35,7 @@ struct Pass {
   const std::vector<float>* previous;   // per full-res vertex, `components` each; null = none
   float tfar;
   float dmax;                           // obscurance distance
+  const DirectionTable* table = nullptr;
   std::vector<float>* out;
 };
 
@@ -49,39 +52,66 @@ float obscuranceWeight(float d, float dmax) {
   return (1.0f - std::exp(-4.0f * d / dmax)) * norm;
 }
 
-// The k rays of one point (origin offset along the normal, cosine-weighted rotated Hammersley
-// directions; uniform sphere directions from the point itself when the normal is unusable).
-// Returns whether the normal was usable.
-bool buildPointRays(const RayScene& scene, const Vec3f& p, const Vec3f& raw_n, std::uint64_t hash,
-                    std::uint32_t k, float tfar, std::vector<Ray>& rays, std::vector<Vec3f>& directions) {
+// The k-point Hammersley set, precomputed once per pass: the per-vertex Cranley-Patterson shift
+// of u is a rotation of the azimuth (2 pi u), so cos/sin are tabulated and rotated per vertex;
+// the shift of v changes only sqrt terms.
+struct DirectionTable {
+  std::vector<float> cos_u, sin_u, v;
+  explicit DirectionTable(std::uint32_t k) : cos_u(k), sin_u(k), v(k) {
+    for (std::uint32_t i = 0; i < k; ++i) {
+      const auto uv = hammersleyPoint(i, k, 0.0f, 0.0f);
+      const double phi = 2.0 * 3.14159265358979323846 * double(uv[0]);
+      cos_u[i] = float(std::cos(phi));
+      sin_u[i] = float(std::sin(phi));
+      v[i] = uv[1];
+    }
+  }
+};
+
+// The directions of one point (cosine-weighted rotated Hammersley about the normal; uniform
+// over the sphere when the normal is unusable) and its ray origin / tnear. Returns whether the
+// normal was usable.
+bool buildPointDirections(const RayScene& scene, const DirectionTable& table, const Vec3f& p,
+                          const Vec3f& raw_n, std::uint64_t hash, std::vector<Vec3f>& directions,
+                          Vec3f& origin, float& tnear) {
   const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] +
                               double(raw_n[2]) * raw_n[2]);
   const bool has_normal = std::isfinite(nl) && nl > 1e-6;
   const auto shift = shiftsFromHash(hash);
-  rays.resize(k);
+  const std::size_t k = table.v.size();
   directions.resize(k);
-  Vec3f origin = p;
-  float tnear = 0.0f;
+  const double rot = 2.0 * 3.14159265358979323846 * double(shift[0]);
+  const float cr = float(std::cos(rot)), sr = float(std::sin(rot));
+  auto vAt = [&](std::size_t i) {
+    float v = table.v[i] + shift[1];
+    return v >= 1.0f ? v - 1.0f : v;
+  };
   if (has_normal) {
     const Vec3f n{float(raw_n[0] / nl), float(raw_n[1] / nl), float(raw_n[2] / nl)};
     Vec3f t, b;
     orthonormalBasis(n, t, b);
     origin = scene.offsetOrigin(p, n);
-    for (std::uint32_t i = 0; i < k; ++i) {
-      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
-      const Vec3f l = cosineHemisphereDirection(uv[0], uv[1]);
-      directions[i] = {t[0] * l[0] + b[0] * l[1] + n[0] * l[2],
-                       t[1] * l[0] + b[1] * l[1] + n[1] * l[2],
-                       t[2] * l[0] + b[2] * l[1] + n[2] * l[2]};
+    tnear = 0.0f;
+    for (std::size_t i = 0; i < k; ++i) {
+      const float v = vAt(i);
+      const float r = std::sqrt(v), z = std::sqrt(std::max(0.0f, 1.0f - v));
+      const float cx = table.cos_u[i] * cr - table.sin_u[i] * sr;
+      const float cy = table.sin_u[i] * cr + table.cos_u[i] * sr;
+      const float lx = r * cx, ly = r * cy;
+      directions[i] = {t[0] * lx + b[0] * ly + n[0] * z, t[1] * lx + b[1] * ly + n[1] * z,
+                       t[2] * lx + b[2] * ly + n[2] * z};
     }
   } else {
+    origin = p;
     tnear = scene.rayEpsilon(p);
-    for (std::uint32_t i = 0; i < k; ++i) {
-      const auto uv = hammersleyPoint(i, k, shift[0], shift[1]);
-      directions[i] = uniformSphereDirection(uv[0], uv[1]);
+    for (std::size_t i = 0; i < k; ++i) {
+      const float z = 1.0f - 2.0f * vAt(i);
+      const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+      const float cx = table.cos_u[i] * cr - table.sin_u[i] * sr;
+      const float cy = table.sin_u[i] * cr + table.cos_u[i] * sr;
+      directions[i] = {r * cx, r * cy, z};
     }
   }
-  for (std::uint32_t i = 0; i < k; ++i) rays[i] = Ray{origin, directions[i], tnear, tfar};
   return has_normal;
 }
 
@@ -102,7 +132,10 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
       pass.index_ids ? vertexIdHash(index, o.seed)
       : pass.ids.empty() ? vertexHash(p, raw_n, o.seed)
                          : vertexIdHash(pass.ids[index], o.seed);
-  const bool has_normal = buildPointRays(*pass.scene, p, raw_n, hash, k, pass.tfar, s.rays, s.directions);
+  Vec3f origin;
+  float tnear = 0.0f;
+  const bool has_normal =
+      buildPointDirections(*pass.scene, *pass.table, p, raw_n, hash, s.directions, origin, tnear);
 
   double acc[kMaxShCoefficients] = {};
   float y[kMaxShCoefficients];
@@ -118,13 +151,13 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
   const bool need_hits = o.obscurance || (pass.previous != nullptr && has_normal);
   if (!need_hits) {
     s.occluded.resize(k);
-    pass.scene->occludedBatch(s.rays, s.occluded);
+    pass.scene->occludedFan(origin, s.directions, tnear, pass.tfar, s.occluded);
     for (std::uint32_t i = 0; i < k; ++i) {
       if (!s.occluded[i]) addBasis(s.directions[i], 1.0);
     }
   } else {
     s.hits.resize(k);
-    pass.scene->intersectBatch(s.rays, s.hits);
+    pass.scene->intersectFan(origin, s.directions, tnear, pass.tfar, s.hits);
     const Mesh& mesh = *pass.mesh;
     for (std::uint32_t i = 0; i < k; ++i) {
       const RayHit& h = s.hits[i];
@@ -272,6 +305,8 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
               : options.max_distance             ? *options.max_distance
                                                  : 0.1f * scene.diagonal();
   if (!(base.dmax > 0.0f)) base.dmax = 1.0f;
+  const DirectionTable table(std::uint32_t(options.rays));
+  base.table = &table;
 
   const int full_passes = options.obscurance ? 0 : options.bounces;
   const double total = double(positions.size()) +
@@ -314,14 +349,16 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
 
 void pointRays(const RayScene& scene, const Vec3f& position, const Vec3f& normal, std::uint64_t id,
                const TransferOptions& options, std::vector<Ray>& rays) {
+  rays.clear();
+  if (!std::isfinite(position[0]) || !std::isfinite(position[1]) || !std::isfinite(position[2])) return;
+  const DirectionTable table(std::uint32_t(options.rays));
   std::vector<Vec3f> directions;
+  Vec3f origin;
+  float tnear = 0.0f;
+  buildPointDirections(scene, table, position, normal, vertexIdHash(id, options.seed), directions,
+                       origin, tnear);
   const float tfar = options.max_distance ? *options.max_distance : kInfinity;
-  if (!std::isfinite(position[0]) || !std::isfinite(position[1]) || !std::isfinite(position[2])) {
-    rays.clear();
-    return;
-  }
-  buildPointRays(scene, position, normal, vertexIdHash(id, options.seed), std::uint32_t(options.rays),
-                 tfar, rays, directions);
+  for (const Vec3f& d : directions) rays.push_back(Ray{origin, d, tnear, tfar});
 }
 
 std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& full_resolution,

@@ -248,6 +248,78 @@ void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_
   }
 }
 
+void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear,
+                           float tfar, std::span<std::uint8_t> occluded_out) const {
+  if (directions.size() != occluded_out.size()) {
+    throw std::invalid_argument("RayScene::occludedFan: " + std::to_string(directions.size()) +
+                                " directions but " + std::to_string(occluded_out.size()) + " outputs");
+  }
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  float o[3];
+  impl_->toLocal(origin, o);
+  RTCRay chunk[kStreamChunk];
+  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
+    for (unsigned i = 0; i < m; ++i) {
+      RTCRay& r = chunk[i];
+      const Vec3f& d = directions[start + i];
+      r.org_x = o[0];
+      r.org_y = o[1];
+      r.org_z = o[2];
+      r.tnear = tnear;
+      r.dir_x = d[0];
+      r.dir_y = d[1];
+      r.dir_z = d[2];
+      r.time = 0.0f;
+      r.tfar = tfar;
+      r.mask = 0xFFFFFFFFu;
+      r.id = 0;
+      r.flags = 0;
+    }
+    rtcOccluded1M(impl_->scene, &context, chunk, m, sizeof(RTCRay));
+    for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
+  }
+}
+
+void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear,
+                            float tfar, std::span<RayHit> hits_out) const {
+  if (directions.size() != hits_out.size()) {
+    throw std::invalid_argument("RayScene::intersectFan: " + std::to_string(directions.size()) +
+                                " directions but " + std::to_string(hits_out.size()) + " outputs");
+  }
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  float o[3];
+  impl_->toLocal(origin, o);
+  std::vector<RTCRayHit> chunk(std::min<std::size_t>(kStreamChunk, directions.size()));
+  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
+    for (unsigned i = 0; i < m; ++i) {
+      RTCRay& r = chunk[i].ray;
+      const Vec3f& d = directions[start + i];
+      r.org_x = o[0];
+      r.org_y = o[1];
+      r.org_z = o[2];
+      r.tnear = tnear;
+      r.dir_x = d[0];
+      r.dir_y = d[1];
+      r.dir_z = d[2];
+      r.time = 0.0f;
+      r.tfar = tfar;
+      r.mask = 0xFFFFFFFFu;
+      r.id = 0;
+      r.flags = 0;
+      chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect1M(impl_->scene, &context, chunk.data(), m, sizeof(RTCRayHit));
+    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = impl_->readHit(chunk[i]);
+  }
+}
+
 float RayScene::rayEpsilon(const Vec3f& point) const {
   const float magnitude =
       std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});

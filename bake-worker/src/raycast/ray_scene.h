@@ -70,6 +70,13 @@ class RayScene {
   void occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const;
   void intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const;
 
+  // Same-origin variants ("fans": the k rays of one vertex): rays origin + t * directions[i],
+  // t in [tnear, tfar]; the origin is converted once. Same answers as the single-ray calls.
+  void occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                   std::span<std::uint8_t> occluded_out) const;
+  void intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                    std::span<RayHit> hits_out) const;
+
   // Offset for ray origins near `point` (mesh frame), in world units: the larger of a few float
   // ulps of |point| (the coordinates' own precision) and a fixed fraction of the mesh's
   // mean edge length (1e-4; so the result scales with the model and does not change when the model

@@ -79,6 +79,32 @@ TEST(RayScene, batchesAgreeWithSingleRays) {
   }
 }
 
+TEST(RayScene, fansAgreeWithSingleRays) {
+  const Mesh mesh = testing::relief(16);
+  const RayScene scene(mesh);
+  const Vec3f origin{0.1f, -0.2f, 0.05f};
+  std::vector<Vec3f> directions;
+  for (int i = 0; i < 600; ++i) {  // more than one internal chunk
+    const float a = 0.37f * float(i), z = std::cos(0.013f * float(i));
+    const float r = std::sqrt(1.0f - z * z);
+    directions.push_back({r * std::cos(a), r * std::sin(a), z});
+  }
+  std::vector<std::uint8_t> occluded(directions.size());
+  std::vector<RayHit> hits(directions.size());
+  scene.occludedFan(origin, directions, 1e-4f, 10.0f, occluded);
+  scene.intersectFan(origin, directions, 1e-4f, 10.0f, hits);
+  int some = 0;
+  for (std::size_t i = 0; i < directions.size(); ++i) {
+    const RayHit single = scene.intersect(origin, directions[i], 1e-4f, 10.0f);
+    EXPECT_EQ(bool(occluded[i]), single.hit) << i;
+    EXPECT_EQ(hits[i].hit, single.hit) << i;
+    EXPECT_EQ(hits[i].triangle, single.triangle) << i;
+    some += single.hit;
+  }
+  EXPECT_GT(some, 50);
+  EXPECT_LT(some, 550);
+}
+
 TEST(RayScene, rejectsOutOfRangeIndex) {
   Mesh mesh = unitTriangle();
   mesh.triangles.push_back({0, 1, 7});
