@@ -2,3 +2,16 @@
 # Each is also a ctest test that runs for a bounded time from its seed corpus in corpus/<name>/.
 patina_add_fuzzer(NAME scene_fuzzer SOURCES scene_fuzzer.cpp LIBS patina_protocol CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/scene)
 patina_add_fuzzer(NAME camera_fuzzer SOURCES camera_fuzzer.cpp LIBS patina_protocol CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/camera)
+# Mesh readers (ingest): each target compiles the readers and the ingest repairs directly, so
+# they carry the fuzzer's ASan + UBSan instrumentation.
+set(patina_ingest_fuzz_sources
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/ply_reader.cpp
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/obj_reader.cpp
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/stl_reader.cpp
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/ingest.cpp
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/mesh/mesh_edges.cpp)
+foreach(format ply obj stl)
+  patina_add_fuzzer(NAME ${format}_fuzz SOURCES ${format}_fuzz.cpp ${patina_ingest_fuzz_sources}
+    INCLUDES ${PROJECT_SOURCE_DIR}/bake-worker/src LIBS patina_protocol
+    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${format})
+endforeach()

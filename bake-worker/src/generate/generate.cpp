@@ -98,10 +98,30 @@ Mesh heightField(std::uint64_t cols, std::uint64_t rows, double size, Height hei
   return m;
 }
 
+// a x b with 2ab closest to n and b >= min_b; a is searched near sqrt(n / (2 ratio)), so b ~ ratio * a.
+void closestProduct(std::uint64_t n, double ratio, std::uint64_t min_b, std::uint64_t& best_a, std::uint64_t& best_b) {
+  const double a0 = std::max(1.0, std::sqrt(n / (2.0 * ratio)));
+  best_a = 1;
+  best_b = min_b;
+  std::uint64_t best_err = ~std::uint64_t{0};
+  const auto lo = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(a0 * 0.75));
+  const auto hi = static_cast<std::uint64_t>(a0 * 1.34) + 1;
+  for (std::uint64_t a = lo; a <= hi; ++a) {
+    const auto b = std::max<std::uint64_t>(min_b, static_cast<std::uint64_t>(std::llround(n / (2.0 * a))));
+    const std::uint64_t t = 2 * a * b;
+    const std::uint64_t err = t > n ? t - n : n - t;
+    if (err < best_err) {
+      best_err = err;
+      best_a = a;
+      best_b = b;
+    }
+  }
+}
+
 // cols x rows with 2 (cols-1)(rows-1) closest to n, roughly square.
 void gridShape(std::uint64_t n, std::uint64_t& cols, std::uint64_t& rows) {
-  const auto a = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(std::sqrt(n / 2.0))));
-  const auto b = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(n / (2.0 * a))));
+  std::uint64_t a = 0, b = 0;
+  closestProduct(n, 1.0, 1, a, b);
   cols = a + 1;
   rows = b + 1;
 }
@@ -149,8 +169,9 @@ Mesh makeRelief(const GenerateOptions& o) {
 Mesh makeBlob(const GenerateOptions& o) {
   // Lat-long sphere with `rings` latitude circles of `segments` vertices plus two poles:
   // 2 * segments * rings triangles.
-  const auto rings = std::max<std::uint64_t>(2, static_cast<std::uint64_t>(std::llround(std::sqrt(o.triangles / 4.0))));
-  const auto segments = std::max<std::uint64_t>(3, static_cast<std::uint64_t>(std::llround(o.triangles / (2.0 * rings))));
+  std::uint64_t rings = 0, segments = 0;
+  closestProduct(o.triangles, 2.0, 3, rings, segments);  // segments ~ 2 rings
+  rings = std::max<std::uint64_t>(rings, 2);
   const double radius = 100.0;
   const std::uint64_t seed = o.seed;
   Mesh m;

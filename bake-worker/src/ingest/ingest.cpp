@@ -219,9 +219,9 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
 
   // Unreferenced vertices: counted, and removed when asked.
   {
-    std::vector<bool> used(mesh.positions.size(), false);
-    for (const Triangle& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;
-    r.unreferenced_vertices = static_cast<std::uint64_t>(std::count(used.begin(), used.end(), false));
+    std::vector<std::uint8_t> used(mesh.positions.size(), 0);
+    for (const Triangle& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
+    r.unreferenced_vertices = static_cast<std::uint64_t>(std::count(used.begin(), used.end(), std::uint8_t{0}));
     if (options.remove_unreferenced && r.unreferenced_vertices > 0) {
       std::vector<std::uint32_t> remap(mesh.positions.size());
       std::uint32_t next = 0;

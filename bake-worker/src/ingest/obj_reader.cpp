@@ -158,8 +158,10 @@ class ObjParser {
     if (ref == 0) return fail(std::string(what) + " index 0 (OBJ indices start at 1)");
     const std::int64_t resolved = ref > 0 ? ref - 1 : static_cast<std::int64_t>(count) + ref;
     if (resolved < 0 || static_cast<std::uint64_t>(resolved) >= count) {
+      const std::string noun = std::string(what) == "vertex" ? (count == 1 ? "vertex" : "vertices")
+                                                             : std::string(what) + (count == 1 ? "" : "s");
       return fail(std::string(what) + " index " + std::to_string(ref) + " out of range (" + std::to_string(count) +
-                  " " + what + (count == 1 ? "" : "s") + " so far)");
+                  " " + noun + " so far)");
     }
     index = static_cast<std::uint32_t>(resolved);
     return Status::ok();
@@ -172,6 +174,7 @@ class ObjParser {
     while (true) {
       p = skipBlanks(p, eol);
       if (p == eol || *p == '#') break;
+      const char* corner = p;
       std::int64_t refs[3] = {0, 0, 0};
       bool present[3] = {false, false, false};
       for (int part = 0; part < 3; ++part) {
@@ -185,7 +188,7 @@ class ObjParser {
         if (e == nullptr) {
           const char* t = p;
           while (t < eol && !isBlank(*t)) ++t;
-          return fail("bad face corner " + quoteToken(std::string_view(p, static_cast<std::size_t>(t - p))));
+          return fail("bad face corner " + quoteToken(std::string_view(corner, static_cast<std::size_t>(t - corner))));
         }
         present[part] = true;
         p = e;
@@ -193,7 +196,7 @@ class ObjParser {
       if (p < eol && !isBlank(*p)) {
         const char* t = p;
         while (t < eol && !isBlank(*t)) ++t;
-        return fail("bad face corner " + quoteToken(std::string_view(p, static_cast<std::size_t>(t - p))));
+        return fail("bad face corner " + quoteToken(std::string_view(corner, static_cast<std::size_t>(t - corner))));
       }
       if (!present[0]) return fail("face corner without a vertex index");
       std::uint32_t v = 0;

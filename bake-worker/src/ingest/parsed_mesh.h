@@ -38,6 +38,10 @@ struct ReadOptions {
   std::function<void(std::size_t)> consumed;
 };
 
+// Coordinates beyond this are refused: no scan is a million kilometres (in mm) across, and
+// the bound keeps every relative float position and origin move finite.
+inline constexpr double kMaxCoordinate = 1e12;
+
 // Collects vertices: checks they are finite, keeps the exact bounding box in double and stores
 // float positions relative to the provisional origin (0, or the first vertex rounded to whole
 // units when that vertex is far from 0).
@@ -45,11 +49,12 @@ class PositionSink {
  public:
   explicit PositionSink(ParsedMesh& out) : out_(out) {}
 
-  // Returns the name of the first non-finite coordinate ("x", "y" or "z"), or nullptr.
+  // Returns the name of the first bad coordinate ("x", "y" or "z": not finite, or beyond
+  // kMaxCoordinate), or nullptr.
   const char* add(double x, double y, double z) {
-    if (!std::isfinite(x)) return "x";
-    if (!std::isfinite(y)) return "y";
-    if (!std::isfinite(z)) return "z";
+    if (!(std::fabs(x) <= kMaxCoordinate)) return "x";
+    if (!(std::fabs(y) <= kMaxCoordinate)) return "y";
+    if (!(std::fabs(z) <= kMaxCoordinate)) return "z";
     Mesh& m = out_.mesh;
     if (m.positions.empty()) {
       const double far = std::max({std::fabs(x), std::fabs(y), std::fabs(z)});
@@ -73,8 +78,12 @@ class PositionSink {
   ParsedMesh& out_;
 };
 
-// "NaN" or "infinite", for messages about a coordinate.
-inline const char* describeNonFinite(double v) { return std::isnan(v) ? "NaN" : "infinite"; }
+// What is wrong with a coordinate PositionSink refused, for messages.
+inline const char* describeNonFinite(double v) {
+  if (std::isnan(v)) return "NaN";
+  if (std::isinf(v)) return "infinite";
+  return "out of range (more than 1e12 from 0)";
+}
 
 // Parses a decimal number at [p, end) (an optional leading '+' is accepted, as C's strtod
 // does). Returns the end of the number, or nullptr when there is none.

@@ -10,9 +10,15 @@
 namespace patina::bake {
 
 EdgeCensus countEdges(const Mesh& mesh) {
-  constexpr std::size_t kBucketEntries = std::size_t{8} << 20;  // 32 MiB of uint32
-  EdgeCensus census;
+  // Extra memory: 4 bytes per vertex for the counts plus a bucket buffer sized so both stay
+  // within 25% of the mesh's own size (ingest's peak-memory target is 1.5x the mesh); each
+  // extra pass re-reads the triangles, which is cheap next to parsing them.
   const std::size_t nv = mesh.positions.size();
+  const std::size_t mesh_bytes = nv * sizeof(Vec3f) + mesh.normals.size() * sizeof(Vec3f) +
+                                 mesh.colors.size() * sizeof(Rgba8) + mesh.triangles.size() * sizeof(Triangle);
+  const std::size_t budget_bytes = mesh_bytes / 4 > nv * 4 ? mesh_bytes / 4 - nv * 4 : 0;
+  const std::size_t kBucketEntries = std::max<std::size_t>(budget_bytes / 4, std::size_t{1} << 16);
+  EdgeCensus census;
   if (nv == 0 || mesh.triangles.empty()) return census;
   // Entries per vertex (as smaller endpoint), later turned into per-range offsets in place.
   std::vector<std::uint32_t> slot(nv, 0);
@@ -51,7 +57,16 @@ EdgeCensus countEdges(const Mesh& mesh) {
       auto first = bucket.begin() + start;
       auto last = bucket.begin() + slot[v];
       start = slot[v];
-      if (last - first > 1) std::sort(first, last);
+      if (last - first > 16) {
+        std::sort(first, last);
+      } else {
+        for (auto i = first + 1; i < last; ++i) {  // buckets are short: insertion sort
+          const std::uint32_t x = *i;
+          auto j = i;
+          for (; j > first && *(j - 1) > x; --j) *j = *(j - 1);
+          *j = x;
+        }
+      }
       for (auto it = first; it != last;) {
         auto run_end = it + 1;
         while (run_end != last && *run_end == *it) ++run_end;

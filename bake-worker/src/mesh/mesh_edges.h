@@ -1,6 +1,6 @@
 // Edge census of a triangle mesh: how many undirected edges are used by one triangle
 // (boundary), two (manifold) or more (non-manifold). Extra memory is bounded (about
-// 4 bytes per vertex plus a fixed 32 MiB bucket buffer, whatever the mesh size), so ingest stays
+// 4 bytes per vertex plus a bucket buffer; together a quarter of the mesh size), so ingest stays
 // within its peak-memory target on 10M-triangle scans; larger meshes take more passes.
 #pragma once
 

@@ -1,0 +1,9 @@
+# Ingest: format readers, validation and repair, the generator, and the ingest/generate
+# subcommands of the real patina-bake binary.
+patina_add_gtest(NAME ingest_test
+  SOURCES ply_reader_test.cpp obj_reader_test.cpp stl_reader_test.cpp ingest_test.cpp generate_test.cpp
+          cli_ingest_test.cpp
+  LIBS patina_bake_lib nlohmann_json::nlohmann_json
+  LABELS ingest
+  TIMEOUT 120)
+add_dependencies(ingest_test patina-bake)
