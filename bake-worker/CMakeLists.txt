@@ -34,6 +34,12 @@ set(patina_bake_sources
   src/raycast/shared_ray_scene.cpp
   src/stages/bake_ambient_occlusion.cpp
   src/stages/bake_sh_occlusion.cpp
+  # --- colour (bakeColor: photo colour mapping) ---
+  src/color/color_space.cpp
+  src/color/photo_image.cpp
+  src/color/view_maps.cpp
+  src/color/color_mapping.cpp
+  src/color/synthetic_photos.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp
   src/cli_worker.cpp
@@ -45,6 +51,12 @@ target_link_libraries(patina_bake_lib
   PRIVATE draco::draco OpenMeshCore embree meshoptimizer::meshoptimizer
           SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
 patina_set_warnings(patina_bake_lib)
+# colour: photos are decoded and written through OpenImageIO (only src/color/photo_image.cpp).
+# Linked by library file: Debian's OpenImageIO::OpenImageIO target lists /usr/include/opencv4,
+# which does not exist without OpenCV's headers, and CMake refuses such a target.
+find_library(PATINA_OIIO_LIBRARY OpenImageIO REQUIRED)
+find_library(PATINA_OIIO_UTIL_LIBRARY OpenImageIO_Util REQUIRED)
+target_link_libraries(patina_bake_lib PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
 
 add_executable(patina-bake src/main.cpp)
 target_link_libraries(patina-bake PRIVATE patina_bake_lib)

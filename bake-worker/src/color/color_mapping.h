@@ -1,0 +1,105 @@
+// Photo colour mapping (thesis ch. 3): masked weighted blending of registered photos onto a set
+// of surface points (the vertices of every hierarchy node, each full-resolution vertex once).
+//
+// Photos are processed one at a time (§3.7): decode, undistort, ray cast depth and angle maps,
+// build the weight mask, then project every point into that image, test visibility against the
+// depth map and fold the bilinear sample into the point's running weighted mean. Peak memory is
+// one photo's maps plus per-point accumulators plus the samples kept for the quality report;
+// it does not grow with the number of photos beyond those samples.
+//
+// Based on: Callieri 2008 (thesis) §3.3 (masked blending function), §3.4 (weighting masks),
+// §3.5 (per-vertex application), §3.6 (per-image quality report).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "color/color_space.h"
+#include "color/view_maps.h"
+#include "mesh/mesh.h"
+#include "patina/protocol/camera.h"
+#include "patina/protocol/status.h"
+#include "raycast/ray_scene.h"
+
+namespace patina::bake::color {
+
+struct ColorPhoto {
+  protocol::Camera camera;
+  std::filesystem::path file;
+  double weight_scale = 1.0;  // staff may scale an image's weights (x1/2, x1/4); 0 excludes it
+};
+
+enum class BlendMode {
+  kWeightedMean,  // the thesis's blend: weighted mean over every image that sees the point
+  kBestSingle,    // baseline: the colour of the single highest-weight sample
+};
+
+struct ColorMappingOptions {
+  MaskOptions masks;
+  BlendMode mode = BlendMode::kWeightedMean;
+  // Visibility: a point is hidden when the depth map holds a surface nearer than
+  // z (1 - depth_tolerance) - slope term, with the slope term 2 tan(theta) z / f for the
+  // point's view angle theta (a grazing surface changes depth quickly across one pixel).
+  double depth_tolerance = 1e-3;
+  // Quality report: an image is flagged when its colour coherence (weighted mean ΔE*ab between
+  // its samples and the blended colours) exceeds both this and twice the median over images.
+  double coherence_threshold = 5.0;
+  int threads = 0;
+  std::function<void(double)> on_progress;
+  std::function<bool()> cancelled;
+};
+
+struct ImageQuality {
+  std::string image;
+  std::uint64_t points = 0;          // points this image contributes to (weight > 0)
+  double mean_weight = 0, min_weight = 0, max_weight = 0;  // over those samples
+  double weight_scale = 1.0;
+  double coherence = 0;              // weighted mean ΔE*ab, image sample vs blended colour
+  bool flagged = false;
+  double seconds = 0;                // decode + maps + masks + projection of this image
+  nlohmann::json toJson() const;
+};
+
+struct ColorMapping {
+  std::vector<Rgb> colors;                // linear RGB per point; {0,0,0} where uncovered
+  std::vector<std::uint8_t> coverage;     // contributing images per point (<= 255); 0 = no data
+  std::vector<ImageQuality> images;       // one per photo, in input order
+  std::uint64_t covered_points = 0;
+  double seconds_masks = 0;               // decode, undistort, depth/angle maps, weight masks
+  double seconds_blend = 0;               // projection, visibility, sampling, accumulation
+  double seconds_report = 0;
+  double z_near = 0;                      // nearest depth over the image set (depth mask)
+  nlohmann::json toJson() const;          // stage metrics (no per-point data)
+};
+
+// Maps the photos onto the points (mesh frame: positions relative to `origin`, the same frame
+// as `scene`; `normals` unit or empty). A photo whose pixel size differs from its camera's is
+// an error naming both (kInvalidArgument); unreadable photos keep their readPhoto() status.
+// Returns kFailedPrecondition("bake cancelled") when options.cancelled() says so.
+protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec3d& origin,
+                                                std::span<const Vec3f> positions,
+                                                std::span<const Vec3f> normals,
+                                                const std::vector<ColorPhoto>& photos,
+                                                const ColorMappingOptions& options);
+
+// The running weighted mean of one point, accurate over weights spanning 1e-30..1 and beyond:
+// West's incremental update in double (mean += (w / W) (c - mean)); the result is a convex
+// combination at every step, so nothing cancels and no sum of tiny products underflows.
+struct WeightedMean {
+  double total = 0;
+  std::array<double, 3> mean{0, 0, 0};
+  void add(double weight, const Rgb& color) {
+    if (!(weight > 0)) return;
+    total += weight;
+    const double f = weight / total;
+    for (int c = 0; c < 3; ++c) mean[c] += f * (color[c] - mean[c]);
+  }
+};
+
+}  // namespace patina::bake::color

@@ -1,0 +1,305 @@
+#include "color/view_maps.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+namespace patina::bake::color {
+
+void parallelFor(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& fn) {
+  std::size_t workers = threads > 0 ? static_cast<std::size_t>(threads)
+                                    : std::max(1u, std::thread::hardware_concurrency());
+  workers = std::min(workers, std::max<std::size_t>(1, n / 64));
+  if (workers <= 1) {
+    fn(0, n);
+    return;
+  }
+  // Interleaved blocks, so that expensive regions (rows that hit the model) spread over threads.
+  const std::size_t block = std::max<std::size_t>(16, n / (workers * 16));
+  std::vector<std::thread> pool;
+  for (std::size_t w = 0; w < workers; ++w) {
+    pool.emplace_back([&, w] {
+      for (std::size_t begin = w * block; begin < n; begin += workers * block) {
+        fn(begin, std::min(n, begin + block));
+      }
+    });
+  }
+  for (std::thread& t : pool) t.join();
+}
+
+MeshCamera::MeshCamera(const protocol::Camera& c, const Vec3d& origin)
+    : width_(c.width), height_(c.height), fx_(c.fx), fy_(c.fy), cx_(c.cx), cy_(c.cy), k1_(c.k1),
+      k2_(c.k2), k3_(c.k3), r_(c.rotation) {
+  for (int i = 0; i < 3; ++i) {
+    t_[i] = r_[3 * i] * origin[0] + r_[3 * i + 1] * origin[1] + r_[3 * i + 2] * origin[2] +
+            c.translation[i];
+  }
+  for (int i = 0; i < 3; ++i) {
+    center_[i] = static_cast<float>(-(r_[i] * t_[0] + r_[3 + i] * t_[1] + r_[6 + i] * t_[2]));
+  }
+}
+
+std::array<double, 3> MeshCamera::toCamera(const Vec3f& p) const {
+  std::array<double, 3> out;
+  for (int i = 0; i < 3; ++i) {
+    out[i] = r_[3 * i] * p[0] + r_[3 * i + 1] * p[1] + r_[3 * i + 2] * p[2] + t_[i];
+  }
+  return out;
+}
+
+std::array<double, 2> MeshCamera::photoPixel(double x, double y) const {
+  const double r2 = x * x + y * y;
+  const double d = 1 + r2 * (k1_ + r2 * (k2_ + r2 * k3_));
+  return {fx_ * d * x + cx_, fy_ * d * y + cy_};
+}
+
+Vec3f MeshCamera::rayDirection(double x, double y) const {
+  // R^T (x, y, 1)
+  return {static_cast<float>(r_[0] * x + r_[3] * y + r_[6]),
+          static_cast<float>(r_[1] * x + r_[4] * y + r_[7]),
+          static_cast<float>(r_[2] * x + r_[5] * y + r_[8])};
+}
+
+bool MeshCamera::undistortPixel(double u, double v, double& x, double& y) const {
+  const double xd = (u - cx_) / fx_, yd = (v - cy_) / fy_;
+  x = xd;
+  y = yd;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    const double r2 = x * x + y * y;
+    const double d = 1 + r2 * (k1_ + r2 * (k2_ + r2 * k3_));
+    if (!(d > 0.05)) return false;
+    const double nx = xd / d, ny = yd / d;
+    const double change = std::abs(nx - x) + std::abs(ny - y);
+    x = nx;
+    y = ny;
+    if (change < 1e-12) break;
+  }
+  const double r2 = x * x + y * y;
+  const double d = 1 + r2 * (k1_ + r2 * (k2_ + r2 * k3_));
+  return std::abs(x * d - xd) + std::abs(y * d - yd) < 1e-9;
+}
+
+ViewMaps renderViewMaps(const RayScene& scene, const MeshCamera& camera, int threads) {
+  ViewMaps maps;
+  maps.width = camera.width();
+  maps.height = camera.height();
+  const std::size_t w = static_cast<std::size_t>(maps.width);
+  maps.depth.assign(w * static_cast<std::size_t>(maps.height), std::numeric_limits<float>::infinity());
+  maps.cosine.assign(maps.depth.size(), 0.0f);
+  const Vec3f origin = camera.center();
+  parallelFor(static_cast<std::size_t>(maps.height), threads, [&](std::size_t row0, std::size_t row1) {
+    std::vector<Ray> rays(w);
+    std::vector<RayHit> hits(w);
+    for (std::size_t row = row0; row < row1; ++row) {
+      const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
+      for (std::size_t col = 0; col < w; ++col) {
+        const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
+        rays[col].origin = origin;
+        rays[col].direction = camera.rayDirection(x, y);
+        rays[col].tnear = 0.0f;
+        rays[col].tfar = std::numeric_limits<float>::infinity();
+      }
+      scene.intersectBatch(rays, hits);
+      for (std::size_t col = 0; col < w; ++col) {
+        if (!hits[col].hit) continue;
+        const Vec3f& d = rays[col].direction;
+        const Vec3f& n = hits[col].geometric_normal;
+        const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        const std::size_t i = row * w + col;
+        maps.depth[i] = hits[col].distance;  // t along a direction whose camera z is 1
+        maps.cosine[i] = std::min(1.0f, std::abs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / len);
+      }
+    }
+  });
+  maps.min_depth = std::numeric_limits<float>::infinity();
+  for (float z : maps.depth) maps.min_depth = std::min(maps.min_depth, z);
+  return maps;
+}
+
+namespace {
+
+// Bilinear lookup at continuous pixel position (u, v) (pixel centres at +0.5), clamped at edges.
+void bilinear(const float* data, int channels, int width, int height, double u, double v, float* out) {
+  const double fu = std::clamp(u - 0.5, 0.0, width - 1.0), fv = std::clamp(v - 0.5, 0.0, height - 1.0);
+  const int x0 = static_cast<int>(fu), y0 = static_cast<int>(fv);
+  const int x1 = std::min(x0 + 1, width - 1), y1 = std::min(y0 + 1, height - 1);
+  const float ax = static_cast<float>(fu - x0), ay = static_cast<float>(fv - y0);
+  const std::size_t w = static_cast<std::size_t>(width);
+  for (int c = 0; c < channels; ++c) {
+    auto at = [&](int x, int y) { return data[(static_cast<std::size_t>(y) * w + static_cast<std::size_t>(x)) * channels + c]; };
+    const float top = at(x0, y0) + ax * (at(x1, y0) - at(x0, y0));
+    const float bottom = at(x0, y1) + ax * (at(x1, y1) - at(x0, y1));
+    out[c] = top + ay * (bottom - top);
+  }
+}
+
+}  // namespace
+
+UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camera, int threads) {
+  UndistortedPhoto out;
+  out.width = camera.width();
+  out.height = camera.height();
+  const std::size_t w = static_cast<std::size_t>(out.width);
+  const std::size_t n = w * static_cast<std::size_t>(out.height);
+  out.rgb.assign(n * 3, 0.0f);
+  out.valid.assign(n, 0);
+  if (photo.hasAlpha()) out.alpha.assign(n, 0.0f);
+  parallelFor(static_cast<std::size_t>(out.height), threads, [&](std::size_t row0, std::size_t row1) {
+    for (std::size_t row = row0; row < row1; ++row) {
+      const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
+      for (std::size_t col = 0; col < w; ++col) {
+        const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
+        const auto uv = camera.photoPixel(x, y);
+        const std::size_t i = row * w + col;
+        if (!(uv[0] >= 0 && uv[1] >= 0 && uv[0] <= photo.width && uv[1] <= photo.height)) continue;
+        out.valid[i] = 1;
+        bilinear(photo.rgb.data(), 3, photo.width, photo.height, uv[0], uv[1], &out.rgb[i * 3]);
+        if (photo.hasAlpha()) bilinear(photo.alpha.data(), 1, photo.width, photo.height, uv[0], uv[1], &out.alpha[i]);
+      }
+    }
+  });
+  return out;
+}
+
+std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& photo, const MaskOptions& options) {
+  const int w = maps.width, h = maps.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  constexpr float kFar = 1e30f;
+  std::vector<float> dist(n, kFar);
+  auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  const float step = static_cast<float>(options.discontinuity);
+  auto surface = [&](std::size_t i) { return std::isfinite(maps.depth[i]) && photo.valid[i]; };
+  auto jump = [&](std::size_t a, std::size_t b) {
+    if (!surface(b)) return true;
+    const float za = maps.depth[a], zb = maps.depth[b];
+    return std::abs(za - zb) > step * std::min(za, zb);
+  };
+  // Seeds: no surface, no photo data, or a depth step to a 4-neighbour (a silhouette).
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = idx(x, y);
+      bool seed = !surface(i);
+      if (!seed && x > 0) seed = jump(i, idx(x - 1, y));
+      if (!seed && x + 1 < w) seed = jump(i, idx(x + 1, y));
+      if (!seed && y > 0) seed = jump(i, idx(x, y - 1));
+      if (!seed && y + 1 < h) seed = jump(i, idx(x, y + 1));
+      if (seed) dist[i] = 0;
+    }
+  }
+  // Two-pass chamfer distance (1, sqrt 2): a close, continuous stand-in for the geodesic distance.
+  constexpr float kDiagonal = 1.41421356f;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      float& d = dist[idx(x, y)];
+      if (x > 0) d = std::min(d, dist[idx(x - 1, y)] + 1);
+      if (y > 0) {
+        d = std::min(d, dist[idx(x, y - 1)] + 1);
+        if (x > 0) d = std::min(d, dist[idx(x - 1, y - 1)] + kDiagonal);
+        if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y - 1)] + kDiagonal);
+      }
+    }
+  }
+  for (int y = h - 1; y >= 0; --y) {
+    for (int x = w - 1; x >= 0; --x) {
+      float& d = dist[idx(x, y)];
+      if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y)] + 1);
+      if (y + 1 < h) {
+        d = std::min(d, dist[idx(x, y + 1)] + 1);
+        if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y + 1)] + kDiagonal);
+        if (x > 0) d = std::min(d, dist[idx(x - 1, y + 1)] + kDiagonal);
+      }
+    }
+  }
+  const float ramp = static_cast<float>(std::max(1.0, options.border_ramp * std::min(w, h)));
+  std::vector<float> mask(n);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      // Distance to the image edge, exact: pixel centres lie 0.5 inside it.
+      const float edge = std::min({x + 0.5f, y + 0.5f, w - x - 0.5f, h - y - 0.5f});
+      const float d = std::min(dist[idx(x, y)], edge);
+      mask[idx(x, y)] = static_cast<float>(kMinimumMask) + static_cast<float>(1 - kMinimumMask) * std::min(1.0f, d / ramp);
+    }
+  }
+  return mask;
+}
+
+std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options) {
+  const int w = photo.width, h = photo.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  std::vector<float> luma(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const float y = 0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2];
+    luma[i] = linearToSrgb(y);  // perceptual scale, as a camera's autofocus sees it
+  }
+  // Summed-area table of the squared 4-neighbour Laplacian (edges clamped).
+  std::vector<double> sat((static_cast<std::size_t>(w) + 1) * (static_cast<std::size_t>(h) + 1), 0.0);
+  auto s = [&](int x, int y) -> double& { return sat[static_cast<std::size_t>(y) * (static_cast<std::size_t>(w) + 1) + static_cast<std::size_t>(x)]; };
+  for (int y = 0; y < h; ++y) {
+    double row = 0;
+    for (int x = 0; x < w; ++x) {
+      const float c = luma[idx(x, y)];
+      const float lap = luma[idx(std::max(x - 1, 0), y)] + luma[idx(std::min(x + 1, w - 1), y)] +
+                        luma[idx(x, std::max(y - 1, 0))] + luma[idx(x, std::min(y + 1, h - 1))] - 4 * c;
+      row += static_cast<double>(lap) * lap;
+      s(x + 1, y + 1) = s(x + 1, y) + row;
+    }
+  }
+  const int r = std::max(2, static_cast<int>(std::lround(options.focus_window * std::min(w, h))));
+  std::vector<float> mask(n);
+  for (int y = 0; y < h; ++y) {
+    const int y0 = std::max(0, y - r), y1 = std::min(h, y + r + 1);
+    for (int x = 0; x < w; ++x) {
+      const int x0 = std::max(0, x - r), x1 = std::min(w, x + r + 1);
+      const double energy = (s(x1, y1) - s(x0, y1) - s(x1, y0) + s(x0, y0)) /
+                            (static_cast<double>(x1 - x0) * (y1 - y0));
+      const double focus = energy / (energy + options.focus_reference);
+      mask[idx(x, y)] = static_cast<float>(std::max(kMinimumMask, focus));
+    }
+  }
+  return mask;
+}
+
+std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options) {
+  const std::size_t n = static_cast<std::size_t>(photo.width) * static_cast<std::size_t>(photo.height);
+  std::vector<float> mask(n, 1.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!photo.alpha.empty()) mask[i] = photo.alpha[i];
+    bool marker = true;
+    for (int c = 0; c < 3; ++c) {
+      const int v = linearToSrgb8(photo.rgb[i * 3 + static_cast<std::size_t>(c)]);
+      marker = marker && std::abs(v - options.stencil_marker[static_cast<std::size_t>(c)]) <= 2;
+    }
+    if (marker) mask[i] = 0.0f;
+  }
+  return mask;
+}
+
+std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhoto& photo, double z_near,
+                                     const MaskOptions& options, int threads) {
+  using protocol::ColorMask;
+  auto uses = [&](ColorMask m) { return std::find(options.masks.begin(), options.masks.end(), m) != options.masks.end(); };
+  std::vector<float> border, focus, stencil;
+  if (uses(ColorMask::kBorder)) border = borderMask(maps, photo, options);
+  if (uses(ColorMask::kFocus)) focus = focusMask(photo, options);
+  if (uses(ColorMask::kStencil)) stencil = stencilMask(photo, options);
+  const bool angle = uses(ColorMask::kAngle), depth = uses(ColorMask::kDepth);
+  std::vector<double> weights(maps.depth.size(), 0.0);
+  parallelFor(weights.size(), threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const float z = maps.depth[i];
+      if (!std::isfinite(z) || !photo.valid[i]) continue;
+      double w = 1.0;
+      if (angle) w *= maps.cosine[i];
+      if (depth) w *= std::min(1.0, (z_near / z) * (z_near / z));
+      if (!border.empty()) w *= border[i];
+      if (!stencil.empty()) w *= stencil[i];
+      if (!focus.empty()) w *= focus[i];
+      weights[i] = std::clamp(w, 0.0, 1.0);
+    }
+  });
+  return weights;
+}
+
+}  // namespace patina::bake::color

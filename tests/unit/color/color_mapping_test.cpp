@@ -1,0 +1,316 @@
+// Ground-truth tests of the colour bake: synthetic photo sets of a textured mesh with known
+// cameras (synthetic_photos.h), mapped back, compared with the texture at each vertex in ΔE*ab.
+#include "color/color_mapping.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "color/synthetic_photos.h"
+
+namespace patina::bake::color {
+namespace {
+
+using protocol::ColorMask;
+namespace fs = std::filesystem;
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct PhotoSet {
+  TexturedMesh textured;
+  std::unique_ptr<RayScene> scene;
+  fs::path dir;
+  std::vector<ColorPhoto> photos;  // read back from dir/cameras.json
+};
+
+std::vector<ColorPhoto> photosFrom(const fs::path& dir) {
+  auto rig = protocol::parsePatinaCameras(readFile(dir / "cameras.json"));
+  EXPECT_TRUE(rig.isOk()) << rig.status().toString();
+  std::vector<ColorPhoto> photos;
+  if (!rig.isOk()) return photos;
+  for (const protocol::Camera& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0});
+  return photos;
+}
+
+PhotoSet makeSet(TexturedMesh textured, const std::string& name, const Vec3f& up, double elevation) {
+  PhotoSet set;
+  set.textured = std::move(textured);
+  set.scene = std::make_unique<RayScene>(set.textured.mesh);
+  set.dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / name;
+  auto shots = orbitShots(set.textured.mesh, 8, 320, 240, up, elevation, 2.6, -0.04, 0.01, 11);
+  auto rig = writePhotoSet(set.textured, *set.scene, shots, set.dir, 2);
+  EXPECT_TRUE(rig.isOk()) << rig.status().toString();
+  set.photos = photosFrom(set.dir);
+  return set;
+}
+
+class ColorMappingTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    relief_ = new PhotoSet(makeSet(makeTexturedRelief(140), "relief", {0, 0, 1}, 50));
+    const fs::path spot = fs::path(PATINA_SHARED_DATA) / "spot";
+    ASSERT_TRUE(fs::exists(spot / "spot_triangulated.obj"))
+        << "../shared/data/spot is missing: the colour ground-truth tests need it";
+    auto textured = loadTexturedObj(spot / "spot_triangulated.obj", spot / "spot_texture.png");
+    ASSERT_TRUE(textured.isOk()) << textured.status().toString();
+    spot_ = new PhotoSet(makeSet(std::move(*textured), "spot", {0, 1, 0}, 15));
+  }
+  static void TearDownTestSuite() {
+    delete relief_;
+    delete spot_;
+  }
+  static PhotoSet* relief_;
+  static PhotoSet* spot_;
+};
+PhotoSet* ColorMappingTest::relief_ = nullptr;
+PhotoSet* ColorMappingTest::spot_ = nullptr;
+
+ColorMapping run(const PhotoSet& set, std::vector<ColorMask> masks, BlendMode mode = BlendMode::kWeightedMean,
+                 std::vector<ColorPhoto> photos = {}) {
+  ColorMappingOptions options;
+  options.masks.masks = std::move(masks);
+  options.mode = mode;
+  options.threads = 2;
+  const auto& mesh = set.textured.mesh;
+  auto result = mapPhotoColors(*set.scene, mesh.origin, mesh.positions, mesh.normals,
+                               photos.empty() ? set.photos : photos, options);
+  EXPECT_TRUE(result.isOk()) << result.status().toString();
+  return result.isOk() ? std::move(*result) : ColorMapping{};
+}
+
+struct Accuracy {
+  double mean = 0, p95 = 0;
+  std::size_t points = 0;
+};
+
+// ΔE*ab against the ground truth over the points every mapping in `all` covers.
+Accuracy accuracy(const PhotoSet& set, const ColorMapping& mapping, const std::vector<const ColorMapping*>& all) {
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < mapping.colors.size(); ++i) {
+    bool everywhere = true;
+    for (const ColorMapping* m : all) everywhere = everywhere && m->coverage[i] > 0;
+    if (!everywhere) continue;
+    errors.push_back(deltaE76(mapping.colors[i], set.textured.truth[i]));
+  }
+  Accuracy a;
+  a.points = errors.size();
+  if (errors.empty()) return a;
+  for (double e : errors) a.mean += e;
+  a.mean /= static_cast<double>(errors.size());
+  std::sort(errors.begin(), errors.end());
+  a.p95 = errors[static_cast<std::size_t>(0.95 * static_cast<double>(errors.size() - 1))];
+  return a;
+}
+
+void expectMaskedBlendBeatsBaselines(const PhotoSet& set) {
+  const std::vector<ColorMask> core{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder};
+  const std::vector<ColorMask> full{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil,
+                                    ColorMask::kFocus};
+  ColorMapping best = run(set, core, BlendMode::kBestSingle);
+  ColorMapping average = run(set, {});
+  ColorMapping angle = run(set, {ColorMask::kAngle});
+  ColorMapping masked_core = run(set, core);
+  ColorMapping masked = run(set, full);
+  const std::vector<const ColorMapping*> all{&best, &average, &angle, &masked_core, &masked};
+  const Accuracy a_best = accuracy(set, best, all), a_avg = accuracy(set, average, all),
+                 a_angle = accuracy(set, angle, all), a_core = accuracy(set, masked_core, all),
+                 a_full = accuracy(set, masked, all);
+  ASSERT_GT(a_full.points, set.textured.mesh.positions.size() / 3);
+  std::printf("[ ΔE*ab  ] %s (%zu points): best single %.2f/%.2f, average %.2f/%.2f, angle %.2f/%.2f, "
+              "core %.2f/%.2f, core+focus+stencil %.2f/%.2f (mean/p95)\n",
+              set.dir.filename().c_str(), a_full.points, a_best.mean, a_best.p95, a_avg.mean, a_avg.p95,
+              a_angle.mean, a_angle.p95, a_core.mean, a_core.p95, a_full.mean, a_full.p95);
+  EXPECT_LT(a_full.mean, a_best.mean);
+  EXPECT_LT(a_full.mean, a_avg.mean);
+  EXPECT_LT(a_full.p95, a_avg.p95);
+  EXPECT_LT(a_full.mean, a_angle.mean);
+  for (const ColorMapping* m : all) {
+    for (std::size_t i = 0; i < m->colors.size(); ++i) {
+      for (float c : m->colors[i]) ASSERT_TRUE(std::isfinite(c));
+    }
+  }
+}
+
+TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnRelief) {
+  expectMaskedBlendBeatsBaselines(*relief_);
+}
+
+TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnSpot) {
+  expectMaskedBlendBeatsBaselines(*spot_);
+}
+
+TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
+  ColorMapping m = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil});
+  ASSERT_EQ(m.images.size(), 8u);
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < m.images.size(); ++k) {
+    const ImageQuality& q = m.images[k];
+    EXPECT_GT(q.points, 0u) << q.image;
+    EXPECT_GT(q.max_weight, 0.0);
+    EXPECT_LE(q.max_weight, 1.0);
+    EXPECT_LE(q.min_weight, q.mean_weight);
+    EXPECT_LE(q.mean_weight, q.max_weight);
+    if (q.coherence > m.images[worst].coherence) worst = k;
+  }
+  EXPECT_EQ(m.images[worst].image, "shot_1.png");  // exposure x1.45 and a warm white balance
+  // Flagged: the biased image and the blurred one (this blend has no focus mask, so its soft
+  // edges disagree with the others); the occluded one is stencilled and stays coherent.
+  std::vector<std::string> flagged_names;
+  std::size_t flagged = 0;
+  for (const ImageQuality& q : m.images) {
+    flagged += q.flagged;
+    if (q.flagged) flagged_names.push_back(q.image);
+    std::printf("[ quality ] %s: points %llu, weight %.3g..%.3g mean %.3g, coherence %.2f%s\n", q.image.c_str(),
+                static_cast<unsigned long long>(q.points), q.min_weight, q.max_weight, q.mean_weight, q.coherence,
+                q.flagged ? " FLAGGED" : "");
+  }
+  EXPECT_EQ(flagged, 2u);
+  EXPECT_EQ(flagged_names, (std::vector<std::string>{"shot_1.png", "shot_2.png"}));
+  const nlohmann::json metrics = m.toJson();
+  EXPECT_EQ(metrics["images"][1]["flagged"], true);
+  EXPECT_EQ(metrics["points"], relief_->textured.mesh.positions.size());
+}
+
+TEST_F(ColorMappingTest, excludingAnImageRemovesItsInfluence) {
+  std::vector<ColorPhoto> photos = relief_->photos;
+  photos[1].weight_scale = 0;  // staff excluded the biased image
+  ColorMapping without = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  EXPECT_EQ(without.images[1].points, 0u);
+  photos[1].weight_scale = 0.25;
+  ColorMapping quarter = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  EXPECT_NEAR(quarter.images[1].max_weight, 0.25 * run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}).images[1].max_weight, 1e-6);
+}
+
+TEST_F(ColorMappingTest, uncoveredPointsGetNoColour) {
+  // One camera: most of the spot's far side is seen by no photo.
+  std::vector<ColorPhoto> one{spot_->photos[0]};
+  ColorMapping m = run(*spot_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, one);
+  std::size_t uncovered = 0;
+  for (std::size_t i = 0; i < m.colors.size(); ++i) {
+    if (m.coverage[i] != 0) continue;
+    ++uncovered;
+    EXPECT_EQ(m.colors[i], (Rgb{0, 0, 0}));
+  }
+  EXPECT_GT(uncovered, m.colors.size() / 3);
+  EXPECT_EQ(m.covered_points + uncovered, m.colors.size());
+  for (std::uint8_t c : m.coverage) EXPECT_LE(c, 1);
+}
+
+TEST_F(ColorMappingTest, resultDoesNotChangeWhenTheModelMovesFarFromTheOrigin) {
+  // The same scan at UTM-size coordinates: origin moved by 1e6, cameras moved with it.
+  const Vec3d origin{1.0e6, 2.0e6, 350.0};
+  std::vector<ColorPhoto> moved = relief_->photos;
+  for (ColorPhoto& p : moved) {
+    const auto& r = p.camera.rotation;
+    for (int i = 0; i < 3; ++i) {
+      p.camera.translation[static_cast<std::size_t>(i)] -= r[3 * i] * origin[0] + r[3 * i + 1] * origin[1] + r[3 * i + 2] * origin[2];
+    }
+  }
+  ColorMappingOptions options;
+  options.threads = 2;
+  const auto& mesh = relief_->textured.mesh;
+  auto far = mapPhotoColors(*relief_->scene, origin, mesh.positions, mesh.normals, moved, options);
+  auto near = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, relief_->photos, options);
+  ASSERT_TRUE(far.isOk() && near.isOk());
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    ASSERT_EQ(far->coverage[i], near->coverage[i]);
+    for (int c = 0; c < 3; ++c) ASSERT_NEAR(far->colors[i][c], near->colors[i][c], 1e-5);
+  }
+}
+
+TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
+  std::vector<ColorPhoto> photos{relief_->photos[2]};
+  photos[0].camera.width = 321;
+  ColorMappingOptions options;
+  const auto& mesh = relief_->textured.mesh;
+  auto result = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
+  ASSERT_FALSE(result.isOk());
+  EXPECT_EQ(result.status().message(), "shot_2.png: photo is 320x240 but camera 0 (shot_2.png) is 321x240");
+  photos[0] = relief_->photos[2];
+  photos[0].file = relief_->dir / "missing.png";
+  auto missing = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
+  ASSERT_FALSE(missing.isOk());
+  EXPECT_EQ(missing.status().code(), protocol::StatusCode::kNotFound);
+}
+
+// --- stability: grazing views, silhouettes, photos that see nothing ---------------------------
+
+TEST_F(ColorMappingTest, grazingCamerasAndBlindPhotosLeaveNoNaN) {
+  const auto& mesh = relief_->textured.mesh;
+  // A camera 0.3 degrees above the relief's mean plane, looking across it, and one looking away.
+  std::vector<SyntheticShot> shots = orbitShots(mesh, 4, 160, 120, {0, 0, 1}, 0.3 + 18, 2.6, 0, 0, 5);
+  SyntheticShot grazing = shots[0];  // elevation 0.3 degrees (the orbit alternates -18, 0, +18)
+  SyntheticShot away = shots[1];
+  away.camera.image = "away.png";
+  // Turn around on the spot: R' = diag(-1, 1, -1) R, t' = diag(-1, 1, -1) t keeps the centre.
+  for (int k = 0; k < 3; ++k) {
+    away.camera.rotation[static_cast<std::size_t>(k)] *= -1;
+    away.camera.rotation[static_cast<std::size_t>(6 + k)] *= -1;
+  }
+  away.camera.translation = {-away.camera.translation[0], away.camera.translation[1], -away.camera.translation[2]};
+  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / "grazing";
+  auto rig = writePhotoSet(relief_->textured, *relief_->scene, {grazing, away}, dir, 2);
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  ColorMappingOptions options;
+  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus, ColorMask::kStencil};
+  options.threads = 2;
+  auto m = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photosFrom(dir), options);
+  ASSERT_TRUE(m.isOk()) << m.status().toString();
+  for (std::size_t i = 0; i < m->colors.size(); ++i) {
+    for (float c : m->colors[i]) ASSERT_TRUE(std::isfinite(c)) << i;
+  }
+  EXPECT_GT(m->images[0].points, 0u);
+  EXPECT_EQ(m->images[1].points, 0u);  // sees nothing
+  for (const ImageQuality& q : m->images) {
+    EXPECT_TRUE(std::isfinite(q.mean_weight) && std::isfinite(q.coherence));
+  }
+}
+
+TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
+  // A small square in front of a large one: the small square's corners and edges lie exactly
+  // on the silhouette seen by a camera straight in front.
+  Mesh mesh;
+  mesh.positions = {{-0.25f, -0.25f, 0}, {0.25f, -0.25f, 0}, {0.25f, 0.25f, 0}, {-0.25f, 0.25f, 0},
+                    {-2, -2, 1}, {2, -2, 1}, {2, 2, 1}, {-2, 2, 1}};
+  mesh.normals.assign(8, Vec3f{0, 0, -1});
+  mesh.triangles = {{0, 2, 1}, {0, 3, 2}, {4, 6, 5}, {4, 7, 6}};
+  RayScene scene(mesh);
+  protocol::Camera camera;
+  camera.image = "front.png";
+  camera.width = 64;
+  camera.height = 64;
+  camera.fx = camera.fy = 64;
+  camera.cx = camera.cy = 32;  // pixel edges fall exactly on the square's edges
+  camera.translation = {0, 0, 2};
+  PhotoImage photo;
+  photo.width = photo.height = 64;
+  photo.rgb.assign(64 * 64 * 3, 0.0f);
+  for (std::size_t i = 0; i < photo.pixelCount(); ++i) photo.rgb[i * 3] = (i % 64 >= 24 && i % 64 < 40) ? 1.0f : 0.2f;
+  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / "silhouette";
+  fs::create_directories(dir);
+  ASSERT_TRUE(writePhoto(photo, dir / "front.png").isOk());
+  ColorMappingOptions options;
+  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus};
+  auto m = mapPhotoColors(scene, mesh.origin, mesh.positions, mesh.normals, {{camera, dir / "front.png", 1.0}}, options);
+  ASSERT_TRUE(m.isOk()) << m.status().toString();
+  for (std::size_t i = 0; i < 8; ++i) {
+    for (float c : m->colors[i]) EXPECT_TRUE(std::isfinite(c));
+    EXPECT_LE(m->colors[i][0], 1.0f + 1e-6f);
+  }
+  EXPECT_GT(m->coverage[0], 0);   // the front square's corners are seen
+  EXPECT_EQ(m->coverage[4], 0);   // the back square's corners are outside the image
+}
+
+}  // namespace
+}  // namespace patina::bake::color
