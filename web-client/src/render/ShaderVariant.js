@@ -100,7 +100,7 @@ export function buildShaderVariant(attributes) {
     '  float staticLight = uAmbient * occlusion;',
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
     '  vec3 rgb;',
-    '  if (uTerm == 1) rgb = vec3(occlusion);',
+    '  if (uTerm == 1) rgb = vec3(pow(occlusion, uGamma));', // shown as its value: grey level = occlusion
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
     '  else if (uTerm == 3) rgb = albedo;',
     '  else rgb = albedo * (staticLight + dynamicLight);',
