@@ -1,7 +1,8 @@
-# Lighting bakes (issue 7): RayScene, the AO/obscurance/bounce/SH kernels, attribute encodings.
+# Lighting bakes (issue 7): RayScene, the AO/obscurance/bounce/SH kernels, attribute encodings,
+# the stages over a real DAG and inside runBake.
 patina_add_gtest(NAME lighting_test
   SOURCES ray_scene_test.cpp occlusion_transfer_test.cpp attribute_encoding_test.cpp
-          lighting_stages_test.cpp
-  LIBS patina_bake_lib
+          lighting_stages_test.cpp lighting_pipeline_test.cpp
+  LIBS patina_bake_lib patina_catalog draco::draco
   LABELS lighting
   TIMEOUT 120)
