@@ -40,6 +40,8 @@ set(patina_bake_sources
   src/color/view_maps.cpp
   src/color/color_mapping.cpp
   src/color/synthetic_photos.cpp
+  src/color/camera_files.cpp
+  src/stages/bake_color.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp
   src/cli_worker.cpp

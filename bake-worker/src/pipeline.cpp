@@ -19,6 +19,7 @@ struct StageEntry {
 constexpr StageEntry kStageTable[] = {
     {"ingest", ingestStage},
     {"buildHierarchy", buildHierarchy},
+    {"bakeColor", bakeColor},
     {"bakeAmbientOcclusion", bakeAmbientOcclusion},
     {"bakeShOcclusion", bakeShOcclusion},
     {"encodePatches", encodePatches},

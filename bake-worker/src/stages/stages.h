@@ -23,6 +23,11 @@ nlohmann::json publish(BakeState& state, const StageContext& context);
 
 // --- bake stages of the lighting and colour engineers (declared by their owners) ---
 
+// bakeColor (colour): masked weighted blending of the registered photos (inputs->photos_dir +
+// cameras) onto every node's vertices -> the `color` attribute (sRGB8 + coverage); without
+// photos, the scan's vertex colours or "no data". Scene: color.
+nlohmann::json bakeColor(BakeState& state, const StageContext& context);
+
 // bakeAmbientOcclusion (lighting): per-vertex AO / obscurance / bounced irradiance of every
 // node's vertices against the full-resolution mesh -> the `ao` attribute. Scene: ambientOcclusion.
 nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& context);

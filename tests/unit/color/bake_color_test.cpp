@@ -1,0 +1,190 @@
+// The bakeColor stage over a real patch DAG, and through runBake into a published model file.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "color/synthetic_photos.h"
+#include "generate/generate.h"
+#include "hierarchy/hierarchy.h"
+#include "patina/catalog/model_file.h"
+#include "pipeline.h"
+#include "stages/stages.h"
+
+namespace patina::bake {
+namespace {
+
+namespace fs = std::filesystem;
+
+class BakeColorTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    relief_ = new color::TexturedMesh(color::makeTexturedRelief(110));
+    dir_ = new fs::path(fs::path(PATINA_BINARY_DIR) / "test-data" / "bake_color");
+    fs::remove_all(*dir_);
+    RayScene scene(relief_->mesh);
+    auto shots = color::orbitShots(relief_->mesh, 6, 240, 180, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
+    auto rig = color::writePhotoSet(*relief_, scene, shots, *dir_ / "photos", 2);
+    ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+    ASSERT_TRUE(writePly(relief_->mesh, *dir_ / "relief.ply").isOk());
+  }
+  static void TearDownTestSuite() {
+    delete relief_;
+    delete dir_;
+  }
+
+  static BakeInputs inputs(const std::string& scene_json, bool photos) {
+    BakeInputs in;
+    in.mesh = *dir_ / "relief.ply";
+    in.out = *dir_ / "model.sqlite";
+    if (photos) {
+      in.photos_dir = *dir_ / "photos";
+      in.cameras = *dir_ / "photos" / "cameras.json";
+    }
+    auto scene = protocol::parseScene(scene_json);
+    EXPECT_TRUE(scene.isOk()) << scene.status().toString();
+    in.scene = *scene;
+    return in;
+  }
+
+  static color::TexturedMesh* relief_;
+  static fs::path* dir_;
+};
+color::TexturedMesh* BakeColorTest::relief_ = nullptr;
+fs::path* BakeColorTest::dir_ = nullptr;
+
+const VertexAttribute* findAttribute(const PatchNode& node, const std::string& name) {
+  for (const VertexAttribute& a : node.attributes)
+    if (a.name == name) return &a;
+  return nullptr;
+}
+
+TEST_F(BakeColorTest, everyNodeGetsTheSameColourForTheSameVertex) {
+  BakeInputs in = inputs(R"({"effects":{"color":{"masks":["angle","depth","border","focus","stencil"]}}})", true);
+  BakeState state;
+  state.inputs = &in;
+  state.mesh = relief_->mesh;
+  HierarchyOptions h;
+  h.max_cell_triangles = 4096;  // several levels on this small mesh
+  h.root_triangles = 1024;
+  auto dag = buildPatchDag(state.mesh, h);
+  ASSERT_TRUE(dag.isOk()) << dag.status().toString();
+  state.dag = std::move(*dag);
+  ASSERT_GT(state.dag.nodes.size(), 3u);
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  const nlohmann::json metrics = bakeColor(state, context);
+  EXPECT_EQ(metrics["source"], "photos");
+  EXPECT_EQ(metrics["photos"], 6);
+  EXPECT_EQ(metrics["images"].size(), 6u);
+  EXPECT_GT(metrics["coveredPoints"].get<std::size_t>(), relief_->mesh.vertexCount() * 9 / 10);
+
+  std::map<std::uint32_t, std::array<std::uint8_t, 4>> seen;
+  double error = 0;
+  std::size_t covered = 0;
+  for (const PatchNode& node : state.dag.nodes) {
+    const VertexAttribute* a = findAttribute(node, "color");
+    ASSERT_NE(a, nullptr) << "node " << node.id;
+    ASSERT_EQ(a->type, AttributeType::kUint8);
+    ASSERT_EQ(a->components, 4);
+    ASSERT_EQ(a->data.size(), node.vertexCount() * 4);
+    EXPECT_EQ(a->encoding["encoding"], "srgb8+coverage");
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      const std::array<std::uint8_t, 4> c{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]};
+      auto [it, fresh] = seen.emplace(node.source_vertices[v], c);
+      EXPECT_EQ(it->second, c) << "vertex " << node.source_vertices[v] << " differs between nodes";
+      if (!fresh || c[3] == 0) {
+        if (c[3] == 0) EXPECT_EQ((std::array<std::uint8_t, 3>{c[0], c[1], c[2]}), (std::array<std::uint8_t, 3>{0, 0, 0}));
+        continue;
+      }
+      ++covered;
+      const color::Rgb mapped{color::srgb8ToLinear(c[0]), color::srgb8ToLinear(c[1]), color::srgb8ToLinear(c[2])};
+      error += color::deltaE76(mapped, relief_->truth[node.source_vertices[v]]);
+    }
+  }
+  ASSERT_GT(covered, 0u);
+  EXPECT_LT(error / static_cast<double>(covered), 8.0);  // mean ΔE*ab of the stored sRGB8 colours
+}
+
+TEST_F(BakeColorTest, withoutPhotosKeepsScanColoursOrMarksNoData) {
+  BakeInputs in = inputs(R"({"effects":{"color":{}}})", false);
+  for (bool scan : {false, true}) {
+    BakeState state;
+    state.inputs = &in;
+    state.mesh = relief_->mesh;
+    if (scan) state.mesh.colors.assign(state.mesh.vertexCount(), Rgba8{10, 20, 30, 255});
+    auto dag = buildPatchDag(state.mesh);
+    ASSERT_TRUE(dag.isOk());
+    state.dag = std::move(*dag);
+    BakeObserver observer;
+    StageContext context("bakeColor", observer);
+    const nlohmann::json metrics = bakeColor(state, context);
+    EXPECT_EQ(metrics["source"], scan ? "scan" : "none");
+    for (const PatchNode& node : state.dag.nodes) {
+      const VertexAttribute* a = findAttribute(node, "color");
+      ASSERT_NE(a, nullptr);
+      for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+        const std::array<std::uint8_t, 4> expected = scan ? std::array<std::uint8_t, 4>{10, 20, 30, 255}
+                                                         : std::array<std::uint8_t, 4>{0, 0, 0, 0};
+        ASSERT_EQ((std::array<std::uint8_t, 4>{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]}),
+                  expected);
+      }
+    }
+  }
+}
+
+TEST_F(BakeColorTest, badCamerasFailTheStageNamingTheCamera) {
+  fs::create_directories(*dir_ / "bad");
+  std::ofstream(*dir_ / "bad" / "cameras.json")
+      << R"({"version":1,"cameras":[{"image":"shot_0.png","width":240,"height":180,"fx":200,"fy":200,"cx":120,"cy":90,)"
+         R"("R":[[1,0,0],[0,1,0],[0,0,2]],"t":[0,0,3]}]})";
+  BakeInputs in = inputs(R"({"effects":{"color":{}}})", true);
+  in.cameras = *dir_ / "bad" / "cameras.json";
+  in.out = *dir_ / "bad" / "model.sqlite";
+  auto result = runBake(in, {});
+  ASSERT_FALSE(result.isOk());
+  EXPECT_EQ(result.status().message(),
+            "bakeColor: cameras.json: camera 0 (shot_0.png): rotation is not orthonormal (|R R^T - I| = 3)");
+  EXPECT_FALSE(fs::exists(in.out));
+}
+
+nlohmann::json publishedIndex(const fs::path& file) {
+  auto model = catalog::ModelFile::open(file);
+  EXPECT_TRUE(model.isOk()) << model.status().toString();
+  return model.isOk() ? nlohmann::json::parse((*model)->indexJson()) : nlohmann::json();
+}
+
+bool hasAttribute(const nlohmann::json& index, const std::string& name) {
+  for (const auto& a : index["attributes"])
+    if (a["name"] == name) return true;
+  return false;
+}
+
+TEST_F(BakeColorTest, runBakePublishesColourOnlyWhenTheSceneAsksForIt) {
+  BakeInputs with = inputs(R"({"effects":{"color":{}}})", true);
+  auto reports = runBake(with, {});
+  ASSERT_TRUE(reports.isOk()) << reports.status().toString();
+  bool ran = false;
+  for (const StageReport& r : *reports) ran = ran || r.name == "bakeColor";
+  EXPECT_TRUE(ran);
+  nlohmann::json index = publishedIndex(with.out);
+  ASSERT_TRUE(hasAttribute(index, "color"));
+  for (const auto& a : index["attributes"]) {
+    if (a["name"] != "color") continue;
+    EXPECT_EQ(a["type"], "uint8");
+    EXPECT_EQ(a["components"], 4);
+    EXPECT_EQ(a["encoding"], "srgb8+coverage");
+  }
+
+  BakeInputs without = inputs(R"({"effects":{}})", true);
+  without.out = *dir_ / "plain.sqlite";
+  auto plain = runBake(without, {});
+  ASSERT_TRUE(plain.isOk()) << plain.status().toString();
+  for (const StageReport& r : *plain) EXPECT_NE(r.name, "bakeColor");
+  EXPECT_FALSE(hasAttribute(publishedIndex(without.out), "color"));  // no colour stage, no colour bytes
+}
+
+}  // namespace
+}  // namespace patina::bake
