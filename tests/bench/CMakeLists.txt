@@ -11,3 +11,19 @@ target_compile_definitions(lighting_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_
 patina_set_warnings(lighting_bench)
 set_target_properties(lighting_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end lighting ---
+
+# --- ingest (issue 2): tests/bench/ingest_bench.cpp, driven by tests/bench/ingest_bench.sh ---
+add_executable(ingest_bench ingest_bench.cpp)
+target_link_libraries(ingest_bench PRIVATE patina_bake_lib OpenMeshCore)
+patina_set_warnings(ingest_bench)
+set_target_properties(ingest_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end ingest ---
+
+# --- colour (issue 6): tests/bench/color_bench.cpp ---
+add_executable(color_bench color_bench.cpp)
+target_link_libraries(color_bench PRIVATE patina_bake_lib)
+target_compile_definitions(color_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+                                               PATINA_BINARY_DIR="${PROJECT_BINARY_DIR}")
+patina_set_warnings(color_bench)
+set_target_properties(color_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end colour ---

@@ -57,7 +57,7 @@ try {
     await page.goto(`${server.url}/view/${igea.model.id}?camera=${camera.join(',')}`);
     const s = await waitIdle(page, 60000);
     const seconds = (Date.now() - started) / 1000;
-    const view = new ViewFrustum(s.view);
+    const view = ViewFrustum.fromMatrix(s.view);
     const selector = new CutSelector(index, { targetError: s.errorTarget, triangleBudget: 2e6, gpuBudget: 512 * 1048576 });
     const ideal = selector.select(view, () => true);
     const idealBytes = [...ideal.selected].reduce((sum, id) => sum + index.node(id).bytes, 0);

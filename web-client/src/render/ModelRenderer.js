@@ -44,6 +44,25 @@ export class ModelRenderer {
     this.variant = variant;
   }
 
+  /**
+   * Compiles the shader variant now (a CPU renderer spends ~100 ms on it), using a one-vertex
+   * stand-in geometry with the model's attributes, so the first chunk is drawn as it lands.
+   */
+  precompile(renderer, camera) {
+    const geometry = new THREE.BufferGeometry();
+    for (const a of this.index.attributes) {
+      if (a.name === 'sh') {
+        for (const s of shAttributeSlices(a.components)) geometry.setAttribute(s.name, new THREE.BufferAttribute(new Float32Array(s.size), s.size));
+      } else {
+        geometry.setAttribute(a.name, new THREE.BufferAttribute(new Float32Array(a.components), a.components));
+      }
+    }
+    const scene = new THREE.Scene();
+    scene.add(new THREE.Mesh(geometry, this.material));
+    renderer.compile(scene, camera);
+    geometry.dispose();
+  }
+
   /** StreamingModel.decodeChunk: Draco in the worker pool, then a GPU geometry. */
   async decodeChunk(node, buffer) {
     const decoded = await this.pool.decode(node, buffer, this.index.attributes);

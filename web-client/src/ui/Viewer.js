@@ -25,9 +25,6 @@ export class Viewer {
     this.canvas = root.querySelector('canvas.main');
     this.statusLine = root.querySelector('.status');
     this.stats = new StatsOverlay(root.querySelector('.stats'));
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(1);
-    this.renderer.autoClear = false;
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
     this.trackball = new Trackball(this.camera, this.canvas, { onChange: () => this.invalidate() });
@@ -50,9 +47,11 @@ export class Viewer {
   }
 
   async open() {
+    this.marks = { open: performance.now() };
     const path = location.pathname.match(/\/view\/([^/]+)/);
     const modelId = path ? decodeURIComponent(path[1]) : this.params.get('model');
     let indexUrl = this.params.get('index');
+    this.pool = new DracoDecoderPool(); // warm the wasm workers while the model is looked up
     if (!indexUrl) {
       if (!modelId) throw new Error('no model: open /view/{id}');
       this.model = await this.api.json(`/api/models/${encodeURIComponent(modelId)}`);
@@ -62,8 +61,13 @@ export class Viewer {
     }
     this.modelId = modelId;
     const absolute = new URL(indexUrl, location.href).href;
-    this.pool = new DracoDecoderPool();
-    const [indexJson] = await Promise.all([this.api.json(absolute), this.pool.ready, this.connectSocket_()]);
+    const loading = Promise.all([this.api.json(absolute), this.pool.ready, this.connectSocket_()]);
+    // The WebGL context (slow to create on a CPU renderer) while the index, wasm and socket load.
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(1);
+    this.renderer.autoClear = false;
+    const [indexJson] = await loading;
+    this.marks.indexAndWorkers = performance.now();
     this.index = PatchIndex.parse(indexJson, absolute, absolute);
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
@@ -90,6 +94,9 @@ export class Viewer {
     });
     this.resize_();
     this.trackball.frame(bounds);
+    // a first (empty) frame requests the roots' chunks; the shader compiles while they load
+    this.frame_(performance.now());
+    this.modelRenderer.precompile(this.renderer, this.camera);
     // camera=tx,ty,tz,distance,qx,qy,qz,qw: a fixed view (benchmarks, shared links)
     const camera = this.params.get('camera')?.split(',').map(Number);
     if (camera && camera.length === 8 && camera.every(Number.isFinite)) {
@@ -160,6 +167,7 @@ export class Viewer {
   }
 
   resize_() {
+    if (!this.renderer) return;
     const w = this.canvas.clientWidth || window.innerWidth;
     const h = this.canvas.clientHeight || window.innerHeight;
     this.renderer.setSize(w, h, false);
@@ -204,9 +212,12 @@ export class Viewer {
     this.stats.frameRendered(now);
     const s = this.streaming.stats();
     this.stats.show(s);
-    if (this.firstFrameMs === null && cut.selected.size > 0) this.firstFrameMs = performance.now();
+    if (this.firstFrameMs === null && cut.selected.size > 0) {
+      this.firstFrameMs = performance.now();
+      this.marks.firstFrame = this.firstFrameMs;
+    }
     Object.assign(window.patinaStats, s, {
-      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, longestTaskMs: this.longestTaskMs,
+      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, marks: this.marks, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },

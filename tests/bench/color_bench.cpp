@@ -1,0 +1,244 @@
+// Colour-mapping benchmarks (issue 6; results in docs/benchmarks.md "Colour mapping"):
+//   color_bench accuracy [--out-svg F]   ΔE*ab of five blends on the synthetic relief and spot sets
+//   color_bench speed --triangles N --photos K --width W --height H   time per phase, peak RSS
+// Photo sets are rendered into build/bench-data/ first (not timed) and reused when present.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "color/color_mapping.h"
+#include "color/synthetic_photos.h"
+
+using namespace patina::bake;
+using namespace patina::bake::color;
+using patina::protocol::ColorMask;
+namespace fs = std::filesystem;
+
+namespace {
+
+double seconds(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+double peakRssMiB() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;
+}
+
+std::string readFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<ColorPhoto> photoSet(const TexturedMesh& textured, const RayScene& scene, const fs::path& dir, int count,
+                                 int width, int height, const Vec3f& up, double elevation) {
+  if (!fs::exists(dir / "cameras.json")) {
+    const auto t = std::chrono::steady_clock::now();
+    auto shots = orbitShots(textured.mesh, count, width, height, up, elevation, 2.6, -0.04, 0.01, 11);
+    auto rig = writePhotoSet(textured, scene, shots, dir, 0);
+    if (!rig.isOk()) {
+      std::fprintf(stderr, "%s\n", rig.status().toString().c_str());
+      std::exit(1);
+    }
+    std::fprintf(stderr, "rendered %d photos %dx%d into %s in %.1f s\n", count, width, height, dir.c_str(), seconds(t));
+  }
+  auto rig = patina::protocol::parsePatinaCameras(readFile(dir / "cameras.json"));
+  if (!rig.isOk()) {
+    std::fprintf(stderr, "%s\n", rig.status().toString().c_str());
+    std::exit(1);
+  }
+  std::vector<ColorPhoto> photos;
+  for (const auto& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0});
+  return photos;
+}
+
+struct Row {
+  std::string name;
+  double mean = 0, p95 = 0, masks = 0, blend = 0;
+};
+
+int accuracy(const std::string& svg_path) {
+  const fs::path root = fs::path(PATINA_BINARY_DIR) / "bench-data" / "color-accuracy";
+  const std::vector<ColorMask> core{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder};
+  const std::vector<ColorMask> full{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil,
+                                    ColorMask::kFocus};
+  struct Config {
+    const char* name;
+    std::vector<ColorMask> masks;
+    BlendMode mode;
+  };
+  const std::vector<Config> configs{{"best single image", core, BlendMode::kBestSingle},
+                                    {"plain average", {}, BlendMode::kWeightedMean},
+                                    {"angle only", {ColorMask::kAngle}, BlendMode::kWeightedMean},
+                                    {"core masks (angle+depth+border)", core, BlendMode::kWeightedMean},
+                                    {"core + focus + stencil", full, BlendMode::kWeightedMean}};
+  std::map<std::string, std::vector<Row>> tables;
+  for (const std::string set : {"relief", "spot"}) {
+    TexturedMesh textured;
+    if (set == "relief") {
+      textured = makeTexturedRelief(300);
+    } else {
+      const fs::path spot = fs::path(PATINA_SHARED_DATA) / "spot";
+      auto loaded = loadTexturedObj(spot / "spot_triangulated.obj", spot / "spot_texture.png");
+      if (!loaded.isOk()) {
+        std::fprintf(stderr, "%s\n", loaded.status().toString().c_str());
+        return 1;
+      }
+      textured = std::move(*loaded);
+    }
+    RayScene scene(textured.mesh);
+    auto photos = photoSet(textured, scene, root / set, 8, 800, 600, set == "relief" ? Vec3f{0, 0, 1} : Vec3f{0, 1, 0},
+                           set == "relief" ? 50 : 15);
+    std::vector<ColorMapping> results;
+    for (const Config& c : configs) {
+      ColorMappingOptions options;
+      options.masks.masks = c.masks;
+      options.mode = c.mode;
+      auto m = mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
+      if (!m.isOk()) {
+        std::fprintf(stderr, "%s\n", m.status().toString().c_str());
+        return 1;
+      }
+      results.push_back(std::move(*m));
+    }
+    std::printf("\n%s: %zu vertices, %zu triangles, 8 photos 800x600\n", set.c_str(), textured.mesh.vertexCount(),
+                textured.mesh.triangleCount());
+    std::printf("| blend | mean ΔE*ab | p95 ΔE*ab | masks s | blend s |\n|---|---|---|---|---|\n");
+    for (std::size_t k = 0; k < configs.size(); ++k) {
+      std::vector<double> errors;
+      for (std::size_t i = 0; i < textured.mesh.vertexCount(); ++i) {
+        bool all = true;
+        for (const ColorMapping& r : results) all = all && r.coverage[i] > 0;
+        if (all) errors.push_back(deltaE76(results[k].colors[i], textured.truth[i]));
+      }
+      std::sort(errors.begin(), errors.end());
+      Row row;
+      row.name = configs[k].name;
+      for (double e : errors) row.mean += e;
+      row.mean /= static_cast<double>(std::max<std::size_t>(1, errors.size()));
+      row.p95 = errors.empty() ? 0 : errors[static_cast<std::size_t>(0.95 * static_cast<double>(errors.size() - 1))];
+      row.masks = results[k].seconds_masks;
+      row.blend = results[k].seconds_blend;
+      std::printf("| %s | %.2f | %.2f | %.2f | %.2f |\n", row.name.c_str(), row.mean, row.p95, row.masks, row.blend);
+      tables[set].push_back(row);
+    }
+    std::printf("(%zu vertices covered by every blend)\n", [&] {
+      std::size_t n = 0;
+      for (std::size_t i = 0; i < textured.mesh.vertexCount(); ++i) {
+        bool all = true;
+        for (const ColorMapping& r : results) all = all && r.coverage[i] > 0;
+        n += all;
+      }
+      return n;
+    }());
+    std::printf("quality report (core + focus + stencil):\n");
+    for (const ImageQuality& q : results.back().images) {
+      std::printf("  %s: points %llu, mean weight %.3f, coherence ΔE %.2f%s\n", q.image.c_str(),
+                  static_cast<unsigned long long>(q.points), q.mean_weight, q.coherence, q.flagged ? "  FLAGGED" : "");
+    }
+  }
+  if (!svg_path.empty()) {
+    // Grouped bars: mean (solid) and p95 (light) ΔE per blend, one group per photo set.
+    std::ofstream svg(svg_path);
+    const int w = 760, h = 340, left = 60, bottom = 290;
+    double top = 0;
+    for (auto& [set, rows] : tables)
+      for (const Row& r : rows) top = std::max(top, r.p95);
+    top = std::ceil(top / 5) * 5;
+    const double scale = (bottom - 30) / top;
+    svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
+        << "' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n";
+    svg << "<text x='" << left << "' y='16' font-size='13'>Colour mapping accuracy vs ground truth (ΔE*ab; dark = mean, light = p95)</text>\n";
+    for (int t = 0; t <= static_cast<int>(top); t += 5) {
+      const double y = bottom - t * scale;
+      svg << "<line x1='" << left << "' x2='" << w - 10 << "' y1='" << y << "' y2='" << y << "' stroke='#ddd'/>"
+          << "<text x='" << left - 6 << "' y='" << y + 4 << "' text-anchor='end'>" << t << "</text>\n";
+    }
+    const char* colours[5] = {"#8c564b", "#7f7f7f", "#1f77b4", "#2ca02c", "#d62728"};
+    int group = 0;
+    for (auto& [set, rows] : tables) {
+      const double x0 = left + 20 + group * 340;
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        const double x = x0 + static_cast<double>(k) * 60;
+        svg << "<rect x='" << x << "' y='" << bottom - rows[k].p95 * scale << "' width='24' height='" << rows[k].p95 * scale
+            << "' fill='" << colours[k] << "' opacity='0.35'/>";
+        svg << "<rect x='" << x + 24 << "' y='" << bottom - rows[k].mean * scale << "' width='24' height='"
+            << rows[k].mean * scale << "' fill='" << colours[k] << "'/>\n";
+      }
+      svg << "<text x='" << x0 + 140 << "' y='" << bottom + 16 << "' text-anchor='middle' font-size='12'>" << set << "</text>\n";
+      ++group;
+    }
+    for (std::size_t k = 0; k < configs.size(); ++k) {
+      svg << "<rect x='" << left + 10 + static_cast<int>(k) * 140 << "' y='" << bottom + 28 << "' width='10' height='10' fill='"
+          << colours[k] << "'/><text x='" << left + 24 + static_cast<int>(k) * 140 << "' y='" << bottom + 37 << "'>"
+          << configs[k].name << "</text>\n";
+    }
+    svg << "</svg>\n";
+    std::fprintf(stderr, "wrote %s\n", svg_path.c_str());
+  }
+  return 0;
+}
+
+int speed(long long triangles, int count, int width, int height) {
+  const int side = static_cast<int>(std::lround(std::sqrt(triangles / 2.0))) + 1;
+  const auto t_gen = std::chrono::steady_clock::now();
+  TexturedMesh textured = makeTexturedRelief(side);
+  std::fprintf(stderr, "relief %d^2: %zu triangles (%.1f s)\n", side, textured.mesh.triangleCount(), seconds(t_gen));
+  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "bench-data" /
+                       ("color-speed-" + std::to_string(side) + "-" + std::to_string(count) + "x" + std::to_string(width) + "x" +
+                        std::to_string(height));
+  std::vector<ColorPhoto> photos;
+  {
+    RayScene scene(textured.mesh);
+    photos = photoSet(textured, scene, dir, count, width, height, {0, 0, 1}, 50);
+  }
+  const double rss_before = peakRssMiB();
+  const auto t0 = std::chrono::steady_clock::now();
+  RayScene scene(textured.mesh);
+  const double bvh = seconds(t0);
+  ColorMappingOptions options;
+  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
+  auto m = mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
+  if (!m.isOk()) {
+    std::fprintf(stderr, "%s\n", m.status().toString().c_str());
+    return 1;
+  }
+  const double total = seconds(t0);
+  const double megapixels = static_cast<double>(count) * width * height / 1e6;
+  std::printf("| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before) |\n",
+              textured.mesh.triangleCount(), count, width, height, megapixels, bvh, m->seconds_masks, m->seconds_blend,
+              m->seconds_report, total, static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(),
+              peakRssMiB(), rss_before);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  auto option = [&](const std::string& name, const std::string& fallback) {
+    for (std::size_t i = 0; i + 1 < args.size(); ++i)
+      if (args[i] == name) return args[i + 1];
+    return fallback;
+  };
+  if (!args.empty() && args[0] == "accuracy") return accuracy(option("--out-svg", ""));
+  if (!args.empty() && args[0] == "speed") {
+    return speed(std::stoll(option("--triangles", "1000000")), std::stoi(option("--photos", "8")),
+                 std::stoi(option("--width", "2560")), std::stoi(option("--height", "1920")));
+  }
+  std::fprintf(stderr, "usage: color_bench accuracy [--out-svg F] | speed [--triangles N --photos K --width W --height H]\n");
+  return 64;
+}
