@@ -246,7 +246,7 @@ CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, cons
   } else {
     out.resize(out_count / 3);
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = {destination[3 * i], destination[3 * i + 1], destination[3 * i + 2]};
-    result.simplify_error = out.size() == local_tris.size() ? 0.0 : sampledHausdorff(node.positions, out, local_tris);
+    result.simplify_error = out.size() == local_tris.size() ? 0.0 : sampledHausdorff(node.positions, out, local_tris, options.error_samples);
   }
   result.output.reserve(out.size());
   for (const auto& t : out) result.output.push_back({{ids[t[0]], ids[t[1]], ids[t[2]]}, node_id});

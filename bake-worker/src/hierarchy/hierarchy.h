@@ -99,8 +99,9 @@ struct HierarchyOptions {
   std::uint32_t max_node_vertices = 65535;     // per node (16-bit indices)
   std::uint32_t root_triangles = 4096;         // stop when a level fits one node of this size
   double simplify_ratio = 0.5;                 // target triangles / cell triangles per level
-  // Error samples per triangle for the Hausdorff estimate (besides vertices and centroids).
-  int error_samples = 3;
+  // Edge-midpoint samples (0..3) per simplified triangle for the Hausdorff estimate, besides its
+  // centroid; the removed vertices and the input centroids are always sampled.
+  int error_samples = 1;
   int threads = 0;                             // 0 = std::thread::hardware_concurrency()
   // Progress in [0, 1]; return false from `cancelled` to keep going.
   std::function<void(double)> on_progress;

@@ -75,7 +75,10 @@ struct NodeEncoder {
     int position = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, 4, points, "position");
     int normal = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, false, 4, points, "normal");
     for (std::uint32_t i = 0; i < points; ++i) {
-      mesh.attribute(position)->SetAttributeValue(draco::AttributeValueIndex(i), node.positions[used[i]].data());
+      // Pre-quantized: the value handed to Draco is a grid point, so Draco's own quantization
+      // (same origin and range) reproduces q exactly, never a neighbour at a rounding tie.
+      const Vec3f snapped = snapToGrid(grid, node.positions[used[i]]);
+      mesh.attribute(position)->SetAttributeValue(draco::AttributeValueIndex(i), snapped.data());
       mesh.attribute(normal)->SetAttributeValue(draco::AttributeValueIndex(i), node.normals[used[i]].data());
     }
     if (dag.has_colors && !hasAttribute(node, "color")) {
@@ -112,13 +115,22 @@ nlohmann::json vec(const std::array<double, 3>& v) { return nlohmann::json::arra
 }  // namespace
 
 std::array<std::int32_t, 3> quantizePosition(const PositionGrid& grid, const Vec3f& p) {
-  const float inverse_delta = static_cast<float>((1u << grid.bits) - 1u) / grid.range;
+  const double step = grid.step();
+  const auto max_q = static_cast<std::int64_t>((1u << grid.bits) - 1u);
   std::array<std::int32_t, 3> q;
   for (int k = 0; k < 3; ++k) {
-    const float value = p[k] - grid.origin[k];
-    q[k] = static_cast<std::int32_t>(std::floor(value * inverse_delta + 0.5f));
+    const std::int64_t v = std::llround((static_cast<double>(p[k]) - grid.origin[k]) / step);
+    q[k] = static_cast<std::int32_t>(std::clamp<std::int64_t>(v, 0, max_q));
   }
   return q;
+}
+
+Vec3f snapToGrid(const PositionGrid& grid, const Vec3f& p) {
+  // Draco's dequantization: origin + float(q) * (range / max_q), in float.
+  const float delta = grid.range / static_cast<float>((1u << grid.bits) - 1u);
+  const auto q = quantizePosition(grid, p);
+  return {grid.origin[0] + static_cast<float>(q[0]) * delta, grid.origin[1] + static_cast<float>(q[1]) * delta,
+          grid.origin[2] + static_cast<float>(q[2]) * delta};
 }
 
 PositionGrid positionGridFor(const PatchDag& dag, int bits) {

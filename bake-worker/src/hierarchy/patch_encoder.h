@@ -1,10 +1,11 @@
 // Chunks (DESIGN.md "Chunks", a contract): a node's chunk is the concatenation of standalone
 // Draco bitstreams, one per patch, in the order of the node's patches. Every bitstream has the
 // same attributes with the same Draco unique ids, listed in the index `attributes` array:
-//   position  float32 x3, quantized by Draco on ONE global grid for the model (explicit
-//             quantization origin + range, `bits` bits): a border vertex shared by several
-//             nodes decodes to bit-identical floats in all of them; decoders read float32,
-//             relative to the index `origin` (world = origin + position, in double).
+//   position  float32 x3 on ONE global grid for the model: positions are pre-quantized
+//             (snapToGrid) and encoded with Draco's explicit quantization on the same origin
+//             and range (`bits` bits), so a border vertex shared by several nodes decodes to
+//             bit-identical floats in all of them; decoders read float32, relative to the
+//             index `origin` (world = origin + position, in double).
 //   normal    float32 x3, Draco octahedral quantization (`bits`).
 //   color     uint8 x4 (sRGB + alpha), lossless, when the input has colours and no bake stage
 //             attached its own "color".
@@ -40,9 +41,14 @@ struct PositionGrid {
   double step() const { return static_cast<double>(range) / static_cast<double>((1u << bits) - 1u); }
 };
 
-// Draco's own quantization of a position on `grid` (float arithmetic exactly as Draco's
-// AttributeQuantizationTransform: q = floor((p - origin) * ((2^bits - 1) / range) + 0.5)).
+// The grid cell of a position: q = round((p - origin) / step) in double, clamped to
+// [0, 2^bits - 1]. This is the model's quantization; Draco only ever sees grid points.
 std::array<std::int32_t, 3> quantizePosition(const PositionGrid& grid, const Vec3f& p);
+
+// The grid point of p's cell as Draco dequantizes it (origin + float(q) * (range / (2^bits - 1)),
+// in float). encodePatchDag hands these to Draco, whose explicit quantization with the same
+// origin and range maps them back to exactly q.
+Vec3f snapToGrid(const PositionGrid& grid, const Vec3f& p);
 
 // The grid covering every vertex of every node.
 PositionGrid positionGridFor(const PatchDag& dag, int bits);

@@ -24,8 +24,12 @@ double pointSegmentDistance2(const D3& p, const D3& a, const D3& b) {
 
 }  // namespace
 
+double pointTriangleDistance(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+  return std::sqrt(pointTriangleDistance2(p, a, b, c));
+}
+
 // Based on: Ericson 2005, "Real-Time Collision Detection", §5.1.5 (closest point on triangle).
-double pointTriangleDistance(const Vec3f& pf, const Vec3f& af, const Vec3f& bf, const Vec3f& cf) {
+double pointTriangleDistance2(const Vec3f& pf, const Vec3f& af, const Vec3f& bf, const Vec3f& cf) {
   D3 p = toD(pf), a = toD(af), b = toD(bf), c = toD(cf);
   D3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
   D3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
@@ -34,25 +38,25 @@ double pointTriangleDistance(const Vec3f& pf, const Vec3f& af, const Vec3f& bf, 
     // Degenerate (a segment or a point): the nearest of its three edges.
     double d = std::min({pointSegmentDistance2(p, a, b), pointSegmentDistance2(p, b, c),
                          pointSegmentDistance2(p, c, a)});
-    return std::sqrt(d);
+    return d;
   }
   double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) return std::sqrt(norm2(ap));
+  if (d1 <= 0 && d2 <= 0) return norm2(ap);
   D3 bp = sub(p, b);
   double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return std::sqrt(norm2(bp));
+  if (d3 >= 0 && d4 <= d3) return norm2(bp);
   double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return std::sqrt(pointSegmentDistance2(p, a, b));
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return pointSegmentDistance2(p, a, b);
   D3 cp = sub(p, c);
   double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return std::sqrt(norm2(cp));
+  if (d6 >= 0 && d5 <= d6) return norm2(cp);
   double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return std::sqrt(pointSegmentDistance2(p, a, c));
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return pointSegmentDistance2(p, a, c);
   double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return std::sqrt(pointSegmentDistance2(p, b, c));
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return pointSegmentDistance2(p, b, c);
   // Inside the face: distance to the plane.
-  double dist = dot(ap, n) / std::sqrt(n2);
-  return std::abs(dist);
+  double dist = dot(ap, n);
+  return dist * dist / n2;
 }
 
 TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
@@ -78,7 +82,7 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
     area += 0.5 * std::sqrt(norm2(n));
   }
   double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-12});
-  // About two triangles per occupied cell on a surface.
+  // A few triangle references per occupied cell on a surface.
   double cell = std::sqrt(std::max(area, 1e-30) / static_cast<double>(triangles.size())) * 1.5;
   cell = std::max(cell, extent / 512.0);
   const double budget = 8.0 * static_cast<double>(triangles.size()) + 64;
@@ -100,6 +104,14 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
       c1[k] = std::clamp(static_cast<int>((b - min_[k]) / cell_), 0, dims_[k] - 1);
     }
   };
+  boxes_.resize(triangles.size());
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
+    const auto& t = triangles[i];
+    for (int k = 0; k < 3; ++k) {
+      boxes_[i][k] = std::min({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+      boxes_[i][k + 3] = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+    }
+  }
   std::vector<std::uint32_t> counts(cell_count + 1, 0);
   std::array<int, 3> c0, c1;
   for (const auto& t : triangles) {
@@ -130,7 +142,7 @@ double TriangleGrid::distance(const Vec3f& p) {
   }
   std::array<int, 3> c;
   for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
-  double best = std::numeric_limits<double>::infinity();
+  double best2 = std::numeric_limits<double>::infinity();
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
   for (int r = 0; r <= max_ring; ++r) {
     std::array<int, 3> lo, hi;
@@ -152,8 +164,16 @@ double TriangleGrid::distance(const Vec3f& p) {
             std::uint32_t t = cell_triangles_[i];
             if (stamp_[t] == query_) continue;
             stamp_[t] = query_;
+            // Box distance first: most candidates are farther than the best so far.
+            const auto& box = boxes_[t];
+            double box2 = 0;
+            for (int k = 0; k < 3; ++k) {
+              double d = std::max({0.0, double(box[k]) - p[k], double(p[k]) - box[k + 3]});
+              box2 += d * d;
+            }
+            if (box2 >= best2) continue;
             const auto& tri = triangles_[t];
-            best = std::min(best, pointTriangleDistance(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
+            best2 = std::min(best2, pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
           }
         }
       }
@@ -171,14 +191,14 @@ double TriangleGrid::distance(const Vec3f& p) {
         bound = std::min(bound, (min_[k] + (c[k] + r + 1) * cell_) - p[k]);
       }
     }
-    if (whole || best <= bound) break;
+    if (whole || best2 <= bound * bound) break;
   }
-  return best;
+  return std::sqrt(best2);
 }
 
 double sampledHausdorff(const std::vector<Vec3f>& positions,
                         const std::vector<std::array<std::uint32_t, 3>>& a,
-                        const std::vector<std::array<std::uint32_t, 3>>& b) {
+                        const std::vector<std::array<std::uint32_t, 3>>& b, int edge_samples) {
   double worst = 0;
   auto centroid = [&](const std::array<std::uint32_t, 3>& t) {
     Vec3f c;
@@ -195,9 +215,7 @@ double sampledHausdorff(const std::vector<Vec3f>& positions,
     TriangleGrid grid_b(positions, b);
     for (const auto& t : a) {
       worst = std::max(worst, grid_b.distance(centroid(t)));
-      worst = std::max(worst, grid_b.distance(midpoint(t[0], t[1])));
-      worst = std::max(worst, grid_b.distance(midpoint(t[1], t[2])));
-      worst = std::max(worst, grid_b.distance(midpoint(t[2], t[0])));
+      for (int k = 0; k < edge_samples && k < 3; ++k) worst = std::max(worst, grid_b.distance(midpoint(t[k], t[(k + 1) % 3])));
     }
   }
   {

@@ -13,6 +13,7 @@ namespace patina::bake {
 
 // Closest distance from p to the triangle (a, b, c); degenerate triangles are handled.
 double pointTriangleDistance(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c);
+double pointTriangleDistance2(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c);  // squared
 
 class TriangleGrid {
  public:
@@ -30,16 +31,18 @@ class TriangleGrid {
   std::array<int, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_;  // dims product + 1
   std::vector<std::uint32_t> cell_triangles_;
+  std::vector<std::array<float, 6>> boxes_;  // per triangle: min xyz, max xyz
   std::vector<std::uint32_t> stamp_;
   std::uint32_t query_ = 0;
 };
 
 // Sampled two-sided Hausdorff distance between two triangle sets over the same vertex array:
-// samples of `a` (triangle centroids and edge midpoints) against `b`, and samples of `b` (its
+// samples of `a` (triangle centroids and the midpoints of `edge_samples` (0..3) edges per
+// triangle) against `b`, and samples of `b` (its
 // vertices that `a` does not use, triangle centroids) against `a`. Vertices both sets use are
 // at distance 0 and are skipped.
 double sampledHausdorff(const std::vector<Vec3f>& positions,
                         const std::vector<std::array<std::uint32_t, 3>>& a,
-                        const std::vector<std::array<std::uint32_t, 3>>& b);
+                        const std::vector<std::array<std::uint32_t, 3>>& b, int edge_samples = 3);
 
 }  // namespace patina::bake

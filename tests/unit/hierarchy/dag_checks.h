@@ -48,17 +48,31 @@ inline Mesh makeHeightField(int nx, int ny, double amplitude = 0.3, Vec3d origin
   return mesh;
 }
 
-// Undirected edges used by exactly one triangle (the boundary), sorted.
-inline std::vector<Edge> boundaryEdges(const std::vector<Tri>& tris) {
-  std::map<Edge, int> count;
+// Undirected edges with their use counts, sorted (a sorted vector: fast for 1M triangles).
+inline std::vector<std::pair<Edge, int>> edgeCounts(const std::vector<Tri>& tris) {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(tris.size() * 3);
   for (const Tri& t : tris)
     for (int k = 0; k < 3; ++k) {
       std::uint32_t a = t[k], b = t[(k + 1) % 3];
       if (a == b) continue;
-      ++count[{std::min(a, b), std::max(a, b)}];
+      keys.push_back((std::uint64_t(std::min(a, b)) << 32) | std::max(a, b));
     }
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::pair<Edge, int>> out;
+  for (std::size_t i = 0; i < keys.size();) {
+    std::size_t j = i;
+    while (j < keys.size() && keys[j] == keys[i]) ++j;
+    out.push_back({{static_cast<std::uint32_t>(keys[i] >> 32), static_cast<std::uint32_t>(keys[i])}, static_cast<int>(j - i)});
+    i = j;
+  }
+  return out;
+}
+
+// Undirected edges used by exactly one triangle (the boundary), sorted.
+inline std::vector<Edge> boundaryEdges(const std::vector<Tri>& tris) {
   std::vector<Edge> out;
-  for (const auto& [e, n] : count)
+  for (const auto& [e, n] : edgeCounts(tris))
     if (n == 1) out.push_back(e);
   return out;
 }
@@ -110,17 +124,6 @@ inline std::vector<bool> randomCut(const PatchDag& dag, std::uint32_t seed, doub
 // times do occur: two cells' simplifications may both add a chord between the same two locked
 // border vertices; that folds no surface open.)
 inline std::vector<Edge> oddEdges(const std::vector<Tri>& tris);
-
-// Number of times each undirected edge is used.
-inline std::map<Edge, int> edgeUse(const std::vector<Tri>& tris) {
-  std::map<Edge, int> count;
-  for (const Tri& t : tris)
-    for (int k = 0; k < 3; ++k) {
-      std::uint32_t a = t[k], b = t[(k + 1) % 3];
-      ++count[{std::min(a, b), std::max(a, b)}];
-    }
-  return count;
-}
 
 }  // namespace patina::bake::testing
 
@@ -231,7 +234,7 @@ inline std::vector<Tri> weldedInput(const Mesh& mesh, const nlohmann::json& grid
 
 inline std::vector<Edge> oddEdges(const std::vector<Tri>& tris) {
   std::vector<Edge> out;
-  for (const auto& [e, n] : edgeUse(tris))
+  for (const auto& [e, n] : edgeCounts(tris))
     if (n % 2 == 1) out.push_back(e);
   return out;
 }
