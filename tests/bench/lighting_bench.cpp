@@ -1,7 +1,7 @@
 // Lighting bake benchmarks (issue 7; not part of ctest). Modes:
-//   lighting_bench speed  [--triangles N] [--rays K] [--vertices M]
+//   lighting_bench speed  [--triangles N] [--rays K] [--vertices M] [--reps R]
 //       AO kernel rays/s vs a bare Embree occlusion loop (rtcOccluded1M and rtcOccluded1, same
-//       scene flags, same rays, same 2 threads), alternated 3x in one run, best of each.
+//       scene flags, same rays, same 2 threads), alternated R (5) times in one run, best wall and CPU time of each.
 //   lighting_bench big    [--triangles N] [--rays K]
 //       BVH build + AO of every vertex of an N-triangle relief (the 4M x 128 rays <= 60 s target).
 //   lighting_bench curves --mesh igea|relief [--triangles N] [--subset S] [--csv FILE]
@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <numbers>
 #include <string>
@@ -31,6 +32,10 @@ using namespace patina::bake;
 using namespace patina::bake::lighting;
 
 namespace {
+
+// Process CPU seconds (all threads): on a shared machine this, divided by the cores, is what the
+// run would take with the cores to itself.
+double cpuNow() { return double(std::clock()) / CLOCKS_PER_SEC; }
 
 double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -138,7 +143,6 @@ int speed(int argc, char** argv) {
   const std::size_t total = rays.size();
   std::vector<RTCRay> work(total);
   auto bareLoop = [&](bool stream) {
-    std::memcpy(work.data(), rays.data(), total * sizeof(RTCRay));
     const double t0 = now();
     onThreads(threads, [&](int t) {
       RTCIntersectContext ctx;
@@ -158,29 +162,43 @@ int speed(int argc, char** argv) {
     });
     return now() - t0;
   };
-  double best_stream = 1e9, best_single = 1e9, best_kernel = 1e9;
+  // Alternate the three, `reps` times; best wall and best CPU time of each (the machine is
+  // shared: the best of several short runs is the least disturbed).
+  const int reps = std::stoi(arg(argc, argv, "--reps", "5"));
+  double wall[3] = {1e9, 1e9, 1e9}, cpu[3] = {1e9, 1e9, 1e9};
   std::size_t occluded = 0;
   double ao_mean = 0;
-  for (int rep = 0; rep < 3; ++rep) {
-    best_stream = std::min(best_stream, bareLoop(true));
-    occluded = 0;
-    for (const RTCRay& r : work) occluded += r.tfar < 0;
-    best_single = std::min(best_single, bareLoop(false));
-    const double t0 = now();
-    const auto ao = computeAmbientOcclusion(scene, mesh, {std::span(mesh.positions).first(n),
-                                                          std::span(mesh.normals).first(n), ids}, options);
-    best_kernel = std::min(best_kernel, now() - t0);
-    ao_mean = 0;
-    for (float a : ao) ao_mean += a;
-    ao_mean /= double(ao.size());
+  for (int rep = 0; rep < reps; ++rep) {
+    for (int method = 0; method < 3; ++method) {
+      if (method < 2) std::memcpy(work.data(), rays.data(), total * sizeof(RTCRay));  // fresh tfar
+      const double c0 = cpuNow();
+      double w = 0;
+      if (method < 2) {
+        w = bareLoop(method == 0);
+        if (method == 0) {
+          occluded = 0;
+          for (const RTCRay& r : work) occluded += r.tfar < 0;
+        }
+      } else {
+        const double t0 = now();
+        const auto ao = computeAmbientOcclusion(scene, mesh, {std::span(mesh.positions).first(n),
+                                                              std::span(mesh.normals).first(n), ids}, options);
+        w = now() - t0;
+        ao_mean = 0;
+        for (float a : ao) ao_mean += a;
+        ao_mean /= double(ao.size());
+      }
+      wall[method] = std::min(wall[method], w);
+      cpu[method] = std::min(cpu[method], cpuNow() - c0);
+    }
   }
-  std::printf("| mesh | vertices | rays/vertex | occluded | bare rtcOccluded1M Mrays/s | bare rtcOccluded1 Mrays/s | AO kernel Mrays/s | kernel / best bare |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::printf("| mesh | vertices | rays/vertex | occluded | bare rtcOccluded1M Mrays/s | bare rtcOccluded1 Mrays/s | AO kernel Mrays/s | kernel / best bare (wall) | kernel / best bare (CPU time) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   const double m = double(total) / 1e6;
-  std::printf("| relief %llu tri | %zu | %d | %.1f%% (AO mean %.3f) | %.2f | %.2f | %.2f | %.0f%% |\n",
+  std::printf("| relief %llu tri | %zu | %d | %.1f%% (AO mean %.3f) | %.2f | %.2f | %.2f | %.0f%% | %.0f%% |\n",
               (unsigned long long)mesh.triangleCount(), n, k, 100.0 * double(occluded) / double(total), ao_mean,
-              m / best_stream, m / best_single, m / best_kernel,
-              100.0 * std::min(best_stream, best_single) / best_kernel);
+              m / wall[0], m / wall[1], m / wall[2], 100.0 * std::min(wall[0], wall[1]) / wall[2],
+              100.0 * std::min(cpu[0], cpu[1]) / cpu[2]);
   return 0;
 }
 
@@ -191,20 +209,23 @@ int big(int argc, char** argv) {
   Mesh mesh = reliefMesh(triangles);
   ensureNormals(mesh);
   const double t0 = now();
+  const double c0 = cpuNow();
   const RayScene scene(mesh);
   const double t1 = now();
+  const double c1 = cpuNow();
   TransferOptions options;
   options.rays = k;
   std::vector<std::uint64_t> ids(mesh.positions.size());
   for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
   const auto ao = computeAmbientOcclusion(scene, mesh, {mesh.positions, mesh.normals, ids}, options);
   const double t2 = now();
+  const double c2 = cpuNow();
   double mean = 0;
   for (float a : ao) mean += a;
-  std::printf("| triangles | vertices | rays/vertex | generate s | BVH s | AO s | total (BVH+AO) s | Mrays/s | AO mean |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  std::printf("| %zu | %zu | %d | %.1f | %.2f | %.1f | %.1f | %.2f | %.3f |\n", mesh.triangleCount(),
-              mesh.vertexCount(), k, t0 - t_gen, t1 - t0, t2 - t1, t2 - t0,
+  std::printf("| triangles | vertices | rays/vertex | generate s | BVH s (CPU s) | AO s (CPU s) | total BVH+AO s | total CPU s / 2 cores | Mrays/s | AO mean |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| %zu | %zu | %d | %.1f | %.2f (%.1f) | %.1f (%.1f) | %.1f | %.1f | %.2f | %.3f |\n", mesh.triangleCount(),
+              mesh.vertexCount(), k, t0 - t_gen, t1 - t0, c1 - c0, t2 - t1, c2 - c1, t2 - t0, (c2 - c0) / 2,
               double(mesh.vertexCount()) * k / (t2 - t1) / 1e6, mean / double(ao.size()));
   return 0;
 }
