@@ -153,7 +153,7 @@ int accuracy(const std::string& svg_path) {
   if (!svg_path.empty()) {
     // Grouped bars: mean (solid) and p95 (light) ΔE per blend, one group per photo set.
     std::ofstream svg(svg_path);
-    const int w = 760, h = 340, left = 60, bottom = 290;
+    const int w = 960, h = 330, left = 60, bottom = 290;
     double top = 0;
     for (auto& [set, rows] : tables)
       for (const Row& r : rows) top = std::max(top, r.p95);
@@ -164,13 +164,13 @@ int accuracy(const std::string& svg_path) {
     svg << "<text x='" << left << "' y='16' font-size='13'>Colour mapping accuracy vs ground truth (ΔE*ab; dark = mean, light = p95)</text>\n";
     for (int t = 0; t <= static_cast<int>(top); t += 5) {
       const double y = bottom - t * scale;
-      svg << "<line x1='" << left << "' x2='" << w - 10 << "' y1='" << y << "' y2='" << y << "' stroke='#ddd'/>"
+      svg << "<line x1='" << left << "' x2='680' y1='" << y << "' y2='" << y << "' stroke='#ddd'/>"
           << "<text x='" << left - 6 << "' y='" << y + 4 << "' text-anchor='end'>" << t << "</text>\n";
     }
     const char* colours[5] = {"#8c564b", "#7f7f7f", "#1f77b4", "#2ca02c", "#d62728"};
     int group = 0;
     for (auto& [set, rows] : tables) {
-      const double x0 = left + 20 + group * 340;
+      const double x0 = left + 20 + group * 320;
       for (std::size_t k = 0; k < rows.size(); ++k) {
         const double x = x0 + static_cast<double>(k) * 60;
         svg << "<rect x='" << x << "' y='" << bottom - rows[k].p95 * scale << "' width='24' height='" << rows[k].p95 * scale
@@ -181,10 +181,10 @@ int accuracy(const std::string& svg_path) {
       svg << "<text x='" << x0 + 140 << "' y='" << bottom + 16 << "' text-anchor='middle' font-size='12'>" << set << "</text>\n";
       ++group;
     }
-    for (std::size_t k = 0; k < configs.size(); ++k) {
-      svg << "<rect x='" << left + 10 + static_cast<int>(k) * 140 << "' y='" << bottom + 28 << "' width='10' height='10' fill='"
-          << colours[k] << "'/><text x='" << left + 24 + static_cast<int>(k) * 140 << "' y='" << bottom + 37 << "'>"
-          << configs[k].name << "</text>\n";
+    for (std::size_t k = 0; k < configs.size(); ++k) {  // legend, one line per blend, on the right
+      const int y = 50 + static_cast<int>(k) * 18;
+      svg << "<rect x='700' y='" << y << "' width='10' height='10' fill='" << colours[k] << "'/><text x='716' y='"
+          << y + 9 << "'>" << configs[k].name << "</text>\n";
     }
     svg << "</svg>\n";
     std::fprintf(stderr, "wrote %s\n", svg_path.c_str());
@@ -217,11 +217,16 @@ int speed(long long triangles, int count, int width, int height) {
     return 1;
   }
   const double total = seconds(t0);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
   const double megapixels = static_cast<double>(count) * width * height / 1e6;
-  std::printf("| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before) |\n",
-              textured.mesh.triangleCount(), count, width, height, megapixels, bvh, m->seconds_masks, m->seconds_blend,
-              m->seconds_report, total, static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(),
-              peakRssMiB(), rss_before);
+  std::printf("| triangles | photos | BVH s | masks s (decode / undistort / ray cast / masks) | blend s | report s | total s | covered | peak RSS MiB |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f (%.2f / %.2f / %.2f / %.2f) | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before mapping) |\n",
+              textured.mesh.triangleCount(), count, width, height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
+              m->seconds_undistort, m->seconds_raycast, m->seconds_weights, m->seconds_blend, m->seconds_report, total,
+              static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(), peakRssMiB(), rss_before);
+  std::printf("process CPU time (whole run incl. photo loading setup): user %.1f s, sys %.1f s\n",
+              usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6, usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6);
   return 0;
 }
 

@@ -57,6 +57,10 @@ nlohmann::json ColorMapping::toJson() const {
           {"coveredPoints", covered_points},
           {"uncoveredPoints", colors.size() - covered_points},
           {"secondsMasks", seconds_masks},
+          {"secondsDecode", seconds_decode},
+          {"secondsUndistort", seconds_undistort},
+          {"secondsRaycast", seconds_raycast},
+          {"secondsWeights", seconds_weights},
           {"secondsBlend", seconds_blend},
           {"secondsReport", seconds_report},
           {"images", images_json}};
@@ -97,6 +101,7 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     // --- masks: one photo, its maps and its weight mask (§3.4) ---
     auto t0 = Clock::now();
     PATINA_ASSIGN_OR_RETURN(PhotoImage image, readPhoto(photo.file));
+    result.seconds_decode += secondsSince(t0);
     if (image.width != photo.camera.width || image.height != photo.camera.height) {
       return protocol::invalidArgument(
           photo.file.filename().string() + ": photo is " + std::to_string(image.width) + "x" +
@@ -104,10 +109,16 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
           photo.camera.image + ") is " + std::to_string(photo.camera.width) + "x" +
           std::to_string(photo.camera.height));
     }
+    auto t_phase = Clock::now();
     const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads);
     image = PhotoImage{};  // release the decoded photo early
+    result.seconds_undistort += secondsSince(t_phase);
+    t_phase = Clock::now();
     const ViewMaps maps = renderViewMaps(scene, camera, options.threads);
+    result.seconds_raycast += secondsSince(t_phase);
+    t_phase = Clock::now();
     std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
+    result.seconds_weights += secondsSince(t_phase);
     if (photo.weight_scale != 1.0) {
       for (double& w : weights) w *= photo.weight_scale;
     }

@@ -71,7 +71,11 @@ struct ColorMapping {
   std::vector<std::uint8_t> coverage;     // contributing images per point (<= 255); 0 = no data
   std::vector<ImageQuality> images;       // one per photo, in input order
   std::uint64_t covered_points = 0;
-  double seconds_masks = 0;               // decode, undistort, depth/angle maps, weight masks
+  double seconds_masks = 0;               // decode, undistort, depth/angle maps, weight masks:
+  double seconds_decode = 0;              //   of which photo decoding,
+  double seconds_undistort = 0;           //   resampling through the lens model,
+  double seconds_raycast = 0;             //   depth/angle maps (Embree),
+  double seconds_weights = 0;             //   border/focus/stencil masks and their product
   double seconds_blend = 0;               // projection, visibility, sampling, accumulation
   double seconds_report = 0;
   double z_near = 0;                      // nearest depth over the image set (depth mask)

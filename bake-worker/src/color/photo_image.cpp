@@ -77,12 +77,20 @@ protocol::StatusOr<PhotoImage> readPhoto(const std::filesystem::path& file, std:
   photo.rgb.resize(photo.pixelCount() * 3);
   if (alpha_channel >= 0) photo.alpha.resize(photo.pixelCount());
   const bool grey = channels < 3;
+  const bool eight_bit = header.format.basetype == OIIO::TypeDesc::UINT8;
   for (std::size_t i = 0; i < photo.pixelCount(); ++i) {
     const float* p = &pixels[i * static_cast<std::size_t>(channels)];
     for (int c = 0; c < 3; ++c) {
       float v = p[grey ? 0 : c];
       if (!std::isfinite(v)) v = 0;
-      photo.rgb[i * 3 + static_cast<std::size_t>(c)] = linear ? std::max(0.0f, v) : srgbToLinear(v);
+      float& out = photo.rgb[i * 3 + static_cast<std::size_t>(c)];
+      if (linear) {
+        out = std::max(0.0f, v);
+      } else if (eight_bit) {  // exact 8-bit codes: a table instead of pow()
+        out = srgb8ToLinear(static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f)));
+      } else {
+        out = srgbToLinear(v);
+      }
     }
     if (alpha_channel >= 0) photo.alpha[i] = std::clamp(p[alpha_channel], 0.0f, 1.0f);
   }

@@ -228,10 +228,19 @@ std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& o
   const int w = photo.width, h = photo.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  // Perceptual (sRGB-encoded) luminance, as a camera's autofocus sees it; a 4096-entry table
+  // with linear interpolation instead of pow() per pixel (error < 1e-4).
+  static const std::vector<float> kEncode = [] {
+    std::vector<float> t(4097);
+    for (std::size_t k = 0; k < t.size(); ++k) t[k] = linearToSrgb(static_cast<float>(k) / 4096.0f);
+    return t;
+  }();
   std::vector<float> luma(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const float y = 0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2];
-    luma[i] = linearToSrgb(y);  // perceptual scale, as a camera's autofocus sees it
+    const float y = std::clamp(0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2], 0.0f, 1.0f);
+    const float f = y * 4096.0f;
+    const auto k = std::min<std::size_t>(static_cast<std::size_t>(f), 4095);
+    luma[i] = kEncode[k] + (f - static_cast<float>(k)) * (kEncode[k + 1] - kEncode[k]);
   }
   // Summed-area table of the squared 4-neighbour Laplacian (edges clamped).
   std::vector<double> sat((static_cast<std::size_t>(w) + 1) * (static_cast<std::size_t>(h) + 1), 0.0);
@@ -264,14 +273,17 @@ std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& o
 std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options) {
   const std::size_t n = static_cast<std::size_t>(photo.width) * static_cast<std::size_t>(photo.height);
   std::vector<float> mask(n, 1.0f);
+  // The marker's sRGB8 range (±2 codes) as linear bounds, midway to the next code outside it.
+  std::array<float, 3> lo{}, hi{};
+  for (std::size_t c = 0; c < 3; ++c) {
+    const int m = options.stencil_marker[c];
+    lo[c] = m - 2 <= 0 ? -1.0f : srgbToLinear((m - 2.5f) / 255.0f);
+    hi[c] = m + 2 >= 255 ? 2.0f : srgbToLinear((m + 2.5f) / 255.0f);
+  }
   for (std::size_t i = 0; i < n; ++i) {
     if (!photo.alpha.empty()) mask[i] = photo.alpha[i];
-    bool marker = true;
-    for (int c = 0; c < 3; ++c) {
-      const int v = linearToSrgb8(photo.rgb[i * 3 + static_cast<std::size_t>(c)]);
-      marker = marker && std::abs(v - options.stencil_marker[static_cast<std::size_t>(c)]) <= 2;
-    }
-    if (marker) mask[i] = 0.0f;
+    const float* p = &photo.rgb[i * 3];
+    if (p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] && p[2] <= hi[2]) mask[i] = 0.0f;
   }
   return mask;
 }
