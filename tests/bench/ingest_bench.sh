@@ -13,7 +13,7 @@ for n in 1000000 10000000; do
   [ -f "$work/grid$tag.ply" ] || "$bake" generate --kind grid --triangles $n --seed 1 --out "$work/grid$tag.ply" >/dev/null
   [ -f "$work/grid$tag.obj" ] || "$bake" generate --kind grid --triangles $n --seed 1 --out "$work/grid$tag.obj" >/dev/null
 done
-echo "## throughput (best of 3; OpenMesh on the 1M files and the 10M PLY)"
+echo "## throughput (best of 3; OpenMesh on the 1M files)"
 "$build/bench/ingest_bench" --repeat 3 --openmesh "$work/grid1m.ply" "$work/grid1m.obj"
 "$build/bench/ingest_bench" --repeat 3 "$work/grid10m.ply" "$work/grid10m.obj"
 echo "## peak memory of patina-bake ingest"
@@ -25,8 +25,9 @@ for f in grid1m.ply grid1m.obj grid10m.ply grid10m.obj; do
   v=$(echo "$out" | sed -n 's/.*"vertices": \([0-9]*\).*/\1/p')
   t=$(echo "$out" | sed -n 's/.*"triangles": \([0-9]*\).*/\1/p')
   s=$(echo "$out" | sed -n 's/.*"seconds": \([0-9.]*\).*/\1/p')
+  cpu=$(sed -n 's/.*User time (seconds): //p; s/.*System time (seconds): //p' "$work/time.txt" | paste -sd+ | bc)
   # In-memory mesh: 12 B position + 4 B colour per vertex (OBJ: no colour), 12 B per triangle.
   case $f in *.ply) per_vertex=16 ;; *) per_vertex=12 ;; esac
   mesh_kib=$(( (v * per_vertex + t * 12) / 1024 ))
-  echo "$f: seconds $s, peak RSS $rss KiB, mesh $mesh_kib KiB, ratio $(echo "scale=2; $rss / $mesh_kib" | bc), ratio over baseline $(echo "scale=2; ($rss - $baseline) / $mesh_kib" | bc)"
+  echo "$f: ingest seconds $s (process cpu $cpu s), peak RSS $rss KiB, mesh $mesh_kib KiB, ratio $(echo "scale=2; $rss / $mesh_kib" | bc), ratio over baseline $(echo "scale=2; ($rss - $baseline) / $mesh_kib" | bc)"
 done

@@ -195,7 +195,8 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
     r.welded_vertices = weldExact(mesh);
   }
 
-  // Degenerate faces: dropped and counted, in place.
+  // Degenerate faces: dropped and counted, in place; the vertices of the others are used.
+  std::vector<std::uint8_t> used(mesh.positions.size(), 0);
   std::size_t kept = 0;
   for (const Triangle& t : mesh.triangles) {
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
@@ -204,6 +205,7 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
       ++r.dropped_zero_area;
     } else {
       mesh.triangles[kept++] = t;
+      used[t[0]] = used[t[1]] = used[t[2]] = 1;
     }
   }
   mesh.triangles.resize(kept);
@@ -219,8 +221,6 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
 
   // Unreferenced vertices: counted, and removed when asked.
   {
-    std::vector<std::uint8_t> used(mesh.positions.size(), 0);
-    for (const Triangle& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = 1;
     r.unreferenced_vertices = static_cast<std::uint64_t>(std::count(used.begin(), used.end(), std::uint8_t{0}));
     if (options.remove_unreferenced && r.unreferenced_vertices > 0) {
       std::vector<std::uint32_t> remap(mesh.positions.size());
@@ -250,6 +250,7 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
       parsed.bbox_max = hi;
     }
   }
+  used = {};
 
   // Final origin; positions move with it (the provisional one came from the first vertex).
   const Vec3d origin = chooseOrigin(parsed.bbox_min, parsed.bbox_max);

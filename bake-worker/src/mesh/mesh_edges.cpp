@@ -5,6 +5,7 @@
 #include "mesh/mesh_edges.h"
 
 #include <algorithm>
+#include <array>
 #include <vector>
 
 namespace patina::bake {
@@ -21,12 +22,24 @@ EdgeCensus countEdges(const Mesh& mesh) {
   EdgeCensus census;
   if (nv == 0 || mesh.triangles.empty()) return census;
   // Entries per vertex (as smaller endpoint), later turned into per-range offsets in place.
+  // Alongside, the smallest and largest vertex of each block of triangles: scans number
+  // vertices coherently, so a pass over a vertex range only has to visit a few blocks.
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t nt = mesh.triangles.size();
+  std::vector<std::array<std::uint32_t, 2>> block_range((nt + kBlock - 1) / kBlock);
   std::vector<std::uint32_t> slot(nv, 0);
-  for (const Triangle& t : mesh.triangles) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = t[k], b = t[(k + 1) % 3];
-      ++slot[std::min(a, b)];
+  for (std::size_t b = 0; b < block_range.size(); ++b) {
+    std::uint32_t lo_v = 0xffffffffu, hi_v = 0;
+    const std::size_t end = std::min(nt, (b + 1) * kBlock);
+    for (std::size_t i = b * kBlock; i < end; ++i) {
+      const Triangle& t = mesh.triangles[i];
+      ++slot[std::min(t[0], t[1])];
+      ++slot[std::min(t[1], t[2])];
+      ++slot[std::min(t[2], t[0])];
+      lo_v = std::min({lo_v, t[0], t[1], t[2]});
+      hi_v = std::max({hi_v, t[0], t[1], t[2]});
     }
+    block_range[b] = {lo_v, hi_v};
   }
   std::vector<std::uint32_t> bucket;
   std::size_t lo = 0;
@@ -44,12 +57,18 @@ EdgeCensus countEdges(const Mesh& mesh) {
       running += c;
     }
     bucket.resize(total);
-    for (const Triangle& t : mesh.triangles) {
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t a = t[k], b = t[(k + 1) % 3];
-        const std::uint32_t small = std::min(a, b);
-        if (small < lo || small >= hi) continue;
-        bucket[slot[small]++] = std::max(a, b);
+    for (std::size_t blk = 0; blk < block_range.size(); ++blk) {
+      // An edge's smaller end lies in [lo, hi) only if the block touches that range.
+      if (block_range[blk][1] < lo || block_range[blk][0] >= hi) continue;
+      const std::size_t end = std::min(nt, (blk + 1) * kBlock);
+      for (std::size_t i = blk * kBlock; i < end; ++i) {
+        const Triangle& t = mesh.triangles[i];
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+          const std::uint32_t small = std::min(a, b);
+          if (small < lo || small >= hi) continue;
+          bucket[slot[small]++] = std::max(a, b);
+        }
       }
     }
     std::uint32_t start = 0;
