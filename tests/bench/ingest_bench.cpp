@@ -1,6 +1,6 @@
 // Ingest throughput: Patina's streaming readers vs OpenMesh's (IO::read_mesh into a TriMesh)
 // on the same files, in one process run so the ratio is meaningful on a shared machine.
-//   ingest_bench [--repeat N] [--openmesh] FILE...
+//   ingest_bench [--repeat N] [--openmesh | --openmesh-only] FILE...
 // Prints one line per file and reader: MB/s, triangles/s, wall and CPU seconds (best of N). Peak memory is
 // measured per process with /usr/bin/time -v (tests/bench/ingest_bench.sh), not here.
 #include <time.h>
@@ -35,15 +35,17 @@ double cpuSeconds() {
 int main(int argc, char** argv) {
   int repeat = 3;
   bool openmesh = false;
+  bool only_openmesh = false;  // for a peak-RSS measurement of OpenMesh alone (/usr/bin/time -v)
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--repeat" && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else if (a == "--openmesh") openmesh = true;
+    else if (a == "--openmesh-only") openmesh = only_openmesh = true;
     else files.push_back(a);
   }
   if (files.empty()) {
-    std::fprintf(stderr, "usage: ingest_bench [--repeat N] [--openmesh] FILE...\n");
+    std::fprintf(stderr, "usage: ingest_bench [--repeat N] [--openmesh | --openmesh-only] FILE...\n");
     return 64;
   }
   std::printf("%-16s %-9s %8s %8s %8s %9s %9s %12s\n", "file", "reader", "MB", "MB/s", "Mtri/s", "wall s",
@@ -52,7 +54,7 @@ int main(int argc, char** argv) {
     const double mb = static_cast<double>(std::filesystem::file_size(f)) / 1e6;
     double best = 1e30, best_cpu = 1e30;
     std::uint64_t tris = 0;
-    for (int r = 0; r < repeat; ++r) {
+    for (int r = 0; r < (only_openmesh ? 0 : repeat); ++r) {
       const auto t0 = Clock::now();
       const double c0 = cpuSeconds();
       auto result = patina::bake::ingestMesh(f);
@@ -66,7 +68,7 @@ int main(int argc, char** argv) {
       best = std::min(best, s);
     }
     const std::string leaf = std::filesystem::path(f).filename().string();
-    std::printf("%-16s %-9s %8.1f %8.1f %8.2f %9.3f %9.3f %12.1f\n", leaf.c_str(), "patina", mb, mb / best,
+    if (!only_openmesh) std::printf("%-16s %-9s %8.1f %8.1f %8.2f %9.3f %9.3f %12.1f\n", leaf.c_str(), "patina", mb, mb / best,
                 static_cast<double>(tris) / best / 1e6, best, best_cpu, mb / best_cpu);
     if (!openmesh) continue;
     double om_best = 1e30, om_cpu = 1e30;

@@ -31,3 +31,7 @@ for f in grid1m.ply grid1m.obj grid10m.ply grid10m.obj; do
   mesh_kib=$(( (v * per_vertex + t * 12) / 1024 ))
   echo "$f: ingest seconds $s (process cpu $cpu s), peak RSS $rss KiB, mesh $mesh_kib KiB, ratio $(echo "scale=2; $rss / $mesh_kib" | bc), ratio over baseline $(echo "scale=2; ($rss - $baseline) / $mesh_kib" | bc)"
 done
+echo "## peak memory of OpenMesh's reader alone (TriMesh_ArrayKernelT, IO::read_mesh)"
+om_base=$(/usr/bin/time -f %M "$build/bench/ingest_bench" 2>&1 >/dev/null | tail -1)
+/usr/bin/time -f %M -o "$work/om.txt" "$build/bench/ingest_bench" --repeat 1 --openmesh-only "$work/grid10m.ply" >/dev/null
+echo "grid10m.ply: OpenMesh peak RSS $(cat "$work/om.txt") KiB, baseline (ingest_bench, no files) $om_base KiB"
