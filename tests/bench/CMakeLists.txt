@@ -27,3 +27,11 @@ target_compile_definitions(color_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOU
 patina_set_warnings(color_bench)
 set_target_properties(color_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end colour ---
+
+# --- hierarchy (issue 3): tests/bench/hierarchy_bench.cpp ---
+add_executable(hierarchy_bench hierarchy_bench.cpp)
+target_link_libraries(hierarchy_bench PRIVATE patina_bake_lib draco::draco meshoptimizer::meshoptimizer
+                                              OpenMeshCore OpenMeshTools)
+patina_set_warnings(hierarchy_bench)
+set_target_properties(hierarchy_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end hierarchy ---

@@ -2,6 +2,9 @@
 //   lighting_bench speed  [--triangles N] [--rays K] [--vertices M] [--reps R]
 //       AO kernel rays/s vs a bare Embree occlusion loop (rtcOccluded1M and rtcOccluded1, same
 //       scene flags, same rays, same 2 threads), alternated R (5) times in one run, best wall and CPU time of each.
+//   lighting_bench stage  [--triangles N] [--rays K] [--reps R]
+//       the whole bakeAmbientOcclusion stage (BVH build, vertex collection, tracing, scatter to
+//       every node of a real DAG) vs the bare rtcOccluded1M loop over the same rays.
 //   lighting_bench big    [--triangles N] [--rays K]
 //       BVH build + AO of every vertex of an N-triangle relief (the 4M x 128 rays <= 60 s target).
 //   lighting_bench curves --mesh igea|relief [--triangles N] [--subset S] [--csv FILE]
@@ -23,6 +26,9 @@
 #include <vector>
 
 #include "generate/generate.h"
+#include "hierarchy/hierarchy.h"
+#include "pipeline.h"
+#include "stages/stages.h"
 #include "ingest/ingest.h"
 #include "lighting/occlusion_transfer.h"
 #include "lighting/spherical_harmonics.h"
@@ -199,6 +205,83 @@ int speed(int argc, char** argv) {
               (unsigned long long)mesh.triangleCount(), n, k, 100.0 * double(occluded) / double(total), ao_mean,
               m / wall[0], m / wall[1], m / wall[2], 100.0 * std::min(wall[0], wall[1]) / wall[2],
               100.0 * std::min(cpu[0], cpu[1]) / cpu[2]);
+  return 0;
+}
+
+int stage(int argc, char** argv) {
+  const auto triangles = std::stoull(arg(argc, argv, "--triangles", "200000"));
+  const int k = std::stoi(arg(argc, argv, "--rays", "64"));
+  const int reps = std::stoi(arg(argc, argv, "--reps", "3"));
+  const int threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  BakeInputs inputs;
+  patina::protocol::AmbientOcclusionEffect effect;
+  effect.rays = k;
+  inputs.scene.ambient_occlusion = effect;
+  inputs.scene.color.reset();
+  BakeState state;
+  state.inputs = &inputs;
+  state.mesh = reliefMesh(triangles);
+  ensureNormals(state.mesh);
+  const double th = now();
+  auto dag = buildPatchDag(state.mesh, {});
+  if (!dag.isOk()) {
+    std::fprintf(stderr, "buildPatchDag: %s\n", dag.status().message().c_str());
+    return 1;
+  }
+  state.dag = std::move(dag).value();
+  std::fprintf(stderr, "DAG: %zu nodes in %.1f s\n", state.dag.nodes.size(), now() - th);
+  // The stage shades each used input vertex once with the normal its nodes carry (= the
+  // input normal here) and its index as id: the same rays as pointRays gives.
+  const Mesh& mesh = state.mesh;
+  const RayScene scene(mesh);
+  const BareScene bare(mesh);
+  TransferOptions options;
+  options.rays = k;
+  std::vector<RTCRay> rays;
+  rays.reserve(mesh.vertexCount() * std::size_t(k));
+  std::vector<Ray> tmp;
+  for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {
+    pointRays(scene, mesh.positions[i], mesh.normals[i], i, options, tmp);
+    for (const Ray& r : tmp) {
+      RTCRay x{};
+      x.org_x = r.origin[0]; x.org_y = r.origin[1]; x.org_z = r.origin[2];
+      x.dir_x = r.direction[0]; x.dir_y = r.direction[1]; x.dir_z = r.direction[2];
+      x.tnear = r.tnear; x.tfar = r.tfar; x.mask = 0xFFFFFFFFu;
+      rays.push_back(x);
+    }
+  }
+  std::vector<RTCRay> work(rays.size());
+  const std::size_t n = mesh.vertexCount();
+  double bare_wall = 1e9, bare_cpu = 1e9, stage_wall = 1e9, stage_cpu = 1e9;
+  nlohmann::json metrics;
+  BakeObserver observer;
+  for (int rep = 0; rep < reps; ++rep) {
+    std::memcpy(work.data(), rays.data(), rays.size() * sizeof(RTCRay));
+    double c0 = cpuNow(), t0 = now();
+    onThreads(threads, [&](int t) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      for (std::size_t v = std::size_t(t) * 32; v < n; v += std::size_t(threads) * 32) {
+        const std::size_t end = std::min(n, v + 32);
+        for (std::size_t u = v; u < end; ++u)
+          rtcOccluded1M(bare.scene, &ctx, work.data() + u * std::size_t(k), unsigned(k), sizeof(RTCRay));
+      }
+    });
+    bare_wall = std::min(bare_wall, now() - t0);
+    bare_cpu = std::min(bare_cpu, cpuNow() - c0);
+    for (PatchNode& node : state.dag.nodes) node.attributes.clear();
+    c0 = cpuNow();
+    t0 = now();
+    metrics = bakeAmbientOcclusion(state, StageContext("bakeAmbientOcclusion", observer));
+    stage_wall = std::min(stage_wall, now() - t0);
+    stage_cpu = std::min(stage_cpu, cpuNow() - c0);
+  }
+  const double m = double(rays.size()) / 1e6;
+  std::printf("| mesh | nodes | vertices | rays/vertex | bare rtcOccluded1M Mrays/s | AO stage Mrays/s (whole stage: BVH, collect, trace, scatter) | stage / bare (wall) | stage / bare (CPU time) | stage BVH s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| relief %zu tri | %zu | %zu | %d | %.2f | %.2f | %.0f%% | %.0f%% | %.2f |\n", mesh.triangleCount(),
+              state.dag.nodes.size(), n, k, m / bare_wall, m / stage_wall, 100.0 * bare_wall / stage_wall,
+              100.0 * bare_cpu / stage_cpu, metrics["bvhSeconds"].get<double>());
   return 0;
 }
 
@@ -382,7 +465,8 @@ int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   if (mode == "speed") return speed(argc, argv);
   if (mode == "big") return big(argc, argv);
+  if (mode == "stage") return stage(argc, argv);
   if (mode == "curves") return curves(argc, argv);
-  std::fprintf(stderr, "usage: lighting_bench speed|big|curves [options] (see the file header)\n");
+  std::fprintf(stderr, "usage: lighting_bench speed|stage|big|curves [options] (see the file header)\n");
   return 2;
 }

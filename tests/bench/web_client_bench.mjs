@@ -57,17 +57,19 @@ try {
     await page.goto(`${server.url}/view/${igea.model.id}?camera=${camera.join(',')}`);
     const s = await waitIdle(page, 60000);
     const seconds = (Date.now() - started) / 1000;
+    if (!s.targetReached) throw new Error(`${name}: the target was never reached (${s.errorReached} px)`);
     const view = ViewFrustum.fromMatrix(s.view);
     const selector = new CutSelector(index, { targetError: s.errorTarget, triangleBudget: 2e6, gpuBudget: 512 * 1048576 });
     const ideal = selector.select(view, () => true);
     const idealBytes = [...ideal.selected].reduce((sum, id) => sum + index.node(id).bytes, 0);
-    rows.push({ name, bytes: s.bytesLoaded, idealBytes, ratio: s.bytesLoaded / idealBytes, seconds, reached: s.errorReached, target: s.errorTarget, nodes: s.nodes });
+    rows.push({ name, bytes: s.targetReached.bytes, idleBytes: s.bytesLoaded, idealBytes, ratio: s.targetReached.bytes / idealBytes,
+      seconds: s.targetReached.ms / 1000, idleSeconds: seconds, reached: s.errorReached, target: s.errorTarget, nodes: s.nodes });
     await page.context().close();
   }
-  console.log('| view | bytes loaded | ideal cut bytes | ratio | time to target (s) | error reached / target (px) | nodes |');
-  console.log('|---|---|---|---|---|---|---|');
+  console.log('| view | bytes at target | ideal cut bytes | ratio | time to target (s, from navigation) | bytes when idle (with prefetch) | error reached / target (px) | nodes |');
+  console.log('|---|---|---|---|---|---|---|---|');
   for (const x of rows) {
-    console.log(`| ${x.name} | ${x.bytes} | ${x.idealBytes} | ${x.ratio.toFixed(2)} | ${x.seconds.toFixed(2)} | ${x.reached.toFixed(2)} / ${x.target} | ${x.nodes} |`);
+    console.log(`| ${x.name} | ${x.bytes} | ${x.idealBytes} | ${x.ratio.toFixed(2)} | ${x.seconds.toFixed(2)} | ${x.idleBytes} | ${x.reached.toFixed(2)} / ${x.target} | ${x.nodes} |`);
   }
 
   // 3. frame time at a 2M-triangle budget
@@ -78,9 +80,9 @@ try {
     execFileSync(bake, ['generate', '--kind', 'relief', '--triangles', '2000000', '--seed', '1', '--out', relief], { stdio: 'inherit' });
     const big = await server.bake('relief-2m', relief, { version: 1, kind: 'object', effects: {} }, 600000);
     console.log(`relief baked in ${big.seconds.toFixed(1)} s: ${big.model.stats.triangles} triangles`);
-    for (const budget of [2e6, 5e5]) {
+    for (const budget of [2e6, 1e6, 5e5]) {
       const page = await openPage(browser, { width: 1280, height: 800 });
-      await page.goto(`${server.url}/view/${big.model.id}?triangles=${budget}&error=0.5`);
+      await page.goto(`${server.url}/view/${big.model.id}?triangles=${budget}&error=0.05`);
       const s = await waitIdle(page, 300000);
       const frames = await page.evaluate(() => new Promise((resolve) => {
         const times = [];

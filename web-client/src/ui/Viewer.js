@@ -211,13 +211,17 @@ export class Viewer {
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
     this.stats.frameRendered(now);
     const s = this.streaming.stats();
+    // the first frame that meets the target with nothing it needs missing (prefetch excluded)
+    if (!this.targetReached && cut.selected.size > 0 && cut.stopReason !== 'missing' && cut.errorReached <= s.errorTarget) {
+      this.targetReached = { ms: performance.now(), bytes: s.bytesLoaded };
+    }
     this.stats.show(s);
     if (this.firstFrameMs === null && cut.selected.size > 0) {
       this.firstFrameMs = performance.now();
       this.marks.firstFrame = this.firstFrameMs;
     }
     Object.assign(window.patinaStats, s, {
-      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, marks: this.marks, longestTaskMs: this.longestTaskMs,
+      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, targetReached: this.targetReached ?? null, marks: this.marks, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
