@@ -95,6 +95,41 @@ test('hotSpotMarkersAreDrawnAndOpenTheirPanel', async () => {
   await page.context().close();
 });
 
+test('shRelightingFollowsTheLightDirection', async () => {
+  const sh = await server.bake('igea sh', path.join(paths.shared, 'igea.ply'),
+    { version: 1, kind: 'site', effects: { shOcclusion: { order: 1, rays: 16 } } });
+  assert.ok(sh.model.attributes.some((a) => a.name === 'sh') && !sh.model.attributes.some((a) => a.name === 'ao'));
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/view/${sh.model.id}`);
+  await waitIdle(page);
+  await page.selectOption('.shpreset select', 'raking');
+  await page.keyboard.press('2'); // the SH irradiance term alone
+  const disc = await page.locator('canvas.light').boundingBox();
+  const halves = async (name) => {
+    await waitIdle(page);
+    await page.screenshot({ path: artifact(name) });
+    return page.evaluate(() => {
+      const canvas = document.querySelector('canvas.main');
+      const gl = canvas.getContext('webgl2');
+      const w = gl.drawingBufferWidth;
+      const h = gl.drawingBufferHeight;
+      const px = new Uint8Array(w * h * 4);
+      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const side = [0, 0];
+      for (let y = 200; y < h; ++y) for (let x = 0; x < w; ++x) side[x < w / 2 ? 0 : 1] += px[(y * w + x) * 4];
+      return side;
+    });
+  };
+  await page.mouse.click(disc.x + 8, disc.y + disc.height / 2); // light from the viewer's left
+  const left = await halves('viewer-igea-sh-raking-left.png');
+  await page.mouse.click(disc.x + disc.width - 8, disc.y + disc.height / 2); // from the right
+  const right = await halves('viewer-igea-sh-raking-right.png');
+  assert.ok(left[0] > left[1] * 1.1, `lit from the left, the left half is brighter: ${left}`);
+  assert.ok(right[1] > right[0] * 1.1, `lit from the right, the right half is brighter: ${right}`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
 test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () => {
   const page = await openPage(browser);
   await page.goto(`${server.url}/upload`);
