@@ -2,6 +2,7 @@
 // SwiftShader) opens the web client. Screenshots go to build/test-artifacts/.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
+import fs from 'node:fs';
 import path from 'node:path';
 import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
 
@@ -158,6 +159,50 @@ test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () =
   await page.screenshot({ path: artifact('viewer-bunny.png') });
   const pixels = await canvasStatistics(page);
   assert.ok(pixels.coverage > 0.05, `bunny covers ${(pixels.coverage * 100).toFixed(1)}%`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('uploadPageResumesAnInterruptedUploadAfterAReload', async () => {
+  // an upload that stopped after its first MiB (as a closed tab leaves it)
+  const file = path.join(paths.shared, 'stanford-bunny.obj');
+  const size = fs.statSync(file).size;
+  const model = await server.api('POST', '/api/models', { name: 'bunny resumed', scene: { version: 1, kind: 'print', effects: { ambientOcclusion: { rays: 4 } } } });
+  const created = await fetch(`${server.url}/api/uploads`, {
+    method: 'POST', headers: { Authorization: `Bearer ${server.token}`, 'Tus-Resumable': '1.0.0', 'Upload-Length': String(size) },
+  });
+  const location = created.headers.get('Location');
+  const first = await fetch(`${server.url}${location}`, {
+    method: 'PATCH',
+    headers: { Authorization: `Bearer ${server.token}`, 'Tus-Resumable': '1.0.0', 'Upload-Offset': '0', 'Content-Type': 'application/offset+octet-stream' },
+    body: new Uint8Array(fs.readFileSync(file)).subarray(0, 1024 * 1024),
+  });
+  assert.equal(first.status, 204);
+
+  const page = await openPage(browser);
+  const patches = [];
+  const creations = [];
+  page.on('request', (r) => {
+    if (r.method() === 'PATCH') patches.push(Number(r.headers()['upload-offset']));
+    if (r.method() === 'POST' && /\/api\/(models|uploads)$/.test(new URL(r.url()).pathname)) creations.push(r.url());
+  });
+  await page.goto(`${server.url}/upload`);
+  await page.setInputFiles('input[name=mesh]', file);
+  const lastModified = await page.locator('input[name=mesh]').evaluate((i) => i.files[0].lastModified);
+  await page.evaluate(({ token, state }) => {
+    sessionStorage.setItem('patina.token', token);
+    sessionStorage.setItem('patina.upload', JSON.stringify(state));
+  }, { token: server.token, state: { model: model.id, key: `stanford-bunny.obj:${size}:${lastModified}`, location } });
+  await page.reload();
+  await page.waitForSelector('.resume:not([hidden])');
+  assert.match(await page.locator('.resume').textContent(), /stanford-bunny\.obj was interrupted/);
+  await page.setInputFiles('input[name=mesh]', file);
+  await page.fill('input[name=name]', 'bunny resumed');
+  await page.click('button[type=submit]');
+  await page.waitForSelector('.done:not([hidden])', { timeout: 60000 });
+  assert.equal(patches[0], 1024 * 1024, `resumed at the server's offset, not from 0: ${patches}`);
+  assert.deepEqual(creations, [], 'no new model and no new upload');
+  assert.equal(await page.locator('.view-link').getAttribute('href'), `/view/${model.id}`);
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });
