@@ -353,17 +353,25 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       return protocol::failedPrecondition("bake cancelled");
     }
     work_done += static_cast<double>(level_tris.size());
+    dag.stats.triangles_per_level.push_back(level_tris.size());
+    const std::size_t level_size = level_tris.size();
+    // This level's triangles now live in its nodes: release them before the next level's
+    // stream is assembled (the peak of the build).
+    std::vector<LevelTriangle>().swap(level_tris);
+    std::vector<std::uint32_t>().swap(order);
     std::size_t output_size = 0;
     for (const CellResult& r : results) output_size += r.output.size();
     level_start.push_back(static_cast<int>(base));
-    dag.stats.triangles_per_level.push_back(level_tris.size());
     // Stop when this level is the root, or when simplification stalls (locked borders only):
     // another level would store the same triangles again. This level's nodes are then roots.
-    const bool stalled = !last && static_cast<double>(output_size) > 0.85 * static_cast<double>(level_tris.size());
+    const bool stalled = !last && static_cast<double>(output_size) > 0.85 * static_cast<double>(level_size);
     std::vector<LevelTriangle> next;
     if (!last && !stalled) {
       next.reserve(output_size);
-      for (CellResult& r : results) next.insert(next.end(), r.output.begin(), r.output.end());
+      for (CellResult& r : results) {
+        next.insert(next.end(), r.output.begin(), r.output.end());
+        std::vector<LevelTriangle>().swap(r.output);
+      }
     }
     for (CellResult& r : results) {
       simplify_error.push_back(r.simplify_error);
