@@ -92,6 +92,27 @@ test('hotSpotMarkersAreDrawnAndOpenTheirPanel', async () => {
   await page.waitForSelector('.hotspot-panel:not([hidden])', { timeout: 3000 });
   assert.equal(await page.locator('.hotspot-panel h3').textContent(), 'Centre of the head');
   await page.screenshot({ path: artifact('viewer-igea-hotspot.png') });
+
+  // staff place one by clicking the loaded surface
+  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
+  await page.reload();
+  await waitIdle(page);
+  await page.waitForFunction(() => window.patinaViewer.hotSpots?.list.length === 1, null, { timeout: 5000 });
+  const answers = ['Left cheek', 'Placed by the e2e test'];
+  page.on('dialog', (d) => d.accept(answers.shift()));
+  await page.click('button.place');
+  const box = await page.locator('canvas.main').boundingBox();
+  const click = { x: box.x + box.width * 0.47, y: box.y + box.height * 0.55 };
+  const expected = await page.evaluate(({ x, y }) => window.patinaViewer.pickSurface(x, y), click);
+  assert.ok(expected, 'the click hits the surface');
+  await page.mouse.click(click.x, click.y);
+  await page.waitForFunction(() => window.patinaViewer.hotSpots.list.length === 2, null, { timeout: 5000 });
+  const placed = (await server.api('GET', `/api/models/${igea.model.id}/hotspots`));
+  const list = Array.isArray(placed) ? placed : placed.hotspots;
+  const cheek = list.find((h) => h.title === 'Left cheek');
+  assert.equal(cheek.body, 'Placed by the e2e test');
+  const p = expected.point;
+  assert.ok(Math.hypot(cheek.position[0] - p.x, cheek.position[1] - p.y, cheek.position[2] - p.z) < 1e-6, 'stored where the surface was hit');
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });
