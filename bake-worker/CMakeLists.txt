@@ -41,6 +41,7 @@ set(patina_bake_sources
   src/color/color_mapping.cpp
   src/color/synthetic_photos.cpp
   src/color/camera_files.cpp
+  src/color/color_correction.cpp
   src/stages/bake_color.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp

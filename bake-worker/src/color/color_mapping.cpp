@@ -43,11 +43,13 @@ double nearestDepth(std::span<const Vec3f> positions, const std::vector<MeshCame
 }  // namespace
 
 nlohmann::json ImageQuality::toJson() const {
-  return {{"image", image},           {"points", points},
+  nlohmann::json out = {{"image", image},           {"points", points},
           {"meanWeight", mean_weight}, {"minWeight", min_weight},
           {"maxWeight", max_weight},   {"weightScale", weight_scale},
           {"coherenceDeltaE", coherence}, {"flagged", flagged},
           {"seconds", seconds}};
+  if (correction) out["correction"] = correction->toJson();
+  return out;
 }
 
 nlohmann::json ColorMapping::toJson() const {
@@ -241,8 +243,18 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     std::vector<double> sorted = coherences;
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     const double median = sorted[sorted.size() / 2];
-    for (ImageQuality& q : result.images) {
+    for (std::size_t k = 0; k < result.images.size(); ++k) {
+      ImageQuality& q = result.images[k];
       q.flagged = q.points > 0 && q.coherence > options.coherence_threshold && q.coherence > 2 * median;
+      if (!q.flagged) continue;
+      std::vector<Rgb> source, target;
+      std::vector<double> weight;
+      for (const Sample& s : samples[k]) {
+        source.push_back(s.color);
+        target.push_back(result.colors[s.point]);
+        weight.push_back(s.weight);
+      }
+      q.correction = proposeColorCorrection(source, target, weight);
     }
   }
   result.seconds_report = secondsSince(t_report);

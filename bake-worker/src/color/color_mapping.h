@@ -14,12 +14,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "color/color_correction.h"
 #include "color/color_space.h"
 #include "color/view_maps.h"
 #include "mesh/mesh.h"
@@ -62,6 +64,9 @@ struct ImageQuality {
   double weight_scale = 1.0;
   double coherence = 0;              // weighted mean ΔE*ab, image sample vs blended colour
   bool flagged = false;
+  // For a flagged image: the proposed correction toward the blended colours (§3.6), with its
+  // condition number; never applied by the bake itself.
+  std::optional<ColorCorrection> correction;
   double seconds = 0;                // decode + maps + masks + projection of this image
   nlohmann::json toJson() const;
 };

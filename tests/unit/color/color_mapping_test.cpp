@@ -177,8 +177,21 @@ TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
   }
   EXPECT_EQ(flagged, 2u);
   EXPECT_EQ(flagged_names, (std::vector<std::string>{"shot_1.png", "shot_2.png"}));
+  // The proposed correction of the biased image undoes most of its bias (x1.45, white balance
+  // 1.1 / 1.0 / 0.8): the blended target still carries that image's share of it.
+  ASSERT_TRUE(m.images[1].correction.has_value());
+  // Two hues of a checker: clustered colours, so the fit is regularised (or proposed), not refused.
+  EXPECT_NE(m.images[1].correction->kind, ColorCorrection::Kind::kRefused) << m.images[1].correction->reason;
+  EXPECT_GT(m.images[1].correction->condition, 1.0);
+  const Rgb truth{0.30f, 0.20f, 0.10f};
+  const Rgb biased{truth[0] * 1.45f * 1.10f, truth[1] * 1.45f, truth[2] * 1.45f * 0.80f};
+  const Rgb corrected = applyColorCorrection(*m.images[1].correction, biased);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(corrected[c], truth[c], 0.15 * truth[c]) << c;
+  EXPECT_FALSE(m.images[0].correction.has_value());  // only flagged images get one
   const nlohmann::json metrics = m.toJson();
   EXPECT_EQ(metrics["images"][1]["flagged"], true);
+  EXPECT_NE(metrics["images"][1]["correction"]["status"], "refused");
+  EXPECT_TRUE(metrics["images"][1]["correction"]["conditionNumber"].is_number());
   EXPECT_EQ(metrics["points"], relief_->textured.mesh.positions.size());
 }
 
