@@ -227,3 +227,38 @@ test('uploadPageResumesAnInterruptedUploadAfterAReload', async () => {
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });
+
+test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {
+  // a colour scene without photos: every vertex is uncovered (coverage 0), none gets a colour
+  const bunny = await server.bake('bunny no photos', path.join(paths.shared, 'stanford-bunny.obj'),
+    { version: 1, kind: 'object', effects: { color: {} } });
+  const color = bunny.model.attributes.find((a) => a.name === 'color');
+  assert.equal(color?.encoding, 'srgb8+coverage');
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/view/${bunny.model.id}`);
+  await waitIdle(page);
+  const magenta = () => page.evaluate(() => {
+    const gl = document.querySelector('canvas.main').getContext('webgl2');
+    const w = gl.drawingBufferWidth;
+    const h = gl.drawingBufferHeight;
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    let tinted = 0;
+    let object = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      if (Math.abs(px[i] - 0x2a) + Math.abs(px[i + 1] - 0x2f) + Math.abs(px[i + 2] - 0x36) > 12) ++object;
+      if (px[i] > px[i + 1] + 40 && px[i + 2] > px[i + 1] + 40) ++tinted;
+    }
+    return tinted / Math.max(1, object);
+  });
+  const on = await magenta();
+  await page.screenshot({ path: artifact('viewer-bunny-no-data-tint.png') });
+  assert.ok(on > 0.6, `no-data tint on ${(on * 100).toFixed(1)}% of the object`);
+  await page.keyboard.press('n');
+  await waitIdle(page);
+  const off = await magenta();
+  await page.screenshot({ path: artifact('viewer-bunny-no-data-off.png') });
+  assert.ok(off < 0.01, `tint off, yet ${(off * 100).toFixed(1)}% magenta`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});

@@ -14,7 +14,7 @@ function decoded(vertexCount, arrays) {
 test('attributesMapToGpuAttributesAsTheirEncodingsSay', () => {
   const attributes = [
     position, normal,
-    { name: 'color', dracoId: 2, type: 'uint8', components: 4, normalized: true, encoding: 'srgb+alpha' },
+    { name: 'color', dracoId: 2, type: 'uint8', components: 4, normalized: true, encoding: 'srgb8+coverage' },
     { name: 'ao', dracoId: 3, type: 'uint8', components: 1, encoding: 'unorm8', scale: 1 / 255 },
     { name: 'sh', dracoId: 4, type: 'int16', components: 9, encoding: 'int16-scaled', scale: 0.001 },
   ];

@@ -33,11 +33,16 @@ test('shVariantDeclaresSplitAttributesAndReplacesAmbient', () => {
 });
 
 test('colourWithCoverageGetsTheNoDataTint', () => {
-  const color = { name: 'color', dracoId: 4, type: 'uint8', components: 4 };
+  const color = { name: 'color', dracoId: 4, type: 'uint8', components: 4, encoding: 'srgb8+coverage', normalized: true };
   const { features, fragmentShader } = buildShaderVariant([position, color]);
   assert.equal(features.coverage, true);
   assert.equal(features.normal, false);
-  assert.match(fragmentShader, /if \(uShowNoData && vColor.a < 0.5\) rgb = uNoDataTint/);
+  // coverage 0 (of 255) is no data; 1 photo is data
+  assert.match(fragmentShader, /if \(vColor.a < 0.5 \/ 255.0\) albedo = uShowNoData \? uNoDataTint : vec3\(0.8\);/);
+  assert.match(fragmentShader, /vec3 albedo = pow\(vColor.rgb, vec3\(2.2\)\);/, 'sRGB decoded before shading');
+  const scan = buildShaderVariant([position, { ...color, encoding: 'srgb+alpha' }]);
+  assert.equal(scan.features.coverage, false, 'scanner colours with alpha have no coverage');
+  assert.ok(!/uNoDataTint/.test(scan.fragmentShader));
   assert.match(fragmentShader, /dFdx/, 'no normals: flat shading from derivatives');
 });
 

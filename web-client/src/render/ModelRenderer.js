@@ -25,7 +25,7 @@ export class ModelRenderer {
       uGamma: { value: 2.2 },
       uTerm: { value: 0 },
     };
-    if (this.features.color) {
+    if (this.features.coverage) {
       this.uniforms.uNoDataTint = { value: new THREE.Color(1.0, 0.0, 0.85) };
       this.uniforms.uShowNoData = { value: true };
     }

@@ -16,8 +16,9 @@ export function featuresOf(attributes) {
   return {
     normal: byName.has('normal'),
     color: Boolean(color),
-    // coverage travels as colour alpha (4 components) or as its own attribute
-    coverage: Boolean(color && color.components === 4) || byName.has('coverage'),
+    // coverage travels in the colour's fourth byte (protocol/README.md "color": 0 = no data,
+    // 1..254 photos, 255 scanner) or as its own attribute; "srgb+alpha" (scan colours) has none
+    coverage: Boolean(color && color.components === 4 && color.encoding !== 'srgb+alpha') || byName.has('coverage'),
     coverageAttribute: byName.has('coverage'),
     ao: byName.has('ao'),
     sh: sh ? sh.components : 0,
@@ -43,7 +44,8 @@ export function buildShaderVariant(attributes) {
     vsDecl.push('in vec4 color;', 'out vec4 vColor;');
     vsBody.push(f.coverageAttribute ? 'vColor = vec4(color.rgb, coverage);' : 'vColor = color;');
     if (f.coverageAttribute) vsDecl.push('in float coverage;');
-    fsDecl.push('in vec4 vColor;', 'uniform vec3 uNoDataTint;', 'uniform bool uShowNoData;');
+    fsDecl.push('in vec4 vColor;');
+    if (f.coverage) fsDecl.push('uniform vec3 uNoDataTint;', 'uniform bool uShowNoData;');
   }
   if (f.ao) {
     vsDecl.push('in float ao;', 'uniform float uAoScale;', 'out float vAo;');
@@ -99,12 +101,13 @@ export function buildShaderVariant(attributes) {
     `  float occlusion = ${occlusion};`,
     '  float staticLight = uAmbient * occlusion;',
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
+    // no data: never shown as colour — the tint, or neutral grey with the tint off
+    f.coverage ? '  if (vColor.a < 0.5 / 255.0) albedo = uShowNoData ? uNoDataTint : vec3(0.8);' : '',
     '  vec3 rgb;',
     '  if (uTerm == 1) rgb = vec3(pow(occlusion, uGamma));', // shown as its value: grey level = occlusion
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
     '  else if (uTerm == 3) rgb = albedo;',
     '  else rgb = albedo * (staticLight + dynamicLight);',
-    f.color ? '  if (uShowNoData && vColor.a < 0.5) rgb = uNoDataTint * (uTerm == 3 ? 1.0 : staticLight + dynamicLight);' : '',
     '  rgb = pow(max(rgb * uExposure, 0.0), vec3(1.0 / uGamma));',
     '  fragColor = vec4(rgb, 1.0);',
     '}',
