@@ -13,3 +13,4 @@ patina_add_gtest(NAME hierarchy_hard_cases
   LABELS hierarchy hard-cases
   TIMEOUT 120)
 # --- end hierarchy ---
+target_link_options(ingest_hard_cases_test PRIVATE LINKER:--as-needed)  # see tests/unit/ingest

@@ -7,3 +7,6 @@ patina_add_gtest(NAME ingest_test
   LABELS ingest
   TIMEOUT 120)
 add_dependencies(ingest_test patina-bake)
+# Only the libraries the ingest code uses are loaded (patina_bake_lib's link interface carries
+# OpenImageIO & co., whose loading costs ~0.5 s per test process on the 2-core machine).
+target_link_options(ingest_test PRIVATE LINKER:--as-needed)

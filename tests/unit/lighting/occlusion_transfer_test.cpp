@@ -401,6 +401,11 @@ TEST(Stability, translationAndScaleDoNotChangeAo) {
                options.rays, "float shift 1e3");
   expectSameAo(run(transformed(base, 1e-3, {0, 0, 0}, {0, 0, 0})), reference, options.rays, "scale 1e-3");
   expectSameAo(run(transformed(base, 1e3, {0, 0, 0}, {0, 0, 0})), reference, options.rays, "scale 1e3");
+  // A 2e4-unit site whose float positions sit at 1e6 (ulp 0.0625, edges ~600): the ulp term of
+  // the ray epsilon keeps walls from shadowing themselves (BAKE-NOTES: "wall reads 0").
+  const auto site = run(transformed(base, 1e4, {0, 0, 0}, {0, 0, 0}));
+  expectSameAo(run(transformed(base, 1e4, {0, 0, 0}, {1e6f, 1e6f, 0.0f})), site, options.rays,
+               "scale 1e4, float shift 1e6");
   // The same through maxDistance, which scales with the model.
   options.max_distance = 0.3f;
   const auto bounded = run(base);

@@ -1,0 +1,9 @@
+# A real patina-server on 127.0.0.1 (ephemeral port) with real patina-bake worker processes and
+# real SQLite files: uploads (PUT, tus interrupted and resumed), bakes, chunks over HTTP and
+# WebSocket decoded with Draco, worker/server SIGKILL recovery, failed bakes.
+patina_add_gtest(NAME server_integration_test
+  SOURCES server_integration_test.cpp
+  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server
+  TIMEOUT 180)
+add_dependencies(server_integration_test patina-server patina-bake)

@@ -1,0 +1,293 @@
+// Test harness for the server: a real patina-server process on 127.0.0.1 with an ephemeral
+// port (its stdout announces the port), a small synchronous HTTP/1.1 and WebSocket client
+// (Boost.Beast), and a logical dump of a catalog file for before/after comparisons.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+extern char** environ;
+
+namespace patina::testing {
+
+namespace fs = std::filesystem;
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+inline fs::path binaryPath(const char* name) { return fs::path(PATINA_BINARY_DIR) / "bin" / name; }
+
+// A fresh directory under /tmp, removed by the destructor.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    path_ = fs::temp_directory_path() / ("patina-" + tag + "-" + std::to_string(::getpid()) + "-" +
+                                         std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// patina-server as a child process.
+class ServerProcess {
+ public:
+  ServerProcess() = default;
+  ~ServerProcess() { stop(SIGKILL); }
+  ServerProcess(const ServerProcess&) = delete;
+  ServerProcess& operator=(const ServerProcess&) = delete;
+
+  // Starts `patina-server --data DIR --port 0 ARGS...` and waits for its "listening" line.
+  void start(const fs::path& data_dir, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0",
+                                     "--threads", "2", "--web", (data_dir / "web").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    int out[2];
+    if (::pipe(out) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+    posix_spawn_file_actions_addclose(&actions, out[0]);
+    if (posix_spawn(&pid_, args[0].c_str(), &actions, nullptr, argv.data(), environ) != 0) {
+      throw std::runtime_error("cannot spawn " + args[0]);
+    }
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(out[1]);
+    std::string line;
+    char c = 0;
+    while (::read(out[0], &c, 1) == 1 && c != '\n') line += c;
+    ::close(out[0]);
+    auto colon = line.rfind(':');
+    if (line.find("listening on") == std::string::npos || colon == std::string::npos) {
+      stop(SIGKILL);
+      throw std::runtime_error("patina-server did not start: '" + line + "'");
+    }
+    port_ = static_cast<unsigned short>(std::stoi(line.substr(colon + 1)));
+  }
+
+  // Sends `sig` and reaps the process; returns its wait status (or -1 when not running).
+  int stop(int sig = SIGTERM) {
+    if (pid_ <= 0) return -1;
+    ::kill(pid_, sig);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return status;
+  }
+
+  pid_t pid() const { return pid_; }
+  unsigned short port() const { return port_; }
+
+  // The server's child processes (its supervised workers).
+  std::vector<pid_t> children() const {
+    std::vector<pid_t> out;
+    std::error_code ec;
+    for (const auto& task : fs::directory_iterator("/proc/" + std::to_string(pid_) + "/task", ec)) {
+      std::ifstream in(task.path() / "children");
+      pid_t child = 0;
+      while (in >> child) out.push_back(child);
+    }
+    return out;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  unsigned short port_ = 0;
+};
+
+struct HttpResult {
+  int status = 0;
+  std::map<std::string, std::string> headers;  // lower-case names
+  std::string body;
+  nlohmann::json json() const { return nlohmann::json::parse(body, nullptr, false); }
+  std::string header(const std::string& name) const {
+    auto it = headers.find(name);
+    return it == headers.end() ? "" : it->second;
+  }
+};
+
+// One request on a fresh connection.
+inline HttpResult httpRequest(unsigned short port, http::verb method, const std::string& target,
+                              const std::string& body = "", const std::map<std::string, std::string>& headers = {}) {
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(std::chrono::seconds(60));
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{method, target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  for (const auto& [k, v] : headers) req.set(k, v);
+  req.body() = body;
+  if (!body.empty() || method == http::verb::post || method == http::verb::put || method == http::verb::patch) {
+    req.prepare_payload();
+  }
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(1ull << 32);
+  parser.skip(method == http::verb::head);
+  http::read(stream, buffer, parser);
+  HttpResult out;
+  out.status = parser.get().result_int();
+  for (const auto& f : parser.get()) {
+    std::string name(f.name_string());
+    for (auto& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    out.headers[name] = std::string(f.value());
+  }
+  out.body = parser.get().body();
+  beast::error_code ec;
+  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+  return out;
+}
+
+inline std::string readFile(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Sends raw bytes, then reads whatever comes back until the server closes (or `timeout`).
+inline std::string rawExchange(unsigned short port, const std::string& bytes,
+                               std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) {
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  stream.expires_after(timeout);
+  beast::error_code ec;
+  net::write(stream, net::buffer(bytes), ec);
+  std::string out;
+  char buf[8192];
+  for (;;) {
+    std::size_t n = stream.read_some(net::buffer(buf), ec);
+    if (ec) break;
+    out.append(buf, n);
+  }
+  return out;
+}
+
+// Every row of every table, in a stable order.
+inline std::string dumpCatalog(const fs::path& file) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  std::string out;
+  std::vector<std::string> tables;
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name", -1, &s, nullptr);
+  while (sqlite3_step(s) == SQLITE_ROW) tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
+  sqlite3_finalize(s);
+  for (const std::string& t : tables) {
+    sqlite3_prepare_v2(db, ("SELECT * FROM \"" + t + "\" ORDER BY rowid").c_str(), -1, &s, nullptr);
+    while (sqlite3_step(s) == SQLITE_ROW) {
+      out += t + ":";
+      for (int c = 0; c < sqlite3_column_count(s); ++c) {
+        const unsigned char* v = sqlite3_column_text(s, c);
+        out += " " + std::string(v ? reinterpret_cast<const char*>(v) : "NULL");
+      }
+      out += "\n";
+    }
+    sqlite3_finalize(s);
+  }
+  sqlite3_close_v2(db);
+  return out;
+}
+
+// A synchronous WebSocket client for /api/ws.
+class WsClient {
+ public:
+  WsClient(unsigned short port, const std::string& token = "") : ws_(ioc_) {
+    tcp::resolver resolver(ioc_);
+    beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+    beast::get_lowest_layer(ws_).expires_never();
+    std::string target = "/api/ws";
+    if (!token.empty()) target += "?token=" + token;
+    ws_.handshake("127.0.0.1", target);
+  }
+  void send(const nlohmann::json& message) {
+    ws_.text(true);
+    ws_.write(net::buffer(message.dump()));
+  }
+  // The next message: text as-is; binary frames split into header JSON + payload.
+  struct Message {
+    bool binary = false;
+    nlohmann::json header;
+    std::string payload;
+  };
+  Message read(std::chrono::milliseconds timeout = std::chrono::milliseconds(30000)) {
+    beast::get_lowest_layer(ws_).expires_after(timeout);
+    beast::flat_buffer buffer;
+    ws_.read(buffer);
+    beast::get_lowest_layer(ws_).expires_never();
+    std::string data = beast::buffers_to_string(buffer.data());
+    Message m;
+    m.binary = ws_.got_binary();
+    if (!m.binary) {
+      m.header = nlohmann::json::parse(data, nullptr, false);
+      return m;
+    }
+    std::uint32_t n = 0;
+    for (int k = 0; k < 4; ++k) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(data[k])) << (8 * k);
+    m.header = nlohmann::json::parse(data.substr(4, n), nullptr, false);
+    m.payload = data.substr(4 + n);
+    return m;
+  }
+  void close() {
+    beast::error_code ec;
+    ws_.close(websocket::close_code::normal, ec);
+  }
+
+ private:
+  net::io_context ioc_;
+  websocket::stream<beast::tcp_stream> ws_;
+};
+
+// Polls GET /api/jobs/{id} until the job is in a final state (or `timeout`); returns the last JSON.
+inline nlohmann::json waitForJob(unsigned short port, const std::string& token, std::int64_t job,
+                                 std::chrono::seconds timeout = std::chrono::seconds(120)) {
+  auto deadline = std::chrono::steady_clock::now() + timeout;
+  nlohmann::json last;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto r = httpRequest(port, http::verb::get, "/api/jobs/" + std::to_string(job), "",
+                         {{"Authorization", "Bearer " + token}});
+    last = r.json();
+    std::string state = last.value("state", "");
+    if (state == "done" || state == "failed" || state == "cancelled") return last;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return last;
+}
+
+}  // namespace patina::testing
