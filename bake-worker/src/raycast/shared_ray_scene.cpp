@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <iterator>
 #include <map>
 #include <mutex>
 
@@ -52,6 +53,12 @@ std::uint64_t fingerprintOf(const Mesh& mesh) {
 std::shared_ptr<const RayScene> sharedRayScene(const Mesh& mesh) {
   const std::uint64_t fingerprint = fingerprintOf(mesh);
   std::lock_guard<std::mutex> lock(cacheMutex());
+  // At most one cached scene: a bake that failed before its last tracing stage (and so never
+  // released) costs memory only until the next bake asks for its own scene. Holders of the
+  // evicted shared_ptr keep theirs.
+  for (auto it = cache().begin(); it != cache().end();) {
+    it = it->first == &mesh ? std::next(it) : cache().erase(it);
+  }
   Entry& entry = cache()[&mesh];
   if (!entry.scene || entry.fingerprint != fingerprint) {
     RaySceneOptions options;
