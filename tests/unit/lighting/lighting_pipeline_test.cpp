@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "generate/generate.h"
+#include "lighting/occlusion_transfer.h"
 #include "patina/catalog/model_file.h"
 #include "patina/protocol/scene.h"
 #include "pipeline.h"
@@ -28,9 +29,28 @@ class LightingPipelineTest : public ::testing::Test {
                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    auto mesh = generateMesh({"relief", 30000, 5});
-    ASSERT_TRUE(mesh.isOk()) << mesh.status().message();
-    ASSERT_TRUE(writePly(*mesh, dir_ / "relief.ply").isOk());
+    auto generated = generateMesh({"relief", 30000, 5});
+    ASSERT_TRUE(generated.isOk()) << generated.status().message();
+    Mesh mesh = *generated;
+    // Hostile but valid input: zero-length normals, sliver triangles, and a coincident copy
+    // of part of the surface (the stability rules: finite values in [0,1], no NaN in any chunk).
+    mesh.normals = lighting::areaWeightedNormals(mesh);
+    for (std::size_t i = 0; i < mesh.normals.size(); i += 97) mesh.normals[i] = {0.0f, 0.0f, 0.0f};
+    const std::size_t t = mesh.triangles.size();
+    for (std::size_t i = 0; i < t / 10; ++i) mesh.triangles.push_back(mesh.triangles[i]);
+    for (std::size_t i = 0; i + 2 < 300; i += 3) {
+      const auto a = std::uint32_t(mesh.positions.size());
+      const Vec3f p = mesh.positions[i * 11];
+      mesh.positions.push_back(p);
+      mesh.positions.push_back({p[0] + 1e-3f, p[1], p[2]});
+      mesh.positions.push_back({p[0] + 2e-3f, p[1] + 1e-9f, p[2]});
+      mesh.normals.push_back({0.0f, 0.0f, 0.0f});
+      mesh.normals.push_back({0.0f, 0.0f, 1.0f});
+      mesh.normals.push_back({0.0f, 0.0f, 1.0f});
+      if (mesh.hasColors()) mesh.colors.insert(mesh.colors.end(), 3, Rgba8{200, 200, 200, 255});
+      mesh.triangles.push_back({a, a + 1, a + 2});
+    }
+    ASSERT_TRUE(writePly(mesh, dir_ / "relief.ply").isOk());
   }
   void TearDown() override { fs::remove_all(dir_); }
 
