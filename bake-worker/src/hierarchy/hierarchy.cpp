@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include <malloc.h>
 #include <meshoptimizer.h>
 
 #include "hierarchy/triangle_distance.h"
@@ -89,6 +90,17 @@ struct LevelTriangle {
   std::uint32_t source;
 };
 
+// One level's triangles: the input mesh's at level 0 (no copy; source = sink), the previous
+// level's simplified outputs after that.
+struct LevelView {
+  const Mesh* mesh = nullptr;                 // level 0
+  const std::vector<LevelTriangle>* stream = nullptr;
+  std::size_t size() const { return stream ? stream->size() : mesh->triangles.size(); }
+  LevelTriangle operator[](std::size_t i) const {
+    return stream ? (*stream)[i] : LevelTriangle{mesh->triangles[i], kSinkNode};
+  }
+};
+
 struct StageCancelled {};
 
 struct Cell {
@@ -104,7 +116,7 @@ double hash01(std::uint64_t x) {
   return static_cast<double>(x >> 11) * (1.0 / 9007199254740992.0);
 }
 
-std::size_t distinctVertices(const std::vector<LevelTriangle>& tris, const std::vector<std::uint32_t>& order,
+std::size_t distinctVertices(const LevelView& tris, const std::vector<std::uint32_t>& order,
                              std::size_t b, std::size_t e) {
   std::vector<std::uint32_t> ids;
   ids.reserve((e - b) * 3);
@@ -120,7 +132,7 @@ std::size_t distinctVertices(const std::vector<LevelTriangle>& tris, const std::
 // cells instead of repeating its borders (which are locked and would never be simplified).
 class Partitioner {
  public:
-  Partitioner(const std::vector<LevelTriangle>& tris, const std::vector<Vec3f>& centroids, int level,
+  Partitioner(const LevelView& tris, const std::vector<Vec3f>& centroids, int level,
               const HierarchyOptions& options)
       : tris_(tris), centroids_(centroids), level_(level), options_(options) {}
 
@@ -169,7 +181,7 @@ class Partitioner {
     }
   }
 
-  const std::vector<LevelTriangle>& tris_;
+  const LevelView& tris_;
   const std::vector<Vec3f>& centroids_;
   int level_;
   const HierarchyOptions& options_;
@@ -182,7 +194,7 @@ struct CellResult {
   double simplify_error = 0;          // sampled Hausdorff(output, node triangles)
 };
 
-CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, const std::vector<LevelTriangle>& tris,
+CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, const LevelView& tris,
                        const std::vector<std::uint32_t>& order, const Cell& cell, std::uint32_t node_id, int level,
                        bool simplify, const HierarchyOptions& options) {
   CellResult result;
@@ -306,8 +318,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
   dag.has_colors = mesh.hasColors();
   dag.stats.input_triangles = mesh.triangles.size();
 
-  std::vector<LevelTriangle> level_tris(mesh.triangles.size());
-  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) level_tris[i] = {mesh.triangles[i], kSinkNode};
+  std::vector<LevelTriangle> stream;  // empty at level 0
 
   std::vector<PatchNode> nodes;           // by temporary id: finest level first
   std::vector<double> simplify_error;     // by temporary id
@@ -317,6 +328,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 
   for (int level = 0;; ++level) {
     if (cancelled()) return protocol::failedPrecondition("bake cancelled");
+    const LevelView level_tris{&mesh, level == 0 ? nullptr : &stream};
     const bool last = level_tris.size() <= options.root_triangles;
     std::vector<std::uint32_t> order(level_tris.size());
     for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -326,7 +338,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     } else {
       std::vector<Vec3f> centroids(level_tris.size());
       for (std::size_t i = 0; i < level_tris.size(); ++i) {
-        const auto& v = level_tris[i].v;
+        const auto v = level_tris[i].v;
         for (int k = 0; k < 3; ++k)
           centroids[i][k] = (mesh.positions[v[0]][k] + mesh.positions[v[1]][k] + mesh.positions[v[2]][k]) / 3.0f;
       }
@@ -357,7 +369,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     const std::size_t level_size = level_tris.size();
     // This level's triangles now live in its nodes: release them before the next level's
     // stream is assembled (the peak of the build).
-    std::vector<LevelTriangle>().swap(level_tris);
+    std::vector<LevelTriangle>().swap(stream);
     std::vector<std::uint32_t>().swap(order);
     std::size_t output_size = 0;
     for (const CellResult& r : results) output_size += r.output.size();
@@ -378,8 +390,11 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       nodes.push_back(std::move(r.node));
     }
     results.clear();
+    // Hand the freed level buffers back to the OS (glibc keeps them otherwise, and RSS is what
+    // the out-of-core budget measures).
+    malloc_trim(0);
     if (last || stalled) break;
-    level_tris = std::move(next);
+    stream = std::move(next);
   }
   const int levels = static_cast<int>(level_start.size());
   dag.stats.levels = levels;
