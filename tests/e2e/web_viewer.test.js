@@ -3,6 +3,7 @@
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
 
@@ -260,5 +261,23 @@ test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {
   await page.screenshot({ path: artifact('viewer-bunny-no-data-off.png') });
   assert.ok(off < 0.01, `tint off, yet ${(off * 100).toFixed(1)}% magenta`);
   assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('uploadPageShowsTheErrorOfAFailedBake', async () => {
+  const broken = path.join(fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-')), 'broken.ply');
+  fs.writeFileSync(broken, 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n2\n');
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/upload`);
+  await page.fill('input[name=token]', server.token);
+  await page.fill('input[name=name]', 'broken');
+  await page.selectOption('select[name=kind]', 'print');
+  await page.setInputFiles('input[name=mesh]', broken);
+  await page.click('button[type=submit]');
+  await page.waitForSelector('p.error:not([hidden])', { timeout: 30000 });
+  const text = await page.locator('p.error').textContent();
+  await page.screenshot({ path: artifact('upload-failed.png') });
+  assert.match(text, /^bake failed: ingest: .*broken\.ply: /, text);
+  assert.equal(await page.locator('.done').isHidden(), true);
   await page.context().close();
 });
