@@ -173,6 +173,7 @@ test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () =
     assert.ok(names.includes(stage), `no progress row for ${stage}: ${names}`);
   }
   for (const [name, value] of stages) assert.equal(value, 1, `${name} at ${value}`);
+  assert.ok(await page.evaluate(() => window.patinaUploadPushes > 0), 'job updates were pushed over the WebSocket');
   const href = await page.locator('.view-link').getAttribute('href');
   assert.match(href, /^\/view\/\d+$/);
   await page.click('.view-link');

@@ -184,7 +184,10 @@ export class UploadPage {
         try {
           const m = JSON.parse(e.data);
           const job = m.job && typeof m.job === 'object' ? m.job : m.type === 'job' ? m : null;
-          if (job && job.state) update(job);
+          if (job && job.state) {
+            window.patinaUploadPushes = (window.patinaUploadPushes ?? 0) + 1; // for the e2e tests
+            update(job);
+          }
         } catch {
           // ignore non-JSON frames
         }
