@@ -67,6 +67,22 @@ TEST(IngestHardCases, plyVertexElementAfterTheFaces) {
   EXPECT_EQ(r->report.triangles, 1u);
 }
 
+TEST(IngestHardCases, objWithUtf8ByteOrderMark) {
+  auto r = ingestMeshBytes("\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "bom.obj");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.format, "obj");
+}
+
+TEST(IngestHardCases, plyEmptyFaceElementWithoutProperties) {
+  // A point cloud exporter's "element face 0" with no property lines: a file without triangles,
+  // not a malformed header.
+  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                          "property float z\nelement face 0\nend_header\n0 0 0\n";
+  auto r = ingestMeshBytes(ply, "points.ply");
+  ASSERT_FALSE(r.isOk());
+  EXPECT_EQ(r.status().message(), "points.ply: no triangles (the file has 1 vertex and no faces)");
+}
+
 // Fuzz regression (obj_fuzz): a 76-digit coordinate is finite in double but not in float.
 TEST(IngestHardCases, fuzzObjCoordinateBeyondFloatRange) {
   const std::string obj = "v 0 0 0 1 0 0\nv 1 0 " + std::string(75, '7') + "0 0 1 0 0 4 3\nv 0 1 0\nf 1 2 3\n";

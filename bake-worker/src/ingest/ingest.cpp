@@ -92,6 +92,8 @@ bool endsWithStl(const std::string& name) {
 
 StatusOr<ParsedMesh> readAny(std::string_view bytes, const std::string& name, const ReadOptions& options) {
   if (bytes.empty()) return protocol::invalidArgument(name + ": empty file");
+  // A UTF-8 byte-order mark (Windows editors put one before OBJ and ASCII files) is not content.
+  if (bytes.substr(0, 3) == "\xEF\xBB\xBF") bytes.remove_prefix(3);
   if (bytes.substr(0, 4) == "ply\n" || bytes.substr(0, 5) == "ply\r\n") return readPly(bytes, name, options);
   if (looksLikeBinaryStl(bytes, false)) return readBinaryStl(bytes, name, options);
   if (looksLikeAsciiStl(bytes)) return readAsciiStl(bytes, name, options);
@@ -211,8 +213,9 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
   mesh.triangles.resize(kept);
   if (mesh.triangles.empty()) {
     if (faces_read == 0) {
-      return protocol::invalidArgument(name + ": no triangles (the file has " + std::to_string(mesh.positions.size()) +
-                                       " vertices and no faces)");
+      const std::size_t nv = mesh.positions.size();
+      return protocol::invalidArgument(name + ": no triangles (the file has " + std::to_string(nv) +
+                                       (nv == 1 ? " vertex" : " vertices") + " and no faces)");
     }
     return protocol::invalidArgument(name + ": no triangles (all " + std::to_string(faces_read) + " are degenerate: " +
                                      std::to_string(r.dropped_repeated_index) + " with a repeated vertex, " +

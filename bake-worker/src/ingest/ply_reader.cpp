@@ -215,7 +215,7 @@ StatusOr<PlyHeader> parseHeader(std::string_view bytes, const std::string& name)
     if (e.kind == ElementKind::kFace || e.kind == ElementKind::kTristrips) {
       int lists = 0;
       for (const PlyProperty& p : e.properties) lists += p.role == Role::kIndices;
-      if (lists != 1) {
+      if (lists != 1 && e.count > 0) {
         return protocol::invalidArgument(name + ": header: " + e.name + " element has no vertex_indices list");
       }
     }
