@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -142,6 +143,30 @@ TEST_F(PipelineTest, RepublishingReplacesTheFileAtomically) {
   ASSERT_TRUE(file.isOk());
   EXPECT_EQ(nlohmann::json::parse((*file)->indexJson())["grid"]["bits"], 12);
   EXPECT_EQ(outputs(), std::set<std::string>{"model.sqlite"});
+}
+
+// The index crosses into JavaScript: the web client's own parser (web-client/src/core/
+// PatchIndex.js, run by node) must accept what encodePatches writes, with the same DAG.
+TEST_F(PipelineTest, TheWebClientsIndexParserAcceptsThePublishedIndex) {
+  ASSERT_EQ(std::system("command -v node > /dev/null"), 0) << "node is needed for this test";
+  ASSERT_TRUE(runBake(geometryOnly(), {}).isOk());
+  auto file = catalog::ModelFile::open(dir_ / "model.sqlite");
+  ASSERT_TRUE(file.isOk());
+  const fs::path index_file = dir_ / "index.json";
+  std::ofstream(index_file) << (*file)->indexJson();
+  const auto index = nlohmann::json::parse((*file)->indexJson());
+  const fs::path out = dir_ / "node.out";
+  const std::string script =
+      "import {PatchIndex} from '" + (fs::path(PATINA_SOURCE_DIR) / "web-client/src/core/PatchIndex.js").string() +
+      "'; import fs from 'fs'; const i = PatchIndex.parse(fs.readFileSync('" + index_file.string() +
+      "', 'utf8'), 'index'); console.log(i.nodes.length + ' ' + i.roots.join(',') + ' ' + i.attributes.map(a => a.name).join(','));";
+  const std::string cmd = "node --input-type=module -e \"" + script + "\" > '" + out.string() + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
+  std::string line;
+  std::getline(in, line);
+  ASSERT_EQ(rc, 0) << line;
+  EXPECT_EQ(line, std::to_string(index["nodes"].size()) + " 0 position,normal,color");
 }
 
 TEST_F(PipelineTest, BakeCommandRejectsBadOptionsWithTheUsageExitCode) {
