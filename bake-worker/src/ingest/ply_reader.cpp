@@ -432,6 +432,44 @@ class BinaryPlyReader {
     double xyz[3] = {0, 0, 0};
     float normal[3] = {0, 0, 0};
     Rgba8 color{0, 0, 0, 255};
+    // Fast path for what scanners and our generator write: little-endian float positions and
+    // normals, uchar colours; values are copied, not converted through double per property.
+    const bool native_layout = !swap_ && std::all_of(slots.begin(), slots.end(), [](const Slot& s) {
+      const bool is_color = s.role >= Role::kRed && s.role <= Role::kAlpha;
+      return is_color ? s.type == PlyType::kUint8 : s.type == PlyType::kFloat32;
+    });
+    if (native_layout) {
+      std::size_t off_xyz[3] = {0, 0, 0}, off_n[3] = {0, 0, 0}, off_c[4] = {0, 0, 0, 0};
+      bool has_c[4] = {false, false, false, false};
+      for (const Slot& s : slots) {
+        const int r = static_cast<int>(s.role);
+        if (s.role <= Role::kZ) off_xyz[r - static_cast<int>(Role::kX)] = s.offset;
+        else if (s.role <= Role::kNz) off_n[r - static_cast<int>(Role::kNx)] = s.offset;
+        else if (s.role <= Role::kAlpha) {
+          off_c[r - static_cast<int>(Role::kRed)] = s.offset;
+          has_c[r - static_cast<int>(Role::kRed)] = true;
+        }
+      }
+      const bool normals = b_.wantNormals(), colors = b_.wantColors();
+      for (std::uint64_t i = 0; i < e.count; ++i, p_ += *stride) {
+        float f[3];
+        for (int k = 0; k < 3; ++k) std::memcpy(&f[k], p_ + off_xyz[k], 4);
+        xyz[0] = f[0];
+        xyz[1] = f[1];
+        xyz[2] = f[2];
+        if (normals) {
+          for (int k = 0; k < 3; ++k) std::memcpy(&normal[k], p_ + off_n[k], 4);
+        }
+        if (colors) {
+          for (int k = 0; k < 4; ++k) {
+            if (has_c[k]) color[k] = static_cast<std::uint8_t>(p_[off_c[k]]);
+          }
+        }
+        PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color));
+        if ((i & 0x3ffff) == 0) progress();
+      }
+      return Status::ok();
+    }
     for (std::uint64_t i = 0; i < e.count; ++i, p_ += *stride) {
       for (const Slot& s : slots) {
         const double v = loadDouble(p_ + s.offset, s.type, swap_);

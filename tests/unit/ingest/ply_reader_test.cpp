@@ -102,6 +102,24 @@ TEST(PlyReader, readsBothByteOrdersAndAnyListTypes) {
   }
 }
 
+TEST(PlyReader, readsFloatAndUcharPropertiesInAnyOrder) {
+  Bytes b;
+  b.text("ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+         "property uchar red\nproperty float z\nproperty float nx\nproperty float x\nproperty uchar alpha\n"
+         "property float ny\nproperty uchar green\nproperty float y\nproperty float nz\nproperty uchar blue\n"
+         "element face 1\nproperty list uchar int vertex_indices\nend_header\n");
+  for (int i = 0; i < 3; ++i) {
+    const float f = static_cast<float>(i);
+    b.u8(static_cast<std::uint8_t>(10 + i)).f32(f + 0.5f).f32(1).f32(f).u8(200).f32(0).u8(20).f32(-f).f32(0).u8(30);
+  }
+  b.u8(3).i32(0).i32(1).i32(2);
+  auto r = readPly(b.str(), "order.ply");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->mesh.positions[2], (Vec3f{2, -2, 2.5f}));
+  EXPECT_EQ(r->mesh.normals[1], (Vec3f{1, 0, 0}));
+  EXPECT_EQ(r->mesh.colors[2], (Rgba8{12, 20, 30, 200}));
+}
+
 TEST(PlyReader, readsTristripsWithRestartsAndAlternatingWinding) {
   Bytes b;
   b.text("ply\nformat binary_little_endian 1.0\nelement vertex 7\nproperty float x\nproperty float y\n"
