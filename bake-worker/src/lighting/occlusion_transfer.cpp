@@ -40,7 +40,6 @@ struct Pass {
 };
 
 struct Scratch {
-  std::vector<Ray> rays;
   std::vector<std::uint8_t> occluded;
   std::vector<RayHit> hits;
   std::vector<Vec3f> directions;
