@@ -2,7 +2,7 @@
 patina_add_gtest(NAME color_unit_tests
   SOURCES color_space_test.cpp view_maps_test.cpp color_mapping_test.cpp bake_color_test.cpp color_correction_test.cpp photo_image_test.cpp
   LIBS patina_bake_lib
-  LABELS unit color
+  LABELS color
   TIMEOUT 240)
 # photo_image_test writes its inputs (16-bit TIFF, EXR, EXIF orientation) with OpenImageIO itself.
 target_link_libraries(color_unit_tests PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})

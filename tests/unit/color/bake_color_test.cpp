@@ -6,6 +6,8 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include "color/synthetic_photos.h"
 #include "generate/generate.h"
 #include "hierarchy/hierarchy.h"
@@ -22,8 +24,8 @@ class BakeColorTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     relief_ = new color::TexturedMesh(color::makeTexturedRelief(110));
-    dir_ = new fs::path(fs::path(PATINA_BINARY_DIR) / "test-data" / "bake_color");
-    fs::remove_all(*dir_);
+    // One folder per test process: ctest runs each TEST in its own process, possibly in parallel.
+    dir_ = new fs::path(fs::path(PATINA_BINARY_DIR) / "test-data" / ("bake_color-" + std::to_string(::getpid())));
     RayScene scene(relief_->mesh);
     auto shots = color::orbitShots(relief_->mesh, 6, 240, 180, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
     auto rig = color::writePhotoSet(*relief_, scene, shots, *dir_ / "photos", 2);
@@ -31,6 +33,8 @@ class BakeColorTest : public ::testing::Test {
     ASSERT_TRUE(writePly(relief_->mesh, *dir_ / "relief.ply").isOk());
   }
   static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(*dir_, ec);
     delete relief_;
     delete dir_;
   }

@@ -12,6 +12,8 @@
 #include <memory>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "color/synthetic_photos.h"
 
 namespace patina::bake::color {
@@ -43,11 +45,13 @@ std::vector<ColorPhoto> photosFrom(const fs::path& dir) {
   return photos;
 }
 
+fs::path processDir();
+
 PhotoSet makeSet(TexturedMesh textured, const std::string& name, const Vec3f& up, double elevation) {
   PhotoSet set;
   set.textured = std::move(textured);
   set.scene = std::make_unique<RayScene>(set.textured.mesh);
-  set.dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / name;
+  set.dir = processDir() / name;
   auto shots = orbitShots(set.textured.mesh, 8, 320, 240, up, elevation, 2.6, -0.04, 0.01, 11);
   auto rig = writePhotoSet(set.textured, *set.scene, shots, set.dir, 2);
   EXPECT_TRUE(rig.isOk()) << rig.status().toString();
@@ -55,20 +59,36 @@ PhotoSet makeSet(TexturedMesh textured, const std::string& name, const Vec3f& up
   return set;
 }
 
+// Each test process (ctest runs every TEST in its own) renders what it uses into its own folder,
+// so parallel test processes never read each other's half-written photos.
+fs::path processDir() {
+  return fs::path(PATINA_BINARY_DIR) / "test-data" / ("color-" + std::to_string(::getpid()));
+}
+
 class ColorMappingTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    relief_ = new PhotoSet(makeSet(makeTexturedRelief(140), "relief", {0, 0, 1}, 50));
-    const fs::path spot = fs::path(PATINA_SHARED_DATA) / "spot";
-    ASSERT_TRUE(fs::exists(spot / "spot_triangulated.obj"))
-        << "../shared/data/spot is missing: the colour ground-truth tests need it";
-    auto textured = loadTexturedObj(spot / "spot_triangulated.obj", spot / "spot_texture.png");
-    ASSERT_TRUE(textured.isOk()) << textured.status().toString();
-    spot_ = new PhotoSet(makeSet(std::move(*textured), "spot", {0, 1, 0}, 15));
-  }
   static void TearDownTestSuite() {
     delete relief_;
     delete spot_;
+    relief_ = spot_ = nullptr;
+    std::error_code ec;
+    fs::remove_all(processDir(), ec);
+  }
+  static PhotoSet& relief() {
+    if (!relief_) relief_ = new PhotoSet(makeSet(makeTexturedRelief(140), "relief", {0, 0, 1}, 50));
+    return *relief_;
+  }
+  static PhotoSet& spot() {
+    if (!spot_) {
+      const fs::path dir = fs::path(PATINA_SHARED_DATA) / "spot";
+      if (!fs::exists(dir / "spot_triangulated.obj")) {
+        ADD_FAILURE() << "../shared/data/spot is missing: the colour ground-truth tests need it";
+      }
+      auto textured = loadTexturedObj(dir / "spot_triangulated.obj", dir / "spot_texture.png");
+      EXPECT_TRUE(textured.isOk()) << textured.status().toString();
+      spot_ = new PhotoSet(makeSet(textured.isOk() ? std::move(*textured) : TexturedMesh{}, "spot", {0, 1, 0}, 15));
+    }
+    return *spot_;
   }
   static PhotoSet* relief_;
   static PhotoSet* spot_;
@@ -143,15 +163,15 @@ void expectMaskedBlendBeatsBaselines(const PhotoSet& set) {
 }
 
 TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnRelief) {
-  expectMaskedBlendBeatsBaselines(*relief_);
+  expectMaskedBlendBeatsBaselines(relief());
 }
 
 TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnSpot) {
-  expectMaskedBlendBeatsBaselines(*spot_);
+  expectMaskedBlendBeatsBaselines(spot());
 }
 
 TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
-  ColorMapping m = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil});
+  ColorMapping m = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil});
   ASSERT_EQ(m.images.size(), 8u);
   std::size_t worst = 0;
   for (std::size_t k = 0; k < m.images.size(); ++k) {
@@ -192,23 +212,23 @@ TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
   EXPECT_EQ(metrics["images"][1]["flagged"], true);
   EXPECT_NE(metrics["images"][1]["correction"]["status"], "refused");
   EXPECT_TRUE(metrics["images"][1]["correction"]["conditionNumber"].is_number());
-  EXPECT_EQ(metrics["points"], relief_->textured.mesh.positions.size());
+  EXPECT_EQ(metrics["points"], relief().textured.mesh.positions.size());
 }
 
 TEST_F(ColorMappingTest, excludingAnImageRemovesItsInfluence) {
-  std::vector<ColorPhoto> photos = relief_->photos;
+  std::vector<ColorPhoto> photos = relief().photos;
   photos[1].weight_scale = 0;  // staff excluded the biased image
-  ColorMapping without = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  ColorMapping without = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
   EXPECT_EQ(without.images[1].points, 0u);
   photos[1].weight_scale = 0.25;
-  ColorMapping quarter = run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
-  EXPECT_NEAR(quarter.images[1].max_weight, 0.25 * run(*relief_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}).images[1].max_weight, 1e-6);
+  ColorMapping quarter = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  EXPECT_NEAR(quarter.images[1].max_weight, 0.25 * run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}).images[1].max_weight, 1e-6);
 }
 
 TEST_F(ColorMappingTest, uncoveredPointsGetNoColour) {
   // One camera: most of the spot's far side is seen by no photo.
-  std::vector<ColorPhoto> one{spot_->photos[0]};
-  ColorMapping m = run(*spot_, {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, one);
+  std::vector<ColorPhoto> one{spot().photos[0]};
+  ColorMapping m = run(spot(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, one);
   std::size_t uncovered = 0;
   for (std::size_t i = 0; i < m.colors.size(); ++i) {
     if (m.coverage[i] != 0) continue;
@@ -223,7 +243,7 @@ TEST_F(ColorMappingTest, uncoveredPointsGetNoColour) {
 TEST_F(ColorMappingTest, resultDoesNotChangeWhenTheModelMovesFarFromTheOrigin) {
   // The same scan at UTM-size coordinates: origin moved by 1e6, cameras moved with it.
   const Vec3d origin{1.0e6, 2.0e6, 350.0};
-  std::vector<ColorPhoto> moved = relief_->photos;
+  std::vector<ColorPhoto> moved = relief().photos;
   for (ColorPhoto& p : moved) {
     const auto& r = p.camera.rotation;
     for (int i = 0; i < 3; ++i) {
@@ -232,9 +252,9 @@ TEST_F(ColorMappingTest, resultDoesNotChangeWhenTheModelMovesFarFromTheOrigin) {
   }
   ColorMappingOptions options;
   options.threads = 2;
-  const auto& mesh = relief_->textured.mesh;
-  auto far = mapPhotoColors(*relief_->scene, origin, mesh.positions, mesh.normals, moved, options);
-  auto near = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, relief_->photos, options);
+  const auto& mesh = relief().textured.mesh;
+  auto far = mapPhotoColors(*relief().scene, origin, mesh.positions, mesh.normals, moved, options);
+  auto near = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, options);
   ASSERT_TRUE(far.isOk() && near.isOk());
   for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
     ASSERT_EQ(far->coverage[i], near->coverage[i]);
@@ -243,16 +263,16 @@ TEST_F(ColorMappingTest, resultDoesNotChangeWhenTheModelMovesFarFromTheOrigin) {
 }
 
 TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
-  std::vector<ColorPhoto> photos{relief_->photos[2]};
+  std::vector<ColorPhoto> photos{relief().photos[2]};
   photos[0].camera.width = 321;
   ColorMappingOptions options;
-  const auto& mesh = relief_->textured.mesh;
-  auto result = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
+  const auto& mesh = relief().textured.mesh;
+  auto result = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
   ASSERT_FALSE(result.isOk());
   EXPECT_EQ(result.status().message(), "shot_2.png: photo is 320x240 but camera 0 (shot_2.png) is 321x240");
-  photos[0] = relief_->photos[2];
-  photos[0].file = relief_->dir / "missing.png";
-  auto missing = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
+  photos[0] = relief().photos[2];
+  photos[0].file = relief().dir / "missing.png";
+  auto missing = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
   ASSERT_FALSE(missing.isOk());
   EXPECT_EQ(missing.status().code(), protocol::StatusCode::kNotFound);
 }
@@ -260,7 +280,7 @@ TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
 // --- stability: grazing views, silhouettes, photos that see nothing ---------------------------
 
 TEST_F(ColorMappingTest, grazingCamerasAndBlindPhotosLeaveNoNaN) {
-  const auto& mesh = relief_->textured.mesh;
+  const auto& mesh = relief().textured.mesh;
   // A camera 0.3 degrees above the relief's mean plane, looking across it, and one looking away.
   std::vector<SyntheticShot> shots = orbitShots(mesh, 4, 160, 120, {0, 0, 1}, 0.3 + 18, 2.6, 0, 0, 5);
   SyntheticShot grazing = shots[0];  // elevation 0.3 degrees (the orbit alternates -18, 0, +18)
@@ -272,13 +292,13 @@ TEST_F(ColorMappingTest, grazingCamerasAndBlindPhotosLeaveNoNaN) {
     away.camera.rotation[static_cast<std::size_t>(6 + k)] *= -1;
   }
   away.camera.translation = {-away.camera.translation[0], away.camera.translation[1], -away.camera.translation[2]};
-  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / "grazing";
-  auto rig = writePhotoSet(relief_->textured, *relief_->scene, {grazing, away}, dir, 2);
+  const fs::path dir = processDir() / "grazing";
+  auto rig = writePhotoSet(relief().textured, *relief().scene, {grazing, away}, dir, 2);
   ASSERT_TRUE(rig.isOk()) << rig.status().toString();
   ColorMappingOptions options;
   options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus, ColorMask::kStencil};
   options.threads = 2;
-  auto m = mapPhotoColors(*relief_->scene, mesh.origin, mesh.positions, mesh.normals, photosFrom(dir), options);
+  auto m = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photosFrom(dir), options);
   ASSERT_TRUE(m.isOk()) << m.status().toString();
   for (std::size_t i = 0; i < m->colors.size(); ++i) {
     for (float c : m->colors[i]) ASSERT_TRUE(std::isfinite(c)) << i;
@@ -310,7 +330,7 @@ TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
   photo.width = photo.height = 64;
   photo.rgb.assign(64 * 64 * 3, 0.0f);
   for (std::size_t i = 0; i < photo.pixelCount(); ++i) photo.rgb[i * 3] = (i % 64 >= 24 && i % 64 < 40) ? 1.0f : 0.2f;
-  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "test-data" / "color" / "silhouette";
+  const fs::path dir = processDir() / "silhouette";
   fs::create_directories(dir);
   ASSERT_TRUE(writePhoto(photo, dir / "front.png").isOk());
   ColorMappingOptions options;
@@ -323,6 +343,8 @@ TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
   }
   EXPECT_GT(m->coverage[0], 0);   // the front square's corners are seen
   EXPECT_EQ(m->coverage[4], 0);   // the back square's corners are outside the image
+  std::error_code ec;
+  fs::remove_all(processDir(), ec);
 }
 
 }  // namespace

@@ -2,4 +2,4 @@
 patina_add_gtest(NAME protocol_unit_tests
   SOURCES status_test.cpp scene_test.cpp camera_test.cpp
   LIBS patina_protocol
-  LABELS unit protocol)
+  LABELS protocol)
