@@ -197,13 +197,21 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   model.chunks.resize(dag.nodes.size());
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> ranges(dag.nodes.size());  // offset, size
   std::atomic<std::size_t> next{0};
-  std::mutex failure_mutex;
+  std::atomic<std::size_t> nodes_done{0};
+  std::size_t reported = 0;
+  std::mutex failure_mutex;  // also serialises on_progress
   std::optional<protocol::Status> failure;
   auto worker = [&] {
     std::vector<std::int32_t> remap(65536, -1);
     for (;;) {
       std::size_t i = next.fetch_add(1);
       if (i >= dag.nodes.size()) return;
+      if (encoding.cancelled && encoding.cancelled()) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = protocol::failedPrecondition("bake cancelled");
+        next = dag.nodes.size();
+        return;
+      }
       const PatchNode& node = dag.nodes[i];
       std::vector<std::uint8_t>& chunk = model.chunks[i];
       for (const Patch& patch : node.patches) {
@@ -216,6 +224,12 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
         }
         ranges[i].push_back({static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
         chunk.insert(chunk.end(), bytes->begin(), bytes->end());
+      }
+      const std::size_t done = ++nodes_done;
+      if (encoding.on_progress && (done % 16 == 0 || done == dag.nodes.size())) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        reported = std::max(reported, done);  // monotonic even when threads race here
+        encoding.on_progress(static_cast<double>(reported) / static_cast<double>(dag.nodes.size()));
       }
     }
   };

@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,8 @@ struct PatchEncoding {
   int normal_bits = 10;     // 4..30 (octahedral)
   int draco_level = 7;      // 0..10; Draco encoder/decoder speed = 10 - level
   int threads = 0;          // 0 = all cores
+  std::function<void(double)> on_progress;  // fraction of nodes encoded, from worker threads
+  std::function<bool()> cancelled;          // true stops the encode: kFailedPrecondition("bake cancelled")
 };
 
 // The model-wide position grid: quantized q = round((p - origin) / step), step = range / (2^bits - 1).
@@ -64,7 +67,8 @@ struct EncodedModel {
 };
 
 // Encodes every patch of every node. Errors: kInvalidArgument for out-of-range options or node
-// attributes that differ between nodes / have the wrong data size; kInternal when Draco fails.
+// attributes that differ between nodes / have the wrong data size; kInternal when Draco fails;
+// kFailedPrecondition("bake cancelled") when encoding.cancelled() says so.
 protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const PatchEncoding& encoding,
                                                 const std::string& units);
 

@@ -12,6 +12,8 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   encoding.normal_bits = state.settings.normal_bits;
   encoding.draco_level = state.settings.draco_level;
   encoding.threads = state.settings.threads;
+  encoding.on_progress = [&](double f) { context.progress(f); };
+  encoding.cancelled = [&] { return context.cancelled(); };
   auto model = encodePatchDag(state.dag, encoding, state.inputs->scene.units);
   if (!model.isOk()) throw StageError(model.status());
   state.index = std::move(model->index);

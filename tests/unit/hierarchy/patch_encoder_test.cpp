@@ -159,6 +159,24 @@ TEST(EncodePatchDag, RejectsOutOfRangeOptions) {
   EXPECT_EQ(encodePatchDag(*dag, bad, "mm").status().message(), "encodePatches: Draco level must be in [0, 10], got 11");
 }
 
+TEST(EncodePatchDag, ReportsProgressAndStopsWhenCancelled) {
+  Mesh mesh = testing::makeHeightField(80, 50);
+  auto dag = buildPatchDag(mesh, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  PatchEncoding e;
+  double last = 0;
+  e.on_progress = [&](double f) {
+    EXPECT_GE(f, last);
+    last = f;
+  };
+  ASSERT_TRUE(encodePatchDag(*dag, e, "mm").isOk());
+  EXPECT_EQ(last, 1.0);
+  e.cancelled = [] { return true; };
+  auto cancelled = encodePatchDag(*dag, e, "mm");
+  ASSERT_FALSE(cancelled.isOk());
+  EXPECT_EQ(cancelled.status().message(), "bake cancelled");
+}
+
 TEST(EncodePatchDag, RejectsAttributesThatDifferBetweenNodes) {
   Mesh mesh = testing::makeHeightField(60, 40);
   auto dag = buildPatchDag(mesh, smallCells());
