@@ -1,3 +1,5 @@
 patina_add_gtest(NAME hierarchy_unit_tests
   SOURCES hierarchy_test.cpp patch_encoder_test.cpp igea_test.cpp
-  LIBS patina_bake_lib draco::draco)
+  LIBS patina_bake_lib draco::draco
+  LABELS hierarchy
+  TIMEOUT 120)
