@@ -213,6 +213,7 @@ CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, cons
     for (std::uint32_t v : t.v) ids.push_back(v);
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  ids.shrink_to_fit();  // it lives as long as the DAG: ~6x over-allocated otherwise
   if (ids.size() > options.max_node_vertices)
     throw std::runtime_error("buildHierarchy: cell has " + std::to_string(ids.size()) + " vertices");
   auto local = [&](std::uint32_t v) {
@@ -230,6 +231,7 @@ CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, cons
   }
   std::vector<std::array<std::uint32_t, 3>> local_tris;
   local_tris.reserve(cell_tris.size());
+  node.triangles.reserve(cell_tris.size());
   for (std::size_t i = 0; i < cell_tris.size(); ++i) {
     const LevelTriangle& t = cell_tris[i];
     std::array<std::uint32_t, 3> l{local(t.v[0]), local(t.v[1]), local(t.v[2])};
