@@ -252,8 +252,8 @@ StatusOr<CameraRig> cameraRigFromJson(const json& document, std::string_view sou
     return invalidArgument(source + ": cameras must be an array");
   }
   CameraRig rig;
-  static const std::set<std::string> kFields{"image", "width", "height", "fx", "fy", "cx",
-                                             "cy",    "k1",    "k2",     "k3", "R",  "t"};
+  static const std::set<std::string> kFields{"image", "width", "height", "fx", "fy", "cx", "cy",
+                                             "k1", "k2", "k3", "R", "t", "weight", "correction"};
   for (std::size_t i = 0; i < cameras->size(); ++i) {
     const json& c = (*cameras)[i];
     std::string image;
@@ -298,6 +298,30 @@ StatusOr<CameraRig> cameraRigFromJson(const json& document, std::string_view sou
       if (t_ok) camera.translation[k] = (*t)[k].get<double>();
     }
     if (!t_ok) return invalidArgument(prefix + ": t must be an array of 3 numbers");
+    if (auto w = c.find("weight"); w != c.end()) {
+      const double v = w->is_number() ? w->get<double>() : -1.0;
+      if (!(v >= 0 && v <= 1)) {
+        return invalidArgument(prefix + ": weight must be a number in [0, 1], got " +
+                               printable(w->dump(-1, ' ', false, json::error_handler_t::replace)));
+      }
+      camera.weight = v;
+    }
+    if (auto k = c.find("correction"); k != c.end()) {
+      std::array<double, 16> m{};
+      bool ok = k->is_array() && k->size() == 4;
+      for (std::size_t row = 0; ok && row < 4; ++row) {
+        const json& rr = (*k)[row];
+        ok = rr.is_array() && rr.size() == 4;
+        for (std::size_t col = 0; ok && col < 4; ++col) {
+          ok = rr[col].is_number() && std::isfinite(rr[col].get<double>());
+          if (ok) m[row * 4 + col] = rr[col].get<double>();
+        }
+      }
+      if (!ok || m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1) {
+        return invalidArgument(prefix + ": correction must be a 4x4 array of numbers (rows) with last row 0 0 0 1");
+      }
+      camera.correction = m;
+    }
     PATINA_RETURN_IF_ERROR(validateCamera(camera, prefix));
     rig.cameras.push_back(std::move(camera));
   }
@@ -333,7 +357,13 @@ json cameraRigToJson(const CameraRig& rig) {
                        {"k2", c.k2},
                        {"k3", c.k3},
                        {"R", {{r[0], r[1], r[2]}, {r[3], r[4], r[5]}, {r[6], r[7], r[8]}}},
-                       {"t", {c.translation[0], c.translation[1], c.translation[2]}}});
+                       {"t", {c.translation[0], c.translation[1], c.translation[2]}},
+                       {"weight", c.weight}});
+    if (c.correction) {
+      const auto& m = *c.correction;
+      cameras.back()["correction"] = {{m[0], m[1], m[2], m[3]}, {m[4], m[5], m[6], m[7]},
+                                      {m[8], m[9], m[10], m[11]}, {m[12], m[13], m[14], m[15]}};
+    }
   }
   return {{"version", kCameraRigVersion}, {"cameras", cameras}};
 }

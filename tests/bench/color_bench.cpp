@@ -61,7 +61,7 @@ std::vector<ColorPhoto> photoSet(const TexturedMesh& textured, const RayScene& s
     std::exit(1);
   }
   std::vector<ColorPhoto> photos;
-  for (const auto& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0});
+  for (const auto& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0, std::nullopt});
   return photos;
 }
 

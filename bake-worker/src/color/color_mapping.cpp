@@ -103,6 +103,14 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     // --- masks: one photo, its maps and its weight mask (§3.4) ---
     auto t0 = Clock::now();
     PATINA_ASSIGN_OR_RETURN(PhotoImage image, readPhoto(photo.file));
+    if (photo.correction) {
+      ColorCorrection accepted;
+      accepted.matrix = *photo.correction;
+      for (std::size_t i = 0; i < image.pixelCount(); ++i) {
+        const Rgb c = applyColorCorrection(accepted, {image.rgb[i * 3], image.rgb[i * 3 + 1], image.rgb[i * 3 + 2]});
+        for (std::size_t ch = 0; ch < 3; ++ch) image.rgb[i * 3 + ch] = std::max(0.0f, c[ch]);
+      }
+    }
     result.seconds_decode += secondsSince(t0);
     if (image.width != photo.camera.width || image.height != photo.camera.height) {
       return protocol::invalidArgument(

@@ -35,6 +35,9 @@ struct ColorPhoto {
   protocol::Camera camera;
   std::filesystem::path file;
   double weight_scale = 1.0;  // staff may scale an image's weights (x1/2, x1/4); 0 excludes it
+  // A colour correction staff accepted from the report (XYZ, 4x4 row-major), applied to the
+  // photo's pixels before anything else.
+  std::optional<std::array<double, 16>> correction;
 };
 
 enum class BlendMode {

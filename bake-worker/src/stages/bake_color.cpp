@@ -74,7 +74,8 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   if (!rig.isOk()) throw StageError(rig.status());
   std::vector<color::ColorPhoto> photos;
   for (const protocol::Camera& camera : rig->cameras) {
-    photos.push_back({camera, color::photoPath(*inputs.photos_dir, camera), 1.0});
+    // Staff decisions from the quality report travel in the camera file (weight, correction).
+    photos.push_back({camera, color::photoPath(*inputs.photos_dir, camera), camera.weight, camera.correction});
   }
 
   const auto t0 = std::chrono::steady_clock::now();

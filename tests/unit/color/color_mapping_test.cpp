@@ -41,7 +41,7 @@ std::vector<ColorPhoto> photosFrom(const fs::path& dir) {
   EXPECT_TRUE(rig.isOk()) << rig.status().toString();
   std::vector<ColorPhoto> photos;
   if (!rig.isOk()) return photos;
-  for (const protocol::Camera& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0});
+  for (const protocol::Camera& c : rig->cameras) photos.push_back({c, dir / c.image, 1.0, std::nullopt});
   return photos;
 }
 
@@ -215,6 +215,17 @@ TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
   EXPECT_EQ(metrics["points"], relief().textured.mesh.positions.size());
 }
 
+TEST_F(ColorMappingTest, applyingTheProposedCorrectionMakesTheImageCoherent) {
+  const std::vector<ColorMask> masks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil};
+  ColorMapping before = run(relief(), masks);
+  ASSERT_TRUE(before.images[1].correction.has_value());
+  std::vector<ColorPhoto> photos = relief().photos;
+  photos[1].correction = before.images[1].correction->matrix;  // staff accept it; bakeColor re-runs
+  ColorMapping after = run(relief(), masks, BlendMode::kWeightedMean, photos);
+  EXPECT_LT(after.images[1].coherence, 0.5 * before.images[1].coherence);
+  EXPECT_FALSE(after.images[1].flagged);
+}
+
 TEST_F(ColorMappingTest, excludingAnImageRemovesItsInfluence) {
   std::vector<ColorPhoto> photos = relief().photos;
   photos[1].weight_scale = 0;  // staff excluded the biased image
@@ -335,7 +346,7 @@ TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
   ASSERT_TRUE(writePhoto(photo, dir / "front.png").isOk());
   ColorMappingOptions options;
   options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus};
-  auto m = mapPhotoColors(scene, mesh.origin, mesh.positions, mesh.normals, {{camera, dir / "front.png", 1.0}}, options);
+  auto m = mapPhotoColors(scene, mesh.origin, mesh.positions, mesh.normals, {{camera, dir / "front.png", 1.0, std::nullopt}}, options);
   ASSERT_TRUE(m.isOk()) << m.status().toString();
   for (std::size_t i = 0; i < 8; ++i) {
     for (float c : m->colors[i]) EXPECT_TRUE(std::isfinite(c));

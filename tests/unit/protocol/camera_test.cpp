@@ -401,6 +401,28 @@ TEST(Camera, rejectsMalformedBundler) {
             "bundle.out: camera 0 (a.jpg): image size unknown (the photo is missing)");
 }
 
+TEST(Camera, staffWeightAndCorrectionRoundTripAndAreValidated) {
+  auto doc = oneCamera();
+  doc["cameras"][0]["weight"] = 0.25;
+  doc["cameras"][0]["correction"] = {{0.9, 0.01, 0, 0.002}, {0, 0.95, 0, 0}, {0, 0, 1.1, -0.001}, {0, 0, 0, 1}};
+  StatusOr<CameraRig> rig = cameraRigFromJson(doc);
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  EXPECT_EQ(rig->cameras[0].weight, 0.25);
+  ASSERT_TRUE(rig->cameras[0].correction.has_value());
+  EXPECT_EQ((*rig->cameras[0].correction)[10], 1.1);
+  StatusOr<CameraRig> again = cameraRigFromJson(cameraRigToJson(*rig));
+  ASSERT_TRUE(again.isOk());
+  EXPECT_EQ(again->cameras[0], rig->cameras[0]);
+  EXPECT_EQ(referenceRig().cameras[0].weight, 1.0);  // default: full weight, no correction
+  auto heavy = oneCamera();
+  heavy["cameras"][0]["weight"] = 2;
+  EXPECT_EQ(jsonRejection(heavy), "cameras.json: camera 0 (IMG_0002.jpg): weight must be a number in [0, 1], got 2");
+  auto projective = doc;
+  projective["cameras"][0]["correction"][3] = {0, 0, 0.1, 1};
+  EXPECT_EQ(jsonRejection(projective),
+            "cameras.json: camera 0 (IMG_0002.jpg): correction must be a 4x4 array of numbers (rows) with last row 0 0 0 1");
+}
+
 TEST(Camera, rejectsMalformedJson) {
   StatusOr<CameraRig> text = parsePatinaCameras("{\"version\":1,");
   ASSERT_FALSE(text.isOk());

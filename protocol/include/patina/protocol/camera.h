@@ -43,6 +43,12 @@ struct Camera {
   double k1 = 0, k2 = 0, k3 = 0;     // radial distortion
   std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};  // R, row-major, world-to-camera
   std::array<double, 3> translation{0, 0, 0};                 // t, world units
+  // Staff decisions from the colour quality report (Patina JSON only; thesis §3.6): a weight
+  // scale for this photo in [0, 1] (1/2, 1/4 to reduce a poor photo's influence, 0 to exclude
+  // it), and a colour correction applied to its pixels before blending: a 4x4 affine matrix in
+  // CIE XYZ, row-major, last row 0 0 0 1 (as proposed by the report).
+  double weight = 1.0;
+  std::optional<std::array<double, 16>> correction;
 
   // Camera centre in world coordinates, -R^T t.
   std::array<double, 3> center() const;
@@ -59,8 +65,10 @@ struct CameraRig {
 // Patina's JSON:
 //   {"version": 1, "cameras": [{"image": "IMG_0001.jpg", "width": 2560, "height": 1920,
 //     "fx": 2400, "fy": 2400, "cx": 1280, "cy": 960, "k1": 0, "k2": 0, "k3": 0,
-//     "R": [[1,0,0],[0,1,0],[0,0,1]], "t": [0, 0, 500]}]}
-// k1..k3 may be omitted (0). `source` names the document in messages ("cameras.json").
+//     "R": [[1,0,0],[0,1,0],[0,0,1]], "t": [0, 0, 500], "weight": 1,
+//     "correction": [[…4…],[…4…],[…4…],[0,0,0,1]]}]}
+// k1..k3 may be omitted (0), weight (1) and correction (none) too. `source` names the
+// document in messages ("cameras.json").
 StatusOr<CameraRig> parsePatinaCameras(std::string_view json_text,
                                        std::string_view source = "cameras.json");
 StatusOr<CameraRig> cameraRigFromJson(const nlohmann::json& document,
