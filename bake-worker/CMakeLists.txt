@@ -34,6 +34,13 @@ set(patina_bake_sources
   src/raycast/shared_ray_scene.cpp
   src/stages/bake_ambient_occlusion.cpp
   src/stages/bake_sh_occlusion.cpp
+  # sun and sky (bakeSunShadows, encodeSky; thesis ch. 5)
+  src/sun/solar_position.cpp
+  src/sun/sun_schedule.cpp
+  src/sun/sun_shadows.cpp
+  src/sun/sky_model.cpp
+  src/stages/bake_sun_shadows.cpp
+  src/stages/encode_sky.cpp
   # --- colour (bakeColor: photo colour mapping) ---
   src/color/color_space.cpp
   src/color/photo_image.cpp

@@ -22,6 +22,8 @@ constexpr StageEntry kStageTable[] = {
     {"bakeColor", bakeColor},
     {"bakeAmbientOcclusion", bakeAmbientOcclusion},
     {"bakeShOcclusion", bakeShOcclusion},
+    {"bakeSunShadows", bakeSunShadows},
+    {"encodeSky", encodeSky},
     {"encodePatches", encodePatches},
     {"publish", publish},
 };

@@ -36,4 +36,16 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
 // `sh` attribute (int16 + scale). Scene: shOcclusion.
 nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context);
 
+// --- sun and sky stages (sun-and-sky engineer) ---
+
+// bakeSunShadows (sun): per-vertex bit masks, bit i = lit by the sun at time step i of the
+// scene's day (sun/sun_schedule.h), against the full-resolution mesh -> the `sunmask` attribute
+// (uint32 words; the step times and sun directions in its index entry). Scene: sun.
+nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context);
+
+// encodeSky (sky): the analytic sky (Preetham clear sky per time step when the scene has a sun,
+// CIE overcast always) as order-2 SH RGB coefficients -> state.index_extensions["sky"].
+// Uploaded probes are refused (kUnsupported naming scene.effects.sky.probes). Scene: sky.
+nlohmann::json encodeSky(BakeState& state, const StageContext& context);
+
 }  // namespace patina::bake
