@@ -1,5 +1,8 @@
 // `patina-bake --data DIR` (also `patina-bake worker --data DIR`): the worker loop over the
 // catalog's job queue (worker/job_runner.h) with the real pipeline (runBake, planStages).
+#include <sys/prctl.h>
+#include <unistd.h>
+
 #include <csignal>
 #include <iostream>
 #include <string>
@@ -47,10 +50,15 @@ int runWorkerCommand(const Args& args) {
     } else if (a == "--poll-ms" && value(v) && parseInt(v, options.poll_ms)) {
     } else if (a == "--exit-when-idle") {
       options.exit_when_idle = true;
+    } else if (a == "--exit-with-parent") {
+      // Started by `patina-server --workers N`: stop (like SIGTERM) when the server dies, even
+      // by SIGKILL, instead of lingering as an orphan.
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (::getppid() == 1) g_stop = true;
     } else {
       std::cerr << "patina-bake: worker: bad argument '" << a << "'\n"
                 << "usage: patina-bake --data DIR [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
-                   " [--poll-ms N] [--exit-when-idle]\n";
+                   " [--poll-ms N] [--exit-when-idle] [--exit-with-parent]\n";
       return kExitUsage;
     }
   }

@@ -30,6 +30,7 @@ HttpSession::HttpSession(tcp::socket&& socket, ServerContext& server, bool rejec
 
 HttpSession::~HttpSession() {
   if (sink_) sink_->abort();
+  if (server_.jobs) server_.jobs->requestTrim();
   --server_.connections;
   if (session_id_ != 0) {
     std::lock_guard lock(server_.sessions_mutex);
@@ -113,7 +114,8 @@ void HttpSession::onReadHeader(beast::error_code ec, std::size_t) {
                    true);
   }
   if (ec == beast::error::timeout) {
-    return respond(jsonError(http::status::request_timeout, "invalid_argument", "request header timed out"), true);
+    // tcp_stream has already closed the socket: a slow header (slowloris) just loses it.
+    return doClose();
   }
   if (ec) {
     if (ec == net::error::eof || ec == net::error::connection_reset || ec == net::error::operation_aborted) {
@@ -135,6 +137,16 @@ void HttpSession::dispatch() {
   auto path = percentDecode(raw_path, false);
   if (!path || path->empty() || (*path)[0] != '/' || !isValidUtf8(*path)) {
     return respond(jsonError(http::status::bad_request, "invalid_argument", "request target is not a valid path"), true);
+  }
+  // No dot segments anywhere (raw or percent-encoded): no route or file is reached through them.
+  for (std::size_t i = 0; i <= path->size();) {
+    std::size_t j = path->find('/', i);
+    if (j == std::string::npos) j = path->size();
+    std::string_view segment(path->data() + i, j - i);
+    if (segment == "." || segment == ".." || segment.find('\\') != std::string_view::npos) {
+      return respond(jsonError(http::status::bad_request, "invalid_argument", "path is not allowed"), has_body);
+    }
+    i = j + 1;
   }
   ctx_ = std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}});
 
@@ -247,6 +259,7 @@ void HttpSession::startBody() {
     std::uint64_t limit = route_->body_limit ? route_->body_limit : server_.options.limits.json_body_bytes;
     string_parser_.emplace(std::move(*header_parser_));
     string_parser_->body_limit(limit);
+    if (string_parser_->is_done()) return onReadBody({}, 0);  // Content-Length: 0
     http::async_read(stream_, buffer_, *string_parser_,
                      beast::bind_front_handler(&HttpSession::onReadBody, shared_from_this()));
     return;
@@ -254,6 +267,12 @@ void HttpSession::startBody() {
   chunk_.resize(64 * 1024);
   stream_parser_.emplace(std::move(*header_parser_));
   stream_parser_->body_limit(server_.options.limits.upload_bytes);
+  if (stream_parser_->is_done()) {  // Content-Length: 0
+    Response res = sink_->finish(*ctx_);
+    sink_.reset();
+    stream_parser_.reset();
+    return respond(std::move(res), false);
+  }
   doStreamBody();
 }
 

@@ -810,14 +810,20 @@ Response cancelJob(RequestContext& ctx) {
   return jsonResponse(http::status::ok, jobJson(job));
 }
 
-// The published version named by {id}/{v}, checked for visibility.
+// The published version named by {id}/{v}, checked for visibility. Served from the version
+// cache without a catalog query once the version was opened (chunk requests are the hot path).
 StatusOr<std::shared_ptr<OpenVersion>> versionParam(RequestContext& ctx, std::optional<Response>& refusal) {
-  PATINA_ASSIGN_OR_RETURN(catalog::Model model, modelParam(ctx));
-  refusal = requireViewable(ctx, model);
-  if (refusal) return protocol::notFound("hidden");
+  PATINA_ASSIGN_OR_RETURN(std::int64_t model_id, idParam(ctx, 0, "model"));
   auto number = parseId(ctx.params.at(1));
   if (!number || *number > 1000000) return protocol::notFound("version '" + ctx.params.at(1) + "' not found");
-  return ctx.server.versions->get(*ctx.server.catalog, ctx.server.options.data_dir, model.id, static_cast<int>(*number));
+  PATINA_ASSIGN_OR_RETURN(std::shared_ptr<OpenVersion> version,
+                          ctx.server.versions->get(*ctx.server.catalog, ctx.server.options.data_dir, model_id,
+                                                   static_cast<int>(*number)));
+  if (!version->is_public) {
+    refusal = requireRole(ctx, Role::kViewer);
+    if (refusal) return protocol::notFound("hidden");
+  }
+  return version;
 }
 
 Response getIndex(RequestContext& ctx) {

@@ -5,6 +5,8 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 
+#include <malloc.h>
+
 #include <iostream>
 #include <thread>
 
@@ -31,11 +33,13 @@ StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catal
     auto it = versions_.find({model_id, number});
     if (it != versions_.end()) return it->second;
   }
+  PATINA_ASSIGN_OR_RETURN(catalog::Model model, catalog.model(model_id));
   PATINA_ASSIGN_OR_RETURN(catalog::Version version, catalog.versionByNumber(model_id, number));
   PATINA_ASSIGN_OR_RETURN(std::unique_ptr<catalog::ModelFile> file, catalog::ModelFile::open(data_dir / version.path));
   auto open = std::make_shared<OpenVersion>();
   open->model_id = model_id;
   open->number = number;
+  open->is_public = model.is_public;
   open->index_etag = strongEtag(catalog::sha256Hex(file->indexJson()));
   open->index_gzip = gzipCompress(file->indexJson());
   open->file = std::move(file);
@@ -107,6 +111,7 @@ void JobWatcher::run() {
       auto j = catalog_.job(job);
       if (j.isOk()) current[job] = jobJson(*j).dump();
     }
+    if (trim_.exchange(false)) ::malloc_trim(0);
     lock.lock();
     for (auto& [id, s] : subscriptions_) {
       auto it = current.find(s.job_id);

@@ -26,6 +26,7 @@ namespace patina::server {
 struct OpenVersion {
   std::int64_t model_id = 0;
   int number = 0;
+  bool is_public = true;  // the model's visibility (not changeable through the API)
   std::unique_ptr<catalog::ModelFile> file;
   std::string index_etag;
   std::string index_gzip;
@@ -62,6 +63,9 @@ class JobWatcher {
   void unsubscribe(std::uint64_t subscription);
   void stop();
   std::size_t subscriptionCount();
+  // Asks the watcher thread to hand freed heap back to the OS (malloc_trim) on its next round:
+  // called when sessions end, so memory returns to baseline after a burst of clients.
+  void requestTrim() { trim_ = true; }
 
  private:
   void run();
@@ -76,6 +80,7 @@ class JobWatcher {
     std::string last_sent;
   };
   std::map<std::uint64_t, Subscription> subscriptions_;
+  std::atomic<bool> trim_{false};
   std::thread thread_;
 };
 

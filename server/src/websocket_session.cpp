@@ -24,6 +24,7 @@ WebSocketSession::~WebSocketSession() {
     server_.idle_closers.erase(session_id_);
   }
   --server_.connections;
+  server_.jobs->requestTrim();
 }
 
 void WebSocketSession::run(http::request<http::empty_body> request, beast::flat_buffer buffer) {
@@ -187,21 +188,15 @@ std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url
     error = "not a chunk URL";
     return {};
   }
-  auto model = server_.catalog->model(*model_id);
-  if (!model.isOk()) {
-    status = 404;
-    error = model.status().message();
-    return {};
-  }
-  if (!model->is_public && !token_) {
-    status = 401;
-    error = "this model needs a viewer token";
-    return {};
-  }
   auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model_id, static_cast<int>(*number));
   if (!version.isOk()) {
     status = static_cast<int>(httpStatusFor(version.status().code()));
     error = version.status().message();
+    return {};
+  }
+  if (!(*version)->is_public && !token_) {
+    status = 401;
+    error = "this model needs a viewer token";
     return {};
   }
   auto chunk = server_.versions->chunk(**version, *node);

@@ -25,13 +25,23 @@ WorkerSupervisor::~WorkerSupervisor() {
 }
 
 pid_t WorkerSupervisor::spawn() {
-  std::vector<std::string> args = {binary_.string(), "--data", data_dir_.string()};
+  std::vector<std::string> args = {binary_.string(), "--data", data_dir_.string(), "--exit-with-parent"};
   args.insert(args.end(), extra_args_.begin(), extra_args_.end());
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // The server blocks SIGTERM/SIGINT (it sigwait()s for them); workers must not inherit that.
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t none, all;
+  sigemptyset(&none);
+  sigfillset(&all);
+  posix_spawnattr_setsigmask(&attr, &none);
+  posix_spawnattr_setsigdefault(&attr, &all);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
   pid_t pid = 0;
-  int rc = posix_spawn(&pid, binary_.c_str(), nullptr, nullptr, argv.data(), environ);
+  int rc = posix_spawn(&pid, binary_.c_str(), nullptr, &attr, argv.data(), environ);
+  posix_spawnattr_destroy(&attr);
   if (rc != 0) {
     std::cerr << "patina-server: cannot start " << binary_ << ": " << std::strerror(rc) << "\n";
     return -1;

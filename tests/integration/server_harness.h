@@ -16,7 +16,9 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <array>
 #include <chrono>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -180,22 +182,25 @@ inline std::string readFile(const fs::path& file) {
   return s.str();
 }
 
-// Sends raw bytes, then reads whatever comes back until the server closes (or `timeout`).
+// Sends raw bytes, then reads whatever comes back until the server closes or `timeout` passes
+// (then the connection is dropped, like a client that gives up). Async reads under run_for:
+// synchronous Asio reads would ignore the deadline.
 inline std::string rawExchange(unsigned short port, const std::string& bytes,
                                std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) {
   net::io_context ioc;
-  beast::tcp_stream stream(ioc);
-  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  stream.expires_after(timeout);
+  tcp::socket socket(ioc);
+  socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   beast::error_code ec;
-  net::write(stream, net::buffer(bytes), ec);
+  net::write(socket, net::buffer(bytes), ec);
   std::string out;
-  char buf[8192];
-  for (;;) {
-    std::size_t n = stream.read_some(net::buffer(buf), ec);
-    if (ec) break;
-    out.append(buf, n);
-  }
+  std::array<char, 8192> buf{};
+  std::function<void(beast::error_code, std::size_t)> on_read = [&](beast::error_code e, std::size_t n) {
+    if (e) return;
+    out.append(buf.data(), n);
+    socket.async_read_some(net::buffer(buf), on_read);
+  };
+  socket.async_read_some(net::buffer(buf), on_read);
+  ioc.run_for(timeout);
   return out;
 }
 

@@ -145,7 +145,8 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
        as(staff_, {{"Content-Type", "application/octet-stream"}}), 400,
        "filename: must be a file name of letters, digits, '.', '-', '_'"},
       {"traversal in a photo name", http::verb::put, m + "/photos/..%2f..%2fx.jpg", "jpg",
-       as(staff_, {{"Content-Type", "image/jpeg"}}), 400,
+       as(staff_, {{"Content-Type", "image/jpeg"}}), 400, "path is not allowed"},
+      {"odd photo name", http::verb::put, m + "/photos/a%20b;c.jpg", "jpg", as(staff_, {{"Content-Type", "image/jpeg"}}), 400,
        "photo name: must be a file name of letters, digits, '.', '-', '_'"},
       {"oversized upload", http::verb::put, m + "/mesh?filename=a.ply", std::string(1000001, 'p'),
        as(staff_, {{"Content-Type", "application/octet-stream"}}), 413, "upload exceeds the limit of 1000000 bytes"},
@@ -167,7 +168,9 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
       {"websocket without upgrade", http::verb::get, "/api/ws", "", {}, 426, "GET /api/ws needs a WebSocket upgrade"},
   };
   for (const auto& c : cases) {
+    auto started = std::chrono::steady_clock::now();
     auto r = httpRequest(server_.port(), c.method, c.target, c.body, c.headers);
+    EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(5)) << c.what << " was slow";
     EXPECT_EQ(r.status, c.status) << c.what << ": " << r.body;
     if (!c.message.empty()) EXPECT_EQ(r.json()["error"]["message"], c.message) << c.what;
   }

@@ -2,6 +2,8 @@
 #include <sys/resource.h>
 #include <zlib.h>
 
+#include <iostream>
+
 #include "server_fixture.h"
 
 using namespace patina::testing;
@@ -232,7 +234,7 @@ TEST_F(ServerHttpTest, layoutIsSchemaCheckedAndGuardedByItsEtag) {
   json layout = {{"version", 1},
                  {"panels", {{{"id", "main"}, {"kind", "viewer"}, {"x", 0}, {"y", 0}, {"w", 0.5}, {"h", 1}},
                              {{"id", "side"}, {"kind", "viewer"}, {"model", 1}}}},
-                 {"sync", {{"main", "side"}}},
+                 {"sync", json::array({json::array({"main", "side"})})},
                  {"buttons", {{{"label", "Reset"}, {"action", "resetView"}}}}};
   auto first = httpRequest(server_.port(), http::verb::put, url, layout.dump(), staffJson());
   ASSERT_EQ(first.status, 200) << first.body;
@@ -244,7 +246,7 @@ TEST_F(ServerHttpTest, layoutIsSchemaCheckedAndGuardedByItsEtag) {
   auto stale = httpRequest(server_.port(), http::verb::put, url, layout.dump(), as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
   EXPECT_EQ(stale.status, 412);
   EXPECT_EQ(stale.json()["error"]["message"], "layout of model 1 changed (revision 2)");
-  json bad = {{"panels", {{{"id", "a"}, {"kind", "viewer"}}}}, {"sync", {{"a", "b"}}}};
+  json bad = {{"panels", {{{"id", "a"}, {"kind", "viewer"}}}}, {"sync", json::array({json::array({"a", "b"})})}};
   auto r = httpRequest(server_.port(), http::verb::put, url, bad.dump(), staffJson());
   EXPECT_EQ(r.status, 400);
   EXPECT_EQ(r.json()["error"]["message"], "layout.sync[0]: names a panel that does not exist");
@@ -328,21 +330,25 @@ TEST_F(ServerHttpTest, serverMemoryReturnsToBaselineAfterAThousandWebSocketClien
     for (auto& c : all) c->close();
     return peak;
   };
-  round(100);  // warm up allocator arenas and thread pools
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // A first round fills what is bounded by design (allocator arenas, SQLite's page cache, Asio's
+  // handler memory); the second must give back everything it took.
+  round(1000);
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
   long baseline = rssKb(server_.pid());
   long peak = round(1000);
   long after = 0;
   for (int i = 0; i < 40; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     after = rssKb(server_.pid());
-    if (after <= baseline + (peak - baseline) / 4) break;
+    if (after <= baseline + (peak - baseline) / 10 + 1024) break;
   }
+  std::cout << "server RSS: baseline " << baseline << " kB, with 1,000 WebSocket subscribers " << peak
+            << " kB, after they left " << after << " kB\n";
   RecordProperty("baseline_kb", std::to_string(baseline));
   RecordProperty("peak_kb", std::to_string(peak));
   RecordProperty("after_kb", std::to_string(after));
   EXPECT_GT(peak, baseline) << "1,000 sessions should be visible";
-  EXPECT_LE(after, baseline + (peak - baseline) / 4 + 1024)
+  EXPECT_LE(after, baseline + (peak - baseline) / 10 + 1024)
       << "baseline " << baseline << " kB, peak " << peak << " kB, after " << after << " kB";
 }
 
@@ -352,8 +358,10 @@ TEST_F(ServerHttpTest, slowHeadersAreCutOffByTheHeaderTimeout) {
   // Starts a request and never finishes its header.
   std::string reply = rawExchange(server_.port(), "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ", std::chrono::milliseconds(5000));
   auto took = std::chrono::steady_clock::now() - start;
-  EXPECT_NE(reply.find("408"), std::string::npos) << reply;
-  EXPECT_LT(took, std::chrono::milliseconds(3000));
+  EXPECT_EQ(reply, "") << "the connection is closed, not answered";
+  EXPECT_GE(took, std::chrono::milliseconds(350));
+  EXPECT_LT(took, std::chrono::milliseconds(3000)) << "closed by the header timeout, not the client's";
+  EXPECT_EQ(get("/api/health").status, 200);
 }
 
 TEST_F(ServerHttpTest, connectionsPastTheLimitGet503) {

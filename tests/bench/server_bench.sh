@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# patina-server vs nginx serving the same bytes (issue 4): wrk with 64 keep-alive connections for
+# DURATION seconds against one chunk URL and against the index, and the same bytes as static
+# files from nginx, all in one run. Needs wrk and nginx (Debian), a built patina-server and
+# patina-bake. Not part of ctest.
+#   tests/bench/server_bench.sh [BUILD_DIR] [DURATION_S]
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+build="${1:-$root/build}"
+duration="${2:-10}"
+threads="${THREADS:-2}"
+work="$(mktemp -d /tmp/patina-server-bench.XXXXXX)"
+server_pid=""; nginx_conf=""
+cleanup() {
+  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null || true
+  [ -n "$nginx_conf" ] && nginx -c "$nginx_conf" -s stop 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+command -v wrk >/dev/null || { echo "server_bench: needs wrk (apt-get install wrk)" >&2; exit 1; }
+command -v nginx >/dev/null || { echo "server_bench: needs nginx (apt-get install nginx)" >&2; exit 1; }
+
+# 1. A published igea on a fresh data directory, through the real API and one worker.
+data="$work/data"; mkdir -p "$data"
+token="$("$build/bin/patina-server" token create --data "$data" --role staff --label bench)"
+"$build/bin/patina-server" --data "$data" --port 0 --workers 1 --threads "$threads" --web "$work/none" > "$work/server.out" 2>"$work/server.err" &
+server_pid=$!
+for _ in $(seq 100); do grep -q listening "$work/server.out" 2>/dev/null && break; sleep 0.1; done
+port="$(sed -n 's/.*127.0.0.1:\([0-9]*\)\/.*/\1/p' "$work/server.out")"
+api="http://127.0.0.1:$port"
+c() { curl -sf --noproxy '*' "$@"; }
+c -X POST -H "Authorization: Bearer $token" -H 'Content-Type: application/json' \
+  -d '{"name":"igea","scene":{"version":1,"kind":"object","effects":{}}}' "$api/api/models" > /dev/null
+job="$(c -X PUT -H "Authorization: Bearer $token" -H 'Content-Type: application/octet-stream' \
+  --data-binary @"$root/../shared/data/igea.ply" "$api/api/models/1/mesh?filename=igea.ply" | sed 's/.*"job":\([0-9]*\).*/\1/')"
+for _ in $(seq 600); do
+  state="$(c -H "Authorization: Bearer $token" "$api/api/jobs/$job" | sed 's/.*"state":"\([a-z]*\)".*/\1/')"
+  [ "$state" = done ] && break
+  [ "$state" = failed ] && { echo "server_bench: bake failed" >&2; exit 1; }
+  sleep 0.2
+done
+index_url="/api/models/1/versions/1/index.json"
+c "$api$index_url" > "$work/index.json"
+# The largest chunk (the one a client waits longest for).
+node="$(python3 -c 'import json,sys; n=max(json.load(open(sys.argv[1]))["nodes"], key=lambda n: n["bytes"]); print(n["id"], n["bytes"])' "$work/index.json")"
+node_id="${node% *}"; node_bytes="${node#* }"
+chunk_url="/api/models/1/versions/1/nodes/$node_id"
+mkdir -p "$work/www"
+c "$api$chunk_url" > "$work/www/chunk.bin"
+cp "$work/index.json" "$work/www/index.json"
+
+# 2. nginx serving the same bytes as static files, same worker count.
+nginx_port=$((port + 1))
+nginx_conf="$work/nginx.conf"
+cat > "$nginx_conf" <<EOF
+worker_processes $threads;
+pid $work/nginx.pid;
+error_log $work/nginx.err;
+events { worker_connections 1024; }
+http {
+  access_log off;
+  sendfile on;
+  keepalive_requests 1000000;
+  types { application/json json; application/octet-stream bin; }
+  server { listen 127.0.0.1:$nginx_port; root $work/www; etag on; }
+}
+EOF
+nginx -c "$nginx_conf"
+sleep 0.3
+
+run() {  # name url
+  local out; out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency "$2")"
+  local rps mbs p99 errors
+  rps="$(awk '/Requests\/sec/ {print $2}' <<<"$out")"
+  mbs="$(awk '/Transfer\/sec/ {print $2}' <<<"$out")"
+  p99="$(awk '$1=="99%" {print $2}' <<<"$out")"
+  errors="$(grep -E 'Non-2xx|Socket errors' <<<"$out" | tr '\n' ' ' || true)"
+  printf '| %s | %s | %s | %s | %s |\n' "$1" "$rps" "$mbs" "$p99" "${errors:-none}"
+  echo "$rps" > "$work/$1.rps"
+}
+echo "chunk: node $node_id, $node_bytes bytes; index: $(wc -c < "$work/index.json") bytes; wrk -t$threads -c64 -d${duration}s; $(nproc) cores"
+echo "| target | requests/s | transfer/s | p99 latency | errors |"
+echo "|---|---|---|---|---|"
+run "patina-server chunk" "$api$chunk_url"
+run "nginx chunk" "http://127.0.0.1:$nginx_port/chunk.bin"
+run "patina-server index" "$api$index_url"
+run "nginx index" "http://127.0.0.1:$nginx_port/index.json"
+python3 - "$work" <<'EOF'
+import sys
+w = sys.argv[1]
+r = lambda n: float(open(f"{w}/{n}.rps").read())
+print(f"ratio chunk: {r('patina-server chunk') / r('nginx chunk'):.2f}x nginx; "
+      f"ratio index: {r('patina-server index') / r('nginx index'):.2f}x nginx")
+EOF
+echo "server RSS after: $(awk '/VmRSS/ {print $2, $3}' /proc/$server_pid/status)"
