@@ -35,3 +35,11 @@ target_link_libraries(hierarchy_bench PRIVATE patina_bake_lib draco::draco mesho
 patina_set_warnings(hierarchy_bench)
 set_target_properties(hierarchy_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end hierarchy ---
+
+# --- sun and sky: tests/bench/sun_bench.cpp ---
+add_executable(sun_bench sun_bench.cpp)
+target_link_libraries(sun_bench PRIVATE patina_bake_lib)
+target_compile_definitions(sun_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+patina_set_warnings(sun_bench)
+set_target_properties(sun_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end sun and sky ---
