@@ -52,12 +52,13 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
         return !context.cancelled();
       });
   const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  // The last stage that traces the full-resolution mesh (pipeline.h order); released on
+  // cancellation too, so a cancelled bake does not keep its BVH cached.
+  releaseSharedRayScene(state.mesh);
   const int words32 = sun::sunMaskWords(effect.steps);
   if (masks.size() != points.positions.size() * std::size_t(words32)) {
     throw StageError(protocol::failedPrecondition("bake cancelled"));
   }
-  // The last stage that traces the full-resolution mesh (pipeline.h order).
-  releaseSharedRayScene(state.mesh);
 
   const nlohmann::json schedule_json = sun::scheduleToJson(effect, schedule);
   const int words = (effect.steps + kBitsPerWord - 1) / kBitsPerWord;  // uint16 words

@@ -124,6 +124,28 @@ TEST(SunStages, stagesWithoutTheirEffectRefuse) {
   }
 }
 
+TEST(SunStages, cancellationFailsTheSunStage) {
+  BakeInputs inputs;
+  BakeState state;
+  state.inputs = &inputs;
+  state.mesh = testing::relief(32);
+  state.mesh.normals = lighting::areaWeightedNormals(state.mesh);
+  auto dag = buildPatchDag(state.mesh, {});
+  ASSERT_TRUE(dag.isOk()) << dag.status().message();
+  state.dag = std::move(dag).value();
+  inputs.scene.sun = athens(92);
+  BakeObserver observer;
+  observer.cancelled = [] { return true; };
+  try {
+    (void)bakeSunShadows(state, StageContext("bakeSunShadows", observer));
+    FAIL() << "no throw";
+  } catch (const StageError& e) {
+    EXPECT_EQ(e.status().message(), "bake cancelled");
+    EXPECT_EQ(e.status().code(), protocol::StatusCode::kFailedPrecondition);
+  }
+  for (const PatchNode& node : state.dag.nodes) EXPECT_EQ(findAttribute(node, "sunmask"), nullptr);
+}
+
 TEST(SunStages, skyWithoutSunIsOvercastOnly) {
   BakeInputs inputs;
   BakeState state;
