@@ -14,6 +14,9 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   encoding.threads = state.settings.threads;
   encoding.on_progress = [&](double f) { context.progress(f); };
   encoding.cancelled = [&] { return context.cancelled(); };
+  // "An effect that is absent is not stored": without the colour effect the scan's own colours
+  // are not written either (with it, bakeColor attaches the `color` attribute itself).
+  if (!state.inputs->scene.color) state.dag.has_colors = false;
   auto model = encodePatchDag(state.dag, encoding, state.inputs->scene.units);
   if (!model.isOk()) throw StageError(model.status());
   state.index = std::move(model->index);

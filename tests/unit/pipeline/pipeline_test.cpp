@@ -83,6 +83,7 @@ TEST_F(PipelineTest, GeometryOnlyBakePublishesAReadableModelFile) {
             std::set<std::string>(names.begin(), names.end()));
   EXPECT_EQ((*reports)[1].metrics["inputTriangles"], triangles_);
   EXPECT_EQ(outputs(), std::set<std::string>{"model.sqlite"});
+  EXPECT_EQ((*reports)[0].metrics["colors"], true);  // the grid has colours ...
 
   // Read back with the catalog's reader (what the server serves from).
   auto file = catalog::ModelFile::open(dir_ / "model.sqlite");
@@ -91,6 +92,8 @@ TEST_F(PipelineTest, GeometryOnlyBakePublishesAReadableModelFile) {
   EXPECT_EQ(index["format"], "patina-model/1");
   EXPECT_EQ(index["triangles"], triangles_);
   EXPECT_EQ(nlohmann::json::parse((*file)->sceneJson())["units"], "mm");
+  // ... but the scene has no colour effect, so none are stored.
+  for (const auto& a : index["attributes"]) EXPECT_NE(a["name"], "color");
   std::size_t finest = 0;
   for (const auto& node : index["nodes"]) {
     auto chunk = (*file)->chunk(node["id"].get<std::int64_t>());
@@ -166,7 +169,7 @@ TEST_F(PipelineTest, TheWebClientsIndexParserAcceptsThePublishedIndex) {
   std::string line;
   std::getline(in, line);
   ASSERT_EQ(rc, 0) << line;
-  EXPECT_EQ(line, std::to_string(index["nodes"].size()) + " 0 position,normal,color");
+  EXPECT_EQ(line, std::to_string(index["nodes"].size()) + " 0 position,normal");
 }
 
 TEST_F(PipelineTest, BakeCommandRejectsBadOptionsWithTheUsageExitCode) {
