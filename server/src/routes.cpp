@@ -26,8 +26,6 @@ using protocol::StatusOr;
 // ---------------------------------------------------------------------------------------------
 // Router
 
-void Router::add(Route route) { routes_.push_back(std::move(route)); }
-
 namespace {
 
 // Splits "/a/b/c" into {"a","b","c"} (the raw, still percent-encoded segments).
@@ -46,26 +44,29 @@ std::vector<std::string_view> segmentsOf(std::string_view path) {
 
 }  // namespace
 
+void Router::add(Route route) {
+  for (std::string_view segment : segmentsOf(route.pattern)) route.segments.emplace_back(segment);
+  routes_.push_back(std::move(route));
+}
+
 const Route* Router::match(http::verb method, const std::string& path, std::vector<std::string>& params,
                            bool& path_exists) const {
   path_exists = false;
   auto want = segmentsOf(path);
   for (const Route& r : routes_) {
-    auto have = segmentsOf(r.pattern);
+    const auto& have = r.segments;
     if (have.size() != want.size()) continue;
-    std::vector<std::string> values;
     bool ok = true;
     for (std::size_t i = 0; i < have.size() && ok; ++i) {
-      if (have[i].starts_with("{")) {
-        values.emplace_back(want[i]);
-      } else {
-        ok = have[i] == want[i];
-      }
+      ok = have[i].starts_with("{") || have[i] == want[i];
     }
     if (!ok) continue;
     path_exists = true;
     if (r.method == method || (method == http::verb::head && r.method == http::verb::get)) {
-      params = std::move(values);
+      params.clear();
+      for (std::size_t i = 0; i < have.size(); ++i) {
+        if (have[i].starts_with("{")) params.emplace_back(want[i]);
+      }
       return &r;
     }
   }

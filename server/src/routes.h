@@ -52,6 +52,7 @@ struct Route {
   std::function<Response(RequestContext&)> handle;  // kNone / kBuffered
   // kStreamed: checks auth and headers and opens the sink, or returns the refusal.
   std::function<std::variant<Response, std::unique_ptr<BodySink>>(RequestContext&)> open;
+  std::vector<std::string> segments;         // the pattern split once at add() (hot path)
 };
 
 class Router {

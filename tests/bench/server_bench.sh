@@ -45,12 +45,12 @@ c "$api$index_url" > "$work/index.json"
 node="$(python3 -c 'import json,sys; n=max(json.load(open(sys.argv[1]))["nodes"], key=lambda n: n["bytes"]); print(n["id"], n["bytes"])' "$work/index.json")"
 node_id="${node% *}"; node_bytes="${node#* }"
 chunk_url="/api/models/1/versions/1/nodes/$node_id"
-mkdir -p "$work/www"
+mkdir -p "$work/www"; chmod 755 "$work"
 c "$api$chunk_url" > "$work/www/chunk.bin"
-cp "$work/index.json" "$work/www/index.json"
+cp "$work/index.json" "$work/www/index.json"; chmod -R a+rX "$work/www"
 
 # 2. nginx serving the same bytes as static files, same worker count.
-nginx_port=$((port + 1))
+nginx_port="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
 nginx_conf="$work/nginx.conf"
 cat > "$nginx_conf" <<EOF
 worker_processes $threads;
