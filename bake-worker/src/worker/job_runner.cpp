@@ -8,6 +8,7 @@
 #include <exception>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -141,6 +142,35 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
   prepared.inputs.mesh = link;
   prepared.inputs.out = prepared.staging / "model.sqlite";
+  // Photos and the camera registration, when the model has them, by their uploaded names.
+  auto uploaded = [&](const nlohmann::json& sha_json) -> std::optional<fs::path> {
+    if (!sha_json.is_string()) return std::nullopt;
+    std::string h = sha_json.get<std::string>();
+    if (h.size() != 64 || h.find_first_not_of("0123456789abcdef") != std::string::npos) return std::nullopt;
+    fs::path file = fs::absolute(options.data_dir / "uploads" / h);
+    std::error_code exists_ec;
+    if (!fs::is_regular_file(file, exists_ec)) return std::nullopt;
+    return file;
+  };
+  if (inputs.contains("photos") && inputs["photos"].is_object() && !inputs["photos"].empty()) {
+    fs::path photos = prepared.staging / "photos";
+    fs::create_directories(photos, ec);
+    for (const auto& [name, sha_json] : inputs["photos"].items()) {
+      auto file = uploaded(sha_json);
+      if (!file) return protocol::notFound("job " + std::to_string(job.id) + ": photo " + name + " is missing");
+      fs::create_symlink(*file, photos / safeFileName(name), ec);
+      if (ec) return protocol::ioError("cannot link photo " + name + ": " + ec.message());
+    }
+    prepared.inputs.photos_dir = photos;
+  }
+  if (inputs.contains("cameras") && inputs["cameras"].is_object()) {
+    auto file = uploaded(inputs["cameras"]["sha256"]);
+    if (!file) return protocol::notFound("job " + std::to_string(job.id) + ": cameras upload is missing");
+    fs::path cameras = prepared.staging / safeFileName(inputs["cameras"].value("filename", std::string("cameras")));
+    fs::create_symlink(*file, cameras, ec);
+    if (ec) return protocol::ioError("cannot link cameras: " + ec.message());
+    prepared.inputs.cameras = cameras;
+  }
   return prepared;
 }
 
