@@ -335,3 +335,32 @@ TEST_F(ServerIntegrationTest, malformedMeshFailsWithTheIngestMessageAndThePrevio
   }
   EXPECT_EQ(countFiles(dir_.path() / "models"), 1);
 }
+
+TEST_F(ServerIntegrationTest, cancellingARunningBakeStopsItWithoutPublishing) {
+  startServer(1);
+  std::int64_t model = createModel("igea-cancel");
+  std::int64_t job = putMesh(model, readFile(kIgea), "igea.ply");
+  json state;
+  for (int i = 0; i < 600; ++i) {
+    state = httpRequest(server_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", auth()).json();
+    if (state["state"] == "running") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(state["state"], "running") << state.dump();
+  auto cancelled = httpRequest(server_.port(), http::verb::delete_, "/api/jobs/" + std::to_string(job), "", auth());
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  EXPECT_EQ(cancelled.json()["state"], "cancelled");
+  auto again = httpRequest(server_.port(), http::verb::delete_, "/api/jobs/" + std::to_string(job), "", auth());
+  EXPECT_EQ(again.status, 409);
+  EXPECT_EQ(again.json()["error"]["message"], "job " + std::to_string(job) + " is already cancelled");
+  // The worker notices at its next heartbeat, stops, and leaves nothing behind.
+  for (int i = 0; i < 100 && countFiles(dir_.path() / "staging") > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(countFiles(dir_.path() / "staging"), 0);
+  EXPECT_EQ(countFiles(dir_.path() / "models"), 0);
+  auto m = httpRequest(server_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json();
+  EXPECT_TRUE(m["version"].is_null());
+  EXPECT_EQ(waitForJob(server_.port(), staff_, job)["state"], "cancelled");
+}
