@@ -9,6 +9,9 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 port="${PORT:-8080}"
 data="var/demo"
 sample="../shared/data/igea.ply"
+# The sample has neither photos nor scan colours, so its scene asks for what it can show:
+# ambient occlusion (the object preset's colour effect would mark every vertex "no data").
+scene='{"version":1,"kind":"object","effects":{"ambientOcclusion":{"rays":128}}}'
 [ -f "$sample" ] || { echo "run.sh: sample scan $sample is missing (see ../shared/data/README.md)" >&2; exit 66; }
 
 deploy/install-deps.sh
@@ -39,7 +42,7 @@ model="$(curl -fsS "${auth[@]}" "$api/api/models" | tr '{' '\n' | grep -F '"name
 if [ -z "$model" ]; then
   echo "run.sh: creating the sample model and uploading $sample"
   model="$(curl -fsS "${auth[@]}" -H 'Content-Type: application/json' \
-    -d '{"name":"Igea (sample)","scene":{"version":1,"kind":"object"}}' "$api/api/models" | field id)"
+    -d "{\"name\":\"Igea (sample)\",\"scene\":$scene}" "$api/api/models" | field id)"
   job="$(curl -fsS "${auth[@]}" -T "$sample" "$api/api/models/$model/mesh?filename=igea.ply" | field job)"
   echo "run.sh: baking (job $job)"
   while :; do
