@@ -207,6 +207,22 @@ Job readJob(Statement& s) {
   return j;
 }
 
+std::string keyText(std::int64_t id) { return std::to_string(id); }
+const std::string& keyText(const std::string& id) { return id; }
+
+// The one row of `table` whose id is `id`, read by `read`; kNotFound names "<noun> <id>".
+template <typename Row, typename Key>
+StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun,
+                      const Key& id, Row (*read)(Statement&)) {
+  Statement s(db, std::string("SELECT ") + columns + " FROM " + table + " WHERE id = ?");
+  s.bind(1, id);
+  if (!s.step()) {
+    if (s.failed()) return s.error(std::string("cannot read ") + noun);
+    return protocol::notFound(std::string(noun) + " " + keyText(id) + " not found");
+  }
+  return read(s);
+}
+
 constexpr const char* kHotspotColumns =
     "id, model_id, ordinal, px, py, pz, nx, ny, nz, title, body, kind, target, revision, updated_ms";
 Hotspot readHotspot(Statement& s) {
@@ -362,13 +378,7 @@ StatusOr<Model> Catalog::createModel(const std::string& name, const std::string&
 
 StatusOr<Model> Catalog::model(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kModelColumns + " FROM models WHERE id = ?");
-  s.bind(1, id);
-  if (!s.step()) {
-    if (s.failed()) return s.error("cannot read model");
-    return protocol::notFound("model " + std::to_string(id) + " not found");
-  }
-  return readModel(s);
+  return rowById(db_, "models", kModelColumns, "model", id, readModel);
 }
 
 StatusOr<std::vector<Model>> Catalog::listModels() {
@@ -405,13 +415,7 @@ Status Catalog::setModelInputs(std::int64_t id, const std::string& inputs_json) 
 
 StatusOr<Version> Catalog::version(std::int64_t version_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kVersionColumns + " FROM versions WHERE id = ?");
-  s.bind(1, version_id);
-  if (!s.step()) {
-    if (s.failed()) return s.error("cannot read version");
-    return protocol::notFound("version " + std::to_string(version_id) + " not found");
-  }
-  return readVersion(s);
+  return rowById(db_, "versions", kVersionColumns, "version", version_id, readVersion);
 }
 
 StatusOr<Version> Catalog::versionByNumber(std::int64_t model_id, int number) {
@@ -469,13 +473,7 @@ StatusOr<Upload> Catalog::createUpload(std::int64_t length, const std::string& f
 
 StatusOr<Upload> Catalog::upload(const std::string& id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kUploadColumns + " FROM uploads WHERE id = ?");
-  s.bind(1, id);
-  if (!s.step()) {
-    if (s.failed()) return s.error("cannot read upload");
-    return protocol::notFound("upload " + id + " not found");
-  }
-  return readUpload(s);
+  return rowById(db_, "uploads", kUploadColumns, "upload", id, readUpload);
 }
 
 Status Catalog::advanceUpload(const std::string& id, std::int64_t expected_offset,
@@ -535,13 +533,7 @@ StatusOr<Job> Catalog::enqueueJob(std::int64_t model_id, const std::string& inpu
 
 StatusOr<Job> Catalog::job(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
-  s.bind(1, id);
-  if (!s.step()) {
-    if (s.failed()) return s.error("cannot read job");
-    return protocol::notFound("job " + std::to_string(id) + " not found");
-  }
-  return readJob(s);
+  return rowById(db_, "jobs", kJobColumns, "job", id, readJob);
 }
 
 StatusOr<std::vector<Job>> Catalog::listJobs(std::int64_t model_id) {
