@@ -36,6 +36,22 @@ float ulpOf(float magnitude) {
   return std::nextafter(a, std::numeric_limits<float>::infinity()) - a;
 }
 
+// One Embree ray from an origin already in the scene's local (re-centred) frame.
+inline void fillLocalRay(const float (&o)[3], const Vec3f& d, float tnear, float tfar, RTCRay& r) {
+  r.org_x = o[0];
+  r.org_y = o[1];
+  r.org_z = o[2];
+  r.tnear = tnear;
+  r.dir_x = d[0];
+  r.dir_y = d[1];
+  r.dir_z = d[2];
+  r.time = 0.0f;
+  r.tfar = tfar;
+  r.mask = 0xFFFFFFFFu;
+  r.id = 0;
+  r.flags = 0;
+}
+
 }  // namespace
 
 struct RayScene::Impl {
@@ -62,18 +78,7 @@ struct RayScene::Impl {
   void fillRay(const Ray& ray, RTCRay& r) const {
     float o[3];
     toLocal(ray.origin, o);
-    r.org_x = o[0];
-    r.org_y = o[1];
-    r.org_z = o[2];
-    r.tnear = ray.tnear;
-    r.dir_x = ray.direction[0];
-    r.dir_y = ray.direction[1];
-    r.dir_z = ray.direction[2];
-    r.time = 0.0f;
-    r.tfar = ray.tfar;
-    r.mask = 0xFFFFFFFFu;
-    r.id = 0;
-    r.flags = 0;
+    fillLocalRay(o, ray.direction, ray.tnear, ray.tfar, r);
   }
 
   RayHit readHit(const RTCRayHit& rh) const {
@@ -263,20 +268,7 @@ void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> direction
   for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
     const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
     for (unsigned i = 0; i < m; ++i) {
-      RTCRay& r = chunk[i];
-      const Vec3f& d = directions[start + i];
-      r.org_x = o[0];
-      r.org_y = o[1];
-      r.org_z = o[2];
-      r.tnear = tnear;
-      r.dir_x = d[0];
-      r.dir_y = d[1];
-      r.dir_z = d[2];
-      r.time = 0.0f;
-      r.tfar = tfar;
-      r.mask = 0xFFFFFFFFu;
-      r.id = 0;
-      r.flags = 0;
+      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i]);
     }
     rtcOccluded1M(impl_->scene, &context, chunk, m, sizeof(RTCRay));
     for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
@@ -298,20 +290,7 @@ void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directio
   for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
     const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
     for (unsigned i = 0; i < m; ++i) {
-      RTCRay& r = chunk[i].ray;
-      const Vec3f& d = directions[start + i];
-      r.org_x = o[0];
-      r.org_y = o[1];
-      r.org_z = o[2];
-      r.tnear = tnear;
-      r.dir_x = d[0];
-      r.dir_y = d[1];
-      r.dir_z = d[2];
-      r.time = 0.0f;
-      r.tfar = tfar;
-      r.mask = 0xFFFFFFFFu;
-      r.id = 0;
-      r.flags = 0;
+      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i].ray);
       chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
       chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     }
