@@ -210,6 +210,15 @@ Job readJob(Statement& s) {
 std::string keyText(std::int64_t id) { return std::to_string(id); }
 const std::string& keyText(const std::string& id) { return id; }
 
+// Every remaining row of `s`, read by `read`; a step failure becomes `what`.
+template <typename Row>
+StatusOr<std::vector<Row>> allRows(Statement& s, Row (*read)(Statement&), const char* what) {
+  std::vector<Row> out;
+  while (s.step()) out.push_back(read(s));
+  if (s.failed()) return s.error(what);
+  return out;
+}
+
 // The one row of `table` whose id is `id`, read by `read`; kNotFound names "<noun> <id>".
 template <typename Row, typename Key>
 StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun,
@@ -384,10 +393,7 @@ StatusOr<Model> Catalog::model(std::int64_t id) {
 StatusOr<std::vector<Model>> Catalog::listModels() {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kModelColumns + " FROM models ORDER BY id");
-  std::vector<Model> out;
-  while (s.step()) out.push_back(readModel(s));
-  if (s.failed()) return s.error("cannot list models");
-  return out;
+  return allRows(s, readModel, "cannot list models");
 }
 
 Status Catalog::setModelScene(std::int64_t id, const std::string& scene_json) {
@@ -436,10 +442,7 @@ StatusOr<std::vector<Version>> Catalog::listVersions(std::int64_t model_id) {
   Statement s(db_, std::string("SELECT ") + kVersionColumns +
                        " FROM versions WHERE model_id = ? ORDER BY number");
   s.bind(1, model_id);
-  std::vector<Version> out;
-  while (s.step()) out.push_back(readVersion(s));
-  if (s.failed()) return s.error("cannot list versions");
-  return out;
+  return allRows(s, readVersion, "cannot list versions");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -540,10 +543,7 @@ StatusOr<std::vector<Job>> Catalog::listJobs(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE model_id = ? ORDER BY id");
   s.bind(1, model_id);
-  std::vector<Job> out;
-  while (s.step()) out.push_back(readJob(s));
-  if (s.failed()) return s.error("cannot list jobs");
-  return out;
+  return allRows(s, readJob, "cannot list jobs");
 }
 
 StatusOr<std::optional<Job>> Catalog::claimJob(const std::string& worker, std::int64_t lease_ms) {
@@ -782,10 +782,7 @@ StatusOr<std::vector<Hotspot>> Catalog::listHotspots(std::int64_t model_id) {
   Statement s(db_, std::string("SELECT ") + kHotspotColumns +
                        " FROM hotspots WHERE model_id = ? ORDER BY ordinal, id");
   s.bind(1, model_id);
-  std::vector<Hotspot> out;
-  while (s.step()) out.push_back(readHotspot(s));
-  if (s.failed()) return s.error("cannot list hotspots");
-  return out;
+  return allRows(s, readHotspot, "cannot list hotspots");
 }
 
 StatusOr<Hotspot> Catalog::hotspot(std::int64_t model_id, std::int64_t id) {
