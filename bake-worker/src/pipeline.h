@@ -84,6 +84,11 @@ class StageContext {
     if (observer_.on_progress) observer_.on_progress(name_, fraction);
   }
   bool cancelled() const { return observer_.cancelled && observer_.cancelled(); }
+  // Reports progress and says whether to go on: the callback long-running kernels take.
+  bool progressAndContinue(double fraction) const {
+    progress(fraction);
+    return !cancelled();
+  }
 
  private:
   std::string_view name_;

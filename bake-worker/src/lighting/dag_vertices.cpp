@@ -1,5 +1,8 @@
 #include "lighting/dag_vertices.h"
 
+#include "raycast/shared_ray_scene.h"
+
+#include <chrono>
 #include <stdexcept>
 #include <string>
 
@@ -46,6 +49,15 @@ std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points,
     }
   }
   return out;
+}
+
+TracingSetup prepareTracing(const PatchDag& dag, const Mesh& mesh) {
+  TracingSetup setup;
+  const auto t0 = std::chrono::steady_clock::now();
+  setup.scene = sharedRayScene(mesh);
+  setup.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  setup.points = collectDagVertices(dag, mesh);
+  return setup;
 }
 
 }  // namespace patina::bake::lighting

@@ -5,10 +5,12 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "hierarchy/hierarchy.h"
 #include "mesh/mesh.h"
+#include "raycast/ray_scene.h"
 
 namespace patina::bake::lighting {
 
@@ -28,5 +30,14 @@ DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh);
 // For each node, the per-vertex slice of `values` (components per point), in node vertex order.
 std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points,
                               const std::vector<float>& values, int components);
+
+// What every tracing stage starts from: the bake's shared full-resolution RayScene (built on
+// first use, raycast/shared_ray_scene.h), the seconds that took, and the points to shade.
+struct TracingSetup {
+  std::shared_ptr<const RayScene> scene;
+  double build_seconds = 0;
+  DagVertices points;
+};
+TracingSetup prepareTracing(const PatchDag& dag, const Mesh& mesh);
 
 }  // namespace patina::bake::lighting

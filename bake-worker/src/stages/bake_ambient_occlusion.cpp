@@ -19,12 +19,10 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
     throw StageError(protocol::failedPrecondition("the scene has no ambientOcclusion effect"));
   }
   const protocol::AmbientOcclusionEffect& effect = *scene_doc.ambient_occlusion;
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
-  const double build_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+  const lighting::TracingSetup tracing = lighting::prepareTracing(state.dag, state.mesh);
+  const RayScene& scene = *tracing.scene;
+  const double build_seconds = tracing.build_seconds;
+  const lighting::DagVertices& points = tracing.points;
   lighting::TransferOptions options;
   options.rays = effect.rays;
   if (effect.max_distance) options.max_distance = float(*effect.max_distance);
@@ -33,11 +31,8 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
   options.threads = state.settings.threads;
   const auto t1 = std::chrono::steady_clock::now();
   const std::vector<float> values = lighting::computeAmbientOcclusion(
-      *scene, state.mesh, {points.positions, points.normals, points.ids}, options,
-      [&](double f) {
-        context.progress(f);
-        return !context.cancelled();
-      });
+      scene, state.mesh, {points.positions, points.normals, points.ids}, options,
+      [&](double f) { return context.progressAndContinue(f); });
   const double trace_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   if (values.size() != points.positions.size()) {

@@ -24,12 +24,10 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
     throw StageError(protocol::failedPrecondition("the scene has no shOcclusion effect"));
   }
   const protocol::ShOcclusionEffect& effect = *scene_doc.sh_occlusion;
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
-  const double build_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+  const lighting::TracingSetup tracing = lighting::prepareTracing(state.dag, state.mesh);
+  const RayScene& scene = *tracing.scene;
+  const double build_seconds = tracing.build_seconds;
+  const lighting::DagVertices& points = tracing.points;
   lighting::TransferOptions options;
   options.rays = effect.rays;
   options.bounces = effect.bounces;
@@ -38,10 +36,7 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
   const int components = lighting::shCoefficientCount(effect.order);
   const auto t1 = std::chrono::steady_clock::now();
   const std::vector<float> values = lighting::computeTransfer(
-      *scene, state.mesh, {points.positions, points.normals, points.ids}, options, [&](double f) {
-        context.progress(f);
-        return !context.cancelled();
-      });
+      scene, state.mesh, {points.positions, points.normals, points.ids}, options, [&](double f) { return context.progressAndContinue(f); });
   const double trace_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   if (values.size() != points.positions.size() * std::size_t(components)) {

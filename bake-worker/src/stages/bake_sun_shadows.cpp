@@ -41,16 +41,13 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
     steps_up += s.up;
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
-  const double build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+  const lighting::TracingSetup tracing = lighting::prepareTracing(state.dag, state.mesh);
+  const RayScene& scene = *tracing.scene;
+  const double build_seconds = tracing.build_seconds;
+  const lighting::DagVertices& points = tracing.points;
   const auto t1 = std::chrono::steady_clock::now();
   const std::vector<std::uint32_t> masks = sun::computeSunMasks(
-      *scene, points.positions, points.normals, steps, state.settings.threads, [&](double f) {
-        context.progress(f);
-        return !context.cancelled();
-      });
+      scene, points.positions, points.normals, steps, state.settings.threads, [&](double f) { return context.progressAndContinue(f); });
   const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   // The last stage that traces the full-resolution mesh (pipeline.h order); released on
   // cancellation too, so a cancelled bake does not keep its BVH cached.
