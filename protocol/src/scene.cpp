@@ -205,6 +205,7 @@ Status readShOcclusion(const json& value, const std::string& path, ShOcclusionEf
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
   PATINA_RETURN_IF_ERROR(checkFields(value, path, {"order", "rays", "bounces"}, "field"));
   PATINA_RETURN_IF_ERROR(readInt(value, path, "order", 1, 2, out.order));
+  out.rays = defaultShRays(out.order);  // the order's default unless "rays" says otherwise
   PATINA_RETURN_IF_ERROR(readInt(value, path, "rays", 1, 4096, out.rays));
   PATINA_RETURN_IF_ERROR(readInt(value, path, "bounces", 0, 3, out.bounces));
   return Status::ok();
@@ -316,7 +317,8 @@ Scene scenePreset(SceneKind kind) {
     case SceneKind::kSite:
       scene.sun.emplace();
       scene.sky.emplace();
-      scene.sh_occlusion.emplace();
+      // A site is relit by the sun (a raking directional light): order 2 (docs/benchmarks.md).
+      scene.sh_occlusion.emplace(ShOcclusionEffect{.order = 2, .rays = defaultShRays(2)});
       break;
     case SceneKind::kPrint:
       scene.ambient_occlusion.emplace();

@@ -131,7 +131,14 @@ TEST(Scene, canonicalJsonWritesEveryDefault) {
   EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kPrint)).dump(),
             R"({"effects":{"ambientOcclusion":{"bounces":0,"maxDistance":null,"obscurance":false,"rays":128}},"kind":"print","units":"mm","version":1})");
   EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kSite)).dump(),
-            R"({"effects":{"shOcclusion":{"bounces":0,"order":1,"rays":256},"sky":{"or":{"model":"analytic","turbidity":3.0},"probes":null},"sun":{"date":"2000-03-20","latitude":0.0,"longitude":0.0,"northAzimuthDeg":0.0,"steps":92,"timeZone":"+00:00"}},"kind":"site","units":"mm","version":1})");
+            R"({"effects":{"shOcclusion":{"bounces":0,"order":2,"rays":128},"sky":{"or":{"model":"analytic","turbidity":3.0},"probes":null},"sun":{"date":"2000-03-20","latitude":0.0,"longitude":0.0,"northAzimuthDeg":0.0,"steps":92,"timeZone":"+00:00"}},"kind":"site","units":"mm","version":1})");
+}
+
+TEST(Scene, shRaysDefaultFollowsTheOrder) {
+  EXPECT_EQ(parsed(R"({"effects":{"shOcclusion":{}}})").sh_occlusion->rays, 64);
+  EXPECT_EQ(parsed(R"({"effects":{"shOcclusion":{"order":2}}})").sh_occlusion->rays, 128);
+  EXPECT_EQ(parsed(R"({"effects":{"shOcclusion":{"order":2,"rays":32}}})").sh_occlusion->rays, 32);
+  EXPECT_EQ(parsed(R"({"kind":"site"})").sh_occlusion->order, 2);
 }
 
 // --- rejections, each with its exact message -------------------------------------------------

@@ -41,9 +41,14 @@ struct AmbientOcclusionEffect {
   friend bool operator==(const AmbientOcclusionEffect&, const AmbientOcclusionEffect&) = default;
 };
 
+// Rays per vertex when a scene gives none, from the error-versus-time curves in
+// docs/benchmarks.md ("Lighting"): beyond 64 rays order 1's SH truncation error dwarfs its
+// Monte-Carlo error; order 2 needs 128 for its Monte-Carlo error to stay below its truncation.
+constexpr int defaultShRays(int order) { return order >= 2 ? 128 : 64; }
+
 struct ShOcclusionEffect {
   int order = 1;                             // 1 (4 coefficients) or 2 (9)
-  int rays = 256;                            // 1..4096
+  int rays = defaultShRays(1);               // 1..4096; default by order (defaultShRays)
   int bounces = 0;                           // 0..3
   friend bool operator==(const ShOcclusionEffect&, const ShOcclusionEffect&) = default;
 };
