@@ -30,31 +30,41 @@ void checkOrder(int order) {
   }
 }
 
-// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
+}  // namespace
+
 void gaussLegendre(int n, std::vector<double>& nodes, std::vector<double>& weights) {
-  nodes.assign(n, 0.0);
-  weights.assign(n, 0.0);
-  for (int i = 0; i < n; ++i) {
-    double x = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5));
+  if (n < 1) throw std::invalid_argument("gaussLegendre: n must be >= 1");
+  nodes.assign(std::size_t(n), 0.0);
+  weights.assign(std::size_t(n), 0.0);
+  for (int i = 0; i < (n + 1) / 2; ++i) {
+    double x = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5));  // Tricomi's initial guess
     double dp = 0.0;
     for (int iter = 0; iter < 100; ++iter) {
-      double p0 = 1.0, p1 = x;
+      double p0 = 1.0, p1 = x;  // P_0, P_1
       for (int k = 2; k <= n; ++k) {
         const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
         p0 = p1;
         p1 = p2;
       }
-      dp = n * (x * p1 - p0) / (x * x - 1.0);
+      dp = n * (x * p1 - p0) / (x * x - 1.0);  // P_n'(x)
       const double dx = p1 / dp;
       x -= dx;
-      if (std::fabs(dx) < 1e-15) break;
+      if (std::abs(dx) < 1e-16) break;
     }
-    nodes[i] = x;
-    weights[i] = 2.0 / ((1.0 - x * x) * dp * dp);
+    // Recompute P_n' at the converged root for the weight.
+    double p0 = 1.0, p1 = x;
+    for (int k = 2; k <= n; ++k) {
+      const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
+      p0 = p1;
+      p1 = p2;
+    }
+    dp = n * (x * p1 - p0) / (x * x - 1.0);
+    const double w = 2.0 / ((1.0 - x * x) * dp * dp);
+    nodes[std::size_t(i)] = -x;
+    nodes[std::size_t(n - 1 - i)] = x;
+    weights[std::size_t(i)] = weights[std::size_t(n - 1 - i)] = w;
   }
 }
-
-}  // namespace
 
 void evaluateShBasis(int order, const Vec3d& d, double* out) {
   checkOrder(order);

@@ -25,6 +25,11 @@ constexpr int shCoefficientCount(int order) { return (order + 1) * (order + 1); 
 void evaluateShBasis(int order, const Vec3d& direction, double* out);
 void evaluateShBasis(int order, const Vec3f& direction, float* out);
 
+// Gauss-Legendre nodes and weights on [-1, 1] (n >= 1, else std::invalid_argument), by Newton
+// iteration on P_n: exact for polynomials of degree <= 2n - 1. The quadrature of the SH
+// projections here and of the sky (sun/sky_model.h).
+void gaussLegendre(int n, std::vector<double>& nodes, std::vector<double>& weights);
+
 // L_j = integral over the sphere of radiance(w) Y_j(w) dw, by a product Gauss-Legendre (in
 // cos theta) x uniform (in phi) rule that is exact for band-limited functions up to band
 // 2*rings-1, summed in double. `radiance` is called with unit directions.

@@ -94,45 +94,11 @@ double cieOvercastRadiance(const Direction& view, double zenith_luminance) {
   return zenith_luminance * (1.0 + 2.0 * view[2]) / 3.0;
 }
 
-void gaussLegendre(int n, std::vector<double>& nodes, std::vector<double>& weights) {
-  if (n < 1) throw std::invalid_argument("gaussLegendre: n must be >= 1");
-  nodes.assign(std::size_t(n), 0.0);
-  weights.assign(std::size_t(n), 0.0);
-  for (int i = 0; i < (n + 1) / 2; ++i) {
-    double x = std::cos(kPi * (i + 0.75) / (n + 0.5));  // Tricomi's initial guess
-    double dp = 0.0;
-    for (int iter = 0; iter < 100; ++iter) {
-      double p0 = 1.0, p1 = x;  // P_0, P_1
-      for (int k = 2; k <= n; ++k) {
-        const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = n * (x * p1 - p0) / (x * x - 1.0);  // P_n'(x)
-      const double dx = p1 / dp;
-      x -= dx;
-      if (std::abs(dx) < 1e-16) break;
-    }
-    // Recompute P_n' at the converged root for the weight.
-    double p0 = 1.0, p1 = x;
-    for (int k = 2; k <= n; ++k) {
-      const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
-      p0 = p1;
-      p1 = p2;
-    }
-    dp = n * (x * p1 - p0) / (x * x - 1.0);
-    const double w = 2.0 / ((1.0 - x * x) * dp * dp);
-    nodes[std::size_t(i)] = -x;
-    nodes[std::size_t(n - 1 - i)] = x;
-    weights[std::size_t(i)] = weights[std::size_t(n - 1 - i)] = w;
-  }
-}
-
 std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance, int rings,
                                      int segments) {
   if (rings < 1 || segments < 1) throw std::invalid_argument("projectHemisphere: rings and segments must be >= 1");
   std::vector<double> nodes, weights;
-  gaussLegendre(rings, nodes, weights);
+  lighting::gaussLegendre(rings, nodes, weights);
   std::array<Rgb, 9> out{};
   const double dphi = 2.0 * kPi / segments;
   for (int i = 0; i < rings; ++i) {

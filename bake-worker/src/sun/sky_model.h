@@ -45,9 +45,6 @@ double cieOvercastRadiance(const Direction& view, double zenith_luminance);
 std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance,
                                      int rings = 64, int segments = 128);
 
-// Gauss-Legendre nodes and weights on [-1, 1] (n >= 1), by Newton iteration on P_n.
-void gaussLegendre(int n, std::vector<double>& nodes, std::vector<double>& weights);
-
 // Irradiance at a surface of unit normal `normal` from SH radiance coefficients (Ramamoorthi &
 // Hanrahan 2001: E = sum_l A_l sum_m L_lm Y_lm(n), A_0 = pi, A_1 = 2pi/3, A_2 = pi/4).
 Rgb shIrradiance(const std::array<Rgb, 9>& coefficients, const Direction& normal);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "lighting/spherical_harmonics.h"
 #include "sun/sky_model.h"
 
 namespace patina::bake::sun {
@@ -20,7 +21,7 @@ constexpr int kAzimuthal[] = {1, 3, 4, 5, 7, 8};
 double directHorizontalIrradiance(const std::function<Rgb(const Direction&)>& sky, int channel) {
   // Integral of L cos(theta) over the hemisphere, by the same rule with a finer grid.
   std::vector<double> x, w;
-  gaussLegendre(256, x, w);
+  lighting::gaussLegendre(256, x, w);
   double sum = 0;
   const int segments = 512;
   for (std::size_t i = 0; i < x.size(); ++i) {
@@ -35,7 +36,7 @@ double directHorizontalIrradiance(const std::function<Rgb(const Direction&)>& sk
 
 TEST(SkyModel, gaussLegendreIsExactToDegree2nMinus1) {
   std::vector<double> x, w;
-  gaussLegendre(5, x, w);
+  lighting::gaussLegendre(5, x, w);
   double s0 = 0, s8 = 0, s9 = 0;
   for (int i = 0; i < 5; ++i) {
     s0 += w[std::size_t(i)];
@@ -45,7 +46,7 @@ TEST(SkyModel, gaussLegendreIsExactToDegree2nMinus1) {
   EXPECT_NEAR(s0, 2.0, 1e-14);
   EXPECT_NEAR(s8, 2.0 / 9.0, 1e-14);
   EXPECT_NEAR(s9, 0.0, 1e-14);
-  EXPECT_THROW(gaussLegendre(0, x, w), std::invalid_argument);
+  EXPECT_THROW(lighting::gaussLegendre(0, x, w), std::invalid_argument);
 }
 
 TEST(SkyModel, constantSkyProjectsExactly) {
