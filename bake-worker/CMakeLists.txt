@@ -46,6 +46,7 @@ set(patina_bake_sources
   src/color/photo_image.cpp
   src/color/view_maps.cpp
   src/color/color_mapping.cpp
+  src/color/packed_view_store.cpp
   src/color/synthetic_photos.cpp
   src/color/camera_files.cpp
   src/color/color_correction.cpp

@@ -1,6 +1,7 @@
 // Colour-mapping benchmarks (issue 6; results in docs/benchmarks.md "Colour mapping"):
 //   color_bench accuracy [--out-svg F]   ΔE*ab of five blends on the synthetic relief and spot sets
 //   color_bench speed --triangles N --photos K --width W --height H   time per phase, peak RSS
+//   color_bench david   the David-scale case (18M triangles, 60 photos 1920x2560 = 294 MP)
 // Photo sets are rendered into build/bench-data/ first (not timed) and reused when present.
 #include <sys/resource.h>
 
@@ -44,10 +45,11 @@ std::string readFile(const fs::path& p) {
 }
 
 std::vector<ColorPhoto> photoSet(const TexturedMesh& textured, const RayScene& scene, const fs::path& dir, int count,
-                                 int width, int height, const Vec3f& up, double elevation) {
+                                 int width, int height, const Vec3f& up, double elevation, int supersample = 2) {
   if (!fs::exists(dir / "cameras.json")) {
     const auto t = std::chrono::steady_clock::now();
     auto shots = orbitShots(textured.mesh, count, width, height, up, elevation, 2.6, -0.04, 0.01, 11);
+    for (SyntheticShot& shot : shots) shot.supersample = supersample;
     auto rig = writePhotoSet(textured, scene, shots, dir, 0);
     if (!rig.isOk()) {
       std::fprintf(stderr, "%s\n", rig.status().toString().c_str());
@@ -192,22 +194,35 @@ int accuracy(const std::string& svg_path) {
   return 0;
 }
 
-int speed(long long triangles, int count, int width, int height) {
-  const int side = static_cast<int>(std::lround(std::sqrt(triangles / 2.0))) + 1;
+struct SpeedCase {
+  long long triangles = 1000000;
+  int photos = 8, width = 2560, height = 1920;
+  int supersample = 2;       // synthetic rendering only (not timed)
+  bool compact = false;      // Embree COMPACT BVH (the David-scale case: ~72 B/triangle)
+  bool generate_only = false;
+  double cache_mb = -1;      // ColorMappingOptions::cache_bytes in MiB; < 0 keeps the default
+};
+
+int speed(const SpeedCase& c) {
+  const int side = static_cast<int>(std::lround(std::sqrt(c.triangles / 2.0))) + 1;
   const auto t_gen = std::chrono::steady_clock::now();
   TexturedMesh textured = makeTexturedRelief(side);
   std::fprintf(stderr, "relief %d^2: %zu triangles (%.1f s)\n", side, textured.mesh.triangleCount(), seconds(t_gen));
   const fs::path dir = fs::path(PATINA_BINARY_DIR) / "bench-data" /
-                       ("color-speed-" + std::to_string(side) + "-" + std::to_string(count) + "x" + std::to_string(width) + "x" +
-                        std::to_string(height));
+                       ("color-speed-" + std::to_string(side) + "-" + std::to_string(c.photos) + "x" + std::to_string(c.width) +
+                        "x" + std::to_string(c.height) + (c.supersample == 2 ? "" : "-ss" + std::to_string(c.supersample)));
   std::vector<ColorPhoto> photos;
   {
-    RayScene scene(textured.mesh);
-    photos = photoSet(textured, scene, dir, count, width, height, {0, 0, 1}, 50);
+    RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
+    photos = photoSet(textured, scene, dir, c.photos, c.width, c.height, {0, 0, 1}, 50, c.supersample);
   }
+  if (c.generate_only) return 0;
+  // Only the mesh takes part in the mapping: drop the generator's ground truth before measuring.
+  textured.truth = {};
+  textured.truth.shrink_to_fit();
   const double rss_before = peakRssMiB();
   const auto t0 = std::chrono::steady_clock::now();
-  RayScene scene(textured.mesh);
+  RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
   const double bvh = seconds(t0);
   ColorMappingOptions options;
   options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
@@ -219,13 +234,13 @@ int speed(long long triangles, int count, int width, int height) {
   const double total = seconds(t0);
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  const double megapixels = static_cast<double>(count) * width * height / 1e6;
+  const double megapixels = static_cast<double>(c.photos) * c.width * c.height / 1e6;
   std::printf("| triangles | photos | BVH s | masks s (decode / undistort / ray cast / masks) | blend s | report s | total s | covered | peak RSS MiB |\n|---|---|---|---|---|---|---|---|---|\n");
   std::printf("| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f (%.2f / %.2f / %.2f / %.2f) | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before mapping) |\n",
-              textured.mesh.triangleCount(), count, width, height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
+              textured.mesh.triangleCount(), c.photos, c.width, c.height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
               m->seconds_undistort, m->seconds_raycast, m->seconds_weights, m->seconds_blend, m->seconds_report, total,
               static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(), peakRssMiB(), rss_before);
-  std::printf("process CPU time (whole run incl. photo loading setup): user %.1f s, sys %.1f s\n",
+  std::printf("process CPU time (whole run incl. mesh generation): user %.1f s, sys %.1f s\n",
               usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6, usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6);
   return 0;
 }
@@ -240,10 +255,31 @@ int main(int argc, char** argv) {
     return fallback;
   };
   if (!args.empty() && args[0] == "accuracy") return accuracy(option("--out-svg", ""));
-  if (!args.empty() && args[0] == "speed") {
-    return speed(std::stoll(option("--triangles", "1000000")), std::stoi(option("--photos", "8")),
-                 std::stoi(option("--width", "2560")), std::stoi(option("--height", "1920")));
+  auto has = [&](const std::string& name) { return std::find(args.begin(), args.end(), name) != args.end(); };
+  if (!args.empty() && (args[0] == "speed" || args[0] == "david")) {
+    SpeedCase c;
+    if (args[0] == "david") {  // thesis Table 3.1: 18M triangles, 60 photos 1920x2560 (294 MP)
+      c.triangles = 18000000;
+      c.photos = 60;
+      c.width = 1920;
+      c.height = 2560;
+      c.supersample = 1;
+      c.compact = true;
+    }
+    c.triangles = std::stoll(option("--triangles", std::to_string(c.triangles)));
+    c.photos = std::stoi(option("--photos", std::to_string(c.photos)));
+    c.width = std::stoi(option("--width", std::to_string(c.width)));
+    c.height = std::stoi(option("--height", std::to_string(c.height)));
+    c.supersample = std::stoi(option("--supersample", std::to_string(c.supersample)));
+    c.cache_mb = std::stod(option("--cache-mb", "-1"));
+    c.compact = c.compact || has("--compact");
+    c.generate_only = has("--generate-only");
+    return speed(c);
   }
-  std::fprintf(stderr, "usage: color_bench accuracy [--out-svg F] | speed [--triangles N --photos K --width W --height H]\n");
+  std::fprintf(stderr,
+               "usage: color_bench accuracy [--out-svg F]\n"
+               "       color_bench speed [--triangles N --photos K --width W --height H --cache-mb M --compact]\n"
+               "       color_bench david [same flags; defaults 18M triangles, 60 photos 1920x2560, compact BVH]\n"
+               "       (--generate-only renders the photo set and stops; --supersample S for the renderer)\n");
   return 64;
 }

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <future>
 #include <mutex>
 
 namespace patina::bake::color {
@@ -12,11 +13,128 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+// One image's sample of one point: the bilinear colour over the visible pixels of its 2x2
+// footprint, weighted by the packed weight mask.
 struct Sample {
-  std::uint32_t point;
-  float weight;  // for the report only (the blend itself uses the double weight)
-  Rgb color;
+  double weight = 0;
+  Rgb color{0, 0, 0};
 };
+
+// The points an image may see, grouped by the packed tile that holds their 2x2 footprint (a
+// counting sort, so each tile is fetched once per pass and its points are visited in order).
+struct TileGroups {
+  std::vector<std::uint32_t> tile;    // tile index per group
+  std::vector<std::size_t> begin;     // group g: points[begin[g] .. begin[g + 1])
+  std::vector<std::uint32_t> points;
+};
+
+// Projection of point i into camera: false when it is behind, outside the frame or (with
+// normals) back-facing; else its undistorted pixel, depth and tan of its view angle.
+struct Projection {
+  double u, v, z, tan_theta;
+};
+inline bool project(const MeshCamera& camera, const Vec3f& p, const Vec3f* normal, Projection& out) {
+  const auto pc = camera.toCamera(p);
+  const double z = pc[2];
+  if (!(z > 0)) return false;
+  const auto uv = camera.undistortedPixel(pc);
+  if (!(uv[0] >= 0 && uv[1] >= 0 && uv[0] <= camera.width() && uv[1] <= camera.height())) return false;
+  // View angle from the point's normal: back-facing points are not seen (§3.7).
+  double tan_theta = 0;
+  if (normal) {
+    const Vec3f c = camera.center();
+    const double vx = c[0] - p[0], vy = c[1] - p[1], vz = c[2] - p[2];
+    const double len = std::sqrt(vx * vx + vy * vy + vz * vz);
+    const Vec3f& nn = *normal;
+    const double cosine = (nn[0] * vx + nn[1] * vy + nn[2] * vz) / len;
+    if (!(cosine > 0)) return false;
+    tan_theta = std::min(20.0, std::sqrt(std::max(0.0, 1 - cosine * cosine)) / cosine);
+  }
+  out = {uv[0], uv[1], z, tan_theta};
+  return true;
+}
+
+inline void footprint(const Projection& pr, int w, int h, int& x0, int& y0, double& fu, double& fv) {
+  fu = std::clamp(pr.u - 0.5, 0.0, w - 1.0);
+  fv = std::clamp(pr.v - 0.5, 0.0, h - 1.0);
+  x0 = static_cast<int>(fu);
+  y0 = static_cast<int>(fv);
+}
+
+TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> positions, std::span<const Vec3f> normals,
+                       int tile_size, int tiles_x, int tiles_y, int threads) {
+  const std::size_t n = positions.size();
+  const bool have_normals = normals.size() == n;
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  std::vector<std::uint32_t> tile_of(n);
+  const int w = camera.width(), h = camera.height();
+  parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      Projection pr;
+      if (!project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr)) {
+        tile_of[i] = kNone;
+        continue;
+      }
+      int x0, y0;
+      double fu, fv;
+      footprint(pr, w, h, x0, y0, fu, fv);
+      tile_of[i] = static_cast<std::uint32_t>((y0 / tile_size) * tiles_x + x0 / tile_size);
+    }
+  });
+  const std::size_t tiles = static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y);
+  std::vector<std::size_t> start(tiles + 1, 0);
+  for (std::uint32_t t : tile_of) {
+    if (t != kNone) ++start[t + 1];
+  }
+  for (std::size_t t = 0; t < tiles; ++t) start[t + 1] += start[t];
+  TileGroups groups;
+  groups.points.resize(start[tiles]);
+  std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (tile_of[i] != kNone) groups.points[fill[tile_of[i]]++] = static_cast<std::uint32_t>(i);
+  }
+  for (std::size_t t = 0; t < tiles; ++t) {
+    if (start[t + 1] == start[t]) continue;
+    groups.tile.push_back(static_cast<std::uint32_t>(t));
+    groups.begin.push_back(start[t]);
+  }
+  groups.begin.push_back(start[tiles]);
+  return groups;
+}
+
+// The sample of a projected point from its tile (which holds the whole 2x2 footprint): the
+// 2x2 pixels around the point; any nearer surface hides it; pixels of a farther surface
+// (across a silhouette) do not contribute to its sample.
+bool samplePoint(const Projection& pr, const PackedTile& tile, int w, int h, double f, double depth_tolerance,
+                 Sample& out) {
+  int x0, y0;
+  double fu, fv;
+  footprint(pr, w, h, x0, y0, fu, fv);
+  const double z = pr.z;
+  const double tolerance = z * (depth_tolerance + 2.0 * pr.tan_theta / f);
+  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+  const double ax = fu - x0, ay = fv - y0;
+  const int xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
+  const double bw[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  double weight = 0, bsum = 0;
+  std::array<double, 3> color{0, 0, 0};
+  for (int q = 0; q < 4; ++q) {
+    const PackedPixel& px = tile.at(xs[q], ys[q]);
+    const double zq = px.depth;
+    if (!std::isfinite(zq)) continue;
+    if (zq < z - tolerance) return false;
+    if (zq > z + tolerance) continue;
+    const double wq = bw[q] * px.weight();
+    bsum += bw[q];
+    weight += wq;
+    for (int ch = 0; ch < 3; ++ch) color[ch] += wq * px.rgb[ch];
+  }
+  if (!(weight > 0) || !(bsum > 0)) return false;
+  out.color = {static_cast<float>(color[0] / weight), static_cast<float>(color[1] / weight),
+               static_cast<float>(color[2] / weight)};
+  out.weight = weight / bsum;  // bilinear weight, renormalised over used pixels
+  return true;
+}
 
 // The nearest depth of any point inside any camera's frustum: the depth mask's normaliser, so
 // that (z_near / z)^2 stays in (0, 1] over the whole image set (§3.4.2).
@@ -63,8 +181,11 @@ nlohmann::json ColorMapping::toJson() const {
           {"secondsUndistort", seconds_undistort},
           {"secondsRaycast", seconds_raycast},
           {"secondsWeights", seconds_weights},
+          {"secondsPack", seconds_pack},
+          {"secondsDecodeWork", seconds_decode_work},
           {"secondsBlend", seconds_blend},
           {"secondsReport", seconds_report},
+          {"packedTiles", cache.toJson()},
           {"images", images_json}};
 }
 
@@ -85,7 +206,72 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
   if (options.mode == BlendMode::kBestSingle) best_weight.assign(n, 0.0);
   result.colors.assign(n, Rgb{0, 0, 0});
   std::vector<std::uint16_t> count(n, 0);
-  std::vector<std::vector<Sample>> samples(photos.size());
+  PackedViewStore store(options.temp_dir, options.cache_bytes, options.tile_size, photos.size());
+  if (!store.status().isOk()) return store.status();
+  std::vector<std::uint8_t> packed(photos.size(), 0);
+  const int tile_size = store.tileSize();
+
+  // Every sample of packed image k: fn(group, point, sample), the groups of one tile each,
+  // spread over threads (parallel) or in order. A point belongs to one group, so fn may
+  // update per-point state without locks.
+  auto forEachSample = [&](std::size_t k, bool parallel, auto&& fn) {
+    const MeshCamera& camera = cameras[k];
+    const int w = camera.width(), h = camera.height();
+    const double f = 0.5 * (camera.fx() + camera.fy());
+    const int tiles_x = store.tilesX(k);
+    const TileGroups groups = groupByTile(camera, positions, normals, tile_size, tiles_x,
+                                          (h + tile_size - 1) / tile_size, options.threads);
+    auto run = [&](std::size_t g0, std::size_t g1) {
+      for (std::size_t g = g0; g < g1; ++g) {
+        const int tx = static_cast<int>(groups.tile[g] % static_cast<std::uint32_t>(tiles_x));
+        const int ty = static_cast<int>(groups.tile[g] / static_cast<std::uint32_t>(tiles_x));
+        const std::shared_ptr<const PackedTile> tile = store.tile(k, tx, ty);
+        if (!tile) continue;  // no surface there (or a read error: ioStatus() says)
+        for (std::size_t j = groups.begin[g]; j < groups.begin[g + 1]; ++j) {
+          const std::uint32_t i = groups.points[j];
+          Projection pr;
+          Sample sample;
+          if (!project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr)) continue;
+          if (!samplePoint(pr, *tile, w, h, f, options.depth_tolerance, sample)) continue;
+          fn(g, i, sample);
+        }
+      }
+    };
+    if (parallel) {
+      parallelFor(groups.tile.size(), options.threads, run);
+    } else {
+      run(0, groups.tile.size());
+    }
+    return groups.tile.size();
+  };
+
+  // Photo k + 1 decodes (with its accepted correction) in the background while k is processed.
+  auto skipped = [&](std::size_t k) { return photos[k].weight_scale <= 0 || !std::isfinite(result.z_near); };
+  struct Decoded {
+    protocol::StatusOr<PhotoImage> image;
+    double seconds;
+  };
+  auto decode = [&photos](std::size_t k) {
+    const auto t = Clock::now();
+    protocol::StatusOr<PhotoImage> image = readPhoto(photos[k].file);
+    if (image.isOk() && photos[k].correction) {
+      ColorCorrection accepted;
+      accepted.matrix = *photos[k].correction;
+      PhotoImage& im = *image;
+      for (std::size_t i = 0; i < im.pixelCount(); ++i) {
+        const Rgb c = applyColorCorrection(accepted, {im.rgb[i * 3], im.rgb[i * 3 + 1], im.rgb[i * 3 + 2]});
+        for (std::size_t ch = 0; ch < 3; ++ch) im.rgb[i * 3 + ch] = std::max(0.0f, c[ch]);
+      }
+    }
+    return Decoded{std::move(image), secondsSince(t)};
+  };
+  auto nextToDecode = [&](std::size_t from) {
+    while (from < photos.size() && skipped(from)) ++from;
+    return from;
+  };
+  std::size_t pending_index = nextToDecode(0);
+  std::future<Decoded> pending;
+  if (pending_index < photos.size()) pending = std::async(std::launch::async, decode, pending_index);
 
   for (std::size_t k = 0; k < photos.size(); ++k) {
     if (options.cancelled && options.cancelled()) return protocol::failedPrecondition("bake cancelled");
@@ -95,23 +281,20 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     quality.image = photo.camera.image;
     quality.weight_scale = photo.weight_scale;
     const auto t_image = Clock::now();
-    if (photo.weight_scale <= 0 || !std::isfinite(result.z_near)) {
+    if (skipped(k)) {
       result.images.push_back(quality);
       continue;
     }
 
-    // --- masks: one photo, its maps and its weight mask (§3.4) ---
+    // --- masks: one photo, its maps and its weight mask (§3.4), packed into tiles (§3.7) ---
     auto t0 = Clock::now();
-    PATINA_ASSIGN_OR_RETURN(PhotoImage image, readPhoto(photo.file));
-    if (photo.correction) {
-      ColorCorrection accepted;
-      accepted.matrix = *photo.correction;
-      for (std::size_t i = 0; i < image.pixelCount(); ++i) {
-        const Rgb c = applyColorCorrection(accepted, {image.rgb[i * 3], image.rgb[i * 3 + 1], image.rgb[i * 3 + 2]});
-        for (std::size_t ch = 0; ch < 3; ++ch) image.rgb[i * 3 + ch] = std::max(0.0f, c[ch]);
-      }
-    }
+    Decoded decoded = pending.get();
+    pending_index = nextToDecode(k + 1);
+    if (pending_index < photos.size()) pending = std::async(std::launch::async, decode, pending_index);
     result.seconds_decode += secondsSince(t0);
+    result.seconds_decode_work += decoded.seconds;
+    if (!decoded.image.isOk()) return decoded.image.status();
+    PhotoImage image = std::move(*decoded.image);
     if (image.width != photo.camera.width || image.height != photo.camera.height) {
       return protocol::invalidArgument(
           photo.file.filename().string() + ": photo is " + std::to_string(image.width) + "x" +
@@ -124,85 +307,31 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     image = PhotoImage{};  // release the decoded photo early
     result.seconds_undistort += secondsSince(t_phase);
     t_phase = Clock::now();
-    const ViewMaps maps = renderViewMaps(scene, camera, options.threads);
+    ViewMaps maps = renderViewMaps(scene, camera, options.threads);
     result.seconds_raycast += secondsSince(t_phase);
     t_phase = Clock::now();
-    std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
+    const std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
     result.seconds_weights += secondsSince(t_phase);
-    if (photo.weight_scale != 1.0) {
-      for (double& w : weights) w *= photo.weight_scale;
-    }
+    t_phase = Clock::now();
+    PATINA_RETURN_IF_ERROR(store.addImage(k, maps, undistorted, weights, photo.weight_scale, options.threads));
+    packed[k] = 1;
+    result.seconds_pack += secondsSince(t_phase);
     result.seconds_masks += secondsSince(t0);
 
-    // --- blend: project every point, test visibility, sample, accumulate (§3.5) ---
+    // --- blend: project every point, sort by tile, test visibility, sample, accumulate (§3.5) ---
     t0 = Clock::now();
-    const int w = camera.width(), h = camera.height();
-    const double f = 0.5 * (camera.fx() + camera.fy());
-    const Vec3f c = camera.center();
-    std::mutex samples_mutex;
-    parallelFor(n, options.threads, [&](std::size_t begin, std::size_t end) {
-      std::vector<Sample> local;
-      for (std::size_t i = begin; i < end; ++i) {
-        const Vec3f& p = positions[i];
-        const auto pc = camera.toCamera(p);
-        const double z = pc[2];
-        if (!(z > 0)) continue;
-        const auto uv = camera.undistortedPixel(pc);
-        if (!(uv[0] >= 0 && uv[1] >= 0 && uv[0] <= w && uv[1] <= h)) continue;
-        // View angle from the point's normal: back-facing points are not seen (§3.7).
-        double tan_theta = 0;
-        if (have_normals) {
-          const double vx = c[0] - p[0], vy = c[1] - p[1], vz = c[2] - p[2];
-          const double len = std::sqrt(vx * vx + vy * vy + vz * vz);
-          const Vec3f& nn = normals[i];
-          const double cosine = (nn[0] * vx + nn[1] * vy + nn[2] * vz) / len;
-          if (!(cosine > 0)) continue;
-          tan_theta = std::min(20.0, std::sqrt(std::max(0.0, 1 - cosine * cosine)) / cosine);
+    forEachSample(k, true, [&](std::size_t, std::uint32_t i, const Sample& sample) {
+      if (options.mode == BlendMode::kBestSingle) {
+        if (sample.weight > best_weight[i]) {
+          best_weight[i] = sample.weight;
+          result.colors[i] = sample.color;
         }
-        const double tolerance = z * (options.depth_tolerance + 2.0 * tan_theta / f);
-        // The 2x2 pixels around the point: any nearer surface hides it; pixels of a farther
-        // surface (across a silhouette) do not contribute to its sample.
-        const double fu = std::clamp(uv[0] - 0.5, 0.0, w - 1.0), fv = std::clamp(uv[1] - 0.5, 0.0, h - 1.0);
-        const int x0 = static_cast<int>(fu), y0 = static_cast<int>(fv);
-        const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-        const double ax = fu - x0, ay = fv - y0;
-        const int xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
-        const double bw[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
-        bool hidden = false;
-        double weight = 0, bsum = 0;
-        std::array<double, 3> color{0, 0, 0};
-        for (int q = 0; q < 4; ++q) {
-          const std::size_t pix = static_cast<std::size_t>(ys[q]) * static_cast<std::size_t>(w) + static_cast<std::size_t>(xs[q]);
-          const double zq = maps.depth[pix];
-          if (!std::isfinite(zq)) continue;
-          if (zq < z - tolerance) {
-            hidden = true;
-            break;
-          }
-          if (zq > z + tolerance) continue;
-          const double wq = bw[q] * weights[pix];
-          bsum += bw[q];
-          weight += wq;
-          for (int ch = 0; ch < 3; ++ch) color[ch] += wq * undistorted.rgb[pix * 3 + static_cast<std::size_t>(ch)];
-        }
-        if (hidden || !(weight > 0) || !(bsum > 0)) continue;
-        const Rgb sample{static_cast<float>(color[0] / weight), static_cast<float>(color[1] / weight),
-                         static_cast<float>(color[2] / weight)};
-        const double sample_weight = weight / bsum;  // bilinear weight, renormalised over used pixels
-        if (options.mode == BlendMode::kBestSingle) {
-          if (sample_weight > best_weight[i]) {
-            best_weight[i] = sample_weight;
-            result.colors[i] = sample;
-          }
-        } else {
-          blend[i].add(sample_weight, sample);
-        }
-        if (count[i] < 0xffff) ++count[i];
-        local.push_back({static_cast<std::uint32_t>(i), static_cast<float>(sample_weight), sample});
+      } else {
+        blend[i].add(sample.weight, sample.color);
       }
-      std::lock_guard<std::mutex> lock(samples_mutex);
-      samples[k].insert(samples[k].end(), local.begin(), local.end());
+      if (count[i] < 0xffff) ++count[i];
     });
+    PATINA_RETURN_IF_ERROR(store.ioStatus());
     result.seconds_blend += secondsSince(t0);
     quality.seconds = secondsSince(t_image);
     result.images.push_back(quality);
@@ -224,27 +353,49 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
                           static_cast<float>(blend[i].mean[2])};
     }
   }
+  blend = {};
+  best_weight = {};
   std::vector<Lab> blended_lab(n);
   parallelFor(n, options.threads, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       if (count[i]) blended_lab[i] = linearRgbToLab(result.colors[i]);
     }
   });
-  std::vector<double> coherences;
-  for (std::size_t k = 0; k < samples.size(); ++k) {
-    ImageQuality& q = result.images[k];
-    if (samples[k].empty()) continue;
+  struct GroupStats {
+    std::uint64_t points = 0;
     double total = 0, weighted_error = 0;
-    q.min_weight = std::numeric_limits<double>::infinity();
-    for (const Sample& s : samples[k]) {
-      total += s.weight;
-      q.min_weight = std::min(q.min_weight, static_cast<double>(s.weight));
-      q.max_weight = std::max(q.max_weight, static_cast<double>(s.weight));
-      weighted_error += s.weight * deltaE76(linearRgbToLab(s.color), blended_lab[s.point]);
+    double min_weight = std::numeric_limits<double>::infinity(), max_weight = 0;
+  };
+  std::vector<double> coherences;
+  for (std::size_t k = 0; k < photos.size(); ++k) {
+    if (!packed[k]) continue;
+    if (options.cancelled && options.cancelled()) return protocol::failedPrecondition("bake cancelled");
+    std::vector<GroupStats> per_group(static_cast<std::size_t>(store.tilesX(k)) *
+                                      static_cast<std::size_t>((cameras[k].height() + tile_size - 1) / tile_size));
+    forEachSample(k, true, [&](std::size_t g, std::uint32_t i, const Sample& sample) {
+      GroupStats& s = per_group[g];
+      ++s.points;
+      s.total += sample.weight;
+      s.min_weight = std::min(s.min_weight, sample.weight);
+      s.max_weight = std::max(s.max_weight, sample.weight);
+      s.weighted_error += sample.weight * deltaE76(linearRgbToLab(sample.color), blended_lab[i]);
+    });
+    PATINA_RETURN_IF_ERROR(store.ioStatus());
+    ImageQuality& q = result.images[k];
+    GroupStats all;
+    for (const GroupStats& s : per_group) {
+      all.points += s.points;
+      all.total += s.total;
+      all.weighted_error += s.weighted_error;
+      all.min_weight = std::min(all.min_weight, s.min_weight);
+      all.max_weight = std::max(all.max_weight, s.max_weight);
     }
-    q.points = samples[k].size();
-    q.mean_weight = total / static_cast<double>(q.points);
-    q.coherence = total > 0 ? weighted_error / total : 0;
+    if (all.points == 0) continue;
+    q.points = all.points;
+    q.min_weight = all.min_weight;
+    q.max_weight = all.max_weight;
+    q.mean_weight = all.total / static_cast<double>(q.points);
+    q.coherence = all.total > 0 ? all.weighted_error / all.total : 0;
     coherences.push_back(q.coherence);
   }
   if (!coherences.empty()) {
@@ -255,16 +406,19 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
       ImageQuality& q = result.images[k];
       q.flagged = q.points > 0 && q.coherence > options.coherence_threshold && q.coherence > 2 * median;
       if (!q.flagged) continue;
+      // The flagged image's samples once more, in point order, for its proposed correction.
       std::vector<Rgb> source, target;
       std::vector<double> weight;
-      for (const Sample& s : samples[k]) {
-        source.push_back(s.color);
-        target.push_back(result.colors[s.point]);
-        weight.push_back(s.weight);
-      }
+      forEachSample(k, false, [&](std::size_t, std::uint32_t i, const Sample& sample) {
+        source.push_back(sample.color);
+        target.push_back(result.colors[i]);
+        weight.push_back(sample.weight);
+      });
+      PATINA_RETURN_IF_ERROR(store.ioStatus());
       q.correction = proposeColorCorrection(source, target, weight);
     }
   }
+  result.cache = store.stats();
   result.seconds_report = secondsSince(t_report);
   return result;
 }

@@ -1,11 +1,15 @@
 // Photo colour mapping (thesis ch. 3): masked weighted blending of registered photos onto a set
 // of surface points (the vertices of every hierarchy node, each full-resolution vertex once).
 //
-// Photos are processed one at a time (§3.7): decode, undistort, ray cast depth and angle maps,
-// build the weight mask, then project every point into that image, test visibility against the
-// depth map and fold the bilinear sample into the point's running weighted mean. Peak memory is
-// one photo's maps plus per-point accumulators plus the samples kept for the quality report;
-// it does not grow with the number of photos beyond those samples.
+// Photos are processed one at a time (§3.7): decode (the next photo decodes in the background
+// while this one is processed), undistort, ray cast depth and angle maps, build the weight
+// mask, and pack colour, depth and weight into tiles (packed_view_store.h: a bounded LRU that
+// spills to per-image packed files). Then every point is projected into that image, the
+// points are sorted by tile, and each tile's points are tested for visibility against the
+// depth and fold their bilinear sample into the running weighted mean. The quality report is a
+// second pass over the packed images (the samples are read again, not kept). Peak memory is
+// two decoded photos and one photo's maps, the tile cache's limit, and per-point accumulators:
+// it does not grow with the number or the size of the photos.
 //
 // Based on: Callieri 2008 (thesis) §3.3 (masked blending function), §3.4 (weighting masks),
 // §3.5 (per-vertex application), §3.6 (per-image quality report).
@@ -23,6 +27,7 @@
 
 #include "color/color_correction.h"
 #include "color/color_space.h"
+#include "color/packed_view_store.h"
 #include "color/view_maps.h"
 #include "mesh/mesh.h"
 #include "patina/protocol/camera.h"
@@ -56,6 +61,11 @@ struct ColorMappingOptions {
   // its samples and the blended colours) exceeds both this and twice the median over images.
   double coherence_threshold = 5.0;
   int threads = 0;
+  // Out-of-core (§3.7): the packed tiles kept in memory at most (the rest spill to per-image
+  // files under temp_dir, default the system temporary directory), and their size in pixels.
+  std::size_t cache_bytes = std::size_t{1} << 30;
+  std::filesystem::path temp_dir;
+  int tile_size = 64;
   std::function<void(double)> on_progress;
   std::function<bool()> cancelled;
 };
@@ -80,13 +90,16 @@ struct ColorMapping {
   std::vector<ImageQuality> images;       // one per photo, in input order
   std::uint64_t covered_points = 0;
   double seconds_masks = 0;               // decode, undistort, depth/angle maps, weight masks:
-  double seconds_decode = 0;              //   of which photo decoding,
+  double seconds_decode = 0;              //   of which waiting for photo decoding,
   double seconds_undistort = 0;           //   resampling through the lens model,
   double seconds_raycast = 0;             //   depth/angle maps (Embree),
-  double seconds_weights = 0;             //   border/focus/stencil masks and their product
+  double seconds_weights = 0;             //   border/focus/stencil masks and their product,
+  double seconds_pack = 0;                //   packing them into tiles
+  double seconds_decode_work = 0;         // decoding itself (a background thread: overlaps the rest)
   double seconds_blend = 0;               // projection, visibility, sampling, accumulation
   double seconds_report = 0;
   double z_near = 0;                      // nearest depth over the image set (depth mask)
+  PackedViewStats cache;                  // the packed tiles' LRU: hits, misses, evictions, spills
   nlohmann::json toJson() const;          // stage metrics (no per-point data)
 };
 

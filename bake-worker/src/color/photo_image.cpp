@@ -40,6 +40,40 @@ protocol::StatusOr<PhotoImage> readPhoto(const std::filesystem::path& file, std:
   // Keep alpha unassociated: the stencil reads alpha, and colour must not be premultiplied.
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);
+  // The common case (8-bit, no EXIF rotation: what cameras and the synthetic sets write) reads
+  // the codes straight into one buffer and converts them by table; everything else goes
+  // through ImageBuf (float decode, reorientation).
+  if (auto in = OIIO::ImageInput::open(file.string(), &config)) {
+    const OIIO::ImageSpec& spec = in->spec();
+    const bool simple = spec.format.basetype == OIIO::TypeDesc::UINT8 && spec.get_int_attribute("Orientation", 1) == 1 &&
+                        spec.width >= 1 && spec.height >= 1 && spec.nchannels >= 1 && spec.nchannels <= 4 &&
+                        spec.depth <= 1;
+    if (simple) {
+      if (static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) > max_pixels) {
+        return protocol::invalidArgument(file.string() + ": image is " + std::to_string(spec.width) + "x" +
+                                         std::to_string(spec.height) + ", over the limit of " +
+                                         std::to_string(max_pixels) + " pixels");
+      }
+      const int channels = spec.nchannels;
+      PhotoImage photo;
+      photo.width = spec.width;
+      photo.height = spec.height;
+      std::vector<std::uint8_t> codes(photo.pixelCount() * static_cast<std::size_t>(channels));
+      if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, codes.data())) {
+        return protocol::invalidArgument(file.string() + ": cannot decode (" + in->geterror() + ")");
+      }
+      const int alpha_channel = spec.alpha_channel >= 0 ? spec.alpha_channel : (channels == 4 ? 3 : (channels == 2 ? 1 : -1));
+      photo.rgb.resize(photo.pixelCount() * 3);
+      if (alpha_channel >= 0) photo.alpha.resize(photo.pixelCount());
+      const bool grey = channels < 3;
+      for (std::size_t i = 0; i < photo.pixelCount(); ++i) {
+        const std::uint8_t* p = &codes[i * static_cast<std::size_t>(channels)];
+        for (int c = 0; c < 3; ++c) photo.rgb[i * 3 + static_cast<std::size_t>(c)] = srgb8ToLinear(p[grey ? 0 : c]);
+        if (alpha_channel >= 0) photo.alpha[i] = static_cast<float>(p[alpha_channel]) / 255.0f;
+      }
+      return photo;
+    }
+  }
   OIIO::ImageBuf source(file.string(), 0, 0, nullptr, &config);
   if (!source.init_spec(file.string(), 0, 0)) {
     return protocol::unsupported(file.string() + ": not a readable image (" + source.geterror() + ")");

@@ -314,10 +314,11 @@ PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const
         Rgb sum{0, 0, 0};
         float covered = 0;
         int samples = 0;
-        for (int sy = 0; sy < 2; ++sy) {
-          for (int sx = 0; sx < 2; ++sx) {
-            const double u = static_cast<double>(col) + 0.25 + 0.5 * sx;
-            const double v = static_cast<double>(row) + 0.25 + 0.5 * sy;
+        const int ss = std::max(1, shot.supersample);
+        for (int sy = 0; sy < ss; ++sy) {
+          for (int sx = 0; sx < ss; ++sx) {
+            const double u = static_cast<double>(col) + (0.5 + sx) / ss;
+            const double v = static_cast<double>(row) + (0.5 + sy) / ss;
             double x = 0, y = 0;
             if (!camera.undistortPixel(u, v, x, y)) continue;
             ++samples;

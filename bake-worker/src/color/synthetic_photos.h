@@ -52,6 +52,7 @@ struct SyntheticShot {
   double light_strength = 0.1;
   double noise_sigma = 0.01;                   // Gaussian, in sRGB units, before 8-bit rounding
   std::uint64_t seed = 1;
+  int supersample = 2;                         // rays per pixel side (2: 2x2 samples per pixel)
 };
 
 // `count` (>= 4) cameras orbiting the mesh's bounding sphere at `distance` radii, looking at
@@ -62,7 +63,7 @@ std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, in
                                       const Vec3f& up, double elevation_deg, double distance,
                                       double k1, double k2, std::uint64_t seed);
 
-// Renders one shot (2x2 supersampling through the distorted camera). Alpha is present only for
+// Renders one shot (supersample x supersample rays per pixel through the distorted camera). Alpha is present only for
 // a shot with an occluder.
 PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot,
                       int threads);

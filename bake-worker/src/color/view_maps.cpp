@@ -88,27 +88,37 @@ ViewMaps renderViewMaps(const RayScene& scene, const MeshCamera& camera, int thr
   maps.depth.assign(w * static_cast<std::size_t>(maps.height), std::numeric_limits<float>::infinity());
   maps.cosine.assign(maps.depth.size(), 0.0f);
   const Vec3f origin = camera.center();
-  parallelFor(static_cast<std::size_t>(maps.height), threads, [&](std::size_t row0, std::size_t row1) {
-    std::vector<Ray> rays(w);
-    std::vector<RayHit> hits(w);
-    for (std::size_t row = row0; row < row1; ++row) {
-      const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
-      for (std::size_t col = 0; col < w; ++col) {
-        const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
-        rays[col].origin = origin;
-        rays[col].direction = camera.rayDirection(x, y);
-        rays[col].tnear = 0.0f;
-        rays[col].tfar = std::numeric_limits<float>::infinity();
+  // Rays in square blocks of 16x16 pixels (one Embree stream chunk each): neighbouring rays
+  // traverse the same BVH nodes, which a long row segment does not.
+  constexpr int kBlock = 16;
+  const int blocks_x = (maps.width + kBlock - 1) / kBlock, blocks_y = (maps.height + kBlock - 1) / kBlock;
+  parallelFor(static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y), threads, [&](std::size_t b0, std::size_t b1) {
+    std::vector<Ray> rays(kBlock * kBlock);
+    std::vector<RayHit> hits(kBlock * kBlock);
+    std::vector<std::size_t> pixel(kBlock * kBlock);
+    for (std::size_t b = b0; b < b1; ++b) {
+      const int bx = static_cast<int>(b % static_cast<std::size_t>(blocks_x)) * kBlock;
+      const int by = static_cast<int>(b / static_cast<std::size_t>(blocks_x)) * kBlock;
+      std::size_t m = 0;
+      for (int row = by; row < std::min(by + kBlock, maps.height); ++row) {
+        const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
+        for (int col = bx; col < std::min(bx + kBlock, maps.width); ++col, ++m) {
+          const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
+          rays[m].origin = origin;
+          rays[m].direction = camera.rayDirection(x, y);
+          rays[m].tnear = 0.0f;
+          rays[m].tfar = std::numeric_limits<float>::infinity();
+          pixel[m] = static_cast<std::size_t>(row) * w + static_cast<std::size_t>(col);
+        }
       }
-      scene.intersectBatch(rays, hits);
-      for (std::size_t col = 0; col < w; ++col) {
-        if (!hits[col].hit) continue;
-        const Vec3f& d = rays[col].direction;
-        const Vec3f& n = hits[col].geometric_normal;
+      scene.intersectBatch(std::span<const Ray>(rays.data(), m), std::span<RayHit>(hits.data(), m));
+      for (std::size_t r = 0; r < m; ++r) {
+        if (!hits[r].hit) continue;
+        const Vec3f& d = rays[r].direction;
+        const Vec3f& n = hits[r].geometric_normal;
         const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        const std::size_t i = row * w + col;
-        maps.depth[i] = hits[col].distance;  // t along a direction whose camera z is 1
-        maps.cosine[i] = std::min(1.0f, std::abs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / len);
+        maps.depth[pixel[r]] = hits[r].distance;  // t along a direction whose camera z is 1
+        maps.cosine[pixel[r]] = std::min(1.0f, std::abs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / len);
       }
     }
   });
@@ -162,11 +172,10 @@ UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camer
   return out;
 }
 
-std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& photo, const MaskOptions& options) {
+std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& photo, const MaskOptions& options,
+                              int threads) {
   const int w = maps.width, h = maps.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  constexpr float kFar = 1e30f;
-  std::vector<float> dist(n, kFar);
   auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
   const float step = static_cast<float>(options.discontinuity);
   auto surface = [&](std::size_t i) { return std::isfinite(maps.depth[i]) && photo.valid[i]; };
@@ -175,56 +184,76 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
     const float za = maps.depth[a], zb = maps.depth[b];
     return std::abs(za - zb) > step * std::min(za, zb);
   };
+  // Exact Euclidean distance to the nearest seed (Felzenszwalb & Huttenlocher 2012): a 1D
+  // distance along each row, then the lower envelope of parabolas down each column; both
+  // passes are independent per row / per column, so they run on every thread.
   // Seeds: no surface, no photo data, or a depth step to a 4-neighbour (a silhouette).
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = idx(x, y);
-      bool seed = !surface(i);
-      if (!seed && x > 0) seed = jump(i, idx(x - 1, y));
-      if (!seed && x + 1 < w) seed = jump(i, idx(x + 1, y));
-      if (!seed && y > 0) seed = jump(i, idx(x, y - 1));
-      if (!seed && y + 1 < h) seed = jump(i, idx(x, y + 1));
-      if (seed) dist[i] = 0;
-    }
-  }
-  // Two-pass chamfer distance (1, sqrt 2): a close, continuous stand-in for the geodesic distance.
-  constexpr float kDiagonal = 1.41421356f;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      float& d = dist[idx(x, y)];
-      if (x > 0) d = std::min(d, dist[idx(x - 1, y)] + 1);
-      if (y > 0) {
-        d = std::min(d, dist[idx(x, y - 1)] + 1);
-        if (x > 0) d = std::min(d, dist[idx(x - 1, y - 1)] + kDiagonal);
-        if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y - 1)] + kDiagonal);
+  const float kFar = static_cast<float>(w + h + 2);  // farther than any pixel can be
+  std::vector<float> row_distance(n);
+  parallelFor(static_cast<std::size_t>(h), threads, [&](std::size_t y0, std::size_t y1) {
+    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+      float* g = &row_distance[idx(0, y)];
+      for (int x = 0; x < w; ++x) {
+        const std::size_t i = idx(x, y);
+        bool seed = !surface(i);
+        if (!seed && x > 0) seed = jump(i, idx(x - 1, y));
+        if (!seed && x + 1 < w) seed = jump(i, idx(x + 1, y));
+        if (!seed && y > 0) seed = jump(i, idx(x, y - 1));
+        if (!seed && y + 1 < h) seed = jump(i, idx(x, y + 1));
+        g[x] = seed ? 0.0f : kFar;
       }
+      for (int x = 1; x < w; ++x) g[x] = std::min(g[x], g[x - 1] + 1);
+      for (int x = w - 2; x >= 0; --x) g[x] = std::min(g[x], g[x + 1] + 1);
     }
-  }
-  for (int y = h - 1; y >= 0; --y) {
-    for (int x = w - 1; x >= 0; --x) {
-      float& d = dist[idx(x, y)];
-      if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y)] + 1);
-      if (y + 1 < h) {
-        d = std::min(d, dist[idx(x, y + 1)] + 1);
-        if (x + 1 < w) d = std::min(d, dist[idx(x + 1, y + 1)] + kDiagonal);
-        if (x > 0) d = std::min(d, dist[idx(x - 1, y + 1)] + kDiagonal);
-      }
-    }
-  }
+  });
   const float ramp = static_cast<float>(std::max(1.0, options.border_ramp * std::min(w, h)));
   std::vector<float> mask(n);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      // Distance to the image edge, exact: pixel centres lie 0.5 inside it.
-      const float edge = std::min({x + 0.5f, y + 0.5f, w - x - 0.5f, h - y - 0.5f});
-      const float d = std::min(dist[idx(x, y)], edge);
-      mask[idx(x, y)] = static_cast<float>(kMinimumMask) + static_cast<float>(1 - kMinimumMask) * std::min(1.0f, d / ramp);
+  parallelFor(static_cast<std::size_t>(w), threads, [&](std::size_t x0, std::size_t x1) {
+    std::vector<double> f(static_cast<std::size_t>(h)), z(static_cast<std::size_t>(h) + 1);
+    std::vector<int> v(static_cast<std::size_t>(h));
+    for (int x = static_cast<int>(x0); x < static_cast<int>(x1); ++x) {
+      for (int y = 0; y < h; ++y) {
+        const double g = row_distance[idx(x, y)];
+        f[static_cast<std::size_t>(y)] = g * g;
+      }
+      // Lower envelope of the parabolas y' -> f(y') + (y - y')^2.
+      int k = 0;
+      v[0] = 0;
+      z[0] = -std::numeric_limits<double>::infinity();
+      z[1] = std::numeric_limits<double>::infinity();
+      for (int q = 1; q < h; ++q) {
+        double sq = 0;
+        for (;;) {
+          const int p = v[static_cast<std::size_t>(k)];
+          sq = ((f[static_cast<std::size_t>(q)] + double(q) * q) - (f[static_cast<std::size_t>(p)] + double(p) * p)) /
+               (2.0 * (q - p));
+          if (sq <= z[static_cast<std::size_t>(k)] && k > 0) {
+            --k;
+            continue;
+          }
+          break;
+        }
+        ++k;
+        v[static_cast<std::size_t>(k)] = q;
+        z[static_cast<std::size_t>(k)] = sq;
+        z[static_cast<std::size_t>(k) + 1] = std::numeric_limits<double>::infinity();
+      }
+      k = 0;
+      for (int y = 0; y < h; ++y) {
+        while (z[static_cast<std::size_t>(k) + 1] < y) ++k;
+        const int p = v[static_cast<std::size_t>(k)];
+        const double d2 = double(y - p) * (y - p) + f[static_cast<std::size_t>(p)];
+        // Distance to the image edge, exact: pixel centres lie 0.5 inside it.
+        const float edge = std::min({x + 0.5f, y + 0.5f, w - x - 0.5f, h - y - 0.5f});
+        const float d = std::min(static_cast<float>(std::sqrt(d2)), edge);
+        mask[idx(x, y)] = static_cast<float>(kMinimumMask) + static_cast<float>(1 - kMinimumMask) * std::min(1.0f, d / ramp);
+      }
     }
-  }
+  });
   return mask;
 }
 
-std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options) {
+std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads) {
   const int w = photo.width, h = photo.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
@@ -236,41 +265,65 @@ std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& o
     return t;
   }();
   std::vector<float> luma(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const float y = std::clamp(0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2], 0.0f, 1.0f);
-    const float f = y * 4096.0f;
-    const auto k = std::min<std::size_t>(static_cast<std::size_t>(f), 4095);
-    luma[i] = kEncode[k] + (f - static_cast<float>(k)) * (kEncode[k + 1] - kEncode[k]);
-  }
-  // Summed-area table of the squared 4-neighbour Laplacian (edges clamped).
-  std::vector<double> sat((static_cast<std::size_t>(w) + 1) * (static_cast<std::size_t>(h) + 1), 0.0);
-  auto s = [&](int x, int y) -> double& { return sat[static_cast<std::size_t>(y) * (static_cast<std::size_t>(w) + 1) + static_cast<std::size_t>(x)]; };
-  for (int y = 0; y < h; ++y) {
-    double row = 0;
-    for (int x = 0; x < w; ++x) {
-      const float c = luma[idx(x, y)];
-      const float lap = luma[idx(std::max(x - 1, 0), y)] + luma[idx(std::min(x + 1, w - 1), y)] +
-                        luma[idx(x, std::max(y - 1, 0))] + luma[idx(x, std::min(y + 1, h - 1))] - 4 * c;
-      row += static_cast<double>(lap) * lap;
-      s(x + 1, y + 1) = s(x + 1, y) + row;
+  parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const float y = std::clamp(0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2], 0.0f, 1.0f);
+      const float f = y * 4096.0f;
+      const auto k = std::min<std::size_t>(static_cast<std::size_t>(f), 4095);
+      luma[i] = kEncode[k] + (f - static_cast<float>(k)) * (kEncode[k + 1] - kEncode[k]);
     }
-  }
+  });
+  // Box sum of the squared 4-neighbour Laplacian (edges clamped) over the window, separable:
+  // running sums along each row, then down each column, in double.
   const int r = std::max(2, static_cast<int>(std::lround(options.focus_window * std::min(w, h))));
-  std::vector<float> mask(n);
-  for (int y = 0; y < h; ++y) {
-    const int y0 = std::max(0, y - r), y1 = std::min(h, y + r + 1);
-    for (int x = 0; x < w; ++x) {
-      const int x0 = std::max(0, x - r), x1 = std::min(w, x + r + 1);
-      const double energy = (s(x1, y1) - s(x0, y1) - s(x1, y0) + s(x0, y0)) /
-                            (static_cast<double>(x1 - x0) * (y1 - y0));
-      const double focus = energy / (energy + options.focus_reference);
-      mask[idx(x, y)] = static_cast<float>(std::max(kMinimumMask, focus));
+  std::vector<double> across(n);
+  parallelFor(static_cast<std::size_t>(h), threads, [&](std::size_t y0, std::size_t y1) {
+    std::vector<double> energy(static_cast<std::size_t>(w));
+    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+      for (int x = 0; x < w; ++x) {
+        const float c = luma[idx(x, y)];
+        const float lap = luma[idx(std::max(x - 1, 0), y)] + luma[idx(std::min(x + 1, w - 1), y)] +
+                          luma[idx(x, std::max(y - 1, 0))] + luma[idx(x, std::min(y + 1, h - 1))] - 4 * c;
+        energy[static_cast<std::size_t>(x)] = static_cast<double>(lap) * lap;
+      }
+      double sum = 0;
+      int lo = 0, hi = 0;  // sum over energy[lo, hi)
+      for (int x = 0; x < w; ++x) {
+        const int want_lo = std::max(0, x - r), want_hi = std::min(w, x + r + 1);
+        while (hi < want_hi) sum += energy[static_cast<std::size_t>(hi++)];
+        while (lo < want_lo) sum -= energy[static_cast<std::size_t>(lo++)];
+        across[idx(x, y)] = sum;
+      }
     }
-  }
+  });
+  std::vector<float> mask(n);
+  parallelFor(static_cast<std::size_t>(w), threads, [&](std::size_t x0, std::size_t x1) {
+    const std::size_t cols = x1 - x0;
+    std::vector<double> sum(cols, 0.0);
+    int lo = 0, hi = 0;  // rows [lo, hi) summed
+    for (int y = 0; y < h; ++y) {
+      const int want_lo = std::max(0, y - r), want_hi = std::min(h, y + r + 1);
+      for (; hi < want_hi; ++hi) {
+        const double* row = &across[idx(static_cast<int>(x0), hi)];
+        for (std::size_t c = 0; c < cols; ++c) sum[c] += row[c];
+      }
+      for (; lo < want_lo; ++lo) {
+        const double* row = &across[idx(static_cast<int>(x0), lo)];
+        for (std::size_t c = 0; c < cols; ++c) sum[c] -= row[c];
+      }
+      for (std::size_t c = 0; c < cols; ++c) {
+        const int x = static_cast<int>(x0 + c);
+        const int wx = std::min(w, x + r + 1) - std::max(0, x - r);
+        const double energy = std::max(0.0, sum[c]) / (static_cast<double>(wx) * (want_hi - want_lo));
+        const double focus = energy / (energy + options.focus_reference);
+        mask[idx(x, y)] = static_cast<float>(std::max(kMinimumMask, focus));
+      }
+    }
+  });
   return mask;
 }
 
-std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options) {
+std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads) {
   const std::size_t n = static_cast<std::size_t>(photo.width) * static_cast<std::size_t>(photo.height);
   std::vector<float> mask(n, 1.0f);
   // The marker's sRGB8 range (±2 codes) as linear bounds, midway to the next code outside it.
@@ -280,11 +333,13 @@ std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions&
     lo[c] = m - 2 <= 0 ? -1.0f : srgbToLinear((m - 2.5f) / 255.0f);
     hi[c] = m + 2 >= 255 ? 2.0f : srgbToLinear((m + 2.5f) / 255.0f);
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!photo.alpha.empty()) mask[i] = photo.alpha[i];
-    const float* p = &photo.rgb[i * 3];
-    if (p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] && p[2] <= hi[2]) mask[i] = 0.0f;
-  }
+  parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      if (!photo.alpha.empty()) mask[i] = photo.alpha[i];
+      const float* p = &photo.rgb[i * 3];
+      if (p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] && p[2] <= hi[2]) mask[i] = 0.0f;
+    }
+  });
   return mask;
 }
 
@@ -293,9 +348,9 @@ std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhot
   using protocol::ColorMask;
   auto uses = [&](ColorMask m) { return std::find(options.masks.begin(), options.masks.end(), m) != options.masks.end(); };
   std::vector<float> border, focus, stencil;
-  if (uses(ColorMask::kBorder)) border = borderMask(maps, photo, options);
-  if (uses(ColorMask::kFocus)) focus = focusMask(photo, options);
-  if (uses(ColorMask::kStencil)) stencil = stencilMask(photo, options);
+  if (uses(ColorMask::kBorder)) border = borderMask(maps, photo, options, threads);
+  if (uses(ColorMask::kFocus)) focus = focusMask(photo, options, threads);
+  if (uses(ColorMask::kStencil)) stencil = stencilMask(photo, options, threads);
   const bool angle = uses(ColorMask::kAngle), depth = uses(ColorMask::kDepth);
   std::vector<double> weights(maps.depth.size(), 0.0);
   parallelFor(weights.size(), threads, [&](std::size_t begin, std::size_t end) {

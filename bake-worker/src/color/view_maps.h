@@ -105,9 +105,12 @@ std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhot
                                      double z_near, const MaskOptions& options, int threads);
 
 // The individual masks, for tests and the report (same definitions as above).
-std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& photo, const MaskOptions& options);
-std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options);
-std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options);
+// Border distance is the exact Euclidean distance (in pixels) to the nearest seed; focus
+// energy a separable box sum. Each runs on `threads` (0 = every hardware thread).
+std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& photo, const MaskOptions& options,
+                              int threads = 0);
+std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads = 0);
+std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads = 0);
 
 // Runs fn(begin, end) over [0, n) split into contiguous chunks on up to `threads` threads.
 void parallelFor(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& fn);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -286,6 +287,120 @@ TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
   auto missing = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
   ASSERT_FALSE(missing.isOk());
   EXPECT_EQ(missing.status().code(), protocol::StatusCode::kNotFound);
+}
+
+// --- out-of-core (§3.7): packed per-image tiles through a bounded LRU ------------------------
+
+std::size_t filesUnder(const fs::path& dir) {
+  std::size_t count = 0;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return 0;
+  for (const auto& entry : fs::recursive_directory_iterator(dir, ec)) count += entry.is_regular_file();
+  return count;
+}
+
+std::size_t entriesUnder(const fs::path& dir) {
+  std::size_t count = 0;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return 0;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) count += !entry.path().empty();
+  return count;
+}
+
+TEST_F(ColorMappingTest, aTinyTileCacheGivesExactlyTheColoursOfAnUnboundedOne) {
+  const auto& mesh = relief().textured.mesh;
+  const fs::path temp = processDir() / "packed-tiny";
+  fs::create_directories(temp);
+  ColorMappingOptions unbounded;
+  unbounded.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
+  unbounded.threads = 2;
+  unbounded.cache_bytes = std::numeric_limits<std::size_t>::max();
+  unbounded.temp_dir = temp;
+  ColorMappingOptions tiny = unbounded;
+  tiny.cache_bytes = 1;   // one tile resident at a time: every other access goes to the packed files
+  tiny.tile_size = 16;    // and a different tiling: the apron makes the footprint the same
+  std::size_t files_seen = 0;
+  tiny.on_progress = [&](double) { files_seen = std::max(files_seen, filesUnder(temp)); };
+  auto a = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, unbounded);
+  ASSERT_TRUE(a.isOk()) << a.status().toString();
+  EXPECT_EQ(filesUnder(temp), 0u);
+  auto b = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, tiny);
+  ASSERT_TRUE(b.isOk()) << b.status().toString();
+  ASSERT_EQ(a->colors.size(), b->colors.size());
+  EXPECT_GT(a->covered_points, mesh.positions.size() / 2);
+  for (std::size_t i = 0; i < a->colors.size(); ++i) {
+    ASSERT_EQ(a->coverage[i], b->coverage[i]) << i;
+    for (int c = 0; c < 3; ++c) ASSERT_EQ(a->colors[i][c], b->colors[i][c]) << i;
+  }
+  for (std::size_t k = 0; k < a->images.size(); ++k) {
+    EXPECT_EQ(a->images[k].points, b->images[k].points);
+    EXPECT_EQ(a->images[k].flagged, b->images[k].flagged);
+    EXPECT_NEAR(a->images[k].coherence, b->images[k].coherence, 1e-9 * (1 + a->images[k].coherence));
+  }
+  // The unbounded cache never spills; the tiny one evicts, writes and reads back, and never
+  // holds more than one tile (17 x 17 pixels with the apron, 20 bytes each).
+  EXPECT_GT(a->cache.tiles, 0u);
+  EXPECT_EQ(a->cache.evictions, 0u);
+  EXPECT_EQ(a->cache.tiles_written, 0u);
+  EXPECT_EQ(a->cache.misses, 0u);
+  EXPECT_GT(a->cache.hits, 0u);
+  EXPECT_GT(b->cache.evictions, b->cache.tiles / 2);
+  EXPECT_GT(b->cache.tiles_written, 0u);
+  EXPECT_GT(b->cache.misses, 0u);
+  EXPECT_GT(b->cache.bytes_read, 0u);
+  EXPECT_LE(b->cache.peak_resident_bytes, 17u * 17u * sizeof(PackedPixel));
+  EXPECT_GT(b->cache.empty_tiles, 0u);  // the sky around the relief is not stored
+  EXPECT_GT(files_seen, 0u);            // packed files existed while mapping...
+  EXPECT_EQ(entriesUnder(temp), 0u);    // ...and are gone with their directory on success
+  const nlohmann::json metrics = b->toJson();
+  EXPECT_EQ(metrics["packedTiles"]["evictions"], b->cache.evictions);
+  EXPECT_EQ(metrics["packedTiles"]["limitBytes"], 1);
+}
+
+TEST_F(ColorMappingTest, packedFilesAreRemovedOnFailureAndCancellation) {
+  const auto& mesh = relief().textured.mesh;
+  const fs::path temp = processDir() / "packed-abort";
+  fs::create_directories(temp);
+  ColorMappingOptions options;
+  options.threads = 2;
+  options.cache_bytes = 1;
+  options.tile_size = 16;
+  options.temp_dir = temp;
+  std::size_t files_seen = 0, progress_calls = 0;
+  options.on_progress = [&](double) {
+    ++progress_calls;
+    files_seen = std::max(files_seen, filesUnder(temp));
+  };
+  options.cancelled = [&] { return progress_calls >= 3; };
+  auto cancelled = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, options);
+  ASSERT_FALSE(cancelled.isOk());
+  EXPECT_EQ(cancelled.status().message(), "bake cancelled");
+  EXPECT_GT(files_seen, 0u);
+  EXPECT_EQ(entriesUnder(temp), 0u);
+
+  // A photo that cannot be read after three have been packed (and spilled).
+  std::vector<ColorPhoto> photos = relief().photos;
+  photos[3].file = relief().dir / "missing.png";
+  options.cancelled = nullptr;
+  files_seen = progress_calls = 0;
+  auto failed = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photos, options);
+  ASSERT_FALSE(failed.isOk());
+  EXPECT_EQ(failed.status().code(), protocol::StatusCode::kNotFound);
+  EXPECT_EQ(failed.status().message(), (relief().dir / "missing.png").string() + ": photo not found");
+  EXPECT_EQ(progress_calls, 3u);
+  EXPECT_GT(files_seen, 0u);
+  EXPECT_EQ(entriesUnder(temp), 0u);
+}
+
+TEST(PackedViewStore, reportsAnUnusableDirectory) {
+  const fs::path file = processDir() / "not-a-directory";
+  fs::create_directories(processDir());
+  std::ofstream(file) << "x";
+  PackedViewStore store(file, 1, 16, 1);
+  EXPECT_EQ(store.status().code(), protocol::StatusCode::kIoError);
+  EXPECT_EQ(store.status().message().rfind((file / "patina-color-").string(), 0), 0u) << store.status().message();
+  std::error_code ec;
+  fs::remove(file, ec);
 }
 
 // --- stability: grazing views, silhouettes, photos that see nothing ---------------------------
