@@ -152,9 +152,69 @@ Status readChoice(const json& object, const std::string& path, const char* name,
 
 // --- one function per effect ---------------------------------------------------------------
 
+// One entry of effects.color.images (scene.h ColorImageAdjustment).
+Status readColorImage(const json& value, const std::string& path, ColorImageAdjustment& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"weight", "excluded", "correction"}, "field"));
+  if (auto it = value.find("weight"); it != value.end()) {
+    const double w = it->is_number() ? it->get<double>() : 0.0;
+    if (!it->is_number() || (w != 1.0 && w != 0.5 && w != 0.25)) {
+      return fieldError(child(path, "weight"), "one of 1, 0.5, 0.25", *it);
+    }
+    out.weight = w;
+  }
+  PATINA_RETURN_IF_ERROR(readBool(value, path, "excluded", out.excluded));
+  auto it = value.find("correction");
+  if (it == value.end() || it->is_null()) return Status::ok();
+  const std::string field = child(path, "correction");
+  if (!it->is_array() || it->size() != 16) {
+    return fieldError(field, "null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ)", *it);
+  }
+  std::array<double, 16> matrix{};
+  const std::string bound = formatNumber(kMaxCorrectionMagnitude);
+  for (std::size_t i = 0; i < 16; ++i) {
+    const json& element = (*it)[i];
+    const double v = element.is_number() ? element.get<double>() : 0.0;
+    if (!element.is_number() || !std::isfinite(v) || std::abs(v) > kMaxCorrectionMagnitude) {
+      return fieldError(field + "[" + std::to_string(i) + "]", "a number in [-" + bound + ", " + bound + "]",
+                        element);
+    }
+    matrix[i] = v;
+  }
+  if (matrix[12] != 0 || matrix[13] != 0 || matrix[14] != 0 || matrix[15] != 1) {
+    return invalidArgument(field + ": the last row must be 0, 0, 0, 1 (an affine matrix), got " +
+                           describe(json::array({matrix[12], matrix[13], matrix[14], matrix[15]})));
+  }
+  out.correction = matrix;
+  return Status::ok();
+}
+
+Status readColorImages(const json& value, const std::string& path,
+                       std::map<std::string, ColorImageAdjustment>& out) {
+  if (!value.is_object()) return fieldError(path, "an object of photo adjustments by photo name", value);
+  if (value.size() > kMaxColorImages) {
+    return invalidArgument(path + ": at most " + std::to_string(kMaxColorImages) + " photos, got " +
+                           std::to_string(value.size()));
+  }
+  for (const auto& item : value.items()) {
+    const std::string entry_path = child(path, item.key());
+    if (!isPhotoName(item.key())) {
+      return invalidArgument(entry_path +
+                             ": not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.')");
+    }
+    ColorImageAdjustment adjustment;
+    PATINA_RETURN_IF_ERROR(readColorImage(item.value(), entry_path, adjustment));
+    if (!adjustment.isDefault()) out[item.key()] = adjustment;  // the canonical form has no no-ops
+  }
+  return Status::ok();
+}
+
 Status readColor(const json& value, const std::string& path, ColorEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks", "images"}, "field"));
+  if (auto images = value.find("images"); images != value.end()) {
+    PATINA_RETURN_IF_ERROR(readColorImages(*images, child(path, "images"), out.images));
+  }
   auto it = value.find("masks");
   if (it == value.end()) return Status::ok();
   const std::string field = child(path, "masks");
@@ -286,6 +346,16 @@ int twoDigits(std::string_view s, std::size_t at) { return (s[at] - '0') * 10 + 
 
 }  // namespace
 
+bool isPhotoName(std::string_view name) {
+  if (name.empty() || name.size() > 100 || name[0] == '.') return false;
+  for (char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                    c == '-' || c == '_';
+    if (!ok) return false;
+  }
+  return true;
+}
+
 const char* sceneKindName(SceneKind kind) {
   switch (kind) {
     case SceneKind::kObject: return "object";
@@ -414,6 +484,18 @@ json sceneToJson(const Scene& scene) {
     json masks = json::array();
     for (ColorMask m : scene.color->masks) masks.push_back(colorMaskName(m));
     effects["color"] = {{"masks", masks}};
+    // Only what staff changed: an absent member is its default (scene.h ColorImageAdjustment).
+    if (!scene.color->images.empty()) {
+      json images = json::object();
+      for (const auto& [name, adjustment] : scene.color->images) {
+        json entry = json::object();
+        if (adjustment.weight != 1.0) entry["weight"] = adjustment.weight;
+        if (adjustment.excluded) entry["excluded"] = true;
+        if (adjustment.correction) entry["correction"] = *adjustment.correction;
+        images[name] = entry;
+      }
+      effects["color"]["images"] = images;
+    }
   }
   if (const auto& ao = scene.ambient_occlusion) {
     effects["ambientOcclusion"] = {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -286,6 +287,111 @@ TEST(Scene, truncatesLongValuesInMessages) {
   EXPECT_EQ(rejection(R"({"kind":")" + long_kind + "\"}"),
             R"(scene.kind: must be one of "object", "site", "print", got ")" +
                 std::string(59, 'k') + "...");
+}
+
+// --- effects.color.images: staff adjustments from the colour quality report (issue 6 item 4) ---
+
+TEST(Scene, colorImagesParseWeightExclusionAndCorrection) {
+  Scene s = parsed(withEffect(
+      R"("color":{"images":{"shot_1.png":{"weight":0.5,"correction":[1.1,0,0,0.01, 0,0.9,0,0, 0,0,1,0, 0,0,0,1]},)"
+      R"("IMG-2.jpg":{"excluded":true},"c.tif":{"weight":0.25}}})"));
+  ASSERT_TRUE(s.color);
+  ASSERT_EQ(s.color->images.size(), 3u);
+  const ColorImageAdjustment& shot = s.color->images.at("shot_1.png");
+  EXPECT_EQ(shot.weight, 0.5);
+  EXPECT_FALSE(shot.excluded);
+  ASSERT_TRUE(shot.correction);
+  EXPECT_EQ((*shot.correction)[0], 1.1);
+  EXPECT_EQ((*shot.correction)[3], 0.01);
+  EXPECT_EQ((*shot.correction)[15], 1.0);
+  EXPECT_TRUE(s.color->images.at("IMG-2.jpg").excluded);
+  EXPECT_EQ(s.color->images.at("IMG-2.jpg").weight, 1.0);
+  EXPECT_EQ(s.color->images.at("c.tif").weight, 0.25);
+  // masks keep their default beside images
+  EXPECT_EQ(s.color->masks, ColorEffect{}.masks);
+}
+
+TEST(Scene, colorImagesCanonicalFormOmitsDefaults) {
+  Scene s = parsed(withEffect(
+      R"("color":{"masks":["angle"],"images":{"b.png":{"weight":1,"excluded":true,"correction":null},)"
+      R"("a.png":{"weight":0.5,"excluded":false},"same.png":{"weight":1,"excluded":false,"correction":null},"empty.png":{}}})"));
+  EXPECT_EQ(s.color->images.size(), 2u) << "all-default entries are dropped";
+  EXPECT_EQ(sceneToJson(s)["effects"]["color"].dump(),
+            R"({"images":{"a.png":{"weight":0.5},"b.png":{"excluded":true}},"masks":["angle"]})");
+  // without adjustments the colour effect's canonical JSON is what it always was (bake cache keys)
+  Scene plain = parsed(withEffect(R"("color":{"images":{"a.png":{}}})"));
+  EXPECT_EQ(sceneToJson(plain)["effects"]["color"].dump(), R"({"masks":["angle","depth","border"]})");
+  EXPECT_EQ(plain, parsed(withEffect(R"("color":{})")));
+}
+
+TEST(Scene, colorImagesRoundTripThroughCanonicalJson) {
+  Scene s = parsed(withEffect(
+      R"("color":{"images":{"x.png":{"weight":0.25,"excluded":true,)"
+      R"("correction":[0.8123456789012345,0.1,-0.2,0.003, 0.01,1.2,0,-0.004, 0,0,0.95,0, 0,0,0,1]}}})"));
+  json canonical = sceneToJson(s);
+  StatusOr<Scene> again = sceneFromJson(canonical);
+  ASSERT_TRUE(again.isOk()) << again.status().toString();
+  EXPECT_EQ(*again, s);
+  EXPECT_EQ(sceneToJson(*again).dump(), canonical.dump());
+  EXPECT_EQ((*again->color->images.at("x.png").correction)[0], 0.8123456789012345);
+}
+
+TEST(Scene, colorImagesRejectBadNamesAndValues) {
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":[]})")),
+            "scene.effects.color.images: must be an object of photo adjustments by photo name, got []");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"../x.png":{}}})")),
+            R"(scene.effects.color.images["../x.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a b.png":{}}})")),
+            R"(scene.effects.color.images["a b.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":true}})")),
+            R"(scene.effects.color.images["a.png"]: must be an object, got true)");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weigth":0.5}}})")),
+            R"(scene.effects.color.images["a.png"].weigth: unknown field (expected one of weight, excluded, correction))");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weight":0.3}}})")),
+            R"(scene.effects.color.images["a.png"].weight: must be one of 1, 0.5, 0.25, got 0.3)");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weight":0}}})")),
+            R"(scene.effects.color.images["a.png"].weight: must be one of 1, 0.5, 0.25, got 0)");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weight":"half"}}})")),
+            R"(scene.effects.color.images["a.png"].weight: must be one of 1, 0.5, 0.25, got "half")");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"excluded":1}}})")),
+            R"(scene.effects.color.images["a.png"].excluded: must be a boolean, got 1)");
+}
+
+TEST(Scene, colorImagesRejectBadCorrections) {
+  const std::string prefix = R"(scene.effects.color.images["a.png"].correction)";
+  auto with = [](const std::string& correction) {
+    return withEffect(R"("color":{"images":{"a.png":{"correction":)" + correction + "}}}");
+  };
+  EXPECT_EQ(rejection(with("[1,0,0,0]")),
+            prefix + ": must be null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ), got [1,0,0,0]");
+  EXPECT_EQ(rejection(with(R"("proposed")")),
+            prefix + R"(: must be null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ), got "proposed")");
+  EXPECT_EQ(rejection(with("[1,0,0,0, 0,1,0,0, 0,0,1,1e9, 0,0,0,1]")),
+            prefix + "[11]: must be a number in [-1000, 1000], got 1000000000.0");
+  EXPECT_EQ(rejection(with("[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,\"0\",1]")),
+            prefix + "[14]: must be a number in [-1000, 1000], got \"0\"");
+  EXPECT_EQ(rejection(with("[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0.5,1]")),
+            prefix + ": the last row must be 0, 0, 0, 1 (an affine matrix), got [0.0,0.0,0.5,1.0]");
+  // a matrix built in code with NaN never reaches the bake either
+  json doc = json::parse(with("[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]"));
+  doc["effects"]["color"]["images"]["a.png"]["correction"][5] = std::numeric_limits<double>::quiet_NaN();
+  StatusOr<Scene> nan = sceneFromJson(doc);
+  ASSERT_FALSE(nan.isOk());
+  EXPECT_EQ(nan.status().message(), prefix + "[5]: must be a number in [-1000, 1000], got null");
+}
+
+TEST(Scene, colorImagesAreBounded) {
+  std::string images;
+  for (std::size_t i = 0; i <= kMaxColorImages; ++i) {
+    images += (i ? "," : "") + ("\"p" + std::to_string(i) + ".png\":{\"excluded\":true}");
+  }
+  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{)" + images + "}}")),
+            "scene.effects.color.images: at most 1024 photos, got 1025");
+  EXPECT_TRUE(isPhotoName("IMG_0001.JPG"));
+  EXPECT_FALSE(isPhotoName(".hidden.png"));
+  EXPECT_FALSE(isPhotoName(""));
+  EXPECT_FALSE(isPhotoName(std::string(101, 'a')));
+  EXPECT_TRUE(isPhotoName(std::string(100, 'a')));
 }
 
 TEST(Scene, calendarDateAndUtcOffsetHelpers) {

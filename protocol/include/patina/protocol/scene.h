@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstddef>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -27,9 +28,32 @@ enum class SceneKind { kObject, kSite, kPrint };
 // Per-image weight masks of the colour bake (thesis §3.4), combined by product.
 enum class ColorMask { kAngle, kDepth, kBorder, kStencil, kFocus };
 
+// Staff decisions about one photo, taken from the colour quality report (thesis §3.6): scale its
+// weights, leave it out, or apply a colour correction to its pixels before blending. Because the
+// scene is what a version was baked with, every version records the adjustments it used.
+struct ColorImageAdjustment {
+  double weight = 1.0;                       // 1, 0.5 or 0.25 (x1/2, x1/4 from the report)
+  bool excluded = false;                     // the photo contributes to no vertex
+  // A 4x4 affine matrix in CIE XYZ, row-major, last row 0 0 0 1 (the report's proposal).
+  std::optional<std::array<double, 16>> correction;
+  bool isDefault() const { return weight == 1.0 && !excluded && !correction; }
+  friend bool operator==(const ColorImageAdjustment&, const ColorImageAdjustment&) = default;
+};
+
+// Limits of `effects.color.images` (protocol/README.md).
+inline constexpr std::size_t kMaxColorImages = 1024;
+inline constexpr double kMaxCorrectionMagnitude = 1000.0;  // |entry| of a correction matrix
+
+// A photo name: 1 to 100 of letters, digits, '.', '-', '_', not starting with '.' (the rule of
+// PUT /api/models/{id}/photos/{name}).
+bool isPhotoName(std::string_view name);
+
 struct ColorEffect {
   // Kept in enum order without duplicates (the canonical form); empty = plain average.
   std::vector<ColorMask> masks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder};
+  // By photo name; never holds an all-default entry (parsing drops them, the canonical JSON
+  // omits them and every default member), so undoing an adjustment restores the same JSON.
+  std::map<std::string, ColorImageAdjustment> images;
   friend bool operator==(const ColorEffect&, const ColorEffect&) = default;
 };
 
