@@ -31,6 +31,12 @@ double seconds(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_utime.tv_usec / 1e6 + u.ru_stime.tv_sec + u.ru_stime.tv_usec / 1e6;
+}
+
 double peakRssMiB() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
@@ -221,17 +227,21 @@ int speed(const SpeedCase& c) {
   textured.truth = {};
   textured.truth.shrink_to_fit();
   const double rss_before = peakRssMiB();
+  const double cpu_before = cpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
   const double bvh = seconds(t0);
   ColorMappingOptions options;
   options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
+  if (c.cache_mb >= 0) options.cache_bytes = static_cast<std::size_t>(c.cache_mb * 1024 * 1024);
+  options.temp_dir = fs::path(PATINA_BINARY_DIR) / "bench-data";
   auto m = mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
   if (!m.isOk()) {
     std::fprintf(stderr, "%s\n", m.status().toString().c_str());
     return 1;
   }
   const double total = seconds(t0);
+  const double cpu_mapping = cpuSeconds() - cpu_before;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const double megapixels = static_cast<double>(c.photos) * c.width * c.height / 1e6;
@@ -240,6 +250,10 @@ int speed(const SpeedCase& c) {
               textured.mesh.triangleCount(), c.photos, c.width, c.height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
               m->seconds_undistort, m->seconds_raycast, m->seconds_weights, m->seconds_blend, m->seconds_report, total,
               static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(), peakRssMiB(), rss_before);
+  std::printf("CPU time of BVH + mapping: %.1f s (wall %.1f s: %.2f cores busy)\n", cpu_mapping, total, cpu_mapping / total);
+  std::printf("pack s %.2f; decoding itself %.2f s in the background thread (the pipeline waited %.2f s of it)\n",
+              m->seconds_pack, m->seconds_decode_work, m->seconds_decode);
+  std::printf("packed tiles: %s\n", m->cache.toJson().dump().c_str());
   std::printf("process CPU time (whole run incl. mesh generation): user %.1f s, sys %.1f s\n",
               usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6, usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6);
   return 0;

@@ -22,16 +22,17 @@ struct Sample {
 
 // The points an image may see, grouped by the packed tile that holds their 2x2 footprint (a
 // counting sort, so each tile is fetched once per pass and its points are visited in order).
-struct TileGroups {
-  std::vector<std::uint32_t> tile;    // tile index per group
-  std::vector<std::size_t> begin;     // group g: points[begin[g] .. begin[g + 1])
-  std::vector<std::uint32_t> points;
-};
-
 // Projection of point i into camera: false when it is behind, outside the frame or (with
 // normals) back-facing; else its undistorted pixel, depth and tan of its view angle.
 struct Projection {
   double u, v, z, tan_theta;
+};
+
+struct TileGroups {
+  std::vector<std::uint32_t> tile;    // tile index per group
+  std::vector<std::size_t> begin;     // group g: points[begin[g] .. begin[g + 1])
+  std::vector<std::uint32_t> points;
+  std::vector<Projection> projections;  // of points[j], computed once
 };
 inline bool project(const MeshCamera& camera, const Vec3f& p, const Vec3f* normal, Projection& out) {
   const auto pc = camera.toCamera(p);
@@ -67,10 +68,11 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
   const bool have_normals = normals.size() == n;
   constexpr std::uint32_t kNone = 0xffffffffu;
   std::vector<std::uint32_t> tile_of(n);
+  std::vector<Projection> projection(n);
   const int w = camera.width(), h = camera.height();
   parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      Projection pr;
+      Projection& pr = projection[i];
       if (!project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr)) {
         tile_of[i] = kNone;
         continue;
@@ -89,9 +91,13 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
   for (std::size_t t = 0; t < tiles; ++t) start[t + 1] += start[t];
   TileGroups groups;
   groups.points.resize(start[tiles]);
+  groups.projections.resize(start[tiles]);
   std::vector<std::size_t> fill(start.begin(), start.end() - 1);
   for (std::size_t i = 0; i < n; ++i) {
-    if (tile_of[i] != kNone) groups.points[fill[tile_of[i]]++] = static_cast<std::uint32_t>(i);
+    if (tile_of[i] == kNone) continue;
+    const std::size_t j = fill[tile_of[i]]++;
+    groups.points[j] = static_cast<std::uint32_t>(i);
+    groups.projections[j] = projection[i];
   }
   for (std::size_t t = 0; t < tiles; ++t) {
     if (start[t + 1] == start[t]) continue;
@@ -195,7 +201,6 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
                                                 const std::vector<ColorPhoto>& photos,
                                                 const ColorMappingOptions& options) {
   const std::size_t n = positions.size();
-  const bool have_normals = normals.size() == n;
   std::vector<MeshCamera> cameras;
   for (const ColorPhoto& photo : photos) cameras.emplace_back(photo.camera, origin);
 
@@ -229,10 +234,8 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
         if (!tile) continue;  // no surface there (or a read error: ioStatus() says)
         for (std::size_t j = groups.begin[g]; j < groups.begin[g + 1]; ++j) {
           const std::uint32_t i = groups.points[j];
-          Projection pr;
           Sample sample;
-          if (!project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr)) continue;
-          if (!samplePoint(pr, *tile, w, h, f, options.depth_tolerance, sample)) continue;
+          if (!samplePoint(groups.projections[j], *tile, w, h, f, options.depth_tolerance, sample)) continue;
           fn(g, i, sample);
         }
       }

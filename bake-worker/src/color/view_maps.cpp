@@ -130,16 +130,20 @@ ViewMaps renderViewMaps(const RayScene& scene, const MeshCamera& camera, int thr
 namespace {
 
 // Bilinear lookup at continuous pixel position (u, v) (pixel centres at +0.5), clamped at edges.
-void bilinear(const float* data, int channels, int width, int height, double u, double v, float* out) {
+template <int kChannels>
+inline void bilinear(const float* data, int width, int height, double u, double v, float* out) {
   const double fu = std::clamp(u - 0.5, 0.0, width - 1.0), fv = std::clamp(v - 0.5, 0.0, height - 1.0);
   const int x0 = static_cast<int>(fu), y0 = static_cast<int>(fv);
   const int x1 = std::min(x0 + 1, width - 1), y1 = std::min(y0 + 1, height - 1);
   const float ax = static_cast<float>(fu - x0), ay = static_cast<float>(fv - y0);
   const std::size_t w = static_cast<std::size_t>(width);
-  for (int c = 0; c < channels; ++c) {
-    auto at = [&](int x, int y) { return data[(static_cast<std::size_t>(y) * w + static_cast<std::size_t>(x)) * channels + c]; };
-    const float top = at(x0, y0) + ax * (at(x1, y0) - at(x0, y0));
-    const float bottom = at(x0, y1) + ax * (at(x1, y1) - at(x0, y1));
+  const float* p00 = data + (static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x0)) * kChannels;
+  const float* p10 = data + (static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x1)) * kChannels;
+  const float* p01 = data + (static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x0)) * kChannels;
+  const float* p11 = data + (static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x1)) * kChannels;
+  for (int c = 0; c < kChannels; ++c) {
+    const float top = p00[c] + ax * (p10[c] - p00[c]);
+    const float bottom = p01[c] + ax * (p11[c] - p01[c]);
     out[c] = top + ay * (bottom - top);
   }
 }
@@ -164,8 +168,8 @@ UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camer
         const std::size_t i = row * w + col;
         if (!(uv[0] >= 0 && uv[1] >= 0 && uv[0] <= photo.width && uv[1] <= photo.height)) continue;
         out.valid[i] = 1;
-        bilinear(photo.rgb.data(), 3, photo.width, photo.height, uv[0], uv[1], &out.rgb[i * 3]);
-        if (photo.hasAlpha()) bilinear(photo.alpha.data(), 1, photo.width, photo.height, uv[0], uv[1], &out.alpha[i]);
+        bilinear<3>(photo.rgb.data(), photo.width, photo.height, uv[0], uv[1], &out.rgb[i * 3]);
+        if (photo.hasAlpha()) bilinear<1>(photo.alpha.data(), photo.width, photo.height, uv[0], uv[1], &out.alpha[i]);
       }
     }
   });
@@ -185,14 +189,14 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
     return std::abs(za - zb) > step * std::min(za, zb);
   };
   // Exact Euclidean distance to the nearest seed (Felzenszwalb & Huttenlocher 2012): a 1D
-  // distance along each row, then the lower envelope of parabolas down each column; both
-  // passes are independent per row / per column, so they run on every thread.
+  // distance down each column (swept row by row over blocks of columns, cache-friendly), then
+  // the lower envelope of parabolas along each row; both passes run on every thread.
   // Seeds: no surface, no photo data, or a depth step to a 4-neighbour (a silhouette).
   const float kFar = static_cast<float>(w + h + 2);  // farther than any pixel can be
-  std::vector<float> row_distance(n);
+  std::vector<float> column_distance(n);
   parallelFor(static_cast<std::size_t>(h), threads, [&](std::size_t y0, std::size_t y1) {
     for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-      float* g = &row_distance[idx(0, y)];
+      float* g = &column_distance[idx(0, y)];
       for (int x = 0; x < w; ++x) {
         const std::size_t i = idx(x, y);
         bool seed = !surface(i);
@@ -202,32 +206,40 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
         if (!seed && y + 1 < h) seed = jump(i, idx(x, y + 1));
         g[x] = seed ? 0.0f : kFar;
       }
-      for (int x = 1; x < w; ++x) g[x] = std::min(g[x], g[x - 1] + 1);
-      for (int x = w - 2; x >= 0; --x) g[x] = std::min(g[x], g[x + 1] + 1);
+    }
+  });
+  parallelFor(static_cast<std::size_t>(w), threads, [&](std::size_t x0, std::size_t x1) {
+    for (int y = 1; y < h; ++y) {
+      float* g = &column_distance[idx(0, y)];
+      const float* above = &column_distance[idx(0, y - 1)];
+      for (std::size_t x = x0; x < x1; ++x) g[x] = std::min(g[x], above[x] + 1);
+    }
+    for (int y = h - 2; y >= 0; --y) {
+      float* g = &column_distance[idx(0, y)];
+      const float* below = &column_distance[idx(0, y + 1)];
+      for (std::size_t x = x0; x < x1; ++x) g[x] = std::min(g[x], below[x] + 1);
     }
   });
   const float ramp = static_cast<float>(std::max(1.0, options.border_ramp * std::min(w, h)));
   std::vector<float> mask(n);
-  parallelFor(static_cast<std::size_t>(w), threads, [&](std::size_t x0, std::size_t x1) {
-    std::vector<double> f(static_cast<std::size_t>(h)), z(static_cast<std::size_t>(h) + 1);
-    std::vector<int> v(static_cast<std::size_t>(h));
-    for (int x = static_cast<int>(x0); x < static_cast<int>(x1); ++x) {
-      for (int y = 0; y < h; ++y) {
-        const double g = row_distance[idx(x, y)];
-        f[static_cast<std::size_t>(y)] = g * g;
-      }
-      // Lower envelope of the parabolas y' -> f(y') + (y - y')^2.
+  parallelFor(static_cast<std::size_t>(h), threads, [&](std::size_t y0, std::size_t y1) {
+    std::vector<double> f(static_cast<std::size_t>(w)), z(static_cast<std::size_t>(w) + 1);
+    std::vector<int> v(static_cast<std::size_t>(w));
+    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+      const float* g = &column_distance[idx(0, y)];
+      for (int x = 0; x < w; ++x) f[static_cast<std::size_t>(x)] = static_cast<double>(g[x]) * g[x];
+      // Lower envelope of the parabolas x' -> f(x') + (x - x')^2.
       int k = 0;
       v[0] = 0;
       z[0] = -std::numeric_limits<double>::infinity();
       z[1] = std::numeric_limits<double>::infinity();
-      for (int q = 1; q < h; ++q) {
+      for (int q = 1; q < w; ++q) {
+        const double fq = f[static_cast<std::size_t>(q)] + double(q) * q;
         double sq = 0;
         for (;;) {
           const int p = v[static_cast<std::size_t>(k)];
-          sq = ((f[static_cast<std::size_t>(q)] + double(q) * q) - (f[static_cast<std::size_t>(p)] + double(p) * p)) /
-               (2.0 * (q - p));
-          if (sq <= z[static_cast<std::size_t>(k)] && k > 0) {
+          sq = (fq - (f[static_cast<std::size_t>(p)] + double(p) * p)) / (2.0 * (q - p));
+          if (k > 0 && sq <= z[static_cast<std::size_t>(k)]) {
             --k;
             continue;
           }
@@ -239,10 +251,10 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
         z[static_cast<std::size_t>(k) + 1] = std::numeric_limits<double>::infinity();
       }
       k = 0;
-      for (int y = 0; y < h; ++y) {
-        while (z[static_cast<std::size_t>(k) + 1] < y) ++k;
+      for (int x = 0; x < w; ++x) {
+        while (z[static_cast<std::size_t>(k) + 1] < x) ++k;
         const int p = v[static_cast<std::size_t>(k)];
-        const double d2 = double(y - p) * (y - p) + f[static_cast<std::size_t>(p)];
+        const double d2 = double(x - p) * (x - p) + f[static_cast<std::size_t>(p)];
         // Distance to the image edge, exact: pixel centres lie 0.5 inside it.
         const float edge = std::min({x + 0.5f, y + 0.5f, w - x - 0.5f, h - y - 0.5f});
         const float d = std::min(static_cast<float>(std::sqrt(d2)), edge);
