@@ -1,6 +1,6 @@
 #include "listener.h"
 
-#include <boost/asio/strand.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/beast/core/bind_handler.hpp>
 
 #include "http_session.h"
@@ -12,8 +12,8 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 using tcp = net::ip::tcp;
 
-Listener::Listener(net::io_context& ioc, ServerContext& server)
-    : ioc_(ioc), acceptor_(net::make_strand(ioc)), server_(server) {}
+Listener::Listener(net::io_context& accept_ioc, std::vector<net::io_context*> session_iocs, ServerContext& server)
+    : session_iocs_(std::move(session_iocs)), acceptor_(accept_ioc), server_(server) {}
 
 protocol::Status Listener::open(const tcp::endpoint& endpoint) {
   beast::error_code ec;
@@ -44,7 +44,8 @@ void Listener::stop() {
 }
 
 void Listener::doAccept() {
-  acceptor_.async_accept(net::make_strand(ioc_), beast::bind_front_handler(&Listener::onAccept, shared_from_this()));
+  net::io_context& target = *session_iocs_[next_ioc_++ % session_iocs_.size()];
+  acceptor_.async_accept(target, beast::bind_front_handler(&Listener::onAccept, shared_from_this()));
 }
 
 void Listener::onAccept(beast::error_code ec, tcp::socket socket) {

@@ -1,6 +1,7 @@
 // The server object: catalog, version cache, job watcher, listener, io threads, workers.
 #include "server.h"
 
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -126,9 +127,14 @@ void JobWatcher::run() {
 // ---------------------------------------------------------------------------------------------
 // Server
 
+// One io_context per thread (concurrency hint 1): a connection lives on one of them from accept
+// to close, so its handlers run where its socket's events arrive. With one shared io_context
+// run by every thread, each event woke another thread to run its handler (futex wakeups and
+// task switches were most of the time of an index request under load; docs/benchmarks.md).
 struct Server::Impl {
   ServerContext context;
-  std::unique_ptr<net::io_context> ioc;
+  std::vector<std::unique_ptr<net::io_context>> iocs;
+  std::vector<net::executor_work_guard<net::io_context::executor_type>> keep_running;
   std::shared_ptr<Listener> listener;
   std::vector<std::thread> threads;
   std::unique_ptr<WorkerSupervisor> supervisor;
@@ -136,6 +142,16 @@ struct Server::Impl {
   bool stopping = false;
   std::unique_ptr<net::steady_timer> grace_timer;
   std::thread drain;
+
+  void stopLoops() {
+    for (auto& ioc : iocs) ioc->stop();
+  }
+  bool loopsStopped() const {
+    for (const auto& ioc : iocs) {
+      if (!ioc->stopped()) return false;
+    }
+    return true;
+  }
 };
 
 Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
@@ -148,7 +164,8 @@ Server::~Server() {
   if (impl_->context.jobs) impl_->context.jobs->stop();
   // Sessions (and their sinks) go before the catalog they use.
   impl_->listener.reset();
-  impl_->ioc.reset();
+  impl_->keep_running.clear();
+  impl_->iocs.clear();
 }
 
 Status Server::start() {
@@ -174,8 +191,13 @@ Status Server::start() {
     ctx.web_root = fs::canonical(options.web_dir, ec);
   }
   int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  impl_->ioc = std::make_unique<net::io_context>(threads);
-  impl_->listener = std::make_shared<Listener>(*impl_->ioc, ctx);
+  std::vector<net::io_context*> session_iocs;
+  for (int i = 0; i < threads; ++i) {
+    impl_->iocs.push_back(std::make_unique<net::io_context>(1));
+    impl_->keep_running.push_back(net::make_work_guard(*impl_->iocs.back()));
+    session_iocs.push_back(impl_->iocs.back().get());
+  }
+  impl_->listener = std::make_shared<Listener>(*impl_->iocs.front(), std::move(session_iocs), ctx);
   boost::system::error_code addr_ec;
   auto address = net::ip::make_address(options.bind, addr_ec);
   if (addr_ec) return protocol::invalidArgument("--bind: '" + options.bind + "' is not an IP address");
@@ -188,7 +210,7 @@ Status Server::start() {
     impl_->supervisor->start();
   }
   for (int i = 0; i < threads; ++i) {
-    impl_->threads.emplace_back([this] { impl_->ioc->run(); });
+    impl_->threads.emplace_back([ioc = impl_->iocs[i].get()] { ioc->run(); });
   }
   return Status::ok();
 }
@@ -197,7 +219,7 @@ unsigned short Server::port() const { return impl_->listener ? impl_->listener->
 
 void Server::stop(int grace_ms) {
   std::lock_guard lock(impl_->stop_mutex);
-  if (impl_->stopping || !impl_->ioc) return;
+  if (impl_->stopping || impl_->iocs.empty()) return;
   impl_->stopping = true;
   ServerContext& ctx = impl_->context;
   ctx.shutting_down = true;
@@ -208,14 +230,14 @@ void Server::stop(int grace_ms) {
   }
   if (impl_->supervisor) impl_->supervisor->stop();
   // In-flight requests finish on their own; past the grace period the loop is stopped.
-  impl_->grace_timer = std::make_unique<net::steady_timer>(*impl_->ioc, std::chrono::milliseconds(grace_ms));
-  impl_->grace_timer->async_wait([this](boost::system::error_code) { impl_->ioc->stop(); });
-  // Once only the grace timer is left, stop early.
+  impl_->grace_timer = std::make_unique<net::steady_timer>(*impl_->iocs.front(), std::chrono::milliseconds(grace_ms));
+  impl_->grace_timer->async_wait([this](boost::system::error_code) { impl_->stopLoops(); });
+  // Once no connection is left, stop early.
   impl_->drain = std::thread([this] {
-    while (impl_->context.connections.load() > 0 && !impl_->ioc->stopped()) {
+    while (impl_->context.connections.load() > 0 && !impl_->loopsStopped()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    impl_->ioc->stop();
+    impl_->stopLoops();
   });
 }
 

@@ -3,6 +3,8 @@
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 
+#include <array>
+
 #include "http_session.h"
 #include "server_context.h"
 
@@ -83,7 +85,20 @@ void WebSocketSession::onRead(beast::error_code ec, std::size_t) {
 }
 
 void WebSocketSession::sendError(const json& id, int status, const std::string& message) {
-  if (texts_.size() >= 64) return;  // a client flooding bad messages gets no unbounded backlog
+  // Errors without a request id are advisory: past 64 waiting, more are dropped. An error that
+  // answers a request is the only answer it gets, so it is never dropped; a client that lets
+  // that many pile up unread is disconnected instead (bounded memory either way).
+  if (id.is_null() && texts_.size() >= 64) return;
+  if (texts_.size() >= static_cast<std::size_t>(server_.options.limits.ws_max_pending_requests)) {
+    // It reads nothing, so a close frame would wait behind the message in flight: drop the
+    // connection instead (the pending read and write end with operation_aborted).
+    if (closed_) return;
+    closed_ = true;
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().shutdown(net::ip::tcp::socket::shutdown_both, ignored);
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+    return;
+  }
   sendText(json{{"type", "error"}, {"id", id}, {"status", status}, {"message", message}}.dump());
 }
 
@@ -158,8 +173,7 @@ void WebSocketSession::onJobChanged(std::int64_t job_id, std::string job_json) {
   pump();
 }
 
-// The binary frame for a chunk request, or "" with status/error set.
-std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url, int& status, std::string& error) {
+bool WebSocketSession::prepareChunk(std::int64_t id, const std::string& url, int& status, std::string& error) {
   // /api/models/{id}/versions/{v}/nodes/{node}
   std::vector<std::string> parts;
   std::size_t i = 0;
@@ -167,7 +181,7 @@ std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url
   if (!u.starts_with("/api/models/")) {
     status = 404;
     error = "not a chunk URL";
-    return {};
+    return false;
   }
   while (i < u.size()) {
     std::size_t j = u.find('/', i + 1);
@@ -178,7 +192,7 @@ std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url
   if (parts.size() != 7 || parts[0] != "api" || parts[1] != "models" || parts[3] != "versions" || parts[5] != "nodes") {
     status = 404;
     error = "not a chunk URL";
-    return {};
+    return false;
   }
   auto model_id = parseId(parts[2]);
   auto number = parseId(parts[4]);
@@ -186,35 +200,34 @@ std::string WebSocketSession::chunkFrame(std::int64_t id, const std::string& url
   if (!model_id || !number || !node || *number > 1000000) {
     status = 404;
     error = "not a chunk URL";
-    return {};
+    return false;
   }
   auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model_id, static_cast<int>(*number));
   if (!version.isOk()) {
     status = static_cast<int>(httpStatusFor(version.status().code()));
     error = version.status().message();
-    return {};
+    return false;
   }
   if (!(*version)->is_public && !token_) {
     status = 401;
     error = "this model needs a viewer token";
-    return {};
+    return false;
   }
   auto chunk = server_.versions->chunk(**version, *node);
   if (!chunk.isOk()) {
     status = static_cast<int>(httpStatusFor(chunk.status().code()));
     error = chunk.status().message();
-    return {};
+    return false;
   }
   std::string header = json{{"type", "chunk"}, {"id", id}, {"url", url}, {"etag", strongEtag(chunk->sha256)},
                             {"bytes", chunk->bytes->size()}}
                            .dump();
-  std::string frame;
-  frame.reserve(4 + header.size() + chunk->bytes->size());
+  out_.clear();
   auto n = static_cast<std::uint32_t>(header.size());
-  for (int k = 0; k < 4; ++k) frame += static_cast<char>((n >> (8 * k)) & 0xff);
-  frame += header;
-  frame += *chunk->bytes;
-  return frame;
+  for (int k = 0; k < 4; ++k) out_ += static_cast<char>((n >> (8 * k)) & 0xff);
+  out_ += header;
+  out_chunk_ = std::move(chunk->bytes);
+  return true;
 }
 
 void WebSocketSession::pump() {
@@ -234,25 +247,22 @@ void WebSocketSession::pump() {
     pending_by_id_.erase(p.id);
     int status = 200;
     std::string error;
-    out_ = chunkFrame(p.id, p.url, status, error);
-    if (out_.empty()) {
-      out_ = json{{"type", "error"}, {"id", p.id}, {"status", status}, {"message", error}}.dump();
-      out_binary_ = false;
-    } else {
-      out_binary_ = true;
-    }
+    out_binary_ = prepareChunk(p.id, p.url, status, error);
+    if (!out_binary_) out_ = json{{"type", "error"}, {"id", p.id}, {"status", status}, {"message", error}}.dump();
   } else {
     return;
   }
   writing_ = true;
   ws_.binary(out_binary_);
-  ws_.async_write(net::buffer(out_), beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
+  std::array<net::const_buffer, 2> message{net::buffer(out_),
+                                           out_chunk_ ? net::buffer(*out_chunk_) : net::const_buffer()};
+  ws_.async_write(message, beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
 }
 
 void WebSocketSession::onWrite(beast::error_code ec, std::size_t) {
   writing_ = false;
   out_.clear();
-  out_.shrink_to_fit();
+  out_chunk_.reset();
   if (ec) {
     closed_ = true;
     return fail(ec, "websocket write");

@@ -8,7 +8,12 @@
 // Failures: text {"type":"error","id":R|null,"status":S,"message":...}.
 // Requests wait in a priority queue (highest priority first, FIFO among equals) and only one
 // message is in flight at a time, so a slow client holds at most one message plus its bounded
-// request queue: server memory does not grow with a client's slowness.
+// request queue: server memory does not grow with a client's slowness. The message in flight
+// does not copy its chunk: it is written from the version cache's shared buffer. A cancel
+// removes a request that is still waiting (it is then never sent); a request already sent or
+// in flight is not recalled and the client drops it. Past ws_max_pending_requests waiting
+// requests a request gets a 429 error; a client that keeps sending while it reads nothing, until
+// that many error replies wait as well, is disconnected (the TCP connection is closed).
 #pragma once
 
 #include <boost/beast/core.hpp>
@@ -47,7 +52,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void pump();
   void onWrite(boost::beast::error_code ec, std::size_t n);
   void onJobChanged(std::int64_t job_id, std::string job_json);
-  std::string chunkFrame(std::int64_t id, const std::string& url, int& status, std::string& error);
+  // Prepares the binary message for a chunk request in out_ / out_chunk_; false with status
+  // and error set when the URL names no chunk this client may read.
+  bool prepareChunk(std::int64_t id, const std::string& url, int& status, std::string& error);
   void closeForShutdown();
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
@@ -58,7 +65,8 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   std::uint64_t session_id_ = 0;
   bool writing_ = false;
   bool closed_ = false;
-  std::string out_;          // the message being written
+  std::string out_;          // the message being written (for a chunk: length + JSON header)
+  std::shared_ptr<const std::string> out_chunk_;  // a chunk's bytes, shared with the cache
   bool out_binary_ = false;
   // Waiting work: job updates first (latest per job), control texts, then chunk requests.
   std::map<std::int64_t, std::string> job_updates_;

@@ -7,3 +7,12 @@ patina_add_gtest(NAME server_integration_test
   LABELS integration server
   TIMEOUT 180)
 add_dependencies(server_integration_test patina-server patina-bake)
+
+# Issue 4 item 4: WebSocket chunk requests against a real patina-server with a saturated send
+# queue: priority order, cancellation, bounded server memory (RSS) while the client reads nothing.
+patina_add_gtest(NAME ws_priority_integration_test
+  SOURCES ws_priority_integration_test.cpp
+  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server
+  TIMEOUT 120)
+add_dependencies(ws_priority_integration_test patina-server)

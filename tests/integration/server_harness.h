@@ -114,6 +114,16 @@ class ServerProcess {
   pid_t pid() const { return pid_; }
   unsigned short port() const { return port_; }
 
+  // The server's resident set size (VmRSS in /proc), in kB; -1 when it cannot be read.
+  long rssKb() const {
+    std::ifstream in("/proc/" + std::to_string(pid_) + "/status");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+    }
+    return -1;
+  }
+
   // The server's child processes (its supervised workers).
   std::vector<pid_t> children() const {
     std::vector<pid_t> out;
@@ -233,8 +243,12 @@ inline std::string dumpCatalog(const fs::path& file) {
 // A synchronous WebSocket client for /api/ws.
 class WsClient {
  public:
-  WsClient(unsigned short port, const std::string& token = "") : ws_(ioc_) {
-    tcp::resolver resolver(ioc_);
+  // `receive_buffer_bytes` > 0 sets SO_RCVBUF before connecting: a client that reads nothing
+  // then holds little in its kernel buffers, so the server's send queue fills up quickly.
+  WsClient(unsigned short port, const std::string& token = "", int receive_buffer_bytes = 0) : ws_(ioc_) {
+    auto& socket = beast::get_lowest_layer(ws_).socket();
+    socket.open(tcp::v4());
+    if (receive_buffer_bytes > 0) socket.set_option(net::socket_base::receive_buffer_size(receive_buffer_bytes));
     beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
     beast::get_lowest_layer(ws_).expires_never();
     std::string target = "/api/ws";
@@ -256,7 +270,37 @@ class WsClient {
     beast::flat_buffer buffer;
     ws_.read(buffer);
     beast::get_lowest_layer(ws_).expires_never();
-    std::string data = beast::buffers_to_string(buffer.data());
+    return decode(beast::buffers_to_string(buffer.data()));
+  }
+  // The next message, or nullopt when the connection is closed or broken or nothing arrives
+  // within `timeout` (the client is unusable then). Async under run_for, so the deadline holds.
+  std::optional<Message> tryRead(std::chrono::milliseconds timeout = std::chrono::milliseconds(5000)) {
+    beast::flat_buffer buffer;
+    beast::error_code result = net::error::timed_out;
+    bool done = false;
+    ws_.async_read(buffer, [&](beast::error_code ec, std::size_t) {
+      result = ec;
+      done = true;
+    });
+    ioc_.restart();
+    ioc_.run_for(timeout);
+    if (!done) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(ws_).socket().cancel(ignored);
+      ioc_.restart();
+      ioc_.run();
+      return std::nullopt;
+    }
+    if (result) return std::nullopt;
+    return decode(beast::buffers_to_string(buffer.data()));
+  }
+  void close() {
+    beast::error_code ec;
+    ws_.close(websocket::close_code::normal, ec);
+  }
+
+ private:
+  Message decode(const std::string& data) const {
     Message m;
     m.binary = ws_.got_binary();
     if (!m.binary) {
@@ -268,10 +312,6 @@ class WsClient {
     m.header = nlohmann::json::parse(data.substr(4, n), nullptr, false);
     m.payload = data.substr(4 + n);
     return m;
-  }
-  void close() {
-    beast::error_code ec;
-    ws_.close(websocket::close_code::normal, ec);
   }
 
  private:
