@@ -14,6 +14,7 @@ set(patina_bake_sources
   src/generate/generate.cpp
   # --- pipeline (stage planning from the scene) ---
   src/pipeline.cpp
+  src/bake_cache.cpp
   src/cli_bake.cpp
   src/stages/ingest.cpp
   src/stages/build_hierarchy.cpp

@@ -1,6 +1,8 @@
-// `patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite`:
-// the offline bake, the same runBake() pipeline the workers run. Prints the stage reports as
-// JSON on stdout, stage progress on stderr; exit codes as in cli.h.
+// `patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite
+// [--cache DIR]`: the offline bake, the same runBake() pipeline the workers run. With --cache,
+// stages whose inputs did not change since the last bake with the same DIR are loaded from it
+// ("reused": true in their report). Prints the stage reports as JSON on stdout, stage progress
+// on stderr; exit codes as in cli.h.
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -18,7 +20,8 @@ namespace {
 constexpr const char* kBakeUsage =
     "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite\n"
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
-    "       [--threads N] [--quiet]";
+    "       [--threads N] [--cache DIR] [--quiet]\n"
+    "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed";
 
 bool parseInt(const std::string& text, int lo, int hi, int& out) {
   try {
@@ -37,7 +40,7 @@ bool parseInt(const std::string& text, int lo, int hi, int& out) {
 int runBakeCommand(const Args& args) {
   const ParsedArgs a = parseArgs(args,
                                  {"--mesh", "--scene", "--out", "--photos", "--cameras", "--position-bits",
-                                  "--normal-bits", "--draco-level", "--cell-triangles", "--threads"},
+                                  "--normal-bits", "--draco-level", "--cell-triangles", "--threads", "--cache"},
                                  {"--quiet"});
   auto usage = [](const std::string& why) {
     std::cerr << "patina-bake bake: " << why << "\n" << kBakeUsage << "\n";
@@ -72,6 +75,7 @@ int runBakeCommand(const Args& args) {
   BakeInputs inputs;
   inputs.mesh = a.values.at("--mesh");
   inputs.out = a.values.at("--out");
+  if (a.values.count("--cache")) inputs.cache_dir = a.values.at("--cache");
   if (a.values.count("--photos")) {
     inputs.photos_dir = a.values.at("--photos");
     inputs.cameras = a.values.at("--cameras");
@@ -103,7 +107,8 @@ int runBakeCommand(const Args& args) {
   auto reports = runBake(inputs, observer, settings);
   if (!reports.isOk()) return reportFailure(reports.status());
   nlohmann::json out = nlohmann::json::array();
-  for (const StageReport& r : *reports) out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}});
+  for (const StageReport& r : *reports)
+    out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"reused", r.reused}, {"metrics", r.metrics}});
   std::cout << nlohmann::json({{"out", inputs.out.string()}, {"stages", out}}).dump(2) << "\n";
   return kExitOk;
 }

@@ -1,38 +1,212 @@
 // runBake(): the bake as a recipe, a flat list of named stages over one BakeState (after
 // gltfpack's process()). The table below is the only place that knows which stages exist.
+//
+// Bake cache (BakeInputs::cache_dir; bake_cache.h for the files). The stages know nothing of
+// it: runBake() keys each reusable stage, loads its result when the key is in the cache, and
+// captures what a stage that ran produced by diffing the state around it.
+//   ingest          key: the mesh's content hash + file extension (+ format and code identity);
+//                   the entry holds only its report (the mesh itself is never cached).
+//   buildHierarchy  key: the mesh key + BakeSettings::hierarchy (not the encode knobs); the
+//                   entry holds the whole PatchDag.
+//   attribute stage key: the hierarchy key + the stage name + the canonical JSON
+//                   (sceneToJson) of each scene effect the stage reads (kStageTable `effects`)
+//                   + for bakeColor the names and content hashes of the photos and cameras;
+//                   the entry holds the VertexAttributes it appended to every node and the
+//                   index_extensions members it added.
+// "Code identity" is the running executable's path, size and modification time: a rebuilt
+// patina-bake never reuses results of an older one (stage code may have changed).
 #include "pipeline.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
 #include <chrono>
 #include <exception>
+#include <set>
 
+#include "bake_cache.h"
+#include "raycast/shared_ray_scene.h"
 #include "stages/stages.h"
 
 namespace patina::bake {
 namespace {
 
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// What the cache may keep of a stage.
+enum class Reuse { kNever, kIngest, kHierarchy, kAttributes };
+
 struct StageEntry {
   std::string_view name;
   StageFunction run;
+  Reuse reuse;
+  bool needs_mesh;                             // reads state.mesh, the full-resolution mesh
+  std::array<std::string_view, 2> effects;     // scene effects it reads (sceneToJson names)
 };
 
 // Every stage built into patina-bake, in run order.
 constexpr StageEntry kStageTable[] = {
-    {"ingest", ingestStage},
-    {"buildHierarchy", buildHierarchy},
-    {"bakeColor", bakeColor},
-    {"bakeAmbientOcclusion", bakeAmbientOcclusion},
-    {"bakeShOcclusion", bakeShOcclusion},
-    {"bakeSunShadows", bakeSunShadows},
-    {"encodeSky", encodeSky},
-    {"encodePatches", encodePatches},
-    {"publish", publish},
+    {"ingest", ingestStage, Reuse::kIngest, false, {}},
+    {"buildHierarchy", buildHierarchy, Reuse::kHierarchy, true, {}},
+    {"bakeColor", bakeColor, Reuse::kAttributes, true, {"color"}},
+    {"bakeAmbientOcclusion", bakeAmbientOcclusion, Reuse::kAttributes, true, {"ambientOcclusion"}},
+    {"bakeShOcclusion", bakeShOcclusion, Reuse::kAttributes, true, {"shOcclusion"}},
+    {"bakeSunShadows", bakeSunShadows, Reuse::kAttributes, true, {"sun"}},
+    {"encodeSky", encodeSky, Reuse::kAttributes, false, {"sky", "sun"}},
+    {"encodePatches", encodePatches, Reuse::kNever, false, {}},
+    {"publish", publish, Reuse::kNever, false, {}},
 };
 
-StageFunction findStage(std::string_view name) {
+const StageEntry* findStage(std::string_view name) {
   for (const StageEntry& e : kStageTable)
-    if (e.name == name) return e.run;
+    if (e.name == name) return &e;
   return nullptr;
 }
+
+// The running executable: path, size, mtime (see the header comment).
+const std::string& codeIdentity() {
+  static const std::string identity = [] {
+    std::error_code ec;
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    struct stat st {};
+    if (ec || ::stat(exe.c_str(), &st) != 0) return std::string("unknown");
+    return exe.string() + " " + std::to_string(st.st_size) + " " + std::to_string(st.st_mtim.tv_sec) + "." +
+           std::to_string(st.st_mtim.tv_nsec);
+  }();
+  return identity;
+}
+
+protocol::StatusOr<std::string> knownOrHashed(const std::optional<std::string>& known, const fs::path& file) {
+  if (known && known->size() == 64) return *known;
+  return fileSha256(file);
+}
+
+// The cache key of every reusable planned stage (see the header comment).
+protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInputs& inputs, const BakeSettings& settings,
+                                                                 const std::vector<std::string>& plan) {
+  std::map<std::string, std::string> keys;
+  PATINA_ASSIGN_OR_RETURN(std::string mesh_sha, knownOrHashed(inputs.mesh_sha256, inputs.mesh));
+  std::string ext = inputs.mesh.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::string mesh_text = "patina-bake-cache/" + std::to_string(kBakeCacheFormat) + "\ncode " + codeIdentity() +
+                                "\nmesh " + mesh_sha + " " + ext;
+  keys["ingest"] = textSha256(mesh_text + "\ningest");
+  const HierarchyOptions& h = settings.hierarchy;
+  const nlohmann::json hierarchy = {{"maxCellTriangles", h.max_cell_triangles}, {"maxNodeVertices", h.max_node_vertices},
+                                    {"rootTriangles", h.root_triangles},        {"simplifyRatio", h.simplify_ratio},
+                                    {"errorSamples", h.error_samples}};
+  keys["buildHierarchy"] = textSha256(mesh_text + "\nhierarchy " + hierarchy.dump());
+  const nlohmann::json effects = protocol::sceneToJson(inputs.scene)["effects"];
+  for (const std::string& name : plan) {
+    const StageEntry* e = findStage(name);
+    if (e->reuse != Reuse::kAttributes) continue;
+    std::string text = keys["buildHierarchy"] + "\nstage " + name;
+    for (const std::string_view effect : e->effects) {
+      if (effect.empty()) continue;
+      const auto it = effects.find(effect);
+      text += "\n" + std::string(effect) + " " + (it == effects.end() ? std::string("absent") : it->dump());
+    }
+    if (name == "bakeColor" && inputs.photos_dir && inputs.cameras) {
+      std::vector<fs::path> photos;
+      std::error_code ec;
+      for (const auto& f : fs::directory_iterator(*inputs.photos_dir, ec)) photos.push_back(f.path());
+      if (ec) return protocol::ioError(inputs.photos_dir->string() + ": " + ec.message());
+      std::sort(photos.begin(), photos.end());
+      for (const fs::path& p : photos) {
+        const std::string file = p.filename().string();
+        const auto known = inputs.photo_sha256.find(file);
+        PATINA_ASSIGN_OR_RETURN(std::string sha, knownOrHashed(known == inputs.photo_sha256.end()
+                                                                   ? std::nullopt
+                                                                   : std::optional<std::string>(known->second),
+                                                               p));
+        text += "\nphoto " + file + " " + sha;
+      }
+      PATINA_ASSIGN_OR_RETURN(std::string cameras, knownOrHashed(inputs.cameras_sha256, *inputs.cameras));
+      text += "\ncameras " + cameras;
+    }
+    keys[name] = textSha256(text);
+  }
+  return keys;
+}
+
+// What an attribute stage added: attributes appended to each node, index members added/changed.
+struct StateMark {
+  std::vector<std::size_t> attributes;
+  nlohmann::json index_extensions;
+};
+
+StateMark markState(const BakeState& state) {
+  StateMark mark;
+  for (const PatchNode& n : state.dag.nodes) mark.attributes.push_back(n.attributes.size());
+  mark.index_extensions = state.index_extensions;
+  return mark;
+}
+
+StageOutputs outputsSince(const BakeState& state, const StateMark& mark) {
+  StageOutputs out;
+  out.node_attributes.resize(state.dag.nodes.size());
+  for (std::size_t i = 0; i < state.dag.nodes.size(); ++i) {
+    const auto& list = state.dag.nodes[i].attributes;
+    const std::size_t from = i < mark.attributes.size() ? std::min(mark.attributes[i], list.size()) : 0;
+    out.node_attributes[i].assign(list.begin() + std::ptrdiff_t(from), list.end());
+  }
+  for (const auto& [key, value] : state.index_extensions.items()) {
+    const auto before = mark.index_extensions.find(key);
+    if (before == mark.index_extensions.end() || *before != value) out.index_extensions[key] = value;
+  }
+  return out;
+}
+
+// Loads a stage's cached result into the state; the Status says why not (a miss).
+protocol::Status loadStage(const StageEntry& e, const BakeCache& cache, const std::string& key, BakeState& state,
+                           nlohmann::json& metrics) {
+  PATINA_ASSIGN_OR_RETURN(std::vector<std::uint8_t> payload, cache.read(e.name, key));
+  switch (e.reuse) {
+    case Reuse::kIngest: {
+      PATINA_RETURN_IF_ERROR(decodeMetricsEntry(payload, metrics));
+      if (metrics.is_object()) metrics["file"] = state.inputs->mesh.string();  // this bake's name for it
+      state.ingest_report = metrics;
+      return protocol::Status::ok();
+    }
+    case Reuse::kHierarchy:
+      return decodeHierarchyEntry(payload, metrics, state.dag);
+    case Reuse::kAttributes: {
+      StageOutputs outputs;
+      PATINA_RETURN_IF_ERROR(decodeStageEntry(payload, state.dag, metrics, outputs));
+      for (std::size_t i = 0; i < state.dag.nodes.size(); ++i) {
+        auto& list = state.dag.nodes[i].attributes;
+        for (VertexAttribute& a : outputs.node_attributes[i]) list.push_back(std::move(a));
+      }
+      for (auto& [k, v] : outputs.index_extensions.items()) state.index_extensions[k] = std::move(v);
+      return protocol::Status::ok();
+    }
+    case Reuse::kNever:
+      break;
+  }
+  return protocol::notFound("not cacheable");
+}
+
+std::vector<std::uint8_t> encodeStage(const StageEntry& e, const BakeState& state, const nlohmann::json& metrics,
+                                      const StateMark& mark) {
+  switch (e.reuse) {
+    case Reuse::kIngest: return encodeMetricsEntry(metrics);
+    case Reuse::kHierarchy: return encodeHierarchyEntry(metrics, state.dag);
+    case Reuse::kAttributes: return encodeStageEntry(metrics, outputsSince(state, mark));
+    case Reuse::kNever: break;
+  }
+  return {};
+}
+
+// Drops the bake's shared BVH on every way out of runBake (stages release it only when no later
+// stage of the scene traces, which a reused later stage makes wrong).
+struct RaySceneRelease {
+  const Mesh& mesh;
+  ~RaySceneRelease() { releaseSharedRayScene(mesh); }
+};
 
 }  // namespace
 
@@ -62,27 +236,119 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   BakeState state;
   state.inputs = &inputs;
   state.settings = settings;
+  const RaySceneRelease release{state.mesh};
   auto cancelled = [&] { return observer.cancelled && observer.cancelled(); };
+
+  // The cache: keys, then which entries look loadable (a cheap header check), and so whether
+  // the full-resolution mesh is needed at all. A key that cannot be computed (e.g. the mesh is
+  // missing) just means no cache: ingest then reports the real problem.
+  std::optional<BakeCache> cache;
+  std::map<std::string, std::string> keys;
+  std::map<std::string, std::string> misses;  // stage -> why its entry was not used
+  if (inputs.cache_dir) {
+    auto computed = cacheKeys(inputs, settings, plan);
+    if (computed.isOk()) {
+      cache.emplace(*inputs.cache_dir);
+      keys = std::move(computed).value();
+    }
+  }
+  std::set<std::string> loadable;
+  if (cache) {
+    for (const std::string& name : plan) {
+      if (!keys.count(name)) continue;
+      std::string why;
+      if (cache->probe(name, keys[name], &why)) {
+        loadable.insert(name);
+      } else if (why != "absent") {
+        misses[name] = why;
+      }
+    }
+  }
+  bool needs_mesh = false;
+  for (const std::string& name : plan) needs_mesh = needs_mesh || (findStage(name)->needs_mesh && !loadable.count(name));
+  bool mesh_loaded = false, hierarchy_loaded = false;
+  // buildHierarchy gives a mesh without normals the area-weighted ones later stages shade with.
+  auto normalsAsBuildHierarchy = [&] {
+    if (mesh_loaded && hierarchy_loaded && !state.mesh.hasNormals()) state.mesh.normals = computeVertexNormals(state.mesh);
+  };
+
+  // Runs one stage's function: its metrics, or the bake's failure Status.
+  auto runStage = [&](const StageEntry& e, const StageContext& context) -> protocol::StatusOr<nlohmann::json> {
+    try {
+      return e.run(state, context);
+    } catch (const StageError& ex) {
+      if (cancelled()) return protocol::failedPrecondition("bake cancelled");
+      return protocol::Status(ex.status().code(), std::string(e.name) + ": " + ex.status().message());
+    } catch (const std::exception& ex) {
+      if (cancelled()) return protocol::failedPrecondition("bake cancelled");
+      return protocol::internalError(std::string(e.name) + ": " + ex.what());
+    }
+  };
+  // Runs a stage that was not loaded, and keeps its result in the cache (as a pending entry).
+  auto runAndKeep = [&](const StageEntry& e, StageReport& report) -> protocol::Status {
+    StageContext context(e.name, observer);
+    const StateMark mark = e.reuse == Reuse::kAttributes ? markState(state) : StateMark{};
+    PATINA_ASSIGN_OR_RETURN(report.metrics, runStage(e, context));
+    if (e.reuse == Reuse::kIngest) {
+      mesh_loaded = true;
+      normalsAsBuildHierarchy();
+    }
+    if (cache && e.reuse != Reuse::kNever && keys.count(std::string(e.name))) {
+      const std::vector<std::uint8_t> payload = encodeStage(e, state, report.metrics, mark);
+      protocol::Status written = cache->stage(e.name, keys[std::string(e.name)], payload);
+      if (!written.isOk()) report.metrics["cacheWriteError"] = written.message();
+    }
+    if (misses.count(std::string(e.name))) report.metrics["cacheMiss"] = misses[std::string(e.name)];
+    return protocol::Status::ok();
+  };
+
   for (const std::string& name : plan) {
     if (cancelled()) return protocol::failedPrecondition("bake cancelled");
+    const StageEntry& e = *findStage(name);
     StageContext context(name, observer);
     context.progress(0.0);
-    const auto start = std::chrono::steady_clock::now();
+    const auto start = Clock::now();
     StageReport report;
     report.name = name;
-    try {
-      report.metrics = findStage(name)(state, context);
-    } catch (const StageError& e) {
-      if (cancelled()) return protocol::failedPrecondition("bake cancelled");
-      return protocol::Status(e.status().code(), name + ": " + e.status().message());
-    } catch (const std::exception& e) {
-      if (cancelled()) return protocol::failedPrecondition("bake cancelled");
-      return protocol::internalError(name + ": " + e.what());
+    // The mesh stays loaded only for stages that trace it; encodePatches onwards never do.
+    if (e.reuse == Reuse::kNever) releaseSharedRayScene(state.mesh);
+    const bool try_load = loadable.count(name) && !(e.reuse == Reuse::kIngest && needs_mesh);
+    if (try_load) {
+      protocol::Status loaded = loadStage(e, *cache, keys[name], state, report.metrics);
+      if (loaded.isOk()) {
+        cache->keep(name, keys[name]);
+        report.reused = true;
+        report.metrics["reused"] = true;
+        if (e.reuse == Reuse::kHierarchy) {
+          hierarchy_loaded = true;
+          normalsAsBuildHierarchy();
+        }
+      } else {
+        misses[name] = loaded.message();
+        report.metrics = nlohmann::json::object();
+      }
     }
-    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!report.reused) {
+      // A stage that needs the mesh after all (its entry failed to load): ingest it now and
+      // replace ingest's reused report with the real one.
+      if (e.needs_mesh && !mesh_loaded) {
+        const StageEntry& ingest = *findStage("ingest");
+        StageReport ingest_report;
+        ingest_report.name = "ingest";
+        const auto ingest_start = Clock::now();
+        PATINA_RETURN_IF_ERROR(runAndKeep(ingest, ingest_report));
+        ingest_report.seconds = std::chrono::duration<double>(Clock::now() - ingest_start).count();
+        for (StageReport& r : state.reports)
+          if (r.name == "ingest") r = std::move(ingest_report);
+      }
+      PATINA_RETURN_IF_ERROR(runAndKeep(e, report));
+    }
+    report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     context.progress(1.0);
     state.reports.push_back(std::move(report));
   }
+  // Success: this bake's entries become the cache's whole content.
+  if (cache) cache->commit();
   return std::move(state.reports);
 }
 

@@ -35,12 +35,23 @@ struct BakeInputs {
   std::optional<std::filesystem::path> photos_dir, cameras;
   protocol::Scene scene;
   std::filesystem::path out;   // the published model file (patina-model/1)
+  // The bake cache (bake_cache.h): this model's folder of stage results from its last
+  // successful bake. When set, runBake() loads every stage whose key is there instead of running
+  // it, and after a successful bake leaves exactly this bake's entries in it. Absent: no cache.
+  std::optional<std::filesystem::path> cache_dir;
+  // Content hashes (lowercase hex SHA-256) the caller already knows (the catalog's upload
+  // hashes), so the cache key does not re-hash the files. Empty / absent: runBake hashes them.
+  std::optional<std::string> mesh_sha256, cameras_sha256;
+  std::map<std::string, std::string> photo_sha256;  // file name in photos_dir -> hash, all of them
 };
 
 struct StageReport {
   std::string name;
-  double seconds = 0;
+  double seconds = 0;           // for a reused stage: the time to load its cached result
   nlohmann::json metrics = nlohmann::json::object();
+  // Loaded from the bake cache instead of run; metrics are then the cached run's, plus
+  // "reused": true.
+  bool reused = false;
 };
 
 struct BakeObserver {
@@ -114,7 +125,13 @@ using StageFunction = nlohmann::json (*)(BakeState& state, const StageContext& c
 std::vector<std::string> planStages(const protocol::Scene& scene);
 
 // Runs the planned stages and writes inputs.out (temporary name + atomic rename; nothing is left
-// behind on failure). Returns one report per stage run, or the failure: the stage's Status with
+// behind on failure). With inputs.cache_dir, reusable stages come from the cache (see
+// pipeline.cpp "Bake cache" for the keys): buildHierarchy and the attribute stages are loaded
+// when their key is there, ingest runs only when a stage that is not reused needs the
+// full-resolution mesh, encodePatches and publish always run; a cache entry that is absent,
+// truncated or corrupt means the stage runs (its metrics then carry "cacheMiss": reason), and a
+// cache write failure never fails the bake ("cacheWriteError"). A failed bake leaves the cache
+// folder as it was. Returns one report per planned stage, or the failure: the stage's Status with
 // its message prefixed by "<stage>: ", kFailedPrecondition("bake cancelled") on cancellation,
 // kUnsupported("<stage>: stage is not built into this patina-bake") for a planned stage whose
 // implementation is absent.

@@ -16,3 +16,11 @@ patina_add_gtest(NAME ws_priority_integration_test
   LABELS integration server
   TIMEOUT 120)
 add_dependencies(ws_priority_integration_test patina-server)
+
+# Re-bakes through the API (POST /bake with one effect changed) reuse the worker's bake cache.
+patina_add_gtest(NAME rebake_integration_test
+  SOURCES rebake_integration_test.cpp
+  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server pipeline
+  TIMEOUT 180)
+add_dependencies(rebake_integration_test patina-server patina-bake)

@@ -80,7 +80,7 @@ class JobProgress {
 std::string reportsJson(const std::vector<StageReport>& reports) {
   nlohmann::json out = nlohmann::json::array();
   for (const StageReport& r : reports) {
-    out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}, {"fraction", 1.0}});
+    out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}, {"fraction", 1.0}, {"reused", r.reused}});
   }
   return out.dump();
 }
@@ -141,7 +141,10 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   fs::create_symlink(upload, link, ec);
   if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
   prepared.inputs.mesh = link;
+  prepared.inputs.mesh_sha256 = sha;
   prepared.inputs.out = prepared.staging / "model.sqlite";
+  // The model's bake cache (pipeline.h): a re-bake reruns only the stages whose inputs changed.
+  prepared.inputs.cache_dir = fs::absolute(options.data_dir / "cache" / ("model" + std::to_string(job.model_id)));
   // Photos and the camera registration, when the model has them, by their uploaded names.
   auto uploaded = [&](const nlohmann::json& sha_json) -> std::optional<fs::path> {
     if (!sha_json.is_string()) return std::nullopt;
@@ -160,6 +163,7 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
       if (!file) return protocol::notFound("job " + std::to_string(job.id) + ": photo " + name + " is missing");
       fs::create_symlink(*file, photos / safeFileName(name), ec);
       if (ec) return protocol::ioError("cannot link photo " + name + ": " + ec.message());
+      prepared.inputs.photo_sha256[safeFileName(name)] = sha_json.get<std::string>();
     }
     prepared.inputs.photos_dir = photos;
   }
@@ -170,6 +174,7 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     fs::create_symlink(*file, cameras, ec);
     if (ec) return protocol::ioError("cannot link cameras: " + ec.message());
     prepared.inputs.cameras = cameras;
+    prepared.inputs.cameras_sha256 = inputs["cameras"]["sha256"].get<std::string>();
   }
   return prepared;
 }

@@ -1,6 +1,8 @@
 // The worker loop behind `patina-bake --data DIR` (DESIGN.md "The walk of one scan", step 2):
 // claim a job from the catalog with a lease, keep the lease alive with heartbeats that also
-// carry stage progress, run the bake pipeline on the job's inputs into DATA/staging/job<id>/,
+// carry stage progress, run the bake pipeline on the job's inputs into DATA/staging/job<id>/
+// with the model's bake cache in DATA/cache/model<model id>/ (so a re-bake reruns only the
+// stages whose inputs changed; the catalog's upload hashes are passed as the content hashes),
 // and publish the result as the model's next version in one catalog transaction. A worker that
 // dies (SIGKILL) simply stops heart-beating: its lease expires and another worker retries the
 // job from scratch; its staging folder is swept. This file is the one place where a bake's
@@ -21,7 +23,7 @@
 namespace patina::bake {
 
 struct WorkerOptions {
-  std::filesystem::path data_dir;  // DATA: patina.sqlite, uploads/, staging/, models/
+  std::filesystem::path data_dir;  // DATA: patina.sqlite, uploads/, staging/, models/, cache/
   std::string worker_id;           // lease holder name; default "<hostname>:<pid>"
   std::int64_t lease_ms = 10000;   // a job whose worker is silent this long is retried
   std::int64_t heartbeat_ms = 400; // lease renewal + progress write interval

@@ -3,3 +3,10 @@ patina_add_gtest(NAME pipeline_unit_tests
   LIBS patina_bake_lib patina_catalog
   LABELS hierarchy pipeline
   TIMEOUT 120)
+
+# The bake cache (re-bakes rerun only what changed): real bakes of a generated mesh, real files.
+patina_add_gtest(NAME bake_cache_unit_tests
+  SOURCES bake_cache_test.cpp
+  LIBS patina_bake_lib patina_catalog draco::draco SQLite::SQLite3
+  LABELS pipeline
+  TIMEOUT 120)

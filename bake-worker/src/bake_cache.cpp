@@ -1,0 +1,451 @@
+// The bake cache: see bake_cache.h.
+#include "bake_cache.h"
+
+#include <openssl/evp.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <type_traits>
+
+namespace patina::bake {
+
+namespace fs = std::filesystem;
+using protocol::Status;
+using protocol::StatusOr;
+
+namespace {
+
+constexpr char kMagic[8] = {'P', 'A', 'T', 'I', 'N', 'A', 'C', 'B'};
+
+std::string hex(const unsigned char* digest, unsigned int length) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < length; ++i) {
+    out.push_back(kHex[digest[i] >> 4]);
+    out.push_back(kHex[digest[i] & 15]);
+  }
+  return out;
+}
+
+class Sha256 {
+ public:
+  Sha256() : ctx_(EVP_MD_CTX_new(), EVP_MD_CTX_free) { EVP_DigestInit_ex(ctx_.get(), EVP_sha256(), nullptr); }
+  void update(const void* data, std::size_t size) { EVP_DigestUpdate(ctx_.get(), data, size); }
+  std::array<unsigned char, 32> digest() {
+    std::array<unsigned char, 32> out{};
+    unsigned int length = 0;
+    EVP_DigestFinal_ex(ctx_.get(), out.data(), &length);
+    return out;
+  }
+
+ private:
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx_;
+};
+
+// --- payload writer / reader (little-endian host; x86-64 and arm64 both are) ---
+
+class Writer {
+ public:
+  std::vector<std::uint8_t> bytes;
+  template <typename T>
+  void pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    bytes.insert(bytes.end(), p, p + sizeof(T));
+  }
+  template <typename T>
+  void array(const std::vector<T>& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    pod(std::uint64_t(v.size()));
+    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
+    bytes.insert(bytes.end(), p, p + v.size() * sizeof(T));
+  }
+  void text(const std::string& s) {
+    pod(std::uint64_t(s.size()));
+    bytes.insert(bytes.end(), s.begin(), s.end());
+  }
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const std::uint8_t> bytes) : bytes_(bytes) {}
+  template <typename T>
+  bool pod(T& v) {
+    if (bytes_.size() - at_ < sizeof(T)) return false;
+    std::memcpy(&v, bytes_.data() + at_, sizeof(T));
+    at_ += sizeof(T);
+    return true;
+  }
+  template <typename T>
+  bool array(std::vector<T>& v) {
+    std::uint64_t n = 0;
+    if (!pod(n) || n > (bytes_.size() - at_) / sizeof(T)) return false;
+    v.resize(std::size_t(n));
+    std::memcpy(v.data(), bytes_.data() + at_, std::size_t(n) * sizeof(T));
+    at_ += std::size_t(n) * sizeof(T);
+    return true;
+  }
+  bool text(std::string& s) {
+    std::uint64_t n = 0;
+    if (!pod(n) || n > bytes_.size() - at_) return false;
+    s.assign(reinterpret_cast<const char*>(bytes_.data() + at_), std::size_t(n));
+    at_ += std::size_t(n);
+    return true;
+  }
+  bool json(nlohmann::json& j) {
+    std::string s;
+    if (!text(s)) return false;
+    j = nlohmann::json::parse(s, nullptr, false);
+    return !j.is_discarded();
+  }
+  bool atEnd() const { return at_ == bytes_.size(); }
+
+ private:
+  std::span<const std::uint8_t> bytes_;
+  std::size_t at_ = 0;
+};
+
+Status bad(const std::string& what) { return protocol::invalidArgument(what); }
+
+void writeAttribute(Writer& w, const VertexAttribute& a) {
+  w.text(a.name);
+  w.pod(std::uint8_t(a.type));
+  w.pod(std::int32_t(a.components));
+  w.array(a.data);
+  w.text(a.encoding.dump());
+}
+
+bool readAttribute(Reader& r, VertexAttribute& a) {
+  std::uint8_t type = 0;
+  std::int32_t components = 0;
+  if (!r.text(a.name) || !r.pod(type) || !r.pod(components) || !r.array(a.data) || !r.json(a.encoding)) return false;
+  if (type > std::uint8_t(AttributeType::kFloat32) || components < 1 || components > 16) return false;
+  a.type = AttributeType(type);
+  a.components = components;
+  return true;
+}
+
+void writeAttributes(Writer& w, const std::vector<VertexAttribute>& list) {
+  w.pod(std::uint32_t(list.size()));
+  for (const VertexAttribute& a : list) writeAttribute(w, a);
+}
+
+bool readAttributes(Reader& r, std::vector<VertexAttribute>& list) {
+  std::uint32_t n = 0;
+  if (!r.pod(n) || n > 1024) return false;
+  list.resize(n);
+  for (VertexAttribute& a : list)
+    if (!readAttribute(r, a)) return false;
+  return true;
+}
+
+bool attributeFits(const VertexAttribute& a, std::size_t vertices) {
+  return a.data.size() == vertices * std::size_t(a.components) * attributeTypeSize(a.type);
+}
+
+}  // namespace
+
+StatusOr<std::string> fileSha256(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    std::error_code ec;
+    if (!fs::exists(file, ec)) return protocol::notFound(file.string() + ": no such file");
+    return protocol::ioError(file.string() + ": cannot read");
+  }
+  Sha256 sha;
+  std::vector<char> block(1 << 20);
+  while (in) {
+    in.read(block.data(), std::streamsize(block.size()));
+    if (in.gcount() > 0) sha.update(block.data(), std::size_t(in.gcount()));
+  }
+  if (in.bad()) return protocol::ioError(file.string() + ": cannot read");
+  const auto d = sha.digest();
+  return hex(d.data(), unsigned(d.size()));
+}
+
+std::string textSha256(std::string_view text) {
+  Sha256 sha;
+  sha.update(text.data(), text.size());
+  const auto d = sha.digest();
+  return hex(d.data(), unsigned(d.size()));
+}
+
+// --- payloads ---
+// hierarchy: metrics, origin[3] f64, has_colors u8, roots, stats (3 u64, i32, array u64, f64),
+//            u32 node count, per node: id u32, level i32, positions, normals, colors,
+//            source_vertices, triangles, patches, attributes, error f64, sphere[4] f64,
+//            children, parents. Arrays are u64 count + raw elements.
+// stage:     metrics, index members (JSON text), u32 node count, per node: u32 vertex count,
+//            attributes (u32 count, each name, type u8, components i32, data, encoding JSON).
+// metrics:   metrics.
+
+std::vector<std::uint8_t> encodeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag) {
+  Writer w;
+  w.text(metrics.dump());
+  w.pod(dag.origin);
+  w.pod(std::uint8_t(dag.has_colors));
+  w.array(dag.roots);
+  w.pod(dag.stats.input_triangles);
+  w.pod(dag.stats.stored_triangles);
+  w.pod(dag.stats.stored_vertices);
+  w.pod(std::int32_t(dag.stats.levels));
+  w.array(dag.stats.triangles_per_level);
+  w.pod(dag.stats.seconds);
+  w.pod(std::uint32_t(dag.nodes.size()));
+  for (const PatchNode& n : dag.nodes) {
+    w.pod(n.id);
+    w.pod(std::int32_t(n.level));
+    w.array(n.positions);
+    w.array(n.normals);
+    w.array(n.colors);
+    w.array(n.source_vertices);
+    w.array(n.triangles);
+    w.array(n.patches);
+    writeAttributes(w, n.attributes);
+    w.pod(n.error);
+    w.pod(n.sphere);
+    w.array(n.children);
+    w.array(n.parents);
+  }
+  return std::move(w.bytes);
+}
+
+Status decodeHierarchyEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics, PatchDag& dag) {
+  Reader r(payload);
+  PatchDag out;
+  std::uint8_t colors = 0;
+  std::int32_t levels = 0;
+  std::uint32_t nodes = 0;
+  if (!r.json(metrics) || !r.pod(out.origin) || !r.pod(colors) || !r.array(out.roots) ||
+      !r.pod(out.stats.input_triangles) || !r.pod(out.stats.stored_triangles) || !r.pod(out.stats.stored_vertices) ||
+      !r.pod(levels) || !r.array(out.stats.triangles_per_level) || !r.pod(out.stats.seconds) || !r.pod(nodes)) {
+    return bad("hierarchy entry: header cut short");
+  }
+  out.has_colors = colors != 0;
+  out.stats.levels = levels;
+  if (nodes > payload.size()) return bad("hierarchy entry: node count " + std::to_string(nodes) + " too large");
+  out.nodes.resize(nodes);
+  for (std::uint32_t i = 0; i < nodes; ++i) {
+    PatchNode& n = out.nodes[i];
+    std::int32_t level = 0;
+    if (!r.pod(n.id) || !r.pod(level) || !r.array(n.positions) || !r.array(n.normals) || !r.array(n.colors) ||
+        !r.array(n.source_vertices) || !r.array(n.triangles) || !r.array(n.patches) ||
+        !readAttributes(r, n.attributes) || !r.pod(n.error) || !r.pod(n.sphere) || !r.array(n.children) ||
+        !r.array(n.parents)) {
+      return bad("hierarchy entry: node " + std::to_string(i) + ": cut short");
+    }
+    n.level = level;
+    const std::size_t v = n.positions.size();
+    if (n.id != i || (n.normals.size() != v && !n.normals.empty()) || (n.colors.size() != v && !n.colors.empty()) ||
+        n.source_vertices.size() != v) {
+      return bad("hierarchy entry: node " + std::to_string(i) + ": inconsistent sizes");
+    }
+    for (const Triangle16& t : n.triangles)
+      for (const std::uint16_t k : t)
+        if (k >= v) return bad("hierarchy entry: node " + std::to_string(i) + ": vertex index out of range");
+    for (const VertexAttribute& a : n.attributes)
+      if (!attributeFits(a, v)) return bad("hierarchy entry: node " + std::to_string(i) + ": attribute size");
+  }
+  for (const std::uint32_t root : out.roots)
+    if (root >= nodes) return bad("hierarchy entry: root out of range");
+  if (!r.atEnd()) return bad("hierarchy entry: trailing bytes");
+  dag = std::move(out);
+  return Status::ok();
+}
+
+std::vector<std::uint8_t> encodeStageEntry(const nlohmann::json& metrics, const StageOutputs& outputs) {
+  Writer w;
+  w.text(metrics.dump());
+  w.text(outputs.index_extensions.dump());
+  w.pod(std::uint32_t(outputs.node_attributes.size()));
+  for (const std::vector<VertexAttribute>& list : outputs.node_attributes) {
+    // The vertex count the data was made for (checked against the DAG on load).
+    const std::size_t vertices =
+        list.empty() ? 0 : list[0].data.size() / (std::size_t(list[0].components) * attributeTypeSize(list[0].type));
+    w.pod(std::uint32_t(vertices));
+    writeAttributes(w, list);
+  }
+  return std::move(w.bytes);
+}
+
+Status decodeStageEntry(std::span<const std::uint8_t> payload, const PatchDag& dag, nlohmann::json& metrics,
+                        StageOutputs& outputs) {
+  Reader r(payload);
+  StageOutputs out;
+  std::uint32_t nodes = 0;
+  if (!r.json(metrics) || !r.json(out.index_extensions) || !out.index_extensions.is_object() || !r.pod(nodes)) {
+    return bad("stage entry: header cut short");
+  }
+  if (nodes != dag.nodes.size()) {
+    return bad("stage entry: " + std::to_string(nodes) + " nodes, the hierarchy has " + std::to_string(dag.nodes.size()));
+  }
+  out.node_attributes.resize(nodes);
+  for (std::uint32_t i = 0; i < nodes; ++i) {
+    std::uint32_t vertices = 0;
+    if (!r.pod(vertices) || !readAttributes(r, out.node_attributes[i])) {
+      return bad("stage entry: node " + std::to_string(i) + ": cut short");
+    }
+    for (const VertexAttribute& a : out.node_attributes[i])
+      if (!attributeFits(a, dag.nodes[i].vertexCount()))
+        return bad("stage entry: node " + std::to_string(i) + ": attribute " + a.name + " does not fit the node");
+  }
+  if (!r.atEnd()) return bad("stage entry: trailing bytes");
+  outputs = std::move(out);
+  return Status::ok();
+}
+
+std::vector<std::uint8_t> encodeMetricsEntry(const nlohmann::json& metrics) {
+  Writer w;
+  w.text(metrics.dump());
+  return std::move(w.bytes);
+}
+
+Status decodeMetricsEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics) {
+  Reader r(payload);
+  if (!r.json(metrics) || !r.atEnd()) return bad("metrics entry: malformed");
+  return Status::ok();
+}
+
+// --- entry files ---
+// header: magic[8], u32 format, u32 reserved (0), u64 payload bytes, sha256(payload)[32].
+
+BakeCache::BakeCache(fs::path dir) : dir_(std::move(dir)) {}
+
+BakeCache::~BakeCache() { abandon(); }
+
+std::string BakeCache::entryName(std::string_view stage, std::string_view key) {
+  return std::string(stage) + "-" + std::string(key) + ".bin";
+}
+
+namespace {
+
+struct Header {
+  char magic[8];
+  std::uint32_t format;
+  std::uint32_t reserved;
+  std::uint64_t payload;
+  unsigned char sha[32];
+};
+static_assert(sizeof(Header) == kBakeCacheHeaderBytes);
+
+// Reads and checks the header against the file size; "" when fine, else the reason.
+std::string checkHeader(std::ifstream& in, const std::string& name, std::uint64_t file_size, Header& h) {
+  if (file_size < sizeof(Header)) {
+    return name + ": truncated (" + std::to_string(file_size) + " of " + std::to_string(sizeof(Header)) +
+           " header bytes)";
+  }
+  in.read(reinterpret_cast<char*>(&h), sizeof h);
+  if (!in) return name + ": cannot read";
+  if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0) return name + ": not a bake cache entry";
+  if (h.format != kBakeCacheFormat) {
+    return name + ": format version " + std::to_string(h.format) + ", expected " + std::to_string(kBakeCacheFormat);
+  }
+  if (h.payload != file_size - sizeof(Header)) {
+    return name + ": truncated (" + std::to_string(file_size - sizeof(Header)) + " of " + std::to_string(h.payload) +
+           " payload bytes)";
+  }
+  return "";
+}
+
+}  // namespace
+
+bool BakeCache::probe(std::string_view stage, std::string_view key, std::string* why) const {
+  const std::string name = entryName(stage, key);
+  const fs::path file = dir_ / name;
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(file, ec);
+  if (ec) {
+    if (why) *why = "absent";
+    return false;
+  }
+  std::ifstream in(file, std::ios::binary);
+  Header h{};
+  const std::string reason = checkHeader(in, name, size, h);
+  if (why) *why = reason;
+  return reason.empty();
+}
+
+StatusOr<std::vector<std::uint8_t>> BakeCache::read(std::string_view stage, std::string_view key) const {
+  const std::string name = entryName(stage, key);
+  const fs::path file = dir_ / name;
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(file, ec);
+  if (ec) return protocol::notFound("absent");
+  std::ifstream in(file, std::ios::binary);
+  Header h{};
+  const std::string reason = checkHeader(in, name, size, h);
+  if (!reason.empty()) return bad(reason);
+  std::vector<std::uint8_t> payload(std::size_t(h.payload));
+  in.read(reinterpret_cast<char*>(payload.data()), std::streamsize(payload.size()));
+  if (!in || std::uint64_t(in.gcount()) != h.payload) return bad(name + ": truncated");
+  Sha256 sha;
+  sha.update(payload.data(), payload.size());
+  if (sha.digest() != std::to_array(h.sha)) return bad(name + ": checksum mismatch");
+  return payload;
+}
+
+Status BakeCache::stage(std::string_view stage, std::string_view key, std::span<const std::uint8_t> payload) {
+  static std::atomic<unsigned> counter{0};
+  const std::string name = entryName(stage, key);
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) return protocol::ioError(dir_.string() + ": " + ec.message());
+  const fs::path temp = dir_ / (".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" + name);
+  Header h{};
+  std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.format = kBakeCacheFormat;
+  h.payload = payload.size();
+  Sha256 sha;
+  sha.update(payload.data(), payload.size());
+  const auto digest = sha.digest();
+  std::memcpy(h.sha, digest.data(), digest.size());
+  std::FILE* f = std::fopen(temp.c_str(), "wb");
+  if (!f) return protocol::ioError(temp.string() + ": " + std::strerror(errno));
+  bool ok = std::fwrite(&h, sizeof h, 1, f) == 1 &&
+            (payload.empty() || std::fwrite(payload.data(), payload.size(), 1, f) == 1);
+  const int write_errno = errno;
+  ok = (std::fclose(f) == 0) && ok;
+  if (!ok) {
+    fs::remove(temp, ec);
+    return protocol::ioError(temp.string() + ": " + std::strerror(write_errno ? write_errno : EIO));
+  }
+  pending_.emplace_back(temp, dir_ / name);
+  used_.insert(name);
+  return Status::ok();
+}
+
+void BakeCache::keep(std::string_view stage, std::string_view key) { used_.insert(entryName(stage, key)); }
+
+int BakeCache::commit() {
+  std::error_code ec;
+  for (const auto& [temp, final_path] : pending_) {
+    fs::rename(temp, final_path, ec);
+    if (ec) {
+      used_.erase(final_path.filename().string());
+      fs::remove(temp, ec);
+    }
+  }
+  pending_.clear();
+  int removed = 0;
+  for (const auto& entry : fs::directory_iterator(dir_, ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool ours = name.ends_with(".bin") || name.starts_with(".tmp-");
+    if (!ours || used_.count(name)) continue;
+    std::error_code rm;
+    if (fs::remove(entry.path(), rm)) ++removed;
+  }
+  return removed;
+}
+
+void BakeCache::abandon() {
+  std::error_code ec;
+  for (const auto& [temp, final_path] : pending_) fs::remove(temp, ec);
+  pending_.clear();
+}
+
+}  // namespace patina::bake
