@@ -4,8 +4,55 @@
 import { defineConfig } from 'vite';
 import { resolve } from 'node:path';
 
+// Time to first frame: the pages the server answers /view/{id} with (index.html, view.html) name
+// the viewer's chunk (three.js) and the Draco wasm as preloads, so both download (and the chunk
+// compiles off the main thread) while appMain.js starts the model, index and root requests,
+// instead of after appMain.js has run; on a viewer URL an inline script starts the first Draco
+// worker at once. The upload page preloads nothing.
+function earlyWorkerScript(workerUrl) {
+  return `(function () {
+  var m = /^\\/view\\/([^/]+)/.exec(location.pathname), index = new URLSearchParams(location.search).get('index');
+  if (!m && !index) return;
+  var token = sessionStorage.getItem('patina.token'), worker = new Worker('${workerUrl}', { type: 'module' });
+  var early = window.patinaEarly = { worker: worker, messages: [],
+    modelUrl: m ? new URL('/api/models/' + encodeURIComponent(decodeURIComponent(m[1])), location.href).href : null,
+    indexUrl: m ? null : new URL(index, location.href).href, token: token || '' };
+  performance.mark('patina:earlyWorker');
+  worker.onmessage = function (e) { early.messages.push(e.data); };
+  worker.postMessage({ type: 'headStart', job: 0, modelUrl: early.modelUrl, indexUrl: early.indexUrl,
+    headers: token ? { Authorization: 'Bearer ' + token } : {} });
+})();`;
+}
+
+function viewerPreloads() {
+  return {
+    name: 'patina-viewer-preloads',
+    transformIndexHtml: {
+      order: 'post',
+      handler(html, ctx) {
+        if (!ctx.bundle || !/(^|\/)(index|view)\.html$/.test(ctx.filename)) return html;
+        const files = Object.values(ctx.bundle);
+        const viewer = files.find((f) => f.type === 'chunk' && f.name === 'Viewer');
+        const wasm = files.find((f) => f.type === 'asset' && /draco_decoder.*\.wasm$/.test(f.fileName));
+        const worker = files.find((f) => /(^|\/)dracoWorker-[^/]*\.js$/.test(f.fileName));
+        const tags = [];
+        // On a viewer URL the first Draco worker starts here, at parse time, and is sent the first
+        // frame's data chain (model, index, roots: dracoWorker.js "headStart", job 0) at once;
+        // its replies wait in window.patinaEarly until ViewerHeadStart.js adopts the worker.
+        if (worker) {
+          tags.push({ tag: 'script', injectTo: 'head-prepend', children: earlyWorkerScript(`/${worker.fileName}`) });
+        }
+        if (viewer) tags.push({ tag: 'link', attrs: { rel: 'modulepreload', crossorigin: true, href: `/${viewer.fileName}` }, injectTo: 'head' });
+        if (wasm) tags.push({ tag: 'link', attrs: { rel: 'preload', as: 'fetch', type: 'application/wasm', crossorigin: true, href: `/${wasm.fileName}` }, injectTo: 'head' });
+        return { html, tags };
+      },
+    },
+  };
+}
+
 export default defineConfig({
   base: '/',
+  plugins: [viewerPreloads()],
   build: {
     outDir: 'dist',
     emptyOutDir: true,

@@ -7,6 +7,6 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
     COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/web_viewer.test.js
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(e2e.web PROPERTIES
-    TIMEOUT 240 LABELS "e2e;web" RUN_SERIAL TRUE
+    TIMEOUT 300 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

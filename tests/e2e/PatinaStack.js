@@ -39,8 +39,10 @@ export function requireFiles() {
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 export class PatinaServer {
-  constructor({ workers = 1 } = {}) {
+  /** workers: patina-bake processes; web: the bundle it serves (default paths.web). */
+  constructor({ workers = 1, web = paths.web } = {}) {
     this.workers = workers;
+    this.web = web;
     this.token = `e2e-admin-${process.pid}-${Date.now()}`;
     this.dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-'));
     this.log = '';
@@ -49,7 +51,7 @@ export class PatinaServer {
   async start() {
     for (let attempt = 0; attempt < 5; ++attempt) {
       this.port = 20000 + Math.floor(Math.random() * 20000);
-      this.process = spawn(paths.server, ['--data', this.dataDir, '--port', String(this.port), '--workers', String(this.workers), '--web', paths.web], {
+      this.process = spawn(paths.server, ['--data', this.dataDir, '--port', String(this.port), '--workers', String(this.workers), '--web', this.web], {
         env: { ...process.env, PATINA_ADMIN_TOKEN: this.token },
         stdio: ['ignore', 'pipe', 'pipe'],
       });
@@ -150,13 +152,19 @@ export async function launchChromium() {
   });
 }
 
-/** A page that records console errors and page errors into `page.errors`. */
-export async function openPage(browser, viewport = { width: 960, height: 640 }) {
-  const context = await browser.newContext({ viewport });
+/**
+ * A page that records console errors and page errors into `page.errors` (and WebGL errors,
+ * which Chromium logs as console warnings, into `page.webglWarnings`). `contextOptions` go to
+ * Playwright's newContext (e.g. {hasTouch: true}).
+ */
+export async function openPage(browser, viewport = { width: 960, height: 640 }, contextOptions = {}) {
+  const context = await browser.newContext({ viewport, ...contextOptions });
   const page = await context.newPage();
   page.errors = [];
+  page.webglWarnings = [];
   page.on('console', (m) => {
     if (m.type() === 'error') page.errors.push(`console: ${m.text()}`);
+    if (m.type() === 'warning' && /INVALID_|GL ERROR|CONTEXT_LOST/.test(m.text())) page.webglWarnings.push(m.text());
   });
   page.on('pageerror', (e) => page.errors.push(`pageerror: ${e.message}`));
   return page;

@@ -1,5 +1,6 @@
 // End-to-end: a real patina-server bakes igea and the bunny, Debian Chromium (headless,
 // SwiftShader) opens the web client. Screenshots go to build/test-artifacts/.
+import { execFileSync } from 'node:child_process';
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
@@ -163,7 +164,7 @@ test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () =
   await page.setInputFiles('input[name=mesh]', path.join(paths.shared, 'stanford-bunny.obj'));
   await page.click('button[type=submit]');
   await page.waitForSelector('.done:not([hidden])', { timeout: 60000 }).catch(async (e) => {
-    throw new Error(`${e.message}; page says: ${await page.locator('.error').textContent()} / ${await page.locator('.state').textContent()}`);
+    throw new Error(`${e.message}; page says: ${await page.locator('.progress-area > p.error').textContent()} / ${await page.locator('.state').textContent()}`);
   });
   await page.screenshot({ path: artifact('upload-bunny.png') });
   assert.equal(await page.locator('.upload-bar progress').evaluate((p) => p.value), 1);
@@ -275,10 +276,221 @@ test('uploadPageShowsTheErrorOfAFailedBake', async () => {
   await page.selectOption('select[name=kind]', 'print');
   await page.setInputFiles('input[name=mesh]', broken);
   await page.click('button[type=submit]');
-  await page.waitForSelector('p.error:not([hidden])', { timeout: 30000 });
-  const text = await page.locator('p.error').textContent();
+  await page.waitForSelector('.progress-area > p.error:not([hidden])', { timeout: 30000 });
+  const text = await page.locator('.progress-area > p.error').textContent();
   await page.screenshot({ path: artifact('upload-failed.png') });
   assert.match(text, /^bake failed: ingest: .*broken\.ply: /, text);
   assert.equal(await page.locator('.done').isHidden(), true);
+  await page.context().close();
+});
+
+// Touch (issue 5): Chromium's touch emulation through CDP Input.dispatchTouchEvent, which the page
+// sees as pointer events of type "touch" — the same path a phone or a tablet takes.
+test('touchOneFingerRotatesTwoFingersPinchZoomAndPan', async () => {
+  const page = await openPage(browser, { width: 960, height: 640 }, { hasTouch: true });
+  await page.goto(`${server.url}/view/${igea.model.id}`);
+  await waitIdle(page);
+  const cdp = await page.context().newCDPSession(page);
+  const box = await page.locator('canvas.main').boundingBox();
+  const cx = box.x + box.width / 2;
+  const cy = box.y + box.height / 2;
+  const touch = async (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points.map(([x, y], id) => ({ x, y, id })) });
+  const gesture = async (from, to, steps = 10) => {
+    await touch('touchStart', from);
+    for (let k = 1; k <= steps; ++k) {
+      await touch('touchMove', from.map(([x, y], i) => [x + ((to[i][0] - x) * k) / steps, y + ((to[i][1] - y) * k) / steps]));
+    }
+    await touch('touchEnd', []);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
+  };
+  const view = () => page.evaluate(() => {
+    const t = window.patinaViewer.trackball;
+    return { target: t.target.toArray(), distance: t.distance, orientation: t.orientation.toArray(),
+      size: Math.min(t.element.clientWidth, t.element.clientHeight), fov: t.camera.fov, height: t.element.clientHeight,
+      pointers: t.pointers_.size, touchEvents: window.patinaTouchPointers ?? null };
+  });
+  await page.evaluate(() => {
+    window.patinaTouchPointers = 0;
+    document.querySelector('canvas.main').addEventListener('pointermove', (e) => e.pointerType === 'touch' && ++window.patinaTouchPointers);
+  });
+  const angleBetween = (a, b) => 2 * Math.acos(Math.min(1, Math.abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])));
+  const distance3 = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+
+  // one finger, 200 px to the right: a rotation of 200/size·π about the screen's vertical axis
+  const v0 = await view();
+  await gesture([[cx - 100, cy]], [[cx + 100, cy]]);
+  const v1 = await view();
+  assert.ok(v1.touchEvents > 0, 'the page saw touch pointer events');
+  const rotated = angleBetween(v0.orientation, v1.orientation);
+  const expected = (200 / v0.size) * Math.PI;
+  assert.ok(Math.abs(rotated - expected) < 0.1 * expected, `one finger rotated ${rotated.toFixed(3)} rad, expected ${expected.toFixed(3)}`);
+  assert.ok(Math.abs(v1.distance - v0.distance) < 1e-9 * v0.distance && distance3(v1.target, v0.target) < 1e-9, 'rotation keeps target and distance');
+  const axis = await page.evaluate(([a, b]) => {
+    // the rotation between the two orientations, expressed in the camera frame before it
+    const Q = window.patinaViewer.trackball.orientation.constructor;
+    const qa = new Q(...a);
+    const q = new Q(...b).multiply(qa.clone().invert());
+    const V = window.patinaViewer.camera.position.constructor;
+    const v = new V(q.x, q.y, q.z).normalize().applyQuaternion(qa.clone().invert());
+    return v.toArray();
+  }, [v0.orientation, v1.orientation]);
+  assert.ok(Math.abs(Math.abs(axis[1]) - 1) < 0.02, `a horizontal drag turns about the screen's vertical axis: ${axis.map((x) => x.toFixed(3))}`);
+
+  // two fingers spreading from 100 px to 300 px apart about the centre: the distance shrinks 3x
+  await gesture([[cx - 50, cy], [cx + 50, cy]], [[cx - 150, cy], [cx + 150, cy]]);
+  const v2 = await view();
+  const zoom = v1.distance / v2.distance;
+  assert.ok(Math.abs(zoom - 3) < 0.3, `pinch zoomed ${zoom.toFixed(2)}x, expected 3x`);
+  assert.ok(angleBetween(v1.orientation, v2.orientation) < 1e-6, 'pinch does not rotate');
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-igea-touch-pinch.png') });
+
+  // two fingers moving together 120 px right and 60 px down: the target pans the other way,
+  // by the world size of those pixels at the target's depth (the surface follows the fingers)
+  await gesture([[cx - 60, cy], [cx + 60, cy]], [[cx + 60, cy + 60], [cx + 180, cy + 60]]);
+  const v3 = await view();
+  const perPixel = (2 * v2.distance * Math.tan((v2.fov * Math.PI) / 360)) / v2.height;
+  const moved = await page.evaluate(([a, b]) => {
+    // the target's displacement in the camera frame (x right, y up)
+    const t = window.patinaViewer.trackball;
+    const d = t.target.clone().set(b[0] - a[0], b[1] - a[1], b[2] - a[2]).applyQuaternion(t.orientation.clone().invert());
+    return d.toArray();
+  }, [v2.target, v3.target]);
+  assert.ok(Math.abs(moved[0] / perPixel + 120) < 12, `pan moved the target ${(moved[0] / perPixel).toFixed(1)} px along x, expected -120`);
+  assert.ok(Math.abs(moved[1] / perPixel - 60) < 6, `pan moved the target ${(moved[1] / perPixel).toFixed(1)} px along y, expected +60`);
+  assert.ok(Math.abs(moved[2]) < 1e-6 * v2.distance, 'pan stays in the view plane');
+  assert.ok(Math.abs(v3.distance / v2.distance - 1) < 0.02, `pan kept the distance (${(v3.distance / v2.distance).toFixed(3)})`);
+  assert.equal(v3.pointers, 0, 'every touch ended');
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-igea-touch-pan.png') });
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+// Issue 5: "no main-thread task over 50 ms from decoding". Decoding runs in the workers; what the
+// main thread does per chunk is building the geometry from the transferred arrays and uploading
+// its buffers, each on the timeline as a `patina:decode-result` / `patina:upload` measure. Those
+// are asserted under 50 ms each, and no long task may owe 50 ms to them. Long tasks are reported,
+// classified: a SwiftShader draw (the task holds a `patina:frame`: GPU work on a CPU rasterizer,
+// not decoding), start-up (before the first frame: bundle evaluation, WebGL context, shader
+// compile) or other.
+test('streamingToFullResolutionLeavesNoLongTaskToDecoding', async () => {
+  const page = await openPage(browser);
+  await page.addInitScript(() => {
+    window.patinaLongTasks = [];
+    new PerformanceObserver((list) => {
+      for (const e of list.getEntries()) window.patinaLongTasks.push({ start: e.startTime, duration: e.duration });
+    }).observe({ type: 'longtask', buffered: true });
+  });
+  const nodes = (await (await fetch(`${server.url}${igea.model.index}`)).json()).nodes.length;
+  await page.goto(`${server.url}/view/${igea.model.id}?error=0.05&timing=1`);
+  const s = await waitIdle(page, 30000);
+  assert.equal(s.nodes, nodes, `full resolution: all ${nodes} nodes in the cut (${s.nodes})`);
+  const { measures, longTasks, firstFrame } = await page.evaluate(() => ({
+    measures: performance.getEntriesByType('measure').filter((m) => m.name.startsWith('patina:'))
+      .map((m) => ({ name: m.name.slice(7), start: m.startTime, duration: m.duration, node: m.detail })),
+    longTasks: window.patinaLongTasks,
+    firstFrame: window.patinaStats.firstFrameMs,
+  }));
+  const decoding = measures.filter((m) => m.name === 'decode-result' || m.name === 'upload');
+  assert.ok(measures.filter((m) => m.name === 'decode-result').length >= nodes, 'every chunk decoded was measured');
+  assert.equal(measures.filter((m) => m.name === 'upload').length, measures.filter((m) => m.name === 'decode-result').length, 'every chunk uploaded as it landed');
+  const slowest = decoding.reduce((a, m) => (m.duration > a.duration ? m : a), { duration: 0 });
+  for (const m of decoding) assert.ok(m.duration < 50, `${m.name} of node ${m.node} took ${m.duration.toFixed(1)} ms on the main thread`);
+  const inside = (t, m) => m.start >= t.start - 1 && m.start + m.duration <= t.start + t.duration + 1;
+  const report = longTasks.map((t) => {
+    const decode = decoding.filter((m) => inside(t, m)).reduce((sum, m) => sum + m.duration, 0);
+    const draws = measures.filter((m) => m.name === 'frame' && inside(t, m));
+    const kind = draws.length ? 'draw' : t.start + t.duration <= firstFrame ? 'start-up' : 'other';
+    return { ...t, kind, decodeMs: decode, drawMs: draws.reduce((sum, m) => sum + m.duration, 0) };
+  });
+  fs.writeFileSync(artifact('longtasks-igea-full-resolution.json'), JSON.stringify({ slowestDecodeOrUpload: slowest, longTasks: report }, null, 1));
+  console.log(`long tasks while streaming igea to full resolution: ${report.map((t) => `${t.duration.toFixed(0)} ms ${t.kind} (decode ${t.decodeMs.toFixed(1)} ms)`).join(', ') || 'none'}; slowest decode/upload step ${slowest.duration.toFixed(1)} ms (${slowest.name})`);
+  for (const t of report) assert.ok(t.decodeMs < 50, `a ${t.duration.toFixed(0)} ms task spent ${t.decodeMs.toFixed(1)} ms on decode results and uploads`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+// Sun masks and sky (issue 5): a small generated relief baked as a site in seconds (8 sun steps,
+// SH order 1 with 16 rays); the viewer shows a time-of-day slider, and the shadows move: pixels
+// in shadow at the first step (07:22, sun 9° up in the east) are lit at the last (sun 9° up in
+// the west) and the other way round.
+test('siteSceneShowsSunShadowsThatMoveWithTheTimeOfDay', async () => {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-site-'));
+  const relief = path.join(dir, 'relief.ply');
+  execFileSync(path.join(path.dirname(paths.server), 'patina-bake'), ['generate', '--kind', 'relief', '--triangles', '20000', '--seed', '3', '--out', relief]);
+  const site = await server.bake('relief site', relief, {
+    version: 1, kind: 'site', units: 'm',
+    effects: {
+      sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: 8 },
+      sky: { or: { model: 'analytic', turbidity: 3 } },
+      shOcclusion: { order: 1, rays: 16 },
+    },
+  });
+  fs.rmSync(dir, { recursive: true, force: true });
+  const sunmask = site.model.attributes.find((a) => a.name === 'sunmask');
+  assert.equal(sunmask?.type, 'uint16', 'the bake stored a sunmask');
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/view/${site.model.id}?step=0`);
+  await waitIdle(page);
+  assert.equal(await page.locator('.timeofday').isVisible(), true, 'a site with a sun has a time-of-day slider');
+  assert.equal(await page.locator('.timeofday input').getAttribute('max'), '7');
+  assert.equal(await page.locator('.shpreset').isHidden(), true, 'the baked sky replaces the synthetic presets');
+  const index = await (await fetch(`${server.url}${site.model.index}`)).json();
+  assert.ok(index.sky?.clear?.steps?.length === 8, 'the index has the clear sky per step');
+  const times = index.attributes.find((a) => a.name === 'sunmask').schedule.times;
+  assert.equal(await page.locator('.suntime').textContent(), times[0].slice(11, 16));
+  // the lights alone, the faint head-light off: the sun only, so a pixel is lit or in shadow
+  await page.keyboard.press('3');
+  await page.evaluate(() => {
+    window.patinaViewer.modelRenderer.uniforms.uHeadLight.value = 0;
+    window.patinaViewer.invalidate();
+  });
+  const litMap = async (name) => {
+    await waitIdle(page);
+    await page.screenshot({ path: artifact(name) });
+    return page.evaluate(() => {
+      const gl = document.querySelector('canvas.main').getContext('webgl2');
+      const w = gl.drawingBufferWidth;
+      const h = gl.drawingBufferHeight;
+      const px = new Uint8Array(w * h * 4);
+      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const lit = new Int8Array(w * h); // 1 lit, 0 shadow, -1 background or mini-view
+      for (let y = 0; y < h; ++y) for (let x = 0; x < w; ++x) {
+        const i = y * w + x;
+        const bg = Math.abs(px[4 * i] - 0x2a) + Math.abs(px[4 * i + 1] - 0x2f) + Math.abs(px[4 * i + 2] - 0x36) <= 12;
+        lit[i] = bg || (x > w - 180 && y < 180) ? -1 : px[4 * i] > 24 ? 1 : 0;
+      }
+      return Array.from(lit);
+    });
+  };
+  const morning = await litMap('viewer-site-morning-lights.png');
+  await page.locator('.timeofday input').fill('7');
+  await page.locator('.timeofday input').dispatchEvent('input');
+  assert.equal(await page.locator('.suntime').textContent(), times[7].slice(11, 16));
+  await page.evaluate(() => document.activeElement?.blur()); // keys go to the viewer, not the slider
+  const evening = await litMap('viewer-site-evening-lights.png');
+  let object = 0;
+  let morningOnly = 0;
+  let eveningOnly = 0;
+  for (let i = 0; i < morning.length; ++i) {
+    if (morning[i] < 0 || evening[i] < 0) continue;
+    ++object;
+    if (morning[i] === 1 && evening[i] === 0) ++morningOnly;
+    if (morning[i] === 0 && evening[i] === 1) ++eveningOnly;
+  }
+  assert.ok(object > 0.2 * morning.length, `the relief covers ${(object / morning.length * 100).toFixed(1)}% of the frame`);
+  assert.ok(morningOnly > 0.05 * object, `lit in the morning, shadowed in the evening: ${(morningOnly / object * 100).toFixed(1)}%`);
+  assert.ok(eveningOnly > 0.05 * object, `shadowed in the morning, lit in the evening: ${(eveningOnly / object * 100).toFixed(1)}%`);
+  // everything (sky + sun) at both times, for the artifacts
+  await page.keyboard.press('1');
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-site-evening.png') });
+  for (let i = 0; i < 7; ++i) await page.keyboard.press('[');
+  assert.equal(await page.locator('.suntime').textContent(), times[0].slice(11, 16), '[ steps back through the day');
+  await waitIdle(page);
+  await page.screenshot({ path: artifact('viewer-site-morning.png') });
+  assert.deepEqual(page.errors, []);
+  assert.deepEqual(page.webglWarnings, []);
   await page.context().close();
 });

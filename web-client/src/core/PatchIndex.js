@@ -15,6 +15,56 @@ function isCount(x) {
   return Number.isInteger(x) && x >= 0;
 }
 
+const isVector3 = (v) => Array.isArray(v) && v.length === 3 && v.every(isFiniteNumber);
+
+// 9 [r,g,b] SH coefficients (protocol/README.md "sky": order 2, j = l(l+1)+m)
+function isShRgb(sh) {
+  return Array.isArray(sh) && sh.length === 9 && sh.every(isVector3);
+}
+
+/**
+ * The `sunmask` attribute (protocol/README.md "sunmask"): uint16 bit words, bit i = lit at step i,
+ * and its schedule. Returns {steps, words, directions, times, elevationDeg} for the steps this
+ * attribute holds (the first 256; `sunmask1..3` beyond them are not shaded by this client).
+ */
+function parseSunmask(a, fail) {
+  if (a.type !== 'uint16' || a.encoding !== 'bitmask-uint16') fail(`sunmask is ${a.type} "${a.encoding}", expected uint16 "bitmask-uint16"`);
+  if (!Number.isInteger(a.stepCount) || a.stepCount < 1 || a.stepCount > 16 * a.components) {
+    fail(`sunmask "stepCount" is not an integer in [1, ${16 * a.components}]`);
+  }
+  if ((a.firstStep ?? 0) !== 0) fail('sunmask "firstStep" is not 0');
+  const schedule = a.schedule;
+  if (schedule === null || typeof schedule !== 'object') fail('sunmask has no "schedule"');
+  const directions = schedule.directions;
+  if (!Array.isArray(directions) || directions.length < a.stepCount) {
+    fail(`sunmask "schedule.directions" has ${Array.isArray(directions) ? directions.length : 'no'} entries, expected ${a.stepCount}`);
+  }
+  directions.forEach((d, i) => {
+    if (!isVector3(d)) fail(`sunmask "schedule.directions" entry ${i} is not [x,y,z] with finite numbers`);
+  });
+  const times = Array.isArray(schedule.times) ? schedule.times.map(String) : [];
+  const elevationDeg = Array.isArray(schedule.elevationDeg) && schedule.elevationDeg.every(isFiniteNumber) ? schedule.elevationDeg.slice() : null;
+  return { steps: a.stepCount, words: a.components, directions: directions.slice(0, a.stepCount), times, elevationDeg };
+}
+
+/** The index's `sky` (protocol/README.md "sky"): overcast SH, and per sun step the clear sky's. */
+function parseSky(sky, sun, fail) {
+  if (sky === null || typeof sky !== 'object') fail('not an object');
+  if (sky.basis !== 'sh-real-orthonormal' || sky.coefficients !== 9) fail(`basis "${sky.basis}" with ${sky.coefficients} coefficients, expected "sh-real-orthonormal" with 9`);
+  if (!sky.overcast || !isShRgb(sky.overcast.sh)) fail('"overcast.sh" is not 9 [r,g,b] triples of finite numbers');
+  let clear = null;
+  if (sky.clear !== undefined) {
+    const steps = sky.clear?.steps;
+    if (!Array.isArray(steps)) fail('"clear.steps" is not an array');
+    steps.forEach((s, i) => {
+      if (!s || !isShRgb(s.sh)) fail(`"clear.steps" entry ${i}: "sh" is not 9 [r,g,b] triples of finite numbers`);
+    });
+    if (sun && steps.length < sun.steps) fail(`"clear.steps" has ${steps.length} entries, the sunmask ${sun.steps} steps`);
+    clear = steps.map((s) => ({ time: String(s.time ?? ''), sunUp: Boolean(s.sunUp), sh: s.sh.map((c) => c.slice()) }));
+  }
+  return { overcast: sky.overcast.sh.map((c) => c.slice()), clear };
+}
+
 export class PatchIndex {
   /**
    * Parses and validates an index document (already JSON-decoded, or a JSON string).
@@ -63,6 +113,10 @@ export class PatchIndex {
       names.add(a.name);
     });
     if (!names.has('position')) fail('document', 0, 'attributes lack "position"');
+    this.sun = null;
+    const sunmask = this.attributes.findIndex((a) => a.name === 'sunmask');
+    if (sunmask >= 0) this.sun = parseSunmask(this.attributes[sunmask], (reason) => fail('attribute', sunmask, reason));
+    this.sky = json.sky === undefined ? null : parseSky(json.sky, this.sun, (reason) => fail('sky', 0, reason));
 
     this.nodes = [];
     this.byId_ = new Map();

@@ -3,7 +3,7 @@
 // patches, so a node draws only the patches whose child is not selected. The shader is built
 // from the attributes the index declares (ShaderVariant.js).
 import * as THREE from 'three';
-import { buildShaderVariant, shAttributeSlices, shLighting } from './ShaderVariant.js';
+import { buildShaderVariant, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
 
 export class ModelRenderer {
   constructor(index, decoderPool) {
@@ -11,7 +11,7 @@ export class ModelRenderer {
     this.pool = decoderPool;
     this.group = new THREE.Group();
     this.meshes_ = new Map();
-    const variant = buildShaderVariant(index.attributes);
+    const variant = buildShaderVariant(index.attributes, { sky: index.sky ?? null });
     this.features = variant.features;
     this.encodings_ = new Map(index.attributes.map((a) => [a.name, a]));
     const ao = this.encodings_.get('ao');
@@ -31,8 +31,26 @@ export class ModelRenderer {
     }
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
     if (this.features.sh) {
-      this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh) };
+      if (!this.features.sky) this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh) };
       this.uniforms.uShScale = { value: (sh.scale ?? 1) / Math.PI };
+    }
+    if (this.features.sun || this.features.sky) {
+      if (this.features.sun) {
+        this.uniforms.uSunWord = { value: 0 };
+        this.uniforms.uSunBit = { value: 0 };
+        this.uniforms.uSunDirection = { value: new THREE.Vector3(0, 0, 1) };
+        this.uniforms.uSunLight = { value: 0.8 };
+        // the sun is the site's light: the head-light only fills, the movable light starts off
+        this.uniforms.uHeadLight.value = 0.1;
+        this.uniforms.uLightIntensity.value = 0;
+      }
+      if (this.features.sky) {
+        this.uniforms.uSky = { value: Array.from({ length: this.features.sh || 9 }, () => new THREE.Vector3()) };
+        this.uniforms.uSiteScale = { value: 1 };
+      }
+      /** Model-frame direction towards the sun at the current step (null: no sun). */
+      this.sunDirection = null;
+      this.setSunStep(index.sun ? defaultSunStep(index.sun) : 0);
     }
     this.material = new THREE.RawShaderMaterial({
       glslVersion: THREE.GLSL3,
@@ -53,6 +71,14 @@ export class ModelRenderer {
     for (const a of this.index.attributes) {
       if (a.name === 'sh') {
         for (const s of shAttributeSlices(a.components)) geometry.setAttribute(s.name, new THREE.BufferAttribute(new Float32Array(s.size), s.size));
+      } else if (a.name === 'sunmask') {
+        for (const s of sunAttributeSlices(a.components)) {
+          const words = new THREE.BufferAttribute(new Uint16Array(s.size), s.size);
+          words.gpuType = THREE.IntType;
+          geometry.setAttribute(s.name, words);
+        }
+      } else if (/^sunmask\d$/.test(a.name)) {
+        continue;
       } else {
         geometry.setAttribute(a.name, new THREE.BufferAttribute(new Float32Array(a.components), a.components));
       }
@@ -63,22 +89,59 @@ export class ModelRenderer {
     geometry.dispose();
   }
 
-  /** StreamingModel.decodeChunk: Draco in the worker pool, then a GPU geometry. */
-  async decodeChunk(node, buffer) {
-    const decoded = await this.pool.decode(node, buffer, this.index.attributes);
-    const geometry = this.buildGeometry_(decoded);
+  /**
+   * Makes three.js upload each new node's buffers as it lands (`renderer`, `camera`: the main
+   * view's), instead of inside the next frame's draw: the upload is then timed on its own.
+   */
+  setUploader(renderer, camera) {
+    this.uploader_ = { renderer, camera };
+  }
+
+  /**
+   * StreamingModel.decodeChunk: Draco in the worker pool (or `decoded`, a promise of a result the
+   * head start already has), then a GPU geometry. The main-thread part — building the geometry
+   * from the transferred arrays, and the buffer upload — is on the performance timeline as
+   * measures `patina:decode-result` and `patina:upload` (detail: node id), each a few ms: the
+   * decoding itself is in a worker.
+   */
+  async decodeChunk(node, buffer, decoded = null) {
+    const result = await (decoded ?? this.pool.decode(node, buffer, this.index.attributes));
+    const started = performance.now();
+    const geometry = this.buildGeometry_(result);
     geometry.boundingSphere = new THREE.Sphere(new THREE.Vector3(...node.sphere), node.sphere[3]);
     const mesh = new THREE.Mesh(geometry, [this.material]);
     mesh.frustumCulled = false; // the cut culls by node sphere
     mesh.visible = false;
     mesh.userData.nodeId = node.id;
-    mesh.userData.patchRanges = decoded.patchRanges;
+    mesh.userData.patchRanges = result.patchRanges;
     mesh.userData.drawnKey = '';
     this.group.add(mesh);
     this.meshes_.set(node.id, mesh);
-    let gpuBytes = decoded.indices.byteLength;
+    let gpuBytes = result.indices.byteLength;
     for (const a of Object.values(geometry.attributes)) gpuBytes += a.array.byteLength;
+    performance.measure('patina:decode-result', { start: started, detail: node.id });
+    if (this.uploader_) this.upload_(mesh, node);
     return { value: mesh, gpuBytes };
+  }
+
+  // A draw of zero indices makes three.js create the node's vertex buffers, index buffer and
+  // vertex array now (WebGLObjects.update + WebGLBindingStates.setup) and rasterize nothing.
+  upload_(mesh, node) {
+    const started = performance.now();
+    const { renderer, camera } = this.uploader_;
+    const geometry = mesh.geometry;
+    const groups = geometry.groups;
+    geometry.groups = [{ start: 0, count: 0, materialIndex: 0 }];
+    mesh.visible = true;
+    const parent = mesh.parent;
+    this.uploadScene_ ??= new THREE.Scene();
+    this.uploadScene_.add(mesh);
+    renderer.render(this.uploadScene_, camera);
+    this.uploadScene_.remove(mesh);
+    parent?.add(mesh);
+    mesh.visible = false;
+    geometry.groups = groups;
+    performance.measure('patina:upload', { start: started, detail: node.id });
   }
 
   buildGeometry_(decoded) {
@@ -86,6 +149,19 @@ export class ModelRenderer {
     geometry.setIndex(new THREE.BufferAttribute(decoded.indices, 1));
     for (const [name, { data, components }] of Object.entries(decoded.arrays)) {
       const encoding = this.encodings_.get(name);
+      if (name === 'sunmask') {
+        // integer attributes (vertexAttribIPointer): the shader reads the bits as uvec4 words
+        const n = decoded.vertexCount;
+        for (const s of sunAttributeSlices(components)) {
+          const part = new Uint16Array(n * s.size);
+          for (let v = 0; v < n; ++v) for (let i = 0; i < s.size; ++i) part[v * s.size + i] = data[v * components + s.start + i];
+          const words = new THREE.BufferAttribute(part, s.size);
+          words.gpuType = THREE.IntType;
+          geometry.setAttribute(s.name, words);
+        }
+        continue;
+      }
+      if (/^sunmask\d$/.test(name)) continue; // steps past 256: not shaded (PatchIndex.sun)
       if (name === 'sh') {
         const n = decoded.vertexCount;
         for (const s of shAttributeSlices(components)) {
@@ -146,9 +222,45 @@ export class ModelRenderer {
     return [...this.meshes_.values()].filter((m) => m.visible);
   }
 
+  /**
+   * Sets the time step of a site (sunmask bit, sun direction, the clear sky of that step); with a
+   * sky and no sun, the overcast sky. Returns the step's local time (schedule.times) or ''.
+   */
+  setSunStep(step) {
+    const lighting = siteLighting({ sky: this.index.sky ?? null, sun: this.index.sun ?? null }, this.features, step);
+    if (this.features.sun) {
+      this.sunStep = lighting.word * 16 + lighting.bit;
+      this.uniforms.uSunWord.value = lighting.word;
+      this.uniforms.uSunBit.value = lighting.bit;
+      this.uniforms.uSunLight.value = lighting.sunLight;
+      this.sunDirection = new THREE.Vector3(...lighting.sunDirection);
+    }
+    if (this.features.sky) {
+      lighting.sky.forEach((c, j) => this.uniforms.uSky.value[j].set(c[0], c[1], c[2]));
+      this.uniforms.uSiteScale.value = lighting.siteScale;
+    }
+    return lighting.time;
+  }
+
+  /** Per frame: the sun's direction in view space (`camera`: the main view's THREE camera). */
+  updateSun(camera) {
+    if (!this.sunDirection) return;
+    this.uniforms.uSunDirection.value.copy(this.sunDirection).transformDirection(camera.matrixWorldInverse);
+  }
+
   /** Sets the SH environment: 'overcast' or 'raking' from a world-space direction. */
   setShLighting(preset, direction) {
-    if (!this.features.sh) return;
+    if (!this.features.sh || this.features.sky) return;
     this.uniforms.uShLight.value = shLighting(preset, this.features.sh, { direction });
   }
+}
+
+/** The step at the highest sun (solar noon) when the schedule gives elevations, else the middle one. */
+export function defaultSunStep(sun) {
+  if (sun.elevationDeg && sun.elevationDeg.length >= sun.steps) {
+    let best = 0;
+    for (let i = 1; i < sun.steps; ++i) if (sun.elevationDeg[i] > sun.elevationDeg[best]) best = i;
+    return best;
+  }
+  return sun.steps >> 1;
 }

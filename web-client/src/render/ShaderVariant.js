@@ -8,11 +8,15 @@
 // movable light. `uTerm` selects what is shown: 0 everything, 1 the occlusion term alone (AO or
 // SH irradiance), 2 the dynamic lights alone, 3 the albedo (colour) alone.
 
-/** Which optional features a model's attribute list enables. */
-export function featuresOf(attributes) {
+/**
+ * Which optional features a model's attribute list (and index `sky`, when given) enables.
+ * `sun`: uint16 words per vertex of the `sunmask` attribute (0: none); `sky`: the index has a sky.
+ */
+export function featuresOf(attributes, { sky = null } = {}) {
   const byName = new Map(attributes.map((a) => [a.name, a]));
   const color = byName.get('color');
   const sh = byName.get('sh');
+  const sunmask = byName.get('sunmask');
   return {
     normal: byName.has('normal'),
     color: Boolean(color),
@@ -22,7 +26,16 @@ export function featuresOf(attributes) {
     coverageAttribute: byName.has('coverage'),
     ao: byName.has('ao'),
     sh: sh ? sh.components : 0,
+    sun: sunmask ? sunmask.components : 0,
+    sky: Boolean(sky),
   };
+}
+
+/** The integer vertex attributes the shader declares for the sunmask words (uvec4 slices). */
+export function sunAttributeSlices(words) {
+  const slices = [];
+  for (let start = 0; start < words; start += 4) slices.push({ name: `sunWords${slices.length}`, start, size: Math.min(4, words - start) });
+  return slices;
 }
 
 /** Names and sizes of the vertex attributes the shader declares for SH (split into vec4s). */
@@ -33,9 +46,20 @@ export function shAttributeSlices(components) {
 }
 
 const glslType = (n) => (n === 1 ? 'float' : `vec${n}`);
+const glslUintType = (n) => (n === 1 ? 'uint' : `uvec${n}`);
 
-export function buildShaderVariant(attributes) {
-  const f = featuresOf(attributes);
+// Y_j(d) of shBasis below, as GLSL over a unit vector `d`
+const kGlslShBasis = [
+  '0.282095', '0.488603 * d.y', '0.488603 * d.z', '0.488603 * d.x',
+  '1.092548 * d.x * d.y', '1.092548 * d.y * d.z', '0.315392 * (3.0 * d.z * d.z - 1.0)', '1.092548 * d.x * d.z', '0.546274 * (d.x * d.x - d.y * d.y)',
+];
+
+/**
+ * GLSL of the variant for `attributes` (the index's list); `options.sky` is the index's sky
+ * (PatchIndex.sky) or null. Returns {features, vertexShader, fragmentShader}.
+ */
+export function buildShaderVariant(attributes, { sky = null } = {}) {
+  const f = featuresOf(attributes, { sky });
   const defines = [];
   const vsDecl = [];
   const vsBody = [];
@@ -55,17 +79,50 @@ export function buildShaderVariant(attributes) {
   if (f.sh) {
     const slices = shAttributeSlices(f.sh);
     for (const s of slices) vsDecl.push(`in ${glslType(s.size)} ${s.name};`);
-    vsDecl.push(`uniform float uShLight[${f.sh}];`, 'uniform float uShScale;', 'out float vShIrradiance;');
     const terms = [];
     for (const s of slices) {
       for (let i = 0; i < s.size; ++i) {
         const c = s.size === 1 ? s.name : `${s.name}[${i}]`;
-        terms.push(`${c} * uShLight[${s.start + i}]`);
+        terms.push(`${c} * ${f.sky ? 'uSky' : 'uShLight'}[${s.start + i}]`);
       }
     }
-    vsBody.push(`vShIrradiance = max(0.0, uShScale * (${terms.join(' + ')}));`);
-    fsDecl.push('in float vShIrradiance;');
+    if (f.sky) {
+      // the sky's RGB radiance through the shadowed transfer: E/π (klx/π for the clear sky)
+      vsDecl.push(`uniform vec3 uSky[${f.sh}];`, 'uniform float uShScale;', 'out vec3 vSky;');
+      vsBody.push(`vSky = max(vec3(0.0), uShScale * (${terms.join(' + ')}));`);
+      fsDecl.push('in vec3 vSky;');
+    } else {
+      vsDecl.push(`uniform float uShLight[${f.sh}];`, 'uniform float uShScale;', 'out float vShIrradiance;');
+      vsBody.push(`vShIrradiance = max(0.0, uShScale * (${terms.join(' + ')}));`);
+      fsDecl.push('in float vShIrradiance;');
+    }
+  } else if (f.sky) {
+    // no transfer: the unshadowed irradiance of the normal; uSky[j] = L_j Â_l / π (set by the CPU)
+    vsDecl.push('uniform vec3 uSky[9];', 'out vec3 vSky;');
+    if (f.normal) {
+      vsBody.push('vec3 d = normalize(normal);');
+      vsBody.push(`vSky = max(vec3(0.0), ${kGlslShBasis.map((y, j) => `uSky[${j}] * ${y}`).join(' + ')});`);
+    } else {
+      vsBody.push(`vSky = max(vec3(0.0), uSky[0] * ${kGlslShBasis[0]});`);
+    }
+    fsDecl.push('in vec3 vSky;');
   }
+  if (f.sun) {
+    const slices = sunAttributeSlices(f.sun);
+    for (const s of slices) vsDecl.push(`in ${glslUintType(s.size)} ${s.name};`);
+    vsDecl.push('uniform int uSunWord;', 'uniform int uSunBit;', 'out float vSunLit;');
+    // word uSunWord of the concatenated slices (the CPU keeps it in range)
+    let pick = '0u';
+    for (let k = slices.length - 1; k >= 0; --k) {
+      const s = slices[k];
+      const word = s.size === 1 ? s.name : `${s.name}[uSunWord - ${s.start}]`;
+      pick = k === slices.length - 1 ? word : `uSunWord < ${s.start + s.size} ? ${word} : (${pick})`;
+    }
+    vsBody.push(`uint sunWord = ${pick};`);
+    vsBody.push('vSunLit = float((sunWord >> uint(uSunBit)) & 1u);');
+    fsDecl.push('in float vSunLit;', 'uniform vec3 uSunDirection;', 'uniform float uSunLight;');
+  }
+  if (f.sky) fsDecl.push('uniform float uSiteScale;');
   const vertexShader = [
     ...defines,
     'uniform mat4 modelViewMatrix;', 'uniform mat4 projectionMatrix;', 'uniform mat3 normalMatrix;',
@@ -82,7 +139,10 @@ export function buildShaderVariant(attributes) {
     '}',
   ].filter((l) => l !== '').join('\n');
 
-  const occlusion = f.sh ? 'vShIrradiance' : f.ao ? 'vAo' : '1.0';
+  const luminance = (v) => `dot(${v}, vec3(0.2126, 0.7152, 0.0722))`;
+  // the sky's irradiance (display units) replaces uAmbient x occlusion; AO darkens an unshadowed sky
+  const skyLight = f.sky ? (f.sh || !f.ao ? 'vSky * uSiteScale' : 'vSky * uSiteScale * vAo') : null;
+  const occlusion = f.sky ? luminance(skyLight) : f.sh ? 'vShIrradiance' : f.ao ? 'vAo' : '1.0';
   const fragmentShader = [
     'precision highp float;',
     'uniform vec3 uLightDirection;', // view space, towards the light
@@ -98,8 +158,9 @@ export function buildShaderVariant(attributes) {
     '  if (!gl_FrontFacing) n = -n;',
     '  vec3 toEye = normalize(-vViewPosition);',
     '  float dynamicLight = uHeadLight * max(dot(n, toEye), 0.0) + uLightIntensity * max(dot(n, normalize(uLightDirection)), 0.0);',
+    f.sun ? '  dynamicLight += uSunLight * vSunLit * max(dot(n, normalize(uSunDirection)), 0.0);' : '',
     `  float occlusion = ${occlusion};`,
-    '  float staticLight = uAmbient * occlusion;',
+    f.sky ? `  vec3 staticLight = ${skyLight};` : '  float staticLight = uAmbient * occlusion;',
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
     // no data: never shown as colour — the tint, or neutral grey with the tint off
     f.coverage ? '  if (vColor.a < 0.5 / 255.0) albedo = uShowNoData ? uNoDataTint : vec3(0.8);' : '',
@@ -143,6 +204,54 @@ export function shLighting(preset, count, { direction = [0, 0, 1], up = [0, 1, 0
     out[1] = b * up[1];
     out[2] = b * up[2];
     out[3] = b * up[0];
+  }
+  return out;
+}
+
+// Ramamoorthi & Hanrahan 2001: irradiance of the clamped cosine lobe, Â_l per coefficient j
+const kZonalIrradiance = [Math.PI, (2 * Math.PI) / 3, (2 * Math.PI) / 3, (2 * Math.PI) / 3, Math.PI / 4, Math.PI / 4, Math.PI / 4, Math.PI / 4, Math.PI / 4];
+
+/** Sun irradiance (klx) the client adds for the sun disc: the sky SH excludes it (protocol/README.md "sky"). */
+export const kSunIrradianceKlx = 100;
+
+/** Unshadowed irradiance [r,g,b] at unit normal `d` from 9 RGB SH radiance coefficients. */
+export function skyIrradiance(sh, d) {
+  const y = shBasis(d, 9);
+  const e = [0, 0, 0];
+  for (let j = 0; j < 9; ++j) for (let c = 0; c < 3; ++c) e[c] += kZonalIrradiance[j] * sh[j][c] * y[j];
+  return e.map((v) => Math.max(0, v));
+}
+
+const luminanceOf = (rgb) => 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
+
+/**
+ * Uniform values of a site variant at time step `step` (PatchIndex.sky / .sun, featuresOf).
+ * Returns {sky: [[r,g,b], ...] for uSky, siteScale, sunLight, sunDirection (model frame) | null,
+ * word, bit, time}. Display units: a horizontal open surface at the brightest step of the day
+ * (sky + sun) shows its albedo, so E_ref = max_i E_sky,i(+z) + E_sun, siteScale = π / E_ref
+ * and sunLight = E_sun / E_ref; without a sky the sun is a light of 0.8 beside uAmbient.
+ */
+export function siteLighting({ sky, sun }, features, step = 0) {
+  const out = { sky: null, siteScale: 1, sunLight: 0.8, sunDirection: null, word: 0, bit: 0, time: '' };
+  if (sun) {
+    const i = Math.min(sun.steps - 1, Math.max(0, Math.round(step)));
+    out.word = i >> 4;
+    out.bit = i & 15;
+    out.sunDirection = sun.directions[i].slice();
+    out.time = sun.times[i] ?? '';
+  }
+  if (sky) {
+    const clear = sun && sky.clear ? sky.clear : null;
+    const radiance = clear ? clear[out.word * 16 + out.bit].sh : sky.overcast;
+    const up = [0, 0, 1];
+    const skyMax = clear ? Math.max(...clear.map((s) => luminanceOf(skyIrradiance(s.sh, up)))) : luminanceOf(skyIrradiance(sky.overcast, up));
+    const sunE = clear ? kSunIrradianceKlx : 0;
+    const reference = skyMax + sunE > 0 ? skyMax + sunE : 1;
+    out.siteScale = Math.PI / reference;
+    out.sunLight = sunE / reference;
+    const count = features.sh || 9;
+    // with a transfer attribute uSky = L_j (vSky = scale/π Σ q_j L_j = E/π); without, L_j Â_l / π
+    out.sky = radiance.slice(0, count).map((c, j) => (features.sh ? c.slice() : c.map((v) => (v * kZonalIrradiance[j]) / Math.PI)));
   }
   return out;
 }

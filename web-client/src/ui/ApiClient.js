@@ -34,13 +34,18 @@ export class ApiClient {
   }
 
   async errorText(response) {
-    const text = await response.text();
-    try {
-      const body = JSON.parse(text);
-      if (body.error) return `${response.status} ${body.error.code}: ${body.error.message}`;
-    } catch {
-      // not JSON
-    }
-    return `${response.status} ${text.slice(0, 200)}`;
+    return apiErrorText(response);
   }
+}
+
+/** "<status> <code>: <message>" of an API error body, or the status and the start of the text. */
+export async function apiErrorText(response) {
+  const text = await response.text();
+  try {
+    const body = JSON.parse(text);
+    if (body.error) return `${response.status} ${body.error.code}: ${body.error.message}`;
+  } catch {
+    // not JSON
+  }
+  return `${response.status} ${text.slice(0, 200)}`;
 }

@@ -132,6 +132,26 @@ export class Trackball {
     this.element.setPointerCapture(e.pointerId);
     this.pointers_.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey, light: e.ctrlKey || e.metaKey });
     this.animation_ = null;
+    this.gesture_ = this.pointers_.size === 2 ? this.twoFingers_() : null;
+  }
+
+  // centroid and spread of the two touching fingers
+  twoFingers_() {
+    const [a, b] = [...this.pointers_.values()];
+    return { x: (a.x + b.x) / 2, y: (a.y + b.y) / 2, spread: Math.hypot(a.x - b.x, a.y - b.y) };
+  }
+
+  // Two fingers: once per frame (both fingers' moves of that frame together), zoom by the change
+  // of their spread about their centroid and pan by the centroid's move. Taken one finger at a
+  // time, a pure pan would zoom in and out about two different points.
+  applyTwoFingers_() {
+    this.gestureQueued_ = false;
+    if (this.pointers_.size !== 2 || !this.gesture_) return;
+    const now = this.twoFingers_();
+    const last = this.gesture_;
+    this.gesture_ = now;
+    if (last.spread > 0 && now.spread > 0 && now.spread !== last.spread) this.zoom(last.spread / now.spread, now.x, now.y);
+    if (now.x !== last.x || now.y !== last.y) this.pan(now.x - last.x, now.y - last.y);
   }
 
   onPointerMove_(e) {
@@ -140,13 +160,12 @@ export class Trackball {
     const dx = e.clientX - p.x;
     const dy = e.clientY - p.y;
     if (this.pointers_.size === 2) {
-      const [a, b] = [...this.pointers_.values()];
-      const before = Math.hypot(a.x - b.x, a.y - b.y);
       p.x = e.clientX;
       p.y = e.clientY;
-      const after = Math.hypot(a.x - b.x, a.y - b.y);
-      if (before > 0 && after > 0) this.zoom(before / after, (a.x + b.x) / 2, (a.y + b.y) / 2);
-      this.pan(dx / 2, dy / 2);
+      if (!this.gestureQueued_) {
+        this.gestureQueued_ = true;
+        requestAnimationFrame(() => this.applyTwoFingers_());
+      }
       return;
     }
     p.x = e.clientX;
@@ -157,7 +176,9 @@ export class Trackball {
   }
 
   onPointerUp_(e) {
+    if (this.pointers_.size === 2 && this.pointers_.has(e.pointerId)) this.applyTwoFingers_();
     this.pointers_.delete(e.pointerId);
+    this.gesture_ = null;
   }
 
   onWheel_(e) {

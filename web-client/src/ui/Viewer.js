@@ -3,12 +3,10 @@
 // trackball, light disc, mini-view, stats overlay, hot spots and keyboard shortcuts.
 // Renders on demand: a frame is drawn while the camera moves, chunks arrive or requests are out.
 import * as THREE from 'three';
-import { PatchIndex } from '../core/PatchIndex.js';
 import { StreamingModel } from '../core/StreamingModel.js';
 import { ViewFrustum } from '../core/ViewFrustum.js';
 import { WebSocketChunkTransport } from '../core/WebSocketChunkTransport.js';
 import { FrameRateController } from '../core/FrameRateController.js';
-import { DracoDecoderPool } from '../render/DracoDecoderPool.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
 import { ApiClient } from './ApiClient.js';
 import { HotSpots } from './HotSpots.js';
@@ -16,6 +14,7 @@ import { LightControl } from './LightControl.js';
 import { MiniView } from './MiniView.js';
 import { StatsOverlay } from './StatsOverlay.js';
 import { Trackball } from './Trackball.js';
+import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 
 export class Viewer {
   constructor(root) {
@@ -31,7 +30,13 @@ export class Viewer {
     this.pending_ = false;
     this.frameTimes_ = [];
     this.firstFrameMs = null;
-    this.adaptive = this.params.get('adaptive') === '1' ? new FrameRateController({ targetFps: 30, minError: 1, maxError: 6 }) : null;
+    this.marks = {};
+    this.firstFrame_ = new Promise((resolve) => (this.resolveFirstFrame_ = resolve));
+    this.timing = this.params.get('timing') === '1';
+    // ?adaptive=1: the requested error target is the floor, relaxed up to 6 px to hold 30 fps
+    const requestedError = Number(this.params.get('error') ?? 1.5);
+    this.adaptive = this.params.get('adaptive') === '1'
+      ? new FrameRateController({ targetFps: 30, minError: requestedError, maxError: Math.max(6, requestedError), initialError: requestedError }) : null;
     // main-thread tasks over 50 ms (decoding runs in workers; this shows what is left)
     this.longestTaskMs = 0;
     try {
@@ -46,34 +51,36 @@ export class Viewer {
     window.addEventListener('resize', () => this.resize_());
   }
 
-  async open() {
-    this.marks = { open: performance.now() };
-    const path = location.pathname.match(/\/view\/([^/]+)/);
-    const modelId = path ? decodeURIComponent(path[1]) : this.params.get('model');
-    let indexUrl = this.params.get('index');
-    this.pool = new DracoDecoderPool(); // warm the wasm workers while the model is looked up
-    if (!indexUrl) {
-      if (!modelId) throw new Error('no model: open /view/{id}');
-      this.model = await this.api.json(`/api/models/${encodeURIComponent(modelId)}`);
-      if (!this.model.index) throw new Error(`model ${modelId} has no published version yet (state: ${this.model.state})`);
-      indexUrl = this.model.index;
-      this.root.querySelector('.title').textContent = this.model.name ?? `model ${modelId}`;
-    }
-    this.modelId = modelId;
-    const absolute = new URL(indexUrl, location.href).href;
-    const loading = Promise.all([this.api.json(absolute), this.pool.ready, this.connectSocket_()]);
-    // The WebGL context (slow to create on a CPU renderer) while the index, wasm and socket load.
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+  /**
+   * Opens the model of this page. `headStart` (ViewerHeadStart, begun by appMain.js before this
+   * module loaded) holds the model record, index, root chunks and decoder pool in flight.
+   */
+  async open(headStart = new ViewerHeadStart()) {
+    markTime('viewerLoaded');
+    this.headStart = headStart;
+    this.pool = headStart.pool;
+    this.modelId = headStart.modelId;
+    // the socket opens in parallel; the roots come over HTTP from the head start
+    this.socketReady_ = this.connectSocket_();
+    // The WebGL context (slow to create on a CPU renderer) while the index and the roots load.
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, context: headStart.gl ?? undefined, antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     this.renderer.autoClear = false;
-    const [indexJson] = await loading;
-    this.marks.indexAndWorkers = performance.now();
-    this.index = PatchIndex.parse(indexJson, absolute, absolute);
+    markTime('renderer');
+    this.model = await headStart.model;
+    if (this.model) this.root.querySelector('.title').textContent = this.model.name ?? `model ${this.modelId}`;
+    this.index = await headStart.index;
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
     this.miniView = new MiniView({ size: 160, onPick: (p) => this.recentre(p) });
     const bounds = this.boundingSphere_();
     this.miniView.setBounds(bounds);
+    this.resize_();
+    this.trackball.frame(bounds);
+    // compile the shader variant while the roots are fetched and decoded
+    this.modelRenderer.precompile(this.renderer, this.camera);
+    this.modelRenderer.setUploader(this.renderer, this.camera);
+    markTime('shaderCompiled');
     this.streaming = new StreamingModel({
       index: this.index,
       maxInFlight: Number(this.params.get('inflight') ?? 6),
@@ -84,19 +91,18 @@ export class Viewer {
       },
       fetchChunk: (node, signal, priority) => this.fetchChunk_(node, signal, priority),
       decodeChunk: async (node, buffer) => {
-        const r = await this.modelRenderer.decodeChunk(node, buffer);
+        const r = await this.modelRenderer.decodeChunk(node, buffer, this.headStart.takeDecoded(node.id));
         if (this.index.roots.includes(node.id)) this.miniView.addRoot(r.value.geometry, this.modelRenderer.material);
         return r;
       },
       releaseChunk: (node, mesh) => this.modelRenderer.releaseChunk(node, mesh),
-      onResident: () => this.invalidate(),
+      onResident: () => {
+        // the first frame is drawn as soon as a root is in, not a vsync later
+        if (this.firstFrameMs === null) this.frame_(performance.now());
+        else this.invalidate();
+      },
       onError: (node, error) => this.reportError_(`${node.url}: ${error.message}`),
     });
-    this.resize_();
-    this.trackball.frame(bounds);
-    // a first (empty) frame requests the roots' chunks; the shader compiles while they load
-    this.frame_(performance.now());
-    this.modelRenderer.precompile(this.renderer, this.camera);
     // camera=tx,ty,tz,distance,qx,qy,qz,qw: a fixed view (benchmarks, shared links)
     const camera = this.params.get('camera')?.split(',').map(Number);
     if (camera && camera.length === 8 && camera.every(Number.isFinite)) {
@@ -105,6 +111,12 @@ export class Viewer {
       this.trackball.orientation.set(camera[4], camera[5], camera[6], camera[7]).normalize();
       this.trackball.apply_();
     }
+    // a first (empty) frame hands the roots' requests to the queue (the head start has them in flight)
+    this.frame_(performance.now());
+    // Controls, hot spots and the status line wait for the first frame (at most 2 s): on a busy
+    // 2-core machine their set-up (2D canvases, marker geometry, DOM) otherwise runs while the
+    // decoded root waits in the message queue.
+    await Promise.race([this.firstFrame_, new Promise((resolve) => setTimeout(resolve, 2000))]);
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
     this.setupControls_();
     if (this.modelId && !this.params.get('index')) {
@@ -152,6 +164,9 @@ export class Viewer {
   }
 
   async fetchChunk_(node, signal, priority) {
+    const early = this.headStart.takeChunk(node.id);
+    if (early) return early;
+    await this.socketReady_; // on loopback a few ms; at most the connect timeout, then HTTP
     if (this.socket?.open) return this.socket.fetchChunk(new URL(node.url).pathname, priority, signal);
     this.transport = 'http';
     const response = await fetch(node.url, { signal, headers: this.api.headers() });
@@ -196,17 +211,23 @@ export class Viewer {
   frame_(now) {
     this.pending_ = false;
     if (!this.streaming) return;
+    const frameStarted = performance.now();
     const animating = this.trackball.update(now);
     this.camera.updateMatrixWorld();
     const view = this.view_();
     const started = performance.now();
     const cut = this.streaming.update(view);
     this.modelRenderer.applyCut(cut, view);
-    this.updateLight_();
-    this.renderer.setClearColor(0x2a2f36, 1);
-    this.renderer.clear();
-    this.renderer.render(this.scene, this.camera);
-    this.miniView.render(this.renderer, this.camera, this.trackball.target);
+    const first = this.firstFrameMs === null;
+    // before a root is in there is nothing to draw (the frame only hands the requests over)
+    if (!first || cut.selected.size > 0) {
+      this.updateLight_();
+      this.renderer.setClearColor(0x2a2f36, 1);
+      this.renderer.clear();
+      this.renderer.render(this.scene, this.camera);
+      // the mini-view's marker has a shader of its own: compiled in the frame after the first
+      if (!first) this.miniView.render(this.renderer, this.camera, this.trackball.target);
+    }
     const frameMs = performance.now() - started;
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
     this.stats.frameRendered(now);
@@ -216,9 +237,11 @@ export class Viewer {
       this.targetReached = { ms: performance.now(), bytes: s.bytesLoaded };
     }
     this.stats.show(s);
-    if (this.firstFrameMs === null && cut.selected.size > 0) {
-      this.firstFrameMs = performance.now();
-      this.marks.firstFrame = this.firstFrameMs;
+    if (first && cut.selected.size > 0) {
+      this.firstFrameMs = markTime('firstFrame');
+      this.invalidate(); // the mini-view
+      this.resolveFirstFrame_();
+      this.marks = Object.fromEntries(performance.getEntriesByType('mark').filter((m) => m.name.startsWith('patina:')).map((m) => [m.name.slice(7), m.startTime]));
     }
     Object.assign(window.patinaStats, s, {
       ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, targetReached: this.targetReached ?? null, marks: this.marks, longestTaskMs: this.longestTaskMs,
@@ -227,6 +250,8 @@ export class Viewer {
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
       idle: s.requestsInFlight === 0 && s.decoding === 0 && !animating,
     });
+    // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
+    if (this.timing) performance.measure('patina:frame', { start: frameStarted });
     if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
   }
 
@@ -234,6 +259,7 @@ export class Viewer {
     // the light disc gives a view-space direction; SH relighting wants it in model space
     const d = new THREE.Vector3(...(this.lightControl?.direction ?? [0.5, 0.5, 0.7])).normalize();
     this.modelRenderer.uniforms.uLightDirection.value.copy(d);
+    this.modelRenderer.updateSun(this.camera);
     if (this.modelRenderer.features.sh) {
       const world = d.clone().applyQuaternion(this.camera.quaternion);
       this.modelRenderer.setShLighting(this.shPreset ?? 'overcast', world.toArray());
@@ -266,7 +292,7 @@ export class Viewer {
     const term = $('select.term');
     // offer only the terms this model has
     for (const option of [...term.options]) {
-      if (option.value === '1' && !f.ao && !f.sh) option.remove();
+      if (option.value === '1' && !f.ao && !f.sh && !f.sky) option.remove();
       if (option.value === '3' && !f.color) option.remove();
     }
     term.onchange = () => {
@@ -280,7 +306,25 @@ export class Viewer {
       this.invalidate();
     };
     const sh = $('.shpreset');
-    sh.hidden = !f.sh;
+    sh.hidden = !f.sh || f.sky; // a baked sky is the environment
+    // a site with a sun: the time of day picks the sunmask step (and the clear sky of that step)
+    const timeOfDay = $('.timeofday');
+    timeOfDay.hidden = !f.sun;
+    if (f.sun) {
+      const slider = timeOfDay.querySelector('input');
+      const label = timeOfDay.querySelector('.suntime');
+      const show = (step) => {
+        const time = this.modelRenderer.setSunStep(step);
+        slider.value = String(this.modelRenderer.sunStep);
+        label.textContent = /T(\d\d:\d\d)/.exec(time)?.[1] ?? `step ${this.modelRenderer.sunStep}`;
+        this.invalidate();
+      };
+      slider.max = String(this.index.sun.steps - 1);
+      slider.oninput = () => show(Number(slider.value));
+      this.setSunStep = show;
+      const requested = this.params.get('step');
+      show(requested !== null && Number.isFinite(Number(requested)) ? Number(requested) : this.modelRenderer.sunStep);
+    }
     sh.querySelector('select').onchange = (e) => {
       this.shPreset = e.target.value;
       this.invalidate();
@@ -324,6 +368,8 @@ export class Viewer {
         2: () => term.querySelector('option[value="1"]') && ((term.value = '1'), term.onchange()),
         3: () => term.querySelector('option[value="2"]') && ((term.value = '2'), term.onchange()),
         4: () => term.querySelector('option[value="3"]') && ((term.value = '3'), term.onchange()),
+        '[': () => f.sun && this.setSunStep(this.modelRenderer.sunStep - 1),
+        ']': () => f.sun && this.setSunStep(this.modelRenderer.sunStep + 1),
         ArrowLeft: () => this.trackball.rotate(-20, 0),
         ArrowRight: () => this.trackball.rotate(20, 0),
         ArrowUp: () => this.trackball.rotate(0, -20),

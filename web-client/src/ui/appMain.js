@@ -1,6 +1,9 @@
 // The one entry of every page: routes by path — /view/{id} (or view.html) the viewer, /upload
-// the upload page, anything else the model list — and loads only that page's code.
+// the upload page, anything else the model list — and loads only that page's code. The viewer's
+// data (model, index, root chunks, Draco workers) starts loading here, before the viewer's
+// bundle (three.js) is fetched and parsed (ViewerHeadStart.js).
 import { listMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+import { ViewerHeadStart } from './ViewerHeadStart.js';
 
 const path = location.pathname;
 const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan' };
@@ -9,12 +12,14 @@ async function route() {
   let page = 'list';
   if (path.startsWith('/view/') || path.endsWith('/view.html')) page = 'viewer';
   else if (path === '/upload' || path.endsWith('/upload.html')) page = 'upload';
+  const headStart = page === 'viewer' ? new ViewerHeadStart() : null;
   document.title = titles[page];
   document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup }[page];
   if (page === 'viewer') {
+    headStart.createContext(document.querySelector('canvas.main'));
     const { Viewer } = await import('./Viewer.js');
     const viewer = new Viewer(document.querySelector('.viewer'));
-    await viewer.open();
+    await viewer.open(headStart);
   } else if (page === 'upload') {
     const { UploadPage } = await import('./UploadPage.js');
     new UploadPage(document.querySelector('main.upload')).start();

@@ -25,6 +25,7 @@ export const viewerMarkup = `
       </select></label>
       <label class="nodata" hidden><input type="checkbox" checked> no-data tint (N)</label>
       <label class="shpreset" hidden>Sky <select><option value="overcast">overcast</option><option value="raking">raking light</option></select></label>
+      <label class="timeofday" hidden title="Time of day (sun and sky of the baked steps)">Time <input class="sunstep" type="range" min="0" max="0" step="1" value="0"> <span class="suntime"></span></label>
       <label>Exposure <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
       <label>Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
       <label>Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
