@@ -22,6 +22,7 @@ set(patina_bake_sources
   src/stages/publish.cpp
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
   src/hierarchy/hierarchy.cpp
+  src/hierarchy/cell_spill.cpp
   src/hierarchy/patch_encoder.cpp
   src/hierarchy/model_writer.cpp
   src/hierarchy/triangle_distance.cpp

@@ -2,6 +2,9 @@
 //   hierarchy_bench simplifier --mesh F   meshoptimizer vs OpenMesh's decimater on the level-0 cells
 //   hierarchy_bench accuracy   --mesh F   position bits x Draco level -> bytes, errors, times
 //   hierarchy_bench cuts       --mesh F   nodes / triangles drawn vs screen-space error target
+//   hierarchy_bench folds --mesh F        folded triangles with and without the fold rejection
+//   hierarchy_bench memory --triangles N [--keep-mesh]
+//                                         where the bytes of a build go (generated grid, RSS split)
 // Plain timing mains (not Google Benchmark), single-threaded, timed in thread CPU seconds; each
 // prints a Markdown table.
 #include <algorithm>
@@ -24,7 +27,14 @@
 #include "hierarchy/hierarchy.h"
 #include "hierarchy/patch_encoder.h"
 #include "hierarchy/triangle_distance.h"
+#include "generate/generate.h"
 #include "ingest/ingest.h"
+
+#include <fstream>
+#include <malloc.h>
+
+#include "../unit/hierarchy/dag_checks.h"
+#include "../unit/hierarchy/surface_checks.h"
 
 using namespace patina::bake;
 // Thread CPU time: the machine is shared, wall time measures the neighbours.
@@ -245,11 +255,116 @@ int cutsBench(const Mesh& mesh) {
   return 0;
 }
 
+
+// Resident and peak-resident bytes of this process (/proc/self/status VmRSS, VmHWM).
+std::pair<double, double> rssMiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  double rss = 0, hwm = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) rss = std::stod(line.substr(6)) / 1024;
+    if (line.rfind("VmHWM:", 0) == 0) hwm = std::stod(line.substr(6)) / 1024;
+  }
+  return {rss, hwm};
+}
+
+void resetPeak() { std::ofstream("/proc/self/clear_refs") << "5"; }
+
+template <typename T>
+double vecMiB(const std::vector<T>& v) { return v.capacity() * sizeof(T) / 1048576.0; }
+
+// Generates a grid mesh of N triangles (with the area-weighted normals the buildHierarchy stage
+// adds), then builds its DAG as a geometry-only bake does (the mesh released once spilled,
+// unless --keep-mesh), printing where the bytes are: the mesh, the finished DAG (vector
+// capacities), and the build's peak RSS above what it started with.
+int memoryBench(std::uint64_t triangles, bool keep_mesh) {
+  auto generated = generateMesh({"grid", triangles, 1, {0, 0, 0}});
+  if (!generated.isOk()) {
+    std::cerr << generated.status().message() << "\n";
+    return 65;
+  }
+  Mesh mesh = std::move(generated).value();
+  mesh.normals = computeVertexNormals(mesh);
+  const double mesh_mib = vecMiB(mesh.positions) + vecMiB(mesh.normals) + vecMiB(mesh.colors) + vecMiB(mesh.triangles);
+  malloc_trim(0);
+  const auto before = rssMiB();
+  resetPeak();
+  HierarchyOptions options;
+  if (!keep_mesh)
+    options.on_input_released = [&] {
+      mesh = Mesh{};
+      malloc_trim(0);
+    };
+  double rss_released = 0;
+  const auto wall = std::chrono::steady_clock::now();
+  auto dag = buildPatchDag(mesh, options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall).count();
+  if (!dag.isOk()) {
+    std::cerr << dag.status().message() << "\n";
+    return 1;
+  }
+  (void)rss_released;
+  const auto after = rssMiB();
+  double positions = 0, normals = 0, colors = 0, ids = 0, tris = 0, other = 0;
+  for (const PatchNode& n : dag->nodes) {
+    positions += vecMiB(n.positions);
+    normals += vecMiB(n.normals);
+    colors += vecMiB(n.colors);
+    ids += vecMiB(n.source_vertices);
+    tris += vecMiB(n.triangles);
+    other += vecMiB(n.patches) + vecMiB(n.children) + vecMiB(n.parents) + sizeof(PatchNode) / 1048576.0;
+  }
+  const double dag_mib = positions + normals + colors + ids + tris + other;
+  std::cout << "| " << triangles << " | " << (keep_mesh ? "kept" : "released") << " | " << seconds << " | "
+            << mesh_mib << " | " << dag_mib << " (pos " << positions << ", nrm " << normals << ", rgba " << colors
+            << ", ids " << ids << ", tris " << tris << ", other " << other << ") | " << before.first << " | "
+            << after.second << " | " << after.second - before.first - (keep_mesh ? 0 : -mesh_mib) - dag_mib
+            << " | " << after.first << " |\n";
+  return 0;
+}
+
+// Folded triangles (surface_checks.h: > 120 degrees from the region normal) of the DAG of `mesh`
+// with and without HierarchyOptions::reject_folds, and the build's wall time.
+void foldRow(const char* name, const Mesh& mesh, HierarchyOptions options) {
+  const auto normals = computeVertexNormals(mesh);
+  std::cout << "| " << name << " | " << mesh.triangleCount();
+  for (bool reject : {false, true}) {
+    options.reject_folds = reject;
+    const auto wall = std::chrono::steady_clock::now();
+    auto dag = buildPatchDag(mesh, options);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall).count();
+    if (!dag.isOk()) {
+      std::cout << " | " << dag.status().message();
+      continue;
+    }
+    auto flips = testing::countFlips(*dag, normals);
+    std::cout << " | " << flips.flipped << " / " << flips.checked << " (" << flips.against << " > 90 deg), "
+              << dag->stats.stored_triangles << " stored, " << seconds << " s";
+  }
+  std::cout << " |\n";
+}
+
+int foldsBench(const Mesh& scan) {
+  std::cout << "| mesh | triangles | folded / checked, without rejection | with rejection (default) |\n|---|---|---|---|\n";
+  HierarchyOptions small;
+  small.max_cell_triangles = 4000;
+  small.root_triangles = 1000;
+  foldRow("flat 240x160, 4K cells", testing::makeHeightField(240, 160, 0.0), small);
+  foldRow("near-flat (1e-4) 240x160, 4K cells", testing::makeHeightField(240, 160, 1e-4), small);
+  foldRow("flat 300x300, default cells", testing::makeHeightField(300, 300, 0.0), {});
+  auto grid = generateMesh({"grid", 1000000, 1, {0, 0, 0}});
+  if (grid.isOk()) foldRow("grid 1M, default cells", *grid, {});
+  foldRow("scan (--mesh), default cells", scan, {});
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 4 && std::strcmp(argv[1], "memory") == 0 && std::strcmp(argv[2], "--triangles") == 0)
+    return memoryBench(std::stoull(argv[3]), argc >= 5 && std::strcmp(argv[4], "--keep-mesh") == 0);
   if (argc != 4 || std::strcmp(argv[2], "--mesh") != 0) {
-    std::cerr << "usage: hierarchy_bench simplifier|accuracy|cuts --mesh F\n";
+    std::cerr << "usage: hierarchy_bench simplifier|accuracy|cuts --mesh F | memory --triangles N [--keep-mesh]\n";
     return 64;
   }
   auto ingested = ingestMesh(argv[3]);
@@ -261,6 +376,7 @@ int main(int argc, char** argv) {
   if (mode == "simplifier") return simplifierBench(ingested->mesh);
   if (mode == "accuracy") return accuracyBench(ingested->mesh);
   if (mode == "cuts") return cutsBench(ingested->mesh);
+  if (mode == "folds") return foldsBench(ingested->mesh);
   std::cerr << "unknown mode " << mode << "\n";
   return 64;
 }

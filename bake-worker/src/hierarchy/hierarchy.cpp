@@ -9,13 +9,16 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
 #include <malloc.h>
 #include <meshoptimizer.h>
 
+#include "hierarchy/cell_spill.h"
 #include "hierarchy/triangle_distance.h"
 
 namespace patina::bake {
@@ -83,29 +86,7 @@ std::vector<Vec3f> computeVertexNormals(const Mesh& mesh) {
 
 namespace {
 
-// A triangle of one level's mesh: input vertex ids and the node (temporary id) whose
-// simplification produced it, or kSinkNode at the finest level.
-struct LevelTriangle {
-  std::array<std::uint32_t, 3> v;
-  std::uint32_t source;
-};
-
-// One level's triangles: the input mesh's at level 0 (no copy; source = sink), the previous
-// level's simplified outputs after that.
-struct LevelView {
-  const Mesh* mesh = nullptr;                 // level 0
-  const std::vector<LevelTriangle>* stream = nullptr;
-  std::size_t size() const { return stream ? stream->size() : mesh->triangles.size(); }
-  LevelTriangle operator[](std::size_t i) const {
-    return stream ? (*stream)[i] : LevelTriangle{mesh->triangles[i], kSinkNode};
-  }
-};
-
 struct StageCancelled {};
-
-struct Cell {
-  std::size_t begin, end;  // range of the level's triangle order
-};
 
 double hash01(std::uint64_t x) {
   // splitmix64 finaliser: a deterministic per-(level, path) number in [0, 1).
@@ -116,125 +97,277 @@ double hash01(std::uint64_t x) {
   return static_cast<double>(x >> 11) * (1.0 / 9007199254740992.0);
 }
 
-std::size_t distinctVertices(const LevelView& tris, const std::vector<std::uint32_t>& order,
-                             std::size_t b, std::size_t e) {
-  std::vector<std::uint32_t> ids;
-  ids.reserve((e - b) * 3);
-  for (std::size_t i = b; i < e; ++i)
-    for (std::uint32_t v : tris[order[i]].v) ids.push_back(v);
-  std::sort(ids.begin(), ids.end());
-  return static_cast<std::size_t>(std::unique(ids.begin(), ids.end()) - ids.begin());
+// The split quantile of a KD node: the median on even levels; on odd levels a per-node quantile
+// in [0.3, 0.7], so a level's cell borders cross the previous level's cells instead of repeating
+// its borders (which are locked and would never be simplified).
+double splitQuantile(int level, std::uint64_t path) {
+  if (level % 2 == 0) return 0.5;
+  return 0.3 + 0.4 * hash01((static_cast<std::uint64_t>(level) << 48) ^ path);
 }
 
-// KD-tree partition of the level's triangles (by centroid) into cells of <= max_triangles
-// triangles and <= max_vertices distinct vertices. Even levels split at the median; odd levels
-// at a per-node quantile in [0.3, 0.7], so a level's cell borders cross the previous level's
-// cells instead of repeating its borders (which are locked and would never be simplified).
-class Partitioner {
- public:
-  Partitioner(const LevelView& tris, const std::vector<Vec3f>& centroids, int level,
-              const HierarchyOptions& options)
-      : tris_(tris), centroids_(centroids), level_(level), options_(options) {}
+Vec3f centroid(const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+  return {(a[0] + b[0] + c[0]) / 3.0f, (a[1] + b[1] + c[1]) / 3.0f, (a[2] + b[2] + c[2]) / 3.0f};
+}
 
-  std::vector<Cell> run(std::vector<std::uint32_t>& order) {
-    std::vector<Cell> cells;
-    split(order, 0, order.size(), 1, 0, cells);
-    std::sort(cells.begin(), cells.end(), [](const Cell& a, const Cell& b) { return a.begin < b.begin; });
-    return cells;
+int longestAxis(const std::vector<Vec3f>& points, const std::vector<std::uint32_t>& order, std::size_t b, std::size_t e) {
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  for (std::size_t i = b; i < e; ++i) {
+    const Vec3f& c = points[order[i]];
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], c[k]);
+      hi[k] = std::max(hi[k], c[k]);
+    }
+  }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+  return axis;
+}
+
+// The KD partition of one level, placed on a sample of the level's triangle centroids (each
+// sample stands for `weight` triangles): split while a node holds more than max_cell_triangles
+// (estimated). A triangle goes to the leaf its centroid falls in. When the sample is the whole
+// level (weight 1) the leaves hold exactly <= max_cell_triangles, up to ties at a split value;
+// a leaf that ends up over a limit is split again in memory once its triangles are read back
+// (splitCell), continuing the same path.
+class KdPartition {
+ public:
+  struct Leaf {
+    std::uint64_t path;
+    int depth;
+  };
+
+  KdPartition() { nodes_.push_back({-1, 0, 0, 0, 0}); leaves_.push_back({1, 0}); }
+
+  KdPartition(std::vector<Vec3f>& sample, double weight, int level, const HierarchyOptions& options) {
+    std::vector<std::uint32_t> order(sample.size());
+    for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+    build(sample, order, 0, order.size(), 1, 0, weight, level, options);
+    if (nodes_.empty()) {
+      nodes_.push_back({-1, 0, 0, 0, 0});
+      leaves_.push_back({1, 0});
+    }
+  }
+
+  std::uint32_t cells() const { return static_cast<std::uint32_t>(leaves_.size()); }
+  const Leaf& leaf(std::uint32_t cell) const { return leaves_[cell]; }
+
+  std::uint32_t cellOf(const Vec3f& c) const {
+    std::uint32_t i = 0;
+    while (nodes_[i].axis >= 0) i = c[nodes_[i].axis] < nodes_[i].split ? nodes_[i].left : nodes_[i].right;
+    return nodes_[i].cell;
   }
 
  private:
-  void split(std::vector<std::uint32_t>& order, std::size_t b, std::size_t e, std::uint64_t path, int depth,
-             std::vector<Cell>& cells) {
+  struct Node {
+    int axis;  // -1: leaf
+    float split;
+    std::uint32_t left, right, cell;
+  };
+
+  std::uint32_t build(std::vector<Vec3f>& sample, std::vector<std::uint32_t>& order, std::size_t b, std::size_t e,
+                      std::uint64_t path, int depth, double weight, int level, const HierarchyOptions& options) {
     const std::size_t n = e - b;
-    if (n <= 1 || (n <= options_.max_cell_triangles &&
-                   (3 * n <= options_.max_node_vertices ||
-                    distinctVertices(tris_, order, b, e) <= options_.max_node_vertices))) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      cells.push_back({b, e});
-      return;
+    const std::uint32_t id = static_cast<std::uint32_t>(nodes_.size());
+    nodes_.push_back({-1, 0, 0, 0, 0});
+    if (n <= 1 || static_cast<double>(n) * weight <= options.max_cell_triangles || depth >= 40) {
+      nodes_[id].cell = static_cast<std::uint32_t>(leaves_.size());
+      leaves_.push_back({path, depth});
+      return id;
     }
-    float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
-    float hi[3] = {-lo[0], -lo[1], -lo[2]};
-    for (std::size_t i = b; i < e; ++i) {
-      const Vec3f& c = centroids_[order[i]];
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = std::min(lo[k], c[k]);
-        hi[k] = std::max(hi[k], c[k]);
-      }
-    }
-    int axis = 0;
-    for (int k = 1; k < 3; ++k)
-      if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-    double q = 0.5;
-    if (level_ % 2 == 1) q = 0.3 + 0.4 * hash01((static_cast<std::uint64_t>(level_) << 48) ^ path);
+    const int axis = longestAxis(sample, order, b, e);
+    const double q = splitQuantile(level, path);
     std::size_t m = b + std::clamp<std::size_t>(static_cast<std::size_t>(std::llround(q * n)), 1, n - 1);
     std::nth_element(order.begin() + b, order.begin() + m, order.begin() + e,
-                     [&](std::uint32_t x, std::uint32_t y) { return centroids_[x][axis] < centroids_[y][axis]; });
-    if (n > 2'000'000 && depth < 3) {
-      std::thread left([&, b, m, path, depth] { split(order, b, m, path * 2, depth + 1, cells); });
-      split(order, m, e, path * 2 + 1, depth + 1, cells);
-      left.join();
-    } else {
-      split(order, b, m, path * 2, depth + 1, cells);
-      split(order, m, e, path * 2 + 1, depth + 1, cells);
-    }
+                     [&](std::uint32_t x, std::uint32_t y) { return sample[x][axis] < sample[y][axis]; });
+    const float split = sample[order[m]][axis];
+    std::uint32_t left = build(sample, order, b, m, path * 2, depth + 1, weight, level, options);
+    std::uint32_t right = build(sample, order, m, e, path * 2 + 1, depth + 1, weight, level, options);
+    nodes_[id] = {axis, split, left, right, 0};
+    return id;
   }
 
-  const LevelView& tris_;
-  const std::vector<Vec3f>& centroids_;
-  int level_;
-  const HierarchyOptions& options_;
-  std::mutex mutex_;
+  std::vector<Node> nodes_;
+  std::vector<Leaf> leaves_;
+};
+
+// Splits a cell read back over a limit (too many triangles or distinct vertices) in memory,
+// exactly (by triangle index), continuing the KD path of its leaf. Returns triangle index lists.
+void splitCell(const spill::CellGeometry& cell, const std::vector<Vec3f>& centroids, std::vector<std::uint32_t>& order,
+               std::size_t b, std::size_t e, std::uint64_t path, int level, const HierarchyOptions& options,
+               std::vector<std::vector<std::uint32_t>>& out, std::vector<std::uint32_t>& stamp, std::uint32_t& mark) {
+  const std::size_t n = e - b;
+  bool fits = n <= 1 || n <= options.max_cell_triangles;
+  if (fits && 3 * n > options.max_node_vertices) {
+    ++mark;
+    std::size_t distinct = 0;
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t v : cell.triangles[order[i]].v)
+        if (stamp[v] != mark) {
+          stamp[v] = mark;
+          ++distinct;
+        }
+    fits = n <= 1 || distinct <= options.max_node_vertices;
+  }
+  if (fits) {
+    out.emplace_back(order.begin() + b, order.begin() + e);
+    return;
+  }
+  const int axis = longestAxis(centroids, order, b, e);
+  std::size_t m = b + std::clamp<std::size_t>(static_cast<std::size_t>(std::llround(splitQuantile(level, path) * n)), 1, n - 1);
+  std::nth_element(order.begin() + b, order.begin() + m, order.begin() + e,
+                   [&](std::uint32_t x, std::uint32_t y) { return centroids[x][axis] < centroids[y][axis]; });
+  splitCell(cell, centroids, order, b, m, path * 2, level, options, out, stamp, mark);
+  splitCell(cell, centroids, order, m, e, path * 2 + 1, level, options, out, stamp, mark);
+}
+
+struct NodeResult {
+  PatchNode node;
+  spill::Extent output;              // the simplified triangles (one block of the level's output spill)
+  std::uint64_t output_triangles = 0;
+  double simplify_error = 0;         // sampled Hausdorff(output, node triangles)
 };
 
 struct CellResult {
-  PatchNode node;
-  std::vector<LevelTriangle> output;  // simplified triangles, source = node id
-  double simplify_error = 0;          // sampled Hausdorff(output, node triangles)
+  std::vector<NodeResult> nodes;     // usually one; more when the cell was split in memory
+  std::vector<Vec3f> sample;         // centroids of sampled output triangles, for the next partition
 };
 
-CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, const LevelView& tris,
-                       const std::vector<std::uint32_t>& order, const Cell& cell, std::uint32_t node_id, int level,
-                       bool simplify, const HierarchyOptions& options) {
-  CellResult result;
-  PatchNode& node = result.node;
-  node.id = node_id;
-  node.level = level;
-  std::vector<LevelTriangle> cell_tris;
-  cell_tris.reserve(cell.end - cell.begin);
-  for (std::size_t i = cell.begin; i < cell.end; ++i) cell_tris.push_back(tris[order[i]]);
-  std::stable_sort(cell_tris.begin(), cell_tris.end(),
-                   [](const LevelTriangle& a, const LevelTriangle& b) { return a.source < b.source; });
+using LocalTriangles = std::vector<std::array<std::uint32_t, 3>>;
 
-  std::vector<std::uint32_t>& ids = node.source_vertices;
-  ids.reserve(cell_tris.size() * 3);
-  for (const LevelTriangle& t : cell_tris)
-    for (std::uint32_t v : t.v) ids.push_back(v);
-  std::sort(ids.begin(), ids.end());
-  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-  ids.shrink_to_fit();  // it lives as long as the DAG: ~6x over-allocated otherwise
-  if (ids.size() > options.max_node_vertices)
-    throw std::runtime_error("buildHierarchy: cell has " + std::to_string(ids.size()) + " vertices");
-  auto local = [&](std::uint32_t v) {
-    return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin());
-  };
-  node.positions.reserve(ids.size());
-  node.normals.reserve(ids.size());
-  for (std::uint32_t v : ids) {
-    node.positions.push_back(mesh.positions[v]);
-    node.normals.push_back(normals[v]);
+std::array<double, 3> crossOf(const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+  const double ab[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+  const double ac[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+  return {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+}
+
+// Simplified triangles folded over against their source region: normal more than 120 degrees
+// from the sum of the full-resolution vertex normals (`region`) at its corners. (Between 90
+// and 120 degrees occurs legitimately on creases and slivers of a scan, where the averaged
+// vertex normals stand for neither side; a fold turns a triangle by ~180.) Zero-area triangles
+// have no facing and are not counted.
+std::size_t countFlips(const std::vector<Vec3f>& positions, const std::vector<std::array<double, 3>>& region,
+                       const LocalTriangles& tris) {
+  std::size_t flips = 0;
+  for (const auto& t : tris) {
+    const auto n = crossOf(positions[t[0]], positions[t[1]], positions[t[2]]);
+    double d = 0, nn = 0, rr = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double r = region[t[0]][k] + region[t[1]][k] + region[t[2]][k];
+      d += n[k] * r;
+      nn += n[k] * n[k];
+      rr += r * r;
+    }
+    if (d < 0 && d * d > 0.25 * nn * rr) ++flips;
   }
-  if (mesh.hasColors()) {
-    node.colors.reserve(ids.size());
-    for (std::uint32_t v : ids) node.colors.push_back(mesh.colors[v]);
+  return flips;
+}
+
+LocalTriangles meshoptSimplify(const std::vector<Vec3f>& positions, const LocalTriangles& tris, std::size_t target_triangles) {
+  const std::size_t index_count = tris.size() * 3;
+  std::vector<unsigned int> destination(index_count);
+  float relative_error = 0;
+  const std::size_t out_count =
+      meshopt_simplify(destination.data(), &tris[0][0], index_count, &positions[0][0], positions.size(), sizeof(Vec3f),
+                       std::max<std::size_t>(target_triangles, 1) * 3, std::numeric_limits<float>::max(),
+                       meshopt_SimplifyLockBorder, &relative_error);
+  LocalTriangles out(out_count / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {destination[3 * i], destination[3 * i + 1], destination[3 * i + 2]};
+  return out;
+}
+
+// Which of `tris` are folded (see countFlips), as a flag per triangle.
+std::vector<bool> foldedTriangles(const std::vector<Vec3f>& positions, const std::vector<std::array<double, 3>>& region,
+                                  const LocalTriangles& tris) {
+  std::vector<bool> folded(tris.size(), false);
+  for (std::size_t i = 0; i < tris.size(); ++i) folded[i] = countFlips(positions, region, {tris[i]}) > 0;
+  return folded;
+}
+
+// meshoptimizer's quadric edge collapse to about half with the border locked, without folded
+// triangles. meshoptimizer 0.18 rejects a collapse that flips a triangle, but its test passes
+// zero-area triangles (their normal is zero), so on flat regions (and on slivers of a scan) it
+// collapses through degenerate triangles and can fold others over, an in-plane displacement
+// the error then reports. It has no per-vertex lock, but it locks borders: when the output has
+// folded triangles, the input triangles around their corners (1-ring) are frozen, i.e. kept at
+// full resolution and left out of the simplifier's input, whose border (locked) then runs
+// around them, and the rest is simplified again to the remaining target. The folded corners are
+// then not in the simplified part at all, so that fold cannot come back; up to 4 rounds, each
+// freezing the rings of the folds it found. Returns the simplified triangles (empty when none).
+LocalTriangles simplifyCell(const std::vector<Vec3f>& positions, const std::vector<Vec3f>& normals, const LocalTriangles& tris,
+                            const HierarchyOptions& options) {
+  const std::size_t target = static_cast<std::size_t>(std::llround(options.simplify_ratio * tris.size()));
+  LocalTriangles out = meshoptSimplify(positions, tris, target);
+  if (out.empty() || !options.reject_folds) return out;
+  // The region normal at a vertex: its full-resolution normal (every vertex is an input vertex).
+  std::vector<std::array<double, 3>> region(positions.size());
+  for (std::size_t v = 0; v < positions.size(); ++v) region[v] = {normals[v][0], normals[v][1], normals[v][2]};
+  std::vector<bool> folded = foldedTriangles(positions, region, out);
+  if (std::find(folded.begin(), folded.end(), true) == folded.end()) return out;
+
+  std::vector<bool> frozen_vertex(positions.size(), false);  // corners whose 1-ring is frozen
+  for (int round = 0; round < 4; ++round) {
+    for (std::size_t i = 0; i < out.size(); ++i)
+      if (folded[i])
+        for (std::uint32_t v : out[i]) frozen_vertex[v] = true;
+    LocalTriangles frozen, rest;
+    for (const auto& t : tris)
+      (frozen_vertex[t[0]] || frozen_vertex[t[1]] || frozen_vertex[t[2]] ? frozen : rest).push_back(t);
+    LocalTriangles simplified;
+    if (!rest.empty()) {
+      const std::size_t rest_target = target > frozen.size() ? target - frozen.size() : rest.size() / 2;
+      simplified = meshoptSimplify(positions, rest, std::max<std::size_t>(rest_target, 1));
+      if (simplified.empty()) simplified = rest;
+    }
+    folded = foldedTriangles(positions, region, simplified);
+    out = std::move(frozen);
+    out.insert(out.end(), simplified.begin(), simplified.end());
+    folded.insert(folded.begin(), out.size() - simplified.size(), false);  // frozen: input triangles
+    if (std::find(folded.begin(), folded.end(), true) == folded.end()) break;
+  }
+  return out;
+}
+
+// One node from the cell triangles `subset` (indices into cell.triangles): its vertices, its
+// triangles grouped by source, and, unless `simplify` is false, its simplification to about
+// half with the border locked, written to `output` as one block.
+NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_t> subset, int level, bool simplify,
+                       bool colors, const HierarchyOptions& options, spill::File* output, std::size_t sample_stride,
+                       std::vector<Vec3f>& sample, std::vector<std::uint32_t>& local) {
+  NodeResult result;
+  PatchNode& node = result.node;
+  node.level = level;
+  std::stable_sort(subset.begin(), subset.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return cell.triangles[a].source < cell.triangles[b].source;
+  });
+  // cell.vertices is sorted by id, so sorted cell indices give ascending source_vertices.
+  std::vector<std::uint32_t> used;
+  used.reserve(subset.size() * 3);
+  for (std::uint32_t t : subset)
+    for (std::uint32_t v : cell.triangles[t].v) used.push_back(v);
+  std::sort(used.begin(), used.end());
+  used.erase(std::unique(used.begin(), used.end()), used.end());
+  if (used.size() > options.max_node_vertices)
+    throw std::runtime_error("buildHierarchy: cell has " + std::to_string(used.size()) + " vertices");
+  node.source_vertices.reserve(used.size());
+  node.positions.reserve(used.size());
+  node.normals.reserve(used.size());
+  if (colors) node.colors.reserve(used.size());
+  for (std::uint32_t i = 0; i < used.size(); ++i) {
+    const spill::Vertex& v = cell.vertices[used[i]];
+    local[used[i]] = i;
+    node.source_vertices.push_back(v.id);
+    node.positions.push_back(v.position);
+    node.normals.push_back(v.normal);
+    if (colors) node.colors.push_back(v.color);
   }
   std::vector<std::array<std::uint32_t, 3>> local_tris;
-  local_tris.reserve(cell_tris.size());
-  node.triangles.reserve(cell_tris.size());
-  for (std::size_t i = 0; i < cell_tris.size(); ++i) {
-    const LevelTriangle& t = cell_tris[i];
-    std::array<std::uint32_t, 3> l{local(t.v[0]), local(t.v[1]), local(t.v[2])};
+  local_tris.reserve(subset.size());
+  node.triangles.reserve(subset.size());
+  for (std::size_t i = 0; i < subset.size(); ++i) {
+    const spill::Triangle& t = cell.triangles[subset[i]];
+    std::array<std::uint32_t, 3> l{local[t.v[0]], local[t.v[1]], local[t.v[2]]};
     local_tris.push_back(l);
     node.triangles.push_back({static_cast<std::uint16_t>(l[0]), static_cast<std::uint16_t>(l[1]),
                               static_cast<std::uint16_t>(l[2])});
@@ -243,27 +376,40 @@ CellResult processCell(const Mesh& mesh, const std::vector<Vec3f>& normals, cons
     }
     ++node.patches.back().triangle_count;
   }
+  node.patches.shrink_to_fit();
   if (!simplify) return result;
 
-  const std::size_t index_count = local_tris.size() * 3;
-  std::vector<unsigned int> destination(index_count);
-  std::size_t target = static_cast<std::size_t>(std::llround(options.simplify_ratio * local_tris.size())) * 3;
-  target = std::max<std::size_t>(target, 3);
-  float relative_error = 0;
-  std::size_t out_count = meshopt_simplify(destination.data(), &local_tris[0][0], index_count, &node.positions[0][0],
-                                           node.positions.size(), sizeof(Vec3f), target,
-                                           std::numeric_limits<float>::max(), meshopt_SimplifyLockBorder,
-                                           &relative_error);
-  std::vector<std::array<std::uint32_t, 3>> out;
-  if (out_count == 0) {
+  LocalTriangles out = simplifyCell(node.positions, node.normals, local_tris, options);
+  if (out.empty()) {
     out = local_tris;  // a node must hand at least one triangle to its parent; keep it as is
-  } else {
-    out.resize(out_count / 3);
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] = {destination[3 * i], destination[3 * i + 1], destination[3 * i + 2]};
-    result.simplify_error = out.size() == local_tris.size() ? 0.0 : sampledHausdorff(node.positions, out, local_tris, options.error_samples);
+  } else if (out.size() != local_tris.size()) {
+    result.simplify_error = sampledHausdorff(node.positions, out, local_tris, options.error_samples);
   }
-  result.output.reserve(out.size());
-  for (const auto& t : out) result.output.push_back({{ids[t[0]], ids[t[1]], ids[t[2]]}, node_id});
+  // The output block: the vertices the simplified triangles use, then the triangles.
+  std::vector<std::uint32_t> out_used;
+  out_used.reserve(out.size() * 3);
+  for (const auto& t : out)
+    for (std::uint32_t v : t) out_used.push_back(v);
+  std::sort(out_used.begin(), out_used.end());
+  out_used.erase(std::unique(out_used.begin(), out_used.end()), out_used.end());
+  std::vector<spill::Vertex> block_vertices;
+  block_vertices.reserve(out_used.size());
+  std::vector<std::uint32_t> block_index(node.positions.size(), 0);
+  for (std::uint32_t i = 0; i < out_used.size(); ++i) {
+    const std::uint32_t v = out_used[i];
+    block_index[v] = i;
+    block_vertices.push_back({node.source_vertices[v], node.positions[v], node.normals[v],
+                              colors ? node.colors[v] : Rgba8{0, 0, 0, 0}});
+  }
+  std::vector<spill::Triangle> block_triangles;
+  block_triangles.reserve(out.size());
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto& t = out[i];
+    block_triangles.push_back({{block_index[t[0]], block_index[t[1]], block_index[t[2]]}, 0});
+    if (i % sample_stride == 0) sample.push_back(centroid(node.positions[t[0]], node.positions[t[1]], node.positions[t[2]]));
+  }
+  result.output = spill::writeBlock(*output, block_vertices, block_triangles);
+  result.output_triangles = out.size();
   return result;
 }
 
@@ -310,161 +456,261 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     return protocol::invalidArgument("buildHierarchy: cell sizes must be positive");
   const int threads = resolveThreads(options.threads);
   auto cancelled = [&] { return options.cancelled && options.cancelled(); };
-
-  std::vector<Vec3f> computed_normals;
-  if (!mesh.hasNormals()) computed_normals = computeVertexNormals(mesh);
-  const std::vector<Vec3f>& normals = mesh.hasNormals() ? mesh.normals : computed_normals;
+  if (cancelled()) return protocol::failedPrecondition("bake cancelled");
 
   PatchDag dag;
   dag.origin = mesh.origin;
   dag.has_colors = mesh.hasColors();
   dag.stats.input_triangles = mesh.triangles.size();
+  const bool colors = dag.has_colors;
+  const std::size_t samples_max = std::max<std::uint32_t>(options.partition_samples, 1);
+  // Routing threads: each has its own cell buffers (memory: spill_buffer_bytes each).
+  const int route_threads = std::min(threads, 2);
+  auto bufferTriangles = [&](std::size_t cells) {
+    return std::clamp<std::size_t>(options.spill_buffer_bytes / (100 * std::max<std::size_t>(cells, 1)), 64, 8192);
+  };
 
-  std::vector<LevelTriangle> stream;  // empty at level 0
+  std::optional<spill::TempFolder> temp;
+  try {
+    temp.emplace(options.temp_dir);
+  } catch (const std::runtime_error& e) {
+    return protocol::ioError(std::string("buildHierarchy: ") + e.what());
+  }
+  const spill::TempFolder& folder = *temp;
+  try {
+    std::unique_ptr<spill::File> cells_file = std::make_unique<spill::File>(folder.path(), "level0.cells");
+    std::vector<std::vector<spill::Extent>> cell_blocks;
+    KdPartition partition;
 
-  std::vector<PatchNode> nodes;           // by temporary id: finest level first
-  std::vector<double> simplify_error;     // by temporary id
-  std::vector<int> level_start;           // temporary id of each level's first node
-  const double work_total = 2.0 * static_cast<double>(mesh.triangles.size());
-  double work_done = 0;
-
-  for (int level = 0;; ++level) {
-    if (cancelled()) return protocol::failedPrecondition("bake cancelled");
-    const LevelView level_tris{&mesh, level == 0 ? nullptr : &stream};
-    const bool last = level_tris.size() <= options.root_triangles;
-    std::vector<std::uint32_t> order(level_tris.size());
-    for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::vector<Cell> cells;
-    if (last) {
-      cells.push_back({0, order.size()});
-    } else {
-      std::vector<Vec3f> centroids(level_tris.size());
-      for (std::size_t i = 0; i < level_tris.size(); ++i) {
-        const auto v = level_tris[i].v;
-        for (int k = 0; k < 3; ++k)
-          centroids[i][k] = (mesh.positions[v[0]][k] + mesh.positions[v[1]][k] + mesh.positions[v[2]][k]) / 3.0f;
+    // --- the finest level: the input mesh, partitioned and spilled --------------------------
+    {
+      const std::size_t n = mesh.triangles.size();
+      std::vector<Vec3f> computed_normals;
+      if (!mesh.hasNormals()) computed_normals = computeVertexNormals(mesh);
+      const std::vector<Vec3f>& normals = mesh.hasNormals() ? mesh.normals : computed_normals;
+      if (n > options.root_triangles) {
+        const std::size_t stride = (n + samples_max - 1) / samples_max;
+        std::vector<Vec3f> sample;
+        sample.reserve(n / stride + 1);
+        for (std::size_t i = 0; i < n; i += stride) {
+          const Triangle& t = mesh.triangles[i];
+          sample.push_back(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
+        }
+        partition = KdPartition(sample, static_cast<double>(n) / sample.size(), 0, options);
       }
-      Partitioner partitioner(level_tris, centroids, level, options);
-      cells = partitioner.run(order);
+      auto vertex = [&](std::uint32_t v) {
+        return spill::Vertex{v, mesh.positions[v], normals[v], colors ? mesh.colors[v] : Rgba8{0, 0, 0, 0}};
+      };
+      std::vector<std::unique_ptr<spill::Router>> routers;
+      for (int r = 0; r < route_threads; ++r)
+        routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
+      parallelFor(routers.size(), route_threads, [&](std::size_t r) {
+        const std::size_t b = n * r / routers.size(), e = n * (r + 1) / routers.size();
+        for (std::size_t i = b; i < e; ++i) {
+          if ((i & 0xffff) == 0 && cancelled()) throw StageCancelled{};
+          const Triangle& t = mesh.triangles[i];
+          const std::uint32_t cell = partition.cellOf(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
+          routers[r]->add(cell, vertex(t[0]), vertex(t[1]), vertex(t[2]), kSinkNode);
+        }
+        routers[r]->finish();
+      });
+      cell_blocks.assign(partition.cells(), {});
+      for (auto& router : routers)
+        for (std::uint32_t c = 0; c < partition.cells(); ++c)
+          cell_blocks[c].insert(cell_blocks[c].end(), router->blocks()[c].begin(), router->blocks()[c].end());
     }
-    const std::uint32_t base = static_cast<std::uint32_t>(nodes.size());
-    std::vector<CellResult> results(cells.size());
-    std::atomic<std::size_t> cells_done{0};
-    std::mutex progress_mutex;
-    try {
-      parallelFor(cells.size(), threads, [&](std::size_t i) {
+    // From here on the build reads only its spill files.
+    if (options.on_input_released) options.on_input_released();
+    malloc_trim(0);
+
+    std::vector<PatchNode> nodes;           // by temporary id: finest level first
+    std::vector<double> simplify_error;     // by temporary id
+    std::vector<std::size_t> level_start;   // temporary id of each level's first node
+    std::size_t level_size = dag.stats.input_triangles;
+    const double work_total = 2.0 * static_cast<double>(level_size);
+    double work_done = 0;
+
+    for (int level = 0;; ++level) {
+      if (cancelled()) return protocol::failedPrecondition("bake cancelled");
+      const bool last = level_size <= options.root_triangles;
+      // Sampled output centroids for the next partition: about samples_max in all.
+      const std::size_t sample_stride = std::max<std::size_t>(
+          1, static_cast<std::size_t>(static_cast<double>(level_size) * options.simplify_ratio / samples_max));
+      std::unique_ptr<spill::File> output;
+      if (!last) output = std::make_unique<spill::File>(folder.path(), "level" + std::to_string(level) + ".out");
+      std::vector<CellResult> results(cell_blocks.size());
+      std::atomic<std::size_t> cells_done{0};
+      std::mutex progress_mutex;
+      parallelFor(cell_blocks.size(), threads, [&](std::size_t c) {
         if (cancelled()) throw StageCancelled{};
-        results[i] = processCell(mesh, normals, level_tris, order, cells[i], base + static_cast<std::uint32_t>(i),
-                                 level, !last, options);
+        if (cell_blocks[c].empty()) return;
+        spill::CellGeometry cell = spill::readCell(*cells_file, cell_blocks[c]);
+        std::vector<std::uint32_t> all(cell.triangles.size());
+        for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+        std::vector<std::vector<std::uint32_t>> parts;
+        if (cell.triangles.size() <= options.max_cell_triangles && cell.vertices.size() <= options.max_node_vertices) {
+          parts.push_back(std::move(all));
+        } else if (last && cell.vertices.size() <= options.max_node_vertices) {
+          parts.push_back(std::move(all));  // the root may hold up to root_triangles
+        } else {
+          std::vector<Vec3f> centroids(cell.triangles.size());
+          for (std::size_t i = 0; i < centroids.size(); ++i) {
+            const auto& v = cell.triangles[i].v;
+            centroids[i] = centroid(cell.vertices[v[0]].position, cell.vertices[v[1]].position, cell.vertices[v[2]].position);
+          }
+          std::vector<std::uint32_t> stamp(cell.vertices.size(), 0);
+          std::uint32_t mark = 0;
+          const auto& leaf = partition.leaf(static_cast<std::uint32_t>(c));
+          splitCell(cell, centroids, all, 0, all.size(), leaf.path, level, options, parts, stamp, mark);
+        }
+        std::vector<std::uint32_t> local(cell.vertices.size());
+        for (auto& part : parts)
+          results[c].nodes.push_back(processNode(cell, std::move(part), level, !last, colors, options, output.get(),
+                                                 sample_stride, results[c].sample, local));
         std::size_t done = ++cells_done;
-        if (options.on_progress && (done % 8 == 0 || done == cells.size())) {
+        if (options.on_progress && (done % 8 == 0 || done == cell_blocks.size())) {
           std::lock_guard<std::mutex> lock(progress_mutex);
-          double fraction = (work_done + static_cast<double>(level_tris.size()) * done / cells.size()) / work_total;
+          double fraction = (work_done + static_cast<double>(level_size) * done / cell_blocks.size()) / work_total;
           options.on_progress(std::min(fraction, 0.99));
         }
       });
-    } catch (const StageCancelled&) {
-      return protocol::failedPrecondition("bake cancelled");
-    }
-    work_done += static_cast<double>(level_tris.size());
-    dag.stats.triangles_per_level.push_back(level_tris.size());
-    const std::size_t level_size = level_tris.size();
-    // This level's triangles now live in its nodes: release them before the next level's
-    // stream is assembled (the peak of the build).
-    std::vector<LevelTriangle>().swap(stream);
-    std::vector<std::uint32_t>().swap(order);
-    std::size_t output_size = 0;
-    for (const CellResult& r : results) output_size += r.output.size();
-    level_start.push_back(static_cast<int>(base));
-    // Stop when this level is the root, or when simplification stalls (locked borders only):
-    // another level would store the same triangles again. This level's nodes are then roots.
-    const bool stalled = !last && static_cast<double>(output_size) > 0.85 * static_cast<double>(level_size);
-    std::vector<LevelTriangle> next;
-    if (!last && !stalled) {
-      next.reserve(output_size);
-      for (CellResult& r : results) {
-        next.insert(next.end(), r.output.begin(), r.output.end());
-        std::vector<LevelTriangle>().swap(r.output);
-      }
-    }
-    for (CellResult& r : results) {
-      simplify_error.push_back(r.simplify_error);
-      nodes.push_back(std::move(r.node));
-    }
-    results.clear();
-    // Hand the freed level buffers back to the OS (glibc keeps them otherwise, and RSS is what
-    // the out-of-core budget measures).
-    malloc_trim(0);
-    if (last || stalled) break;
-    stream = std::move(next);
-  }
-  const int levels = static_cast<int>(level_start.size());
-  dag.stats.levels = levels;
+      cells_file.reset();  // this level's cells are nodes now
+      work_done += static_cast<double>(level_size);
+      dag.stats.triangles_per_level.push_back(level_size);
 
-  // Renumber coarse to fine: the last level first, each level's nodes in cell order. Children
-  // keep their relative order, so patches stay sorted by child with the sink last.
-  const std::size_t total = nodes.size();
-  std::vector<std::uint32_t> final_id(total);
-  {
-    std::uint32_t next_id = 0;
-    for (int level = levels - 1; level >= 0; --level) {
-      const std::size_t b = static_cast<std::size_t>(level_start[level]);
-      const std::size_t e = level + 1 < levels ? static_cast<std::size_t>(level_start[level + 1]) : total;
-      for (std::size_t t = b; t < e; ++t) final_id[t] = next_id++;
-    }
-  }
-  dag.nodes.resize(total);
-  std::vector<double> h(total);
-  for (std::size_t t = 0; t < total; ++t) {
-    PatchNode& node = nodes[t];
-    node.id = final_id[t];
-    for (Patch& p : node.patches)
-      if (p.child != kSinkNode) p.child = final_id[p.child];
-    h[node.id] = simplify_error[t];
-    dag.nodes[node.id] = std::move(node);
-  }
-  nodes.clear();
-  for (PatchNode& node : dag.nodes) {
-    for (const Patch& p : node.patches)
-      if (p.child != kSinkNode && (node.children.empty() || node.children.back() != p.child))
-        node.children.push_back(p.child);
-    for (std::uint32_t c : node.children) dag.nodes[c].parents.push_back(node.id);
-  }
-  // Errors and spheres, fine to coarse (children have larger ids than their parents).
-  for (std::size_t i = total; i-- > 0;) {
-    PatchNode& node = dag.nodes[i];
-    double error = 0;
-    for (std::uint32_t c : node.children) error = std::max(error, dag.nodes[c].error + h[c]);
-    node.error = error;
-    double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
-    double hi[3] = {-lo[0], -lo[1], -lo[2]};
-    for (const Vec3f& p : node.positions)
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = std::min<double>(lo[k], p[k]);
-        hi[k] = std::max<double>(hi[k], p[k]);
+      // Temporary ids in cell order; the next level's triangles name them as their source.
+      const std::size_t base = nodes.size();
+      level_start.push_back(base);
+      std::vector<spill::Extent> outputs;
+      std::size_t output_size = 0;
+      std::vector<Vec3f> sample;
+      for (CellResult& r : results) {
+        for (NodeResult& nr : r.nodes) {
+          nr.node.id = static_cast<std::uint32_t>(nodes.size());
+          simplify_error.push_back(nr.simplify_error);
+          outputs.push_back(nr.output);
+          output_size += nr.output_triangles;
+          nodes.push_back(std::move(nr.node));
+        }
+        sample.insert(sample.end(), r.sample.begin(), r.sample.end());
+        std::vector<Vec3f>().swap(r.sample);
       }
-    double center[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
-    double r2 = 0;
-    for (const Vec3f& p : node.positions) {
-      double dx = p[0] - center[0], dy = p[1] - center[1], dz = p[2] - center[2];
-      r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
+      results.clear();
+      results.shrink_to_fit();
+      // Stop when this level is the root, or when simplification stalls (locked borders only):
+      // another level would store the same triangles again. This level's nodes are then roots.
+      const bool stalled = !last && static_cast<double>(output_size) > 0.85 * static_cast<double>(level_size);
+      if (last || stalled) break;
+
+      // --- the next level: the simplified outputs, repartitioned and spilled ----------------
+      const int next_level = level + 1;
+      partition = output_size <= options.root_triangles
+                      ? KdPartition()
+                      : KdPartition(sample, static_cast<double>(output_size) / std::max<std::size_t>(sample.size(), 1),
+                                    next_level, options);
+      std::vector<Vec3f>().swap(sample);
+      cells_file = std::make_unique<spill::File>(folder.path(), "level" + std::to_string(next_level) + ".cells");
+      std::vector<std::unique_ptr<spill::Router>> routers;
+      for (int r = 0; r < route_threads; ++r)
+        routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
+      const std::size_t count = outputs.size();
+      parallelFor(routers.size(), route_threads, [&](std::size_t r) {
+        const std::size_t b = count * r / routers.size(), e = count * (r + 1) / routers.size();
+        for (std::size_t i = b; i < e; ++i) {
+          if (cancelled()) throw StageCancelled{};
+          spill::CellGeometry block = spill::readCell(*output, {outputs[i]});
+          const auto source = static_cast<std::uint32_t>(base + i);
+          for (const spill::Triangle& t : block.triangles) {
+            const spill::Vertex& a = block.vertices[t.v[0]];
+            const spill::Vertex& b2 = block.vertices[t.v[1]];
+            const spill::Vertex& c2 = block.vertices[t.v[2]];
+            routers[r]->add(partition.cellOf(centroid(a.position, b2.position, c2.position)), a, b2, c2, source);
+          }
+        }
+        routers[r]->finish();
+      });
+      cell_blocks.assign(partition.cells(), {});
+      for (auto& router : routers)
+        for (std::uint32_t c = 0; c < partition.cells(); ++c)
+          cell_blocks[c].insert(cell_blocks[c].end(), router->blocks()[c].begin(), router->blocks()[c].end());
+      routers.clear();
+      output.reset();
+      level_size = output_size;
+      // Hand the freed level buffers back to the OS (glibc keeps them otherwise, and RSS is what
+      // the out-of-core budget measures).
+      malloc_trim(0);
     }
-    // Float positions are exact; the radius is widened by a few ulp so it really contains them.
-    double r = std::sqrt(r2) * (1 + 1e-6);
-    for (std::uint32_t c : node.children) {
-      const auto& s = dag.nodes[c].sphere;
-      double dx = s[0] - center[0], dy = s[1] - center[1], dz = s[2] - center[2];
-      r = std::max(r, std::sqrt(dx * dx + dy * dy + dz * dz) + s[3]);
+    malloc_trim(0);
+    const int levels = static_cast<int>(level_start.size());
+    dag.stats.levels = levels;
+
+    // Renumber coarse to fine: the last level first, each level's nodes in cell order. Children
+    // keep their relative order, so patches stay sorted by child with the sink last.
+    const std::size_t total = nodes.size();
+    std::vector<std::uint32_t> final_id(total);
+    {
+      std::uint32_t next_id = 0;
+      for (int level = levels - 1; level >= 0; --level) {
+        const std::size_t b = static_cast<std::size_t>(level_start[level]);
+        const std::size_t e = level + 1 < levels ? static_cast<std::size_t>(level_start[level + 1]) : total;
+        for (std::size_t t = b; t < e; ++t) final_id[t] = next_id++;
+      }
     }
-    node.sphere = {center[0], center[1], center[2], r};
-    dag.stats.stored_triangles += node.triangles.size();
-    dag.stats.stored_vertices += node.positions.size();
+    dag.nodes.resize(total);
+    std::vector<double> h(total);
+    for (std::size_t t = 0; t < total; ++t) {
+      PatchNode& node = nodes[t];
+      node.id = final_id[t];
+      for (Patch& p : node.patches)
+        if (p.child != kSinkNode) p.child = final_id[p.child];
+      h[node.id] = simplify_error[t];
+      dag.nodes[node.id] = std::move(node);
+    }
+    nodes.clear();
+    for (PatchNode& node : dag.nodes) {
+      for (const Patch& p : node.patches)
+        if (p.child != kSinkNode && (node.children.empty() || node.children.back() != p.child))
+          node.children.push_back(p.child);
+      for (std::uint32_t c : node.children) dag.nodes[c].parents.push_back(node.id);
+    }
+    // Errors and spheres, fine to coarse (children have larger ids than their parents).
+    for (std::size_t i = total; i-- > 0;) {
+      PatchNode& node = dag.nodes[i];
+      double error = 0;
+      for (std::uint32_t c : node.children) error = std::max(error, dag.nodes[c].error + h[c]);
+      node.error = error;
+      double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+      double hi[3] = {-lo[0], -lo[1], -lo[2]};
+      for (const Vec3f& p : node.positions)
+        for (int k = 0; k < 3; ++k) {
+          lo[k] = std::min<double>(lo[k], p[k]);
+          hi[k] = std::max<double>(hi[k], p[k]);
+        }
+      double center[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+      double r2 = 0;
+      for (const Vec3f& p : node.positions) {
+        double dx = p[0] - center[0], dy = p[1] - center[1], dz = p[2] - center[2];
+        r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
+      }
+      // Float positions are exact; the radius is widened by a few ulp so it really contains them.
+      double r = std::sqrt(r2) * (1 + 1e-6);
+      for (std::uint32_t c : node.children) {
+        const auto& s = dag.nodes[c].sphere;
+        double dx = s[0] - center[0], dy = s[1] - center[1], dz = s[2] - center[2];
+        r = std::max(r, std::sqrt(dx * dx + dy * dy + dz * dz) + s[3]);
+      }
+      node.sphere = {center[0], center[1], center[2], r};
+      dag.stats.stored_triangles += node.triangles.size();
+      dag.stats.stored_vertices += node.positions.size();
+    }
+    for (const PatchNode& node : dag.nodes)
+      if (node.parents.empty()) dag.roots.push_back(node.id);
+    dag.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (options.on_progress) options.on_progress(1.0);
+    return dag;
+  } catch (const StageCancelled&) {
+    return protocol::failedPrecondition("bake cancelled");
   }
-  for (const PatchNode& node : dag.nodes)
-    if (node.parents.empty()) dag.roots.push_back(node.id);
-  dag.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (options.on_progress) options.on_progress(1.0);
-  return dag;
 }
 
 void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads) {

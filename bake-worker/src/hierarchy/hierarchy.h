@@ -21,6 +21,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
@@ -103,6 +104,22 @@ struct HierarchyOptions {
   // centroid; the removed vertices and the input centroids are always sampled.
   int error_samples = 1;
   int threads = 0;                             // 0 = std::thread::hardware_concurrency()
+  // Re-simplify a cell whose output has a triangle folded over (> 120 degrees from its region's
+  // normal; meshoptimizer 0.18 folds on flat regions) and keep the try with the fewest folds.
+  bool reject_folds = true;
+  // Out-of-core build: each level's partition lives in temporary spill files in a private folder
+  // made under `temp_dir` (empty: $TMPDIR, else /tmp) and removed when the build returns, fails
+  // or is cancelled. The buildHierarchy stage uses the output file's folder.
+  std::filesystem::path temp_dir;
+  // Split planes are placed on at most this many sampled triangle centroids per level (16 B
+  // each); a level with fewer triangles is partitioned exactly.
+  std::uint32_t partition_samples = 1u << 20;
+  // Memory for the per-cell write buffers of each (of up to 2) routing threads.
+  std::size_t spill_buffer_bytes = std::size_t{24} << 20;
+  // Called once, on the calling thread, as soon as the build has read all it needs from the
+  // input mesh (after the finest level is spilled, before any simplification): the caller may
+  // free the mesh then; buildPatchDag does not touch it again.
+  std::function<void()> on_input_released;
   // Progress in [0, 1]; return false from `cancelled` to keep going.
   std::function<void(double)> on_progress;
   std::function<bool()> cancelled;
@@ -129,9 +146,14 @@ struct PatchDag {
   bool has_colors = false;
 };
 
-// Builds the DAG of `mesh` (which must have >= 1 triangle and fewer than 2^32 vertices). Throws
-// std::runtime_error on an internal failure; returns kFailedPrecondition("bake cancelled") when
-// options.cancelled() says so.
+// Builds the DAG of `mesh` (which must have >= 1 triangle and fewer than 2^32 vertices), out of
+// core: each level's cells are spilled to temporary files and simplified a few at a time (one
+// per thread), so the build's own working memory is bounded by a constant (cell buffers,
+// centroid samples, one cell per thread) besides the finished nodes it returns; the input mesh
+// is read only until on_input_released. Returns kIoError("buildHierarchy: cannot create a
+// temporary folder in <dir>: <reason>") when the spill folder cannot be made,
+// kFailedPrecondition("bake cancelled") when options.cancelled() says so; throws
+// std::runtime_error on an internal failure or a spill I/O error (the folder is removed either way).
 protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options = {});
 
 // Area-weighted unit vertex normals of `mesh` (accumulated in double); (0, 0, 1) for vertices

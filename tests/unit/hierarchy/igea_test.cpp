@@ -10,6 +10,7 @@
 #include "hierarchy/hierarchy.h"
 #include "hierarchy/patch_encoder.h"
 #include "ingest/ingest.h"
+#include "surface_checks.h"
 
 namespace patina::bake {
 namespace {
@@ -110,6 +111,35 @@ TEST(Igea, GooglesDracoDecoderDecodesEveryPatch) {
   }
   fs::remove_all(dir);
   EXPECT_GT(patches, m.dag.nodes.size());
+}
+
+// Simplification folds no triangle of the scan over (normal against the full-resolution vertex
+// normals of its corners).
+TEST(Igea, NoSimplifiedTriangleIsFlipped) {
+  const IgeaModel& m = igea();
+  ASSERT_FALSE(m.dag.nodes.empty());
+  auto flips = testing::countFlips(m.dag, computeVertexNormals(m.mesh));
+  EXPECT_GT(flips.checked, 200000u);
+  EXPECT_EQ(flips.flipped, 0u);
+}
+
+// Full resolution -> node: every sample of the scan inside a coarse node's region lies within
+// the node's error of its triangles (surface_checks.h: the region). Tolerance 10%: the stated
+// error is itself sampled (removed vertices and centroids of the cell against its
+// simplification), so a scan point between those samples may lie a little farther; measured
+// worst 1.050 on igea (0.97-0.99 on the generated relief and height field, asserted at 5%).
+TEST(Igea, FullResolutionLiesWithinTheErrorOfSampledCoarseNodes) {
+  const IgeaModel& m = igea();
+  ASSERT_FALSE(m.dag.nodes.empty());
+  std::vector<std::uint32_t> ids;
+  for (const PatchNode& n : m.dag.nodes)
+    if (n.level > 0 && n.id % 2 == 0) ids.push_back(n.id);
+  auto bound = testing::reverseErrorBound(m.dag, m.mesh, ids);
+  EXPECT_GE(bound.nodes, 4u);
+  EXPECT_GT(bound.samples, 100000u);
+  EXPECT_LE(bound.worst_ratio, 1.10) << "excess " << bound.worst_excess;
+  std::printf("igea: %zu nodes, %zu samples, worst distance / error %.3f\n", bound.nodes, bound.samples,
+              bound.worst_ratio);
 }
 
 }  // namespace

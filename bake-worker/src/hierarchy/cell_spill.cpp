@@ -1,0 +1,155 @@
+#include "hierarchy/cell_spill.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+#include <system_error>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+namespace patina::bake::spill {
+
+namespace fs = std::filesystem;
+
+TempFolder::TempFolder(const fs::path& parent) {
+  fs::path base = parent;
+  if (base.empty()) {
+    const char* tmp = std::getenv("TMPDIR");
+    base = tmp && *tmp ? fs::path(tmp) : fs::path("/tmp");
+  }
+  std::string pattern = (base / "patina-hierarchy-XXXXXX").string();
+  if (!::mkdtemp(pattern.data()))
+    throw std::runtime_error("cannot create a temporary folder in " + base.string() + ": " + std::strerror(errno));
+  path_ = pattern;
+}
+
+TempFolder::~TempFolder() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
+}
+
+File::File(const fs::path& folder, const std::string& name) : name_((folder / name).string()) {
+  fd_ = ::open(name_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd_ < 0) throw std::runtime_error("cannot create " + name_ + ": " + std::strerror(errno));
+  ::unlink(name_.c_str());  // anonymous from now on: gone when closed, whatever happens
+}
+
+File::~File() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Extent File::append(const void* data, std::size_t size) {
+  const std::uint64_t offset = end_.fetch_add(size);
+  const char* p = static_cast<const char*>(data);
+  std::size_t done = 0;
+  while (done < size) {
+    ssize_t n = ::pwrite(fd_, p + done, size - done, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("cannot write the spill file " + name_ + ": " + std::strerror(errno));
+    done += static_cast<std::size_t>(n);
+  }
+  return {offset, size};
+}
+
+void File::read(const Extent& extent, void* out) const {
+  char* p = static_cast<char*>(out);
+  std::size_t done = 0;
+  while (done < extent.size) {
+    ssize_t n = ::pread(fd_, p + done, extent.size - done, static_cast<off_t>(extent.offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("cannot read the spill file " + name_ + ": " + std::strerror(errno));
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+Extent writeBlock(File& file, const std::vector<Vertex>& vertices, const std::vector<Triangle>& triangles) {
+  const std::uint32_t header[2] = {static_cast<std::uint32_t>(vertices.size()), static_cast<std::uint32_t>(triangles.size())};
+  std::vector<char> bytes(sizeof(header) + vertices.size() * sizeof(Vertex) + triangles.size() * sizeof(Triangle));
+  std::memcpy(bytes.data(), header, sizeof(header));
+  std::memcpy(bytes.data() + sizeof(header), vertices.data(), vertices.size() * sizeof(Vertex));
+  std::memcpy(bytes.data() + sizeof(header) + vertices.size() * sizeof(Vertex), triangles.data(),
+              triangles.size() * sizeof(Triangle));
+  return file.append(bytes.data(), bytes.size());
+}
+
+CellGeometry readCell(const File& file, const std::vector<Extent>& blocks) {
+  CellGeometry cell;
+  std::uint64_t bytes = 0;
+  for (const Extent& e : blocks) bytes = std::max(bytes, e.size);
+  std::vector<char> buffer(bytes);
+  std::vector<Vertex> all;
+  for (const Extent& e : blocks) {
+    file.read(e, buffer.data());
+    std::uint32_t header[2];
+    std::memcpy(header, buffer.data(), sizeof(header));
+    if (sizeof(header) + std::uint64_t(header[0]) * sizeof(Vertex) + std::uint64_t(header[1]) * sizeof(Triangle) != e.size)
+      throw std::runtime_error("spill block of the wrong size");
+    const std::uint32_t base = static_cast<std::uint32_t>(all.size());
+    const std::size_t t0 = cell.triangles.size();
+    all.resize(all.size() + header[0]);
+    std::memcpy(all.data() + base, buffer.data() + sizeof(header), header[0] * sizeof(Vertex));
+    cell.triangles.resize(t0 + header[1]);
+    std::memcpy(cell.triangles.data() + t0, buffer.data() + sizeof(header) + header[0] * sizeof(Vertex),
+                header[1] * sizeof(Triangle));
+    for (std::size_t i = t0; i < cell.triangles.size(); ++i)
+      for (std::uint32_t& v : cell.triangles[i].v) v += base;
+  }
+  // Blocks share vertices: keep one per id, sorted, and renumber the triangles.
+  std::vector<std::uint32_t> order(all.size());
+  for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return all[a].id < all[b].id; });
+  std::vector<std::uint32_t> remap(all.size());
+  cell.vertices.reserve(all.size());
+  for (std::uint32_t i : order) {
+    if (cell.vertices.empty() || cell.vertices.back().id != all[i].id) cell.vertices.push_back(all[i]);
+    remap[i] = static_cast<std::uint32_t>(cell.vertices.size() - 1);
+  }
+  for (Triangle& t : cell.triangles)
+    for (std::uint32_t& v : t.v) v = remap[v];
+  return cell;
+}
+
+Router::Router(File& file, std::size_t cells, std::size_t buffer_triangles)
+    : file_(file), capacity_(std::max<std::size_t>(1, buffer_triangles)), buffers_(cells), blocks_(cells), counts_(cells, 0) {}
+
+void Router::add(std::uint32_t cell, const Vertex& a, const Vertex& b, const Vertex& c, std::uint32_t source) {
+  std::vector<Corner>& buffer = buffers_[cell];
+  if (buffer.capacity() < capacity_) buffer.reserve(capacity_);
+  buffer.push_back({{a, b, c}, source});
+  ++counts_[cell];
+  if (buffer.size() >= capacity_) flush(cell);
+}
+
+void Router::flush(std::uint32_t cell) {
+  std::vector<Corner>& buffer = buffers_[cell];
+  if (buffer.empty()) return;
+  scratch_vertices_.clear();
+  for (const Corner& c : buffer)
+    for (const Vertex& v : c.v) scratch_vertices_.push_back(v);
+  std::sort(scratch_vertices_.begin(), scratch_vertices_.end(), [](const Vertex& a, const Vertex& b) { return a.id < b.id; });
+  scratch_vertices_.erase(std::unique(scratch_vertices_.begin(), scratch_vertices_.end(),
+                                      [](const Vertex& a, const Vertex& b) { return a.id == b.id; }),
+                          scratch_vertices_.end());
+  scratch_triangles_.clear();
+  auto local = [&](std::uint32_t id) {
+    return static_cast<std::uint32_t>(
+        std::lower_bound(scratch_vertices_.begin(), scratch_vertices_.end(), id,
+                         [](const Vertex& v, std::uint32_t x) { return v.id < x; }) -
+        scratch_vertices_.begin());
+  };
+  for (const Corner& c : buffer) scratch_triangles_.push_back({{local(c.v[0].id), local(c.v[1].id), local(c.v[2].id)}, c.source});
+  blocks_[cell].push_back(writeBlock(file_, scratch_vertices_, scratch_triangles_));
+  buffer.clear();
+}
+
+void Router::finish() {
+  for (std::uint32_t c = 0; c < buffers_.size(); ++c) {
+    flush(c);
+    std::vector<Corner>().swap(buffers_[c]);
+  }
+}
+
+}  // namespace patina::bake::spill

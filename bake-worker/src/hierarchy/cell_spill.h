@@ -1,0 +1,121 @@
+// Out-of-core storage of the hierarchy build (issue 3 "out-of-core"): the triangles of one
+// level, partitioned into cells, live in a temporary spill file instead of memory, as blocks of
+// self-contained geometry (the vertices a block uses, then its triangles by block-local index).
+// A cell is the list of its blocks; reading it back gives the cell's distinct vertices and its
+// triangles. The simplified output of a node is one more block, in the next spill.
+//
+// Files are created in a private temporary folder and unlinked as soon as they are open, so
+// nothing is left on disk when the build returns, fails or is cancelled (or the process dies);
+// the folder itself is removed by TempFolder's destructor.
+//
+// Based on: Cignoni et al. 2005, "Batched Multi Triangulation" §4 (out-of-core construction:
+// cells streamed to disk, loaded one at a time); Ponchio's nxsbuild (temporary cell files).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "mesh/mesh.h"
+
+namespace patina::bake::spill {
+
+// One vertex as the build carries it: its input id and the data a node stores.
+struct Vertex {
+  std::uint32_t id;
+  Vec3f position;
+  Vec3f normal;
+  Rgba8 color;
+};
+static_assert(sizeof(Vertex) == 32);
+
+// A triangle by block-local (or, once read, cell-local) vertex index, and the node (temporary
+// id) whose simplification produced it (kSinkNode at the finest level).
+struct Triangle {
+  std::array<std::uint32_t, 3> v;
+  std::uint32_t source;
+};
+static_assert(sizeof(Triangle) == 16);
+
+// A byte range of a spill file.
+struct Extent {
+  std::uint64_t offset = 0;
+  std::uint64_t size = 0;
+};
+
+// A private folder `patina-hierarchy-XXXXXX` under `parent` (empty: $TMPDIR, else /tmp), removed
+// with everything in it by the destructor. Throws std::runtime_error when it cannot be made.
+class TempFolder {
+ public:
+  explicit TempFolder(const std::filesystem::path& parent);
+  ~TempFolder();
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// An anonymous (created and unlinked) file in `folder`, appended to by many threads at once.
+// Throws std::runtime_error on an I/O error (with the errno text).
+class File {
+ public:
+  File(const std::filesystem::path& folder, const std::string& name);
+  ~File();
+  File(const File&) = delete;
+  File& operator=(const File&) = delete;
+
+  Extent append(const void* data, std::size_t size);  // thread-safe
+  void read(const Extent& extent, void* out) const;   // thread-safe
+  std::uint64_t size() const { return end_.load(); }
+
+ private:
+  int fd_ = -1;
+  std::string name_;
+  std::atomic<std::uint64_t> end_{0};
+};
+
+// Serialises one block: header {vertex count, triangle count}, vertices, triangles.
+Extent writeBlock(File& file, const std::vector<Vertex>& vertices, const std::vector<Triangle>& triangles);
+
+// The geometry of one cell read back: its distinct vertices sorted by id, and the triangles of
+// all its blocks in block order with indices into `vertices`.
+struct CellGeometry {
+  std::vector<Vertex> vertices;
+  std::vector<Triangle> triangles;
+};
+CellGeometry readCell(const File& file, const std::vector<Extent>& blocks);
+
+// Collects triangles given by their three vertices into per-cell buffers and writes a buffer
+// as one block when it is full (its vertices deduplicated). Buffers hold `buffer_triangles`
+// triangles each, so memory is cells x buffer_triangles x 100 bytes. Not thread-safe: one
+// router per thread.
+class Router {
+ public:
+  Router(File& file, std::size_t cells, std::size_t buffer_triangles);
+  void add(std::uint32_t cell, const Vertex& a, const Vertex& b, const Vertex& c, std::uint32_t source);
+  void finish();  // writes every non-empty buffer
+  std::vector<std::vector<Extent>>& blocks() { return blocks_; }  // per cell, in write order
+  std::uint64_t triangles(std::uint32_t cell) const { return counts_[cell]; }
+
+ private:
+  struct Corner {
+    std::array<Vertex, 3> v;
+    std::uint32_t source;
+  };
+  void flush(std::uint32_t cell);
+
+  File& file_;
+  std::size_t capacity_;
+  std::vector<std::vector<Corner>> buffers_;
+  std::vector<std::vector<Extent>> blocks_;
+  std::vector<std::uint64_t> counts_;
+  std::vector<Vertex> scratch_vertices_;
+  std::vector<Triangle> scratch_triangles_;
+};
+
+}  // namespace patina::bake::spill
