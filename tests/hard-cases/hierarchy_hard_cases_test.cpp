@@ -110,11 +110,12 @@ TEST(HierarchyHardCases, UtmOffsetKeepsSubMillimetrePositions) {
   EXPECT_GT(worst, 0.0);  // quantization is real
 }
 
-// Zero thickness: every quadric error is 0, so meshoptimizer 0.18 collapses freely and may fold
-// coplanar triangles over each other (its flip test lets degenerate triangles through); the
-// stated error then measures the in-plane displacement, which stays within a couple of input
-// edge lengths (1 unit here), and every cut stays crack-free.
-TEST(HierarchyHardCases, FlatMeshBuildsCrackFreeWithInPlaneErrorsOnly) {
+// Zero thickness: every quadric error is 0, so meshoptimizer 0.18 collapses freely and, left
+// alone, folds coplanar triangles over each other (its flip test lets degenerate triangles
+// through). The build rejects folds (hierarchy.cpp simplifyCell), so every simplified node covers
+// exactly its region of the plane: no folded triangle, every stated error 0 (no in-plane
+// displacement), and every cut crack-free.
+TEST(HierarchyHardCases, FlatMeshBuildsCrackFreeWithoutFoldsOrError) {
   Mesh mesh = testing::makeHeightField(200, 120, 0.0);
   HierarchyOptions o;
   o.max_cell_triangles = 4000;
@@ -122,10 +123,21 @@ TEST(HierarchyHardCases, FlatMeshBuildsCrackFreeWithInPlaneErrorsOnly) {
   Built b = buildAndEncode(mesh, o);
   expectSoundModel(mesh, b);
   ASSERT_EQ(b.dag.roots.size(), 1u);
+  std::size_t coarse = 0;
   for (const PatchNode& n : b.dag.nodes) {
-    EXPECT_LE(n.error, 2.0);
+    EXPECT_LE(n.error, 1e-6) << "node " << n.id << " level " << n.level;
     for (const Vec3f& p : n.positions) EXPECT_EQ(p[2], 0.0f);
+    if (n.level == 0) continue;
+    for (const auto& t : n.triangles) {
+      const Vec3f& p0 = n.positions[t[0]];
+      const Vec3f& p1 = n.positions[t[1]];
+      const Vec3f& p2 = n.positions[t[2]];
+      const double z = (double(p1[0]) - p0[0]) * (double(p2[1]) - p0[1]) - (double(p1[1]) - p0[1]) * (double(p2[0]) - p0[0]);
+      EXPECT_GE(z, 0.0) << "folded triangle in node " << n.id;
+      ++coarse;
+    }
   }
+  EXPECT_GT(coarse, 20000u);
   EXPECT_LE(b.dag.nodes[0].triangleCount(), 1000u);
 }
 
