@@ -6,7 +6,14 @@
 // Sources, in order: registered photos (BakeInputs::photos_dir + cameras); without photos, the
 // scan's own per-vertex colours when the mesh has them (coverage 255 = "scanner colour"); with
 // neither, every vertex is uncovered (coverage 0) — no colour is ever invented.
+// Staff adjustments from the report (scene effects.color.images, by photo file name: weight
+// x1/2 or x1/4, exclusion, an accepted correction) are applied here and recorded per image in
+// the metrics, so each version's report says what it was baked with.
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <map>
+#include <set>
 
 #include "color/camera_files.h"
 #include "color/color_mapping.h"
@@ -43,6 +50,107 @@ void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::
       threads);
 }
 
+// One registered photo with the staff adjustments of the scene applied (thesis §3.6: staff, not
+// the bake, decide what happens to a poor photo).
+struct RigPhoto {
+  color::ColorPhoto photo;
+  std::string name;            // the photo's file name in photos_dir: the key of effects.color.images
+  bool excluded = false;
+  double staff_weight = 1.0;   // effects.color.images[name].weight
+};
+
+bool isPhotoFile(const std::filesystem::path& file) {
+  std::string ext = file.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* known : {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".exr"}) {
+    if (ext == known) return true;
+  }
+  return false;
+}
+
+// The rig's photos with the scene's adjustments. A weight in the scene multiplies the camera
+// file's weight; a correction in the scene replaces the camera file's. Fails (StageError) when
+// the scene adjusts a name that is no photo of the rig, or when photos_dir holds a photo that
+// no camera registers (it would silently contribute nothing).
+std::vector<RigPhoto> adjustPhotos(const protocol::CameraRig& rig, const std::filesystem::path& photos_dir,
+                                   const std::filesystem::path& cameras_file,
+                                   const std::map<std::string, protocol::ColorImageAdjustment>& images) {
+  namespace fs = std::filesystem;
+  const std::string cameras_name = cameras_file.filename().string();
+  std::vector<RigPhoto> out;
+  std::set<std::string> names;
+  for (const protocol::Camera& camera : rig.cameras) {
+    RigPhoto p;
+    p.photo = {camera, color::photoPath(photos_dir, camera), camera.weight, camera.correction};
+    p.name = p.photo.file.filename().string();
+    names.insert(p.name);
+    if (auto it = images.find(p.name); it != images.end()) {
+      p.excluded = it->second.excluded;
+      p.staff_weight = it->second.weight;
+      p.photo.weight_scale *= it->second.weight;
+      if (it->second.correction) p.photo.correction = it->second.correction;
+    }
+    out.push_back(std::move(p));
+  }
+  for (const auto& [name, adjustment] : images) {
+    if (!names.count(name)) {
+      throw StageError(protocol::invalidArgument("scene.effects.color.images[\"" + name + "\"]: " + name +
+                                                 " is no photo of " + cameras_name));
+    }
+  }
+  std::error_code ec;
+  std::vector<std::string> unregistered;
+  for (const auto& entry : fs::directory_iterator(photos_dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name == cameras_name || !isPhotoFile(entry.path()) || names.count(name)) continue;
+    unregistered.push_back(name);
+  }
+  if (!unregistered.empty()) {
+    std::sort(unregistered.begin(), unregistered.end());
+    std::string list;
+    for (const std::string& n : unregistered) list += (list.empty() ? "" : ", ") + n;
+    throw StageError(protocol::invalidArgument(
+        cameras_name + ": no camera for photo" + (unregistered.size() > 1 ? "s " : " ") + list +
+        " (every photo needs a camera with its file name as image)"));
+  }
+  return out;
+}
+
+// The per-image quality report (§3.6), one entry per registered photo in camera order, with what
+// staff decided: the weight they set, whether it is excluded, the correction applied.
+nlohmann::json reportImages(const std::vector<RigPhoto>& rig_photos, const color::ColorMapping& mapping,
+                            const std::map<std::string, protocol::ColorImageAdjustment>& images) {
+  nlohmann::json out = nlohmann::json::array();
+  std::size_t mapped = 0;
+  for (const RigPhoto& p : rig_photos) {
+    nlohmann::json entry;
+    if (p.excluded) {
+      color::ImageQuality skipped;
+      skipped.image = p.photo.camera.image;
+      skipped.weight_scale = 0;
+      entry = skipped.toJson();
+    } else {
+      entry = mapping.images.at(mapped++).toJson();
+    }
+    entry["photo"] = p.name;
+    entry["weight"] = p.staff_weight;
+    entry["excluded"] = p.excluded;
+    entry["adjusted"] = images.count(p.name) > 0;
+    if (p.photo.correction) {
+      nlohmann::json m = nlohmann::json::array();
+      for (int r = 0; r < 4; ++r) {
+        m.push_back({(*p.photo.correction)[r * 4], (*p.photo.correction)[r * 4 + 1],
+                     (*p.photo.correction)[r * 4 + 2], (*p.photo.correction)[r * 4 + 3]});
+      }
+      entry["appliedCorrection"] = m;
+    } else {
+      entry["appliedCorrection"] = nullptr;
+    }
+    out.push_back(std::move(entry));
+  }
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
@@ -72,10 +180,11 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
 
   auto rig = color::loadCameraRig(*inputs.cameras, *inputs.photos_dir);
   if (!rig.isOk()) throw StageError(rig.status());
+  const std::vector<RigPhoto> rig_photos =
+      adjustPhotos(*rig, *inputs.photos_dir, *inputs.cameras, scene_doc.color->images);
   std::vector<color::ColorPhoto> photos;
-  for (const protocol::Camera& camera : rig->cameras) {
-    // Staff decisions from the quality report travel in the camera file (weight, correction).
-    photos.push_back({camera, color::photoPath(*inputs.photos_dir, camera), camera.weight, camera.correction});
+  for (const RigPhoto& p : rig_photos) {
+    if (!p.excluded) photos.push_back(p.photo);
   }
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -102,8 +211,10 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
     releaseSharedRayScene(state.mesh);
   }
   nlohmann::json metrics = mapping->toJson();
+  metrics["images"] = reportImages(rig_photos, *mapping, scene_doc.color->images);
   metrics["source"] = "photos";
   metrics["photos"] = photos.size();
+  metrics["excludedPhotos"] = rig_photos.size() - photos.size();
   metrics["secondsBvh"] = build_seconds;
   nlohmann::json masks = nlohmann::json::array();
   for (protocol::ColorMask m : scene_doc.color->masks) masks.push_back(protocol::colorMaskName(m));

@@ -154,6 +154,92 @@ TEST_F(BakeColorTest, badCamerasFailTheStageNamingTheCamera) {
   EXPECT_FALSE(fs::exists(in.out));
 }
 
+// bakeColor over a small DAG of the relief with `in`; the metrics, or the StageError's message.
+struct ColorRun {
+  nlohmann::json metrics;
+  std::string error;
+};
+ColorRun runColorStage(const BakeInputs& in, const Mesh& mesh) {
+  BakeState state;
+  state.inputs = &in;
+  state.mesh = mesh;
+  auto dag = buildPatchDag(state.mesh);
+  EXPECT_TRUE(dag.isOk());
+  state.dag = std::move(*dag);
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  ColorRun run;
+  try {
+    run.metrics = bakeColor(state, context);
+  } catch (const StageError& e) {
+    run.error = e.status().message();
+  }
+  return run;
+}
+
+TEST_F(BakeColorTest, staffAdjustmentsScaleExcludeAndCorrectPhotosAndTheReportSaysSo) {
+  const ColorRun plain = runColorStage(inputs(R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"]}}})", true), relief_->mesh);
+  ASSERT_TRUE(plain.error.empty()) << plain.error;
+  const ColorRun run = runColorStage(
+      inputs(R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"],"images":{"shot_2.png":{"weight":0.25},"shot_4.png":{"excluded":true},)"
+             R"("shot_1.png":{"correction":[0.7,0,0,0, 0,0.75,0,0, 0,0,0.9,0, 0,0,0,1]}}}}})",
+             true),
+      relief_->mesh);
+  ASSERT_TRUE(run.error.empty()) << run.error;
+  EXPECT_EQ(run.metrics["photos"], 5);
+  EXPECT_EQ(run.metrics["excludedPhotos"], 1);
+  const nlohmann::json& images = run.metrics["images"];
+  ASSERT_EQ(images.size(), 6u) << "excluded photos stay in the report, in camera order";
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    EXPECT_EQ(images[i]["photo"], "shot_" + std::to_string(i) + ".png");
+    EXPECT_EQ(images[i]["image"], images[i]["photo"]);
+  }
+  // excluded: contributes to no vertex
+  EXPECT_EQ(images[4]["excluded"], true);
+  EXPECT_EQ(images[4]["points"], 0);
+  EXPECT_EQ(images[4]["weightScale"], 0.0);
+  EXPECT_EQ(images[4]["flagged"], false);
+  EXPECT_GT(plain.metrics["images"][4]["points"].get<int>(), 0);
+  // x1/4: the same vertices, a quarter of the weight
+  EXPECT_EQ(images[2]["weight"], 0.25);
+  EXPECT_EQ(images[2]["weightScale"], 0.25);
+  EXPECT_EQ(images[2]["points"], plain.metrics["images"][2]["points"]);
+  EXPECT_NEAR(images[2]["maxWeight"].get<double>(), 0.25 * plain.metrics["images"][2]["maxWeight"].get<double>(), 1e-6);
+  // the accepted correction is applied and recorded
+  EXPECT_EQ(images[1]["appliedCorrection"],
+            nlohmann::json::parse("[[0.7,0,0,0],[0,0.75,0,0],[0,0,0.9,0],[0,0,0,1]]"));
+  EXPECT_TRUE(images[0]["appliedCorrection"].is_null());
+  EXPECT_EQ(images[0]["adjusted"], false);
+  EXPECT_EQ(images[1]["adjusted"], true);
+  EXPECT_EQ(images[0]["excluded"], false);
+  EXPECT_EQ(images[0]["weight"], 1.0);
+  // shot_1 is the exposure-biased photo (x1.45, synthetic_photos.h): darkening it by about
+  // 1/1.45 brings its samples closer to the blend
+  EXPECT_LT(images[1]["coherenceDeltaE"].get<double>(), plain.metrics["images"][1]["coherenceDeltaE"].get<double>());
+  EXPECT_EQ(plain.metrics["images"][1]["flagged"], true);
+}
+
+TEST_F(BakeColorTest, anAdjustmentOfANameThatIsNoPhotoFailsTheStage) {
+  const ColorRun run = runColorStage(inputs(R"({"effects":{"color":{"images":{"nope.png":{"excluded":true}}}}})", true),
+                                     relief_->mesh);
+  EXPECT_EQ(run.error, R"(scene.effects.color.images["nope.png"]: nope.png is no photo of cameras.json)");
+}
+
+TEST_F(BakeColorTest, aPhotoWithoutACameraFailsTheStageNamingIt) {
+  const fs::path dir = *dir_ / "stray";
+  fs::create_directories(dir);
+  for (const auto& e : fs::directory_iterator(*dir_ / "photos")) fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
+  fs::copy_file(*dir_ / "photos" / "shot_0.png", dir / "extra_b.png", fs::copy_options::overwrite_existing);
+  fs::copy_file(*dir_ / "photos" / "shot_0.png", dir / "extra_a.JPG", fs::copy_options::overwrite_existing);
+  std::ofstream(dir / "notes.txt") << "not a photo\n";
+  BakeInputs in = inputs(R"({"effects":{"color":{}}})", true);
+  in.photos_dir = dir;
+  in.cameras = dir / "cameras.json";
+  const ColorRun run = runColorStage(in, relief_->mesh);
+  EXPECT_EQ(run.error,
+            "cameras.json: no camera for photos extra_a.JPG, extra_b.png (every photo needs a camera with its file name as image)");
+}
+
 nlohmann::json publishedIndex(const fs::path& file) {
   auto model = catalog::ModelFile::open(file);
   EXPECT_TRUE(model.isOk()) << model.status().toString();
