@@ -6,6 +6,7 @@ set(patina_bake_sources
   # --- mesh + ingest (parsers, validation, generator) ---
   src/cli_ingest.cpp
   src/cli_generate.cpp
+  src/cli_generate_photos.cpp
   src/mesh/mesh_edges.cpp
   src/ingest/ply_reader.cpp
   src/ingest/obj_reader.cpp

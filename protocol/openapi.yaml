@@ -217,6 +217,90 @@ paths:
       responses:
         "202": {description: '{"job":N}'}
         "409": {description: the model has no mesh}
+  /api/models/{id}/color:
+    get:
+      summary: the colour quality report of the current version (viewer*) and the staff adjustments
+      description: |
+        Thesis §3.6. `images` is the per-photo report of the current version's bakeColor stage
+        (from the job that baked it), in camera order; `adjustments` is the model's scene
+        `effects.color.images` now (what the next bake uses; a queued or running re-bake has not
+        published it yet). `report` and `images` are null / empty until a version was baked with
+        `effects.color`, photos and cameras.
+      responses:
+        "200":
+          description: the report
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  model: {type: integer}
+                  version: {type: integer, nullable: true}
+                  state: {type: string, enum: [empty, queued, running, ready, failed]}
+                  job: {type: integer, nullable: true, description: the latest job}
+                  adjustments: {type: object, description: 'effects.color.images of the current scene, by photo name'}
+                  report: {type: object, nullable: true, description: 'bakeColor metrics (points, coveredPoints, seconds*) without images'}
+                  images:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        photo: {type: string, description: the photo name (the key of effects.color.images)}
+                        image: {type: string, description: the camera's image name}
+                        points: {type: integer, description: vertices this photo contributes to}
+                        meanWeight: {type: number}
+                        minWeight: {type: number}
+                        maxWeight: {type: number}
+                        weight: {type: number, enum: [1, 0.5, 0.25], description: the weight staff set}
+                        weightScale: {type: number, description: the weight factor applied (camera file x staff; 0 when excluded)}
+                        excluded: {type: boolean}
+                        adjusted: {type: boolean, description: the scene has an entry for this photo}
+                        coherenceDeltaE: {type: number, description: weighted mean ΔE*ab of its samples against the blend}
+                        flagged: {type: boolean}
+                        appliedCorrection: {type: array, nullable: true, items: {type: array, items: {type: number}}, description: 4x4 XYZ matrix applied to its pixels}
+                        correction:
+                          type: object
+                          description: the correction proposed for a flagged photo (never applied unless staff apply it)
+                          properties:
+                            status: {type: string, enum: [proposed, regularised, refused]}
+                            space: {type: string, enum: [XYZ]}
+                            matrix: {type: array, items: {type: array, items: {type: number}}}
+                            conditionNumber: {type: number, nullable: true}
+                            ridge: {type: number}
+                            reason: {type: string}
+        "404": {description: unknown model}
+  /api/models/{id}/color/images/{name}:
+    put:
+      summary: adjust one photo of the colour bake and re-bake (staff); only bakeColor re-runs
+      description: |
+        Updates the model's scene `effects.color.images[name]` (members not given keep their
+        value; defaults are dropped from the canonical scene) and queues a bake. `correction`
+        is `"proposed"` (copy the matrix the current report proposes), `null` (remove), or 16
+        numbers (row-major 4x4 affine in XYZ, last row 0 0 0 1).
+      security: [{bearer: []}]
+      parameters:
+        - {name: name, in: path, required: true, schema: {type: string}, description: a photo name of the model}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                weight: {type: number, enum: [1, 0.5, 0.25]}
+                excluded: {type: boolean}
+                correction:
+                  nullable: true
+                  oneOf:
+                    - {type: string, enum: [proposed]}
+                    - {type: array, items: {type: number}, minItems: 16, maxItems: 16}
+      responses:
+        "202": {description: '{"job":N,"photo":name,"adjustment":{...the canonical entry}}'}
+        "400": {description: invalid value (the message names the field)}
+        "404": {description: unknown model or no photo of that name}
+        "409": {description: the model has no colour report yet, or the report proposes no correction for this photo}
   /api/models/{id}/versions/{version}/index.json:
     get:
       summary: the index of a published version (viewer*); strong ETag, immutable, gzip

@@ -8,14 +8,14 @@ patina_add_gtest(NAME server_integration_test
   TIMEOUT 180)
 add_dependencies(server_integration_test patina-server patina-bake)
 
-# Issue 4 item 4: WebSocket chunk requests against a real patina-server with a saturated send
-# queue: priority order, cancellation, bounded server memory (RSS) while the client reads nothing.
-patina_add_gtest(NAME ws_priority_integration_test
-  SOURCES ws_priority_integration_test.cpp
-  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
-  LABELS integration server
-  TIMEOUT 120)
-add_dependencies(ws_priority_integration_test patina-server)
+# Issue 6 item 4 / issue 4: photos + cameras uploaded through the API, the colour quality report
+# and the staff adjustment routes (weight, exclusion, correction) re-baking through a real worker.
+patina_add_gtest(NAME color_integration_test
+  SOURCES color_integration_test.cpp
+  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server color
+  TIMEOUT 180)
+add_dependencies(color_integration_test patina-server patina-bake)
 
 # Re-bakes through the API (POST /bake with one effect changed) reuse the worker's bake cache.
 patina_add_gtest(NAME rebake_integration_test
@@ -24,3 +24,12 @@ patina_add_gtest(NAME rebake_integration_test
   LABELS integration server pipeline
   TIMEOUT 180)
 add_dependencies(rebake_integration_test patina-server patina-bake)
+
+# Issue 4 item 4: WebSocket chunk requests against a real patina-server with a saturated send
+# queue: priority order, cancellation, bounded server memory (RSS) while the client reads nothing.
+patina_add_gtest(NAME ws_priority_integration_test
+  SOURCES ws_priority_integration_test.cpp
+  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server
+  TIMEOUT 120)
+add_dependencies(ws_priority_integration_test patina-server)

@@ -1,0 +1,311 @@
+// Issue 6 item 4 and issue 4 ("photos + cameras through the server"): a real patina-server with a
+// real patina-bake worker bakes a generated relief from synthetic registered photos uploaded
+// through the API; the colour quality report flags the biased photo; staff adjustments (weight,
+// exclusion, correction) re-bake through PUT /api/models/{id}/color/images/{name} and every
+// version records them.
+#include <draco/compression/decode.h>
+#include <gtest/gtest.h>
+
+#include "color/synthetic_photos.h"
+#include "generate/generate.h"
+#include "patina/catalog/catalog.h"
+#include "patina/catalog/model_file.h"
+#include "raycast/ray_scene.h"
+#include "server_harness.h"
+
+namespace fs = std::filesystem;
+using namespace patina::testing;
+using nlohmann::json;
+
+namespace {
+
+constexpr int kShots = 6;
+// Every mask, so the occluded (stencil) and the blurred (focus) photos do not hide the biased one.
+const json kColorScene = json::parse(
+    R"({"version":1,"kind":"object","effects":{"color":{"masks":["angle","depth","border","stencil","focus"]}}})");
+
+class ColorIntegrationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // A small relief (~10K triangles) and six 200x150 photos: shot_1 biased, shot_2 out of
+    // focus, shot_3 with an occluder (synthetic_photos.h).
+    const auto relief = patina::bake::color::makeTexturedRelief(72);
+    const patina::bake::RayScene scene(relief.mesh);
+    const auto shots = patina::bake::color::orbitShots(relief.mesh, kShots, 200, 150, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
+    auto rig = patina::bake::color::writePhotoSet(relief, scene, shots, photos_.path(), 2);
+    ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+    ASSERT_TRUE(patina::bake::writePly(relief.mesh, photos_.path() / "relief.ply").isOk());
+    auto catalog = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    ASSERT_TRUE(catalog.isOk());
+    staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
+    viewer_ = catalog.value()->createToken(patina::catalog::Role::kViewer, "test")->first;
+    server_.start(dir_.path(), {"--workers", "1", "--worker-arg", "--poll-ms", "--worker-arg", "100"});
+  }
+
+  std::map<std::string, std::string> auth(const std::string& content_type = "") const {
+    std::map<std::string, std::string> h = {{"Authorization", "Bearer " + staff_}};
+    if (!content_type.empty()) h["Content-Type"] = content_type;
+    return h;
+  }
+
+  HttpResult request(http::verb method, const std::string& target, const std::string& body = "",
+                     const std::map<std::string, std::string>& headers = {}) {
+    return httpRequest(server_.port(), method, target, body, headers);
+  }
+
+  std::string modelUrl(std::int64_t model) const { return "/api/models/" + std::to_string(model); }
+
+  std::int64_t createModel(const std::string& name) {
+    auto r = request(http::verb::post, "/api/models", json{{"name", name}, {"scene", kColorScene}}.dump(),
+                     auth("application/json"));
+    EXPECT_EQ(r.status, 201) << r.body;
+    return r.json().value("id", std::int64_t{0});
+  }
+
+  void putPhoto(std::int64_t model, const std::string& name, const fs::path& file) {
+    auto r = request(http::verb::put, modelUrl(model) + "/photos/" + name, readFile(file), auth("image/png"));
+    ASSERT_EQ(r.status, 201) << name << ": " << r.body;
+  }
+
+  // Photos and cameras through the API, then the mesh (which queues the bake): the job id.
+  std::int64_t uploadScan(std::int64_t model) {
+    for (int i = 0; i < kShots; ++i) {
+      const std::string name = "shot_" + std::to_string(i) + ".png";
+      putPhoto(model, name, photos_.path() / name);
+    }
+    auto cameras = request(http::verb::put, modelUrl(model) + "/cameras?filename=cameras.json",
+                           readFile(photos_.path() / "cameras.json"), auth("application/json"));
+    EXPECT_EQ(cameras.status, 201) << cameras.body;
+    auto mesh = request(http::verb::put, modelUrl(model) + "/mesh?filename=relief.ply",
+                        readFile(photos_.path() / "relief.ply"), auth("application/octet-stream"));
+    EXPECT_EQ(mesh.status, 202) << mesh.body;
+    return mesh.json().value("job", std::int64_t{0});
+  }
+
+  json colorReport(std::int64_t model) {
+    auto r = request(http::verb::get, modelUrl(model) + "/color");
+    EXPECT_EQ(r.status, 200) << r.body;
+    return r.json();
+  }
+
+  // PUT .../color/images/{name}: the response (status + JSON).
+  HttpResult adjust(std::int64_t model, const std::string& name, const json& body) {
+    return request(http::verb::put, modelUrl(model) + "/color/images/" + name, body.dump(), auth("application/json"));
+  }
+
+  // Adjusts a photo and waits for the re-bake; returns the finished job.
+  json adjustAndBake(std::int64_t model, const std::string& name, const json& body) {
+    auto r = adjust(model, name, body);
+    EXPECT_EQ(r.status, 202) << r.body;
+    json done = waitForJob(server_.port(), staff_, r.json().value("job", std::int64_t{0}), std::chrono::seconds(60));
+    EXPECT_EQ(done["state"], "done") << done.dump();
+    return done;
+  }
+
+  // The scene a published version was baked with (meta 'scene' of its model file).
+  json versionScene(std::int64_t model, int version) {
+    auto file = patina::catalog::ModelFile::open(dir_.path() / "models" / std::to_string(model) /
+                                                 (std::to_string(version) + ".sqlite"));
+    EXPECT_TRUE(file.isOk()) << file.status().toString();
+    return file.isOk() ? json::parse((*file)->sceneJson()) : json();
+  }
+
+  TempDir dir_{"color-integration"};
+  TempDir photos_{"color-photos"};
+  ServerProcess server_;
+  std::string staff_, viewer_;
+};
+
+const json& imageEntry(const json& report, const std::string& photo) {
+  static const json kNone;
+  for (const json& image : report["images"]) {
+    if (image.value("photo", "") == photo) return image;
+  }
+  ADD_FAILURE() << "no report entry for " << photo << " in " << report.dump();
+  return kNone;
+}
+
+// Every patch of every node decodes with Draco and carries the colour attribute (RGB + coverage).
+void expectChunksDecodeWithColour(unsigned short port, const json& model) {
+  const std::string index_url = model["index"];
+  auto index_res = httpRequest(port, http::verb::get, index_url);
+  ASSERT_EQ(index_res.status, 200);
+  const json index = index_res.json();
+  int color_id = -1;
+  for (const json& a : index["attributes"]) {
+    if (a["name"] == "color") color_id = a["dracoId"];
+  }
+  ASSERT_GE(color_id, 0) << index["attributes"].dump();
+  const std::string base = index_url.substr(0, index_url.rfind('/') + 1);
+  std::uint64_t covered = 0, vertices = 0;
+  for (const json& node : index["nodes"]) {
+    auto r = httpRequest(port, http::verb::get, base + node["url"].get<std::string>());
+    ASSERT_EQ(r.status, 200);
+    for (const json& patch : node["patches"]) {
+      const std::size_t offset = patch["offset"], size = patch["size"];
+      ASSERT_LE(offset + size, r.body.size());
+      draco::DecoderBuffer buffer;
+      buffer.Init(r.body.data() + offset, size);
+      draco::Decoder decoder;
+      auto mesh = decoder.DecodeMeshFromBuffer(&buffer);
+      ASSERT_TRUE(mesh.ok()) << mesh.status().error_msg_string();
+      EXPECT_EQ(mesh.value()->num_faces(), patch["triangles"].get<std::uint32_t>());
+      const draco::PointAttribute* color = mesh.value()->GetAttributeByUniqueId(static_cast<std::uint32_t>(color_id));
+      ASSERT_NE(color, nullptr) << "node " << node["id"] << " has no colour";
+      ASSERT_EQ(color->num_components(), 4);
+      for (draco::PointIndex p(0); p < mesh.value()->num_points(); ++p) {
+        std::array<std::uint8_t, 4> rgbc{};
+        color->GetMappedValue(p, rgbc.data());
+        ++vertices;
+        covered += rgbc[3] > 0;
+      }
+    }
+  }
+  EXPECT_GT(covered, vertices / 2) << "most vertices are seen by some photo";
+}
+
+}  // namespace
+
+TEST_F(ColorIntegrationTest, photosAndCamerasBakeThroughTheApiAndStaffAdjustmentsRebakeOnlyColour) {
+  const std::int64_t model = createModel("relief with photos");
+  const std::int64_t job = uploadScan(model);
+  json done = waitForJob(server_.port(), staff_, job, std::chrono::seconds(60));
+  ASSERT_EQ(done["state"], "done") << done.dump();
+  std::vector<std::string> stages;
+  for (const json& s : done["stages"]) stages.push_back(s["name"]);
+  EXPECT_EQ(stages, (std::vector<std::string>{"ingest", "buildHierarchy", "bakeColor", "encodePatches", "publish"}));
+
+  auto m = request(http::verb::get, modelUrl(model));
+  ASSERT_EQ(m.status, 200);
+  const json model_json = m.json();
+  bool has_color = false;
+  for (const json& a : model_json["attributes"]) has_color = has_color || a["name"] == "color";
+  EXPECT_TRUE(has_color) << model_json["attributes"].dump();
+  expectChunksDecodeWithColour(server_.port(), m.json());
+
+  // The report lists every photo in camera order, flags the biased one and proposes a correction.
+  json report = colorReport(model);  // a public model: no token needed to read
+  EXPECT_EQ(report["version"], 1);
+  EXPECT_EQ(report["adjustments"], json::object());
+  ASSERT_EQ(report["images"].size(), static_cast<std::size_t>(kShots)) << report.dump();
+  for (int i = 0; i < kShots; ++i) {
+    const json& image = report["images"][i];
+    EXPECT_EQ(image["photo"], "shot_" + std::to_string(i) + ".png");
+    EXPECT_EQ(image["image"], image["photo"]);
+    EXPECT_GT(image["points"].get<std::uint64_t>(), 0u);
+    EXPECT_EQ(image["weight"], 1.0);
+    EXPECT_EQ(image["excluded"], false);
+    EXPECT_TRUE(image["appliedCorrection"].is_null());
+  }
+  const json& biased = imageEntry(report, "shot_1.png");
+  EXPECT_EQ(biased["flagged"], true) << biased.dump();
+  ASSERT_TRUE(biased.contains("correction")) << biased.dump();
+  EXPECT_NE(biased["correction"]["status"], "refused") << biased.dump();
+  EXPECT_GT(biased["correction"]["conditionNumber"].get<double>(), 1.0);
+  EXPECT_EQ(imageEntry(report, "shot_0.png")["flagged"], false);
+  EXPECT_EQ(report["report"]["source"], "photos");
+  EXPECT_FALSE(report["report"].contains("images"));
+
+  // Refusals: unknown photo 404, invalid values 400 with the field named, no staff token 401/403.
+  auto unknown = adjust(model, "nope.png", {{"weight", 0.5}});
+  EXPECT_EQ(unknown.status, 404) << unknown.body;
+  EXPECT_EQ(unknown.json()["error"]["message"], "photo 'nope.png' not found in model " + std::to_string(model));
+  auto traversal = adjust(model, "%2e%2e", {{"weight", 0.5}});
+  EXPECT_TRUE(traversal.status == 404 || traversal.status == 400) << traversal.status << " " << traversal.body;
+  auto bad_weight = adjust(model, "shot_3.png", {{"weight", 0.3}});
+  EXPECT_EQ(bad_weight.status, 400) << bad_weight.body;
+  EXPECT_EQ(bad_weight.json()["error"]["message"],
+            R"(scene.effects.color.images["shot_3.png"].weight: must be one of 1, 0.5, 0.25, got 0.3)");
+  auto bad_field = adjust(model, "shot_3.png", {{"weigth", 0.5}});
+  EXPECT_EQ(bad_field.status, 400);
+  EXPECT_EQ(bad_field.json()["error"]["message"],
+            "color.images.shot_3.png.weigth: unknown field (expected one of weight, excluded, correction)");
+  auto bad_correction = adjust(model, "shot_3.png", {{"correction", "identity"}});
+  EXPECT_EQ(bad_correction.status, 400);
+  auto anonymous = request(http::verb::put, modelUrl(model) + "/color/images/shot_3.png", R"({"weight":0.5})",
+                           {{"Content-Type", "application/json"}});
+  EXPECT_EQ(anonymous.status, 401);
+  auto viewer = request(http::verb::put, modelUrl(model) + "/color/images/shot_3.png", R"({"weight":0.5})",
+                        {{"Content-Type", "application/json"}, {"Authorization", "Bearer " + viewer_}});
+  EXPECT_EQ(viewer.status, 403);
+  EXPECT_EQ(colorReport(model)["adjustments"], json::object()) << "refused requests change nothing";
+
+  // x1/2 on one photo: a new version whose scene records it, and whose report shows the weight.
+  adjustAndBake(model, "shot_3.png", {{"weight", 0.5}});
+  report = colorReport(model);
+  EXPECT_EQ(report["version"], 2);
+  EXPECT_EQ(report["adjustments"], json::parse(R"({"shot_3.png":{"weight":0.5}})"));
+  EXPECT_EQ(versionScene(model, 2)["effects"]["color"]["images"], json::parse(R"({"shot_3.png":{"weight":0.5}})"));
+  EXPECT_FALSE(versionScene(model, 1)["effects"]["color"].contains("images")) << "version 1 keeps its scene";
+  const json& half = imageEntry(report, "shot_3.png");
+  EXPECT_EQ(half["weight"], 0.5);
+  EXPECT_EQ(half["weightScale"], 0.5);
+  EXPECT_EQ(half["adjusted"], true);
+  EXPECT_LE(half["maxWeight"].get<double>(), 0.5 + 1e-6);
+  EXPECT_EQ(imageEntry(report, "shot_0.png")["weight"], 1.0);
+
+  // Exclude another photo: it contributes to no vertex; the others see what they saw before.
+  const json before = report;
+  adjustAndBake(model, "shot_4.png", {{"excluded", true}});
+  report = colorReport(model);
+  EXPECT_EQ(report["version"], 3);
+  EXPECT_EQ(report["adjustments"], json::parse(R"({"shot_3.png":{"weight":0.5},"shot_4.png":{"excluded":true}})"));
+  EXPECT_EQ(versionScene(model, 3)["effects"]["color"]["images"], report["adjustments"]);
+  const json& excluded = imageEntry(report, "shot_4.png");
+  EXPECT_EQ(excluded["excluded"], true);
+  EXPECT_EQ(excluded["points"], 0);
+  EXPECT_EQ(excluded["weightScale"], 0.0);
+  EXPECT_EQ(report["report"]["excludedPhotos"], 1);
+  for (const std::string photo : {"shot_0.png", "shot_1.png", "shot_2.png", "shot_3.png", "shot_5.png"}) {
+    EXPECT_EQ(imageEntry(report, photo)["points"], imageEntry(before, photo)["points"]) << photo;
+  }
+  auto m3 = request(http::verb::get, modelUrl(model));
+  expectChunksDecodeWithColour(server_.port(), m3.json());
+
+  // Apply the proposed correction to the biased photo: recorded and applied in the next version.
+  json proposed = imageEntry(report, "shot_1.png")["correction"]["matrix"];
+  adjustAndBake(model, "shot_1.png", {{"correction", "proposed"}});
+  report = colorReport(model);
+  EXPECT_EQ(report["version"], 4);
+  EXPECT_EQ(imageEntry(report, "shot_1.png")["appliedCorrection"], proposed);
+  json flat = json::array();
+  for (const json& row : proposed) {
+    for (const json& v : row) flat.push_back(v);
+  }
+  EXPECT_EQ(versionScene(model, 4)["effects"]["color"]["images"]["shot_1.png"]["correction"], flat);
+  EXPECT_LT(imageEntry(report, "shot_1.png")["coherenceDeltaE"].get<double>(),
+            imageEntry(before, "shot_1.png")["coherenceDeltaE"].get<double>())
+      << "the corrected photo agrees better with the blend";
+
+  // Undo everything: the scene's colour effect is what it was before any adjustment.
+  adjust(model, "shot_1.png", {{"correction", nullptr}});
+  adjust(model, "shot_3.png", {{"weight", 1}});
+  auto last = adjust(model, "shot_4.png", {{"excluded", false}});
+  ASSERT_EQ(last.status, 202) << last.body;
+  EXPECT_EQ(last.json()["adjustment"], json::object());
+  EXPECT_EQ(colorReport(model)["adjustments"], json::object());
+  json undone = waitForJob(server_.port(), staff_, last.json()["job"].get<std::int64_t>(), std::chrono::seconds(60));
+  EXPECT_EQ(undone["state"], "done") << undone.dump();
+}
+
+TEST_F(ColorIntegrationTest, aPhotoWithoutACameraFailsTheJobNamingItAndNoReportMeans409) {
+  const std::int64_t model = createModel("relief with a stray photo");
+  putPhoto(model, "stray.png", photos_.path() / "shot_0.png");
+  putPhoto(model, "shot_0.png", photos_.path() / "shot_0.png");
+  // Nothing baked yet: there is no report to adjust from.
+  auto early = adjust(model, "shot_0.png", {{"weight", 0.5}});
+  EXPECT_EQ(early.status, 409) << early.body;
+  EXPECT_EQ(early.json()["error"]["message"],
+            "model " + std::to_string(model) + " has no colour report yet (bake it with effects.color, photos and cameras)");
+  json empty = colorReport(model);
+  EXPECT_TRUE(empty["report"].is_null());
+  EXPECT_EQ(empty["images"], json::array());
+
+  const std::int64_t job = uploadScan(model);
+  json failed = waitForJob(server_.port(), staff_, job, std::chrono::seconds(60));
+  ASSERT_EQ(failed["state"], "failed") << failed.dump();
+  EXPECT_EQ(failed["error"],
+            "bakeColor: cameras.json: no camera for photo stray.png (every photo needs a camera with its file name as image)");
+  auto m = request(http::verb::get, modelUrl(model));
+  EXPECT_TRUE(m.json()["version"].is_null()) << "nothing was published";
+}
