@@ -67,44 +67,51 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
   const std::size_t n = positions.size();
   const bool have_normals = normals.size() == n;
   constexpr std::uint32_t kNone = 0xffffffffu;
-  std::vector<std::uint32_t> tile_of(n);
-  std::vector<Projection> projection(n);
   const int w = camera.width(), h = camera.height();
+  auto tileOf = [&](const Projection& pr) {
+    int x0, y0;
+    double fu, fv;
+    footprint(pr, w, h, x0, y0, fu, fv);
+    return static_cast<std::uint32_t>((y0 / tile_size) * tiles_x + x0 / tile_size);
+  };
+  // Pass 1: the tile of every point (kNone when the image cannot see it).
+  std::vector<std::uint32_t> slot(n);
   parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      Projection& pr = projection[i];
-      if (!project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr)) {
-        tile_of[i] = kNone;
-        continue;
-      }
-      int x0, y0;
-      double fu, fv;
-      footprint(pr, w, h, x0, y0, fu, fv);
-      tile_of[i] = static_cast<std::uint32_t>((y0 / tile_size) * tiles_x + x0 / tile_size);
+      Projection pr;
+      slot[i] = project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr) ? tileOf(pr) : kNone;
     }
   });
   const std::size_t tiles = static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y);
   std::vector<std::size_t> start(tiles + 1, 0);
-  for (std::uint32_t t : tile_of) {
+  for (std::uint32_t t : slot) {
     if (t != kNone) ++start[t + 1];
   }
   for (std::size_t t = 0; t < tiles; ++t) start[t + 1] += start[t];
   TileGroups groups;
-  groups.points.resize(start[tiles]);
-  groups.projections.resize(start[tiles]);
-  std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (tile_of[i] == kNone) continue;
-    const std::size_t j = fill[tile_of[i]]++;
-    groups.points[j] = static_cast<std::uint32_t>(i);
-    groups.projections[j] = projection[i];
-  }
   for (std::size_t t = 0; t < tiles; ++t) {
     if (start[t + 1] == start[t]) continue;
     groups.tile.push_back(static_cast<std::uint32_t>(t));
     groups.begin.push_back(start[t]);
   }
   groups.begin.push_back(start[tiles]);
+  // Each point's position in the sorted order (points keep their index order inside a tile),
+  // then pass 2 fills the groups in parallel, projecting again rather than keeping n projections.
+  {
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (std::uint32_t& t : slot) {
+      if (t != kNone) t = static_cast<std::uint32_t>(fill[t]++);
+    }
+  }
+  groups.points.resize(start[tiles]);
+  groups.projections.resize(start[tiles]);
+  parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      if (slot[i] == kNone) continue;
+      groups.points[slot[i]] = static_cast<std::uint32_t>(i);
+      project(camera, positions[i], have_normals ? &normals[i] : nullptr, groups.projections[slot[i]]);
+    }
+  });
   return groups;
 }
 
@@ -306,12 +313,16 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
           std::to_string(photo.camera.height));
     }
     auto t_phase = Clock::now();
-    const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads);
+    const ViewMaps maps = renderViewMaps(scene, camera, options.threads);
+    result.seconds_raycast += secondsSince(t_phase);
+    // Only the photo pixels a mask can read: near the surface, within the focus window.
+    t_phase = Clock::now();
+    const bool focus = std::find(options.masks.masks.begin(), options.masks.masks.end(), protocol::ColorMask::kFocus) !=
+                       options.masks.masks.end();
+    const int margin = focus ? focusRadius(options.masks, camera.width(), camera.height()) + 1 : 1;
+    const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads, &maps, margin);
     image = PhotoImage{};  // release the decoded photo early
     result.seconds_undistort += secondsSince(t_phase);
-    t_phase = Clock::now();
-    ViewMaps maps = renderViewMaps(scene, camera, options.threads);
-    result.seconds_raycast += secondsSince(t_phase);
     t_phase = Clock::now();
     const std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
     result.seconds_weights += secondsSince(t_phase);

@@ -63,7 +63,7 @@ struct ColorMappingOptions {
   int threads = 0;
   // Out-of-core (§3.7): the packed tiles kept in memory at most (the rest spill to per-image
   // files under temp_dir, default the system temporary directory), and their size in pixels.
-  std::size_t cache_bytes = std::size_t{1} << 30;
+  std::size_t cache_bytes = std::size_t{512} << 20;
   std::filesystem::path temp_dir;
   int tile_size = 64;
   std::function<void(double)> on_progress;

@@ -150,7 +150,12 @@ inline void bilinear(const float* data, int width, int height, double u, double 
 
 }  // namespace
 
-UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camera, int threads) {
+int focusRadius(const MaskOptions& options, int width, int height) {
+  return std::max(2, static_cast<int>(std::lround(options.focus_window * std::min(width, height))));
+}
+
+UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camera, int threads,
+                                const ViewMaps* near_surface, int margin) {
   UndistortedPhoto out;
   out.width = camera.width();
   out.height = camera.height();
@@ -159,10 +164,36 @@ UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camer
   out.rgb.assign(n * 3, 0.0f);
   out.valid.assign(n, 0);
   if (photo.hasAlpha()) out.alpha.assign(n, 0.0f);
+  // With maps: only the blocks of 16x16 pixels within `margin` of a block that holds surface.
+  constexpr int kBlock = 16;
+  const int blocks_x = (out.width + kBlock - 1) / kBlock, blocks_y = (out.height + kBlock - 1) / kBlock;
+  std::vector<std::uint8_t> needed;
+  if (near_surface && near_surface->width == out.width && near_surface->height == out.height) {
+    std::vector<std::uint8_t> surface(static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y), 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::isfinite(near_surface->depth[i])) {
+        surface[(i / w / kBlock) * static_cast<std::size_t>(blocks_x) + (i % w) / kBlock] = 1;
+      }
+    }
+    const int reach = (std::max(0, margin) + kBlock - 1) / kBlock;
+    needed.assign(surface.size(), 0);
+    for (int by = 0; by < blocks_y; ++by) {
+      for (int bx = 0; bx < blocks_x; ++bx) {
+        if (!surface[static_cast<std::size_t>(by) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(bx)]) continue;
+        for (int y = std::max(0, by - reach); y <= std::min(blocks_y - 1, by + reach); ++y) {
+          for (int x = std::max(0, bx - reach); x <= std::min(blocks_x - 1, bx + reach); ++x) {
+            needed[static_cast<std::size_t>(y) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(x)] = 1;
+          }
+        }
+      }
+    }
+  }
   parallelFor(static_cast<std::size_t>(out.height), threads, [&](std::size_t row0, std::size_t row1) {
     for (std::size_t row = row0; row < row1; ++row) {
       const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
+      const std::uint8_t* row_needed = needed.empty() ? nullptr : &needed[(row / kBlock) * static_cast<std::size_t>(blocks_x)];
       for (std::size_t col = 0; col < w; ++col) {
+        if (row_needed && !row_needed[col / kBlock]) continue;
         const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
         const auto uv = camera.photoPixel(x, y);
         const std::size_t i = row * w + col;
@@ -287,7 +318,7 @@ std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& o
   });
   // Box sum of the squared 4-neighbour Laplacian (edges clamped) over the window, separable:
   // running sums along each row, then down each column, in double.
-  const int r = std::max(2, static_cast<int>(std::lround(options.focus_window * std::min(w, h))));
+  const int r = focusRadius(options, w, h);
   std::vector<double> across(n);
   parallelFor(static_cast<std::size_t>(h), threads, [&](std::size_t y0, std::size_t y1) {
     std::vector<double> energy(static_cast<std::size_t>(w));

@@ -75,7 +75,11 @@ struct UndistortedPhoto {
   std::vector<float> alpha;    // empty when the photo has none
   std::vector<std::uint8_t> valid;
 };
-UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camera, int threads);
+// With `near_surface`, only pixels within about `margin` pixels (Chebyshev, rounded up to
+// blocks of 16) of a pixel with finite depth are resampled; the rest stay without data (valid
+// 0): no mask reads them (the focus window reaches focusRadius() + 1 pixels).
+UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camera, int threads,
+                                const ViewMaps* near_surface = nullptr, int margin = 0);
 
 struct MaskOptions {
   std::vector<protocol::ColorMask> masks{protocol::ColorMask::kAngle, protocol::ColorMask::kDepth,
@@ -96,6 +100,9 @@ struct MaskOptions {
 // The smallest weight a border/focus mask gives a pixel that has data (weights stay > 0 so that
 // a vertex seen only at a silhouette keeps a colour, at the lowest confidence).
 inline constexpr double kMinimumMask = 1e-4;
+
+// The focus mask's window radius in pixels for an image of this size.
+int focusRadius(const MaskOptions& options, int width, int height);
 
 // Combined weight per undistorted pixel, the product of the selected masks, each in [0, 1]:
 // angle |cos|, depth (z_near / z)^2 with z_near the nearest depth over the whole image set,

@@ -91,6 +91,49 @@ TEST(ViewMaps, missesAreInfiniteAndAPhotoOfNothingHasNoSurface) {
   for (double w : computeWeightMap(maps, photo, 1.0, options, 1)) EXPECT_EQ(w, 0.0);
 }
 
+TEST(ViewMaps, undistortionNearTheSurfaceEqualsTheFullOneWhereMasksRead) {
+  // A small square in the middle of a 128x96 distorted view: far corners hold no surface.
+  RayScene scene(square(0.3f, 0));
+  protocol::Camera c = frontCamera(128, 96);
+  c.k1 = -0.05;
+  c.k2 = 0.01;
+  MeshCamera camera(c, {0, 0, 0});
+  PhotoImage photo;
+  photo.width = 128;
+  photo.height = 96;
+  photo.rgb.resize(photo.pixelCount() * 3);
+  photo.alpha.resize(photo.pixelCount());
+  for (std::size_t i = 0; i < photo.rgb.size(); ++i) photo.rgb[i] = static_cast<float>((i * 7919) % 251) / 250.0f;
+  for (std::size_t i = 0; i < photo.alpha.size(); ++i) photo.alpha[i] = static_cast<float>(i % 3) / 2.0f;
+  const ViewMaps maps = renderViewMaps(scene, camera, 2);
+  const UndistortedPhoto full = undistortPhoto(photo, camera, 2);
+  const int margin = 5;
+  const UndistortedPhoto near = undistortPhoto(photo, camera, 2, &maps, margin);
+  std::size_t compared = 0, skipped = 0;
+  for (int y = 0; y < 96; ++y) {
+    for (int x = 0; x < 128; ++x) {
+      bool close = false;  // a surface pixel within `margin` (Chebyshev)
+      for (int dy = -margin; dy <= margin && !close; ++dy) {
+        for (int dx = -margin; dx <= margin && !close; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          close = xx >= 0 && yy >= 0 && xx < 128 && yy < 96 && std::isfinite(maps.depth[static_cast<std::size_t>(yy * 128 + xx)]);
+        }
+      }
+      const std::size_t i = static_cast<std::size_t>(y * 128 + x);
+      if (close) {
+        ++compared;
+        ASSERT_EQ(near.valid[i], full.valid[i]) << x << "," << y;
+        ASSERT_EQ(near.alpha[i], full.alpha[i]) << x << "," << y;
+        for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(near.rgb[i * 3 + ch], full.rgb[i * 3 + ch]) << x << "," << y;
+      } else if (!near.valid[i]) {
+        ++skipped;
+      }
+    }
+  }
+  EXPECT_GT(compared, 500u);
+  EXPECT_GT(skipped, 2000u);  // the corners far from the square were not resampled
+}
+
 // Left half of the image sees depth 5, right half depth 10: a silhouette at column 32.
 ViewMaps steppedDepth(int w, int h) {
   ViewMaps maps;
