@@ -9,4 +9,12 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.web PROPERTIES
     TIMEOUT 300 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # The upload page's colour report (photos + cameras, x1/2 re-bake); patina-bake generate-photos
+  # makes its photo set (patina-bake sits beside patina-server in bin/).
+  add_test(NAME e2e.color
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/color_report.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.color PROPERTIES
+    TIMEOUT 180 LABELS "e2e;web;color" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

@@ -3,6 +3,10 @@
 // bar, then follows the bake job stage by stage (WebSocket push, polling GET /api/jobs/{job} as
 // the fallback) until it is done — then links to the viewer — or failed, showing its error.
 // A reload during the upload or the bake resumes following the same model/job (session storage).
+// After a bake with colour from photos, the "Photos" table shows the quality report
+// (GET /api/models/{id}/color, thesis §3.6); its buttons adjust one photo (x1/2, x1/4, exclude,
+// apply the proposed correction: PUT /api/models/{id}/color/images/{name}) and follow the re-bake
+// with the same progress bars. /upload?model=ID opens that table for an existing model.
 import { ApiClient } from './ApiClient.js';
 
 const kPresets = {
@@ -34,6 +38,8 @@ export class UploadPage {
       e.preventDefault();
       this.submit_().catch((err) => this.fail_(err.message));
     };
+    const reportModel = new URLSearchParams(window.location.search).get('model');
+    if (reportModel) this.showColorReport_(reportModel).catch((err) => this.colorError_(err.message));
     const saved = sessionStorage.getItem('patina.upload');
     if (saved) {
       const state = JSON.parse(saved);
@@ -56,7 +62,10 @@ export class UploadPage {
   scene_() {
     const f = this.form.elements;
     const effects = {};
-    if (f.color.checked) effects.color = {};
+    if (f.color.checked) {
+      const masks = ['angle', 'depth', 'border', 'stencil', 'focus'];
+      effects.color = { masks: masks.filter((m) => f[`mask${m[0].toUpperCase()}${m.slice(1)}`].checked) };
+    }
     if (f.ambientOcclusion.checked) effects.ambientOcclusion = { rays: Number(f.aoRays.value) };
     if (f.shOcclusion.checked) effects.shOcclusion = { order: Number(f.shOrder.value) };
     if (f.sun.checked) effects.sun = {};
@@ -213,6 +222,7 @@ export class UploadPage {
       const link = this.root.querySelector('.view-link');
       link.href = `/view/${encodeURIComponent(modelId)}`;
       this.root.querySelector('.done').hidden = false;
+      this.showColorReport_(modelId).catch((err) => this.colorError_(err.message));
       return true;
     }
     if (job.state === 'failed' || job.state === 'cancelled') {
@@ -221,6 +231,100 @@ export class UploadPage {
       return true;
     }
     return false;
+  }
+
+  /** Fills the "Photos" table from the model's colour report; hidden when there is none. */
+  async showColorReport_(modelId) {
+    const section = this.root.querySelector('.color-report');
+    const report = await this.api.json(`/api/models/${encodeURIComponent(modelId)}/color`);
+    if (!report.report || !report.images.length) {
+      section.hidden = true;
+      return;
+    }
+    const summary = report.report;
+    section.querySelector('.color-summary').textContent =
+      `version ${report.version}: ${summary.coveredPoints} of ${summary.points} vertices covered by ${summary.photos} photos` +
+      (summary.excludedPhotos ? ` (${summary.excludedPhotos} excluded)` : '');
+    const tbody = section.querySelector('tbody');
+    tbody.replaceChildren(...report.images.map((image) => this.photoRow_(modelId, image)));
+    section.hidden = false;
+    section.querySelector('.color-error').hidden = true;
+    window.patinaColorReport = report; // for the e2e tests
+  }
+
+  photoRow_(modelId, image) {
+    const row = document.createElement('tr');
+    row.dataset.photo = image.photo;
+    row.classList.toggle('flagged', Boolean(image.flagged));
+    row.classList.toggle('excluded', Boolean(image.excluded));
+    const fmt = (v, digits = 3) => (typeof v !== 'number' ? '–' : v > 0 && v < 10 ** -digits ? v.toExponential(1) : v.toFixed(digits));
+    const proposal = image.correction;
+    let proposed = '–';
+    if (proposal) {
+      const cond = proposal.conditionNumber == null ? '∞' : proposal.conditionNumber.toFixed(1);
+      proposed = proposal.status === 'refused' ? `refused: ${proposal.reason ?? ''}` : `${proposal.status} (condition ${cond})`;
+    }
+    const cells = [
+      image.photo,
+      image.excluded ? 'excluded' : `×${image.weight}`,
+      image.excluded ? '–' : `${fmt(image.meanWeight)} / ${fmt(image.minWeight)} / ${fmt(image.maxWeight)}`,
+      String(image.points),
+      image.excluded ? '–' : fmt(image.coherenceDeltaE, 2),
+      image.flagged ? 'yes' : 'no',
+      image.appliedCorrection ? `applied; ${proposed}` : proposed,
+    ];
+    const classes = ['photo', 'weight', 'weights', 'points', 'coherence', 'flag', 'correction'];
+    cells.forEach((text, i) => {
+      const td = document.createElement('td');
+      td.className = classes[i];
+      td.textContent = text;
+      row.append(td);
+    });
+    const actions = document.createElement('td');
+    actions.className = 'actions';
+    const button = (cls, label, body) => {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.className = cls;
+      b.textContent = label;
+      b.onclick = () => this.adjustPhoto_(modelId, image.photo, body).catch((err) => this.colorError_(err.message));
+      actions.append(b);
+    };
+    if (image.weight !== 0.5) button('half', '×½', { weight: 0.5 });
+    if (image.weight !== 0.25) button('quarter', '×¼', { weight: 0.25 });
+    if (image.weight !== 1) button('full', '×1', { weight: 1 });
+    button(image.excluded ? 'include' : 'exclude', image.excluded ? 'include' : 'exclude', { excluded: !image.excluded });
+    if (image.appliedCorrection) button('remove-correction', 'remove correction', { correction: null });
+    else if (proposal && proposal.status !== 'refused') button('apply-correction', 'apply correction', { correction: 'proposed' });
+    row.append(actions);
+    return row;
+  }
+
+  /** One staff adjustment: PUT it, then follow the re-bake (only bakeColor re-runs). */
+  async adjustPhoto_(modelId, photo, body) {
+    const f = this.form.elements;
+    if (f.token.value.trim()) this.api.setToken(f.token.value.trim());
+    for (const b of this.root.querySelectorAll('.photos-table button')) b.disabled = true;
+    const r = await this.api.send('PUT', `/api/models/${encodeURIComponent(modelId)}/color/images/${encodeURIComponent(photo)}`, body);
+    if (!r.ok) {
+      for (const b of this.root.querySelectorAll('.photos-table button')) b.disabled = false;
+      throw new Error(`${photo}: ${await this.api.errorText(r)}`);
+    }
+    const { job } = await r.json();
+    this.root.querySelector('.stages').replaceChildren();
+    this.stageBars.clear();
+    this.root.querySelector('.done').hidden = true;
+    this.root.querySelector('.error').hidden = true;
+    this.showProgress_();
+    this.setUploadProgress_(1);
+    await this.follow_(modelId, job);
+  }
+
+  colorError_(message) {
+    const e = this.root.querySelector('.color-error');
+    e.hidden = false;
+    e.textContent = message;
+    this.root.querySelector('.color-report').hidden = false;
   }
 
   stageBar_(container, name) {

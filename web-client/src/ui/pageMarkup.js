@@ -60,6 +60,13 @@ export const uploadMarkup = `
         </label>
         <div class="effects">
           <label><input type="checkbox" name="color"> colour from photos</label>
+          <span class="photos masks">weight masks
+            <label><input type="checkbox" name="maskAngle" checked> angle</label>
+            <label><input type="checkbox" name="maskDepth" checked> depth</label>
+            <label><input type="checkbox" name="maskBorder" checked> border</label>
+            <label><input type="checkbox" name="maskStencil"> stencil</label>
+            <label><input type="checkbox" name="maskFocus"> focus</label>
+          </span>
           <label><input type="checkbox" name="ambientOcclusion"> ambient occlusion, rays <input name="aoRays" type="number" min="1" max="4096" value="128" style="width:5rem"></label>
           <label><input type="checkbox" name="shOcclusion"> SH occlusion, order <select name="shOrder"><option>1</option><option>2</option></select></label>
           <label><input type="checkbox" name="sun"> sun shadows</label>
@@ -82,6 +89,15 @@ export const uploadMarkup = `
       <p class="state"></p>
       <p class="error" hidden></p>
       <p class="done" hidden><a class="view-link" href="#">Open the viewer</a></p>
+    </section>
+    <section class="color-report" hidden>
+      <h3>Photos</h3>
+      <p class="color-summary"></p>
+      <table class="photos-table">
+        <thead><tr><th>photo</th><th>weight</th><th>mean / min / max weight</th><th>vertices</th><th>coherence ΔE</th><th>flagged</th><th>proposed correction</th><th></th></tr></thead>
+        <tbody></tbody>
+      </table>
+      <p class="color-error error" hidden></p>
     </section>
   </main>
 `;
