@@ -1,8 +1,10 @@
 #include "http_session.h"
 
 #include <boost/asio/dispatch.hpp>
+#include <boost/asio/write.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <array>
 #include <iostream>
 #include <limits>
 
@@ -148,6 +150,19 @@ void HttpSession::dispatch() {
     }
     i = j + 1;
   }
+  // The hot path: a GET for an immutable URL answered before is written from the cache, with
+  // no request context, route handler, catalog lookup, serialization or body copy.
+  bool cacheable = false, gzip = false;
+  if (isPlainImmutableGet(has_body) && raw_path.starts_with("/api/models/")) {
+    bool path_exists = false;
+    std::vector<std::string> params;
+    const Route* route = server_.router.match(header.method(), *path, params, path_exists);
+    cacheable = route != nullptr && (route == server_.index_route || route == server_.chunk_route);
+    if (cacheable) {
+      gzip = acceptsGzip(header[http::field::accept_encoding]);
+      if (auto entry = server_.responses->find(*path, gzip)) return writeCached(std::move(entry));
+    }
+  }
   ctx_ = std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}});
 
   // Authentication: a bearer token, when given, must be known.
@@ -216,6 +231,14 @@ void HttpSession::dispatch() {
   switch (route_->body) {
     case BodyPolicy::kNone: {
       Response res = route_->handle(*ctx_);
+      if (cacheable && header.method() == http::verb::get) {
+        finalizeResponse(server_, header, res);
+        res.keep_alive(true);
+        if (res.result() == http::status::ok) {
+          server_.responses->insert(ctx_->path, gzip, res, sharedBodyOf(res));
+        }
+        return respond(std::move(res), has_body, true);
+      }
       return respond(std::move(res), has_body);
     }
     case BodyPolicy::kBuffered: {
@@ -336,10 +359,50 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
   respond(std::move(res), false);
 }
 
-void HttpSession::respond(Response res, bool close) {
+// A GET or HEAD whose answer depends on nothing but the path and Accept-Encoding: no token, no
+// Range or conditional header, no body, HTTP/1.1 keep-alive on a server that is not stopping.
+bool HttpSession::isPlainImmutableGet(bool has_body) const {
+  const auto& h = header_parser_->get();
+  return (h.method() == http::verb::get || h.method() == http::verb::head) && !has_body && h.version() == 11 &&
+         keep_alive_ && !server_.shutting_down && h[http::field::authorization].empty() &&
+         h[http::field::range].empty() && h[http::field::if_none_match].empty() && h[http::field::if_range].empty();
+}
+
+// The body of a 200 answer of the index or chunk route, to keep in the response cache: a chunk's
+// own buffer from the version cache when it holds the same bytes (so caching the answer costs
+// no copy of the chunk), otherwise a copy.
+std::shared_ptr<const std::string> HttpSession::sharedBodyOf(const Response& res) const {
+  if (route_ == server_.chunk_route && ctx_->params.size() == 3) {
+    auto model = parseId(ctx_->params[0]);
+    auto number = parseId(ctx_->params[1]);
+    auto node = ctx_->params[2] == "0" ? std::optional<std::int64_t>(0) : parseId(ctx_->params[2]);
+    if (model && number && node && *number <= 1000000) {
+      auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model, static_cast<int>(*number));
+      if (version.isOk()) {
+        auto chunk = server_.versions->chunk(**version, *node);
+        if (chunk.isOk() && *chunk->bytes == res.body()) return chunk->bytes;
+      }
+    }
+  }
+  return std::make_shared<const std::string>(res.body());
+}
+
+void HttpSession::writeCached(std::shared_ptr<const ImmutableResponseCache::Entry> entry) {
+  cached_ = std::move(entry);
+  bool head_only = header_parser_->get().method() == http::verb::head;
+  std::array<net::const_buffer, 2> buffers{net::buffer(cached_->head),
+                                           head_only ? net::const_buffer() : net::buffer(*cached_->body)};
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+  net::async_write(stream_, buffers, [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    self->cached_.reset();
+    self->onWrite(false, ec, n);
+  });
+}
+
+void HttpSession::respond(Response res, bool close, bool finalized) {
   http::request_header<> fallback;
   const http::request_header<>& request = ctx_ ? ctx_->header : fallback;
-  finalizeResponse(server_, request, res);
+  if (!finalized) finalizeResponse(server_, request, res);
   bool keep = !close && !server_.shutting_down && ctx_ && keep_alive_;
   res.keep_alive(keep);
   response_ = std::make_shared<Response>(std::move(res));

@@ -1,6 +1,8 @@
 // One HTTP/1.1 connection (keep-alive): reads a header under the header-size limit and timeout,
 // matches the route, then reads the body as the route says (none, buffered under its limit, or
-// streamed into a BodySink) and writes the response. Upgrades GET /api/ws to a WebSocket.
+// streamed into a BodySink) and writes the response. Upgrades GET /api/ws to a WebSocket. A GET for
+// an immutable URL (index, chunk) answered before is written straight from the server's
+// ImmutableResponseCache: head and shared body in one gathered write.
 #pragma once
 
 #include <boost/asio/ip/tcp.hpp>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "routes.h"
+#include "server_context.h"
 
 namespace patina::server {
 
@@ -36,7 +39,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void onReadBody(boost::beast::error_code ec, std::size_t n);
   void doStreamBody();
   void onStreamBody(boost::beast::error_code ec, std::size_t n);
-  void respond(Response res, bool close);
+  bool isPlainImmutableGet(bool has_body) const;
+  std::shared_ptr<const std::string> sharedBodyOf(const Response& res) const;
+  void writeCached(std::shared_ptr<const ImmutableResponseCache::Entry> entry);
+  // `finalized`: finalizeResponse already ran (and keep-alive was decided as for a cached answer).
+  void respond(Response res, bool close, bool finalized = false);
   void onWrite(bool close, boost::beast::error_code ec, std::size_t n);
   void doClose();
   void doDrain();
@@ -58,6 +65,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::unique_ptr<BodySink> sink_;
   std::vector<char> chunk_;
   std::shared_ptr<Response> response_;
+  std::shared_ptr<const ImmutableResponseCache::Entry> cached_;  // the cached answer being written
   std::shared_ptr<http::response<http::empty_body>> continue_;
 };
 

@@ -8,6 +8,7 @@
 
 #include <malloc.h>
 
+#include <cstring>
 #include <iostream>
 #include <thread>
 
@@ -20,6 +21,7 @@
 namespace patina::server {
 
 namespace net = boost::asio;
+namespace beast = boost::beast;
 namespace fs = std::filesystem;
 using protocol::Status;
 using protocol::StatusOr;
@@ -63,6 +65,50 @@ StatusOr<catalog::Chunk> VersionCache::chunk(OpenVersion& version, std::int64_t 
     if (version.chunks.emplace(node_id, chunk).second) cached_bytes_ += chunk.bytes->size();
   }
   return chunk;
+}
+
+// ---------------------------------------------------------------------------------------------
+// ImmutableResponseCache
+
+namespace {
+std::string keyOf(std::string_view path, bool gzip) {
+  std::string key;
+  key.reserve(path.size() + 1);
+  key += gzip ? 'g' : 'i';
+  key += path;
+  return key;
+}
+}  // namespace
+
+std::shared_ptr<const ImmutableResponseCache::Entry> ImmutableResponseCache::find(std::string_view path,
+                                                                                   bool gzip) const {
+  char buffer[512];
+  if (path.size() + 1 > sizeof buffer) return nullptr;
+  buffer[0] = gzip ? 'g' : 'i';
+  std::memcpy(buffer + 1, path.data(), path.size());
+  std::shared_lock lock(mutex_);
+  auto it = entries_.find(std::string_view(buffer, path.size() + 1));
+  return it == entries_.end() ? nullptr : it->second;
+}
+
+void ImmutableResponseCache::insert(std::string_view path, bool gzip, const Response& response,
+                                    std::shared_ptr<const std::string> body) {
+  http::response_serializer<http::string_body> serializer{response};
+  serializer.split(true);
+  auto entry = std::make_shared<Entry>();
+  beast::error_code ec;
+  while (!serializer.is_header_done()) {
+    serializer.next(ec, [&](beast::error_code&, const auto& buffers) {
+      for (auto b : beast::buffers_range_ref(buffers)) entry->head.append(static_cast<const char*>(b.data()), b.size());
+      serializer.consume(beast::buffer_bytes(buffers));
+    });
+    if (ec) return;
+  }
+  entry->body = std::move(body);
+  std::size_t bytes = entry->head.size() + entry->body->size() + path.size() + 64;
+  std::unique_lock lock(mutex_);
+  if (bytes_ + bytes > budget_) return;
+  if (entries_.emplace(keyOf(path, gzip), std::move(entry)).second) bytes_ += bytes;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -185,8 +231,15 @@ Status Server::start() {
     if (!seeded.isOk()) return seeded.status();
   }
   ctx.versions = std::make_unique<VersionCache>(512u << 20);
+  // Bodies here are mostly the version cache's own chunk buffers (shared, not copied).
+  ctx.responses = std::make_unique<ImmutableResponseCache>(512u << 20);
   ctx.jobs = std::make_unique<JobWatcher>(*ctx.catalog);
   registerApiRoutes(ctx.router);
+  for (const Route& route : ctx.router.routes()) {
+    if (route.method != http::verb::get) continue;
+    if (route.pattern == "/api/models/{id}/versions/{version}/index.json") ctx.index_route = &route;
+    if (route.pattern == "/api/models/{id}/versions/{version}/nodes/{node}") ctx.chunk_route = &route;
+  }
   if (!options.web_dir.empty() && fs::is_directory(options.web_dir, ec)) {
     ctx.web_root = fs::canonical(options.web_dir, ec);
   }

@@ -3,12 +3,20 @@
 # DURATION seconds against one chunk URL and against the index, and the same bytes as static
 # files from nginx, all in one run. Needs wrk and nginx (Debian), a built patina-server and
 # patina-bake. Not part of ctest.
-#   tests/bench/server_bench.sh [BUILD_DIR] [DURATION_S]
+#   tests/bench/server_bench.sh [BUILD_DIR] [DURATION_S] [REPEATS]
+# REPEATS rounds of the four loads (default 3), each round's ratios printed, then the median
+# ratio. Environment: THREADS (server threads, nginx workers and wrk threads; default 2),
+# SERVER (a patina-server binary to measure instead of BUILD_DIR's, e.g. an older build),
+# BAKE (the patina-bake its worker runs; default BUILD_DIR's), PERF_OUT (a file: perf record -g
+# of the server during round 1's PERF_TARGET load, "index" (default) or "chunk").
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 build="${1:-$root/build}"
 duration="${2:-10}"
+repeats="${3:-3}"
 threads="${THREADS:-2}"
+server="${SERVER:-$build/bin/patina-server}"
+bake="${BAKE:-$build/bin/patina-bake}"
 work="$(mktemp -d /tmp/patina-server-bench.XXXXXX)"
 server_pid=""; nginx_conf=""
 cleanup() {
@@ -22,8 +30,9 @@ command -v nginx >/dev/null || { echo "server_bench: needs nginx (apt-get instal
 
 # 1. A published igea on a fresh data directory, through the real API and one worker.
 data="$work/data"; mkdir -p "$data"
-token="$("$build/bin/patina-server" token create --data "$data" --role staff --label bench)"
-"$build/bin/patina-server" --data "$data" --port 0 --workers 1 --threads "$threads" --web "$work/none" > "$work/server.out" 2>"$work/server.err" &
+token="$("$server" token create --data "$data" --role staff --label bench)"
+"$server" --data "$data" --port 0 --workers 1 --bake-binary "$bake" --threads "$threads" --web "$work/none" \
+  > "$work/server.out" 2>"$work/server.err" &
 server_pid=$!
 for _ in $(seq 100); do grep -q listening "$work/server.out" 2>/dev/null && break; sleep 0.1; done
 port="$(sed -n 's/.*127.0.0.1:\([0-9]*\)\/.*/\1/p' "$work/server.out")"
@@ -36,7 +45,7 @@ job="$(c -X PUT -H "Authorization: Bearer $token" -H 'Content-Type: application/
 for _ in $(seq 600); do
   state="$(c -H "Authorization: Bearer $token" "$api/api/jobs/$job" | sed 's/.*"state":"\([a-z]*\)".*/\1/')"
   [ "$state" = done ] && break
-  [ "$state" = failed ] && { echo "server_bench: bake failed" >&2; exit 1; }
+  [ "$state" = failed ] && { echo "server_bench: bake failed" >&2; c -H "Authorization: Bearer $token" "$api/api/jobs/$job" >&2; cat "$work/server.err" >&2; exit 1; }
   sleep 0.2
 done
 index_url="/api/models/1/versions/1/index.json"
@@ -68,28 +77,42 @@ EOF
 nginx -c "$nginx_conf"
 sleep 0.3
 
-run() {  # name url
-  local out; out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency "$2")"
+run() {  # round name url
+  local perf_pid=""
+  if [ -n "${PERF_OUT:-}" ] && [ "$1" = 1 ] && [ "$2" = "patina-server ${PERF_TARGET:-index}" ]; then
+    perf record -q -F 1999 -g -p "$server_pid" -o "$PERF_OUT" -- sleep "$duration" 2>/dev/null &
+    perf_pid=$!
+  fi
+  local out; out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency "$3")"
+  [ -n "$perf_pid" ] && wait "$perf_pid"
   local rps mbs p99 errors
   rps="$(awk '/Requests\/sec/ {print $2}' <<<"$out")"
   mbs="$(awk '/Transfer\/sec/ {print $2}' <<<"$out")"
   p99="$(awk '$1=="99%" {print $2}' <<<"$out")"
   errors="$(grep -E 'Non-2xx|Socket errors' <<<"$out" | tr '\n' ' ' || true)"
-  printf '| %s | %s | %s | %s | %s |\n' "$1" "$rps" "$mbs" "$p99" "${errors:-none}"
-  echo "$rps" > "$work/$1.rps"
+  printf '| %s | %s | %s | %s | %s | %s |\n' "$1" "$2" "$rps" "$mbs" "$p99" "${errors:-none}"
+  echo "$rps" > "$work/$1-$2.rps"
 }
-echo "chunk: node $node_id, $node_bytes bytes; index: $(wc -c < "$work/index.json") bytes; wrk -t$threads -c64 -d${duration}s; $(nproc) cores"
-echo "| target | requests/s | transfer/s | p99 latency | errors |"
-echo "|---|---|---|---|---|"
-run "patina-server chunk" "$api$chunk_url"
-run "nginx chunk" "http://127.0.0.1:$nginx_port/chunk.bin"
-run "patina-server index" "$api$index_url"
-run "nginx index" "http://127.0.0.1:$nginx_port/index.json"
-python3 - "$work" <<'EOF'
-import sys
-w = sys.argv[1]
-r = lambda n: float(open(f"{w}/{n}.rps").read())
-print(f"ratio chunk: {r('patina-server chunk') / r('nginx chunk'):.2f}x nginx; "
-      f"ratio index: {r('patina-server index') / r('nginx index'):.2f}x nginx")
+echo "server: $server; chunk: node $node_id, $node_bytes bytes; index: $(wc -c < "$work/index.json") bytes;" \
+  "wrk -t$threads -c64 -d${duration}s; $(nproc) cores; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "| round | target | requests/s | transfer/s | p99 latency | errors |"
+echo "|---|---|---|---|---|---|"
+for round in $(seq "$repeats"); do
+  run "$round" "patina-server chunk" "$api$chunk_url"
+  run "$round" "nginx chunk" "http://127.0.0.1:$nginx_port/chunk.bin"
+  run "$round" "patina-server index" "$api$index_url"
+  run "$round" "nginx index" "http://127.0.0.1:$nginx_port/index.json"
+done
+python3 - "$work" "$repeats" <<'EOF'
+import statistics, sys
+w, repeats = sys.argv[1], int(sys.argv[2])
+r = lambda k, n: float(open(f"{w}/{k}-{n}.rps").read())
+ratios = {"chunk": [], "index": []}
+for k in range(1, repeats + 1):
+    for t in ratios:
+        ratios[t].append(r(k, f"patina-server {t}") / r(k, f"nginx {t}"))
+    print(f"round {k}: chunk {ratios['chunk'][-1]:.2f}x nginx, index {ratios['index'][-1]:.2f}x nginx")
+print(f"median of {repeats}: chunk {statistics.median(ratios['chunk']):.2f}x nginx, "
+      f"index {statistics.median(ratios['index']):.2f}x nginx")
 EOF
 echo "server RSS after: $(awk '/VmRSS/ {print $2, $3}' /proc/$server_pid/status)"

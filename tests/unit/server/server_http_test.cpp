@@ -81,6 +81,103 @@ TEST_F(ServerHttpTest, indexHasAStrongImmutableEtagAnd304) {
   EXPECT_EQ(get(modelPath() + "/versions/2/index.json").json()["error"]["message"], "model 1 has no version 2");
 }
 
+// The index and chunks are served from the version cache without a catalog query; a version
+// published while the server runs must still appear at once (no negative caching of "no version
+// 2"), and the cached version 1 must keep its bytes and ETag (published versions are immutable).
+TEST_F(ServerHttpTest, aVersionPublishedWhileServingIsServedAndTheCachedOneKeepsItsBytes) {
+  startServer();
+  std::string v1 = modelPath() + "/versions/1/index.json", v2 = modelPath() + "/versions/2/index.json";
+  auto first = get(v1);
+  auto first_gz = get(v1, {{"Accept-Encoding", "gzip"}});
+  ASSERT_EQ(first.status, 200);
+  EXPECT_EQ(get(v2).status, 404);
+  EXPECT_EQ(get(modelPath() + "/versions/2/nodes/0").status, 404);
+
+  auto cat = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value();
+  auto job = cat->enqueueJob(model_, "{}");
+  ASSERT_TRUE(cat->claimJob("fixture", 60000)->has_value());
+  fs::path staged = dir_.path() / "staging" / "second.sqlite";
+  writeModelFile(staged);
+  sqlite3* db = nullptr;
+  sqlite3_open(staged.c_str(), &db);
+  json index = json::parse(first.body);
+  index["padding"] = std::string(4000, '2');
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "UPDATE meta SET value = ? WHERE key = 'index'", -1, &s, nullptr);
+  std::string text = index.dump();
+  sqlite3_bind_text(s, 1, text.c_str(), -1, SQLITE_TRANSIENT);
+  ASSERT_EQ(sqlite3_step(s), SQLITE_DONE);
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  ASSERT_TRUE(cat->publishVersion(job->id, "fixture", dir_.path(), staged, "[]").isOk());
+
+  auto second = get(v2);
+  ASSERT_EQ(second.status, 200);
+  EXPECT_EQ(second.body, text);
+  EXPECT_NE(second.header("etag"), first.header("etag"));
+  EXPECT_EQ(gunzip(get(v2, {{"Accept-Encoding", "gzip"}}).body), text);
+  EXPECT_EQ(get(v2, {{"If-None-Match", first.header("etag")}}).status, 200);
+  EXPECT_EQ(get(v2, {{"If-None-Match", second.header("etag")}}).status, 304);
+  EXPECT_EQ(get(modelPath() + "/versions/2/nodes/0").body, chunkBytes(0));
+  auto again = get(v1);
+  EXPECT_EQ(again.body, first.body);
+  EXPECT_EQ(again.header("etag"), first.header("etag"));
+  EXPECT_EQ(get(v1, {{"Accept-Encoding", "gzip"}}).body, first_gz.body);
+  auto model = get(modelPath()).json();
+  EXPECT_EQ(model["version"], 2);
+  EXPECT_EQ(model["index"], v2);
+}
+
+// The second GET of an index or chunk is written from the server's response cache: it must be
+// the route's own answer byte for byte (status line, every header, body), for GET and HEAD, with
+// and without gzip; conditional and Range requests still get their own answers.
+TEST_F(ServerHttpTest, cachedIndexAndChunkAnswersAreByteForByteTheRoutesOwn) {
+  startServer();
+  for (std::string target : {modelPath() + "/versions/1/index.json", modelPath() + "/versions/1/nodes/1"}) {
+    for (std::string extra : {std::string(), std::string("Accept-Encoding: gzip\r\n")}) {
+      std::string get_request = "GET " + target + " HTTP/1.1\r\nHost: x\r\n" + extra + "\r\n";
+      std::string head_request = "HEAD " + target + " HTTP/1.1\r\nHost: x\r\n" + extra + "\r\n";
+      std::string close = "GET /api/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+      std::string head_before = rawExchange(server_.port(), head_request + close);  // HEAD is not kept
+      std::string first = rawExchange(server_.port(), get_request + close);
+      std::string second = rawExchange(server_.port(), get_request + get_request + close);
+      std::string head_after = rawExchange(server_.port(), head_request + close);
+      std::string health = rawExchange(server_.port(), close);
+      ASSERT_NE(first.find("HTTP/1.1 200 OK\r\n"), std::string::npos) << first.substr(0, 300);
+      ASSERT_GT(first.size(), health.size());
+      std::string answer = first.substr(0, first.size() - health.size());
+      EXPECT_EQ(second, answer + answer + health) << target << " " << extra;
+      EXPECT_EQ(head_after, head_before) << target << " " << extra;
+      EXPECT_EQ(head_after, answer.substr(0, answer.find("\r\n\r\n") + 4) + health);
+    }
+  }
+  std::string url = modelPath() + "/versions/1/nodes/1";
+  auto etag = get(url).header("etag");
+  EXPECT_EQ(get(url, {{"If-None-Match", etag}}).status, 304);
+  auto part = get(url, {{"Range", "bytes=10-19"}});
+  EXPECT_EQ(part.status, 206);
+  EXPECT_EQ(part.body, chunkBytes(1).substr(10, 10));
+}
+
+// A private model's version is served to a viewer token and never, through the response cache,
+// to anyone without one.
+TEST_F(ServerHttpTest, aPrivateVersionIsNeverServedFromTheCacheWithoutAToken) {
+  auto cat = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value();
+  auto job = cat->enqueueJob(hidden_, "{}");
+  ASSERT_TRUE(cat->claimJob("fixture", 60000)->has_value());
+  fs::path staged = dir_.path() / "staging" / "hidden.sqlite";
+  writeModelFile(staged);
+  ASSERT_TRUE(cat->publishVersion(job->id, "fixture", dir_.path(), staged, "[]").isOk());
+  startServer();
+  std::string base = "/api/models/" + std::to_string(hidden_) + "/versions/1/";
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(get(base + "index.json", as(viewer_)).status, 200);
+    EXPECT_EQ(get(base + "nodes/0", as(viewer_)).body, chunkBytes(0));
+    EXPECT_EQ(get(base + "index.json").status, 401);
+    EXPECT_EQ(get(base + "nodes/0").status, 401);
+  }
+}
+
 TEST_F(ServerHttpTest, jsonIsGzippedWhenTheClientAcceptsIt) {
   startServer();
   auto plain = get(modelPath() + "/versions/1/index.json");
