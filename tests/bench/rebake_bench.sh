@@ -4,7 +4,7 @@
 #   full    bake of scene A (AO 64 rays + SH order 1, 64 rays) into an empty cache,
 #   rebake  of scene B (AO 128 rays, same SH) with that cache: only bakeAmbientOcclusion runs,
 #   fresh   bake of scene B without a cache (what a re-bake cost before the cache),
-# then seconds per stage side by side ("r" = loaded from the cache), and the cache's files.
+# then seconds per stage side by side, peak RSS of each run ("r" = loaded from the cache), and the cache's files.
 # usage: tests/bench/rebake_bench.sh BUILD_DIR [WORK_DIR] [SIZES]   (SIZES: "igea 4m" by default)
 set -eu
 build=${1:?usage: rebake_bench.sh BUILD_DIR [WORK_DIR] [SIZES]}
@@ -23,9 +23,9 @@ for size in $sizes; do
     *) echo "unknown size $size" >&2; exit 64 ;;
   esac
   rm -rf "$work/cache-$size"
-  "$bake" bake --mesh "$mesh" --scene "$work/a.json" --out "$work/$size-a.sqlite" --cache "$work/cache-$size" --quiet >"$work/$size-full.json"
-  "$bake" bake --mesh "$mesh" --scene "$work/b.json" --out "$work/$size-b.sqlite" --cache "$work/cache-$size" --quiet >"$work/$size-rebake.json"
-  "$bake" bake --mesh "$mesh" --scene "$work/b.json" --out "$work/$size-fresh.sqlite" --quiet >"$work/$size-fresh.json"
+  /usr/bin/time -f %M -o "$work/$size-full.rss" "$bake" bake --mesh "$mesh" --scene "$work/a.json" --out "$work/$size-a.sqlite" --cache "$work/cache-$size" --quiet >"$work/$size-full.json"
+  /usr/bin/time -f %M -o "$work/$size-rebake.rss" "$bake" bake --mesh "$mesh" --scene "$work/b.json" --out "$work/$size-b.sqlite" --cache "$work/cache-$size" --quiet >"$work/$size-rebake.json"
+  /usr/bin/time -f %M -o "$work/$size-fresh.rss" "$bake" bake --mesh "$mesh" --scene "$work/b.json" --out "$work/$size-fresh.sqlite" --quiet >"$work/$size-fresh.json"
   echo "### $size ($(jq '.stages[0].metrics.triangles' "$work/$size-full.json") triangles)"
   echo '| stage | full (A, empty cache) | rebake (B, cached) | fresh (B, no cache) |'
   echo '|---|---:|---:|---:|'
@@ -47,4 +47,5 @@ for size in $sizes; do
   echo "cache files:"
   ls -l "$work/cache-$size" | awk 'NR > 1 {printf "  %-22s %12d bytes\n", substr($9, 1, index($9, "-") - 1), $5}'
   echo "model file: $(stat -c %s "$work/$size-b.sqlite") bytes"
+  echo "peak RSS (KiB): full $(tail -1 "$work/$size-full.rss"), rebake $(tail -1 "$work/$size-rebake.rss"), fresh $(tail -1 "$work/$size-fresh.rss")"
 done

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "color/synthetic_photos.h"
 #include "generate/generate.h"
 #include "patina/catalog/model_file.h"
 #include "patina/protocol/scene.h"
@@ -347,6 +348,52 @@ TEST_F(BakeCacheTest, theBakeCommandTakesACacheFolderAndPrintsWhatItReused) {
   EXPECT_EQ(second["stages"][1]["reused"], true);
   EXPECT_EQ(second["stages"][2]["reused"], true);
   EXPECT_EQ(second["stages"][3]["reused"], false);  // encodePatches always runs
+}
+
+// Issue 6: after staff change one photo's weight (effects.color.images) only bakeColor reruns,
+// and its result is a fresh bake's; undoing the change gives the first bake's bytes back.
+TEST_F(BakeCacheTest, aPhotoWeightChangeRerunsOnlyBakeColor) {
+  const color::TexturedMesh relief = color::makeTexturedRelief(60);
+  {
+    RayScene scene(relief.mesh);
+    auto shots = color::orbitShots(relief.mesh, 4, 160, 120, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
+    auto rig = color::writePhotoSet(relief, scene, shots, dir_ / "photos", 2);
+    ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  }
+  ASSERT_TRUE(writePly(relief.mesh, dir_ / "relief.ply").isOk());
+  const std::string plain = R"({"version":1,"kind":"object","units":"mm","effects":{"color":{},"ambientOcclusion":{"rays":8}}})";
+  const std::string halved =
+      R"({"version":1,"kind":"object","units":"mm","effects":{"color":{"images":{"shot_1.png":{"weight":0.5}}},"ambientOcclusion":{"rays":8}}})";
+  auto withPhotos = [&](const std::string& scene, const std::string& out, bool cached) {
+    BakeInputs in = inputs(scene.c_str(), out, cached);
+    in.photos_dir = dir_ / "photos";
+    in.cameras = dir_ / "photos" / "cameras.json";
+    return in;
+  };
+  auto first = runBake(withPhotos(plain, "a.sqlite", true), {});
+  ASSERT_TRUE(first.isOk()) << first.status().message();
+  EXPECT_EQ(report(*first, "bakeColor").metrics["source"], "photos");
+  auto second = runBake(withPhotos(halved, "b.sqlite", true), {});
+  ASSERT_TRUE(second.isOk()) << second.status().message();
+  EXPECT_EQ(reusedOf(*second), (std::map<std::string, bool>{{"ingest", false},
+                                                            {"buildHierarchy", true},
+                                                            {"bakeColor", false},
+                                                            {"bakeAmbientOcclusion", true},
+                                                            {"encodePatches", false},
+                                                            {"publish", false}}));
+  auto fresh = runBake(withPhotos(halved, "fresh.sqlite", false), {});
+  ASSERT_TRUE(fresh.isOk()) << fresh.status().message();
+  const Published a = readModel(dir_ / "a.sqlite"), b = readModel(dir_ / "b.sqlite"),
+                  f = readModel(dir_ / "fresh.sqlite");
+  EXPECT_EQ(b.chunks, f.chunks);
+  EXPECT_NE(decodedAttribute(b, "color"), decodedAttribute(a, "color"));
+  EXPECT_EQ(decodedAttribute(b, "ao"), decodedAttribute(a, "ao"));
+  // Undo: the weight goes back to 1, the canonical JSON is the first bake's again.
+  auto undone = runBake(withPhotos(plain, "c.sqlite", true), {});
+  ASSERT_TRUE(undone.isOk()) << undone.status().message();
+  EXPECT_FALSE(report(*undone, "bakeColor").reused);  // the first bake's entry was evicted
+  EXPECT_TRUE(report(*undone, "bakeAmbientOcclusion").reused);
+  EXPECT_EQ(readModel(dir_ / "c.sqlite").chunks, a.chunks);
 }
 
 TEST(BakeCacheEntries, aHierarchyRoundTripsBitForBit) {
