@@ -62,6 +62,14 @@ inline void footprint(const Projection& pr, int w, int h, int& x0, int& y0, doub
   y0 = static_cast<int>(fv);
 }
 
+// fn(c) for every c in [0, count), each a sizeable piece of work, on up to `threads` threads
+// (parallelFor gives a thread at least 64 items: chunk c is item c * 64).
+void forEachChunk(std::size_t count, int threads, const std::function<void(std::size_t)>& fn) {
+  parallelFor(count * 64, threads, [&](std::size_t b0, std::size_t b1) {
+    for (std::size_t c = (b0 + 63) / 64; c * 64 < b1; ++c) fn(c);
+  });
+}
+
 TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> positions, std::span<const Vec3f> normals,
                        int tile_size, int tiles_x, int tiles_y, int threads) {
   const std::size_t n = positions.size();
@@ -82,12 +90,31 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
       slot[i] = project(camera, positions[i], have_normals ? &normals[i] : nullptr, pr) ? tileOf(pr) : kNone;
     }
   });
+  // Counting sort by tile over contiguous chunks of points (a histogram per chunk, so both
+  // passes run on every thread and points keep their index order inside a tile).
   const std::size_t tiles = static_cast<std::size_t>(tiles_x) * static_cast<std::size_t>(tiles_y);
+  const std::size_t chunks = std::clamp<std::size_t>(n / 8192, 1, 128);
+  const std::size_t chunk_size = (n + chunks - 1) / chunks;
+  std::vector<std::size_t> histogram(chunks * tiles, 0);  // [chunk][tile]
+  forEachChunk(chunks, threads, [&](std::size_t c) {
+    std::size_t* hist = &histogram[c * tiles];
+    for (std::size_t i = c * chunk_size; i < std::min(n, (c + 1) * chunk_size); ++i) {
+      if (slot[i] != kNone) ++hist[slot[i]];
+    }
+  });
   std::vector<std::size_t> start(tiles + 1, 0);
-  for (std::uint32_t t : slot) {
-    if (t != kNone) ++start[t + 1];
+  {
+    std::size_t running = 0;
+    for (std::size_t t = 0; t < tiles; ++t) {
+      start[t] = running;
+      for (std::size_t c = 0; c < chunks; ++c) {
+        const std::size_t count = histogram[c * tiles + t];
+        histogram[c * tiles + t] = running;  // now: where chunk c's points of tile t begin
+        running += count;
+      }
+    }
+    start[tiles] = running;
   }
-  for (std::size_t t = 0; t < tiles; ++t) start[t + 1] += start[t];
   TileGroups groups;
   for (std::size_t t = 0; t < tiles; ++t) {
     if (start[t + 1] == start[t]) continue;
@@ -95,14 +122,14 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
     groups.begin.push_back(start[t]);
   }
   groups.begin.push_back(start[tiles]);
-  // Each point's position in the sorted order (points keep their index order inside a tile),
-  // then pass 2 fills the groups in parallel, projecting again rather than keeping n projections.
-  {
-    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-    for (std::uint32_t& t : slot) {
-      if (t != kNone) t = static_cast<std::uint32_t>(fill[t]++);
+  // Each point's position in the sorted order, then pass 2 fills the groups in parallel,
+  // projecting again rather than keeping n projections.
+  forEachChunk(chunks, threads, [&](std::size_t c) {
+    std::size_t* fill = &histogram[c * tiles];
+    for (std::size_t i = c * chunk_size; i < std::min(n, (c + 1) * chunk_size); ++i) {
+      if (slot[i] != kNone) slot[i] = static_cast<std::uint32_t>(fill[slot[i]]++);
     }
-  }
+  });
   groups.points.resize(start[tiles]);
   groups.projections.resize(start[tiles]);
   parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
