@@ -231,7 +231,13 @@ TEST_F(ColorIntegrationTest, photosAndCamerasBakeThroughTheApiAndStaffAdjustment
   EXPECT_EQ(colorReport(model)["adjustments"], json::object()) << "refused requests change nothing";
 
   // x1/2 on one photo: a new version whose scene records it, and whose report shows the weight.
-  adjustAndBake(model, "shot_3.png", {{"weight", 0.5}});
+  json halved = adjustAndBake(model, "shot_3.png", {{"weight", 0.5}});
+  // Only bakeColor re-ran: the hierarchy came from the worker's bake cache (its key does not
+  // include the colour effect).
+  for (const json& s : halved["stages"]) {
+    if (s["name"] == "buildHierarchy") EXPECT_EQ(s["metrics"].value("reused", false), true) << s.dump();
+    if (s["name"] == "bakeColor") EXPECT_EQ(s["metrics"].value("reused", false), false) << s.dump();
+  }
   report = colorReport(model);
   EXPECT_EQ(report["version"], 2);
   EXPECT_EQ(report["adjustments"], json::parse(R"({"shot_3.png":{"weight":0.5}})"));
