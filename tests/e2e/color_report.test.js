@@ -94,8 +94,18 @@ test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', asy
   assert.equal(await page.locator('tr[data-photo="shot_3.png"] button.full').count(), 1, 'the halved photo offers x1 back');
   await page.screenshot({ path: artifact('upload-color-report-halved.png'), fullPage: true });
 
-  const report = await server.api('GET', `/api/models/${(await page.evaluate(() => window.patinaColorReport.model))}/color`);
+  const modelId = await page.evaluate(() => window.patinaColorReport.model);
+  const report = await server.api('GET', `/api/models/${modelId}/color`);
   assert.deepEqual(report.adjustments, { 'shot_3.png': { weight: 0.5 } });
   assert.deepEqual(page.errors, []);
   await page.context().close();
+
+  // staff coming back later: /upload?model=ID shows the same table without a new upload
+  const later = await openPage(browser, { width: 1200, height: 900 });
+  await later.goto(`${server.url}/upload?model=${modelId}`);
+  await later.waitForSelector('.color-report:not([hidden]) tr[data-photo="shot_3.png"]', { timeout: 10000 });
+  assert.equal(await later.locator('tr[data-photo="shot_3.png"] td.weight').textContent(), '×0.5');
+  assert.equal(await later.locator('.photos-table tbody tr').count(), 6);
+  assert.deepEqual(later.errors, []);
+  await later.context().close();
 });
