@@ -339,24 +339,26 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
           photo.camera.image + ") is " + std::to_string(photo.camera.width) + "x" +
           std::to_string(photo.camera.height));
     }
-    auto t_phase = Clock::now();
-    const ViewMaps maps = renderViewMaps(scene, camera, options.threads);
-    result.seconds_raycast += secondsSince(t_phase);
-    // Only the photo pixels a mask can read: near the surface, within the focus window.
-    t_phase = Clock::now();
-    const bool focus = std::find(options.masks.masks.begin(), options.masks.masks.end(), protocol::ColorMask::kFocus) !=
-                       options.masks.masks.end();
-    const int margin = focus ? focusRadius(options.masks, camera.width(), camera.height()) + 1 : 1;
-    const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads, &maps, margin);
-    image = PhotoImage{};  // release the decoded photo early
-    result.seconds_undistort += secondsSince(t_phase);
-    t_phase = Clock::now();
-    const std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
-    result.seconds_weights += secondsSince(t_phase);
-    t_phase = Clock::now();
-    PATINA_RETURN_IF_ERROR(store.addImage(k, maps, undistorted, weights, photo.weight_scale, options.threads));
-    packed[k] = 1;
-    result.seconds_pack += secondsSince(t_phase);
+    {  // the maps live only until they are packed
+      auto t_phase = Clock::now();
+      const ViewMaps maps = renderViewMaps(scene, camera, options.threads);
+      result.seconds_raycast += secondsSince(t_phase);
+      // Only the photo pixels a mask can read: near the surface, within the focus window.
+      t_phase = Clock::now();
+      const bool focus = std::find(options.masks.masks.begin(), options.masks.masks.end(), protocol::ColorMask::kFocus) !=
+                         options.masks.masks.end();
+      const int margin = focus ? focusRadius(options.masks, camera.width(), camera.height()) + 1 : 1;
+      const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads, &maps, margin);
+      image = PhotoImage{};  // release the decoded photo early
+      result.seconds_undistort += secondsSince(t_phase);
+      t_phase = Clock::now();
+      const std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
+      result.seconds_weights += secondsSince(t_phase);
+      t_phase = Clock::now();
+      PATINA_RETURN_IF_ERROR(store.addImage(k, maps, undistorted, weights, photo.weight_scale, options.threads));
+      packed[k] = 1;
+      result.seconds_pack += secondsSince(t_phase);
+    }
     result.seconds_masks += secondsSince(t0);
 
     // --- blend: project every point, sort by tile, test visibility, sample, accumulate (§3.5) ---
