@@ -97,14 +97,16 @@ CellGeometry readCell(const File& file, const std::vector<Extent>& blocks) {
     for (std::size_t i = t0; i < cell.triangles.size(); ++i)
       for (std::uint32_t& v : cell.triangles[i].v) v += base;
   }
-  // Blocks share vertices: keep one per id, sorted, and renumber the triangles.
-  std::vector<std::uint32_t> order(all.size());
-  for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return all[a].id < all[b].id; });
+  // Blocks share vertices: keep one per id, sorted, and renumber the triangles (one sort of
+  // (id, index) keys: cheaper than sorting the 32-byte records).
+  std::vector<std::uint64_t> keys(all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) keys[i] = (std::uint64_t(all[i].id) << 32) | i;
+  std::sort(keys.begin(), keys.end());
   std::vector<std::uint32_t> remap(all.size());
   cell.vertices.reserve(all.size());
-  for (std::uint32_t i : order) {
-    if (cell.vertices.empty() || cell.vertices.back().id != all[i].id) cell.vertices.push_back(all[i]);
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const auto i = static_cast<std::uint32_t>(keys[k]);
+    if (k == 0 || (keys[k] >> 32) != (keys[k - 1] >> 32)) cell.vertices.push_back(all[i]);
     remap[i] = static_cast<std::uint32_t>(cell.vertices.size() - 1);
   }
   for (Triangle& t : cell.triangles)
@@ -126,21 +128,20 @@ void Router::add(std::uint32_t cell, const Vertex& a, const Vertex& b, const Ver
 void Router::flush(std::uint32_t cell) {
   std::vector<Corner>& buffer = buffers_[cell];
   if (buffer.empty()) return;
+  // Sort (id, corner) keys once: the distinct vertices in id order and every corner's index.
+  scratch_keys_.resize(buffer.size() * 3);
+  for (std::size_t t = 0; t < buffer.size(); ++t)
+    for (int k = 0; k < 3; ++k) scratch_keys_[3 * t + k] = (std::uint64_t(buffer[t].v[k].id) << 32) | (3 * t + k);
+  std::sort(scratch_keys_.begin(), scratch_keys_.end());
   scratch_vertices_.clear();
-  for (const Corner& c : buffer)
-    for (const Vertex& v : c.v) scratch_vertices_.push_back(v);
-  std::sort(scratch_vertices_.begin(), scratch_vertices_.end(), [](const Vertex& a, const Vertex& b) { return a.id < b.id; });
-  scratch_vertices_.erase(std::unique(scratch_vertices_.begin(), scratch_vertices_.end(),
-                                      [](const Vertex& a, const Vertex& b) { return a.id == b.id; }),
-                          scratch_vertices_.end());
-  scratch_triangles_.clear();
-  auto local = [&](std::uint32_t id) {
-    return static_cast<std::uint32_t>(
-        std::lower_bound(scratch_vertices_.begin(), scratch_vertices_.end(), id,
-                         [](const Vertex& v, std::uint32_t x) { return v.id < x; }) -
-        scratch_vertices_.begin());
-  };
-  for (const Corner& c : buffer) scratch_triangles_.push_back({{local(c.v[0].id), local(c.v[1].id), local(c.v[2].id)}, c.source});
+  scratch_triangles_.resize(buffer.size());
+  for (std::size_t k = 0; k < scratch_keys_.size(); ++k) {
+    const auto corner = static_cast<std::uint32_t>(scratch_keys_[k]);
+    if (k == 0 || (scratch_keys_[k] >> 32) != (scratch_keys_[k - 1] >> 32))
+      scratch_vertices_.push_back(buffer[corner / 3].v[corner % 3]);
+    scratch_triangles_[corner / 3].v[corner % 3] = static_cast<std::uint32_t>(scratch_vertices_.size() - 1);
+  }
+  for (std::size_t t = 0; t < buffer.size(); ++t) scratch_triangles_[t].source = buffer[t].source;
   blocks_[cell].push_back(writeBlock(file_, scratch_vertices_, scratch_triangles_));
   buffer.clear();
 }

@@ -114,6 +114,7 @@ class Router {
   std::vector<std::vector<Corner>> buffers_;
   std::vector<std::vector<Extent>> blocks_;
   std::vector<std::uint64_t> counts_;
+  std::vector<std::uint64_t> scratch_keys_;
   std::vector<Vertex> scratch_vertices_;
   std::vector<Triangle> scratch_triangles_;
 };
