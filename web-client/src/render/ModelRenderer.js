@@ -5,6 +5,8 @@
 import * as THREE from 'three';
 import { buildShaderVariant, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
 
+const kMeasuredChunks = 4096;
+
 export class ModelRenderer {
   constructor(index, decoderPool) {
     this.index = index;
@@ -119,14 +121,16 @@ export class ModelRenderer {
     this.meshes_.set(node.id, mesh);
     let gpuBytes = result.indices.byteLength;
     for (const a of Object.values(geometry.attributes)) gpuBytes += a.array.byteLength;
-    performance.measure('patina:decode-result', { start: started, detail: node.id });
-    if (this.uploader_) this.upload_(mesh, node);
+    // the timeline keeps every entry: measure the first kMeasuredChunks chunks, not a whole session
+    const measured = (this.measuredChunks_ = (this.measuredChunks_ ?? 0) + 1) <= kMeasuredChunks;
+    if (measured) performance.measure('patina:decode-result', { start: started, detail: node.id });
+    if (this.uploader_) this.upload_(mesh, node, measured);
     return { value: mesh, gpuBytes };
   }
 
   // A draw of zero indices makes three.js create the node's vertex buffers, index buffer and
   // vertex array now (WebGLObjects.update + WebGLBindingStates.setup) and rasterize nothing.
-  upload_(mesh, node) {
+  upload_(mesh, node, measured) {
     const started = performance.now();
     const { renderer, camera } = this.uploader_;
     const geometry = mesh.geometry;
@@ -141,7 +145,7 @@ export class ModelRenderer {
     parent?.add(mesh);
     mesh.visible = false;
     geometry.groups = groups;
-    performance.measure('patina:upload', { start: started, detail: node.id });
+    if (measured) performance.measure('patina:upload', { start: started, detail: node.id });
   }
 
   buildGeometry_(decoded) {
