@@ -1,6 +1,9 @@
 #include "color/color_mapping.h"
 
+#include <malloc.h>
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -12,6 +15,35 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Every photo's buffers (maps, undistorted pixels, masks, weights: ~60 B per pixel) are large
+// enough for glibc to mmap each one and unmap it on free, so every photo faulted in and zeroed
+// fresh pages: 2.4 GB for 8 photos of 5 MP, about half of the stage's wall time on a VM (perf:
+// exc_page_fault + clear_page). While a mapping runs, freed blocks stay in the heap for the next
+// photo's buffers of the same sizes; at the end the defaults come back and malloc_trim returns
+// the memory. Nested or concurrent mappings share one scope (the first in sets, the last out
+// restores).
+class HeapReuseScope {
+ public:
+  HeapReuseScope() {
+    if (depth_.fetch_add(1) == 0) {
+      mallopt(M_MMAP_MAX, 0);
+      mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+    }
+  }
+  ~HeapReuseScope() {
+    if (depth_.fetch_sub(1) == 1) {
+      mallopt(M_MMAP_MAX, 65536);            // glibc's defaults
+      mallopt(M_TRIM_THRESHOLD, 128 * 1024);
+      malloc_trim(0);
+    }
+  }
+  HeapReuseScope(const HeapReuseScope&) = delete;
+  HeapReuseScope& operator=(const HeapReuseScope&) = delete;
+
+ private:
+  static inline std::atomic<int> depth_{0};
+};
 
 // One image's sample of one point: the bilinear colour over the visible pixels of its 2x2
 // footprint, weighted by the packed weight mask.
@@ -234,6 +266,7 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
                                                 std::span<const Vec3f> normals,
                                                 const std::vector<ColorPhoto>& photos,
                                                 const ColorMappingOptions& options) {
+  const HeapReuseScope heap_reuse;
   const std::size_t n = positions.size();
   std::vector<MeshCamera> cameras;
   for (const ColorPhoto& photo : photos) cameras.emplace_back(photo.camera, origin);
