@@ -7,12 +7,15 @@
 //   2. bytes and time to reach the error target for three fixed views, versus the bytes of the
 //      ideal cut (the cut CutSelector picks for that view with every chunk resident);
 //   3. frame time with a 2M-triangle budget on a generated 2M-triangle relief vs a 0.5M budget.
-// Usage: node tests/bench/web_client_bench.mjs [--runs 5] [--skip-large] [--ttff-only] [--baseline-web DIR]
+//      With --browser-ui-ab a second Chromium that keeps its omnibox-popup preload (PatinaStack.js
+//      `browserUiFlag`, off in every other test) opens the same model alternately, to show what
+//      that browser-UI work costs the page on this machine.
+// Usage: node tests/bench/web_client_bench.mjs [--runs 5] [--skip-large] [--ttff-only] [--baseline-web DIR] [--browser-ui-ab]
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, launchChromium, openPage, paths, requireFiles, waitIdle } from '../e2e/PatinaStack.js';
+import { PatinaServer, browserUiFlag, chromiumArgs, launchChromium, openPage, paths, requireFiles, waitIdle } from '../e2e/PatinaStack.js';
 import { PatchIndex } from '../../web-client/src/core/PatchIndex.js';
 import { CutSelector } from '../../web-client/src/core/CutSelector.js';
 import { ViewFrustum } from '../../web-client/src/core/ViewFrustum.js';
@@ -22,11 +25,13 @@ const runs = Number(args[args.indexOf('--runs') + 1] || 5) || 5;
 const skipLarge = args.includes('--skip-large');
 const ttffOnly = args.includes('--ttff-only');
 const baselineWeb = args.includes('--baseline-web') ? path.resolve(args[args.indexOf('--baseline-web') + 1]) : null;
+const browserUiAb = args.includes('--browser-ui-ab');
 const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
 
 requireFiles();
 const server = await new PatinaServer({ workers: 1 }).start();
 const browser = await launchChromium();
+const browserWithUi = browserUiAb ? await launchChromium(chromiumArgs.filter((a) => a !== browserUiFlag)) : null;
 try {
   const igea = await server.bake('igea', path.join(paths.shared, 'igea.ply'), { version: 1, kind: 'print', effects: { ambientOcclusion: { rays: 16 } } });
   console.log(`igea baked in ${igea.seconds.toFixed(1)} s: ${igea.model.stats.nodes} nodes, ${(igea.model.stats.bytes / 1048576).toFixed(2)} MB`);
@@ -34,16 +39,17 @@ try {
   const index = PatchIndex.parse(await (await fetch(indexUrl)).json(), indexUrl, indexUrl);
 
   // 1. time to first frame
-  const configs = [{ label: 'this bundle', server, model: igea, ttff: [], marks: {} }];
+  const configs = [{ label: 'this bundle', server, model: igea, browser, ttff: [], marks: {} }];
+  if (browserWithUi) configs.push({ label: 'this bundle, browser UI preload on', server, model: igea, browser: browserWithUi, ttff: [], marks: {} });
   let baselineServer = null;
   if (baselineWeb) {
     baselineServer = await new PatinaServer({ workers: 1, web: baselineWeb }).start();
     const model = await baselineServer.bake('igea', path.join(paths.shared, 'igea.ply'), { version: 1, kind: 'print', effects: { ambientOcclusion: { rays: 16 } } });
-    configs.push({ label: `baseline ${baselineWeb}`, server: baselineServer, model, ttff: [], marks: {} });
+    configs.push({ label: `baseline ${baselineWeb}`, server: baselineServer, model, browser, ttff: [], marks: {} });
   }
   for (let i = 0; i < runs; ++i) {
     for (const c of configs) {
-      const page = await openPage(browser);
+      const page = await openPage(c.browser);
       await page.goto(`${c.server.url}/view/${c.model.model.id}`);
       await page.waitForFunction(() => window.patinaStats?.firstFrameMs, null, { timeout: 20000 });
       const r = await page.evaluate(() => {
@@ -134,6 +140,7 @@ try {
     fs.rmSync(dir, { recursive: true, force: true });
   }
 } finally {
+  await browserWithUi?.close();
   await browser.close();
   await server.stop();
 }

@@ -144,12 +144,18 @@ export class PatinaServer {
   }
 }
 
-export async function launchChromium() {
+// Chromium 156 preloads its omnibox popup (a WebUI page: chrome://omnibox-popup.top-chrome, its
+// own renderer process) for every new browser window, and each Playwright context opens one: on
+// the 2-core test machine that renderer parses ~1 s of browser-UI script while our page loads.
+// A user's browser has done it once, long before they open a model, so the harness turns it off
+// (docs/benchmarks.md "Web client": time to first frame 711 -> 423 ms with it off, one run).
+export const browserUiFlag = '--disable-features=WebUIOmniboxPopup,WebUIOmniboxAimPopup,WebUIOmniboxFullPopup';
+export const chromiumArgs = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
+  '--use-angle=swiftshader', '--enable-unsafe-swiftshader', browserUiFlag];
+
+export async function launchChromium(args = chromiumArgs) {
   const { chromium } = require('playwright-core');
-  return chromium.launch({
-    executablePath: paths.chromium,
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-  });
+  return chromium.launch({ executablePath: paths.chromium, args });
 }
 
 /**
