@@ -13,6 +13,7 @@ export class ModelRenderer {
     this.pool = decoderPool;
     this.group = new THREE.Group();
     this.meshes_ = new Map();
+    this.measuredChunks_ = 0;  // chunks whose decode-result/upload went on the performance timeline
     const variant = buildShaderVariant(index.attributes, { sky: index.sky ?? null });
     this.features = variant.features;
     this.encodings_ = new Map(index.attributes.map((a) => [a.name, a]));
@@ -122,7 +123,7 @@ export class ModelRenderer {
     let gpuBytes = result.indices.byteLength;
     for (const a of Object.values(geometry.attributes)) gpuBytes += a.array.byteLength;
     // the timeline keeps every entry: measure the first kMeasuredChunks chunks, not a whole session
-    const measured = (this.measuredChunks_ = (this.measuredChunks_ ?? 0) + 1) <= kMeasuredChunks;
+    const measured = ++this.measuredChunks_ <= kMeasuredChunks;
     if (measured) performance.measure('patina:decode-result', { start: started, detail: node.id });
     if (this.uploader_) this.upload_(mesh, node, measured);
     return { value: mesh, gpuBytes };
