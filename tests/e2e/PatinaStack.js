@@ -148,7 +148,7 @@ export class PatinaServer {
 // own renderer process) for every new browser window, and each Playwright context opens one: on
 // the 2-core test machine that renderer parses ~1 s of browser-UI script while our page loads.
 // A user's browser has done it once, long before they open a model, so the harness turns it off
-// (docs/benchmarks.md "Web client": time to first frame 711 -> 423 ms with it off, one run).
+// (docs/benchmarks.md "Web client": time to first frame 714 -> 427 ms median with it off, one alternating run).
 export const browserUiFlag = '--disable-features=WebUIOmniboxPopup,WebUIOmniboxAimPopup,WebUIOmniboxFullPopup';
 export const chromiumArgs = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
   '--use-angle=swiftshader', '--enable-unsafe-swiftshader', browserUiFlag];

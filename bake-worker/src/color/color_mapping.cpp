@@ -22,7 +22,8 @@ double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(
 // exc_page_fault + clear_page). While a mapping runs, freed blocks stay in the heap for the next
 // photo's buffers of the same sizes; at the end the defaults come back and malloc_trim returns
 // the memory. Nested or concurrent mappings share one scope (the first in sets, the last out
-// restores).
+// restores). Restoring is not exact: any mallopt call turns off glibc's dynamic mmap threshold,
+// so after a mapping the process keeps the static 128 KiB threshold (glibc's starting value).
 class HeapReuseScope {
  public:
   HeapReuseScope() {
