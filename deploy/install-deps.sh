@@ -9,6 +9,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 packages=(
   build-essential cmake ninja-build pkg-config git curl ca-certificates
   clang libclang-rt-14-dev                       # fuzzers (libFuzzer) and sanitizers
+  clang-format clang-tidy                        # deploy/lint.sh (ctest test `lint`)
   libboost1.81-dev                               # Asio + Beast (header-only)
   nlohmann-json3-dev
   libdraco-dev draco                             # Draco library and draco_encoder/decoder tools

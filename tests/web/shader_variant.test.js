@@ -1,6 +1,6 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { buildShaderVariant, featuresOf, shAttributeSlices, shBasis, shLighting } from '../../web-client/src/render/ShaderVariant.js';
+import { buildShaderVariant, shAttributeSlices, shBasis, shLighting } from '../../web-client/src/render/ShaderVariant.js';
 
 const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
 const normal = { name: 'normal', dracoId: 1, type: 'float32', components: 3 };
@@ -17,7 +17,7 @@ test('aoModulatesAmbient', () => {
   const { features, vertexShader, fragmentShader } = buildShaderVariant([position, normal, { name: 'ao', dracoId: 2, type: 'uint8', components: 1 }]);
   assert.equal(features.ao, true);
   assert.match(vertexShader, /in float ao;/);
-  assert.match(fragmentShader, /float occlusion = vAo;\n  float staticLight = uAmbient \* occlusion;/);
+  assert.match(fragmentShader, /float occlusion = vAo;\n {2}float staticLight = uAmbient \* occlusion;/);
   assert.ok(!/uShLight/.test(vertexShader));
 });
 

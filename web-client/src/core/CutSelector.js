@@ -124,11 +124,9 @@ export class CutSelector {
           if (cut.stopReason === 'complete') cut.stopReason = 'missing';
           continue;
         } else if (cut.triangles + refinementCost(node) > this.triangleBudget) {
-          stopped = true;
           cut.stopReason = 'triangles';
           break;
         } else if (cut.gpuBytes + this.gpuBytes(node) > this.gpuBudget) {
-          stopped = true;
           cut.stopReason = 'memory';
           break;
         } else {

@@ -51,7 +51,7 @@ export function decodeNodePatches(draco, patches, attributes, label = 'chunk') {
         draco._free(ptr);
         const arrays = {};
         for (const a of attributes) {
-          let attribute = decoder.GetAttributeByUniqueId(mesh, a.dracoId);
+          const attribute = decoder.GetAttributeByUniqueId(mesh, a.dracoId);
           if (!attribute || attribute.ptr === 0) throw new Error(`${label}: patch ${k}: attribute "${a.name}" (draco id ${a.dracoId}) missing`);
           const components = attribute.num_components();
           const type = a.name === 'position' || a.name === 'normal' ? 'float32' : a.type;
