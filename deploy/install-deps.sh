@@ -57,3 +57,17 @@ if [ -f "$here/web-client/package-lock.json" ]; then
     echo "install-deps: web-client/node_modules matches package-lock.json"
   fi
 fi
+
+# The outside OpenAPI tools of tests/contract/ (Redocly, Stoplight Prism) from their own
+# committed lockfile, the same way.
+if [ -f "$here/tests/contract/package-lock.json" ]; then
+  stamp="$here/tests/contract/node_modules/.patina-lock-sha256"
+  want="$(sha256sum "$here/tests/contract/package-lock.json" | cut -d' ' -f1)"
+  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+    echo "install-deps: npm ci in tests/contract/"
+    (cd "$here/tests/contract" && npm ci --no-audit --no-fund --loglevel=error)
+    echo "$want" > "$stamp"
+  else
+    echo "install-deps: tests/contract/node_modules matches package-lock.json"
+  fi
+fi

@@ -6,19 +6,1047 @@ info:
     DESIGN.md "HTTP API v1" as patina-server implements it (server/README.md).
     Errors are JSON `{"error": {"code", "message"}}` with the HTTP status of their class
     (400 invalid_argument, 401 unauthorized, 403 forbidden, 404 not_found, 409 conflict,
-    412/428 preconditions, 413 too large, 415 content type, 416 range, 431 header too large,
-    503 too many connections). Tokens are `Authorization: Bearer <token>`; roles
-    viewer < staff < admin. "viewer*" routes are open for public models and need a viewer
-    token for private ones. JSON responses are gzip-compressed when the client accepts it.
-    tests/unit/server/openapi_test.cpp checks that every route below is registered and vice versa.
+    412/428 preconditions, 413 too large, 415 content type, 416 range, 426 upgrade required,
+    500 internal). Tokens are `Authorization: Bearer <token>`; roles viewer < staff < admin.
+    A token that is given must be known, on every route, public ones included (else 401).
+    "viewer*" routes are open for public models and need a viewer token for private ones.
+    JSON responses are gzip-compressed when the client accepts it.
+
+    Answered before any route is chosen, so listed here and not under each operation: 400 for
+    a malformed request or a path with dot segments, 404 for a path no route serves, 405 for a
+    method a path does not allow, 431 for a header over the limit, 503 when the server has too
+    many connections, and 204 for a CORS preflight (OPTIONS with Access-Control-Request-Method).
+    Every GET route also answers HEAD (the same status and headers, no body).
+
+    tests/unit/server/openapi_test.cpp checks that every route below is registered and vice
+    versa; tests/contract/ lints this file with Redocly and walks every route through Stoplight
+    Prism's validating proxy in front of a real server.
+  license:
+    name: Proprietary
+    url: https://example.invalid/patina/license
 servers:
   - url: http://127.0.0.1:8080
+security: []
+tags:
+  - name: service
+    description: health and the web client
+  - name: models
+    description: models, their inputs and bakes
+  - name: versions
+    description: published versions (index and chunks)
+  - name: hotspots
+    description: hot spots of a model
+  - name: layouts
+    description: the viewer layout of a model
+  - name: color
+    description: the colour quality report and staff adjustments
+  - name: jobs
+    description: bake jobs
+  - name: uploads
+    description: resumable uploads (tus 1.0 core with creation and termination)
+paths:
+  /api/health:
+    get:
+      operationId: getHealth
+      tags: [service]
+      summary: liveness and version
+      responses:
+        "200":
+          description: the server is up
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, version, api]
+                properties:
+                  status: {type: string, enum: [ok]}
+                  version: {type: string, example: 0.1.0}
+                  api: {type: integer, enum: [1]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/models:
+    get:
+      operationId: listModels
+      tags: [models]
+      summary: list models (private ones only with a token)
+      security: [{}, {bearer: []}]
+      responses:
+        "200":
+          description: the models
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [models]
+                properties:
+                  models: {type: array, items: {$ref: "#/components/schemas/Model"}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "500": {$ref: "#/components/responses/Internal"}
+    post:
+      operationId: createModel
+      tags: [models]
+      summary: create a model (staff)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [name]
+              properties:
+                name: {type: string, minLength: 1, maxLength: 200, description: no control characters}
+                scene: {$ref: "#/components/schemas/Scene"}
+                public: {type: boolean, default: true}
+      responses:
+        "201":
+          description: the created model
+          headers:
+            Location: {$ref: "#/components/headers/Location"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Model"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: getModel
+      tags: [models]
+      summary: one model (viewer*)
+      security: [{}, {bearer: []}]
+      responses:
+        "200":
+          description: the model
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Model"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/mesh:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    put:
+      operationId: putMesh
+      tags: [models]
+      summary: upload the mesh, streamed and hashed (staff); queues a bake
+      security: [{bearer: []}]
+      parameters:
+        - name: filename
+          in: query
+          description: "the file name (its extension picks the format: .ply, .obj, .stl); letters, digits, '.', '-', '_'"
+          schema: {type: string, default: mesh, maxLength: 100}
+      requestBody:
+        required: true
+        description: the whole file (PLY, OBJ or STL), streamed to disk
+        content:
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+          model/ply:
+            schema: {$ref: "#/components/schemas/Binary"}
+          model/obj:
+            schema: {$ref: "#/components/schemas/Binary"}
+          model/stl:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/sla:
+            schema: {$ref: "#/components/schemas/Binary"}
+          text/plain:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "202":
+          description: stored; a bake is queued
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job, upload]
+                properties:
+                  job: {type: integer, description: the queued job}
+                  upload: {$ref: "#/components/schemas/StoredFile"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/photos/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: "the photo's name as the camera registration names it; letters, digits, '.', '-', '_'"
+        schema: {type: string, maxLength: 100}
+    put:
+      operationId: putPhoto
+      tags: [models]
+      summary: upload one photo (staff)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        description: the image file, streamed to disk
+        content:
+          image/jpeg:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/png:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/tiff:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/x-exr:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "201":
+          description: stored as one of the model's photos
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StoredUpload"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/cameras:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    put:
+      operationId: putCameras
+      tags: [models]
+      summary: upload the camera registration (staff)
+      security: [{bearer: []}]
+      parameters:
+        - name: filename
+          in: query
+          description: "the file name (Bundler .out, COLMAP .txt or .json); letters, digits, '.', '-', '_'"
+          schema: {type: string, default: cameras, maxLength: 100}
+      requestBody:
+        required: true
+        description: the camera registration file, streamed to disk
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/Binary"}
+          text/plain:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "201":
+          description: stored as the model's cameras
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StoredUpload"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/attach:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    post:
+      operationId: attachUpload
+      tags: [models]
+      summary: attach a completed (tus) upload as mesh, photo or cameras (staff); a mesh queues a bake
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [upload]
+              properties:
+                upload: {type: string, description: the tus upload id}
+                as: {type: string, enum: [mesh, photo, cameras], default: mesh}
+                name: {type: string, description: "the photo's name (as photo; default the upload's file name)"}
+                filename: {type: string, description: "the mesh file name (as mesh; default the upload's file name)"}
+      responses:
+        "200":
+          description: attached as a photo or the cameras
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StoredUpload"}
+        "202":
+          description: attached as the mesh; a bake is queued
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job, upload]
+                properties:
+                  job: {type: integer}
+                  upload: {$ref: "#/components/schemas/StoredFile"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/bake:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    post:
+      operationId: bakeModel
+      tags: [models]
+      summary: queue a bake of the model's inputs, optionally with a new scene (staff)
+      security: [{bearer: []}]
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                scene: {$ref: "#/components/schemas/Scene"}
+      responses:
+        "202":
+          description: a bake is queued
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job]
+                properties:
+                  job: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/color:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: getColorReport
+      tags: [color]
+      summary: the colour quality report of the current version (viewer*) and the staff adjustments
+      description: |
+        Thesis §3.6. `images` is the per-photo report of the current version's bakeColor stage
+        (from the job that baked it), in camera order; `adjustments` is the model's scene
+        `effects.color.images` now (what the next bake uses; a queued or running re-bake has not
+        published it yet). `report` and `images` are null / empty until a version was baked with
+        `effects.color`, photos and cameras.
+      security: [{}, {bearer: []}]
+      responses:
+        "200":
+          description: the report
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/ColorReport"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/color/images/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: a photo name of the model
+        schema: {type: string}
+    put:
+      operationId: putColorImage
+      tags: [color]
+      summary: adjust one photo of the colour bake and re-bake (staff); only bakeColor re-runs
+      description: |
+        Updates the model's scene `effects.color.images[name]` (members not given keep their
+        value; defaults are dropped from the canonical scene) and queues a bake. `correction`
+        is `"proposed"` (copy the matrix the current report proposes), `null` (remove), or 16
+        numbers (row-major 4x4 affine in XYZ, last row 0 0 0 1).
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                weight: {type: number, enum: [1, 0.5, 0.25]}
+                excluded: {type: boolean}
+                correction:
+                  oneOf:
+                    - {type: string, enum: [proposed]}
+                    - {type: array, items: {type: number}, minItems: 16, maxItems: 16}
+                    - {type: string, nullable: true, enum: [null], description: remove the correction}
+      responses:
+        "202":
+          description: the adjustment is stored and a bake is queued
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [job, photo, adjustment]
+                properties:
+                  job: {type: integer}
+                  photo: {type: string}
+                  adjustment: {type: object, description: "the canonical entry of effects.color.images for this photo"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/index.json:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+    get:
+      operationId: getIndex
+      tags: [versions]
+      summary: the index of a published version (viewer*); strong ETag, immutable, gzip
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the index (DESIGN.md "HTTP API v1")
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Index"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/nodes/{node}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+      - name: node
+        in: path
+        required: true
+        description: the node id (the index's `nodes[].url` is relative to the index)
+        schema: {type: integer, minimum: 0}
+    get:
+      operationId: getChunk
+      tags: [versions]
+      summary: one node's chunk (viewer*); strong ETag, immutable, Range
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+        - name: Range
+          in: header
+          description: "one range: bytes=a-b, bytes=a- or bytes=-n"
+          schema: {type: string}
+        - name: If-Range
+          in: header
+          description: the chunk's ETag; a Range is honoured only while it matches
+          schema: {type: string}
+      responses:
+        "200":
+          description: the chunk (standalone Draco bitstreams, one per patch)
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            application/octet-stream:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "206":
+          description: the requested range
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Content-Range:
+              required: true
+              description: "bytes a-b/size"
+              schema: {type: string}
+          content:
+            application/octet-stream:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "416":
+          description: the range is not satisfiable
+          headers:
+            Content-Range:
+              required: true
+              description: "bytes */size"
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/hotspots:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: listHotspots
+      tags: [hotspots]
+      summary: hot spots in display order (viewer*), with an ETag of the list
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the hot spots
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [hotspots]
+                properties:
+                  hotspots: {type: array, items: {$ref: "#/components/schemas/Hotspot"}}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+    post:
+      operationId: createHotspot
+      tags: [hotspots]
+      summary: create a hot spot (staff)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/HotspotInput"}
+      responses:
+        "201":
+          description: the created hot spot
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Location: {$ref: "#/components/headers/Location"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Hotspot"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/hotspots/{hid}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: hid
+        in: path
+        required: true
+        description: the hot spot id
+        schema: {type: integer, minimum: 1}
+    get:
+      operationId: getHotspot
+      tags: [hotspots]
+      summary: one hot spot (viewer*), with its ETag
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the hot spot
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Hotspot"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+    put:
+      operationId: updateHotspot
+      tags: [hotspots]
+      summary: replace a hot spot (staff); If-Match with its ETag is required
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfMatch"}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/HotspotInput"}
+      responses:
+        "200":
+          description: the updated hot spot, with its new ETag
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Hotspot"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "412": {$ref: "#/components/responses/PreconditionFailed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "428": {$ref: "#/components/responses/PreconditionRequired"}
+        "500": {$ref: "#/components/responses/Internal"}
+    delete:
+      operationId: deleteHotspot
+      tags: [hotspots]
+      summary: delete a hot spot (staff); If-Match with its ETag is required
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfMatch"}
+      responses:
+        "204": {description: deleted}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "412": {$ref: "#/components/responses/PreconditionFailed"}
+        "428": {$ref: "#/components/responses/PreconditionRequired"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/layout:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: getLayout
+      tags: [layouts]
+      summary: the viewer layout (viewer*), with its ETag
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the layout
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Layout"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+    put:
+      operationId: putLayout
+      tags: [layouts]
+      summary: store the layout (staff); If-Match with its ETag is required once one exists
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfMatch"}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/Layout"}
+      responses:
+        "200":
+          description: the stored layout, with its new ETag
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Layout"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "412": {$ref: "#/components/responses/PreconditionFailed"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "428": {$ref: "#/components/responses/PreconditionRequired"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/jobs/{job}:
+    parameters:
+      - name: job
+        in: path
+        required: true
+        description: the job id
+        schema: {type: integer, minimum: 1}
+    get:
+      operationId: getJob
+      tags: [jobs]
+      summary: job state, stage, progress and per-stage timings (staff)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the job
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+    delete:
+      operationId: cancelJob
+      tags: [jobs]
+      summary: cancel a queued or running job (staff)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the cancelled job
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/uploads:
+    options:
+      operationId: tusDiscover
+      tags: [uploads]
+      summary: tus 1.0 discovery
+      responses:
+        "204":
+          description: "the tus headers: Tus-Version, Tus-Extension (creation,termination) and Tus-Max-Size"
+          headers:
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+            Tus-Version:
+              required: true
+              schema: {type: string, enum: [1.0.0]}
+            Tus-Extension:
+              required: true
+              schema: {type: string, example: "creation,termination"}
+            Tus-Max-Size:
+              required: true
+              description: the upload limit in bytes
+              schema: {type: integer}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+    post:
+      operationId: tusCreate
+      tags: [uploads]
+      summary: tus creation (staff)
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/TusResumable"}
+        - name: Upload-Length
+          in: header
+          required: true
+          description: the total size in bytes
+          schema: {type: integer, minimum: 0}
+        - name: Upload-Metadata
+          in: header
+          description: "comma-separated 'key base64(value)' pairs; filename is kept (format detection)"
+          schema: {type: string}
+      responses:
+        "201":
+          description: created; Location is the upload's URL
+          headers:
+            Location: {$ref: "#/components/headers/Location"}
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+            Upload-Offset: {$ref: "#/components/headers/UploadOffset"}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, length, offset]
+                properties:
+                  id: {type: string, description: the upload id (32 hex characters)}
+                  length: {type: integer}
+                  offset: {type: integer, enum: [0]}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "412": {$ref: "#/components/responses/TusVersionMismatch"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/uploads/{upload}:
+    parameters:
+      - name: upload
+        in: path
+        required: true
+        description: the upload id (32 hex characters)
+        schema: {type: string}
+    head:
+      operationId: tusHead
+      tags: [uploads]
+      summary: tus offset (staff); Cache-Control no-store
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the offsets, in headers
+          headers:
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+            Upload-Offset: {$ref: "#/components/headers/UploadOffset"}
+            Upload-Length:
+              required: true
+              schema: {type: integer}
+        "401": {description: "no token, or an unknown one (no body: HEAD)"}
+        "403": {description: "not a staff token (no body: HEAD)"}
+        "404": {description: "no such upload (no body: HEAD)"}
+    patch:
+      operationId: tusPatch
+      tags: [uploads]
+      summary: tus append (staff) at the stored offset
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/TusResumable"}
+        - name: Upload-Offset
+          in: header
+          required: true
+          description: the offset these bytes start at (the stored offset)
+          schema: {type: integer, minimum: 0}
+      requestBody:
+        required: true
+        content:
+          application/offset+octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "204":
+          description: appended; the upload is complete once Upload-Offset reaches Upload-Length
+          headers:
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+            Upload-Offset: {$ref: "#/components/headers/UploadOffset"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: Upload-Offset differs from the stored offset (given in Upload-Offset), or the upload is complete
+          headers:
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+        "412": {$ref: "#/components/responses/TusVersionMismatch"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+    delete:
+      operationId: tusDelete
+      tags: [uploads]
+      summary: tus termination (staff) of a partial upload
+      security: [{bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/TusResumable"}
+      responses:
+        "204":
+          description: removed
+          headers:
+            Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "412": {$ref: "#/components/responses/TusVersionMismatch"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/ws:
+    get:
+      operationId: openWebSocket
+      tags: [service]
+      summary: WebSocket (upgrade); job push and prioritised chunk requests
+      description: |
+        Token via Authorization or ?token=. Client text messages:
+        {"type":"subscribe","job":N} (staff), {"type":"unsubscribe","job":N},
+        {"type":"request","id":R,"url":"/api/models/1/versions/1/nodes/7","priority":P},
+        {"type":"cancel","id":R}. Server: {"type":"job","job":Job} on every change;
+        chunks as binary messages [u32 little-endian header length][header JSON
+        {"type":"chunk","id","url","etag","bytes"}][chunk bytes]; failures as
+        {"type":"error","id","status","message"}. Highest priority first; one message in flight.
+      security: [{}, {bearer: []}]
+      parameters:
+        - name: token
+          in: query
+          description: the bearer token, for browsers (which cannot set headers on a WebSocket)
+          schema: {type: string}
+      responses:
+        "101": {description: switching protocols}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "426": {$ref: "#/components/responses/UpgradeRequired"}
+  /:
+    get:
+      operationId: getWebClient
+      tags: [service]
+      summary: the web client (model list)
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200": {$ref: "#/components/responses/WebPage"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/WebClientMissing"}
+  /view/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        description: the model to view (the page reads it; the server serves the same page for any id)
+        schema: {type: string}
+    get:
+      operationId: getViewerPage
+      tags: [service]
+      summary: the web client (viewer of one model)
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200": {$ref: "#/components/responses/WebPage"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/WebClientMissing"}
+  /upload:
+    get:
+      operationId: getUploadPage
+      tags: [service]
+      summary: the web client (upload page; index.html when the bundle has no upload.html)
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200": {$ref: "#/components/responses/WebPage"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/WebClientMissing"}
 components:
   securitySchemes:
     bearer:
       type: http
       scheme: bearer
+      description: "a token from PATINA_ADMIN_TOKEN or `patina-server token create`; roles viewer < staff < admin"
+  parameters:
+    ModelId:
+      name: id
+      in: path
+      required: true
+      description: the model id
+      schema: {type: integer, minimum: 1}
+    VersionNumber:
+      name: version
+      in: path
+      required: true
+      description: the version number (1, 2, … per model)
+      schema: {type: integer, minimum: 1}
+    IfNoneMatch:
+      name: If-None-Match
+      in: header
+      description: an ETag from an earlier answer; 304 when it still matches
+      schema: {type: string}
+    IfMatch:
+      name: If-Match
+      in: header
+      description: "the ETag of the version being changed; without it 428, with a stale one 412"
+      schema: {type: string}
+    TusResumable:
+      name: Tus-Resumable
+      in: header
+      required: true
+      description: the tus protocol version (412 without it)
+      schema: {type: string, enum: [1.0.0]}
+  headers:
+    ETag:
+      description: a strong entity tag
+      required: true
+      schema: {type: string}
+    CacheControl:
+      description: "public, max-age=31536000, immutable (published versions never change)"
+      required: true
+      schema: {type: string}
+    Location:
+      description: the URL of the created resource
+      required: true
+      schema: {type: string}
+    TusResumable:
+      description: the tus protocol version
+      required: true
+      schema: {type: string, enum: [1.0.0]}
+    UploadOffset:
+      description: the bytes stored so far
+      required: true
+      schema: {type: integer, minimum: 0}
+  responses:
+    BadRequest:
+      description: invalid request (the message names the field or header and why)
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Unauthorized:
+      description: no token where one is needed, or an unknown or malformed one
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Forbidden:
+      description: the token's role is too low (this route needs staff)
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotFound:
+      description: no such model, version, node, hot spot, layout, job, photo or upload
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Conflict:
+      description: "the resource is not in a state that allows this (no mesh yet, not complete, already finished)"
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    PreconditionFailed:
+      description: "the resource changed since that ETag (someone else edited it)"
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    PreconditionRequired:
+      description: If-Match is required and was not given
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    TusVersionMismatch:
+      description: no Tus-Resumable 1.0.0
+      headers:
+        Tus-Version:
+          required: true
+          schema: {type: string, enum: [1.0.0]}
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    PayloadTooLarge:
+      description: the body (or Upload-Length) is over the server's limit
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    UnsupportedMediaType:
+      description: the body has the wrong Content-Type
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    UpgradeRequired:
+      description: not a WebSocket upgrade request
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Internal:
+      description: an unexpected failure (logged); the server keeps serving
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotModified:
+      description: If-None-Match matched; no body
+      headers:
+        ETag: {$ref: "#/components/headers/ETag"}
+    WebPage:
+      description: the web client's page
+      headers:
+        ETag: {$ref: "#/components/headers/ETag"}
+      content:
+        text/html:
+          schema: {type: string}
+    WebClientMissing:
+      description: the web client is not installed (no --web bundle)
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
   schemas:
+    Binary:
+      type: string
+      format: binary
     Error:
       type: object
       required: [error]
@@ -27,28 +1055,51 @@ components:
           type: object
           required: [code, message]
           properties:
-            code: {type: string, example: invalid_argument}
+            code: {type: string, example: invalid_argument, description: "the error's class (invalid_argument, unauthorized, forbidden, not_found, failed_precondition, unsupported, resource_exhausted, internal, …)"}
             message: {type: string}
+    Scene:
+      type: object
+      description: 'the scene (DESIGN.md "Scene"); the server validates it and stores its canonical form'
+    StoredFile:
+      type: object
+      required: [id, sha256, size]
+      properties:
+        id: {type: string, description: "the upload's id (32 hex characters)"}
+        sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
+        size: {type: integer, minimum: 0}
+    StoredUpload:
+      type: object
+      required: [upload]
+      properties:
+        upload: {$ref: "#/components/schemas/StoredFile"}
     Model:
       type: object
+      required: [id, name, public, state, job, version, index, scene, attributes, stats]
       properties:
         id: {type: integer}
         name: {type: string}
         public: {type: boolean}
         state: {type: string, enum: [empty, queued, running, ready, failed]}
-        version: {type: integer, nullable: true}
+        version: {type: integer, nullable: true, description: the current version number}
         job: {type: integer, nullable: true, description: the latest job}
-        scene: {type: object, description: the canonical scene (DESIGN.md "Scene")}
-        attributes: {type: array, items: {type: object}}
-        stats: {type: object, properties: {nodes: {type: integer}, bytes: {type: integer}, triangles: {type: integer}}}
-        index: {type: string, nullable: true, description: URL of the current version's index}
+        scene: {$ref: "#/components/schemas/Scene"}
+        attributes: {type: array, items: {$ref: "#/components/schemas/Attribute"}}
+        stats:
+          type: object
+          description: empty until a version is published
+          properties:
+            nodes: {type: integer}
+            bytes: {type: integer}
+            triangles: {type: integer}
+        index: {type: string, nullable: true, description: "URL of the current version's index"}
     Job:
       type: object
+      required: [id, model, state, stage, progress, error, attempts, maxAttempts, stages, version]
       properties:
         id: {type: integer}
         model: {type: integer}
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
-        stage: {type: string}
+        stage: {type: string, description: the current stage (empty before the first)}
         progress: {type: number, minimum: 0, maximum: 1}
         error: {type: string, nullable: true}
         attempts: {type: integer}
@@ -62,21 +1113,89 @@ components:
               seconds: {type: number}
               fraction: {type: number}
               metrics: {type: object}
-        version: {type: integer, nullable: true}
+        version: {type: integer, nullable: true, description: the catalog id of the version it published}
+        created: {type: integer, description: ms since the epoch}
+        updated: {type: integer, description: ms since the epoch}
+    Attribute:
+      type: object
+      required: [name, dracoId, type, components]
+      properties:
+        name: {type: string, example: position}
+        dracoId: {type: integer}
+        type: {type: string, example: float32}
+        components: {type: integer}
+    Index:
+      type: object
+      required: [version, units, bounds, attributes, nodes]
+      properties:
+        version: {type: integer}
+        format: {type: string, example: patina-model/1}
+        units: {type: string}
+        origin: {type: array, items: {type: number}}
+        bounds:
+          type: object
+          properties:
+            min: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+            max: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        grid: {type: object}
+        attributes: {type: array, items: {$ref: "#/components/schemas/Attribute"}}
+        roots: {type: array, items: {type: integer}}
+        triangles: {type: integer}
+        nodes:
+          type: array
+          items:
+            type: object
+            required: [id, error, sphere, triangles, vertices, bytes, url, children, patches]
+            properties:
+              id: {type: integer}
+              level: {type: integer}
+              error: {type: number}
+              sphere: {type: array, items: {type: number}, minItems: 4, maxItems: 4, description: "x, y, z, r"}
+              triangles: {type: integer}
+              vertices: {type: integer, maximum: 65535}
+              bytes: {type: integer}
+              url: {type: string, description: the chunk's URL relative to the index}
+              children: {type: array, items: {type: integer}}
+              patches:
+                type: array
+                items:
+                  type: object
+                  required: [child, triangles, offset, size]
+                  properties:
+                    child: {type: integer, nullable: true, description: null for the sink}
+                    triangles: {type: integer}
+                    offset: {type: integer}
+                    size: {type: integer}
+    HotspotInput:
+      type: object
+      additionalProperties: false
+      required: [position, title]
+      description: "a hot spot as sent (id, revision and updated are accepted and ignored)"
+      properties:
+        position: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "finite, model units"}
+        normal: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "non-zero, stored normalised"}
+        title: {type: string, minLength: 1, maxLength: 200}
+        body: {type: string, description: "plain text or Markdown; HTML tags are removed; at most 20000 bytes"}
+        kind: {type: string, enum: [text, image, link, model], default: text}
+        target: {type: string, nullable: true, description: "http(s) URL for image/link, a model id for model, none for text"}
+        ordinal: {type: integer, minimum: -1000000, maximum: 1000000, description: display order}
+        id: {type: integer}
+        revision: {type: integer}
+        updated: {type: integer}
     Hotspot:
       type: object
-      required: [position, title]
+      required: [id, position, normal, title, body, kind, target, ordinal, revision, updated]
       properties:
-        id: {type: integer, readOnly: true}
-        position: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: finite, model units}
-        normal: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: non-zero, stored normalised}
-        title: {type: string, minLength: 1, maxLength: 200}
-        body: {type: string, maxLength: 20000, description: plain text or Markdown; HTML tags are removed}
+        id: {type: integer}
+        position: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        normal: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        title: {type: string}
+        body: {type: string}
         kind: {type: string, enum: [text, image, link, model]}
-        target: {type: string, nullable: true, description: "http(s) URL for image/link, a model id for model, none for text"}
-        ordinal: {type: integer, description: display order}
-        revision: {type: integer, readOnly: true}
-        updated: {type: integer, readOnly: true, description: ms since the epoch}
+        target: {type: string, nullable: true}
+        ordinal: {type: integer}
+        revision: {type: integer}
+        updated: {type: integer, description: ms since the epoch}
     Layout:
       type: object
       additionalProperties: false
@@ -88,14 +1207,15 @@ components:
           maxItems: 64
           items:
             type: object
+            additionalProperties: false
             required: [id, kind]
             properties:
-              id: {type: string}
+              id: {type: string, description: "letters, digits, '.', '-', '_'; unique"}
               kind: {type: string, enum: [viewer, text, image, hotspots, models]}
               title: {type: string}
-              model: {type: integer}
+              model: {type: integer, minimum: 1}
               text: {type: string}
-              src: {type: string}
+              src: {type: string, description: an http(s) URL}
               x: {type: number, minimum: 0, maximum: 1}
               y: {type: number, minimum: 0, maximum: 1}
               w: {type: number, minimum: 0, maximum: 1}
@@ -106,339 +1226,48 @@ components:
           maxItems: 64
           items:
             type: object
+            additionalProperties: false
             required: [label, action]
             properties:
-              label: {type: string}
+              label: {type: string, minLength: 1, maxLength: 200}
               action: {type: string, enum: [resetView, toggleHotspots, toggleLight, toggleAttribute, link]}
               target: {type: string}
               panel: {type: string}
-security: []
-paths:
-  /api/health:
-    get:
-      summary: liveness and version
-      responses:
-        "200": {description: '{"status":"ok","version":"0.1.0","api":1}'}
-  /api/models:
-    get:
-      summary: list models (private ones only with a token)
-      responses:
-        "200": {description: '{"models":[Model]}'}
-    post:
-      summary: create a model (staff)
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json:
-            schema:
-              type: object
-              required: [name]
-              properties:
-                name: {type: string, minLength: 1, maxLength: 200}
-                scene: {type: object}
-                public: {type: boolean, default: true}
-      responses:
-        "201": {description: the Model}
-        "400": {description: invalid name or scene (message names the field)}
-        "415": {description: not application/json}
-  /api/models/{id}:
-    get:
-      summary: one model (viewer*)
-      responses:
-        "200": {description: the Model}
-        "404": {description: no such model}
-  /api/models/{id}/mesh:
-    put:
-      summary: upload the mesh, streamed and hashed (staff); queues a bake
-      security: [{bearer: []}]
-      parameters:
-        - {name: filename, in: query, schema: {type: string}, description: "letters, digits, . - _"}
-      requestBody:
-        content:
-          application/octet-stream: {}
-          model/ply: {}
-          model/obj: {}
-          model/stl: {}
-          text/plain: {}
-      responses:
-        "202": {description: '{"job":N,"upload":{"id","sha256","size"}}'}
-        "413": {description: over the upload limit}
-        "415": {description: wrong content type}
-  /api/models/{id}/photos/{name}:
-    put:
-      summary: upload one photo (staff)
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          image/jpeg: {}
-          image/png: {}
-          image/tiff: {}
-          image/x-exr: {}
-      responses:
-        "201": {description: '{"upload":{...}}'}
-  /api/models/{id}/cameras:
-    put:
-      summary: upload the camera registration (staff)
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json: {}
-          text/plain: {}
-      responses:
-        "201": {description: '{"upload":{...}}'}
-  /api/models/{id}/attach:
-    post:
-      summary: attach a completed (tus) upload as mesh, photo or cameras (staff); a mesh queues a bake
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json:
-            schema:
-              type: object
-              required: [upload]
-              properties:
-                upload: {type: string}
-                as: {type: string, enum: [mesh, photo, cameras], default: mesh}
-                name: {type: string}
-                filename: {type: string}
-      responses:
-        "202": {description: '{"job":N,"upload":{...}} for a mesh'}
-        "200": {description: '{"upload":{...}} for a photo or cameras'}
-        "409": {description: the upload is not complete}
-  /api/models/{id}/bake:
-    post:
-      summary: queue a bake of the model's inputs, optionally with a new scene (staff)
-      security: [{bearer: []}]
-      requestBody:
-        required: false
-        content:
-          application/json:
-            schema: {type: object, properties: {scene: {type: object}}}
-      responses:
-        "202": {description: '{"job":N}'}
-        "409": {description: the model has no mesh}
-  /api/models/{id}/color:
-    get:
-      summary: the colour quality report of the current version (viewer*) and the staff adjustments
-      description: |
-        Thesis §3.6. `images` is the per-photo report of the current version's bakeColor stage
-        (from the job that baked it), in camera order; `adjustments` is the model's scene
-        `effects.color.images` now (what the next bake uses; a queued or running re-bake has not
-        published it yet). `report` and `images` are null / empty until a version was baked with
-        `effects.color`, photos and cameras.
-      responses:
-        "200":
-          description: the report
-          content:
-            application/json:
-              schema:
+    ColorReport:
+      type: object
+      required: [model, version, state, job, adjustments, report, images]
+      properties:
+        model: {type: integer}
+        version: {type: integer, nullable: true}
+        state: {type: string, enum: [empty, queued, running, ready, failed]}
+        job: {type: integer, nullable: true, description: the latest job}
+        adjustments: {type: object, description: "effects.color.images of the current scene, by photo name"}
+        report: {type: object, nullable: true, description: "bakeColor metrics (points, coveredPoints, seconds*) without images"}
+        images:
+          type: array
+          items:
+            type: object
+            properties:
+              photo: {type: string, description: the photo name (the key of effects.color.images)}
+              image: {type: string, description: "the camera's image name"}
+              points: {type: integer, description: vertices this photo contributes to}
+              meanWeight: {type: number}
+              minWeight: {type: number}
+              maxWeight: {type: number}
+              weight: {type: number, enum: [1, 0.5, 0.25], description: the weight staff set}
+              weightScale: {type: number, description: "the weight factor applied (camera file x staff; 0 when excluded)"}
+              excluded: {type: boolean}
+              adjusted: {type: boolean, description: the scene has an entry for this photo}
+              coherenceDeltaE: {type: number, description: weighted mean ΔE*ab of its samples against the blend}
+              flagged: {type: boolean}
+              appliedCorrection: {type: array, nullable: true, items: {type: array, items: {type: number}}, description: 4x4 XYZ matrix applied to its pixels}
+              correction:
                 type: object
+                description: "the correction proposed for a flagged photo (never applied unless staff apply it)"
                 properties:
-                  model: {type: integer}
-                  version: {type: integer, nullable: true}
-                  state: {type: string, enum: [empty, queued, running, ready, failed]}
-                  job: {type: integer, nullable: true, description: the latest job}
-                  adjustments: {type: object, description: 'effects.color.images of the current scene, by photo name'}
-                  report: {type: object, nullable: true, description: 'bakeColor metrics (points, coveredPoints, seconds*) without images'}
-                  images:
-                    type: array
-                    items:
-                      type: object
-                      properties:
-                        photo: {type: string, description: the photo name (the key of effects.color.images)}
-                        image: {type: string, description: the camera's image name}
-                        points: {type: integer, description: vertices this photo contributes to}
-                        meanWeight: {type: number}
-                        minWeight: {type: number}
-                        maxWeight: {type: number}
-                        weight: {type: number, enum: [1, 0.5, 0.25], description: the weight staff set}
-                        weightScale: {type: number, description: the weight factor applied (camera file x staff; 0 when excluded)}
-                        excluded: {type: boolean}
-                        adjusted: {type: boolean, description: the scene has an entry for this photo}
-                        coherenceDeltaE: {type: number, description: weighted mean ΔE*ab of its samples against the blend}
-                        flagged: {type: boolean}
-                        appliedCorrection: {type: array, nullable: true, items: {type: array, items: {type: number}}, description: 4x4 XYZ matrix applied to its pixels}
-                        correction:
-                          type: object
-                          description: the correction proposed for a flagged photo (never applied unless staff apply it)
-                          properties:
-                            status: {type: string, enum: [proposed, regularised, refused]}
-                            space: {type: string, enum: [XYZ]}
-                            matrix: {type: array, items: {type: array, items: {type: number}}}
-                            conditionNumber: {type: number, nullable: true}
-                            ridge: {type: number}
-                            reason: {type: string}
-        "404": {description: unknown model}
-  /api/models/{id}/color/images/{name}:
-    put:
-      summary: adjust one photo of the colour bake and re-bake (staff); only bakeColor re-runs
-      description: |
-        Updates the model's scene `effects.color.images[name]` (members not given keep their
-        value; defaults are dropped from the canonical scene) and queues a bake. `correction`
-        is `"proposed"` (copy the matrix the current report proposes), `null` (remove), or 16
-        numbers (row-major 4x4 affine in XYZ, last row 0 0 0 1).
-      security: [{bearer: []}]
-      parameters:
-        - {name: name, in: path, required: true, schema: {type: string}, description: a photo name of the model}
-      requestBody:
-        required: true
-        content:
-          application/json:
-            schema:
-              type: object
-              additionalProperties: false
-              minProperties: 1
-              properties:
-                weight: {type: number, enum: [1, 0.5, 0.25]}
-                excluded: {type: boolean}
-                correction:
-                  nullable: true
-                  oneOf:
-                    - {type: string, enum: [proposed]}
-                    - {type: array, items: {type: number}, minItems: 16, maxItems: 16}
-      responses:
-        "202": {description: '{"job":N,"photo":name,"adjustment":{...the canonical entry}}'}
-        "400": {description: invalid value (the message names the field)}
-        "404": {description: unknown model or no photo of that name}
-        "409": {description: the model has no colour report yet, or the report proposes no correction for this photo}
-  /api/models/{id}/versions/{version}/index.json:
-    get:
-      summary: the index of a published version (viewer*); strong ETag, immutable, gzip
-      responses:
-        "200": {description: 'index JSON (DESIGN.md "HTTP API v1")'}
-        "304": {description: If-None-Match matched}
-  /api/models/{id}/versions/{version}/nodes/{node}:
-    get:
-      summary: one node's chunk (viewer*); strong ETag, immutable, Range
-      parameters:
-        - {name: Range, in: header, schema: {type: string}, description: "bytes=a-b | bytes=a- | bytes=-n"}
-      responses:
-        "200": {description: application/octet-stream}
-        "206": {description: the requested range, with Content-Range}
-        "304": {description: If-None-Match matched}
-        "416": {description: range not satisfiable}
-  /api/models/{id}/hotspots:
-    get:
-      summary: hot spots in display order (viewer*)
-      responses:
-        "200": {description: '{"hotspots":[Hotspot]} with an ETag of the list'}
-    post:
-      summary: create a hot spot (staff)
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json:
-            schema: {$ref: "#/components/schemas/Hotspot"}
-      responses:
-        "201": {description: the Hotspot, ETag "h<id>-r<revision>"}
-        "400": {description: validation error naming the field}
-  /api/models/{id}/hotspots/{hid}:
-    get:
-      summary: one hot spot (viewer*), with its ETag
-      responses:
-        "200": {description: the Hotspot}
-    put:
-      summary: replace a hot spot (staff); If-Match with its ETag is required
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json:
-            schema: {$ref: "#/components/schemas/Hotspot"}
-      responses:
-        "200": {description: the updated Hotspot, new ETag}
-        "412": {description: the hot spot changed since that ETag (someone else edited it)}
-        "428": {description: no If-Match}
-    delete:
-      summary: delete a hot spot (staff); If-Match required
-      security: [{bearer: []}]
-      responses:
-        "204": {description: deleted}
-        "412": {description: changed since that ETag}
-  /api/models/{id}/layout:
-    get:
-      summary: the viewer layout (viewer*), with its ETag
-      responses:
-        "200": {description: the Layout}
-        "404": {description: no layout stored}
-    put:
-      summary: store the layout (staff); If-Match required once one exists
-      security: [{bearer: []}]
-      requestBody:
-        content:
-          application/json:
-            schema: {$ref: "#/components/schemas/Layout"}
-      responses:
-        "200": {description: the stored Layout, new ETag}
-        "412": {description: changed since that ETag}
-        "428": {description: no If-Match while a layout exists}
-  /api/jobs/{job}:
-    get:
-      summary: job state, stage, progress and per-stage timings (staff)
-      security: [{bearer: []}]
-      responses:
-        "200": {description: the Job}
-    delete:
-      summary: cancel a queued or running job (staff)
-      security: [{bearer: []}]
-      responses:
-        "200": {description: the cancelled Job}
-        "409": {description: already finished}
-  /api/uploads:
-    options:
-      summary: tus 1.0 discovery (Tus-Version, Tus-Extension creation,termination, Tus-Max-Size)
-      responses:
-        "204": {description: tus headers}
-    post:
-      summary: tus creation (staff); Upload-Length, optional Upload-Metadata (filename)
-      security: [{bearer: []}]
-      responses:
-        "201": {description: Location /api/uploads/{upload}}
-        "412": {description: no Tus-Resumable 1.0.0}
-        "413": {description: Upload-Length over the limit}
-  /api/uploads/{upload}:
-    head:
-      summary: tus offset (staff); Upload-Offset, Upload-Length, Cache-Control no-store
-      security: [{bearer: []}]
-      responses:
-        "200": {description: offsets in headers}
-    patch:
-      summary: tus append (staff); Content-Type application/offset+octet-stream, Upload-Offset
-      security: [{bearer: []}]
-      responses:
-        "204": {description: new Upload-Offset}
-        "409": {description: Upload-Offset differs from the stored offset}
-        "415": {description: wrong content type}
-    delete:
-      summary: tus termination (staff)
-      security: [{bearer: []}]
-      responses:
-        "204": {description: removed}
-  /api/ws:
-    get:
-      summary: WebSocket (upgrade); job push and prioritised chunk requests
-      description: |
-        Token via Authorization or ?token=. Client text messages:
-        {"type":"subscribe","job":N} (staff), {"type":"unsubscribe","job":N},
-        {"type":"request","id":R,"url":"/api/models/1/versions/1/nodes/7","priority":P},
-        {"type":"cancel","id":R}. Server: {"type":"job","job":Job} on every change;
-        chunks as binary messages [u32 little-endian header length][header JSON
-        {"type":"chunk","id","url","etag","bytes"}][chunk bytes]; failures as
-        {"type":"error","id","status","message"}. Highest priority first; one message in flight.
-      responses:
-        "101": {description: switching protocols}
-        "426": {description: not an upgrade request}
-  /:
-    get:
-      summary: the web client (model list)
-      responses:
-        "200": {description: index.html}
-  /view/{id}:
-    get:
-      summary: the web client (viewer of one model)
-      responses:
-        "200": {description: index.html}
-  /upload:
-    get:
-      summary: the web client (upload page)
-      responses:
-        "200": {description: upload.html or index.html}
+                  status: {type: string, enum: [proposed, regularised, refused]}
+                  space: {type: string, enum: [XYZ]}
+                  matrix: {type: array, items: {type: array, items: {type: number}}}
+                  conditionNumber: {type: number, nullable: true}
+                  ridge: {type: number}
+                  reason: {type: string}

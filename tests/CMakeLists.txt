@@ -7,3 +7,5 @@ foreach(area
     add_subdirectory(${area})
   endif()
 endforeach()
+# protocol/openapi.yaml against outside tools (its own npm lockfile; deploy/install-deps.sh).
+add_subdirectory(contract)

@@ -1,0 +1,429 @@
+// The contract walk (issue 12 item 3): every route of protocol/openapi.yaml, with its error
+// statuses, sent through Stoplight Prism's validating proxy to a real patina-server (one
+// patina-bake worker, a fresh data directory) on 127.0.0.1. Fails on any Prism violation (the
+// sl-violations header, or Prism's own 422/500 answers) and on any 5xx.
+//
+// Two Prism proxies validate the same document against the same server:
+// - "strict": the prism-cli `proxy --errors` command, for every request that conforms to the
+//   document. Prism checks the request too, so a non-conforming one never reaches the server.
+// - "lenient": the same Prism packages (prism-http-server) with request and security checks
+//   off (`--errors` for responses only), for the deliberately malformed requests (no token,
+//   wrong Content-Type, bad JSON, no Tus-Resumable): their answers are what the document must
+//   describe, and the strict proxy would answer them itself (401/422) without asking the server.
+// WebSocket upgrades are not walked: Prism proxies HTTP request/response pairs only (GET
+// /api/ws without an upgrade, 426, is walked).
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { PassThrough } from 'node:stream';
+import { createRequire } from 'node:module';
+import { PatinaServer, paths } from '../e2e/PatinaStack.js';
+
+const here = path.dirname(new URL(import.meta.url).pathname);
+const document = path.join(paths.root, 'protocol/openapi.yaml');
+const require = createRequire(path.join(here, 'package.json'));
+const { getHttpOperationsFromSpec } = require('@stoplight/prism-http');
+const { createServer } = require('@stoplight/prism-http-server');
+const { createLogger } = require('@stoplight/prism-core');
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Prism parses the body of every non-204 answer with a JSON Content-Type as JSON, so it cannot
+// proxy a HEAD (which has the headers of the GET, Content-Type and Content-Length included, and
+// no body: RFC 9110 section 9.3.2); it answers 500 "invalid json response body". The in-process
+// proxy reads an empty body as no body; HEAD requests go through it.
+function headAware() {
+  const parsing = require('@stoplight/prism-http/dist/utils/parseResponse');
+  const isJson = (type) => /^application\/([a-z.+-]+\+)?json\b/i.test(type ?? '');
+  parsing.parseResponseBody = (response) => async () => {
+    try {
+      const text = await response.text();
+      if (response.status === 204 || !isJson(response.headers.get('content-type')) || text === '') return { _tag: 'Right', right: text };
+      return { _tag: 'Right', right: JSON.parse(text) };
+    } catch (e) {
+      return { _tag: 'Left', left: e instanceof Error ? e : new Error(String(e)) };
+    }
+  };
+}
+
+/** A UV sphere as ASCII PLY (ASCII: Prism forwards bodies as text). */
+function spherePly(rings = 16, segments = 32) {
+  const vertices = [];
+  const faces = [];
+  for (let i = 0; i <= rings; ++i) {
+    const theta = (Math.PI * i) / rings;
+    for (let j = 0; j < segments; ++j) {
+      const phi = (2 * Math.PI * j) / segments;
+      vertices.push([Math.sin(theta) * Math.cos(phi), Math.sin(theta) * Math.sin(phi), Math.cos(theta)].map((v) => (v * 10).toFixed(5)).join(' '));
+    }
+  }
+  for (let i = 0; i < rings; ++i) {
+    for (let j = 0; j < segments; ++j) {
+      const a = i * segments + j;
+      const b = i * segments + ((j + 1) % segments);
+      const c = a + segments;
+      const d = b + segments;
+      if (i > 0) faces.push(`3 ${a} ${c} ${b}`);
+      if (i < rings - 1) faces.push(`3 ${b} ${c} ${d}`);
+    }
+  }
+  return ['ply', 'format ascii 1.0', `element vertex ${vertices.length}`, 'property float x', 'property float y', 'property float z',
+    `element face ${faces.length}`, 'property list uchar int vertex_indices', 'end_header', ...vertices, ...faces, ''].join('\n');
+}
+
+async function waitFor(url, what, log) {
+  const deadline = Date.now() + 30000;
+  while (Date.now() < deadline) {
+    try {
+      await fetch(url, { headers: { 'Accept-Encoding': 'identity' } });
+      return;
+    } catch {
+      await sleep(200);
+    }
+  }
+  throw new Error(`${what} did not listen at ${url} within 30 s:\n${log()}`);
+}
+
+function freePort() {
+  return 40000 + Math.floor(Math.random() * 20000);
+}
+
+class Walk {
+  constructor(server, strictUrl, lenientUrl, tokens) {
+    this.server = server;
+    this.strictUrl = strictUrl;
+    this.lenientUrl = lenientUrl;
+    this.tokens = tokens;
+    this.failures = [];
+    this.requests = 0;
+    this.touched = new Map(); // "METHOD /template" -> Set of statuses
+  }
+
+  /**
+   * Sends one request through a proxy and checks the status. op: "METHOD /template" as in the
+   * document; opts: {via: 'strict'|'lenient', token: 'staff'|'viewer'|'bad'|null, body, type, headers}.
+   */
+  async call(op, url, expect, opts = {}) {
+    const [method] = op.split(' ');
+    const via = opts.via ?? 'strict';
+    const headers = { 'Accept-Encoding': 'identity', ...(opts.headers ?? {}) };
+    const token = opts.token === undefined ? 'staff' : opts.token;
+    if (token) headers.Authorization = `Bearer ${this.tokens[token]}`;
+    let body = opts.body;
+    if (body !== undefined && typeof body !== 'string') body = JSON.stringify(body);
+    if (body !== undefined) headers['Content-Type'] = opts.type ?? 'application/json';
+    const base = via === 'strict' ? this.strictUrl : this.lenientUrl;
+    const res = await fetch(base + url, { method, headers, body });
+    const text = method === 'HEAD' ? '' : await res.text();
+    ++this.requests;
+    const where = `${via} ${method} ${url} (${op})`;
+    const violations = res.headers.get('sl-violations');
+    if (violations) this.failures.push(`${where}: Prism violations ${violations}`);
+    if (res.status >= 500) this.failures.push(`${where}: ${res.status} ${text.slice(0, 600)}`);
+    if (res.status === 422 && (res.headers.get('content-type') ?? '').includes('problem+json')) {
+      this.failures.push(`${where}: Prism refused the request: ${text.slice(0, 600)}`);
+    }
+    if (res.status !== expect) this.failures.push(`${where}: expected ${expect}, got ${res.status} ${text.slice(0, 300)}`);
+    if (!this.touched.has(op)) this.touched.set(op, new Set());
+    this.touched.get(op).add(res.status);
+    let json = null;
+    if ((res.headers.get('content-type') ?? '').startsWith('application/json') && text) {
+      try {
+        json = JSON.parse(text);
+      } catch {
+        this.failures.push(`${where}: the body is not JSON: ${text.slice(0, 200)}`);
+      }
+    }
+    return { status: res.status, headers: res.headers, json, text };
+  }
+
+  async waitJob(job, states = ['done']) {
+    const deadline = Date.now() + 90000;
+    for (;;) {
+      const r = await this.call('GET /api/jobs/{job}', `/api/jobs/${job}`, 200);
+      if (r.json && states.includes(r.json.state)) return r.json;
+      if (r.json && ['failed', 'cancelled'].includes(r.json.state)) throw new Error(`job ${job} ${r.json.state}: ${r.json.error}`);
+      if (Date.now() > deadline) throw new Error(`job ${job} still ${r.json?.state} after 90 s:\n${this.server.log}`);
+      await sleep(300);
+    }
+  }
+}
+
+async function walkEverything(w) {
+  const mesh = spherePly();
+  const m = 999999; // no such model / job / hot spot
+  const empty = { version: 1, kind: 'object', effects: {} }; // nothing to bake but the geometry
+
+  // --- service ---
+  await w.call('GET /api/health', '/api/health', 200, { token: null });
+  await w.call('GET /api/health', '/api/health', 401, { token: 'bad' });
+  const page = await w.call('GET /', '/', 200, { token: null });
+  await w.call('GET /', '/', 304, { token: null, headers: { 'If-None-Match': page.headers.get('etag') } });
+  await w.call('GET /', '/', 401, { token: 'bad' });
+  await w.call('GET /view/{id}', '/view/1', 200, { token: null });
+  await w.call('GET /view/{id}', '/view/1', 304, { token: null, headers: { 'If-None-Match': page.headers.get('etag') } });
+  await w.call('GET /upload', '/upload', 200, { token: null });
+  await w.call('GET /api/ws', '/api/ws', 426, { token: null });
+  await w.call('GET /api/ws', '/api/ws', 401, { token: 'bad' });
+
+  // --- models ---
+  const model = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'sphere', scene: empty } })).json;
+  await w.call('POST /api/models', '/api/models', 400, { body: { name: 'moon', scene: { version: 1, kind: 'moon' } } });
+  await w.call('POST /api/models', '/api/models', 403, { token: 'viewer', body: { name: 'x' } });
+  await w.call('POST /api/models', '/api/models', 401, { token: 'bad', body: { name: 'x' } });
+  await w.call('POST /api/models', '/api/models', 401, { via: 'lenient', token: null, body: { name: 'x' } });
+  await w.call('POST /api/models', '/api/models', 415, { via: 'lenient', body: 'name=x', type: 'text/plain' });
+  await w.call('POST /api/models', '/api/models', 400, { via: 'lenient', body: '{"name": ', type: 'application/json' });
+  await w.call('POST /api/models', '/api/models', 413, { via: 'lenient', body: { name: 'x'.repeat(1100000) } });
+  const hidden = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'private', public: false, scene: empty } })).json;
+  const inputs = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'inputs', scene: empty } })).json;
+  await w.call('GET /api/models', '/api/models', 200, { token: null });
+  await w.call('GET /api/models', '/api/models', 200);
+  await w.call('GET /api/models/{id}', `/api/models/${model.id}`, 200, { token: null });
+  await w.call('GET /api/models/{id}', `/api/models/${m}`, 404);
+  await w.call('GET /api/models/{id}', `/api/models/${hidden.id}`, 401, { token: null });
+  await w.call('GET /api/models/{id}', `/api/models/${hidden.id}`, 200, { token: 'viewer' });
+
+  // bake before any mesh: 409
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 409);
+  await w.call('POST /api/models/{id}/bake', `/api/models/${m}/bake`, 404);
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 403, { token: 'viewer' });
+
+  // --- tus uploads: the mesh of `model`, attached, and the bake it queues ---
+  const opts = await w.call('OPTIONS /api/uploads', '/api/uploads', 204, { token: null });
+  const maxSize = Number(opts.headers.get('tus-max-size'));
+  const tus = { 'Tus-Resumable': '1.0.0' };
+  const filename = `filename ${Buffer.from('sphere.ply').toString('base64')}`;
+  const created = await w.call('POST /api/uploads', '/api/uploads', 201, { headers: { ...tus, 'Upload-Length': String(mesh.length), 'Upload-Metadata': filename } });
+  const uploadUrl = new URL(created.headers.get('location'), 'http://x').pathname;
+  const uploadId = created.json.id;
+  await w.call('POST /api/uploads', '/api/uploads', 413, { headers: { ...tus, 'Upload-Length': String(maxSize + 1) } });
+  await w.call('POST /api/uploads', '/api/uploads', 400, { headers: { ...tus, 'Upload-Length': '1', 'Upload-Metadata': 'filename /w==' } });
+  await w.call('POST /api/uploads', '/api/uploads', 403, { token: 'viewer', headers: { ...tus, 'Upload-Length': '1' } });
+  await w.call('POST /api/uploads', '/api/uploads', 412, { via: 'lenient', headers: { 'Upload-Length': '1' } });
+  // HEAD answers go through the in-process proxy: see headAware() below
+  await w.call('HEAD /api/uploads/{upload}', uploadUrl, 200, { via: 'lenient' });
+  await w.call('HEAD /api/uploads/{upload}', '/api/uploads/0123456789abcdef0123456789abcdef', 404, { via: 'lenient' });
+  await w.call('HEAD /api/uploads/{upload}', uploadUrl, 403, { via: 'lenient', token: 'viewer' });
+  await w.call('HEAD /api/uploads/{upload}', uploadUrl, 401, { via: 'lenient', token: null });
+  const half = Math.floor(mesh.length / 2);
+  const patch = (offset, bytes, expect, extra = {}) =>
+    w.call('PATCH /api/uploads/{upload}', extra.url ?? uploadUrl, expect, {
+      body: bytes, type: 'application/offset+octet-stream', ...extra, headers: { ...tus, 'Upload-Offset': String(offset), ...(extra.headers ?? {}) },
+    });
+  await patch(0, mesh.slice(0, half), 204);
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 409, { body: { upload: uploadId } });
+  await patch(0, mesh.slice(half), 409);
+  await patch(half, mesh.slice(half), 415, { via: 'lenient', type: 'application/octet-stream' });
+  await patch(half, mesh.slice(half), 412, { via: 'lenient', headers: { 'Tus-Resumable': '0.2.2' } });
+  await patch(half, mesh.slice(half), 404, { url: '/api/uploads/0123456789abcdef0123456789abcdef' });
+  await patch(half, mesh.slice(half), 403, { token: 'viewer' });
+  await patch(half, mesh.slice(half), 204);
+  await patch(mesh.length, 'x', 409);
+  await w.call('DELETE /api/uploads/{upload}', uploadUrl, 409, { headers: tus });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 404, { body: { upload: '0123456789abcdef0123456789abcdef' } });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${m}/attach`, 404, { body: { upload: uploadId } });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 400, { body: { upload: uploadId, as: 'photo', name: '.hidden' } });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 403, { token: 'viewer', body: { upload: uploadId } });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${inputs.id}/attach`, 200, { body: { upload: uploadId, as: 'cameras' } });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 415, { via: 'lenient', body: 'upload', type: 'text/plain' });
+  const attached = (await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 202, { body: { upload: uploadId, as: 'mesh', filename: 'sphere.ply' } })).json;
+  // an upload that is terminated
+  const doomed = await w.call('POST /api/uploads', '/api/uploads', 201, { headers: { ...tus, 'Upload-Length': '10' } });
+  const doomedUrl = new URL(doomed.headers.get('location'), 'http://x').pathname;
+  await w.call('DELETE /api/uploads/{upload}', doomedUrl, 403, { token: 'viewer', headers: tus });
+  await w.call('DELETE /api/uploads/{upload}', doomedUrl, 412, { via: 'lenient' });
+  await w.call('DELETE /api/uploads/{upload}', doomedUrl, 204, { headers: tus });
+  await w.call('DELETE /api/uploads/{upload}', doomedUrl, 404, { headers: tus });
+
+  await w.call('GET /api/jobs/{job}', `/api/jobs/${m}`, 404);
+  await w.call('GET /api/jobs/{job}', `/api/jobs/${attached.job}`, 403, { token: 'viewer' });
+  await w.call('GET /api/jobs/{job}', `/api/jobs/${attached.job}`, 401, { via: 'lenient', token: null });
+  await w.waitJob(attached.job);
+  await w.call('DELETE /api/jobs/{job}', `/api/jobs/${attached.job}`, 409);
+  await w.call('DELETE /api/jobs/{job}', `/api/jobs/${m}`, 404);
+  await w.call('DELETE /api/jobs/{job}', `/api/jobs/${attached.job}`, 403, { token: 'viewer' });
+  const baked = (await w.call('GET /api/models/{id}', `/api/models/${model.id}`, 200)).json;
+
+  // --- the published version: index and chunks ---
+  const indexUrl = baked.index;
+  const index = await w.call('GET /api/models/{id}/versions/{version}/index.json', indexUrl, 200, { token: null });
+  await w.call('GET /api/models/{id}/versions/{version}/index.json', indexUrl, 304, { token: null, headers: { 'If-None-Match': index.headers.get('etag') } });
+  await w.call('GET /api/models/{id}/versions/{version}/index.json', `/api/models/${model.id}/versions/99/index.json`, 404, { token: null });
+  await w.call('GET /api/models/{id}/versions/{version}/index.json', indexUrl, 401, { token: 'bad' });
+  const node = index.json.nodes[0];
+  const chunkUrl = indexUrl.replace(/index\.json$/, node.url);
+  const chunk = await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl, 200, { token: null });
+  await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl, 304, { token: null, headers: { 'If-None-Match': chunk.headers.get('etag') } });
+  await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl, 206, { token: null, headers: { Range: 'bytes=0-9' } });
+  await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl, 416, { token: null, headers: { Range: `bytes=${node.bytes + 100}-` } });
+  await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl.replace(/nodes\/\d+$/, 'nodes/99999'), 404, { token: null });
+
+  // --- a mesh PUT (streamed) on the private model, and a re-bake queued behind its bake,
+  // cancelled while it waits (one worker: it cannot start before the first is done) ---
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 415, { via: 'lenient', body: mesh, type: 'image/png' });
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=..sphere`, 400, { body: mesh, type: 'model/ply' });
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh`, 400, { via: 'lenient' });
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${m}/mesh?filename=sphere.ply`, 404, { body: mesh, type: 'model/ply' });
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 403, { token: 'viewer', body: mesh, type: 'model/ply' });
+  const put = (await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 202, { body: mesh, type: 'model/ply' })).json;
+  const rebake = (await w.call('POST /api/models/{id}/bake', `/api/models/${hidden.id}/bake`, 202, { body: { scene: empty } })).json;
+  await w.call('DELETE /api/jobs/{job}', `/api/jobs/${rebake.job}`, 200);
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 400, { body: { scene: { version: 1, kind: 'moon' } } });
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 415, { via: 'lenient', body: 'scene', type: 'text/plain' });
+  await w.waitJob(put.job);
+
+  // --- photos, cameras and the colour report (on a model that is never baked) ---
+  const pu = `/api/models/${inputs.id}/photos`;
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 201, { body: 'not really a PNG', type: 'image/png' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/.p1`, 400, { body: 'x', type: 'image/png' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `/api/models/${m}/photos/p1.png`, 404, { body: 'x', type: 'image/png' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 403, { token: 'viewer', body: 'x', type: 'image/png' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 400, { via: 'lenient' });
+  const cu = `/api/models/${inputs.id}/cameras`;
+  await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=cameras.out`, 201, { body: '# Bundle file v0.3\n0 0\n', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=..`, 400, { body: 'x', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/cameras', cu, 415, { via: 'lenient', body: 'x', type: 'image/png' });
+  await w.call('PUT /api/models/{id}/cameras', `/api/models/${m}/cameras`, 404, { body: 'x', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/cameras', cu, 403, { token: 'viewer', body: 'x', type: 'text/plain' });
+  await w.call('GET /api/models/{id}/color', `/api/models/${model.id}/color`, 200, { token: null });
+  await w.call('GET /api/models/{id}/color', `/api/models/${inputs.id}/color`, 200, { token: null });
+  await w.call('GET /api/models/{id}/color', `/api/models/${m}/color`, 404, { token: null });
+  await w.call('GET /api/models/{id}/color', `/api/models/${hidden.id}/color`, 401, { token: null });
+  const colorImage = `/api/models/${inputs.id}/color/images/p1.png`;
+  await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 409, { body: { weight: 0.5 } });
+  await w.call('PUT /api/models/{id}/color/images/{name}', `/api/models/${inputs.id}/color/images/nope.png`, 404, { body: { weight: 0.5 } });
+  await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 400, { via: 'lenient', body: { tint: 1 } });
+  await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 403, { token: 'viewer', body: { weight: 0.5 } });
+  await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 415, { via: 'lenient', body: 'weight=1', type: 'text/plain' });
+
+  // --- hot spots: 201/200/304/404, and the ETag guards 428/412 ---
+  const hs = `/api/models/${model.id}/hotspots`;
+  const spot = await w.call('POST /api/models/{id}/hotspots', hs, 201, { body: { position: [0, 0, 10], title: 'pole', kind: 'text' } });
+  const spotUrl = `${hs}/${spot.json.id}`;
+  await w.call('POST /api/models/{id}/hotspots', hs, 400, { body: { position: [0, 0, 10], title: 'x', kind: 'link', target: 'ftp://example.org/' } });
+  await w.call('POST /api/models/{id}/hotspots', hs, 400, { via: 'lenient', body: { position: [0, 0, 10], title: 'x', kind: 'planet' } });
+  await w.call('POST /api/models/{id}/hotspots', `/api/models/${m}/hotspots`, 404, { body: { position: [0, 0, 10], title: 'x' } });
+  await w.call('POST /api/models/{id}/hotspots', hs, 403, { token: 'viewer', body: { position: [0, 0, 10], title: 'x' } });
+  await w.call('POST /api/models/{id}/hotspots', hs, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  const list = await w.call('GET /api/models/{id}/hotspots', hs, 200, { token: null });
+  await w.call('GET /api/models/{id}/hotspots', hs, 304, { token: null, headers: { 'If-None-Match': list.headers.get('etag') } });
+  await w.call('GET /api/models/{id}/hotspots', `/api/models/${m}/hotspots`, 404, { token: null });
+  await w.call('GET /api/models/{id}/hotspots/{hid}', spotUrl, 200, { token: null });
+  await w.call('GET /api/models/{id}/hotspots/{hid}', spotUrl, 304, { token: null, headers: { 'If-None-Match': spot.headers.get('etag') } });
+  await w.call('GET /api/models/{id}/hotspots/{hid}', `${hs}/${m}`, 404, { token: null });
+  const edit = { position: [0, 0, 10], title: 'north pole', kind: 'text' };
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 428, { body: edit });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 412, { body: edit, headers: { 'If-Match': `"h${spot.json.id}-r99"` } });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 400, { body: { ...edit, kind: 'model', target: 'nope' }, headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 403, { token: 'viewer', body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', `${hs}/${m}`, 404, { body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 415, { via: 'lenient', body: 'x', type: 'text/plain', headers: { 'If-Match': spot.headers.get('etag') } });
+  const edited = await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 200, { body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 428);
+  await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 412, { headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 403, { token: 'viewer', headers: { 'If-Match': edited.headers.get('etag') } });
+  await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 204, { headers: { 'If-Match': edited.headers.get('etag') } });
+  await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 404, { headers: { 'If-Match': edited.headers.get('etag') } });
+
+  // --- the layout ---
+  const lu = `/api/models/${model.id}/layout`;
+  const layout = { version: 1, title: 'one view', panels: [{ id: 'main', kind: 'viewer', x: 0, y: 0, w: 1, h: 1 }], buttons: [{ label: 'Reset', action: 'resetView' }] };
+  await w.call('GET /api/models/{id}/layout', lu, 404, { token: null });
+  await w.call('PUT /api/models/{id}/layout', lu, 400, { body: { ...layout, sync: [['main', 'missing']] } });
+  await w.call('PUT /api/models/{id}/layout', lu, 403, { token: 'viewer', body: layout });
+  await w.call('PUT /api/models/{id}/layout', `/api/models/${m}/layout`, 404, { body: layout });
+  await w.call('PUT /api/models/{id}/layout', lu, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  const stored = await w.call('PUT /api/models/{id}/layout', lu, 200, { body: layout });
+  await w.call('PUT /api/models/{id}/layout', lu, 428, { body: layout });
+  await w.call('PUT /api/models/{id}/layout', lu, 412, { body: layout, headers: { 'If-Match': `"l${model.id}-r99"` } });
+  await w.call('PUT /api/models/{id}/layout', lu, 200, { body: { ...layout, title: 'two' }, headers: { 'If-Match': stored.headers.get('etag') } });
+  const got = await w.call('GET /api/models/{id}/layout', lu, 200, { token: null });
+  await w.call('GET /api/models/{id}/layout', lu, 304, { token: null, headers: { 'If-None-Match': got.headers.get('etag') } });
+}
+
+async function main() {
+  const started = Date.now();
+  let passed = false;
+  const web = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-contract-web-'));
+  fs.writeFileSync(path.join(web, 'index.html'), '<!doctype html><title>Patina</title>\n');
+  fs.writeFileSync(path.join(web, 'upload.html'), '<!doctype html><title>Patina upload</title>\n');
+  const server = new PatinaServer({ workers: 1, web });
+  let prism = null;
+  let lenient = null;
+  let prismLog = '';
+  try {
+    await server.start();
+    const viewer = execFileSync(paths.server, ['token', 'create', '--data', server.dataDir, '--role', 'viewer', '--label', 'contract'], { encoding: 'utf8' })
+      .trim().split(/\s+/).pop();
+    const tokens = { staff: server.token, viewer, bad: 'not-a-known-token' };
+
+    const strictPort = freePort();
+    prism = spawn(process.execPath, [path.join(here, 'node_modules/@stoplight/prism-cli/dist/index.js'), 'proxy', document, server.url,
+      '--errors', '--cors=false', '--host', '127.0.0.1', '--port', String(strictPort)], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, FORCE_COLOR: '0' } });
+    prism.stdout.on('data', (d) => (prismLog += d));
+    prism.stderr.on('data', (d) => (prismLog += d));
+    const strictUrl = `http://127.0.0.1:${strictPort}`;
+
+    headAware();
+    const operations = await getHttpOperationsFromSpec(document);
+    const logStream = new PassThrough();
+    let lenientLog = '';
+    logStream.on('data', (d) => (lenientLog += d));
+    const logger = createLogger('LENIENT', { level: 'warn' }, logStream);
+    lenient = createServer(operations, {
+      cors: false,
+      config: { isProxy: true, upstream: new URL(server.url), validateRequest: false, validateResponse: true, checkSecurity: false, errors: true, mock: { dynamic: false } },
+      components: { logger },
+    });
+    const lenientPort = freePort();
+    await lenient.listen(lenientPort, '127.0.0.1');
+    await waitFor(`${strictUrl}/api/health`, 'prism proxy', () => prismLog);
+
+    const w = new Walk(server, strictUrl, `http://127.0.0.1:${lenientPort}`, tokens);
+    try {
+      await walkEverything(w);
+    } catch (e) {
+      // an answer the walk needed to go on was refused (the failures so far say why)
+      w.failures.push(`the walk stopped: ${e.stack ?? e}`);
+    }
+
+    // Every documented operation was walked.
+    const documented = operations.map((o) => `${o.method.toUpperCase()} ${o.path}`);
+    const missed = documented.filter((op) => !w.touched.has(op));
+    for (const op of missed) w.failures.push(`${op}: not walked`);
+    for (const op of w.touched.keys()) if (!documented.includes(op)) w.failures.push(`${op}: walked but not in openapi.yaml`);
+    const statuses = [...w.touched.values()].reduce((n, s) => n + s.size, 0);
+    try {
+      const health = await fetch(`${server.url}/api/health`);
+      if (health.status !== 200) w.failures.push(`the server answers /api/health with ${health.status} after the walk`);
+    } catch (e) {
+      w.failures.push(`the server does not answer /api/health after the walk (${e.message}):\n${server.log}`);
+    }
+    const prismViolations = (prismLog.match(/Violation:/g) ?? []).length + (lenientLog.match(/Violation:/g) ?? []).length;
+    if (prismViolations) w.failures.push(`Prism logged ${prismViolations} violations:\n${prismLog}\n${lenientLog}`);
+    console.error(`prism walk: ${w.requests} requests, ${w.touched.size}/${documented.length} operations, ${statuses} (operation, status) pairs, ` +
+      `${w.failures.length} failures, ${((Date.now() - started) / 1000).toFixed(1)} s`);
+    for (const [op, s] of w.touched) console.error(`  ${op}: ${[...s].sort().join(' ')}`);
+    for (const f of w.failures) console.error(`FAIL ${f}`);
+    if (!w.failures.length) passed = true;
+  } finally {
+    if (lenient) await lenient.close();
+    if (prism && prism.exitCode === null) prism.kill('SIGTERM');
+    await server.stop();
+    fs.rmSync(web, { recursive: true, force: true });
+  }
+  return passed;
+}
+
+// Fails unless the walk finished and passed (a promise left pending with nothing to wait on
+// would otherwise end the process with 0).
+process.exitCode = 1;
+main().then((passed) => {
+  process.exitCode = passed ? 0 : 1;
+}, (e) => {
+  console.error(e.stack ?? e);
+  process.exit(1);
+});
