@@ -1,4 +1,4 @@
-// Embree 3 scene of the full-resolution mesh. Notes that shaped it (../shared/BAKE-NOTES.md):
+// Embree 3 scene of the full-resolution mesh. Notes that shaped it (docs/bake-notes.md):
 // ROBUST + MEDIUM quality (robust turns HIGH into binned SAH anyway); no "set_affinity" (it pins
 // every later thread to CPU 0); FTZ/DAZ in every tracing thread; positions re-centred in double
 // so a far-from-zero mesh frame does not eat the float mantissa inside the BVH.

@@ -40,7 +40,8 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context);
 
 // bakeSunShadows (sun): per-vertex bit masks, bit i = lit by the sun at time step i of the
 // scene's day (sun/sun_schedule.h), against the full-resolution mesh -> the `sunmask` attribute
-// (uint32 words; the step times and sun directions in its index entry). Scene: sun.
+// (uint16 words, protocol/README.md "sunmask"; the step times and sun directions in its index
+// entry). Scene: sun.
 nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context);
 
 // encodeSky (sky): the analytic sky (Preetham clear sky per time step when the scene has a sun,

@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# The house style, checked: clang-format (.clang-format), clang-tidy (.clang-tidy) over every
+# project source in a build's compile_commands.json, eslint (web-client/eslint.config.js) over
+# web-client/src, tests/web and tests/e2e. Exits non-zero on any finding. ctest runs it as the
+# test `lint` (tests/CMakeLists.txt), so deploy/test.sh fails when it fails.
+#   deploy/lint.sh                     checks with build/compile_commands.json
+#   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
+#   deploy/lint.sh --fix-format        rewrites the C++ files in place instead of checking them
+#   deploy/lint.sh --only clang-format|clang-tidy|eslint   one of the three
+# clang-tidy takes ~15 s of CPU per translation unit (Boost.Beast and nlohmann/json headers), so
+# a clean result is remembered per preprocessed translation unit + flags + config in
+# $PATINA_LINT_CACHE (default ~/.cache/patina-lint): a rerun checks only what changed.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+build_dir=build
+fix_format=0
+only=""
+while (($#)); do
+  case "$1" in
+    --build-dir) build_dir="$2"; shift 2 ;;
+    --fix-format) fix_format=1; shift ;;
+    --only) only="$2"; shift 2 ;;
+    *) echo "lint.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+jobs="${PATINA_LINT_JOBS:-2}"
+
+tool() {  # the versioned binary Debian 12 ships, or the unversioned one
+  if command -v "$1-14" >/dev/null; then echo "$1-14"; elif command -v "$1" >/dev/null; then echo "$1";
+  else echo "lint.sh: $1 is not installed (deploy/install-deps.sh installs it)" >&2; exit 2; fi
+}
+clang_format="$(tool clang-format)"
+clang_tidy="$(tool clang-tidy)"
+
+failed=()
+start=$SECONDS
+wanted() { [ -z "$only" ] || [ "$only" = "$1" ]; }
+
+# 1. clang-format over every tracked C++ file.
+if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+  mapfile -t cxx < <(git ls-files -- '*.cpp' '*.h' '*.hpp' '*.cc')
+else  # an exported tree: the project's folders
+  mapfile -t cxx < <(find protocol catalog bake-worker server tests \( -name '*.cpp' -o -name '*.h' \) | sort)
+fi
+if ! wanted clang-format; then
+  :
+elif ((fix_format)); then
+  printf '%s\0' "${cxx[@]}" | xargs -0 -n 16 -P "$jobs" "$clang_format" -i
+  echo "lint: clang-format rewrote ${#cxx[@]} files in place"
+elif printf '%s\0' "${cxx[@]}" | xargs -0 -n 16 -P "$jobs" "$clang_format" --dry-run -Werror; then
+  echo "lint: clang-format: ${#cxx[@]} files clean ($((SECONDS - start)) s)"
+else
+  failed+=(clang-format)
+  echo "lint: clang-format: files above differ from .clang-format (deploy/lint.sh --fix-format rewrites them)"
+fi
+
+# 2. clang-tidy over the build's translation units (deploy/clang_tidy_cached.py).
+t=$SECONDS
+if ! wanted clang-tidy; then
+  :
+elif [ ! -f "$build_dir/compile_commands.json" ]; then
+  echo "lint: $build_dir/compile_commands.json is missing (configure with cmake first)" >&2
+  failed+=(clang-tidy)
+elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs"; then
+  echo "lint: clang-tidy clean ($((SECONDS - t)) s)"
+else
+  failed+=(clang-tidy)
+fi
+
+# 3. eslint over the web client and the JavaScript tests.
+t=$SECONDS
+eslint=web-client/node_modules/.bin/eslint
+if ! wanted eslint; then
+  :
+elif [ ! -x "$eslint" ]; then
+  echo "lint: $eslint is missing (deploy/install-deps.sh runs npm ci in web-client/)" >&2
+  failed+=(eslint)
+elif "$eslint" --max-warnings 0 -c web-client/eslint.config.js web-client/src web-client/*.js tests/web tests/e2e; then
+  echo "lint: eslint clean ($((SECONDS - t)) s)"
+else
+  failed+=(eslint)
+fi
+
+if ((${#failed[@]})); then
+  echo "lint: FAILED: ${failed[*]} ($((SECONDS - start)) s)"
+  exit 1
+fi
+echo "lint: all clean ($((SECONDS - start)) s)"
