@@ -808,7 +808,11 @@ paths:
           headers:
             Tus-Resumable: {$ref: "#/components/headers/TusResumable"}
             Upload-Offset: {$ref: "#/components/headers/UploadOffset"}
-        "400": {$ref: "#/components/responses/BadRequest"}
+        "400":
+          description: "a bad Upload-Offset, or bytes past Upload-Length (a body over the upload limit is always past it)"
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -820,7 +824,6 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
         "412": {$ref: "#/components/responses/TusVersionMismatch"}
-        "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
     delete:

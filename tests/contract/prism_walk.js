@@ -19,6 +19,7 @@ import path from 'node:path';
 import { PassThrough } from 'node:stream';
 import { createRequire } from 'node:module';
 import { PatinaServer, paths } from '../e2e/PatinaStack.js';
+import { ContractWalk } from './ContractWalk.js';
 
 const here = path.dirname(new URL(import.meta.url).pathname);
 const document = path.join(paths.root, 'protocol/openapi.yaml');
@@ -28,6 +29,8 @@ const { createServer } = require('@stoplight/prism-http-server');
 const { createLogger } = require('@stoplight/prism-core');
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const kUploadLimit = 256 * 1024;
+const kJsonLimit = 1024 * 1024; // the server's limit on JSON bodies
 
 // Prism parses the body of every non-204 answer with a JSON Content-Type as JSON, so it cannot
 // proxy a HEAD (which has the headers of the GET, Content-Type and Content-Length included, and
@@ -89,67 +92,6 @@ function freePort() {
   return 40000 + Math.floor(Math.random() * 20000);
 }
 
-class Walk {
-  constructor(server, strictUrl, lenientUrl, tokens) {
-    this.server = server;
-    this.strictUrl = strictUrl;
-    this.lenientUrl = lenientUrl;
-    this.tokens = tokens;
-    this.failures = [];
-    this.requests = 0;
-    this.touched = new Map(); // "METHOD /template" -> Set of statuses
-  }
-
-  /**
-   * Sends one request through a proxy and checks the status. op: "METHOD /template" as in the
-   * document; opts: {via: 'strict'|'lenient', token: 'staff'|'viewer'|'bad'|null, body, type, headers}.
-   */
-  async call(op, url, expect, opts = {}) {
-    const [method] = op.split(' ');
-    const via = opts.via ?? 'strict';
-    const headers = { 'Accept-Encoding': 'identity', ...(opts.headers ?? {}) };
-    const token = opts.token === undefined ? 'staff' : opts.token;
-    if (token) headers.Authorization = `Bearer ${this.tokens[token]}`;
-    let body = opts.body;
-    if (body !== undefined && typeof body !== 'string') body = JSON.stringify(body);
-    if (body !== undefined) headers['Content-Type'] = opts.type ?? 'application/json';
-    const base = via === 'strict' ? this.strictUrl : this.lenientUrl;
-    const res = await fetch(base + url, { method, headers, body });
-    const text = method === 'HEAD' ? '' : await res.text();
-    ++this.requests;
-    const where = `${via} ${method} ${url} (${op})`;
-    const violations = res.headers.get('sl-violations');
-    if (violations) this.failures.push(`${where}: Prism violations ${violations}`);
-    if (res.status >= 500) this.failures.push(`${where}: ${res.status} ${text.slice(0, 600)}`);
-    if (res.status === 422 && (res.headers.get('content-type') ?? '').includes('problem+json')) {
-      this.failures.push(`${where}: Prism refused the request: ${text.slice(0, 600)}`);
-    }
-    if (res.status !== expect) this.failures.push(`${where}: expected ${expect}, got ${res.status} ${text.slice(0, 300)}`);
-    if (!this.touched.has(op)) this.touched.set(op, new Set());
-    this.touched.get(op).add(res.status);
-    let json = null;
-    if ((res.headers.get('content-type') ?? '').startsWith('application/json') && text) {
-      try {
-        json = JSON.parse(text);
-      } catch {
-        this.failures.push(`${where}: the body is not JSON: ${text.slice(0, 200)}`);
-      }
-    }
-    return { status: res.status, headers: res.headers, json, text };
-  }
-
-  async waitJob(job, states = ['done']) {
-    const deadline = Date.now() + 90000;
-    for (;;) {
-      const r = await this.call('GET /api/jobs/{job}', `/api/jobs/${job}`, 200);
-      if (r.json && states.includes(r.json.state)) return r.json;
-      if (r.json && ['failed', 'cancelled'].includes(r.json.state)) throw new Error(`job ${job} ${r.json.state}: ${r.json.error}`);
-      if (Date.now() > deadline) throw new Error(`job ${job} still ${r.json?.state} after 90 s:\n${this.server.log}`);
-      await sleep(300);
-    }
-  }
-}
-
 async function walkEverything(w) {
   const mesh = spherePly();
   const m = 999999; // no such model / job / hot spot
@@ -163,7 +105,8 @@ async function walkEverything(w) {
   await w.call('GET /', '/', 401, { token: 'bad' });
   await w.call('GET /view/{id}', '/view/1', 200, { token: null });
   await w.call('GET /view/{id}', '/view/1', 304, { token: null, headers: { 'If-None-Match': page.headers.get('etag') } });
-  await w.call('GET /upload', '/upload', 200, { token: null });
+  const uploadPage = await w.call('GET /upload', '/upload', 200, { token: null });
+  await w.call('GET /upload', '/upload', 304, { token: null, headers: { 'If-None-Match': uploadPage.headers.get('etag') } });
   await w.call('GET /api/ws', '/api/ws', 426, { token: null });
   await w.call('GET /api/ws', '/api/ws', 401, { token: 'bad' });
 
@@ -175,7 +118,8 @@ async function walkEverything(w) {
   await w.call('POST /api/models', '/api/models', 401, { via: 'lenient', token: null, body: { name: 'x' } });
   await w.call('POST /api/models', '/api/models', 415, { via: 'lenient', body: 'name=x', type: 'text/plain' });
   await w.call('POST /api/models', '/api/models', 400, { via: 'lenient', body: '{"name": ', type: 'application/json' });
-  await w.call('POST /api/models', '/api/models', 413, { via: 'lenient', body: { name: 'x'.repeat(1100000) } });
+  const tooBig = { name: 'x'.repeat(kJsonLimit + 1) };
+  await w.call('POST /api/models', '/api/models', 413, { via: 'lenient', body: tooBig });
   const hidden = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'private', public: false, scene: empty } })).json;
   const inputs = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'inputs', scene: empty } })).json;
   await w.call('GET /api/models', '/api/models', 200, { token: null });
@@ -221,6 +165,7 @@ async function walkEverything(w) {
   await patch(half, mesh.slice(half), 403, { token: 'viewer' });
   await patch(half, mesh.slice(half), 204);
   await patch(mesh.length, 'x', 409);
+  await patch('one', 'x', 400, { via: 'lenient' });
   await w.call('DELETE /api/uploads/{upload}', uploadUrl, 409, { headers: tus });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 404, { body: { upload: '0123456789abcdef0123456789abcdef' } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${m}/attach`, 404, { body: { upload: uploadId } });
@@ -228,10 +173,12 @@ async function walkEverything(w) {
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 403, { token: 'viewer', body: { upload: uploadId } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${inputs.id}/attach`, 200, { body: { upload: uploadId, as: 'cameras' } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 415, { via: 'lenient', body: 'upload', type: 'text/plain' });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 413, { via: 'lenient', body: tooBig });
   const attached = (await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 202, { body: { upload: uploadId, as: 'mesh', filename: 'sphere.ply' } })).json;
   // an upload that is terminated
   const doomed = await w.call('POST /api/uploads', '/api/uploads', 201, { headers: { ...tus, 'Upload-Length': '10' } });
   const doomedUrl = new URL(doomed.headers.get('location'), 'http://x').pathname;
+  await patch(0, 'x'.repeat(11), 400, { url: doomedUrl }); // past its Upload-Length
   await w.call('DELETE /api/uploads/{upload}', doomedUrl, 403, { token: 'viewer', headers: tus });
   await w.call('DELETE /api/uploads/{upload}', doomedUrl, 412, { via: 'lenient' });
   await w.call('DELETE /api/uploads/{upload}', doomedUrl, 204, { headers: tus });
@@ -272,6 +219,9 @@ async function walkEverything(w) {
   await w.call('DELETE /api/jobs/{job}', `/api/jobs/${rebake.job}`, 200);
   await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 400, { body: { scene: { version: 1, kind: 'moon' } } });
   await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 415, { via: 'lenient', body: 'scene', type: 'text/plain' });
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 413, { via: 'lenient', body: tooBig });
+  const huge = 'x'.repeat(kUploadLimit + 1);
+  await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 413, { body: huge, type: 'model/ply' });
   await w.waitJob(put.job);
 
   // --- photos, cameras and the colour report (on a model that is never baked) ---
@@ -282,12 +232,14 @@ async function walkEverything(w) {
   await w.call('PUT /api/models/{id}/photos/{name}', `/api/models/${m}/photos/p1.png`, 404, { body: 'x', type: 'image/png' });
   await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 403, { token: 'viewer', body: 'x', type: 'image/png' });
   await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 400, { via: 'lenient' });
+  await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 413, { body: huge, type: 'image/png' });
   const cu = `/api/models/${inputs.id}/cameras`;
   await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=cameras.out`, 201, { body: '# Bundle file v0.3\n0 0\n', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=..`, 400, { body: 'x', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', cu, 415, { via: 'lenient', body: 'x', type: 'image/png' });
   await w.call('PUT /api/models/{id}/cameras', `/api/models/${m}/cameras`, 404, { body: 'x', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', cu, 403, { token: 'viewer', body: 'x', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/cameras', cu, 413, { body: huge, type: 'text/plain' });
   await w.call('GET /api/models/{id}/color', `/api/models/${model.id}/color`, 200, { token: null });
   await w.call('GET /api/models/{id}/color', `/api/models/${inputs.id}/color`, 200, { token: null });
   await w.call('GET /api/models/{id}/color', `/api/models/${m}/color`, 404, { token: null });
@@ -298,6 +250,7 @@ async function walkEverything(w) {
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 400, { via: 'lenient', body: { tint: 1 } });
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 403, { token: 'viewer', body: { weight: 0.5 } });
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 415, { via: 'lenient', body: 'weight=1', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 413, { via: 'lenient', body: tooBig });
 
   // --- hot spots: 201/200/304/404, and the ETag guards 428/412 ---
   const hs = `/api/models/${model.id}/hotspots`;
@@ -308,6 +261,7 @@ async function walkEverything(w) {
   await w.call('POST /api/models/{id}/hotspots', `/api/models/${m}/hotspots`, 404, { body: { position: [0, 0, 10], title: 'x' } });
   await w.call('POST /api/models/{id}/hotspots', hs, 403, { token: 'viewer', body: { position: [0, 0, 10], title: 'x' } });
   await w.call('POST /api/models/{id}/hotspots', hs, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  await w.call('POST /api/models/{id}/hotspots', hs, 413, { via: 'lenient', body: tooBig });
   const list = await w.call('GET /api/models/{id}/hotspots', hs, 200, { token: null });
   await w.call('GET /api/models/{id}/hotspots', hs, 304, { token: null, headers: { 'If-None-Match': list.headers.get('etag') } });
   await w.call('GET /api/models/{id}/hotspots', `/api/models/${m}/hotspots`, 404, { token: null });
@@ -321,6 +275,7 @@ async function walkEverything(w) {
   await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 403, { token: 'viewer', body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
   await w.call('PUT /api/models/{id}/hotspots/{hid}', `${hs}/${m}`, 404, { body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
   await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 415, { via: 'lenient', body: 'x', type: 'text/plain', headers: { 'If-Match': spot.headers.get('etag') } });
+  await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 413, { via: 'lenient', body: tooBig, headers: { 'If-Match': spot.headers.get('etag') } });
   const edited = await w.call('PUT /api/models/{id}/hotspots/{hid}', spotUrl, 200, { body: edit, headers: { 'If-Match': spot.headers.get('etag') } });
   await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 428);
   await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 412, { headers: { 'If-Match': spot.headers.get('etag') } });
@@ -336,6 +291,7 @@ async function walkEverything(w) {
   await w.call('PUT /api/models/{id}/layout', lu, 403, { token: 'viewer', body: layout });
   await w.call('PUT /api/models/{id}/layout', `/api/models/${m}/layout`, 404, { body: layout });
   await w.call('PUT /api/models/{id}/layout', lu, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  await w.call('PUT /api/models/{id}/layout', lu, 413, { via: 'lenient', body: tooBig });
   const stored = await w.call('PUT /api/models/{id}/layout', lu, 200, { body: layout });
   await w.call('PUT /api/models/{id}/layout', lu, 428, { body: layout });
   await w.call('PUT /api/models/{id}/layout', lu, 412, { body: layout, headers: { 'If-Match': `"l${model.id}-r99"` } });
@@ -350,7 +306,8 @@ async function main() {
   const web = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-contract-web-'));
   fs.writeFileSync(path.join(web, 'index.html'), '<!doctype html><title>Patina</title>\n');
   fs.writeFileSync(path.join(web, 'upload.html'), '<!doctype html><title>Patina upload</title>\n');
-  const server = new PatinaServer({ workers: 1, web });
+  // A small upload limit, so that the walk can send a PUT over it (413).
+  const server = new PatinaServer({ workers: 1, web, args: ['--max-upload-bytes', String(kUploadLimit)] });
   let prism = null;
   let lenient = null;
   let prismLog = '';
@@ -382,12 +339,18 @@ async function main() {
     await lenient.listen(lenientPort, '127.0.0.1');
     await waitFor(`${strictUrl}/api/health`, 'prism proxy', () => prismLog);
 
-    const w = new Walk(server, strictUrl, `http://127.0.0.1:${lenientPort}`, tokens);
+    const w = new ContractWalk(server, strictUrl, `http://127.0.0.1:${lenientPort}`, tokens);
     try {
       await walkEverything(w);
     } catch (e) {
       // an answer the walk needed to go on was refused (the failures so far say why)
       w.failures.push(`the walk stopped: ${e.stack ?? e}`);
+    }
+
+    // An unknown token is refused (401) on every route, public ones included, before the route
+    // looks at anything else (lenient: the requests carry no body or parameters).
+    for (const o of operations) {
+      await w.call(`${o.method.toUpperCase()} ${o.path}`, o.path.replace(/\{[^}]+\}/g, '1'), 401, { via: 'lenient', token: 'bad' });
     }
 
     // Every documented operation was walked.
@@ -406,7 +369,12 @@ async function main() {
     if (prismViolations) w.failures.push(`Prism logged ${prismViolations} violations:\n${prismLog}\n${lenientLog}`);
     console.error(`prism walk: ${w.requests} requests, ${w.touched.size}/${documented.length} operations, ${statuses} (operation, status) pairs, ` +
       `${w.failures.length} failures, ${((Date.now() - started) / 1000).toFixed(1)} s`);
-    for (const [op, s] of w.touched) console.error(`  ${op}: ${[...s].sort().join(' ')}`);
+    for (const o of operations) {
+      const op = `${o.method.toUpperCase()} ${o.path}`;
+      const walked = [...(w.touched.get(op) ?? [])].sort();
+      const unwalked = o.responses.map((r) => Number(r.code)).filter((c) => !walked.includes(c));
+      console.error(`  ${op}: ${walked.join(' ')}${unwalked.length ? ` (documented, not walked: ${unwalked.join(' ')})` : ''}`);
+    }
     for (const f of w.failures) console.error(`FAIL ${f}`);
     if (!w.failures.length) passed = true;
   } finally {

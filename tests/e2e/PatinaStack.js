@@ -39,10 +39,11 @@ export function requireFiles() {
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 export class PatinaServer {
-  /** workers: patina-bake processes; web: the bundle it serves (default paths.web). */
-  constructor({ workers = 1, web = paths.web } = {}) {
+  /** workers: patina-bake processes; web: the bundle it serves (default paths.web); args: more server flags. */
+  constructor({ workers = 1, web = paths.web, args = [] } = {}) {
     this.workers = workers;
     this.web = web;
+    this.args = args;
     this.token = `e2e-admin-${process.pid}-${Date.now()}`;
     this.dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-'));
     this.log = '';
@@ -51,7 +52,7 @@ export class PatinaServer {
   async start() {
     for (let attempt = 0; attempt < 5; ++attempt) {
       this.port = 20000 + Math.floor(Math.random() * 20000);
-      this.process = spawn(paths.server, ['--data', this.dataDir, '--port', String(this.port), '--workers', String(this.workers), '--web', this.web], {
+      this.process = spawn(paths.server, ['--data', this.dataDir, '--port', String(this.port), '--workers', String(this.workers), '--web', this.web, ...this.args], {
         env: { ...process.env, PATINA_ADMIN_TOKEN: this.token },
         stdio: ['ignore', 'pipe', 'pipe'],
       });
