@@ -1016,7 +1016,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     UnsupportedMediaType:
-      description: the body has the wrong Content-Type
+      description: "the body has the wrong Content-Type, or (code unsupported) a scene version this build does not read"
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -1062,7 +1062,24 @@ components:
             message: {type: string}
     Scene:
       type: object
-      description: 'the scene (DESIGN.md "Scene"); the server validates it and stores its canonical form'
+      description: |
+        The scene (DESIGN.md "Scene"): what the object is and which effects to bake. The server
+        validates every member (400 naming the field) and stores the canonical form; an effect
+        that is absent is not baked. Without `effects`, the kind's preset is used.
+      additionalProperties: false
+      properties:
+        version: {type: integer, description: "1 (another version: 415)"}
+        kind: {type: string, enum: [object, site, print], default: object}
+        units: {type: string, enum: [mm, cm, m, km, in, ft], default: mm}
+        effects:
+          type: object
+          additionalProperties: false
+          properties:
+            color: {type: object, description: "masks, and the staff adjustments of each photo (images)"}
+            ambientOcclusion: {type: object, description: "rays, maxDistance, obscurance, bounces"}
+            shOcclusion: {type: object, description: "order, rays, bounces"}
+            sun: {type: object, description: "latitude, longitude, date, timeZone, steps, northAzimuthDeg"}
+            sky: {type: object, description: "probes or an analytic model"}
     StoredFile:
       type: object
       required: [id, sha256, size]

@@ -112,7 +112,9 @@ async function walkEverything(w) {
 
   // --- models ---
   const model = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'sphere', scene: empty } })).json;
-  await w.call('POST /api/models', '/api/models', 400, { body: { name: 'moon', scene: { version: 1, kind: 'moon' } } });
+  await w.call('POST /api/models', '/api/models', 400, { body: { name: 'moon', scene: { version: 1, kind: 'object', effects: { ambientOcclusion: { rays: -1 } } } } });
+  await w.call('POST /api/models', '/api/models', 400, { via: 'lenient', body: { name: 'moon', scene: { version: 1, kind: 'moon' } } });
+  await w.call('POST /api/models', '/api/models', 415, { body: { name: 'future', scene: { version: 2 } } });
   await w.call('POST /api/models', '/api/models', 403, { token: 'viewer', body: { name: 'x' } });
   await w.call('POST /api/models', '/api/models', 401, { token: 'bad', body: { name: 'x' } });
   await w.call('POST /api/models', '/api/models', 401, { via: 'lenient', token: null, body: { name: 'x' } });
@@ -217,7 +219,8 @@ async function walkEverything(w) {
   const put = (await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 202, { body: mesh, type: 'model/ply' })).json;
   const rebake = (await w.call('POST /api/models/{id}/bake', `/api/models/${hidden.id}/bake`, 202, { body: { scene: empty } })).json;
   await w.call('DELETE /api/jobs/{job}', `/api/jobs/${rebake.job}`, 200);
-  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 400, { body: { scene: { version: 1, kind: 'moon' } } });
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 400, { body: { scene: { version: 1, units: 'mm', effects: { sun: { latitude: 91 } } } } });
+  await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 415, { body: { scene: { version: 7 } } });
   await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 415, { via: 'lenient', body: 'scene', type: 'text/plain' });
   await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 413, { via: 'lenient', body: tooBig });
   const huge = 'x'.repeat(kUploadLimit + 1);
