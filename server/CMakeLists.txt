@@ -2,7 +2,18 @@
 add_library(patina_server_lib STATIC
   src/http_util.cpp
   src/upload_store.cpp
+  src/router.cpp
+  src/route_helpers.cpp
   src/routes.cpp
+  src/model_routes.cpp
+  src/upload_routes.cpp
+  src/annotation_routes.cpp
+  src/color_routes.cpp
+  src/job_routes.cpp
+  src/chunk_routes.cpp
+  src/version_cache.cpp
+  src/immutable_response_cache.cpp
+  src/job_watcher.cpp
   src/static_files.cpp
   src/http_session.cpp
   src/websocket_session.cpp

@@ -1,75 +1,27 @@
-// The route table: method + path pattern ("/api/models/{id}/mesh") -> handler, with the body
-// policy of each route (none, buffered JSON under a limit, or streamed to a BodySink). The
-// session matches a route from the request header alone, so it can refuse (401/403/404/413/415)
-// before reading a single body byte.
+// The API v1 routes, one file per resource (server/README.md "Source map"): each registers its
+// routes here; registerApiRoutes registers them all.
 #pragma once
 
-#include <boost/beast/http.hpp>
+#include <nlohmann/json_fwd.hpp>
 
-#include <functional>
-#include <map>
-#include <memory>
-#include <optional>
-#include <string>
-#include <variant>
-#include <vector>
-
-#include "http_util.h"
 #include "patina/catalog/catalog.h"
+#include "router.h"
 
 namespace patina::server {
 
 struct ServerContext;
 
-struct RequestContext {
-  ServerContext& server;
-  http::request_header<> header;
-  std::string path;                          // decoded path, no query
-  std::map<std::string, std::string> query;
-  std::vector<std::string> params;           // the {param} values, decoded, in pattern order
-  std::string body;                          // buffered routes only
-  std::optional<catalog::Token> token;       // the authenticated caller, if any
-};
-
-// Receives a streamed request body. write() is called with each piece in order; finish() once
-// the whole body arrived; abort() when the connection failed or the server stops mid-body
-// (a PUT then leaves nothing behind; a tus PATCH keeps what it stored and records the offset).
-class BodySink {
- public:
-  virtual ~BodySink() = default;
-  virtual protocol::Status write(const char* data, std::size_t size) = 0;
-  virtual Response finish(RequestContext& context) = 0;
-  virtual void abort() = 0;
-};
-
-enum class BodyPolicy { kNone, kBuffered, kStreamed };
-
-struct Route {
-  http::verb method;
-  std::string pattern;
-  BodyPolicy body = BodyPolicy::kNone;
-  std::uint64_t body_limit = 0;              // 0: the server's default for the policy
-  std::function<Response(RequestContext&)> handle;  // kNone / kBuffered
-  // kStreamed: checks auth and headers and opens the sink, or returns the refusal.
-  std::function<std::variant<Response, std::unique_ptr<BodySink>>(RequestContext&)> open;
-  std::vector<std::string> segments;         // the pattern split once at add() (hot path)
-};
-
-class Router {
- public:
-  void add(Route route);
-  // The route for (method, decoded path); HEAD matches GET routes. On a miss, `path_exists`
-  // tells 405 (another method would match) from 404.
-  const Route* match(http::verb method, const std::string& path, std::vector<std::string>& params,
-                     bool& path_exists) const;
-  const std::vector<Route>& routes() const { return routes_; }
-
- private:
-  std::vector<Route> routes_;
-};
-
-// All API v1 routes (routes.cpp).
+void registerModelRoutes(Router& router);       // model_routes.cpp: /api/models, /{id}, /bake
+void registerUploadRoutes(Router& router);      // upload_routes.cpp: PUT mesh/photos/cameras, attach, tus
+void registerAnnotationRoutes(Router& router);  // annotation_routes.cpp: hot spots, layout
+void registerColorRoutes(Router& router);       // color_routes.cpp: colour report, adjustments
+void registerJobRoutes(Router& router);         // job_routes.cpp: /api/jobs/{job}
+void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
+// All API v1 routes (the above, /api/health and /api/ws without upgrade; routes.cpp).
 void registerApiRoutes(Router& router);
+
+// The job as the API shows it (GET /api/jobs/{job}, WebSocket "job" messages; job_routes.cpp).
+nlohmann::json jobJson(const catalog::Job& job);
 
 // The response to a request for the web client (GET outside /api/), confined to the web root.
 Response serveStatic(RequestContext& context);

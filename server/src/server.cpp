@@ -6,8 +6,6 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 
-#include <malloc.h>
-
 #include <cstring>
 #include <iostream>
 #include <thread>
@@ -15,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "listener.h"
+#include "routes.h"
 #include "server_context.h"
 #include "worker_supervisor.h"
 
@@ -25,150 +24,6 @@ namespace beast = boost::beast;
 namespace fs = std::filesystem;
 using protocol::Status;
 using protocol::StatusOr;
-
-// ---------------------------------------------------------------------------------------------
-// VersionCache
-
-StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catalog, const fs::path& data_dir,
-                                                         std::int64_t model_id, int number) {
-  {
-    std::lock_guard lock(mutex_);
-    auto it = versions_.find({model_id, number});
-    if (it != versions_.end()) return it->second;
-  }
-  PATINA_ASSIGN_OR_RETURN(catalog::Model model, catalog.model(model_id));
-  PATINA_ASSIGN_OR_RETURN(catalog::Version version, catalog.versionByNumber(model_id, number));
-  PATINA_ASSIGN_OR_RETURN(std::unique_ptr<catalog::ModelFile> file, catalog::ModelFile::open(data_dir / version.path));
-  auto open = std::make_shared<OpenVersion>();
-  open->model_id = model_id;
-  open->number = number;
-  open->is_public = model.is_public;
-  open->index_etag = strongEtag(catalog::sha256Hex(file->indexJson()));
-  open->index_gzip = gzipCompress(file->indexJson());
-  open->file = std::move(file);
-  std::lock_guard lock(mutex_);
-  auto [it, inserted] = versions_.emplace(std::make_pair(model_id, number), open);
-  return it->second;
-}
-
-StatusOr<catalog::Chunk> VersionCache::chunk(OpenVersion& version, std::int64_t node_id) {
-  {
-    std::shared_lock lock(version.chunks_mutex);
-    auto it = version.chunks.find(node_id);
-    if (it != version.chunks.end()) return it->second;
-  }
-  PATINA_ASSIGN_OR_RETURN(catalog::Chunk chunk, version.file->chunk(node_id));
-  // Published versions are immutable: a cached chunk never goes stale. Past the budget, chunks
-  // are read from the file each time instead.
-  if (cached_bytes_.load() + chunk.bytes->size() <= budget_) {
-    std::unique_lock lock(version.chunks_mutex);
-    if (version.chunks.emplace(node_id, chunk).second) cached_bytes_ += chunk.bytes->size();
-  }
-  return chunk;
-}
-
-// ---------------------------------------------------------------------------------------------
-// ImmutableResponseCache
-
-namespace {
-std::string keyOf(std::string_view path, bool gzip) {
-  std::string key;
-  key.reserve(path.size() + 1);
-  key += gzip ? 'g' : 'i';
-  key += path;
-  return key;
-}
-}  // namespace
-
-std::shared_ptr<const ImmutableResponseCache::Entry> ImmutableResponseCache::find(std::string_view path,
-                                                                                   bool gzip) const {
-  char buffer[512];
-  if (path.size() + 1 > sizeof buffer) return nullptr;
-  buffer[0] = gzip ? 'g' : 'i';
-  std::memcpy(buffer + 1, path.data(), path.size());
-  std::shared_lock lock(mutex_);
-  auto it = entries_.find(std::string_view(buffer, path.size() + 1));
-  return it == entries_.end() ? nullptr : it->second;
-}
-
-void ImmutableResponseCache::insert(std::string_view path, bool gzip, const Response& response,
-                                    std::shared_ptr<const std::string> body) {
-  http::response_serializer<http::string_body> serializer{response};
-  serializer.split(true);
-  auto entry = std::make_shared<Entry>();
-  beast::error_code ec;
-  while (!serializer.is_header_done()) {
-    serializer.next(ec, [&](beast::error_code&, const auto& buffers) {
-      for (auto b : beast::buffers_range_ref(buffers)) entry->head.append(static_cast<const char*>(b.data()), b.size());
-      serializer.consume(beast::buffer_bytes(buffers));
-    });
-    if (ec) return;
-  }
-  entry->body = std::move(body);
-  std::size_t bytes = entry->head.size() + entry->body->size() + path.size() + 64;
-  std::unique_lock lock(mutex_);
-  if (bytes_ + bytes > budget_) return;
-  if (entries_.emplace(keyOf(path, gzip), std::move(entry)).second) bytes_ += bytes;
-}
-
-// ---------------------------------------------------------------------------------------------
-// JobWatcher
-
-JobWatcher::JobWatcher(catalog::Catalog& catalog) : catalog_(catalog) {
-  thread_ = std::thread([this] { run(); });
-}
-
-JobWatcher::~JobWatcher() { stop(); }
-
-void JobWatcher::stop() {
-  {
-    std::lock_guard lock(mutex_);
-    stop_ = true;
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
-}
-
-std::uint64_t JobWatcher::subscribe(std::int64_t job_id, Callback callback) {
-  std::lock_guard lock(mutex_);
-  std::uint64_t id = next_id_++;
-  subscriptions_[id] = Subscription{job_id, std::move(callback), {}};
-  wake_.notify_all();
-  return id;
-}
-
-void JobWatcher::unsubscribe(std::uint64_t subscription) {
-  std::lock_guard lock(mutex_);
-  subscriptions_.erase(subscription);
-}
-
-std::size_t JobWatcher::subscriptionCount() {
-  std::lock_guard lock(mutex_);
-  return subscriptions_.size();
-}
-
-void JobWatcher::run() {
-  std::unique_lock lock(mutex_);
-  while (!stop_) {
-    std::set<std::int64_t> jobs;
-    for (const auto& [id, s] : subscriptions_) jobs.insert(s.job_id);
-    lock.unlock();
-    std::map<std::int64_t, std::string> current;
-    for (std::int64_t job : jobs) {
-      auto j = catalog_.job(job);
-      if (j.isOk()) current[job] = jobJson(*j).dump();
-    }
-    if (trim_.exchange(false)) ::malloc_trim(0);
-    lock.lock();
-    for (auto& [id, s] : subscriptions_) {
-      auto it = current.find(s.job_id);
-      if (it == current.end() || it->second == s.last_sent) continue;
-      s.last_sent = it->second;
-      s.callback(it->second);
-    }
-    wake_.wait_for(lock, std::chrono::milliseconds(200), [&] { return stop_; });
-  }
-}
 
 // ---------------------------------------------------------------------------------------------
 // Server

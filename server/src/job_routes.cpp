@@ -1,0 +1,57 @@
+// Bake jobs: GET /api/jobs/{job} (state, stage, progress, per-stage metrics) and DELETE (cancel).
+#include <nlohmann/json.hpp>
+
+#include "route_helpers.h"
+#include "routes.h"
+#include "server_context.h"
+
+namespace patina::server {
+
+using catalog::Role;
+using nlohmann::json;
+using protocol::Status;
+
+json jobJson(const catalog::Job& job) {
+  json stages = json::parse(job.stages_json, nullptr, false);
+  if (!stages.is_array()) stages = json::array();
+  return {{"id", job.id},
+          {"model", job.model_id},
+          {"state", catalog::jobStateName(job.state)},
+          {"stage", job.stage},
+          {"progress", job.progress},
+          {"error", job.error.empty() ? json(nullptr) : json(job.error)},
+          {"attempts", job.attempts},
+          {"maxAttempts", job.max_attempts},
+          {"stages", stages},
+          {"version", job.version_id ? json(*job.version_id) : json(nullptr)},
+          {"created", job.created_ms},
+          {"updated", job.updated_ms}};
+}
+
+namespace {
+
+Response getJob(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(std::int64_t id, idParam(ctx, 0, "job"));
+  PATINA_TRY_HTTP(auto job, ctx.server.catalog->job(id));
+  return jsonResponse(http::status::ok, jobJson(job));
+}
+
+Response cancelJob(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(std::int64_t id, idParam(ctx, 0, "job"));
+  Status st = ctx.server.catalog->cancelJob(id);
+  if (!st.isOk()) return jsonError(st);
+  PATINA_TRY_HTTP(auto job, ctx.server.catalog->job(id));
+  return jsonResponse(http::status::ok, jobJson(job));
+}
+
+}  // namespace
+
+void registerJobRoutes(Router& router) {
+  using http::verb;
+  router.add(bodiless(verb::get, "/api/jobs/{job}", getJob));
+  router.add(bodiless(verb::delete_, "/api/jobs/{job}", cancelJob));
+}
+
+}  // namespace patina::server

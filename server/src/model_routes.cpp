@@ -1,0 +1,129 @@
+// Models: GET/POST /api/models, GET /api/models/{id}, POST /api/models/{id}/bake.
+#include <nlohmann/json.hpp>
+
+#include "patina/protocol/scene.h"
+#include "route_helpers.h"
+#include "routes.h"
+#include "server_context.h"
+
+namespace patina::server {
+
+using catalog::Role;
+using nlohmann::json;
+using protocol::Status;
+using protocol::StatusOr;
+
+namespace {
+
+json modelJson(ServerContext& server, const catalog::Model& model) {
+  json out = {{"id", model.id}, {"name", model.name}, {"public", model.is_public}};
+  out["scene"] = json::parse(model.scene_json, nullptr, false);
+  std::optional<std::int64_t> job_id;
+  out["state"] = modelState(server, model, job_id);
+  out["job"] = job_id ? json(*job_id) : json(nullptr);
+  out["version"] = nullptr;
+  out["index"] = nullptr;
+  out["attributes"] = json::array();
+  out["stats"] = json::object();
+  if (model.current_version) {
+    auto version = server.catalog->version(*model.current_version);
+    if (version.isOk()) {
+      out["version"] = version->number;
+      out["index"] = versionBase(model.id, version->number) + "index.json";
+      auto open = server.versions->get(*server.catalog, server.options.data_dir, model.id, version->number);
+      if (open.isOk()) {
+        json index = json::parse(open.value()->file->indexJson(), nullptr, false);
+        if (index.is_object()) {
+          if (index.contains("attributes")) out["attributes"] = index["attributes"];
+          std::uint64_t bytes = 0, nodes = 0, finest = 0;
+          if (index["nodes"].is_array()) {
+            for (const auto& n : index["nodes"]) {
+              ++nodes;
+              bytes += n.value("bytes", 0ull);
+              if (n["patches"].is_array()) {
+                for (const auto& p : n["patches"]) {
+                  if (p["child"].is_null()) finest += p.value("triangles", 0ull);
+                }
+              }
+            }
+          }
+          out["stats"] = {{"nodes", nodes}, {"bytes", bytes}, {"triangles", finest}};
+        }
+      }
+    }
+  }
+  return out;
+}
+
+Response listModels(RequestContext& ctx) {
+  PATINA_TRY_HTTP(auto models, ctx.server.catalog->listModels());
+  json out = json::array();
+  for (const auto& m : models) {
+    if (!m.is_public && !ctx.token) continue;
+    out.push_back(modelJson(ctx.server, m));
+  }
+  return jsonResponse(http::status::ok, {{"models", out}});
+}
+
+Response createModel(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_JSON_BODY(json doc, ctx);
+  for (const auto& [key, value] : doc.items()) {
+    if (key != "name" && key != "scene" && key != "public") {
+      return jsonError(protocol::invalidArgument("model." + key + ": unknown field"));
+    }
+  }
+  Status st;
+  std::string name = sanitizeName(doc.contains("name") ? doc["name"] : json(), "model.name", st, 200);
+  if (!st.isOk()) return jsonError(st);
+  json scene_doc = doc.contains("scene") ? doc["scene"] : json{{"version", 1}, {"kind", "object"}};
+  auto scene = protocol::sceneFromJson(scene_doc);
+  if (!scene.isOk()) return jsonError(scene.status());
+  bool is_public = true;
+  if (doc.contains("public")) {
+    if (!doc["public"].is_boolean()) return jsonError(protocol::invalidArgument("model.public: must be a boolean"));
+    is_public = doc["public"].get<bool>();
+  }
+  PATINA_TRY_HTTP(auto model, ctx.server.catalog->createModel(name, protocol::sceneToJson(*scene).dump(), is_public));
+  Response res = jsonResponse(http::status::created, modelJson(ctx.server, model));
+  res.set(http::field::location, "/api/models/" + std::to_string(model.id));
+  return res;
+}
+
+Response getModel(RequestContext& ctx) {
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  PATINA_REFUSE(requireViewable(ctx, model));
+  return jsonResponse(http::status::ok, modelJson(ctx.server, model));
+}
+
+Response bakeModel(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  if (!ctx.body.empty()) {
+    PATINA_JSON_BODY(json doc, ctx);
+    for (const auto& [key, value] : doc.items()) {
+      if (key != "scene") return jsonError(protocol::invalidArgument("bake." + key + ": unknown field"));
+    }
+    if (doc.contains("scene")) {
+      auto scene = protocol::sceneFromJson(doc["scene"]);
+      if (!scene.isOk()) return jsonError(scene.status());
+      Status st = ctx.server.catalog->setModelScene(model.id, protocol::sceneToJson(*scene).dump());
+      if (!st.isOk()) return jsonError(st);
+      PATINA_TRY_HTTP(model, ctx.server.catalog->model(model.id));
+    }
+  }
+  PATINA_TRY_HTTP(auto job, enqueueBake(ctx.server, model));
+  return jsonResponse(http::status::accepted, {{"job", job.id}});
+}
+
+}  // namespace
+
+void registerModelRoutes(Router& router) {
+  using http::verb;
+  router.add(bodiless(verb::get, "/api/models", listModels));
+  router.add(buffered(verb::post, "/api/models", createModel));
+  router.add(bodiless(verb::get, "/api/models/{id}", getModel));
+  router.add(buffered(verb::post, "/api/models/{id}/bake", bakeModel));
+}
+
+}  // namespace patina::server

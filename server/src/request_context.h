@@ -1,0 +1,38 @@
+// What a route handler sees of one request (RequestContext), and where a streamed request body
+// goes (BodySink).
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "http_util.h"
+#include "patina/catalog/catalog.h"
+
+namespace patina::server {
+
+struct ServerContext;
+
+struct RequestContext {
+  ServerContext& server;
+  http::request_header<> header;
+  std::string path;                          // decoded path, no query
+  std::map<std::string, std::string> query;
+  std::vector<std::string> params;           // the {param} values, decoded, in pattern order
+  std::string body;                          // buffered routes only
+  std::optional<catalog::Token> token;       // the authenticated caller, if any
+};
+
+// Receives a streamed request body. write() is called with each piece in order; finish() once
+// the whole body arrived; abort() when the connection failed or the server stops mid-body
+// (a PUT then leaves nothing behind; a tus PATCH keeps what it stored and records the offset).
+class BodySink {
+ public:
+  virtual ~BodySink() = default;
+  virtual protocol::Status write(const char* data, std::size_t size) = 0;
+  virtual Response finish(RequestContext& context) = 0;
+  virtual void abort() = 0;
+};
+
+}  // namespace patina::server

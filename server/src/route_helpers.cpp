@@ -1,0 +1,150 @@
+// What the route handlers share (route_helpers.h).
+#include "route_helpers.h"
+
+#include "server_context.h"
+
+namespace patina::server {
+
+using catalog::Role;
+using nlohmann::json;
+using protocol::Status;
+using protocol::StatusOr;
+
+std::optional<Response> requireRole(const RequestContext& ctx, Role role) {
+  if (!ctx.token) {
+    return jsonError(http::status::unauthorized, "unauthorized",
+                     std::string("this route needs a ") + catalog::roleName(role) + " token");
+  }
+  if (static_cast<int>(ctx.token->role) < static_cast<int>(role)) {
+    return jsonError(http::status::forbidden, "forbidden",
+                     std::string("this route needs a ") + catalog::roleName(role) + " token, not " +
+                         catalog::roleName(ctx.token->role));
+  }
+  return std::nullopt;
+}
+
+std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model) {
+  if (model.is_public) return std::nullopt;
+  return requireRole(ctx, Role::kViewer);
+}
+
+// The JSON body of a buffered route: Content-Type, UTF-8, syntax and "must be an object".
+StatusOr<json> jsonBody(const RequestContext& ctx, std::optional<Response>& refusal) {
+  auto ct = ctx.header[http::field::content_type];
+  if (!ct.starts_with("application/json")) {
+    refusal = jsonError(http::status::unsupported_media_type, "unsupported",
+                        "expected Content-Type: application/json");
+    return protocol::unsupported("content type");
+  }
+  if (!isValidUtf8(ctx.body)) return protocol::invalidArgument("body is not valid UTF-8");
+  json doc = json::parse(ctx.body, nullptr, false);
+  if (doc.is_discarded()) return protocol::invalidArgument("body is not valid JSON");
+  if (!doc.is_object()) return protocol::invalidArgument("body must be a JSON object");
+  return doc;
+}
+
+StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what) {
+  auto id = parseId(ctx.params.at(i));
+  if (!id) return protocol::notFound(std::string(what) + " '" + ctx.params.at(i) + "' not found");
+  return *id;
+}
+
+std::string versionBase(std::int64_t model_id, int number) {
+  return "/api/models/" + std::to_string(model_id) + "/versions/" + std::to_string(number) + "/";
+}
+
+std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id) {
+  auto jobs = server.catalog->listJobs(model.id);
+  if (jobs.isOk() && !jobs->empty()) {
+    const catalog::Job& last = jobs->back();
+    job_id = last.id;
+    if (last.state == catalog::JobState::kQueued || last.state == catalog::JobState::kRunning) {
+      return catalog::jobStateName(last.state);
+    }
+    if (last.state == catalog::JobState::kFailed && !model.current_version) return "failed";
+  }
+  return model.current_version ? "ready" : (jobs.isOk() && !jobs->empty() ? "failed" : "empty");
+}
+
+StatusOr<catalog::Model> modelParam(RequestContext& ctx, std::size_t i) {
+  PATINA_ASSIGN_OR_RETURN(std::int64_t id, idParam(ctx, i, "model"));
+  return ctx.server.catalog->model(id);
+}
+
+std::string sanitizeName(const json& value, const char* field, Status& status, std::size_t max_chars) {
+  if (!value.is_string()) {
+    status = protocol::invalidArgument(std::string(field) + ": must be a string");
+    return {};
+  }
+  std::string s = value.get<std::string>();
+  std::size_t chars = 0;
+  for (unsigned char c : s) chars += (c & 0xc0) != 0x80;
+  if (chars == 0 || chars > max_chars) {
+    status = protocol::invalidArgument(std::string(field) + ": must have 1 to " + std::to_string(max_chars) +
+                                       " characters");
+    return {};
+  }
+  for (unsigned char c : s) {
+    if (c < 0x20 || c == 0x7f) {
+      status = protocol::invalidArgument(std::string(field) + ": must not contain control characters");
+      return {};
+    }
+  }
+  return s;
+}
+
+// Enqueues a bake of the model's current inputs and scene.
+StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model) {
+  json inputs = json::parse(model.inputs_json, nullptr, false);
+  if (!inputs.is_object() || !inputs.contains("mesh")) {
+    return protocol::failedPrecondition("model " + std::to_string(model.id) + " has no mesh yet");
+  }
+  inputs["scene"] = json::parse(model.scene_json, nullptr, false);
+  return server.catalog->enqueueJob(model.id, inputs.dump());
+}
+
+bool isSafeName(std::string_view name) {
+  if (name.empty() || name.size() > 100 || name[0] == '.') return false;
+  for (char c : name) {
+    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+              c == '-' || c == '_';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+bool isHttpUrl(const std::string& url) {
+  if (url.size() > 2048) return false;
+  if (!url.starts_with("http://") && !url.starts_with("https://")) return false;
+  for (unsigned char c : url) {
+    if (c <= 0x20 || c == 0x7f || c == '"' || c == '<' || c == '>' || c == '\\') return false;
+  }
+  return url.find("://") + 3 < url.size();
+}
+
+std::optional<Response> notModified(const RequestContext& ctx, std::string_view etag, std::string_view cache_control) {
+  if (!etagMatches(ctx.header[http::field::if_none_match], etag)) return std::nullopt;
+  Response res{http::status::not_modified, 11};
+  res.set(http::field::etag, etag);
+  if (!cache_control.empty()) res.set(http::field::cache_control, cache_control);
+  return res;
+}
+
+// The revision an If-Match header names for `id` ("\"h<id>-r<rev>\""), or nullopt when absent.
+StatusOr<std::optional<std::int64_t>> ifMatchRevision(const RequestContext& ctx, const std::string& prefix) {
+  auto header = ctx.header[http::field::if_match];
+  if (header.empty()) return std::optional<std::int64_t>();
+  std::string value(header);
+  if (value.size() < 2 || value.front() != '"' || value.back() != '"' || !value.substr(1).starts_with(prefix)) {
+    return std::optional<std::int64_t>(-1);  // never matches
+  }
+  auto rev = parseId(value.substr(1 + prefix.size(), value.size() - 2 - prefix.size()));
+  return std::optional<std::int64_t>(rev ? *rev : -1);
+}
+
+Response preconditionRequired(const std::string& what) {
+  return jsonError(static_cast<http::status>(428), "failed_precondition",
+                   "If-Match with the " + what + "'s ETag is required");
+}
+
+}  // namespace patina::server

@@ -1,0 +1,80 @@
+// What the route handlers share: authorization checks, the JSON body, path parameters, the
+// conditional GET (ETag/304) and If-Match helpers, name checks, and the bake enqueue that
+// several resources trigger.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "patina/catalog/catalog.h"
+#include "request_context.h"
+
+namespace patina::server {
+
+struct ServerContext;
+
+// 401 without a token, 403 with a lower role; nullopt when the caller may go on.
+std::optional<Response> requireRole(const RequestContext& ctx, catalog::Role role);
+// requireRole(kViewer) for a private model; nullopt for a public one.
+std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model);
+
+// The JSON body of a buffered route: Content-Type (else `refusal` is set to the 415), UTF-8,
+// syntax and "must be an object".
+protocol::StatusOr<nlohmann::json> jsonBody(const RequestContext& ctx, std::optional<Response>& refusal);
+
+// Path parameter i as an id (404 "<what> '<text>' not found" when it is not one).
+protocol::StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what);
+// The model named by path parameter i.
+protocol::StatusOr<catalog::Model> modelParam(RequestContext& ctx, std::size_t i = 0);
+
+// Conditional GET (RFC 9110 §13.1.2): when the request's If-None-Match matches `etag`, the 304
+// to answer (ETag, and Cache-Control when `cache_control` is not empty); otherwise nullopt.
+std::optional<Response> notModified(const RequestContext& ctx, std::string_view etag,
+                                    std::string_view cache_control = {});
+
+// The revision an If-Match header names for a resource whose ETags are "\"<prefix><rev>\"":
+// nullopt when absent, -1 (never matches) when it names something else.
+protocol::StatusOr<std::optional<std::int64_t>> ifMatchRevision(const RequestContext& ctx, const std::string& prefix);
+// 428: "If-Match with the <what>'s ETag is required".
+Response preconditionRequired(const std::string& what);
+
+// A display name: a string of 1 to max_chars characters without control characters; on
+// failure `status` names `field`.
+std::string sanitizeName(const nlohmann::json& value, const char* field, protocol::Status& status,
+                         std::size_t max_chars);
+// A file name of 1 to 100 letters, digits, '.', '-', '_' not starting with '.'.
+bool isSafeName(std::string_view name);
+// An http(s) URL of at most 2048 bytes without spaces, quotes, angle brackets or backslashes.
+bool isHttpUrl(const std::string& url);
+
+// "/api/models/<id>/versions/<n>/".
+std::string versionBase(std::int64_t model_id, int number);
+// The model's state as the API shows it (empty, queued, running, ready, failed) and its last job.
+std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id);
+// Enqueues a bake of the model's current inputs and scene (409 when it has no mesh yet).
+protocol::StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model);
+
+}  // namespace patina::server
+
+// Unwraps a StatusOr or returns its error response from the handler.
+#define PATINA_TRY_HTTP(lhs, expr)                      \
+  auto PATINA_CONCAT_(r_, __LINE__) = (expr);            \
+  if (!PATINA_CONCAT_(r_, __LINE__).isOk()) return jsonError(PATINA_CONCAT_(r_, __LINE__).status()); \
+  lhs = std::move(PATINA_CONCAT_(r_, __LINE__)).value()
+
+#define PATINA_REFUSE(opt_response)       \
+  do {                                    \
+    if (auto refusal_ = (opt_response)) return std::move(*refusal_); \
+  } while (false)
+
+// The JSON body or its 4xx.
+#define PATINA_JSON_BODY(lhs, ctx)                                        \
+  std::optional<Response> PATINA_CONCAT_(refusal_, __LINE__);             \
+  auto PATINA_CONCAT_(b_, __LINE__) = ::patina::server::jsonBody(ctx, PATINA_CONCAT_(refusal_, __LINE__)); \
+  if (PATINA_CONCAT_(refusal_, __LINE__)) return std::move(*PATINA_CONCAT_(refusal_, __LINE__)); \
+  if (!PATINA_CONCAT_(b_, __LINE__).isOk()) return jsonError(PATINA_CONCAT_(b_, __LINE__).status()); \
+  lhs = std::move(PATINA_CONCAT_(b_, __LINE__)).value()

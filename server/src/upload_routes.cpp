@@ -1,0 +1,405 @@
+// Uploads: whole-file PUTs of a model's mesh, photos and cameras (hashed while streamed), the
+// tus 1.0 uploads (core + creation + termination) and POST /api/models/{id}/attach of a tus
+// upload to a model.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include <boost/beast/core/detail/base64.hpp>
+#include <nlohmann/json.hpp>
+
+#include "route_helpers.h"
+#include "routes.h"
+#include "server_context.h"
+#include "upload_store.h"
+
+namespace patina::server {
+
+namespace fs = std::filesystem;
+using catalog::Role;
+using nlohmann::json;
+using protocol::Status;
+using protocol::StatusOr;
+
+namespace {
+
+StatusOr<catalog::Job> attachMesh(ServerContext& server, const catalog::Model& model, const std::string& sha256,
+                                  std::uint64_t size, const std::string& filename) {
+  json inputs = json::parse(model.inputs_json, nullptr, false);
+  if (!inputs.is_object()) inputs = json::object();
+  inputs["mesh"] = {{"sha256", sha256}, {"size", size}, {"filename", filename}};
+  PATINA_RETURN_IF_ERROR(server.catalog->setModelInputs(model.id, inputs.dump()));
+  PATINA_ASSIGN_OR_RETURN(catalog::Model updated, server.catalog->model(model.id));
+  return enqueueBake(server, updated);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Streamed bodies
+
+// PUT of a whole file: hashed while streamed, then attached to the model.
+class PutUploadSink : public BodySink {
+ public:
+  enum class Kind { kMesh, kPhoto, kCameras };
+  PutUploadSink(std::unique_ptr<StreamingUpload> upload, Kind kind, std::int64_t model_id, std::string name)
+      : upload_(std::move(upload)), kind_(kind), model_id_(model_id), name_(std::move(name)) {}
+
+  Status write(const char* data, std::size_t size) override { return upload_->write(data, size); }
+  void abort() override { upload_->abort(); }
+
+  Response finish(RequestContext& ctx) override {
+    ServerContext& server = ctx.server;
+    if (upload_->size() == 0) {
+      upload_->abort();
+      return jsonError(http::status::bad_request, "invalid_argument", "upload is empty");
+    }
+    Status committed = upload_->commit();
+    if (!committed.isOk()) return jsonError(committed);
+    auto recorded = server.catalog->recordCompleteUpload(upload_->sha256(), static_cast<std::int64_t>(upload_->size()), name_);
+    if (!recorded.isOk()) return jsonError(recorded.status());
+    auto model = server.catalog->model(model_id_);
+    if (!model.isOk()) return jsonError(model.status());
+    json upload = {{"id", recorded->id}, {"sha256", upload_->sha256()}, {"size", upload_->size()}};
+    if (kind_ == Kind::kMesh) {
+      auto job = attachMesh(server, *model, upload_->sha256(), upload_->size(), name_);
+      if (!job.isOk()) return jsonError(job.status());
+      return jsonResponse(http::status::accepted, {{"job", job->id}, {"upload", upload}});
+    }
+    json inputs = json::parse(model->inputs_json, nullptr, false);
+    if (!inputs.is_object()) inputs = json::object();
+    if (kind_ == Kind::kPhoto) {
+      inputs["photos"][name_] = upload_->sha256();
+    } else {
+      inputs["cameras"] = {{"sha256", upload_->sha256()}, {"filename", name_}};
+    }
+    Status st = server.catalog->setModelInputs(model_id_, inputs.dump());
+    if (!st.isOk()) return jsonError(st);
+    return jsonResponse(http::status::created, {{"upload", upload}});
+  }
+
+ private:
+  std::unique_ptr<StreamingUpload> upload_;
+  Kind kind_;
+  std::int64_t model_id_;
+  std::string name_;
+};
+
+// A tus PATCH: appends at the stored offset; the catalog offset follows the bytes on disk
+// (every 4 MiB, fsynced, and at the end or on abort), so a killed server resumes from there.
+class TusPatchSink : public BodySink {
+ public:
+  TusPatchSink(ServerContext& server, catalog::Upload upload, int fd)
+      : server_(server), upload_(std::move(upload)), fd_(fd), offset_(upload_.offset), recorded_(upload_.offset) {}
+  ~TusPatchSink() override {
+    if (fd_ >= 0) abort();
+  }
+
+  Status write(const char* data, std::size_t size) override {
+    if (static_cast<std::int64_t>(offset_ + size) > upload_.length) {
+      return protocol::invalidArgument("PATCH goes past Upload-Length " + std::to_string(upload_.length));
+    }
+    std::size_t done = 0;
+    while (done < size) {
+      ssize_t n = ::pwrite(fd_, data + done, size - done, static_cast<off_t>(offset_ + done));
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        return protocol::ioError(std::string("cannot write upload: ") + std::strerror(errno));
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    offset_ += size;
+    if (offset_ - recorded_ >= (4u << 20)) return record();
+    return Status::ok();
+  }
+
+  void abort() override {
+    if (fd_ < 0) return;
+    (void)record();
+    ::close(fd_);
+    fd_ = -1;
+  }
+
+  Response finish(RequestContext& ctx) override {
+    Status st = record();
+    ::close(fd_);
+    fd_ = -1;
+    if (!st.isOk()) return jsonError(st);
+    Response res{http::status::no_content, 11};
+    if (static_cast<std::int64_t>(offset_) == upload_.length) {
+      fs::path partial = partialUploadPath(server_.options.data_dir, upload_.id);
+      auto sha = sha256OfFile(partial);
+      if (!sha.isOk()) return jsonError(sha.status());
+      fs::path final_path = server_.options.data_dir / "uploads" / *sha;
+      std::error_code ec;
+      if (fs::exists(final_path, ec)) {
+        fs::remove(partial, ec);
+      } else {
+        fs::rename(partial, final_path, ec);
+        if (ec) return jsonError(protocol::ioError("cannot store upload: " + ec.message()));
+      }
+      Status done = server_.catalog->completeUpload(upload_.id, *sha);
+      if (!done.isOk()) return jsonError(done);
+    }
+    res.set("Tus-Resumable", "1.0.0");
+    res.set("Upload-Offset", std::to_string(offset_));
+    (void)ctx;
+    return res;
+  }
+
+ private:
+  Status record() {
+    if (offset_ == recorded_) return Status::ok();
+    if (::fdatasync(fd_) != 0) return protocol::ioError(std::string("cannot flush upload: ") + std::strerror(errno));
+    Status st = server_.catalog->advanceUpload(upload_.id, static_cast<std::int64_t>(recorded_),
+                                               static_cast<std::int64_t>(offset_));
+    if (st.isOk()) recorded_ = offset_;
+    return st;
+  }
+
+  ServerContext& server_;
+  catalog::Upload upload_;
+  int fd_;
+  std::uint64_t offset_;
+  std::uint64_t recorded_;
+};
+
+Response tusHeaders(Response res) {
+  res.set("Tus-Resumable", "1.0.0");
+  return res;
+}
+
+std::optional<Response> requireTus(const RequestContext& ctx) {
+  if (ctx.header["Tus-Resumable"] != "1.0.0") {
+    Response res = jsonError(http::status::precondition_failed, "failed_precondition",
+                             "Tus-Resumable: 1.0.0 is required");
+    res.set("Tus-Version", "1.0.0");
+    return res;
+  }
+  return std::nullopt;
+}
+
+Response attachUpload(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  PATINA_JSON_BODY(json doc, ctx);
+  if (!doc["upload"].is_string()) return jsonError(protocol::invalidArgument("attach.upload: must be an upload id"));
+  std::string as = doc.value("as", std::string("mesh"));
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(doc["upload"].get<std::string>()));
+  if (upload.state != "complete") {
+    return jsonError(protocol::failedPrecondition("upload " + upload.id + " is not complete"));
+  }
+  json out = {{"upload", {{"id", upload.id}, {"sha256", upload.sha256}, {"size", upload.length}}}};
+  if (as == "mesh") {
+    std::string filename = doc.value("filename", upload.filename.empty() ? std::string("mesh") : upload.filename);
+    PATINA_TRY_HTTP(auto job, attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length), filename));
+    out["job"] = job.id;
+    return jsonResponse(http::status::accepted, out);
+  }
+  json inputs = json::parse(model.inputs_json, nullptr, false);
+  if (!inputs.is_object()) inputs = json::object();
+  if (as == "photo") {
+    std::string name = doc.value("name", upload.filename);
+    if (!isSafeName(name)) return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
+    inputs["photos"][name] = upload.sha256;
+  } else if (as == "cameras") {
+    inputs["cameras"] = {{"sha256", upload.sha256}, {"filename", upload.filename}};
+  } else {
+    return jsonError(protocol::invalidArgument("attach.as: must be one of mesh, photo, cameras"));
+  }
+  Status st = ctx.server.catalog->setModelInputs(model.id, inputs.dump());
+  if (!st.isOk()) return jsonError(st);
+  return jsonResponse(http::status::ok, out);
+}
+
+std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, PutUploadSink::Kind kind) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  std::string ct(ctx.header[http::field::content_type]);
+  std::string name;
+  if (kind == PutUploadSink::Kind::kMesh) {
+    if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("model/") && !ct.starts_with("text/plain") &&
+        ct != "application/sla") {
+      return jsonError(http::status::unsupported_media_type, "unsupported",
+                       "a mesh is sent as application/octet-stream, model/* or text/plain");
+    }
+    name = ctx.query.count("filename") ? ctx.query["filename"] : "mesh";
+    if (!isSafeName(name)) {
+      return jsonError(protocol::invalidArgument("filename: must be a file name of letters, digits, '.', '-', '_'"));
+    }
+  } else if (kind == PutUploadSink::Kind::kPhoto) {
+    if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("image/")) {
+      return jsonError(http::status::unsupported_media_type, "unsupported", "a photo is sent as image/*");
+    }
+    name = ctx.params.at(1);
+    if (!isSafeName(name)) {
+      return jsonError(protocol::invalidArgument("photo name: must be a file name of letters, digits, '.', '-', '_'"));
+    }
+  } else {
+    if (!ct.empty() && !ct.starts_with("application/json") && !ct.starts_with("text/plain") &&
+        ct != "application/octet-stream") {
+      return jsonError(http::status::unsupported_media_type, "unsupported",
+                       "cameras are sent as application/json or text/plain");
+    }
+    name = ctx.query.count("filename") ? ctx.query["filename"] : "cameras";
+    if (!isSafeName(name)) return jsonError(protocol::invalidArgument("filename: must be a file name of letters, digits, '.', '-', '_'"));
+  }
+  auto length = ctx.header[http::field::content_length];
+  if (!length.empty()) {
+    auto n = parseId(length);
+    if (n && static_cast<std::uint64_t>(*n) > ctx.server.options.limits.upload_bytes) {
+      return jsonError(http::status::payload_too_large, "resource_exhausted",
+                       "upload exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes");
+    }
+  }
+  PATINA_TRY_HTTP(auto upload, StreamingUpload::create(ctx.server.options.data_dir, ctx.server.options.limits.upload_bytes));
+  return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name));
+}
+
+// --- tus 1.0 core (+ creation, termination) ---
+
+Response tusOptions(RequestContext& ctx) {
+  Response res{http::status::no_content, 11};
+  res.set("Tus-Resumable", "1.0.0");
+  res.set("Tus-Version", "1.0.0");
+  res.set("Tus-Extension", "creation,termination");
+  res.set("Tus-Max-Size", std::to_string(ctx.server.options.limits.upload_bytes));
+  return res;
+}
+
+std::string decodeBase64(std::string_view in) {
+  std::string out(boost::beast::detail::base64::decoded_size(in.size()), '\0');
+  auto [written, read] = boost::beast::detail::base64::decode(out.data(), in.data(), in.size());
+  out.resize(written);
+  (void)read;
+  return out;
+}
+
+Response tusCreate(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_REFUSE(requireTus(ctx));
+  auto length_header = ctx.header["Upload-Length"];
+  auto length = length_header == "0" ? std::optional<std::int64_t>(0) : parseId(length_header);
+  if (!length) return tusHeaders(jsonError(protocol::invalidArgument("Upload-Length: must be a non-negative integer")));
+  if (static_cast<std::uint64_t>(*length) > ctx.server.options.limits.upload_bytes) {
+    return tusHeaders(jsonError(http::status::payload_too_large, "resource_exhausted",
+                                "Upload-Length exceeds the limit of " +
+                                    std::to_string(ctx.server.options.limits.upload_bytes) + " bytes"));
+  }
+  // Upload-Metadata: "key base64,key2 base64"
+  json metadata = json::object();
+  std::string_view meta = ctx.header["Upload-Metadata"];
+  while (!meta.empty()) {
+    std::size_t comma = meta.find(',');
+    std::string_view pair = meta.substr(0, comma);
+    meta = comma == std::string_view::npos ? std::string_view() : meta.substr(comma + 1);
+    while (!pair.empty() && pair.front() == ' ') pair.remove_prefix(1);
+    std::size_t space = pair.find(' ');
+    std::string key(pair.substr(0, space));
+    std::string value = space == std::string_view::npos ? "" : decodeBase64(pair.substr(space + 1));
+    if (key.empty() || !isValidUtf8(key) || !isValidUtf8(value)) {
+      return tusHeaders(jsonError(protocol::invalidArgument("Upload-Metadata: is malformed")));
+    }
+    metadata[key] = value;
+  }
+  std::string filename = metadata.value("filename", std::string("upload"));
+  filename = fs::path(filename).filename().string();
+  if (!isSafeName(filename)) filename = "upload";
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->createUpload(*length, filename, metadata.dump()));
+  fs::path partial = partialUploadPath(ctx.server.options.data_dir, upload.id);
+  std::error_code ec;
+  fs::create_directories(partial.parent_path(), ec);
+  int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return jsonError(protocol::ioError("cannot create upload file"));
+  ::close(fd);
+  Response res{http::status::created, 11};
+  res.set(http::field::location, "/api/uploads/" + upload.id);
+  res.set("Tus-Resumable", "1.0.0");
+  res.set("Upload-Offset", "0");
+  res.set(http::field::content_type, "application/json");
+  res.body() = json{{"id", upload.id}, {"length", upload.length}, {"offset", 0}}.dump();
+  return res;
+}
+
+Response tusHead(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(ctx.params.at(0)));
+  Response res{http::status::ok, 11};
+  res.set("Tus-Resumable", "1.0.0");
+  res.set("Upload-Offset", std::to_string(upload.offset));
+  res.set("Upload-Length", std::to_string(upload.length));
+  res.set(http::field::cache_control, "no-store");
+  res.set(http::field::content_type, "application/json");
+  json body = {{"id", upload.id}, {"state", upload.state}, {"length", upload.length}, {"offset", upload.offset}};
+  if (upload.state == "complete") body["sha256"] = upload.sha256;
+  res.body() = body.dump();
+  return res;
+}
+
+std::variant<Response, std::unique_ptr<BodySink>> tusPatch(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_REFUSE(requireTus(ctx));
+  if (ctx.header[http::field::content_type] != "application/offset+octet-stream") {
+    return tusHeaders(jsonError(http::status::unsupported_media_type, "unsupported",
+                                "expected Content-Type: application/offset+octet-stream"));
+  }
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(ctx.params.at(0)));
+  auto offset_header = ctx.header["Upload-Offset"];
+  auto offset = offset_header == "0" ? std::optional<std::int64_t>(0) : parseId(offset_header);
+  if (!offset) return tusHeaders(jsonError(protocol::invalidArgument("Upload-Offset: must be a non-negative integer")));
+  if (upload.state != "partial") {
+    return tusHeaders(jsonError(http::status::conflict, "failed_precondition", "upload " + upload.id + " is complete"));
+  }
+  if (*offset != upload.offset) {
+    Response res = jsonError(http::status::conflict, "failed_precondition",
+                             "Upload-Offset " + std::to_string(*offset) + " does not match the stored offset " +
+                                 std::to_string(upload.offset));
+    res.set("Upload-Offset", std::to_string(upload.offset));
+    return tusHeaders(std::move(res));
+  }
+  fs::path partial = partialUploadPath(ctx.server.options.data_dir, upload.id);
+  int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return jsonError(protocol::ioError("cannot open upload file"));
+  // Bytes past the recorded offset (written before a crash, never recorded) are discarded.
+  if (::ftruncate(fd, static_cast<off_t>(upload.offset)) != 0) {
+    ::close(fd);
+    return jsonError(protocol::ioError("cannot truncate upload file"));
+  }
+  return std::unique_ptr<BodySink>(new TusPatchSink(ctx.server, upload, fd));
+}
+
+Response tusDelete(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_REFUSE(requireTus(ctx));
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(ctx.params.at(0)));
+  if (upload.state != "partial") {
+    return tusHeaders(jsonError(http::status::conflict, "failed_precondition", "upload " + upload.id + " is complete"));
+  }
+  Status st = ctx.server.catalog->deleteUpload(upload.id);
+  if (!st.isOk()) return jsonError(st);
+  std::error_code ec;
+  fs::remove(partialUploadPath(ctx.server.options.data_dir, upload.id), ec);
+  Response res{http::status::no_content, 11};
+  res.set("Tus-Resumable", "1.0.0");
+  return res;
+}
+
+}  // namespace
+
+void registerUploadRoutes(Router& router) {
+  using http::verb;
+  router.add(streamed(verb::put, "/api/models/{id}/mesh",
+                      [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kMesh); }));
+  router.add(streamed(verb::put, "/api/models/{id}/photos/{name}",
+                      [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kPhoto); }));
+  router.add(streamed(verb::put, "/api/models/{id}/cameras",
+                      [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kCameras); }));
+  router.add(buffered(verb::post, "/api/models/{id}/attach", attachUpload));
+  router.add(bodiless(verb::options, "/api/uploads", tusOptions));
+  router.add(bodiless(verb::post, "/api/uploads", tusCreate));
+  router.add(bodiless(verb::head, "/api/uploads/{upload}", tusHead));
+  router.add(streamed(verb::patch, "/api/uploads/{upload}", tusPatch));
+  router.add(bodiless(verb::delete_, "/api/uploads/{upload}", tusDelete));
+}
+
+}  // namespace patina::server

@@ -1,0 +1,48 @@
+// The published versions the server has opened (OpenVersion), kept with their chunks in
+// memory up to a byte budget (VersionCache).
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <unordered_map>
+
+#include "patina/catalog/catalog.h"
+#include "patina/catalog/model_file.h"
+
+namespace patina::server {
+
+// One published version, opened once and kept: index (and its gzip), ETag, and chunks cached
+// in memory up to a byte budget shared by all versions.
+struct OpenVersion {
+  std::int64_t model_id = 0;
+  int number = 0;
+  bool is_public = true;  // the model's visibility (not changeable through the API)
+  std::unique_ptr<catalog::ModelFile> file;
+  std::string index_etag;
+  std::string index_gzip;
+  std::shared_mutex chunks_mutex;
+  std::unordered_map<std::int64_t, catalog::Chunk> chunks;
+};
+
+class VersionCache {
+ public:
+  explicit VersionCache(std::size_t chunk_budget_bytes) : budget_(chunk_budget_bytes) {}
+  // The version `number` of `model_id`, opened from DATA/<path>.
+  protocol::StatusOr<std::shared_ptr<OpenVersion>> get(catalog::Catalog& catalog,
+                                                       const std::filesystem::path& data_dir,
+                                                       std::int64_t model_id, int number);
+  protocol::StatusOr<catalog::Chunk> chunk(OpenVersion& version, std::int64_t node_id);
+
+ private:
+  std::mutex mutex_;
+  std::map<std::pair<std::int64_t, int>, std::shared_ptr<OpenVersion>> versions_;
+  std::size_t budget_;
+  std::atomic<std::size_t> cached_bytes_{0};
+};
+
+}  // namespace patina::server
