@@ -234,7 +234,7 @@ paths:
         description: the camera registration file, streamed to disk
         content:
           application/json:
-            schema: {$ref: "#/components/schemas/Binary"}
+            schema: {type: object, description: "Patina camera JSON ({\"cameras\": [...]})"}
           text/plain:
             schema: {$ref: "#/components/schemas/Binary"}
           application/octet-stream:
@@ -385,9 +385,8 @@ paths:
                 excluded: {type: boolean}
                 correction:
                   oneOf:
-                    - {type: string, enum: [proposed]}
-                    - {type: array, items: {type: number}, minItems: 16, maxItems: 16}
-                    - {type: string, nullable: true, enum: [null], description: remove the correction}
+                    - {type: string, nullable: true, enum: [proposed], description: "\"proposed\" (copy the proposed matrix), or null (remove the correction)"}
+                    - {type: array, items: {type: number}, minItems: 16, maxItems: 16, description: "row-major 4x4 affine in XYZ"}
       responses:
         "202":
           description: the adjustment is stored and a bake is queued

@@ -14,6 +14,7 @@
 // /api/ws without an upgrade, 426, is walked).
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
+import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { PassThrough } from 'node:stream';
@@ -75,24 +76,75 @@ function spherePly(rings = 16, segments = 32) {
     `element face ${faces.length}`, 'property list uchar int vertex_indices', 'end_header', ...vertices, ...faces, ''].join('\n');
 }
 
-async function waitFor(url, what, log) {
-  const deadline = Date.now() + 30000;
-  while (Date.now() < deadline) {
+/**
+ * The schemas of the document (as Prism reads them) that Prism's validator cannot compile, with
+ * why: Prism treats such a schema as "valid" for anything (validateAgainstSchema's tryCatch), so
+ * one of them would silently switch a check off. Compiled with the ajv and options Prism uses.
+ */
+function uncompilableSchemas(operations) {
+  const prismRequire = createRequire(require.resolve('@stoplight/prism-http'));
+  const Ajv = prismRequire('ajv').default;
+  const addFormats = prismRequire('ajv-formats').default;
+  const ajv = new Ajv({ allErrors: true, allowUnionTypes: true, allowMatchingProperties: true, strict: false, logger: false });
+  addFormats(ajv);
+  const problems = [];
+  const check = (where, schema) => {
+    if (!schema) return;
     try {
-      await fetch(url, { headers: { 'Accept-Encoding': 'identity' } });
-      return;
-    } catch {
-      await sleep(200);
+      ajv.compile(schema);
+    } catch (e) {
+      problems.push(`${where}: ${e.message}`);
+    }
+  };
+  for (const o of operations) {
+    const op = `${o.method.toUpperCase()} ${o.path}`;
+    for (const c of o.request?.body?.contents ?? []) check(`${op} request body ${c.mediaType}`, c.schema);
+    for (const kind of ['headers', 'query', 'path']) for (const p of o.request?.[kind] ?? []) check(`${op} ${kind} ${p.name}`, p.schema);
+    for (const r of o.responses) {
+      for (const c of r.contents ?? []) check(`${op} ${r.code} ${c.mediaType}`, c.schema);
+      for (const h of r.headers ?? []) check(`${op} ${r.code} header ${h.name}`, h.schema);
     }
   }
-  throw new Error(`${what} did not listen at ${url} within 30 s:\n${log()}`);
+  return problems;
 }
 
+/** A port nothing listens on now (the kernel's pick; it may be taken again before it is used). */
 function freePort() {
-  return 40000 + Math.floor(Math.random() * 20000);
+  return new Promise((resolve, reject) => {
+    const probe = net.createServer();
+    probe.once('error', reject);
+    probe.listen(0, '127.0.0.1', () => {
+      const { port } = probe.address();
+      probe.close(() => resolve(port));
+    });
+  });
 }
 
-async function walkEverything(w) {
+/**
+ * Starts `prism proxy --errors` (the CLI) in front of the server and waits for it to say it
+ * listens (never probing a port another process may hold); tries another port if it cannot bind.
+ */
+async function startPrismCli(upstream) {
+  for (let attempt = 0; attempt < 5; ++attempt) {
+    const port = await freePort();
+    const child = spawn(process.execPath, [path.join(here, 'node_modules/@stoplight/prism-cli/dist/index.js'), 'proxy', document, upstream,
+      '--errors', '--cors=false', '--host', '127.0.0.1', '--port', String(port)], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, FORCE_COLOR: '0' } });
+    const prism = { child, url: `http://127.0.0.1:${port}`, log: '' };
+    child.stdout.on('data', (d) => (prism.log += d));
+    child.stderr.on('data', (d) => (prism.log += d));
+    const deadline = Date.now() + 60000;
+    while (child.exitCode === null && Date.now() < deadline && !prism.log.includes(`Prism is listening on ${prism.url}`)) await sleep(100);
+    if (prism.log.includes(`Prism is listening on ${prism.url}`)) return prism;
+    if (child.exitCode === null) {
+      child.kill('SIGKILL');
+      throw new Error(`prism proxy did not listen within 60 s:\n${prism.log}`);
+    }
+    if (!/EADDRINUSE|address already in use/i.test(prism.log)) throw new Error(`prism proxy exited with ${child.exitCode}:\n${prism.log}`);
+  }
+  throw new Error('prism proxy could not bind a port in 5 tries');
+}
+
+async function walkEverything(w, photos) {
   const mesh = spherePly();
   const m = 999999; // no such model / job / hot spot
   const empty = { version: 1, kind: 'object', effects: {} }; // nothing to bake but the geometry
@@ -255,6 +307,23 @@ async function walkEverything(w) {
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 415, { via: 'lenient', body: 'weight=1', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 413, { via: 'lenient', body: tooBig });
 
+  // --- a colour bake from photos and cameras, its report, and a staff adjustment (202) ---
+  // The photos and the mesh are binary, which Prism would forward as text: they go to the server
+  // directly (their PUTs are walked above); the cameras (JSON) go through the strict proxy.
+  const colored = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'relief', scene: { version: 1, kind: 'object', effects: { color: {} } } } })).json;
+  for (const photo of photos.names) {
+    await w.server.api('PUT', `/api/models/${colored.id}/photos/${photo}`, new Uint8Array(fs.readFileSync(path.join(photos.dir, photo))), { 'Content-Type': 'image/png' });
+  }
+  await w.call('PUT /api/models/{id}/cameras', `/api/models/${colored.id}/cameras?filename=cameras.json`, 201, { body: fs.readFileSync(path.join(photos.dir, 'cameras.json'), 'utf8') });
+  const relief = await w.server.api('PUT', `/api/models/${colored.id}/mesh?filename=relief.ply`, new Uint8Array(fs.readFileSync(path.join(photos.dir, 'relief.ply'))), { 'Content-Type': 'application/octet-stream' });
+  await w.waitJob(relief.job);
+  const report = (await w.call('GET /api/models/{id}/color', `/api/models/${colored.id}/color`, 200, { token: null })).json;
+  if (report?.images?.length !== photos.names.length) w.failures.push(`the colour report has ${report?.images?.length} images, not ${photos.names.length}`);
+  await w.call('PUT /api/models/{id}/color/images/{name}', `/api/models/${colored.id}/color/images/${photos.names[0]}`, 202, { body: { weight: 0.5 } });
+  const notAffine = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1, 1, 1, 1]; // the last row must be 0 0 0 1
+  await w.call('PUT /api/models/{id}/color/images/{name}', `/api/models/${colored.id}/color/images/${photos.names[1]}`, 400, { body: { correction: notAffine } });
+  await w.call('PUT /api/models/{id}/color/images/{name}', `/api/models/${colored.id}/color/images/${photos.names[1]}`, 400, { via: 'lenient', body: { correction: [1, 0, 0] } });
+
   // --- hot spots: 201/200/304/404, and the ETag guards 428/412 ---
   const hs = `/api/models/${model.id}/hotspots`;
   const spot = await w.call('POST /api/models/{id}/hotspots', hs, 201, { body: { position: [0, 0, 10], title: 'pole', kind: 'text' } });
@@ -307,26 +376,23 @@ async function main() {
   const started = Date.now();
   let passed = false;
   const web = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-contract-web-'));
+  const photoDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-contract-photos-'));
   fs.writeFileSync(path.join(web, 'index.html'), '<!doctype html><title>Patina</title>\n');
   fs.writeFileSync(path.join(web, 'upload.html'), '<!doctype html><title>Patina upload</title>\n');
   // A small upload limit, so that the walk can send a PUT over it (413).
   const server = new PatinaServer({ workers: 1, web, args: ['--max-upload-bytes', String(kUploadLimit)] });
   let prism = null;
   let lenient = null;
-  let prismLog = '';
   try {
+    // A registered photo set with a known answer (a relief, six photos, their cameras).
+    execFileSync(path.join(path.dirname(paths.server), 'patina-bake'), ['generate-photos', '--out', photoDir, '--side', '64', '--shots', '6', '--size', '160x120'], { stdio: 'pipe' });
+    const photos = { dir: photoDir, names: [0, 1, 2, 3, 4, 5].map((i) => `shot_${i}.png`) };
     await server.start();
     const viewer = execFileSync(paths.server, ['token', 'create', '--data', server.dataDir, '--role', 'viewer', '--label', 'contract'], { encoding: 'utf8' })
       .trim().split(/\s+/).pop();
     const tokens = { staff: server.token, viewer, bad: 'not-a-known-token' };
 
-    const strictPort = freePort();
-    prism = spawn(process.execPath, [path.join(here, 'node_modules/@stoplight/prism-cli/dist/index.js'), 'proxy', document, server.url,
-      '--errors', '--cors=false', '--host', '127.0.0.1', '--port', String(strictPort)], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, FORCE_COLOR: '0' } });
-    prism.stdout.on('data', (d) => (prismLog += d));
-    prism.stderr.on('data', (d) => (prismLog += d));
-    const strictUrl = `http://127.0.0.1:${strictPort}`;
-
+    prism = await startPrismCli(server.url);
     headAware();
     const operations = await getHttpOperationsFromSpec(document);
     const logStream = new PassThrough();
@@ -338,13 +404,11 @@ async function main() {
       config: { isProxy: true, upstream: new URL(server.url), validateRequest: false, validateResponse: true, checkSecurity: false, errors: true, mock: { dynamic: false } },
       components: { logger },
     });
-    const lenientPort = freePort();
-    await lenient.listen(lenientPort, '127.0.0.1');
-    await waitFor(`${strictUrl}/api/health`, 'prism proxy', () => prismLog);
-
-    const w = new ContractWalk(server, strictUrl, `http://127.0.0.1:${lenientPort}`, tokens);
+    const lenientUrl = await lenient.listen(0, '127.0.0.1');
+    const w = new ContractWalk(server, prism.url, lenientUrl, tokens);
+    for (const problem of uncompilableSchemas(operations)) w.failures.push(`Prism cannot compile a schema, so it checks nothing against it: ${problem}`);
     try {
-      await walkEverything(w);
+      await walkEverything(w, photos);
     } catch (e) {
       // an answer the walk needed to go on was refused (the failures so far say why)
       w.failures.push(`the walk stopped: ${e.stack ?? e}`);
@@ -368,8 +432,8 @@ async function main() {
     } catch (e) {
       w.failures.push(`the server does not answer /api/health after the walk (${e.message}):\n${server.log}`);
     }
-    const prismViolations = (prismLog.match(/Violation:/g) ?? []).length + (lenientLog.match(/Violation:/g) ?? []).length;
-    if (prismViolations) w.failures.push(`Prism logged ${prismViolations} violations:\n${prismLog}\n${lenientLog}`);
+    const prismViolations = (prism.log.match(/Violation:/g) ?? []).length + (lenientLog.match(/Violation:/g) ?? []).length;
+    if (prismViolations) w.failures.push(`Prism logged ${prismViolations} violations:\n${prism.log}\n${lenientLog}`);
     console.error(`prism walk: ${w.requests} requests, ${w.touched.size}/${documented.length} operations, ${statuses} (operation, status) pairs, ` +
       `${w.failures.length} failures, ${((Date.now() - started) / 1000).toFixed(1)} s`);
     for (const o of operations) {
@@ -382,9 +446,10 @@ async function main() {
     if (!w.failures.length) passed = true;
   } finally {
     if (lenient) await lenient.close();
-    if (prism && prism.exitCode === null) prism.kill('SIGTERM');
+    if (prism && prism.child.exitCode === null) prism.child.kill('SIGTERM');
     await server.stop();
     fs.rmSync(web, { recursive: true, force: true });
+    fs.rmSync(photoDir, { recursive: true, force: true });
   }
   return passed;
 }
