@@ -1,22 +1,30 @@
 // runBake(): the bake as a recipe, a flat list of named stages over one BakeState (after
-// gltfpack's process()). The table below is the only place that knows which stages exist.
+// gltfpack's process()). stages/stage_table.h (kStageTable) is the only place that knows which
+// stages exist; everything here is derived from its rows.
+//
+// Lifetimes: runBake owns the full-resolution mesh and the shared BVH (its RayScene). After each
+// stage it frees the BVH when no later planned stage that will run (is not loaded from the
+// cache) reads it, and the mesh likewise (the BVH first: it is keyed by the mesh). A stage that
+// is the mesh's last reader is told so (StageContext::releasesMesh) and may free it earlier.
 //
 // Bake cache (BakeInputs::cache_dir; bake_cache.h for the files). The stages know nothing of
 // it: runBake() keys each reusable stage, loads its result when the key is in the cache, and
 // captures what a stage that ran produced by diffing the state around it.
 //   ingest          key: the mesh's content hash + file extension (+ format and code identity);
 //                   the entry holds only its report (the mesh itself is never cached).
-//   buildHierarchy  key: the mesh key + BakeSettings::hierarchy (not the encode knobs); the
-//                   entry holds the whole PatchDag.
+//   buildHierarchy  key: the mesh key + HierarchyOptions::cacheKey() (not the encode knobs);
+//                   the entry holds the whole PatchDag.
 //   attribute stage key: the hierarchy key + the stage name + the canonical JSON
 //                   (sceneToJson) of each scene effect the stage reads (kStageTable `effects`)
-//                   + for bakeColor the names and content hashes of the photos and cameras;
+//                   + for a stage that reads the photos (kReadsPhotos) the names and content
+//                   hashes of the photos and cameras;
 //                   the entry holds the VertexAttributes it appended to every node and the
 //                   index_extensions members it added.
 // "Code identity" is the running executable's path, size and modification time: a rebuilt
 // patina-bake never reuses results of an older one (stage code may have changed).
 #include "pipeline.h"
 
+#include <malloc.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -29,7 +37,7 @@
 
 #include "bake_cache.h"
 #include "raycast/shared_ray_scene.h"
-#include "stages/stages.h"
+#include "stages/stage_table.h"
 
 namespace patina::bake {
 namespace {
@@ -37,34 +45,26 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// What the cache may keep of a stage.
+// What the cache keeps of a stage, from what it produces (StageProduct).
 enum class Reuse { kNever, kIngest, kHierarchy, kAttributes };
 
-struct StageEntry {
-  std::string_view name;
-  StageFunction run;
-  Reuse reuse;
-  bool needs_mesh;                             // reads state.mesh, the full-resolution mesh
-  std::array<std::string_view, 2> effects;     // scene effects it reads (sceneToJson names)
-};
+constexpr Reuse reuseOf(const StageSpec& s) {
+  switch (s.produces) {
+    case StageProduct::kMesh: return Reuse::kIngest;
+    case StageProduct::kDag: return Reuse::kHierarchy;
+    case StageProduct::kAttributes: return Reuse::kAttributes;
+    case StageProduct::kModel:
+    case StageProduct::kFile: break;
+  }
+  return Reuse::kNever;
+}
 
-// Every stage built into patina-bake, in run order.
-constexpr StageEntry kStageTable[] = {
-    {"ingest", ingestStage, Reuse::kIngest, false, {}},
-    {"buildHierarchy", buildHierarchy, Reuse::kHierarchy, true, {}},
-    {"bakeColor", bakeColor, Reuse::kAttributes, true, {"color"}},
-    {"bakeAmbientOcclusion", bakeAmbientOcclusion, Reuse::kAttributes, true, {"ambientOcclusion"}},
-    {"bakeShOcclusion", bakeShOcclusion, Reuse::kAttributes, true, {"shOcclusion"}},
-    {"bakeSunShadows", bakeSunShadows, Reuse::kAttributes, true, {"sun"}},
-    {"encodeSky", encodeSky, Reuse::kAttributes, false, {"sky", "sun"}},
-    {"encodePatches", encodePatches, Reuse::kNever, false, {}},
-    {"publish", publish, Reuse::kNever, false, {}},
-};
-
-const StageEntry* findStage(std::string_view name) {
-  for (const StageEntry& e : kStageTable)
-    if (e.name == name) return &e;
-  return nullptr;
+// The planned rows for a scene, in table order.
+std::vector<const StageSpec*> planFor(const protocol::Scene& scene) {
+  std::vector<const StageSpec*> plan;
+  for (const StageSpec& s : kStageTable)
+    if (s.enabled(scene)) plan.push_back(&s);
+  return plan;
 }
 
 // The running executable: path, size, mtime (see the header comment).
@@ -87,30 +87,30 @@ protocol::StatusOr<std::string> knownOrHashed(const std::optional<std::string>& 
 
 // The cache key of every reusable planned stage (see the header comment).
 protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInputs& inputs, const BakeSettings& settings,
-                                                                 const std::vector<std::string>& plan) {
+                                                                 const std::vector<const StageSpec*>& plan) {
   std::map<std::string, std::string> keys;
   PATINA_ASSIGN_OR_RETURN(std::string mesh_sha, knownOrHashed(inputs.mesh_sha256, inputs.mesh));
   std::string ext = inputs.mesh.extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
   const std::string mesh_text = "patina-bake-cache/" + std::to_string(kBakeCacheFormat) + "\ncode " + codeIdentity() +
                                 "\nmesh " + mesh_sha + " " + ext;
-  keys["ingest"] = textSha256(mesh_text + "\ningest");
-  const HierarchyOptions& h = settings.hierarchy;
-  const nlohmann::json hierarchy = {{"maxCellTriangles", h.max_cell_triangles}, {"maxNodeVertices", h.max_node_vertices},
-                                    {"rootTriangles", h.root_triangles},        {"simplifyRatio", h.simplify_ratio},
-                                    {"errorSamples", h.error_samples}};
-  keys["buildHierarchy"] = textSha256(mesh_text + "\nhierarchy " + hierarchy.dump());
+  std::string hierarchy_key;
   const nlohmann::json effects = protocol::sceneToJson(inputs.scene)["effects"];
-  for (const std::string& name : plan) {
-    const StageEntry* e = findStage(name);
-    if (e->reuse != Reuse::kAttributes) continue;
-    std::string text = keys["buildHierarchy"] + "\nstage " + name;
+  for (const StageSpec* e : plan) {
+    const std::string name(e->name);
+    if (reuseOf(*e) == Reuse::kIngest) keys[name] = textSha256(mesh_text + "\ningest");
+    if (reuseOf(*e) == Reuse::kHierarchy) {
+      hierarchy_key = textSha256(mesh_text + "\nhierarchy " + settings.hierarchy.cacheKey());
+      keys[name] = hierarchy_key;
+    }
+    if (reuseOf(*e) != Reuse::kAttributes) continue;
+    std::string text = hierarchy_key + "\nstage " + name;
     for (const std::string_view effect : e->effects) {
       if (effect.empty()) continue;
       const auto it = effects.find(effect);
       text += "\n" + std::string(effect) + " " + (it == effects.end() ? std::string("absent") : it->dump());
     }
-    if (name == "bakeColor" && inputs.photos_dir && inputs.cameras) {
+    if ((e->reads & kReadsPhotos) && inputs.photos_dir && inputs.cameras) {
       std::vector<fs::path> photos;
       std::error_code ec;
       for (const auto& f : fs::directory_iterator(*inputs.photos_dir, ec)) photos.push_back(f.path());
@@ -162,10 +162,10 @@ StageOutputs outputsSince(const BakeState& state, const StateMark& mark) {
 }
 
 // Loads a stage's cached result into the state; the Status says why not (a miss).
-protocol::Status loadStage(const StageEntry& e, const BakeCache& cache, const std::string& key, BakeState& state,
+protocol::Status loadStage(const StageSpec& e, const BakeCache& cache, const std::string& key, BakeState& state,
                            nlohmann::json& metrics) {
   PATINA_ASSIGN_OR_RETURN(std::vector<std::uint8_t> payload, cache.read(e.name, key));
-  switch (e.reuse) {
+  switch (reuseOf(e)) {
     case Reuse::kIngest: {
       PATINA_RETURN_IF_ERROR(decodeMetricsEntry(payload, metrics));
       if (metrics.is_object()) metrics["file"] = state.inputs->mesh.string();  // this bake's name for it
@@ -190,9 +190,9 @@ protocol::Status loadStage(const StageEntry& e, const BakeCache& cache, const st
   return protocol::notFound("not cacheable");
 }
 
-std::vector<std::uint8_t> encodeStage(const StageEntry& e, const BakeState& state, const nlohmann::json& metrics,
+std::vector<std::uint8_t> encodeStage(const StageSpec& e, const BakeState& state, const nlohmann::json& metrics,
                                       const StateMark& mark) {
-  switch (e.reuse) {
+  switch (reuseOf(e)) {
     case Reuse::kIngest: return encodeMetricsEntry(metrics);
     case Reuse::kHierarchy: return encodeHierarchyEntry(metrics, state.dag);
     case Reuse::kAttributes: return encodeStageEntry(metrics, outputsSince(state, mark));
@@ -201,8 +201,7 @@ std::vector<std::uint8_t> encodeStage(const StageEntry& e, const BakeState& stat
   return {};
 }
 
-// Drops the bake's shared BVH on every way out of runBake (stages release it only when no later
-// stage of the scene traces, which a reused later stage makes wrong).
+// Drops the bake's shared BVH on every way out of runBake (a failed or cancelled bake included).
 struct RaySceneRelease {
   const Mesh& mesh;
   ~RaySceneRelease() { releaseSharedRayScene(mesh); }
@@ -211,15 +210,9 @@ struct RaySceneRelease {
 }  // namespace
 
 std::vector<std::string> planStages(const protocol::Scene& scene) {
-  std::vector<std::string> stages = {"ingest", "buildHierarchy"};
-  if (scene.color) stages.push_back("bakeColor");
-  if (scene.ambient_occlusion) stages.push_back("bakeAmbientOcclusion");
-  if (scene.sh_occlusion) stages.push_back("bakeShOcclusion");
-  if (scene.sun) stages.push_back("bakeSunShadows");
-  if (scene.sky) stages.push_back("encodeSky");
-  stages.push_back("encodePatches");
-  stages.push_back("publish");
-  return stages;
+  std::vector<std::string> names;
+  for (const StageSpec* s : planFor(scene)) names.emplace_back(s->name);
+  return names;
 }
 
 protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer) {
@@ -228,11 +221,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
 
 protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer,
                                                      const BakeSettings& settings) {
-  const std::vector<std::string> plan = planStages(inputs.scene);
-  // Fail before any work when a planned stage is not built in.
-  for (const std::string& name : plan)
-    if (!findStage(name)) return protocol::unsupported(name + ": stage is not built into this patina-bake");
-
+  const std::vector<const StageSpec*> plan = planFor(inputs.scene);
   BakeState state;
   state.inputs = &inputs;
   state.settings = settings;
@@ -254,7 +243,8 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   }
   std::set<std::string> loadable;
   if (cache) {
-    for (const std::string& name : plan) {
+    for (const StageSpec* e : plan) {
+      const std::string name(e->name);
       if (!keys.count(name)) continue;
       std::string why;
       if (cache->probe(name, keys[name], &why)) {
@@ -264,16 +254,28 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
       }
     }
   }
-  bool needs_mesh = false;
-  for (const std::string& name : plan) needs_mesh = needs_mesh || (findStage(name)->needs_mesh && !loadable.count(name));
-  bool mesh_loaded = false, hierarchy_loaded = false;
-  // buildHierarchy gives a mesh without normals the area-weighted ones later stages shade with.
-  auto normalsAsBuildHierarchy = [&] {
-    if (mesh_loaded && hierarchy_loaded && !state.mesh.hasNormals()) state.mesh.normals = computeVertexNormals(state.mesh);
+  // Whether a planned stage from position `from` on that will run (not be loaded) reads `what`.
+  auto readFrom = [&](std::size_t from, unsigned what) {
+    for (std::size_t j = from; j < plan.size(); ++j)
+      if ((plan[j]->reads & what) && !loadable.count(std::string(plan[j]->name))) return true;
+    return false;
+  };
+  auto readLater = [&](std::size_t i, unsigned what) { return readFrom(i + 1, what); };
+  const bool needs_mesh = readFrom(0, kReadsMesh);
+  bool mesh_loaded = false;
+  // Frees what no later stage reads (see the header comment).
+  auto releaseAfter = [&](std::size_t i) {
+    if (!readLater(i, kReadsBvh)) releaseSharedRayScene(state.mesh);
+    if (mesh_loaded && !readLater(i, kReadsMesh)) {
+      releaseSharedRayScene(state.mesh);
+      state.mesh = Mesh{};
+      malloc_trim(0);
+      mesh_loaded = false;
+    }
   };
 
   // Runs one stage's function: its metrics, or the bake's failure Status.
-  auto runStage = [&](const StageEntry& e, const StageContext& context) -> protocol::StatusOr<nlohmann::json> {
+  auto runStage = [&](const StageSpec& e, const StageContext& context) -> protocol::StatusOr<nlohmann::json> {
     try {
       return e.run(state, context);
     } catch (const StageError& ex) {
@@ -285,64 +287,61 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
     }
   };
   // Runs a stage that was not loaded, and keeps its result in the cache (as a pending entry).
-  auto runAndKeep = [&](const StageEntry& e, StageReport& report) -> protocol::Status {
-    StageContext context(e.name, observer);
-    const StateMark mark = e.reuse == Reuse::kAttributes ? markState(state) : StateMark{};
+  auto runAndKeep = [&](const StageSpec& e, std::size_t position, StageReport& report) -> protocol::Status {
+    const std::string name(e.name);
+    StageContext context(e.name, observer, (e.reads & kReadsMesh) && !readLater(position, kReadsMesh));
+    const StateMark mark = reuseOf(e) == Reuse::kAttributes ? markState(state) : StateMark{};
     PATINA_ASSIGN_OR_RETURN(report.metrics, runStage(e, context));
-    if (e.reuse == Reuse::kIngest) {
-      mesh_loaded = true;
-      normalsAsBuildHierarchy();
-    }
-    if (cache && e.reuse != Reuse::kNever && keys.count(std::string(e.name))) {
+    if (e.produces == StageProduct::kMesh) mesh_loaded = true;
+    if (cache && reuseOf(e) != Reuse::kNever && keys.count(name)) {
       const std::vector<std::uint8_t> payload = encodeStage(e, state, report.metrics, mark);
-      protocol::Status written = cache->stage(e.name, keys[std::string(e.name)], payload);
+      protocol::Status written = cache->stage(e.name, keys[name], payload);
       if (!written.isOk()) report.metrics["cacheWriteError"] = written.message();
     }
-    if (misses.count(std::string(e.name))) report.metrics["cacheMiss"] = misses[std::string(e.name)];
+    if (misses.count(name)) report.metrics["cacheMiss"] = misses[name];
     return protocol::Status::ok();
   };
 
-  for (const std::string& name : plan) {
+  for (std::size_t i = 0; i < plan.size(); ++i) {
     if (cancelled()) return protocol::failedPrecondition("bake cancelled");
-    const StageEntry& e = *findStage(name);
-    StageContext context(name, observer);
+    const StageSpec& e = *plan[i];
+    const std::string name(e.name);
+    StageContext context(e.name, observer);
     context.progress(0.0);
     const auto start = Clock::now();
     StageReport report;
     report.name = name;
-    // The mesh stays loaded only for stages that trace it; encodePatches onwards never do.
-    if (e.reuse == Reuse::kNever) releaseSharedRayScene(state.mesh);
-    const bool try_load = loadable.count(name) && !(e.reuse == Reuse::kIngest && needs_mesh);
+    const bool try_load = loadable.count(name) && !(e.produces == StageProduct::kMesh && needs_mesh);
     if (try_load) {
       protocol::Status loaded = loadStage(e, *cache, keys[name], state, report.metrics);
       if (loaded.isOk()) {
         cache->keep(name, keys[name]);
         report.reused = true;
         report.metrics["reused"] = true;
-        if (e.reuse == Reuse::kHierarchy) {
-          hierarchy_loaded = true;
-          normalsAsBuildHierarchy();
-        }
       } else {
         misses[name] = loaded.message();
         report.metrics = nlohmann::json::object();
       }
     }
     if (!report.reused) {
-      // A stage that needs the mesh after all (its entry failed to load): ingest it now and
-      // replace ingest's reused report with the real one.
-      if (e.needs_mesh && !mesh_loaded) {
-        const StageEntry& ingest = *findStage("ingest");
-        StageReport ingest_report;
-        ingest_report.name = "ingest";
-        const auto ingest_start = Clock::now();
-        PATINA_RETURN_IF_ERROR(runAndKeep(ingest, ingest_report));
-        ingest_report.seconds = std::chrono::duration<double>(Clock::now() - ingest_start).count();
-        for (StageReport& r : state.reports)
-          if (r.name == "ingest") r = std::move(ingest_report);
+      // A stage that needs the mesh after all (its entry failed to load, or the mesh was freed
+      // when it was expected to load): produce it now and replace the mesh stage's report.
+      if ((e.reads & kReadsMesh) && !mesh_loaded) {
+        for (std::size_t m = 0; m < i; ++m) {
+          const StageSpec& producer = *plan[m];
+          if (producer.produces != StageProduct::kMesh) continue;
+          StageReport mesh_report;
+          mesh_report.name = std::string(producer.name);
+          const auto mesh_start = Clock::now();
+          PATINA_RETURN_IF_ERROR(runAndKeep(producer, m, mesh_report));
+          mesh_report.seconds = std::chrono::duration<double>(Clock::now() - mesh_start).count();
+          for (StageReport& r : state.reports)
+            if (r.name == mesh_report.name) r = std::move(mesh_report);
+        }
       }
-      PATINA_RETURN_IF_ERROR(runAndKeep(e, report));
+      PATINA_RETURN_IF_ERROR(runAndKeep(e, i, report));
     }
+    releaseAfter(i);
     report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     context.progress(1.0);
     state.reports.push_back(std::move(report));

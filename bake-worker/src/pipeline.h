@@ -6,9 +6,12 @@
 // for its effect. The same runBake() serves `patina-bake bake` (offline) and the worker loop.
 //
 // Each stage is one function in bake-worker/src/stages/<stage>.cpp with the StageFunction
-// signature, declared in stages/stages.h and listed once in pipeline.cpp's stage table. Stages
-// may throw (StageError carries a Status; any other std::exception becomes kInternal); runBake()
-// catches in one place and returns the Status, naming the stage.
+// signature, declared in stages/stages.h and described by one row of kStageTable
+// (stages/stage_table.h: when the scene enables it, what it reads, what it produces). Stages
+// may throw (StageError carries a Status; any other std::exception, from any of its threads
+// (parallel_for.h), becomes kInternal); runBake() catches in one place and returns the Status,
+// naming the stage. Stages never decide what a later stage needs: runBake() frees the mesh and
+// the BVH after their last reader.
 #pragma once
 
 #include <cstdint>
@@ -74,7 +77,9 @@ struct BakeSettings {
 struct BakeState {
   const BakeInputs* inputs = nullptr;
   BakeSettings settings;
-  Mesh mesh;                                   // ingest: the full-resolution mesh
+  // ingest: the full-resolution mesh, with area-weighted normals when the file had none;
+  // freed by runBake after the last stage that reads it (kStageTable `reads`).
+  Mesh mesh;
   nlohmann::json ingest_report;                // ingest: IngestReport::toJson()
   PatchDag dag;                                // buildHierarchy; bake stages attach attributes
   // Extra top-level members of the index (e.g. "sky"), added by bake stages; encodePatches
@@ -89,8 +94,12 @@ struct BakeState {
 // What a stage sees besides the state: its name, progress and cancellation.
 class StageContext {
  public:
-  StageContext(std::string_view name, const BakeObserver& observer) : name_(name), observer_(observer) {}
+  StageContext(std::string_view name, const BakeObserver& observer, bool releases_mesh = false)
+      : name_(name), observer_(observer), releases_mesh_(releases_mesh) {}
   std::string_view name() const { return name_; }
+  // True when no later stage of this bake reads state.mesh: the stage may free it as soon as it
+  // has read all it needs (runBake frees it after the stage either way). False outside runBake.
+  bool releasesMesh() const { return releases_mesh_; }
   void progress(double fraction) const {
     if (observer_.on_progress) observer_.on_progress(name_, fraction);
   }
@@ -104,6 +113,7 @@ class StageContext {
  private:
   std::string_view name_;
   const BakeObserver& observer_;
+  bool releases_mesh_ = false;
 };
 
 // Thrown by a stage to fail the bake with a specific Status.
@@ -120,8 +130,7 @@ class StageError : public std::runtime_error {
 // A stage: reads and updates the state, returns its quality metrics (JSON object).
 using StageFunction = nlohmann::json (*)(BakeState& state, const StageContext& context);
 
-// The stage names for a scene, in run order (see the header comment). Stages whose effect the
-// scene does not have are not listed.
+// The stage names for a scene, in run order: the rows of kStageTable the scene enables.
 std::vector<std::string> planStages(const protocol::Scene& scene);
 
 // Runs the planned stages and writes inputs.out (temporary name + atomic rename; nothing is left
@@ -132,9 +141,7 @@ std::vector<std::string> planStages(const protocol::Scene& scene);
 // truncated or corrupt means the stage runs (its metrics then carry "cacheMiss": reason), and a
 // cache write failure never fails the bake ("cacheWriteError"). A failed bake leaves the cache
 // folder as it was. Returns one report per planned stage, or the failure: the stage's Status with
-// its message prefixed by "<stage>: ", kFailedPrecondition("bake cancelled") on cancellation,
-// kUnsupported("<stage>: stage is not built into this patina-bake") for a planned stage whose
-// implementation is absent.
+// its message prefixed by "<stage>: ", kFailedPrecondition("bake cancelled") on cancellation.
 protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer);
 protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer,
                                                      const BakeSettings& settings);

@@ -1,5 +1,8 @@
 #include "patina/protocol/status.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace patina::protocol {
 
 const char* statusCodeName(StatusCode code) {
@@ -19,6 +22,12 @@ const char* statusCodeName(StatusCode code) {
 std::string Status::toString() const {
   if (isOk()) return "ok";
   return std::string(statusCodeName(code_)) + ": " + message_;
+}
+
+void abortOnErrorValue(const Status& status) {
+  std::fprintf(stderr, "StatusOr::value() called on an error: %s\n", status.toString().c_str());
+  std::fflush(stderr);
+  std::abort();
 }
 
 }  // namespace patina::protocol

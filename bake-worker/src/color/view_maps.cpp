@@ -3,29 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <thread>
+
+#include "parallel_for.h"
 
 namespace patina::bake::color {
 
 void parallelFor(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& fn) {
-  std::size_t workers = threads > 0 ? static_cast<std::size_t>(threads)
-                                    : std::max(1u, std::thread::hardware_concurrency());
-  workers = std::min(workers, std::max<std::size_t>(1, n / 64));
-  if (workers <= 1) {
-    fn(0, n);
-    return;
-  }
-  // Interleaved blocks, so that expensive regions (rows that hit the model) spread over threads.
-  const std::size_t block = std::max<std::size_t>(16, n / (workers * 16));
-  std::vector<std::thread> pool;
-  for (std::size_t w = 0; w < workers; ++w) {
-    pool.emplace_back([&, w] {
-      for (std::size_t begin = w * block; begin < n; begin += workers * block) {
-        fn(begin, std::min(n, begin + block));
-      }
-    });
-  }
-  for (std::thread& t : pool) t.join();
+  // At least 64 items per thread; about 256 chunks, so that expensive regions (rows that hit
+  // the model) spread over the threads. The chunks depend on n alone (bake::parallelFor).
+  ParallelOptions options;
+  options.threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(resolveThreads(threads)),
+                                                           std::max<std::size_t>(1, n / 64)));
+  options.grain = std::max<std::size_t>(16, (n + 255) / 256);
+  bake::parallelFor(n, options, [&](const ParallelChunk& chunk) { fn(chunk.begin, chunk.end); });
 }
 
 MeshCamera::MeshCamera(const protocol::Camera& c, const Vec3d& origin)

@@ -119,7 +119,8 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
 std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads = 0);
 std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads = 0);
 
-// Runs fn(begin, end) over [0, n) split into contiguous chunks on up to `threads` threads.
+// Runs fn(begin, end) over [0, n) split into contiguous chunks on up to `threads` threads
+// (bake::parallelFor: an exception in any thread is rethrown here after all threads joined).
 void parallelFor(std::size_t n, int threads, const std::function<void(std::size_t, std::size_t)>& fn);
 
 }  // namespace patina::bake::color

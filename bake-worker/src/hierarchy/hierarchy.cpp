@@ -20,6 +20,7 @@
 
 #include "hierarchy/cell_spill.h"
 #include "hierarchy/triangle_distance.h"
+#include "parallel_for.h"
 
 namespace patina::bake {
 
@@ -413,39 +414,15 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
   return result;
 }
 
-template <typename F>
-void parallelFor(std::size_t count, int threads, F&& body) {
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto worker = [&] {
-    for (;;) {
-      std::size_t i = next.fetch_add(1);
-      if (i >= count) return;
-      try {
-        body(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        next = count;
-        return;
-      }
-    }
-  };
-  const int n = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)), count));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
-}
-
-int resolveThreads(int threads) {
-  if (threads > 0) return threads;
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
-
 }  // namespace
+
+std::string HierarchyOptions::cacheKey() const {
+  return nlohmann::json{{"maxCellTriangles", max_cell_triangles}, {"maxNodeVertices", max_node_vertices},
+                        {"rootTriangles", root_triangles},        {"simplifyRatio", simplify_ratio},
+                        {"errorSamples", error_samples},          {"rejectFolds", reject_folds},
+                        {"partitionSamples", partition_samples}}
+      .dump();
+}
 
 protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -504,7 +481,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       std::vector<std::unique_ptr<spill::Router>> routers;
       for (int r = 0; r < route_threads; ++r)
         routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
-      parallelFor(routers.size(), route_threads, [&](std::size_t r) {
+      parallelForEach(routers.size(), route_threads, [&](std::size_t r) {
         const std::size_t b = n * r / routers.size(), e = n * (r + 1) / routers.size();
         for (std::size_t i = b; i < e; ++i) {
           if ((i & 0xffff) == 0 && cancelled()) throw StageCancelled{};
@@ -541,7 +518,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       std::vector<CellResult> results(cell_blocks.size());
       std::atomic<std::size_t> cells_done{0};
       std::mutex progress_mutex;
-      parallelFor(cell_blocks.size(), threads, [&](std::size_t c) {
+      parallelForEach(cell_blocks.size(), threads, [&](std::size_t c) {
         if (cancelled()) throw StageCancelled{};
         if (cell_blocks[c].empty()) return;
         spill::CellGeometry cell = spill::readCell(*cells_file, cell_blocks[c]);
@@ -614,7 +591,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       for (int r = 0; r < route_threads; ++r)
         routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
       const std::size_t count = outputs.size();
-      parallelFor(routers.size(), route_threads, [&](std::size_t r) {
+      parallelForEach(routers.size(), route_threads, [&](std::size_t r) {
         const std::size_t b = count * r / routers.size(), e = count * (r + 1) / routers.size();
         for (std::size_t i = b; i < e; ++i) {
           if (cancelled()) throw StageCancelled{};
@@ -714,7 +691,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 }
 
 void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads) {
-  parallelFor(dag.nodes.size(), resolveThreads(threads), [&](std::size_t i) { visit(dag.nodes[i]); });
+  parallelForEach(dag.nodes.size(), resolveThreads(threads), [&](std::size_t i) { visit(dag.nodes[i]); });
 }
 
 protocol::Status validateCut(const PatchDag& dag, const std::vector<bool>& selected) {

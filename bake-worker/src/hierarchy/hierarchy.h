@@ -123,6 +123,11 @@ struct HierarchyOptions {
   // Progress in [0, 1]; return false from `cancelled` to keep going.
   std::function<void(double)> on_progress;
   std::function<bool()> cancelled;
+
+  // The options that shape the DAG, as canonical JSON text: the bake cache's hierarchy key
+  // (pipeline.cpp). Every field above that changes the result is in it; threads, temp_dir,
+  // spill_buffer_bytes and the callbacks are not (the build gives the same bytes whatever they are).
+  std::string cacheKey() const;
 };
 
 struct HierarchyStats {

@@ -7,11 +7,12 @@
 #include <cstring>
 #include <limits>
 #include <mutex>
-#include <thread>
 
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
 #include <draco/metadata/geometry_metadata.h>
+
+#include "parallel_for.h"
 
 namespace patina::bake {
 namespace {
@@ -196,50 +197,35 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   EncodedModel model;
   model.chunks.resize(dag.nodes.size());
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> ranges(dag.nodes.size());  // offset, size
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> nodes_done{0};
-  std::size_t reported = 0;
-  std::mutex failure_mutex;  // also serialises on_progress
-  std::optional<protocol::Status> failure;
-  auto worker = [&] {
-    std::vector<std::int32_t> remap(65536, -1);
-    for (;;) {
-      std::size_t i = next.fetch_add(1);
-      if (i >= dag.nodes.size()) return;
-      if (encoding.cancelled && encoding.cancelled()) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = protocol::failedPrecondition("bake cancelled");
-        next = dag.nodes.size();
-        return;
-      }
-      const PatchNode& node = dag.nodes[i];
-      std::vector<std::uint8_t>& chunk = model.chunks[i];
+  // One node per chunk (bake::parallelFor); an encoder failure stops the loop as an exception.
+  struct EncodeFailure {
+    protocol::Status status;
+  };
+  ParallelOptions options;
+  options.threads = encoding.threads;
+  options.cancelled = encoding.cancelled;
+  options.progress_every = 16;
+  if (encoding.on_progress) options.progress = [&](double f) { encoding.on_progress(f); return true; };
+  std::vector<std::vector<std::int32_t>> remaps(parallelWorkers(dag.nodes.size(), options));
+  bool finished = false;
+  try {
+    finished = parallelFor(dag.nodes.size(), options, [&](const ParallelChunk& c) {
+      std::vector<std::int32_t>& remap = remaps[c.worker];
+      if (remap.empty()) remap.assign(65536, -1);
+      const PatchNode& node = dag.nodes[c.begin];
+      std::vector<std::uint8_t>& chunk = model.chunks[c.begin];
       for (const Patch& patch : node.patches) {
         auto bytes = encoder.encodePatch(node, patch, remap);
-        if (!bytes.isOk()) {
-          std::lock_guard<std::mutex> lock(failure_mutex);
-          if (!failure) failure = bytes.status();
-          next = dag.nodes.size();
-          return;
-        }
-        ranges[i].push_back({static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
+        if (!bytes.isOk()) throw EncodeFailure{bytes.status()};
+        ranges[c.begin].push_back({static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
         chunk.insert(chunk.end(), bytes->begin(), bytes->end());
       }
-      const std::size_t done = ++nodes_done;
-      if (encoding.on_progress && (done % 16 == 0 || done == dag.nodes.size())) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        reported = std::max(reported, done);  // monotonic even when threads race here
-        encoding.on_progress(static_cast<double>(reported) / static_cast<double>(dag.nodes.size()));
-      }
-    }
-  };
-  int threads = encoding.threads > 0 ? encoding.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), dag.nodes.size()));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (failure) return *failure;
+    });
+  } catch (const EncodeFailure& failure) {
+    return failure.status;
+  }
+  if (!finished) return protocol::failedPrecondition("bake cancelled");
+  if (encoding.on_progress) encoding.on_progress(1.0);
 
   // The index.
   nlohmann::json attributes = nlohmann::json::array();

@@ -14,6 +14,7 @@
 
 #include "lighting/hemisphere_sampling.h"
 #include "lighting/spherical_harmonics.h"
+#include "parallel_for.h"
 
 namespace patina::bake::lighting {
 namespace {
@@ -192,31 +193,19 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
 bool runPass(const Pass& pass, int threads, const ProgressCallback& progress, double progress_lo,
              double progress_hi) {
   const std::size_t count = pass.positions.size();
-  const std::size_t blocks = (count + kBlock - 1) / kBlock;
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> done{0};
-  std::atomic<bool> cancelled{false};
-  auto worker = [&](bool reports) {
+  ParallelOptions options;
+  options.threads = threads;
+  options.grain = kBlock;
+  options.progress_every = 64;
+  if (progress) {
+    options.progress = [&](double f) { return progress(progress_lo + (progress_hi - progress_lo) * f); };
+  }
+  std::vector<Scratch> scratch(parallelWorkers(count, options));
+  const bool finished = parallelFor(count, options, [&](const ParallelChunk& chunk) {
     ScopedFlushDenormals ftz;
-    Scratch scratch;
-    for (;;) {
-      if (cancelled.load(std::memory_order_relaxed)) return;
-      const std::size_t b = next.fetch_add(1, std::memory_order_relaxed);
-      if (b >= blocks) return;
-      const std::size_t end = std::min(count, (b + 1) * kBlock);
-      for (std::size_t i = b * kBlock; i < end; ++i) shadePoint(pass, i, scratch);
-      const std::size_t finished = done.fetch_add(1, std::memory_order_relaxed) + 1;
-      if (reports && progress && finished % 64 == 0) {
-        const double f = progress_lo + (progress_hi - progress_lo) * double(finished) / double(blocks);
-        if (!progress(f)) cancelled.store(true);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, false);
-  worker(true);
-  for (std::thread& t : pool) t.join();
-  if (cancelled.load()) return false;
+    for (std::size_t i = chunk.begin; i < chunk.end; ++i) shadePoint(pass, i, scratch[chunk.worker]);
+  });
+  if (!finished) return false;
   return !progress || progress(progress_hi);
 }
 
@@ -291,9 +280,7 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
                                 " positions but " + std::to_string(normals.size()) + " normals");
   }
   const int components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : std::max(1, int(std::thread::hardware_concurrency()));
+  const int threads = resolveThreads(options.threads);
   Pass base{};
   base.scene = &scene;
   base.mesh = &full_resolution;

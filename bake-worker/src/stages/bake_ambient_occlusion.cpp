@@ -59,10 +59,6 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
       },
       state.settings.threads);
 
-  // Later stages that trace the same scene (pipeline.h order): bakeShOcclusion, bakeSunShadows.
-  if (!scene_doc.sh_occlusion && !scene_doc.sun) {
-    releaseSharedRayScene(state.mesh);
-  }
   double sum = 0.0, lo = 1.0, hi = 0.0;
   for (const float v : values) {
     sum += v;

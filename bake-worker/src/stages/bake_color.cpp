@@ -206,10 +206,6 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   }
   attachColor(state.dag, points, rgbc, "photos", state.settings.threads);
 
-  // Later stages that trace the same scene (pipeline.h order).
-  if (!scene_doc.ambient_occlusion && !scene_doc.sh_occlusion && !scene_doc.sun) {
-    releaseSharedRayScene(state.mesh);
-  }
   nlohmann::json metrics = mapping->toJson();
   metrics["images"] = reportImages(rig_photos, *mapping, scene_doc.color->images);
   metrics["source"] = "photos";

@@ -65,10 +65,6 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
       },
       state.settings.threads);
 
-  // The one later stage that traces the same scene (pipeline.h order): bakeSunShadows.
-  if (!scene_doc.sun) {
-    releaseSharedRayScene(state.mesh);
-  }
   // The unit-sky irradiance over pi, 2 sqrt(pi) t_0 / pi: the quantity the AO stage reports.
   double sum = 0.0;
   for (std::size_t i = 0; i < points.positions.size(); ++i) sum += values[i * components];

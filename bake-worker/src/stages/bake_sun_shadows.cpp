@@ -49,9 +49,6 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
   const std::vector<std::uint32_t> masks = sun::computeSunMasks(
       scene, points.positions, points.normals, steps, state.settings.threads, [&](double f) { return context.progressAndContinue(f); });
   const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-  // The last stage that traces the full-resolution mesh (pipeline.h order); released on
-  // cancellation too, so a cancelled bake does not keep its BVH cached.
-  releaseSharedRayScene(state.mesh);
   const int words32 = sun::sunMaskWords(effect.steps);
   if (masks.size() != points.positions.size() * std::size_t(words32)) {
     throw StageError(protocol::failedPrecondition("bake cancelled"));

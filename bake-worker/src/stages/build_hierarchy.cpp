@@ -2,7 +2,6 @@
 // Based on: Cignoni et al. 2005, "Batched Multi Triangulation"; Ponchio's Nexus.
 #include <algorithm>
 #include <filesystem>
-#include <string>
 #include <system_error>
 
 #include <malloc.h>
@@ -11,26 +10,8 @@
 #include "stages/stages.h"
 
 namespace patina::bake {
-namespace {
-
-// Whether a stage planned after buildHierarchy reads state.mesh: the photo/scan colour mapping
-// and the lighting bakes (Embree traces the full-resolution mesh). encodeSky, encodePatches and
-// publish need only the DAG.
-bool laterStagesNeedTheMesh(const BakeState& state) {
-  if (!state.inputs) return true;  // run outside runBake: keep everything
-  const std::vector<std::string> plan = planStages(state.inputs->scene);
-  auto it = std::find(plan.begin(), plan.end(), "buildHierarchy");
-  for (; it != plan.end(); ++it)
-    if (*it == "bakeColor" || *it == "bakeAmbientOcclusion" || *it == "bakeShOcclusion" || *it == "bakeSunShadows")
-      return true;
-  return false;
-}
-
-}  // namespace
 
 nlohmann::json buildHierarchy(BakeState& state, const StageContext& context) {
-  // Later stages (lighting, colour) shade with the same normals the chunks carry.
-  if (!state.mesh.hasNormals()) state.mesh.normals = computeVertexNormals(state.mesh);
   HierarchyOptions options = state.settings.hierarchy;
   if (options.threads == 0) options.threads = state.settings.threads;
   // Spill files next to the output (the disk that will hold the model) unless told otherwise;
@@ -39,10 +20,11 @@ nlohmann::json buildHierarchy(BakeState& state, const StageContext& context) {
   if (options.temp_dir.empty() && state.inputs && state.inputs->out.has_parent_path() &&
       std::filesystem::is_directory(state.inputs->out.parent_path(), ec))
     options.temp_dir = state.inputs->out.parent_path();
-  const bool release = !laterStagesNeedTheMesh(state);
+  const bool release = context.releasesMesh();
   const std::size_t mesh_vertices = state.mesh.vertexCount();
   if (release) {
-    // A geometry-only bake: the full-resolution mesh is dead once the build has spilled it.
+    // No later stage reads the full-resolution mesh (runBake says): it is dead once the build
+    // has spilled it.
     options.on_input_released = [&state] {
       state.mesh = Mesh{};
       malloc_trim(0);

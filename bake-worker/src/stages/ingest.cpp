@@ -1,5 +1,8 @@
 // ingest: the first stage. Reads and validates the uploaded mesh (ingest/ingest.h) into the
-// full-resolution Mesh every later stage works on.
+// full-resolution Mesh every later stage works on. A mesh without normals gets the area-weighted
+// ones (computeVertexNormals): buildHierarchy stores them in the chunks, and the colour and
+// lighting stages shade with the same normals.
+#include "hierarchy/hierarchy.h"
 #include "ingest/ingest.h"
 
 #include "stages/stages.h"
@@ -10,6 +13,7 @@ nlohmann::json ingestStage(BakeState& state, const StageContext& context) {
   auto result = ingestMesh(state.inputs->mesh);
   if (!result.isOk()) throw StageError(result.status());
   state.mesh = std::move(result->mesh);
+  if (!state.mesh.hasNormals()) state.mesh.normals = computeVertexNormals(state.mesh);
   state.ingest_report = result->report.toJson();
   context.progress(1.0);
   return state.ingest_report;

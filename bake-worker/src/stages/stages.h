@@ -1,7 +1,7 @@
 // The bake stages, one function per file in this folder (see pipeline.h for the contract and
-// pipeline.cpp for the table that runs them in order). To add a stage: write
-// stages/<stage>.cpp, declare it here, list it in pipeline.cpp's kStageTable and its source in
-// bake-worker/CMakeLists.txt.
+// stage_table.h for the table that plans and orders them). To add a stage: write
+// stages/<stage>.cpp, declare it here, add its row to kStageTable (stage_table.h) and its
+// source to bake-worker/CMakeLists.txt (bake-worker/README.md "Adding a stage").
 #pragma once
 
 #include "pipeline.h"

@@ -10,3 +10,10 @@ patina_add_gtest(NAME bake_cache_unit_tests
   LIBS patina_bake_lib patina_catalog draco::draco SQLite::SQLite3
   LABELS pipeline
   TIMEOUT 120)
+
+# bake::parallelFor (the bake's one thread pool) and a worker-thread exception in each stage.
+patina_add_gtest(NAME parallel_for_unit_tests
+  SOURCES parallel_for_test.cpp stage_failure_test.cpp
+  LIBS patina_bake_lib patina_catalog
+  LABELS pipeline
+  TIMEOUT 120)

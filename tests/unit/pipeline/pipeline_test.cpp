@@ -191,5 +191,79 @@ TEST_F(PipelineTest, BakeCommandWritesTheModel) {
   EXPECT_TRUE(catalog::ModelFile::open(out).isOk());
 }
 
+// The stage table decides who frees the full-resolution mesh: buildHierarchy may drop it during
+// the build only when no later stage that runs reads it (a geometry-only bake), never when an
+// attribute stage traces it next.
+TEST_F(PipelineTest, TheMeshIsReleasedDuringTheBuildOnlyWhenNoLaterStageReadsIt) {
+  auto geometry = runBake(geometryOnly(), {});
+  ASSERT_TRUE(geometry.isOk()) << geometry.status().message();
+  EXPECT_EQ((*geometry)[1].name, "buildHierarchy");
+  EXPECT_EQ((*geometry)[1].metrics["inputMeshReleased"], true);
+
+  BakeInputs ao = geometryOnly();
+  ao.scene.ambient_occlusion = protocol::AmbientOcclusionEffect{};
+  ao.scene.ambient_occlusion->rays = 4;
+  ao.scene.sky = protocol::SkyEffect{};  // reads no mesh: does not keep it alive
+  auto lit = runBake(ao, {});
+  ASSERT_TRUE(lit.isOk()) << lit.status().message();
+  EXPECT_EQ((*lit)[1].metrics["inputMeshReleased"], false);
+  EXPECT_EQ((*lit)[2].name, "bakeAmbientOcclusion");
+  EXPECT_EQ((*lit)[2].metrics["vertices"].get<std::size_t>() > 0, true);
+}
+
+// HierarchyOptions::cacheKey(): every option that shapes the DAG changes the hierarchy's cache
+// key (and so every attribute stage's); the ones that only change how it is built do not.
+TEST(HierarchyCacheKey, everyOptionThatShapesTheDagChangesTheKey) {
+  const HierarchyOptions base;
+  const std::string key = base.cacheKey();
+  std::vector<std::pair<const char*, HierarchyOptions>> changed;
+  auto variant = [&](const char* what, auto change) {
+    HierarchyOptions o;
+    change(o);
+    changed.emplace_back(what, o);
+  };
+  variant("max_cell_triangles", [](HierarchyOptions& o) { o.max_cell_triangles = 1024; });
+  variant("max_node_vertices", [](HierarchyOptions& o) { o.max_node_vertices = 4096; });
+  variant("root_triangles", [](HierarchyOptions& o) { o.root_triangles = 512; });
+  variant("simplify_ratio", [](HierarchyOptions& o) { o.simplify_ratio = 0.25; });
+  variant("error_samples", [](HierarchyOptions& o) { o.error_samples = 3; });
+  variant("reject_folds", [](HierarchyOptions& o) { o.reject_folds = !o.reject_folds; });
+  variant("partition_samples", [](HierarchyOptions& o) { o.partition_samples = 4096; });
+  std::set<std::string> keys{key};
+  for (const auto& [what, o] : changed) {
+    EXPECT_NE(o.cacheKey(), key) << what << " does not change the key";
+    keys.insert(o.cacheKey());
+  }
+  EXPECT_EQ(keys.size(), changed.size() + 1) << "two options give the same key";
+
+  HierarchyOptions same;
+  same.threads = 7;
+  same.temp_dir = "/elsewhere";
+  same.spill_buffer_bytes = 1 << 20;
+  same.on_progress = [](double) {};
+  EXPECT_EQ(same.cacheKey(), key);
+}
+
+// A bake whose hierarchy options differ in reject_folds or partition_samples only reuses nothing
+// of the hierarchy (issue 11: the hand-written key missed both).
+TEST_F(PipelineTest, ChangingRejectFoldsOrPartitionSamplesRebuildsTheHierarchy) {
+  BakeInputs in = geometryOnly();
+  in.cache_dir = dir_ / "cache";
+  BakeSettings settings;
+  auto first = runBake(in, {}, settings);
+  ASSERT_TRUE(first.isOk()) << first.status().message();
+  auto again = runBake(in, {}, settings);
+  ASSERT_TRUE(again.isOk()) << again.status().message();
+  EXPECT_TRUE((*again)[1].reused) << "an unchanged bake reuses the hierarchy";
+  settings.hierarchy.reject_folds = false;
+  auto folds = runBake(in, {}, settings);
+  ASSERT_TRUE(folds.isOk()) << folds.status().message();
+  EXPECT_FALSE((*folds)[1].reused);
+  settings.hierarchy.partition_samples = 1024;
+  auto samples = runBake(in, {}, settings);
+  ASSERT_TRUE(samples.isOk()) << samples.status().message();
+  EXPECT_FALSE((*samples)[1].reused);
+}
+
 }  // namespace
 }  // namespace patina::bake

@@ -82,5 +82,25 @@ TEST(StatusOr, movesOutMoveOnlyValues) {
   EXPECT_EQ(*taken, 5);
 }
 
+// Reading the value of an error is a bug the process must not survive, whatever the build type
+// (this binary is built RelWithDebInfo, NDEBUG on: an assert() would let it through).
+TEST(StatusOrDeathTest, valueOfAnErrorAbortsWithTheMessage) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  const StatusOr<int> bad = half(3);
+  EXPECT_DEATH((void)bad.value(), "StatusOr::value\\(\\) called on an error: invalid_argument: odd: 3");
+  StatusOr<std::string> moved = invalidArgument("scene.json: line 2: unexpected '}'");
+  EXPECT_DEATH((void)std::move(moved).value(),
+               "StatusOr::value\\(\\) called on an error: invalid_argument: scene.json: line 2: unexpected '.'");
+  StatusOr<std::string> deref = notFound("model 7");
+  EXPECT_DEATH((void)deref->size(), "called on an error: not_found: model 7");
+}
+
+TEST(StatusOr, anOkStatusWithoutAValueBecomesAnInternalError) {
+  const StatusOr<int> none = Status::ok();
+  ASSERT_FALSE(none.isOk());
+  EXPECT_EQ(none.status().code(), StatusCode::kInternal);
+  EXPECT_EQ(none.status().message(), "StatusOr constructed from an ok Status");
+}
+
 }  // namespace
 }  // namespace patina::protocol

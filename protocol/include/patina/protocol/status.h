@@ -4,7 +4,7 @@
 // (after Draco's Status/StatusOr and its *_RETURN_IF_ERROR macros).
 #pragma once
 
-#include <cassert>
+#include <cassert>  // kept for the files that get assert() through this header
 #include <optional>
 #include <string>
 #include <utility>
@@ -58,24 +58,36 @@ inline Status resourceExhausted(std::string message) {
 }
 inline Status internalError(std::string message) { return {StatusCode::kInternal, std::move(message)}; }
 
+// Writes "StatusOr::value() called on an error: <status.toString()>" to stderr and aborts: a
+// caller that reads the value of a failed result is a bug, in every build type (NDEBUG too).
+[[noreturn]] void abortOnErrorValue(const Status& status);
+
 // A value or the Status that explains why there is none.
 template <typename T>
 class [[nodiscard]] StatusOr {
  public:
-  StatusOr(Status status) : status_(std::move(status)) { assert(!status_.isOk()); }  // NOLINT
-  StatusOr(T value) : value_(std::move(value)) {}                                    // NOLINT
+  // An ok Status holds no value: it becomes kInternal, so the mistake surfaces as an error.
+  StatusOr(Status status) : status_(std::move(status)) {  // NOLINT
+    if (status_.isOk()) status_ = Status(StatusCode::kInternal, "StatusOr constructed from an ok Status");
+  }
+  StatusOr(T value) : value_(std::move(value)) {}  // NOLINT
 
   bool isOk() const { return status_.isOk(); }
   const Status& status() const { return status_; }
-  T& value() & { assert(isOk()); return *value_; }
-  const T& value() const& { assert(isOk()); return *value_; }
-  T&& value() && { assert(isOk()); return std::move(*value_); }
+  // The value; aborts with the status's message when there is none (abortOnErrorValue).
+  T& value() & { checkValue(); return *value_; }
+  const T& value() const& { checkValue(); return *value_; }
+  T&& value() && { checkValue(); return std::move(*value_); }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
 
  private:
+  void checkValue() const {
+    if (!status_.isOk()) abortOnErrorValue(status_);
+  }
+
   Status status_;
   std::optional<T> value_;
 };

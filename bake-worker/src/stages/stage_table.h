@@ -1,0 +1,78 @@
+// kStageTable: the only place that knows which stages exist, in which order they run, when the
+// scene asks for them, what each reads and what each produces. planStages() filters it by
+// `enabled`; runBake() derives from it the lifetimes of the full-resolution mesh and the shared
+// BVH (freed after the last planned stage that reads them) and what the bake cache keeps of each
+// stage (from `produces`) and keys it on (`effects`, the photos when it reads them). No stage
+// knows another: adding one is its file in this folder, its declaration in stages.h and its row
+// here (bake-worker/README.md "Adding a stage").
+#pragma once
+
+#include <array>
+#include <span>
+#include <string_view>
+
+#include "patina/protocol/scene.h"
+#include "pipeline.h"
+#include "stages/stages.h"
+
+namespace patina::bake {
+
+// What a stage reads besides the DAG and the inputs every stage may read (bit set).
+enum StageReads : unsigned {
+  kReadsNothing = 0,
+  kReadsMesh = 1u << 0,    // state.mesh, the full-resolution mesh ingest produces
+  kReadsBvh = 1u << 1,     // sharedRayScene(state.mesh), built by the first stage that asks
+  kReadsPhotos = 1u << 2,  // inputs->photos_dir + inputs->cameras (their hashes join its cache key)
+};
+
+// What a stage produces into the BakeState; it also says what the bake cache keeps of it.
+enum class StageProduct {
+  kMesh,        // state.mesh + state.ingest_report (the cache keeps only the report)
+  kDag,         // state.dag (the cache keeps the whole DAG)
+  kAttributes,  // vertex attributes appended to every node and/or state.index_extensions members
+                // (the cache keeps exactly those)
+  kModel,       // state.chunks + state.index (never cached: always rebuilt from the DAG)
+  kFile,        // the published model file (never cached)
+};
+
+struct StageSpec {
+  std::string_view name;
+  StageFunction run;
+  bool (*enabled)(const protocol::Scene& scene);  // whether the scene asks for this stage
+  unsigned reads;                                 // StageReads bits
+  StageProduct produces;
+  // The scene effects it reads (sceneToJson names): their canonical JSON is part of its key.
+  std::array<std::string_view, 2> effects;
+};
+
+namespace stage_table_detail {
+constexpr bool always(const protocol::Scene&) { return true; }
+}  // namespace stage_table_detail
+
+// Every stage built into patina-bake, in run order.
+inline constexpr StageSpec kStageTable[] = {
+    {"ingest", ingestStage, stage_table_detail::always, kReadsNothing, StageProduct::kMesh, {}},
+    {"buildHierarchy", buildHierarchy, stage_table_detail::always, kReadsMesh, StageProduct::kDag, {}},
+    {"bakeColor", bakeColor, [](const protocol::Scene& s) { return s.color.has_value(); },
+     kReadsMesh | kReadsBvh | kReadsPhotos, StageProduct::kAttributes, {"color"}},
+    {"bakeAmbientOcclusion", bakeAmbientOcclusion,
+     [](const protocol::Scene& s) { return s.ambient_occlusion.has_value(); }, kReadsMesh | kReadsBvh,
+     StageProduct::kAttributes, {"ambientOcclusion"}},
+    {"bakeShOcclusion", bakeShOcclusion, [](const protocol::Scene& s) { return s.sh_occlusion.has_value(); },
+     kReadsMesh | kReadsBvh, StageProduct::kAttributes, {"shOcclusion"}},
+    {"bakeSunShadows", bakeSunShadows, [](const protocol::Scene& s) { return s.sun.has_value(); },
+     kReadsMesh | kReadsBvh, StageProduct::kAttributes, {"sun"}},
+    {"encodeSky", encodeSky, [](const protocol::Scene& s) { return s.sky.has_value(); }, kReadsNothing,
+     StageProduct::kAttributes, {"sky", "sun"}},
+    {"encodePatches", encodePatches, stage_table_detail::always, kReadsNothing, StageProduct::kModel, {}},
+    {"publish", publish, stage_table_detail::always, kReadsNothing, StageProduct::kFile, {}},
+};
+
+// The row named `name`, or nullptr.
+constexpr const StageSpec* findStage(std::string_view name) {
+  for (const StageSpec& s : kStageTable)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+}  // namespace patina::bake
