@@ -19,8 +19,8 @@ namespace patina::bake {
 int resolveThreads(int threads);
 
 struct ParallelOptions {
-  int threads = 0;         // 0 = every hardware thread; never more threads than chunks
-  std::size_t grain = 1;   // items per chunk: chunk c = [c * grain, min(count, (c + 1) * grain))
+  int threads = 0;        // 0 = every hardware thread; never more threads than chunks
+  std::size_t grain = 1;  // items per chunk: chunk c = [c * grain, min(count, (c + 1) * grain))
   // Polled before each chunk, on every thread (so it must be thread-safe); true stops the loop.
   std::function<bool()> cancelled;
   // Called on the calling thread after one of its chunks, once at least `progress_every` chunks

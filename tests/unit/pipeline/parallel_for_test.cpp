@@ -165,9 +165,10 @@ TEST(ParallelForEach, visitsEveryIndexAndPropagatesTheFirstException) {
   std::vector<std::atomic<int>> seen(50);
   parallelForEach(50, 3, [&](std::size_t i) { ++seen[i]; });
   for (auto& s : seen) EXPECT_EQ(s.load(), 1);
-  EXPECT_THROW(parallelForEach(50, 3, [](std::size_t i) {
-                 if (i == 17) throw std::out_of_range("17");
-               }),
+  EXPECT_THROW(parallelForEach(50, 3,
+                               [](std::size_t i) {
+                                 if (i == 17) throw std::out_of_range("17");
+                               }),
                std::out_of_range);
 }
 
