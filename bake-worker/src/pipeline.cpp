@@ -8,8 +8,8 @@
 // is the mesh's last reader is told so (StageContext::releasesMesh) and may free it earlier.
 //
 // Bake cache (BakeInputs::cache_dir; bake_cache.h for the files). The stages know nothing of
-// it: runBake() keys each reusable stage, loads its result when the key is in the cache, and
-// captures what a stage that ran produced by diffing the state around it.
+// it: runBake()'s StageCache keys each reusable stage, loads its result when the key is in the
+// cache, and captures what a stage that ran produced by diffing the state around it.
 //   ingest          key: the mesh's content hash + file extension (+ format and code identity);
 //                   the entry holds only its report (the mesh itself is never cached).
 //   buildHierarchy  key: the mesh key + HierarchyOptions::cacheKey() (not the encode knobs);
@@ -201,6 +201,70 @@ std::vector<std::uint8_t> encodeStage(const StageSpec& e, const BakeState& state
   return {};
 }
 
+// The bake cache as runBake uses it: the keys of this bake's reusable stages, which entries look
+// loadable (a cheap header check), why an entry was not used; it loads and keeps stage results.
+class StageCache {
+ public:
+  // No cache without inputs.cache_dir, or when a key cannot be computed (e.g. the mesh is
+  // missing: ingest then reports the real problem).
+  StageCache(const BakeInputs& inputs, const BakeSettings& settings, const std::vector<const StageSpec*>& plan) {
+    if (!inputs.cache_dir) return;
+    auto computed = cacheKeys(inputs, settings, plan);
+    if (!computed.isOk()) return;
+    cache_.emplace(*inputs.cache_dir);
+    keys_ = std::move(computed).value();
+    for (const auto& [name, key] : keys_) {
+      std::string why;
+      if (cache_->probe(name, key, &why)) {
+        loadable_.insert(name);
+      } else if (why != "absent") {
+        misses_[name] = why;
+      }
+    }
+  }
+
+  // Whether the stage's entry looks loadable (it may still fail to load).
+  bool loadable(const StageSpec& e) const { return loadable_.count(std::string(e.name)) > 0; }
+
+  // Loads the stage's entry into the state (metrics: the cached run's, plus "reused") and keeps
+  // it; false, the miss recorded, when it cannot.
+  bool load(const StageSpec& e, BakeState& state, nlohmann::json& metrics) {
+    const std::string name(e.name);
+    if (!cache_ || !loadable(e)) return false;
+    protocol::Status loaded = loadStage(e, *cache_, keys_[name], state, metrics);
+    if (!loaded.isOk()) {
+      misses_[name] = loaded.message();
+      metrics = nlohmann::json::object();
+      return false;
+    }
+    cache_->keep(name, keys_[name]);
+    metrics["reused"] = true;
+    return true;
+  }
+
+  // Keeps what a stage that ran produced (a pending entry, committed by commit()); its metrics
+  // get "cacheMiss" (why its entry was not used) and "cacheWriteError".
+  void keep(const StageSpec& e, const BakeState& state, const StateMark& mark, nlohmann::json& metrics) {
+    const std::string name(e.name);
+    if (cache_ && reuseOf(e) != Reuse::kNever && keys_.count(name)) {
+      protocol::Status written = cache_->stage(e.name, keys_[name], encodeStage(e, state, metrics, mark));
+      if (!written.isOk()) metrics["cacheWriteError"] = written.message();
+    }
+    if (misses_.count(name)) metrics["cacheMiss"] = misses_[name];
+  }
+
+  // A successful bake: its entries become the cache's whole content.
+  void commit() {
+    if (cache_) cache_->commit();
+  }
+
+ private:
+  std::optional<BakeCache> cache_;
+  std::map<std::string, std::string> keys_;
+  std::map<std::string, std::string> misses_;  // stage -> why its entry was not used
+  std::set<std::string> loadable_;
+};
+
 // Drops the bake's shared BVH on every way out of runBake (a failed or cancelled bake included).
 struct RaySceneRelease {
   const Mesh& mesh;
@@ -228,36 +292,12 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   const RaySceneRelease release{state.mesh};
   auto cancelled = [&] { return observer.cancelled && observer.cancelled(); };
 
-  // The cache: keys, then which entries look loadable (a cheap header check), and so whether
-  // the full-resolution mesh is needed at all. A key that cannot be computed (e.g. the mesh is
-  // missing) just means no cache: ingest then reports the real problem.
-  std::optional<BakeCache> cache;
-  std::map<std::string, std::string> keys;
-  std::map<std::string, std::string> misses;  // stage -> why its entry was not used
-  if (inputs.cache_dir) {
-    auto computed = cacheKeys(inputs, settings, plan);
-    if (computed.isOk()) {
-      cache.emplace(*inputs.cache_dir);
-      keys = std::move(computed).value();
-    }
-  }
-  std::set<std::string> loadable;
-  if (cache) {
-    for (const StageSpec* e : plan) {
-      const std::string name(e->name);
-      if (!keys.count(name)) continue;
-      std::string why;
-      if (cache->probe(name, keys[name], &why)) {
-        loadable.insert(name);
-      } else if (why != "absent") {
-        misses[name] = why;
-      }
-    }
-  }
+  // runBake owns the cache; which entries look loadable decides whether the mesh is needed.
+  StageCache cache(inputs, settings, plan);
   // Whether a planned stage from position `from` on that will run (not be loaded) reads `what`.
   auto readFrom = [&](std::size_t from, unsigned what) {
     for (std::size_t j = from; j < plan.size(); ++j)
-      if ((plan[j]->reads & what) && !loadable.count(std::string(plan[j]->name))) return true;
+      if ((plan[j]->reads & what) && !cache.loadable(*plan[j])) return true;
     return false;
   };
   auto readLater = [&](std::size_t i, unsigned what) { return readFrom(i + 1, what); };
@@ -288,17 +328,11 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   };
   // Runs a stage that was not loaded, and keeps its result in the cache (as a pending entry).
   auto runAndKeep = [&](const StageSpec& e, std::size_t position, StageReport& report) -> protocol::Status {
-    const std::string name(e.name);
     StageContext context(e.name, observer, (e.reads & kReadsMesh) && !readLater(position, kReadsMesh));
     const StateMark mark = reuseOf(e) == Reuse::kAttributes ? markState(state) : StateMark{};
     PATINA_ASSIGN_OR_RETURN(report.metrics, runStage(e, context));
     if (e.produces == StageProduct::kMesh) mesh_loaded = true;
-    if (cache && reuseOf(e) != Reuse::kNever && keys.count(name)) {
-      const std::vector<std::uint8_t> payload = encodeStage(e, state, report.metrics, mark);
-      protocol::Status written = cache->stage(e.name, keys[name], payload);
-      if (!written.isOk()) report.metrics["cacheWriteError"] = written.message();
-    }
-    if (misses.count(name)) report.metrics["cacheMiss"] = misses[name];
+    cache.keep(e, state, mark, report.metrics);
     return protocol::Status::ok();
   };
 
@@ -311,18 +345,8 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
     const auto start = Clock::now();
     StageReport report;
     report.name = name;
-    const bool try_load = loadable.count(name) && !(e.produces == StageProduct::kMesh && needs_mesh);
-    if (try_load) {
-      protocol::Status loaded = loadStage(e, *cache, keys[name], state, report.metrics);
-      if (loaded.isOk()) {
-        cache->keep(name, keys[name]);
-        report.reused = true;
-        report.metrics["reused"] = true;
-      } else {
-        misses[name] = loaded.message();
-        report.metrics = nlohmann::json::object();
-      }
-    }
+    // The mesh producer's entry holds only its report: it runs when a later stage reads the mesh.
+    if (!(e.produces == StageProduct::kMesh && needs_mesh)) report.reused = cache.load(e, state, report.metrics);
     if (!report.reused) {
       // A stage that needs the mesh after all (its entry failed to load, or the mesh was freed
       // when it was expected to load): produce it now and replace the mesh stage's report.
@@ -347,7 +371,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
     state.reports.push_back(std::move(report));
   }
   // Success: this bake's entries become the cache's whole content.
-  if (cache) cache->commit();
+  cache.commit();
   return std::move(state.reports);
 }
 
