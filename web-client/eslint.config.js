@@ -1,7 +1,8 @@
 // ESLint flat config for the web client and its JavaScript tests. Run from the repository root
 // by deploy/lint.sh (ctest test `lint`): `npx --prefix web-client eslint -c web-client/eslint.config.js`.
 // Every pattern is relative to the repository root (an absolute base path, whatever the
-// directory eslint runs in), so that one config covers web-client/, tests/web and tests/e2e.
+// directory eslint runs in), so that one config covers web-client/, tests/web, tests/e2e and
+// tests/contract.
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import js from '@eslint/js';
@@ -12,11 +13,11 @@ const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
 export default [
   {
     basePath: root,
-    ignores: ['web-client/dist/**', 'web-client/node_modules/**', 'build*/**'],
+    ignores: ['web-client/dist/**', '**/node_modules/**', 'build*/**'],
   },
   {
     basePath: root,
-    files: ['web-client/src/**/*.js', 'web-client/*.js', 'tests/web/**/*.js', 'tests/e2e/**/*.js'],
+    files: ['web-client/src/**/*.js', 'web-client/*.js', 'tests/web/**/*.js', 'tests/e2e/**/*.js', 'tests/contract/*.js'],
     ...js.configs.recommended,
     languageOptions: {
       ecmaVersion: 2024,
@@ -54,7 +55,7 @@ export default [
   },
   {
     basePath: root,
-    files: ['web-client/vite.config.js', 'web-client/eslint.config.js', 'tests/web/**/*.js'],
+    files: ['web-client/vite.config.js', 'web-client/eslint.config.js', 'tests/web/**/*.js', 'tests/contract/*.js'],
     languageOptions: { globals: { ...globals.node } },
   },
   {
