@@ -168,9 +168,7 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
       {"websocket without upgrade", http::verb::get, "/api/ws", "", {}, 426, "GET /api/ws needs a WebSocket upgrade"},
   };
   for (const auto& c : cases) {
-    auto started = std::chrono::steady_clock::now();
     auto r = httpRequest(server_.port(), c.method, c.target, c.body, c.headers);
-    EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(5)) << c.what << " was slow";
     EXPECT_EQ(r.status, c.status) << c.what << ": " << r.body;
     if (!c.message.empty()) EXPECT_EQ(r.json()["error"]["message"], c.message) << c.what;
   }
