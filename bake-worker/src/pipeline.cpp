@@ -69,7 +69,7 @@ std::vector<const StageSpec*> planFor(const protocol::Scene& scene) {
 
 // The running executable: path, size, mtime (see the header comment).
 const std::string& codeIdentity() {
-  static const std::string identity = [] {
+  static const std::string kIdentity = [] {
     std::error_code ec;
     const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
     struct stat st {};
@@ -77,7 +77,7 @@ const std::string& codeIdentity() {
     return exe.string() + " " + std::to_string(st.st_size) + " " + std::to_string(st.st_mtim.tv_sec) + "." +
            std::to_string(st.st_mtim.tv_nsec);
   }();
-  return identity;
+  return kIdentity;
 }
 
 protocol::StatusOr<std::string> knownOrHashed(const std::optional<std::string>& known, const fs::path& file) {
@@ -100,15 +100,18 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
     const std::string name(e->name);
     if (reuseOf(*e) == Reuse::kIngest) keys[name] = textSha256(mesh_text + "\ningest");
     if (reuseOf(*e) == Reuse::kHierarchy) {
-      hierarchy_key = textSha256(mesh_text + "\nhierarchy " + settings.hierarchy.cacheKey());
+      std::string text = mesh_text;
+      text.append("\nhierarchy ").append(settings.hierarchy.cacheKey());
+      hierarchy_key = textSha256(text);
       keys[name] = hierarchy_key;
     }
     if (reuseOf(*e) != Reuse::kAttributes) continue;
-    std::string text = hierarchy_key + "\nstage " + name;
+    std::string text = hierarchy_key;
+    text.append("\nstage ").append(name);
     for (const std::string_view effect : e->effects) {
       if (effect.empty()) continue;
       const auto it = effects.find(effect);
-      text += "\n" + std::string(effect) + " " + (it == effects.end() ? std::string("absent") : it->dump());
+      text.append("\n").append(effect).append(" ").append(it == effects.end() ? std::string("absent") : it->dump());
     }
     if ((e->reads & kReadsPhotos) && inputs.photos_dir && inputs.cameras) {
       std::vector<fs::path> photos;
@@ -123,10 +126,10 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
                                                                    ? std::nullopt
                                                                    : std::optional<std::string>(known->second),
                                                                p));
-        text += "\nphoto " + file + " " + sha;
+        text.append("\nphoto ").append(file).append(" ").append(sha);
       }
       PATINA_ASSIGN_OR_RETURN(std::string cameras, knownOrHashed(inputs.cameras_sha256, *inputs.cameras));
-      text += "\ncameras " + cameras;
+      text.append("\ncameras ").append(cameras);
     }
     keys[name] = textSha256(text);
   }
@@ -359,8 +362,9 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
           const auto mesh_start = Clock::now();
           PATINA_RETURN_IF_ERROR(runAndKeep(producer, m, mesh_report));
           mesh_report.seconds = std::chrono::duration<double>(Clock::now() - mesh_start).count();
-          for (StageReport& r : state.reports)
-            if (r.name == mesh_report.name) r = std::move(mesh_report);
+          const auto replaced = std::find_if(state.reports.begin(), state.reports.end(),
+                                             [&](const StageReport& r) { return r.name == mesh_report.name; });
+          if (replaced != state.reports.end()) *replaced = std::move(mesh_report);
         }
       }
       PATINA_RETURN_IF_ERROR(runAndKeep(e, i, report));
