@@ -23,7 +23,7 @@ namespace {
 constexpr char kMagic[8] = {'P', 'A', 'T', 'I', 'N', 'A', 'C', 'B'};
 
 std::string hex(const unsigned char* digest, unsigned int length) {
-  static const char* kHex = "0123456789abcdef";
+  static constexpr char kHex[] = "0123456789abcdef";
   std::string out;
   for (unsigned int i = 0; i < length; ++i) {
     out.push_back(kHex[digest[i] >> 4]);

@@ -45,9 +45,10 @@ int runWorkerCommand(const Args& args) {
       options.data_dir = v;
     } else if (a == "--worker-id" && value(v)) {
       options.worker_id = v;
-    } else if (a == "--lease-ms" && value(v) && parseInt(v, options.lease_ms)) {
-    } else if (a == "--heartbeat-ms" && value(v) && parseInt(v, options.heartbeat_ms)) {
-    } else if (a == "--poll-ms" && value(v) && parseInt(v, options.poll_ms)) {
+    } else if ((a == "--lease-ms" && value(v) && parseInt(v, options.lease_ms)) ||
+               (a == "--heartbeat-ms" && value(v) && parseInt(v, options.heartbeat_ms)) ||
+               (a == "--poll-ms" && value(v) && parseInt(v, options.poll_ms))) {
+      // parsed into `options` by the condition
     } else if (a == "--exit-when-idle") {
       options.exit_when_idle = true;
     } else if (a == "--exit-with-parent") {

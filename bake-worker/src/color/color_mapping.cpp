@@ -270,6 +270,7 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
   const HeapReuseScope heap_reuse;
   const std::size_t n = positions.size();
   std::vector<MeshCamera> cameras;
+  cameras.reserve(photos.size());
   for (const ColorPhoto& photo : photos) cameras.emplace_back(photo.camera, origin);
 
   ColorMapping result;

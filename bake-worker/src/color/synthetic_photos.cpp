@@ -294,9 +294,9 @@ PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const
   if (shot.occluder) photo.alpha.assign(photo.pixelCount(), 1.0f);
   const Vec3f eye = camera.center();
   // The occluder: a sphere a third of the way from the camera, off the optical axis.
-  const auto& R = cam.rotation;
-  const Vec3f forward{static_cast<float>(R[6]), static_cast<float>(R[7]), static_cast<float>(R[8])};
-  const Vec3f right{static_cast<float>(R[0]), static_cast<float>(R[1]), static_cast<float>(R[2])};
+  const auto& rot = cam.rotation;
+  const Vec3f forward{static_cast<float>(rot[6]), static_cast<float>(rot[7]), static_cast<float>(rot[8])};
+  const Vec3f right{static_cast<float>(rot[0]), static_cast<float>(rot[1]), static_cast<float>(rot[2])};
   float target = 0;
   for (const Vec3f& p : textured.mesh.positions) target += dot(sub(p, eye), forward);
   target /= static_cast<float>(std::max<std::size_t>(1, textured.mesh.positions.size()));

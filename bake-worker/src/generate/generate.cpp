@@ -63,7 +63,11 @@ double fbm(std::uint64_t seed, double x, double y, double z, int octaves) {
   return sum / norm;
 }
 
-std::uint8_t toByte(double v) { return static_cast<std::uint8_t>(std::clamp(v, 0.0, 1.0) * 255.0 + 0.5); }
+// The scaled value is in [0, 255] (clamped first), never negative, so adding 0.5 and truncating
+// rounds half up.
+std::uint8_t toByte(double v) {
+  return static_cast<std::uint8_t>(std::clamp(v, 0.0, 1.0) * 255.0 + 0.5);  // NOLINT(bugprone-incorrect-roundings)
+}
 
 // A height field of (cols x rows) vertices over a `size`-wide square; height(x, y) in model
 // units, colour(x, y, h).

@@ -479,6 +479,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
         return spill::Vertex{v, mesh.positions[v], normals[v], colors ? mesh.colors[v] : Rgba8{0, 0, 0, 0}};
       };
       std::vector<std::unique_ptr<spill::Router>> routers;
+      routers.reserve(static_cast<std::size_t>(route_threads));
       for (int r = 0; r < route_threads; ++r)
         routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
       parallelForEach(routers.size(), route_threads, [&](std::size_t r) {
@@ -525,10 +526,11 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
         std::vector<std::uint32_t> all(cell.triangles.size());
         for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
         std::vector<std::vector<std::uint32_t>> parts;
-        if (cell.triangles.size() <= options.max_cell_triangles && cell.vertices.size() <= options.max_node_vertices) {
+        // One part when the cell fits a node; at the last level the root may also hold up to
+        // root_triangles.
+        if ((cell.triangles.size() <= options.max_cell_triangles || last) &&
+            cell.vertices.size() <= options.max_node_vertices) {
           parts.push_back(std::move(all));
-        } else if (last && cell.vertices.size() <= options.max_node_vertices) {
-          parts.push_back(std::move(all));  // the root may hold up to root_triangles
         } else {
           std::vector<Vec3f> centroids(cell.triangles.size());
           for (std::size_t i = 0; i < centroids.size(); ++i) {
@@ -588,6 +590,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       std::vector<Vec3f>().swap(sample);
       cells_file = std::make_unique<spill::File>(folder.path(), "level" + std::to_string(next_level) + ".cells");
       std::vector<std::unique_ptr<spill::Router>> routers;
+      routers.reserve(static_cast<std::size_t>(route_threads));
       for (int r = 0; r < route_threads; ++r)
         routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
       const std::size_t count = outputs.size();

@@ -18,7 +18,7 @@ EdgeCensus countEdges(const Mesh& mesh) {
   const std::size_t mesh_bytes = nv * sizeof(Vec3f) + mesh.normals.size() * sizeof(Vec3f) +
                                  mesh.colors.size() * sizeof(Rgba8) + mesh.triangles.size() * sizeof(Triangle);
   const std::size_t budget_bytes = mesh_bytes / 4 > nv * 4 ? mesh_bytes / 4 - nv * 4 : 0;
-  const std::size_t kBucketEntries = std::max<std::size_t>(budget_bytes / 4, std::size_t{1} << 16);
+  const std::size_t bucket_entries = std::max<std::size_t>(budget_bytes / 4, std::size_t{1} << 16);
   EdgeCensus census;
   if (nv == 0 || mesh.triangles.empty()) return census;
   // Entries per vertex (as smaller endpoint), later turned into per-range offsets in place.
@@ -47,7 +47,7 @@ EdgeCensus countEdges(const Mesh& mesh) {
     // The range [lo, hi) whose entries fit the buffer (at least one vertex).
     std::size_t hi = lo;
     std::size_t total = 0;
-    while (hi < nv && (hi == lo || total + slot[hi] <= kBucketEntries)) total += slot[hi++];
+    while (hi < nv && (hi == lo || total + slot[hi] <= bucket_entries)) total += slot[hi++];
     // Counts -> start offsets within the range, in place; filling advances each vertex's
     // offset to its end, which is the next vertex's start.
     std::uint32_t running = 0;

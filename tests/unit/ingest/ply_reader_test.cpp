@@ -13,7 +13,7 @@ namespace {
 using protocol::StatusCode;
 using testing::Bytes;
 
-const char* kTetraAscii =
+constexpr const char* kTetraAscii =
     "ply\n"
     "format ascii 1.0\n"
     "comment a tetrahedron with normals, colours and extra properties\n"

@@ -20,10 +20,10 @@ using Mat3 = std::array<double, 9>;
 Mat3 axisAngle(double x, double y, double z, double a) {
   double n = std::sqrt(x * x + y * y + z * z);
   x /= n, y /= n, z /= n;
-  double c = std::cos(a), s = std::sin(a), C = 1 - c;
-  return {c + x * x * C,     x * y * C - z * s, x * z * C + y * s,
-          y * x * C + z * s, c + y * y * C,     y * z * C - x * s,
-          z * x * C - y * s, z * y * C + x * s, c + z * z * C};
+  double c = std::cos(a), s = std::sin(a), t = 1 - c;
+  return {c + x * x * t,     x * y * t - z * s, x * z * t + y * s,
+          y * x * t + z * s, c + y * y * t,     y * z * t - x * s,
+          z * x * t - y * s, z * y * t + x * s, c + z * z * t};
 }
 
 // A rig of four cameras around the origin: distinct poses, square pixels, radial k1 k2 only and
@@ -202,21 +202,21 @@ TEST(Camera, bundlerImportProjectsLikeBundler) {
   const std::array<double, 3> points[3] = {{0, 0, 0}, {0.3, -0.2, 0.1}, {-0.4, 0.25, -0.3}};
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
     const Camera& c = rig.cameras[i];
-    for (const auto& X : points) {
+    for (const auto& point : points) {
       // Bundler camera: R_b = diag(1,-1,-1) R, t_b = diag(1,-1,-1) t.
       const auto& r = c.rotation;
-      double P[3];
+      double p[3];
       for (int row = 0; row < 3; ++row) {
         double s = row == 0 ? 1 : -1;
-        P[row] = s * (r[3 * row] * X[0] + r[3 * row + 1] * X[1] + r[3 * row + 2] * X[2] +
+        p[row] = s * (r[3 * row] * point[0] + r[3 * row + 1] * point[1] + r[3 * row + 2] * point[2] +
                       c.translation[row]);
       }
-      ASSERT_LT(P[2], 0) << "point must be in front of the Bundler camera";
-      double px = -P[0] / P[2], py = -P[1] / P[2];
+      ASSERT_LT(p[2], 0) << "point must be in front of the Bundler camera";
+      double px = -p[0] / p[2], py = -p[1] / p[2];
       double rho2 = px * px + py * py;
       double rr = 1 + c.k1 * rho2 + c.k2 * rho2 * rho2;
       double bx = c.fx * rr * px, by = c.fx * rr * py;  // centred, y up
-      auto uv = imported->cameras[i].project(X);
+      auto uv = imported->cameras[i].project(point);
       ASSERT_TRUE(uv.has_value());
       EXPECT_NEAR((*uv)[0], c.width / 2.0 + bx, 1e-9);
       EXPECT_NEAR((*uv)[1], c.height / 2.0 - by, 1e-9);
