@@ -9,3 +9,7 @@ foreach(area
 endforeach()
 # protocol/openapi.yaml against outside tools (its own npm lockfile; deploy/install-deps.sh).
 add_subdirectory(contract)
+
+# The house style, as tests so that deploy/test.sh fails when it fails (deploy/lint.sh).
+add_test(NAME lint.eslint COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --only eslint)
+set_tests_properties(lint.eslint PROPERTIES LABELS lint)
