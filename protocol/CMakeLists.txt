@@ -3,6 +3,10 @@ add_library(patina_protocol STATIC
   src/status.cpp
   src/scene.cpp
   src/camera.cpp
+  src/json_fields.cpp
+  src/job_inputs.cpp
+  src/stage_report.cpp
+  src/model_index.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)

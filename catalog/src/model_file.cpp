@@ -3,6 +3,7 @@
 
 #include <sqlite3.h>
 
+#include "patina/protocol/model_file_format.h"
 #include "sqlite_statement.h"
 
 namespace patina::catalog {
@@ -28,23 +29,26 @@ StatusOr<std::unique_ptr<ModelFile>> ModelFile::open(const std::filesystem::path
   }
   std::string format, index, scene;
   {
-    Statement s(db, "SELECT key, value FROM meta WHERE key IN ('format', 'index', 'scene')");
+    Statement s(db, "SELECT key, value FROM meta WHERE key IN (?, ?, ?)");
+    s.bind(1, std::string(protocol::kModelMetaFormat))
+        .bind(2, std::string(protocol::kModelMetaIndex))
+        .bind(3, std::string(protocol::kModelMetaScene));
     while (s.step()) {
       std::string key = s.text(0);
-      if (key == "format") format = s.text(1);
-      if (key == "index") index = s.text(1);
-      if (key == "scene") scene = s.text(1);
+      if (key == protocol::kModelMetaFormat) format = s.text(1);
+      if (key == protocol::kModelMetaIndex) index = s.text(1);
+      if (key == protocol::kModelMetaScene) scene = s.text(1);
     }
     if (!s.ok() || s.failed()) {
-      Status st = protocol::unsupported(file.string() + ": not a patina-model/1 file (" +
+      Status st = protocol::unsupported(file.string() + ": not a " + protocol::kModelFileFormat + " file (" +
                                         sqlite3_errmsg(db) + ")");
       sqlite3_close_v2(db);
       return st;
     }
   }
-  if (format != kModelFileFormat) {
+  if (format != protocol::kModelFileFormat) {
     sqlite3_close_v2(db);
-    return protocol::unsupported(file.string() + ": format '" + format + "' is not patina-model/1");
+    return protocol::unsupported(file.string() + ": format '" + format + "' is not " + protocol::kModelFileFormat);
   }
   return std::unique_ptr<ModelFile>(new ModelFile(db, std::move(index), std::move(scene)));
 }

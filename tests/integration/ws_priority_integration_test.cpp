@@ -10,6 +10,8 @@
 #include <set>
 
 #include "patina/catalog/catalog.h"
+#include "patina/protocol/model_file_format.h"
+#include "patina/protocol/model_index.h"
 #include "server_harness.h"
 
 using namespace patina::testing;
@@ -50,25 +52,32 @@ class WsPriorityTest : public ::testing::Test {
 
   // A patina-model/1 file (docs/architecture.md) with kNodes flat nodes of kChunkBytes each.
   static void writeModelFile(const fs::path& file) {
-    json nodes = json::array();
+    patina::protocol::ModelIndex model_index;  // protocol/model_index.h
+    model_index.attributes.push_back({"position", 0, "float32", 3, json::object()});
+    model_index.roots = {0};
+    model_index.triangles = kNodes;
     for (int n = 0; n < kNodes; ++n) {
-      nodes.push_back({{"id", n}, {"url", "nodes/" + std::to_string(n)}, {"bytes", kChunkBytes},
-                       {"children", json::array()},
-                       {"patches", {{{"child", nullptr}, {"triangles", 1}, {"offset", 0}, {"size", kChunkBytes}}}}});
+      model_index.nodes.push_back({static_cast<std::uint32_t>(n),
+                                   0,
+                                   0.0,
+                                   {0, 0, 0, 1},
+                                   1,
+                                   3,
+                                   kChunkBytes,
+                                   "nodes/" + std::to_string(n),
+                                   {},
+                                   {{std::nullopt, 1, 0, kChunkBytes}}});
     }
-    json index = {{"version", 1}, {"format", "patina-model/1"}, {"roots", {0}}, {"nodes", nodes},
-                  {"attributes", json::array({{{"name", "position"}, {"dracoId", 0}, {"type", "float32"}, {"components", 3}}})}};
+    const json index = model_index.toJson();
     sqlite3* db = nullptr;
     sqlite3_open(file.c_str(), &db);
-    sqlite3_exec(db,
-                 "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-                 "CREATE TABLE nodes(id INTEGER PRIMARY KEY, chunk BLOB NOT NULL, sha256 TEXT NOT NULL);"
-                 "CREATE TABLE stats(stage TEXT PRIMARY KEY, seconds REAL NOT NULL, metrics TEXT NOT NULL);",
-                 nullptr, nullptr, nullptr);
+    sqlite3_exec(db, patina::protocol::kModelFileSchemaSql, nullptr, nullptr, nullptr);
     sqlite3_stmt* s = nullptr;
     sqlite3_prepare_v2(db, "INSERT INTO meta VALUES (?, ?)", -1, &s, nullptr);
     for (auto [k, v] : std::vector<std::pair<std::string, std::string>>{
-             {"format", "patina-model/1"}, {"index", index.dump()}, {"scene", "{}"}}) {
+             {patina::protocol::kModelMetaFormat, patina::protocol::kModelFileFormat},
+             {patina::protocol::kModelMetaIndex, index.dump()},
+             {patina::protocol::kModelMetaScene, "{}"}}) {
       sqlite3_bind_text(s, 1, k.c_str(), -1, SQLITE_TRANSIENT);
       sqlite3_bind_text(s, 2, v.c_str(), -1, SQLITE_TRANSIENT);
       sqlite3_step(s);

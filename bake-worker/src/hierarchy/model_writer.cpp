@@ -9,6 +9,9 @@
 #include <openssl/evp.h>
 #include <sqlite3.h>
 
+#include "patina/protocol/model_file_format.h"
+#include "patina/protocol/stage_report.h"
+
 namespace patina::bake {
 namespace {
 
@@ -38,21 +41,17 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
     sqlite3* db;
     ~Closer() { sqlite3_close_v2(db); }
   } closer{db};
-  const char* schema =
-      "PRAGMA journal_mode=OFF; PRAGMA synchronous=OFF;"
-      "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-      "CREATE TABLE nodes(id INTEGER PRIMARY KEY, chunk BLOB NOT NULL, sha256 TEXT NOT NULL);"
-      "CREATE TABLE stats(stage TEXT PRIMARY KEY, seconds REAL NOT NULL, metrics TEXT NOT NULL);"
-      "BEGIN;";
-  if (sqlite3_exec(db, schema, nullptr, nullptr, nullptr) != SQLITE_OK) return sqliteError(out, db, "schema");
+  const std::string schema =
+      std::string("PRAGMA journal_mode=OFF; PRAGMA synchronous=OFF;") + protocol::kModelFileSchemaSql + "BEGIN;";
+  if (sqlite3_exec(db, schema.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK) return sqliteError(out, db, "schema");
   auto prepare = [&](const char* sql, sqlite3_stmt** stmt) { return sqlite3_prepare_v2(db, sql, -1, stmt, nullptr) == SQLITE_OK; };
   {
     sqlite3_stmt* stmt = nullptr;
     if (!prepare("INSERT INTO meta(key, value) VALUES(?, ?)", &stmt)) return sqliteError(out, db, "meta");
     const std::string index = contents.index.dump();
     const std::string scene = contents.scene.dump();
-    const std::pair<const char*, const std::string*> rows[] = {
-        {"index", &index}, {"scene", &scene}};
+    const std::pair<const char*, const std::string*> rows[] = {{protocol::kModelMetaIndex, &index},
+                                                               {protocol::kModelMetaScene, &scene}};
     bool ok = true;
     auto insert = [&](const char* key, const std::string& value) {
       sqlite3_bind_text(stmt, 1, key, -1, SQLITE_STATIC);
@@ -60,7 +59,7 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
       ok = ok && sqlite3_step(stmt) == SQLITE_DONE;
       sqlite3_reset(stmt);
     };
-    insert("format", std::string("patina-model/1"));
+    insert(protocol::kModelMetaFormat, std::string(protocol::kModelFileFormat));
     for (const auto& [key, value] : rows) insert(key, *value);
     sqlite3_finalize(stmt);
     if (!ok) return sqliteError(out, db, "meta");
@@ -85,11 +84,16 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
     sqlite3_stmt* stmt = nullptr;
     if (!prepare("INSERT INTO stats(stage, seconds, metrics) VALUES(?, ?, ?)", &stmt)) return sqliteError(out, db, "stats");
     bool ok = true;
-    for (const auto& s : contents.stats) {
-      const std::string name = s.value("name", "");
-      const std::string metrics = s.value("metrics", nlohmann::json::object()).dump();
+    for (std::size_t i = 0; i < contents.stats.size(); ++i) {
+      auto record = protocol::StageRecord::fromJson(contents.stats[i], "stats[" + std::to_string(i) + "]");
+      if (!record.isOk()) {
+        sqlite3_finalize(stmt);
+        return protocol::invalidArgument(out.string() + ": " + record.status().message());
+      }
+      const std::string& name = record->name;
+      const std::string metrics = record->metrics.value_or(nlohmann::json::object()).dump();
       sqlite3_bind_text(stmt, 1, name.c_str(), -1, SQLITE_TRANSIENT);
-      sqlite3_bind_double(stmt, 2, s.value("seconds", 0.0));
+      sqlite3_bind_double(stmt, 2, record->seconds);
       sqlite3_bind_text(stmt, 3, metrics.c_str(), -1, SQLITE_TRANSIENT);
       ok = ok && sqlite3_step(stmt) == SQLITE_DONE;
       sqlite3_reset(stmt);

@@ -1,5 +1,5 @@
 // Writer of one published, immutable baked version: a `patina-model/1` SQLite file
-// (docs/architecture.md; read by catalog/model_file.h):
+// (protocol/model_file_format.h: format name and schema; read by catalog/model_file.h):
 //   meta(key, value): 'format' = 'patina-model/1', 'index' = the index JSON, 'scene' = the scene
 //   nodes(id, chunk, sha256): one chunk per node, sha256 lowercase hex (the strong ETag)
 //   stats(stage, seconds, metrics): the build statistics of the stages that ran
@@ -22,10 +22,11 @@ struct ModelFileContents {
   nlohmann::json index;
   nlohmann::json scene;
   const std::vector<std::vector<std::uint8_t>>* chunks = nullptr;  // by node id
-  nlohmann::json stats = nlohmann::json::array();                 // [{"name","seconds","metrics"}]
+  nlohmann::json stats = nlohmann::json::array();                  // protocol::StageRecord list
 };
 
-// Errors: kIoError "<out>: <what>: <reason>".
+// Errors: kIoError "<out>: <what>: <reason>"; kInvalidArgument "<out>: stats[2].name: missing"
+// when a stats entry is no protocol::StageRecord.
 protocol::Status writeModelFile(const std::filesystem::path& out, const ModelFileContents& contents);
 
 // Lowercase hex SHA-256 of bytes.

@@ -13,6 +13,7 @@
 #include <draco/metadata/geometry_metadata.h>
 
 #include "parallel_for.h"
+#include "patina/protocol/model_index.h"
 
 namespace patina::bake {
 namespace {
@@ -110,8 +111,6 @@ struct NodeEncoder {
     return std::vector<std::uint8_t>(buffer.data(), buffer.data() + buffer.size());
   }
 };
-
-nlohmann::json vec(const std::array<double, 3>& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
 
 }  // namespace
 
@@ -227,30 +226,30 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   if (!finished) return protocol::failedPrecondition("bake cancelled");
   if (encoding.on_progress) encoding.on_progress(1.0);
 
-  // The index.
-  nlohmann::json attributes = nlohmann::json::array();
-  attributes.push_back({{"name", "position"}, {"dracoId", 0}, {"type", "float32"}, {"components", 3},
-                        {"quantization", {{"bits", grid.bits},
-                                          {"origin", {grid.origin[0], grid.origin[1], grid.origin[2]}},
-                                          {"range", grid.range},
-                                          {"step", grid.step()}}}});
-  attributes.push_back({{"name", "normal"}, {"dracoId", 1}, {"type", "float32"}, {"components", 3},
-                        {"encoding", "octahedral"}, {"bits", encoding.normal_bits}});
-  int draco_id = 2;
+  // The index (protocol/model_index.h).
+  protocol::ModelIndex index;
+  index.units = units;
+  index.origin = dag.origin;
+  index.grid = {grid.bits, {grid.origin[0], grid.origin[1], grid.origin[2]}, grid.range, grid.step()};
+  index.attributes.push_back({"position",
+                              0,
+                              "float32",
+                              3,
+                              {{"quantization",
+                                {{"bits", grid.bits},
+                                 {"origin", {grid.origin[0], grid.origin[1], grid.origin[2]}},
+                                 {"range", grid.range},
+                                 {"step", grid.step()}}}}});
+  index.attributes.push_back({"normal", 1, "float32", 3, {{"encoding", "octahedral"}, {"bits", encoding.normal_bits}}});
+  std::uint32_t draco_id = 2;
   if (dag.has_colors && !hasAttribute(first, "color"))
-    attributes.push_back({{"name", "color"}, {"dracoId", draco_id++}, {"type", "uint8"}, {"components", 4},
-                          {"normalized", true}, {"encoding", "srgb+alpha"}});
+    index.attributes.push_back({"color", draco_id++, "uint8", 4, {{"normalized", true}, {"encoding", "srgb+alpha"}}});
   for (const VertexAttribute& a : first.attributes) {
-    nlohmann::json entry = a.encoding.is_object() ? a.encoding : nlohmann::json::object();
-    entry["name"] = a.name;
-    entry["dracoId"] = draco_id++;
-    entry["type"] = attributeTypeName(a.type);
-    entry["components"] = a.components;
-    attributes.push_back(std::move(entry));
+    index.attributes.push_back({a.name, draco_id++, attributeTypeName(a.type), a.components,
+                                a.encoding.is_object() ? a.encoding : nlohmann::json::object()});
   }
   std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
   std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
-  nlohmann::json nodes = nlohmann::json::array();
   for (const PatchNode& node : dag.nodes) {
     if (node.level == 0)
       for (const Vec3f& p : node.positions)
@@ -258,39 +257,33 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
           lo[k] = std::min<double>(lo[k], p[k]);
           hi[k] = std::max<double>(hi[k], p[k]);
         }
-    nlohmann::json patches = nlohmann::json::array();
+    protocol::IndexNode entry;
+    entry.id = node.id;
+    entry.level = node.level;
+    entry.error = node.error;
+    entry.sphere = node.sphere;
+    entry.triangles = node.triangleCount();
+    entry.vertices = static_cast<std::uint32_t>(node.vertexCount());
+    entry.bytes = model.chunks[node.id].size();
+    entry.url = "nodes/" + std::to_string(node.id);
+    entry.children = node.children;
     for (std::size_t k = 0; k < node.patches.size(); ++k) {
       const Patch& p = node.patches[k];
-      patches.push_back({{"child", p.child == kSinkNode ? nlohmann::json(nullptr) : nlohmann::json(p.child)},
-                         {"triangles", p.triangle_count},
-                         {"offset", ranges[node.id][k].first},
-                         {"size", ranges[node.id][k].second}});
+      protocol::IndexPatch patch;
+      if (p.child != kSinkNode) patch.child = p.child;
+      patch.triangles = p.triangle_count;
+      patch.offset = ranges[node.id][k].first;
+      patch.size = ranges[node.id][k].second;
+      entry.patches.push_back(patch);
     }
-    nodes.push_back({{"id", node.id},
-                     {"level", node.level},
-                     {"error", node.error},
-                     {"sphere", {node.sphere[0], node.sphere[1], node.sphere[2], node.sphere[3]}},
-                     {"triangles", node.triangleCount()},
-                     {"vertices", node.vertexCount()},
-                     {"bytes", model.chunks[node.id].size()},
-                     {"url", "nodes/" + std::to_string(node.id)},
-                     {"children", node.children},
-                     {"patches", std::move(patches)}});
+    index.nodes.push_back(std::move(entry));
     model.bytes += model.chunks[node.id].size();
   }
-  model.index = {{"version", 1},
-                 {"format", "patina-model/1"},
-                 {"units", units},
-                 {"origin", vec(dag.origin)},
-                 {"bounds", {{"min", vec(lo)}, {"max", vec(hi)}}},
-                 {"grid", {{"bits", grid.bits},
-                           {"origin", {grid.origin[0], grid.origin[1], grid.origin[2]}},
-                           {"range", grid.range},
-                           {"step", grid.step()}}},
-                 {"attributes", std::move(attributes)},
-                 {"roots", dag.roots},
-                 {"triangles", dag.stats.input_triangles},
-                 {"nodes", std::move(nodes)}};
+  index.bounds_min = lo;
+  index.bounds_max = hi;
+  index.roots = dag.roots;
+  index.triangles = dag.stats.input_triangles;
+  model.index = index.toJson();
   model.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return model;
 }

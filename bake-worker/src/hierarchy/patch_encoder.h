@@ -58,9 +58,9 @@ PositionGrid positionGridFor(const PatchDag& dag, int bits);
 
 struct EncodedModel {
   std::vector<std::vector<std::uint8_t>> chunks;  // by node id
-  // DESIGN.md index: {"version","format","units","origin","bounds","grid","attributes","roots",
-  // "triangles","nodes":[{"id","level","error","sphere","triangles","vertices","bytes","url",
-  // "children","patches":[{"child","triangles","offset","size"}]}]}; urls are "nodes/<id>".
+  // The model index (protocol/model_index.h: protocol::ModelIndex, built as that type and
+  // written with its toJson); urls are "nodes/<id>". Later stages add extensions (encodeSky's
+  // "sky") to this JSON before publish.
   nlohmann::json index;
   double seconds = 0;
   std::uint64_t bytes = 0;

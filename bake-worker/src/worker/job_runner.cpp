@@ -14,7 +14,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "patina/protocol/job_inputs.h"
 #include "patina/protocol/scene.h"
+#include "patina/protocol/stage_report.h"
 
 namespace patina::bake {
 
@@ -30,10 +32,7 @@ using Clock = std::chrono::steady_clock;
 class JobProgress {
  public:
   explicit JobProgress(const std::vector<std::string>& planned) {
-    stages_ = nlohmann::json::array();
-    for (const std::string& name : planned) {
-      stages_.push_back({{"name", name}, {"fraction", 0.0}, {"seconds", 0.0}});
-    }
+    for (const std::string& name : planned) stages_.push_back({name, 0.0, 0.0, std::nullopt, std::nullopt});
   }
 
   void onProgress(std::string_view stage, double fraction) {
@@ -43,46 +42,45 @@ class JobProgress {
       current_ = std::string(stage);
       started_ = Clock::now();
     }
-    nlohmann::json& entry = entryLocked(current_);
-    entry["fraction"] = std::clamp(fraction, 0.0, 1.0);
-    entry["seconds"] = std::chrono::duration<double>(Clock::now() - started_).count();
+    protocol::StageRecord& entry = entryLocked(current_);
+    entry.fraction = std::clamp(fraction, 0.0, 1.0);
+    entry.seconds = std::chrono::duration<double>(Clock::now() - started_).count();
   }
 
-  // stage, overall progress in [0, 1], stages JSON.
+  // stage, overall progress in [0, 1], stages JSON (protocol/stage_report.h).
   std::tuple<std::string, double, std::string> snapshot() {
     std::lock_guard lock(mutex_);
     double sum = 0;
-    for (const auto& s : stages_) sum += s.value("fraction", 0.0);
+    for (const auto& s : stages_) sum += s.fraction;
     double overall = stages_.empty() ? 0.0 : sum / static_cast<double>(stages_.size());
-    return {current_, std::clamp(overall, 0.0, 0.999), stages_.dump()};
+    return {current_, std::clamp(overall, 0.0, 0.999), protocol::stageRecordsToJson(stages_).dump()};
   }
 
  private:
   void finishCurrentLocked() {
     if (current_.empty()) return;
-    entryLocked(current_)["fraction"] = 1.0;
+    entryLocked(current_).fraction = 1.0;
   }
-  nlohmann::json& entryLocked(const std::string& name) {
+  protocol::StageRecord& entryLocked(const std::string& name) {
     for (auto& s : stages_) {
-      if (s["name"] == name) return s;
+      if (s.name == name) return s;
     }
-    stages_.push_back({{"name", name}, {"fraction", 0.0}, {"seconds", 0.0}});
+    stages_.push_back({name, 0.0, 0.0, std::nullopt, std::nullopt});
     return stages_.back();
   }
 
   std::mutex mutex_;
-  nlohmann::json stages_;
+  std::vector<protocol::StageRecord> stages_;
   std::string current_;
   Clock::time_point started_ = Clock::now();
 };
 
 // The final per-stage record: name, seconds, metrics (DESIGN.md GET /api/jobs/{job}).
 std::string reportsJson(const std::vector<StageReport>& reports) {
-  nlohmann::json out = nlohmann::json::array();
-  for (const StageReport& r : reports) {
-    out.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}, {"fraction", 1.0}, {"reused", r.reused}});
-  }
-  return out.dump();
+  std::vector<protocol::StageRecord> records;
+  records.reserve(reports.size());
+  for (const StageReport& r : reports) records.push_back({r.name, 1.0, r.seconds, r.metrics, r.reused});
+  return protocol::stageRecordsToJson(records).dump();
 }
 
 // A file name safe to create inside the staging folder (the client chose it).
@@ -108,37 +106,40 @@ struct PreparedJob {
   fs::path staging;
 };
 
-StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& options) {
-  nlohmann::json inputs = nlohmann::json::parse(job.inputs_json, nullptr, false);
-  if (inputs.is_discarded() || !inputs.is_object()) {
-    return protocol::invalidArgument("job " + std::to_string(job.id) + ": inputs are not a JSON object");
-  }
-  const nlohmann::json* mesh = inputs.contains("mesh") ? &inputs["mesh"] : nullptr;
-  if (mesh == nullptr || !mesh->is_object() || !(*mesh)["sha256"].is_string()) {
-    return protocol::invalidArgument("job " + std::to_string(job.id) + ": no mesh upload");
-  }
-  std::string sha = (*mesh)["sha256"].get<std::string>();
-  if (sha.size() != 64 || sha.find_first_not_of("0123456789abcdef") != std::string::npos) {
-    return protocol::invalidArgument("job " + std::to_string(job.id) + ": mesh sha256 is malformed");
-  }
-  fs::path upload = fs::absolute(options.data_dir / "uploads" / sha);
+// DATA/uploads/<sha256>, when it is there.
+std::optional<fs::path> uploadedFile(const WorkerOptions& options, const std::string& sha256) {
+  fs::path file = fs::absolute(options.data_dir / "uploads" / sha256);
   std::error_code ec;
-  if (!fs::is_regular_file(upload, ec)) {
-    return protocol::notFound("job " + std::to_string(job.id) + ": upload " + sha + " is missing");
-  }
+  if (!fs::is_regular_file(file, ec)) return std::nullopt;
+  return file;
+}
+
+StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& options) {
+  const std::string what = "job " + std::to_string(job.id) + ": ";
+  auto parsed = protocol::JobInputs::parse(job.inputs_json);
+  if (!parsed.isOk()) return protocol::Status(parsed.status().code(), what + parsed.status().message());
+  const protocol::JobInputs& inputs = *parsed;
+  if (!inputs.mesh) return protocol::invalidArgument(what + "no mesh upload");
+  const std::string& sha = inputs.mesh->sha256;
+  std::error_code ec;
+  auto upload = uploadedFile(options, sha);
+  if (!upload) return protocol::notFound(what + "upload " + sha + " is missing");
   PreparedJob prepared;
-  auto scene = protocol::sceneFromJson(inputs.value("scene", nlohmann::json::object()));
-  if (!scene.isOk()) return scene.status();
-  prepared.inputs.scene = std::move(scene).value();
+  if (inputs.scene) {
+    prepared.inputs.scene = *inputs.scene;
+  } else {
+    auto scene = protocol::sceneFromJson(nlohmann::json::object());
+    if (!scene.isOk()) return scene.status();
+    prepared.inputs.scene = std::move(scene).value();
+  }
   prepared.staging = options.data_dir / "staging" / ("job" + std::to_string(job.id));
   // A previous attempt of this job (a killed worker) may have left files: start clean.
   fs::remove_all(prepared.staging, ec);
   fs::create_directories(prepared.staging, ec);
   if (ec) return protocol::ioError("cannot create " + prepared.staging.string() + ": " + ec.message());
   // The pipeline names the mesh in its messages: give it the client's file name.
-  std::string filename = mesh->value("filename", std::string("mesh"));
-  fs::path link = prepared.staging / safeFileName(filename);
-  fs::create_symlink(upload, link, ec);
+  fs::path link = prepared.staging / safeFileName(inputs.mesh->filename.value_or("mesh"));
+  fs::create_symlink(*upload, link, ec);
   if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
   prepared.inputs.mesh = link;
   prepared.inputs.mesh_sha256 = sha;
@@ -146,35 +147,30 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   // The model's bake cache (pipeline.h): a re-bake reruns only the stages whose inputs changed.
   prepared.inputs.cache_dir = fs::absolute(options.data_dir / "cache" / ("model" + std::to_string(job.model_id)));
   // Photos and the camera registration, when the model has them, by their uploaded names.
-  auto uploaded = [&](const nlohmann::json& sha_json) -> std::optional<fs::path> {
-    if (!sha_json.is_string()) return std::nullopt;
-    std::string h = sha_json.get<std::string>();
-    if (h.size() != 64 || h.find_first_not_of("0123456789abcdef") != std::string::npos) return std::nullopt;
-    fs::path file = fs::absolute(options.data_dir / "uploads" / h);
-    std::error_code exists_ec;
-    if (!fs::is_regular_file(file, exists_ec)) return std::nullopt;
-    return file;
-  };
-  if (inputs.contains("photos") && inputs["photos"].is_object() && !inputs["photos"].empty()) {
+  if (!inputs.photos.empty()) {
     fs::path photos = prepared.staging / "photos";
     fs::create_directories(photos, ec);
-    for (const auto& [name, sha_json] : inputs["photos"].items()) {
-      auto file = uploaded(sha_json);
-      if (!file) return protocol::notFound("job " + std::to_string(job.id) + ": photo " + name + " is missing");
+    for (const auto& [name, photo_sha] : inputs.photos) {
+      auto file = uploadedFile(options, photo_sha);
+      if (!file) {
+        std::string message = what;
+        message.append("photo ").append(name).append(" is missing");
+        return protocol::notFound(message);
+      }
       fs::create_symlink(*file, photos / safeFileName(name), ec);
       if (ec) return protocol::ioError("cannot link photo " + name + ": " + ec.message());
-      prepared.inputs.photo_sha256[safeFileName(name)] = sha_json.get<std::string>();
+      prepared.inputs.photo_sha256[safeFileName(name)] = photo_sha;
     }
     prepared.inputs.photos_dir = photos;
   }
-  if (inputs.contains("cameras") && inputs["cameras"].is_object()) {
-    auto file = uploaded(inputs["cameras"]["sha256"]);
-    if (!file) return protocol::notFound("job " + std::to_string(job.id) + ": cameras upload is missing");
-    fs::path cameras = prepared.staging / safeFileName(inputs["cameras"].value("filename", std::string("cameras")));
+  if (inputs.cameras) {
+    auto file = uploadedFile(options, inputs.cameras->sha256);
+    if (!file) return protocol::notFound(what + "cameras upload is missing");
+    fs::path cameras = prepared.staging / safeFileName(inputs.cameras->filename.value_or("cameras"));
     fs::create_symlink(*file, cameras, ec);
     if (ec) return protocol::ioError("cannot link cameras: " + ec.message());
     prepared.inputs.cameras = cameras;
-    prepared.inputs.cameras_sha256 = inputs["cameras"]["sha256"].get<std::string>();
+    prepared.inputs.cameras_sha256 = inputs.cameras->sha256;
   }
   return prepared;
 }

@@ -1,5 +1,14 @@
-# Unit tests of patina_protocol: Status, the scene document, camera registrations.
+# Unit tests of patina_protocol: Status, the scene document, camera registrations, job inputs,
+# stage reports (the colour report), the model index and the model-file format.
 patina_add_gtest(NAME protocol_unit_tests
-  SOURCES status_test.cpp scene_test.cpp camera_test.cpp
+  SOURCES status_test.cpp scene_test.cpp camera_test.cpp job_inputs_test.cpp stage_report_test.cpp
+          model_index_test.cpp
   LIBS patina_protocol
   LABELS protocol)
+
+# The golden vectors of tests/golden/ (the C++ half; tests/web/golden_vectors.test.js is the other):
+# the encoder must reproduce them byte for byte.
+patina_add_gtest(NAME golden_vectors_test
+  SOURCES golden_vectors_test.cpp
+  LIBS patina_bake_lib patina_protocol
+  LABELS protocol golden)

@@ -7,6 +7,8 @@
 #include <sqlite3.h>
 
 #include "patina/catalog/catalog.h"
+#include "patina/protocol/model_file_format.h"
+#include "patina/protocol/model_index.h"
 #include "server_harness.h"
 
 namespace patina::testing {
@@ -49,27 +51,35 @@ class ServerFixture : public ::testing::Test {
   }
 
   void writeModelFile(const fs::path& file) {
-    nlohmann::json index = {
-        {"format", "patina-model/1"},
-        {"attributes", nlohmann::json::array({{{"name", "position"}, {"dracoId", 0}, {"type", "float32"}, {"components", 3}}})},
-        {"nodes",
-         {{{"id", 0}, {"url", "nodes/0"}, {"bytes", chunkBytes(0).size()}, {"children", {1}},
-           {"patches", {{{"child", 1}, {"triangles", 10}, {"offset", 0}, {"size", chunkBytes(0).size()}}}}},
-          {{"id", 1}, {"url", "nodes/1"}, {"bytes", chunkBytes(1).size()}, {"children", nlohmann::json::array()},
-           {"patches", {{{"child", nullptr}, {"triangles", 40}, {"offset", 0}, {"size", chunkBytes(1).size()}}}}}}}};
+    // A root (node 0) refined by node 1, which points to the sink (protocol/model_index.h).
+    protocol::ModelIndex model_index;
+    model_index.attributes.push_back({"position", 0, "float32", 3, nlohmann::json::object()});
+    model_index.roots = {0};
+    model_index.triangles = 40;
+    model_index.nodes.push_back(
+        {0, 1, 0.5, {0, 0, 0, 1}, 10, 8, chunkBytes(0).size(), "nodes/0", {1}, {{1, 10, 0, chunkBytes(0).size()}}});
+    model_index.nodes.push_back({1,
+                                 0,
+                                 0.0,
+                                 {0, 0, 0, 1},
+                                 40,
+                                 30,
+                                 chunkBytes(1).size(),
+                                 "nodes/1",
+                                 {},
+                                 {{std::nullopt, 40, 0, chunkBytes(1).size()}}});
+    nlohmann::json index = model_index.toJson();
     // Pad the index so it is worth compressing.
     index["padding"] = std::string(4000, ' ');
     sqlite3* db = nullptr;
     sqlite3_open(file.c_str(), &db);
-    sqlite3_exec(db,
-                 "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-                 "CREATE TABLE nodes(id INTEGER PRIMARY KEY, chunk BLOB NOT NULL, sha256 TEXT NOT NULL);"
-                 "CREATE TABLE stats(stage TEXT PRIMARY KEY, seconds REAL NOT NULL, metrics TEXT NOT NULL);",
-                 nullptr, nullptr, nullptr);
+    sqlite3_exec(db, protocol::kModelFileSchemaSql, nullptr, nullptr, nullptr);
     sqlite3_stmt* s = nullptr;
     sqlite3_prepare_v2(db, "INSERT INTO meta VALUES (?, ?)", -1, &s, nullptr);
-    for (auto [k, v] : std::vector<std::pair<std::string, std::string>>{
-             {"format", "patina-model/1"}, {"index", index.dump()}, {"scene", "{}"}}) {
+    for (auto [k, v] :
+         std::vector<std::pair<std::string, std::string>>{{protocol::kModelMetaFormat, protocol::kModelFileFormat},
+                                                          {protocol::kModelMetaIndex, index.dump()},
+                                                          {protocol::kModelMetaScene, "{}"}}) {
       sqlite3_bind_text(s, 1, k.c_str(), -1, SQLITE_TRANSIENT);
       sqlite3_bind_text(s, 2, v.c_str(), -1, SQLITE_TRANSIENT);
       sqlite3_step(s);

@@ -1,9 +1,15 @@
 // The model index of DESIGN.md "HTTP API v1": the patch DAG (nodes, their patches, errors and
-// bounding spheres) plus the attribute list the chunks carry. Parsing is safe for untrusted
-// input: every problem is reported as an Error whose message reads
+// bounding spheres) plus the attribute list the chunks carry. The C++ definition is
+// protocol/include/patina/protocol/model_index.h (the encoder writes it with that type); the
+// golden vectors in tests/golden/ are read by both (tests/web/golden_vectors.test.js here).
+// Parsing is safe for untrusted input: every problem is reported as an Error whose message reads
 // `<source>: <element> <n>: <reason>` and nothing is asserted.
 
 export class IndexError extends Error {}
+
+// protocol/model_file_format.h kModelFileFormat and model_index.h kModelIndexVersion.
+export const kModelFormat = 'patina-model/1';
+export const kIndexVersion = 1;
 
 const kAttributeTypes = new Set(['int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'float32']);
 
@@ -89,6 +95,13 @@ export class PatchIndex {
       throw new IndexError(`${source}: ${element} ${n}: ${reason}`);
     };
     if (json === null || typeof json !== 'object' || Array.isArray(json)) fail('document', 0, 'not an object');
+    // A reader accepts exactly the version it knows (protocol/README.md "Versioning promise").
+    if (json.version !== undefined && json.version !== kIndexVersion) {
+      fail('document', 0, `version ${JSON.stringify(json.version)} is not supported (this client reads version ${kIndexVersion})`);
+    }
+    if (json.format !== undefined && json.format !== kModelFormat) {
+      fail('document', 0, `format ${JSON.stringify(json.format)} is not ${kModelFormat}`);
+    }
     if (!Array.isArray(json.nodes)) fail('document', 0, 'missing "nodes" array');
     if (!Array.isArray(json.attributes)) fail('document', 0, 'missing "attributes" array');
     this.source = source;

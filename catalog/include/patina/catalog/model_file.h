@@ -10,13 +10,14 @@
 #include <mutex>
 #include <string>
 
+#include "patina/protocol/model_file_format.h"
 #include "patina/protocol/status.h"
 
 struct sqlite3;
 
 namespace patina::catalog {
 
-inline constexpr const char* kModelFileFormat = "patina-model/1";
+inline constexpr const char* kModelFileFormat = protocol::kModelFileFormat;  // protocol/model_file_format.h
 
 struct Chunk {
   std::shared_ptr<const std::string> bytes;  // the node's Draco patches, concatenated

@@ -1,0 +1,51 @@
+// Job inputs: what the server hands a bake worker (DESIGN.md "The walk of one scan", steps 1-2).
+// The server keeps a model's uploaded inputs in catalog `models.inputs_json` (every field optional
+// but `scene` absent) and, when it queues a bake, writes them plus the model's scene into
+// `jobs.inputs_json`; the worker reads that back (bake-worker/src/worker/job_runner.cpp).
+//
+//   {"mesh":    {"sha256": "<64 hex>", "size": 1234, "filename": "igea.ply"},
+//    "photos":  {"IMG_0001.jpg": "<64 hex>", ...},
+//    "cameras": {"sha256": "<64 hex>", "filename": "cameras.json"},
+//    "scene":   { the canonical scene document (scene.h) }}
+//
+// Hashes name files in DATA/uploads/. fromJson is safe for untrusted input: it rejects unknown
+// fields and malformed members with messages naming the JSON path
+// (`inputs.mesh.sha256: must be a SHA-256 (64 lower-case hex digits), got "abc"`).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "patina/protocol/scene.h"
+#include "patina/protocol/status.h"
+
+namespace patina::protocol {
+
+// One uploaded file the bake reads.
+struct UploadRef {
+  std::string sha256;                   // 64 lower-case hex digits: DATA/uploads/<sha256>
+  std::optional<std::uint64_t> size;    // bytes (written for the mesh)
+  std::optional<std::string> filename;  // the client's file name (may be empty); the worker sanitises it
+};
+
+struct JobInputs {
+  std::optional<UploadRef> mesh;
+  std::map<std::string, std::string> photos;  // photo name -> sha256
+  std::optional<UploadRef> cameras;
+  std::optional<Scene> scene;  // present in a job's inputs, absent in a model's
+
+  // Keys sorted, `scene` as sceneToJson writes it; absent members are omitted.
+  nlohmann::json toJson() const;
+  std::string toJsonText() const;
+  // `path` names the document in messages ("inputs").
+  static StatusOr<JobInputs> fromJson(const nlohmann::json& document, const std::string& path = "inputs");
+  // Text form: "inputs: not valid JSON" when it does not parse.
+  static StatusOr<JobInputs> parse(std::string_view text, const std::string& path = "inputs");
+};
+
+}  // namespace patina::protocol

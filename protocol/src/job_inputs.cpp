@@ -1,0 +1,101 @@
+// Job inputs: see job_inputs.h.
+#include "patina/protocol/job_inputs.h"
+
+#include <nlohmann/json.hpp>
+
+#include "json_fields.h"
+
+namespace patina::protocol {
+
+using nlohmann::json;
+namespace jf = json_fields;
+
+namespace {
+
+Status readSha(const json& value, const std::string& path, std::string& out) {
+  if (!value.is_string() || !jf::isSha256(value.get<std::string>())) {
+    return jf::typeError(path, "a SHA-256 (64 lower-case hex digits)", value);
+  }
+  out = value.get<std::string>();
+  return Status::ok();
+}
+
+Status readUpload(const json& value, const std::string& path, bool with_size, UploadRef& out) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(value, path));
+  if (with_size) {
+    PATINA_RETURN_IF_ERROR(jf::checkFields(value, path, {"sha256", "size", "filename"}));
+  } else {
+    PATINA_RETURN_IF_ERROR(jf::checkFields(value, path, {"sha256", "filename"}));
+  }
+  PATINA_RETURN_IF_ERROR(jf::requireMember(value, path, "sha256"));
+  PATINA_RETURN_IF_ERROR(readSha(value["sha256"], jf::member(path, "sha256"), out.sha256));
+  if (value.contains("size")) {
+    std::uint64_t size = 0;
+    PATINA_RETURN_IF_ERROR(jf::readUint(value["size"], jf::member(path, "size"), UINT64_MAX, size));
+    out.size = size;
+  }
+  if (value.contains("filename")) {
+    std::string filename;
+    PATINA_RETURN_IF_ERROR(jf::readString(value["filename"], jf::member(path, "filename"), filename));
+    out.filename = std::move(filename);
+  }
+  return Status::ok();
+}
+
+json uploadJson(const UploadRef& upload) {
+  json out = {{"sha256", upload.sha256}};
+  if (upload.size) out["size"] = *upload.size;
+  if (upload.filename) out["filename"] = *upload.filename;
+  return out;
+}
+
+}  // namespace
+
+json JobInputs::toJson() const {
+  json out = json::object();
+  if (mesh) out["mesh"] = uploadJson(*mesh);
+  if (!photos.empty()) out["photos"] = photos;
+  if (cameras) out["cameras"] = uploadJson(*cameras);
+  if (scene) out["scene"] = sceneToJson(*scene);
+  return out;
+}
+
+std::string JobInputs::toJsonText() const { return toJson().dump(); }
+
+StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string& path) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
+  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"mesh", "photos", "cameras", "scene"}));
+  JobInputs inputs;
+  if (document.contains("mesh")) {
+    UploadRef mesh;
+    PATINA_RETURN_IF_ERROR(readUpload(document["mesh"], jf::member(path, "mesh"), true, mesh));
+    inputs.mesh = std::move(mesh);
+  }
+  if (document.contains("photos")) {
+    const std::string at = jf::member(path, "photos");
+    PATINA_RETURN_IF_ERROR(jf::requireObject(document["photos"], at));
+    for (const auto& [name, sha] : document["photos"].items()) {
+      if (name.empty()) return invalidArgument(at + "[\"\"]: a photo name must not be empty");
+      PATINA_RETURN_IF_ERROR(readSha(sha, jf::member(at, name), inputs.photos[name]));
+    }
+  }
+  if (document.contains("cameras")) {
+    UploadRef cameras;
+    PATINA_RETURN_IF_ERROR(readUpload(document["cameras"], jf::member(path, "cameras"), false, cameras));
+    inputs.cameras = std::move(cameras);
+  }
+  if (document.contains("scene")) {
+    // The scene reader names its own paths ("scene.effects...").
+    PATINA_ASSIGN_OR_RETURN(Scene scene, sceneFromJson(document["scene"]));
+    inputs.scene = std::move(scene);
+  }
+  return inputs;
+}
+
+StatusOr<JobInputs> JobInputs::parse(std::string_view text, const std::string& path) {
+  json document = json::parse(text, nullptr, false);
+  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  return fromJson(document, path);
+}
+
+}  // namespace patina::protocol

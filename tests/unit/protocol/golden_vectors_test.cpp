@@ -1,0 +1,126 @@
+// The C++ side of the golden vectors (tests/golden/README.md): the encoder, run on a small
+// deterministic mesh, must reproduce the checked-in index and chunks byte for byte, and the
+// protocol reader must read that index and write back the same bytes. The web client's Node test
+// (tests/web/golden_vectors.test.js) reads the same files through PatchIndex.js and the Draco
+// decoder. Regenerate after a deliberate format change with
+//   PATINA_REGENERATE_GOLDEN=1 build/tests/golden_vectors_test
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "hierarchy/hierarchy.h"
+#include "hierarchy/patch_encoder.h"
+#include "patina/protocol/model_index.h"
+
+namespace patina::bake {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kGolden = fs::path(PATINA_SOURCE_DIR) / "tests" / "golden";
+
+// 32 x 24 quads; every coordinate and colour is exact in float, so no libm call shapes the bytes.
+Mesh goldenMesh() {
+  constexpr int kNx = 32, kNy = 24;
+  Mesh mesh;
+  mesh.origin = {1000.0, -250.0, 12.5};
+  for (int y = 0; y <= kNy; ++y) {
+    for (int x = 0; x <= kNx; ++x) {
+      const float z = 0.25f * static_cast<float>((x * 7 + y * 3) % 5);
+      mesh.positions.push_back({static_cast<float>(x), static_cast<float>(y), z});
+      mesh.colors.push_back({static_cast<std::uint8_t>(x * 8), static_cast<std::uint8_t>(y * 8), 128, 255});
+    }
+  }
+  auto id = [](int x, int y) { return static_cast<std::uint32_t>(y * (kNx + 1) + x); };
+  for (int y = 0; y < kNy; ++y) {
+    for (int x = 0; x < kNx; ++x) {
+      mesh.triangles.push_back({id(x, y), id(x + 1, y), id(x + 1, y + 1)});
+      mesh.triangles.push_back({id(x, y), id(x + 1, y + 1), id(x, y + 1)});
+    }
+  }
+  return mesh;
+}
+
+// The golden model: the DAG of goldenMesh() with a "nodeTag" attribute (uint16, the node's id on
+// every vertex) so the client test can tell that attribute ids map to the right data.
+EncodedModel encodeGolden() {
+  HierarchyOptions options;
+  options.max_cell_triangles = 512;
+  options.root_triangles = 256;
+  options.threads = 1;
+  auto dag = buildPatchDag(goldenMesh(), options);
+  EXPECT_TRUE(dag.isOk()) << dag.status().toString();
+  for (PatchNode& node : dag->nodes) {
+    VertexAttribute tag;
+    tag.name = "nodeTag";
+    tag.type = AttributeType::kUint16;
+    tag.components = 1;
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      tag.data.push_back(static_cast<std::uint8_t>(node.id & 0xff));
+      tag.data.push_back(static_cast<std::uint8_t>(node.id >> 8));
+    }
+    tag.encoding = {{"encoding", "node-id"}};
+    node.attributes.push_back(std::move(tag));
+  }
+  PatchEncoding encoding;
+  encoding.threads = 1;
+  auto model = encodePatchDag(*dag, encoding, "mm");
+  EXPECT_TRUE(model.isOk()) << model.status().toString();
+  return std::move(model).value();
+}
+
+std::string readFile(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void writeFile(const fs::path& file, const std::string& bytes) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+TEST(GoldenVectors, encoderReproducesTheCheckedInIndexAndChunksByteForByte) {
+  const EncodedModel model = encodeGolden();
+  const std::string index = model.index.dump();
+  if (std::getenv("PATINA_REGENERATE_GOLDEN") != nullptr) {
+    fs::remove_all(kGolden / "nodes");
+    writeFile(kGolden / "index.json", index);
+    for (std::size_t id = 0; id < model.chunks.size(); ++id) {
+      writeFile(kGolden / "nodes" / std::to_string(id), std::string(model.chunks[id].begin(), model.chunks[id].end()));
+    }
+  }
+  ASSERT_TRUE(fs::is_regular_file(kGolden / "index.json")) << "see tests/golden/README.md to generate it";
+  EXPECT_EQ(readFile(kGolden / "index.json"), index);
+  std::size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(kGolden / "nodes")) files += entry.is_regular_file();
+  ASSERT_EQ(files, model.chunks.size());
+  for (std::size_t id = 0; id < model.chunks.size(); ++id) {
+    const std::string expected(model.chunks[id].begin(), model.chunks[id].end());
+    EXPECT_TRUE(readFile(kGolden / "nodes" / std::to_string(id)) == expected) << "chunk of node " << id << " differs";
+  }
+}
+
+TEST(GoldenVectors, protocolReadsTheGoldenIndexAndWritesBackTheSameBytes) {
+  const std::string text = readFile(kGolden / "index.json");
+  auto index = protocol::ModelIndex::parse(text);
+  ASSERT_TRUE(index.isOk()) << index.status().toString();
+  EXPECT_EQ(index->toJson().dump(), text);
+  EXPECT_GE(index->nodes.size(), 4u);
+  EXPECT_EQ(index->finestTriangles(), 32u * 24u * 2u);
+  EXPECT_EQ(index->triangles, 32u * 24u * 2u);
+  ASSERT_NE(index->attribute("nodeTag"), nullptr);
+  EXPECT_EQ(index->attribute("nodeTag")->type, "uint16");
+  ASSERT_NE(index->attribute("color"), nullptr);
+  std::uint64_t bytes = 0;
+  for (const protocol::IndexNode& node : index->nodes) {
+    EXPECT_EQ(fs::file_size(kGolden / "nodes" / std::to_string(node.id)), node.bytes);
+    bytes += node.bytes;
+  }
+  EXPECT_EQ(bytes, index->totalBytes());
+}
+
+}  // namespace
+}  // namespace patina::bake
