@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "patina/protocol/scene.h"
+#include "patina/protocol/stage_report.h"
 #include "route_helpers.h"
 #include "routes.h"
 #include "server_context.h"
@@ -17,28 +18,22 @@ using protocol::StatusOr;
 
 namespace {
 
-
-// The bakeColor metrics of the model's current version, from the job that baked it (the job
-// record keeps every stage's metrics; see reportsJson in the worker). nullopt: no version yet,
-// or one baked without photos.
-std::optional<json> currentColorReport(ServerContext& server, const catalog::Model& model, int& version_number) {
+// The colour report of the model's current version, from the job that baked it (the job
+// record keeps every stage's record; protocol/stage_report.h). nullopt: no version yet, one
+// baked without photos, or a record that does not read.
+std::optional<protocol::ColorReport> currentColorReport(ServerContext& server, const catalog::Model& model,
+                                                        int& version_number) {
   if (!model.current_version) return std::nullopt;
   auto version = server.catalog->version(*model.current_version);
   if (!version.isOk()) return std::nullopt;
   version_number = version->number;
   auto job = server.catalog->job(version->job_id);
   if (!job.isOk()) return std::nullopt;
-  json stages = json::parse(job->stages_json, nullptr, false);
-  if (!stages.is_array()) return std::nullopt;
-  for (const json& stage : stages) {
-    if (!stage.is_object() || stage.value("name", "") != "bakeColor") continue;
-    const json& metrics = stage.contains("metrics") ? stage["metrics"] : json();
-    if (metrics.is_object() && metrics.value("source", "") == "photos" && metrics.contains("images") &&
-        metrics["images"].is_array()) {
-      return metrics;
-    }
-  }
-  return std::nullopt;
+  auto stages = protocol::parseStageRecords(job->stages_json);
+  if (!stages.isOk()) return std::nullopt;
+  auto report = protocol::ColorReport::fromStageRecords(*stages);
+  if (!report.isOk()) return std::nullopt;
+  return std::move(report).value();
 }
 
 // effects.color.images of a canonical scene ({} when none).
@@ -55,7 +50,7 @@ Response getColorReport(RequestContext& ctx) {
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   PATINA_REFUSE(requireViewable(ctx, model));
   int version_number = 0;
-  std::optional<json> report = currentColorReport(ctx.server, model, version_number);
+  std::optional<protocol::ColorReport> report = currentColorReport(ctx.server, model, version_number);
   json scene = json::parse(model.scene_json, nullptr, false);
   json out = {{"model", model.id},
               {"version", model.current_version ? json(version_number) : json(nullptr)},
@@ -64,9 +59,8 @@ Response getColorReport(RequestContext& ctx) {
   out["state"] = modelState(ctx.server, model, job_id);
   out["job"] = job_id ? json(*job_id) : json(nullptr);
   if (report) {
-    out["images"] = (*report)["images"];
-    report->erase("images");
-    out["report"] = *report;
+    out["images"] = report->imagesJson();
+    out["report"] = report->summary;
   } else {
     out["images"] = json::array();
     out["report"] = nullptr;
@@ -87,14 +81,12 @@ Response putColorImage(RequestContext& ctx) {
       return jsonError(protocol::invalidArgument(at + "." + key + ": unknown field (expected one of weight, excluded, correction)"));
     }
   }
-  json inputs = json::parse(model.inputs_json, nullptr, false);
-  const bool known = protocol::isPhotoName(name) && inputs.is_object() && inputs.contains("photos") &&
-                     inputs["photos"].is_object() && inputs["photos"].contains(name);
+  const bool known = protocol::isPhotoName(name) && modelInputs(model).photos.count(name) > 0;
   if (!known) {
     return jsonError(protocol::notFound("photo '" + name + "' not found in model " + std::to_string(model.id)));
   }
   int version_number = 0;
-  std::optional<json> report = currentColorReport(ctx.server, model, version_number);
+  std::optional<protocol::ColorReport> report = currentColorReport(ctx.server, model, version_number);
   if (!report) {
     return jsonError(protocol::failedPrecondition("model " + std::to_string(model.id) +
                                                   " has no colour report yet (bake it with effects.color, photos and cameras)"));
@@ -110,24 +102,13 @@ Response putColorImage(RequestContext& ctx) {
     const json& c = doc["correction"];
     if (c.is_string() && c.get<std::string>() == "proposed") {
       // The matrix the report proposed for this photo (never applied unless staff say so).
-      const json* proposed = nullptr;
-      for (const json& image : (*report)["images"]) {
-        if (image.is_object() && image.value("photo", "") == name && image.contains("correction")) {
-          proposed = &image["correction"];
-        }
-      }
-      if (!proposed || !proposed->is_object() || proposed->value("status", "") == "refused" ||
-          !proposed->contains("matrix") || !(*proposed)["matrix"].is_array()) {
-        std::string why = proposed && proposed->is_object() && proposed->contains("reason") && (*proposed)["reason"].is_string()
-                              ? ": " + (*proposed)["reason"].get<std::string>()
-                              : "";
+      const protocol::ColorReportImage* image = report->image(name);
+      const protocol::ProposedCorrection* proposed = image && image->correction ? &*image->correction : nullptr;
+      if (!proposed || !proposed->usable()) {
+        std::string why = proposed && proposed->reason ? ": " + *proposed->reason : "";
         return jsonError(protocol::failedPrecondition("the report proposes no correction for photo " + name + why));
       }
-      json flat = json::array();
-      for (const json& row : (*proposed)["matrix"]) {
-        for (const json& v : row) flat.push_back(v);
-      }
-      entry["correction"] = flat;
+      entry["correction"] = *proposed->matrix;
     } else if (c.is_null() || c.is_array()) {
       entry["correction"] = c;
     } else {

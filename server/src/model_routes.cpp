@@ -1,6 +1,7 @@
 // Models: GET/POST /api/models, GET /api/models/{id}, POST /api/models/{id}/bake.
 #include <nlohmann/json.hpp>
 
+#include "patina/protocol/model_index.h"
 #include "patina/protocol/scene.h"
 #include "route_helpers.h"
 #include "routes.h"
@@ -32,22 +33,12 @@ json modelJson(ServerContext& server, const catalog::Model& model) {
       out["index"] = versionBase(model.id, version->number) + "index.json";
       auto open = server.versions->get(*server.catalog, server.options.data_dir, model.id, version->number);
       if (open.isOk()) {
-        json index = json::parse(open.value()->file->indexJson(), nullptr, false);
-        if (index.is_object()) {
-          if (index.contains("attributes")) out["attributes"] = index["attributes"];
-          std::uint64_t bytes = 0, nodes = 0, finest = 0;
-          if (index["nodes"].is_array()) {
-            for (const auto& n : index["nodes"]) {
-              ++nodes;
-              bytes += n.value("bytes", 0ull);
-              if (n["patches"].is_array()) {
-                for (const auto& p : n["patches"]) {
-                  if (p["child"].is_null()) finest += p.value("triangles", 0ull);
-                }
-              }
-            }
-          }
-          out["stats"] = {{"nodes", nodes}, {"bytes", bytes}, {"triangles", finest}};
+        // protocol/model_index.h; an index that does not read leaves attributes and stats empty.
+        auto index = protocol::ModelIndex::parse(open.value()->file->indexJson());
+        if (index.isOk()) {
+          out["attributes"] = index->attributesJson();
+          out["stats"] = {
+              {"nodes", index->nodes.size()}, {"bytes", index->totalBytes()}, {"triangles", index->finestTriangles()}};
         }
       }
     }

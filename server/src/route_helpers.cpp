@@ -93,14 +93,19 @@ std::string sanitizeName(const json& value, const char* field, Status& status, s
   return s;
 }
 
-// Enqueues a bake of the model's current inputs and scene.
+protocol::JobInputs modelInputs(const catalog::Model& model) {
+  auto inputs = protocol::JobInputs::parse(model.inputs_json);
+  return inputs.isOk() ? std::move(inputs).value() : protocol::JobInputs{};
+}
+
+// Enqueues a bake of the model's current inputs and scene (protocol/job_inputs.h).
 StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model) {
-  json inputs = json::parse(model.inputs_json, nullptr, false);
-  if (!inputs.is_object() || !inputs.contains("mesh")) {
-    return protocol::failedPrecondition("model " + std::to_string(model.id) + " has no mesh yet");
-  }
-  inputs["scene"] = json::parse(model.scene_json, nullptr, false);
-  return server.catalog->enqueueJob(model.id, inputs.dump());
+  protocol::JobInputs inputs = modelInputs(model);
+  if (!inputs.mesh) return protocol::failedPrecondition("model " + std::to_string(model.id) + " has no mesh yet");
+  PATINA_ASSIGN_OR_RETURN(protocol::Scene scene,
+                          protocol::sceneFromJson(json::parse(model.scene_json, nullptr, false)));
+  inputs.scene = std::move(scene);
+  return server.catalog->enqueueJob(model.id, inputs.toJsonText());
 }
 
 bool isSafeName(std::string_view name) {

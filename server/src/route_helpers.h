@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "patina/catalog/catalog.h"
+#include "patina/protocol/job_inputs.h"
 #include "request_context.h"
 
 namespace patina::server {
@@ -57,6 +58,8 @@ std::string versionBase(std::int64_t model_id, int number);
 std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id);
 // Enqueues a bake of the model's current inputs and scene (409 when it has no mesh yet).
 protocol::StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model);
+// The model's uploaded inputs (catalog models.inputs_json); empty when none or unreadable.
+protocol::JobInputs modelInputs(const catalog::Model& model);
 
 }  // namespace patina::server
 

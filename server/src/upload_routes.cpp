@@ -27,10 +27,9 @@ namespace {
 
 StatusOr<catalog::Job> attachMesh(ServerContext& server, const catalog::Model& model, const std::string& sha256,
                                   std::uint64_t size, const std::string& filename) {
-  json inputs = json::parse(model.inputs_json, nullptr, false);
-  if (!inputs.is_object()) inputs = json::object();
-  inputs["mesh"] = {{"sha256", sha256}, {"size", size}, {"filename", filename}};
-  PATINA_RETURN_IF_ERROR(server.catalog->setModelInputs(model.id, inputs.dump()));
+  protocol::JobInputs inputs = modelInputs(model);
+  inputs.mesh = protocol::UploadRef{sha256, size, filename};
+  PATINA_RETURN_IF_ERROR(server.catalog->setModelInputs(model.id, inputs.toJsonText()));
   PATINA_ASSIGN_OR_RETURN(catalog::Model updated, server.catalog->model(model.id));
   return enqueueBake(server, updated);
 }
@@ -66,14 +65,13 @@ class PutUploadSink : public BodySink {
       if (!job.isOk()) return jsonError(job.status());
       return jsonResponse(http::status::accepted, {{"job", job->id}, {"upload", upload}});
     }
-    json inputs = json::parse(model->inputs_json, nullptr, false);
-    if (!inputs.is_object()) inputs = json::object();
+    protocol::JobInputs inputs = modelInputs(*model);
     if (kind_ == Kind::kPhoto) {
-      inputs["photos"][name_] = upload_->sha256();
+      inputs.photos[name_] = upload_->sha256();
     } else {
-      inputs["cameras"] = {{"sha256", upload_->sha256()}, {"filename", name_}};
+      inputs.cameras = protocol::UploadRef{upload_->sha256(), std::nullopt, name_};
     }
-    Status st = server.catalog->setModelInputs(model_id_, inputs.dump());
+    Status st = server.catalog->setModelInputs(model_id_, inputs.toJsonText());
     if (!st.isOk()) return jsonError(st);
     return jsonResponse(http::status::created, {{"upload", upload}});
   }
@@ -196,18 +194,17 @@ Response attachUpload(RequestContext& ctx) {
     out["job"] = job.id;
     return jsonResponse(http::status::accepted, out);
   }
-  json inputs = json::parse(model.inputs_json, nullptr, false);
-  if (!inputs.is_object()) inputs = json::object();
+  protocol::JobInputs inputs = modelInputs(model);
   if (as == "photo") {
     std::string name = doc.value("name", upload.filename);
     if (!isSafeName(name)) return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
-    inputs["photos"][name] = upload.sha256;
+    inputs.photos[name] = upload.sha256;
   } else if (as == "cameras") {
-    inputs["cameras"] = {{"sha256", upload.sha256}, {"filename", upload.filename}};
+    inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, upload.filename};
   } else {
     return jsonError(protocol::invalidArgument("attach.as: must be one of mesh, photo, cameras"));
   }
-  Status st = ctx.server.catalog->setModelInputs(model.id, inputs.dump());
+  Status st = ctx.server.catalog->setModelInputs(model.id, inputs.toJsonText());
   if (!st.isOk()) return jsonError(st);
   return jsonResponse(http::status::ok, out);
 }
