@@ -1,7 +1,9 @@
 # patina_server_lib: HTTP/WebSocket API v1 over the catalog; patina-server: its thin main.
-add_library(patina_server_lib STATIC
+# The routes and what they need, without sockets: also compiled into tests/fuzz/route_fuzzer.
+set(patina_server_route_sources
   src/http_util.cpp
   src/upload_store.cpp
+  src/error_boundary.cpp
   src/router.cpp
   src/route_helpers.cpp
   src/routes.cpp
@@ -13,7 +15,11 @@ add_library(patina_server_lib STATIC
   src/chunk_routes.cpp
   src/version_cache.cpp
   src/immutable_response_cache.cpp
-  src/job_watcher.cpp
+  src/job_watcher.cpp)
+list(TRANSFORM patina_server_route_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+set(PATINA_SERVER_ROUTE_SOURCES ${patina_server_route_sources} PARENT_SCOPE)
+add_library(patina_server_lib STATIC
+  ${patina_server_route_sources}
   src/static_files.cpp
   src/http_session.cpp
   src/websocket_session.cpp

@@ -620,6 +620,19 @@ Status Catalog::failJob(std::int64_t job_id, const std::string& worker, const st
   return Status::ok();
 }
 
+Status Catalog::requeueJob(std::int64_t job_id, const std::string& worker, const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "UPDATE jobs SET state = 'queued', attempts = MAX(attempts - 1, 0), error = ?, worker = '', "
+                   "lease_until_ms = 0, updated_ms = ? WHERE id = ? AND state = 'running' AND worker = ?");
+  s.bind(1, reason).bind(2, nowMs()).bind(3, job_id).bind(4, worker);
+  s.step();
+  if (s.failed()) return s.error("cannot requeue job");
+  if (sqlite3_changes(db_) == 0) {
+    return protocol::failedPrecondition("job " + std::to_string(job_id) + " is not leased by " + worker);
+  }
+  return Status::ok();
+}
+
 Status Catalog::cancelJob(std::int64_t job_id) {
   std::lock_guard lock(mutex_);
   Statement s(db_, "UPDATE jobs SET state = 'cancelled', updated_ms = ? "

@@ -57,8 +57,8 @@ Status readVec3(const json& doc, const char* field, std::array<double, 3>& out) 
 }
 
 Status hotspotFromJson(const json& doc, catalog::Hotspot& h) {
-  static const std::set<std::string> kKeys = {"position", "normal", "title", "body", "kind", "target", "ordinal", "id",
-                                              "updated", "revision"};
+  static const std::set<std::string> kKeys = {"position", "normal",  "title", "body",    "kind",
+                                              "target",   "ordinal", "id",    "updated", "revision"};
   for (const auto& [key, value] : doc.items()) {
     if (!kKeys.count(key)) return protocol::invalidArgument("hotspot." + key + ": unknown field");
   }
@@ -86,9 +86,7 @@ Status hotspotFromJson(const json& doc, catalog::Hotspot& h) {
   } else {
     h.body.clear();
   }
-  h.kind = doc.value("kind", std::string("text"));
-  if (!doc.contains("kind")) h.kind = "text";
-  else if (!doc["kind"].is_string()) return protocol::invalidArgument("hotspot.kind: must be a string");
+  PATINA_ASSIGN_OR_RETURN(h.kind, optionalString(doc, "kind", "hotspot.kind", "text"));
   if (h.kind != "text" && h.kind != "image" && h.kind != "link" && h.kind != "model") {
     return protocol::invalidArgument("hotspot.kind: must be one of text, image, link, model");
   }
@@ -118,16 +116,24 @@ std::string hotspotEtag(const catalog::Hotspot& h) {
 }
 
 json hotspotJson(const catalog::Hotspot& h) {
-  return {{"id", h.id},       {"position", h.position}, {"normal", h.normal}, {"title", h.title},
-          {"body", h.body},   {"kind", h.kind},         {"target", h.target.empty() ? json(nullptr) : json(h.target)},
-          {"ordinal", h.ordinal}, {"revision", h.revision}, {"updated", h.updated_ms}};
+  return {{"id", h.id},
+          {"position", h.position},
+          {"normal", h.normal},
+          {"title", h.title},
+          {"body", h.body},
+          {"kind", h.kind},
+          {"target", h.target.empty() ? json(nullptr) : json(h.target)},
+          {"ordinal", h.ordinal},
+          {"revision", h.revision},
+          {"updated", h.updated_ms}};
 }
 
 Status validateLayout(const json& doc) {
   static const std::set<std::string> kTop = {"version", "panels", "sync", "buttons", "title"};
   static const std::set<std::string> kPanelKinds = {"viewer", "text", "image", "hotspots", "models"};
   static const std::set<std::string> kPanelKeys = {"id", "kind", "title", "model", "x", "y", "w", "h", "text", "src"};
-  static const std::set<std::string> kActions = {"resetView", "toggleHotspots", "toggleLight", "toggleAttribute", "link"};
+  static const std::set<std::string> kActions = {"resetView", "toggleHotspots", "toggleLight", "toggleAttribute",
+                                                 "link"};
   for (const auto& [key, value] : doc.items()) {
     if (!kTop.count(key)) return protocol::invalidArgument("layout." + key + ": unknown field");
   }
@@ -205,10 +211,11 @@ Status validateLayout(const json& doc) {
         return protocol::invalidArgument(at + ".label: must be a string of 1 to 200 bytes");
       }
       if (!b.contains("action") || !b["action"].is_string() || !kActions.count(b["action"].get<std::string>())) {
-        return protocol::invalidArgument(at + ".action: must be one of link, resetView, toggleAttribute, toggleHotspots, toggleLight");
+        return protocol::invalidArgument(
+            at + ".action: must be one of link, resetView, toggleAttribute, toggleHotspots, toggleLight");
       }
-      if (b["action"] == "link" && (!b.contains("target") || !b["target"].is_string() ||
-                                    !isHttpUrl(b["target"].get<std::string>()))) {
+      if (b["action"] == "link" &&
+          (!b.contains("target") || !b["target"].is_string() || !isHttpUrl(b["target"].get<std::string>()))) {
         return protocol::invalidArgument(at + ".target: must be an http or https URL");
       }
       if (b.contains("target") && b["action"] != "link" && !b["target"].is_string()) {
@@ -316,7 +323,8 @@ Response getLayout(RequestContext& ctx) {
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   PATINA_REFUSE(requireViewable(ctx, model));
   PATINA_TRY_HTTP(auto layout, ctx.server.catalog->layout(model.id));
-  if (layout.revision == 0) return jsonError(protocol::notFound("model " + std::to_string(model.id) + " has no layout"));
+  if (layout.revision == 0)
+    return jsonError(protocol::notFound("model " + std::to_string(model.id) + " has no layout"));
   std::string etag = layoutEtag(layout);
   if (auto not_modified = notModified(ctx, etag, "no-cache")) return std::move(*not_modified);
   Response res{http::status::ok, 11};

@@ -20,9 +20,9 @@ StatusOr<std::shared_ptr<OpenVersion>> versionParam(RequestContext& ctx, std::op
   PATINA_ASSIGN_OR_RETURN(std::int64_t model_id, idParam(ctx, 0, "model"));
   auto number = parseId(ctx.params.at(1));
   if (!number || *number > 1000000) return protocol::notFound("version '" + ctx.params.at(1) + "' not found");
-  PATINA_ASSIGN_OR_RETURN(std::shared_ptr<OpenVersion> version,
-                          ctx.server.versions->get(*ctx.server.catalog, ctx.server.options.data_dir, model_id,
-                                                   static_cast<int>(*number)));
+  PATINA_ASSIGN_OR_RETURN(
+      std::shared_ptr<OpenVersion> version,
+      ctx.server.versions->get(*ctx.server.catalog, ctx.server.options.data_dir, model_id, static_cast<int>(*number)));
   if (!version->is_public) {
     refusal = requireRole(ctx, Role::kViewer);
     if (refusal) return protocol::notFound("hidden");

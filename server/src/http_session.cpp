@@ -8,6 +8,7 @@
 #include <iostream>
 #include <limits>
 
+#include "error_boundary.h"
 #include "server_context.h"
 #include "websocket_session.h"
 
@@ -17,6 +18,34 @@ namespace beast = boost::beast;
 namespace net = boost::asio;
 namespace websocket = beast::websocket;
 using tcp = net::ip::tcp;
+
+namespace {
+
+// The credentials of an `Authorization: Bearer <token>` header. The scheme is case-insensitive
+// and may be followed by more than one space (RFC 9110 §11.1, §11.4); nullopt when the header
+// names another scheme or no token.
+std::optional<std::string> bearerToken(std::string_view header) {
+  constexpr std::string_view kScheme = "bearer";
+  if (header.size() <= kScheme.size() || !beast::iequals(header.substr(0, kScheme.size()), kScheme) ||
+      header[kScheme.size()] != ' ') {
+    return std::nullopt;
+  }
+  std::string_view rest = header.substr(kScheme.size());
+  while (!rest.empty() && rest.front() == ' ') rest.remove_prefix(1);
+  while (!rest.empty() && (rest.back() == ' ' || rest.back() == '\t')) rest.remove_suffix(1);
+  if (rest.empty()) return std::nullopt;
+  return std::string(rest);
+}
+
+// A body the parser refused (a bad chunk size or extension, a chunk past the body): the client
+// sent something that is not HTTP, as opposed to a connection that failed or went silent.
+bool isMalformedBody(beast::error_code ec) {
+  return ec.category() == beast::http::make_error_code(http::error::bad_chunk).category() &&
+         ec != http::error::partial_message && ec != http::error::end_of_stream &&
+         ec != http::error::body_limit && ec != http::error::need_buffer;
+}
+
+}  // namespace
 
 void fail(beast::error_code ec, const char* what) {
   if (ec == net::error::operation_aborted || ec == websocket::error::closed || ec == http::error::end_of_stream ||
@@ -169,11 +198,12 @@ void HttpSession::dispatch() {
   auto auth = header[http::field::authorization];
   std::string secret;
   if (!auth.empty()) {
-    if (!auth.starts_with("Bearer ")) {
+    auto bearer = bearerToken(auth);
+    if (!bearer) {
       return respond(jsonError(http::status::unauthorized, "unauthorized", "Authorization must be 'Bearer <token>'"),
                      has_body);
     }
-    secret = std::string(auth.substr(7));
+    secret = std::move(*bearer);
   } else if (*path == "/api/ws" && ctx_->query.count("token")) {
     secret = ctx_->query["token"];  // browsers cannot set headers on a WebSocket
   }
@@ -209,7 +239,7 @@ void HttpSession::dispatch() {
   }
 
   if (!ctx_->path.starts_with("/api/")) {
-    return respond(serveStatic(*ctx_), has_body);
+    return respond(guarded(header.method_string(), ctx_->path, [&] { return serveStatic(*ctx_); }), has_body);
   }
   bool path_exists = false;
   route_ = server_.router.match(header.method(), ctx_->path, ctx_->params, path_exists);
@@ -230,7 +260,7 @@ void HttpSession::dispatch() {
 
   switch (route_->body) {
     case BodyPolicy::kNone: {
-      Response res = route_->handle(*ctx_);
+      Response res = answerRoute(*route_, *ctx_);
       if (cacheable && header.method() == http::verb::get) {
         finalizeResponse(server_, header, res);
         res.keep_alive(true);
@@ -252,7 +282,7 @@ void HttpSession::dispatch() {
       break;
     }
     case BodyPolicy::kStreamed: {
-      auto opened = route_->open(*ctx_);
+      auto opened = openRouteSink(*route_, *ctx_);
       if (auto* refusal = std::get_if<Response>(&opened)) return respond(std::move(*refusal), has_body);
       sink_ = std::move(std::get<std::unique_ptr<BodySink>>(opened));
       break;
@@ -291,7 +321,7 @@ void HttpSession::startBody() {
   stream_parser_.emplace(std::move(*header_parser_));
   stream_parser_->body_limit(server_.options.limits.upload_bytes);
   if (stream_parser_->is_done()) {  // Content-Length: 0
-    Response res = sink_->finish(*ctx_);
+    Response res = finishSink(*sink_, *ctx_);
     sink_.reset();
     stream_parser_.reset();
     return respond(std::move(res), false);
@@ -306,13 +336,17 @@ void HttpSession::onReadBody(beast::error_code ec, std::size_t) {
                              "request body exceeds " + std::to_string(limit) + " bytes"),
                    true);
   }
+  if (isMalformedBody(ec)) {
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "malformed request body: " + ec.message()),
+                   true);
+  }
   if (ec) {
     fail(ec, "read body");
     return doClose();
   }
   ctx_->body = std::move(string_parser_->get().body());
   string_parser_.reset();
-  Response res = route_->handle(*ctx_);
+  Response res = answerRoute(*route_, *ctx_);
   respond(std::move(res), false);
 }
 
@@ -335,6 +369,12 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
                                  " bytes"),
                    true);
   }
+  if (isMalformedBody(ec)) {
+    sink_->abort();
+    sink_.reset();
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "malformed request body: " + ec.message()),
+                   true);
+  }
   if (ec) {
     // The client went away or stalled mid-body: nothing is published (a tus upload keeps the
     // bytes it stored, and its offset).
@@ -345,7 +385,7 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
   }
   std::size_t got = chunk_.size() - stream_parser_->get().body().size;
   if (got > 0) {
-    protocol::Status st = sink_->write(chunk_.data(), got);
+    protocol::Status st = writeSink(*sink_, *ctx_, chunk_.data(), got);
     if (!st.isOk()) {
       sink_->abort();
       sink_.reset();
@@ -353,7 +393,7 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
     }
   }
   if (!stream_parser_->is_done()) return doStreamBody();
-  Response res = sink_->finish(*ctx_);
+  Response res = finishSink(*sink_, *ctx_);
   sink_.reset();
   stream_parser_.reset();
   respond(std::move(res), false);

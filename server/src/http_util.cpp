@@ -40,6 +40,27 @@ Response jsonError(const protocol::Status& status) {
   return jsonError(httpStatusFor(status.code()), protocol::statusCodeName(status.code()), status.message());
 }
 
+bool jsonDepthWithin(std::string_view text, std::size_t max_depth) {
+  std::size_t depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max_depth) return false;
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return true;
+}
+
 std::optional<std::string> percentDecode(std::string_view text, bool plus_is_space) {
   std::string out;
   out.reserve(text.size());

@@ -34,6 +34,12 @@ std::optional<std::string> percentDecode(std::string_view text, bool plus_is_spa
 // Splits "a=1&b=2" into decoded pairs (later keys win); malformed pairs are skipped.
 std::map<std::string, std::string> parseQuery(std::string_view query);
 
+// True when no array or object in the JSON text `text` nests deeper than `max_depth` levels
+// (strings skipped, escapes honoured). Checked before parsing untrusted JSON: a document nested
+// tens of thousands of levels deep would exhaust the stack of code that walks it recursively.
+// Text that is not JSON may pass; the parser then refuses it.
+bool jsonDepthWithin(std::string_view text, std::size_t max_depth);
+
 // True for a well-formed UTF-8 string (no overlongs, no surrogates).
 bool isValidUtf8(std::string_view text);
 

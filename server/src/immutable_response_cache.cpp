@@ -18,7 +18,7 @@ std::string keyOf(std::string_view path, bool gzip) {
 }  // namespace
 
 std::shared_ptr<const ImmutableResponseCache::Entry> ImmutableResponseCache::find(std::string_view path,
-                                                                                   bool gzip) const {
+                                                                                  bool gzip) const {
   char buffer[512];
   if (path.size() + 1 > sizeof buffer) return nullptr;
   buffer[0] = gzip ? 'g' : 'i';

@@ -24,8 +24,8 @@ namespace patina::server {
 class ImmutableResponseCache {
  public:
   struct Entry {
-    std::string head;                          // status line, header fields, empty line
-    std::shared_ptr<const std::string> body;   // the whole body
+    std::string head;                         // status line, header fields, empty line
+    std::shared_ptr<const std::string> body;  // the whole body
   };
   explicit ImmutableResponseCache(std::size_t budget_bytes) : budget_(budget_bytes) {}
   std::shared_ptr<const Entry> find(std::string_view path, bool gzip) const;

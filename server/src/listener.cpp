@@ -1,5 +1,7 @@
 #include "listener.h"
 
+#include <fcntl.h>
+
 #include <boost/asio/post.hpp>
 #include <boost/beast/core/bind_handler.hpp>
 
@@ -12,12 +14,24 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 using tcp = net::ip::tcp;
 
+namespace {
+
+// Asio opens and accepts sockets without SOCK_CLOEXEC: mark them, so no program the server
+// starts inherits one (the workers are also spawned with only stdio; worker_supervisor.cpp).
+void setCloseOnExec(int fd, beast::error_code& ec) {
+  int flags = ::fcntl(fd, F_GETFD);
+  if (flags < 0 || ::fcntl(fd, F_SETFD, flags | FD_CLOEXEC) < 0) ec.assign(errno, boost::system::system_category());
+}
+
+}  // namespace
+
 Listener::Listener(net::io_context& accept_ioc, std::vector<net::io_context*> session_iocs, ServerContext& server)
     : session_iocs_(std::move(session_iocs)), acceptor_(accept_ioc), server_(server) {}
 
 protocol::Status Listener::open(const tcp::endpoint& endpoint) {
   beast::error_code ec;
   acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) setCloseOnExec(acceptor_.native_handle(), ec);
   if (!ec) acceptor_.set_option(net::socket_base::reuse_address(true), ec);
   if (!ec) acceptor_.bind(endpoint, ec);
   if (!ec) acceptor_.listen(net::socket_base::max_listen_connections, ec);
@@ -54,8 +68,9 @@ void Listener::onAccept(beast::error_code ec, tcp::socket socket) {
     fail(ec, "accept");
   } else {
     bool reject = ++server_.connections > server_.options.limits.max_connections;
-    beast::error_code nodelay;
+    beast::error_code nodelay, cloexec;
     socket.set_option(tcp::no_delay(true), nodelay);
+    setCloseOnExec(socket.native_handle(), cloexec);
     std::make_shared<HttpSession>(std::move(socket), server_, reject)->run();
   }
   if (acceptor_.is_open()) doAccept();

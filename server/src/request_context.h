@@ -17,11 +17,11 @@ struct ServerContext;
 struct RequestContext {
   ServerContext& server;
   http::request_header<> header;
-  std::string path;                          // decoded path, no query
+  std::string path;  // decoded path, no query
   std::map<std::string, std::string> query;
-  std::vector<std::string> params;           // the {param} values, decoded, in pattern order
-  std::string body;                          // buffered routes only
-  std::optional<catalog::Token> token;       // the authenticated caller, if any
+  std::vector<std::string> params;      // the {param} values, decoded, in pattern order
+  std::string body;                     // buffered routes only
+  std::optional<catalog::Token> token;  // the authenticated caller, if any
 };
 
 // Receives a streamed request body. write() is called with each piece in order; finish() once

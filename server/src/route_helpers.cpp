@@ -32,15 +32,26 @@ std::optional<Response> requireViewable(const RequestContext& ctx, const catalog
 StatusOr<json> jsonBody(const RequestContext& ctx, std::optional<Response>& refusal) {
   auto ct = ctx.header[http::field::content_type];
   if (!ct.starts_with("application/json")) {
-    refusal = jsonError(http::status::unsupported_media_type, "unsupported",
-                        "expected Content-Type: application/json");
+    refusal = jsonError(http::status::unsupported_media_type, "unsupported", "expected Content-Type: application/json");
     return protocol::unsupported("content type");
   }
   if (!isValidUtf8(ctx.body)) return protocol::invalidArgument("body is not valid UTF-8");
+  const std::size_t max_depth = ctx.server.options.limits.json_depth;
+  if (!jsonDepthWithin(ctx.body, max_depth)) {
+    return protocol::invalidArgument("body: nests deeper than the limit of " + std::to_string(max_depth) + " levels");
+  }
   json doc = json::parse(ctx.body, nullptr, false);
   if (doc.is_discarded()) return protocol::invalidArgument("body is not valid JSON");
   if (!doc.is_object()) return protocol::invalidArgument("body must be a JSON object");
   return doc;
+}
+
+StatusOr<std::string> optionalString(const json& object, const char* key, const std::string& path,
+                                     std::string fallback) {
+  auto it = object.find(key);
+  if (it == object.end()) return fallback;
+  if (!it->is_string()) return protocol::invalidArgument(path + ": must be a string");
+  return it->get<std::string>();
 }
 
 StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what) {
@@ -80,8 +91,8 @@ std::string sanitizeName(const json& value, const char* field, Status& status, s
   std::size_t chars = 0;
   for (unsigned char c : s) chars += (c & 0xc0) != 0x80;
   if (chars == 0 || chars > max_chars) {
-    status = protocol::invalidArgument(std::string(field) + ": must have 1 to " + std::to_string(max_chars) +
-                                       " characters");
+    status =
+        protocol::invalidArgument(std::string(field) + ": must have 1 to " + std::to_string(max_chars) + " characters");
     return {};
   }
   for (unsigned char c : s) {
@@ -111,8 +122,8 @@ StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& 
 bool isSafeName(std::string_view name) {
   if (name.empty() || name.size() > 100 || name[0] == '.') return false;
   for (char c : name) {
-    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-              c == '-' || c == '_';
+    bool ok =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '-' || c == '_';
     if (!ok) return false;
   }
   return true;

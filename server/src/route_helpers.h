@@ -24,8 +24,15 @@ std::optional<Response> requireRole(const RequestContext& ctx, catalog::Role rol
 std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model);
 
 // The JSON body of a buffered route: Content-Type (else `refusal` is set to the 415), UTF-8,
+// nesting depth (ServerLimits::json_depth: "body: nests deeper than the limit of N levels"),
 // syntax and "must be an object".
 protocol::StatusOr<nlohmann::json> jsonBody(const RequestContext& ctx, std::optional<Response>& refusal);
+
+// Type-checked reads of an optional field of a request body (`object` is a JSON object): an
+// absent field gives `fallback`; a value of another type (null included) is invalidArgument
+// "<path>: must be a string", so no handler ever calls a throwing json accessor on input.
+protocol::StatusOr<std::string> optionalString(const nlohmann::json& object, const char* key, const std::string& path,
+                                               std::string fallback);
 
 // Path parameter i as an id (404 "<what> '<text>' not found" when it is not one).
 protocol::StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what);
@@ -64,20 +71,20 @@ protocol::JobInputs modelInputs(const catalog::Model& model);
 }  // namespace patina::server
 
 // Unwraps a StatusOr or returns its error response from the handler.
-#define PATINA_TRY_HTTP(lhs, expr)                      \
-  auto PATINA_CONCAT_(r_, __LINE__) = (expr);            \
+#define PATINA_TRY_HTTP(lhs, expr)                                                                   \
+  auto PATINA_CONCAT_(r_, __LINE__) = (expr);                                                        \
   if (!PATINA_CONCAT_(r_, __LINE__).isOk()) return jsonError(PATINA_CONCAT_(r_, __LINE__).status()); \
   lhs = std::move(PATINA_CONCAT_(r_, __LINE__)).value()
 
-#define PATINA_REFUSE(opt_response)       \
-  do {                                    \
+#define PATINA_REFUSE(opt_response)                                  \
+  do {                                                               \
     if (auto refusal_ = (opt_response)) return std::move(*refusal_); \
   } while (false)
 
 // The JSON body or its 4xx.
-#define PATINA_JSON_BODY(lhs, ctx)                                        \
-  std::optional<Response> PATINA_CONCAT_(refusal_, __LINE__);             \
+#define PATINA_JSON_BODY(lhs, ctx)                                                                         \
+  std::optional<Response> PATINA_CONCAT_(refusal_, __LINE__);                                              \
   auto PATINA_CONCAT_(b_, __LINE__) = ::patina::server::jsonBody(ctx, PATINA_CONCAT_(refusal_, __LINE__)); \
-  if (PATINA_CONCAT_(refusal_, __LINE__)) return std::move(*PATINA_CONCAT_(refusal_, __LINE__)); \
-  if (!PATINA_CONCAT_(b_, __LINE__).isOk()) return jsonError(PATINA_CONCAT_(b_, __LINE__).status()); \
+  if (PATINA_CONCAT_(refusal_, __LINE__)) return std::move(*PATINA_CONCAT_(refusal_, __LINE__));           \
+  if (!PATINA_CONCAT_(b_, __LINE__).isOk()) return jsonError(PATINA_CONCAT_(b_, __LINE__).status());       \
   lhs = std::move(PATINA_CONCAT_(b_, __LINE__)).value()

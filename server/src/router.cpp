@@ -10,7 +10,10 @@ std::vector<std::string_view> segmentsOf(std::string_view path) {
   std::vector<std::string_view> out;
   std::size_t i = 0;
   while (i < path.size()) {
-    if (path[i] == '/') { ++i; continue; }
+    if (path[i] == '/') {
+      ++i;
+      continue;
+    }
     std::size_t j = path.find('/', i);
     if (j == std::string_view::npos) j = path.size();
     out.push_back(path.substr(i, j - i));
@@ -77,6 +80,5 @@ Route streamed(http::verb method, std::string pattern,
   r.open = std::move(open);
   return r;
 }
-
 
 }  // namespace patina::server

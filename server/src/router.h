@@ -24,10 +24,10 @@ struct Route {
   http::verb method;
   std::string pattern;
   BodyPolicy body = BodyPolicy::kNone;
-  std::uint64_t body_limit = 0;              // 0: the server's default for the policy
-  Handler handle;                            // kNone / kBuffered
-  SinkOpener open;                           // kStreamed
-  std::vector<std::string> segments;         // the pattern split once at add() (hot path)
+  std::uint64_t body_limit = 0;       // 0: the server's default for the policy
+  Handler handle;                     // kNone / kBuffered
+  SinkOpener open;                    // kStreamed
+  std::vector<std::string> segments;  // the pattern split once at add() (hot path)
 };
 
 // A route without a body, one whose JSON body is buffered, one whose body streams to a sink.

@@ -20,8 +20,8 @@ void finalizeResponse(ServerContext& server, const http::request_header<>& reque
     if (origin != "*") res.set(http::field::vary, "Origin");
   }
   auto ct = res[http::field::content_type];
-  if (res.body().size() > 256 && ct.starts_with("application/json") &&
-      res[http::field::content_encoding].empty() && acceptsGzip(request[http::field::accept_encoding])) {
+  if (res.body().size() > 256 && ct.starts_with("application/json") && res[http::field::content_encoding].empty() &&
+      acceptsGzip(request[http::field::accept_encoding])) {
     std::string gz = gzipCompress(res.body());
     if (!gz.empty()) {
       res.body() = std::move(gz);

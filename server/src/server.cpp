@@ -118,7 +118,21 @@ Status Server::start() {
     impl_->supervisor->start();
   }
   for (int i = 0; i < threads; ++i) {
-    impl_->threads.emplace_back([ioc = impl_->iocs[i].get()] { ioc->run(); });
+    impl_->threads.emplace_back([ioc = impl_->iocs[i].get()] {
+      // The last line of the error boundary: an exception escaping an I/O handler (the
+      // sessions catch what their routes throw) is logged and the loop goes on, instead of
+      // ending the thread and with it the process.
+      for (;;) {
+        try {
+          ioc->run();
+          return;
+        } catch (const std::exception& e) {
+          std::cerr << "patina-server: internal error in an I/O handler: " << e.what() << "\n";
+        } catch (...) {
+          std::cerr << "patina-server: internal error in an I/O handler: a non-standard exception\n";
+        }
+      }
+    });
   }
   return Status::ok();
 }

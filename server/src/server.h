@@ -26,6 +26,7 @@ struct ServerLimits {
   std::size_t ws_send_queue_bytes = 16u << 20;     // per WebSocket: bytes queued to send
   int ws_max_pending_requests = 4096;              // per WebSocket: chunk requests waiting
   std::size_t ws_message_bytes = 64 * 1024;        // largest client WebSocket message
+  std::size_t json_depth = 64;                     // nesting of JSON bodies and WebSocket messages; deeper -> 400
 };
 
 struct ServerOptions {

@@ -182,21 +182,22 @@ Response attachUpload(RequestContext& ctx) {
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   PATINA_JSON_BODY(json doc, ctx);
   if (!doc["upload"].is_string()) return jsonError(protocol::invalidArgument("attach.upload: must be an upload id"));
-  std::string as = doc.value("as", std::string("mesh"));
+  PATINA_TRY_HTTP(std::string as, optionalString(doc, "as", "attach.as", "mesh"));
   PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(doc["upload"].get<std::string>()));
   if (upload.state != "complete") {
     return jsonError(protocol::failedPrecondition("upload " + upload.id + " is not complete"));
   }
   json out = {{"upload", {{"id", upload.id}, {"sha256", upload.sha256}, {"size", upload.length}}}};
   if (as == "mesh") {
-    std::string filename = doc.value("filename", upload.filename.empty() ? std::string("mesh") : upload.filename);
+    PATINA_TRY_HTTP(std::string filename, optionalString(doc, "filename", "attach.filename",
+                                                         upload.filename.empty() ? std::string("mesh") : upload.filename));
     PATINA_TRY_HTTP(auto job, attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length), filename));
     out["job"] = job.id;
     return jsonResponse(http::status::accepted, out);
   }
   protocol::JobInputs inputs = modelInputs(model);
   if (as == "photo") {
-    std::string name = doc.value("name", upload.filename);
+    PATINA_TRY_HTTP(std::string name, optionalString(doc, "name", "attach.name", upload.filename));
     if (!isSafeName(name)) return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
     inputs.photos[name] = upload.sha256;
   } else if (as == "cameras") {

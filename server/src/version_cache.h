@@ -33,8 +33,7 @@ class VersionCache {
  public:
   explicit VersionCache(std::size_t chunk_budget_bytes) : budget_(chunk_budget_bytes) {}
   // The version `number` of `model_id`, opened from DATA/<path>.
-  protocol::StatusOr<std::shared_ptr<OpenVersion>> get(catalog::Catalog& catalog,
-                                                       const std::filesystem::path& data_dir,
+  protocol::StatusOr<std::shared_ptr<OpenVersion>> get(catalog::Catalog& catalog, const std::filesystem::path& data_dir,
                                                        std::int64_t model_id, int number);
   protocol::StatusOr<catalog::Chunk> chunk(OpenVersion& version, std::int64_t node_id);
 

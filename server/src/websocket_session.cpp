@@ -5,6 +5,7 @@
 
 #include <array>
 
+#include "error_boundary.h"
 #include "http_session.h"
 #include "server_context.h"
 
@@ -79,7 +80,15 @@ void WebSocketSession::onRead(beast::error_code ec, std::size_t) {
   } else {
     std::string text = beast::buffers_to_string(read_buffer_.data());
     read_buffer_.consume(read_buffer_.size());
-    handleMessage(text);
+    // The error boundary of a WebSocket message: an exception is logged and answered with a
+    // 500 error message; the connection goes on.
+    try {
+      handleMessage(text);
+    } catch (const std::exception& e) {
+      sendError(nullptr, 500, internalErrorStatus("WebSocket message on", "/api/ws", e.what()).message());
+    } catch (...) {
+      sendError(nullptr, 500, internalErrorStatus("WebSocket message on", "/api/ws", "a non-standard exception").message());
+    }
   }
   doRead();
 }
@@ -108,6 +117,10 @@ void WebSocketSession::sendText(std::string text) {
 }
 
 void WebSocketSession::handleMessage(const std::string& text) {
+  const std::size_t max_depth = server_.options.limits.json_depth;
+  if (!jsonDepthWithin(text, max_depth)) {
+    return sendError(nullptr, 400, "message: nests deeper than the limit of " + std::to_string(max_depth) + " levels");
+  }
   json msg = json::parse(text, nullptr, false);
   if (msg.is_discarded() || !msg.is_object() || !msg["type"].is_string()) {
     return sendError(nullptr, 400, "message is not a JSON object with a type");

@@ -39,8 +39,15 @@ pid_t WorkerSupervisor::spawn() {
   posix_spawnattr_setsigmask(&attr, &none);
   posix_spawnattr_setsigdefault(&attr, &all);
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+  // Only stdio: every other descriptor (the listener, client sockets, catalog and upload files)
+  // is closed in the child, whether or not it was marked close-on-exec (a socket accepted on
+  // another thread may not be marked yet).
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addclosefrom_np(&actions, 3);
   pid_t pid = 0;
-  int rc = posix_spawn(&pid, binary_.c_str(), nullptr, &attr, argv.data(), environ);
+  int rc = posix_spawn(&pid, binary_.c_str(), &actions, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
   posix_spawnattr_destroy(&attr);
   if (rc != 0) {
     std::cerr << "patina-server: cannot start " << binary_ << ": " << std::strerror(rc) << "\n";

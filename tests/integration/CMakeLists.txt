@@ -33,3 +33,13 @@ patina_add_gtest(NAME ws_priority_integration_test
   LABELS integration server
   TIMEOUT 120)
 add_dependencies(ws_priority_integration_test patina-server)
+
+# Issue 12 item 4: no worker holds a socket of the server (restart right after kill -9 binds the
+# same port; a respawned worker holds none of the clients' sockets), and a bake cut off by a
+# server stop (SIGTERM or SIGKILL) is requeued without using an attempt.
+patina_add_gtest(NAME server_lifecycle_test
+  SOURCES server_lifecycle_test.cpp
+  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server
+  TIMEOUT 240)
+add_dependencies(server_lifecycle_test patina-server patina-bake)

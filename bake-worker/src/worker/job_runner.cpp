@@ -249,7 +249,8 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   } else if (lost) {
     // Cancelled, or another worker owns it now: leave the job alone.
   } else if (stop) {
-    outcome = catalog.failJob(job.id, options.worker_id, "worker stopped before the bake finished", true);
+    // Told to stop (a server stop): not the job's fault, so it does not cost an attempt.
+    outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the bake finished");
   } else {
     outcome = catalog.failJob(job.id, options.worker_id, result.status().message(), isRetryable(result.status()));
   }

@@ -310,6 +310,31 @@ TEST_F(CatalogTest, failJobRetriesOnlyRetryableErrors) {
   EXPECT_EQ(catalog->job(1)->error, "igea.ply: vertex 3: coordinate is NaN");
 }
 
+TEST_F(CatalogTest, requeueJobGivesBackTheAttemptOfAStoppedWorker) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  auto job = catalog->enqueueJob(1, "{}", 1);
+  ASSERT_TRUE(job.isOk());
+  // A job with a single attempt is stopped three times and still runs to the end.
+  for (int stop = 0; stop < 3; ++stop) {
+    auto claimed = catalog->claimJob("w", 1000);
+    ASSERT_TRUE(claimed.isOk() && claimed->has_value());
+    EXPECT_EQ((*claimed)->attempts, 1);
+    EXPECT_EQ(catalog->requeueJob(job->id, "other", "worker stopped").message(), "job 1 is not leased by other");
+    ASSERT_TRUE(catalog->requeueJob(job->id, "w", "worker stopped before the bake finished").isOk());
+    auto requeued = catalog->job(job->id);
+    EXPECT_EQ(requeued->state, JobState::kQueued);
+    EXPECT_EQ(requeued->attempts, 0);
+    EXPECT_EQ(requeued->worker, "");
+    EXPECT_EQ(requeued->error, "worker stopped before the bake finished");
+  }
+  EXPECT_EQ(catalog->requeueJob(job->id, "w", "again").message(), "job 1 is not leased by w");
+  auto last = catalog->claimJob("w", 1000);
+  ASSERT_TRUE(last.isOk() && last->has_value());
+  ASSERT_TRUE(catalog->failJob(job->id, "w", "disk full", true).isOk());
+  EXPECT_EQ(catalog->job(job->id)->state, JobState::kFailed) << "a real failure still uses the attempt";
+}
+
 TEST_F(CatalogTest, cancelStopsHeartbeatsAndIsFinal) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());

@@ -2,12 +2,12 @@
 # real server process on 127.0.0.1 (ETag/304, Range, gzip, CORS, static files, hot spots and
 # layouts with 412, WebSocket push and chunk priorities, limits, security with a catalog diff).
 patina_add_gtest(NAME server_unit_test
-  SOURCES http_util_test.cpp openapi_test.cpp
+  SOURCES http_util_test.cpp openapi_test.cpp error_boundary_test.cpp
   LIBS patina_server_lib
   LABELS unit server
   TIMEOUT 60)
 patina_add_gtest(NAME server_http_test
-  SOURCES server_http_test.cpp security_test.cpp
+  SOURCES server_http_test.cpp security_test.cpp request_hardening_test.cpp
   LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads ZLIB::ZLIB
   LABELS unit server
   TIMEOUT 120)

@@ -86,3 +86,16 @@ TEST(HttpUtil, mimeTypesOfTheWebClientFiles) {
   EXPECT_EQ(mimeTypeFor("style.CSS"), "text/css; charset=utf-8");
   EXPECT_EQ(mimeTypeFor("noext"), "application/octet-stream");
 }
+
+TEST(HttpUtil, jsonDepthWithinCountsArraysAndObjectsOutsideStrings) {
+  EXPECT_TRUE(jsonDepthWithin("{}", 1));
+  EXPECT_FALSE(jsonDepthWithin("{\"a\":[]}", 1));
+  EXPECT_TRUE(jsonDepthWithin("{\"a\":[]}", 2));
+  EXPECT_TRUE(jsonDepthWithin("[1,[2],[3],{\"b\":4}]", 2)) << "siblings do not add up";
+  EXPECT_TRUE(jsonDepthWithin("{\"a\":\"[[[[{{{{\"}", 1)) << "brackets in strings are text";
+  EXPECT_TRUE(jsonDepthWithin("{\"a\":\"\\\"[[[[\"}", 1)) << "an escaped quote does not end the string";
+  EXPECT_FALSE(jsonDepthWithin(std::string(100000, '['), 64));
+  EXPECT_TRUE(jsonDepthWithin(std::string(64, '[') + std::string(64, ']'), 64));
+  EXPECT_FALSE(jsonDepthWithin(std::string(65, '[') + std::string(65, ']'), 64));
+  EXPECT_TRUE(jsonDepthWithin("", 0));
+}

@@ -184,6 +184,11 @@ class Catalog {
   // Records a failure. retryable and attempts < max_attempts: back to queued; else failed.
   protocol::Status failJob(std::int64_t job_id, const std::string& worker, const std::string& error,
                            bool retryable);
+  // Gives a job back to the queue because its worker was told to stop (a server stop, SIGTERM)
+  // before the bake ended: running and leased by `worker` → queued, with the attempt its claim
+  // counted given back, so stopping the server never uses up a job's attempts. The reason is
+  // kept as the job's error. failedPrecondition "job N is not leased by W" otherwise.
+  protocol::Status requeueJob(std::int64_t job_id, const std::string& worker, const std::string& reason);
   // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
   protocol::Status cancelJob(std::int64_t job_id);
   // Publishes a baked file in one transaction: checks the lease, allocates the model's next
