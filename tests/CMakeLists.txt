@@ -11,5 +11,6 @@ endforeach()
 add_subdirectory(contract)
 
 # The house style, as tests so that deploy/test.sh fails when it fails (deploy/lint.sh).
+add_test(NAME lint.clang-format COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --only clang-format)
 add_test(NAME lint.eslint COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --only eslint)
-set_tests_properties(lint.eslint PROPERTIES LABELS lint)
+set_tests_properties(lint.clang-format lint.eslint PROPERTIES LABELS lint)

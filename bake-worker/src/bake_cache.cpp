@@ -282,7 +282,8 @@ Status decodeStageEntry(std::span<const std::uint8_t> payload, const PatchDag& d
     return bad("stage entry: header cut short");
   }
   if (nodes != dag.nodes.size()) {
-    return bad("stage entry: " + std::to_string(nodes) + " nodes, the hierarchy has " + std::to_string(dag.nodes.size()));
+    return bad("stage entry: " + std::to_string(nodes) + " nodes, the hierarchy has " +
+               std::to_string(dag.nodes.size()));
   }
   out.node_attributes.resize(nodes);
   for (std::uint32_t i = 0; i < nodes; ++i) {

@@ -52,8 +52,8 @@ std::vector<std::uint8_t> encodeMetricsEntry(const nlohmann::json& metrics);
 // kInvalidArgument "<what>: <reason>" rather than trust it. decodeStageEntry checks the
 // attributes against `dag` (same node count, data size = vertices x components x type size).
 protocol::Status decodeHierarchyEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics, PatchDag& dag);
-protocol::Status decodeStageEntry(std::span<const std::uint8_t> payload, const PatchDag& dag,
-                                  nlohmann::json& metrics, StageOutputs& outputs);
+protocol::Status decodeStageEntry(std::span<const std::uint8_t> payload, const PatchDag& dag, nlohmann::json& metrics,
+                                  StageOutputs& outputs);
 protocol::Status decodeMetricsEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics);
 
 // One model's cache folder. Not thread-safe; one BakeCache per bake.
@@ -90,7 +90,7 @@ class BakeCache {
  private:
   std::filesystem::path dir_;
   std::vector<std::pair<std::filesystem::path, std::filesystem::path>> pending_;  // temp -> final
-  std::set<std::string> used_;                                                  // entry names
+  std::set<std::string> used_;                                                    // entry names
 };
 
 }  // namespace patina::bake

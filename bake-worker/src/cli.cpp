@@ -40,13 +40,14 @@ struct Command {
 // The subcommands, in the order `patina-bake --help` lists them.
 const std::vector<Command> kCommands = {
     // One entry per subcommand (see cli.h for their contracts).
-    {"ingest", "ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]",
-     runIngestCommand},
+    {"ingest", "ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]", runIngestCommand},
     {"generate", "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj",
      runGenerateCommand},
-    {"generate-photos", "generate-photos --out DIR [--side N] [--shots K] [--size WxH] [--seed S]  (relief + photos + cameras.json)",
+    {"generate-photos",
+     "generate-photos --out DIR [--side N] [--shots K] [--size WxH] [--seed S]  (relief + photos + cameras.json)",
      runGeneratePhotosCommand},
-    {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite [--cache DIR]", runBakeCommand},
+    {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite [--cache DIR]",
+     runBakeCommand},
     {"worker", "worker --data DIR [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
      runWorkerCommand},
 };

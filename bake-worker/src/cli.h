@@ -24,11 +24,11 @@ int reportFailure(const protocol::Status& status);
 
 // Subcommands: each takes the arguments after its name.
 using Args = std::vector<std::string>;
-int runIngestCommand(const Args& args);    // ingest --mesh F
-int runGenerateCommand(const Args& args);  // generate --kind K --triangles N --seed S --out F
+int runIngestCommand(const Args& args);          // ingest --mesh F
+int runGenerateCommand(const Args& args);        // generate --kind K --triangles N --seed S --out F
 int runGeneratePhotosCommand(const Args& args);  // generate-photos --out DIR (relief + photos + cameras)
-int runBakeCommand(const Args& args);      // bake --mesh F --scene S.json --out model.sqlite
-int runWorkerCommand(const Args& args);    // --data DIR (the worker loop)
+int runBakeCommand(const Args& args);            // bake --mesh F --scene S.json --out model.sqlite
+int runWorkerCommand(const Args& args);          // --data DIR (the worker loop)
 
 int runCli(int argc, char** argv);
 

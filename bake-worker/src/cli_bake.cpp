@@ -49,8 +49,7 @@ int runBakeCommand(const Args& args) {
   if (!a.error.empty()) return usage(a.error);
   for (const char* required : {"--mesh", "--scene", "--out"})
     if (!a.values.count(required)) return usage(std::string(required) + " is required");
-  if (a.values.count("--photos") != a.values.count("--cameras"))
-    return usage("--photos and --cameras go together");
+  if (a.values.count("--photos") != a.values.count("--cameras")) return usage("--photos and --cameras go together");
 
   BakeSettings settings;
   struct IntOption {

@@ -13,8 +13,9 @@ namespace patina::bake {
 int runIngestCommand(const Args& args) {
   const ParsedArgs a = parseArgs(args, {"--mesh", "--weld"}, {"--remove-unreferenced", "--no-edges"});
   auto usage = [](const std::string& why) {
-    std::cerr << "patina-bake ingest: " << why
-              << "\nusage: patina-bake ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]\n";
+    std::cerr
+        << "patina-bake ingest: " << why
+        << "\nusage: patina-bake ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]\n";
     return kExitUsage;
   };
   if (!a.error.empty()) return usage(a.error);

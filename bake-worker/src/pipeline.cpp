@@ -122,10 +122,10 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
       for (const fs::path& p : photos) {
         const std::string file = p.filename().string();
         const auto known = inputs.photo_sha256.find(file);
-        PATINA_ASSIGN_OR_RETURN(std::string sha, knownOrHashed(known == inputs.photo_sha256.end()
-                                                                   ? std::nullopt
-                                                                   : std::optional<std::string>(known->second),
-                                                               p));
+        PATINA_ASSIGN_OR_RETURN(
+            std::string sha,
+            knownOrHashed(known == inputs.photo_sha256.end() ? std::nullopt : std::optional<std::string>(known->second),
+                          p));
         text.append("\nphoto ").append(file).append(" ").append(sha);
       }
       PATINA_ASSIGN_OR_RETURN(std::string cameras, knownOrHashed(inputs.cameras_sha256, *inputs.cameras));
@@ -175,8 +175,7 @@ protocol::Status loadStage(const StageSpec& e, const BakeCache& cache, const std
       state.ingest_report = metrics;
       return protocol::Status::ok();
     }
-    case Reuse::kHierarchy:
-      return decodeHierarchyEntry(payload, metrics, state.dag);
+    case Reuse::kHierarchy: return decodeHierarchyEntry(payload, metrics, state.dag);
     case Reuse::kAttributes: {
       StageOutputs outputs;
       PATINA_RETURN_IF_ERROR(decodeStageEntry(payload, state.dag, metrics, outputs));
@@ -187,8 +186,7 @@ protocol::Status loadStage(const StageSpec& e, const BakeCache& cache, const std
       for (auto& [k, v] : outputs.index_extensions.items()) state.index_extensions[k] = std::move(v);
       return protocol::Status::ok();
     }
-    case Reuse::kNever:
-      break;
+    case Reuse::kNever: break;
   }
   return protocol::notFound("not cacheable");
 }

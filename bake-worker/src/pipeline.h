@@ -37,7 +37,7 @@ struct BakeInputs {
   std::filesystem::path mesh;
   std::optional<std::filesystem::path> photos_dir, cameras;
   protocol::Scene scene;
-  std::filesystem::path out;   // the published model file (patina-model/1)
+  std::filesystem::path out;  // the published model file (patina-model/1)
   // The bake cache (bake_cache.h): this model's folder of stage results from its last
   // successful bake. When set, runBake() loads every stage whose key is there instead of running
   // it, and after a successful bake leaves exactly this bake's entries in it. Absent: no cache.
@@ -50,7 +50,7 @@ struct BakeInputs {
 
 struct StageReport {
   std::string name;
-  double seconds = 0;           // for a reused stage: the time to load its cached result
+  double seconds = 0;  // for a reused stage: the time to load its cached result
   nlohmann::json metrics = nlohmann::json::object();
   // Loaded from the bake cache instead of run; metrics are then the cached run's, plus
   // "reused": true.
@@ -67,10 +67,10 @@ struct BakeObserver {
 // Tuning knobs of the geometry stages (defaults chosen in docs/benchmarks.md).
 struct BakeSettings {
   HierarchyOptions hierarchy;
-  int position_bits = 16;          // global quantization grid, 10..30
-  int normal_bits = 10;            // octahedral, 4..30
-  int draco_level = 7;             // 0 (fastest) .. 10 (smallest); Draco speed = 10 - level
-  int threads = 0;                 // 0 = all cores
+  int position_bits = 16;  // global quantization grid, 10..30
+  int normal_bits = 10;    // octahedral, 4..30
+  int draco_level = 7;     // 0 (fastest) .. 10 (smallest); Draco speed = 10 - level
+  int threads = 0;         // 0 = all cores
 };
 
 // What the stages share. Every field is filled by the stage named in its comment.
@@ -80,15 +80,15 @@ struct BakeState {
   // ingest: the full-resolution mesh, with area-weighted normals when the file had none;
   // freed by runBake after the last stage that reads it (kStageTable `reads`).
   Mesh mesh;
-  nlohmann::json ingest_report;                // ingest: IngestReport::toJson()
-  PatchDag dag;                                // buildHierarchy; bake stages attach attributes
+  nlohmann::json ingest_report;  // ingest: IngestReport::toJson()
+  PatchDag dag;                  // buildHierarchy; bake stages attach attributes
   // Extra top-level members of the index (e.g. "sky"), added by bake stages; encodePatches
   // merges them into the index it builds.
   nlohmann::json index_extensions = nlohmann::json::object();
   // encodePatches: one chunk per node (concatenated standalone Draco bitstreams) and the index.
   std::vector<std::vector<std::uint8_t>> chunks;
   nlohmann::json index;
-  std::vector<StageReport> reports;            // runBake: the stages run so far
+  std::vector<StageReport> reports;  // runBake: the stages run so far
 };
 
 // What a stage sees besides the state: its name, progress and cancellation.
@@ -119,8 +119,7 @@ class StageContext {
 // Thrown by a stage to fail the bake with a specific Status.
 class StageError : public std::runtime_error {
  public:
-  explicit StageError(protocol::Status status)
-      : std::runtime_error(status.message()), status_(std::move(status)) {}
+  explicit StageError(protocol::Status status) : std::runtime_error(status.message()), status_(std::move(status)) {}
   const protocol::Status& status() const { return status_; }
 
  private:

@@ -139,8 +139,7 @@ JobState parseJobState(std::string_view s) {
   return JobState::kQueued;
 }
 
-constexpr const char* kModelColumns =
-    "id, name, scene, is_public, inputs, current_version, created_ms, updated_ms";
+constexpr const char* kModelColumns = "id, name, scene, is_public, inputs, current_version, created_ms, updated_ms";
 Model readModel(Statement& s) {
   Model m;
   m.id = s.int64(0);
@@ -167,8 +166,7 @@ Version readVersion(Statement& s) {
   return v;
 }
 
-constexpr const char* kUploadColumns =
-    "id, state, length, offset, sha256, filename, metadata, created_ms, updated_ms";
+constexpr const char* kUploadColumns = "id, state, length, offset, sha256, filename, metadata, created_ms, updated_ms";
 Upload readUpload(Statement& s) {
   Upload u;
   u.id = s.text(0);
@@ -221,8 +219,8 @@ StatusOr<std::vector<Row>> allRows(Statement& s, Row (*read)(Statement&), const 
 
 // The one row of `table` whose id is `id`, read by `read`; kNotFound names "<noun> <id>".
 template <typename Row, typename Key>
-StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun,
-                      const Key& id, Row (*read)(Statement&)) {
+StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun, const Key& id,
+                      Row (*read)(Statement&)) {
   Statement s(db, std::string("SELECT ") + columns + " FROM " + table + " WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) {
@@ -288,8 +286,7 @@ std::string sha256Hex(std::string_view bytes) {
 
 Catalog::Catalog(std::filesystem::path file, sqlite3* db) : file_(std::move(file)), db_(db) {
   now_ms_ = [] {
-    return std::chrono::duration_cast<std::chrono::milliseconds>(
-               std::chrono::system_clock::now().time_since_epoch())
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
         .count();
   };
 }
@@ -302,16 +299,15 @@ StatusOr<std::unique_ptr<Catalog>> Catalog::open(const std::filesystem::path& fi
   return openAtVersion(file, kSchemaVersion);
 }
 
-StatusOr<std::unique_ptr<Catalog>> Catalog::openAtVersion(const std::filesystem::path& file,
-                                                          int version) {
+StatusOr<std::unique_ptr<Catalog>> Catalog::openAtVersion(const std::filesystem::path& file, int version) {
   if (version < 1 || version > kSchemaVersion) {
     return protocol::invalidArgument("catalog: no schema version " + std::to_string(version));
   }
   std::error_code ec;
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
   sqlite3* db = nullptr;
-  int rc = sqlite3_open_v2(file.c_str(), &db,
-                           SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+  int rc =
+      sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     std::string message = db ? sqlite3_errmsg(db) : "out of memory";
     if (db) sqlite3_close_v2(db);
@@ -374,12 +370,12 @@ std::int64_t Catalog::nowMs() const { return now_ms_(); }
 // ---------------------------------------------------------------------------------------------
 // models
 
-StatusOr<Model> Catalog::createModel(const std::string& name, const std::string& scene_json,
-                                     bool is_public) {
+StatusOr<Model> Catalog::createModel(const std::string& name, const std::string& scene_json, bool is_public) {
   std::lock_guard lock(mutex_);
   std::int64_t now = nowMs();
   Statement s(db_, std::string("INSERT INTO models (name, scene, is_public, created_ms, updated_ms) "
-                               "VALUES (?, ?, ?, ?, ?) RETURNING ") + kModelColumns);
+                               "VALUES (?, ?, ?, ?, ?) RETURNING ") +
+                       kModelColumns);
   s.bind(1, name).bind(2, scene_json).bind(3, is_public ? 1 : 0).bind(4, now).bind(5, now);
   if (!s.step()) return s.error("cannot create model");
   return readModel(s);
@@ -426,21 +422,18 @@ StatusOr<Version> Catalog::version(std::int64_t version_id) {
 
 StatusOr<Version> Catalog::versionByNumber(std::int64_t model_id, int number) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kVersionColumns +
-                       " FROM versions WHERE model_id = ? AND number = ?");
+  Statement s(db_, std::string("SELECT ") + kVersionColumns + " FROM versions WHERE model_id = ? AND number = ?");
   s.bind(1, model_id).bind(2, number);
   if (!s.step()) {
     if (s.failed()) return s.error("cannot read version");
-    return protocol::notFound("model " + std::to_string(model_id) + " has no version " +
-                              std::to_string(number));
+    return protocol::notFound("model " + std::to_string(model_id) + " has no version " + std::to_string(number));
   }
   return readVersion(s);
 }
 
 StatusOr<std::vector<Version>> Catalog::listVersions(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kVersionColumns +
-                       " FROM versions WHERE model_id = ? ORDER BY number");
+  Statement s(db_, std::string("SELECT ") + kVersionColumns + " FROM versions WHERE model_id = ? ORDER BY number");
   s.bind(1, model_id);
   return allRows(s, readVersion, "cannot list versions");
 }
@@ -454,7 +447,8 @@ StatusOr<Upload> Catalog::recordCompleteUpload(const std::string& sha256, std::i
   std::int64_t now = nowMs();
   Statement s(db_, std::string("INSERT INTO uploads (id, state, length, offset, sha256, filename, "
                                "created_ms, updated_ms) VALUES (?, 'complete', ?, ?, ?, ?, ?, ?) "
-                               "RETURNING ") + kUploadColumns);
+                               "RETURNING ") +
+                       kUploadColumns);
   s.bind(1, randomHex(16)).bind(2, size).bind(3, size).bind(4, sha256).bind(5, filename);
   s.bind(6, now).bind(7, now);
   if (!s.step()) return s.error("cannot record upload");
@@ -467,7 +461,8 @@ StatusOr<Upload> Catalog::createUpload(std::int64_t length, const std::string& f
   std::int64_t now = nowMs();
   Statement s(db_, std::string("INSERT INTO uploads (id, state, length, offset, filename, metadata, "
                                "created_ms, updated_ms) VALUES (?, 'partial', ?, 0, ?, ?, ?, ?) "
-                               "RETURNING ") + kUploadColumns);
+                               "RETURNING ") +
+                       kUploadColumns);
   s.bind(1, randomHex(16)).bind(2, length).bind(3, filename).bind(4, metadata_json);
   s.bind(5, now).bind(6, now);
   if (!s.step()) return s.error("cannot create upload");
@@ -479,8 +474,7 @@ StatusOr<Upload> Catalog::upload(const std::string& id) {
   return rowById(db_, "uploads", kUploadColumns, "upload", id, readUpload);
 }
 
-Status Catalog::advanceUpload(const std::string& id, std::int64_t expected_offset,
-                              std::int64_t new_offset) {
+Status Catalog::advanceUpload(const std::string& id, std::int64_t expected_offset, std::int64_t new_offset) {
   std::lock_guard lock(mutex_);
   Statement s(db_, "UPDATE uploads SET offset = ?, updated_ms = ? "
                    "WHERE id = ? AND state = 'partial' AND offset = ?");
@@ -492,8 +486,7 @@ Status Catalog::advanceUpload(const std::string& id, std::int64_t expected_offse
   get.bind(1, id);
   if (!get.step()) return protocol::notFound("upload " + id + " not found");
   if (get.text(1) != "partial") return protocol::failedPrecondition("upload " + id + " is complete");
-  return protocol::failedPrecondition("upload " + id + " is at offset " +
-                                      std::to_string(get.int64(0)) + ", not " +
+  return protocol::failedPrecondition("upload " + id + " is at offset " + std::to_string(get.int64(0)) + ", not " +
                                       std::to_string(expected_offset));
 }
 
@@ -523,12 +516,12 @@ Status Catalog::deleteUpload(const std::string& id) {
 // ---------------------------------------------------------------------------------------------
 // jobs
 
-StatusOr<Job> Catalog::enqueueJob(std::int64_t model_id, const std::string& inputs_json,
-                                  int max_attempts) {
+StatusOr<Job> Catalog::enqueueJob(std::int64_t model_id, const std::string& inputs_json, int max_attempts) {
   std::lock_guard lock(mutex_);
   std::int64_t now = nowMs();
   Statement s(db_, std::string("INSERT INTO jobs (model_id, state, inputs, max_attempts, created_ms, "
-                               "updated_ms) VALUES (?, 'queued', ?, ?, ?, ?) RETURNING ") + kJobColumns);
+                               "updated_ms) VALUES (?, 'queued', ?, ?, ?, ?) RETURNING ") +
+                       kJobColumns);
   s.bind(1, model_id).bind(2, inputs_json).bind(3, max_attempts).bind(4, now).bind(5, now);
   if (!s.step()) return s.error("cannot enqueue job");
   return readJob(s);
@@ -575,7 +568,8 @@ StatusOr<std::optional<Job>> Catalog::claimJob(const std::string& worker, std::i
   Statement claim(db_, std::string("UPDATE jobs SET state = 'running', worker = ?, lease_until_ms = ?, "
                                    "heartbeat_ms = ?, attempts = attempts + 1, updated_ms = ?, "
                                    "error = CASE WHEN ? THEN 'worker lease expired' ELSE error END "
-                                   "WHERE id = ? RETURNING ") + kJobColumns);
+                                   "WHERE id = ? RETURNING ") +
+                           kJobColumns);
   claim.bind(1, worker).bind(2, now + lease_ms).bind(3, now).bind(4, now);
   claim.bind(5, was_running ? 1 : 0).bind(6, id);
   if (!claim.step()) return claim.error("cannot claim job");
@@ -605,8 +599,7 @@ Status Catalog::heartbeat(std::int64_t job_id, const std::string& worker, std::i
   return protocol::failedPrecondition("job " + std::to_string(job_id) + " is not leased by " + worker);
 }
 
-Status Catalog::failJob(std::int64_t job_id, const std::string& worker, const std::string& error,
-                        bool retryable) {
+Status Catalog::failJob(std::int64_t job_id, const std::string& worker, const std::string& error, bool retryable) {
   std::lock_guard lock(mutex_);
   Statement s(db_, "UPDATE jobs SET state = CASE WHEN ? AND attempts < max_attempts THEN 'queued' "
                    "ELSE 'failed' END, error = ?, worker = '', lease_until_ms = 0, updated_ms = ? "
@@ -649,8 +642,7 @@ Status Catalog::cancelJob(std::int64_t job_id) {
 
 StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string& worker,
                                           const std::filesystem::path& data_dir,
-                                          const std::filesystem::path& staged_file,
-                                          const std::string& stages_json) {
+                                          const std::filesystem::path& staged_file, const std::string& stages_json) {
   std::lock_guard lock(mutex_);
   std::int64_t now = nowMs();
   Transaction tx(db_);
@@ -670,7 +662,8 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   next.reset();
   std::string relative = "models/" + std::to_string(model_id) + "/" + std::to_string(number) + ".sqlite";
   Statement insert(db_, std::string("INSERT INTO versions (model_id, number, path, job_id, created_ms) "
-                                    "VALUES (?, ?, ?, ?, ?) RETURNING ") + kVersionColumns);
+                                    "VALUES (?, ?, ?, ?, ?) RETURNING ") +
+                            kVersionColumns);
   insert.bind(1, model_id).bind(2, number).bind(3, relative).bind(4, job_id).bind(5, now);
   if (!insert.step()) return insert.error("cannot insert version");
   Version version = readVersion(insert);
@@ -692,8 +685,8 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   std::filesystem::create_directories(final_path.parent_path(), ec);
   std::filesystem::rename(staged_file, final_path, ec);
   if (ec) {
-    return protocol::ioError("catalog: cannot move " + staged_file.string() + " to " +
-                             final_path.string() + ": " + ec.message());
+    return protocol::ioError("catalog: cannot move " + staged_file.string() + " to " + final_path.string() + ": " +
+                             ec.message());
   }
   Status committed = tx.commit();
   if (!committed.isOk()) {
@@ -728,8 +721,8 @@ StatusOr<int> Catalog::sweepOrphanFiles(const std::filesystem::path& data_dir) {
   for (const auto& entry : std::filesystem::directory_iterator(data_dir / "staging", ec)) {
     std::string name = entry.path().filename().string();
     bool keep = false;
-    if (name.starts_with("job") && name.size() > 3 &&
-        name.find_first_not_of("0123456789", 3) == std::string::npos && name.size() < 19) {
+    if (name.starts_with("job") && name.size() > 3 && name.find_first_not_of("0123456789", 3) == std::string::npos &&
+        name.size() < 19) {
       Statement live(db_, "SELECT 1 FROM jobs WHERE id = ? AND state = 'running' AND lease_until_ms >= ?");
       live.bind(1, static_cast<std::int64_t>(std::stoll(name.substr(3)))).bind(2, now);
       keep = live.step();
@@ -792,16 +785,14 @@ StatusOr<Token> Catalog::authenticate(const std::string& secret) {
 
 StatusOr<std::vector<Hotspot>> Catalog::listHotspots(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kHotspotColumns +
-                       " FROM hotspots WHERE model_id = ? ORDER BY ordinal, id");
+  Statement s(db_, std::string("SELECT ") + kHotspotColumns + " FROM hotspots WHERE model_id = ? ORDER BY ordinal, id");
   s.bind(1, model_id);
   return allRows(s, readHotspot, "cannot list hotspots");
 }
 
 StatusOr<Hotspot> Catalog::hotspot(std::int64_t model_id, std::int64_t id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, std::string("SELECT ") + kHotspotColumns +
-                       " FROM hotspots WHERE model_id = ? AND id = ?");
+  Statement s(db_, std::string("SELECT ") + kHotspotColumns + " FROM hotspots WHERE model_id = ? AND id = ?");
   s.bind(1, model_id).bind(2, id);
   if (!s.step()) {
     if (s.failed()) return s.error("cannot read hotspot");
@@ -829,7 +820,8 @@ StatusOr<Hotspot> Catalog::updateHotspot(const Hotspot& h, std::optional<std::in
   Statement s(db_, std::string("UPDATE hotspots SET ordinal = ?, px = ?, py = ?, pz = ?, nx = ?, ny = ?, "
                                "nz = ?, title = ?, body = ?, kind = ?, target = ?, revision = revision + 1, "
                                "updated_ms = ? WHERE model_id = ? AND id = ? AND (? IS NULL OR revision = ?) "
-                               "RETURNING ") + kHotspotColumns);
+                               "RETURNING ") +
+                       kHotspotColumns);
   s.bind(1, h.ordinal).bind(2, h.position[0]).bind(3, h.position[1]).bind(4, h.position[2]);
   s.bind(5, h.normal[0]).bind(6, h.normal[1]).bind(7, h.normal[2]);
   s.bind(8, h.title).bind(9, h.body).bind(10, h.kind).bind(11, h.target).bind(12, nowMs());
@@ -849,8 +841,7 @@ StatusOr<Hotspot> Catalog::updateHotspot(const Hotspot& h, std::optional<std::in
                                       std::to_string(get.int64(0)) + ")");
 }
 
-Status Catalog::deleteHotspot(std::int64_t model_id, std::int64_t id,
-                              std::optional<std::int64_t> expected_revision) {
+Status Catalog::deleteHotspot(std::int64_t model_id, std::int64_t id, std::optional<std::int64_t> expected_revision) {
   std::lock_guard lock(mutex_);
   Statement s(db_, "DELETE FROM hotspots WHERE model_id = ? AND id = ? AND (? IS NULL OR revision = ?)");
   s.bind(1, model_id).bind(2, id);
@@ -901,8 +892,8 @@ StatusOr<Layout> Catalog::putLayout(std::int64_t model_id, const std::string& do
     if (get.failed()) return get.error("cannot read layout");
   }
   if (expected_revision && *expected_revision != stored) {
-    return protocol::failedPrecondition("layout of model " + std::to_string(model_id) +
-                                        " changed (revision " + std::to_string(stored) + ")");
+    return protocol::failedPrecondition("layout of model " + std::to_string(model_id) + " changed (revision " +
+                                        std::to_string(stored) + ")");
   }
   std::int64_t now = nowMs();
   Statement s(db_, "INSERT INTO layouts (model_id, document, revision, updated_ms) VALUES (?, ?, 1, ?) "

@@ -54,8 +54,7 @@ class Statement {
   std::string text(int col) {
     const unsigned char* p = sqlite3_column_text(stmt_, col);
     if (p == nullptr) return {};
-    return std::string(reinterpret_cast<const char*>(p),
-                       static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col)));
+    return std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col)));
   }
   std::string_view blob(int col) {
     const void* p = sqlite3_column_blob(stmt_, col);

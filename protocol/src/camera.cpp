@@ -7,8 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <set>
 #include <nlohmann/json.hpp>
+#include <set>
 
 namespace patina::protocol {
 namespace {
@@ -108,14 +108,13 @@ std::string where(std::string_view file, std::size_t line) {
 Status readNumbers(const std::vector<std::string_view>& toks, std::size_t first, std::size_t count,
                    const std::string& prefix, const char* what, double* out) {
   if (toks.size() < first + count) {
-    return invalidArgument(prefix + ": expected " + std::to_string(count) + " numbers (" + what +
-                           "), got " + std::to_string(toks.size() > first ? toks.size() - first : 0));
+    return invalidArgument(prefix + ": expected " + std::to_string(count) + " numbers (" + what + "), got " +
+                           std::to_string(toks.size() > first ? toks.size() - first : 0));
   }
   for (std::size_t i = 0; i < count; ++i) {
     auto v = toDouble(toks[first + i]);
     if (!v) {
-      return invalidArgument(prefix + ": " + what + ": \"" + printable(toks[first + i]) +
-                             "\" is not a number");
+      return invalidArgument(prefix + ": " + what + ": \"" + printable(toks[first + i]) + "\" is not a number");
     }
     out[i] = *v;
   }
@@ -135,8 +134,7 @@ Status checkDistinctNames(const CameraRig& rig, std::string_view source) {
 
 // --- Patina JSON -----------------------------------------------------------------------------
 
-Status jsonNumber(const json& object, const char* name, bool required, double& out,
-                  const std::string& prefix) {
+Status jsonNumber(const json& object, const char* name, bool required, double& out, const std::string& prefix) {
   auto it = object.find(name);
   if (it == object.end()) {
     if (required) return invalidArgument(prefix + ": " + name + " is required");
@@ -156,9 +154,8 @@ Status jsonSide(const json& object, const char* name, int& out, const std::strin
   if (!it->is_number_integer() ||
       (it->is_number_unsigned() ? it->get<std::uint64_t>() > kMaxImageSide
                                 : (it->get<std::int64_t>() < 1 || it->get<std::int64_t>() > kMaxImageSide))) {
-    return invalidArgument(prefix + ": " + name + " must be an integer in [1, " +
-                           std::to_string(kMaxImageSide) + "], got " +
-                           printable(it->dump(-1, ' ', false, json::error_handler_t::replace)));
+    return invalidArgument(prefix + ": " + name + " must be an integer in [1, " + std::to_string(kMaxImageSide) +
+                           "], got " + printable(it->dump(-1, ' ', false, json::error_handler_t::replace)));
   }
   out = static_cast<int>(it->get<std::int64_t>());
   return Status::ok();
@@ -193,21 +190,19 @@ Status validateCamera(const Camera& c, const std::string& at) {
     return true;
   };
   if (c.width < 1 || c.height < 1 || c.width > kMaxImageSide || c.height > kMaxImageSide) {
-    return invalidArgument(at + ": image size " + std::to_string(c.width) + "x" +
-                           std::to_string(c.height) + " is outside 1.." +
-                           std::to_string(kMaxImageSide));
+    return invalidArgument(at + ": image size " + std::to_string(c.width) + "x" + std::to_string(c.height) +
+                           " is outside 1.." + std::to_string(kMaxImageSide));
   }
   if (!finite({c.fx, c.fy, c.cx, c.cy, c.k1, c.k2, c.k3})) {
     return invalidArgument(at + ": intrinsics are not finite (NaN or infinity)");
   }
-  if (!finite({c.rotation[0], c.rotation[1], c.rotation[2], c.rotation[3], c.rotation[4],
-               c.rotation[5], c.rotation[6], c.rotation[7], c.rotation[8], c.translation[0],
-               c.translation[1], c.translation[2]})) {
+  if (!finite({c.rotation[0], c.rotation[1], c.rotation[2], c.rotation[3], c.rotation[4], c.rotation[5], c.rotation[6],
+               c.rotation[7], c.rotation[8], c.translation[0], c.translation[1], c.translation[2]})) {
     return invalidArgument(at + ": pose is not finite (NaN or infinity)");
   }
   if (!(c.fx > 0) || !(c.fy > 0)) {
-    return invalidArgument(at + ": focal length must be > 0, got fx " + formatNumber(c.fx) +
-                           ", fy " + formatNumber(c.fy));
+    return invalidArgument(at + ": focal length must be > 0, got fx " + formatNumber(c.fx) + ", fy " +
+                           formatNumber(c.fy));
   }
   const auto& r = c.rotation;
   double worst = 0;
@@ -218,11 +213,10 @@ Status validateCamera(const Camera& c, const std::string& at) {
     }
   }
   if (!(worst <= kRotationTolerance)) {
-    return invalidArgument(at + ": rotation is not orthonormal (|R R^T - I| = " +
-                           formatNumber(worst) + ")");
+    return invalidArgument(at + ": rotation is not orthonormal (|R R^T - I| = " + formatNumber(worst) + ")");
   }
-  double det = r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) +
-               r[2] * (r[3] * r[7] - r[4] * r[6]);
+  double det =
+      r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) + r[2] * (r[3] * r[7] - r[4] * r[6]);
   if (!(std::abs(det - 1) <= kRotationTolerance)) {
     return invalidArgument(at + ": rotation is a reflection (det R = " + formatNumber(det) + ")");
   }
@@ -234,8 +228,7 @@ StatusOr<CameraRig> cameraRigFromJson(const json& document, std::string_view sou
   if (!document.is_object()) return invalidArgument(source + ": must be a JSON object");
   for (const auto& item : document.items()) {
     if (item.key() != "version" && item.key() != "cameras") {
-      return invalidArgument(source + ": unknown field \"" + printable(item.key()) +
-                             "\" (expected version, cameras)");
+      return invalidArgument(source + ": unknown field \"" + printable(item.key()) + "\" (expected version, cameras)");
     }
   }
   auto version = document.find("version");
@@ -244,16 +237,15 @@ StatusOr<CameraRig> cameraRigFromJson(const json& document, std::string_view sou
   }
   if (version->is_number_unsigned() ? version->get<std::uint64_t>() != kCameraRigVersion
                                     : version->get<std::int64_t>() != kCameraRigVersion) {
-    return unsupported(source + ": version " + version->dump() +
-                       " is not supported (this build reads version 1)");
+    return unsupported(source + ": version " + version->dump() + " is not supported (this build reads version 1)");
   }
   auto cameras = document.find("cameras");
   if (cameras == document.end() || !cameras->is_array()) {
     return invalidArgument(source + ": cameras must be an array");
   }
   CameraRig rig;
-  static const std::set<std::string> kFields{"image", "width", "height", "fx", "fy", "cx", "cy",
-                                             "k1", "k2", "k3", "R", "t", "weight", "correction"};
+  static const std::set<std::string> kFields{"image", "width", "height", "fx", "fy", "cx",     "cy",
+                                             "k1",    "k2",    "k3",     "R",  "t",  "weight", "correction"};
   for (std::size_t i = 0; i < cameras->size(); ++i) {
     const json& c = (*cameras)[i];
     std::string image;
@@ -334,8 +326,7 @@ StatusOr<CameraRig> parsePatinaCameras(std::string_view json_text, std::string_v
   try {
     document = json::parse(json_text);
   } catch (const json::parse_error& e) {
-    return invalidArgument(std::string(source) + ": not valid JSON (byte " +
-                           std::to_string(e.byte) + ")");
+    return invalidArgument(std::string(source) + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
   } catch (const json::exception&) {
     return invalidArgument(std::string(source) + ": not valid JSON (a number is out of range)");
   }
@@ -361,8 +352,8 @@ json cameraRigToJson(const CameraRig& rig) {
                        {"weight", c.weight}});
     if (c.correction) {
       const auto& m = *c.correction;
-      cameras.back()["correction"] = {{m[0], m[1], m[2], m[3]}, {m[4], m[5], m[6], m[7]},
-                                      {m[8], m[9], m[10], m[11]}, {m[12], m[13], m[14], m[15]}};
+      cameras.back()["correction"] = {
+          {m[0], m[1], m[2], m[3]}, {m[4], m[5], m[6], m[7]}, {m[8], m[9], m[10], m[11]}, {m[12], m[13], m[14], m[15]}};
     }
   }
   return {{"version", kCameraRigVersion}, {"cameras", cameras}};
@@ -389,15 +380,13 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
     auto w = toInteger(toks[2]);
     auto h = toInteger(toks[3]);
     if (!w || !h || *w < 1 || *h < 1 || *w > kMaxImageSide || *h > kMaxImageSide) {
-      return invalidArgument(label + ": image size \"" + printable(toks[2]) + " " +
-                             printable(toks[3]) + "\" is not two integers in 1.." +
-                             std::to_string(kMaxImageSide));
+      return invalidArgument(label + ": image size \"" + printable(toks[2]) + " " + printable(toks[3]) +
+                             "\" is not two integers in 1.." + std::to_string(kMaxImageSide));
     }
     const std::string model(toks[1]);
     // Parameter counts and layout per COLMAP's camera_models.h.
-    static const std::map<std::string, std::size_t> kParams{
-        {"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4}, {"SIMPLE_RADIAL", 4},
-        {"RADIAL", 5},         {"OPENCV", 8},  {"FULL_OPENCV", 12}};
+    static const std::map<std::string, std::size_t> kParams{{"SIMPLE_PINHOLE", 3}, {"PINHOLE", 4}, {"SIMPLE_RADIAL", 4},
+                                                            {"RADIAL", 5},         {"OPENCV", 8},  {"FULL_OPENCV", 12}};
     auto known = kParams.find(model);
     if (known == kParams.end()) {
       return unsupported(label + ": camera model \"" + printable(model) +
@@ -405,9 +394,8 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
                          "OPENCV, FULL_OPENCV)");
     }
     if (toks.size() != 4 + known->second) {
-      return invalidArgument(label + ": model " + model + " takes " +
-                             std::to_string(known->second) + " parameters, got " +
-                             std::to_string(toks.size() - 4));
+      return invalidArgument(label + ": model " + model + " takes " + std::to_string(known->second) +
+                             " parameters, got " + std::to_string(toks.size() - 4));
     }
     double p[12] = {};
     PATINA_RETURN_IF_ERROR(readNumbers(toks, 4, known->second, label, "parameters", p));
@@ -474,15 +462,13 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
     }
     auto in = intrinsics.find(*camera_id);
     if (in == intrinsics.end()) {
-      return invalidArgument(label + ": camera " + std::to_string(*camera_id) +
-                             " is not in cameras.txt");
+      return invalidArgument(label + ": camera " + std::to_string(*camera_id) + " is not in cameras.txt");
     }
     double w = q[0], x = q[1], y = q[2], z = q[3];
     double norm = std::sqrt(w * w + x * x + y * y + z * z);
     if (!std::isfinite(norm)) return invalidArgument(label + ": pose is not finite (NaN or infinity)");
     if (!(std::abs(norm - 1) <= kRotationTolerance)) {
-      return invalidArgument(label + ": rotation is not orthonormal (quaternion length " +
-                             formatNumber(norm) + ")");
+      return invalidArgument(label + ": rotation is not orthonormal (quaternion length " + formatNumber(norm) + ")");
     }
     Camera camera;
     camera.image = std::string(name);
@@ -541,13 +527,12 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
   }
   auto num_cameras = toInteger((*counts)[0]);
   if (!num_cameras || *num_cameras < 0 || *num_cameras > 1'000'000) {
-    return invalidArgument(where("bundle.out", at.number) + ": camera count \"" +
-                           printable((*counts)[0]) + "\" is not an integer in [0, 1000000]");
+    return invalidArgument(where("bundle.out", at.number) + ": camera count \"" + printable((*counts)[0]) +
+                           "\" is not an integer in [0, 1000000]");
   }
   if (static_cast<std::size_t>(*num_cameras) != names.size()) {
-    return invalidArgument("bundle.out: " + std::to_string(*num_cameras) +
-                           " cameras, but the image list has " + std::to_string(names.size()) +
-                           " images");
+    return invalidArgument("bundle.out: " + std::to_string(*num_cameras) + " cameras, but the image list has " +
+                           std::to_string(names.size()) + " images");
   }
   CameraRig rig;
   for (std::size_t i = 0; i < names.size(); ++i) {
@@ -558,12 +543,11 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
       auto toks = nextTokens(at);
       if (!toks) return invalidArgument(label + ": file ends inside the camera");
       if (toks->size() != 3) {
-        return invalidArgument(label + ": line " + std::to_string(at.number) + ": expected 3 numbers (" +
-                               what[row] + "), got " + std::to_string(toks->size()) + " fields");
+        return invalidArgument(label + ": line " + std::to_string(at.number) + ": expected 3 numbers (" + what[row] +
+                               "), got " + std::to_string(toks->size()) + " fields");
       }
-      PATINA_RETURN_IF_ERROR(readNumbers(*toks, 0, 3,
-                                         label + ": line " + std::to_string(at.number), what[row],
-                                         values + 3 * row));
+      PATINA_RETURN_IF_ERROR(
+          readNumbers(*toks, 0, 3, label + ": line " + std::to_string(at.number), what[row], values + 3 * row));
     }
     if (values[0] == 0) continue;  // Bundler's mark for a camera it did not register
     auto size = image_size ? image_size(names[i]) : std::nullopt;

@@ -12,11 +12,9 @@ namespace {
 
 using nlohmann::json;
 
-constexpr std::array<ColorMask, 5> kAllMasks{ColorMask::kAngle, ColorMask::kDepth,
-                                             ColorMask::kBorder, ColorMask::kStencil,
-                                             ColorMask::kFocus};
-constexpr std::array<SceneKind, 3> kAllKinds{SceneKind::kObject, SceneKind::kSite,
-                                             SceneKind::kPrint};
+constexpr std::array<ColorMask, 5> kAllMasks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder,
+                                             ColorMask::kStencil, ColorMask::kFocus};
+constexpr std::array<SceneKind, 3> kAllKinds{SceneKind::kObject, SceneKind::kSite, SceneKind::kPrint};
 
 // A JSON value as it appears in a message: compact, at most ~60 bytes, valid UTF-8.
 std::string describe(const json& value) {
@@ -65,16 +63,15 @@ Status fieldError(const std::string& path, const std::string& expectation, const
 }
 
 // Rejects any key of `object` that is not in `known` (reported in key order, so deterministic).
-Status checkFields(const json& object, const std::string& path,
-                   std::initializer_list<std::string_view> known, const char* what) {
+Status checkFields(const json& object, const std::string& path, std::initializer_list<std::string_view> known,
+                   const char* what) {
   for (const auto& item : object.items()) {
     bool found = false;
     for (std::string_view k : known) found = found || item.key() == k;
     if (!found) {
       std::string list;
       for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      return invalidArgument(child(path, item.key()) + ": unknown " + what + " (expected one of " +
-                             list + ")");
+      return invalidArgument(child(path, item.key()) + ": unknown " + what + " (expected one of " + list + ")");
     }
   }
   return Status::ok();
@@ -86,13 +83,11 @@ Status requireObject(const json& value, const std::string& path) {
 }
 
 // Reads `object[name]` into `out` when present; leaves the default otherwise.
-Status readInt(const json& object, const std::string& path, const char* name, int lo, int hi,
-               int& out) {
+Status readInt(const json& object, const std::string& path, const char* name, int lo, int hi, int& out) {
   auto it = object.find(name);
   if (it == object.end()) return Status::ok();
   const std::string field = child(path, name);
-  const std::string expectation =
-      "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  const std::string expectation = "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   if (it->is_number_unsigned()) {
     auto v = it->get<std::uint64_t>();
     if (v > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(v) < lo) {
@@ -112,12 +107,12 @@ Status readInt(const json& object, const std::string& path, const char* name, in
 
 enum class Upper { kInclusive, kExclusive };
 
-Status readNumber(const json& object, const std::string& path, const char* name, double lo,
-                  double hi, Upper upper, double& out) {
+Status readNumber(const json& object, const std::string& path, const char* name, double lo, double hi, Upper upper,
+                  double& out) {
   auto it = object.find(name);
   if (it == object.end()) return Status::ok();
-  const std::string expectation = "a number in [" + formatNumber(lo) + ", " + formatNumber(hi) +
-                                  (upper == Upper::kInclusive ? "]" : ")");
+  const std::string expectation =
+      "a number in [" + formatNumber(lo) + ", " + formatNumber(hi) + (upper == Upper::kInclusive ? "]" : ")");
   if (!it->is_number()) return fieldError(child(path, name), expectation, *it);
   double v = it->get<double>();
   bool in_range = std::isfinite(v) && v >= lo && (upper == Upper::kInclusive ? v <= hi : v < hi);
@@ -176,8 +171,7 @@ Status readColorImage(const json& value, const std::string& path, ColorImageAdju
     const json& element = (*it)[i];
     const double v = element.is_number() ? element.get<double>() : 0.0;
     if (!element.is_number() || !std::isfinite(v) || std::abs(v) > kMaxCorrectionMagnitude) {
-      return fieldError(field + "[" + std::to_string(i) + "]", "a number in [-" + bound + ", " + bound + "]",
-                        element);
+      return fieldError(field + "[" + std::to_string(i) + "]", "a number in [-" + bound + ", " + bound + "]", element);
     }
     matrix[i] = v;
   }
@@ -189,8 +183,7 @@ Status readColorImage(const json& value, const std::string& path, ColorImageAdju
   return Status::ok();
 }
 
-Status readColorImages(const json& value, const std::string& path,
-                       std::map<std::string, ColorImageAdjustment>& out) {
+Status readColorImages(const json& value, const std::string& path, std::map<std::string, ColorImageAdjustment>& out) {
   if (!value.is_object()) return fieldError(path, "an object of photo adjustments by photo name", value);
   if (value.size() > kMaxColorImages) {
     return invalidArgument(path + ": at most " + std::to_string(kMaxColorImages) + " photos, got " +
@@ -242,11 +235,9 @@ Status readColor(const json& value, const std::string& path, ColorEffect& out) {
   return Status::ok();
 }
 
-Status readAmbientOcclusion(const json& value, const std::string& path,
-                            AmbientOcclusionEffect& out) {
+Status readAmbientOcclusion(const json& value, const std::string& path, AmbientOcclusionEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(
-      checkFields(value, path, {"rays", "maxDistance", "obscurance", "bounces"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"rays", "maxDistance", "obscurance", "bounces"}, "field"));
   PATINA_RETURN_IF_ERROR(readInt(value, path, "rays", 1, 4096, out.rays));
   auto it = value.find("maxDistance");
   if (it != value.end() && !it->is_null()) {
@@ -273,13 +264,10 @@ Status readShOcclusion(const json& value, const std::string& path, ShOcclusionEf
 
 Status readSun(const json& value, const std::string& path, SunEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(
-      value, path, {"latitude", "longitude", "date", "timeZone", "steps", "northAzimuthDeg"},
-      "field"));
-  PATINA_RETURN_IF_ERROR(readNumber(value, path, "latitude", -90, 90, Upper::kInclusive,
-                                    out.latitude));
-  PATINA_RETURN_IF_ERROR(readNumber(value, path, "longitude", -180, 180, Upper::kInclusive,
-                                    out.longitude));
+  PATINA_RETURN_IF_ERROR(
+      checkFields(value, path, {"latitude", "longitude", "date", "timeZone", "steps", "northAzimuthDeg"}, "field"));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "latitude", -90, 90, Upper::kInclusive, out.latitude));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "longitude", -180, 180, Upper::kInclusive, out.longitude));
   if (auto it = value.find("date"); it != value.end()) {
     if (!it->is_string() || !parseCalendarDate(it->get_ref<const std::string&>())) {
       return fieldError(child(path, "date"), "a calendar date \"YYYY-MM-DD\"", *it);
@@ -288,14 +276,12 @@ Status readSun(const json& value, const std::string& path, SunEffect& out) {
   }
   if (auto it = value.find("timeZone"); it != value.end()) {
     if (!it->is_string() || !parseUtcOffsetMinutes(it->get_ref<const std::string&>())) {
-      return fieldError(child(path, "timeZone"), "a UTC offset \"+HH:MM\" in [-12:00, +14:00]",
-                        *it);
+      return fieldError(child(path, "timeZone"), "a UTC offset \"+HH:MM\" in [-12:00, +14:00]", *it);
     }
     out.time_zone = it->get<std::string>();
   }
   PATINA_RETURN_IF_ERROR(readInt(value, path, "steps", 1, 1024, out.steps));
-  PATINA_RETURN_IF_ERROR(readNumber(value, path, "northAzimuthDeg", 0, 360, Upper::kExclusive,
-                                    out.north_azimuth_deg));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "northAzimuthDeg", 0, 360, Upper::kExclusive, out.north_azimuth_deg));
   return Status::ok();
 }
 
@@ -310,8 +296,7 @@ Status readSky(const json& value, const std::string& path, SkyEffect& out) {
     PATINA_RETURN_IF_ERROR(requireObject(*it, fallback));
     PATINA_RETURN_IF_ERROR(checkFields(*it, fallback, {"model", "turbidity"}, "field"));
     PATINA_RETURN_IF_ERROR(readChoice(*it, fallback, "model", {"analytic"}, out.model));
-    PATINA_RETURN_IF_ERROR(
-        readNumber(*it, fallback, "turbidity", 1, 10, Upper::kInclusive, out.turbidity));
+    PATINA_RETURN_IF_ERROR(readNumber(*it, fallback, "turbidity", 1, 10, Upper::kInclusive, out.turbidity));
   }
   return Status::ok();
 }
@@ -319,18 +304,17 @@ Status readSky(const json& value, const std::string& path, SkyEffect& out) {
 Status readEffects(const json& value, Scene& scene) {
   const std::string path = "scene.effects";
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(
-      value, path, {"color", "ambientOcclusion", "shOcclusion", "sun", "sky"}, "effect"));
+  PATINA_RETURN_IF_ERROR(
+      checkFields(value, path, {"color", "ambientOcclusion", "shOcclusion", "sun", "sky"}, "effect"));
   if (auto it = value.find("color"); it != value.end()) {
     PATINA_RETURN_IF_ERROR(readColor(*it, child(path, "color"), scene.color.emplace()));
   }
   if (auto it = value.find("ambientOcclusion"); it != value.end()) {
-    PATINA_RETURN_IF_ERROR(readAmbientOcclusion(*it, child(path, "ambientOcclusion"),
-                                                scene.ambient_occlusion.emplace()));
+    PATINA_RETURN_IF_ERROR(
+        readAmbientOcclusion(*it, child(path, "ambientOcclusion"), scene.ambient_occlusion.emplace()));
   }
   if (auto it = value.find("shOcclusion"); it != value.end()) {
-    PATINA_RETURN_IF_ERROR(
-        readShOcclusion(*it, child(path, "shOcclusion"), scene.sh_occlusion.emplace()));
+    PATINA_RETURN_IF_ERROR(readShOcclusion(*it, child(path, "shOcclusion"), scene.sh_occlusion.emplace()));
   }
   if (auto it = value.find("sun"); it != value.end()) {
     PATINA_RETURN_IF_ERROR(readSun(*it, child(path, "sun"), scene.sun.emplace()));
@@ -349,8 +333,8 @@ int twoDigits(std::string_view s, std::size_t at) { return (s[at] - '0') * 10 + 
 bool isPhotoName(std::string_view name) {
   if (name.empty() || name.size() > 100 || name[0] == '.') return false;
   for (char c : name) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '-' || c == '_';
+    const bool ok =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '-' || c == '_';
     if (!ok) return false;
   }
   return true;
@@ -390,9 +374,7 @@ Scene scenePreset(SceneKind kind) {
       // A site is relit by the sun (a raking directional light): order 2 (docs/benchmarks.md).
       scene.sh_occlusion.emplace(ShOcclusionEffect{.order = 2, .rays = defaultShRays(2)});
       break;
-    case SceneKind::kPrint:
-      scene.ambient_occlusion.emplace();
-      break;
+    case SceneKind::kPrint: scene.ambient_occlusion.emplace(); break;
   }
   return scene;
 }
@@ -402,8 +384,7 @@ std::optional<CalendarDate> parseCalendarDate(std::string_view text) {
   for (std::size_t i : {0, 1, 2, 3, 5, 6, 8, 9}) {
     if (!isDigit(text[i])) return std::nullopt;
   }
-  CalendarDate date{twoDigits(text, 0) * 100 + twoDigits(text, 2), twoDigits(text, 5),
-                    twoDigits(text, 8)};
+  CalendarDate date{twoDigits(text, 0) * 100 + twoDigits(text, 2), twoDigits(text, 5), twoDigits(text, 8)};
   if (date.year < 1 || date.month < 1 || date.month > 12 || date.day < 1) return std::nullopt;
   static constexpr std::array<int, 12> kDays{31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
   bool leap = (date.year % 4 == 0 && date.year % 100 != 0) || date.year % 400 == 0;
@@ -428,16 +409,14 @@ std::optional<int> parseUtcOffsetMinutes(std::string_view text) {
 StatusOr<Scene> sceneFromJson(const json& document) {
   const std::string path = "scene";
   PATINA_RETURN_IF_ERROR(requireObject(document, path));
-  PATINA_RETURN_IF_ERROR(
-      checkFields(document, path, {"version", "kind", "units", "effects"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(document, path, {"version", "kind", "units", "effects"}, "field"));
 
   int version = kSceneVersion;
   if (auto it = document.find("version"); it != document.end()) {
     if (!it->is_number_integer()) return fieldError("scene.version", "an integer", *it);
     if (it->is_number_unsigned() ? it->get<std::uint64_t>() != kSceneVersion
                                  : it->get<std::int64_t>() != kSceneVersion) {
-      return unsupported("scene.version: version " + describe(*it) +
-                         " is not supported (this build reads version 1)");
+      return unsupported("scene.version: version " + describe(*it) + " is not supported (this build reads version 1)");
     }
   }
 
@@ -456,15 +435,14 @@ StatusOr<Scene> sceneFromJson(const json& document) {
     scene = scenePreset(kind);
   }
   scene.version = version;
-  PATINA_RETURN_IF_ERROR(
-      readChoice(document, path, "units", {"mm", "cm", "m", "km", "in", "ft"}, scene.units));
+  PATINA_RETURN_IF_ERROR(readChoice(document, path, "units", {"mm", "cm", "m", "km", "in", "ft"}, scene.units));
   return scene;
 }
 
 StatusOr<Scene> parseScene(std::string_view json_text) {
   if (json_text.size() > kMaxSceneBytes) {
-    return resourceExhausted("scene: document is " + std::to_string(json_text.size()) +
-                             " bytes, the limit is " + std::to_string(kMaxSceneBytes));
+    return resourceExhausted("scene: document is " + std::to_string(json_text.size()) + " bytes, the limit is " +
+                             std::to_string(kMaxSceneBytes));
   }
   json document;
   try {
@@ -498,28 +476,25 @@ json sceneToJson(const Scene& scene) {
     }
   }
   if (const auto& ao = scene.ambient_occlusion) {
-    effects["ambientOcclusion"] = {
-        {"rays", ao->rays},
-        {"maxDistance", ao->max_distance ? json(*ao->max_distance) : json(nullptr)},
-        {"obscurance", ao->obscurance},
-        {"bounces", ao->bounces}};
+    effects["ambientOcclusion"] = {{"rays", ao->rays},
+                                   {"maxDistance", ao->max_distance ? json(*ao->max_distance) : json(nullptr)},
+                                   {"obscurance", ao->obscurance},
+                                   {"bounces", ao->bounces}};
   }
   if (const auto& sh = scene.sh_occlusion) {
     effects["shOcclusion"] = {{"order", sh->order}, {"rays", sh->rays}, {"bounces", sh->bounces}};
   }
   if (const auto& sun = scene.sun) {
-    effects["sun"] = {{"latitude", sun->latitude},   {"longitude", sun->longitude},
-                      {"date", sun->date},           {"timeZone", sun->time_zone},
-                      {"steps", sun->steps},         {"northAzimuthDeg", sun->north_azimuth_deg}};
+    effects["sun"] = {{"latitude", sun->latitude}, {"longitude", sun->longitude},
+                      {"date", sun->date},         {"timeZone", sun->time_zone},
+                      {"steps", sun->steps},       {"northAzimuthDeg", sun->north_azimuth_deg}};
   }
   if (const auto& sky = scene.sky) {
     effects["sky"] = {{"probes", sky->probes.empty() ? json(nullptr) : json(sky->probes)},
                       {"or", {{"model", sky->model}, {"turbidity", sky->turbidity}}}};
   }
-  return {{"version", scene.version},
-          {"kind", sceneKindName(scene.kind)},
-          {"units", scene.units},
-          {"effects", effects}};
+  return {
+      {"version", scene.version}, {"kind", sceneKindName(scene.kind)}, {"units", scene.units}, {"effects", effects}};
 }
 
 }  // namespace patina::protocol

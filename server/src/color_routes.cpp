@@ -78,7 +78,8 @@ Response putColorImage(RequestContext& ctx) {
   if (doc.empty()) return jsonError(protocol::invalidArgument(at + ": give weight, excluded or correction"));
   for (const auto& [key, value] : doc.items()) {
     if (key != "weight" && key != "excluded" && key != "correction") {
-      return jsonError(protocol::invalidArgument(at + "." + key + ": unknown field (expected one of weight, excluded, correction)"));
+      return jsonError(
+          protocol::invalidArgument(at + "." + key + ": unknown field (expected one of weight, excluded, correction)"));
     }
   }
   const bool known = protocol::isPhotoName(name) && modelInputs(model).photos.count(name) > 0;
@@ -88,12 +89,14 @@ Response putColorImage(RequestContext& ctx) {
   int version_number = 0;
   std::optional<protocol::ColorReport> report = currentColorReport(ctx.server, model, version_number);
   if (!report) {
-    return jsonError(protocol::failedPrecondition("model " + std::to_string(model.id) +
-                                                  " has no colour report yet (bake it with effects.color, photos and cameras)"));
+    return jsonError(
+        protocol::failedPrecondition("model " + std::to_string(model.id) +
+                                     " has no colour report yet (bake it with effects.color, photos and cameras)"));
   }
   json scene = json::parse(model.scene_json, nullptr, false);
   if (!scene.is_object() || !scene["effects"].is_object() || !scene["effects"].contains("color")) {
-    return jsonError(protocol::failedPrecondition("model " + std::to_string(model.id) + "'s scene has no color effect"));
+    return jsonError(
+        protocol::failedPrecondition("model " + std::to_string(model.id) + "'s scene has no color effect"));
   }
   json entry = sceneColorImages(scene).value(name, json::object());
   if (doc.contains("weight")) entry["weight"] = doc["weight"];
@@ -112,7 +115,8 @@ Response putColorImage(RequestContext& ctx) {
     } else if (c.is_null() || c.is_array()) {
       entry["correction"] = c;
     } else {
-      return jsonError(protocol::invalidArgument(at + ".correction: must be \"proposed\", null or an array of 16 numbers"));
+      return jsonError(
+          protocol::invalidArgument(at + ".correction: must be \"proposed\", null or an array of 16 numbers"));
     }
   }
   scene["effects"]["color"]["images"][name] = entry;
@@ -123,8 +127,9 @@ Response putColorImage(RequestContext& ctx) {
   if (!st.isOk()) return jsonError(st);
   PATINA_TRY_HTTP(model, ctx.server.catalog->model(model.id));
   PATINA_TRY_HTTP(auto job, enqueueBake(ctx.server, model));
-  return jsonResponse(http::status::accepted,
-                      {{"job", job.id}, {"photo", name}, {"adjustment", sceneColorImages(canonical).value(name, json::object())}});
+  return jsonResponse(
+      http::status::accepted,
+      {{"job", job.id}, {"photo", name}, {"adjustment", sceneColorImages(canonical).value(name, json::object())}});
 }
 
 }  // namespace

@@ -41,8 +41,8 @@ std::optional<std::string> bearerToken(std::string_view header) {
 // sent something that is not HTTP, as opposed to a connection that failed or went silent.
 bool isMalformedBody(beast::error_code ec) {
   return ec.category() == beast::http::make_error_code(http::error::bad_chunk).category() &&
-         ec != http::error::partial_message && ec != http::error::end_of_stream &&
-         ec != http::error::body_limit && ec != http::error::need_buffer;
+         ec != http::error::partial_message && ec != http::error::end_of_stream && ec != http::error::body_limit &&
+         ec != http::error::need_buffer;
 }
 
 }  // namespace
@@ -139,10 +139,10 @@ bool HttpSession::requestHasBody() const {
 void HttpSession::onReadHeader(beast::error_code ec, std::size_t) {
   if (ec == http::error::end_of_stream) return doClose();
   if (ec == http::error::header_limit) {
-    return respond(jsonError(http::status::request_header_fields_too_large, "resource_exhausted",
-                             "request header exceeds " + std::to_string(server_.options.limits.header_bytes) +
-                                 " bytes"),
-                   true);
+    return respond(
+        jsonError(http::status::request_header_fields_too_large, "resource_exhausted",
+                  "request header exceeds " + std::to_string(server_.options.limits.header_bytes) + " bytes"),
+        true);
   }
   if (ec == beast::error::timeout) {
     // tcp_stream has already closed the socket: a slow header (slowloris) just loses it.
@@ -152,7 +152,8 @@ void HttpSession::onReadHeader(beast::error_code ec, std::size_t) {
     if (ec == net::error::eof || ec == net::error::connection_reset || ec == net::error::operation_aborted) {
       return doClose();
     }
-    return respond(jsonError(http::status::bad_request, "invalid_argument", "malformed request: " + ec.message()), true);
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "malformed request: " + ec.message()),
+                   true);
   }
   dispatch();
 }
@@ -167,7 +168,8 @@ void HttpSession::dispatch() {
   bool has_body = requestHasBody();
   auto path = percentDecode(raw_path, false);
   if (!path || path->empty() || (*path)[0] != '/' || !isValidUtf8(*path)) {
-    return respond(jsonError(http::status::bad_request, "invalid_argument", "request target is not a valid path"), true);
+    return respond(jsonError(http::status::bad_request, "invalid_argument", "request target is not a valid path"),
+                   true);
   }
   // No dot segments anywhere (raw or percent-encoded): no route or file is reached through them.
   for (std::size_t i = 0; i <= path->size();) {
@@ -364,10 +366,10 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
   if (ec == http::error::body_limit) {
     sink_->abort();
     sink_.reset();
-    return respond(jsonError(http::status::payload_too_large, "resource_exhausted",
-                             "upload exceeds the limit of " + std::to_string(server_.options.limits.upload_bytes) +
-                                 " bytes"),
-                   true);
+    return respond(
+        jsonError(http::status::payload_too_large, "resource_exhausted",
+                  "upload exceeds the limit of " + std::to_string(server_.options.limits.upload_bytes) + " bytes"),
+        true);
   }
   if (isMalformedBody(ec)) {
     sink_->abort();
@@ -417,7 +419,8 @@ std::shared_ptr<const std::string> HttpSession::sharedBodyOf(const Response& res
     auto number = parseId(ctx_->params[1]);
     auto node = ctx_->params[2] == "0" ? std::optional<std::int64_t>(0) : parseId(ctx_->params[2]);
     if (model && number && node && *number <= 1000000) {
-      auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model, static_cast<int>(*number));
+      auto version =
+          server_.versions->get(*server_.catalog, server_.options.data_dir, *model, static_cast<int>(*number));
       if (version.isOk()) {
         auto chunk = server_.versions->chunk(**version, *node);
         if (chunk.isOk() && *chunk->bytes == res.body()) return chunk->bytes;

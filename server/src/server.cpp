@@ -55,9 +55,7 @@ struct Server::Impl {
   }
 };
 
-Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
-  impl_->context.options = std::move(options);
-}
+Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) { impl_->context.options = std::move(options); }
 
 Server::~Server() {
   stop(0);
@@ -98,7 +96,8 @@ Status Server::start() {
   if (!options.web_dir.empty() && fs::is_directory(options.web_dir, ec)) {
     ctx.web_root = fs::canonical(options.web_dir, ec);
   }
-  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads =
+      options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::vector<net::io_context*> session_iocs;
   for (int i = 0; i < threads; ++i) {
     impl_->iocs.push_back(std::make_unique<net::io_context>(1));
@@ -114,7 +113,8 @@ Status Server::start() {
   if (options.workers > 0) {
     fs::path binary = options.bake_binary;
     if (binary.empty()) binary = fs::read_symlink("/proc/self/exe", ec).parent_path() / "patina-bake";
-    impl_->supervisor = std::make_unique<WorkerSupervisor>(binary, options.data_dir, options.workers, options.worker_args);
+    impl_->supervisor =
+        std::make_unique<WorkerSupervisor>(binary, options.data_dir, options.workers, options.worker_args);
     impl_->supervisor->start();
   }
   for (int i = 0; i < threads; ++i) {

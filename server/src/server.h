@@ -16,29 +16,29 @@
 namespace patina::server {
 
 struct ServerLimits {
-  std::size_t header_bytes = 16 * 1024;            // request line + headers; more -> 431
-  std::uint64_t json_body_bytes = 1024 * 1024;     // JSON request bodies; more -> 413
-  std::uint64_t upload_bytes = 16ull << 30;        // one upload (PUT or tus); more -> 413
-  int header_timeout_ms = 10000;                   // to receive a whole header (slowloris)
-  int body_timeout_ms = 30000;                     // silence allowed while a body streams in
-  int idle_timeout_ms = 60000;                     // keep-alive wait for the next request
-  int max_connections = 2048;                      // more -> 503 at accept
-  std::size_t ws_send_queue_bytes = 16u << 20;     // per WebSocket: bytes queued to send
-  int ws_max_pending_requests = 4096;              // per WebSocket: chunk requests waiting
-  std::size_t ws_message_bytes = 64 * 1024;        // largest client WebSocket message
-  std::size_t json_depth = 64;                     // nesting of JSON bodies and WebSocket messages; deeper -> 400
+  std::size_t header_bytes = 16 * 1024;         // request line + headers; more -> 431
+  std::uint64_t json_body_bytes = 1024 * 1024;  // JSON request bodies; more -> 413
+  std::uint64_t upload_bytes = 16ull << 30;     // one upload (PUT or tus); more -> 413
+  int header_timeout_ms = 10000;                // to receive a whole header (slowloris)
+  int body_timeout_ms = 30000;                  // silence allowed while a body streams in
+  int idle_timeout_ms = 60000;                  // keep-alive wait for the next request
+  int max_connections = 2048;                   // more -> 503 at accept
+  std::size_t ws_send_queue_bytes = 16u << 20;  // per WebSocket: bytes queued to send
+  int ws_max_pending_requests = 4096;           // per WebSocket: chunk requests waiting
+  std::size_t ws_message_bytes = 64 * 1024;     // largest client WebSocket message
+  std::size_t json_depth = 64;                  // nesting of JSON bodies and WebSocket messages; deeper -> 400
 };
 
 struct ServerOptions {
-  std::filesystem::path data_dir;                  // DATA (catalog, uploads, models)
+  std::filesystem::path data_dir;  // DATA (catalog, uploads, models)
   std::string bind = "127.0.0.1";
-  unsigned short port = 8080;                      // 0: an ephemeral port (see Server::port())
-  int threads = 0;                                 // 0: one per core
-  int workers = 0;                                 // patina-bake worker processes to supervise
-  std::filesystem::path bake_binary;               // default: patina-bake beside this binary
-  std::vector<std::string> worker_args;            // extra arguments for each worker
+  unsigned short port = 8080;            // 0: an ephemeral port (see Server::port())
+  int threads = 0;                       // 0: one per core
+  int workers = 0;                       // patina-bake worker processes to supervise
+  std::filesystem::path bake_binary;     // default: patina-bake beside this binary
+  std::vector<std::string> worker_args;  // extra arguments for each worker
   std::filesystem::path web_dir = "web-client/dist";
-  std::string cors_origin = "*";                   // Access-Control-Allow-Origin; "" disables CORS
+  std::string cors_origin = "*";  // Access-Control-Allow-Origin; "" disables CORS
   ServerLimits limits;
 };
 

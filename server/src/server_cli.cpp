@@ -93,11 +93,16 @@ int runServerCli(int argc, char** argv) {
     else if (a == "--port" && parseNumber(v, n) && n <= 65535) options.port = static_cast<unsigned short>(n);
     else if (a == "--workers" && parseNumber(v, n) && n <= 256) options.workers = static_cast<int>(n);
     else if (a == "--threads" && parseNumber(v, n) && n <= 256) options.threads = static_cast<int>(n);
-    else if (a == "--max-upload-bytes" && parseNumber(v, n) && n > 0) options.limits.upload_bytes = static_cast<std::uint64_t>(n);
-    else if (a == "--header-timeout-ms" && parseNumber(v, n) && n > 0) options.limits.header_timeout_ms = static_cast<int>(n);
-    else if (a == "--idle-timeout-ms" && parseNumber(v, n) && n > 0) options.limits.idle_timeout_ms = static_cast<int>(n);
-    else if (a == "--body-timeout-ms" && parseNumber(v, n) && n > 0) options.limits.body_timeout_ms = static_cast<int>(n);
-    else if (a == "--max-connections" && parseNumber(v, n) && n > 0) options.limits.max_connections = static_cast<int>(n);
+    else if (a == "--max-upload-bytes" && parseNumber(v, n) && n > 0)
+      options.limits.upload_bytes = static_cast<std::uint64_t>(n);
+    else if (a == "--header-timeout-ms" && parseNumber(v, n) && n > 0)
+      options.limits.header_timeout_ms = static_cast<int>(n);
+    else if (a == "--idle-timeout-ms" && parseNumber(v, n) && n > 0)
+      options.limits.idle_timeout_ms = static_cast<int>(n);
+    else if (a == "--body-timeout-ms" && parseNumber(v, n) && n > 0)
+      options.limits.body_timeout_ms = static_cast<int>(n);
+    else if (a == "--max-connections" && parseNumber(v, n) && n > 0)
+      options.limits.max_connections = static_cast<int>(n);
     else {
       std::cerr << "patina-server: bad argument " << a << " " << v << "\n";
       usage(std::cerr);

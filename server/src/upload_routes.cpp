@@ -55,7 +55,8 @@ class PutUploadSink : public BodySink {
     }
     Status committed = upload_->commit();
     if (!committed.isOk()) return jsonError(committed);
-    auto recorded = server.catalog->recordCompleteUpload(upload_->sha256(), static_cast<std::int64_t>(upload_->size()), name_);
+    auto recorded =
+        server.catalog->recordCompleteUpload(upload_->sha256(), static_cast<std::int64_t>(upload_->size()), name_);
     if (!recorded.isOk()) return jsonError(recorded.status());
     auto model = server.catalog->model(model_id_);
     if (!model.isOk()) return jsonError(model.status());
@@ -169,8 +170,8 @@ Response tusHeaders(Response res) {
 
 std::optional<Response> requireTus(const RequestContext& ctx) {
   if (ctx.header["Tus-Resumable"] != "1.0.0") {
-    Response res = jsonError(http::status::precondition_failed, "failed_precondition",
-                             "Tus-Resumable: 1.0.0 is required");
+    Response res =
+        jsonError(http::status::precondition_failed, "failed_precondition", "Tus-Resumable: 1.0.0 is required");
     res.set("Tus-Version", "1.0.0");
     return res;
   }
@@ -189,16 +190,19 @@ Response attachUpload(RequestContext& ctx) {
   }
   json out = {{"upload", {{"id", upload.id}, {"sha256", upload.sha256}, {"size", upload.length}}}};
   if (as == "mesh") {
-    PATINA_TRY_HTTP(std::string filename, optionalString(doc, "filename", "attach.filename",
-                                                         upload.filename.empty() ? std::string("mesh") : upload.filename));
-    PATINA_TRY_HTTP(auto job, attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length), filename));
+    PATINA_TRY_HTTP(std::string filename,
+                    optionalString(doc, "filename", "attach.filename",
+                                   upload.filename.empty() ? std::string("mesh") : upload.filename));
+    PATINA_TRY_HTTP(auto job,
+                    attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length), filename));
     out["job"] = job.id;
     return jsonResponse(http::status::accepted, out);
   }
   protocol::JobInputs inputs = modelInputs(model);
   if (as == "photo") {
     PATINA_TRY_HTTP(std::string name, optionalString(doc, "name", "attach.name", upload.filename));
-    if (!isSafeName(name)) return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
+    if (!isSafeName(name))
+      return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
     inputs.photos[name] = upload.sha256;
   } else if (as == "cameras") {
     inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, upload.filename};
@@ -240,17 +244,20 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
                        "cameras are sent as application/json or text/plain");
     }
     name = ctx.query.count("filename") ? ctx.query["filename"] : "cameras";
-    if (!isSafeName(name)) return jsonError(protocol::invalidArgument("filename: must be a file name of letters, digits, '.', '-', '_'"));
+    if (!isSafeName(name))
+      return jsonError(protocol::invalidArgument("filename: must be a file name of letters, digits, '.', '-', '_'"));
   }
   auto length = ctx.header[http::field::content_length];
   if (!length.empty()) {
     auto n = parseId(length);
     if (n && static_cast<std::uint64_t>(*n) > ctx.server.options.limits.upload_bytes) {
-      return jsonError(http::status::payload_too_large, "resource_exhausted",
-                       "upload exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes");
+      return jsonError(
+          http::status::payload_too_large, "resource_exhausted",
+          "upload exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes");
     }
   }
-  PATINA_TRY_HTTP(auto upload, StreamingUpload::create(ctx.server.options.data_dir, ctx.server.options.limits.upload_bytes));
+  PATINA_TRY_HTTP(auto upload,
+                  StreamingUpload::create(ctx.server.options.data_dir, ctx.server.options.limits.upload_bytes));
   return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name));
 }
 
@@ -280,9 +287,9 @@ Response tusCreate(RequestContext& ctx) {
   auto length = length_header == "0" ? std::optional<std::int64_t>(0) : parseId(length_header);
   if (!length) return tusHeaders(jsonError(protocol::invalidArgument("Upload-Length: must be a non-negative integer")));
   if (static_cast<std::uint64_t>(*length) > ctx.server.options.limits.upload_bytes) {
-    return tusHeaders(jsonError(http::status::payload_too_large, "resource_exhausted",
-                                "Upload-Length exceeds the limit of " +
-                                    std::to_string(ctx.server.options.limits.upload_bytes) + " bytes"));
+    return tusHeaders(jsonError(
+        http::status::payload_too_large, "resource_exhausted",
+        "Upload-Length exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes"));
   }
   // Upload-Metadata: "key base64,key2 base64"
   json metadata = json::object();

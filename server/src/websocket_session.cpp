@@ -87,7 +87,8 @@ void WebSocketSession::onRead(beast::error_code ec, std::size_t) {
     } catch (const std::exception& e) {
       sendError(nullptr, 500, internalErrorStatus("WebSocket message on", "/api/ws", e.what()).message());
     } catch (...) {
-      sendError(nullptr, 500, internalErrorStatus("WebSocket message on", "/api/ws", "a non-standard exception").message());
+      sendError(nullptr, 500,
+                internalErrorStatus("WebSocket message on", "/api/ws", "a non-standard exception").message());
     }
   }
   doRead();
@@ -215,7 +216,8 @@ bool WebSocketSession::prepareChunk(std::int64_t id, const std::string& url, int
     error = "not a chunk URL";
     return false;
   }
-  auto version = server_.versions->get(*server_.catalog, server_.options.data_dir, *model_id, static_cast<int>(*number));
+  auto version =
+      server_.versions->get(*server_.catalog, server_.options.data_dir, *model_id, static_cast<int>(*number));
   if (!version.isOk()) {
     status = static_cast<int>(httpStatusFor(version.status().code()));
     error = version.status().message();
@@ -232,7 +234,10 @@ bool WebSocketSession::prepareChunk(std::int64_t id, const std::string& url, int
     error = chunk.status().message();
     return false;
   }
-  std::string header = json{{"type", "chunk"}, {"id", id}, {"url", url}, {"etag", strongEtag(chunk->sha256)},
+  std::string header = json{{"type", "chunk"},
+                            {"id", id},
+                            {"url", url},
+                            {"etag", strongEtag(chunk->sha256)},
                             {"bytes", chunk->bytes->size()}}
                            .dump();
   out_.clear();

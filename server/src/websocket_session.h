@@ -65,7 +65,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   std::uint64_t session_id_ = 0;
   bool writing_ = false;
   bool closed_ = false;
-  std::string out_;          // the message being written (for a chunk: length + JSON header)
+  std::string out_;                               // the message being written (for a chunk: length + JSON header)
   std::shared_ptr<const std::string> out_chunk_;  // a chunk's bytes, shared with the cache
   bool out_binary_ = false;
   // Waiting work: job updates first (latest per job), control texts, then chunk requests.

@@ -76,7 +76,8 @@ void WorkerSupervisor::run() {
   auto publish = [&] {
     std::lock_guard lock(mutex_);
     pids_.clear();
-    for (auto& s : slots) if (s.pid > 0) pids_.push_back(s.pid);
+    for (auto& s : slots)
+      if (s.pid > 0) pids_.push_back(s.pid);
   };
   for (;;) {
     {
@@ -118,7 +119,8 @@ void WorkerSupervisor::run() {
     wake_.wait_for(lock, std::chrono::milliseconds(100), [&] { return stopping_; });
   }
   // Shutdown: SIGTERM, then SIGKILL after 5 s.
-  for (auto& s : slots) if (s.pid > 0) ::kill(s.pid, SIGTERM);
+  for (auto& s : slots)
+    if (s.pid > 0) ::kill(s.pid, SIGTERM);
   auto deadline = Clock::now() + std::chrono::seconds(5);
   for (auto& s : slots) {
     while (s.pid > 0) {

@@ -115,7 +115,8 @@ int accuracy(const std::string& svg_path) {
       ColorMappingOptions options;
       options.masks.masks = c.masks;
       options.mode = c.mode;
-      auto m = mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
+      auto m =
+          mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
       if (!m.isOk()) {
         std::fprintf(stderr, "%s\n", m.status().toString().c_str());
         return 1;
@@ -169,7 +170,8 @@ int accuracy(const std::string& svg_path) {
     const double scale = (bottom - 30) / top;
     svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
         << "' font-family='sans-serif' font-size='11'>\n<rect width='100%' height='100%' fill='white'/>\n";
-    svg << "<text x='" << left << "' y='16' font-size='13'>Colour mapping accuracy vs ground truth (ΔE*ab; dark = mean, light = p95)</text>\n";
+    svg << "<text x='" << left
+        << "' y='16' font-size='13'>Colour mapping accuracy vs ground truth (ΔE*ab; dark = mean, light = p95)</text>\n";
     for (int t = 0; t <= static_cast<int>(top); t += 5) {
       const double y = bottom - t * scale;
       svg << "<line x1='" << left << "' x2='680' y1='" << y << "' y2='" << y << "' stroke='#ddd'/>"
@@ -181,12 +183,13 @@ int accuracy(const std::string& svg_path) {
       const double x0 = left + 20 + group * 320;
       for (std::size_t k = 0; k < rows.size(); ++k) {
         const double x = x0 + static_cast<double>(k) * 60;
-        svg << "<rect x='" << x << "' y='" << bottom - rows[k].p95 * scale << "' width='24' height='" << rows[k].p95 * scale
-            << "' fill='" << colours[k] << "' opacity='0.35'/>";
+        svg << "<rect x='" << x << "' y='" << bottom - rows[k].p95 * scale << "' width='24' height='"
+            << rows[k].p95 * scale << "' fill='" << colours[k] << "' opacity='0.35'/>";
         svg << "<rect x='" << x + 24 << "' y='" << bottom - rows[k].mean * scale << "' width='24' height='"
             << rows[k].mean * scale << "' fill='" << colours[k] << "'/>\n";
       }
-      svg << "<text x='" << x0 + 140 << "' y='" << bottom + 16 << "' text-anchor='middle' font-size='12'>" << set << "</text>\n";
+      svg << "<text x='" << x0 + 140 << "' y='" << bottom + 16 << "' text-anchor='middle' font-size='12'>" << set
+          << "</text>\n";
       ++group;
     }
     for (std::size_t k = 0; k < configs.size(); ++k) {  // legend, one line per blend, on the right
@@ -203,10 +206,10 @@ int accuracy(const std::string& svg_path) {
 struct SpeedCase {
   long long triangles = 1000000;
   int photos = 8, width = 2560, height = 1920;
-  int supersample = 2;       // synthetic rendering only (not timed)
-  bool compact = false;      // Embree COMPACT BVH (the David-scale case: ~72 B/triangle)
+  int supersample = 2;   // synthetic rendering only (not timed)
+  bool compact = false;  // Embree COMPACT BVH (the David-scale case: ~72 B/triangle)
   bool generate_only = false;
-  double cache_mb = -1;      // ColorMappingOptions::cache_bytes in MiB; < 0 keeps the default
+  double cache_mb = -1;  // ColorMappingOptions::cache_bytes in MiB; < 0 keeps the default
 };
 
 int speed(const SpeedCase& c) {
@@ -214,9 +217,10 @@ int speed(const SpeedCase& c) {
   const auto t_gen = std::chrono::steady_clock::now();
   TexturedMesh textured = makeTexturedRelief(side);
   std::fprintf(stderr, "relief %d^2: %zu triangles (%.1f s)\n", side, textured.mesh.triangleCount(), seconds(t_gen));
-  const fs::path dir = fs::path(PATINA_BINARY_DIR) / "bench-data" /
-                       ("color-speed-" + std::to_string(side) + "-" + std::to_string(c.photos) + "x" + std::to_string(c.width) +
-                        "x" + std::to_string(c.height) + (c.supersample == 2 ? "" : "-ss" + std::to_string(c.supersample)));
+  const fs::path dir =
+      fs::path(PATINA_BINARY_DIR) / "bench-data" /
+      ("color-speed-" + std::to_string(side) + "-" + std::to_string(c.photos) + "x" + std::to_string(c.width) + "x" +
+       std::to_string(c.height) + (c.supersample == 2 ? "" : "-ss" + std::to_string(c.supersample)));
   std::vector<ColorPhoto> photos;
   {
     RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
@@ -232,7 +236,8 @@ int speed(const SpeedCase& c) {
   RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
   const double bvh = seconds(t0);
   ColorMappingOptions options;
-  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
+  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil,
+                         ColorMask::kFocus};
   if (c.cache_mb >= 0) options.cache_bytes = static_cast<std::size_t>(c.cache_mb * 1024 * 1024);
   options.temp_dir = fs::path(PATINA_BINARY_DIR) / "bench-data";
   auto m = mapPhotoColors(scene, textured.mesh.origin, textured.mesh.positions, textured.mesh.normals, photos, options);
@@ -245,17 +250,21 @@ int speed(const SpeedCase& c) {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const double megapixels = static_cast<double>(c.photos) * c.width * c.height / 1e6;
-  std::printf("| triangles | photos | BVH s | masks s (decode / undistort / ray cast / masks) | blend s | report s | total s | covered | peak RSS MiB |\n|---|---|---|---|---|---|---|---|---|\n");
-  std::printf("| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f (%.2f / %.2f / %.2f / %.2f) | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before mapping) |\n",
-              textured.mesh.triangleCount(), c.photos, c.width, c.height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
-              m->seconds_undistort, m->seconds_raycast, m->seconds_weights, m->seconds_blend, m->seconds_report, total,
-              static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(), peakRssMiB(), rss_before);
-  std::printf("CPU time of BVH + mapping: %.1f s (wall %.1f s: %.2f cores busy)\n", cpu_mapping, total, cpu_mapping / total);
+  std::printf(
+      "| triangles | photos | BVH s | masks s (decode / undistort / ray cast / masks) | blend s | report s | total s | covered | peak RSS MiB |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| %zu | %d x %dx%d (%.0f MP) | %.2f | %.2f (%.2f / %.2f / %.2f / %.2f) | %.2f | %.2f | %.2f | %llu / %zu | %.0f (%.0f before mapping) |\n",
+      textured.mesh.triangleCount(), c.photos, c.width, c.height, megapixels, bvh, m->seconds_masks, m->seconds_decode,
+      m->seconds_undistort, m->seconds_raycast, m->seconds_weights, m->seconds_blend, m->seconds_report, total,
+      static_cast<unsigned long long>(m->covered_points), textured.mesh.vertexCount(), peakRssMiB(), rss_before);
+  std::printf("CPU time of BVH + mapping: %.1f s (wall %.1f s: %.2f cores busy)\n", cpu_mapping, total,
+              cpu_mapping / total);
   std::printf("pack s %.2f; decoding itself %.2f s in the background thread (the pipeline waited %.2f s of it)\n",
               m->seconds_pack, m->seconds_decode_work, m->seconds_decode);
   std::printf("packed tiles: %s\n", m->cache.toJson().dump().c_str());
   std::printf("process CPU time (whole run incl. mesh generation): user %.1f s, sys %.1f s\n",
-              usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6, usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6);
+              usage.ru_utime.tv_sec + usage.ru_utime.tv_usec / 1e6,
+              usage.ru_stime.tv_sec + usage.ru_stime.tv_usec / 1e6);
   return 0;
 }
 

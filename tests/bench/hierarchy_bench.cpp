@@ -17,21 +17,21 @@
 #include <string>
 #include <vector>
 
+#include <draco/compression/decode.h>
+#include <meshoptimizer.h>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
-#include <draco/compression/decode.h>
-#include <meshoptimizer.h>
 #include <nlohmann/json.hpp>
 
+#include "generate/generate.h"
 #include "hierarchy/hierarchy.h"
 #include "hierarchy/patch_encoder.h"
 #include "hierarchy/triangle_distance.h"
-#include "generate/generate.h"
 #include "ingest/ingest.h"
 
-#include <fstream>
 #include <malloc.h>
+#include <fstream>
 
 #include "../unit/hierarchy/dag_checks.h"
 #include "../unit/hierarchy/surface_checks.h"
@@ -60,9 +60,9 @@ Tris nodeTriangles(const PatchNode& n) {
 
 Tris simplifyMeshopt(const PatchNode& n, const Tris& in) {
   std::vector<unsigned> out(in.size() * 3);
-  std::size_t k = meshopt_simplify(out.data(), &in[0][0], in.size() * 3, &n.positions[0][0], n.positions.size(),
-                                   sizeof(Vec3f), in.size() / 2 * 3, std::numeric_limits<float>::max(),
-                                   meshopt_SimplifyLockBorder, nullptr);
+  std::size_t k =
+      meshopt_simplify(out.data(), &in[0][0], in.size() * 3, &n.positions[0][0], n.positions.size(), sizeof(Vec3f),
+                       in.size() / 2 * 3, std::numeric_limits<float>::max(), meshopt_SimplifyLockBorder, nullptr);
   Tris r(k / 3);
   for (std::size_t i = 0; i < r.size(); ++i) r[i] = {out[3 * i], out[3 * i + 1], out[3 * i + 2]};
   return r;
@@ -104,7 +104,8 @@ int simplifierBench(const Mesh& mesh) {
     Tris (*run)(const PatchNode&, const Tris&);
     double seconds = 0, max_error = 0, sum_error = 0;
     std::size_t in = 0, out = 0, cells = 0;
-  } rows[] = {{"meshoptimizer 0.18 (LockBorder)", simplifyMeshopt}, {"OpenMesh 9 DecimaterT + ModQuadricT (locked boundary)", simplifyOpenMesh}};
+  } rows[] = {{"meshoptimizer 0.18 (LockBorder)", simplifyMeshopt},
+              {"OpenMesh 9 DecimaterT + ModQuadricT (locked boundary)", simplifyOpenMesh}};
   for (Row& row : rows) {
     for (const PatchNode& n : dag->nodes) {
       if (n.level != 0) continue;
@@ -120,7 +121,8 @@ int simplifierBench(const Mesh& mesh) {
       ++row.cells;
     }
   }
-  std::cout << "| simplifier (level-0 cells to 1/2, 1 thread) | cells | triangles in -> out | seconds | Mtri/s | max Hausdorff | mean per-cell Hausdorff |\n|---|---|---|---|---|---|---|\n";
+  std::cout
+      << "| simplifier (level-0 cells to 1/2, 1 thread) | cells | triangles in -> out | seconds | Mtri/s | max Hausdorff | mean per-cell Hausdorff |\n|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows)
     std::cout << "| " << r.name << " | " << r.cells << " | " << r.in << " -> " << r.out << " | " << r.seconds << " | "
               << r.in / r.seconds * 1e-6 << " | " << r.max_error << " | " << r.sum_error / r.cells << " |\n";
@@ -142,7 +144,8 @@ int accuracyBench(const Mesh& mesh) {
       for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
     diag = std::sqrt(std::pow(hi[0] - lo[0], 2) + std::pow(hi[1] - lo[1], 2) + std::pow(hi[2] - lo[2], 2));
   }
-  std::cout << "| position bits | Draco level | bytes / input triangle | bytes / stored triangle | max error | RMS error | max / diagonal | encode s | decode s |\n|---|---|---|---|---|---|---|---|---|\n";
+  std::cout
+      << "| position bits | Draco level | bytes / input triangle | bytes / stored triangle | max error | RMS error | max / diagonal | encode s | decode s |\n|---|---|---|---|---|---|---|---|---|\n";
   nlohmann::json rows = nlohmann::json::array();
   for (int bits : {10, 12, 14, 16}) {
     for (int level : {1, 4, 7, 10}) {
@@ -158,14 +161,16 @@ int accuracyBench(const Mesh& mesh) {
       // point's grid cell names its input vertex(es).
       const PositionGrid grid = positionGridFor(*dag, bits);
       std::map<std::array<std::int32_t, 3>, std::vector<std::uint32_t>> cell_vertices;
-      for (std::uint32_t i = 0; i < mesh.positions.size(); ++i) cell_vertices[quantizePosition(grid, mesh.positions[i])].push_back(i);
+      for (std::uint32_t i = 0; i < mesh.positions.size(); ++i)
+        cell_vertices[quantizePosition(grid, mesh.positions[i])].push_back(i);
       double decode = 0, max_err = 0, sum2 = 0;
       std::size_t points = 0;
       for (const auto& node : model->index["nodes"]) {
         const auto& chunk = model->chunks[node["id"].get<std::size_t>()];
         for (const auto& p : node["patches"]) {
           draco::DecoderBuffer buffer;
-          buffer.Init(reinterpret_cast<const char*>(chunk.data()) + p["offset"].get<std::size_t>(), p["size"].get<std::size_t>());
+          buffer.Init(reinterpret_cast<const char*>(chunk.data()) + p["offset"].get<std::size_t>(),
+                      p["size"].get<std::size_t>());
           draco::Decoder decoder;
           auto td = Clock::now();
           auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
@@ -194,9 +199,14 @@ int accuracyBench(const Mesh& mesh) {
       std::cout << "| " << bits << " | " << level << " | " << double(model->bytes) / mesh.triangleCount() << " | "
                 << double(model->bytes) / dag->stats.stored_triangles << " | " << max_err << " | " << rms << " | "
                 << max_err / diag << " | " << encode << " | " << decode << " |\n";
-      rows.push_back({{"bits", bits}, {"level", level}, {"bytesPerInputTriangle", double(model->bytes) / mesh.triangleCount()},
-                      {"maxError", max_err}, {"rmsError", rms}, {"maxOverDiagonal", max_err / diag},
-                      {"encodeSeconds", encode}, {"decodeSeconds", decode}});
+      rows.push_back({{"bits", bits},
+                      {"level", level},
+                      {"bytesPerInputTriangle", double(model->bytes) / mesh.triangleCount()},
+                      {"maxError", max_err},
+                      {"rmsError", rms},
+                      {"maxOverDiagonal", max_err / diag},
+                      {"encodeSeconds", encode},
+                      {"decodeSeconds", decode}});
     }
   }
   std::cout << "JSON " << rows.dump() << "\n";
@@ -217,12 +227,14 @@ int cutsBench(const Mesh& mesh) {
   };
   const View views[] = {{"whole (2.5 R)", 2.5}, {"half (1.2 R)", 1.2}, {"close-up (0.6 R)", 0.6}};
   const double dirs[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  std::cout << "| view (6 directions each) | target px | nodes selected (mean) | triangles drawn (mean) | of full resolution |\n|---|---|---|---|---|\n";
+  std::cout
+      << "| view (6 directions each) | target px | nodes selected (mean) | triangles drawn (mean) | of full resolution |\n|---|---|---|---|---|\n";
   for (const View& view : views) {
     for (double target : {0.5, 1.0, 2.0, 4.0, 8.0}) {
       double nodes_sum = 0, tris_sum = 0;
       for (const auto& d : dirs) {
-        double eye[3] = {root[0] + d[0] * view.dist * root[3], root[1] + d[1] * view.dist * root[3], root[2] + d[2] * view.dist * root[3]};
+        double eye[3] = {root[0] + d[0] * view.dist * root[3], root[1] + d[1] * view.dist * root[3],
+                         root[2] + d[2] * view.dist * root[3]};
         std::vector<bool> sel(dag->nodes.size(), false);
         for (std::uint32_t r : dag->roots) sel[r] = true;
         for (const PatchNode& n : dag->nodes) {  // parents come first (coarse to fine ids)
@@ -232,7 +244,8 @@ int cutsBench(const Mesh& mesh) {
           for (std::uint32_t p : n.parents) {
             all = all && sel[p];
             const auto& s = n.sphere;
-            double dist = std::sqrt(std::pow(eye[0] - s[0], 2) + std::pow(eye[1] - s[1], 2) + std::pow(eye[2] - s[2], 2)) - s[3];
+            double dist =
+                std::sqrt(std::pow(eye[0] - s[0], 2) + std::pow(eye[1] - s[1], 2) + std::pow(eye[2] - s[2], 2)) - s[3];
             dist = std::max(dist, 1e-3 * root[3]);
             worst = std::max(worst, dag->nodes[p].error / dist * k);
           }
@@ -255,7 +268,6 @@ int cutsBench(const Mesh& mesh) {
   return 0;
 }
 
-
 // Resident and peak-resident bytes of this process (/proc/self/status VmRSS, VmHWM).
 std::pair<double, double> rssMiB() {
   std::ifstream in("/proc/self/status");
@@ -271,7 +283,9 @@ std::pair<double, double> rssMiB() {
 void resetPeak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 template <typename T>
-double vecMiB(const std::vector<T>& v) { return v.capacity() * sizeof(T) / 1048576.0; }
+double vecMiB(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T) / 1048576.0;
+}
 
 // Generates a grid mesh of N triangles (with the area-weighted normals the buildHierarchy stage
 // adds), then builds its DAG as a geometry-only bake does (the mesh released once spilled,
@@ -315,11 +329,11 @@ int memoryBench(std::uint64_t triangles, bool keep_mesh) {
     other += vecMiB(n.patches) + vecMiB(n.children) + vecMiB(n.parents) + sizeof(PatchNode) / 1048576.0;
   }
   const double dag_mib = positions + normals + colors + ids + tris + other;
-  std::cout << "| " << triangles << " | " << (keep_mesh ? "kept" : "released") << " | " << seconds << " | "
-            << mesh_mib << " | " << dag_mib << " (pos " << positions << ", nrm " << normals << ", rgba " << colors
-            << ", ids " << ids << ", tris " << tris << ", other " << other << ") | " << before.first << " | "
-            << after.second << " | " << after.second - before.first - (keep_mesh ? 0 : -mesh_mib) - dag_mib
-            << " | " << after.first << " |\n";
+  std::cout << "| " << triangles << " | " << (keep_mesh ? "kept" : "released") << " | " << seconds << " | " << mesh_mib
+            << " | " << dag_mib << " (pos " << positions << ", nrm " << normals << ", rgba " << colors << ", ids "
+            << ids << ", tris " << tris << ", other " << other << ") | " << before.first << " | " << after.second
+            << " | " << after.second - before.first - (keep_mesh ? 0 : -mesh_mib) - dag_mib << " | " << after.first
+            << " |\n";
   return 0;
 }
 
@@ -345,7 +359,8 @@ void foldRow(const char* name, const Mesh& mesh, HierarchyOptions options) {
 }
 
 int foldsBench(const Mesh& scan) {
-  std::cout << "| mesh | triangles | folded / checked, without rejection | with rejection (default) |\n|---|---|---|---|\n";
+  std::cout
+      << "| mesh | triangles | folded / checked, without rejection | with rejection (default) |\n|---|---|---|---|\n";
   HierarchyOptions small;
   small.max_cell_triangles = 4000;
   small.root_triangles = 1000;

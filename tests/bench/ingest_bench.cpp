@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: ingest_bench [--repeat N] [--openmesh | --openmesh-only] FILE...\n");
     return 64;
   }
-  std::printf("%-16s %-9s %8s %8s %8s %9s %9s %12s\n", "file", "reader", "MB", "MB/s", "Mtri/s", "wall s",
-              "cpu s", "MB/cpu-s");
+  std::printf("%-16s %-9s %8s %8s %8s %9s %9s %12s\n", "file", "reader", "MB", "MB/s", "Mtri/s", "wall s", "cpu s",
+              "MB/cpu-s");
   for (const std::string& f : files) {
     const double mb = static_cast<double>(std::filesystem::file_size(f)) / 1e6;
     double best = 1e30, best_cpu = 1e30;
@@ -68,8 +68,9 @@ int main(int argc, char** argv) {
       best = std::min(best, s);
     }
     const std::string leaf = std::filesystem::path(f).filename().string();
-    if (!only_openmesh) std::printf("%-16s %-9s %8.1f %8.1f %8.2f %9.3f %9.3f %12.1f\n", leaf.c_str(), "patina", mb, mb / best,
-                static_cast<double>(tris) / best / 1e6, best, best_cpu, mb / best_cpu);
+    if (!only_openmesh)
+      std::printf("%-16s %-9s %8.1f %8.1f %8.2f %9.3f %9.3f %12.1f\n", leaf.c_str(), "patina", mb, mb / best,
+                  static_cast<double>(tris) / best / 1e6, best, best_cpu, mb / best_cpu);
     if (!openmesh) continue;
     double om_best = 1e30, om_cpu = 1e30;
     std::size_t om_tris = 0;

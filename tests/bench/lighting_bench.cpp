@@ -27,12 +27,12 @@
 
 #include "generate/generate.h"
 #include "hierarchy/hierarchy.h"
-#include "pipeline.h"
-#include "stages/stages.h"
 #include "ingest/ingest.h"
 #include "lighting/occlusion_transfer.h"
 #include "lighting/spherical_harmonics.h"
+#include "pipeline.h"
 #include "raycast/ray_scene.h"
+#include "stages/stages.h"
 
 using namespace patina::bake;
 using namespace patina::bake::lighting;
@@ -43,9 +43,7 @@ namespace {
 // run would take with the cores to itself.
 double cpuNow() { return double(std::clock()) / CLOCKS_PER_SEC; }
 
-double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 std::string arg(int argc, char** argv, const char* name, const char* fallback) {
   for (int i = 2; i + 1 < argc; ++i) {
@@ -90,11 +88,11 @@ struct BareScene {
     rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                          12, mesh.positions.size() + 1));
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 12, mesh.positions.size() + 1));
     std::memcpy(v, mesh.positions.data(), mesh.positions.size() * 12);
-    auto* t = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                  12, mesh.triangles.size()));
+    auto* t = static_cast<std::uint32_t*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, mesh.triangles.size()));
     std::memcpy(t, mesh.triangles.data(), mesh.triangles.size() * 12);
     rtcCommitGeometry(g);
     rtcAttachGeometry(scene, g);
@@ -110,10 +108,11 @@ struct BareScene {
 template <typename F>
 void onThreads(int threads, F&& body) {
   std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back([&, t] {
-    patina::bake::ScopedFlushDenormals ftz;
-    body(t);
-  });
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back([&, t] {
+      patina::bake::ScopedFlushDenormals ftz;
+      body(t);
+    });
   for (auto& th : pool) th.join();
 }
 
@@ -140,9 +139,15 @@ int speed(int argc, char** argv) {
     pointRays(scene, mesh.positions[i], mesh.normals[i], ids[i], options, tmp);
     for (const Ray& r : tmp) {
       RTCRay x{};
-      x.org_x = r.origin[0]; x.org_y = r.origin[1]; x.org_z = r.origin[2];
-      x.dir_x = r.direction[0]; x.dir_y = r.direction[1]; x.dir_z = r.direction[2];
-      x.tnear = r.tnear; x.tfar = r.tfar; x.mask = 0xFFFFFFFFu;
+      x.org_x = r.origin[0];
+      x.org_y = r.origin[1];
+      x.org_z = r.origin[2];
+      x.dir_x = r.direction[0];
+      x.dir_y = r.direction[1];
+      x.dir_z = r.direction[2];
+      x.tnear = r.tnear;
+      x.tfar = r.tfar;
+      x.mask = 0xFFFFFFFFu;
       rays.push_back(x);
     }
   }
@@ -187,8 +192,8 @@ int speed(int argc, char** argv) {
         }
       } else {
         const double t0 = now();
-        const auto ao = computeAmbientOcclusion(scene, mesh, {std::span(mesh.positions).first(n),
-                                                              std::span(mesh.normals).first(n), ids}, options);
+        const auto ao = computeAmbientOcclusion(
+            scene, mesh, {std::span(mesh.positions).first(n), std::span(mesh.normals).first(n), ids}, options);
         w = now() - t0;
         ao_mean = 0;
         for (float a : ao) ao_mean += a;
@@ -198,7 +203,8 @@ int speed(int argc, char** argv) {
       cpu[method] = std::min(cpu[method], cpuNow() - c0);
     }
   }
-  std::printf("| mesh | vertices | rays/vertex | occluded | bare rtcOccluded1M Mrays/s | bare rtcOccluded1 Mrays/s | AO kernel Mrays/s | kernel / best bare (wall) | kernel / best bare (CPU time) |\n");
+  std::printf(
+      "| mesh | vertices | rays/vertex | occluded | bare rtcOccluded1M Mrays/s | bare rtcOccluded1 Mrays/s | AO kernel Mrays/s | kernel / best bare (wall) | kernel / best bare (CPU time) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   const double m = double(total) / 1e6;
   std::printf("| relief %llu tri | %zu | %d | %.1f%% (AO mean %.3f) | %.2f | %.2f | %.2f | %.0f%% | %.0f%% |\n",
@@ -244,9 +250,15 @@ int stage(int argc, char** argv) {
     pointRays(scene, mesh.positions[i], mesh.normals[i], i, options, tmp);
     for (const Ray& r : tmp) {
       RTCRay x{};
-      x.org_x = r.origin[0]; x.org_y = r.origin[1]; x.org_z = r.origin[2];
-      x.dir_x = r.direction[0]; x.dir_y = r.direction[1]; x.dir_z = r.direction[2];
-      x.tnear = r.tnear; x.tfar = r.tfar; x.mask = 0xFFFFFFFFu;
+      x.org_x = r.origin[0];
+      x.org_y = r.origin[1];
+      x.org_z = r.origin[2];
+      x.dir_x = r.direction[0];
+      x.dir_y = r.direction[1];
+      x.dir_z = r.direction[2];
+      x.tnear = r.tnear;
+      x.tfar = r.tfar;
+      x.mask = 0xFFFFFFFFu;
       rays.push_back(x);
     }
   }
@@ -277,7 +289,8 @@ int stage(int argc, char** argv) {
     stage_cpu = std::min(stage_cpu, cpuNow() - c0);
   }
   const double m = double(rays.size()) / 1e6;
-  std::printf("| mesh | nodes | vertices | rays/vertex | bare rtcOccluded1M Mrays/s | AO stage Mrays/s (whole stage: BVH, collect, trace, scatter) | stage / bare (wall) | stage / bare (CPU time) | stage BVH s |\n");
+  std::printf(
+      "| mesh | nodes | vertices | rays/vertex | bare rtcOccluded1M Mrays/s | AO stage Mrays/s (whole stage: BVH, collect, trace, scatter) | stage / bare (wall) | stage / bare (CPU time) | stage BVH s |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   std::printf("| relief %zu tri | %zu | %zu | %d | %.2f | %.2f | %.0f%% | %.0f%% | %.2f |\n", mesh.triangleCount(),
               state.dag.nodes.size(), n, k, m / bare_wall, m / stage_wall, 100.0 * bare_wall / stage_wall,
@@ -305,11 +318,12 @@ int big(int argc, char** argv) {
   const double c2 = cpuNow();
   double mean = 0;
   for (float a : ao) mean += a;
-  std::printf("| triangles | vertices | rays/vertex | generate s | BVH s (CPU s) | AO s (CPU s) | total BVH+AO s | total CPU s / 2 cores | Mrays/s | AO mean |\n");
+  std::printf(
+      "| triangles | vertices | rays/vertex | generate s | BVH s (CPU s) | AO s (CPU s) | total BVH+AO s | total CPU s / 2 cores | Mrays/s | AO mean |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
-  std::printf("| %zu | %zu | %d | %.1f | %.2f (%.1f) | %.1f (%.1f) | %.1f | %.1f | %.2f | %.3f |\n", mesh.triangleCount(),
-              mesh.vertexCount(), k, t0 - t_gen, t1 - t0, c1 - c0, t2 - t1, c2 - c1, t2 - t0, (c2 - c0) / 2,
-              double(mesh.vertexCount()) * k / (t2 - t1) / 1e6, mean / double(ao.size()));
+  std::printf("| %zu | %zu | %d | %.1f | %.2f (%.1f) | %.1f (%.1f) | %.1f | %.1f | %.2f | %.3f |\n",
+              mesh.triangleCount(), mesh.vertexCount(), k, t0 - t_gen, t1 - t0, c1 - c0, t2 - t1, c2 - c1, t2 - t0,
+              (c2 - c0) / 2, double(mesh.vertexCount()) * k / (t2 - t1) / 1e6, mean / double(ao.size()));
   return 0;
 }
 
@@ -355,13 +369,15 @@ int curves(int argc, char** argv) {
   const Subset s = subsetOf(mesh, subset_size);
   const double scale_up = double(mesh.vertexCount()) / double(s.p.size());
   std::FILE* csv = csv_path.empty() ? nullptr : std::fopen(csv_path.c_str(), "a");
-  std::printf("\n%s: %zu vertices, %zu triangles, BVH %.2f s; errors on %zu vertices vs 4096 rays (other directions)\n\n",
-              name.c_str(), mesh.vertexCount(), mesh.triangleCount(), bvh, s.p.size());
+  std::printf(
+      "\n%s: %zu vertices, %zu triangles, BVH %.2f s; errors on %zu vertices vs 4096 rays (other directions)\n\n",
+      name.c_str(), mesh.vertexCount(), mesh.triangleCount(), bvh, s.p.size());
   TransferOptions options;
   options.seed = 4096;
   options.rays = 4096;
   const auto ref = computeAmbientOcclusion(scene, mesh, {s.p, s.n, s.ids}, options);
-  std::printf("| rays/vertex | RMS error | max error | seconds (subset) | seconds, whole mesh (projected) |\n|---|---|---|---|---|\n");
+  std::printf(
+      "| rays/vertex | RMS error | max error | seconds (subset) | seconds, whole mesh (projected) |\n|---|---|---|---|---|\n");
   for (const int k : {8, 16, 32, 64, 128, 256, 512, 1024}) {
     options.rays = k;
     options.seed = 1;
@@ -394,7 +410,8 @@ int curves(int argc, char** argv) {
     const bool blocked = scene.occluded(o, {float(sun[0]), float(sun[1]), float(sun[2])}, 0, 3e38f);
     exact[i] = blocked ? 0.0f : float(std::max(0.0, d));
   }
-  std::printf("\n| SH order | rays/vertex | RMS error unit sky | RMS error raking light (MC) | RMS truncation error raking light | seconds, whole mesh (projected) |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "\n| SH order | rays/vertex | RMS error unit sky | RMS error raking light (MC) | RMS truncation error raking light | seconds, whole mesh (projected) |\n|---|---|---|---|---|---|\n");
   for (const int order : {1, 2}) {
     const int c = shCoefficientCount(order);
     double ysun[9];
@@ -433,7 +450,8 @@ int curves(int argc, char** argv) {
   }
   // Bounces 0-3 (albedo 0.5, 64 rays): what each bounce adds, and what it costs (the bounce
   // passes run over every full-resolution vertex, measured, not projected).
-  std::printf("\n| bounces | mean irradiance | RMS change vs 3 bounces | seconds, whole mesh (measured full-res passes + projected subset pass) |\n|---|---|---|---|\n");
+  std::printf(
+      "\n| bounces | mean irradiance | RMS change vs 3 bounces | seconds, whole mesh (measured full-res passes + projected subset pass) |\n|---|---|---|---|\n");
   std::vector<std::vector<float>> by_bounce;
   std::vector<double> secs_by_bounce;
   for (int b = 0; b <= 3; ++b) {

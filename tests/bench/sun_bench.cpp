@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
   BakeState state;
   state.inputs = &inputs;
   state.mesh = std::move(ingested).value().mesh;
-  if (state.mesh.normals.size() != state.mesh.positions.size()) state.mesh.normals = lighting::areaWeightedNormals(state.mesh);
+  if (state.mesh.normals.size() != state.mesh.positions.size())
+    state.mesh.normals = lighting::areaWeightedNormals(state.mesh);
   auto dag = buildPatchDag(state.mesh, {});
   if (!dag.isOk()) {
     std::fprintf(stderr, "buildPatchDag: %s\n", dag.status().message().c_str());
@@ -84,8 +85,12 @@ int main(int argc, char** argv) {
       (void)encodeSky(state, StageContext("encodeSky", observer));
       sky_wall = std::min(sky_wall, now() - t1);
     }
-    nlohmann::json row = {{"mesh", "igea"}, {"steps", steps}, {"wallSeconds", best_wall}, {"cpuSeconds", best_cpu},
-                          {"encodeSkyWallSeconds", sky_wall}, {"stage", metrics}};
+    nlohmann::json row = {{"mesh", "igea"},
+                          {"steps", steps},
+                          {"wallSeconds", best_wall},
+                          {"cpuSeconds", best_cpu},
+                          {"encodeSkyWallSeconds", sky_wall},
+                          {"stage", metrics}};
     std::printf("%s\n", row.dump().c_str());
     std::fflush(stdout);
   }

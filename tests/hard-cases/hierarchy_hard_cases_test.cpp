@@ -67,7 +67,8 @@ TEST(HierarchyHardCases, UtmOffsetKeepsSubMillimetrePositions) {
   mesh.origin = world0;
   for (int y = 0; y <= n; ++y)
     for (int x = 0; x <= n; ++x) {
-      Vec3d w{world0[0] + 20.0 * x / n, world0[1] + 20.0 * y / n, world0[2] + 0.4 * std::sin(x * 0.3) * std::cos(y * 0.2)};
+      Vec3d w{world0[0] + 20.0 * x / n, world0[1] + 20.0 * y / n,
+              world0[2] + 0.4 * std::sin(x * 0.3) * std::cos(y * 0.2)};
       world.push_back(w);
       mesh.positions.push_back({float(w[0] - world0[0]), float(w[1] - world0[1]), float(w[2] - world0[2])});
     }
@@ -95,12 +96,14 @@ TEST(HierarchyHardCases, UtmOffsetKeepsSubMillimetrePositions) {
   for (const auto& node : b.model.index["nodes"]) {
     if (node["level"] != 0) continue;
     for (const auto& p : node["patches"]) {
-      auto decoded = testing::decodePatch(b.model.chunks[node["id"].get<std::size_t>()].data() + p["offset"].get<std::size_t>(), p["size"]);
+      auto decoded = testing::decodePatch(
+          b.model.chunks[node["id"].get<std::size_t>()].data() + p["offset"].get<std::size_t>(), p["size"]);
       ASSERT_TRUE(decoded.mesh);
       for (const auto& q : decoded.positions) {
         const auto key = testing::gridKey(b.model.index["grid"], q);
         auto it = vertex_of_cell.find(key);
-        ASSERT_NE(it, vertex_of_cell.end()) << key[0] << " " << key[1] << " " << key[2] << " from " << q[0] << " " << q[1] << " " << q[2];
+        ASSERT_NE(it, vertex_of_cell.end())
+            << key[0] << " " << key[1] << " " << key[2] << " from " << q[0] << " " << q[1] << " " << q[2];
         for (int k = 0; k < 3; ++k)
           worst = std::max(worst, std::abs(origin[k].get<double>() + static_cast<double>(q[k]) - world[it->second][k]));
       }
@@ -132,7 +135,8 @@ TEST(HierarchyHardCases, FlatMeshBuildsCrackFreeWithoutFoldsOrError) {
       const Vec3f& p0 = n.positions[t[0]];
       const Vec3f& p1 = n.positions[t[1]];
       const Vec3f& p2 = n.positions[t[2]];
-      const double z = (double(p1[0]) - p0[0]) * (double(p2[1]) - p0[1]) - (double(p1[1]) - p0[1]) * (double(p2[0]) - p0[0]);
+      const double z =
+          (double(p1[0]) - p0[0]) * (double(p2[1]) - p0[1]) - (double(p1[1]) - p0[1]) * (double(p2[0]) - p0[0]);
       EXPECT_GE(z, 0.0) << "folded triangle in node " << n.id;
       ++coarse;
     }
@@ -151,8 +155,10 @@ TEST(HierarchyHardCases, ThousandsOfTinyComponents) {
     const auto base = static_cast<std::uint32_t>(mesh.positions.size());
     if (i % 2 == 0) {
       mesh.positions.insert(mesh.positions.end(), {{x, y, 0}, {x + 1, y, 0}, {x, y + 1, 0}, {x, y, 1}});
-      mesh.triangles.insert(mesh.triangles.end(), {{base, base + 2, base + 1}, {base, base + 1, base + 3},
-                                                   {base + 1, base + 2, base + 3}, {base, base + 3, base + 2}});
+      mesh.triangles.insert(mesh.triangles.end(), {{base, base + 2, base + 1},
+                                                   {base, base + 1, base + 3},
+                                                   {base + 1, base + 2, base + 3},
+                                                   {base, base + 3, base + 2}});
     } else {
       mesh.positions.insert(mesh.positions.end(), {{x, y, 0}, {x + 1, y, 0}, {x + 1, y + 1, 0.2f}, {x, y + 1, 0}});
       mesh.triangles.insert(mesh.triangles.end(), {{base, base + 1, base + 2}, {base, base + 2, base + 3}});

@@ -4,8 +4,8 @@
 
 #include <gtest/gtest.h>
 
-#include "ingest/ingest.h"
 #include "../unit/ingest/ingest_test_util.h"
+#include "ingest/ingest.h"
 
 namespace patina::bake {
 namespace {

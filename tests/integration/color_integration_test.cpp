@@ -31,7 +31,8 @@ class ColorIntegrationTest : public ::testing::Test {
     // focus, shot_3 with an occluder (synthetic_photos.h).
     const auto relief = patina::bake::color::makeTexturedRelief(72);
     const patina::bake::RayScene scene(relief.mesh);
-    const auto shots = patina::bake::color::orbitShots(relief.mesh, kShots, 200, 150, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
+    const auto shots =
+        patina::bake::color::orbitShots(relief.mesh, kShots, 200, 150, {0, 0, 1}, 50, 2.6, -0.03, 0.0, 3);
     auto rig = patina::bake::color::writePhotoSet(relief, scene, shots, photos_.path(), 2);
     ASSERT_TRUE(rig.isOk()) << rig.status().toString();
     ASSERT_TRUE(patina::bake::writePly(relief.mesh, photos_.path() / "relief.ply").isOk());
@@ -301,8 +302,9 @@ TEST_F(ColorIntegrationTest, aPhotoWithoutACameraFailsTheJobNamingItAndNoReportM
   // Nothing baked yet: there is no report to adjust from.
   auto early = adjust(model, "shot_0.png", {{"weight", 0.5}});
   EXPECT_EQ(early.status, 409) << early.body;
-  EXPECT_EQ(early.json()["error"]["message"],
-            "model " + std::to_string(model) + " has no colour report yet (bake it with effects.color, photos and cameras)");
+  EXPECT_EQ(
+      early.json()["error"]["message"],
+      "model " + std::to_string(model) + " has no colour report yet (bake it with effects.color, photos and cameras)");
   json empty = colorReport(model);
   EXPECT_TRUE(empty["report"].is_null());
   EXPECT_EQ(empty["images"], json::array());
@@ -310,8 +312,9 @@ TEST_F(ColorIntegrationTest, aPhotoWithoutACameraFailsTheJobNamingItAndNoReportM
   const std::int64_t job = uploadScan(model);
   json failed = waitForJob(server_.port(), staff_, job, std::chrono::seconds(60));
   ASSERT_EQ(failed["state"], "failed") << failed.dump();
-  EXPECT_EQ(failed["error"],
-            "bakeColor: cameras.json: no camera for photo stray.png (every photo needs a camera with its file name as image)");
+  EXPECT_EQ(
+      failed["error"],
+      "bakeColor: cameras.json: no camera for photo stray.png (every photo needs a camera with its file name as image)");
   auto m = request(http::verb::get, modelUrl(model));
   EXPECT_TRUE(m.json()["version"].is_null()) << "nothing was published";
 }

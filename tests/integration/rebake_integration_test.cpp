@@ -47,9 +47,10 @@ TEST(RebakeIntegrationTest, aBakeWithOnlyAoRaysChangedReusesTheRestAndPublishesA
                              json{{"name", "relief"}, {"scene", sceneWithAoRays(8)}}.dump(), auth);
   ASSERT_EQ(created.status, 201) << created.body;
   const std::int64_t model = created.json()["id"];
-  auto put = httpRequest(server.port(), http::verb::put, "/api/models/" + std::to_string(model) + "/mesh?filename=relief.ply",
-                         readFile(dir.path() / "relief.ply"),
-                         {{"Authorization", "Bearer " + staff}, {"Content-Type", "application/octet-stream"}});
+  auto put =
+      httpRequest(server.port(), http::verb::put, "/api/models/" + std::to_string(model) + "/mesh?filename=relief.ply",
+                  readFile(dir.path() / "relief.ply"),
+                  {{"Authorization", "Bearer " + staff}, {"Content-Type", "application/octet-stream"}});
   ASSERT_EQ(put.status, 202) << put.body;
   json first = waitForJob(server.port(), staff, put.json()["job"]);
   ASSERT_EQ(first["state"], "done") << first.dump();
@@ -87,7 +88,8 @@ TEST(RebakeIntegrationTest, aBakeWithOnlyAoRaysChangedReusesTheRestAndPublishesA
   bool has_ao = false;
   for (const auto& a : index["attributes"]) has_ao = has_ao || a["name"] == "ao";
   EXPECT_TRUE(has_ao);
-  const std::string base = m.json()["index"].get<std::string>().substr(0, m.json()["index"].get<std::string>().rfind('/') + 1);
+  const std::string base =
+      m.json()["index"].get<std::string>().substr(0, m.json()["index"].get<std::string>().rfind('/') + 1);
   std::uint64_t finest = 0;
   for (const auto& node : index["nodes"]) {
     auto chunk = httpRequest(server.port(), http::verb::get, base + node["url"].get<std::string>(), "", auth);

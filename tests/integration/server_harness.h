@@ -18,9 +18,9 @@
 
 #include <array>
 #include <chrono>
-#include <functional>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -72,8 +72,9 @@ class ServerProcess {
 
   // Starts `patina-server --data DIR --port 0 ARGS...` and waits for its "listening" line.
   void start(const fs::path& data_dir, const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0",
-                                     "--threads", "2", "--web", (data_dir / "web").string()};
+    std::vector<std::string> args = {
+        binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0", "--threads", "2", "--web",
+        (data_dir / "web").string()};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

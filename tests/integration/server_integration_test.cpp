@@ -31,9 +31,13 @@ class ServerIntegrationTest : public ::testing::Test {
   }
 
   void startServer(int workers, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"--workers", std::to_string(workers), "--worker-arg", "--lease-ms",
-                                     "--worker-arg", "1500", "--worker-arg", "--heartbeat-ms", "--worker-arg", "200",
-                                     "--worker-arg", "--poll-ms", "--worker-arg", "100"};
+    std::vector<std::string> args = {"--workers",    std::to_string(workers),
+                                     "--worker-arg", "--lease-ms",
+                                     "--worker-arg", "1500",
+                                     "--worker-arg", "--heartbeat-ms",
+                                     "--worker-arg", "200",
+                                     "--worker-arg", "--poll-ms",
+                                     "--worker-arg", "100"};
     args.insert(args.end(), extra.begin(), extra.end());
     server_.start(dir_.path(), args);
   }
@@ -159,7 +163,9 @@ TEST_F(ServerIntegrationTest, igeaByPutBakesAndEveryChunkDecodesOverHttpAndWebSo
   // The same chunks over the WebSocket, requested with priorities.
   std::int64_t id = 0;
   for (const auto& node : index["nodes"]) {
-    ws.send({{"type", "request"}, {"id", ++id}, {"url", base + node["url"].get<std::string>()},
+    ws.send({{"type", "request"},
+             {"id", ++id},
+             {"url", base + node["url"].get<std::string>()},
              {"priority", static_cast<double>(id)}});
   }
   std::map<std::int64_t, std::string> ws_chunks;
@@ -187,9 +193,9 @@ TEST_F(ServerIntegrationTest, igeaByResumableUploadInterruptedHalfwayResumesAndB
     h["Tus-Resumable"] = "1.0.0";
     return h;
   };
-  auto created = httpRequest(server_.port(), http::verb::post, "/api/uploads", "",
-                             tus({{"Upload-Length", std::to_string(bytes.size())},
-                                  {"Upload-Metadata", "filename aWdlYS5wbHk="}}));
+  auto created =
+      httpRequest(server_.port(), http::verb::post, "/api/uploads", "",
+                  tus({{"Upload-Length", std::to_string(bytes.size())}, {"Upload-Metadata", "filename aWdlYS5wbHk="}}));
   ASSERT_EQ(created.status, 201) << created.body;
   std::string location = created.header("location");
   ASSERT_TRUE(location.starts_with("/api/uploads/"));
@@ -198,7 +204,8 @@ TEST_F(ServerIntegrationTest, igeaByResumableUploadInterruptedHalfwayResumesAndB
   std::size_t half = bytes.size() / 2;
   std::string raw = "PATCH " + location + " HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + staff_ +
                     "\r\nTus-Resumable: 1.0.0\r\nContent-Type: application/offset+octet-stream\r\nUpload-Offset: 0\r\n"
-                    "Content-Length: " + std::to_string(bytes.size()) + "\r\n\r\n" + bytes.substr(0, half);
+                    "Content-Length: " +
+                    std::to_string(bytes.size()) + "\r\n\r\n" + bytes.substr(0, half);
   rawExchange(server_.port(), raw, std::chrono::milliseconds(300));
   std::int64_t offset = -1;
   for (int i = 0; i < 50 && offset != static_cast<std::int64_t>(half); ++i) {
@@ -213,8 +220,9 @@ TEST_F(ServerIntegrationTest, igeaByResumableUploadInterruptedHalfwayResumesAndB
   auto wrong = httpRequest(server_.port(), http::verb::patch, location, bytes.substr(0, 10),
                            tus({{"Upload-Offset", "0"}, {"Content-Type", "application/offset+octet-stream"}}));
   EXPECT_EQ(wrong.status, 409);
-  auto rest = httpRequest(server_.port(), http::verb::patch, location, bytes.substr(half),
-                          tus({{"Upload-Offset", std::to_string(half)}, {"Content-Type", "application/offset+octet-stream"}}));
+  auto rest =
+      httpRequest(server_.port(), http::verb::patch, location, bytes.substr(half),
+                  tus({{"Upload-Offset", std::to_string(half)}, {"Content-Type", "application/offset+octet-stream"}}));
   ASSERT_EQ(rest.status, 204) << rest.body;
   EXPECT_EQ(rest.header("upload-offset"), std::to_string(bytes.size()));
   auto head = httpRequest(server_.port(), http::verb::head, location, "", tus({}));
@@ -282,9 +290,11 @@ TEST_F(ServerIntegrationTest, sigkillServerMidUploadResumesFromItsOffsetAfterRes
   // Send 9 MiB of the body, then kill the server while the PATCH is still open.
   std::size_t sent = 9u << 20;
   std::thread sender([&] {
-    std::string raw = "PATCH " + location + " HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + staff_ +
-                      "\r\nTus-Resumable: 1.0.0\r\nContent-Type: application/offset+octet-stream\r\nUpload-Offset: 0\r\n"
-                      "Content-Length: " + std::to_string(bytes.size()) + "\r\n\r\n" + bytes.substr(0, sent);
+    std::string raw =
+        "PATCH " + location + " HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + staff_ +
+        "\r\nTus-Resumable: 1.0.0\r\nContent-Type: application/offset+octet-stream\r\nUpload-Offset: 0\r\n"
+        "Content-Length: " +
+        std::to_string(bytes.size()) + "\r\n\r\n" + bytes.substr(0, sent);
     rawExchange(server_.port(), raw, std::chrono::milliseconds(3000));
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -296,9 +306,9 @@ TEST_F(ServerIntegrationTest, sigkillServerMidUploadResumesFromItsOffsetAfterRes
   std::int64_t offset = std::stoll(head.header("upload-offset"));
   EXPECT_GE(offset, 4 << 20) << "offsets are recorded at least every 4 MiB";
   EXPECT_LE(offset, static_cast<std::int64_t>(sent));
-  auto rest = httpRequest(server_.port(), http::verb::patch, location, bytes.substr(static_cast<std::size_t>(offset)),
-                          with({{"Upload-Offset", std::to_string(offset)},
-                                {"Content-Type", "application/offset+octet-stream"}}));
+  auto rest = httpRequest(
+      server_.port(), http::verb::patch, location, bytes.substr(static_cast<std::size_t>(offset)),
+      with({{"Upload-Offset", std::to_string(offset)}, {"Content-Type", "application/offset+octet-stream"}}));
   ASSERT_EQ(rest.status, 204) << rest.body;
   auto done = httpRequest(server_.port(), http::verb::head, location, "", tus);
   EXPECT_EQ(done.header("upload-offset"), std::to_string(bytes.size()));
@@ -311,14 +321,15 @@ TEST_F(ServerIntegrationTest, malformedMeshFailsWithTheIngestMessageAndThePrevio
   std::int64_t model = createModel("bunny");
   json first = waitForJob(server_.port(), staff_, putMesh(model, readFile(kBunny), "bunny.obj"));
   ASSERT_EQ(first["state"], "done") << first.dump();
-  std::string index_url = httpRequest(server_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json()["index"];
+  std::string index_url =
+      httpRequest(server_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json()["index"];
 
   const std::string nan_ply =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n";
   std::string truncated = readFile(kIgea).substr(0, 100000);
-  for (const auto& [name, bytes] : std::vector<std::pair<std::string, std::string>>{{"nan.ply", nan_ply},
-                                                                                   {"truncated.ply", truncated}}) {
+  for (const auto& [name, bytes] :
+       std::vector<std::pair<std::string, std::string>>{{"nan.ply", nan_ply}, {"truncated.ply", truncated}}) {
     std::int64_t job = putMesh(model, bytes, name);
     json failed = waitForJob(server_.port(), staff_, job);
     ASSERT_EQ(failed["state"], "failed") << failed.dump();

@@ -26,7 +26,8 @@ constexpr int kClientReceiveBuffer = 64 * 1024;
 // The bytes of node `node`: distinct per node, so a mixed-up reply is caught.
 std::string chunkBytes(int node) {
   std::string s(kChunkBytes, '\0');
-  for (std::size_t i = 0; i < s.size(); ++i) s[i] = static_cast<char>((i * 131 + static_cast<std::size_t>(node) * 7919) >> 3);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    s[i] = static_cast<char>((i * 131 + static_cast<std::size_t>(node) * 7919) >> 3);
   s[0] = static_cast<char>(node);
   return s;
 }

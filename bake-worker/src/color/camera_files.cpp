@@ -41,13 +41,14 @@ protocol::StatusOr<protocol::CameraRig> loadCameraRig(const fs::path& cameras, c
   if (name.empty() ? fs::exists(dir / "bundle.out", ec) : name == "bundle.out") {
     PATINA_ASSIGN_OR_RETURN(std::string bundle, readText(dir / "bundle.out"));
     PATINA_ASSIGN_OR_RETURN(std::string list, readText(dir / "list.txt"));
-    return protocol::parseBundlerCameras(bundle, list, [&](std::string_view image) -> std::optional<std::array<int, 2>> {
-      protocol::Camera probe;
-      probe.image = std::string(image);
-      auto size = readPhotoSize(photoPath(photos_dir, probe));
-      if (!size.isOk()) return std::nullopt;
-      return *size;
-    });
+    return protocol::parseBundlerCameras(bundle, list,
+                                         [&](std::string_view image) -> std::optional<std::array<int, 2>> {
+                                           protocol::Camera probe;
+                                           probe.image = std::string(image);
+                                           auto size = readPhotoSize(photoPath(photos_dir, probe));
+                                           if (!size.isOk()) return std::nullopt;
+                                           return *size;
+                                         });
   }
   if (name.empty() ? fs::exists(dir / "images.txt", ec) : (name == "images.txt" || name == "cameras.txt")) {
     PATINA_ASSIGN_OR_RETURN(std::string cameras_txt, readText(dir / "cameras.txt"));

@@ -66,8 +66,11 @@ nlohmann::json ColorCorrection::toJson() const {
   const char* names[] = {"proposed", "regularised", "refused"};
   nlohmann::json m = nlohmann::json::array();
   for (int r = 0; r < 4; ++r) m.push_back({matrix[r * 4], matrix[r * 4 + 1], matrix[r * 4 + 2], matrix[r * 4 + 3]});
-  nlohmann::json out = {{"status", names[static_cast<int>(kind)]}, {"space", "XYZ"}, {"matrix", m},
-                        {"conditionNumber", std::isfinite(condition) ? nlohmann::json(condition) : nlohmann::json(nullptr)}};
+  nlohmann::json out = {
+      {"status", names[static_cast<int>(kind)]},
+      {"space", "XYZ"},
+      {"matrix", m},
+      {"conditionNumber", std::isfinite(condition) ? nlohmann::json(condition) : nlohmann::json(nullptr)}};
   if (ridge > 0) out["ridge"] = ridge;
   if (!reason.empty()) out["reason"] = reason;
   return out;

@@ -20,17 +20,17 @@
 
 namespace patina::bake::color {
 
-inline constexpr double kWellConditioned = 100.0;    // proposed as fitted below this
-inline constexpr double kMaxRegularised = 1e8;       // refused above this
+inline constexpr double kWellConditioned = 100.0;  // proposed as fitted below this
+inline constexpr double kMaxRegularised = 1e8;     // refused above this
 inline constexpr std::size_t kMinCorrectionSamples = 16;
 
 struct ColorCorrection {
   enum class Kind { kProposed, kRegularised, kRefused };
   Kind kind = Kind::kRefused;
   std::array<double, 16> matrix{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // row-major, XYZ
-  double condition = 0;          // of the centred weighted design matrix
-  double ridge = 0;              // lambda used (0 when not regularised)
-  std::string reason;            // why regularised or refused
+  double condition = 0;  // of the centred weighted design matrix
+  double ridge = 0;      // lambda used (0 when not regularised)
+  std::string reason;    // why regularised or refused
   nlohmann::json toJson() const;
 };
 

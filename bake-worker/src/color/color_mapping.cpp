@@ -6,8 +6,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <future>
+#include <limits>
 #include <mutex>
 
 namespace patina::bake::color {
@@ -34,7 +34,7 @@ class HeapReuseScope {
   }
   ~HeapReuseScope() {
     if (depth_.fetch_sub(1) == 1) {
-      mallopt(M_MMAP_MAX, 65536);            // glibc's defaults
+      mallopt(M_MMAP_MAX, 65536);  // glibc's defaults
       mallopt(M_TRIM_THRESHOLD, 128 * 1024);
       malloc_trim(0);
     }
@@ -62,8 +62,8 @@ struct Projection {
 };
 
 struct TileGroups {
-  std::vector<std::uint32_t> tile;    // tile index per group
-  std::vector<std::size_t> begin;     // group g: points[begin[g] .. begin[g + 1])
+  std::vector<std::uint32_t> tile;  // tile index per group
+  std::vector<std::size_t> begin;   // group g: points[begin[g] .. begin[g + 1])
   std::vector<std::uint32_t> points;
   std::vector<Projection> projections;  // of points[j], computed once
 };
@@ -234,11 +234,15 @@ double nearestDepth(std::span<const Vec3f> positions, const std::vector<MeshCame
 }  // namespace
 
 nlohmann::json ImageQuality::toJson() const {
-  nlohmann::json out = {{"image", image},           {"points", points},
-          {"meanWeight", mean_weight}, {"minWeight", min_weight},
-          {"maxWeight", max_weight},   {"weightScale", weight_scale},
-          {"coherenceDeltaE", coherence}, {"flagged", flagged},
-          {"seconds", seconds}};
+  nlohmann::json out = {{"image", image},
+                        {"points", points},
+                        {"meanWeight", mean_weight},
+                        {"minWeight", min_weight},
+                        {"maxWeight", max_weight},
+                        {"weightScale", weight_scale},
+                        {"coherenceDeltaE", coherence},
+                        {"flagged", flagged},
+                        {"seconds", seconds}};
   if (correction) out["correction"] = correction->toJson();
   return out;
 }
@@ -263,8 +267,7 @@ nlohmann::json ColorMapping::toJson() const {
 }
 
 protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec3d& origin,
-                                                std::span<const Vec3f> positions,
-                                                std::span<const Vec3f> normals,
+                                                std::span<const Vec3f> positions, std::span<const Vec3f> normals,
                                                 const std::vector<ColorPhoto>& photos,
                                                 const ColorMappingOptions& options) {
   const HeapReuseScope heap_reuse;
@@ -293,8 +296,8 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     const int w = camera.width(), h = camera.height();
     const double f = 0.5 * (camera.fx() + camera.fy());
     const int tiles_x = store.tilesX(k);
-    const TileGroups groups = groupByTile(camera, positions, normals, tile_size, tiles_x,
-                                          (h + tile_size - 1) / tile_size, options.threads);
+    const TileGroups groups =
+        groupByTile(camera, positions, normals, tile_size, tiles_x, (h + tile_size - 1) / tile_size, options.threads);
     auto run = [&](std::size_t g0, std::size_t g1) {
       for (std::size_t g = g0; g < g1; ++g) {
         const int tx = static_cast<int>(groups.tile[g] % static_cast<std::uint32_t>(tiles_x));
@@ -368,11 +371,10 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
     if (!decoded.image.isOk()) return decoded.image.status();
     PhotoImage image = std::move(*decoded.image);
     if (image.width != photo.camera.width || image.height != photo.camera.height) {
-      return protocol::invalidArgument(
-          photo.file.filename().string() + ": photo is " + std::to_string(image.width) + "x" +
-          std::to_string(image.height) + " but camera " + std::to_string(k) + " (" +
-          photo.camera.image + ") is " + std::to_string(photo.camera.width) + "x" +
-          std::to_string(photo.camera.height));
+      return protocol::invalidArgument(photo.file.filename().string() + ": photo is " + std::to_string(image.width) +
+                                       "x" + std::to_string(image.height) + " but camera " + std::to_string(k) + " (" +
+                                       photo.camera.image + ") is " + std::to_string(photo.camera.width) + "x" +
+                                       std::to_string(photo.camera.height));
     }
     {  // the maps live only until they are packed
       auto t_phase = Clock::now();
@@ -380,14 +382,15 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
       result.seconds_raycast += secondsSince(t_phase);
       // Only the photo pixels a mask can read: near the surface, within the focus window.
       t_phase = Clock::now();
-      const bool focus = std::find(options.masks.masks.begin(), options.masks.masks.end(), protocol::ColorMask::kFocus) !=
-                         options.masks.masks.end();
+      const bool focus = std::find(options.masks.masks.begin(), options.masks.masks.end(),
+                                   protocol::ColorMask::kFocus) != options.masks.masks.end();
       const int margin = focus ? focusRadius(options.masks, camera.width(), camera.height()) + 1 : 1;
       const UndistortedPhoto undistorted = undistortPhoto(image, camera, options.threads, &maps, margin);
       image = PhotoImage{};  // release the decoded photo early
       result.seconds_undistort += secondsSince(t_phase);
       t_phase = Clock::now();
-      const std::vector<double> weights = computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
+      const std::vector<double> weights =
+          computeWeightMap(maps, undistorted, result.z_near, options.masks, options.threads);
       result.seconds_weights += secondsSince(t_phase);
       t_phase = Clock::now();
       PATINA_RETURN_IF_ERROR(store.addImage(k, maps, undistorted, weights, photo.weight_scale, options.threads));

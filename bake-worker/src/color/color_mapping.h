@@ -72,35 +72,35 @@ struct ColorMappingOptions {
 
 struct ImageQuality {
   std::string image;
-  std::uint64_t points = 0;          // points this image contributes to (weight > 0)
+  std::uint64_t points = 0;                                // points this image contributes to (weight > 0)
   double mean_weight = 0, min_weight = 0, max_weight = 0;  // over those samples
   double weight_scale = 1.0;
-  double coherence = 0;              // weighted mean ΔE*ab, image sample vs blended colour
+  double coherence = 0;  // weighted mean ΔE*ab, image sample vs blended colour
   bool flagged = false;
   // For a flagged image: the proposed correction toward the blended colours (§3.6), with its
   // condition number; never applied by the bake itself.
   std::optional<ColorCorrection> correction;
-  double seconds = 0;                // decode + maps + masks + projection of this image
+  double seconds = 0;  // decode + maps + masks + projection of this image
   nlohmann::json toJson() const;
 };
 
 struct ColorMapping {
-  std::vector<Rgb> colors;                // linear RGB per point; {0,0,0} where uncovered
-  std::vector<std::uint8_t> coverage;     // contributing images per point (<= 255); 0 = no data
-  std::vector<ImageQuality> images;       // one per photo, in input order
+  std::vector<Rgb> colors;             // linear RGB per point; {0,0,0} where uncovered
+  std::vector<std::uint8_t> coverage;  // contributing images per point (<= 255); 0 = no data
+  std::vector<ImageQuality> images;    // one per photo, in input order
   std::uint64_t covered_points = 0;
-  double seconds_masks = 0;               // decode, undistort, depth/angle maps, weight masks:
-  double seconds_decode = 0;              //   of which waiting for photo decoding,
-  double seconds_undistort = 0;           //   resampling through the lens model,
-  double seconds_raycast = 0;             //   depth/angle maps (Embree),
-  double seconds_weights = 0;             //   border/focus/stencil masks and their product,
-  double seconds_pack = 0;                //   packing them into tiles
-  double seconds_decode_work = 0;         // decoding itself (a background thread: overlaps the rest)
-  double seconds_blend = 0;               // projection, visibility, sampling, accumulation
+  double seconds_masks = 0;        // decode, undistort, depth/angle maps, weight masks:
+  double seconds_decode = 0;       //   of which waiting for photo decoding,
+  double seconds_undistort = 0;    //   resampling through the lens model,
+  double seconds_raycast = 0;      //   depth/angle maps (Embree),
+  double seconds_weights = 0;      //   border/focus/stencil masks and their product,
+  double seconds_pack = 0;         //   packing them into tiles
+  double seconds_decode_work = 0;  // decoding itself (a background thread: overlaps the rest)
+  double seconds_blend = 0;        // projection, visibility, sampling, accumulation
   double seconds_report = 0;
-  double z_near = 0;                      // nearest depth over the image set (depth mask)
-  PackedViewStats cache;                  // the packed tiles' LRU: hits, misses, evictions, spills
-  nlohmann::json toJson() const;          // stage metrics (no per-point data)
+  double z_near = 0;              // nearest depth over the image set (depth mask)
+  PackedViewStats cache;          // the packed tiles' LRU: hits, misses, evictions, spills
+  nlohmann::json toJson() const;  // stage metrics (no per-point data)
 };
 
 // Maps the photos onto the points (mesh frame: positions relative to `origin`, the same frame
@@ -108,8 +108,7 @@ struct ColorMapping {
 // an error naming both (kInvalidArgument); unreadable photos keep their readPhoto() status.
 // Returns kFailedPrecondition("bake cancelled") when options.cancelled() says so.
 protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec3d& origin,
-                                                std::span<const Vec3f> positions,
-                                                std::span<const Vec3f> normals,
+                                                std::span<const Vec3f> positions, std::span<const Vec3f> normals,
                                                 const std::vector<ColorPhoto>& photos,
                                                 const ColorMappingOptions& options);
 

@@ -7,11 +7,11 @@
 
 namespace patina::bake::color {
 
-using Rgb = std::array<float, 3>;    // linear RGB, nominally [0, 1]
-using Lab = std::array<double, 3>;   // CIELAB, L* in [0, 100]
+using Rgb = std::array<float, 3>;   // linear RGB, nominally [0, 1]
+using Lab = std::array<double, 3>;  // CIELAB, L* in [0, 100]
 
-float srgbToLinear(float encoded);   // IEC 61966-2-1 transfer function, input in [0, 1]
-float linearToSrgb(float linear);    // inverse, output clamped to [0, 1]
+float srgbToLinear(float encoded);  // IEC 61966-2-1 transfer function, input in [0, 1]
+float linearToSrgb(float linear);   // inverse, output clamped to [0, 1]
 std::uint8_t linearToSrgb8(float linear);
 float srgb8ToLinear(std::uint8_t encoded);  // table lookup
 

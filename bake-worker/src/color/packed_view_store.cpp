@@ -22,11 +22,16 @@ std::atomic<std::uint64_t> g_store_counter{0};
 }  // namespace
 
 nlohmann::json PackedViewStats::toJson() const {
-  return {{"limitBytes", limit_bytes},   {"tiles", tiles},
-          {"emptyTiles", empty_tiles},   {"hits", hits},
-          {"misses", misses},            {"evictions", evictions},
-          {"tilesWritten", tiles_written}, {"bytesWritten", bytes_written},
-          {"bytesRead", bytes_read},     {"peakResidentBytes", peak_resident_bytes}};
+  return {{"limitBytes", limit_bytes},
+          {"tiles", tiles},
+          {"emptyTiles", empty_tiles},
+          {"hits", hits},
+          {"misses", misses},
+          {"evictions", evictions},
+          {"tilesWritten", tiles_written},
+          {"bytesWritten", bytes_written},
+          {"bytesRead", bytes_read},
+          {"peakResidentBytes", peak_resident_bytes}};
 }
 
 PackedViewStore::PackedViewStore(const std::filesystem::path& parent, std::size_t limit_bytes, int tile_size,
@@ -155,7 +160,8 @@ bool PackedViewStore::spillLocked(std::uint64_t key, const PackedTile& tile) {
   const char* bytes = reinterpret_cast<const char*>(tile.pixels.data());
   std::size_t done = 0;
   while (done < tile.bytes()) {
-    const ssize_t n = ::pwrite(image.fd, bytes + done, tile.bytes() - done, image.size + static_cast<std::int64_t>(done));
+    const ssize_t n =
+        ::pwrite(image.fd, bytes + done, tile.bytes() - done, image.size + static_cast<std::int64_t>(done));
     if (n <= 0) {
       if (n < 0 && errno == EINTR) continue;
       if (io_error_.empty()) io_error_ = file.string() + ": cannot write a tile (" + std::strerror(errno) + ")";
@@ -173,7 +179,8 @@ bool PackedViewStore::spillLocked(std::uint64_t key, const PackedTile& tile) {
 std::shared_ptr<const PackedTile> PackedViewStore::tile(std::size_t index, int tx, int ty) {
   Image& image = images_[index];
   if (tx < 0 || ty < 0 || tx >= image.tiles_x || ty >= image.tiles_y) return nullptr;
-  const std::size_t k = static_cast<std::size_t>(ty) * static_cast<std::size_t>(image.tiles_x) + static_cast<std::size_t>(tx);
+  const std::size_t k =
+      static_cast<std::size_t>(ty) * static_cast<std::size_t>(image.tiles_x) + static_cast<std::size_t>(tx);
   if (!image.stored[k]) return nullptr;
   const std::uint64_t key = keyOf(index, k);
   std::lock_guard<std::mutex> lock(mutex_);
@@ -184,7 +191,8 @@ std::shared_ptr<const PackedTile> PackedViewStore::tile(std::size_t index, int t
   }
   ++stats_.misses;
   if (image.offset[k] < 0 || image.fd < 0) {
-    if (io_error_.empty()) io_error_ = "packed image " + std::to_string(index) + ": tile " + std::to_string(k) + " was lost";
+    if (io_error_.empty())
+      io_error_ = "packed image " + std::to_string(index) + ": tile " + std::to_string(k) + " was lost";
     return nullptr;
   }
   auto tile = std::make_shared<PackedTile>();
@@ -197,7 +205,8 @@ std::shared_ptr<const PackedTile> PackedViewStore::tile(std::size_t index, int t
   char* bytes = reinterpret_cast<char*>(tile->pixels.data());
   std::size_t done = 0;
   while (done < tile->bytes()) {
-    const ssize_t n = ::pread(image.fd, bytes + done, tile->bytes() - done, image.offset[k] + static_cast<std::int64_t>(done));
+    const ssize_t n =
+        ::pread(image.fd, bytes + done, tile->bytes() - done, image.offset[k] + static_cast<std::int64_t>(done));
     if (n <= 0) {
       if (n < 0 && errno == EINTR) continue;
       if (io_error_.empty()) {

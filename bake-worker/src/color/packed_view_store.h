@@ -39,27 +39,28 @@ namespace patina::bake::color {
 // survive flush-to-zero; weight() undoes the scaling in double.
 struct PackedPixel {
   float rgb[3];
-  float depth;           // camera z, +inf where the ray missed
-  float scaled_weight;   // weight * 2^100
+  float depth;          // camera z, +inf where the ray missed
+  float scaled_weight;  // weight * 2^100
   double weight() const { return static_cast<double>(scaled_weight) * 0x1p-100; }
   static float scaleWeight(double w) { return static_cast<float>(w * 0x1p100); }
 };
 static_assert(sizeof(PackedPixel) == 20, "packed pixels are written to disk as they are");
 
 struct PackedTile {
-  int x0 = 0, y0 = 0;        // image pixel of the tile's first pixel
-  int width = 0, height = 0; // stored pixels, apron included
+  int x0 = 0, y0 = 0;         // image pixel of the tile's first pixel
+  int width = 0, height = 0;  // stored pixels, apron included
   std::vector<PackedPixel> pixels;
   const PackedPixel& at(int x, int y) const {  // image coordinates
-    return pixels[static_cast<std::size_t>(y - y0) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x - x0)];
+    return pixels[static_cast<std::size_t>(y - y0) * static_cast<std::size_t>(width) +
+                  static_cast<std::size_t>(x - x0)];
   }
   std::size_t bytes() const { return pixels.size() * sizeof(PackedPixel); }
 };
 
 struct PackedViewStats {
   std::uint64_t limit_bytes = 0;
-  std::uint64_t tiles = 0;          // tiles packed (with surface)
-  std::uint64_t empty_tiles = 0;    // tiles without surface, never stored
+  std::uint64_t tiles = 0;        // tiles packed (with surface)
+  std::uint64_t empty_tiles = 0;  // tiles without surface, never stored
   std::uint64_t hits = 0, misses = 0, evictions = 0;
   std::uint64_t tiles_written = 0;  // spilled to the packed files on eviction
   std::uint64_t bytes_written = 0, bytes_read = 0;
@@ -101,8 +102,8 @@ class PackedViewStore {
   };
   struct Image {
     int tiles_x = 0, tiles_y = 0;
-    std::vector<std::int64_t> offset;  // file offset of each tile, -1 = not on disk
-    std::vector<std::uint8_t> stored;  // 1 = the tile has surface (in cache or on disk)
+    std::vector<std::int64_t> offset;       // file offset of each tile, -1 = not on disk
+    std::vector<std::uint8_t> stored;       // 1 = the tile has surface (in cache or on disk)
     std::vector<std::array<int, 4>> shape;  // x0, y0, width, height of each stored tile
     int fd = -1;
     std::int64_t size = 0;

@@ -45,9 +45,9 @@ protocol::StatusOr<PhotoImage> readPhoto(const std::filesystem::path& file, std:
   // through ImageBuf (float decode, reorientation).
   if (auto in = OIIO::ImageInput::open(file.string(), &config)) {
     const OIIO::ImageSpec& spec = in->spec();
-    const bool simple = spec.format.basetype == OIIO::TypeDesc::UINT8 && spec.get_int_attribute("Orientation", 1) == 1 &&
-                        spec.width >= 1 && spec.height >= 1 && spec.nchannels >= 1 && spec.nchannels <= 4 &&
-                        spec.depth <= 1;
+    const bool simple = spec.format.basetype == OIIO::TypeDesc::UINT8 &&
+                        spec.get_int_attribute("Orientation", 1) == 1 && spec.width >= 1 && spec.height >= 1 &&
+                        spec.nchannels >= 1 && spec.nchannels <= 4 && spec.depth <= 1;
     if (simple) {
       if (static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) > max_pixels) {
         return protocol::invalidArgument(file.string() + ": image is " + std::to_string(spec.width) + "x" +
@@ -62,7 +62,8 @@ protocol::StatusOr<PhotoImage> readPhoto(const std::filesystem::path& file, std:
       if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, codes.data())) {
         return protocol::invalidArgument(file.string() + ": cannot decode (" + in->geterror() + ")");
       }
-      const int alpha_channel = spec.alpha_channel >= 0 ? spec.alpha_channel : (channels == 4 ? 3 : (channels == 2 ? 1 : -1));
+      const int alpha_channel =
+          spec.alpha_channel >= 0 ? spec.alpha_channel : (channels == 4 ? 3 : (channels == 2 ? 1 : -1));
       photo.rgb.resize(photo.pixelCount() * 3);
       if (alpha_channel >= 0) photo.alpha.resize(photo.pixelCount());
       const bool grey = channels < 3;
@@ -104,7 +105,8 @@ protocol::StatusOr<PhotoImage> readPhoto(const std::filesystem::path& file, std:
   const bool linear = header.format.basetype == OIIO::TypeDesc::FLOAT ||
                       header.format.basetype == OIIO::TypeDesc::HALF ||
                       header.format.basetype == OIIO::TypeDesc::DOUBLE;
-  const int alpha_channel = spec.alpha_channel >= 0 ? spec.alpha_channel : (channels == 4 ? 3 : (channels == 2 ? 1 : -1));
+  const int alpha_channel =
+      spec.alpha_channel >= 0 ? spec.alpha_channel : (channels == 4 ? 3 : (channels == 2 ? 1 : -1));
   PhotoImage photo;
   photo.width = spec.width;
   photo.height = spec.height;
@@ -147,8 +149,7 @@ protocol::Status writePhoto(const PhotoImage& photo, const std::filesystem::path
     spec.alpha_channel = 3;
     spec.attribute("oiio:UnassociatedAlpha", 1);  // our colour is not premultiplied
   }
-  if (!out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) ||
-      !out->close()) {
+  if (!out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()) || !out->close()) {
     return protocol::ioError(file.string() + ": cannot write (" + out->geterror() + ")");
   }
   return protocol::Status::ok();

@@ -29,8 +29,8 @@ Vec3f normalized(const Vec3f& a) {
 void computeNormals(Mesh& mesh) {
   mesh.normals.assign(mesh.positions.size(), Vec3f{0, 0, 0});
   for (const Triangle& t : mesh.triangles) {
-    const Vec3f n = cross(sub(mesh.positions[t[1]], mesh.positions[t[0]]),
-                          sub(mesh.positions[t[2]], mesh.positions[t[0]]));
+    const Vec3f n =
+        cross(sub(mesh.positions[t[1]], mesh.positions[t[0]]), sub(mesh.positions[t[2]], mesh.positions[t[0]]));
     for (std::uint32_t v : t) {
       for (int c = 0; c < 3; ++c) mesh.normals[v][c] += n[c];
     }
@@ -50,7 +50,10 @@ Rgb sampleTexture(const PhotoImage& texture, float s, float t) {
   Rgb out;
   for (int c = 0; c < 3; ++c) {
     auto at = [&](int x, int y) {
-      return texture.rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(texture.width) + static_cast<std::size_t>(x)) * 3 + static_cast<std::size_t>(c)];
+      return texture
+          .rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(texture.width) + static_cast<std::size_t>(x)) *
+                   3 +
+               static_cast<std::size_t>(c)];
     };
     const float top = at(x0, y0) + ax * (at(x1, y0) - at(x0, y0));
     const float bottom = at(x0, y1) + ax * (at(x1, y1) - at(x0, y1));
@@ -70,13 +73,15 @@ void gaussianBlur(std::vector<float>& rgb, int width, int height, double sigma) 
   for (float& k : kernel) k /= total;
   std::vector<float> tmp(rgb.size());
   auto idx = [width](int x, int y, int c) {
-    return (static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)) * 3 + static_cast<std::size_t>(c);
+    return (static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)) * 3 +
+           static_cast<std::size_t>(c);
   };
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
       for (int c = 0; c < 3; ++c) {
         float s = 0;
-        for (int i = -radius; i <= radius; ++i) s += kernel[static_cast<std::size_t>(i + radius)] * rgb[idx(std::clamp(x + i, 0, width - 1), y, c)];
+        for (int i = -radius; i <= radius; ++i)
+          s += kernel[static_cast<std::size_t>(i + radius)] * rgb[idx(std::clamp(x + i, 0, width - 1), y, c)];
         tmp[idx(x, y, c)] = s;
       }
     }
@@ -85,7 +90,8 @@ void gaussianBlur(std::vector<float>& rgb, int width, int height, double sigma) 
     for (int x = 0; x < width; ++x) {
       for (int c = 0; c < 3; ++c) {
         float s = 0;
-        for (int i = -radius; i <= radius; ++i) s += kernel[static_cast<std::size_t>(i + radius)] * tmp[idx(x, std::clamp(y + i, 0, height - 1), c)];
+        for (int i = -radius; i <= radius; ++i)
+          s += kernel[static_cast<std::size_t>(i + radius)] * tmp[idx(x, std::clamp(y + i, 0, height - 1), c)];
         rgb[idx(x, y, c)] = s;
       }
     }
@@ -143,7 +149,8 @@ protocol::StatusOr<TexturedMesh> loadTexturedObj(const std::filesystem::path& ob
       std::string a, b;
       s >> a >> b;
       std::array<float, 2> uv;
-      if (!parseFloat(a, uv[0]) || !parseFloat(b, uv[1])) return protocol::invalidArgument(at + ": bad texture coordinate");
+      if (!parseFloat(a, uv[0]) || !parseFloat(b, uv[1]))
+        return protocol::invalidArgument(at + ": bad texture coordinate");
       uvs.push_back(uv);
     } else if (tag == "f") {
       std::vector<std::pair<std::uint32_t, int>> corners;
@@ -151,10 +158,13 @@ protocol::StatusOr<TexturedMesh> loadTexturedObj(const std::filesystem::path& ob
       while (s >> corner) {
         const std::size_t slash = corner.find('/');
         long long vi = 0, ti = 0;
-        auto r1 = std::from_chars(corner.data(), corner.data() + (slash == std::string::npos ? corner.size() : slash), vi);
-        if (r1.ec != std::errc() || slash == std::string::npos) return protocol::invalidArgument(at + ": face corner needs v/vt");
+        auto r1 =
+            std::from_chars(corner.data(), corner.data() + (slash == std::string::npos ? corner.size() : slash), vi);
+        if (r1.ec != std::errc() || slash == std::string::npos)
+          return protocol::invalidArgument(at + ": face corner needs v/vt");
         const std::size_t end = corner.find('/', slash + 1);
-        auto r2 = std::from_chars(corner.data() + slash + 1, corner.data() + (end == std::string::npos ? corner.size() : end), ti);
+        auto r2 = std::from_chars(corner.data() + slash + 1,
+                                  corner.data() + (end == std::string::npos ? corner.size() : end), ti);
         if (r2.ec != std::errc()) return protocol::invalidArgument(at + ": face corner needs v/vt");
         vi = vi < 0 ? static_cast<long long>(out.mesh.positions.size()) + vi : vi - 1;
         ti = ti < 0 ? static_cast<long long>(uvs.size()) + ti : ti - 1;
@@ -187,7 +197,8 @@ protocol::StatusOr<TexturedMesh> loadTexturedObj(const std::filesystem::path& ob
 }
 
 Rgb reliefAlbedo(float x, float y) {
-  const bool odd = (static_cast<int>(std::floor((x + 0.5f) * 6)) + static_cast<int>(std::floor((y + 0.5f) * 6))) % 2 != 0;
+  const bool odd =
+      (static_cast<int>(std::floor((x + 0.5f) * 6)) + static_cast<int>(std::floor((y + 0.5f) * 6))) % 2 != 0;
   const Rgb base = odd ? Rgb{0.55f, 0.25f, 0.10f} : Rgb{0.10f, 0.30f, 0.50f};
   const float shade = 0.75f + 0.25f * std::sin(9.0f * x + 3.0f * y);
   return {base[0] * shade, base[1] * shade, base[2] * shade};
@@ -219,8 +230,7 @@ TexturedMesh makeTexturedRelief(int side) {
 }
 
 std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, int height, const Vec3f& up_axis,
-                                      double elevation_deg, double distance, double k1, double k2,
-                                      std::uint64_t seed) {
+                                      double elevation_deg, double distance, double k1, double k2, std::uint64_t seed) {
   Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
   Vec3f hi{-lo[0], -lo[1], -lo[2]};
   for (const Vec3f& p : mesh.positions) {
@@ -269,8 +279,8 @@ std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, in
       cam.translation[static_cast<std::size_t>(r)] =
           -(cam.rotation[3 * r] * eye[0] + cam.rotation[3 * r + 1] * eye[1] + cam.rotation[3 * r + 2] * eye[2]);
     }
-    const Vec3f light_dir = normalized(Vec3f{static_cast<float>(jitter(rng)), static_cast<float>(jitter(rng)),
-                                             static_cast<float>(jitter(rng))});
+    const Vec3f light_dir = normalized(
+        Vec3f{static_cast<float>(jitter(rng)), static_cast<float>(jitter(rng)), static_cast<float>(jitter(rng))});
     shot.light = light_dir;
     shot.seed = seed * 1000 + static_cast<std::uint64_t>(i);
     if (i == 1) {

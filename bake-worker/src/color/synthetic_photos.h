@@ -22,10 +22,10 @@
 namespace patina::bake::color {
 
 struct TexturedMesh {
-  Mesh mesh;                                   // with unit vertex normals
-  std::vector<std::array<float, 2>> corner_uv; // 3 per triangle; empty for a procedural texture
-  PhotoImage texture;                          // linear; empty for a procedural texture
-  std::vector<Rgb> truth;                      // ground-truth albedo per vertex (linear)
+  Mesh mesh;                                    // with unit vertex normals
+  std::vector<std::array<float, 2>> corner_uv;  // 3 per triangle; empty for a procedural texture
+  PhotoImage texture;                           // linear; empty for a procedural texture
+  std::vector<Rgb> truth;                       // ground-truth albedo per vertex (linear)
 
   // Albedo at barycentric (u, v) of `triangle` (the RayHit convention).
   Rgb albedo(std::uint32_t triangle, float u, float v) const;
@@ -44,29 +44,27 @@ Rgb reliefAlbedo(float x, float y);
 
 struct SyntheticShot {
   protocol::Camera camera;
-  double exposure = 1.0;                       // multiplies linear colour
-  Rgb white_balance{1, 1, 1};                  // per-channel gain
-  double blur_sigma = 0;                       // Gaussian blur in pixels (out of focus)
-  bool occluder = false;                       // a sphere in front of the object, alpha = 0 there
-  Vec3f light{0, 0, 1};                        // shading 1 + light_strength * (n . light)
+  double exposure = 1.0;       // multiplies linear colour
+  Rgb white_balance{1, 1, 1};  // per-channel gain
+  double blur_sigma = 0;       // Gaussian blur in pixels (out of focus)
+  bool occluder = false;       // a sphere in front of the object, alpha = 0 there
+  Vec3f light{0, 0, 1};        // shading 1 + light_strength * (n . light)
   double light_strength = 0.1;
-  double noise_sigma = 0.01;                   // Gaussian, in sRGB units, before 8-bit rounding
+  double noise_sigma = 0.01;  // Gaussian, in sRGB units, before 8-bit rounding
   std::uint64_t seed = 1;
-  int supersample = 2;                         // rays per pixel side (2: 2x2 samples per pixel)
+  int supersample = 2;  // rays per pixel side (2: 2x2 samples per pixel)
 };
 
 // `count` (>= 4) cameras orbiting the mesh's bounding sphere at `distance` radii, looking at
 // its centre with `up` as the world up axis, elevations alternating around `elevation_deg`,
 // with radial distortion (k1, k2). Shot 1 is exposure/white-balance biased, shot 2 out of
 // focus, shot 3 has an occluder; every shot gets its own light direction and noise seed.
-std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, int height,
-                                      const Vec3f& up, double elevation_deg, double distance,
-                                      double k1, double k2, std::uint64_t seed);
+std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, int height, const Vec3f& up,
+                                      double elevation_deg, double distance, double k1, double k2, std::uint64_t seed);
 
 // Renders one shot (supersample x supersample rays per pixel through the distorted camera). Alpha is present only for
 // a shot with an occluder.
-PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot,
-                      int threads);
+PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot, int threads);
 
 // Renders every shot into `dir` as shot_<i>.png and writes `dir`/cameras.json (Patina JSON);
 // returns the rig written.

@@ -12,18 +12,17 @@ void parallelFor(std::size_t n, int threads, const std::function<void(std::size_
   // At least 64 items per thread; about 256 chunks, so that expensive regions (rows that hit
   // the model) spread over the threads. The chunks depend on n alone (bake::parallelFor).
   ParallelOptions options;
-  options.threads = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(resolveThreads(threads)),
-                                                           std::max<std::size_t>(1, n / 64)));
+  options.threads = static_cast<int>(
+      std::min<std::size_t>(static_cast<std::size_t>(resolveThreads(threads)), std::max<std::size_t>(1, n / 64)));
   options.grain = std::max<std::size_t>(16, (n + 255) / 256);
   bake::parallelFor(n, options, [&](const ParallelChunk& chunk) { fn(chunk.begin, chunk.end); });
 }
 
 MeshCamera::MeshCamera(const protocol::Camera& c, const Vec3d& origin)
-    : width_(c.width), height_(c.height), fx_(c.fx), fy_(c.fy), cx_(c.cx), cy_(c.cy), k1_(c.k1),
-      k2_(c.k2), k3_(c.k3), r_(c.rotation) {
+    : width_(c.width), height_(c.height), fx_(c.fx), fy_(c.fy), cx_(c.cx), cy_(c.cy), k1_(c.k1), k2_(c.k2), k3_(c.k3),
+      r_(c.rotation) {
   for (int i = 0; i < 3; ++i) {
-    t_[i] = r_[3 * i] * origin[0] + r_[3 * i + 1] * origin[1] + r_[3 * i + 2] * origin[2] +
-            c.translation[i];
+    t_[i] = r_[3 * i] * origin[0] + r_[3 * i + 1] * origin[1] + r_[3 * i + 2] * origin[2] + c.translation[i];
   }
   for (int i = 0; i < 3; ++i) {
     center_[i] = static_cast<float>(-(r_[i] * t_[0] + r_[3 + i] * t_[1] + r_[6 + i] * t_[2]));
@@ -46,8 +45,7 @@ std::array<double, 2> MeshCamera::photoPixel(double x, double y) const {
 
 Vec3f MeshCamera::rayDirection(double x, double y) const {
   // R^T (x, y, 1)
-  return {static_cast<float>(r_[0] * x + r_[3] * y + r_[6]),
-          static_cast<float>(r_[1] * x + r_[4] * y + r_[7]),
+  return {static_cast<float>(r_[0] * x + r_[3] * y + r_[6]), static_cast<float>(r_[1] * x + r_[4] * y + r_[7]),
           static_cast<float>(r_[2] * x + r_[5] * y + r_[8])};
 }
 
@@ -82,36 +80,37 @@ ViewMaps renderViewMaps(const RayScene& scene, const MeshCamera& camera, int thr
   // traverse the same BVH nodes, which a long row segment does not.
   constexpr int kBlock = 16;
   const int blocks_x = (maps.width + kBlock - 1) / kBlock, blocks_y = (maps.height + kBlock - 1) / kBlock;
-  parallelFor(static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y), threads, [&](std::size_t b0, std::size_t b1) {
-    std::vector<Ray> rays(kBlock * kBlock);
-    std::vector<RayHit> hits(kBlock * kBlock);
-    std::vector<std::size_t> pixel(kBlock * kBlock);
-    for (std::size_t b = b0; b < b1; ++b) {
-      const int bx = static_cast<int>(b % static_cast<std::size_t>(blocks_x)) * kBlock;
-      const int by = static_cast<int>(b / static_cast<std::size_t>(blocks_x)) * kBlock;
-      std::size_t m = 0;
-      for (int row = by; row < std::min(by + kBlock, maps.height); ++row) {
-        const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
-        for (int col = bx; col < std::min(bx + kBlock, maps.width); ++col, ++m) {
-          const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
-          rays[m].origin = origin;
-          rays[m].direction = camera.rayDirection(x, y);
-          rays[m].tnear = 0.0f;
-          rays[m].tfar = std::numeric_limits<float>::infinity();
-          pixel[m] = static_cast<std::size_t>(row) * w + static_cast<std::size_t>(col);
-        }
-      }
-      scene.intersectBatch(std::span<const Ray>(rays.data(), m), std::span<RayHit>(hits.data(), m));
-      for (std::size_t r = 0; r < m; ++r) {
-        if (!hits[r].hit) continue;
-        const Vec3f& d = rays[r].direction;
-        const Vec3f& n = hits[r].geometric_normal;
-        const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        maps.depth[pixel[r]] = hits[r].distance;  // t along a direction whose camera z is 1
-        maps.cosine[pixel[r]] = std::min(1.0f, std::abs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / len);
-      }
-    }
-  });
+  parallelFor(static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y), threads,
+              [&](std::size_t b0, std::size_t b1) {
+                std::vector<Ray> rays(kBlock * kBlock);
+                std::vector<RayHit> hits(kBlock * kBlock);
+                std::vector<std::size_t> pixel(kBlock * kBlock);
+                for (std::size_t b = b0; b < b1; ++b) {
+                  const int bx = static_cast<int>(b % static_cast<std::size_t>(blocks_x)) * kBlock;
+                  const int by = static_cast<int>(b / static_cast<std::size_t>(blocks_x)) * kBlock;
+                  std::size_t m = 0;
+                  for (int row = by; row < std::min(by + kBlock, maps.height); ++row) {
+                    const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
+                    for (int col = bx; col < std::min(bx + kBlock, maps.width); ++col, ++m) {
+                      const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
+                      rays[m].origin = origin;
+                      rays[m].direction = camera.rayDirection(x, y);
+                      rays[m].tnear = 0.0f;
+                      rays[m].tfar = std::numeric_limits<float>::infinity();
+                      pixel[m] = static_cast<std::size_t>(row) * w + static_cast<std::size_t>(col);
+                    }
+                  }
+                  scene.intersectBatch(std::span<const Ray>(rays.data(), m), std::span<RayHit>(hits.data(), m));
+                  for (std::size_t r = 0; r < m; ++r) {
+                    if (!hits[r].hit) continue;
+                    const Vec3f& d = rays[r].direction;
+                    const Vec3f& n = hits[r].geometric_normal;
+                    const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    maps.depth[pixel[r]] = hits[r].distance;  // t along a direction whose camera z is 1
+                    maps.cosine[pixel[r]] = std::min(1.0f, std::abs(n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / len);
+                  }
+                }
+              });
   maps.min_depth = std::numeric_limits<float>::infinity();
   for (float z : maps.depth) maps.min_depth = std::min(maps.min_depth, z);
   return maps;
@@ -169,7 +168,8 @@ UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camer
     needed.assign(surface.size(), 0);
     for (int by = 0; by < blocks_y; ++by) {
       for (int bx = 0; bx < blocks_x; ++bx) {
-        if (!surface[static_cast<std::size_t>(by) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(bx)]) continue;
+        if (!surface[static_cast<std::size_t>(by) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(bx)])
+          continue;
         for (int y = std::max(0, by - reach); y <= std::min(blocks_y - 1, by + reach); ++y) {
           for (int x = std::max(0, bx - reach); x <= std::min(blocks_x - 1, bx + reach); ++x) {
             needed[static_cast<std::size_t>(y) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(x)] = 1;
@@ -181,7 +181,8 @@ UndistortedPhoto undistortPhoto(const PhotoImage& photo, const MeshCamera& camer
   parallelFor(static_cast<std::size_t>(out.height), threads, [&](std::size_t row0, std::size_t row1) {
     for (std::size_t row = row0; row < row1; ++row) {
       const double y = (static_cast<double>(row) + 0.5 - camera.cy()) / camera.fy();
-      const std::uint8_t* row_needed = needed.empty() ? nullptr : &needed[(row / kBlock) * static_cast<std::size_t>(blocks_x)];
+      const std::uint8_t* row_needed =
+          needed.empty() ? nullptr : &needed[(row / kBlock) * static_cast<std::size_t>(blocks_x)];
       for (std::size_t col = 0; col < w; ++col) {
         if (row_needed && !row_needed[col / kBlock]) continue;
         const double x = (static_cast<double>(col) + 0.5 - camera.cx()) / camera.fx();
@@ -201,7 +202,9 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
                               int threads) {
   const int w = maps.width, h = maps.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  auto idx = [w](int x, int y) {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+  };
   const float step = static_cast<float>(options.discontinuity);
   auto surface = [&](std::size_t i) { return std::isfinite(maps.depth[i]) && photo.valid[i]; };
   auto jump = [&](std::size_t a, std::size_t b) {
@@ -279,7 +282,8 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
         // Distance to the image edge, exact: pixel centres lie 0.5 inside it.
         const float edge = std::min({x + 0.5f, y + 0.5f, w - x - 0.5f, h - y - 0.5f});
         const float d = std::min(static_cast<float>(std::sqrt(d2)), edge);
-        mask[idx(x, y)] = static_cast<float>(kMinimumMask) + static_cast<float>(1 - kMinimumMask) * std::min(1.0f, d / ramp);
+        mask[idx(x, y)] =
+            static_cast<float>(kMinimumMask) + static_cast<float>(1 - kMinimumMask) * std::min(1.0f, d / ramp);
       }
     }
   });
@@ -289,7 +293,9 @@ std::vector<float> borderMask(const ViewMaps& maps, const UndistortedPhoto& phot
 std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& options, int threads) {
   const int w = photo.width, h = photo.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  auto idx = [w](int x, int y) { return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x); };
+  auto idx = [w](int x, int y) {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+  };
   // Perceptual (sRGB-encoded) luminance, as a camera's autofocus sees it; a 4096-entry table
   // with linear interpolation instead of pow() per pixel (error < 1e-4).
   static const std::vector<float> kEncode = [] {
@@ -300,7 +306,8 @@ std::vector<float> focusMask(const UndistortedPhoto& photo, const MaskOptions& o
   std::vector<float> luma(n);
   parallelFor(n, threads, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      const float y = std::clamp(0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2], 0.0f, 1.0f);
+      const float y = std::clamp(
+          0.2126f * photo.rgb[i * 3] + 0.7152f * photo.rgb[i * 3 + 1] + 0.0722f * photo.rgb[i * 3 + 2], 0.0f, 1.0f);
       const float f = y * 4096.0f;
       const auto k = std::min<std::size_t>(static_cast<std::size_t>(f), 4095);
       luma[i] = kEncode[k] + (f - static_cast<float>(k)) * (kEncode[k + 1] - kEncode[k]);
@@ -370,7 +377,8 @@ std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions&
     for (std::size_t i = begin; i < end; ++i) {
       if (!photo.alpha.empty()) mask[i] = photo.alpha[i];
       const float* p = &photo.rgb[i * 3];
-      if (p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] && p[2] <= hi[2]) mask[i] = 0.0f;
+      if (p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1] && p[2] >= lo[2] && p[2] <= hi[2])
+        mask[i] = 0.0f;
     }
   });
   return mask;
@@ -379,7 +387,9 @@ std::vector<float> stencilMask(const UndistortedPhoto& photo, const MaskOptions&
 std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhoto& photo, double z_near,
                                      const MaskOptions& options, int threads) {
   using protocol::ColorMask;
-  auto uses = [&](ColorMask m) { return std::find(options.masks.begin(), options.masks.end(), m) != options.masks.end(); };
+  auto uses = [&](ColorMask m) {
+    return std::find(options.masks.begin(), options.masks.end(), m) != options.masks.end();
+  };
   std::vector<float> border, focus, stencil;
   if (uses(ColorMask::kBorder)) border = borderMask(maps, photo, options, threads);
   if (uses(ColorMask::kFocus)) focus = focusMask(photo, options, threads);

@@ -71,8 +71,8 @@ ViewMaps renderViewMaps(const RayScene& scene, const MeshCamera& camera, int thr
 // model maps a pixel outside the photo.
 struct UndistortedPhoto {
   int width = 0, height = 0;
-  std::vector<float> rgb;      // linear
-  std::vector<float> alpha;    // empty when the photo has none
+  std::vector<float> rgb;    // linear
+  std::vector<float> alpha;  // empty when the photo has none
   std::vector<std::uint8_t> valid;
 };
 // With `near_surface`, only pixels within about `margin` pixels (Chebyshev, rounded up to
@@ -108,8 +108,8 @@ int focusRadius(const MaskOptions& options, int width, int height);
 // angle |cos|, depth (z_near / z)^2 with z_near the nearest depth over the whole image set,
 // border, stencil, focus. 0 where there is no surface or no photo data. Double precision, so a
 // product of five small masks (1e-40) neither underflows nor flushes to zero.
-std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhoto& photo,
-                                     double z_near, const MaskOptions& options, int threads);
+std::vector<double> computeWeightMap(const ViewMaps& maps, const UndistortedPhoto& photo, double z_near,
+                                     const MaskOptions& options, int threads);
 
 // The individual masks, for tests and the report (same definitions as above).
 // Border distance is the exact Euclidean distance (in pixels) to the nearest seed; focus

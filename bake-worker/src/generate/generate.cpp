@@ -136,8 +136,7 @@ Mesh makeGrid(const GenerateOptions& o) {
   const double size = 1000.0;
   const std::uint64_t seed = o.seed;
   return heightField(
-      cols, rows, size,
-      [&](double x, double y) { return 60.0 * fbm(seed, x / 250.0, y / 250.0, 0.5, 6); },
+      cols, rows, size, [&](double x, double y) { return 60.0 * fbm(seed, x / 250.0, y / 250.0, 0.5, 6); },
       [](double, double, double h) {
         const double t = (h / 60.0 + 1.0) / 2.0;  // low = blue-green, high = sand
         return Rgba8{toByte(0.2 + 0.7 * t), toByte(0.45 + 0.35 * t), toByte(0.6 - 0.3 * t), 255};
@@ -155,7 +154,8 @@ Mesh makeRelief(const GenerateOptions& o) {
     const double f = fbm(seed, x / 90.0, y / 90.0, 0.25, 4);
     const double levels = 5.0;
     const double q = std::floor((f + 1.0) * levels) / levels;
-    const double terrace = q + smooth(std::clamp(((f + 1.0) * levels - std::floor((f + 1.0) * levels)) * 4.0 - 3.0, 0.0, 1.0)) / levels;
+    const double terrace =
+        q + smooth(std::clamp(((f + 1.0) * levels - std::floor((f + 1.0) * levels)) * 4.0 - 3.0, 0.0, 1.0)) / levels;
     const double g = fbm(seed ^ 0x5bd1e995ull, x / 30.0, y / 30.0, 0.75, 3);
     const double groove = -std::max(0.0, 1.0 - std::fabs(g) * 12.0);
     const double chisel = fbm(seed ^ 0x27d4eb2full, x / 2.5, y / 2.5, 0.1, 2);
@@ -211,7 +211,8 @@ Mesh makeBlob(const GenerateOptions& o) {
       m.triangles.push_back({ring(r, s), ring(r + 1, s + 1), ring(r, s + 1)});
     }
   }
-  for (std::uint64_t s = 0; s < segments; ++s) m.triangles.push_back({south, ring(rings - 1, s + 1), ring(rings - 1, s)});
+  for (std::uint64_t s = 0; s < segments; ++s)
+    m.triangles.push_back({south, ring(rings - 1, s + 1), ring(rings - 1, s)});
   return m;
 }
 
@@ -234,7 +235,8 @@ class FileWriter {
   Status close() {
     flush();
     if (f_ != nullptr) {
-      if (std::fclose(f_) != 0 && status_.isOk()) status_ = protocol::ioError(name_ + ": write failed: " + std::strerror(errno));
+      if (std::fclose(f_) != 0 && status_.isOk())
+        status_ = protocol::ioError(name_ + ": write failed: " + std::strerror(errno));
       f_ = nullptr;
     }
     return status_;
@@ -279,8 +281,10 @@ Status writePly(const Mesh& mesh, const std::filesystem::path& file) {
   const char* ptype = world_double ? "double" : "float";
   for (const char* axis : {"x", "y", "z"}) header += std::string("property ") + ptype + " " + axis + "\n";
   if (mesh.hasNormals()) header += "property float nx\nproperty float ny\nproperty float nz\n";
-  if (mesh.hasColors()) header += "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n";
-  header += "element face " + std::to_string(mesh.triangleCount()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  if (mesh.hasColors())
+    header += "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n";
+  header +=
+      "element face " + std::to_string(mesh.triangleCount()) + "\nproperty list uchar int vertex_indices\nend_header\n";
   out.append(header);
   char record[64];
   for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {

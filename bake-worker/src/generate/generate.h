@@ -18,10 +18,10 @@
 namespace patina::bake {
 
 struct GenerateOptions {
-  std::string kind;                 // relief | blob | grid
-  std::uint64_t triangles = 0;      // requested count, 2 .. 2^31
+  std::string kind;             // relief | blob | grid
+  std::uint64_t triangles = 0;  // requested count, 2 .. 2^31
   std::uint64_t seed = 1;
-  Vec3d origin{0.0, 0.0, 0.0};      // world offset of the model (e.g. 1e6 for a UTM-like site)
+  Vec3d origin{0.0, 0.0, 0.0};  // world offset of the model (e.g. 1e6 for a UTM-like site)
 };
 
 // Errors: kInvalidArgument for an unknown kind or an out-of-range triangle count.

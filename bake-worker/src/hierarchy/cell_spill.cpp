@@ -66,7 +66,8 @@ void File::read(const Extent& extent, void* out) const {
 }
 
 Extent writeBlock(File& file, const std::vector<Vertex>& vertices, const std::vector<Triangle>& triangles) {
-  const std::uint32_t header[2] = {static_cast<std::uint32_t>(vertices.size()), static_cast<std::uint32_t>(triangles.size())};
+  const std::uint32_t header[2] = {static_cast<std::uint32_t>(vertices.size()),
+                                   static_cast<std::uint32_t>(triangles.size())};
   std::vector<char> bytes(sizeof(header) + vertices.size() * sizeof(Vertex) + triangles.size() * sizeof(Triangle));
   std::memcpy(bytes.data(), header, sizeof(header));
   std::memcpy(bytes.data() + sizeof(header), vertices.data(), vertices.size() * sizeof(Vertex));
@@ -85,7 +86,8 @@ CellGeometry readCell(const File& file, const std::vector<Extent>& blocks) {
     file.read(e, buffer.data());
     std::uint32_t header[2];
     std::memcpy(header, buffer.data(), sizeof(header));
-    if (sizeof(header) + std::uint64_t(header[0]) * sizeof(Vertex) + std::uint64_t(header[1]) * sizeof(Triangle) != e.size)
+    if (sizeof(header) + std::uint64_t(header[0]) * sizeof(Vertex) + std::uint64_t(header[1]) * sizeof(Triangle) !=
+        e.size)
       throw std::runtime_error("spill block of the wrong size");
     const std::uint32_t base = static_cast<std::uint32_t>(all.size());
     const std::size_t t0 = cell.triangles.size();
@@ -115,7 +117,8 @@ CellGeometry readCell(const File& file, const std::vector<Extent>& blocks) {
 }
 
 Router::Router(File& file, std::size_t cells, std::size_t buffer_triangles)
-    : file_(file), capacity_(std::max<std::size_t>(1, buffer_triangles)), buffers_(cells), blocks_(cells), counts_(cells, 0) {}
+    : file_(file), capacity_(std::max<std::size_t>(1, buffer_triangles)), buffers_(cells), blocks_(cells),
+      counts_(cells, 0) {}
 
 void Router::add(std::uint32_t cell, const Vertex& a, const Vertex& b, const Vertex& c, std::uint32_t source) {
   std::vector<Corner>& buffer = buffers_[cell];

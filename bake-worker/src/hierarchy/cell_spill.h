@@ -98,7 +98,7 @@ class Router {
  public:
   Router(File& file, std::size_t cells, std::size_t buffer_triangles);
   void add(std::uint32_t cell, const Vertex& a, const Vertex& b, const Vertex& c, std::uint32_t source);
-  void finish();  // writes every non-empty buffer
+  void finish();                                                  // writes every non-empty buffer
   std::vector<std::vector<Extent>>& blocks() { return blocks_; }  // per cell, in write order
   std::uint64_t triangles(std::uint32_t cell) const { return counts_[cell]; }
 

@@ -110,8 +110,10 @@ Vec3f centroid(const Vec3f& a, const Vec3f& b, const Vec3f& c) {
   return {(a[0] + b[0] + c[0]) / 3.0f, (a[1] + b[1] + c[1]) / 3.0f, (a[2] + b[2] + c[2]) / 3.0f};
 }
 
-int longestAxis(const std::vector<Vec3f>& points, const std::vector<std::uint32_t>& order, std::size_t b, std::size_t e) {
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+int longestAxis(const std::vector<Vec3f>& points, const std::vector<std::uint32_t>& order, std::size_t b,
+                std::size_t e) {
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
   float hi[3] = {-lo[0], -lo[1], -lo[2]};
   for (std::size_t i = b; i < e; ++i) {
     const Vec3f& c = points[order[i]];
@@ -139,7 +141,10 @@ class KdPartition {
     int depth;
   };
 
-  KdPartition() { nodes_.push_back({-1, 0, 0, 0, 0}); leaves_.push_back({1, 0}); }
+  KdPartition() {
+    nodes_.push_back({-1, 0, 0, 0, 0});
+    leaves_.push_back({1, 0});
+  }
 
   KdPartition(std::vector<Vec3f>& sample, double weight, int level, const HierarchyOptions& options) {
     std::vector<std::uint32_t> order(sample.size());
@@ -216,7 +221,8 @@ void splitCell(const spill::CellGeometry& cell, const std::vector<Vec3f>& centro
     return;
   }
   const int axis = longestAxis(centroids, order, b, e);
-  std::size_t m = b + std::clamp<std::size_t>(static_cast<std::size_t>(std::llround(splitQuantile(level, path) * n)), 1, n - 1);
+  std::size_t m =
+      b + std::clamp<std::size_t>(static_cast<std::size_t>(std::llround(splitQuantile(level, path) * n)), 1, n - 1);
   std::nth_element(order.begin() + b, order.begin() + m, order.begin() + e,
                    [&](std::uint32_t x, std::uint32_t y) { return centroids[x][axis] < centroids[y][axis]; });
   splitCell(cell, centroids, order, b, m, path * 2, level, options, out, stamp, mark);
@@ -225,14 +231,14 @@ void splitCell(const spill::CellGeometry& cell, const std::vector<Vec3f>& centro
 
 struct NodeResult {
   PatchNode node;
-  spill::Extent output;              // the simplified triangles (one block of the level's output spill)
+  spill::Extent output;  // the simplified triangles (one block of the level's output spill)
   std::uint64_t output_triangles = 0;
-  double simplify_error = 0;         // sampled Hausdorff(output, node triangles)
+  double simplify_error = 0;  // sampled Hausdorff(output, node triangles)
 };
 
 struct CellResult {
-  std::vector<NodeResult> nodes;     // usually one; more when the cell was split in memory
-  std::vector<Vec3f> sample;         // centroids of sampled output triangles, for the next partition
+  std::vector<NodeResult> nodes;  // usually one; more when the cell was split in memory
+  std::vector<Vec3f> sample;      // centroids of sampled output triangles, for the next partition
 };
 
 using LocalTriangles = std::vector<std::array<std::uint32_t, 3>>;
@@ -265,7 +271,8 @@ std::size_t countFlips(const std::vector<Vec3f>& positions, const std::vector<st
   return flips;
 }
 
-LocalTriangles meshoptSimplify(const std::vector<Vec3f>& positions, const LocalTriangles& tris, std::size_t target_triangles) {
+LocalTriangles meshoptSimplify(const std::vector<Vec3f>& positions, const LocalTriangles& tris,
+                               std::size_t target_triangles) {
   const std::size_t index_count = tris.size() * 3;
   std::vector<unsigned int> destination(index_count);
   float relative_error = 0;
@@ -274,7 +281,8 @@ LocalTriangles meshoptSimplify(const std::vector<Vec3f>& positions, const LocalT
                        std::max<std::size_t>(target_triangles, 1) * 3, std::numeric_limits<float>::max(),
                        meshopt_SimplifyLockBorder, &relative_error);
   LocalTriangles out(out_count / 3);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {destination[3 * i], destination[3 * i + 1], destination[3 * i + 2]};
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = {destination[3 * i], destination[3 * i + 1], destination[3 * i + 2]};
   return out;
 }
 
@@ -296,8 +304,8 @@ std::vector<bool> foldedTriangles(const std::vector<Vec3f>& positions, const std
 // around them, and the rest is simplified again to the remaining target. The folded corners are
 // then not in the simplified part at all, so that fold cannot come back; up to 4 rounds, each
 // freezing the rings of the folds it found. Returns the simplified triangles (empty when none).
-LocalTriangles simplifyCell(const std::vector<Vec3f>& positions, const std::vector<Vec3f>& normals, const LocalTriangles& tris,
-                            const HierarchyOptions& options) {
+LocalTriangles simplifyCell(const std::vector<Vec3f>& positions, const std::vector<Vec3f>& normals,
+                            const LocalTriangles& tris, const HierarchyOptions& options) {
   const std::size_t target = static_cast<std::size_t>(std::llround(options.simplify_ratio * tris.size()));
   LocalTriangles out = meshoptSimplify(positions, tris, target);
   if (out.empty() || !options.reject_folds) return out;
@@ -370,8 +378,8 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
     const spill::Triangle& t = cell.triangles[subset[i]];
     std::array<std::uint32_t, 3> l{local[t.v[0]], local[t.v[1]], local[t.v[2]]};
     local_tris.push_back(l);
-    node.triangles.push_back({static_cast<std::uint16_t>(l[0]), static_cast<std::uint16_t>(l[1]),
-                              static_cast<std::uint16_t>(l[2])});
+    node.triangles.push_back(
+        {static_cast<std::uint16_t>(l[0]), static_cast<std::uint16_t>(l[1]), static_cast<std::uint16_t>(l[2])});
     if (node.patches.empty() || node.patches.back().child != t.source) {
       node.patches.push_back({t.source, static_cast<std::uint32_t>(i), 0});
     }
@@ -399,15 +407,16 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
   for (std::uint32_t i = 0; i < out_used.size(); ++i) {
     const std::uint32_t v = out_used[i];
     block_index[v] = i;
-    block_vertices.push_back({node.source_vertices[v], node.positions[v], node.normals[v],
-                              colors ? node.colors[v] : Rgba8{0, 0, 0, 0}});
+    block_vertices.push_back(
+        {node.source_vertices[v], node.positions[v], node.normals[v], colors ? node.colors[v] : Rgba8{0, 0, 0, 0}});
   }
   std::vector<spill::Triangle> block_triangles;
   block_triangles.reserve(out.size());
   for (std::size_t i = 0; i < out.size(); ++i) {
     const auto& t = out[i];
     block_triangles.push_back({{block_index[t[0]], block_index[t[1]], block_index[t[2]]}, 0});
-    if (i % sample_stride == 0) sample.push_back(centroid(node.positions[t[0]], node.positions[t[1]], node.positions[t[2]]));
+    if (i % sample_stride == 0)
+      sample.push_back(centroid(node.positions[t[0]], node.positions[t[1]], node.positions[t[2]]));
   }
   result.output = spill::writeBlock(*output, block_vertices, block_triangles);
   result.output_triangles = out.size();
@@ -481,13 +490,15 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       std::vector<std::unique_ptr<spill::Router>> routers;
       routers.reserve(static_cast<std::size_t>(route_threads));
       for (int r = 0; r < route_threads; ++r)
-        routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
+        routers.push_back(
+            std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
       parallelForEach(routers.size(), route_threads, [&](std::size_t r) {
         const std::size_t b = n * r / routers.size(), e = n * (r + 1) / routers.size();
         for (std::size_t i = b; i < e; ++i) {
           if ((i & 0xffff) == 0 && cancelled()) throw StageCancelled{};
           const Triangle& t = mesh.triangles[i];
-          const std::uint32_t cell = partition.cellOf(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
+          const std::uint32_t cell =
+              partition.cellOf(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
           routers[r]->add(cell, vertex(t[0]), vertex(t[1]), vertex(t[2]), kSinkNode);
         }
         routers[r]->finish();
@@ -501,9 +512,9 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     if (options.on_input_released) options.on_input_released();
     malloc_trim(0);
 
-    std::vector<PatchNode> nodes;           // by temporary id: finest level first
-    std::vector<double> simplify_error;     // by temporary id
-    std::vector<std::size_t> level_start;   // temporary id of each level's first node
+    std::vector<PatchNode> nodes;          // by temporary id: finest level first
+    std::vector<double> simplify_error;    // by temporary id
+    std::vector<std::size_t> level_start;  // temporary id of each level's first node
     std::size_t level_size = dag.stats.input_triangles;
     const double work_total = 2.0 * static_cast<double>(level_size);
     double work_done = 0;
@@ -535,7 +546,8 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
           std::vector<Vec3f> centroids(cell.triangles.size());
           for (std::size_t i = 0; i < centroids.size(); ++i) {
             const auto& v = cell.triangles[i].v;
-            centroids[i] = centroid(cell.vertices[v[0]].position, cell.vertices[v[1]].position, cell.vertices[v[2]].position);
+            centroids[i] =
+                centroid(cell.vertices[v[0]].position, cell.vertices[v[1]].position, cell.vertices[v[2]].position);
           }
           std::vector<std::uint32_t> stamp(cell.vertices.size(), 0);
           std::uint32_t mark = 0;
@@ -592,7 +604,8 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       std::vector<std::unique_ptr<spill::Router>> routers;
       routers.reserve(static_cast<std::size_t>(route_threads));
       for (int r = 0; r < route_threads; ++r)
-        routers.push_back(std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
+        routers.push_back(
+            std::make_unique<spill::Router>(*cells_file, partition.cells(), bufferTriangles(partition.cells())));
       const std::size_t count = outputs.size();
       parallelForEach(routers.size(), route_threads, [&](std::size_t r) {
         const std::size_t b = count * r / routers.size(), e = count * (r + 1) / routers.size();
@@ -659,7 +672,8 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       double error = 0;
       for (std::uint32_t c : node.children) error = std::max(error, dag.nodes[c].error + h[c]);
       node.error = error;
-      double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+      double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                      std::numeric_limits<double>::max()};
       double hi[3] = {-lo[0], -lo[1], -lo[2]};
       for (const Vec3f& p : node.positions)
         for (int k = 0; k < 3; ++k) {

@@ -49,9 +49,9 @@ std::size_t attributeTypeSize(AttributeType type);  // bytes per component
 // array as {"name","dracoId","type","components", ...encoding}. Every node of a model must carry
 // the same attributes (same name, type, components, encoding), in the same order.
 struct VertexAttribute {
-  std::string name;            // unique per node; not "position" / "normal"
+  std::string name;  // unique per node; not "position" / "normal"
   AttributeType type = AttributeType::kUint8;
-  int components = 1;          // 1..16
+  int components = 1;  // 1..16
   std::vector<std::uint8_t> data;
   nlohmann::json encoding = nlohmann::json::object();  // merged into the index entry
 };
@@ -69,8 +69,8 @@ struct Patch {
 using Triangle16 = std::array<std::uint16_t, 3>;
 
 struct PatchNode {
-  std::uint32_t id = 0;        // index in PatchDag::nodes
-  int level = 0;               // 0 = finest
+  std::uint32_t id = 0;  // index in PatchDag::nodes
+  int level = 0;         // 0 = finest
   // Per-vertex data (<= 65,535 vertices). Positions are relative to the mesh origin, exactly the
   // input's floats; normals are unit (from the input, or area-weighted when the input has none);
   // colours are present when the input has them.
@@ -88,22 +88,22 @@ struct PatchNode {
   // Bounding sphere {x, y, z, r} relative to the mesh origin, containing the node's vertices and
   // every child's sphere (saturated).
   std::array<double, 4> sphere{0, 0, 0, 0};
-  std::vector<std::uint32_t> children;         // distinct non-sink children, ascending
-  std::vector<std::uint32_t> parents;          // ascending
+  std::vector<std::uint32_t> children;  // distinct non-sink children, ascending
+  std::vector<std::uint32_t> parents;   // ascending
 
   std::size_t vertexCount() const { return positions.size(); }
   std::size_t triangleCount() const { return triangles.size(); }
 };
 
 struct HierarchyOptions {
-  std::uint32_t max_cell_triangles = 32768;    // per node
-  std::uint32_t max_node_vertices = 65535;     // per node (16-bit indices)
-  std::uint32_t root_triangles = 4096;         // stop when a level fits one node of this size
-  double simplify_ratio = 0.5;                 // target triangles / cell triangles per level
+  std::uint32_t max_cell_triangles = 32768;  // per node
+  std::uint32_t max_node_vertices = 65535;   // per node (16-bit indices)
+  std::uint32_t root_triangles = 4096;       // stop when a level fits one node of this size
+  double simplify_ratio = 0.5;               // target triangles / cell triangles per level
   // Edge-midpoint samples (0..3) per simplified triangle for the Hausdorff estimate, besides its
   // centroid; the removed vertices and the input centroids are always sampled.
   int error_samples = 1;
-  int threads = 0;                             // 0 = std::thread::hardware_concurrency()
+  int threads = 0;  // 0 = std::thread::hardware_concurrency()
   // Re-simplify a cell whose output has a triangle folded over (> 120 degrees from its region's
   // normal; meshoptimizer 0.18 folds on flat regions) and keep the try with the fewest folds.
   bool reject_folds = true;
@@ -132,7 +132,7 @@ struct HierarchyOptions {
 
 struct HierarchyStats {
   std::uint64_t input_triangles = 0;
-  std::uint64_t stored_triangles = 0;          // over all nodes
+  std::uint64_t stored_triangles = 0;  // over all nodes
   std::uint64_t stored_vertices = 0;
   int levels = 0;
   std::vector<std::uint64_t> triangles_per_level;  // [0] = finest
@@ -144,7 +144,7 @@ struct HierarchyStats {
 // unless simplification stalls (e.g. thousands of open single-triangle components, whose borders
 // are all locked); then every node of the last level is a root.
 struct PatchDag {
-  Vec3d origin{0, 0, 0};                       // the mesh origin (world units)
+  Vec3d origin{0, 0, 0};  // the mesh origin (world units)
   std::vector<PatchNode> nodes;
   std::vector<std::uint32_t> roots;
   HierarchyStats stats;

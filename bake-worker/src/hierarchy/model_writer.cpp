@@ -44,7 +44,9 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
   const std::string schema =
       std::string("PRAGMA journal_mode=OFF; PRAGMA synchronous=OFF;") + protocol::kModelFileSchemaSql + "BEGIN;";
   if (sqlite3_exec(db, schema.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK) return sqliteError(out, db, "schema");
-  auto prepare = [&](const char* sql, sqlite3_stmt** stmt) { return sqlite3_prepare_v2(db, sql, -1, stmt, nullptr) == SQLITE_OK; };
+  auto prepare = [&](const char* sql, sqlite3_stmt** stmt) {
+    return sqlite3_prepare_v2(db, sql, -1, stmt, nullptr) == SQLITE_OK;
+  };
   {
     sqlite3_stmt* stmt = nullptr;
     if (!prepare("INSERT INTO meta(key, value) VALUES(?, ?)", &stmt)) return sqliteError(out, db, "meta");
@@ -82,7 +84,8 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
   }
   {
     sqlite3_stmt* stmt = nullptr;
-    if (!prepare("INSERT INTO stats(stage, seconds, metrics) VALUES(?, ?, ?)", &stmt)) return sqliteError(out, db, "stats");
+    if (!prepare("INSERT INTO stats(stage, seconds, metrics) VALUES(?, ?, ?)", &stmt))
+      return sqliteError(out, db, "stats");
     bool ok = true;
     for (std::size_t i = 0; i < contents.stats.size(); ++i) {
       auto record = protocol::StageRecord::fromJson(contents.stats[i], "stats[" + std::to_string(i) + "]");

@@ -1,9 +1,9 @@
 #include "hierarchy/patch_encoder.h"
 
 #include <algorithm>
-#include <cmath>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <mutex>
@@ -74,7 +74,8 @@ struct NodeEncoder {
     }
     const auto points = static_cast<std::uint32_t>(used.size());
     mesh.set_num_points(points);
-    int position = addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, 4, points, "position");
+    int position =
+        addAttribute(mesh, draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, false, 4, points, "position");
     int normal = addAttribute(mesh, draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, false, 4, points, "normal");
     for (std::uint32_t i = 0; i < points; ++i) {
       // Pre-quantized: the value handed to Draco is a grid point, so Draco's own quantization
@@ -106,8 +107,8 @@ struct NodeEncoder {
     draco::EncoderBuffer buffer;
     draco::Status status = encoder.EncodeMeshToBuffer(mesh, &buffer);
     if (!status.ok())
-      return protocol::internalError("encodePatches: node " + std::to_string(node.id) + ": Draco: " +
-                                     status.error_msg_string());
+      return protocol::internalError("encodePatches: node " + std::to_string(node.id) +
+                                     ": Draco: " + status.error_msg_string());
     return std::vector<std::uint8_t>(buffer.data(), buffer.data() + buffer.size());
   }
 };
@@ -134,7 +135,8 @@ Vec3f snapToGrid(const PositionGrid& grid, const Vec3f& p) {
 }
 
 PositionGrid positionGridFor(const PatchDag& dag, int bits) {
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                 std::numeric_limits<float>::max()};
   float hi[3] = {-lo[0], -lo[1], -lo[2]};
   for (const PatchNode& node : dag.nodes)
     if (node.level == 0)
@@ -177,13 +179,15 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
       const VertexAttribute& b = first.attributes[i];
       if (a.name != b.name || a.type != b.type || a.components != b.components || a.encoding != b.encoding)
         return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute \"" + a.name +
-                                         "\" differs from node 0's attribute " + std::to_string(i) + " \"" + b.name + "\"");
+                                         "\" differs from node 0's attribute " + std::to_string(i) + " \"" + b.name +
+                                         "\"");
       if (a.name == "position" || a.name == "normal" || a.name.empty())
         return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute name \"" +
                                          a.name + "\" is reserved");
       if (a.components < 1 || a.components > 16)
         return protocol::invalidArgument("encodePatches: attribute \"" + a.name + "\": components must be in [1, 16]");
-      const std::size_t expected = node.vertexCount() * attributeTypeSize(a.type) * static_cast<std::size_t>(a.components);
+      const std::size_t expected =
+          node.vertexCount() * attributeTypeSize(a.type) * static_cast<std::size_t>(a.components);
       if (a.data.size() != expected)
         return protocol::invalidArgument("encodePatches: node " + std::to_string(node.id) + ": attribute \"" + a.name +
                                          "\" has " + std::to_string(a.data.size()) + " bytes, expected " +
@@ -204,7 +208,11 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   options.threads = encoding.threads;
   options.cancelled = encoding.cancelled;
   options.progress_every = 16;
-  if (encoding.on_progress) options.progress = [&](double f) { encoding.on_progress(f); return true; };
+  if (encoding.on_progress)
+    options.progress = [&](double f) {
+      encoding.on_progress(f);
+      return true;
+    };
   std::vector<std::vector<std::int32_t>> remaps(parallelWorkers(dag.nodes.size(), options));
   bool finished = false;
   try {
@@ -216,7 +224,8 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
       for (const Patch& patch : node.patches) {
         auto bytes = encoder.encodePatch(node, patch, remap);
         if (!bytes.isOk()) throw EncodeFailure{bytes.status()};
-        ranges[c.begin].push_back({static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
+        ranges[c.begin].push_back(
+            {static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
         chunk.insert(chunk.end(), bytes->begin(), bytes->end());
       }
     });
@@ -248,7 +257,8 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
     index.attributes.push_back({a.name, draco_id++, attributeTypeName(a.type), a.components,
                                 a.encoding.is_object() ? a.encoding : nlohmann::json::object()});
   }
-  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                           std::numeric_limits<double>::max()};
   std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
   for (const PatchNode& node : dag.nodes) {
     if (node.level == 0)

@@ -28,18 +28,18 @@
 namespace patina::bake {
 
 struct PatchEncoding {
-  int position_bits = 16;   // 10..30
-  int normal_bits = 10;     // 4..30 (octahedral)
-  int draco_level = 7;      // 0..10; Draco encoder/decoder speed = 10 - level
-  int threads = 0;          // 0 = all cores
+  int position_bits = 16;                   // 10..30
+  int normal_bits = 10;                     // 4..30 (octahedral)
+  int draco_level = 7;                      // 0..10; Draco encoder/decoder speed = 10 - level
+  int threads = 0;                          // 0 = all cores
   std::function<void(double)> on_progress;  // fraction of nodes encoded, from worker threads
   std::function<bool()> cancelled;          // true stops the encode: kFailedPrecondition("bake cancelled")
 };
 
 // The model-wide position grid: quantized q = round((p - origin) / step), step = range / (2^bits - 1).
 struct PositionGrid {
-  std::array<float, 3> origin{0, 0, 0};   // relative to the mesh origin
-  float range = 1;                        // the largest bounding-box extent
+  std::array<float, 3> origin{0, 0, 0};  // relative to the mesh origin
+  float range = 1;                       // the largest bounding-box extent
   int bits = 16;
   double step() const { return static_cast<double>(range) / static_cast<double>((1u << bits) - 1u); }
 };

@@ -36,8 +36,8 @@ double pointTriangleDistance2(const Vec3f& pf, const Vec3f& af, const Vec3f& bf,
   double n2 = norm2(n);
   if (n2 <= 1e-30 * std::max(norm2(ab), norm2(ac)) || n2 == 0) {
     // Degenerate (a segment or a point): the nearest of its three edges.
-    double d = std::min({pointSegmentDistance2(p, a, b), pointSegmentDistance2(p, b, c),
-                         pointSegmentDistance2(p, c, a)});
+    double d =
+        std::min({pointSegmentDistance2(p, a, b), pointSegmentDistance2(p, b, c), pointSegmentDistance2(p, c, a)});
     return d;
   }
   double d1 = dot(ab, ap), d2 = dot(ac, ap);
@@ -118,8 +118,7 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
     cellRange(t, c0, c1);
     for (int z = c0[2]; z <= c1[2]; ++z)
       for (int y = c0[1]; y <= c1[1]; ++y)
-        for (int x = c0[0]; x <= c1[0]; ++x)
-          ++counts[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x];
+        for (int x = c0[0]; x <= c1[0]; ++x) ++counts[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x];
   }
   cell_start_.assign(cell_count + 1, 0);
   for (std::size_t i = 0; i < cell_count; ++i) cell_start_[i + 1] = cell_start_[i] + counts[i];
@@ -141,7 +140,8 @@ double TriangleGrid::distance(const Vec3f& p) {
     query_ = 1;
   }
   std::array<int, 3> c;
-  for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
+  for (int k = 0; k < 3; ++k)
+    c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
   double best2 = std::numeric_limits<double>::infinity();
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
   for (int r = 0; r <= max_ring; ++r) {
@@ -173,7 +173,8 @@ double TriangleGrid::distance(const Vec3f& p) {
             }
             if (box2 >= best2) continue;
             const auto& tri = triangles_[t];
-            best2 = std::min(best2, pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
+            best2 =
+                std::min(best2, pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
           }
         }
       }
@@ -196,26 +197,28 @@ double TriangleGrid::distance(const Vec3f& p) {
   return std::sqrt(best2);
 }
 
-double sampledHausdorff(const std::vector<Vec3f>& positions,
-                        const std::vector<std::array<std::uint32_t, 3>>& a,
+double sampledHausdorff(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& a,
                         const std::vector<std::array<std::uint32_t, 3>>& b, int edge_samples) {
   double worst = 0;
   auto centroid = [&](const std::array<std::uint32_t, 3>& t) {
     Vec3f c;
     for (int k = 0; k < 3; ++k)
-      c[k] = static_cast<float>((static_cast<double>(positions[t[0]][k]) + positions[t[1]][k] + positions[t[2]][k]) / 3.0);
+      c[k] =
+          static_cast<float>((static_cast<double>(positions[t[0]][k]) + positions[t[1]][k] + positions[t[2]][k]) / 3.0);
     return c;
   };
   auto midpoint = [&](std::uint32_t i, std::uint32_t j) {
     Vec3f m;
-    for (int k = 0; k < 3; ++k) m[k] = static_cast<float>(0.5 * (static_cast<double>(positions[i][k]) + positions[j][k]));
+    for (int k = 0; k < 3; ++k)
+      m[k] = static_cast<float>(0.5 * (static_cast<double>(positions[i][k]) + positions[j][k]));
     return m;
   };
   {
     TriangleGrid grid_b(positions, b);
     for (const auto& t : a) {
       worst = std::max(worst, grid_b.distance(centroid(t)));
-      for (int k = 0; k < edge_samples && k < 3; ++k) worst = std::max(worst, grid_b.distance(midpoint(t[k], t[(k + 1) % 3])));
+      for (int k = 0; k < edge_samples && k < 3; ++k)
+        worst = std::max(worst, grid_b.distance(midpoint(t[k], t[(k + 1) % 3])));
     }
   }
   {

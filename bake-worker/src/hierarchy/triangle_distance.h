@@ -41,8 +41,7 @@ class TriangleGrid {
 // triangle) against `b`, and samples of `b` (its
 // vertices that `a` does not use, triangle centroids) against `a`. Vertices both sets use are
 // at distance 0 and are skipped.
-double sampledHausdorff(const std::vector<Vec3f>& positions,
-                        const std::vector<std::array<std::uint32_t, 3>>& a,
+double sampledHausdorff(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& a,
                         const std::vector<std::array<std::uint32_t, 3>>& b, int edge_samples = 3);
 
 }  // namespace patina::bake

@@ -30,9 +30,7 @@ using protocol::Status;
 using protocol::StatusOr;
 using Clock = std::chrono::steady_clock;
 
-double secondsSince(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // A read-only private mapping of a whole file. release(n) drops the pages of the first n bytes
 // from this process (they stay in the page cache), keeping the resident set small while a
@@ -86,7 +84,8 @@ class MappedFile {
 bool endsWithStl(const std::string& name) {
   if (name.size() < 4) return false;
   std::string ext = name.substr(name.size() - 4);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".stl";
 }
 
@@ -260,7 +259,8 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
   if (origin != mesh.origin) {
     const Vec3d delta{mesh.origin[0] - origin[0], mesh.origin[1] - origin[1], mesh.origin[2] - origin[2]};
     for (Vec3f& p : mesh.positions) {
-      p = {static_cast<float>(p[0] + delta[0]), static_cast<float>(p[1] + delta[1]), static_cast<float>(p[2] + delta[2])};
+      p = {static_cast<float>(p[0] + delta[0]), static_cast<float>(p[1] + delta[1]),
+           static_cast<float>(p[2] + delta[2])};
     }
     mesh.origin = origin;
   }

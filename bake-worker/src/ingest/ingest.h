@@ -36,31 +36,31 @@ enum class WeldMode {
 
 struct IngestOptions {
   WeldMode weld = WeldMode::kAuto;
-  bool keep_normals = true;            // per-vertex normals from the file, when it has them
-  bool keep_colors = true;             // per-vertex colours from the file, when it has them
-  bool remove_unreferenced = false;    // compact away vertices no triangle uses (still counted)
-  bool count_non_manifold = true;      // the edge pass (O(triangles), bounded extra memory)
+  bool keep_normals = true;          // per-vertex normals from the file, when it has them
+  bool keep_colors = true;           // per-vertex colours from the file, when it has them
+  bool remove_unreferenced = false;  // compact away vertices no triangle uses (still counted)
+  bool count_non_manifold = true;    // the edge pass (O(triangles), bounded extra memory)
 };
 
 struct IngestReport {
-  std::string file;                    // as given
-  std::string format;                  // "ply-binary-little-endian", "ply-ascii", "obj", "stl-binary", ...
+  std::string file;    // as given
+  std::string format;  // "ply-binary-little-endian", "ply-ascii", "obj", "stl-binary", ...
   std::uint64_t file_bytes = 0;
-  std::uint64_t vertices = 0;          // in the returned mesh
-  std::uint64_t triangles = 0;         // in the returned mesh (after drops)
+  std::uint64_t vertices = 0;   // in the returned mesh
+  std::uint64_t triangles = 0;  // in the returned mesh (after drops)
   std::uint64_t dropped_repeated_index = 0;
   std::uint64_t dropped_zero_area = 0;
-  std::uint64_t welded_vertices = 0;   // vertices merged into an identical earlier one
+  std::uint64_t welded_vertices = 0;  // vertices merged into an identical earlier one
   std::uint64_t unreferenced_vertices = 0;
   std::uint64_t non_manifold_edges = 0;  // edges used by more than two triangles
   std::uint64_t boundary_edges = 0;      // edges used by exactly one triangle
   bool has_normals = false;
   bool has_colors = false;
-  Vec3d bbox_min{0, 0, 0};             // world units, over the vertices of the returned mesh
+  Vec3d bbox_min{0, 0, 0};  // world units, over the vertices of the returned mesh
   Vec3d bbox_max{0, 0, 0};
-  Vec3d origin{0, 0, 0};               // Mesh::origin
-  double parse_seconds = 0;            // reading + parsing
-  double seconds = 0;                  // everything
+  Vec3d origin{0, 0, 0};     // Mesh::origin
+  double parse_seconds = 0;  // reading + parsing
+  double seconds = 0;        // everything
 
   // {"file","format","bytes","vertices","triangles","droppedFaces":{"repeatedIndex","zeroArea"},
   //  "weldedVertices","unreferencedVertices","nonManifoldEdges","boundaryEdges","normals",
@@ -76,8 +76,7 @@ struct IngestResult {
 // Reads, validates and repairs `file`. Errors: kNotFound (no such file), kIoError (unreadable),
 // kUnsupported (not PLY/OBJ/STL, or a PLY property type Patina does not read), kInvalidArgument
 // (everything malformed, see above), kResourceExhausted (more than 2^32-1 vertices).
-protocol::StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file,
-                                            const IngestOptions& options = {});
+protocol::StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const IngestOptions& options = {});
 
 // The same on bytes already in memory; `name` is used in messages and the report.
 protocol::StatusOr<IngestResult> ingestMeshBytes(std::string_view bytes, const std::string& name,

@@ -96,7 +96,10 @@ class ObjParser {
     if (isKeyword(p, eol, "v")) return vertex(p + 1, eol);
     if (isKeyword(p, eol, "f")) return face(p + 1, eol);
     if (isKeyword(p, eol, "vn")) return normal(p + 2, eol);
-    if (isKeyword(p, eol, "vt")) { ++texcoord_count_; return Status::ok(); }
+    if (isKeyword(p, eol, "vt")) {
+      ++texcoord_count_;
+      return Status::ok();
+    }
     return Status::ok();  // g, o, s, usemtl, mtllib, l, p, free-form statements: not geometry we keep
   }
 
@@ -209,9 +212,8 @@ class ObjParser {
         std::uint32_t n = 0;
         PATINA_RETURN_IF_ERROR(resolve(refs[2], normal_count_, "normal", n));
         if (options_.keep_normals && all_corners_have_normals_) {
-          if (vertex_normal_.size() < nv) vertex_normal_.resize(out_.mesh.positions.capacity() > nv
-                                                                    ? out_.mesh.positions.capacity()
-                                                                    : nv, kNoNormal);
+          if (vertex_normal_.size() < nv)
+            vertex_normal_.resize(out_.mesh.positions.capacity() > nv ? out_.mesh.positions.capacity() : nv, kNoNormal);
           if (vertex_normal_[v] == kNoNormal) vertex_normal_[v] = n;
         }
       } else {

@@ -26,8 +26,8 @@ struct ParsedMesh {
   Mesh mesh;
   Vec3d bbox_min{0, 0, 0};
   Vec3d bbox_max{0, 0, 0};
-  std::string format;       // "ply-ascii", "obj", "stl-binary", ...
-  bool is_soup = false;     // every triangle has its own three vertices (STL)
+  std::string format;    // "ply-ascii", "obj", "stl-binary", ...
+  bool is_soup = false;  // every triangle has its own three vertices (STL)
 };
 
 struct ReadOptions {
@@ -58,14 +58,11 @@ class PositionSink {
     Mesh& m = out_.mesh;
     if (m.positions.empty()) {
       const double far = std::max({std::fabs(x), std::fabs(y), std::fabs(z)});
-      m.origin = far > kFarFromZero ? Vec3d{std::round(x), std::round(y), std::round(z)}
-                                    : Vec3d{0, 0, 0};
+      m.origin = far > kFarFromZero ? Vec3d{std::round(x), std::round(y), std::round(z)} : Vec3d{0, 0, 0};
       out_.bbox_min = out_.bbox_max = {x, y, z};
     } else {
-      out_.bbox_min = {std::min(out_.bbox_min[0], x), std::min(out_.bbox_min[1], y),
-                       std::min(out_.bbox_min[2], z)};
-      out_.bbox_max = {std::max(out_.bbox_max[0], x), std::max(out_.bbox_max[1], y),
-                       std::max(out_.bbox_max[2], z)};
+      out_.bbox_min = {std::min(out_.bbox_min[0], x), std::min(out_.bbox_min[1], y), std::min(out_.bbox_min[2], z)};
+      out_.bbox_max = {std::max(out_.bbox_max[0], x), std::max(out_.bbox_max[1], y), std::max(out_.bbox_max[2], z)};
     }
     m.positions.push_back({static_cast<float>(x - m.origin[0]), static_cast<float>(y - m.origin[1]),
                            static_cast<float>(z - m.origin[2])});

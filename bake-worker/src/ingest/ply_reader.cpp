@@ -19,9 +19,13 @@ enum class PlyType : std::uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUin
 
 std::size_t typeSize(PlyType t) {
   switch (t) {
-    case PlyType::kInt8: case PlyType::kUint8: return 1;
-    case PlyType::kInt16: case PlyType::kUint16: return 2;
-    case PlyType::kInt32: case PlyType::kUint32: case PlyType::kFloat32: return 4;
+    case PlyType::kInt8:
+    case PlyType::kUint8: return 1;
+    case PlyType::kInt16:
+    case PlyType::kUint16: return 2;
+    case PlyType::kInt32:
+    case PlyType::kUint32:
+    case PlyType::kFloat32: return 4;
     case PlyType::kFloat64: return 8;
   }
   return 1;
@@ -131,8 +135,9 @@ StatusOr<PlyHeader> parseHeader(std::string_view bytes, const std::string& name)
       if (w[1] == "ascii") header.encoding = PlyEncoding::kAscii;
       else if (w[1] == "binary_little_endian") header.encoding = PlyEncoding::kBinaryLittleEndian;
       else if (w[1] == "binary_big_endian") header.encoding = PlyEncoding::kBinaryBigEndian;
-      else return protocol::unsupported(name + ": header line " + std::to_string(line_number) +
-                                         ": unknown PLY format " + quoteToken(w[1]));
+      else
+        return protocol::unsupported(name + ": header line " + std::to_string(line_number) + ": unknown PLY format " +
+                                     quoteToken(w[1]));
       saw_format = true;
       continue;
     }
@@ -290,7 +295,8 @@ class MeshBuilder {
     bool c[4] = {false, false, false, false};
     for (const PlyProperty& p : e.properties) {
       if (p.role >= Role::kNx && p.role <= Role::kNz) n[static_cast<int>(p.role) - static_cast<int>(Role::kNx)] = true;
-      if (p.role >= Role::kRed && p.role <= Role::kAlpha) c[static_cast<int>(p.role) - static_cast<int>(Role::kRed)] = true;
+      if (p.role >= Role::kRed && p.role <= Role::kAlpha)
+        c[static_cast<int>(p.role) - static_cast<int>(Role::kRed)] = true;
     }
     want_normals_ = options.keep_normals && n[0] && n[1] && n[2];
     want_colors_ = options.keep_colors && c[0] && c[1] && c[2];
@@ -306,8 +312,8 @@ class MeshBuilder {
   Status addVertex(std::uint64_t i, const double* xyz, const float* normal, const Rgba8& color) {
     if (const char* bad = positions_.add(xyz[0], xyz[1], xyz[2])) {
       const double v = xyz[bad[0] - 'x'];
-      return protocol::invalidArgument(name_ + ": vertex " + std::to_string(i) + ": coordinate " + bad +
-                                       " is " + describeNonFinite(v));
+      return protocol::invalidArgument(name_ + ": vertex " + std::to_string(i) + ": coordinate " + bad + " is " +
+                                       describeNonFinite(v));
     }
     if (want_normals_) out_.mesh.normals.push_back({normal[0], normal[1], normal[2]});
     if (want_colors_) out_.mesh.colors.push_back(color);
@@ -361,16 +367,16 @@ class StripAssembler {
 
 Status truncated(const std::string& name, const PlyElement& e, std::uint64_t i) {
   return protocol::invalidArgument(name + ": " + e.name + " " + std::to_string(i) +
-                                   ": file truncated (header declares " + std::to_string(e.count) + " " +
-                                   e.name + " elements)");
+                                   ": file truncated (header declares " + std::to_string(e.count) + " " + e.name +
+                                   " elements)");
 }
 
 // ---- binary ----
 
 class BinaryPlyReader {
  public:
-  BinaryPlyReader(std::string_view bytes, const PlyHeader& header, const std::string& name,
-                  const ReadOptions& options, MeshBuilder& builder)
+  BinaryPlyReader(std::string_view bytes, const PlyHeader& header, const std::string& name, const ReadOptions& options,
+                  MeshBuilder& builder)
       : begin_(bytes.data()), p_(bytes.data() + header.data_offset), end_(bytes.data() + bytes.size()),
         swap_((header.encoding == PlyEncoding::kBinaryBigEndian) == (std::endian::native == std::endian::little)),
         name_(name), options_(options), b_(builder) {}
@@ -422,7 +428,11 @@ class BinaryPlyReader {
     if (*stride == 0) return protocol::invalidArgument(name_ + ": header: empty vertex element");
     if (e.count > left() / *stride) return truncated(name_, e, left() / *stride);
     PATINA_RETURN_IF_ERROR(b_.beginVertices(e, options_, e.count));
-    struct Slot { std::size_t offset; PlyType type; Role role; };
+    struct Slot {
+      std::size_t offset;
+      PlyType type;
+      Role role;
+    };
     std::vector<Slot> slots;
     std::size_t off = 0;
     for (const PlyProperty& p : e.properties) {
@@ -534,7 +544,10 @@ class BinaryPlyReader {
           }
           for (std::int64_t k = 0; k < n; ++k, p_ += is) {
             const std::int64_t v = loadInteger(p_, prop.type, swap_);
-            if (v == -1) { strip.restart(); continue; }
+            if (v == -1) {
+              strip.restart();
+              continue;
+            }
             if (v < 0 || static_cast<std::uint64_t>(v) >= nv) return b_.badIndex(e.name, i, v);
             strip.add(static_cast<std::uint32_t>(v));
           }
@@ -624,10 +637,10 @@ class BinaryPlyReader {
 
 class AsciiPlyReader {
  public:
-  AsciiPlyReader(std::string_view bytes, const PlyHeader& header, const std::string& name,
-                 const ReadOptions& options, MeshBuilder& builder)
-      : begin_(bytes.data()), p_(bytes.data() + header.data_offset), end_(bytes.data() + bytes.size()),
-        name_(name), options_(options), b_(builder) {}
+  AsciiPlyReader(std::string_view bytes, const PlyHeader& header, const std::string& name, const ReadOptions& options,
+                 MeshBuilder& builder)
+      : begin_(bytes.data()), p_(bytes.data() + header.data_offset), end_(bytes.data() + bytes.size()), name_(name),
+        options_(options), b_(builder) {}
 
   Status read(const PlyHeader& header) {
     for (const PlyElement& e : header.elements) {
@@ -639,7 +652,8 @@ class AsciiPlyReader {
     }
     skipSpace();
     if (p_ != end_) {
-      return protocol::invalidArgument(name_ + ": data after the last element (the header counts do not match the data)");
+      return protocol::invalidArgument(name_ +
+                                       ": data after the last element (the header counts do not match the data)");
     }
     return Status::ok();
   }
@@ -725,7 +739,10 @@ class AsciiPlyReader {
           if (g == Got::kBad) return badNumber(e, i, prop, token);
           if (!indices) continue;
           const std::int64_t index = static_cast<std::int64_t>(iv);
-          if (e.kind == ElementKind::kTristrips && index == -1) { strip.restart(); continue; }
+          if (e.kind == ElementKind::kTristrips && index == -1) {
+            strip.restart();
+            continue;
+          }
           if (index < 0 || static_cast<std::uint64_t>(index) >= nv) return b_.badIndex(e.name, i, index);
           if (e.kind == ElementKind::kTristrips) strip.add(static_cast<std::uint32_t>(index));
           else polygon.push_back(static_cast<std::uint32_t>(index));
@@ -765,8 +782,8 @@ StatusOr<ParsedMesh> readPly(std::string_view bytes, const std::string& name, co
     AsciiPlyReader reader(bytes, header, name, options, builder);
     PATINA_RETURN_IF_ERROR(reader.read(header));
   } else {
-    out.format = header.encoding == PlyEncoding::kBinaryLittleEndian ? "ply-binary-little-endian"
-                                                                     : "ply-binary-big-endian";
+    out.format =
+        header.encoding == PlyEncoding::kBinaryLittleEndian ? "ply-binary-little-endian" : "ply-binary-big-endian";
     BinaryPlyReader reader(bytes, header, name, options, builder);
     PATINA_RETURN_IF_ERROR(reader.read(header));
   }

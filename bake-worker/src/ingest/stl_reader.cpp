@@ -54,8 +54,9 @@ StatusOr<ParsedMesh> readBinaryStl(std::string_view bytes, const std::string& na
   const std::uint64_t count = loadU32(bytes.data() + 80);
   const std::uint64_t fits = (bytes.size() - kHeaderBytes) / kTriangleBytes;
   if (count > fits) {
-    return protocol::invalidArgument(name + ": triangle " + std::to_string(fits) + ": file truncated (header declares " +
-                                     std::to_string(count) + " triangles, the file holds " + std::to_string(fits) + ")");
+    return protocol::invalidArgument(name + ": triangle " + std::to_string(fits) +
+                                     ": file truncated (header declares " + std::to_string(count) +
+                                     " triangles, the file holds " + std::to_string(fits) + ")");
   }
   if (count * 3 > 0xffffffffull) {
     return protocol::resourceExhausted(name + ": more than 4294967295 vertices");
@@ -111,7 +112,8 @@ StatusOr<ParsedMesh> readAsciiStl(std::string_view bytes, const std::string& nam
   auto expect = [&](std::string_view w) -> Status {
     const std::string_view got = word();
     if (got != w) {
-      return fail("expected '" + std::string(w) + "', found " + (got.empty() ? std::string("end of file") : quoteToken(got)));
+      return fail("expected '" + std::string(w) + "', found " +
+                  (got.empty() ? std::string("end of file") : quoteToken(got)));
     }
     return Status::ok();
   };
@@ -135,7 +137,8 @@ StatusOr<ParsedMesh> readAsciiStl(std::string_view bytes, const std::string& nam
       for (double& c : v) {
         const std::string_view t = word();
         const char* e = t.empty() ? nullptr : parseDouble(t.data(), t.data() + t.size(), c);
-        if (e != t.data() + t.size() || t.empty()) return fail("bad number " + (t.empty() ? std::string("(end of file)") : quoteToken(t)));
+        if (e != t.data() + t.size() || t.empty())
+          return fail("bad number " + (t.empty() ? std::string("(end of file)") : quoteToken(t)));
       }
       if (const char* axis = sink.add(v[0], v[1], v[2])) {
         return fail("coordinate " + std::string(axis) + " is " + describeNonFinite(v[axis[0] - 'x']));

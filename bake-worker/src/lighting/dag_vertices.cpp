@@ -17,9 +17,8 @@ DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh) {
     for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
       const std::uint32_t s = node.source_vertices[i];
       if (s >= n) {
-        throw std::invalid_argument("node " + std::to_string(node.id) + ": source vertex " +
-                                    std::to_string(s) + " out of range (" + std::to_string(n) +
-                                    " vertices)");
+        throw std::invalid_argument("node " + std::to_string(node.id) + ": source vertex " + std::to_string(s) +
+                                    " out of range (" + std::to_string(n) + " vertices)");
       }
       if (!used[s]) {
         used[s] = 1;
@@ -39,8 +38,8 @@ DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh) {
   return out;
 }
 
-std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points,
-                              const std::vector<float>& values, int components) {
+std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points, const std::vector<float>& values,
+                              int components) {
   std::vector<float> out(node.source_vertices.size() * std::size_t(components));
   for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
     const std::uint32_t p = points.point_of_source[node.source_vertices[i]];

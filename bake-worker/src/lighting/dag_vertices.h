@@ -15,10 +15,10 @@
 namespace patina::bake::lighting {
 
 struct DagVertices {
-  std::vector<std::uint32_t> source;      // input vertex index per point, ascending (spatial order of the input)
+  std::vector<std::uint32_t> source;  // input vertex index per point, ascending (spatial order of the input)
   std::vector<Vec3f> positions;
   std::vector<Vec3f> normals;
-  std::vector<std::uint64_t> ids;         // == source, as direction-set ids
+  std::vector<std::uint64_t> ids;              // == source, as direction-set ids
   std::vector<std::uint32_t> point_of_source;  // input vertex -> point, kNoPoint if unused
 };
 
@@ -28,8 +28,8 @@ inline constexpr std::uint32_t kNoPoint = 0xffffffffu;
 DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh);
 
 // For each node, the per-vertex slice of `values` (components per point), in node vertex order.
-std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points,
-                              const std::vector<float>& values, int components);
+std::vector<float> nodeValues(const PatchNode& node, const DagVertices& points, const std::vector<float>& values,
+                              int components);
 
 // What every tracing stage starts from: the bake's shared full-resolution RayScene (built on
 // first use, raycast/shared_ray_scene.h), the seconds that took, and the points to shade.

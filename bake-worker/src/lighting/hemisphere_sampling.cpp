@@ -72,7 +72,7 @@ std::uint64_t vertexIdHash(std::uint64_t id, std::uint64_t seed) {
 }
 
 std::array<float, 2> shiftsFromHash(std::uint64_t hash) {
-  const auto hi = std::uint32_t(hash >> 40);          // 24 bits each: exact in float
+  const auto hi = std::uint32_t(hash >> 40);  // 24 bits each: exact in float
   const auto lo = std::uint32_t(hash & 0xFFFFFFu);
   return {float(hi) / 16777216.0f, float(lo) / 16777216.0f};
 }

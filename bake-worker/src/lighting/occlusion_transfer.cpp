@@ -32,10 +32,10 @@ struct Pass {
   std::span<const std::uint64_t> ids;  // empty: hash position + normal
   bool index_ids = false;              // use the point index as its id (full-res passes)
   const TransferOptions* options;
-  int components;                       // 1 or 4/9
-  const std::vector<float>* previous;   // per full-res vertex, `components` each; null = none
+  int components;                      // 1 or 4/9
+  const std::vector<float>* previous;  // per full-res vertex, `components` each; null = none
   float tfar;
-  float dmax;                           // obscurance distance
+  float dmax;  // obscurance distance
   const DirectionTable* table = nullptr;
   std::vector<float>* out;
 };
@@ -71,11 +71,9 @@ struct DirectionTable {
 // The directions of one point (cosine-weighted rotated Hammersley about the normal; uniform
 // over the sphere when the normal is unusable) and its ray origin / tnear. Returns whether the
 // normal was usable.
-bool buildPointDirections(const RayScene& scene, const DirectionTable& table, const Vec3f& p,
-                          const Vec3f& raw_n, std::uint64_t hash, std::vector<Vec3f>& directions,
-                          Vec3f& origin, float& tnear) {
-  const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] +
-                              double(raw_n[2]) * raw_n[2]);
+bool buildPointDirections(const RayScene& scene, const DirectionTable& table, const Vec3f& p, const Vec3f& raw_n,
+                          std::uint64_t hash, std::vector<Vec3f>& directions, Vec3f& origin, float& tnear) {
+  const double nl = std::sqrt(double(raw_n[0]) * raw_n[0] + double(raw_n[1]) * raw_n[1] + double(raw_n[2]) * raw_n[2]);
   const bool has_normal = std::isfinite(nl) && nl > 1e-6;
   const auto shift = shiftsFromHash(hash);
   const std::size_t k = table.v.size();
@@ -128,14 +126,12 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
     return;
   }
   const std::uint32_t k = std::uint32_t(o.rays);
-  const std::uint64_t hash =
-      pass.index_ids ? vertexIdHash(index, o.seed)
-      : pass.ids.empty() ? vertexHash(p, raw_n, o.seed)
-                         : vertexIdHash(pass.ids[index], o.seed);
+  const std::uint64_t hash = pass.index_ids     ? vertexIdHash(index, o.seed)
+                             : pass.ids.empty() ? vertexHash(p, raw_n, o.seed)
+                                                : vertexIdHash(pass.ids[index], o.seed);
   Vec3f origin;
   float tnear = 0.0f;
-  const bool has_normal =
-      buildPointDirections(*pass.scene, *pass.table, p, raw_n, hash, s.directions, origin, tnear);
+  const bool has_normal = buildPointDirections(*pass.scene, *pass.table, p, raw_n, hash, s.directions, origin, tnear);
 
   double acc[kMaxShCoefficients] = {};
   float y[kMaxShCoefficients];
@@ -190,8 +186,7 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
 }
 
 // Runs one pass over all points on `threads` threads; returns false when cancelled.
-bool runPass(const Pass& pass, int threads, const ProgressCallback& progress, double progress_lo,
-             double progress_hi) {
+bool runPass(const Pass& pass, int threads, const ProgressCallback& progress, double progress_lo, double progress_hi) {
   const std::size_t count = pass.positions.size();
   ParallelOptions options;
   options.threads = threads;
@@ -248,18 +243,15 @@ std::uint64_t tracedRayCount(std::size_t query_points, std::size_t full_resoluti
   return k * (std::uint64_t(query_points) + std::uint64_t(full_passes) * full_resolution_vertices);
 }
 
-std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution,
-                                   const SurfacePoints& points, const TransferOptions& options,
-                                   const ProgressCallback& progress) {
+std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution, const SurfacePoints& points,
+                                   const TransferOptions& options, const ProgressCallback& progress) {
   const std::span<const Vec3f> positions = points.positions;
   const std::span<const Vec3f> normals = points.normals;
   if (options.rays < 1 || options.rays > (1 << 20)) {
-    throw std::invalid_argument("computeTransfer: rays must be in [1, 1048576], got " +
-                                std::to_string(options.rays));
+    throw std::invalid_argument("computeTransfer: rays must be in [1, 1048576], got " + std::to_string(options.rays));
   }
   if (options.bounces < 0 || options.bounces > 3) {
-    throw std::invalid_argument("computeTransfer: bounces must be in [0, 3], got " +
-                                std::to_string(options.bounces));
+    throw std::invalid_argument("computeTransfer: bounces must be in [0, 3], got " + std::to_string(options.bounces));
   }
   if (options.sh_order != -1 && options.sh_order != 1 && options.sh_order != 2) {
     throw std::invalid_argument("computeTransfer: sh_order must be -1, 1 or 2, got " +
@@ -272,12 +264,12 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
     throw std::invalid_argument("computeTransfer: max_distance must be > 0");
   }
   if (!points.ids.empty() && points.ids.size() != positions.size()) {
-    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) +
-                                " positions but " + std::to_string(points.ids.size()) + " ids");
+    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) + " positions but " +
+                                std::to_string(points.ids.size()) + " ids");
   }
   if (positions.size() != normals.size()) {
-    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) +
-                                " positions but " + std::to_string(normals.size()) + " normals");
+    throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) + " positions but " +
+                                std::to_string(normals.size()) + " normals");
   }
   const int components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
   const int threads = resolveThreads(options.threads);
@@ -295,8 +287,7 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
   base.table = &table;
 
   const int full_passes = options.obscurance ? 0 : options.bounces;
-  const double total = double(positions.size()) +
-                       double(full_passes) * double(full_resolution.positions.size());
+  const double total = double(positions.size()) + double(full_passes) * double(full_resolution.positions.size());
   double done = 0.0;
   auto span_of = [&](double n) { return total > 0.0 ? n / total : 1.0; };
 
@@ -341,8 +332,7 @@ void pointRays(const RayScene& scene, const Vec3f& position, const Vec3f& normal
   std::vector<Vec3f> directions;
   Vec3f origin;
   float tnear = 0.0f;
-  buildPointDirections(scene, table, position, normal, vertexIdHash(id, options.seed), directions,
-                       origin, tnear);
+  buildPointDirections(scene, table, position, normal, vertexIdHash(id, options.seed), directions, origin, tnear);
   const float tfar = options.max_distance ? *options.max_distance : kInfinity;
   for (const Vec3f& d : directions) rays.push_back(Ray{origin, d, tnear, tfar});
 }

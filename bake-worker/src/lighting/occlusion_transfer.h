@@ -38,15 +38,15 @@
 namespace patina::bake::lighting {
 
 struct TransferOptions {
-  int rays = 128;                       // directions per vertex, >= 1
-  std::optional<float> max_distance;    // world units, > 0: occluders farther count as open
-  bool obscurance = false;              // distance-weighted; ignores `bounces`
-  float obscurance_distance = 0.0f;     // dmax; 0 = max_distance, else 0.1 x scene diagonal
-  int bounces = 0;                      // 0..3 diffuse bounces
-  float albedo = 0.5f;                  // diffuse reflectance used by the bounces, [0,1]
-  int sh_order = -1;                    // -1: scalar AO; 1 or 2: SH transfer (4 or 9 values)
-  int threads = 0;                      // 0 = hardware threads
-  std::uint64_t seed = 0x5041544eu;     // changes every Cranley-Patterson shift
+  int rays = 128;                     // directions per vertex, >= 1
+  std::optional<float> max_distance;  // world units, > 0: occluders farther count as open
+  bool obscurance = false;            // distance-weighted; ignores `bounces`
+  float obscurance_distance = 0.0f;   // dmax; 0 = max_distance, else 0.1 x scene diagonal
+  int bounces = 0;                    // 0..3 diffuse bounces
+  float albedo = 0.5f;                // diffuse reflectance used by the bounces, [0,1]
+  int sh_order = -1;                  // -1: scalar AO; 1 or 2: SH transfer (4 or 9 values)
+  int threads = 0;                    // 0 = hardware threads
+  std::uint64_t seed = 0x5041544eu;   // changes every Cranley-Patterson shift
 };
 
 // The points to shade, in the mesh frame. `normals` has one entry per position (need not be
@@ -67,9 +67,8 @@ using ProgressCallback = std::function<bool(double fraction)>;
 // point by point. `full_resolution` is the mesh the scene was built from (used for bounce interpolation; its
 // normals are computed with areaWeightedNormals when absent). Throws std::invalid_argument on
 // bad options or mismatched sizes.
-std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution,
-                                   const SurfacePoints& points, const TransferOptions& options,
-                                   const ProgressCallback& progress = {});
+std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution, const SurfacePoints& points,
+                                   const TransferOptions& options, const ProgressCallback& progress = {});
 
 // Convenience: scalar AO / obscurance / bounced irradiance per point (sh_order forced to -1).
 std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& full_resolution,

@@ -25,8 +25,7 @@ void basis(int order, T x, T y, T z, T* out) {
 
 void checkOrder(int order) {
   if (order < 0 || order > 2) {
-    throw std::invalid_argument("spherical harmonics: order must be 0, 1 or 2, got " +
-                                std::to_string(order));
+    throw std::invalid_argument("spherical harmonics: order must be 0, 1 or 2, got " + std::to_string(order));
   }
 }
 
@@ -76,8 +75,7 @@ void evaluateShBasis(int order, const Vec3f& d, float* out) {
   basis<float>(order, d[0], d[1], d[2], out);
 }
 
-std::vector<double> projectEnvironment(const std::function<double(const Vec3d&)>& radiance,
-                                       int order, int rings) {
+std::vector<double> projectEnvironment(const std::function<double(const Vec3d&)>& radiance, int order, int rings) {
   checkOrder(order);
   if (rings < 2) throw std::invalid_argument("projectEnvironment: rings must be >= 2");
   const int count = shCoefficientCount(order);
@@ -105,8 +103,8 @@ double evaluateSh(const std::vector<double>& coefficients, int order, const Vec3
   checkOrder(order);
   const int count = shCoefficientCount(order);
   if (int(coefficients.size()) < count) {
-    throw std::invalid_argument("evaluateSh: " + std::to_string(coefficients.size()) +
-                                " coefficients for order " + std::to_string(order));
+    throw std::invalid_argument("evaluateSh: " + std::to_string(coefficients.size()) + " coefficients for order " +
+                                std::to_string(order));
   }
   double y[kMaxShCoefficients];
   evaluateShBasis(order, direction, y);

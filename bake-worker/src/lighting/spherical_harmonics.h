@@ -33,8 +33,7 @@ void gaussLegendre(int n, std::vector<double>& nodes, std::vector<double>& weigh
 // L_j = integral over the sphere of radiance(w) Y_j(w) dw, by a product Gauss-Legendre (in
 // cos theta) x uniform (in phi) rule that is exact for band-limited functions up to band
 // 2*rings-1, summed in double. `radiance` is called with unit directions.
-std::vector<double> projectEnvironment(const std::function<double(const Vec3d&)>& radiance,
-                                       int order, int rings = 16);
+std::vector<double> projectEnvironment(const std::function<double(const Vec3d&)>& radiance, int order, int rings = 16);
 
 // sum_j coefficients[j] * Y_j(direction): the reconstruction of a projected function.
 double evaluateSh(const std::vector<double>& coefficients, int order, const Vec3d& direction);

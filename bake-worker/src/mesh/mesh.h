@@ -19,9 +19,9 @@ using Triangle = std::array<std::uint32_t, 3>;
 
 struct Mesh {
   Vec3d origin{0.0, 0.0, 0.0};
-  std::vector<Vec3f> positions;   // relative to origin
-  std::vector<Vec3f> normals;     // empty, or one unit normal per vertex
-  std::vector<Rgba8> colors;      // empty, or one sRGB colour per vertex
+  std::vector<Vec3f> positions;  // relative to origin
+  std::vector<Vec3f> normals;    // empty, or one unit normal per vertex
+  std::vector<Rgba8> colors;     // empty, or one sRGB colour per vertex
   std::vector<Triangle> triangles;
 
   std::size_t vertexCount() const { return positions.size(); }

@@ -11,9 +11,9 @@
 namespace patina::bake {
 
 struct EdgeCensus {
-  std::uint64_t edges = 0;              // distinct undirected edges
-  std::uint64_t boundary_edges = 0;     // used by exactly one triangle
-  std::uint64_t non_manifold_edges = 0; // used by three or more triangles
+  std::uint64_t edges = 0;               // distinct undirected edges
+  std::uint64_t boundary_edges = 0;      // used by exactly one triangle
+  std::uint64_t non_manifold_edges = 0;  // used by three or more triangles
 };
 
 // Triangles must index valid vertices and have three distinct indices (ingest guarantees both).

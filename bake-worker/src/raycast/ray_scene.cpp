@@ -57,8 +57,8 @@ inline void fillLocalRay(const float (&o)[3], const Vec3f& d, float tnear, float
 struct RayScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  Vec3d centre{0.0, 0.0, 0.0};     // mesh-frame bounding-box centre; Embree sees p - centre
-  std::vector<Vec3f> local;        // re-centred vertex positions (copy kept for normals)
+  Vec3d centre{0.0, 0.0, 0.0};  // mesh-frame bounding-box centre; Embree sees p - centre
+  std::vector<Vec3f> local;     // re-centred vertex positions (copy kept for normals)
   std::vector<Triangle> triangles;
   Vec3d mesh_origin{0.0, 0.0, 0.0};
   float mean_edge = 0.0f;
@@ -95,8 +95,7 @@ struct RayScene::Impl {
     const Vec3f& c = local[t[2]];
     const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
     const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
-    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                   e1[0] * e2[1] - e1[1] * e2[0]};
+    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
     const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     if (len > 0.0) {
       hit.geometric_normal = {float(n[0] / len), float(n[1] / len), float(n[2] / len)};
@@ -113,8 +112,8 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
     for (int c = 0; c < 3; ++c) {
       if (mesh.triangles[i][c] >= n) {
         throw std::invalid_argument("RayScene: triangle " + std::to_string(i) + ": vertex index " +
-                                    std::to_string(mesh.triangles[i][c]) + " out of range (" +
-                                    std::to_string(n) + " vertices)");
+                                    std::to_string(mesh.triangles[i][c]) + " out of range (" + std::to_string(n) +
+                                    " vertices)");
       }
     }
   }
@@ -165,8 +164,7 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
   }
   s.scene = rtcNewScene(s.device);
   throwIfDeviceError(s.device, "rtcNewScene");
-  rtcSetSceneFlags(s.scene, RTCSceneFlags(RTC_SCENE_FLAG_ROBUST |
-                                          (options.compact ? RTC_SCENE_FLAG_COMPACT : 0)));
+  rtcSetSceneFlags(s.scene, RTCSceneFlags(RTC_SCENE_FLAG_ROBUST | (options.compact ? RTC_SCENE_FLAG_COMPACT : 0)));
   rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_MEDIUM);
 
   if (!mesh.triangles.empty()) {
@@ -175,10 +173,10 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
     // Shared buffers: the copies kept for normals are the ones Embree reads (no duplicate).
     // Embree reads vertex buffers with 16-byte loads, hence the spare padding vertex.
     s.local.push_back({0.0f, 0.0f, 0.0f});
-    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                               s.local.data(), 0, sizeof(Vec3f), n);
-    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                               s.triangles.data(), 0, sizeof(Triangle), s.triangles.size());
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, s.local.data(), 0, sizeof(Vec3f),
+                               n);
+    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, s.triangles.data(), 0,
+                               sizeof(Triangle), s.triangles.size());
     throwIfDeviceError(s.device, "rtcSetSharedGeometryBuffer");
     rtcCommitGeometry(geometry);
     rtcAttachGeometry(s.scene, geometry);
@@ -217,8 +215,8 @@ RayHit RayScene::intersect(const Vec3f& origin, const Vec3f& direction, float tn
 
 void RayScene::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const {
   if (rays.size() != occluded_out.size()) {
-    throw std::invalid_argument("RayScene::occludedBatch: " + std::to_string(rays.size()) +
-                                " rays but " + std::to_string(occluded_out.size()) + " outputs");
+    throw std::invalid_argument("RayScene::occludedBatch: " + std::to_string(rays.size()) + " rays but " +
+                                std::to_string(occluded_out.size()) + " outputs");
   }
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
@@ -234,8 +232,8 @@ void RayScene::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> 
 
 void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const {
   if (rays.size() != hits_out.size()) {
-    throw std::invalid_argument("RayScene::intersectBatch: " + std::to_string(rays.size()) +
-                                " rays but " + std::to_string(hits_out.size()) + " outputs");
+    throw std::invalid_argument("RayScene::intersectBatch: " + std::to_string(rays.size()) + " rays but " +
+                                std::to_string(hits_out.size()) + " outputs");
   }
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
@@ -253,11 +251,11 @@ void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_
   }
 }
 
-void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear,
-                           float tfar, std::span<std::uint8_t> occluded_out) const {
+void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                           std::span<std::uint8_t> occluded_out) const {
   if (directions.size() != occluded_out.size()) {
-    throw std::invalid_argument("RayScene::occludedFan: " + std::to_string(directions.size()) +
-                                " directions but " + std::to_string(occluded_out.size()) + " outputs");
+    throw std::invalid_argument("RayScene::occludedFan: " + std::to_string(directions.size()) + " directions but " +
+                                std::to_string(occluded_out.size()) + " outputs");
   }
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
@@ -275,11 +273,11 @@ void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> direction
   }
 }
 
-void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear,
-                            float tfar, std::span<RayHit> hits_out) const {
+void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                            std::span<RayHit> hits_out) const {
   if (directions.size() != hits_out.size()) {
-    throw std::invalid_argument("RayScene::intersectFan: " + std::to_string(directions.size()) +
-                                " directions but " + std::to_string(hits_out.size()) + " outputs");
+    throw std::invalid_argument("RayScene::intersectFan: " + std::to_string(directions.size()) + " directions but " +
+                                std::to_string(hits_out.size()) + " outputs");
   }
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
@@ -300,8 +298,7 @@ void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directio
 }
 
 float RayScene::rayEpsilon(const Vec3f& point) const {
-  const float magnitude =
-      std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
+  const float magnitude = std::max({std::fabs(point[0]), std::fabs(point[1]), std::fabs(point[2])});
   const float from_ulp = kEpsilonUlps * ulpOf(std::isfinite(magnitude) ? magnitude : 0.0f);
   const float from_model = kEpsilonEdgeFraction * impl_->mean_edge;
   return std::max(from_ulp, from_model);
@@ -309,8 +306,7 @@ float RayScene::rayEpsilon(const Vec3f& point) const {
 
 Vec3f RayScene::offsetOrigin(const Vec3f& point, const Vec3f& unit_normal) const {
   const float eps = rayEpsilon(point);
-  return {point[0] + unit_normal[0] * eps, point[1] + unit_normal[1] * eps,
-          point[2] + unit_normal[2] * eps};
+  return {point[0] + unit_normal[0] * eps, point[1] + unit_normal[1] * eps, point[2] + unit_normal[2] * eps};
 }
 
 float RayScene::meanEdgeLength() const { return impl_->mean_edge; }

@@ -39,9 +39,9 @@ struct Ray {
 // Closest hit. When `hit` is false the other fields are unspecified (zero).
 struct RayHit {
   bool hit = false;
-  float distance = 0.0f;             // ray parameter t of the hit
-  std::uint32_t triangle = 0;        // index into Mesh::triangles
-  float u = 0.0f, v = 0.0f;          // barycentrics: point = (1-u-v)*v0 + u*v1 + v*v2
+  float distance = 0.0f;                     // ray parameter t of the hit
+  std::uint32_t triangle = 0;                // index into Mesh::triangles
+  float u = 0.0f, v = 0.0f;                  // barycentrics: point = (1-u-v)*v0 + u*v1 + v*v2
   Vec3f geometric_normal{0.0f, 0.0f, 0.0f};  // unit, (v1-v0)x(v2-v0) orientation (CCW front)
 };
 

@@ -1,8 +1,8 @@
 // One RayScene per bake (issue 7: "one Embree 3 scene of the full-resolution mesh per bake,
 // shared by all lighting stages"): the first stage that traces builds it, later stages of the
-// same bake reuse it, and the last tracing stage releases it; at most one scene is cached. Keyed by the mesh object and a
-// fingerprint of its contents, so a later bake whose BakeState lands at the same address never
-// sees a stale scene. Thread-safe.
+// same bake reuse it, and the last tracing stage releases it; at most one scene is cached. Keyed by the mesh object and
+// a fingerprint of its contents, so a later bake whose BakeState lands at the same address never sees a stale scene.
+// Thread-safe.
 #pragma once
 
 #include <memory>

@@ -30,11 +30,10 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
   options.bounces = effect.bounces;
   options.threads = state.settings.threads;
   const auto t1 = std::chrono::steady_clock::now();
-  const std::vector<float> values = lighting::computeAmbientOcclusion(
-      scene, state.mesh, {points.positions, points.normals, points.ids}, options,
-      [&](double f) { return context.progressAndContinue(f); });
-  const double trace_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  const std::vector<float> values =
+      lighting::computeAmbientOcclusion(scene, state.mesh, {points.positions, points.normals, points.ids}, options,
+                                        [&](double f) { return context.progressAndContinue(f); });
+  const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   if (values.size() != points.positions.size()) {
     throw StageError(protocol::failedPrecondition("bake cancelled"));
   }
@@ -52,7 +51,7 @@ nlohmann::json bakeAmbientOcclusion(BakeState& state, const StageContext& contex
         attribute.data = lighting::encodeAoUnorm(lighting::nodeValues(node, points, values, 1), bits);
         attribute.encoding = {{"encoding", bits == 8 ? "unorm8" : "unorm16"},
                               {"scale", 1.0 / (bits == 8 ? 255.0 : 65535.0)},
-                              {"quantity", effect.obscurance ? "obscurance"
+                              {"quantity", effect.obscurance    ? "obscurance"
                                            : effect.bounces > 0 ? "irradiance"
                                                                 : "ambientOcclusion"}};
         node.attributes.push_back(std::move(attribute));

@@ -27,8 +27,8 @@ namespace {
 // Coverage value for colours that came with the scan rather than from photos.
 constexpr std::uint8_t kScannerCoverage = 255;
 
-void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::vector<float>& rgbc,
-                 const char* source, int threads) {
+void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::vector<float>& rgbc, const char* source,
+                 int threads) {
   forEachNode(
       dag,
       [&](PatchNode& node) {
@@ -54,9 +54,9 @@ void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::
 // the bake, decide what happens to a poor photo).
 struct RigPhoto {
   color::ColorPhoto photo;
-  std::string name;            // the photo's file name in photos_dir: the key of effects.color.images
+  std::string name;  // the photo's file name in photos_dir: the key of effects.color.images
   bool excluded = false;
-  double staff_weight = 1.0;   // effects.color.images[name].weight
+  double staff_weight = 1.0;  // effects.color.images[name].weight
 };
 
 bool isPhotoFile(const std::filesystem::path& file) {
@@ -109,9 +109,9 @@ std::vector<RigPhoto> adjustPhotos(const protocol::CameraRig& rig, const std::fi
     std::sort(unregistered.begin(), unregistered.end());
     std::string list;
     for (const std::string& n : unregistered) list += (list.empty() ? "" : ", ") + n;
-    throw StageError(protocol::invalidArgument(
-        cameras_name + ": no camera for photo" + (unregistered.size() > 1 ? "s " : " ") + list +
-        " (every photo needs a camera with its file name as image)"));
+    throw StageError(protocol::invalidArgument(cameras_name + ": no camera for photo" +
+                                               (unregistered.size() > 1 ? "s " : " ") + list +
+                                               " (every photo needs a camera with its file name as image)"));
   }
   return out;
 }
@@ -139,8 +139,8 @@ nlohmann::json reportImages(const std::vector<RigPhoto>& rig_photos, const color
     if (p.photo.correction) {
       nlohmann::json m = nlohmann::json::array();
       for (int r = 0; r < 4; ++r) {
-        m.push_back({(*p.photo.correction)[r * 4], (*p.photo.correction)[r * 4 + 1],
-                     (*p.photo.correction)[r * 4 + 2], (*p.photo.correction)[r * 4 + 3]});
+        m.push_back({(*p.photo.correction)[r * 4], (*p.photo.correction)[r * 4 + 1], (*p.photo.correction)[r * 4 + 2],
+                     (*p.photo.correction)[r * 4 + 3]});
       }
       entry["appliedCorrection"] = m;
     } else {
@@ -200,7 +200,8 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   if (!mapping.isOk()) throw StageError(mapping.status());
   for (std::size_t i = 0; i < points.positions.size(); ++i) {
     for (int c = 0; c < 3; ++c) {
-      rgbc[i * 4 + static_cast<std::size_t>(c)] = mapping->coverage[i] ? color::linearToSrgb8(mapping->colors[i][c]) : 0.0f;
+      rgbc[i * 4 + static_cast<std::size_t>(c)] =
+          mapping->coverage[i] ? color::linearToSrgb8(mapping->colors[i][c]) : 0.0f;
     }
     rgbc[i * 4 + 3] = std::min<float>(mapping->coverage[i], 254);  // 255 is reserved for scanner colour
   }

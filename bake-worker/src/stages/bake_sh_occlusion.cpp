@@ -35,10 +35,10 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
   options.threads = state.settings.threads;
   const int components = lighting::shCoefficientCount(effect.order);
   const auto t1 = std::chrono::steady_clock::now();
-  const std::vector<float> values = lighting::computeTransfer(
-      scene, state.mesh, {points.positions, points.normals, points.ids}, options, [&](double f) { return context.progressAndContinue(f); });
-  const double trace_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  const std::vector<float> values =
+      lighting::computeTransfer(scene, state.mesh, {points.positions, points.normals, points.ids}, options,
+                                [&](double f) { return context.progressAndContinue(f); });
+  const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   if (values.size() != points.positions.size() * std::size_t(components)) {
     throw StageError(protocol::failedPrecondition("bake cancelled"));
   }
@@ -55,12 +55,9 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
         attribute.type = AttributeType::kInt16;
         attribute.components = components;
         attribute.data = lighting::encodeShInt16(lighting::nodeValues(node, points, stored, components), scale);
-        attribute.encoding = {{"encoding", "int16-scaled"},
-                              {"scale", scale},
-                              {"order", effect.order},
-                              {"basis", "sh-real-orthonormal"},
-                              {"transfer", "irradiance"},
-                              {"bounces", effect.bounces}};
+        attribute.encoding = {{"encoding", "int16-scaled"}, {"scale", scale},
+                              {"order", effect.order},      {"basis", "sh-real-orthonormal"},
+                              {"transfer", "irradiance"},   {"bounces", effect.bounces}};
         node.attributes.push_back(std::move(attribute));
       },
       state.settings.threads);
@@ -80,8 +77,7 @@ nlohmann::json bakeShOcclusion(BakeState& state, const StageContext& context) {
           {"traceSeconds", trace_seconds},
           {"raysPerSecond", trace_seconds > 0 ? double(rays) / trace_seconds : 0.0},
           {"meanUnitSkyAo",
-           points.positions.empty() ? 0.0
-                                    : 2.0 * std::sqrt(std::numbers::pi) * sum / double(points.positions.size())}};
+           points.positions.empty() ? 0.0 : 2.0 * std::sqrt(std::numbers::pi) * sum / double(points.positions.size())}};
 }
 
 }  // namespace patina::bake

@@ -46,8 +46,9 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
   const double build_seconds = tracing.build_seconds;
   const lighting::DagVertices& points = tracing.points;
   const auto t1 = std::chrono::steady_clock::now();
-  const std::vector<std::uint32_t> masks = sun::computeSunMasks(
-      scene, points.positions, points.normals, steps, state.settings.threads, [&](double f) { return context.progressAndContinue(f); });
+  const std::vector<std::uint32_t> masks =
+      sun::computeSunMasks(scene, points.positions, points.normals, steps, state.settings.threads,
+                           [&](double f) { return context.progressAndContinue(f); });
   const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   const int words32 = sun::sunMaskWords(effect.steps);
   if (masks.size() != points.positions.size() * std::size_t(words32)) {
@@ -80,10 +81,11 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
               *out++ = std::uint8_t(v >> 8);
             }
           }
-          attribute.encoding = {{"encoding", "bitmask-uint16"},
-                                {"steps", effect.steps},
-                                {"firstStep", first_word * kBitsPerWord},
-                                {"stepCount", std::min(effect.steps - first_word * kBitsPerWord, piece_words * kBitsPerWord)}};
+          attribute.encoding = {
+              {"encoding", "bitmask-uint16"},
+              {"steps", effect.steps},
+              {"firstStep", first_word * kBitsPerWord},
+              {"stepCount", std::min(effect.steps - first_word * kBitsPerWord, piece_words * kBitsPerWord)}};
           if (piece == 0) attribute.encoding["schedule"] = schedule_json;
           node.attributes.push_back(std::move(attribute));
         }
@@ -95,7 +97,8 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
   for (std::size_t p = 0; p < points.positions.size(); ++p) {
     const Vec3f& n = points.normals[p];
     for (const sun::SunStepDirection& s : steps)
-      rays += s.up && double(n[0]) * s.direction[0] + double(n[1]) * s.direction[1] + double(n[2]) * s.direction[2] > 0.0;
+      rays +=
+          s.up && double(n[0]) * s.direction[0] + double(n[1]) * s.direction[1] + double(n[2]) * s.direction[2] > 0.0;
   }
   const double up_samples = double(points.positions.size()) * steps_up;
   return {{"vertices", points.positions.size()},

@@ -5,8 +5,8 @@
 // Based on: thesis §5.5.2 (sky probes as SH, "lapse attributes"); Preetham, Shirley & Smits
 // 1999 (clear sky from turbidity); CIE S 011/E:2003 type 1 (overcast); BAKE-NOTES "Spherical
 // harmonics" (the sun is not projected). Runs only when the scene has `sky` (planStages).
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -77,9 +77,8 @@ nlohmann::json encodeSky(BakeState& state, const StageContext& context) {
       const sun::Direction sun_dir = s.direction;
       std::array<sun::Rgb, 9> sh{};
       if (s.up) {
-        sh = sun::projectHemisphere([&](const sun::Direction& w) {
-          return sun::preethamSkyRadiance(w, sun_dir, turbidity_used);
-        });
+        sh = sun::projectHemisphere(
+            [&](const sun::Direction& w) { return sun::preethamSkyRadiance(w, sun_dir, turbidity_used); });
         ++steps_up;
         const sun::Rgb e = sun::shIrradiance(sh, {0.0, 0.0, 1.0});
         max_irradiance = std::max(max_irradiance, 0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2]);

@@ -2,8 +2,8 @@
 // full-resolution Mesh every later stage works on. A mesh without normals gets the area-weighted
 // ones (computeVertexNormals): buildHierarchy stores them in the chunks, and the colour and
 // lighting stages shade with the same normals.
-#include "hierarchy/hierarchy.h"
 #include "ingest/ingest.h"
+#include "hierarchy/hierarchy.h"
 
 #include "stages/stages.h"
 

@@ -25,16 +25,13 @@ struct Perez {
 };
 
 Perez perezY(double t) {
-  return {0.1787 * t - 1.4630, -0.3554 * t + 0.4275, -0.0227 * t + 5.3251, 0.1206 * t - 2.5771,
-          -0.0670 * t + 0.3703};
+  return {0.1787 * t - 1.4630, -0.3554 * t + 0.4275, -0.0227 * t + 5.3251, 0.1206 * t - 2.5771, -0.0670 * t + 0.3703};
 }
 Perez perezX(double t) {
-  return {-0.0193 * t - 0.2592, -0.0665 * t + 0.0008, -0.0004 * t + 0.2125, -0.0641 * t - 0.8989,
-          -0.0033 * t + 0.0452};
+  return {-0.0193 * t - 0.2592, -0.0665 * t + 0.0008, -0.0004 * t + 0.2125, -0.0641 * t - 0.8989, -0.0033 * t + 0.0452};
 }
 Perez perezYChroma(double t) {
-  return {-0.0167 * t - 0.2608, -0.0950 * t + 0.0092, -0.0079 * t + 0.2102, -0.0441 * t - 1.6537,
-          -0.0109 * t + 0.0529};
+  return {-0.0167 * t - 0.2608, -0.0950 * t + 0.0092, -0.0079 * t + 0.2102, -0.0441 * t - 1.6537, -0.0109 * t + 0.0529};
 }
 
 // [T^2 T 1] M [theta^3 theta^2 theta 1]^T (Preetham A.2, zenith chromaticity).
@@ -47,12 +44,10 @@ double zenithChromaticity(const double (&m)[3][4], double t, double theta_s) {
   return sum;
 }
 
-constexpr double kZenithX[3][4] = {{0.00166, -0.00375, 0.00209, 0.0},
-                                   {-0.02903, 0.06377, -0.03202, 0.00394},
-                                   {0.11693, -0.21196, 0.06052, 0.25886}};
-constexpr double kZenithY[3][4] = {{0.00275, -0.00610, 0.00317, 0.0},
-                                   {-0.04214, 0.08970, -0.04153, 0.00516},
-                                   {0.15346, -0.26756, 0.06670, 0.26688}};
+constexpr double kZenithX[3][4] = {
+    {0.00166, -0.00375, 0.00209, 0.0}, {-0.02903, 0.06377, -0.03202, 0.00394}, {0.11693, -0.21196, 0.06052, 0.25886}};
+constexpr double kZenithY[3][4] = {
+    {0.00275, -0.00610, 0.00317, 0.0}, {-0.04214, 0.08970, -0.04153, 0.00516}, {0.15346, -0.26756, 0.06670, 0.26688}};
 
 double angleBetween(const Direction& a, const Direction& b) {
   const double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
@@ -94,8 +89,7 @@ double cieOvercastRadiance(const Direction& view, double zenith_luminance) {
   return zenith_luminance * (1.0 + 2.0 * view[2]) / 3.0;
 }
 
-std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance, int rings,
-                                     int segments) {
+std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance, int rings, int segments) {
   if (rings < 1 || segments < 1) throw std::invalid_argument("projectHemisphere: rings and segments must be >= 1");
   std::vector<double> nodes, weights;
   lighting::gaussLegendre(rings, nodes, weights);
@@ -117,7 +111,8 @@ std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>&
         for (int c = 0; c < 3; ++c) ring[std::size_t(k)][std::size_t(c)] += l[std::size_t(c)] * y[k];
     }
     for (int k = 0; k < 9; ++k)
-      for (int c = 0; c < 3; ++c) out[std::size_t(k)][std::size_t(c)] += ring[std::size_t(k)][std::size_t(c)] * wz * dphi;
+      for (int c = 0; c < 3; ++c)
+        out[std::size_t(k)][std::size_t(c)] += ring[std::size_t(k)][std::size_t(c)] * wz * dphi;
   }
   return out;
 }

@@ -42,8 +42,8 @@ double cieOvercastRadiance(const Direction& view, double zenith_luminance);
 // <= 2*rings - 3 in the direction's z (a constant, the CIE overcast sky: rings >= 2, segments >= 3);
 // for the Preetham sky (smooth on the open hemisphere, not band-limited) the default converges
 // to 1e-5 of L00 (tests/unit/sun/sky_model_test.cpp).
-std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance,
-                                     int rings = 64, int segments = 128);
+std::array<Rgb, 9> projectHemisphere(const std::function<Rgb(const Direction&)>& radiance, int rings = 64,
+                                     int segments = 128);
 
 // Irradiance at a surface of unit normal `normal` from SH radiance coefficients (Ramamoorthi &
 // Hanrahan 2001: E = sum_l A_l sum_m L_lm Y_lm(n), A_0 = pi, A_1 = 2pi/3, A_2 = pi/4).

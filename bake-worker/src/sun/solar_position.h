@@ -26,12 +26,12 @@ struct Atmosphere {
 };
 
 struct SolarPosition {
-  double zenith_deg = 0;          // topocentric, refraction applied when requested
-  double azimuth_deg = 0;         // from north, eastward, [0, 360)
-  double elevation_deg = 0;       // 90 - zenith_deg
-  double declination_deg = 0;     // apparent geocentric declination
-  double right_ascension_deg = 0; // apparent geocentric right ascension, [0, 360)
-  double hour_angle_deg = 0;      // local hour angle, [0, 360)
+  double zenith_deg = 0;           // topocentric, refraction applied when requested
+  double azimuth_deg = 0;          // from north, eastward, [0, 360)
+  double elevation_deg = 0;        // 90 - zenith_deg
+  double declination_deg = 0;      // apparent geocentric declination
+  double right_ascension_deg = 0;  // apparent geocentric right ascension, [0, 360)
+  double hour_angle_deg = 0;       // local hour angle, [0, 360)
 };
 
 struct SolarOptions {
@@ -43,8 +43,7 @@ struct SolarOptions {
 // The sun as seen from latitude/longitude (degrees, east positive) at Julian day `jd_ut`.
 // Valid input: finite numbers, |latitude| <= 90. Near the poles the azimuth is still defined
 // (atan2), at the exact pole it is the longitude-dependent limit.
-SolarPosition solarPosition(double jd_ut, double latitude_deg, double longitude_deg,
-                            const SolarOptions& options = {});
+SolarPosition solarPosition(double jd_ut, double latitude_deg, double longitude_deg, const SolarOptions& options = {});
 
 // Atmospheric refraction (degrees) to add to a geometric elevation `elevation_deg` (Meeus 16.4,
 // Saemundsson, scaled by pressure and temperature). 0 below -1 deg, where the sun is down anyway.
@@ -53,7 +52,6 @@ double refractionDeg(double elevation_deg, const Atmosphere& atmosphere);
 // Unit direction towards the sun in the model frame: +z up, and true north lying at
 // `north_azimuth_deg` clockwise (seen from +z) from the model's +y axis (0: +y is north and +x
 // east; 90: +x is north). The scene's `sun.northAzimuthDeg` (protocol/README.md "sunmask").
-std::array<double, 3> sunDirectionInModel(double elevation_deg, double azimuth_deg,
-                                          double north_azimuth_deg);
+std::array<double, 3> sunDirectionInModel(double elevation_deg, double azimuth_deg, double north_azimuth_deg);
 
 }  // namespace patina::bake::sun

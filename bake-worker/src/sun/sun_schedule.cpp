@@ -25,7 +25,8 @@ struct Day {
     const bool a_up = elevation(a) > 0;
     for (int i = 0; i < 40; ++i) {  // 5 min / 2^40: far below a second
       const double mid = 0.5 * (a + b);
-      if ((elevation(mid) > 0) == a_up) a = mid; else b = mid;
+      if ((elevation(mid) > 0) == a_up) a = mid;
+      else b = mid;
     }
     return 0.5 * (a + b);
   }
@@ -80,8 +81,8 @@ SunSchedule sunSchedule(const protocol::SunEffect& effect) {
     step.up = p.elevation_deg > 0;
     const long seconds = std::lround(step.local_minutes * 60.0);
     char text[64];
-    std::snprintf(text, sizeof text, "%04d-%02d-%02dT%02ld:%02ld:%02ld%s", date->year, date->month,
-                  date->day, seconds / 3600, (seconds / 60) % 60, seconds % 60, effect.time_zone.c_str());
+    std::snprintf(text, sizeof text, "%04d-%02d-%02dT%02ld:%02ld:%02ld%s", date->year, date->month, date->day,
+                  seconds / 3600, (seconds / 60) % 60, seconds % 60, effect.time_zone.c_str());
     step.local_time = text;
     out.steps.push_back(std::move(step));
   }

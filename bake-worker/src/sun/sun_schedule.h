@@ -21,20 +21,20 @@
 namespace patina::bake::sun {
 
 struct SunStep {
-  double local_minutes = 0;      // minutes after local midnight of sun.date, [0, 1440)
-  double julian_day = 0;         // the same instant, Julian day (UT)
-  std::string local_time;        // "YYYY-MM-DDTHH:MM:SS+HH:MM" (ISO 8601, rounded to the second)
-  double elevation_deg = 0;      // apparent (refracted)
-  double azimuth_deg = 0;        // true azimuth, from north, eastward
+  double local_minutes = 0;                  // minutes after local midnight of sun.date, [0, 1440)
+  double julian_day = 0;                     // the same instant, Julian day (UT)
+  std::string local_time;                    // "YYYY-MM-DDTHH:MM:SS+HH:MM" (ISO 8601, rounded to the second)
+  double elevation_deg = 0;                  // apparent (refracted)
+  double azimuth_deg = 0;                    // true azimuth, from north, eastward
   std::array<double, 3> direction{0, 0, 1};  // unit, towards the sun, model frame (+z up)
-  bool up = false;               // elevation_deg > 0
+  bool up = false;                           // elevation_deg > 0
 };
 
 struct SunSchedule {
-  double daylight_begin_minutes = 0;  // local minutes; sunrise, or 0
-  double daylight_end_minutes = 1440; // local minutes; sunset, or 1440
+  double daylight_begin_minutes = 0;   // local minutes; sunrise, or 0
+  double daylight_end_minutes = 1440;  // local minutes; sunset, or 1440
   bool polar_day = false, polar_night = false;
-  std::vector<SunStep> steps;         // effect.steps entries
+  std::vector<SunStep> steps;  // effect.steps entries
 };
 
 // Throws std::invalid_argument when effect.date / effect.time_zone do not parse (parseScene

@@ -18,9 +18,8 @@ constexpr std::size_t kBlock = 256;  // points per work item (spatial order is k
 }  // namespace
 
 std::vector<std::uint32_t> computeSunMasks(const RayScene& scene, std::span<const Vec3f> positions,
-                                           std::span<const Vec3f> normals,
-                                           std::span<const SunStepDirection> steps, int threads,
-                                           const std::function<bool(double)>& progress) {
+                                           std::span<const Vec3f> normals, std::span<const SunStepDirection> steps,
+                                           int threads, const std::function<bool(double)>& progress) {
   if (normals.size() != positions.size()) {
     throw std::invalid_argument("computeSunMasks: " + std::to_string(normals.size()) + " normals for " +
                                 std::to_string(positions.size()) + " points");

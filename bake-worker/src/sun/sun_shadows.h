@@ -28,8 +28,7 @@ inline constexpr int sunMaskWords(int steps) { return (steps + 31) / 32; }
 // `threads` 0 = hardware threads. `progress(fraction)` is called from one thread and returns
 // false to cancel, in which case the result is empty. Deterministic: independent of threads.
 std::vector<std::uint32_t> computeSunMasks(const RayScene& scene, std::span<const Vec3f> positions,
-                                           std::span<const Vec3f> normals,
-                                           std::span<const SunStepDirection> steps, int threads = 0,
-                                           const std::function<bool(double)>& progress = {});
+                                           std::span<const Vec3f> normals, std::span<const SunStepDirection> steps,
+                                           int threads = 0, const std::function<bool(double)>& progress = {});
 
 }  // namespace patina::bake::sun

@@ -88,8 +88,8 @@ std::string safeFileName(const std::string& name) {
   std::string base = fs::path(name).filename().string();
   std::string out;
   for (char c : base) {
-    bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-              c == '-' || c == '_';
+    bool ok =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '-' || c == '_';
     out += ok ? c : '_';
   }
   if (out.empty() || out[0] == '.') out = "mesh" + out;
@@ -97,9 +97,7 @@ std::string safeFileName(const std::string& name) {
   return out;
 }
 
-bool isRetryable(const Status& status) {
-  return status.code() == protocol::StatusCode::kIoError;
-}
+bool isRetryable(const Status& status) { return status.code() == protocol::StatusCode::kIoError; }
 
 struct PreparedJob {
   BakeInputs inputs;
@@ -183,8 +181,8 @@ std::string defaultWorkerId() {
   return std::string(host) + ":" + std::to_string(::getpid());
 }
 
-StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& options,
-                          const BakeBackend& backend, const std::atomic<bool>& stop) {
+StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& options, const BakeBackend& backend,
+                          const std::atomic<bool>& stop) {
   PATINA_ASSIGN_OR_RETURN(std::optional<catalog::Job> claimed, catalog.claimJob(options.worker_id, options.lease_ms));
   if (!claimed) return false;
   const catalog::Job job = *claimed;
@@ -194,13 +192,13 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
 
   auto prepared = prepareJob(job, options);
   if (!prepared.isOk()) {
-    PATINA_RETURN_IF_ERROR(catalog.failJob(job.id, options.worker_id, prepared.status().message(),
-                                           isRetryable(prepared.status())));
+    PATINA_RETURN_IF_ERROR(
+        catalog.failJob(job.id, options.worker_id, prepared.status().message(), isRetryable(prepared.status())));
     return true;
   }
   std::vector<std::string> planned = backend.plan ? backend.plan(prepared->inputs.scene) : std::vector<std::string>{};
   JobProgress progress(planned);
-  std::atomic<bool> lost{false};       // cancelled via the API, or the lease went elsewhere
+  std::atomic<bool> lost{false};  // cancelled via the API, or the lease went elsewhere
   std::mutex wake_mutex;
   std::condition_variable wake;
   bool finished = false;

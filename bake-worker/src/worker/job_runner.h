@@ -23,12 +23,12 @@
 namespace patina::bake {
 
 struct WorkerOptions {
-  std::filesystem::path data_dir;  // DATA: patina.sqlite, uploads/, staging/, models/, cache/
-  std::string worker_id;           // lease holder name; default "<hostname>:<pid>"
-  std::int64_t lease_ms = 10000;   // a job whose worker is silent this long is retried
-  std::int64_t heartbeat_ms = 400; // lease renewal + progress write interval
-  std::int64_t poll_ms = 200;      // idle wait between claims
-  bool exit_when_idle = false;     // return when the queue is empty (tests, one-shot runs)
+  std::filesystem::path data_dir;   // DATA: patina.sqlite, uploads/, staging/, models/, cache/
+  std::string worker_id;            // lease holder name; default "<hostname>:<pid>"
+  std::int64_t lease_ms = 10000;    // a job whose worker is silent this long is retried
+  std::int64_t heartbeat_ms = 400;  // lease renewal + progress write interval
+  std::int64_t poll_ms = 200;       // idle wait between claims
+  bool exit_when_idle = false;      // return when the queue is empty (tests, one-shot runs)
 };
 
 // The pipeline as the worker sees it (runBake/planStages in production).
@@ -39,8 +39,8 @@ struct BakeBackend {
 
 // Claims and runs at most one job. Returns true when a job was processed (whatever its
 // outcome), false when none was claimable; an error only when the catalog itself fails.
-protocol::StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& options,
-                                    const BakeBackend& backend, const std::atomic<bool>& stop);
+protocol::StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& options, const BakeBackend& backend,
+                                    const std::atomic<bool>& stop);
 
 // Runs jobs until `stop` is set (or the queue is empty with exit_when_idle). Returns the exit
 // code: 0, or exitCodeFor() of a catalog failure.

@@ -22,9 +22,8 @@ namespace {
 class CatalogTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("patina-catalog-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("patina-catalog-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     file_ = dir_ / "patina.sqlite";
@@ -187,7 +186,10 @@ TEST_F(CatalogTest, failedPublishLeavesFileUnchanged) {
 }
 
 TEST_F(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
-  { auto catalog = openCatalog(); ASSERT_TRUE(catalog->createModel("shared", "{}", true).isOk()); }
+  {
+    auto catalog = openCatalog();
+    ASSERT_TRUE(catalog->createModel("shared", "{}", true).isOk());
+  }
   constexpr int kPerProcess = 150;
   pid_t children[2];
   for (int p = 0; p < 2; ++p) {
@@ -415,8 +417,7 @@ TEST_F(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
   ASSERT_TRUE(upload.isOk());
   EXPECT_EQ(upload->id.size(), 32u);
   ASSERT_TRUE(catalog->advanceUpload(upload->id, 0, 40).isOk());
-  EXPECT_EQ(catalog->advanceUpload(upload->id, 0, 80).message(),
-            "upload " + upload->id + " is at offset 40, not 0");
+  EXPECT_EQ(catalog->advanceUpload(upload->id, 0, 80).message(), "upload " + upload->id + " is at offset 40, not 0");
   EXPECT_FALSE(catalog->advanceUpload(upload->id, 40, 101).isOk()) << "past the declared length";
   EXPECT_EQ(catalog->completeUpload(upload->id, std::string(64, 'a')).message(),
             "upload " + upload->id + " is not a finished partial upload");

@@ -100,7 +100,8 @@ TEST_F(BakeColorTest, everyNodeGetsTheSameColourForTheSameVertex) {
       auto [it, fresh] = seen.emplace(node.source_vertices[v], c);
       EXPECT_EQ(it->second, c) << "vertex " << node.source_vertices[v] << " differs between nodes";
       if (!fresh || c[3] == 0) {
-        if (c[3] == 0) EXPECT_EQ((std::array<std::uint8_t, 3>{c[0], c[1], c[2]}), (std::array<std::uint8_t, 3>{0, 0, 0}));
+        if (c[3] == 0)
+          EXPECT_EQ((std::array<std::uint8_t, 3>{c[0], c[1], c[2]}), (std::array<std::uint8_t, 3>{0, 0, 0}));
         continue;
       }
       ++covered;
@@ -130,10 +131,11 @@ TEST_F(BakeColorTest, withoutPhotosKeepsScanColoursOrMarksNoData) {
       const VertexAttribute* a = findAttribute(node, "color");
       ASSERT_NE(a, nullptr);
       for (std::size_t v = 0; v < node.vertexCount(); ++v) {
-        const std::array<std::uint8_t, 4> expected = scan ? std::array<std::uint8_t, 4>{10, 20, 30, 255}
-                                                         : std::array<std::uint8_t, 4>{0, 0, 0, 0};
-        ASSERT_EQ((std::array<std::uint8_t, 4>{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]}),
-                  expected);
+        const std::array<std::uint8_t, 4> expected =
+            scan ? std::array<std::uint8_t, 4>{10, 20, 30, 255} : std::array<std::uint8_t, 4>{0, 0, 0, 0};
+        ASSERT_EQ(
+            (std::array<std::uint8_t, 4>{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]}),
+            expected);
       }
     }
   }
@@ -178,12 +180,14 @@ ColorRun runColorStage(const BakeInputs& in, const Mesh& mesh) {
 }
 
 TEST_F(BakeColorTest, staffAdjustmentsScaleExcludeAndCorrectPhotosAndTheReportSaysSo) {
-  const ColorRun plain = runColorStage(inputs(R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"]}}})", true), relief_->mesh);
+  const ColorRun plain = runColorStage(
+      inputs(R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"]}}})", true), relief_->mesh);
   ASSERT_TRUE(plain.error.empty()) << plain.error;
   const ColorRun run = runColorStage(
-      inputs(R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"],"images":{"shot_2.png":{"weight":0.25},"shot_4.png":{"excluded":true},)"
-             R"("shot_1.png":{"correction":[0.7,0,0,0, 0,0.75,0,0, 0,0,0.9,0, 0,0,0,1]}}}}})",
-             true),
+      inputs(
+          R"({"effects":{"color":{"masks":["angle","depth","border","stencil","focus"],"images":{"shot_2.png":{"weight":0.25},"shot_4.png":{"excluded":true},)"
+          R"("shot_1.png":{"correction":[0.7,0,0,0, 0,0.75,0,0, 0,0,0.9,0, 0,0,0,1]}}}}})",
+          true),
       relief_->mesh);
   ASSERT_TRUE(run.error.empty()) << run.error;
   EXPECT_EQ(run.metrics["photos"], 5);
@@ -206,8 +210,7 @@ TEST_F(BakeColorTest, staffAdjustmentsScaleExcludeAndCorrectPhotosAndTheReportSa
   EXPECT_EQ(images[2]["points"], plain.metrics["images"][2]["points"]);
   EXPECT_NEAR(images[2]["maxWeight"].get<double>(), 0.25 * plain.metrics["images"][2]["maxWeight"].get<double>(), 1e-6);
   // the accepted correction is applied and recorded
-  EXPECT_EQ(images[1]["appliedCorrection"],
-            nlohmann::json::parse("[[0.7,0,0,0],[0,0.75,0,0],[0,0,0.9,0],[0,0,0,1]]"));
+  EXPECT_EQ(images[1]["appliedCorrection"], nlohmann::json::parse("[[0.7,0,0,0],[0,0.75,0,0],[0,0,0.9,0],[0,0,0,1]]"));
   EXPECT_TRUE(images[0]["appliedCorrection"].is_null());
   EXPECT_EQ(images[0]["adjusted"], false);
   EXPECT_EQ(images[1]["adjusted"], true);
@@ -220,15 +223,16 @@ TEST_F(BakeColorTest, staffAdjustmentsScaleExcludeAndCorrectPhotosAndTheReportSa
 }
 
 TEST_F(BakeColorTest, anAdjustmentOfANameThatIsNoPhotoFailsTheStage) {
-  const ColorRun run = runColorStage(inputs(R"({"effects":{"color":{"images":{"nope.png":{"excluded":true}}}}})", true),
-                                     relief_->mesh);
+  const ColorRun run =
+      runColorStage(inputs(R"({"effects":{"color":{"images":{"nope.png":{"excluded":true}}}}})", true), relief_->mesh);
   EXPECT_EQ(run.error, R"(scene.effects.color.images["nope.png"]: nope.png is no photo of cameras.json)");
 }
 
 TEST_F(BakeColorTest, aPhotoWithoutACameraFailsTheStageNamingIt) {
   const fs::path dir = *dir_ / "stray";
   fs::create_directories(dir);
-  for (const auto& e : fs::directory_iterator(*dir_ / "photos")) fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
+  for (const auto& e : fs::directory_iterator(*dir_ / "photos"))
+    fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
   fs::copy_file(*dir_ / "photos" / "shot_0.png", dir / "extra_b.png", fs::copy_options::overwrite_existing);
   fs::copy_file(*dir_ / "photos" / "shot_0.png", dir / "extra_a.JPG", fs::copy_options::overwrite_existing);
   std::ofstream(dir / "notes.txt") << "not a photo\n";
@@ -236,8 +240,9 @@ TEST_F(BakeColorTest, aPhotoWithoutACameraFailsTheStageNamingIt) {
   in.photos_dir = dir;
   in.cameras = dir / "cameras.json";
   const ColorRun run = runColorStage(in, relief_->mesh);
-  EXPECT_EQ(run.error,
-            "cameras.json: no camera for photos extra_a.JPG, extra_b.png (every photo needs a camera with its file name as image)");
+  EXPECT_EQ(
+      run.error,
+      "cameras.json: no camera for photos extra_a.JPG, extra_b.png (every photo needs a camera with its file name as image)");
 }
 
 nlohmann::json publishedIndex(const fs::path& file) {

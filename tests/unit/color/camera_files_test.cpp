@@ -41,8 +41,7 @@ TEST_F(CameraFilesTest, detectsEachFormatAndAgrees) {
         R"("k1":-0.01,"k2":0.002,"R":[[1,0,0],[0,1,0],[0,0,1]],"t":[0,0,5]}]})");
   write(dir_ / "colmap" / "cameras.txt", "# cameras\n1 RADIAL 40 30 50 20 15 -0.01 0.002\n");
   write(dir_ / "colmap" / "images.txt", "# images\n1 1 0 0 0 0 0 5 1 a.png\n\n");
-  write(dir_ / "bundler" / "bundle.out",
-        "# Bundle file v0.3\n1 0\n50 -0.01 0.002\n1 0 0\n0 -1 0\n0 0 -1\n0 0 -5\n");
+  write(dir_ / "bundler" / "bundle.out", "# Bundle file v0.3\n1 0\n50 -0.01 0.002\n1 0 0\n0 -1 0\n0 0 -1\n0 0 -5\n");
   write(dir_ / "bundler" / "list.txt", "photos/a.png 0 50\n");
   const fs::path photos = dir_ / "photos";
   auto json = loadCameraRig(dir_ / "json" / "rig.json", photos);
@@ -80,7 +79,8 @@ TEST_F(CameraFilesTest, reportsWhatIsMissing) {
   write(dir_ / "b2" / "list.txt", "missing.png\n");
   auto nophoto = loadCameraRig(dir_ / "b2", dir_ / "photos");
   ASSERT_FALSE(nophoto.isOk());
-  EXPECT_EQ(nophoto.status().message(), "bundle.out: camera 0 (missing.png): image size unknown (the photo is missing)");
+  EXPECT_EQ(nophoto.status().message(),
+            "bundle.out: camera 0 (missing.png): image size unknown (the photo is missing)");
 }
 
 }  // namespace

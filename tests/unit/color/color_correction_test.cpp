@@ -77,7 +77,8 @@ TEST(ColorCorrection, refusesOneColourAndTooFewSamples) {
   EXPECT_EQ(k.reason, "the image's colours span no range (spread 0.000000)");
   EXPECT_EQ(k.matrix, (ColorCorrection{}.matrix));  // identity: nothing is changed
   EXPECT_EQ(k.toJson()["conditionNumber"], nullptr);
-  ColorCorrection few = proposeColorCorrection(std::span(grey).first(5), std::span(grey).first(5), std::span(ones).first(5));
+  ColorCorrection few =
+      proposeColorCorrection(std::span(grey).first(5), std::span(grey).first(5), std::span(ones).first(5));
   EXPECT_EQ(few.kind, ColorCorrection::Kind::kRefused);
   EXPECT_EQ(few.reason, "too few samples (5, need 16)");
 }

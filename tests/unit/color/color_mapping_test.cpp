@@ -62,9 +62,7 @@ PhotoSet makeSet(TexturedMesh textured, const std::string& name, const Vec3f& up
 
 // Each test process (ctest runs every TEST in its own) renders what it uses into its own folder,
 // so parallel test processes never read each other's half-written photos.
-fs::path processDir() {
-  return fs::path(PATINA_BINARY_DIR) / "test-data" / ("color-" + std::to_string(::getpid()));
-}
+fs::path processDir() { return fs::path(PATINA_BINARY_DIR) / "test-data" / ("color-" + std::to_string(::getpid())); }
 
 class ColorMappingTest : public ::testing::Test {
  protected:
@@ -150,8 +148,8 @@ void expectMaskedBlendBeatsBaselines(const PhotoSet& set) {
   ASSERT_GT(a_full.points, set.textured.mesh.positions.size() / 3);
   std::printf("[ ΔE*ab  ] %s (%zu points): best single %.2f/%.2f, average %.2f/%.2f, angle %.2f/%.2f, "
               "core %.2f/%.2f, core+focus+stencil %.2f/%.2f (mean/p95)\n",
-              set.dir.filename().c_str(), a_full.points, a_best.mean, a_best.p95, a_avg.mean, a_avg.p95,
-              a_angle.mean, a_angle.p95, a_core.mean, a_core.p95, a_full.mean, a_full.p95);
+              set.dir.filename().c_str(), a_full.points, a_best.mean, a_best.p95, a_avg.mean, a_avg.p95, a_angle.mean,
+              a_angle.p95, a_core.mean, a_core.p95, a_full.mean, a_full.p95);
   EXPECT_LT(a_full.mean, a_best.mean);
   EXPECT_LT(a_full.mean, a_avg.mean);
   EXPECT_LT(a_full.p95, a_avg.p95);
@@ -167,9 +165,7 @@ TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnRelief) {
   expectMaskedBlendBeatsBaselines(relief());
 }
 
-TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnSpot) {
-  expectMaskedBlendBeatsBaselines(spot());
-}
+TEST_F(ColorMappingTest, maskedBlendBeatsBestSingleAndPlainAverageOnSpot) { expectMaskedBlendBeatsBaselines(spot()); }
 
 TEST_F(ColorMappingTest, qualityReportFlagsTheBiasedImage) {
   ColorMapping m = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil});
@@ -230,17 +226,22 @@ TEST_F(ColorMappingTest, applyingTheProposedCorrectionMakesTheImageCoherent) {
 TEST_F(ColorMappingTest, excludingAnImageRemovesItsInfluence) {
   std::vector<ColorPhoto> photos = relief().photos;
   photos[1].weight_scale = 0;  // staff excluded the biased image
-  ColorMapping without = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  ColorMapping without =
+      run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
   EXPECT_EQ(without.images[1].points, 0u);
   photos[1].weight_scale = 0.25;
-  ColorMapping quarter = run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
-  EXPECT_NEAR(quarter.images[1].max_weight, 0.25 * run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}).images[1].max_weight, 1e-6);
+  ColorMapping quarter =
+      run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, photos);
+  EXPECT_NEAR(quarter.images[1].max_weight,
+              0.25 * run(relief(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}).images[1].max_weight,
+              1e-6);
 }
 
 TEST_F(ColorMappingTest, uncoveredPointsGetNoColour) {
   // One camera: most of the spot's far side is seen by no photo.
   std::vector<ColorPhoto> one{spot().photos[0]};
-  ColorMapping m = run(spot(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, one);
+  ColorMapping m =
+      run(spot(), {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder}, BlendMode::kWeightedMean, one);
   std::size_t uncovered = 0;
   for (std::size_t i = 0; i < m.colors.size(); ++i) {
     if (m.coverage[i] != 0) continue;
@@ -259,7 +260,8 @@ TEST_F(ColorMappingTest, resultDoesNotChangeWhenTheModelMovesFarFromTheOrigin) {
   for (ColorPhoto& p : moved) {
     const auto& r = p.camera.rotation;
     for (int i = 0; i < 3; ++i) {
-      p.camera.translation[static_cast<std::size_t>(i)] -= r[3 * i] * origin[0] + r[3 * i + 1] * origin[1] + r[3 * i + 2] * origin[2];
+      p.camera.translation[static_cast<std::size_t>(i)] -=
+          r[3 * i] * origin[0] + r[3 * i + 1] * origin[1] + r[3 * i + 2] * origin[2];
     }
   }
   ColorMappingOptions options;
@@ -312,13 +314,14 @@ TEST_F(ColorMappingTest, aTinyTileCacheGivesExactlyTheColoursOfAnUnboundedOne) {
   const fs::path temp = processDir() / "packed-tiny";
   fs::create_directories(temp);
   ColorMappingOptions unbounded;
-  unbounded.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil, ColorMask::kFocus};
+  unbounded.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kStencil,
+                           ColorMask::kFocus};
   unbounded.threads = 2;
   unbounded.cache_bytes = std::numeric_limits<std::size_t>::max();
   unbounded.temp_dir = temp;
   ColorMappingOptions tiny = unbounded;
-  tiny.cache_bytes = 1;   // one tile resident at a time: every other access goes to the packed files
-  tiny.tile_size = 16;    // and a different tiling: the apron makes the footprint the same
+  tiny.cache_bytes = 1;  // one tile resident at a time: every other access goes to the packed files
+  tiny.tile_size = 16;   // and a different tiling: the apron makes the footprint the same
   std::size_t files_seen = 0;
   tiny.on_progress = [&](double) { files_seen = std::max(files_seen, filesUnder(temp)); };
   auto a = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, unbounded);
@@ -422,7 +425,8 @@ TEST_F(ColorMappingTest, grazingCamerasAndBlindPhotosLeaveNoNaN) {
   auto rig = writePhotoSet(relief().textured, *relief().scene, {grazing, away}, dir, 2);
   ASSERT_TRUE(rig.isOk()) << rig.status().toString();
   ColorMappingOptions options;
-  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus, ColorMask::kStencil};
+  options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus,
+                         ColorMask::kStencil};
   options.threads = 2;
   auto m = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, photosFrom(dir), options);
   ASSERT_TRUE(m.isOk()) << m.status().toString();
@@ -441,7 +445,7 @@ TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
   // on the silhouette seen by a camera straight in front.
   Mesh mesh;
   mesh.positions = {{-0.25f, -0.25f, 0}, {0.25f, -0.25f, 0}, {0.25f, 0.25f, 0}, {-0.25f, 0.25f, 0},
-                    {-2, -2, 1}, {2, -2, 1}, {2, 2, 1}, {-2, 2, 1}};
+                    {-2, -2, 1},         {2, -2, 1},         {2, 2, 1},         {-2, 2, 1}};
   mesh.normals.assign(8, Vec3f{0, 0, -1});
   mesh.triangles = {{0, 2, 1}, {0, 3, 2}, {4, 6, 5}, {4, 7, 6}};
   RayScene scene(mesh);
@@ -461,14 +465,15 @@ TEST(ColorMappingSilhouette, pointsExactlyOnADepthDiscontinuityStayFinite) {
   ASSERT_TRUE(writePhoto(photo, dir / "front.png").isOk());
   ColorMappingOptions options;
   options.masks.masks = {ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder, ColorMask::kFocus};
-  auto m = mapPhotoColors(scene, mesh.origin, mesh.positions, mesh.normals, {{camera, dir / "front.png", 1.0, std::nullopt}}, options);
+  auto m = mapPhotoColors(scene, mesh.origin, mesh.positions, mesh.normals,
+                          {{camera, dir / "front.png", 1.0, std::nullopt}}, options);
   ASSERT_TRUE(m.isOk()) << m.status().toString();
   for (std::size_t i = 0; i < 8; ++i) {
     for (float c : m->colors[i]) EXPECT_TRUE(std::isfinite(c));
     EXPECT_LE(m->colors[i][0], 1.0f + 1e-6f);
   }
-  EXPECT_GT(m->coverage[0], 0);   // the front square's corners are seen
-  EXPECT_EQ(m->coverage[4], 0);   // the back square's corners are outside the image
+  EXPECT_GT(m->coverage[0], 0);  // the front square's corners are seen
+  EXPECT_EQ(m->coverage[4], 0);  // the back square's corners are outside the image
   std::error_code ec;
   fs::remove_all(processDir(), ec);
 }

@@ -116,7 +116,8 @@ TEST(ViewMaps, undistortionNearTheSurfaceEqualsTheFullOneWhereMasksRead) {
       for (int dy = -margin; dy <= margin && !close; ++dy) {
         for (int dx = -margin; dx <= margin && !close; ++dx) {
           const int xx = x + dx, yy = y + dy;
-          close = xx >= 0 && yy >= 0 && xx < 128 && yy < 96 && std::isfinite(maps.depth[static_cast<std::size_t>(yy * 128 + xx)]);
+          close = xx >= 0 && yy >= 0 && xx < 128 && yy < 96 &&
+                  std::isfinite(maps.depth[static_cast<std::size_t>(yy * 128 + xx)]);
         }
       }
       const std::size_t i = static_cast<std::size_t>(y * 128 + x);
@@ -171,7 +172,7 @@ TEST(Masks, borderIsMinimalAtSilhouettesAndEdgesAndRampsToOne) {
   EXPECT_NEAR(at(31 - 4, 100), lo + (1 - lo) * 4.0f / 8.0f, 1e-5);  // linear in the distance
   EXPECT_NEAR(at(0, 100), lo + (1 - lo) * 0.5f / 8.0f, 1e-5);       // image edge: 0.5 px away
   EXPECT_NEAR(at(36, 0), lo + (1 - lo) * 0.5f / 8.0f, 1e-5);        // top edge
-  EXPECT_FLOAT_EQ(at(16, 100), 1.0f);                                // 15 px from the step
+  EXPECT_FLOAT_EQ(at(16, 100), 1.0f);                               // 15 px from the step
   for (float m : mask) {
     EXPECT_GE(m, lo);
     EXPECT_LE(m, 1.0f);

@@ -7,11 +7,11 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
-#include <random>
-#include <utility>
 #include <memory>
+#include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <draco/compression/decode.h>
@@ -63,7 +63,8 @@ inline std::vector<std::pair<Edge, int>> edgeCounts(const std::vector<Tri>& tris
   for (std::size_t i = 0; i < keys.size();) {
     std::size_t j = i;
     while (j < keys.size() && keys[j] == keys[i]) ++j;
-    out.push_back({{static_cast<std::uint32_t>(keys[i] >> 32), static_cast<std::uint32_t>(keys[i])}, static_cast<int>(j - i)});
+    out.push_back(
+        {{static_cast<std::uint32_t>(keys[i] >> 32), static_cast<std::uint32_t>(keys[i])}, static_cast<int>(j - i)});
     i = j;
   }
   return out;
@@ -156,8 +157,7 @@ inline DecodedPatch decodePatch(const std::uint8_t* data, std::size_t size, std:
     return out;
   }
   out.positions.resize(out.mesh->num_points());
-  for (draco::PointIndex i(0); i < out.mesh->num_points(); ++i)
-    pos->GetMappedValue(i, out.positions[i.value()].data());
+  for (draco::PointIndex i(0); i < out.mesh->num_points(); ++i) pos->GetMappedValue(i, out.positions[i.value()].data());
   for (draco::FaceIndex f(0); f < out.mesh->num_faces(); ++f) {
     const auto& face = out.mesh->face(f);
     out.triangles.push_back({face[0].value(), face[1].value(), face[2].value()});
@@ -172,7 +172,8 @@ using GridKey = std::array<std::int32_t, 3>;
 inline GridKey gridKey(const nlohmann::json& grid, const std::array<float, 3>& p) {
   const double step = static_cast<double>(grid["range"].get<float>()) / ((1u << grid["bits"].get<int>()) - 1u);
   GridKey q;
-  for (int k = 0; k < 3; ++k) q[k] = static_cast<std::int32_t>(std::llround((p[k] - grid["origin"][k].get<double>()) / step));
+  for (int k = 0; k < 3; ++k)
+    q[k] = static_cast<std::int32_t>(std::llround((p[k] - grid["origin"][k].get<double>()) / step));
   return q;
 }
 
@@ -198,7 +199,8 @@ inline WeldedCut decodeCut(const nlohmann::json& index, const std::vector<std::v
         throw std::runtime_error("patch of node " + std::to_string(id) + " has the wrong triangle count");
       std::vector<std::uint32_t> ids(decoded.positions.size());
       for (std::size_t i = 0; i < ids.size(); ++i) {
-        auto [it, inserted] = weld.emplace(gridKey(index["grid"], decoded.positions[i]), static_cast<std::uint32_t>(weld.size()));
+        auto [it, inserted] =
+            weld.emplace(gridKey(index["grid"], decoded.positions[i]), static_cast<std::uint32_t>(weld.size()));
         ids[i] = it->second;
       }
       for (const Tri& t : decoded.triangles) {
@@ -216,14 +218,16 @@ inline WeldedCut decodeCut(const nlohmann::json& index, const std::vector<std::v
 
 // The input's triangles welded by quantized position on the model's grid (Draco's arithmetic),
 // with ids from `weld`; degenerate triangles after welding are dropped.
-inline std::vector<Tri> weldedInput(const Mesh& mesh, const nlohmann::json& grid_json, std::map<GridKey, std::uint32_t>& weld) {
+inline std::vector<Tri> weldedInput(const Mesh& mesh, const nlohmann::json& grid_json,
+                                    std::map<GridKey, std::uint32_t>& weld) {
   PositionGrid grid;
   grid.bits = grid_json["bits"];
   grid.range = grid_json["range"];
   for (int k = 0; k < 3; ++k) grid.origin[k] = grid_json["origin"][k];
   std::vector<std::uint32_t> ids(mesh.positions.size());
   for (std::size_t i = 0; i < ids.size(); ++i)
-    ids[i] = weld.emplace(quantizePosition(grid, mesh.positions[i]), static_cast<std::uint32_t>(weld.size())).first->second;
+    ids[i] =
+        weld.emplace(quantizePosition(grid, mesh.positions[i]), static_cast<std::uint32_t>(weld.size())).first->second;
   std::vector<Tri> out;
   for (const auto& t : mesh.triangles) {
     Tri w{ids[t[0]], ids[t[1]], ids[t[2]]};

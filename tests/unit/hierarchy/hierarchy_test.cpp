@@ -26,10 +26,10 @@ HierarchyOptions smallCells() {
 
 TEST(PointTriangleDistance, MatchesClosedForms) {
   Vec3f a{0, 0, 0}, b{1, 0, 0}, c{0, 1, 0};
-  EXPECT_NEAR(pointTriangleDistance({0.2f, 0.2f, 2.0f}, a, b, c), 2.0, 1e-6);   // above the face
-  EXPECT_NEAR(pointTriangleDistance({-3, 0, 4}, a, b, c), 5.0, 1e-6);           // nearest vertex a
-  EXPECT_NEAR(pointTriangleDistance({0.5f, -1, 0}, a, b, c), 1.0, 1e-6);        // nearest edge ab
-  EXPECT_NEAR(pointTriangleDistance({2, 0, 0}, a, b, b), 1.0, 1e-6);            // degenerate
+  EXPECT_NEAR(pointTriangleDistance({0.2f, 0.2f, 2.0f}, a, b, c), 2.0, 1e-6);  // above the face
+  EXPECT_NEAR(pointTriangleDistance({-3, 0, 4}, a, b, c), 5.0, 1e-6);          // nearest vertex a
+  EXPECT_NEAR(pointTriangleDistance({0.5f, -1, 0}, a, b, c), 1.0, 1e-6);       // nearest edge ab
+  EXPECT_NEAR(pointTriangleDistance({2, 0, 0}, a, b, b), 1.0, 1e-6);           // degenerate
 }
 
 TEST(TriangleGrid, AgreesWithBruteForce) {
@@ -41,7 +41,8 @@ TEST(TriangleGrid, AgreesWithBruteForce) {
   for (int i = 0; i < 300; ++i) {
     Vec3f p{u(rng), u(rng), u(rng) * 0.2f};
     double brute = 1e30;
-    for (const auto& t : tris) brute = std::min(brute, pointTriangleDistance(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    for (const auto& t : tris)
+      brute = std::min(brute, pointTriangleDistance(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
     ASSERT_NEAR(grid.distance(p), brute, 1e-9) << i;
   }
 }
@@ -120,7 +121,8 @@ TEST(BuildPatchDag, ErrorsAndSpheresAreSaturated) {
       EXPECT_GE(n.sphere[3] + 1e-9, d + child.sphere[3]);
     }
     for (const Vec3f& p : n.positions) {
-      double d = std::sqrt(std::pow(p[0] - n.sphere[0], 2) + std::pow(p[1] - n.sphere[1], 2) + std::pow(p[2] - n.sphere[2], 2));
+      double d = std::sqrt(std::pow(p[0] - n.sphere[0], 2) + std::pow(p[1] - n.sphere[1], 2) +
+                           std::pow(p[2] - n.sphere[2], 2));
       EXPECT_LE(d, n.sphere[3]);
     }
   }

@@ -81,7 +81,8 @@ TEST(EncodePatchDag, PositionsDecodeOnTheGlobalGridWithinHalfAStep) {
       for (const auto& p : decoded.positions) {
         double best = 1e30;
         for (const Vec3f& v : node.positions)
-          best = std::min<double>(best, std::max({std::abs(p[0] - v[0]), std::abs(p[1] - v[1]), std::abs(p[2] - v[2])}));
+          best =
+              std::min<double>(best, std::max({std::abs(p[0] - v[0]), std::abs(p[1] - v[1]), std::abs(p[2] - v[2])}));
         ASSERT_LE(best, 0.5 * step * 1.001);
       }
       offset += size;
@@ -123,7 +124,8 @@ TEST(EncodePatchDag, WritesAttachedAttributesLosslessly) {
   auto model = encodePatchDag(*dag, {}, "mm");
   ASSERT_TRUE(model.isOk()) << model.status().message();
   const auto& entry = model->index["attributes"][3];
-  EXPECT_EQ(entry, nlohmann::json({{"name", "sourceId"}, {"dracoId", 3}, {"type", "uint16"}, {"components", 2}, {"scale", 1}}));
+  EXPECT_EQ(entry, nlohmann::json(
+                       {{"name", "sourceId"}, {"dracoId", 3}, {"type", "uint16"}, {"components", 2}, {"scale", 1}}));
   const PositionGrid grid = positionGridFor(*dag, 16);
   for (const PatchNode& node : dag->nodes) {
     std::size_t offset = 0;
@@ -153,10 +155,12 @@ TEST(EncodePatchDag, RejectsOutOfRangeOptions) {
   ASSERT_TRUE(dag.isOk());
   PatchEncoding bad;
   bad.position_bits = 9;
-  EXPECT_EQ(encodePatchDag(*dag, bad, "mm").status().message(), "encodePatches: position bits must be in [10, 30], got 9");
+  EXPECT_EQ(encodePatchDag(*dag, bad, "mm").status().message(),
+            "encodePatches: position bits must be in [10, 30], got 9");
   bad = {};
   bad.draco_level = 11;
-  EXPECT_EQ(encodePatchDag(*dag, bad, "mm").status().message(), "encodePatches: Draco level must be in [0, 10], got 11");
+  EXPECT_EQ(encodePatchDag(*dag, bad, "mm").status().message(),
+            "encodePatches: Draco level must be in [0, 10], got 11");
 }
 
 TEST(EncodePatchDag, ReportsProgressAndStopsWhenCancelled) {

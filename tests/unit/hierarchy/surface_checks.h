@@ -56,10 +56,10 @@ inline FlipCount countFlips(const PatchDag& dag, const std::vector<Vec3f>& full_
 }
 
 struct ReverseBound {
-  double worst_ratio = 0;     // max over checked nodes of (max sample distance) / error
-  double worst_excess = -1;   // max over checked nodes of (max sample distance - error)
-  std::size_t samples = 0;    // full-resolution samples checked
-  std::size_t nodes = 0;      // nodes with at least one sample
+  double worst_ratio = 0;    // max over checked nodes of (max sample distance) / error
+  double worst_excess = -1;  // max over checked nodes of (max sample distance - error)
+  std::size_t samples = 0;   // full-resolution samples checked
+  std::size_t nodes = 0;     // nodes with at least one sample
 };
 
 // The full-resolution -> node direction of the error bound: for the nodes `ids` (level >= 1),
@@ -106,7 +106,8 @@ inline ReverseBound reverseErrorBound(const PatchDag& dag, const Mesh& full, con
         node_tris[i] = {n.triangles[i][0], n.triangles[i][1], n.triangles[i][2]};
       TriangleGrid grid(n.positions, node_tris);
       // Only samples near the node can be in its region: its box grown by its error.
-      float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+      float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                     std::numeric_limits<float>::max()};
       float hi[3] = {-lo[0], -lo[1], -lo[2]};
       for (const Vec3f& p : n.positions)
         for (int k = 0; k < 3; ++k) {

@@ -54,8 +54,7 @@ TEST(CliIngest, everyBadInputClassExitsWithItsCodeAndMessage) {
   std::string noise;
   for (int i = 0; i < 1000; ++i) noise += static_cast<char>((i * 7919 + 13) % 251);
   const std::vector<BadInput> cases = {
-      {"nan.ply", plyHeader(3, 1, "ascii") + "0 0 0\n1 0 0\n0 NaN 0\n3 0 1 2\n", 65,
-       "vertex 2: coordinate y is NaN"},
+      {"nan.ply", plyHeader(3, 1, "ascii") + "0 0 0\n1 0 0\n0 NaN 0\n3 0 1 2\n", 65, "vertex 2: coordinate y is NaN"},
       {"inf.obj", "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n", 65, "line 2: coordinate x is infinite"},
       {"range.ply", plyHeader(3, 1, "ascii") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", 65,
        "face 0: vertex index 3 out of range (3 vertices)"},

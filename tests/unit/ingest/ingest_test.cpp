@@ -35,8 +35,8 @@ std::string asciiPly(const std::vector<std::array<double, 3>>& v, const std::vec
 
 TEST(Ingest, dropsRepeatedIndexAndZeroAreaFacesAndCountsThem) {
   // Faces: good, repeated index, collinear (zero area), good.
-  const std::string ply = asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}, {1, 1, 1}},
-                                   {{0, 1, 2}, {0, 0, 1}, {0, 1, 3}, {1, 4, 2}});
+  const std::string ply =
+      asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}, {1, 1, 1}}, {{0, 1, 2}, {0, 0, 1}, {0, 1, 3}, {1, 4, 2}});
   auto r = ingestMeshBytes(ply, "d.ply");
   ASSERT_TRUE(r.isOk()) << r.status().message();
   EXPECT_EQ(r->report.triangles, 2u);
@@ -171,8 +171,8 @@ TEST(Ingest, translationMovesOnlyTheOrigin) {
 
 TEST(Ingest, countsNonManifoldAndBoundaryEdges) {
   // Three triangles fanned around the edge (0,1): one non-manifold edge, six boundary edges.
-  const std::string ply = asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}},
-                                   {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}});
+  const std::string ply =
+      asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}}, {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}});
   auto r = ingestMeshBytes(ply, "nm.ply");
   ASSERT_TRUE(r.isOk()) << r.status().message();
   EXPECT_EQ(r->report.non_manifold_edges, 1u);
@@ -198,8 +198,8 @@ TEST(Ingest, edgeCensusIsTheSameInOneOrManyPasses) {
 }
 
 TEST(Ingest, weldsAllFormatsOnlyWhenAsked) {
-  const std::string ply = asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}},
-                                   {{0, 1, 2}, {3, 4, 5}});
+  const std::string ply =
+      asciiPly({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}}, {{0, 1, 2}, {3, 4, 5}});
   auto kept = ingestMeshBytes(ply, "w.ply");
   ASSERT_TRUE(kept.isOk());
   EXPECT_EQ(kept->report.welded_vertices, 0u);

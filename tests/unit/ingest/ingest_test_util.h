@@ -7,8 +7,8 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -55,7 +55,10 @@ class ScratchDir {
 class Bytes {
  public:
   explicit Bytes(bool big_endian = false) : big_(big_endian) {}
-  Bytes& text(const std::string& s) { out_ += s; return *this; }
+  Bytes& text(const std::string& s) {
+    out_ += s;
+    return *this;
+  }
   template <typename T>
   Bytes& put(T v) {
     char b[sizeof(T)];
@@ -95,7 +98,8 @@ inline fs::path patinaBake() { return fs::path(PATINA_BINARY_DIR) / "bin" / "pat
 inline RunResult runPatinaBake(const std::string& args, const ScratchDir& dir) {
   const fs::path out = dir.path() / "stdout.txt";
   const fs::path err = dir.path() / "stderr.txt";
-  const std::string cmd = "'" + patinaBake().string() + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
+  const std::string cmd =
+      "'" + patinaBake().string() + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
   RunResult r;
   const int status = std::system(cmd.c_str());
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -11,16 +11,15 @@ namespace {
 using protocol::StatusCode;
 
 TEST(ObjReader, readsEveryCornerFormNegativeIndicesAndPolygons) {
-  const std::string obj =
-      "# comment\nmtllib stone.mtl\no relief\ng front\nusemtl stone\ns 1\n"
-      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\n"
-      "vt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\n"
-      "f 1 2 3\n"                  // v
-      "f 1/1 3/3 4/2\n"            // v/vt
-      "f 1//1 2//1 5//1\n"         // v//vn
-      "f -5/-3/-1 -4/-2/-1 -1/-1/-1\n"  // v/vt/vn, relative
-      "f 2 3 5 4\n"                // a quad, fan triangulated
-      "l 1 2\np 3\n";
+  const std::string obj = "# comment\nmtllib stone.mtl\no relief\ng front\nusemtl stone\ns 1\n"
+                          "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\n"
+                          "vt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\n"
+                          "f 1 2 3\n"                       // v
+                          "f 1/1 3/3 4/2\n"                 // v/vt
+                          "f 1//1 2//1 5//1\n"              // v//vn
+                          "f -5/-3/-1 -4/-2/-1 -1/-1/-1\n"  // v/vt/vn, relative
+                          "f 2 3 5 4\n"                     // a quad, fan triangulated
+                          "l 1 2\np 3\n";
   auto r = readObj(obj, "m.obj");
   ASSERT_TRUE(r.isOk()) << r.status().message();
   const Mesh& m = r->mesh;

@@ -13,24 +13,23 @@ namespace {
 using protocol::StatusCode;
 using testing::Bytes;
 
-constexpr const char* kTetraAscii =
-    "ply\n"
-    "format ascii 1.0\n"
-    "comment a tetrahedron with normals, colours and extra properties\n"
-    "element vertex 4\n"
-    "property float x\nproperty float y\nproperty float z\n"
-    "property float nx\nproperty float ny\nproperty float nz\n"
-    "property float quality\n"
-    "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-    "element face 4\n"
-    "property list uchar int vertex_indices\n"
-    "property int flags\n"
-    "end_header\n"
-    "0 0 0  0 0 -1  0.5  255 0 0\n"
-    "1 0 0  1 0 0   0.5  0 255 0\n"
-    "0 1 0  0 1 0   0.5  0 0 255\n"
-    "0 0 1  0 0 1   0.5  10 20 30\n"
-    "3 0 2 1 7\n3 0 1 3 7\n3 0 3 2 7\n3 1 2 3 7\n";
+constexpr const char* kTetraAscii = "ply\n"
+                                    "format ascii 1.0\n"
+                                    "comment a tetrahedron with normals, colours and extra properties\n"
+                                    "element vertex 4\n"
+                                    "property float x\nproperty float y\nproperty float z\n"
+                                    "property float nx\nproperty float ny\nproperty float nz\n"
+                                    "property float quality\n"
+                                    "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+                                    "element face 4\n"
+                                    "property list uchar int vertex_indices\n"
+                                    "property int flags\n"
+                                    "end_header\n"
+                                    "0 0 0  0 0 -1  0.5  255 0 0\n"
+                                    "1 0 0  1 0 0   0.5  0 255 0\n"
+                                    "0 1 0  0 1 0   0.5  0 0 255\n"
+                                    "0 0 1  0 0 1   0.5  10 20 30\n"
+                                    "3 0 2 1 7\n3 0 1 3 7\n3 0 3 2 7\n3 1 2 3 7\n";
 
 TEST(PlyReader, readsAsciiWithNormalsColoursAndExtraProperties) {
   auto r = readPly(kTetraAscii, "t.ply");
@@ -164,7 +163,8 @@ TEST(PlyReader, igeaHasItsPublishedCounts) {
 
 // ---- rejections: exact message and status class ----
 
-std::string floatHeader(std::uint64_t vertices, std::uint64_t faces, const std::string& format = "binary_little_endian") {
+std::string floatHeader(std::uint64_t vertices, std::uint64_t faces,
+                        const std::string& format = "binary_little_endian") {
   return "ply\nformat " + format + " 1.0\nelement vertex " + std::to_string(vertices) +
          "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(faces) +
          "\nproperty list uchar int vertex_indices\nend_header\n";

@@ -60,7 +60,8 @@ TEST(StlReader, ingestRejectsCountBeyondTheFileSize) {
   auto r = readBinaryStl(binaryStl(kSquare, 5), "big.stl");
   ASSERT_FALSE(r.isOk());
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(r.status().message(), "big.stl: triangle 2: file truncated (header declares 5 triangles, the file holds 2)");
+  EXPECT_EQ(r.status().message(),
+            "big.stl: triangle 2: file truncated (header declares 5 triangles, the file holds 2)");
 }
 
 TEST(StlReader, ingestRejectsNanCorner) {

@@ -75,8 +75,7 @@ inline Mesh hemisphericalBowl(double r, int rings, int segments) {
     const double theta = 0.5 * std::numbers::pi * i / rings;
     for (int j = 0; j < segments; ++j) {
       const double phi = 2 * std::numbers::pi * j / segments;
-      mesh.positions.push_back({float(r * std::sin(theta) * std::cos(phi)),
-                                float(r * std::sin(theta) * std::sin(phi)),
+      mesh.positions.push_back({float(r * std::sin(theta) * std::cos(phi)), float(r * std::sin(theta) * std::sin(phi)),
                                 float(-r * std::cos(theta))});
     }
   }
@@ -100,8 +99,8 @@ inline Mesh relief(int n) {
   Mesh mesh;
   appendGrid(mesh, n, n, [&](double s, double t) {
     const double x = 2 * s - 1, y = 2 * t - 1;
-    const double z = 0.15 * std::sin(9 * x) * std::cos(7 * y) + 0.1 * std::sin(23 * x + 11 * y) +
-                     0.08 * std::cos(31 * y - 5 * x);
+    const double z =
+        0.15 * std::sin(9 * x) * std::cos(7 * y) + 0.1 * std::sin(23 * x + 11 * y) + 0.08 * std::cos(31 * y - 5 * x);
     return Vec3f{float(x), float(y), float(z)};
   });
   return mesh;

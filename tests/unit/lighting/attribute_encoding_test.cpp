@@ -10,8 +10,7 @@ namespace patina::bake::lighting {
 namespace {
 
 TEST(AoEncoding, unorm8AndUnorm16RoundTripWithinHalfStep) {
-  const std::vector<float> ao{0.0f, 1.0f, 0.5f, 0.123f, 0.999f, -0.5f, 2.0f,
-                              std::numeric_limits<float>::quiet_NaN()};
+  const std::vector<float> ao{0.0f, 1.0f, 0.5f, 0.123f, 0.999f, -0.5f, 2.0f, std::numeric_limits<float>::quiet_NaN()};
   const auto b8 = encodeAoUnorm(ao, 8);
   const auto b16 = encodeAoUnorm(ao, 16);
   ASSERT_EQ(b8.size(), ao.size());

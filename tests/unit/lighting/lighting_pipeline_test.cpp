@@ -76,12 +76,13 @@ const nlohmann::json* attributeEntry(const nlohmann::json& index, const std::str
 
 TEST_F(LightingPipelineTest, publishedChunksCarryFiniteAoAndShOnEveryNode) {
   auto reports = runBake(inputs(R"({"version":1,"kind":"object","units":"mm","effects":{
-      "ambientOcclusion":{"rays":16},"shOcclusion":{"order":2,"rays":16,"bounces":1}}})"), {});
+      "ambientOcclusion":{"rays":16},"shOcclusion":{"order":2,"rays":16,"bounces":1}}})"),
+                         {});
   ASSERT_TRUE(reports.isOk()) << reports.status().message();
   std::vector<std::string> names;
   for (const StageReport& r : *reports) names.push_back(r.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion",
-                                             "bakeShOcclusion", "encodePatches", "publish"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "bakeShOcclusion",
+                                             "encodePatches", "publish"}));
   auto file = catalog::ModelFile::open(dir_ / "model.sqlite");
   ASSERT_TRUE(file.isOk()) << file.status().message();
   const auto index = nlohmann::json::parse((*file)->indexJson());

@@ -59,8 +59,8 @@ TEST(LightingStages, ambientOcclusionReachesEveryNodeAndMatchesTheKernel) {
   for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
   lighting::TransferOptions options;
   options.rays = 64;
-  const auto expected = lighting::computeAmbientOcclusion(
-      scene, f.state.mesh, {f.state.mesh.positions, f.state.mesh.normals, ids}, options);
+  const auto expected = lighting::computeAmbientOcclusion(scene, f.state.mesh,
+                                                          {f.state.mesh.positions, f.state.mesh.normals, ids}, options);
   int coarse = 0;
   for (const PatchNode& node : f.state.dag.nodes) {
     const VertexAttribute* ao = findAttribute(node, "ao");
@@ -97,8 +97,8 @@ TEST(LightingStages, shOcclusionStoresScaledInt16ThatDecodesToTheTransfer) {
   options.rays = 32;
   options.bounces = 1;
   options.sh_order = 2;
-  const auto expected = lighting::computeTransfer(
-      scene, f.state.mesh, {f.state.mesh.positions, f.state.mesh.normals, ids}, options);
+  const auto expected =
+      lighting::computeTransfer(scene, f.state.mesh, {f.state.mesh.positions, f.state.mesh.normals, ids}, options);
   for (const PatchNode& node : f.state.dag.nodes) {
     const VertexAttribute* sh = findAttribute(node, "sh");
     ASSERT_NE(sh, nullptr) << "node " << node.id;
@@ -109,8 +109,8 @@ TEST(LightingStages, shOcclusionStoresScaledInt16ThatDecodesToTheTransfer) {
     ASSERT_EQ(sh->data.size(), node.vertexCount() * 9 * 2);
     for (std::size_t i = 0; i < node.vertexCount(); ++i) {
       // Unit sky: E = 2 sqrt(pi) t_0 is the irradiance; E / pi is in the AO range.
-      const float e = 2.0f * std::sqrt(std::numbers::pi_v<float>) *
-                      lighting::decodeShInt16(sh->data, scale, i * 9) / std::numbers::pi_v<float>;
+      const float e = 2.0f * std::sqrt(std::numbers::pi_v<float>) * lighting::decodeShInt16(sh->data, scale, i * 9) /
+                      std::numbers::pi_v<float>;
       ASSERT_TRUE(std::isfinite(e));
       for (int j = 0; j < 9; ++j) {
         ASSERT_NEAR(lighting::decodeShInt16(sh->data, scale, i * 9 + j),

@@ -19,17 +19,15 @@
 namespace patina::bake::lighting {
 namespace {
 
-using testing::floorAndWall;
 using testing::flatPlane;
+using testing::floorAndWall;
 using testing::hemisphericalBowl;
 using testing::relief;
 using testing::vGroove;
 
 double iidSigma(int k) { return 0.5 / std::sqrt(double(k)); }
 
-double mean(const std::vector<float>& v) {
-  return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
-}
+double mean(const std::vector<float>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size()); }
 
 std::vector<float> ao(const Mesh& mesh, const std::vector<Vec3f>& p, const std::vector<Vec3f>& n,
                       TransferOptions options) {
@@ -82,8 +80,7 @@ TEST(AmbientOcclusion, vGrooveWallPointHasAoSinSquaredAlpha) {
   options.rays = 1024;
   const auto values = ao(mesh, p, n, options);
   // Finite walls: the far wall spans 200 units seen from 5 units away, bias < 0.01.
-  EXPECT_NEAR(mean(values), std::sin(alpha) * std::sin(alpha),
-              4 * iidSigma(1024) / std::sqrt(32.0) + 0.01);
+  EXPECT_NEAR(mean(values), std::sin(alpha) * std::sin(alpha), 4 * iidSigma(1024) / std::sqrt(32.0) + 0.01);
 }
 
 // (1/pi) * integral over the hemisphere of the open directions for a floor point at distance d
@@ -308,8 +305,7 @@ TEST(ShTransfer, openPlaneTransferIsTheLambertKernel) {
   const auto t = computeTransfer(scene, mesh, {p, n, {}}, options);
   ASSERT_EQ(t.size(), 32u * 9u);
   // (1/pi) * integral max(z,0) Y_j: Y00, (2/3) 0.488603, (1/4) 0.315392 * 2 ... for j = 0, 2, 6.
-  const double y00 = 0.28209479177387814, y10 = 0.4886025119029199 * 2.0 / 3.0,
-               y20 = 0.31539156525252005 / 2.0;
+  const double y00 = 0.28209479177387814, y10 = 0.4886025119029199 * 2.0 / 3.0, y20 = 0.31539156525252005 / 2.0;
   for (int i = 0; i < 32; ++i) {
     EXPECT_NEAR(t[i * 9 + 0], y00, 1e-6);  // every ray is open: exact
     EXPECT_NEAR(t[i * 9 + 2], y10, 0.02);
@@ -397,8 +393,8 @@ TEST(Stability, translationAndScaleDoNotChangeAo) {
   // Moved by 1e6 through the origin (as ingest does): the float data is the same, so is AO.
   EXPECT_EQ(run(transformed(base, 1.0, {1e6, -1e6, 1e6}, {0, 0, 0})), reference);
   // Moved by 1e3 inside the float positions (ulp 6e-5 on a 2-unit model).
-  expectSameAo(run(transformed(base, 1.0, {0, 0, 0}, {1000.0f, -1000.0f, 500.0f})), reference,
-               options.rays, "float shift 1e3");
+  expectSameAo(run(transformed(base, 1.0, {0, 0, 0}, {1000.0f, -1000.0f, 500.0f})), reference, options.rays,
+               "float shift 1e3");
   expectSameAo(run(transformed(base, 1e-3, {0, 0, 0}, {0, 0, 0})), reference, options.rays, "scale 1e-3");
   expectSameAo(run(transformed(base, 1e3, {0, 0, 0}, {0, 0, 0})), reference, options.rays, "scale 1e3");
   // A 2e4-unit site whose float positions sit at 1e6 (ulp 0.0625, edges ~600): the ulp term of
@@ -410,8 +406,7 @@ TEST(Stability, translationAndScaleDoNotChangeAo) {
   options.max_distance = 0.3f;
   const auto bounded = run(base);
   options.max_distance = 0.3e3f;
-  expectSameAo(run(transformed(base, 1e3, {0, 0, 0}, {0, 0, 0})), bounded, options.rays,
-               "scale 1e3 with maxDistance");
+  expectSameAo(run(transformed(base, 1e3, {0, 0, 0}, {0, 0, 0})), bounded, options.rays, "scale 1e3 with maxDistance");
 }
 
 TEST(Stability, degenerateInputGivesFiniteValuesInUnitRange) {
@@ -519,8 +514,8 @@ TEST(TransferOptionsCheck, cancellingReturnsNothing) {
   const auto normals = areaWeightedNormals(mesh);
   TransferOptions options;
   options.rays = 8;
-  const auto values = computeAmbientOcclusion(scene, mesh, {mesh.positions, normals, {}}, options,
-                                              [](double) { return false; });
+  const auto values =
+      computeAmbientOcclusion(scene, mesh, {mesh.positions, normals, {}}, options, [](double) { return false; });
   EXPECT_TRUE(values.empty());
 }
 

@@ -53,8 +53,8 @@ TEST(RayScene, batchesAgreeWithSingleRays) {
   std::vector<Ray> rays;
   for (int i = 0; i < 1000; ++i) {
     const float a = 0.37f * float(i), b = 0.11f * float(i);
-    rays.push_back(Ray{{std::cos(a) * 0.8f, std::sin(a) * 0.8f, 0.6f},
-                       {std::cos(b) * 0.5f, std::sin(b) * 0.5f, -0.7f}, 0.0f, 5.0f});
+    rays.push_back(Ray{
+        {std::cos(a) * 0.8f, std::sin(a) * 0.8f, 0.6f}, {std::cos(b) * 0.5f, std::sin(b) * 0.5f, -0.7f}, 0.0f, 5.0f});
   }
   std::vector<std::uint8_t> occluded(rays.size());
   std::vector<RayHit> hits(rays.size());

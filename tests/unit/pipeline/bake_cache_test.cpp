@@ -33,7 +33,8 @@ constexpr const char* kAoAndSh =
     R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":16},"shOcclusion":{"order":1,"rays":16}}})";
 constexpr const char* kAo32AndSh =
     R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":32},"shOcclusion":{"order":1,"rays":16}}})";
-constexpr const char* kAoOnly = R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":16}}})";
+constexpr const char* kAoOnly =
+    R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":16}}})";
 
 std::string slurp(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -176,7 +177,8 @@ TEST_F(BakeCacheTest, changingOnlyAoRaysReusesTheHierarchyAndShAndRerunsOnlyAo) 
   auto first = runBake(inputs(kAoAndSh, "a.sqlite"), {});
   ASSERT_TRUE(first.isOk()) << first.status().message();
   for (const StageReport& r : *first) EXPECT_FALSE(r.reused) << r.name;
-  EXPECT_EQ(cacheStages(), (std::set<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "bakeShOcclusion"}));
+  EXPECT_EQ(cacheStages(),
+            (std::set<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "bakeShOcclusion"}));
 
   auto second = runBake(inputs(kAo32AndSh, "b.sqlite"), {});
   ASSERT_TRUE(second.isOk()) << second.status().message();
@@ -210,7 +212,8 @@ TEST_F(BakeCacheTest, changingOnlyAoRaysReusesTheHierarchyAndShAndRerunsOnlyAo) 
   EXPECT_NE(decodedAttribute(b, "ao"), decodedAttribute(a, "ao"));
   // The cache holds exactly this bake's set: the 16-ray AO entry is gone.
   EXPECT_EQ(cacheFiles().size(), 4u);
-  EXPECT_EQ(cacheStages(), (std::set<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "bakeShOcclusion"}));
+  EXPECT_EQ(cacheStages(),
+            (std::set<std::string>{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "bakeShOcclusion"}));
 }
 
 TEST_F(BakeCacheTest, anUnchangedRebakeSkipsIngestAndGivesTheSameFile) {
@@ -332,8 +335,10 @@ TEST_F(BakeCacheTest, hierarchyAoAndShAreTheSameBytesOnOneAndTwoThreads) {
 
 TEST_F(BakeCacheTest, theBakeCommandTakesACacheFolderAndPrintsWhatItReused) {
   std::ofstream(dir_ / "scene.json") << kAoOnly;
-  const std::vector<std::string> args = {"--mesh", (dir_ / "relief.ply").string(), "--scene", (dir_ / "scene.json").string(),
-                                         "--out", (dir_ / "cli.sqlite").string(), "--cache", cache().string(), "--quiet"};
+  const std::vector<std::string> args = {
+      "--mesh", (dir_ / "relief.ply").string(), "--scene", (dir_ / "scene.json").string(),
+      "--out",  (dir_ / "cli.sqlite").string(), "--cache", cache().string(),
+      "--quiet"};
   auto run = [&] {
     std::ostringstream captured;
     std::streambuf* saved = std::cout.rdbuf(captured.rdbuf());
@@ -361,7 +366,8 @@ TEST_F(BakeCacheTest, aPhotoWeightChangeRerunsOnlyBakeColor) {
     ASSERT_TRUE(rig.isOk()) << rig.status().toString();
   }
   ASSERT_TRUE(writePly(relief.mesh, dir_ / "relief.ply").isOk());
-  const std::string plain = R"({"version":1,"kind":"object","units":"mm","effects":{"color":{},"ambientOcclusion":{"rays":8}}})";
+  const std::string plain =
+      R"({"version":1,"kind":"object","units":"mm","effects":{"color":{},"ambientOcclusion":{"rays":8}}})";
   const std::string halved =
       R"({"version":1,"kind":"object","units":"mm","effects":{"color":{"images":{"shot_1.png":{"weight":0.5}}},"ambientOcclusion":{"rays":8}}})";
   auto withPhotos = [&](const std::string& scene, const std::string& out, bool cached) {
@@ -405,8 +411,8 @@ TEST(BakeCacheEntries, aHierarchyRoundTripsBitForBit) {
   auto dag = buildPatchDag(*mesh, options);
   ASSERT_TRUE(dag.isOk());
   ASSERT_GT(dag->nodes.size(), 3u);
-  dag->nodes[1].attributes.push_back({"ao", AttributeType::kUint8, 1,
-                                      std::vector<std::uint8_t>(dag->nodes[1].vertexCount(), 7), {{"scale", 0.5}}});
+  dag->nodes[1].attributes.push_back(
+      {"ao", AttributeType::kUint8, 1, std::vector<std::uint8_t>(dag->nodes[1].vertexCount(), 7), {{"scale", 0.5}}});
   const json metrics = {{"nodes", dag->nodes.size()}};
   const std::vector<std::uint8_t> bytes = encodeHierarchyEntry(metrics, *dag);
   json back_metrics;
@@ -439,7 +445,8 @@ TEST(BakeCacheEntries, stageEntriesAreRefusedForAnotherHierarchy) {
   EXPECT_EQ(back.node_attributes[1][0].data, std::vector<std::uint8_t>(5, 2));
   EXPECT_EQ(back.index_extensions, outputs.index_extensions);
   dag.nodes[1].positions.resize(4);
-  EXPECT_EQ(decodeStageEntry(bytes, dag, metrics, back).message(), "stage entry: node 1: attribute ao does not fit the node");
+  EXPECT_EQ(decodeStageEntry(bytes, dag, metrics, back).message(),
+            "stage entry: node 1: attribute ao does not fit the node");
   dag.nodes.resize(1);
   EXPECT_EQ(decodeStageEntry(bytes, dag, metrics, back).message(), "stage entry: 2 nodes, the hierarchy has 1");
 }

@@ -61,8 +61,9 @@ TEST(PlanStages, ListsOnlyTheEffectsTheSceneHasInOrder) {
             (V{"ingest", "buildHierarchy", "bakeColor", "bakeAmbientOcclusion", "encodePatches", "publish"}));
   EXPECT_EQ(planStages(protocol::scenePreset(protocol::SceneKind::kPrint)),
             (V{"ingest", "buildHierarchy", "bakeAmbientOcclusion", "encodePatches", "publish"}));
-  EXPECT_EQ(planStages(protocol::scenePreset(protocol::SceneKind::kSite)),
-            (V{"ingest", "buildHierarchy", "bakeShOcclusion", "bakeSunShadows", "encodeSky", "encodePatches", "publish"}));
+  EXPECT_EQ(
+      planStages(protocol::scenePreset(protocol::SceneKind::kSite)),
+      (V{"ingest", "buildHierarchy", "bakeShOcclusion", "bakeSunShadows", "encodeSky", "encodePatches", "publish"}));
   protocol::Scene none;
   none.color.reset();
   EXPECT_EQ(planStages(none), (V{"ingest", "buildHierarchy", "encodePatches", "publish"}));
@@ -174,16 +175,15 @@ TEST_F(PipelineTest, TheWebClientsIndexParserAcceptsThePublishedIndex) {
 
 TEST_F(PipelineTest, BakeCommandRejectsBadOptionsWithTheUsageExitCode) {
   EXPECT_EQ(runBakeCommand({"--mesh", "x.ply"}), kExitUsage);
-  EXPECT_EQ(runBakeCommand({"--mesh", "x.ply", "--scene", "s.json", "--out", "o", "--position-bits", "40"}), kExitUsage);
+  EXPECT_EQ(runBakeCommand({"--mesh", "x.ply", "--scene", "s.json", "--out", "o", "--position-bits", "40"}),
+            kExitUsage);
   EXPECT_EQ(runBakeCommand({"--bogus"}), kExitUsage);
   EXPECT_EQ(runBakeCommand({"--mesh", "x.ply", "--scene", (dir_ / "none.json").string(), "--out", "o"}), 66);
 }
 
 TEST_F(PipelineTest, BakeCommandWritesTheModel) {
   const fs::path scene = dir_ / "scene.json";
-  {
-    std::ofstream(scene) << R"({"version":1,"kind":"print","units":"mm","effects":{}})";
-  }
+  { std::ofstream(scene) << R"({"version":1,"kind":"print","units":"mm","effects":{}})"; }
   const fs::path out = dir_ / "cli.sqlite";
   EXPECT_EQ(runBakeCommand({"--mesh", (dir_ / "grid.ply").string(), "--scene", scene.string(), "--out", out.string(),
                             "--quiet", "--draco-level", "4"}),

@@ -21,9 +21,8 @@ Mat3 axisAngle(double x, double y, double z, double a) {
   double n = std::sqrt(x * x + y * y + z * z);
   x /= n, y /= n, z /= n;
   double c = std::cos(a), s = std::sin(a), t = 1 - c;
-  return {c + x * x * t,     x * y * t - z * s, x * z * t + y * s,
-          y * x * t + z * s, c + y * y * t,     y * z * t - x * s,
-          z * x * t - y * s, z * y * t + x * s, c + z * z * t};
+  return {c + x * x * t,     x * y * t - z * s, x * z * t + y * s, y * x * t + z * s, c + y * y * t,
+          y * z * t - x * s, z * x * t - y * s, z * y * t + x * s, c + z * z * t};
 }
 
 // A rig of four cameras around the origin: distinct poses, square pixels, radial k1 k2 only and
@@ -87,14 +86,13 @@ ColmapText writeColmap(const CameraRig& rig) {
                "#   POINTS2D[] as (X, Y, POINT3D_ID)\n";
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
     const Camera& c = rig.cameras[i];
-    out.cameras += std::to_string(i + 1) + " RADIAL " + std::to_string(c.width) + " " +
-                   std::to_string(c.height) + " " + number(c.fx) + " " + number(c.cx) + " " +
-                   number(c.cy) + " " + number(c.k1) + " " + number(c.k2) + "\n";
+    out.cameras += std::to_string(i + 1) + " RADIAL " + std::to_string(c.width) + " " + std::to_string(c.height) + " " +
+                   number(c.fx) + " " + number(c.cx) + " " + number(c.cy) + " " + number(c.k1) + " " + number(c.k2) +
+                   "\n";
     auto q = quaternion(c.rotation);
-    out.images += std::to_string(i + 1) + " " + number(q[0]) + " " + number(q[1]) + " " +
-                  number(q[2]) + " " + number(q[3]) + " " + number(c.translation[0]) + " " +
-                  number(c.translation[1]) + " " + number(c.translation[2]) + " " +
-                  std::to_string(i + 1) + " " + c.image + "\n";
+    out.images += std::to_string(i + 1) + " " + number(q[0]) + " " + number(q[1]) + " " + number(q[2]) + " " +
+                  number(q[3]) + " " + number(c.translation[0]) + " " + number(c.translation[1]) + " " +
+                  number(c.translation[2]) + " " + std::to_string(i + 1) + " " + c.image + "\n";
     out.images += i % 2 ? "\n" : "320.5 240.5 -1 100.25 17.0 12\n";  // POINTS2D, maybe empty
   }
   return out;
@@ -182,8 +180,7 @@ TEST(Camera, threeFormatsOfTheSameRigAgreeTo1e9) {
   ASSERT_TRUE(from_json.isOk()) << from_json.status().toString();
   StatusOr<CameraRig> from_colmap = parseColmapCameras(readFile(cameras_txt), readFile(images_txt));
   ASSERT_TRUE(from_colmap.isOk()) << from_colmap.status().toString();
-  StatusOr<CameraRig> from_bundler =
-      parseBundlerCameras(readFile(bundle_out), readFile(list_txt), sizesOf(rig));
+  StatusOr<CameraRig> from_bundler = parseBundlerCameras(readFile(bundle_out), readFile(list_txt), sizesOf(rig));
   ASSERT_TRUE(from_bundler.isOk()) << from_bundler.status().toString();
 
   expectSameRig(*from_json, rig, 0.0);  // JSON round-trips doubles exactly
@@ -208,8 +205,8 @@ TEST(Camera, bundlerImportProjectsLikeBundler) {
       double p[3];
       for (int row = 0; row < 3; ++row) {
         double s = row == 0 ? 1 : -1;
-        p[row] = s * (r[3 * row] * point[0] + r[3 * row + 1] * point[1] + r[3 * row + 2] * point[2] +
-                      c.translation[row]);
+        p[row] =
+            s * (r[3 * row] * point[0] + r[3 * row + 1] * point[1] + r[3 * row + 2] * point[2] + c.translation[row]);
       }
       ASSERT_LT(p[2], 0) << "point must be in front of the Bundler camera";
       double px = -p[0] / p[2], py = -p[1] / p[2];
@@ -243,16 +240,14 @@ TEST(Camera, projectAndCenterFollowTheConvention) {
 }
 
 TEST(Camera, colmapReadsEveryPinholeModel) {
-  std::string cameras =
-      "1 SIMPLE_PINHOLE 100 80 90 50 40\n"
-      "2 PINHOLE 100 80 90 91 50 40\n"
-      "3 SIMPLE_RADIAL 100 80 90 50 40 -0.1\n"
-      "4 OPENCV 100 80 90 91 50 40 -0.1 0.01 0 0\n"
-      "5 FULL_OPENCV 100 80 90 91 50 40 -0.1 0.01 0 0 0.002 0 0 0\n";
+  std::string cameras = "1 SIMPLE_PINHOLE 100 80 90 50 40\n"
+                        "2 PINHOLE 100 80 90 91 50 40\n"
+                        "3 SIMPLE_RADIAL 100 80 90 50 40 -0.1\n"
+                        "4 OPENCV 100 80 90 91 50 40 -0.1 0.01 0 0\n"
+                        "5 FULL_OPENCV 100 80 90 91 50 40 -0.1 0.01 0 0 0.002 0 0 0\n";
   std::string images;
   for (int i = 1; i <= 5; ++i) {
-    images += std::to_string(i) + " 1 0 0 0 0 0 5 " + std::to_string(i) + " photo " +
-              std::to_string(i) + ".png\n\n";
+    images += std::to_string(i) + " 1 0 0 0 0 0 5 " + std::to_string(i) + " photo " + std::to_string(i) + ".png\n\n";
   }
   StatusOr<CameraRig> rig = parseColmapCameras(cameras, images);
   ASSERT_TRUE(rig.isOk()) << rig.status().toString();
@@ -268,10 +263,9 @@ TEST(Camera, colmapReadsEveryPinholeModel) {
 TEST(Camera, bundlerSkipsUnregisteredCameras) {
   std::string bundle = "# Bundle file v0.3\n2 0\n0 0 0\n0 0 0\n0 0 0\n0 0 0\n0 0 0\n"
                        "500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n";
-  StatusOr<CameraRig> rig =
-      parseBundlerCameras(bundle, "a.jpg\nb.jpg\n", [](std::string_view) {
-        return std::optional<std::array<int, 2>>({{64, 48}});
-      });
+  StatusOr<CameraRig> rig = parseBundlerCameras(bundle, "a.jpg\nb.jpg\n", [](std::string_view) {
+    return std::optional<std::array<int, 2>>({{64, 48}});
+  });
   ASSERT_TRUE(rig.isOk()) << rig.status().toString();
   ASSERT_EQ(rig->cameras.size(), 1u);
   EXPECT_EQ(rig->cameras[0].image, "b.jpg");
@@ -302,33 +296,25 @@ TEST(Camera, rejectsNonOrthonormalRotation) {
   for (int k = 0; k < 3; ++k) {
     mirror["cameras"][0]["R"][2][k] = -mirror["cameras"][0]["R"][2][k].get<double>();
   }
-  EXPECT_EQ(jsonRejection(mirror),
-            "cameras.json: camera 0 (IMG_0002.jpg): rotation is a reflection (det R = -1)");
+  EXPECT_EQ(jsonRejection(mirror), "cameras.json: camera 0 (IMG_0002.jpg): rotation is a reflection (det R = -1)");
 }
 
 TEST(Camera, rejectsNaN) {
-  StatusOr<CameraRig> rig =
-      parseColmapCameras("1 PINHOLE 100 80 nan 90 50 40\n", "1 1 0 0 0 0 0 5 1 a.png\n\n");
+  StatusOr<CameraRig> rig = parseColmapCameras("1 PINHOLE 100 80 nan 90 50 40\n", "1 1 0 0 0 0 0 5 1 a.png\n\n");
   ASSERT_FALSE(rig.isOk());
-  EXPECT_EQ(rig.status().message(),
-            "images.txt: line 1: image 1 (a.png): intrinsics are not finite (NaN or infinity)");
-  StatusOr<CameraRig> pose =
-      parseColmapCameras("1 PINHOLE 100 80 90 90 50 40\n", "1 1 0 0 0 0 inf 5 1 a.png\n\n");
+  EXPECT_EQ(rig.status().message(), "images.txt: line 1: image 1 (a.png): intrinsics are not finite (NaN or infinity)");
+  StatusOr<CameraRig> pose = parseColmapCameras("1 PINHOLE 100 80 90 90 50 40\n", "1 1 0 0 0 0 inf 5 1 a.png\n\n");
   ASSERT_FALSE(pose.isOk());
-  EXPECT_EQ(pose.status().message(),
-            "images.txt: line 1: image 1 (a.png): pose is not finite (NaN or infinity)");
+  EXPECT_EQ(pose.status().message(), "images.txt: line 1: image 1 (a.png): pose is not finite (NaN or infinity)");
 }
 
 TEST(Camera, rejectsUnknownModel) {
-  StatusOr<CameraRig> rig =
-      parseColmapCameras("# c\n7 FISHEYE 100 80 90 50 40 0.1\n", "");
+  StatusOr<CameraRig> rig = parseColmapCameras("# c\n7 FISHEYE 100 80 90 50 40 0.1\n", "");
   ASSERT_FALSE(rig.isOk());
   EXPECT_EQ(rig.status().code(), StatusCode::kUnsupported);
-  EXPECT_EQ(rig.status().message(),
-            "cameras.txt: line 2: camera 7: camera model \"FISHEYE\" is not supported "
-            "(SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV, FULL_OPENCV)");
-  StatusOr<CameraRig> tangential =
-      parseColmapCameras("3 OPENCV 100 80 90 91 50 40 -0.1 0.01 0.001 0\n", "");
+  EXPECT_EQ(rig.status().message(), "cameras.txt: line 2: camera 7: camera model \"FISHEYE\" is not supported "
+                                    "(SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV, FULL_OPENCV)");
+  StatusOr<CameraRig> tangential = parseColmapCameras("3 OPENCV 100 80 90 91 50 40 -0.1 0.01 0.001 0\n", "");
   ASSERT_FALSE(tangential.isOk());
   EXPECT_EQ(tangential.status().message(),
             "cameras.txt: line 1: camera 3: tangential distortion (p1, p2) is not supported");
@@ -337,8 +323,7 @@ TEST(Camera, rejectsUnknownModel) {
 TEST(Camera, rejectsSizeMismatches) {
   StatusOr<CameraRig> params = parseColmapCameras("1 PINHOLE 100 80 90 91 50\n", "");
   ASSERT_FALSE(params.isOk());
-  EXPECT_EQ(params.status().message(),
-            "cameras.txt: line 1: camera 1: model PINHOLE takes 4 parameters, got 3");
+  EXPECT_EQ(params.status().message(), "cameras.txt: line 1: camera 1: model PINHOLE takes 4 parameters, got 3");
   StatusOr<CameraRig> size = parseColmapCameras("1 PINHOLE 0 80 90 91 50 40\n", "");
   ASSERT_FALSE(size.isOk());
   EXPECT_EQ(size.status().message(),
@@ -361,14 +346,12 @@ TEST(Camera, rejectsMalformedColmapImages) {
             "images.txt: line 1: image 1 (a.png): rotation is not orthonormal (quaternion length 1.11803)");
   StatusOr<CameraRig> missing = parseColmapCameras(cameras, "1 1 0 0 0 0 0 5 2 a.png\n");
   ASSERT_FALSE(missing.isOk());
-  EXPECT_EQ(missing.status().message(),
-            "images.txt: line 1: image 1 (a.png): camera 2 is not in cameras.txt");
+  EXPECT_EQ(missing.status().message(), "images.txt: line 1: image 1 (a.png): camera 2 is not in cameras.txt");
   StatusOr<CameraRig> text = parseColmapCameras(cameras, "1 1 0 zero 0 0 0 5 1 a.png\n");
   ASSERT_FALSE(text.isOk());
   EXPECT_EQ(text.status().message(),
             "images.txt: line 1: image 1 (a.png): QW QX QY QZ TX TY TZ: \"zero\" is not a number");
-  StatusOr<CameraRig> twice =
-      parseColmapCameras(cameras, "1 1 0 0 0 0 0 5 1 a.png\n\n2 1 0 0 0 0 0 6 1 a.png\n\n");
+  StatusOr<CameraRig> twice = parseColmapCameras(cameras, "1 1 0 0 0 0 0 5 1 a.png\n\n2 1 0 0 0 0 0 6 1 a.png\n\n");
   ASSERT_FALSE(twice.isOk());
   EXPECT_EQ(twice.status().message(), "images.txt: camera 1 (a.png): image name appears twice");
 }
@@ -379,26 +362,22 @@ TEST(Camera, rejectsMalformedBundler) {
   ASSERT_FALSE(header.isOk());
   EXPECT_EQ(header.status().code(), StatusCode::kUnsupported);
   EXPECT_EQ(header.status().message(), "bundle.out: line 1: expected \"# Bundle file v0.3\"");
-  StatusOr<CameraRig> truncated =
-      parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n", "a.jpg\n", anySize);
+  StatusOr<CameraRig> truncated = parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n", "a.jpg\n", anySize);
   ASSERT_FALSE(truncated.isOk());
   EXPECT_EQ(truncated.status().message(), "bundle.out: camera 0 (a.jpg): file ends inside the camera");
-  StatusOr<CameraRig> nan = parseBundlerCameras(
-      "# Bundle file v0.3\n1 0\n500 nan 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
+  StatusOr<CameraRig> nan =
+      parseBundlerCameras("# Bundle file v0.3\n1 0\n500 nan 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(nan.isOk());
-  EXPECT_EQ(nan.status().message(),
-            "bundle.out: camera 0 (a.jpg): intrinsics are not finite (NaN or infinity)");
-  StatusOr<CameraRig> skew = parseBundlerCameras(
-      "# Bundle file v0.3\n1 0\n500 0 0\n1 0.1 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
+  EXPECT_EQ(nan.status().message(), "bundle.out: camera 0 (a.jpg): intrinsics are not finite (NaN or infinity)");
+  StatusOr<CameraRig> skew =
+      parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0.1 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(skew.isOk());
-  EXPECT_EQ(skew.status().message(),
-            "bundle.out: camera 0 (a.jpg): rotation is not orthonormal (|R R^T - I| = 0.1)");
-  StatusOr<CameraRig> nosize = parseBundlerCameras(
-      "# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n",
-      [](std::string_view) { return std::optional<std::array<int, 2>>(); });
+  EXPECT_EQ(skew.status().message(), "bundle.out: camera 0 (a.jpg): rotation is not orthonormal (|R R^T - I| = 0.1)");
+  StatusOr<CameraRig> nosize =
+      parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n",
+                          [](std::string_view) { return std::optional<std::array<int, 2>>(); });
   ASSERT_FALSE(nosize.isOk());
-  EXPECT_EQ(nosize.status().message(),
-            "bundle.out: camera 0 (a.jpg): image size unknown (the photo is missing)");
+  EXPECT_EQ(nosize.status().message(), "bundle.out: camera 0 (a.jpg): image size unknown (the photo is missing)");
 }
 
 TEST(Camera, staffWeightAndCorrectionRoundTripAndAreValidated) {
@@ -419,8 +398,9 @@ TEST(Camera, staffWeightAndCorrectionRoundTripAndAreValidated) {
   EXPECT_EQ(jsonRejection(heavy), "cameras.json: camera 0 (IMG_0002.jpg): weight must be a number in [0, 1], got 2");
   auto projective = doc;
   projective["cameras"][0]["correction"][3] = {0, 0, 0.1, 1};
-  EXPECT_EQ(jsonRejection(projective),
-            "cameras.json: camera 0 (IMG_0002.jpg): correction must be a 4x4 array of numbers (rows) with last row 0 0 0 1");
+  EXPECT_EQ(
+      jsonRejection(projective),
+      "cameras.json: camera 0 (IMG_0002.jpg): correction must be a 4x4 array of numbers (rows) with last row 0 0 0 1");
 }
 
 TEST(Camera, rejectsMalformedJson) {
@@ -438,8 +418,7 @@ TEST(Camera, rejectsMalformedJson) {
   EXPECT_EQ(jsonRejection(typo), "cameras.json: camera 0 (IMG_0002.jpg): unknown field \"focal\"");
   auto r = oneCamera();
   r["cameras"][0]["R"] = {1, 0, 0};
-  EXPECT_EQ(jsonRejection(r),
-            "cameras.json: camera 0 (IMG_0002.jpg): R must be a 3x3 array of numbers (rows)");
+  EXPECT_EQ(jsonRejection(r), "cameras.json: camera 0 (IMG_0002.jpg): R must be a 3x3 array of numbers (rows)");
   auto noname = oneCamera();
   noname["cameras"][0].erase("image");
   EXPECT_EQ(jsonRejection(noname), "cameras.json: camera 0: image must be a non-empty string");

@@ -83,9 +83,7 @@ TEST(Scene, printPresetIsAmbientOcclusionOnly) {
   EXPECT_FALSE(s.sky);
 }
 
-TEST(Scene, missingKindAndVersionMeanObjectVersionOne) {
-  EXPECT_EQ(parsed("{}"), scenePreset(SceneKind::kObject));
-}
+TEST(Scene, missingKindAndVersionMeanObjectVersionOne) { EXPECT_EQ(parsed("{}"), scenePreset(SceneKind::kObject)); }
 
 TEST(Scene, presentEffectsAreTheCompleteList) {
   Scene s = parsed(R"({"version":1,"kind":"object","effects":{"ambientOcclusion":{}}})");
@@ -114,11 +112,12 @@ TEST(Scene, masksAreCanonicalisedToEnumOrder) {
 }
 
 TEST(Scene, canonicalJsonRoundTrips) {
-  for (const char* text :
-       {R"({"kind":"object"})", R"({"kind":"site"})", R"({"kind":"print","units":"m"})",
-        R"({"effects":{"ambientOcclusion":{"rays":7,"maxDistance":2.5,"obscurance":true,"bounces":3}}})",
-        R"({"effects":{"sun":{"latitude":-33.5,"longitude":151.2,"date":"2024-02-29","timeZone":"-09:30","steps":1024,"northAzimuthDeg":359.5}}})",
-        R"({"effects":{"sky":{"or":{"turbidity":10}},"color":{"masks":["stencil"]}}})"}) {
+  for (
+      const char* text :
+      {R"({"kind":"object"})", R"({"kind":"site"})", R"({"kind":"print","units":"m"})",
+       R"({"effects":{"ambientOcclusion":{"rays":7,"maxDistance":2.5,"obscurance":true,"bounces":3}}})",
+       R"({"effects":{"sun":{"latitude":-33.5,"longitude":151.2,"date":"2024-02-29","timeZone":"-09:30","steps":1024,"northAzimuthDeg":359.5}}})",
+       R"({"effects":{"sky":{"or":{"turbidity":10}},"color":{"masks":["stencil"]}}})"}) {
     Scene s = parsed(text);
     json canonical = sceneToJson(s);
     StatusOr<Scene> again = sceneFromJson(canonical);
@@ -129,10 +128,12 @@ TEST(Scene, canonicalJsonRoundTrips) {
 }
 
 TEST(Scene, canonicalJsonWritesEveryDefault) {
-  EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kPrint)).dump(),
-            R"({"effects":{"ambientOcclusion":{"bounces":0,"maxDistance":null,"obscurance":false,"rays":128}},"kind":"print","units":"mm","version":1})");
-  EXPECT_EQ(sceneToJson(scenePreset(SceneKind::kSite)).dump(),
-            R"({"effects":{"shOcclusion":{"bounces":0,"order":2,"rays":128},"sky":{"or":{"model":"analytic","turbidity":3.0},"probes":null},"sun":{"date":"2000-03-20","latitude":0.0,"longitude":0.0,"northAzimuthDeg":0.0,"steps":92,"timeZone":"+00:00"}},"kind":"site","units":"mm","version":1})");
+  EXPECT_EQ(
+      sceneToJson(scenePreset(SceneKind::kPrint)).dump(),
+      R"({"effects":{"ambientOcclusion":{"bounces":0,"maxDistance":null,"obscurance":false,"rays":128}},"kind":"print","units":"mm","version":1})");
+  EXPECT_EQ(
+      sceneToJson(scenePreset(SceneKind::kSite)).dump(),
+      R"({"effects":{"shOcclusion":{"bounces":0,"order":2,"rays":128},"sky":{"or":{"model":"analytic","turbidity":3.0},"probes":null},"sun":{"date":"2000-03-20","latitude":0.0,"longitude":0.0,"northAzimuthDeg":0.0,"steps":92,"timeZone":"+00:00"}},"kind":"site","units":"mm","version":1})");
 }
 
 TEST(Scene, shRaysDefaultFollowsTheOrder) {
@@ -152,13 +153,10 @@ TEST(Scene, rejectsInvalidJson) {
 // Found by scene_fuzzer: nlohmann throws out_of_range (not parse_error) for 1e400-size literals.
 TEST(Scene, rejectsOverflowingNumberLiteralFuzzRegression) {
   EXPECT_EQ(rejection("44000530e36976976923557"), "scene: not valid JSON (a number is out of range)");
-  EXPECT_EQ(rejection(withEffect(R"("sun":{"latitude":1e400})")),
-            "scene: not valid JSON (a number is out of range)");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"latitude":1e400})")), "scene: not valid JSON (a number is out of range)");
 }
 
-TEST(Scene, rejectsANonObjectDocument) {
-  EXPECT_EQ(rejection("[1,2]"), "scene: must be an object, got [1,2]");
-}
+TEST(Scene, rejectsANonObjectDocument) { EXPECT_EQ(rejection("[1,2]"), "scene: must be an object, got [1,2]"); }
 
 TEST(Scene, rejectsAnOversizedDocument) {
   std::string big = R"({"units":")" + std::string(kMaxSceneBytes, 'x') + R"("})";
@@ -182,8 +180,7 @@ TEST(Scene, rejectsUnknownTopLevelField) {
 }
 
 TEST(Scene, rejectsUnknownKindAndUnits) {
-  EXPECT_EQ(rejection(R"({"kind":"statue"})"),
-            R"(scene.kind: must be one of "object", "site", "print", got "statue")");
+  EXPECT_EQ(rejection(R"({"kind":"statue"})"), R"(scene.kind: must be one of "object", "site", "print", got "statue")");
   EXPECT_EQ(rejection(R"({"units":"furlong"})"),
             R"(scene.units: must be one of "mm", "cm", "m", "km", "in", "ft", got "furlong")");
 }
@@ -214,8 +211,7 @@ TEST(Scene, rejectsWrongTypes) {
             "scene.effects.ambientOcclusion.rays: must be an integer in [1, 4096], got 12.5");
   EXPECT_EQ(rejection(withEffect(R"("ambientOcclusion":{"obscurance":1})")),
             "scene.effects.ambientOcclusion.obscurance: must be a boolean, got 1");
-  EXPECT_EQ(rejection(withEffect(R"("color":true)")),
-            "scene.effects.color: must be an object, got true");
+  EXPECT_EQ(rejection(withEffect(R"("color":true)")), "scene.effects.color: must be an object, got true");
   EXPECT_EQ(rejection(R"({"effects":[]})"), "scene.effects: must be an object, got []");
   EXPECT_EQ(rejection(withEffect(R"("color":{"masks":"angle"})")),
             R"(scene.effects.color.masks: must be an array of mask names, got "angle")");
@@ -248,11 +244,10 @@ TEST(Scene, rejectsOutOfRangeKnobs) {
 }
 
 TEST(Scene, rejectsBadDates) {
-  for (const char* date : {"2004-02-30", "2003-02-29", "1900-02-29", "2004-13-01", "2004-8-1",
-                           "01/08/2004", "0000-01-01", "2004-08-01T00:00"}) {
+  for (const char* date : {"2004-02-30", "2003-02-29", "1900-02-29", "2004-13-01", "2004-8-1", "01/08/2004",
+                           "0000-01-01", "2004-08-01T00:00"}) {
     EXPECT_EQ(rejection(withEffect(std::string(R"("sun":{"date":")") + date + "\"}")),
-              std::string(R"(scene.effects.sun.date: must be a calendar date "YYYY-MM-DD", got ")") +
-                  date + "\"");
+              std::string(R"(scene.effects.sun.date: must be a calendar date "YYYY-MM-DD", got ")") + date + "\"");
   }
   EXPECT_EQ(rejection(withEffect(R"("sun":{"date":20040801})")),
             R"(scene.effects.sun.date: must be a calendar date "YYYY-MM-DD", got 20040801)");
@@ -263,7 +258,8 @@ TEST(Scene, rejectsBadTimeZones) {
   for (const char* zone : {"+25:00", "+14:30", "-12:01", "+03:60", "03:00", "+3:00", "UTC", "Z"}) {
     EXPECT_EQ(rejection(withEffect(std::string(R"("sun":{"timeZone":")") + zone + "\"}")),
               std::string(R"(scene.effects.sun.timeZone: must be a UTC offset "+HH:MM" in )"
-                          R"([-12:00, +14:00], got ")") + zone + "\"");
+                          R"([-12:00, +14:00], got ")") +
+                  zone + "\"");
   }
 }
 
@@ -285,8 +281,7 @@ TEST(Scene, rejectsUnknownSkyModelAndProbes) {
 TEST(Scene, truncatesLongValuesInMessages) {
   std::string long_kind(200, 'k');
   EXPECT_EQ(rejection(R"({"kind":")" + long_kind + "\"}"),
-            R"(scene.kind: must be one of "object", "site", "print", got ")" +
-                std::string(59, 'k') + "...");
+            R"(scene.kind: must be one of "object", "site", "print", got ")" + std::string(59, 'k') + "...");
 }
 
 // --- effects.color.images: staff adjustments from the colour quality report (issue 6 item 4) ---
@@ -325,9 +320,9 @@ TEST(Scene, colorImagesCanonicalFormOmitsDefaults) {
 }
 
 TEST(Scene, colorImagesRoundTripThroughCanonicalJson) {
-  Scene s = parsed(withEffect(
-      R"("color":{"images":{"x.png":{"weight":0.25,"excluded":true,)"
-      R"("correction":[0.8123456789012345,0.1,-0.2,0.003, 0.01,1.2,0,-0.004, 0,0,0.95,0, 0,0,0,1]}}})"));
+  Scene s = parsed(
+      withEffect(R"("color":{"images":{"x.png":{"weight":0.25,"excluded":true,)"
+                 R"("correction":[0.8123456789012345,0.1,-0.2,0.003, 0.01,1.2,0,-0.004, 0,0,0.95,0, 0,0,0,1]}}})"));
   json canonical = sceneToJson(s);
   StatusOr<Scene> again = sceneFromJson(canonical);
   ASSERT_TRUE(again.isOk()) << again.status().toString();
@@ -339,14 +334,17 @@ TEST(Scene, colorImagesRoundTripThroughCanonicalJson) {
 TEST(Scene, colorImagesRejectBadNamesAndValues) {
   EXPECT_EQ(rejection(withEffect(R"("color":{"images":[]})")),
             "scene.effects.color.images: must be an object of photo adjustments by photo name, got []");
-  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"../x.png":{}}})")),
-            R"(scene.effects.color.images["../x.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
-  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a b.png":{}}})")),
-            R"(scene.effects.color.images["a b.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
+  EXPECT_EQ(
+      rejection(withEffect(R"("color":{"images":{"../x.png":{}}})")),
+      R"(scene.effects.color.images["../x.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
+  EXPECT_EQ(
+      rejection(withEffect(R"("color":{"images":{"a b.png":{}}})")),
+      R"(scene.effects.color.images["a b.png"]: not a photo name (1 to 100 letters, digits, '.', '-', '_', not starting with '.'))");
   EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":true}})")),
             R"(scene.effects.color.images["a.png"]: must be an object, got true)");
-  EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weigth":0.5}}})")),
-            R"(scene.effects.color.images["a.png"].weigth: unknown field (expected one of weight, excluded, correction))");
+  EXPECT_EQ(
+      rejection(withEffect(R"("color":{"images":{"a.png":{"weigth":0.5}}})")),
+      R"(scene.effects.color.images["a.png"].weigth: unknown field (expected one of weight, excluded, correction))");
   EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weight":0.3}}})")),
             R"(scene.effects.color.images["a.png"].weight: must be one of 1, 0.5, 0.25, got 0.3)");
   EXPECT_EQ(rejection(withEffect(R"("color":{"images":{"a.png":{"weight":0}}})")),
@@ -364,8 +362,9 @@ TEST(Scene, colorImagesRejectBadCorrections) {
   };
   EXPECT_EQ(rejection(with("[1,0,0,0]")),
             prefix + ": must be null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ), got [1,0,0,0]");
-  EXPECT_EQ(rejection(with(R"("proposed")")),
-            prefix + R"(: must be null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ), got "proposed")");
+  EXPECT_EQ(
+      rejection(with(R"("proposed")")),
+      prefix + R"(: must be null or an array of 16 numbers (a row-major 4x4 affine matrix in XYZ), got "proposed")");
   EXPECT_EQ(rejection(with("[1,0,0,0, 0,1,0,0, 0,0,1,1e9, 0,0,0,1]")),
             prefix + "[11]: must be a number in [-1000, 1000], got 1000000000.0");
   EXPECT_EQ(rejection(with("[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,\"0\",1]")),

@@ -27,10 +27,9 @@ TEST(Status, toStringPrefixesTheCodeName) {
 }
 
 TEST(Status, everyCodeHasADistinctName) {
-  const StatusCode codes[] = {StatusCode::kOk,           StatusCode::kInvalidArgument,
-                              StatusCode::kUnsupported,  StatusCode::kNotFound,
-                              StatusCode::kIoError,      StatusCode::kFailedPrecondition,
-                              StatusCode::kResourceExhausted, StatusCode::kInternal};
+  const StatusCode codes[] = {
+      StatusCode::kOk,      StatusCode::kInvalidArgument,    StatusCode::kUnsupported,       StatusCode::kNotFound,
+      StatusCode::kIoError, StatusCode::kFailedPrecondition, StatusCode::kResourceExhausted, StatusCode::kInternal};
   for (StatusCode a : codes) {
     for (StatusCode b : codes) {
       if (a != b) EXPECT_STRNE(statusCodeName(a), statusCodeName(b));

@@ -50,9 +50,9 @@ TEST(HttpUtil, percentDecodeRejectsNulAndBadEscapes) {
 
 TEST(HttpUtil, isValidUtf8RejectsOverlongsSurrogatesAndTruncation) {
   EXPECT_TRUE(isValidUtf8("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x8f\x9b"));
-  EXPECT_FALSE(isValidUtf8("\xc0\xaf"));          // overlong '/'
-  EXPECT_FALSE(isValidUtf8("\xed\xa0\x80"));      // surrogate
-  EXPECT_FALSE(isValidUtf8("\xe2\x82"));          // truncated
+  EXPECT_FALSE(isValidUtf8("\xc0\xaf"));      // overlong '/'
+  EXPECT_FALSE(isValidUtf8("\xed\xa0\x80"));  // surrogate
+  EXPECT_FALSE(isValidUtf8("\xe2\x82"));      // truncated
   EXPECT_FALSE(isValidUtf8("\xff"));
   EXPECT_FALSE(isValidUtf8("\xf4\x90\x80\x80"));  // > U+10FFFF
 }

@@ -34,6 +34,8 @@ TEST(OpenApi, documentsExactlyTheRegisteredRoutes) {
   std::set<std::pair<std::string, std::string>> registered;
   for (const auto& r : patina::server::registeredRoutes()) registered.insert(r);
   ASSERT_FALSE(registered.empty());
-  for (const auto& r : registered) EXPECT_TRUE(documented.count(r)) << r.first << " " << r.second << " is not in openapi.yaml";
-  for (const auto& d : documented) EXPECT_TRUE(registered.count(d)) << d.first << " " << d.second << " is documented but not served";
+  for (const auto& r : registered)
+    EXPECT_TRUE(documented.count(r)) << r.first << " " << r.second << " is not in openapi.yaml";
+  for (const auto& d : documented)
+    EXPECT_TRUE(registered.count(d)) << d.first << " " << d.second << " is documented but not served";
 }

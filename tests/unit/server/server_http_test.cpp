@@ -221,7 +221,8 @@ TEST_F(ServerHttpTest, chunksHaveEtag304AndServeRanges) {
 TEST_F(ServerHttpTest, corsAllowsAuthorizationAndRangeAndExposesEtag) {
   startServer();
   auto pre = httpRequest(server_.port(), http::verb::options, modelPath() + "/versions/1/nodes/0", "",
-                         {{"Origin", "http://viewer.example"}, {"Access-Control-Request-Method", "GET"},
+                         {{"Origin", "http://viewer.example"},
+                          {"Access-Control-Request-Method", "GET"},
                           {"Access-Control-Request-Headers", "authorization, range"}});
   EXPECT_EQ(pre.status, 204);
   EXPECT_EQ(pre.header("access-control-allow-origin"), "*");
@@ -258,9 +259,13 @@ TEST_F(ServerHttpTest, staticWebClientHasMimeTypesAndSpaRoutes) {
 TEST_F(ServerHttpTest, hotspotEditsNeedTheCurrentEtagSoConcurrentEditsGet412) {
   startServer();
   std::string base = modelPath() + "/hotspots";
-  json spot = {{"position", {1.5, 2, 3}}, {"normal", {0, 0, 2}}, {"title", "Left eye"},
-               {"body", "Painted <script>alert(1)</script>**twice**"}, {"kind", "link"},
-               {"target", "https://museum.example/igea"}, {"ordinal", 2}};
+  json spot = {{"position", {1.5, 2, 3}},
+               {"normal", {0, 0, 2}},
+               {"title", "Left eye"},
+               {"body", "Painted <script>alert(1)</script>**twice**"},
+               {"kind", "link"},
+               {"target", "https://museum.example/igea"},
+               {"ordinal", 2}};
   auto created = httpRequest(server_.port(), http::verb::post, base, spot.dump(), staffJson());
   ASSERT_EQ(created.status, 201) << created.body;
   json h = created.json();
@@ -274,24 +279,30 @@ TEST_F(ServerHttpTest, hotspotEditsNeedTheCurrentEtagSoConcurrentEditsGet412) {
   json edit_a = spot, edit_b = spot;
   edit_a["title"] = "Left eye (restored)";
   edit_b["title"] = "Right eye";
-  auto a = httpRequest(server_.port(), http::verb::put, url, edit_a.dump(), as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
+  auto a = httpRequest(server_.port(), http::verb::put, url, edit_a.dump(),
+                       as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
   ASSERT_EQ(a.status, 200) << a.body;
   EXPECT_NE(a.header("etag"), etag);
-  auto b = httpRequest(server_.port(), http::verb::put, url, edit_b.dump(), as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
+  auto b = httpRequest(server_.port(), http::verb::put, url, edit_b.dump(),
+                       as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
   EXPECT_EQ(b.status, 412);
   EXPECT_EQ(b.json()["error"]["message"], "hotspot " + std::to_string(h["id"].get<int>()) + " changed (revision 2)");
   EXPECT_EQ(get(url).json()["title"], "Left eye (restored)");
   auto blind = httpRequest(server_.port(), http::verb::put, url, edit_b.dump(), staffJson());
   EXPECT_EQ(blind.status, 428);
   EXPECT_EQ(httpRequest(server_.port(), http::verb::delete_, url, "", as(staff_, {{"If-Match", etag}})).status, 412);
-  EXPECT_EQ(httpRequest(server_.port(), http::verb::delete_, url, "", as(staff_, {{"If-Match", a.header("etag")}})).status, 204);
+  EXPECT_EQ(
+      httpRequest(server_.port(), http::verb::delete_, url, "", as(staff_, {{"If-Match", a.header("etag")}})).status,
+      204);
   EXPECT_EQ(get(url).status, 404);
 }
 
 TEST_F(ServerHttpTest, hotspotsAreValidatedAndOrdered) {
   startServer();
   std::string base = modelPath() + "/hotspots";
-  auto post = [&](const json& body) { return httpRequest(server_.port(), http::verb::post, base, body.dump(), staffJson()); };
+  auto post = [&](const json& body) {
+    return httpRequest(server_.port(), http::verb::post, base, body.dump(), staffJson());
+  };
   struct Case {
     json body;
     std::string message;
@@ -302,10 +313,12 @@ TEST_F(ServerHttpTest, hotspotsAreValidatedAndOrdered) {
       {{{"position", {1, "2", 3}}, {"title", "x"}}, "hotspot.position[1]: must be a finite number"},
       {{{"position", {1, 2, 3}}, {"title", ""}}, "hotspot.title: must have 1 to 200 characters"},
       {{{"position", {1, 2, 3}}, {"title", std::string(201, 'a')}}, "hotspot.title: must have 1 to 200 characters"},
-      {{{"position", {1, 2, 3}}, {"title", "x"}, {"kind", "video"}}, "hotspot.kind: must be one of text, image, link, model"},
+      {{{"position", {1, 2, 3}}, {"title", "x"}, {"kind", "video"}},
+       "hotspot.kind: must be one of text, image, link, model"},
       {{{"position", {1, 2, 3}}, {"title", "x"}, {"kind", "link"}, {"target", "javascript:alert(1)"}},
        "hotspot.target: must be an http or https URL"},
-      {{{"position", {1, 2, 3}}, {"title", "x"}, {"kind", "model"}, {"target", "../2"}}, "hotspot.target: must be a model id"},
+      {{{"position", {1, 2, 3}}, {"title", "x"}, {"kind", "model"}, {"target", "../2"}},
+       "hotspot.target: must be a model id"},
       {{{"position", {1, 2, 3}}, {"title", "x"}, {"normal", {0, 0, 0}}}, "hotspot.normal: must not be zero"},
       {{{"position", {1, 2, 3}}, {"title", "x"}, {"colour", "red"}}, "hotspot.colour: unknown field"},
   };
@@ -315,7 +328,8 @@ TEST_F(ServerHttpTest, hotspotsAreValidatedAndOrdered) {
     EXPECT_EQ(r.json()["error"]["message"], c.message) << c.body.dump();
   }
   // 1e400 is not finite.
-  auto inf = httpRequest(server_.port(), http::verb::post, base, R"({"position":[1e400,0,0],"title":"x"})", staffJson());
+  auto inf =
+      httpRequest(server_.port(), http::verb::post, base, R"({"position":[1e400,0,0],"title":"x"})", staffJson());
   EXPECT_EQ(inf.status, 400);
   ASSERT_EQ(post({{"position", {0, 0, 0}}, {"title", "second"}, {"ordinal", 2}}).status, 201);
   ASSERT_EQ(post({{"position", {0, 0, 0}}, {"title", "first"}, {"ordinal", 1}}).status, 201);
@@ -330,8 +344,9 @@ TEST_F(ServerHttpTest, layoutIsSchemaCheckedAndGuardedByItsEtag) {
   std::string url = modelPath() + "/layout";
   EXPECT_EQ(get(url).status, 404);
   json layout = {{"version", 1},
-                 {"panels", {{{"id", "main"}, {"kind", "viewer"}, {"x", 0}, {"y", 0}, {"w", 0.5}, {"h", 1}},
-                             {{"id", "side"}, {"kind", "viewer"}, {"model", 1}}}},
+                 {"panels",
+                  {{{"id", "main"}, {"kind", "viewer"}, {"x", 0}, {"y", 0}, {"w", 0.5}, {"h", 1}},
+                   {{"id", "side"}, {"kind", "viewer"}, {"model", 1}}}},
                  {"sync", json::array({json::array({"main", "side"})})},
                  {"buttons", {{{"label", "Reset"}, {"action", "resetView"}}}}};
   auto first = httpRequest(server_.port(), http::verb::put, url, layout.dump(), staffJson());
@@ -340,8 +355,12 @@ TEST_F(ServerHttpTest, layoutIsSchemaCheckedAndGuardedByItsEtag) {
   EXPECT_EQ(get(url).json(), layout);
   EXPECT_EQ(httpRequest(server_.port(), http::verb::put, url, layout.dump(), staffJson()).status, 428);
   layout["buttons"][0]["label"] = "Home";
-  EXPECT_EQ(httpRequest(server_.port(), http::verb::put, url, layout.dump(), as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}})).status, 200);
-  auto stale = httpRequest(server_.port(), http::verb::put, url, layout.dump(), as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
+  EXPECT_EQ(httpRequest(server_.port(), http::verb::put, url, layout.dump(),
+                        as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}))
+                .status,
+            200);
+  auto stale = httpRequest(server_.port(), http::verb::put, url, layout.dump(),
+                           as(staff_, {{"Content-Type", "application/json"}, {"If-Match", etag}}));
   EXPECT_EQ(stale.status, 412);
   EXPECT_EQ(stale.json()["error"]["message"], "layout of model 1 changed (revision 2)");
   json bad = {{"panels", {{{"id", "a"}, {"kind", "viewer"}}}}, {"sync", json::array({json::array({"a", "b"})})}};
@@ -349,8 +368,9 @@ TEST_F(ServerHttpTest, layoutIsSchemaCheckedAndGuardedByItsEtag) {
   EXPECT_EQ(r.status, 400);
   EXPECT_EQ(r.json()["error"]["message"], "layout.sync[0]: names a panel that does not exist");
   json bad_button = {{"buttons", {{{"label", "Go"}, {"action", "link"}, {"target", "file:///etc/passwd"}}}}};
-  EXPECT_EQ(httpRequest(server_.port(), http::verb::put, url, bad_button.dump(), staffJson()).json()["error"]["message"],
-            "layout.buttons[0].target: must be an http or https URL");
+  EXPECT_EQ(
+      httpRequest(server_.port(), http::verb::put, url, bad_button.dump(), staffJson()).json()["error"]["message"],
+      "layout.buttons[0].target: must be an http or https URL");
 }
 
 // The one-second bound of issue 4 is a latency (tests/bench/timing_checks.sh asserts it with
@@ -459,7 +479,8 @@ TEST_F(ServerHttpTest, slowHeadersAreCutOffByTheHeaderTimeout) {
   auto start = std::chrono::steady_clock::now();
   // Starts a request and never finishes its header.
   // The client waits up to 60 s: returning before that means the server closed the connection.
-  std::string reply = rawExchange(server_.port(), "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ", std::chrono::milliseconds(60000));
+  std::string reply =
+      rawExchange(server_.port(), "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ", std::chrono::milliseconds(60000));
   auto took = std::chrono::steady_clock::now() - start;
   EXPECT_EQ(reply, "") << "the connection is closed, not answered";
   EXPECT_GE(took, std::chrono::milliseconds(350)) << "closed before the header timeout";
@@ -488,8 +509,9 @@ TEST_F(ServerHttpTest, connectionsPastTheLimitGet503) {
 TEST_F(ServerHttpTest, sigtermLetsAnInFlightUploadFinish) {
   startServer();
   std::string body(3u << 20, 'x');
-  std::string head = "PUT " + modelPath() + "/mesh?filename=big.ply HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + staff_ +
-                     "\r\nContent-Type: application/octet-stream\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n";
+  std::string head =
+      "PUT " + modelPath() + "/mesh?filename=big.ply HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer " + staff_ +
+      "\r\nContent-Type: application/octet-stream\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n";
   net::io_context ioc;
   tcp::socket socket(ioc);
   socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server_.port()));

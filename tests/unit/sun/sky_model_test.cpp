@@ -28,7 +28,8 @@ double directHorizontalIrradiance(const std::function<Rgb(const Direction&)>& sk
     const double z = 0.5 * (x[i] + 1), s = std::sqrt(1 - z * z);
     for (int j = 0; j < segments; ++j) {
       const double phi = (j + 0.5) * 2 * kPi / segments;
-      sum += 0.5 * w[i] * (2 * kPi / segments) * z * sky({s * std::cos(phi), s * std::sin(phi), z})[std::size_t(channel)];
+      sum +=
+          0.5 * w[i] * (2 * kPi / segments) * z * sky({s * std::cos(phi), s * std::sin(phi), z})[std::size_t(channel)];
     }
   }
   return sum;
@@ -101,7 +102,8 @@ TEST(SkyModel, preethamRotatesWithTheSunAndConverges) {
   const auto a = project(sun_east, 64, 128), fine = project(sun_east, 128, 256);
   const auto b = project(sun_north, 64, 128);
   for (int k = 0; k < 9; ++k)
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[std::size_t(k)][std::size_t(c)], fine[std::size_t(k)][std::size_t(c)], 1e-5 * a[0][1]) << k;
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(a[std::size_t(k)][std::size_t(c)], fine[std::size_t(k)][std::size_t(c)], 1e-5 * a[0][1]) << k;
   // A quarter turn of the sun about z turns the band-1 x lobe (Y11) into the y lobe (Y1-1).
   EXPECT_NEAR(a[3][1], b[1][1], 1e-6 * a[0][1]);
   EXPECT_NEAR(a[0][1], b[0][1], 1e-6 * a[0][1]);

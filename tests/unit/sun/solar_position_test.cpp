@@ -15,18 +15,17 @@ namespace {
 constexpr double kNoaaErrorDeg = 0.0175;
 
 TEST(SolarPosition, julianDayMatchesMeeusAndSpa) {
-  EXPECT_DOUBLE_EQ(julianDay(2000, 1, 1, 12.0), 2451545.0);     // J2000.0
-  EXPECT_DOUBLE_EQ(julianDay(1957, 10, 4, 0.81 * 24), 2436116.31);  // Meeus example 7.a
+  EXPECT_DOUBLE_EQ(julianDay(2000, 1, 1, 12.0), 2451545.0);                        // J2000.0
+  EXPECT_DOUBLE_EQ(julianDay(1957, 10, 4, 0.81 * 24), 2436116.31);                 // Meeus example 7.a
   EXPECT_NEAR(julianDay(2003, 10, 17, 19.5 + 30.0 / 3600), 2452930.312847, 1e-6);  // SPA
-  EXPECT_DOUBLE_EQ(julianDay(1988, 1, 27, 0.0), 2447187.5);     // Meeus table 7.a
+  EXPECT_DOUBLE_EQ(julianDay(1988, 1, 27, 0.0), 2447187.5);                        // Meeus table 7.a
 }
 
 TEST(SolarPosition, spaVectorWithinNoaaError) {
   SolarOptions options;
   options.delta_t_seconds = 67.0;
   options.atmosphere = {820.0, 11.0};
-  const SolarPosition p =
-      solarPosition(julianDay(2003, 10, 17, 19.5 + 30.0 / 3600), 39.742476, -105.1786, options);
+  const SolarPosition p = solarPosition(julianDay(2003, 10, 17, 19.5 + 30.0 / 3600), 39.742476, -105.1786, options);
   EXPECT_NEAR(p.zenith_deg, 50.11162, kNoaaErrorDeg);
   EXPECT_NEAR(p.azimuth_deg, 194.34024, kNoaaErrorDeg);
   EXPECT_NEAR(p.declination_deg, -9.31434, kNoaaErrorDeg);

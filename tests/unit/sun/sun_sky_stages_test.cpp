@@ -202,11 +202,12 @@ TEST_F(SunPipelineTest, siteSceneShipsSunmaskAndSkyThatDecode) {
   auto reports = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
       "shOcclusion":{"rays":8},
       "sun":{"latitude":37.9715,"longitude":23.7267,"date":"2004-08-01","timeZone":"+03:00","steps":92},
-      "sky":{"or":{"model":"analytic","turbidity":3}}}})"), {});
+      "sky":{"or":{"model":"analytic","turbidity":3}}}})"),
+                         {});
   ASSERT_TRUE(reports.isOk()) << reports.status().message();
-  EXPECT_EQ(stageNames(*reports), (std::vector<std::string>{"ingest", "buildHierarchy", "bakeShOcclusion",
-                                                            "bakeSunShadows", "encodeSky", "encodePatches",
-                                                            "publish"}));
+  EXPECT_EQ(stageNames(*reports),
+            (std::vector<std::string>{"ingest", "buildHierarchy", "bakeShOcclusion", "bakeSunShadows", "encodeSky",
+                                      "encodePatches", "publish"}));
   const nlohmann::json idx = index();
   const nlohmann::json* entry = nullptr;
   for (const auto& a : idx["attributes"])
@@ -261,14 +262,16 @@ TEST_F(SunPipelineTest, sceneWithoutSunOrSkyRunsNeitherAndShipsNeither) {
   auto reports = runBake(in, {});
   ASSERT_TRUE(reports.isOk()) << reports.status().message();
   const nlohmann::json idx = index();
-  for (const auto& a : idx["attributes"]) EXPECT_EQ(a["name"].get<std::string>().rfind("sunmask", 0), std::string::npos);
+  for (const auto& a : idx["attributes"])
+    EXPECT_EQ(a["name"].get<std::string>().rfind("sunmask", 0), std::string::npos);
   EXPECT_FALSE(idx.contains("sky"));
   EXPECT_EQ(idx.dump().find("sunmask"), std::string::npos);
 }
 
 TEST_F(SunPipelineTest, uploadedProbesAreRefusedNamingTheField) {
   auto reports = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
-      "sky":{"probes":"upload","or":{"model":"analytic","turbidity":3}}}})"), {});
+      "sky":{"probes":"upload","or":{"model":"analytic","turbidity":3}}}})"),
+                         {});
   ASSERT_FALSE(reports.isOk());
   EXPECT_EQ(reports.status().code(), protocol::StatusCode::kUnsupported);
   EXPECT_EQ(reports.status().message(),
@@ -279,7 +282,8 @@ TEST_F(SunPipelineTest, uploadedProbesAreRefusedNamingTheField) {
 
 TEST_F(SunPipelineTest, moreThan256StepsContinueInSunmask1And2) {
   auto reports = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
-      "sun":{"latitude":43.72,"longitude":10.40,"date":"2024-06-20","timeZone":"+02:00","steps":600}}})"), {});
+      "sun":{"latitude":43.72,"longitude":10.40,"date":"2024-06-20","timeZone":"+02:00","steps":600}}})"),
+                         {});
   ASSERT_TRUE(reports.isOk()) << reports.status().message();
   std::map<std::string, nlohmann::json> by_name;
   const nlohmann::json idx = index();

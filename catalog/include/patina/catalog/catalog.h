@@ -32,7 +32,7 @@ namespace patina::catalog {
 inline constexpr int kSchemaVersion = 2;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
-const char* roleName(Role role);                            // "viewer" | "staff" | "admin"
+const char* roleName(Role role);                          // "viewer" | "staff" | "admin"
 std::optional<Role> parseRole(std::string_view name);
 
 enum class JobState { kQueued, kRunning, kDone, kFailed, kCancelled };
@@ -53,23 +53,23 @@ struct Model {
 struct Version {
   std::int64_t id = 0;
   std::int64_t model_id = 0;
-  int number = 0;                  // 1, 2, ... per model
-  std::string path;                // relative to DATA, "models/<model>/<number>.sqlite"
-  std::string state = "published"; // "published" | "retired"
-  std::int64_t job_id = 0;         // the job that baked it
+  int number = 0;                   // 1, 2, ... per model
+  std::string path;                 // relative to DATA, "models/<model>/<number>.sqlite"
+  std::string state = "published";  // "published" | "retired"
+  std::int64_t job_id = 0;          // the job that baked it
   std::int64_t created_ms = 0;
 };
 
 // An upload. PUT uploads are recorded once complete; tus uploads (POST /api/uploads) start
 // "partial" with a staging file and an offset that survives restarts.
 struct Upload {
-  std::string id;                  // 32 hex characters
-  std::string state;               // "partial" | "complete"
-  std::int64_t length = 0;         // declared total size in bytes
-  std::int64_t offset = 0;         // bytes stored so far (== length when complete)
-  std::string sha256;              // hex, set when complete; the file is DATA/uploads/<sha256>
-  std::string filename;            // client's file name (metadata), for format detection
-  std::string metadata_json = "{}";// tus Upload-Metadata, decoded
+  std::string id;                    // 32 hex characters
+  std::string state;                 // "partial" | "complete"
+  std::int64_t length = 0;           // declared total size in bytes
+  std::int64_t offset = 0;           // bytes stored so far (== length when complete)
+  std::string sha256;                // hex, set when complete; the file is DATA/uploads/<sha256>
+  std::string filename;              // client's file name (metadata), for format detection
+  std::string metadata_json = "{}";  // tus Upload-Metadata, decoded
   std::int64_t created_ms = 0;
   std::int64_t updated_ms = 0;
 };
@@ -85,7 +85,7 @@ struct Job {
   std::string error;               // last error (kept across retries)
   int attempts = 0;                // claims so far
   int max_attempts = 3;
-  std::string worker;              // who holds the lease ("" when none)
+  std::string worker;  // who holds the lease ("" when none)
   std::int64_t lease_until_ms = 0;
   std::int64_t heartbeat_ms = 0;
   std::optional<std::int64_t> version_id;  // the version it published (state done)
@@ -103,21 +103,21 @@ struct Token {
 struct Hotspot {
   std::int64_t id = 0;
   std::int64_t model_id = 0;
-  int ordinal = 0;                 // display order within the model
+  int ordinal = 0;  // display order within the model
   std::array<double, 3> position{0, 0, 0};
   std::array<double, 3> normal{0, 0, 1};
   std::string title;
   std::string body;
-  std::string kind = "text";       // "text" | "image" | "link" | "model"
-  std::string target;              // URL or model id, "" for text
-  std::int64_t revision = 1;       // +1 per update; the ETag is derived from it
+  std::string kind = "text";  // "text" | "image" | "link" | "model"
+  std::string target;         // URL or model id, "" for text
+  std::int64_t revision = 1;  // +1 per update; the ETag is derived from it
   std::int64_t updated_ms = 0;
 };
 
 struct Layout {
   std::int64_t model_id = 0;
-  std::string document_json;       // the viewer layout JSON (validated by the server)
-  std::int64_t revision = 0;       // 0: no layout stored yet
+  std::string document_json;  // the viewer layout JSON (validated by the server)
+  std::int64_t revision = 0;  // 0: no layout stored yet
   std::int64_t updated_ms = 0;
 };
 
@@ -127,8 +127,7 @@ class Catalog {
   // Fails with failedPrecondition when the file's user_version is newer than this build's.
   static protocol::StatusOr<std::unique_ptr<Catalog>> open(const std::filesystem::path& file);
   // Test hook: opens and migrates only up to `version` (1..kSchemaVersion).
-  static protocol::StatusOr<std::unique_ptr<Catalog>> openAtVersion(const std::filesystem::path& file,
-                                                                    int version);
+  static protocol::StatusOr<std::unique_ptr<Catalog>> openAtVersion(const std::filesystem::path& file, int version);
   ~Catalog();
   Catalog(const Catalog&) = delete;
   Catalog& operator=(const Catalog&) = delete;
@@ -140,10 +139,9 @@ class Catalog {
   std::int64_t nowMs() const;
 
   // --- models ---
-  protocol::StatusOr<Model> createModel(const std::string& name, const std::string& scene_json,
-                                        bool is_public);
-  protocol::StatusOr<Model> model(std::int64_t id);          // notFound "model 7 not found"
-  protocol::StatusOr<std::vector<Model>> listModels();       // by id
+  protocol::StatusOr<Model> createModel(const std::string& name, const std::string& scene_json, bool is_public);
+  protocol::StatusOr<Model> model(std::int64_t id);     // notFound "model 7 not found"
+  protocol::StatusOr<std::vector<Model>> listModels();  // by id
   protocol::Status setModelScene(std::int64_t id, const std::string& scene_json);
   protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json);
 
@@ -162,14 +160,12 @@ class Catalog {
   protocol::StatusOr<Upload> upload(const std::string& id);  // notFound "upload X not found"
   // Moves a partial upload's offset from `expected_offset` to `new_offset`; failedPrecondition
   // "upload X is at offset N, not M" when another writer moved it first.
-  protocol::Status advanceUpload(const std::string& id, std::int64_t expected_offset,
-                                 std::int64_t new_offset);
+  protocol::Status advanceUpload(const std::string& id, std::int64_t expected_offset, std::int64_t new_offset);
   protocol::Status completeUpload(const std::string& id, const std::string& sha256);
   protocol::Status deleteUpload(const std::string& id);
 
   // --- jobs (the queue) ---
-  protocol::StatusOr<Job> enqueueJob(std::int64_t model_id, const std::string& inputs_json,
-                                     int max_attempts = 3);
+  protocol::StatusOr<Job> enqueueJob(std::int64_t model_id, const std::string& inputs_json, int max_attempts = 3);
   protocol::StatusOr<Job> job(std::int64_t id);
   protocol::StatusOr<std::vector<Job>> listJobs(std::int64_t model_id);
   // Claims the oldest queued job, or a running one whose lease expired (a dead worker's), for
@@ -179,11 +175,9 @@ class Catalog {
   // Renews the lease and records progress. failedPrecondition "job N is cancelled" when the job
   // was cancelled, "job N is not leased by W" when the lease was lost to another worker.
   protocol::Status heartbeat(std::int64_t job_id, const std::string& worker, std::int64_t lease_ms,
-                             const std::string& stage, double progress,
-                             const std::string& stages_json);
+                             const std::string& stage, double progress, const std::string& stages_json);
   // Records a failure. retryable and attempts < max_attempts: back to queued; else failed.
-  protocol::Status failJob(std::int64_t job_id, const std::string& worker, const std::string& error,
-                           bool retryable);
+  protocol::Status failJob(std::int64_t job_id, const std::string& worker, const std::string& error, bool retryable);
   // Gives a job back to the queue because its worker was told to stop (a server stop, SIGTERM)
   // before the bake ended: running and leased by `worker` → queued, with the attempt its claim
   // counted given back, so stopping the server never uses up a job's attempts. The reason is
@@ -197,8 +191,7 @@ class Catalog {
   // rename is undone and nothing changes.
   protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,
                                              const std::filesystem::path& data_dir,
-                                             const std::filesystem::path& staged_file,
-                                             const std::string& stages_json);
+                                             const std::filesystem::path& staged_file, const std::string& stages_json);
   // Deletes what no bake needs any more: files under DATA/models/<model>/ that no version row
   // names (a publisher killed between rename and COMMIT), and DATA/staging/job<id>/ folders of
   // jobs that are not running under a live lease (a killed worker's partial bake). A live
@@ -219,10 +212,8 @@ class Catalog {
   protocol::StatusOr<Hotspot> createHotspot(const Hotspot& hotspot);  // id/revision assigned
   // Updates when the stored revision equals expected_revision (nullopt: unconditional);
   // failedPrecondition "hotspot N changed (revision R)" otherwise.
-  protocol::StatusOr<Hotspot> updateHotspot(const Hotspot& hotspot,
-                                            std::optional<std::int64_t> expected_revision);
-  protocol::Status deleteHotspot(std::int64_t model_id, std::int64_t id,
-                                 std::optional<std::int64_t> expected_revision);
+  protocol::StatusOr<Hotspot> updateHotspot(const Hotspot& hotspot, std::optional<std::int64_t> expected_revision);
+  protocol::Status deleteHotspot(std::int64_t model_id, std::int64_t id, std::optional<std::int64_t> expected_revision);
 
   // --- layouts ---
   protocol::StatusOr<Layout> layout(std::int64_t model_id);  // revision 0 when none stored

@@ -35,12 +35,12 @@ inline constexpr int kMaxImageSide = 65536;
 inline constexpr double kRotationTolerance = 1e-6;
 
 struct Camera {
-  std::string image;                 // photo file name, relative to the photos directory
-  int width = 0;                     // pixels, 1..kMaxImageSide
+  std::string image;  // photo file name, relative to the photos directory
+  int width = 0;      // pixels, 1..kMaxImageSide
   int height = 0;
-  double fx = 0, fy = 0;             // focal lengths in pixels, > 0
-  double cx = 0, cy = 0;             // principal point in pixels
-  double k1 = 0, k2 = 0, k3 = 0;     // radial distortion
+  double fx = 0, fy = 0;                                      // focal lengths in pixels, > 0
+  double cx = 0, cy = 0;                                      // principal point in pixels
+  double k1 = 0, k2 = 0, k3 = 0;                              // radial distortion
   std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};  // R, row-major, world-to-camera
   std::array<double, 3> translation{0, 0, 0};                 // t, world units
   // Staff decisions from the colour quality report (Patina JSON only; thesis §3.6): a weight
@@ -59,7 +59,7 @@ struct Camera {
 };
 
 struct CameraRig {
-  std::vector<Camera> cameras;       // in the order of the source file; image names distinct
+  std::vector<Camera> cameras;  // in the order of the source file; image names distinct
 };
 
 // Patina's JSON:
@@ -69,10 +69,8 @@ struct CameraRig {
 //     "correction": [[…4…],[…4…],[…4…],[0,0,0,1]]}]}
 // k1..k3 may be omitted (0), weight (1) and correction (none) too. `source` names the
 // document in messages ("cameras.json").
-StatusOr<CameraRig> parsePatinaCameras(std::string_view json_text,
-                                       std::string_view source = "cameras.json");
-StatusOr<CameraRig> cameraRigFromJson(const nlohmann::json& document,
-                                      std::string_view source = "cameras.json");
+StatusOr<CameraRig> parsePatinaCameras(std::string_view json_text, std::string_view source = "cameras.json");
+StatusOr<CameraRig> cameraRigFromJson(const nlohmann::json& document, std::string_view source = "cameras.json");
 // Canonical JSON of a rig (the format above, every field written, numbers round-trip exactly).
 nlohmann::json cameraRigToJson(const CameraRig& rig);
 

@@ -32,8 +32,8 @@ enum class ColorMask { kAngle, kDepth, kBorder, kStencil, kFocus };
 // weights, leave it out, or apply a colour correction to its pixels before blending. Because the
 // scene is what a version was baked with, every version records the adjustments it used.
 struct ColorImageAdjustment {
-  double weight = 1.0;                       // 1, 0.5 or 0.25 (x1/2, x1/4 from the report)
-  bool excluded = false;                     // the photo contributes to no vertex
+  double weight = 1.0;    // 1, 0.5 or 0.25 (x1/2, x1/4 from the report)
+  bool excluded = false;  // the photo contributes to no vertex
   // A 4x4 affine matrix in CIE XYZ, row-major, last row 0 0 0 1 (the report's proposal).
   std::optional<std::array<double, 16>> correction;
   bool isDefault() const { return weight == 1.0 && !excluded && !correction; }
@@ -58,10 +58,10 @@ struct ColorEffect {
 };
 
 struct AmbientOcclusionEffect {
-  int rays = 128;                            // rays per vertex, 1..4096
-  std::optional<double> max_distance;        // model units, > 0; absent = unbounded
-  bool obscurance = false;                   // distance-weighted obscurance instead of AO
-  int bounces = 0;                           // diffuse interreflection bounces, 0..3
+  int rays = 128;                      // rays per vertex, 1..4096
+  std::optional<double> max_distance;  // model units, > 0; absent = unbounded
+  bool obscurance = false;             // distance-weighted obscurance instead of AO
+  int bounces = 0;                     // diffuse interreflection bounces, 0..3
   friend bool operator==(const AmbientOcclusionEffect&, const AmbientOcclusionEffect&) = default;
 };
 
@@ -71,33 +71,33 @@ struct AmbientOcclusionEffect {
 constexpr int defaultShRays(int order) { return order >= 2 ? 128 : 64; }
 
 struct ShOcclusionEffect {
-  int order = 1;                             // 1 (4 coefficients) or 2 (9)
-  int rays = defaultShRays(1);               // 1..4096; default by order (defaultShRays)
-  int bounces = 0;                           // 0..3
+  int order = 1;                // 1 (4 coefficients) or 2 (9)
+  int rays = defaultShRays(1);  // 1..4096; default by order (defaultShRays)
+  int bounces = 0;              // 0..3
   friend bool operator==(const ShOcclusionEffect&, const ShOcclusionEffect&) = default;
 };
 
 struct SunEffect {
-  double latitude = 0;                       // degrees, [-90, 90]
-  double longitude = 0;                      // degrees, [-180, 180]
-  std::string date = "2000-03-20";           // "YYYY-MM-DD", a real Gregorian date
-  std::string time_zone = "+00:00";          // "+HH:MM" / "-HH:MM", in [-12:00, +14:00]
-  int steps = 92;                            // time steps over the day, 1..1024
-  double north_azimuth_deg = 0;              // [0, 360)
+  double latitude = 0;               // degrees, [-90, 90]
+  double longitude = 0;              // degrees, [-180, 180]
+  std::string date = "2000-03-20";   // "YYYY-MM-DD", a real Gregorian date
+  std::string time_zone = "+00:00";  // "+HH:MM" / "-HH:MM", in [-12:00, +14:00]
+  int steps = 92;                    // time steps over the day, 1..1024
+  double north_azimuth_deg = 0;      // [0, 360)
   friend bool operator==(const SunEffect&, const SunEffect&) = default;
 };
 
 struct SkyEffect {
-  std::string probes;                        // "upload" or "" (none)
-  std::string model = "analytic";            // fallback model ("analytic")
-  double turbidity = 3;                      // [1, 10]
+  std::string probes;              // "upload" or "" (none)
+  std::string model = "analytic";  // fallback model ("analytic")
+  double turbidity = 3;            // [1, 10]
   friend bool operator==(const SkyEffect&, const SkyEffect&) = default;
 };
 
 struct Scene {
   int version = kSceneVersion;
   SceneKind kind = SceneKind::kObject;
-  std::string units = "mm";                  // "mm", "cm", "m", "km", "in", "ft"
+  std::string units = "mm";  // "mm", "cm", "m", "km", "in", "ft"
   std::optional<ColorEffect> color;
   std::optional<AmbientOcclusionEffect> ambient_occlusion;
   std::optional<ShOcclusionEffect> sh_occlusion;

@@ -15,13 +15,13 @@ namespace patina::protocol {
 // Error classes. Each maps to one process exit code (bake-worker/README.md) and one HTTP status.
 enum class StatusCode {
   kOk = 0,
-  kInvalidArgument,   // malformed input: bad syntax, out-of-range value, inconsistent counts
-  kUnsupported,       // well-formed but not something Patina reads (unknown format, property type)
-  kNotFound,          // a named file, row or resource does not exist
-  kIoError,           // the operating system failed a read or write
-  kFailedPrecondition,// state forbids the operation (e.g. a version already published)
-  kResourceExhausted, // a size or memory limit was hit
-  kInternal,          // a bug: an internal invariant does not hold
+  kInvalidArgument,     // malformed input: bad syntax, out-of-range value, inconsistent counts
+  kUnsupported,         // well-formed but not something Patina reads (unknown format, property type)
+  kNotFound,            // a named file, row or resource does not exist
+  kIoError,             // the operating system failed a read or write
+  kFailedPrecondition,  // state forbids the operation (e.g. a version already published)
+  kResourceExhausted,   // a size or memory limit was hit
+  kInternal,            // a bug: an internal invariant does not hold
 };
 
 // Returns a stable lower-case name for a code ("invalid_argument", ...), used in JSON errors.
@@ -44,18 +44,12 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-inline Status invalidArgument(std::string message) {
-  return {StatusCode::kInvalidArgument, std::move(message)};
-}
+inline Status invalidArgument(std::string message) { return {StatusCode::kInvalidArgument, std::move(message)}; }
 inline Status unsupported(std::string message) { return {StatusCode::kUnsupported, std::move(message)}; }
 inline Status notFound(std::string message) { return {StatusCode::kNotFound, std::move(message)}; }
 inline Status ioError(std::string message) { return {StatusCode::kIoError, std::move(message)}; }
-inline Status failedPrecondition(std::string message) {
-  return {StatusCode::kFailedPrecondition, std::move(message)};
-}
-inline Status resourceExhausted(std::string message) {
-  return {StatusCode::kResourceExhausted, std::move(message)};
-}
+inline Status failedPrecondition(std::string message) { return {StatusCode::kFailedPrecondition, std::move(message)}; }
+inline Status resourceExhausted(std::string message) { return {StatusCode::kResourceExhausted, std::move(message)}; }
 inline Status internalError(std::string message) { return {StatusCode::kInternal, std::move(message)}; }
 
 // Writes "StatusOr::value() called on an error: <status.toString()>" to stderr and aborts: a
@@ -75,9 +69,18 @@ class [[nodiscard]] StatusOr {
   bool isOk() const { return status_.isOk(); }
   const Status& status() const { return status_; }
   // The value; aborts with the status's message when there is none (abortOnErrorValue).
-  T& value() & { checkValue(); return *value_; }
-  const T& value() const& { checkValue(); return *value_; }
-  T&& value() && { checkValue(); return std::move(*value_); }
+  T& value() & {
+    checkValue();
+    return *value_;
+  }
+  const T& value() const& {
+    checkValue();
+    return *value_;
+  }
+  T&& value() && {
+    checkValue();
+    return std::move(*value_);
+  }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
@@ -98,10 +101,10 @@ class [[nodiscard]] StatusOr {
 #define PATINA_CONCAT_(a, b) PATINA_CONCAT_INNER_(a, b)
 
 // Returns the status from the enclosing function when `expr` is not ok.
-#define PATINA_RETURN_IF_ERROR(expr)                       \
-  do {                                                     \
-    ::patina::protocol::Status patina_status_ = (expr);    \
-    if (!patina_status_.isOk()) return patina_status_;     \
+#define PATINA_RETURN_IF_ERROR(expr)                    \
+  do {                                                  \
+    ::patina::protocol::Status patina_status_ = (expr); \
+    if (!patina_status_.isOk()) return patina_status_;  \
   } while (false)
 
 // `PATINA_ASSIGN_OR_RETURN(auto x, f());` declares x from f()'s value or returns its status.
