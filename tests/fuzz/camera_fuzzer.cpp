@@ -35,10 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto uv = c.project({0.25, -0.5, 1.0});
     if (uv && (std::isnan((*uv)[0]) || std::isnan((*uv)[1]))) {
       // Finite inputs can still overflow to inf - inf = NaN; that is allowed only for huge values.
-      // Every translation component counts: a huge x or y over a moderate z overflows the
-      // distortion polynomial just as a huge z does (fuzzer find, a COLMAP tx of 3e102).
-      if (std::abs(c.translation[0]) < 1e100 && std::abs(c.translation[1]) < 1e100 &&
-          std::abs(c.translation[2]) < 1e100 && std::abs(c.fx) < 1e100 && std::abs(c.k1) < 1e100 &&
+      if (std::abs(c.translation[2]) < 1e100 && std::abs(c.fx) < 1e100 && std::abs(c.k1) < 1e100 &&
           std::abs(c.k2) < 1e100 && std::abs(c.k3) < 1e100 && std::abs(c.cx) < 1e100) {
         std::abort();
       }
