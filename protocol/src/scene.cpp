@@ -2,6 +2,8 @@
 // Every check names the offending field by its JSON path so an upload page can point at it.
 #include "patina/protocol/scene.h"
 
+#include "json_fields.h"
+
 #include <cmath>
 #include <cstdio>
 #include <initializer_list>
@@ -10,23 +12,12 @@
 namespace patina::protocol {
 namespace {
 
+using json_fields::describe;
 using nlohmann::json;
 
 constexpr std::array<ColorMask, 5> kAllMasks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder,
                                              ColorMask::kStencil, ColorMask::kFocus};
 constexpr std::array<SceneKind, 3> kAllKinds{SceneKind::kObject, SceneKind::kSite, SceneKind::kPrint};
-
-// A JSON value as it appears in a message: compact, at most ~60 bytes, valid UTF-8.
-std::string describe(const json& value) {
-  std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
-  constexpr std::size_t kMax = 60;
-  if (text.size() > kMax) {
-    std::size_t cut = kMax;
-    while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;
-    text = text.substr(0, cut) + "...";
-  }
-  return text;
-}
 
 // "scene.effects" + "rays" -> "scene.effects.rays"; odd keys are quoted: scene["a b"].
 std::string child(const std::string& path, const std::string& key) {

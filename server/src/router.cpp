@@ -53,22 +53,23 @@ const Route* Router::match(http::verb method, const std::string& path, std::vect
   return nullptr;
 }
 
-Route buffered(http::verb method, std::string pattern, std::function<Response(RequestContext&)> handle) {
+namespace {
+Route handledRoute(http::verb method, std::string pattern, BodyPolicy body, Handler handle) {
   Route r;
   r.method = method;
   r.pattern = std::move(pattern);
-  r.body = BodyPolicy::kBuffered;
+  r.body = body;
   r.handle = std::move(handle);
   return r;
 }
+}  // namespace
 
-Route bodiless(http::verb method, std::string pattern, std::function<Response(RequestContext&)> handle) {
-  Route r;
-  r.method = method;
-  r.pattern = std::move(pattern);
-  r.body = BodyPolicy::kNone;
-  r.handle = std::move(handle);
-  return r;
+Route buffered(http::verb method, std::string pattern, Handler handle) {
+  return handledRoute(method, std::move(pattern), BodyPolicy::kBuffered, std::move(handle));
+}
+
+Route bodiless(http::verb method, std::string pattern, Handler handle) {
+  return handledRoute(method, std::move(pattern), BodyPolicy::kNone, std::move(handle));
 }
 
 Route streamed(http::verb method, std::string pattern,
