@@ -21,6 +21,8 @@ packages=(
   libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium
+  nginx                                          # tests/integration/multinode_test (load balancer + static packs)
+  wrk                                            # tests/bench/nginx_vs_server.sh (not ctest)
 )
 
 missing=()
