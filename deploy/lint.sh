@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The house style, checked: clang-format (.clang-format), clang-tidy (.clang-tidy) over every
 # project source in a build's compile_commands.json, eslint (web-client/eslint.config.js) over
-# web-client/src, tests/web and tests/e2e. Exits non-zero on any finding. ctest runs it as the
+# web-client/src, tests/web, tests/e2e, tests/integration/*.js and tests/contract. Exits non-zero
+# on any finding. ctest runs it as the
 # test `lint` (tests/CMakeLists.txt), so deploy/test.sh fails when it fails.
 #   deploy/lint.sh                     checks with build/compile_commands.json
 #   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
@@ -77,7 +78,7 @@ if ! wanted eslint; then
 elif [ ! -x "$eslint" ]; then
   echo "lint: $eslint is missing (deploy/install-deps.sh runs npm ci in web-client/)" >&2
   failed+=(eslint)
-elif "$eslint" --max-warnings 0 -c web-client/eslint.config.js web-client/src web-client/*.js tests/web tests/e2e tests/contract; then
+elif "$eslint" --max-warnings 0 -c web-client/eslint.config.js web-client/src web-client/*.js tests/web tests/e2e tests/integration/*.js tests/contract; then
   echo "lint: eslint clean ($((SECONDS - t)) s)"
 else
   failed+=(eslint)

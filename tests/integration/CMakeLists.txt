@@ -53,3 +53,15 @@ patina_add_gtest(NAME multinode_test
   LABELS integration multinode
   TIMEOUT 300)
 add_dependencies(multinode_test patina-server patina-bake)
+
+# The viewer (Debian Chromium, tests/e2e/PatinaStack.js) renders igea through nginx, over the
+# WebSocket and over HTTP.
+find_program(NODE node)
+if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
+  add_test(NAME multinode.viewerThroughNginx
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/multinode_viewer.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(multinode.viewerThroughNginx PROPERTIES
+    TIMEOUT 240 LABELS "integration;multinode;e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+endif()
