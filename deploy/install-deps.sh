@@ -22,7 +22,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium
   nginx                                          # tests/integration/multinode_test (load balancer + static packs)
-  wrk                                            # tests/bench/nginx_vs_server.sh (not ctest)
+  wrk                                            # tests/bench/server_bench.sh (not ctest)
+  systemd python3-yaml                           # deploy/check_deploy.py (systemd-analyze verify, YAML)
 )
 
 missing=()

@@ -2,8 +2,8 @@
 # The house style, checked: clang-format (.clang-format), clang-tidy (.clang-tidy) over every
 # project source in a build's compile_commands.json, eslint (web-client/eslint.config.js) over
 # web-client/src, tests/web, tests/e2e, tests/integration/*.js and tests/contract. Exits non-zero
-# on any finding. ctest runs it as the
-# test `lint` (tests/CMakeLists.txt), so deploy/test.sh fails when it fails.
+# on any finding. ctest runs it as the test `lint` (tests/CMakeLists.txt), so deploy/test.sh fails
+# when it fails.
 #   deploy/lint.sh                     checks with build/compile_commands.json
 #   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
 #   deploy/lint.sh --fix-format        rewrites the C++ files in place instead of checking them

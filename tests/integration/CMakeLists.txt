@@ -54,6 +54,15 @@ patina_add_gtest(NAME multinode_test
   TIMEOUT 300)
 add_dependencies(multinode_test patina-server patina-bake)
 
+# deploy/: the systemd units (systemd-analyze verify), the Kubernetes manifests (parsed, their
+# references checked) and the nginx template (nginx -t), by deploy/check_deploy.py.
+add_test(NAME deploy.systemdUnitsVerify COMMAND python3 ${PROJECT_SOURCE_DIR}/deploy/check_deploy.py systemd
+                                                ${PROJECT_BINARY_DIR}/bin)
+add_test(NAME deploy.kubernetesManifestsHold COMMAND python3 ${PROJECT_SOURCE_DIR}/deploy/check_deploy.py kubernetes)
+add_test(NAME deploy.nginxConfigParses COMMAND python3 ${PROJECT_SOURCE_DIR}/deploy/check_deploy.py nginx)
+set_tests_properties(deploy.systemdUnitsVerify deploy.kubernetesManifestsHold deploy.nginxConfigParses
+                     PROPERTIES LABELS deploy)
+
 # The viewer (Debian Chromium, tests/e2e/PatinaStack.js) renders igea through nginx, over the
 # WebSocket and over HTTP.
 find_program(NODE node)
