@@ -489,6 +489,59 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/chunks.pack:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+    get:
+      operationId: getChunkPack
+      tags: [versions]
+      summary: "the chunk pack of a patina-model/2 version (viewer*): every node's chunk at its index offset; strong ETag, immutable, Range (the same file nginx or a CDN serves)"
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+        - name: Range
+          in: header
+          description: "one range: bytes=a-b, bytes=a- or bytes=-n; several ranges get the whole pack"
+          schema: {type: string}
+        - name: If-Range
+          in: header
+          description: the pack's ETag; a Range is honoured only while it matches
+          schema: {type: string}
+      responses:
+        "200":
+          description: the whole pack
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            application/octet-stream:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "206":
+          description: the requested range
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Content-Range:
+              required: true
+              description: "bytes a-b/size"
+              schema: {type: string}
+          content:
+            application/octet-stream:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "416":
+          description: the range is not satisfiable
+          headers:
+            Content-Range:
+              required: true
+              description: "bytes */size"
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/hotspots:
     parameters:
       - {$ref: "#/components/parameters/ModelId"}
@@ -1148,7 +1201,10 @@ components:
       required: [version, units, bounds, attributes, nodes]
       properties:
         version: {type: integer}
-        format: {type: string, example: patina-model/1}
+        format: {type: string, enum: [patina-model/1, patina-model/2]}
+        pack:
+          type: string
+          description: "patina-model/2: the chunk pack's URL relative to the index (chunks.pack); node i is bytes offset..offset+bytes-1 of it"
         units: {type: string}
         origin: {type: array, items: {type: number}}
         bounds:
@@ -1173,6 +1229,7 @@ components:
               triangles: {type: integer}
               vertices: {type: integer, maximum: 65535}
               bytes: {type: integer}
+              offset: {type: integer, description: "patina-model/2: the chunk's first byte in the pack"}
               url: {type: string, description: the chunk's URL relative to the index}
               children: {type: array, items: {type: integer}}
               patches:

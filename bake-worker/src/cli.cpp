@@ -46,7 +46,7 @@ const std::vector<Command> kCommands = {
     {"generate-photos",
      "generate-photos --out DIR [--side N] [--shots K] [--size WxH] [--seed S]  (relief + photos + cameras.json)",
      runGeneratePhotosCommand},
-    {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite [--cache DIR]",
+    {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite [--cache DIR]",
      runBakeCommand},
     {"worker", "worker --data DIR [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
      runWorkerCommand},

@@ -1,4 +1,4 @@
-// `patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite
+// `patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite
 // [--cache DIR]`: the offline bake, the same runBake() pipeline the workers run. With --cache,
 // stages whose inputs did not change since the last bake with the same DIR are loaded from it
 // ("reused": true in their report). Prints the stage reports as JSON on stdout, stage progress
@@ -18,9 +18,11 @@ namespace patina::bake {
 namespace {
 
 constexpr const char* kBakeUsage =
-    "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out model.sqlite\n"
+    "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite\n"
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
     "       [--threads N] [--cache DIR] [--quiet]\n"
+    "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"
+    "               writes a patina-model/1 file\n"
     "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed";
 
 bool parseInt(const std::string& text, int lo, int hi, int& out) {

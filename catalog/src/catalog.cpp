@@ -660,7 +660,12 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   if (!next.step()) return next.error("cannot number version");
   int number = static_cast<int>(next.int64(0));
   next.reset();
-  std::string relative = "models/" + std::to_string(model_id) + "/" + std::to_string(number) + ".sqlite";
+  // A patina-model/2 folder keeps its name without a suffix (models/<model>/<number>/index.json,
+  // …/chunks.pack: the layout a static server serves); a patina-model/1 file is <number>.sqlite.
+  std::error_code kind_ec;
+  const bool folder = std::filesystem::is_directory(staged_file, kind_ec);
+  std::string relative =
+      "models/" + std::to_string(model_id) + "/" + std::to_string(number) + (folder ? "" : ".sqlite");
   Statement insert(db_, std::string("INSERT INTO versions (model_id, number, path, job_id, created_ms) "
                                     "VALUES (?, ?, ?, ?, ?) RETURNING ") +
                             kVersionColumns);

@@ -81,10 +81,17 @@ Status readPatch(const json& value, const std::string& path, IndexPatch& out) {
   return Status::ok();
 }
 
-Status readNode(const json& value, const std::string& path, IndexNode& out) {
+Status readNode(const json& value, const std::string& path, bool packed, IndexNode& out) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(
-      value, path, {"id", "level", "error", "sphere", "triangles", "vertices", "bytes", "url", "children", "patches"}));
+  if (packed) {
+    PATINA_RETURN_IF_ERROR(jf::checkFields(
+        value, path,
+        {"id", "level", "error", "sphere", "triangles", "vertices", "bytes", "url", "children", "patches", "offset"}));
+  } else {
+    PATINA_RETURN_IF_ERROR(jf::checkFields(
+        value, path,
+        {"id", "level", "error", "sphere", "triangles", "vertices", "bytes", "url", "children", "patches"}));
+  }
   for (const char* name : {"id", "level", "error", "sphere", "url", "children", "patches"}) {
     PATINA_RETURN_IF_ERROR(jf::requireMember(value, path, name));
   }
@@ -102,6 +109,14 @@ Status readNode(const json& value, const std::string& path, IndexNode& out) {
   PATINA_RETURN_IF_ERROR(jf::readUint(value["vertices"], jf::member(path, "vertices"), kMaxNodeVertices, vertices));
   out.vertices = static_cast<std::uint32_t>(vertices);
   PATINA_RETURN_IF_ERROR(readCount(value, path, "bytes", out.bytes));
+  if (packed) {
+    std::uint64_t offset = 0;
+    PATINA_RETURN_IF_ERROR(readCount(value, path, "offset", offset));
+    if (out.bytes > UINT64_MAX - offset) {
+      return invalidArgument(jf::member(path, "offset") + ": offset + bytes overflows 64 bits");
+    }
+    out.offset = offset;
+  }
   PATINA_RETURN_IF_ERROR(jf::readString(value["url"], jf::member(path, "url"), out.url));
   PATINA_RETURN_IF_ERROR(readIds(value["children"], jf::member(path, "children"), out.children));
   const std::string patches_at = jf::member(path, "patches");
@@ -182,19 +197,22 @@ json ModelIndex::toJson() const {
                          {"offset", p.offset},
                          {"size", p.size}});
     }
-    node_list.push_back({{"id", n.id},
-                         {"level", n.level},
-                         {"error", n.error},
-                         {"sphere", {n.sphere[0], n.sphere[1], n.sphere[2], n.sphere[3]}},
-                         {"triangles", n.triangles},
-                         {"vertices", n.vertices},
-                         {"bytes", n.bytes},
-                         {"url", n.url},
-                         {"children", n.children},
-                         {"patches", std::move(patches)}});
+    json node = {{"id", n.id},
+                 {"level", n.level},
+                 {"error", n.error},
+                 {"sphere", {n.sphere[0], n.sphere[1], n.sphere[2], n.sphere[3]}},
+                 {"triangles", n.triangles},
+                 {"vertices", n.vertices},
+                 {"bytes", n.bytes},
+                 {"url", n.url},
+                 {"children", n.children},
+                 {"patches", std::move(patches)}};
+    if (n.offset) node["offset"] = *n.offset;
+    node_list.push_back(std::move(node));
   }
   out["version"] = version;
   out["format"] = format;
+  if (format == kModelPackFormat) out["pack"] = pack;
   out["units"] = units;
   out["origin"] = vec3(origin);
   out["bounds"] = {{"min", vec3(bounds_min)}, {"max", vec3(bounds_max)}};
@@ -220,8 +238,21 @@ StatusOr<ModelIndex> ModelIndex::fromJson(const json& document, const std::strin
                        " is not supported (this build reads version " + std::to_string(kModelIndexVersion) + ")");
   }
   PATINA_RETURN_IF_ERROR(jf::readString(document["format"], jf::member(path, "format"), index.format));
-  if (index.format != kModelFileFormat) {
-    return unsupported(jf::member(path, "format") + ": '" + index.format + "' is not " + kModelFileFormat);
+  if (index.format != kModelFileFormat && index.format != kModelPackFormat) {
+    return unsupported(jf::member(path, "format") + ": '" + index.format + "' is not " + kModelFileFormat + " or " +
+                       kModelPackFormat);
+  }
+  const bool packed = index.format == kModelPackFormat;
+  if (packed) {
+    const std::string at = jf::member(path, "pack");
+    PATINA_RETURN_IF_ERROR(jf::requireMember(document, path, "pack"));
+    PATINA_RETURN_IF_ERROR(jf::readString(document["pack"], at, index.pack));
+    // A relative path below the index's folder: a static server resolves it next to the index.
+    if (index.pack.empty() || index.pack.front() == '/' || index.pack.find(':') != std::string::npos ||
+        index.pack.find('?') != std::string::npos || index.pack.find('#') != std::string::npos || index.pack == ".." ||
+        index.pack.starts_with("../") || index.pack.find("/../") != std::string::npos) {
+      return invalidArgument(at + ": '" + index.pack + "' is not a relative path below the index");
+    }
   }
   PATINA_RETURN_IF_ERROR(jf::readString(document["units"], jf::member(path, "units"), index.units));
   PATINA_RETURN_IF_ERROR(jf::readNumbers(document["origin"], jf::member(path, "origin"), 3, index.origin.data()));
@@ -275,11 +306,27 @@ StatusOr<ModelIndex> ModelIndex::fromJson(const json& document, const std::strin
     for (std::size_t i = 0; i < document["nodes"].size(); ++i) {
       IndexNode node;
       const std::string element = jf::element(at, i);
-      PATINA_RETURN_IF_ERROR(readNode(document["nodes"][i], element, node));
+      PATINA_RETURN_IF_ERROR(readNode(document["nodes"][i], element, packed, node));
       if (node.id != i)
         return invalidArgument(element + ".id: is " + std::to_string(node.id) + ", expected " + std::to_string(i) +
                                " (ids are positions)");
       index.nodes.push_back(std::move(node));
+    }
+    if (packed) {
+      // Each chunk is its own range of the pack: sorted by offset, no node starts before the
+      // previous one ends.
+      std::vector<const IndexNode*> by_offset;
+      for (const IndexNode& node : index.nodes) by_offset.push_back(&node);
+      std::sort(by_offset.begin(), by_offset.end(),
+                [](const IndexNode* a, const IndexNode* b) { return *a->offset < *b->offset; });
+      for (std::size_t k = 1; k < by_offset.size(); ++k) {
+        const IndexNode& before = *by_offset[k - 1];
+        if (*by_offset[k]->offset < *before.offset + before.bytes) {
+          return invalidArgument(jf::element(at, by_offset[k]->id) + ".offset: overlaps node " +
+                                 std::to_string(before.id) + " (which ends at byte " +
+                                 std::to_string(*before.offset + before.bytes) + " of the pack)");
+        }
+      }
     }
     for (const IndexNode& node : index.nodes) {
       for (std::uint32_t c : node.children) {
@@ -300,6 +347,7 @@ StatusOr<ModelIndex> ModelIndex::fromJson(const json& document, const std::strin
   for (const auto& [key, member] : document.items()) {
     static constexpr std::string_view kKnown[] = {"version", "format",     "units", "origin",    "bounds",
                                                   "grid",    "attributes", "roots", "triangles", "nodes"};
+    if (packed && key == "pack") continue;
     if (std::find(std::begin(kKnown), std::end(kKnown), key) == std::end(kKnown)) index.extensions[key] = member;
   }
   return index;

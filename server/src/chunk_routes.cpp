@@ -1,5 +1,7 @@
-// A published version's index (GET …/versions/{v}/index.json) and its chunks (GET
-// …/versions/{v}/nodes/{node}, Range): immutable, strong ETags; the hot path.
+// A published version's index (GET …/versions/{v}/index.json), its chunks (GET
+// …/versions/{v}/nodes/{node}, Range) and, for a patina-model/2 version, its chunk pack (GET
+// …/versions/{v}/chunks.pack, Range): immutable, strong ETags; the hot path. A /2 version's bytes
+// are sent from the pack with sendfile (RequestContext::file_body).
 #include "route_helpers.h"
 #include "routes.h"
 #include "server_context.h"
@@ -51,6 +53,51 @@ Response getIndex(RequestContext& ctx) {
   return res;
 }
 
+// Answers a GET or HEAD for an immutable body of `size` bytes named by the strong `etag`: 304 on
+// a matching If-None-Match; one Range (honoured while If-Range matches the ETag) as 206 with
+// Content-Range, 416 with "bytes */size" when it lies past the end; a multi-range or malformed
+// Range gets the whole body (RFC 9110 §14.2 lets a server ignore it). The body is `size` bytes at
+// `base` of `file` when a file is given (sent with sendfile by HttpSession), else `*bytes`.
+Response immutableBody(RequestContext& ctx, const std::string& etag, std::uint64_t size, const std::string* bytes,
+                       const FileBody* file) {
+  if (auto not_modified = notModified(ctx, etag, kImmutable)) return std::move(*not_modified);
+  Response res{http::status::ok, 11};
+  res.set(http::field::content_type, "application/octet-stream");
+  res.set(http::field::etag, etag);
+  res.set(http::field::cache_control, kImmutable);
+  res.set(http::field::accept_ranges, "bytes");
+  auto range_header = ctx.header[http::field::range];
+  ByteRange range{0, size == 0 ? 0 : size - 1};
+  auto if_range = ctx.header[http::field::if_range];
+  RangeResult rr = range_header.empty() || (!if_range.empty() && if_range != etag)
+                       ? RangeResult::kNone
+                       : parseRange(range_header, size, range);
+  if (rr == RangeResult::kUnsatisfiable) {
+    Response bad = jsonError(http::status::range_not_satisfiable, "invalid_argument", "range not satisfiable");
+    bad.set(http::field::content_range, "bytes */" + std::to_string(size));
+    return bad;
+  }
+  std::uint64_t first = 0, count = size;
+  if (rr == RangeResult::kSatisfiable) {
+    res.result(http::status::partial_content);
+    std::string content_range = "bytes ";
+    content_range.append(std::to_string(range.first))
+        .append("-")
+        .append(std::to_string(range.last))
+        .append("/")
+        .append(std::to_string(size));
+    res.set(http::field::content_range, content_range);
+    first = range.first;
+    count = range.last - range.first + 1;
+  }
+  if (file) {
+    ctx.file_body = FileBody{file->owner, file->fd, file->offset + first, count};
+  } else {
+    res.body().assign(*bytes, first, count);
+  }
+  return res;
+}
+
 Response getChunk(RequestContext& ctx) {
   std::optional<Response> refusal;
   auto version = versionParam(ctx, refusal);
@@ -58,35 +105,32 @@ Response getChunk(RequestContext& ctx) {
   if (!version.isOk()) return jsonError(version.status());
   auto node = ctx.params.at(2) == "0" ? std::optional<std::int64_t>(0) : parseId(ctx.params.at(2));
   if (!node) return jsonError(protocol::notFound("node '" + ctx.params.at(2) + "' not found"));
+  catalog::ModelFile& model = *(*version)->file;
+  if (auto range = model.packRange(*node)) {
+    // patina-model/2: the chunk's bytes go from the pack straight to the socket.
+    PATINA_TRY_HTTP(std::string sha256, model.chunkSha256(*node));
+    FileBody file{*version, model.packDescriptor(), range->offset, range->size};
+    return immutableBody(ctx, strongEtag(sha256), range->size, nullptr, &file);
+  }
   PATINA_TRY_HTTP(auto chunk, ctx.server.versions->chunk(**version, *node));
-  std::string etag = strongEtag(chunk.sha256);
-  if (auto not_modified = notModified(ctx, etag, kImmutable)) return std::move(*not_modified);
-  Response res{http::status::ok, 11};
-  res.set(http::field::content_type, "application/octet-stream");
-  res.set(http::field::etag, etag);
-  res.set(http::field::cache_control, kImmutable);
-  res.set(http::field::accept_ranges, "bytes");
-  const std::string& bytes = *chunk.bytes;
-  auto range_header = ctx.header[http::field::range];
-  ByteRange range;
-  auto if_range = ctx.header[http::field::if_range];
-  RangeResult rr = range_header.empty() || (!if_range.empty() && if_range != etag)
-                       ? RangeResult::kNone
-                       : parseRange(range_header, bytes.size(), range);
-  if (rr == RangeResult::kUnsatisfiable) {
-    Response bad = jsonError(http::status::range_not_satisfiable, "invalid_argument", "range not satisfiable");
-    bad.set(http::field::content_range, "bytes */" + std::to_string(bytes.size()));
-    return bad;
+  return immutableBody(ctx, strongEtag(chunk.sha256), chunk.bytes->size(), chunk.bytes.get(), nullptr);
+}
+
+// The whole chunk pack of a patina-model/2 version (the index's "pack", next to index.json), for
+// clients that read nodes as Range requests, as they would from nginx or a CDN.
+Response getPack(RequestContext& ctx) {
+  std::optional<Response> refusal;
+  auto version = versionParam(ctx, refusal);
+  if (refusal) return std::move(*refusal);
+  if (!version.isOk()) return jsonError(version.status());
+  catalog::ModelFile& model = *(*version)->file;
+  if (model.packDescriptor() < 0) {
+    return jsonError(
+        protocol::notFound("version " + ctx.params.at(1) + " is " + model.format() + ", which has no chunk pack"));
   }
-  if (rr == RangeResult::kSatisfiable) {
-    res.result(http::status::partial_content);
-    res.set(http::field::content_range, "bytes " + std::to_string(range.first) + "-" + std::to_string(range.last) +
-                                            "/" + std::to_string(bytes.size()));
-    res.body().assign(bytes, range.first, range.last - range.first + 1);
-  } else {
-    res.body() = bytes;
-  }
-  return res;
+  PATINA_TRY_HTTP(std::string sha256, model.packSha256());
+  FileBody file{*version, model.packDescriptor(), 0, model.packSize()};
+  return immutableBody(ctx, strongEtag(sha256), model.packSize(), nullptr, &file);
 }
 
 }  // namespace
@@ -95,6 +139,7 @@ void registerChunkRoutes(Router& router) {
   using http::verb;
   router.add(bodiless(verb::get, "/api/models/{id}/versions/{version}/index.json", getIndex));
   router.add(bodiless(verb::get, "/api/models/{id}/versions/{version}/nodes/{node}", getChunk));
+  router.add(bodiless(verb::get, "/api/models/{id}/versions/{version}/chunks.pack", getPack));
 }
 
 }  // namespace patina::server

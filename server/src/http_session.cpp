@@ -4,7 +4,11 @@
 #include <boost/asio/write.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <sys/sendfile.h>
+
 #include <array>
+#include <cerrno>
+#include <cstring>
 #include <iostream>
 #include <limits>
 
@@ -57,7 +61,7 @@ void fail(beast::error_code ec, const char* what) {
 }
 
 HttpSession::HttpSession(tcp::socket&& socket, ServerContext& server, bool reject)
-    : stream_(std::move(socket)), server_(server), reject_(reject) {}
+    : stream_(std::move(socket)), server_(server), reject_(reject), send_timer_(stream_.get_executor()) {}
 
 HttpSession::~HttpSession() {
   if (sink_) sink_->abort();
@@ -194,7 +198,8 @@ void HttpSession::dispatch() {
       if (auto entry = server_.responses->find(*path, gzip)) return writeCached(std::move(entry));
     }
   }
-  ctx_ = std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}});
+  ctx_ =
+      std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}, {}});
 
   // Authentication: a bearer token, when given, must be known.
   auto auth = header[http::field::authorization];
@@ -266,7 +271,7 @@ void HttpSession::dispatch() {
       if (cacheable && header.method() == http::verb::get) {
         finalizeResponse(server_, header, res);
         res.keep_alive(true);
-        if (res.result() == http::status::ok) {
+        if (res.result() == http::status::ok && !ctx_->file_body) {
           server_.responses->insert(ctx_->path, gzip, res, sharedBodyOf(res));
         }
         return respond(std::move(res), has_body, true);
@@ -448,9 +453,99 @@ void HttpSession::respond(Response res, bool close, bool finalized) {
   if (!finalized) finalizeResponse(server_, request, res);
   bool keep = !close && !server_.shutting_down && ctx_ && keep_alive_;
   res.keep_alive(keep);
+  if (ctx_ && ctx_->file_body && (res.result() == http::status::ok || res.result() == http::status::partial_content)) {
+    return writeFileBody(std::move(res), !keep);
+  }
   response_ = std::make_shared<Response>(std::move(res));
   stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
   http::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::onWrite, shared_from_this(), !keep));
+}
+
+void HttpSession::writeFileBody(Response res, bool close) {
+  file_body_ = std::move(ctx_->file_body);
+  ctx_->file_body.reset();
+  file_close_ = close;
+  res.content_length(file_body_->size);
+  file_head_.clear();
+  http::response_serializer<http::string_body> serializer{res};
+  serializer.split(true);
+  beast::error_code ec;
+  while (!serializer.is_header_done() && !ec) {
+    serializer.next(ec, [&](beast::error_code&, const auto& buffers) {
+      for (auto b : beast::buffers_range_ref(buffers)) file_head_.append(static_cast<const char*>(b.data()), b.size());
+      serializer.consume(beast::buffer_bytes(buffers));
+    });
+  }
+  if (ec) {
+    fail(ec, "serialize head");
+    file_body_.reset();
+    return doClose();
+  }
+  if (header_parser_->get().method() == http::verb::head) file_body_->size = 0;
+  stream_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+  net::async_write(stream_, net::buffer(file_head_), [self = shared_from_this()](beast::error_code e, std::size_t) {
+    if (e) {
+      self->file_body_.reset();
+      fail(e, "write");
+      return self->doClose();
+    }
+    self->doSendFile();
+  });
+}
+
+void HttpSession::doSendFile() {
+  FileBody& body = *file_body_;
+  auto& socket = stream_.socket();
+  beast::error_code ec;
+  socket.native_non_blocking(true, ec);
+  // At most this much per turn, so one large pack does not hold the thread from other sessions.
+  constexpr std::uint64_t kTurnBytes = 4u << 20;
+  std::uint64_t sent = 0;
+  while (body.size > 0 && !ec) {
+    auto offset = static_cast<off_t>(body.offset);
+    const ssize_t n =
+        ::sendfile(socket.native_handle(), body.fd, &offset, std::min<std::uint64_t>(body.size, 1u << 20));
+    if (n > 0) {
+      body.offset += static_cast<std::uint64_t>(n);
+      body.size -= static_cast<std::uint64_t>(n);
+      sent += static_cast<std::uint64_t>(n);
+      if (sent >= kTurnBytes && body.size > 0) {
+        net::post(stream_.get_executor(), [self = shared_from_this()] { self->doSendFile(); });
+        return;
+      }
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      // The socket is full: wait until it drains, for at most the body timeout.
+      send_timer_.expires_after(std::chrono::milliseconds(server_.options.limits.body_timeout_ms));
+      send_timer_.async_wait([self = shared_from_this()](beast::error_code e) {
+        if (!e) {
+          beast::error_code ignored;
+          self->stream_.socket().cancel(ignored);
+        }
+      });
+      socket.async_wait(tcp::socket::wait_write, [self = shared_from_this()](beast::error_code e) {
+        self->send_timer_.cancel();
+        if (e) {
+          self->file_body_.reset();
+          fail(e, "sendfile");
+          return self->doClose();
+        }
+        self->doSendFile();
+      });
+      return;
+    }
+    // n == 0: the file ended before the range did (it cannot: published files are immutable).
+    ec = n == 0 ? beast::error_code(net::error::eof) : beast::error_code(errno, boost::system::system_category());
+  }
+  file_body_.reset();
+  if (ec) {
+    std::cerr << "patina-server: sendfile: " << ec.message() << "\n";
+    stream_.close();
+    return;
+  }
+  onWrite(file_close_, {}, 0);
 }
 
 void HttpSession::onWrite(bool close, beast::error_code ec, std::size_t) {

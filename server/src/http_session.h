@@ -2,10 +2,12 @@
 // matches the route, then reads the body as the route says (none, buffered under its limit, or
 // streamed into a BodySink) and writes the response. Upgrades GET /api/ws to a WebSocket. A GET for
 // an immutable URL (index, chunk) answered before is written straight from the server's
-// ImmutableResponseCache: head and shared body in one gathered write.
+// ImmutableResponseCache: head and shared body in one gathered write. A route that names a file
+// range as its body (a patina-model/2 chunk or pack) has it sent with sendfile(2).
 #pragma once
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
@@ -45,6 +47,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   // `finalized`: finalizeResponse already ran (and keep-alive was decided as for a cached answer).
   void respond(Response res, bool close, bool finalized = false);
   void onWrite(bool close, boost::beast::error_code ec, std::size_t n);
+  // A response whose body is ctx_->file_body: the head, then the file range with sendfile(2),
+  // waiting for the socket to drain (under the body timeout) whenever it is full.
+  void writeFileBody(Response res, bool close);
+  void doSendFile();
   void doClose();
   void doDrain();
   void closeIfIdle();
@@ -67,6 +73,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::shared_ptr<Response> response_;
   std::shared_ptr<const ImmutableResponseCache::Entry> cached_;  // the cached answer being written
   std::shared_ptr<http::response<http::empty_body>> continue_;
+  std::optional<FileBody> file_body_;  // the file range being sent
+  std::string file_head_;              // its response's serialized head
+  bool file_close_ = false;            // close the connection once it is sent
+  boost::asio::steady_timer send_timer_;
 };
 
 // Logs a failed async operation (one place; a normal close is not an error).

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,6 +15,15 @@ namespace patina::server {
 
 struct ServerContext;
 
+// A response body sent from an open file with sendfile(2) instead of from Response::body(): `size`
+// bytes at `offset` of `fd`. `owner` keeps the descriptor open until the body is written.
+struct FileBody {
+  std::shared_ptr<const void> owner;
+  int fd = -1;
+  std::uint64_t offset = 0;
+  std::uint64_t size = 0;
+};
+
 struct RequestContext {
   ServerContext& server;
   http::request_header<> header;
@@ -22,6 +32,7 @@ struct RequestContext {
   std::vector<std::string> params;      // the {param} values, decoded, in pattern order
   std::string body;                     // buffered routes only
   std::optional<catalog::Token> token;  // the authenticated caller, if any
+  std::optional<FileBody> file_body;    // set by a route whose body is a file range (HttpSession)
 };
 
 // Receives a streamed request body. write() is called with each piece in order; finish() once

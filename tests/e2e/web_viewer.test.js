@@ -82,6 +82,32 @@ test('viewerShowsIgeaStreamsFinerNodesOnZoomAndRecentresFromTheMiniView', async 
   await page.context().close();
 });
 
+// patina-model/2 over plain HTTP: the worker published igea as index.json + chunks.pack, and the
+// viewer reads every chunk as a Range request of the pack (what it would ask nginx or a CDN).
+test('viewerOverHttpRendersIgeaFromItsChunkPackWithRangeRequests', async () => {
+  const page = await openPage(browser);
+  const reads = [];
+  page.on('requestfinished', async (request) => {
+    if (!request.url().endsWith('/chunks.pack')) return;
+    const response = await request.response();
+    reads.push({ range: request.headers().range ?? null, status: response?.status() ?? 0 });
+  });
+  await page.goto(`${server.url}/view/${igea.model.id}?transport=http`);
+  const idle = await waitIdle(page, 60000);
+  const pixels = await canvasStatistics(page);
+  await page.screenshot({ path: artifact('viewer-igea-pack.png') });
+  assert.equal(idle.transport, 'http');
+  assert.ok(pixels.coverage > 0.08 && pixels.coverage < 0.95, `object covers ${(pixels.coverage * 100).toFixed(1)}% of the frame`);
+  assert.ok(pixels.luminanceStd > 8, `image is flat: luminance std ${pixels.luminanceStd.toFixed(2)}`);
+  assert.ok(reads.length >= 1, 'chunks were read from the pack');
+  for (const read of reads) {
+    assert.match(read.range ?? '', /^bytes=\d+-\d+$/);
+    assert.equal(read.status, 206, `${read.range} answered ${read.status}`);
+  }
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
 test('hotSpotMarkersAreDrawnAndOpenTheirPanel', async () => {
   const centre = (await (await fetch(`${server.url}${igea.model.index}`)).json()).nodes[0].sphere;
   await server.api('POST', `/api/models/${igea.model.id}/hotspots`, {

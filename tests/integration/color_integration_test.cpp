@@ -103,10 +103,13 @@ class ColorIntegrationTest : public ::testing::Test {
     return done;
   }
 
-  // The scene a published version was baked with (meta 'scene' of its model file).
+  // The scene a published version was baked with (its model file's scene), found by the path the
+  // catalog records for it.
   json versionScene(std::int64_t model, int version) {
-    auto file = patina::catalog::ModelFile::open(dir_.path() / "models" / std::to_string(model) /
-                                                 (std::to_string(version) + ".sqlite"));
+    auto row = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value()->versionByNumber(model, version);
+    EXPECT_TRUE(row.isOk()) << row.status().toString();
+    if (!row.isOk()) return json();
+    auto file = patina::catalog::ModelFile::open(dir_.path() / row->path);
     EXPECT_TRUE(file.isOk()) << file.status().toString();
     return file.isOk() ? json::parse((*file)->sceneJson()) : json();
   }

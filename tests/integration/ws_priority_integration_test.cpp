@@ -67,7 +67,8 @@ class WsPriorityTest : public ::testing::Test {
                                    kChunkBytes,
                                    "nodes/" + std::to_string(n),
                                    {},
-                                   {{std::nullopt, 1, 0, kChunkBytes}}});
+                                   {{std::nullopt, 1, 0, kChunkBytes}},
+                                   std::nullopt});
     }
     const json index = model_index.toJson();
     sqlite3* db = nullptr;

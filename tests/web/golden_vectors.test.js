@@ -6,6 +6,7 @@ import assert from 'node:assert/strict';
 import { readFileSync, readdirSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { PatchIndex } from '../../web-client/src/core/PatchIndex.js';
+import { ChunkSource } from '../../web-client/src/core/ChunkSource.js';
 import { splitChunk } from '../../web-client/src/core/ChunkLayout.js';
 import { decodeNodePatches } from '../../web-client/src/workers/DracoPatchDecoder.js';
 
@@ -105,5 +106,79 @@ test('anIndexOfAnotherVersionOrFormatIsRefused', () => {
   const v2 = { ...raw, version: 2 };
   assert.throws(() => PatchIndex.parse(JSON.stringify(v2), 'idx'), { message: 'idx: document 0: version 2 is not supported (this client reads version 1)' });
   const nexus = { ...raw, format: 'nexus/4' };
-  assert.throws(() => PatchIndex.parse(JSON.stringify(nexus), 'idx'), { message: 'idx: document 0: format "nexus/4" is not patina-model/1' });
+  assert.throws(() => PatchIndex.parse(JSON.stringify(nexus), 'idx'), { message: 'idx: document 0: format "nexus/4" is not patina-model/1 or patina-model/2' });
+});
+
+// patina-model/2 (tests/golden/pack/): the same nodes, each chunk at its offset in chunks.pack.
+const packIndexText = readFileSync(new URL('pack/index.json', golden), 'utf8');
+const packBytes = readFileSync(new URL('pack/chunks.pack', golden));
+const packBase = 'https://cdn.example/models/7/3/index.json';
+const packIndex = PatchIndex.parse(packIndexText, 'tests/golden/pack/index.json', packBase);
+
+// A static server's answers for the pack: 206 for one range, 200 when `ignoreRange`.
+const staticPack = ({ ignoreRange = false, contentRange = null } = {}) => {
+  const requests = [];
+  const fetchImpl = async (url, init) => {
+    requests.push({ url, range: init.headers.Range ?? null });
+    const m = /^bytes=(\d+)-(\d+)$/.exec(init.headers.Range ?? '');
+    const whole = packBytes.buffer.slice(packBytes.byteOffset, packBytes.byteOffset + packBytes.byteLength);
+    if (ignoreRange || !m) return new Response(whole, { status: 200 });
+    const [first, last] = [Number(m[1]), Number(m[2])];
+    return new Response(whole.slice(first, last + 1), {
+      status: 206,
+      headers: { 'Content-Range': contentRange ?? `bytes ${first}-${last}/${packBytes.byteLength}` },
+    });
+  };
+  return { fetchImpl, requests };
+};
+
+test('packIndexNamesThePackAndEveryNodeOffset', () => {
+  assert.equal(packIndex.format, 'patina-model/2');
+  assert.equal(packIndex.packUrl, 'https://cdn.example/models/7/3/chunks.pack');
+  assert.equal(packIndex.nodes.length, index.nodes.length);
+  assert.equal(packIndex.totalBytes, packBytes.byteLength);
+  assert.equal(index.packUrl, null);
+});
+
+test('packChunksReadWithRangeAreByteIdenticalToTheNodeChunks', async () => {
+  const { fetchImpl, requests } = staticPack();
+  const source = new ChunkSource(packIndex, { fetchImpl });
+  assert.equal(source.usesPack, true);
+  for (const node of packIndex.nodes) {
+    const buffer = await source.fetch(node, { headers: { Authorization: 'Bearer t' } });
+    assert.deepEqual(new Uint8Array(buffer), new Uint8Array(chunkOf(index.node(node.id))), `node ${node.id}`);
+    const patches = splitChunk(node, buffer);
+    assert.equal(patches.length, node.patches.length);
+  }
+  assert.deepEqual(requests[1], { url: packIndex.packUrl, range: `bytes=${packIndex.node(1).offset}-${packIndex.node(1).offset + packIndex.node(1).bytes - 1}` });
+});
+
+test('packChunkFromAServerThatIgnoresRangeIsCutFromTheWholePack', async () => {
+  const source = new ChunkSource(packIndex, staticPack({ ignoreRange: true }));
+  const node = packIndex.node(packIndex.nodes.length - 1);
+  assert.deepEqual(new Uint8Array(await source.fetch(node)), new Uint8Array(chunkOf(index.node(node.id))));
+});
+
+test('packChunkWithAnotherContentRangeIsRefused', async () => {
+  const source = new ChunkSource(packIndex, staticPack({ contentRange: 'bytes 0-9/99' }));
+  const node = packIndex.node(1);
+  const range = `bytes ${node.offset}-${node.offset + node.bytes - 1}`;
+  await assert.rejects(source.fetch(node), { message: `${packIndex.packUrl} (node 1, ${range}): answered Content-Range "bytes 0-9/99"` });
+});
+
+test('nodeModeAndPatinaModel1IndexesReadNodeUrls', () => {
+  const node = packIndex.node(2);
+  assert.deepEqual(new ChunkSource(packIndex, { mode: 'node' }).request(node), { url: node.url, range: null });
+  assert.deepEqual(new ChunkSource(index).request(index.node(2)), { url: index.node(2).url, range: null });
+});
+
+test('packIndexWithAPackOutsideItsFolderOrOverlappingNodesIsRefused', () => {
+  const doc = JSON.parse(packIndexText);
+  assert.throws(() => PatchIndex.parse({ ...doc, pack: '../other/chunks.pack' }, 'idx'), { message: 'idx: document 0: "pack" "../other/chunks.pack" is not a relative path below the index' });
+  const overlapping = JSON.parse(packIndexText);
+  overlapping.nodes[1].offset = overlapping.nodes[0].offset + 1;
+  assert.throws(() => PatchIndex.parse(overlapping, 'idx'), /idx: node \d+: overlaps node \d+ in the pack/);
+  const missing = JSON.parse(packIndexText);
+  delete missing.nodes[3].offset;
+  assert.throws(() => PatchIndex.parse(missing, 'idx'), { message: 'idx: node 3: "offset" (in the pack) is not a non-negative integer' });
 });

@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 
 #include <openssl/evp.h>
 #include <sqlite3.h>
@@ -108,7 +110,85 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
   return protocol::Status::ok();
 }
 
+// Writes `bytes` pieces to a new file `file` and fsyncs it; a short write (disk full, a file size
+// limit) fails with the system's reason.
+protocol::Status writeWholeFile(const std::filesystem::path& out, const std::filesystem::path& file,
+                                const std::vector<std::pair<const std::uint8_t*, std::size_t>>& pieces) {
+  int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0)
+    return protocol::ioError(out.string() + ": cannot create " + file.filename().string() + ": " +
+                             std::strerror(errno));
+  for (const auto& [data, size] : pieces) {
+    std::size_t done = 0;
+    while (done < size) {
+      ssize_t n = ::write(fd, data + done, size - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        std::string reason = n < 0 ? std::strerror(errno) : "no space written";
+        ::close(fd);
+        return protocol::ioError(out.string() + ": cannot write " + file.filename().string() + ": " + reason);
+      }
+      done += static_cast<std::size_t>(n);
+    }
+  }
+  if (::fsync(fd) != 0) {
+    std::string reason = std::strerror(errno);
+    ::close(fd);
+    return protocol::ioError(out.string() + ": cannot fsync " + file.filename().string() + ": " + reason);
+  }
+  if (::close(fd) != 0) {
+    return protocol::ioError(out.string() + ": cannot close " + file.filename().string() + ": " + std::strerror(errno));
+  }
+  return protocol::Status::ok();
+}
+
+protocol::Status writePack(const std::filesystem::path& tmp, const std::filesystem::path& out,
+                           const ModelFileContents& contents) {
+  static const std::vector<std::vector<std::uint8_t>> kNoChunks;
+  const auto& chunks = contents.chunks ? *contents.chunks : kNoChunks;
+  auto packed = packIndex(contents.index, chunks);
+  if (!packed.isOk()) return protocol::invalidArgument(out.string() + ": " + packed.status().message());
+  if (!contents.scene.is_null()) (*packed)["scene"] = contents.scene;
+  std::error_code ec;
+  std::filesystem::create_directory(tmp, ec);
+  if (ec) return protocol::ioError(out.string() + ": cannot create " + tmp.filename().string() + ": " + ec.message());
+  std::vector<std::pair<const std::uint8_t*, std::size_t>> pieces;
+  for (const auto& chunk : chunks) pieces.emplace_back(chunk.data(), chunk.size());
+  PATINA_RETURN_IF_ERROR(writeWholeFile(out, tmp / protocol::kModelPackChunksFile, pieces));
+  const std::string index = packed->dump();
+  PATINA_RETURN_IF_ERROR(writeWholeFile(out, tmp / protocol::kModelPackIndexFile,
+                                        {{reinterpret_cast<const std::uint8_t*>(index.data()), index.size()}}));
+  return fsyncPath(tmp, true);
+}
+
 }  // namespace
+
+protocol::StatusOr<nlohmann::json> packIndex(const nlohmann::json& index,
+                                             const std::vector<std::vector<std::uint8_t>>& chunks) {
+  if (!index.is_object() || !index.contains("nodes") || !index["nodes"].is_array()) {
+    return protocol::invalidArgument("index: has no \"nodes\" array");
+  }
+  nlohmann::json out = index;
+  if (out["nodes"].size() != chunks.size()) {
+    return protocol::invalidArgument("index: has " + std::to_string(out["nodes"].size()) + " nodes but there are " +
+                                     std::to_string(chunks.size()) + " chunks");
+  }
+  std::uint64_t offset = 0;
+  for (std::size_t id = 0; id < chunks.size(); ++id) {
+    nlohmann::json& node = out["nodes"][id];
+    const std::string at = "index.nodes[" + std::to_string(id) + "]";
+    if (!node.is_object() || !node.contains("bytes") || !node["bytes"].is_number_unsigned() ||
+        node["bytes"].get<std::uint64_t>() != chunks[id].size()) {
+      return protocol::invalidArgument(at + ".bytes: is not the chunk's " + std::to_string(chunks[id].size()) +
+                                       " bytes");
+    }
+    node["offset"] = offset;
+    offset += chunks[id].size();
+  }
+  out["format"] = protocol::kModelPackFormat;
+  out["pack"] = protocol::kModelPackChunksFile;
+  return out;
+}
 
 std::string sha256Hex(const std::uint8_t* data, std::size_t size) {
   unsigned char digest[EVP_MAX_MD_SIZE];
@@ -130,7 +210,21 @@ protocol::Status writeModelFile(const std::filesystem::path& out, const ModelFil
   if (!std::filesystem::is_directory(dir, ec)) return protocol::ioError(out.string() + ": folder does not exist");
   const std::filesystem::path tmp =
       dir / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-  std::filesystem::remove(tmp, ec);
+  std::filesystem::remove_all(tmp, ec);
+  if (out.extension() != ".sqlite") {
+    protocol::Status status = writePack(tmp, out, contents);
+    if (status.isOk()) {
+      // A folder is not renamed over another: a leftover of an earlier attempt goes first.
+      std::filesystem::remove_all(out, ec);
+      std::filesystem::rename(tmp, out, ec);
+      if (ec) status = protocol::ioError(out.string() + ": cannot rename into place: " + ec.message());
+    }
+    if (!status.isOk()) {
+      std::filesystem::remove_all(tmp, ec);
+      return status;
+    }
+    return fsyncPath(dir, true);
+  }
   protocol::Status status = writeDatabase(tmp, out, contents);
   if (status.isOk()) status = fsyncPath(tmp, false);
   if (status.isOk()) {

@@ -1,5 +1,6 @@
-// publish: the model file of this version (hierarchy/model_writer.h), written under a temporary
-// name and renamed into place, so a failed or killed bake never leaves a partial file.
+// publish: the model file of this version (hierarchy/model_writer.h: a patina-model/2 folder, or a
+// patina-model/1 file for an out ending in ".sqlite"), written under a temporary name and renamed
+// into place, so a failed or killed bake never leaves a partial file.
 #include <filesystem>
 
 #include "hierarchy/model_writer.h"
@@ -18,8 +19,18 @@ nlohmann::json publish(BakeState& state, const StageContext& context) {
   if (!status.isOk()) throw StageError(status);
   context.progress(1.0);
   std::error_code ec;
-  const auto bytes = std::filesystem::file_size(state.inputs->out, ec);
-  return {{"file", state.inputs->out.string()}, {"bytes", ec ? 0 : bytes}, {"nodes", state.chunks.size()}};
+  std::uintmax_t bytes = 0;
+  if (std::filesystem::is_directory(state.inputs->out, ec)) {
+    for (const auto& entry : std::filesystem::directory_iterator(state.inputs->out, ec)) {
+      std::error_code size_ec;
+      const auto size = entry.file_size(size_ec);
+      if (!size_ec) bytes += size;
+    }
+  } else {
+    bytes = std::filesystem::file_size(state.inputs->out, ec);
+    if (ec) bytes = 0;
+  }
+  return {{"file", state.inputs->out.string()}, {"bytes", bytes}, {"nodes", state.chunks.size()}};
 }
 
 }  // namespace patina::bake

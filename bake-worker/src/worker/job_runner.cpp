@@ -141,7 +141,9 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
   prepared.inputs.mesh = link;
   prepared.inputs.mesh_sha256 = sha;
-  prepared.inputs.out = prepared.staging / "model.sqlite";
+  // A patina-model/2 folder (index.json + chunks.pack): what a static server can serve. '~' is
+  // never in a safeFileName(), so no uploaded name collides with it.
+  prepared.inputs.out = prepared.staging / "~model";
   // The model's bake cache (pipeline.h): a re-bake reruns only the stages whose inputs changed.
   prepared.inputs.cache_dir = fs::absolute(options.data_dir / "cache" / ("model" + std::to_string(job.model_id)));
   // Photos and the camera registration, when the model has them, by their uploaded names.

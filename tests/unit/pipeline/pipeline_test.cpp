@@ -107,6 +107,74 @@ TEST_F(PipelineTest, GeometryOnlyBakePublishesAReadableModelFile) {
   EXPECT_EQ(finest, triangles_);
 }
 
+// patina-model/2 (the workers' format) and patina-model/1 of the same bake: the same index but for
+// "format", "pack" and the offsets, and byte-identical chunks with the same SHA-256 (ETags).
+TEST_F(PipelineTest, PackFolderAndSqliteFileOfTheSameBakeHoldByteIdenticalChunks) {
+  BakeInputs one = geometryOnly();
+  BakeInputs two = geometryOnly();
+  two.out = dir_ / "model";
+  ASSERT_TRUE(runBake(one, {}).isOk());
+  auto reports = runBake(two, {});
+  ASSERT_TRUE(reports.isOk()) << reports.status().message();
+  EXPECT_EQ(outputs(), (std::set<std::string>{"model", "model.sqlite"}));
+  EXPECT_EQ(fs::file_size(dir_ / "model" / "chunks.pack") + fs::file_size(dir_ / "model" / "index.json"),
+            reports->back().metrics["bytes"].get<std::uintmax_t>());
+  std::set<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir_ / "model")) files.insert(e.path().filename().string());
+  EXPECT_EQ(files, (std::set<std::string>{"chunks.pack", "index.json"}));
+
+  auto sqlite = catalog::ModelFile::open(dir_ / "model.sqlite");
+  auto pack = catalog::ModelFile::open(dir_ / "model");
+  ASSERT_TRUE(sqlite.isOk()) << sqlite.status().message();
+  ASSERT_TRUE(pack.isOk()) << pack.status().message();
+  EXPECT_EQ((*pack)->format(), "patina-model/2");
+  EXPECT_EQ(nlohmann::json::parse((*pack)->sceneJson()), nlohmann::json::parse((*sqlite)->sceneJson()));
+  auto index1 = nlohmann::json::parse((*sqlite)->indexJson());
+  auto index2 = nlohmann::json::parse((*pack)->indexJson());
+  EXPECT_EQ(index2["format"], "patina-model/2");
+  EXPECT_EQ(index2["pack"], "chunks.pack");
+  std::uint64_t offset = 0;
+  for (auto& node : index2["nodes"]) {
+    EXPECT_EQ(node["offset"], offset);
+    offset += node["bytes"].get<std::uint64_t>();
+    node.erase("offset");
+  }
+  EXPECT_EQ((*pack)->packSize(), offset);
+  index2.erase("pack");
+  index2.erase("scene");
+  index2["format"] = "patina-model/1";
+  EXPECT_EQ(index2, index1);
+  for (std::int64_t id = 0; id < static_cast<std::int64_t>(index1["nodes"].size()); ++id) {
+    auto a = (*sqlite)->chunk(id);
+    auto b = (*pack)->chunk(id);
+    ASSERT_TRUE(a.isOk() && b.isOk()) << id;
+    EXPECT_TRUE(*a->bytes == *b->bytes) << "node " << id;
+    EXPECT_EQ(a->sha256, b->sha256);
+    EXPECT_EQ((*pack)->chunkSha256(id).value(), a->sha256);
+  }
+  EXPECT_EQ((*pack)->chunk(static_cast<std::int64_t>(index1["nodes"].size())).status().message(),
+            "node " + std::to_string(index1["nodes"].size()) + " not found");
+}
+
+TEST_F(PipelineTest, PackFolderWithAShortPackOrAnotherFormatIsRefused) {
+  BakeInputs in = geometryOnly();
+  in.out = dir_ / "model";
+  ASSERT_TRUE(runBake(in, {}).isOk());
+  const fs::path pack = dir_ / "model" / "chunks.pack";
+  const auto size = fs::file_size(pack);
+  fs::resize_file(pack, size - 1);
+  auto short_pack = catalog::ModelFile::open(dir_ / "model");
+  ASSERT_FALSE(short_pack.isOk());
+  EXPECT_EQ(short_pack.status().code(), protocol::StatusCode::kUnsupported);
+  EXPECT_TRUE(short_pack.status().message().ends_with(", past the pack's " + std::to_string(size - 1) + " bytes"))
+      << short_pack.status().message();
+  fs::remove(pack);
+  EXPECT_EQ(catalog::ModelFile::open(dir_ / "model").status().message(),
+            (dir_ / "model" / "chunks.pack").string() + ": no such chunk pack");
+  std::ofstream(dir_ / "model" / "index.json", std::ios::trunc) << R"({"format":"patina-model/1"})";
+  EXPECT_EQ(catalog::ModelFile::open(dir_ / "model").status().code(), protocol::StatusCode::kUnsupported);
+}
+
 TEST_F(PipelineTest, AFailedIngestNamesTheStageAndWritesNothing) {
   BakeInputs in = geometryOnly();
   in.mesh = dir_ / "missing.ply";

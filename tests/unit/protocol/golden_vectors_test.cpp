@@ -12,6 +12,7 @@
 #include <iterator>
 
 #include "hierarchy/hierarchy.h"
+#include "hierarchy/model_writer.h"
 #include "hierarchy/patch_encoder.h"
 #include "patina/protocol/model_index.h"
 
@@ -91,6 +92,13 @@ TEST(GoldenVectors, encoderReproducesTheCheckedInIndexAndChunksByteForByte) {
     for (std::size_t id = 0; id < model.chunks.size(); ++id) {
       writeFile(kGolden / "nodes" / std::to_string(id), std::string(model.chunks[id].begin(), model.chunks[id].end()));
     }
+    // The same model as a patina-model/2 folder, written by the worker's own writer.
+    fs::remove_all(kGolden / "pack");
+    ModelFileContents contents;
+    contents.index = model.index;
+    contents.scene = nullptr;
+    contents.chunks = &model.chunks;
+    EXPECT_TRUE(writeModelFile(kGolden / "pack", contents).isOk());
   }
   ASSERT_TRUE(fs::is_regular_file(kGolden / "index.json")) << "see tests/golden/README.md to generate it";
   EXPECT_EQ(readFile(kGolden / "index.json"), index);
@@ -120,6 +128,37 @@ TEST(GoldenVectors, protocolReadsTheGoldenIndexAndWritesBackTheSameBytes) {
     bytes += node.bytes;
   }
   EXPECT_EQ(bytes, index->totalBytes());
+}
+
+// patina-model/2 (tests/golden/pack/): the writer's index is the /1 index plus "format", "pack" and
+// node offsets, and its pack is every golden chunk back to back at those offsets.
+TEST(GoldenVectors, packWriterReproducesTheCheckedInPackIndexAndPack) {
+  const EncodedModel model = encodeGolden();
+  const fs::path written = fs::path(::testing::TempDir()) / "golden-pack";
+  fs::remove_all(written);
+  ModelFileContents contents;
+  contents.index = model.index;
+  contents.scene = nullptr;
+  contents.chunks = &model.chunks;
+  ASSERT_TRUE(writeModelFile(written, contents).isOk());
+  ASSERT_TRUE(fs::is_regular_file(kGolden / "pack" / "index.json")) << "see tests/golden/README.md to generate it";
+  EXPECT_EQ(readFile(written / "index.json"), readFile(kGolden / "pack" / "index.json"));
+  EXPECT_TRUE(readFile(written / "chunks.pack") == readFile(kGolden / "pack" / "chunks.pack"));
+  fs::remove_all(written);
+
+  const std::string pack = readFile(kGolden / "pack" / "chunks.pack");
+  auto index = protocol::ModelIndex::parse(readFile(kGolden / "pack" / "index.json"));
+  ASSERT_TRUE(index.isOk()) << index.status().toString();
+  EXPECT_EQ(index->format, "patina-model/2");
+  EXPECT_EQ(index->pack, "chunks.pack");
+  EXPECT_EQ(index->toJson().dump(), readFile(kGolden / "pack" / "index.json"));
+  ASSERT_EQ(index->nodes.size(), model.chunks.size());
+  for (const protocol::IndexNode& node : index->nodes) {
+    ASSERT_TRUE(node.offset.has_value()) << "node " << node.id;
+    EXPECT_TRUE(pack.substr(*node.offset, node.bytes) == readFile(kGolden / "nodes" / std::to_string(node.id)))
+        << "node " << node.id << " in the pack differs from its /1 chunk";
+  }
+  EXPECT_EQ(pack.size(), index->totalBytes());
 }
 
 }  // namespace

@@ -84,8 +84,54 @@ TEST(ModelIndex, refusesOtherVersionsAndFormats) {
   EXPECT_EQ(v2.status().message(), "index.version: version 2 is not supported (this build reads version 1)");
   doc = twoNodeIndex();
   doc["format"] = "nexus/4";
-  EXPECT_EQ(messageFor(doc), "index.format: 'nexus/4' is not patina-model/1");
+  EXPECT_EQ(messageFor(doc), "index.format: 'nexus/4' is not patina-model/1 or patina-model/2");
   EXPECT_EQ(ModelIndex::parse("{").status().message(), "index: not valid JSON");
+}
+
+// twoNodeIndex() as patina-model/2: node 0's 300 bytes then node 1's 900 in "chunks.pack".
+json twoNodePackIndex() {
+  json doc = twoNodeIndex();
+  doc["format"] = "patina-model/2";
+  doc["pack"] = "chunks.pack";
+  doc["nodes"][0]["offset"] = 0;
+  doc["nodes"][1]["offset"] = 300;
+  return doc;
+}
+
+TEST(ModelIndex, readsAPackIndexAndWritesTheSameDocument) {
+  const json doc = twoNodePackIndex();
+  auto index = ModelIndex::fromJson(doc);
+  ASSERT_TRUE(index.isOk()) << index.status().toString();
+  EXPECT_EQ(index->format, "patina-model/2");
+  EXPECT_EQ(index->pack, "chunks.pack");
+  EXPECT_EQ(index->nodes[1].offset, std::optional<std::uint64_t>(300));
+  EXPECT_FALSE(index->extensions.contains("pack"));
+  EXPECT_EQ(index->toJson(), doc);
+}
+
+TEST(ModelIndex, packIndexRejectsMissingOffsetsOverlapsAndPacksOutsideTheFolder) {
+  json doc = twoNodePackIndex();
+  doc["nodes"][1].erase("offset");
+  EXPECT_EQ(messageFor(doc), "index.nodes[1].offset: missing");
+  doc = twoNodePackIndex();
+  doc["nodes"][1]["offset"] = 299;
+  EXPECT_EQ(messageFor(doc), "index.nodes[1].offset: overlaps node 0 (which ends at byte 300 of the pack)");
+  doc = twoNodePackIndex();
+  doc["nodes"][0]["offset"] = 1200;  // after node 1: allowed, in any order
+  EXPECT_TRUE(ModelIndex::fromJson(doc).isOk());
+  doc["nodes"][0]["offset"] = UINT64_MAX;
+  EXPECT_EQ(messageFor(doc), "index.nodes[0].offset: offset + bytes overflows 64 bits");
+  doc = twoNodePackIndex();
+  doc.erase("pack");
+  EXPECT_EQ(messageFor(doc), "index.pack: missing");
+  for (const char* pack : {"", "/data/chunks.pack", "../1/chunks.pack", "https://cdn/x.pack", "a/../../b"}) {
+    doc["pack"] = pack;
+    EXPECT_EQ(messageFor(doc), std::string("index.pack: '") + pack + "' is not a relative path below the index");
+  }
+  // A patina-model/1 index has no offsets.
+  doc = twoNodeIndex();
+  doc["nodes"][0]["offset"] = 0;
+  EXPECT_EQ(ModelIndex::fromJson(doc).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(ModelIndex, rejectsMalformedNodesNamingThePath) {

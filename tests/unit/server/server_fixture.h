@@ -56,8 +56,17 @@ class ServerFixture : public ::testing::Test {
     model_index.attributes.push_back({"position", 0, "float32", 3, nlohmann::json::object()});
     model_index.roots = {0};
     model_index.triangles = 40;
-    model_index.nodes.push_back(
-        {0, 1, 0.5, {0, 0, 0, 1}, 10, 8, chunkBytes(0).size(), "nodes/0", {1}, {{1, 10, 0, chunkBytes(0).size()}}});
+    model_index.nodes.push_back({0,
+                                 1,
+                                 0.5,
+                                 {0, 0, 0, 1},
+                                 10,
+                                 8,
+                                 chunkBytes(0).size(),
+                                 "nodes/0",
+                                 {1},
+                                 {{1, 10, 0, chunkBytes(0).size()}},
+                                 std::nullopt});
     model_index.nodes.push_back({1,
                                  0,
                                  0.0,
@@ -67,7 +76,8 @@ class ServerFixture : public ::testing::Test {
                                  chunkBytes(1).size(),
                                  "nodes/1",
                                  {},
-                                 {{std::nullopt, 40, 0, chunkBytes(1).size()}}});
+                                 {{std::nullopt, 40, 0, chunkBytes(1).size()}},
+                                 std::nullopt});
     nlohmann::json index = model_index.toJson();
     // Pad the index so it is worth compressing.
     index["padding"] = std::string(4000, ' ');

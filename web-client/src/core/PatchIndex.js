@@ -7,8 +7,12 @@
 
 export class IndexError extends Error {}
 
-// protocol/model_file_format.h kModelFileFormat and model_index.h kModelIndexVersion.
+// protocol/model_file_format.h kModelFileFormat, kModelPackFormat and model_index.h
+// kModelIndexVersion. A patina-model/2 index names a chunk pack ("pack", relative to the index)
+// and each node's "offset" in it, so a static server (nginx, a CDN) can answer node reads as
+// Range requests of one file.
 export const kModelFormat = 'patina-model/1';
+export const kModelPackFormat = 'patina-model/2';
 export const kIndexVersion = 1;
 
 const kAttributeTypes = new Set(['int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'float32']);
@@ -99,8 +103,12 @@ export class PatchIndex {
     if (json.version !== undefined && json.version !== kIndexVersion) {
       fail('document', 0, `version ${JSON.stringify(json.version)} is not supported (this client reads version ${kIndexVersion})`);
     }
-    if (json.format !== undefined && json.format !== kModelFormat) {
-      fail('document', 0, `format ${JSON.stringify(json.format)} is not ${kModelFormat}`);
+    if (json.format !== undefined && json.format !== kModelFormat && json.format !== kModelPackFormat) {
+      fail('document', 0, `format ${JSON.stringify(json.format)} is not ${kModelFormat} or ${kModelPackFormat}`);
+    }
+    const packed = json.format === kModelPackFormat;
+    if (packed && (typeof json.pack !== 'string' || json.pack.length === 0 || /^[a-z][a-z0-9+.-]*:|^\/|(^|\/)\.\.(\/|$)|[?#]/i.test(json.pack))) {
+      fail('document', 0, `"pack" ${JSON.stringify(json.pack)} is not a relative path below the index`);
     }
     if (!Array.isArray(json.nodes)) fail('document', 0, 'missing "nodes" array');
     if (!Array.isArray(json.attributes)) fail('document', 0, 'missing "attributes" array');
@@ -109,6 +117,9 @@ export class PatchIndex {
     this.units = json.units;
     this.bounds = json.bounds;
     this.raw = json;
+    this.format = json.format ?? kModelFormat;
+    // patina-model/2: the chunk pack's URL (resolved against baseUrl when given), else null.
+    this.packUrl = packed ? (baseUrl ? new URL(json.pack, baseUrl).href : json.pack) : null;
 
     this.attributes = json.attributes.map((a, i) => {
       if (a === null || typeof a !== 'object') fail('attribute', i, 'not an object');
@@ -145,6 +156,7 @@ export class PatchIndex {
         if (!isCount(n[key])) fail('node', n.id, `"${key}" is not a non-negative integer`);
       }
       if (n.vertices > 65535) fail('node', n.id, `${n.vertices} vertices exceed 65535`);
+      if (packed && !isCount(n.offset)) fail('node', n.id, '"offset" (in the pack) is not a non-negative integer');
       if (typeof n.url !== 'string') fail('node', n.id, 'missing "url"');
       if (!Array.isArray(n.children) || !n.children.every(isCount)) fail('node', n.id, '"children" is not an array of ids');
       if (!Array.isArray(n.patches) || n.patches.length === 0) fail('node', n.id, '"patches" is not a non-empty array');
@@ -171,6 +183,7 @@ export class PatchIndex {
         triangles: n.triangles,
         vertices: n.vertices,
         bytes: n.bytes,
+        offset: packed ? n.offset : null,
         url: baseUrl ? new URL(n.url, baseUrl).href : n.url,
         children: n.children.slice(),
         patches,
@@ -180,6 +193,13 @@ export class PatchIndex {
       this.byId_.set(n.id, node);
     });
     if (this.nodes.length === 0) fail('document', 0, 'no nodes');
+    if (packed) {
+      const byOffset = [...this.nodes].sort((a, b) => a.offset - b.offset);
+      for (let k = 1; k < byOffset.length; ++k) {
+        const before = byOffset[k - 1];
+        if (byOffset[k].offset < before.offset + before.bytes) fail('node', byOffset[k].id, `overlaps node ${before.id} in the pack`);
+      }
+    }
 
     for (const node of this.nodes) {
       for (const c of node.children) {

@@ -6,6 +6,7 @@ import * as THREE from 'three';
 import { StreamingModel } from '../core/StreamingModel.js';
 import { ViewFrustum } from '../core/ViewFrustum.js';
 import { WebSocketChunkTransport } from '../core/WebSocketChunkTransport.js';
+import { ChunkSource } from '../core/ChunkSource.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
 import { ApiClient } from './ApiClient.js';
@@ -169,9 +170,10 @@ export class Viewer {
     await this.socketReady_; // on loopback a few ms; at most the connect timeout, then HTTP
     if (this.socket?.open) return this.socket.fetchChunk(new URL(node.url).pathname, priority, signal);
     this.transport = 'http';
-    const response = await fetch(node.url, { signal, headers: this.api.headers() });
-    if (!response.ok) throw new Error(`HTTP ${response.status}`);
-    return response.arrayBuffer();
+    // A patina-model/2 index: Range reads of its pack (what nginx or a CDN serves); ?chunks=node
+    // reads each node's own URL instead.
+    this.chunkSource ??= new ChunkSource(this.index, { mode: this.params.get('chunks') === 'node' ? 'node' : 'pack' });
+    return this.chunkSource.fetch(node, { signal, headers: this.api.headers() });
   }
 
   reportError_(message) {

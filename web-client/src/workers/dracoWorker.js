@@ -5,12 +5,14 @@
 //   out {type:'decoded', job, result} (buffers transferred) | {type:'failed', job, message}
 //   in  {type:'headStart', job, modelUrl | null, indexUrl | null, headers}: the first frame's
 //       data chain, run here so that no main-thread work (WebGL context, bundle evaluation,
-//       shader compile) delays it — model record, index, each root's chunk, each root decoded as
+//       shader compile) delays it — model record, index, each root's chunk (ChunkSource: from a
+//       patina-model/2 pack with Range, else its node URL), each root decoded as
 //       soon as the wasm is warm. Out, in this order, each {type:'headStart', job, part, ...}:
 //       part 'model' {model} (when modelUrl), 'index' {json, url}, per root 'chunk' {id, buffer}
 //       (a copy, transferred) and 'decoded' {id, result} (transferred); 'failed' {stage, id?,
 //       message} ends the chain at that stage.
 import DracoDecoderModule from 'draco3d/draco_decoder_nodejs.js';
+import { ChunkSource } from '../core/ChunkSource.js';
 import { PatchIndex } from '../core/PatchIndex.js';
 import { apiErrorText } from '../ui/ApiClient.js';
 import { decodeNodePatches, transferListOf } from './DracoPatchDecoder.js';
@@ -45,13 +47,12 @@ async function headStart({ job, modelUrl, indexUrl, headers }) {
     const json = await getJson(url, headers);
     post('index', { json, url });
     const index = PatchIndex.parse(json, url, url);
+    const source = new ChunkSource(index);
     stage = 'chunk';
     await Promise.all(index.roots.map(async (id) => {
       const node = index.node(id);
       try {
-        const response = await fetch(node.url, { headers });
-        if (!response.ok) throw new Error(`${node.url}: HTTP ${response.status}`);
-        const buffer = await response.arrayBuffer();
+        const buffer = await source.fetch(node, { headers });
         const copy = buffer.slice(0);
         post('chunk', { id, buffer: copy }, [copy]);
         const decoder = await dracoReady;

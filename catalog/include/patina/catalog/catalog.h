@@ -54,7 +54,8 @@ struct Version {
   std::int64_t id = 0;
   std::int64_t model_id = 0;
   int number = 0;                   // 1, 2, ... per model
-  std::string path;                 // relative to DATA, "models/<model>/<number>.sqlite"
+  std::string path;                 // relative to DATA: "models/<model>/<number>" (patina-model/2
+                                    // folder) or "models/<model>/<number>.sqlite" (patina-model/1)
   std::string state = "published";  // "published" | "retired"
   std::int64_t job_id = 0;          // the job that baked it
   std::int64_t created_ms = 0;
@@ -186,7 +187,8 @@ class Catalog {
   // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
   protocol::Status cancelJob(std::int64_t job_id);
   // Publishes a baked file in one transaction: checks the lease, allocates the model's next
-  // version number, renames `staged_file` to DATA/models/<model>/<number>.sqlite, inserts the
+  // version number, renames `staged_file` to DATA/models/<model>/<number>.sqlite (a folder: to
+  // DATA/models/<model>/<number>), inserts the
   // version, makes it the model's current version and marks the job done. On any failure the
   // rename is undone and nothing changes.
   protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,

@@ -1,13 +1,27 @@
-// The published model file (DESIGN.md "Storage": DATA/models/<model>/<version>.sqlite): its format
-// name and SQLite schema. The bake worker writes it (bake-worker/src/hierarchy/model_writer.cpp),
-// the catalog reads it (catalog/src/model_file.cpp), and test fixtures that build one by hand use
-// this same schema rather than a copy.
+// The published model file: its format names, the patina-model/1 SQLite schema and the
+// patina-model/2 file names. The bake worker writes both (bake-worker/src/hierarchy/model_writer.cpp),
+// the catalog reads both (catalog/src/model_file.cpp), and test fixtures that build one by hand use
+// these same names rather than a copy.
+//
+// patina-model/1 (DATA/models/<model>/<version>.sqlite): one SQLite file, chunks as blobs.
+// patina-model/2 (DATA/models/<model>/<version>/): a folder a static server (nginx, a CDN) can
+// serve unchanged: `index.json` (the model index, model_index.h, with "format": "patina-model/2",
+// "pack": "chunks.pack" and each node's "offset" into the pack; its "scene" member is the
+// canonical scene) and `chunks.pack` (every node's chunk, byte-identical to its /1 blob, back to
+// back at those offsets). A client reads node i as `Range: bytes=offset-(offset+bytes-1)` of the
+// pack URL resolved against the index URL.
 #pragma once
 
 namespace patina::protocol {
 
-// meta.format of every published version; a reader refuses any other value.
+// meta.format of a patina-model/1 SQLite file; a reader refuses any other value.
 inline constexpr const char* kModelFileFormat = "patina-model/1";
+// index.json "format" of a patina-model/2 folder.
+inline constexpr const char* kModelPackFormat = "patina-model/2";
+// The two files of a patina-model/2 folder; the index's "pack" names the second, relative to the
+// index's own URL.
+inline constexpr const char* kModelPackIndexFile = "index.json";
+inline constexpr const char* kModelPackChunksFile = "chunks.pack";
 
 // The tables of a patina-model/1 file:
 //   meta(key, value)             'format' = kModelFileFormat, 'index' = the model index JSON

@@ -14,6 +14,10 @@
 //               "url", "children": [...], "patches": [{"child": id|null, "triangles", "offset", "size"}]}],
 //    ...extensions}
 //
+// A patina-model/2 index (model_file_format.h) has "format": "patina-model/2", "pack": the chunk
+// pack's URL relative to the index, and each node an "offset" (its chunk's first byte in the pack;
+// "bytes" is its size). A patina-model/1 index has neither.
+//
 // Extensions are further top-level members a bake stage adds (encodeSky's "sky"); they are kept
 // as JSON, by name. An attribute's members beyond the four common ones are its encoding
 // (protocol/README.md, one section per attribute). fromJson is safe for untrusted input: every
@@ -62,7 +66,8 @@ struct IndexNode {
   std::uint64_t bytes = 0;                   // the chunk's size
   std::string url;                           // relative to the index ("nodes/<id>")
   std::vector<std::uint32_t> children;
-  std::vector<IndexPatch> patches;  // back to back in the chunk, in order
+  std::vector<IndexPatch> patches;      // back to back in the chunk, in order
+  std::optional<std::uint64_t> offset;  // patina-model/2: the chunk's first byte in the pack
 };
 
 struct IndexGrid {
@@ -74,7 +79,8 @@ struct IndexGrid {
 
 struct ModelIndex {
   int version = kModelIndexVersion;
-  std::string format = kModelFileFormat;
+  std::string format = kModelFileFormat;  // kModelFileFormat or kModelPackFormat
+  std::string pack;                       // patina-model/2: the pack's URL relative to the index
   std::string units = "mm";
   std::array<double, 3> origin{0, 0, 0};
   std::array<double, 3> bounds_min{0, 0, 0};
@@ -97,7 +103,9 @@ struct ModelIndex {
   nlohmann::json toJson() const;
   // Checks the document and the DAG: known version and format, node ids 0..n-1 in order,
   // children and roots exist, patch children among the node's children, patches within the
-  // chunk without overlap, triangle sums. `path` names the document in messages.
+  // chunk without overlap, triangle sums; for patina-model/2 a non-empty relative "pack" and
+  // every node's "offset", the nodes' pack ranges without overlap. `path` names the document in
+  // messages.
   static StatusOr<ModelIndex> fromJson(const nlohmann::json& document, const std::string& path = "index");
   static StatusOr<ModelIndex> parse(std::string_view text, const std::string& path = "index");
 };
