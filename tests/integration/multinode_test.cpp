@@ -189,7 +189,9 @@ class MultinodeTest : public ::testing::Test {
       }
     }
     for (const auto& f : filesUnder(data_ / "models")) {
-      EXPECT_TRUE(published.count(fs::weakly_canonical(f))) << "orphan file " << f;
+      // A patina-model/2 version's path is its folder (index.json + chunks.pack).
+      const fs::path file = fs::weakly_canonical(f);
+      EXPECT_TRUE(published.count(file) || published.count(file.parent_path())) << "orphan file " << f;
     }
     EXPECT_EQ(filesUnder(data_ / "staging").size(), 0u) << "files left in staging/";
     EXPECT_EQ(filesUnder(data_ / "uploads" / "tmp").size(), 0u) << "files left in uploads/tmp/";

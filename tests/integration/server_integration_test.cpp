@@ -262,7 +262,8 @@ TEST_F(ServerIntegrationTest, sigkillWorkerMidBakeRetriesAndPublishesExactlyOneV
   EXPECT_EQ(done["attempts"], 2);
   auto versions = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value()->listVersions(model);
   ASSERT_EQ(versions->size(), 1u);
-  EXPECT_EQ(countFiles(dir_.path() / "models"), 1) << "exactly one published file";
+  // One patina-model/2 version: its index.json and chunks.pack.
+  EXPECT_EQ(countFiles(dir_.path() / "models"), 2) << "exactly one published version's two files";
   EXPECT_TRUE(fs::exists(dir_.path() / versions->front().path));
   EXPECT_EQ(countFiles(dir_.path() / "staging"), 0) << "no orphan staging files";
   auto m = httpRequest(server_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json();
@@ -344,7 +345,7 @@ TEST_F(ServerIntegrationTest, malformedMeshFailsWithTheIngestMessageAndThePrevio
     EXPECT_EQ(m["index"], index_url);
     EXPECT_EQ(httpRequest(server_.port(), http::verb::get, index_url).status, 200);
   }
-  EXPECT_EQ(countFiles(dir_.path() / "models"), 1);
+  EXPECT_EQ(countFiles(dir_.path() / "models"), 2) << "the first version's index.json and chunks.pack only";
 }
 
 TEST_F(ServerIntegrationTest, cancellingARunningBakeStopsItWithoutPublishing) {
