@@ -24,6 +24,7 @@ include(PatinaDependencies)
 
 # Components, in dependency order. Each folder is one CMake target (plus a thin executable).
 add_subdirectory(protocol)      # patina_protocol: Status, scene document, formats crossing processes
+add_subdirectory(blobstore)     # patina_blobstore: every stored file (uploads, versions, cache) by key
 add_subdirectory(catalog)       # patina_catalog: the SQLite catalog (models, versions, uploads, jobs, ...)
 add_subdirectory(bake-worker)   # patina_bake_lib + patina-bake
 add_subdirectory(server)        # patina_server_lib + patina-server
