@@ -55,6 +55,19 @@ std::vector<fs::path> filesUnder(const fs::path& dir) {
   return out;
 }
 
+// nginx's ETag for a static file is "<mtime hex>-<size hex>"; patina-server's is a quoted SHA-256.
+bool isNginxFileEtag(const std::string& etag) {
+  std::size_t dash = etag.find('-');
+  return etag.size() > 4 && etag.front() == '"' && etag.back() == '"' && dash != std::string::npos &&
+         etag.find_first_not_of("0123456789abcdef-\"") == std::string::npos;
+}
+
+std::string byteRange(const json& node) {
+  std::uint64_t offset = node["offset"];
+  std::uint64_t bytes = node["bytes"];
+  return "bytes=" + std::to_string(offset) + "-" + std::to_string(offset + bytes - 1);
+}
+
 std::string tail(const std::string& text, std::size_t n = 3000) {
   return text.size() <= n ? text : text.substr(text.size() - n);
 }
@@ -271,7 +284,34 @@ TEST_F(MultinodeTest, uploadThroughServerABakesOnAWorkerAndTheViewerLoadsEveryCh
   }
   EXPECT_GE(decoded, finest);
 
-  // A Range request through nginx is answered by the server's Range support, byte-exact.
+  // patina-model/2: every node read from the pack as a client reads it from a static server,
+  // one Range per node. nginx answers from the file under the blob root itself (its own ETag),
+  // byte-identical to the server's node route and to the server's own answer for the same Range.
+  ASSERT_EQ(index["format"], "patina-model/2") << index_res.body.substr(0, 200);
+  const std::string pack_url = base + index["pack"].get<std::string>();
+  const std::uint64_t pack_size = fs::file_size(data_ / "models" / std::to_string(model) / "1" / "chunks.pack");
+  for (const auto& node : index["nodes"]) {
+    const std::string range = byteRange(node);
+    auto from_nginx = httpRequest(nginx_.port(), http::verb::get, pack_url, "", {{"Range", range}});
+    ASSERT_EQ(from_nginx.status, 206) << range << " " << from_nginx.body.substr(0, 200);
+    EXPECT_EQ(from_nginx.body, chunks[node["id"].get<std::int64_t>()]) << "node " << node["id"] << " from the pack";
+    EXPECT_TRUE(isNginxFileEtag(from_nginx.header("etag")))
+        << "not served by nginx itself: " << from_nginx.header("etag");
+    EXPECT_EQ(from_nginx.header("content-range"),
+              range.substr(6).insert(0, "bytes ") + "/" + std::to_string(pack_size));
+    EXPECT_EQ(from_nginx.header("cache-control"), "public, max-age=31536000, immutable");
+    auto from_server = httpRequest(a, http::verb::get, pack_url, "", {{"Range", range}});
+    EXPECT_EQ(from_server.status, 206);
+    EXPECT_EQ(from_server.body, from_nginx.body) << "node " << node["id"] << ": nginx and patina-server differ";
+  }
+  auto whole = httpRequest(nginx_.port(), http::verb::get, pack_url);
+  EXPECT_EQ(whole.status, 200);
+  EXPECT_EQ(whole.body, httpRequest(b, http::verb::get, pack_url).body) << "the whole pack differs";
+  auto past_end = httpRequest(nginx_.port(), http::verb::get, pack_url, "",
+                              {{"Range", "bytes=" + std::to_string(pack_size) + "-"}});
+  EXPECT_EQ(past_end.status, 416);
+
+  // A Range request of a node URL through nginx is answered by the server's Range support.
   const json& first = index["nodes"][0];
   const std::string first_url = base + first["url"].get<std::string>();
   auto part = httpRequest(nginx_.port(), http::verb::get, first_url, "", {{"Range", "bytes=10-99"}});
@@ -381,6 +421,36 @@ TEST_F(MultinodeTest, serverKilledMidUploadResumesThroughNginxOnTheOtherServer) 
   EXPECT_EQ(stored->offset, static_cast<std::int64_t>(bytes.size()));
   // nginx keeps answering with one server gone.
   for (int i = 0; i < 6; ++i) EXPECT_EQ(httpRequest(nginx_.port(), http::verb::get, "/api/health").status, 200);
+  expectConsistent();
+}
+
+TEST_F(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLetSeeIt) {
+  auto created = httpRequest(nginx_.port(), http::verb::post, "/api/models",
+                             json{{"name", "private-bunny"}, {"scene", kPlainScene}, {"public", false}}.dump(),
+                             auth({{"Content-Type", "application/json"}}));
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::int64_t model = created.json()["id"];
+  const std::int64_t job = putMesh(nginx_.port(), model, kBunny);
+  ASSERT_EQ(patina::catalog::jobStateName(watchJob(job).last.state), std::string("done"));
+  const std::string pack_url = "/api/models/" + std::to_string(model) + "/versions/1/chunks.pack";
+  const std::string expected = readFile(data_ / "models" / std::to_string(model) / "1" / "chunks.pack");
+  ASSERT_FALSE(expected.empty());
+  const std::map<std::string, std::string> range = {{"Range", "bytes=0-99"}};
+  // Without a token, or with an unknown one, nginx hands the request to a server, which refuses
+  // it with its own status and message; the file's bytes never leave nginx.
+  auto anonymous = httpRequest(nginx_.port(), http::verb::get, pack_url, "", range);
+  auto direct = httpRequest(servers_[0].port(), http::verb::get, pack_url, "", range);
+  EXPECT_EQ(anonymous.status, direct.status);
+  EXPECT_EQ(anonymous.body, direct.body);
+  EXPECT_GE(anonymous.status, 400) << anonymous.body.substr(0, 100);
+  auto stranger = httpRequest(nginx_.port(), http::verb::get, pack_url, "",
+                              {{"Range", "bytes=0-99"}, {"Authorization", "Bearer not-a-token-of-this-catalog"}});
+  EXPECT_EQ(stranger.status, 401) << stranger.body.substr(0, 100);
+  // With the token, nginx serves the file itself.
+  auto allowed = httpRequest(nginx_.port(), http::verb::get, pack_url, "", auth(range));
+  EXPECT_EQ(allowed.status, 206);
+  EXPECT_EQ(allowed.body, expected.substr(0, 100));
+  EXPECT_TRUE(isNginxFileEtag(allowed.header("etag"))) << allowed.header("etag");
   expectConsistent();
 }
 
