@@ -4,10 +4,12 @@
 // through server A, a bake by whichever worker claims it, the viewer's requests (model, index,
 // every chunk, a Range, the WebSocket) through nginx. The faults: server A killed mid-upload
 // (the tus upload resumes through nginx on B), a worker killed mid-bake (another finishes it,
-// exactly one version). After each: the catalog is consistent, no file is orphaned, every
+// exactly one version), the blob store out of space (the job fails with ENOSPC, nothing
+// published). After each: the catalog is consistent, no file is orphaned, every
 // upload's bytes are intact (sha256).
 #include <draco/compression/decode.h>
 #include <gtest/gtest.h>
+#include <sys/mount.h>
 
 #include <random>
 #include <set>
@@ -451,6 +453,42 @@ TEST_F(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLe
   EXPECT_EQ(allowed.status, 206);
   EXPECT_EQ(allowed.body, expected.substr(0, 100));
   EXPECT_TRUE(isNginxFileEtag(allowed.header("etag"))) << allowed.header("etag");
+  expectConsistent();
+}
+
+// The blob store full: the staging area, where a worker writes a version before publishing it,
+// is a 256 KiB tmpfs, so the bake of igea runs into ENOSPC. The job fails with the reason, the
+// version published before keeps serving, nothing of the failed bake is left anywhere.
+TEST_F(MultinodeTest, blobStoreOutOfSpaceFailsTheBakeWithTheReasonAndPublishesNothing) {
+  const std::int64_t model = createModel(nginx_.port(), "full");
+  ASSERT_EQ(patina::catalog::jobStateName(watchJob(putMesh(nginx_.port(), model, kBunny)).last.state),
+            std::string("done"));
+  const std::string index_url = "/api/models/" + std::to_string(model) + "/versions/1/index.json";
+  const std::string first_index = httpRequest(nginx_.port(), http::verb::get, index_url).body;
+  const fs::path staging = data_ / "staging";
+  fs::create_directories(staging);
+  ASSERT_EQ(::mount("tmpfs", staging.c_str(), "tmpfs", MS_NOSUID | MS_NODEV, "size=256k,mode=0755"), 0)
+      << "mounting a 256 KiB tmpfs on " << staging
+      << " needs CAP_SYS_ADMIN (root, as CI runs): " << std::strerror(errno);
+  struct Unmount {
+    fs::path path;
+    ~Unmount() { ::umount2(path.c_str(), MNT_DETACH); }
+  } unmount{staging};
+
+  const std::int64_t job = putMesh(nginx_.port(), model, kIgea);
+  WatchedJob watched = watchJob(job);
+  ASSERT_EQ(patina::catalog::jobStateName(watched.last.state), std::string("failed")) << watched.last.error;
+  EXPECT_NE(watched.last.error.find(std::strerror(ENOSPC)), std::string::npos) << watched.last.error;
+  auto failed = httpRequest(nginx_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", auth()).json();
+  EXPECT_EQ(failed["error"], watched.last.error) << "the API shows the reason";
+  auto versions = catalog()->listVersions(model);
+  ASSERT_TRUE(versions.isOk());
+  EXPECT_EQ(versions->size(), 1u) << "nothing published";
+  auto m = httpRequest(nginx_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json();
+  EXPECT_EQ(m["version"], 1);
+  EXPECT_EQ(httpRequest(nginx_.port(), http::verb::get, index_url).body, first_index) << "version 1 still serves";
+  EXPECT_EQ(filesUnder(staging).size(), 0u) << "the failed bake left files in staging/";
+  ::umount2(staging.c_str(), 0);
   expectConsistent();
 }
 
