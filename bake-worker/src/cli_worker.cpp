@@ -33,6 +33,7 @@ bool parseInt(const std::string& text, std::int64_t& out) {
 
 int runWorkerCommand(const Args& args) {
   WorkerOptions options;
+  std::int64_t quota = 0;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&](std::string& out) {
@@ -49,6 +50,10 @@ int runWorkerCommand(const Args& args) {
                (a == "--heartbeat-ms" && value(v) && parseInt(v, options.heartbeat_ms)) ||
                (a == "--poll-ms" && value(v) && parseInt(v, options.poll_ms))) {
       // parsed into `options` by the condition
+    } else if (a == "--orphan-grace-ms" && value(v) && (v == "0" || parseInt(v, options.orphan_grace_ms))) {
+      if (v == "0") options.orphan_grace_ms = 0;
+    } else if (a == "--blob-quota" && value(v) && parseInt(v, quota)) {
+      options.blob_quota_bytes = static_cast<std::uint64_t>(quota);
     } else if (a == "--exit-when-idle") {
       options.exit_when_idle = true;
     } else if (a == "--exit-with-parent") {
@@ -59,7 +64,8 @@ int runWorkerCommand(const Args& args) {
     } else {
       std::cerr << "patina-bake: worker: bad argument '" << a << "'\n"
                 << "usage: patina-bake --data DIR [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
-                   " [--poll-ms N] [--exit-when-idle] [--exit-with-parent]\n";
+                   " [--poll-ms N] [--orphan-grace-ms N] [--blob-quota BYTES] [--exit-when-idle]"
+                   " [--exit-with-parent]\n";
       return kExitUsage;
     }
   }

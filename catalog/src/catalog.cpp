@@ -660,6 +660,25 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   if (!next.step()) return next.error("cannot number version");
   int number = static_cast<int>(next.int64(0));
   next.reset();
+  // Already in place (the blob store's publish, docs/blob_store.md): the version's files were
+  // written under their final keys DATA/models/<model>/<n>/ first, so only rows change here. The
+  // publisher owns n (it created those keys); n is past the last version, or another publisher
+  // took it since (then it must try again). Numbers an unswept orphan holds are skipped.
+  const std::filesystem::path model_folder = (data_dir / "models" / std::to_string(model_id)).lexically_normal();
+  const std::filesystem::path staged = staged_file.lexically_normal();
+  const bool in_place = staged.parent_path() == model_folder;
+  if (in_place) {
+    const std::string name = staged.filename().string();
+    const int claimed = !name.empty() && name.size() < 10 && name.find_first_not_of("0123456789") == std::string::npos
+                            ? std::stoi(name)
+                            : 0;
+    if (claimed < number) {
+      return protocol::failedPrecondition("catalog: version " + std::to_string(number) +
+                                          " is the next version of model " + std::to_string(model_id) + ", not " +
+                                          name);
+    }
+    number = claimed;
+  }
   // A patina-model/2 folder keeps its name without a suffix (models/<model>/<number>/index.json,
   // …/chunks.pack: the layout a static server serves); a patina-model/1 file is <number>.sqlite.
   std::error_code kind_ec;
@@ -683,9 +702,13 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   done.bind(1, stages_json).bind(2, version.id).bind(3, now).bind(4, job_id);
   done.step();
   if (done.failed()) return done.error("cannot finish job");
+  std::filesystem::path final_path = data_dir / relative;
+  if (in_place) {
+    PATINA_RETURN_IF_ERROR(tx.commit());
+    return version;
+  }
   // The rename happens while this transaction holds the write lock, so an orphan sweep (which
   // takes the same lock) never sees a renamed file without its row.
-  std::filesystem::path final_path = data_dir / relative;
   std::error_code ec;
   std::filesystem::create_directories(final_path.parent_path(), ec);
   std::filesystem::rename(staged_file, final_path, ec);
@@ -701,7 +724,7 @@ StatusOr<Version> Catalog::publishVersion(std::int64_t job_id, const std::string
   return version;
 }
 
-StatusOr<int> Catalog::sweepOrphanFiles(const std::filesystem::path& data_dir) {
+StatusOr<int> Catalog::sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms) {
   std::lock_guard lock(mutex_);
   // Under the write lock: publishVersion renames while holding it, so no renamed file is ever
   // seen here without its row.
@@ -718,6 +741,13 @@ StatusOr<int> Catalog::sweepOrphanFiles(const std::filesystem::path& data_dir) {
       Statement named(db_, "SELECT 1 FROM versions WHERE path = ?");
       named.bind(1, relative);
       if (named.step()) continue;
+      // A version being published writes its files before its row: young entries are left alone.
+      std::error_code time_ec;
+      const auto written = std::filesystem::last_write_time(entry.path(), time_ec);
+      if (!time_ec && grace_ms > 0 &&
+          std::filesystem::file_time_type::clock::now() - written < std::chrono::milliseconds(grace_ms)) {
+        continue;
+      }
       std::error_code rm;
       std::filesystem::remove_all(entry.path(), rm);
       if (!rm) ++removed;

@@ -74,3 +74,13 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
     TIMEOUT 240 LABELS "integration;multinode;e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()
+
+# Issue 13 item 2: publishing through the blob store, crash-safe between its steps (a worker
+# killed by PATINA_FAILPOINT after writing the files, after the commit) and out of space (the
+# worker's --blob-quota).
+patina_add_gtest(NAME publish_crash_test
+  SOURCES publish_crash_test.cpp
+  LIBS patina_catalog patina_bake_lib SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration pipeline
+  TIMEOUT 180)
+add_dependencies(publish_crash_test patina-server patina-bake)

@@ -3,6 +3,11 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+
 #include <chrono>
 #include <condition_variable>
 #include <exception>
@@ -14,7 +19,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "patina/blobstore/blob_store.h"
 #include "patina/protocol/job_inputs.h"
+#include "patina/protocol/model_file_format.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/stage_report.h"
 
@@ -98,6 +105,61 @@ std::string safeFileName(const std::string& name) {
 }
 
 bool isRetryable(const Status& status) { return status.code() == protocol::StatusCode::kIoError; }
+
+// PATINA_FAILPOINT=<name>: the worker dies here as if killed (SIGKILL), for the crash tests of
+// the publish protocol (tests/integration/publish_crash_test.cpp).
+void failpoint(const char* name) {
+  const char* armed = std::getenv("PATINA_FAILPOINT");
+  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
+}
+
+// Publishing through the blob store (docs/blob_store.md "Publishing a version"): the version's
+// two files under models/<model>/<n>/ with commitIfAbsent (owning the keys is owning the
+// number), then the catalog transaction that names them, which changes rows only. A taken
+// number moves on to the next; any other failure removes what was written.
+StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, blobstore::BlobStore& blobs,
+                                                   const WorkerOptions& options, const catalog::Job& job,
+                                                   const fs::path& folder, const std::string& stages) {
+  constexpr int kNumbersTried = 16;
+  PATINA_ASSIGN_OR_RETURN(std::vector<catalog::Version> versions, catalog.listVersions(job.model_id));
+  int next = 1;
+  for (const catalog::Version& v : versions) next = std::max(next, v.number + 1);
+  for (int tried = 0; tried < kNumbersTried; ++tried, ++next) {
+    const std::string key = "models/" + std::to_string(job.model_id) + "/" + std::to_string(next);
+    const std::string pack_key = key + "/" + protocol::kModelPackChunksFile;
+    const std::string index_key = key + "/" + protocol::kModelPackIndexFile;
+    // The pack first: a folder whose index is there is complete.
+    Status pack = blobs.putFile(pack_key, folder / protocol::kModelPackChunksFile, true);
+    if (pack.code() == protocol::StatusCode::kFailedPrecondition) continue;
+    PATINA_RETURN_IF_ERROR(pack);
+    Status index = blobs.putFile(index_key, folder / protocol::kModelPackIndexFile, true);
+    if (!index.isOk()) {
+      (void)blobs.remove(pack_key);
+      if (index.code() == protocol::StatusCode::kFailedPrecondition) continue;
+      return index;
+    }
+    failpoint("publish.afterBlobs");
+    auto published =
+        catalog.publishVersion(job.id, options.worker_id, options.data_dir, options.data_dir / key, stages);
+    if (published.isOk()) {
+      failpoint("publish.afterCommit");
+      return published;
+    }
+    (void)blobs.remove(index_key);
+    (void)blobs.remove(pack_key);
+    // Another publisher's version took the number between our read and our commit.
+    if (published.status().message().starts_with("catalog: version ")) {
+      auto again = catalog.listVersions(job.model_id);
+      if (again.isOk()) {
+        for (const catalog::Version& v : *again) next = std::max(next, v.number);
+      }
+      continue;
+    }
+    return published.status();
+  }
+  return protocol::resourceExhausted("no free version number for model " + std::to_string(job.model_id) + " after " +
+                                     std::to_string(kNumbersTried) + " tries");
+}
 
 struct PreparedJob {
   BakeInputs inputs;
@@ -189,7 +251,7 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   if (!claimed) return false;
   const catalog::Job job = *claimed;
   // Leftovers of dead workers (their staging folders, files no version names).
-  auto swept = catalog.sweepOrphanFiles(options.data_dir);
+  auto swept = catalog.sweepOrphanFiles(options.data_dir, options.orphan_grace_ms);
   if (!swept.isOk()) std::cerr << "patina-bake: sweep: " << swept.status().message() << "\n";
 
   auto prepared = prepareJob(job, options);
@@ -243,9 +305,16 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   Status outcome = Status::ok();
   std::error_code ec;
   if (result.isOk() && !lost && !stop) {
-    auto published = catalog.publishVersion(job.id, options.worker_id, options.data_dir, prepared->inputs.out,
-                                            reportsJson(result.value()));
-    if (!published.isOk()) outcome = published.status();
+    blobstore::LocalBlobStore blobs(options.data_dir, {.quota_bytes = options.blob_quota_bytes});
+    auto published =
+        publishThroughBlobStore(catalog, blobs, options, job, prepared->inputs.out, reportsJson(result.value()));
+    if (!published.isOk() && published.status().code() == protocol::StatusCode::kFailedPrecondition) {
+      outcome = published.status();  // the lease went elsewhere: that worker owns the job now
+    } else if (!published.isOk()) {
+      // Disk full, a quota, a write error: the job fails with the reason; nothing was published.
+      outcome = catalog.failJob(job.id, options.worker_id, "publish: " + published.status().message(),
+                                isRetryable(published.status()));
+    }
   } else if (lost) {
     // Cancelled, or another worker owns it now: leave the job alone.
   } else if (stop) {

@@ -3,7 +3,8 @@
 // carry stage progress, run the bake pipeline on the job's inputs into DATA/staging/job<id>/
 // with the model's bake cache in DATA/cache/model<model id>/ (so a re-bake reruns only the
 // stages whose inputs changed; the catalog's upload hashes are passed as the content hashes),
-// and publish the result as the model's next version in one catalog transaction. A worker that
+// and publish the result as the model's next version: its files through the blob store under
+// their final keys, then one catalog transaction that names them (docs/blob_store.md). A worker that
 // dies (SIGKILL) simply stops heart-beating: its lease expires and another worker retries the
 // job from scratch; its staging folder is swept. This file is the one place where a bake's
 // failure (a Status or an exception) becomes a job state and message in SQLite.
@@ -29,6 +30,9 @@ struct WorkerOptions {
   std::int64_t heartbeat_ms = 400;  // lease renewal + progress write interval
   std::int64_t poll_ms = 200;       // idle wait between claims
   bool exit_when_idle = false;      // return when the queue is empty (tests, one-shot runs)
+  // Unnamed files under DATA/models/ younger than this are another worker's publish in flight.
+  std::int64_t orphan_grace_ms = 10 * 60 * 1000;
+  std::uint64_t blob_quota_bytes = 0;  // LocalBlobStore quota over DATA (0: none; tests, small disks)
 };
 
 // The pipeline as the worker sees it (runBake/planStages in production).

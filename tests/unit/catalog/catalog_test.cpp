@@ -427,6 +427,42 @@ TEST_F(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
   EXPECT_EQ(catalog->upload("nope").status().message(), "upload nope not found");
 }
 
+// docs/blob_store.md: the worker writes DATA/models/<model>/<n>/ first; publishVersion then only
+// writes rows, numbers the version n (skipping what an orphan holds) and refuses an n already
+// passed.
+TEST_F(CatalogTest, publishingAFolderAlreadyInPlaceWritesRowsOnlyUnderItsNumber) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models/1/2");
+  std::ofstream(dir_ / "models/1/2/index.json") << "{}";
+  auto second = catalog->publishVersion(1, "w", dir_, dir_ / "models/1/2", "[]");
+  ASSERT_TRUE(second.isOk()) << second.status().message();
+  EXPECT_EQ(second->number, 2);
+  EXPECT_EQ(second->path, "models/1/2");
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/2/index.json"));
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models/1/1");
+  auto stale = catalog->publishVersion(2, "w", dir_, dir_ / "models/1/1", "[]");
+  EXPECT_EQ(stale.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(stale.status().message(), "catalog: version 3 is the next version of model 1, not 1");
+  EXPECT_EQ(catalog->listVersions(1)->size(), 1u);
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/1")) << "nothing is moved or removed";
+}
+
+TEST_F(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  fs::create_directories(dir_ / "models/1/1");
+  std::ofstream(dir_ / "models/1/1/chunks.pack") << "a publish in flight";
+  EXPECT_EQ(catalog->sweepOrphanFiles(dir_, 60000).value(), 0);
+  EXPECT_TRUE(fs::exists(dir_ / "models/1/1/chunks.pack"));
+  EXPECT_EQ(catalog->sweepOrphanFiles(dir_, 0).value(), 1);
+  EXPECT_FALSE(fs::exists(dir_ / "models/1/1"));
+}
+
 TEST_F(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());

@@ -187,18 +187,22 @@ class Catalog {
   // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
   protocol::Status cancelJob(std::int64_t job_id);
   // Publishes a baked file in one transaction: checks the lease, allocates the model's next
-  // version number, renames `staged_file` to DATA/models/<model>/<number>.sqlite (a folder: to
-  // DATA/models/<model>/<number>), inserts the
-  // version, makes it the model's current version and marks the job done. On any failure the
-  // rename is undone and nothing changes.
+  // version number; when `staged_file` is already DATA/models/<model>/<number> (written there
+  // through the blob store, docs/blob_store.md) only rows change, and a file in that folder under
+  // another name fails with failedPrecondition "catalog: version 3 is the next version of model
+  // 1, not 2". Otherwise it renames `staged_file` to DATA/models/<model>/<number>.sqlite (a
+  // folder: to DATA/models/<model>/<number>) inside the transaction. Then it inserts the version,
+  // makes it the model's current version and marks the job done. On any failure the rename is
+  // undone and nothing changes.
   protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,
                                              const std::filesystem::path& data_dir,
                                              const std::filesystem::path& staged_file, const std::string& stages_json);
   // Deletes what no bake needs any more: files under DATA/models/<model>/ that no version row
-  // names (a publisher killed between rename and COMMIT), and DATA/staging/job<id>/ folders of
-  // jobs that are not running under a live lease (a killed worker's partial bake). A live
-  // worker's own staging folder and every published file are kept. Returns how many were removed.
-  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir);
+  // names (a publisher killed between writing them and COMMIT) once older than `grace_ms`, and
+  // DATA/staging/job<id>/ folders of jobs that are not running under a live lease (a killed
+  // worker's partial bake). A live worker's own staging folder and every published file are
+  // kept. Returns how many were removed.
+  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms = 0);
 
   // --- tokens (only SHA-256 hashes are stored) ---
   // Creates a token; returns the secret (shown once) and its row.
