@@ -115,8 +115,8 @@ void failpoint(const char* name) {
 
 // Publishing through the blob store (docs/blob_store.md "Publishing a version"): the version's
 // two files under models/<model>/<n>/ with commitIfAbsent (owning the keys is owning the
-// number), then the catalog transaction that names them, which changes rows only. A taken
-// number moves on to the next; any other failure removes what was written.
+// number), then the catalog transaction that names them, which changes rows only. A number whose
+// keys exist moves on to the next; any failure removes what was written.
 StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, blobstore::BlobStore& blobs,
                                                    const WorkerOptions& options, const catalog::Job& job,
                                                    const fs::path& folder, const std::string& stages) {
@@ -138,6 +138,9 @@ StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, bl
       if (index.code() == protocol::StatusCode::kFailedPrecondition) continue;
       return index;
     }
+    // The staged copy is not needed any more: gone before the job is seen done.
+    std::error_code removed;
+    fs::remove_all(folder, removed);
     failpoint("publish.afterBlobs");
     auto published =
         catalog.publishVersion(job.id, options.worker_id, options.data_dir, options.data_dir / key, stages);
@@ -147,13 +150,10 @@ StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, bl
     }
     (void)blobs.remove(index_key);
     (void)blobs.remove(pack_key);
-    // Another publisher's version took the number between our read and our commit.
+    // Another publisher's version took the number between our read and our commit. The staged
+    // copy is gone, so the job is retried (an ioError is retryable; the bake cache makes it cheap).
     if (published.status().message().starts_with("catalog: version ")) {
-      auto again = catalog.listVersions(job.model_id);
-      if (again.isOk()) {
-        for (const catalog::Version& v : *again) next = std::max(next, v.number);
-      }
-      continue;
+      return protocol::ioError(published.status().message() + " (another publisher took it; the job is retried)");
     }
     return published.status();
   }
