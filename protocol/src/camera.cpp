@@ -394,8 +394,10 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
                          "OPENCV, FULL_OPENCV)");
     }
     if (toks.size() != 4 + known->second) {
-      return invalidArgument(label + ": model " + model + " takes " + std::to_string(known->second) +
-                             " parameters, got " + std::to_string(toks.size() - 4));
+      std::string message = label;
+      message.append(": model ").append(model).append(" takes ").append(std::to_string(known->second));
+      message.append(" parameters, got ").append(std::to_string(toks.size() - 4));
+      return invalidArgument(message);
     }
     double p[12] = {};
     PATINA_RETURN_IF_ERROR(readNumbers(toks, 4, known->second, label, "parameters", p));

@@ -162,7 +162,9 @@ Status readColorImage(const json& value, const std::string& path, ColorImageAdju
     const json& element = (*it)[i];
     const double v = element.is_number() ? element.get<double>() : 0.0;
     if (!element.is_number() || !std::isfinite(v) || std::abs(v) > kMaxCorrectionMagnitude) {
-      return fieldError(field + "[" + std::to_string(i) + "]", "a number in [-" + bound + ", " + bound + "]", element);
+      std::string expected = "a number in [-";
+      expected.append(bound).append(", ").append(bound).append("]");
+      return fieldError(field + "[" + std::to_string(i) + "]", expected, element);
     }
     matrix[i] = v;
   }
