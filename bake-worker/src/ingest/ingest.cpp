@@ -66,8 +66,8 @@ class MappedFile {
   std::string_view bytes() const { return {data_, size_}; }
 
   void release(std::size_t upto) {
-    static const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
-    upto = std::min(upto, size_) / page * page;
+    static const std::size_t kPage = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    upto = std::min(upto, size_) / kPage * kPage;
     if (upto < released_) released_ = 0;  // a new pass over the file faulted the pages back in
     if (data_ == nullptr || upto <= released_ + (std::size_t{4} << 20)) return;
     madvise(data_ + released_, upto - released_, MADV_DONTNEED);

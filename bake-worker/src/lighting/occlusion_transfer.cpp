@@ -48,8 +48,8 @@ struct Scratch {
 
 float obscuranceWeight(float d, float dmax) {
   if (!(d < dmax)) return 1.0f;
-  static const float norm = 1.0f / (1.0f - std::exp(-4.0f));
-  return (1.0f - std::exp(-4.0f * d / dmax)) * norm;
+  static const float kNorm = 1.0f / (1.0f - std::exp(-4.0f));
+  return (1.0f - std::exp(-4.0f * d / dmax)) * kNorm;
 }
 
 // The k-point Hammersley set, precomputed once per pass: the per-vertex Cranley-Patterson shift

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -39,7 +40,7 @@ void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::
         attribute.components = 4;
         attribute.data.resize(values.size());
         for (std::size_t i = 0; i < values.size(); ++i) {
-          attribute.data[i] = static_cast<std::uint8_t>(std::clamp(values[i], 0.0f, 255.0f) + 0.5f);
+          attribute.data[i] = static_cast<std::uint8_t>(std::lround(std::clamp(values[i], 0.0f, 255.0f)));
         }
         attribute.encoding = {{"encoding", "srgb8+coverage"},
                               {"normalized", true},
@@ -94,8 +95,9 @@ std::vector<RigPhoto> adjustPhotos(const protocol::CameraRig& rig, const std::fi
   }
   for (const auto& [name, adjustment] : images) {
     if (!names.count(name)) {
-      throw StageError(protocol::invalidArgument("scene.effects.color.images[\"" + name + "\"]: " + name +
-                                                 " is no photo of " + cameras_name));
+      std::string message = "scene.effects.color.images[\"";
+      message.append(name).append("\"]: ").append(name).append(" is no photo of ").append(cameras_name);
+      throw StageError(protocol::invalidArgument(message));
     }
   }
   std::error_code ec;
