@@ -153,7 +153,9 @@ Status validateLayout(const json& doc) {
       std::string at = "layout.panels[" + std::to_string(i) + "]";
       if (!p.is_object()) return protocol::invalidArgument(at + ": must be an object");
       for (const auto& [key, value] : p.items()) {
-        if (!kPanelKeys.count(key)) return protocol::invalidArgument(at + "." + key + ": unknown field");
+        if (!kPanelKeys.count(key)) {
+          return protocol::invalidArgument(std::string(at).append(".").append(key).append(": unknown field"));
+        }
       }
       if (!p.contains("id") || !p["id"].is_string() || !isSafeName(p["id"].get<std::string>())) {
         return protocol::invalidArgument(at + ".id: must be a name of letters, digits, '.', '-', '_'");
@@ -203,7 +205,7 @@ Status validateLayout(const json& doc) {
       if (!b.is_object()) return protocol::invalidArgument(at + ": must be an object");
       for (const auto& [key, value] : b.items()) {
         if (key != "label" && key != "action" && key != "target" && key != "panel") {
-          return protocol::invalidArgument(at + "." + key + ": unknown field");
+          return protocol::invalidArgument(std::string(at).append(".").append(key).append(": unknown field"));
         }
       }
       if (!b.contains("label") || !b["label"].is_string() || b["label"].get<std::string>().empty() ||

@@ -78,8 +78,8 @@ Response putColorImage(RequestContext& ctx) {
   if (doc.empty()) return jsonError(protocol::invalidArgument(at + ": give weight, excluded or correction"));
   for (const auto& [key, value] : doc.items()) {
     if (key != "weight" && key != "excluded" && key != "correction") {
-      return jsonError(
-          protocol::invalidArgument(at + "." + key + ": unknown field (expected one of weight, excluded, correction)"));
+      return jsonError(protocol::invalidArgument(std::string(at).append(".").append(key).append(
+          ": unknown field (expected one of weight, excluded, correction)")));
     }
   }
   const bool known = protocol::isPhotoName(name) && modelInputs(model).photos.count(name) > 0;

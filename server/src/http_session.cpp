@@ -21,7 +21,7 @@ namespace patina::server {
 namespace beast = boost::beast;
 namespace net = boost::asio;
 namespace websocket = beast::websocket;
-using tcp = net::ip::tcp;
+using net::ip::tcp;
 
 namespace {
 

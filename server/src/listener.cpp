@@ -12,7 +12,7 @@ namespace patina::server {
 
 namespace net = boost::asio;
 namespace beast = boost::beast;
-using tcp = net::ip::tcp;
+using net::ip::tcp;
 
 namespace {
 

@@ -181,7 +181,7 @@ void WebSocketSession::handleMessage(const std::string& text) {
   sendError(nullptr, 400, "unknown message type '" + type + "'");
 }
 
-void WebSocketSession::onJobChanged(std::int64_t job_id, std::string job_json) {
+void WebSocketSession::onJobChanged(std::int64_t job_id, const std::string& job_json) {
   if (!subscriptions_.count(job_id)) return;
   job_updates_[job_id] = "{\"type\":\"job\",\"job\":" + job_json + "}";
   pump();

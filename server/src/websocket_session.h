@@ -51,7 +51,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void sendError(const nlohmann::json& id, int status, const std::string& message);
   void pump();
   void onWrite(boost::beast::error_code ec, std::size_t n);
-  void onJobChanged(std::int64_t job_id, std::string job_json);
+  void onJobChanged(std::int64_t job_id, const std::string& job_json);
   // Prepares the binary message for a chunk request in out_ / out_chunk_; false with status
   // and error set when the URL names no chunk this client may read.
   bool prepareChunk(std::int64_t id, const std::string& url, int& status, std::string& error);

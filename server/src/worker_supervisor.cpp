@@ -28,6 +28,7 @@ pid_t WorkerSupervisor::spawn() {
   std::vector<std::string> args = {binary_.string(), "--data", data_dir_.string(), "--exit-with-parent"};
   args.insert(args.end(), extra_args_.begin(), extra_args_.end());
   std::vector<char*> argv;
+  argv.reserve(args.size() + 1);
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   // The server blocks SIGTERM/SIGINT (it sigwait()s for them); workers must not inherit that.
