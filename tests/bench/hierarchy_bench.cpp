@@ -39,7 +39,6 @@
 using namespace patina::bake;
 // Thread CPU time: the machine is shared, wall time measures the neighbours.
 struct Clock {
-  using time_point = double;
   static double now() {
     timespec ts;
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);

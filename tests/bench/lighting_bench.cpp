@@ -108,6 +108,7 @@ struct BareScene {
 template <typename F>
 void onThreads(int threads, F&& body) {
   std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(threads));
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {
       patina::bake::ScopedFlushDenormals ftz;

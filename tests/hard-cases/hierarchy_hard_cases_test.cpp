@@ -21,7 +21,7 @@ struct Built {
   EncodedModel model;
 };
 
-Built buildAndEncode(const Mesh& mesh, HierarchyOptions options = {}, PatchEncoding encoding = {}) {
+Built buildAndEncode(const Mesh& mesh, HierarchyOptions options = {}, const PatchEncoding& encoding = {}) {
   Built b;
   options.threads = 2;
   auto dag = buildPatchDag(mesh, options);
@@ -151,7 +151,8 @@ TEST(HierarchyHardCases, FlatMeshBuildsCrackFreeWithoutFoldsOrError) {
 TEST(HierarchyHardCases, ThousandsOfTinyComponents) {
   Mesh mesh;
   for (int i = 0; i < 6000; ++i) {
-    const float x = float(i % 80) * 3.0f, y = float(i / 80) * 3.0f;
+    const int column = i % 80, row = i / 80;
+    const float x = float(column) * 3.0f, y = float(row) * 3.0f;
     const auto base = static_cast<std::uint32_t>(mesh.positions.size());
     if (i % 2 == 0) {
       mesh.positions.insert(mesh.positions.end(), {{x, y, 0}, {x + 1, y, 0}, {x, y + 1, 0}, {x, y, 1}});
@@ -188,7 +189,8 @@ TEST(HierarchyHardCases, MeshSmallerThanOneCellIsOneRootLeaf) {
 Mesh disjointTriangles(int count) {
   Mesh mesh;
   for (int i = 0; i < count; ++i) {
-    const float x = float(i % 200), y = float(i / 200);
+    const int column = i % 200, row = i / 200;
+    const float x = float(column), y = float(row);
     const auto base = static_cast<std::uint32_t>(mesh.positions.size());
     mesh.positions.insert(mesh.positions.end(), {{x, y, 0}, {x + 0.5f, y, 0.1f}, {x, y + 0.5f, 0.2f}});
     mesh.triangles.push_back({base, base + 1, base + 2});

@@ -40,7 +40,7 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 namespace http = beast::http;
 namespace websocket = beast::websocket;
-using tcp = net::ip::tcp;
+using net::ip::tcp;
 
 inline fs::path binaryPath(const char* name) { return fs::path(PATINA_BINARY_DIR) / "bin" / name; }
 
@@ -77,6 +77,7 @@ class ServerProcess {
         (data_dir / "web").string()};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     int out[2];

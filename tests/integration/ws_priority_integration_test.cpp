@@ -139,6 +139,7 @@ TEST_F(WsPriorityTest, higherPrioritiesAreSentFirstAndCancelledRequestsNeverWhil
   // 2. While they wait: 80 requests with mixed priorities (ties, fractions, zero, negative),
   //    then cancels of some of them, of two waiting blockers and of an id never sent.
   std::vector<Sent> mixed;
+  mixed.reserve(80);
   const double priorities[] = {5, 1, 9, 2.5, 0, -3, 7, 5, 1, 9, -1, 3};
   for (int i = 0; i < 80; ++i) mixed.push_back({101 + i, (i * 5) % kNodes, priorities[(i * 7) % 12]});
   for (const Sent& r : mixed) ws.send(request(r.id, nodeUrl(r.node), r.priority));
@@ -194,6 +195,7 @@ TEST_F(WsPriorityTest, higherPrioritiesAreSentFirstAndCancelledRequestsNeverWhil
     return a.priority != b.priority ? a.priority > b.priority : a.sequence < b.sequence;
   });
   std::vector<int> expected_rest;
+  expected_rest.reserve(waiting.size());
   for (const Key& k : waiting) expected_rest.push_back(k.id);
   std::vector<int> rest(order.begin() + static_cast<std::ptrdiff_t>(lead), order.end());
   EXPECT_EQ(rest, expected_rest);

@@ -96,7 +96,7 @@ PhotoSet* ColorMappingTest::relief_ = nullptr;
 PhotoSet* ColorMappingTest::spot_ = nullptr;
 
 ColorMapping run(const PhotoSet& set, std::vector<ColorMask> masks, BlendMode mode = BlendMode::kWeightedMean,
-                 std::vector<ColorPhoto> photos = {}) {
+                 const std::vector<ColorPhoto>& photos = {}) {
   ColorMappingOptions options;
   options.masks.masks = std::move(masks);
   options.mode = mode;

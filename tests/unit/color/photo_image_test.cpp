@@ -20,7 +20,7 @@ fs::path dataDir() {
 }
 
 // Writes a 3x2 image whose pixel (x, y) has value `values[y * 3 + x]` in every channel.
-void writeRaw(const fs::path& file, OIIO::TypeDesc type, int channels, const std::vector<float>& values,
+void writeRaw(const fs::path& file, const OIIO::TypeDesc& type, int channels, const std::vector<float>& values,
               int orientation = 1) {
   auto out = OIIO::ImageOutput::create(file.string());
   ASSERT_TRUE(out) << OIIO::geterror();

@@ -32,10 +32,11 @@ using Edge = std::pair<std::uint32_t, std::uint32_t>;
 inline Mesh makeHeightField(int nx, int ny, double amplitude = 0.3, Vec3d origin = {0, 0, 0}) {
   Mesh mesh;
   mesh.origin = origin;
+  const int half_x = nx / 2, half_y = ny / 2;  // the grid is centred on whole cells
   for (int y = 0; y <= ny; ++y)
     for (int x = 0; x <= nx; ++x) {
       double z = amplitude * (std::sin(x * 0.21) * std::cos(y * 0.17) + 0.3 * std::sin(x * 1.3 + y * 0.7));
-      mesh.positions.push_back({float(x - nx / 2), float(y - ny / 2), float(z)});
+      mesh.positions.push_back({float(x - half_x), float(y - half_y), float(z)});
       auto c = static_cast<std::uint8_t>(std::clamp(128 + 100 * z / std::max(amplitude, 1e-9), 0.0, 255.0));
       mesh.colors.push_back({c, std::uint8_t(255 - c), 64, 255});
     }

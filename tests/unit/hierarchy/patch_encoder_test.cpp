@@ -27,7 +27,7 @@ struct Encoded {
   EncodedModel model;
 };
 
-Encoded encodeHeightField(int nx, int ny, PatchEncoding encoding = {}) {
+Encoded encodeHeightField(int nx, int ny, const PatchEncoding& encoding = {}) {
   Encoded e;
   e.mesh = testing::makeHeightField(nx, ny, 2.0);
   auto dag = buildPatchDag(e.mesh, smallCells());

@@ -114,6 +114,7 @@ TEST(Ingest, sniffsTheFormatFromTheBytesNotTheName) {
 TEST(Ingest, keepsMillimetresAtUtmOffsets) {
   const double e = 512345.6789, n = 4198765.4321, h = 123.4567;
   std::vector<std::array<double, 3>> v;
+  v.reserve(50);
   for (int i = 0; i < 50; ++i) {
     v.push_back({e + 0.0013 * i + 37.0 * (i % 7), n - 0.0029 * i + 11.0 * (i % 5), h + 0.0007 * i});
   }

@@ -42,7 +42,7 @@ class ScratchDir {
   }
   const fs::path& path() const { return path_; }
   fs::path write(const std::string& name, const std::string& bytes) const {
-    const fs::path p = path_ / name;
+    fs::path p = path_ / name;
     std::ofstream(p, std::ios::binary) << bytes;
     return p;
   }
@@ -109,7 +109,7 @@ inline RunResult runPatinaBake(const std::string& args, const ScratchDir& dir) {
 }
 
 inline fs::path sharedData(const std::string& name) {
-  const fs::path p = fs::path(PATINA_SHARED_DATA) / name;
+  fs::path p = fs::path(PATINA_SHARED_DATA) / name;
   if (!fs::exists(p)) ADD_FAILURE() << "test data missing: " << p << " (../shared/data must be present)";
   return p;
 }

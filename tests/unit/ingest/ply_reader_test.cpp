@@ -123,7 +123,10 @@ TEST(PlyReader, readsTristripsWithRestartsAndAlternatingWinding) {
   Bytes b;
   b.text("ply\nformat binary_little_endian 1.0\nelement vertex 7\nproperty float x\nproperty float y\n"
          "property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n");
-  for (int i = 0; i < 7; ++i) b.f32(static_cast<float>(i % 2)).f32(static_cast<float>(i / 2)).f32(0);
+  for (int i = 0; i < 7; ++i) {
+    const int column = i % 2, row = i / 2;  // a zig-zag strip
+    b.f32(static_cast<float>(column)).f32(static_cast<float>(row)).f32(0);
+  }
   b.i32(8);
   for (int v : {0, 1, 2, 3, -1, 4, 5, 6}) b.i32(v);
   auto r = readPly(b.str(), "s.ply");

@@ -175,8 +175,9 @@ TEST_F(RequestHardeningTest, malformedChunkedBodyGets400ThenClose) {
                                 "PUT " + modelPath() +
                                     "/mesh?filename=a.ply HTTP/1.1\r\n"
                                     "Content-Type: application/octet-stream\r\n"}) {
-    std::string request = head + "Host: 127.0.0.1\r\n" + auth + "Transfer-Encoding: chunked\r\n\r\n" +
-                          "zz\r\n{\"name\":\"x\"}\r\n0\r\n\r\n";
+    std::string request = head;
+    request.append("Host: 127.0.0.1\r\n").append(auth).append("Transfer-Encoding: chunked\r\n\r\n");
+    request.append("zz\r\n{\"name\":\"x\"}\r\n0\r\n\r\n");
     std::string answer = rawExchange(server_.port(), request);
     EXPECT_TRUE(answer.starts_with("HTTP/1.1 400 ")) << answer;
     EXPECT_NE(answer.find("Connection: close"), std::string::npos) << answer;

@@ -202,7 +202,7 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
                          "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(1u << 20, 'a') + "\r\n\r\n");
   EXPECT_NE(big.find("431 Request Header Fields Too Large"), std::string::npos) << big.substr(0, 200);
   // Garbage instead of HTTP.
-  auto garbage = rawExchange(server_.port(), std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03\r\n\r\n", 16));
+  auto garbage = rawExchange(server_.port(), std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03\r\n\r\n", 15));
   EXPECT_NE(garbage.find("400 Bad Request"), std::string::npos);
   // Content-Length larger than what arrives: no upload row, no file.
   rawExchange(server_.port(),

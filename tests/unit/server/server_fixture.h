@@ -41,7 +41,7 @@ class ServerFixture : public ::testing::Test {
     std::ofstream(dir_.path() / "secret.txt") << "outside the web root";
   }
 
-  void startServer(std::vector<std::string> extra = {}) { server_.start(dir_.path(), extra); }
+  void startServer(const std::vector<std::string>& extra = {}) { server_.start(dir_.path(), extra); }
 
   // Chunk bytes of the fixture: node 0 (root), node 1.
   static std::string chunkBytes(int node) {

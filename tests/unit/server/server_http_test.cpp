@@ -134,20 +134,22 @@ TEST_F(ServerHttpTest, aVersionPublishedWhileServingIsServedAndTheCachedOneKeeps
 // and without gzip; conditional and Range requests still get their own answers.
 TEST_F(ServerHttpTest, cachedIndexAndChunkAnswersAreByteForByteTheRoutesOwn) {
   startServer();
-  for (std::string target : {modelPath() + "/versions/1/index.json", modelPath() + "/versions/1/nodes/1"}) {
-    for (std::string extra : {std::string(), std::string("Accept-Encoding: gzip\r\n")}) {
-      std::string get_request = "GET " + target + " HTTP/1.1\r\nHost: x\r\n" + extra + "\r\n";
-      std::string head_request = "HEAD " + target + " HTTP/1.1\r\nHost: x\r\n" + extra + "\r\n";
+  for (const std::string& target : {modelPath() + "/versions/1/index.json", modelPath() + "/versions/1/nodes/1"}) {
+    for (const std::string& extra : {std::string(), std::string("Accept-Encoding: gzip\r\n")}) {
+      std::string get_request = "GET ";
+      get_request.append(target).append(" HTTP/1.1\r\nHost: x\r\n").append(extra).append("\r\n");
+      std::string head_request = "HEAD ";
+      head_request.append(target).append(" HTTP/1.1\r\nHost: x\r\n").append(extra).append("\r\n");
       std::string close = "GET /api/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
       std::string head_before = rawExchange(server_.port(), head_request + close);  // HEAD is not kept
       std::string first = rawExchange(server_.port(), get_request + close);
-      std::string second = rawExchange(server_.port(), get_request + get_request + close);
+      std::string second = rawExchange(server_.port(), std::string(get_request).append(get_request).append(close));
       std::string head_after = rawExchange(server_.port(), head_request + close);
       std::string health = rawExchange(server_.port(), close);
       ASSERT_NE(first.find("HTTP/1.1 200 OK\r\n"), std::string::npos) << first.substr(0, 300);
       ASSERT_GT(first.size(), health.size());
       std::string answer = first.substr(0, first.size() - health.size());
-      EXPECT_EQ(second, answer + answer + health) << target << " " << extra;
+      EXPECT_EQ(second, std::string(answer).append(answer).append(health)) << target << " " << extra;
       EXPECT_EQ(head_after, head_before) << target << " " << extra;
       EXPECT_EQ(head_after, answer.substr(0, answer.find("\r\n\r\n") + 4) + health);
     }

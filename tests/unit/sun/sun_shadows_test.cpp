@@ -120,7 +120,7 @@ TEST(SunShadows, southWallIsLitOnlyWhileTheSunIsOnItsSide) {
 struct Overhang {
   Mesh mesh;
   double scale, offset, h, r;
-  Overhang(double scale_, float offset_) : scale(scale_), offset(offset_), h(3 * scale_), r(4 * scale_) {
+  Overhang(double unit, float shift) : scale(unit), offset(shift), h(3 * unit), r(4 * unit) {
     testing::appendGrid(mesh, 60, 60, [&](double s, double t) {
       return Vec3f{float(offset + scale * (120 * s - 60)), float(offset + scale * (120 * t - 60)), float(offset)};
     });

@@ -194,6 +194,7 @@ class SunPipelineTest : public ::testing::Test {
 
 std::vector<std::string> stageNames(const std::vector<StageReport>& reports) {
   std::vector<std::string> names;
+  names.reserve(reports.size());
   for (const StageReport& r : reports) names.push_back(r.name);
   return names;
 }
