@@ -21,6 +21,7 @@ import re
 import shlex
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -38,6 +39,14 @@ def project_units(build_dir):
         if rel.split(os.sep)[0] in PROJECT_DIRS and path not in units:
             units[path] = e  # the fuzz targets recompile ingest sources: the first command wins
     return units
+
+
+def single_command_database(units, folder):
+    """A compile_commands.json with one command per unit: `clang-tidy -p` checks a file once for
+    every command that compiles it, and the fuzz targets recompile 20 ingest and server sources
+    (30 extra commands, the heaviest units among them)."""
+    with open(os.path.join(folder, "compile_commands.json"), "w", encoding="utf-8") as f:
+        json.dump(list(units.values()), f)
 
 
 def compiler_args(entry):
@@ -80,18 +89,23 @@ def check(path, entry, args, fingerprint):
     key = cache_key(path, entry, fingerprint)
     stamp = os.path.join(args.cache, key) if key else None
     if stamp and not args.no_cache and os.path.exists(stamp):
-        return path, True, True, ""
-    run = subprocess.run([args.clang_tidy, "-p", args.build_dir, "--quiet", path], cwd=ROOT,
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, check=False)
-    text = run.stdout.decode(errors="replace")
+        return path, True, True, "", 0.0
+    # Popen + wait4 rather than run(): the CPU seconds of this one clang-tidy process.
+    proc = subprocess.Popen([args.clang_tidy, "-p", args.database, "--quiet", path], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    text = proc.stdout.read().decode(errors="replace")
+    proc.stdout.close()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    cpu = usage.ru_utime + usage.ru_stime
     lines = [l for l in text.splitlines()
              if not l.endswith(" warnings generated.") and not l.endswith(" warning generated.")]
-    clean = run.returncode == 0 and not any(": warning: " in l or ": error: " in l for l in lines)
+    clean = proc.returncode == 0 and not any(": warning: " in l or ": error: " in l for l in lines)
     if clean and stamp:
         os.makedirs(args.cache, exist_ok=True)
         with open(stamp, "w", encoding="utf-8") as f:
             f.write(os.path.relpath(path, ROOT) + "\n")
-    return path, clean, False, "\n".join(lines)
+    return path, clean, False, "\n".join(lines), cpu
 
 
 def main():
@@ -102,6 +116,8 @@ def main():
     p.add_argument("--cache", default=os.environ.get("PATINA_LINT_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "patina-lint"))
     p.add_argument("--no-cache", action="store_true", help="check every unit (still records clean ones)")
+    p.add_argument("--slowest", type=int, default=0, metavar="N",
+                   help="list the N checked units that took the most CPU time")
     p.add_argument("files", nargs="*", help="only these sources (default: every project unit)")
     args = p.parse_args()
     args.build_dir = os.path.abspath(args.build_dir)
@@ -115,18 +131,25 @@ def main():
         fingerprint = version + b"\0" + f.read() + b"\0"
 
     start = time.monotonic()
-    failed, cached = [], 0
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+    failed, cached, costs = [], 0, {}
+    with tempfile.TemporaryDirectory(prefix="patina-tidy-") as database, \
+            concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        args.database = database
+        single_command_database(units, database)
         futures = [pool.submit(check, path, e, args, fingerprint) for path, e in sorted(units.items())]
         for fut in concurrent.futures.as_completed(futures):
-            path, clean, from_cache, text = fut.result()
+            path, clean, from_cache, text, cpu = fut.result()
             cached += from_cache
+            if not from_cache:
+                costs[os.path.relpath(path, ROOT)] = cpu
             if not clean:
                 failed.append(os.path.relpath(path, ROOT))
                 print(text, flush=True)
     print(f"clang-tidy: {len(units)} translation units, {cached} clean in the cache, "
           f"{len(units) - cached} checked, {len(failed)} with findings "
-          f"({time.monotonic() - start:.0f} s)")
+          f"({time.monotonic() - start:.0f} s, {sum(costs.values()):.0f} s of clang-tidy CPU)")
+    for rel, cpu in sorted(costs.items(), key=lambda kv: -kv[1])[:args.slowest]:
+        print(f"clang-tidy: {cpu:6.1f} s CPU  {rel}")
     for f in sorted(failed):
         print(f"clang-tidy: findings in {f}")
     return 1 if failed else 0

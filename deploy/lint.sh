@@ -2,15 +2,17 @@
 # The house style, checked: clang-format (.clang-format), clang-tidy (.clang-tidy) over every
 # project source in a build's compile_commands.json, eslint (web-client/eslint.config.js) over
 # web-client/src, tests/web, tests/e2e, tests/integration/*.js and tests/contract. Exits non-zero
-# on any finding. ctest runs it as the test `lint` (tests/CMakeLists.txt), so deploy/test.sh fails
-# when it fails.
+# on any finding. ctest runs the clang-format and eslint passes as the tests lint.clang-format and
+# lint.eslint (tests/CMakeLists.txt), so deploy/test.sh fails when they fail.
 #   deploy/lint.sh                     checks with build/compile_commands.json
 #   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
 #   deploy/lint.sh --fix-format        rewrites the C++ files in place instead of checking them
 #   deploy/lint.sh --only clang-format|clang-tidy|eslint   one of the three
-# clang-tidy takes ~15 s of CPU per translation unit (Boost.Beast and nlohmann/json headers), so
-# a clean result is remembered per preprocessed translation unit + flags + config in
-# $PATINA_LINT_CACHE (default ~/.cache/patina-lint): a rerun checks only what changed.
+# clang-tidy takes 1-26 s of CPU per translation unit (it matches its checks against the whole
+# AST, Boost.Beast's and nlohmann/json's included), each unit once even where the fuzz targets
+# compile it again; a clean result is remembered per preprocessed translation unit + flags +
+# config in $PATINA_LINT_CACHE (default ~/.cache/patina-lint): a rerun checks only what changed.
+# PATINA_LINT_JOBS (default 2) clang-tidy processes run at once.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -64,7 +66,7 @@ if ! wanted clang-tidy; then
 elif [ ! -f "$build_dir/compile_commands.json" ]; then
   echo "lint: $build_dir/compile_commands.json is missing (configure with cmake first)" >&2
   failed+=(clang-tidy)
-elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs"; then
+elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs" --slowest 5; then
   echo "lint: clang-tidy clean ($((SECONDS - t)) s)"
 else
   failed+=(clang-tidy)
