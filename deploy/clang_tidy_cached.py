@@ -25,18 +25,17 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-# Project sources only (the build folder holds none; third-party code is not in the tree).
-PROJECT_DIRS = ("protocol", "catalog", "bake-worker", "server", "tests")
-
-
 def project_units(build_dir):
+    """Every unit whose source is in the checkout and outside the build folder (third-party code
+    is not in the tree), so a new component (blobstore/) is checked without a list to extend."""
     with open(os.path.join(build_dir, "compile_commands.json"), encoding="utf-8") as f:
         entries = json.load(f)
     units = {}
     for e in entries:
         path = os.path.normpath(os.path.join(e["directory"], e["file"]))
         rel = os.path.relpath(path, ROOT)
-        if rel.split(os.sep)[0] in PROJECT_DIRS and path not in units:
+        in_build = os.path.commonpath([path, build_dir]) == build_dir
+        if not rel.startswith(".." + os.sep) and not in_build and path not in units:
             units[path] = e  # the fuzz targets recompile ingest sources: the first command wins
     return units
 

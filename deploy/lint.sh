@@ -45,7 +45,7 @@ wanted() { [ -z "$only" ] || [ "$only" = "$1" ]; }
 if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
   mapfile -t cxx < <(git ls-files -- '*.cpp' '*.h' '*.hpp' '*.cc')
 else  # an exported tree: the project's folders
-  mapfile -t cxx < <(find protocol catalog bake-worker server tests \( -name '*.cpp' -o -name '*.h' \) | sort)
+  mapfile -t cxx < <(find protocol catalog blobstore bake-worker server tests \( -name '*.cpp' -o -name '*.h' \) | sort)
 fi
 if ! wanted clang-format; then
   :
