@@ -59,6 +59,7 @@ class PublishCrashTest : public ::testing::Test {
                                      "50"};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     std::vector<std::string> env_strings;
@@ -67,6 +68,7 @@ class PublishCrashTest : public ::testing::Test {
     }
     if (!failpoint.empty()) env_strings.push_back("PATINA_FAILPOINT=" + failpoint);
     std::vector<char*> envp;
+    envp.reserve(env_strings.size() + 1);
     for (auto& e : env_strings) envp.push_back(e.data());
     envp.push_back(nullptr);
     pid_t pid = 0;

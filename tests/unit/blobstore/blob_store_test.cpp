@@ -59,6 +59,7 @@ TEST_F(BlobStoreTest, putOpenStatListAndRemove) {
 
   std::vector<std::string> keys;
   const std::vector<BlobInfo> listed = store.list("models/").value();
+  keys.reserve(listed.size());
   for (const BlobInfo& b : listed) keys.push_back(b.key);
   EXPECT_EQ(keys, (std::vector<std::string>{"models/3/j7-aa/chunks.pack", "models/3/j7-aa/index.json"}));
   EXPECT_EQ(store.list("models/3/j7-a").value().size(), 2u);  // a key prefix, not only a folder
