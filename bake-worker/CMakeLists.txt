@@ -55,6 +55,8 @@ set(patina_bake_sources
   src/color/camera_files.cpp
   src/color/color_correction.cpp
   src/stages/bake_color.cpp
+  # --- inspection (bakeDeviation: deviation maps) ---
+  src/stages/bake_deviation.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp
   src/cli_worker.cpp

@@ -1132,6 +1132,12 @@ components:
             shOcclusion: {type: object, description: "order, rays, bounces"}
             sun: {type: object, description: "latitude, longitude, date, timeZone, steps, northAzimuthDeg"}
             sky: {type: object, description: "probes or an analytic model"}
+            deviation:
+              type: object
+              description: >-
+                The deviation map: reference {model, version?}, maxDistance (model units), align
+                (none|icp). Queueing its bake answers 400 when the reference model or version does
+                not exist, 404 when the token may not read it (protocol/README.md "deviation").
     StoredFile:
       type: object
       required: [id, sha256, size]

@@ -20,10 +20,11 @@ namespace {
 constexpr const char* kBakeUsage =
     "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite\n"
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
-    "       [--threads N] [--cache DIR] [--quiet]\n"
+    "       [--threads N] [--cache DIR] [--reference REF] [--quiet]\n"
     "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"
     "               writes a patina-model/1 file\n"
-    "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed";
+    "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed\n"
+    "  --reference REF  the published version (folder or .sqlite) a deviation map measures against";
 
 bool parseInt(const std::string& text, int lo, int hi, int& out) {
   try {
@@ -40,10 +41,11 @@ bool parseInt(const std::string& text, int lo, int hi, int& out) {
 }  // namespace
 
 int runBakeCommand(const Args& args) {
-  const ParsedArgs a = parseArgs(args,
-                                 {"--mesh", "--scene", "--out", "--photos", "--cameras", "--position-bits",
-                                  "--normal-bits", "--draco-level", "--cell-triangles", "--threads", "--cache"},
-                                 {"--quiet"});
+  const ParsedArgs a =
+      parseArgs(args,
+                {"--mesh", "--scene", "--out", "--photos", "--cameras", "--position-bits", "--normal-bits",
+                 "--draco-level", "--cell-triangles", "--threads", "--cache", "--reference"},
+                {"--quiet"});
   auto usage = [](const std::string& why) {
     std::cerr << "patina-bake bake: " << why << "\n" << kBakeUsage << "\n";
     return kExitUsage;
@@ -77,6 +79,7 @@ int runBakeCommand(const Args& args) {
   inputs.mesh = a.values.at("--mesh");
   inputs.out = a.values.at("--out");
   if (a.values.count("--cache")) inputs.cache_dir = a.values.at("--cache");
+  if (a.values.count("--reference")) inputs.reference = a.values.at("--reference");
   if (a.values.count("--photos")) {
     inputs.photos_dir = a.values.at("--photos");
     inputs.cameras = a.values.at("--cameras");

@@ -1,7 +1,7 @@
 // The bake pipeline (DESIGN.md "The walk of one scan", step 2): a flat list of named stages
 // planned from the scene,
 //   ingest -> buildHierarchy -> [bakeColor] -> [bakeAmbientOcclusion] -> [bakeShOcclusion]
-//          -> [bakeSunShadows] -> [encodeSky] -> encodePatches -> publish,
+//          -> [bakeSunShadows] -> [bakeDeviation] -> [encodeSky] -> encodePatches -> publish,
 // run in that order over one shared BakeState. A stage in brackets runs only when the scene asks
 // for its effect. The same runBake() serves `patina-bake bake` (offline) and the worker loop.
 //
@@ -36,6 +36,9 @@ namespace patina::bake {
 struct BakeInputs {
   std::filesystem::path mesh;
   std::optional<std::filesystem::path> photos_dir, cameras;
+  // The reference version's patina-model/1 file of a deviation map (scene effects.deviation); the
+  // bake cache keys bakeDeviation on the scene's reference model and version, not on this file.
+  std::optional<std::filesystem::path> reference;
   protocol::Scene scene;
   std::filesystem::path out;  // the published model file (patina-model/1)
   // The bake cache (bake_cache.h): this model's folder of stage results from its last

@@ -49,6 +49,41 @@ json uploadJson(const UploadRef& upload) {
   return out;
 }
 
+bool isDigits(std::string_view text, std::size_t max_digits) {
+  if (text.empty() || text.size() > max_digits) return false;
+  for (char c : text) {
+    if (c < '0' || c > '9') return false;
+  }
+  return true;
+}
+
+// "models/<model>/<version>.sqlite": the only shape a version file has (catalog.h Version::path),
+// so a job cannot name a file outside DATA/models.
+bool isVersionFile(std::string_view file) {
+  constexpr std::string_view kPrefix = "models/", kSuffix = ".sqlite";
+  if (!file.starts_with(kPrefix) || !file.ends_with(kSuffix)) return false;
+  file.remove_prefix(kPrefix.size());
+  file.remove_suffix(kSuffix.size());
+  const std::size_t slash = file.find('/');
+  return slash != std::string_view::npos && isDigits(file.substr(0, slash), 19) && isDigits(file.substr(slash + 1), 10);
+}
+
+Status readReference(const json& value, const std::string& path, ReferenceVersion& out) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(jf::checkFields(value, path, {"model", "version", "file"}));
+  for (const char* name : {"model", "version", "file"}) PATINA_RETURN_IF_ERROR(jf::requireMember(value, path, name));
+  std::int64_t model = 0, version = 0;
+  PATINA_RETURN_IF_ERROR(jf::readInt(value["model"], jf::member(path, "model"), 1, INT64_MAX, model));
+  PATINA_RETURN_IF_ERROR(jf::readInt(value["version"], jf::member(path, "version"), 1, INT32_MAX, version));
+  PATINA_RETURN_IF_ERROR(jf::readString(value["file"], jf::member(path, "file"), out.file));
+  if (!isVersionFile(out.file)) {
+    return jf::typeError(jf::member(path, "file"), "a version file \"models/<model>/<version>.sqlite\"", value["file"]);
+  }
+  out.model = model;
+  out.version = static_cast<int>(version);
+  return Status::ok();
+}
+
 }  // namespace
 
 json JobInputs::toJson() const {
@@ -57,6 +92,8 @@ json JobInputs::toJson() const {
   if (!photos.empty()) out["photos"] = photos;
   if (cameras) out["cameras"] = uploadJson(*cameras);
   if (scene) out["scene"] = sceneToJson(*scene);
+  if (reference)
+    out["reference"] = {{"model", reference->model}, {"version", reference->version}, {"file", reference->file}};
   return out;
 }
 
@@ -64,7 +101,7 @@ std::string JobInputs::toJsonText() const { return toJson().dump(); }
 
 StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"mesh", "photos", "cameras", "scene"}));
+  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"mesh", "photos", "cameras", "scene", "reference"}));
   JobInputs inputs;
   if (document.contains("mesh")) {
     UploadRef mesh;
@@ -88,6 +125,11 @@ StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string&
     // The scene reader names its own paths ("scene.effects...").
     PATINA_ASSIGN_OR_RETURN(Scene scene, sceneFromJson(document["scene"]));
     inputs.scene = std::move(scene);
+  }
+  if (document.contains("reference")) {
+    ReferenceVersion reference;
+    PATINA_RETURN_IF_ERROR(readReference(document["reference"], jf::member(path, "reference"), reference));
+    inputs.reference = std::move(reference);
   }
   return inputs;
 }

@@ -294,11 +294,57 @@ Status readSky(const json& value, const std::string& path, SkyEffect& out) {
   return Status::ok();
 }
 
+// {"model": id, "version"?: v}: the reference of a deviation map.
+Status readDeviationReference(const json& value, const std::string& path, DeviationEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"model", "version"}, "field"));
+  auto model = value.find("model");
+  if (model == value.end()) return invalidArgument(child(path, "model") + ": missing (a model id)");
+  const std::string model_path = child(path, "model");
+  const std::string expectation = "a model id (an integer in [1, " + std::to_string(kMaxDeviationModelId) + "])";
+  // JSON integers only (a parsed document holds unsigned ones, a built one signed ones).
+  if (!model->is_number_integer()) return fieldError(model_path, expectation, *model);
+  const bool in_range = model->is_number_unsigned()
+                            ? model->get<std::uint64_t>() <= static_cast<std::uint64_t>(kMaxDeviationModelId)
+                            : model->get<std::int64_t>() <= kMaxDeviationModelId;
+  if (!in_range || model->get<std::int64_t>() < 1) return fieldError(model_path, expectation, *model);
+  out.reference_model = model->get<std::int64_t>();
+  if (auto it = value.find("version"); it != value.end() && !it->is_null()) {
+    int version = 0;
+    PATINA_RETURN_IF_ERROR(readInt(value, path, "version", 1, 1 << 30, version));
+    out.reference_version = version;
+  }
+  return Status::ok();
+}
+
+Status readDeviation(const json& value, const std::string& path, DeviationEffect& out) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"reference", "maxDistance", "align"}, "field"));
+  auto reference = value.find("reference");
+  if (reference == value.end()) {
+    return invalidArgument(child(path, "reference") + ": missing (an object {\"model\": id, \"version\"?: v})");
+  }
+  PATINA_RETURN_IF_ERROR(readDeviationReference(*reference, child(path, "reference"), out));
+  auto max_distance = value.find("maxDistance");
+  if (max_distance == value.end()) {
+    return invalidArgument(child(path, "maxDistance") + ": missing (a number > 0, in model units)");
+  }
+  const double d = max_distance->is_number() ? max_distance->get<double>() : 0.0;
+  if (!max_distance->is_number() || !std::isfinite(d) || d <= 0 || d > 1e12) {
+    return fieldError(child(path, "maxDistance"), "a number in (0, 1e12] (model units)", *max_distance);
+  }
+  out.max_distance = d;
+  std::string align = deviationAlignName(out.align);
+  PATINA_RETURN_IF_ERROR(readChoice(value, path, "align", {"none", "icp"}, align));
+  out.align = align == "icp" ? DeviationAlign::kIcp : DeviationAlign::kNone;
+  return Status::ok();
+}
+
 Status readEffects(const json& value, Scene& scene) {
   const std::string path = "scene.effects";
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
   PATINA_RETURN_IF_ERROR(
-      checkFields(value, path, {"color", "ambientOcclusion", "shOcclusion", "sun", "sky"}, "effect"));
+      checkFields(value, path, {"color", "ambientOcclusion", "shOcclusion", "sun", "sky", "deviation"}, "effect"));
   if (auto it = value.find("color"); it != value.end()) {
     PATINA_RETURN_IF_ERROR(readColor(*it, child(path, "color"), scene.color.emplace()));
   }
@@ -314,6 +360,9 @@ Status readEffects(const json& value, Scene& scene) {
   }
   if (auto it = value.find("sky"); it != value.end()) {
     PATINA_RETURN_IF_ERROR(readSky(*it, child(path, "sky"), scene.sky.emplace()));
+  }
+  if (auto it = value.find("deviation"); it != value.end()) {
+    PATINA_RETURN_IF_ERROR(readDeviation(*it, child(path, "deviation"), scene.deviation.emplace()));
   }
   return Status::ok();
 }
@@ -352,6 +401,8 @@ const char* colorMaskName(ColorMask mask) {
   }
   return "angle";
 }
+
+const char* deviationAlignName(DeviationAlign align) { return align == DeviationAlign::kIcp ? "icp" : "none"; }
 
 Scene scenePreset(SceneKind kind) {
   Scene scene;
@@ -485,6 +536,13 @@ json sceneToJson(const Scene& scene) {
   if (const auto& sky = scene.sky) {
     effects["sky"] = {{"probes", sky->probes.empty() ? json(nullptr) : json(sky->probes)},
                       {"or", {{"model", sky->model}, {"turbidity", sky->turbidity}}}};
+  }
+  if (const auto& deviation = scene.deviation) {
+    json reference = {{"model", deviation->reference_model}};
+    if (deviation->reference_version) reference["version"] = *deviation->reference_version;
+    effects["deviation"] = {{"reference", reference},
+                            {"maxDistance", deviation->max_distance},
+                            {"align", deviationAlignName(deviation->align)}};
   }
   return {
       {"version", scene.version}, {"kind", sceneKindName(scene.kind)}, {"units", scene.units}, {"effects", effects}};

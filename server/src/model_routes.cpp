@@ -98,6 +98,12 @@ Response bakeModel(RequestContext& ctx) {
     if (doc.contains("scene")) {
       auto scene = protocol::sceneFromJson(doc["scene"]);
       if (!scene.isOk()) return jsonError(scene.status());
+      // A reference that does not resolve leaves the stored scene as it was.
+      if (scene->deviation) {
+        protocol::DeviationEffect probe = *scene->deviation;
+        auto reference = resolveDeviationReference(ctx.server, probe);
+        if (!reference.isOk()) return jsonError(reference.status());
+      }
       Status st = ctx.server.catalog->setModelScene(model.id, protocol::sceneToJson(*scene).dump());
       if (!st.isOk()) return jsonError(st);
       PATINA_TRY_HTTP(model, ctx.server.catalog->model(model.id));

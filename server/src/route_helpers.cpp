@@ -109,12 +109,43 @@ protocol::JobInputs modelInputs(const catalog::Model& model) {
   return inputs.isOk() ? std::move(inputs).value() : protocol::JobInputs{};
 }
 
+StatusOr<protocol::ReferenceVersion> resolveDeviationReference(ServerContext& server,
+                                                               protocol::DeviationEffect& effect) {
+  const std::string path = "scene.effects.deviation.reference";
+  const std::string model_name = "model " + std::to_string(effect.reference_model);
+  auto model = server.catalog->model(effect.reference_model);
+  if (!model.isOk()) {
+    if (model.status().code() != protocol::StatusCode::kNotFound) return model.status();
+    return protocol::notFound(path + ".model: " + model_name + " not found");
+  }
+  if (!effect.reference_version && !model->current_version) {
+    return protocol::invalidArgument(path + ".model: " + model_name + " has no published version yet");
+  }
+  auto version = effect.reference_version ? server.catalog->versionByNumber(model->id, *effect.reference_version)
+                                          : server.catalog->version(*model->current_version);
+  if (!version.isOk() && effect.reference_version && version.status().code() == protocol::StatusCode::kNotFound) {
+    return protocol::notFound(path + ".version: " + model_name + " has no version " +
+                              std::to_string(*effect.reference_version));
+  }
+  if (!version.isOk()) return version.status();
+  if (version->state != "published") {
+    return protocol::notFound(path + ".version: version " + std::to_string(version->number) + " of " + model_name +
+                              " is " + version->state);
+  }
+  effect.reference_version = version->number;
+  return protocol::ReferenceVersion{model->id, version->number, version->path};
+}
+
 // Enqueues a bake of the model's current inputs and scene (protocol/job_inputs.h).
 StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model) {
   protocol::JobInputs inputs = modelInputs(model);
   if (!inputs.mesh) return protocol::failedPrecondition("model " + std::to_string(model.id) + " has no mesh yet");
   PATINA_ASSIGN_OR_RETURN(protocol::Scene scene,
                           protocol::sceneFromJson(json::parse(model.scene_json, nullptr, false)));
+  if (scene.deviation) {
+    PATINA_ASSIGN_OR_RETURN(protocol::ReferenceVersion reference, resolveDeviationReference(server, *scene.deviation));
+    inputs.reference = std::move(reference);
+  }
   inputs.scene = std::move(scene);
   return server.catalog->enqueueJob(model.id, inputs.toJsonText());
 }

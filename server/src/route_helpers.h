@@ -65,6 +65,14 @@ std::string versionBase(std::int64_t model_id, int number);
 std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id);
 // Enqueues a bake of the model's current inputs and scene (409 when it has no mesh yet).
 protocol::StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& model);
+// The deviation map's reference (scene.h DeviationEffect), resolved when a bake is queued: the
+// model and the version must exist and be published (404 "scene.effects.deviation.reference.
+// version: model 3 has no version 7"; 400 for a model never baked). `effect` then names the
+// version number it resolved, so the job's scene (and bakeDeviation's bake cache key) says which
+// version was measured against. Every route that queues a bake needs a staff token, and staff
+// read every model, so a private reference is never refused here.
+protocol::StatusOr<protocol::ReferenceVersion> resolveDeviationReference(ServerContext& server,
+                                                                         protocol::DeviationEffect& effect);
 // The model's uploaded inputs (catalog models.inputs_json); empty when none or unreadable.
 protocol::JobInputs modelInputs(const catalog::Model& model);
 

@@ -43,3 +43,11 @@ target_compile_definitions(sun_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOURC
 patina_set_warnings(sun_bench)
 set_target_properties(sun_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end sun and sky ---
+
+# --- deviation maps (issue 15 item 2): tests/bench/deviation_bench.cpp ---
+add_executable(deviation_bench deviation_bench.cpp)
+target_link_libraries(deviation_bench PRIVATE patina_bake_lib)
+target_compile_definitions(deviation_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+patina_set_warnings(deviation_bench)
+set_target_properties(deviation_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end deviation maps ---

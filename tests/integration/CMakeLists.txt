@@ -84,3 +84,12 @@ patina_add_gtest(NAME publish_crash_test
   LABELS integration pipeline
   TIMEOUT 180)
 add_dependencies(publish_crash_test patina-server patina-bake)
+
+# Issue 15 item 2: a deviation reference resolved (or refused, naming it) when the bake is queued,
+# and measured by a real worker against the reference version's file.
+patina_add_gtest(NAME deviation_integration_test
+  SOURCES deviation_integration_test.cpp
+  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LABELS integration server deviation
+  TIMEOUT 180)
+add_dependencies(deviation_integration_test patina-server patina-bake)

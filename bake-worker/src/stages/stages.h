@@ -49,4 +49,11 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context);
 // Uploaded probes are refused (kUnsupported naming scene.effects.sky.probes). Scene: sky.
 nlohmann::json encodeSky(BakeState& state, const StageContext& context);
 
+// --- inspection (issue 15) ---
+
+// bakeDeviation: per-vertex signed distance of every node's vertices to the reference version's
+// full-resolution surface (inputs->reference), optionally after ICP registration -> the
+// `deviation` attribute (int16 + scale, "no match" beyond maxDistance). Scene: deviation.
+nlohmann::json bakeDeviation(BakeState& state, const StageContext& context);
+
 }  // namespace patina::bake

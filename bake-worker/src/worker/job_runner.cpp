@@ -234,6 +234,8 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     prepared.inputs.cameras = cameras;
     prepared.inputs.cameras_sha256 = inputs.cameras->sha256;
   }
+  // The deviation map's reference version, resolved by the server (protocol/job_inputs.h).
+  if (inputs.reference) prepared.inputs.reference = fs::absolute(options.data_dir / inputs.reference->file);
   return prepared;
 }
 

@@ -54,7 +54,8 @@ TEST(JobInputs, rejectsMalformedDocumentsNamingThePath) {
   auto message = [](const std::string& text) { return JobInputs::parse(text).status().message(); };
   EXPECT_EQ(message("nope"), "inputs: not valid JSON");
   EXPECT_EQ(message("[]"), "inputs: must be an object, got []");
-  EXPECT_EQ(message("{\"meshes\":{}}"), "inputs.meshes: unknown field (expected one of mesh, photos, cameras, scene)");
+  EXPECT_EQ(message("{\"meshes\":{}}"),
+            "inputs.meshes: unknown field (expected one of mesh, photos, cameras, scene, reference)");
   EXPECT_EQ(message("{\"mesh\":{\"sha256\":\"abc\"}}"),
             "inputs.mesh.sha256: must be a SHA-256 (64 lower-case hex digits), got \"abc\"");
   EXPECT_EQ(message("{\"mesh\":{\"filename\":\"a.ply\"}}"), "inputs.mesh.sha256: missing");
@@ -68,6 +69,33 @@ TEST(JobInputs, rejectsMalformedDocumentsNamingThePath) {
   EXPECT_EQ(message("{\"scene\":{\"kind\":\"moon\"}}"),
             JobInputs::fromJson({{"scene", {{"kind", "moon"}}}}).status().message());
   EXPECT_EQ(JobInputs::parse("{\"scene\":{\"version\":2}}").status().code(), StatusCode::kUnsupported);
+}
+
+TEST(JobInputs, referenceRoundTrips) {
+  const json doc = {{"mesh", {{"sha256", kSha}}},
+                    {"reference", {{"model", 3}, {"version", 2}, {"file", "models/3/2.sqlite"}}}};
+  auto inputs = JobInputs::fromJson(doc);
+  ASSERT_TRUE(inputs.isOk()) << inputs.status().toString();
+  ASSERT_TRUE(inputs->reference.has_value());
+  EXPECT_EQ(*inputs->reference, (ReferenceVersion{3, 2, "models/3/2.sqlite"}));
+  EXPECT_EQ(inputs->toJson(), doc);
+}
+
+TEST(JobInputs, referenceFileMustBeAVersionFile) {
+  auto message = [](const json& reference) {
+    return JobInputs::fromJson({{"reference", reference}}).status().message();
+  };
+  EXPECT_EQ(message({{"model", 3}, {"version", 2}}), "inputs.reference.file: missing");
+  EXPECT_EQ(message({{"model", 0}, {"version", 2}, {"file", "models/3/2.sqlite"}}),
+            "inputs.reference.model: must be an integer in [1, 9223372036854775807], got 0");
+  EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "models/../../etc/2.sqlite"}}),
+            "inputs.reference.file: must be a version file \"models/<model>/<version>.sqlite\", got "
+            "\"models/../../etc/2.sqlite\"");
+  EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "/models/3/2.sqlite"}}),
+            "inputs.reference.file: must be a version file \"models/<model>/<version>.sqlite\", got "
+            "\"/models/3/2.sqlite\"");
+  EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "models/3/2.sqlite"}, {"sha256", kSha}}),
+            "inputs.reference.sha256: unknown field (expected one of model, version, file)");
 }
 
 }  // namespace

@@ -188,7 +188,7 @@ TEST(Scene, rejectsUnknownKindAndUnits) {
 TEST(Scene, rejectsUnknownEffect) {
   EXPECT_EQ(rejection(withEffect(R"("caustics":{})")),
             "scene.effects.caustics: unknown effect (expected one of color, ambientOcclusion, "
-            "shOcclusion, sun, sky)");
+            "shOcclusion, sun, sky, deviation)");
 }
 
 TEST(Scene, rejectsUnknownFieldInsideAnEffect) {
@@ -401,6 +401,59 @@ TEST(Scene, calendarDateAndUtcOffsetHelpers) {
   EXPECT_EQ(parseUtcOffsetMinutes("+14:00"), 840);
   EXPECT_EQ(parseUtcOffsetMinutes("-12:00"), -720);
   EXPECT_FALSE(parseUtcOffsetMinutes("+14:01"));
+}
+
+TEST(Scene, deviationParsesWithDefaultsAndRoundTrips) {
+  Scene s = parsed(withEffect(R"("deviation":{"reference":{"model":7},"maxDistance":2.5})"));
+  ASSERT_TRUE(s.deviation.has_value());
+  EXPECT_EQ(s.deviation->reference_model, 7);
+  EXPECT_FALSE(s.deviation->reference_version.has_value());
+  EXPECT_EQ(s.deviation->max_distance, 2.5);
+  EXPECT_EQ(s.deviation->align, DeviationAlign::kNone);
+  EXPECT_FALSE(s.ambient_occlusion.has_value());
+  EXPECT_EQ(sceneToJson(s)["effects"]["deviation"],
+            json::parse(R"({"reference":{"model":7},"maxDistance":2.5,"align":"none"})"));
+  Scene icp = parsed(withEffect(R"("deviation":{"reference":{"model":7,"version":3},"maxDistance":1,"align":"icp"})"));
+  EXPECT_EQ(icp.deviation->reference_version, 3);
+  EXPECT_EQ(icp.deviation->align, DeviationAlign::kIcp);
+  StatusOr<Scene> again = sceneFromJson(sceneToJson(icp));
+  ASSERT_TRUE(again.isOk()) << again.status().toString();
+  EXPECT_EQ(*again, icp);
+}
+
+TEST(Scene, presetsHaveNoDeviation) {
+  EXPECT_FALSE(parsed(R"({"kind":"object"})").deviation.has_value());
+  EXPECT_FALSE(parsed(R"({"kind":"site"})").deviation.has_value());
+  EXPECT_FALSE(sceneToJson(parsed(R"({"kind":"print"})"))["effects"].contains("deviation"));
+}
+
+TEST(Scene, deviationRejectionsNameTheJsonPath) {
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"maxDistance":1})")),
+            R"(scene.effects.deviation.reference: missing (an object {"model": id, "version"?: v}))");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{},"maxDistance":1})")),
+            "scene.effects.deviation.reference.model: missing (a model id)");
+  EXPECT_EQ(
+      rejection(withEffect(R"("deviation":{"reference":{"model":"7"},"maxDistance":1})")),
+      R"(scene.effects.deviation.reference.model: must be a model id (an integer in [1, 9007199254740991]), got "7")");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":0},"maxDistance":1})")),
+            "scene.effects.deviation.reference.model: must be a model id (an integer in [1, 9007199254740991]), got 0");
+  EXPECT_EQ(
+      rejection(withEffect(R"("deviation":{"reference":{"model":-3},"maxDistance":1})")),
+      "scene.effects.deviation.reference.model: must be a model id (an integer in [1, 9007199254740991]), got -3");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1,"version":0},"maxDistance":1})")),
+            "scene.effects.deviation.reference.version: must be an integer in [1, 1073741824], got 0");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1,"v":2},"maxDistance":1})")),
+            "scene.effects.deviation.reference.v: unknown field (expected one of model, version)");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1}})")),
+            "scene.effects.deviation.maxDistance: missing (a number > 0, in model units)");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1},"maxDistance":0})")),
+            "scene.effects.deviation.maxDistance: must be a number in (0, 1e12] (model units), got 0");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1},"maxDistance":"1"})")),
+            R"(scene.effects.deviation.maxDistance: must be a number in (0, 1e12] (model units), got "1")");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1},"maxDistance":1,"align":"rigid"})")),
+            R"(scene.effects.deviation.align: must be one of "none", "icp", got "rigid")");
+  EXPECT_EQ(rejection(withEffect(R"("deviation":{"reference":{"model":1},"maxDistance":1,"scale":2})")),
+            "scene.effects.deviation.scale: unknown field (expected one of reference, maxDistance, align)");
 }
 
 }  // namespace

@@ -3,7 +3,7 @@
 // patches, so a node draws only the patches whose child is not selected. The shader is built
 // from the attributes the index declares (ShaderVariant.js).
 import * as THREE from 'three';
-import { buildShaderVariant, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
+import { buildShaderVariant, kNoMatchColor, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
 
 const kMeasuredChunks = 4096;
 
@@ -33,6 +33,14 @@ export class ModelRenderer {
       this.uniforms.uShowNoData = { value: true };
     }
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
+    if (this.features.deviation) {
+      const deviation = this.encodings_.get('deviation');
+      this.uniforms.uDeviationScale = { value: deviation.scale };
+      // the ramp spans ±maxDistance unless the viewer narrows it (DeviationLegend)
+      this.uniforms.uDeviationRange = { value: deviation.maxDistance };
+      this.uniforms.uNoMatchColor = { value: new THREE.Color(...kNoMatchColor) };
+      this.uniforms.uShowDeviation = { value: true };
+    }
     if (this.features.sh) {
       if (!this.features.sky) this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh) };
       this.uniforms.uShScale = { value: (sh.scale ?? 1) / Math.PI };
@@ -221,6 +229,35 @@ export class ModelRenderer {
 
   mesh(id) {
     return this.meshes_.get(id);
+  }
+
+  /**
+   * The deviation (model units) at a three.js intersection with one of this renderer's meshes:
+   * the face's values interpolated at the hit; 'noMatch' when the nearest corner has no match;
+   * null without a deviation attribute or face.
+   */
+  deviationAt(hit) {
+    const attribute = hit?.object?.geometry?.getAttribute('deviation');
+    if (!this.features.deviation || !attribute || !hit.face) return null;
+    const { noMatch = -32768, scale } = this.encodings_.get('deviation');
+    const corners = [hit.face.a, hit.face.b, hit.face.c];
+    const position = hit.object.geometry.getAttribute('position');
+    const local = hit.object.worldToLocal(hit.point.clone());
+    const points = corners.map((i) => new THREE.Vector3().fromBufferAttribute(position, i));
+    const weights = new THREE.Vector3();
+    THREE.Triangle.getBarycoord(local, points[0], points[1], points[2], weights);
+    const w = weights.toArray();
+    const nearest = w.indexOf(Math.max(...w));
+    const q = corners.map((i) => attribute.getX(i));
+    if (q[nearest] === noMatch) return 'noMatch';
+    let sum = 0;
+    let total = 0;
+    for (let k = 0; k < 3; ++k) {
+      if (q[k] === noMatch) continue;
+      sum += w[k] * q[k] * scale;
+      total += w[k];
+    }
+    return total > 0 ? sum / total : 'noMatch';
   }
 
   visibleMeshes() {

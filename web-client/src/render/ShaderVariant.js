@@ -1,6 +1,7 @@
 // GLSL (WebGL2 / GLSL ES 3.00, as three.js ShaderMaterial with glslVersion GLSL3) for exactly the
 // attributes a model has: positions and normals always; per-vertex colour with its coverage,
-// ambient occlusion and SH transfer only when the index lists them — no attribute, no code.
+// ambient occlusion, SH transfer and the deviation map only when the index lists them — no
+// attribute, no code.
 // Pure string building, so the Node tests check what each variant contains.
 //
 // Shading (thesis ch. 6.2 hybrid for objects): a static diffuse field (ambient x AO, or the SH
@@ -17,6 +18,7 @@ export function featuresOf(attributes, { sky = null } = {}) {
   const color = byName.get('color');
   const sh = byName.get('sh');
   const sunmask = byName.get('sunmask');
+  const deviation = byName.get('deviation');
   return {
     normal: byName.has('normal'),
     color: Boolean(color),
@@ -28,7 +30,55 @@ export function featuresOf(attributes, { sky = null } = {}) {
     sh: sh ? sh.components : 0,
     sun: sunmask ? sunmask.components : 0,
     sky: Boolean(sky),
+    // a deviation entry without a usable scale and range is not shaded (nothing to map it to)
+    deviation: Boolean(deviation && deviation.scale > 0 && deviation.maxDistance > 0),
   };
+}
+
+/**
+ * The deviation map's diverging ramp (ColorBrewer RdBu, 5 classes, sRGB 0..1): t = deviation /
+ * range in [-1, 1], blue below the reference, white on it, red above. The legend draws the same
+ * stops (DeviationLegend.js). "No match" is none of these: kNoMatchColor.
+ */
+export const kDeviationRamp = [
+  { t: -1, rgb: [0.129, 0.4, 0.675] },
+  { t: -0.5, rgb: [0.573, 0.773, 0.871] },
+  { t: 0, rgb: [0.969, 0.969, 0.969] },
+  { t: 0.5, rgb: [0.957, 0.647, 0.51] },
+  { t: 1, rgb: [0.698, 0.094, 0.169] },
+];
+/** sRGB of a vertex with no reference point within maxDistance (mustard: outside the ramp). */
+export const kNoMatchColor = [0.85, 0.72, 0.1];
+
+/** The ramp's sRGB at t (clamped to [-1, 1]), as the shader computes it. */
+export function deviationRamp(t) {
+  const x = Math.min(1, Math.max(-1, t));
+  if (x === kDeviationRamp[0].t) return kDeviationRamp[0].rgb.slice();
+  for (let i = 1; i < kDeviationRamp.length; ++i) {
+    const a = kDeviationRamp[i - 1];
+    const b = kDeviationRamp[i];
+    if (x === b.t) return b.rgb.slice();
+    if (x < b.t) {
+      const u = (x - a.t) / (b.t - a.t);
+      return a.rgb.map((c, k) => c + (b.rgb[k] - c) * u);
+    }
+  }
+  return kDeviationRamp[kDeviationRamp.length - 1].rgb.slice();
+}
+
+const glslVec3 = (rgb) => `vec3(${rgb.map((c) => c.toFixed(3)).join(', ')})`;
+
+// GLSL of deviationRamp: piecewise-linear between the stops.
+function glslDeviationRamp() {
+  const lines = ['vec3 deviationRamp(float t) {', '  float x = clamp(t, -1.0, 1.0);'];
+  for (let i = 1; i < kDeviationRamp.length; ++i) {
+    const a = kDeviationRamp[i - 1];
+    const b = kDeviationRamp[i];
+    const mix = `mix(${glslVec3(a.rgb)}, ${glslVec3(b.rgb)}, (x - (${a.t.toFixed(1)})) / ${(b.t - a.t).toFixed(1)})`;
+    lines.push(i < kDeviationRamp.length - 1 ? `  if (x <= ${b.t.toFixed(1)}) return ${mix};` : `  return ${mix};`);
+  }
+  lines.push('}');
+  return lines;
 }
 
 /** The integer vertex attributes the shader declares for the sunmask words (uvec4 slices). */
@@ -123,6 +173,16 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     fsDecl.push('in float vSunLit;', 'uniform vec3 uSunDirection;', 'uniform float uSunLight;');
   }
   if (f.sky) fsDecl.push('uniform float uSiteScale;');
+  const fsFunctions = [];
+  if (f.deviation) {
+    // q = -32768: no match (protocol/README.md "deviation"); interpolating it into a neighbour's
+    // value would invent distances, so it travels as its own flag
+    vsDecl.push('in float deviation;', 'uniform float uDeviationScale;', 'out float vDeviation;', 'out float vNoMatch;');
+    vsBody.push('vNoMatch = deviation < -32767.5 ? 1.0 : 0.0;');
+    vsBody.push('vDeviation = deviation < -32767.5 ? 0.0 : deviation * uDeviationScale;');
+    fsDecl.push('in float vDeviation;', 'in float vNoMatch;', 'uniform float uDeviationRange;', 'uniform vec3 uNoMatchColor;', 'uniform bool uShowDeviation;');
+    fsFunctions.push(...glslDeviationRamp());
+  }
   const vertexShader = [
     ...defines,
     'uniform mat4 modelViewMatrix;', 'uniform mat4 projectionMatrix;', 'uniform mat3 normalMatrix;',
@@ -151,6 +211,7 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     'in vec3 vNormal;', 'in vec3 vViewPosition;',
     ...fsDecl,
     'out vec4 fragColor;',
+    ...fsFunctions,
     'void main() {',
     f.normal
       ? '  vec3 n = normalize(vNormal);'
@@ -164,6 +225,10 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
     // no data: never shown as colour — the tint, or neutral grey with the tint off
     f.coverage ? '  if (vColor.a < 0.5 / 255.0) albedo = uShowNoData ? uNoDataTint : vec3(0.8);' : '',
+    // the deviation map replaces the albedo (lit as the surface is); no match in its own colour
+    f.deviation
+      ? '  if (uShowDeviation) albedo = pow(vNoMatch > 0.5 ? uNoMatchColor : deviationRamp(vDeviation / uDeviationRange), vec3(2.2));'
+      : '',
     '  vec3 rgb;',
     '  if (uTerm == 1) rgb = vec3(pow(occlusion, uGamma));', // shown as its value: grey level = occlusion
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',

@@ -10,6 +10,7 @@ import { ChunkSource } from '../core/ChunkSource.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
 import { ApiClient } from './ApiClient.js';
+import { DeviationLegend } from './DeviationLegend.js';
 import { HotSpots } from './HotSpots.js';
 import { LightControl } from './LightControl.js';
 import { MiniView } from './MiniView.js';
@@ -344,6 +345,7 @@ export class Viewer {
       this.streaming.selector.targetError = Number(e.target.value);
       this.invalidate();
     };
+    if (f.deviation) this.setupDeviation_();
     const place = $('.place');
     place.hidden = !this.api.token || !this.modelId;
     place.onclick = () => {
@@ -382,6 +384,32 @@ export class Viewer {
         action();
         this.invalidate();
       }
+    });
+  }
+
+  // The deviation map's legend and the value under the cursor (one pick per animation frame).
+  setupDeviation_() {
+    const holder = document.createElement('div');
+    this.root.append(holder);
+    this.deviationLegend = new DeviationLegend(holder, this.index.attribute('deviation'), {
+      onToggle: (show) => {
+        this.modelRenderer.uniforms.uShowDeviation.value = show;
+        this.invalidate();
+      },
+    });
+    let pointer = null;
+    this.canvas.addEventListener('pointermove', (e) => {
+      const pending = pointer !== null;
+      pointer = { x: e.clientX, y: e.clientY };
+      if (pending) return;
+      requestAnimationFrame(() => {
+        const rect = this.canvas.getBoundingClientRect();
+        const ray = new THREE.Raycaster();
+        ray.setFromCamera(new THREE.Vector2(((pointer.x - rect.left) / rect.width) * 2 - 1, -((pointer.y - rect.top) / rect.height) * 2 + 1), this.camera);
+        const hit = ray.intersectObjects(this.modelRenderer.visibleMeshes(), false)[0];
+        this.deviationLegend.show(hit ? this.modelRenderer.deviationAt(hit) : null);
+        pointer = null;
+      });
     });
   }
 

@@ -6,7 +6,12 @@
 //   {"mesh":    {"sha256": "<64 hex>", "size": 1234, "filename": "igea.ply"},
 //    "photos":  {"IMG_0001.jpg": "<64 hex>", ...},
 //    "cameras": {"sha256": "<64 hex>", "filename": "cameras.json"},
-//    "scene":   { the canonical scene document (scene.h) }}
+//    "scene":   { the canonical scene document (scene.h) },
+//    "reference": {"model": 3, "version": 2, "file": "models/3/2.sqlite"}}
+//
+// `reference` is written only into a job whose scene has effects.deviation: the server resolves
+// the scene's reference (model, version or the current one) when it queues the bake, checks the
+// token may read it, and names the version's patina-model/1 file relative to DATA.
 //
 // Hashes name files in DATA/uploads/. fromJson is safe for untrusted input: it rejects unknown
 // fields and malformed members with messages naming the JSON path
@@ -33,11 +38,20 @@ struct UploadRef {
   std::optional<std::string> filename;  // the client's file name (may be empty); the worker sanitises it
 };
 
+// The published version a deviation map measures against (scene.h DeviationEffect), resolved.
+struct ReferenceVersion {
+  std::int64_t model = 0;  // >= 1
+  int version = 0;         // the version number, >= 1
+  std::string file;        // relative to DATA: "models/<digits>/<digits>.sqlite", nothing else
+  friend bool operator==(const ReferenceVersion&, const ReferenceVersion&) = default;
+};
+
 struct JobInputs {
   std::optional<UploadRef> mesh;
   std::map<std::string, std::string> photos;  // photo name -> sha256
   std::optional<UploadRef> cameras;
-  std::optional<Scene> scene;  // present in a job's inputs, absent in a model's
+  std::optional<Scene> scene;                 // present in a job's inputs, absent in a model's
+  std::optional<ReferenceVersion> reference;  // a job whose scene has effects.deviation
 
   // Keys sorted, `scene` as sceneToJson writes it; absent members are omitted.
   nlohmann::json toJson() const;

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <string>
@@ -94,6 +95,20 @@ struct SkyEffect {
   friend bool operator==(const SkyEffect&, const SkyEffect&) = default;
 };
 
+// The deviation map (DESIGN.md "Inspection tools"): per-vertex signed distance to another
+// published model's full-resolution surface. The reference names a catalog model and, optionally,
+// one of its version numbers; the server resolves an absent version to the model's current one
+// when it queues the bake, and writes it into the job's scene, so a job's scene always names one.
+enum class DeviationAlign { kNone, kIcp };
+inline constexpr std::int64_t kMaxDeviationModelId = (std::int64_t{1} << 53) - 1;  // exact in JSON
+struct DeviationEffect {
+  std::int64_t reference_model = 0;      // a catalog model id, in [1, kMaxDeviationModelId]
+  std::optional<int> reference_version;  // its version number, >= 1; absent: the current one
+  double max_distance = 0;               // model units, > 0: beyond it a vertex has "no match"
+  DeviationAlign align = DeviationAlign::kNone;
+  friend bool operator==(const DeviationEffect&, const DeviationEffect&) = default;
+};
+
 struct Scene {
   int version = kSceneVersion;
   SceneKind kind = SceneKind::kObject;
@@ -103,6 +118,7 @@ struct Scene {
   std::optional<ShOcclusionEffect> sh_occlusion;
   std::optional<SunEffect> sun;
   std::optional<SkyEffect> sky;
+  std::optional<DeviationEffect> deviation;  // never in a preset
   friend bool operator==(const Scene&, const Scene&) = default;
 };
 
@@ -126,6 +142,7 @@ Scene scenePreset(SceneKind kind);
 
 const char* sceneKindName(SceneKind kind);
 const char* colorMaskName(ColorMask mask);
+const char* deviationAlignName(DeviationAlign align);
 
 // Helpers for the sun bake, over strings already validated by parseScene (nullopt otherwise).
 struct CalendarDate {
