@@ -57,15 +57,29 @@ bool isDigits(std::string_view text, std::size_t max_digits) {
   return true;
 }
 
-// "models/<model>/<version>.sqlite": the only shape a version file has (catalog.h Version::path),
-// so a job cannot name a file outside DATA/models.
+// "models/<model>/<path>": where a version's files live (catalog.h Version::path, relative to
+// DATA), with no "." or ".." segment and only file-name characters, so a job cannot name a file
+// outside DATA/models/<model>/.
 bool isVersionFile(std::string_view file) {
-  constexpr std::string_view kPrefix = "models/", kSuffix = ".sqlite";
-  if (!file.starts_with(kPrefix) || !file.ends_with(kSuffix)) return false;
+  constexpr std::string_view kPrefix = "models/";
+  if (!file.starts_with(kPrefix) || file.size() > 300) return false;
   file.remove_prefix(kPrefix.size());
-  file.remove_suffix(kSuffix.size());
   const std::size_t slash = file.find('/');
-  return slash != std::string_view::npos && isDigits(file.substr(0, slash), 19) && isDigits(file.substr(slash + 1), 10);
+  if (slash == std::string_view::npos || !isDigits(file.substr(0, slash), 19)) return false;
+  std::string_view rest = file.substr(slash + 1);
+  if (rest.empty()) return false;
+  while (!rest.empty()) {
+    const std::size_t end = rest.find('/');
+    const std::string_view segment = rest.substr(0, end);
+    if (segment.empty() || segment == "." || segment == "..") return false;
+    for (char c : segment) {
+      const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                      c == '-' || c == '_';
+      if (!ok) return false;
+    }
+    rest = end == std::string_view::npos ? std::string_view() : rest.substr(end + 1);
+  }
+  return true;
 }
 
 Status readReference(const json& value, const std::string& path, ReferenceVersion& out) {
@@ -77,7 +91,7 @@ Status readReference(const json& value, const std::string& path, ReferenceVersio
   PATINA_RETURN_IF_ERROR(jf::readInt(value["version"], jf::member(path, "version"), 1, INT32_MAX, version));
   PATINA_RETURN_IF_ERROR(jf::readString(value["file"], jf::member(path, "file"), out.file));
   if (!isVersionFile(out.file)) {
-    return jf::typeError(jf::member(path, "file"), "a version file \"models/<model>/<version>.sqlite\"", value["file"]);
+    return jf::typeError(jf::member(path, "file"), "a version file under \"models/<model>/\"", value["file"]);
   }
   out.model = model;
   out.version = static_cast<int>(version);

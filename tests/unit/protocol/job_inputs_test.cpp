@@ -89,11 +89,16 @@ TEST(JobInputs, referenceFileMustBeAVersionFile) {
   EXPECT_EQ(message({{"model", 0}, {"version", 2}, {"file", "models/3/2.sqlite"}}),
             "inputs.reference.model: must be an integer in [1, 9223372036854775807], got 0");
   EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "models/../../etc/2.sqlite"}}),
-            "inputs.reference.file: must be a version file \"models/<model>/<version>.sqlite\", got "
+            "inputs.reference.file: must be a version file under \"models/<model>/\", got "
             "\"models/../../etc/2.sqlite\"");
   EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "/models/3/2.sqlite"}}),
-            "inputs.reference.file: must be a version file \"models/<model>/<version>.sqlite\", got "
+            "inputs.reference.file: must be a version file under \"models/<model>/\", got "
             "\"/models/3/2.sqlite\"");
+  EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "models/3/2/../../../x"}}),
+            "inputs.reference.file: must be a version file under \"models/<model>/\", got "
+            "\"models/3/2/../../../x\"");
+  EXPECT_TRUE(
+      JobInputs::fromJson({{"reference", {{"model", 3}, {"version", 2}, {"file", "models/3/2/index.json"}}}}).isOk());
   EXPECT_EQ(message({{"model", 3}, {"version", 2}, {"file", "models/3/2.sqlite"}, {"sha256", kSha}}),
             "inputs.reference.sha256: unknown field (expected one of model, version, file)");
 }

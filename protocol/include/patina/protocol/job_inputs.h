@@ -42,7 +42,7 @@ struct UploadRef {
 struct ReferenceVersion {
   std::int64_t model = 0;  // >= 1
   int version = 0;         // the version number, >= 1
-  std::string file;        // relative to DATA: "models/<digits>/<digits>.sqlite", nothing else
+  std::string file;        // relative to DATA, under "models/<model>/" (no "." or ".." segments)
   friend bool operator==(const ReferenceVersion&, const ReferenceVersion&) = default;
 };
 
