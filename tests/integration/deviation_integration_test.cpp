@@ -95,8 +95,9 @@ TEST(DeviationIntegrationTest, referencesAreResolvedWhenTheBakeIsQueuedAndMeasur
   auto inputs = patina::protocol::JobInputs::parse(record->inputs_json);
   ASSERT_TRUE(inputs.isOk()) << inputs.status().message();
   ASSERT_TRUE(inputs->reference.has_value());
-  EXPECT_EQ(*inputs->reference,
-            (patina::protocol::ReferenceVersion{before, 1, "models/" + std::to_string(before) + "/1.sqlite"}));
+  auto reference_version = (*catalog)->versionByNumber(before, 1);
+  ASSERT_TRUE(reference_version.isOk());
+  EXPECT_EQ(*inputs->reference, (patina::protocol::ReferenceVersion{before, 1, reference_version->path}));
   EXPECT_EQ(inputs->scene->deviation->reference_version, 1);
 
   auto served = httpRequest(server.port(), http::verb::get, "/api/models/" + std::to_string(after), "", auth);
