@@ -18,6 +18,7 @@ packages=(
   libopenimageio-dev openimageio-tools
   libmeshoptimizer-dev
   libsqlite3-dev sqlite3
+  libpq-dev postgresql-15                        # PostgreSQL catalog (libpq) and the server its tests start
   libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium

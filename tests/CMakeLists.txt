@@ -1,8 +1,8 @@
 # Test areas. Each area's folder lists its own targets (patina_add_gtest / patina_add_fuzzer /
 # add_test); an area appears here once it exists.
 foreach(area
-    unit/protocol unit/blobstore unit/catalog unit/ingest unit/pipeline unit/hierarchy unit/lighting unit/server unit/color unit/sun
-    unit/deviation
+    support unit/protocol unit/blobstore unit/catalog unit/ingest unit/pipeline unit/hierarchy unit/lighting unit/server unit/color
+    unit/sun unit/deviation
     hard-cases integration fuzz e2e web bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})

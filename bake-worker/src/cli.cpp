@@ -48,7 +48,8 @@ const std::vector<Command> kCommands = {
      runGeneratePhotosCommand},
     {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite [--cache DIR]",
      runBakeCommand},
-    {"worker", "worker --data DIR [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
+    {"worker",
+     "worker --data DIR [--catalog URL] [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
      runWorkerCommand},
 };
 

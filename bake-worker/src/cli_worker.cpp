@@ -44,6 +44,8 @@ int runWorkerCommand(const Args& args) {
     std::string v;
     if (a == "--data" && value(v)) {
       options.data_dir = v;
+    } else if (a == "--catalog" && value(v)) {
+      options.catalog_url = v;
     } else if (a == "--worker-id" && value(v)) {
       options.worker_id = v;
     } else if ((a == "--lease-ms" && value(v) && parseInt(v, options.lease_ms)) ||
@@ -63,7 +65,7 @@ int runWorkerCommand(const Args& args) {
       if (::getppid() == 1) g_stop = true;
     } else {
       std::cerr << "patina-bake: worker: bad argument '" << a << "'\n"
-                << "usage: patina-bake --data DIR [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
+                << "usage: patina-bake --data DIR [--catalog URL] [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
                    " [--poll-ms N] [--orphan-grace-ms N] [--blob-quota BYTES] [--exit-when-idle]"
                    " [--exit-with-parent]\n";
       return kExitUsage;

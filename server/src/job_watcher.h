@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -14,13 +15,16 @@
 
 namespace patina::server {
 
-// Polls the catalog for jobs that WebSocket clients subscribed to and calls each subscriber
-// with the job's JSON when it changes (state, stage, progress): a change reaches the client
-// within the poll interval (200 ms) plus one heartbeat of the worker.
+// Watches the jobs that WebSocket clients subscribed to and calls each subscriber with the job's
+// JSON when it changes (state, stage, progress). On a catalog that pushes changes (PostgreSQL
+// LISTEN/NOTIFY, JobQueue::jobChangeFeed) it waits on the notifications and re-reads only the
+// jobs they name (all of them after the feed reconnects); on SQLite, and while the feed's
+// database is unreachable, it polls every 200 ms. Either way a change reaches the client within
+// one heartbeat of the worker plus the wait.
 class JobWatcher {
  public:
   using Callback = std::function<void(const std::string& job_json)>;
-  explicit JobWatcher(catalog::Catalog& catalog);
+  explicit JobWatcher(catalog::JobQueue& jobs);
   ~JobWatcher();
   // Returns a subscription id; the callback runs on the watcher's thread.
   std::uint64_t subscribe(std::int64_t job_id, Callback callback);
@@ -33,7 +37,8 @@ class JobWatcher {
 
  private:
   void run();
-  catalog::Catalog& catalog_;
+  catalog::JobQueue& jobs_;
+  std::unique_ptr<catalog::JobChangeFeed> feed_;  // nullptr: poll
   std::mutex mutex_;
   std::condition_variable wake_;
   bool stop_ = false;

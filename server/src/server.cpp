@@ -57,6 +57,18 @@ struct Server::Impl {
 
 Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) { impl_->context.options = std::move(options); }
 
+namespace {
+
+// Each supervised worker's arguments: the server's catalog (when not the default) and --worker-arg.
+std::vector<std::string> workerArgs(const ServerOptions& options) {
+  std::vector<std::string> args;
+  if (!options.catalog_url.empty()) args = {"--catalog", options.catalog_url};
+  args.insert(args.end(), options.worker_args.begin(), options.worker_args.end());
+  return args;
+}
+
+}  // namespace
+
 Server::~Server() {
   stop(0);
   wait();
@@ -78,7 +90,9 @@ Status Server::start() {
   }
   // PUT uploads cut off by a previous crash.
   for (const auto& e : fs::directory_iterator(options.data_dir / "uploads" / "tmp", ec)) fs::remove(e.path(), ec);
-  PATINA_ASSIGN_OR_RETURN(ctx.catalog, catalog::Catalog::open(options.data_dir / "patina.sqlite"));
+  PATINA_ASSIGN_OR_RETURN(
+      ctx.catalog, catalog::openCatalog(options.catalog_url.empty() ? catalog::defaultCatalogUrl(options.data_dir)
+                                                                    : options.catalog_url));
   if (const char* admin = std::getenv("PATINA_ADMIN_TOKEN"); admin != nullptr && *admin != 0) {
     auto seeded = ctx.catalog->ensureToken(admin, catalog::Role::kAdmin, "PATINA_ADMIN_TOKEN");
     if (!seeded.isOk()) return seeded.status();
@@ -114,7 +128,7 @@ Status Server::start() {
     fs::path binary = options.bake_binary;
     if (binary.empty()) binary = fs::read_symlink("/proc/self/exe", ec).parent_path() / "patina-bake";
     impl_->supervisor =
-        std::make_unique<WorkerSupervisor>(binary, options.data_dir, options.workers, options.worker_args);
+        std::make_unique<WorkerSupervisor>(binary, options.data_dir, options.workers, workerArgs(options));
     impl_->supervisor->start();
   }
   for (int i = 0; i < threads; ++i) {

@@ -31,6 +31,7 @@ struct ServerLimits {
 
 struct ServerOptions {
   std::filesystem::path data_dir;  // DATA (catalog, uploads, models)
+  std::string catalog_url;         // catalog::openCatalog URL; "" = sqlite:DATA/patina.sqlite
   std::string bind = "127.0.0.1";
   unsigned short port = 8080;            // 0: an ephemeral port (see Server::port())
   int threads = 0;                       // 0: one per core

@@ -1,7 +1,7 @@
 // patina-server's command line:
-//   patina-server --data DIR [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
+//   patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
 //                 [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...
-//   patina-server token create --data DIR --role viewer|staff|admin [--label L]
+//   patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]
 // Exit codes: 0 ok, 64 usage, 65 invalid argument, 74 I/O error (e.g. the port is taken).
 #include <signal.h>
 
@@ -30,13 +30,14 @@ bool parseNumber(const std::string& text, long long& out) {
 }
 
 void usage(std::ostream& out) {
-  out << "usage: patina-server --data DIR [--port P] [--bind ADDR] [--workers N] [--web DIR]\n"
-         "                     [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
-         "       patina-server token create --data DIR --role viewer|staff|admin [--label L]\n";
+  out << "usage: patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N]\n"
+         "                     [--web DIR] [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
+         "       patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]\n"
+         "--catalog: sqlite:PATH (default sqlite:DATA/patina.sqlite) or postgresql://...\n";
 }
 
 int tokenCreate(const std::vector<std::string>& args) {
-  std::string data, role_name, label;
+  std::string data, role_name, label, catalog_url;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (i + 1 >= args.size()) {
       usage(std::cerr);
@@ -45,6 +46,7 @@ int tokenCreate(const std::vector<std::string>& args) {
     if (args[i] == "--data") data = args[++i];
     else if (args[i] == "--role") role_name = args[++i];
     else if (args[i] == "--label") label = args[++i];
+    else if (args[i] == "--catalog") catalog_url = args[++i];
     else {
       usage(std::cerr);
       return kExitUsage;
@@ -55,7 +57,7 @@ int tokenCreate(const std::vector<std::string>& args) {
     std::cerr << "patina-server: token create needs --data DIR and --role viewer|staff|admin\n";
     return kExitUsage;
   }
-  auto opened = catalog::Catalog::open(std::filesystem::path(data) / "patina.sqlite");
+  auto opened = catalog::openCatalog(catalog_url.empty() ? catalog::defaultCatalogUrl(data) : catalog_url);
   if (!opened.isOk()) return exitFor(opened.status());
   auto created = opened.value()->createToken(*role, label);
   if (!created.isOk()) return exitFor(created.status());
@@ -85,6 +87,7 @@ int runServerCli(int argc, char** argv) {
     const std::string& v = args[++i];
     long long n = 0;
     if (a == "--data") options.data_dir = v;
+    else if (a == "--catalog") options.catalog_url = v;
     else if (a == "--bind") options.bind = v;
     else if (a == "--web") options.web_dir = v;
     else if (a == "--cors") options.cors_origin = v == "none" ? "" : v;

@@ -51,3 +51,10 @@ target_compile_definitions(deviation_bench PRIVATE PATINA_SHARED_DATA="${PROJECT
 patina_set_warnings(deviation_bench)
 set_target_properties(deviation_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end deviation maps ---
+
+# --- catalog (issue 13): tests/bench/catalog_bench.cpp, job claims/s on SQLite vs PostgreSQL ---
+add_executable(catalog_bench catalog_bench.cpp)
+target_link_libraries(catalog_bench PRIVATE patina_catalog patina_test_postgres)
+patina_set_warnings(catalog_bench)
+set_target_properties(catalog_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end catalog ---

@@ -4,12 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
-
-#include <chrono>
-#include <condition_variable>
 #include <exception>
 #include <iostream>
 #include <mutex>
@@ -331,12 +330,25 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
 }
 
 int runWorkerLoop(const WorkerOptions& options, const BakeBackend& backend, const std::atomic<bool>& stop) {
-  auto opened = catalog::Catalog::open(options.data_dir / "patina.sqlite");
+  auto opened = catalog::openCatalog(options.catalog_url.empty() ? catalog::defaultCatalogUrl(options.data_dir)
+                                                                 : options.catalog_url);
   if (!opened.isOk()) return reportFailure(opened.status());
   catalog::Catalog& catalog = *opened.value();
+  // A network catalog's I/O failures are passing (its server restarts, the network drops): the
+  // catalog reconnects on a later call, so the loop waits and goes on. A local file's are not.
+  const bool transient_io = catalog.describe().starts_with("postgresql://");
+  const std::int64_t first_backoff_ms = std::max<std::int64_t>(options.poll_ms, 100);
+  std::int64_t backoff_ms = first_backoff_ms;
   while (!stop) {
     auto ran = runNextJob(catalog, options, backend, stop);
+    if (!ran.isOk() && transient_io && ran.status().code() == protocol::StatusCode::kIoError) {
+      std::cerr << "patina-bake: " << ran.status().message() << " (retrying in " << backoff_ms << " ms)\n";
+      std::this_thread::sleep_for(std::chrono::milliseconds(backoff_ms));
+      backoff_ms = std::min<std::int64_t>(backoff_ms * 2, 5000);
+      continue;
+    }
     if (!ran.isOk()) return reportFailure(ran.status());
+    backoff_ms = first_backoff_ms;
     if (*ran) continue;
     if (options.exit_when_idle) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(options.poll_ms));

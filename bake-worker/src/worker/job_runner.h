@@ -25,6 +25,7 @@ namespace patina::bake {
 
 struct WorkerOptions {
   std::filesystem::path data_dir;   // DATA: patina.sqlite, uploads/, staging/, models/, cache/
+  std::string catalog_url;          // catalog::openCatalog URL; "" = sqlite:DATA/patina.sqlite
   std::string worker_id;            // lease holder name; default "<hostname>:<pid>"
   std::int64_t lease_ms = 10000;    // a job whose worker is silent this long is retried
   std::int64_t heartbeat_ms = 400;  // lease renewal + progress write interval

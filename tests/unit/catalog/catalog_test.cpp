@@ -1,15 +1,24 @@
-// The catalog on real files (catalog/include/patina/catalog/catalog.h).
+// The catalog on real stores (catalog/include/patina/catalog/catalog.h): every test runs on a
+// SQLite file and on a PostgreSQL 15 server started by the test binary (tests/support).
 #include "patina/catalog/catalog.h"
 
 #include <gtest/gtest.h>
+#include <libpq-fe.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <string>
+#include <thread>
+
+#include "patina/catalog/postgres_catalog.h"
+#include "patina/catalog/sqlite_catalog.h"
+#include "postgres_fixture.h"
 
 namespace fs = std::filesystem;
 using patina::catalog::Catalog;
@@ -19,29 +28,11 @@ using patina::protocol::StatusCode;
 
 namespace {
 
-class CatalogTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("patina-catalog-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    file_ = dir_ / "patina.sqlite";
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::unique_ptr<Catalog> openCatalog() {
-    auto opened = Catalog::open(file_);
-    EXPECT_TRUE(opened.isOk()) << opened.status().toString();
-    return std::move(opened).value();
-  }
-
-  fs::path dir_;
-  fs::path file_;
-};
+// ---------------------------------------------------------------------------------------------
+// SQLite helpers: the file's logical content and pragmas, read with the plain C API.
 
 // Every row of every table, in a stable order: the logical content of the file.
-std::string dumpCatalog(const fs::path& file) {
+std::string dumpSqlite(const fs::path& file) {
   sqlite3* db = nullptr;
   sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
   std::string out;
@@ -83,26 +74,148 @@ std::string pragmaText(const fs::path& file, const char* pragma) {
   return out;
 }
 
-}  // namespace
+// ---------------------------------------------------------------------------------------------
+// PostgreSQL helpers over a plain libpq connection.
 
-TEST_F(CatalogTest, opensEmptyFileAtLatestSchemaInWalMode) {
-  auto catalog = openCatalog();
-  EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
-  EXPECT_EQ(pragmaText(file_, "PRAGMA user_version"), std::to_string(patina::catalog::kSchemaVersion));
-  EXPECT_EQ(pragmaText(file_, "PRAGMA journal_mode"), "wal");
-  std::string dump = dumpCatalog(file_);
-  for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
-    EXPECT_NE(dump.find(std::string(table) + ": CREATE TABLE"), std::string::npos) << table;
+// Runs `sql` (no parameters: constant test SQL) and returns its rows, one line each.
+std::string pgQuery(const std::string& url, const std::string& sql) {
+  PGconn* conn = PQconnectdb(url.c_str());
+  std::string out;
+  PGresult* r = PQexec(conn, sql.c_str());
+  if (PQresultStatus(r) != PGRES_TUPLES_OK && PQresultStatus(r) != PGRES_COMMAND_OK) {
+    out = std::string("ERROR ") + PQresultErrorMessage(r);
   }
+  for (int i = 0; i < PQntuples(r); ++i) {
+    for (int c = 0; c < PQnfields(r); ++c) {
+      out += (c ? " " : "") + std::string(PQgetisnull(r, i, c) ? "NULL" : PQgetvalue(r, i, c));
+    }
+    out += "\n";
+  }
+  PQclear(r);
+  PQfinish(conn);
+  return out;
 }
 
-TEST_F(CatalogTest, migratesForwardFromEveryOlderVersionKeepingRows) {
+// Every row of every table of the public schema, in a stable order.
+std::string dumpPostgres(const std::string& url) {
+  std::string tables = pgQuery(url, "SELECT table_name FROM information_schema.tables WHERE table_schema = 'public' "
+                                    "ORDER BY table_name");
+  std::string out = tables;
+  std::istringstream lines(tables);
+  for (std::string t; std::getline(lines, t);) {
+    std::string rows = pgQuery(url, "SELECT * FROM \"" + t + "\" ORDER BY 1");
+    std::istringstream row_lines(rows);
+    for (std::string row; std::getline(row_lines, row);) out += t + ": " + row + "\n";
+  }
+  return out;
+}
+
+// One PostgreSQL server for the whole test binary (each test gets a database of its own).
+patina::testsupport::PostgresFixture& postgres() {
+  static patina::testsupport::PostgresFixture* server = [] {
+    auto* pg = new patina::testsupport::PostgresFixture();
+    pg->start();
+    return pg;
+  }();
+  return *server;
+}
+
+class StopPostgres : public ::testing::Environment {
+ public:
+  void TearDown() override { postgres().stop(); }
+};
+const auto* const kStopPostgres = ::testing::AddGlobalTestEnvironment(new StopPostgres);
+
+enum class Backend { kSqlite, kPostgres };
+
+std::string backendName(const ::testing::TestParamInfo<Backend>& info) {
+  return info.param == Backend::kSqlite ? "sqlite" : "postgresql";
+}
+
+// Every test runs against both catalogs: a fresh SQLite file, or a fresh PostgreSQL database.
+class CatalogTest : public ::testing::TestWithParam<Backend> {
+ protected:
+  void SetUp() override {
+    std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::string safe;
+    for (char c : test) safe += std::isalnum(static_cast<unsigned char>(c)) ? static_cast<char>(std::tolower(c)) : '_';
+    dir_ = fs::temp_directory_path() / ("patina-catalog-" + std::to_string(::getpid()) + "-" + safe);
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    file_ = dir_ / "patina.sqlite";
+    if (GetParam() == Backend::kSqlite) {
+      url_ = "sqlite:" + file_.string();
+    } else {
+      ASSERT_FALSE(postgres().url().empty()) << "PostgreSQL did not start: " << postgres().error();
+      static int counter = 0;
+      url_ = postgres().createDatabase("t" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
+      ASSERT_FALSE(url_.empty()) << postgres().error();
+    }
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  bool onPostgres() const { return GetParam() == Backend::kPostgres; }
+
+  std::unique_ptr<Catalog> openCatalog() {
+    auto opened = patina::catalog::openCatalog(url_);
+    EXPECT_TRUE(opened.isOk()) << opened.status().toString();
+    return std::move(opened).value();
+  }
+  // Opens and migrates only up to `version`.
+  patina::protocol::StatusOr<std::unique_ptr<Catalog>> openAtVersion(int version) {
+    if (onPostgres()) {
+      PATINA_ASSIGN_OR_RETURN(auto opened, patina::catalog::PostgresCatalog::openAtVersion(url_, version));
+      return std::unique_ptr<Catalog>(std::move(opened));
+    }
+    PATINA_ASSIGN_OR_RETURN(auto opened, patina::catalog::SqliteCatalog::openAtVersion(file_, version));
+    return std::unique_ptr<Catalog>(std::move(opened));
+  }
+  // Every row of the catalog: equal dumps mean equal logical content.
+  std::string dump() { return onPostgres() ? dumpPostgres(url_) : dumpSqlite(file_); }
+  // Drops every table (an empty store, like a deleted file).
+  void wipe() {
+    if (onPostgres()) {
+      pgQuery(url_, "DROP SCHEMA public CASCADE; CREATE SCHEMA public;");
+    } else {
+      fs::remove(file_);
+      fs::remove(fs::path(file_.string() + "-wal"));
+      fs::remove(fs::path(file_.string() + "-shm"));
+    }
+  }
+
+  fs::path dir_;
+  fs::path file_;
+  std::string url_;
+};
+
+INSTANTIATE_TEST_SUITE_P(Backends, CatalogTest, ::testing::Values(Backend::kSqlite, Backend::kPostgres), backendName);
+
+}  // namespace
+
+TEST_P(CatalogTest, opensEmptyStoreAtLatestSchema) {
+  auto catalog = openCatalog();
+  EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
+  std::string dump = this->dump();
+  if (onPostgres()) {
+    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n");
+    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
+      EXPECT_NE(dump.find(std::string(table) + "\n"), std::string::npos) << table;
+    }
+  } else {
+    EXPECT_EQ(pragmaText(file_, "PRAGMA user_version"), std::to_string(patina::catalog::kSchemaVersion));
+    EXPECT_EQ(pragmaText(file_, "PRAGMA journal_mode"), "wal");
+    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
+      EXPECT_NE(dump.find(std::string(table) + ": CREATE TABLE"), std::string::npos) << table;
+    }
+  }
+  EXPECT_EQ(catalog->describe(), url_);
+}
+
+TEST_P(CatalogTest, migratesForwardFromEveryOlderVersionKeepingRows) {
   for (int from = 1; from < patina::catalog::kSchemaVersion; ++from) {
-    fs::remove(file_);
-    fs::remove(fs::path(file_.string() + "-wal"));
-    fs::remove(fs::path(file_.string() + "-shm"));
+    wipe();
     {
-      auto old = Catalog::openAtVersion(file_, from);
+      auto old = openAtVersion(from);
       ASSERT_TRUE(old.isOk()) << old.status().toString();
       EXPECT_EQ(old.value()->schemaVersion(), from);
       ASSERT_TRUE(old.value()->createModel("igea", "{}", true).isOk());
@@ -117,27 +230,35 @@ TEST_F(CatalogTest, migratesForwardFromEveryOlderVersionKeepingRows) {
     h.title = "nose";
     EXPECT_TRUE(catalog->createHotspot(h).isOk()) << "from " << from;
     // Opening again is a no-op.
-    std::string before = dumpCatalog(file_);
+    std::string before = dump();
     catalog.reset();
     catalog = openCatalog();
-    EXPECT_EQ(dumpCatalog(file_), before);
+    EXPECT_EQ(dump(), before);
   }
 }
 
-TEST_F(CatalogTest, rejectsFileFromNewerBuild) {
-  { openCatalog(); }
-  sqlite3* db = nullptr;
-  sqlite3_open(file_.c_str(), &db);
-  sqlite3_exec(db, "PRAGMA user_version = 99", nullptr, nullptr, nullptr);
-  sqlite3_close(db);
-  auto opened = Catalog::open(file_);
+TEST_P(CatalogTest, rejectsStoreFromNewerBuild) {
+  std::string described;
+  {
+    auto catalog = openCatalog();
+    described = catalog->describe();
+  }
+  if (onPostgres()) {
+    pgQuery(url_, "INSERT INTO schema_migrations (version, applied_ms) VALUES (99, 0)");
+  } else {
+    sqlite3* db = nullptr;
+    sqlite3_open(file_.c_str(), &db);
+    sqlite3_exec(db, "PRAGMA user_version = 99", nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+  }
+  auto opened = patina::catalog::openCatalog(url_);
   ASSERT_FALSE(opened.isOk());
   EXPECT_EQ(opened.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_EQ(opened.status().message(),
-            "catalog: " + file_.string() + " has schema version 99, newer than this build's 2");
+  EXPECT_EQ(opened.status().message(), "catalog: " + (onPostgres() ? described : file_.string()) +
+                                           " has schema version 99, newer than this build's 2");
 }
 
-TEST_F(CatalogTest, enforcesForeignKeys) {
+TEST_P(CatalogTest, enforcesForeignKeys) {
   auto catalog = openCatalog();
   patina::catalog::Hotspot h;
   h.model_id = 42;
@@ -151,25 +272,25 @@ TEST_F(CatalogTest, enforcesForeignKeys) {
   EXPECT_EQ(job.status().message(), "catalog: cannot enqueue job: FOREIGN KEY constraint failed");
 }
 
-TEST_F(CatalogTest, failedPublishLeavesFileUnchanged) {
+TEST_P(CatalogTest, failedPublishLeavesFileUnchanged) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("igea", "{}", true).isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
   auto claimed = catalog->claimJob("w1", 60000);
   ASSERT_TRUE(claimed.isOk() && claimed->has_value());
-  std::string before = dumpCatalog(file_);
+  std::string before = dump();
   // The staged file does not exist: the rename fails after the rows were written in the
   // transaction, which must roll back entirely.
   auto published = catalog->publishVersion(1, "w1", dir_, dir_ / "missing.job1.tmp", "[]");
   ASSERT_FALSE(published.isOk());
   EXPECT_EQ(published.status().code(), StatusCode::kIoError);
-  EXPECT_EQ(dumpCatalog(file_), before);
+  EXPECT_EQ(dump(), before);
   // Another worker cannot publish it either.
   std::ofstream(dir_ / "staged.job1.tmp") << "model";
   auto stolen = catalog->publishVersion(1, "w2", dir_, dir_ / "staged.job1.tmp", "[]");
   ASSERT_FALSE(stolen.isOk());
   EXPECT_EQ(stolen.status().message(), "job 1 is not leased by w2");
-  EXPECT_EQ(dumpCatalog(file_), before);
+  EXPECT_EQ(dump(), before);
   EXPECT_TRUE(fs::exists(dir_ / "staged.job1.tmp"));
   // The lease holder can.
   auto ok = catalog->publishVersion(1, "w1", dir_, dir_ / "staged.job1.tmp", "[{\"name\":\"ingest\"}]");
@@ -185,7 +306,7 @@ TEST_F(CatalogTest, failedPublishLeavesFileUnchanged) {
   EXPECT_EQ(job->stages_json, "[{\"name\":\"ingest\"}]");
 }
 
-TEST_F(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
+TEST_P(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
   {
     auto catalog = openCatalog();
     ASSERT_TRUE(catalog->createModel("shared", "{}", true).isOk());
@@ -196,7 +317,7 @@ TEST_F(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
     pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
-      auto catalog = Catalog::open(file_);
+      auto catalog = patina::catalog::openCatalog(url_);
       if (!catalog.isOk()) ::_exit(10);
       for (int i = 0; i < kPerProcess; ++i) {
         if (!catalog.value()->enqueueJob(1, "{\"writer\":" + std::to_string(p) + "}").isOk()) ::_exit(11);
@@ -224,7 +345,7 @@ TEST_F(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
   EXPECT_EQ(titles.size(), 2u * kPerProcess);
 }
 
-TEST_F(CatalogTest, twoProcessesClaimingNeverShareAJob) {
+TEST_P(CatalogTest, twoProcessesClaimingNeverShareAJob) {
   {
     auto catalog = openCatalog();
     ASSERT_TRUE(catalog->createModel("queue", "{}", true).isOk());
@@ -235,7 +356,7 @@ TEST_F(CatalogTest, twoProcessesClaimingNeverShareAJob) {
     pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) {
-      auto catalog = Catalog::open(file_);
+      auto catalog = patina::catalog::openCatalog(url_);
       if (!catalog.isOk()) ::_exit(10);
       std::string worker = "w" + std::to_string(p);
       for (;;) {
@@ -264,7 +385,7 @@ TEST_F(CatalogTest, twoProcessesClaimingNeverShareAJob) {
   }
 }
 
-TEST_F(CatalogTest, expiredLeaseIsRetriedThenFailsAfterMaxAttempts) {
+TEST_P(CatalogTest, expiredLeaseIsRetriedThenFailsAfterMaxAttempts) {
   auto catalog = openCatalog();
   std::int64_t now = 1'000'000;
   catalog->setClock([&] { return now; });
@@ -296,7 +417,7 @@ TEST_F(CatalogTest, expiredLeaseIsRetriedThenFailsAfterMaxAttempts) {
   EXPECT_EQ(job->error, "worker lease expired (after 2 attempts)");
 }
 
-TEST_F(CatalogTest, failJobRetriesOnlyRetryableErrors) {
+TEST_P(CatalogTest, failJobRetriesOnlyRetryableErrors) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
@@ -312,7 +433,7 @@ TEST_F(CatalogTest, failJobRetriesOnlyRetryableErrors) {
   EXPECT_EQ(catalog->job(1)->error, "igea.ply: vertex 3: coordinate is NaN");
 }
 
-TEST_F(CatalogTest, requeueJobGivesBackTheAttemptOfAStoppedWorker) {
+TEST_P(CatalogTest, requeueJobGivesBackTheAttemptOfAStoppedWorker) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   auto job = catalog->enqueueJob(1, "{}", 1);
@@ -337,7 +458,7 @@ TEST_F(CatalogTest, requeueJobGivesBackTheAttemptOfAStoppedWorker) {
   EXPECT_EQ(catalog->job(job->id)->state, JobState::kFailed) << "a real failure still uses the attempt";
 }
 
-TEST_F(CatalogTest, cancelStopsHeartbeatsAndIsFinal) {
+TEST_P(CatalogTest, cancelStopsHeartbeatsAndIsFinal) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
@@ -349,13 +470,13 @@ TEST_F(CatalogTest, cancelStopsHeartbeatsAndIsFinal) {
   EXPECT_FALSE(catalog->claimJob("w", 60000)->has_value());
 }
 
-TEST_F(CatalogTest, tokensAreStoredHashedAndAuthenticate) {
+TEST_P(CatalogTest, tokensAreStoredHashedAndAuthenticate) {
   auto catalog = openCatalog();
   auto created = catalog->createToken(Role::kStaff, "archive desk");
   ASSERT_TRUE(created.isOk());
   const std::string& secret = created->first;
-  EXPECT_EQ(dumpCatalog(file_).find(secret), std::string::npos) << "secret stored in clear";
-  EXPECT_NE(dumpCatalog(file_).find(patina::catalog::sha256Hex(secret)), std::string::npos);
+  EXPECT_EQ(dump().find(secret), std::string::npos) << "secret stored in clear";
+  EXPECT_NE(dump().find(patina::catalog::sha256Hex(secret)), std::string::npos);
   auto token = catalog->authenticate(secret);
   ASSERT_TRUE(token.isOk());
   EXPECT_EQ(token->role, Role::kStaff);
@@ -365,7 +486,7 @@ TEST_F(CatalogTest, tokensAreStoredHashedAndAuthenticate) {
             "token must have at least 16 characters");
 }
 
-TEST_F(CatalogTest, namesWithSqlMetacharactersAreStoredVerbatim) {
+TEST_P(CatalogTest, namesWithSqlMetacharactersAreStoredVerbatim) {
   auto catalog = openCatalog();
   std::string evil = "x'); DROP TABLE models; --";
   auto model = catalog->createModel(evil, "{}", true);
@@ -374,7 +495,7 @@ TEST_F(CatalogTest, namesWithSqlMetacharactersAreStoredVerbatim) {
   EXPECT_EQ(catalog->listModels()->size(), 1u);
 }
 
-TEST_F(CatalogTest, hotspotUpdatesNeedTheCurrentRevision) {
+TEST_P(CatalogTest, hotspotUpdatesNeedTheCurrentRevision) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   patina::catalog::Hotspot h;
@@ -398,7 +519,7 @@ TEST_F(CatalogTest, hotspotUpdatesNeedTheCurrentRevision) {
   EXPECT_EQ(catalog->hotspot(1, 1).status().message(), "hotspot 1 not found");
 }
 
-TEST_F(CatalogTest, layoutRevisionsGuardAgainstLostUpdates) {
+TEST_P(CatalogTest, layoutRevisionsGuardAgainstLostUpdates) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   EXPECT_EQ(catalog->layout(1)->revision, 0);
@@ -411,7 +532,7 @@ TEST_F(CatalogTest, layoutRevisionsGuardAgainstLostUpdates) {
   EXPECT_EQ(catalog->layout(1)->document_json, "{\"panels\":[2]}");
 }
 
-TEST_F(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
+TEST_P(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
   auto catalog = openCatalog();
   auto upload = catalog->createUpload(100, "igea.ply", "{}");
   ASSERT_TRUE(upload.isOk());
@@ -430,7 +551,7 @@ TEST_F(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {
 // docs/blob_store.md: the worker writes DATA/models/<model>/<n>/ first; publishVersion then only
 // writes rows, numbers the version n (skipping what an orphan holds) and refuses an n already
 // passed.
-TEST_F(CatalogTest, publishingAFolderAlreadyInPlaceWritesRowsOnlyUnderItsNumber) {
+TEST_P(CatalogTest, publishingAFolderAlreadyInPlaceWritesRowsOnlyUnderItsNumber) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
@@ -452,7 +573,7 @@ TEST_F(CatalogTest, publishingAFolderAlreadyInPlaceWritesRowsOnlyUnderItsNumber)
   EXPECT_TRUE(fs::exists(dir_ / "models/1/1")) << "nothing is moved or removed";
 }
 
-TEST_F(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {
+TEST_P(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   fs::create_directories(dir_ / "models/1/1");
@@ -463,7 +584,7 @@ TEST_F(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {
   EXPECT_FALSE(fs::exists(dir_ / "models/1/1"));
 }
 
-TEST_F(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
+TEST_P(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
@@ -486,4 +607,139 @@ TEST_F(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   EXPECT_FALSE(fs::exists(dir_ / "models/1/9.sqlite"));
   EXPECT_FALSE(fs::exists(dir_ / "staging/job7"));
   EXPECT_FALSE(fs::exists(dir_ / "staging/job1"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// PostgreSQL only: the connection, its loss, and pushed job changes.
+
+class PostgresCatalogTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_FALSE(postgres().url().empty()) << "PostgreSQL did not start: " << postgres().error();
+    static int counter = 0;
+    url_ = postgres().createDatabase("p" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
+    ASSERT_FALSE(url_.empty()) << postgres().error();
+  }
+  // Calls `call` until it succeeds (at most ~20 s); every failure on the way must be a clean
+  // ioError. Returns whether it succeeded.
+  template <typename Call>
+  bool eventually(Call call) {
+    for (int i = 0; i < 200; ++i) {
+      patina::protocol::Status st = call();
+      if (st.isOk()) return true;
+      EXPECT_EQ(st.code(), StatusCode::kIoError) << st.toString();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  std::string url_;
+};
+
+TEST_F(PostgresCatalogTest, describeNeverShowsThePassword) {
+  std::string with_password = url_;
+  with_password.replace(with_password.find("patina@"), 7, "patina:s3cret@");
+  auto opened = patina::catalog::openCatalog(with_password);
+  ASSERT_TRUE(opened.isOk()) << opened.status().toString();
+  EXPECT_EQ(opened.value()->describe(), url_);
+}
+
+TEST_F(PostgresCatalogTest, unreachableServerFailsToOpenWithIoError) {
+  auto opened = patina::catalog::openCatalog("postgresql://patina@127.0.0.1:1/nowhere");
+  ASSERT_FALSE(opened.isOk());
+  EXPECT_EQ(opened.status().code(), StatusCode::kIoError);
+  EXPECT_TRUE(opened.status().message().starts_with("catalog: PostgreSQL unavailable: ")) << opened.status().message();
+}
+
+TEST_F(PostgresCatalogTest, reconnectsAfterTheServerRestartsMidUse) {
+  auto opened = patina::catalog::openCatalog(url_);
+  ASSERT_TRUE(opened.isOk()) << opened.status().toString();
+  auto& catalog = *opened.value();
+  ASSERT_TRUE(catalog.createModel("igea", "{}", true).isOk());
+  ASSERT_TRUE(catalog.enqueueJob(1, "{}").isOk());
+  auto claimed = catalog.claimJob("w1", 60000);
+  ASSERT_TRUE(claimed.isOk() && claimed->has_value());
+  ASSERT_TRUE(postgres().restart()) << postgres().error();
+  // The connection was cut: calls fail cleanly or reconnect, and the worker's heartbeat goes on.
+  EXPECT_TRUE(eventually([&] { return catalog.heartbeat(1, "w1", 60000, "ingest", 0.5, "[]"); }));
+  EXPECT_EQ(catalog.job(1)->stage, "ingest");
+  EXPECT_EQ(catalog.job(1)->worker, "w1");
+  ASSERT_TRUE(catalog.enqueueJob(1, "{}").isOk());
+  auto second = catalog.claimJob("w2", 60000);
+  ASSERT_TRUE(second.isOk() && second->has_value()) << second.status().toString();
+  EXPECT_EQ((*second)->id, 2);
+}
+
+TEST_F(PostgresCatalogTest, callsFailCleanlyWhileTheServerIsDownThenRecover) {
+  auto opened = patina::catalog::openCatalog(url_);
+  ASSERT_TRUE(opened.isOk()) << opened.status().toString();
+  auto& catalog = *opened.value();
+  ASSERT_TRUE(catalog.createModel("igea", "{}", true).isOk());
+  ASSERT_TRUE(postgres().stopServer()) << postgres().error();
+  for (int i = 0; i < 5; ++i) {
+    auto model = catalog.model(1);
+    ASSERT_FALSE(model.isOk());
+    EXPECT_EQ(model.status().code(), StatusCode::kIoError);
+    EXPECT_TRUE(model.status().message().starts_with("catalog: ")) << model.status().message();
+  }
+  EXPECT_EQ(catalog.schemaVersion(), -1);
+  ASSERT_TRUE(postgres().startServer()) << postgres().error();
+  EXPECT_TRUE(eventually([&] { return catalog.model(1).status(); }));
+  EXPECT_EQ(catalog.model(1)->name, "igea");
+}
+
+TEST_F(PostgresCatalogTest, jobChangesArePushedToTheFeedAcrossARestart) {
+  auto opened = patina::catalog::openCatalog(url_);
+  ASSERT_TRUE(opened.isOk()) << opened.status().toString();
+  auto& catalog = *opened.value();
+  auto feed = catalog.jobChangeFeed();
+  ASSERT_NE(feed, nullptr);
+  auto first = feed->wait(std::chrono::milliseconds(0));
+  ASSERT_TRUE(first.isOk()) << first.status().toString();
+  EXPECT_TRUE(first->resync) << "the first wait connects";
+  ASSERT_TRUE(catalog.createModel("igea", "{}", true).isOk());
+  ASSERT_TRUE(catalog.enqueueJob(1, "{}").isOk());
+  // Waits until the feed reports `job` (notifications arrive after COMMIT, in order).
+  auto reported = [&](std::int64_t job) {
+    for (int i = 0; i < 100; ++i) {
+      auto changes = feed->wait(std::chrono::milliseconds(200));
+      if (!changes.isOk()) continue;
+      for (std::int64_t id : changes->job_ids) {
+        if (id == job) return true;
+      }
+    }
+    return false;
+  };
+  EXPECT_TRUE(reported(1));
+  ASSERT_TRUE(catalog.claimJob("w", 60000)->has_value());
+  EXPECT_TRUE(reported(1)) << "the claim is a change too";
+  ASSERT_TRUE(postgres().restart()) << postgres().error();
+  bool resynced = false;
+  for (int i = 0; i < 100 && !resynced; ++i) {
+    auto changes = feed->wait(std::chrono::milliseconds(200));
+    resynced = changes.isOk() && changes->resync;
+  }
+  EXPECT_TRUE(resynced) << "the feed reconnects and says changes may have been missed";
+  EXPECT_TRUE(eventually([&] { return catalog.enqueueJob(1, "{}").status(); }));
+  EXPECT_TRUE(reported(2));
+}
+
+TEST(SqliteCatalogFeedTest, sqliteHasNoPushFeedSoWatchersPoll) {
+  fs::path file = fs::temp_directory_path() / ("patina-catalog-feed-" + std::to_string(::getpid()) + ".sqlite");
+  {
+    auto catalog = patina::catalog::openCatalog("sqlite:" + file.string());
+    ASSERT_TRUE(catalog.isOk());
+    EXPECT_EQ(catalog.value()->jobChangeFeed(), nullptr);
+  }
+  fs::remove(file);
+  fs::remove(fs::path(file.string() + "-wal"));
+  fs::remove(fs::path(file.string() + "-shm"));
+}
+
+TEST(OpenCatalogTest, rejectsUnknownUrls) {
+  auto opened = patina::catalog::openCatalog("mysql://db/patina");
+  ASSERT_FALSE(opened.isOk());
+  EXPECT_EQ(opened.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(opened.status().message(),
+            "catalog: unsupported URL mysql://db/patina (want sqlite:PATH or postgresql://...)");
+  EXPECT_EQ(patina::catalog::defaultCatalogUrl("/srv/data"), "sqlite:/srv/data/patina.sqlite");
 }

@@ -1,22 +1,27 @@
-// The catalog: one SQLite file (DATA/patina.sqlite, DESIGN.md "Storage") shared by
-// patina-server and every patina-bake worker process. It holds models, their published
-// versions, uploads (complete and resumable), the job queue (claimed with a lease and kept
-// alive by heartbeats, so a killed worker's job is retried), API tokens (hashed), hot spots and
-// viewer layouts. The file runs in WAL mode with foreign keys on and a busy timeout, so several
-// processes may read and write at once; its schema version is `PRAGMA user_version` and only
-// moves forward (catalog/README.md). Every write that spans rows is one transaction and all SQL
-// uses bound parameters, so names and ids from HTTP requests are never spliced into SQL.
+// The catalog (DESIGN.md "Storage", "Beyond one machine"): the one store that patina-server and
+// every patina-bake worker process share. It holds models, their published versions, uploads
+// (complete and resumable), the job queue (claimed with a lease and kept alive by heartbeats, so
+// a killed worker's job is retried), API tokens (hashed), hot spots and viewer layouts.
 //
-// A Catalog object owns one connection and serialises its own calls with a mutex: it is safe to
-// share between threads. Times are milliseconds since the Unix epoch (UTC).
+// Two interfaces, one store: `JobQueue` (the bake queue) and `Catalog` (everything else, and the
+// queue of the same database, because publishing commits a version row and its job's `done` in
+// one transaction). Implementations: `SqliteCatalog` (sqlite_catalog.h, one file DATA/patina.sqlite,
+// the embedded default) and `PostgresCatalog` (postgres_catalog.h, a PostgreSQL database shared
+// by servers and workers on many machines). `openCatalog(url)` picks one from a URL. Every
+// implementation migrates its schema forward only, runs each write that spans rows as one
+// transaction and binds every value as a parameter, so names and ids from HTTP requests are never
+// spliced into SQL (catalog/README.md).
+//
+// A Catalog object is safe to share between threads. Times are milliseconds since the Unix epoch
+// (UTC).
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -24,11 +29,10 @@
 
 #include "patina/protocol/status.h"
 
-struct sqlite3;
-
 namespace patina::catalog {
 
-// The schema version a freshly opened catalog has (user_version after migrations).
+// The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
+// patina_schema.version after migrations).
 inline constexpr int kSchemaVersion = 2;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
@@ -122,120 +126,159 @@ struct Layout {
   std::int64_t updated_ms = 0;
 };
 
-class Catalog {
+// Pushed job changes (PostgreSQL LISTEN/NOTIFY): a connection of its own that waits for the ids
+// of jobs that changed. Backends without push (SQLite) have none, and their watchers poll.
+struct JobChanges {
+  std::vector<std::int64_t> job_ids;  // jobs whose row changed (inserted or updated), in order
+  bool resync = false;                // the feed (re)connected: changes may have been missed
+};
+class JobChangeFeed {
  public:
-  // Opens (creating if needed) the catalog file and migrates it forward to kSchemaVersion.
-  // Fails with failedPrecondition when the file's user_version is newer than this build's.
+  virtual ~JobChangeFeed() = default;
+  // Waits up to `timeout` for changes (empty on a timeout or interrupt()). ioError while the
+  // database cannot be reached; the feed reconnects with backoff on later calls, and the first
+  // wait after a (re)connect returns resync.
+  virtual protocol::StatusOr<JobChanges> wait(std::chrono::milliseconds timeout) = 0;
+  // Makes a wait() in progress (or the next one) return at once; callable from any thread.
+  virtual void interrupt() = 0;
+};
+
+// The bake queue. Every state change below also bumps the job's updated_ms.
+class JobQueue {
+ public:
+  virtual ~JobQueue() = default;
+
+  virtual protocol::StatusOr<Job> enqueueJob(std::int64_t model_id, const std::string& inputs_json,
+                                             int max_attempts = 3) = 0;
+  virtual protocol::StatusOr<Job> job(std::int64_t id) = 0;  // notFound "job 7 not found"
+  virtual protocol::StatusOr<std::vector<Job>> listJobs(std::int64_t model_id) = 0;
+  // Claims the oldest queued job, or a running one whose lease expired (a dead worker's), for
+  // `worker` until now + lease_ms; counts an attempt. A job whose lease expired after its last
+  // allowed attempt becomes failed instead. Returns nullopt when nothing is claimable. Two
+  // claimers, in any processes, never get the same job.
+  virtual protocol::StatusOr<std::optional<Job>> claimJob(const std::string& worker, std::int64_t lease_ms) = 0;
+  // Renews the lease and records progress. failedPrecondition "job N is cancelled" when the job
+  // was cancelled, "job N is not leased by W" when the lease was lost to another worker.
+  virtual protocol::Status heartbeat(std::int64_t job_id, const std::string& worker, std::int64_t lease_ms,
+                                     const std::string& stage, double progress, const std::string& stages_json) = 0;
+  // Records a failure. retryable and attempts < max_attempts: back to queued; else failed.
+  virtual protocol::Status failJob(std::int64_t job_id, const std::string& worker, const std::string& error,
+                                   bool retryable) = 0;
+  // Gives a job back to the queue because its worker was told to stop (a server stop, SIGTERM)
+  // before the bake ended: running and leased by `worker` → queued, with the attempt its claim
+  // counted given back, so stopping the server never uses up a job's attempts. The reason is
+  // kept as the job's error. failedPrecondition "job N is not leased by W" otherwise.
+  virtual protocol::Status requeueJob(std::int64_t job_id, const std::string& worker, const std::string& reason) = 0;
+  // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
+  virtual protocol::Status cancelJob(std::int64_t job_id) = 0;
+  // Publishes a baked file: checks the lease, allocates the model's next version number; when
+  // `staged_file` is already DATA/models/<model>/<number> (written there through the blob store,
+  // docs/blob_store.md) only rows change, and a file in that folder under a number already passed
+  // fails with failedPrecondition "catalog: version 3 is the next version of model 1, not 2".
+  // Otherwise it places `staged_file` at DATA/models/<model>/<number>.sqlite (a patina-model/2
+  // folder: at DATA/models/<model>/<number>; version_files.h) inside the transaction. Then it
+  // inserts the version, makes it the model's current version and marks the job done, all or
+  // nothing: on any failure a placed file is put back and no row changes.
+  virtual protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,
+                                                     const std::filesystem::path& data_dir,
+                                                     const std::filesystem::path& staged_file,
+                                                     const std::string& stages_json) = 0;
+  // Deletes what no bake needs any more: entries under DATA/models/<model>/ that no version row
+  // names (a publisher killed between writing them and COMMIT) once older than `grace_ms` (a
+  // live worker's publish writes its files before its row), and DATA/staging/job<id>/ folders of
+  // jobs that are not running under a live lease (a killed worker's partial bake). A live
+  // worker's own staging folder and every published file are kept. Returns how many were
+  // removed. Never runs at the same time as a publishVersion of the same store.
+  virtual protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir,
+                                                   std::int64_t grace_ms = 0) = 0;
+  // A feed of job changes, or nullptr when this backend cannot push them (poll job() instead).
+  virtual std::unique_ptr<JobChangeFeed> jobChangeFeed() = 0;
+};
+
+class Catalog : public JobQueue {
+ public:
+  // Opens (creating if needed) the SQLite catalog file and migrates it forward to
+  // kSchemaVersion: SqliteCatalog::open, kept here for the many callers that only know a file.
   static protocol::StatusOr<std::unique_ptr<Catalog>> open(const std::filesystem::path& file);
-  // Test hook: opens and migrates only up to `version` (1..kSchemaVersion).
-  static protocol::StatusOr<std::unique_ptr<Catalog>> openAtVersion(const std::filesystem::path& file, int version);
-  ~Catalog();
+  ~Catalog() override = default;
   Catalog(const Catalog&) = delete;
   Catalog& operator=(const Catalog&) = delete;
 
-  int schemaVersion();
-  const std::filesystem::path& file() const { return file_; }
+  // The schema version after migrations (kSchemaVersion), or -1 when it cannot be read.
+  virtual int schemaVersion() = 0;
+  // What this catalog is, for logs and errors: "sqlite:/data/patina.sqlite",
+  // "postgresql://host:5432/patina" (never a password).
+  virtual std::string describe() const = 0;
   // The clock used for leases and timestamps (tests replace it). Default: system_clock in ms.
   void setClock(std::function<std::int64_t()> now_ms);
   std::int64_t nowMs() const;
 
   // --- models ---
-  protocol::StatusOr<Model> createModel(const std::string& name, const std::string& scene_json, bool is_public);
-  protocol::StatusOr<Model> model(std::int64_t id);     // notFound "model 7 not found"
-  protocol::StatusOr<std::vector<Model>> listModels();  // by id
-  protocol::Status setModelScene(std::int64_t id, const std::string& scene_json);
-  protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json);
+  virtual protocol::StatusOr<Model> createModel(const std::string& name, const std::string& scene_json,
+                                                bool is_public) = 0;
+  virtual protocol::StatusOr<Model> model(std::int64_t id) = 0;     // notFound "model 7 not found"
+  virtual protocol::StatusOr<std::vector<Model>> listModels() = 0;  // by id
+  virtual protocol::Status setModelScene(std::int64_t id, const std::string& scene_json) = 0;
+  virtual protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json) = 0;
 
   // --- versions ---
-  protocol::StatusOr<Version> version(std::int64_t version_id);
-  protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number);
-  protocol::StatusOr<std::vector<Version>> listVersions(std::int64_t model_id);
+  virtual protocol::StatusOr<Version> version(std::int64_t version_id) = 0;
+  virtual protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number) = 0;
+  virtual protocol::StatusOr<std::vector<Version>> listVersions(std::int64_t model_id) = 0;
 
   // --- uploads ---
   // Records a complete upload (the file is already at DATA/uploads/<sha256>).
-  protocol::StatusOr<Upload> recordCompleteUpload(const std::string& sha256, std::int64_t size,
-                                                  const std::string& filename);
+  virtual protocol::StatusOr<Upload> recordCompleteUpload(const std::string& sha256, std::int64_t size,
+                                                          const std::string& filename) = 0;
   // Starts a resumable upload of `length` bytes.
-  protocol::StatusOr<Upload> createUpload(std::int64_t length, const std::string& filename,
-                                          const std::string& metadata_json);
-  protocol::StatusOr<Upload> upload(const std::string& id);  // notFound "upload X not found"
+  virtual protocol::StatusOr<Upload> createUpload(std::int64_t length, const std::string& filename,
+                                                  const std::string& metadata_json) = 0;
+  virtual protocol::StatusOr<Upload> upload(const std::string& id) = 0;  // notFound "upload X not found"
   // Moves a partial upload's offset from `expected_offset` to `new_offset`; failedPrecondition
   // "upload X is at offset N, not M" when another writer moved it first.
-  protocol::Status advanceUpload(const std::string& id, std::int64_t expected_offset, std::int64_t new_offset);
-  protocol::Status completeUpload(const std::string& id, const std::string& sha256);
-  protocol::Status deleteUpload(const std::string& id);
-
-  // --- jobs (the queue) ---
-  protocol::StatusOr<Job> enqueueJob(std::int64_t model_id, const std::string& inputs_json, int max_attempts = 3);
-  protocol::StatusOr<Job> job(std::int64_t id);
-  protocol::StatusOr<std::vector<Job>> listJobs(std::int64_t model_id);
-  // Claims the oldest queued job, or a running one whose lease expired (a dead worker's), for
-  // `worker` until now + lease_ms; counts an attempt. A job whose lease expired after its last
-  // allowed attempt becomes failed instead. Returns nullopt when nothing is claimable.
-  protocol::StatusOr<std::optional<Job>> claimJob(const std::string& worker, std::int64_t lease_ms);
-  // Renews the lease and records progress. failedPrecondition "job N is cancelled" when the job
-  // was cancelled, "job N is not leased by W" when the lease was lost to another worker.
-  protocol::Status heartbeat(std::int64_t job_id, const std::string& worker, std::int64_t lease_ms,
-                             const std::string& stage, double progress, const std::string& stages_json);
-  // Records a failure. retryable and attempts < max_attempts: back to queued; else failed.
-  protocol::Status failJob(std::int64_t job_id, const std::string& worker, const std::string& error, bool retryable);
-  // Gives a job back to the queue because its worker was told to stop (a server stop, SIGTERM)
-  // before the bake ended: running and leased by `worker` → queued, with the attempt its claim
-  // counted given back, so stopping the server never uses up a job's attempts. The reason is
-  // kept as the job's error. failedPrecondition "job N is not leased by W" otherwise.
-  protocol::Status requeueJob(std::int64_t job_id, const std::string& worker, const std::string& reason);
-  // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
-  protocol::Status cancelJob(std::int64_t job_id);
-  // Publishes a baked file in one transaction: checks the lease, allocates the model's next
-  // version number; when `staged_file` is already DATA/models/<model>/<number> (written there
-  // through the blob store, docs/blob_store.md) only rows change, and a file in that folder under
-  // another name fails with failedPrecondition "catalog: version 3 is the next version of model
-  // 1, not 2". Otherwise it renames `staged_file` to DATA/models/<model>/<number>.sqlite (a
-  // folder: to DATA/models/<model>/<number>) inside the transaction. Then it inserts the version,
-  // makes it the model's current version and marks the job done. On any failure the rename is
-  // undone and nothing changes.
-  protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,
-                                             const std::filesystem::path& data_dir,
-                                             const std::filesystem::path& staged_file, const std::string& stages_json);
-  // Deletes what no bake needs any more: files under DATA/models/<model>/ that no version row
-  // names (a publisher killed between writing them and COMMIT) once older than `grace_ms`, and
-  // DATA/staging/job<id>/ folders of jobs that are not running under a live lease (a killed
-  // worker's partial bake). A live worker's own staging folder and every published file are
-  // kept. Returns how many were removed.
-  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms = 0);
+  virtual protocol::Status advanceUpload(const std::string& id, std::int64_t expected_offset,
+                                         std::int64_t new_offset) = 0;
+  virtual protocol::Status completeUpload(const std::string& id, const std::string& sha256) = 0;
+  virtual protocol::Status deleteUpload(const std::string& id) = 0;
 
   // --- tokens (only SHA-256 hashes are stored) ---
   // Creates a token; returns the secret (shown once) and its row.
   protocol::StatusOr<std::pair<std::string, Token>> createToken(Role role, const std::string& label);
   // Stores a given secret (PATINA_ADMIN_TOKEN); idempotent.
-  protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label);
+  virtual protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label) = 0;
   // The token whose hash matches `secret`; notFound "unknown token" otherwise.
-  protocol::StatusOr<Token> authenticate(const std::string& secret);
+  virtual protocol::StatusOr<Token> authenticate(const std::string& secret) = 0;
 
   // --- hot spots ---
-  protocol::StatusOr<std::vector<Hotspot>> listHotspots(std::int64_t model_id);  // by ordinal, id
-  protocol::StatusOr<Hotspot> hotspot(std::int64_t model_id, std::int64_t id);
-  protocol::StatusOr<Hotspot> createHotspot(const Hotspot& hotspot);  // id/revision assigned
+  virtual protocol::StatusOr<std::vector<Hotspot>> listHotspots(std::int64_t model_id) = 0;  // by ordinal, id
+  virtual protocol::StatusOr<Hotspot> hotspot(std::int64_t model_id, std::int64_t id) = 0;
+  virtual protocol::StatusOr<Hotspot> createHotspot(const Hotspot& hotspot) = 0;  // id/revision assigned
   // Updates when the stored revision equals expected_revision (nullopt: unconditional);
   // failedPrecondition "hotspot N changed (revision R)" otherwise.
-  protocol::StatusOr<Hotspot> updateHotspot(const Hotspot& hotspot, std::optional<std::int64_t> expected_revision);
-  protocol::Status deleteHotspot(std::int64_t model_id, std::int64_t id, std::optional<std::int64_t> expected_revision);
+  virtual protocol::StatusOr<Hotspot> updateHotspot(const Hotspot& hotspot,
+                                                    std::optional<std::int64_t> expected_revision) = 0;
+  virtual protocol::Status deleteHotspot(std::int64_t model_id, std::int64_t id,
+                                         std::optional<std::int64_t> expected_revision) = 0;
 
   // --- layouts ---
-  protocol::StatusOr<Layout> layout(std::int64_t model_id);  // revision 0 when none stored
-  protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,
-                                       std::optional<std::int64_t> expected_revision);
+  virtual protocol::StatusOr<Layout> layout(std::int64_t model_id) = 0;  // revision 0 when none stored
+  virtual protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,
+                                               std::optional<std::int64_t> expected_revision) = 0;
+
+ protected:
+  Catalog();
 
  private:
-  Catalog(std::filesystem::path file, sqlite3* db);
-  protocol::Status migrate(int target_version);
-
-  std::filesystem::path file_;
-  sqlite3* db_ = nullptr;
-  std::mutex mutex_;
   std::function<std::int64_t()> now_ms_;
 };
 
+// Opens the catalog a URL names, creating and migrating it as needed:
+//   "sqlite:PATH"              SqliteCatalog on the file PATH (relative to the working directory)
+//   "postgresql://..." / "postgres://..."  PostgresCatalog (a libpq connection URI)
+// invalidArgument "catalog: unsupported URL X (want sqlite:PATH or postgresql://...)" otherwise.
+protocol::StatusOr<std::unique_ptr<Catalog>> openCatalog(const std::string& url);
+// The URL of the default catalog under a data directory: "sqlite:DATA/patina.sqlite".
+std::string defaultCatalogUrl(const std::filesystem::path& data_dir);
 // SHA-256 of `bytes` as 64 lower-case hex characters.
 std::string sha256Hex(std::string_view bytes);
 

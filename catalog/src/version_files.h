@@ -1,0 +1,44 @@
+// The file side of publishing and sweeping, shared by every catalog implementation: where a
+// version's file lives under DATA, moving a staged bake there and back, and deleting the files
+// no row owns. The implementations call these while they hold their publish lock (SQLite's
+// write lock, PostgreSQL's advisory lock), and decide with their own queries what is owned.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "patina/protocol/status.h"
+
+namespace patina::catalog {
+
+// Where version `number` of `model_id` goes, relative to DATA: "models/<model>/<number>" when
+// `staged` is a patina-model/2 folder (index.json + chunks.pack, the layout a static server
+// serves), "models/<model>/<number>.sqlite" for a patina-model/1 file.
+std::string versionFilePath(std::int64_t model_id, int number, const std::filesystem::path& staged);
+// When `staged_file` is already DATA/models/<model>/<n> (the blob store's publish wrote the
+// version's files under their final keys first): n, the version's number, or failedPrecondition
+// "catalog: version N is the next version of model M, not n" when n < `next_number` (another
+// publisher took it). nullopt when the file is staged elsewhere (placeVersionFile moves it).
+protocol::StatusOr<std::optional<int>> inPlaceVersionNumber(const std::filesystem::path& data_dir,
+                                                            std::int64_t model_id, int next_number,
+                                                            const std::filesystem::path& staged_file);
+// Moves `staged_file` to DATA/<relative>, creating its folder. ioError
+// "catalog: cannot move A to B: why" when it cannot.
+protocol::Status placeVersionFile(const std::filesystem::path& data_dir, const std::filesystem::path& staged_file,
+                                  const std::string& relative);
+// Undoes placeVersionFile (the transaction that was to name the file did not commit).
+void unplaceVersionFile(const std::filesystem::path& data_dir, const std::string& relative,
+                        const std::filesystem::path& staged_file);
+// Deletes every DATA/models/<model>/<file> for which `named("models/<model>/<file>")` is false
+// (and that is older than `grace_ms`), and
+// every DATA/staging/<entry> that is not "job<id>" with `live(id)` true. Returns how many were
+// removed; the first failing query's status otherwise.
+protocol::StatusOr<int> sweepVersionFiles(const std::filesystem::path& data_dir,
+                                          const std::function<protocol::StatusOr<bool>(const std::string&)>& named,
+                                          const std::function<protocol::StatusOr<bool>(std::int64_t)>& live,
+                                          std::int64_t grace_ms);
+
+}  // namespace patina::catalog

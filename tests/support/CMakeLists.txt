@@ -1,0 +1,6 @@
+# Helpers that several test areas share: a real PostgreSQL server started by the test itself
+# (catalog tests on both backends, the multi-node test).
+add_library(patina_test_postgres STATIC postgres_fixture.cpp)
+target_include_directories(patina_test_postgres PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(patina_test_postgres PUBLIC PostgreSQL::PostgreSQL)
+patina_set_warnings(patina_test_postgres)
