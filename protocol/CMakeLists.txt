@@ -7,6 +7,9 @@ add_library(patina_protocol STATIC
   src/job_inputs.cpp
   src/stage_report.cpp
   src/model_index.cpp
+  src/hotspot.cpp
+  src/layout.cpp
+  src/color_edit.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)

@@ -1281,9 +1281,68 @@ components:
     Layout:
       type: object
       additionalProperties: false
+      description: "how the viewer shows the model (protocol/layout.h); every member optional, absent ones keep the viewer's default"
       properties:
-        version: {type: integer, enum: [1]}
+        version: {type: integer, enum: [1], description: "always written back"}
         title: {type: string, maxLength: 200}
+        credit: {type: string, maxLength: 2000, description: credit line shown with the title}
+        background: {type: string, pattern: "^#[0-9a-fA-F]{6}$"}
+        controls:
+          type: object
+          additionalProperties: false
+          description: which of the viewer's controls show (absent ones show)
+          properties:
+            miniView: {type: boolean}
+            light: {type: boolean}
+            stats: {type: boolean}
+            displayMenu: {type: boolean}
+            timeSlider: {type: boolean}
+            tools: {type: boolean}
+            hotspotList: {type: boolean}
+        camera:
+          type: object
+          additionalProperties: false
+          required: [target, distance, orientation]
+          description: "the initial view: looks at target from distance along what orientation turns +z into"
+          properties:
+            target: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+            distance: {type: number, minimum: 0, exclusiveMinimum: true}
+            orientation: {type: array, items: {type: number}, minItems: 4, maxItems: 4, description: "unit quaternion x, y, z, w"}
+            fov: {type: number, minimum: 1, maximum: 179, description: "vertical, degrees"}
+        light:
+          type: object
+          additionalProperties: false
+          required: [direction]
+          properties:
+            direction: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "view space, not zero; stored normalised"}
+            exposure: {type: number, minimum: 0.05, maximum: 20}
+        compare:
+          type: object
+          additionalProperties: false
+          required: [left, right]
+          description: a compare pairing the viewer opens (as /compare?left=ID@v&right=ID@v)
+          properties:
+            left: {$ref: "#/components/schemas/CompareSide"}
+            right: {$ref: "#/components/schemas/CompareSide"}
+            mode: {type: string, enum: [sideBySide, swipe], default: sideBySide}
+            link:
+              type: object
+              additionalProperties: false
+              description: what moves together between the sides (absent ones are linked)
+              properties:
+                camera: {type: boolean}
+                light: {type: boolean}
+                section: {type: boolean}
+                time: {type: boolean}
+                display: {type: boolean}
+        kiosk:
+          type: object
+          additionalProperties: false
+          required: [enabled]
+          description: no chrome; after idleResetSeconds without input the viewer returns to the initial view
+          properties:
+            enabled: {type: boolean}
+            idleResetSeconds: {type: integer, minimum: 5, maximum: 86400}
         panels:
           type: array
           maxItems: 64
@@ -1313,8 +1372,15 @@ components:
             properties:
               label: {type: string, minLength: 1, maxLength: 200}
               action: {type: string, enum: [resetView, toggleHotspots, toggleLight, toggleAttribute, link]}
-              target: {type: string}
-              panel: {type: string}
+              target: {type: string, description: "an http(s) URL for link"}
+              panel: {type: string, description: the id of a panel of the layout}
+    CompareSide:
+      type: object
+      additionalProperties: false
+      required: [model]
+      properties:
+        model: {type: integer, minimum: 1}
+        version: {type: integer, minimum: 1, description: "absent: the current version"}
     ColorReport:
       type: object
       required: [model, version, state, job, adjustments, report, images]

@@ -28,6 +28,7 @@
 
 #include "hierarchy/hierarchy.h"
 #include "mesh/mesh.h"
+#include "patina/protocol/model_index.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/status.h"
 
@@ -88,9 +89,10 @@ struct BakeState {
   // Extra top-level members of the index (e.g. "sky"), added by bake stages; encodePatches
   // merges them into the index it builds.
   nlohmann::json index_extensions = nlohmann::json::object();
-  // encodePatches: one chunk per node (concatenated standalone Draco bitstreams) and the index.
+  // encodePatches: one chunk per node (concatenated standalone Draco bitstreams) and the index
+  // (read back from what the encoder wrote, so a bake never publishes an index that does not read).
   std::vector<std::vector<std::uint8_t>> chunks;
-  nlohmann::json index;
+  protocol::ModelIndex index;
   std::vector<StageReport> reports;  // runBake: the stages run so far
 };
 

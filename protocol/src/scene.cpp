@@ -450,6 +450,26 @@ std::optional<int> parseUtcOffsetMinutes(std::string_view text) {
   return total;
 }
 
+json colorImageAdjustmentToJson(const ColorImageAdjustment& adjustment) {
+  json entry = json::object();
+  if (adjustment.weight != 1.0) entry["weight"] = adjustment.weight;
+  if (adjustment.excluded) entry["excluded"] = true;
+  if (adjustment.correction) entry["correction"] = *adjustment.correction;
+  return entry;
+}
+
+json colorImagesToJson(const std::map<std::string, ColorImageAdjustment>& images) {
+  json out = json::object();
+  for (const auto& [name, adjustment] : images) out[name] = colorImageAdjustmentToJson(adjustment);
+  return out;
+}
+
+StatusOr<ColorImageAdjustment> colorImageAdjustmentFromJson(const json& entry, const std::string& photo) {
+  ColorImageAdjustment adjustment;
+  PATINA_RETURN_IF_ERROR(readColorImage(entry, child("scene.effects.color.images", photo), adjustment));
+  return adjustment;
+}
+
 StatusOr<Scene> sceneFromJson(const json& document) {
   const std::string path = "scene";
   PATINA_RETURN_IF_ERROR(requireObject(document, path));
@@ -508,15 +528,7 @@ json sceneToJson(const Scene& scene) {
     effects["color"] = {{"masks", masks}};
     // Only what staff changed: an absent member is its default (scene.h ColorImageAdjustment).
     if (!scene.color->images.empty()) {
-      json images = json::object();
-      for (const auto& [name, adjustment] : scene.color->images) {
-        json entry = json::object();
-        if (adjustment.weight != 1.0) entry["weight"] = adjustment.weight;
-        if (adjustment.excluded) entry["excluded"] = true;
-        if (adjustment.correction) entry["correction"] = *adjustment.correction;
-        images[name] = entry;
-      }
-      effects["color"]["images"] = images;
+      effects["color"]["images"] = colorImagesToJson(scene.color->images);
     }
   }
   if (const auto& ao = scene.ambient_occlusion) {

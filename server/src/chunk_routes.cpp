@@ -8,9 +8,6 @@
 
 namespace patina::server {
 
-using catalog::Role;
-using protocol::StatusOr;
-
 namespace {
 
 // Published versions never change (a later one has other URLs).

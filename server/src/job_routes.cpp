@@ -7,10 +7,6 @@
 
 namespace patina::server {
 
-using catalog::Role;
-using nlohmann::json;
-using protocol::Status;
-
 json jobJson(const catalog::Job& job) {
   json stages = json::parse(job.stages_json, nullptr, false);
   if (!stages.is_array()) stages = json::array();

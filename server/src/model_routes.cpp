@@ -9,11 +9,6 @@
 
 namespace patina::server {
 
-using catalog::Role;
-using nlohmann::json;
-using protocol::Status;
-using protocol::StatusOr;
-
 namespace {
 
 json modelJson(ServerContext& server, const catalog::Model& model) {

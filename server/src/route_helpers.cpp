@@ -5,11 +5,6 @@
 
 namespace patina::server {
 
-using catalog::Role;
-using nlohmann::json;
-using protocol::Status;
-using protocol::StatusOr;
-
 std::optional<Response> requireRole(const RequestContext& ctx, Role role) {
   if (!ctx.token) {
     return jsonError(http::status::unauthorized, "unauthorized",
@@ -148,25 +143,6 @@ StatusOr<catalog::Job> enqueueBake(ServerContext& server, const catalog::Model& 
   }
   inputs.scene = std::move(scene);
   return server.catalog->enqueueJob(model.id, inputs.toJsonText());
-}
-
-bool isSafeName(std::string_view name) {
-  if (name.empty() || name.size() > 100 || name[0] == '.') return false;
-  for (char c : name) {
-    bool ok =
-        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '-' || c == '_';
-    if (!ok) return false;
-  }
-  return true;
-}
-
-bool isHttpUrl(const std::string& url) {
-  if (url.size() > 2048) return false;
-  if (!url.starts_with("http://") && !url.starts_with("https://")) return false;
-  for (unsigned char c : url) {
-    if (c <= 0x20 || c == 0x7f || c == '"' || c == '<' || c == '>' || c == '\\') return false;
-  }
-  return url.find("://") + 3 < url.size();
 }
 
 std::optional<Response> notModified(const RequestContext& ctx, std::string_view etag, std::string_view cache_control) {

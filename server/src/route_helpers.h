@@ -11,10 +11,17 @@
 #include <nlohmann/json.hpp>
 
 #include "patina/catalog/catalog.h"
+#include "patina/protocol/hotspot.h"
 #include "patina/protocol/job_inputs.h"
 #include "request_context.h"
 
 namespace patina::server {
+
+// The names every route file (*_routes.cpp) uses.
+using catalog::Role;
+using nlohmann::json;
+using protocol::Status;
+using protocol::StatusOr;
 
 struct ServerContext;
 
@@ -54,10 +61,11 @@ Response preconditionRequired(const std::string& what);
 // failure `status` names `field`.
 std::string sanitizeName(const nlohmann::json& value, const char* field, protocol::Status& status,
                          std::size_t max_chars);
-// A file name of 1 to 100 letters, digits, '.', '-', '_' not starting with '.'.
-bool isSafeName(std::string_view name);
-// An http(s) URL of at most 2048 bytes without spaces, quotes, angle brackets or backslashes.
-bool isHttpUrl(const std::string& url);
+// A file name of 1 to 100 letters, digits, '.', '-', '_' not starting with '.'; an http(s) URL
+// of at most 2048 bytes without spaces, quotes, angle brackets or backslashes (the hot-spot and
+// layout documents' rules, protocol/hotspot.h).
+using protocol::isHttpUrl;
+using protocol::isSafeName;
 
 // "/api/models/<id>/versions/<n>/".
 std::string versionBase(std::int64_t model_id, int number);

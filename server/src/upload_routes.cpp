@@ -18,10 +18,6 @@
 namespace patina::server {
 
 namespace fs = std::filesystem;
-using catalog::Role;
-using nlohmann::json;
-using protocol::Status;
-using protocol::StatusOr;
 
 namespace {
 

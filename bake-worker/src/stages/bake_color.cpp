@@ -10,6 +10,7 @@
 // x1/2 or x1/4, exclusion, an accepted correction) are applied here and recorded per image in
 // the metrics, so each version's report says what it was baked with.
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -19,6 +20,7 @@
 #include "color/camera_files.h"
 #include "color/color_mapping.h"
 #include "lighting/dag_vertices.h"
+#include "patina/protocol/stage_report.h"
 #include "raycast/shared_ray_scene.h"
 #include "stages/stages.h"
 
@@ -118,35 +120,52 @@ std::vector<RigPhoto> adjustPhotos(const protocol::CameraRig& rig, const std::fi
   return out;
 }
 
+// The proposal of bakeColor as the colour report carries it (protocol/stage_report.h).
+protocol::ProposedCorrection proposedCorrection(const color::ColorCorrection& c) {
+  static constexpr std::array<const char*, 3> kStatus = {"proposed", "regularised", "refused"};
+  protocol::ProposedCorrection out;
+  out.status = kStatus.at(static_cast<std::size_t>(c.kind));
+  out.matrix = c.matrix;
+  if (!c.reason.empty()) out.reason = c.reason;
+  out.details = {
+      {"space", "XYZ"},
+      {"conditionNumber", std::isfinite(c.condition) ? nlohmann::json(c.condition) : nlohmann::json(nullptr)}};
+  if (c.ridge > 0) out.details["ridge"] = c.ridge;
+  return out;
+}
+
 // The per-image quality report (§3.6), one entry per registered photo in camera order, with what
 // staff decided: the weight they set, whether it is excluded, the correction applied.
-nlohmann::json reportImages(const std::vector<RigPhoto>& rig_photos, const color::ColorMapping& mapping,
-                            const std::map<std::string, protocol::ColorImageAdjustment>& images) {
-  nlohmann::json out = nlohmann::json::array();
+std::vector<protocol::ColorReportImage> reportImages(
+    const std::vector<RigPhoto>& rig_photos, const color::ColorMapping& mapping,
+    const std::map<std::string, protocol::ColorImageAdjustment>& images) {
+  std::vector<protocol::ColorReportImage> out;
   std::size_t mapped = 0;
   for (const RigPhoto& p : rig_photos) {
-    nlohmann::json entry;
+    color::ImageQuality quality;
     if (p.excluded) {
-      color::ImageQuality skipped;
-      skipped.image = p.photo.camera.image;
-      skipped.weight_scale = 0;
-      entry = skipped.toJson();
+      quality.image = p.photo.camera.image;
+      quality.weight_scale = 0;
     } else {
-      entry = mapping.images.at(mapped++).toJson();
+      quality = mapping.images.at(mapped++);
     }
-    entry["photo"] = p.name;
-    entry["weight"] = p.staff_weight;
-    entry["excluded"] = p.excluded;
-    entry["adjusted"] = images.count(p.name) > 0;
+    protocol::ColorReportImage entry;
+    entry.photo = p.name;
+    if (quality.correction) entry.correction = proposedCorrection(*quality.correction);
+    quality.correction.reset();
+    entry.figures = quality.toJson();
+    entry.figures["weight"] = p.staff_weight;
+    entry.figures["excluded"] = p.excluded;
+    entry.figures["adjusted"] = images.count(p.name) > 0;
     if (p.photo.correction) {
       nlohmann::json m = nlohmann::json::array();
       for (int r = 0; r < 4; ++r) {
         m.push_back({(*p.photo.correction)[r * 4], (*p.photo.correction)[r * 4 + 1], (*p.photo.correction)[r * 4 + 2],
                      (*p.photo.correction)[r * 4 + 3]});
       }
-      entry["appliedCorrection"] = m;
+      entry.figures["appliedCorrection"] = m;
     } else {
-      entry["appliedCorrection"] = nullptr;
+      entry.figures["appliedCorrection"] = nullptr;
     }
     out.push_back(std::move(entry));
   }
@@ -209,16 +228,19 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   }
   attachColor(state.dag, points, rgbc, "photos", state.settings.threads);
 
-  nlohmann::json metrics = mapping->toJson();
-  metrics["images"] = reportImages(rig_photos, *mapping, scene_doc.color->images);
-  metrics["source"] = "photos";
-  metrics["photos"] = photos.size();
-  metrics["excludedPhotos"] = rig_photos.size() - photos.size();
-  metrics["secondsBvh"] = build_seconds;
+  // The colour report (protocol/stage_report.h ColorReport): the server reads it back.
+  protocol::ColorReport report;
+  report.images = reportImages(rig_photos, *mapping, scene_doc.color->images);
+  report.summary = mapping->toJson();
+  report.summary.erase("images");
+  report.summary["source"] = "photos";
+  report.summary["photos"] = photos.size();
+  report.summary["excludedPhotos"] = rig_photos.size() - photos.size();
+  report.summary["secondsBvh"] = build_seconds;
   nlohmann::json masks = nlohmann::json::array();
   for (protocol::ColorMask m : scene_doc.color->masks) masks.push_back(protocol::colorMaskName(m));
-  metrics["masks"] = masks;
-  return metrics;
+  report.summary["masks"] = masks;
+  return report.toJson();
 }
 
 }  // namespace patina::bake

@@ -19,18 +19,23 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   if (!state.inputs->scene.color) state.dag.has_colors = false;
   auto model = encodePatchDag(state.dag, encoding, state.inputs->scene.units);
   if (!model.isOk()) throw StageError(model.status());
-  state.index = std::move(model->index);
-  for (const auto& [key, value] : state.index_extensions.items()) state.index[key] = value;
+  auto index = protocol::ModelIndex::fromJson(model->index);
+  if (!index.isOk()) {
+    throw StageError(
+        protocol::internalError("the encoder wrote an index that does not read: " + index.status().message()));
+  }
+  state.index = std::move(index).value();
+  for (const auto& [key, value] : state.index_extensions.items()) state.index.extensions[key] = value;
   state.chunks = std::move(model->chunks);
   context.progress(1.0);
   const double triangles = static_cast<double>(state.dag.stats.input_triangles);
   return {{"bytes", model->bytes},
           {"bytesPerInputTriangle", triangles > 0 ? static_cast<double>(model->bytes) / triangles : 0.0},
           {"positionBits", encoding.position_bits},
-          {"gridStep", state.index["grid"]["step"]},
+          {"gridStep", state.index.grid.step},
           {"normalBits", encoding.normal_bits},
           {"dracoLevel", encoding.draco_level},
-          {"attributes", state.index["attributes"].size()}};
+          {"attributes", state.index.attributes.size()}};
 }
 
 }  // namespace patina::bake

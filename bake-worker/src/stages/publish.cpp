@@ -4,17 +4,19 @@
 #include <filesystem>
 
 #include "hierarchy/model_writer.h"
+#include "patina/protocol/stage_report.h"
 #include "stages/stages.h"
 
 namespace patina::bake {
 
 nlohmann::json publish(BakeState& state, const StageContext& context) {
   ModelFileContents contents;
-  contents.index = state.index;
+  contents.index = state.index.toJson();
   contents.scene = protocol::sceneToJson(state.inputs->scene);
   contents.chunks = &state.chunks;
-  for (const StageReport& r : state.reports)
-    contents.stats.push_back({{"name", r.name}, {"seconds", r.seconds}, {"metrics", r.metrics}});
+  for (const StageReport& r : state.reports) {
+    contents.stats.push_back(protocol::StageRecord{r.name, 1.0, r.seconds, r.metrics, r.reused}.toJson());
+  }
   protocol::Status status = writeModelFile(state.inputs->out, contents);
   if (!status.isOk()) throw StageError(status);
   context.progress(1.0);

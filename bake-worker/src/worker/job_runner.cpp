@@ -173,6 +173,11 @@ std::optional<fs::path> uploadedFile(const WorkerOptions& options, const std::st
   return file;
 }
 
+// DATA/staging/job<id>: where a job's links and its model file are, until it publishes.
+fs::path stagingDir(const catalog::Job& job, const WorkerOptions& options) {
+  return options.data_dir / "staging" / ("job" + std::to_string(job.id));
+}
+
 StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& options) {
   const std::string what = "job " + std::to_string(job.id) + ": ";
   auto parsed = protocol::JobInputs::parse(job.inputs_json);
@@ -191,7 +196,7 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     if (!scene.isOk()) return scene.status();
     prepared.inputs.scene = std::move(scene).value();
   }
-  prepared.staging = options.data_dir / "staging" / ("job" + std::to_string(job.id));
+  prepared.staging = stagingDir(job, options);
   // A previous attempt of this job (a killed worker) may have left files: start clean.
   fs::remove_all(prepared.staging, ec);
   fs::create_directories(prepared.staging, ec);
@@ -257,6 +262,9 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
 
   auto prepared = prepareJob(job, options);
   if (!prepared.isOk()) {
+    // A photo or the cameras may be found missing after the mesh was linked in.
+    std::error_code ec;
+    fs::remove_all(stagingDir(job, options), ec);
     PATINA_RETURN_IF_ERROR(
         catalog.failJob(job.id, options.worker_id, prepared.status().message(), isRetryable(prepared.status())));
     return true;

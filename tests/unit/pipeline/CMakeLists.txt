@@ -17,3 +17,11 @@ patina_add_gtest(NAME parallel_for_unit_tests
   LIBS patina_bake_lib patina_catalog
   LABELS pipeline
   TIMEOUT 120)
+
+# The job runner when a job cannot be baked (malformed inputs, missing uploads, a stage or the
+# backend throwing): a real catalog file, the real runner and pipeline.
+patina_add_gtest(NAME job_runner_unit_tests
+  SOURCES job_runner_test.cpp
+  LIBS patina_bake_lib patina_catalog
+  LABELS pipeline worker
+  TIMEOUT 120)

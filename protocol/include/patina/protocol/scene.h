@@ -137,6 +137,14 @@ StatusOr<Scene> sceneFromJson(const nlohmann::json& document);
 // hashing and diffing: sceneFromJson(sceneToJson(s)) == s for every valid s.
 nlohmann::json sceneToJson(const Scene& scene);
 
+// One entry of `effects.color.images` as the canonical JSON writes it (default members omitted:
+// {} for an all-default entry), and the whole map.
+nlohmann::json colorImageAdjustmentToJson(const ColorImageAdjustment& adjustment);
+nlohmann::json colorImagesToJson(const std::map<std::string, ColorImageAdjustment>& images);
+// One entry read as sceneFromJson reads it, messages naming
+// `scene.effects.color.images["<photo>"].<member>`.
+StatusOr<ColorImageAdjustment> colorImageAdjustmentFromJson(const nlohmann::json& entry, const std::string& photo);
+
 // The preset for a kind, as used when a document has no `effects`.
 Scene scenePreset(SceneKind kind);
 
