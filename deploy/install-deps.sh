@@ -49,29 +49,22 @@ else
   echo "install-deps: all ${#packages[@]} Debian packages present"
 fi
 
-# Web client packages from the committed lockfile (skipped when node_modules matches it).
-if [ -f "$here/web-client/package-lock.json" ]; then
-  stamp="$here/web-client/node_modules/.patina-lock-sha256"
-  want="$(sha256sum "$here/web-client/package-lock.json" | cut -d' ' -f1)"
+# `npm ci` in a folder from its committed lockfile, skipped when its node_modules matches it.
+npm_ci() {
+  local dir="$here/$1"
+  [ -f "$dir/package-lock.json" ] || return 0
+  local stamp="$dir/node_modules/.patina-lock-sha256"
+  local want
+  want="$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)"
   if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-    echo "install-deps: npm ci in web-client/"
-    (cd "$here/web-client" && npm ci --no-audit --no-fund --loglevel=error)
+    echo "install-deps: npm ci in $1/"
+    (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
     echo "$want" > "$stamp"
   else
-    echo "install-deps: web-client/node_modules matches package-lock.json"
+    echo "install-deps: $1/node_modules matches package-lock.json"
   fi
-fi
+}
 
-# The outside OpenAPI tools of tests/contract/ (Redocly, Stoplight Prism) from their own
-# committed lockfile, the same way.
-if [ -f "$here/tests/contract/package-lock.json" ]; then
-  stamp="$here/tests/contract/node_modules/.patina-lock-sha256"
-  want="$(sha256sum "$here/tests/contract/package-lock.json" | cut -d' ' -f1)"
-  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-    echo "install-deps: npm ci in tests/contract/"
-    (cd "$here/tests/contract" && npm ci --no-audit --no-fund --loglevel=error)
-    echo "$want" > "$stamp"
-  else
-    echo "install-deps: tests/contract/node_modules matches package-lock.json"
-  fi
-fi
+# Web client packages; the outside OpenAPI tools of tests/contract/ (Redocly, Stoplight Prism).
+npm_ci web-client
+npm_ci tests/contract
