@@ -35,6 +35,8 @@ spec:
           args:
             - --data
             - $(PATINA_DATA)
+            - --catalog
+            - $(PATINA_CATALOG)
             - --bind
             - 0.0.0.0
             - --port

@@ -35,6 +35,8 @@ spec:
           args:
             - --data
             - $(PATINA_DATA)
+            - --catalog
+            - $(PATINA_CATALOG)
             - --worker-id
             - $(POD_NAME)
           envFrom:

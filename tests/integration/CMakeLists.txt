@@ -44,12 +44,14 @@ patina_add_gtest(NAME server_lifecycle_test
   TIMEOUT 240)
 add_dependencies(server_lifecycle_test patina-server patina-bake)
 
-# Issue 13 item 4: two patina-servers, three stand-alone workers sharing one catalog and blob
-# root, Debian's nginx in front (deploy/nginx/patina.conf); the walk and the faults (server
-# killed mid-upload, worker killed mid-bake), then the catalog, files and uploads checked.
+# Issue 13 item 4: two patina-servers, three stand-alone workers sharing one catalog (PostgreSQL
+# started by the test, and SQLite) and blob root, Debian's nginx in front
+# (deploy/nginx/patina.conf); the walk and the faults (server killed mid-upload, worker killed
+# mid-bake, PostgreSQL restarted mid-bake, blob store out of space), then the catalog, files and
+# uploads checked.
 patina_add_gtest(NAME multinode_test
   SOURCES multinode_test.cpp
-  LIBS patina_catalog draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_catalog patina_test_postgres draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
   LABELS integration multinode
   TIMEOUT 300)
 add_dependencies(multinode_test patina-server patina-bake)

@@ -1,11 +1,13 @@
 // Issue 13 item 4: Patina beyond one machine, every component a real process on loopback.
-// Two patina-server processes and three stand-alone patina-bake workers share one catalog and
-// one blob root; nginx (deploy/nginx/patina.conf) balances the servers. The walk: an upload
+// Two patina-server processes and three stand-alone patina-bake workers share one catalog (a
+// PostgreSQL 15 cluster the test starts, tests/support/postgres_fixture.h, or the embedded
+// SQLite file) and one blob root; nginx (deploy/nginx/patina.conf) balances the servers. The walk: an upload
 // through server A, a bake by whichever worker claims it, the viewer's requests (model, index,
 // every chunk, a Range, the WebSocket) through nginx. The faults: server A killed mid-upload
 // (the tus upload resumes through nginx on B), a worker killed mid-bake (another finishes it,
 // exactly one version), the blob store out of space (the job fails with ENOSPC, nothing
-// published). After each: the catalog is consistent, no file is orphaned, every
+// published), PostgreSQL restarted mid-bake (every process reconnects, the job completes).
+// After each: the catalog is consistent, no file is orphaned, every
 // upload's bytes are intact (sha256).
 #include <draco/compression/decode.h>
 #include <gtest/gtest.h>
@@ -16,6 +18,7 @@
 
 #include "multinode_cluster.h"
 #include "patina/catalog/catalog.h"
+#include "postgres_fixture.h"
 
 namespace fs = std::filesystem;
 using namespace patina::testing;
@@ -74,17 +77,26 @@ std::string tail(const std::string& text, std::size_t n = 3000) {
   return text.size() <= n ? text : text.substr(text.size() - n);
 }
 
-class MultinodeTest : public ::testing::Test {
+// The catalog every process shares: "postgresql" or "sqlite".
+class MultinodeTest : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
     ASSERT_TRUE(fs::exists(kIgea)) << "needs ../shared/data/igea.ply";
     ASSERT_TRUE(fs::exists("/usr/sbin/nginx")) << "needs Debian's nginx (deploy/install-deps.sh)";
     fs::create_directories(data_);
+    if (GetParam() == "postgresql") {
+      ASSERT_FALSE(pg_.start().empty()) << pg_.error();
+      catalog_url_ = pg_.createDatabase("multinode");
+      ASSERT_FALSE(catalog_url_.empty()) << pg_.error();
+    } else {
+      catalog_url_ = "sqlite:" + (data_ / "patina.sqlite").string();
+    }
     // Every server seeds the same admin token into the shared catalog.
     ::setenv("PATINA_ADMIN_TOKEN", token_.c_str(), 1);
     std::vector<unsigned short> ports;
     for (int i = 0; i < kServers; ++i) {
-      servers_[i].start(data_, dir_.path() / ("server" + std::to_string(i) + ".log"), {"--workers", "0"});
+      servers_[i].start(data_, dir_.path() / ("server" + std::to_string(i) + ".log"),
+                        {"--catalog", catalog_url_, "--workers", "0"});
       ports.push_back(servers_[i].port());
     }
     for (int i = 0; i < kWorkers; ++i) startWorker(i);
@@ -107,9 +119,10 @@ class MultinodeTest : public ::testing::Test {
   }
 
   void startWorker(int i) {
-    workers_[i].start({binaryPath("patina-bake").string(), "--data", data_.string(), "--worker-id",
-                       "w" + std::to_string(i), "--lease-ms", "1500", "--heartbeat-ms", "200", "--poll-ms", "100"},
-                      dir_.path() / ("worker" + std::to_string(i) + ".log"));
+    workers_[i].start(
+        {binaryPath("patina-bake").string(), "--data", data_.string(), "--catalog", catalog_url_, "--worker-id",
+         "w" + std::to_string(i), "--lease-ms", "1500", "--heartbeat-ms", "200", "--poll-ms", "100"},
+        dir_.path() / ("worker" + std::to_string(i) + ".log"));
   }
 
   std::map<std::string, std::string> auth(std::map<std::string, std::string> h = {}) const {
@@ -137,7 +150,7 @@ class MultinodeTest : public ::testing::Test {
   }
 
   std::unique_ptr<patina::catalog::Catalog> catalog() {
-    auto opened = patina::catalog::Catalog::open(data_ / "patina.sqlite");
+    auto opened = patina::catalog::openCatalog(catalog_url_);
     if (!opened.isOk()) throw std::runtime_error(opened.status().toString());
     return std::move(opened.value());
   }
@@ -146,6 +159,7 @@ class MultinodeTest : public ::testing::Test {
   struct WatchedJob {
     patina::catalog::Job last;
     std::set<std::string> workers;
+    std::vector<std::string> errors;  // catalog calls that failed meanwhile
   };
   WatchedJob watchJob(std::int64_t job, std::chrono::seconds timeout = std::chrono::seconds(240)) {
     WatchedJob out;
@@ -153,7 +167,11 @@ class MultinodeTest : public ::testing::Test {
     auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
       auto j = cat->job(job);
-      if (!j.isOk()) throw std::runtime_error(j.status().toString());
+      if (!j.isOk()) {  // the catalog is restarting: the call fails cleanly, the next one reconnects
+        out.errors.push_back(j.status().toString());
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        continue;
+      }
       out.last = *j;
       if (!j->worker.empty()) out.workers.insert(j->worker);
       if (j->state != patina::catalog::JobState::kQueued && j->state != patina::catalog::JobState::kRunning) break;
@@ -179,7 +197,8 @@ class MultinodeTest : public ::testing::Test {
   // The invariants every fault must leave: every job final; each done job's version row names
   // files that exist; every file under models/ is named by a version row; nothing left in
   // staging/ or in the upload temp folders; every stored upload hashes to its name; the SQLite
-  // catalog passes its integrity and foreign-key checks.
+  // catalog passes its integrity and foreign-key checks (PostgreSQL enforces its constraints on
+  // every write).
   void expectConsistent() {
     auto cat = catalog();
     std::set<fs::path> published;
@@ -217,6 +236,7 @@ class MultinodeTest : public ::testing::Test {
       EXPECT_EQ(patina::catalog::sha256Hex(readFile(e.path())), e.path().filename().string())
           << "upload " << e.path() << " changed";
     }
+    if (GetParam() != "sqlite") return;
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open_v2((data_ / "patina.sqlite").c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
     for (const char* check : {"PRAGMA integrity_check", "PRAGMA foreign_key_check"}) {
@@ -234,6 +254,8 @@ class MultinodeTest : public ::testing::Test {
   }
 
   TempDir dir_{"multinode"};
+  patina::testsupport::PostgresFixture pg_;
+  std::string catalog_url_;
   fs::path data_ = dir_.path() / "data";
   std::string token_ = "multinode-admin-" + std::to_string(::getpid());
   ClusterServer servers_[kServers];
@@ -243,7 +265,7 @@ class MultinodeTest : public ::testing::Test {
 
 }  // namespace
 
-TEST_F(MultinodeTest, uploadThroughServerABakesOnAWorkerAndTheViewerLoadsEveryChunkThroughNginx) {
+TEST_P(MultinodeTest, uploadThroughServerABakesOnAWorkerAndTheViewerLoadsEveryChunkThroughNginx) {
   const unsigned short a = servers_[0].port();
   const unsigned short b = servers_[1].port();
   std::int64_t model = createModel(a, "bunny");
@@ -343,7 +365,7 @@ TEST_F(MultinodeTest, uploadThroughServerABakesOnAWorkerAndTheViewerLoadsEveryCh
   expectConsistent();
 }
 
-TEST_F(MultinodeTest, serverKilledMidUploadResumesThroughNginxOnTheOtherServer) {
+TEST_P(MultinodeTest, serverKilledMidUploadResumesThroughNginxOnTheOtherServer) {
   // 12 MiB of incompressible bytes, sent through nginx up to 9 MiB and then held open.
   std::string bytes(12 * kMiB, '\0');
   std::mt19937_64 rng(13);
@@ -426,7 +448,7 @@ TEST_F(MultinodeTest, serverKilledMidUploadResumesThroughNginxOnTheOtherServer) 
   expectConsistent();
 }
 
-TEST_F(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLetSeeIt) {
+TEST_P(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLetSeeIt) {
   auto created = httpRequest(nginx_.port(), http::verb::post, "/api/models",
                              json{{"name", "private-bunny"}, {"scene", kPlainScene}, {"public", false}}.dump(),
                              auth({{"Content-Type", "application/json"}}));
@@ -459,7 +481,7 @@ TEST_F(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLe
 // The blob store full: the staging area, where a worker writes a version before publishing it,
 // is a 256 KiB tmpfs, so the bake of igea runs into ENOSPC. The job fails with the reason, the
 // version published before keeps serving, nothing of the failed bake is left anywhere.
-TEST_F(MultinodeTest, blobStoreOutOfSpaceFailsTheBakeWithTheReasonAndPublishesNothing) {
+TEST_P(MultinodeTest, blobStoreOutOfSpaceFailsTheBakeWithTheReasonAndPublishesNothing) {
   const std::int64_t model = createModel(nginx_.port(), "full");
   ASSERT_EQ(patina::catalog::jobStateName(watchJob(putMesh(nginx_.port(), model, kBunny)).last.state),
             std::string("done"));
@@ -492,7 +514,7 @@ TEST_F(MultinodeTest, blobStoreOutOfSpaceFailsTheBakeWithTheReasonAndPublishesNo
   expectConsistent();
 }
 
-TEST_F(MultinodeTest, workerKilledMidBakeIsReplacedByAnotherThatPublishesExactlyOneVersion) {
+TEST_P(MultinodeTest, workerKilledMidBakeIsReplacedByAnotherThatPublishesExactlyOneVersion) {
   std::int64_t model = createModel(nginx_.port(), "igea");
   std::int64_t job = putMesh(nginx_.port(), model, kIgea);
   waitUntilBaking(job);
@@ -517,3 +539,46 @@ TEST_F(MultinodeTest, workerKilledMidBakeIsReplacedByAnotherThatPublishesExactly
   EXPECT_EQ(m["stats"]["triangles"], 268686);
   expectConsistent();
 }
+
+// Restarting PostgreSQL mid-bake (a fast stop cuts every connection): the worker's heartbeats
+// and the servers' queries fail for a moment, everyone reconnects, and the job completes with
+// one version.
+class MultinodePostgresTest : public MultinodeTest {};
+
+TEST_P(MultinodePostgresTest, postgresRestartedMidBakeEveryoneReconnectsAndTheJobCompletes) {
+  std::int64_t model = createModel(nginx_.port(), "igea-pg");
+  std::int64_t job = putMesh(nginx_.port(), model, kIgea);
+  waitUntilBaking(job);
+  ASSERT_TRUE(pg_.restart()) << pg_.error();
+  WatchedJob watched = watchJob(job);
+  ASSERT_EQ(patina::catalog::jobStateName(watched.last.state), std::string("done")) << watched.last.error;
+  auto versions = catalog()->listVersions(model);
+  ASSERT_TRUE(versions.isOk());
+  EXPECT_EQ(versions->size(), 1u) << "exactly one version";
+  // Both servers answer from the restarted catalog (asked directly, not through nginx). A
+  // server's one connection finds out that it was cut on its next statement: that one request
+  // fails cleanly (a JSON io_error, the server stays up) and the next reconnects.
+  for (const auto& server : servers_) {
+    HttpResult m;
+    int failed = 0;
+    for (int i = 0; i < 50; ++i) {
+      m = httpRequest(server.port(), http::verb::get, "/api/models/" + std::to_string(model));
+      if (m.status == 200) break;
+      ++failed;
+      EXPECT_EQ(m.json()["error"]["code"], "io_error") << m.body;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_EQ(m.status, 200) << "the server did not reconnect: " << m.body;
+    EXPECT_LE(failed, 1) << "more than the request that found the connection cut failed";
+    EXPECT_EQ(m.json()["version"], 1) << m.body;
+  }
+  // A new upload after the restart bakes too.
+  std::int64_t again = putMesh(nginx_.port(), createModel(nginx_.port(), "bunny-pg"), kBunny);
+  EXPECT_EQ(patina::catalog::jobStateName(watchJob(again).last.state), std::string("done"));
+  expectConsistent();
+}
+
+INSTANTIATE_TEST_SUITE_P(Catalogs, MultinodeTest, ::testing::Values("postgresql", "sqlite"),
+                         [](const auto& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(Catalogs, MultinodePostgresTest, ::testing::Values("postgresql"),
+                         [](const auto& info) { return info.param; });
