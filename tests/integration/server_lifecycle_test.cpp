@@ -5,6 +5,8 @@
 // one of the job's attempts.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "patina/catalog/catalog.h"
 #include "server_harness.h"
 
@@ -34,10 +36,19 @@ std::string joined(const std::vector<std::string>& items) {
 }
 
 // Waits (up to 10 s) until the server supervises exactly one worker other than `not_pid`.
+// The supervised worker once it runs patina-bake: posix_spawn's child is visible in /proc before
+// it has closed the server's descriptors and exec'd, so a child whose image is still the
+// server's is not the worker yet (reading its descriptors then would see the server's).
+bool runsPatinaBake(pid_t pid) {
+  std::error_code ec;
+  auto exe = std::filesystem::read_symlink("/proc/" + std::to_string(pid) + "/exe", ec);
+  return !ec && exe.filename() == "patina-bake";
+}
+
 pid_t waitForWorker(const ServerProcess& server, pid_t not_pid = -1) {
   for (int i = 0; i < 500; ++i) {
     auto children = server.children();
-    if (children.size() == 1 && children[0] != not_pid) return children[0];
+    if (children.size() == 1 && children[0] != not_pid && runsPatinaBake(children[0])) return children[0];
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return -1;
