@@ -179,7 +179,10 @@ std::optional<std::array<double, 2>> Camera::project(const std::array<double, 3>
   double x = xc / zc, y = yc / zc;
   double r2 = x * x + y * y;
   double d = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  return std::array<double, 2>{fx * d * x + cx, fy * d * y + cy};
+  std::array<double, 2> uv{fx * d * x + cx, fy * d * y + cy};
+  // Finite but huge poses or intrinsics can overflow (inf - inf = NaN): such a point is in no image.
+  if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) return std::nullopt;
+  return uv;
 }
 
 Status validateCamera(const Camera& c, const std::string& at) {

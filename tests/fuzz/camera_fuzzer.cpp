@@ -33,13 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const Camera& c : rig->cameras) {
     if (!validateCamera(c, "fuzz").isOk()) std::abort();
     auto uv = c.project({0.25, -0.5, 1.0});
-    if (uv && (std::isnan((*uv)[0]) || std::isnan((*uv)[1]))) {
-      // Finite inputs can still overflow to inf - inf = NaN; that is allowed only for huge values.
-      if (std::abs(c.translation[2]) < 1e100 && std::abs(c.fx) < 1e100 && std::abs(c.k1) < 1e100 &&
-          std::abs(c.k2) < 1e100 && std::abs(c.k3) < 1e100 && std::abs(c.cx) < 1e100) {
-        std::abort();
-      }
-    }
+    // project() answers a point or nothing, never a NaN, whatever the (finite) parameters.
+    if (uv && (std::isnan((*uv)[0]) || std::isnan((*uv)[1]))) std::abort();
   }
   return 0;
 }
