@@ -165,7 +165,11 @@ TEST_F(ServerLifecycleTest, workerRespawnedWhileClientsAreConnectedHoldsNoneOfTh
   for (const auto& fd : fs::directory_iterator("/proc/" + std::to_string(respawned) + "/fd", ec)) {
     int n = std::stoi(fd.path().filename().string());
     if (n <= 2) continue;
-    std::string target = fs::read_symlink(fd.path(), ec).string();
+    std::error_code link_ec;
+    std::string target = fs::read_symlink(fd.path(), link_ec).string();
+    // A descriptor the worker closed between the listing and the readlink (SQLite opens and
+    // closes its journal) is gone, not inherited: an inherited one stays open.
+    if (link_ec) continue;
     EXPECT_TRUE(target.starts_with(dir_.path().string()) || target.starts_with("anon_inode:") ||
                 target.starts_with("pipe:") || target.starts_with("/dev/") || target.starts_with("/proc/") ||
                 target.starts_with("/tmp/") || target.starts_with("/usr/") || target.starts_with("/etc/"))
