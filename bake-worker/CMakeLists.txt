@@ -13,6 +13,7 @@ set(patina_bake_sources
   src/ingest/stl_reader.cpp
   src/ingest/ingest.cpp
   src/generate/generate.cpp
+  src/generate/calibration.cpp
   # --- pipeline (stage planning from the scene) ---
   src/parallel_for.cpp
   src/pipeline.cpp
@@ -57,6 +58,12 @@ set(patina_bake_sources
   src/stages/bake_color.cpp
   # --- inspection (bakeDeviation: deviation maps) ---
   src/stages/bake_deviation.cpp
+  # --- inspection (technical prints: orthographic TIFF, sections, SVG profiles; issue 14) ---
+  src/print/print_surface.cpp
+  src/print/ortho_scene.cpp
+  src/print/section_profile.cpp
+  src/print/print_renderer.cpp
+  src/cli_print.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp
   src/cli_worker.cpp

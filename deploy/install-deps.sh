@@ -16,6 +16,7 @@ packages=(
   libopenmesh-dev
   libembree-dev
   libopenimageio-dev openimageio-tools
+  libtiff-tools                                  # tiffinfo: print TIFFs read back by an outside tool (tests/unit/print)
   libmeshoptimizer-dev
   libsqlite3-dev sqlite3
   libpq-dev postgresql-15                        # PostgreSQL catalog (libpq) and the server its tests start

@@ -10,6 +10,7 @@ add_library(patina_protocol STATIC
   src/hotspot.cpp
   src/layout.cpp
   src/color_edit.cpp
+  src/print_request.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)

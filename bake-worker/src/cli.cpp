@@ -41,13 +41,17 @@ struct Command {
 const std::vector<Command> kCommands = {
     // One entry per subcommand (see cli.h for their contracts).
     {"ingest", "ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]", runIngestCommand},
-    {"generate", "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj",
+    {"generate",
+     "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj\n"
+     "           | --kind calibration [--origin X,Y,Z] --out F.ply  (stepped block, holes, sphere; mm)",
      runGenerateCommand},
     {"generate-photos",
      "generate-photos --out DIR [--side N] [--shots K] [--size WxH] [--seed S]  (relief + photos + cameras.json)",
      runGeneratePhotosCommand},
     {"bake", "bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite [--cache DIR]",
      runBakeCommand},
+    {"print", "print --model M --request R.json --out DIR [--threads N] [--single-rays]  (a technical print)",
+     runPrintCommand},
     {"worker",
      "worker --data DIR [--catalog URL] [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
      runWorkerCommand},

@@ -28,6 +28,7 @@ int runIngestCommand(const Args& args);          // ingest --mesh F
 int runGenerateCommand(const Args& args);        // generate --kind K --triangles N --seed S --out F
 int runGeneratePhotosCommand(const Args& args);  // generate-photos --out DIR (relief + photos + cameras)
 int runBakeCommand(const Args& args);            // bake --mesh F --scene S.json --out model.sqlite
+int runPrintCommand(const Args& args);           // print --model M --request R.json --out DIR
 int runWorkerCommand(const Args& args);          // --data DIR (the worker loop)
 
 int runCli(int argc, char** argv);

@@ -1,6 +1,7 @@
 // `patina-bake generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F`:
 // a deterministic synthetic mesh, written as binary PLY (or OBJ when F ends in .obj); prints a
-// JSON summary on stdout.
+// JSON summary on stdout. `--kind calibration` (no --triangles) writes the calibration solid of
+// generate/calibration.h, its dimensions in the PLY header's comments and in the summary.
 #include <charconv>
 #include <chrono>
 #include <filesystem>
@@ -10,6 +11,7 @@
 
 #include "cli.h"
 #include "cli_args.h"
+#include "generate/calibration.h"
 #include "generate/generate.h"
 
 namespace patina::bake {
@@ -42,16 +44,24 @@ int runGenerateCommand(const Args& args) {
   auto usage = [](const std::string& why) {
     std::cerr << "patina-bake generate: " << why
               << "\nusage: patina-bake generate --kind relief|blob|grid --triangles N [--seed S] "
-                 "[--origin X,Y,Z] --out F.ply|F.obj\n";
+                 "[--origin X,Y,Z] --out F.ply|F.obj\n"
+                 "       patina-bake generate --kind calibration [--origin X,Y,Z] --out F.ply|F.obj\n";
+    for (const std::string& line : calibrationDescription()) std::cerr << "         " << line << "\n";
     return kExitUsage;
   };
   if (!a.error.empty()) return usage(a.error);
-  for (const char* required : {"--kind", "--triangles", "--out"}) {
+  for (const char* required : {"--kind", "--out"}) {
     if (!a.values.count(required)) return usage(std::string(required) + " is required");
   }
   GenerateOptions options;
   options.kind = a.values.at("--kind");
-  if (!parseUnsigned(a.values.at("--triangles"), options.triangles)) return usage("--triangles must be a number");
+  const bool calibration = options.kind == "calibration";
+  if (!calibration && !a.values.count("--triangles")) return usage("--triangles is required");
+  if (calibration && a.values.count("--triangles"))
+    return usage("--kind calibration has fixed dimensions: no --triangles");
+  if (!calibration && !parseUnsigned(a.values.at("--triangles"), options.triangles)) {
+    return usage("--triangles must be a number");
+  }
   if (a.values.count("--seed") && !parseUnsigned(a.values.at("--seed"), options.seed)) {
     return usage("--seed must be a number");
   }
@@ -63,7 +73,8 @@ int runGenerateCommand(const Args& args) {
   auto mesh = generateMesh(options);
   if (!mesh.isOk()) return reportFailure(mesh.status());
   const bool obj = out.extension() == ".obj" || out.extension() == ".OBJ";
-  const protocol::Status written = obj ? writeObj(*mesh, out) : writePly(*mesh, out);
+  const std::vector<std::string> comments = calibration ? calibrationDescription() : std::vector<std::string>{};
+  const protocol::Status written = obj ? writeObj(*mesh, out) : writePly(*mesh, out, comments);
   if (!written.isOk()) return reportFailure(written);
   std::error_code ec;
   const auto bytes = std::filesystem::file_size(out, ec);
@@ -77,7 +88,9 @@ int runGenerateCommand(const Args& args) {
       {"bytes", ec ? 0 : bytes},
       {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
   };
-  std::cout << summary.dump(2) << "\n";
+  nlohmann::json printed = summary;
+  if (calibration) printed["dimensions"] = comments;
+  std::cout << printed.dump(2) << "\n";
   return kExitOk;
 }
 

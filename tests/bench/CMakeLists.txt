@@ -58,3 +58,12 @@ target_link_libraries(catalog_bench PRIVATE patina_catalog patina_test_postgres)
 patina_set_warnings(catalog_bench)
 set_target_properties(catalog_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end catalog ---
+
+# --- technical prints (issue 14): tests/bench/print_bench.cpp, tests/bench/print_bench.sh ---
+add_executable(print_bench print_bench.cpp)
+find_library(PATINA_PRINT_BENCH_OIIO OpenImageIO REQUIRED)
+find_library(PATINA_PRINT_BENCH_OIIO_UTIL OpenImageIO_Util REQUIRED)
+target_link_libraries(print_bench PRIVATE patina_bake_lib ${PATINA_PRINT_BENCH_OIIO} ${PATINA_PRINT_BENCH_OIIO_UTIL})
+patina_set_warnings(print_bench)
+set_target_properties(print_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end technical prints ---

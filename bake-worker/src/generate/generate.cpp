@@ -1,6 +1,7 @@
 // Synthetic scans: value-noise height fields and a noisy sphere. Everything is integer hashing
 // and IEEE double arithmetic (no <random> distributions), so a seed always gives the same mesh.
 #include "generate/generate.h"
+#include "generate/calibration.h"
 
 #include <algorithm>
 #include <charconv>
@@ -260,6 +261,11 @@ class FileWriter {
 }  // namespace
 
 StatusOr<Mesh> generateMesh(const GenerateOptions& options) {
+  if (options.kind == "calibration") {  // fixed dimensions (calibration.h); --triangles is not used
+    Mesh mesh = makeCalibrationSolid();
+    mesh.origin = options.origin;
+    return mesh;
+  }
   if (options.triangles < 2 || options.triangles > kMaxTriangles) {
     return protocol::invalidArgument("generate: --triangles " + std::to_string(options.triangles) +
                                      " out of range (2 .. " + std::to_string(kMaxTriangles) + ")");
@@ -268,15 +274,18 @@ StatusOr<Mesh> generateMesh(const GenerateOptions& options) {
   if (options.kind == "grid") mesh = makeGrid(options);
   else if (options.kind == "relief") mesh = makeRelief(options);
   else if (options.kind == "blob") mesh = makeBlob(options);
-  else return protocol::invalidArgument("generate: unknown kind '" + options.kind + "' (relief, blob or grid)");
+  else
+    return protocol::invalidArgument("generate: unknown kind '" + options.kind +
+                                     "' (relief, blob, grid or calibration)");
   mesh.origin = options.origin;
   return mesh;
 }
 
-Status writePly(const Mesh& mesh, const std::filesystem::path& file) {
+Status writePly(const Mesh& mesh, const std::filesystem::path& file, const std::vector<std::string>& comments) {
   FileWriter out(file);
   const bool world_double = mesh.origin != Vec3d{0, 0, 0};
   std::string header = "ply\nformat binary_little_endian 1.0\ncomment patina-bake generate\n";
+  for (const std::string& comment : comments) header.append("comment ").append(comment).append("\n");
   header += "element vertex " + std::to_string(mesh.vertexCount()) + "\n";
   const char* ptype = world_double ? "double" : "float";
   for (const char* axis : {"x", "y", "z"}) header += std::string("property ") + ptype + " " + axis + "\n";

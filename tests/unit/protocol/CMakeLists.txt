@@ -2,7 +2,7 @@
 # stage reports (the colour report), the model index, the model-file format, hot spots and layouts.
 patina_add_gtest(NAME protocol_unit_tests
   SOURCES status_test.cpp scene_test.cpp camera_test.cpp job_inputs_test.cpp stage_report_test.cpp
-          model_index_test.cpp hotspot_test.cpp layout_test.cpp
+          model_index_test.cpp hotspot_test.cpp layout_test.cpp print_request_test.cpp
   LIBS patina_protocol
   LABELS protocol)
 

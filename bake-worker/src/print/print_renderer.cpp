@@ -1,0 +1,714 @@
+// Technical prints: see print_renderer.h.
+#include "print/print_renderer.h"
+
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <vector>
+
+#include "parallel_for.h"
+#include "print/ortho_scene.h"
+#include "print/section_profile.h"
+#include "raycast/ray_scene.h"
+
+namespace patina::bake {
+
+using protocol::PrintRequest;
+using protocol::PrintStyle;
+using protocol::Status;
+using protocol::StatusOr;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string sectionSvgName(std::size_t plane) { return "section-" + std::to_string(plane) + ".svg"; }
+
+namespace {
+
+using V3 = std::array<double, 3>;
+using Clock = std::chrono::steady_clock;
+
+constexpr std::array<float, 3> kBackgroundRgb = {1.0f, 1.0f, 1.0f};  // linear; paper white
+constexpr std::array<float, 3> kCutTintRgb = {0.42f, 0.52f, 0.66f};  // linear; a light blue-grey
+constexpr std::array<float, 3> kOutlineRgb = {0.01f, 0.01f, 0.012f};
+constexpr std::array<float, 3> kNoColourRgb = {0.5f, 0.5f, 0.5f};  // colour "no data"
+constexpr float kAmbientLambert = 0.08f;
+// Grey styles (ao, lambert) shade a surface of this albedo, so a fully open face is not the paper.
+constexpr float kGreyAlbedo = 0.8f;
+constexpr double kRakingElevationDeg = 25.0;  // the lambert light's angle above a face-on surface
+constexpr double kExtentMargin = 1.02;        // default window: the silhouette + 2 %
+constexpr double kBigTiffBytes = 3.5e9;       // uncompressed size past which the TIFF is BigTIFF
+
+double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+V3 cross(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+V3 sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+json vec(const V3& v) { return json::array({v[0], v[1], v[2]}); }
+
+float srgbToLinear(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
+float linearToSrgb(float c) {
+  c = std::clamp(c, 0.0f, 1.0f);
+  return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+}
+std::uint8_t toByte(float unit) { return std::uint8_t(std::lround(std::clamp(unit, 0.0f, 1.0f) * 255.0f)); }
+
+// splitmix64: the deterministic jitter of stratified samples.
+double hashUnit(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+  std::uint64_t z = a * 0x9E3779B97F4A7C15ULL ^ (b + 0x632BE59BD9B4E019ULL) * 0xBF58476D1CE4E5B9ULL ^ c;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  return double(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+// The view: an orthonormal frame, the window and the ray span.
+struct Frame {
+  V3 center{}, direction{}, up{}, right{};
+  double pixel = 0;                       // model units
+  std::uint64_t width = 0, height = 0;    // pixels
+  double window_w = 0, window_h = 0;      // model units (width x pixel, height x pixel)
+  double t_start = 0, t_end = 0;          // rays start t_start before the centre plane, end t_end after it
+  double height_min = 0, height_max = 0;  // of the bounds, toward the viewer (depth style)
+};
+
+std::array<V3, 8> boundCorners(const PrintSurface& s) {
+  std::array<V3, 8> corners{};
+  for (std::size_t i = 0; i < 8; ++i) {
+    corners[i] = {(i & 1) != 0 ? s.hi[0] : s.lo[0], (i & 2) != 0 ? s.hi[1] : s.lo[1], (i & 4) != 0 ? s.hi[2] : s.lo[2]};
+  }
+  return corners;
+}
+
+StatusOr<Frame> makeFrame(const PrintSurface& surface, const PrintRequest& request, double mm_per_unit) {
+  Frame f;
+  f.direction = request.direction;
+  f.up = request.up;
+  f.right = cross(f.direction, f.up);
+  const V3 box_centre = {0.5 * (surface.lo[0] + surface.hi[0]), 0.5 * (surface.lo[1] + surface.hi[1]),
+                         0.5 * (surface.lo[2] + surface.hi[2])};
+  // The silhouette: the vertices' extent across the view.
+  double r0 = std::numeric_limits<double>::infinity(), r1 = -r0, u0 = r0, u1 = -r0;
+  if (!request.center || !request.extent) {
+    for (const Vec3f& p : surface.positions) {
+      const V3 q = {p[0], p[1], p[2]};
+      const double x = dot(q, f.right), y = dot(q, f.up);
+      r0 = std::min(r0, x);
+      r1 = std::max(r1, x);
+      u0 = std::min(u0, y);
+      u1 = std::max(u1, y);
+    }
+  }
+  if (request.center) {
+    f.center = *request.center;
+  } else {
+    // Centred on the silhouette across the view, on the bounds' centre along it.
+    const double along = dot(box_centre, f.direction), x = 0.5 * (r0 + r1), y = 0.5 * (u0 + u1);
+    for (std::size_t k = 0; k < 3; ++k) f.center[k] = along * f.direction[k] + x * f.right[k] + y * f.up[k];
+  }
+  std::array<double, 2> window{};
+  if (request.extent) {
+    window = *request.extent;
+  } else {
+    const double cx = dot(f.center, f.right), cy = dot(f.center, f.up);
+    window = {2.0 * std::max(std::fabs(r1 - cx), std::fabs(cx - r0)) * kExtentMargin,
+              2.0 * std::max(std::fabs(u1 - cy), std::fabs(cy - u0)) * kExtentMargin};
+    if (!(window[0] > 0) || !(window[1] > 0)) {
+      return protocol::invalidArgument("print.extent: the model's silhouette has no area in this view; give an extent");
+    }
+  }
+  PATINA_ASSIGN_OR_RETURN(protocol::PrintImageSize size, request.imageSize(window, mm_per_unit));
+  f.pixel = size.pixel;
+  f.width = size.width;
+  f.height = size.height;
+  f.window_w = double(f.width) * f.pixel;
+  f.window_h = double(f.height) * f.pixel;
+  // Along the view: from before the nearest corner of the bounds to past the farthest.
+  double near = std::numeric_limits<double>::infinity(), far = -near;
+  for (const V3& corner : boundCorners(surface)) {
+    const double t = dot(sub(corner, f.center), f.direction);
+    near = std::min(near, t);
+    far = std::max(far, t);
+  }
+  const double diagonal = std::sqrt(dot(sub(surface.hi, surface.lo), sub(surface.hi, surface.lo)));
+  const double margin = 0.01 * diagonal + 1e-6;
+  f.t_start = -near + margin;
+  f.t_end = far + margin;
+  f.height_min = -far;
+  f.height_max = -near;
+  if (!(f.height_max > f.height_min)) f.height_max = f.height_min + 1.0;
+  return f;
+}
+
+// One sample's outcome.
+enum class SampleKind : std::uint8_t { kBackground, kSurface, kCut };
+
+struct Shaded {
+  SampleKind kind = SampleKind::kBackground;
+  std::array<float, 3> rgb{0, 0, 0};  // linear (or the normal's components, or the height in [0])
+};
+
+class Shader {
+ public:
+  Shader(const PrintSurface& surface, const Frame& frame, PrintStyle style) : s_(surface), f_(frame), style_(style) {
+    for (int i = 0; i < 256; ++i) srgb_lut_[std::size_t(i)] = srgbToLinear(float(i) / 255.0f);
+    const double elevation = kRakingElevationDeg * std::numbers::pi / 180.0;
+    const double c = std::cos(elevation) / std::sqrt(2.0), e = std::sin(elevation);
+    for (std::size_t k = 0; k < 3; ++k) {
+      light_[k] = -c * f_.right[k] + c * f_.up[k] - e * f_.direction[k];  // from the upper left, raking
+    }
+  }
+
+  Shaded surface(std::uint32_t triangle, float u, float v, double height) const {
+    const Triangle& t = s_.triangles[triangle];
+    const float w0 = 1.0f - u - v;
+    const std::array<float, 3> w = {w0, u, v};
+    Shaded out;
+    out.kind = SampleKind::kSurface;
+    switch (style_) {
+      case PrintStyle::kAo: {
+        const float ao = kGreyAlbedo * interpolate(s_.ao, t, w);
+        out.rgb = {ao, ao, ao};
+        break;
+      }
+      case PrintStyle::kColor:
+      case PrintStyle::kColorAo: {
+        out.rgb = colour(t, w);
+        if (style_ == PrintStyle::kColorAo) {
+          const float ao = interpolate(s_.ao, t, w);
+          for (float& c : out.rgb) c *= ao;
+        }
+        break;
+      }
+      case PrintStyle::kLambert: {
+        const V3 n = shadingNormal(t, w);
+        const float lit =
+            kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * float(std::max(0.0, dot(n, light_))));
+        out.rgb = {lit, lit, lit};
+        break;
+      }
+      case PrintStyle::kNormal: {
+        const V3 n = shadingNormal(t, w);  // view space: x right, y up, z toward the viewer
+        out.rgb = {float(dot(n, f_.right)), float(dot(n, f_.up)), float(-dot(n, f_.direction))};
+        break;
+      }
+      case PrintStyle::kDepth: out.rgb = {float(height), 0, 0}; break;
+    }
+    return out;
+  }
+
+ private:
+  static float interpolate(const std::vector<float>& values, const Triangle& t, const std::array<float, 3>& w) {
+    return w[0] * values[t[0]] + w[1] * values[t[1]] + w[2] * values[t[2]];
+  }
+  std::array<float, 3> colour(const Triangle& t, const std::array<float, 3>& w) const {
+    std::array<float, 3> sum{0, 0, 0};
+    float weight = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Rgba8& c = s_.colors[t[k]];
+      if (c[3] == 0) continue;  // coverage 0: no data
+      for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += w[k] * srgb_lut_[c[ch]];
+      weight += w[k];
+    }
+    if (!(weight > 1e-6f)) return kNoColourRgb;
+    for (float& c : sum) c /= weight;
+    return sum;
+  }
+  // The interpolated normal, turned toward the viewer (an open scan seen from behind).
+  V3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
+    V3 n{0, 0, 0};
+    for (std::size_t k = 0; k < 3; ++k) {
+      for (std::size_t c = 0; c < 3; ++c) n[c] += w[k] * s_.normals[t[k]][c];
+    }
+    const double length = std::sqrt(dot(n, n));
+    if (!(length > 0)) return {-f_.direction[0], -f_.direction[1], -f_.direction[2]};
+    for (double& c : n) c /= length;
+    if (dot(n, f_.direction) > 0) n = {-n[0], -n[1], -n[2]};
+    return n;
+  }
+
+  const PrintSurface& s_;
+  const Frame& f_;
+  PrintStyle style_;
+  std::array<float, 256> srgb_lut_{};
+  V3 light_{};
+};
+
+// The output format of a style.
+struct Layout {
+  int channels = 1;
+  bool sixteen = false;
+};
+Layout layoutOf(PrintStyle style) {
+  switch (style) {
+    case PrintStyle::kColor:
+    case PrintStyle::kColorAo:
+    case PrintStyle::kNormal: return {3, false};
+    case PrintStyle::kDepth: return {1, true};
+    default: return {1, false};
+  }
+}
+
+// A plane in the surface frame, removing where dot(x - point, normal) > 0.
+struct Clip {
+  V3 point, normal;
+};
+
+// The scale bar: a nice length (1, 2 or 5 x 10^k model units) near a fifth of the width, bottom
+// left, alternating dark and light fifths, with its rectangle in pixels.
+struct ScaleBar {
+  bool enabled = false;
+  double length = 0;  // model units
+  std::int64_t x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  bool dark(std::int64_t x, std::int64_t y) const {
+    if (x < x0 || x >= x1 || y < y0 || y >= y1) return false;
+    if (x == x0 || x == x1 - 1 || y == y0 || y == y1 - 1) return true;  // frame
+    const std::int64_t segment = (x - x0) * 5 / std::max<std::int64_t>(1, x1 - x0);
+    return segment % 2 == 0;
+  }
+  bool inside(std::int64_t x, std::int64_t y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
+};
+
+ScaleBar makeScaleBar(const Frame& f, bool enabled) {
+  ScaleBar bar;
+  if (!enabled) return bar;
+  const double target = f.window_w / 5.0;
+  const double decade = std::pow(10.0, std::floor(std::log10(target)));
+  double length = decade;
+  for (double m : {2.0, 5.0}) {
+    if (m * decade <= target) length = m * decade;
+  }
+  const auto pixels = std::int64_t(std::lround(length / f.pixel));
+  if (pixels < 5) return bar;
+  const auto margin = std::int64_t(std::max<double>(2.0, 0.03 * double(std::min(f.width, f.height))));
+  const auto thickness = std::int64_t(std::max<double>(3.0, 0.012 * double(std::min(f.width, f.height))));
+  bar.enabled = true;
+  bar.length = length;
+  bar.x0 = margin;
+  bar.x1 = margin + pixels;
+  bar.y1 = std::int64_t(f.height) - margin;
+  bar.y0 = bar.y1 - thickness;
+  if (bar.x1 > std::int64_t(f.width) || bar.y0 < 0) bar.enabled = false;
+  return bar;
+}
+
+// Removes a folder tree when it goes out of scope, unless released.
+class FolderGuard {
+ public:
+  explicit FolderGuard(fs::path dir) : dir_(std::move(dir)) {}
+  ~FolderGuard() {
+    if (dir_.empty()) return;
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  FolderGuard(const FolderGuard&) = delete;
+  FolderGuard& operator=(const FolderGuard&) = delete;
+  void release() { dir_.clear(); }
+
+ private:
+  fs::path dir_;
+};
+
+Status writeText(const fs::path& file, const std::string& text) {
+  std::ofstream out(file, std::ios::binary);
+  out << text;
+  out.flush();
+  if (!out) return protocol::ioError("cannot write " + file.string());
+  return Status::ok();
+}
+
+}  // namespace
+
+StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintRequest& request, const fs::path& out,
+                                  const PrintOptions& options, const json& model_description) {
+  const auto started = Clock::now();
+  for (const std::string& attribute : protocol::printStyleAttributes(request.style)) {
+    if (!surface.hasAttribute(attribute)) {
+      std::string message = "print.style: ";
+      message.append(protocol::printStyleName(request.style))
+          .append(" needs the model's ")
+          .append(attribute)
+          .append(" attribute, which this version does not have");
+      return protocol::failedPrecondition(message);
+    }
+  }
+  const std::optional<double> mm_per_unit = protocol::millimetresPerUnit(surface.units);
+  if (!mm_per_unit) return protocol::unsupported("print: the model's units '" + surface.units + "' are not known");
+  PATINA_ASSIGN_OR_RETURN(Frame frame, makeFrame(surface, request, *mm_per_unit));
+
+  std::error_code ec;
+  if (fs::exists(out, ec)) return protocol::failedPrecondition("print: " + out.string() + " already exists");
+  const fs::path partial =
+      out.parent_path() / ("." + out.filename().string() + ".partial-" + std::to_string(::getpid()));
+  fs::remove_all(partial, ec);
+  fs::create_directories(partial, ec);
+  if (ec) return protocol::ioError("cannot create " + partial.string() + ": " + ec.message());
+  FolderGuard guard(partial);
+
+  const Layout layout = layoutOf(request.style);
+  const std::size_t bytes_per_channel = layout.sixteen ? 2 : 1;
+  const std::size_t pixel_bytes = std::size_t(layout.channels) * bytes_per_channel;
+  const std::uint64_t width = frame.width, height = frame.height;
+
+  // The TIFF: tiled, resolution in pixels per centimetre (10 mm / mmPerPixel).
+  const fs::path tiff_path = partial / kPrintTiff;
+  std::unique_ptr<OIIO::ImageOutput> tiff = OIIO::ImageOutput::create(tiff_path.string());
+  if (!tiff) return protocol::internalError("print: OpenImageIO has no TIFF writer: " + OIIO::geterror());
+  const OIIO::TypeDesc format = layout.sixteen ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
+  OIIO::ImageSpec spec(int(width), int(height), layout.channels, format);
+  spec.tile_width = kPrintTile;
+  spec.tile_height = kPrintTile;
+  spec.attribute("compression", "zip");
+  const float pixels_per_cm = float(10.0 / request.mm_per_pixel);
+  spec.attribute("XResolution", pixels_per_cm);
+  spec.attribute("YResolution", pixels_per_cm);
+  spec.attribute("ResolutionUnit", "cm");
+  spec.attribute("Software", "patina-bake print");
+  const double raw_bytes = double(width) * double(height) * double(pixel_bytes);
+  const bool bigtiff = raw_bytes > kBigTiffBytes;
+  if (bigtiff) spec.attribute("tiff:bigtiff", 1);
+  if (layout.channels == 3) spec.attribute("oiio:ColorSpace", "sRGB");
+  if (!tiff->open(tiff_path.string(), spec)) {
+    return protocol::ioError("print: cannot open " + tiff_path.string() + ": " + tiff->geterror());
+  }
+
+  const std::vector<Clip> clips = [&] {
+    std::vector<Clip> c;
+    for (const protocol::SectionPlane& s : request.sections) c.push_back({s.point, s.normal});
+    return c;
+  }();
+  OrthoScene scene(surface, options.threads);
+  Shader shader(surface, frame, request.style);
+  const ScaleBar bar = makeScaleBar(frame, request.scale_bar);
+  const int strata = request.samples == 16 ? 4 : request.samples == 4 ? 2 : 1;  // per side
+  const int block = 4 / strata;                                                 // pixels per side of one 16-ray packet
+  const std::array<float, 3> direction = {float(frame.direction[0]), float(frame.direction[1]),
+                                          float(frame.direction[2])};
+
+  // Preview: a box filter by an integer factor.
+  const std::uint64_t factor =
+      std::max<std::uint64_t>(1, (std::max(width, height) + kMaxPreviewSide - 1) / kMaxPreviewSide);
+  const std::uint64_t preview_w = (width + factor - 1) / factor, preview_h = (height + factor - 1) / factor;
+  std::vector<float> preview_sum(preview_w * preview_h * std::size_t(layout.channels), 0.0f);
+  std::vector<std::uint32_t> preview_count(preview_w * preview_h, 0);
+
+  // One band: kPrintTile rows (+ kOutlinePixels rows above and below for the outline), the
+  // width padded to whole tiles (write_tile reads whole tiles).
+  const std::uint64_t tiles_x = (width + kPrintTile - 1) / kPrintTile;
+  const std::size_t band_w = std::size_t(tiles_x) * kPrintTile;
+  const std::size_t band_rows = kPrintTile + 2 * kOutlinePixels;
+  std::vector<std::uint8_t> band(band_w * kPrintTile * pixel_bytes);
+  std::vector<std::uint8_t> cut(band_w * band_rows);  // cut coverage, 0..255
+  std::atomic<std::uint64_t> rays{0};
+  const std::uint64_t bands = (height + kPrintTile - 1) / kPrintTile;
+  double trace_seconds = 0;
+
+  auto cancelled = [&] { return options.cancelled && options.cancelled(); };
+  for (std::uint64_t b = 0; b < bands; ++b) {
+    if (cancelled()) return protocol::failedPrecondition("print cancelled");
+    const auto band_started = Clock::now();
+    const std::int64_t y0 = std::int64_t(b) * kPrintTile;
+    const std::int64_t y1 = std::min<std::int64_t>(y0 + kPrintTile, std::int64_t(height));
+    const std::int64_t ya = std::max<std::int64_t>(0, y0 - kOutlinePixels);
+    const std::int64_t yb = std::min<std::int64_t>(std::int64_t(height), y1 + kOutlinePixels);
+    std::fill(band.begin(), band.end(), 0);
+    std::fill(cut.begin(), cut.end(), 0);
+    const std::size_t block_rows = std::size_t((yb - ya + block - 1) / block);
+    ParallelOptions parallel;
+    parallel.threads = options.threads;
+    parallel.cancelled = options.cancelled;
+    const bool complete = parallelFor(block_rows, parallel, [&](const ParallelChunk& chunk) {
+      ScopedFlushDenormals ftz;
+      OrthoPacket packet;
+      OrthoHits hits;
+      std::array<Shaded, kPacketSize> shaded{};
+      std::array<bool, kPacketSize> plane_start{};
+      std::uint64_t traced = 0;
+      for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
+        const std::int64_t row0 = ya + std::int64_t(br) * block;
+        for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += block) {
+          // The 4 x 4 samples of `block` x `block` pixels: ray k = (sy * 4 + sx).
+          for (int k = 0; k < kPacketSize; ++k) {
+            const int sx = k % 4, sy = k / 4;
+            const std::int64_t col = col0 + sx / strata, row = row0 + sy / strata;
+            const int stratum_x = sx % strata, stratum_y = sy % strata;
+            packet.valid[std::size_t(k)] = col < std::int64_t(width) && row < yb;
+            plane_start[std::size_t(k)] = false;
+            if (!packet.valid[std::size_t(k)]) continue;
+            double jx = 0.5, jy = 0.5;
+            if (strata > 1) {
+              const auto sample = std::uint64_t(stratum_y * strata + stratum_x);
+              jx = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2);
+              jy = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2 + 1);
+            }
+            const double x = -0.5 * frame.window_w + (double(col) + (stratum_x + jx) / strata) * frame.pixel;
+            const double y = 0.5 * frame.window_h - (double(row) + (stratum_y + jy) / strata) * frame.pixel;
+            V3 origin{};
+            for (std::size_t c = 0; c < 3; ++c) {
+              origin[c] = frame.center[c] + x * frame.right[c] + y * frame.up[c] - frame.t_start * frame.direction[c];
+            }
+            double tnear = 0, tfar = frame.t_start + frame.t_end;
+            for (const Clip& clip : clips) {
+              const double f0 = dot(sub(origin, clip.point), clip.normal), dn = dot(frame.direction, clip.normal);
+              if (dn > 0) {
+                tfar = std::min(tfar, -f0 / dn);
+              } else if (dn < 0) {
+                const double t = -f0 / dn;
+                if (t > tnear) {
+                  tnear = t;
+                  plane_start[std::size_t(k)] = true;
+                }
+              } else if (f0 > 0) {
+                tfar = -1;  // wholly on the removed side
+              }
+            }
+            if (!(tfar > tnear)) {
+              packet.valid[std::size_t(k)] = false;
+              shaded[std::size_t(k)] = Shaded{};
+              continue;
+            }
+            packet.ox[std::size_t(k)] = float(origin[0]);
+            packet.oy[std::size_t(k)] = float(origin[1]);
+            packet.oz[std::size_t(k)] = float(origin[2]);
+            packet.tnear[std::size_t(k)] = float(tnear);
+            packet.tfar[std::size_t(k)] = float(tfar);
+            ++traced;
+          }
+          if (options.packets) scene.intersect16(packet, direction, hits);
+          else scene.intersect1Each(packet, direction, hits);
+          for (int k = 0; k < kPacketSize; ++k) {
+            const auto i = std::size_t(k);
+            if (!packet.valid[i] || !hits.hit[i]) {
+              shaded[i] = Shaded{};
+              continue;
+            }
+            const Triangle& t = surface.triangles[hits.triangle[i]];
+            const Vec3f& a = surface.positions[t[0]];
+            const Vec3f& bb = surface.positions[t[1]];
+            const Vec3f& c = surface.positions[t[2]];
+            const V3 ng = cross({double(bb[0]) - a[0], double(bb[1]) - a[1], double(bb[2]) - a[2]},
+                                {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]});
+            const double hit_height = frame.t_start - double(hits.t[i]);  // toward the viewer, from the centre
+            if (plane_start[i] && dot(ng, frame.direction) > 0) {
+              // The first hit beyond the plane is a back face: the ray starts inside the solid.
+              shaded[i].kind = SampleKind::kCut;
+              shaded[i].rgb = {float(frame.t_start - double(packet.tnear[i])), 0, 0};
+            } else {
+              shaded[i] = shader.surface(hits.triangle[i], hits.u[i], hits.v[i], hit_height);
+            }
+          }
+          // Resolve the block's pixels.
+          for (int py = 0; py < block; ++py) {
+            const std::int64_t row = row0 + py;
+            if (row >= yb) break;
+            for (int px = 0; px < block; ++px) {
+              const std::int64_t col = col0 + px;
+              if (col >= std::int64_t(width)) break;
+              std::array<float, 3> sum{0, 0, 0};
+              float height_sum = 0;
+              int cut_count = 0, hit_count = 0;
+              for (int sy = 0; sy < strata; ++sy) {
+                for (int sx = 0; sx < strata; ++sx) {
+                  const Shaded& s = shaded[std::size_t((py * strata + sy) * 4 + px * strata + sx)];
+                  std::array<float, 3> value = kBackgroundRgb;
+                  if (request.style == PrintStyle::kNormal) value = {0, 0, 0};
+                  if (s.kind == SampleKind::kCut) {
+                    ++cut_count;
+                    value = request.style == PrintStyle::kNormal ? std::array<float, 3>{0, 0, 1} : kCutTintRgb;
+                  } else if (s.kind == SampleKind::kSurface) {
+                    value = s.rgb;
+                  }
+                  if (s.kind != SampleKind::kBackground) {
+                    ++hit_count;
+                    height_sum += s.rgb[0];
+                  }
+                  for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += value[ch];
+                }
+              }
+              const int n = strata * strata;
+              cut[std::size_t(row - ya) * band_w + std::size_t(col)] = std::uint8_t((cut_count * 255 + n / 2) / n);
+              if (row < y0 || row >= y1) continue;  // an outline row of a neighbouring band
+              std::uint8_t* p = band.data() + (std::size_t(row - y0) * band_w + std::size_t(col)) * pixel_bytes;
+              if (request.style == PrintStyle::kDepth) {
+                std::uint16_t q = 0;  // no surface
+                if (2 * hit_count >= n) {
+                  const double h = height_sum / hit_count;
+                  const double unit = (h - frame.height_min) / (frame.height_max - frame.height_min);
+                  q = std::uint16_t(1 + std::lround(std::clamp(unit, 0.0, 1.0) * 65534.0));
+                }
+                std::memcpy(p, &q, 2);
+              } else if (request.style == PrintStyle::kNormal) {
+                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = toByte(0.5f * (sum[ch] / float(n)) + 0.5f);
+              } else if (layout.channels == 3) {
+                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = toByte(linearToSrgb(sum[ch] / float(n)));
+              } else {
+                p[0] = toByte(linearToSrgb(sum[0] / float(n)));
+              }
+            }
+          }
+        }
+      }
+      rays += traced;
+    });
+    if (!complete) return protocol::failedPrecondition("print cancelled");
+    // The cut faces' outline, and the scale bar.
+    for (std::int64_t row = y0; row < y1; ++row) {
+      for (std::int64_t col = 0; col < std::int64_t(width); ++col) {
+        std::uint8_t* p = band.data() + (std::size_t(row - y0) * band_w + std::size_t(col)) * pixel_bytes;
+        bool outline = false;
+        if (cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128 && request.style != PrintStyle::kDepth) {
+          for (std::int64_t dy = -kOutlinePixels; dy <= kOutlinePixels && !outline; ++dy) {
+            for (std::int64_t dx = -kOutlinePixels; dx <= kOutlinePixels && !outline; ++dx) {
+              const std::int64_t r = row + dy, c = col + dx;
+              if (r < 0 || c < 0 || r >= std::int64_t(height) || c >= std::int64_t(width)) continue;
+              outline = cut[std::size_t(r - ya) * band_w + std::size_t(c)] < 128;
+            }
+          }
+        }
+        if (bar.enabled && bar.inside(col, row)) {
+          const bool dark = bar.dark(col, row);
+          if (layout.sixteen) {
+            const std::uint16_t q = dark ? 0 : 65535;
+            std::memcpy(p, &q, 2);
+          } else {
+            for (int ch = 0; ch < layout.channels; ++ch) p[ch] = dark ? 0 : 255;
+          }
+        } else if (outline) {
+          for (int ch = 0; ch < layout.channels; ++ch) p[ch] = toByte(linearToSrgb(kOutlineRgb[std::size_t(ch)]));
+        }
+        // Preview accumulation (the high byte of a 16-bit value).
+        const std::size_t pi =
+            std::size_t(row / std::int64_t(factor)) * preview_w + std::size_t(col / std::int64_t(factor));
+        for (int ch = 0; ch < layout.channels; ++ch) {
+          preview_sum[pi * std::size_t(layout.channels) + std::size_t(ch)] +=
+              layout.sixteen ? float(p[1]) : float(p[ch]);
+        }
+        ++preview_count[pi];
+      }
+    }
+    for (std::uint64_t tx = 0; tx < tiles_x; ++tx) {
+      const std::uint8_t* tile = band.data() + std::size_t(tx) * kPrintTile * pixel_bytes;
+      if (!tiff->write_tile(int(tx) * kPrintTile, int(y0), 0, format, tile, OIIO::stride_t(pixel_bytes),
+                            OIIO::stride_t(band_w * pixel_bytes))) {
+        return protocol::ioError("print: writing " + tiff_path.string() + ": " + tiff->geterror());
+      }
+    }
+    trace_seconds += std::chrono::duration<double>(Clock::now() - band_started).count();
+    if (options.progress) options.progress(0.95 * double(b + 1) / double(bands));
+  }
+  if (!tiff->close()) return protocol::ioError("print: closing " + tiff_path.string() + ": " + tiff->geterror());
+
+  // The preview PNG.
+  {
+    std::vector<std::uint8_t> pixels(preview_sum.size());
+    for (std::size_t i = 0; i < preview_count.size(); ++i) {
+      for (int ch = 0; ch < layout.channels; ++ch) {
+        const std::size_t j = i * std::size_t(layout.channels) + std::size_t(ch);
+        pixels[j] = std::uint8_t(std::lround(preview_sum[j] / float(std::max<std::uint32_t>(1, preview_count[i]))));
+      }
+    }
+    const fs::path preview_path = partial / kPrintPreview;
+    std::unique_ptr<OIIO::ImageOutput> png = OIIO::ImageOutput::create(preview_path.string());
+    OIIO::ImageSpec preview_spec(int(preview_w), int(preview_h), layout.channels, OIIO::TypeDesc::UINT8);
+    if (!png || !png->open(preview_path.string(), preview_spec) ||
+        !png->write_image(OIIO::TypeDesc::UINT8, pixels.data()) || !png->close()) {
+      return protocol::ioError("print: cannot write " + preview_path.string());
+    }
+  }
+
+  // Sections: one SVG profile per plane.
+  json sections = json::array();
+  for (std::size_t i = 0; i < request.sections.size(); ++i) {
+    if (cancelled()) return protocol::failedPrecondition("print cancelled");
+    const protocol::SectionPlane& plane = request.sections[i];
+    const PlaneBasis basis = sectionBasis(plane, frame.up);
+    const std::vector<Polyline> profile = sectionProfile(surface, basis, plane.normal);
+    std::size_t closed = 0;
+    for (const Polyline& line : profile) closed += line.closed ? 1 : 0;
+    PATINA_RETURN_IF_ERROR(
+        writeText(partial / sectionSvgName(i), profileSvg(profile, basis, plane.normal, surface.units, *mm_per_unit)));
+    sections.push_back({{"point", vec(plane.point)},
+                        {"normal", vec(plane.normal)},
+                        {"svg", sectionSvgName(i)},
+                        {"basis", {{"origin", vec(basis.point)}, {"x", vec(basis.axis_x)}, {"y", vec(basis.axis_y)}}},
+                        {"closed", closed},
+                        {"open", profile.size() - closed}});
+  }
+
+  // The sidecar. The view matrix maps a model point (index frame, homogeneous) to the image:
+  // x = pixels from the left edge, y = pixels from the top edge, z = height toward the viewer from
+  // the centre's plane (model units).
+  const double s = 1.0 / frame.pixel;
+  const json matrix = json::array({
+      json::array({s * frame.right[0], s * frame.right[1], s * frame.right[2],
+                   -s * dot(frame.center, frame.right) + 0.5 * double(width)}),
+      json::array({-s * frame.up[0], -s * frame.up[1], -s * frame.up[2],
+                   s * dot(frame.center, frame.up) + 0.5 * double(height)}),
+      json::array({-frame.direction[0], -frame.direction[1], -frame.direction[2], dot(frame.center, frame.direction)}),
+      json::array({0.0, 0.0, 0.0, 1.0}),
+  });
+  json sidecar = {
+      {"format", "patina-print/1"},
+      {"model", model_description},
+      {"request", request.toJson()},
+      {"units", surface.units},
+      {"image",
+       {{"file", kPrintTiff},
+        {"width", width},
+        {"height", height},
+        {"channels", layout.channels},
+        {"type", layout.sixteen ? "uint16" : "uint8"},
+        {"tile", json::array({kPrintTile, kPrintTile})},
+        {"compression", "zip"},
+        {"bigtiff", bigtiff}}},
+      {"preview", {{"file", kPrintPreview}, {"width", preview_w}, {"height", preview_h}, {"factor", factor}}},
+      {"scale",
+       {{"mmPerPixel", request.mm_per_pixel},
+        {"pixel", frame.pixel},
+        {"pixelsPerCentimetre", 10.0 / request.mm_per_pixel},
+        {"mmPerUnit", *mm_per_unit}}},
+      {"view",
+       {{"direction", vec(frame.direction)},
+        {"up", vec(frame.up)},
+        {"right", vec(frame.right)},
+        {"center", vec(frame.center)},
+        {"origin", vec(surface.origin)},
+        {"extent", json::array({frame.window_w, frame.window_h})},
+        {"matrix", matrix}}},
+      {"style", std::string(protocol::printStyleName(request.style))},
+      {"samples", request.samples},
+      {"sections", sections},
+  };
+  if (request.style == PrintStyle::kDepth) {
+    sidecar["depth"] = {{"min", frame.height_min},
+                        {"max", frame.height_max},
+                        {"encoding", "0: no surface; 1..65535: height toward the viewer from min to max, linear"}};
+  }
+  if (bar.enabled) {
+    sidecar["scaleBar"] = {
+        {"length", bar.length}, {"units", surface.units}, {"pixels", json::array({bar.x0, bar.y0, bar.x1, bar.y1})}};
+  }
+  PATINA_RETURN_IF_ERROR(writeText(partial / kPrintSidecar, sidecar.dump(2) + "\n"));
+  if (cancelled()) return protocol::failedPrecondition("print cancelled");
+  fs::rename(partial, out, ec);
+  if (ec) return protocol::ioError("cannot rename " + partial.string() + " to " + out.string() + ": " + ec.message());
+  guard.release();
+  if (options.progress) options.progress(1.0);
+  PrintResult result;
+  result.sidecar = std::move(sidecar);
+  result.rays = rays.load();
+  result.trace_seconds = trace_seconds;
+  result.seconds = std::chrono::duration<double>(Clock::now() - started).count();
+  return result;
+}
+
+}  // namespace patina::bake
