@@ -2,9 +2,10 @@
 #include "print/section_profile.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <limits>
 #include <unordered_map>
 
@@ -23,26 +24,31 @@ V3 normalized(V3 v) {
   return v;
 }
 
-// An edge by its two end positions, smaller first (bitwise order of the floats).
+// A position's bit pattern: border vertices repeat bit-identically across patches.
+using Bits = std::array<std::uint32_t, 3>;
+Bits bitsOf(const Vec3f& p) {
+  return {std::bit_cast<std::uint32_t>(p[0]), std::bit_cast<std::uint32_t>(p[1]), std::bit_cast<std::uint32_t>(p[2])};
+}
+
+// An edge by its two end positions, smaller bit pattern first.
 struct EdgeKey {
-  std::array<float, 6> ends;
-  bool operator==(const EdgeKey& o) const { return std::memcmp(ends.data(), o.ends.data(), sizeof ends) == 0; }
+  std::array<std::uint32_t, 6> ends;
+  bool operator==(const EdgeKey& o) const = default;
 };
 struct EdgeKeyHash {
   std::size_t operator()(const EdgeKey& k) const {
-    std::array<std::uint32_t, 6> bits{};
-    std::memcpy(bits.data(), k.ends.data(), sizeof bits);
     std::uint64_t h = 1469598103934665603ULL;
-    for (std::uint32_t b : bits) h = (h ^ b) * 1099511628211ULL;
+    for (std::uint32_t b : k.ends) h = (h ^ b) * 1099511628211ULL;
     return std::size_t(h);
   }
 };
 
 EdgeKey edgeKey(const Vec3f& a, const Vec3f& b) {
+  const Bits ba = bitsOf(a), bb = bitsOf(b);
+  const bool swap = bb < ba;
+  const Bits& first = swap ? bb : ba;
+  const Bits& second = swap ? ba : bb;
   EdgeKey k{};
-  const bool swap = std::memcmp(a.data(), b.data(), sizeof a) > 0;
-  const Vec3f& first = swap ? b : a;
-  const Vec3f& second = swap ? a : b;
   std::copy(first.begin(), first.end(), k.ends.begin());
   std::copy(second.begin(), second.end(), k.ends.begin() + 3);
   return k;
@@ -95,7 +101,7 @@ std::vector<Polyline> sectionProfile(const PrintSurface& surface, const PlaneBas
     auto [it, inserted] = point_of.try_emplace(key, std::uint32_t(points.size()));
     if (inserted) {
       // From the edge's canonical first end, so both triangles compute the same point.
-      const bool swap = std::memcmp(pa.data(), pb.data(), sizeof pa) > 0;
+      const bool swap = bitsOf(pb) < bitsOf(pa);
       const std::uint32_t from = swap ? b : a, to = swap ? a : b;
       const Vec3f& p0 = surface.positions[from];
       const Vec3f& p1 = surface.positions[to];
