@@ -1,14 +1,16 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
-//   print_bench --model M [--threads T] [--dir D] [--mm-per-pixel P]
-// M is a published version (patina-bake bake of `patina-bake generate --kind calibration`).
-// 1. rays/s: the same front print traced in packets of 16 (rtcIntersect16, what prints use) and
-//    with one rtcIntersect1 per ray in the same coherent order (the bare Embree loop);
-// 2. samples 1/4/16: seconds and the error of the step edges found in the image, subpixel: along
-//    rows crossing the block's vertical edges at x = 0, 30, 60, 90 (the window is offset by
-//    0.0123 mm so no edge falls on a pixel boundary), edge = first pixel + the summed coverage
-//    of the ao shade against the paper (in linear light), error = |edge - true| in pixels,
-//    mean and max over 400 rows.
+//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]
+// M is a published version (units mm).
+// 1. rays/s: the same front print of the whole model (default window), N px wide (4000), traced
+//    in packets of 16 (rtcIntersect16, what prints use) and with one rtcIntersect1 per ray in the
+//    same coherent order (the bare Embree loop);
+// 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
+//    seconds and the error of the step edges found in the image, subpixel, along rows crossing
+//    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
+//    0.123 .. 0.877 px into a pixel): edge = first pixel + the summed coverage of the lambert
+//    shade (a face-on face has one value) against the paper, in linear light; error =
+//    |edge - true| in pixels, mean and max over the rows.
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -56,7 +58,6 @@ EdgeError measureEdges(const fs::path& tiff, double center_x, double center_y, d
   int count = 0;
   struct Edge {
     double x, y0, y1;
-    bool entering;
   };
   // The block's left side (entering), the right sides of steps 1, 2 (leaving) between heights
   // where no hole is, and the block's right side.
@@ -89,16 +90,22 @@ EdgeError measureEdges(const fs::path& tiff, double center_x, double center_y, d
 int main(int argc, char** argv) {
   fs::path model, dir = fs::temp_directory_path() / ("patina-print-bench-" + std::to_string(::getpid()));
   int threads = 0;
-  double mm_per_pixel = 0.02;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  double width_px = 4000;
+  bool calibration = false;
+  for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--model") model = argv[i + 1];
-    else if (a == "--threads") threads = std::stoi(argv[i + 1]);
-    else if (a == "--dir") dir = argv[i + 1];
-    else if (a == "--mm-per-pixel") mm_per_pixel = std::stod(argv[i + 1]);
+    if (a == "--calibration") {
+      calibration = true;
+      continue;
+    }
+    if (i + 1 >= argc) break;
+    if (a == "--model") model = argv[++i];
+    else if (a == "--threads") threads = std::stoi(argv[++i]);
+    else if (a == "--dir") dir = argv[++i];
+    else if (a == "--width-px") width_px = std::stod(argv[++i]);
   }
   if (model.empty()) {
-    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--mm-per-pixel P]\n";
+    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]\n";
     return 64;
   }
   fs::create_directories(dir);
@@ -107,20 +114,18 @@ int main(int argc, char** argv) {
     std::cerr << surface.status().message() << "\n";
     return 1;
   }
-  const double cx = 75.0123, cy = 20.0123, w = 160, h = 50;
-  auto request_for = [&](int samples, double pixel) {
-    const json body = {{"view", "front"},     {"center", {cx, cy, 10}}, {"extent", {w, h}},
-                       {"mmPerPixel", pixel}, {"style", "ao"},          {"samples", samples}};
-    return *patina::protocol::PrintRequest::fromJson(body);
-  };
+  const double w = 160, h = 50;
   int run = 0;
-  // 1. packets vs single rays.
+  // 1. packets vs single rays: the whole model, front, width_px wide.
+  const double model_width = (surface->hi[0] - surface->lo[0]) * 1.02;
+  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", "lambert"}};
+  const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
   for (bool packets : {true, false}) {
     PrintOptions options;
     options.threads = threads;
     options.packets = packets;
     const fs::path out = dir / ("rays-" + std::to_string(run++));
-    auto printed = renderPrint(*surface, request_for(1, mm_per_pixel), out, options);
+    auto printed = renderPrint(*surface, whole_request, out, options);
     if (!printed.isOk()) {
       std::cerr << printed.status().message() << "\n";
       return 1;
@@ -137,24 +142,42 @@ int main(int argc, char** argv) {
               << std::endl;
     fs::remove_all(out);
   }
-  // 2. samples vs time and edge error, at 0.1 mm/px (the issue's calibration print).
+  // 2. samples vs time and edge error, at 0.1 mm/px (the issue's calibration print), the window
+  // shifted so the edges fall 0.123, 0.371, 0.629 and 0.877 px into a pixel.
   for (int samples : {1, 4, 16}) {
-    PrintOptions options;
-    options.threads = threads;
-    const fs::path out = dir / ("samples-" + std::to_string(samples));
-    auto printed = renderPrint(*surface, request_for(samples, 0.1), out, options);
-    if (!printed.isOk()) {
-      std::cerr << printed.status().message() << "\n";
-      return 1;
+    if (!calibration) break;
+    double sum = 0, worst = 0, seconds = 0;
+    int rows = 0;
+    std::uint64_t rays = 0;
+    for (double shift : {0.0123, 0.0371, 0.0629, 0.0877}) {
+      PrintOptions options;
+      options.threads = threads;
+      const fs::path out = dir / ("samples-" + std::to_string(samples));
+      const json body = {{"view", "front"},    {"center", {75.0 + shift, 20.0 + shift, 10}},
+                         {"extent", {w, h}},   {"mmPerPixel", 0.1},
+                         {"style", "lambert"}, {"samples", samples}};
+      auto printed = renderPrint(*surface, *patina::protocol::PrintRequest::fromJson(body), out, options);
+      if (!printed.isOk()) {
+        std::cerr << printed.status().message() << "\n";
+        return 1;
+      }
+      const EdgeError e = measureEdges(out / kPrintTiff, 75.0 + shift, 20.0 + shift, w, h, 0.1);
+      sum += e.mean * e.rows;
+      rows += e.rows;
+      worst = std::max(worst, e.max);
+      seconds += printed->trace_seconds;
+      rays += printed->rays;
+      fs::remove_all(out);
     }
-    const EdgeError e = measureEdges(out / kPrintTiff, cx, cy, 160.0, 50.0, 0.1);
-    std::cout << json{{"case", "samples"},         {"samples", samples},
-                      {"rays", printed->rays},     {"traceSeconds", printed->trace_seconds},
-                      {"edgeErrorMeanPx", e.mean}, {"edgeErrorMaxPx", e.max},
-                      {"edgeRows", e.rows}}
+    std::cout << json{{"case", "samples"},
+                      {"samples", samples},
+                      {"rays", rays},
+                      {"traceSeconds", seconds},
+                      {"edgeErrorMeanPx", sum / rows},
+                      {"edgeErrorMaxPx", worst},
+                      {"edgeRows", rows}}
                      .dump()
               << std::endl;
-    fs::remove_all(out);
   }
   fs::remove_all(dir);
   return 0;
