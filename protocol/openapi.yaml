@@ -542,6 +542,48 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: listVersions
+      tags: [versions]
+      summary: "the model's published versions (staff), oldest first, with the one being served marked current"
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: every version of the model
+          headers:
+            Cache-Control: {description: "no-store (the current version changes)", schema: {type: string}}
+          content:
+            application/json:
+              schema:
+                type: array
+                items: {$ref: "#/components/schemas/VersionEntry"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/current:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+    post:
+      operationId: setCurrentVersion
+      tags: [versions]
+      summary: "roll back or forward (staff): makes the version the one the model serves; its index and chunk URLs are unchanged and stay immutable"
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the version, now current
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/VersionEntry"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/hotspots:
     parameters:
       - {$ref: "#/components/parameters/ModelId"}
@@ -665,6 +707,82 @@ paths:
         "412": {$ref: "#/components/responses/PreconditionFailed"}
         "428": {$ref: "#/components/responses/PreconditionRequired"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/images:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    post:
+      operationId: uploadHotspotImage
+      tags: [hotspots]
+      summary: "upload an image for image hot spots (staff): PNG, JPEG or WebP by its first bytes (not its Content-Type), at most 8 MiB; stored through the blob store under its SHA-256"
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          image/png:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/jpeg:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/webp:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "201":
+          description: "stored; `url` is the image hot spot's `target`"
+          headers:
+            Location: {$ref: "#/components/headers/Location"}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [image]
+                properties:
+                  image:
+                    type: object
+                    required: [url, sha256, size, type]
+                    properties:
+                      url: {type: string, example: "/api/models/1/images/0123…ef.png"}
+                      sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
+                      size: {type: integer, minimum: 1}
+                      type: {type: string, enum: [image/png, image/jpeg, image/webp]}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/images/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: "<sha256>.png|jpg|webp, as the upload answered"
+        schema: {type: string, pattern: "^[0-9a-f]{64}\\.(png|jpg|webp)$"}
+    get:
+      operationId: getHotspotImage
+      tags: [hotspots]
+      summary: "an uploaded hot-spot image (viewer*); strong ETag, immutable (named by its content)"
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the image
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            image/png:
+              schema: {$ref: "#/components/schemas/Binary"}
+            image/jpeg:
+              schema: {$ref: "#/components/schemas/Binary"}
+            image/webp:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/layout:
     parameters:
       - {$ref: "#/components/parameters/ModelId"}
@@ -675,6 +793,10 @@ paths:
       security: [{}, {bearer: []}]
       parameters:
         - {$ref: "#/components/parameters/IfNoneMatch"}
+        - name: default
+          in: query
+          description: "1: a model without a layout answers 200 with the default document ({\"version\":1}) and the ETag of revision 0 (a PUT with it as If-Match succeeds only while none is stored) instead of 404"
+          schema: {type: string, enum: ["1"]}
       responses:
         "200":
           description: the layout
@@ -1194,6 +1316,24 @@ components:
         version: {type: integer, nullable: true, description: the catalog id of the version it published}
         created: {type: integer, description: ms since the epoch}
         updated: {type: integer, description: ms since the epoch}
+    VersionEntry:
+      type: object
+      required: [version, created, scene, job, current, stats, state, index]
+      properties:
+        version: {type: integer, minimum: 1, description: "the version number"}
+        created: {type: integer, description: ms since the epoch}
+        scene: {type: object, nullable: true, description: "the scene it was baked from (its job's inputs)"}
+        job: {type: integer, description: the job that baked it}
+        current: {type: boolean, description: "whether the model serves this version"}
+        state: {type: string, enum: [published, retired]}
+        index: {type: string, description: "URL of its index (immutable)"}
+        stats:
+          type: object
+          properties:
+            nodes: {type: integer}
+            bytes: {type: integer}
+            triangles: {type: integer}
+            bakeSeconds: {type: number, nullable: true, description: "the sum of its job's stage times"}
     Attribute:
       type: object
       required: [name, dracoId, type, components]

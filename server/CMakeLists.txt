@@ -13,6 +13,7 @@ set(patina_server_route_sources
   src/color_routes.cpp
   src/job_routes.cpp
   src/chunk_routes.cpp
+  src/version_routes.cpp
   src/version_cache.cpp
   src/immutable_response_cache.cpp
   src/job_watcher.cpp)
@@ -31,7 +32,7 @@ add_library(patina_server_lib STATIC
 target_include_directories(patina_server_lib PUBLIC src)
 target_compile_definitions(patina_server_lib PRIVATE PATINA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(patina_server_lib
-  PUBLIC patina_protocol patina_catalog Boost::headers Threads::Threads
+  PUBLIC patina_protocol patina_catalog patina_blobstore Boost::headers Threads::Threads
   PRIVATE SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB)
 patina_set_warnings(patina_server_lib)
 

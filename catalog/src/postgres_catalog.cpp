@@ -290,6 +290,10 @@ Status statementError(const PGresult* r, PGconn* conn, const std::string& what) 
 }
 
 constexpr const char* kModelColumns = "id, name, scene, is_public, inputs, current_version, created_ms, updated_ms";
+// The same columns named through the table, for statements that join another table with an id.
+constexpr const char* kQualifiedModelColumns =
+    "models.id, models.name, models.scene, models.is_public, models.inputs, models.current_version, "
+    "models.created_ms, models.updated_ms";
 Model readModel(const Result& r, int i) {
   Model m;
   m.id = r.int64(i, 0);
@@ -715,6 +719,32 @@ StatusOr<std::vector<Version>> PostgresCatalog::listVersions(std::int64_t model_
                                            selectFrom(kVersionColumns, "versions WHERE model_id = $1 ORDER BY number"),
                                            Params().add(model_id)));
   return allRows(r, readVersion);
+}
+
+StatusOr<Model> PostgresCatalog::setCurrentVersion(std::int64_t model_id, int number) {
+  std::lock_guard lock(mutex_);
+  PgSession s(*this);
+  // One statement: the version is looked up and made current in the same snapshot.
+  PATINA_ASSIGN_OR_RETURN(
+      Result r, s.exec("cannot set current version",
+                       returning("UPDATE models SET current_version = v.id, updated_ms = $3 FROM (SELECT id FROM "
+                                 "versions WHERE model_id = $1 AND number = $2 AND state = 'published') AS v "
+                                 "WHERE models.id = $1",
+                                 kQualifiedModelColumns),
+                       Params().add(model_id).add(number).add(nowMs())));
+  if (r.rows() == 1) return readModel(r, 0);
+  // Nothing changed: say why.
+  PATINA_ASSIGN_OR_RETURN(Result model,
+                          s.exec("cannot read model", "SELECT 1 FROM models WHERE id = $1", Params().add(model_id)));
+  if (model.rows() == 0) return protocol::notFound("model " + std::to_string(model_id) + " not found");
+  PATINA_ASSIGN_OR_RETURN(
+      Result version, s.exec("cannot read version", "SELECT state FROM versions WHERE model_id = $1 AND number = $2",
+                             Params().add(model_id).add(number)));
+  if (version.rows() == 0) {
+    return protocol::notFound("model " + std::to_string(model_id) + " has no version " + std::to_string(number));
+  }
+  return protocol::failedPrecondition("model " + std::to_string(model_id) + " version " + std::to_string(number) +
+                                      " is " + version.text(0, 0));
 }
 
 // ---------------------------------------------------------------------------------------------

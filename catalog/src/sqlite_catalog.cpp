@@ -366,6 +366,35 @@ StatusOr<std::vector<Version>> SqliteCatalog::listVersions(std::int64_t model_id
   return allRows(s, readVersion, "cannot list versions");
 }
 
+StatusOr<Model> SqliteCatalog::setCurrentVersion(std::int64_t model_id, int number) {
+  std::lock_guard lock(mutex_);
+  // One statement: the version is looked up and made current under the same write lock.
+  Statement s(db_, std::string("UPDATE models SET current_version = (SELECT id FROM versions WHERE model_id = ?1 "
+                               "AND number = ?2 AND state = 'published'), updated_ms = ?3 WHERE id = ?1 AND EXISTS "
+                               "(SELECT 1 FROM versions WHERE model_id = ?1 AND number = ?2 AND state = 'published') "
+                               "RETURNING ") +
+                       kModelColumns);
+  s.bind(1, model_id).bind(2, number).bind(3, nowMs());
+  if (s.step()) return readModel(s);
+  if (s.failed()) return s.error("cannot set current version");
+  s.reset();
+  // Nothing changed: say why.
+  Statement model(db_, "SELECT 1 FROM models WHERE id = ?");
+  model.bind(1, model_id);
+  if (!model.step()) {
+    if (model.failed()) return model.error("cannot read model");
+    return protocol::notFound("model " + std::to_string(model_id) + " not found");
+  }
+  Statement version(db_, "SELECT state FROM versions WHERE model_id = ? AND number = ?");
+  version.bind(1, model_id).bind(2, number);
+  if (!version.step()) {
+    if (version.failed()) return version.error("cannot read version");
+    return protocol::notFound("model " + std::to_string(model_id) + " has no version " + std::to_string(number));
+  }
+  return protocol::failedPrecondition("model " + std::to_string(model_id) + " version " + std::to_string(number) +
+                                      " is " + version.text(0));
+}
+
 // ---------------------------------------------------------------------------------------------
 // uploads
 

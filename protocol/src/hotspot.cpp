@@ -90,6 +90,11 @@ Status readTarget(const json& doc, HotspotKind kind, std::string& out) {
   }
   switch (kind) {
     case HotspotKind::kImage:
+      if (!isHttpUrl(out) && !isHotspotImagePath(out)) {
+        return invalidArgument("hotspot.target: must be an http or https URL or an uploaded image "
+                               "(/api/models/{id}/images/{sha256}.png|jpg|webp)");
+      }
+      break;
     case HotspotKind::kLink:
       if (!isHttpUrl(out)) return invalidArgument("hotspot.target: must be an http or https URL");
       break;
@@ -185,6 +190,27 @@ bool isHttpUrl(std::string_view url) {
     if (c <= 0x20 || c == 0x7f || c == '"' || c == '<' || c == '>' || c == '\\') return false;
   }
   return url.find("://") + 3 < url.size();
+}
+
+bool isHotspotImageName(std::string_view name) {
+  std::size_t dot = name.find('.');
+  if (dot != 64) return false;
+  for (char c : name.substr(0, 64)) {
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  std::string_view ext = name.substr(65);
+  return ext == "png" || ext == "jpg" || ext == "webp";
+}
+
+bool isHotspotImagePath(std::string_view path) {
+  constexpr std::string_view kPrefix = "/api/models/";
+  if (!path.starts_with(kPrefix)) return false;
+  path.remove_prefix(kPrefix.size());
+  std::size_t slash = path.find('/');
+  if (slash == std::string_view::npos || !isDecimalId(path.substr(0, slash))) return false;
+  path.remove_prefix(slash);
+  constexpr std::string_view kImages = "/images/";
+  return path.starts_with(kImages) && isHotspotImageName(path.substr(kImages.size()));
 }
 
 bool isDecimalId(std::string_view text) {

@@ -1,5 +1,7 @@
 // Annotations: a model's hot spots (GET/POST /api/models/{id}/hotspots, GET/PUT/DELETE
-// …/{hid}, If-Match revisions) and its layout document (GET/PUT /api/models/{id}/layout).
+// …/{hid}, If-Match revisions), the images image hot spots show (POST /api/models/{id}/images,
+// GET …/images/{name}: PNG, JPEG or WebP by content, through the blob store) and its layout
+// document (GET/PUT /api/models/{id}/layout).
 #include <nlohmann/json.hpp>
 
 #include "patina/protocol/hotspot.h"
@@ -138,14 +140,88 @@ Response deleteHotspot(RequestContext& ctx) {
   return Response{http::status::no_content, 11};
 }
 
+// --- hot-spot images ---
+
+// The largest image an upload may have (a hot-spot panel shows it; a photo of a detail, not a
+// print master); more is refused with 413 before the body is read.
+constexpr std::uint64_t kMaxHotspotImageBytes = 8u << 20;
+// Content-addressed (the name is the SHA-256 of the bytes): an image URL never changes meaning.
+constexpr std::string_view kImmutable = "public, max-age=31536000, immutable";
+
+// The type of an image by its first bytes (PNG signature, JPEG SOI + marker, RIFF....WEBP):
+// "png", "jpg", "webp", or "" for anything else.
+std::string imageExtension(std::string_view bytes) {
+  if (bytes.starts_with(std::string_view("\x89PNG\r\n\x1a\n", 8))) return "png";
+  if (bytes.size() >= 4 && bytes.starts_with("\xff\xd8\xff")) return "jpg";
+  if (bytes.size() >= 16 && bytes.starts_with("RIFF") && bytes.substr(8, 4) == "WEBP") return "webp";
+  return "";
+}
+
+std::string imageKey(std::int64_t model_id, const std::string& name) {
+  return "images/" + std::to_string(model_id) + "/" + name;
+}
+
+Response uploadImage(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  std::string ext = imageExtension(ctx.body);
+  if (ext.empty())
+    return jsonError(protocol::invalidArgument("image: not a PNG, JPEG or WebP file (by its first bytes)"));
+  std::string sha256 = catalog::sha256Hex(ctx.body);
+  std::string name = sha256 + "." + ext;
+  Status stored = ctx.server.blobs->putBytes(imageKey(model.id, name), ctx.body);
+  if (!stored.isOk()) return jsonError(stored);
+  std::string url = "/api/models/" + std::to_string(model.id) + "/images/" + name;
+  Response res = jsonResponse(
+      http::status::created,
+      {{"image",
+        {{"url", url}, {"sha256", sha256}, {"size", ctx.body.size()}, {"type", std::string(mimeTypeFor(name))}}}});
+  res.set(http::field::location, url);
+  return res;
+}
+
+Response getImage(RequestContext& ctx) {
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  PATINA_REFUSE(requireViewable(ctx, model));
+  const std::string& name = ctx.params.at(1);
+  auto missing = [&] { return jsonError(protocol::notFound("image '" + name + "' not found")); };
+  if (!protocol::isHotspotImageName(name)) return missing();
+  std::string etag = strongEtag(name.substr(0, 64));
+  if (auto not_modified = notModified(ctx, etag, kImmutable)) return std::move(*not_modified);
+  auto reader = ctx.server.blobs->open(imageKey(model.id, name));
+  if (!reader.isOk())
+    return reader.status().code() == protocol::StatusCode::kNotFound ? missing() : jsonError(reader.status());
+  PATINA_TRY_HTTP(std::string bytes, (*reader)->read(0, (*reader)->size()));
+  Response res{http::status::ok, 11};
+  res.set(http::field::content_type, mimeTypeFor(name));
+  res.set(http::field::etag, etag);
+  res.set(http::field::cache_control, kImmutable);
+  res.set("X-Content-Type-Options", "nosniff");
+  res.body() = std::move(bytes);
+  return res;
+}
+
 // --- layout ---
 
 Response getLayout(RequestContext& ctx) {
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   PATINA_REFUSE(requireViewable(ctx, model));
   PATINA_TRY_HTTP(auto layout, ctx.server.catalog->layout(model.id));
-  if (layout.revision == 0)
+  if (layout.revision == 0) {
+    // ?default=1 (the viewer, the staff page): the default layout with the ETag of revision 0
+    // (a PUT with it succeeds only while none is stored), instead of a 404 that a browser
+    // reports as an error for every model that has no layout.
+    auto fallback = ctx.query.find("default");
+    if (fallback != ctx.query.end() && fallback->second == "1") {
+      std::string etag = layoutEtag(layout);
+      if (auto not_modified = notModified(ctx, etag, "no-cache")) return std::move(*not_modified);
+      Response res = jsonResponse(http::status::ok, protocol::Layout{}.toJson());
+      res.set(http::field::etag, etag);
+      res.set(http::field::cache_control, "no-cache");
+      return res;
+    }
     return jsonError(protocol::notFound("model " + std::to_string(model.id) + " has no layout"));
+  }
   std::string etag = layoutEtag(layout);
   if (auto not_modified = notModified(ctx, etag, "no-cache")) return std::move(*not_modified);
   Response res{http::status::ok, 11};
@@ -163,6 +239,8 @@ Response putLayout(RequestContext& ctx) {
   PATINA_TRY_HTTP(protocol::Layout layout, protocol::Layout::fromJson(doc));
   PATINA_TRY_HTTP(auto current, ctx.server.catalog->layout(model.id));
   PATINA_TRY_HTTP(auto expected, ifMatchRevision(ctx, "l" + std::to_string(model.id) + "-r"));
+  // The ETag of revision 0 (GET …/layout?default=1 while none is stored): only while none is.
+  if (ctx.header[http::field::if_match] == layoutEtag(catalog::Layout{model.id, "", 0, 0})) expected = 0;
   if (!expected && current.revision > 0) return preconditionRequired("layout");
   if (!expected) expected = 0;
   auto stored = ctx.server.catalog->putLayout(model.id, layout.toJsonText(), expected);
@@ -188,6 +266,10 @@ void registerAnnotationRoutes(Router& router) {
   router.add(bodiless(verb::get, "/api/models/{id}/hotspots/{hid}", getHotspot));
   router.add(buffered(verb::put, "/api/models/{id}/hotspots/{hid}", updateHotspot));
   router.add(bodiless(verb::delete_, "/api/models/{id}/hotspots/{hid}", deleteHotspot));
+  Route upload_image = buffered(verb::post, "/api/models/{id}/images", uploadImage);
+  upload_image.body_limit = kMaxHotspotImageBytes;
+  router.add(std::move(upload_image));
+  router.add(bodiless(verb::get, "/api/models/{id}/images/{name}", getImage));
   router.add(bodiless(verb::get, "/api/models/{id}/layout", getLayout));
   router.add(buffered(verb::put, "/api/models/{id}/layout", putLayout));
 }

@@ -57,6 +57,7 @@ void registerApiRoutes(Router& router) {
   registerUploadRoutes(router);
   registerColorRoutes(router);
   registerChunkRoutes(router);
+  registerVersionRoutes(router);
   registerAnnotationRoutes(router);
   registerJobRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));

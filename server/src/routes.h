@@ -17,6 +17,7 @@ void registerAnnotationRoutes(Router& router);  // annotation_routes.cpp: hot sp
 void registerColorRoutes(Router& router);       // color_routes.cpp: colour report, adjustments
 void registerJobRoutes(Router& router);         // job_routes.cpp: /api/jobs/{job}
 void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
+void registerVersionRoutes(Router& router);     // version_routes.cpp: version list, make one current
 // All API v1 routes (the above, /api/health and /api/ws without upgrade; routes.cpp).
 void registerApiRoutes(Router& router);
 

@@ -97,6 +97,7 @@ Status Server::start() {
     auto seeded = ctx.catalog->ensureToken(admin, catalog::Role::kAdmin, "PATINA_ADMIN_TOKEN");
     if (!seeded.isOk()) return seeded.status();
   }
+  ctx.blobs = std::make_unique<blobstore::LocalBlobStore>(options.data_dir);
   ctx.versions = std::make_unique<VersionCache>(512u << 20);
   // Bodies here are mostly the version cache's own chunk buffers (shared, not copied).
   ctx.responses = std::make_unique<ImmutableResponseCache>(512u << 20);

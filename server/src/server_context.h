@@ -14,6 +14,7 @@
 
 #include "immutable_response_cache.h"
 #include "job_watcher.h"
+#include "patina/blobstore/blob_store.h"
 #include "patina/catalog/catalog.h"
 #include "router.h"
 #include "server.h"
@@ -24,6 +25,8 @@ namespace patina::server {
 struct ServerContext {
   ServerOptions options;
   std::unique_ptr<catalog::Catalog> catalog;
+  // Files the server writes itself (hot-spot images, images/<model>/<name>), under DATA.
+  std::unique_ptr<blobstore::BlobStore> blobs;
   std::unique_ptr<VersionCache> versions;
   std::unique_ptr<ImmutableResponseCache> responses;
   // The routes whose GET answers may be kept in `responses` (index.json and chunks).

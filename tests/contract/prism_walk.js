@@ -261,6 +261,19 @@ async function walkEverything(w, photos) {
   await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl, 416, { token: null, headers: { Range: `bytes=${node.bytes + 100}-` } });
   await w.call('GET /api/models/{id}/versions/{version}/nodes/{node}', chunkUrl.replace(/nodes\/\d+$/, 'nodes/99999'), 404, { token: null });
 
+  // --- version history: the list, make one current (roll back/forward), and the refusals ---
+  const vu = `/api/models/${model.id}/versions`;
+  const versions = await w.call('GET /api/models/{id}/versions', vu, 200);
+  if (versions.json?.[0]?.current !== true) w.failures.push(`the only version is not current: ${versions.text.slice(0, 200)}`);
+  await w.call('GET /api/models/{id}/versions', `/api/models/${m}/versions`, 404);
+  await w.call('GET /api/models/{id}/versions', vu, 403, { token: 'viewer' });
+  await w.call('GET /api/models/{id}/versions', vu, 401, { via: 'lenient', token: null });
+  await w.call('POST /api/models/{id}/versions/{version}/current', `${vu}/${baked.version}/current`, 200);
+  await w.call('POST /api/models/{id}/versions/{version}/current', `${vu}/99/current`, 404);
+  await w.call('POST /api/models/{id}/versions/{version}/current', `/api/models/${m}/versions/1/current`, 404);
+  await w.call('POST /api/models/{id}/versions/{version}/current', `${vu}/${baked.version}/current`, 403, { token: 'viewer' });
+  await w.call('POST /api/models/{id}/versions/{version}/current', `${vu}/${baked.version}/current`, 401, { via: 'lenient', token: null });
+
   // --- a mesh PUT (streamed) on the private model, and a re-bake queued behind its bake,
   // cancelled while it waits (one worker: it cannot start before the first is done) ---
   await w.call('PUT /api/models/{id}/mesh', `/api/models/${hidden.id}/mesh?filename=sphere.ply`, 415, { via: 'lenient', body: mesh, type: 'image/png' });
@@ -355,10 +368,28 @@ async function walkEverything(w, photos) {
   await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 204, { headers: { 'If-Match': edited.headers.get('etag') } });
   await w.call('DELETE /api/models/{id}/hotspots/{hid}', spotUrl, 404, { headers: { 'If-Match': edited.headers.get('etag') } });
 
+  // --- hot-spot images: type by content (an ASCII WebP header: Prism forwards bodies as text),
+  // 8 MiB limit, served immutable ---
+  const iu = `/api/models/${model.id}/images`;
+  const webp = 'RIFF\x10\x00\x00\x00WEBPVP8 not a real picture';
+  const image = await w.call('POST /api/models/{id}/images', iu, 201, { body: webp, type: 'image/webp' });
+  await w.call('POST /api/models/{id}/images', iu, 400, { body: 'GIF89a, not accepted', type: 'image/webp' });
+  await w.call('POST /api/models/{id}/images', `/api/models/${m}/images`, 404, { body: webp, type: 'image/webp' });
+  await w.call('POST /api/models/{id}/images', iu, 403, { token: 'viewer', body: webp, type: 'image/webp' });
+  await w.call('POST /api/models/{id}/images', iu, 401, { via: 'lenient', token: null, body: webp, type: 'image/webp' });
+  await w.call('POST /api/models/{id}/images', iu, 413, { via: 'lenient', body: 'RIFF0000WEBP' + 'x'.repeat(8 * 1024 * 1024), type: 'image/webp' });
+  const imageUrl = image.json?.image?.url ?? `${iu}/${'0'.repeat(64)}.webp`;
+  const img = await w.call('GET /api/models/{id}/images/{name}', imageUrl, 200, { token: null });
+  await w.call('GET /api/models/{id}/images/{name}', imageUrl, 304, { token: null, headers: { 'If-None-Match': img.headers.get('etag') } });
+  await w.call('GET /api/models/{id}/images/{name}', `${iu}/${'0'.repeat(64)}.png`, 404, { token: null });
+  await w.call('GET /api/models/{id}/images/{name}', `/api/models/${hidden.id}/images/${'0'.repeat(64)}.png`, 401, { token: null });
+
   // --- the layout ---
   const lu = `/api/models/${model.id}/layout`;
   const layout = { version: 1, title: 'one view', panels: [{ id: 'main', kind: 'viewer', x: 0, y: 0, w: 1, h: 1 }], buttons: [{ label: 'Reset', action: 'resetView' }] };
   await w.call('GET /api/models/{id}/layout', lu, 404, { token: null });
+  const fallback = await w.call('GET /api/models/{id}/layout', `${lu}?default=1`, 200, { token: null });
+  if (JSON.stringify(fallback.json) !== '{"version":1}' || !/-r0"$/.test(fallback.headers.get('etag') ?? '')) w.failures.push(`?default=1 without a layout: ${fallback.text} (ETag ${fallback.headers.get('etag')})`);
   await w.call('PUT /api/models/{id}/layout', lu, 400, { body: { ...layout, sync: [['main', 'missing']] } });
   await w.call('PUT /api/models/{id}/layout', lu, 403, { token: 'viewer', body: layout });
   await w.call('PUT /api/models/{id}/layout', `/api/models/${m}/layout`, 404, { body: layout });

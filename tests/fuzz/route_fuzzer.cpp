@@ -59,6 +59,7 @@ Fixture& fixture() {
     auto opened = catalog::Catalog::open(dir / "patina.sqlite");
     require(opened.isOk(), "catalog");
     ctx.catalog = std::move(opened).value();
+    ctx.blobs = std::make_unique<blobstore::LocalBlobStore>(dir);
     ctx.versions = std::make_unique<VersionCache>(16u << 20);
     ctx.responses = std::make_unique<ImmutableResponseCache>(16u << 20);
     ctx.jobs = std::make_unique<JobWatcher>(*ctx.catalog);

@@ -743,3 +743,70 @@ TEST(OpenCatalogTest, rejectsUnknownUrls) {
             "catalog: unsupported URL mysql://db/patina (want sqlite:PATH or postgresql://...)");
   EXPECT_EQ(patina::catalog::defaultCatalogUrl("/srv/data"), "sqlite:/srv/data/patina.sqlite");
 }
+
+// Issue 15 item 3: roll back and forward between published versions; the next bake still takes
+// the number after the highest and becomes current.
+TEST_P(CatalogTest, setCurrentVersionRollsBackAndForwardAndNextPublishTakesTheNextNumber) {
+  auto catalog = openCatalog();
+  std::int64_t now = 1000;
+  catalog->setClock([&now] { return now; });
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  auto publish = [&](int job) {
+    EXPECT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+    EXPECT_TRUE(catalog->claimJob("w", 60000)->has_value());
+    std::ofstream(dir_ / "staged.tmp") << "version of job " << job;
+    auto v = catalog->publishVersion(job, "w", dir_, dir_ / "staged.tmp", "[]");
+    EXPECT_TRUE(v.isOk()) << v.status().toString();
+    return v.value();
+  };
+  auto first = publish(1);
+  auto second = publish(2);
+  EXPECT_EQ(catalog->model(1)->current_version, second.id);
+  now = 2000;
+  auto back = catalog->setCurrentVersion(1, 1);
+  ASSERT_TRUE(back.isOk()) << back.status().toString();
+  EXPECT_EQ(back->current_version, first.id);
+  EXPECT_EQ(back->updated_ms, 2000);
+  EXPECT_EQ(catalog->model(1)->current_version, first.id);
+  // Setting the version that is already current is not an error.
+  EXPECT_EQ(catalog->setCurrentVersion(1, 1)->current_version, first.id);
+  auto forward = catalog->setCurrentVersion(1, 2);
+  ASSERT_TRUE(forward.isOk());
+  EXPECT_EQ(forward->current_version, second.id);
+  ASSERT_TRUE(catalog->setCurrentVersion(1, 1).isOk());
+  auto third = publish(3);
+  EXPECT_EQ(third.number, 3);
+  EXPECT_EQ(catalog->model(1)->current_version, third.id);
+  EXPECT_EQ(catalog->listVersions(1)->size(), 3u);
+}
+
+TEST_P(CatalogTest, setCurrentVersionRejectsMissingModelMissingVersionAndRetiredVersion) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  std::ofstream(dir_ / "staged.tmp") << "v1";
+  auto v1 = catalog->publishVersion(1, "w", dir_, dir_ / "staged.tmp", "[]");
+  ASSERT_TRUE(v1.isOk());
+  std::string before = dump();
+  auto no_model = catalog->setCurrentVersion(2, 1);
+  EXPECT_EQ(no_model.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(no_model.status().message(), "model 2 not found");
+  auto no_version = catalog->setCurrentVersion(1, 7);
+  EXPECT_EQ(no_version.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(no_version.status().message(), "model 1 has no version 7");
+  EXPECT_EQ(dump(), before);
+  const char* retire = "UPDATE models SET current_version = NULL; UPDATE versions SET state = 'retired'";
+  if (onPostgres()) {
+    pgQuery(url_, retire);
+  } else {
+    sqlite3* db = nullptr;
+    sqlite3_open(file_.c_str(), &db);
+    sqlite3_exec(db, retire, nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+  }
+  auto retired = catalog->setCurrentVersion(1, 1);
+  EXPECT_EQ(retired.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(retired.status().message(), "model 1 version 1 is retired");
+  EXPECT_FALSE(catalog->model(1)->current_version.has_value());
+}

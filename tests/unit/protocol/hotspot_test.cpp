@@ -91,6 +91,9 @@ TEST(Hotspot, rejectionsNameTheMemberAndWhy) {
   EXPECT_EQ(messageOf({{"position", p}, {"title", "x"}, {"kind", "video"}}),
             "hotspot.kind: must be one of text, image, link, model");
   EXPECT_EQ(messageOf({{"position", p}, {"title", "x"}, {"kind", "image"}, {"target", "javascript:alert(1)"}}),
+            "hotspot.target: must be an http or https URL or an uploaded image "
+            "(/api/models/{id}/images/{sha256}.png|jpg|webp)");
+  EXPECT_EQ(messageOf({{"position", p}, {"title", "x"}, {"kind", "link"}, {"target", "javascript:alert(1)"}}),
             "hotspot.target: must be an http or https URL");
   EXPECT_EQ(messageOf({{"position", p}, {"title", "x"}, {"kind", "model"}, {"target", "../2"}}),
             "hotspot.target: must be a model id");
@@ -128,6 +131,29 @@ TEST(Hotspot, urlsIdsAndNamesFollowTheServersRules) {
   EXPECT_FALSE(isSafeName(".hidden"));
   EXPECT_FALSE(isSafeName("a/b"));
   EXPECT_FALSE(isSafeName(std::string(101, 'a')));
+}
+
+// Issue 15 item 5: an image hot spot may show an image uploaded to the server.
+TEST(Hotspot, anImageTargetIsAnHttpUrlOrAnUploadedImagesPath) {
+  const std::string sha(64, 'a');
+  EXPECT_TRUE(isHotspotImagePath("/api/models/3/images/" + sha + ".png"));
+  EXPECT_TRUE(isHotspotImagePath("/api/models/3/images/" + sha + ".jpg"));
+  EXPECT_TRUE(isHotspotImagePath("/api/models/3/images/" + sha + ".webp"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/3/images/" + sha + ".gif"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/3/images/" + std::string(64, 'A') + ".png"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/3/images/" + sha.substr(1) + ".png"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/0/images/" + sha + ".png"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/3/../images/" + sha + ".png"));
+  EXPECT_FALSE(isHotspotImagePath("/api/models/3/hotspots/" + sha + ".png"));
+  const json p = json::array({0, 0, 0});
+  auto h = Hotspot::fromJson(
+      {{"position", p}, {"title", "x"}, {"kind", "image"}, {"target", "/api/models/3/images/" + sha + ".png"}});
+  ASSERT_TRUE(h.isOk()) << h.status().message();
+  EXPECT_EQ(h->target, "/api/models/3/images/" + sha + ".png");
+  EXPECT_EQ(
+      messageOf(
+          {{"position", p}, {"title", "x"}, {"kind", "link"}, {"target", "/api/models/3/images/" + sha + ".png"}}),
+      "hotspot.target: must be an http or https URL");
 }
 
 }  // namespace

@@ -43,19 +43,20 @@ class ServerFixture : public ::testing::Test {
 
   void startServer(const std::vector<std::string>& extra = {}) { server_.start(dir_.path(), extra); }
 
-  // Chunk bytes of the fixture: node 0 (root), node 1.
-  static std::string chunkBytes(int node) {
+  // Chunk bytes of the fixture: node 0 (root), node 1; another `salt` gives other bytes of the
+  // same sizes (a later version of the same model).
+  static std::string chunkBytes(int node, int salt = 0) {
     std::string s;
-    for (int i = 0; i < 3000 + node * 1000; ++i) s += static_cast<char>((i * 31 + node) & 0xff);
+    for (int i = 0; i < 3000 + node * 1000; ++i) s += static_cast<char>((i * 31 + node + salt * 7) & 0xff);
     return s;
   }
 
-  void writeModelFile(const fs::path& file) {
+  void writeModelFile(const fs::path& file, int salt = 0) {
     // A root (node 0) refined by node 1, which points to the sink (protocol/model_index.h).
     protocol::ModelIndex model_index;
     model_index.attributes.push_back({"position", 0, "float32", 3, nlohmann::json::object()});
     model_index.roots = {0};
-    model_index.triangles = 40;
+    model_index.triangles = 40 + salt;
     model_index.nodes.push_back({0,
                                  1,
                                  0.5,
@@ -98,7 +99,7 @@ class ServerFixture : public ::testing::Test {
     sqlite3_finalize(s);
     sqlite3_prepare_v2(db, "INSERT INTO nodes VALUES (?, ?, ?)", -1, &s, nullptr);
     for (int node : {0, 1}) {
-      std::string bytes = chunkBytes(node);
+      std::string bytes = chunkBytes(node, salt);
       sqlite3_bind_int(s, 1, node);
       sqlite3_bind_blob(s, 2, bytes.data(), static_cast<int>(bytes.size()), SQLITE_TRANSIENT);
       std::string sha = catalog::sha256Hex(bytes);

@@ -225,6 +225,12 @@ class Catalog : public JobQueue {
   virtual protocol::StatusOr<Version> version(std::int64_t version_id) = 0;
   virtual protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number) = 0;
   virtual protocol::StatusOr<std::vector<Version>> listVersions(std::int64_t model_id) = 0;
+  // Makes published version `number` the model's current one (roll back or forward; the next
+  // bake still gets the next number after the highest). Returns the updated model. notFound
+  // "model 7 not found" / "model 7 has no version 3"; failedPrecondition "model 7 version 3 is
+  // retired" for a version that is no longer served. One statement: a concurrent publish either
+  // lands before (and is replaced) or after (and becomes current), never half of each.
+  virtual protocol::StatusOr<Model> setCurrentVersion(std::int64_t model_id, int number) = 0;
 
   // --- uploads ---
   // Records a complete upload (the file is already at DATA/uploads/<sha256>).

@@ -40,6 +40,7 @@ class SqliteCatalog final : public Catalog {
   protocol::StatusOr<Version> version(std::int64_t version_id) override;
   protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number) override;
   protocol::StatusOr<std::vector<Version>> listVersions(std::int64_t model_id) override;
+  protocol::StatusOr<Model> setCurrentVersion(std::int64_t model_id, int number) override;
 
   protocol::StatusOr<Upload> recordCompleteUpload(const std::string& sha256, std::int64_t size,
                                                   const std::string& filename) override;

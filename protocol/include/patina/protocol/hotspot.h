@@ -8,7 +8,8 @@
 // plus, as the server writes it, "id", "revision" and "updated" (ms since the epoch); those three
 // are accepted on input (a client may send back what it read) and ignored. `position` and `title`
 // are required; `normal` is normalised; HTML tags are stripped from `body`; `target` is an http(s)
-// URL for image and link, a model id for model, absent for text. Messages name the JSON path:
+// URL for link, an http(s) URL or an uploaded image's path (isHotspotImagePath, POST
+// /api/models/{id}/images) for image, a model id for model, absent for text. Messages name the JSON path:
 // "hotspot.position[1]: must be a finite number".
 #pragma once
 
@@ -55,6 +56,11 @@ std::string stripHtmlTags(const std::string& text);
 bool isHttpUrl(std::string_view url);
 // A positive decimal id of at most 18 digits ("42"; not "42x", "0", "-1").
 bool isDecimalId(std::string_view text);
+// The name of an uploaded hot-spot image: its SHA-256 (64 lower-case hex digits), '.', and the
+// extension of its type by content ("png", "jpg", "webp").
+bool isHotspotImageName(std::string_view name);
+// Where the server serves an uploaded hot-spot image: "/api/models/<id>/images/<image name>".
+bool isHotspotImagePath(std::string_view path);
 // 1 to 100 of letters, digits, '.', '-', '_', not starting with '.'.
 bool isSafeName(std::string_view name);
 
