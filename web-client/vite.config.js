@@ -1,4 +1,5 @@
-// Three pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload), one bundle each, sharing
+// Four pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload; and /staff.html?model=ID, the
+// staff page of one model: versions, layout, hot spots), one bundle each, sharing
 // chunks. Absolute asset URLs (base '/') so /view/{id} resolves them. The Draco worker is an
 // ES-module worker; its wasm is emitted as an asset and fetched once by the pool.
 import { defineConfig } from 'vite';
@@ -11,12 +12,15 @@ import { resolve } from 'node:path';
 // worker at once. The upload page preloads nothing.
 function earlyWorkerScript(workerUrl) {
   return `(function () {
-  var m = /^\\/view\\/([^/]+)/.exec(location.pathname), index = new URLSearchParams(location.search).get('index');
+  var q = new URLSearchParams(location.search), m = /^\\/view\\/([^/]+)/.exec(location.pathname), index = q.get('index');
   if (!m && !index) return;
+  // ?version=V opens that version's index directly (ViewerHeadStart.js versionIndexPath)
+  var id = m ? encodeURIComponent(decodeURIComponent(m[1])) : null, version = m && !index ? q.get('version') : null;
+  if (version) index = '/api/models/' + id + '/versions/' + encodeURIComponent(version) + '/index.json';
   var token = sessionStorage.getItem('patina.token'), worker = new Worker('${workerUrl}', { type: 'module' });
   var early = window.patinaEarly = { worker: worker, messages: [],
-    modelUrl: m ? new URL('/api/models/' + encodeURIComponent(decodeURIComponent(m[1])), location.href).href : null,
-    indexUrl: m ? null : new URL(index, location.href).href, token: token || '' };
+    modelUrl: m && !index ? new URL('/api/models/' + id, location.href).href : null,
+    indexUrl: index ? new URL(index, location.href).href : null, token: token || '' };
   performance.mark('patina:earlyWorker');
   worker.onmessage = function (e) { early.messages.push(e.data); };
   worker.postMessage({ type: 'headStart', job: 0, modelUrl: early.modelUrl, indexUrl: early.indexUrl,
@@ -63,6 +67,7 @@ export default defineConfig({
         index: resolve(import.meta.dirname, 'index.html'),
         view: resolve(import.meta.dirname, 'view.html'),
         upload: resolve(import.meta.dirname, 'upload.html'),
+        staff: resolve(import.meta.dirname, 'staff.html'),
       },
     },
   },

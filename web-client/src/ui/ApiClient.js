@@ -19,10 +19,11 @@ export class ApiClient {
     return fetch(path, { ...init, headers: this.headers(init.headers) });
   }
 
-  send(method, path, json) {
+  /** A request with an optional JSON body and extra headers (If-Match). */
+  send(method, path, json, extra = {}) {
     return fetch(path, {
       method,
-      headers: this.headers(json === undefined ? {} : { 'Content-Type': 'application/json' }),
+      headers: this.headers({ ...(json === undefined ? {} : { 'Content-Type': 'application/json' }), ...extra }),
       body: json === undefined ? undefined : JSON.stringify(json),
     });
   }

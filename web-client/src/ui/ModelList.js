@@ -1,4 +1,5 @@
-// The model list page (/): GET /api/models, one row per model with a link to its viewer.
+// The model list page (/): GET /api/models, one row per model with a link to its viewer (and,
+// with a token in session storage, to its staff page: versions, layout, hot spots).
 import { ApiClient } from './ApiClient.js';
 
 export class ModelList {
@@ -32,6 +33,13 @@ export class ModelList {
     link.href = `/view/${encodeURIComponent(m.id)}`;
     link.textContent = m.name ?? `model ${m.id}`;
     name.append(link);
+    if (this.api.token) {
+      const staff = document.createElement('a');
+      staff.href = `/staff.html?model=${encodeURIComponent(m.id)}`;
+      staff.className = 'staff-link';
+      staff.textContent = 'staff';
+      name.append(' · ', staff);
+    }
     const cells = [m.state ?? '', m.version ?? '', (m.attributes ?? []).map((a) => a.name ?? a).join(', ')].map((t) => {
       const td = document.createElement('td');
       td.textContent = String(t);

@@ -17,6 +17,7 @@ import { MiniView } from './MiniView.js';
 import { StatsOverlay } from './StatsOverlay.js';
 import { Trackball } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
+import { ViewerLayout } from './ViewerLayout.js';
 
 export class Viewer {
   constructor(root) {
@@ -71,6 +72,11 @@ export class Viewer {
     markTime('renderer');
     this.model = await headStart.model;
     if (this.model) this.root.querySelector('.title').textContent = this.model.name ?? `model ${this.modelId}`;
+    // which published version this is: ?version=V, else the one the model serves
+    this.version = headStart.version !== undefined ? Number(headStart.version) : this.model?.version ?? null;
+    this.showVersion_();
+    // the layout (GET …/layout, 404: none) loads while the index does
+    this.layoutDocument_ = this.modelId && !this.params.get('index') ? ViewerLayout.fetch(this.api, this.modelId) : Promise.resolve(null);
     this.index = await headStart.index;
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
@@ -79,6 +85,11 @@ export class Viewer {
     this.miniView.setBounds(bounds);
     this.resize_();
     this.trackball.frame(bounds);
+    this.layout = new ViewerLayout(this, await this.layoutDocument_.catch((e) => {
+      this.reportError_(e.message);
+      return null;
+    }));
+    this.layout.applyCamera();
     // compile the shader variant while the roots are fetched and decoded
     this.modelRenderer.precompile(this.renderer, this.camera);
     this.modelRenderer.setUploader(this.renderer, this.camera);
@@ -121,17 +132,30 @@ export class Viewer {
     await Promise.race([this.firstFrame_, new Promise((resolve) => setTimeout(resolve, 2000))]);
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
     this.setupControls_();
+    this.layout.applyChrome();
     if (this.modelId && !this.params.get('index')) {
       this.hotSpots = new HotSpots({
         modelId: this.modelId, api: this.api, panel: this.root.querySelector('.hotspot-panel'), scene: this.scene,
-        onSwitchModel: (id) => (location.href = `/view/${encodeURIComponent(id)}`),
+        list: this.hotspotListShown !== false ? this.root.querySelector('.hotspot-list') : null,
+        onSwitchModel: (target) => (location.href = HotSpots.modelViewUrl(target)),
+        onGoTo: (h) => this.goToHotspot_(h),
+        occlusion: (from, to, margin) => this.occluded_(from, to, margin),
       });
       this.hotSpots.setMarkerSize(bounds[3] * 0.015);
       this.hotSpots.load().then(() => this.invalidate(), (e) => this.reportError_(`hot spots: ${e.message}`));
     }
+    this.layout.startKiosk();
     this.statusLine.textContent = `${this.index.nodes.length} nodes, ${(this.index.totalBytes / 1048576).toFixed(1)} MB, attributes: ${this.index.attributes.map((a) => a.name).join(', ')}`;
     window.patinaStats.ready = true;
     this.invalidate();
+  }
+
+  showVersion_() {
+    const label = this.root.querySelector('.version');
+    if (!label || this.version === null) return;
+    const current = this.model?.version ?? null;
+    label.textContent = current !== null && current !== this.version ? `version ${this.version} (serving ${current})` : `version ${this.version}`;
+    label.hidden = false;
   }
 
   boundingSphere_() {
@@ -225,16 +249,20 @@ export class Viewer {
     // before a root is in there is nothing to draw (the frame only hands the requests over)
     if (!first || cut.selected.size > 0) {
       this.updateLight_();
-      this.renderer.setClearColor(0x2a2f36, 1);
+      this.renderer.setClearColor(this.background ?? 0x2a2f36, 1);
       this.renderer.clear();
       this.renderer.render(this.scene, this.camera);
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
-      if (!first) this.miniView.render(this.renderer, this.camera, this.trackball.target);
+      if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
     }
     const frameMs = performance.now() - started;
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
     this.stats.frameRendered(now);
     const s = this.streaming.stats();
+    // hot-spot occlusion is tested when the view settles (a ray per marker through the loaded surface)
+    if (!animating && s.requestsInFlight === 0 && s.decoding === 0 && this.hotSpots?.updateOcclusion(this.camera.position, `${cut.selected.size}:${s.triangles}`)) {
+      this.invalidate();
+    }
     // the first frame that meets the target with nothing it needs missing (prefetch excluded)
     if (!this.targetReached && cut.selected.size > 0 && cut.stopReason !== 'missing' && cut.errorReached <= s.errorTarget) {
       this.targetReached = { ms: performance.now(), bytes: s.bytesLoaded };
@@ -247,11 +275,13 @@ export class Viewer {
       this.marks = Object.fromEntries(performance.getEntriesByType('mark').filter((m) => m.name.startsWith('patina:')).map((m) => [m.name.slice(7), m.startTime]));
     }
     Object.assign(window.patinaStats, s, {
-      ready: true, transport: this.transport, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, targetReached: this.targetReached ?? null, marks: this.marks, longestTaskMs: this.longestTaskMs,
+      ready: true, transport: this.transport, version: this.version, indexUrl: this.headStart.indexUrl ?? null, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, targetReached: this.targetReached ?? null, marks: this.marks, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
         fovY: view.fovY, viewportHeight: view.viewportHeight, near: view.near },
       idle: s.requestsInFlight === 0 && s.decoding === 0 && !animating,
+      hotspots: this.hotSpots?.states() ?? [],
+      kiosk: this.layout?.kiosk ?? null,
     });
     // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
     if (this.timing) performance.measure('patina:frame', { start: frameStarted });
@@ -279,6 +309,32 @@ export class Viewer {
     if (!hit) return null;
     const normal = hit.face ? hit.face.normal.clone() : new THREE.Vector3(0, 0, 1);
     return { point: hit.point.clone(), normal, nodeId: hit.object.userData.nodeId };
+  }
+
+  /** Turns the view to a hot spot: its point centred, seen along its normal, at the current distance. */
+  goToHotspot_(h) {
+    const normal = new THREE.Vector3(...(h.normal ?? [0, 0, 1])).normalize();
+    const orientation = new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 0, 1), normal);
+    this.trackball.animateTo({ target: new THREE.Vector3(...h.position), distance: this.trackball.distance, orientation });
+  }
+
+  /** Whether the loaded surface lies between `eye` and `point`, more than `margin` in front of it. */
+  occluded_(eye, point, margin) {
+    const direction = point.clone().sub(eye);
+    const distance = direction.length();
+    if (distance <= margin) return false;
+    const ray = new THREE.Raycaster(eye, direction.normalize(), 0, distance - margin);
+    return ray.intersectObjects(this.modelRenderer.visibleMeshes(), false).length > 0;
+  }
+
+  /** Every loaded-surface hit on the ray through client point (x, y), nearest first: [{point, normal}] as arrays. */
+  pickSurfaceAll(clientX, clientY) {
+    const rect = this.canvas.getBoundingClientRect();
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1), this.camera);
+    return ray.intersectObjects(this.modelRenderer.visibleMeshes(), false).map((hit) => ({
+      point: hit.point.toArray(), normal: (hit.face ? hit.face.normal : new THREE.Vector3(0, 0, 1)).toArray(),
+    }));
   }
 
   recentre(point) {
@@ -357,7 +413,7 @@ export class Viewer {
     this.canvas.addEventListener('pointerup', (e) => {
       if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) return;
       const rect = this.canvas.getBoundingClientRect();
-      if (this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
+      if (this.miniViewShown !== false && this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
       this.onClick_(e);
     });
     window.addEventListener('keydown', (e) => {
@@ -374,6 +430,9 @@ export class Viewer {
         4: () => term.querySelector('option[value="3"]') && ((term.value = '3'), term.onchange()),
         '[': () => f.sun && this.setSunStep(this.modelRenderer.sunStep - 1),
         ']': () => f.sun && this.setSunStep(this.modelRenderer.sunStep + 1),
+        '.': () => this.hotSpots?.step(1),
+        ',': () => this.hotSpots?.step(-1),
+        Escape: () => this.hotSpots?.close(),
         ArrowLeft: () => this.trackball.rotate(-20, 0),
         ArrowRight: () => this.trackball.rotate(20, 0),
         ArrowUp: () => this.trackball.rotate(0, -20),

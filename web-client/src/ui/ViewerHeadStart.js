@@ -19,6 +19,11 @@ export function markTime(name) {
   return performance.mark(`patina:${name}`).startTime;
 }
 
+/** The index path of version `version` of model `modelId` (what /view/{id}?version=V opens). */
+export function versionIndexPath(modelId, version) {
+  return `/api/models/${encodeURIComponent(modelId)}/versions/${encodeURIComponent(version)}/index.json`;
+}
+
 // a rejected promise that nobody awaited yet must not count as an unhandled rejection
 function quiet(promise) {
   promise.catch(() => {});
@@ -73,6 +78,15 @@ export class ViewerHeadStart {
     if (this.params.get('index')) {
       indexUrl = new URL(this.params.get('index'), url.href).href;
       model.resolve(null);
+    } else if (this.modelId && this.params.get('version')) {
+      // /view/{id}?version=V: that published version (its immutable index), whichever the model
+      // serves now; the record (name) comes alongside
+      this.version = this.params.get('version');
+      indexUrl = new URL(versionIndexPath(this.modelId, this.version), url.href).href;
+      api.json(`/api/models/${encodeURIComponent(this.modelId)}`).then((record) => model.resolve(record), (e) => {
+        model.reject(e);
+        index.reject(e);
+      });
     } else if (this.modelId) {
       modelUrl = new URL(`/api/models/${encodeURIComponent(this.modelId)}`, url.href).href;
     } else {
@@ -94,6 +108,7 @@ export class ViewerHeadStart {
         index.reject(e);
       },
       index: (json, where) => {
+        this.indexUrl = where;
         try {
           const parsed = PatchIndex.parse(json, where, where);
           for (const id of parsed.roots) root(id);

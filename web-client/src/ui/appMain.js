@@ -1,25 +1,30 @@
 // The one entry of every page: routes by path — /view/{id} (or view.html) the viewer, /upload
-// the upload page, anything else the model list — and loads only that page's code. The viewer's
+// the upload page, /staff.html?model=ID the staff page of a model (versions, layout, hot spots),
+// anything else the model list — and loads only that page's code. The viewer's
 // data (model, index, root chunks, Draco workers) starts loading here, before the viewer's
 // bundle (three.js) is fetched and parsed (ViewerHeadStart.js).
-import { listMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+import { listMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
 import { ViewerHeadStart } from './ViewerHeadStart.js';
 
 const path = location.pathname;
-const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan' };
+const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan', staff: 'Patina — staff' };
 
 async function route() {
   let page = 'list';
   if (path.startsWith('/view/') || path.endsWith('/view.html')) page = 'viewer';
   else if (path === '/upload' || path.endsWith('/upload.html')) page = 'upload';
+  else if (path.endsWith('/staff.html')) page = 'staff';
   const headStart = page === 'viewer' ? new ViewerHeadStart() : null;
   document.title = titles[page];
-  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup }[page];
+  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup, staff: staffMarkup }[page];
   if (page === 'viewer') {
     headStart.createContext(document.querySelector('canvas.main'));
     const { Viewer } = await import('./Viewer.js');
     const viewer = new Viewer(document.querySelector('.viewer'));
     await viewer.open(headStart);
+  } else if (page === 'staff') {
+    const { StaffPage } = await import('./StaffPage.js');
+    await new StaffPage(document.querySelector('main.staff')).start();
   } else if (page === 'upload') {
     const { UploadPage } = await import('./UploadPage.js');
     new UploadPage(document.querySelector('main.upload')).start();

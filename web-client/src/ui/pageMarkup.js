@@ -15,28 +15,58 @@ export const viewerMarkup = `
   <div class="viewer">
     <canvas class="main"></canvas>
     <div class="toolbar">
-      <a href="/">◀</a><span class="title">Patina</span>
+      <a href="/">◀</a><span class="title">Patina</span><span class="version" hidden></span>
       <button class="reset" title="Reset view (R)">Reset</button>
-      <label>Show <select class="term" title="Terms (1–4)">
+      <label class="display">Show <select class="term" title="Terms (1–4)">
         <option value="0">everything</option>
         <option value="1">occlusion only</option>
         <option value="2">lights only</option>
         <option value="3">colour only</option>
       </select></label>
-      <label class="nodata" hidden><input type="checkbox" checked> no-data tint (N)</label>
-      <label class="shpreset" hidden>Sky <select><option value="overcast">overcast</option><option value="raking">raking light</option></select></label>
+      <label class="nodata display" hidden><input type="checkbox" checked> no-data tint (N)</label>
+      <label class="shpreset display" hidden>Sky <select><option value="overcast">overcast</option><option value="raking">raking light</option></select></label>
       <label class="timeofday" hidden title="Time of day (sun and sky of the baked steps)">Time <input class="sunstep" type="range" min="0" max="0" step="1" value="0"> <span class="suntime"></span></label>
-      <label>Exposure <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
-      <label>Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
-      <label>Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
-      <button class="place" hidden title="Click the surface to place a hot spot">Place hot spot</button>
+      <label class="display">Exposure <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
+      <label class="display">Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
+      <label class="tools">Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
+      <button class="place tools" hidden title="Click the surface to place a hot spot">Place hot spot</button>
     </div>
     <div class="stats"></div>
     <canvas class="light" width="90" height="90" title="Light direction"></canvas>
     <div class="status"></div>
     <div class="errors" hidden></div>
     <div class="hotspot-panel" hidden></div>
+    <nav class="hotspot-list" hidden></nav>
+    <div class="caption" hidden><span class="caption-title"></span> <span class="caption-credit"></span></div>
   </div>
+`;
+
+export const staffMarkup = `
+  <header><h1>Patina</h1><a href="/">Models</a><a class="viewer-link" href="#">Viewer</a></header>
+  <main class="page staff">
+    <h2 class="model-name">Model</h2>
+    <form class="token-form">
+      <input name="token" type="password" autocomplete="off" size="48" placeholder="Staff token (kept for this tab only)">
+      <button type="submit">Use token</button>
+    </form>
+    <p class="error" hidden></p>
+    <section class="versions-area">
+      <h3>Versions</h3>
+      <table class="versions"><thead><tr><th>version</th><th>baked</th><th>scene</th><th>stats</th><th></th></tr></thead><tbody></tbody></table>
+    </section>
+    <section class="layout-area">
+      <h3>Layout</h3>
+      <p class="layout-state"></p>
+      <textarea class="layout-json" spellcheck="false"></textarea>
+      <p><button class="layout-save" type="button">Save layout</button> <button class="layout-reload" type="button">Reload</button></p>
+      <p class="layout-error error" hidden></p>
+    </section>
+    <section class="hotspots-area">
+      <h3>Hot spots</h3>
+      <table class="listing hotspots"><thead><tr><th>title</th><th>kind</th><th>target</th><th>image</th><th></th></tr></thead><tbody></tbody></table>
+      <p class="hotspot-error error" hidden></p>
+    </section>
+  </main>
 `;
 
 export const uploadMarkup = `
