@@ -23,14 +23,18 @@ function(patina_add_gtest)
     PROPERTIES TIMEOUT ${T_TIMEOUT}
     TEST_LIST ${T_NAME}_TESTS
     DISCOVERY_TIMEOUT 60)
-  # gtest_discover_tests flattens a list-valued LABELS property ("unit;catalog" becomes two
-  # words), so labels are set by a second include file that runs after the discovered tests.
   if(T_LABELS)
-    set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${T_NAME}_labels.cmake)
-    file(WRITE ${labels_file}
-      "if(${T_NAME}_TESTS)\n  set_tests_properties(\${${T_NAME}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
-    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+    patina_label_discovered_tests(${T_NAME}_TESTS "${T_LABELS}")
   endif()
+endfunction()
+
+# patina_label_discovered_tests(<TEST_LIST variable> <labels>)
+# gtest_discover_tests flattens a list-valued LABELS property ("unit;catalog" becomes two
+# words), so labels are set by a second include file that runs after the discovered tests.
+function(patina_label_discovered_tests list labels)
+  set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${list}_labels.cmake)
+  file(WRITE ${labels_file} "if(${list})\n  set_tests_properties(\${${list}} PROPERTIES LABELS \"${labels}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
 endfunction()
 
 # patina_add_fuzzer(NAME <name> SOURCES <files...> [INCLUDES dirs] [LIBS libs] [SECONDS n] [CORPUS dir])

@@ -16,6 +16,8 @@ info:
     a malformed request or a path with dot segments, 404 for a path no route serves, 405 for a
     method a path does not allow, 431 for a header over the limit, 503 when the server has too
     many connections, and 204 for a CORS preflight (OPTIONS with Access-Control-Request-Method).
+    Any route answers 503 {"error":{"code":"unavailable"}} with Retry-After while its PostgreSQL
+    catalog cannot be reached (restarting, connection cut); the same request succeeds later.
     Every GET route also answers HEAD (the same status and headers, no body).
 
     tests/unit/server/openapi_test.cpp checks that every route below is registered and vice

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "catalog_util.h"
+#include "patina/catalog/catalog_errors.h"
 #include "patina/catalog/postgres_catalog.h"
 #include "patina/catalog/sqlite_catalog.h"
 
@@ -16,6 +17,16 @@ namespace patina::catalog {
 
 using protocol::Status;
 using protocol::StatusOr;
+
+protocol::Status unavailableError(const std::string& detail) {
+  std::string message(kUnavailablePrefix);
+  message.append(detail);
+  return protocol::ioError(std::move(message));
+}
+
+bool isUnavailable(const protocol::Status& status) {
+  return status.code() == protocol::StatusCode::kIoError && status.message().starts_with(kUnavailablePrefix);
+}
 
 std::string hexOf(const unsigned char* bytes, std::size_t n) {
   static const char kHex[] = "0123456789abcdef";

@@ -15,7 +15,9 @@
 #include <cstdlib>
 #include <utility>
 
+#include "catalog_rows.h"
 #include "catalog_util.h"
+#include "patina/catalog/catalog_errors.h"
 #include "version_files.h"
 
 namespace patina::catalog {
@@ -268,6 +270,21 @@ class Result {
   PGresult* r_;
 };
 
+// Row `row` of a Result as the cursor readRow() takes (catalog_rows.h).
+class PgRow {
+ public:
+  PgRow(const Result& r, int row) : r_(r), row_(row) {}
+  std::int64_t int64(int col) const { return r_.int64(row_, col); }
+  double real(int col) const { return r_.real(row_, col); }
+  std::string text(int col) const { return r_.text(row_, col); }
+  bool boolean(int col) const { return r_.boolean(row_, col); }
+  bool isNull(int col) const { return r_.isNull(row_, col); }
+
+ private:
+  const Result& r_;
+  int row_;
+};
+
 // A failed statement as a Status: integrity violations (SQLSTATE class 23) are the caller's
 // input and read like SQLite's ("FOREIGN KEY constraint failed"), so both catalogs answer the
 // same messages; everything else is an I/O failure of the catalog.
@@ -289,109 +306,24 @@ Status statementError(const PGresult* r, PGconn* conn, const std::string& what) 
   return protocol::ioError("catalog: " + what + ": " + message);
 }
 
-constexpr const char* kModelColumns = "id, name, scene, is_public, inputs, current_version, created_ms, updated_ms";
-// The same columns named through the table, for statements that join another table with an id.
+// The model columns named through the table, for statements that join another table with an id.
 constexpr const char* kQualifiedModelColumns =
     "models.id, models.name, models.scene, models.is_public, models.inputs, models.current_version, "
     "models.created_ms, models.updated_ms";
-Model readModel(const Result& r, int i) {
-  Model m;
-  m.id = r.int64(i, 0);
-  m.name = r.text(i, 1);
-  m.scene_json = r.text(i, 2);
-  m.is_public = r.boolean(i, 3);
-  m.inputs_json = r.text(i, 4);
-  if (!r.isNull(i, 5)) m.current_version = r.int64(i, 5);
-  m.created_ms = r.int64(i, 6);
-  m.updated_ms = r.int64(i, 7);
-  return m;
-}
 
-constexpr const char* kVersionColumns = "id, model_id, number, path, state, job_id, created_ms";
-Version readVersion(const Result& r, int i) {
-  Version v;
-  v.id = r.int64(i, 0);
-  v.model_id = r.int64(i, 1);
-  v.number = static_cast<int>(r.int64(i, 2));
-  v.path = r.text(i, 3);
-  v.state = r.text(i, 4);
-  v.job_id = r.int64(i, 5);
-  v.created_ms = r.int64(i, 6);
-  return v;
-}
-
-constexpr const char* kUploadColumns =
-    "id, state, length, \"offset\", sha256, filename, metadata, created_ms, updated_ms";
-Upload readUpload(const Result& r, int i) {
-  Upload u;
-  u.id = r.text(i, 0);
-  u.state = r.text(i, 1);
-  u.length = r.int64(i, 2);
-  u.offset = r.int64(i, 3);
-  u.sha256 = r.text(i, 4);
-  u.filename = r.text(i, 5);
-  u.metadata_json = r.text(i, 6);
-  u.created_ms = r.int64(i, 7);
-  u.updated_ms = r.int64(i, 8);
-  return u;
-}
-
-constexpr const char* kJobColumns =
-    "id, model_id, state, inputs, stage, progress, stages, error, attempts, max_attempts, worker, "
-    "lease_until_ms, heartbeat_ms, version_id, created_ms, updated_ms";
-Job readJob(const Result& r, int i) {
-  Job j;
-  j.id = r.int64(i, 0);
-  j.model_id = r.int64(i, 1);
-  j.state = parseJobState(r.text(i, 2));
-  j.inputs_json = r.text(i, 3);
-  j.stage = r.text(i, 4);
-  j.progress = r.real(i, 5);
-  j.stages_json = r.text(i, 6);
-  j.error = r.text(i, 7);
-  j.attempts = static_cast<int>(r.int64(i, 8));
-  j.max_attempts = static_cast<int>(r.int64(i, 9));
-  j.worker = r.text(i, 10);
-  j.lease_until_ms = r.int64(i, 11);
-  j.heartbeat_ms = r.int64(i, 12);
-  if (!r.isNull(i, 13)) j.version_id = r.int64(i, 13);
-  j.created_ms = r.int64(i, 14);
-  j.updated_ms = r.int64(i, 15);
-  return j;
-}
-
-constexpr const char* kHotspotColumns =
-    "id, model_id, ordinal, px, py, pz, nx, ny, nz, title, body, kind, target, revision, updated_ms";
-Hotspot readHotspot(const Result& r, int i) {
-  Hotspot h;
-  h.id = r.int64(i, 0);
-  h.model_id = r.int64(i, 1);
-  h.ordinal = static_cast<int>(r.int64(i, 2));
-  h.position = {r.real(i, 3), r.real(i, 4), r.real(i, 5)};
-  h.normal = {r.real(i, 6), r.real(i, 7), r.real(i, 8)};
-  h.title = r.text(i, 9);
-  h.body = r.text(i, 10);
-  h.kind = r.text(i, 11);
-  h.target = r.text(i, 12);
-  h.revision = r.int64(i, 13);
-  h.updated_ms = r.int64(i, 14);
-  return h;
-}
-
-Token readToken(const Result& r, int i) {
-  Token t;
-  t.id = r.int64(i, 0);
-  t.role = parseRole(r.text(i, 1)).value_or(Role::kViewer);
-  t.label = r.text(i, 2);
-  t.created_ms = r.int64(i, 3);
-  return t;
-}
-
+// Row `i` of `r` as read by readRow<Row>.
 template <typename Row>
-std::vector<Row> allRows(const Result& r, Row (*read)(const Result&, int)) {
+Row rowAt(const Result& r, int i) {
+  PgRow row(r, i);
+  return readRow<Row>(row);
+}
+
+// Every row of `r`.
+template <typename Row>
+std::vector<Row> allRows(const Result& r) {
   std::vector<Row> out;
   out.reserve(static_cast<std::size_t>(r.rows()));
-  for (int i = 0; i < r.rows(); ++i) out.push_back(read(r, i));
+  for (int i = 0; i < r.rows(); ++i) out.push_back(rowAt<Row>(r, i));
   return out;
 }
 
@@ -522,8 +454,8 @@ class PgSession {
     }
     std::int64_t now = steadyMs();
     if (now < c_.next_connect_ms_) {
-      return protocol::ioError("catalog: PostgreSQL unavailable: " + c_.last_connect_error_ + " (next try in " +
-                               std::to_string(c_.next_connect_ms_ - now) + " ms)");
+      return unavailableError(c_.last_connect_error_ + " (next try in " + std::to_string(c_.next_connect_ms_ - now) +
+                              " ms)");
     }
     std::string error;
     conn = connectTo(c_.url_, &error);
@@ -531,7 +463,7 @@ class PgSession {
       c_.backoff_ms_ = c_.backoff_ms_ == 0 ? kFirstBackoffMs : std::min(c_.backoff_ms_ * 2, kMaxBackoffMs);
       c_.next_connect_ms_ = steadyMs() + c_.backoff_ms_;
       c_.last_connect_error_ = error;
-      return protocol::ioError("catalog: PostgreSQL unavailable: " + error);
+      return unavailableError(error);
     }
     c_.backoff_ms_ = 0;
     c_.next_connect_ms_ = 0;
@@ -544,8 +476,23 @@ class PgSession {
     std::vector<const char*> values = params.pointers();
     Result r(PQexecParams(c_.conn_, sql.c_str(), params.size(), nullptr, values.data(), nullptr, nullptr, 0));
     auto status = PQresultStatus(r.get());
-    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return statementError(r.get(), c_.conn_, what);
+    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return failure(r, what);
     return r;
+  }
+
+  // The rows a statement returns, as Row (catalog_rows.h).
+  template <typename Row>
+  StatusOr<std::vector<Row>> rows(const std::string& what, const std::string& sql, const Params& params = Params()) {
+    PATINA_ASSIGN_OR_RETURN(Result r, exec(what, sql, params));
+    return allRows<Row>(r);
+  }
+  // The first row a statement returns, as Row; notFound(`not_found`) when it returns none.
+  template <typename Row>
+  StatusOr<Row> row(const std::string& what, const std::string& sql, const Params& params,
+                    const std::string& not_found = "no row") {
+    PATINA_ASSIGN_OR_RETURN(Result r, exec(what, sql, params));
+    if (r.rows() == 0) return protocol::notFound(not_found);
+    return rowAt<Row>(r, 0);
   }
 
   // Runs constant SQL (migrations: several statements, no parameters).
@@ -553,7 +500,7 @@ class PgSession {
     PATINA_RETURN_IF_ERROR(ready());
     Result r(PQexec(c_.conn_, sql));
     auto status = PQresultStatus(r.get());
-    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return statementError(r.get(), c_.conn_, what);
+    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return failure(r, what);
     return Status::ok();
   }
 
@@ -575,6 +522,20 @@ class PgSession {
   bool connectionLost() const { return c_.conn_ == nullptr || PQstatus(c_.conn_) != CONNECTION_OK; }
 
  private:
+  // A failed statement's Status; unavailableError when the connection broke under it or the
+  // server is going away (SQLSTATE class 08 connection exception, 57P01..57P03 shutdown).
+  Status failure(const Result& r, const std::string& what) {
+    Status failed = statementError(r.get(), c_.conn_, what);
+    const char* state = PQresultErrorField(r.get(), PG_DIAG_SQLSTATE);
+    std::string sqlstate = state != nullptr ? state : "";
+    if (connectionLost() || sqlstate.starts_with("08") || sqlstate.starts_with("57P")) {
+      std::string message = failed.message();
+      if (message.starts_with("catalog: ")) message.erase(0, 9);
+      return unavailableError(message);
+    }
+    return failed;
+  }
+
   PostgresCatalog& c_;
   bool in_transaction_ = false;
 };
@@ -643,47 +604,38 @@ StatusOr<Model> PostgresCatalog::createModel(const std::string& name, const std:
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   std::int64_t now = nowMs();
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot create model",
-                                 returning("INSERT INTO models (name, scene, is_public, created_ms, updated_ms) "
-                                           "VALUES ($1, $2, $3, $4, $5)",
-                                           kModelColumns),
-                                 Params().add(name).add(scene_json).add(is_public).add(now).add(now)));
-  return readModel(r, 0);
+  return s.row<Model>("cannot create model",
+                      returning("INSERT INTO models (name, scene, is_public, created_ms, updated_ms) "
+                                "VALUES ($1, $2, $3, $4, $5)",
+                                kModelColumns),
+                      Params().add(name).add(scene_json).add(is_public).add(now).add(now));
 }
 
 StatusOr<Model> PostgresCatalog::model(std::int64_t id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot read model", selectFrom(kModelColumns, "models WHERE id = $1"), Params().add(id)));
-  if (r.rows() == 0) return protocol::notFound("model " + std::to_string(id) + " not found");
-  return readModel(r, 0);
+  return s.row<Model>("cannot read model", selectFrom(kModelColumns, "models WHERE id = $1"), Params().add(id),
+                      "model " + std::to_string(id) + " not found");
 }
 
 StatusOr<std::vector<Model>> PostgresCatalog::listModels() {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot list models", selectFrom(kModelColumns, "models ORDER BY id")));
-  return allRows(r, readModel);
+  return s.rows<Model>("cannot list models", selectFrom(kModelColumns, "models ORDER BY id"));
 }
 
 Status PostgresCatalog::setModelScene(std::int64_t id, const std::string& scene_json) {
-  std::lock_guard lock(mutex_);
-  PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot update model", "UPDATE models SET scene = $1, updated_ms = $2 WHERE id = $3",
-                                 Params().add(scene_json).add(nowMs()).add(id)));
-  if (r.affected() == 0) return protocol::notFound("model " + std::to_string(id) + " not found");
-  return Status::ok();
+  return setModelText(id, "UPDATE models SET scene = $1, updated_ms = $2 WHERE id = $3", scene_json);
 }
 
 Status PostgresCatalog::setModelInputs(std::int64_t id, const std::string& inputs_json) {
+  return setModelText(id, "UPDATE models SET inputs = $1, updated_ms = $2 WHERE id = $3", inputs_json);
+}
+
+Status PostgresCatalog::setModelText(std::int64_t id, const char* update, const std::string& value) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot update model", "UPDATE models SET inputs = $1, updated_ms = $2 WHERE id = $3",
-                                 Params().add(inputs_json).add(nowMs()).add(id)));
+  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot update model", update, Params().add(value).add(nowMs()).add(id)));
   if (r.affected() == 0) return protocol::notFound("model " + std::to_string(id) + " not found");
   return Status::ok();
 }
@@ -694,31 +646,25 @@ Status PostgresCatalog::setModelInputs(std::int64_t id, const std::string& input
 StatusOr<Version> PostgresCatalog::version(std::int64_t version_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot read version", selectFrom(kVersionColumns, "versions WHERE id = $1"),
-                                           Params().add(version_id)));
-  if (r.rows() == 0) return protocol::notFound("version " + std::to_string(version_id) + " not found");
-  return readVersion(r, 0);
+  return s.row<Version>("cannot read version", selectFrom(kVersionColumns, "versions WHERE id = $1"),
+                        Params().add(version_id), "version " + std::to_string(version_id) + " not found");
 }
 
 StatusOr<Version> PostgresCatalog::versionByNumber(std::int64_t model_id, int number) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot read version",
-                                           selectFrom(kVersionColumns, "versions WHERE model_id = $1 AND number = $2"),
-                                           Params().add(model_id).add(number)));
-  if (r.rows() == 0) {
-    return protocol::notFound("model " + std::to_string(model_id) + " has no version " + std::to_string(number));
-  }
-  return readVersion(r, 0);
+  return s.row<Version>("cannot read version",
+                        selectFrom(kVersionColumns, "versions WHERE model_id = $1 AND number = $2"),
+                        Params().add(model_id).add(number),
+                        "model " + std::to_string(model_id) + " has no version " + std::to_string(number));
 }
 
 StatusOr<std::vector<Version>> PostgresCatalog::listVersions(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot list versions",
-                                           selectFrom(kVersionColumns, "versions WHERE model_id = $1 ORDER BY number"),
-                                           Params().add(model_id)));
-  return allRows(r, readVersion);
+  return s.rows<Version>("cannot list versions",
+                         selectFrom(kVersionColumns, "versions WHERE model_id = $1 ORDER BY number"),
+                         Params().add(model_id));
 }
 
 StatusOr<Model> PostgresCatalog::setCurrentVersion(std::int64_t model_id, int number) {
@@ -732,7 +678,7 @@ StatusOr<Model> PostgresCatalog::setCurrentVersion(std::int64_t model_id, int nu
                                  "WHERE models.id = $1",
                                  kQualifiedModelColumns),
                        Params().add(model_id).add(number).add(nowMs())));
-  if (r.rows() == 1) return readModel(r, 0);
+  if (r.rows() == 1) return rowAt<Model>(r, 0);
   // Nothing changed: say why.
   PATINA_ASSIGN_OR_RETURN(Result model,
                           s.exec("cannot read model", "SELECT 1 FROM models WHERE id = $1", Params().add(model_id)));
@@ -755,13 +701,11 @@ StatusOr<Upload> PostgresCatalog::recordCompleteUpload(const std::string& sha256
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   std::int64_t now = nowMs();
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot record upload",
+  return s.row<Upload>("cannot record upload",
                        returning("INSERT INTO uploads (id, state, length, \"offset\", sha256, filename, created_ms, "
                                  "updated_ms) VALUES ($1, 'complete', $2, $3, $4, $5, $6, $7)",
                                  kUploadColumns),
-                       Params().add(randomHex(16)).add(size).add(size).add(sha256).add(filename).add(now).add(now)));
-  return readUpload(r, 0);
+                       Params().add(randomHex(16)).add(size).add(size).add(sha256).add(filename).add(now).add(now));
 }
 
 StatusOr<Upload> PostgresCatalog::createUpload(std::int64_t length, const std::string& filename,
@@ -769,22 +713,18 @@ StatusOr<Upload> PostgresCatalog::createUpload(std::int64_t length, const std::s
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   std::int64_t now = nowMs();
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot create upload",
+  return s.row<Upload>("cannot create upload",
                        returning("INSERT INTO uploads (id, state, length, \"offset\", filename, metadata, created_ms, "
                                  "updated_ms) VALUES ($1, 'partial', $2, 0, $3, $4, $5, $6)",
                                  kUploadColumns),
-                       Params().add(randomHex(16)).add(length).add(filename).add(metadata_json).add(now).add(now)));
-  return readUpload(r, 0);
+                       Params().add(randomHex(16)).add(length).add(filename).add(metadata_json).add(now).add(now));
 }
 
 StatusOr<Upload> PostgresCatalog::upload(const std::string& id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot read upload", selectFrom(kUploadColumns, "uploads WHERE id = $1"), Params().add(id)));
-  if (r.rows() == 0) return protocol::notFound("upload " + id + " not found");
-  return readUpload(r, 0);
+  return s.row<Upload>("cannot read upload", selectFrom(kUploadColumns, "uploads WHERE id = $1"), Params().add(id),
+                       "upload " + id + " not found");
 }
 
 Status PostgresCatalog::advanceUpload(const std::string& id, std::int64_t expected_offset, std::int64_t new_offset) {
@@ -830,31 +770,25 @@ StatusOr<Job> PostgresCatalog::enqueueJob(std::int64_t model_id, const std::stri
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   std::int64_t now = nowMs();
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot enqueue job",
-                       returning("INSERT INTO jobs (model_id, state, inputs, max_attempts, created_ms, updated_ms) "
-                                 "VALUES ($1, 'queued', $2, $3, $4, $5)",
-                                 kJobColumns),
-                       Params().add(model_id).add(inputs_json).add(max_attempts).add(now).add(now)));
-  return readJob(r, 0);
+  return s.row<Job>("cannot enqueue job",
+                    returning("INSERT INTO jobs (model_id, state, inputs, max_attempts, created_ms, updated_ms) "
+                              "VALUES ($1, 'queued', $2, $3, $4, $5)",
+                              kJobColumns),
+                    Params().add(model_id).add(inputs_json).add(max_attempts).add(now).add(now));
 }
 
 StatusOr<Job> PostgresCatalog::job(std::int64_t id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot read job", selectFrom(kJobColumns, "jobs WHERE id = $1"), Params().add(id)));
-  if (r.rows() == 0) return protocol::notFound("job " + std::to_string(id) + " not found");
-  return readJob(r, 0);
+  return s.row<Job>("cannot read job", selectFrom(kJobColumns, "jobs WHERE id = $1"), Params().add(id),
+                    "job " + std::to_string(id) + " not found");
 }
 
 StatusOr<std::vector<Job>> PostgresCatalog::listJobs(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot list jobs", selectFrom(kJobColumns, "jobs WHERE model_id = $1 ORDER BY id"),
-                                 Params().add(model_id)));
-  return allRows(r, readJob);
+  return s.rows<Job>("cannot list jobs", selectFrom(kJobColumns, "jobs WHERE model_id = $1 ORDER BY id"),
+                     Params().add(model_id));
 }
 
 StatusOr<std::optional<Job>> PostgresCatalog::claimJob(const std::string& worker, std::int64_t lease_ms) {
@@ -875,20 +809,19 @@ StatusOr<std::optional<Job>> PostgresCatalog::claimJob(const std::string& worker
   // contention the row picked may have been taken (and committed) by another claimer between
   // snapshot and lock, which makes the statement find nothing although other rows are free; a
   // few retries tell that apart from an empty queue.
-  const std::string claim = returning(
-      "WITH pick AS (SELECT id, state FROM jobs WHERE state = 'queued' "
-      "OR (state = 'running' AND lease_until_ms < $1) ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) "
-      "UPDATE jobs SET state = 'running', worker = $2, lease_until_ms = $3, heartbeat_ms = $1, "
-      "attempts = jobs.attempts + 1, updated_ms = $1, "
-      "error = CASE WHEN pick.state = 'running' THEN 'worker lease expired' ELSE jobs.error END "
-      "FROM pick WHERE jobs.id = pick.id",
-      "jobs.id, jobs.model_id, jobs.state, jobs.inputs, jobs.stage, jobs.progress, jobs.stages, jobs.error, "
-      "jobs.attempts, jobs.max_attempts, jobs.worker, jobs.lease_until_ms, jobs.heartbeat_ms, jobs.version_id, "
-      "jobs.created_ms, jobs.updated_ms");
+  // pick's columns have names of their own, so RETURNING's unqualified columns are the job's.
+  const std::string claim =
+      returning("WITH pick AS (SELECT id AS pick_id, state AS pick_state FROM jobs WHERE state = 'queued' "
+                "OR (state = 'running' AND lease_until_ms < $1) ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) "
+                "UPDATE jobs SET state = 'running', worker = $2, lease_until_ms = $3, heartbeat_ms = $1, "
+                "attempts = jobs.attempts + 1, updated_ms = $1, "
+                "error = CASE WHEN pick.pick_state = 'running' THEN 'worker lease expired' ELSE jobs.error END "
+                "FROM pick WHERE jobs.id = pick.pick_id",
+                kJobColumns);
   for (int attempt = 0; attempt < 4; ++attempt) {
     PATINA_ASSIGN_OR_RETURN(Result r,
                             s.exec("cannot claim job", claim, Params().add(now).add(worker).add(now + lease_ms)));
-    if (r.rows() == 1) return std::optional<Job>(readJob(r, 0));
+    if (r.rows() == 1) return std::optional<Job>(rowAt<Job>(r, 0));
     PATINA_ASSIGN_OR_RETURN(Result left, s.exec("cannot pick job",
                                                 "SELECT 1 FROM jobs WHERE state = 'queued' "
                                                 "OR (state = 'running' AND lease_until_ms < $1) LIMIT 1",
@@ -998,7 +931,7 @@ StatusOr<Version> PostgresCatalog::publishVersion(std::int64_t job_id, const std
                                            "VALUES ($1, $2, $3, $4, $5)",
                                            kVersionColumns),
                                  Params().add(model_id).add(number).add(relative).add(job_id).add(now)));
-  Version version = readVersion(insert, 0);
+  Version version = rowAt<Version>(insert, 0);
   PATINA_RETURN_IF_ERROR(s.exec("cannot set current version",
                                 "UPDATE models SET current_version = $1, updated_ms = $2 WHERE id = $3",
                                 Params().add(version.id).add(now).add(model_id))
@@ -1054,23 +987,18 @@ StatusOr<Token> PostgresCatalog::ensureToken(const std::string& secret, Role rol
   if (secret.size() < 16) return protocol::invalidArgument("token must have at least 16 characters");
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot store token",
-                                 "INSERT INTO tokens (hash, role, label, created_ms) VALUES ($1, $2, $3, $4) "
-                                 "ON CONFLICT (hash) DO UPDATE SET role = excluded.role "
-                                 "RETURNING id, role, label, created_ms",
-                                 Params().add(sha256Hex(secret)).add(roleName(role)).add(label).add(nowMs())));
-  return readToken(r, 0);
+  return s.row<Token>("cannot store token",
+                      returning("INSERT INTO tokens (hash, role, label, created_ms) VALUES ($1, $2, $3, $4) "
+                                "ON CONFLICT (hash) DO UPDATE SET role = excluded.role",
+                                kTokenColumns),
+                      Params().add(sha256Hex(secret)).add(roleName(role)).add(label).add(nowMs()));
 }
 
 StatusOr<Token> PostgresCatalog::authenticate(const std::string& secret) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(Result r,
-                          s.exec("cannot read tokens", "SELECT id, role, label, created_ms FROM tokens WHERE hash = $1",
-                                 Params().add(sha256Hex(secret))));
-  if (r.rows() == 0) return protocol::notFound("unknown token");
-  return readToken(r, 0);
+  return s.row<Token>("cannot read tokens", selectFrom(kTokenColumns, "tokens WHERE hash = $1"),
+                      Params().add(sha256Hex(secret)), "unknown token");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1079,21 +1007,16 @@ StatusOr<Token> PostgresCatalog::authenticate(const std::string& secret) {
 StatusOr<std::vector<Hotspot>> PostgresCatalog::listHotspots(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(
-      Result r,
-      s.exec("cannot list hotspots", selectFrom(kHotspotColumns, "hotspots WHERE model_id = $1 ORDER BY ordinal, id"),
-             Params().add(model_id)));
-  return allRows(r, readHotspot);
+  return s.rows<Hotspot>("cannot list hotspots",
+                         selectFrom(kHotspotColumns, "hotspots WHERE model_id = $1 ORDER BY ordinal, id"),
+                         Params().add(model_id));
 }
 
 StatusOr<Hotspot> PostgresCatalog::hotspot(std::int64_t model_id, std::int64_t id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot read hotspot", selectFrom(kHotspotColumns, "hotspots WHERE model_id = $1 AND id = $2"),
-                       Params().add(model_id).add(id)));
-  if (r.rows() == 0) return protocol::notFound("hotspot " + std::to_string(id) + " not found");
-  return readHotspot(r, 0);
+  return s.row<Hotspot>("cannot read hotspot", selectFrom(kHotspotColumns, "hotspots WHERE model_id = $1 AND id = $2"),
+                        Params().add(model_id).add(id), "hotspot " + std::to_string(id) + " not found");
 }
 
 StatusOr<Hotspot> PostgresCatalog::createHotspot(const Hotspot& h) {
@@ -1104,13 +1027,12 @@ StatusOr<Hotspot> PostgresCatalog::createHotspot(const Hotspot& h) {
   p.add(h.position[0]).add(h.position[1]).add(h.position[2]);
   p.add(h.normal[0]).add(h.normal[1]).add(h.normal[2]);
   p.add(h.title).add(h.body).add(h.kind).add(h.target).add(nowMs());
-  PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot create hotspot",
-                                           returning("INSERT INTO hotspots (model_id, ordinal, px, py, pz, nx, ny, nz, "
-                                                     "title, body, kind, target, revision, updated_ms) VALUES ($1, $2, "
-                                                     "$3, $4, $5, $6, $7, $8, $9, $10, $11, $12, 1, $13)",
-                                                     kHotspotColumns),
-                                           p));
-  return readHotspot(r, 0);
+  return s.row<Hotspot>("cannot create hotspot",
+                        returning("INSERT INTO hotspots (model_id, ordinal, px, py, pz, nx, ny, nz, "
+                                  "title, body, kind, target, revision, updated_ms) VALUES ($1, $2, "
+                                  "$3, $4, $5, $6, $7, $8, $9, $10, $11, $12, 1, $13)",
+                                  kHotspotColumns),
+                        p);
 }
 
 StatusOr<Hotspot> PostgresCatalog::updateHotspot(const Hotspot& h, std::optional<std::int64_t> expected_revision) {
@@ -1129,7 +1051,7 @@ StatusOr<Hotspot> PostgresCatalog::updateHotspot(const Hotspot& h, std::optional
                                  "AND ($15::bigint IS NULL OR revision = $15::bigint)",
                                  kHotspotColumns),
                        p));
-  if (r.rows() == 1) return readHotspot(r, 0);
+  if (r.rows() == 1) return rowAt<Hotspot>(r, 0);
   PATINA_ASSIGN_OR_RETURN(Result get,
                           s.exec("cannot read hotspot", "SELECT revision FROM hotspots WHERE model_id = $1 AND id = $2",
                                  Params().add(h.model_id).add(h.id)));
@@ -1162,15 +1084,11 @@ StatusOr<Layout> PostgresCatalog::layout(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   PATINA_ASSIGN_OR_RETURN(
-      Result r, s.exec("cannot read layout", "SELECT document, revision, updated_ms FROM layouts WHERE model_id = $1",
-                       Params().add(model_id)));
+      Result r,
+      s.exec("cannot read layout", selectFrom(kLayoutColumns, "layouts WHERE model_id = $1"), Params().add(model_id)));
   Layout l;
+  if (r.rows() == 1) l = rowAt<Layout>(r, 0);
   l.model_id = model_id;
-  if (r.rows() == 1) {
-    l.document_json = r.text(0, 0);
-    l.revision = r.int64(0, 1);
-    l.updated_ms = r.int64(0, 2);
-  }
   return l;
 }
 

@@ -6,6 +6,7 @@
 #include <system_error>
 #include <utility>
 
+#include "catalog_rows.h"
 #include "catalog_util.h"
 #include "sqlite_statement.h"
 #include "version_files.h"
@@ -113,113 +114,28 @@ Status sqliteError(sqlite3* db, const std::string& what) {
   return protocol::ioError("catalog: " + what + ": " + sqlite3_errmsg(db));
 }
 
-constexpr const char* kModelColumns = "id, name, scene, is_public, inputs, current_version, created_ms, updated_ms";
-Model readModel(Statement& s) {
-  Model m;
-  m.id = s.int64(0);
-  m.name = s.text(1);
-  m.scene_json = s.text(2);
-  m.is_public = s.int64(3) != 0;
-  m.inputs_json = s.text(4);
-  if (!s.isNull(5)) m.current_version = s.int64(5);
-  m.created_ms = s.int64(6);
-  m.updated_ms = s.int64(7);
-  return m;
-}
-
-constexpr const char* kVersionColumns = "id, model_id, number, path, state, job_id, created_ms";
-Version readVersion(Statement& s) {
-  Version v;
-  v.id = s.int64(0);
-  v.model_id = s.int64(1);
-  v.number = static_cast<int>(s.int64(2));
-  v.path = s.text(3);
-  v.state = s.text(4);
-  v.job_id = s.int64(5);
-  v.created_ms = s.int64(6);
-  return v;
-}
-
-constexpr const char* kUploadColumns = "id, state, length, offset, sha256, filename, metadata, created_ms, updated_ms";
-Upload readUpload(Statement& s) {
-  Upload u;
-  u.id = s.text(0);
-  u.state = s.text(1);
-  u.length = s.int64(2);
-  u.offset = s.int64(3);
-  u.sha256 = s.text(4);
-  u.filename = s.text(5);
-  u.metadata_json = s.text(6);
-  u.created_ms = s.int64(7);
-  u.updated_ms = s.int64(8);
-  return u;
-}
-
-constexpr const char* kJobColumns =
-    "id, model_id, state, inputs, stage, progress, stages, error, attempts, max_attempts, worker, "
-    "lease_until_ms, heartbeat_ms, version_id, created_ms, updated_ms";
-Job readJob(Statement& s) {
-  Job j;
-  j.id = s.int64(0);
-  j.model_id = s.int64(1);
-  j.state = parseJobState(s.text(2));
-  j.inputs_json = s.text(3);
-  j.stage = s.text(4);
-  j.progress = s.real(5);
-  j.stages_json = s.text(6);
-  j.error = s.text(7);
-  j.attempts = static_cast<int>(s.int64(8));
-  j.max_attempts = static_cast<int>(s.int64(9));
-  j.worker = s.text(10);
-  j.lease_until_ms = s.int64(11);
-  j.heartbeat_ms = s.int64(12);
-  if (!s.isNull(13)) j.version_id = s.int64(13);
-  j.created_ms = s.int64(14);
-  j.updated_ms = s.int64(15);
-  return j;
-}
-
 std::string keyText(std::int64_t id) { return std::to_string(id); }
 const std::string& keyText(const std::string& id) { return id; }
 
 // Every remaining row of `s`, read by `read`; a step failure becomes `what`.
 template <typename Row>
-StatusOr<std::vector<Row>> allRows(Statement& s, Row (*read)(Statement&), const char* what) {
+StatusOr<std::vector<Row>> allRows(Statement& s, const char* what) {
   std::vector<Row> out;
-  while (s.step()) out.push_back(read(s));
+  while (s.step()) out.push_back(readRow<Row>(s));
   if (s.failed()) return s.error(what);
   return out;
 }
 
 // The one row of `table` whose id is `id`, read by `read`; kNotFound names "<noun> <id>".
 template <typename Row, typename Key>
-StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun, const Key& id,
-                      Row (*read)(Statement&)) {
+StatusOr<Row> rowById(sqlite3* db, const char* table, const char* columns, const char* noun, const Key& id) {
   Statement s(db, std::string("SELECT ") + columns + " FROM " + table + " WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) {
     if (s.failed()) return s.error(std::string("cannot read ") + noun);
     return protocol::notFound(std::string(noun) + " " + keyText(id) + " not found");
   }
-  return read(s);
-}
-
-constexpr const char* kHotspotColumns =
-    "id, model_id, ordinal, px, py, pz, nx, ny, nz, title, body, kind, target, revision, updated_ms";
-Hotspot readHotspot(Statement& s) {
-  Hotspot h;
-  h.id = s.int64(0);
-  h.model_id = s.int64(1);
-  h.ordinal = static_cast<int>(s.int64(2));
-  h.position = {s.real(3), s.real(4), s.real(5)};
-  h.normal = {s.real(6), s.real(7), s.real(8)};
-  h.title = s.text(9);
-  h.body = s.text(10);
-  h.kind = s.text(11);
-  h.target = s.text(12);
-  h.revision = s.int64(13);
-  h.updated_ms = s.int64(14);
-  return h;
+  return readRow<Row>(s);
 }
 
 }  // namespace
@@ -306,34 +222,32 @@ StatusOr<Model> SqliteCatalog::createModel(const std::string& name, const std::s
                        kModelColumns);
   s.bind(1, name).bind(2, scene_json).bind(3, is_public ? 1 : 0).bind(4, now).bind(5, now);
   if (!s.step()) return s.error("cannot create model");
-  return readModel(s);
+  return readRow<Model>(s);
 }
 
 StatusOr<Model> SqliteCatalog::model(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  return rowById(db_, "models", kModelColumns, "model", id, readModel);
+  return rowById<Model>(db_, "models", kModelColumns, "model", id);
 }
 
 StatusOr<std::vector<Model>> SqliteCatalog::listModels() {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kModelColumns + " FROM models ORDER BY id");
-  return allRows(s, readModel, "cannot list models");
+  return allRows<Model>(s, "cannot list models");
 }
 
 Status SqliteCatalog::setModelScene(std::int64_t id, const std::string& scene_json) {
-  std::lock_guard lock(mutex_);
-  Statement s(db_, "UPDATE models SET scene = ?, updated_ms = ? WHERE id = ?");
-  s.bind(1, scene_json).bind(2, nowMs()).bind(3, id);
-  s.step();
-  if (s.failed()) return s.error("cannot update model");
-  if (sqlite3_changes(db_) == 0) return protocol::notFound("model " + std::to_string(id) + " not found");
-  return Status::ok();
+  return setModelText(id, "UPDATE models SET scene = ?, updated_ms = ? WHERE id = ?", scene_json);
 }
 
 Status SqliteCatalog::setModelInputs(std::int64_t id, const std::string& inputs_json) {
+  return setModelText(id, "UPDATE models SET inputs = ?, updated_ms = ? WHERE id = ?", inputs_json);
+}
+
+Status SqliteCatalog::setModelText(std::int64_t id, const char* update, const std::string& value) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "UPDATE models SET inputs = ?, updated_ms = ? WHERE id = ?");
-  s.bind(1, inputs_json).bind(2, nowMs()).bind(3, id);
+  Statement s(db_, update);
+  s.bind(1, value).bind(2, nowMs()).bind(3, id);
   s.step();
   if (s.failed()) return s.error("cannot update model");
   if (sqlite3_changes(db_) == 0) return protocol::notFound("model " + std::to_string(id) + " not found");
@@ -345,7 +259,7 @@ Status SqliteCatalog::setModelInputs(std::int64_t id, const std::string& inputs_
 
 StatusOr<Version> SqliteCatalog::version(std::int64_t version_id) {
   std::lock_guard lock(mutex_);
-  return rowById(db_, "versions", kVersionColumns, "version", version_id, readVersion);
+  return rowById<Version>(db_, "versions", kVersionColumns, "version", version_id);
 }
 
 StatusOr<Version> SqliteCatalog::versionByNumber(std::int64_t model_id, int number) {
@@ -356,14 +270,14 @@ StatusOr<Version> SqliteCatalog::versionByNumber(std::int64_t model_id, int numb
     if (s.failed()) return s.error("cannot read version");
     return protocol::notFound("model " + std::to_string(model_id) + " has no version " + std::to_string(number));
   }
-  return readVersion(s);
+  return readRow<Version>(s);
 }
 
 StatusOr<std::vector<Version>> SqliteCatalog::listVersions(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kVersionColumns + " FROM versions WHERE model_id = ? ORDER BY number");
   s.bind(1, model_id);
-  return allRows(s, readVersion, "cannot list versions");
+  return allRows<Version>(s, "cannot list versions");
 }
 
 StatusOr<Model> SqliteCatalog::setCurrentVersion(std::int64_t model_id, int number) {
@@ -375,7 +289,7 @@ StatusOr<Model> SqliteCatalog::setCurrentVersion(std::int64_t model_id, int numb
                                "RETURNING ") +
                        kModelColumns);
   s.bind(1, model_id).bind(2, number).bind(3, nowMs());
-  if (s.step()) return readModel(s);
+  if (s.step()) return readRow<Model>(s);
   if (s.failed()) return s.error("cannot set current version");
   s.reset();
   // Nothing changed: say why.
@@ -409,7 +323,7 @@ StatusOr<Upload> SqliteCatalog::recordCompleteUpload(const std::string& sha256, 
   s.bind(1, randomHex(16)).bind(2, size).bind(3, size).bind(4, sha256).bind(5, filename);
   s.bind(6, now).bind(7, now);
   if (!s.step()) return s.error("cannot record upload");
-  return readUpload(s);
+  return readRow<Upload>(s);
 }
 
 StatusOr<Upload> SqliteCatalog::createUpload(std::int64_t length, const std::string& filename,
@@ -423,12 +337,12 @@ StatusOr<Upload> SqliteCatalog::createUpload(std::int64_t length, const std::str
   s.bind(1, randomHex(16)).bind(2, length).bind(3, filename).bind(4, metadata_json);
   s.bind(5, now).bind(6, now);
   if (!s.step()) return s.error("cannot create upload");
-  return readUpload(s);
+  return readRow<Upload>(s);
 }
 
 StatusOr<Upload> SqliteCatalog::upload(const std::string& id) {
   std::lock_guard lock(mutex_);
-  return rowById(db_, "uploads", kUploadColumns, "upload", id, readUpload);
+  return rowById<Upload>(db_, "uploads", kUploadColumns, "upload", id);
 }
 
 Status SqliteCatalog::advanceUpload(const std::string& id, std::int64_t expected_offset, std::int64_t new_offset) {
@@ -481,19 +395,19 @@ StatusOr<Job> SqliteCatalog::enqueueJob(std::int64_t model_id, const std::string
                        kJobColumns);
   s.bind(1, model_id).bind(2, inputs_json).bind(3, max_attempts).bind(4, now).bind(5, now);
   if (!s.step()) return s.error("cannot enqueue job");
-  return readJob(s);
+  return readRow<Job>(s);
 }
 
 StatusOr<Job> SqliteCatalog::job(std::int64_t id) {
   std::lock_guard lock(mutex_);
-  return rowById(db_, "jobs", kJobColumns, "job", id, readJob);
+  return rowById<Job>(db_, "jobs", kJobColumns, "job", id);
 }
 
 StatusOr<std::vector<Job>> SqliteCatalog::listJobs(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE model_id = ? ORDER BY id");
   s.bind(1, model_id);
-  return allRows(s, readJob, "cannot list jobs");
+  return allRows<Job>(s, "cannot list jobs");
 }
 
 StatusOr<std::optional<Job>> SqliteCatalog::claimJob(const std::string& worker, std::int64_t lease_ms) {
@@ -530,7 +444,7 @@ StatusOr<std::optional<Job>> SqliteCatalog::claimJob(const std::string& worker, 
   claim.bind(1, worker).bind(2, now + lease_ms).bind(3, now).bind(4, now);
   claim.bind(5, was_running ? 1 : 0).bind(6, id);
   if (!claim.step()) return claim.error("cannot claim job");
-  Job job = readJob(claim);
+  Job job = readRow<Job>(claim);
   claim.reset();
   PATINA_RETURN_IF_ERROR(tx.commit());
   return std::optional<Job>(std::move(job));
@@ -628,7 +542,7 @@ StatusOr<Version> SqliteCatalog::publishVersion(std::int64_t job_id, const std::
                             kVersionColumns);
   insert.bind(1, model_id).bind(2, number).bind(3, relative).bind(4, job_id).bind(5, now);
   if (!insert.step()) return insert.error("cannot insert version");
-  Version version = readVersion(insert);
+  Version version = readRow<Version>(insert);
   insert.reset();
   Statement current(db_, "UPDATE models SET current_version = ?, updated_ms = ? WHERE id = ?");
   current.bind(1, version.id).bind(2, now).bind(3, model_id);
@@ -690,31 +604,22 @@ StatusOr<Token> SqliteCatalog::ensureToken(const std::string& secret, Role role,
   std::string hash = sha256Hex(secret);
   Statement s(db_, "INSERT INTO tokens (hash, role, label, created_ms) VALUES (?, ?, ?, ?) "
                    "ON CONFLICT (hash) DO UPDATE SET role = excluded.role "
-                   "RETURNING id, role, label, created_ms");
+                   "RETURNING " +
+                       std::string(kTokenColumns));
   s.bind(1, hash).bind(2, roleName(role)).bind(3, label).bind(4, nowMs());
   if (!s.step()) return s.error("cannot store token");
-  Token t;
-  t.id = s.int64(0);
-  t.role = parseRole(s.text(1)).value_or(Role::kViewer);
-  t.label = s.text(2);
-  t.created_ms = s.int64(3);
-  return t;
+  return readRow<Token>(s);
 }
 
 StatusOr<Token> SqliteCatalog::authenticate(const std::string& secret) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT id, role, label, created_ms FROM tokens WHERE hash = ?");
+  Statement s(db_, std::string("SELECT ") + kTokenColumns + " FROM tokens WHERE hash = ?");
   s.bind(1, sha256Hex(secret));
   if (!s.step()) {
     if (s.failed()) return s.error("cannot read tokens");
     return protocol::notFound("unknown token");
   }
-  Token t;
-  t.id = s.int64(0);
-  t.role = parseRole(s.text(1)).value_or(Role::kViewer);
-  t.label = s.text(2);
-  t.created_ms = s.int64(3);
-  return t;
+  return readRow<Token>(s);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -724,7 +629,7 @@ StatusOr<std::vector<Hotspot>> SqliteCatalog::listHotspots(std::int64_t model_id
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kHotspotColumns + " FROM hotspots WHERE model_id = ? ORDER BY ordinal, id");
   s.bind(1, model_id);
-  return allRows(s, readHotspot, "cannot list hotspots");
+  return allRows<Hotspot>(s, "cannot list hotspots");
 }
 
 StatusOr<Hotspot> SqliteCatalog::hotspot(std::int64_t model_id, std::int64_t id) {
@@ -735,7 +640,7 @@ StatusOr<Hotspot> SqliteCatalog::hotspot(std::int64_t model_id, std::int64_t id)
     if (s.failed()) return s.error("cannot read hotspot");
     return protocol::notFound("hotspot " + std::to_string(id) + " not found");
   }
-  return readHotspot(s);
+  return readRow<Hotspot>(s);
 }
 
 StatusOr<Hotspot> SqliteCatalog::createHotspot(const Hotspot& h) {
@@ -749,7 +654,7 @@ StatusOr<Hotspot> SqliteCatalog::createHotspot(const Hotspot& h) {
   s.bind(6, h.normal[0]).bind(7, h.normal[1]).bind(8, h.normal[2]);
   s.bind(9, h.title).bind(10, h.body).bind(11, h.kind).bind(12, h.target).bind(13, nowMs());
   if (!s.step()) return s.error("cannot create hotspot");
-  return readHotspot(s);
+  return readRow<Hotspot>(s);
 }
 
 StatusOr<Hotspot> SqliteCatalog::updateHotspot(const Hotspot& h, std::optional<std::int64_t> expected_revision) {
@@ -768,7 +673,7 @@ StatusOr<Hotspot> SqliteCatalog::updateHotspot(const Hotspot& h, std::optional<s
   } else {
     s.bindNull(15).bindNull(16);
   }
-  if (s.step()) return readHotspot(s);
+  if (s.step()) return readRow<Hotspot>(s);
   if (s.failed()) return s.error("cannot update hotspot");
   s.reset();
   Statement get(db_, "SELECT revision FROM hotspots WHERE model_id = ? AND id = ?");
@@ -803,17 +708,15 @@ Status SqliteCatalog::deleteHotspot(std::int64_t model_id, std::int64_t id,
 
 StatusOr<Layout> SqliteCatalog::layout(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT document, revision, updated_ms FROM layouts WHERE model_id = ?");
+  Statement s(db_, std::string("SELECT ") + kLayoutColumns + " FROM layouts WHERE model_id = ?");
   s.bind(1, model_id);
   Layout l;
-  l.model_id = model_id;
   if (s.step()) {
-    l.document_json = s.text(0);
-    l.revision = s.int64(1);
-    l.updated_ms = s.int64(2);
+    l = readRow<Layout>(s);
   } else if (s.failed()) {
     return s.error("cannot read layout");
   }
+  l.model_id = model_id;
   return l;
 }
 

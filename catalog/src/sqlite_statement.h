@@ -50,6 +50,7 @@ class Statement {
 
   std::int64_t int64(int col) { return sqlite3_column_int64(stmt_, col); }
   double real(int col) { return sqlite3_column_double(stmt_, col); }
+  bool boolean(int col) { return sqlite3_column_int64(stmt_, col) != 0; }
   bool isNull(int col) { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
   std::string text(int col) {
     const unsigned char* p = sqlite3_column_text(stmt_, col);

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "patina/catalog/catalog_errors.h"
+
 namespace patina::server {
 
 http::status httpStatusFor(protocol::StatusCode code) {
@@ -37,6 +39,13 @@ Response jsonError(http::status status, std::string_view code, std::string_view 
 }
 
 Response jsonError(const protocol::Status& status) {
+  if (catalog::isUnavailable(status)) {
+    // The catalog's database is restarting or unreachable: the same request succeeds once it is
+    // back (the catalog reconnects with a backoff of at most 5 s), so 503, not 500.
+    Response res = jsonError(http::status::service_unavailable, "unavailable", status.message());
+    res.set(http::field::retry_after, std::to_string(kCatalogRetryAfterSeconds));
+    return res;
+  }
   return jsonError(httpStatusFor(status.code()), protocol::statusCodeName(status.code()), status.message());
 }
 

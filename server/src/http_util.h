@@ -25,7 +25,11 @@ http::status httpStatusFor(protocol::StatusCode code);
 
 // `{"error":{"code":"<code>","message":"<message>"}}` with the given status.
 Response jsonError(http::status status, std::string_view code, std::string_view message);
+// The Status's class mapped by httpStatusFor(); a catalog that cannot reach its database
+// (catalog::isUnavailable) answers 503 {"code":"unavailable"} with Retry-After:
+// kCatalogRetryAfterSeconds instead.
 Response jsonError(const protocol::Status& status);
+inline constexpr int kCatalogRetryAfterSeconds = 1;
 Response jsonResponse(http::status status, const nlohmann::json& body);
 
 // Percent-decodes a URL path or query component; nullopt on a malformed escape or a NUL byte.

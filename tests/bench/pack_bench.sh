@@ -12,47 +12,30 @@
 #   tests/bench/pack_bench.sh [BUILD_DIR] [DURATION_S] [REPEATS]
 # Environment: THREADS (server threads, nginx workers and wrk threads; default 2).
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-build="${1:-$root/build}"
-duration="${2:-10}"
-repeats="${3:-3}"
-threads="${THREADS:-2}"
-server="$build/bin/patina-server"
-bake="$build/bin/patina-bake"
-work="$(mktemp -d /tmp/patina-pack-bench.XXXXXX)"
-server_pid=""; nginx_pid=""
+# shellcheck source=tests/bench/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+bench_setup pack-bench "$@"
+nginx_pid=""
 cleanup() {
   [ -n "$nginx_pid" ] && kill "$nginx_pid" 2>/dev/null && wait "$nginx_pid" 2>/dev/null || true
-  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null || true
+  bench_stop_server
   rm -rf "$work"
 }
 trap cleanup EXIT
-command -v wrk >/dev/null || { echo "pack_bench: needs wrk (deploy/install-deps.sh)" >&2; exit 1; }
-command -v nginx >/dev/null || { echo "pack_bench: needs nginx (deploy/install-deps.sh)" >&2; exit 1; }
+bench_need wrk nginx
 
 # 1. igea published through the real API by one worker, as a patina-model/2 version.
 data="$work/data"; mkdir -p "$data"
 export PATINA_ADMIN_TOKEN="pack-bench-$$-$(date +%s)"
 token="$PATINA_ADMIN_TOKEN"
-"$server" --data "$data" --port 0 --workers 1 --bake-binary "$bake" --threads "$threads" --web "$work/none" \
-  > "$work/server.out" 2>"$work/server.err" &
-server_pid=$!
-for _ in $(seq 100); do grep -q listening "$work/server.out" 2>/dev/null && break; sleep 0.1; done
-port="$(sed -n 's/.*127.0.0.1:\([0-9]*\)\/.*/\1/p' "$work/server.out")"
-api="http://127.0.0.1:$port"
-c() { curl -sf --noproxy '*' "$@"; }
+bench_start_server "$data"
 model="$(c -X POST -H "Authorization: Bearer $token" -H 'Content-Type: application/json' \
   -d '{"name":"igea","public":true,"scene":{"version":1,"kind":"object","effects":{}}}' "$api/api/models" |
   python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')"
 job="$(c -X PUT -H "Authorization: Bearer $token" -H 'Content-Type: application/octet-stream' \
   --data-binary @"$root/../shared/data/igea.ply" "$api/api/models/$model/mesh?filename=igea.ply" |
   python3 -c 'import json,sys; print(json.load(sys.stdin)["job"])')"
-for _ in $(seq 1200); do
-  state="$(c -H "Authorization: Bearer $token" "$api/api/jobs/$job" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')"
-  [ "$state" = done ] && break
-  [ "$state" = failed ] && { echo "pack_bench: bake failed" >&2; c -H "Authorization: Bearer $token" "$api/api/jobs/$job" >&2; exit 1; }
-  sleep 0.2
-done
+bench_wait_job "$token" "$job"
 base="/api/models/$model/versions/1"
 c "$api$base/index.json" > "$work/index.json"
 read -r format node_id offset bytes < <(python3 -c '
@@ -64,7 +47,7 @@ print(index.get("format", "?"), n["id"], n.get("offset", -1), n["bytes"])' "$wor
 range="bytes=$offset-$((offset + bytes - 1))"
 
 # 2. nginx with the deployed configuration in front of that server.
-nginx_port="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+nginx_port="$(bench_free_port)"
 mkdir -p "$work/nginx/tmp"
 PATINA_NGINX_PREFIX="$work/nginx" PATINA_NGINX_USER="$(id -un)" PATINA_LISTEN="127.0.0.1:$nginx_port" \
   PATINA_UPSTREAMS="server 127.0.0.1:$port;" PATINA_BLOB_ROOT="$data" PATINA_MAX_UPLOAD=1g BENCH_MODEL="$model" python3 - "$root" "$work" <<'EOF'
@@ -99,16 +82,7 @@ nginx_etag="$(curl -sI --noproxy '*' -H "Range: $range" "http://127.0.0.1:$nginx
 case "$nginx_etag" in \"*-*\") ;; *) echo "pack_bench: nginx did not serve the pack itself (ETag $nginx_etag)" >&2; exit 1 ;; esac
 
 run() {  # round name url [range]
-  local out
-  if [ -n "${4:-}" ]; then out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency -H "Range: $4" "$3")"
-  else out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency "$3")"; fi
-  local rps mbs p99 errors
-  rps="$(awk '/Requests\/sec/ {print $2}' <<<"$out")"
-  mbs="$(awk '/Transfer\/sec/ {print $2}' <<<"$out")"
-  p99="$(awk '$1=="99%" {print $2}' <<<"$out")"
-  errors="$(grep -E 'Non-2xx|Socket errors' <<<"$out" | tr '\n' ' ' || true)"
-  printf '| %s | %s | %s | %s | %s | %s |\n' "$1" "$2" "$rps" "$mbs" "$p99" "${errors:-none}"
-  echo "$rps" > "$work/$1-$2.rps"
+  if [ -n "${4:-}" ]; then bench_wrk "$1" "$2" "$3" -H "Range: $4"; else bench_wrk "$1" "$2" "$3"; fi
 }
 echo "server: $server; node $node_id of igea, $bytes bytes at offset $offset of chunks.pack; wrk -t$threads -c64" \
   "-d${duration}s; $(nproc) cores; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"

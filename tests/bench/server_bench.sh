@@ -10,44 +10,27 @@
 # BAKE (the patina-bake its worker runs; default BUILD_DIR's), PERF_OUT (a file: perf record -g
 # of the server during round 1's PERF_TARGET load, "index" (default) or "chunk").
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-build="${1:-$root/build}"
-duration="${2:-10}"
-repeats="${3:-3}"
-threads="${THREADS:-2}"
-server="${SERVER:-$build/bin/patina-server}"
-bake="${BAKE:-$build/bin/patina-bake}"
-work="$(mktemp -d /tmp/patina-server-bench.XXXXXX)"
-server_pid=""; nginx_conf=""
+# shellcheck source=tests/bench/common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+bench_setup server-bench "$@"
+nginx_conf=""
 cleanup() {
-  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null || true
+  bench_stop_server
   [ -n "$nginx_conf" ] && nginx -c "$nginx_conf" -s stop 2>/dev/null || true
   rm -rf "$work"
 }
 trap cleanup EXIT
-command -v wrk >/dev/null || { echo "server_bench: needs wrk (apt-get install wrk)" >&2; exit 1; }
-command -v nginx >/dev/null || { echo "server_bench: needs nginx (apt-get install nginx)" >&2; exit 1; }
+bench_need wrk nginx
 
 # 1. A published igea on a fresh data directory, through the real API and one worker.
 data="$work/data"; mkdir -p "$data"
 token="$("$server" token create --data "$data" --role staff --label bench)"
-"$server" --data "$data" --port 0 --workers 1 --bake-binary "$bake" --threads "$threads" --web "$work/none" \
-  > "$work/server.out" 2>"$work/server.err" &
-server_pid=$!
-for _ in $(seq 100); do grep -q listening "$work/server.out" 2>/dev/null && break; sleep 0.1; done
-port="$(sed -n 's/.*127.0.0.1:\([0-9]*\)\/.*/\1/p' "$work/server.out")"
-api="http://127.0.0.1:$port"
-c() { curl -sf --noproxy '*' "$@"; }
+bench_start_server "$data"
 c -X POST -H "Authorization: Bearer $token" -H 'Content-Type: application/json' \
   -d '{"name":"igea","scene":{"version":1,"kind":"object","effects":{}}}' "$api/api/models" > /dev/null
 job="$(c -X PUT -H "Authorization: Bearer $token" -H 'Content-Type: application/octet-stream' \
   --data-binary @"$root/../shared/data/igea.ply" "$api/api/models/1/mesh?filename=igea.ply" | sed 's/.*"job":\([0-9]*\).*/\1/')"
-for _ in $(seq 600); do
-  state="$(c -H "Authorization: Bearer $token" "$api/api/jobs/$job" | sed 's/.*"state":"\([a-z]*\)".*/\1/')"
-  [ "$state" = done ] && break
-  [ "$state" = failed ] && { echo "server_bench: bake failed" >&2; c -H "Authorization: Bearer $token" "$api/api/jobs/$job" >&2; cat "$work/server.err" >&2; exit 1; }
-  sleep 0.2
-done
+bench_wait_job "$token" "$job"
 index_url="/api/models/1/versions/1/index.json"
 c "$api$index_url" > "$work/index.json"
 # The largest chunk (the one a client waits longest for).
@@ -59,7 +42,7 @@ c "$api$chunk_url" > "$work/www/chunk.bin"
 cp "$work/index.json" "$work/www/index.json"; chmod -R a+rX "$work/www"
 
 # 2. nginx serving the same bytes as static files, same worker count.
-nginx_port="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+nginx_port="$(bench_free_port)"
 nginx_conf="$work/nginx.conf"
 cat > "$nginx_conf" <<EOF
 worker_processes $threads;
@@ -83,15 +66,9 @@ run() {  # round name url
     perf record -q -F 1999 -g -p "$server_pid" -o "$PERF_OUT" -- sleep "$duration" 2>/dev/null &
     perf_pid=$!
   fi
-  local out; out="$(wrk -t"$threads" -c64 -d"${duration}s" --latency "$3")"
+  bench_wrk "$1" "$2" "$3"
   [ -n "$perf_pid" ] && wait "$perf_pid"
-  local rps mbs p99 errors
-  rps="$(awk '/Requests\/sec/ {print $2}' <<<"$out")"
-  mbs="$(awk '/Transfer\/sec/ {print $2}' <<<"$out")"
-  p99="$(awk '$1=="99%" {print $2}' <<<"$out")"
-  errors="$(grep -E 'Non-2xx|Socket errors' <<<"$out" | tr '\n' ' ' || true)"
-  printf '| %s | %s | %s | %s | %s | %s |\n' "$1" "$2" "$rps" "$mbs" "$p99" "${errors:-none}"
-  echo "$rps" > "$work/$1-$2.rps"
+  return 0
 }
 echo "server: $server; chunk: node $node_id, $node_bytes bytes; index: $(wc -c < "$work/index.json") bytes;" \
   "wrk -t$threads -c64 -d${duration}s; $(nproc) cores; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -1,60 +1,88 @@
+# patina_add_server_test(NAME n SOURCES files... [LIBS libs...] LABELS labels... TIMEOUT s
+#                        DEPENDS targets... [POSTGRES])
+# A gtest binary that drives real patina-server / patina-bake processes through server_harness.h.
+# POSTGRES registers its cases a second time, as pg.<case> with the label `postgres` and
+# PATINA_TEST_CATALOG=postgresql: the same tests on a PostgreSQL catalog the test process starts
+# (tests/support/test_catalog.h).
+function(patina_add_server_test)
+  cmake_parse_arguments(T "POSTGRES" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;DEPENDS" ${ARGN})
+  patina_add_gtest(NAME ${T_NAME}
+    SOURCES ${T_SOURCES}
+    LIBS patina_catalog patina_test_postgres ${T_LIBS} SQLite::SQLite3 Boost::headers Threads::Threads
+    LABELS ${T_LABELS}
+    TIMEOUT ${T_TIMEOUT})
+  add_dependencies(${T_NAME} ${T_DEPENDS})
+  if(T_POSTGRES)
+    gtest_discover_tests(${T_NAME}
+      TEST_PREFIX pg.
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+      PROPERTIES TIMEOUT ${T_TIMEOUT} ENVIRONMENT PATINA_TEST_CATALOG=postgresql
+      TEST_LIST ${T_NAME}_PG_TESTS
+      DISCOVERY_TIMEOUT 60)
+    patina_label_discovered_tests(${T_NAME}_PG_TESTS "${T_LABELS};postgres")
+  endif()
+endfunction()
+
 # A real patina-server on 127.0.0.1 (ephemeral port) with real patina-bake worker processes and
-# real SQLite files: uploads (PUT, tus interrupted and resumed), bakes, chunks over HTTP and
+# a real catalog: uploads (PUT, tus interrupted and resumed), bakes, chunks over HTTP and
 # WebSocket decoded with Draco, worker/server SIGKILL recovery, failed bakes.
-patina_add_gtest(NAME server_integration_test
+patina_add_server_test(NAME server_integration_test
   SOURCES server_integration_test.cpp
-  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_bake_lib draco::draco
   LABELS integration server
-  TIMEOUT 180)
-add_dependencies(server_integration_test patina-server patina-bake)
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake
+  POSTGRES)
 
 # Issue 6 item 4 / issue 4: photos + cameras uploaded through the API, the colour quality report
 # and the staff adjustment routes (weight, exclusion, correction) re-baking through a real worker.
-patina_add_gtest(NAME color_integration_test
+patina_add_server_test(NAME color_integration_test
   SOURCES color_integration_test.cpp
-  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_bake_lib draco::draco
   LABELS integration server color
-  TIMEOUT 180)
-add_dependencies(color_integration_test patina-server patina-bake)
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake
+  POSTGRES)
 
 # Re-bakes through the API (POST /bake with one effect changed) reuse the worker's bake cache.
-patina_add_gtest(NAME rebake_integration_test
+patina_add_server_test(NAME rebake_integration_test
   SOURCES rebake_integration_test.cpp
-  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_bake_lib draco::draco
   LABELS integration server pipeline
-  TIMEOUT 180)
-add_dependencies(rebake_integration_test patina-server patina-bake)
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake
+  POSTGRES)
 
 # Issue 4 item 4: WebSocket chunk requests against a real patina-server with a saturated send
 # queue: priority order, cancellation, bounded server memory (RSS) while the client reads nothing.
-patina_add_gtest(NAME ws_priority_integration_test
+patina_add_server_test(NAME ws_priority_integration_test
   SOURCES ws_priority_integration_test.cpp
-  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
   LABELS integration server
-  TIMEOUT 120)
-add_dependencies(ws_priority_integration_test patina-server)
+  TIMEOUT 120
+  DEPENDS patina-server
+  POSTGRES)
 
 # Issue 12 item 4: no worker holds a socket of the server (restart right after kill -9 binds the
 # same port; a respawned worker holds none of the clients' sockets), and a bake cut off by a
 # server stop (SIGTERM or SIGKILL) is requeued without using an attempt.
-patina_add_gtest(NAME server_lifecycle_test
+patina_add_server_test(NAME server_lifecycle_test
   SOURCES server_lifecycle_test.cpp
-  LIBS patina_catalog SQLite::SQLite3 Boost::headers Threads::Threads
   LABELS integration server
-  TIMEOUT 240)
-add_dependencies(server_lifecycle_test patina-server patina-bake)
+  TIMEOUT 240
+  DEPENDS patina-server patina-bake
+  POSTGRES)
 
 # Issue 13 item 4: two patina-servers, three stand-alone workers sharing one catalog (PostgreSQL
 # started by the test, and SQLite) and blob root, Debian's nginx in front
 # (deploy/nginx/patina.conf); the walk and the faults (server killed mid-upload, worker killed
 # mid-bake, PostgreSQL restarted mid-bake, blob store out of space), then the catalog, files and
 # uploads checked.
-patina_add_gtest(NAME multinode_test
+patina_add_server_test(NAME multinode_test
   SOURCES multinode_test.cpp
-  LIBS patina_catalog patina_test_postgres draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS draco::draco
   LABELS integration multinode
-  TIMEOUT 300)
-add_dependencies(multinode_test patina-server patina-bake)
+  TIMEOUT 300
+  DEPENDS patina-server patina-bake)
 
 # deploy/: the systemd units (systemd-analyze verify), the Kubernetes manifests (parsed, their
 # references checked) and the nginx template (nginx -t), by deploy/check_deploy.py.
@@ -80,18 +108,20 @@ endif()
 # Issue 13 item 2: publishing through the blob store, crash-safe between its steps (a worker
 # killed by PATINA_FAILPOINT after writing the files, after the commit) and out of space (the
 # worker's --blob-quota).
-patina_add_gtest(NAME publish_crash_test
+patina_add_server_test(NAME publish_crash_test
   SOURCES publish_crash_test.cpp
-  LIBS patina_catalog patina_bake_lib SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_bake_lib
   LABELS integration pipeline
-  TIMEOUT 180)
-add_dependencies(publish_crash_test patina-server patina-bake)
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake
+  POSTGRES)
 
 # Issue 15 item 2: a deviation reference resolved (or refused, naming it) when the bake is queued,
 # and measured by a real worker against the reference version's file.
-patina_add_gtest(NAME deviation_integration_test
+patina_add_server_test(NAME deviation_integration_test
   SOURCES deviation_integration_test.cpp
-  LIBS patina_catalog patina_bake_lib draco::draco SQLite::SQLite3 Boost::headers Threads::Threads
+  LIBS patina_bake_lib draco::draco
   LABELS integration server deviation
-  TIMEOUT 180)
-add_dependencies(deviation_integration_test patina-server patina-bake)
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake
+  POSTGRES)

@@ -36,7 +36,7 @@ class ColorIntegrationTest : public ::testing::Test {
     auto rig = patina::bake::color::writePhotoSet(relief, scene, shots, photos_.path(), 2);
     ASSERT_TRUE(rig.isOk()) << rig.status().toString();
     ASSERT_TRUE(patina::bake::writePly(relief.mesh, photos_.path() / "relief.ply").isOk());
-    auto catalog = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    auto catalog = patina::testsupport::openCatalogFor(dir_.path());
     ASSERT_TRUE(catalog.isOk());
     staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
     viewer_ = catalog.value()->createToken(patina::catalog::Role::kViewer, "test")->first;
@@ -106,7 +106,7 @@ class ColorIntegrationTest : public ::testing::Test {
   // The scene a published version was baked with (its model file's scene), found by the path the
   // catalog records for it.
   json versionScene(std::int64_t model, int version) {
-    auto row = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value()->versionByNumber(model, version);
+    auto row = patina::testsupport::openCatalogFor(dir_.path()).value()->versionByNumber(model, version);
     EXPECT_TRUE(row.isOk()) << row.status().toString();
     if (!row.isOk()) return json();
     auto file = patina::catalog::ModelFile::open(dir_.path() / row->path);

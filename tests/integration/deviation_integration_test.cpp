@@ -24,7 +24,7 @@ TEST(DeviationIntegrationTest, referencesAreResolvedWhenTheBakeIsQueuedAndMeasur
   TempDir dir("deviation");
   std::string staff;
   {
-    auto catalog = patina::catalog::Catalog::open(dir.path() / "patina.sqlite");
+    auto catalog = patina::testsupport::openCatalogFor(dir.path());
     ASSERT_TRUE(catalog.isOk());
     staff = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
   }
@@ -88,7 +88,7 @@ TEST(DeviationIntegrationTest, referencesAreResolvedWhenTheBakeIsQueuedAndMeasur
   EXPECT_EQ(metrics["referenceTriangles"], mesh->triangleCount());
   EXPECT_LT(metrics["rms"].get<double>(), 0.01);  // the same scan: the position grid's rounding only
 
-  auto catalog = patina::catalog::Catalog::open(dir.path() / "patina.sqlite");
+  auto catalog = patina::testsupport::openCatalogFor(dir.path());
   ASSERT_TRUE(catalog.isOk());
   auto record = (*catalog)->job(job_id);
   ASSERT_TRUE(record.isOk());

@@ -55,14 +55,7 @@ class ChildProcess {
   }
 
   // Sends `sig` and reaps the process; returns its wait status (or -1 when not running).
-  int stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, sig);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
+  int stop(int sig = SIGTERM) { return stopChild(pid_, sig); }
 
   // True while the child has not exited (reaps it when it has).
   bool running() {
@@ -88,10 +81,7 @@ class ChildProcess {
 class ClusterServer {
  public:
   void start(const fs::path& data_dir, const fs::path& log, const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {
-        binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0", "--threads", "2", "--web",
-        (data_dir / "web").string()};
-    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<std::string> args = serverCommand(data_dir, extra);
     std::error_code ec;
     fs::remove(log, ec);
     process_.start(args, log);

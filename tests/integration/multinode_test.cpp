@@ -557,7 +557,8 @@ TEST_P(MultinodePostgresTest, postgresRestartedMidBakeEveryoneReconnectsAndTheJo
   EXPECT_EQ(versions->size(), 1u) << "exactly one version";
   // Both servers answer from the restarted catalog (asked directly, not through nginx). A
   // server's one connection finds out that it was cut on its next statement: that one request
-  // fails cleanly (a JSON io_error, the server stays up) and the next reconnects.
+  // fails cleanly (503 "unavailable" with Retry-After, naming the catalog; the server stays up)
+  // and the next reconnects.
   for (const auto& server : servers_) {
     HttpResult m;
     int failed = 0;
@@ -565,7 +566,11 @@ TEST_P(MultinodePostgresTest, postgresRestartedMidBakeEveryoneReconnectsAndTheJo
       m = httpRequest(server.port(), http::verb::get, "/api/models/" + std::to_string(model));
       if (m.status == 200) break;
       ++failed;
-      EXPECT_EQ(m.json()["error"]["code"], "io_error") << m.body;
+      EXPECT_EQ(m.status, 503) << m.body;
+      EXPECT_EQ(m.json()["error"]["code"], "unavailable") << m.body;
+      EXPECT_TRUE(m.json()["error"]["message"].get<std::string>().starts_with("catalog: PostgreSQL unavailable: "))
+          << m.body;
+      EXPECT_EQ(m.header("retry-after"), "1") << m.body;
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ASSERT_EQ(m.status, 200) << "the server did not reconnect: " << m.body;
@@ -575,6 +580,26 @@ TEST_P(MultinodePostgresTest, postgresRestartedMidBakeEveryoneReconnectsAndTheJo
   // A new upload after the restart bakes too.
   std::int64_t again = putMesh(nginx_.port(), createModel(nginx_.port(), "bunny-pg"), kBunny);
   EXPECT_EQ(patina::catalog::jobStateName(watchJob(again).last.state), std::string("done"));
+  // While PostgreSQL is down every server answers 503 with Retry-After, naming the catalog (not
+  // a 500: the request succeeds once the catalog is back), and 200 again after it restarts.
+  ASSERT_TRUE(pg_.stopServer()) << pg_.error();
+  for (const auto& server : servers_) {
+    HttpResult down = httpRequest(server.port(), http::verb::get, "/api/models/" + std::to_string(model));
+    EXPECT_EQ(down.status, 503) << down.body;
+    EXPECT_EQ(down.json()["error"]["code"], "unavailable") << down.body;
+    EXPECT_TRUE(down.json()["error"]["message"].get<std::string>().starts_with("catalog: PostgreSQL unavailable: "))
+        << down.body;
+    EXPECT_EQ(down.header("retry-after"), "1") << down.body;
+  }
+  ASSERT_TRUE(pg_.startServer()) << pg_.error();
+  for (const auto& server : servers_) {
+    HttpResult back;
+    for (int i = 0; i < 150 && back.status != 200; ++i) {  // the reconnect backoff is at most 5 s
+      if (i > 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      back = httpRequest(server.port(), http::verb::get, "/api/models/" + std::to_string(model));
+    }
+    EXPECT_EQ(back.status, 200) << "the server did not reconnect: " << back.body;
+  }
   expectConsistent();
 }
 

@@ -23,7 +23,7 @@ class PublishCrashTest : public ::testing::Test {
  protected:
   void SetUp() override {
     {
-      auto catalog = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+      auto catalog = patina::testsupport::openCatalogFor(dir_.path());
       ASSERT_TRUE(catalog.isOk());
       staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
     }
@@ -57,6 +57,8 @@ class PublishCrashTest : public ::testing::Test {
                                      "200",
                                      "--poll-ms",
                                      "50"};
+    std::vector<std::string> catalog = patina::testsupport::catalogArgsFor(dir_.path());
+    args.insert(args.end(), catalog.begin(), catalog.end());
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     argv.reserve(args.size() + 1);
@@ -79,7 +81,7 @@ class PublishCrashTest : public ::testing::Test {
   }
 
   std::unique_ptr<patina::catalog::Catalog> catalog() {
-    return std::move(patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value());
+    return std::move(patina::testsupport::openCatalogFor(dir_.path()).value());
   }
 
   // Every regular file under DATA/models/, relative to DATA.

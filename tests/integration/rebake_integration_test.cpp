@@ -31,7 +31,7 @@ TEST(RebakeIntegrationTest, aBakeWithOnlyAoRaysChangedReusesTheRestAndPublishesA
   TempDir dir("rebake");
   std::string staff;
   {
-    auto catalog = patina::catalog::Catalog::open(dir.path() / "patina.sqlite");
+    auto catalog = patina::testsupport::openCatalogFor(dir.path());
     ASSERT_TRUE(catalog.isOk());
     staff = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
   }

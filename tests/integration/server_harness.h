@@ -1,6 +1,9 @@
 // Test harness for the server: a real patina-server process on 127.0.0.1 with an ephemeral
 // port (its stdout announces the port), a small synchronous HTTP/1.1 and WebSocket client
 // (Boost.Beast), and a logical dump of a catalog file for before/after comparisons.
+// The server runs on the catalog of tests/support/test_catalog.h: SQLite by default, PostgreSQL
+// when PATINA_TEST_CATALOG=postgresql (the `pg.` tests); tests open that catalog with
+// testsupport::openCatalogFor(data_dir).
 #pragma once
 
 #include <fcntl.h>
@@ -16,6 +19,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <filesystem>
@@ -30,6 +34,8 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "test_catalog.h"
 
 extern char** environ;
 
@@ -62,6 +68,31 @@ class TempDir {
   fs::path path_;
 };
 
+// The command line of `patina-server --data DIR --port 0 ... EXTRA...`, with the test catalog's
+// --catalog (test_catalog.h) unless EXTRA names one.
+inline std::vector<std::string> serverCommand(const fs::path& data_dir, const std::vector<std::string>& extra) {
+  std::vector<std::string> args = {
+      binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0", "--threads", "2", "--web",
+      (data_dir / "web").string()};
+  if (std::find(extra.begin(), extra.end(), "--catalog") == extra.end()) {
+    std::vector<std::string> catalog = testsupport::catalogArgsFor(data_dir);
+    args.insert(args.end(), catalog.begin(), catalog.end());
+  }
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
+}
+
+// Sends `sig` to the child `pid` and reaps it; its wait status (-1 when pid is not running).
+// `pid` becomes -1.
+inline int stopChild(pid_t& pid, int sig) {
+  if (pid <= 0) return -1;
+  ::kill(pid, sig);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  pid = -1;
+  return status;
+}
+
 // patina-server as a child process.
 class ServerProcess {
  public:
@@ -72,10 +103,7 @@ class ServerProcess {
 
   // Starts `patina-server --data DIR --port 0 ARGS...` and waits for its "listening" line.
   void start(const fs::path& data_dir, const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {
-        binaryPath("patina-server").string(), "--data", data_dir.string(), "--port", "0", "--threads", "2", "--web",
-        (data_dir / "web").string()};
-    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<std::string> args = serverCommand(data_dir, extra);
     std::vector<char*> argv;
     argv.reserve(args.size() + 1);
     for (auto& a : args) argv.push_back(a.data());
@@ -104,14 +132,7 @@ class ServerProcess {
   }
 
   // Sends `sig` and reaps the process; returns its wait status (or -1 when not running).
-  int stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, sig);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
-  }
+  int stop(int sig = SIGTERM) { return stopChild(pid_, sig); }
 
   pid_t pid() const { return pid_; }
   unsigned short port() const { return port_; }

@@ -25,7 +25,7 @@ class ServerIntegrationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     ASSERT_TRUE(fs::exists(kIgea)) << "needs ../shared/data/igea.ply";
-    auto catalog = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    auto catalog = patina::testsupport::openCatalogFor(dir_.path());
     ASSERT_TRUE(catalog.isOk());
     staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
   }
@@ -260,7 +260,7 @@ TEST_F(ServerIntegrationTest, sigkillWorkerMidBakeRetriesAndPublishesExactlyOneV
   json done = waitForJob(server_.port(), staff_, job);
   ASSERT_EQ(done["state"], "done") << done.dump();
   EXPECT_EQ(done["attempts"], 2);
-  auto versions = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value()->listVersions(model);
+  auto versions = patina::testsupport::openCatalogFor(dir_.path()).value()->listVersions(model);
   ASSERT_EQ(versions->size(), 1u);
   // One patina-model/2 version: its index.json and chunks.pack.
   EXPECT_EQ(countFiles(dir_.path() / "models"), 2) << "exactly one published version's two files";

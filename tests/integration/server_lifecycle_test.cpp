@@ -79,7 +79,7 @@ class IdleClient {
 class ServerLifecycleTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto catalog = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    auto catalog = patina::testsupport::openCatalogFor(dir_.path());
     ASSERT_TRUE(catalog.isOk());
     staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
   }
@@ -120,7 +120,7 @@ class ServerLifecycleTest : public ::testing::Test {
   }
 
   patina::catalog::Job jobInCatalog(std::int64_t job) {
-    return patina::catalog::Catalog::open(dir_.path() / "patina.sqlite").value()->job(job).value();
+    return patina::testsupport::openCatalogFor(dir_.path()).value()->job(job).value();
   }
 
   TempDir dir_{"lifecycle"};
@@ -158,7 +158,18 @@ TEST_F(ServerLifecycleTest, workerRespawnedWhileClientsAreConnectedHoldsNoneOfTh
   ASSERT_EQ(::kill(first, SIGKILL), 0);
   pid_t respawned = waitForWorker(server_, first);
   ASSERT_GT(respawned, 0) << "the worker was not respawned";
-  EXPECT_EQ(joined(socketsOf(respawned)), "") << "the respawned worker holds sockets of the server or its clients";
+  // On SQLite the worker has no socket at all; on PostgreSQL only its own catalog connections,
+  // never one of the server's (the listener, the clients').
+  std::vector<std::string> server_sockets;
+  for (const std::string& s : socketsOf(server_.pid())) server_sockets.push_back(s.substr(s.find("socket:")));
+  std::vector<std::string> shared;
+  for (const std::string& s : socketsOf(respawned)) {
+    if (std::find(server_sockets.begin(), server_sockets.end(), s.substr(s.find("socket:"))) != server_sockets.end()) {
+      shared.push_back(s);
+    }
+  }
+  EXPECT_EQ(joined(shared), "") << "the respawned worker holds sockets of the server or its clients";
+  if (!patina::testsupport::catalogIsPostgres()) EXPECT_EQ(joined(socketsOf(respawned)), "");
   // Only stdio is inherited: every other descriptor of the worker is one it opened itself
   // (files under the data directory).
   std::error_code ec;

@@ -35,7 +35,7 @@ std::string chunkBytes(int node) {
 class WsPriorityTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto opened = patina::catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    auto opened = patina::testsupport::openCatalogFor(dir_.path());
     ASSERT_TRUE(opened.isOk()) << opened.status().toString();
     auto& cat = *opened.value();
     auto model = cat.createModel("priorities", R"({"version":1,"kind":"object","units":"mm","effects":{}})", true);

@@ -223,4 +223,18 @@ std::string PostgresFixture::createDatabase(const std::string& name) {
   return ok ? urlFor(name) : "";
 }
 
+PostgresFixture& sharedPostgres() {
+  static PostgresFixture server;
+  static const bool kStarted = !server.start().empty();
+  (void)kStarted;
+  return server;
+}
+
+std::string freshDatabase(const std::string& prefix) {
+  PostgresFixture& server = sharedPostgres();
+  if (server.url().empty()) return "";
+  static int counter = 0;
+  return server.createDatabase(prefix + std::to_string(::getpid()) + "_" + std::to_string(++counter));
+}
+
 }  // namespace patina::testsupport

@@ -12,6 +12,9 @@
 //   std::string db = pg.createDatabase("t1");  // a fresh database's URL
 //   pg.restart();                            // fast stop (every connection cut) + start again
 //   pg.stop();                               // also done by the destructor
+//
+// Tests that need one server per process and a database per test use sharedPostgres() and
+// freshDatabase() instead.
 #pragma once
 
 #include <string>
@@ -52,5 +55,13 @@ class PostgresFixture {
   int port_ = 0;
   bool running_ = false;
 };
+
+// The one PostgreSQL server of this test process (ctest runs each test case as a process of its
+// own, so one per case): started on first use, stopped when the process exits. Its url() is ""
+// when it did not start (error() says why).
+PostgresFixture& sharedPostgres();
+// A fresh database on sharedPostgres() named `prefix`<pid>_<n>; its URL, "" when the server did
+// not start or the database could not be created (sharedPostgres().error()).
+std::string freshDatabase(const std::string& prefix);
 
 }  // namespace patina::testsupport

@@ -105,26 +105,14 @@ std::string dumpPostgres(const std::string& url) {
   for (std::string t; std::getline(lines, t);) {
     std::string rows = pgQuery(url, "SELECT * FROM \"" + t + "\" ORDER BY 1");
     std::istringstream row_lines(rows);
-    for (std::string row; std::getline(row_lines, row);) out += t + ": " + row + "\n";
+    for (std::string row; std::getline(row_lines, row);) out.append(t).append(": ").append(row).append("\n");
   }
   return out;
 }
 
-// One PostgreSQL server for the whole test binary (each test gets a database of its own).
-patina::testsupport::PostgresFixture& postgres() {
-  static patina::testsupport::PostgresFixture* server = [] {
-    auto* pg = new patina::testsupport::PostgresFixture();
-    pg->start();
-    return pg;
-  }();
-  return *server;
-}
-
-class StopPostgres : public ::testing::Environment {
- public:
-  void TearDown() override { postgres().stop(); }
-};
-const auto* const kStopPostgres = ::testing::AddGlobalTestEnvironment(new StopPostgres);
+// One PostgreSQL server per test process, a database per test (tests/support/postgres_fixture.h).
+using patina::testsupport::freshDatabase;
+using patina::testsupport::sharedPostgres;
 
 enum class Backend { kSqlite, kPostgres };
 
@@ -146,10 +134,8 @@ class CatalogTest : public ::testing::TestWithParam<Backend> {
     if (GetParam() == Backend::kSqlite) {
       url_ = "sqlite:" + file_.string();
     } else {
-      ASSERT_FALSE(postgres().url().empty()) << "PostgreSQL did not start: " << postgres().error();
-      static int counter = 0;
-      url_ = postgres().createDatabase("t" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
-      ASSERT_FALSE(url_.empty()) << postgres().error();
+      url_ = freshDatabase("t");
+      ASSERT_FALSE(url_.empty()) << "no PostgreSQL database: " << sharedPostgres().error();
     }
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -615,10 +601,8 @@ TEST_P(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
 class PostgresCatalogTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_FALSE(postgres().url().empty()) << "PostgreSQL did not start: " << postgres().error();
-    static int counter = 0;
-    url_ = postgres().createDatabase("p" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
-    ASSERT_FALSE(url_.empty()) << postgres().error();
+    url_ = freshDatabase("p");
+    ASSERT_FALSE(url_.empty()) << "no PostgreSQL database: " << sharedPostgres().error();
   }
   // Calls `call` until it succeeds (at most ~20 s); every failure on the way must be a clean
   // ioError. Returns whether it succeeded.
@@ -658,7 +642,7 @@ TEST_F(PostgresCatalogTest, reconnectsAfterTheServerRestartsMidUse) {
   ASSERT_TRUE(catalog.enqueueJob(1, "{}").isOk());
   auto claimed = catalog.claimJob("w1", 60000);
   ASSERT_TRUE(claimed.isOk() && claimed->has_value());
-  ASSERT_TRUE(postgres().restart()) << postgres().error();
+  ASSERT_TRUE(sharedPostgres().restart()) << sharedPostgres().error();
   // The connection was cut: calls fail cleanly or reconnect, and the worker's heartbeat goes on.
   EXPECT_TRUE(eventually([&] { return catalog.heartbeat(1, "w1", 60000, "ingest", 0.5, "[]"); }));
   EXPECT_EQ(catalog.job(1)->stage, "ingest");
@@ -674,7 +658,7 @@ TEST_F(PostgresCatalogTest, callsFailCleanlyWhileTheServerIsDownThenRecover) {
   ASSERT_TRUE(opened.isOk()) << opened.status().toString();
   auto& catalog = *opened.value();
   ASSERT_TRUE(catalog.createModel("igea", "{}", true).isOk());
-  ASSERT_TRUE(postgres().stopServer()) << postgres().error();
+  ASSERT_TRUE(sharedPostgres().stopServer()) << sharedPostgres().error();
   for (int i = 0; i < 5; ++i) {
     auto model = catalog.model(1);
     ASSERT_FALSE(model.isOk());
@@ -682,7 +666,7 @@ TEST_F(PostgresCatalogTest, callsFailCleanlyWhileTheServerIsDownThenRecover) {
     EXPECT_TRUE(model.status().message().starts_with("catalog: ")) << model.status().message();
   }
   EXPECT_EQ(catalog.schemaVersion(), -1);
-  ASSERT_TRUE(postgres().startServer()) << postgres().error();
+  ASSERT_TRUE(sharedPostgres().startServer()) << sharedPostgres().error();
   EXPECT_TRUE(eventually([&] { return catalog.model(1).status(); }));
   EXPECT_EQ(catalog.model(1)->name, "igea");
 }
@@ -712,7 +696,7 @@ TEST_F(PostgresCatalogTest, jobChangesArePushedToTheFeedAcrossARestart) {
   EXPECT_TRUE(reported(1));
   ASSERT_TRUE(catalog.claimJob("w", 60000)->has_value());
   EXPECT_TRUE(reported(1)) << "the claim is a change too";
-  ASSERT_TRUE(postgres().restart()) << postgres().error();
+  ASSERT_TRUE(sharedPostgres().restart()) << sharedPostgres().error();
   bool resynced = false;
   for (int i = 0; i < 100 && !resynced; ++i) {
     auto changes = feed->wait(std::chrono::milliseconds(200));

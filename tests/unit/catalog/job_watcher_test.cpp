@@ -24,20 +24,9 @@ using patina::catalog::Catalog;
 
 namespace {
 
-patina::testsupport::PostgresFixture& postgres() {
-  static patina::testsupport::PostgresFixture* server = [] {
-    auto* pg = new patina::testsupport::PostgresFixture();
-    pg->start();
-    return pg;
-  }();
-  return *server;
-}
-
-class StopPostgres : public ::testing::Environment {
- public:
-  void TearDown() override { postgres().stop(); }
-};
-const auto* const kStopPostgres = ::testing::AddGlobalTestEnvironment(new StopPostgres);
+// One PostgreSQL server per test process, a database per test (tests/support/postgres_fixture.h).
+using patina::testsupport::freshDatabase;
+using patina::testsupport::sharedPostgres;
 
 // What a subscriber has been sent, and a wait for a message that satisfies a predicate.
 class Inbox {
@@ -71,10 +60,8 @@ class JobWatcherTest : public ::testing::TestWithParam<bool> {
   void SetUp() override {
     std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
     if (GetParam()) {
-      ASSERT_FALSE(postgres().url().empty()) << "PostgreSQL did not start: " << postgres().error();
-      static int counter = 0;
-      url_ = postgres().createDatabase("w" + std::to_string(::getpid()) + "_" + std::to_string(++counter));
-      ASSERT_FALSE(url_.empty()) << postgres().error();
+      url_ = freshDatabase("w");
+      ASSERT_FALSE(url_.empty()) << "no PostgreSQL database: " << sharedPostgres().error();
     } else {
       file_ = fs::temp_directory_path() / ("patina-watcher-" + std::to_string(::getpid()) + ".sqlite");
       url_ = "sqlite:" + file_.string();
@@ -92,6 +79,15 @@ class JobWatcherTest : public ::testing::TestWithParam<bool> {
     EXPECT_TRUE(opened.isOk()) << opened.status().toString();
     return std::move(opened).value();
   }
+  // A model and a queued job in `catalog`, with `watcher` sending the job's changes to `inbox`;
+  // the job's id once the inbox has seen it queued, 0 when it did not.
+  static std::int64_t watchNewJob(Catalog& catalog, patina::server::JobWatcher& watcher, Inbox& inbox) {
+    EXPECT_TRUE(catalog.createModel("igea", "{}", true).isOk());
+    auto job = catalog.enqueueJob(1, "{}");
+    if (!job.isOk()) return 0;
+    watcher.subscribe(job->id, [&inbox](const std::string& json) { inbox.push(json); });
+    return inbox.waitFor([](const auto& m) { return m["state"] == "queued"; }) ? job->id : 0;
+  }
   std::string url_;
   fs::path file_;
 };
@@ -104,19 +100,16 @@ INSTANTIATE_TEST_SUITE_P(Backends, JobWatcherTest, ::testing::Values(false, true
 TEST_P(JobWatcherTest, subscriberSeesEveryChangeAWorkerWrites) {
   auto server_side = open();
   auto worker_side = open();  // another connection, as a patina-bake process has
-  ASSERT_TRUE(server_side->createModel("igea", "{}", true).isOk());
-  auto job = server_side->enqueueJob(1, "{}");
-  ASSERT_TRUE(job.isOk());
   patina::server::JobWatcher watcher(*server_side);
   Inbox inbox;
-  watcher.subscribe(job->id, [&](const std::string& json) { inbox.push(json); });
-  EXPECT_TRUE(inbox.waitFor([](const auto& m) { return m["state"] == "queued"; }));
+  std::int64_t job = watchNewJob(*server_side, watcher, inbox);
+  ASSERT_NE(job, 0) << "the subscriber did not see the job queued";
   ASSERT_TRUE(worker_side->claimJob("w", 60000)->has_value());
   for (double progress : {0.25, 0.5, 0.75}) {
-    ASSERT_TRUE(worker_side->heartbeat(job->id, "w", 60000, "buildHierarchy", progress, "[]").isOk());
+    ASSERT_TRUE(worker_side->heartbeat(job, "w", 60000, "buildHierarchy", progress, "[]").isOk());
     EXPECT_TRUE(inbox.waitFor([&](const auto& m) { return m["progress"] == progress; })) << progress;
   }
-  ASSERT_TRUE(worker_side->failJob(job->id, "w", "done", false).isOk());
+  ASSERT_TRUE(worker_side->failJob(job, "w", "done", false).isOk());
   EXPECT_TRUE(inbox.waitFor([](const auto& m) { return m["state"] == "failed"; }));
   watcher.stop();
 }
@@ -127,19 +120,16 @@ INSTANTIATE_TEST_SUITE_P(Postgres, JobWatcherPostgresTest, ::testing::Values(tru
 
 TEST_P(JobWatcherPostgresTest, keepsPushingAfterTheDatabaseRestarts) {
   auto server_side = open();
-  ASSERT_TRUE(server_side->createModel("igea", "{}", true).isOk());
-  auto job = server_side->enqueueJob(1, "{}");
-  ASSERT_TRUE(job.isOk());
   patina::server::JobWatcher watcher(*server_side);
   Inbox inbox;
-  watcher.subscribe(job->id, [&](const std::string& json) { inbox.push(json); });
-  ASSERT_TRUE(inbox.waitFor([](const auto& m) { return m["state"] == "queued"; }));
-  ASSERT_TRUE(postgres().restart()) << postgres().error();
+  std::int64_t job = watchNewJob(*server_side, watcher, inbox);
+  ASSERT_NE(job, 0) << "the subscriber did not see the job queued";
+  ASSERT_TRUE(sharedPostgres().restart()) << sharedPostgres().error();
   // A worker that reconnects after the restart and cancels: the watcher, reconnected, sees it.
   patina::protocol::Status cancelled = patina::protocol::ioError("not tried");
   for (int i = 0; i < 200 && !cancelled.isOk(); ++i) {
     auto worker_side = patina::catalog::openCatalog(url_);
-    if (worker_side.isOk()) cancelled = worker_side.value()->cancelJob(job->id);
+    if (worker_side.isOk()) cancelled = worker_side.value()->cancelJob(job);
     if (!cancelled.isOk()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   ASSERT_TRUE(cancelled.isOk()) << cancelled.toString();

@@ -99,6 +99,9 @@ class PostgresCatalog final : public Catalog {
  private:
   explicit PostgresCatalog(std::string url);
   protocol::Status migrate(int target_version);
+  // UPDATE models SET <one text column> = value, updated_ms = now WHERE id = id (`update` binds them
+  // in that order); notFound "model N not found" when no row has the id.
+  protocol::Status setModelText(std::int64_t id, const char* update, const std::string& value);
 
   std::string url_;
   std::string described_;

@@ -88,6 +88,9 @@ class SqliteCatalog final : public Catalog {
  private:
   SqliteCatalog(std::filesystem::path file, sqlite3* db);
   protocol::Status migrate(int target_version);
+  // UPDATE models SET <one text column> = value, updated_ms = now WHERE id = id (`update` binds them
+  // in that order); notFound "model N not found" when no row has the id.
+  protocol::Status setModelText(std::int64_t id, const char* update, const std::string& value);
 
   std::filesystem::path file_;
   sqlite3* db_ = nullptr;
