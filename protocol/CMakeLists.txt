@@ -11,6 +11,9 @@ add_library(patina_protocol STATIC
   src/layout.cpp
   src/color_edit.cpp
   src/print_request.cpp
+  src/model_requests.cpp
+  src/upload_requests.cpp
+  src/ws_messages.cpp
 )
 target_include_directories(patina_protocol PUBLIC include)
 target_link_libraries(patina_protocol PUBLIC nlohmann_json::nlohmann_json)

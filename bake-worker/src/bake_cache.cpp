@@ -4,6 +4,7 @@
 #include <openssl/evp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdio>
@@ -173,6 +174,25 @@ std::string textSha256(std::string_view text) {
   sha.update(text.data(), text.size());
   const auto d = sha.digest();
   return hex(d.data(), unsigned(d.size()));
+}
+
+StatusOr<std::string> pathSha256(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_directory(path, ec)) return fileSha256(path);
+  // Every regular file below, by its relative name (generic form: the same on every system).
+  std::vector<std::pair<std::string, fs::path>> files;
+  for (fs::recursive_directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code type_ec;
+    if (it->is_regular_file(type_ec)) files.emplace_back(it->path().lexically_relative(path).generic_string(), *it);
+  }
+  if (ec) return protocol::ioError(path.string() + ": cannot list: " + ec.message());
+  std::sort(files.begin(), files.end());
+  std::string listing = "folder";
+  for (const auto& [name, file] : files) {
+    PATINA_ASSIGN_OR_RETURN(std::string sha, fileSha256(file));
+    listing.append("\n").append(name).append(" ").append(sha);
+  }
+  return textSha256(listing);
 }
 
 // --- payloads ---

@@ -36,6 +36,11 @@ inline constexpr std::size_t kBakeCacheHeaderBytes = 56;
 protocol::StatusOr<std::string> fileSha256(const std::filesystem::path& file);
 // Lowercase hex SHA-256 of a string.
 std::string textSha256(std::string_view text);
+// fileSha256 of a file; for a folder (a patina-model/2 version), the SHA-256 of the text
+// "folder" + "\n<relative name> <fileSha256>" for each regular file below it in name order, so
+// two folders with the same files and bytes hash alike wherever they are. Errors as fileSha256's,
+// or kIoError "<folder>: cannot list: <reason>".
+protocol::StatusOr<std::string> pathSha256(const std::filesystem::path& path);
 
 // What one attribute stage added to the state: the attributes it appended to every node (same
 // order as dag.nodes) and the index_extensions members it added or changed.

@@ -6,7 +6,9 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <set>
 #include <sstream>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,7 +26,8 @@ constexpr const char* kBakeUsage =
     "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"
     "               writes a patina-model/1 file\n"
     "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed\n"
-    "  --reference REF  the published version (folder or .sqlite) a deviation map measures against";
+    "  --reference REF  the published version (folder or .sqlite) a deviation map measures against\n"
+    "               (every named input file a stage reads, stages/stage_table.h, is an option --<name> F)";
 
 bool parseInt(const std::string& text, int lo, int hi, int& out) {
   try {
@@ -41,11 +44,13 @@ bool parseInt(const std::string& text, int lo, int hi, int& out) {
 }  // namespace
 
 int runBakeCommand(const Args& args) {
-  const ParsedArgs a =
-      parseArgs(args,
-                {"--mesh", "--scene", "--out", "--photos", "--cameras", "--position-bits", "--normal-bits",
-                 "--draco-level", "--cell-triangles", "--threads", "--cache", "--reference"},
-                {"--quiet"});
+  std::set<std::string> with_value = {"--mesh",           "--scene",         "--out",         "--photos",
+                                      "--cameras",        "--position-bits", "--normal-bits", "--draco-level",
+                                      "--cell-triangles", "--threads",       "--cache"};
+  // The named input files of the stages (BakeInputs::files), e.g. --reference.
+  const std::vector<std::string> input_files = stageInputFileNames();
+  for (const std::string& name : input_files) with_value.insert("--" + name);
+  const ParsedArgs a = parseArgs(args, with_value, {"--quiet"});
   auto usage = [](const std::string& why) {
     std::cerr << "patina-bake bake: " << why << "\n" << kBakeUsage << "\n";
     return kExitUsage;
@@ -79,7 +84,10 @@ int runBakeCommand(const Args& args) {
   inputs.mesh = a.values.at("--mesh");
   inputs.out = a.values.at("--out");
   if (a.values.count("--cache")) inputs.cache_dir = a.values.at("--cache");
-  if (a.values.count("--reference")) inputs.reference = a.values.at("--reference");
+  for (const std::string& name : input_files) {
+    const auto it = a.values.find("--" + name);
+    if (it != a.values.end()) inputs.files[name] = it->second;
+  }
   if (a.values.count("--photos")) {
     inputs.photos_dir = a.values.at("--photos");
     inputs.cameras = a.values.at("--cameras");

@@ -17,7 +17,11 @@
 //   attribute stage key: the hierarchy key + the stage name + the canonical JSON
 //                   (sceneToJson) of each scene effect the stage reads (kStageTable `effects`)
 //                   + for a stage that reads the photos (kReadsPhotos) the names and content
-//                   hashes of the photos and cameras;
+//                   hashes of the photos and cameras
+//                   + for each named input file it reads (kStageTable `input_files`) its name
+//                   and the content hash of its bytes (pathSha256: a folder by its files), or
+//                   "absent" when BakeInputs::files has none; a file that cannot be hashed
+//                   leaves the stage without a key (it runs, and reports the file itself);
 //                   the entry holds the VertexAttributes it appended to every node and the
 //                   index_extensions members it added.
 // "Code identity" is the running executable's path, size and modification time: a rebuilt
@@ -131,7 +135,23 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
       PATINA_ASSIGN_OR_RETURN(std::string cameras, knownOrHashed(inputs.cameras_sha256, *inputs.cameras));
       text.append("\ncameras ").append(cameras);
     }
-    keys[name] = textSha256(text);
+    bool keyed = true;
+    for (const std::string_view file_name : e->input_files) {
+      if (file_name.empty()) continue;
+      text.append("\nfile ").append(file_name).append(" ");
+      const fs::path* file = inputs.file(std::string(file_name));
+      if (file == nullptr) {
+        text.append("absent");
+        continue;
+      }
+      auto sha = pathSha256(*file);
+      if (!sha.isOk()) {
+        keyed = false;
+        break;
+      }
+      text.append(*sha);
+    }
+    if (keyed) keys[name] = textSha256(text);
   }
   return keys;
 }
@@ -278,6 +298,22 @@ std::vector<std::string> planStages(const protocol::Scene& scene) {
   std::vector<std::string> names;
   for (const StageSpec* s : planFor(scene)) names.emplace_back(s->name);
   return names;
+}
+
+std::vector<std::string> plannedInputFiles(const protocol::Scene& scene) {
+  std::set<std::string> names;
+  for (const StageSpec* s : planFor(scene))
+    for (const std::string_view file : s->input_files)
+      if (!file.empty()) names.emplace(file);
+  return {names.begin(), names.end()};
+}
+
+std::vector<std::string> stageInputFileNames() {
+  std::set<std::string> names;
+  for (const StageSpec& s : kStageTable)
+    for (const std::string_view file : s.input_files)
+      if (!file.empty()) names.emplace(file);
+  return {names.begin(), names.end()};
 }
 
 protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, const BakeObserver& observer) {

@@ -37,9 +37,11 @@ namespace patina::bake {
 struct BakeInputs {
   std::filesystem::path mesh;
   std::optional<std::filesystem::path> photos_dir, cameras;
-  // The reference version's patina-model/1 file of a deviation map (scene effects.deviation); the
-  // bake cache keys bakeDeviation on the scene's reference model and version, not on this file.
-  std::optional<std::filesystem::path> reference;
+  // Named input files the stages read besides the mesh and the photos (kStageTable
+  // `input_files`), e.g. "reference": the published version (a patina-model/2 folder or a
+  // patina-model/1 file) a deviation map measures against. The bake cache keys a stage on the
+  // bytes of the files it reads (a folder: its files' names and bytes), not on their names.
+  std::map<std::string, std::filesystem::path> files;
   protocol::Scene scene;
   std::filesystem::path out;  // the published model file (patina-model/1)
   // The bake cache (bake_cache.h): this model's folder of stage results from its last
@@ -50,6 +52,12 @@ struct BakeInputs {
   // hashes), so the cache key does not re-hash the files. Empty / absent: runBake hashes them.
   std::optional<std::string> mesh_sha256, cameras_sha256;
   std::map<std::string, std::string> photo_sha256;  // file name in photos_dir -> hash, all of them
+
+  // files[name], or nullptr when the caller gave none.
+  const std::filesystem::path* file(const std::string& name) const {
+    const auto it = files.find(name);
+    return it == files.end() ? nullptr : &it->second;
+  }
 };
 
 struct StageReport {
@@ -136,6 +144,11 @@ using StageFunction = nlohmann::json (*)(BakeState& state, const StageContext& c
 
 // The stage names for a scene, in run order: the rows of kStageTable the scene enables.
 std::vector<std::string> planStages(const protocol::Scene& scene);
+// The names of the input files (BakeInputs::files) the planned stages of `scene` read, sorted and
+// distinct: what a caller resolves before runBake.
+std::vector<std::string> plannedInputFiles(const protocol::Scene& scene);
+// Every input file name some stage of kStageTable may read, sorted and distinct.
+std::vector<std::string> stageInputFileNames();
 
 // Runs the planned stages and writes inputs.out (temporary name + atomic rename; nothing is left
 // behind on failure). With inputs.cache_dir, reusable stages come from the cache (see

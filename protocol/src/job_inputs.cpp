@@ -113,6 +113,12 @@ json JobInputs::toJson() const {
 
 std::string JobInputs::toJsonText() const { return toJson().dump(); }
 
+std::map<std::string, std::string> JobInputs::files() const {
+  std::map<std::string, std::string> out;
+  if (reference) out["reference"] = reference->file;
+  return out;
+}
+
 StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
   PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"mesh", "photos", "cameras", "scene", "reference"}));

@@ -1,6 +1,8 @@
 // Bake jobs: GET /api/jobs/{job} (state, stage, progress, per-stage metrics) and DELETE (cancel).
 #include <nlohmann/json.hpp>
 
+#include "patina/protocol/stage_report.h"
+
 #include "route_helpers.h"
 #include "routes.h"
 #include "server_context.h"
@@ -8,8 +10,10 @@
 namespace patina::server {
 
 json jobJson(const catalog::Job& job) {
-  json stages = json::parse(job.stages_json, nullptr, false);
-  if (!stages.is_array()) stages = json::array();
+  // The worker's stage records (protocol/stage_report.h), read and written again as the typed
+  // list: a record that does not read (or none yet) shows as no stages, never as foreign JSON.
+  auto records = protocol::parseStageRecords(job.stages_json);
+  const json stages = records.isOk() ? protocol::stageRecordsToJson(*records) : json::array();
   return {{"id", job.id},
           {"model", job.model_id},
           {"state", catalog::jobStateName(job.state)},

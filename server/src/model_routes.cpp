@@ -2,6 +2,7 @@
 #include <nlohmann/json.hpp>
 
 #include "patina/protocol/model_index.h"
+#include "patina/protocol/model_requests.h"
 #include "patina/protocol/scene.h"
 #include "route_helpers.h"
 #include "routes.h"
@@ -13,7 +14,9 @@ namespace {
 
 json modelJson(ServerContext& server, const catalog::Model& model) {
   json out = {{"id", model.id}, {"name", model.name}, {"public", model.is_public}};
-  out["scene"] = json::parse(model.scene_json, nullptr, false);
+  // The stored scene read as a scene (protocol/scene.h) and written canonically; null if it does not read.
+  auto scene = protocol::parseScene(model.scene_json);
+  out["scene"] = scene.isOk() ? protocol::sceneToJson(*scene) : json(nullptr);
   std::optional<std::int64_t> job_id;
   out["state"] = modelState(server, model, job_id);
   out["job"] = job_id ? json(*job_id) : json(nullptr);
@@ -54,23 +57,9 @@ Response listModels(RequestContext& ctx) {
 Response createModel(RequestContext& ctx) {
   PATINA_REFUSE(requireRole(ctx, Role::kStaff));
   PATINA_JSON_BODY(json doc, ctx);
-  for (const auto& [key, value] : doc.items()) {
-    if (key != "name" && key != "scene" && key != "public") {
-      return jsonError(protocol::invalidArgument("model." + key + ": unknown field"));
-    }
-  }
-  Status st;
-  std::string name = sanitizeName(doc.contains("name") ? doc["name"] : json(), "model.name", st, 200);
-  if (!st.isOk()) return jsonError(st);
-  json scene_doc = doc.contains("scene") ? doc["scene"] : json{{"version", 1}, {"kind", "object"}};
-  auto scene = protocol::sceneFromJson(scene_doc);
-  if (!scene.isOk()) return jsonError(scene.status());
-  bool is_public = true;
-  if (doc.contains("public")) {
-    if (!doc["public"].is_boolean()) return jsonError(protocol::invalidArgument("model.public: must be a boolean"));
-    is_public = doc["public"].get<bool>();
-  }
-  PATINA_TRY_HTTP(auto model, ctx.server.catalog->createModel(name, protocol::sceneToJson(*scene).dump(), is_public));
+  PATINA_TRY_HTTP(protocol::ModelCreateRequest request, protocol::ModelCreateRequest::fromJson(doc));
+  PATINA_TRY_HTTP(auto model, ctx.server.catalog->createModel(request.name, protocol::sceneToJson(request.scene).dump(),
+                                                              request.is_public));
   Response res = jsonResponse(http::status::created, modelJson(ctx.server, model));
   res.set(http::field::location, "/api/models/" + std::to_string(model.id));
   return res;
@@ -87,19 +76,16 @@ Response bakeModel(RequestContext& ctx) {
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   if (!ctx.body.empty()) {
     PATINA_JSON_BODY(json doc, ctx);
-    for (const auto& [key, value] : doc.items()) {
-      if (key != "scene") return jsonError(protocol::invalidArgument("bake." + key + ": unknown field"));
-    }
-    if (doc.contains("scene")) {
-      auto scene = protocol::sceneFromJson(doc["scene"]);
-      if (!scene.isOk()) return jsonError(scene.status());
+    PATINA_TRY_HTTP(protocol::BakeRequest request, protocol::BakeRequest::fromJson(doc));
+    if (request.scene) {
+      const protocol::Scene& scene = *request.scene;
       // A reference that does not resolve leaves the stored scene as it was.
-      if (scene->deviation) {
-        protocol::DeviationEffect probe = *scene->deviation;
+      if (scene.deviation) {
+        protocol::DeviationEffect probe = *scene.deviation;
         auto reference = resolveDeviationReference(ctx.server, probe);
         if (!reference.isOk()) return jsonError(reference.status());
       }
-      Status st = ctx.server.catalog->setModelScene(model.id, protocol::sceneToJson(*scene).dump());
+      Status st = ctx.server.catalog->setModelScene(model.id, protocol::sceneToJson(scene).dump());
       if (!st.isOk()) return jsonError(st);
       PATINA_TRY_HTTP(model, ctx.server.catalog->model(model.id));
     }

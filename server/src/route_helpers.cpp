@@ -41,14 +41,6 @@ StatusOr<json> jsonBody(const RequestContext& ctx, std::optional<Response>& refu
   return doc;
 }
 
-StatusOr<std::string> optionalString(const json& object, const char* key, const std::string& path,
-                                     std::string fallback) {
-  auto it = object.find(key);
-  if (it == object.end()) return fallback;
-  if (!it->is_string()) return protocol::invalidArgument(path + ": must be a string");
-  return it->get<std::string>();
-}
-
 StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what) {
   auto id = parseId(ctx.params.at(i));
   if (!id) return protocol::notFound(std::string(what) + " '" + ctx.params.at(i) + "' not found");
@@ -75,28 +67,6 @@ std::string modelState(ServerContext& server, const catalog::Model& model, std::
 StatusOr<catalog::Model> modelParam(RequestContext& ctx, std::size_t i) {
   PATINA_ASSIGN_OR_RETURN(std::int64_t id, idParam(ctx, i, "model"));
   return ctx.server.catalog->model(id);
-}
-
-std::string sanitizeName(const json& value, const char* field, Status& status, std::size_t max_chars) {
-  if (!value.is_string()) {
-    status = protocol::invalidArgument(std::string(field) + ": must be a string");
-    return {};
-  }
-  std::string s = value.get<std::string>();
-  std::size_t chars = 0;
-  for (unsigned char c : s) chars += (c & 0xc0) != 0x80;
-  if (chars == 0 || chars > max_chars) {
-    status =
-        protocol::invalidArgument(std::string(field) + ": must have 1 to " + std::to_string(max_chars) + " characters");
-    return {};
-  }
-  for (unsigned char c : s) {
-    if (c < 0x20 || c == 0x7f) {
-      status = protocol::invalidArgument(std::string(field) + ": must not contain control characters");
-      return {};
-    }
-  }
-  return s;
 }
 
 protocol::JobInputs modelInputs(const catalog::Model& model) {

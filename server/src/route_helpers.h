@@ -30,16 +30,12 @@ std::optional<Response> requireRole(const RequestContext& ctx, catalog::Role rol
 // requireRole(kViewer) for a private model; nullopt for a public one.
 std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model);
 
+// Request bodies are read by their protocol/ types (model_requests.h, upload_requests.h, hotspot.h,
+// layout.h, color_edit.h), never field by field here.
 // The JSON body of a buffered route: Content-Type (else `refusal` is set to the 415), UTF-8,
 // nesting depth (ServerLimits::json_depth: "body: nests deeper than the limit of N levels"),
 // syntax and "must be an object".
 protocol::StatusOr<nlohmann::json> jsonBody(const RequestContext& ctx, std::optional<Response>& refusal);
-
-// Type-checked reads of an optional field of a request body (`object` is a JSON object): an
-// absent field gives `fallback`; a value of another type (null included) is invalidArgument
-// "<path>: must be a string", so no handler ever calls a throwing json accessor on input.
-protocol::StatusOr<std::string> optionalString(const nlohmann::json& object, const char* key, const std::string& path,
-                                               std::string fallback);
 
 // Path parameter i as an id (404 "<what> '<text>' not found" when it is not one).
 protocol::StatusOr<std::int64_t> idParam(const RequestContext& ctx, std::size_t i, const char* what);
@@ -57,10 +53,6 @@ protocol::StatusOr<std::optional<std::int64_t>> ifMatchRevision(const RequestCon
 // 428: "If-Match with the <what>'s ETag is required".
 Response preconditionRequired(const std::string& what);
 
-// A display name: a string of 1 to max_chars characters without control characters; on
-// failure `status` names `field`.
-std::string sanitizeName(const nlohmann::json& value, const char* field, protocol::Status& status,
-                         std::size_t max_chars);
 // A file name of 1 to 100 letters, digits, '.', '-', '_' not starting with '.'; an http(s) URL
 // of at most 2048 bytes without spaces, quotes, angle brackets or backslashes (the hot-spot and
 // layout documents' rules, protocol/hotspot.h).

@@ -10,6 +10,7 @@
 #include <boost/beast/core/detail/base64.hpp>
 #include <nlohmann/json.hpp>
 
+#include "patina/protocol/upload_requests.h"
 #include "route_helpers.h"
 #include "routes.h"
 #include "server_context.h"
@@ -178,32 +179,25 @@ Response attachUpload(RequestContext& ctx) {
   PATINA_REFUSE(requireRole(ctx, Role::kStaff));
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   PATINA_JSON_BODY(json doc, ctx);
-  if (!doc["upload"].is_string()) return jsonError(protocol::invalidArgument("attach.upload: must be an upload id"));
-  PATINA_TRY_HTTP(std::string as, optionalString(doc, "as", "attach.as", "mesh"));
-  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(doc["upload"].get<std::string>()));
+  PATINA_TRY_HTTP(protocol::AttachRequest request, protocol::AttachRequest::fromJson(doc));
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->upload(request.upload));
   if (upload.state != "complete") {
     return jsonError(protocol::failedPrecondition("upload " + upload.id + " is not complete"));
   }
   json out = {{"upload", {{"id", upload.id}, {"sha256", upload.sha256}, {"size", upload.length}}}};
-  if (as == "mesh") {
-    PATINA_TRY_HTTP(std::string filename,
-                    optionalString(doc, "filename", "attach.filename",
-                                   upload.filename.empty() ? std::string("mesh") : upload.filename));
-    PATINA_TRY_HTTP(auto job,
-                    attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length), filename));
+  using As = protocol::AttachRequest::As;
+  if (request.as == As::kMesh) {
+    PATINA_TRY_HTTP(auto job, attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length),
+                                         request.meshFileName(upload.filename)));
     out["job"] = job.id;
     return jsonResponse(http::status::accepted, out);
   }
   protocol::JobInputs inputs = modelInputs(model);
-  if (as == "photo") {
-    PATINA_TRY_HTTP(std::string name, optionalString(doc, "name", "attach.name", upload.filename));
-    if (!isSafeName(name))
-      return jsonError(protocol::invalidArgument("attach.name: must be a file name of letters, digits, '.', '-', '_'"));
+  if (request.as == As::kPhoto) {
+    PATINA_TRY_HTTP(std::string name, request.photoName(upload.filename));
     inputs.photos[name] = upload.sha256;
-  } else if (as == "cameras") {
-    inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, upload.filename};
   } else {
-    return jsonError(protocol::invalidArgument("attach.as: must be one of mesh, photo, cameras"));
+    inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, upload.filename};
   }
   Status st = ctx.server.catalog->setModelInputs(model.id, inputs.toJsonText());
   if (!st.isOk()) return jsonError(st);
@@ -287,8 +281,8 @@ Response tusCreate(RequestContext& ctx) {
         http::status::payload_too_large, "resource_exhausted",
         "Upload-Length exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes"));
   }
-  // Upload-Metadata: "key base64,key2 base64"
-  json metadata = json::object();
+  // Upload-Metadata: "key base64,key2 base64" (protocol/upload_requests.h UploadMetadata).
+  protocol::UploadMetadata metadata;
   std::string_view meta = ctx.header["Upload-Metadata"];
   while (!meta.empty()) {
     std::size_t comma = meta.find(',');
@@ -301,12 +295,9 @@ Response tusCreate(RequestContext& ctx) {
     if (key.empty() || !isValidUtf8(key) || !isValidUtf8(value)) {
       return tusHeaders(jsonError(protocol::invalidArgument("Upload-Metadata: is malformed")));
     }
-    metadata[key] = value;
+    metadata.values[key] = value;
   }
-  std::string filename = metadata.value("filename", std::string("upload"));
-  filename = fs::path(filename).filename().string();
-  if (!isSafeName(filename)) filename = "upload";
-  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->createUpload(*length, filename, metadata.dump()));
+  PATINA_TRY_HTTP(auto upload, ctx.server.catalog->createUpload(*length, metadata.fileName(), metadata.toJsonText()));
   fs::path partial = partialUploadPath(ctx.server.options.data_dir, upload.id);
   std::error_code ec;
   fs::create_directories(partial.parent_path(), ec);

@@ -7,6 +7,7 @@
 
 #include "error_boundary.h"
 #include "http_session.h"
+#include "patina/protocol/ws_messages.h"
 #include "server_context.h"
 
 namespace patina::server {
@@ -109,7 +110,7 @@ void WebSocketSession::sendError(const json& id, int status, const std::string& 
     beast::get_lowest_layer(ws_).socket().close(ignored);
     return;
   }
-  sendText(json{{"type", "error"}, {"id", id}, {"status", status}, {"message", message}}.dump());
+  sendText(protocol::WsError{id, status, message}.toJson().dump());
 }
 
 void WebSocketSession::sendText(std::string text) {
@@ -122,15 +123,14 @@ void WebSocketSession::handleMessage(const std::string& text) {
   if (!jsonDepthWithin(text, max_depth)) {
     return sendError(nullptr, 400, "message: nests deeper than the limit of " + std::to_string(max_depth) + " levels");
   }
-  json msg = json::parse(text, nullptr, false);
-  if (msg.is_discarded() || !msg.is_object() || !msg["type"].is_string()) {
-    return sendError(nullptr, 400, "message is not a JSON object with a type");
-  }
-  std::string type = msg["type"].get<std::string>();
-  if (type == "subscribe" || type == "unsubscribe") {
-    if (!msg["job"].is_number_integer()) return sendError(nullptr, 400, "job: must be an integer");
-    std::int64_t job = msg["job"].get<std::int64_t>();
-    if (type == "unsubscribe") {
+  // The message as protocol/ws_messages.h reads it.
+  const protocol::WsClientMessageResult parsed = protocol::wsClientMessageFromJson(json::parse(text, nullptr, false));
+  if (!parsed.message) return sendError(parsed.refusal->id, 400, parsed.refusal->message);
+  const protocol::WsClientMessage& msg = *parsed.message;
+  using Type = protocol::WsClientMessage::Type;
+  if (msg.type == Type::kSubscribe || msg.type == Type::kUnsubscribe) {
+    const std::int64_t job = msg.job;
+    if (msg.type == Type::kUnsubscribe) {
       auto it = subscriptions_.find(job);
       if (it != subscriptions_.end()) {
         server_.jobs->unsubscribe(it->second);
@@ -154,36 +154,28 @@ void WebSocketSession::handleMessage(const std::string& text) {
     });
     return;
   }
-  if (type == "request") {
-    if (!msg["id"].is_number_integer() || !msg["url"].is_string()) {
-      return sendError(msg.value("id", json(nullptr)), 400, "request needs an integer id and a url");
-    }
-    std::int64_t id = msg["id"].get<std::int64_t>();
-    double priority = msg.contains("priority") && msg["priority"].is_number() ? msg["priority"].get<double>() : 0.0;
+  if (msg.type == Type::kRequest) {
+    const std::int64_t id = msg.id;
     if (pending_by_id_.count(id)) return sendError(id, 400, "request id is already pending");
     if (static_cast<int>(pending_.size()) >= server_.options.limits.ws_max_pending_requests) {
       return sendError(id, 429, "too many pending requests");
     }
-    auto key = std::make_pair(-priority, sequence_++);
-    pending_[key] = Pending{id, msg["url"].get<std::string>()};
+    auto key = std::make_pair(-msg.priority, sequence_++);
+    pending_[key] = Pending{id, msg.url};
     pending_by_id_[id] = key;
     return pump();
   }
-  if (type == "cancel") {
-    if (!msg["id"].is_number_integer()) return sendError(nullptr, 400, "cancel needs an integer id");
-    auto it = pending_by_id_.find(msg["id"].get<std::int64_t>());
-    if (it != pending_by_id_.end()) {
-      pending_.erase(it->second);
-      pending_by_id_.erase(it);
-    }
-    return;
+  // kCancel
+  auto it = pending_by_id_.find(msg.id);
+  if (it != pending_by_id_.end()) {
+    pending_.erase(it->second);
+    pending_by_id_.erase(it);
   }
-  sendError(nullptr, 400, "unknown message type '" + type + "'");
 }
 
 void WebSocketSession::onJobChanged(std::int64_t job_id, const std::string& job_json) {
   if (!subscriptions_.count(job_id)) return;
-  job_updates_[job_id] = "{\"type\":\"job\",\"job\":" + job_json + "}";
+  job_updates_[job_id] = protocol::wsJobUpdateText(job_json);
   pump();
 }
 
@@ -234,16 +226,7 @@ bool WebSocketSession::prepareChunk(std::int64_t id, const std::string& url, int
     error = chunk.status().message();
     return false;
   }
-  std::string header = json{{"type", "chunk"},
-                            {"id", id},
-                            {"url", url},
-                            {"etag", strongEtag(chunk->sha256)},
-                            {"bytes", chunk->bytes->size()}}
-                           .dump();
-  out_.clear();
-  auto n = static_cast<std::uint32_t>(header.size());
-  for (int k = 0; k < 4; ++k) out_ += static_cast<char>((n >> (8 * k)) & 0xff);
-  out_ += header;
+  out_ = protocol::WsChunkHeader{id, url, strongEtag(chunk->sha256), chunk->bytes->size()}.framePrefix();
   out_chunk_ = std::move(chunk->bytes);
   return true;
 }
@@ -266,7 +249,7 @@ void WebSocketSession::pump() {
     int status = 200;
     std::string error;
     out_binary_ = prepareChunk(p.id, p.url, status, error);
-    if (!out_binary_) out_ = json{{"type", "error"}, {"id", p.id}, {"status", status}, {"message", error}}.dump();
+    if (!out_binary_) out_ = protocol::WsError{p.id, status, error}.toJson().dump();
   } else {
     return;
   }

@@ -1,4 +1,5 @@
-// GET /api/ws: one WebSocket per client. Text messages from the client (JSON):
+// GET /api/ws: one WebSocket per client. The messages are protocol/ws_messages.h (read and written
+// only through it); text messages from the client (JSON):
 //   {"type":"subscribe","job":N}     push {"type":"job","job":{...}} on every change of job N
 //   {"type":"unsubscribe","job":N}
 //   {"type":"request","id":R,"url":"/api/models/1/versions/1/nodes/7","priority":P}

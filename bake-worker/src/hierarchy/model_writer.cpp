@@ -52,7 +52,7 @@ protocol::Status writeDatabase(const std::filesystem::path& tmp, const std::file
   {
     sqlite3_stmt* stmt = nullptr;
     if (!prepare("INSERT INTO meta(key, value) VALUES(?, ?)", &stmt)) return sqliteError(out, db, "meta");
-    const std::string index = contents.index.dump();
+    const std::string index = contents.index.toJson().dump();
     const std::string scene = contents.scene.dump();
     const std::pair<const char*, const std::string*> rows[] = {{protocol::kModelMetaIndex, &index},
                                                                {protocol::kModelMetaScene, &scene}};
@@ -148,14 +148,16 @@ protocol::Status writePack(const std::filesystem::path& tmp, const std::filesyst
   const auto& chunks = contents.chunks ? *contents.chunks : kNoChunks;
   auto packed = packIndex(contents.index, chunks);
   if (!packed.isOk()) return protocol::invalidArgument(out.string() + ": " + packed.status().message());
-  if (!contents.scene.is_null()) (*packed)["scene"] = contents.scene;
+  nlohmann::json document = packed->toJson();
+  if (!contents.scene.is_null()) document["scene"] = contents.scene;
   std::error_code ec;
   std::filesystem::create_directory(tmp, ec);
   if (ec) return protocol::ioError(out.string() + ": cannot create " + tmp.filename().string() + ": " + ec.message());
   std::vector<std::pair<const std::uint8_t*, std::size_t>> pieces;
+  pieces.reserve(chunks.size());
   for (const auto& chunk : chunks) pieces.emplace_back(chunk.data(), chunk.size());
   PATINA_RETURN_IF_ERROR(writeWholeFile(out, tmp / protocol::kModelPackChunksFile, pieces));
-  const std::string index = packed->dump();
+  const std::string index = document.dump();
   PATINA_RETURN_IF_ERROR(writeWholeFile(out, tmp / protocol::kModelPackIndexFile,
                                         {{reinterpret_cast<const std::uint8_t*>(index.data()), index.size()}}));
   return fsyncPath(tmp, true);
@@ -163,30 +165,25 @@ protocol::Status writePack(const std::filesystem::path& tmp, const std::filesyst
 
 }  // namespace
 
-protocol::StatusOr<nlohmann::json> packIndex(const nlohmann::json& index,
-                                             const std::vector<std::vector<std::uint8_t>>& chunks) {
-  if (!index.is_object() || !index.contains("nodes") || !index["nodes"].is_array()) {
-    return protocol::invalidArgument("index: has no \"nodes\" array");
-  }
-  nlohmann::json out = index;
-  if (out["nodes"].size() != chunks.size()) {
-    return protocol::invalidArgument("index: has " + std::to_string(out["nodes"].size()) + " nodes but there are " +
+protocol::StatusOr<protocol::ModelIndex> packIndex(const protocol::ModelIndex& index,
+                                                   const std::vector<std::vector<std::uint8_t>>& chunks) {
+  if (index.nodes.size() != chunks.size()) {
+    return protocol::invalidArgument("index: has " + std::to_string(index.nodes.size()) + " nodes but there are " +
                                      std::to_string(chunks.size()) + " chunks");
   }
+  protocol::ModelIndex out = index;
   std::uint64_t offset = 0;
   for (std::size_t id = 0; id < chunks.size(); ++id) {
-    nlohmann::json& node = out["nodes"][id];
-    const std::string at = "index.nodes[" + std::to_string(id) + "]";
-    if (!node.is_object() || !node.contains("bytes") || !node["bytes"].is_number_unsigned() ||
-        node["bytes"].get<std::uint64_t>() != chunks[id].size()) {
-      return protocol::invalidArgument(at + ".bytes: is not the chunk's " + std::to_string(chunks[id].size()) +
-                                       " bytes");
+    protocol::IndexNode& node = out.nodes[id];
+    if (node.bytes != chunks[id].size()) {
+      return protocol::invalidArgument("index.nodes[" + std::to_string(id) + "].bytes: is not the chunk's " +
+                                       std::to_string(chunks[id].size()) + " bytes");
     }
-    node["offset"] = offset;
+    node.offset = offset;
     offset += chunks[id].size();
   }
-  out["format"] = protocol::kModelPackFormat;
-  out["pack"] = protocol::kModelPackChunksFile;
+  out.format = protocol::kModelPackFormat;
+  out.pack = protocol::kModelPackChunksFile;
   return out;
 }
 

@@ -2,7 +2,8 @@
 // catalog/model_file.h), in one of two formats chosen by the name of `out`:
 //
 // `patina-model/2` (any `out` not ending in ".sqlite", the worker's format): a folder `out/`
-// holding `index.json` (packIndex() of the index, plus the scene as its "scene" member) and
+// holding `index.json` (packIndex() of the index, serialised once with the scene as its "scene"
+// member) and
 // `chunks.pack` (the chunks back to back, in node order). Written into a temporary folder beside
 // `out`, both files fsynced, and renamed to `out`; on failure nothing is left at `out`. The stage
 // statistics are not part of the folder (a static server would publish them): the job keeps them.
@@ -22,12 +23,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "patina/protocol/model_index.h"
 #include "patina/protocol/status.h"
 
 namespace patina::bake {
 
 struct ModelFileContents {
-  nlohmann::json index;
+  protocol::ModelIndex index;  // a patina-model/1 index, as the encoder builds it
   nlohmann::json scene;
   const std::vector<std::vector<std::uint8_t>>* chunks = nullptr;  // by node id
   nlohmann::json stats = nlohmann::json::array();                  // protocol::StageRecord list
@@ -38,10 +40,11 @@ struct ModelFileContents {
 protocol::Status writeModelFile(const std::filesystem::path& out, const ModelFileContents& contents);
 
 // The patina-model/2 index of `index` (a patina-model/1 index as the encoder builds it) for
-// `chunks` packed back to back in node order: "format" "patina-model/2", "pack" "chunks.pack",
-// each node's "offset". Fails with kInvalidArgument when a node's "bytes" is not its chunk's size.
-protocol::StatusOr<nlohmann::json> packIndex(const nlohmann::json& index,
-                                             const std::vector<std::vector<std::uint8_t>>& chunks);
+// `chunks` packed back to back in node order: format kModelPackFormat, pack kModelPackChunksFile,
+// each node's offset. Fails with kInvalidArgument "index: has 3 nodes but there are 2 chunks" or
+// "index.nodes[1].bytes: is not the chunk's 120 bytes".
+protocol::StatusOr<protocol::ModelIndex> packIndex(const protocol::ModelIndex& index,
+                                                   const std::vector<std::vector<std::uint8_t>>& chunks);
 
 // Lowercase hex SHA-256 of bytes.
 std::string sha256Hex(const std::uint8_t* data, std::size_t size);

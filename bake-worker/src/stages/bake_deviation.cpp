@@ -491,11 +491,13 @@ nlohmann::json bakeDeviation(BakeState& state, const StageContext& context) {
     throw StageError(protocol::failedPrecondition("the scene has no deviation effect"));
   }
   const protocol::DeviationEffect& effect = *scene_doc.deviation;
-  if (!state.inputs->reference) {
+  // The row's input file "reference" (stage_table.h): resolved by the job runner or --reference.
+  const std::filesystem::path* reference = state.inputs->file("reference");
+  if (reference == nullptr) {
     throw StageError(protocol::failedPrecondition(
         "scene.effects.deviation: no reference file (patina-bake bake --reference F, or the job's inputs.reference)"));
   }
-  const std::filesystem::path& reference_file = *state.inputs->reference;
+  const std::filesystem::path& reference_file = *reference;
   const auto t0 = Clock::now();
   const ReferenceSurface surface = loadReference(reference_file, state.mesh.origin);
   if (surface.units != scene_doc.units) {

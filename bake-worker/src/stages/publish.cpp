@@ -11,7 +11,7 @@ namespace patina::bake {
 
 nlohmann::json publish(BakeState& state, const StageContext& context) {
   ModelFileContents contents;
-  contents.index = state.index.toJson();
+  contents.index = state.index;
   contents.scene = protocol::sceneToJson(state.inputs->scene);
   contents.chunks = &state.chunks;
   for (const StageReport& r : state.reports) {

@@ -2,7 +2,8 @@
 // scene asks for them, what each reads and what each produces. planStages() filters it by
 // `enabled`; runBake() derives from it the lifetimes of the full-resolution mesh and the shared
 // BVH (freed after the last planned stage that reads them) and what the bake cache keeps of each
-// stage (from `produces`) and keys it on (`effects`, the photos when it reads them). No stage
+// stage (from `produces`) and keys it on (`effects`, the photos when it reads them, the bytes of
+// the named input files it reads). No stage
 // knows another: adding one is its file in this folder, its declaration in stages.h and its row
 // here (bake-worker/README.md "Adding a stage").
 #pragma once
@@ -43,6 +44,10 @@ struct StageSpec {
   StageProduct produces;
   // The scene effects it reads (sceneToJson names): their canonical JSON is part of its key.
   std::array<std::string_view, 2> effects;
+  // The named input files it reads (BakeInputs::files, e.g. "reference"): the job runner resolves
+  // each from the job's inputs (protocol::JobInputs::files()), `patina-bake bake` takes it as
+  // `--<name> F`, and the content hash of its bytes is part of the stage's cache key.
+  std::array<std::string_view, 2> input_files = {};
 };
 
 namespace stage_table_detail {
@@ -82,7 +87,8 @@ inline constexpr StageSpec kStageTable[] = {
      [](const protocol::Scene& s) { return s.deviation.has_value(); },
      kReadsMesh,
      StageProduct::kAttributes,
-     {"deviation"}},
+     {"deviation"},
+     {"reference"}},
     {"encodeSky",
      encodeSky,
      [](const protocol::Scene& s) { return s.sky.has_value(); },

@@ -52,7 +52,7 @@ nlohmann::json encodeSky(BakeState& state, const StageContext& context);
 // --- inspection (issue 15) ---
 
 // bakeDeviation: per-vertex signed distance of every node's vertices to the reference version's
-// full-resolution surface (inputs->reference), optionally after ICP registration -> the
+// full-resolution surface (inputs->file("reference")), optionally after ICP registration -> the
 // `deviation` attribute (int16 + scale, "no match" beyond maxDistance). Scene: deviation.
 nlohmann::json bakeDeviation(BakeState& state, const StageContext& context);
 

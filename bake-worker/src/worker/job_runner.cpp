@@ -11,6 +11,7 @@
 #include <cstring>
 #include <exception>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -238,8 +239,15 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     prepared.inputs.cameras = cameras;
     prepared.inputs.cameras_sha256 = inputs.cameras->sha256;
   }
-  // The deviation map's reference version, resolved by the server (protocol/job_inputs.h).
-  if (inputs.reference) prepared.inputs.reference = fs::absolute(options.data_dir / inputs.reference->file);
+  // The named input files the planned stages read (kStageTable `input_files`, e.g. a deviation
+  // map's reference version), each as the job's inputs name it (JobInputs::files(), resolved by
+  // the server from the scene). One the inputs lack is left out: the stage that reads it fails
+  // naming it.
+  const std::map<std::string, std::string> files = inputs.files();
+  for (const std::string& name : plannedInputFiles(prepared.inputs.scene)) {
+    const auto file = files.find(name);
+    if (file != files.end()) prepared.inputs.files[name] = fs::absolute(options.data_dir / file->second);
+  }
   return prepared;
 }
 

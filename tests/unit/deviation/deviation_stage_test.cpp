@@ -127,7 +127,7 @@ class DeviationStageTest : public ::testing::Test {
     BakeInputs in;
     in.mesh = dir_ / (name + ".ply");
     in.out = dir_ / (name + ".sqlite");
-    in.reference = std::move(reference);
+    if (reference) in.files["reference"] = *reference;
     auto scene = protocol::parseScene(scene_json);
     EXPECT_TRUE(scene.isOk()) << scene.status().message();
     in.scene = *scene;
@@ -321,7 +321,7 @@ TEST_F(DeviationStageTest, anExceptionOnAWorkerThreadOfTheStageFailsTheBakeWithI
   BakeInputs in;
   in.mesh = dir_ / "model.ply";
   in.out = dir_ / "model.sqlite";
-  in.reference = dir_ / "reference.sqlite";
+  in.files["reference"] = dir_ / "reference.sqlite";
   in.scene =
       *protocol::parseScene(R"({"effects":{"deviation":{"reference":{"model":1},"maxDistance":1,"align":"icp"}}})");
   BakeSettings settings;

@@ -402,6 +402,68 @@ TEST_F(BakeCacheTest, aPhotoWeightChangeRerunsOnlyBakeColor) {
   EXPECT_EQ(readModel(dir_ / "c.sqlite").chunks, a.chunks);
 }
 
+// Issue 11 item 5: a stage's named input file joins its key by its bytes. bakeDeviation reads
+// "reference"; the same bytes under another path are reused, other bytes under the same path
+// re-run only bakeDeviation.
+TEST_F(BakeCacheTest, bakeDeviationIsKeyedOnTheBytesOfItsReferenceNotOnItsPath) {
+  constexpr const char* kDeviation =
+      R"({"version":1,"kind":"object","units":"mm","effects":{"deviation":{"reference":{"model":1},"maxDistance":1}}})";
+  ASSERT_TRUE(runBake(inputs(R"({"effects":{}})", "refA", false), {}).isOk());
+  auto measured = [&](const std::string& out, const fs::path& reference) {
+    BakeInputs in = inputs(kDeviation, out);
+    in.files["reference"] = reference;
+    return runBake(in, {});
+  };
+  auto first = measured("a", dir_ / "refA");
+  ASSERT_TRUE(first.isOk()) << first.status().message();
+  EXPECT_FALSE(report(*first, "bakeDeviation").reused);
+  EXPECT_EQ(cacheStages(), (std::set<std::string>{"ingest", "buildHierarchy", "bakeDeviation"}));
+
+  fs::copy(dir_ / "refA", dir_ / "refCopy", fs::copy_options::recursive);
+  auto copied = measured("b", dir_ / "refCopy");
+  ASSERT_TRUE(copied.isOk()) << copied.status().message();
+  EXPECT_TRUE(report(*copied, "bakeDeviation").reused) << "the same bytes elsewhere are the same reference";
+  EXPECT_EQ(readModel(dir_ / "b").chunks, readModel(dir_ / "a").chunks);
+
+  // The reference republished from a moved mesh under the same name.
+  Mesh moved = mesh_;
+  moved.positions[moved.positions.size() / 2][2] += 0.5f;
+  ASSERT_TRUE(writePly(moved, dir_ / "moved.ply").isOk());
+  BakeInputs reference = inputs(R"({"effects":{}})", "refA", false);
+  reference.mesh = dir_ / "moved.ply";
+  ASSERT_TRUE(runBake(reference, {}).isOk());
+  auto changed = measured("c", dir_ / "refA");
+  ASSERT_TRUE(changed.isOk()) << changed.status().message();
+  EXPECT_EQ(reusedOf(*changed), (std::map<std::string, bool>{{"ingest", false},
+                                                             {"buildHierarchy", true},
+                                                             {"bakeDeviation", false},
+                                                             {"encodePatches", false},
+                                                             {"publish", false}}));
+}
+
+// A folder hashes by its files' relative names and bytes, wherever it is; a file by its bytes.
+TEST(BakeCacheHashes, aFolderHashesByItsFilesNamesAndBytes) {
+  const fs::path dir = fs::temp_directory_path() / ("patina_bake_cache_hashes_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "a" / "sub");
+  std::ofstream(dir / "a" / "index.json") << "{}";
+  std::ofstream(dir / "a" / "sub" / "chunks.pack") << "bytes";
+  fs::copy(dir / "a", dir / "b", fs::copy_options::recursive);
+  auto a = pathSha256(dir / "a");
+  ASSERT_TRUE(a.isOk()) << a.status().message();
+  EXPECT_EQ(a->size(), 64u);
+  EXPECT_EQ(*pathSha256(dir / "b"), *a);
+  std::ofstream(dir / "b" / "sub" / "chunks.pack") << "bytez";
+  EXPECT_NE(*pathSha256(dir / "b"), *a);
+  fs::remove_all(dir / "b");
+  fs::copy(dir / "a", dir / "b", fs::copy_options::recursive);
+  fs::rename(dir / "b" / "index.json", dir / "b" / "index2.json");
+  EXPECT_NE(*pathSha256(dir / "b"), *a) << "a renamed file is another folder";
+  EXPECT_EQ(*pathSha256(dir / "a" / "index.json"), *fileSha256(dir / "a" / "index.json"));
+  EXPECT_EQ(pathSha256(dir / "none").status().message(), (dir / "none").string() + ": no such file");
+  fs::remove_all(dir);
+}
+
 TEST(BakeCacheEntries, aHierarchyRoundTripsBitForBit) {
   auto mesh = generateMesh({"grid", 20000, 2});
   ASSERT_TRUE(mesh.isOk());

@@ -247,5 +247,35 @@ TEST_F(JobRunnerFailureTest, aStageErrorKeepsItsStatusMessage) {
   expectFailedCleanly(job, "relief.ply: vertex 3: coordinate is NaN");
 }
 
+// Issue 11 item 5: the input files the planned stages declare (kStageTable `input_files`) reach
+// the pipeline by name, from the job's inputs (JobInputs::files()), resolved under DATA; a job
+// whose stages read none gets none, whatever its inputs name.
+TEST_F(JobRunnerFailureTest, theDeclaredInputFilesOfThePlannedStagesAreResolvedUnderData) {
+  std::map<std::string, fs::path> seen;
+  BakeBackend backend = realBackend();
+  backend.bake = [&seen](const BakeInputs& inputs,
+                         const BakeObserver&) -> protocol::StatusOr<std::vector<StageReport>> {
+    seen = inputs.files;
+    return protocol::invalidArgument("seen");
+  };
+  protocol::JobInputs inputs = inputsWithMesh();
+  auto version = catalog_->version(version_);
+  ASSERT_TRUE(version.isOk());
+  inputs.reference = protocol::ReferenceVersion{model_, version->number, version->path};
+  auto deviation = protocol::parseScene(R"({"effects":{"deviation":{"reference":{"model":1},"maxDistance":1}}})");
+  ASSERT_TRUE(deviation.isOk());
+  inputs.scene = *deviation;
+  const catalog::Job measured = enqueue(inputs.toJsonText());
+  ASSERT_TRUE(runOne(backend));
+  expectFailedCleanly(measured, "seen");
+  EXPECT_EQ(seen, (std::map<std::string, fs::path>{{"reference", fs::absolute(data_ / version->path)}}));
+
+  inputs.scene = *protocol::parseScene(kScene);
+  const catalog::Job plain = enqueue(inputs.toJsonText());
+  ASSERT_TRUE(runOne(backend));
+  expectFailedCleanly(plain, "seen");
+  EXPECT_TRUE(seen.empty()) << "no planned stage reads the reference";
+}
+
 }  // namespace
 }  // namespace patina::bake

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -67,6 +68,17 @@ TEST(PlanStages, ListsOnlyTheEffectsTheSceneHasInOrder) {
   protocol::Scene none;
   none.color.reset();
   EXPECT_EQ(planStages(none), (V{"ingest", "buildHierarchy", "encodePatches", "publish"}));
+}
+
+// Issue 11 item 5: the named input files come from the table rows of the planned stages.
+TEST(PlanStages, plannedInputFilesAreThoseThePlannedStagesRead) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(plannedInputFiles(protocol::scenePreset(protocol::SceneKind::kObject)), V{});
+  auto deviation = protocol::parseScene(R"({"effects":{"deviation":{"reference":{"model":1},"maxDistance":1}}})");
+  ASSERT_TRUE(deviation.isOk()) << deviation.status().message();
+  EXPECT_EQ(plannedInputFiles(*deviation), V{"reference"});
+  const V all = stageInputFileNames();
+  EXPECT_NE(std::find(all.begin(), all.end(), "reference"), all.end());
 }
 
 TEST_F(PipelineTest, GeometryOnlyBakePublishesAReadableModelFile) {

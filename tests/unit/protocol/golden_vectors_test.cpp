@@ -95,7 +95,7 @@ TEST(GoldenVectors, encoderReproducesTheCheckedInIndexAndChunksByteForByte) {
     // The same model as a patina-model/2 folder, written by the worker's own writer.
     fs::remove_all(kGolden / "pack");
     ModelFileContents contents;
-    contents.index = model.index;
+    contents.index = *protocol::ModelIndex::fromJson(model.index);
     contents.scene = nullptr;
     contents.chunks = &model.chunks;
     EXPECT_TRUE(writeModelFile(kGolden / "pack", contents).isOk());
@@ -137,7 +137,7 @@ TEST(GoldenVectors, packWriterReproducesTheCheckedInPackIndexAndPack) {
   const fs::path written = fs::path(::testing::TempDir()) / "golden-pack";
   fs::remove_all(written);
   ModelFileContents contents;
-  contents.index = model.index;
+  contents.index = *protocol::ModelIndex::fromJson(model.index);
   contents.scene = nullptr;
   contents.chunks = &model.chunks;
   ASSERT_TRUE(writeModelFile(written, contents).isOk());

@@ -103,5 +103,17 @@ TEST(JobInputs, referenceFileMustBeAVersionFile) {
             "inputs.reference.sha256: unknown field (expected one of model, version, file)");
 }
 
+// Issue 11 item 5: the named input files a job's stages read, by the names of the worker's
+// stage table.
+TEST(JobInputs, filesNameTheReferenceVersionFileByItsInputName) {
+  JobInputs inputs;
+  EXPECT_TRUE(inputs.files().empty());
+  inputs.reference = ReferenceVersion{3, 2, "models/3/2"};
+  EXPECT_EQ(inputs.files(), (std::map<std::string, std::string>{{"reference", "models/3/2"}}));
+  auto back = JobInputs::fromJson(inputs.toJson());
+  ASSERT_TRUE(back.isOk()) << back.status().toString();
+  EXPECT_EQ(back->files(), inputs.files());
+}
+
 }  // namespace
 }  // namespace patina::protocol

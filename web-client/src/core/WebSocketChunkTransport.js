@@ -1,4 +1,5 @@
-// Chunks over the server's WebSocket (GET /api/ws, see server/src/websocket_session.h):
+// Chunks over the server's WebSocket (GET /api/ws; the messages are protocol/ws_messages.h,
+// documented in protocol/README.md "WebSocket messages"):
 //   -> {"type":"request","id":R,"url":PATH,"priority":P}   -> {"type":"cancel","id":R}
 //   <- binary: uint32 LE header length L, L bytes JSON {"type":"chunk","id":R,...,"bytes":N}, N bytes
 //   <- text {"type":"error","id":R,"status":S,"message":M}

@@ -53,6 +53,10 @@ struct JobInputs {
   std::optional<Scene> scene;                 // present in a job's inputs, absent in a model's
   std::optional<ReferenceVersion> reference;  // a job whose scene has effects.deviation
 
+  // The named version files the job's stages read (the bake worker's BakeInputs::files, by the
+  // names its stage table declares): "reference" -> reference->file. Paths are relative to DATA.
+  std::map<std::string, std::string> files() const;
+
   // Keys sorted, `scene` as sceneToJson writes it; absent members are omitted.
   nlohmann::json toJson() const;
   std::string toJsonText() const;
