@@ -36,7 +36,7 @@ json bake(const Mesh& mesh, const fs::path& dir, const std::string& name, const 
   BakeInputs inputs;
   inputs.mesh = ply;
   inputs.out = dir / (name + ".sqlite");
-  inputs.reference = reference;
+  if (reference) inputs.files["reference"] = *reference;
   auto scene = patina::protocol::parseScene(scene_json);
   if (!scene.isOk()) throw std::runtime_error(scene.status().message());
   inputs.scene = *scene;
