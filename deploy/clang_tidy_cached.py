@@ -10,6 +10,17 @@ layout only (clang-format) or the same tree in another folder (a CI clone) reuse
 The one thing that can slip through: a layout change that moves a NOLINT comment off the line
 of its finding (run with --no-cache to check everything afresh).
 Only clean results are cached; a unit with findings is checked on every run until it is clean.
+
+Batches: most of a unit's time is spent matching the checks against the AST of the headers it
+includes (Boost.Beast, nlohmann/json, gtest), the same in every unit of a target. So units that
+compile with the same command are checked together, up to --batch of them, as one generated
+translation unit that #includes them (under BUILD/lint-batches/, so the checkout's .clang-tidy
+applies): the headers are parsed and matched once per batch. The sources' own findings are
+reported as before (HeaderFilterRegex covers the project's folders). A batch that does not
+compile as one unit (two files define the same internal name) is split in halves until it
+does, down to single units; `--batch 1` checks every unit alone.
+bugprone-suspicious-include is off in a batch (the batch includes .cpp files by design);
+deploy/lint.sh checks that rule over the tree with grep instead.
 Exit status: 0 when every unit is clean, 1 otherwise.
 """
 import argparse
@@ -40,14 +51,6 @@ def project_units(build_dir):
     return units
 
 
-def single_command_database(units, folder):
-    """A compile_commands.json with one command per unit: `clang-tidy -p` checks a file once for
-    every command that compiles it, and the fuzz targets recompile 20 ingest and server sources
-    (30 extra commands, the heaviest units among them)."""
-    with open(os.path.join(folder, "compile_commands.json"), "w", encoding="utf-8") as f:
-        json.dump(list(units.values()), f)
-
-
 def compiler_args(entry):
     args = entry["arguments"] if "arguments" in entry else shlex.split(entry["command"])
     if os.path.basename(args[0]) == "ccache":
@@ -69,7 +72,7 @@ def compiler_args(entry):
 WHITESPACE = re.compile(rb"\s+")
 
 
-def cache_key(path, entry, fingerprint):
+def cache_key(source, entry, fingerprint):
     # -P: no line markers (their line numbers change with the layout); -C: comments (NOLINT);
     # -dD: macro definitions (checks read macros).
     pre = subprocess.run(compiler_args(entry) + ["-E", "-P", "-C", "-dD", "-o", "-"], cwd=entry["directory"],
@@ -77,34 +80,98 @@ def cache_key(path, entry, fingerprint):
     if pre.returncode != 0:
         return None  # let clang-tidy report why it does not compile
     root = ROOT.encode()
-    command = entry.get("command", " ".join(entry.get("arguments", []))).encode()
+    command = " ".join(compiler_args(entry)[1:]).replace(entry["file"], "@UNIT@").encode()
     h = hashlib.sha256(fingerprint)
-    for part in (path.encode(), command, pre.stdout):
+    for part in (source.encode(), command, pre.stdout):
         h.update(WHITESPACE.sub(b"", part.replace(root, b"@ROOT@")) + b"\0")
     return h.hexdigest()
 
 
-def check(path, entry, args, fingerprint):
-    key = cache_key(path, entry, fingerprint)
-    stamp = os.path.join(args.cache, key) if key else None
-    if stamp and not args.no_cache and os.path.exists(stamp):
-        return path, True, True, "", 0.0
-    # Popen + wait4 rather than run(): the CPU seconds of this one clang-tidy process.
-    proc = subprocess.Popen([args.clang_tidy, "-p", args.database, "--quiet", path], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    text = proc.stdout.read().decode(errors="replace")
-    proc.stdout.close()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
+def batch_entry(paths, entry, folder):
+    """A compile command for one generated unit that #includes `paths` (compiled as `entry`
+    compiles each of them), written under `folder` inside the checkout."""
+    if len(paths) == 1:
+        return paths[0], entry  # the unit's own command
+    name = hashlib.sha256("\0".join(sorted(paths)).encode()).hexdigest()[:16] + ".cpp"
+    unit = os.path.join(folder, name)
+    text = "".join(f'#include "{p}"\n' for p in paths)
+    if not os.path.exists(unit) or open(unit, encoding="utf-8").read() != text:
+        with open(unit, "w", encoding="utf-8") as f:
+            f.write(text)
+    args = compiler_args(entry)
+    source = os.path.normpath(os.path.join(entry["directory"], entry["file"]))
+    args = [unit if os.path.normpath(os.path.join(entry["directory"], a)) == source else a for a in args]
+    return unit, {"directory": entry["directory"], "file": unit, "arguments": args + ["-c"]}
+
+
+DOES_NOT_COMPILE = "[clang-diagnostic-error]"
+
+
+def run_tidy(unit, entry, args, batched):
+    """clang-tidy on one unit with a compile database of that one command; (clean, output, cpu)."""
+    with tempfile.TemporaryDirectory(prefix="patina-tidy-") as database:
+        with open(os.path.join(database, "compile_commands.json"), "w", encoding="utf-8") as f:
+            json.dump([entry], f)
+        command = [args.clang_tidy, "-p", database, "--quiet"]
+        if batched:
+            command.append("--checks=-bugprone-suspicious-include")
+        # Popen + wait4 rather than run(): the CPU seconds of this one clang-tidy process.
+        proc = subprocess.Popen(command + [unit], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        text = proc.stdout.read().decode(errors="replace")
+        proc.stdout.close()
+        _, status, usage = os.wait4(proc.pid, 0)
     cpu = usage.ru_utime + usage.ru_stime
     lines = [l for l in text.splitlines()
              if not l.endswith(" warnings generated.") and not l.endswith(" warning generated.")]
-    clean = proc.returncode == 0 and not any(": warning: " in l or ": error: " in l for l in lines)
+    clean = os.waitstatus_to_exitcode(status) == 0 and not any(": warning: " in l or ": error: " in l for l in lines)
+    return clean, lines, cpu
+
+
+def check(paths, entry, args, fingerprint):
+    """Checks the units `paths` (compiled alike) as one batch; returns a list of
+    (paths, clean, from_cache, output, cpu), more than one when the batch had to be split."""
+    if len(paths) == 1:
+        entry = args.units[paths[0]]
+    unit, unit_entry = batch_entry(paths, entry, args.batch_folder)
+    key = cache_key(os.path.relpath(unit, ROOT) if len(paths) == 1 else "\0".join(
+        os.path.relpath(p, ROOT) for p in paths), unit_entry, fingerprint)
+    stamp = os.path.join(args.cache, key) if key else None
+    if stamp and not args.no_cache and os.path.exists(stamp):
+        return [(paths, True, True, "", 0.0)]
+    clean, lines, cpu = run_tidy(unit, unit_entry, args, len(paths) > 1)
+    if len(paths) > 1 and any(DOES_NOT_COMPILE in l for l in lines):
+        # Not one program (e.g. two files' internal helpers share a name): check the halves.
+        half = len(paths) // 2
+        first = check(paths[:half], entry, args, fingerprint)
+        return [(paths, True, False, "", cpu)] + first + check(paths[half:], entry, args, fingerprint)
     if clean and stamp:
         os.makedirs(args.cache, exist_ok=True)
         with open(stamp, "w", encoding="utf-8") as f:
-            f.write(os.path.relpath(path, ROOT) + "\n")
-    return path, clean, False, "\n".join(lines), cpu
+            f.write("\n".join(os.path.relpath(p, ROOT) for p in paths) + "\n")
+    return [(paths, clean, False, "\n".join(lines), cpu)]
+
+
+# A program's entry point: a unit that defines one (a benchmark, a fuzz target, a main.cpp) is
+# checked alone, since two of them never compile as one unit.
+ENTRY_POINT = re.compile(rb"^\s*(int\s+main\s*\(|BENCHMARK_MAIN\s*\(|extern\s+\"C\"\s+int\s+LLVMFuzzerTestOneInput)", re.M)
+
+
+def batches(units, size):
+    """Units grouped by their compile command (minus the file itself), each group cut into
+    batches of at most `size` units, biggest first (the longest starts first)."""
+    groups = {}
+    for path, entry in sorted(units.items()):
+        args = [a for a in compiler_args(entry) if os.path.normpath(os.path.join(entry["directory"], a)) != path]
+        with open(path, "rb") as f:
+            alone = ENTRY_POINT.search(f.read()) is not None
+        groups.setdefault((entry["directory"], tuple(args), path if alone else ""), []).append(path)
+    out = []
+    for members in groups.values():
+        count = -(-len(members) // size)  # as even as the batch size allows
+        for i in range(count):
+            part = members[i::count]
+            out.append((part, units[part[0]]))
+    return sorted(out, key=lambda b: -len(b[0]))
 
 
 def main():
@@ -115,6 +182,8 @@ def main():
     p.add_argument("--cache", default=os.environ.get("PATINA_LINT_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "patina-lint"))
     p.add_argument("--no-cache", action="store_true", help="check every unit (still records clean ones)")
+    p.add_argument("--batch", type=int, default=int(os.environ.get("PATINA_LINT_BATCH", "12")), metavar="N",
+                   help="check up to N units with the same compile command as one (default 12; 1: each alone)")
     p.add_argument("--slowest", type=int, default=0, metavar="N",
                    help="list the N checked units that took the most CPU time")
     p.add_argument("files", nargs="*", help="only these sources (default: every project unit)")
@@ -131,21 +200,23 @@ def main():
 
     start = time.monotonic()
     failed, cached, costs = [], 0, {}
-    with tempfile.TemporaryDirectory(prefix="patina-tidy-") as database, \
-            concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        args.database = database
-        single_command_database(units, database)
-        futures = [pool.submit(check, path, e, args, fingerprint) for path, e in sorted(units.items())]
+    args.units = units
+    args.batch_folder = os.path.join(args.build_dir, "lint-batches")
+    os.makedirs(args.batch_folder, exist_ok=True)
+    work = batches(units, max(1, args.batch))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = [pool.submit(check, paths, e, args, fingerprint) for paths, e in work]
         for fut in concurrent.futures.as_completed(futures):
-            path, clean, from_cache, text, cpu = fut.result()
-            cached += from_cache
-            if not from_cache:
-                costs[os.path.relpath(path, ROOT)] = cpu
-            if not clean:
-                failed.append(os.path.relpath(path, ROOT))
-                print(text, flush=True)
-    print(f"clang-tidy: {len(units)} translation units, {cached} clean in the cache, "
-          f"{len(units) - cached} checked, {len(failed)} with findings "
+            for paths, clean, from_cache, text, cpu in fut.result():
+                label = os.path.relpath(paths[0], ROOT) + (f" (+{len(paths) - 1} in its batch)" if len(paths) > 1 else "")
+                cached += len(paths) if from_cache else 0
+                if not from_cache:
+                    costs[label] = costs.get(label, 0.0) + cpu
+                if not clean:
+                    failed.append(label)
+                    print(text, flush=True)
+    print(f"clang-tidy: {len(units)} translation units in {len(work)} batches, {cached} clean in the cache, "
+          f"{len(units) - cached} checked, {len(failed)} batches with findings "
           f"({time.monotonic() - start:.0f} s, {sum(costs.values()):.0f} s of clang-tidy CPU)")
     for rel, cpu in sorted(costs.items(), key=lambda kv: -kv[1])[:args.slowest]:
         print(f"clang-tidy: {cpu:6.1f} s CPU  {rel}")

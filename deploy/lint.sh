@@ -3,15 +3,19 @@
 # project source in a build's compile_commands.json, eslint (web-client/eslint.config.js) over
 # web-client/src, tests/web, tests/e2e, tests/integration/*.js and tests/contract. Exits non-zero
 # on any finding. ctest runs the clang-format and eslint passes as the tests lint.clang-format and
-# lint.eslint (tests/CMakeLists.txt), so deploy/test.sh fails when they fail.
+# lint.eslint (tests/CMakeLists.txt), so deploy/test.sh fails when they fail; the clang-tidy pass
+# is the test lint.clang-tidy only in a build configured with -DPATINA_CLANG_TIDY_TEST=ON (a cold
+# run costs ~1,000 s of CPU, 8 min of CI's 2 cores: see docs/style.md).
 #   deploy/lint.sh                     checks with build/compile_commands.json
 #   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
 #   deploy/lint.sh --fix-format        rewrites the C++ files in place instead of checking them
 #   deploy/lint.sh --only clang-format|clang-tidy|eslint   one of the three
 # clang-tidy takes 1-26 s of CPU per translation unit (it matches its checks against the whole
-# AST, Boost.Beast's and nlohmann/json's included), each unit once even where the fuzz targets
-# compile it again; a clean result is remembered per preprocessed translation unit + flags +
-# config in $PATINA_LINT_CACHE (default ~/.cache/patina-lint): a rerun checks only what changed.
+# AST, Boost.Beast's and nlohmann/json's included), so units compiled alike are checked in
+# batches of up to $PATINA_LINT_BATCH (default 12) as one unit that includes them, which parses
+# and matches those headers once per batch; each unit once even where the fuzz targets compile
+# it again; a clean result is remembered per preprocessed batch + flags + config in
+# $PATINA_LINT_CACHE (default ~/.cache/patina-lint): a rerun checks only what changed.
 # PATINA_LINT_JOBS (default 2) clang-tidy processes run at once.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -65,6 +69,12 @@ if ! wanted clang-tidy; then
   :
 elif [ ! -f "$build_dir/compile_commands.json" ]; then
   echo "lint: $build_dir/compile_commands.json is missing (configure with cmake first)" >&2
+  failed+=(clang-tidy)
+elif included="$(git grep -nE '^\s*#\s*include\s*[<"][^">]*\.(c|cc|cpp|cxx)[">]' -- '*.cpp' '*.h' 2>/dev/null)"; then
+  # bugprone-suspicious-include, which clang_tidy_cached.py turns off in its batches (they
+  # include .cpp files by design): no source of the tree includes an implementation file.
+  echo "$included"
+  echo "lint: clang-tidy: the lines above include an implementation file (bugprone-suspicious-include)"
   failed+=(clang-tidy)
 elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs" --slowest 5; then
   echo "lint: clang-tidy clean ($((SECONDS - t)) s)"
