@@ -61,7 +61,7 @@ TEST(Generate, blobIsClosedAndManifoldAndHeightFieldsAreOpenDisks) {
 TEST(Generate, rejectsUnknownKindAndBadSizes) {
   auto k = generateMesh({"torus", 100, 1});
   ASSERT_FALSE(k.isOk());
-  EXPECT_EQ(k.status().message(), "generate: unknown kind 'torus' (relief, blob or grid)");
+  EXPECT_EQ(k.status().message(), "generate: unknown kind 'torus' (relief, blob, grid or calibration)");
   auto n = generateMesh({"grid", 1, 1});
   ASSERT_FALSE(n.isOk());
   EXPECT_EQ(n.status().message(), "generate: --triangles 1 out of range (2 .. 2147483648)");

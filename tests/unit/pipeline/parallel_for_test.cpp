@@ -72,8 +72,12 @@ TEST(ParallelFor, anExceptionOnAWorkerThreadIsRethrownOnTheCallerAfterAllThreads
   }
   EXPECT_TRUE(thrown);
   EXPECT_EQ(running, 0) << "a body still ran after parallelFor returned";
-  // Chunks stop being handed out: at most the ones already running finish (one per thread).
-  EXPECT_LE(finished_after_throw, 3);
+  // Chunks stop being handed out once the worker that threw has caught its exception: the
+  // others finish the chunks they hold and whatever they took while the thrower was between its
+  // throw and the catch. That window is a few chunks on an idle machine (<= 3) but has no bound
+  // under load (6 were seen in a CI run), so the test asserts that the loop stopped far from
+  // its end (4,000 chunks of 50 us), not a scheduling-dependent count.
+  EXPECT_LT(finished_after_throw, 1000);
 }
 
 TEST(ParallelFor, anExceptionOnTheCallingThreadStopsTheOthersToo) {
