@@ -66,6 +66,7 @@ set(patina_bake_sources
   src/cli_print.cpp
   # --- worker (job loop) ---
   src/worker/job_runner.cpp
+  src/worker/print_job_runner.cpp
   src/cli_worker.cpp
 )
 add_library(patina_bake_lib STATIC ${patina_bake_sources})

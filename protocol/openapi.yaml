@@ -44,6 +44,8 @@ tags:
     description: the colour quality report and staff adjustments
   - name: jobs
     description: bake jobs
+  - name: prints
+    description: technical prints (orthographic TIFF at a stated scale, sections, SVG profiles)
   - name: uploads
     description: resumable uploads (tus 1.0 core with creation and termination)
 paths:
@@ -840,6 +842,97 @@ paths:
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "428": {$ref: "#/components/responses/PreconditionRequired"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/prints:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    post:
+      operationId: createPrint
+      tags: [prints]
+      summary: queue a technical print of a published version (staff)
+      description: |
+        DESIGN.md "Inspection tools", issue 14: an orthographic view at a stated scale rendered by a
+        worker from the version's full-resolution surface, as a tiled TIFF (XResolution/YResolution
+        in px/cm = 10 / mmPerPixel), a PNG preview, a sidecar JSON and one SVG profile per section.
+        400 names the field (zero or non-finite vectors, up parallel to the direction, unknown
+        style, extent <= 0, more than 40,000 px a side or 1.6e9 samples); 404 for a version that
+        does not exist; 409 for a model with no published version, or a style needing an attribute
+        (color, ao) the version lacks.
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/PrintRequest"}
+      responses:
+        "202":
+          description: the print and the job that renders it
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [print]
+                properties:
+                  print:
+                    type: object
+                    required: [id, job]
+                    properties:
+                      id: {type: integer}
+                      job: {type: integer}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/prints/{pid}:
+    parameters:
+      - {$ref: "#/components/parameters/PrintId"}
+    get:
+      operationId: getPrint
+      tags: [prints]
+      summary: a print, its job's state and, once done, its files' URLs (staff)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the print
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Print"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/prints/{pid}/files/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/PrintId"}
+      - name: name
+        in: path
+        required: true
+        description: print.tif, preview.png, print.json or section-<i>.svg
+        schema: {type: string}
+    get:
+      operationId: getPrintFile
+      tags: [prints]
+      summary: one file of a finished print (staff)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the file
+          content:
+            image/tiff:
+              schema: {type: string, format: binary}
+            image/png:
+              schema: {type: string, format: binary}
+            application/json:
+              schema: {type: object}
+            image/svg+xml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/jobs/{job}:
     parameters:
       - name: job
@@ -1092,6 +1185,12 @@ components:
       scheme: bearer
       description: "a token from PATINA_ADMIN_TOKEN or `patina-server token create`; roles viewer < staff < admin"
   parameters:
+    PrintId:
+      name: pid
+      in: path
+      required: true
+      description: the print id
+      schema: {type: integer, minimum: 1}
     ModelId:
       name: id
       in: path
@@ -1294,6 +1393,69 @@ components:
             bytes: {type: integer}
             triangles: {type: integer}
         index: {type: string, nullable: true, description: "URL of the current version's index"}
+    Vector3:
+      type: array
+      items: {type: number}
+      minItems: 3
+      maxItems: 3
+    PrintRequest:
+      type: object
+      additionalProperties: false
+      required: [view, mmPerPixel, style]
+      properties:
+        version: {type: integer, minimum: 1, description: "a published version number; absent: the current one"}
+        view:
+          oneOf:
+            - {type: string, enum: [front, back, left, right, top, bottom]}
+            - type: object
+              additionalProperties: false
+              required: [direction, up]
+              properties:
+                direction: {$ref: "#/components/schemas/Vector3"}
+                up: {$ref: "#/components/schemas/Vector3"}
+        center: {$ref: "#/components/schemas/Vector3"}
+        extent:
+          type: array
+          description: width and height of the window in model units (default the silhouette + 2 %)
+          items: {type: number}
+          minItems: 2
+          maxItems: 2
+        mmPerPixel: {type: number, description: millimetres of the object per pixel}
+        style: {type: string, enum: [ao, color, color+ao, lambert, depth, normal]}
+        sections:
+          type: array
+          maxItems: 4
+          items:
+            type: object
+            additionalProperties: false
+            required: [point, normal]
+            properties:
+              point: {$ref: "#/components/schemas/Vector3"}
+              normal: {$ref: "#/components/schemas/Vector3"}
+        samples: {type: integer, enum: [1, 4, 16]}
+        scaleBar: {type: boolean}
+    Print:
+      type: object
+      required: [id, model, version, state, job, request, files]
+      properties:
+        id: {type: integer}
+        model: {type: integer}
+        version: {type: integer, description: the version number printed}
+        state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        job: {type: integer}
+        progress: {type: number, minimum: 0, maximum: 1}
+        error: {type: string}
+        request: {type: object, description: "the request, canonical"}
+        files:
+          type: object
+          required: [tiff, preview, json, sections]
+          properties:
+            tiff: {type: string, nullable: true, description: "its URL once done"}
+            preview: {type: string, nullable: true}
+            json: {type: string, nullable: true}
+            sections:
+              type: array
+              items: {type: string}
     Job:
       type: object
       required: [id, model, state, stage, progress, error, attempts, maxAttempts, stages, version]

@@ -53,6 +53,11 @@ inline auto fields(Hotspot& h) {
                   h.updated_ms);
 }
 
+inline constexpr const char* kPrintColumns = "id, model_id, version_id, job_id, request, files, created_ms";
+inline auto fields(Print& p) {
+  return std::tie(p.id, p.model_id, p.version_id, p.job_id, p.request_json, p.files_json, p.created_ms);
+}
+
 // A layout row without its key (the caller knows the model).
 inline constexpr const char* kLayoutColumns = "document, revision, updated_ms";
 inline auto fields(Layout& l) { return std::tie(l.document_json, l.revision, l.updated_ms); }

@@ -107,6 +107,19 @@ CREATE TABLE layouts (
   updated_ms INTEGER NOT NULL
 );
 )sql",
+    // 2 -> 3: technical prints (issue 14), each rendered by one job from one version.
+    R"sql(
+CREATE TABLE prints (
+  id INTEGER PRIMARY KEY,
+  model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+  version_id INTEGER NOT NULL REFERENCES versions(id),
+  job_id INTEGER NOT NULL UNIQUE REFERENCES jobs(id),
+  request TEXT NOT NULL,
+  files TEXT NOT NULL DEFAULT '{}',
+  created_ms INTEGER NOT NULL
+);
+CREATE INDEX prints_model ON prints(model_id, id);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration per schema version");
 
@@ -705,6 +718,73 @@ Status SqliteCatalog::deleteHotspot(std::int64_t model_id, std::int64_t id,
 
 // ---------------------------------------------------------------------------------------------
 // layouts
+
+// ---------------------------------------------------------------------------------------------
+// prints
+
+StatusOr<Print> SqliteCatalog::createPrint(std::int64_t model_id, std::int64_t version_id,
+                                           const std::string& request_json, const std::string& inputs_json) {
+  std::lock_guard lock(mutex_);
+  const std::int64_t now = nowMs();
+  Transaction tx(db_);
+  PATINA_RETURN_IF_ERROR(tx.begin());
+  Statement job(db_, "INSERT INTO jobs (model_id, state, inputs, created_ms, updated_ms) "
+                     "VALUES (?, 'queued', ?, ?, ?) RETURNING id");
+  job.bind(1, model_id).bind(2, inputs_json).bind(3, now).bind(4, now);
+  if (!job.step()) return job.error("cannot enqueue print job");
+  const std::int64_t job_id = job.int64(0);
+  job.reset();
+  Statement insert(db_, std::string("INSERT INTO prints (model_id, version_id, job_id, request, created_ms) "
+                                    "VALUES (?, ?, ?, ?, ?) RETURNING ") +
+                            kPrintColumns);
+  insert.bind(1, model_id).bind(2, version_id).bind(3, job_id).bind(4, request_json).bind(5, now);
+  if (!insert.step()) return insert.error("cannot insert print");
+  Print print = readRow<Print>(insert);
+  insert.reset();
+  PATINA_RETURN_IF_ERROR(tx.commit());
+  return print;
+}
+
+StatusOr<Print> SqliteCatalog::print(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  return rowById<Print>(db_, "prints", kPrintColumns, "print", id);
+}
+
+StatusOr<Print> SqliteCatalog::printOfJob(std::int64_t job_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT ") + kPrintColumns + " FROM prints WHERE job_id = ?");
+  s.bind(1, job_id);
+  if (!s.step()) {
+    if (s.failed()) return s.error("cannot read print");
+    return protocol::notFound("job " + std::to_string(job_id) + " is not a print");
+  }
+  return readRow<Print>(s);
+}
+
+Status SqliteCatalog::completePrint(std::int64_t job_id, const std::string& worker, const std::string& files_json,
+                                    const std::string& stages_json) {
+  std::lock_guard lock(mutex_);
+  const std::int64_t now = nowMs();
+  Transaction tx(db_);
+  PATINA_RETURN_IF_ERROR(tx.begin());
+  Statement done(db_,
+                 "UPDATE jobs SET state = 'done', stage = 'print', progress = 1, stages = ?, worker = '', "
+                 "lease_until_ms = 0, error = '', updated_ms = ? WHERE id = ? AND state = 'running' AND worker = ?");
+  done.bind(1, stages_json).bind(2, now).bind(3, job_id).bind(4, worker);
+  done.step();
+  if (done.failed()) return done.error("cannot finish print job");
+  if (sqlite3_changes(db_) != 1) {
+    return protocol::failedPrecondition("job " + std::to_string(job_id) + " is not leased by " + worker);
+  }
+  done.reset();
+  Statement files(db_, "UPDATE prints SET files = ? WHERE job_id = ?");
+  files.bind(1, files_json).bind(2, job_id);
+  files.step();
+  if (files.failed()) return files.error("cannot record print files");
+  if (sqlite3_changes(db_) != 1) return protocol::notFound("job " + std::to_string(job_id) + " is not a print");
+  files.reset();
+  return tx.commit();
+}
 
 StatusOr<Layout> SqliteCatalog::layout(std::int64_t model_id) {
   std::lock_guard lock(mutex_);

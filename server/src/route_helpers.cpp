@@ -1,6 +1,7 @@
 // What the route handlers share (route_helpers.h).
 #include "route_helpers.h"
 
+#include "patina/protocol/print_request.h"
 #include "server_context.h"
 
 namespace patina::server {
@@ -53,6 +54,10 @@ std::string versionBase(std::int64_t model_id, int number) {
 
 std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id) {
   auto jobs = server.catalog->listJobs(model.id);
+  // A model's state is that of its bakes: print jobs (issue 14) render a published version.
+  if (jobs.isOk()) {
+    std::erase_if(*jobs, [](const catalog::Job& j) { return protocol::PrintJobInputs::isPrintJob(j.inputs_json); });
+  }
   if (jobs.isOk() && !jobs->empty()) {
     const catalog::Job& last = jobs->back();
     job_id = last.id;

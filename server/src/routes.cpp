@@ -60,6 +60,7 @@ void registerApiRoutes(Router& router) {
   registerVersionRoutes(router);
   registerAnnotationRoutes(router);
   registerJobRoutes(router);
+  registerPrintRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));
 }
 

@@ -16,6 +16,7 @@ void registerUploadRoutes(Router& router);      // upload_routes.cpp: PUT mesh/p
 void registerAnnotationRoutes(Router& router);  // annotation_routes.cpp: hot spots, layout
 void registerColorRoutes(Router& router);       // color_routes.cpp: colour report, adjustments
 void registerJobRoutes(Router& router);         // job_routes.cpp: /api/jobs/{job}
+void registerPrintRoutes(Router& router);       // print_routes.cpp: technical prints and their files
 void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
 void registerVersionRoutes(Router& router);     // version_routes.cpp: version list, make one current
 // All API v1 routes (the above, /api/health and /api/ws without upgrade; routes.cpp).

@@ -401,6 +401,29 @@ async function walkEverything(w, photos) {
   await w.call('PUT /api/models/{id}/layout', lu, 200, { body: { ...layout, title: 'two' }, headers: { 'If-Match': stored.headers.get('etag') } });
   const got = await w.call('GET /api/models/{id}/layout', lu, 200, { token: null });
   await w.call('GET /api/models/{id}/layout', lu, 304, { token: null, headers: { 'If-None-Match': got.headers.get('etag') } });
+
+  // --- technical prints of the baked sphere (radius 10, no colour, no AO) ---
+  const printsUrl = `/api/models/${model.id}/prints`;
+  const printBody = { view: 'front', mmPerPixel: 0.5, style: 'lambert', sections: [{ point: [0, 0, 2], normal: [0, 0, 1] }] };
+  await w.call('POST /api/models/{id}/prints', printsUrl, 409, { body: { ...printBody, style: 'color' } });
+  await w.call('POST /api/models/{id}/prints', `/api/models/${inputs.id}/prints`, 409, { body: printBody });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 404, { body: { ...printBody, version: 99 } });
+  await w.call('POST /api/models/{id}/prints', `/api/models/${m}/prints`, 404, { body: printBody });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 400, { body: { ...printBody, view: { direction: [0, 0, -1], up: [0, 0, 2] } } });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 400, { body: { ...printBody, extent: [50000, 10] } });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 400, { via: 'lenient', body: { ...printBody, style: 'sketch' } });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 403, { token: 'viewer', body: printBody });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 415, { via: 'lenient', body: 'x', type: 'text/plain' });
+  await w.call('POST /api/models/{id}/prints', printsUrl, 413, { via: 'lenient', body: tooBig });
+  const queued = (await w.call('POST /api/models/{id}/prints', printsUrl, 202, { body: printBody })).json;
+  await w.waitJob(queued.print.job);
+  const print = (await w.call('GET /api/prints/{pid}', `/api/prints/${queued.print.id}`, 200)).json;
+  if (print?.files?.sections?.length !== 1) w.failures.push(`the print lists ${print?.files?.sections?.length} section files, not 1`);
+  await w.call('GET /api/prints/{pid}', `/api/prints/${m}`, 404);
+  await w.call('GET /api/prints/{pid}', `/api/prints/${queued.print.id}`, 403, { token: 'viewer' });
+  await w.call('GET /api/prints/{pid}/files/{name}', print.files.json, 200);
+  await w.call('GET /api/prints/{pid}/files/{name}', `/api/prints/${queued.print.id}/files/other.tif`, 404);
+  await w.call('GET /api/prints/{pid}/files/{name}', print.files.json, 403, { token: 'viewer' });
 }
 
 async function main() {

@@ -125,3 +125,12 @@ patina_add_server_test(NAME deviation_integration_test
   TIMEOUT 180
   DEPENDS patina-server patina-bake
   POSTGRES)
+
+# Issue 14: technical prints through the API and real workers (rendered, served, refused, a worker
+# killed mid-print and retried). SQLite only: the test opens DATA/patina.sqlite itself.
+patina_add_server_test(NAME print_job_test
+  SOURCES print_job_test.cpp
+  LIBS patina_bake_lib
+  LABELS integration server print
+  TIMEOUT 240
+  DEPENDS patina-server patina-bake)

@@ -80,9 +80,11 @@ void addCap(Builder& b, bool front) {
   for (int column = 0; column < kColumns; ++column) {
     for (int row = 0; row < columnHeightCells(column); ++row) {
       std::vector<std::uint32_t> border;
+      border.reserve(std::size_t(ring));
       for (int j = 0; j < ring; ++j) border.push_back(latticeVertex(column, row, j));
       if (const CalibrationHole* hole = holeOf(column, row)) {
         std::vector<std::uint32_t> inner;
+        inner.reserve(std::size_t(ring));
         for (int j = 0; j < ring; ++j) {
           const auto p = holePoint(*hole, j);
           inner.push_back(b.vertex(p[0], p[1], z, normal, kBlockColour));
@@ -133,6 +135,8 @@ void addOuterWalls(Builder& b) {
 void addHoleWalls(Builder& b, const CalibrationHole& hole) {
   const int n = kCalibrationHoleSegments;
   std::vector<std::uint32_t> back, front;
+  back.reserve(std::size_t(n));
+  front.reserve(std::size_t(n));
   for (int j = 0; j < n; ++j) {
     const auto p = holePoint(hole, j);
     const Vec3f inward = {float((hole.x - p[0]) / kCalibrationHoleRadius),
@@ -160,6 +164,7 @@ void addSphere(Builder& b) {
   };
   const std::uint32_t top = at(0.0, 0.0);
   std::vector<std::uint32_t> rings;  // (bands - 1) rings of `sectors` vertices, top to bottom
+  rings.reserve(std::size_t(bands - 1) * std::size_t(sectors));
   for (int i = 1; i < bands; ++i) {
     for (int j = 0; j < sectors; ++j) {
       rings.push_back(at(std::numbers::pi * i / bands, 2.0 * std::numbers::pi * j / sectors));

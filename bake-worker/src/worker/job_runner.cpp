@@ -22,8 +22,10 @@
 #include "patina/blobstore/blob_store.h"
 #include "patina/protocol/job_inputs.h"
 #include "patina/protocol/model_file_format.h"
+#include "patina/protocol/print_request.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/stage_report.h"
+#include "worker/print_job_runner.h"
 
 namespace patina::bake {
 
@@ -267,6 +269,11 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   // Leftovers of dead workers (their staging folders, files no version names).
   auto swept = catalog.sweepOrphanFiles(options.data_dir, options.orphan_grace_ms);
   if (!swept.isOk()) std::cerr << "patina-bake: sweep: " << swept.status().message() << "\n";
+  // A technical print (worker/print_job_runner.h) rather than a bake.
+  if (protocol::PrintJobInputs::isPrintJob(job.inputs_json)) {
+    PATINA_RETURN_IF_ERROR(runPrintJob(catalog, options, job, stop));
+    return true;
+  }
 
   auto prepared = prepareJob(job, options);
   if (!prepared.isOk()) {

@@ -183,14 +183,14 @@ TEST_P(CatalogTest, opensEmptyStoreAtLatestSchema) {
   EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
   std::string dump = this->dump();
   if (onPostgres()) {
-    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n");
-    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
+    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n");
+    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints"}) {
       EXPECT_NE(dump.find(std::string(table) + "\n"), std::string::npos) << table;
     }
   } else {
     EXPECT_EQ(pragmaText(file_, "PRAGMA user_version"), std::to_string(patina::catalog::kSchemaVersion));
     EXPECT_EQ(pragmaText(file_, "PRAGMA journal_mode"), "wal");
-    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts"}) {
+    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints"}) {
       EXPECT_NE(dump.find(std::string(table) + ": CREATE TABLE"), std::string::npos) << table;
     }
   }
@@ -241,7 +241,8 @@ TEST_P(CatalogTest, rejectsStoreFromNewerBuild) {
   ASSERT_FALSE(opened.isOk());
   EXPECT_EQ(opened.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_EQ(opened.status().message(), "catalog: " + (onPostgres() ? described : file_.string()) +
-                                           " has schema version 99, newer than this build's 2");
+                                           " has schema version 99, newer than this build's " +
+                                           std::to_string(patina::catalog::kSchemaVersion));
 }
 
 TEST_P(CatalogTest, enforcesForeignKeys) {
@@ -557,6 +558,39 @@ TEST_P(CatalogTest, publishingAFolderAlreadyInPlaceWritesRowsOnlyUnderItsNumber)
   EXPECT_EQ(stale.status().message(), "catalog: version 3 is the next version of model 1, not 1");
   EXPECT_EQ(catalog->listVersions(1)->size(), 1u);
   EXPECT_TRUE(fs::exists(dir_ / "models/1/1")) << "nothing is moved or removed";
+}
+
+// Technical prints (issue 14): the print and its job in one transaction, claimed like any job,
+// finished by the worker holding the lease with the files recorded and no version published.
+TEST_P(CatalogTest, aPrintIsQueuedWithItsJobAndCompletedByTheLeaseHolder) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models/1/1");
+  auto version = catalog->publishVersion(1, "w", dir_, dir_ / "models/1/1", "[]");
+  ASSERT_TRUE(version.isOk()) << version.status().message();
+  auto print = catalog->createPrint(1, version->id, R"({"style":"ao"})", R"({"print":{}})");
+  ASSERT_TRUE(print.isOk()) << print.status().message();
+  EXPECT_EQ(print->id, 1);
+  EXPECT_EQ(print->job_id, 2);
+  EXPECT_EQ(print->files_json, "{}");
+  EXPECT_EQ(catalog->job(2)->inputs_json, R"({"print":{}})");
+  EXPECT_EQ(catalog->printOfJob(2)->id, 1);
+  EXPECT_EQ(catalog->printOfJob(1).status().message(), "job 1 is not a print");
+  EXPECT_EQ(catalog->print(7).status().message(), "print 7 not found");
+  EXPECT_EQ(catalog->completePrint(2, "w", "{}", "[]").message(), "job 2 is not leased by w");
+  auto claimed = catalog->claimJob("w", 60000);
+  ASSERT_TRUE(claimed.isOk() && claimed->has_value());
+  EXPECT_EQ((*claimed)->id, 2);
+  EXPECT_EQ(catalog->completePrint(2, "other", "{}", "[]").message(), "job 2 is not leased by other");
+  ASSERT_TRUE(catalog->completePrint(2, "w", R"({"tiff":"prints/1/print.tif"})", R"([{"name":"print"}])").isOk());
+  EXPECT_EQ(catalog->print(1)->files_json, R"({"tiff":"prints/1/print.tif"})");
+  auto job = catalog->job(2);
+  EXPECT_EQ(job->state, JobState::kDone);
+  EXPECT_FALSE(job->version_id.has_value());
+  EXPECT_EQ(catalog->listVersions(1)->size(), 1u);
+  EXPECT_EQ(catalog->model(1)->current_version, version->id);
 }
 
 TEST_P(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {

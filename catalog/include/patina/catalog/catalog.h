@@ -33,7 +33,7 @@ namespace patina::catalog {
 
 // The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
 // patina_schema.version after migrations).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
 const char* roleName(Role role);                          // "viewer" | "staff" | "admin"
@@ -96,6 +96,20 @@ struct Job {
   std::optional<std::int64_t> version_id;  // the version it published (state done)
   std::int64_t created_ms = 0;
   std::int64_t updated_ms = 0;
+};
+
+// A technical print (DESIGN.md "Inspection tools"): rendered by job `job_id` from the published
+// version `version_id` of `model_id`. `files_json` is "{}" until the job is done, then
+// {"tiff": key, "preview": key, "json": key, "sections": [key, ...]}: blob-store keys under
+// "prints/<id>/".
+struct Print {
+  std::int64_t id = 0;
+  std::int64_t model_id = 0;
+  std::int64_t version_id = 0;
+  std::int64_t job_id = 0;
+  std::string request_json;  // protocol::PrintRequest::toJson, canonical
+  std::string files_json = "{}";
+  std::int64_t created_ms = 0;
 };
 
 struct Token {
@@ -265,6 +279,19 @@ class Catalog : public JobQueue {
                                                     std::optional<std::int64_t> expected_revision) = 0;
   virtual protocol::Status deleteHotspot(std::int64_t model_id, std::int64_t id,
                                          std::optional<std::int64_t> expected_revision) = 0;
+
+  // --- prints ---
+  // Queues the print's job (`inputs_json`, a print job's inputs: protocol/print_request.h
+  // PrintJobInputs) and records the print, in one transaction. Returns the print (its job_id set).
+  virtual protocol::StatusOr<Print> createPrint(std::int64_t model_id, std::int64_t version_id,
+                                                const std::string& request_json, const std::string& inputs_json) = 0;
+  virtual protocol::StatusOr<Print> print(std::int64_t id) = 0;  // notFound "print 7 not found"
+  // The print job `job_id` renders; notFound "job 7 is not a print" when it is another job.
+  virtual protocol::StatusOr<Print> printOfJob(std::int64_t job_id) = 0;
+  // The worker holding job `job_id`'s lease finishes it: the job done (no version), the print's
+  // files recorded, in one transaction; failedPrecondition "job 7 is not leased by W" otherwise.
+  virtual protocol::Status completePrint(std::int64_t job_id, const std::string& worker, const std::string& files_json,
+                                         const std::string& stages_json) = 0;
 
   // --- layouts ---
   virtual protocol::StatusOr<Layout> layout(std::int64_t model_id) = 0;  // revision 0 when none stored

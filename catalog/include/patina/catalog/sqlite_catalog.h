@@ -82,6 +82,12 @@ class SqliteCatalog final : public Catalog {
                                  std::optional<std::int64_t> expected_revision) override;
 
   protocol::StatusOr<Layout> layout(std::int64_t model_id) override;
+  protocol::StatusOr<Print> createPrint(std::int64_t model_id, std::int64_t version_id, const std::string& request_json,
+                                        const std::string& inputs_json) override;
+  protocol::StatusOr<Print> print(std::int64_t id) override;
+  protocol::StatusOr<Print> printOfJob(std::int64_t job_id) override;
+  protocol::Status completePrint(std::int64_t job_id, const std::string& worker, const std::string& files_json,
+                                 const std::string& stages_json) override;
   protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,
                                        std::optional<std::int64_t> expected_revision) override;
 

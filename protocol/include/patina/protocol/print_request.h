@@ -87,6 +87,24 @@ struct PrintRequest {
                                      const std::string& path = "print") const;
 };
 
+// A print job's inputs (catalog jobs.inputs), written by the server when it queues the print:
+//   {"print": {the request, canonical}, "version": {"model": m, "version": v, "file": "models/m/v"}}
+// `version` is the published version resolved by the server (the request's, or the current one);
+// `file` is relative to DATA, under "models/<model>/", without "." or ".." segments. fromJson is
+// safe for untrusted input and names the path ("inputs.version.file: ...").
+struct PrintJobInputs {
+  PrintRequest request;
+  std::int64_t model = 0;
+  int version = 0;
+  std::string file;
+
+  nlohmann::json toJson() const;
+  static StatusOr<PrintJobInputs> fromJson(const nlohmann::json& document, const std::string& path = "inputs");
+  static StatusOr<PrintJobInputs> parse(std::string_view text, const std::string& path = "inputs");
+  // True when the job inputs `text` are a print's (a JSON object with a "print" member).
+  static bool isPrintJob(std::string_view text);
+};
+
 // Millimetres per model unit for a scene's `units` (mm, cm, m, km, in, ft); nullopt otherwise.
 std::optional<double> millimetresPerUnit(std::string_view units);
 

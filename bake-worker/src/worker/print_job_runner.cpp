@@ -1,0 +1,162 @@
+// Print jobs in the worker loop: see print_job_runner.h.
+#include "worker/print_job_runner.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "patina/blobstore/blob_store.h"
+#include "patina/protocol/print_request.h"
+#include "patina/protocol/stage_report.h"
+#include "print/print_renderer.h"
+#include "print/print_surface.h"
+
+namespace patina::bake {
+
+using protocol::Status;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kStage = "print";
+
+// PATINA_FAILPOINT=print.afterBand: the worker dies (SIGKILL) after its first band, for the
+// killed-mid-print test (tests/integration/print_job_test.cpp).
+void failpoint(const char* name) {
+  const char* armed = std::getenv("PATINA_FAILPOINT");
+  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
+}
+
+std::string stagesJson(double fraction, double seconds, const json& metrics) {
+  std::vector<protocol::StageRecord> records = {{kStage, fraction, seconds, std::nullopt, std::nullopt}};
+  if (!metrics.is_null()) records[0].metrics = metrics;
+  return protocol::stageRecordsToJson(records).dump();
+}
+
+}  // namespace
+
+Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, const catalog::Job& job,
+                   const std::atomic<bool>& stop) {
+  const std::string what = "job " + std::to_string(job.id) + ": ";
+  auto inputs = protocol::PrintJobInputs::parse(job.inputs_json);
+  if (!inputs.isOk()) return catalog.failJob(job.id, options.worker_id, what + inputs.status().message(), false);
+  auto print = catalog.printOfJob(job.id);
+  if (!print.isOk()) {
+    if (print.status().code() != protocol::StatusCode::kNotFound) return print.status();
+    return catalog.failJob(job.id, options.worker_id, what + print.status().message(), false);
+  }
+  const fs::path staging = options.data_dir / "staging" / ("job" + std::to_string(job.id));
+  std::error_code ec;
+  fs::remove_all(staging, ec);  // a killed attempt's leftovers
+  fs::create_directories(staging, ec);
+  if (ec) return catalog.failJob(job.id, options.worker_id, what + "cannot create " + staging.string(), true);
+
+  const auto started = std::chrono::steady_clock::now();
+  std::atomic<double> fraction{0.0};
+  std::atomic<bool> lost{false};
+  std::mutex wake_mutex;
+  std::condition_variable wake;
+  bool finished = false;
+  std::thread heartbeat([&] {
+    std::unique_lock lock(wake_mutex);
+    while (!finished) {
+      wake.wait_for(lock, std::chrono::milliseconds(options.heartbeat_ms), [&] { return finished; });
+      if (finished) break;
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      const double f = fraction.load();
+      Status beat = catalog.heartbeat(job.id, options.worker_id, options.lease_ms, kStage, std::min(f, 0.999),
+                                      stagesJson(f, seconds, json()));
+      if (beat.code() == protocol::StatusCode::kFailedPrecondition || beat.code() == protocol::StatusCode::kNotFound) {
+        lost = true;
+      }
+    }
+  });
+
+  PrintOptions print_options;
+  print_options.cancelled = [&] { return lost.load() || stop.load(); };
+  int bands = 0;
+  print_options.progress = [&](double f) {
+    fraction = f;
+    if (++bands == 1) failpoint("print.afterBand");
+  };
+  const fs::path out = staging / "print";
+  protocol::StatusOr<PrintResult> result = protocol::internalError("print did not run");
+  try {
+    auto surface = loadPrintSurface(options.data_dir / inputs->file);
+    if (!surface.isOk()) {
+      result = surface.status();
+    } else {
+      const json model = {{"id", inputs->model}, {"version", inputs->version}, {"units", surface->units}};
+      result = renderPrint(*surface, inputs->request, out, print_options, model);
+    }
+  } catch (const std::exception& e) {
+    result = protocol::internalError(std::string("print threw: ") + e.what());
+  }
+  {
+    std::lock_guard lock(wake_mutex);
+    finished = true;
+  }
+  wake.notify_all();
+  heartbeat.join();
+
+  Status outcome = Status::ok();
+  if (result.isOk() && !lost && !stop) {
+    // The files under prints/<id>/, then the one transaction that names them.
+    blobstore::LocalBlobStore blobs(options.data_dir, {.quota_bytes = options.blob_quota_bytes});
+    const std::string prefix = "prints/" + std::to_string(print->id) + "/";
+    std::vector<std::string> names = {kPrintTiff, kPrintPreview, kPrintSidecar};
+    json sections = json::array();
+    for (std::size_t i = 0; i < inputs->request.sections.size(); ++i) {
+      names.push_back(sectionSvgName(i));
+      sections.push_back(prefix + sectionSvgName(i));
+    }
+    std::vector<std::string> put;
+    Status stored = Status::ok();
+    for (const std::string& name : names) {
+      stored = blobs.putFile(prefix + name, out / name);
+      if (!stored.isOk()) break;
+      put.push_back(prefix + name);
+    }
+    const json files = {{"tiff", prefix + kPrintTiff},
+                        {"preview", prefix + kPrintPreview},
+                        {"json", prefix + kPrintSidecar},
+                        {"sections", sections}};
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const json metrics = {{"rays", result->rays},
+                          {"traceSeconds", result->trace_seconds},
+                          {"width", result->sidecar["image"]["width"]},
+                          {"height", result->sidecar["image"]["height"]}};
+    Status completed = stored.isOk() ? catalog.completePrint(job.id, options.worker_id, files.dump(),
+                                                             stagesJson(1.0, seconds, metrics))
+                                     : stored;
+    if (!completed.isOk()) {
+      for (const std::string& key : put) (void)blobs.remove(key);
+      // A store failure (disk full, a quota) fails the job with the reason; a catalog answer
+      // (the lease went elsewhere: that worker owns the job now) is passed on.
+      outcome = stored.isOk() ? completed
+                              : catalog.failJob(job.id, options.worker_id, "print: " + stored.message(),
+                                                stored.code() == protocol::StatusCode::kIoError);
+    }
+  } else if (lost) {
+    // Cancelled, or another worker owns it now: leave the job alone.
+  } else if (stop) {
+    outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the print finished");
+  } else {
+    outcome = catalog.failJob(job.id, options.worker_id, result.status().message(),
+                              result.status().code() == protocol::StatusCode::kIoError);
+  }
+  fs::remove_all(staging, ec);
+  if (!outcome.isOk() && outcome.code() != protocol::StatusCode::kFailedPrecondition) return outcome;
+  return Status::ok();
+}
+
+}  // namespace patina::bake
