@@ -9,5 +9,5 @@ add_library(patina_catalog STATIC
   src/model_file.cpp
 )
 target_include_directories(patina_catalog PUBLIC include)
-target_link_libraries(patina_catalog PUBLIC patina_protocol PRIVATE SQLite::SQLite3 PostgreSQL::PostgreSQL OpenSSL::Crypto Threads::Threads)
+target_link_libraries(patina_catalog PUBLIC patina_protocol patina_blobstore PRIVATE SQLite::SQLite3 PostgreSQL::PostgreSQL OpenSSL::Crypto Threads::Threads)
 patina_set_warnings(patina_catalog)

@@ -2,12 +2,11 @@
 #include "bake_cache.h"
 
 #include <openssl/evp.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
-#include <atomic>
-#include <cstdio>
+#include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -335,7 +334,11 @@ Status decodeMetricsEntry(std::span<const std::uint8_t> payload, nlohmann::json&
 // --- entry files ---
 // header: magic[8], u32 format, u32 reserved (0), u64 payload bytes, sha256(payload)[32].
 
-BakeCache::BakeCache(fs::path dir) : dir_(std::move(dir)) {}
+BakeCache::BakeCache(blobstore::BlobStore& store, std::string prefix)
+    : store_(store), prefix_(std::move(prefix)), where_(prefix_.empty() ? std::string("the bake cache") : prefix_) {}
+
+BakeCache::BakeCache(const fs::path& dir)
+    : owned_(std::make_unique<blobstore::LocalBlobStore>(dir)), store_(*owned_), where_(dir.string()) {}
 
 BakeCache::~BakeCache() { abandon(); }
 
@@ -354,56 +357,58 @@ struct Header {
 };
 static_assert(sizeof(Header) == kBakeCacheHeaderBytes);
 
-// Reads and checks the header against the file size; "" when fine, else the reason.
-std::string checkHeader(std::ifstream& in, const std::string& name, std::uint64_t file_size, Header& h) {
-  if (file_size < sizeof(Header)) {
-    return name + ": truncated (" + std::to_string(file_size) + " of " + std::to_string(sizeof(Header)) +
-           " header bytes)";
+// Reads and checks the header against the blob's size; "" when fine, else the reason.
+std::string checkHeader(const blobstore::BlobReader& blob, const std::string& name, Header& h) {
+  const std::uint64_t size = blob.size();
+  if (size < sizeof(Header)) {
+    return name + ": truncated (" + std::to_string(size) + " of " + std::to_string(sizeof(Header)) + " header bytes)";
   }
-  in.read(reinterpret_cast<char*>(&h), sizeof h);
-  if (!in) return name + ": cannot read";
+  auto bytes = blob.read(0, sizeof(Header));
+  if (!bytes.isOk()) return name + ": cannot read";
+  std::memcpy(&h, bytes->data(), sizeof h);
   if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0) return name + ": not a bake cache entry";
   if (h.format != kBakeCacheFormat) {
     return name + ": format version " + std::to_string(h.format) + ", expected " + std::to_string(kBakeCacheFormat);
   }
-  if (h.payload != file_size - sizeof(Header)) {
-    return name + ": truncated (" + std::to_string(file_size - sizeof(Header)) + " of " + std::to_string(h.payload) +
+  if (h.payload != size - sizeof(Header)) {
+    return name + ": truncated (" + std::to_string(size - sizeof(Header)) + " of " + std::to_string(h.payload) +
            " payload bytes)";
   }
   return "";
+}
+
+// PATINA_FAILPOINT=bakeCache.midWrite: the process dies (SIGKILL) halfway through writing an
+// entry, for the crash test of the cache (tests/integration/publish_crash_test.cpp).
+void failpoint(const char* name) {
+  const char* armed = std::getenv("PATINA_FAILPOINT");
+  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
 }
 
 }  // namespace
 
 bool BakeCache::probe(std::string_view stage, std::string_view key, std::string* why) const {
   const std::string name = entryName(stage, key);
-  const fs::path file = dir_ / name;
-  std::error_code ec;
-  const std::uint64_t size = fs::file_size(file, ec);
-  if (ec) {
+  auto blob = store_.open(prefix_ + name);
+  if (!blob.isOk()) {
     if (why) *why = "absent";
     return false;
   }
-  std::ifstream in(file, std::ios::binary);
   Header h{};
-  const std::string reason = checkHeader(in, name, size, h);
+  const std::string reason = checkHeader(**blob, name, h);
   if (why) *why = reason;
   return reason.empty();
 }
 
 StatusOr<std::vector<std::uint8_t>> BakeCache::read(std::string_view stage, std::string_view key) const {
   const std::string name = entryName(stage, key);
-  const fs::path file = dir_ / name;
-  std::error_code ec;
-  const std::uint64_t size = fs::file_size(file, ec);
-  if (ec) return protocol::notFound("absent");
-  std::ifstream in(file, std::ios::binary);
+  auto blob = store_.open(prefix_ + name);
+  if (!blob.isOk()) return protocol::notFound("absent");
   Header h{};
-  const std::string reason = checkHeader(in, name, size, h);
+  const std::string reason = checkHeader(**blob, name, h);
   if (!reason.empty()) return bad(reason);
-  std::vector<std::uint8_t> payload(std::size_t(h.payload));
-  in.read(reinterpret_cast<char*>(payload.data()), std::streamsize(payload.size()));
-  if (!in || std::uint64_t(in.gcount()) != h.payload) return bad(name + ": truncated");
+  auto bytes = (*blob)->read(sizeof(Header), h.payload);
+  if (!bytes.isOk()) return bad(name + ": truncated");
+  std::vector<std::uint8_t> payload(bytes->begin(), bytes->end());
   Sha256 sha;
   sha.update(payload.data(), payload.size());
   if (sha.digest() != std::to_array(h.sha)) return bad(name + ": checksum mismatch");
@@ -411,12 +416,10 @@ StatusOr<std::vector<std::uint8_t>> BakeCache::read(std::string_view stage, std:
 }
 
 Status BakeCache::stage(std::string_view stage, std::string_view key, std::span<const std::uint8_t> payload) {
-  static std::atomic<unsigned> counter{0};
   const std::string name = entryName(stage, key);
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  if (ec) return protocol::ioError(dir_.string() + ": " + ec.message());
-  const fs::path temp = dir_ / (".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" + name);
+  auto failed = [&](const Status& st) { return protocol::Status(st.code(), where_ + ": " + st.message()); };
+  auto writer = store_.create(prefix_ + name);
+  if (!writer.isOk()) return failed(writer.status());
   Header h{};
   std::memcpy(h.magic, kMagic, sizeof kMagic);
   h.format = kBakeCacheFormat;
@@ -425,17 +428,13 @@ Status BakeCache::stage(std::string_view stage, std::string_view key, std::span<
   sha.update(payload.data(), payload.size());
   const auto digest = sha.digest();
   std::memcpy(h.sha, digest.data(), digest.size());
-  std::FILE* f = std::fopen(temp.c_str(), "wb");
-  if (!f) return protocol::ioError(temp.string() + ": " + std::strerror(errno));
-  bool ok = std::fwrite(&h, sizeof h, 1, f) == 1 &&
-            (payload.empty() || std::fwrite(payload.data(), payload.size(), 1, f) == 1);
-  const int write_errno = errno;
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    fs::remove(temp, ec);
-    return protocol::ioError(temp.string() + ": " + std::strerror(write_errno ? write_errno : EIO));
-  }
-  pending_.emplace_back(temp, dir_ / name);
+  Status written = (*writer)->write(&h, sizeof h);
+  const std::size_t half = payload.size() / 2;
+  if (written.isOk()) written = (*writer)->write(payload.data(), half);
+  failpoint("bakeCache.midWrite");
+  if (written.isOk()) written = (*writer)->write(payload.data() + half, payload.size() - half);
+  if (!written.isOk()) return failed(written);  // the writer aborts: nothing is left
+  pending_.emplace_back(name, std::move(writer).value());
   used_.insert(name);
   return Status::ok();
 }
@@ -443,29 +442,23 @@ Status BakeCache::stage(std::string_view stage, std::string_view key, std::span<
 void BakeCache::keep(std::string_view stage, std::string_view key) { used_.insert(entryName(stage, key)); }
 
 int BakeCache::commit() {
-  std::error_code ec;
-  for (const auto& [temp, final_path] : pending_) {
-    fs::rename(temp, final_path, ec);
-    if (ec) {
-      used_.erase(final_path.filename().string());
-      fs::remove(temp, ec);
-    }
+  for (auto& [name, writer] : pending_) {
+    if (!writer->commit().isOk()) used_.erase(name);
   }
   pending_.clear();
   int removed = 0;
-  for (const auto& entry : fs::directory_iterator(dir_, ec)) {
-    const std::string name = entry.path().filename().string();
-    const bool ours = name.ends_with(".bin") || name.starts_with(".tmp-");
-    if (!ours || used_.count(name)) continue;
-    std::error_code rm;
-    if (fs::remove(entry.path(), rm)) ++removed;
+  auto entries = store_.list(prefix_);
+  if (!entries.isOk()) return removed;
+  for (const blobstore::BlobInfo& entry : *entries) {
+    const std::string name = entry.key.substr(prefix_.size());
+    if (name.find('/') != std::string::npos || !name.ends_with(".bin") || used_.count(name)) continue;
+    if (store_.remove(entry.key).isOk()) ++removed;
   }
   return removed;
 }
 
 void BakeCache::abandon() {
-  std::error_code ec;
-  for (const auto& [temp, final_path] : pending_) fs::remove(temp, ec);
+  for (auto& [name, writer] : pending_) writer->abort();
   pending_.clear();
 }
 

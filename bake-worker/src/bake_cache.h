@@ -5,9 +5,12 @@
 //   * content hashes (SHA-256) of input files,
 //   * the (de)serialization of a whole PatchDag and of the per-node attributes and index
 //     members one attribute stage added,
-//   * entry files `<dir>/<stage>-<key>.bin`: a 56-byte header (magic "PATINACB", format
-//     version, payload size, SHA-256 of the payload) and the payload, written under a temporary
-//     name and renamed into place only when the whole bake succeeded (commit()).
+//   * entries, blobs `<prefix><stage>-<key>.bin` of a blob store (the worker's: prefix
+//     "cache/model<id>/", docs/blob_store.md; `patina-bake bake --cache DIR`: a LocalBlobStore at
+//     DIR, no prefix): a 56-byte header (magic "PATINACB", format version, payload size, SHA-256
+//     of the payload) and the payload, written by a BlobWriter that commits only when the whole
+//     bake succeeded (commit()), so a bake killed mid-write leaves no entry, only the store's
+//     temporary (swept).
 // A missing, truncated or corrupt entry is a miss with a reason, never an error; a failure to
 // write one never fails a bake. Payloads are little-endian (the layouts below); the format
 // version changes whenever a layout or a field of PatchNode / VertexAttribute does.
@@ -23,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hierarchy/hierarchy.h"
+#include "patina/blobstore/blob_store.h"
 #include "patina/protocol/status.h"
 
 namespace patina::bake {
@@ -61,15 +65,20 @@ protocol::Status decodeStageEntry(std::span<const std::uint8_t> payload, const P
                                   StageOutputs& outputs);
 protocol::Status decodeMetricsEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics);
 
-// One model's cache folder. Not thread-safe; one BakeCache per bake.
+// One model's cache: the entries under a key prefix of a blob store. Not thread-safe; one
+// BakeCache per bake.
 class BakeCache {
  public:
-  explicit BakeCache(std::filesystem::path dir);
+  // The entries `<prefix><stage>-<key>.bin` of `store` (prefix "" or ending in '/').
+  BakeCache(blobstore::BlobStore& store, std::string prefix);
+  // A plain folder: a LocalBlobStore at `dir`, no prefix.
+  explicit BakeCache(const std::filesystem::path& dir);
   ~BakeCache();  // abandon()s pending entries
   BakeCache(const BakeCache&) = delete;
   BakeCache& operator=(const BakeCache&) = delete;
 
-  const std::filesystem::path& dir() const { return dir_; }
+  // Where the entries are, for messages: the folder, or the store's key prefix.
+  const std::string& where() const { return where_; }
   // "<stage>-<key>.bin"
   static std::string entryName(std::string_view stage, std::string_view key);
 
@@ -80,22 +89,26 @@ class BakeCache {
   // "<name>: truncated (N of M bytes)", "<name>: not a bake cache entry", "<name>: format
   // version V, expected 1", "<name>: checksum mismatch".
   protocol::StatusOr<std::vector<std::uint8_t>> read(std::string_view stage, std::string_view key) const;
-  // Writes the entry under a temporary name in dir() (creating dir() when needed); it becomes
-  // visible at commit(). Errors: kIoError "<file>: <reason>" (the caller goes on without it).
+  // Writes the entry through a BlobWriter; it becomes visible at commit(). Errors: the store's
+  // status as "<where()>: <key>: <reason>" (the caller goes on without it).
   protocol::Status stage(std::string_view stage, std::string_view key, std::span<const std::uint8_t> payload);
   // Marks an existing entry as used by this bake (kept by commit()).
   void keep(std::string_view stage, std::string_view key);
-  // After a successful bake: renames the pending entries into place, then deletes every other
-  // entry (and stray temporary) in dir(), so the folder holds exactly this bake's set. Returns
-  // the number of files deleted; failures are ignored (the next bake retries).
+  // After a successful bake: commits the pending entries, then removes every other entry
+  // (`*.bin`) under the prefix, so it holds exactly this bake's set. Returns the number of
+  // entries removed; failures are ignored (the next bake retries). A writer killed mid-way
+  // leaves only the store's temporary, never an entry (BlobStore::sweepAbandonedWrites).
   int commit();
-  // After a failed bake: removes the pending temporaries; the folder is as it was.
+  // After a failed bake: aborts the pending writers; the cache is as it was.
   void abandon();
 
  private:
-  std::filesystem::path dir_;
-  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> pending_;  // temp -> final
-  std::set<std::string> used_;                                                    // entry names
+  std::unique_ptr<blobstore::BlobStore> owned_;  // the folder's store (the path constructor)
+  blobstore::BlobStore& store_;
+  std::string prefix_;
+  std::string where_;
+  std::vector<std::pair<std::string, std::unique_ptr<blobstore::BlobWriter>>> pending_;  // name, writer
+  std::set<std::string> used_;                                                           // entry names
 };
 
 }  // namespace patina::bake

@@ -46,6 +46,8 @@ int runWorkerCommand(const Args& args) {
       options.data_dir = v;
     } else if (a == "--catalog" && value(v)) {
       options.catalog_url = v;
+    } else if (a == "--scratch" && value(v)) {
+      options.scratch_dir = v;
     } else if (a == "--worker-id" && value(v)) {
       options.worker_id = v;
     } else if ((a == "--lease-ms" && value(v) && parseInt(v, options.lease_ms)) ||
@@ -66,7 +68,7 @@ int runWorkerCommand(const Args& args) {
     } else {
       std::cerr << "patina-bake: worker: bad argument '" << a << "'\n"
                 << "usage: patina-bake --data DIR [--catalog URL] [--worker-id ID] [--lease-ms N] [--heartbeat-ms N]"
-                   " [--poll-ms N] [--orphan-grace-ms N] [--blob-quota BYTES] [--exit-when-idle]"
+                   " [--poll-ms N] [--orphan-grace-ms N] [--blob-quota BYTES] [--scratch DIR] [--exit-when-idle]"
                    " [--exit-with-parent]\n";
       return kExitUsage;
     }

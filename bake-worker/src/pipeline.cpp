@@ -229,10 +229,14 @@ class StageCache {
   // No cache without inputs.cache_dir, or when a key cannot be computed (e.g. the mesh is
   // missing: ingest then reports the real problem).
   StageCache(const BakeInputs& inputs, const BakeSettings& settings, const std::vector<const StageSpec*>& plan) {
-    if (!inputs.cache_dir) return;
+    if (!inputs.cache_dir && inputs.cache_store == nullptr) return;
     auto computed = cacheKeys(inputs, settings, plan);
     if (!computed.isOk()) return;
-    cache_.emplace(*inputs.cache_dir);
+    if (inputs.cache_store != nullptr) {
+      cache_.emplace(*inputs.cache_store, inputs.cache_prefix);
+    } else {
+      cache_.emplace(*inputs.cache_dir);
+    }
     keys_ = std::move(computed).value();
     for (const auto& [name, key] : keys_) {
       std::string why;

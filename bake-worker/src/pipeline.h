@@ -32,6 +32,10 @@
 #include "patina/protocol/scene.h"
 #include "patina/protocol/status.h"
 
+namespace patina::blobstore {
+class BlobStore;
+}  // namespace patina::blobstore
+
 namespace patina::bake {
 
 struct BakeInputs {
@@ -48,6 +52,10 @@ struct BakeInputs {
   // successful bake. When set, runBake() loads every stage whose key is there instead of running
   // it, and after a successful bake leaves exactly this bake's entries in it. Absent: no cache.
   std::optional<std::filesystem::path> cache_dir;
+  // The same cache as the entries under `cache_prefix` of a blob store (the worker's:
+  // "cache/model<id>/" of its store, docs/blob_store.md); takes the place of cache_dir.
+  blobstore::BlobStore* cache_store = nullptr;
+  std::string cache_prefix;
   // Content hashes (lowercase hex SHA-256) the caller already knows (the catalog's upload
   // hashes), so the cache key does not re-hash the files. Empty / absent: runBake hashes them.
   std::optional<std::string> mesh_sha256, cameras_sha256;

@@ -95,6 +95,35 @@ Status fsyncFolder(const fs::path& dir, const std::string& key) {
   return Status::ok();
 }
 
+// Writes all of `size` bytes at the descriptor's offset; ENOSPC/EFBIG/EDQUOT are kResourceExhausted.
+Status writeAll(int fd, const void* data, std::size_t size, const std::string& key) {
+  const char* p = static_cast<const char*>(data);
+  std::size_t done = 0;
+  while (done < size) {
+    ssize_t n = ::write(fd, p + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == ENOSPC || errno == EFBIG || errno == EDQUOT)) {
+      return protocol::resourceExhausted(key + ": cannot write: " + std::strerror(errno));
+    }
+    if (n <= 0) return protocol::ioError(key + ": cannot write: " + (n < 0 ? std::strerror(errno) : "no progress"));
+    done += static_cast<std::size_t>(n);
+  }
+  return Status::ok();
+}
+
+std::string quotaFull(const std::string& key, std::uint64_t quota) {
+  return key + ": the blob store's quota of " + std::to_string(quota) + " bytes is full";
+}
+
+// Removes the empty folders from `dir` up to (never including) `stop`.
+void removeEmptyFolders(fs::path dir, const fs::path& stop) {
+  std::error_code ec;
+  for (; dir != stop && dir.string().size() > stop.string().size(); dir = dir.parent_path()) {
+    if (!fs::is_empty(dir, ec) || ec) break;
+    fs::remove(dir, ec);
+  }
+}
+
 class LocalReader final : public BlobReader {
  public:
   LocalReader(int fd, std::uint64_t size, std::string key) : fd_(fd), size_(size), key_(std::move(key)) {}
@@ -142,22 +171,9 @@ class LocalBlobStore::Writer final : public BlobWriter {
     if (quota_ != 0) {
       const std::uint64_t before = accounting_->used.fetch_add(size);
       reserved_ += size;
-      if (before + size > quota_) {
-        return protocol::resourceExhausted(key_ + ": the blob store's quota of " + std::to_string(quota_) +
-                                           " bytes is full");
-      }
+      if (before + size > quota_) return protocol::resourceExhausted(quotaFull(key_, quota_));
     }
-    const char* p = static_cast<const char*>(data);
-    std::size_t done = 0;
-    while (done < size) {
-      ssize_t n = ::write(fd_, p + done, size - done);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0 && (errno == ENOSPC || errno == EFBIG || errno == EDQUOT)) {
-        return protocol::resourceExhausted(key_ + ": cannot write: " + std::strerror(errno));
-      }
-      if (n <= 0) return protocol::ioError(key_ + ": cannot write: " + (n < 0 ? std::strerror(errno) : "no progress"));
-      done += static_cast<std::size_t>(n);
-    }
+    PATINA_RETURN_IF_ERROR(writeAll(fd_, data, size, key_));
     written_ += size;
     return Status::ok();
   }
@@ -283,13 +299,15 @@ StatusOr<BlobInfo> LocalBlobStore::stat(const std::string& key) {
   return BlobInfo{key, static_cast<std::uint64_t>(st.st_size), modifiedMs(st)};
 }
 
-StatusOr<std::vector<BlobInfo>> LocalBlobStore::list(const std::string& prefix) {
+StatusOr<std::vector<BlobInfo>> LocalBlobStore::list(const std::string& prefix) { return listUnder(root_, prefix); }
+
+StatusOr<std::vector<BlobInfo>> LocalBlobStore::listUnder(const fs::path& base, const std::string& prefix) {
   // Walk the deepest folder the prefix names whole, then filter by the full prefix.
   const std::size_t slash = prefix.rfind('/');
   const std::string folder = slash == std::string::npos ? std::string() : prefix.substr(0, slash);
   if (!folder.empty()) PATINA_RETURN_IF_ERROR(checkKey(folder));
   std::vector<BlobInfo> out;
-  const fs::path start = folder.empty() ? root_ : root_ / folder;
+  const fs::path start = folder.empty() ? base : base / folder;
   std::error_code ec;
   if (!fs::is_directory(start, ec)) return out;
   for (auto it = fs::recursive_directory_iterator(start, ec); !ec && it != fs::recursive_directory_iterator();
@@ -297,11 +315,11 @@ StatusOr<std::vector<BlobInfo>> LocalBlobStore::list(const std::string& prefix) 
     const std::string name = it->path().filename().string();
     if (name.starts_with(".")) {
       if (it->is_directory()) it.disable_recursion_pending();
-      continue;  // the store's temporaries and anything hidden
+      continue;  // the store's temporaries, its pending tree and anything hidden
     }
     std::error_code type_ec;
     if (!it->is_regular_file(type_ec)) continue;
-    const std::string key = it->path().lexically_relative(root_).generic_string();
+    const std::string key = it->path().lexically_relative(base).generic_string();
     if (!key.starts_with(prefix) || !checkKey(key).isOk()) continue;
     struct stat st {};
     if (::stat(it->path().c_str(), &st) != 0) continue;
@@ -324,18 +342,215 @@ Status LocalBlobStore::remove(const std::string& key) {
     accounting_->used.fetch_sub(std::min<std::uint64_t>(accounting_->used.load(), st.st_size));
   }
   // Empty folders left behind go too (never the root).
-  std::error_code ec;
-  for (fs::path dir = path.parent_path(); dir != root_ && dir.string().size() > root_.string().size();
-       dir = dir.parent_path()) {
-    if (!fs::is_empty(dir, ec) || ec) break;
-    fs::remove(dir, ec);
-  }
+  removeEmptyFolders(path.parent_path(), root_);
   return Status::ok();
 }
 
 std::optional<fs::path> LocalBlobStore::localPath(const std::string& key) const {
   if (!checkKey(key).isOk()) return std::nullopt;
   return root_ / key;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pending blobs: root/.pending/<key>
+
+namespace {
+
+constexpr const char* kPendingFolder = ".pending";
+
+Status noSuchPending(const std::string& key) { return protocol::notFound(key + ": no such pending blob"); }
+
+}  // namespace
+
+class LocalBlobStore::Appender final : public PendingWriter {
+ public:
+  Appender(std::shared_ptr<Accounting> accounting, std::uint64_t quota, std::string key, int fd, std::uint64_t size)
+      : accounting_(std::move(accounting)), quota_(quota), key_(std::move(key)), fd_(fd), size_(size) {}
+  ~Appender() override { ::close(fd_); }
+
+  Status write(const void* data, std::size_t size) override {
+    if (quota_ != 0) {
+      const std::uint64_t before = accounting_->used.fetch_add(size);
+      if (before + size > quota_) {
+        accounting_->used.fetch_sub(size);
+        return protocol::resourceExhausted(quotaFull(key_, quota_));
+      }
+    }
+    Status written = writeAll(fd_, data, size, key_);
+    if (!written.isOk()) {
+      // What did reach the file stays counted with it; the rest goes back.
+      struct stat st {};
+      const std::uint64_t now = ::fstat(fd_, &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : size_;
+      if (quota_ != 0) accounting_->used.fetch_sub(size - std::min<std::uint64_t>(size, now - size_));
+      size_ = now;
+      return written;
+    }
+    size_ += size;
+    return Status::ok();
+  }
+
+  Status sync() override {
+    if (::fdatasync(fd_) != 0) return protocol::ioError(key_ + ": cannot flush: " + std::strerror(errno));
+    return Status::ok();
+  }
+
+  std::uint64_t size() const override { return size_; }
+
+ private:
+  std::shared_ptr<Accounting> accounting_;
+  std::uint64_t quota_;
+  std::string key_;
+  int fd_;
+  std::uint64_t size_;
+};
+
+Status LocalBlobStore::createPending(const std::string& key) {
+  PATINA_RETURN_IF_ERROR(checkKey(key));
+  const fs::path path = root_ / kPendingFolder / key;
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);
+  if (ec) return protocol::ioError(key + ": cannot create its folder: " + ec.message());
+  struct stat old {};
+  const bool existed = ::stat(path.c_str(), &old) == 0 && S_ISREG(old.st_mode);
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return protocol::ioError(key + ": cannot create: " + std::strerror(errno));
+  ::close(fd);
+  if (existed && options_.quota_bytes != 0) {
+    accounting_->used.fetch_sub(std::min<std::uint64_t>(accounting_->used.load(), old.st_size));
+  }
+  return fsyncFolder(path.parent_path(), key);
+}
+
+StatusOr<std::unique_ptr<PendingWriter>> LocalBlobStore::appendPending(const std::string& key, std::uint64_t offset) {
+  PATINA_RETURN_IF_ERROR(checkKey(key));
+  const fs::path path = root_ / kPendingFolder / key;
+  int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) return noSuchPending(key);
+    return protocol::ioError(key + ": cannot open: " + std::strerror(errno));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int error = errno;
+    ::close(fd);
+    return protocol::ioError(key + ": cannot stat: " + std::strerror(error));
+  }
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  if (offset > size) {
+    ::close(fd);
+    return protocol::invalidArgument(key + ": offset " + std::to_string(offset) + " passes the end (" +
+                                     std::to_string(size) + " bytes)");
+  }
+  if (offset < size) {
+    if (::ftruncate(fd, static_cast<off_t>(offset)) != 0) {
+      const int error = errno;
+      ::close(fd);
+      return protocol::ioError(key + ": cannot truncate: " + std::strerror(error));
+    }
+    if (options_.quota_bytes != 0) accounting_->used.fetch_sub(std::min(accounting_->used.load(), size - offset));
+  }
+  if (::lseek(fd, static_cast<off_t>(offset), SEEK_SET) < 0) {
+    const int error = errno;
+    ::close(fd);
+    return protocol::ioError(key + ": cannot seek: " + std::strerror(error));
+  }
+  return std::unique_ptr<PendingWriter>(new Appender(accounting_, options_.quota_bytes, key, fd, offset));
+}
+
+StatusOr<std::unique_ptr<BlobReader>> LocalBlobStore::openPending(const std::string& key) {
+  PATINA_RETURN_IF_ERROR(checkKey(key));
+  const fs::path path = root_ / kPendingFolder / key;
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat st {};
+  if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const int error = errno;
+    if (fd >= 0) ::close(fd);
+    if (fd >= 0 || error == ENOENT || error == ENOTDIR) return noSuchPending(key);
+    return protocol::ioError(key + ": cannot open: " + std::strerror(error));
+  }
+  return std::unique_ptr<BlobReader>(new LocalReader(fd, static_cast<std::uint64_t>(st.st_size), key));
+}
+
+Status LocalBlobStore::commitPending(const std::string& pending_key, const std::string& key) {
+  PATINA_RETURN_IF_ERROR(checkKey(pending_key));
+  PATINA_RETURN_IF_ERROR(checkKey(key));
+  const fs::path pending = root_ / kPendingFolder / pending_key;
+  const fs::path final_path = root_ / key;
+  int fd = ::open(pending.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) return noSuchPending(pending_key);
+    return protocol::ioError(pending_key + ": cannot open: " + std::strerror(errno));
+  }
+  struct stat st {};
+  const bool synced = ::fstat(fd, &st) == 0 && ::fsync(fd) == 0;
+  const int sync_error = errno;
+  ::close(fd);
+  if (!synced) return protocol::ioError(pending_key + ": cannot fsync: " + std::strerror(sync_error));
+  std::error_code ec;
+  fs::create_directories(final_path.parent_path(), ec);
+  if (ec) return protocol::ioError(key + ": cannot create its folder: " + ec.message());
+  if (::link(pending.c_str(), final_path.c_str()) != 0) {
+    const int error = errno;
+    if (error != EEXIST) return protocol::ioError(key + ": cannot link into place: " + std::strerror(error));
+    // The same content is stored already: it stays, fresh again for the sweep's grace period.
+    if (::utimensat(AT_FDCWD, final_path.c_str(), nullptr, 0) != 0) {
+      return protocol::ioError(key + ": cannot touch: " + std::strerror(errno));
+    }
+    if (options_.quota_bytes != 0) {
+      accounting_->used.fetch_sub(std::min<std::uint64_t>(accounting_->used.load(), st.st_size));
+    }
+  }
+  PATINA_RETURN_IF_ERROR(fsyncFolder(final_path.parent_path(), key));
+  ::unlink(pending.c_str());
+  removeEmptyFolders(pending.parent_path(), root_ / kPendingFolder);
+  return Status::ok();
+}
+
+Status LocalBlobStore::removePending(const std::string& key) {
+  PATINA_RETURN_IF_ERROR(checkKey(key));
+  const fs::path path = root_ / kPendingFolder / key;
+  struct stat st {};
+  const bool existed = ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT && errno != ENOTDIR) {
+    return protocol::ioError(key + ": cannot remove: " + std::strerror(errno));
+  }
+  if (existed && options_.quota_bytes != 0) {
+    accounting_->used.fetch_sub(std::min<std::uint64_t>(accounting_->used.load(), st.st_size));
+  }
+  removeEmptyFolders(path.parent_path(), root_ / kPendingFolder);
+  return Status::ok();
+}
+
+StatusOr<std::vector<BlobInfo>> LocalBlobStore::listPending(const std::string& prefix) {
+  return listUnder(root_ / kPendingFolder, prefix);
+}
+
+StatusOr<int> LocalBlobStore::sweepAbandonedWrites(std::int64_t grace_ms) {
+  const auto now =
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count();
+  int removed = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(root_, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    std::error_code type_ec;
+    if (it->is_directory(type_ec)) {
+      if (name == kPendingFolder) it.disable_recursion_pending();
+      continue;
+    }
+    if (!name.starts_with(".") || name.find(".tmp-") == std::string::npos) continue;
+    struct stat st {};
+    if (::lstat(it->path().c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
+    if (grace_ms > 0 && now - modifiedMs(st) < grace_ms) continue;  // a live writer's, perhaps
+    if (::unlink(it->path().c_str()) != 0) continue;
+    if (options_.quota_bytes != 0) {
+      accounting_->used.fetch_sub(std::min<std::uint64_t>(accounting_->used.load(), st.st_size));
+    }
+    ++removed;
+  }
+  if (ec) return protocol::ioError(std::string("cannot walk the blob store for abandoned writes: ") + ec.message());
+  return removed;
 }
 
 }  // namespace patina::blobstore

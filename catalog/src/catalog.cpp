@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "catalog_util.h"
+#include "patina/blobstore/blob_store.h"
 #include "patina/catalog/catalog_errors.h"
 #include "patina/catalog/postgres_catalog.h"
 #include "patina/catalog/sqlite_catalog.h"
@@ -96,6 +97,11 @@ Catalog::Catalog() {
 void Catalog::setClock(std::function<std::int64_t()> now_ms) { now_ms_ = std::move(now_ms); }
 
 std::int64_t Catalog::nowMs() const { return now_ms_(); }
+
+StatusOr<int> JobQueue::sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms) {
+  blobstore::LocalBlobStore blobs(data_dir);
+  return sweepOrphanFiles(blobs, data_dir / "staging", grace_ms);
+}
 
 StatusOr<std::pair<std::string, Token>> Catalog::createToken(Role role, const std::string& label) {
   std::string secret = "pt_" + randomHex(24);

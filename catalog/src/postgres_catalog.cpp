@@ -967,7 +967,8 @@ StatusOr<Version> PostgresCatalog::publishVersion(std::int64_t job_id, const std
   return version;
 }
 
-StatusOr<int> PostgresCatalog::sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms) {
+StatusOr<int> PostgresCatalog::sweepOrphanFiles(blobstore::BlobStore& blobs, const std::filesystem::path& scratch_dir,
+                                                std::int64_t grace_ms) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
   std::int64_t now = nowMs();
@@ -986,7 +987,16 @@ StatusOr<int> PostgresCatalog::sweepOrphanFiles(const std::filesystem::path& dat
                                              Params().add(job_id).add(now)));
     return r.rows() > 0;
   };
-  PATINA_ASSIGN_OR_RETURN(int removed, sweepVersionFiles(data_dir, named, live, grace_ms));
+  auto upload_query = [&](const char* sql, const std::string& value) -> StatusOr<bool> {
+    PATINA_ASSIGN_OR_RETURN(Result r, s.exec("cannot read uploads", sql, Params().add(value)));
+    return r.rows() > 0;
+  };
+  OrphanQueries queries{
+      named, live, [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = $1", sha); },
+      [&](const std::string& id) {
+        return upload_query("SELECT 1 FROM uploads WHERE id = $1 AND state = 'partial'", id);
+      }};
+  PATINA_ASSIGN_OR_RETURN(int removed, sweepOrphans(blobs, scratch_dir, queries, grace_ms));
   PATINA_RETURN_IF_ERROR(s.commit());
   return removed;
 }

@@ -578,7 +578,8 @@ StatusOr<Version> SqliteCatalog::publishVersion(std::int64_t job_id, const std::
   return version;
 }
 
-StatusOr<int> SqliteCatalog::sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms) {
+StatusOr<int> SqliteCatalog::sweepOrphanFiles(blobstore::BlobStore& blobs, const std::filesystem::path& scratch_dir,
+                                              std::int64_t grace_ms) {
   std::lock_guard lock(mutex_);
   // Under the write lock: publishVersion places files while holding it, so no placed file is
   // ever seen here without its row.
@@ -599,7 +600,19 @@ StatusOr<int> SqliteCatalog::sweepOrphanFiles(const std::filesystem::path& data_
     if (s.failed()) return s.error("cannot read jobs");
     return found;
   };
-  PATINA_ASSIGN_OR_RETURN(int removed, sweepVersionFiles(data_dir, named, live, grace_ms));
+  auto upload_query = [&](const char* sql, const std::string& value) -> StatusOr<bool> {
+    Statement s(db_, sql);
+    s.bind(1, value);
+    bool found = s.step();
+    if (s.failed()) return s.error("cannot read uploads");
+    return found;
+  };
+  OrphanQueries queries{
+      named, live, [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = ?", sha); },
+      [&](const std::string& id) {
+        return upload_query("SELECT 1 FROM uploads WHERE id = ? AND state = 'partial'", id);
+      }};
+  PATINA_ASSIGN_OR_RETURN(int removed, sweepOrphans(blobs, scratch_dir, queries, grace_ms));
   PATINA_RETURN_IF_ERROR(tx.commit());
   return removed;
 }

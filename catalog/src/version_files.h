@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "patina/blobstore/blob_store.h"
 #include "patina/protocol/status.h"
 
 namespace patina::catalog {
@@ -32,13 +33,22 @@ protocol::Status placeVersionFile(const std::filesystem::path& data_dir, const s
 // Undoes placeVersionFile (the transaction that was to name the file did not commit).
 void unplaceVersionFile(const std::filesystem::path& data_dir, const std::string& relative,
                         const std::filesystem::path& staged_file);
-// Deletes every DATA/models/<model>/<file> for which `named("models/<model>/<file>")` is false
-// (and that is older than `grace_ms`), and
-// every DATA/staging/<entry> that is not "job<id>" with `live(id)` true. Returns how many were
-// removed; the first failing query's status otherwise.
-protocol::StatusOr<int> sweepVersionFiles(const std::filesystem::path& data_dir,
-                                          const std::function<protocol::StatusOr<bool>(const std::string&)>& named,
-                                          const std::function<protocol::StatusOr<bool>(std::int64_t)>& live,
-                                          std::int64_t grace_ms);
+// What the orphan sweep asks the catalog (each implementation answers with its own queries).
+struct OrphanQueries {
+  // A version row's path is "models/<model>/<entry>".
+  std::function<protocol::StatusOr<bool>(const std::string&)> version_named;
+  // Job `id` is running under a live lease.
+  std::function<protocol::StatusOr<bool>(std::int64_t)> job_live;
+  // An upload row has this sha256.
+  std::function<protocol::StatusOr<bool>(const std::string&)> upload_stored;
+  // A partial upload row has this id.
+  std::function<protocol::StatusOr<bool>(const std::string&)> upload_partial;
+};
+// The sweep of Catalog::sweepOrphanFiles through `blobs` (and the local scratch folder): removes
+// what the queries say no row owns, once older than `grace_ms`. Returns how many were removed
+// (a version's folder, a scratch folder, each blob elsewhere); the first failing query's
+// status otherwise.
+protocol::StatusOr<int> sweepOrphans(blobstore::BlobStore& blobs, const std::filesystem::path& scratch_dir,
+                                     const OrphanQueries& queries, std::int64_t grace_ms);
 
 }  // namespace patina::catalog

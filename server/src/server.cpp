@@ -84,12 +84,11 @@ Status Server::start() {
   const ServerOptions& options = ctx.options;
   if (options.data_dir.empty()) return protocol::invalidArgument("--data DIR is required");
   std::error_code ec;
-  for (const char* sub : {"uploads", "uploads/tmp", "uploads/partial", "models", "staging"}) {
-    fs::create_directories(options.data_dir / sub, ec);
-    if (ec) return protocol::ioError("cannot create " + (options.data_dir / sub).string() + ": " + ec.message());
-  }
-  // PUT uploads cut off by a previous crash.
-  for (const auto& e : fs::directory_iterator(options.data_dir / "uploads" / "tmp", ec)) fs::remove(e.path(), ec);
+  fs::create_directories(options.data_dir, ec);
+  if (ec) return protocol::ioError("cannot create " + options.data_dir.string() + ": " + ec.message());
+  // Uploads cut off by a crash are pending blobs that a sweep removes (docs/blob_store.md), not
+  // files this server may delete at start: another server sharing the store may be writing them.
+  ctx.blobs = std::make_unique<blobstore::LocalBlobStore>(options.data_dir);
   PATINA_ASSIGN_OR_RETURN(
       ctx.catalog, catalog::openCatalog(options.catalog_url.empty() ? catalog::defaultCatalogUrl(options.data_dir)
                                                                     : options.catalog_url));
@@ -97,7 +96,6 @@ Status Server::start() {
     auto seeded = ctx.catalog->ensureToken(admin, catalog::Role::kAdmin, "PATINA_ADMIN_TOKEN");
     if (!seeded.isOk()) return seeded.status();
   }
-  ctx.blobs = std::make_unique<blobstore::LocalBlobStore>(options.data_dir);
   ctx.versions = std::make_unique<VersionCache>(512u << 20);
   // Bodies here are mostly the version cache's own chunk buffers (shared, not copied).
   ctx.responses = std::make_unique<ImmutableResponseCache>(512u << 20);

@@ -1,4 +1,4 @@
-// What every session and route shares: options, the catalog, the cache of open published
+// What every session and route shares: options, the catalog, the blob store, the cache of open published
 // versions, the cache of immutable answers, the job watcher that feeds WebSocket subscribers,
 // the route table, and connection bookkeeping. A plain aggregate: its parts are set up by
 // Server::start (server.cpp).
@@ -25,7 +25,7 @@ namespace patina::server {
 struct ServerContext {
   ServerOptions options;
   std::unique_ptr<catalog::Catalog> catalog;
-  // Files the server writes itself (hot-spot images, images/<model>/<name>), under DATA.
+  // Every file the server writes (uploads, hot-spot images images/<model>/<name>), under DATA.
   std::unique_ptr<blobstore::BlobStore> blobs;
   std::unique_ptr<VersionCache> versions;
   std::unique_ptr<ImmutableResponseCache> responses;

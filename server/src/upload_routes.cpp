@@ -1,12 +1,6 @@
 // Uploads: whole-file PUTs of a model's mesh, photos and cameras (hashed while streamed), the
 // tus 1.0 uploads (core + creation + termination) and POST /api/models/{id}/attach of a tus
 // upload to a model.
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
-
 #include <boost/beast/core/detail/base64.hpp>
 #include <nlohmann/json.hpp>
 
@@ -81,59 +75,42 @@ class PutUploadSink : public BodySink {
   std::string name_;
 };
 
-// A tus PATCH: appends at the stored offset; the catalog offset follows the bytes on disk
-// (every 4 MiB, fsynced, and at the end or on abort), so a killed server resumes from there.
+// A tus PATCH: appends to the upload's pending blob at the stored offset; the catalog offset
+// follows the bytes stored (every 4 MiB, synced, and at the end or on abort), so a killed server
+// resumes from there, on any server sharing the blob store.
 class TusPatchSink : public BodySink {
  public:
-  TusPatchSink(ServerContext& server, catalog::Upload upload, int fd)
-      : server_(server), upload_(std::move(upload)), fd_(fd), offset_(upload_.offset), recorded_(upload_.offset) {}
+  TusPatchSink(ServerContext& server, catalog::Upload upload, std::unique_ptr<blobstore::PendingWriter> writer)
+      : server_(server), upload_(std::move(upload)), writer_(std::move(writer)), offset_(upload_.offset),
+        recorded_(upload_.offset) {}
   ~TusPatchSink() override {
-    if (fd_ >= 0) abort();
+    if (writer_) abort();
   }
 
   Status write(const char* data, std::size_t size) override {
     if (static_cast<std::int64_t>(offset_ + size) > upload_.length) {
       return protocol::invalidArgument("PATCH goes past Upload-Length " + std::to_string(upload_.length));
     }
-    std::size_t done = 0;
-    while (done < size) {
-      ssize_t n = ::pwrite(fd_, data + done, size - done, static_cast<off_t>(offset_ + done));
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        return protocol::ioError(std::string("cannot write upload: ") + std::strerror(errno));
-      }
-      done += static_cast<std::size_t>(n);
-    }
+    PATINA_RETURN_IF_ERROR(writer_->write(data, size));
     offset_ += size;
     if (offset_ - recorded_ >= (4u << 20)) return record();
     return Status::ok();
   }
 
   void abort() override {
-    if (fd_ < 0) return;
+    if (!writer_) return;
     (void)record();
-    ::close(fd_);
-    fd_ = -1;
+    writer_.reset();
   }
 
   Response finish(RequestContext& ctx) override {
     Status st = record();
-    ::close(fd_);
-    fd_ = -1;
+    writer_.reset();
     if (!st.isOk()) return jsonError(st);
     Response res{http::status::no_content, 11};
     if (static_cast<std::int64_t>(offset_) == upload_.length) {
-      fs::path partial = partialUploadPath(server_.options.data_dir, upload_.id);
-      auto sha = sha256OfFile(partial);
+      auto sha = completePartialUpload(*server_.blobs, upload_.id);
       if (!sha.isOk()) return jsonError(sha.status());
-      fs::path final_path = server_.options.data_dir / "uploads" / *sha;
-      std::error_code ec;
-      if (fs::exists(final_path, ec)) {
-        fs::remove(partial, ec);
-      } else {
-        fs::rename(partial, final_path, ec);
-        if (ec) return jsonError(protocol::ioError("cannot store upload: " + ec.message()));
-      }
       Status done = server_.catalog->completeUpload(upload_.id, *sha);
       if (!done.isOk()) return jsonError(done);
     }
@@ -146,7 +123,7 @@ class TusPatchSink : public BodySink {
  private:
   Status record() {
     if (offset_ == recorded_) return Status::ok();
-    if (::fdatasync(fd_) != 0) return protocol::ioError(std::string("cannot flush upload: ") + std::strerror(errno));
+    PATINA_RETURN_IF_ERROR(writer_->sync());
     Status st = server_.catalog->advanceUpload(upload_.id, static_cast<std::int64_t>(recorded_),
                                                static_cast<std::int64_t>(offset_));
     if (st.isOk()) recorded_ = offset_;
@@ -155,7 +132,7 @@ class TusPatchSink : public BodySink {
 
   ServerContext& server_;
   catalog::Upload upload_;
-  int fd_;
+  std::unique_ptr<blobstore::PendingWriter> writer_;
   std::uint64_t offset_;
   std::uint64_t recorded_;
 };
@@ -246,8 +223,7 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
           "upload exceeds the limit of " + std::to_string(ctx.server.options.limits.upload_bytes) + " bytes");
     }
   }
-  PATINA_TRY_HTTP(auto upload,
-                  StreamingUpload::create(ctx.server.options.data_dir, ctx.server.options.limits.upload_bytes));
+  PATINA_TRY_HTTP(auto upload, StreamingUpload::create(*ctx.server.blobs, ctx.server.options.limits.upload_bytes));
   return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name));
 }
 
@@ -298,12 +274,8 @@ Response tusCreate(RequestContext& ctx) {
     metadata.values[key] = value;
   }
   PATINA_TRY_HTTP(auto upload, ctx.server.catalog->createUpload(*length, metadata.fileName(), metadata.toJsonText()));
-  fs::path partial = partialUploadPath(ctx.server.options.data_dir, upload.id);
-  std::error_code ec;
-  fs::create_directories(partial.parent_path(), ec);
-  int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) return jsonError(protocol::ioError("cannot create upload file"));
-  ::close(fd);
+  Status stored = createPartialUpload(*ctx.server.blobs, upload.id);
+  if (!stored.isOk()) return jsonError(stored);
   Response res{http::status::created, 11};
   res.set(http::field::location, "/api/uploads/" + upload.id);
   res.set("Tus-Resumable", "1.0.0");
@@ -349,15 +321,10 @@ std::variant<Response, std::unique_ptr<BodySink>> tusPatch(RequestContext& ctx) 
     res.set("Upload-Offset", std::to_string(upload.offset));
     return tusHeaders(std::move(res));
   }
-  fs::path partial = partialUploadPath(ctx.server.options.data_dir, upload.id);
-  int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) return jsonError(protocol::ioError("cannot open upload file"));
   // Bytes past the recorded offset (written before a crash, never recorded) are discarded.
-  if (::ftruncate(fd, static_cast<off_t>(upload.offset)) != 0) {
-    ::close(fd);
-    return jsonError(protocol::ioError("cannot truncate upload file"));
-  }
-  return std::unique_ptr<BodySink>(new TusPatchSink(ctx.server, upload, fd));
+  PATINA_TRY_HTTP(auto writer,
+                  resumePartialUpload(*ctx.server.blobs, upload.id, static_cast<std::uint64_t>(upload.offset)));
+  return std::unique_ptr<BodySink>(new TusPatchSink(ctx.server, upload, std::move(writer)));
 }
 
 Response tusDelete(RequestContext& ctx) {
@@ -369,8 +336,7 @@ Response tusDelete(RequestContext& ctx) {
   }
   Status st = ctx.server.catalog->deleteUpload(upload.id);
   if (!st.isOk()) return jsonError(st);
-  std::error_code ec;
-  fs::remove(partialUploadPath(ctx.server.options.data_dir, upload.id), ec);
+  (void)removePartialUpload(*ctx.server.blobs, upload.id);
   Response res{http::status::no_content, 11};
   res.set("Tus-Resumable", "1.0.0");
   return res;

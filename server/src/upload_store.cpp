@@ -1,17 +1,12 @@
 #include "upload_store.h"
 
-#include <fcntl.h>
 #include <openssl/evp.h>
 #include <openssl/rand.h>
-#include <unistd.h>
 
-#include <cerrno>
-#include <cstring>
-#include <vector>
+#include <algorithm>
 
 namespace patina::server {
 
-namespace fs = std::filesystem;
 using protocol::Status;
 using protocol::StatusOr;
 
@@ -40,99 +35,103 @@ std::string Sha256::hexDigest() {
   return out;
 }
 
-StatusOr<std::string> sha256OfFile(const fs::path& file) {
-  int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return protocol::ioError(file.string() + ": cannot open: " + std::strerror(errno));
+std::string uploadKey(const std::string& sha256) { return "uploads/" + sha256; }
+
+std::string partialUploadKey(const std::string& name) { return "uploads/partial/" + name; }
+
+StatusOr<std::string> sha256OfBlob(const blobstore::BlobReader& blob) {
+  constexpr std::uint64_t kBlock = 1u << 20;
   Sha256 hash;
-  std::vector<char> buffer(1 << 16);
-  for (;;) {
-    ssize_t n = ::read(fd, buffer.data(), buffer.size());
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      return protocol::ioError(file.string() + ": read failed: " + std::strerror(errno));
-    }
-    if (n == 0) break;
-    hash.update(buffer.data(), static_cast<std::size_t>(n));
+  for (std::uint64_t at = 0; at < blob.size(); at += kBlock) {
+    PATINA_ASSIGN_OR_RETURN(std::string bytes, blob.read(at, std::min(kBlock, blob.size() - at)));
+    hash.update(bytes.data(), bytes.size());
   }
-  ::close(fd);
   return hash.hexDigest();
 }
 
-fs::path partialUploadPath(const fs::path& data_dir, const std::string& id) {
-  return data_dir / "uploads" / "partial" / id;
-}
+StreamingUpload::StreamingUpload(blobstore::BlobStore& blobs, std::string pending_key, std::uint64_t limit)
+    : blobs_(blobs), pending_key_(std::move(pending_key)), limit_(limit) {}
 
-StatusOr<std::unique_ptr<StreamingUpload>> StreamingUpload::create(const fs::path& data_dir, std::uint64_t limit) {
-  std::unique_ptr<StreamingUpload> up(new StreamingUpload());
-  up->data_dir_ = data_dir;
-  up->limit_ = limit;
-  std::error_code ec;
-  fs::create_directories(data_dir / "uploads" / "tmp", ec);
+StatusOr<std::unique_ptr<StreamingUpload>> StreamingUpload::create(blobstore::BlobStore& blobs, std::uint64_t limit) {
   unsigned char r[12];
   RAND_bytes(r, sizeof r);
-  std::string name;
+  std::string name = "put-";
   static const char kHex[] = "0123456789abcdef";
   for (unsigned char c : r) {
-    name += kHex[c >> 4];
-    name += kHex[c & 15];
+    name.push_back(kHex[c >> 4]);
+    name.push_back(kHex[c & 15]);
   }
-  up->temp_ = data_dir / "uploads" / "tmp" / (name + ".part");
-  up->fd_ = ::open(up->temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (up->fd_ < 0) return protocol::ioError("cannot create " + up->temp_.string() + ": " + std::strerror(errno));
+  std::unique_ptr<StreamingUpload> up(new StreamingUpload(blobs, partialUploadKey(name), limit));
+  PATINA_RETURN_IF_ERROR(blobs.createPending(up->pending_key_));
+  auto writer = blobs.appendPending(up->pending_key_, 0);
+  if (!writer.isOk()) {
+    (void)blobs.removePending(up->pending_key_);
+    up->done_ = true;
+    return writer.status();
+  }
+  up->writer_ = std::move(writer).value();
   return up;
 }
 
-StreamingUpload::~StreamingUpload() {
-  if (!committed_) abort();
-}
+StreamingUpload::~StreamingUpload() { abort(); }
 
 Status StreamingUpload::write(const char* data, std::size_t size) {
-  if (fd_ < 0) return protocol::ioError("upload already closed");
+  if (done_) return protocol::ioError("upload already closed");
   if (size_ + size > limit_) {
     return protocol::resourceExhausted("upload exceeds the limit of " + std::to_string(limit_) + " bytes");
   }
   hash_.update(data, size);
-  std::size_t done = 0;
-  while (done < size) {
-    ssize_t n = ::write(fd_, data + done, size - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return protocol::ioError("cannot write " + temp_.string() + ": " + std::strerror(errno));
-    }
-    done += static_cast<std::size_t>(n);
-  }
+  PATINA_RETURN_IF_ERROR(writer_->write(data, size));
   size_ += size;
   return Status::ok();
 }
 
 Status StreamingUpload::commit() {
-  if (fd_ < 0) return protocol::ioError("upload already closed");
-  if (::fsync(fd_) != 0 || ::close(fd_) != 0) {
-    fd_ = -1;
-    return protocol::ioError("cannot flush " + temp_.string() + ": " + std::strerror(errno));
-  }
-  fd_ = -1;
+  if (done_) return protocol::ioError("upload already closed");
+  writer_.reset();
   sha256_ = hash_.hexDigest();
-  fs::path final_path = data_dir_ / "uploads" / sha256_;
-  std::error_code ec;
-  if (fs::exists(final_path, ec)) {
-    fs::remove(temp_, ec);  // same bytes already stored
-  } else {
-    fs::rename(temp_, final_path, ec);
-    if (ec) return protocol::ioError("cannot store upload " + final_path.string() + ": " + ec.message());
+  Status committed = blobs_.commitPending(pending_key_, uploadKey(sha256_));
+  if (!committed.isOk()) {
+    abort();
+    return committed;
   }
-  committed_ = true;
+  done_ = true;
   return Status::ok();
 }
 
 void StreamingUpload::abort() {
-  if (fd_ >= 0) {
-    ::close(fd_);
-    fd_ = -1;
+  if (done_) return;
+  done_ = true;
+  writer_.reset();
+  (void)blobs_.removePending(pending_key_);
+}
+
+Status createPartialUpload(blobstore::BlobStore& blobs, const std::string& id) {
+  return blobs.createPending(partialUploadKey(id));
+}
+
+StatusOr<std::unique_ptr<blobstore::PendingWriter>> resumePartialUpload(blobstore::BlobStore& blobs,
+                                                                        const std::string& id, std::uint64_t offset) {
+  auto writer = blobs.appendPending(partialUploadKey(id), offset);
+  if (writer.status().code() == protocol::StatusCode::kNotFound && offset == 0) {
+    PATINA_RETURN_IF_ERROR(blobs.createPending(partialUploadKey(id)));
+    return blobs.appendPending(partialUploadKey(id), 0);
   }
-  std::error_code ec;
-  if (!committed_) fs::remove(temp_, ec);
+  return writer;
+}
+
+StatusOr<std::string> completePartialUpload(blobstore::BlobStore& blobs, const std::string& id) {
+  std::string sha;
+  {
+    PATINA_ASSIGN_OR_RETURN(std::unique_ptr<blobstore::BlobReader> bytes, blobs.openPending(partialUploadKey(id)));
+    PATINA_ASSIGN_OR_RETURN(sha, sha256OfBlob(*bytes));
+  }
+  PATINA_RETURN_IF_ERROR(blobs.commitPending(partialUploadKey(id), uploadKey(sha)));
+  return sha;
+}
+
+Status removePartialUpload(blobstore::BlobStore& blobs, const std::string& id) {
+  return blobs.removePending(partialUploadKey(id));
 }
 
 }  // namespace patina::server

@@ -228,8 +228,8 @@ class MultinodeTest : public ::testing::TestWithParam<std::string> {
       EXPECT_TRUE(published.count(file) || published.count(file.parent_path())) << "orphan file " << f;
     }
     EXPECT_EQ(filesUnder(data_ / "staging").size(), 0u) << "files left in staging/";
-    EXPECT_EQ(filesUnder(data_ / "uploads" / "tmp").size(), 0u) << "files left in uploads/tmp/";
-    EXPECT_EQ(filesUnder(data_ / "uploads" / "partial").size(), 0u) << "unfinished tus files left";
+    // Uploads being received are the blob store's pending blobs (DATA/.pending/uploads/partial/).
+    EXPECT_EQ(filesUnder(data_ / ".pending").size(), 0u) << "unfinished uploads left";
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(data_ / "uploads", ec)) {
       if (!e.is_regular_file()) continue;

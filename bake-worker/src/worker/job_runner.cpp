@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -168,20 +169,42 @@ struct PreparedJob {
   fs::path staging;
 };
 
-// DATA/uploads/<sha256>, when it is there.
-std::optional<fs::path> uploadedFile(const WorkerOptions& options, const std::string& sha256) {
-  fs::path file = fs::absolute(options.data_dir / "uploads" / sha256);
-  std::error_code ec;
-  if (!fs::is_regular_file(file, ec)) return std::nullopt;
-  return file;
+// The local scratch folder of this worker's bakes (docs/blob_store.md "Staging").
+fs::path scratchRoot(const WorkerOptions& options) {
+  return options.scratch_dir.empty() ? options.data_dir / "staging" : options.scratch_dir;
 }
 
-// DATA/staging/job<id>: where a job's links and its model file are, until it publishes.
+// <scratch>/job<id>: where a job's inputs and its model folder are, until it publishes.
 fs::path stagingDir(const catalog::Job& job, const WorkerOptions& options) {
-  return options.data_dir / "staging" / ("job" + std::to_string(job.id));
+  return scratchRoot(options) / ("job" + std::to_string(job.id));
 }
 
-StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& options) {
+// The upload uploads/<sha256> as the file `link` in the scratch folder: a symbolic link to the
+// blob when the store is local files, else its bytes copied. false when there is no such upload.
+StatusOr<bool> stageUpload(blobstore::BlobStore& blobs, const std::string& sha256, const fs::path& link) {
+  const std::string key = "uploads/" + sha256;
+  if (!blobstore::checkKey(key).isOk()) return false;
+  std::error_code ec;
+  if (auto local = blobs.localPath(key)) {
+    if (!fs::is_regular_file(*local, ec)) return false;
+    fs::create_symlink(fs::absolute(*local), link, ec);
+    if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
+    return true;
+  }
+  auto blob = blobs.open(key);
+  if (blob.status().code() == protocol::StatusCode::kNotFound) return false;
+  if (!blob.isOk()) return blob.status();
+  std::ofstream out(link, std::ios::binary);
+  constexpr std::uint64_t kBlock = 1u << 20;
+  for (std::uint64_t at = 0; out && at < (*blob)->size(); at += kBlock) {
+    PATINA_ASSIGN_OR_RETURN(std::string bytes, (*blob)->read(at, std::min(kBlock, (*blob)->size() - at)));
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  if (!out.flush()) return protocol::ioError("cannot write " + link.string());
+  return true;
+}
+
+StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& options, blobstore::BlobStore& blobs) {
   const std::string what = "job " + std::to_string(job.id) + ": ";
   auto parsed = protocol::JobInputs::parse(job.inputs_json);
   if (!parsed.isOk()) return protocol::Status(parsed.status().code(), what + parsed.status().message());
@@ -189,8 +212,6 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   if (!inputs.mesh) return protocol::invalidArgument(what + "no mesh upload");
   const std::string& sha = inputs.mesh->sha256;
   std::error_code ec;
-  auto upload = uploadedFile(options, sha);
-  if (!upload) return protocol::notFound(what + "upload " + sha + " is missing");
   PreparedJob prepared;
   if (inputs.scene) {
     prepared.inputs.scene = *inputs.scene;
@@ -206,38 +227,35 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   if (ec) return protocol::ioError("cannot create " + prepared.staging.string() + ": " + ec.message());
   // The pipeline names the mesh in its messages: give it the client's file name.
   fs::path link = prepared.staging / safeFileName(inputs.mesh->filename.value_or("mesh"));
-  fs::create_symlink(*upload, link, ec);
-  if (ec) return protocol::ioError("cannot link " + link.string() + ": " + ec.message());
+  PATINA_ASSIGN_OR_RETURN(bool mesh_found, stageUpload(blobs, sha, link));
+  if (!mesh_found) return protocol::notFound(what + "upload " + sha + " is missing");
   prepared.inputs.mesh = link;
   prepared.inputs.mesh_sha256 = sha;
   // A patina-model/2 folder (index.json + chunks.pack): what a static server can serve. '~' is
   // never in a safeFileName(), so no uploaded name collides with it.
   prepared.inputs.out = prepared.staging / "~model";
   // The model's bake cache (pipeline.h): a re-bake reruns only the stages whose inputs changed.
-  prepared.inputs.cache_dir = fs::absolute(options.data_dir / "cache" / ("model" + std::to_string(job.model_id)));
+  prepared.inputs.cache_store = &blobs;
+  prepared.inputs.cache_prefix = "cache/model" + std::to_string(job.model_id) + "/";
   // Photos and the camera registration, when the model has them, by their uploaded names.
   if (!inputs.photos.empty()) {
     fs::path photos = prepared.staging / "photos";
     fs::create_directories(photos, ec);
     for (const auto& [name, photo_sha] : inputs.photos) {
-      auto file = uploadedFile(options, photo_sha);
-      if (!file) {
+      PATINA_ASSIGN_OR_RETURN(bool found, stageUpload(blobs, photo_sha, photos / safeFileName(name)));
+      if (!found) {
         std::string message = what;
         message.append("photo ").append(name).append(" is missing");
         return protocol::notFound(message);
       }
-      fs::create_symlink(*file, photos / safeFileName(name), ec);
-      if (ec) return protocol::ioError("cannot link photo " + name + ": " + ec.message());
       prepared.inputs.photo_sha256[safeFileName(name)] = photo_sha;
     }
     prepared.inputs.photos_dir = photos;
   }
   if (inputs.cameras) {
-    auto file = uploadedFile(options, inputs.cameras->sha256);
-    if (!file) return protocol::notFound(what + "cameras upload is missing");
     fs::path cameras = prepared.staging / safeFileName(inputs.cameras->filename.value_or("cameras"));
-    fs::create_symlink(*file, cameras, ec);
-    if (ec) return protocol::ioError("cannot link cameras: " + ec.message());
+    PATINA_ASSIGN_OR_RETURN(bool found, stageUpload(blobs, inputs.cameras->sha256, cameras));
+    if (!found) return protocol::notFound(what + "cameras upload is missing");
     prepared.inputs.cameras = cameras;
     prepared.inputs.cameras_sha256 = inputs.cameras->sha256;
   }
@@ -266,8 +284,10 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   PATINA_ASSIGN_OR_RETURN(std::optional<catalog::Job> claimed, catalog.claimJob(options.worker_id, options.lease_ms));
   if (!claimed) return false;
   const catalog::Job job = *claimed;
-  // Leftovers of dead workers (their staging folders, files no version names).
-  auto swept = catalog.sweepOrphanFiles(options.data_dir, options.orphan_grace_ms);
+  // Every file the job reads or keeps goes through the blob store; only its scratch is local.
+  blobstore::LocalBlobStore blobs(options.data_dir, {.quota_bytes = options.blob_quota_bytes});
+  // Leftovers of dead workers and servers (their scratch, blobs no row names).
+  auto swept = catalog.sweepOrphanFiles(blobs, scratchRoot(options), options.orphan_grace_ms);
   if (!swept.isOk()) std::cerr << "patina-bake: sweep: " << swept.status().message() << "\n";
   // A technical print (worker/print_job_runner.h) rather than a bake.
   if (protocol::PrintJobInputs::isPrintJob(job.inputs_json)) {
@@ -275,7 +295,7 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
     return true;
   }
 
-  auto prepared = prepareJob(job, options);
+  auto prepared = prepareJob(job, options, blobs);
   if (!prepared.isOk()) {
     // A photo or the cameras may be found missing after the mesh was linked in.
     std::error_code ec;
@@ -329,7 +349,6 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   Status outcome = Status::ok();
   std::error_code ec;
   if (result.isOk() && !lost && !stop) {
-    blobstore::LocalBlobStore blobs(options.data_dir, {.quota_bytes = options.blob_quota_bytes});
     auto published =
         publishThroughBlobStore(catalog, blobs, options, job, prepared->inputs.out, reportsJson(result.value()));
     if (!published.isOk() && published.status().code() == protocol::StatusCode::kFailedPrecondition) {

@@ -1,12 +1,13 @@
 // The worker loop behind `patina-bake --data DIR` (DESIGN.md "The walk of one scan", step 2):
 // claim a job from the catalog with a lease, keep the lease alive with heartbeats that also
-// carry stage progress, run the bake pipeline on the job's inputs into DATA/staging/job<id>/
-// with the model's bake cache in DATA/cache/model<model id>/ (so a re-bake reruns only the
+// carry stage progress, run the bake pipeline on the job's inputs in the worker's local scratch
+// folder <scratch>/job<id>/ (DATA/staging by default; docs/blob_store.md "Staging") with the
+// model's bake cache under the blob store's cache/model<model id>/ (so a re-bake reruns only the
 // stages whose inputs changed; the catalog's upload hashes are passed as the content hashes),
 // and publish the result as the model's next version: its files through the blob store under
 // their final keys, then one catalog transaction that names them (docs/blob_store.md). A worker that
 // dies (SIGKILL) simply stops heart-beating: its lease expires and another worker retries the
-// job from scratch; its staging folder is swept. This file is the one place where a bake's
+// job from scratch; its scratch folder is swept. This file is the one place where a bake's
 // failure (a Status or an exception) becomes a job state and message in SQLite.
 #pragma once
 
@@ -34,6 +35,9 @@ struct WorkerOptions {
   // Unnamed files under DATA/models/ younger than this are another worker's publish in flight.
   std::int64_t orphan_grace_ms = 10 * 60 * 1000;
   std::uint64_t blob_quota_bytes = 0;  // LocalBlobStore quota over DATA (0: none; tests, small disks)
+  // The bakes' local scratch (job<id>/ folders: links to the inputs, the staged version); empty:
+  // DATA/staging. Never shared state: only this machine's workers use and sweep it.
+  std::filesystem::path scratch_dir;
 };
 
 // The pipeline as the worker sees it (runBake/planStages in production).

@@ -1,9 +1,11 @@
 // LocalBlobStore on a real temporary directory (blobstore/include/patina/blobstore/blob_store.h).
 #include "patina/blobstore/blob_store.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -201,6 +203,97 @@ TEST_F(BlobStoreTest, aWriterKilledMidBlobLeavesNoVisibleBlob) {
   EXPECT_TRUE(store.list("uploads/").value().empty());
   ASSERT_EQ(files().size(), 1u);
   EXPECT_TRUE(files()[0].starts_with("uploads/.partial.tmp-")) << files()[0];
+}
+
+// A pending blob (a tus upload): appended to by several writers one after another (another
+// process, another server sharing the root), never listed or opened as a blob, truncated back to
+// the acknowledged offset on resume, and committed under the key chosen at the end.
+TEST_F(BlobStoreTest, aPendingBlobIsAppendedAcrossWritersAndCommittedUnderAKeyChosenAtTheEnd) {
+  LocalBlobStore store(root_);
+  ASSERT_TRUE(store.createPending("uploads/partial/u1").isOk());
+  {
+    auto writer = store.appendPending("uploads/partial/u1", 0).value();
+    ASSERT_TRUE(writer->write("hello ", 6).isOk());
+    ASSERT_TRUE(writer->write("wor", 3).isOk());
+    ASSERT_TRUE(writer->sync().isOk());
+    EXPECT_EQ(writer->size(), 9u);
+  }
+  EXPECT_TRUE(store.list("").value().empty()) << "a pending blob is not a blob";
+  EXPECT_EQ(store.open("uploads/partial/u1").status().code(), protocol::StatusCode::kNotFound);
+  ASSERT_EQ(store.listPending("uploads/").value().size(), 1u);
+  EXPECT_EQ(store.listPending("uploads/").value()[0].key, "uploads/partial/u1");
+  EXPECT_EQ(store.listPending("uploads/").value()[0].size, 9u);
+  // Resumed by another store on the same root at the acknowledged offset 6: "wor" is dropped.
+  LocalBlobStore other(root_);
+  {
+    auto writer = other.appendPending("uploads/partial/u1", 6).value();
+    EXPECT_EQ(writer->size(), 6u);
+    ASSERT_TRUE(writer->write("world", 5).isOk());
+  }
+  EXPECT_EQ(other.appendPending("uploads/partial/u1", 12).status().message(),
+            "uploads/partial/u1: offset 12 passes the end (11 bytes)");
+  EXPECT_EQ(other.appendPending("uploads/partial/nope", 0).status().message(),
+            "uploads/partial/nope: no such pending blob");
+  auto reader = other.openPending("uploads/partial/u1").value();
+  EXPECT_EQ(reader->read(0, reader->size()).value(), "hello world");
+  ASSERT_TRUE(other.commitPending("uploads/partial/u1", "uploads/abc").isOk());
+  EXPECT_EQ(read(store, "uploads/abc"), "hello world");
+  EXPECT_TRUE(store.listPending("").value().empty());
+  EXPECT_EQ(store.commitPending("uploads/partial/u1", "uploads/abc").message(),
+            "uploads/partial/u1: no such pending blob");
+  EXPECT_EQ(files(), std::vector<std::string>{"uploads/abc"}) << "the pending tree goes with its last blob";
+}
+
+// The same content uploaded twice: the second commit keeps the stored blob (its bytes are the
+// same) and makes it fresh again, so a sweep's grace period protects the upload being recorded.
+TEST_F(BlobStoreTest, committingAPendingBlobOntoAnExistingKeyKeepsTheBlobAndRefreshesIt) {
+  LocalBlobStore store(root_, {.quota_bytes = 1000});
+  ASSERT_TRUE(store.putBytes("uploads/abc", "same").isOk());
+  const struct timespec old_times[2] = {{1000, 0}, {1000, 0}};
+  ASSERT_EQ(::utimensat(AT_FDCWD, (root_ / "uploads/abc").c_str(), old_times, 0), 0);
+  EXPECT_EQ(store.stat("uploads/abc")->modified_ms, 1000000);
+  ASSERT_TRUE(store.createPending("uploads/partial/u2").isOk());
+  ASSERT_TRUE(store.appendPending("uploads/partial/u2", 0).value()->write("same", 4).isOk());
+  EXPECT_EQ(store.usedBytes(), 8u);
+  ASSERT_TRUE(store.commitPending("uploads/partial/u2", "uploads/abc").isOk());
+  EXPECT_EQ(read(store, "uploads/abc"), "same");
+  EXPECT_GT(store.stat("uploads/abc")->modified_ms, 1000000);
+  EXPECT_EQ(store.usedBytes(), 4u);
+  EXPECT_EQ(files(), std::vector<std::string>{"uploads/abc"});
+}
+
+// Pending writes count against the quota like any write; a removed pending blob frees them.
+TEST_F(BlobStoreTest, pendingWritesCountAgainstTheQuota) {
+  LocalBlobStore store(root_, {.quota_bytes = 100});
+  ASSERT_TRUE(store.createPending("uploads/partial/u3").isOk());
+  auto writer = store.appendPending("uploads/partial/u3", 0).value();
+  ASSERT_TRUE(writer->write(std::string(80, 'a').data(), 80).isOk());
+  auto full = writer->write(std::string(30, 'a').data(), 30);
+  EXPECT_EQ(full.code(), protocol::StatusCode::kResourceExhausted);
+  EXPECT_EQ(full.message(), "uploads/partial/u3: the blob store's quota of 100 bytes is full");
+  EXPECT_EQ(store.usedBytes(), 80u);
+  writer.reset();
+  ASSERT_TRUE(store.appendPending("uploads/partial/u3", 50).isOk());
+  EXPECT_EQ(store.usedBytes(), 50u) << "the dropped tail is freed";
+  ASSERT_TRUE(store.removePending("uploads/partial/u3").isOk());
+  EXPECT_TRUE(store.removePending("uploads/partial/u3").isOk()) << "removing a missing one is fine";
+  EXPECT_EQ(store.usedBytes(), 0u);
+  EXPECT_TRUE(files().empty());
+}
+
+// A killed writer's temporary is swept once older than the grace period, never before, and a
+// pending blob (which outlives its writer by design) is not a temporary.
+TEST_F(BlobStoreTest, sweepingAbandonedWritesRemovesOldTemporariesOnly) {
+  LocalBlobStore store(root_);
+  auto killed = store.create("cache/model1/hierarchy-aa.bin").value();
+  ASSERT_TRUE(killed->write("x", 1).isOk());
+  ASSERT_TRUE(store.createPending("uploads/partial/u4").isOk());
+  ASSERT_TRUE(store.putBytes("uploads/abc", "kept").isOk());
+  EXPECT_EQ(store.sweepAbandonedWrites(60000).value(), 0) << "young: perhaps a live writer's";
+  EXPECT_EQ(files().size(), 3u);
+  EXPECT_EQ(store.sweepAbandonedWrites(0).value(), 1);
+  EXPECT_EQ(files(), (std::vector<std::string>{".pending/uploads/partial/u4", "uploads/abc"}));
+  EXPECT_EQ(killed->commit().code(), protocol::StatusCode::kIoError) << "its temporary is gone";
 }
 
 }  // namespace

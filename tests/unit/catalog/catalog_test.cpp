@@ -16,6 +16,7 @@
 #include <string>
 #include <thread>
 
+#include "patina/blobstore/blob_store.h"
 #include "patina/catalog/postgres_catalog.h"
 #include "patina/catalog/sqlite_catalog.h"
 #include "postgres_fixture.h"
@@ -627,6 +628,35 @@ TEST_P(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   EXPECT_FALSE(fs::exists(dir_ / "models/1/9.sqlite"));
   EXPECT_FALSE(fs::exists(dir_ / "staging/job7"));
   EXPECT_FALSE(fs::exists(dir_ / "staging/job1"));
+}
+
+// Uploads through the blob store: bytes no upload row has (a server killed between storing and
+// recording them), and pending blobs that are no partial upload's (a PUT cut off by a crash), are
+// swept once past the grace period; a partial upload's bytes never are.
+TEST_P(CatalogTest, sweepRemovesUploadBlobsNoRowHasAndPendingBlobsOfNoPartialUpload) {
+  auto catalog = openCatalog();
+  patina::blobstore::LocalBlobStore blobs(dir_);
+  const std::string recorded(64, 'a'), unrecorded(64, 'b');
+  ASSERT_TRUE(catalog->recordCompleteUpload(recorded, 4, "mesh.ply").isOk());
+  ASSERT_TRUE(blobs.putBytes("uploads/" + recorded, "mesh").isOk());
+  ASSERT_TRUE(blobs.putBytes("uploads/" + unrecorded, "lost").isOk());
+  auto partial = catalog->createUpload(100, "big.ply", "{}");
+  ASSERT_TRUE(partial.isOk());
+  ASSERT_TRUE(blobs.createPending("uploads/partial/" + partial->id).isOk());
+  ASSERT_TRUE(blobs.createPending("uploads/partial/put-0123").isOk());
+  EXPECT_EQ(catalog->sweepOrphanFiles(blobs, dir_ / "staging", 60000).value(), 0) << "all young";
+  EXPECT_EQ(catalog->sweepOrphanFiles(blobs, dir_ / "staging", 0).value(), 2);
+  std::vector<std::string> kept;
+  const auto listed = blobs.list("uploads/").value();
+  for (const auto& b : listed) kept.push_back(b.key);
+  EXPECT_EQ(kept, std::vector<std::string>{"uploads/" + recorded});
+  std::vector<std::string> pending;
+  const auto listed_pending = blobs.listPending("").value();
+  for (const auto& b : listed_pending) pending.push_back(b.key);
+  EXPECT_EQ(pending, std::vector<std::string>{"uploads/partial/" + partial->id});
+  ASSERT_TRUE(catalog->deleteUpload(partial->id).isOk());
+  EXPECT_EQ(catalog->sweepOrphanFiles(blobs, dir_ / "staging", 0).value(), 1) << "a deleted upload's bytes go";
+  EXPECT_TRUE(blobs.listPending("").value().empty());
 }
 
 // ---------------------------------------------------------------------------------------------

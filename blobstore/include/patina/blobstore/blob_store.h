@@ -59,6 +59,19 @@ class BlobReader {
   virtual int localDescriptor() const { return -1; }
 };
 
+// Appends to a pending blob (BlobStore::appendPending). Not thread-safe; one writer per object.
+class PendingWriter {
+ public:
+  virtual ~PendingWriter() = default;  // closes; the bytes written stay in the pending blob
+  // Appends bytes at the end. Errors as BlobWriter::write (kResourceExhausted for a full disk or
+  // the quota, kIoError).
+  virtual protocol::Status write(const void* data, std::size_t size) = 0;
+  // The bytes written so far survive a crash of this process (fdatasync).
+  virtual protocol::Status sync() = 0;
+  // The pending blob's size: the offset it was opened at plus the bytes written since.
+  virtual std::uint64_t size() const = 0;
+};
+
 class BlobStore {
  public:
   virtual ~BlobStore() = default;
@@ -76,6 +89,33 @@ class BlobStore {
   // reader, SQLite); nullopt for stores that are not local files.
   virtual std::optional<std::filesystem::path> localPath(const std::string& key) const = 0;
 
+  // --- Pending blobs: a blob written across requests, processes and servers sharing the store
+  // (a tus upload, a streamed PUT whose key is its hash, known only at the end). A pending blob is
+  // named by a key of its own namespace ("uploads/partial/<id>"): open, stat, list and remove
+  // never see it, it outlives the process that wrote it, and commitPending makes its bytes a
+  // blob under a key chosen then.
+  // Creates an empty pending blob (emptying one that is there).
+  virtual protocol::Status createPending(const std::string& key) = 0;
+  // A writer that appends to the pending blob from `offset`; bytes past `offset` (written before
+  // a crash and never acknowledged) are dropped first. notFound "<key>: no such pending blob";
+  // invalidArgument "<key>: offset N passes the end (M bytes)".
+  virtual protocol::StatusOr<std::unique_ptr<PendingWriter>> appendPending(const std::string& key,
+                                                                           std::uint64_t offset) = 0;
+  // The pending blob's bytes (to hash them). notFound "<key>: no such pending blob".
+  virtual protocol::StatusOr<std::unique_ptr<BlobReader>> openPending(const std::string& key) = 0;
+  // Makes the pending blob the blob `key`, durably and atomically, and ends the pending blob.
+  // When `key` has a blob already it is kept as it is (content-addressed keys: the same bytes)
+  // and counts as just written (a sweep's grace period starts again). notFound as above.
+  virtual protocol::Status commitPending(const std::string& pending_key, const std::string& key) = 0;
+  // Ends a pending blob without a blob; a missing one is not an error.
+  virtual protocol::Status removePending(const std::string& key) = 0;
+  // Every pending blob whose key starts with `prefix`, in key order; modified_ms is its last
+  // write (what the orphan sweep compares with its grace period).
+  virtual protocol::StatusOr<std::vector<BlobInfo>> listPending(const std::string& prefix) = 0;
+  // Removes what writers killed mid-blob left (the store's temporaries: never a blob, never
+  // listed) last written more than `grace_ms` ago. Returns how many were removed.
+  virtual protocol::StatusOr<int> sweepAbandonedWrites(std::int64_t grace_ms) = 0;
+
   // create + write the whole file `source` + commit (commitIfAbsent with `if_absent`).
   protocol::Status putFile(const std::string& key, const std::filesystem::path& source, bool if_absent = false);
   // create + write `bytes` + commit.
@@ -87,9 +127,10 @@ protocol::Status checkKey(std::string_view key);
 
 // Blobs as files under one directory (the data directory): key "a/b/c" is the file root/a/b/c.
 // A commit is fsync + rename(2) (commitIfAbsent: link(2), which fails on an existing name) + fsync
-// of the folder. With `quota_bytes`, writes fail once the
-// blobs under the root (counted when the store is opened, then by this process's commits,
-// removals and writes in flight) would exceed it, as a full disk would fail them.
+// of the folder; a writer's temporary is root/a/b/.c.tmp-<pid>-<n>. Pending blob "a/b/c" is the
+// file root/.pending/a/b/c (one hidden tree, never listed; commitPending links it into place). With `quota_bytes`,
+// writes fail once the blobs under the root (counted when the store is opened, then by this process's commits, removals
+// and writes in flight) would exceed it, as a full disk would fail them.
 struct LocalBlobStoreOptions {
   std::uint64_t quota_bytes = 0;  // 0: no quota
 };
@@ -106,6 +147,14 @@ class LocalBlobStore final : public BlobStore {
   protocol::StatusOr<std::vector<BlobInfo>> list(const std::string& prefix) override;
   protocol::Status remove(const std::string& key) override;
   std::optional<std::filesystem::path> localPath(const std::string& key) const override;
+  protocol::Status createPending(const std::string& key) override;
+  protocol::StatusOr<std::unique_ptr<PendingWriter>> appendPending(const std::string& key,
+                                                                   std::uint64_t offset) override;
+  protocol::StatusOr<std::unique_ptr<BlobReader>> openPending(const std::string& key) override;
+  protocol::Status commitPending(const std::string& pending_key, const std::string& key) override;
+  protocol::Status removePending(const std::string& key) override;
+  protocol::StatusOr<std::vector<BlobInfo>> listPending(const std::string& prefix) override;
+  protocol::StatusOr<int> sweepAbandonedWrites(std::int64_t grace_ms) override;
 
   const std::filesystem::path& root() const { return root_; }
   // Bytes counted against the quota now.
@@ -113,7 +162,9 @@ class LocalBlobStore final : public BlobStore {
 
  private:
   class Writer;
+  class Appender;
   struct Accounting;
+  protocol::StatusOr<std::vector<BlobInfo>> listUnder(const std::filesystem::path& base, const std::string& prefix);
   std::filesystem::path root_;
   Options options_;
   std::shared_ptr<Accounting> accounting_;

@@ -29,6 +29,10 @@
 
 #include "patina/protocol/status.h"
 
+namespace patina::blobstore {
+class BlobStore;
+}
+
 namespace patina::catalog {
 
 // The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
@@ -197,14 +201,23 @@ class JobQueue {
                                                      const std::filesystem::path& data_dir,
                                                      const std::filesystem::path& staged_file,
                                                      const std::string& stages_json) = 0;
-  // Deletes what no bake needs any more: entries under DATA/models/<model>/ that no version row
-  // names (a publisher killed between writing them and COMMIT) once older than `grace_ms` (a
-  // live worker's publish writes its files before its row), and DATA/staging/job<id>/ folders of
-  // jobs that are not running under a live lease (a killed worker's partial bake). A live
-  // worker's own staging folder and every published file are kept. Returns how many were
-  // removed. Never runs at the same time as a publishVersion of the same store.
-  virtual protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir,
-                                                   std::int64_t grace_ms = 0) = 0;
+  // Deletes what no row or running job needs any more (docs/blob_store.md "Sweeping"), each
+  // once last written more than `grace_ms` ago (a live publisher, uploader or bake writes before
+  // its row exists or names it):
+  //  - blobs under models/<model>/<entry> that no version row names (a publisher killed between
+  //    writing them and COMMIT);
+  //  - blobs uploads/<sha256> that no upload row has (a server killed between storing the bytes
+  //    and recording them), and pending blobs uploads/partial/<name> that are not a partial
+  //    upload row's (a PUT cut off by a crash; a tus upload deleted or never recorded);
+  //  - the store's abandoned writes (BlobStore::sweepAbandonedWrites);
+  //  - folders <scratch_dir>/job<id> of jobs that are not running under a live lease (a killed
+  //    worker's partial bake; the worker's local scratch, docs/blob_store.md "Staging").
+  // A live worker's scratch, a partial upload and every published file are kept. Returns how
+  // many were removed. Never runs at the same time as a publishVersion of the same store.
+  virtual protocol::StatusOr<int> sweepOrphanFiles(blobstore::BlobStore& blobs,
+                                                   const std::filesystem::path& scratch_dir, std::int64_t grace_ms) = 0;
+  // The same over the data directory: a LocalBlobStore at `data_dir`, scratch DATA/staging.
+  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms = 0);
   // A feed of job changes, or nullptr when this backend cannot push them (poll job() instead).
   virtual std::unique_ptr<JobChangeFeed> jobChangeFeed() = 0;
 };

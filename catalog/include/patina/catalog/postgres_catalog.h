@@ -77,7 +77,9 @@ class PostgresCatalog final : public Catalog {
                                              const std::filesystem::path& data_dir,
                                              const std::filesystem::path& staged_file,
                                              const std::string& stages_json) override;
-  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms = 0) override;
+  using JobQueue::sweepOrphanFiles;
+  protocol::StatusOr<int> sweepOrphanFiles(blobstore::BlobStore& blobs, const std::filesystem::path& scratch_dir,
+                                           std::int64_t grace_ms) override;
   // A LISTEN patina_jobs connection of its own (reconnecting like this one).
   std::unique_ptr<JobChangeFeed> jobChangeFeed() override;
 

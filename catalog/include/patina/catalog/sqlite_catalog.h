@@ -66,7 +66,9 @@ class SqliteCatalog final : public Catalog {
                                              const std::filesystem::path& data_dir,
                                              const std::filesystem::path& staged_file,
                                              const std::string& stages_json) override;
-  protocol::StatusOr<int> sweepOrphanFiles(const std::filesystem::path& data_dir, std::int64_t grace_ms = 0) override;
+  using JobQueue::sweepOrphanFiles;
+  protocol::StatusOr<int> sweepOrphanFiles(blobstore::BlobStore& blobs, const std::filesystem::path& scratch_dir,
+                                           std::int64_t grace_ms) override;
   // SQLite cannot push changes: nullptr (watchers poll).
   std::unique_ptr<JobChangeFeed> jobChangeFeed() override;
 
