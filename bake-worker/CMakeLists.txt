@@ -30,6 +30,7 @@ set(patina_bake_sources
   src/hierarchy/model_writer.cpp
   src/hierarchy/triangle_distance.cpp
   # --- lighting (bakeAmbientOcclusion, bakeShOcclusion) ---
+  src/raycast/embree_scene.cpp
   src/raycast/ray_scene.cpp
   src/lighting/hemisphere_sampling.cpp
   src/lighting/spherical_harmonics.cpp
@@ -65,6 +66,7 @@ set(patina_bake_sources
   src/print/print_renderer.cpp
   src/cli_print.cpp
   # --- worker (job loop) ---
+  src/worker/job_heartbeat.cpp
   src/worker/job_runner.cpp
   src/worker/print_job_runner.cpp
   src/cli_worker.cpp

@@ -1,67 +1,30 @@
-// The print's Embree scene: see ortho_scene.h. Same build choices as raycast/ray_scene.cpp
-// (ROBUST + MEDIUM, no affinity, FTZ/DAZ around the build and in every tracing thread).
+// The print's Embree scene: see ortho_scene.h. Built by EmbreeScene (raycast/embree_scene.h),
+// the same choices as every tracer; FTZ/DAZ in every tracing thread.
 #include "print/ortho_scene.h"
 
 #include <embree3/rtcore.h>
 
-#include <stdexcept>
-#include <string>
+#include <optional>
 #include <vector>
 
+#include "raycast/embree_scene.h"
 #include "raycast/ray_scene.h"
 
 namespace patina::bake {
-namespace {
-
-void throwIfError(RTCDevice device, const char* what) {
-  const RTCError error = rtcGetDeviceError(device);
-  if (error != RTC_ERROR_NONE) {
-    throw std::runtime_error(std::string("print: Embree ") + what + " failed (error " +
-                             std::to_string(static_cast<int>(error)) + ")");
-  }
-}
-
-}  // namespace
 
 struct OrthoScene::Impl {
-  RTCDevice device = nullptr;
+  std::vector<Vec3f> vertices;  // + Embree's padding vertex; Embree shares them
+  std::optional<EmbreeScene> embree;
   RTCScene scene = nullptr;
-  std::vector<Vec3f> vertices;  // + one padding vertex (Embree's 16-byte loads)
-  ~Impl() {
-    if (scene != nullptr) rtcReleaseScene(scene);
-    if (device != nullptr) rtcReleaseDevice(device);
-  }
 };
 
 OrthoScene::OrthoScene(const PrintSurface& surface, int threads) : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
-  const std::string config = threads > 0 ? "threads=" + std::to_string(threads) : std::string();
-  s.device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
-  if (s.device == nullptr) throw std::runtime_error("print: rtcNewDevice failed");
-  s.scene = rtcNewScene(s.device);
-  throwIfError(s.device, "rtcNewScene");
-  rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_MEDIUM);
   s.vertices = surface.positions;
-  s.vertices.push_back({0.0f, 0.0f, 0.0f});
-  RTCGeometry geometry = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  throwIfError(s.device, "rtcNewGeometry");
-  rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, s.vertices.data(), 0,
-                             sizeof(Vec3f), surface.positions.size());
-  // Embree only reads the index buffer; the surface outlives the scene (print_renderer.h).
-  rtcSetSharedGeometryBuffer(
-      geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-      const_cast<Triangle*>(surface.triangles.data()),  // NOLINT(cppcoreguidelines-pro-type-const-cast): read only
-      0, sizeof(Triangle), surface.triangles.size());
-  throwIfError(s.device, "rtcSetSharedGeometryBuffer");
-  rtcCommitGeometry(geometry);
-  rtcAttachGeometry(s.scene, geometry);
-  rtcReleaseGeometry(geometry);
-  {
-    ScopedFlushDenormals ftz;
-    rtcCommitScene(s.scene);
-  }
-  throwIfError(s.device, "rtcCommitScene");
+  padForEmbree(s.vertices);
+  // The surface's triangles are shared too: it outlives the scene (print_renderer.h).
+  s.embree.emplace("print", s.vertices, surface.triangles, EmbreeSceneOptions{.robust = true, .threads = threads});
+  s.scene = s.embree->scene();
 }
 
 OrthoScene::~OrthoScene() = default;

@@ -11,9 +11,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "raycast/embree_scene.h"
 
 namespace patina::bake {
 namespace {
@@ -21,15 +24,6 @@ namespace {
 constexpr float kEpsilonEdgeFraction = 1e-4f;  // of the mean edge length
 constexpr float kEpsilonUlps = 16.0f;          // of the point's largest coordinate
 constexpr unsigned kStreamChunk = 256;         // rays per rtcOccluded1M / rtcIntersect1M call
-static_assert(sizeof(Vec3f) == 12 && sizeof(Triangle) == 12, "Embree shares these buffers");
-
-void throwIfDeviceError(RTCDevice device, const char* what) {
-  const RTCError error = rtcGetDeviceError(device);
-  if (error != RTC_ERROR_NONE) {
-    throw std::runtime_error(std::string("RayScene: ") + what + " failed (Embree error " +
-                             std::to_string(static_cast<int>(error)) + ")");
-  }
-}
 
 float ulpOf(float magnitude) {
   const float a = std::fabs(magnitude);
@@ -55,19 +49,14 @@ inline void fillLocalRay(const float (&o)[3], const Vec3f& d, float tnear, float
 }  // namespace
 
 struct RayScene::Impl {
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
   Vec3d centre{0.0, 0.0, 0.0};  // mesh-frame bounding-box centre; Embree sees p - centre
-  std::vector<Vec3f> local;     // re-centred vertex positions (copy kept for normals)
+  std::vector<Vec3f> local;     // re-centred vertex positions + Embree's padding (Embree shares them)
   std::vector<Triangle> triangles;
+  std::optional<EmbreeScene> embree;  // after the buffers it shares: released before them
+  RTCScene scene = nullptr;
   Vec3d mesh_origin{0.0, 0.0, 0.0};
   float mean_edge = 0.0f;
   float diagonal = 0.0f;
-
-  ~Impl() {
-    if (scene != nullptr) rtcReleaseScene(scene);
-    if (device != nullptr) rtcReleaseDevice(device);
-  }
 
   void toLocal(const Vec3f& p, float* out) const {
     for (int a = 0; a < 3; ++a) {
@@ -155,38 +144,11 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
   }
   s.mean_edge = edge_count > 0 ? float(edge_sum / double(edge_count)) : 0.0f;
 
-  const std::string config =
-      options.build_threads > 0 ? "threads=" + std::to_string(options.build_threads) : std::string();
-  s.device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
-  if (s.device == nullptr) {
-    throw std::runtime_error("RayScene: rtcNewDevice failed (Embree error " +
-                             std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
-  }
-  s.scene = rtcNewScene(s.device);
-  throwIfDeviceError(s.device, "rtcNewScene");
-  rtcSetSceneFlags(s.scene, RTCSceneFlags(RTC_SCENE_FLAG_ROBUST | (options.compact ? RTC_SCENE_FLAG_COMPACT : 0)));
-  rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_MEDIUM);
-
-  if (!mesh.triangles.empty()) {
-    RTCGeometry geometry = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    throwIfDeviceError(s.device, "rtcNewGeometry");
-    // Shared buffers: the copies kept for normals are the ones Embree reads (no duplicate).
-    // Embree reads vertex buffers with 16-byte loads, hence the spare padding vertex.
-    s.local.push_back({0.0f, 0.0f, 0.0f});
-    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, s.local.data(), 0, sizeof(Vec3f),
-                               n);
-    rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, s.triangles.data(), 0,
-                               sizeof(Triangle), s.triangles.size());
-    throwIfDeviceError(s.device, "rtcSetSharedGeometryBuffer");
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometry(s.scene, geometry);
-    rtcReleaseGeometry(geometry);
-  }
-  {
-    ScopedFlushDenormals ftz;
-    rtcCommitScene(s.scene);
-  }
-  throwIfDeviceError(s.device, "rtcCommitScene");
+  // Shared buffers: the copies kept for normals are the ones Embree reads (no duplicate).
+  padForEmbree(s.local);
+  s.embree.emplace("RayScene", s.local, s.triangles,
+                   EmbreeSceneOptions{.robust = true, .compact = options.compact, .threads = options.build_threads});
+  s.scene = s.embree->scene();
 }
 
 RayScene::~RayScene() = default;

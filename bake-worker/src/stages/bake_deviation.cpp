@@ -29,6 +29,7 @@
 #include "parallel_for.h"
 #include "patina/catalog/model_file.h"
 #include "patina/protocol/model_index.h"
+#include "raycast/embree_scene.h"
 #include "raycast/ray_scene.h"
 #include "stages/stages.h"
 
@@ -192,39 +193,11 @@ struct ClosestHit {
 
 class ClosestPointScene {
  public:
-  ClosestPointScene(const ReferenceSurface& surface, int threads) : surface_(surface) {
-    std::string config;
-    if (threads > 0) config = "threads=" + std::to_string(threads);
-    device_ = rtcNewDevice(config.empty() ? nullptr : config.c_str());
-    if (device_ == nullptr) throw std::runtime_error("bakeDeviation: rtcNewDevice failed");
-    scene_ = rtcNewScene(device_);
-    rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
-    RTCGeometry geometry = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    // Embree-allocated buffers are padded as its SIMD loads need.
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                                 sizeof(Vec3f), surface.positions.size()));
-    auto* indices = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(
-        geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, sizeof(Triangle), surface.triangles.size()));
-    if (vertices == nullptr || indices == nullptr) {
-      rtcReleaseGeometry(geometry);
-      release();
-      throw std::runtime_error("bakeDeviation: Embree could not allocate the reference's buffers (error " +
-                               std::to_string(static_cast<int>(rtcGetDeviceError(device_))) + ")");
-    }
-    std::copy_n(surface.positions.front().data(), surface.positions.size() * 3, vertices);
-    std::copy_n(surface.triangles.front().data(), surface.triangles.size() * 3, indices);
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometry(scene_, geometry);
-    rtcReleaseGeometry(geometry);
-    rtcCommitScene(scene_);
-    const RTCError error = rtcGetDeviceError(device_);
-    if (error != RTC_ERROR_NONE) {
-      release();
-      throw std::runtime_error("bakeDeviation: Embree failed to build the reference BVH (error " +
-                               std::to_string(static_cast<int>(error)) + ")");
-    }
-  }
-  ~ClosestPointScene() { release(); }
+  // Point queries need no robust traversal; the BVH shares a padded copy of the positions.
+  ClosestPointScene(const ReferenceSurface& surface, int threads)
+      : surface_(surface), vertices_(paddedPositions(surface)),
+        embree_("bakeDeviation", vertices_, surface.triangles,
+                EmbreeSceneOptions{.robust = false, .threads = threads}) {}
   ClosestPointScene(const ClosestPointScene&) = delete;
   ClosestPointScene& operator=(const ClosestPointScene&) = delete;
 
@@ -240,7 +213,7 @@ class ClosestPointScene {
     point.radius = static_cast<float>(radius * (1.0 + 1e-6)) + 1e-30f;
     RTCPointQueryContext context;
     rtcInitPointQueryContext(&context);
-    rtcPointQuery(scene_, &point, &context, &ClosestPointScene::visit, &query);
+    rtcPointQuery(embree_.scene(), &point, &context, &ClosestPointScene::visit, &query);
     if (!query.hit.found) return query.hit;
     query.hit.distance = std::sqrt(query.best2);
     return query.hit;
@@ -271,16 +244,15 @@ class ClosestPointScene {
     return true;
   }
 
-  void release() {
-    if (scene_ != nullptr) rtcReleaseScene(scene_);
-    if (device_ != nullptr) rtcReleaseDevice(device_);
-    scene_ = nullptr;
-    device_ = nullptr;
+  static std::vector<Vec3f> paddedPositions(const ReferenceSurface& surface) {
+    std::vector<Vec3f> v = surface.positions;
+    padForEmbree(v);
+    return v;
   }
 
   const ReferenceSurface& surface_;
-  RTCDevice device_ = nullptr;
-  RTCScene scene_ = nullptr;
+  std::vector<Vec3f> vertices_;  // before embree_: released after it
+  EmbreeScene embree_;
 };
 
 // A rigid motion x -> rotation x + translation (row-major rotation).
