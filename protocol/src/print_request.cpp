@@ -134,7 +134,7 @@ StatusOr<PrintRequest> PrintRequest::fromJson(const json& document, const std::s
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
   PATINA_RETURN_IF_ERROR(jf::checkFields(
       document, path,
-      {"version", "view", "center", "extent", "mmPerPixel", "style", "sections", "samples", "scaleBar"}));
+      {"version", "view", "center", "extent", "mmPerPixel", "style", "sections", "samples", "scaleBar", "cutFace"}));
   PrintRequest request;
   if (auto it = document.find("version"); it != document.end()) {
     std::int64_t version = 0;
@@ -210,6 +210,14 @@ StatusOr<PrintRequest> PrintRequest::fromJson(const json& document, const std::s
   if (auto it = document.find("scaleBar"); it != document.end()) {
     PATINA_RETURN_IF_ERROR(jf::readBool(*it, jf::member(path, "scaleBar"), request.scale_bar));
   }
+  if (auto it = document.find("cutFace"); it != document.end()) {
+    const std::string at = jf::member(path, "cutFace");
+    std::string name;
+    PATINA_RETURN_IF_ERROR(jf::readString(*it, at, name));
+    if (name == "tint") request.cut_face = CutFace::kTint;
+    else if (name == "hatch") request.cut_face = CutFace::kHatch;
+    else return jf::typeError(at, "one of tint, hatch", *it);
+  }
   return request;
 }
 
@@ -223,7 +231,8 @@ json PrintRequest::toJson() const {
   json out = {{"mmPerPixel", mm_per_pixel},
               {"style", std::string(printStyleName(style))},
               {"samples", samples},
-              {"scaleBar", scale_bar}};
+              {"scaleBar", scale_bar},
+              {"cutFace", cut_face == CutFace::kHatch ? "hatch" : "tint"}};
   if (view_name) out["view"] = *view_name;
   else out["view"] = {{"direction", vector3(direction)}, {"up", vector3(up)}};
   if (version) out["version"] = *version;

@@ -4,7 +4,9 @@
 // M is a published version (units mm).
 // 1. rays/s: the same front print of the whole model (default window), N px wide (4000), traced
 //    in packets of 16 (rtcIntersect16, what prints use) and with one rtcIntersect1 per ray in the
-//    same coherent order (the bare Embree loop);
+//    same coherent order; and the bare Embree loop: the same number of parallel rays over the
+//    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
+//    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against;
 // 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
 //    seconds and the error of the step edges found in the image, subpixel, along rows crossing
 //    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
@@ -15,6 +17,8 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -24,9 +28,12 @@
 #include <nlohmann/json.hpp>
 
 #include "generate/calibration.h"
+#include "parallel_for.h"
 #include "patina/protocol/print_request.h"
+#include "print/ortho_scene.h"
 #include "print/print_renderer.h"
 #include "print/print_surface.h"
+#include "raycast/ray_scene.h"
 
 namespace fs = std::filesystem;
 using namespace patina::bake;
@@ -120,6 +127,8 @@ int main(int argc, char** argv) {
   const double model_width = (surface->hi[0] - surface->lo[0]) * 1.02;
   const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", "lambert"}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
+  std::uint64_t whole_width = 0, whole_height = 0;
+  double packet_rays_per_second = 0;
   for (bool packets : {true, false}) {
     PrintOptions options;
     options.threads = threads;
@@ -130,7 +139,10 @@ int main(int argc, char** argv) {
       std::cerr << printed.status().message() << "\n";
       return 1;
     }
-    std::cout << json{{"case", packets ? "rtcIntersect16 packets" : "rtcIntersect1 coherent loop"},
+    whole_width = printed->sidecar["image"]["width"];
+    whole_height = printed->sidecar["image"]["height"];
+    if (packets) packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+    std::cout << json{{"case", packets ? "print, rtcIntersect16 packets" : "print, rtcIntersect1 coherent loop"},
                       {"width", printed->sidecar["image"]["width"]},
                       {"height", printed->sidecar["image"]["height"]},
                       {"triangles", surface->triangles.size()},
@@ -141,6 +153,57 @@ int main(int argc, char** argv) {
                      .dump()
               << std::endl;
     fs::remove_all(out);
+  }
+  // 1b. The bare loop: rays from the front over the print's window (box centre, the print's
+  // pixel and size), packets of 4 x 4 pixels, block rows across the threads.
+  {
+    const std::uint64_t pw = whole_width, ph = whole_height;
+    const double pixel = model_width / width_px;
+    const double cx = 0.5 * (surface->lo[0] + surface->hi[0]), cy = 0.5 * (surface->lo[1] + surface->hi[1]);
+    const float z0 = float(surface->hi[2] + 1.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    OrthoScene scene(*surface, threads);
+    const auto t1 = std::chrono::steady_clock::now();
+    std::atomic<std::uint64_t> hits{0};
+    const std::size_t block_rows = (ph + 3) / 4;
+    ParallelOptions parallel;
+    parallel.threads = threads;
+    parallelFor(block_rows, parallel, [&](const ParallelChunk& chunk) {
+      ScopedFlushDenormals ftz;
+      std::uint64_t local = 0;
+      OrthoPacket packet;
+      OrthoHits out;
+      for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
+        for (std::uint64_t bc = 0; bc < (pw + 3) / 4; ++bc) {
+          for (int i = 0; i < kPacketSize; ++i) {
+            const std::uint64_t col = bc * 4 + std::uint64_t(i % 4), row = br * 4 + std::uint64_t(i / 4);
+            packet.valid[i] = col < pw && row < ph;
+            packet.ox[i] = float(cx + (double(col) + 0.5 - 0.5 * double(pw)) * pixel);
+            packet.oy[i] = float(cy + (0.5 * double(ph) - double(row) - 0.5) * pixel);
+            packet.oz[i] = z0;
+            packet.tnear[i] = 0.0f;
+            packet.tfar[i] = 3.0e38f;
+          }
+          scene.intersect16(packet, {0.0f, 0.0f, -1.0f}, out);
+          for (int i = 0; i < kPacketSize; ++i) local += out.hit[i] ? 1 : 0;
+        }
+      }
+      hits += local;
+    });
+    const auto t2 = std::chrono::steady_clock::now();
+    const double trace = std::chrono::duration<double>(t2 - t1).count();
+    std::cout << json{{"case", "bare rtcIntersect16 loop (no shading, no image)"},
+                      {"width", pw},
+                      {"height", ph},
+                      {"rays", pw * ph},
+                      {"hits", hits.load()},
+                      {"traceSeconds", trace},
+                      {"raysPerSecond", double(pw * ph) / trace},
+                      {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()}}
+                     .dump()
+              << std::endl;
+    std::cout << json{{"case", "ratio"}, {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)}}.dump()
+              << std::endl;
   }
   // 2. samples vs time and edge error, at 0.1 mm/px (the calibration print), the window
   // shifted so the edges fall 0.123, 0.371, 0.629 and 0.877 px into a pixel.

@@ -46,7 +46,6 @@ constexpr float kAmbientLambert = 0.08f;
 constexpr float kGreyAlbedo = 0.8f;
 constexpr double kRakingElevationDeg = 25.0;  // the lambert light's angle above a face-on surface
 constexpr double kExtentMargin = 1.02;        // default window: the silhouette + 2 %
-constexpr double kBigTiffBytes = 3.5e9;       // uncompressed size past which the TIFF is BigTIFF
 
 double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 V3 cross(const V3& a, const V3& b) {
@@ -374,7 +373,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   spec.attribute("ResolutionUnit", "cm");
   spec.attribute("Software", "patina-bake print");
   const double raw_bytes = double(width) * double(height) * double(pixel_bytes);
-  const bool bigtiff = raw_bytes > kBigTiffBytes;
+  const bool bigtiff = raw_bytes > options.bigtiff_bytes;
   if (bigtiff) spec.attribute("tiff:bigtiff", 1);
   if (layout.channels == 3) spec.attribute("oiio:ColorSpace", "sRGB");
   if (!tiff->open(tiff_path.string(), spec)) {
@@ -582,7 +581,10 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           } else {
             for (int ch = 0; ch < layout.channels; ++ch) p[ch] = dark ? 0 : 255;
           }
-        } else if (outline) {
+        } else if (outline || (request.cut_face == protocol::CutFace::kHatch && request.style != PrintStyle::kDepth &&
+                               request.style != PrintStyle::kNormal &&
+                               cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128 &&
+                               (col + row) % protocol::kHatchSpacingPixels < protocol::kHatchLinePixels)) {
           for (int ch = 0; ch < layout.channels; ++ch) p[ch] = toByte(linearToSrgb(kOutlineRgb[std::size_t(ch)]));
         }
         // Preview accumulation (the high byte of a 16-bit value).

@@ -40,6 +40,10 @@ std::string sectionSvgName(std::size_t plane);  // "section-<i>.svg"
 struct PrintOptions {
   int threads = 0;      // 0: every core
   bool packets = true;  // false: one rtcIntersect1 per ray (the benchmark's baseline)
+  // Uncompressed TIFF size past which the file is BigTIFF (64-bit offsets): a classic TIFF
+  // cannot address past 4 GB, and zip compression does not bound the size. Below it the file is
+  // classic TIFF, which more readers open.
+  double bigtiff_bytes = 3.5e9;
   // Polled between bands and inside them; true stops the print (renderPrint then fails with
   // failedPrecondition "print cancelled" and leaves no files).
   std::function<bool()> cancelled;

@@ -207,6 +207,17 @@ TEST_F(PrintTest, calibrationFrontPrintHasItsDimensionsWithinHalfAPixel) {
   EXPECT_NEAR(front, 10.0, (hi - lo) / 65534.0 + 1e-3);
 }
 
+// Debian's tiffinfo and OpenImageIO's iinfo read the 160 x 50 mm front at 0.1 mm/px (grey) as
+// 1600 x 500, tiled 256 x 256, at 100 pixels per centimetre.
+void expectOutsideToolsReadTheFront(const fs::path& tiff) {
+  const std::string tiffinfo = run("tiffinfo " + tiff.string());
+  EXPECT_NE(tiffinfo.find("Image Width: 1600 Image Length: 500"), std::string::npos) << tiffinfo;
+  EXPECT_NE(tiffinfo.find("Tile Width: 256 Tile Length: 256"), std::string::npos) << tiffinfo;
+  EXPECT_NE(tiffinfo.find("Resolution: 100, 100 pixels/cm"), std::string::npos) << tiffinfo;
+  const std::string iinfo = run("iinfo -v " + tiff.string());
+  EXPECT_NE(iinfo.find("1600 x  500, 1 channel, uint8 tiff"), std::string::npos) << iinfo;
+}
+
 TEST_F(PrintTest, outsideToolsReadThePrintAsTiledWithItsResolution) {
   auto printed = print(*dir_ / "calibration",
                        R"({"view":"front","center":[75,20,10],"extent":[160,50],"mmPerPixel":0.1,"style":"ao",
@@ -214,12 +225,8 @@ TEST_F(PrintTest, outsideToolsReadThePrintAsTiledWithItsResolution) {
                        *dir_ / "front-ao");
   ASSERT_TRUE(printed.isOk()) << printed.status().message();
   const fs::path tiff = *dir_ / "front-ao" / kPrintTiff;
-  const std::string tiffinfo = run("tiffinfo " + tiff.string());
-  EXPECT_NE(tiffinfo.find("Image Width: 1600 Image Length: 500"), std::string::npos) << tiffinfo;
-  EXPECT_NE(tiffinfo.find("Tile Width: 256 Tile Length: 256"), std::string::npos) << tiffinfo;
-  EXPECT_NE(tiffinfo.find("Resolution: 100, 100 pixels/cm"), std::string::npos) << tiffinfo;
+  expectOutsideToolsReadTheFront(tiff);
   const std::string iinfo = run("iinfo -v " + tiff.string());
-  EXPECT_NE(iinfo.find("1600 x  500, 1 channel, uint8 tiff"), std::string::npos) << iinfo;
   EXPECT_NE(iinfo.find("tile size: 256 x 256"), std::string::npos) << iinfo;
   EXPECT_NE(iinfo.find("XResolution: 100"), std::string::npos) << iinfo;
   EXPECT_NE(iinfo.find("YResolution: 100"), std::string::npos) << iinfo;
@@ -232,6 +239,34 @@ TEST_F(PrintTest, outsideToolsReadThePrintAsTiledWithItsResolution) {
   EXPECT_EQ(sidecar["scaleBar"]["length"], 20.0);
   const json& bar = sidecar["scaleBar"]["pixels"];
   EXPECT_EQ(bar[2].get<int>() - bar[0].get<int>(), 200);
+}
+
+// Past PrintOptions::bigtiff_bytes (3.5 GB by default) the TIFF is a BigTIFF: forced here on a
+// small print, the file carries BigTIFF's header (version 43, 8-byte offsets) and both outside
+// tools still read it as tiled with its resolution.
+TEST_F(PrintTest, pastItsThresholdThePrintIsABigTiffOutsideToolsRead) {
+  PrintOptions options;
+  options.bigtiff_bytes = 1000;  // a 1600 x 500 grey print is 800,000 bytes
+  auto printed = print(*dir_ / "calibration",
+                       R"({"view":"front","center":[75,20,10],"extent":[160,50],"mmPerPixel":0.1,"style":"ao"})",
+                       *dir_ / "bigtiff", options);
+  ASSERT_TRUE(printed.isOk()) << printed.status().message();
+  EXPECT_EQ(printed->sidecar["image"]["bigtiff"], true) << printed->sidecar.dump();
+  const fs::path tiff = *dir_ / "bigtiff" / kPrintTiff;
+  std::ifstream in(tiff, std::ios::binary);
+  std::array<unsigned char, 8> header{};
+  in.read(reinterpret_cast<char*>(header.data()), header.size());
+  EXPECT_EQ(header[0], 'I');
+  EXPECT_EQ(header[2] | (header[3] << 8), 43) << "BigTIFF's version number";
+  EXPECT_EQ(header[4] | (header[5] << 8), 8) << "BigTIFF's offset size";
+  expectOutsideToolsReadTheFront(tiff);
+  // Below the threshold (the other prints of this suite): classic TIFF, version 42.
+  auto small = print(*dir_ / "calibration", R"({"view":"front","mmPerPixel":0.5,"style":"ao"})", *dir_ / "classic");
+  ASSERT_TRUE(small.isOk()) << small.status().message();
+  std::ifstream in2(*dir_ / "classic" / kPrintTiff, std::ios::binary);
+  in2.read(reinterpret_cast<char*>(header.data()), header.size());
+  EXPECT_EQ(header[2] | (header[3] << 8), 42);
+  EXPECT_EQ(small->sidecar["image"]["bigtiff"], false);
 }
 
 TEST_F(PrintTest, sphereSectionIsAClosedCircleAndItsDiscHasThatArea) {
@@ -295,6 +330,44 @@ TEST_F(PrintTest, sphereSectionIsAClosedCircleAndItsDiscHasThatArea) {
   }
   const double area = double(disc) * 0.05 * 0.05;
   EXPECT_NEAR(area, std::numbers::pi * r * r, 0.01 * std::numbers::pi * r * r) << disc << " pixels";
+}
+
+// cutFace "hatch": inside the cut disc, the pixels on the 45-degree lines (col + row) mod 12 < 2
+// are the outline's dark value and every other one the tint; outside the disc nothing changes.
+TEST_F(PrintTest, aHatchedCutFaceHasDarkDiagonalLinesOverItsTint) {
+  constexpr double kH = 8.0;
+  const auto& c = kCalibrationSphereCentre;
+  const double x = c[0] + kH;
+  auto request = [&](const char* cut_face) {
+    return R"({"view":"right","center":[)" + std::to_string(x) + "," + std::to_string(c[1]) + "," +
+           std::to_string(c[2]) + R"(],"extent":[44,44],"mmPerPixel":0.05,"style":"lambert","cutFace":")" + cut_face +
+           R"(","sections":[{"point":[)" + std::to_string(x) + R"(,0,0],"normal":[1,0,0]}]})";
+  };
+  ASSERT_TRUE(print(*dir_ / "calibration", request("hatch"), *dir_ / "hatch").isOk());
+  ASSERT_TRUE(print(*dir_ / "calibration", request("tint"), *dir_ / "tint").isOk());
+  const Image hatched = readImage(*dir_ / "hatch" / kPrintTiff);
+  const Image tinted = readImage(*dir_ / "tint" / kPrintTiff);
+  const std::uint16_t tint = tinted.at(440, 440);
+  std::uint16_t dark = 255;
+  for (int col = 0; col < tinted.width; ++col) dark = std::min(dark, tinted.at(col, 440));
+  const double r = std::sqrt(kCalibrationSphereRadius * kCalibrationSphereRadius - kH * kH);
+  const double inner = (r - 1.0) / 0.05;  // pixels: clear of the outline
+  std::size_t lines = 0, tints = 0, outside_differ = 0;
+  for (int row = 0; row < hatched.height; ++row) {
+    for (int col = 0; col < hatched.width; ++col) {
+      const double d = std::hypot(col + 0.5 - 440.0, row + 0.5 - 440.0);
+      if (d < inner) {
+        const bool on_line = (col + row) % 12 < 2;
+        ASSERT_EQ(hatched.at(col, row), on_line ? dark : tint) << col << "," << row;
+        (on_line ? lines : tints) += 1;
+      } else if (d > inner + 60.0) {  // beyond the disc and its outline
+        outside_differ += hatched.at(col, row) != tinted.at(col, row);
+      }
+    }
+  }
+  EXPECT_GT(lines, 1000u);
+  EXPECT_NEAR(double(lines) / double(lines + tints), 2.0 / 12.0, 0.01);
+  EXPECT_EQ(outside_differ, 0u);
 }
 
 // igea in ../shared/data is closed (ingest counts 0 boundary edges: the neck's cut is capped), so

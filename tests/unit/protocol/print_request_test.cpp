@@ -28,6 +28,7 @@ TEST(PrintRequest, namedViewsResolveToTheirDirectionAndUp) {
   EXPECT_EQ(front->up, (std::array<double, 3>{0, 1, 0}));
   EXPECT_EQ(front->samples, 1);
   EXPECT_FALSE(front->scale_bar);
+  EXPECT_EQ(front->cut_face, CutFace::kTint);
   auto top = PrintRequest::parse(R"({"view":"top","mmPerPixel":0.1,"style":"depth"})");
   ASSERT_TRUE(top.isOk());
   EXPECT_EQ(top->direction, (std::array<double, 3>{0, -1, 0}));
@@ -38,8 +39,9 @@ TEST(PrintRequest, explicitViewIsNormalisedAndUpMadeOrthogonal) {
   auto parsed = PrintRequest::parse(
       R"({"view":{"direction":[0,0,-2],"up":[0,1,1]},"mmPerPixel":0.5,"style":"color+ao","samples":4,
           "sections":[{"point":[1,2,3],"normal":[3,0,0]}],"center":[1,2,3],"extent":[10,20],"version":2,
-          "scaleBar":true})");
+          "scaleBar":true,"cutFace":"hatch"})");
   ASSERT_TRUE(parsed.isOk()) << parsed.status().message();
+  EXPECT_EQ(parsed->cut_face, CutFace::kHatch);
   EXPECT_EQ(parsed->direction, (std::array<double, 3>{0, 0, -1}));
   EXPECT_NEAR(parsed->up[1], 1.0, 1e-12);
   EXPECT_NEAR(parsed->up[2], 0.0, 1e-12);
@@ -85,7 +87,9 @@ TEST(PrintRequest, rejectsUnknownStyleBadExtentSamplesAndFields) {
             "print.samples: must be 1, 4 or 16, got 3");
   EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","dpi":300})"),
             "print.dpi: unknown field (expected one of version, view, center, extent, mmPerPixel, style, sections, "
-            "samples, scaleBar)");
+            "samples, scaleBar, cutFace)");
+  EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","cutFace":"crosshatch"})"),
+            "print.cutFace: must be one of tint, hatch, got \"crosshatch\"");
   EXPECT_EQ(rejection(R"({"mmPerPixel":1,"style":"ao"})"), "print.view: missing");
   EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","version":0})"),
             "print.version: must be an integer in [1, 2147483647], got 0");

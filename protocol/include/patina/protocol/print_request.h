@@ -55,6 +55,13 @@ struct SectionPlane {
   std::array<double, 3> normal{0, 0, 1};  // unit; points into the removed half-space
 };
 
+// How a section's cut face is filled: a flat tint, or the tint with 45-degree hatching (dark
+// lines kHatchLinePixels wide every kHatchSpacingPixels along the image diagonal, the
+// draughtsman's convention for cut material).
+enum class CutFace { kTint, kHatch };
+inline constexpr int kHatchSpacingPixels = 12;
+inline constexpr int kHatchLinePixels = 2;
+
 struct PrintImageSize {
   std::uint64_t width = 0, height = 0;  // pixels
   double pixel = 0;                     // model units per pixel
@@ -72,6 +79,7 @@ struct PrintRequest {
   std::vector<SectionPlane> sections;
   int samples = 1;  // 1, 4 or 16 per pixel (stratified: 1x1, 2x2, 4x4)
   bool scale_bar = false;
+  CutFace cut_face = CutFace::kTint;  // "cutFace": "tint" | "hatch"
 
   // The request as posted, canonical: every default written (view by name when it has one),
   // unit vectors; center/extent/version only when given.
