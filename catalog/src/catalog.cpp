@@ -5,7 +5,14 @@
 #include <openssl/evp.h>
 #include <openssl/rand.h>
 
+#include <fcntl.h>
+#include <stdio.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <filesystem>
 #include <utility>
 
 #include "catalog_util.h"
@@ -130,6 +137,38 @@ StatusOr<std::unique_ptr<Catalog>> openCatalog(const std::string& url) {
 
 std::string defaultCatalogUrl(const std::filesystem::path& data_dir) {
   return "sqlite:" + (data_dir / "patina.sqlite").string();
+}
+
+StatusOr<Version> publishStagedVersion(Catalog& catalog, std::int64_t job_id, const std::string& worker,
+                                       const std::filesystem::path& data_dir, const std::filesystem::path& staged_file,
+                                       const std::string& stages_json) {
+  namespace fs = std::filesystem;
+  PATINA_ASSIGN_OR_RETURN(Job job, catalog.job(job_id));
+  PATINA_ASSIGN_OR_RETURN(std::vector<Version> versions, catalog.listVersions(job.model_id));
+  int number = 1;
+  for (const Version& v : versions) number = std::max(number, v.number + 1);
+  std::error_code ec;
+  const bool folder = fs::is_directory(staged_file, ec);
+  const fs::path model_folder = data_dir / "models" / std::to_string(job.model_id);
+  fs::create_directories(model_folder, ec);
+  fs::path placed;
+  for (;; ++number) {  // past any number an unswept orphan holds
+    placed = model_folder / (std::to_string(number) + (folder ? "" : ".sqlite"));
+    if (::renameat2(AT_FDCWD, staged_file.c_str(), AT_FDCWD, placed.c_str(), RENAME_NOREPLACE) == 0) break;
+    const int err = errno;
+    if (err != EEXIST && err != ENOTEMPTY) {
+      return protocol::ioError("catalog: cannot move " + staged_file.string() + " to " + placed.string() + ": " +
+                               std::generic_category().message(err));
+    }
+  }
+  ::utimensat(AT_FDCWD, placed.c_str(), nullptr, 0);  // now: inside the sweep's grace
+  StatusOr<Version> published = catalog.publishVersion(job_id, worker, data_dir, placed, stages_json);
+  if (!published.isOk() && !isUnavailable(published.status())) {
+    // Certainly not published (a catalog that could not be reached may have committed: then the
+    // file stays where its row says, or the next sweep removes it).
+    ::renameat2(AT_FDCWD, placed.c_str(), AT_FDCWD, staged_file.c_str(), RENAME_NOREPLACE);
+  }
+  return published;
 }
 
 }  // namespace patina::catalog

@@ -934,10 +934,10 @@ StatusOr<Version> PostgresCatalog::publishVersion(std::int64_t job_id, const std
                                               "SELECT coalesce(max(number), 0) + 1 FROM versions WHERE model_id = $1",
                                               Params().add(model_id)));
   int number = static_cast<int>(next.int64(0, 0));
-  // Already in place (the blob store's publish, docs/blob_store.md): only rows change here.
-  PATINA_ASSIGN_OR_RETURN(std::optional<int> in_place, inPlaceVersionNumber(data_dir, model_id, number, staged_file));
-  if (in_place) number = *in_place;
-  std::string relative = versionFilePath(model_id, number, staged_file);
+  // In place (the blob store's publish, docs/blob_store.md): only rows change here, no file
+  // operation happens inside the transaction.
+  PATINA_ASSIGN_OR_RETURN(number, inPlaceVersionNumber(data_dir, model_id, number, staged_file));
+  const std::string relative = versionRelativePath(data_dir, staged_file);
   PATINA_ASSIGN_OR_RETURN(Result insert,
                           s.exec("cannot insert version",
                                  returning("INSERT INTO versions (model_id, number, path, job_id, created_ms) "
@@ -955,15 +955,9 @@ StatusOr<Version> PostgresCatalog::publishVersion(std::int64_t job_id, const std
                                 "WHERE id = $4",
                                 Params().add(stages_json).add(version.id).add(now).add(job_id))
                              .status());
-  if (!in_place) PATINA_RETURN_IF_ERROR(placeVersionFile(data_dir, staged_file, relative));
-  Status committed = s.commit();
-  if (!committed.isOk()) {
-    // A COMMIT whose connection broke may have committed: then the file is where its row says.
-    // If it did not, the file is an orphan that the next sweep removes. Only a COMMIT the server
-    // refused is certainly undone, and only then is the file put back.
-    if (!in_place && !s.connectionLost()) unplaceVersionFile(data_dir, relative, staged_file);
-    return committed;
-  }
+  // A COMMIT whose connection broke may have committed: then the files are where the row says;
+  // if it did not, they are an orphan the next sweep removes.
+  PATINA_RETURN_IF_ERROR(s.commit());
   return version;
 }
 

@@ -546,10 +546,10 @@ StatusOr<Version> SqliteCatalog::publishVersion(std::int64_t job_id, const std::
   if (!next.step()) return next.error("cannot number version");
   int number = static_cast<int>(next.int64(0));
   next.reset();
-  // Already in place (the blob store's publish, docs/blob_store.md): only rows change here.
-  PATINA_ASSIGN_OR_RETURN(std::optional<int> in_place, inPlaceVersionNumber(data_dir, model_id, number, staged_file));
-  if (in_place) number = *in_place;
-  std::string relative = versionFilePath(model_id, number, staged_file);
+  // In place (the blob store's publish, docs/blob_store.md): only rows change here, no file
+  // operation happens inside the transaction.
+  PATINA_ASSIGN_OR_RETURN(number, inPlaceVersionNumber(data_dir, model_id, number, staged_file));
+  const std::string relative = versionRelativePath(data_dir, staged_file);
   Statement insert(db_, std::string("INSERT INTO versions (model_id, number, path, job_id, created_ms) "
                                     "VALUES (?, ?, ?, ?, ?) RETURNING ") +
                             kVersionColumns);
@@ -567,14 +567,7 @@ StatusOr<Version> SqliteCatalog::publishVersion(std::int64_t job_id, const std::
   done.bind(1, stages_json).bind(2, version.id).bind(3, now).bind(4, job_id);
   done.step();
   if (done.failed()) return done.error("cannot finish job");
-  // The file is placed while this transaction holds the write lock, so an orphan sweep (which
-  // takes the same lock) never sees a placed file without its row.
-  if (!in_place) PATINA_RETURN_IF_ERROR(placeVersionFile(data_dir, staged_file, relative));
-  Status committed = tx.commit();
-  if (!committed.isOk()) {
-    if (!in_place) unplaceVersionFile(data_dir, relative, staged_file);
-    return committed;
-  }
+  PATINA_RETURN_IF_ERROR(tx.commit());
   return version;
 }
 

@@ -15,47 +15,31 @@ namespace patina::catalog {
 
 namespace fs = std::filesystem;
 
-std::string versionFilePath(std::int64_t model_id, int number, const fs::path& staged) {
-  std::string out = "models/";
-  out.append(std::to_string(model_id)).append("/").append(std::to_string(number));
-  std::error_code ec;
-  if (!fs::is_directory(staged, ec)) out.append(".sqlite");
-  return out;
+std::string versionRelativePath(const fs::path& data_dir, const fs::path& placed) {
+  return placed.lexically_normal().lexically_relative(data_dir.lexically_normal()).generic_string();
 }
 
-protocol::Status placeVersionFile(const fs::path& data_dir, const fs::path& staged_file, const std::string& relative) {
-  fs::path final_path = data_dir / relative;
-  std::error_code ec;
-  fs::create_directories(final_path.parent_path(), ec);
-  fs::rename(staged_file, final_path, ec);
-  if (ec) {
-    return protocol::ioError("catalog: cannot move " + staged_file.string() + " to " + final_path.string() + ": " +
-                             ec.message());
-  }
-  return protocol::Status::ok();
-}
-
-protocol::StatusOr<std::optional<int>> inPlaceVersionNumber(const fs::path& data_dir, std::int64_t model_id,
-                                                            int next_number, const fs::path& staged_file) {
+protocol::StatusOr<int> inPlaceVersionNumber(const fs::path& data_dir, std::int64_t model_id, int next_number,
+                                             const fs::path& staged_file) {
   // The publisher owns n (it created those keys); n is past the last version, or another
   // publisher took it since (then it must try again). Numbers an unswept orphan holds are skipped.
   const fs::path model_folder = (data_dir / "models" / std::to_string(model_id)).lexically_normal();
   const fs::path staged = staged_file.lexically_normal();
-  if (staged.parent_path() != model_folder) return std::optional<int>();
-  const std::string name = staged.filename().string();
-  const int claimed = !name.empty() && name.size() < 10 && name.find_first_not_of("0123456789") == std::string::npos
-                          ? std::stoi(name)
-                          : 0;
+  std::string name = staged.filename().string();
+  if (name.ends_with(".sqlite")) name.resize(name.size() - 7);
+  const bool numbered = !name.empty() && name.size() < 10 && name.find_first_not_of("0123456789") == std::string::npos;
+  if (staged.parent_path() != model_folder || !numbered) {
+    return protocol::failedPrecondition("catalog: a version is published in place, under " + model_folder.string() +
+                                        "/<number> (through the blob store, or publishStagedVersion), not at " +
+                                        staged.string());
+  }
+  const int claimed = std::stoi(name);
   if (claimed < next_number) {
     return protocol::failedPrecondition("catalog: version " + std::to_string(next_number) +
-                                        " is the next version of model " + std::to_string(model_id) + ", not " + name);
+                                        " is the next version of model " + std::to_string(model_id) + ", not " +
+                                        staged.filename().string());
   }
-  return std::optional<int>(claimed);
-}
-
-void unplaceVersionFile(const fs::path& data_dir, const std::string& relative, const fs::path& staged_file) {
-  std::error_code ec;
-  fs::rename(data_dir / relative, staged_file, ec);
+  return claimed;
 }
 
 namespace {

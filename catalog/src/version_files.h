@@ -15,24 +15,17 @@
 
 namespace patina::catalog {
 
-// Where version `number` of `model_id` goes, relative to DATA: "models/<model>/<number>" when
-// `staged` is a patina-model/2 folder (index.json + chunks.pack, the layout a static server
-// serves), "models/<model>/<number>.sqlite" for a patina-model/1 file.
-std::string versionFilePath(std::int64_t model_id, int number, const std::filesystem::path& staged);
-// When `staged_file` is already DATA/models/<model>/<n> (the blob store's publish wrote the
-// version's files under their final keys first): n, the version's number, or failedPrecondition
-// "catalog: version N is the next version of model M, not n" when n < `next_number` (another
-// publisher took it). nullopt when the file is staged elsewhere (placeVersionFile moves it).
-protocol::StatusOr<std::optional<int>> inPlaceVersionNumber(const std::filesystem::path& data_dir,
-                                                            std::int64_t model_id, int next_number,
-                                                            const std::filesystem::path& staged_file);
-// Moves `staged_file` to DATA/<relative>, creating its folder. ioError
-// "catalog: cannot move A to B: why" when it cannot.
-protocol::Status placeVersionFile(const std::filesystem::path& data_dir, const std::filesystem::path& staged_file,
-                                  const std::string& relative);
-// Undoes placeVersionFile (the transaction that was to name the file did not commit).
-void unplaceVersionFile(const std::filesystem::path& data_dir, const std::string& relative,
-                        const std::filesystem::path& staged_file);
+// A version's path relative to DATA, as its row stores it ("models/<model>/<n>" for a
+// patina-model/2 folder, "models/<model>/<n>.sqlite" for a patina-model/1 file), from where it
+// is: lexical, no file is touched.
+std::string versionRelativePath(const std::filesystem::path& data_dir, const std::filesystem::path& placed);
+// When `staged_file` is already DATA/models/<model>/<n> or <n>.sqlite (the blob store's publish
+// wrote the version's files under their final keys first, or publishStagedVersion moved them
+// there): n, the version's number, or failedPrecondition "catalog: version N is the next version
+// of model M, not n" when n < `next_number` (another publisher took it). failedPrecondition
+// naming the path when it is anywhere else: the catalog never moves a file itself.
+protocol::StatusOr<int> inPlaceVersionNumber(const std::filesystem::path& data_dir, std::int64_t model_id,
+                                             int next_number, const std::filesystem::path& staged_file);
 // What the orphan sweep asks the catalog (each implementation answers with its own queries).
 struct OrphanQueries {
   // A version row's path is "models/<model>/<entry>".

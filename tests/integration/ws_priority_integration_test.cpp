@@ -46,7 +46,7 @@ class WsPriorityTest : public ::testing::Test {
     fs::create_directories(dir_.path() / "staging");
     fs::path staged = dir_.path() / "staging" / "priorities.sqlite";
     writeModelFile(staged);
-    auto version = cat.publishVersion(job->id, "test", dir_.path(), staged, "[]");
+    auto version = patina::catalog::publishStagedVersion(cat, job->id, "test", dir_.path(), staged, "[]");
     ASSERT_TRUE(version.isOk()) << version.status().toString();
     server_.start(dir_.path());
   }

@@ -267,21 +267,20 @@ TEST_P(CatalogTest, failedPublishLeavesFileUnchanged) {
   auto claimed = catalog->claimJob("w1", 60000);
   ASSERT_TRUE(claimed.isOk() && claimed->has_value());
   std::string before = dump();
-  // The staged file does not exist: the rename fails after the rows were written in the
-  // transaction, which must roll back entirely.
-  auto published = catalog->publishVersion(1, "w1", dir_, dir_ / "missing.job1.tmp", "[]");
+  // The staged file does not exist: the move into DATA/models fails before any transaction.
+  auto published = publishStagedVersion(*catalog, 1, "w1", dir_, dir_ / "missing.job1.tmp", "[]");
   ASSERT_FALSE(published.isOk());
   EXPECT_EQ(published.status().code(), StatusCode::kIoError);
   EXPECT_EQ(dump(), before);
   // Another worker cannot publish it either.
   std::ofstream(dir_ / "staged.job1.tmp") << "model";
-  auto stolen = catalog->publishVersion(1, "w2", dir_, dir_ / "staged.job1.tmp", "[]");
+  auto stolen = publishStagedVersion(*catalog, 1, "w2", dir_, dir_ / "staged.job1.tmp", "[]");
   ASSERT_FALSE(stolen.isOk());
   EXPECT_EQ(stolen.status().message(), "job 1 is not leased by w2");
   EXPECT_EQ(dump(), before);
   EXPECT_TRUE(fs::exists(dir_ / "staged.job1.tmp"));
   // The lease holder can.
-  auto ok = catalog->publishVersion(1, "w1", dir_, dir_ / "staged.job1.tmp", "[{\"name\":\"ingest\"}]");
+  auto ok = publishStagedVersion(*catalog, 1, "w1", dir_, dir_ / "staged.job1.tmp", "[{\"name\":\"ingest\"}]");
   ASSERT_TRUE(ok.isOk()) << ok.status().toString();
   EXPECT_EQ(ok->number, 1);
   EXPECT_EQ(ok->path, "models/1/1.sqlite");
@@ -292,6 +291,55 @@ TEST_P(CatalogTest, failedPublishLeavesFileUnchanged) {
   EXPECT_EQ(job->state, JobState::kDone);
   EXPECT_EQ(job->version_id, ok->id);
   EXPECT_EQ(job->stages_json, "[{\"name\":\"ingest\"}]");
+}
+
+// Issue 13: the catalog moves no file. A version outside DATA/models/<model>/ is refused naming
+// where it is (publishStagedVersion moves it there first, outside the transaction); nothing
+// changes, the file stays.
+TEST_P(CatalogTest, publishVersionMovesNoFileAndRefusesOneOutOfPlace) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  std::ofstream(dir_ / "staged.tmp") << "model";
+  const std::string before = dump();
+  auto published = catalog->publishVersion(1, "w", dir_, dir_ / "staged.tmp", "[]");
+  ASSERT_FALSE(published.isOk());
+  EXPECT_EQ(published.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(published.status().message(), "catalog: a version is published in place, under " +
+                                              (dir_ / "models/1").lexically_normal().string() +
+                                              "/<number> (through the blob store, or publishStagedVersion), not at " +
+                                              (dir_ / "staged.tmp").lexically_normal().string());
+  EXPECT_EQ(dump(), before);
+  EXPECT_TRUE(fs::exists(dir_ / "staged.tmp"));
+  EXPECT_FALSE(fs::exists(dir_ / "models/1"));
+  // In place as a patina-model/1 file: rows only, under its own name.
+  fs::create_directories(dir_ / "models/1");
+  std::ofstream(dir_ / "models/1/1.sqlite") << "model";
+  auto in_place = catalog->publishVersion(1, "w", dir_, dir_ / "models/1/1.sqlite", "[]");
+  ASSERT_TRUE(in_place.isOk()) << in_place.status().message();
+  EXPECT_EQ(in_place->number, 1);
+  EXPECT_EQ(in_place->path, "models/1/1.sqlite");
+}
+
+// publishStagedVersion never replaces what a number already holds (an unswept orphan): it takes
+// the next free number.
+TEST_P(CatalogTest, publishStagedVersionSkipsANumberAnOrphanHolds) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models/1");
+  std::ofstream(dir_ / "models/1/1.sqlite") << "orphan";
+  std::ofstream(dir_ / "staged.tmp") << "model";
+  auto v = publishStagedVersion(*catalog, 1, "w", dir_, dir_ / "staged.tmp", "[]");
+  ASSERT_TRUE(v.isOk()) << v.status().message();
+  EXPECT_EQ(v->number, 2);
+  EXPECT_EQ(v->path, "models/1/2.sqlite");
+  std::ifstream orphan(dir_ / "models/1/1.sqlite");
+  std::string text;
+  orphan >> text;
+  EXPECT_EQ(text, "orphan") << "the orphan is not replaced";
 }
 
 TEST_P(CatalogTest, twoProcessesWritingAtOnceLoseNoRows) {
@@ -613,7 +661,7 @@ TEST_P(CatalogTest, sweepRemovesOnlyFilesNoVersionOrLiveJobOwns) {
   ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
   fs::create_directories(dir_ / "staging/job1");
   std::ofstream(dir_ / "staging/job1/model.sqlite") << "a";
-  ASSERT_TRUE(catalog->publishVersion(1, "w", dir_, dir_ / "staging/job1/model.sqlite", "[]").isOk());
+  ASSERT_TRUE(publishStagedVersion(*catalog, 1, "w", dir_, dir_ / "staging/job1/model.sqlite", "[]").isOk());
   ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
   fs::create_directories(dir_ / "staging/job2");
   fs::create_directories(dir_ / "staging/job7");
@@ -803,7 +851,7 @@ TEST_P(CatalogTest, setCurrentVersionRollsBackAndForwardAndNextPublishTakesTheNe
     EXPECT_TRUE(catalog->enqueueJob(1, "{}").isOk());
     EXPECT_TRUE(catalog->claimJob("w", 60000)->has_value());
     std::ofstream(dir_ / "staged.tmp") << "version of job " << job;
-    auto v = catalog->publishVersion(job, "w", dir_, dir_ / "staged.tmp", "[]");
+    auto v = publishStagedVersion(*catalog, job, "w", dir_, dir_ / "staged.tmp", "[]");
     EXPECT_TRUE(v.isOk()) << v.status().toString();
     return v.value();
   };
@@ -834,7 +882,7 @@ TEST_P(CatalogTest, setCurrentVersionRejectsMissingModelMissingVersionAndRetired
   ASSERT_TRUE(catalog->enqueueJob(1, "{}").isOk());
   ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
   std::ofstream(dir_ / "staged.tmp") << "v1";
-  auto v1 = catalog->publishVersion(1, "w", dir_, dir_ / "staged.tmp", "[]");
+  auto v1 = publishStagedVersion(*catalog, 1, "w", dir_, dir_ / "staged.tmp", "[]");
   ASSERT_TRUE(v1.isOk());
   std::string before = dump();
   auto no_model = catalog->setCurrentVersion(2, 1);

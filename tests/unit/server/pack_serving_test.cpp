@@ -73,7 +73,7 @@ class PackServingTest : public ServerFixture {
     ASSERT_TRUE(cat.claimJob("fixture", 60000)->has_value());
     const fs::path staged = dir_.path() / "staging" / name;
     writePackFolder(staged, chunks);
-    auto version = cat.publishVersion(job->id, "fixture", dir_.path(), staged, "[]");
+    auto version = patina::catalog::publishStagedVersion(cat, job->id, "fixture", dir_.path(), staged, "[]");
     ASSERT_TRUE(version.isOk()) << version.status().toString();
     EXPECT_EQ(version->path, "models/" + std::to_string(model) + "/" + std::to_string(version->number));
   }

@@ -30,7 +30,7 @@ class ServerFixture : public ::testing::Test {
     fs::create_directories(dir_.path() / "staging");
     fs::path staged = dir_.path() / "staging" / "fixture.sqlite";
     writeModelFile(staged);
-    auto version = cat.publishVersion(job->id, "fixture", dir_.path(), staged, "[]");
+    auto version = patina::catalog::publishStagedVersion(cat, job->id, "fixture", dir_.path(), staged, "[]");
     ASSERT_TRUE(version.isOk()) << version.status().toString();
     auto hidden = cat.createModel("hidden", R"({"version":1,"kind":"object","units":"mm","effects":{}})", false);
     hidden_ = hidden->id;

@@ -110,7 +110,7 @@ TEST_F(ServerHttpTest, aVersionPublishedWhileServingIsServedAndTheCachedOneKeeps
   ASSERT_EQ(sqlite3_step(s), SQLITE_DONE);
   sqlite3_finalize(s);
   sqlite3_close(db);
-  ASSERT_TRUE(cat->publishVersion(job->id, "fixture", dir_.path(), staged, "[]").isOk());
+  ASSERT_TRUE(patina::catalog::publishStagedVersion(*cat, job->id, "fixture", dir_.path(), staged, "[]").isOk());
 
   auto second = get(v2);
   ASSERT_EQ(second.status, 200);
@@ -170,7 +170,7 @@ TEST_F(ServerHttpTest, aPrivateVersionIsNeverServedFromTheCacheWithoutAToken) {
   ASSERT_TRUE(cat->claimJob("fixture", 60000)->has_value());
   fs::path staged = dir_.path() / "staging" / "hidden.sqlite";
   writeModelFile(staged);
-  ASSERT_TRUE(cat->publishVersion(job->id, "fixture", dir_.path(), staged, "[]").isOk());
+  ASSERT_TRUE(patina::catalog::publishStagedVersion(*cat, job->id, "fixture", dir_.path(), staged, "[]").isOk());
   startServer();
   std::string base = "/api/models/" + std::to_string(hidden_) + "/versions/1/";
   for (int i = 0; i < 2; ++i) {

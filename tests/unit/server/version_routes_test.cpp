@@ -21,7 +21,8 @@ class VersionRoutesTest : public ServerFixture {
     ASSERT_TRUE(cat.claimJob("fixture", 60000)->has_value());
     fs::path staged = dir_.path() / "staging" / "second.sqlite";
     writeModelFile(staged, 1);
-    auto version = cat.publishVersion(job->id, "fixture", dir_.path(), staged, R"([{"name":"ingest","seconds":1.5}])");
+    auto version = patina::catalog::publishStagedVersion(cat, job->id, "fixture", dir_.path(), staged,
+                                                         R"([{"name":"ingest","seconds":1.5}])");
     ASSERT_TRUE(version.isOk()) << version.status().toString();
     ASSERT_EQ(version->number, 2);
   }

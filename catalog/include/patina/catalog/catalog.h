@@ -189,14 +189,13 @@ class JobQueue {
   virtual protocol::Status requeueJob(std::int64_t job_id, const std::string& worker, const std::string& reason) = 0;
   // queued/running → cancelled; failedPrecondition "job N is already done" otherwise.
   virtual protocol::Status cancelJob(std::int64_t job_id) = 0;
-  // Publishes a baked file: checks the lease, allocates the model's next version number; when
-  // `staged_file` is already DATA/models/<model>/<number> (written there through the blob store,
-  // docs/blob_store.md) only rows change, and a file in that folder under a number already passed
-  // fails with failedPrecondition "catalog: version 3 is the next version of model 1, not 2".
-  // Otherwise it places `staged_file` at DATA/models/<model>/<number>.sqlite (a patina-model/2
-  // folder: at DATA/models/<model>/<number>; version_files.h) inside the transaction. Then it
-  // inserts the version, makes it the model's current version and marks the job done, all or
-  // nothing: on any failure a placed file is put back and no row changes.
+  // Publishes a version whose files are already in place at DATA/models/<model>/<n> (a
+  // patina-model/2 folder) or <n>.sqlite (a patina-model/1 file), written there through the blob
+  // store (docs/blob_store.md) or moved there by publishStagedVersion: checks the lease, takes n
+  // as the version's number when it is not below the model's next one (else failedPrecondition
+  // "catalog: version 3 is the next version of model 1, not 2"; a path anywhere else is
+  // failedPrecondition too), inserts the version, makes it current and marks the job done, all
+  // or nothing. Only rows change: no file operation happens inside the transaction.
   virtual protocol::StatusOr<Version> publishVersion(std::int64_t job_id, const std::string& worker,
                                                      const std::filesystem::path& data_dir,
                                                      const std::filesystem::path& staged_file,
@@ -327,5 +326,16 @@ protocol::StatusOr<std::unique_ptr<Catalog>> openCatalog(const std::string& url)
 std::string defaultCatalogUrl(const std::filesystem::path& data_dir);
 // SHA-256 of `bytes` as 64 lower-case hex characters.
 std::string sha256Hex(std::string_view bytes);
+
+// Publishes a version file written outside DATA/models (a CLI bake's output, a test fixture):
+// moves `staged_file` to DATA/models/<model>/<n>[.sqlite] — n the model's next free number, the
+// move never replacing anything and refreshing the file's time so an orphan sweep's grace covers
+// it — and then publishes it in place (Catalog::publishVersion). If publishing fails the file is
+// moved back and the catalog is unchanged. The move happens before and outside the catalog's
+// transaction. ioError naming both paths when the move fails (e.g. `staged_file` is missing).
+protocol::StatusOr<Version> publishStagedVersion(Catalog& catalog, std::int64_t job_id, const std::string& worker,
+                                                 const std::filesystem::path& data_dir,
+                                                 const std::filesystem::path& staged_file,
+                                                 const std::string& stages_json);
 
 }  // namespace patina::catalog
