@@ -17,6 +17,7 @@
 #include "generate/generate.h"
 #include "patina/catalog/catalog.h"
 #include "server_harness.h"
+#include "test_catalog.h"
 
 namespace fs = std::filesystem;
 using namespace patina::testing;
@@ -69,34 +70,7 @@ class PrintJobTest : public ::testing::Test {
 
   // One `patina-bake --data DIR --exit-when-idle` worker to its end; the wait status.
   int runWorker(const std::string& failpoint) {
-    std::vector<std::string> args = {binaryPath("patina-bake").string(),
-                                     "--data",
-                                     dir_.path().string(),
-                                     "--exit-when-idle",
-                                     "--lease-ms",
-                                     "1000",
-                                     "--heartbeat-ms",
-                                     "200",
-                                     "--poll-ms",
-                                     "50"};
-    std::vector<char*> argv;
-    argv.reserve(args.size() + 1);
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e != nullptr; ++e) {
-      if (!std::string_view(*e).starts_with("PATINA_FAILPOINT=")) env_strings.emplace_back(*e);
-    }
-    if (!failpoint.empty()) env_strings.push_back("PATINA_FAILPOINT=" + failpoint);
-    std::vector<char*> envp;
-    envp.reserve(env_strings.size() + 1);
-    for (auto& e : env_strings) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_t pid = 0;
-    EXPECT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data()), 0);
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    return status;
+    return patina::testsupport::runWorkerOnce(binaryPath("patina-bake"), dir_.path(), failpoint);
   }
 
   // Every regular file under DATA/prints/, relative to DATA.

@@ -15,6 +15,7 @@
 #include "patina/blobstore/blob_store.h"
 #include "patina/catalog/catalog.h"
 #include "server_harness.h"
+#include "test_catalog.h"
 
 namespace fs = std::filesystem;
 using namespace patina::testing;
@@ -49,38 +50,8 @@ class PublishCrashTest : public ::testing::Test {
   }
 
   // Runs one `patina-bake --data DIR --exit-when-idle` worker to its end; the wait status.
-  int runWorker(const std::string& failpoint, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {binaryPath("patina-bake").string(),
-                                     "--data",
-                                     dir_.path().string(),
-                                     "--exit-when-idle",
-                                     "--lease-ms",
-                                     "1000",
-                                     "--heartbeat-ms",
-                                     "200",
-                                     "--poll-ms",
-                                     "50"};
-    std::vector<std::string> catalog = patina::testsupport::catalogArgsFor(dir_.path());
-    args.insert(args.end(), catalog.begin(), catalog.end());
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    argv.reserve(args.size() + 1);
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e != nullptr; ++e) {
-      if (!std::string_view(*e).starts_with("PATINA_FAILPOINT=")) env_strings.emplace_back(*e);
-    }
-    if (!failpoint.empty()) env_strings.push_back("PATINA_FAILPOINT=" + failpoint);
-    std::vector<char*> envp;
-    envp.reserve(env_strings.size() + 1);
-    for (auto& e : env_strings) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_t pid = 0;
-    EXPECT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data()), 0);
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    return status;
+  int runWorker(const std::string& failpoint, const std::vector<std::string>& extra = {}) {
+    return patina::testsupport::runWorkerOnce(binaryPath("patina-bake"), dir_.path(), failpoint, extra);
   }
 
   std::unique_ptr<patina::catalog::Catalog> catalog() {

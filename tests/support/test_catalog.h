@@ -27,4 +27,10 @@ std::vector<std::string> catalogArgsFor(const std::filesystem::path& data_dir);
 // catalog::openCatalog(catalogUrlFor(data_dir)).
 protocol::StatusOr<std::unique_ptr<catalog::Catalog>> openCatalogFor(const std::filesystem::path& data_dir);
 
+// Runs one worker, `bake --data DIR --exit-when-idle` (lease 1 s, heartbeats every 200 ms, polls
+// every 50 ms) on the test's catalog, with `extra` arguments, to its end; PATINA_FAILPOINT is
+// `failpoint` (none when empty: an inherited one is dropped). Returns the wait status.
+int runWorkerOnce(const std::filesystem::path& bake, const std::filesystem::path& data_dir,
+                  const std::string& failpoint, const std::vector<std::string>& extra = {});
+
 }  // namespace patina::testsupport

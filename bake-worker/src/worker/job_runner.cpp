@@ -26,6 +26,7 @@
 #include "patina/protocol/print_request.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/stage_report.h"
+#include "worker/job_heartbeat.h"
 #include "worker/print_job_runner.h"
 
 namespace patina::bake {
@@ -169,16 +170,6 @@ struct PreparedJob {
   fs::path staging;
 };
 
-// The local scratch folder of this worker's bakes (docs/blob_store.md "Staging").
-fs::path scratchRoot(const WorkerOptions& options) {
-  return options.scratch_dir.empty() ? options.data_dir / "staging" : options.scratch_dir;
-}
-
-// <scratch>/job<id>: where a job's inputs and its model folder are, until it publishes.
-fs::path stagingDir(const catalog::Job& job, const WorkerOptions& options) {
-  return scratchRoot(options) / ("job" + std::to_string(job.id));
-}
-
 // The upload uploads/<sha256> as the file `link` in the scratch folder: a symbolic link to the
 // blob when the store is local files, else its bytes copied. false when there is no such upload.
 StatusOr<bool> stageUpload(blobstore::BlobStore& blobs, const std::string& sha256, const fs::path& link) {
@@ -273,6 +264,14 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
 
 }  // namespace
 
+std::filesystem::path scratchRoot(const WorkerOptions& options) {
+  return options.scratch_dir.empty() ? options.data_dir / "staging" : options.scratch_dir;
+}
+
+std::filesystem::path stagingDir(const catalog::Job& job, const WorkerOptions& options) {
+  return scratchRoot(options) / ("job" + std::to_string(job.id));
+}
+
 std::string defaultWorkerId() {
   char host[256] = {0};
   if (::gethostname(host, sizeof(host) - 1) != 0) host[0] = 0;
@@ -291,7 +290,7 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   if (!swept.isOk()) std::cerr << "patina-bake: sweep: " << swept.status().message() << "\n";
   // A technical print (worker/print_job_runner.h) rather than a bake.
   if (protocol::PrintJobInputs::isPrintJob(job.inputs_json)) {
-    PATINA_RETURN_IF_ERROR(runPrintJob(catalog, options, job, stop));
+    PATINA_RETURN_IF_ERROR(runPrintJob(catalog, blobs, options, job, stop));
     return true;
   }
 
@@ -306,27 +305,16 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   }
   std::vector<std::string> planned = backend.plan ? backend.plan(prepared->inputs.scene) : std::vector<std::string>{};
   JobProgress progress(planned);
-  std::atomic<bool> lost{false};  // cancelled via the API, or the lease went elsewhere
-  std::mutex wake_mutex;
-  std::condition_variable wake;
-  bool finished = false;
-
-  std::thread heartbeat([&] {
-    std::unique_lock lock(wake_mutex);
-    while (!finished) {
-      wake.wait_for(lock, std::chrono::milliseconds(options.heartbeat_ms), [&] { return finished; });
-      if (finished) break;
-      auto [stage, overall, stages] = progress.snapshot();
-      Status beat = catalog.heartbeat(job.id, options.worker_id, options.lease_ms, stage, overall, stages);
-      if (beat.code() == protocol::StatusCode::kFailedPrecondition || beat.code() == protocol::StatusCode::kNotFound) {
-        lost = true;
-      }
-    }
+  JobHeartbeat heartbeat(catalog, job.id, options.worker_id, options.lease_ms, options.heartbeat_ms, [&] {
+    auto [stage, overall, stages] = progress.snapshot();
+    return JobBeat{stage, overall, stages};
   });
+  // Cancelled via the API, or the lease went elsewhere.
+  auto lost = [&] { return heartbeat.lost(); };
 
   BakeObserver observer;
   observer.on_progress = [&](std::string_view stage, double fraction) { progress.onProgress(stage, fraction); };
-  observer.cancelled = [&] { return lost.load() || stop.load(); };
+  observer.cancelled = [&] { return lost() || stop.load(); };
 
   // The one place where a bake's failure, thrown or returned, becomes a job state.
   StatusOr<std::vector<StageReport>> result = protocol::internalError("bake did not run");
@@ -339,16 +327,11 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   } catch (...) {
     result = protocol::internalError("bake threw a non-standard exception");
   }
-  {
-    std::lock_guard lock(wake_mutex);
-    finished = true;
-  }
-  wake.notify_all();
-  heartbeat.join();
+  heartbeat.stop();
 
   Status outcome = Status::ok();
   std::error_code ec;
-  if (result.isOk() && !lost && !stop) {
+  if (result.isOk() && !lost() && !stop) {
     auto published =
         publishThroughBlobStore(catalog, blobs, options, job, prepared->inputs.out, reportsJson(result.value()));
     if (!published.isOk() && published.status().code() == protocol::StatusCode::kFailedPrecondition) {
@@ -358,7 +341,7 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
       outcome = catalog.failJob(job.id, options.worker_id, "publish: " + published.status().message(),
                                 isRetryable(published.status()));
     }
-  } else if (lost) {
+  } else if (lost()) {
     // Cancelled, or another worker owns it now: leave the job alone.
   } else if (stop) {
     // Told to stop (a server stop): not the job's fault, so it does not cost an attempt.

@@ -55,6 +55,12 @@ protocol::StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptio
 // code: 0, or exitCodeFor() of a catalog failure.
 int runWorkerLoop(const WorkerOptions& options, const BakeBackend& backend, const std::atomic<bool>& stop);
 
+// The local scratch folder of this worker's jobs (docs/blob_store.md "Staging"): scratch_dir,
+// or DATA/staging when it is empty; and <scratch>/job<id>, where one job's inputs and outputs
+// are until it publishes (swept when its job is not running under a live lease).
+std::filesystem::path scratchRoot(const WorkerOptions& options);
+std::filesystem::path stagingDir(const catalog::Job& job, const WorkerOptions& options);
+
 // The default worker id: "<hostname>:<pid>".
 std::string defaultWorkerId();
 

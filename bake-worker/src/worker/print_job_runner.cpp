@@ -1,14 +1,12 @@
 // Print jobs in the worker loop: see print_job_runner.h.
 #include "worker/print_job_runner.h"
 
+#include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <mutex>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +16,7 @@
 #include "patina/protocol/stage_report.h"
 #include "print/print_renderer.h"
 #include "print/print_surface.h"
+#include "worker/job_heartbeat.h"
 
 namespace patina::bake {
 
@@ -44,8 +43,8 @@ std::string stagesJson(double fraction, double seconds, const json& metrics) {
 
 }  // namespace
 
-Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, const catalog::Job& job,
-                   const std::atomic<bool>& stop) {
+Status runPrintJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, const WorkerOptions& options,
+                   const catalog::Job& job, const std::atomic<bool>& stop) {
   const std::string what = "job " + std::to_string(job.id) + ": ";
   auto inputs = protocol::PrintJobInputs::parse(job.inputs_json);
   if (!inputs.isOk()) return catalog.failJob(job.id, options.worker_id, what + inputs.status().message(), false);
@@ -54,7 +53,7 @@ Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, cons
     if (print.status().code() != protocol::StatusCode::kNotFound) return print.status();
     return catalog.failJob(job.id, options.worker_id, what + print.status().message(), false);
   }
-  const fs::path staging = options.data_dir / "staging" / ("job" + std::to_string(job.id));
+  const fs::path staging = stagingDir(job, options);
   std::error_code ec;
   fs::remove_all(staging, ec);  // a killed attempt's leftovers
   fs::create_directories(staging, ec);
@@ -62,27 +61,15 @@ Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, cons
 
   const auto started = std::chrono::steady_clock::now();
   std::atomic<double> fraction{0.0};
-  std::atomic<bool> lost{false};
-  std::mutex wake_mutex;
-  std::condition_variable wake;
-  bool finished = false;
-  std::thread heartbeat([&] {
-    std::unique_lock lock(wake_mutex);
-    while (!finished) {
-      wake.wait_for(lock, std::chrono::milliseconds(options.heartbeat_ms), [&] { return finished; });
-      if (finished) break;
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-      const double f = fraction.load();
-      Status beat = catalog.heartbeat(job.id, options.worker_id, options.lease_ms, kStage, std::min(f, 0.999),
-                                      stagesJson(f, seconds, json()));
-      if (beat.code() == protocol::StatusCode::kFailedPrecondition || beat.code() == protocol::StatusCode::kNotFound) {
-        lost = true;
-      }
-    }
+  JobHeartbeat heartbeat(catalog, job.id, options.worker_id, options.lease_ms, options.heartbeat_ms, [&] {
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const double f = fraction.load();
+    return JobBeat{kStage, std::min(f, 0.999), stagesJson(f, seconds, json())};
   });
+  auto lost = [&] { return heartbeat.lost(); };
 
   PrintOptions print_options;
-  print_options.cancelled = [&] { return lost.load() || stop.load(); };
+  print_options.cancelled = [&] { return lost() || stop.load(); };
   int bands = 0;
   print_options.progress = [&](double f) {
     fraction = f;
@@ -101,17 +88,11 @@ Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, cons
   } catch (const std::exception& e) {
     result = protocol::internalError(std::string("print threw: ") + e.what());
   }
-  {
-    std::lock_guard lock(wake_mutex);
-    finished = true;
-  }
-  wake.notify_all();
-  heartbeat.join();
+  heartbeat.stop();
 
   Status outcome = Status::ok();
-  if (result.isOk() && !lost && !stop) {
+  if (result.isOk() && !lost() && !stop) {
     // The files under prints/<id>/, then the one transaction that names them.
-    blobstore::LocalBlobStore blobs(options.data_dir, {.quota_bytes = options.blob_quota_bytes});
     const std::string prefix = "prints/" + std::to_string(print->id) + "/";
     std::vector<std::string> names = {kPrintTiff, kPrintPreview, kPrintSidecar};
     json sections = json::array();
@@ -146,7 +127,7 @@ Status runPrintJob(catalog::Catalog& catalog, const WorkerOptions& options, cons
                               : catalog.failJob(job.id, options.worker_id, "print: " + stored.message(),
                                                 stored.code() == protocol::StatusCode::kIoError);
     }
-  } else if (lost) {
+  } else if (lost()) {
     // Cancelled, or another worker owns it now: leave the job alone.
   } else if (stop) {
     outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the print finished");
