@@ -10,6 +10,10 @@ layout only (clang-format) or the same tree in another folder (a CI clone) reuse
 The one thing that can slip through: a layout change that moves a NOLINT comment off the line
 of its finding (run with --no-cache to check everything afresh).
 Only clean results are cached; a unit with findings is checked on every run until it is clean.
+Verdicts are kept per unit (a clean batch vouches for each of its members), in the local cache
+and, for CI's fresh clones, in the committed deploy/clang-tidy-verdicts.txt (written by
+--record when the whole tree is clean): a clean clone checks only the units whose key is not
+there, i.e. what changed since the last --record, so the test command can afford clang-tidy.
 
 Batches: most of a unit's time is spent matching the checks against the AST of the headers it
 includes (Boost.Beast, nlohmann/json, gtest), the same in every unit of a target. So units that
@@ -127,28 +131,27 @@ def run_tidy(unit, entry, args, batched):
     return clean, lines, cpu
 
 
-def check(paths, entry, args, fingerprint):
+def check(paths, entry, args):
     """Checks the units `paths` (compiled alike) as one batch; returns a list of
-    (paths, clean, from_cache, output, cpu), more than one when the batch had to be split."""
+    (paths, clean, output, cpu), more than one when the batch had to be split. A clean batch
+    stamps each member's own key in the cache: its verdict holds for the unit alone."""
     if len(paths) == 1:
         entry = args.units[paths[0]]
     unit, unit_entry = batch_entry(paths, entry, args.batch_folder)
-    key = cache_key(os.path.relpath(unit, ROOT) if len(paths) == 1 else "\0".join(
-        os.path.relpath(p, ROOT) for p in paths), unit_entry, fingerprint)
-    stamp = os.path.join(args.cache, key) if key else None
-    if stamp and not args.no_cache and os.path.exists(stamp):
-        return [(paths, True, True, "", 0.0)]
     clean, lines, cpu = run_tidy(unit, unit_entry, args, len(paths) > 1)
     if len(paths) > 1 and any(DOES_NOT_COMPILE in l for l in lines):
         # Not one program (e.g. two files' internal helpers share a name): check the halves.
         half = len(paths) // 2
-        first = check(paths[:half], entry, args, fingerprint)
-        return [(paths, True, False, "", cpu)] + first + check(paths[half:], entry, args, fingerprint)
-    if clean and stamp:
+        first = check(paths[:half], entry, args)
+        return [(paths, True, "", cpu)] + first + check(paths[half:], entry, args)
+    if clean:
         os.makedirs(args.cache, exist_ok=True)
-        with open(stamp, "w", encoding="utf-8") as f:
-            f.write("\n".join(os.path.relpath(p, ROOT) for p in paths) + "\n")
-    return [(paths, clean, False, "\n".join(lines), cpu)]
+        for p in paths:
+            key = args.keys.get(p)
+            if key:
+                with open(os.path.join(args.cache, key), "w", encoding="utf-8") as f:
+                    f.write(os.path.relpath(p, ROOT) + "\n")
+    return [(paths, clean, "\n".join(lines), cpu)]
 
 
 # A program's entry point: a unit that defines one (a benchmark, a fuzz target, a main.cpp) is
@@ -182,6 +185,10 @@ def main():
     p.add_argument("--cache", default=os.environ.get("PATINA_LINT_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "patina-lint"))
     p.add_argument("--no-cache", action="store_true", help="check every unit (still records clean ones)")
+    p.add_argument("--verdicts", default=os.path.join(ROOT, "deploy", "clang-tidy-verdicts.txt"),
+                   help="committed keys of units found clean (default deploy/clang-tidy-verdicts.txt)")
+    p.add_argument("--record", action="store_true",
+                   help="when every unit is clean, rewrite --verdicts with the keys of this tree's units")
     p.add_argument("--batch", type=int, default=int(os.environ.get("PATINA_LINT_BATCH", "12")), metavar="N",
                    help="check up to N units with the same compile command as one (default 12; 1: each alone)")
     p.add_argument("--slowest", type=int, default=0, metavar="N",
@@ -199,29 +206,49 @@ def main():
         fingerprint = version + b"\0" + f.read() + b"\0"
 
     start = time.monotonic()
-    failed, cached, costs = [], 0, {}
+    failed, costs = [], {}
     args.units = units
     args.batch_folder = os.path.join(args.build_dir, "lint-batches")
     os.makedirs(args.batch_folder, exist_ok=True)
-    work = batches(units, max(1, args.batch))
+    known = set()
+    if not args.no_cache and os.path.exists(args.verdicts):
+        with open(args.verdicts, encoding="utf-8") as f:
+            known = {l.strip() for l in f if l.strip() and not l.startswith("#")}
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = [pool.submit(check, paths, e, args, fingerprint) for paths, e in work]
+        # Each unit's own key (its preprocessed text, flags, clang-tidy and .clang-tidy): a unit
+        # whose key is in the committed verdicts or the local cache was found clean as it is.
+        keys = dict(zip(units, pool.map(lambda u: cache_key(os.path.relpath(u, ROOT), units[u], fingerprint), units)))
+        args.keys = keys
+        def is_known(u):
+            k = keys[u]
+            return k is not None and not args.no_cache and (k in known or os.path.exists(os.path.join(args.cache, k)))
+        todo = {u: e for u, e in units.items() if not is_known(u)}
+        cached = len(units) - len(todo)
+        work = batches(todo, max(1, args.batch))
+        futures = [pool.submit(check, paths, e, args) for paths, e in work]
         for fut in concurrent.futures.as_completed(futures):
-            for paths, clean, from_cache, text, cpu in fut.result():
+            for paths, clean, text, cpu in fut.result():
                 label = os.path.relpath(paths[0], ROOT) + (f" (+{len(paths) - 1} in its batch)" if len(paths) > 1 else "")
-                cached += len(paths) if from_cache else 0
-                if not from_cache:
-                    costs[label] = costs.get(label, 0.0) + cpu
+                costs[label] = costs.get(label, 0.0) + cpu
                 if not clean:
                     failed.append(label)
                     print(text, flush=True)
-    print(f"clang-tidy: {len(units)} translation units in {len(work)} batches, {cached} clean in the cache, "
-          f"{len(units) - cached} checked, {len(failed)} batches with findings "
+    print(f"clang-tidy: {len(units)} translation units, {cached} clean in the verdicts or the cache, "
+          f"{len(todo)} checked in {len(work)} batches, {len(failed)} batches with findings "
           f"({time.monotonic() - start:.0f} s, {sum(costs.values()):.0f} s of clang-tidy CPU)")
     for rel, cpu in sorted(costs.items(), key=lambda kv: -kv[1])[:args.slowest]:
         print(f"clang-tidy: {cpu:6.1f} s CPU  {rel}")
     for f in sorted(failed):
         print(f"clang-tidy: findings in {f}")
+    if args.record and not failed and not args.files:
+        missing = [os.path.relpath(u, ROOT) for u, k in keys.items() if k is None]
+        with open(args.verdicts, "w", encoding="utf-8") as f:
+            f.write("# deploy/clang_tidy_cached.py --record: keys of the translation units found clean\n"
+                    "# (clang-tidy version + .clang-tidy + compile command + preprocessed source). CI\n"
+                    "# checks only the units whose key is not here. Refresh: deploy/lint.sh --record-tidy\n")
+            f.write("".join(k + "\n" for k in sorted({k for k in keys.values() if k})))
+        print(f"clang-tidy: recorded {len(set(keys.values()) - {None})} clean keys in {os.path.relpath(args.verdicts, ROOT)}"
+              + (f" ({len(missing)} units without a key: {', '.join(missing)})" if missing else ""))
     return 1 if failed else 0
 
 

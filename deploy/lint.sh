@@ -10,6 +10,7 @@
 #   deploy/lint.sh --build-dir DIR     ... with DIR/compile_commands.json
 #   deploy/lint.sh --fix-format        rewrites the C++ files in place instead of checking them
 #   deploy/lint.sh --only clang-format|clang-tidy|eslint   one of the three
+#   deploy/lint.sh --record-tidy       when clang-tidy is clean, rewrite deploy/clang-tidy-verdicts.txt
 # clang-tidy takes 1-26 s of CPU per translation unit (it matches its checks against the whole
 # AST, Boost.Beast's and nlohmann/json's included), so units compiled alike are checked in
 # batches of up to $PATINA_LINT_BATCH (default 12) as one unit that includes them, which parses
@@ -24,11 +25,13 @@ cd "$root"
 build_dir=build
 fix_format=0
 only=""
+record=()
 while (($#)); do
   case "$1" in
     --build-dir) build_dir="$2"; shift 2 ;;
     --fix-format) fix_format=1; shift ;;
     --only) only="$2"; shift 2 ;;
+    --record-tidy) record=(--record); shift ;;
     *) echo "lint.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -76,7 +79,7 @@ elif included="$(git grep -nE '^\s*#\s*include\s*[<"][^">]*\.(c|cc|cpp|cxx)[">]'
   echo "$included"
   echo "lint: clang-tidy: the lines above include an implementation file (bugprone-suspicious-include)"
   failed+=(clang-tidy)
-elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs" --slowest 5; then
+elif python3 deploy/clang_tidy_cached.py --clang-tidy "$clang_tidy" --build-dir "$build_dir" --jobs "$jobs" --slowest 5 "${record[@]}"; then
   echo "lint: clang-tidy clean ($((SECONDS - t)) s)"
 else
   failed+=(clang-tidy)

@@ -2,7 +2,7 @@
 # The README's test command: installs what is missing, builds every component and runs every
 # test (C++ unit/integration/hard-case tests, bounded fuzz runs, Node tests of the web client's
 # core and the Chromium end-to-end tests) through one ctest run, which includes the tests
-# lint.clang-format and lint.eslint (deploy/lint.sh), so a layout or eslint finding fails it.
+# lint.clang-format, lint.eslint and lint.clang-tidy (deploy/lint.sh), so a style finding fails it.
 #   deploy/test.sh              RelWithDebInfo build in build/
 #   deploy/test.sh --sanitize   the same suite built with ASan+UBSan in build-asan/
 set -euo pipefail

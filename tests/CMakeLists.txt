@@ -16,10 +16,11 @@ add_test(NAME lint.clang-format COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --o
 add_test(NAME lint.eslint COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --only eslint)
 set_tests_properties(lint.clang-format lint.eslint PROPERTIES LABELS lint)
 # clang-tidy over every project unit of this build's compile_commands.json, in batches
-# (deploy/clang_tidy_cached.py). Opt-in: a cold run is ~1,000 s of CPU (166 units in 37
-# batches, measured 2026-12-17), which would add ~8 min to the test command on CI's 2 cores;
-# with a warm $PATINA_LINT_CACHE it checks only the batches whose preprocessed text changed.
-option(PATINA_CLANG_TIDY_TEST "register clang-tidy as the ctest test lint.clang-tidy" OFF)
+# (deploy/clang_tidy_cached.py). A cold run is ~1,000 s of CPU (166 units, measured
+# 2026-12-17), so units whose key (preprocessed source + flags + clang-tidy + .clang-tidy) is in
+# the committed deploy/clang-tidy-verdicts.txt or the local cache are not checked again: a clean
+# clone checks only what changed since the last `deploy/lint.sh --record-tidy`.
+option(PATINA_CLANG_TIDY_TEST "register clang-tidy as the ctest test lint.clang-tidy" ON)
 if(PATINA_CLANG_TIDY_TEST)
   add_test(NAME lint.clang-tidy
     COMMAND ${PROJECT_SOURCE_DIR}/deploy/lint.sh --only clang-tidy --build-dir ${PROJECT_BINARY_DIR})
