@@ -91,8 +91,14 @@ struct NodeEncoder {
     }
     for (const VertexAttribute& a : node.attributes) {
       const std::size_t stride = attributeTypeSize(a.type) * static_cast<std::size_t>(a.components);
-      int id = addAttribute(mesh, draco::GeometryAttribute::GENERIC, a.components, dracoType(a.type), false,
-                            attributeTypeSize(a.type), points, a.name);
+      // The Draco attribute says what the index says (issue 17): a baked `color` is a COLOR
+      // attribute, normalised as its encoding declares, so outside decoders (Google's
+      // draco_decoder) keep it; the web client finds attributes by unique id either way.
+      const draco::GeometryAttribute::Type semantic =
+          a.name == "color" ? draco::GeometryAttribute::COLOR : draco::GeometryAttribute::GENERIC;
+      const bool normalized = a.encoding.is_object() && a.encoding.value("normalized", false);
+      int id = addAttribute(mesh, semantic, a.components, dracoType(a.type), normalized, attributeTypeSize(a.type),
+                            points, a.name);
       for (std::uint32_t i = 0; i < points; ++i)
         mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(i), a.data.data() + used[i] * stride);
     }

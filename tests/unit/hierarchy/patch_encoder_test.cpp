@@ -2,8 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 #include "dag_checks.h"
 
@@ -147,6 +152,50 @@ TEST(EncodePatchDag, WritesAttachedAttributesLosslessly) {
       offset += p["size"].get<std::size_t>();
     }
   }
+}
+
+// Issue 17: a baked `color` (encoding normalized) is a normalised Draco COLOR attribute, as the
+// index declares, so Google's draco_decoder keeps it in the PLY it writes.
+TEST(EncodePatchDag, BakedColourIsANormalisedDracoColourThatDracoDecoderKeeps) {
+  Mesh mesh = testing::makeHeightField(40, 30, 1.0);
+  auto dag = buildPatchDag(mesh, smallCells());
+  ASSERT_TRUE(dag.isOk());
+  forEachNode(*dag, [](PatchNode& node) {
+    VertexAttribute a{"color", AttributeType::kUint8, 4, {}, {{"encoding", "srgb8+coverage"}, {"normalized", true}}};
+    a.data.assign(node.vertexCount() * 4, 200);
+    node.attributes.push_back(std::move(a));
+  });
+  auto model = encodePatchDag(*dag, {}, "mm");
+  ASSERT_TRUE(model.isOk()) << model.status().message();
+  const auto& entry = model->index["attributes"][2];
+  ASSERT_EQ(entry["name"], "color");
+  EXPECT_EQ(entry["normalized"], true);
+  const int draco_id = entry["dracoId"];
+  const auto& patch = model->index["nodes"][0]["patches"][0];
+  auto decoded = testing::decodePatch(model->chunks[0].data(), patch["size"]);
+  ASSERT_TRUE(decoded.mesh);
+  const draco::PointAttribute* att = decoded.mesh->GetAttributeByUniqueId(draco_id);
+  ASSERT_NE(att, nullptr);
+  EXPECT_EQ(att->attribute_type(), draco::GeometryAttribute::COLOR);
+  EXPECT_TRUE(att->normalized());
+
+  ASSERT_EQ(std::system("command -v draco_decoder > /dev/null"), 0) << "draco_decoder (Debian 'draco') is not on PATH";
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("patina_color_draco_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream out(dir / "p.drc", std::ios::binary);
+    out.write(reinterpret_cast<const char*>(model->chunks[0].data()), patch["size"].get<std::streamsize>());
+  }
+  const std::string cmd =
+      "draco_decoder -i '" + (dir / "p.drc").string() + "' -o '" + (dir / "p.ply").string() + "' > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(dir / "p.ply", std::ios::binary);
+  std::string line, header;
+  while (std::getline(in, line) && line != "end_header") header += line + "\n";
+  std::filesystem::remove_all(dir);
+  EXPECT_NE(header.find("property uchar red"), std::string::npos) << header;
+  EXPECT_NE(header.find("property uchar alpha"), std::string::npos) << header;
 }
 
 TEST(EncodePatchDag, RejectsOutOfRangeOptions) {
