@@ -226,19 +226,45 @@ paths:
     put:
       operationId: putCameras
       tags: [models]
-      summary: upload the camera registration (staff)
+      summary: upload the camera registration (staff), checked when it arrives
+      description: >
+        One registration per model: Patina camera JSON, or a COLMAP text model or a Bundler pair
+        sent as a JSON envelope of the tool's files by name. Parsed and validated at upload: a
+        malformed registration is 400 naming the file inside it and the line. The answer lists
+        the photos the cameras name that the model has and those it lacks (upload them with
+        PUT /api/models/{id}/photos/{name} before the bake).
       security: [{bearer: []}]
-      parameters:
-        - name: filename
-          in: query
-          description: "the file name (Bundler .out, COLMAP .txt or .json); letters, digits, '.', '-', '_'"
-          schema: {type: string, default: cameras, maxLength: 100}
       requestBody:
         required: true
-        description: the camera registration file, streamed to disk
+        description: the registration (at most 64 MiB)
         content:
           application/json:
-            schema: {type: object, description: "Patina camera JSON ({\"cameras\": [...]})"}
+            schema:
+              oneOf:
+                - {type: object, required: [version, cameras], description: "Patina camera JSON ({\"version\": 1, \"cameras\": [...]})"}
+                - type: object
+                  required: [colmap]
+                  additionalProperties: false
+                  properties:
+                    colmap:
+                      type: object
+                      required: [cameras.txt, images.txt]
+                      additionalProperties: false
+                      properties:
+                        cameras.txt: {type: string}
+                        images.txt: {type: string}
+                        points3D.txt: {type: string, description: accepted, not read}
+                - type: object
+                  required: [bundler]
+                  additionalProperties: false
+                  properties:
+                    bundler:
+                      type: object
+                      required: [bundle.out, list.txt]
+                      additionalProperties: false
+                      properties:
+                        bundle.out: {type: string}
+                        list.txt: {type: string}
           text/plain:
             schema: {$ref: "#/components/schemas/Binary"}
           application/octet-stream:
@@ -248,7 +274,7 @@ paths:
           description: stored as the model's cameras
           content:
             application/json:
-              schema: {$ref: "#/components/schemas/StoredUpload"}
+              schema: {$ref: "#/components/schemas/StoredRegistration"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
@@ -1373,6 +1399,26 @@ components:
       required: [upload]
       properties:
         upload: {$ref: "#/components/schemas/StoredFile"}
+        registration: {$ref: "#/components/schemas/Registration"}
+    StoredRegistration:
+      type: object
+      required: [upload, registration]
+      properties:
+        upload: {$ref: "#/components/schemas/StoredFile"}
+        registration: {$ref: "#/components/schemas/Registration"}
+    Registration:
+      type: object
+      description: a camera registration as parsed at upload
+      required: [format, cameras, photos]
+      properties:
+        format: {type: string, enum: [patina, colmap, bundler]}
+        cameras: {type: integer, minimum: 0}
+        photos:
+          type: object
+          required: [present, missing]
+          properties:
+            present: {type: array, items: {type: string}, description: "photos the cameras name that the model has"}
+            missing: {type: array, items: {type: string}, description: "photos the cameras name that the model lacks"}
     Model:
       type: object
       required: [id, name, public, state, job, version, index, scene, attributes, stats]
@@ -1434,6 +1480,7 @@ components:
               normal: {$ref: "#/components/schemas/Vector3"}
         samples: {type: integer, enum: [1, 4, 16]}
         scaleBar: {type: boolean}
+        cutFace: {type: string, enum: [tint, hatch], default: tint, description: "a section's cut face: flat tint, or tint with 45° hatching"}
     Print:
       type: object
       required: [id, model, version, state, job, request, files]

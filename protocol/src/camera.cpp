@@ -576,4 +576,59 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
   return rig;
 }
 
+StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view source_view,
+                                         const ImageSizeLookup& image_size) {
+  const std::string source(source_view);
+  json document;
+  try {
+    document = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return invalidArgument(source + ": not valid JSON (byte " + std::to_string(e.byte) +
+                           "): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", \"images.txt\"}} or "
+                           "{\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+  } catch (const json::exception&) {
+    return invalidArgument(source + ": not valid JSON (a number is out of range)");
+  }
+  // One text file of an envelope, by its name.
+  auto file = [&](const json& files, const std::string& tool, const std::string& name,
+                  bool required) -> StatusOr<std::string> {
+    auto it = files.find(name);
+    if (it == files.end()) {
+      if (!required) return std::string();
+      return invalidArgument(source + ": " + tool + "." + name + " is missing");
+    }
+    if (!it->is_string()) return invalidArgument(source + ": " + tool + "." + name + " must be the file's text");
+    return it->get<std::string>();
+  };
+  auto envelope = [&](const std::string& tool, const std::set<std::string>& names) -> Status {
+    const json& files = document[tool];
+    if (!files.is_object()) return invalidArgument(source + ": " + tool + " must be an object of file texts");
+    for (const auto& item : files.items()) {
+      if (!names.count(item.key())) {
+        std::string expected;
+        for (const std::string& n : names) expected += (expected.empty() ? "" : ", ") + n;
+        return invalidArgument(source + ": " + tool + ": unknown file \"" + printable(item.key()) + "\" (expected " +
+                               expected + ")");
+      }
+    }
+    return Status::ok();
+  };
+  if (document.is_object() && document.size() == 1 && document.contains("colmap")) {
+    PATINA_RETURN_IF_ERROR(envelope("colmap", {"cameras.txt", "images.txt", "points3D.txt"}));
+    PATINA_ASSIGN_OR_RETURN(std::string cameras, file(document["colmap"], "colmap", "cameras.txt", true));
+    PATINA_ASSIGN_OR_RETURN(std::string images, file(document["colmap"], "colmap", "images.txt", true));
+    PATINA_ASSIGN_OR_RETURN(CameraRig rig, parseColmapCameras(cameras, images));
+    return CameraUpload{std::move(rig), "colmap"};
+  }
+  if (document.is_object() && document.size() == 1 && document.contains("bundler")) {
+    PATINA_RETURN_IF_ERROR(envelope("bundler", {"bundle.out", "list.txt"}));
+    PATINA_ASSIGN_OR_RETURN(std::string bundle, file(document["bundler"], "bundler", "bundle.out", true));
+    PATINA_ASSIGN_OR_RETURN(std::string list, file(document["bundler"], "bundler", "list.txt", true));
+    PATINA_ASSIGN_OR_RETURN(CameraRig rig, parseBundlerCameras(bundle, list, image_size));
+    return CameraUpload{std::move(rig), "bundler"};
+  }
+  PATINA_ASSIGN_OR_RETURN(CameraRig rig, cameraRigFromJson(document, source));
+  return CameraUpload{std::move(rig), "patina"};
+}
+
 }  // namespace patina::protocol

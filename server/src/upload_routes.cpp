@@ -4,6 +4,7 @@
 #include <boost/beast/core/detail/base64.hpp>
 #include <nlohmann/json.hpp>
 
+#include "patina/protocol/camera.h"
 #include "patina/protocol/upload_requests.h"
 #include "route_helpers.h"
 #include "routes.h"
@@ -25,6 +26,29 @@ StatusOr<catalog::Job> attachMesh(ServerContext& server, const catalog::Model& m
   return enqueueBake(server, updated);
 }
 
+constexpr std::size_t kMaxCamerasBytes = std::size_t{64} << 20;
+
+// A camera registration is checked when it arrives, not at bake time (issue 17): Patina JSON or
+// a COLMAP / Bundler envelope (protocol::parseCameraUpload); invalidArgument naming the file
+// inside it and the line. Bundler's image sizes come from the photos' headers at bake time, so
+// any size passes here. Returns what the 201 says: the format, the number of cameras and the
+// photos they name, present among the model's photos or missing.
+StatusOr<json> checkRegistration(const catalog::Model& model, std::string_view text) {
+  PATINA_ASSIGN_OR_RETURN(protocol::CameraUpload parsed,
+                          protocol::parseCameraUpload(text, "cameras", [](std::string_view) {
+                            return std::optional<std::array<int, 2>>({{1, 1}});
+                          }));
+  const protocol::JobInputs inputs = modelInputs(model);
+  json present = json::array(), missing = json::array();
+  for (const protocol::Camera& camera : parsed.rig.cameras) {
+    const std::string file = fs::path(camera.image).filename().string();
+    (inputs.photos.count(camera.image) || inputs.photos.count(file) ? present : missing).push_back(camera.image);
+  }
+  return json{{"format", parsed.format},
+              {"cameras", parsed.rig.cameras.size()},
+              {"photos", {{"present", present}, {"missing", missing}}}};
+}
+
 // ---------------------------------------------------------------------------------------------
 // Streamed bodies
 
@@ -35,7 +59,17 @@ class PutUploadSink : public BodySink {
   PutUploadSink(std::unique_ptr<StreamingUpload> upload, Kind kind, std::int64_t model_id, std::string name)
       : upload_(std::move(upload)), kind_(kind), model_id_(model_id), name_(std::move(name)) {}
 
-  Status write(const char* data, std::size_t size) override { return upload_->write(data, size); }
+  Status write(const char* data, std::size_t size) override {
+    if (kind_ == Kind::kCameras) {
+      // A registration is parsed at upload (below): it is text of at most kMaxCamerasBytes.
+      if (text_.size() + size > kMaxCamerasBytes) {
+        return protocol::resourceExhausted("a camera registration is at most " +
+                                           std::to_string(kMaxCamerasBytes >> 20) + " MiB");
+      }
+      text_.append(data, size);
+    }
+    return upload_->write(data, size);
+  }
   void abort() override { upload_->abort(); }
 
   Response finish(RequestContext& ctx) override {
@@ -43,6 +77,17 @@ class PutUploadSink : public BodySink {
     if (upload_->size() == 0) {
       upload_->abort();
       return jsonError(http::status::bad_request, "invalid_argument", "upload is empty");
+    }
+    json registration;
+    if (kind_ == Kind::kCameras) {
+      PATINA_TRY_HTTP(auto model, server.catalog->model(model_id_));
+      auto checked = checkRegistration(model, text_);
+      if (!checked.isOk()) {
+        upload_->abort();
+        return jsonError(checked.status());
+      }
+      registration = std::move(checked).value();
+      name_ = "cameras.json";  // what the worker reads: the registration as uploaded (JSON)
     }
     Status committed = upload_->commit();
     if (!committed.isOk()) return jsonError(committed);
@@ -65,7 +110,9 @@ class PutUploadSink : public BodySink {
     }
     Status st = server.catalog->setModelInputs(model_id_, inputs.toJsonText());
     if (!st.isOk()) return jsonError(st);
-    return jsonResponse(http::status::created, {{"upload", upload}});
+    json body = {{"upload", upload}};
+    if (kind_ == Kind::kCameras) body["registration"] = registration;
+    return jsonResponse(http::status::created, body);
   }
 
  private:
@@ -73,6 +120,7 @@ class PutUploadSink : public BodySink {
   Kind kind_;
   std::int64_t model_id_;
   std::string name_;
+  std::string text_;  // a camera registration's bytes
 };
 
 // A tus PATCH: appends to the upload's pending blob at the stored offset; the catalog offset
@@ -174,7 +222,15 @@ Response attachUpload(RequestContext& ctx) {
     PATINA_TRY_HTTP(std::string name, request.photoName(upload.filename));
     inputs.photos[name] = upload.sha256;
   } else {
-    inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, upload.filename};
+    if (static_cast<std::uint64_t>(upload.length) > kMaxCamerasBytes) {
+      return jsonError(protocol::resourceExhausted("a camera registration is at most " +
+                                                   std::to_string(kMaxCamerasBytes >> 20) + " MiB"));
+    }
+    PATINA_TRY_HTTP(auto reader, ctx.server.blobs->open(uploadKey(upload.sha256)));
+    PATINA_TRY_HTTP(std::string text, reader->read(0, reader->size()));
+    PATINA_TRY_HTTP(json registration, checkRegistration(model, text));
+    out["registration"] = registration;
+    inputs.cameras = protocol::UploadRef{upload.sha256, std::nullopt, "cameras.json"};
   }
   Status st = ctx.server.catalog->setModelInputs(model.id, inputs.toJsonText());
   if (!st.isOk()) return jsonError(st);
@@ -208,11 +264,9 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     if (!ct.empty() && !ct.starts_with("application/json") && !ct.starts_with("text/plain") &&
         ct != "application/octet-stream") {
       return jsonError(http::status::unsupported_media_type, "unsupported",
-                       "cameras are sent as application/json or text/plain");
+                       "cameras are sent as application/json (Patina JSON, or a COLMAP / Bundler envelope)");
     }
-    name = ctx.query.count("filename") ? ctx.query["filename"] : "cameras";
-    if (!isSafeName(name))
-      return jsonError(protocol::invalidArgument("filename: must be a file name of letters, digits, '.', '-', '_'"));
+    name = "cameras.json";
   }
   auto length = ctx.header[http::field::content_length];
   if (!length.empty()) {

@@ -302,8 +302,14 @@ async function walkEverything(w, photos) {
   await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 400, { via: 'lenient' });
   await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 413, { body: huge, type: 'image/png' });
   const cu = `/api/models/${inputs.id}/cameras`;
-  await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=cameras.out`, 201, { body: '# Bundle file v0.3\n0 0\n', type: 'text/plain' });
-  await w.call('PUT /api/models/{id}/cameras', `${cu}?filename=..`, 400, { body: 'x', type: 'text/plain' });
+  // A COLMAP text model in the envelope, parsed at upload: its one image is the photo put above.
+  const colmap = { colmap: { 'cameras.txt': '1 PINHOLE 100 80 90 90 50 40\n', 'images.txt': '1 1 0 0 0 0 0 5 1 p1.png\n\n' } };
+  const registered = (await w.call('PUT /api/models/{id}/cameras', cu, 201, { body: colmap })).json;
+  if (JSON.stringify(registered?.registration) !== JSON.stringify({ format: 'colmap', cameras: 1, photos: { present: ['p1.png'], missing: [] } })) {
+    w.failures.push(`PUT cameras (COLMAP): registration ${JSON.stringify(registered?.registration)}`);
+  }
+  await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: { bundler: { 'bundle.out': '# Bundle file v0.3\n1 0\n', 'list.txt': 'p1.png\n' } } });
+  await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: 'x', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', cu, 415, { via: 'lenient', body: 'x', type: 'image/png' });
   await w.call('PUT /api/models/{id}/cameras', `/api/models/${m}/cameras`, 404, { body: 'x', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', cu, 403, { token: 'viewer', body: 'x', type: 'text/plain' });
@@ -327,7 +333,7 @@ async function walkEverything(w, photos) {
   for (const photo of photos.names) {
     await w.server.api('PUT', `/api/models/${colored.id}/photos/${photo}`, new Uint8Array(fs.readFileSync(path.join(photos.dir, photo))), { 'Content-Type': 'image/png' });
   }
-  await w.call('PUT /api/models/{id}/cameras', `/api/models/${colored.id}/cameras?filename=cameras.json`, 201, { body: fs.readFileSync(path.join(photos.dir, 'cameras.json'), 'utf8') });
+  await w.call('PUT /api/models/{id}/cameras', `/api/models/${colored.id}/cameras`, 201, { body: fs.readFileSync(path.join(photos.dir, 'cameras.json'), 'utf8') });
   const relief = await w.server.api('PUT', `/api/models/${colored.id}/mesh?filename=relief.ply`, new Uint8Array(fs.readFileSync(path.join(photos.dir, 'relief.ply'))), { 'Content-Type': 'application/octet-stream' });
   await w.waitJob(relief.job);
   const report = (await w.call('GET /api/models/{id}/color', `/api/models/${colored.id}/color`, 200, { token: null })).json;

@@ -118,10 +118,17 @@ export class PatinaServer {
     return location.split('/').pop();
   }
 
-  /** Creates a model, uploads and attaches the mesh, waits for the bake; returns {model, job, seconds}. */
-  async bake(name, meshFile, scene, timeoutMs = 90000) {
+  /**
+   * Creates a model, uploads its photos and cameras (when given: { photos: [file], cameras: file }),
+   * uploads and attaches the mesh, waits for the bake; returns {model, job, seconds}.
+   */
+  async bake(name, meshFile, scene, timeoutMs = 90000, { photos = [], cameras } = {}) {
     const started = Date.now();
     const model = await this.api('POST', '/api/models', { name, scene });
+    for (const photo of photos) {
+      await this.api('PUT', `/api/models/${model.id}/photos/${encodeURIComponent(path.basename(photo))}`, new Uint8Array(fs.readFileSync(photo)));
+    }
+    if (cameras) await this.api('PUT', `/api/models/${model.id}/cameras`, new Uint8Array(fs.readFileSync(cameras)));
     const upload = await this.tusUpload(meshFile);
     const attached = await this.api('POST', `/api/models/${model.id}/attach`, { upload, as: 'mesh', filename: path.basename(meshFile) });
     for (;;) {

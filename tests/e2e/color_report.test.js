@@ -44,14 +44,14 @@ test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', asy
   await page.fill('input[name=name]', 'relief with photos');
   await page.selectOption('select[name=kind]', 'object');
   await page.uncheck('input[name=ambientOcclusion]');
-  assert.equal(await page.isChecked('input[name=color]'), true);
-  // the stencil and focus masks too (shot_3 has an occluder, shot_2 is out of focus)
-  await page.check('input[name=maskStencil]');
-  await page.check('input[name=maskFocus]');
   await page.setInputFiles('input[name=mesh]', path.join(photoDir, 'relief.ply'));
   const shots = [0, 1, 2, 3, 4, 5].map((i) => path.join(photoDir, `shot_${i}.png`));
   await page.setInputFiles('input[name=photos]', shots);
   await page.setInputFiles('input[name=cameras]', path.join(photoDir, 'cameras.json'));
+  assert.equal(await page.isChecked('input[name=color]'), true);
+  // the stencil and focus masks too (shot_3 has an occluder, shot_2 is out of focus)
+  await page.check('input[name=maskStencil]');
+  await page.check('input[name=maskFocus]');
   await page.click('button[type=submit]');
   await waitDone(page, 'first bake');
   await page.waitForSelector('.color-report:not([hidden]) .photos-table tbody tr', { timeout: 10000 });
@@ -108,4 +108,38 @@ test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', asy
   assert.equal(await later.locator('.photos-table tbody tr').count(), 6);
   assert.deepEqual(later.errors, []);
   await later.context().close();
+});
+
+// Issue 16: the default "object" preset offers colour only when there is something to map —
+// photos chosen, or a mesh that carries vertex colours — so a plain scan never bakes all "no data".
+test('uploadPageOffersColourOnlyWithPhotosOrAColouredScan', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/upload`);
+  await page.selectOption('select[name=kind]', 'object');
+  const colour = page.locator('input[name=color]');
+  const state = async () => ({ checked: await colour.isChecked(), disabled: await colour.isDisabled(), hint: await page.locator('.color-hint').isVisible() });
+  assert.deepEqual(await state(), { checked: false, disabled: true, hint: true }, 'nothing chosen yet');
+  await page.setInputFiles('input[name=mesh]', path.join(paths.shared, 'stanford-bunny.obj'));
+  await page.waitForTimeout(200);
+  assert.deepEqual(await state(), { checked: false, disabled: true, hint: true }, 'a plain OBJ has no colour to map');
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-coloured-'));
+  const coloured = path.join(dir, 'coloured.ply');
+  fs.writeFileSync(coloured, 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n' +
+    'property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n' +
+    '0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n');
+  await page.setInputFiles('input[name=mesh]', coloured);
+  await page.waitForFunction(() => !document.querySelector('input[name=color]').disabled);
+  assert.deepEqual(await state(), { checked: true, disabled: false, hint: false }, 'a PLY with vertex colours');
+  await page.setInputFiles('input[name=mesh]', path.join(paths.shared, 'stanford-bunny.obj'));
+  await page.waitForFunction(() => document.querySelector('input[name=color]').disabled);
+  await page.setInputFiles('input[name=photos]', [path.join(photoDir, 'shot_0.png')]);
+  assert.deepEqual(await state(), { checked: true, disabled: false, hint: false }, 'photos chosen');
+  // photos without their cameras: the page says so before uploading anything
+  await page.fill('input[name=token]', server.token);
+  await page.fill('input[name=name]', 'photos without cameras');
+  await page.click('button[type=submit]');
+  await page.waitForSelector('.progress-area > p.error:not([hidden])');
+  assert.match(await page.locator('.progress-area > p.error').textContent(), /choose the cameras file/);
+  fs.rmSync(dir, { recursive: true, force: true });
+  await page.context().close();
 });

@@ -264,14 +264,28 @@ test('uploadPageResumesAnInterruptedUploadAfterAReload', async () => {
   await page.context().close();
 });
 
+test('aColourBakeWithNothingToMapFailsNamingWhatIsMissing', async () => {
+  // issue 16: no photos and a scan without vertex colours: the bake fails, it publishes no all-"no data" model
+  await assert.rejects(
+    server.bake('bunny nothing to map', path.join(paths.shared, 'stanford-bunny.obj'), { version: 1, kind: 'object', effects: { color: {} } }),
+    /bake of bunny nothing to map failed: .*effects\.color: nothing to map: the model has no photos and the scan has no vertex colours/);
+});
+
 test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {
-  // a colour scene without photos: every vertex is uncovered (coverage 0), none gets a colour
-  const bunny = await server.bake('bunny no photos', path.join(paths.shared, 'stanford-bunny.obj'),
-    { version: 1, kind: 'object', effects: { color: {} } });
-  const color = bunny.model.attributes.find((a) => a.name === 'color');
+  // a colour scene whose every photo staff excluded: every vertex is uncovered (coverage 0), none gets a colour
+  const bake = path.join(path.dirname(paths.server), 'patina-bake');
+  const photoDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-tint-'));
+  execFileSync(bake, ['generate-photos', '--out', photoDir, '--side', '64', '--shots', '4', '--size', '160x120'], { stdio: 'pipe' });
+  const shots = [0, 1, 2, 3].map((i) => `shot_${i}.png`);
+  const images = Object.fromEntries(shots.map((s) => [s, { excluded: true }]));
+  const relief = await server.bake('relief every photo excluded', path.join(photoDir, 'relief.ply'),
+    { version: 1, kind: 'object', effects: { color: { images } } }, 90000,
+    { photos: shots.map((s) => path.join(photoDir, s)), cameras: path.join(photoDir, 'cameras.json') });
+  fs.rmSync(photoDir, { recursive: true, force: true });
+  const color = relief.model.attributes.find((a) => a.name === 'color');
   assert.equal(color?.encoding, 'srgb8+coverage');
   const page = await openPage(browser);
-  await page.goto(`${server.url}/view/${bunny.model.id}`);
+  await page.goto(`${server.url}/view/${relief.model.id}`);
   await waitIdle(page);
   const magenta = () => page.evaluate(() => {
     const gl = document.querySelector('canvas.main').getContext('webgl2');
@@ -288,12 +302,12 @@ test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {
     return tinted / Math.max(1, object);
   });
   const on = await magenta();
-  await page.screenshot({ path: artifact('viewer-bunny-no-data-tint.png') });
+  await page.screenshot({ path: artifact('viewer-relief-no-data-tint.png') });
   assert.ok(on > 0.6, `no-data tint on ${(on * 100).toFixed(1)}% of the object`);
   await page.keyboard.press('n');
   await waitIdle(page);
   const off = await magenta();
-  await page.screenshot({ path: artifact('viewer-bunny-no-data-off.png') });
+  await page.screenshot({ path: artifact('viewer-relief-no-data-off.png') });
   assert.ok(off < 0.01, `tint off, yet ${(off * 100).toFixed(1)}% magenta`);
   assert.deepEqual(page.errors, []);
   await page.context().close();

@@ -6,10 +6,12 @@
 #include <draco/compression/decode.h>
 #include <gtest/gtest.h>
 
+#include "camera_text.h"
 #include "color/synthetic_photos.h"
 #include "generate/generate.h"
 #include "patina/catalog/catalog.h"
 #include "patina/catalog/model_file.h"
+#include "patina/protocol/camera.h"
 #include "raycast/ray_scene.h"
 #include "server_harness.h"
 
@@ -68,15 +70,18 @@ class ColorIntegrationTest : public ::testing::Test {
     ASSERT_EQ(r.status, 201) << name << ": " << r.body;
   }
 
-  // Photos and cameras through the API, then the mesh (which queues the bake): the job id.
-  std::int64_t uploadScan(std::int64_t model) {
+  // Photos and cameras (Patina JSON unless `cameras` is given) through the API, then the mesh
+  // (which queues the bake): the job id.
+  std::int64_t uploadScan(std::int64_t model, const std::string& cameras_body = "") {
     for (int i = 0; i < kShots; ++i) {
       const std::string name = "shot_" + std::to_string(i) + ".png";
       putPhoto(model, name, photos_.path() / name);
     }
-    auto cameras = request(http::verb::put, modelUrl(model) + "/cameras?filename=cameras.json",
-                           readFile(photos_.path() / "cameras.json"), auth("application/json"));
+    auto cameras = request(http::verb::put, modelUrl(model) + "/cameras",
+                           cameras_body.empty() ? readFile(photos_.path() / "cameras.json") : cameras_body,
+                           auth("application/json"));
     EXPECT_EQ(cameras.status, 201) << cameras.body;
+    last_registration_ = cameras.json().value("registration", json());
     auto mesh = request(http::verb::put, modelUrl(model) + "/mesh?filename=relief.ply",
                         readFile(photos_.path() / "relief.ply"), auth("application/octet-stream"));
     EXPECT_EQ(mesh.status, 202) << mesh.body;
@@ -118,7 +123,23 @@ class ColorIntegrationTest : public ::testing::Test {
   TempDir photos_{"color-photos"};
   ServerProcess server_;
   std::string staff_, viewer_;
+  json last_registration_;
 };
+
+// Every node chunk of a model's current version, by node id.
+std::vector<std::string> chunksOf(unsigned short port, const json& model) {
+  const std::string index_url = model["index"];
+  auto index_res = httpRequest(port, http::verb::get, index_url);
+  EXPECT_EQ(index_res.status, 200);
+  const std::string base = index_url.substr(0, index_url.rfind('/') + 1);
+  std::vector<std::string> chunks;
+  for (const json& node : index_res.json()["nodes"]) {
+    auto r = httpRequest(port, http::verb::get, base + node["url"].get<std::string>());
+    EXPECT_EQ(r.status, 200);
+    chunks.push_back(r.body);
+  }
+  return chunks;
+}
 
 const json& imageEntry(const json& report, const std::string& photo) {
   static const json kNone;
@@ -320,4 +341,45 @@ TEST_F(ColorIntegrationTest, aPhotoWithoutACameraFailsTheJobNamingItAndNoReportM
       "bakeColor: cameras.json: no camera for photo stray.png (every photo needs a camera with its file name as image)");
   auto m = request(http::verb::get, modelUrl(model));
   EXPECT_TRUE(m.json()["version"].is_null()) << "nothing was published";
+}
+
+// Issue 17: a COLMAP text model of the same cameras, uploaded through the API in its envelope,
+// is parsed when it arrives (the answer lists the photos it names) and bakes the same chunks,
+// colours included, as the Patina JSON; a malformed one is refused at upload naming the file
+// and the line, with no server path.
+TEST_F(ColorIntegrationTest, aColmapRegistrationUploadedThroughTheApiBakesWhatItsPatinaJsonBakes) {
+  const std::int64_t from_json = createModel("relief, Patina JSON cameras");
+  json done = waitForJob(server_.port(), staff_, uploadScan(from_json), std::chrono::seconds(60));
+  ASSERT_EQ(done["state"], "done") << done.dump();
+
+  auto rig = patina::protocol::parsePatinaCameras(readFile(photos_.path() / "cameras.json"));
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  const patina::testsupport::ColmapText colmap = patina::testsupport::writeColmapOpenCv(*rig);
+  const json envelope = {{"colmap", {{"cameras.txt", colmap.cameras}, {"images.txt", colmap.images}}}};
+  const std::int64_t from_colmap = createModel("relief, COLMAP cameras");
+  // Refused at upload: a line of images.txt that is not a pose.
+  const json broken = {
+      {"colmap", {{"cameras.txt", colmap.cameras}, {"images.txt", "1 1 0 0 0 0 0 x 1 shot_0.png\n\n"}}}};
+  auto refused = request(http::verb::put, modelUrl(from_colmap) + "/cameras", broken.dump(), auth("application/json"));
+  EXPECT_EQ(refused.status, 400) << refused.body;
+  const std::string message = refused.json()["error"]["message"];
+  EXPECT_EQ(message.rfind("images.txt: line 1", 0), 0u) << message;
+  EXPECT_EQ(message.find(dir_.path().string()), std::string::npos) << message;
+
+  done = waitForJob(server_.port(), staff_, uploadScan(from_colmap, envelope.dump()), std::chrono::seconds(60));
+  ASSERT_EQ(done["state"], "done") << done.dump();
+  json names = json::array();
+  for (int i = 0; i < kShots; ++i) names.push_back("shot_" + std::to_string(i) + ".png");
+  EXPECT_EQ(
+      last_registration_,
+      (json{{"format", "colmap"}, {"cameras", kShots}, {"photos", {{"present", names}, {"missing", json::array()}}}}));
+
+  auto a = request(http::verb::get, modelUrl(from_json));
+  auto b = request(http::verb::get, modelUrl(from_colmap));
+  ASSERT_EQ(a.status, 200);
+  ASSERT_EQ(b.status, 200);
+  const std::vector<std::string> chunks_json = chunksOf(server_.port(), a.json());
+  const std::vector<std::string> chunks_colmap = chunksOf(server_.port(), b.json());
+  ASSERT_EQ(chunks_json.size(), chunks_colmap.size());
+  for (std::size_t i = 0; i < chunks_json.size(); ++i) EXPECT_EQ(chunks_json[i], chunks_colmap[i]) << "node " << i;
 }

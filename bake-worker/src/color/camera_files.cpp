@@ -38,17 +38,18 @@ protocol::StatusOr<protocol::CameraRig> loadCameraRig(const fs::path& cameras, c
   std::error_code ec;
   fs::path dir = fs::is_directory(cameras, ec) ? cameras : cameras.parent_path();
   const std::string name = fs::is_directory(cameras, ec) ? "" : cameras.filename().string();
+  // Bundler stores no image sizes: the photos' headers have them.
+  const protocol::ImageSizeLookup photo_size = [&](std::string_view image) -> std::optional<std::array<int, 2>> {
+    protocol::Camera probe;
+    probe.image = std::string(image);
+    auto size = readPhotoSize(photoPath(photos_dir, probe));
+    if (!size.isOk()) return std::nullopt;
+    return *size;
+  };
   if (name.empty() ? fs::exists(dir / "bundle.out", ec) : name == "bundle.out") {
     PATINA_ASSIGN_OR_RETURN(std::string bundle, readText(dir / "bundle.out"));
     PATINA_ASSIGN_OR_RETURN(std::string list, readText(dir / "list.txt"));
-    return protocol::parseBundlerCameras(bundle, list,
-                                         [&](std::string_view image) -> std::optional<std::array<int, 2>> {
-                                           protocol::Camera probe;
-                                           probe.image = std::string(image);
-                                           auto size = readPhotoSize(photoPath(photos_dir, probe));
-                                           if (!size.isOk()) return std::nullopt;
-                                           return *size;
-                                         });
+    return protocol::parseBundlerCameras(bundle, list, photo_size);
   }
   if (name.empty() ? fs::exists(dir / "images.txt", ec) : (name == "images.txt" || name == "cameras.txt")) {
     PATINA_ASSIGN_OR_RETURN(std::string cameras_txt, readText(dir / "cameras.txt"));
@@ -58,8 +59,11 @@ protocol::StatusOr<protocol::CameraRig> loadCameraRig(const fs::path& cameras, c
   if (name.empty()) {
     return protocol::notFound(cameras.string() + ": no bundle.out + list.txt or cameras.txt + images.txt here");
   }
+  // One file: Patina JSON, or the JSON envelope of a COLMAP / Bundler registration (what an
+  // upload through the API is; protocol::parseCameraUpload).
   PATINA_ASSIGN_OR_RETURN(std::string text, readText(cameras));
-  return protocol::parsePatinaCameras(text, name);
+  PATINA_ASSIGN_OR_RETURN(protocol::CameraUpload upload, protocol::parseCameraUpload(text, name, photo_size));
+  return std::move(upload.rig);
 }
 
 }  // namespace patina::bake::color

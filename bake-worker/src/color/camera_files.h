@@ -10,7 +10,8 @@
 namespace patina::bake::color {
 
 // `cameras` is one of:
-//   *.json                          Patina JSON
+//   a file                          Patina JSON, or the JSON envelope of a COLMAP or Bundler
+//                                   registration (protocol::parseCameraUpload: what API uploads are)
 //   a directory with cameras.txt + images.txt, or images.txt (cameras.txt beside it)   COLMAP
 //   a directory with bundle.out + list.txt, or bundle.out (list.txt beside it)         Bundler
 // Bundler image sizes are read from the photos' headers in `photos_dir`.

@@ -4,8 +4,10 @@
 // quality report. Runs only when the scene has `color` (planStages).
 //
 // Sources, in order: registered photos (BakeInputs::photos_dir + cameras); without photos, the
-// scan's own per-vertex colours when the mesh has them (coverage 255 = "scanner colour"); with
-// neither, every vertex is uncovered (coverage 0) — no colour is ever invented.
+// scan's own per-vertex colours when the mesh has them (coverage 255 = "scanner colour"). With
+// neither there is nothing to map: the stage fails naming what is missing rather than publishing
+// a model whose every vertex is "no data" (issue 16), and photos without their registration (or
+// a registration without photos) fail the same way. No colour is ever invented.
 // Staff adjustments from the report (scene effects.color.images, by photo file name: weight
 // x1/2 or x1/4, exclusion, an accepted correction) are applied here and recorded per image in
 // the metrics, so each version's report says what it was baked with.
@@ -29,6 +31,8 @@ namespace {
 
 // Coverage value for colours that came with the scan rather than from photos.
 constexpr std::uint8_t kScannerCoverage = 255;
+// A registration whose photos cover fewer than 1 / kMinCoveredFraction of the vertices fails.
+constexpr std::size_t kMinCoveredFraction = 100;
 
 void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::vector<float>& rgbc, const char* source,
                  int threads) {
@@ -181,22 +185,34 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   std::vector<float> rgbc(points.positions.size() * 4, 0.0f);
 
   const BakeInputs& inputs = *state.inputs;
-  if (!inputs.photos_dir || !inputs.cameras) {
-    const bool scan = state.mesh.hasColors();
-    if (scan) {
-      for (std::size_t i = 0; i < points.source.size(); ++i) {
-        const Rgba8& c = state.mesh.colors[points.source[i]];
-        rgbc[i * 4] = c[0];
-        rgbc[i * 4 + 1] = c[1];
-        rgbc[i * 4 + 2] = c[2];
-        rgbc[i * 4 + 3] = kScannerCoverage;
-      }
+  if (inputs.photos_dir && !inputs.cameras) {
+    throw StageError(
+        protocol::failedPrecondition("effects.color: the model has photos but no camera registration: upload one (PUT "
+                                     "/api/models/{id}/cameras, or --cameras) to map them"));
+  }
+  if (!inputs.photos_dir && inputs.cameras) {
+    throw StageError(protocol::failedPrecondition(
+        "effects.color: the model has a camera registration but no photos: upload the photos it names (PUT "
+        "/api/models/{id}/photos/{name}, or --photos)"));
+  }
+  if (!inputs.photos_dir) {
+    if (!state.mesh.hasColors()) {
+      throw StageError(protocol::failedPrecondition(
+          "effects.color: nothing to map: the model has no photos and the scan has no vertex colours; upload "
+          "photos with their cameras, or bake without the color effect"));
     }
-    attachColor(state.dag, points, rgbc, scan ? "scan" : "none", state.settings.threads);
-    return {{"source", scan ? "scan" : "none"},
+    for (std::size_t i = 0; i < points.source.size(); ++i) {
+      const Rgba8& c = state.mesh.colors[points.source[i]];
+      rgbc[i * 4] = c[0];
+      rgbc[i * 4 + 1] = c[1];
+      rgbc[i * 4 + 2] = c[2];
+      rgbc[i * 4 + 3] = kScannerCoverage;
+    }
+    attachColor(state.dag, points, rgbc, "scan", state.settings.threads);
+    return {{"source", "scan"},
             {"photos", 0},
             {"points", points.positions.size()},
-            {"coveredPoints", scan ? points.positions.size() : 0}};
+            {"coveredPoints", points.positions.size()}};
   }
 
   auto rig = color::loadCameraRig(*inputs.cameras, *inputs.photos_dir);
@@ -219,6 +235,18 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   options.cancelled = [&] { return context.cancelled(); };
   auto mapping = color::mapPhotoColors(*scene, state.mesh.origin, points.positions, points.normals, photos, options);
   if (!mapping.isOk()) throw StageError(mapping.status());
+  // Photos that (almost) all miss the model are a registration in another convention far more
+  // often than a real campaign (issue 17): fail naming it rather than publish "no data".
+  const std::size_t covered = static_cast<std::size_t>(
+      std::count_if(mapping->coverage.begin(), mapping->coverage.end(), [](auto c) { return c > 0; }));
+  if (!photos.empty() && covered * kMinCoveredFraction < points.positions.size()) {
+    throw StageError(protocol::failedPrecondition(
+        "effects.color: the " + std::to_string(photos.size()) + " photos see " + std::to_string(covered) + " of " +
+        std::to_string(points.positions.size()) +
+        " vertices: the cameras probably use another axis convention (Patina's, COLMAP's and OpenCV's: x right, "
+        "y down, z forward; an OpenGL / Blender camera looks down -z with y up: flip its y and z axes) or another "
+        "unit or origin than the mesh"));
+  }
   for (std::size_t i = 0; i < points.positions.size(); ++i) {
     for (int c = 0; c < 3; ++c) {
       rgbc[i * 4 + static_cast<std::size_t>(c)] =

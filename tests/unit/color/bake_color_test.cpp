@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -12,6 +13,7 @@
 #include "generate/generate.h"
 #include "hierarchy/hierarchy.h"
 #include "patina/catalog/model_file.h"
+#include "patina/protocol/camera.h"
 #include "pipeline.h"
 #include "stages/stages.h"
 
@@ -113,31 +115,99 @@ TEST_F(BakeColorTest, everyNodeGetsTheSameColourForTheSameVertex) {
   EXPECT_LT(error / static_cast<double>(covered), 8.0);  // mean ΔE*ab of the stored sRGB8 colours
 }
 
-TEST_F(BakeColorTest, withoutPhotosKeepsScanColoursOrMarksNoData) {
+TEST_F(BakeColorTest, withoutPhotosKeepsTheScanColours) {
   BakeInputs in = inputs(R"({"effects":{"color":{}}})", false);
-  for (bool scan : {false, true}) {
+  BakeState state;
+  state.inputs = &in;
+  state.mesh = relief_->mesh;
+  state.mesh.colors.assign(state.mesh.vertexCount(), Rgba8{10, 20, 30, 255});
+  auto dag = buildPatchDag(state.mesh);
+  ASSERT_TRUE(dag.isOk());
+  state.dag = std::move(*dag);
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  const nlohmann::json metrics = bakeColor(state, context);
+  EXPECT_EQ(metrics["source"], "scan");
+  for (const PatchNode& node : state.dag.nodes) {
+    const VertexAttribute* a = findAttribute(node, "color");
+    ASSERT_NE(a, nullptr);
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      ASSERT_EQ(
+          (std::array<std::uint8_t, 4>{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]}),
+          (std::array<std::uint8_t, 4>{10, 20, 30, 255}));
+    }
+  }
+}
+
+// Issue 16: with neither photos nor scan colours there is nothing to map, and photos without
+// their registration (or the reverse) cannot be mapped: the stage fails naming what is missing
+// and attaches nothing, instead of publishing a model whose every vertex is "no data".
+TEST_F(BakeColorTest, nothingToMapFailsTheStageNamingTheMissingInput) {
+  struct Case {
+    bool photos;
+    bool cameras;
+    const char* message;
+  };
+  const BakeInputs with_photos = inputs(R"({"effects":{"color":{}}})", true);
+  for (const Case& c :
+       {Case{false, false, "nothing to map: the model has no photos and the scan has no vertex colours"},
+        Case{true, false, "the model has photos but no camera registration"},
+        Case{false, true, "the model has a camera registration but no photos"}}) {
+    BakeInputs in = inputs(R"({"effects":{"color":{}}})", false);
+    if (c.photos) in.photos_dir = with_photos.photos_dir;
+    if (c.cameras) in.cameras = with_photos.cameras;
     BakeState state;
     state.inputs = &in;
     state.mesh = relief_->mesh;
-    if (scan) state.mesh.colors.assign(state.mesh.vertexCount(), Rgba8{10, 20, 30, 255});
     auto dag = buildPatchDag(state.mesh);
     ASSERT_TRUE(dag.isOk());
     state.dag = std::move(*dag);
     BakeObserver observer;
     StageContext context("bakeColor", observer);
-    const nlohmann::json metrics = bakeColor(state, context);
-    EXPECT_EQ(metrics["source"], scan ? "scan" : "none");
-    for (const PatchNode& node : state.dag.nodes) {
-      const VertexAttribute* a = findAttribute(node, "color");
-      ASSERT_NE(a, nullptr);
-      for (std::size_t v = 0; v < node.vertexCount(); ++v) {
-        const std::array<std::uint8_t, 4> expected =
-            scan ? std::array<std::uint8_t, 4>{10, 20, 30, 255} : std::array<std::uint8_t, 4>{0, 0, 0, 0};
-        ASSERT_EQ(
-            (std::array<std::uint8_t, 4>{a->data[v * 4], a->data[v * 4 + 1], a->data[v * 4 + 2], a->data[v * 4 + 3]}),
-            expected);
-      }
+    try {
+      bakeColor(state, context);
+      ADD_FAILURE() << c.message << ": the stage succeeded";
+    } catch (const StageError& e) {
+      EXPECT_EQ(e.status().code(), protocol::StatusCode::kFailedPrecondition);
+      EXPECT_NE(e.status().message().find(c.message), std::string::npos) << e.status().message();
+      EXPECT_EQ(e.status().message().rfind("effects.color: ", 0), 0u) << e.status().message();
     }
+    for (const PatchNode& node : state.dag.nodes) EXPECT_EQ(findAttribute(node, "color"), nullptr);
+  }
+}
+
+// Issue 17: a registration in the OpenGL convention (y and z flipped) sees nothing of the model:
+// the stage fails naming the axis convention instead of publishing an all-"no data" colour.
+TEST_F(BakeColorTest, camerasInAnotherAxisConventionFailTheStageNamingIt) {
+  std::ifstream in(*dir_ / "photos" / "cameras.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  auto rig = protocol::parsePatinaCameras(text.str());
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  for (protocol::Camera& c : rig->cameras) {
+    for (int k = 3; k < 9; ++k) c.rotation[static_cast<std::size_t>(k)] = -c.rotation[static_cast<std::size_t>(k)];
+    c.translation[1] = -c.translation[1];
+    c.translation[2] = -c.translation[2];
+  }
+  std::ofstream(*dir_ / "photos" / "flipped.json") << protocol::cameraRigToJson(*rig).dump();
+  BakeInputs in_flipped = inputs(R"({"effects":{"color":{}}})", true);
+  in_flipped.cameras = *dir_ / "photos" / "flipped.json";
+  BakeState state;
+  state.inputs = &in_flipped;
+  state.mesh = relief_->mesh;
+  auto dag = buildPatchDag(state.mesh);
+  ASSERT_TRUE(dag.isOk());
+  state.dag = std::move(*dag);
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  try {
+    bakeColor(state, context);
+    ADD_FAILURE() << "a flipped registration baked";
+  } catch (const StageError& e) {
+    EXPECT_EQ(e.status().code(), protocol::StatusCode::kFailedPrecondition);
+    EXPECT_NE(e.status().message().find("the cameras probably use another axis convention"), std::string::npos)
+        << e.status().message();
+    EXPECT_EQ(e.status().message().rfind("effects.color: the 6 photos see 0 of ", 0), 0u) << e.status().message();
   }
 }
 

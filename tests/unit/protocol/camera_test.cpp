@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "camera_text.h"
+
 namespace patina::protocol {
 namespace {
 
@@ -47,35 +49,10 @@ CameraRig referenceRig() {
   return rig;
 }
 
-std::string number(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string number(double v) { return testsupport::exactNumber(v); }
+std::array<double, 4> quaternion(const Mat3& m) { return testsupport::colmapQuaternion(m); }
 
-// COLMAP writes world-to-camera quaternions (QW QX QY QZ); Shepperd's method, as COLMAP does.
-std::array<double, 4> quaternion(const Mat3& m) {
-  double tr = m[0] + m[4] + m[8];
-  double w, x, y, z;
-  if (tr > 0) {
-    double s = std::sqrt(tr + 1.0) * 2;
-    w = s / 4, x = (m[7] - m[5]) / s, y = (m[2] - m[6]) / s, z = (m[3] - m[1]) / s;
-  } else if (m[0] > m[4] && m[0] > m[8]) {
-    double s = std::sqrt(1.0 + m[0] - m[4] - m[8]) * 2;
-    w = (m[7] - m[5]) / s, x = s / 4, y = (m[1] + m[3]) / s, z = (m[2] + m[6]) / s;
-  } else if (m[4] > m[8]) {
-    double s = std::sqrt(1.0 + m[4] - m[0] - m[8]) * 2;
-    w = (m[2] - m[6]) / s, x = (m[1] + m[3]) / s, y = s / 4, z = (m[5] + m[7]) / s;
-  } else {
-    double s = std::sqrt(1.0 + m[8] - m[0] - m[4]) * 2;
-    w = (m[3] - m[1]) / s, x = (m[2] + m[6]) / s, y = (m[5] + m[7]) / s, z = s / 4;
-  }
-  return {w, x, y, z};
-}
-
-struct ColmapText {
-  std::string cameras, images;
-};
+using testsupport::ColmapText;
 
 ColmapText writeColmap(const CameraRig& rig) {
   ColmapText out;
@@ -237,6 +214,47 @@ TEST(Camera, projectAndCenterFollowTheConvention) {
   c.k1 = 0.1;
   auto distorted = c.project({1, 2, 0});  // r^2 = 0.05, d = 1.005
   EXPECT_DOUBLE_EQ((*distorted)[0], 50 + 100 * 1.005 * 0.1);
+}
+
+// Issue 17: one upload carries a COLMAP text model or a Bundler pair in a JSON envelope; it
+// parses to the same rig as the files themselves, and its errors name the file inside it.
+TEST(Camera, anUploadEnvelopeCarriesColmapAndBundlerFilesByName) {
+  const CameraRig rig = referenceRig();
+  const ColmapText colmap = writeColmap(rig);
+  const BundlerText bundler = writeBundler(rig);
+  const nlohmann::json colmap_doc = {{"colmap", {{"cameras.txt", colmap.cameras}, {"images.txt", colmap.images}}}};
+  auto from_colmap = parseCameraUpload(colmap_doc.dump(), "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_colmap.isOk()) << from_colmap.status().toString();
+  EXPECT_EQ(from_colmap->format, "colmap");
+  EXPECT_EQ(from_colmap->rig.cameras, parseColmapCameras(colmap.cameras, colmap.images)->cameras);
+  const nlohmann::json bundler_doc = {{"bundler", {{"bundle.out", bundler.bundle}, {"list.txt", bundler.list}}}};
+  auto from_bundler = parseCameraUpload(bundler_doc.dump(), "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_bundler.isOk()) << from_bundler.status().toString();
+  EXPECT_EQ(from_bundler->format, "bundler");
+  EXPECT_EQ(from_bundler->rig.cameras, parseBundlerCameras(bundler.bundle, bundler.list, sizesOf(rig))->cameras);
+  auto from_json = parseCameraUpload(cameraRigToJson(rig).dump(), "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_json.isOk()) << from_json.status().toString();
+  EXPECT_EQ(from_json->format, "patina");
+  expectSameRig(from_json->rig, rig, 1e-12);
+
+  auto message = [](const std::string& text) {
+    auto parsed = parseCameraUpload(text, "cameras", [](std::string_view) { return std::nullopt; });
+    return parsed.isOk() ? std::string("accepted") : parsed.status().message();
+  };
+  EXPECT_EQ(message(R"({"colmap":{"cameras.txt":"1 PINHOLE 100 80 90 90 50 40\n"}})"),
+            "cameras: colmap.images.txt is missing");
+  EXPECT_EQ(message(R"({"colmap":{"cameras.txt":"","images.txt":"","rig.txt":""}})"),
+            "cameras: colmap: unknown file \"rig.txt\" (expected cameras.txt, images.txt, points3D.txt)");
+  EXPECT_EQ(message(R"({"bundler":{"bundle.out":7,"list.txt":""}})"),
+            "cameras: bundler.bundle.out must be the file's text");
+  EXPECT_EQ(message(R"({"colmap":["cameras.txt"]})"), "cameras: colmap must be an object of file texts");
+  EXPECT_EQ(message("# Bundle file v0.3"),
+            "cameras: not valid JSON (byte 1): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", "
+            "\"images.txt\"}} or {\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+  // An error inside a file names it and its line, and nothing on a server's disk.
+  const std::string bad = message(
+      R"({"colmap":{"cameras.txt":"1 PINHOLE 100 80 90 90 50 40\n","images.txt":"1 1 0 0 0 0 0 x 1 a.png\n\n"}})");
+  EXPECT_EQ(bad.rfind("images.txt: line 1", 0), 0u) << bad;
 }
 
 TEST(Camera, colmapReadsEveryPinholeModel) {

@@ -15,6 +15,27 @@ const kPresets = {
   print: { ambientOcclusion: true },
 };
 
+/**
+ * The body of PUT /api/models/{id}/cameras from the files staff chose: a Patina cameras JSON as
+ * it is, or a COLMAP text model (cameras.txt + images.txt [+ points3D.txt]) or a Bundler pair
+ * (bundle.out + list.txt) wrapped in the envelope the server parses ({"colmap": {name: text}}).
+ */
+export async function registrationBody(files) {
+  const byName = new Map([...files].map((file) => [file.name, file]));
+  const texts = async (names) => Object.fromEntries(await Promise.all(
+    names.filter((n) => byName.has(n)).map(async (n) => [n, await byName.get(n).text()])));
+  if (byName.has('cameras.txt') || byName.has('images.txt')) {
+    if (!byName.has('cameras.txt') || !byName.has('images.txt')) throw new Error('a COLMAP registration needs cameras.txt and images.txt');
+    return JSON.stringify({ colmap: await texts(['cameras.txt', 'images.txt', 'points3D.txt']) });
+  }
+  if (byName.has('bundle.out') || byName.has('list.txt')) {
+    if (!byName.has('bundle.out') || !byName.has('list.txt')) throw new Error('a Bundler registration needs bundle.out and list.txt');
+    return JSON.stringify({ bundler: await texts(['bundle.out', 'list.txt']) });
+  }
+  if (files.length !== 1) throw new Error('choose one cameras JSON, or the files of a COLMAP or Bundler registration');
+  return files[0];
+}
+
 export class UploadPage {
   constructor(root) {
     this.root = root;
@@ -26,14 +47,12 @@ export class UploadPage {
   start() {
     const f = this.form.elements;
     f.token.value = this.api.token;
-    const applyPreset = () => {
-      const preset = kPresets[f.kind.value];
-      for (const e of ['color', 'ambientOcclusion', 'shOcclusion', 'sun', 'sky']) f[e].checked = Boolean(preset[e]);
-      this.showPhotos_();
-    };
-    f.kind.onchange = applyPreset;
+    this.scanHasColour = false;
+    f.kind.onchange = () => this.applyPreset_();
     f.color.onchange = () => this.showPhotos_();
-    applyPreset();
+    f.photos.onchange = () => this.updateColour_();
+    f.mesh.onchange = () => this.sniffMesh_().catch(() => this.updateColour_()); // unreadable head: no scan colour
+    this.applyPreset_();
     this.form.onsubmit = (e) => {
       e.preventDefault();
       this.submit_().catch((err) => this.fail_(err.message));
@@ -53,6 +72,46 @@ export class UploadPage {
         note.textContent = `An upload of ${state.key.split(':')[0]} was interrupted: choose the same file and submit to resume it.`;
       }
     }
+  }
+
+  applyPreset_() {
+    const f = this.form.elements;
+    const preset = kPresets[f.kind.value];
+    for (const e of ['color', 'ambientOcclusion', 'shOcclusion', 'sun', 'sky']) f[e].checked = Boolean(preset[e]);
+    this.updateColour_();
+  }
+
+  /**
+   * Colour is offered only when there is something to map (issue 16): photos are chosen, or the
+   * chosen mesh carries vertex colours. Otherwise the box is off and disabled with a hint, so the
+   * default "object" preset never bakes a model whose every vertex is "no data".
+   */
+  updateColour_() {
+    const f = this.form.elements;
+    const available = f.photos.files.length > 0 || this.scanHasColour;
+    const wanted = Boolean(kPresets[f.kind.value].color);
+    if (!available) f.color.checked = false;
+    else if (f.color.disabled && wanted) f.color.checked = true;
+    f.color.disabled = !available;
+    this.root.querySelector('.color-hint').hidden = available;
+    this.showPhotos_();
+  }
+
+  /** Reads the head of the chosen mesh: PLY colour properties, or OBJ `v x y z r g b` lines. */
+  async sniffMesh_() {
+    const file = this.form.elements.mesh.files[0];
+    this.scanHasColour = false;
+    if (file) {
+      const head = await file.slice(0, 256 * 1024).text();
+      if (head.startsWith('ply')) {
+        const end = head.indexOf('end_header');
+        this.scanHasColour = /\nproperty\s+\w+\s+(red|diffuse_red|r)\s*\r?\n/.test(head.slice(0, end < 0 ? undefined : end));
+      } else if (/\.obj$/i.test(file.name)) {
+        const v = /^v\s+([^\n]*)$/m.exec(head);
+        this.scanHasColour = Boolean(v && v[1].trim().split(/\s+/).length >= 6);
+      }
+    }
+    this.updateColour_();
   }
 
   showPhotos_() {
@@ -78,6 +137,9 @@ export class UploadPage {
     this.api.setToken(f.token.value.trim());
     const file = f.mesh.files[0];
     if (!file) throw new Error('choose a mesh file');
+    if (f.color.checked && f.photos.files.length > 0 && !f.cameras.files[0]) {
+      throw new Error('colour from photos: choose the cameras file that registers them');
+    }
     this.showProgress_();
     const saved = JSON.parse(sessionStorage.getItem('patina.upload') || '{}');
     let model;
@@ -93,7 +155,8 @@ export class UploadPage {
       if (!r.ok) throw new Error(`photo ${photo.name}: ${await this.api.errorText(r)}`);
     }
     if (f.color.checked && f.cameras.files[0]) {
-      const r = await this.api.get(`/api/models/${model.id}/cameras`, { method: 'PUT', body: f.cameras.files[0] });
+      const body = await registrationBody(f.cameras.files);
+      const r = await this.api.get(`/api/models/${model.id}/cameras`, { method: 'PUT', body, headers: { 'Content-Type': 'application/json' } });
       if (!r.ok) throw new Error(`cameras: ${await this.api.errorText(r)}`);
     }
     const job = await this.uploadMesh_(model.id, file);
@@ -362,6 +425,7 @@ export class UploadPage {
   }
 
   fail_(message) {
+    this.root.querySelector('.progress-area').hidden = false; // also for a refusal before any upload
     const e = this.root.querySelector('.error');
     e.hidden = false;
     e.textContent = message;

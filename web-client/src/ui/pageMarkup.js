@@ -89,7 +89,8 @@ export const uploadMarkup = `
           </select>
         </label>
         <div class="effects">
-          <label><input type="checkbox" name="color"> colour from photos</label>
+          <label><input type="checkbox" name="color"> colour (from the photos, else the scan's own)</label>
+          <span class="color-hint" hidden>colour needs photos with their cameras, or a scan with vertex colours</span>
           <span class="photos masks">weight masks
             <label><input type="checkbox" name="maskAngle" checked> angle</label>
             <label><input type="checkbox" name="maskDepth" checked> depth</label>
@@ -106,8 +107,8 @@ export const uploadMarkup = `
       <fieldset>
         <legend>Files</legend>
         <label>Mesh (PLY / OBJ / STL) <input name="mesh" type="file" accept=".ply,.obj,.stl" required></label>
-        <label class="photos">Photos <input name="photos" type="file" multiple accept="image/*,.exr,.tif,.tiff"></label>
-        <label class="photos">Cameras <input name="cameras" type="file" accept=".json,.txt,.out"></label>
+        <label>Photos <input name="photos" type="file" multiple accept="image/*,.exr,.tif,.tiff"></label>
+        <label>Cameras (Patina JSON, COLMAP cameras.txt + images.txt, or Bundler bundle.out + list.txt) <input name="cameras" type="file" multiple accept=".json,.txt,.out"></label>
       </fieldset>
       <p class="resume" hidden></p>
       <button type="submit">Upload and bake</button>

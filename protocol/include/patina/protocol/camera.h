@@ -89,6 +89,20 @@ using ImageSizeLookup = std::function<std::optional<std::array<int, 2>>(std::str
 StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string_view image_list,
                                         const ImageSizeLookup& image_size);
 
+// A camera registration as one upload (PUT /api/models/{id}/cameras; the worker's cameras file):
+// Patina JSON, or a JSON envelope carrying another tool's text files under their own names,
+//   {"colmap":  {"cameras.txt": "...", "images.txt": "...", "points3D.txt"?: "..."}}
+//   {"bundler": {"bundle.out": "...", "list.txt": "..."}}
+// (points3D.txt is accepted and not read). `format` is "patina", "colmap" or "bundler". Errors
+// name the file inside the upload and its line ("images.txt: line 7: ..."), or `source` for
+// the envelope itself, never a path on a server.
+struct CameraUpload {
+  CameraRig rig;
+  std::string format;
+};
+StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view source,
+                                         const ImageSizeLookup& image_size);
+
 // Checks one camera (finite numbers, focal lengths > 0, size in range, R orthonormal with
 // det +1). `where` prefixes the message, e.g. "cameras.json: camera 2 (IMG_0003.jpg)".
 Status validateCamera(const Camera& camera, const std::string& where);
