@@ -211,7 +211,13 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
               std::chrono::milliseconds(300));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EXPECT_EQ(dumpCatalog(dir_.path() / "patina.sqlite"), before);
+  // The cut-off PUT's pending blob goes with its request (uploads/ exists only once the blob
+  // store has written there).
   int files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir_.path() / "uploads")) files += e.is_regular_file() ? 1 : 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir_.path() / "uploads", ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    files += it->is_regular_file() ? 1 : 0;
+  }
   EXPECT_EQ(files, 0) << "no upload file is left behind";
 }
