@@ -2,6 +2,9 @@
 // planes and the factor that turns a model-space error at a given distance into pixels.
 // Plane i is [a,b,c,d] with (a,b,c) a unit normal pointing inside: a point p is inside when
 // a*px + b*py + c*pz + d >= 0.
+// An orthographic camera gives `pixelsPerUnit` (the error in pixels does not fall with
+// distance); section planes are `clipPlanes` (same convention: the kept side is inside), so a
+// node or patch wholly on a removed side is outside the view and is neither fetched nor drawn.
 
 function normalizePlane(p) {
   const len = Math.hypot(p[0], p[1], p[2]);
@@ -14,7 +17,7 @@ export class ViewFrustum {
    * is the closest distance a node can be considered to be at (keeps the projected error finite
    * when the eye is inside a bounding sphere).
    */
-  constructor({ eye, planes, fovY, viewportHeight, near }) {
+  constructor({ eye, planes, fovY, viewportHeight, near, pixelsPerUnit = null, clipPlanes = [] }) {
     this.eye = eye.slice();
     this.planes = planes.map((p) => p.slice());
     this.fovY = fovY;
@@ -22,6 +25,9 @@ export class ViewFrustum {
     this.near = near;
     // pixels per model unit at distance 1
     this.pixelScale = viewportHeight / (2 * Math.tan(fovY / 2));
+    // orthographic: pixels per model unit everywhere (null: perspective)
+    this.pixelsPerUnit = pixelsPerUnit;
+    this.clipPlanes = clipPlanes.map((p) => normalizePlane(p));
   }
 
   /**
@@ -70,7 +76,7 @@ export class ViewFrustum {
    * From a column-major 4x4 projection*view matrix (three.js `Matrix4.elements`), extracting
    * the planes by the Gribb–Hartmann method.
    */
-  static fromMatrix({ eye, matrix: m, fovY, viewportHeight, near }) {
+  static fromMatrix({ eye, matrix: m, fovY, viewportHeight, near, pixelsPerUnit = null, clipPlanes = [] }) {
     const row = (i) => [m[i], m[4 + i], m[8 + i], m[12 + i]];
     const r0 = row(0);
     const r1 = row(1);
@@ -79,12 +85,20 @@ export class ViewFrustum {
     const add = (a, b) => a.map((v, i) => v + b[i]);
     const sub = (a, b) => a.map((v, i) => v - b[i]);
     const planes = [add(r3, r0), sub(r3, r0), add(r3, r1), sub(r3, r1), add(r3, r2), sub(r3, r2)].map(normalizePlane);
-    return new ViewFrustum({ eye, planes, fovY, viewportHeight, near });
+    return new ViewFrustum({ eye, planes, fovY, viewportHeight, near, pixelsPerUnit, clipPlanes });
   }
 
-  /** True when the sphere [x,y,z,r] touches the frustum. */
+  /** True when the sphere [x,y,z,r] touches the frustum (and the kept side of every clip plane). */
   intersectsSphere(s) {
     for (const p of this.planes) {
+      if (p[0] * s[0] + p[1] * s[1] + p[2] * s[2] + p[3] < -s[3]) return false;
+    }
+    return this.keepsSphere(s);
+  }
+
+  /** False when the sphere [x,y,z,r] lies wholly on the removed side of a clip plane. */
+  keepsSphere(s) {
+    for (const p of this.clipPlanes) {
       if (p[0] * s[0] + p[1] * s[1] + p[2] * s[2] + p[3] < -s[3]) return false;
     }
     return true;
@@ -92,10 +106,11 @@ export class ViewFrustum {
 
   /**
    * The node's geometric error projected to pixels at the point of its bounding sphere nearest
-   * to the eye (Nexus's metric). Monotone: a sphere containing another, with an error at least
+   * to the eye (Nexus's metric); orthographic: error times pixelsPerUnit. Monotone: a sphere containing another, with an error at least
    * as large, never projects to a smaller error.
    */
   projectedError(error, s) {
+    if (this.pixelsPerUnit !== null) return error * this.pixelsPerUnit;
     const d = Math.hypot(s[0] - this.eye[0], s[1] - this.eye[1], s[2] - this.eye[2]) - s[3];
     return (error * this.pixelScale) / Math.max(d, this.near);
   }

@@ -27,6 +27,10 @@ export class ModelRenderer {
       uExposure: { value: 1.0 },
       uGamma: { value: 2.2 },
       uTerm: { value: 0 },
+      // the section plane (setSection): off until the tool turns it on
+      uSection: { value: false },
+      uSectionPlane: { value: new THREE.Vector4(0, 0, 0, 0) },
+      uCapColor: { value: new THREE.Color(0.78, 0.36, 0.2) },
     };
     if (this.features.coverage) {
       this.uniforms.uNoDataTint = { value: new THREE.Color(1.0, 0.0, 0.85) };
@@ -198,13 +202,32 @@ export class ModelRenderer {
     this.meshes_.delete(node.id);
   }
 
-  /** Shows the cut: selected, in-frustum nodes with groups = their drawn patches. */
+  /**
+   * The section plane: `equation` [a,b,c,d] removes a*x+b*y+c*z+d > 0 (model frame); null: none.
+   */
+  setSection(equation) {
+    this.uniforms.uSection.value = equation !== null;
+    if (equation) this.uniforms.uSectionPlane.value.set(...equation);
+  }
+
+  /**
+   * Shows the cut: selected, in-frustum nodes with groups = their drawn patches, less the patches
+   * whose region (the child's sphere; a sink patch's: its node's) a section plane removes whole.
+   */
   applyCut(cut, view) {
     for (const [id, mesh] of this.meshes_) {
-      const drawn = cut.drawnPatches.get(id);
+      let drawn = cut.drawnPatches.get(id);
       const node = this.index.node(id);
       mesh.visible = Boolean(drawn && drawn.length > 0 && view.intersectsSphere(node.sphere));
       if (!mesh.visible) continue;
+      if (view.clipPlanes?.length) {
+        drawn = drawn.filter((k) => {
+          const child = node.patches[k].child;
+          return view.keepsSphere(child === null ? node.sphere : this.index.node(child).sphere);
+        });
+        mesh.visible = drawn.length > 0;
+        if (!mesh.visible) continue;
+      }
       const key = drawn.join(',');
       if (key === mesh.userData.drawnKey) continue;
       mesh.userData.drawnKey = key;

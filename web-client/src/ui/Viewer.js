@@ -18,6 +18,7 @@ import { StatsOverlay } from './StatsOverlay.js';
 import { Trackball } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
+import { ViewerTools } from './ViewerTools.js';
 
 export class Viewer {
   constructor(root) {
@@ -90,6 +91,8 @@ export class Viewer {
       return null;
     }));
     this.layout.applyCamera();
+    // orthographic views, section plane, measuring, prints (their UI comes with the controls)
+    this.tools = new ViewerTools(this, bounds);
     // compile the shader variant while the roots are fetched and decoded
     this.modelRenderer.precompile(this.renderer, this.camera);
     this.modelRenderer.setUploader(this.renderer, this.camera);
@@ -132,6 +135,7 @@ export class Viewer {
     await Promise.race([this.firstFrame_, new Promise((resolve) => setTimeout(resolve, 2000))]);
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
     this.setupControls_();
+    this.tools.setupUi();
     this.layout.applyChrome();
     if (this.modelId && !this.params.get('index')) {
       this.hotSpots = new HotSpots({
@@ -213,8 +217,10 @@ export class Viewer {
     const w = this.canvas.clientWidth || window.innerWidth;
     const h = this.canvas.clientHeight || window.innerHeight;
     this.renderer.setSize(w, h, false);
-    this.camera.aspect = w / h;
-    this.camera.updateProjectionMatrix();
+    // the trackball's perspective camera (an orthographic one follows it, ViewerTools)
+    this.trackball.camera.aspect = w / h;
+    this.trackball.camera.updateProjectionMatrix();
+    this.tools?.beforeFrame();
     this.invalidate();
   }
 
@@ -229,9 +235,11 @@ export class Viewer {
     return ViewFrustum.fromMatrix({
       eye: this.camera.position.toArray(),
       matrix: m.elements,
-      fovY: THREE.MathUtils.degToRad(this.camera.fov),
+      fovY: THREE.MathUtils.degToRad(this.trackball.camera.fov),
       viewportHeight: this.renderer.getSize(new THREE.Vector2()).y,
       near: this.camera.near,
+      pixelsPerUnit: this.camera.isOrthographicCamera ? this.tools.ortho.pixelsPerUnit() : null,
+      clipPlanes: this.tools?.clipPlanes() ?? [],
     });
   }
 
@@ -240,6 +248,7 @@ export class Viewer {
     if (!this.streaming) return;
     const frameStarted = performance.now();
     const animating = this.trackball.update(now);
+    this.tools?.beforeFrame();
     this.camera.updateMatrixWorld();
     const view = this.view_();
     const started = performance.now();
@@ -254,6 +263,7 @@ export class Viewer {
       this.renderer.render(this.scene, this.camera);
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
       if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
+      this.tools?.afterRender();
     }
     const frameMs = performance.now() - started;
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
@@ -473,6 +483,7 @@ export class Viewer {
   }
 
   async onClick_(e) {
+    if (this.tools?.onClick(e)) return;
     const rect = this.canvas.getBoundingClientRect();
     const ray = new THREE.Raycaster();
     ray.setFromCamera(new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1), this.camera);
