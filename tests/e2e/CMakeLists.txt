@@ -25,4 +25,12 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.inspection PROPERTIES
     TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # Issue 14 item 5: the viewer tools (orthographic views and scale bar, the section plane and
+  # what it keeps from being fetched, measuring refined to full resolution, the Print… dialog).
+  add_test(NAME e2e.viewer_tools
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/viewer_tools.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.viewer_tools PROPERTIES
+    TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

@@ -49,7 +49,7 @@ struct LayoutControls {
   std::optional<bool> stats;         // the statistics overlay
   std::optional<bool> display_menu;  // "displayMenu": the display modes (attributes, effects)
   std::optional<bool> time_slider;   // "timeSlider"
-  std::optional<bool> tools;         // measure, section
+  std::optional<bool> tools;         // error px, hot-spot placing, projection, section, measure, print
   std::optional<bool> hotspot_list;  // "hotspotList": the list panel of the model's hot spots
 };
 
