@@ -63,12 +63,13 @@ function readCanvas(page) {
 
 const isObject = (px, i) => Math.abs(px[i] - 0x2a) + Math.abs(px[i + 1] - 0x2f) + Math.abs(px[i + 2] - 0x36) > 12;
 
-/** Object pixels: their bounding box and counts left and right of the centre column. */
-function objectPixels({ w, h, px }, isCap = null) {
+/** Object pixels: their bounding box, counts left and right of `column` (default the centre) and of cap colour. */
+function objectPixels({ w, h, px }, isCap = null, column = w / 2) {
   const box = { x0: Infinity, x1: -Infinity, y0: Infinity, y1: -Infinity };
   let left = 0;
   let right = 0;
   let cap = 0;
+  let total = 0;
   for (let y = 0; y < h; ++y) {
     for (let x = 0; x < w; ++x) {
       const i = (y * w + x) * 4;
@@ -77,12 +78,13 @@ function objectPixels({ w, h, px }, isCap = null) {
       box.x1 = Math.max(box.x1, x);
       box.y0 = Math.min(box.y0, y);
       box.y1 = Math.max(box.y1, y);
-      if (x < w / 2 - 2) ++left;
-      if (x > w / 2 + 2) ++right;
+      if (x < column - 2) ++left;
+      if (x > column + 2) ++right;
       if (isCap && isCap(px[i], px[i + 1], px[i + 2])) ++cap;
+      ++total;
     }
   }
-  return { box, left, right, cap, total: left + right };
+  return { box, left, right, cap, total };
 }
 
 test('theOrthoToggleGivesAnOrthographicProjectionWhoseFrontViewShowsTheModelsExtent', async () => {
@@ -133,41 +135,49 @@ test('theOrthoToggleGivesAnOrthographicProjectionWhoseFrontViewShowsTheModelsExt
 });
 
 test('aSectionPlaneRemovesTheGeometryBeyondItCapsTheCutAndTheNodesItRemovesWholeAreNotFetched', async () => {
-  // chunks by node URL over HTTP, so every node fetched is a request seen here
+  // chunks by node URL over HTTP, so every node fetched is a request seen here; the orthographic
+  // front view at a fine error target, so that without a section every node is fetched
   const requested = (set) => (request) => {
     const m = /\/nodes\/(\d+)(?:$|\?)/.exec(request.url());
     if (m) set.add(Number(m[1]));
   };
+  const query = 'transport=http&chunks=node&ortho=front&error=0.05';
   const open = new Set();
-  const pageA = await viewer('transport=http&chunks=node', requested(open));
+  const pageA = await viewer(query, requested(open));
   const info = await pageA.evaluate(() => {
     const v = window.patinaViewer;
     const b = v.index.bounds;
-    return { centre: [0, 1, 2].map((i) => (b.min[i] + b.max[i]) / 2), nodes: v.index.nodes.map((n) => ({ id: n.id, sphere: n.sphere })) };
+    return { centre: [0, 1, 2].map((i) => (b.min[i] + b.max[i]) / 2), half: (b.max[0] - b.min[0]) / 2, ppu: v.tools.ortho.pixelsPerUnit(), nodes: v.index.nodes.map((n) => ({ id: n.id, sphere: n.sphere })) };
   });
-  const pixelsA = objectPixels(await readCanvas(pageA));
-  await pageA.context().close();
-
-  // the plane x = centre (seen edge-on from the front view the viewer opens with), removing x > centre
+  // the plane x = centre + 0.6 half-widths, removing x below it (its normal is -x); seen edge-on
+  // from the front, at screen column w/2 + offset * ppu
   const [cx, cy, cz] = info.centre;
-  const removedWhole = new Set(info.nodes.filter((n) => n.sphere[0] - cx > n.sphere[3]).map((n) => n.id));
-  assert.ok([...open].some((id) => removedWhole.has(id)), 'without the section some nodes beyond the plane are fetched (else this test proves nothing)');
+  const px = cx + 0.6 * info.half;
+  const canvasA = await readCanvas(pageA);
+  const column = canvasA.w / 2 + (px - cx) * info.ppu;
+  const pixelsA = objectPixels(canvasA, null, column);
+  await pageA.context().close();
+  const removedWhole = new Set(info.nodes.filter((n) => px - n.sphere[0] > n.sphere[3]).map((n) => n.id));
+  assert.ok([...open].some((id) => removedWhole.has(id)),
+    `without the section some of the ${removedWhole.size} nodes wholly beyond the plane are fetched (else this test proves nothing): ${open.size} nodes fetched`);
   const cut = new Set();
-  const pageB = await viewer(`transport=http&chunks=node&section=${cx},${cy},${cz},1,0,0`, requested(cut));
+  const pageB = await viewer(`${query}&section=${px},${cy},${cz},-1,0,0`, requested(cut));
   const fetchedRemoved = [...cut].filter((id) => removedWhole.has(id));
   assert.deepEqual(fetchedRemoved, [], `nodes wholly beyond the plane were requested (${removedWhole.size} such nodes)`);
   assert.ok(cut.size < open.size, `${cut.size} nodes requested with the section, ${open.size} without`);
-  const pixelsB = objectPixels(await readCanvas(pageB));
-  assert.ok(pixelsA.right > 5000, `without the section the right half shows ${pixelsA.right} object pixels`);
-  assert.ok(pixelsB.right < pixelsA.right * 0.005, `with it the right half still shows ${pixelsB.right} object pixels`);
-  assert.ok(pixelsB.left > pixelsA.left * 0.9, `the kept half: ${pixelsB.left} object pixels, ${pixelsA.left} before`);
-  await pageB.screenshot({ path: artifact('viewer-tools-section-front.png') });
-  // seen from the removed side (the right view looks along -x), the cut face is capped: the
-  // inside of the surface shows in the flat cap colour
-  await pageB.selectOption('select.projection', 'right');
-  await settle(pageB);
   const cap = await pageB.evaluate(() => window.patinaViewer.modelRenderer.uniforms.uCapColor.value.toArray().map((c) => Math.round(c * 255)));
   const isCap = (r, g, b) => Math.abs(r - cap[0]) + Math.abs(g - cap[1]) + Math.abs(b - cap[2]) < 9;
+  const pixelsB = objectPixels(await readCanvas(pageB), isCap, column);
+  assert.ok(pixelsA.left > 5000, `without the section the removed side shows ${pixelsA.left} object pixels`);
+  assert.ok(pixelsB.left < pixelsA.left * 0.005, `with it the removed side still shows ${pixelsB.left} object pixels`);
+  assert.ok(pixelsB.right > pixelsA.right * 0.9, `the kept side: ${pixelsB.right} object pixels, ${pixelsA.right} before`);
+  // the outer surface keeps its shading: seen edge-on, the cut shows (almost) no cap
+  assert.ok(pixelsB.cap < pixelsB.total * 0.02, `cap-coloured pixels in the front view: ${pixelsB.cap} of ${pixelsB.total}`);
+  await pageB.screenshot({ path: artifact('viewer-tools-section-front.png') });
+  // seen from the removed side (the left view looks along +x), the cut face is capped: the inside
+  // of the surface shows in the flat cap colour
+  await pageB.selectOption('select.projection', 'left');
+  await settle(pageB);
   const side = objectPixels(await readCanvas(pageB), isCap);
   assert.ok(side.cap > side.total * 0.05, `cap-coloured pixels: ${side.cap} of ${side.total}`);
   await pageB.screenshot({ path: artifact('viewer-tools-section-capped.png') });
@@ -234,8 +244,8 @@ function castOnMesh({ positions: P, triangles: T }, o, d) {
 const distance = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
 
 test('aDistanceMeasuredAtACoarseLodIsTheDistanceOnTheFullResolutionMesh', async () => {
-  // a coarse cut: 12 px of error allowed on screen
-  const page = await viewer('error=12');
+  // the coarsest cut: the root alone (its error is ~1 % of the diagonal)
+  const page = await viewer('error=1000');
   const coarse = await page.evaluate(() => ({ selected: window.patinaViewer.streaming.lastCut.selected.size, nodes: window.patinaViewer.index.nodes.length }));
   assert.ok(coarse.selected < coarse.nodes / 2, `the cut is coarse: ${coarse.selected} of ${coarse.nodes} nodes`);
   await page.click('button.measure-toggle');
@@ -268,6 +278,9 @@ test('aDistanceMeasuredAtACoarseLodIsTheDistanceOnTheFullResolutionMesh', async 
   console.log(`distance ${m.value.length} ${m.units}, full-resolution mesh ${expected}, coarse LOD ${coarseDistance} (diagonal ${diagonal})`);
   assert.ok(Math.abs(m.value.length - expected) <= 1e-4 * diagonal, `measured ${m.value.length}, full resolution ${expected}: off by ${Math.abs(m.value.length - expected) / diagonal} of the diagonal`);
   m.entries.forEach((e, i) => assert.ok(distance(e.refined, exact[i]) <= 1e-4 * diagonal, `point ${i}: ${e.refined} vs ${exact[i]}`));
+  // and the coarse surface on screen is not: the refinement is what makes the number the scan's
+  const coarseOff = Math.max(...m.entries.map((e, i) => distance(e.coarse, exact[i])));
+  assert.ok(coarseOff > 1e-4 * diagonal, `the coarse picks are within ${coarseOff / diagonal} of the diagonal already`);
   assert.match(m.text, new RegExp(`^distance: [0-9.]+ ${m.units}$`));
   await page.screenshot({ path: artifact('viewer-tools-measure.png') });
   assert.deepEqual(page.errors, []);

@@ -17,15 +17,15 @@ test('sectionPlaneRemovesTheHalfSpaceItsNormalPointsInto', () => {
   const s = new SectionPlane([1, 2, 3]).set([2, 0, 0], [4, 0, 0]);
   assert.deepEqual(s.normal.map((v) => Math.round(v * 1e12) / 1e12), [1, 0, 0]);
   assert.ok(close(s.point[0], 2) && close(s.point[1], 2) && close(s.point[2], 3), `point ${s.point}`);
-  const [a, b, c, d] = s.equation;
-  assert.ok(a * 3 + b * 0 + c * 0 + d > 0, 'x = 3 is removed');
-  assert.ok(a * 1 + d < 0, 'x = 1 is kept');
+  const side = (plane, p) => plane[0] * p[0] + plane[1] * p[1] + plane[2] * p[2] + plane[3];
+  assert.ok(side(s.equation, [3, 5, -7]) > 0, 'x = 3 is removed');
+  assert.ok(side(s.equation, [1, 5, -7]) < 0, 'x = 1 is kept');
   assert.equal(s.removesSphere([3.5, 0, 0, 1]), true, 'wholly beyond the plane');
   assert.equal(s.removesSphere([2.5, 0, 0, 1]), false, 'straddles it');
   assert.equal(s.removesSphere([0, 0, 0, 1]), false);
   // the kept side as a frustum clip plane: the same partition, inside >= 0
   const k = s.keptPlane;
-  assert.ok(k[0] * 1 + k[3] > 0 && k[0] * 3 + k[3] < 0);
+  assert.ok(side(k, [1, 0, 0]) > 0 && side(k, [3, 0, 0]) < 0);
   s.move(0.5);
   assert.ok(close(s.point[0], 2.5));
   s.rotate(-90, 0); // +x -> +z about +y

@@ -164,6 +164,9 @@ export class ViewerTools {
   /** After the frame: the scale bar, the measured points and the print window over the canvas. */
   afterRender() {
     this.ortho.updateScaleBar(this.viewer.index.units ?? '');
+    // the projection menu follows views chosen elsewhere (the print dialog, ?ortho=)
+    const projection = this.ortho.enabled ? (this.ortho.viewName ?? 'current') : 'perspective';
+    if (this.projectionSelect && this.projectionSelect.value !== projection && document.activeElement !== this.projectionSelect) this.projectionSelect.value = projection;
     if (!this.overlay) return;
     const v = this.viewer;
     const w = v.canvas.clientWidth;
