@@ -4,7 +4,8 @@
 // geometry beyond it (pixels), caps the cut, and the nodes it removes whole are never requested;
 // a distance measured at a coarse LOD equals, to 1e-4 of the bounding-box diagonal, the distance
 // between the same pick rays' hits on the full-resolution mesh (igea.ply, read here); the Print…
-// dialog submits a print and ends with links to its files that answer 200.
+// dialog submits a print and ends with links to its files that answer 200; a layout without
+// tools hides them.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
@@ -320,6 +321,19 @@ test('thePrintDialogSubmitsAPrintAndEndsWithLinksToItsFilesThatAnswer200', async
   assert.equal(print.request.view, 'front');
   assert.equal(print.request.sections.length, 1);
   await page.screenshot({ path: artifact('viewer-tools-print.png') });
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('aLayoutWithoutToolsHidesTheToolControlsAndTheScaleBar', async () => {
+  await server.api('PUT', `/api/models/${model.id}/layout`, { version: 1, controls: { tools: false } });
+  const page = await viewer('ortho=front');
+  const shown = await page.evaluate(() => ({
+    ortho: window.patinaViewer.camera.isOrthographicCamera === true,
+    tools: [...document.querySelectorAll('.inspection-tools, .inspection-tools button, .inspection-tools select')].some((e) => e.checkVisibility()),
+    scaleBar: document.querySelector('.scalebar').checkVisibility(),
+  }));
+  assert.deepEqual(shown, { ortho: true, tools: false, scaleBar: false });
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });

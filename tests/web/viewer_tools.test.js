@@ -168,3 +168,14 @@ test('printImageSizeIsTheServersCeilOfExtentOverPixel', () => {
   assert.deepEqual(printImageSize([10.01, 5], 0.1, 'mm'), [101, 50]);
   assert.deepEqual(printImageSize([2, 1], 5, 'm'), [400, 200], 'a site in metres at 5 mm/px');
 });
+
+test('theSectionCodeIsCompiledInOnlyUnderTheSectionDefine', async () => {
+  const { buildShaderVariant } = await import('../../web-client/src/render/ShaderVariant.js');
+  const { fragmentShader, vertexShader } = buildShaderVariant([{ name: 'position', dracoId: 0, type: 'float32', components: 3 }]);
+  // without SECTION defined the preprocessor leaves no discard (early depth testing stays)
+  const strip = (src) => src.replace(/#ifdef SECTION[\s\S]*?#endif/g, '');
+  assert.match(fragmentShader, /#ifdef SECTION\n {2}if \(dot\(uSectionPlane\.xyz, vModelPosition\) \+ uSectionPlane\.w > 0\.0\) discard;/);
+  assert.ok(!/discard|uSectionPlane|vModelPosition|uCapColor/.test(strip(fragmentShader)));
+  assert.ok(!/vModelPosition/.test(strip(vertexShader)));
+  assert.match(vertexShader, /#ifdef SECTION\n {2}vModelPosition = position;\n#endif/);
+});

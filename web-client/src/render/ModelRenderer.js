@@ -27,8 +27,7 @@ export class ModelRenderer {
       uExposure: { value: 1.0 },
       uGamma: { value: 2.2 },
       uTerm: { value: 0 },
-      // the section plane (setSection): off until the tool turns it on
-      uSection: { value: false },
+      // the section plane (setSection; its code is compiled in only while one is on)
       uSectionPlane: { value: new THREE.Vector4(0, 0, 0, 0) },
       uCapColor: { value: new THREE.Color(0.78, 0.36, 0.2) },
     };
@@ -206,8 +205,12 @@ export class ModelRenderer {
    * The section plane: `equation` [a,b,c,d] removes a*x+b*y+c*z+d > 0 (model frame); null: none.
    */
   setSection(equation) {
-    this.uniforms.uSection.value = equation !== null;
     if (equation) this.uniforms.uSectionPlane.value.set(...equation);
+    const on = equation !== null;
+    if (on === Boolean(this.material.defines?.SECTION)) return;
+    // a shader that may discard loses early depth testing: the variant has it only while needed
+    this.material.defines = on ? { SECTION: 1 } : {};
+    this.material.needsUpdate = true;
   }
 
   /**

@@ -8,7 +8,8 @@
 // relighting of the environment with the per-vertex transfer) plus a dynamic head-light and a
 // movable light. `uTerm` selects what is shown: 0 everything, 1 the occlusion term alone (AO or
 // SH irradiance), 2 the dynamic lights alone, 3 the albedo (colour) alone.
-// The section plane (ui/ViewerTools.js, every variant): with `uSection` on, fragments where
+// The section plane (ui/ViewerTools.js, every variant, compiled in only while the material
+// defines SECTION — a shader that may discard loses early depth testing): fragments where
 // dot(uSectionPlane.xyz, p) + uSectionPlane.w > 0 (the removed half-space, model frame) are
 // discarded, and back faces — the inside of the surface, seen through the cut — are drawn in the
 // flat `uCapColor`: the cut face is capped.
@@ -192,12 +193,13 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     'uniform mat4 modelViewMatrix;', 'uniform mat4 projectionMatrix;', 'uniform mat3 normalMatrix;',
     'in vec3 position;',
     f.normal ? 'in vec3 normal;' : '',
-    'out vec3 vNormal;', 'out vec3 vViewPosition;', 'out vec3 vModelPosition;',
+    'out vec3 vNormal;', 'out vec3 vViewPosition;',
+    '#ifdef SECTION', 'out vec3 vModelPosition;', '#endif',
     ...vsDecl,
     'void main() {',
     '  vec4 mv = modelViewMatrix * vec4(position, 1.0);',
     '  vViewPosition = mv.xyz;',
-    '  vModelPosition = position;',
+    '#ifdef SECTION', '  vModelPosition = position;', '#endif',
     f.normal ? '  vNormal = normalize(normalMatrix * normal);' : '  vNormal = vec3(0.0);',
     ...vsBody.map((l) => `  ${l}`),
     '  gl_Position = projectionMatrix * mv;',
@@ -213,17 +215,19 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     'uniform vec3 uLightDirection;', // view space, towards the light
     'uniform float uLightIntensity;', 'uniform float uHeadLight;', 'uniform float uAmbient;',
     'uniform float uExposure;', 'uniform float uGamma;', 'uniform int uTerm;',
-    'in vec3 vNormal;', 'in vec3 vViewPosition;', 'in vec3 vModelPosition;',
-    'uniform bool uSection;', 'uniform vec4 uSectionPlane;', 'uniform vec3 uCapColor;',
+    'in vec3 vNormal;', 'in vec3 vViewPosition;',
+    '#ifdef SECTION', 'in vec3 vModelPosition;', 'uniform vec4 uSectionPlane;', 'uniform vec3 uCapColor;', '#endif',
     ...fsDecl,
     'out vec4 fragColor;',
     ...fsFunctions,
     'void main() {',
-    '  if (uSection && dot(uSectionPlane.xyz, vModelPosition) + uSectionPlane.w > 0.0) discard;',
-    '  if (uSection && !gl_FrontFacing) {',
+    '#ifdef SECTION',
+    '  if (dot(uSectionPlane.xyz, vModelPosition) + uSectionPlane.w > 0.0) discard;',
+    '  if (!gl_FrontFacing) {',
     '    fragColor = vec4(uCapColor, 1.0);',
     '    return;',
     '  }',
+    '#endif',
     f.normal
       ? '  vec3 n = normalize(vNormal);'
       : '  vec3 n = normalize(cross(dFdx(vViewPosition), dFdy(vViewPosition)));',
