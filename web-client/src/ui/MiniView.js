@@ -1,7 +1,13 @@
 // The dummy mini-view: a small inset that always shows the whole object (the roots, drawn in
 // full) from the main view's direction, with a marker at the main view's target. Clicking the
-// object there recentres the main view on the clicked surface point.
+// object there recentres the main view on the clicked surface point. Dragging in it turns the
+// dummy alone (thesis §6.1, Virtual Inspector: the dummy is turned to pick a view while the main
+// view stays); on release the main view turns to the dummy's orientation.
 import * as THREE from 'three';
+import { rotateOrientation } from './Trackball.js';
+
+// a press that moves less than this (CSS pixels) is a click
+const kClickTolerance = 4;
 
 export class MiniView {
   constructor({ size = 160, onPick }) {
@@ -15,6 +21,51 @@ export class MiniView {
     this.marker = new THREE.Mesh(markerGeometry, new THREE.MeshBasicMaterial({ color: 0xff3030, depthTest: false }));
     this.marker.renderOrder = 10;
     this.scene.add(this.marker);
+    this.turn_ = null;
+  }
+
+  /**
+   * Takes drags that start in the inset over `element` (the main view's input): `rect()` is the
+   * client rectangle of the main view, `orientation()` the main camera's quaternion at the press,
+   * `enabled()` whether the inset shows; `onTurn()` asks for a redraw while the dummy turns and
+   * `onRelease(orientation)` gets the dummy's orientation (a Quaternion) when the drag ends.
+   * Returns the test the main trackball uses to leave those presses alone (Trackball.ignorePointer).
+   */
+  attach(element, { rect, orientation, enabled = () => true, onTurn, onRelease }) {
+    const inside = (e) => {
+      if (!enabled()) return false;
+      const r = rect();
+      return this.contains(e.clientX - r.left, e.clientY - r.top, r.width, r.height);
+    };
+    element.addEventListener('pointerdown', (e) => {
+      if (this.turn_ || !inside(e)) return;
+      element.setPointerCapture?.(e.pointerId);
+      this.turn_ = { pointer: e.pointerId, start: [e.clientX, e.clientY], last: [e.clientX, e.clientY], moved: false, orientation: orientation().clone() };
+    });
+    element.addEventListener('pointermove', (e) => {
+      const t = this.turn_;
+      if (!t || e.pointerId !== t.pointer) return;
+      if (!t.moved && Math.hypot(e.clientX - t.start[0], e.clientY - t.start[1]) <= kClickTolerance) return;
+      t.moved = true;
+      rotateOrientation(t.orientation, e.clientX - t.last[0], e.clientY - t.last[1], this.size);
+      t.last = [e.clientX, e.clientY];
+      onTurn();
+    });
+    const end = (e, released) => {
+      const t = this.turn_;
+      if (!t || e.pointerId !== t.pointer) return;
+      this.turn_ = null;
+      if (t.moved && released) onRelease(t.orientation.clone());
+      else onTurn();
+    };
+    element.addEventListener('pointerup', (e) => end(e, true));
+    element.addEventListener('pointercancel', (e) => end(e, false));
+    return inside;
+  }
+
+  /** The dummy's orientation while it is being turned on its own, else null. */
+  get dummyOrientation() {
+    return this.turn_?.moved ? this.turn_.orientation : null;
   }
 
   /** Adds a root node's geometry (drawn whole, ignoring patch groups). */
@@ -37,10 +88,11 @@ export class MiniView {
 
   render(renderer, mainCamera, target) {
     const s = this.sphere;
-    const dir = new THREE.Vector3(0, 0, 1).applyQuaternion(mainCamera.quaternion);
+    const orientation = this.dummyOrientation ?? mainCamera.quaternion;
+    const dir = new THREE.Vector3(0, 0, 1).applyQuaternion(orientation);
     const d = (s[3] / Math.sin(THREE.MathUtils.degToRad(this.camera.fov) / 2)) * 1.02;
     this.camera.position.set(s[0], s[1], s[2]).addScaledVector(dir, d);
-    this.camera.quaternion.copy(mainCamera.quaternion);
+    this.camera.quaternion.copy(orientation);
     this.camera.near = d - s[3] * 1.5 > 0 ? d - s[3] * 1.5 : s[3] * 0.01;
     this.camera.far = d + s[3] * 1.5;
     this.camera.updateProjectionMatrix();
@@ -59,10 +111,16 @@ export class MiniView {
     renderer.setViewport(0, 0, size.x, size.y);
   }
 
+  /** Whether canvas CSS pixel (x, y) lies in the inset. */
+  contains(x, y, canvasWidth, canvasHeight) {
+    const r = this.rect(canvasWidth, canvasHeight);
+    return x >= r.x && y >= r.y && x <= r.x + r.w && y <= r.y + r.h;
+  }
+
   /** Handles a click at canvas CSS pixel (x, y); true when it was inside the inset. */
   click(x, y, canvasWidth, canvasHeight) {
+    if (!this.contains(x, y, canvasWidth, canvasHeight)) return false;
     const r = this.rect(canvasWidth, canvasHeight);
-    if (x < r.x || y < r.y || x > r.x + r.w || y > r.y + r.h) return false;
     const ndc = new THREE.Vector2(((x - r.x) / r.w) * 2 - 1, -((y - r.y) / r.h) * 2 + 1);
     const ray = new THREE.Raycaster();
     ray.setFromCamera(ndc, this.camera);

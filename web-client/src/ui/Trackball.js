@@ -4,6 +4,18 @@
 // touch both go through pointer events; ctrl-drag is handed to onLightDrag (the light trackball). Calls onChange() whenever the camera moved.
 import * as THREE from 'three';
 
+/**
+ * Turns `orientation` (a unit Quaternion, changed in place) by a drag of (dx, dy) pixels over an
+ * element of `size` pixels: a rotation about the screen axis perpendicular to the drag, half a
+ * turn per `size` pixels. Returns the quaternion.
+ */
+export function rotateOrientation(orientation, dx, dy, size) {
+  const angle = (Math.hypot(dx, dy) / (size || 1)) * Math.PI;
+  if (angle === 0) return orientation;
+  const axis = new THREE.Vector3(dy, dx, 0).normalize().applyQuaternion(orientation);
+  return orientation.premultiply(new THREE.Quaternion().setFromAxisAngle(axis, -angle)).normalize();
+}
+
 export class Trackball {
   constructor(camera, element, { onChange = () => {} } = {}) {
     this.camera = camera;
@@ -18,6 +30,7 @@ export class Trackball {
     this.enabled = true;
     this.pickPlanePoint = null; // optional (clientX, clientY) -> Vector3 on the surface
     this.onLightDrag = null; // optional (dx, dy): ctrl-drag moves the light instead of the camera
+    this.ignorePointer = null; // optional (pointerdown event) -> true when another control (the mini-view) takes the press
     element.style.touchAction = 'none';
     element.addEventListener('pointerdown', (e) => this.onPointerDown_(e));
     element.addEventListener('pointermove', (e) => this.onPointerMove_(e));
@@ -55,6 +68,15 @@ export class Trackball {
     this.onChange();
   }
 
+  /** Jumps to {target, distance, orientation} (no transition; a running one stops). */
+  setView({ target, distance, orientation }) {
+    this.animation_ = null;
+    this.target.copy(target);
+    this.distance = distance;
+    this.orientation.copy(orientation);
+    this.apply_();
+  }
+
   get animating() {
     return this.animation_ !== null;
   }
@@ -75,12 +97,8 @@ export class Trackball {
 
   rotate(dx, dy) {
     // drag of (dx, dy) pixels rotates about the screen axis perpendicular to it
-    const size = Math.min(this.element.clientWidth, this.element.clientHeight) || 1;
-    const angle = (Math.hypot(dx, dy) / size) * Math.PI;
-    if (angle === 0) return;
-    const axis = new THREE.Vector3(dy, dx, 0).normalize().applyQuaternion(this.orientation);
-    const q = new THREE.Quaternion().setFromAxisAngle(axis, -angle);
-    this.orientation.premultiply(q).normalize();
+    if (dx === 0 && dy === 0) return;
+    rotateOrientation(this.orientation, dx, dy, Math.min(this.element.clientWidth, this.element.clientHeight));
     this.apply_();
   }
 
@@ -128,7 +146,7 @@ export class Trackball {
   }
 
   onPointerDown_(e) {
-    if (!this.enabled) return;
+    if (!this.enabled || this.ignorePointer?.(e)) return;
     this.element.setPointerCapture(e.pointerId);
     this.pointers_.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey, light: e.ctrlKey || e.metaKey });
     this.animation_ = null;

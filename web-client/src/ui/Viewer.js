@@ -2,6 +2,8 @@
 // index, streams the cut with a StreamingModel, draws it with ModelRenderer, and wires the
 // trackball, light disc, mini-view, stats overlay, hot spots and keyboard shortcuts.
 // Renders on demand: a frame is drawn while the camera moves, chunks arrive or requests are out.
+// A page may hold two (ComparePage.js): each then draws into an area of one shared canvas and
+// renderer, takes pointer input from an element of its own, and publishes nothing on window.
 import * as THREE from 'three';
 import { StreamingModel } from '../core/StreamingModel.js';
 import { ViewFrustum } from '../core/ViewFrustum.js';
@@ -21,16 +23,29 @@ import { ViewerLayout } from './ViewerLayout.js';
 import { ViewerTools } from './ViewerTools.js';
 
 export class Viewer {
-  constructor(root) {
+  /**
+   * `root`: the element holding the viewer's chrome (pageMarkup.js viewerChrome). Options, for a
+   * page with more than one viewer (all optional): `params` (URLSearchParams; default the page's),
+   * `canvas` and `renderer` (a shared canvas and THREE.WebGLRenderer), `input` (the element whose
+   * pointer events drive this viewer; default the canvas), `area()` -> {view, visible} (rectangles
+   * {x, y, w, h} in canvas CSS pixels, top-left origin: where the camera's image goes and the part
+   * of it drawn; no mini-view then), `publish` (window.patinaViewer/patinaStats; default true),
+   * `keyboard` (the shortcuts; default true), `beforeCut(streaming)` and
+   * `afterFrame(viewer, cut, frameMs)` (called in every frame around the cut selection).
+   */
+  constructor(root, options = {}) {
     this.root = root;
+    this.options = options;
     this.api = new ApiClient();
-    this.params = new URLSearchParams(location.search);
-    this.canvas = root.querySelector('canvas.main');
+    this.params = options.params ?? new URLSearchParams(location.search);
+    this.canvas = options.canvas ?? root.querySelector('canvas.main');
+    this.input = options.input ?? this.canvas;
+    this.area = options.area ?? null;
     this.statusLine = root.querySelector('.status');
     this.stats = new StatsOverlay(root.querySelector('.stats'));
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
-    this.trackball = new Trackball(this.camera, this.canvas, { onChange: () => this.invalidate() });
+    this.trackball = new Trackball(this.camera, this.input, { onChange: () => this.invalidate() });
     this.pending_ = false;
     this.frameTimes_ = [];
     this.firstFrameMs = null;
@@ -50,8 +65,12 @@ export class Viewer {
     } catch {
       // no Long Tasks API
     }
-    window.patinaViewer = this;
-    window.patinaStats = { ready: false };
+    /** what the frame publishes (window.patinaStats on a page of one viewer) */
+    this.pageStats = { ready: false };
+    if (options.publish !== false) {
+      window.patinaViewer = this;
+      window.patinaStats = this.pageStats;
+    }
     window.addEventListener('resize', () => this.resize_());
   }
 
@@ -67,7 +86,7 @@ export class Viewer {
     // the socket opens in parallel; the roots come over HTTP from the head start
     this.socketReady_ = this.connectSocket_();
     // The WebGL context (slow to create on a CPU renderer) while the index and the roots load.
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, context: headStart.gl ?? undefined, antialias: false, preserveDrawingBuffer: true });
+    this.renderer = this.options.renderer ?? new THREE.WebGLRenderer({ canvas: this.canvas, context: headStart.gl ?? undefined, antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     this.renderer.autoClear = false;
     markTime('renderer');
@@ -82,7 +101,7 @@ export class Viewer {
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
     this.miniView = new MiniView({ size: 160, onPick: (p) => this.recentre(p) });
-    const bounds = this.boundingSphere_();
+    const bounds = this.boundingSphere();
     this.miniView.setBounds(bounds);
     this.resize_();
     this.trackball.frame(bounds);
@@ -134,6 +153,14 @@ export class Viewer {
     // decoded root waits in the message queue.
     await Promise.race([this.firstFrame_, new Promise((resolve) => setTimeout(resolve, 2000))]);
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
+    // a drag in the mini-view turns the dummy alone; the main view follows on release
+    this.trackball.ignorePointer = this.miniView.attach(this.input, {
+      rect: () => this.viewRect(),
+      orientation: () => this.camera.quaternion,
+      enabled: () => !this.area && this.miniViewShown !== false,
+      onTurn: () => this.invalidate(),
+      onRelease: (orientation) => this.trackball.animateTo({ orientation }),
+    });
     this.setupControls_();
     this.tools.setupUi();
     this.layout.applyChrome();
@@ -150,7 +177,7 @@ export class Viewer {
     }
     this.layout.startKiosk();
     this.statusLine.textContent = `${this.index.nodes.length} nodes, ${(this.index.totalBytes / 1048576).toFixed(1)} MB, attributes: ${this.index.attributes.map((a) => a.name).join(', ')}`;
-    window.patinaStats.ready = true;
+    this.pageStats.ready = true;
     this.invalidate();
   }
 
@@ -162,7 +189,7 @@ export class Viewer {
     label.hidden = false;
   }
 
-  boundingSphere_() {
+  boundingSphere() {
     // the index's bounding box when it has one (the roots' saturated spheres can be loose)
     const b = this.index.bounds;
     if (b && Array.isArray(b.min) && Array.isArray(b.max) && b.min.length === 3 && b.max.length === 3) {
@@ -214,9 +241,10 @@ export class Viewer {
 
   resize_() {
     if (!this.renderer) return;
-    const w = this.canvas.clientWidth || window.innerWidth;
-    const h = this.canvas.clientHeight || window.innerHeight;
-    this.renderer.setSize(w, h, false);
+    let w = this.canvas.clientWidth || window.innerWidth;
+    let h = this.canvas.clientHeight || window.innerHeight;
+    if (this.area) ({ w, h } = this.area().view); // the page sizes the shared renderer
+    else this.renderer.setSize(w, h, false);
     // the trackball's perspective camera (an orthographic one follows it, ViewerTools)
     this.trackball.camera.aspect = w / h;
     this.trackball.camera.updateProjectionMatrix();
@@ -236,7 +264,7 @@ export class Viewer {
       eye: this.camera.position.toArray(),
       matrix: m.elements,
       fovY: THREE.MathUtils.degToRad(this.trackball.camera.fov),
-      viewportHeight: this.renderer.getSize(new THREE.Vector2()).y,
+      viewportHeight: this.area ? this.area().view.h : this.renderer.getSize(new THREE.Vector2()).y,
       near: this.camera.near,
       pixelsPerUnit: this.camera.isOrthographicCamera ? this.tools.ortho.pixelsPerUnit() : null,
       clipPlanes: this.tools?.clipPlanes() ?? [],
@@ -252,17 +280,21 @@ export class Viewer {
     this.camera.updateMatrixWorld();
     const view = this.view_();
     const started = performance.now();
+    this.options.beforeCut?.(this.streaming);
     const cut = this.streaming.update(view);
     this.modelRenderer.applyCut(cut, view);
     const first = this.firstFrameMs === null;
     // before a root is in there is nothing to draw (the frame only hands the requests over)
     if (!first || cut.selected.size > 0) {
       this.updateLight_();
+      const area = this.area?.();
+      if (area) this.useArea_(area);
       this.renderer.setClearColor(this.background ?? 0x2a2f36, 1);
       this.renderer.clear();
       this.renderer.render(this.scene, this.camera);
+      if (area) this.renderer.setScissorTest(false);
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
-      if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
+      else if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
       this.tools?.afterRender();
     }
     const frameMs = performance.now() - started;
@@ -284,7 +316,7 @@ export class Viewer {
       this.resolveFirstFrame_();
       this.marks = Object.fromEntries(performance.getEntriesByType('mark').filter((m) => m.name.startsWith('patina:')).map((m) => [m.name.slice(7), m.startTime]));
     }
-    Object.assign(window.patinaStats, s, {
+    Object.assign(this.pageStats, s, {
       ready: true, transport: this.transport, version: this.version, indexUrl: this.headStart.indexUrl ?? null, fps: this.stats.fps, frameMs, firstFrameMs: this.firstFrameMs, targetReached: this.targetReached ?? null, marks: this.marks, longestTaskMs: this.longestTaskMs,
       target: this.trackball.target.toArray(), distance: this.trackball.distance,
       view: { eye: view.eye, matrix: [...new THREE.Matrix4().multiplyMatrices(this.camera.projectionMatrix, this.camera.matrixWorldInverse).elements],
@@ -295,7 +327,24 @@ export class Viewer {
     });
     // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
     if (this.timing) performance.measure('patina:frame', { start: frameStarted });
+    this.options.afterFrame?.(this, cut, frameMs);
     if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
+  }
+
+  // Draws into the page's area of the shared canvas: the view's viewport, scissored to the visible part.
+  useArea_({ view, visible }) {
+    const height = this.renderer.getSize(new THREE.Vector2()).y;
+    this.renderer.setViewport(view.x, height - view.y - view.h, view.w, view.h);
+    this.renderer.setScissor(visible.x, height - visible.y - visible.h, visible.w, visible.h);
+    this.renderer.setScissorTest(true);
+  }
+
+  /** The client rectangle the camera's image fills: the canvas's, or this viewer's area of it. */
+  viewRect() {
+    const r = this.canvas.getBoundingClientRect();
+    if (!this.area) return r;
+    const v = this.area().view;
+    return { left: r.left + v.x, top: r.top + v.y, width: v.w, height: v.h };
   }
 
   updateLight_() {
@@ -311,7 +360,7 @@ export class Viewer {
 
   /** The loaded surface under canvas client point (x, y): {point, normal, nodeId} or null. */
   pickSurface(clientX, clientY) {
-    const rect = this.canvas.getBoundingClientRect();
+    const rect = this.viewRect();
     const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
     const ray = new THREE.Raycaster();
     ray.setFromCamera(ndc, this.camera);
@@ -339,7 +388,7 @@ export class Viewer {
 
   /** Every loaded-surface hit on the ray through client point (x, y), nearest first: [{point, normal}] as arrays. */
   pickSurfaceAll(clientX, clientY) {
-    const rect = this.canvas.getBoundingClientRect();
+    const rect = this.viewRect();
     const ray = new THREE.Raycaster();
     ray.setFromCamera(new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1), this.camera);
     return ray.intersectObjects(this.modelRenderer.visibleMeshes(), false).map((hit) => ({
@@ -356,7 +405,7 @@ export class Viewer {
     const u = this.modelRenderer.uniforms;
     const f = this.modelRenderer.features;
     this.lightControl = new LightControl($('canvas.light'), { onChange: () => this.invalidate() });
-    this.trackball.onLightDrag = (dx, dy) => this.lightControl.rotateBy(dx, dy, Math.min(this.canvas.clientWidth, this.canvas.clientHeight));
+    this.trackball.onLightDrag = (dx, dy) => this.lightControl.rotateBy(dx, dy, Math.min(this.input.clientWidth, this.input.clientHeight));
     $('.reset').onclick = () => this.trackball.reset();
     const term = $('select.term');
     // offer only the terms this model has
@@ -419,13 +468,14 @@ export class Viewer {
       place.classList.toggle('active', this.placing);
     };
     let down = null;
-    this.canvas.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
-    this.canvas.addEventListener('pointerup', (e) => {
+    this.input.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
+    this.input.addEventListener('pointerup', (e) => {
       if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) return;
-      const rect = this.canvas.getBoundingClientRect();
-      if (this.miniViewShown !== false && this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
+      const rect = this.viewRect();
+      if (!this.area && this.miniViewShown !== false && this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
       this.onClick_(e);
     });
+    if (this.options.keyboard === false) return;
     window.addEventListener('keydown', (e) => {
       if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
       const actions = {
@@ -467,12 +517,12 @@ export class Viewer {
       },
     });
     let pointer = null;
-    this.canvas.addEventListener('pointermove', (e) => {
+    this.input.addEventListener('pointermove', (e) => {
       const pending = pointer !== null;
       pointer = { x: e.clientX, y: e.clientY };
       if (pending) return;
       requestAnimationFrame(() => {
-        const rect = this.canvas.getBoundingClientRect();
+        const rect = this.viewRect();
         const ray = new THREE.Raycaster();
         ray.setFromCamera(new THREE.Vector2(((pointer.x - rect.left) / rect.width) * 2 - 1, -((pointer.y - rect.top) / rect.height) * 2 + 1), this.camera);
         const hit = ray.intersectObjects(this.modelRenderer.visibleMeshes(), false)[0];
@@ -484,7 +534,7 @@ export class Viewer {
 
   async onClick_(e) {
     if (this.tools?.onClick(e)) return;
-    const rect = this.canvas.getBoundingClientRect();
+    const rect = this.viewRect();
     const ray = new THREE.Raycaster();
     ray.setFromCamera(new THREE.Vector2(((e.clientX - rect.left) / rect.width) * 2 - 1, -((e.clientY - rect.top) / rect.height) * 2 + 1), this.camera);
     if (this.hotSpots && !this.placing) {

@@ -46,16 +46,20 @@ function deferred() {
 }
 
 export class ViewerHeadStart {
-  /** Starts loading for the page at `url` (a URL; /view/{id} or ?index=URL). */
-  constructor(url = new URL(location.href), api = new ApiClient()) {
+  /**
+   * Starts loading for the page at `url` (a URL; /view/{id} or ?index=URL). `pool`: a
+   * DracoDecoderPool to share (the compare page's two viewers); by default one of its own, which
+   * adopts the worker the page's inline script started.
+   */
+  constructor(url = new URL(location.href), api = new ApiClient(), { pool = null } = {}) {
     markTime('headStart');
     this.api = api;
     this.params = url.searchParams;
     const path = url.pathname.match(/\/view\/([^/]+)/);
     this.modelId = path ? decodeURIComponent(path[1]) : this.params.get('model');
     // the page's inline script may have started the worker and this very chain (vite.config.js)
-    const early = globalThis.patinaEarly ?? null;
-    this.pool = new DracoDecoderPool(undefined, { adopt: early });
+    const early = pool ? null : globalThis.patinaEarly ?? null;
+    this.pool = pool ?? new DracoDecoderPool(undefined, { adopt: early });
     quiet(this.pool.firstReady.then(() => markTime('workerReady')));
     const model = deferred();
     const index = deferred();
