@@ -1204,6 +1204,45 @@ paths:
         "304": {$ref: "#/components/responses/NotModified"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/WebClientMissing"}
+  /compare:
+    get:
+      operationId: getComparePage
+      tags: [service]
+      summary: "the web client (compare view of two models or versions; index.html when the bundle has no compare.html)"
+      description: |
+        The server serves the same page for any query; the page reads it (web-client/src/ui/ComparePage.js)
+        and names a bad side on the page ("right: model 5 has no version 9").
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+        - name: left
+          in: query
+          description: "the left side: a model id (the version it serves) or ID@version; default the layout's compare.left"
+          schema: {type: string, pattern: "^[1-9][0-9]*(@[1-9][0-9]*)?$"}
+        - name: right
+          in: query
+          description: the right side, as left
+          schema: {type: string, pattern: "^[1-9][0-9]*(@[1-9][0-9]*)?$"}
+        - name: layout
+          in: query
+          description: "a model id whose layout's compare pairing (Layout.compare: sides, mode, link) the page opens"
+          schema: {type: integer, minimum: 1}
+        - name: mode
+          in: query
+          description: two views side by side, or one canvas split by a slider
+          schema: {type: string, enum: [sideBySide, swipe], default: sideBySide}
+        - name: link
+          in: query
+          description: "the links on, comma-separated (absent: all): camera, light, time, display"
+          schema: {type: string}
+        - name: triangles
+          in: query
+          description: the triangle budget both models share
+          schema: {type: number, default: 2000000}
+      responses:
+        "200": {$ref: "#/components/responses/WebPage"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/WebClientMissing"}
 components:
   securitySchemes:
     bearer:

@@ -1,11 +1,12 @@
-// Four pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload; and /staff.html?model=ID, the
-// staff page of one model: versions, layout, hot spots), one bundle each, sharing
-// chunks. Absolute asset URLs (base '/') so /view/{id} resolves them. The Draco worker is an
+// Five pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload, /compare?left=ID[@v]&right=ID[@v];
+// and /staff.html?model=ID, the staff page of one model: versions, layout, hot spots), one
+// bundle each, sharing chunks. Absolute asset URLs (base '/') so /view/{id} resolves them. The Draco worker is an
 // ES-module worker; its wasm is emitted as an asset and fetched once by the pool.
 import { defineConfig } from 'vite';
 import { resolve } from 'node:path';
 
-// Time to first frame: the pages the server answers /view/{id} with (index.html, view.html) name
+// Time to first frame: the pages the server answers /view/{id} and /compare with (index.html,
+// view.html, compare.html) name
 // the viewer's chunk (three.js) and the Draco wasm as preloads, so both download (and the chunk
 // compiles off the main thread) while appMain.js starts the model, index and root requests,
 // instead of after appMain.js has run; on a viewer URL an inline script starts the first Draco
@@ -34,7 +35,7 @@ function viewerPreloads() {
     transformIndexHtml: {
       order: 'post',
       handler(html, ctx) {
-        if (!ctx.bundle || !/(^|\/)(index|view)\.html$/.test(ctx.filename)) return html;
+        if (!ctx.bundle || !/(^|\/)(index|view|compare)\.html$/.test(ctx.filename)) return html;
         const files = Object.values(ctx.bundle);
         const viewer = files.find((f) => f.type === 'chunk' && f.name === 'Viewer');
         const wasm = files.find((f) => f.type === 'asset' && /draco_decoder.*\.wasm$/.test(f.fileName));
@@ -68,6 +69,7 @@ export default defineConfig({
         view: resolve(import.meta.dirname, 'view.html'),
         upload: resolve(import.meta.dirname, 'upload.html'),
         staff: resolve(import.meta.dirname, 'staff.html'),
+        compare: resolve(import.meta.dirname, 'compare.html'),
       },
     },
   },

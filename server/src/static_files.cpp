@@ -1,7 +1,8 @@
 // The web client's files (--web DIR), confined to the web root: a path that is not a plain
 // relative path of ordinary segments ("..", ".", NUL, backslash, empty segments after
 // decoding) is refused, and the resolved file must still lie under the canonical root
-// (symlinks pointing out are refused too). SPA routes (/view/{id}, /upload) get index.html.
+// (symlinks pointing out are refused too). SPA routes (/view/{id}, /upload, /compare) get
+// index.html, or upload.html / compare.html when the bundle has them.
 #include <fstream>
 #include <sstream>
 
@@ -31,8 +32,10 @@ Response serveStatic(RequestContext& ctx) {
   }
   const std::string& path = ctx.path;  // decoded
   std::string relative;
-  if (path == "/" || path == "/upload" || path.starts_with("/view/")) {
-    relative = path == "/upload" && !root.empty() && fs::exists(root / "upload.html") ? "upload.html" : "index.html";
+  if (path == "/" || path == "/upload" || path == "/compare" || path.starts_with("/view/")) {
+    // a page's own entry when the bundle has one (upload.html, compare.html), else the SPA's index
+    std::string page = path == "/upload" ? "upload.html" : path == "/compare" ? "compare.html" : "";
+    relative = !page.empty() && !root.empty() && fs::exists(root / page) ? page : "index.html";
   } else {
     relative = path.substr(1);
   }

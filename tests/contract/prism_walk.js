@@ -159,6 +159,8 @@ async function walkEverything(w, photos) {
   await w.call('GET /view/{id}', '/view/1', 304, { token: null, headers: { 'If-None-Match': page.headers.get('etag') } });
   const uploadPage = await w.call('GET /upload', '/upload', 200, { token: null });
   await w.call('GET /upload', '/upload', 304, { token: null, headers: { 'If-None-Match': uploadPage.headers.get('etag') } });
+  const comparePage = await w.call('GET /compare', '/compare?left=1@1&right=1@2', 200, { token: null });
+  await w.call('GET /compare', '/compare?left=1', 304, { token: null, headers: { 'If-None-Match': comparePage.headers.get('etag') } });
   await w.call('GET /api/ws', '/api/ws', 426, { token: null });
   await w.call('GET /api/ws', '/api/ws', 401, { token: 'bad' });
 

@@ -33,4 +33,12 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.viewer_tools PROPERTIES
     TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # Issue 15 items 1 and 6: the compare view (linked cameras, unlinking, swipe, two versions, a
+  # layout's pairing, bad sides named on the page) and the mini-view's dummy.
+  add_test(NAME e2e.compare
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/compare_view.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.compare PROPERTIES
+    TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

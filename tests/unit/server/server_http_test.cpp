@@ -235,6 +235,17 @@ TEST_F(ServerHttpTest, corsAllowsAuthorizationAndRangeAndExposesEtag) {
   EXPECT_NE(r.header("access-control-expose-headers").find("Content-Range"), std::string::npos);
 }
 
+TEST_F(ServerHttpTest, compareServesTheBundlesComparePageWhenItHasOne) {
+  std::ofstream(dir_.path() / "web" / "compare.html") << "<!doctype html><title>compare</title>";
+  startServer();
+  auto page = get("/compare?left=1@1&right=1@2");
+  EXPECT_EQ(page.status, 200);
+  EXPECT_EQ(page.header("content-type"), "text/html; charset=utf-8");
+  EXPECT_EQ(page.body, "<!doctype html><title>compare</title>");
+  EXPECT_EQ(get("/compare.html").body, page.body);
+  EXPECT_EQ(get("/compare/1").status, 404);  // not an SPA route: a file that does not exist
+}
+
 TEST_F(ServerHttpTest, corsCanBeRestrictedToOneOrigin) {
   startServer({"--cors", "https://museum.example"});
   auto r = get("/api/health", {{"Origin", "https://museum.example"}});
@@ -250,6 +261,7 @@ TEST_F(ServerHttpTest, staticWebClientHasMimeTypesAndSpaRoutes) {
   EXPECT_EQ(root.body, "<!doctype html><title>patina</title>");
   EXPECT_EQ(get("/view/1").body, root.body);
   EXPECT_EQ(get("/upload").body, root.body);
+  EXPECT_EQ(get("/compare?left=1&right=2").body, root.body);  // no compare.html in this bundle
   auto js = get("/assets/app-1.js");
   EXPECT_EQ(js.header("content-type"), "text/javascript; charset=utf-8");
   EXPECT_EQ(js.header("cache-control"), "public, max-age=31536000, immutable");

@@ -1,7 +1,8 @@
 // A model's layout (GET /api/models/{id}/layout; the document of
 // protocol/include/patina/protocol/layout.h, validated by the server) applied to the viewer: which
 // controls show (mini-view, light, stats, display menu, time slider, tools, hot-spot list), the
-// initial camera and light, the background, the title and credit, and kiosk mode (no chrome; after
+// initial camera and light, the background, the title and credit, a link to the compare view of
+// its `compare` pairing (/compare?layout=ID, ComparePage.js), and kiosk mode (no chrome; after
 // `idleResetSeconds` without input the view, light and panels return to where they started).
 // Every member is optional: an absent one keeps the viewer's default.
 import * as THREE from 'three';
@@ -60,6 +61,11 @@ export class ViewerLayout {
       caption.querySelector('.caption-title').textContent = d.title ?? '';
       caption.querySelector('.caption-credit').textContent = d.credit ?? '';
       caption.hidden = false;
+    }
+    const compare = $('.compare-link');
+    if (d.compare && compare && v.modelId) {
+      compare.href = `/compare?layout=${encodeURIComponent(v.modelId)}`;
+      compare.hidden = false;
     }
     if (typeof d.background === 'string' && /^#[0-9a-fA-F]{6}$/.test(d.background)) v.background = new THREE.Color(d.background).getHex();
     const hide = (sel, shown) => {

@@ -1,27 +1,32 @@
 // The one entry of every page: routes by path — /view/{id} (or view.html) the viewer, /upload
 // the upload page, /staff.html?model=ID the staff page of a model (versions, layout, hot spots),
-// anything else the model list — and loads only that page's code. The viewer's
+// /compare?left=ID[@v]&right=ID[@v] (or compare.html) the compare view of two models or
+// versions, anything else the model list — and loads only that page's code. The viewer's
 // data (model, index, root chunks, Draco workers) starts loading here, before the viewer's
 // bundle (three.js) is fetched and parsed (ViewerHeadStart.js).
-import { listMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+import { compareMarkup, listMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
 import { ViewerHeadStart } from './ViewerHeadStart.js';
 
 const path = location.pathname;
-const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan', staff: 'Patina — staff' };
+const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan', staff: 'Patina — staff', compare: 'Patina — compare' };
 
 async function route() {
   let page = 'list';
   if (path.startsWith('/view/') || path.endsWith('/view.html')) page = 'viewer';
   else if (path === '/upload' || path.endsWith('/upload.html')) page = 'upload';
   else if (path.endsWith('/staff.html')) page = 'staff';
+  else if (path === '/compare' || path.endsWith('/compare.html')) page = 'compare';
   const headStart = page === 'viewer' ? new ViewerHeadStart() : null;
   document.title = titles[page];
-  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup, staff: staffMarkup }[page];
+  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup, staff: staffMarkup, compare: compareMarkup }[page];
   if (page === 'viewer') {
     headStart.createContext(document.querySelector('canvas.main'));
     const { Viewer } = await import('./Viewer.js');
     const viewer = new Viewer(document.querySelector('.viewer'));
     await viewer.open(headStart);
+  } else if (page === 'compare') {
+    const { ComparePage } = await import('./ComparePage.js');
+    await new ComparePage(document.querySelector('.compare')).start();
   } else if (page === 'staff') {
     const { StaffPage } = await import('./StaffPage.js');
     await new StaffPage(document.querySelector('main.staff')).start();
@@ -36,7 +41,7 @@ async function route() {
 
 route().catch((e) => {
   console.error(e);
-  const line = document.querySelector('.errors') ?? document.querySelector('p.error');
+  const line = document.querySelector('.compare-errors') ?? document.querySelector('.errors') ?? document.querySelector('p.error');
   if (line) {
     line.hidden = false;
     line.textContent = e.message;

@@ -1,6 +1,6 @@
-// The markup of the three pages. The server answers /, /view/{id} (and /upload when
-// upload.html is absent) with index.html, so one entry routes by path (appMain.js) and puts
-// the page's markup in place before its module runs.
+// The markup of the pages. The server answers /, /view/{id} (and /upload, /compare when
+// upload.html, compare.html are absent) with index.html, so one entry routes by path
+// (appMain.js) and puts the page's markup in place before its module runs.
 
 export const listMarkup = `
   <header><h1>Patina</h1><a href="/upload">Upload a scan</a></header>
@@ -11,11 +11,10 @@ export const listMarkup = `
   </main>
 `;
 
-export const viewerMarkup = `
-  <div class="viewer">
-    <canvas class="main"></canvas>
+// A viewer's chrome (everything but its canvas): the viewer page has one, the compare page two.
+export const viewerChrome = `
     <div class="toolbar">
-      <a href="/">◀</a><span class="title">Patina</span><span class="version" hidden></span>
+      <a href="/">◀</a><span class="title">Patina</span><span class="version" hidden></span><a class="compare-link" hidden>Compare</a>
       <button class="reset" title="Reset view (R)">Reset</button>
       <label class="display">Show <select class="term" title="Terms (1–4)">
         <option value="0">everything</option>
@@ -38,6 +37,37 @@ export const viewerMarkup = `
     <div class="hotspot-panel" hidden></div>
     <nav class="hotspot-list" hidden></nav>
     <div class="caption" hidden><span class="caption-title"></span> <span class="caption-credit"></span></div>
+`;
+
+export const viewerMarkup = `
+  <div class="viewer">
+    <canvas class="main"></canvas>${viewerChrome}
+  </div>
+`;
+
+// /compare?left=ID[@v]&right=ID[@v]: one canvas, an input area per side, a viewer's chrome per side.
+export const compareMarkup = `
+  <div class="compare side-by-side">
+    <canvas class="main"></canvas>
+    <div class="compare-input" data-side="left"></div>
+    <div class="compare-input" data-side="right"></div>
+    <div class="swipe-line" hidden title="Drag to move the split"></div>
+    <div class="compare-errors" hidden></div>
+    <div class="viewer side" data-side="left"><div class="side-label"></div>${viewerChrome}</div>
+    <div class="viewer side" data-side="right"><div class="side-label"></div>${viewerChrome}</div>
+    <div class="compare-bar">
+      <a href="/">◀</a>
+      <label title="Side by side or one canvas split by a slider">Mode <select class="compare-mode">
+        <option value="sideBySide">side by side</option>
+        <option value="swipe">swipe</option>
+      </select></label>
+      <label class="swipe-control" hidden>Split <input class="swipe" type="range" min="0" max="1" step="0.001" value="0.5"></label>
+      <span>Linked:</span>
+      <label><input type="checkbox" class="link" data-link="camera" checked> camera</label>
+      <label><input type="checkbox" class="link" data-link="light" checked> light</label>
+      <label><input type="checkbox" class="link" data-link="time" checked> time</label>
+      <label><input type="checkbox" class="link" data-link="display" checked> display</label>
+    </div>
   </div>
 `;
 

@@ -1,0 +1,283 @@
+// End-to-end (issue 15 items 1 and 6): a real patina-server bakes igea twice (version 1:
+// geometry; version 2: with ambient occlusion) and the Stanford bunny; Debian Chromium (headless,
+// SwiftShader) opens the compare view (/compare, web-client/src/ui/ComparePage.js) and the viewer.
+// Dragging either side moves the other to the same camera, unlinking stops it, light and display
+// follow; swipe mode draws the left model left of the split and the right one right of it; a
+// layout's compare pairing opens with its links; a bad id or version is named on the page; a drag
+// in the mini-view turns only the dummy until release, then the main view turns to it.
+import { after, before, test } from 'node:test';
+import assert from 'node:assert/strict';
+import path from 'node:path';
+import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+
+let server;
+let browser;
+let igea;
+let bunny;
+
+async function waitJob(job) {
+  const deadline = Date.now() + 240000;
+  for (;;) {
+    const j = await server.api('GET', `/api/jobs/${job}`);
+    if (j.state === 'done') return;
+    if (j.state === 'failed' || j.state === 'cancelled' || Date.now() > deadline) throw new Error(`bake ${j.state}: ${j.error}`);
+    await new Promise((r) => setTimeout(r, 250));
+  }
+}
+
+before(async () => {
+  requireFiles();
+  server = await new PatinaServer({ workers: 1 }).start();
+  browser = await launchChromium();
+  const baked = await server.bake('igea', path.join(paths.shared, 'igea.ply'), { version: 1, kind: 'print', effects: {} }, 240000);
+  const rebake = await server.api('POST', `/api/models/${baked.model.id}/bake`, { scene: { version: 1, kind: 'print', effects: { ambientOcclusion: { rays: 4 } } } });
+  await waitJob(rebake.job);
+  igea = await server.api('GET', `/api/models/${baked.model.id}`);
+  assert.equal(igea.version, 2);
+  bunny = (await server.bake('bunny', path.join(paths.shared, 'stanford-bunny.obj'), { version: 1, kind: 'print', effects: {} }, 240000)).model;
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+/** Waits until the compare page has both sides open, nothing in flight on either, and drawn. */
+async function waitCompareIdle(page, timeout = 90000) {
+  await page.waitForFunction(() => {
+    const c = window.patinaCompare;
+    if (c?.error) return true;
+    return c?.ready && c.sides.every((s) => s.viewer.firstFrameMs && s.viewer.pageStats.idle);
+  }, null, { timeout, polling: 100 });
+  const error = await page.evaluate(() => window.patinaCompare.error);
+  assert.equal(error, null, `the compare page says: ${error}`);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+}
+
+// Both sides' camera matrices (world, inverse, projection) as plain arrays.
+const cameras = (page) => page.evaluate(() => window.patinaCompare.sides.map((s) => {
+  const c = s.viewer.camera;
+  c.updateMatrixWorld();
+  return { world: [...c.matrixWorld.elements], inverse: [...c.matrixWorldInverse.elements], projection: [...c.projectionMatrix.elements] };
+}));
+
+function assertSameCamera(a, b, what) {
+  for (const key of ['world', 'inverse', 'projection']) {
+    const worst = Math.max(...a[key].map((x, i) => Math.abs(x - b[key][i])));
+    assert.ok(worst <= 1e-6, `${what}: ${key} matrices differ by ${worst}`);
+  }
+}
+
+const maxDifference = (a, b) => Math.max(...a.world.map((x, i) => Math.abs(x - b.world[i])));
+
+// A left-button drag of (dx, dy) CSS pixels from (x, y), in steps, as a user's.
+async function drag(page, x, y, dx, dy, steps = 8) {
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let i = 1; i <= steps; ++i) await page.mouse.move(x + (dx * i) / steps, y + (dy * i) / steps);
+  await page.mouse.up();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+}
+
+test('draggingEitherSideMovesTheOtherToTheSameCameraAndUnlinkingStopsIt', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${igea.id}@1&right=${igea.id}@2`);
+  await waitCompareIdle(page);
+  // two versions of one model: each side its version's index, labelled
+  const sides = await page.evaluate(() => window.patinaCompare.sides.map((s) => ({ version: s.viewer.version, indexUrl: s.viewer.headStart.indexUrl, label: s.root.querySelector('.side-label').textContent })));
+  assert.equal(sides[0].version, 1);
+  assert.equal(sides[1].version, 2);
+  assert.match(sides[0].indexUrl, new RegExp(`/api/models/${igea.id}/versions/1/index.json$`));
+  assert.match(sides[1].indexUrl, new RegExp(`/api/models/${igea.id}/versions/2/index.json$`));
+  assert.equal(sides[0].label, 'igea — version 1');
+  assert.equal(sides[1].label, 'igea — version 2');
+  assert.equal(await page.evaluate(() => window.patinaCompare.sameFrame), true);
+
+  const start = await cameras(page);
+  assertSameCamera(start[0], start[1], 'at the start');
+  await drag(page, 240, 320, 90, 40);
+  const afterLeft = await cameras(page);
+  assert.ok(maxDifference(afterLeft[0], start[0]) > 1e-3, 'the left drag moved the left camera');
+  assertSameCamera(afterLeft[0], afterLeft[1], 'after dragging the left side');
+  await drag(page, 720, 320, -60, 70);
+  const afterRight = await cameras(page);
+  assert.ok(maxDifference(afterRight[1], afterLeft[1]) > 1e-3, 'the right drag moved the right camera');
+  assertSameCamera(afterRight[0], afterRight[1], 'after dragging the right side');
+  // the wheel too (zoom about the point under the cursor)
+  await page.mouse.move(700, 300);
+  await page.mouse.wheel(0, -240);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+  const afterWheel = await cameras(page);
+  assert.ok(maxDifference(afterWheel[1], afterRight[1]) > 1e-3, 'the wheel zoomed the right camera');
+  assertSameCamera(afterWheel[0], afterWheel[1], 'after zooming the right side');
+
+  // light and display follow too
+  const light = await page.locator('.viewer.side[data-side="left"] canvas.light').boundingBox();
+  await page.mouse.click(light.x + light.width * 0.2, light.y + light.height * 0.3);
+  await page.locator('.viewer.side[data-side="left"] select.term').selectOption('2');
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+  const linked = await page.evaluate(() => window.patinaCompare.sides.map((s) => ({ light: s.viewer.lightControl.direction, term: s.viewer.modelRenderer.uniforms.uTerm.value })));
+  assert.ok(linked[0].light[0] < 0, `the left light turned: ${linked[0].light}`);
+  assert.deepEqual(linked[1].light, linked[0].light);
+  assert.equal(linked[0].term, 2);
+  assert.equal(linked[1].term, 2);
+  await page.screenshot({ path: artifact('compare-side-by-side.png') });
+
+  // unlinked: a drag on the left moves the left camera only
+  await page.locator('input.link[data-link="camera"]').uncheck();
+  await drag(page, 240, 320, 120, -20);
+  const unlinked = await cameras(page);
+  assert.ok(maxDifference(unlinked[0], afterWheel[0]) > 1e-3, 'the left camera moved');
+  assertSameCamera(unlinked[1], afterWheel[1], 'the unlinked right side');
+  await drag(page, 720, 320, 0, 80);
+  const unlinkedRight = await cameras(page);
+  assertSameCamera(unlinkedRight[0], unlinked[0], 'the unlinked left side');
+  // linked again: the right side takes the left one's camera
+  await page.locator('input.link[data-link="camera"]').check();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const relinked = await cameras(page);
+  assertSameCamera(relinked[0], relinked[1], 'linked again');
+  assertSameCamera(relinked[0], unlinkedRight[0], 'the left side after linking again');
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+// The canvas's pixels (GL rows, bottom first) after the page has drawn.
+const canvasPixels = (page) => page.evaluate(async () => {
+  await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const canvas = document.querySelector('canvas.main');
+  const gl = canvas.getContext('webgl2');
+  const w = gl.drawingBufferWidth;
+  const h = gl.drawingBufferHeight;
+  const px = new Uint8Array(w * h * 4);
+  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  return { w, h, px: Array.from(px) };
+});
+
+// Over columns [x0, x1): the share of pixels that are not background and the share that differ from `other`.
+function columns(image, x0, x1, other = null) {
+  let object = 0;
+  let differ = 0;
+  let total = 0;
+  for (let y = 0; y < image.h; ++y) {
+    for (let x = x0; x < x1; ++x) {
+      const i = (y * image.w + x) * 4;
+      ++total;
+      if (Math.abs(image.px[i] - 0x2a) + Math.abs(image.px[i + 1] - 0x2f) + Math.abs(image.px[i + 2] - 0x36) > 12) ++object;
+      if (other && Math.abs(image.px[i] - other.px[i]) + Math.abs(image.px[i + 1] - other.px[i + 1]) + Math.abs(image.px[i + 2] - other.px[i + 2]) > 6) ++differ;
+    }
+  }
+  return { object: object / total, differ: differ / total };
+}
+
+test('swipeModeDrawsTheLeftModelLeftOfTheSplitAndTheRightModelRightOfIt', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${igea.id}@2&right=${bunny.id}&mode=swipe`);
+  await waitCompareIdle(page);
+  assert.equal(await page.evaluate(() => window.patinaCompare.mode), 'swipe');
+  assert.equal(await page.evaluate(() => window.patinaCompare.sameFrame), false, 'igea and the bunny keep their own frames');
+  assert.equal(await page.locator('input.link[data-link="camera"]').isDisabled(), true, 'swipe keeps the cameras linked');
+  const split = await canvasPixels(page);
+  await page.screenshot({ path: artifact('compare-swipe.png') });
+  await page.evaluate(() => window.patinaCompare.setSplit(1));
+  const allLeft = await canvasPixels(page);
+  await page.evaluate(() => window.patinaCompare.setSplit(0));
+  const allRight = await canvasPixels(page);
+  const half = split.w / 2;
+  // away from the split line (the page draws no line into the canvas, but stay clear of rounding)
+  const left = [0, half - 2];
+  const right = [half + 2, split.w];
+  // the two models look different: each side's model in its own half
+  assert.ok(columns(allLeft, ...left, allRight).differ > 0.05, 'igea and the bunny differ on the left');
+  assert.ok(columns(allLeft, ...right, allRight).differ > 0.05, 'igea and the bunny differ on the right');
+  const leftOfSplit = columns(split, ...left, allLeft);
+  const rightOfSplit = columns(split, ...right, allRight);
+  assert.ok(leftOfSplit.object > 0.05, `the left model covers ${(leftOfSplit.object * 100).toFixed(1)}% left of the split`);
+  assert.ok(rightOfSplit.object > 0.05, `the right model covers ${(rightOfSplit.object * 100).toFixed(1)}% right of the split`);
+  assert.ok(leftOfSplit.differ < 0.001, `left of the split is the left model (${(leftOfSplit.differ * 100).toFixed(2)}% differ)`);
+  assert.ok(rightOfSplit.differ < 0.001, `right of the split is the right model (${(rightOfSplit.differ * 100).toFixed(2)}% differ)`);
+  // the split line drags
+  await page.evaluate(() => window.patinaCompare.setSplit(0.5));
+  const box = await page.locator('.swipe-line').boundingBox();
+  await drag(page, box.x + box.width / 2, 300, -240, 0, 4);
+  const moved = await page.evaluate(() => window.patinaCompare.split);
+  assert.ok(Math.abs(moved - 0.25) < 0.01, `split after dragging the line: ${moved}`);
+  // back to side by side: each half again
+  await page.locator('select.compare-mode').selectOption('sideBySide');
+  assert.equal(await page.locator('input.link[data-link="camera"]').isDisabled(), false);
+  const areas = await page.evaluate(() => [0, 1].map((i) => window.patinaCompare.area(i).view));
+  assert.deepEqual(areas, [{ x: 0, y: 0, w: 480, h: 640 }, { x: 480, y: 0, w: 480, h: 640 }]);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('aLayoutsComparePairingOpensWithItsLinks', async () => {
+  await server.api('PUT', `/api/models/${igea.id}/layout`, {
+    version: 1, compare: { left: { model: igea.id, version: 1 }, right: { model: igea.id }, link: { light: false } },
+  });
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?layout=${igea.id}`);
+  await waitCompareIdle(page);
+  const opened = await page.evaluate(() => ({
+    versions: window.patinaCompare.sides.map((s) => s.viewer.version),
+    links: Object.fromEntries([...document.querySelectorAll('input.link')].map((b) => [b.dataset.link, b.checked])),
+  }));
+  assert.deepEqual(opened.versions, [1, 2]);
+  assert.deepEqual(opened.links, { camera: true, light: false, time: true, display: true });
+  // the viewer of a model whose layout has a pairing links to it
+  await page.goto(`${server.url}/view/${igea.id}`);
+  await waitIdle(page, 60000);
+  assert.equal(await page.locator('.toolbar a.compare-link').getAttribute('href'), `/compare?layout=${igea.id}`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('aBadIdOrVersionIsNamedOnThePage', async () => {
+  const page = await openPage(browser);
+  const cases = [
+    [`left=999999&right=${igea.id}`, 'left: model 999999 does not exist'],
+    [`left=${igea.id}@1&right=${igea.id}@9`, `right: model ${igea.id} has no version 9`],
+    [`left=abc&right=${igea.id}`, 'left: "abc" is not a model id or ID@version'],
+    [`left=${igea.id}`, 'right: missing (open /compare?left=ID[@v]&right=ID[@v])'],
+  ];
+  for (const [query, message] of cases) {
+    await page.goto(`${server.url}/compare?${query}`);
+    await page.waitForSelector('.compare-errors:not([hidden])', { timeout: 20000 });
+    assert.equal(await page.locator('.compare-errors').textContent(), message);
+  }
+  await page.context().close();
+});
+
+test('aDragInTheMiniViewTurnsOnlyTheDummyUntilReleaseThenTheMainViewFollows', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/view/${igea.id}`);
+  await waitIdle(page, 60000);
+  const before = await page.evaluate(() => window.patinaViewer.camera.quaternion.toArray());
+  // the inset: 160 px, 10 px from the bottom-right corner of the 960 x 640 canvas
+  const x = 960 - 10 - 80;
+  const y = 640 - 10 - 80;
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let i = 1; i <= 6; ++i) await page.mouse.move(x - 8 * i, y + 3 * i);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const during = await page.evaluate(() => ({
+    main: window.patinaViewer.camera.quaternion.toArray(),
+    dummy: window.patinaViewer.miniView.dummyOrientation?.toArray() ?? null,
+    inset: window.patinaViewer.miniView.camera.quaternion.toArray(),
+  }));
+  assert.deepEqual(during.main, before, 'the main view stays while the dummy turns');
+  assert.ok(during.dummy, 'the dummy is being turned');
+  assert.ok(Math.max(...during.dummy.map((q, i) => Math.abs(q - before[i]))) > 0.05, `the dummy turned: ${during.dummy}`);
+  assert.deepEqual(during.inset, during.dummy, 'the inset shows the dummy');
+  await page.mouse.up();
+  await page.waitForFunction(() => !window.patinaViewer.trackball.animating, null, { timeout: 10000 });
+  const released = await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => r({
+    main: window.patinaViewer.camera.quaternion.toArray(), dummy: window.patinaViewer.miniView.dummyOrientation,
+  }))));
+  assert.equal(released.dummy, null);
+  const worst = Math.max(...released.main.map((q, i) => Math.abs(q - during.dummy[i])));
+  assert.ok(worst <= 1e-6, `the main view took the dummy's orientation (off by ${worst})`);
+  await page.screenshot({ path: artifact('viewer-mini-view-dummy.png') });
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
