@@ -76,6 +76,7 @@ std::vector<std::pair<std::string, std::string>> registeredRoutes() {
   out.emplace_back("GET", "/");
   out.emplace_back("GET", "/view/{id}");
   out.emplace_back("GET", "/upload");
+  out.emplace_back("GET", "/compare");
   return out;
 }
 
