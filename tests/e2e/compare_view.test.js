@@ -2,11 +2,14 @@
 // geometry; version 2: with ambient occlusion) and the Stanford bunny; Debian Chromium (headless,
 // SwiftShader) opens the compare view (/compare, web-client/src/ui/ComparePage.js) and the viewer.
 // Dragging either side moves the other to the same camera, unlinking stops it, light and display
-// follow; swipe mode draws the left model left of the split and the right one right of it; a
+// follow, and a site's time step; swipe mode draws the left model left of the split and the right one right of it; a
 // layout's compare pairing opens with its links; a bad id or version is named on the page; a drag
 // in the mini-view turns only the dummy until release, then the main view turns to it.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
 
@@ -228,6 +231,34 @@ test('aLayoutsComparePairingOpensWithItsLinks', async () => {
   await page.goto(`${server.url}/view/${igea.id}`);
   await waitIdle(page, 60000);
   assert.equal(await page.locator('.toolbar a.compare-link').getAttribute('href'), `/compare?layout=${igea.id}`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('theTimeStepOfASiteFollowsAcrossTheLinkUntilItIsUnlinked', async () => {
+  // a small generated relief baked as a site in seconds (8 sun steps), as web_viewer.test.js does
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-compare-site-'));
+  const relief = path.join(dir, 'relief.ply');
+  execFileSync(path.join(path.dirname(paths.server), 'patina-bake'), ['generate', '--kind', 'relief', '--triangles', '20000', '--seed', '3', '--out', relief]);
+  const site = await server.bake('relief site', relief, {
+    version: 1, kind: 'site', units: 'm',
+    effects: { sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: 8 }, shOcclusion: { order: 1, rays: 16 } },
+  });
+  fs.rmSync(dir, { recursive: true, force: true });
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${site.model.id}&right=${site.model.id}&step=0`);
+  await waitCompareIdle(page);
+  const setLeftStep = (step) => page.evaluate(async (value) => {
+    const slider = document.querySelector('.viewer.side[data-side="left"] .timeofday input');
+    slider.value = String(value);
+    slider.dispatchEvent(new Event('input'));
+    await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r))));
+    return window.patinaCompare.sides.map((s) => s.viewer.modelRenderer.sunStep);
+  }, step);
+  assert.deepEqual(await setLeftStep(5), [5, 5]);
+  assert.equal(await page.locator('.viewer.side[data-side="right"] .timeofday input').inputValue(), '5');
+  await page.locator('input.link[data-link="time"]').uncheck();
+  assert.deepEqual(await setLeftStep(2), [2, 5]);
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });
