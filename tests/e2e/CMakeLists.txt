@@ -41,4 +41,11 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.compare PROPERTIES
     TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # Issue 15 item 7: the default look (crease contrast and clipping on igea with AO + SH).
+  add_test(NAME e2e.look
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/default_look.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.look PROPERTIES
+    TIMEOUT 240 LABELS "e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

@@ -232,3 +232,85 @@ export async function waitIdle(page, timeout = 20000) {
   await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
   return page.evaluate(() => ({ ...window.patinaStats }));
 }
+
+/**
+ * Draws the viewer's model with `look` (ModelRenderer.setLook; {} keeps the current one) and term
+ * `term` (uTerm: 0 the full shading, 1 the occlusion alone), the mini-view off, and measures the
+ * main canvas: {w, h, coverage, clipped (share of object pixels with a channel at 255), nearWhite
+ * (share with a luma >= 235 of 255: L* >= 93, where a plaster's detail is gone), meanL (mean
+ * CIELAB L*), creaseContrast, isolated ([x, y, luma] of pixels > 40 darker than all 8 neighbours,
+ * object all around: y from the top)}. creaseContrast is the ΔL* of the flat minus the crease
+ * pixels, where creases are the 10 % of object pixels darkest in the last frame measured with
+ * term 1 (the baked occlusion alone) and flats its brightest 50 %: how much of the occlusion the
+ * look keeps visible (null before a term-1 frame). tests/bench/look_bench.mjs, docs/look.md.
+ */
+export function lookStatistics(page, look = {}, term = 0) {
+  return page.evaluate(async ({ look, term }) => {
+    const v = window.patinaViewer;
+    v.miniViewShown = false;
+    v.modelRenderer.setLook(look);
+    v.modelRenderer.uniforms.uTerm.value = term;
+    v.invalidate();
+    await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+    const canvas = document.querySelector('canvas.main');
+    const gl = canvas.getContext('webgl2');
+    const w = gl.drawingBufferWidth;
+    const h = gl.drawingBufferHeight;
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const bg = [0x2a, 0x2f, 0x36];
+    const object = new Uint8Array(w * h);
+    const luma = new Float32Array(w * h);
+    const L = new Float32Array(w * h);
+    // display sRGB luma (8-bit) -> CIELAB L*
+    const lstar = (l8) => {
+      const c = l8 / 255;
+      const y = c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4;
+      return y > 216 / 24389 ? 116 * Math.cbrt(y) - 16 : (24389 / 27) * y;
+    };
+    let clipped = 0;
+    let nearWhite = 0;
+    let count = 0;
+    let sumL = 0;
+    for (let i = 0; i < w * h; ++i) {
+      const r = px[i * 4];
+      const g = px[i * 4 + 1];
+      const b = px[i * 4 + 2];
+      luma[i] = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+      if (Math.abs(r - bg[0]) + Math.abs(g - bg[1]) + Math.abs(b - bg[2]) > 12) {
+        object[i] = 1;
+        ++count;
+        if (Math.max(r, g, b) >= 255) ++clipped;
+        if (luma[i] >= 235) ++nearWhite;
+        L[i] = lstar(luma[i]);
+        sumL += L[i];
+      }
+    }
+    const isolated = [];
+    for (let y = 1; y < h - 1; ++y) {
+      for (let x = 1; x < w - 1; ++x) {
+        const i = y * w + x;
+        let darker = true;
+        for (let dy = -1; dy <= 1 && darker; ++dy) {
+          for (let dx = -1; dx <= 1; ++dx) {
+            const j = i + dy * w + dx;
+            if ((dx || dy) && (!object[j] || luma[j] - luma[i] <= 40)) darker = false;
+          }
+        }
+        if (darker) isolated.push([x, h - 1 - y, Math.round(luma[i])]);
+      }
+    }
+    let creaseContrast = null;
+    if (term === 1) {
+      window.patinaLookOcclusion = { object, L };
+    } else if (window.patinaLookOcclusion) {
+      const occlusion = window.patinaLookOcclusion;
+      const order = [];
+      for (let i = 0; i < w * h; ++i) if (object[i] && occlusion.object[i]) order.push(i);
+      order.sort((a, b) => occlusion.L[a] - occlusion.L[b]);
+      const mean = (ids) => ids.reduce((s, i) => s + L[i], 0) / ids.length;
+      creaseContrast = mean(order.slice(Math.floor(order.length * 0.5))) - mean(order.slice(0, Math.floor(order.length * 0.1)));
+    }
+    return { w, h, coverage: count / (w * h), clipped: clipped / count, nearWhite: nearWhite / count, meanL: sumL / count, creaseContrast, isolated };
+  }, { look, term });
+}

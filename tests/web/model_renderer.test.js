@@ -1,7 +1,7 @@
 // The renderer's attribute mapping (no WebGL context needed: geometry and material only).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { ModelRenderer } from '../../web-client/src/render/ModelRenderer.js';
+import { ModelRenderer, defaultLookOf, kDefaultLook, kLegacyLook } from '../../web-client/src/render/ModelRenderer.js';
 
 const index = (attributes) => ({ attributes, node: () => null });
 const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
@@ -57,4 +57,26 @@ test('applyCutDrawsOnlyTheSelectedNodesDrawnPatchesAsMergedGroups', () => {
   assert.deepEqual(g.groups.map((x) => [x.start, x.count]), [[0, 30], [36, 9]]);
   r.applyCut({ drawnPatches: new Map() }, view);
   assert.equal(mesh.visible, false, 'not in the cut: not drawn');
+});
+
+// Issue 15 item 7: the default look (docs/look.md)
+test('objectVariantsOpenWithTheDefaultLookAndSitesKeepTheirCalibratedOne', () => {
+  const ao = { name: 'ao', dracoId: 2, type: 'uint8', components: 1, encoding: 'unorm8', scale: 1 / 255 };
+  const sh = { name: 'sh', dracoId: 3, type: 'int16', components: 4, encoding: 'int16-scaled', scale: 0.001 };
+  const { shAmbient, ...look } = kDefaultLook;
+  assert.deepEqual(new ModelRenderer(index([position, normal, ao]), null).look(), look);
+  assert.deepEqual(new ModelRenderer(index([position, normal, ao, sh]), null).look(), { ...look, ambient: shAmbient });
+  assert.deepEqual(defaultLookOf({ sun: 1, sky: false, sh: 0 }), { ...kLegacyLook, headLight: 0.1, light: 0 });
+  assert.deepEqual(defaultLookOf({ sun: 0, sky: true, sh: 9 }), { ...kLegacyLook });
+  // the legacy look is the one the renderer had before: a head-light brighter than the ambient
+  assert.ok(kLegacyLook.headLight > kLegacyLook.ambient && kDefaultLook.headLight < kDefaultLook.ambient);
+});
+
+test('setLookChangesOnlyWhatItNamesAndRejectsAnUnknownToneCurve', () => {
+  const r = new ModelRenderer(index([position, normal]), null);
+  const before = r.look();
+  assert.deepEqual(r.setLook({ exposure: 1.5, toneCurve: 'reinhard' }), { ...before, exposure: 1.5, toneCurve: 'reinhard' });
+  assert.equal(r.uniforms.uToneCurve.value, 2);
+  assert.throws(() => r.setLook({ toneCurve: 'filmic' }), /toneCurve: filmic is none of clip, aces, reinhard/);
+  assert.equal(r.look().toneCurve, 'reinhard');
 });

@@ -1,6 +1,6 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { buildShaderVariant, shAttributeSlices, shBasis, shLighting } from '../../web-client/src/render/ShaderVariant.js';
+import { acesFilmic, buildShaderVariant, kToneCurves, shAttributeSlices, shBasis, shLighting } from '../../web-client/src/render/ShaderVariant.js';
 
 const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
 const normal = { name: 'normal', dracoId: 1, type: 'float32', components: 3 };
@@ -79,4 +79,25 @@ test('overcastSkyLightingIntegratesLikeItsRadiance', () => {
   }
   const e = t.reduce((s, v, i) => s + v * L[i], 0);
   assert.ok(Math.abs(e - exact) / exact < 0.05, `SH ${e} vs exact ${exact}`);
+});
+
+// Issue 15 item 7: the tone curves and the AO on the dynamic lights (docs/look.md)
+test('toneCurveShapesOnlyTheFullShadingAndMatchesTheAcesFit', () => {
+  const { fragmentShader } = buildShaderVariant([position, normal]);
+  assert.match(fragmentShader, /if \(uTerm == 0 && uToneCurve != 0\) \{/);
+  assert.match(fragmentShader, /if \(uToneCurve == 1\) rgb = clamp\(\(rgb \* \(2\.51 \* rgb \+ 0\.03\)\) \/ \(rgb \* \(2\.43 \* rgb \+ 0\.59\) \+ 0\.14\), 0\.0, 1\.0\);/);
+  assert.match(fragmentShader, /vec3 linearToSrgb\(vec3 c\) \{/);
+  // Narkowicz's fit: 0 -> 0, monotonic, 1 -> 0.80, saturates to 1
+  assert.equal(acesFilmic(0), 0);
+  assert.ok(Math.abs(acesFilmic(1) - 2.54 / 3.16) < 1e-12);
+  assert.equal(acesFilmic(1e6), 1);
+  for (let x = 0; x < 8; x += 0.01) assert.ok(acesFilmic(x + 0.01) >= acesFilmic(x));
+  assert.deepEqual(kToneCurves, { clip: 0, aces: 1, reinhard: 2 });
+});
+
+test('aoDarkensTheDynamicLightsOnlyInAnAoVariant', () => {
+  const withAo = buildShaderVariant([position, normal, { name: 'ao', dracoId: 2, type: 'uint8', components: 1 }]);
+  assert.match(withAo.fragmentShader, /uniform float uAoOnLights;/);
+  assert.match(withAo.fragmentShader, /dynamicLight \*= mix\(1\.0, vAo, uAoOnLights\);/);
+  assert.ok(!/uAoOnLights/.test(buildShaderVariant([position, normal]).fragmentShader));
 });

@@ -3,9 +3,33 @@
 // patches, so a node draws only the patches whose child is not selected. The shader is built
 // from the attributes the index declares (ShaderVariant.js).
 import * as THREE from 'three';
-import { buildShaderVariant, kNoMatchColor, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
+import { buildShaderVariant, kNoMatchColor, kToneCurves, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
 
 const kMeasuredChunks = 4096;
+
+/**
+ * The look of an object variant as a new user opens it (docs/look.md: chosen from before/after
+ * renders of igea baked with AO + SH occlusion, tests/bench/look_bench.mjs): the static light
+ * (ambient x occlusion) carries the form, the head-light and the movable light only model it,
+ * both darkened by the baked AO, through the ACES filmic curve and sRGB. `ambient` is for an
+ * AO variant; with SH transfer the overcast sky's irradiance of a surface facing the viewer is
+ * about a third of an open surface's AO, so the SH variant's weight is `shAmbient`.
+ * `kLegacyLook` is the look before issue 15 item 7, kept so the measurement renders both.
+ */
+export const kDefaultLook = Object.freeze({ exposure: 0.8, ambient: 0.4, shAmbient: 1.2, headLight: 0.15, light: 0.15, toneCurve: 'aces', aoOnLights: 1 });
+export const kLegacyLook = Object.freeze({ exposure: 1.0, ambient: 0.35, headLight: 0.45, light: 0.3, toneCurve: 'clip', aoOnLights: 0 });
+
+/** The look a variant with `features` (featuresOf) opens with, as setLook's argument. */
+export function defaultLookOf(features) {
+  const { shAmbient, ...look } = kDefaultLook;
+  if (features.sun || features.sky) {
+    // a site's light is calibrated (siteLighting: an open surface shows its albedo), so its look
+    // stays as it was; with a sun the sun is the light, the head-light only fills, the movable
+    // light starts off
+    return features.sun ? { ...kLegacyLook, headLight: 0.1, light: 0 } : { ...kLegacyLook };
+  }
+  return features.sh ? { ...look, ambient: shAmbient } : look;
+}
 
 export class ModelRenderer {
   constructor(index, decoderPool) {
@@ -21,12 +45,14 @@ export class ModelRenderer {
     const sh = this.encodings_.get('sh');
     this.uniforms = {
       uLightDirection: { value: new THREE.Vector3(0.5, 0.5, 0.7).normalize() },
-      uLightIntensity: { value: 0.3 },
-      uHeadLight: { value: 0.45 },
-      uAmbient: { value: 0.35 },
-      uExposure: { value: 1.0 },
+      uLightIntensity: { value: 0 },
+      uHeadLight: { value: 0 },
+      uAmbient: { value: 0 },
+      uExposure: { value: 1 },
       uGamma: { value: 2.2 },
       uTerm: { value: 0 },
+      uToneCurve: { value: 0 },
+      uAoOnLights: { value: 0 },
       // the section plane (setSection; its code is compiled in only while one is on)
       uSectionPlane: { value: new THREE.Vector4(0, 0, 0, 0) },
       uCapColor: { value: new THREE.Color(0.78, 0.36, 0.2) },
@@ -35,6 +61,7 @@ export class ModelRenderer {
       this.uniforms.uNoDataTint = { value: new THREE.Color(1.0, 0.0, 0.85) };
       this.uniforms.uShowNoData = { value: true };
     }
+    this.setLook(defaultLookOf(this.features));
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
     if (this.features.deviation) {
       const deviation = this.encodings_.get('deviation');
@@ -54,9 +81,6 @@ export class ModelRenderer {
         this.uniforms.uSunBit = { value: 0 };
         this.uniforms.uSunDirection = { value: new THREE.Vector3(0, 0, 1) };
         this.uniforms.uSunLight = { value: 0.8 };
-        // the sun is the site's light: the head-light only fills, the movable light starts off
-        this.uniforms.uHeadLight.value = 0.1;
-        this.uniforms.uLightIntensity.value = 0;
       }
       if (this.features.sky) {
         this.uniforms.uSky = { value: Array.from({ length: this.features.sh || 9 }, () => new THREE.Vector3()) };
@@ -74,6 +98,30 @@ export class ModelRenderer {
       side: THREE.DoubleSide,
     });
     this.variant = variant;
+  }
+
+  /**
+   * Sets the look: any of {exposure, ambient, headLight, light, toneCurve ('clip'|'aces'|'reinhard'),
+   * aoOnLights} (kDefaultLook's members); the rest stay. Returns the look now in effect.
+   */
+  setLook(look = {}) {
+    const u = this.uniforms;
+    if (look.toneCurve !== undefined) {
+      if (!(look.toneCurve in kToneCurves)) throw new Error(`toneCurve: ${look.toneCurve} is none of ${Object.keys(kToneCurves).join(', ')}`);
+      u.uToneCurve.value = kToneCurves[look.toneCurve];
+    }
+    const numbers = { exposure: 'uExposure', ambient: 'uAmbient', headLight: 'uHeadLight', light: 'uLightIntensity', aoOnLights: 'uAoOnLights' };
+    for (const [key, name] of Object.entries(numbers)) if (Number.isFinite(look[key])) u[name].value = look[key];
+    return this.look();
+  }
+
+  /** The look in effect (setLook's members). */
+  look() {
+    const u = this.uniforms;
+    return {
+      exposure: u.uExposure.value, ambient: u.uAmbient.value, headLight: u.uHeadLight.value, light: u.uLightIntensity.value,
+      toneCurve: Object.keys(kToneCurves).find((k) => kToneCurves[k] === u.uToneCurve.value), aoOnLights: u.uAoOnLights.value,
+    };
   }
 
   /**

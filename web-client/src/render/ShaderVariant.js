@@ -71,6 +71,27 @@ export function deviationRamp(t) {
   return kDeviationRamp[kDeviationRamp.length - 1].rgb.slice();
 }
 
+/**
+ * The tone curves of the full shading (uniform uToneCurve), applied to linear radiance x exposure
+ * before the output encoding: 'clip' (0: min(x, 1), then x^(1/gamma) — the look before issue 15
+ * item 7), 'aces' (1: Narkowicz's fit of the ACES filmic curve, then sRGB), 'reinhard' (2:
+ * x / (1 + x), then sRGB). docs/look.md measures them on igea.
+ */
+export const kToneCurves = { clip: 0, aces: 1, reinhard: 2 };
+
+/** The ACES fit as the shader computes it (linear in, display-linear out, [0, 1]). */
+export function acesFilmic(x) {
+  return Math.min(1, Math.max(0, (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)));
+}
+
+// IEC 61966-2-1 sRGB encoding of a display-linear value in [0, 1]
+const kGlslLinearToSrgb = [
+  'vec3 linearToSrgb(vec3 c) {',
+  '  c = clamp(c, 0.0, 1.0);',
+  '  return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c));',
+  '}',
+];
+
 const glslVec3 = (rgb) => `vec3(${rgb.map((c) => c.toFixed(3)).join(', ')})`;
 
 // GLSL of deviationRamp: piecewise-linear between the stops.
@@ -214,11 +235,13 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     'precision highp float;',
     'uniform vec3 uLightDirection;', // view space, towards the light
     'uniform float uLightIntensity;', 'uniform float uHeadLight;', 'uniform float uAmbient;',
-    'uniform float uExposure;', 'uniform float uGamma;', 'uniform int uTerm;',
+    'uniform float uExposure;', 'uniform float uGamma;', 'uniform int uTerm;', 'uniform int uToneCurve;',
+    f.ao ? 'uniform float uAoOnLights;' : '',
     'in vec3 vNormal;', 'in vec3 vViewPosition;',
     '#ifdef SECTION', 'in vec3 vModelPosition;', 'uniform vec4 uSectionPlane;', 'uniform vec3 uCapColor;', '#endif',
     ...fsDecl,
     'out vec4 fragColor;',
+    ...kGlslLinearToSrgb,
     ...fsFunctions,
     'void main() {',
     '#ifdef SECTION',
@@ -234,6 +257,9 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     '  if (!gl_FrontFacing) n = -n;',
     '  vec3 toEye = normalize(-vViewPosition);',
     '  float dynamicLight = uHeadLight * max(dot(n, toEye), 0.0) + uLightIntensity * max(dot(n, normalize(uLightDirection)), 0.0);',
+    // the head-light comes from the eye, so it lights a crease seen head-on as brightly as a flat:
+    // the baked AO darkens it by uAoOnLights (docs/look.md), or the form is lost next to it
+    f.ao ? '  dynamicLight *= mix(1.0, vAo, uAoOnLights);' : '',
     f.sun ? '  dynamicLight += uSunLight * vSunLit * max(dot(n, normalize(uSunDirection)), 0.0);' : '',
     `  float occlusion = ${occlusion};`,
     f.sky ? `  vec3 staticLight = ${skyLight};` : '  float staticLight = uAmbient * occlusion;',
@@ -249,7 +275,15 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
     '  else if (uTerm == 3) rgb = albedo;',
     '  else rgb = albedo * (staticLight + dynamicLight);',
-    '  rgb = pow(max(rgb * uExposure, 0.0), vec3(1.0 / uGamma));',
+    '  rgb = max(rgb * uExposure, 0.0);',
+    // the tone curve (kToneCurves) shapes the full shading only; a term alone shows its values
+    '  if (uTerm == 0 && uToneCurve != 0) {',
+    '    if (uToneCurve == 1) rgb = clamp((rgb * (2.51 * rgb + 0.03)) / (rgb * (2.43 * rgb + 0.59) + 0.14), 0.0, 1.0);',
+    '    else rgb = rgb / (1.0 + rgb);',
+    '    rgb = linearToSrgb(pow(rgb, vec3(2.2 / uGamma)));',
+    '  } else {',
+    '    rgb = pow(rgb, vec3(1.0 / uGamma));',
+    '  }',
     '  fragColor = vec4(rgb, 1.0);',
     '}',
   ].filter((l) => l !== '').join('\n');

@@ -447,6 +447,7 @@ export class Viewer {
       this.shPreset = e.target.value;
       this.invalidate();
     };
+    $('input.exposure').value = String(u.uExposure.value); // the variant's default look (ModelRenderer)
     $('input.exposure').oninput = (e) => {
       u.uExposure.value = Number(e.target.value);
       this.invalidate();
