@@ -16,7 +16,7 @@
 import fs from 'node:fs';
 import path from 'node:path';
 import { PatinaServer, launchChromium, lookStatistics, openPage, paths, requireFiles, waitIdle } from '../e2e/PatinaStack.js';
-import { kDefaultLook, kLegacyLook } from '../../web-client/src/render/ModelRenderer.js';
+import { kLegacyLook } from '../../web-client/src/render/ModelRenderer.js';
 
 const args = process.argv.slice(2);
 const option = (name, fallback) => (args.includes(name) ? args[args.indexOf(name) + 1] : fallback);
@@ -51,9 +51,12 @@ try {
   const page = await openPage(browser, { width: 1024, height: 768 });
   await page.goto(`${server.url}/view/${igea.model.id}`);
   const stats = await waitIdle(page, 120000);
+  // the look the variant opened with (ModelRenderer defaultLookOf: kDefaultLook, SH ambient for SH)
+  const opened = await page.evaluate(() => window.patinaViewer.modelRenderer.look());
   const occlusion = await lookStatistics(page, kLegacyLook, 1);
   await saveCanvas(page, path.join(out, `igea${aoOnly ? '-ao' : ''}-occlusion-term.png`));
-  const looks = [['legacy', kLegacyLook], ['default', kDefaultLook]];
+  const looks = [['legacy', kLegacyLook], ['default', opened]];
+  console.log(`default look: ${JSON.stringify(opened)}`);
   if (grid) {
     // --balances a/h/l,...: ambient/head-light/light triples (the defaults: the grid in docs/look.md)
     const balances = option('--balances', '0.35/0.45/0.3,0.8/0.25/0.2,1/0.2/0.2,1.2/0.15/0.15,1/0.3/0.1').split(',').map((b) => b.split('/').map(Number));
