@@ -470,10 +470,39 @@ StatusOr<ColorImageAdjustment> colorImageAdjustmentFromJson(const json& entry, c
   return adjustment;
 }
 
+namespace {
+
+// scene.up: an axis name or a non-zero vector of three finite numbers, kept as given.
+Status readUp(const json& value, std::optional<std::array<double, 3>>& out) {
+  static constexpr const char* kExpectation =
+      R"(one of "+x", "-x", "+y", "-y", "+z", "-z" or a non-zero vector [x, y, z])";
+  if (value.is_string()) {
+    const auto& name = value.get_ref<const std::string&>();
+    if (name.size() == 2 && (name[0] == '+' || name[0] == '-') && name[1] >= 'x' && name[1] <= 'z') {
+      std::array<double, 3> axis{0, 0, 0};
+      axis[static_cast<std::size_t>(name[1] - 'x')] = name[0] == '+' ? 1 : -1;
+      out = axis;
+      return Status::ok();
+    }
+    return fieldError("scene.up", kExpectation, value);
+  }
+  if (!value.is_array() || value.size() != 3) return fieldError("scene.up", kExpectation, value);
+  std::array<double, 3> v{};
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!value[i].is_number() || !std::isfinite(value[i].get<double>())) return fieldError("scene.up", kExpectation, value);
+    v[i] = value[i].get<double>();
+  }
+  if (v[0] == 0 && v[1] == 0 && v[2] == 0) return fieldError("scene.up", kExpectation, value);
+  out = v;
+  return Status::ok();
+}
+
+}  // namespace
+
 StatusOr<Scene> sceneFromJson(const json& document) {
   const std::string path = "scene";
   PATINA_RETURN_IF_ERROR(requireObject(document, path));
-  PATINA_RETURN_IF_ERROR(checkFields(document, path, {"version", "kind", "units", "effects"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(document, path, {"version", "kind", "units", "effects", "up"}, "field"));
 
   int version = kSceneVersion;
   if (auto it = document.find("version"); it != document.end()) {
@@ -500,7 +529,13 @@ StatusOr<Scene> sceneFromJson(const json& document) {
   }
   scene.version = version;
   PATINA_RETURN_IF_ERROR(readChoice(document, path, "units", {"mm", "cm", "m", "km", "in", "ft"}, scene.units));
+  if (auto it = document.find("up"); it != document.end()) PATINA_RETURN_IF_ERROR(readUp(*it, scene.up));
   return scene;
+}
+
+std::array<double, 3> defaultUpForFormat(std::string_view format) {
+  if (format.starts_with("stl")) return {0, 0, 1};
+  return {0, 1, 0};
 }
 
 StatusOr<Scene> parseScene(std::string_view json_text) {
@@ -556,8 +591,11 @@ json sceneToJson(const Scene& scene) {
                             {"maxDistance", deviation->max_distance},
                             {"align", deviationAlignName(deviation->align)}};
   }
-  return {
+  json out = {
       {"version", scene.version}, {"kind", sceneKindName(scene.kind)}, {"units", scene.units}, {"effects", effects}};
+  // absent stays absent: it means "the input format's convention", which only the bake knows
+  if (scene.up) out["up"] = *scene.up;
+  return out;
 }
 
 }  // namespace patina::protocol

@@ -58,3 +58,14 @@ test('parseRejectsCycleBelowARoot', () => {
   j.nodes[1].patches = [{ child: 2, triangles: 4, offset: 0, size: 12 }];
   assert.throws(() => PatchIndex.parse(j, 'idx'), { message: 'idx: node 1: is part of a cycle' });
 });
+
+// Issue 15 item 7: the index's up direction (protocol/README.md "up")
+test('upIsReadUnitAndDefaultsToPlusYForAnOlderIndex', () => {
+  assert.deepEqual(PatchIndex.parse(JSON.stringify(minimal()), 'idx').up, [0, 1, 0]);
+  const zUp = PatchIndex.parse(JSON.stringify({ ...minimal(), up: { vector: [0, 0, 2], source: 'format' } }), 'idx');
+  assert.deepEqual(zUp.up, [0, 0, 1]);
+  assert.equal(zUp.upSource, 'format');
+  for (const up of [{ vector: [0, 0, 0] }, { vector: [0, 1] }, { vector: [0, 'a', 1] }, null, {}]) {
+    assert.throws(() => PatchIndex.parse(JSON.stringify({ ...minimal(), up }), 'idx'), { message: 'idx: up 0: "vector" is not a non-zero [x,y,z] of finite numbers' });
+  }
+});

@@ -179,3 +179,23 @@ test('theSectionCodeIsCompiledInOnlyUnderTheSectionDefine', async () => {
   assert.ok(!/vModelPosition/.test(strip(vertexShader)));
   assert.match(vertexShader, /#ifdef SECTION\n {2}vModelPosition = position;\n#endif/);
 });
+
+// Issue 15 item 7: the initial orientation shows the model's up upright, seen from its front
+test('orientationForUpPutsTheUpOnTheScreensYAndLooksAtTheFront', async () => {
+  const { orientationForUp } = await import('../../web-client/src/ui/Trackball.js');
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const rotate = (q, v) => { // v' = v + w t + q.xyz x t, t = 2 q.xyz x v
+    const t = cross([q.x, q.y, q.z], v).map((c) => 2 * c);
+    const u = cross([q.x, q.y, q.z], t);
+    return v.map((c, i) => c + q.w * t[i] + u[i]);
+  };
+  const close = (a, b) => a.every((v, i) => Math.abs(v - b[i]) < 1e-12);
+  assert.ok(close(orientationForUp([0, 1, 0]).toArray(), [0, 0, 0, 1]), '+y: the identity (the view before the index had an up)');
+  for (const [up, eye] of [[[0, 0, 1], [0, -1, 0]], [[0, 0, -1], [0, -1, 0]], [[1, 0, 0], [0, 0, 1]], [[0, -1, 0], [0, 0, 1]], [[0, 0.6, 0.8], [0, -0.8, 0.6]]]) {
+    const q = orientationForUp(up);
+    const screenUp = rotate(q, [0, 1, 0]);
+    const towardsEye = rotate(q, [0, 0, 1]);
+    assert.ok(close(screenUp, up), `up ${up}: the screen's y is ${screenUp}`);
+    assert.ok(close(towardsEye, eye), `up ${up}: the eye lies along ${towardsEye}, expected ${eye}`);
+  }
+});

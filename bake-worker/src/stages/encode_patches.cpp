@@ -26,6 +26,14 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   }
   state.index = std::move(index).value();
   for (const auto& [key, value] : state.index_extensions.items()) state.index.extensions[key] = value;
+  // The up direction the viewer opens with (protocol/README.md "up"): the scene's, else the input
+  // format's convention. Written here, not by ingest, so a re-bake that changes only `up` (ingest
+  // and the bakes reused from the cache) still publishes the new one.
+  const auto& scene_up = state.inputs->scene.up;
+  const bool from_scene = scene_up.has_value();
+  const std::string format = state.ingest_report.is_object() ? state.ingest_report.value("format", "") : "";
+  const auto up = from_scene ? *scene_up : protocol::defaultUpForFormat(format);
+  state.index.extensions["up"] = {{"vector", up}, {"source", from_scene ? "scene" : "format"}};
   state.chunks = std::move(model->chunks);
   context.progress(1.0);
   const double triangles = static_cast<double>(state.dag.stats.input_triangles);
@@ -35,7 +43,8 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
           {"gridStep", state.index.grid.step},
           {"normalBits", encoding.normal_bits},
           {"dracoLevel", encoding.draco_level},
-          {"attributes", state.index.attributes.size()}};
+          {"attributes", state.index.attributes.size()},
+          {"up", state.index.extensions["up"]}};
 }
 
 }  // namespace patina::bake

@@ -176,7 +176,7 @@ TEST(Scene, rejectsAnotherVersionAsUnsupported) {
 
 TEST(Scene, rejectsUnknownTopLevelField) {
   EXPECT_EQ(rejection(R"({"version":1,"colour":true})"),
-            "scene.colour: unknown field (expected one of version, kind, units, effects)");
+            "scene.colour: unknown field (expected one of version, kind, units, effects, up)");
 }
 
 TEST(Scene, rejectsUnknownKindAndUnits) {
@@ -201,7 +201,7 @@ TEST(Scene, rejectsUnknownFieldInsideAnEffect) {
 
 TEST(Scene, quotesOddKeysInPaths) {
   EXPECT_EQ(rejection(R"({"a b":1})"),
-            R"(scene["a b"]: unknown field (expected one of version, kind, units, effects))");
+            R"(scene["a b"]: unknown field (expected one of version, kind, units, effects, up))");
 }
 
 TEST(Scene, rejectsWrongTypes) {
@@ -457,4 +457,37 @@ TEST(Scene, deviationRejectionsNameTheJsonPath) {
 }
 
 }  // namespace
+// Issue 15 item 7: the up axis
+TEST(Scene, upTakesAnAxisNameOrAVectorAndRoundTrips) {
+  EXPECT_FALSE(parsed("{}").up.has_value());
+  EXPECT_EQ(parsed(R"({"up":"+y"})").up, (std::array<double, 3>{0, 1, 0}));
+  EXPECT_EQ(parsed(R"({"up":"-z"})").up, (std::array<double, 3>{0, 0, -1}));
+  EXPECT_EQ(parsed(R"({"up":"+x"})").up, (std::array<double, 3>{1, 0, 0}));
+  EXPECT_EQ(parsed(R"({"up":[0, 0.5, 2]})").up, (std::array<double, 3>{0, 0.5, 2}));
+  Scene s = parsed(R"({"kind":"print","up":[0.25, 0, 1]})");
+  auto again = sceneFromJson(sceneToJson(s));
+  ASSERT_TRUE(again.isOk());
+  EXPECT_EQ(*again, s);
+  EXPECT_EQ(sceneToJson(s)["up"].dump(), "[0.25,0.0,1.0]");
+  // absent stays absent in the canonical form (existing scenes hash as before)
+  EXPECT_FALSE(sceneToJson(parsed("{}")).contains("up"));
+}
+
+TEST(Scene, upRejectionsNameTheField) {
+  const std::string expected = R"(scene.up: must be one of "+x", "-x", "+y", "-y", "+z", "-z" or a non-zero vector [x, y, z], got )";
+  EXPECT_EQ(rejection(R"({"up":"y"})"), expected + R"("y")");
+  EXPECT_EQ(rejection(R"({"up":"+w"})"), expected + R"("+w")");
+  EXPECT_EQ(rejection(R"({"up":[0,0,0]})"), expected + "[0,0,0]");
+  EXPECT_EQ(rejection(R"({"up":[0,1]})"), expected + "[0,1]");
+  EXPECT_EQ(rejection(R"({"up":[0,"1",0]})"), expected + R"([0,"1",0])");
+  EXPECT_EQ(rejection(R"({"up":1})"), expected + "1");
+}
+
+TEST(Scene, defaultUpFollowsTheInputFormat) {
+  EXPECT_EQ(defaultUpForFormat("obj"), (std::array<double, 3>{0, 1, 0}));
+  EXPECT_EQ(defaultUpForFormat("ply-binary-little-endian"), (std::array<double, 3>{0, 1, 0}));
+  EXPECT_EQ(defaultUpForFormat("stl-binary"), (std::array<double, 3>{0, 0, 1}));
+  EXPECT_EQ(defaultUpForFormat("stl-ascii"), (std::array<double, 3>{0, 0, 1}));
+}
+
 }  // namespace patina::protocol

@@ -141,6 +141,17 @@ export class PatchIndex {
     const sunmask = this.attributes.findIndex((a) => a.name === 'sunmask');
     if (sunmask >= 0) this.sun = parseSunmask(this.attributes[sunmask], (reason) => fail('attribute', sunmask, reason));
     this.sky = json.sky === undefined ? null : parseSky(json.sky, this.sun, (reason) => fail('sky', 0, reason));
+    // the model's up direction, unit (protocol/README.md "up"); an index from before it: +y, the
+    // viewer's convention then
+    this.up = [0, 1, 0];
+    this.upSource = null;
+    if (json.up !== undefined) {
+      const v = json.up?.vector;
+      const length = Array.isArray(v) && v.length === 3 && v.every(Number.isFinite) ? Math.hypot(...v) : 0;
+      if (!(length > 0)) fail('up', 0, '"vector" is not a non-zero [x,y,z] of finite numbers');
+      this.up = v.map((c) => c / length);
+      this.upSource = json.up.source ?? null;
+    }
 
     this.nodes = [];
     this.byId_ = new Map();

@@ -72,7 +72,7 @@ export class ModelRenderer {
       this.uniforms.uShowDeviation = { value: true };
     }
     if (this.features.sh) {
-      if (!this.features.sky) this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh) };
+      if (!this.features.sky) this.uniforms.uShLight = { value: shLighting('overcast', this.features.sh, { up: index.up ?? [0, 1, 0] }) };
       this.uniforms.uShScale = { value: (sh.scale ?? 1) / Math.PI };
     }
     if (this.features.sun || this.features.sky) {
@@ -367,7 +367,8 @@ export class ModelRenderer {
   /** Sets the SH environment: 'overcast' or 'raking' from a world-space direction. */
   setShLighting(preset, direction) {
     if (!this.features.sh || this.features.sky) return;
-    this.uniforms.uShLight.value = shLighting(preset, this.features.sh, { direction });
+    // the overcast sky is brightest towards the model's up (PatchIndex.up: the scene's or the format's)
+    this.uniforms.uShLight.value = shLighting(preset, this.features.sh, { direction, up: this.index.up ?? [0, 1, 0] });
   }
 }
 

@@ -16,6 +16,20 @@ export function rotateOrientation(orientation, dx, dy, size) {
   return orientation.premultiply(new THREE.Quaternion().setFromAxisAngle(axis, -angle)).normalize();
 }
 
+/**
+ * The camera orientation that shows a model with unit `up` upright on screen, seen from its front:
+ * the camera's y along `up` and its z (towards the eye) along +z made perpendicular to `up`, or,
+ * for an up near ±z, along -y (a z-up scan is seen from -y, as CAD and Blender's front view do).
+ * Identity for +y (the viewer's view before the index had an up).
+ */
+export function orientationForUp(up) {
+  const u = new THREE.Vector3(...up).normalize();
+  const towardsEye = Math.abs(u.z) < 0.9 ? new THREE.Vector3(0, 0, 1) : new THREE.Vector3(0, -1, 0);
+  const z = towardsEye.addScaledVector(u, -towardsEye.dot(u)).normalize();
+  const x = new THREE.Vector3().crossVectors(u, z);
+  return new THREE.Quaternion().setFromRotationMatrix(new THREE.Matrix4().makeBasis(x, u, z));
+}
+
 export class Trackball {
   constructor(camera, element, { onChange = () => {} } = {}) {
     this.camera = camera;

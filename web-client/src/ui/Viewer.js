@@ -17,7 +17,7 @@ import { HotSpots } from './HotSpots.js';
 import { LightControl } from './LightControl.js';
 import { MiniView } from './MiniView.js';
 import { StatsOverlay } from './StatsOverlay.js';
-import { Trackball } from './Trackball.js';
+import { Trackball, orientationForUp } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
 import { ViewerTools } from './ViewerTools.js';
@@ -104,7 +104,7 @@ export class Viewer {
     const bounds = this.boundingSphere();
     this.miniView.setBounds(bounds);
     this.resize_();
-    this.trackball.frame(bounds);
+    this.trackball.frame(bounds, orientationForUp(this.index.up)); // upright: the index's up (scene or format)
     this.layout = new ViewerLayout(this, await this.layoutDocument_.catch((e) => {
       this.reportError_(e.message);
       return null;

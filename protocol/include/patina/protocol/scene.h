@@ -119,8 +119,18 @@ struct Scene {
   std::optional<SunEffect> sun;
   std::optional<SkyEffect> sky;
   std::optional<DeviationEffect> deviation;  // never in a preset
+  // The model's up direction in its own frame (issue 15 item 7): "+x" ... "-z" or a non-zero
+  // vector, kept as given (the viewer normalises it). Absent: the input format's convention
+  // (defaultUpForFormat), which encodePatches writes into the index as "up".
+  std::optional<std::array<double, 3>> up;
   friend bool operator==(const Scene&, const Scene&) = default;
 };
+
+// The up direction an input format implies when the scene names none: +z for STL (CAD and 3D
+// printing are z-up), +y for everything else (OBJ and glTF by their specifications; PLY by the
+// scans it carries: the Stanford and Cyberware scans, igea and the bunny among them, are y-up).
+// `format` is IngestReport::format ("ply-binary-little-endian", "obj", "stl-binary", ...).
+std::array<double, 3> defaultUpForFormat(std::string_view format);
 
 // Parses and validates a scene document. When `effects` is absent the kind preset applies
 // (object: color + ambientOcclusion; site: sun + sky + shOcclusion; print: ambientOcclusion only);
