@@ -80,6 +80,33 @@ export class ViewerLayout {
     v.hotspotListShown = this.shows('hotspotList') || (this.kiosk !== null && this.controls.hotspotList === true);
     if (this.kiosk) v.root.classList.add('kiosk');
     this.applyLight();
+    // staff: "Use current view" stores the trackball's view as the initial camera
+    const save = $('.save-view');
+    if (save) {
+      save.hidden = !v.api.token || !v.modelId || v.params.get('index') !== null || this.kiosk !== null;
+      save.onclick = () => this.saveInitialView().then(() => (save.textContent = 'Use current view ✓'), (e) => v.reportError_(e.message));
+    }
+  }
+
+  /**
+   * Stores the current view as the layout's initial `camera` (read with its ETag, written with
+   * If-Match: a layout someone saved in between is not overwritten) and makes it the reset view.
+   * Resolves to the stored document.
+   */
+  async saveInitialView() {
+    const v = this.viewer;
+    const path = `/api/models/${encodeURIComponent(v.modelId)}/layout`;
+    const response = await v.api.get(`${path}?default=1`);
+    if (!response.ok) throw new Error(`layout: ${await v.api.errorText(response)}`);
+    const etag = response.headers.get('ETag');
+    const document = await response.json();
+    const t = v.trackball;
+    document.camera = { target: t.target.toArray(), distance: t.distance, orientation: t.orientation.toArray(), fov: t.camera.fov };
+    const put = await v.api.send('PUT', path, document, etag ? { 'If-Match': etag } : {});
+    if (!put.ok) throw new Error(`layout: ${await v.api.errorText(put)}`);
+    this.document = document;
+    t.home = { target: t.target.clone(), distance: t.distance, orientation: t.orientation.clone() };
+    return document;
   }
 
   /** The initial light direction (view space) and exposure. */

@@ -29,6 +29,7 @@ export const viewerChrome = `
       <label class="display">Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
       <label class="tools">Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
       <button class="place tools" hidden title="Click the surface to place a hot spot">Place hot spot</button>
+      <button class="save-view" hidden title="Store this view as the layout's initial camera (staff)">Use current view</button>
     </div>
     <div class="stats"></div>
     <canvas class="light" width="90" height="90" title="Light direction"></canvas>
