@@ -1411,6 +1411,14 @@ components:
         version: {type: integer, description: "1 (another version: 415)"}
         kind: {type: string, enum: [object, site, print], default: object}
         units: {type: string, enum: [mm, cm, m, km, in, ft], default: mm}
+        up:
+          description: >-
+            The model's up direction in its own frame: an axis name or a non-zero vector (kept as
+            given). Absent: the input format's convention (+z for STL, +y otherwise); the bake
+            writes the one it used into the index as `up: {vector, source}`.
+          oneOf:
+            - {type: string, enum: ["+x", "-x", "+y", "-y", "+z", "-z"]}
+            - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
         effects:
           type: object
           additionalProperties: false
