@@ -489,7 +489,8 @@ Status readUp(const json& value, std::optional<std::array<double, 3>>& out) {
   if (!value.is_array() || value.size() != 3) return fieldError("scene.up", kExpectation, value);
   std::array<double, 3> v{};
   for (std::size_t i = 0; i < 3; ++i) {
-    if (!value[i].is_number() || !std::isfinite(value[i].get<double>())) return fieldError("scene.up", kExpectation, value);
+    if (!value[i].is_number() || !std::isfinite(value[i].get<double>()))
+      return fieldError("scene.up", kExpectation, value);
     v[i] = value[i].get<double>();
   }
   if (v[0] == 0 && v[1] == 0 && v[2] == 0) return fieldError("scene.up", kExpectation, value);

@@ -474,7 +474,8 @@ TEST(Scene, upTakesAnAxisNameOrAVectorAndRoundTrips) {
 }
 
 TEST(Scene, upRejectionsNameTheField) {
-  const std::string expected = R"(scene.up: must be one of "+x", "-x", "+y", "-y", "+z", "-z" or a non-zero vector [x, y, z], got )";
+  const std::string expected =
+      R"(scene.up: must be one of "+x", "-x", "+y", "-y", "+z", "-z" or a non-zero vector [x, y, z], got )";
   EXPECT_EQ(rejection(R"({"up":"y"})"), expected + R"("y")");
   EXPECT_EQ(rejection(R"({"up":"+w"})"), expected + R"("+w")");
   EXPECT_EQ(rejection(R"({"up":[0,0,0]})"), expected + "[0,0,0]");
