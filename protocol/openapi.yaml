@@ -241,7 +241,12 @@ paths:
           application/json:
             schema:
               oneOf:
-                - {type: object, required: [version, cameras], description: "Patina camera JSON ({\"version\": 1, \"cameras\": [...]})"}
+                - type: object
+                  description: Patina camera JSON (protocol/README.md "Camera registrations")
+                  required: [version, cameras]
+                  properties:
+                    version: {type: integer, enum: [1]}
+                    cameras: {type: array, items: {type: object}}
                 - type: object
                   required: [colmap]
                   additionalProperties: false
@@ -253,7 +258,7 @@ paths:
                       properties:
                         cameras.txt: {type: string}
                         images.txt: {type: string}
-                        points3D.txt: {type: string, description: accepted, not read}
+                        points3D.txt: {type: string, description: "accepted, not read"}
                 - type: object
                   required: [bundler]
                   additionalProperties: false
