@@ -227,7 +227,17 @@ async function walkEverything(w, photos) {
   await w.call('POST /api/models/{id}/attach', `/api/models/${m}/attach`, 404, { body: { upload: uploadId } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 400, { body: { upload: uploadId, as: 'photo', name: '.hidden' } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 403, { token: 'viewer', body: { upload: uploadId } });
-  await w.call('POST /api/models/{id}/attach', `/api/models/${inputs.id}/attach`, 200, { body: { upload: uploadId, as: 'cameras' } });
+  // a mesh is no camera registration: refused when attached, like a PUT of it
+  await w.call('POST /api/models/{id}/attach', `/api/models/${inputs.id}/attach`, 400, { body: { upload: uploadId, as: 'cameras' } });
+  // a COLMAP registration as a tus upload: parsed when attached
+  // (one camera, the photo p1.png put below)
+  const colmap = { colmap: { 'cameras.txt': '1 PINHOLE 100 80 90 90 50 40\n', 'images.txt': '1 1 0 0 0 0 0 5 1 p1.png\n\n' } };
+  const registration = JSON.stringify(colmap);
+  const tusCameras = await w.call('POST /api/uploads', '/api/uploads', 201, { headers: { ...tus, 'Upload-Length': String(registration.length) } });
+  await w.call('PATCH /api/uploads/{upload}', new URL(tusCameras.headers.get('location'), 'http://x').pathname, 204, {
+    body: registration, type: 'application/offset+octet-stream', headers: { ...tus, 'Upload-Offset': '0' },
+  });
+  await w.call('POST /api/models/{id}/attach', `/api/models/${inputs.id}/attach`, 200, { body: { upload: tusCameras.json.id, as: 'cameras' } });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 415, { via: 'lenient', body: 'upload', type: 'text/plain' });
   await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 413, { via: 'lenient', body: tooBig });
   const attached = (await w.call('POST /api/models/{id}/attach', `/api/models/${model.id}/attach`, 202, { body: { upload: uploadId, as: 'mesh', filename: 'sphere.ply' } })).json;
@@ -305,9 +315,8 @@ async function walkEverything(w, photos) {
   await w.call('PUT /api/models/{id}/photos/{name}', `${pu}/p1.png`, 413, { body: huge, type: 'image/png' });
   const cu = `/api/models/${inputs.id}/cameras`;
   // A COLMAP text model in the envelope, parsed at upload: its one image is the photo put above.
-  const colmap = { colmap: { 'cameras.txt': '1 PINHOLE 100 80 90 90 50 40\n', 'images.txt': '1 1 0 0 0 0 0 5 1 p1.png\n\n' } };
   const registered = (await w.call('PUT /api/models/{id}/cameras', cu, 201, { body: colmap })).json;
-  if (JSON.stringify(registered?.registration) !== JSON.stringify({ format: 'colmap', cameras: 1, photos: { present: ['p1.png'], missing: [] } })) {
+  if (JSON.stringify(registered?.registration) !== JSON.stringify({ cameras: 1, format: 'colmap', photos: { missing: [], present: ['p1.png'] } })) {
     w.failures.push(`PUT cameras (COLMAP): registration ${JSON.stringify(registered?.registration)}`);
   }
   await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: { bundler: { 'bundle.out': '# Bundle file v0.3\n1 0\n', 'list.txt': 'p1.png\n' } } });
