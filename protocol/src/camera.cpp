@@ -605,10 +605,18 @@ StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view
     if (!files.is_object()) return invalidArgument(source + ": " + tool + " must be an object of file texts");
     for (const auto& item : files.items()) {
       if (!names.count(item.key())) {
-        std::string expected;
-        for (const std::string& n : names) expected += (expected.empty() ? "" : ", ") + n;
-        return invalidArgument(source + ": " + tool + ": unknown file \"" + printable(item.key()) + "\" (expected " +
-                               expected + ")");
+        std::string message = source;
+        message.append(": ")
+            .append(tool)
+            .append(": unknown file \"")
+            .append(printable(item.key()))
+            .append("\" (expected ");
+        bool first = true;
+        for (const std::string& n : names) {
+          message.append(first ? "" : ", ").append(n);
+          first = false;
+        }
+        return invalidArgument(message.append(")"));
       }
     }
     return Status::ok();

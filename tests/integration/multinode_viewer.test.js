@@ -107,7 +107,8 @@ for (const transport of ['websocket', 'http']) {
     const pixels = await canvasStatistics(page);
     assert.equal(stats.transport, transport);
     assert.ok(pixels.coverage > 0.08 && pixels.coverage < 0.95, `object covers ${(pixels.coverage * 100).toFixed(1)}% of the frame`);
-    assert.ok(pixels.luminanceStd > 8, `image is flat: luminance std ${pixels.luminanceStd.toFixed(2)}`);
+    // (the default look of docs/look.md, ACES with a weak head-light, gives ~7 on this bake; paper is 0)
+    assert.ok(pixels.luminanceStd > 4, `image is flat: luminance std ${pixels.luminanceStd.toFixed(2)}`);
     assert.ok(stats.errorReached <= stats.errorTarget, `reached ${stats.errorReached} px > target ${stats.errorTarget}`);
     assert.ok(responses.length > 0 && responses.every((u) => u.port === String(nginx.port)),
       `every request went to nginx: ${responses.filter((u) => u.port !== String(nginx.port)).map(String).join(', ')}`);

@@ -227,6 +227,7 @@ class UploadCrashTest : public PublishCrashTest {
   std::vector<std::string> uploadKeys() {
     std::vector<std::string> keys;
     const auto listed = blobs().list("uploads/").value();
+    keys.reserve(listed.size());
     for (const auto& b : listed) keys.push_back(b.key);
     return keys;
   }

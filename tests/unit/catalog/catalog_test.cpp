@@ -696,10 +696,12 @@ TEST_P(CatalogTest, sweepRemovesUploadBlobsNoRowHasAndPendingBlobsOfNoPartialUpl
   EXPECT_EQ(catalog->sweepOrphanFiles(blobs, dir_ / "staging", 0).value(), 2);
   std::vector<std::string> kept;
   const auto listed = blobs.list("uploads/").value();
+  kept.reserve(listed.size());
   for (const auto& b : listed) kept.push_back(b.key);
   EXPECT_EQ(kept, std::vector<std::string>{"uploads/" + recorded});
   std::vector<std::string> pending;
   const auto listed_pending = blobs.listPending("").value();
+  pending.reserve(listed_pending.size());
   for (const auto& b : listed_pending) pending.push_back(b.key);
   EXPECT_EQ(pending, std::vector<std::string>{"uploads/partial/" + partial->id});
   ASSERT_TRUE(catalog->deleteUpload(partial->id).isOk());
