@@ -3,6 +3,7 @@
 // bundle each, sharing chunks. Absolute asset URLs (base '/') so /view/{id} resolves them. The Draco worker is an
 // ES-module worker; its wasm is emitted as an asset and fetched once by the pool.
 import { defineConfig } from 'vite';
+import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
 
 // Time to first frame: the pages the server answers /view/{id} and /compare with (index.html,
@@ -55,9 +56,27 @@ function viewerPreloads() {
   };
 }
 
+// The pages other than index.html are the same HTML (appMain.js routes by path): one file on disk,
+// index.html, and an entry per page name whose source it is, so Vite emits view.html, upload.html,
+// staff.html and compare.html beside it (each with its own preloads: viewerPreloads above).
+const kPages = ['view', 'upload', 'staff', 'compare'];
+function pageEntries() {
+  const page = (id) => kPages.find((name) => id === resolve(import.meta.dirname, `${name}.html`));
+  return {
+    name: 'patina-page-entries',
+    enforce: 'pre',
+    resolveId(id) {
+      return page(id) ? id : null;
+    },
+    load(id) {
+      return page(id) ? readFileSync(resolve(import.meta.dirname, 'index.html'), 'utf8') : null;
+    },
+  };
+}
+
 export default defineConfig({
   base: '/',
-  plugins: [viewerPreloads()],
+  plugins: [pageEntries(), viewerPreloads()],
   build: {
     outDir: 'dist',
     emptyOutDir: true,
@@ -66,10 +85,7 @@ export default defineConfig({
     rollupOptions: {
       input: {
         index: resolve(import.meta.dirname, 'index.html'),
-        view: resolve(import.meta.dirname, 'view.html'),
-        upload: resolve(import.meta.dirname, 'upload.html'),
-        staff: resolve(import.meta.dirname, 'staff.html'),
-        compare: resolve(import.meta.dirname, 'compare.html'),
+        ...Object.fromEntries(kPages.map((name) => [name, resolve(import.meta.dirname, `${name}.html`)])),
       },
     },
   },

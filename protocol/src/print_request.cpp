@@ -317,4 +317,60 @@ bool PrintJobInputs::isPrintJob(std::string_view text) {
   return document.is_object() && document.contains("print");
 }
 
+std::string PrintFiles::prefix(std::int64_t id) { return "prints/" + std::to_string(id) + "/"; }
+
+std::vector<std::string> PrintFiles::keys() const {
+  std::vector<std::string> out;
+  out.reserve(3 + sections.size());
+  for (const std::string* key : {&tiff, &preview, &sidecar})
+    if (!key->empty()) out.push_back(*key);
+  out.insert(out.end(), sections.begin(), sections.end());
+  return out;
+}
+
+json PrintFiles::toJson() const {
+  json out = json::object();
+  if (!tiff.empty()) out["tiff"] = tiff;
+  if (!preview.empty()) out["preview"] = preview;
+  if (!sidecar.empty()) out["json"] = sidecar;
+  if (!sections.empty()) out["sections"] = sections;
+  return out;
+}
+
+StatusOr<PrintFiles> PrintFiles::fromJson(const nlohmann::json& document, std::int64_t id, const std::string& path) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
+  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"tiff", "preview", "json", "sections"}));
+  const std::string folder = prefix(id);
+  auto readKey = [&](const nlohmann::json& value, const std::string& at, std::string& out) -> Status {
+    PATINA_RETURN_IF_ERROR(jf::readString(value, at, out));
+    const std::string_view name = std::string_view(out).substr(std::min(out.size(), folder.size()));
+    if (!out.starts_with(folder) || name.empty() || name == "." || name == ".." ||
+        name.find('/') != std::string_view::npos) {
+      return jf::typeError(at, "a file name under " + folder, value);
+    }
+    return Status::ok();
+  };
+  PrintFiles files;
+  if (auto it = document.find("tiff"); it != document.end())
+    PATINA_RETURN_IF_ERROR(readKey(*it, jf::member(path, "tiff"), files.tiff));
+  if (auto it = document.find("preview"); it != document.end())
+    PATINA_RETURN_IF_ERROR(readKey(*it, jf::member(path, "preview"), files.preview));
+  if (auto it = document.find("json"); it != document.end())
+    PATINA_RETURN_IF_ERROR(readKey(*it, jf::member(path, "json"), files.sidecar));
+  if (auto it = document.find("sections"); it != document.end()) {
+    const std::string at = jf::member(path, "sections");
+    PATINA_RETURN_IF_ERROR(jf::requireArray(*it, at));
+    files.sections.resize(it->size());
+    for (std::size_t i = 0; i < it->size(); ++i)
+      PATINA_RETURN_IF_ERROR(readKey((*it)[i], at + "[" + std::to_string(i) + "]", files.sections[i]));
+  }
+  return files;
+}
+
+StatusOr<PrintFiles> PrintFiles::parse(std::string_view text, std::int64_t id, const std::string& path) {
+  json document = json::parse(text, nullptr, false);
+  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  return fromJson(document, id, path);
+}
+
 }  // namespace patina::protocol

@@ -50,51 +50,6 @@ Response getIndex(RequestContext& ctx) {
   return res;
 }
 
-// Answers a GET or HEAD for an immutable body of `size` bytes named by the strong `etag`: 304 on
-// a matching If-None-Match; one Range (honoured while If-Range matches the ETag) as 206 with
-// Content-Range, 416 with "bytes */size" when it lies past the end; a multi-range or malformed
-// Range gets the whole body (RFC 9110 §14.2 lets a server ignore it). The body is `size` bytes at
-// `base` of `file` when a file is given (sent with sendfile by HttpSession), else `*bytes`.
-Response immutableBody(RequestContext& ctx, const std::string& etag, std::uint64_t size, const std::string* bytes,
-                       const FileBody* file) {
-  if (auto not_modified = notModified(ctx, etag, kImmutable)) return std::move(*not_modified);
-  Response res{http::status::ok, 11};
-  res.set(http::field::content_type, "application/octet-stream");
-  res.set(http::field::etag, etag);
-  res.set(http::field::cache_control, kImmutable);
-  res.set(http::field::accept_ranges, "bytes");
-  auto range_header = ctx.header[http::field::range];
-  ByteRange range{0, size == 0 ? 0 : size - 1};
-  auto if_range = ctx.header[http::field::if_range];
-  RangeResult rr = range_header.empty() || (!if_range.empty() && if_range != etag)
-                       ? RangeResult::kNone
-                       : parseRange(range_header, size, range);
-  if (rr == RangeResult::kUnsatisfiable) {
-    Response bad = jsonError(http::status::range_not_satisfiable, "invalid_argument", "range not satisfiable");
-    bad.set(http::field::content_range, "bytes */" + std::to_string(size));
-    return bad;
-  }
-  std::uint64_t first = 0, count = size;
-  if (rr == RangeResult::kSatisfiable) {
-    res.result(http::status::partial_content);
-    std::string content_range = "bytes ";
-    content_range.append(std::to_string(range.first))
-        .append("-")
-        .append(std::to_string(range.last))
-        .append("/")
-        .append(std::to_string(size));
-    res.set(http::field::content_range, content_range);
-    first = range.first;
-    count = range.last - range.first + 1;
-  }
-  if (file) {
-    ctx.file_body = FileBody{file->owner, file->fd, file->offset + first, count};
-  } else {
-    res.body().assign(*bytes, first, count);
-  }
-  return res;
-}
-
 Response getChunk(RequestContext& ctx) {
   std::optional<Response> refusal;
   auto version = versionParam(ctx, refusal);
@@ -107,10 +62,10 @@ Response getChunk(RequestContext& ctx) {
     // patina-model/2: the chunk's bytes go from the pack straight to the socket.
     PATINA_TRY_HTTP(std::string sha256, model.chunkSha256(*node));
     FileBody file{*version, model.packDescriptor(), range->offset, range->size};
-    return immutableBody(ctx, strongEtag(sha256), range->size, nullptr, &file);
+    return immutableBody(ctx, strongEtag(sha256), kImmutable, range->size, nullptr, &file);
   }
   PATINA_TRY_HTTP(auto chunk, ctx.server.versions->chunk(**version, *node));
-  return immutableBody(ctx, strongEtag(chunk.sha256), chunk.bytes->size(), chunk.bytes.get(), nullptr);
+  return immutableBody(ctx, strongEtag(chunk.sha256), kImmutable, chunk.bytes->size(), chunk.bytes.get(), nullptr);
 }
 
 // The whole chunk pack of a patina-model/2 version (the index's "pack", next to index.json), for
@@ -127,7 +82,7 @@ Response getPack(RequestContext& ctx) {
   }
   PATINA_TRY_HTTP(std::string sha256, model.packSha256());
   FileBody file{*version, model.packDescriptor(), 0, model.packSize()};
-  return immutableBody(ctx, strongEtag(sha256), model.packSize(), nullptr, &file);
+  return immutableBody(ctx, strongEtag(sha256), kImmutable, model.packSize(), nullptr, &file);
 }
 
 }  // namespace

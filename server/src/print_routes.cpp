@@ -6,7 +6,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <memory>
+#include <vector>
 
 #include "patina/protocol/model_index.h"
 #include "patina/protocol/print_request.h"
@@ -83,20 +85,18 @@ Response getPrint(RequestContext& ctx) {
   PATINA_TRY_HTTP(catalog::Print print, ctx.server.catalog->print(id));
   PATINA_TRY_HTTP(catalog::Job job, ctx.server.catalog->job(print.job_id));
   PATINA_TRY_HTTP(catalog::Version version, ctx.server.catalog->version(print.version_id));
-  const json stored = json::parse(print.files_json, nullptr, false);
   json files = {{"tiff", nullptr}, {"preview", nullptr}, {"json", nullptr}, {"sections", json::array()}};
-  // A key's last segment is the file name under /api/prints/{pid}/files/.
-  auto url = [&](const json& key) {
-    const auto text = key.is_string() ? key.get<std::string>() : std::string();
-    return json(printBase(print.id) + text.substr(text.rfind('/') + 1));
-  };
-  if (job.state == catalog::JobState::kDone && stored.is_object()) {
-    for (const char* name : {"tiff", "preview", "json"}) {
-      if (stored.contains(name)) files[name] = url(stored[name]);
-    }
-    if (stored.contains("sections") && stored["sections"].is_array()) {
-      for (const json& key : stored["sections"]) files["sections"].push_back(url(key));
-    }
+  if (job.state == catalog::JobState::kDone) {
+    PATINA_TRY_HTTP(protocol::PrintFiles stored, protocol::PrintFiles::parse(print.files_json, print.id));
+    // A key's last segment is the file name under /api/prints/{pid}/files/.
+    const std::string prefix = protocol::PrintFiles::prefix(print.id);
+    auto url = [&](const std::string& key) -> json {
+      return key.empty() ? json(nullptr) : json(printBase(print.id) + key.substr(prefix.size()));
+    };
+    files["tiff"] = url(stored.tiff);
+    files["preview"] = url(stored.preview);
+    files["json"] = url(stored.sidecar);
+    for (const std::string& key : stored.sections) files["sections"].push_back(url(key));
   }
   json request = json::parse(print.request_json, nullptr, false);
   return jsonResponse(http::status::ok, {{"id", print.id},
@@ -116,24 +116,13 @@ Response getPrintFile(RequestContext& ctx) {
   PATINA_TRY_HTTP(catalog::Print print, ctx.server.catalog->print(id));
   const std::string& name = ctx.params.at(1);
   // Only a file the print's row names (never a path the request makes up).
-  const json stored = json::parse(print.files_json, nullptr, false);
-  std::string key;
-  if (stored.is_object()) {
-    std::vector<json> keys;
-    for (const char* member : {"tiff", "preview", "json"}) {
-      if (stored.contains(member)) keys.push_back(stored[member]);
-    }
-    if (stored.contains("sections") && stored["sections"].is_array()) {
-      for (const json& k : stored["sections"]) keys.push_back(k);
-    }
-    for (const json& k : keys) {
-      if (k.is_string() && k.get<std::string>() == "prints/" + std::to_string(id) + "/" + name) key = k;
-    }
-  }
-  if (key.empty()) {
+  PATINA_TRY_HTTP(protocol::PrintFiles stored, protocol::PrintFiles::parse(print.files_json, print.id));
+  const std::string wanted = protocol::PrintFiles::prefix(id) + name;
+  const std::vector<std::string> keys = stored.keys();
+  if (std::find(keys.begin(), keys.end(), wanted) == keys.end()) {
     return jsonError(protocol::notFound("print " + std::to_string(id) + " has no file '" + name + "'"));
   }
-  const std::filesystem::path file = ctx.server.options.data_dir / key;
+  const std::filesystem::path file = ctx.server.options.data_dir / wanted;
   const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
   struct stat info {};
   if (fd < 0 || ::fstat(fd, &info) != 0) {
@@ -141,11 +130,12 @@ Response getPrintFile(RequestContext& ctx) {
     return jsonError(protocol::notFound("print " + std::to_string(id) + " file '" + name + "' is missing"));
   }
   auto owner = std::shared_ptr<const void>(nullptr, [fd](const void*) { ::close(fd); });
-  Response res{http::status::ok, 11};
-  res.set(http::field::content_type, name.ends_with(".tif") ? std::string_view("image/tiff") : mimeTypeFor(name));
-  res.set(http::field::cache_control, "private, max-age=31536000, immutable");
-  ctx.file_body = FileBody{owner, fd, 0, std::uint64_t(info.st_size)};
-  return res;
+  // A print's files never change once its job is done: the key, size and write time name them.
+  const std::string etag = "\"print-" + std::to_string(id) + "-" + name + "-" + std::to_string(info.st_size) + "-" +
+                           std::to_string(info.st_mtim.tv_sec) + "\"";
+  const FileBody body{owner, fd, 0, std::uint64_t(info.st_size)};
+  return immutableBody(ctx, etag, "private, max-age=31536000, immutable", std::uint64_t(info.st_size), nullptr, &body,
+                       name.ends_with(".tif") ? std::string_view("image/tiff") : mimeTypeFor(name));
 }
 
 }  // namespace

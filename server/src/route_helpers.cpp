@@ -1,6 +1,7 @@
 // What the route handlers share (route_helpers.h).
 #include "route_helpers.h"
 
+#include "http_util.h"
 #include "patina/protocol/print_request.h"
 #include "server_context.h"
 
@@ -143,6 +144,51 @@ StatusOr<std::optional<std::int64_t>> ifMatchRevision(const RequestContext& ctx,
 Response preconditionRequired(const std::string& what) {
   return jsonError(static_cast<http::status>(428), "failed_precondition",
                    "If-Match with the " + what + "'s ETag is required");
+}
+
+// Answers a GET or HEAD for an immutable body of `size` bytes named by the strong `etag`: 304 on
+// a matching If-None-Match; one Range (honoured while If-Range matches the ETag) as 206 with
+// Content-Range, 416 with "bytes */size" when it lies past the end; a multi-range or malformed
+// Range gets the whole body (RFC 9110 §14.2 lets a server ignore it). The body is `size` bytes at
+// `base` of `file` when a file is given (sent with sendfile by HttpSession), else `*bytes`.
+Response immutableBody(RequestContext& ctx, const std::string& etag, std::string_view cache_control, std::uint64_t size,
+                       const std::string* bytes, const FileBody* file, std::string_view content_type) {
+  if (auto not_modified = notModified(ctx, etag, cache_control)) return std::move(*not_modified);
+  Response res{http::status::ok, 11};
+  res.set(http::field::content_type, content_type);
+  res.set(http::field::etag, etag);
+  res.set(http::field::cache_control, cache_control);
+  res.set(http::field::accept_ranges, "bytes");
+  auto range_header = ctx.header[http::field::range];
+  ByteRange range{0, size == 0 ? 0 : size - 1};
+  auto if_range = ctx.header[http::field::if_range];
+  RangeResult rr = range_header.empty() || (!if_range.empty() && if_range != etag)
+                       ? RangeResult::kNone
+                       : parseRange(range_header, size, range);
+  if (rr == RangeResult::kUnsatisfiable) {
+    Response bad = jsonError(http::status::range_not_satisfiable, "invalid_argument", "range not satisfiable");
+    bad.set(http::field::content_range, "bytes */" + std::to_string(size));
+    return bad;
+  }
+  std::uint64_t first = 0, count = size;
+  if (rr == RangeResult::kSatisfiable) {
+    res.result(http::status::partial_content);
+    std::string content_range = "bytes ";
+    content_range.append(std::to_string(range.first))
+        .append("-")
+        .append(std::to_string(range.last))
+        .append("/")
+        .append(std::to_string(size));
+    res.set(http::field::content_range, content_range);
+    first = range.first;
+    count = range.last - range.first + 1;
+  }
+  if (file) {
+    ctx.file_body = FileBody{file->owner, file->fd, file->offset + first, count};
+  } else {
+    res.body().assign(*bytes, first, count);
+  }
+  return res;
 }
 
 }  // namespace patina::server

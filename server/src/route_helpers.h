@@ -47,6 +47,14 @@ protocol::StatusOr<catalog::Model> modelParam(RequestContext& ctx, std::size_t i
 std::optional<Response> notModified(const RequestContext& ctx, std::string_view etag,
                                     std::string_view cache_control = {});
 
+// A GET or HEAD of an immutable body of `size` bytes named by the strong `etag`, the one
+// conditional-GET and Range answer of every immutable resource (chunks, packs, print files): 304
+// on a matching If-None-Match, one Range as 206 (while If-Range matches), 416 past the end. The
+// body is `size` bytes at `file`'s offset (sent with sendfile) when `file` is given, else `*bytes`.
+Response immutableBody(RequestContext& ctx, const std::string& etag, std::string_view cache_control, std::uint64_t size,
+                       const std::string* bytes, const FileBody* file,
+                       std::string_view content_type = "application/octet-stream");
+
 // The revision an If-Match header names for a resource whose ETags are "\"<prefix><rev>\"":
 // nullopt when absent, -1 (never matches) when it names something else.
 protocol::StatusOr<std::optional<std::int64_t>> ifMatchRevision(const RequestContext& ctx, const std::string& prefix);

@@ -3,7 +3,7 @@
 // the web client's end-to-end tests and benchmarks. Paths come from the environment that
 // tests/e2e/CMakeLists.txt sets (PATINA_SERVER, PATINA_WEB_DIST, PATINA_ARTIFACTS), with
 // defaults for a run from the repo root against build/.
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -140,6 +140,22 @@ export class PatinaServer {
     }
   }
 
+  /**
+   * Bakes a mesh made by `patina-bake generate` ({kind, triangles, seed}) under `scene`, as bake()
+   * does; the generated file is removed afterwards.
+   */
+  async bakeGenerated(name, { kind = 'relief', triangles = 20000, seed = 3 }, scene, timeoutMs = 90000) {
+    const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-generated-'));
+    try {
+      const mesh = path.join(dir, `${kind}.ply`);
+      execFileSync(path.join(path.dirname(paths.server), 'patina-bake'),
+        ['generate', '--kind', kind, '--triangles', String(triangles), '--seed', String(seed), '--out', mesh]);
+      return await this.bake(name, mesh, scene, timeoutMs);
+    } finally {
+      fs.rmSync(dir, { recursive: true, force: true });
+    }
+  }
+
   async stop() {
     if (this.process && this.process.exitCode === null) {
       const exited = new Promise((r) => this.process.once('exit', r));
@@ -173,6 +189,28 @@ export async function launchChromium(args = chromiumArgs) {
  */
 export async function openPage(browser, viewport = { width: 960, height: 640 }, contextOptions = {}) {
   const context = await browser.newContext({ viewport, ...contextOptions });
+  // page-side helpers the tests' page.evaluate bodies share (a function passed to evaluate is
+  // serialised alone, so it cannot import): the main canvas's pixels and waiting for frames
+  await context.addInitScript(() => {
+    window.patinaTest = {
+      /** {w, h, px}: the canvas's RGBA bytes, GL rows (bottom first). */
+      pixels(selector = 'canvas.main') {
+        const gl = document.querySelector(selector).getContext('webgl2');
+        const w = gl.drawingBufferWidth;
+        const h = gl.drawingBufferHeight;
+        const px = new Uint8Array(w * h * 4);
+        gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+        return { w, h, px };
+      },
+      /** Resolves after `n` animation frames. */
+      frames(n = 2) {
+        return new Promise((resolve) => {
+          const step = (left) => (left ? requestAnimationFrame(() => step(left - 1)) : resolve());
+          step(n);
+        });
+      },
+    };
+  });
   const page = await context.newPage();
   page.errors = [];
   page.webglWarnings = [];
@@ -195,12 +233,7 @@ export function artifact(name) {
  */
 export function canvasStatistics(page) {
   return page.evaluate(() => {
-    const canvas = document.querySelector('canvas.main');
-    const gl = canvas.getContext('webgl2');
-    const w = gl.drawingBufferWidth;
-    const h = gl.drawingBufferHeight;
-    const px = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const { w, h, px } = window.patinaTest.pixels();
     const bg = [0x2a, 0x2f, 0x36];
     let object = 0;
     let total = 0;
@@ -225,11 +258,20 @@ export function canvasStatistics(page) {
   });
 }
 
+/** The main canvas's pixels after `frames` more frames: {w, h, px (an Array)}, GL rows (bottom first). */
+export function readCanvas(page, frames = 0) {
+  return page.evaluate(async (frames) => {
+    await window.patinaTest.frames(frames);
+    const { w, h, px } = window.patinaTest.pixels();
+    return { w, h, px: Array.from(px) };
+  }, frames);
+}
+
 /** Waits until the viewer has nothing in flight and nothing decoding (and has drawn). */
 export async function waitIdle(page, timeout = 20000) {
   await page.waitForFunction(() => window.patinaStats?.firstFrameMs && window.patinaStats.idle, null, { timeout, polling: 100 });
   // two frames more so the last resident chunks are drawn
-  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  await page.evaluate(() => window.patinaTest.frames(2));
   return page.evaluate(() => ({ ...window.patinaStats }));
 }
 
@@ -251,13 +293,8 @@ export function lookStatistics(page, look = {}, term = 0) {
     v.modelRenderer.setLook(look);
     v.modelRenderer.uniforms.uTerm.value = term;
     v.invalidate();
-    await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
-    const canvas = document.querySelector('canvas.main');
-    const gl = canvas.getContext('webgl2');
-    const w = gl.drawingBufferWidth;
-    const h = gl.drawingBufferHeight;
-    const px = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    await window.patinaTest.frames(2);
+    const { w, h, px } = window.patinaTest.pixels();
     const bg = [0x2a, 0x2f, 0x36];
     const object = new Uint8Array(w * h);
     const luma = new Float32Array(w * h);

@@ -7,11 +7,8 @@
 // in the mini-view turns only the dummy until release, then the main view turns to it.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { execFileSync } from 'node:child_process';
-import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, paths, readCanvas, requireFiles, waitIdle } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -146,16 +143,7 @@ test('draggingEitherSideMovesTheOtherToTheSameCameraAndUnlinkingStopsIt', async 
 });
 
 // The canvas's pixels (GL rows, bottom first) after the page has drawn.
-const canvasPixels = (page) => page.evaluate(async () => {
-  await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r))));
-  const canvas = document.querySelector('canvas.main');
-  const gl = canvas.getContext('webgl2');
-  const w = gl.drawingBufferWidth;
-  const h = gl.drawingBufferHeight;
-  const px = new Uint8Array(w * h * 4);
-  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-  return { w, h, px: Array.from(px) };
-});
+const canvasPixels = (page) => readCanvas(page, 3);
 
 // Over columns [x0, x1): the share of pixels that are not background and the share that differ from `other`.
 function columns(image, x0, x1, other = null) {
@@ -237,14 +225,10 @@ test('aLayoutsComparePairingOpensWithItsLinks', async () => {
 
 test('theTimeStepOfASiteFollowsAcrossTheLinkUntilItIsUnlinked', async () => {
   // a small generated relief baked as a site in seconds (8 sun steps), as web_viewer.test.js does
-  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-compare-site-'));
-  const relief = path.join(dir, 'relief.ply');
-  execFileSync(path.join(path.dirname(paths.server), 'patina-bake'), ['generate', '--kind', 'relief', '--triangles', '20000', '--seed', '3', '--out', relief]);
-  const site = await server.bake('relief site', relief, {
+  const site = await server.bakeGenerated('relief site', { kind: 'relief', triangles: 20000, seed: 3 }, {
     version: 1, kind: 'site', units: 'm',
     effects: { sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: 8 }, shOcclusion: { order: 1, rays: 16 } },
   });
-  fs.rmSync(dir, { recursive: true, force: true });
   const page = await openPage(browser);
   await page.goto(`${server.url}/compare?left=${site.model.id}&right=${site.model.id}&step=0`);
   await waitCompareIdle(page);

@@ -10,7 +10,7 @@ import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, paths, readCanvas, requireFiles, waitIdle } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -48,18 +48,6 @@ async function viewer(query = '', onRequest = null) {
 async function settle(page) {
   await page.waitForFunction(() => !window.patinaViewer.trackball.animating, null, { timeout: 10000 });
   return waitIdle(page, 90000);
-}
-
-/** The main canvas's pixels: {w, h, px} (GL rows, bottom first). */
-function readCanvas(page) {
-  return page.evaluate(() => {
-    const gl = window.patinaViewer.canvas.getContext('webgl2');
-    const w = gl.drawingBufferWidth;
-    const h = gl.drawingBufferHeight;
-    const px = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-    return { w, h, px: Array.from(px) };
-  });
 }
 
 const isObject = (px, i) => Math.abs(px[i] - 0x2a) + Math.abs(px[i + 1] - 0x2f) + Math.abs(px[i + 2] - 0x36) > 12;

@@ -166,12 +166,7 @@ test('shRelightingFollowsTheLightDirection', async () => {
     await waitIdle(page);
     await page.screenshot({ path: artifact(name) });
     return page.evaluate(() => {
-      const canvas = document.querySelector('canvas.main');
-      const gl = canvas.getContext('webgl2');
-      const w = gl.drawingBufferWidth;
-      const h = gl.drawingBufferHeight;
-      const px = new Uint8Array(w * h * 4);
-      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const { w, h, px } = window.patinaTest.pixels();
       const side = [0, 0];
       for (let y = 200; y < h; ++y) for (let x = 0; x < w; ++x) side[x < w / 2 ? 0 : 1] += px[(y * w + x) * 4];
       return side;
@@ -288,11 +283,7 @@ test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {
   await page.goto(`${server.url}/view/${relief.model.id}`);
   await waitIdle(page);
   const magenta = () => page.evaluate(() => {
-    const gl = document.querySelector('canvas.main').getContext('webgl2');
-    const w = gl.drawingBufferWidth;
-    const h = gl.drawingBufferHeight;
-    const px = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const { px } = window.patinaTest.pixels();
     let tinted = 0;
     let object = 0;
     for (let i = 0; i < px.length; i += 4) {
@@ -464,10 +455,7 @@ test('streamingToFullResolutionLeavesNoLongTaskToDecoding', async () => {
 // in shadow at the first step (07:22, sun 9° up in the east) are lit at the last (sun 9° up in
 // the west) and the other way round.
 test('siteSceneShowsSunShadowsThatMoveWithTheTimeOfDay', async () => {
-  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-site-'));
-  const relief = path.join(dir, 'relief.ply');
-  execFileSync(path.join(path.dirname(paths.server), 'patina-bake'), ['generate', '--kind', 'relief', '--triangles', '20000', '--seed', '3', '--out', relief]);
-  const site = await server.bake('relief site', relief, {
+  const site = await server.bakeGenerated('relief site', { kind: 'relief', triangles: 20000, seed: 3 }, {
     version: 1, kind: 'site', units: 'm',
     effects: {
       sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: 8 },
@@ -475,7 +463,6 @@ test('siteSceneShowsSunShadowsThatMoveWithTheTimeOfDay', async () => {
       shOcclusion: { order: 1, rays: 16 },
     },
   });
-  fs.rmSync(dir, { recursive: true, force: true });
   const sunmask = site.model.attributes.find((a) => a.name === 'sunmask');
   assert.equal(sunmask?.type, 'uint16', 'the bake stored a sunmask');
   const page = await openPage(browser);
@@ -498,11 +485,7 @@ test('siteSceneShowsSunShadowsThatMoveWithTheTimeOfDay', async () => {
     await waitIdle(page);
     await page.screenshot({ path: artifact(name) });
     return page.evaluate(() => {
-      const gl = document.querySelector('canvas.main').getContext('webgl2');
-      const w = gl.drawingBufferWidth;
-      const h = gl.drawingBufferHeight;
-      const px = new Uint8Array(w * h * 4);
-      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      const { w, h, px } = window.patinaTest.pixels();
       const lit = new Int8Array(w * h); // 1 lit, 0 shadow, -1 background or mini-view
       for (let y = 0; y < h; ++y) for (let x = 0; x < w; ++x) {
         const i = y * w + x;

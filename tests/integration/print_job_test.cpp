@@ -143,6 +143,18 @@ TEST_F(PrintJobTest, aPrintIsRenderedByAWorkerAndItsFilesAreServed) {
   ASSERT_EQ(svg.status, 200);
   EXPECT_NE(svg.body.find("<polygon points="), std::string::npos);
   EXPECT_EQ(api(http::verb::get, base + "other.tif").status, 404);
+  // Immutable like a chunk: a strong ETag, 304 on If-None-Match, a Range as 206.
+  const std::string etag = tiff.header("etag");
+  ASSERT_FALSE(etag.empty());
+  EXPECT_EQ(tiff.header("content-type"), "image/tiff");
+  EXPECT_EQ(httpRequest(server_.port(), http::verb::get, print["files"]["tiff"], "",
+                        {{"Authorization", "Bearer " + staff_}, {"If-None-Match", etag}})
+                .status,
+            304);
+  auto head = httpRequest(server_.port(), http::verb::get, print["files"]["tiff"], "",
+                          {{"Authorization", "Bearer " + staff_}, {"Range", "bytes=0-7"}});
+  EXPECT_EQ(head.status, 206);
+  EXPECT_EQ(head.body, tiff.body.substr(0, 8));
   // The job went through like a bake: done, with the print stage's record.
   auto record = api(http::verb::get, "/api/jobs/" + std::to_string(job));
   EXPECT_EQ(record.json()["state"], "done");

@@ -93,30 +93,26 @@ Status runPrintJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, const
   Status outcome = Status::ok();
   if (result.isOk() && !lost() && !stop) {
     // The files under prints/<id>/, then the one transaction that names them.
-    const std::string prefix = "prints/" + std::to_string(print->id) + "/";
-    std::vector<std::string> names = {kPrintTiff, kPrintPreview, kPrintSidecar};
-    json sections = json::array();
-    for (std::size_t i = 0; i < inputs->request.sections.size(); ++i) {
-      names.push_back(sectionSvgName(i));
-      sections.push_back(prefix + sectionSvgName(i));
-    }
+    const std::string prefix = protocol::PrintFiles::prefix(print->id);
+    protocol::PrintFiles files;
+    files.tiff = prefix + kPrintTiff;
+    files.preview = prefix + kPrintPreview;
+    files.sidecar = prefix + kPrintSidecar;
+    for (std::size_t i = 0; i < inputs->request.sections.size(); ++i)
+      files.sections.push_back(prefix + sectionSvgName(i));
     std::vector<std::string> put;
     Status stored = Status::ok();
-    for (const std::string& name : names) {
-      stored = blobs.putFile(prefix + name, out / name);
+    for (const std::string& key : files.keys()) {
+      stored = blobs.putFile(key, out / key.substr(prefix.size()));
       if (!stored.isOk()) break;
-      put.push_back(prefix + name);
+      put.push_back(key);
     }
-    const json files = {{"tiff", prefix + kPrintTiff},
-                        {"preview", prefix + kPrintPreview},
-                        {"json", prefix + kPrintSidecar},
-                        {"sections", sections}};
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     const json metrics = {{"rays", result->rays},
                           {"traceSeconds", result->trace_seconds},
                           {"width", result->sidecar["image"]["width"]},
                           {"height", result->sidecar["image"]["height"]}};
-    Status completed = stored.isOk() ? catalog.completePrint(job.id, options.worker_id, files.dump(),
+    Status completed = stored.isOk() ? catalog.completePrint(job.id, options.worker_id, files.toJson().dump(),
                                                              stagesJson(1.0, seconds, metrics))
                                      : stored;
     if (!completed.isOk()) {

@@ -139,6 +139,35 @@ TEST_F(BakeColorTest, withoutPhotosKeepsTheScanColours) {
   }
 }
 
+// The colour stage run alone on a mesh's hierarchy: its report, or its error (message and code),
+// and how many nodes came out with a colour attribute.
+struct ColorRun {
+  nlohmann::json metrics;
+  std::string error;
+  protocol::StatusCode code = protocol::StatusCode::kOk;
+  std::size_t colored_nodes = 0;
+};
+ColorRun runColorStage(const BakeInputs& in, const Mesh& mesh) {
+  BakeState state;
+  state.inputs = &in;
+  state.mesh = mesh;
+  auto dag = buildPatchDag(state.mesh);
+  EXPECT_TRUE(dag.isOk());
+  state.dag = std::move(*dag);
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  ColorRun run;
+  try {
+    run.metrics = bakeColor(state, context);
+  } catch (const StageError& e) {
+    run.error = e.status().message();
+    run.code = e.status().code();
+  }
+  for (const PatchNode& node : state.dag.nodes)
+    if (findAttribute(node, "color") != nullptr) ++run.colored_nodes;
+  return run;
+}
+
 // Issue 16: with neither photos nor scan colours there is nothing to map, and photos without
 // their registration (or the reverse) cannot be mapped: the stage fails naming what is missing
 // and attaches nothing, instead of publishing a model whose every vertex is "no data".
@@ -156,23 +185,11 @@ TEST_F(BakeColorTest, nothingToMapFailsTheStageNamingTheMissingInput) {
     BakeInputs in = inputs(R"({"effects":{"color":{}}})", false);
     if (c.photos) in.photos_dir = with_photos.photos_dir;
     if (c.cameras) in.cameras = with_photos.cameras;
-    BakeState state;
-    state.inputs = &in;
-    state.mesh = relief_->mesh;
-    auto dag = buildPatchDag(state.mesh);
-    ASSERT_TRUE(dag.isOk());
-    state.dag = std::move(*dag);
-    BakeObserver observer;
-    StageContext context("bakeColor", observer);
-    try {
-      bakeColor(state, context);
-      ADD_FAILURE() << c.message << ": the stage succeeded";
-    } catch (const StageError& e) {
-      EXPECT_EQ(e.status().code(), protocol::StatusCode::kFailedPrecondition);
-      EXPECT_NE(e.status().message().find(c.message), std::string::npos) << e.status().message();
-      EXPECT_EQ(e.status().message().rfind("effects.color: ", 0), 0u) << e.status().message();
-    }
-    for (const PatchNode& node : state.dag.nodes) EXPECT_EQ(findAttribute(node, "color"), nullptr);
+    const ColorRun run = runColorStage(in, relief_->mesh);
+    EXPECT_EQ(run.code, protocol::StatusCode::kFailedPrecondition) << c.message << ": " << run.error;
+    EXPECT_NE(run.error.find(c.message), std::string::npos) << run.error;
+    EXPECT_EQ(run.error.rfind("effects.color: ", 0), 0u) << run.error;
+    EXPECT_EQ(run.colored_nodes, 0u);
   }
 }
 
@@ -192,23 +209,11 @@ TEST_F(BakeColorTest, camerasInAnotherAxisConventionFailTheStageNamingIt) {
   std::ofstream(*dir_ / "photos" / "flipped.json") << protocol::cameraRigToJson(*rig).dump();
   BakeInputs in_flipped = inputs(R"({"effects":{"color":{}}})", true);
   in_flipped.cameras = *dir_ / "photos" / "flipped.json";
-  BakeState state;
-  state.inputs = &in_flipped;
-  state.mesh = relief_->mesh;
-  auto dag = buildPatchDag(state.mesh);
-  ASSERT_TRUE(dag.isOk());
-  state.dag = std::move(*dag);
-  BakeObserver observer;
-  StageContext context("bakeColor", observer);
-  try {
-    bakeColor(state, context);
-    ADD_FAILURE() << "a flipped registration baked";
-  } catch (const StageError& e) {
-    EXPECT_EQ(e.status().code(), protocol::StatusCode::kFailedPrecondition);
-    EXPECT_NE(e.status().message().find("the cameras probably use another axis convention"), std::string::npos)
-        << e.status().message();
-    EXPECT_EQ(e.status().message().rfind("effects.color: the 6 photos see 0 of ", 0), 0u) << e.status().message();
-  }
+  const ColorRun run = runColorStage(in_flipped, relief_->mesh);
+  EXPECT_EQ(run.code, protocol::StatusCode::kFailedPrecondition) << run.error;
+  EXPECT_NE(run.error.find("the cameras probably use another axis convention"), std::string::npos) << run.error;
+  EXPECT_EQ(run.error.rfind("effects.color: the 6 photos see 0 of ", 0), 0u) << run.error;
+  EXPECT_EQ(run.colored_nodes, 0u);
 }
 
 TEST_F(BakeColorTest, badCamerasFailTheStageNamingTheCamera) {
@@ -224,29 +229,6 @@ TEST_F(BakeColorTest, badCamerasFailTheStageNamingTheCamera) {
   EXPECT_EQ(result.status().message(),
             "bakeColor: cameras.json: camera 0 (shot_0.png): rotation is not orthonormal (|R R^T - I| = 3)");
   EXPECT_FALSE(fs::exists(in.out));
-}
-
-// bakeColor over a small DAG of the relief with `in`; the metrics, or the StageError's message.
-struct ColorRun {
-  nlohmann::json metrics;
-  std::string error;
-};
-ColorRun runColorStage(const BakeInputs& in, const Mesh& mesh) {
-  BakeState state;
-  state.inputs = &in;
-  state.mesh = mesh;
-  auto dag = buildPatchDag(state.mesh);
-  EXPECT_TRUE(dag.isOk());
-  state.dag = std::move(*dag);
-  BakeObserver observer;
-  StageContext context("bakeColor", observer);
-  ColorRun run;
-  try {
-    run.metrics = bakeColor(state, context);
-  } catch (const StageError& e) {
-    run.error = e.status().message();
-  }
-  return run;
 }
 
 TEST_F(BakeColorTest, staffAdjustmentsScaleExcludeAndCorrectPhotosAndTheReportSaysSo) {

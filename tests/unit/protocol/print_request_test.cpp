@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -129,6 +132,35 @@ TEST(PrintRequest, millimetresPerUnitKnowsTheSceneUnits) {
   EXPECT_EQ(millimetresPerUnit("m"), 1000.0);
   EXPECT_EQ(millimetresPerUnit("in"), 25.4);
   EXPECT_FALSE(millimetresPerUnit("furlong"));
+}
+
+// The worker writes a print's files with toJson, the server reads them with parse: a round trip,
+// an unfinished print's "{}", and keys outside the print's own folder refused naming the path.
+TEST(PrintFiles, roundTripsAndRefusesKeysOutsideThePrintsFolder) {
+  PrintFiles files;
+  files.tiff = PrintFiles::prefix(7) + "print.tif";
+  files.preview = "prints/7/preview.png";
+  files.sidecar = "prints/7/print.json";
+  files.sections = {"prints/7/section-0.svg", "prints/7/section-1.svg"};
+  auto back = PrintFiles::parse(files.toJson().dump(), 7);
+  ASSERT_TRUE(back.isOk()) << back.status().message();
+  EXPECT_EQ(back->keys(), files.keys());
+  EXPECT_EQ(back->keys().size(), 5u);
+  EXPECT_EQ(back->toJson()["json"], "prints/7/print.json");
+  auto empty = PrintFiles::parse("{}", 7);
+  ASSERT_TRUE(empty.isOk());
+  EXPECT_TRUE(empty->keys().empty());
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"tiff":"prints/8/print.tif"})", "files.tiff: must be a file name under prints/7/"},
+           {R"({"sections":["prints/7/../../models/1/1"]})", "files.sections[0]: must be a file name under prints/7/"},
+           {R"({"preview":"prints/7/"})", "files.preview: must be a file name under prints/7/"},
+           {R"({"tiff":"prints/7/print.tif","extra":1})", "files.extra: unknown field"},
+           {"[1]", "files: must be an object"},
+           {"{", "files: not valid JSON"}}) {
+    auto parsed = PrintFiles::parse(text, 7);
+    ASSERT_FALSE(parsed.isOk()) << text;
+    EXPECT_EQ(parsed.status().message().substr(0, message.size()), message) << parsed.status().message();
+  }
 }
 
 }  // namespace

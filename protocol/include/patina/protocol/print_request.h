@@ -113,6 +113,28 @@ struct PrintJobInputs {
   static bool isPrintJob(std::string_view text);
 };
 
+// A finished print's files (catalog prints.files), written by the worker when it completes the
+// job, read by the server to list and serve them:
+//   {"tiff": key, "preview": key, "json": key, "sections": [key, ...]}
+// Each key is a blob-store key under "prints/<id>/" (the print's own folder) with a plain file
+// name after it; fromJson refuses any other key, naming the path ("files.sections[1]: ...").
+// An unfinished print's row holds "{}": parse("{}") gives empty keys.
+struct PrintFiles {
+  std::string tiff;
+  std::string preview;
+  std::string sidecar;  // "json": the print's JSON sidecar
+  std::vector<std::string> sections;
+
+  // The folder every key of print `id` lies in: "prints/<id>/".
+  static std::string prefix(std::int64_t id);
+  // The keys, in the order tiff, preview, sidecar, sections (empty ones left out).
+  std::vector<std::string> keys() const;
+  nlohmann::json toJson() const;
+  static StatusOr<PrintFiles> fromJson(const nlohmann::json& document, std::int64_t id,
+                                       const std::string& path = "files");
+  static StatusOr<PrintFiles> parse(std::string_view text, std::int64_t id, const std::string& path = "files");
+};
+
 // Millimetres per model unit for a scene's `units` (mm, cm, m, km, in, ft); nullopt otherwise.
 std::optional<double> millimetresPerUnit(std::string_view units);
 
