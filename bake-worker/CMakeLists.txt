@@ -46,6 +46,7 @@ set(patina_bake_sources
   src/sun/sun_shadows.cpp
   src/sun/sky_model.cpp
   src/sun/sun_radiance.cpp
+  src/sun/sky_probe.cpp
   src/stages/bake_sun_shadows.cpp
   src/stages/encode_sky.cpp
   # --- colour (bakeColor: photo colour mapping) ---

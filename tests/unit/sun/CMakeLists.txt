@@ -2,7 +2,9 @@
 # sun-shadow masks against closed forms, SH projection of analytic skies, the stages in runBake.
 patina_add_gtest(NAME sun_test
   SOURCES solar_position_test.cpp sky_model_test.cpp sun_shadows_test.cpp sun_sky_stages_test.cpp
-    sun_radiance_test.cpp
+    sun_radiance_test.cpp sky_probe_test.cpp
   LIBS patina_bake_lib patina_catalog draco::draco
   LABELS sun
   TIMEOUT 120)
+# The probe tests write synthetic EXR/HDR probes through OpenImageIO (the library links it PRIVATE).
+target_link_libraries(sun_test PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
