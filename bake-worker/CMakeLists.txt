@@ -14,6 +14,7 @@ set(patina_bake_sources
   src/ingest/ingest.cpp
   src/generate/generate.cpp
   src/generate/calibration.cpp
+  src/generate/temple.cpp
   # --- pipeline (stage planning from the scene) ---
   src/parallel_for.cpp
   src/pipeline.cpp

@@ -42,7 +42,7 @@ const std::vector<Command> kCommands = {
     // One entry per subcommand (see cli.h for their contracts).
     {"ingest", "ingest --mesh F [--weld auto|always|never] [--remove-unreferenced] [--no-edges]", runIngestCommand},
     {"generate",
-     "generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj\n"
+     "generate --kind relief|blob|grid|temple --triangles N [--seed S] [--origin X,Y,Z] --out F.ply|F.obj\n"
      "           | --kind calibration [--origin X,Y,Z] --out F.ply  (stepped block, holes, sphere; mm)",
      runGenerateCommand},
     {"generate-photos",

@@ -1,4 +1,4 @@
-// `patina-bake generate --kind relief|blob|grid --triangles N [--seed S] [--origin X,Y,Z] --out F`:
+// `patina-bake generate --kind relief|blob|grid|temple --triangles N [--seed S] [--origin X,Y,Z] --out F`:
 // a deterministic synthetic mesh, written as binary PLY (or OBJ when F ends in .obj); prints a
 // JSON summary on stdout. `--kind calibration` (no --triangles) writes the calibration solid of
 // generate/calibration.h, its dimensions in the PLY header's comments and in the summary.
@@ -43,7 +43,7 @@ int runGenerateCommand(const Args& args) {
   const ParsedArgs a = parseArgs(args, {"--kind", "--triangles", "--seed", "--out", "--origin"}, {});
   auto usage = [](const std::string& why) {
     std::cerr << "patina-bake generate: " << why
-              << "\nusage: patina-bake generate --kind relief|blob|grid --triangles N [--seed S] "
+              << "\nusage: patina-bake generate --kind relief|blob|grid|temple --triangles N [--seed S] "
                  "[--origin X,Y,Z] --out F.ply|F.obj\n"
                  "       patina-bake generate --kind calibration [--origin X,Y,Z] --out F.ply|F.obj\n";
     for (const std::string& line : calibrationDescription()) std::cerr << "         " << line << "\n";

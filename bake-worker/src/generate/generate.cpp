@@ -2,6 +2,7 @@
 // and IEEE double arithmetic (no <random> distributions), so a seed always gives the same mesh.
 #include "generate/generate.h"
 #include "generate/calibration.h"
+#include "generate/temple.h"
 
 #include <algorithm>
 #include <charconv>
@@ -274,9 +275,10 @@ StatusOr<Mesh> generateMesh(const GenerateOptions& options) {
   if (options.kind == "grid") mesh = makeGrid(options);
   else if (options.kind == "relief") mesh = makeRelief(options);
   else if (options.kind == "blob") mesh = makeBlob(options);
+  else if (options.kind == "temple") mesh = makeTemple(options);
   else
     return protocol::invalidArgument("generate: unknown kind '" + options.kind +
-                                     "' (relief, blob, grid or calibration)");
+                                     "' (relief, blob, grid, temple or calibration)");
   mesh.origin = options.origin;
   return mesh;
 }

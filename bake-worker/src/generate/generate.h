@@ -4,9 +4,11 @@
 //   relief: a carved bas-relief slab (height field with terraces, grooves and fine noise),
 //   blob:   a closed genus-0 surface (a lat-long sphere with low-frequency radial noise),
 //   grid:   a regular height field (gentle multi-octave displacement), colour by height.
+//   temple: a temple front (platform, columns, cella, entablature, pediment; temple.h), +z up,
+//           closed solids: the site for the sun and sky tests.
 //   calibration: the calibration solid of known dimensions (calibration.h); ignores `triangles`.
 // Every kind has per-vertex RGBA colour; triangle counts are the nearest the kind's topology
-// allows to the request (within 1% for requests of 1000 and more).
+// allows to the request (within 1% for requests of 1000 and more; temple: 2%, at least 324).
 #pragma once
 
 #include <cstdint>
@@ -20,7 +22,7 @@
 namespace patina::bake {
 
 struct GenerateOptions {
-  std::string kind;             // relief | blob | grid | calibration
+  std::string kind;             // relief | blob | grid | temple | calibration
   std::uint64_t triangles = 0;  // requested count, 2 .. 2^31
   std::uint64_t seed = 1;
   Vec3d origin{0.0, 0.0, 0.0};  // world offset of the model (e.g. 1e6 for a UTM-like site)

@@ -116,7 +116,7 @@ TEST(CliGenerate, writesObjByExtensionAndRejectsBadOptions) {
   EXPECT_EQ(nlohmann::json::parse(g.out).at("format"), "obj");
   const auto kind = runPatinaBake("generate --kind torus --triangles 5000 --out " + quoted(obj), dir);
   EXPECT_EQ(kind.exit_code, 65);
-  EXPECT_EQ(kind.err, "patina-bake: generate: unknown kind 'torus' (relief, blob, grid or calibration)\n");
+  EXPECT_EQ(kind.err, "patina-bake: generate: unknown kind 'torus' (relief, blob, grid, temple or calibration)\n");
   const auto usage = runPatinaBake("generate --kind grid --triangles many --out " + quoted(obj), dir);
   EXPECT_EQ(usage.exit_code, 64);
 }

@@ -58,10 +58,59 @@ TEST(Generate, blobIsClosedAndManifoldAndHeightFieldsAreOpenDisks) {
             1);  // a disk
 }
 
+// The temple front of the site tests (generate/temple.h): 14 closed, outward-wound solids (three
+// steps, cella, eight columns, entablature, pediment), its extent, its size, and it ingests.
+TEST(Generate, templeIsClosedSolidsOfTheStatedExtentAndSize) {
+  for (std::uint64_t n : {1000u, 5000u, 20000u, 100000u}) {
+    SCOPED_TRACE(n);
+    auto m = generateMesh({"temple", n, 1});
+    ASSERT_TRUE(m.isOk()) << m.status().message();
+    EXPECT_NEAR(double(m->triangleCount()), double(n), 0.02 * double(n));
+    EXPECT_EQ(m->colors.size(), m->positions.size());
+    const EdgeCensus e = countEdges(*m);
+    EXPECT_EQ(e.boundary_edges, 0u);
+    EXPECT_EQ(e.non_manifold_edges, 0u);
+    // 14 genus-0 components: V - E + F = 2 x 14.
+    EXPECT_EQ(std::int64_t(m->vertexCount()) - std::int64_t(e.edges) + std::int64_t(m->triangleCount()), 28);
+    Vec3f lo{1e9f, 1e9f, 1e9f}, hi{-1e9f, -1e9f, -1e9f};
+    for (const Vec3f& p : m->positions)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], p[k]);
+        hi[k] = std::max(hi[k], p[k]);
+      }
+    EXPECT_EQ(lo, (Vec3f{-14.0f, -8.0f, 0.0f}));
+    EXPECT_EQ(hi, (Vec3f{14.0f, 8.0f, 13.6f}));
+    // Outward winding: the signed volume is the solids' volume. Boxes and prism: steps
+    // 28x16x0.4 + 27x15x0.4 + 26x14x0.4, cella 20x8x8.05, entablature 26.4x13.8x1.4, pediment
+    // 26.4x3/2x13.8; eight shafts of radius 0.75 -> 0.66 over 8.1 m (polygonal: a little less).
+    double volume = 0;
+    for (const Triangle& t : m->triangles) {
+      const Vec3f &a = m->positions[t[0]], &b = m->positions[t[1]], &c = m->positions[t[2]];
+      volume += (double(a[0]) * (double(b[1]) * c[2] - double(b[2]) * c[1]) -
+                 double(a[1]) * (double(b[0]) * c[2] - double(b[2]) * c[0]) +
+                 double(a[2]) * (double(b[0]) * c[1] - double(b[1]) * c[0])) /
+                6.0;
+    }
+    const double solids = 486.8 + 1288.0 + 510.048 + 546.48;
+    const double shaft = M_PI / 3 * 8.1 * (0.75 * 0.75 + 0.75 * 0.66 + 0.66 * 0.66);
+    EXPECT_LT(volume, solids + 8 * shaft);
+    EXPECT_GT(volume, solids + 8 * shaft * 0.9);  // an 8-gon keeps 90 % of the circle's area
+  }
+  // It ingests as written.
+  ScratchDir dir;
+  auto m = generateMesh({"temple", 20000, 1});
+  ASSERT_TRUE(m.isOk());
+  ASSERT_TRUE(writePly(*m, dir.path() / "temple.ply").isOk());
+  auto r = ingestMesh(dir.path() / "temple.ply");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->mesh.triangles, m->triangles);
+  EXPECT_EQ(r->mesh.positions, m->positions);
+}
+
 TEST(Generate, rejectsUnknownKindAndBadSizes) {
   auto k = generateMesh({"torus", 100, 1});
   ASSERT_FALSE(k.isOk());
-  EXPECT_EQ(k.status().message(), "generate: unknown kind 'torus' (relief, blob, grid or calibration)");
+  EXPECT_EQ(k.status().message(), "generate: unknown kind 'torus' (relief, blob, grid, temple or calibration)");
   auto n = generateMesh({"grid", 1, 1});
   ASSERT_FALSE(n.isOk());
   EXPECT_EQ(n.status().message(), "generate: --triangles 1 out of range (2 .. 2147483648)");
