@@ -14,6 +14,7 @@ set(patina_bake_sources
   src/ingest/ingest.cpp
   src/generate/generate.cpp
   src/generate/calibration.cpp
+  src/generate/temple.cpp
   # --- pipeline (stage planning from the scene) ---
   src/parallel_for.cpp
   src/pipeline.cpp
@@ -45,6 +46,8 @@ set(patina_bake_sources
   src/sun/sun_schedule.cpp
   src/sun/sun_shadows.cpp
   src/sun/sky_model.cpp
+  src/sun/sun_radiance.cpp
+  src/sun/sky_probe.cpp
   src/stages/bake_sun_shadows.cpp
   src/stages/encode_sky.cpp
   # --- colour (bakeColor: photo colour mapping) ---
