@@ -1431,7 +1431,7 @@ components:
             color: {type: object, description: "masks, and the staff adjustments of each photo (images)"}
             ambientOcclusion: {type: object, description: "rays, maxDistance, obscurance, bounces"}
             shOcclusion: {type: object, description: "order, rays, bounces"}
-            sun: {type: object, description: "latitude, longitude, date, timeZone, steps, northAzimuthDeg"}
+            sun: {type: object, description: "latitude, longitude, date, timeZone, steps, northAzimuthDeg, startTime, endTime"}
             sky: {type: object, description: "probes or an analytic model"}
             deviation:
               type: object

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 namespace patina::protocol {
 namespace {
@@ -257,8 +258,9 @@ Status readShOcclusion(const json& value, const std::string& path, ShOcclusionEf
 
 Status readSun(const json& value, const std::string& path, SunEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(
-      checkFields(value, path, {"latitude", "longitude", "date", "timeZone", "steps", "northAzimuthDeg"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(
+      value, path, {"latitude", "longitude", "date", "timeZone", "steps", "northAzimuthDeg", "startTime", "endTime"},
+      "field"));
   PATINA_RETURN_IF_ERROR(readNumber(value, path, "latitude", -90, 90, Upper::kInclusive, out.latitude));
   PATINA_RETURN_IF_ERROR(readNumber(value, path, "longitude", -180, 180, Upper::kInclusive, out.longitude));
   if (auto it = value.find("date"); it != value.end()) {
@@ -275,6 +277,22 @@ Status readSun(const json& value, const std::string& path, SunEffect& out) {
   }
   PATINA_RETURN_IF_ERROR(readInt(value, path, "steps", 1, 1024, out.steps));
   PATINA_RETURN_IF_ERROR(readNumber(value, path, "northAzimuthDeg", 0, 360, Upper::kExclusive, out.north_azimuth_deg));
+  for (auto [name, member] : {std::pair{"startTime", &out.start_time}, std::pair{"endTime", &out.end_time}}) {
+    auto it = value.find(name);
+    if (it == value.end() || it->is_null()) continue;
+    if (!it->is_string() || !parseLocalTimeMinutes(it->get_ref<const std::string&>())) {
+      return fieldError(child(path, name), "a local time \"HH:MM\" in [00:00, 24:00] or null", *it);
+    }
+    *member = it->get<std::string>();
+  }
+  if (out.start_time.has_value() != out.end_time.has_value()) {
+    const char* missing = out.start_time ? "endTime" : "startTime";
+    return invalidArgument(child(path, missing) +
+                           ": missing (startTime and endTime go together; neither = sunrise to sunset)");
+  }
+  if (out.start_time && *parseLocalTimeMinutes(*out.start_time) >= *parseLocalTimeMinutes(*out.end_time)) {
+    return fieldError(child(path, "endTime"), "after startTime \"" + *out.start_time + "\"", json(*out.end_time));
+  }
   return Status::ok();
 }
 
@@ -450,6 +468,17 @@ std::optional<int> parseUtcOffsetMinutes(std::string_view text) {
   return total;
 }
 
+std::optional<int> parseLocalTimeMinutes(std::string_view text) {
+  if (text.size() != 5 || text[2] != ':') return std::nullopt;
+  if (!isDigit(text[0]) || !isDigit(text[1]) || !isDigit(text[3]) || !isDigit(text[4])) return std::nullopt;
+  int hours = twoDigits(text, 0);
+  int minutes = twoDigits(text, 3);
+  if (minutes >= 60) return std::nullopt;
+  int total = hours * 60 + minutes;
+  if (total > 24 * 60) return std::nullopt;
+  return total;
+}
+
 json colorImageAdjustmentToJson(const ColorImageAdjustment& adjustment) {
   json entry = json::object();
   if (adjustment.weight != 1.0) entry["weight"] = adjustment.weight;
@@ -580,6 +609,8 @@ json sceneToJson(const Scene& scene) {
     effects["sun"] = {{"latitude", sun->latitude}, {"longitude", sun->longitude},
                       {"date", sun->date},         {"timeZone", sun->time_zone},
                       {"steps", sun->steps},       {"northAzimuthDeg", sun->north_azimuth_deg}};
+    if (sun->start_time) effects["sun"]["startTime"] = *sun->start_time;
+    if (sun->end_time) effects["sun"]["endTime"] = *sun->end_time;
   }
   if (const auto& sky = scene.sky) {
     effects["sky"] = {{"probes", sky->probes.empty() ? json(nullptr) : json(sky->probes)},

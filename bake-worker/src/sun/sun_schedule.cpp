@@ -68,7 +68,22 @@ SunSchedule sunSchedule(const protocol::SunEffect& effect) {
     }
   }
 
-  const double begin = out.daylight_begin_minutes, span = out.daylight_end_minutes - begin;
+  // The scene's startTime/endTime (both or neither, start < end: parseScene) replace sunrise to
+  // sunset as the sampled interval; `daylight` still reports sunrise and sunset.
+  double begin = out.daylight_begin_minutes, end = out.daylight_end_minutes;
+  if (effect.start_time && effect.end_time) {
+    const auto start = protocol::parseLocalTimeMinutes(*effect.start_time);
+    const auto stop = protocol::parseLocalTimeMinutes(*effect.end_time);
+    if (!start || !stop || *start >= *stop) {
+      throw std::invalid_argument("sun: startTime \"" + *effect.start_time + "\" / endTime \"" + *effect.end_time +
+                                  "\" do not parse as an interval");
+    }
+    begin = *start;
+    end = *stop;
+  }
+  out.interval_begin_minutes = begin;
+  out.interval_end_minutes = end;
+  const double span = end - begin;
   out.steps.reserve(static_cast<std::size_t>(effect.steps));
   for (int i = 0; i < effect.steps; ++i) {
     SunStep step;
@@ -102,18 +117,22 @@ nlohmann::json scheduleToJson(const protocol::SunEffect& effect, const SunSchedu
     azimuth.push_back(round(s.azimuth_deg, 1e-4));
     directions.push_back({round(s.direction[0], 1e-6), round(s.direction[1], 1e-6), round(s.direction[2], 1e-6)});
   }
-  return {{"date", effect.date},
-          {"timeZone", effect.time_zone},
-          {"latitude", effect.latitude},
-          {"longitude", effect.longitude},
-          {"northAzimuthDeg", effect.north_azimuth_deg},
-          {"daylight", {round(schedule.daylight_begin_minutes, 1e-3), round(schedule.daylight_end_minutes, 1e-3)}},
-          {"frame", "model, +z up, true north at northAzimuthDeg clockwise from +y"},
-          {"times", times},
-          {"minutes", minutes},
-          {"elevationDeg", elevation},
-          {"azimuthDeg", azimuth},
-          {"directions", directions}};
+  nlohmann::json out = {
+      {"date", effect.date},
+      {"timeZone", effect.time_zone},
+      {"latitude", effect.latitude},
+      {"longitude", effect.longitude},
+      {"northAzimuthDeg", effect.north_azimuth_deg},
+      {"daylight", {round(schedule.daylight_begin_minutes, 1e-3), round(schedule.daylight_end_minutes, 1e-3)}},
+      {"frame", "model, +z up, true north at northAzimuthDeg clockwise from +y"},
+      {"times", times},
+      {"minutes", minutes},
+      {"elevationDeg", elevation},
+      {"azimuthDeg", azimuth},
+      {"directions", directions}};
+  if (effect.start_time) out["startTime"] = *effect.start_time;
+  if (effect.end_time) out["endTime"] = *effect.end_time;
+  return out;
 }
 
 }  // namespace patina::bake::sun

@@ -7,7 +7,8 @@
 // interval from the first sunrise to the last sunset of that local day (apparent sun centre at
 // elevation 0, standard refraction); `steps` instants sit at the centres of `steps` equal slices
 // of it. When the sun is up all day (polar day) or never up (polar night) the interval is the
-// whole local day [00:00, 24:00).
+// whole local day [00:00, 24:00). A scene's `startTime`/`endTime` replace that interval (the
+// steps then sample [start, end]; steps with the sun down are simply unlit).
 #pragma once
 
 #include <array>
@@ -34,6 +35,8 @@ struct SunSchedule {
   double daylight_begin_minutes = 0;   // local minutes; sunrise, or 0
   double daylight_end_minutes = 1440;  // local minutes; sunset, or 1440
   bool polar_day = false, polar_night = false;
+  double interval_begin_minutes = 0;  // what the steps sample: daylight, or startTime..endTime
+  double interval_end_minutes = 1440;
   std::vector<SunStep> steps;  // effect.steps entries
 };
 

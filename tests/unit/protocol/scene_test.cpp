@@ -117,7 +117,8 @@ TEST(Scene, canonicalJsonRoundTrips) {
       {R"({"kind":"object"})", R"({"kind":"site"})", R"({"kind":"print","units":"m"})",
        R"({"effects":{"ambientOcclusion":{"rays":7,"maxDistance":2.5,"obscurance":true,"bounces":3}}})",
        R"({"effects":{"sun":{"latitude":-33.5,"longitude":151.2,"date":"2024-02-29","timeZone":"-09:30","steps":1024,"northAzimuthDeg":359.5}}})",
-       R"({"effects":{"sky":{"or":{"turbidity":10}},"color":{"masks":["stencil"]}}})"}) {
+       R"({"effects":{"sky":{"or":{"turbidity":10}},"color":{"masks":["stencil"]}}})",
+       R"({"effects":{"sun":{"startTime":"06:30","endTime":"24:00","steps":8}}})"}) {
     Scene s = parsed(text);
     json canonical = sceneToJson(s);
     StatusOr<Scene> again = sceneFromJson(canonical);
@@ -241,6 +242,35 @@ TEST(Scene, rejectsOutOfRangeKnobs) {
             "scene.effects.sun.northAzimuthDeg: must be a number in [0, 360), got 360");
   EXPECT_EQ(rejection(withEffect(R"("sky":{"or":{"turbidity":0.5}})")),
             "scene.effects.sky.or.turbidity: must be a number in [1, 10], got 0.5");
+}
+
+TEST(Scene, sunStartAndEndTimeAreOptionalAndGoTogether) {
+  Scene none = parsed(withEffect(R"("sun":{})"));
+  EXPECT_FALSE(none.sun->start_time || none.sun->end_time);
+  // Absent stays absent in the canonical JSON (scenes written before the fields keep their form).
+  EXPECT_FALSE(sceneToJson(none)["effects"]["sun"].contains("startTime"));
+  Scene nulls = parsed(withEffect(R"("sun":{"startTime":null,"endTime":null})"));
+  EXPECT_EQ(nulls, none);
+  Scene s = parsed(withEffect(R"("sun":{"startTime":"00:00","endTime":"12:15"})"));
+  EXPECT_EQ(s.sun->start_time, "00:00");
+  EXPECT_EQ(s.sun->end_time, "12:15");
+  EXPECT_EQ(sceneToJson(s)["effects"]["sun"]["endTime"], "12:15");
+  for (const char* bad : {"24:01", "25:00", "6:30", "06:60", "06-30", "0630", "06:30:00"}) {
+    EXPECT_EQ(
+        rejection(withEffect(std::string(R"("sun":{"startTime":")") + bad + R"(","endTime":"23:00"})")),
+        std::string(R"(scene.effects.sun.startTime: must be a local time "HH:MM" in [00:00, 24:00] or null, got ")") +
+            bad + "\"");
+  }
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"startTime":"06:00","endTime":630})")),
+            R"(scene.effects.sun.endTime: must be a local time "HH:MM" in [00:00, 24:00] or null, got 630)");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"startTime":"06:00"})")),
+            "scene.effects.sun.endTime: missing (startTime and endTime go together; neither = sunrise to sunset)");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"endTime":"18:00"})")),
+            "scene.effects.sun.startTime: missing (startTime and endTime go together; neither = sunrise to sunset)");
+  EXPECT_EQ(rejection(withEffect(R"("sun":{"startTime":"18:00","endTime":"18:00"})")),
+            R"(scene.effects.sun.endTime: must be after startTime "18:00", got "18:00")");
+  EXPECT_EQ(parseLocalTimeMinutes("06:30"), 390);
+  EXPECT_EQ(parseLocalTimeMinutes("24:00"), 1440);
 }
 
 TEST(Scene, rejectsBadDates) {

@@ -115,6 +115,28 @@ TEST(SunSchedule, stepsSpanDaylightAtSliceCentresInLocalTime) {
   EXPECT_GT(s.steps.back().azimuth_deg, 270.0);
 }
 
+TEST(SunSchedule, startAndEndTimeReplaceSunriseToSunset) {
+  protocol::SunEffect e = pisaSolstice();
+  const SunSchedule full = sunSchedule(e);
+  e.start_time = "04:00";  // before sunrise (about 05:40 CEST): the first steps are in the dark
+  e.end_time = "12:00";
+  e.steps = 8;
+  const SunSchedule s = sunSchedule(e);
+  EXPECT_EQ(s.interval_begin_minutes, 240.0);
+  EXPECT_EQ(s.interval_end_minutes, 720.0);
+  EXPECT_EQ(s.daylight_begin_minutes, full.daylight_begin_minutes);  // still sunrise and sunset
+  EXPECT_EQ(s.daylight_end_minutes, full.daylight_end_minutes);
+  ASSERT_EQ(s.steps.size(), 8u);
+  for (std::size_t i = 0; i < 8; ++i) EXPECT_NEAR(s.steps[i].local_minutes, 240 + (i + 0.5) * 60, 1e-9);
+  EXPECT_EQ(s.steps[0].local_time, "2024-06-20T04:30:00+02:00");
+  EXPECT_FALSE(s.steps[0].up);
+  EXPECT_TRUE(s.steps[7].up);
+  const nlohmann::json j = scheduleToJson(e, s);
+  EXPECT_EQ(j["startTime"], "04:00");
+  EXPECT_EQ(j["endTime"], "12:00");
+  EXPECT_FALSE(scheduleToJson(pisaSolstice(), full).contains("startTime"));
+}
+
 TEST(SunSchedule, timeZoneShiftsLocalClockNotTheSun) {
   protocol::SunEffect a = pisaSolstice(), b = pisaSolstice();
   b.time_zone = "+00:00";  // the same day seen on a UTC clock: daylight two hours earlier

@@ -85,6 +85,11 @@ struct SunEffect {
   std::string time_zone = "+00:00";  // "+HH:MM" / "-HH:MM", in [-12:00, +14:00]
   int steps = 92;                    // time steps over the day, 1..1024
   double north_azimuth_deg = 0;      // [0, 360)
+  // The part of the day the steps sample, local "HH:MM" in [00:00, 24:00], start before end;
+  // both or neither. Absent: sunrise to sunset (polar day / night: the whole day). Absent stays
+  // absent in the canonical JSON, so scenes written before these fields keep their form.
+  std::optional<std::string> start_time;
+  std::optional<std::string> end_time;
   friend bool operator==(const SunEffect&, const SunEffect&) = default;
 };
 
@@ -171,5 +176,6 @@ struct CalendarDate {
 };
 std::optional<CalendarDate> parseCalendarDate(std::string_view text);  // "YYYY-MM-DD"
 std::optional<int> parseUtcOffsetMinutes(std::string_view text);       // "+03:00" -> 180
+std::optional<int> parseLocalTimeMinutes(std::string_view text);       // "06:30" -> 390, "24:00" -> 1440
 
 }  // namespace patina::protocol
