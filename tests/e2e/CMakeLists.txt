@@ -48,4 +48,12 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.look PROPERTIES
     TIMEOUT 240 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # Issue 18 item 5: the upload page's site data (validated beside each field, the sun-path plot)
+  # reaches the bake: the job's scene and the index schedule carry the latitude/date entered.
+  add_test(NAME e2e.upload_site
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/upload_site.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.upload_site PROPERTIES
+    TIMEOUT 240 LABELS "e2e;web;sun" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()

@@ -7,7 +7,27 @@
 // (GET /api/models/{id}/color, thesis §3.6); its buttons adjust one photo (x1/2, x1/4, exclude,
 // apply the proposed correction: PUT /api/models/{id}/color/images/{name}) and follow the re-bake
 // with the same progress bars. /upload?model=ID opens that table for an existing model.
+// With the sun effect on, the "Site" fields give effects.sun (latitude, longitude, date, time
+// zone, north azimuth, steps, start/end time; SiteFields.js), each checked as typed with a
+// message beside it and the submit disabled until all are right, and a polar plot shows the
+// sun's path over that day (the bake's formulas, SolarPosition.js). A refusal of the scene by
+// the server is shown beside the field it names as well.
 import { ApiClient } from './ApiClient.js';
+import { kSiteFields, readSiteFields, siteFieldOfServerError, sunPathGeometry } from './SiteFields.js';
+
+const kSvg = 'http://www.w3.org/2000/svg';
+
+/** Today's date on this computer, "YYYY-MM-DD", and this computer's UTC offset on it ("+02:00"). */
+function localToday() {
+  const now = new Date();
+  const two = (n) => String(n).padStart(2, '0');
+  const offset = -now.getTimezoneOffset();
+  const sign = offset < 0 ? '-' : '+';
+  return {
+    date: `${now.getFullYear()}-${two(now.getMonth() + 1)}-${two(now.getDate())}`,
+    timeZone: `${sign}${two(Math.floor(Math.abs(offset) / 60))}:${two(Math.abs(offset) % 60)}`,
+  };
+}
 
 const kPresets = {
   object: { color: true, ambientOcclusion: true },
@@ -50,6 +70,11 @@ export class UploadPage {
     this.scanHasColour = false;
     f.kind.onchange = () => this.applyPreset_();
     f.color.onchange = () => this.showPhotos_();
+    f.sun.onchange = () => this.updateSite_();
+    const today = localToday();
+    if (!f.date.value) f.date.value = today.date;
+    if (!f.timeZone.value) f.timeZone.value = today.timeZone;
+    for (const { name } of kSiteFields) f[name].oninput = () => this.updateSite_();
     f.photos.onchange = () => this.updateColour_();
     f.mesh.onchange = () => this.sniffMesh_().catch(() => this.updateColour_()); // unreadable head: no scan colour
     this.applyPreset_();
@@ -79,6 +104,81 @@ export class UploadPage {
     const preset = kPresets[f.kind.value];
     for (const e of ['color', 'ambientOcclusion', 'shOcclusion', 'sun', 'sky']) f[e].checked = Boolean(preset[e]);
     this.updateColour_();
+    this.updateSite_();
+  }
+
+  /**
+   * Shows the site fields while the sun effect is on, checks them (a message beside each wrong
+   * one; the submit disabled until none is) and redraws the sun-path plot. Returns the effect.
+   */
+  updateSite_() {
+    const f = this.form.elements;
+    const on = f.sun.checked;
+    this.root.querySelector('fieldset.site').hidden = !on;
+    const texts = Object.fromEntries(kSiteFields.map(({ name }) => [name, f[name].value]));
+    const { sun, errors } = readSiteFields(texts);
+    for (const { name } of kSiteFields) {
+      const message = on ? errors[name] : undefined;
+      const note = this.root.querySelector(`.field-error[data-field="${name}"]`);
+      note.hidden = !message;
+      note.textContent = message ?? '';
+      note.classList.remove('server');
+      f[name].setAttribute('aria-invalid', message ? 'true' : 'false');
+      f[name].setCustomValidity(message ?? '');
+    }
+    this.form.querySelector('button[type=submit]').disabled = on && !sun;
+    this.drawSunPath_(on ? sun : null, errors);
+    return sun;
+  }
+
+  /** The polar plot: azimuth around (north up, east right), elevation as radius (zenith at the centre). */
+  drawSunPath_(sun, errors) {
+    const svg = this.root.querySelector('svg.sun-path');
+    const caption = this.root.querySelector('.sun-summary');
+    const path = svg.querySelector('path.path');
+    const hours = svg.querySelector('g.hours');
+    const steps = svg.querySelector('g.steps');
+    if (!sun) {
+      path.setAttribute('d', '');
+      hours.replaceChildren();
+      steps.replaceChildren();
+      const wrong = Object.keys(errors ?? {});
+      caption.textContent = wrong.length ? `fix ${wrong.map((n) => kSiteFields.find((x) => x.name === n).label).join(', ')} to see the sun's path` : '';
+      return;
+    }
+    const g = sunPathGeometry(sun, 100);
+    path.setAttribute('d', g.path);
+    const element = (tag, attributes, text) => {
+      const e = document.createElementNS(kSvg, tag);
+      for (const [k, v] of Object.entries(attributes)) e.setAttribute(k, String(v));
+      if (text !== undefined) e.textContent = text;
+      return e;
+    };
+    hours.replaceChildren(...g.hours.flatMap((h) => [
+      element('circle', { cx: h.x, cy: h.y, r: 2, class: 'hour', 'data-hour': h.hour }),
+      element('text', { x: h.x + 3, y: h.y - 3, class: 'hour-label' }, String(h.hour)),
+    ]));
+    steps.replaceChildren(...g.steps.map((st) => element('circle', { cx: st.x, cy: st.y, r: 1.3, class: st.up ? 'step' : 'step down' })));
+    const line = svg.querySelector('line.model-y');
+    line.setAttribute('x2', g.north.x);
+    line.setAttribute('y2', g.north.y);
+    const label = svg.querySelector('text.model-y-label');
+    label.setAttribute('x', g.north.x * 0.6 + 6);
+    label.setAttribute('y', g.north.y * 0.6);
+    caption.textContent = g.summary;
+    // for the e2e tests: what the plot shows, and the instants it marks (elevation, azimuth)
+    window.patinaSunPath = { sun, path: g.path, hours: g.hours.length, steps: g.day.steps.map((x) => [x.elevationDeg, x.azimuthDeg]) };
+  }
+
+  /** A refusal naming a site field (scene.effects.sun.X) is also shown beside that field. */
+  showServerFieldError_(message) {
+    const hit = siteFieldOfServerError(message);
+    if (!hit) return;
+    const note = this.root.querySelector(`.field-error[data-field="${hit.field}"]`);
+    note.hidden = false;
+    note.textContent = `the server refused it: ${hit.message}`;
+    note.classList.add('server');
+    this.form.elements[hit.field].setAttribute('aria-invalid', 'true');
   }
 
   /**
@@ -127,7 +227,11 @@ export class UploadPage {
     }
     if (f.ambientOcclusion.checked) effects.ambientOcclusion = { rays: Number(f.aoRays.value) };
     if (f.shOcclusion.checked) effects.shOcclusion = { order: Number(f.shOrder.value) };
-    if (f.sun.checked) effects.sun = {};
+    if (f.sun.checked) {
+      const sun = this.updateSite_();
+      if (!sun) throw new Error('site data: fix the fields marked in the Site section');
+      effects.sun = sun;
+    }
     if (f.sky.checked) effects.sky = {};
     return { version: 1, kind: f.kind.value, effects };
   }
@@ -147,7 +251,11 @@ export class UploadPage {
       model = { id: saved.model }; // a reload: resume the interrupted upload of the same file
     } else {
       const created = await this.api.send('POST', '/api/models', { name: f.name.value, scene: this.scene_() });
-      if (!created.ok) throw new Error(`creating the model: ${await this.api.errorText(created)}`);
+      if (!created.ok) {
+        const text = await this.api.errorText(created);
+        this.showServerFieldError_(text);
+        throw new Error(`creating the model: ${text}`);
+      }
       model = await created.json();
     }
     for (const photo of f.color.checked ? f.photos.files : []) {

@@ -135,6 +135,37 @@ export const uploadMarkup = `
           <label><input type="checkbox" name="sky"> sky</label>
         </div>
       </fieldset>
+      <fieldset class="site" hidden>
+        <legend>Site (the day the sun shadows are baked for)</legend>
+        <div class="site-fields">
+          <label>Latitude ° <input name="latitude" inputmode="decimal" size="10" placeholder="37.9715"></label>
+          <span class="field-error" data-field="latitude" hidden></span>
+          <label>Longitude ° (east +) <input name="longitude" inputmode="decimal" size="10" placeholder="23.7267"></label>
+          <span class="field-error" data-field="longitude" hidden></span>
+          <label>Date <input name="date" size="10" placeholder="YYYY-MM-DD"></label>
+          <span class="field-error" data-field="date" hidden></span>
+          <label>Time zone (UTC offset in force that day) <input name="timeZone" size="6" placeholder="+03:00"></label>
+          <span class="field-error" data-field="timeZone" hidden></span>
+          <label>North azimuth ° (true north clockwise from the model's +y) <input name="northAzimuthDeg" inputmode="decimal" size="6" value="0"></label>
+          <span class="field-error" data-field="northAzimuthDeg" hidden></span>
+          <label>Steps <input name="steps" inputmode="numeric" size="5" value="92"></label>
+          <span class="field-error" data-field="steps" hidden></span>
+          <label>From <input name="startTime" size="5" placeholder="sunrise"></label>
+          <span class="field-error" data-field="startTime" hidden></span>
+          <label>to <input name="endTime" size="5" placeholder="sunset"></label>
+          <span class="field-error" data-field="endTime" hidden></span>
+        </div>
+        <figure class="sun-plot">
+          <svg class="sun-path" viewBox="-118 -118 236 236" width="236" height="236" role="img" aria-label="the sun's path over the day">
+            <circle class="altitude" r="66.67"></circle><circle class="altitude" r="33.33"></circle>
+            <circle class="horizon" r="100"></circle>
+            <text x="0" y="-104">N</text><text x="108" y="4">E</text><text x="0" y="113">S</text><text x="-108" y="4">W</text>
+            <line class="model-y" x1="0" y1="0" x2="0" y2="-100"></line><text class="model-y-label" x="6" y="-60">+y</text>
+            <path class="path"></path><g class="hours"></g><g class="steps"></g>
+          </svg>
+          <figcaption class="sun-summary">enter the site's latitude and longitude</figcaption>
+        </figure>
+      </fieldset>
       <fieldset>
         <legend>Files</legend>
         <label>Mesh (PLY / OBJ / STL) <input name="mesh" type="file" accept=".ply,.obj,.stl" required></label>
