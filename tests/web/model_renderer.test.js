@@ -1,7 +1,7 @@
 // The renderer's attribute mapping (no WebGL context needed: geometry and material only).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { ModelRenderer, defaultLookOf, kDefaultLook, kLegacyLook } from '../../web-client/src/render/ModelRenderer.js';
+import { ModelRenderer, defaultLookOf, kDefaultLook, kLegacyLook, kSiteLook } from '../../web-client/src/render/ModelRenderer.js';
 
 const index = (attributes) => ({ attributes, node: () => null });
 const position = { name: 'position', dracoId: 0, type: 'float32', components: 3 };
@@ -67,7 +67,10 @@ test('objectVariantsOpenWithTheDefaultLookAndSitesKeepTheirCalibratedOne', () =>
   assert.deepEqual(new ModelRenderer(index([position, normal, ao]), null).look(), look);
   assert.deepEqual(new ModelRenderer(index([position, normal, ao, sh]), null).look(), { ...look, ambient: shAmbient });
   assert.deepEqual(defaultLookOf({ sun: 1, sky: false, sh: 0 }), { ...kLegacyLook, headLight: 0.1, light: 0 });
-  assert.deepEqual(defaultLookOf({ sun: 0, sky: true, sh: 9 }), { ...kLegacyLook });
+  // a site with a sky (issue 18): no head-light or movable light, EV 0, the ACES curve its sky shares
+  assert.deepEqual(defaultLookOf({ sun: 0, sky: true, sh: 9 }), { ...kSiteLook });
+  assert.deepEqual(defaultLookOf({ sun: 6, sky: true, sh: 9 }), { ...kSiteLook });
+  assert.deepEqual(kSiteLook, { exposure: 1, ambient: 0.35, headLight: 0, light: 0, toneCurve: 'aces', aoOnLights: 0 });
   // the legacy look is the one the renderer had before: a head-light brighter than the ambient
   assert.ok(kLegacyLook.headLight > kLegacyLook.ambient && kDefaultLook.headLight < kDefaultLook.ambient);
 });
@@ -77,6 +80,6 @@ test('setLookChangesOnlyWhatItNamesAndRejectsAnUnknownToneCurve', () => {
   const before = r.look();
   assert.deepEqual(r.setLook({ exposure: 1.5, toneCurve: 'reinhard' }), { ...before, exposure: 1.5, toneCurve: 'reinhard' });
   assert.equal(r.uniforms.uToneCurve.value, 2);
-  assert.throws(() => r.setLook({ toneCurve: 'filmic' }), /toneCurve: filmic is none of clip, aces, reinhard/);
+  assert.throws(() => r.setLook({ toneCurve: 'filmic' }), /toneCurve: filmic is none of clip, aces, reinhard, none/);
   assert.equal(r.look().toneCurve, 'reinhard');
 });

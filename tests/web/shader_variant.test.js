@@ -84,15 +84,17 @@ test('overcastSkyLightingIntegratesLikeItsRadiance', () => {
 // Issue 15 item 7: the tone curves and the AO on the dynamic lights (docs/look.md)
 test('toneCurveShapesOnlyTheFullShadingAndMatchesTheAcesFit', () => {
   const { fragmentShader } = buildShaderVariant([position, normal]);
-  assert.match(fragmentShader, /if \(uTerm == 0 && uToneCurve != 0\) \{/);
+  assert.match(fragmentShader, /rgb = uTerm == 0 \? toneMap\(rgb\) : pow\(rgb, vec3\(1\.0 \/ uGamma\)\);/);
   assert.match(fragmentShader, /if \(uToneCurve == 1\) rgb = clamp\(\(rgb \* \(2\.51 \* rgb \+ 0\.03\)\) \/ \(rgb \* \(2\.43 \* rgb \+ 0\.59\) \+ 0\.14\), 0\.0, 1\.0\);/);
   assert.match(fragmentShader, /vec3 linearToSrgb\(vec3 c\) \{/);
+  // 'none' (issue 18): clipped at 1, then sRGB like the other curves
+  assert.match(fragmentShader, /else rgb = min\(rgb, vec3\(1\.0\)\);\n {2}return linearToSrgb\(pow\(rgb, vec3\(2\.2 \/ uGamma\)\)\);/);
   // Narkowicz's fit: 0 -> 0, monotonic, 1 -> 0.80, saturates to 1
   assert.equal(acesFilmic(0), 0);
   assert.ok(Math.abs(acesFilmic(1) - 2.54 / 3.16) < 1e-12);
   assert.equal(acesFilmic(1e6), 1);
   for (let x = 0; x < 8; x += 0.01) assert.ok(acesFilmic(x + 0.01) >= acesFilmic(x));
-  assert.deepEqual(kToneCurves, { clip: 0, aces: 1, reinhard: 2 });
+  assert.deepEqual(kToneCurves, { clip: 0, aces: 1, reinhard: 2, none: 3 });
 });
 
 test('aoDarkensTheDynamicLightsOnlyInAnAoVariant', () => {

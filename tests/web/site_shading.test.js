@@ -66,7 +66,9 @@ test('sunmaskVariantPicksTheStepBitFromIntegerAttributeWords', () => {
       const type = s.size === 1 ? 'uint' : `uvec${s.size}`;
       assert.match(vertexShader, new RegExp(`\\nin ${type} ${s.name};\\n`), `${steps} steps: ${s.name} is a ${type}`);
     }
-    assert.match(fragmentShader, /dynamicLight \+= uSunLight \* vSunLit \* max\(dot\(n, normalize\(uSunDirection\)\), 0\.0\);/);
+    assert.match(fragmentShader, /uniform vec3 uSunLight;/, 'the sun is coloured (issue 18)');
+    assert.match(fragmentShader, /vec3 sunLight = uSunLight \* vSunLit \* max\(dot\(n, normalize\(uSunDirection\)\), 0\.0\);/);
+    assert.match(fragmentShader, /rgb = albedo \* \(staticLight \+ dynamicLight \+ sunLight\);/);
     // the renderer's geometry for 5 vertices with random masks, read back as the shader reads it
     const r = new ModelRenderer(PatchIndex.parse({ attributes: [position, normal, attribute], nodes: siteIndex({ steps, sky: false }).nodes }, 'site'), null);
     assert.equal(r.uniforms.uSunWord.value * 16 + r.uniforms.uSunBit.value, defaultSunStep(r.index.sun), 'starts at the highest sun');
@@ -185,17 +187,18 @@ test('clearSkyAndSunShareOneDisplayScale', () => {
   for (let step = 0; step < 12; ++step) {
     const l = siteLighting(index, f, step);
     assert.ok(Math.abs(l.siteScale - Math.PI / (skyMax + kSunIrradianceKlx)) < 1e-12);
-    assert.ok(Math.abs(l.sunLight - kSunIrradianceKlx / (skyMax + kSunIrradianceKlx)) < 1e-12);
+    // an index without per-step sun radiance: the white 100 klx sun of before
+    for (const c of l.sunLight) assert.ok(Math.abs(c - kSunIrradianceKlx / (skyMax + kSunIrradianceKlx)) < 1e-12);
     // open horizontal ground in full sun never exceeds its albedo
     const e = skyIrradiance(index.sky.clear[step].sh, [0, 0, 1]);
-    const shown = (0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2]) * (l.siteScale / Math.PI) + l.sunLight * Math.max(0, l.sunDirection[2]);
+    const shown = (0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2]) * (l.siteScale / Math.PI) + l.sunLight[1] * Math.max(0, l.sunDirection[2]);
     assert.ok(shown <= 1 + 1e-9, `step ${step}: ${shown}`);
   }
   const sunOnly = PatchIndex.parse(siteIndex({ steps: 12, sky: false }), 'site');
   const g = buildShaderVariant(sunOnly.attributes, { sky: null });
   assert.equal(g.features.sky, false);
   assert.match(g.fragmentShader, /float staticLight = uAmbient \* occlusion;/, 'a sun without a sky keeps the ambient term');
-  assert.equal(siteLighting(sunOnly, g.features, 3).sunLight, 0.8);
+  assert.deepEqual(siteLighting(sunOnly, g.features, 3).sunLight, [0.8, 0.8, 0.8]);
 });
 
 function siteIndex({ steps, sky }) {

@@ -54,7 +54,22 @@ function parseSunmask(a, fail) {
   });
   const times = Array.isArray(schedule.times) ? schedule.times.map(String) : [];
   const elevationDeg = Array.isArray(schedule.elevationDeg) && schedule.elevationDeg.every(isFiniteNumber) ? schedule.elevationDeg.slice() : null;
-  return { steps: a.stepCount, words: a.components, directions: directions.slice(0, a.stepCount), times, elevationDeg };
+  // local minutes of the day per step (what auto exposure smooths over); null when not given
+  const minutes = Array.isArray(schedule.minutes) && schedule.minutes.length >= a.stepCount && schedule.minutes.every(isFiniteNumber)
+    ? schedule.minutes.slice(0, a.stepCount) : null;
+  const timeZone = typeof schedule.timeZone === 'string' ? schedule.timeZone : null;
+  return { steps: a.stepCount, words: a.components, directions: directions.slice(0, a.stepCount), times, elevationDeg, minutes, timeZone };
+}
+
+// A clear-sky step's sun (protocol/README.md "sky"): irradiance [r,g,b] klx facing the sun (linear
+// sRGB), illuminance klx, airMass (null with the sun down); absent in indexes baked before it.
+function parseStepSun(sun, fail) {
+  if (sun === null || typeof sun !== 'object') fail('is not an object');
+  const nonNegative = (x) => isFiniteNumber(x) && x >= 0;
+  if (!Array.isArray(sun.irradiance) || sun.irradiance.length !== 3 || !sun.irradiance.every(nonNegative)) fail('"irradiance" is not [r,g,b] of finite numbers >= 0');
+  if (!nonNegative(sun.illuminance)) fail('"illuminance" is not a finite number >= 0');
+  if (sun.airMass !== undefined && sun.airMass !== null && !(isFiniteNumber(sun.airMass) && sun.airMass > 0)) fail('"airMass" is neither null nor a number > 0');
+  return { irradiance: sun.irradiance.slice(), illuminance: sun.illuminance, airMass: sun.airMass ?? null };
 }
 
 /** The index's `sky` (protocol/README.md "sky"): overcast SH, and per sun step the clear sky's. */
@@ -68,9 +83,13 @@ function parseSky(sky, sun, fail) {
     if (!Array.isArray(steps)) fail('"clear.steps" is not an array');
     steps.forEach((s, i) => {
       if (!s || !isShRgb(s.sh)) fail(`"clear.steps" entry ${i}: "sh" is not 9 [r,g,b] triples of finite numbers`);
+      if (s.sun !== undefined) parseStepSun(s.sun, (reason) => fail(`"clear.steps" entry ${i}: "sun" ${reason}`));
     });
     if (sun && steps.length < sun.steps) fail(`"clear.steps" has ${steps.length} entries, the sunmask ${sun.steps} steps`);
-    clear = steps.map((s) => ({ time: String(s.time ?? ''), sunUp: Boolean(s.sunUp), sh: s.sh.map((c) => c.slice()) }));
+    clear = steps.map((s) => ({
+      time: String(s.time ?? ''), sunUp: Boolean(s.sunUp), sh: s.sh.map((c) => c.slice()),
+      ...(s.sun !== undefined ? { sun: parseStepSun(s.sun, fail) } : {}),
+    }));
   }
   return { overcast: sky.overcast.sh.map((c) => c.slice()), clear };
 }

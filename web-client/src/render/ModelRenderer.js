@@ -3,7 +3,8 @@
 // patches, so a node draws only the patches whose child is not selected. The shader is built
 // from the attributes the index declares (ShaderVariant.js).
 import * as THREE from 'three';
-import { buildShaderVariant, kNoMatchColor, kToneCurves, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
+import { autoExposures, buildShaderVariant, kNoMatchColor, kToneCurves, shAttributeSlices, shLighting, siteLighting, sunAttributeSlices } from './ShaderVariant.js';
+import { SkyDome } from './SkyDome.js';
 
 const kMeasuredChunks = 4096;
 
@@ -18,16 +19,20 @@ const kMeasuredChunks = 4096;
  */
 export const kDefaultLook = Object.freeze({ exposure: 0.8, ambient: 0.4, shAmbient: 1.2, headLight: 0.15, light: 0.15, toneCurve: 'aces', aoOnLights: 1 });
 export const kLegacyLook = Object.freeze({ exposure: 1.0, ambient: 0.35, headLight: 0.45, light: 0.3, toneCurve: 'clip', aoOnLights: 0 });
+/**
+ * A site with a sky (issue 18, docs/look.md "Sites"): its light is calibrated (siteLighting: open
+ * ground at the brightest step shows its albedo) and the sky is the fill, so no head-light and no
+ * movable light (they would brighten a dim dawn with white), EV 0 (auto exposure on top of it
+ * where the index has a sky per step), the ACES curve the sky dome shares.
+ */
+export const kSiteLook = Object.freeze({ exposure: 1.0, ambient: 0.35, headLight: 0, light: 0, toneCurve: 'aces', aoOnLights: 0 });
 
 /** The look a variant with `features` (featuresOf) opens with, as setLook's argument. */
 export function defaultLookOf(features) {
   const { shAmbient, ...look } = kDefaultLook;
-  if (features.sun || features.sky) {
-    // a site's light is calibrated (siteLighting: an open surface shows its albedo), so its look
-    // stays as it was; with a sun the sun is the light, the head-light only fills, the movable
-    // light starts off
-    return features.sun ? { ...kLegacyLook, headLight: 0.1, light: 0 } : { ...kLegacyLook };
-  }
+  if (features.sky) return { ...kSiteLook };
+  // a sun without a sky: the sun is the light, the head-light only fills, the movable light off
+  if (features.sun) return { ...kLegacyLook, headLight: 0.1, light: 0 };
   return features.sh ? { ...look, ambient: shAmbient } : look;
 }
 
@@ -61,6 +66,11 @@ export class ModelRenderer {
       this.uniforms.uNoDataTint = { value: new THREE.Color(1.0, 0.0, 0.85) };
       this.uniforms.uShowNoData = { value: true };
     }
+    // exposure = 2^EV (the user's, setLook / setExposureEv) x the step's auto exposure when on
+    this.userExposure_ = 1;
+    /** Per step auto exposure factors (autoExposures) of a site with a sky per step, else null. */
+    this.autoExposures = autoExposures({ sky: index.sky ?? null, sun: index.sun ?? null });
+    this.autoExposure = this.autoExposures !== null; // on by default for sites
     this.setLook(defaultLookOf(this.features));
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
     if (this.features.deviation) {
@@ -80,11 +90,14 @@ export class ModelRenderer {
         this.uniforms.uSunWord = { value: 0 };
         this.uniforms.uSunBit = { value: 0 };
         this.uniforms.uSunDirection = { value: new THREE.Vector3(0, 0, 1) };
-        this.uniforms.uSunLight = { value: 0.8 };
+        this.uniforms.uSunLight = { value: new THREE.Vector3(0.8, 0.8, 0.8) };
       }
       if (this.features.sky) {
         this.uniforms.uSky = { value: Array.from({ length: this.features.sh || 9 }, () => new THREE.Vector3()) };
         this.uniforms.uSiteScale = { value: 1 };
+        /** The step's sky behind the model (SkyDome.js), in `group`, drawn first. */
+        this.skyDome = new SkyDome(this.uniforms);
+        this.group.add(this.skyDome.mesh);
       }
       /** Model-frame direction towards the sun at the current step (null: no sun). */
       this.sunDirection = null;
@@ -110,18 +123,54 @@ export class ModelRenderer {
       if (!(look.toneCurve in kToneCurves)) throw new Error(`toneCurve: ${look.toneCurve} is none of ${Object.keys(kToneCurves).join(', ')}`);
       u.uToneCurve.value = kToneCurves[look.toneCurve];
     }
-    const numbers = { exposure: 'uExposure', ambient: 'uAmbient', headLight: 'uHeadLight', light: 'uLightIntensity', aoOnLights: 'uAoOnLights' };
+    const numbers = { ambient: 'uAmbient', headLight: 'uHeadLight', light: 'uLightIntensity', aoOnLights: 'uAoOnLights' };
     for (const [key, name] of Object.entries(numbers)) if (Number.isFinite(look[key])) u[name].value = look[key];
+    if (Number.isFinite(look.exposure) && look.exposure > 0) {
+      this.userExposure_ = look.exposure;
+      this.applyExposure_();
+    }
     return this.look();
   }
 
-  /** The look in effect (setLook's members). */
+  /**
+   * The look in effect (setLook's members). `exposure` is the user's (2^EV), without the auto
+   * exposure of the step (exposure() gives the product the shader uses).
+   */
   look() {
     const u = this.uniforms;
     return {
-      exposure: u.uExposure.value, ambient: u.uAmbient.value, headLight: u.uHeadLight.value, light: u.uLightIntensity.value,
+      exposure: this.userExposure_, ambient: u.uAmbient.value, headLight: u.uHeadLight.value, light: u.uLightIntensity.value,
       toneCurve: Object.keys(kToneCurves).find((k) => kToneCurves[k] === u.uToneCurve.value), aoOnLights: u.uAoOnLights.value,
     };
+  }
+
+  /** The user's exposure in stops (EV: exposure = 2^EV). */
+  exposureEv() {
+    return Math.log2(this.userExposure_);
+  }
+
+  /** Sets the user's exposure in stops; returns the exposure the shader now uses. */
+  setExposureEv(ev) {
+    if (!Number.isFinite(ev)) throw new Error(`exposure: EV ${ev} is not a finite number`);
+    this.userExposure_ = 2 ** ev;
+    return this.applyExposure_();
+  }
+
+  /** Turns the per-step auto exposure on or off (a model without a sky per step has none). */
+  setAutoExposure(on) {
+    this.autoExposure = Boolean(on) && this.autoExposures !== null;
+    return this.applyExposure_();
+  }
+
+  /** The exposure factor the shader uses: 2^EV x the step's auto exposure when on. */
+  exposure() {
+    return this.uniforms.uExposure.value;
+  }
+
+  applyExposure_() {
+    const auto = this.autoExposure && this.autoExposures ? this.autoExposures[this.sunStep ?? 0] : 1;
+    this.uniforms.uExposure.value = this.userExposure_ * auto;
+    return this.uniforms.uExposure.value;
   }
 
   /**
@@ -147,6 +196,7 @@ export class ModelRenderer {
     }
     const scene = new THREE.Scene();
     scene.add(new THREE.Mesh(geometry, this.material));
+    if (this.skyDome) scene.add(this.skyDome.mesh.clone());
     renderer.compile(scene, camera);
     geometry.dispose();
   }
@@ -348,18 +398,26 @@ export class ModelRenderer {
       this.sunStep = lighting.word * 16 + lighting.bit;
       this.uniforms.uSunWord.value = lighting.word;
       this.uniforms.uSunBit.value = lighting.bit;
-      this.uniforms.uSunLight.value = lighting.sunLight;
+      this.uniforms.uSunLight.value.set(...lighting.sunLight);
       this.sunDirection = new THREE.Vector3(...lighting.sunDirection);
     }
     if (this.features.sky) {
       lighting.sky.forEach((c, j) => this.uniforms.uSky.value[j].set(c[0], c[1], c[2]));
       this.uniforms.uSiteScale.value = lighting.siteScale;
+      this.skyDome.setLighting(lighting);
     }
+    /** What siteLighting gave for the step (the sky dome's values among them). */
+    this.lighting = lighting;
+    this.applyExposure_();
     return lighting.time;
   }
 
-  /** Per frame: the sun's direction in view space (`camera`: the main view's THREE camera). */
+  /**
+   * Per frame: the sun's direction in view space (`camera`: the main view's THREE camera); the sky
+   * dome is drawn with the full shading only (a term alone keeps the flat background).
+   */
   updateSun(camera) {
+    if (this.skyDome) this.skyDome.mesh.visible = this.uniforms.uTerm.value === 0 && this.showSky !== false;
     if (!this.sunDirection) return;
     this.uniforms.uSunDirection.value.copy(this.sunDirection).transformDirection(camera.matrixWorldInverse);
   }

@@ -72,12 +72,13 @@ export function deviationRamp(t) {
 }
 
 /**
- * The tone curves of the full shading (uniform uToneCurve), applied to linear radiance x exposure
- * before the output encoding: 'clip' (0: min(x, 1), then x^(1/gamma) — the look before issue 15
- * item 7), 'aces' (1: Narkowicz's fit of the ACES filmic curve, then sRGB), 'reinhard' (2:
- * x / (1 + x), then sRGB). docs/look.md measures them on igea.
+ * The tone curves of the full shading and of a site's sky (uniform uToneCurve), applied to linear
+ * radiance x exposure before the output encoding: 'clip' (0: x^(1/gamma), clipped by the output —
+ * the look before issue 15 item 7), 'aces' (1: Narkowicz's fit of the ACES filmic curve, then
+ * sRGB), 'reinhard' (2: x / (1 + x), then sRGB), 'none' (3: min(x, 1), then sRGB). docs/look.md
+ * measures them on igea; the toolbar offers none / Reinhard / ACES filmic.
  */
-export const kToneCurves = { clip: 0, aces: 1, reinhard: 2 };
+export const kToneCurves = { clip: 0, aces: 1, reinhard: 2, none: 3 };
 
 /** The ACES fit as the shader computes it (linear in, display-linear out, [0, 1]). */
 export function acesFilmic(x) {
@@ -85,10 +86,23 @@ export function acesFilmic(x) {
 }
 
 // IEC 61966-2-1 sRGB encoding of a display-linear value in [0, 1]
-const kGlslLinearToSrgb = [
+export const kGlslLinearToSrgb = [
   'vec3 linearToSrgb(vec3 c) {',
   '  c = clamp(c, 0.0, 1.0);',
   '  return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c));',
+  '}',
+];
+
+// toneMap(rgb): kToneCurves on linear radiance x exposure (>= 0), then the output encoding (the
+// gamma slider bends it: uGamma 2.2 is plain sRGB). The model's full shading and the sky dome
+// (SkyDome.js) both end in it, so they share one exposure and one curve.
+export const kGlslToneMap = [
+  'vec3 toneMap(vec3 rgb) {',
+  '  if (uToneCurve == 0) return pow(rgb, vec3(1.0 / uGamma));',
+  '  if (uToneCurve == 1) rgb = clamp((rgb * (2.51 * rgb + 0.03)) / (rgb * (2.43 * rgb + 0.59) + 0.14), 0.0, 1.0);',
+  '  else if (uToneCurve == 2) rgb = rgb / (1.0 + rgb);',
+  '  else rgb = min(rgb, vec3(1.0));',
+  '  return linearToSrgb(pow(rgb, vec3(2.2 / uGamma)));',
   '}',
 ];
 
@@ -196,7 +210,8 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     }
     vsBody.push(`uint sunWord = ${pick};`);
     vsBody.push('vSunLit = float((sunWord >> uint(uSunBit)) & 1u);');
-    fsDecl.push('in float vSunLit;', 'uniform vec3 uSunDirection;', 'uniform float uSunLight;');
+    // uSunLight: the step's sun (RGB, display units: siteLighting), white 0.8 without a sky
+    fsDecl.push('in float vSunLit;', 'uniform vec3 uSunDirection;', 'uniform vec3 uSunLight;');
   }
   if (f.sky) fsDecl.push('uniform float uSiteScale;');
   const fsFunctions = [];
@@ -242,6 +257,7 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     ...fsDecl,
     'out vec4 fragColor;',
     ...kGlslLinearToSrgb,
+    ...kGlslToneMap,
     ...fsFunctions,
     'void main() {',
     '#ifdef SECTION',
@@ -260,7 +276,7 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
     // the head-light comes from the eye, so it lights a crease seen head-on as brightly as a flat:
     // the baked AO darkens it by uAoOnLights (docs/look.md), or the form is lost next to it
     f.ao ? '  dynamicLight *= mix(1.0, vAo, uAoOnLights);' : '',
-    f.sun ? '  dynamicLight += uSunLight * vSunLit * max(dot(n, normalize(uSunDirection)), 0.0);' : '',
+    f.sun ? '  vec3 sunLight = uSunLight * vSunLit * max(dot(n, normalize(uSunDirection)), 0.0);' : '  vec3 sunLight = vec3(0.0);',
     `  float occlusion = ${occlusion};`,
     f.sky ? `  vec3 staticLight = ${skyLight};` : '  float staticLight = uAmbient * occlusion;',
     f.color ? '  vec3 albedo = pow(vColor.rgb, vec3(2.2));' : '  vec3 albedo = vec3(0.8);', // colour is sRGB
@@ -272,18 +288,12 @@ export function buildShaderVariant(attributes, { sky = null } = {}) {
       : '',
     '  vec3 rgb;',
     '  if (uTerm == 1) rgb = vec3(pow(occlusion, uGamma));', // shown as its value: grey level = occlusion
-    '  else if (uTerm == 2) rgb = vec3(dynamicLight);',
+    '  else if (uTerm == 2) rgb = vec3(dynamicLight) + sunLight;',
     '  else if (uTerm == 3) rgb = albedo;',
-    '  else rgb = albedo * (staticLight + dynamicLight);',
+    '  else rgb = albedo * (staticLight + dynamicLight + sunLight);',
     '  rgb = max(rgb * uExposure, 0.0);',
     // the tone curve (kToneCurves) shapes the full shading only; a term alone shows its values
-    '  if (uTerm == 0 && uToneCurve != 0) {',
-    '    if (uToneCurve == 1) rgb = clamp((rgb * (2.51 * rgb + 0.03)) / (rgb * (2.43 * rgb + 0.59) + 0.14), 0.0, 1.0);',
-    '    else rgb = rgb / (1.0 + rgb);',
-    '    rgb = linearToSrgb(pow(rgb, vec3(2.2 / uGamma)));',
-    '  } else {',
-    '    rgb = pow(rgb, vec3(1.0 / uGamma));',
-    '  }',
+    '  rgb = uTerm == 0 ? toneMap(rgb) : pow(rgb, vec3(1.0 / uGamma));',
     '  fragColor = vec4(rgb, 1.0);',
     '}',
   ].filter((l) => l !== '').join('\n');
@@ -325,8 +335,20 @@ export function shLighting(preset, count, { direction = [0, 0, 1], up = [0, 1, 0
 // Ramamoorthi & Hanrahan 2001: irradiance of the clamped cosine lobe, Â_l per coefficient j
 const kZonalIrradiance = [Math.PI, (2 * Math.PI) / 3, (2 * Math.PI) / 3, (2 * Math.PI) / 3, Math.PI / 4, Math.PI / 4, Math.PI / 4, Math.PI / 4, Math.PI / 4];
 
-/** Sun irradiance (klx) the client adds for the sun disc: the sky SH excludes it (protocol/README.md "sky"). */
+
+/**
+ * Sun irradiance (klx, white) the client assumes for a step whose index entry has no `sun` (an
+ * index baked before sun radiance per step, protocol/README.md "sky"); the sky SH excludes it.
+ */
 export const kSunIrradianceKlx = 100;
+
+/** The sun's angular radius (degrees; the 0.53° disc) and the radius the sky dome draws it with. */
+export const kSunRadiusDeg = 0.265;
+export const kSunDrawnRadiusDeg = 0.5;
+const kSunSolidAngle = 2 * Math.PI * (1 - Math.cos((kSunRadiusDeg * Math.PI) / 180));
+
+/** Linear-sRGB albedo of the ground the sky dome shows below the horizon (dry soil, ~0.2). */
+export const kGroundAlbedo = [0.2, 0.17, 0.13];
 
 /** Unshadowed irradiance [r,g,b] at unit normal `d` from 9 RGB SH radiance coefficients. */
 export function skyIrradiance(sh, d) {
@@ -339,33 +361,108 @@ export function skyIrradiance(sh, d) {
 const luminanceOf = (rgb) => 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
 
 /**
+ * The sun of clear-sky step `entry` (PatchIndex.sky.clear[i]): {irradiance: [r,g,b] klx facing the
+ * sun, illuminance: klx}; the white kSunIrradianceKlx when the index predates per-step sun radiance.
+ */
+export function stepSun(entry) {
+  if (entry?.sun) return { irradiance: entry.sun.irradiance.slice(), illuminance: entry.sun.illuminance };
+  return { irradiance: [kSunIrradianceKlx, kSunIrradianceKlx, kSunIrradianceKlx], illuminance: kSunIrradianceKlx };
+}
+
+// the clear sky of step i, or null (no sun, or a sky without `clear`)
+const clearStep = (sky, sun, i) => (sun && sky?.clear ? sky.clear[i] : null);
+
+/**
+ * The light a step puts on open horizontal ground as the display scale counts it (klx): the sky's
+ * irradiance of +z plus the sun's illuminance facing it — what siteScale and auto exposure rest on.
+ */
+function stepKey(sky, sun, i) {
+  const clear = clearStep(sky, sun, i);
+  if (!clear) return luminanceOf(skyIrradiance(sky.overcast, [0, 0, 1]));
+  return luminanceOf(skyIrradiance(clear.sh, [0, 0, 1])) + stepSun(clear).illuminance;
+}
+
+/** The display reference E_ref (klx): the brightest step's stepKey (1 when all are dark). */
+function siteReference(sky, sun) {
+  const steps = sun && sky.clear ? sun.steps : 1;
+  let best = 0;
+  for (let i = 0; i < steps; ++i) best = Math.max(best, stepKey(sky, sun, i));
+  return best > 0 ? best : 1;
+}
+
+/** Auto exposure's range (stops) and its smoothing over the day (Gaussian in time, minutes). */
+export const kAutoExposureStops = [-4, 8];
+export const kAutoExposureSigmaMinutes = 10;
+
+/**
+ * Automatic exposure per step of a site (PatchIndex.sky / .sun) as a factor on top of the EV:
+ * E_ref / stepKey_i, so each step's open ground in full sun and sky shows as the brightest step's
+ * does (the day's light level is taken out, its colour and the shadows stay), smoothed in log2
+ * over time (Gaussian, σ = kAutoExposureSigmaMinutes, of the steps' local minutes) so a
+ * time-lapse does not pump, and clamped to kAutoExposureStops. null without a clear sky per step.
+ */
+export function autoExposures({ sky, sun }) {
+  if (!sky || !sun || !sky.clear) return null;
+  const reference = siteReference(sky, sun);
+  const [lo, hi] = kAutoExposureStops;
+  const stops = [];
+  for (let i = 0; i < sun.steps; ++i) {
+    const key = stepKey(sky, sun, i);
+    stops.push(key > 0 ? Math.min(hi, Math.max(lo, Math.log2(reference / key))) : hi);
+  }
+  const minutes = sun.minutes;
+  if (!minutes) return stops.map((s) => 2 ** s); // without local minutes the spacing is unknown: unsmoothed
+  return stops.map((_, i) => {
+    let sum = 0;
+    let weight = 0;
+    for (let k = 0; k < stops.length; ++k) {
+      const dt = minutes[k] - minutes[i];
+      if (Math.abs(dt) > 3 * kAutoExposureSigmaMinutes) continue;
+      const w = Math.exp(-0.5 * (dt / kAutoExposureSigmaMinutes) ** 2);
+      sum += w * stops[k];
+      weight += w;
+    }
+    return 2 ** (sum / weight);
+  });
+}
+
+/**
  * Uniform values of a site variant at time step `step` (PatchIndex.sky / .sun, featuresOf).
- * Returns {sky: [[r,g,b], ...] for uSky, siteScale, sunLight, sunDirection (model frame) | null,
- * word, bit, time}. Display units: a horizontal open surface at the brightest step of the day
- * (sky + sun) shows its albedo, so E_ref = max_i E_sky,i(+z) + E_sun, siteScale = π / E_ref
- * and sunLight = E_sun / E_ref; without a sky the sun is a light of 0.8 beside uAmbient.
+ * Returns {sky: [[r,g,b], ...] for uSky, siteScale, sunLight: [r,g,b], sunDirection (model
+ * frame) | null, word, bit, time, and for the sky dome (SkyDome.js) skyRadiance: 9 [r,g,b]
+ * (display units), sunDisc: [r,g,b] (the disc's display radiance, 0 without a sun above the
+ * horizon), ground: [r,g,b] (display radiance of kGroundAlbedo ground)}.
+ * Display units: a horizontal open surface at the brightest step of the day (sky + sun facing
+ * it) shows its albedo, so E_ref = max_i (E_sky,i(+z) + E_sun,i), siteScale = π / E_ref, a
+ * radiance L shows as L · siteScale and sunLight = E_sun,i(rgb) / E_ref (the step's colour and
+ * strength, protocol/README.md "sky" `sun`); without a sky the sun is a white light of 0.8
+ * beside uAmbient.
  */
 export function siteLighting({ sky, sun }, features, step = 0) {
-  const out = { sky: null, siteScale: 1, sunLight: 0.8, sunDirection: null, word: 0, bit: 0, time: '' };
+  const out = { sky: null, siteScale: 1, sunLight: [0.8, 0.8, 0.8], sunDirection: null, word: 0, bit: 0, time: '', skyRadiance: null, sunDisc: [0, 0, 0], ground: [0, 0, 0] };
+  let i = 0;
   if (sun) {
-    const i = Math.min(sun.steps - 1, Math.max(0, Math.round(step)));
+    i = Math.min(sun.steps - 1, Math.max(0, Math.round(step)));
     out.word = i >> 4;
     out.bit = i & 15;
     out.sunDirection = sun.directions[i].slice();
     out.time = sun.times[i] ?? '';
   }
   if (sky) {
-    const clear = sun && sky.clear ? sky.clear : null;
-    const radiance = clear ? clear[out.word * 16 + out.bit].sh : sky.overcast;
-    const up = [0, 0, 1];
-    const skyMax = clear ? Math.max(...clear.map((s) => luminanceOf(skyIrradiance(s.sh, up)))) : luminanceOf(skyIrradiance(sky.overcast, up));
-    const sunE = clear ? kSunIrradianceKlx : 0;
-    const reference = skyMax + sunE > 0 ? skyMax + sunE : 1;
+    const clear = clearStep(sky, sun, i);
+    const radiance = clear ? clear.sh : sky.overcast;
+    const reference = siteReference(sky, sun);
     out.siteScale = Math.PI / reference;
-    out.sunLight = sunE / reference;
+    const sunE = clear ? stepSun(clear).irradiance : [0, 0, 0];
+    out.sunLight = sunE.map((v) => v / reference);
     const count = features.sh || 9;
     // with a transfer attribute uSky = L_j (vSky = scale/π Σ q_j L_j = E/π); without, L_j Â_l / π
     out.sky = radiance.slice(0, count).map((c, j) => (features.sh ? c.slice() : c.map((v) => (v * kZonalIrradiance[j]) / Math.PI)));
+    out.skyRadiance = radiance.map((c) => c.map((v) => v * out.siteScale));
+    const up = out.sunDirection ? out.sunDirection[2] : -1;
+    if (clear && up > -Math.sin((kSunDrawnRadiusDeg * Math.PI) / 180)) out.sunDisc = sunE.map((v) => (v / kSunSolidAngle) * out.siteScale);
+    const ground = skyIrradiance(radiance, [0, 0, 1]).map((e, c) => e + sunE[c] * Math.max(0, up));
+    out.ground = ground.map((e, c) => ((kGroundAlbedo[c] * e) / Math.PI) * out.siteScale);
   }
   return out;
 }

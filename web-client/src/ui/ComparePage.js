@@ -52,7 +52,7 @@ const kLinkState = {
   display: {
     read: (side) => {
       const u = side.viewer.modelRenderer.uniforms;
-      return { term: side.root.querySelector('select.term').value, exposure: u.uExposure.value, gamma: u.uGamma.value, noData: u.uShowNoData?.value ?? null, sky: side.viewer.shPreset ?? 'overcast' };
+      return { term: side.root.querySelector('select.term').value, ...side.viewer.display(), gamma: u.uGamma.value, noData: u.uShowNoData?.value ?? null, sky: side.viewer.shPreset ?? 'overcast' };
     },
     apply: (side, state) => {
       const $ = (sel) => side.root.querySelector(sel);
@@ -62,8 +62,8 @@ const kLinkState = {
         $('select.term').value = state.term;
         u.uTerm.value = Number(state.term);
       }
-      u.uExposure.value = state.exposure;
-      $('input.exposure').value = String(state.exposure);
+      // the user's exposure, auto exposure (where the side has it) and the tone curve
+      side.viewer.setDisplay({ exposure: state.exposure, autoExposure: state.autoExposure, toneCurve: state.toneCurve });
       u.uGamma.value = state.gamma;
       $('input.gamma').value = String(state.gamma);
       if (state.noData !== null && u.uShowNoData) {

@@ -17,6 +17,7 @@ import { HotSpots } from './HotSpots.js';
 import { LightControl } from './LightControl.js';
 import { MiniView } from './MiniView.js';
 import { StatsOverlay } from './StatsOverlay.js';
+import { TimeLapse, localClock } from './TimeLapse.js';
 import { Trackball, orientationForUp } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
@@ -275,6 +276,10 @@ export class Viewer {
     this.pending_ = false;
     if (!this.streaming) return;
     const frameStarted = performance.now();
+    // the time-lapse steps the day on with the frames' clock
+    const due = this.timeLapse?.tick(now, this.modelRenderer.sunStep) ?? null;
+    if (due !== null) this.setSunStep(due);
+    if (this.timeLapse && !this.timeLapse.playing) this.showPlaying_?.();
     const animating = this.trackball.update(now);
     this.tools?.beforeFrame();
     this.camera.updateMatrixWorld();
@@ -328,7 +333,7 @@ export class Viewer {
     // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
     if (this.timing) performance.measure('patina:frame', { start: frameStarted });
     this.options.afterFrame?.(this, cut, frameMs);
-    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
+    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous || this.timeLapse?.playing) this.invalidate();
   }
 
   // Draws into the page's area of the shared canvas: the view's viewport, scissored to the visible part.
@@ -426,32 +431,13 @@ export class Viewer {
     const sh = $('.shpreset');
     sh.hidden = !f.sh || f.sky; // a baked sky is the environment
     // a site with a sun: the time of day picks the sunmask step (and the clear sky of that step)
-    const timeOfDay = $('.timeofday');
-    timeOfDay.hidden = !f.sun;
-    if (f.sun) {
-      const slider = timeOfDay.querySelector('input');
-      const label = timeOfDay.querySelector('.suntime');
-      const show = (step) => {
-        const time = this.modelRenderer.setSunStep(step);
-        slider.value = String(this.modelRenderer.sunStep);
-        label.textContent = /T(\d\d:\d\d)/.exec(time)?.[1] ?? `step ${this.modelRenderer.sunStep}`;
-        this.invalidate();
-      };
-      slider.max = String(this.index.sun.steps - 1);
-      slider.oninput = () => show(Number(slider.value));
-      this.setSunStep = show;
-      const requested = this.params.get('step');
-      show(requested !== null && Number.isFinite(Number(requested)) ? Number(requested) : this.modelRenderer.sunStep);
-    }
+    if (f.sun) this.setupTimeOfDay_();
+    else $('.timeofday').hidden = $('.timelapse').hidden = true;
     sh.querySelector('select').onchange = (e) => {
       this.shPreset = e.target.value;
       this.invalidate();
     };
-    $('input.exposure').value = String(u.uExposure.value); // the variant's default look (ModelRenderer)
-    $('input.exposure').oninput = (e) => {
-      u.uExposure.value = Number(e.target.value);
-      this.invalidate();
-    };
+    this.setupExposure_();
     $('input.gamma').oninput = (e) => {
       u.uGamma.value = Number(e.target.value);
       this.invalidate();
@@ -491,20 +477,146 @@ export class Viewer {
         4: () => term.querySelector('option[value="3"]') && ((term.value = '3'), term.onchange()),
         '[': () => f.sun && this.setSunStep(this.modelRenderer.sunStep - 1),
         ']': () => f.sun && this.setSunStep(this.modelRenderer.sunStep + 1),
+        ' ': () => f.sun && this.togglePlay(),
         '.': () => this.hotSpots?.step(1),
         ',': () => this.hotSpots?.step(-1),
         Escape: () => this.hotSpots?.close(),
-        ArrowLeft: () => this.trackball.rotate(-20, 0),
-        ArrowRight: () => this.trackball.rotate(20, 0),
+        // a site's day: ← → step through it (the trackball keeps ↑ ↓ and the mouse)
+        ArrowLeft: () => (f.sun ? this.setSunStep(this.modelRenderer.sunStep - 1) : this.trackball.rotate(-20, 0)),
+        ArrowRight: () => (f.sun ? this.setSunStep(this.modelRenderer.sunStep + 1) : this.trackball.rotate(20, 0)),
         ArrowUp: () => this.trackball.rotate(0, -20),
         ArrowDown: () => this.trackball.rotate(0, 20),
       };
       const action = actions[e.key];
       if (action) {
+        if (e.key === ' ') e.preventDefault(); // not a click of the focused button, not a scroll
         action();
         this.invalidate();
       }
     });
+  }
+
+  // A site's day: the scrub slider (labelled in the site's local time: the schedule's times are in
+  // its time zone), the time-lapse's play/pause, speed and loop; ?step=N, ?play=1, ?speed=S.
+  setupTimeOfDay_() {
+    const $ = (sel) => this.root.querySelector(sel);
+    const sun = this.index.sun;
+    const timeOfDay = $('.timeofday');
+    const slider = timeOfDay.querySelector('input');
+    const label = timeOfDay.querySelector('.suntime');
+    timeOfDay.hidden = false;
+    $('.timelapse').hidden = sun.steps < 2;
+    const zone = sun.timeZone ? ` (UTC${sun.timeZone})` : '';
+    $('.sunstart').textContent = localClock(sun.times[0]);
+    $('.sunend').textContent = localClock(sun.times[sun.steps - 1]);
+    timeOfDay.title = `${timeOfDay.title}${zone}`;
+    const show = (step) => {
+      const time = this.modelRenderer.setSunStep(step);
+      slider.value = String(this.modelRenderer.sunStep);
+      label.textContent = localClock(time) || `step ${this.modelRenderer.sunStep}`;
+      label.title = time;
+      this.showExposure_?.();
+      this.invalidate();
+    };
+    slider.max = String(sun.steps - 1);
+    slider.oninput = () => show(Number(slider.value));
+    this.setSunStep = show;
+    const speed = $('.timelapse select.speed');
+    const loop = $('.timelapse input.loop');
+    const play = $('.timelapse button.play');
+    const requestedSpeed = Number(this.params.get('speed'));
+    if (requestedSpeed > 0 && Number.isFinite(requestedSpeed)) {
+      if (![...speed.options].some((o) => Number(o.value) === requestedSpeed)) speed.add(new Option(`${requestedSpeed}/s`, String(requestedSpeed)));
+      speed.value = String(requestedSpeed);
+    }
+    if (this.params.get('loop') === '0') loop.checked = false;
+    this.timeLapse = new TimeLapse({ steps: sun.steps, speed: Number(speed.value), loop: loop.checked });
+    speed.onchange = () => this.timeLapse.setSpeed(Number(speed.value));
+    loop.onchange = () => (this.timeLapse.loop = loop.checked);
+    this.showPlaying_ = () => {
+      const text = this.timeLapse.playing ? '⏸' : '▶';
+      if (play.textContent !== text) play.textContent = text;
+      play.classList.toggle('active', this.timeLapse.playing);
+    };
+    play.onclick = () => {
+      this.togglePlay();
+      play.blur(); // Space then reaches the viewer's shortcut, not the button
+    };
+    const requested = this.params.get('step');
+    show(requested !== null && Number.isFinite(Number(requested)) ? Number(requested) : this.modelRenderer.sunStep);
+    if (this.params.get('play') === '1' && sun.steps > 1) this.togglePlay();
+  }
+
+  /** Plays or pauses a site's time-lapse (no-op without one). */
+  togglePlay() {
+    if (!this.timeLapse) return;
+    const step = this.timeLapse.toggle(this.modelRenderer.sunStep);
+    if (step !== this.modelRenderer.sunStep) this.setSunStep(step);
+    this.showPlaying_();
+    this.invalidate();
+  }
+
+  // Exposure, its automatic part and the tone curve. A site with a sky: the slider is EV in stops
+  // (exposure = 2^EV, on top of the step's auto exposure when that is on); an object keeps its
+  // linear exposure slider (its default look, docs/look.md).
+  setupExposure_() {
+    const $ = (sel) => this.root.querySelector(sel);
+    const r = this.modelRenderer;
+    const slider = $('input.exposure');
+    const inStops = Boolean(r.features.sky);
+    if (inStops) {
+      Object.assign(slider, { min: '-6', max: '6', step: '0.1' });
+      $('.exposure-label').textContent = 'EV';
+      slider.title = 'Exposure in stops (exposure = 2^EV)';
+    }
+    const auto = $('.autoexposure');
+    auto.hidden = r.autoExposures === null;
+    const tone = $('select.tonecurve');
+    const ground = $('.ground');
+    ground.hidden = !r.skyDome;
+    this.showExposure_ = () => {
+      const look = r.look();
+      slider.value = inStops ? String(Math.round(r.exposureEv() * 100) / 100) : String(look.exposure);
+      auto.querySelector('input').checked = r.autoExposure;
+      if (look.toneCurve && !tone.querySelector(`option[value="${look.toneCurve}"]`)) tone.add(new Option(look.toneCurve, look.toneCurve));
+      tone.value = look.toneCurve;
+      ground.querySelector('input').checked = r.skyDome?.uniforms.uShowGround.value ?? true;
+    };
+    slider.oninput = () => {
+      if (inStops) r.setExposureEv(Number(slider.value));
+      else r.setLook({ exposure: Number(slider.value) });
+      this.invalidate();
+    };
+    auto.querySelector('input').onchange = (e) => {
+      r.setAutoExposure(e.target.checked);
+      this.invalidate();
+    };
+    tone.onchange = () => {
+      r.setLook({ toneCurve: tone.value });
+      this.invalidate();
+    };
+    ground.querySelector('input').onchange = (e) => {
+      if (r.skyDome) r.skyDome.uniforms.uShowGround.value = e.target.checked;
+      this.invalidate();
+    };
+    this.showExposure_();
+  }
+
+  /**
+   * The display state the compare page links and a layout sets: {exposure (the user's, linear:
+   * 2^EV), autoExposure, toneCurve}; setDisplay takes any of them and shows them in the toolbar.
+   */
+  display() {
+    const r = this.modelRenderer;
+    return { exposure: r.look().exposure, autoExposure: r.autoExposure, toneCurve: r.look().toneCurve };
+  }
+
+  setDisplay({ exposure, autoExposure, toneCurve } = {}) {
+    const r = this.modelRenderer;
+    r.setLook({ exposure, toneCurve });
+    if (autoExposure !== undefined) r.setAutoExposure(autoExposure);
+    this.showExposure_?.();
+    this.invalidate();
   }
 
   // The deviation map's legend and the value under the cursor (one pick per animation frame).

@@ -75,6 +75,7 @@ export class ViewerLayout {
     hide('.stats', this.shows('stats'));
     hide('.toolbar .display', this.shows('displayMenu'));
     hide('.toolbar .timeofday', this.shows('timeSlider'));
+    hide('.toolbar .timelapse', this.shows('timeSlider'));
     hide('.toolbar .tools', this.shows('tools'));
     v.miniViewShown = this.shows('miniView');
     v.hotspotListShown = this.shows('hotspotList') || (this.kiosk !== null && this.controls.hotspotList === true);
@@ -119,11 +120,8 @@ export class ViewerLayout {
       v.lightControl.direction = d.toArray();
       v.lightControl.draw();
     }
-    if (Number.isFinite(l.exposure)) {
-      v.modelRenderer.uniforms.uExposure.value = l.exposure;
-      const slider = v.root.querySelector('input.exposure');
-      if (slider) slider.value = String(l.exposure);
-    }
+    // the user's exposure (linear; a site's EV slider shows its log2, auto exposure stays on top)
+    if (Number.isFinite(l.exposure) && l.exposure > 0) v.setDisplay({ exposure: l.exposure });
   }
 
   /** Kiosk mode: any input restarts the idle timer; when it runs out, everything goes back. */
@@ -134,7 +132,7 @@ export class ViewerLayout {
       this.timer_ = setTimeout(() => this.idleReset_(), this.kiosk.idleResetSeconds * 1000);
     };
     const v = this.viewer;
-    this.initialLight_ = { direction: v.lightControl?.direction.slice(), exposure: v.modelRenderer.uniforms.uExposure.value };
+    this.initialLight_ = { direction: v.lightControl?.direction.slice(), display: v.display() };
     for (const type of kActivityEvents) window.addEventListener(type, restart, { passive: true, capture: true });
     restart();
   }
@@ -146,7 +144,7 @@ export class ViewerLayout {
       v.lightControl.direction = this.initialLight_.direction.slice();
       v.lightControl.draw();
     }
-    v.modelRenderer.uniforms.uExposure.value = this.initialLight_.exposure;
+    v.setDisplay(this.initialLight_.display);
     v.hotSpots?.close();
     this.kiosk.resets += 1;
     v.invalidate();

@@ -24,8 +24,14 @@ export const viewerChrome = `
       </select></label>
       <label class="nodata display" hidden><input type="checkbox" checked> no-data tint (N)</label>
       <label class="shpreset display" hidden>Sky <select><option value="overcast">overcast</option><option value="raking">raking light</option></select></label>
-      <label class="timeofday" hidden title="Time of day (sun and sky of the baked steps)">Time <input class="sunstep" type="range" min="0" max="0" step="1" value="0"> <span class="suntime"></span></label>
-      <label class="display">Exposure <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
+      <span class="timelapse" hidden><button class="play" type="button" title="Play / pause the day (Space)">▶</button>
+        <select class="speed" title="Time-lapse speed (steps per second)"><option value="1">1/s</option><option value="2">2/s</option><option value="4" selected>4/s</option><option value="8">8/s</option><option value="16">16/s</option></select>
+        <label title="Start the day again after its last step"><input class="loop" type="checkbox" checked> loop</label></span>
+      <label class="timeofday" hidden title="Time of day, the site's local time (sun and sky of the baked steps; ← → or [ ] step)">Time <span class="sunstart"></span><input class="sunstep" type="range" min="0" max="0" step="1" value="0"><span class="sunend"></span> <span class="suntime"></span></label>
+      <label class="display"><span class="exposure-label">Exposure</span> <input class="exposure" type="range" min="0.2" max="3" step="0.05" value="1"></label>
+      <label class="display autoexposure" hidden title="Exposure follows the day's light (from the step's sky and sun); EV adds to it"><input type="checkbox" checked> auto</label>
+      <label class="display" title="Tone mapping of the shading and the sky">Tone <select class="tonecurve"><option value="none">none</option><option value="reinhard">Reinhard</option><option value="aces">ACES filmic</option></select></label>
+      <label class="display ground" hidden title="The ground below the sky's horizon"><input type="checkbox" checked> ground</label>
       <label class="display">Gamma <input class="gamma" type="range" min="1" max="3" step="0.05" value="2.2"></label>
       <label class="tools">Error px <input class="error" type="number" min="0.25" max="20" step="0.25" style="width:4rem"></label>
       <button class="place tools" hidden title="Click the surface to place a hot spot">Place hot spot</button>
