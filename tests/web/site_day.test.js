@@ -111,9 +111,11 @@ test('aStepSunWithTheSunDownHasANullAirMass', () => {
 });
 
 test('autoExposureTakesTheDaysLightLevelOutSmoothedOverTime', () => {
-  // without minutes there is no smoothing: exactly E_ref / key_i
+  // what is metered: the irradiance averaged over all orientations, (√π/2) L_00 + E_sun / 4
+  const meter = (s) => (Math.sqrt(Math.PI) / 2) * luminance(s.sh[0]) + s.sun.illuminance / 4;
+  // without minutes there is no smoothing: exactly max_k meter_k / meter_i
   const raw = parse(dayIndex({ minutes: false }));
-  const keys = raw.sky.clear.map((s) => luminance(skyIrradiance(s.sh, [0, 0, 1])) + s.sun.illuminance);
+  const keys = raw.sky.clear.map(meter);
   const reference = Math.max(...keys);
   const exact = autoExposures(raw);
   exact.forEach((e, i) => assert.ok(Math.abs(e - Math.min(2 ** kAutoExposureStops[1], reference / keys[i])) < 1e-9, `step ${i}`));
@@ -123,7 +125,8 @@ test('autoExposureTakesTheDaysLightLevelOutSmoothedOverTime', () => {
   const j = dayIndex({ steps: 96 });
   const index = parse(j);
   const smooth = autoExposures(index);
-  const stops = index.sky.clear.map((s) => Math.log2(Math.max(...index.sky.clear.map((t) => luminance(skyIrradiance(t.sh, [0, 0, 1])) + t.sun.illuminance)) / (luminance(skyIrradiance(s.sh, [0, 0, 1])) + s.sun.illuminance)));
+  const brightest = Math.max(...index.sky.clear.map(meter));
+  const stops = index.sky.clear.map((s) => Math.log2(brightest / meter(s)));
   let sum = 0;
   let weight = 0;
   for (let k = 0; k < 96; ++k) {

@@ -71,6 +71,8 @@ export class ModelRenderer {
     /** Per step auto exposure factors (autoExposures) of a site with a sky per step, else null. */
     this.autoExposures = autoExposures({ sky: index.sky ?? null, sun: index.sun ?? null });
     this.autoExposure = this.autoExposures !== null; // on by default for sites
+    /** The auto exposure the viewer metered on its frames (null: none yet, the table's). */
+    this.meteredExposure = null;
     this.setLook(defaultLookOf(this.features));
     if (this.features.ao) this.uniforms.uAoScale = { value: ao.scale ?? 1 };
     if (this.features.deviation) {
@@ -168,7 +170,8 @@ export class ModelRenderer {
   }
 
   applyExposure_() {
-    const auto = this.autoExposure && this.autoExposures ? this.autoExposures[this.sunStep ?? 0] : 1;
+    // the frame's metering (Viewer.js) when it has one, else the step's table
+    const auto = this.autoExposure && this.autoExposures ? this.meteredExposure ?? this.autoExposures[this.sunStep ?? 0] : 1;
     this.uniforms.uExposure.value = this.userExposure_ * auto;
     return this.uniforms.uExposure.value;
   }

@@ -79,6 +79,8 @@ export function deviationRamp(t) {
  * measures them on igea; the toolbar offers none / Reinhard / ACES filmic.
  */
 export const kToneCurves = { clip: 0, aces: 1, reinhard: 2, none: 3 };
+/** uToneCurve while the viewer meters a frame (Viewer.js meterExposure_): linear radiance x exposure out, no curve, no encoding. */
+export const kMeteringCurve = 4;
 
 /** The ACES fit as the shader computes it (linear in, display-linear out, [0, 1]). */
 export function acesFilmic(x) {
@@ -98,6 +100,7 @@ export const kGlslLinearToSrgb = [
 // (SkyDome.js) both end in it, so they share one exposure and one curve.
 export const kGlslToneMap = [
   'vec3 toneMap(vec3 rgb) {',
+  `  if (uToneCurve == ${kMeteringCurve}) return rgb;`,
   '  if (uToneCurve == 0) return pow(rgb, vec3(1.0 / uGamma));',
   '  if (uToneCurve == 1) rgb = clamp((rgb * (2.51 * rgb + 0.03)) / (rgb * (2.43 * rgb + 0.59) + 0.14), 0.0, 1.0);',
   '  else if (uToneCurve == 2) rgb = rgb / (1.0 + rgb);',
@@ -390,24 +393,38 @@ function siteReference(sky, sun) {
   return best > 0 ? best : 1;
 }
 
+/**
+ * What auto exposure meters at a step (klx): the irradiance averaged over all surface
+ * orientations — the sky's (1/4) ∫ L dω = (√π / 2) L_00 plus the sun's E_sun / 4 (the mean of
+ * max(n·s, 0) over the sphere). Unlike stepKey it weighs the sky as much as the sky is seen: a
+ * low sun lights few faces, and the dawn sky is bright against them.
+ */
+function meterKey(sky, sun, i) {
+  const clear = clearStep(sky, sun, i);
+  const l00 = luminanceOf((clear ? clear.sh : sky.overcast)[0]);
+  return (Math.sqrt(Math.PI) / 2) * l00 + (clear ? stepSun(clear).illuminance / 4 : 0);
+}
+
 /** Auto exposure's range (stops) and its smoothing over the day (Gaussian in time, minutes). */
 export const kAutoExposureStops = [-4, 8];
 export const kAutoExposureSigmaMinutes = 10;
 
 /**
- * Automatic exposure per step of a site (PatchIndex.sky / .sun) as a factor on top of the EV:
- * E_ref / stepKey_i, so each step's open ground in full sun and sky shows as the brightest step's
- * does (the day's light level is taken out, its colour and the shadows stay), smoothed in log2
+ * Automatic exposure per step of a site (PatchIndex.sky / .sun) as a factor on top of the EV,
+ * before the viewer has metered a frame (Viewer.js meterExposure_, which then takes over) or where
+ * it cannot: max_k meterKey_k / meterKey_i, so the day's light level is taken out (its colour
+ * and the shadows stay), smoothed in log2
  * over time (Gaussian, σ = kAutoExposureSigmaMinutes, of the steps' local minutes) so a
  * time-lapse does not pump, and clamped to kAutoExposureStops. null without a clear sky per step.
  */
 export function autoExposures({ sky, sun }) {
   if (!sky || !sun || !sky.clear) return null;
-  const reference = siteReference(sky, sun);
+  const keys = Array.from({ length: sun.steps }, (_, i) => meterKey(sky, sun, i));
+  const reference = Math.max(...keys);
   const [lo, hi] = kAutoExposureStops;
   const stops = [];
   for (let i = 0; i < sun.steps; ++i) {
-    const key = stepKey(sky, sun, i);
+    const key = keys[i];
     stops.push(key > 0 ? Math.min(hi, Math.max(lo, Math.log2(reference / key))) : hi);
   }
   const minutes = sun.minutes;

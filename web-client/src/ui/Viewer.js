@@ -11,6 +11,7 @@ import { WebSocketChunkTransport } from '../core/WebSocketChunkTransport.js';
 import { ChunkSource } from '../core/ChunkSource.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
+import { kMeteringCurve } from '../render/ShaderVariant.js';
 import { ApiClient } from './ApiClient.js';
 import { DeviationLegend } from './DeviationLegend.js';
 import { HotSpots } from './HotSpots.js';
@@ -22,6 +23,10 @@ import { Trackball, orientationForUp } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
 import { ViewerTools } from './ViewerTools.js';
+
+/** The log-average luminance auto exposure brings a frame to, and how fast it adapts (seconds). */
+export const kMeteringKey = 0.18;
+export const kAdaptationSeconds = 0.4;
 
 export class Viewer {
   /**
@@ -301,6 +306,7 @@ export class Viewer {
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
       else if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
       this.tools?.afterRender();
+      if (!first) this.meterExposure_(now, cut.selected.size);
     }
     const frameMs = performance.now() - started;
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
@@ -333,7 +339,68 @@ export class Viewer {
     // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
     if (this.timing) performance.measure('patina:frame', { start: frameStarted });
     this.options.afterFrame?.(this, cut, frameMs);
-    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous || this.timeLapse?.playing) this.invalidate();
+    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous || this.timeLapse?.playing || this.exposureAdapting) this.invalidate();
+  }
+
+  /**
+   * Auto exposure from the frame (issue 18 item 3): the frame is drawn again at 64 px wide into a
+   * float target with the exposure at 1 and no curve (kMeteringCurve: linear radiance, sky and
+   * sun disc included), its log-average luminance L̄ = exp(mean ln(10^-4 + Y)) gives the exposure
+   * kMeteringKey / L̄ (Reinhard et al. 2002's key), and the exposure in use adapts to it in log2
+   * with a time constant of kAdaptationSeconds — so a time-lapse eases from step to step instead
+   * of jumping, and a still view settles. Metered while it adapts, and again when the step, the
+   * view or the cut changes; a renderer without float colour buffers keeps the step's table (autoExposures).
+   */
+  meterExposure_(now, nodes) {
+    const r = this.modelRenderer;
+    if (!r.autoExposure || !r.autoExposures) {
+      this.exposureAdapting = false;
+      return;
+    }
+    if (this.meterTarget_ === undefined) {
+      this.meterTarget_ = this.renderer.extensions.has('EXT_color_buffer_float')
+        ? new THREE.WebGLRenderTarget(64, 64, { type: THREE.FloatType, depthBuffer: true }) : null;
+    }
+    if (!this.meterTarget_) return;
+    const key = `${r.sunStep}:${nodes}:${r.showSky}:${this.camera.matrixWorld.elements.join(',')}:${this.camera.projectionMatrix.elements.join(',')}`;
+    if (key === this.meterKey_ && !this.exposureAdapting) return;
+    this.meterKey_ = key;
+    const target = this.meterTarget_;
+    const rect = this.area ? this.area().view : { w: this.canvas.clientWidth || 1, h: this.canvas.clientHeight || 1 };
+    const height = Math.max(8, Math.round((64 * rect.h) / Math.max(1, rect.w)));
+    if (target.height !== height) target.setSize(64, height);
+    const u = r.uniforms;
+    const saved = { exposure: u.uExposure.value, curve: u.uToneCurve.value, scissor: this.renderer.getScissorTest(), clear: this.renderer.getClearColor(new THREE.Color()), alpha: this.renderer.getClearAlpha() };
+    u.uExposure.value = 1;
+    u.uToneCurve.value = kMeteringCurve;
+    this.renderer.setRenderTarget(target);
+    this.renderer.setScissorTest(false);
+    this.renderer.setClearColor(0x000000, 1);
+    this.renderer.clear();
+    this.renderer.render(this.scene, this.camera);
+    this.renderer.setRenderTarget(null);
+    this.renderer.setScissorTest(saved.scissor);
+    this.renderer.setClearColor(saved.clear, saved.alpha);
+    u.uExposure.value = saved.exposure;
+    u.uToneCurve.value = saved.curve;
+    const px = (this.meterPixels_?.length === 64 * height * 4 ? this.meterPixels_ : (this.meterPixels_ = new Float32Array(64 * height * 4)));
+    this.renderer.readRenderTargetPixels(target, 0, 0, 64, height, px);
+    let sum = 0;
+    for (let i = 0; i < 64 * height; ++i) sum += Math.log(1e-4 + Math.max(0, 0.2126 * px[4 * i] + 0.7152 * px[4 * i + 1] + 0.0722 * px[4 * i + 2]));
+    const logAverage = Math.exp(sum / (64 * height));
+    const goal = Math.log2(Math.min(2 ** 8, Math.max(2 ** -4, kMeteringKey / logAverage)));
+    const current = r.meteredExposure === null ? goal : Math.log2(r.meteredExposure);
+    const dt = this.lastMeter_ === undefined ? 1 : Math.max(0, (now - this.lastMeter_) / 1000);
+    this.lastMeter_ = now;
+    // a jump (first metering, a step chosen while paused) settles at once; playing, it eases
+    const next = this.timeLapse?.playing ? current + (goal - current) * (1 - Math.exp(-dt / kAdaptationSeconds)) : goal;
+    this.exposureAdapting = Math.abs(goal - next) > 0.02;
+    this.meteredGoal = 2 ** goal;
+    if (r.meteredExposure === null || Math.abs(next - current) > 1e-4) {
+      r.meteredExposure = 2 ** next;
+      r.applyExposure_();
+      this.invalidate();
+    }
   }
 
   // Draws into the page's area of the shared canvas: the view's viewport, scissored to the visible part.
