@@ -364,7 +364,14 @@ export class Viewer {
     if (!this.meterTarget_) return;
     const key = `${r.sunStep}:${nodes}:${r.showSky}:${this.camera.matrixWorld.elements.join(',')}:${this.camera.projectionMatrix.elements.join(',')}`;
     if (key === this.meterKey_ && !this.exposureAdapting) return;
+    // the metering redraws the cut: at most 4 times a second while the view moves (a new step
+    // is metered at once), then once more when it settles
+    if (r.sunStep === this.meterStep_ && this.lastMeter_ !== undefined && now - this.lastMeter_ < 250) {
+      this.exposureAdapting = true;
+      return;
+    }
     this.meterKey_ = key;
+    this.meterStep_ = r.sunStep;
     const target = this.meterTarget_;
     const rect = this.area ? this.area().view : { w: this.canvas.clientWidth || 1, h: this.canvas.clientHeight || 1 };
     const height = Math.max(8, Math.round((64 * rect.h) / Math.max(1, rect.w)));
