@@ -11,16 +11,22 @@ import { WebSocketChunkTransport } from '../core/WebSocketChunkTransport.js';
 import { ChunkSource } from '../core/ChunkSource.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { ModelRenderer } from '../render/ModelRenderer.js';
+import { kMeteringCurve } from '../render/ShaderVariant.js';
 import { ApiClient } from './ApiClient.js';
 import { DeviationLegend } from './DeviationLegend.js';
 import { HotSpots } from './HotSpots.js';
 import { LightControl } from './LightControl.js';
 import { MiniView } from './MiniView.js';
 import { StatsOverlay } from './StatsOverlay.js';
+import { TimeLapse, localClock } from './TimeLapse.js';
 import { Trackball, orientationForUp } from './Trackball.js';
 import { ViewerHeadStart, markTime } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
 import { ViewerTools } from './ViewerTools.js';
+
+/** The log-average luminance auto exposure brings a frame to, and how fast it adapts (seconds). */
+export const kMeteringKey = 0.18;
+export const kAdaptationSeconds = 0.4;
 
 export class Viewer {
   /**
@@ -275,6 +281,10 @@ export class Viewer {
     this.pending_ = false;
     if (!this.streaming) return;
     const frameStarted = performance.now();
+    // the time-lapse steps the day on with the frames' clock
+    const due = this.timeLapse?.tick(now, this.modelRenderer.sunStep) ?? null;
+    if (due !== null) this.setSunStep(due);
+    if (this.timeLapse && !this.timeLapse.playing) this.showPlaying_?.();
     const animating = this.trackball.update(now);
     this.tools?.beforeFrame();
     this.camera.updateMatrixWorld();
@@ -296,6 +306,7 @@ export class Viewer {
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
       else if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
       this.tools?.afterRender();
+      if (!first) this.meterExposure_(now, cut.selected.size);
     }
     const frameMs = performance.now() - started;
     if (this.adaptive) this.streaming.selector.targetError = this.adaptive.update(frameMs);
@@ -328,7 +339,75 @@ export class Viewer {
     // ?timing=1: every frame on the performance timeline too (tests tell draws from decoding)
     if (this.timing) performance.measure('patina:frame', { start: frameStarted });
     this.options.afterFrame?.(this, cut, frameMs);
-    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous) this.invalidate();
+    if (animating || s.requestsInFlight > 0 || s.decoding > 0 || this.continuous || this.timeLapse?.playing || this.exposureAdapting) this.invalidate();
+  }
+
+  /**
+   * Auto exposure from the frame (issue 18 item 3): the frame is drawn again at 64 px wide into a
+   * float target with the exposure at 1 and no curve (kMeteringCurve: linear radiance, sky and
+   * sun disc included), its log-average luminance L̄ = exp(mean ln(10^-4 + Y)) gives the exposure
+   * kMeteringKey / L̄ (Reinhard et al. 2002's key), and the exposure in use adapts to it in log2
+   * with a time constant of kAdaptationSeconds — so a time-lapse eases from step to step instead
+   * of jumping, and a still view settles. Metered while it adapts, and again when the step, the
+   * view or the cut changes; a renderer without float colour buffers keeps the step's table (autoExposures).
+   */
+  meterExposure_(now, nodes) {
+    const r = this.modelRenderer;
+    if (!r.autoExposure || !r.autoExposures) {
+      this.exposureAdapting = false;
+      return;
+    }
+    if (this.meterTarget_ === undefined) {
+      this.meterTarget_ = this.renderer.extensions.has('EXT_color_buffer_float')
+        ? new THREE.WebGLRenderTarget(64, 64, { type: THREE.FloatType, depthBuffer: true }) : null;
+    }
+    if (!this.meterTarget_) return;
+    const key = `${r.sunStep}:${nodes}:${r.showSky}:${this.camera.matrixWorld.elements.join(',')}:${this.camera.projectionMatrix.elements.join(',')}`;
+    if (key === this.meterKey_ && !this.exposureAdapting) return;
+    // the metering redraws the cut: at most 4 times a second while the view moves (a new step
+    // is metered at once), then once more when it settles
+    if (r.sunStep === this.meterStep_ && this.lastMeter_ !== undefined && now - this.lastMeter_ < 250) {
+      this.exposureAdapting = true;
+      return;
+    }
+    this.meterKey_ = key;
+    this.meterStep_ = r.sunStep;
+    const target = this.meterTarget_;
+    const rect = this.area ? this.area().view : { w: this.canvas.clientWidth || 1, h: this.canvas.clientHeight || 1 };
+    const height = Math.max(8, Math.round((64 * rect.h) / Math.max(1, rect.w)));
+    if (target.height !== height) target.setSize(64, height);
+    const u = r.uniforms;
+    const saved = { exposure: u.uExposure.value, curve: u.uToneCurve.value, scissor: this.renderer.getScissorTest(), clear: this.renderer.getClearColor(new THREE.Color()), alpha: this.renderer.getClearAlpha() };
+    u.uExposure.value = 1;
+    u.uToneCurve.value = kMeteringCurve;
+    this.renderer.setRenderTarget(target);
+    this.renderer.setScissorTest(false);
+    this.renderer.setClearColor(0x000000, 1);
+    this.renderer.clear();
+    this.renderer.render(this.scene, this.camera);
+    this.renderer.setRenderTarget(null);
+    this.renderer.setScissorTest(saved.scissor);
+    this.renderer.setClearColor(saved.clear, saved.alpha);
+    u.uExposure.value = saved.exposure;
+    u.uToneCurve.value = saved.curve;
+    const px = (this.meterPixels_?.length === 64 * height * 4 ? this.meterPixels_ : (this.meterPixels_ = new Float32Array(64 * height * 4)));
+    this.renderer.readRenderTargetPixels(target, 0, 0, 64, height, px);
+    let sum = 0;
+    for (let i = 0; i < 64 * height; ++i) sum += Math.log(1e-4 + Math.max(0, 0.2126 * px[4 * i] + 0.7152 * px[4 * i + 1] + 0.0722 * px[4 * i + 2]));
+    const logAverage = Math.exp(sum / (64 * height));
+    const goal = Math.log2(Math.min(2 ** 8, Math.max(2 ** -4, kMeteringKey / logAverage)));
+    const current = r.meteredExposure === null ? goal : Math.log2(r.meteredExposure);
+    const dt = this.lastMeter_ === undefined ? 1 : Math.max(0, (now - this.lastMeter_) / 1000);
+    this.lastMeter_ = now;
+    // a jump (first metering, a step chosen while paused) settles at once; playing, it eases
+    const next = this.timeLapse?.playing ? current + (goal - current) * (1 - Math.exp(-dt / kAdaptationSeconds)) : goal;
+    this.exposureAdapting = Math.abs(goal - next) > 0.02;
+    this.meteredGoal = 2 ** goal;
+    if (r.meteredExposure === null || Math.abs(next - current) > 1e-4) {
+      r.meteredExposure = 2 ** next;
+      r.applyExposure_();
+      this.invalidate();
+    }
   }
 
   // Draws into the page's area of the shared canvas: the view's viewport, scissored to the visible part.
@@ -426,32 +505,13 @@ export class Viewer {
     const sh = $('.shpreset');
     sh.hidden = !f.sh || f.sky; // a baked sky is the environment
     // a site with a sun: the time of day picks the sunmask step (and the clear sky of that step)
-    const timeOfDay = $('.timeofday');
-    timeOfDay.hidden = !f.sun;
-    if (f.sun) {
-      const slider = timeOfDay.querySelector('input');
-      const label = timeOfDay.querySelector('.suntime');
-      const show = (step) => {
-        const time = this.modelRenderer.setSunStep(step);
-        slider.value = String(this.modelRenderer.sunStep);
-        label.textContent = /T(\d\d:\d\d)/.exec(time)?.[1] ?? `step ${this.modelRenderer.sunStep}`;
-        this.invalidate();
-      };
-      slider.max = String(this.index.sun.steps - 1);
-      slider.oninput = () => show(Number(slider.value));
-      this.setSunStep = show;
-      const requested = this.params.get('step');
-      show(requested !== null && Number.isFinite(Number(requested)) ? Number(requested) : this.modelRenderer.sunStep);
-    }
+    if (f.sun) this.setupTimeOfDay_();
+    else $('.timeofday').hidden = $('.timelapse').hidden = true;
     sh.querySelector('select').onchange = (e) => {
       this.shPreset = e.target.value;
       this.invalidate();
     };
-    $('input.exposure').value = String(u.uExposure.value); // the variant's default look (ModelRenderer)
-    $('input.exposure').oninput = (e) => {
-      u.uExposure.value = Number(e.target.value);
-      this.invalidate();
-    };
+    this.setupExposure_();
     $('input.gamma').oninput = (e) => {
       u.uGamma.value = Number(e.target.value);
       this.invalidate();
@@ -491,20 +551,146 @@ export class Viewer {
         4: () => term.querySelector('option[value="3"]') && ((term.value = '3'), term.onchange()),
         '[': () => f.sun && this.setSunStep(this.modelRenderer.sunStep - 1),
         ']': () => f.sun && this.setSunStep(this.modelRenderer.sunStep + 1),
+        ' ': () => f.sun && this.togglePlay(),
         '.': () => this.hotSpots?.step(1),
         ',': () => this.hotSpots?.step(-1),
         Escape: () => this.hotSpots?.close(),
-        ArrowLeft: () => this.trackball.rotate(-20, 0),
-        ArrowRight: () => this.trackball.rotate(20, 0),
+        // a site's day: ← → step through it (the trackball keeps ↑ ↓ and the mouse)
+        ArrowLeft: () => (f.sun ? this.setSunStep(this.modelRenderer.sunStep - 1) : this.trackball.rotate(-20, 0)),
+        ArrowRight: () => (f.sun ? this.setSunStep(this.modelRenderer.sunStep + 1) : this.trackball.rotate(20, 0)),
         ArrowUp: () => this.trackball.rotate(0, -20),
         ArrowDown: () => this.trackball.rotate(0, 20),
       };
       const action = actions[e.key];
       if (action) {
+        if (e.key === ' ') e.preventDefault(); // not a click of the focused button, not a scroll
         action();
         this.invalidate();
       }
     });
+  }
+
+  // A site's day: the scrub slider (labelled in the site's local time: the schedule's times are in
+  // its time zone), the time-lapse's play/pause, speed and loop; ?step=N, ?play=1, ?speed=S.
+  setupTimeOfDay_() {
+    const $ = (sel) => this.root.querySelector(sel);
+    const sun = this.index.sun;
+    const timeOfDay = $('.timeofday');
+    const slider = timeOfDay.querySelector('input');
+    const label = timeOfDay.querySelector('.suntime');
+    timeOfDay.hidden = false;
+    $('.timelapse').hidden = sun.steps < 2;
+    const zone = sun.timeZone ? ` (UTC${sun.timeZone})` : '';
+    $('.sunstart').textContent = localClock(sun.times[0]);
+    $('.sunend').textContent = localClock(sun.times[sun.steps - 1]);
+    timeOfDay.title = `${timeOfDay.title}${zone}`;
+    const show = (step) => {
+      const time = this.modelRenderer.setSunStep(step);
+      slider.value = String(this.modelRenderer.sunStep);
+      label.textContent = localClock(time) || `step ${this.modelRenderer.sunStep}`;
+      label.title = time;
+      this.showExposure_?.();
+      this.invalidate();
+    };
+    slider.max = String(sun.steps - 1);
+    slider.oninput = () => show(Number(slider.value));
+    this.setSunStep = show;
+    const speed = $('.timelapse select.speed');
+    const loop = $('.timelapse input.loop');
+    const play = $('.timelapse button.play');
+    const requestedSpeed = Number(this.params.get('speed'));
+    if (requestedSpeed > 0 && Number.isFinite(requestedSpeed)) {
+      if (![...speed.options].some((o) => Number(o.value) === requestedSpeed)) speed.add(new Option(`${requestedSpeed}/s`, String(requestedSpeed)));
+      speed.value = String(requestedSpeed);
+    }
+    if (this.params.get('loop') === '0') loop.checked = false;
+    this.timeLapse = new TimeLapse({ steps: sun.steps, speed: Number(speed.value), loop: loop.checked });
+    speed.onchange = () => this.timeLapse.setSpeed(Number(speed.value));
+    loop.onchange = () => (this.timeLapse.loop = loop.checked);
+    this.showPlaying_ = () => {
+      const text = this.timeLapse.playing ? '⏸' : '▶';
+      if (play.textContent !== text) play.textContent = text;
+      play.classList.toggle('active', this.timeLapse.playing);
+    };
+    play.onclick = () => {
+      this.togglePlay();
+      play.blur(); // Space then reaches the viewer's shortcut, not the button
+    };
+    const requested = this.params.get('step');
+    show(requested !== null && Number.isFinite(Number(requested)) ? Number(requested) : this.modelRenderer.sunStep);
+    if (this.params.get('play') === '1' && sun.steps > 1) this.togglePlay();
+  }
+
+  /** Plays or pauses a site's time-lapse (no-op without one). */
+  togglePlay() {
+    if (!this.timeLapse) return;
+    const step = this.timeLapse.toggle(this.modelRenderer.sunStep);
+    if (step !== this.modelRenderer.sunStep) this.setSunStep(step);
+    this.showPlaying_();
+    this.invalidate();
+  }
+
+  // Exposure, its automatic part and the tone curve. A site with a sky: the slider is EV in stops
+  // (exposure = 2^EV, on top of the step's auto exposure when that is on); an object keeps its
+  // linear exposure slider (its default look, docs/look.md).
+  setupExposure_() {
+    const $ = (sel) => this.root.querySelector(sel);
+    const r = this.modelRenderer;
+    const slider = $('input.exposure');
+    const inStops = Boolean(r.features.sky);
+    if (inStops) {
+      Object.assign(slider, { min: '-6', max: '6', step: '0.1' });
+      $('.exposure-label').textContent = 'EV';
+      slider.title = 'Exposure in stops (exposure = 2^EV)';
+    }
+    const auto = $('.autoexposure');
+    auto.hidden = r.autoExposures === null;
+    const tone = $('select.tonecurve');
+    const ground = $('.ground');
+    ground.hidden = !r.skyDome;
+    this.showExposure_ = () => {
+      const look = r.look();
+      slider.value = inStops ? String(Math.round(r.exposureEv() * 100) / 100) : String(look.exposure);
+      auto.querySelector('input').checked = r.autoExposure;
+      if (look.toneCurve && !tone.querySelector(`option[value="${look.toneCurve}"]`)) tone.add(new Option(look.toneCurve, look.toneCurve));
+      tone.value = look.toneCurve;
+      ground.querySelector('input').checked = r.skyDome?.uniforms.uShowGround.value ?? true;
+    };
+    slider.oninput = () => {
+      if (inStops) r.setExposureEv(Number(slider.value));
+      else r.setLook({ exposure: Number(slider.value) });
+      this.invalidate();
+    };
+    auto.querySelector('input').onchange = (e) => {
+      r.setAutoExposure(e.target.checked);
+      this.invalidate();
+    };
+    tone.onchange = () => {
+      r.setLook({ toneCurve: tone.value });
+      this.invalidate();
+    };
+    ground.querySelector('input').onchange = (e) => {
+      if (r.skyDome) r.skyDome.uniforms.uShowGround.value = e.target.checked;
+      this.invalidate();
+    };
+    this.showExposure_();
+  }
+
+  /**
+   * The display state the compare page links and a layout sets: {exposure (the user's, linear:
+   * 2^EV), autoExposure, toneCurve}; setDisplay takes any of them and shows them in the toolbar.
+   */
+  display() {
+    const r = this.modelRenderer;
+    return { exposure: r.look().exposure, autoExposure: r.autoExposure, toneCurve: r.look().toneCurve };
+  }
+
+  setDisplay({ exposure, autoExposure, toneCurve } = {}) {
+    const r = this.modelRenderer;
+    r.setLook({ exposure, toneCurve });
+    if (autoExposure !== undefined) r.setAutoExposure(autoExposure);
+    this.showExposure_?.();
+    this.invalidate();
   }
 
   // The deviation map's legend and the value under the cursor (one pick per animation frame).
