@@ -116,19 +116,11 @@ function frameAt(page, step, autoExposure) {
     v.miniViewShown = false;
     v.setSunStep(step);
     v.setDisplay({ autoExposure });
-    const frames = (n) => new Promise((resolve) => {
-      const next = (left) => (left ? requestAnimationFrame(() => next(left - 1)) : resolve());
-      next(n);
-    });
+    const frames = (n) => window.patinaTest.frames(n);
     const read = async () => {
       v.invalidate();
       await frames(3);
-      const gl = document.querySelector('canvas.main').getContext('webgl2');
-      const w = gl.drawingBufferWidth;
-      const h = gl.drawingBufferHeight;
-      const px = new Uint8Array(w * h * 4);
-      gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-      return { w, h, px };
+      return window.patinaTest.pixels();
     };
     const { w, h, px } = await read();
     const exposure = v.modelRenderer.exposure();
@@ -210,22 +202,15 @@ async function sunDiscAt(page, step, dAz, dEl) {
     v.trackball.orientation.set(...q).normalize();
     v.trackball.apply_();
     v.invalidate();
-    await new Promise((resolve) => {
-      const next = (left) => (left ? requestAnimationFrame(() => next(left - 1)) : resolve());
-      next(3);
-    });
+    await window.patinaTest.frames(3);
     const camera = v.camera;
     // the sun at infinity: clip = P V (d, 0)
     const e = camera.matrixWorldInverse.elements;
     const view = [0, 1, 2].map((r) => e[r] * sun[0] + e[4 + r] * sun[1] + e[8 + r] * sun[2]);
     const p = camera.projectionMatrix.elements;
     const clip = [0, 1, 3].map((r) => p[r] * view[0] + p[4 + r] * view[1] + p[8 + r] * view[2] + p[12 + r] * 0);
-    const gl = document.querySelector('canvas.main').getContext('webgl2');
-    const w = gl.drawingBufferWidth;
-    const h = gl.drawingBufferHeight;
+    const { w, h, px } = window.patinaTest.pixels();
     const projected = [((clip[0] / clip[2] + 1) / 2) * w, ((clip[1] / clip[2] + 1) / 2) * h];
-    const px = new Uint8Array(w * h * 4);
-    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
     let n = 0;
     let sx = 0;
     let sy = 0;
