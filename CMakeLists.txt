@@ -26,6 +26,7 @@ include(PatinaDependencies)
 add_subdirectory(protocol)      # patina_protocol: Status, scene document, formats crossing processes
 add_subdirectory(blobstore)     # patina_blobstore: every stored file (uploads, versions, cache) by key
 add_subdirectory(catalog)       # patina_catalog: the SQLite catalog (models, versions, uploads, jobs, ...)
+add_subdirectory(skyprobe)      # patina_skyprobe: reading and validating uploaded HDR sky probes (OpenImageIO)
 add_subdirectory(bake-worker)   # patina_bake_lib + patina-bake
 add_subdirectory(server)        # patina_server_lib + patina-server
 add_subdirectory(web-client)    # patina_web: the bundled WebGL client

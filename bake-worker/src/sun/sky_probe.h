@@ -31,22 +31,13 @@
 #include <vector>
 
 #include "patina/protocol/status.h"
+#include "patina/skyprobe/probe_image.h"
 
 namespace patina::bake::sun {
 
-struct ProbeImage {
-  int width = 0, height = 0;  // width == 2 * height
-  std::vector<float> rgb;     // width * height * 3, row-major, top row first, linear radiance
-  std::string source;         // the file, for messages
-};
-
-// Reads and validates a probe. Safe for untrusted input (an upload). Errors name the file and
-// say why: kNotFound (no such file), kUnsupported (not an image OpenImageIO reads),
-// kInvalidArgument (width != 2 x height, fewer than 8 rows, more than `max_pixels` pixels,
-// 2 channels — expected 1 (grey) or >= 3 (RGB, further channels ignored) — or a pixel that is
-// not finite or is negative: "pixel (x, y) channel c is NaN").
-protocol::StatusOr<ProbeImage> readProbeImage(const std::filesystem::path& file,
-                                              std::size_t max_pixels = std::size_t(8192) * 4096);
+// The file reader is shared with the server (skyprobe/: it validates an upload when it arrives).
+using skyprobe::ProbeImage;
+using skyprobe::readProbeImage;
 
 struct ProbeOptions {
   double north_azimuth_deg = 0;         // the scene's sun.northAzimuthDeg
