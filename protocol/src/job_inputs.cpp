@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_fields.h"
+#include "patina/protocol/hotspot.h"
 
 namespace patina::protocol {
 
@@ -98,13 +99,73 @@ Status readReference(const json& value, const std::string& path, ReferenceVersio
   return Status::ok();
 }
 
+Status readProbes(const json& value, const std::string& path, std::map<std::string, SkyProbeRef>& out) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(value, path));
+  std::map<std::string, std::string> by_time;  // time -> name, for duplicates
+  for (const auto& [name, probe] : value.items()) {
+    const std::string at = jf::member(path, name);
+    if (!isSkyProbeName(name)) {
+      return invalidArgument(at + ": not a probe file name (letters, digits, '.', '-', '_', ending in .exr or .hdr)");
+    }
+    PATINA_RETURN_IF_ERROR(jf::requireObject(probe, at));
+    PATINA_RETURN_IF_ERROR(jf::checkFields(probe, at, {"sha256", "time"}));
+    for (const char* member : {"sha256", "time"}) PATINA_RETURN_IF_ERROR(jf::requireMember(probe, at, member));
+    SkyProbeRef ref;
+    PATINA_RETURN_IF_ERROR(readSha(probe["sha256"], jf::member(at, "sha256"), ref.sha256));
+    const json& time = probe["time"];
+    if (!time.is_string() || !parseLocalTimeMinutes(time.get_ref<const std::string&>())) {
+      return jf::typeError(jf::member(at, "time"), "a local time \"HH:MM\" in [00:00, 24:00]", time);
+    }
+    ref.time = time.get<std::string>();
+    if (const auto [it, fresh] = by_time.emplace(ref.time, name); !fresh) {
+      return invalidArgument(jf::member(at, "time") + ": \"" + ref.time + "\" is also the time of probe " + it->second +
+                             " (one probe per time)");
+    }
+    out[name] = std::move(ref);
+  }
+  return Status::ok();
+}
+
 }  // namespace
+
+bool isSkyProbeName(std::string_view name) {
+  if (!isSafeName(name) || name.size() < 5) return false;
+  std::string ext(name.substr(name.size() - 4));
+  for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
+  return ext == ".exr" || ext == ".hdr";
+}
+
+StatusOr<std::string> skyProbeTime(std::string_view name) {
+  auto refuse = [&] {
+    return invalidArgument(
+        "probe name: must be HHMM.exr, HH-MM.exr, HHMM.hdr or HH-MM.hdr (the local time of the capture on "
+        "sun.timeZone's clock, 00:00 to 24:00), got " +
+        jf::describe(json(std::string(name))));
+  };
+  if (!isSkyProbeName(name)) return refuse();
+  const std::string_view stem = name.substr(0, name.size() - 4);
+  std::string hhmm;
+  if (stem.size() == 4 && isDigits(stem, 4)) {
+    hhmm = std::string(stem.substr(0, 2)) + ":" + std::string(stem.substr(2));
+  } else if (stem.size() == 5 && stem[2] == '-' && isDigits(stem.substr(0, 2), 2) && isDigits(stem.substr(3), 2)) {
+    hhmm = std::string(stem.substr(0, 2)) + ":" + std::string(stem.substr(3));
+  } else {
+    return refuse();
+  }
+  if (!parseLocalTimeMinutes(hhmm)) return refuse();
+  return hhmm;
+}
 
 json JobInputs::toJson() const {
   json out = json::object();
   if (mesh) out["mesh"] = uploadJson(*mesh);
   if (!photos.empty()) out["photos"] = photos;
   if (cameras) out["cameras"] = uploadJson(*cameras);
+  if (!probes.empty()) {
+    json list = json::object();
+    for (const auto& [name, probe] : probes) list[name] = {{"sha256", probe.sha256}, {"time", probe.time}};
+    out["probes"] = std::move(list);
+  }
   if (scene) out["scene"] = sceneToJson(*scene);
   if (reference)
     out["reference"] = {{"model", reference->model}, {"version", reference->version}, {"file", reference->file}};
@@ -121,7 +182,8 @@ std::map<std::string, std::string> JobInputs::files() const {
 
 StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path, {"mesh", "photos", "cameras", "scene", "reference"}));
+  PATINA_RETURN_IF_ERROR(
+      jf::checkFields(document, path, {"mesh", "photos", "cameras", "probes", "scene", "reference"}));
   JobInputs inputs;
   if (document.contains("mesh")) {
     UploadRef mesh;
@@ -140,6 +202,9 @@ StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string&
     UploadRef cameras;
     PATINA_RETURN_IF_ERROR(readUpload(document["cameras"], jf::member(path, "cameras"), false, cameras));
     inputs.cameras = std::move(cameras);
+  }
+  if (document.contains("probes")) {
+    PATINA_RETURN_IF_ERROR(readProbes(document["probes"], jf::member(path, "probes"), inputs.probes));
   }
   if (document.contains("scene")) {
     // The scene reader names its own paths ("scene.effects...").

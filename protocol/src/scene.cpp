@@ -298,9 +298,16 @@ Status readSun(const json& value, const std::string& path, SunEffect& out) {
 
 Status readSky(const json& value, const std::string& path, SkyEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"probes", "or"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"probes", "probeScale", "or"}, "field"));
   if (auto it = value.find("probes"); it != value.end() && !it->is_null()) {
     PATINA_RETURN_IF_ERROR(readChoice(value, path, "probes", {"upload"}, out.probes));
+  }
+  if (auto it = value.find("probeScale"); it != value.end()) {
+    constexpr double kMaxProbeScale = 1e6;
+    if (!it->is_number() || !(it->get<double>() > 0.0) || !(it->get<double>() <= kMaxProbeScale)) {
+      return fieldError(child(path, "probeScale"), "a number in (0, 1000000] (kcd/m^2 per probe unit)", *it);
+    }
+    out.probe_scale = it->get<double>();
   }
   if (auto it = value.find("or"); it != value.end()) {
     const std::string fallback = child(path, "or");
@@ -615,6 +622,7 @@ json sceneToJson(const Scene& scene) {
   if (const auto& sky = scene.sky) {
     effects["sky"] = {{"probes", sky->probes.empty() ? json(nullptr) : json(sky->probes)},
                       {"or", {{"model", sky->model}, {"turbidity", sky->turbidity}}}};
+    if (sky->probe_scale) effects["sky"]["probeScale"] = *sky->probe_scale;
   }
   if (const auto& deviation = scene.deviation) {
     json reference = {{"model", deviation->reference_model}};

@@ -55,7 +55,7 @@ TEST(JobInputs, rejectsMalformedDocumentsNamingThePath) {
   EXPECT_EQ(message("nope"), "inputs: not valid JSON");
   EXPECT_EQ(message("[]"), "inputs: must be an object, got []");
   EXPECT_EQ(message("{\"meshes\":{}}"),
-            "inputs.meshes: unknown field (expected one of mesh, photos, cameras, scene, reference)");
+            "inputs.meshes: unknown field (expected one of mesh, photos, cameras, probes, scene, reference)");
   EXPECT_EQ(message("{\"mesh\":{\"sha256\":\"abc\"}}"),
             "inputs.mesh.sha256: must be a SHA-256 (64 lower-case hex digits), got \"abc\"");
   EXPECT_EQ(message("{\"mesh\":{\"filename\":\"a.ply\"}}"), "inputs.mesh.sha256: missing");
@@ -113,6 +113,67 @@ TEST(JobInputs, filesNameTheReferenceVersionFileByItsInputName) {
   auto back = JobInputs::fromJson(inputs.toJson());
   ASSERT_TRUE(back.isOk()) << back.status().toString();
   EXPECT_EQ(back->files(), inputs.files());
+}
+
+// Issue 18 item 6: the model's captured sky probes travel in the job with their local times.
+TEST(JobInputs, probesRoundTripWithTheirTimes) {
+  const json doc = {
+      {"mesh", {{"sha256", kSha}}},
+      {"probes",
+       {{"0630.exr", {{"sha256", kSha}, {"time", "06:30"}}}, {"12-00.hdr", {{"sha256", kSha2}, {"time", "12:00"}}}}},
+      {"scene", {{"version", 1}, {"kind", "site"}, {"effects", {{"sky", {{"probes", "upload"}}}}}}}};
+  auto inputs = JobInputs::fromJson(doc);
+  ASSERT_TRUE(inputs.isOk()) << inputs.status().toString();
+  ASSERT_EQ(inputs->probes.size(), 2u);
+  EXPECT_EQ(inputs->probes.at("0630.exr"), (SkyProbeRef{kSha, "06:30"}));
+  EXPECT_EQ(inputs->probes.at("12-00.hdr"), (SkyProbeRef{kSha2, "12:00"}));
+  ASSERT_TRUE(inputs->scene && inputs->scene->sky);
+  EXPECT_EQ(inputs->scene->sky->probes, "upload");
+  auto back = JobInputs::parse(inputs->toJsonText());
+  ASSERT_TRUE(back.isOk()) << back.status().toString();
+  EXPECT_EQ(back->probes, inputs->probes);
+  EXPECT_EQ(back->toJson(), inputs->toJson());
+  EXPECT_EQ(back->toJson()["probes"], doc["probes"]);
+  // No probes: no member (model inputs written before probes read back the same).
+  EXPECT_FALSE(JobInputs{}.toJson().contains("probes"));
+}
+
+TEST(JobInputs, rejectsMalformedProbesNamingThePath) {
+  auto message = [](const json& probes) { return JobInputs::fromJson({{"probes", probes}}).status().message(); };
+  EXPECT_EQ(message(json::array()), "inputs.probes: must be an object, got []");
+  EXPECT_EQ(message({{"0630.png", {{"sha256", kSha}, {"time", "06:30"}}}}),
+            "inputs.probes[\"0630.png\"]: not a probe file name (letters, digits, '.', '-', '_', ending in .exr or "
+            ".hdr)");
+  EXPECT_EQ(message({{"0630.exr", {{"sha256", kSha}}}}), "inputs.probes[\"0630.exr\"].time: missing");
+  EXPECT_EQ(message({{"0630.exr", {{"sha256", "abc"}, {"time", "06:30"}}}}),
+            "inputs.probes[\"0630.exr\"].sha256: must be a SHA-256 (64 lower-case hex digits), got \"abc\"");
+  EXPECT_EQ(message({{"0630.exr", {{"sha256", kSha}, {"time", "25:00"}}}}),
+            "inputs.probes[\"0630.exr\"].time: must be a local time \"HH:MM\" in [00:00, 24:00], got \"25:00\"");
+  EXPECT_EQ(message({{"0630.exr", {{"sha256", kSha}, {"time", "06:30"}, {"size", 1}}}}),
+            "inputs.probes[\"0630.exr\"].size: unknown field (expected one of sha256, time)");
+  EXPECT_EQ(message({{"0630.exr", {{"sha256", kSha}, {"time", "06:30"}}},
+                     {"06-30.exr", {{"sha256", kSha2}, {"time", "06:30"}}}}),
+            "inputs.probes[\"0630.exr\"].time: \"06:30\" is also the time of probe 06-30.exr (one probe per time)");
+}
+
+TEST(SkyProbeName, timeComesFromTheName) {
+  EXPECT_EQ(skyProbeTime("0630.exr").value(), "06:30");
+  EXPECT_EQ(skyProbeTime("06-30.hdr").value(), "06:30");
+  EXPECT_EQ(skyProbeTime("1805.EXR").value(), "18:05");
+  EXPECT_EQ(skyProbeTime("0000.hdr").value(), "00:00");
+  EXPECT_EQ(skyProbeTime("24-00.exr").value(), "24:00");
+  const std::string rule =
+      "probe name: must be HHMM.exr, HH-MM.exr, HHMM.hdr or HH-MM.hdr (the local time of the capture on "
+      "sun.timeZone's clock, 00:00 to 24:00), got ";
+  for (const char* bad : {"sky.exr", "0630.png", "630.exr", "06:30.exr", "2401.exr", "0660.hdr", "06-3.exr",
+                          "0630.exr.exr", "../0630.exr", ".exr"}) {
+    auto time = skyProbeTime(bad);
+    ASSERT_FALSE(time.isOk()) << bad;
+    EXPECT_EQ(time.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(time.status().message(), rule + "\"" + bad + "\"");
+  }
+  EXPECT_TRUE(isSkyProbeName("dawn_sky.HDR"));
+  EXPECT_FALSE(isSkyProbeName("probes.json"));
 }
 
 }  // namespace

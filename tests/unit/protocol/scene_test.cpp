@@ -308,6 +308,29 @@ TEST(Scene, rejectsUnknownSkyModelAndProbes) {
             R"(scene.effects.sky.probes: must be one of "upload", got "download")");
 }
 
+// Issue 18 item 6: the scale of uploaded probes' pixel values, absent = 1 and absent in the
+// canonical JSON (scenes written before it keep their bytes).
+TEST(Scene, skyProbeScaleIsOptionalPositiveAndRoundTrips) {
+  Scene none = parsed(withEffect(R"("sky":{"probes":"upload"})"));
+  ASSERT_TRUE(none.sky);
+  EXPECT_FALSE(none.sky->probe_scale.has_value());
+  EXPECT_FALSE(sceneToJson(none)["effects"]["sky"].contains("probeScale"));
+  Scene s = parsed(withEffect(R"("sky":{"probes":"upload","probeScale":0.001})"));
+  ASSERT_TRUE(s.sky && s.sky->probe_scale);
+  EXPECT_DOUBLE_EQ(*s.sky->probe_scale, 0.001);
+  EXPECT_EQ(sceneToJson(s)["effects"]["sky"]["probeScale"], 0.001);
+  EXPECT_EQ(parsed(sceneToJson(s).dump()), s);
+  for (const char* bad : {"0", "-1", "10000000.0", "\"1\"", "null"}) {
+    EXPECT_EQ(rejection(withEffect(std::string(R"("sky":{"probeScale":)") + bad + "}")),
+              std::string("scene.effects.sky.probeScale: must be a number in (0, 1000000] (kcd/m^2 per probe unit), "
+                          "got ") +
+                  bad)
+        << bad;
+  }
+  EXPECT_EQ(rejection(withEffect(R"("sky":{"scale":1})")),
+            "scene.effects.sky.scale: unknown field (expected one of probes, probeScale, or)");
+}
+
 TEST(Scene, truncatesLongValuesInMessages) {
   std::string long_kind(200, 'k');
   EXPECT_EQ(rejection(R"({"kind":")" + long_kind + "\"}"),

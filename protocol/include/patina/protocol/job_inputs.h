@@ -6,8 +6,14 @@
 //   {"mesh":    {"sha256": "<64 hex>", "size": 1234, "filename": "igea.ply"},
 //    "photos":  {"IMG_0001.jpg": "<64 hex>", ...},
 //    "cameras": {"sha256": "<64 hex>", "filename": "cameras.json"},
+//    "probes":  {"0630.exr": {"sha256": "<64 hex>", "time": "06:30"}, ...},
 //    "scene":   { the canonical scene document (scene.h) },
 //    "reference": {"model": 3, "version": 2, "file": "models/3/2.sqlite"}}
+//
+// `probes` are the model's captured sky probes (PUT /api/models/{id}/probes/{name}), by file
+// name, each with the local time of its capture ("HH:MM" on sun.timeZone's clock, [00:00, 24:00],
+// no two the same): the server takes the time from the name (skyProbeTime), the worker stages
+// the files with a probes.json manifest for encodeSky when the scene's sky.probes is "upload".
 //
 // `reference` is written only into a job whose scene has effects.deviation: the server resolves
 // the scene's reference (model, version or the current one) when it queues the bake, checks the
@@ -46,10 +52,27 @@ struct ReferenceVersion {
   friend bool operator==(const ReferenceVersion&, const ReferenceVersion&) = default;
 };
 
+// One captured sky probe (an HDR latitude-longitude image, skyprobe/probe_image.h).
+struct SkyProbeRef {
+  std::string sha256;  // DATA/uploads/<sha256>
+  std::string time;    // local "HH:MM" in [00:00, 24:00], sun.timeZone's clock
+  friend bool operator==(const SkyProbeRef&, const SkyProbeRef&) = default;
+};
+
+// A probe's file name: a safe name (hotspot.h isSafeName) ending in .exr or .hdr (either case).
+bool isSkyProbeName(std::string_view name);
+
+// The local time a probe's name says (the API's rule, protocol/README.md "Sky probes"): "HHMM.exr",
+// "HH-MM.exr", "HHMM.hdr" or "HH-MM.hdr" (extension in either case), HH:MM in [00:00, 24:00]:
+// "0630.exr" -> "06:30", "18-05.HDR" -> "18:05". Otherwise invalidArgument `probe name: must be
+// HHMM.exr, HH-MM.exr, HHMM.hdr or HH-MM.hdr (...), got "sky.exr"`.
+StatusOr<std::string> skyProbeTime(std::string_view name);
+
 struct JobInputs {
   std::optional<UploadRef> mesh;
   std::map<std::string, std::string> photos;  // photo name -> sha256
   std::optional<UploadRef> cameras;
+  std::map<std::string, SkyProbeRef> probes;  // probe file name -> probe
   std::optional<Scene> scene;                 // present in a job's inputs, absent in a model's
   std::optional<ReferenceVersion> reference;  // a job whose scene has effects.deviation
 

@@ -97,6 +97,10 @@ struct SkyEffect {
   std::string probes;              // "upload" or "" (none)
   std::string model = "analytic";  // fallback model ("analytic")
   double turbidity = 3;            // [1, 10]
+  // kcd/m^2 of radiance per unit of an uploaded probe's pixel values (so that irradiances from
+  // the probe's SH are in klx, the unit of the analytic sky), (0, 1e6]; absent means 1 and stays
+  // absent in the canonical JSON, so scenes written before it keep their form.
+  std::optional<double> probe_scale;
   friend bool operator==(const SkyEffect&, const SkyEffect&) = default;
 };
 
