@@ -287,6 +287,101 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/probes:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: listProbes
+      tags: [models]
+      summary: the model's captured sky probes, by time (staff)
+      description: >-
+        What PUT /api/models/{id}/probes/{name} stored; a bake whose scene has
+        effects.sky.probes "upload" lights its sun steps with them (protocol/README.md "Sky probes").
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the probes, earliest first
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [probes]
+                properties:
+                  probes:
+                    type: array
+                    items: {$ref: "#/components/schemas/SkyProbe"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/probes/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: >-
+          the probe's file name, which gives its local time (sun.timeZone's clock): HHMM.exr,
+          HH-MM.exr, HHMM.hdr or HH-MM.hdr (extension in either case), 00:00 to 24:00, e.g. 0630.exr
+        schema: {type: string, pattern: "^[0-9]{2}-?[0-9]{2}\\.([eE][xX][rR]|[hH][dD][rR])$"}
+    put:
+      operationId: putProbe
+      tags: [models]
+      summary: upload one captured sky probe (staff)
+      description: >-
+        An HDR latitude-longitude image (OpenEXR or Radiance .hdr; protocol/README.md "Sky probe
+        files"), checked when it arrives: a probe that is not a floating-point image twice as wide as
+        high, at least 16x8, with every value finite and >= 0 is answered 400 with a message naming
+        the file and why, and nothing is stored. A second probe for the time of another name is 409.
+        Uploading under a name the model already has replaces that probe. No bake is queued.
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        description: the image file, streamed to disk
+        content:
+          image/x-exr:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/vnd.radiance:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "201":
+          description: stored as one of the model's sky probes
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [upload, probe]
+                properties:
+                  upload: {$ref: "#/components/schemas/StoredFile"}
+                  probe:
+                    type: object
+                    required: [name, time, width, height]
+                    properties:
+                      name: {type: string}
+                      time: {type: string, pattern: "^[0-9]{2}:[0-9]{2}$"}
+                      width: {type: integer, minimum: 16}
+                      height: {type: integer, minimum: 8}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+    delete:
+      operationId: deleteProbe
+      tags: [models]
+      summary: remove one of the model's sky probes (staff)
+      security: [{bearer: []}]
+      responses:
+        "204": {description: removed}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/attach:
     parameters:
       - {$ref: "#/components/parameters/ModelId"}
@@ -1446,6 +1541,13 @@ components:
         id: {type: string, description: "the upload's id (32 hex characters)"}
         sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
         size: {type: integer, minimum: 0}
+    SkyProbe:
+      type: object
+      required: [name, time, sha256]
+      properties:
+        name: {type: string, description: "the probe's file name, e.g. 0630.exr"}
+        time: {type: string, pattern: "^[0-9]{2}:[0-9]{2}$", description: "local time of the capture (sun.timeZone)"}
+        sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
     StoredUpload:
       type: object
       required: [upload]

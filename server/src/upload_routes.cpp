@@ -1,11 +1,18 @@
-// Uploads: whole-file PUTs of a model's mesh, photos and cameras (hashed while streamed), the
-// tus 1.0 uploads (core + creation + termination) and POST /api/models/{id}/attach of a tus
-// upload to a model.
+// Uploads: whole-file PUTs of a model's mesh, photos, cameras and sky probes (hashed while
+// streamed), the list and removal of its sky probes, the tus 1.0 uploads (core + creation +
+// termination) and POST /api/models/{id}/attach of a tus upload to a model.
 #include <boost/beast/core/detail/base64.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <fstream>
+#include <random>
+#include <utility>
+#include <vector>
+
 #include "patina/protocol/camera.h"
 #include "patina/protocol/upload_requests.h"
+#include "patina/skyprobe/probe_image.h"
 #include "route_helpers.h"
 #include "routes.h"
 #include "server_context.h"
@@ -49,15 +56,60 @@ StatusOr<json> checkRegistration(const catalog::Model& model, std::string_view t
               {"photos", {{"present", present}, {"missing", missing}}}};
 }
 
+// A sky probe is checked when it arrives (issue 18 item 6) with the reader encodeSky uses
+// (skyprobe/probe_image.h): OpenImageIO reads files, so the body is also written to a temporary
+// file named like the probe (its extension picks the format), removed once checked.
+class ProbeCheckFile {
+ public:
+  explicit ProbeCheckFile(const std::string& name) {
+    std::random_device random;
+    const std::string tag = std::to_string(random()) + std::to_string(random());
+    path_ = fs::temp_directory_path() / ("patina-probe-" + tag + "-" + name);
+    out_.open(path_, std::ios::binary | std::ios::trunc);
+  }
+  ~ProbeCheckFile() {
+    out_.close();
+    std::error_code ec;
+    fs::remove(path_, ec);
+  }
+  ProbeCheckFile(const ProbeCheckFile&) = delete;
+  ProbeCheckFile& operator=(const ProbeCheckFile&) = delete;
+
+  Status write(const char* data, std::size_t size) {
+    out_.write(data, static_cast<std::streamsize>(size));
+    if (!out_) return protocol::ioError("cannot write the probe's temporary file " + path_.string());
+    return Status::ok();
+  }
+  // The probe as read back, or why it is refused: every refusal is a 400 naming `name` (a file
+  // OpenImageIO does not read is as bad a probe as one with NaN pixels).
+  StatusOr<skyprobe::ProbeImage> check(const std::string& name) {
+    out_.close();
+    if (out_.fail()) return protocol::ioError("cannot write the probe's temporary file " + path_.string());
+    auto probe = skyprobe::readProbeImage(path_, std::size_t(8192) * 4096, name);
+    if (!probe.isOk() && probe.status().code() == protocol::StatusCode::kUnsupported) {
+      return protocol::invalidArgument(probe.status().message());
+    }
+    return probe;
+  }
+
+ private:
+  fs::path path_;
+  std::ofstream out_;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Streamed bodies
 
 // PUT of a whole file: hashed while streamed, then attached to the model.
 class PutUploadSink : public BodySink {
  public:
-  enum class Kind { kMesh, kPhoto, kCameras };
-  PutUploadSink(std::unique_ptr<StreamingUpload> upload, Kind kind, std::int64_t model_id, std::string name)
-      : upload_(std::move(upload)), kind_(kind), model_id_(model_id), name_(std::move(name)) {}
+  enum class Kind { kMesh, kPhoto, kCameras, kProbe };
+  PutUploadSink(std::unique_ptr<StreamingUpload> upload, Kind kind, std::int64_t model_id, std::string name,
+                std::string probe_time = "")
+      : upload_(std::move(upload)), kind_(kind), model_id_(model_id), name_(std::move(name)),
+        probe_time_(std::move(probe_time)) {
+    if (kind_ == Kind::kProbe) probe_file_ = std::make_unique<ProbeCheckFile>(name_);
+  }
 
   Status write(const char* data, std::size_t size) override {
     if (kind_ == Kind::kCameras) {
@@ -68,6 +120,7 @@ class PutUploadSink : public BodySink {
       }
       text_.append(data, size);
     }
+    if (probe_file_) PATINA_RETURN_IF_ERROR(probe_file_->write(data, size));
     return upload_->write(data, size);
   }
   void abort() override { upload_->abort(); }
@@ -89,6 +142,16 @@ class PutUploadSink : public BodySink {
       registration = std::move(checked).value();
       name_ = "cameras.json";  // what the worker reads: the registration as uploaded (JSON)
     }
+    json probe;
+    if (kind_ == Kind::kProbe) {
+      auto checked = probe_file_->check(name_);
+      probe_file_.reset();
+      if (!checked.isOk()) {
+        upload_->abort();
+        return jsonError(checked.status());
+      }
+      probe = {{"name", name_}, {"time", probe_time_}, {"width", checked->width}, {"height", checked->height}};
+    }
     Status committed = upload_->commit();
     if (!committed.isOk()) return jsonError(committed);
     auto recorded =
@@ -105,6 +168,8 @@ class PutUploadSink : public BodySink {
     protocol::JobInputs inputs = modelInputs(*model);
     if (kind_ == Kind::kPhoto) {
       inputs.photos[name_] = upload_->sha256();
+    } else if (kind_ == Kind::kProbe) {
+      inputs.probes[name_] = protocol::SkyProbeRef{upload_->sha256(), probe_time_};
     } else {
       inputs.cameras = protocol::UploadRef{upload_->sha256(), std::nullopt, name_};
     }
@@ -112,6 +177,7 @@ class PutUploadSink : public BodySink {
     if (!st.isOk()) return jsonError(st);
     json body = {{"upload", upload}};
     if (kind_ == Kind::kCameras) body["registration"] = registration;
+    if (kind_ == Kind::kProbe) body["probe"] = probe;
     return jsonResponse(http::status::created, body);
   }
 
@@ -120,7 +186,9 @@ class PutUploadSink : public BodySink {
   Kind kind_;
   std::int64_t model_id_;
   std::string name_;
-  std::string text_;  // a camera registration's bytes
+  std::string probe_time_;                      // a sky probe's local time, from its name
+  std::unique_ptr<ProbeCheckFile> probe_file_;  // a sky probe's bytes, to check them
+  std::string text_;                            // a camera registration's bytes
 };
 
 // A tus PATCH: appends to the upload's pending blob at the stored offset; the catalog offset
@@ -241,7 +309,7 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
   PATINA_REFUSE(requireRole(ctx, Role::kStaff));
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   std::string ct(ctx.header[http::field::content_type]);
-  std::string name;
+  std::string name, probe_time;
   if (kind == PutUploadSink::Kind::kMesh) {
     if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("model/") && !ct.starts_with("text/plain") &&
         ct != "application/sla") {
@@ -259,6 +327,21 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     name = ctx.params.at(1);
     if (!isSafeName(name)) {
       return jsonError(protocol::invalidArgument("photo name: must be a file name of letters, digits, '.', '-', '_'"));
+    }
+  } else if (kind == PutUploadSink::Kind::kProbe) {
+    if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("image/")) {
+      return jsonError(http::status::unsupported_media_type, "unsupported",
+                       "a sky probe is sent as image/x-exr, image/vnd.radiance or application/octet-stream");
+    }
+    name = ctx.params.at(1);
+    PATINA_TRY_HTTP(probe_time, protocol::skyProbeTime(name));
+    // One probe per time: another name for the same time (0630.exr and 06-30.exr) is a conflict.
+    for (const auto& [other, probe] : modelInputs(model).probes) {
+      if (other != name && probe.time == probe_time) {
+        return jsonError(protocol::failedPrecondition("probe " + name + ": the model's probe " + other +
+                                                      " has the same time " + probe_time +
+                                                      " (one probe per time; delete it first)"));
+      }
     }
   } else {
     if (!ct.empty() && !ct.starts_with("application/json") && !ct.starts_with("text/plain") &&
@@ -278,7 +361,40 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     }
   }
   PATINA_TRY_HTTP(auto upload, StreamingUpload::create(*ctx.server.blobs, ctx.server.options.limits.upload_bytes));
-  return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name));
+  return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name, probe_time));
+}
+
+// GET /api/models/{id}/probes: the model's sky probes, by time.
+Response listProbes(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  const protocol::JobInputs inputs = modelInputs(model);
+  std::vector<std::pair<std::string, std::string>> by_time;  // time, name
+  for (const auto& [name, probe] : inputs.probes) by_time.emplace_back(probe.time, name);
+  std::sort(by_time.begin(), by_time.end());
+  json probes = json::array();
+  for (const auto& [time, name] : by_time) {
+    probes.push_back({{"name", name}, {"time", time}, {"sha256", inputs.probes.at(name).sha256}});
+  }
+  Response res = jsonResponse(http::status::ok, {{"probes", probes}});
+  res.set(http::field::cache_control, "no-store");
+  return res;
+}
+
+// DELETE /api/models/{id}/probes/{name}: the model no longer has that probe (its bytes stay
+// where other inputs or versions may share them).
+Response deleteProbe(RequestContext& ctx) {
+  PATINA_REFUSE(requireRole(ctx, Role::kStaff));
+  PATINA_TRY_HTTP(auto model, modelParam(ctx));
+  const std::string& name = ctx.params.at(1);
+  protocol::JobInputs inputs = modelInputs(model);
+  if (!inputs.probes.erase(name)) {
+    return jsonError(protocol::notFound("model " + std::to_string(model.id) + " has no probe " +
+                                        (isSafeName(name) ? name : std::string("of that name"))));
+  }
+  Status st = ctx.server.catalog->setModelInputs(model.id, inputs.toJsonText());
+  if (!st.isOk()) return jsonError(st);
+  return Response{http::status::no_content, 11};
 }
 
 // --- tus 1.0 core (+ creation, termination) ---
@@ -406,6 +522,10 @@ void registerUploadRoutes(Router& router) {
                       [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kPhoto); }));
   router.add(streamed(verb::put, "/api/models/{id}/cameras",
                       [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kCameras); }));
+  router.add(bodiless(verb::get, "/api/models/{id}/probes", listProbes));
+  router.add(streamed(verb::put, "/api/models/{id}/probes/{name}",
+                      [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kProbe); }));
+  router.add(bodiless(verb::delete_, "/api/models/{id}/probes/{name}", deleteProbe));
   router.add(buffered(verb::post, "/api/models/{id}/attach", attachUpload));
   router.add(bodiless(verb::options, "/api/uploads", tusOptions));
   router.add(bodiless(verb::post, "/api/uploads", tusCreate));
