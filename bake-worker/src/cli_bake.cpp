@@ -22,11 +22,13 @@ namespace {
 constexpr const char* kBakeUsage =
     "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite\n"
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
-    "       [--threads N] [--cache DIR] [--reference REF] [--quiet]\n"
+    "       [--threads N] [--cache DIR] [--reference REF] [--probes DIR] [--quiet]\n"
     "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"
     "               writes a patina-model/1 file\n"
     "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed\n"
     "  --reference REF  the published version (folder or .sqlite) a deviation map measures against\n"
+    "  --probes DIR the captured sky probes of sky.probes \"upload\": the files and a probes.json\n"
+    "               {\"probes\":[{\"file\":\"0630.exr\",\"time\":\"06:30\"},...]}\n"
     "               (every named input file a stage reads, stages/stage_table.h, is an option --<name> F)";
 
 bool parseInt(const std::string& text, int lo, int hi, int& out) {

@@ -2,8 +2,12 @@
 // set per time step of the sun's day, written into the index as the top-level `sky` object
 // (protocol/README.md "sky"); the client relights the `sh` transfer with them (E = sum L_j t_j)
 // and adds the sun disc as a directional light masked by `sunmask`, of the step's `sun`
-// irradiance (colour and strength of the direct sun through the clear atmosphere).
-// Based on: thesis §5.5.2 (sky probes as SH, "lapse attributes"); Preetham, Shirley & Smits
+// irradiance (colour and strength of the direct sun through the clear atmosphere). With
+// `sky.probes: "upload"` it also writes `sky.probe`: per sun step the captured probe nearest in
+// time, projected (sun/sky_probe.h: its sun disc separated as the step's directional sun, the
+// rest as SH), scaled by `sky.probeScale` into the analytic sky's units.
+// Based on: thesis §5.5.2 (sky probes as SH, "lapse attributes"); Debevec 1998 (light probes);
+// Preetham, Shirley & Smits
 // 1999 (clear sky from turbidity; the sun's spectral transmittance, appendix A.1); Kasten &
 // Young 1989 (air mass); CIE S 011/E:2003 type 1 (overcast); BAKE-NOTES "Spherical harmonics"
 // (the sun is not projected). Runs only when the scene has `sky` (planStages).
@@ -12,9 +16,16 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
 
+#include "patina/protocol/hotspot.h"
 #include "stages/stages.h"
 #include "sun/sky_model.h"
+#include "sun/sky_probe.h"
 #include "sun/sun_radiance.h"
 #include "sun/sun_schedule.h"
 
@@ -55,6 +66,139 @@ constexpr const char* kSunModel =
     "Kasten & Young 1989 relative air mass of the apparent elevation; CIE 1931 2-degree observer, 683 lm/W, "
     "linear sRGB (Rec. 709, D65) scaled to Rec. 709 luminance = illuminance; klx on a surface facing the sun";
 
+// One captured probe of the bake's probes folder, projected.
+struct CapturedProbe {
+  std::string file;
+  std::string time;  // "HH:MM"
+  int minutes = 0;
+  sun::ProbeProjection projection;
+};
+
+// The probes folder's manifest, probes.json: {"probes": [{"file": "0630.exr", "time": "06:30"},
+// ...]} (the worker writes it from the job's inputs; `patina-bake bake --probes DIR` reads it
+// as given). Files are plain names in the folder, times distinct; sorted by time.
+std::vector<CapturedProbe> readManifest(const std::filesystem::path& folder) {
+  const std::filesystem::path manifest = folder / "probes.json";
+  const std::string where = manifest.string();
+  std::ifstream in(manifest, std::ios::binary);
+  if (!in) throw StageError(protocol::notFound(where + ": cannot open the sky probes' manifest"));
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
+  if (doc.is_discarded()) throw StageError(protocol::invalidArgument(where + ": not valid JSON"));
+  if (!doc.is_object() || !doc.contains("probes") || !doc["probes"].is_array() || doc["probes"].empty()) {
+    throw StageError(protocol::invalidArgument(where + ": must be {\"probes\": [{\"file\", \"time\"}, ...]} with at "
+                                                       "least one probe"));
+  }
+  std::vector<CapturedProbe> probes;
+  for (std::size_t i = 0; i < doc["probes"].size(); ++i) {
+    const nlohmann::json& entry = doc["probes"][i];
+    const std::string at = where + ": probes[" + std::to_string(i) + "]";
+    if (!entry.is_object() || !entry.contains("file") || !entry["file"].is_string() ||
+        !protocol::isSafeName(entry["file"].get<std::string>())) {
+      throw StageError(protocol::invalidArgument(at + ".file: must be a file name in the probes folder"));
+    }
+    std::optional<int> minutes;
+    if (entry.contains("time") && entry["time"].is_string()) {
+      minutes = protocol::parseLocalTimeMinutes(entry["time"].get<std::string>());
+    }
+    if (!minutes)
+      throw StageError(protocol::invalidArgument(at + ".time: must be a local time \"HH:MM\" in [00:00, 24:00]"));
+    for (const CapturedProbe& other : probes) {
+      if (other.minutes == *minutes) {
+        throw StageError(protocol::invalidArgument(at + ".time: " + other.time + " is also the time of " + other.file +
+                                                   " (one probe per time)"));
+      }
+    }
+    probes.push_back({entry["file"].get<std::string>(), entry["time"].get<std::string>(), *minutes, {}});
+  }
+  std::sort(probes.begin(), probes.end(),
+            [](const CapturedProbe& a, const CapturedProbe& b) { return a.minutes < b.minutes; });
+  return probes;
+}
+
+// The probe nearest in time to `minutes` (ties: the earlier).
+const CapturedProbe& nearestProbe(const std::vector<CapturedProbe>& probes, double minutes) {
+  const CapturedProbe* best = &probes.front();
+  for (const CapturedProbe& p : probes) {
+    if (std::abs(p.minutes - minutes) < std::abs(best->minutes - minutes)) best = &p;
+  }
+  return *best;
+}
+
+double angleDeg(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  const double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  return std::acos(std::clamp(d, -1.0, 1.0)) * 180.0 / std::numbers::pi;
+}
+
+struct ProbeSummary {
+  int probes = 0, probes_with_sun = 0;
+  double max_sun_angle_deg = 0;  // probe sun vs schedule sun, over the steps with both up
+};
+
+// `sky.probe` (protocol/README.md "sky", "probe"): the captured probes, one per sun step.
+nlohmann::json probeSky(const BakeInputs& inputs, const protocol::SkyEffect& effect,
+                        const protocol::SunEffect& sun_effect, const sun::SunSchedule& schedule,
+                        const StageContext& context, ProbeSummary& summary) {
+  const std::filesystem::path* folder = inputs.file("probes");
+  if (!folder) {
+    throw StageError(protocol::failedPrecondition(
+        "scene.effects.sky.probes: \"upload\", but the bake has no sky probes (upload them: PUT "
+        "/api/models/{id}/probes/{name}; offline: patina-bake bake --probes DIR)"));
+  }
+  std::vector<CapturedProbe> probes = readManifest(*folder);
+  sun::ProbeOptions options;
+  options.north_azimuth_deg = sun_effect.north_azimuth_deg;
+  for (CapturedProbe& probe : probes) {
+    if (context.cancelled()) throw StageError(protocol::failedPrecondition("bake cancelled"));
+    auto projected = sun::loadSkyProbe(*folder / probe.file, options);
+    if (!projected.isOk()) throw StageError(projected.status());
+    probe.projection = std::move(projected).value();
+    summary.probes_with_sun += probe.projection.has_sun;
+  }
+  summary.probes = int(probes.size());
+  const double scale = effect.probe_scale.value_or(1.0);
+  nlohmann::json files = nlohmann::json::array(), times = nlohmann::json::array();
+  for (const CapturedProbe& p : probes) {
+    files.push_back(p.file);
+    times.push_back(p.time);
+  }
+  nlohmann::json steps = nlohmann::json::array();
+  for (const sun::SunStep& s : schedule.steps) {
+    const CapturedProbe& probe = nearestProbe(probes, s.local_minutes);
+    const sun::ProbeProjection& pr = probe.projection;
+    std::array<sun::Rgb, 9> sh{};
+    for (std::size_t j = 0; j < 9; ++j)
+      for (std::size_t c = 0; c < 3; ++c) sh[j][c] = pr.sh[j][c] * scale;
+    nlohmann::json step = {
+        {"time", s.local_time}, {"probe", probe.file}, {"probeTime", probe.time}, {"sh", coefficientsJson(sh)}};
+    if (pr.has_sun) {
+      const sun::Rgb e{pr.sun_irradiance[0] * scale, pr.sun_irradiance[1] * scale, pr.sun_irradiance[2] * scale};
+      const double angle = angleDeg(pr.sun_direction, s.direction);
+      if (s.up) summary.max_sun_angle_deg = std::max(summary.max_sun_angle_deg, angle);
+      step["sun"] = {
+          {"direction",
+           {sevenDigits(pr.sun_direction[0]), sevenDigits(pr.sun_direction[1]), sevenDigits(pr.sun_direction[2])}},
+          {"irradiance", {sevenDigits(e[0]), sevenDigits(e[1]), sevenDigits(e[2])}},
+          {"illuminance", sevenDigits(0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2])},
+          {"solidAngle", sevenDigits(pr.sun_solid_angle)},
+          {"angleToScheduleDeg", sevenDigits(angle)}};
+    } else {
+      step["sun"] = nullptr;
+      step["sunNote"] = pr.sun_note;
+    }
+    steps.push_back(std::move(step));
+  }
+  return {{"source", "upload"},
+          {"files", files},
+          {"times", times},
+          {"selection", "nearest in time (ties: the earlier); no interpolation between probes"},
+          {"probeScale", scale},
+          {"units", "probe value x probeScale = kcd/m^2 (luminance); irradiance from sh and sun in klx"},
+          {"sphere", "whole sphere as captured (the lower half is the ground)"},
+          {"steps", std::move(steps)}};
+}
+
 }  // namespace
 
 nlohmann::json encodeSky(BakeState& state, const StageContext& context) {
@@ -63,10 +207,10 @@ nlohmann::json encodeSky(BakeState& state, const StageContext& context) {
     throw StageError(protocol::failedPrecondition("the scene has no sky effect"));
   }
   const protocol::SkyEffect& effect = *scene_doc.sky;
-  if (effect.probes == "upload") {
-    throw StageError(protocol::unsupported(
-        "scene.effects.sky.probes: uploaded sky probes (\"upload\") are not supported by this "
-        "patina-bake; remove \"probes\" to bake the analytic sky (\"or\": {\"model\": \"analytic\"})"));
+  if (effect.probes == "upload" && !scene_doc.sun) {
+    throw StageError(protocol::invalidArgument(
+        "scene.effects.sky.probes: \"upload\" needs effects.sun (its steps are the times the probes are "
+        "chosen for, its northAzimuthDeg orients them)"));
   }
   if (effect.model != "analytic") {
     throw StageError(protocol::unsupported("scene.effects.sky.or.model: \"" + effect.model +
@@ -89,6 +233,7 @@ nlohmann::json encodeSky(BakeState& state, const StageContext& context) {
 
   int steps_up = 0;
   double max_irradiance = 0.0, max_sun_illuminance = 0.0;
+  ProbeSummary probe_summary;
   if (scene_doc.sun) {
     const double turbidity_used = std::max(effect.turbidity, sun::kPreethamMinTurbidity);
     const sun::SunSchedule schedule = sun::sunSchedule(*scene_doc.sun);
@@ -118,15 +263,24 @@ nlohmann::json encodeSky(BakeState& state, const StageContext& context) {
                     {"units", "kcd/m^2 (luminance Y); irradiance from these coefficients in klx"},
                     {"sunModel", kSunModel},
                     {"steps", steps}};
+    if (effect.probes == "upload") {
+      sky["probe"] = probeSky(*state.inputs, effect, *scene_doc.sun, schedule, context, probe_summary);
+    }
   }
   state.index_extensions["sky"] = std::move(sky);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {{"steps", scene_doc.sun ? scene_doc.sun->steps : 0},
-          {"stepsSunUp", steps_up},
-          {"clearSky", bool(scene_doc.sun)},
-          {"maxHorizontalIrradianceKlx", max_irradiance},
-          {"maxSunIlluminanceKlx", max_sun_illuminance},
-          {"seconds", seconds}};
+  nlohmann::json metrics = {{"steps", scene_doc.sun ? scene_doc.sun->steps : 0},
+                            {"stepsSunUp", steps_up},
+                            {"clearSky", bool(scene_doc.sun)},
+                            {"maxHorizontalIrradianceKlx", max_irradiance},
+                            {"maxSunIlluminanceKlx", max_sun_illuminance},
+                            {"seconds", seconds}};
+  if (effect.probes == "upload") {
+    metrics["probes"] = probe_summary.probes;
+    metrics["probesWithSun"] = probe_summary.probes_with_sun;
+    metrics["maxProbeSunAngleToScheduleDeg"] = probe_summary.max_sun_angle_deg;
+  }
+  return metrics;
 }
 
 }  // namespace patina::bake

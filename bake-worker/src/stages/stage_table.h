@@ -94,7 +94,8 @@ inline constexpr StageSpec kStageTable[] = {
      [](const protocol::Scene& s) { return s.sky.has_value(); },
      kReadsNothing,
      StageProduct::kAttributes,
-     {"sky", "sun"}},
+     {"sky", "sun"},
+     {"probes"}},
     {"encodePatches", encodePatches, stage_table_detail::always, kReadsNothing, StageProduct::kModel, {}},
     {"publish", publish, stage_table_detail::always, kReadsNothing, StageProduct::kFile, {}},
 };

@@ -259,6 +259,29 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     const auto file = files.find(name);
     if (file != files.end()) prepared.inputs.files[name] = fs::absolute(options.data_dir / file->second);
   }
+  // Captured sky probes (issue 18 item 6), only when the scene lights with them (else they would
+  // join encodeSky's cache key for nothing): the folder encodeSky reads, its probes.json naming
+  // each file's local time (stages/encode_sky.cpp). None uploaded: encodeSky fails saying so.
+  const bool uses_probes = prepared.inputs.scene.sky && prepared.inputs.scene.sky->probes == "upload";
+  if (uses_probes && !inputs.probes.empty()) {
+    const fs::path probes = prepared.staging / "probes";
+    fs::create_directories(probes, ec);
+    if (ec) return protocol::ioError("cannot create " + probes.string() + ": " + ec.message());
+    nlohmann::json manifest = nlohmann::json::array();
+    for (const auto& [name, probe] : inputs.probes) {
+      PATINA_ASSIGN_OR_RETURN(bool found, stageUpload(blobs, probe.sha256, probes / safeFileName(name)));
+      if (!found) {
+        std::string message = what;
+        message.append("sky probe ").append(name).append(" is missing");
+        return protocol::notFound(message);
+      }
+      manifest.push_back({{"file", safeFileName(name)}, {"time", probe.time}});
+    }
+    std::ofstream out(probes / "probes.json", std::ios::binary);
+    out << nlohmann::json{{"probes", manifest}}.dump();
+    if (!out.flush()) return protocol::ioError("cannot write " + (probes / "probes.json").string());
+    prepared.inputs.files["probes"] = probes;
+  }
   return prepared;
 }
 

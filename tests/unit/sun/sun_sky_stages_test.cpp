@@ -1,7 +1,8 @@
 // bakeSunShadows / encodeSky as stages and inside runBake: every node, coarse ones included,
 // carries the kernel's mask for its vertices; the index lists `sunmask` with the schedule and
 // the `sky` object; a scene without sun/sky runs neither stage and ships neither; uploaded
-// probes are refused naming the field; more than 256 steps continue in `sunmask1`, ...
+// probes light each step with the probe nearest in time (sky.probe); more than 256 steps
+// continue in `sunmask1`, ...
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -9,8 +10,11 @@
 #include <bit>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <numbers>
 
+#include <OpenImageIO/imageio.h>
 #include <draco/compression/decode.h>
 #include <nlohmann/json.hpp>
 
@@ -24,6 +28,7 @@
 #include "pipeline.h"
 #include "raycast/ray_scene.h"
 #include "stages/stages.h"
+#include "sun/sky_probe.h"
 #include "sun/sun_schedule.h"
 #include "sun/sun_shadows.h"
 
@@ -269,16 +274,138 @@ TEST_F(SunPipelineTest, sceneWithoutSunOrSkyRunsNeitherAndShipsNeither) {
   EXPECT_EQ(idx.dump().find("sunmask"), std::string::npos);
 }
 
-TEST_F(SunPipelineTest, uploadedProbesAreRefusedNamingTheField) {
-  auto reports = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
+// Issue 18 item 6: sky.probes "upload" needs the sun's steps and the probes themselves.
+TEST_F(SunPipelineTest, uploadedProbesNeedTheSunAndTheProbes) {
+  auto no_sun = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
       "sky":{"probes":"upload","or":{"model":"analytic","turbidity":3}}}})"),
-                         {});
-  ASSERT_FALSE(reports.isOk());
-  EXPECT_EQ(reports.status().code(), protocol::StatusCode::kUnsupported);
-  EXPECT_EQ(reports.status().message(),
-            "encodeSky: scene.effects.sky.probes: uploaded sky probes (\"upload\") are not supported by "
-            "this patina-bake; remove \"probes\" to bake the analytic sky (\"or\": {\"model\": \"analytic\"})");
+                        {});
+  ASSERT_FALSE(no_sun.isOk());
+  EXPECT_EQ(no_sun.status().code(), protocol::StatusCode::kInvalidArgument);
+  EXPECT_EQ(no_sun.status().message(),
+            "encodeSky: scene.effects.sky.probes: \"upload\" needs effects.sun (its steps are the times the probes "
+            "are chosen for, its northAzimuthDeg orients them)");
+  auto no_probes = runBake(inputs(R"({"version":1,"kind":"site","units":"m","effects":{
+      "sun":{"latitude":37.97,"longitude":23.73,"date":"2004-08-01","timeZone":"+03:00","steps":4},
+      "sky":{"probes":"upload"}}})"),
+                           {});
+  ASSERT_FALSE(no_probes.isOk());
+  EXPECT_EQ(no_probes.status().code(), protocol::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(no_probes.status().message(),
+            "encodeSky: scene.effects.sky.probes: \"upload\", but the bake has no sky probes (upload them: PUT "
+            "/api/models/{id}/probes/{name}; offline: patina-bake bake --probes DIR)");
   EXPECT_FALSE(fs::exists(dir_ / "model.sqlite"));
+}
+
+// A W x W/2 latitude-longitude probe (sky_probe.h's frame): a uniform grey sky of radiance
+// `sky`, plus a 0.6-degree-radius disc of radiance `sun` towards `sun_dir` when `sun` > 0
+// (pixels near it antialiased with 4 x 4 samples).
+void writeProbe(const fs::path& file, int width, double north, double sky, double sun,
+                const std::array<double, 3>& sun_dir) {
+  const int height = width / 2;
+  const double cos_disc = std::cos(0.6 * std::numbers::pi / 180), cos_near = std::cos(3.0 * std::numbers::pi / 180);
+  auto dot = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  };
+  std::vector<float> pixels(std::size_t(width) * std::size_t(height) * 3);
+  for (int r = 0; r < height; ++r)
+    for (int c = 0; c < width; ++c) {
+      double l = sky;
+      if (sun > 0 && dot(sun::probeDirection((c + 0.5) / width, (r + 0.5) / height, north), sun_dir) > cos_near) {
+        int inside = 0;
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j)
+            inside += dot(sun::probeDirection((c + (i + 0.5) / 4) / width, (r + (j + 0.5) / 4) / height, north),
+                          sun_dir) > cos_disc;
+        l += sun * inside / 16.0;
+      }
+      for (int k = 0; k < 3; ++k)
+        pixels[(std::size_t(r) * std::size_t(width) + std::size_t(c)) * 3 + std::size_t(k)] = float(l);
+    }
+  auto out = OIIO::ImageOutput::create(file.string());
+  ASSERT_TRUE(out) << OIIO::geterror();
+  ASSERT_TRUE(out->open(file.string(), OIIO::ImageSpec(width, height, 3, OIIO::TypeDesc::FLOAT))) << out->geterror();
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::FLOAT, pixels.data())) << out->geterror();
+  ASSERT_TRUE(out->close());
+}
+
+// Issue 18 item 6: each sun step gets the probe nearest in time; its disc is the step's sun
+// (direction within 0.5 deg), the rest its SH, both scaled by sky.probeScale; `clear` stays.
+TEST_F(SunPipelineTest, uploadedProbesLightEachStepWithTheProbeNearestInTime) {
+  const double north = 30, scale = 0.5;
+  const double e = 40 * std::numbers::pi / 180, a = (120 + north) * std::numbers::pi / 180;
+  const std::array<double, 3> sun_dir{std::sin(a) * std::cos(e), std::cos(a) * std::cos(e), std::sin(e)};
+  const fs::path probes = dir_ / "probes";
+  fs::create_directories(probes);
+  writeProbe(probes / "morning.exr", 1024, north, 2.0, 2.0e4, sun_dir);
+  writeProbe(probes / "afternoon.exr", 256, north, 1.0, 0.0, sun_dir);
+  std::ofstream(probes / "probes.json")
+      << R"({"probes":[{"file":"afternoon.exr","time":"16:00"},{"file":"morning.exr","time":"08:00"}]})";
+  BakeInputs in = inputs(R"({"version":1,"kind":"site","units":"m","effects":{
+      "sun":{"latitude":37.97,"longitude":23.73,"date":"2004-08-01","timeZone":"+03:00","steps":6,
+             "northAzimuthDeg":30,"startTime":"06:00","endTime":"18:00"},
+      "sky":{"probes":"upload","probeScale":0.5}}})");
+  in.files["probes"] = probes;
+  auto reports = runBake(in, {});
+  ASSERT_TRUE(reports.isOk()) << reports.status().message();
+  const nlohmann::json idx = index();
+  ASSERT_TRUE(idx["sky"].contains("clear"));
+  EXPECT_EQ(idx["sky"]["clear"]["steps"].size(), 6u);
+  const nlohmann::json& probe = idx["sky"]["probe"];
+  EXPECT_EQ(probe["source"], "upload");
+  EXPECT_EQ(probe["files"], nlohmann::json({"morning.exr", "afternoon.exr"}));
+  EXPECT_EQ(probe["times"], nlohmann::json({"08:00", "16:00"}));
+  EXPECT_EQ(probe["probeScale"], scale);
+  ASSERT_EQ(probe["steps"].size(), 6u);
+  // Steps at 07:00, 09:00, 11:00 | 13:00, 15:00, 17:00: 12:00 is the midpoint of the probes.
+  const double two_sqrt_pi = 2 * std::sqrt(std::numbers::pi);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const nlohmann::json& step = probe["steps"][i];
+    EXPECT_EQ(step["time"], idx["sky"]["clear"]["steps"][i]["time"]);
+    const bool morning = i < 3;
+    EXPECT_EQ(step["probe"], morning ? "morning.exr" : "afternoon.exr") << i;
+    EXPECT_EQ(step["probeTime"], morning ? "08:00" : "16:00");
+    ASSERT_EQ(step["sh"].size(), 9u);
+    // A uniform sky L projects to L00 = 2 sqrt(pi) L, the rest 0 (the disc removed from it).
+    EXPECT_NEAR(step["sh"][0][1].get<double>(), scale * (morning ? 2.0 : 1.0) * two_sqrt_pi, 2e-3) << i;
+    for (std::size_t j = 1; j < 9; ++j) EXPECT_NEAR(step["sh"][j][0].get<double>(), 0.0, 2e-3) << i << " " << j;
+    if (!morning) {
+      EXPECT_TRUE(step["sun"].is_null());
+      EXPECT_EQ(step["sunNote"], "no pixel brighter than 100 x the median luminance");
+      continue;
+    }
+    ASSERT_TRUE(step["sun"].is_object()) << step.dump();
+    std::array<double, 3> got{};
+    for (std::size_t k = 0; k < 3; ++k) got[k] = step["sun"]["direction"][k];
+    const double d = got[0] * sun_dir[0] + got[1] * sun_dir[1] + got[2] * sun_dir[2];
+    EXPECT_LT(std::acos(std::min(1.0, d)) * 180 / std::numbers::pi, 0.5);
+    // Irradiance: scale x L_sun x the disc's solid angle, grey, illuminance its luminance.
+    const double want = scale * 2.0e4 * 2 * std::numbers::pi * (1 - std::cos(0.6 * std::numbers::pi / 180));
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(step["sun"]["irradiance"][k].get<double>(), want, 0.03 * want);
+    EXPECT_NEAR(step["sun"]["illuminance"].get<double>(), step["sun"]["irradiance"][1].get<double>(), 1e-3 * want);
+  }
+  const StageReport* sky_report = nullptr;
+  for (const StageReport& r : *reports)
+    if (r.name == "encodeSky") sky_report = &r;
+  ASSERT_NE(sky_report, nullptr);
+  EXPECT_EQ(sky_report->metrics["probes"], 2);
+  EXPECT_EQ(sky_report->metrics["probesWithSun"], 1);
+}
+
+// A probe the reader refuses fails the bake naming the file (the server refuses it earlier).
+TEST_F(SunPipelineTest, aBadProbeFileFailsTheBakeNamingIt) {
+  const fs::path probes = dir_ / "probes";
+  fs::create_directories(probes);
+  std::ofstream(probes / "noon.exr") << "not an image";
+  std::ofstream(probes / "probes.json") << R"({"probes":[{"file":"noon.exr","time":"12:00"}]})";
+  BakeInputs in = inputs(R"({"version":1,"kind":"site","units":"m","effects":{
+      "sun":{"steps":2},"sky":{"probes":"upload"}}})");
+  in.files["probes"] = probes;
+  auto reports = runBake(in, {});
+  ASSERT_FALSE(reports.isOk());
+  EXPECT_EQ(
+      reports.status().message().rfind("encodeSky: " + (probes / "noon.exr").string() + ": not a readable image", 0),
+      0u)
+      << reports.status().message();
 }
 
 TEST_F(SunPipelineTest, moreThan256StepsContinueInSunmask1And2) {
