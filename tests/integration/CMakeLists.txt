@@ -44,6 +44,15 @@ patina_add_server_test(NAME color_integration_test
   DEPENDS patina-server patina-bake
   POSTGRES)
 
+# Issue 18 item 6: sky probes uploaded through the API (checked on arrival, listed, removed) and a
+# site baked with them through a real worker (sky.probe in the published index).
+patina_add_server_test(NAME probe_integration_test
+  SOURCES probe_integration_test.cpp
+  LIBS patina_bake_lib ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY}
+  LABELS integration server sun
+  TIMEOUT 180
+  DEPENDS patina-server patina-bake)
+
 # Re-bakes through the API (POST /bake with one effect changed) reuse the worker's bake cache.
 patina_add_server_test(NAME rebake_integration_test
   SOURCES rebake_integration_test.cpp
