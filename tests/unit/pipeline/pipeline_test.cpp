@@ -77,8 +77,11 @@ TEST(PlanStages, plannedInputFilesAreThoseThePlannedStagesRead) {
   auto deviation = protocol::parseScene(R"({"effects":{"deviation":{"reference":{"model":1},"maxDistance":1}}})");
   ASSERT_TRUE(deviation.isOk()) << deviation.status().message();
   EXPECT_EQ(plannedInputFiles(*deviation), V{"reference"});
+  // encodeSky reads the captured sky probes (issue 18 item 6); only sky.probes "upload" fills it.
+  EXPECT_EQ(plannedInputFiles(protocol::scenePreset(protocol::SceneKind::kSite)), V{"probes"});
   const V all = stageInputFileNames();
   EXPECT_NE(std::find(all.begin(), all.end(), "reference"), all.end());
+  EXPECT_NE(std::find(all.begin(), all.end(), "probes"), all.end());
 }
 
 TEST_F(PipelineTest, GeometryOnlyBakePublishesAReadableModelFile) {
