@@ -89,6 +89,38 @@ test('anIndexWithoutSunPerStepKeepsTheWhite100KlxSun', () => {
   assert.ok(l.sunLight[0] === l.sunLight[1] && l.sunLight[1] === l.sunLight[2]);
 });
 
+// Issue 18 item 6: an index with uploaded probes (sky.probe) lights each step with its probe's sky
+// and separated sun instead of the analytic clear sky; a probe without a disc gives no sun.
+test('anIndexWithProbesPrefersTheProbesSkyAndSun', () => {
+  const j = dayIndex();
+  const probeSh = j.sky.clear.steps[0].sh.map((c) => c.map((v) => v * 0.5));
+  j.sky.probe = {
+    source: 'upload', files: ['0800.exr'], times: ['08:00'],
+    steps: j.sky.clear.steps.map((s, i) => ({
+      time: s.time, probe: '0800.exr', probeTime: '08:00', sh: probeSh,
+      sun: i === 3 ? null : { direction: [0, 0, 1], irradiance: [30, 20, 10], illuminance: luminance([30, 20, 10]), solidAngle: 6.8e-5, angleToScheduleDeg: 1 },
+      ...(i === 3 ? { sunNote: 'no pixel brighter than 100 x the median luminance' } : {}),
+    })),
+  };
+  const index = parse(j);
+  assert.equal(index.sky.source, 'probe');
+  assert.deepEqual(index.sky.clear[0].sh, probeSh);
+  assert.deepEqual(stepSun(index.sky.clear[0]), { irradiance: [30, 20, 10], illuminance: luminance([30, 20, 10]) });
+  assert.deepEqual(stepSun(index.sky.clear[3]), { irradiance: [0, 0, 0], illuminance: 0 });
+  const f = featuresOf(index);
+  const lit = siteLighting(index, f, 0);
+  const dark = siteLighting(index, f, 3);
+  assert.deepEqual(dark.sunLight, [0, 0, 0], 'a probe without a disc lights with its sky alone');
+  assert.ok(lit.sunLight[0] > lit.sunLight[2], 'the probe sun is the probe\'s colour');
+  assert.equal(parse(dayIndex()).sky.source, 'clear');
+  const bad = dayIndex();
+  bad.sky.probe = { steps: [{ sh: [[1, 2, 3]] }] };
+  assert.throws(() => parse(bad), /"probe.steps" has 1 entries, the sunmask 12 steps/);
+  const badSh = dayIndex();
+  badSh.sky.probe = { steps: badSh.sky.clear.steps.map((s) => ({ ...s, sh: [[1, 2, 3]] })) };
+  assert.throws(() => parse(badSh), /"probe.steps" entry 0: "sh" is not 9/);
+});
+
 const sunRejections = [
   ['notAnObject', (s) => (s.sun = 7), '"clear.steps" entry 4: "sun" is not an object'],
   ['irradianceShort', (s) => (s.sun.irradiance = [1, 2]), '"clear.steps" entry 4: "sun" "irradiance" is not [r,g,b] of finite numbers >= 0'],

@@ -72,7 +72,28 @@ function parseStepSun(sun, fail) {
   return { irradiance: sun.irradiance.slice(), illuminance: sun.illuminance, airMass: sun.airMass ?? null };
 }
 
-/** The index's `sky` (protocol/README.md "sky"): overcast SH, and per sun step the clear sky's. */
+/**
+ * Per sun step the uploaded probes' sky (protocol/README.md "sky" `probe`): the step's probe SH and
+ * its separated sun (none: a black sun), in the shape of a `clear` step, so the shading, the dome
+ * and auto exposure read either alike.
+ */
+function parseProbeSteps(probe, sun, fail) {
+  const steps = probe?.steps;
+  if (!Array.isArray(steps)) fail('"probe.steps" is not an array');
+  if (sun && steps.length < sun.steps) fail(`"probe.steps" has ${steps.length} entries, the sunmask ${sun.steps} steps`);
+  return steps.map((s, i) => {
+    if (!s || !isShRgb(s.sh)) fail(`"probe.steps" entry ${i}: "sh" is not 9 [r,g,b] triples of finite numbers`);
+    const stepSun = s.sun === null || s.sun === undefined
+      ? { irradiance: [0, 0, 0], illuminance: 0, airMass: null }
+      : parseStepSun({ irradiance: s.sun.irradiance, illuminance: s.sun.illuminance }, (reason) => fail(`"probe.steps" entry ${i}: "sun" ${reason}`));
+    return { time: String(s.time ?? ''), sunUp: stepSun.illuminance > 0, sh: s.sh.map((c) => c.slice()), sun: stepSun, probe: String(s.probe ?? '') };
+  });
+}
+
+/**
+ * The index's `sky` (protocol/README.md "sky"): overcast SH, and per sun step the clear sky's, or
+ * the uploaded probes' when the index has them (`source` says which: 'probe', 'clear' or null).
+ */
 function parseSky(sky, sun, fail) {
   if (sky === null || typeof sky !== 'object') fail('not an object');
   if (sky.basis !== 'sh-real-orthonormal' || sky.coefficients !== 9) fail(`basis "${sky.basis}" with ${sky.coefficients} coefficients, expected "sh-real-orthonormal" with 9`);
@@ -91,7 +112,12 @@ function parseSky(sky, sun, fail) {
       ...(s.sun !== undefined ? { sun: parseStepSun(s.sun, fail) } : {}),
     }));
   }
-  return { overcast: sky.overcast.sh.map((c) => c.slice()), clear };
+  let source = clear ? 'clear' : null;
+  if (sky.probe !== undefined) {
+    clear = parseProbeSteps(sky.probe, sun, fail);
+    source = 'probe';
+  }
+  return { overcast: sky.overcast.sh.map((c) => c.slice()), clear, source };
 }
 
 export class PatchIndex {
