@@ -338,9 +338,14 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     // One probe per time: another name for the same time (0630.exr and 06-30.exr) is a conflict.
     for (const auto& [other, probe] : modelInputs(model).probes) {
       if (other != name && probe.time == probe_time) {
-        return jsonError(protocol::failedPrecondition("probe " + name + ": the model's probe " + other +
-                                                      " has the same time " + probe_time +
-                                                      " (one probe per time; delete it first)"));
+        std::string message = "probe ";
+        message.append(name)
+            .append(": the model's probe ")
+            .append(other)
+            .append(" has the same time ")
+            .append(probe_time)
+            .append(" (one probe per time; delete it first)");
+        return jsonError(protocol::failedPrecondition(message));
       }
     }
   } else {

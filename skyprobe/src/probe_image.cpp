@@ -73,13 +73,19 @@ protocol::StatusOr<ProbeImage> readProbeImage(const std::filesystem::path& file,
     for (int c = 0; c < channels; ++c) {
       const float v = pixels[i * std::size_t(channels) + std::size_t(c)];
       if (!std::isfinite(v) || v < 0.0f) {
-        const std::string where = "pixel (" + std::to_string(i % std::size_t(spec.width)) + ", " +
-                                  std::to_string(i / std::size_t(spec.width)) + ") channel " + std::to_string(c);
-        const std::string what = std::isnan(v)   ? "is NaN"
-                                 : std::isinf(v) ? "is infinite"
-                                                 : "is negative (" + pixelText(v) + ")";
-        return protocol::invalidArgument(name + ": sky probe " + where + " " + what +
-                                         "; radiance must be finite and >= 0");
+        std::string message = name;
+        message.append(": sky probe pixel (")
+            .append(std::to_string(i % std::size_t(spec.width)))
+            .append(", ")
+            .append(std::to_string(i / std::size_t(spec.width)))
+            .append(") channel ")
+            .append(std::to_string(c))
+            .append(" ");
+        if (std::isnan(v)) message.append("is NaN");
+        else if (std::isinf(v)) message.append("is infinite");
+        else message.append("is negative (").append(pixelText(v)).append(")");
+        message.append("; radiance must be finite and >= 0");
+        return protocol::invalidArgument(message);
       }
     }
     for (int c = 0; c < 3; ++c)

@@ -41,7 +41,7 @@ class SkyProbeTest : public ::testing::Test {
   // Writes a W x W/2 probe of `channels` channels whose pixel (c, r) holds `radiance(u, v)` at
   // its centre, or the mean of `samples` x `samples` points inside it.
   fs::path write(const std::string& name, int width, const std::function<Rgb(double, double)>& radiance,
-                 int channels = 3, int samples = 1, OIIO::TypeDesc format = OIIO::TypeDesc::FLOAT) {
+                 int channels = 3, int samples = 1, const OIIO::TypeDesc& format = OIIO::TypeDesc::FLOAT) {
     const int height = width / 2;
     std::vector<float> pixels(std::size_t(width) * std::size_t(height) * std::size_t(channels));
     for (int r = 0; r < height; ++r)
@@ -56,7 +56,7 @@ class SkyProbeTest : public ::testing::Test {
           pixels[(std::size_t(r) * std::size_t(width) + std::size_t(c)) * std::size_t(channels) + std::size_t(k)] =
               float(sum[std::size_t(std::min(k, 2))]);
       }
-    const fs::path path = dir_ / name;
+    fs::path path = dir_ / name;
     auto out = OIIO::ImageOutput::create(path.string());
     EXPECT_TRUE(out) << OIIO::geterror();
     OIIO::ImageSpec spec(width, height, channels, format);
