@@ -2,7 +2,8 @@
 // geometry; version 2: with ambient occlusion) and the Stanford bunny; Debian Chromium (headless,
 // SwiftShader) opens the compare view (/compare, web-client/src/ui/ComparePage.js) and the viewer.
 // Dragging either side moves the other to the same camera, unlinking stops it, light and display
-// follow, and a site's time step; swipe mode draws the left model left of the split and the right one right of it; a
+// follow, the section plane moved on either side moves the other's (unlinked: not), and a site's
+// time step; swipe mode draws the left model left of the split and the right one right of it; a
 // layout's compare pairing opens with its links; a bad id or version is named on the page; a drag
 // in the mini-view turns only the dummy until release, then the main view turns to it.
 import { after, before, test } from 'node:test';
@@ -142,6 +143,84 @@ test('draggingEitherSideMovesTheOtherToTheSameCameraAndUnlinkingStopsIt', async 
   await page.context().close();
 });
 
+// Both sides' section planes: on/off, the plane's equation, and what the shader draws with.
+const sections = (page) => page.evaluate(() => window.patinaCompare.sides.map((s) => ({
+  enabled: s.viewer.tools.section.enabled,
+  equation: s.viewer.tools.section.equation,
+  shader: s.viewer.modelRenderer.uniforms.uSectionPlane.value.toArray(),
+  compiled: Boolean(s.viewer.modelRenderer.material.defines?.SECTION),
+})));
+
+function assertSamePlane(a, b, what) {
+  assert.equal(a.enabled, b.enabled, `${what}: on on one side only`);
+  const worst = Math.max(...a.equation.map((x, i) => Math.abs(x - b.equation[i])));
+  assert.ok(worst <= 1e-6, `${what}: the planes differ by ${worst} (${a.equation} against ${b.equation})`);
+}
+
+// Sets a range input of one side's section panel as a user dragging it would (an input event).
+const setSectionSlider = (page, side, name, value) => page.evaluate(async ([s, n, v]) => {
+  const slider = document.querySelector(`.viewer.side[data-side="${s}"] .section-panel input.section-${n}`);
+  slider.value = String(v);
+  slider.dispatchEvent(new Event('input'));
+  await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r))));
+}, [side, name, value]);
+
+test('movingTheSectionPlaneOnEitherSideMovesTheOtherToTheSamePlaneAndUnlinkingStopsIt', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${igea.id}@1&right=${igea.id}@2`);
+  await waitCompareIdle(page);
+  assert.equal(await page.locator('input.link[data-link="section"]').isChecked(), true);
+  const start = await sections(page);
+  assert.deepEqual(start.map((s) => s.enabled), [false, false]);
+  // the left side's Section button turns both planes on
+  await page.locator('.viewer.side[data-side="left"] .section-toggle').click();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+  const on = await sections(page);
+  assert.deepEqual(on.map((s) => s.enabled), [true, true]);
+  assertSamePlane(on[0], on[1], 'turned on');
+  assert.equal(await page.locator('.viewer.side[data-side="right"] .section-panel').isVisible(), true, 'the right side shows its section panel');
+  // moved and turned on the left: the right follows
+  const radius = await page.evaluate(() => window.patinaCompare.sides[0].viewer.boundingSphere()[3]);
+  await setSectionSlider(page, 'left', 'offset', radius * 0.3);
+  await setSectionSlider(page, 'left', 'azimuth', 40);
+  const moved = await sections(page);
+  assert.ok(Math.max(...moved[0].equation.map((x, i) => Math.abs(x - on[0].equation[i]))) > 1e-3, 'the left plane moved');
+  assertSamePlane(moved[0], moved[1], 'after moving the left plane');
+  // on the right: the left follows
+  await setSectionSlider(page, 'right', 'elevation', -25);
+  await page.locator('.viewer.side[data-side="right"] .section-panel button[data-axis="y"]').click();
+  await setSectionSlider(page, 'right', 'offset', -radius * 0.2);
+  const fromRight = await sections(page);
+  assert.ok(Math.abs(fromRight[1].equation[1] - 1) < 1e-9, `the right normal is +y: ${fromRight[1].equation}`);
+  assertSamePlane(fromRight[0], fromRight[1], 'after moving the right plane');
+  // each side draws with its plane (the shader's uniform and its SECTION variant)
+  for (const s of fromRight) {
+    assert.equal(s.compiled, true);
+    assert.ok(Math.max(...s.shader.map((x, i) => Math.abs(x - s.equation[i]))) <= 1e-6, `shader plane ${s.shader} against ${s.equation}`);
+  }
+  // the panels show the followed plane
+  assert.equal(Number(await page.locator('.viewer.side[data-side="left"] input.section-elevation').inputValue()), 90);
+  await page.screenshot({ path: artifact('compare-section.png') });
+
+  // unlinked: the left plane moves alone, the right one stays
+  await page.locator('input.link[data-link="section"]').uncheck();
+  await setSectionSlider(page, 'left', 'offset', radius * 0.1);
+  const unlinked = await sections(page);
+  assert.ok(Math.abs(unlinked[0].equation[3] - fromRight[0].equation[3]) > 1e-3, 'the left plane moved');
+  assert.deepEqual(unlinked[1].equation, fromRight[1].equation, 'the unlinked right plane stays');
+  await page.locator('.viewer.side[data-side="right"] .section-toggle').click();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  assert.deepEqual((await sections(page)).map((s) => s.enabled), [true, false], 'turning the right plane off leaves the left one');
+  // linked again: the right side takes the left one's plane
+  await page.locator('input.link[data-link="section"]').check();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const relinked = await sections(page);
+  assertSamePlane(relinked[0], relinked[1], 'linked again');
+  assert.deepEqual(relinked[0].equation, unlinked[0].equation, 'the left plane after linking again');
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
 // The canvas's pixels (GL rows, bottom first) after the page has drawn.
 const canvasPixels = (page) => readCanvas(page, 3);
 
@@ -214,7 +293,7 @@ test('aLayoutsComparePairingOpensWithItsLinks', async () => {
     links: Object.fromEntries([...document.querySelectorAll('input.link')].map((b) => [b.dataset.link, b.checked])),
   }));
   assert.deepEqual(opened.versions, [1, 2]);
-  assert.deepEqual(opened.links, { camera: true, light: false, time: true, display: true });
+  assert.deepEqual(opened.links, { camera: true, light: false, section: true, time: true, display: true });
   // the viewer of a model whose layout has a pairing links to it
   await page.goto(`${server.url}/view/${igea.id}`);
   await waitIdle(page, 60000);

@@ -8,7 +8,7 @@ import { CutSelector } from '../../web-client/src/core/CutSelector.js';
 import { ViewFrustum } from '../../web-client/src/core/ViewFrustum.js';
 import { FrameRateController } from '../../web-client/src/core/FrameRateController.js';
 import { SharedBudget, splitBudget } from '../../web-client/src/core/SharedBudget.js';
-import { compareFrames, compareSpec, parseCompareSide, viewFromFrame, viewToFrame } from '../../web-client/src/core/CompareSync.js';
+import { compareFrames, compareSpec, parseCompareSide, sectionFromFrame, sectionToFrame, viewFromFrame, viewToFrame } from '../../web-client/src/core/CompareSync.js';
 import { makeSyntheticDag } from './SyntheticDag.js';
 
 const index = PatchIndex.parse(makeSyntheticDag({ n: 16 }), 'synthetic');
@@ -106,15 +106,16 @@ test('compareSidesParseAndRejectWithTheSideNamed', () => {
   assert.throws(() => parseCompareSide('right', '5@x'), { message: 'right: "5@x" is not a model id or ID@version' });
   assert.throws(() => parseCompareSide('right', '0'), { message: 'right: "0" is not a model id or ID@version' });
   const spec = compareSpec(new URLSearchParams('left=5@1&right=5@2&mode=swipe&link=camera,light'));
-  assert.deepEqual(spec, { left: { model: 5, version: 1 }, right: { model: 5, version: 2 }, mode: 'swipe', link: { camera: true, light: true, time: false, display: false } });
+  assert.deepEqual(spec, { left: { model: 5, version: 1 }, right: { model: 5, version: 2 }, mode: 'swipe', link: { camera: true, light: true, section: false, time: false, display: false } });
   assert.throws(() => compareSpec(new URLSearchParams('left=1&right=2&mode=overlay')), { message: 'mode: "overlay" is not sideBySide or swipe' });
-  assert.throws(() => compareSpec(new URLSearchParams('left=1&right=2&link=camera,section')), { message: 'link: "section" is not one of camera, light, time, display' });
+  assert.equal(compareSpec(new URLSearchParams('left=1&right=2&link=camera,section')).link.section, true);
+  assert.throws(() => compareSpec(new URLSearchParams('left=1&right=2&link=camera,plane')), { message: 'link: "plane" is not one of camera, light, section, time, display' });
 });
 
 test('aLayoutsComparePairingOpensWithItsLinksAndTheQueryWins', () => {
   const layout = { left: { model: 3, version: 1 }, right: { model: 3 }, mode: 'swipe', link: { light: false } };
   assert.deepEqual(compareSpec(new URLSearchParams(''), layout), {
-    left: { model: 3, version: 1 }, right: { model: 3, version: null }, mode: 'swipe', link: { camera: true, light: false, time: true, display: true },
+    left: { model: 3, version: 1 }, right: { model: 3, version: null }, mode: 'swipe', link: { camera: true, light: false, section: true, time: true, display: true },
   });
   assert.deepEqual(compareSpec(new URLSearchParams('right=4@2&mode=sideBySide'), layout).right, { model: 4, version: 2 });
 });
@@ -147,4 +148,19 @@ test('aCameraStateMeansTheSameViewInTheOtherSidesFrame', () => {
   const back = viewFromFrame(viewToFrame(there, b), a);
   for (let i = 0; i < 3; ++i) assert.ok(Math.abs(back.target[i] - view.target[i]) < 1e-9);
   assert.ok(Math.abs(back.distance - view.distance) < 1e-9);
+});
+
+test('aSectionPlaneMeansTheSamePlaneInTheOtherSidesFrame', () => {
+  const a = [10, 0, 0, 100];
+  const b = [0, 2, 0, 0.5];
+  const section = { enabled: true, point: [30, -10, 5], normal: [0, 0.6, 0.8] };
+  const state = sectionToFrame(section, a);
+  assert.deepEqual(state.point.map((x) => Math.round(x * 1e9) / 1e9), [0.2, -0.1, 0.05]);
+  const there = sectionFromFrame(state, b);
+  assert.deepEqual(there.point.map((x) => Math.round(x * 1e9) / 1e9), [0.1, 1.95, 0.025]);
+  assert.deepEqual(there.normal, section.normal);
+  assert.equal(there.enabled, true);
+  const back = sectionFromFrame(sectionToFrame(there, b), a);
+  for (let i = 0; i < 3; ++i) assert.ok(Math.abs(back.point[i] - section.point[i]) < 1e-9);
+  assert.equal(sectionToFrame({ ...section, enabled: false }, a).enabled, false);
 });

@@ -3,7 +3,7 @@
 // that links them, expressed in a side's frame so that it means the same view on the other side.
 
 /** The links a compare view has; each can be turned off (layout `compare.link`, the page's checkboxes). */
-export const kCompareLinks = ['camera', 'light', 'time', 'display'];
+export const kCompareLinks = ['camera', 'light', 'section', 'time', 'display'];
 
 /**
  * Parses one side of /compare: "ID" (the version the model serves) or "ID@V". Returns
@@ -20,7 +20,7 @@ export function parseCompareSide(name, text) {
  * The pairing a compare page opens: from its query (`left`, `right`, `mode`, and `link=` a comma
  * list of the links on, absent: all) or, with `layout` set, from that layout document's `compare`
  * (protocol/README.md "Hot spots and layouts"), the query's sides winning. Returns {left, right,
- * mode, link: {camera, light, time, display}}; throws naming what is wrong.
+ * mode, link: {camera, light, section, time, display}}; throws naming what is wrong.
  */
 export function compareSpec(params, layoutCompare = null) {
   const fromLayout = (side) => (layoutCompare?.[side] ? `${layoutCompare[side].model}${layoutCompare[side].version ? `@${layoutCompare[side].version}` : ''}` : null);
@@ -79,4 +79,17 @@ export function viewFromFrame(state, frame) {
     orientation: state.orientation.slice(),
     fov: state.fov,
   };
+}
+
+/**
+ * A section plane {enabled, point: [x,y,z], normal: [x,y,z]} (ui/ViewerTools' SectionPlane) in
+ * `frame`'s units: the point relative to the frame's centre over its radius, the unit normal and
+ * the on/off state as they are; sectionFromFrame is its inverse.
+ */
+export function sectionToFrame(section, frame) {
+  return { enabled: section.enabled, point: [0, 1, 2].map((i) => (section.point[i] - frame[i]) / frame[3]), normal: section.normal.slice() };
+}
+
+export function sectionFromFrame(state, frame) {
+  return { enabled: state.enabled, point: [0, 1, 2].map((i) => frame[i] + state.point[i] * frame[3]), normal: state.normal.slice() };
 }

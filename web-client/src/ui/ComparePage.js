@@ -2,12 +2,13 @@
 // ?layout=ID: that model's layout `compare` pairing; thesis §6.2–6.3, before and after): two
 // Viewers over one canvas and one WebGL renderer, each with its chrome and a label (model name
 // and version). Side by side, each draws half the canvas; in swipe mode both fill it and a
-// split line shows the left model left of it, the right one right of it. Camera, light, time
-// step and display mode are linked (each can be turned off); a link copies the state of the side
-// that changed it to the other after its frame (the camera in the sides' frames: CompareSync.js).
+// split line shows the left model left of it, the right one right of it. Camera, light, section
+// plane, time step and display mode are linked (each can be turned off); a link copies the state
+// of the side that changed it to the other after its frame (camera and section plane in the
+// sides' frames: CompareSync.js).
 // One triangle and GPU budget is shared by the two cuts (core/SharedBudget.js).
 import * as THREE from 'three';
-import { compareFrames, compareSpec, kCompareLinks, viewFromFrame, viewToFrame } from '../core/CompareSync.js';
+import { compareFrames, compareSpec, kCompareLinks, sectionFromFrame, sectionToFrame, viewFromFrame, viewToFrame } from '../core/CompareSync.js';
 import { FrameRateController } from '../core/FrameRateController.js';
 import { SharedBudget } from '../core/SharedBudget.js';
 import { DracoDecoderPool } from '../render/DracoDecoderPool.js';
@@ -43,6 +44,20 @@ const kLinkState = {
       if (!light) return;
       light.direction = direction.slice();
       light.draw();
+    },
+  },
+  // the section plane (ViewerTools' SectionPlane: on/off, point and normal), in the sides' frames
+  section: {
+    read: (side) => {
+      const section = side.viewer.tools?.section;
+      return section ? sectionToFrame({ enabled: section.enabled, point: section.point, normal: section.normal }, side.frame) : null;
+    },
+    apply: (side, state) => {
+      const { tools } = side.viewer;
+      if (!tools) return;
+      const s = sectionFromFrame(state, side.frame);
+      tools.section.set(s.point, s.normal);
+      tools.setSectionEnabled(s.enabled);
     },
   },
   time: {
@@ -239,7 +254,7 @@ export class ComparePage {
     for (const side of this.sides) side.viewer.invalidate();
   }
 
-  /** Turns link `name` (camera, light, time, display) on or off; on, the left side's state goes to the right. */
+  /** Turns link `name` (camera, light, section, time, display) on or off; on, the left side's state goes to the right. */
   setLink(name, on) {
     this.links[name] = on;
     this.root.querySelector(`input.link[data-link="${name}"]`).checked = on;

@@ -72,6 +72,7 @@ export const compareMarkup = `
       <span>Linked:</span>
       <label><input type="checkbox" class="link" data-link="camera" checked> camera</label>
       <label><input type="checkbox" class="link" data-link="light" checked> light</label>
+      <label><input type="checkbox" class="link" data-link="section" checked> section</label>
       <label><input type="checkbox" class="link" data-link="time" checked> time</label>
       <label><input type="checkbox" class="link" data-link="display" checked> display</label>
     </div>
