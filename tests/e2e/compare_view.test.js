@@ -3,9 +3,11 @@
 // SwiftShader) opens the compare view (/compare, web-client/src/ui/ComparePage.js) and the viewer.
 // Dragging either side moves the other to the same camera, unlinking stops it, light and display
 // follow, the section plane moved on either side moves the other's (unlinked: not), and a site's
-// time step; swipe mode draws the left model left of the split and the right one right of it; a
+// time step; swipe mode draws the left model left of the split and the right one right of it,
+// and either half drives the linked camera (unlinked: the side under the pointer); a
 // layout's compare pairing opens with its links; a bad id or version is named on the page; a drag
-// in the mini-view turns only the dummy until release, then the main view turns to it.
+// in the mini-view turns only the dummy until release, then the main view turns to it, in the
+// viewer and in each compare side (the linked side follows; layout controls.miniView hides it).
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
@@ -246,7 +248,13 @@ test('swipeModeDrawsTheLeftModelLeftOfTheSplitAndTheRightModelRightOfIt', async 
   await waitCompareIdle(page);
   assert.equal(await page.evaluate(() => window.patinaCompare.mode), 'swipe');
   assert.equal(await page.evaluate(() => window.patinaCompare.sameFrame), false, 'igea and the bunny keep their own frames');
-  assert.equal(await page.locator('input.link[data-link="camera"]').isDisabled(), true, 'swipe keeps the cameras linked');
+  // which model is drawn where: without the mini-views (their insets follow the split)
+  await page.evaluate(() => {
+    for (const s of window.patinaCompare.sides) {
+      s.viewer.miniViewShown = false;
+      s.viewer.invalidate();
+    }
+  });
   const split = await canvasPixels(page);
   await page.screenshot({ path: artifact('compare-swipe.png') });
   await page.evaluate(() => window.patinaCompare.setSplit(1));
@@ -274,9 +282,60 @@ test('swipeModeDrawsTheLeftModelLeftOfTheSplitAndTheRightModelRightOfIt', async 
   assert.ok(Math.abs(moved - 0.25) < 0.01, `split after dragging the line: ${moved}`);
   // back to side by side: each half again
   await page.locator('select.compare-mode').selectOption('sideBySide');
-  assert.equal(await page.locator('input.link[data-link="camera"]').isDisabled(), false);
-  const areas = await page.evaluate(() => [0, 1].map((i) => window.patinaCompare.area(i).view));
-  assert.deepEqual(areas, [{ x: 0, y: 0, w: 480, h: 640 }, { x: 480, y: 0, w: 480, h: 640 }]);
+  const areas = await page.evaluate(() => [0, 1].map((i) => window.patinaCompare.area(i)));
+  assert.deepEqual(areas.map((a) => a.view), [{ x: 0, y: 0, w: 480, h: 640 }, { x: 480, y: 0, w: 480, h: 640 }]);
+  assert.deepEqual(areas.map((a) => a.inset), [{ x: 350, y: 430, w: 120, h: 120 }, { x: 830, y: 430, w: 120, h: 120 }]);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+});
+
+test('inSwipeModeEitherHalfDrivesTheLinkedCameraAndUnlinkedTheSideUnderThePointer', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${igea.id}@1&right=${igea.id}@2&mode=swipe`);
+  await waitCompareIdle(page);
+  assert.equal(await page.evaluate(() => window.patinaCompare.mode), 'swipe');
+  // linked: a drag right of the split (the right model) moves both cameras, one left of it too
+  const start = await cameras(page);
+  assertSameCamera(start[0], start[1], 'at the start');
+  await drag(page, 720, 320, -70, 50);
+  const afterRightHalf = await cameras(page);
+  assert.ok(maxDifference(afterRightHalf[1], start[1]) > 1e-3, 'a drag on the right half moved the right camera');
+  assertSameCamera(afterRightHalf[0], afterRightHalf[1], 'after dragging the right half');
+  await drag(page, 240, 320, 80, -30);
+  const afterLeftHalf = await cameras(page);
+  assert.ok(maxDifference(afterLeftHalf[0], afterRightHalf[0]) > 1e-3, 'a drag on the left half moved the left camera');
+  assertSameCamera(afterLeftHalf[0], afterLeftHalf[1], 'after dragging the left half');
+  // the wheel over the right half zooms about the right model's surface under the cursor, both follow
+  await page.mouse.move(700, 300);
+  await page.mouse.wheel(0, -240);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+  const afterWheel = await cameras(page);
+  assert.ok(maxDifference(afterWheel[1], afterLeftHalf[1]) > 1e-3, 'the wheel zoomed the right camera');
+  assertSameCamera(afterWheel[0], afterWheel[1], 'after zooming on the right half');
+
+  // unlinked, the split at 0.3: the side under the pointer moves alone, x = 0.4 of the width is the right side's
+  await page.evaluate(() => window.patinaCompare.setSplit(0.3));
+  await page.locator('input.link[data-link="camera"]').uncheck();
+  await drag(page, 960 * 0.4, 320, 60, 0);
+  const unlinkedRight = await cameras(page);
+  assert.ok(maxDifference(unlinkedRight[1], afterWheel[1]) > 1e-3, 'the right camera moved');
+  assertSameCamera(unlinkedRight[0], afterWheel[0], 'the unlinked left side');
+  await drag(page, 960 * 0.1, 320, 60, 0);
+  const unlinkedLeft = await cameras(page);
+  assert.ok(maxDifference(unlinkedLeft[0], afterWheel[0]) > 1e-3, 'the left camera moved');
+  assertSameCamera(unlinkedLeft[1], unlinkedRight[1], 'the unlinked right side');
+  // the same drag turns either side by the same angle (measured over the whole image, not the half)
+  assertSameCamera(unlinkedLeft[0], unlinkedRight[1], 'the same drag on either half');
+  // a drag that starts left of the split and crosses it stays with the left side
+  await drag(page, 960 * 0.2, 320, 400, 40);
+  const crossed = await cameras(page);
+  assert.ok(maxDifference(crossed[0], unlinkedLeft[0]) > 1e-3, 'the left camera moved');
+  assertSameCamera(crossed[1], unlinkedLeft[1], 'the right side, under the end of the drag');
+  // linked again: the right side takes the left one's camera
+  await page.locator('input.link[data-link="camera"]').check();
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const relinked = await cameras(page);
+  assertSameCamera(relinked[0], relinked[1], 'linked again');
   assert.deepEqual(page.errors, []);
   await page.context().close();
 });
@@ -339,6 +398,84 @@ test('aBadIdOrVersionIsNamedOnThePage', async () => {
     await page.waitForSelector('.compare-errors:not([hidden])', { timeout: 20000 });
     assert.equal(await page.locator('.compare-errors').textContent(), message);
   }
+  await page.context().close();
+});
+
+// The compare sides' mini-view state: main camera quaternions, dummies, inset rectangles.
+const minis = (page) => page.evaluate(() => window.patinaCompare.sides.map((s) => ({
+  main: s.viewer.camera.quaternion.toArray(),
+  dummy: s.viewer.miniView.dummyOrientation?.toArray() ?? null,
+  inset: s.viewer.insetRect(),
+})));
+
+test('eachCompareSideHasAMiniViewWhoseDummyTurnsAloneAndTheLinkedViewsFollowOnRelease', async () => {
+  const page = await openPage(browser);
+  await page.goto(`${server.url}/compare?left=${igea.id}@1&right=${igea.id}@2`);
+  await waitCompareIdle(page);
+  const start = await minis(page);
+  // side by side at 960 x 640: 120 px insets at the bottom right of each half, 90 px up
+  assert.deepEqual(start.map((m) => m.inset), [{ x: 350, y: 430, w: 120, h: 120 }, { x: 830, y: 430, w: 120, h: 120 }]);
+  // each inset is drawn: its own background (#1b1f24) and the object on it
+  const image = await canvasPixels(page);
+  for (const r of start.map((m) => m.inset)) {
+    let insetBackground = 0;
+    let object = 0;
+    for (let y = image.h - r.y - r.h; y < image.h - r.y; ++y) {
+      for (let x = r.x; x < r.x + r.w; ++x) {
+        const i = (y * image.w + x) * 4;
+        const near = (rgb) => Math.abs(image.px[i] - rgb[0]) + Math.abs(image.px[i + 1] - rgb[1]) + Math.abs(image.px[i + 2] - rgb[2]) <= 12;
+        if (near([0x1b, 0x1f, 0x24])) ++insetBackground;
+        else if (!near([0x2a, 0x2f, 0x36])) ++object;
+      }
+    }
+    assert.ok(insetBackground > 0.1 * r.w * r.h && object > 0.1 * r.w * r.h, `the inset at x ${r.x}: ${insetBackground} background and ${object} object pixels of ${r.w * r.h}`);
+  }
+  await page.screenshot({ path: artifact('compare-mini-views.png') });
+
+  // a drag in the right inset turns the right dummy only; the main views stay
+  const x = 890;
+  const y = 640 - 170; // the inset's centre: 430 + 60 from the top
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let i = 1; i <= 6; ++i) await page.mouse.move(x - 8 * i, y + 3 * i);
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const during = await minis(page);
+  assert.deepEqual(during[0].main, start[0].main, 'the left view stays');
+  assert.deepEqual(during[1].main, start[1].main, 'the right view stays while its dummy turns');
+  assert.equal(during[0].dummy, null);
+  assert.ok(during[1].dummy, 'the right dummy is being turned');
+  assert.ok(Math.max(...during[1].dummy.map((q, i) => Math.abs(q - start[1].main[i]))) > 0.05, `the dummy turned: ${during[1].dummy}`);
+  await page.mouse.up();
+  await page.waitForFunction(() => window.patinaCompare.sides.every((s) => !s.viewer.trackball.animating), null, { timeout: 10000 });
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => requestAnimationFrame(r)))));
+  const released = await minis(page);
+  assert.equal(released[1].dummy, null);
+  const worst = Math.max(...released[1].main.map((q, i) => Math.abs(q - during[1].dummy[i])));
+  assert.ok(worst <= 1e-6, `the right view took its dummy's orientation (off by ${worst})`);
+  const linked = await cameras(page);
+  assertSameCamera(linked[0], linked[1], 'the left view followed through the camera link');
+
+  // unlinked, a drag in the left inset turns the left view alone on release
+  await page.locator('input.link[data-link="camera"]').uncheck();
+  await drag(page, 410, 470, 40, -30, 6);
+  await page.waitForFunction(() => window.patinaCompare.sides.every((s) => !s.viewer.trackball.animating), null, { timeout: 10000 });
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  const unlinked = await cameras(page);
+  assert.ok(maxDifference(unlinked[0], linked[0]) > 1e-3, 'the left view turned to its dummy');
+  assertSameCamera(unlinked[1], linked[1], 'the unlinked right view');
+  await page.locator('input.link[data-link="camera"]').check();
+
+  // the layout flag: a side whose model's layout hides the mini-view has none, and a press there drives its view
+  await server.api('PUT', `/api/models/${bunny.id}/layout`, { version: 1, controls: { miniView: false } });
+  await page.goto(`${server.url}/compare?left=${igea.id}&right=${bunny.id}`);
+  await waitCompareIdle(page);
+  const flagged = await minis(page);
+  assert.deepEqual(flagged.map((m) => m.inset), [{ x: 350, y: 430, w: 120, h: 120 }, null]);
+  await drag(page, x, y, -40, 10, 6);
+  const pressed = await minis(page);
+  assert.equal(pressed[1].dummy, null);
+  assert.ok(Math.max(...pressed[1].main.map((q, i) => Math.abs(q - flagged[1].main[i]))) > 1e-3, 'the right view turned');
+  assert.deepEqual(page.errors, []);
   await page.context().close();
 });
 

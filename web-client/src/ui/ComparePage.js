@@ -1,11 +1,11 @@
 // The compare view (/compare?left=ID[@v]&right=ID[@v][&mode=swipe][&link=camera,light], or
 // ?layout=ID: that model's layout `compare` pairing; thesis §6.2–6.3, before and after): two
-// Viewers over one canvas and one WebGL renderer, each with its chrome and a label (model name
-// and version). Side by side, each draws half the canvas; in swipe mode both fill it and a
-// split line shows the left model left of it, the right one right of it. Camera, light, section
-// plane, time step and display mode are linked (each can be turned off); a link copies the state
-// of the side that changed it to the other after its frame (camera and section plane in the
-// sides' frames: CompareSync.js).
+// Viewers over one canvas and one WebGL renderer, each with its chrome, a label (model name and
+// version) and its mini-view. Side by side, each draws half the canvas; in swipe mode both fill
+// it and a split line shows the left model left of it, the right one right of it. Camera, light,
+// section plane, time step and display mode are linked (each can be turned off); a link copies
+// the state of the side that changed it to the other after its frame (camera and section plane in
+// the sides' frames: CompareSync.js).
 // One triangle and GPU budget is shared by the two cuts (core/SharedBudget.js).
 import * as THREE from 'three';
 import { compareFrames, compareSpec, kCompareLinks, sectionFromFrame, sectionToFrame, viewFromFrame, viewToFrame } from '../core/CompareSync.js';
@@ -16,6 +16,10 @@ import { ApiClient } from './ApiClient.js';
 import { Viewer } from './Viewer.js';
 import { ViewerHeadStart, versionIndexPath } from './ViewerHeadStart.js';
 import { ViewerLayout } from './ViewerLayout.js';
+
+// Each side's mini-view (the dummy): its size, its margin from the right edge of the side's
+// visible part, and its bottom edge's height above the canvas's bottom (clear of the compare bar).
+const kInset = { size: 120, margin: 10, bottom: 90 };
 
 // The page's own query members; the rest (error, gpuMB, transport, …) go to both viewers.
 const kPageParams = ['left', 'right', 'mode', 'link', 'layout', 'split', 'triangles', 'adaptive', 'camera'];
@@ -150,7 +154,7 @@ export class ComparePage {
       const input = this.root.querySelector(`.compare-input[data-side="${name}"]`);
       const hooks = this.budget.side(i);
       const viewer = new Viewer(root, {
-        params: viewerParams, canvas: this.canvas, renderer: this.renderer, input, publish: false, keyboard: i === 0,
+        params: viewerParams, canvas: this.canvas, renderer: this.renderer, input, publish: false, keyboard: i === 0, miniViewSize: kInset.size,
         area: () => this.area(i),
         beforeCut: hooks.beforeCut,
         afterFrame: (v, cut, frameMs) => {
@@ -209,22 +213,38 @@ export class ComparePage {
     for (const side of this.sides) for (const name of kCompareLinks) side.seen[name] = JSON.stringify(kLinkState[name].read(side));
   }
 
-  /** Where side `i` draws: {view, visible} rectangles in canvas CSS pixels (Viewer `area`). */
+  /**
+   * Where side `i` draws: {view, visible, inset} rectangles in canvas CSS pixels (Viewer `area`):
+   * the camera's image, the part of it drawn, and the mini-view (at the bottom right of the
+   * visible part, inside it so that the side's own input takes its drags; null where that part
+   * is too small, as swipe's narrow side).
+   */
   area(i) {
     const w = this.canvas.clientWidth || window.innerWidth;
     const h = this.canvas.clientHeight || window.innerHeight;
+    let view;
+    let visible;
     if (this.mode === 'swipe') {
       const split = Math.round(w * this.split);
-      const view = { x: 0, y: 0, w, h };
-      return { view, visible: i === 0 ? { x: 0, y: 0, w: split, h } : { x: split, y: 0, w: w - split, h } };
+      view = { x: 0, y: 0, w, h };
+      visible = i === 0 ? { x: 0, y: 0, w: split, h } : { x: split, y: 0, w: w - split, h };
+    } else {
+      // equal halves (so equal projections); an odd pixel column stays background
+      const half = Math.floor(w / 2);
+      view = { x: i === 0 ? 0 : w - half, y: 0, w: half, h };
+      visible = view;
     }
-    // equal halves (so equal projections); an odd pixel column stays background
-    const half = Math.floor(w / 2);
-    const view = { x: i === 0 ? 0 : w - half, y: 0, w: half, h };
-    return { view, visible: view };
+    const { size, margin, bottom } = kInset;
+    const fits = visible.w >= size + 2 * margin && h >= size + bottom + margin;
+    const inset = fits ? { x: visible.x + visible.w - margin - size, y: h - bottom - size, w: size, h: size } : null;
+    return { view, visible, inset };
   }
 
-  /** 'sideBySide' or 'swipe' (one canvas, the split line between the models; the cameras linked). */
+  /**
+   * 'sideBySide' or 'swipe' (one canvas, the split line between the models). In swipe mode each
+   * side's input element covers its part of the canvas, so the half under the pointer drives its
+   * own viewer: the linked camera from either half, or that side's alone when unlinked.
+   */
   setMode(mode) {
     this.mode = mode === 'swipe' ? 'swipe' : 'sideBySide';
     this.root.classList.toggle('swipe', this.mode === 'swipe');
@@ -232,9 +252,6 @@ export class ComparePage {
     this.root.querySelector('select.compare-mode').value = this.mode;
     this.root.querySelector('.swipe-control').hidden = this.mode !== 'swipe';
     this.root.querySelector('.swipe-line').hidden = this.mode !== 'swipe';
-    const camera = this.root.querySelector('input.link[data-link="camera"]');
-    camera.disabled = this.mode === 'swipe';
-    if (this.mode === 'swipe') this.setLink('camera', true);
     this.placeSplitLine_();
     // the whole canvas once (the gap column of side by side), then each side's aspect
     if (this.renderer) {
@@ -261,8 +278,15 @@ export class ComparePage {
     if (on && this.ready) this.push_(name, 0);
   }
 
+  // The split line and, in swipe mode, the input elements: the left one left of the split, the
+  // right one right of it (side by side: the stylesheet's halves).
   placeSplitLine_() {
     this.root.querySelector('.swipe-line').style.left = `${this.split * 100}%`;
+    const swipe = this.mode === 'swipe';
+    const left = this.root.querySelector('.compare-input[data-side="left"]').style;
+    const right = this.root.querySelector('.compare-input[data-side="right"]').style;
+    left.width = swipe ? `${this.split * 100}%` : '';
+    right.width = swipe ? `${(1 - this.split) * 100}%` : '';
   }
 
   setupControls_() {

@@ -2,7 +2,9 @@
 // full) from the main view's direction, with a marker at the main view's target. Clicking the
 // object there recentres the main view on the clicked surface point. Dragging in it turns the
 // dummy alone (thesis §6.1, Virtual Inspector: the dummy is turned to pick a view while the main
-// view stays); on release the main view turns to the dummy's orientation.
+// view stays); on release the main view turns to the dummy's orientation. The inset's rectangle
+// is the caller's (canvas CSS pixels, top-left origin): rect() is the viewer page's bottom-right
+// corner; a compare view places one per side (ComparePage's area(i).inset).
 import * as THREE from 'three';
 import { rotateOrientation } from './Trackball.js';
 
@@ -25,17 +27,17 @@ export class MiniView {
   }
 
   /**
-   * Takes drags that start in the inset over `element` (the main view's input): `rect()` is the
-   * client rectangle of the main view, `orientation()` the main camera's quaternion at the press,
-   * `enabled()` whether the inset shows; `onTurn()` asks for a redraw while the dummy turns and
-   * `onRelease(orientation)` gets the dummy's orientation (a Quaternion) when the drag ends.
-   * Returns the test the main trackball uses to leave those presses alone (Trackball.ignorePointer).
+   * Takes drags that start in the inset over `element` (the main view's input): `inset()` is the
+   * inset's client rectangle {left, top, width, height}, or null while it does not show;
+   * `orientation()` the main camera's quaternion at the press; `onTurn()` asks for a redraw while
+   * the dummy turns and `onRelease(orientation)` gets the dummy's orientation (a Quaternion) when
+   * the drag ends. Returns the test the main trackball uses to leave those presses alone
+   * (Trackball.ignorePointer).
    */
-  attach(element, { rect, orientation, enabled = () => true, onTurn, onRelease }) {
+  attach(element, { inset, orientation, onTurn, onRelease }) {
     const inside = (e) => {
-      if (!enabled()) return false;
-      const r = rect();
-      return this.contains(e.clientX - r.left, e.clientY - r.top, r.width, r.height);
+      const r = inset();
+      return r !== null && e.clientX >= r.left && e.clientY >= r.top && e.clientX <= r.left + r.width && e.clientY <= r.top + r.height;
     };
     element.addEventListener('pointerdown', (e) => {
       if (this.turn_ || !inside(e)) return;
@@ -86,7 +88,8 @@ export class MiniView {
     return { x: canvasWidth - this.size - 10, y: canvasHeight - this.size - 10, w: this.size, h: this.size };
   }
 
-  render(renderer, mainCamera, target) {
+  /** Draws the inset into `r` ({x, y, w, h}, canvas CSS pixels) of the renderer's canvas. */
+  render(renderer, mainCamera, target, r) {
     const s = this.sphere;
     const orientation = this.dummyOrientation ?? mainCamera.quaternion;
     const dir = new THREE.Vector3(0, 0, 1).applyQuaternion(orientation);
@@ -99,7 +102,6 @@ export class MiniView {
     this.camera.updateMatrixWorld();
     this.marker.position.copy(target);
     const size = renderer.getSize(new THREE.Vector2());
-    const r = this.rect(size.x, size.y);
     const y = size.y - r.y - r.h; // WebGL's origin is bottom-left
     renderer.setScissorTest(true);
     renderer.setScissor(r.x, y, r.w, r.h);
@@ -111,16 +113,14 @@ export class MiniView {
     renderer.setViewport(0, 0, size.x, size.y);
   }
 
-  /** Whether canvas CSS pixel (x, y) lies in the inset. */
-  contains(x, y, canvasWidth, canvasHeight) {
-    const r = this.rect(canvasWidth, canvasHeight);
+  /** Whether canvas CSS pixel (x, y) lies in the inset drawn at `r` (canvas CSS pixels). */
+  contains(x, y, r) {
     return x >= r.x && y >= r.y && x <= r.x + r.w && y <= r.y + r.h;
   }
 
-  /** Handles a click at canvas CSS pixel (x, y); true when it was inside the inset. */
-  click(x, y, canvasWidth, canvasHeight) {
-    if (!this.contains(x, y, canvasWidth, canvasHeight)) return false;
-    const r = this.rect(canvasWidth, canvasHeight);
+  /** Handles a click at canvas CSS pixel (x, y) on the inset drawn at `r`; true when it was inside. */
+  click(x, y, r) {
+    if (!this.contains(x, y, r)) return false;
     const ndc = new THREE.Vector2(((x - r.x) / r.w) * 2 - 1, -((y - r.y) / r.h) * 2 + 1);
     const ray = new THREE.Raycaster();
     ray.setFromCamera(ndc, this.camera);

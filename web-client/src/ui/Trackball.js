@@ -31,10 +31,17 @@ export function orientationForUp(up) {
 }
 
 export class Trackball {
-  constructor(camera, element, { onChange = () => {} } = {}) {
+  /**
+   * `element` takes the pointer events; `rect()` is the client rectangle {left, top, width,
+   * height} the camera's image fills (default the element's): drags and zooms are measured in it,
+   * so an element that covers only part of the image (a compare view's swipe half) turns and pans
+   * the camera as the whole image would.
+   */
+  constructor(camera, element, { onChange = () => {}, rect = null } = {}) {
     this.camera = camera;
     this.element = element;
     this.onChange = onChange;
+    this.rect = rect ?? (() => element.getBoundingClientRect());
     this.target = new THREE.Vector3();
     this.distance = 1;
     this.orientation = new THREE.Quaternion();
@@ -112,12 +119,13 @@ export class Trackball {
   rotate(dx, dy) {
     // drag of (dx, dy) pixels rotates about the screen axis perpendicular to it
     if (dx === 0 && dy === 0) return;
-    rotateOrientation(this.orientation, dx, dy, Math.min(this.element.clientWidth, this.element.clientHeight));
+    const r = this.rect();
+    rotateOrientation(this.orientation, dx, dy, Math.min(r.width, r.height));
     this.apply_();
   }
 
   pan(dx, dy) {
-    const h = this.element.clientHeight || 1;
+    const h = this.rect().height || 1;
     const scale = (2 * this.distance * Math.tan(THREE.MathUtils.degToRad(this.camera.fov) / 2)) / h;
     const offset = new THREE.Vector3(-dx * scale, dy * scale, 0).applyQuaternion(this.orientation);
     this.target.add(offset);
@@ -142,7 +150,7 @@ export class Trackball {
       if (hit) return hit;
     }
     // the cursor ray against the plane through the target facing the camera
-    const rect = this.element.getBoundingClientRect();
+    const rect = this.rect();
     const ndc = new THREE.Vector2(((clientX - rect.left) / rect.width) * 2 - 1, -((clientY - rect.top) / rect.height) * 2 + 1);
     const ray = new THREE.Raycaster();
     ray.setFromCamera(ndc, this.camera);

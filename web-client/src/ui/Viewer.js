@@ -35,7 +35,8 @@ export class Viewer {
    * `canvas` and `renderer` (a shared canvas and THREE.WebGLRenderer), `input` (the element whose
    * pointer events drive this viewer; default the canvas), `area()` -> {view, visible} (rectangles
    * {x, y, w, h} in canvas CSS pixels, top-left origin: where the camera's image goes and the part
-   * of it drawn; no mini-view then), `publish` (window.patinaViewer/patinaStats; default true),
+   * of it drawn, and `inset`, where the mini-view goes, or null: none), `miniViewSize` (CSS
+   * pixels; default 160), `publish` (window.patinaViewer/patinaStats; default true),
    * `keyboard` (the shortcuts; default true), `beforeCut(streaming)` and
    * `afterFrame(viewer, cut, frameMs)` (called in every frame around the cut selection).
    */
@@ -51,7 +52,7 @@ export class Viewer {
     this.stats = new StatsOverlay(root.querySelector('.stats'));
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 100);
-    this.trackball = new Trackball(this.camera, this.input, { onChange: () => this.invalidate() });
+    this.trackball = new Trackball(this.camera, this.input, { onChange: () => this.invalidate(), rect: () => this.viewRect() });
     this.pending_ = false;
     this.frameTimes_ = [];
     this.firstFrameMs = null;
@@ -106,7 +107,7 @@ export class Viewer {
     this.index = await headStart.index;
     this.modelRenderer = new ModelRenderer(this.index, this.pool);
     this.scene.add(this.modelRenderer.group);
-    this.miniView = new MiniView({ size: 160, onPick: (p) => this.recentre(p) });
+    this.miniView = new MiniView({ size: this.options.miniViewSize ?? 160, onPick: (p) => this.recentre(p) });
     const bounds = this.boundingSphere();
     this.miniView.setBounds(bounds);
     this.resize_();
@@ -161,9 +162,13 @@ export class Viewer {
     this.trackball.pickPlanePoint = (x, y) => this.pickSurface(x, y)?.point ?? null;
     // a drag in the mini-view turns the dummy alone; the main view follows on release
     this.trackball.ignorePointer = this.miniView.attach(this.input, {
-      rect: () => this.viewRect(),
+      inset: () => {
+        const r = this.insetRect();
+        if (!r) return null;
+        const c = this.canvas.getBoundingClientRect();
+        return { left: c.left + r.x, top: c.top + r.y, width: r.w, height: r.h };
+      },
       orientation: () => this.camera.quaternion,
-      enabled: () => !this.area && this.miniViewShown !== false,
       onTurn: () => this.invalidate(),
       onRelease: (orientation) => this.trackball.animateTo({ orientation }),
     });
@@ -304,7 +309,8 @@ export class Viewer {
       this.renderer.render(this.scene, this.camera);
       if (area) this.renderer.setScissorTest(false);
       // the mini-view's marker has a shader of its own: compiled in the frame after the first
-      else if (!first && this.miniViewShown !== false) this.miniView.render(this.renderer, this.camera, this.trackball.target);
+      const inset = first ? null : this.insetRect();
+      if (inset) this.miniView.render(this.renderer, this.camera, this.trackball.target, inset);
       this.tools?.afterRender();
       if (!first) this.meterExposure_(now, cut.selected.size);
     }
@@ -418,6 +424,17 @@ export class Viewer {
     this.renderer.setScissorTest(true);
   }
 
+  /**
+   * Where the mini-view shows, {x, y, w, h} in canvas CSS pixels, or null when it does not (the
+   * layout's controls.miniView false, kiosk mode, or a page area without room for one): the
+   * canvas's bottom-right corner, or the page's `area().inset`.
+   */
+  insetRect() {
+    if (this.miniViewShown === false) return null;
+    if (this.area) return this.area().inset ?? null;
+    return this.miniView.rect(this.canvas.clientWidth || 1, this.canvas.clientHeight || 1);
+  }
+
   /** The client rectangle the camera's image fills: the canvas's, or this viewer's area of it. */
   viewRect() {
     const r = this.canvas.getBoundingClientRect();
@@ -484,7 +501,10 @@ export class Viewer {
     const u = this.modelRenderer.uniforms;
     const f = this.modelRenderer.features;
     this.lightControl = new LightControl($('canvas.light'), { onChange: () => this.invalidate() });
-    this.trackball.onLightDrag = (dx, dy) => this.lightControl.rotateBy(dx, dy, Math.min(this.input.clientWidth, this.input.clientHeight));
+    this.trackball.onLightDrag = (dx, dy) => {
+      const r = this.viewRect();
+      this.lightControl.rotateBy(dx, dy, Math.min(r.width, r.height));
+    };
     $('.reset').onclick = () => this.trackball.reset();
     const term = $('select.term');
     // offer only the terms this model has
@@ -532,8 +552,9 @@ export class Viewer {
     this.input.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
     this.input.addEventListener('pointerup', (e) => {
       if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4) return;
-      const rect = this.viewRect();
-      if (!this.area && this.miniViewShown !== false && this.miniView.click(e.clientX - rect.left, e.clientY - rect.top, rect.width, rect.height)) return;
+      const inset = this.insetRect();
+      const c = this.canvas.getBoundingClientRect();
+      if (inset && this.miniView.click(e.clientX - c.left, e.clientY - c.top, inset)) return;
       this.onClick_(e);
     });
     if (this.options.keyboard === false) return;
