@@ -37,10 +37,12 @@ async function viewer(query = '', onRequest = null) {
   await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
   await page.goto(`${server.url}/view/${model.id}${query ? `?${query}` : ''}`);
   await waitIdle(page, 90000);
-  // the mini-view inset is not part of the pixels measured here
+  // the mini-view inset is not part of the pixels measured here (and the frame without it drawn
+  // before any is read: a canvas read at once may still hold the inset)
   await page.evaluate(() => {
     window.patinaViewer.miniViewShown = false;
     window.patinaViewer.invalidate();
+    return window.patinaTest.frames(2);
   });
   return page;
 }
