@@ -12,6 +12,7 @@ add_library(patina_protocol STATIC
   src/color_edit.cpp
   src/print_request.cpp
   src/model_requests.cpp
+  src/token_requests.cpp
   src/upload_requests.cpp
   src/ws_messages.cpp
 )

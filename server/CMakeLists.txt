@@ -15,6 +15,9 @@ set(patina_server_route_sources
   src/job_routes.cpp
   src/chunk_routes.cpp
   src/version_routes.cpp
+  src/token_routes.cpp
+  src/token_guard.cpp
+  src/rate_limiter.cpp
   src/version_cache.cpp
   src/immutable_response_cache.cpp
   src/job_watcher.cpp)

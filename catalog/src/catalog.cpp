@@ -110,10 +110,17 @@ StatusOr<int> JobQueue::sweepOrphanFiles(const std::filesystem::path& data_dir, 
   return sweepOrphanFiles(blobs, data_dir / "staging", grace_ms);
 }
 
-StatusOr<std::pair<std::string, Token>> Catalog::createToken(Role role, const std::string& label) {
+std::optional<std::string> Token::refusalAt(std::int64_t now_ms) const {
+  if (revoked_ms) return std::string("token revoked");
+  if (expires_ms && now_ms >= *expires_ms) return std::string("token expired");
+  return std::nullopt;
+}
+
+StatusOr<std::pair<std::string, Token>> Catalog::createToken(Role role, const std::string& label,
+                                                             std::optional<std::int64_t> expires_ms) {
   std::string secret = "pt_" + randomHex(24);
   if (secret.size() != 51) return protocol::internalError("catalog: no random bytes for a token");
-  PATINA_ASSIGN_OR_RETURN(Token token, ensureToken(secret, role, label));
+  PATINA_ASSIGN_OR_RETURN(Token token, ensureToken(secret, role, label, expires_ms));
   return std::make_pair(secret, token);
 }
 

@@ -43,8 +43,15 @@ inline auto fields(Job& j) {
                   j.max_attempts, j.worker, j.lease_until_ms, j.heartbeat_ms, j.version_id, j.created_ms, j.updated_ms);
 }
 
-inline constexpr const char* kTokenColumns = "id, role, label, created_ms";
-inline auto fields(Token& t) { return std::tie(t.id, t.role, t.label, t.created_ms); }
+inline constexpr const char* kTokenColumns = "id, role, label, created_ms, expires_ms, last_used_ms, revoked_ms";
+inline auto fields(Token& t) {
+  return std::tie(t.id, t.role, t.label, t.created_ms, t.expires_ms, t.last_used_ms, t.revoked_ms);
+}
+
+inline constexpr const char* kAuditColumns = "id, at_ms, token_id, token_label, method, route, target, status";
+inline auto fields(AuditEntry& a) {
+  return std::tie(a.id, a.at_ms, a.token_id, a.token_label, a.method, a.route, a.target, a.status);
+}
 
 inline constexpr const char* kHotspotColumns =
     "id, model_id, ordinal, px, py, pz, nx, ny, nz, title, body, kind, target, revision, updated_ms";

@@ -3,6 +3,7 @@
 
 #include <sqlite3.h>
 
+#include <limits>
 #include <system_error>
 #include <utility>
 
@@ -119,6 +120,22 @@ CREATE TABLE prints (
   created_ms INTEGER NOT NULL
 );
 CREATE INDEX prints_model ON prints(model_id, id);
+)sql",
+    // 3 -> 4: token lifecycle (expiry, last use, revocation) and the audit log of writes (issue 19).
+    R"sql(
+ALTER TABLE tokens ADD COLUMN expires_ms INTEGER;
+ALTER TABLE tokens ADD COLUMN last_used_ms INTEGER;
+ALTER TABLE tokens ADD COLUMN revoked_ms INTEGER;
+CREATE TABLE audit (
+  id INTEGER PRIMARY KEY,
+  at_ms INTEGER NOT NULL,
+  token_id INTEGER,
+  token_label TEXT NOT NULL DEFAULT '',
+  method TEXT NOT NULL,
+  route TEXT NOT NULL,
+  target TEXT NOT NULL DEFAULT '',
+  status INTEGER NOT NULL
+);
 )sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration per schema version");
@@ -617,15 +634,16 @@ std::string SqliteCatalog::describe() const { return "sqlite:" + file_.string();
 // ---------------------------------------------------------------------------------------------
 // tokens
 
-StatusOr<Token> SqliteCatalog::ensureToken(const std::string& secret, Role role, const std::string& label) {
+StatusOr<Token> SqliteCatalog::ensureToken(const std::string& secret, Role role, const std::string& label,
+                                           std::optional<std::int64_t> expires_ms) {
   if (secret.size() < 16) return protocol::invalidArgument("token must have at least 16 characters");
   std::lock_guard lock(mutex_);
   std::string hash = sha256Hex(secret);
-  Statement s(db_, "INSERT INTO tokens (hash, role, label, created_ms) VALUES (?, ?, ?, ?) "
+  Statement s(db_, "INSERT INTO tokens (hash, role, label, created_ms, expires_ms) VALUES (?, ?, ?, ?, ?) "
                    "ON CONFLICT (hash) DO UPDATE SET role = excluded.role "
                    "RETURNING " +
                        std::string(kTokenColumns));
-  s.bind(1, hash).bind(2, roleName(role)).bind(3, label).bind(4, nowMs());
+  s.bind(1, hash).bind(2, roleName(role)).bind(3, label).bind(4, nowMs()).bind(5, expires_ms);
   if (!s.step()) return s.error("cannot store token");
   return readRow<Token>(s);
 }
@@ -639,6 +657,60 @@ StatusOr<Token> SqliteCatalog::authenticate(const std::string& secret) {
     return protocol::notFound("unknown token");
   }
   return readRow<Token>(s);
+}
+
+StatusOr<std::vector<Token>> SqliteCatalog::listTokens() {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT ") + kTokenColumns + " FROM tokens ORDER BY id");
+  return allRows<Token>(s, "cannot list tokens");
+}
+
+StatusOr<Token> SqliteCatalog::revokeToken(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "UPDATE tokens SET revoked_ms = coalesce(revoked_ms, ?) WHERE id = ? RETURNING " +
+                       std::string(kTokenColumns));
+  s.bind(1, nowMs()).bind(2, id);
+  if (!s.step()) {
+    if (s.failed()) return s.error("cannot revoke token");
+    return protocol::notFound("token " + std::to_string(id) + " not found");
+  }
+  return readRow<Token>(s);
+}
+
+Status SqliteCatalog::touchToken(std::int64_t id, std::int64_t at_ms) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "UPDATE tokens SET last_used_ms = max(coalesce(last_used_ms, 0), ?) WHERE id = ?");
+  s.bind(1, at_ms).bind(2, id);
+  s.step();
+  if (s.failed()) return s.error("cannot record token use");
+  return Status::ok();
+}
+
+// ---------------------------------------------------------------------------------------------
+// audit log
+
+StatusOr<AuditEntry> SqliteCatalog::recordAudit(const AuditEntry& entry) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_,
+              "INSERT INTO audit (at_ms, token_id, token_label, method, route, target, status) "
+              "VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING " +
+                  std::string(kAuditColumns));
+  s.bind(1, entry.at_ms != 0 ? entry.at_ms : nowMs())
+      .bind(2, entry.token_id)
+      .bind(3, entry.token_label)
+      .bind(4, entry.method)
+      .bind(5, entry.route)
+      .bind(6, entry.target)
+      .bind(7, static_cast<std::int64_t>(entry.status));
+  if (!s.step()) return s.error("cannot record audit entry");
+  return readRow<AuditEntry>(s);
+}
+
+StatusOr<std::vector<AuditEntry>> SqliteCatalog::listAudit(int limit, std::optional<std::int64_t> before_id) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT ") + kAuditColumns + " FROM audit WHERE id < ? ORDER BY id DESC LIMIT ?");
+  s.bind(1, before_id.value_or(std::numeric_limits<std::int64_t>::max())).bind(2, static_cast<std::int64_t>(limit));
+  return allRows<AuditEntry>(s, "cannot read audit log");
 }
 
 // ---------------------------------------------------------------------------------------------

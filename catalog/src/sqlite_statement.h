@@ -6,6 +6,7 @@
 #include <sqlite3.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -33,6 +34,7 @@ class Statement {
   Statement& bind(int i, const std::string& v) { return bind(i, std::string_view(v)); }
   Statement& bind(int i, const char* v) { return bind(i, std::string_view(v)); }
   Statement& bindNull(int i) { return check(sqlite3_bind_null(stmt_, i)); }
+  Statement& bind(int i, std::optional<std::int64_t> v) { return v ? bind(i, *v) : bindNull(i); }
 
   // Steps once: true when a row is available. failed() tells an error from the end of rows.
   bool step() {

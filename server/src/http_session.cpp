@@ -13,6 +13,7 @@
 #include <limits>
 
 #include "error_boundary.h"
+#include "patina/catalog/catalog_errors.h"
 #include "server_context.h"
 #include "websocket_session.h"
 
@@ -106,6 +107,7 @@ void HttpSession::closeIfIdle() {
 void HttpSession::doWaitForRequest() {
   ctx_.reset();
   route_ = nullptr;
+  audited_ = false;
   sink_.reset();
   if (server_.shutting_down) return doClose();
   if (buffer_.size() > 0) return doReadHeader();
@@ -216,8 +218,16 @@ void HttpSession::dispatch() {
   }
   if (!secret.empty()) {
     auto token = server_.catalog->authenticate(secret);
-    if (!token.isOk()) return respond(jsonError(http::status::unauthorized, "unauthorized", "unknown token"), has_body);
+    if (!token.isOk()) {
+      if (catalog::isUnavailable(token.status())) return respond(jsonError(token.status()), has_body);
+      return respond(jsonError(http::status::unauthorized, "unauthorized", "unknown token"), has_body);
+    }
+    std::int64_t now = server_.catalog->nowMs();
+    if (auto refused = token->refusalAt(now)) {
+      return respond(jsonError(http::status::unauthorized, "unauthorized", *refused), has_body);
+    }
     ctx_->token = *token;
+    server_.tokens->noteUse(*token, now);
   }
 
   if (*path == "/api/ws" && websocket::is_upgrade(header)) {
@@ -263,6 +273,21 @@ void HttpSession::dispatch() {
     auto decoded = percentDecode(p, false);
     if (!decoded) return respond(jsonError(http::status::bad_request, "invalid_argument", "bad path parameter"), true);
     p = *decoded;
+  }
+  // Rate limits of the heavy routes: per client address, and per token when there is one.
+  if (route_->heavy && server_.limiter->enabled()) {
+    std::vector<std::string> keys;
+    beast::error_code ec;
+    auto remote = stream_.socket().remote_endpoint(ec);
+    keys.push_back("addr:" + (ec ? std::string("unknown") : remote.address().to_string()));
+    if (ctx_->token) keys.push_back("token:" + std::to_string(ctx_->token->id));
+    if (int wait_s = server_.limiter->take(keys); wait_s > 0) {
+      Response res = jsonError(http::status::too_many_requests, "resource_exhausted",
+                               "rate limit of " + std::string(header.method_string()) + " " + route_->pattern +
+                                   " reached: retry after " + std::to_string(wait_s) + " s");
+      res.set(http::field::retry_after, std::to_string(wait_s));
+      return respond(std::move(res), has_body);
+    }
   }
 
   switch (route_->body) {
@@ -447,7 +472,38 @@ void HttpSession::writeCached(std::shared_ptr<const ImmutableResponseCache::Entr
   });
 }
 
+void HttpSession::audit(int status) {
+  if (audited_ || !ctx_) return;
+  audited_ = true;
+  http::verb method = ctx_->header.method();
+  if (method == http::verb::get || method == http::verb::head || method == http::verb::options) return;
+  if (!ctx_->path.starts_with("/api/")) return;
+  // A request refused before its route was matched (401 for a bad token) is still a write to it.
+  const Route* route = route_;
+  std::vector<std::string> params = ctx_->params;
+  if (route == nullptr) {
+    bool path_exists = false;
+    route = server_.router.match(method, ctx_->path, params, path_exists);
+    if (route == nullptr) return;  // no such route: nothing was written
+  }
+  catalog::AuditEntry entry;
+  if (ctx_->token) {
+    entry.token_id = ctx_->token->id;
+    entry.token_label = ctx_->token->label;
+  }
+  entry.method = std::string(ctx_->header.method_string());
+  entry.route = route->pattern;
+  for (const std::string& p : params) entry.target += (entry.target.empty() ? "" : "/") + p;
+  entry.status = status;
+  auto recorded = server_.catalog->recordAudit(entry);
+  if (!recorded.isOk()) {
+    std::cerr << "patina-server: cannot record audit entry for " << entry.method << " " << ctx_->path << ": "
+              << recorded.status().message() << "\n";
+  }
+}
+
 void HttpSession::respond(Response res, bool close, bool finalized) {
+  audit(res.result_int());
   http::request_header<> fallback;
   const http::request_header<>& request = ctx_ ? ctx_->header : fallback;
   if (!finalized) finalizeResponse(server_, request, res);

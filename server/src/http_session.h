@@ -68,6 +68,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::optional<http::request_parser<http::buffer_body>> stream_parser_;
   std::unique_ptr<RequestContext> ctx_;
   const Route* route_ = nullptr;
+  bool audited_ = false;  // this request's audit row is written (respond() writes it once)
+  // The audit row of a write (a non-GET/HEAD/OPTIONS request to an API route), written where
+  // every answer passes, so no route can leave one out.
+  void audit(int status);
   std::unique_ptr<BodySink> sink_;
   std::vector<char> chunk_;
   std::shared_ptr<Response> response_;

@@ -53,6 +53,13 @@ const Route* Router::match(http::verb method, const std::string& path, std::vect
   return nullptr;
 }
 
+Route* Router::find(http::verb method, const std::string& pattern) {
+  for (Route& r : routes_) {
+    if (r.method == method && r.pattern == pattern) return &r;
+  }
+  return nullptr;
+}
+
 namespace {
 Route handledRoute(http::verb method, std::string pattern, BodyPolicy body, Handler handle) {
   Route r;

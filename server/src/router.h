@@ -25,6 +25,7 @@ struct Route {
   std::string pattern;
   BodyPolicy body = BodyPolicy::kNone;
   std::uint64_t body_limit = 0;       // 0: the server's default for the policy
+  bool heavy = false;                 // rate limited (RateLimiter; routes.cpp lists them)
   Handler handle;                     // kNone / kBuffered
   SinkOpener open;                    // kStreamed
   std::vector<std::string> segments;  // the pattern split once at add() (hot path)
@@ -43,6 +44,8 @@ class Router {
   const Route* match(http::verb method, const std::string& path, std::vector<std::string>& params,
                      bool& path_exists) const;
   const std::vector<Route>& routes() const { return routes_; }
+  // The route registered for exactly (method, pattern), or nullptr.
+  Route* find(http::verb method, const std::string& pattern);
 
  private:
   std::vector<Route> routes_;

@@ -3,6 +3,8 @@
 // response.
 #include "routes.h"
 
+#include <stdexcept>
+
 #include <nlohmann/json.hpp>
 
 #include "server.h"
@@ -61,7 +63,27 @@ void registerApiRoutes(Router& router) {
   registerAnnotationRoutes(router);
   registerJobRoutes(router);
   registerPrintRoutes(router);
+  registerTokenRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));
+  // The heavy routes, rate limited per token and per client address (RateLimiter): uploads of
+  // whole files, the start of a resumable upload, bakes and prints. A resumable upload's PATCHes
+  // are not: a client continuing one upload in many pieces is not asking for more work.
+  const std::pair<http::verb, const char*> heavy[] = {
+      {http::verb::put, "/api/models/{id}/mesh"},
+      {http::verb::put, "/api/models/{id}/photos/{name}"},
+      {http::verb::put, "/api/models/{id}/cameras"},
+      {http::verb::put, "/api/models/{id}/probes/{name}"},
+      {http::verb::put, "/api/models/{id}/color/images/{name}"},
+      {http::verb::post, "/api/models/{id}/images"},
+      {http::verb::post, "/api/uploads"},
+      {http::verb::post, "/api/models/{id}/bake"},
+      {http::verb::post, "/api/models/{id}/prints"},
+  };
+  for (const auto& [method, pattern] : heavy) {
+    Route* route = router.find(method, pattern);
+    if (route == nullptr) throw std::logic_error(std::string("heavy route not registered: ") + pattern);
+    route->heavy = true;
+  }
 }
 
 std::vector<std::pair<std::string, std::string>> registeredRoutes() {

@@ -19,6 +19,7 @@ void registerJobRoutes(Router& router);         // job_routes.cpp: /api/jobs/{jo
 void registerPrintRoutes(Router& router);       // print_routes.cpp: technical prints and their files
 void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
 void registerVersionRoutes(Router& router);     // version_routes.cpp: version list, make one current
+void registerTokenRoutes(Router& router);       // token_routes.cpp: /api/tokens, /api/audit (admin)
 // All API v1 routes (the above, /api/health and /api/ws without upgrade; routes.cpp).
 void registerApiRoutes(Router& router);
 

@@ -100,6 +100,9 @@ Status Server::start() {
   // Bodies here are mostly the version cache's own chunk buffers (shared, not copied).
   ctx.responses = std::make_unique<ImmutableResponseCache>(512u << 20);
   ctx.jobs = std::make_unique<JobWatcher>(*ctx.catalog);
+  // Last use written at most once a minute per token; other servers' revocations read twice a second.
+  ctx.tokens = std::make_unique<TokenGuard>(*ctx.catalog, 60000, 500);
+  ctx.limiter = std::make_unique<RateLimiter>(options.rate_per_minute, options.rate_burst);
   registerApiRoutes(ctx.router);
   for (const Route& route : ctx.router.routes()) {
     if (route.method != http::verb::get) continue;

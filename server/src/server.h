@@ -41,6 +41,10 @@ struct ServerOptions {
   std::filesystem::path web_dir = "web-client/dist";
   std::string cors_origin = "*";  // Access-Control-Allow-Origin; "" disables CORS
   ServerLimits limits;
+  // Rate limits of the heavy routes (uploads, bakes, prints), per token and per client address:
+  // `rate_per_minute` requests a minute on average, bursts of `rate_burst`; 0 turns them off.
+  double rate_per_minute = 60;
+  double rate_burst = 20;
 };
 
 class Server {

@@ -1,6 +1,7 @@
 // patina-server's command line:
 //   patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
 //                 [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...
+//                 [--rate-per-minute N] [--rate-burst N]
 //   patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]
 // Exit codes: 0 ok, 64 usage, 65 invalid argument, 74 I/O error (e.g. the port is taken).
 #include <signal.h>
@@ -32,6 +33,7 @@ bool parseNumber(const std::string& text, long long& out) {
 void usage(std::ostream& out) {
   out << "usage: patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N]\n"
          "                     [--web DIR] [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
+         "                     [--rate-per-minute N (heavy routes, per token and per address; 0: off)] [--rate-burst N]\n"
          "       patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]\n"
          "--catalog: sqlite:PATH (default sqlite:DATA/patina.sqlite) or postgresql://...\n";
 }
@@ -106,6 +108,10 @@ int runServerCli(int argc, char** argv) {
       options.limits.body_timeout_ms = static_cast<int>(n);
     else if (a == "--max-connections" && parseNumber(v, n) && n > 0)
       options.limits.max_connections = static_cast<int>(n);
+    else if (a == "--rate-per-minute" && parseNumber(v, n) && n <= 1000000)
+      options.rate_per_minute = static_cast<double>(n);
+    else if (a == "--rate-burst" && parseNumber(v, n) && n >= 1 && n <= 1000000)
+      options.rate_burst = static_cast<double>(n);
     else {
       std::cerr << "patina-server: bad argument " << a << " " << v << "\n";
       usage(std::cerr);

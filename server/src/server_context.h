@@ -16,8 +16,10 @@
 #include "job_watcher.h"
 #include "patina/blobstore/blob_store.h"
 #include "patina/catalog/catalog.h"
+#include "rate_limiter.h"
 #include "router.h"
 #include "server.h"
+#include "token_guard.h"
 #include "version_cache.h"
 
 namespace patina::server {
@@ -33,6 +35,8 @@ struct ServerContext {
   const Route* index_route = nullptr;
   const Route* chunk_route = nullptr;
   std::unique_ptr<JobWatcher> jobs;
+  std::unique_ptr<TokenGuard> tokens;    // last use, revocations for open sessions
+  std::unique_ptr<RateLimiter> limiter;  // the heavy routes' buckets
   Router router;
   std::filesystem::path web_root;  // canonical, may be empty when absent
   std::atomic<int> connections{0};

@@ -19,7 +19,11 @@ using nlohmann::json;
 
 WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, ServerContext& server,
                                    std::optional<catalog::Token> token)
-    : ws_(std::move(stream)), server_(server), token_(std::move(token)) {}
+    : ws_(std::move(stream)), server_(server), token_(std::move(token)), token_timer_(ws_.get_executor()) {}
+
+namespace {
+constexpr int kTokenCheckMs = 250;
+}  // namespace
 
 WebSocketSession::~WebSocketSession() {
   for (const auto& [job, sub] : subscriptions_) server_.jobs->unsubscribe(sub);
@@ -61,8 +65,27 @@ void WebSocketSession::closeForShutdown() {
   ws_.async_close(websocket::close_code::going_away, [self = shared_from_this()](beast::error_code) {});
 }
 
+void WebSocketSession::closeWithReason(websocket::close_code code, const std::string& reason) {
+  if (closed_) return;
+  closed_ = true;
+  ws_.async_close(websocket::close_reason(code, reason), [self = shared_from_this()](beast::error_code) {});
+}
+
+void WebSocketSession::scheduleTokenCheck() {
+  token_timer_.expires_after(std::chrono::milliseconds(kTokenCheckMs));
+  token_timer_.async_wait([weak = weak_from_this()](beast::error_code ec) {
+    auto self = weak.lock();
+    if (ec || !self || self->closed_) return;
+    if (auto refused = self->server_.tokens->refusal(*self->token_, self->server_.catalog->nowMs())) {
+      return self->closeWithReason(websocket::close_code::policy_error, *refused);
+    }
+    self->scheduleTokenCheck();
+  });
+}
+
 void WebSocketSession::onAccept(beast::error_code ec) {
   if (ec) return fail(ec, "websocket accept");
+  if (token_) scheduleTokenCheck();
   doRead();
 }
 

@@ -17,6 +17,7 @@
 // that many error replies wait as well, is disconnected (the TCP connection is closed).
 #pragma once
 
+#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -57,12 +58,17 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // and error set when the URL names no chunk this client may read.
   bool prepareChunk(std::int64_t id, const std::string& url, int& status, std::string& error);
   void closeForShutdown();
+  // A session with a token checks it every kTokenCheckMs (TokenGuard::refusal): once revoked or
+  // expired, the session is closed with code 1008 (policy violation) and the reason.
+  void scheduleTokenCheck();
+  void closeWithReason(boost::beast::websocket::close_code code, const std::string& reason);
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   boost::beast::flat_buffer read_buffer_;
   http::request<http::empty_body> request_;
   ServerContext& server_;
   std::optional<catalog::Token> token_;
+  boost::asio::steady_timer token_timer_;
   std::uint64_t session_id_ = 0;
   bool writing_ = false;
   bool closed_ = false;

@@ -37,7 +37,7 @@ namespace patina::catalog {
 
 // The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
 // patina_schema.version after migrations).
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
 const char* roleName(Role role);                          // "viewer" | "staff" | "admin"
@@ -121,6 +121,25 @@ struct Token {
   Role role = Role::kViewer;
   std::string label;
   std::int64_t created_ms = 0;
+  std::optional<std::int64_t> expires_ms;    // it stops authenticating at this time; nullopt: never
+  std::optional<std::int64_t> last_used_ms;  // coalesced by the server (at most one write a minute)
+  std::optional<std::int64_t> revoked_ms;    // set by revokeToken; a revoked token never authenticates
+  // Why the token no longer authenticates at `now_ms` ("token revoked", "token expired"), or
+  // nullopt while it does.
+  std::optional<std::string> refusalAt(std::int64_t now_ms) const;
+};
+
+// One audited write (DESIGN.md "Staff and admin"): who (the token, or none for anonymous), when,
+// the method and route pattern, the resource the route's parameters name, and the status answered.
+struct AuditEntry {
+  std::int64_t id = 0;
+  std::int64_t at_ms = 0;
+  std::optional<std::int64_t> token_id;  // nullopt: anonymous
+  std::string token_label;
+  std::string method;  // "POST"
+  std::string route;   // "/api/models/{id}/bake"
+  std::string target;  // the route's parameters joined by '/', e.g. "7"
+  int status = 0;
 };
 
 struct Hotspot {
@@ -274,12 +293,29 @@ class Catalog : public JobQueue {
   virtual protocol::Status deleteUpload(const std::string& id) = 0;
 
   // --- tokens (only SHA-256 hashes are stored) ---
-  // Creates a token; returns the secret (shown once) and its row.
-  protocol::StatusOr<std::pair<std::string, Token>> createToken(Role role, const std::string& label);
-  // Stores a given secret (PATINA_ADMIN_TOKEN); idempotent.
-  virtual protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label) = 0;
-  // The token whose hash matches `secret`; notFound "unknown token" otherwise.
+  // Creates a token; returns the secret (shown once) and its row. `expires_ms`: when it stops
+  // authenticating (nullopt: never).
+  protocol::StatusOr<std::pair<std::string, Token>> createToken(Role role, const std::string& label,
+                                                                std::optional<std::int64_t> expires_ms = std::nullopt);
+  // Stores a given secret (PATINA_ADMIN_TOKEN); idempotent (a second call keeps the row, its
+  // revocation and expiry, and sets the role).
+  virtual protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label,
+                                                std::optional<std::int64_t> expires_ms = std::nullopt) = 0;
+  // The token whose hash matches `secret`, revoked or expired ones included (Token::refusalAt
+  // tells); notFound "unknown token" otherwise.
   virtual protocol::StatusOr<Token> authenticate(const std::string& secret) = 0;
+  // Every token, by id (never a secret or hash).
+  virtual protocol::StatusOr<std::vector<Token>> listTokens() = 0;
+  // Revokes token `id` (a second revocation keeps the first time); notFound "token 7 not found".
+  virtual protocol::StatusOr<Token> revokeToken(std::int64_t id) = 0;
+  // Records that token `id` was used at `at_ms` (the server coalesces calls).
+  virtual protocol::Status touchToken(std::int64_t id, std::int64_t at_ms) = 0;
+
+  // --- audit log ---
+  // Appends `entry` (its id is assigned; at_ms 0 means now). Returns the stored row.
+  virtual protocol::StatusOr<AuditEntry> recordAudit(const AuditEntry& entry) = 0;
+  // At most `limit` entries, newest first, with id < `before_id` when given (paging).
+  virtual protocol::StatusOr<std::vector<AuditEntry>> listAudit(int limit, std::optional<std::int64_t> before_id) = 0;
 
   // --- hot spots ---
   virtual protocol::StatusOr<std::vector<Hotspot>> listHotspots(std::int64_t model_id) = 0;  // by ordinal, id

@@ -72,8 +72,14 @@ class SqliteCatalog final : public Catalog {
   // SQLite cannot push changes: nullptr (watchers poll).
   std::unique_ptr<JobChangeFeed> jobChangeFeed() override;
 
-  protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label) override;
+  protocol::StatusOr<Token> ensureToken(const std::string& secret, Role role, const std::string& label,
+                                        std::optional<std::int64_t> expires_ms = std::nullopt) override;
   protocol::StatusOr<Token> authenticate(const std::string& secret) override;
+  protocol::StatusOr<std::vector<Token>> listTokens() override;
+  protocol::StatusOr<Token> revokeToken(std::int64_t id) override;
+  protocol::Status touchToken(std::int64_t id, std::int64_t at_ms) override;
+  protocol::StatusOr<AuditEntry> recordAudit(const AuditEntry& entry) override;
+  protocol::StatusOr<std::vector<AuditEntry>> listAudit(int limit, std::optional<std::int64_t> before_id) override;
 
   protocol::StatusOr<std::vector<Hotspot>> listHotspots(std::int64_t model_id) override;
   protocol::StatusOr<Hotspot> hotspot(std::int64_t model_id, std::int64_t id) override;
