@@ -1083,11 +1083,9 @@ StatusOr<AuditEntry> PostgresCatalog::recordAudit(const AuditEntry& entry) {
 StatusOr<std::vector<AuditEntry>> PostgresCatalog::listAudit(int limit, std::optional<std::int64_t> before_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
-  return s.rows<AuditEntry>("cannot read audit log",
-                            selectFrom(kAuditColumns, "audit WHERE id < $1 ORDER BY id DESC LIMIT $2"),
-                            Params()
-                                .add(before_id.value_or(std::numeric_limits<std::int64_t>::max()))
-                                .add(static_cast<std::int64_t>(limit)));
+  return s.rows<AuditEntry>(
+      "cannot read audit log", selectFrom(kAuditColumns, "audit WHERE id < $1 ORDER BY id DESC LIMIT $2"),
+      Params().add(before_id.value_or(std::numeric_limits<std::int64_t>::max())).add(static_cast<std::int64_t>(limit)));
 }
 
 // ---------------------------------------------------------------------------------------------

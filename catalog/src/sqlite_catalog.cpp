@@ -691,10 +691,9 @@ Status SqliteCatalog::touchToken(std::int64_t id, std::int64_t at_ms) {
 
 StatusOr<AuditEntry> SqliteCatalog::recordAudit(const AuditEntry& entry) {
   std::lock_guard lock(mutex_);
-  Statement s(db_,
-              "INSERT INTO audit (at_ms, token_id, token_label, method, route, target, status) "
-              "VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING " +
-                  std::string(kAuditColumns));
+  Statement s(db_, "INSERT INTO audit (at_ms, token_id, token_label, method, route, target, status) "
+                   "VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING " +
+                       std::string(kAuditColumns));
   s.bind(1, entry.at_ms != 0 ? entry.at_ms : nowMs())
       .bind(2, entry.token_id)
       .bind(3, entry.token_label)

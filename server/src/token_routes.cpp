@@ -42,8 +42,8 @@ Response createToken(RequestContext& ctx) {
   if (request.expires_ms && *request.expires_ms <= ctx.server.catalog->nowMs()) {
     return jsonError(http::status::bad_request, "invalid_argument", "token.expires: must lie in the future");
   }
-  PATINA_TRY_HTTP(auto created,
-                  ctx.server.catalog->createToken(*catalog::parseRole(request.role), request.label, request.expires_ms));
+  PATINA_TRY_HTTP(auto created, ctx.server.catalog->createToken(*catalog::parseRole(request.role), request.label,
+                                                                request.expires_ms));
   json out = tokenJson(created.second);
   out["token"] = created.first;
   Response res = jsonResponse(http::status::created, out);

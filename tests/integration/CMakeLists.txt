@@ -143,3 +143,12 @@ patina_add_server_test(NAME print_job_test
   LABELS integration server print
   TIMEOUT 240
   DEPENDS patina-server patina-bake)
+
+# Issue 19 items 1, 4, 5: token lifecycle (revoked and expired tokens refused, their WebSockets
+# closed with the reason), admin-only routes, one audit row per write, heavy-route rate limits.
+patina_add_server_test(NAME staff_integration_test
+  SOURCES staff_integration_test.cpp
+  LABELS integration server
+  TIMEOUT 120
+  DEPENDS patina-server
+  POSTGRES)

@@ -321,6 +321,8 @@ class WsClient {
     beast::error_code ec;
     ws_.close(websocket::close_code::normal, ec);
   }
+  // The close frame the server sent (code 0 and no reason when none came).
+  websocket::close_reason closeReason() const { return ws_.reason(); }
 
  private:
   Message decode(const std::string& data) const {
