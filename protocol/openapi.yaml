@@ -46,6 +46,8 @@ tags:
     description: bake jobs
   - name: prints
     description: technical prints (orthographic TIFF at a stated scale, sections, SVG profiles)
+  - name: admin
+    description: token lifecycle and the audit log (DESIGN.md "Staff and admin"), admin tokens only
   - name: uploads
     description: resumable uploads (tus 1.0 core with creation and termination)
 paths:
@@ -163,6 +165,7 @@ paths:
           text/plain:
             schema: {$ref: "#/components/schemas/Binary"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "202":
           description: stored; a bake is queued
           content:
@@ -208,6 +211,7 @@ paths:
           application/octet-stream:
             schema: {$ref: "#/components/schemas/Binary"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "201":
           description: stored as one of the model's photos
           content:
@@ -275,6 +279,7 @@ paths:
           application/octet-stream:
             schema: {$ref: "#/components/schemas/Binary"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "201":
           description: stored as the model's cameras
           content:
@@ -346,6 +351,7 @@ paths:
           application/octet-stream:
             schema: {$ref: "#/components/schemas/Binary"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "201":
           description: stored as one of the model's sky probes
           content:
@@ -444,6 +450,7 @@ paths:
               properties:
                 scene: {$ref: "#/components/schemas/Scene"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "202":
           description: a bake is queued
           content:
@@ -518,6 +525,7 @@ paths:
                     - {type: string, nullable: true, enum: [proposed], description: "\"proposed\" (copy the proposed matrix), or null (remove the correction)"}
                     - {type: array, items: {type: number}, minItems: 16, maxItems: 16, description: "row-major 4x4 affine in XYZ"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "202":
           description: the adjustment is stored and a bake is queued
           content:
@@ -857,6 +865,7 @@ paths:
           application/octet-stream:
             schema: {$ref: "#/components/schemas/Binary"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "201":
           description: "stored; `url` is the image hot spot's `target`"
           headers:
@@ -990,6 +999,7 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/PrintRequest"}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "202":
           description: the print and the job that renders it
           content:
@@ -1097,6 +1107,97 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/tokens:
+    get:
+      operationId: listTokens
+      tags: [admin]
+      summary: every token, never a secret (admin)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: the tokens, by id
+          content:
+            application/json:
+              schema:
+                type: array
+                items: {$ref: "#/components/schemas/Token"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "500": {$ref: "#/components/responses/Internal"}
+    post:
+      operationId: createToken
+      tags: [admin]
+      summary: create a token; the secret is answered once and only its hash is stored (admin)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [role, label]
+              properties:
+                role: {type: string, enum: [viewer, staff, admin]}
+                label: {type: string, minLength: 1, maxLength: 200}
+                expires: {type: integer, minimum: 1, description: "ms since the epoch, in the future; absent: never"}
+      responses:
+        "201":
+          description: the token, with its secret (`token`), shown this once
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/TokenCreated"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/tokens/{tid}:
+    parameters:
+      - name: tid
+        in: path
+        required: true
+        description: the token id
+        schema: {type: integer, minimum: 1}
+    delete:
+      operationId: revokeToken
+      tags: [admin]
+      summary: revoke a token; its next request is 401 and its open WebSockets close within a second (admin)
+      security: [{bearer: []}]
+      responses:
+        "204": {description: revoked (a second revocation keeps the first time)}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/audit:
+    get:
+      operationId: listAudit
+      tags: [admin]
+      summary: the audit log of every write, newest first (admin)
+      security: [{bearer: []}]
+      parameters:
+        - name: limit
+          in: query
+          required: false
+          description: at most this many rows (default 100)
+          schema: {type: integer, minimum: 1, maximum: 1000}
+        - name: before
+          in: query
+          required: false
+          description: only rows with an id below this one (the last id of the previous page)
+          schema: {type: integer, minimum: 1}
+      responses:
+        "200":
+          description: audit rows, newest first
+          content:
+            application/json:
+              schema:
+                type: array
+                items: {$ref: "#/components/schemas/AuditEntry"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/uploads:
     options:
       operationId: tusDiscover
@@ -1135,6 +1236,7 @@ paths:
           description: "comma-separated 'key base64(value)' pairs; filename is kept (format detection)"
           schema: {type: string}
       responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
         "201":
           description: created; Location is the upload's URL
           headers:
@@ -1406,6 +1508,15 @@ components:
       required: true
       schema: {type: integer, minimum: 0}
   responses:
+    TooManyRequests:
+      description: the rate limit of a heavy route (uploads, bakes, prints), per token and per client address, is reached
+      headers:
+        Retry-After:
+          description: whole seconds until the request is served again
+          schema: {type: integer, minimum: 1}
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
     BadRequest:
       description: invalid request (the message names the field or header and why)
       content:
@@ -1487,6 +1598,36 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
   schemas:
+    Token:
+      type: object
+      required: [id, label, role, created, lastUsed, expires, revoked]
+      properties:
+        id: {type: integer}
+        label: {type: string}
+        role: {type: string, enum: [viewer, staff, admin]}
+        created: {type: integer, description: ms since the epoch}
+        lastUsed: {type: integer, nullable: true, description: "ms since the epoch, recorded at most once a minute"}
+        expires: {type: integer, nullable: true, description: "ms since the epoch; null: never"}
+        revoked: {type: integer, nullable: true, description: "ms since the epoch; null: not revoked"}
+    TokenCreated:
+      allOf:
+        - {$ref: "#/components/schemas/Token"}
+        - type: object
+          required: [token]
+          properties:
+            token: {type: string, description: "the secret, shown this once"}
+    AuditEntry:
+      type: object
+      required: [id, at, token, tokenId, method, route, target, status]
+      properties:
+        id: {type: integer}
+        at: {type: integer, description: ms since the epoch}
+        token: {type: string, description: "the token's label, or \"anonymous\""}
+        tokenId: {type: integer, nullable: true}
+        method: {type: string, example: POST}
+        route: {type: string, example: "/api/models/{id}/bake"}
+        target: {type: string, description: "the route's path parameters joined by '/', e.g. \"7\""}
+        status: {type: integer, description: the status answered}
     Binary:
       type: string
       format: binary
