@@ -66,6 +66,7 @@ set(patina_bake_sources
   src/print/print_surface.cpp
   src/print/ortho_scene.cpp
   src/print/section_profile.cpp
+  src/print/srgb_byte.cpp
   src/print/print_renderer.cpp
   src/cli_print.cpp
   # --- worker (job loop) ---

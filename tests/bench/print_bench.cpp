@@ -13,11 +13,15 @@
 //    0.123 .. 0.877 px into a pixel): edge = first pixel + the summed coverage of the lambert
 //    shade (a face-on face has one value) against the paper, in linear light; error =
 //    |edge - true| in pixels, mean and max over the rows.
+// 3. print_bench --check-srgb: the sRGB byte table (print/srgb_byte.h) against the pow + lround code
+//    it replaced, for every float in [0, 1] (1,065,353,217 of them); prints the mismatches (0).
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -33,6 +37,7 @@
 #include "print/ortho_scene.h"
 #include "print/print_renderer.h"
 #include "print/print_surface.h"
+#include "print/srgb_byte.h"
 #include "raycast/ray_scene.h"
 
 namespace fs = std::filesystem;
@@ -101,6 +106,25 @@ int main(int argc, char** argv) {
   bool calibration = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--check-srgb") {
+      const SrgbByteTable& table = srgbByteTable();
+      const auto t0 = std::chrono::steady_clock::now();
+      std::uint64_t floats = 0, mismatches = 0;
+      for (std::uint32_t bits = 0; bits <= 0x3F800000u; ++bits, ++floats) {
+        float c = std::bit_cast<float>(bits);
+        const std::uint8_t table_byte = table.encode(c);
+        c = std::clamp(c, 0.0f, 1.0f);
+        const float srgb = c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+        mismatches += table_byte != std::uint8_t(std::lround(std::clamp(srgb, 0.0f, 1.0f) * 255.0f)) ? 1 : 0;
+      }
+      std::cout << json{{"case", "sRGB byte table against pow + lround, every float in [0, 1]"},
+                        {"floats", floats},
+                        {"mismatches", mismatches},
+                        {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}}
+                       .dump()
+                << std::endl;
+      return mismatches == 0 ? 0 : 1;
+    }
     if (a == "--calibration") {
       calibration = true;
       continue;

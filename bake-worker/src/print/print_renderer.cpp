@@ -19,6 +19,7 @@
 #include "parallel_for.h"
 #include "print/ortho_scene.h"
 #include "print/section_profile.h"
+#include "print/srgb_byte.h"
 #include "raycast/ray_scene.h"
 
 namespace patina::bake {
@@ -55,11 +56,6 @@ V3 sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]
 json vec(const V3& v) { return json::array({v[0], v[1], v[2]}); }
 
 float srgbToLinear(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
-float linearToSrgb(float c) {
-  c = std::clamp(c, 0.0f, 1.0f);
-  return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
-}
-std::uint8_t toByte(float unit) { return std::uint8_t(std::lround(std::clamp(unit, 0.0f, 1.0f) * 255.0f)); }
 
 // splitmix64: the deterministic jitter of stratified samples.
 double hashUnit(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
@@ -387,6 +383,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   }();
   OrthoScene scene(surface, options.threads);
   Shader shader(surface, frame, request.style);
+  const SrgbByteTable& srgb = srgbByteTable();
   const ScaleBar bar = makeScaleBar(frame, request.scale_bar);
   const int strata = request.samples == 16 ? 4 : request.samples == 4 ? 2 : 1;  // per side
   const int block = 4 / strata;                                                 // pixels per side of one 16-ray packet
@@ -546,11 +543,11 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
                 }
                 std::memcpy(p, &q, 2);
               } else if (request.style == PrintStyle::kNormal) {
-                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = toByte(0.5f * (sum[ch] / float(n)) + 0.5f);
+                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = unitToByte(0.5f * (sum[ch] / float(n)) + 0.5f);
               } else if (layout.channels == 3) {
-                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = toByte(linearToSrgb(sum[ch] / float(n)));
+                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = srgb.encode(sum[ch] / float(n));
               } else {
-                p[0] = toByte(linearToSrgb(sum[0] / float(n)));
+                p[0] = srgb.encode(sum[0] / float(n));
               }
             }
           }
@@ -585,7 +582,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
                                request.style != PrintStyle::kNormal &&
                                cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128 &&
                                (col + row) % protocol::kHatchSpacingPixels < protocol::kHatchLinePixels)) {
-          for (int ch = 0; ch < layout.channels; ++ch) p[ch] = toByte(linearToSrgb(kOutlineRgb[std::size_t(ch)]));
+          for (int ch = 0; ch < layout.channels; ++ch) p[ch] = srgb.encode(kOutlineRgb[std::size_t(ch)]);
         }
         // Preview accumulation (the high byte of a 16-bit value).
         const std::size_t pi =
