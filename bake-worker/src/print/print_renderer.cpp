@@ -163,11 +163,12 @@ class Shader {
     }
   }
 
-  Shaded surface(std::uint32_t triangle, float u, float v, double height) const {
+  // Writes the shade of a hit into `out` (in place: returning the struct by value made the
+  // compiler reload the colour through a stalled store-to-load forward).
+  void shade(std::uint32_t triangle, float u, float v, double height, Shaded& out) const {
     const Triangle& t = s_.triangles[triangle];
     const float w0 = 1.0f - u - v;
     const std::array<float, 3> w = {w0, u, v};
-    Shaded out;
     out.kind = SampleKind::kSurface;
     switch (style_) {
       case PrintStyle::kAo: {
@@ -198,7 +199,6 @@ class Shader {
       }
       case PrintStyle::kDepth: out.rgb = {float(height), 0, 0}; break;
     }
-    return out;
   }
 
  private:
@@ -256,6 +256,7 @@ Layout layoutOf(PrintStyle style) {
 // A plane in the surface frame, removing where dot(x - point, normal) > 0.
 struct Clip {
   V3 point, normal;
+  double along = 0;  // dot(view direction, normal)
 };
 
 // The scale bar: a nice length (1, 2 or 5 x 10^k model units) near a fifth of the width, bottom
@@ -378,7 +379,9 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
 
   const std::vector<Clip> clips = [&] {
     std::vector<Clip> c;
-    for (const protocol::SectionPlane& s : request.sections) c.push_back({s.point, s.normal});
+    for (const protocol::SectionPlane& s : request.sections) {
+      c.push_back({s.point, s.normal, dot(frame.direction, s.normal)});
+    }
     return c;
   }();
   OrthoScene scene(surface, options.threads);
@@ -408,6 +411,36 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   const std::uint64_t bands = (height + kPrintTile - 1) / kPrintTile;
   double trace_seconds = 0;
 
+  // Per-print terms of the ray origins, each the product the general expression
+  // centre + x right + y up - t_start direction forms, so a one-sample print's rays are
+  // bit-identical to it: t_start x direction, and per column centre + x right.
+  const V3 start_along = {frame.t_start * frame.direction[0], frame.t_start * frame.direction[1],
+                          frame.t_start * frame.direction[2]};
+  std::vector<std::array<double, 3>> column_right(strata == 1 ? width : 0);
+  for (std::uint64_t col = 0; col < column_right.size(); ++col) {
+    const double x = -0.5 * frame.window_w + (double(col) + 0.5) * frame.pixel;
+    for (std::size_t c = 0; c < 3; ++c) column_right[col][c] = frame.center[c] + x * frame.right[c];
+  }
+  const std::array<float, 3> background =
+      request.style == PrintStyle::kNormal ? std::array<float, 3>{0, 0, 0} : kBackgroundRgb;
+  const std::array<float, 3> cut_fill =
+      request.style == PrintStyle::kNormal ? std::array<float, 3>{0, 0, 1} : kCutTintRgb;
+  // Whether the geometric normal of a triangle faces away from the viewer (a back face).
+  auto backFacing = [&](std::uint32_t triangle) {
+    const Triangle& t = surface.triangles[triangle];
+    const Vec3f& a = surface.positions[t[0]];
+    const Vec3f& bb = surface.positions[t[1]];
+    const Vec3f& c = surface.positions[t[2]];
+    const V3 ng = cross({double(bb[0]) - a[0], double(bb[1]) - a[1], double(bb[2]) - a[2]},
+                        {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]});
+    return dot(ng, frame.direction) > 0;
+  };
+
+  // Only a section makes cut faces (and so outlines and hatching); the depth style draws none.
+  const bool any_cut = !clips.empty() && request.style != PrintStyle::kDepth;
+  std::array<std::uint8_t, 3> outline_bytes{};
+  for (std::size_t ch = 0; ch < 3; ++ch) outline_bytes[ch] = srgb.encode(kOutlineRgb[ch]);
+
   auto cancelled = [&] { return options.cancelled && options.cancelled(); };
   for (std::uint64_t b = 0; b < bands; ++b) {
     if (cancelled()) return protocol::failedPrecondition("print cancelled");
@@ -422,7 +455,10 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     ParallelOptions parallel;
     parallel.threads = options.threads;
     parallel.cancelled = options.cancelled;
-    const bool complete = parallelFor(block_rows, parallel, [&](const ParallelChunk& chunk) {
+    // The rows of one chunk, with the strata a compile-time constant (the same arithmetic, without
+    // the loops and divisions over a run-time count).
+    auto trace = [&]<int strata>(const ParallelChunk& chunk) {
+      constexpr int block = 4 / strata;
       ScopedFlushDenormals ftz;
       OrthoPacket packet;
       OrthoHits hits;
@@ -431,6 +467,14 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       std::uint64_t traced = 0;
       for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
         const std::int64_t row0 = ya + std::int64_t(br) * block;
+        // The rows' terms of the ray origins (y * up), for each of the packet's 4 sample rows.
+        std::array<V3, 4> row_up{};
+        if (strata == 1) {
+          for (int sy = 0; sy < 4; ++sy) {
+            const double y = 0.5 * frame.window_h - (double(row0 + sy) + 0.5) * frame.pixel;
+            for (std::size_t c = 0; c < 3; ++c) row_up[std::size_t(sy)][c] = y * frame.up[c];
+          }
+        }
         for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += block) {
           // The 4 x 4 samples of `block` x `block` pixels: ray k = (sy * 4 + sx).
           for (int k = 0; k < kPacketSize; ++k) {
@@ -440,21 +484,24 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             packet.valid[std::size_t(k)] = col < std::int64_t(width) && row < yb;
             plane_start[std::size_t(k)] = false;
             if (!packet.valid[std::size_t(k)]) continue;
-            double jx = 0.5, jy = 0.5;
-            if (strata > 1) {
-              const auto sample = std::uint64_t(stratum_y * strata + stratum_x);
-              jx = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2);
-              jy = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2 + 1);
-            }
-            const double x = -0.5 * frame.window_w + (double(col) + (stratum_x + jx) / strata) * frame.pixel;
-            const double y = 0.5 * frame.window_h - (double(row) + (stratum_y + jy) / strata) * frame.pixel;
             V3 origin{};
-            for (std::size_t c = 0; c < 3; ++c) {
-              origin[c] = frame.center[c] + x * frame.right[c] + y * frame.up[c] - frame.t_start * frame.direction[c];
+            if (strata == 1) {
+              // The same sums as below in the same order: (centre + x right) + y up - t_start direction.
+              const std::array<double, 3>& across = column_right[std::size_t(col)];
+              for (std::size_t c = 0; c < 3; ++c) origin[c] = across[c] + row_up[std::size_t(sy)][c] - start_along[c];
+            } else {
+              const auto sample = std::uint64_t(stratum_y * strata + stratum_x);
+              const double jx = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2);
+              const double jy = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2 + 1);
+              const double x = -0.5 * frame.window_w + (double(col) + (stratum_x + jx) / strata) * frame.pixel;
+              const double y = 0.5 * frame.window_h - (double(row) + (stratum_y + jy) / strata) * frame.pixel;
+              for (std::size_t c = 0; c < 3; ++c) {
+                origin[c] = frame.center[c] + x * frame.right[c] + y * frame.up[c] - start_along[c];
+              }
             }
             double tnear = 0, tfar = frame.t_start + frame.t_end;
             for (const Clip& clip : clips) {
-              const double f0 = dot(sub(origin, clip.point), clip.normal), dn = dot(frame.direction, clip.normal);
+              const double f0 = dot(sub(origin, clip.point), clip.normal), dn = clip.along;
               if (dn > 0) {
                 tfar = std::min(tfar, -f0 / dn);
               } else if (dn < 0) {
@@ -469,7 +516,6 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             }
             if (!(tfar > tnear)) {
               packet.valid[std::size_t(k)] = false;
-              shaded[std::size_t(k)] = Shaded{};
               continue;
             }
             packet.ox[std::size_t(k)] = float(origin[0]);
@@ -483,29 +529,26 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           else scene.intersect1Each(packet, direction, hits);
           for (int k = 0; k < kPacketSize; ++k) {
             const auto i = std::size_t(k);
+            Shaded& out = shaded[i];
             if (!packet.valid[i] || !hits.hit[i]) {
-              shaded[i] = Shaded{};
+              out.kind = SampleKind::kBackground;
               continue;
             }
-            const Triangle& t = surface.triangles[hits.triangle[i]];
-            const Vec3f& a = surface.positions[t[0]];
-            const Vec3f& bb = surface.positions[t[1]];
-            const Vec3f& c = surface.positions[t[2]];
-            const V3 ng = cross({double(bb[0]) - a[0], double(bb[1]) - a[1], double(bb[2]) - a[2]},
-                                {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]});
-            const double hit_height = frame.t_start - double(hits.t[i]);  // toward the viewer, from the centre
-            if (plane_start[i] && dot(ng, frame.direction) > 0) {
+            if (plane_start[i] && backFacing(hits.triangle[i])) {
               // The first hit beyond the plane is a back face: the ray starts inside the solid.
-              shaded[i].kind = SampleKind::kCut;
-              shaded[i].rgb = {float(frame.t_start - double(packet.tnear[i])), 0, 0};
+              out.kind = SampleKind::kCut;
+              out.rgb[0] = float(frame.t_start - double(packet.tnear[i]));
             } else {
-              shaded[i] = shader.surface(hits.triangle[i], hits.u[i], hits.v[i], hit_height);
+              shader.shade(hits.triangle[i], hits.u[i], hits.v[i], frame.t_start - double(hits.t[i]), out);
             }
           }
           // Resolve the block's pixels.
           for (int py = 0; py < block; ++py) {
             const std::int64_t row = row0 + py;
             if (row >= yb) break;
+            const bool in_band = row >= y0 && row < y1;  // else an outline row of a neighbouring band
+            std::uint8_t* cut_row = cut.data() + std::size_t(row - ya) * band_w;
+            std::uint8_t* image_row = in_band ? band.data() + std::size_t(row - y0) * band_w * pixel_bytes : nullptr;
             for (int px = 0; px < block; ++px) {
               const std::int64_t col = col0 + px;
               if (col >= std::int64_t(width)) break;
@@ -515,25 +558,24 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
               for (int sy = 0; sy < strata; ++sy) {
                 for (int sx = 0; sx < strata; ++sx) {
                   const Shaded& s = shaded[std::size_t((py * strata + sy) * 4 + px * strata + sx)];
-                  std::array<float, 3> value = kBackgroundRgb;
-                  if (request.style == PrintStyle::kNormal) value = {0, 0, 0};
+                  const std::array<float, 3>* value = &background;
                   if (s.kind == SampleKind::kCut) {
                     ++cut_count;
-                    value = request.style == PrintStyle::kNormal ? std::array<float, 3>{0, 0, 1} : kCutTintRgb;
+                    value = &cut_fill;
                   } else if (s.kind == SampleKind::kSurface) {
-                    value = s.rgb;
+                    value = &s.rgb;
                   }
                   if (s.kind != SampleKind::kBackground) {
                     ++hit_count;
                     height_sum += s.rgb[0];
                   }
-                  for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += value[ch];
+                  for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += (*value)[ch];
                 }
               }
               const int n = strata * strata;
-              cut[std::size_t(row - ya) * band_w + std::size_t(col)] = std::uint8_t((cut_count * 255 + n / 2) / n);
-              if (row < y0 || row >= y1) continue;  // an outline row of a neighbouring band
-              std::uint8_t* p = band.data() + (std::size_t(row - y0) * band_w + std::size_t(col)) * pixel_bytes;
+              cut_row[col] = std::uint8_t((cut_count * 255 + n / 2) / n);
+              if (!in_band) continue;
+              std::uint8_t* p = image_row + std::size_t(col) * pixel_bytes;
               if (request.style == PrintStyle::kDepth) {
                 std::uint16_t q = 0;  // no surface
                 if (2 * hit_count >= n) {
@@ -554,46 +596,76 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
         }
       }
       rays += traced;
+    };
+    const bool complete = parallelFor(block_rows, parallel, [&](const ParallelChunk& chunk) {
+      if (strata == 1) trace.operator()<1>(chunk);
+      else if (strata == 2) trace.operator()<2>(chunk);
+      else trace.operator()<4>(chunk);
     });
     if (!complete) return protocol::failedPrecondition("print cancelled");
-    // The cut faces' outline, and the scale bar.
-    for (std::int64_t row = y0; row < y1; ++row) {
-      for (std::int64_t col = 0; col < std::int64_t(width); ++col) {
-        std::uint8_t* p = band.data() + (std::size_t(row - y0) * band_w + std::size_t(col)) * pixel_bytes;
-        bool outline = false;
-        if (cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128 && request.style != PrintStyle::kDepth) {
-          for (std::int64_t dy = -kOutlinePixels; dy <= kOutlinePixels && !outline; ++dy) {
-            for (std::int64_t dx = -kOutlinePixels; dx <= kOutlinePixels && !outline; ++dx) {
-              const std::int64_t r = row + dy, c = col + dx;
-              if (r < 0 || c < 0 || r >= std::int64_t(height) || c >= std::int64_t(width)) continue;
-              outline = cut[std::size_t(r - ya) * band_w + std::size_t(c)] < 128;
+    // The cut faces' outline, the scale bar and the preview, in parallel over the groups of rows
+    // that share a preview row (so each preview pixel sums its pixels in the same order as ever).
+    const std::int64_t f = std::int64_t(factor);
+    const std::int64_t g0 = y0 / f, g1 = (y1 - 1) / f + 1;
+    ParallelOptions finish;
+    finish.threads = options.threads;
+    parallelFor(std::size_t(g1 - g0), finish, [&](const ParallelChunk& chunk) {
+      for (std::size_t g = chunk.begin; g < chunk.end; ++g) {
+        const std::int64_t group = g0 + std::int64_t(g);
+        float* preview_row = preview_sum.data() + std::size_t(group) * preview_w * std::size_t(layout.channels);
+        std::uint32_t* count_row = preview_count.data() + std::size_t(group) * preview_w;
+        for (std::int64_t row = std::max(y0, group * f); row < std::min(y1, (group + 1) * f); ++row) {
+          std::uint8_t* image_row = band.data() + std::size_t(row - y0) * band_w * pixel_bytes;
+          const bool bar_row = bar.enabled && row >= bar.y0 && row < bar.y1;
+          if (any_cut || bar_row) {
+            for (std::int64_t col = 0; col < std::int64_t(width); ++col) {
+              std::uint8_t* p = image_row + std::size_t(col) * pixel_bytes;
+              const bool cut_here = cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128;
+              bool outline = false;
+              if (cut_here && request.style != PrintStyle::kDepth) {
+                for (std::int64_t dy = -kOutlinePixels; dy <= kOutlinePixels && !outline; ++dy) {
+                  for (std::int64_t dx = -kOutlinePixels; dx <= kOutlinePixels && !outline; ++dx) {
+                    const std::int64_t r = row + dy, c = col + dx;
+                    if (r < 0 || c < 0 || r >= std::int64_t(height) || c >= std::int64_t(width)) continue;
+                    outline = cut[std::size_t(r - ya) * band_w + std::size_t(c)] < 128;
+                  }
+                }
+              }
+              if (bar.enabled && bar.inside(col, row)) {
+                const bool dark = bar.dark(col, row);
+                if (layout.sixteen) {
+                  const std::uint16_t q = dark ? 0 : 65535;
+                  std::memcpy(p, &q, 2);
+                } else {
+                  for (int ch = 0; ch < layout.channels; ++ch) p[ch] = dark ? 0 : 255;
+                }
+              } else if (outline ||
+                         (request.cut_face == protocol::CutFace::kHatch && request.style != PrintStyle::kDepth &&
+                          request.style != PrintStyle::kNormal && cut_here &&
+                          (col + row) % protocol::kHatchSpacingPixels < protocol::kHatchLinePixels)) {
+                for (int ch = 0; ch < layout.channels; ++ch) p[ch] = outline_bytes[std::size_t(ch)];
+              }
             }
           }
-        }
-        if (bar.enabled && bar.inside(col, row)) {
-          const bool dark = bar.dark(col, row);
-          if (layout.sixteen) {
-            const std::uint16_t q = dark ? 0 : 65535;
-            std::memcpy(p, &q, 2);
-          } else {
-            for (int ch = 0; ch < layout.channels; ++ch) p[ch] = dark ? 0 : 255;
+          // Preview accumulation (the high byte of a 16-bit value). The float sums are of whole
+          // bytes, at most 400 x 255 per preview pixel (a 40,000 px side is a factor of 20),
+          // so they are exact in any order: each row's run of `factor` pixels is summed in
+          // integers first.
+          const std::size_t channels = std::size_t(layout.channels);
+          const std::size_t step = layout.sixteen ? 2 : channels;
+          const std::uint8_t* first = image_row + (layout.sixteen ? 1 : 0);
+          for (std::size_t pc = 0; pc < preview_w; ++pc) {
+            const std::size_t c0 = pc * std::size_t(f), c1 = std::min<std::size_t>(width, c0 + std::size_t(f));
+            for (std::size_t ch = 0; ch < channels; ++ch) {
+              std::uint32_t run = 0;
+              for (std::size_t col = c0; col < c1; ++col) run += first[col * step + ch];
+              preview_row[pc * channels + ch] += float(run);
+            }
+            count_row[pc] += std::uint32_t(c1 - c0);
           }
-        } else if (outline || (request.cut_face == protocol::CutFace::kHatch && request.style != PrintStyle::kDepth &&
-                               request.style != PrintStyle::kNormal &&
-                               cut[std::size_t(row - ya) * band_w + std::size_t(col)] >= 128 &&
-                               (col + row) % protocol::kHatchSpacingPixels < protocol::kHatchLinePixels)) {
-          for (int ch = 0; ch < layout.channels; ++ch) p[ch] = srgb.encode(kOutlineRgb[std::size_t(ch)]);
         }
-        // Preview accumulation (the high byte of a 16-bit value).
-        const std::size_t pi =
-            std::size_t(row / std::int64_t(factor)) * preview_w + std::size_t(col / std::int64_t(factor));
-        for (int ch = 0; ch < layout.channels; ++ch) {
-          preview_sum[pi * std::size_t(layout.channels) + std::size_t(ch)] +=
-              layout.sixteen ? float(p[1]) : float(p[ch]);
-        }
-        ++preview_count[pi];
       }
-    }
+    });
     for (std::uint64_t tx = 0; tx < tiles_x; ++tx) {
       const std::uint8_t* tile = band.data() + std::size_t(tx) * kPrintTile * pixel_bytes;
       if (!tiff->write_tile(int(tx) * kPrintTile, int(y0), 0, format, tile, OIIO::stride_t(pixel_bytes),
