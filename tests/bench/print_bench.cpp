@@ -7,6 +7,8 @@
 //    same coherent order; and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
 //    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against;
+//    each case also states its CPU seconds (every thread; the print's include its BVH build, preview
+//    and sidecar), and the ratio is given per wall second and per CPU second;
 // 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
 //    seconds and the error of the step edges found in the image, subpixel, along rows crossing
 //    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
@@ -15,6 +17,7 @@
 //    |edge - true| in pixels, mean and max over the rows.
 // 3. print_bench --check-srgb: the sRGB byte table (print/srgb_byte.h) against the pow + lround code
 //    it replaced, for every float in [0, 1] (1,065,353,217 of them); prints the mismatches (0).
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -45,6 +48,14 @@ using namespace patina::bake;
 using nlohmann::json;
 
 namespace {
+
+// CPU seconds of the process so far (every thread, user + system): under the shared machine's
+// load a one-thread case's rays per CPU second is steadier than its rays per wall second.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 float linear(float srgb) { return srgb <= 0.04045f ? srgb / 12.92f : std::pow((srgb + 0.055f) / 1.055f, 2.4f); }
 
@@ -152,20 +163,25 @@ int main(int argc, char** argv) {
   const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", "lambert"}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
   std::uint64_t whole_width = 0, whole_height = 0;
-  double packet_rays_per_second = 0;
+  double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;
   for (bool packets : {true, false}) {
     PrintOptions options;
     options.threads = threads;
     options.packets = packets;
     const fs::path out = dir / ("rays-" + std::to_string(run++));
+    const double cpu0 = cpuSeconds();
     auto printed = renderPrint(*surface, whole_request, out, options);
+    const double cpu = cpuSeconds() - cpu0;
     if (!printed.isOk()) {
       std::cerr << printed.status().message() << "\n";
       return 1;
     }
     whole_width = printed->sidecar["image"]["width"];
     whole_height = printed->sidecar["image"]["height"];
-    if (packets) packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+    if (packets) {
+      packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+      packet_rays_per_cpu_second = double(printed->rays) / cpu;
+    }
     std::cout << json{{"case", packets ? "print, rtcIntersect16 packets" : "print, rtcIntersect1 coherent loop"},
                       {"width", printed->sidecar["image"]["width"]},
                       {"height", printed->sidecar["image"]["height"]},
@@ -173,7 +189,8 @@ int main(int argc, char** argv) {
                       {"rays", printed->rays},
                       {"traceSeconds", printed->trace_seconds},
                       {"raysPerSecond", double(printed->rays) / printed->trace_seconds},
-                      {"seconds", printed->seconds}}
+                      {"seconds", printed->seconds},
+                      {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
     fs::remove_all(out);
@@ -188,6 +205,7 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     OrthoScene scene(*surface, threads);
     const auto t1 = std::chrono::steady_clock::now();
+    const double cpu0 = cpuSeconds();
     std::atomic<std::uint64_t> hits{0};
     const std::size_t block_rows = (ph + 3) / 4;
     ParallelOptions parallel;
@@ -215,7 +233,7 @@ int main(int argc, char** argv) {
       hits += local;
     });
     const auto t2 = std::chrono::steady_clock::now();
-    const double trace = std::chrono::duration<double>(t2 - t1).count();
+    const double trace = std::chrono::duration<double>(t2 - t1).count(), cpu = cpuSeconds() - cpu0;
     std::cout << json{{"case", "bare rtcIntersect16 loop (no shading, no image)"},
                       {"width", pw},
                       {"height", ph},
@@ -223,10 +241,14 @@ int main(int argc, char** argv) {
                       {"hits", hits.load()},
                       {"traceSeconds", trace},
                       {"raysPerSecond", double(pw * ph) / trace},
-                      {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()}}
+                      {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()},
+                      {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
-    std::cout << json{{"case", "ratio"}, {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)}}.dump()
+    std::cout << json{{"case", "ratio"},
+                      {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)},
+                      {"printOverBareCpu", packet_rays_per_cpu_second / (double(pw * ph) / cpu)}}
+                     .dump()
               << std::endl;
   }
   // 2. samples vs time and edge error, at 0.1 mm/px (the calibration print), the window

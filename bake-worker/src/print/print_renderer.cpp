@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <future>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -405,7 +406,12 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   const std::uint64_t tiles_x = (width + kPrintTile - 1) / kPrintTile;
   const std::size_t band_w = std::size_t(tiles_x) * kPrintTile;
   const std::size_t band_rows = kPrintTile + 2 * kOutlinePixels;
-  std::vector<std::uint8_t> band(band_w * kPrintTile * pixel_bytes);
+  // Band images: with more than one thread the finished band is compressed and written (libtiff,
+  // serial) on a thread of its own while the next one is traced, so two alternate; one thread
+  // writes in line.
+  const bool write_behind = resolveThreads(options.threads) > 1;
+  std::array<std::vector<std::uint8_t>, 2> band_images;
+  for (std::size_t i = 0; i < (write_behind ? 2u : 1u); ++i) band_images[i].resize(band_w * kPrintTile * pixel_bytes);
   std::vector<std::uint8_t> cut(band_w * band_rows);  // cut coverage, 0..255
   std::atomic<std::uint64_t> rays{0};
   const std::uint64_t bands = (height + kPrintTile - 1) / kPrintTile;
@@ -441,8 +447,23 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   std::array<std::uint8_t, 3> outline_bytes{};
   for (std::size_t ch = 0; ch < 3; ++ch) outline_bytes[ch] = srgb.encode(kOutlineRgb[ch]);
 
+  // Writes one band's tiles; the error, or "".
+  auto write_band = [&](const std::vector<std::uint8_t>& image, std::int64_t y0) -> std::string {
+    for (std::uint64_t tx = 0; tx < tiles_x; ++tx) {
+      const std::uint8_t* tile = image.data() + std::size_t(tx) * kPrintTile * pixel_bytes;
+      if (!tiff->write_tile(int(tx) * kPrintTile, int(y0), 0, format, tile, OIIO::stride_t(pixel_bytes),
+                            OIIO::stride_t(band_w * pixel_bytes))) {
+        return "print: writing " + tiff_path.string() + ": " + tiff->geterror();
+      }
+    }
+    return {};
+  };
+  std::future<std::string> writing;  // the band being written behind; waited for before any return
+  auto finish_writing = [&]() -> std::string { return writing.valid() ? writing.get() : std::string(); };
+
   auto cancelled = [&] { return options.cancelled && options.cancelled(); };
   for (std::uint64_t b = 0; b < bands; ++b) {
+    std::vector<std::uint8_t>& band = band_images[write_behind ? b % 2 : 0];
     if (cancelled()) return protocol::failedPrecondition("print cancelled");
     const auto band_started = Clock::now();
     const std::int64_t y0 = std::int64_t(b) * kPrintTile;
@@ -666,15 +687,21 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
         }
       }
     });
-    for (std::uint64_t tx = 0; tx < tiles_x; ++tx) {
-      const std::uint8_t* tile = band.data() + std::size_t(tx) * kPrintTile * pixel_bytes;
-      if (!tiff->write_tile(int(tx) * kPrintTile, int(y0), 0, format, tile, OIIO::stride_t(pixel_bytes),
-                            OIIO::stride_t(band_w * pixel_bytes))) {
-        return protocol::ioError("print: writing " + tiff_path.string() + ": " + tiff->geterror());
-      }
+    // The previous band's write (which used the other image) finishes before this one starts:
+    // libtiff writes one tile at a time, in order.
+    if (std::string error = finish_writing(); !error.empty()) return protocol::ioError(error);
+    if (write_behind) {
+      writing = std::async(std::launch::async, write_band, std::cref(band), y0);
+    } else if (std::string error = write_band(band, y0); !error.empty()) {
+      return protocol::ioError(error);
     }
     trace_seconds += std::chrono::duration<double>(Clock::now() - band_started).count();
     if (options.progress) options.progress(0.95 * double(b + 1) / double(bands));
+  }
+  {
+    const auto last_started = Clock::now();
+    if (std::string error = finish_writing(); !error.empty()) return protocol::ioError(error);
+    trace_seconds += std::chrono::duration<double>(Clock::now() - last_started).count();
   }
   if (!tiff->close()) return protocol::ioError("print: closing " + tiff_path.string() + ": " + tiff->geterror());
 
