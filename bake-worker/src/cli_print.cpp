@@ -1,9 +1,11 @@
 // `patina-bake print --model M --request R.json --out DIR [--threads N] [--single-rays]`: a
 // technical print (print/print_renderer.h) of the published version M (a patina-model/1 file or
 // /2 folder) as the worker renders it, offline: DIR (which must not exist) receives print.tif,
-// preview.png, print.json and section-<i>.svg; stdout gets {"out", "rays", "seconds",
-// "traceSeconds", "raysPerSecond", "width", "height"}. `--single-rays` traces with one
+// preview.png, print.json and section-<i>.svg; stdout gets {"out", "rays", "loadSeconds" (decoding
+// the surface), "sceneSeconds" (the BVH), "seconds" (the print, BVH included), "traceSeconds",
+// "raysPerSecond", "width", "height"}. `--single-rays` traces with one
 // rtcIntersect1 per ray instead of packets of 16 (the benchmark's baseline).
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -46,7 +48,9 @@ int runPrintCommand(const Args& args) {
   auto request = protocol::PrintRequest::parse(text.str());
   if (!request.isOk())
     return reportFailure(protocol::Status(request.status().code(), request_file + ": " + request.status().message()));
-  auto surface = loadPrintSurface(a.values.at("--model"));
+  const auto load_started = std::chrono::steady_clock::now();
+  auto surface = loadPrintSurface(a.values.at("--model"), options.threads);
+  const double load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - load_started).count();
   if (!surface.isOk()) return reportFailure(surface.status());
   auto printed = renderPrint(*surface, *request, a.values.at("--out"), options,
                              {{"file", a.values.at("--model")}, {"units", surface->units}});
@@ -57,6 +61,8 @@ int runPrintCommand(const Args& args) {
       {"height", printed->sidecar["image"]["height"]},
       {"triangles", surface->triangles.size()},
       {"rays", printed->rays},
+      {"loadSeconds", load_seconds},
+      {"sceneSeconds", printed->scene_seconds},
       {"seconds", printed->seconds},
       {"traceSeconds", printed->trace_seconds},
       {"raysPerSecond", printed->trace_seconds > 0 ? double(printed->rays) / printed->trace_seconds : 0.0},

@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
     return 64;
   }
   fs::create_directories(dir);
-  auto surface = loadPrintSurface(model);
+  auto surface = loadPrintSurface(model, threads);
   if (!surface.isOk()) {
     std::cerr << surface.status().message() << "\n";
     return 1;

@@ -385,7 +385,9 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     }
     return c;
   }();
+  const auto scene_started = Clock::now();
   OrthoScene scene(surface, options.threads);
+  const double scene_seconds = std::chrono::duration<double>(Clock::now() - scene_started).count();
   Shader shader(surface, frame, request.style);
   const SrgbByteTable& srgb = srgbByteTable();
   const ScaleBar bar = makeScaleBar(frame, request.scale_bar);
@@ -804,6 +806,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   PrintResult result;
   result.sidecar = std::move(sidecar);
   result.rays = rays.load();
+  result.scene_seconds = scene_seconds;
   result.trace_seconds = trace_seconds;
   result.seconds = std::chrono::duration<double>(Clock::now() - started).count();
   return result;

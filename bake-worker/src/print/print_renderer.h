@@ -53,6 +53,7 @@ struct PrintOptions {
 struct PrintResult {
   nlohmann::json sidecar;  // what print.json holds
   std::uint64_t rays = 0;
+  double scene_seconds = 0;  // building the BVH
   double trace_seconds = 0;  // tracing and shading (the bands), without the scene build
   double seconds = 0;        // all of it
 };

@@ -3,10 +3,14 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
 
 #include <draco/compression/decode.h>
 #include <draco/mesh/mesh.h>
 
+#include "parallel_for.h"
 #include "patina/catalog/model_file.h"
 #include "patina/protocol/model_index.h"
 
@@ -29,7 +33,7 @@ Status fileError(const std::filesystem::path& file, const std::string& where, co
 
 }  // namespace
 
-StatusOr<PrintSurface> loadPrintSurface(const std::filesystem::path& model) {
+StatusOr<PrintSurface> loadPrintSurface(const std::filesystem::path& model, int threads) {
   PATINA_ASSIGN_OR_RETURN(std::unique_ptr<catalog::ModelFile> file, catalog::ModelFile::open(model));
   auto parsed = protocol::ModelIndex::parse(file->indexJson());
   if (!parsed.isOk())
@@ -49,64 +53,113 @@ StatusOr<PrintSurface> loadPrintSurface(const std::filesystem::path& model) {
       ao_scale = it->get<double>();
     }
   }
+  // The finest cut's patches, in index order (the surface's order), then decoded in parallel into
+  // one fragment each and concatenated in that order: the same surface as a serial decode.
+  struct PatchJob {
+    std::shared_ptr<const std::string> bytes;
+    std::size_t offset = 0, size = 0;
+    std::string where;
+  };
+  std::vector<PatchJob> jobs;
   for (const protocol::IndexNode& node : index.nodes) {
     const bool finest = std::any_of(node.patches.begin(), node.patches.end(), [](const auto& p) { return !p.child; });
     if (!finest) continue;
     auto chunk = file->chunk(node.id);
     if (!chunk.isOk()) return protocol::Status(chunk.status().code(), model.string() + ": " + chunk.status().message());
-    const std::string& bytes = *chunk->bytes;
     for (std::size_t p = 0; p < node.patches.size(); ++p) {
       const protocol::IndexPatch& patch = node.patches[p];
       if (patch.child) continue;  // drawn by a finer node
       std::string where = "node ";
       where.append(std::to_string(node.id)).append(" patch ").append(std::to_string(p));
-      if (patch.offset + patch.size > bytes.size()) return fileError(model, where, "beyond the chunk");
-      draco::DecoderBuffer buffer;
-      buffer.Init(bytes.data() + patch.offset, patch.size);
-      draco::Decoder decoder;
-      auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
-      if (!decoded.ok()) return fileError(model, where, decoded.status().error_msg_string());
-      const draco::Mesh& mesh = *decoded.value();
-      const draco::PointAttribute* position = mesh.GetNamedAttribute(draco::GeometryAttribute::POSITION);
-      if (position == nullptr) return fileError(model, where, "no positions");
-      const draco::PointAttribute* normal =
-          normal_attribute != nullptr ? mesh.GetAttributeByUniqueId(normal_attribute->draco_id) : nullptr;
-      const draco::PointAttribute* color =
-          color_attribute != nullptr ? mesh.GetAttributeByUniqueId(color_attribute->draco_id) : nullptr;
-      const draco::PointAttribute* ao =
-          ao_attribute != nullptr ? mesh.GetAttributeByUniqueId(ao_attribute->draco_id) : nullptr;
-      if (normal_attribute != nullptr && normal == nullptr) return fileError(model, where, "no normal attribute");
-      if (color_attribute != nullptr && (color == nullptr || color->num_components() != 4)) {
-        return fileError(model, where, "no 4-component color attribute");
-      }
-      if (ao_attribute != nullptr && (ao == nullptr || ao->num_components() != 1)) {
-        return fileError(model, where, "no 1-component ao attribute");
-      }
-      const auto base = static_cast<std::uint32_t>(surface.positions.size());
-      for (draco::PointIndex i(0); i < mesh.num_points(); ++i) {
-        std::array<float, 3> v{};
-        position->GetMappedValue(i, v.data());
-        surface.positions.push_back(v);
-        std::array<float, 3> n{0.0f, 0.0f, 0.0f};
-        if (normal != nullptr) normal->ConvertValue<float, 3>(normal->mapped_index(i), n.data());
-        surface.normals.push_back(n);
-        if (color != nullptr) {
-          Rgba8 c{};
-          color->ConvertValue<std::uint8_t, 4>(color->mapped_index(i), c.data());
-          surface.colors.push_back(c);
-        }
-        if (ao != nullptr) {
-          double q = 0;
-          ao->ConvertValue<double, 1>(ao->mapped_index(i), &q);
-          surface.ao.push_back(float(std::clamp(q * ao_scale, 0.0, 1.0)));
-        }
-      }
-      for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f) {
-        const auto& face = mesh.face(f);
-        surface.triangles.push_back({base + face[0].value(), base + face[1].value(), base + face[2].value()});
-      }
-      ++surface.patches;
+      if (patch.offset + patch.size > chunk->bytes->size()) return fileError(model, where, "beyond the chunk");
+      jobs.push_back({chunk->bytes, std::size_t(patch.offset), std::size_t(patch.size), std::move(where)});
     }
+  }
+  struct Fragment {
+    Status status = Status::ok();
+    std::vector<Vec3f> positions, normals;
+    std::vector<Rgba8> colors;
+    std::vector<float> ao;
+    std::vector<Triangle> triangles;  // indices into this fragment's vertices
+  };
+  std::vector<Fragment> fragments(jobs.size());
+  parallelForEach(jobs.size(), threads, [&](std::size_t j) {
+    const PatchJob& job = jobs[j];
+    Fragment& out = fragments[j];
+    draco::DecoderBuffer buffer;
+    buffer.Init(job.bytes->data() + job.offset, job.size);
+    draco::Decoder decoder;
+    auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+    if (!decoded.ok()) {
+      out.status = fileError(model, job.where, decoded.status().error_msg_string());
+      return;
+    }
+    const draco::Mesh& mesh = *decoded.value();
+    const draco::PointAttribute* position = mesh.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+    if (position == nullptr) {
+      out.status = fileError(model, job.where, "no positions");
+      return;
+    }
+    const draco::PointAttribute* normal =
+        normal_attribute != nullptr ? mesh.GetAttributeByUniqueId(normal_attribute->draco_id) : nullptr;
+    const draco::PointAttribute* color =
+        color_attribute != nullptr ? mesh.GetAttributeByUniqueId(color_attribute->draco_id) : nullptr;
+    const draco::PointAttribute* ao =
+        ao_attribute != nullptr ? mesh.GetAttributeByUniqueId(ao_attribute->draco_id) : nullptr;
+    if (normal_attribute != nullptr && normal == nullptr) {
+      out.status = fileError(model, job.where, "no normal attribute");
+      return;
+    }
+    if (color_attribute != nullptr && (color == nullptr || color->num_components() != 4)) {
+      out.status = fileError(model, job.where, "no 4-component color attribute");
+      return;
+    }
+    if (ao_attribute != nullptr && (ao == nullptr || ao->num_components() != 1)) {
+      out.status = fileError(model, job.where, "no 1-component ao attribute");
+      return;
+    }
+    const std::size_t points = mesh.num_points();
+    out.positions.resize(points);
+    out.normals.resize(points, Vec3f{0.0f, 0.0f, 0.0f});
+    if (color != nullptr) out.colors.resize(points);
+    if (ao != nullptr) out.ao.resize(points);
+    for (draco::PointIndex i(0); i < mesh.num_points(); ++i) {
+      const std::size_t k = i.value();
+      position->GetMappedValue(i, out.positions[k].data());
+      if (normal != nullptr) normal->ConvertValue<float, 3>(normal->mapped_index(i), out.normals[k].data());
+      if (color != nullptr) color->ConvertValue<std::uint8_t, 4>(color->mapped_index(i), out.colors[k].data());
+      if (ao != nullptr) {
+        double q = 0;
+        ao->ConvertValue<double, 1>(ao->mapped_index(i), &q);
+        out.ao[k] = float(std::clamp(q * ao_scale, 0.0, 1.0));
+      }
+    }
+    out.triangles.resize(mesh.num_faces());
+    for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f) {
+      const auto& face = mesh.face(f);
+      out.triangles[f.value()] = {face[0].value(), face[1].value(), face[2].value()};
+    }
+  });
+  std::size_t vertex_count = 0, triangle_count = 0;
+  for (const Fragment& f : fragments) {
+    if (!f.status.isOk()) return f.status;
+    vertex_count += f.positions.size();
+    triangle_count += f.triangles.size();
+  }
+  surface.positions.reserve(vertex_count);
+  surface.normals.reserve(vertex_count);
+  if (color_attribute != nullptr) surface.colors.reserve(vertex_count);
+  if (ao_attribute != nullptr) surface.ao.reserve(vertex_count);
+  surface.triangles.reserve(triangle_count);
+  for (Fragment& f : fragments) {
+    const auto base = static_cast<std::uint32_t>(surface.positions.size());
+    surface.positions.insert(surface.positions.end(), f.positions.begin(), f.positions.end());
+    surface.normals.insert(surface.normals.end(), f.normals.begin(), f.normals.end());
+    surface.colors.insert(surface.colors.end(), f.colors.begin(), f.colors.end());
+    surface.ao.insert(surface.ao.end(), f.ao.begin(), f.ao.end());
+    for (const Triangle& t : f.triangles) surface.triangles.push_back({base + t[0], base + t[1], base + t[2]});
+    ++surface.patches;
+    f = Fragment{};  // release it as it is copied
   }
   if (surface.triangles.empty()) return fileError(model, "finest cut", "no triangles");
   surface.lo = {surface.positions[0][0], surface.positions[0][1], surface.positions[0][2]};

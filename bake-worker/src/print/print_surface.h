@@ -33,8 +33,10 @@ struct PrintSurface {
   bool hasAttribute(const std::string& name) const;
 };
 
-// Decodes `model` (a patina-model/1 file or /2 folder). Errors carry the file and the node/patch
-// ("<file>: node 3 patch 0: ...", the Status of ModelFile::open for a missing or foreign file).
-protocol::StatusOr<PrintSurface> loadPrintSurface(const std::filesystem::path& model);
+// Decodes `model` (a patina-model/1 file or /2 folder), its patches on up to `threads` threads
+// (0: every core; the surface is the same on any count). Errors carry the file and the
+// node/patch ("<file>: node 3 patch 0: ...", the first in index order; the Status of
+// ModelFile::open for a missing or foreign file).
+protocol::StatusOr<PrintSurface> loadPrintSurface(const std::filesystem::path& model, int threads = 0);
 
 }  // namespace patina::bake
