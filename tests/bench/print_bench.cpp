@@ -1,8 +1,9 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
-//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]
+//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]
 // M is a published version (units mm).
-// 1. rays/s: the same front print of the whole model (default window), N px wide (4000), traced
+// 1. rays/s: the same front print of the whole model (default window), N px wide (4000), in style S
+//    (lambert; the model must have the attribute the style reads), traced
 //    in packets of 16 (rtcIntersect16, what prints use) and with one rtcIntersect1 per ray in the
 //    same coherent order; and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
@@ -114,6 +115,7 @@ int main(int argc, char** argv) {
   fs::path model, dir = fs::temp_directory_path() / ("patina-print-bench-" + std::to_string(::getpid()));
   int threads = 0;
   double width_px = 4000;
+  std::string style = "lambert";
   bool calibration = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -145,9 +147,10 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::stoi(argv[++i]);
     else if (a == "--dir") dir = argv[++i];
     else if (a == "--width-px") width_px = std::stod(argv[++i]);
+    else if (a == "--style") style = argv[++i];
   }
   if (model.empty()) {
-    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]\n";
+    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]\n";
     return 64;
   }
   fs::create_directories(dir);
@@ -160,7 +163,7 @@ int main(int argc, char** argv) {
   int run = 0;
   // 1. packets vs single rays: the whole model, front, width_px wide.
   const double model_width = (surface->hi[0] - surface->lo[0]) * 1.02;
-  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", "lambert"}};
+  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", style}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
   std::uint64_t whole_width = 0, whole_height = 0;
   double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;
