@@ -166,7 +166,7 @@ class Shader {
 
   // Writes the shade of a hit into `out` (in place: returning the struct by value made the
   // compiler reload the colour through a stalled store-to-load forward).
-  void shade(std::uint32_t triangle, float u, float v, double height, Shaded& out) const {
+  [[gnu::always_inline]] void shade(std::uint32_t triangle, float u, float v, double height, Shaded& out) const {
     const Triangle& t = s_.triangles[triangle];
     const float w0 = 1.0f - u - v;
     const std::array<float, 3> w = {w0, u, v};
@@ -220,7 +220,7 @@ class Shader {
     return sum;
   }
   // The interpolated normal, turned toward the viewer (an open scan seen from behind).
-  V3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
+  [[gnu::always_inline]] V3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
     V3 n{0, 0, 0};
     for (std::size_t k = 0; k < 3; ++k) {
       for (std::size_t c = 0; c < 3; ++c) n[c] += w[k] * s_.normals[t[k]][c];
