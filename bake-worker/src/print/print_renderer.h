@@ -38,7 +38,9 @@ inline constexpr const char* kPrintSidecar = "print.json";
 std::string sectionSvgName(std::size_t plane);  // "section-<i>.svg"
 
 struct PrintOptions {
-  int threads = 0;      // 0: every core
+  // 0: every core. With more than one, each finished band is written (zip + libtiff) on a thread
+  // of its own while the next band is traced; one thread writes in line.
+  int threads = 0;
   bool packets = true;  // false: one rtcIntersect1 per ray (the benchmark's baseline)
   // Uncompressed TIFF size past which the file is BigTIFF (64-bit offsets): a classic TIFF
   // cannot address past 4 GB, and zip compression does not bound the size. Below it the file is
