@@ -60,7 +60,6 @@ void OrthoScene::intersect16(const OrthoPacket& packet, const std::array<float, 
     hits.u[i] = rays.hit.u[i];
     hits.v[i] = rays.hit.v[i];
     hits.triangle[i] = rays.hit.primID[i];
-    hits.ng[i] = {rays.hit.Ng_x[i], rays.hit.Ng_y[i], rays.hit.Ng_z[i]};
   }
 }
 
@@ -91,7 +90,6 @@ void OrthoScene::intersect1Each(const OrthoPacket& packet, const std::array<floa
     hits.u[i] = ray.hit.u;
     hits.v[i] = ray.hit.v;
     hits.triangle[i] = ray.hit.primID;
-    hits.ng[i] = {ray.hit.Ng_x, ray.hit.Ng_y, ray.hit.Ng_z};
   }
 }
 

@@ -24,7 +24,6 @@ struct OrthoHits {
   std::array<bool, kPacketSize> hit{};
   std::array<float, kPacketSize> t{}, u{}, v{};
   std::array<std::uint32_t, kPacketSize> triangle{};
-  std::array<std::array<float, 3>, kPacketSize> ng{};  // unnormalised (v1-v0)x(v2-v0)
 };
 
 class OrthoScene {
