@@ -1,23 +1,31 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
-//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]
+//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]
 // M is a published version (units mm).
-// 1. rays/s: the same front print of the whole model (default window), N px wide (4000), traced
+// 1. rays/s: the same front print of the whole model (default window), N px wide (4000), in style S
+//    (lambert; the model must have the attribute the style reads), traced
 //    in packets of 16 (rtcIntersect16, what prints use) and with one rtcIntersect1 per ray in the
 //    same coherent order; and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
 //    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against;
+//    each case also states its CPU seconds (every thread; the print's include its BVH build, preview
+//    and sidecar), and the ratio is given per wall second and per CPU second;
 // 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
 //    seconds and the error of the step edges found in the image, subpixel, along rows crossing
 //    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
 //    0.123 .. 0.877 px into a pixel): edge = first pixel + the summed coverage of the lambert
 //    shade (a face-on face has one value) against the paper, in linear light; error =
 //    |edge - true| in pixels, mean and max over the rows.
+// 3. print_bench --check-srgb: the sRGB byte table (print/srgb_byte.h) against the pow + lround code
+//    it replaced, for every float in [0, 1] (1,065,353,217 of them); prints the mismatches (0).
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -33,6 +41,7 @@
 #include "print/ortho_scene.h"
 #include "print/print_renderer.h"
 #include "print/print_surface.h"
+#include "print/srgb_byte.h"
 #include "raycast/ray_scene.h"
 
 namespace fs = std::filesystem;
@@ -40,6 +49,14 @@ using namespace patina::bake;
 using nlohmann::json;
 
 namespace {
+
+// CPU seconds of the process so far (every thread, user + system): under the shared machine's
+// load a one-thread case's rays per CPU second is steadier than its rays per wall second.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 float linear(float srgb) { return srgb <= 0.04045f ? srgb / 12.92f : std::pow((srgb + 0.055f) / 1.055f, 2.4f); }
 
@@ -98,9 +115,29 @@ int main(int argc, char** argv) {
   fs::path model, dir = fs::temp_directory_path() / ("patina-print-bench-" + std::to_string(::getpid()));
   int threads = 0;
   double width_px = 4000;
+  std::string style = "lambert";
   bool calibration = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--check-srgb") {
+      const SrgbByteTable& table = srgbByteTable();
+      const auto t0 = std::chrono::steady_clock::now();
+      std::uint64_t floats = 0, mismatches = 0;
+      for (std::uint32_t bits = 0; bits <= 0x3F800000u; ++bits, ++floats) {
+        float c = std::bit_cast<float>(bits);
+        const std::uint8_t table_byte = table.encode(c);
+        c = std::clamp(c, 0.0f, 1.0f);
+        const float srgb = c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+        mismatches += table_byte != std::uint8_t(std::lround(std::clamp(srgb, 0.0f, 1.0f) * 255.0f)) ? 1 : 0;
+      }
+      std::cout << json{{"case", "sRGB byte table against pow + lround, every float in [0, 1]"},
+                        {"floats", floats},
+                        {"mismatches", mismatches},
+                        {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}}
+                       .dump()
+                << std::endl;
+      return mismatches == 0 ? 0 : 1;
+    }
     if (a == "--calibration") {
       calibration = true;
       continue;
@@ -110,13 +147,14 @@ int main(int argc, char** argv) {
     else if (a == "--threads") threads = std::stoi(argv[++i]);
     else if (a == "--dir") dir = argv[++i];
     else if (a == "--width-px") width_px = std::stod(argv[++i]);
+    else if (a == "--style") style = argv[++i];
   }
   if (model.empty()) {
-    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--calibration]\n";
+    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]\n";
     return 64;
   }
   fs::create_directories(dir);
-  auto surface = loadPrintSurface(model);
+  auto surface = loadPrintSurface(model, threads);
   if (!surface.isOk()) {
     std::cerr << surface.status().message() << "\n";
     return 1;
@@ -125,23 +163,28 @@ int main(int argc, char** argv) {
   int run = 0;
   // 1. packets vs single rays: the whole model, front, width_px wide.
   const double model_width = (surface->hi[0] - surface->lo[0]) * 1.02;
-  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", "lambert"}};
+  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", style}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
   std::uint64_t whole_width = 0, whole_height = 0;
-  double packet_rays_per_second = 0;
+  double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;
   for (bool packets : {true, false}) {
     PrintOptions options;
     options.threads = threads;
     options.packets = packets;
     const fs::path out = dir / ("rays-" + std::to_string(run++));
+    const double cpu0 = cpuSeconds();
     auto printed = renderPrint(*surface, whole_request, out, options);
+    const double cpu = cpuSeconds() - cpu0;
     if (!printed.isOk()) {
       std::cerr << printed.status().message() << "\n";
       return 1;
     }
     whole_width = printed->sidecar["image"]["width"];
     whole_height = printed->sidecar["image"]["height"];
-    if (packets) packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+    if (packets) {
+      packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+      packet_rays_per_cpu_second = double(printed->rays) / cpu;
+    }
     std::cout << json{{"case", packets ? "print, rtcIntersect16 packets" : "print, rtcIntersect1 coherent loop"},
                       {"width", printed->sidecar["image"]["width"]},
                       {"height", printed->sidecar["image"]["height"]},
@@ -149,7 +192,8 @@ int main(int argc, char** argv) {
                       {"rays", printed->rays},
                       {"traceSeconds", printed->trace_seconds},
                       {"raysPerSecond", double(printed->rays) / printed->trace_seconds},
-                      {"seconds", printed->seconds}}
+                      {"seconds", printed->seconds},
+                      {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
     fs::remove_all(out);
@@ -164,6 +208,7 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     OrthoScene scene(*surface, threads);
     const auto t1 = std::chrono::steady_clock::now();
+    const double cpu0 = cpuSeconds();
     std::atomic<std::uint64_t> hits{0};
     const std::size_t block_rows = (ph + 3) / 4;
     ParallelOptions parallel;
@@ -191,7 +236,7 @@ int main(int argc, char** argv) {
       hits += local;
     });
     const auto t2 = std::chrono::steady_clock::now();
-    const double trace = std::chrono::duration<double>(t2 - t1).count();
+    const double trace = std::chrono::duration<double>(t2 - t1).count(), cpu = cpuSeconds() - cpu0;
     std::cout << json{{"case", "bare rtcIntersect16 loop (no shading, no image)"},
                       {"width", pw},
                       {"height", ph},
@@ -199,10 +244,14 @@ int main(int argc, char** argv) {
                       {"hits", hits.load()},
                       {"traceSeconds", trace},
                       {"raysPerSecond", double(pw * ph) / trace},
-                      {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()}}
+                      {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()},
+                      {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
-    std::cout << json{{"case", "ratio"}, {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)}}.dump()
+    std::cout << json{{"case", "ratio"},
+                      {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)},
+                      {"printOverBareCpu", packet_rays_per_cpu_second / (double(pw * ph) / cpu)}}
+                     .dump()
               << std::endl;
   }
   // 2. samples vs time and edge error, at 0.1 mm/px (the issue's calibration print), the window
