@@ -451,7 +451,9 @@ async function main() {
   fs.writeFileSync(path.join(web, 'index.html'), '<!doctype html><title>Patina</title>\n');
   fs.writeFileSync(path.join(web, 'upload.html'), '<!doctype html><title>Patina upload</title>\n');
   // A small upload limit, so that the walk can send a PUT over it (413).
-  const server = new PatinaServer({ workers: 1, web, args: ['--max-upload-bytes', String(kUploadLimit)] });
+  // rate limits off: the walk sends each operation's cases back to back, and a 429 (its own
+  // contract, tested by staff_integration_test) would stand in for the status under test
+  const server = new PatinaServer({ workers: 1, web, args: ['--max-upload-bytes', String(kUploadLimit), '--rate-per-minute', '0'] });
   let prism = null;
   let lenient = null;
   try {

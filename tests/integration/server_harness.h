@@ -237,7 +237,10 @@ inline std::string rawExchange(unsigned short port, const std::string& bytes,
   return out;
 }
 
-// Every row of every table, in a stable order.
+// Every row of every table, in a stable order: what the catalog holds. The server's bookkeeping
+// of requests is left out — the audit log (one row per write, refused ones included: asserted by
+// staff_integration_test) and a token's last use — so "a refused request changes nothing" can
+// be asserted by comparing two dumps.
 inline std::string dumpCatalog(const fs::path& file) {
   sqlite3* db = nullptr;
   sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
@@ -248,7 +251,11 @@ inline std::string dumpCatalog(const fs::path& file) {
   while (sqlite3_step(s) == SQLITE_ROW) tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
   sqlite3_finalize(s);
   for (const std::string& t : tables) {
-    sqlite3_prepare_v2(db, ("SELECT * FROM \"" + t + "\" ORDER BY rowid").c_str(), -1, &s, nullptr);
+    if (t == "audit") continue;
+    const std::string select =
+        t == "tokens" ? "SELECT id, hash, role, label, created_ms, expires_ms, revoked_ms FROM tokens" : "SELECT *";
+    sqlite3_prepare_v2(db, (select + (t == "tokens" ? "" : " FROM \"" + t + "\"") + " ORDER BY rowid").c_str(), -1, &s,
+                       nullptr);
     while (sqlite3_step(s) == SQLITE_ROW) {
       out += t + ":";
       for (int c = 0; c < sqlite3_column_count(s); ++c) {

@@ -481,7 +481,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     // The rows of one chunk, with the strata a compile-time constant (the same arithmetic, without
     // the loops and divisions over a run-time count).
     auto trace = [&]<int strata>(const ParallelChunk& chunk) {
-      constexpr int block = 4 / strata;
+      constexpr int kBlock = 4 / strata;
       ScopedFlushDenormals ftz;
       OrthoPacket packet;
       OrthoHits hits;
@@ -489,7 +489,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       std::array<bool, kPacketSize> plane_start{};
       std::uint64_t traced = 0;
       for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
-        const std::int64_t row0 = ya + std::int64_t(br) * block;
+        const std::int64_t row0 = ya + std::int64_t(br) * kBlock;
         // The rows' terms of the ray origins (y * up), for each of the packet's 4 sample rows.
         std::array<V3, 4> row_up{};
         if (strata == 1) {
@@ -498,8 +498,8 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             for (std::size_t c = 0; c < 3; ++c) row_up[std::size_t(sy)][c] = y * frame.up[c];
           }
         }
-        for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += block) {
-          // The 4 x 4 samples of `block` x `block` pixels: ray k = (sy * 4 + sx).
+        for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += kBlock) {
+          // The 4 x 4 samples of `kBlock` x `kBlock` pixels: ray k = (sy * 4 + sx).
           for (int k = 0; k < kPacketSize; ++k) {
             const int sx = k % 4, sy = k / 4;
             const std::int64_t col = col0 + sx / strata, row = row0 + sy / strata;
@@ -566,13 +566,13 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             }
           }
           // Resolve the block's pixels.
-          for (int py = 0; py < block; ++py) {
+          for (int py = 0; py < kBlock; ++py) {
             const std::int64_t row = row0 + py;
             if (row >= yb) break;
             const bool in_band = row >= y0 && row < y1;  // else an outline row of a neighbouring band
             std::uint8_t* cut_row = cut.data() + std::size_t(row - ya) * band_w;
             std::uint8_t* image_row = in_band ? band.data() + std::size_t(row - y0) * band_w * pixel_bytes : nullptr;
-            for (int px = 0; px < block; ++px) {
+            for (int px = 0; px < kBlock; ++px) {
               const std::int64_t col = col0 + px;
               if (col >= std::int64_t(width)) break;
               std::array<float, 3> sum{0, 0, 0};

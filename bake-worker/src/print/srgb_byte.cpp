@@ -33,8 +33,8 @@ SrgbByteTable::SrgbByteTable() {
 }
 
 const SrgbByteTable& srgbByteTable() {
-  static const SrgbByteTable table;
-  return table;
+  static const SrgbByteTable kTable;
+  return kTable;
 }
 
 }  // namespace patina::bake

@@ -184,8 +184,9 @@ TEST_P(CatalogTest, opensEmptyStoreAtLatestSchema) {
   EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
   std::string dump = this->dump();
   if (onPostgres()) {
-    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n");
-    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints"}) {
+    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n4\n");
+    for (const char* table :
+         {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints", "audit"}) {
       EXPECT_NE(dump.find(std::string(table) + "\n"), std::string::npos) << table;
     }
   } else {
