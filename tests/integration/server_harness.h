@@ -252,10 +252,10 @@ inline std::string dumpCatalog(const fs::path& file) {
   sqlite3_finalize(s);
   for (const std::string& t : tables) {
     if (t == "audit") continue;
-    const std::string select =
-        t == "tokens" ? "SELECT id, hash, role, label, created_ms, expires_ms, revoked_ms FROM tokens" : "SELECT *";
-    sqlite3_prepare_v2(db, (select + (t == "tokens" ? "" : " FROM \"" + t + "\"") + " ORDER BY rowid").c_str(), -1, &s,
-                       nullptr);
+    std::string select = "SELECT id, hash, role, label, created_ms, expires_ms, revoked_ms FROM tokens";
+    if (t != "tokens") select.assign("SELECT * FROM \"").append(t).append("\"");
+    select.append(" ORDER BY rowid");
+    sqlite3_prepare_v2(db, select.c_str(), -1, &s, nullptr);
     while (sqlite3_step(s) == SQLITE_ROW) {
       out += t + ":";
       for (int c = 0; c < sqlite3_column_count(s); ++c) {
