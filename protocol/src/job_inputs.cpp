@@ -1,6 +1,8 @@
 // Job inputs: see job_inputs.h.
 #include "patina/protocol/job_inputs.h"
 
+#include <algorithm>
+
 #include <nlohmann/json.hpp>
 
 #include "json_fields.h"
@@ -154,6 +156,50 @@ StatusOr<std::string> skyProbeTime(std::string_view name) {
   }
   if (!parseLocalTimeMinutes(hhmm)) return refuse();
   return hhmm;
+}
+
+json SkyProbeManifest::toJson() const {
+  json entries = json::array();
+  for (const Entry& e : probes) entries.push_back({{"file", e.file}, {"time", e.time}});
+  return {{"probes", std::move(entries)}};
+}
+
+StatusOr<SkyProbeManifest> SkyProbeManifest::parse(std::string_view text, const std::string& path) {
+  const json doc = json::parse(text, nullptr, false);
+  if (doc.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  if (!doc.is_object() || !doc.contains("probes") || !doc["probes"].is_array() || doc["probes"].empty()) {
+    return invalidArgument(path + R"(: must be {"probes": [{"file", "time"}, ...]} with at least one probe)");
+  }
+  SkyProbeManifest manifest;
+  for (std::size_t i = 0; i < doc["probes"].size(); ++i) {
+    const json& entry = doc["probes"][i];
+    std::string at = path;
+    at.append(": probes[").append(std::to_string(i)).append("]");
+    if (!entry.is_object() || !entry.contains("file") || !entry["file"].is_string() ||
+        !isSafeName(entry["file"].get<std::string>())) {
+      return invalidArgument(at + ".file: must be a file name in the probes folder");
+    }
+    std::optional<int> minutes;
+    if (entry.contains("time") && entry["time"].is_string()) {
+      minutes = parseLocalTimeMinutes(entry["time"].get<std::string>());
+    }
+    if (!minutes) return invalidArgument(at + R"(.time: must be a local time "HH:MM" in [00:00, 24:00])");
+    for (const Entry& other : manifest.probes) {
+      if (other.minutes == *minutes) {
+        std::string message = at;
+        message.append(".time: ")
+            .append(other.time)
+            .append(" is also the time of ")
+            .append(other.file)
+            .append(" (one probe per time)");
+        return invalidArgument(message);
+      }
+    }
+    manifest.probes.push_back({entry["file"].get<std::string>(), entry["time"].get<std::string>(), *minutes});
+  }
+  std::sort(manifest.probes.begin(), manifest.probes.end(),
+            [](const Entry& a, const Entry& b) { return a.minutes < b.minutes; });
+  return manifest;
 }
 
 json JobInputs::toJson() const {

@@ -85,7 +85,7 @@ class ProbeCheckFile {
   StatusOr<skyprobe::ProbeImage> check(const std::string& name) {
     out_.close();
     if (out_.fail()) return protocol::ioError("cannot write the probe's temporary file " + path_.string());
-    auto probe = skyprobe::readProbeImage(path_, std::size_t(8192) * 4096, name);
+    auto probe = skyprobe::readProbeImage(path_, skyprobe::kMaxProbePixels, name);
     if (!probe.isOk() && probe.status().code() == protocol::StatusCode::kUnsupported) {
       return protocol::invalidArgument(probe.status().message());
     }

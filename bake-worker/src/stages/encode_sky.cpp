@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "patina/protocol/hotspot.h"
+#include "patina/protocol/job_inputs.h"
 #include "stages/stages.h"
 #include "sun/sky_model.h"
 #include "sun/sky_probe.h"
@@ -39,22 +39,22 @@ double sevenDigits(double v) {
   return std::strtod(text, nullptr);
 }
 
+nlohmann::json tripleJson(const std::array<double, 3>& v) {
+  return {sevenDigits(v[0]), sevenDigits(v[1]), sevenDigits(v[2])};
+}
+
 // `sun` of one step (protocol/README.md "sky"): klx on a surface facing the sun; null air mass
 // below the horizon.
 nlohmann::json sunJson(const sun::DirectSun& s) {
   if (!s.up) return {{"irradiance", {0.0, 0.0, 0.0}}, {"illuminance", 0.0}, {"airMass", nullptr}};
-  return {{"irradiance", {sevenDigits(s.irradiance[0]), sevenDigits(s.irradiance[1]), sevenDigits(s.irradiance[2])}},
+  return {{"irradiance", tripleJson(s.irradiance)},
           {"illuminance", sevenDigits(s.illuminance)},
           {"airMass", sevenDigits(s.air_mass)}};
 }
 
 nlohmann::json coefficientsJson(const std::array<sun::Rgb, 9>& sh) {
   nlohmann::json out = nlohmann::json::array();
-  for (const sun::Rgb& c : sh) {
-    nlohmann::json rgb = nlohmann::json::array();
-    for (const double v : c) rgb.push_back(sevenDigits(v));
-    out.push_back(std::move(rgb));
-  }
+  for (const sun::Rgb& c : sh) out.push_back(tripleJson(c));
   return out;
 }
 
@@ -74,46 +74,17 @@ struct CapturedProbe {
   sun::ProbeProjection projection;
 };
 
-// The probes folder's manifest, probes.json: {"probes": [{"file": "0630.exr", "time": "06:30"},
-// ...]} (the worker writes it from the job's inputs; `patina-bake bake --probes DIR` reads it
-// as given). Files are plain names in the folder, times distinct; sorted by time.
+// The probes folder's manifest (protocol/job_inputs.h SkyProbeManifest), sorted by time.
 std::vector<CapturedProbe> readManifest(const std::filesystem::path& folder) {
   const std::filesystem::path manifest = folder / "probes.json";
-  const std::string where = manifest.string();
   std::ifstream in(manifest, std::ios::binary);
-  if (!in) throw StageError(protocol::notFound(where + ": cannot open the sky probes' manifest"));
+  if (!in) throw StageError(protocol::notFound(manifest.string() + ": cannot open the sky probes' manifest"));
   std::stringstream text;
   text << in.rdbuf();
-  const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
-  if (doc.is_discarded()) throw StageError(protocol::invalidArgument(where + ": not valid JSON"));
-  if (!doc.is_object() || !doc.contains("probes") || !doc["probes"].is_array() || doc["probes"].empty()) {
-    throw StageError(protocol::invalidArgument(where + ": must be {\"probes\": [{\"file\", \"time\"}, ...]} with at "
-                                                       "least one probe"));
-  }
+  auto parsed = protocol::SkyProbeManifest::parse(text.str(), manifest.string());
+  if (!parsed.isOk()) throw StageError(parsed.status());
   std::vector<CapturedProbe> probes;
-  for (std::size_t i = 0; i < doc["probes"].size(); ++i) {
-    const nlohmann::json& entry = doc["probes"][i];
-    const std::string at = where + ": probes[" + std::to_string(i) + "]";
-    if (!entry.is_object() || !entry.contains("file") || !entry["file"].is_string() ||
-        !protocol::isSafeName(entry["file"].get<std::string>())) {
-      throw StageError(protocol::invalidArgument(at + ".file: must be a file name in the probes folder"));
-    }
-    std::optional<int> minutes;
-    if (entry.contains("time") && entry["time"].is_string()) {
-      minutes = protocol::parseLocalTimeMinutes(entry["time"].get<std::string>());
-    }
-    if (!minutes)
-      throw StageError(protocol::invalidArgument(at + ".time: must be a local time \"HH:MM\" in [00:00, 24:00]"));
-    for (const CapturedProbe& other : probes) {
-      if (other.minutes == *minutes) {
-        throw StageError(protocol::invalidArgument(at + ".time: " + other.time + " is also the time of " + other.file +
-                                                   " (one probe per time)"));
-      }
-    }
-    probes.push_back({entry["file"].get<std::string>(), entry["time"].get<std::string>(), *minutes, {}});
-  }
-  std::sort(probes.begin(), probes.end(),
-            [](const CapturedProbe& a, const CapturedProbe& b) { return a.minutes < b.minutes; });
+  for (const protocol::SkyProbeManifest::Entry& e : parsed->probes) probes.push_back({e.file, e.time, e.minutes, {}});
   return probes;
 }
 
@@ -176,13 +147,11 @@ nlohmann::json probeSky(const BakeInputs& inputs, const protocol::SkyEffect& eff
       const sun::Rgb e{pr.sun_irradiance[0] * scale, pr.sun_irradiance[1] * scale, pr.sun_irradiance[2] * scale};
       const double angle = angleDeg(pr.sun_direction, s.direction);
       if (s.up) summary.max_sun_angle_deg = std::max(summary.max_sun_angle_deg, angle);
-      step["sun"] = {
-          {"direction",
-           {sevenDigits(pr.sun_direction[0]), sevenDigits(pr.sun_direction[1]), sevenDigits(pr.sun_direction[2])}},
-          {"irradiance", {sevenDigits(e[0]), sevenDigits(e[1]), sevenDigits(e[2])}},
-          {"illuminance", sevenDigits(0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2])},
-          {"solidAngle", sevenDigits(pr.sun_solid_angle)},
-          {"angleToScheduleDeg", sevenDigits(angle)}};
+      step["sun"] = {{"direction", tripleJson(pr.sun_direction)},
+                     {"irradiance", tripleJson(e)},
+                     {"illuminance", sevenDigits(0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2])},
+                     {"solidAngle", sevenDigits(pr.sun_solid_angle)},
+                     {"angleToScheduleDeg", sevenDigits(angle)}};
     } else {
       step["sun"] = nullptr;
       step["sunNote"] = pr.sun_note;

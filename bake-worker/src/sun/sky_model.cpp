@@ -62,6 +62,13 @@ double preethamZenithLuminance(double turbidity, double theta_s) {
   return (4.0453 * t - 4.9710) * std::tan(chi) - 0.2155 * t + 2.4192;
 }
 
+Rgb xyzToLinearSrgb(double x, double y, double z) {
+  const double r = 3.2404542 * x - 1.5371385 * y - 0.4985314 * z;
+  const double g = -0.9692660 * x + 1.8760108 * y + 0.0415560 * z;
+  const double b = 0.0556434 * x - 0.2040259 * y + 1.0572252 * z;
+  return {std::max(0.0, r), std::max(0.0, g), std::max(0.0, b)};
+}
+
 Rgb preethamSkyRadiance(const Direction& view, const Direction& sun, double turbidity) {
   if (view[2] <= 0.0 || sun[2] <= 0.0) return {0.0, 0.0, 0.0};
   const double t = std::clamp(turbidity, kPreethamMinTurbidity, 10.0);
@@ -77,11 +84,7 @@ Rgb preethamSkyRadiance(const Direction& view, const Direction& sun, double turb
   const double y = distribute(perezYChroma(t), zenithChromaticity(kZenithY, t, theta_s));
   if (!(y > 0.0) || !(big_y > 0.0)) return {0.0, 0.0, 0.0};
   const double big_x = x / y * big_y, big_z = (1.0 - x - y) / y * big_y;
-  // CIE XYZ -> linear sRGB (IEC 61966-2-1, D65).
-  const double r = 3.2404542 * big_x - 1.5371385 * big_y - 0.4985314 * big_z;
-  const double g = -0.9692660 * big_x + 1.8760108 * big_y + 0.0415560 * big_z;
-  const double b = 0.0556434 * big_x - 0.2040259 * big_y + 1.0572252 * big_z;
-  return {std::max(0.0, r), std::max(0.0, g), std::max(0.0, b)};
+  return xyzToLinearSrgb(big_x, big_y, big_z);
 }
 
 double cieOvercastRadiance(const Direction& view, double zenith_luminance) {

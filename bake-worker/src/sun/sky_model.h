@@ -26,6 +26,10 @@ using Direction = std::array<double, 3>;
 
 inline constexpr double kPreethamMinTurbidity = 2.0;
 
+// CIE XYZ -> linear sRGB (IEC 61966-2-1: Rec. 709 primaries, D65), negative channels (colours
+// outside the gamut) clamped to 0.
+Rgb xyzToLinearSrgb(double x, double y, double z);
+
 // Preetham clear-sky radiance (linear sRGB; Y in kcd/m^2) towards `view` for the sun at unit
 // direction `sun` (z > 0 required, else all zero). T is clamped to [kPreethamMinTurbidity, 10].
 Rgb preethamSkyRadiance(const Direction& view, const Direction& sun, double turbidity);

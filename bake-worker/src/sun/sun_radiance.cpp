@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sun/sky_model.h"
+
 namespace patina::bake::sun {
 namespace {
 
@@ -105,10 +107,7 @@ DirectSun directSunAtAirMass(double air_mass, double turbidity) {
   out.up = true;
   out.air_mass = air_mass;
   out.illuminance = xyz[1];
-  const double rgb[3] = {3.2404542 * xyz[0] - 1.5371385 * xyz[1] - 0.4985314 * xyz[2],
-                         -0.9692660 * xyz[0] + 1.8760108 * xyz[1] + 0.0415560 * xyz[2],
-                         0.0556434 * xyz[0] - 0.2040259 * xyz[1] + 1.0572252 * xyz[2]};
-  const SunRgb clamped{std::max(0.0, rgb[0]), std::max(0.0, rgb[1]), std::max(0.0, rgb[2])};
+  const SunRgb clamped = xyzToLinearSrgb(xyz[0], xyz[1], xyz[2]);
   const double luminance = 0.2126 * clamped[0] + 0.7152 * clamped[1] + 0.0722 * clamped[2];
   const double scale = luminance > 0.0 ? out.illuminance / luminance : 0.0;
   for (int c = 0; c < 3; ++c) out.irradiance[std::size_t(c)] = clamped[std::size_t(c)] * scale;

@@ -267,7 +267,7 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     const fs::path probes = prepared.staging / "probes";
     fs::create_directories(probes, ec);
     if (ec) return protocol::ioError("cannot create " + probes.string() + ": " + ec.message());
-    nlohmann::json manifest = nlohmann::json::array();
+    protocol::SkyProbeManifest manifest;
     for (const auto& [name, probe] : inputs.probes) {
       PATINA_ASSIGN_OR_RETURN(bool found, stageUpload(blobs, probe.sha256, probes / safeFileName(name)));
       if (!found) {
@@ -275,10 +275,10 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
         message.append("sky probe ").append(name).append(" is missing");
         return protocol::notFound(message);
       }
-      manifest.push_back({{"file", safeFileName(name)}, {"time", probe.time}});
+      manifest.probes.push_back({safeFileName(name), probe.time, 0});
     }
     std::ofstream out(probes / "probes.json", std::ios::binary);
-    out << nlohmann::json{{"probes", manifest}}.dump();
+    out << manifest.toJson().dump();
     if (!out.flush()) return protocol::ioError("cannot write " + (probes / "probes.json").string());
     prepared.inputs.files["probes"] = probes;
   }

@@ -2,6 +2,11 @@
 #include "patina/protocol/job_inputs.h"
 
 #include <gtest/gtest.h>
+
+#include <string>
+#include <utility>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 namespace patina::protocol {
@@ -174,6 +179,31 @@ TEST(SkyProbeName, timeComesFromTheName) {
   }
   EXPECT_TRUE(isSkyProbeName("dawn_sky.HDR"));
   EXPECT_FALSE(isSkyProbeName("probes.json"));
+}
+
+// The probes folder's manifest (worker -> encodeSky): written by toJson, read back sorted by
+// time; a bad entry is refused naming its path.
+TEST(SkyProbeManifest, roundTripsSortedByTimeAndRefusesBadEntriesNamingThem) {
+  SkyProbeManifest manifest;
+  manifest.probes = {{"1600.exr", "16:00", 0}, {"06-30.hdr", "06:30", 0}};
+  auto back = SkyProbeManifest::parse(manifest.toJson().dump(), "probes.json");
+  ASSERT_TRUE(back.isOk()) << back.status().message();
+  ASSERT_EQ(back->probes.size(), 2u);
+  EXPECT_EQ(back->probes[0], (SkyProbeManifest::Entry{"06-30.hdr", "06:30", 390}));
+  EXPECT_EQ(back->probes[1], (SkyProbeManifest::Entry{"1600.exr", "16:00", 960}));
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {"{", "probes.json: not valid JSON"},
+           {R"({"probes":[]})", R"(probes.json: must be {"probes": [{"file", "time"}, ...]} with at least one probe)"},
+           {R"({"probes":[{"file":"../x.exr","time":"06:30"}]})",
+            "probes.json: probes[0].file: must be a file name in the probes folder"},
+           {R"({"probes":[{"file":"a.exr","time":"25:00"}]})",
+            R"(probes.json: probes[0].time: must be a local time "HH:MM" in [00:00, 24:00])"},
+           {R"({"probes":[{"file":"a.exr","time":"06:30"},{"file":"b.exr","time":"06:30"}]})",
+            "probes.json: probes[1].time: 06:30 is also the time of a.exr (one probe per time)"}}) {
+    auto parsed = SkyProbeManifest::parse(text, "probes.json");
+    ASSERT_FALSE(parsed.isOk()) << text;
+    EXPECT_EQ(parsed.status().message(), message);
+  }
 }
 
 }  // namespace

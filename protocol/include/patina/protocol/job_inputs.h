@@ -29,6 +29,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -67,6 +68,25 @@ bool isSkyProbeName(std::string_view name);
 // "0630.exr" -> "06:30", "18-05.HDR" -> "18:05". Otherwise invalidArgument `probe name: must be
 // HHMM.exr, HH-MM.exr, HHMM.hdr or HH-MM.hdr (...), got "sky.exr"`.
 StatusOr<std::string> skyProbeTime(std::string_view name);
+
+// The manifest of a bake's probes folder, probes.json: the worker writes it from the job's
+// probes, `patina-bake bake --probes DIR` takes it as given, encodeSky reads it:
+//   {"probes": [{"file": "0630.exr", "time": "06:30"}, ...]}
+// At least one probe; each file a safe name (hotspot.h isSafeName) in the folder, each time a local
+// "HH:MM" in [00:00, 24:00], no two the same. parse() gives them sorted by time and names the path
+// of a bad entry ("<path>: probes[1].time: ...").
+struct SkyProbeManifest {
+  struct Entry {
+    std::string file;
+    std::string time;  // "HH:MM"
+    int minutes = 0;   // the same time in minutes after local midnight
+    friend bool operator==(const Entry&, const Entry&) = default;
+  };
+  std::vector<Entry> probes;
+
+  nlohmann::json toJson() const;
+  static StatusOr<SkyProbeManifest> parse(std::string_view text, const std::string& path);
+};
 
 struct JobInputs {
   std::optional<UploadRef> mesh;

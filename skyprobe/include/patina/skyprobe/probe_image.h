@@ -21,6 +21,9 @@ struct ProbeImage {
   std::string source;         // the file, for messages
 };
 
+// The most pixels a probe may have: 8192 x 4096 (~400 MB of float RGB once read).
+inline constexpr std::size_t kMaxProbePixels = std::size_t(8192) * 4096;
+
 // Reads and validates a probe. Safe for untrusted input (an upload). Errors name the file
 // (`name`, when given, instead of the path: the server names the upload, not its temporary
 // file) and say why: kNotFound (no such file), kUnsupported (not an image OpenImageIO reads),
@@ -28,7 +31,6 @@ struct ProbeImage {
 // 2 channels — expected 1 (grey) or >= 3 (RGB, further channels ignored) —, integer pixels (not
 // HDR), or a pixel that is not finite or is negative: "pixel (x, y) channel c is NaN").
 protocol::StatusOr<ProbeImage> readProbeImage(const std::filesystem::path& file,
-                                              std::size_t max_pixels = std::size_t(8192) * 4096,
-                                              const std::string& name = "");
+                                              std::size_t max_pixels = kMaxProbePixels, const std::string& name = "");
 
 }  // namespace patina::skyprobe
