@@ -1,6 +1,6 @@
 // End-to-end, issue 18 ("a site's day as the thesis shows it", first "Done when"): a generated
-// temple front — a stylobate, two rows of six columns, an entablature and a pediment, written as
-// a PLY here — baked as a site at Athens on 2004-08-01 (sun, analytic sky, SH occlusion order 2),
+// temple front — a stepped platform, columns before a cella, an entablature and a pediment
+// (patina-bake generate --kind temple) — baked as a site at Athens on 2004-08-01 (sun, analytic sky, SH occlusion order 2),
 // opened in Debian Chromium. With auto exposure off the sunrise frame is dim and warm against
 // noon's (the step's sun through the atmosphere, sky.clear.steps[i].sun); with it on the two
 // frames are about as bright; the background is the step's sky (not the clear colour, bluish at
@@ -9,8 +9,6 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import os from 'node:os';
-import path from 'node:path';
 import { PatinaServer, artifact, launchChromium, openPage, requireFiles, waitIdle } from './PatinaStack.js';
 
 let server;
@@ -24,21 +22,15 @@ before(async () => {
   requireFiles();
   server = await new PatinaServer({ workers: 1 }).start();
   browser = await launchChromium();
-  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-temple-'));
-  try {
-    const ply = path.join(dir, 'temple.ply');
-    fs.writeFileSync(ply, templePly());
-    site = await server.bake('temple front', ply, {
-      version: 1, kind: 'site', units: 'm', up: '+z',
-      effects: {
-        sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: kSteps },
-        sky: { or: { model: 'analytic', turbidity: 3 } },
-        shOcclusion: { order: 2, rays: 64 },
-      },
-    }, 180000);
-  } finally {
-    fs.rmSync(dir, { recursive: true, force: true });
-  }
+  // patina-bake generate --kind temple (bake-worker/src/generate/temple.h): +z up, the front -y
+  site = await server.bakeGenerated('temple front', { kind: 'temple', triangles: 8000 }, {
+    version: 1, kind: 'site', units: 'm', up: '+z',
+    effects: {
+      sun: { latitude: 37.97, longitude: 23.72, date: '2004-08-01', timeZone: '+03:00', steps: kSteps },
+      sky: { or: { model: 'analytic', turbidity: 3 } },
+      shOcclusion: { order: 2, rays: 64 },
+    },
+  }, 180000);
   index = await (await fetch(`${server.url}${site.model.index}`)).json();
 });
 
@@ -46,63 +38,6 @@ after(async () => {
   await browser?.close();
   await server?.stop();
 });
-
-// ---- the temple front (metres, +z up, its front facing -y: south, towards the first view) ----
-
-function templePly() {
-  const vertices = [];
-  const faces = [];
-  const quad = (a, b, c, d, n) => {
-    const base = vertices.length;
-    for (const p of [a, b, c, d]) vertices.push([...p, ...n]);
-    faces.push([base, base + 1, base + 2], [base, base + 2, base + 3]);
-  };
-  const box = ([x0, y0, z0], [x1, y1, z1]) => {
-    quad([x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1], [0, 0, 1]);
-    quad([x0, y1, z0], [x1, y1, z0], [x1, y0, z0], [x0, y0, z0], [0, 0, -1]);
-    quad([x0, y0, z0], [x1, y0, z0], [x1, y0, z1], [x0, y0, z1], [0, -1, 0]);
-    quad([x1, y1, z0], [x0, y1, z0], [x0, y1, z1], [x1, y1, z1], [0, 1, 0]);
-    quad([x1, y0, z0], [x1, y1, z0], [x1, y1, z1], [x1, y0, z1], [1, 0, 0]);
-    quad([x0, y1, z0], [x0, y0, z0], [x0, y0, z1], [x0, y1, z1], [-1, 0, 0]);
-  };
-  // a column: a smooth 24-sided shaft in 12 rings (its caps hidden by the stylobate and the beam)
-  const column = (cx, cy, r, z0, z1) => {
-    const segments = 24;
-    const rings = 12;
-    const base = vertices.length;
-    for (let k = 0; k <= rings; ++k) {
-      for (let s = 0; s < segments; ++s) {
-        const a = (2 * Math.PI * s) / segments;
-        vertices.push([cx + r * Math.cos(a), cy + r * Math.sin(a), z0 + ((z1 - z0) * k) / rings, Math.cos(a), Math.sin(a), 0]);
-      }
-    }
-    for (let k = 0; k < rings; ++k) {
-      for (let s = 0; s < segments; ++s) {
-        const i = base + k * segments + s;
-        const j = base + k * segments + ((s + 1) % segments);
-        faces.push([i, j, j + segments], [i, j + segments, i + segments]);
-      }
-    }
-  };
-  box([-6, -3, 0], [6, 3, 0.8]); // stylobate
-  for (const y of [-2, 2]) for (let c = 0; c < 6; ++c) column(-5 + 2 * c, y, 0.45, 0.8, 5.8);
-  box([-6.2, -3.2, 5.8], [6.2, 3.2, 6.8]); // entablature
-  // the pediment: a triangular prism along y, its ridge at 8.4 m
-  const [x0, x1, z0, z1, y0, y1] = [-6.2, 6.2, 6.8, 8.4, -3.2, 3.2];
-  const slope = Math.hypot(x1, z1 - z0);
-  const tri = (y, n) => {
-    const base = vertices.length;
-    for (const p of [[x0, y, z0], [x1, y, z0], [0, y, z1]]) vertices.push([...p, ...n]);
-    faces.push(n[1] < 0 ? [base, base + 1, base + 2] : [base, base + 2, base + 1]);
-  };
-  tri(y0, [0, -1, 0]);
-  tri(y1, [0, 1, 0]);
-  quad([x1, y0, z0], [x1, y1, z0], [0, y1, z1], [0, y0, z1], [(z1 - z0) / slope, 0, x1 / slope]);
-  quad([0, y0, z1], [0, y1, z1], [x0, y1, z0], [x0, y0, z0], [-(z1 - z0) / slope, 0, x1 / slope]);
-  const header = ['ply', 'format ascii 1.0', `element vertex ${vertices.length}`, 'property float x', 'property float y', 'property float z',
-    'property float nx', 'property float ny', 'property float nz', `element face ${faces.length}`, 'property list uchar int vertex_indices', 'end_header'];
-  return `${[...header, ...vertices.map((v) => v.map((c) => c.toFixed(5)).join(' ')), ...faces.map((f) => `3 ${f.join(' ')}`)].join('\n')}\n`;
-}
 
 // ---- page-side measurements ----
 
