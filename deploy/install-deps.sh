@@ -18,6 +18,9 @@ packages=(
   libopenimageio-dev openimageio-tools
   libtiff-tools                                  # tiffinfo: print TIFFs read back by an outside tool (tests/unit/print)
   libmeshoptimizer-dev
+  libtinygltf-dev                                # glTF 2.0 / GLB input (bake-worker/src/ingest)
+  libzip-dev                                     # ZIP uploads of a scan made of several files
+  blender                                        # headless importer/exporter: outside check of GLB input and export
   libsqlite3-dev sqlite3
   libpq-dev postgresql-15                        # PostgreSQL catalog (libpq) and the server its tests start
   libssl-dev zlib1g-dev
