@@ -351,12 +351,20 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
     return cell.triangles[a].source < cell.triangles[b].source;
   });
   // cell.vertices is sorted by id, so sorted cell indices give ascending source_vertices.
-  std::vector<std::uint32_t> used;
-  used.reserve(subset.size() * 3);
+  // The distinct vertices, ascending: `local` (scratch per cell) marks those already taken, so
+  // only the distinct ones (about a sixth of the corners) are sorted.
+  constexpr std::uint32_t kUnseen = std::numeric_limits<std::uint32_t>::max();
   for (std::uint32_t t : subset)
-    for (std::uint32_t v : cell.triangles[t].v) used.push_back(v);
+    for (std::uint32_t v : cell.triangles[t].v) local[v] = kUnseen;
+  std::vector<std::uint32_t> used;
+  used.reserve(subset.size() / 2 + 16);
+  for (std::uint32_t t : subset)
+    for (std::uint32_t v : cell.triangles[t].v)
+      if (local[v] == kUnseen) {
+        local[v] = 0;
+        used.push_back(v);
+      }
   std::sort(used.begin(), used.end());
-  used.erase(std::unique(used.begin(), used.end()), used.end());
   if (used.size() > options.max_node_vertices)
     throw std::runtime_error("buildHierarchy: cell has " + std::to_string(used.size()) + " vertices");
   node.source_vertices.reserve(used.size());
@@ -395,12 +403,13 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
     result.simplify_error = sampledHausdorff(node.positions, out, local_tris, options.error_samples);
   }
   // The output block: the vertices the simplified triangles use, then the triangles.
-  std::vector<std::uint32_t> out_used;
-  out_used.reserve(out.size() * 3);
+  std::vector<char> out_uses(node.positions.size(), 0);
   for (const auto& t : out)
-    for (std::uint32_t v : t) out_used.push_back(v);
-  std::sort(out_used.begin(), out_used.end());
-  out_used.erase(std::unique(out_used.begin(), out_used.end()), out_used.end());
+    for (std::uint32_t v : t) out_uses[v] = 1;
+  std::vector<std::uint32_t> out_used;  // ascending
+  out_used.reserve(out.size() / 2 + 16);
+  for (std::uint32_t v = 0; v < out_uses.size(); ++v)
+    if (out_uses[v]) out_used.push_back(v);
   std::vector<spill::Vertex> block_vertices;
   block_vertices.reserve(out_used.size());
   std::vector<std::uint32_t> block_index(node.positions.size(), 0);

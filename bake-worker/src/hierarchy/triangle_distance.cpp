@@ -104,12 +104,12 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
       c1[k] = std::clamp(static_cast<int>((b - min_[k]) / cell_), 0, dims_[k] - 1);
     }
   };
-  boxes_.resize(triangles.size());
+  std::vector<std::array<float, 6>> boxes(triangles.size());  // per triangle: min xyz, max xyz
   for (std::size_t i = 0; i < triangles.size(); ++i) {
     const auto& t = triangles[i];
     for (int k = 0; k < 3; ++k) {
-      boxes_[i][k] = std::min({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
-      boxes_[i][k + 3] = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+      boxes[i][k] = std::min({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
+      boxes[i][k + 3] = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
     }
   }
   std::vector<std::uint32_t> counts(cell_count + 1, 0);
@@ -123,13 +123,17 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
   cell_start_.assign(cell_count + 1, 0);
   for (std::size_t i = 0; i < cell_count; ++i) cell_start_[i + 1] = cell_start_[i] + counts[i];
   cell_triangles_.resize(cell_start_[cell_count]);
+  cell_boxes_.resize(cell_start_[cell_count]);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::uint32_t i = 0; i < triangles.size(); ++i) {
     cellRange(triangles[i], c0, c1);
     for (int z = c0[2]; z <= c1[2]; ++z)
       for (int y = c0[1]; y <= c1[1]; ++y)
-        for (int x = c0[0]; x <= c1[0]; ++x)
-          cell_triangles_[fill[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x]++] = i;
+        for (int x = c0[0]; x <= c1[0]; ++x) {
+          const std::uint32_t slot = fill[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x]++;
+          cell_triangles_[slot] = i;
+          cell_boxes_[slot] = boxes[i];
+        }
   }
 }
 
@@ -143,6 +147,15 @@ double TriangleGrid::distance(const Vec3f& p) {
   for (int k = 0; k < 3; ++k)
     c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
   double best2 = std::numeric_limits<double>::infinity();
+  // Warm start: consecutive queries are near each other (samples walk a mesh's triangles in
+  // order), so the previous nearest triangle bounds this one's distance and lets the box test
+  // below reject almost every other candidate. The minimum is over the same set either way.
+  if (last_ < triangles_.size()) {
+    stamp_[last_] = query_;
+    const auto& tri = triangles_[last_];
+    best2 = pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]);
+  }
+  std::uint32_t nearest = last_;
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
   for (int r = 0; r <= max_ring; ++r) {
     std::array<int, 3> lo, hi;
@@ -161,20 +174,24 @@ double TriangleGrid::distance(const Vec3f& p) {
           }
           const std::size_t cell = (static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x;
           for (std::uint32_t i = cell_start_[cell]; i < cell_start_[cell + 1]; ++i) {
-            std::uint32_t t = cell_triangles_[i];
-            if (stamp_[t] == query_) continue;
-            stamp_[t] = query_;
-            // Box distance first: most candidates are farther than the best so far.
-            const auto& box = boxes_[t];
+            // Box distance first (the cell's own copy of the box: no jump to the triangle's
+            // record): most candidates are farther than the best so far.
+            const auto& box = cell_boxes_[i];
             double box2 = 0;
             for (int k = 0; k < 3; ++k) {
               double d = std::max({0.0, double(box[k]) - p[k], double(p[k]) - box[k + 3]});
               box2 += d * d;
             }
             if (box2 >= best2) continue;
+            std::uint32_t t = cell_triangles_[i];
+            if (stamp_[t] == query_) continue;
+            stamp_[t] = query_;
             const auto& tri = triangles_[t];
-            best2 =
-                std::min(best2, pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]));
+            const double d2 = pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]);
+            if (d2 < best2) {
+              best2 = d2;
+              nearest = t;
+            }
           }
         }
       }
@@ -194,6 +211,7 @@ double TriangleGrid::distance(const Vec3f& p) {
     }
     if (whole || best2 <= bound * bound) break;
   }
+  last_ = nearest;
   return std::sqrt(best2);
 }
 

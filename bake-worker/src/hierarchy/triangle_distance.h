@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "mesh/mesh.h"
@@ -31,9 +32,11 @@ class TriangleGrid {
   std::array<int, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_;  // dims product + 1
   std::vector<std::uint32_t> cell_triangles_;
-  std::vector<std::array<float, 6>> boxes_;  // per triangle: min xyz, max xyz
+  std::vector<std::array<float, 6>> cell_boxes_;  // the box (min xyz, max xyz) of each of cell_triangles_
   std::vector<std::uint32_t> stamp_;
   std::uint32_t query_ = 0;
+  std::uint32_t last_ =
+      std::numeric_limits<std::uint32_t>::max();  // the previous query's nearest triangle (warm start)
 };
 
 // Sampled two-sided Hausdorff distance between two triangle sets over the same vertex array:
