@@ -1776,6 +1776,7 @@ components:
         samples: {type: integer, enum: [1, 4, 16]}
         scaleBar: {type: boolean}
         cutFace: {type: string, enum: [tint, hatch], default: tint, description: "a section's cut face: flat tint, or tint with 45° hatching"}
+        compression: {type: string, pattern: "^(zip|zip:[1-9]|none)$", default: zip, description: "the TIFF's compression: deflate at a level (zip = zip:3) or none; the pixels are the same at every level"}
     Print:
       type: object
       required: [id, model, version, state, job, request, files]

@@ -132,9 +132,9 @@ std::optional<double> millimetresPerUnit(std::string_view units) {
 
 StatusOr<PrintRequest> PrintRequest::fromJson(const json& document, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(
-      document, path,
-      {"version", "view", "center", "extent", "mmPerPixel", "style", "sections", "samples", "scaleBar", "cutFace"}));
+  PATINA_RETURN_IF_ERROR(jf::checkFields(document, path,
+                                         {"version", "view", "center", "extent", "mmPerPixel", "style", "sections",
+                                          "samples", "scaleBar", "cutFace", "compression"}));
   PrintRequest request;
   if (auto it = document.find("version"); it != document.end()) {
     std::int64_t version = 0;
@@ -218,7 +218,21 @@ StatusOr<PrintRequest> PrintRequest::fromJson(const json& document, const std::s
     else if (name == "hatch") request.cut_face = CutFace::kHatch;
     else return jf::typeError(at, "one of tint, hatch", *it);
   }
+  if (auto it = document.find("compression"); it != document.end()) {
+    const std::string at = jf::member(path, "compression");
+    std::string name;
+    PATINA_RETURN_IF_ERROR(jf::readString(*it, at, name));
+    if (name == "none") request.zip_level = 0;
+    else if (name == "zip") request.zip_level = kDefaultPrintZipLevel;
+    else if (name.size() == 5 && name.starts_with("zip:") && name[4] >= '1' && name[4] <= '9')
+      request.zip_level = name[4] - '0';
+    else return jf::typeError(at, "one of zip, zip:1 .. zip:9, none", *it);
+  }
   return request;
+}
+
+std::string printCompressionName(int zip_level) {
+  return zip_level <= 0 ? std::string("none") : "zip:" + std::to_string(zip_level);
 }
 
 StatusOr<PrintRequest> PrintRequest::parse(std::string_view text, const std::string& path) {
@@ -232,7 +246,8 @@ json PrintRequest::toJson() const {
               {"style", std::string(printStyleName(style))},
               {"samples", samples},
               {"scaleBar", scale_bar},
-              {"cutFace", cut_face == CutFace::kHatch ? "hatch" : "tint"}};
+              {"cutFace", cut_face == CutFace::kHatch ? "hatch" : "tint"},
+              {"compression", printCompressionName(zip_level)}};
   if (view_name) out["view"] = *view_name;
   else out["view"] = {{"direction", vector3(direction)}, {"up", vector3(up)}};
   if (version) out["version"] = *version;

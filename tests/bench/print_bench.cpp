@@ -1,6 +1,6 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
-//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]
+//   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] [--calibration]
 // M is a published version (units mm).
 // 1. rays/s: the same front print of the whole model (default window), N px wide (4000), in style S
 //    (lambert; the model must have the attribute the style reads), traced
@@ -116,6 +116,7 @@ int main(int argc, char** argv) {
   int threads = 0;
   double width_px = 4000;
   std::string style = "lambert";
+  std::string compression = "zip";  // the print request's default
   bool calibration = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -148,9 +149,11 @@ int main(int argc, char** argv) {
     else if (a == "--dir") dir = argv[++i];
     else if (a == "--width-px") width_px = std::stod(argv[++i]);
     else if (a == "--style") style = argv[++i];
+    else if (a == "--compression") compression = argv[++i];
   }
   if (model.empty()) {
-    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--calibration]\n";
+    std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] "
+                 "[--calibration]\n";
     return 64;
   }
   fs::create_directories(dir);
@@ -163,7 +166,8 @@ int main(int argc, char** argv) {
   int run = 0;
   // 1. packets vs single rays: the whole model, front, width_px wide.
   const double model_width = (surface->hi[0] - surface->lo[0]) * 1.02;
-  const json whole = {{"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", style}};
+  const json whole = {
+      {"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", style}, {"compression", compression}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
   std::uint64_t whole_width = 0, whole_height = 0;
   double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;

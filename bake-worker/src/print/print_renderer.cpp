@@ -160,7 +160,10 @@ class Shader {
     const double elevation = kRakingElevationDeg * std::numbers::pi / 180.0;
     const double c = std::cos(elevation) / std::sqrt(2.0), e = std::sin(elevation);
     for (std::size_t k = 0; k < 3; ++k) {
-      light_[k] = -c * f_.right[k] + c * f_.up[k] - e * f_.direction[k];  // from the upper left, raking
+      light_[k] = float(-c * f_.right[k] + c * f_.up[k] - e * f_.direction[k]);  // from the upper left, raking
+      right_[k] = float(f_.right[k]);
+      up_[k] = float(f_.up[k]);
+      direction_[k] = float(f_.direction[k]);
     }
   }
 
@@ -187,15 +190,14 @@ class Shader {
         break;
       }
       case PrintStyle::kLambert: {
-        const V3 n = shadingNormal(t, w);
-        const float lit =
-            kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * float(std::max(0.0, dot(n, light_))));
+        const F3 n = shadingNormal(t, w);
+        const float lit = kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * std::max(0.0f, dotf(n, light_)));
         out.rgb = {lit, lit, lit};
         break;
       }
       case PrintStyle::kNormal: {
-        const V3 n = shadingNormal(t, w);  // view space: x right, y up, z toward the viewer
-        out.rgb = {float(dot(n, f_.right)), float(dot(n, f_.up)), float(-dot(n, f_.direction))};
+        const F3 n = shadingNormal(t, w);  // view space: x right, y up, z toward the viewer
+        out.rgb = {dotf(n, right_), dotf(n, up_), -dotf(n, direction_)};
         break;
       }
       case PrintStyle::kDepth: out.rgb = {float(height), 0, 0}; break;
@@ -219,16 +221,20 @@ class Shader {
     for (float& c : sum) c /= weight;
     return sum;
   }
-  // The interpolated normal, turned toward the viewer (an open scan seen from behind).
-  [[gnu::always_inline]] V3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
-    V3 n{0, 0, 0};
+  using F3 = std::array<float, 3>;
+  static float dotf(const F3& a, const F3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  // The interpolated normal, turned toward the viewer (an open scan seen from behind). In float:
+  // a shade is an 8-bit sRGB byte in the end, and float's 24 bits move a byte only where the
+  // double result sat within ~1e-7 of a rounding threshold (docs/benchmarks.md "Print rays/s").
+  [[gnu::always_inline]] F3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
+    F3 n{0, 0, 0};
     for (std::size_t k = 0; k < 3; ++k) {
       for (std::size_t c = 0; c < 3; ++c) n[c] += w[k] * s_.normals[t[k]][c];
     }
-    const double length = std::sqrt(dot(n, n));
-    if (!(length > 0)) return {-f_.direction[0], -f_.direction[1], -f_.direction[2]};
-    for (double& c : n) c /= length;
-    if (dot(n, f_.direction) > 0) n = {-n[0], -n[1], -n[2]};
+    const float length2 = dotf(n, n);
+    if (!(length2 > 0)) return {-direction_[0], -direction_[1], -direction_[2]};
+    const float scale = (dotf(n, direction_) > 0 ? -1.0f : 1.0f) / std::sqrt(length2);
+    for (float& c : n) c *= scale;
     return n;
   }
 
@@ -236,7 +242,7 @@ class Shader {
   const Frame& f_;
   PrintStyle style_;
   std::array<float, 256> srgb_lut_{};
-  V3 light_{};
+  F3 light_{}, right_{}, up_{}, direction_{};
 };
 
 // The output format of a style.
@@ -364,7 +370,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   OIIO::ImageSpec spec(int(width), int(height), layout.channels, format);
   spec.tile_width = kPrintTile;
   spec.tile_height = kPrintTile;
-  spec.attribute("compression", "zip");
+  spec.attribute("compression", request.zip_level > 0 ? protocol::printCompressionName(request.zip_level) : "none");
   const float pixels_per_cm = float(10.0 / request.mm_per_pixel);
   spec.attribute("XResolution", pixels_per_cm);
   spec.attribute("YResolution", pixels_per_cm);
@@ -768,7 +774,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
         {"channels", layout.channels},
         {"type", layout.sixteen ? "uint16" : "uint8"},
         {"tile", json::array({kPrintTile, kPrintTile})},
-        {"compression", "zip"},
+        {"compression", protocol::printCompressionName(request.zip_level)},
         {"bigtiff", bigtiff}}},
       {"preview", {{"file", kPrintPreview}, {"width", preview_w}, {"height", preview_h}, {"factor", factor}}},
       {"scale",

@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <regex>
 #include <sstream>
@@ -239,6 +240,34 @@ TEST_F(PrintTest, outsideToolsReadThePrintAsTiledWithItsResolution) {
   EXPECT_EQ(sidecar["scaleBar"]["length"], 20.0);
   const json& bar = sidecar["scaleBar"]["pixels"];
   EXPECT_EQ(bar[2].get<int>() - bar[0].get<int>(), 200);
+}
+
+// The TIFF's compression is a knob of size against time only: zip at levels 1 and 9 and none
+// give the same pixels; none is the largest file, level 9 the smallest; `tiffinfo` (an outside
+// tool) names the scheme; the sidecar states it; the default is zip:3.
+TEST_F(PrintTest, compressionChangesTheFileNotThePixels) {
+  const std::string base =
+      R"({"view":"front","center":[75,20,10],"extent":[160,50],"mmPerPixel":0.1,"style":"lambert")";
+  std::map<std::string, std::uintmax_t> bytes;
+  std::map<std::string, Image> images;
+  for (const std::string level : {"zip:1", "zip:9", "none", "default"}) {
+    const std::string request = level == "default" ? base + "}" : base + R"(,"compression":")" + level + "\"}";
+    const fs::path out = *dir_ / ("compression-" + level.substr(0, 3) + level.substr(level.size() - 1));
+    auto printed = print(*dir_ / "calibration", request, out);
+    ASSERT_TRUE(printed.isOk()) << level << ": " << printed.status().message();
+    EXPECT_EQ(printed->sidecar["image"]["compression"], level == "default" ? "zip:3" : level);
+    bytes[level] = fs::file_size(out / kPrintTiff);
+    images[level] = readImage(out / kPrintTiff);
+    const std::string info = run("tiffinfo " + (out / kPrintTiff).string());
+    EXPECT_NE(info.find(level == "none" ? "Compression Scheme: None" : "Compression Scheme: AdobeDeflate"),
+              std::string::npos)
+        << level << ": " << info;
+  }
+  EXPECT_EQ(images["zip:1"].pixels, images["none"].pixels);
+  EXPECT_EQ(images["zip:9"].pixels, images["none"].pixels);
+  EXPECT_EQ(images["default"].pixels, images["none"].pixels);
+  EXPECT_GT(bytes["none"], bytes["zip:1"]);
+  EXPECT_GT(bytes["zip:1"], bytes["zip:9"]);
 }
 
 // Past PrintOptions::bigtiff_bytes (3.5 GB by default) the TIFF is a BigTIFF: forced here on a

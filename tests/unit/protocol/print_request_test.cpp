@@ -90,9 +90,13 @@ TEST(PrintRequest, rejectsUnknownStyleBadExtentSamplesAndFields) {
             "print.samples: must be 1, 4 or 16, got 3");
   EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","dpi":300})"),
             "print.dpi: unknown field (expected one of version, view, center, extent, mmPerPixel, style, sections, "
-            "samples, scaleBar, cutFace)");
+            "samples, scaleBar, cutFace, compression)");
   EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","cutFace":"crosshatch"})"),
             "print.cutFace: must be one of tint, hatch, got \"crosshatch\"");
+  EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","compression":"zip:0"})"),
+            "print.compression: must be one of zip, zip:1 .. zip:9, none, got \"zip:0\"");
+  EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","compression":"lzw"})"),
+            "print.compression: must be one of zip, zip:1 .. zip:9, none, got \"lzw\"");
   EXPECT_EQ(rejection(R"({"mmPerPixel":1,"style":"ao"})"), "print.view: missing");
   EXPECT_EQ(rejection(R"({"view":"front","mmPerPixel":1,"style":"ao","version":0})"),
             "print.version: must be an integer in [1, 2147483647], got 0");

@@ -4,7 +4,12 @@
 //   {"version"?: v, "view": "front|back|left|right|top|bottom" | {"direction":[x,y,z],"up":[x,y,z]},
 //    "center"?: [x,y,z], "extent"?: [w,h], "mmPerPixel": 0.1,
 //    "style": "ao|color|color+ao|lambert|depth|normal",
-//    "sections"?: [{"point":[x,y,z],"normal":[x,y,z]}], "samples"?: 1|4|16, "scaleBar"?: false}
+//    "sections"?: [{"point":[x,y,z],"normal":[x,y,z]}], "samples"?: 1|4|16, "scaleBar"?: false,
+//    "cutFace"?: "tint|hatch", "compression"?: "zip|zip:1..zip:9|none"}
+//
+// `compression` is the TIFF's: deflate at a level (zip = zip:3, the default: measured in
+// docs/benchmarks.md "Print compression", it costs a quarter of the CPU of level 6 for 14 % more
+// bytes) or none (the fastest to write, the largest file). The pixels are the same at any level.
 //
 // Frame: model coordinates relative to the index's `origin` (the frame every index coordinate is
 // in), y up. A view looks along `direction` (the ray direction, toward the model) with `up` the
@@ -62,6 +67,11 @@ enum class CutFace { kTint, kHatch };
 inline constexpr int kHatchSpacingPixels = 12;
 inline constexpr int kHatchLinePixels = 2;
 
+inline constexpr int kDefaultPrintZipLevel = 3;
+
+// "zip:N" for a level 1..9, "none" for 0.
+std::string printCompressionName(int zip_level);
+
 struct PrintImageSize {
   std::uint64_t width = 0, height = 0;  // pixels
   double pixel = 0;                     // model units per pixel
@@ -79,7 +89,8 @@ struct PrintRequest {
   std::vector<SectionPlane> sections;
   int samples = 1;  // 1, 4 or 16 per pixel (stratified: 1x1, 2x2, 4x4)
   bool scale_bar = false;
-  CutFace cut_face = CutFace::kTint;  // "cutFace": "tint" | "hatch"
+  CutFace cut_face = CutFace::kTint;      // "cutFace": "tint" | "hatch"
+  int zip_level = kDefaultPrintZipLevel;  // "compression": 1..9 = "zip:N", 0 = "none"
 
   // The request as posted, canonical: every default written (view by name when it has one),
   // unit vectors; center/extent/version only when given.
