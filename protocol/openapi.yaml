@@ -232,11 +232,14 @@ paths:
       tags: [models]
       summary: upload the camera registration (staff), checked when it arrives
       description: >
-        One registration per model: Patina camera JSON, or a COLMAP text model or a Bundler pair
-        sent as a JSON envelope of the tool's files by name. Parsed and validated at upload: a
-        malformed registration is 400 naming the file inside it and the line. The answer lists
-        the photos the cameras name that the model has and those it lacks (upload them with
-        PUT /api/models/{id}/photos/{name} before the bake).
+        One registration per model: Patina camera JSON, or a COLMAP text model or a Bundler pair,
+        sent either as a JSON envelope of the tool's files by name or as multipart/form-data with
+        one part per file (`curl -F f=@sparse/0/cameras.txt -F f=@sparse/0/images.txt -F
+        f=@sparse/0/points3D.txt`). Parsed and validated at upload: a malformed registration is
+        400 naming the file inside it and the line, and no message names a path on the server.
+        The answer lists the photos the cameras name that the model has and those it lacks
+        (upload them with PUT /api/models/{id}/photos/{name} before the bake), and the model's
+        photos no camera names (the colour bake fails on them).
       security: [{bearer: []}]
       requestBody:
         required: true
@@ -274,6 +277,17 @@ paths:
                       properties:
                         bundle.out: {type: string}
                         list.txt: {type: string}
+          multipart/form-data:
+            schema:
+              type: object
+              description: >
+                The tool's files, one part each, known by the part's file name (its last path
+                component) or, without one, by the part's name: cameras.txt + images.txt
+                (+ points3D.txt, skipped as it streams: not read, and not counted in the 64 MiB)
+                of COLMAP, bundle.out + list.txt of Bundler, or one Patina *.json. Stored as the
+                JSON envelope of the same files. Any other set of files is 400 naming them; a
+                body cut off before its closing boundary is 400.
+              additionalProperties: {type: string, format: binary}
           text/plain:
             schema: {$ref: "#/components/schemas/Binary"}
           application/octet-stream:
@@ -1710,10 +1724,11 @@ components:
         cameras: {type: integer, minimum: 0}
         photos:
           type: object
-          required: [present, missing]
+          required: [present, missing, extra]
           properties:
             present: {type: array, items: {type: string}, description: "photos the cameras name that the model has"}
             missing: {type: array, items: {type: string}, description: "photos the cameras name that the model lacks"}
+            extra: {type: array, items: {type: string}, description: "photos the model has that no camera names (the colour bake fails on them)"}
     Model:
       type: object
       required: [id, name, public, state, job, version, index, scene, attributes, stats]

@@ -9,6 +9,7 @@ set(patina_server_route_sources
   src/routes.cpp
   src/model_routes.cpp
   src/upload_routes.cpp
+  src/multipart_reader.cpp
   src/annotation_routes.cpp
   src/color_routes.cpp
   src/print_routes.cpp

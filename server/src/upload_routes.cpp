@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <fstream>
 #include <random>
+#include <set>
 #include <utility>
 #include <vector>
 
+#include "multipart_reader.h"
 #include "patina/protocol/camera.h"
 #include "patina/protocol/upload_requests.h"
 #include "patina/skyprobe/probe_image.h"
@@ -38,22 +40,29 @@ constexpr std::size_t kMaxCamerasBytes = std::size_t{64} << 20;
 // A camera registration is checked when it arrives, not at bake time (issue 17): Patina JSON or
 // a COLMAP / Bundler envelope (protocol::parseCameraUpload); invalidArgument naming the file
 // inside it and the line. Bundler's image sizes come from the photos' headers at bake time, so
-// any size passes here. Returns what the 201 says: the format, the number of cameras and the
-// photos they name, present among the model's photos or missing.
+// any size passes here. Returns what the 201 says: the format, the number of cameras, the
+// photos they name, present among the model's photos or missing, and the model's photos no
+// camera names (extra: the colour bake fails on them until a registration names them).
 StatusOr<json> checkRegistration(const catalog::Model& model, std::string_view text) {
   PATINA_ASSIGN_OR_RETURN(protocol::CameraUpload parsed,
                           protocol::parseCameraUpload(text, "cameras", [](std::string_view) {
                             return std::optional<std::array<int, 2>>({{1, 1}});
                           }));
   const protocol::JobInputs inputs = modelInputs(model);
-  json present = json::array(), missing = json::array();
+  json present = json::array(), missing = json::array(), extra = json::array();
+  std::set<std::string> named;
   for (const protocol::Camera& camera : parsed.rig.cameras) {
     const std::string file = fs::path(camera.image).filename().string();
+    named.insert(camera.image);
+    named.insert(file);
     (inputs.photos.count(camera.image) || inputs.photos.count(file) ? present : missing).push_back(camera.image);
+  }
+  for (const auto& [photo, sha256] : inputs.photos) {
+    if (!named.count(photo)) extra.push_back(photo);
   }
   return json{{"format", parsed.format},
               {"cameras", parsed.rig.cameras.size()},
-              {"photos", {{"present", present}, {"missing", missing}}}};
+              {"photos", {{"present", present}, {"missing", missing}, {"extra", extra}}}};
 }
 
 // A sky probe is checked when it arrives (issue 18 item 6) with the reader encodeSky uses
@@ -191,6 +200,71 @@ class PutUploadSink : public BodySink {
   std::string text_;                            // a camera registration's bytes
 };
 
+// PUT /cameras as multipart/form-data: a COLMAP model or a Bundler pair sent as its own files, one
+// part each, known by its file name (`curl -F f=@sparse/0/cameras.txt -F f=@sparse/0/images.txt`;
+// the part's name when it has no file name). The parts become the envelope parseCameraUpload
+// reads (protocol::cameraUploadFromFiles), which is what is checked and stored, as if it had been
+// sent; points3D.txt, not read and often most of the body, is skipped as it streams.
+class CameraPartsSink : public BodySink {
+ public:
+  CameraPartsSink(std::unique_ptr<PutUploadSink> stored, std::string boundary, std::uint64_t body_limit)
+      : stored_(std::move(stored)), body_limit_(body_limit),
+        reader_(
+            std::move(boundary), [this](const MultipartReader::Part& part) { return onPart(part); },
+            [this](std::string_view data) { return onData(data); }) {}
+
+  Status write(const char* data, std::size_t size) override {
+    // What a PUT may send, skipped parts included.
+    body_ += size;
+    if (body_ > body_limit_) {
+      return protocol::resourceExhausted("upload exceeds the limit of " + std::to_string(body_limit_) + " bytes");
+    }
+    return reader_.write(std::string_view(data, size));
+  }
+  void abort() override { stored_->abort(); }
+
+  Response finish(RequestContext& ctx) override {
+    Status ended = reader_.finish();
+    auto envelope = ended.isOk() ? protocol::cameraUploadFromFiles(files_) : StatusOr<std::string>(ended);
+    if (!envelope.isOk()) {
+      stored_->abort();
+      return jsonError(envelope.status());
+    }
+    Status written = stored_->write(envelope->data(), envelope->size());
+    if (!written.isOk()) {
+      stored_->abort();
+      return jsonError(written);
+    }
+    return stored_->finish(ctx);
+  }
+
+ private:
+  StatusOr<bool> onPart(const MultipartReader::Part& part) {
+    // A file name may come with the client's folders (sparse/0/cameras.txt): its last component.
+    std::string name = part.filename.empty() ? part.name : part.filename;
+    const std::size_t slash = name.find_last_of("/\\");
+    if (slash != std::string::npos) name.erase(0, slash + 1);
+    files_.emplace_back(name, std::string());
+    return name != "points3D.txt";
+  }
+  Status onData(std::string_view data) {
+    received_ += data.size();
+    if (received_ > kMaxCamerasBytes) {
+      return protocol::resourceExhausted("a camera registration is at most " + std::to_string(kMaxCamerasBytes >> 20) +
+                                         " MiB (points3D.txt aside)");
+    }
+    files_.back().second.append(data);
+    return Status::ok();
+  }
+
+  std::unique_ptr<PutUploadSink> stored_;
+  std::uint64_t body_limit_;
+  std::uint64_t body_ = 0;
+  MultipartReader reader_;
+  std::vector<std::pair<std::string, std::string>> files_;  // by file name, in body order
+  std::size_t received_ = 0;                                // bytes kept, over all parts
+};
+
 // A tus PATCH: appends to the upload's pending blob at the stored offset; the catalog offset
 // follows the bytes stored (every 4 MiB, synced, and at the end or on abort), so a killed server
 // resumes from there, on any server sharing the blob store.
@@ -310,6 +384,7 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
   PATINA_TRY_HTTP(auto model, modelParam(ctx));
   std::string ct(ctx.header[http::field::content_type]);
   std::string name, probe_time;
+  std::string boundary;  // a multipart camera registration's
   if (kind == PutUploadSink::Kind::kMesh) {
     if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("model/") && !ct.starts_with("text/plain") &&
         ct != "application/sla") {
@@ -349,10 +424,13 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
       }
     }
   } else {
-    if (!ct.empty() && !ct.starts_with("application/json") && !ct.starts_with("text/plain") &&
-        ct != "application/octet-stream") {
+    if (ct.starts_with("multipart/form-data")) {
+      PATINA_TRY_HTTP(boundary, MultipartReader::boundaryOf(ct));
+    } else if (!ct.empty() && !ct.starts_with("application/json") && !ct.starts_with("text/plain") &&
+               ct != "application/octet-stream") {
       return jsonError(http::status::unsupported_media_type, "unsupported",
-                       "cameras are sent as application/json (Patina JSON, or a COLMAP / Bundler envelope)");
+                       "cameras are sent as application/json (Patina JSON, or a COLMAP / Bundler envelope) or as "
+                       "multipart/form-data (the tool's files, one part each)");
     }
     name = "cameras.json";
   }
@@ -366,7 +444,11 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     }
   }
   PATINA_TRY_HTTP(auto upload, StreamingUpload::create(*ctx.server.blobs, ctx.server.options.limits.upload_bytes));
-  return std::unique_ptr<BodySink>(new PutUploadSink(std::move(upload), kind, model.id, name, probe_time));
+  auto sink = std::make_unique<PutUploadSink>(std::move(upload), kind, model.id, name, probe_time);
+  if (!boundary.empty())
+    return std::unique_ptr<BodySink>(
+        new CameraPartsSink(std::move(sink), boundary, ctx.server.options.limits.upload_bytes));
+  return std::unique_ptr<BodySink>(std::move(sink));
 }
 
 // GET /api/models/{id}/probes: the model's sky probes, by time.

@@ -316,9 +316,21 @@ async function walkEverything(w, photos) {
   const cu = `/api/models/${inputs.id}/cameras`;
   // A COLMAP text model in the envelope, parsed at upload: its one image is the photo put above.
   const registered = (await w.call('PUT /api/models/{id}/cameras', cu, 201, { body: colmap })).json;
-  if (JSON.stringify(registered?.registration) !== JSON.stringify({ cameras: 1, format: 'colmap', photos: { missing: [], present: ['p1.png'] } })) {
+  if (JSON.stringify(registered?.registration) !== JSON.stringify({ cameras: 1, format: 'colmap', photos: { extra: [], missing: [], present: ['p1.png'] } })) {
     w.failures.push(`PUT cameras (COLMAP): registration ${JSON.stringify(registered?.registration)}`);
   }
+  // The same COLMAP model as multipart/form-data, one part per file as curl -F sends them:
+  // parsed the same way (points3D.txt skipped); a registration missing a file is 400.
+  const boundary = 'walk-7f3c9a';
+  const part = (name, text) => `--${boundary}\r\nContent-Disposition: form-data; name="f"; filename="sparse/0/${name}"\r\nContent-Type: text/plain\r\n\r\n${text}\r\n`;
+  const parts = part('cameras.txt', colmap.colmap['cameras.txt']) + part('images.txt', colmap.colmap['images.txt']) + part('points3D.txt', '1 0 0 0 255 0 0 0.5\n');
+  const multipartType = `multipart/form-data; boundary=${boundary}`;
+  const byParts = (await w.call('PUT /api/models/{id}/cameras', cu, 201, { body: `${parts}--${boundary}--\r\n`, type: multipartType })).json;
+  if (JSON.stringify(byParts?.registration) !== JSON.stringify(registered?.registration)) {
+    w.failures.push(`PUT cameras (COLMAP, multipart): registration ${JSON.stringify(byParts?.registration)}`);
+  }
+  await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: `${part('cameras.txt', colmap.colmap['cameras.txt'])}--${boundary}--\r\n`, type: multipartType });
+  await w.call('PUT /api/models/{id}/cameras', cu, 400, { via: 'lenient', body: parts, type: multipartType });
   await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: { bundler: { 'bundle.out': '# Bundle file v0.3\n1 0\n', 'list.txt': 'p1.png\n' } } });
   await w.call('PUT /api/models/{id}/cameras', cu, 400, { body: 'x', type: 'text/plain' });
   await w.call('PUT /api/models/{id}/cameras', cu, 415, { via: 'lenient', body: 'x', type: 'image/png' });

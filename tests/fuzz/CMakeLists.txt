@@ -21,6 +21,12 @@ patina_add_fuzzer(NAME route_fuzzer SOURCES route_fuzzer.cpp ${PATINA_SERVER_ROU
   INCLUDES ${PROJECT_SOURCE_DIR}/server/src
   LIBS patina_protocol patina_catalog patina_blobstore patina_skyprobe Boost::headers Threads::Threads SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB
   SECONDS 60 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/route)
+# PUT /cameras as multipart/form-data: the streaming reader (fed whole and in pieces must agree)
+# and the registration its parts make.
+patina_add_fuzzer(NAME multipart_fuzzer SOURCES multipart_fuzzer.cpp ${PROJECT_SOURCE_DIR}/server/src/multipart_reader.cpp
+  INCLUDES ${PROJECT_SOURCE_DIR}/server/src
+  LIBS patina_protocol
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/multipart)
 if(TARGET route_fuzzer)
   target_compile_definitions(route_fuzzer PRIVATE PATINA_VERSION="${PROJECT_VERSION}")
 endif()

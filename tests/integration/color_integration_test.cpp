@@ -42,7 +42,9 @@ class ColorIntegrationTest : public ::testing::Test {
     ASSERT_TRUE(catalog.isOk());
     staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "test")->first;
     viewer_ = catalog.value()->createToken(patina::catalog::Role::kViewer, "test")->first;
-    server_.start(dir_.path(), {"--workers", "1", "--worker-arg", "--poll-ms", "--worker-arg", "100"});
+    // Rate limits off: a test uploads several scans (photos, cameras, mesh each) in a few seconds.
+    server_.start(dir_.path(),
+                  {"--workers", "1", "--worker-arg", "--poll-ms", "--worker-arg", "100", "--rate-per-minute", "0"});
   }
 
   std::map<std::string, std::string> auth(const std::string& content_type = "") const {
@@ -70,16 +72,17 @@ class ColorIntegrationTest : public ::testing::Test {
     ASSERT_EQ(r.status, 201) << name << ": " << r.body;
   }
 
-  // Photos and cameras (Patina JSON unless `cameras` is given) through the API, then the mesh
-  // (which queues the bake): the job id.
-  std::int64_t uploadScan(std::int64_t model, const std::string& cameras_body = "") {
+  // Photos and cameras (Patina JSON unless `cameras` is given, sent as `content_type`) through
+  // the API, then the mesh (which queues the bake): the job id.
+  std::int64_t uploadScan(std::int64_t model, const std::string& cameras_body = "",
+                          const std::string& content_type = "application/json") {
     for (int i = 0; i < kShots; ++i) {
       const std::string name = "shot_" + std::to_string(i) + ".png";
       putPhoto(model, name, photos_.path() / name);
     }
-    auto cameras = request(http::verb::put, modelUrl(model) + "/cameras",
-                           cameras_body.empty() ? readFile(photos_.path() / "cameras.json") : cameras_body,
-                           auth("application/json"));
+    auto cameras =
+        request(http::verb::put, modelUrl(model) + "/cameras",
+                cameras_body.empty() ? readFile(photos_.path() / "cameras.json") : cameras_body, auth(content_type));
     EXPECT_EQ(cameras.status, 201) << cameras.body;
     last_registration_ = cameras.json().value("registration", json());
     auto mesh = request(http::verb::put, modelUrl(model) + "/mesh?filename=relief.ply",
@@ -125,6 +128,19 @@ class ColorIntegrationTest : public ::testing::Test {
   std::string staff_, viewer_;
   json last_registration_;
 };
+
+// A multipart/form-data body as `curl -F f=@sparse/0/NAME …` sends it: one part per file, the
+// file name with the client's folder.
+constexpr const char* kBoundary = "------------------------3f9a61c2d0e84b17";
+std::string multipartBody(const std::vector<std::pair<std::string, std::string>>& files) {
+  std::string body;
+  for (const auto& [name, text] : files) {
+    body += std::string("--") + kBoundary + "\r\nContent-Disposition: form-data; name=\"f\"; filename=\"sparse/0/" +
+            name + "\"\r\nContent-Type: application/octet-stream\r\n\r\n" + text + "\r\n";
+  }
+  return body + "--" + kBoundary + "--\r\n";
+}
+const std::string kMultipart = std::string("multipart/form-data; boundary=") + kBoundary;
 
 // Every node chunk of a model's current version, by node id.
 std::vector<std::string> chunksOf(unsigned short port, const json& model) {
@@ -370,9 +386,10 @@ TEST_F(ColorIntegrationTest, aColmapRegistrationUploadedThroughTheApiBakesWhatIt
   ASSERT_EQ(done["state"], "done") << done.dump();
   json names = json::array();
   for (int i = 0; i < kShots; ++i) names.push_back("shot_" + std::to_string(i) + ".png");
-  EXPECT_EQ(
-      last_registration_,
-      (json{{"format", "colmap"}, {"cameras", kShots}, {"photos", {{"present", names}, {"missing", json::array()}}}}));
+  EXPECT_EQ(last_registration_,
+            (json{{"format", "colmap"},
+                  {"cameras", kShots},
+                  {"photos", {{"present", names}, {"missing", json::array()}, {"extra", json::array()}}}}));
 
   auto a = request(http::verb::get, modelUrl(from_json));
   auto b = request(http::verb::get, modelUrl(from_colmap));
@@ -382,4 +399,108 @@ TEST_F(ColorIntegrationTest, aColmapRegistrationUploadedThroughTheApiBakesWhatIt
   const std::vector<std::string> chunks_colmap = chunksOf(server_.port(), b.json());
   ASSERT_EQ(chunks_json.size(), chunks_colmap.size());
   for (std::size_t i = 0; i < chunks_json.size(); ++i) EXPECT_EQ(chunks_json[i], chunks_colmap[i]) << "node " << i;
+}
+
+// Issue 17: a whole COLMAP model (with its points3D.txt) and a Bundler pair, each sent as its own
+// files in one multipart PUT, bake the same chunks, colours included, as the same cameras in
+// Patina JSON; the answer lists the photos the registration names against those the model has;
+// files in a wrong format are refused at upload naming the file and the line, and no message
+// names a path on the server.
+TEST_F(ColorIntegrationTest, colmapAndBundlerFilesSentAsMultipartBakeWhatTheirPatinaJsonBakes) {
+  auto rig = patina::protocol::parsePatinaCameras(readFile(photos_.path() / "cameras.json"));
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  // Bundler's camera has its principal point at the image centre: the same cameras, in each
+  // format, are these (the photos were shot 3.5 px off it, which blurs both bakes alike).
+  patina::protocol::CameraRig centred = *rig;
+  for (patina::protocol::Camera& c : centred.cameras) {
+    ASSERT_EQ(c.fx, c.fy);
+    ASSERT_EQ(c.k3, 0.0);
+    c.cx = c.width / 2.0;
+    c.cy = c.height / 2.0;
+  }
+  const std::string centred_json = patina::protocol::cameraRigToJson(centred).dump();
+  const patina::testsupport::BundlerText bundler = patina::testsupport::writeBundler(centred);
+  const patina::testsupport::ColmapText colmap = patina::testsupport::writeColmapOpenCv(centred);
+  std::string points3d = "# 3D point list with one line of data per point:\n";
+  for (int i = 1; i <= 20000; ++i) points3d += std::to_string(i) + " 0.5 1.25 -3 200 180 170 0.75 1 12 3 40\n";
+
+  json names = json::array();
+  for (int i = 0; i < kShots; ++i) names.push_back("shot_" + std::to_string(i) + ".png");
+  std::map<std::string, std::vector<std::string>> chunks;
+  for (const std::string format : {"patina", "colmap", "bundler"}) {
+    const std::int64_t model = createModel("relief, " + format + " cameras");
+    std::string body = centred_json, type = "application/json";
+    if (format == "colmap") {
+      body =
+          multipartBody({{"cameras.txt", colmap.cameras}, {"images.txt", colmap.images}, {"points3D.txt", points3d}});
+      type = kMultipart;
+    } else if (format == "bundler") {
+      body = multipartBody({{"bundle.out", bundler.bundle}, {"list.txt", bundler.list}});
+      type = kMultipart;
+    }
+    json done = waitForJob(server_.port(), staff_, uploadScan(model, body, type), std::chrono::seconds(60));
+    ASSERT_EQ(done["state"], "done") << format << ": " << done.dump();
+    EXPECT_EQ(last_registration_,
+              (json{{"format", format},
+                    {"cameras", kShots},
+                    {"photos", {{"present", names}, {"missing", json::array()}, {"extra", json::array()}}}}))
+        << format;
+    auto m = request(http::verb::get, modelUrl(model));
+    ASSERT_EQ(m.status, 200);
+    expectChunksDecodeWithColour(server_.port(), m.json());
+    chunks[format] = chunksOf(server_.port(), m.json());
+  }
+  ASSERT_EQ(chunks["colmap"].size(), chunks["patina"].size());
+  ASSERT_EQ(chunks["bundler"].size(), chunks["patina"].size());
+  for (std::size_t i = 0; i < chunks["patina"].size(); ++i) {
+    EXPECT_EQ(chunks["colmap"][i], chunks["patina"][i]) << "COLMAP, node " << i;
+    EXPECT_EQ(chunks["bundler"][i], chunks["patina"][i]) << "Bundler, node " << i;
+  }
+
+  // Refused at upload, naming the file and its line; the model keeps no registration.
+  const std::int64_t model = createModel("relief, refused registrations");
+  putPhoto(model, "shot_0.png", photos_.path() / "shot_0.png");
+  putPhoto(model, "stray.png", photos_.path() / "shot_1.png");
+  auto refusal = [&](const std::vector<std::pair<std::string, std::string>>& files) {
+    auto r = request(http::verb::put, modelUrl(model) + "/cameras", multipartBody(files), auth(kMultipart));
+    EXPECT_EQ(r.status, 400) << r.body;
+    const std::string message = r.json()["error"]["message"];
+    EXPECT_EQ(message.find(dir_.path().string()), std::string::npos) << message;
+    EXPECT_EQ(message.find("staging"), std::string::npos) << message;
+    return message;
+  };
+  std::string bad_bundle = bundler.bundle;
+  bad_bundle.replace(bad_bundle.find('\n', bad_bundle.find('\n') + 1) + 1, 0, "1000 0 zero\n");
+  EXPECT_EQ(refusal({{"bundle.out", bad_bundle}, {"list.txt", bundler.list}})
+                .rfind("bundle.out: camera 0 (shot_0.png): line 3: ", 0),
+            0u);
+  EXPECT_EQ(refusal({{"cameras.txt", "1 PINHOLE 200 150 90 90 100\n"}, {"images.txt", colmap.images}}),
+            "cameras.txt: line 1: camera 1: model PINHOLE takes 4 parameters, got 3");
+  EXPECT_EQ(
+      refusal({{"images.txt", colmap.images}, {"list.txt", bundler.list}}).rfind("COLMAP and Bundler files mixed", 0),
+      0u);
+  EXPECT_EQ(refusal({{"cameras.txt", colmap.cameras}}).rfind("images.txt is missing (got cameras.txt)", 0), 0u);
+  auto cut = request(http::verb::put, modelUrl(model) + "/cameras",
+                     multipartBody({{"bundle.out", bundler.bundle}}).substr(0, 200), auth(kMultipart));
+  EXPECT_EQ(cut.status, 400) << cut.body;
+  EXPECT_EQ(cut.json()["error"]["message"],
+            std::string("multipart body: part 1 is cut off (the body ends before the closing --") + kBoundary + "--)");
+  auto no_boundary = request(http::verb::put, modelUrl(model) + "/cameras", "x", auth("multipart/form-data"));
+  EXPECT_EQ(no_boundary.status, 400) << no_boundary.body;
+  auto stored = patina::testsupport::openCatalogFor(dir_.path()).value()->model(model);
+  ASSERT_TRUE(stored.isOk()) << stored.status().toString();
+  EXPECT_FALSE(json::parse(stored->inputs_json).contains("cameras")) << "nothing was stored: " << stored->inputs_json;
+
+  // Accepted: the photos it names that the model lacks, and those the model has that it does
+  // not name (the colour bake would fail on them).
+  auto accepted =
+      request(http::verb::put, modelUrl(model) + "/cameras",
+              multipartBody({{"bundle.out", bundler.bundle}, {"list.txt", bundler.list}}), auth(kMultipart));
+  ASSERT_EQ(accepted.status, 201) << accepted.body;
+  json missing = names;
+  missing.erase(missing.begin());
+  EXPECT_EQ(accepted.json()["registration"],
+            (json{{"format", "bundler"},
+                  {"cameras", kShots},
+                  {"photos", {{"present", {"shot_0.png"}}, {"missing", missing}, {"extra", {"stray.png"}}}}}));
 }

@@ -61,4 +61,28 @@ inline ColmapText writeColmapOpenCv(const protocol::CameraRig& rig) {
   return out;
 }
 
+struct BundlerText {
+  std::string bundle, list;
+};
+
+// A Bundler v0.3 pair of `rig` (bundle.out + list.txt). Bundler's camera has square pixels, the
+// principal point at the image centre and k1 k2 only, and looks down -z with y up: rows 2 and 3
+// of R and t change sign (exactly). One 3D point follows the cameras, as Bundler writes them.
+inline BundlerText writeBundler(const protocol::CameraRig& rig) {
+  BundlerText out;
+  out.bundle = "# Bundle file v0.3\n" + std::to_string(rig.cameras.size()) + " 1\n";
+  for (const protocol::Camera& c : rig.cameras) {
+    const auto& r = c.rotation;
+    const auto& t = c.translation;
+    out.bundle += exactNumber(c.fx) + " " + exactNumber(c.k1) + " " + exactNumber(c.k2) + "\n";
+    out.bundle += exactNumber(r[0]) + " " + exactNumber(r[1]) + " " + exactNumber(r[2]) + "\n";
+    out.bundle += exactNumber(-r[3]) + " " + exactNumber(-r[4]) + " " + exactNumber(-r[5]) + "\n";
+    out.bundle += exactNumber(-r[6]) + " " + exactNumber(-r[7]) + " " + exactNumber(-r[8]) + "\n";
+    out.bundle += exactNumber(t[0]) + " " + exactNumber(-t[1]) + " " + exactNumber(-t[2]) + "\n";
+    out.list += c.image + " 0 " + exactNumber(c.fx) + "\n";
+  }
+  out.bundle += "0.1 0.2 0.3\n255 0 0\n1 0 12 3.5 -2.25\n";
+  return out;
+}
+
 }  // namespace patina::testsupport

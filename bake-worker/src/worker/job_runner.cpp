@@ -165,6 +165,30 @@ StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, bl
                                      std::to_string(kNumbersTried) + " tries");
 }
 
+// What a failed job tells the user, without this machine's paths (issue 17: a bake failed naming
+// ".../staging/job7/cameras.txt", a path the user never saw). A file the job staged is named as
+// the job's folder holds it, which is how it was uploaded ("photos/IMG_1.jpg", "cameras.json");
+// any other path under DATA relative to DATA. Both spellings of each folder, as given and
+// absolute, are replaced; the operator sees the full message on stderr.
+std::string withoutLocalPaths(const std::string& message, const catalog::Job& job, const WorkerOptions& options) {
+  std::string out = message;
+  auto drop = [&out](const fs::path& folder) {
+    if (folder.empty()) return;
+    for (const fs::path& spelling : {folder, fs::absolute(folder)}) {
+      const std::string prefix = (spelling / "").string();
+      if (prefix == "/") continue;
+      for (std::size_t at = out.find(prefix); at != std::string::npos; at = out.find(prefix, at)) {
+        out.erase(at, prefix.size());
+      }
+    }
+  };
+  drop(stagingDir(job, options));
+  drop(options.scratch_dir);
+  drop(options.data_dir);
+  if (out != message) std::cerr << "patina-bake: job " << job.id << ": " << message << "\n";
+  return out;
+}
+
 struct PreparedJob {
   BakeInputs inputs;
   fs::path staging;
@@ -322,8 +346,9 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
     // A photo or the cameras may be found missing after the mesh was linked in.
     std::error_code ec;
     fs::remove_all(stagingDir(job, options), ec);
-    PATINA_RETURN_IF_ERROR(
-        catalog.failJob(job.id, options.worker_id, prepared.status().message(), isRetryable(prepared.status())));
+    PATINA_RETURN_IF_ERROR(catalog.failJob(job.id, options.worker_id,
+                                           withoutLocalPaths(prepared.status().message(), job, options),
+                                           isRetryable(prepared.status())));
     return true;
   }
   std::vector<std::string> planned = backend.plan ? backend.plan(prepared->inputs.scene) : std::vector<std::string>{};
@@ -361,7 +386,8 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
       outcome = published.status();  // the lease went elsewhere: that worker owns the job now
     } else if (!published.isOk()) {
       // Disk full, a quota, a write error: the job fails with the reason; nothing was published.
-      outcome = catalog.failJob(job.id, options.worker_id, "publish: " + published.status().message(),
+      outcome = catalog.failJob(job.id, options.worker_id,
+                                withoutLocalPaths("publish: " + published.status().message(), job, options),
                                 isRetryable(published.status()));
     }
   } else if (lost()) {
@@ -370,7 +396,8 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
     // Told to stop (a server stop): not the job's fault, so it does not cost an attempt.
     outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the bake finished");
   } else {
-    outcome = catalog.failJob(job.id, options.worker_id, result.status().message(), isRetryable(result.status()));
+    outcome = catalog.failJob(job.id, options.worker_id, withoutLocalPaths(result.status().message(), job, options),
+                              isRetryable(result.status()));
   }
   fs::remove_all(prepared->staging, ec);
   if (!outcome.isOk() && outcome.code() != protocol::StatusCode::kFailedPrecondition) return outcome;

@@ -199,6 +199,31 @@ TEST_F(JobRunnerFailureTest, aMissingPhotoFailsTheJobAndLeavesNoStagingFolder) {
   expectFailedCleanly(job, "job " + std::to_string(job.id) + ": photo IMG_1.jpg is missing");
 }
 
+// Issue 17: a bake that fails on a file the job staged names it as uploaded ("photos/…"), never
+// by the worker's staging folder or DATA, which the user never saw.
+TEST_F(JobRunnerFailureTest, aFailureNamesStagedFilesAsUploadedNotByTheWorkersPaths) {
+  const std::string photo = "not really a PNG";
+  const std::string cameras =
+      R"({"version":1,"cameras":[{"image":"IMG_1.png","width":64,"height":48,"fx":60,"fy":60,"cx":32,"cy":24,)"
+      R"("R":[[1,0,0],[0,1,0],[0,0,1]],"t":[0,0,50]}]})";
+  for (const std::string* bytes : {&photo, &cameras}) {
+    std::ofstream(data_ / "uploads" / catalog::sha256Hex(*bytes), std::ios::binary) << *bytes;
+  }
+  protocol::JobInputs inputs = inputsWithMesh();
+  inputs.photos["IMG_1.png"] = catalog::sha256Hex(photo);
+  inputs.cameras = protocol::UploadRef{catalog::sha256Hex(cameras), std::nullopt, std::string("cameras.json")};
+  inputs.scene = *protocol::parseScene(R"({"version":1,"kind":"object","units":"mm","effects":{"color":{}}})");
+  const catalog::Job job = enqueue(inputs.toJsonText());
+  ASSERT_TRUE(runOne(realBackend()));
+  auto after = catalog_->job(job.id);
+  ASSERT_TRUE(after.isOk());
+  ASSERT_EQ(after->state, catalog::JobState::kFailed);
+  EXPECT_NE(after->error.find("photos/IMG_1.png: "), std::string::npos) << after->error;
+  EXPECT_EQ(after->error.find(data_.string()), std::string::npos) << after->error;
+  EXPECT_EQ(after->error.find("staging"), std::string::npos) << after->error;
+  EXPECT_EQ(after->error.find("job" + std::to_string(job.id) + "/"), std::string::npos) << after->error;
+}
+
 TEST_F(JobRunnerFailureTest, aStageThatThrowsFailsTheJobWithTheStagesMessage) {
   BakeBackend backend = realBackend();
   bool armed = false;

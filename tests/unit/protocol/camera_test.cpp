@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "camera_text.h"
 
@@ -255,6 +257,52 @@ TEST(Camera, anUploadEnvelopeCarriesColmapAndBundlerFilesByName) {
   const std::string bad = message(
       R"({"colmap":{"cameras.txt":"1 PINHOLE 100 80 90 90 50 40\n","images.txt":"1 1 0 0 0 0 0 x 1 a.png\n\n"}})");
   EXPECT_EQ(bad.rfind("images.txt: line 1", 0), 0u) << bad;
+}
+
+// Issue 17: a registration sent as its files (multipart parts, by file name) becomes the
+// envelope parseCameraUpload reads; points3D.txt is dropped, a Patina .json passes as it is, and
+// a set of files that is no registration is refused naming them.
+TEST(Camera, registrationFilesBecomeTheEnvelopeOfTheirTool) {
+  const CameraRig rig = referenceRig();
+  const ColmapText colmap = writeColmap(rig);
+  auto envelope = cameraUploadFromFiles(
+      {{"images.txt", colmap.images}, {"cameras.txt", colmap.cameras}, {"points3D.txt", "1 0 0 0 255 0 0 0.5\n"}});
+  ASSERT_TRUE(envelope.isOk()) << envelope.status().toString();
+  EXPECT_EQ(nlohmann::json::parse(*envelope),
+            (nlohmann::json{{"colmap", {{"cameras.txt", colmap.cameras}, {"images.txt", colmap.images}}}}));
+  auto from_files = parseCameraUpload(*envelope, "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_files.isOk()) << from_files.status().toString();
+  EXPECT_EQ(from_files->format, "colmap");
+  EXPECT_EQ(from_files->rig.cameras, parseColmapCameras(colmap.cameras, colmap.images)->cameras);
+
+  const testsupport::BundlerText bundler = testsupport::writeBundler(rig);
+  envelope = cameraUploadFromFiles({{"bundle.out", bundler.bundle}, {"list.txt", bundler.list}});
+  ASSERT_TRUE(envelope.isOk()) << envelope.status().toString();
+  auto from_bundler = parseCameraUpload(*envelope, "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_bundler.isOk()) << from_bundler.status().toString();
+  EXPECT_EQ(from_bundler->format, "bundler");
+  expectSameRig(from_bundler->rig, rig, 0.0);  // exact numbers, exact sign flips
+
+  const std::string json_text = cameraRigToJson(rig).dump();
+  EXPECT_EQ(cameraUploadFromFiles({{"rig.json", json_text}}).value(), json_text);
+
+  auto message = [](const std::vector<std::pair<std::string, std::string>>& files) {
+    auto made = cameraUploadFromFiles(files);
+    return made.isOk() ? std::string("accepted") : made.status().message();
+  };
+  const std::string expected =
+      " (a registration is cameras.txt + images.txt (+ points3D.txt) of COLMAP, bundle.out + list.txt of Bundler, or "
+      "one Patina .json)";
+  EXPECT_EQ(message({}), "no files" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}}), "images.txt is missing (got cameras.txt)" + expected);
+  EXPECT_EQ(message({{"bundle.out", ""}, {"images.txt", ""}}),
+            "COLMAP and Bundler files mixed: bundle.out, images.txt" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"images.txt", ""}, {"project.ini", ""}}),
+            "unknown file project.ini among cameras.txt, images.txt, project.ini" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"cameras.txt", ""}}), "file cameras.txt is sent twice");
+  EXPECT_EQ(message({{"a.json", "{}"}, {"list.txt", ""}}), "unknown file a.json among a.json, list.txt" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"images.txt", "1 1 0 0 0 0 0 5 1 caf\xe9.png\n"}}),
+            "images.txt: not UTF-8 text");
 }
 
 TEST(Camera, colmapReadsEveryPinholeModel) {

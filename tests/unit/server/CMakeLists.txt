@@ -2,7 +2,7 @@
 # real server process on 127.0.0.1 (ETag/304, Range, gzip, CORS, static files, hot spots and
 # layouts with 412, WebSocket push and chunk priorities, limits, security with a catalog diff).
 patina_add_gtest(NAME server_unit_test
-  SOURCES http_util_test.cpp openapi_test.cpp error_boundary_test.cpp
+  SOURCES http_util_test.cpp openapi_test.cpp error_boundary_test.cpp multipart_reader_test.cpp
   LIBS patina_server_lib
   LABELS unit server
   TIMEOUT 60)

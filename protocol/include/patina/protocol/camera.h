@@ -20,6 +20,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -102,6 +103,15 @@ struct CameraUpload {
 };
 StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view source,
                                          const ImageSizeLookup& image_size);
+
+// A registration sent as its files, each by its own name (PUT /api/models/{id}/cameras as
+// multipart/form-data, one part per file): the upload parseCameraUpload reads. cameras.txt +
+// images.txt (+ points3D.txt, dropped: it is not read) are COLMAP, bundle.out + list.txt are
+// Bundler (their envelope, above); one file named *.json is Patina JSON, returned as it is. Any
+// other set of names (a file of neither tool, one named twice, the two tools mixed, a file
+// missing) is invalidArgument naming the files. The files' contents are checked only by
+// parseCameraUpload.
+StatusOr<std::string> cameraUploadFromFiles(const std::vector<std::pair<std::string, std::string>>& files);
 
 // Checks one camera (finite numbers, focal lengths > 0, size in range, R orthonormal with
 // det +1). `where` prefixes the message, e.g. "cameras.json: camera 2 (IMG_0003.jpg)".
