@@ -173,9 +173,13 @@ void expectChunksDecodeWithColour(unsigned short port, const json& model) {
   ASSERT_EQ(index_res.status, 200);
   const json index = index_res.json();
   int color_id = -1;
+  bool declared_normalized = false;
   for (const json& a : index["attributes"]) {
-    if (a["name"] == "color") color_id = a["dracoId"];
+    if (a["name"] != "color") continue;
+    color_id = a["dracoId"];
+    declared_normalized = a.value("normalized", false);
   }
+  EXPECT_TRUE(declared_normalized) << index["attributes"].dump();
   ASSERT_GE(color_id, 0) << index["attributes"].dump();
   const std::string base = index_url.substr(0, index_url.rfind('/') + 1);
   std::uint64_t covered = 0, vertices = 0;
@@ -194,6 +198,9 @@ void expectChunksDecodeWithColour(unsigned short port, const json& model) {
       const draco::PointAttribute* color = mesh.value()->GetAttributeByUniqueId(static_cast<std::uint32_t>(color_id));
       ASSERT_NE(color, nullptr) << "node " << node["id"] << " has no colour";
       ASSERT_EQ(color->num_components(), 4);
+      // The chunk says what the index says (issue 17 item 6): a normalised COLOR attribute.
+      EXPECT_EQ(color->attribute_type(), draco::GeometryAttribute::COLOR);
+      EXPECT_EQ(color->normalized(), declared_normalized);
       for (draco::PointIndex p(0); p < mesh.value()->num_points(); ++p) {
         std::array<std::uint8_t, 4> rgbc{};
         color->GetMappedValue(p, rgbc.data());

@@ -9,6 +9,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "dag_checks.h"
 
@@ -154,16 +159,101 @@ TEST(EncodePatchDag, WritesAttachedAttributesLosslessly) {
   }
 }
 
-// Issue 17: a baked `color` (encoding normalized) is a normalised Draco COLOR attribute, as the
-// index declares, so Google's draco_decoder keeps it in the PLY it writes.
+// The vertex element of a PLY file as Google's draco_decoder writes it (ascii or binary little
+// endian; scalar properties only before the faces): each property's values, by name.
+struct PlyVertices {
+  std::string header;
+  std::size_t count = 0;
+  std::map<std::string, std::vector<double>> values;
+  std::map<std::string, std::string> types;
+};
+
+PlyVertices readPlyVertices(const std::filesystem::path& file) {
+  PlyVertices out;
+  std::ifstream in(file, std::ios::binary);
+  std::string line, format;
+  std::vector<std::pair<std::string, std::string>> properties;  // (type, name) of the vertex element
+  bool in_vertex = false;
+  while (std::getline(in, line) && line != "end_header") {
+    out.header += line + "\n";
+    std::istringstream words(line);
+    std::string word;
+    words >> word;
+    if (word == "format") words >> format;
+    if (word == "element") {
+      std::string name;
+      words >> name;
+      in_vertex = name == "vertex";
+      if (in_vertex) words >> out.count;
+    }
+    if (word == "property" && in_vertex) {
+      std::string type, name;
+      words >> type >> name;
+      properties.emplace_back(type, name);
+      out.types[name] = type;
+    }
+  }
+  const std::map<std::string, int> sizes = {{"char", 1},  {"uchar", 1},  {"short", 2},   {"ushort", 2},
+                                            {"int", 4},   {"uint", 4},   {"float", 4},   {"double", 8},
+                                            {"int8", 1},  {"uint8", 1},  {"int16", 2},   {"uint16", 2},
+                                            {"int32", 4}, {"uint32", 4}, {"float32", 4}, {"float64", 8}};
+  for (std::size_t v = 0; v < out.count; ++v) {
+    for (const auto& [type, name] : properties) {
+      double value = 0;
+      if (format == "ascii") {
+        in >> value;
+      } else {
+        EXPECT_EQ(format, "binary_little_endian");
+        char b[8] = {};
+        in.read(b, sizes.at(type));
+        if (type == "float" || type == "float32") {
+          float f;
+          std::memcpy(&f, b, 4);
+          value = f;
+        } else if (type == "double" || type == "float64") {
+          std::memcpy(&value, b, 8);
+        } else if (type == "uchar" || type == "uint8") {
+          value = static_cast<unsigned char>(b[0]);
+        } else {
+          ADD_FAILURE() << "vertex property " << name << " of type " << type << " not read by this test";
+        }
+      }
+      out.values[name].push_back(value);
+    }
+  }
+  EXPECT_TRUE(in) << "PLY ends inside its vertices";
+  return out;
+}
+
+// Issue 17 item 6: a baked `color` (encoding normalized) is a normalised Draco COLOR attribute, as
+// the index declares, so Google's draco_decoder keeps it: the PLY it writes of a chunk has the
+// colour properties, and every vertex carries the colour that was baked for it.
 TEST(EncodePatchDag, BakedColourIsANormalisedDracoColourThatDracoDecoderKeeps) {
   Mesh mesh = testing::makeHeightField(40, 30, 1.0);
   auto dag = buildPatchDag(mesh, smallCells());
   ASSERT_TRUE(dag.isOk());
-  forEachNode(*dag, [](PatchNode& node) {
+  // A colour per input vertex (RGB + coverage, each channel its own function of the vertex), and
+  // the vertex's id beside it to know which colour each decoded point should have.
+  auto colourOf = [](std::uint32_t source) {
+    return std::array<std::uint8_t, 4>{static_cast<std::uint8_t>(source & 0xff), static_cast<std::uint8_t>(source >> 8),
+                                       static_cast<std::uint8_t>((source * 37u) & 0xff),
+                                       static_cast<std::uint8_t>(1 + source % 254)};
+  };
+  forEachNode(*dag, [&](PatchNode& node) {
     VertexAttribute a{"color", AttributeType::kUint8, 4, {}, {{"encoding", "srgb8+coverage"}, {"normalized", true}}};
-    a.data.assign(node.vertexCount() * 4, 200);
+    VertexAttribute id{"sourceId", AttributeType::kUint16, 2, {}, {{"scale", 1}}};
+    a.data.resize(node.vertexCount() * 4);
+    id.data.resize(node.vertexCount() * 4);
+    for (std::size_t i = 0; i < node.vertexCount(); ++i) {
+      const std::uint32_t source = node.source_vertices[i];
+      const auto rgba = colourOf(source);
+      std::memcpy(a.data.data() + 4 * i, rgba.data(), 4);
+      const std::uint16_t v[2] = {static_cast<std::uint16_t>(source & 0xffff),
+                                  static_cast<std::uint16_t>(source >> 16)};
+      std::memcpy(id.data.data() + 4 * i, v, 4);
+    }
     node.attributes.push_back(std::move(a));
+    node.attributes.push_back(std::move(id));
   });
   auto model = encodePatchDag(*dag, {}, "mm");
   ASSERT_TRUE(model.isOk()) << model.status().message();
@@ -178,6 +268,8 @@ TEST(EncodePatchDag, BakedColourIsANormalisedDracoColourThatDracoDecoderKeeps) {
   ASSERT_NE(att, nullptr);
   EXPECT_EQ(att->attribute_type(), draco::GeometryAttribute::COLOR);
   EXPECT_TRUE(att->normalized());
+  const draco::PointAttribute* ids = decoded.mesh->GetAttributeByUniqueId(draco_id + 1);
+  ASSERT_NE(ids, nullptr);
 
   ASSERT_EQ(std::system("command -v draco_decoder > /dev/null"), 0) << "draco_decoder (Debian 'draco') is not on PATH";
   const std::filesystem::path dir =
@@ -190,12 +282,29 @@ TEST(EncodePatchDag, BakedColourIsANormalisedDracoColourThatDracoDecoderKeeps) {
   const std::string cmd =
       "draco_decoder -i '" + (dir / "p.drc").string() + "' -o '" + (dir / "p.ply").string() + "' > /dev/null 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  std::ifstream in(dir / "p.ply", std::ios::binary);
-  std::string line, header;
-  while (std::getline(in, line) && line != "end_header") header += line + "\n";
+  const PlyVertices ply = readPlyVertices(dir / "p.ply");
   std::filesystem::remove_all(dir);
-  EXPECT_NE(header.find("property uchar red"), std::string::npos) << header;
-  EXPECT_NE(header.find("property uchar alpha"), std::string::npos) << header;
+  for (const char* channel : {"red", "green", "blue", "alpha"}) {
+    ASSERT_EQ(ply.types.count(channel), 1u) << channel << " missing from\n" << ply.header;
+    EXPECT_EQ(ply.types.at(channel), "uchar") << channel;
+  }
+  // draco_decoder writes one PLY vertex per decoded point, in order: the same positions, and each
+  // the colour of the input vertex it came from.
+  ASSERT_EQ(ply.count, decoded.mesh->num_points()) << ply.header;
+  ASSERT_EQ(ply.values.count("x"), 1u) << ply.header;
+  for (draco::PointIndex p(0); p < decoded.mesh->num_points(); ++p) {
+    const std::size_t i = p.value();
+    std::uint16_t v[2];
+    ids->GetMappedValue(p, v);
+    const auto expected = colourOf(v[0] | (static_cast<std::uint32_t>(v[1]) << 16));
+    ASSERT_EQ(ply.values.at("x")[i], decoded.positions[i][0]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("y")[i], decoded.positions[i][1]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("z")[i], decoded.positions[i][2]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("red")[i], expected[0]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("green")[i], expected[1]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("blue")[i], expected[2]) << "vertex " << i;
+    ASSERT_EQ(ply.values.at("alpha")[i], expected[3]) << "vertex " << i;
+  }
 }
 
 TEST(EncodePatchDag, RejectsOutOfRangeOptions) {
