@@ -121,13 +121,18 @@ Status readNumbers(const std::vector<std::string_view>& toks, std::size_t first,
   return Status::ok();
 }
 
-Status checkDistinctNames(const CameraRig& rig, std::string_view source) {
-  std::set<std::string> names;
+// `lines[i]`, when given, is the line of `source` camera i comes from: the message names it and
+// the line of the first camera with that name.
+Status checkDistinctNames(const CameraRig& rig, std::string_view source, const std::vector<std::size_t>& lines = {}) {
+  std::map<std::string, std::size_t> first;  // image name -> camera index
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
-    if (!names.insert(rig.cameras[i].image).second) {
-      return invalidArgument(std::string(source) + ": " + cameraLabel(i, rig.cameras[i].image) +
-                             ": image name appears twice");
-    }
+    auto [it, inserted] = first.emplace(rig.cameras[i].image, i);
+    if (inserted) continue;
+    std::string message(source);
+    if (i < lines.size()) message.append(": line ").append(std::to_string(lines[i]));
+    message.append(": ").append(cameraLabel(i, rig.cameras[i].image)).append(": image name appears twice");
+    if (it->second < lines.size()) message.append(" (also line ").append(std::to_string(lines[it->second])).append(")");
+    return invalidArgument(message);
   }
   return Status::ok();
 }
@@ -436,7 +441,8 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
   }
 
   CameraRig rig;
-  bool expect_points = false;  // after an image line comes its POINTS2D line (possibly empty)
+  std::vector<std::size_t> image_lines;  // the line of each camera
+  bool expect_points = false;            // after an image line comes its POINTS2D line (possibly empty)
   for (const Line& line : splitLines(images_txt)) {
     std::string_view text = trim(line.text);
     if (!text.empty() && text.front() == '#') continue;
@@ -493,9 +499,10 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
     if (camera.image.empty()) return invalidArgument(label + ": image name is empty");
     PATINA_RETURN_IF_ERROR(validateCamera(camera, label));
     rig.cameras.push_back(std::move(camera));
+    image_lines.push_back(line.number);
     expect_points = true;
   }
-  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "images.txt"));
+  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "images.txt", image_lines));
   return rig;
 }
 
@@ -504,10 +511,12 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
 StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string_view image_list,
                                         const ImageSizeLookup& image_size) {
   std::vector<std::string> names;
+  std::vector<std::size_t> name_lines;  // the line of list.txt each name is on
   for (const Line& line : splitLines(image_list)) {
     auto toks = tokens(line.text);
     if (toks.empty()) continue;
     names.emplace_back(toks[0]);
+    name_lines.push_back(line.number);
   }
   std::vector<Line> lines = splitLines(bundle_out);
   std::size_t next = 0;
@@ -527,8 +536,10 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
   next = 1;
   Line at;
   auto counts = nextTokens(at);
-  if (!counts || counts->size() != 2) {
-    return invalidArgument("bundle.out: expected \"<num_cameras> <num_points>\" after the header");
+  if (!counts) return invalidArgument("bundle.out: file ends after line 1 (expected \"<num_cameras> <num_points>\")");
+  if (counts->size() != 2) {
+    return invalidArgument(where("bundle.out", at.number) + ": expected \"<num_cameras> <num_points>\", got " +
+                           std::to_string(counts->size()) + " fields");
   }
   auto num_cameras = toInteger((*counts)[0]);
   if (!num_cameras || *num_cameras < 0 || *num_cameras > 1'000'000) {
@@ -536,17 +547,23 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
                            "\" is not an integer in [0, 1000000]");
   }
   if (static_cast<std::size_t>(*num_cameras) != names.size()) {
-    return invalidArgument("bundle.out: " + std::to_string(*num_cameras) + " cameras, but the image list has " +
-                           std::to_string(names.size()) + " images");
+    return invalidArgument(where("bundle.out", at.number) + ": " + std::to_string(*num_cameras) +
+                           " cameras, but the image list (list.txt) has " + std::to_string(names.size()) + " images");
   }
   CameraRig rig;
+  std::vector<std::size_t> camera_lines;  // list.txt's line of each camera kept
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string label = "bundle.out: " + cameraLabel(i, names[i]);
     double values[15];
     const char* what[5] = {"f k1 k2", "R row 1", "R row 2", "R row 3", "t"};
+    std::size_t first_line = 0;
     for (int row = 0; row < 5; ++row) {
       auto toks = nextTokens(at);
-      if (!toks) return invalidArgument(label + ": file ends inside the camera");
+      if (!toks) {
+        return invalidArgument(label + ": file ends after line " + std::to_string(at.number) +
+                               ", inside the camera (expected " + what[row] + ")");
+      }
+      if (row == 0) first_line = at.number;
       if (toks->size() != 3) {
         return invalidArgument(label + ": line " + std::to_string(at.number) + ": expected 3 numbers (" + what[row] +
                                "), got " + std::to_string(toks->size()) + " fields");
@@ -569,10 +586,12 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
     // Bundler looks down -z with y up: flip the camera's y and z axes.
     for (int k = 0; k < 9; ++k) camera.rotation[k] = values[3 + k] * (k < 3 ? 1.0 : -1.0);
     camera.translation = {values[12], -values[13], -values[14]};
-    PATINA_RETURN_IF_ERROR(validateCamera(camera, label));
+    PATINA_RETURN_IF_ERROR(
+        validateCamera(camera, label + ": lines " + std::to_string(first_line) + "-" + std::to_string(at.number)));
     rig.cameras.push_back(std::move(camera));
+    camera_lines.push_back(name_lines[i]);
   }
-  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "bundle.out"));
+  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "list.txt", camera_lines));
   return rig;
 }
 

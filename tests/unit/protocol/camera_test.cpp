@@ -401,7 +401,7 @@ TEST(Camera, rejectsSizeMismatches) {
   BundlerText bundler = writeBundler(referenceRig());
   StatusOr<CameraRig> list = parseBundlerCameras(bundler.bundle, "IMG_0001.jpg\n", sizesOf(referenceRig()));
   ASSERT_FALSE(list.isOk());
-  EXPECT_EQ(list.status().message(), "bundle.out: 4 cameras, but the image list has 1 images");
+  EXPECT_EQ(list.status().message(), "bundle.out: line 2: 4 cameras, but the image list (list.txt) has 1 images");
 }
 
 TEST(Camera, rejectsMalformedColmapImages) {
@@ -419,7 +419,7 @@ TEST(Camera, rejectsMalformedColmapImages) {
             "images.txt: line 1: image 1 (a.png): QW QX QY QZ TX TY TZ: \"zero\" is not a number");
   StatusOr<CameraRig> twice = parseColmapCameras(cameras, "1 1 0 0 0 0 0 5 1 a.png\n\n2 1 0 0 0 0 0 6 1 a.png\n\n");
   ASSERT_FALSE(twice.isOk());
-  EXPECT_EQ(twice.status().message(), "images.txt: camera 1 (a.png): image name appears twice");
+  EXPECT_EQ(twice.status().message(), "images.txt: line 3: camera 1 (a.png): image name appears twice (also line 1)");
 }
 
 TEST(Camera, rejectsMalformedBundler) {
@@ -430,20 +430,36 @@ TEST(Camera, rejectsMalformedBundler) {
   EXPECT_EQ(header.status().message(), "bundle.out: line 1: expected \"# Bundle file v0.3\"");
   StatusOr<CameraRig> truncated = parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n", "a.jpg\n", anySize);
   ASSERT_FALSE(truncated.isOk());
-  EXPECT_EQ(truncated.status().message(), "bundle.out: camera 0 (a.jpg): file ends inside the camera");
+  EXPECT_EQ(truncated.status().message(),
+            "bundle.out: camera 0 (a.jpg): file ends after line 4, inside the camera (expected R row 2)");
   StatusOr<CameraRig> nan =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 nan 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(nan.isOk());
-  EXPECT_EQ(nan.status().message(), "bundle.out: camera 0 (a.jpg): intrinsics are not finite (NaN or infinity)");
+  EXPECT_EQ(nan.status().message(),
+            "bundle.out: camera 0 (a.jpg): lines 3-7: intrinsics are not finite (NaN or infinity)");
   StatusOr<CameraRig> skew =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0.1 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(skew.isOk());
-  EXPECT_EQ(skew.status().message(), "bundle.out: camera 0 (a.jpg): rotation is not orthonormal (|R R^T - I| = 0.1)");
+  EXPECT_EQ(skew.status().message(),
+            "bundle.out: camera 0 (a.jpg): lines 3-7: rotation is not orthonormal (|R R^T - I| = 0.1)");
   StatusOr<CameraRig> nosize =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n",
                           [](std::string_view) { return std::optional<std::array<int, 2>>(); });
   ASSERT_FALSE(nosize.isOk());
   EXPECT_EQ(nosize.status().message(), "bundle.out: camera 0 (a.jpg): image size unknown (the photo is missing)");
+  auto message = [&](std::string_view bundle, std::string_view list) {
+    auto rig = parseBundlerCameras(bundle, list, anySize);
+    return rig.isOk() ? std::string("accepted") : rig.status().message();
+  };
+  EXPECT_EQ(message("# Bundle file v0.3\n\n", ""),
+            "bundle.out: file ends after line 1 (expected \"<num_cameras> <num_points>\")");
+  EXPECT_EQ(message("# Bundle file v0.3\n\n1 0 7\n", "a.jpg\n"),
+            "bundle.out: line 3: expected \"<num_cameras> <num_points>\", got 3 fields");
+  const std::string camera = "500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n";
+  EXPECT_EQ(message("# Bundle file v0.3\n2 0\n" + camera + camera, "a.jpg\n\nb.jpg 0 500\na.jpg\n"),
+            "bundle.out: line 2: 2 cameras, but the image list (list.txt) has 3 images");
+  EXPECT_EQ(message("# Bundle file v0.3\n2 0\n" + camera + camera, "a.jpg\n\na.jpg 0 500\n"),
+            "list.txt: line 3: camera 1 (a.jpg): image name appears twice (also line 1)");
 }
 
 TEST(Camera, staffWeightAndCorrectionRoundTripAndAreValidated) {
