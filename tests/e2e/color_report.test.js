@@ -143,3 +143,69 @@ test('uploadPageOffersColourOnlyWithPhotosOrAColouredScan', async () => {
   fs.rmSync(dir, { recursive: true, force: true });
   await page.context().close();
 });
+
+// COLMAP's text model written from the generated cameras.json (OPENCV cameras, world-to-camera
+// quaternions by Shepperd's method, as COLMAP writes them), with a points3D.txt of `pointBytes`.
+function writeColmapModel(dir, cameras, pointBytes) {
+  const quaternion = (r) => {
+    const [m0, m1, m2, m3, m4, m5, m6, m7, m8] = r.flat();
+    const tr = m0 + m4 + m8;
+    if (tr > 0) {
+      const s = Math.sqrt(tr + 1) * 2;
+      return [s / 4, (m7 - m5) / s, (m2 - m6) / s, (m3 - m1) / s];
+    }
+    if (m0 > m4 && m0 > m8) {
+      const s = Math.sqrt(1 + m0 - m4 - m8) * 2;
+      return [(m7 - m5) / s, s / 4, (m1 + m3) / s, (m2 + m6) / s];
+    }
+    if (m4 > m8) {
+      const s = Math.sqrt(1 + m4 - m0 - m8) * 2;
+      return [(m2 - m6) / s, (m1 + m3) / s, s / 4, (m5 + m7) / s];
+    }
+    const s = Math.sqrt(1 + m8 - m0 - m4) * 2;
+    return [(m3 - m1) / s, (m2 + m6) / s, (m5 + m7) / s, s / 4];
+  };
+  let camerasTxt = '# CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n';
+  let imagesTxt = '# IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n';
+  cameras.forEach((c, i) => {
+    assert.equal(c.k3 ?? 0, 0, 'OPENCV has no k3');
+    camerasTxt += `${i + 1} OPENCV ${c.width} ${c.height} ${c.fx} ${c.fy} ${c.cx} ${c.cy} ${c.k1 ?? 0} ${c.k2 ?? 0} 0 0\n`;
+    imagesTxt += `${i + 1} ${quaternion(c.R).join(' ')} ${c.t.join(' ')} ${i + 1} ${c.image}\n\n`;
+  });
+  const line = '1 0.5 1.25 -3 200 180 170 0.75 1 12 3 40\n';
+  const fd = fs.openSync(path.join(dir, 'points3D.txt'), 'w');
+  const block = line.repeat(Math.ceil((1 << 20) / line.length));
+  for (let written = 0; written < pointBytes; written += block.length) fs.writeSync(fd, block);
+  fs.closeSync(fd);
+  fs.writeFileSync(path.join(dir, 'cameras.txt'), camerasTxt);
+  fs.writeFileSync(path.join(dir, 'images.txt'), imagesTxt);
+  return ['cameras.txt', 'images.txt', 'points3D.txt'].map((name) => path.join(dir, name));
+}
+
+// Issue 17 item 5: staff choose a COLMAP model's files as the tool wrote them; the page sends them
+// as multipart parts, so a points3D.txt past the 64 MiB a registration may hold (the page used to
+// read it into a JSON envelope: 413) streams past the server, and the bake sees every photo.
+test('uploadPageSendsAColmapModelAsItsFilesWhateverTheSizeOfPoints3D', async () => {
+  const colmapDir = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-colmap-'));
+  const { cameras } = JSON.parse(fs.readFileSync(path.join(photoDir, 'cameras.json'), 'utf8'));
+  const files = writeColmapModel(colmapDir, cameras, 65 << 20);
+  assert.ok(fs.statSync(files[2]).size > 64 << 20);
+  const page = await openPage(browser, { width: 1200, height: 900 });
+  await page.goto(`${server.url}/upload`);
+  await page.fill('input[name=token]', server.token);
+  await page.fill('input[name=name]', 'relief with a COLMAP model');
+  await page.selectOption('select[name=kind]', 'object');
+  await page.uncheck('input[name=ambientOcclusion]');
+  await page.setInputFiles('input[name=mesh]', path.join(photoDir, 'relief.ply'));
+  await page.setInputFiles('input[name=photos]', [0, 1, 2, 3, 4, 5].map((i) => path.join(photoDir, `shot_${i}.png`)));
+  await page.setInputFiles('input[name=cameras]', files);
+  await page.click('button[type=submit]');
+  await waitDone(page, 'COLMAP bake');
+  await page.waitForSelector('.color-report:not([hidden]) .photos-table tbody tr', { timeout: 10000 });
+  const points = await page.locator('.photos-table tbody tr').evaluateAll((trs) => trs.map((tr) => [tr.dataset.photo, Number(tr.querySelector('td.points').textContent)]));
+  assert.deepEqual(points.map(([photo]) => photo), cameras.map((c) => c.image));
+  for (const [photo, n] of points) assert.ok(n > 0, `${photo} covers vertices`);
+  assert.deepEqual(page.errors, []);
+  await page.context().close();
+  fs.rmSync(colmapDir, { recursive: true, force: true });
+});

@@ -36,24 +36,30 @@ const kPresets = {
 };
 
 /**
- * The body of PUT /api/models/{id}/cameras from the files staff chose: a Patina cameras JSON as
- * it is, or a COLMAP text model (cameras.txt + images.txt [+ points3D.txt]) or a Bundler pair
- * (bundle.out + list.txt) wrapped in the envelope the server parses ({"colmap": {name: text}}).
+ * The request of PUT /api/models/{id}/cameras from the files staff chose, as {body, headers}: a
+ * Patina cameras JSON as it is, or a COLMAP text model (cameras.txt + images.txt [+ points3D.txt])
+ * or a Bundler pair (bundle.out + list.txt) as multipart/form-data, one part per file, which the
+ * server reads as it streams (points3D.txt, often most of the bytes, is skipped there, never read
+ * into the page; fetch sets the multipart Content-Type with its boundary). Other files chosen
+ * with a COLMAP or Bundler registration are left out.
  */
-export async function registrationBody(files) {
-  const byName = new Map([...files].map((file) => [file.name, file]));
-  const texts = async (names) => Object.fromEntries(await Promise.all(
-    names.filter((n) => byName.has(n)).map(async (n) => [n, await byName.get(n).text()])));
-  if (byName.has('cameras.txt') || byName.has('images.txt')) {
-    if (!byName.has('cameras.txt') || !byName.has('images.txt')) throw new Error('a COLMAP registration needs cameras.txt and images.txt');
-    return JSON.stringify({ colmap: await texts(['cameras.txt', 'images.txt', 'points3D.txt']) });
+export function registrationRequest(files) {
+  const chosen = [...files];
+  const has = (name) => chosen.some((file) => file.name === name);
+  let names;
+  if (has('cameras.txt') || has('images.txt')) {
+    if (!has('cameras.txt') || !has('images.txt')) throw new Error('a COLMAP registration needs cameras.txt and images.txt');
+    names = ['cameras.txt', 'images.txt', 'points3D.txt'];
+  } else if (has('bundle.out') || has('list.txt')) {
+    if (!has('bundle.out') || !has('list.txt')) throw new Error('a Bundler registration needs bundle.out and list.txt');
+    names = ['bundle.out', 'list.txt'];
+  } else {
+    if (chosen.length !== 1) throw new Error('choose one cameras JSON, or the files of a COLMAP or Bundler registration');
+    return { body: chosen[0], headers: { 'Content-Type': 'application/json' } };
   }
-  if (byName.has('bundle.out') || byName.has('list.txt')) {
-    if (!byName.has('bundle.out') || !byName.has('list.txt')) throw new Error('a Bundler registration needs bundle.out and list.txt');
-    return JSON.stringify({ bundler: await texts(['bundle.out', 'list.txt']) });
-  }
-  if (files.length !== 1) throw new Error('choose one cameras JSON, or the files of a COLMAP or Bundler registration');
-  return files[0];
+  const form = new FormData();
+  for (const file of chosen) if (names.includes(file.name)) form.append('file', file, file.name);
+  return { body: form, headers: {} };
 }
 
 export class UploadPage {
@@ -263,8 +269,8 @@ export class UploadPage {
       if (!r.ok) throw new Error(`photo ${photo.name}: ${await this.api.errorText(r)}`);
     }
     if (f.color.checked && f.cameras.files[0]) {
-      const body = await registrationBody(f.cameras.files);
-      const r = await this.api.get(`/api/models/${model.id}/cameras`, { method: 'PUT', body, headers: { 'Content-Type': 'application/json' } });
+      const { body, headers } = registrationRequest(f.cameras.files);
+      const r = await this.api.get(`/api/models/${model.id}/cameras`, { method: 'PUT', body, headers });
       if (!r.ok) throw new Error(`cameras: ${await this.api.errorText(r)}`);
     }
     const job = await this.uploadMesh_(model.id, file);
