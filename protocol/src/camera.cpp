@@ -661,43 +661,51 @@ StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view
 StatusOr<std::string> cameraUploadFromFiles(const std::vector<std::pair<std::string, std::string>>& files) {
   static const std::set<std::string> kColmap = {"cameras.txt", "images.txt", "points3D.txt"};
   static const std::set<std::string> kBundler = {"bundle.out", "list.txt"};
-  const std::string kExpected =
-      "(a registration is cameras.txt + images.txt (+ points3D.txt) of COLMAP, bundle.out + list.txt of Bundler, "
-      "or one Patina .json)";
   std::set<std::string> names;
   std::string listed;
   for (const auto& [name, text] : files) {
     listed.append(listed.empty() ? "" : ", ").append(printable(name));
     if (!names.insert(name).second) return invalidArgument("file " + printable(name) + " is sent twice");
   }
-  if (files.empty()) return invalidArgument("no files " + kExpected);
+  // `what`, then what a registration is.
+  auto refuse = [](std::string what) {
+    what.append(
+        " (a registration is cameras.txt + images.txt (+ points3D.txt) of COLMAP, bundle.out + list.txt of Bundler, "
+        "or one Patina .json)");
+    return invalidArgument(what);
+  };
+  if (files.empty()) return refuse("no files");
   const bool json_file = files.size() == 1 && files[0].first.size() > 5 && files[0].first.ends_with(".json");
   if (json_file) return files[0].second;
   std::string tool;
   for (const std::string& name : names) {
     const char* of = kColmap.count(name) ? "colmap" : kBundler.count(name) ? "bundler" : nullptr;
-    if (!of) return invalidArgument("unknown file " + printable(name) + " among " + listed + " " + kExpected);
-    if (!tool.empty() && tool != of)
-      return invalidArgument("COLMAP and Bundler files mixed: " + listed + " " + kExpected);
+    if (!of) return refuse(std::string("unknown file ").append(printable(name)).append(" among ").append(listed));
+    if (!tool.empty() && tool != of) return refuse(std::string("COLMAP and Bundler files mixed: ").append(listed));
     tool = of;
   }
   const std::vector<std::string> required = tool == "colmap" ? std::vector<std::string>{"cameras.txt", "images.txt"}
                                                              : std::vector<std::string>{"bundle.out", "list.txt"};
   for (const std::string& name : required) {
-    if (!names.count(name)) return invalidArgument(name + " is missing (got " + listed + ") " + kExpected);
+    if (!names.count(name)) return refuse(std::string(name).append(" is missing (got ").append(listed).append(")"));
   }
   json envelope = json::object();
   for (const auto& [name, text] : files) {
     if (name != "points3D.txt") envelope[tool][name] = text;
   }
-  for (const auto& [name, text] : files) {
-    try {
-      (void)json(text).dump();
-    } catch (const json::type_error&) {
-      return invalidArgument(printable(name) + ": not UTF-8 text");
+  try {
+    return envelope.dump();
+  } catch (const json::type_error&) {
+    // Which file: the first whose text alone does not dump.
+    for (const auto& [name, text] : files) {
+      try {
+        (void)json(text).dump();
+      } catch (const json::type_error&) {
+        return invalidArgument(printable(name) + ": not UTF-8 text");
+      }
     }
+    return invalidArgument("the files are not UTF-8 text");
   }
-  return envelope.dump();
 }
 
 }  // namespace patina::protocol

@@ -78,7 +78,11 @@ StatusOr<std::map<std::string, std::string>> parseParameters(std::string_view re
         if (c == '\\' && i < rest.size()) c = rest[i++];
         value += c;
       }
-      if (!closed) return invalidArgument(what + ": parameter " + key + " has an unterminated quoted value");
+      if (!closed) {
+        std::string message = what;
+        message.append(": parameter ").append(key).append(" has an unterminated quoted value");
+        return invalidArgument(message);
+      }
     } else {
       std::size_t end = i;
       while (end < rest.size() && rest[end] != ';' && rest[end] != ' ' && rest[end] != '\t') ++end;
@@ -91,7 +95,7 @@ StatusOr<std::map<std::string, std::string>> parseParameters(std::string_view re
 
 }  // namespace
 
-MultipartReader::MultipartReader(std::string boundary, PartHandler on_part, DataHandler on_data)
+MultipartReader::MultipartReader(const std::string& boundary, PartHandler on_part, DataHandler on_data)
     : delimiter_("\r\n--" + boundary), on_part_(std::move(on_part)), on_data_(std::move(on_data)),
       // The first delimiter may open the body without the CRLF that precedes every other one.
       buffer_("\r\n") {}

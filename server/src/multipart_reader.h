@@ -35,7 +35,7 @@ class MultipartReader {
   static constexpr std::size_t kMaxParts = 64;
 
   // `boundary` as boundaryOf returns it.
-  MultipartReader(std::string boundary, PartHandler on_part, DataHandler on_data);
+  MultipartReader(const std::string& boundary, PartHandler on_part, DataHandler on_data);
 
   // The boundary parameter of a multipart/form-data Content-Type (1 to 70 characters, quoted or
   // not), or invalidArgument when the type is not multipart/form-data or has no valid boundary.

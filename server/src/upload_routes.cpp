@@ -207,10 +207,10 @@ class PutUploadSink : public BodySink {
 // sent; points3D.txt, not read and often most of the body, is skipped as it streams.
 class CameraPartsSink : public BodySink {
  public:
-  CameraPartsSink(std::unique_ptr<PutUploadSink> stored, std::string boundary, std::uint64_t body_limit)
+  CameraPartsSink(std::unique_ptr<PutUploadSink> stored, const std::string& boundary, std::uint64_t body_limit)
       : stored_(std::move(stored)), body_limit_(body_limit),
         reader_(
-            std::move(boundary), [this](const MultipartReader::Part& part) { return onPart(part); },
+            boundary, [this](const MultipartReader::Part& part) { return onPart(part); },
             [this](std::string_view data) { return onData(data); }) {}
 
   Status write(const char* data, std::size_t size) override {

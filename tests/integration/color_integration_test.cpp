@@ -135,8 +135,8 @@ constexpr const char* kBoundary = "------------------------3f9a61c2d0e84b17";
 std::string multipartBody(const std::vector<std::pair<std::string, std::string>>& files) {
   std::string body;
   for (const auto& [name, text] : files) {
-    body += std::string("--") + kBoundary + "\r\nContent-Disposition: form-data; name=\"f\"; filename=\"sparse/0/" +
-            name + "\"\r\nContent-Type: application/octet-stream\r\n\r\n" + text + "\r\n";
+    body.append("--").append(kBoundary).append("\r\nContent-Disposition: form-data; name=\"f\"; filename=\"sparse/0/");
+    body.append(name).append("\"\r\nContent-Type: application/octet-stream\r\n\r\n").append(text).append("\r\n");
   }
   return body + "--" + kBoundary + "--\r\n";
 }
@@ -471,7 +471,7 @@ TEST_F(ColorIntegrationTest, colmapAndBundlerFilesSentAsMultipartBakeWhatTheirPa
   auto refusal = [&](const std::vector<std::pair<std::string, std::string>>& files) {
     auto r = request(http::verb::put, modelUrl(model) + "/cameras", multipartBody(files), auth(kMultipart));
     EXPECT_EQ(r.status, 400) << r.body;
-    const std::string message = r.json()["error"]["message"];
+    std::string message = r.json()["error"]["message"];
     EXPECT_EQ(message.find(dir_.path().string()), std::string::npos) << message;
     EXPECT_EQ(message.find("staging"), std::string::npos) << message;
     return message;
