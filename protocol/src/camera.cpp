@@ -595,6 +595,31 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
   return rig;
 }
 
+// Which tool's file a registration that is not JSON looks like, or "" (the upload is then one of
+// a tool's files sent alone, and the answer says how to send them together).
+std::string toolFileLookedLike(std::string_view text) {
+  static const std::set<std::string, std::less<>> kColmapModels = {
+      "SIMPLE_PINHOLE", "PINHOLE",     "SIMPLE_RADIAL",     "RADIAL",
+      "OPENCV",         "FULL_OPENCV", "OPENCV_FISHEYE",    "SIMPLE_RADIAL_FISHEYE",
+      "RADIAL_FISHEYE", "FOV",         "THIN_PRISM_FISHEYE"};
+  std::size_t looked = 0;
+  for (const Line& line : splitLines(text.substr(0, 64 * 1024))) {
+    const std::string_view t = trim(line.text);
+    if (t.starts_with("# Bundle file")) return "Bundler's bundle.out";
+    if (t.starts_with("# Camera list")) return "COLMAP's cameras.txt";
+    if (t.starts_with("# Image list")) return "COLMAP's images.txt";
+    if (t.starts_with("# 3D point list")) return "COLMAP's points3D.txt";
+    if (t.empty() || t.front() == '#') continue;
+    const auto toks = tokens(t);
+    if (toks.size() >= 4 && toInteger(toks[0]) && kColmapModels.count(toks[1])) return "COLMAP's cameras.txt";
+    if (toks.size() >= 10 && toInteger(toks[0]) && toDouble(toks[1]) && toInteger(toks[8])) {
+      return "COLMAP's images.txt";
+    }
+    if (++looked == 3) break;
+  }
+  return "";
+}
+
 StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view source_view,
                                          const ImageSizeLookup& image_size) {
   const std::string source(source_view);
@@ -602,9 +627,20 @@ StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view
   try {
     document = json::parse(text);
   } catch (const json::parse_error& e) {
-    return invalidArgument(source + ": not valid JSON (byte " + std::to_string(e.byte) +
-                           "): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", \"images.txt\"}} or "
-                           "{\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+    std::string message = source;
+    message.append(": not valid JSON (byte ").append(std::to_string(e.byte)).append("): ");
+    const std::string tool_file = toolFileLookedLike(text);
+    if (!tool_file.empty()) {
+      message.append("this looks like ")
+          .append(tool_file)
+          .append(" sent alone; send the tool's files together, as multipart/form-data parts (curl -F "
+                  "f=@cameras.txt -F f=@images.txt, or -F f=@bundle.out -F f=@list.txt) or in a JSON envelope");
+      return invalidArgument(message);
+    }
+    return invalidArgument(message.append(
+        "a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", \"images.txt\"}} or "
+        "{\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text, or those files as multipart/form-data "
+        "parts"));
   } catch (const json::exception&) {
     return invalidArgument(source + ": not valid JSON (a number is out of range)");
   }

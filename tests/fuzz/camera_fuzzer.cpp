@@ -1,6 +1,7 @@
 // libFuzzer target for the camera registration importers (Patina JSON, COLMAP text, Bundler).
 // The first byte picks the format; the rest is split at the first "\n@@\n" into the two files
-// the text formats take. Any bytes must give a rig or a Status, never a crash, and every
+// the text formats take; the whole text is also parsed as an API upload (parseCameraUpload).
+// Any bytes must give a rig or a Status, never a crash, and every
 // accepted camera must pass validateCamera and project without producing NaN.
 #include <cmath>
 #include <cstddef>
@@ -23,6 +24,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (name.size() % 3 == 0) return std::nullopt;
     return std::array<int, 2>{static_cast<int>(1 + name.size() * 97), 480};
   };
+  // The whole text as an API upload too (Patina JSON or an envelope; the hint for a tool's file
+  // sent alone reads any text).
+  auto upload = parseCameraUpload(text, "cameras", sizes);
+  if (!upload.isOk() && upload.status().message().empty()) std::abort();
   StatusOr<CameraRig> rig = data[0] % 3 == 0   ? parsePatinaCameras(text)
                             : data[0] % 3 == 1 ? parseColmapCameras(first, second)
                                                : parseBundlerCameras(first, second, sizes);

@@ -487,6 +487,14 @@ TEST_F(ColorIntegrationTest, colmapAndBundlerFilesSentAsMultipartBakeWhatTheirPa
       refusal({{"images.txt", colmap.images}, {"list.txt", bundler.list}}).rfind("COLMAP and Bundler files mixed", 0),
       0u);
   EXPECT_EQ(refusal({{"cameras.txt", colmap.cameras}}).rfind("images.txt is missing (got cameras.txt)", 0), 0u);
+  // One of the tool's files sent alone, as a plain body: the answer says how to send them.
+  auto alone = request(http::verb::put, modelUrl(model) + "/cameras", colmap.cameras, auth("text/plain"));
+  EXPECT_EQ(alone.status, 400) << alone.body;
+  EXPECT_NE(alone.json()["error"]["message"].get<std::string>().find(
+                "this looks like COLMAP's cameras.txt sent alone; send the tool's files together, as "
+                "multipart/form-data parts"),
+            std::string::npos)
+      << alone.body;
   auto cut = request(http::verb::put, modelUrl(model) + "/cameras",
                      multipartBody({{"bundle.out", bundler.bundle}}).substr(0, 200), auth(kMultipart));
   EXPECT_EQ(cut.status, 400) << cut.body;

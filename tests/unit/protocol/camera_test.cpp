@@ -250,9 +250,21 @@ TEST(Camera, anUploadEnvelopeCarriesColmapAndBundlerFilesByName) {
   EXPECT_EQ(message(R"({"bundler":{"bundle.out":7,"list.txt":""}})"),
             "cameras: bundler.bundle.out must be the file's text");
   EXPECT_EQ(message(R"({"colmap":["cameras.txt"]})"), "cameras: colmap must be an object of file texts");
-  EXPECT_EQ(message("# Bundle file v0.3"),
+  EXPECT_EQ(message("IMG_1.jpg 0 500"),
             "cameras: not valid JSON (byte 1): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", "
-            "\"images.txt\"}} or {\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+            "\"images.txt\"}} or {\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text, or those files "
+            "as multipart/form-data parts");
+  // One of a tool's files sent alone, as a new user might: the answer says how to send them.
+  const std::string alone =
+      " sent alone; send the tool's files together, as multipart/form-data parts (curl -F f=@cameras.txt -F "
+      "f=@images.txt, or -F f=@bundle.out -F f=@list.txt) or in a JSON envelope";
+  EXPECT_EQ(message("# Bundle file v0.3\n1 0\n"),
+            "cameras: not valid JSON (byte 1): this looks like Bundler's bundle.out" + alone);
+  EXPECT_EQ(message(colmap.cameras), "cameras: not valid JSON (byte 1): this looks like COLMAP's cameras.txt" + alone);
+  EXPECT_EQ(message("1 PINHOLE 100 80 90 90 50 40\n"),
+            "cameras: not valid JSON (byte 3): this looks like COLMAP's cameras.txt" + alone);
+  EXPECT_EQ(message("1 1 0 0 0 0 0 5 1 a.png\n\n"),
+            "cameras: not valid JSON (byte 3): this looks like COLMAP's images.txt" + alone);
   // An error inside a file names it and its line, and nothing on a server's disk.
   const std::string bad = message(
       R"({"colmap":{"cameras.txt":"1 PINHOLE 100 80 90 90 50 40\n","images.txt":"1 1 0 0 0 0 0 x 1 a.png\n\n"}})");
