@@ -121,13 +121,18 @@ Status readNumbers(const std::vector<std::string_view>& toks, std::size_t first,
   return Status::ok();
 }
 
-Status checkDistinctNames(const CameraRig& rig, std::string_view source) {
-  std::set<std::string> names;
+// `lines[i]`, when given, is the line of `source` camera i comes from: the message names it and
+// the line of the first camera with that name.
+Status checkDistinctNames(const CameraRig& rig, std::string_view source, const std::vector<std::size_t>& lines = {}) {
+  std::map<std::string, std::size_t> first;  // image name -> camera index
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
-    if (!names.insert(rig.cameras[i].image).second) {
-      return invalidArgument(std::string(source) + ": " + cameraLabel(i, rig.cameras[i].image) +
-                             ": image name appears twice");
-    }
+    auto [it, inserted] = first.emplace(rig.cameras[i].image, i);
+    if (inserted) continue;
+    std::string message(source);
+    if (i < lines.size()) message.append(": line ").append(std::to_string(lines[i]));
+    message.append(": ").append(cameraLabel(i, rig.cameras[i].image)).append(": image name appears twice");
+    if (it->second < lines.size()) message.append(" (also line ").append(std::to_string(lines[it->second])).append(")");
+    return invalidArgument(message);
   }
   return Status::ok();
 }
@@ -436,7 +441,8 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
   }
 
   CameraRig rig;
-  bool expect_points = false;  // after an image line comes its POINTS2D line (possibly empty)
+  std::vector<std::size_t> image_lines;  // the line of each camera
+  bool expect_points = false;            // after an image line comes its POINTS2D line (possibly empty)
   for (const Line& line : splitLines(images_txt)) {
     std::string_view text = trim(line.text);
     if (!text.empty() && text.front() == '#') continue;
@@ -493,9 +499,10 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
     if (camera.image.empty()) return invalidArgument(label + ": image name is empty");
     PATINA_RETURN_IF_ERROR(validateCamera(camera, label));
     rig.cameras.push_back(std::move(camera));
+    image_lines.push_back(line.number);
     expect_points = true;
   }
-  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "images.txt"));
+  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "images.txt", image_lines));
   return rig;
 }
 
@@ -504,10 +511,12 @@ StatusOr<CameraRig> parseColmapCameras(std::string_view cameras_txt, std::string
 StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string_view image_list,
                                         const ImageSizeLookup& image_size) {
   std::vector<std::string> names;
+  std::vector<std::size_t> name_lines;  // the line of list.txt each name is on
   for (const Line& line : splitLines(image_list)) {
     auto toks = tokens(line.text);
     if (toks.empty()) continue;
     names.emplace_back(toks[0]);
+    name_lines.push_back(line.number);
   }
   std::vector<Line> lines = splitLines(bundle_out);
   std::size_t next = 0;
@@ -527,8 +536,10 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
   next = 1;
   Line at;
   auto counts = nextTokens(at);
-  if (!counts || counts->size() != 2) {
-    return invalidArgument("bundle.out: expected \"<num_cameras> <num_points>\" after the header");
+  if (!counts) return invalidArgument("bundle.out: file ends after line 1 (expected \"<num_cameras> <num_points>\")");
+  if (counts->size() != 2) {
+    return invalidArgument(where("bundle.out", at.number) + ": expected \"<num_cameras> <num_points>\", got " +
+                           std::to_string(counts->size()) + " fields");
   }
   auto num_cameras = toInteger((*counts)[0]);
   if (!num_cameras || *num_cameras < 0 || *num_cameras > 1'000'000) {
@@ -536,17 +547,23 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
                            "\" is not an integer in [0, 1000000]");
   }
   if (static_cast<std::size_t>(*num_cameras) != names.size()) {
-    return invalidArgument("bundle.out: " + std::to_string(*num_cameras) + " cameras, but the image list has " +
-                           std::to_string(names.size()) + " images");
+    return invalidArgument(where("bundle.out", at.number) + ": " + std::to_string(*num_cameras) +
+                           " cameras, but the image list (list.txt) has " + std::to_string(names.size()) + " images");
   }
   CameraRig rig;
+  std::vector<std::size_t> camera_lines;  // list.txt's line of each camera kept
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string label = "bundle.out: " + cameraLabel(i, names[i]);
     double values[15];
     const char* what[5] = {"f k1 k2", "R row 1", "R row 2", "R row 3", "t"};
+    std::size_t first_line = 0;
     for (int row = 0; row < 5; ++row) {
       auto toks = nextTokens(at);
-      if (!toks) return invalidArgument(label + ": file ends inside the camera");
+      if (!toks) {
+        return invalidArgument(label + ": file ends after line " + std::to_string(at.number) +
+                               ", inside the camera (expected " + what[row] + ")");
+      }
+      if (row == 0) first_line = at.number;
       if (toks->size() != 3) {
         return invalidArgument(label + ": line " + std::to_string(at.number) + ": expected 3 numbers (" + what[row] +
                                "), got " + std::to_string(toks->size()) + " fields");
@@ -569,11 +586,38 @@ StatusOr<CameraRig> parseBundlerCameras(std::string_view bundle_out, std::string
     // Bundler looks down -z with y up: flip the camera's y and z axes.
     for (int k = 0; k < 9; ++k) camera.rotation[k] = values[3 + k] * (k < 3 ? 1.0 : -1.0);
     camera.translation = {values[12], -values[13], -values[14]};
-    PATINA_RETURN_IF_ERROR(validateCamera(camera, label));
+    PATINA_RETURN_IF_ERROR(
+        validateCamera(camera, label + ": lines " + std::to_string(first_line) + "-" + std::to_string(at.number)));
     rig.cameras.push_back(std::move(camera));
+    camera_lines.push_back(name_lines[i]);
   }
-  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "bundle.out"));
+  PATINA_RETURN_IF_ERROR(checkDistinctNames(rig, "list.txt", camera_lines));
   return rig;
+}
+
+// Which tool's file a registration that is not JSON looks like, or "" (the upload is then one of
+// a tool's files sent alone, and the answer says how to send them together).
+std::string toolFileLookedLike(std::string_view text) {
+  static const std::set<std::string, std::less<>> kColmapModels = {
+      "SIMPLE_PINHOLE", "PINHOLE",     "SIMPLE_RADIAL",     "RADIAL",
+      "OPENCV",         "FULL_OPENCV", "OPENCV_FISHEYE",    "SIMPLE_RADIAL_FISHEYE",
+      "RADIAL_FISHEYE", "FOV",         "THIN_PRISM_FISHEYE"};
+  std::size_t looked = 0;
+  for (const Line& line : splitLines(text.substr(0, 64 * 1024))) {
+    const std::string_view t = trim(line.text);
+    if (t.starts_with("# Bundle file")) return "Bundler's bundle.out";
+    if (t.starts_with("# Camera list")) return "COLMAP's cameras.txt";
+    if (t.starts_with("# Image list")) return "COLMAP's images.txt";
+    if (t.starts_with("# 3D point list")) return "COLMAP's points3D.txt";
+    if (t.empty() || t.front() == '#') continue;
+    const auto toks = tokens(t);
+    if (toks.size() >= 4 && toInteger(toks[0]) && kColmapModels.count(toks[1])) return "COLMAP's cameras.txt";
+    if (toks.size() >= 10 && toInteger(toks[0]) && toDouble(toks[1]) && toInteger(toks[8])) {
+      return "COLMAP's images.txt";
+    }
+    if (++looked == 3) break;
+  }
+  return "";
 }
 
 StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view source_view,
@@ -583,9 +627,20 @@ StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view
   try {
     document = json::parse(text);
   } catch (const json::parse_error& e) {
-    return invalidArgument(source + ": not valid JSON (byte " + std::to_string(e.byte) +
-                           "): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", \"images.txt\"}} or "
-                           "{\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+    std::string message = source;
+    message.append(": not valid JSON (byte ").append(std::to_string(e.byte)).append("): ");
+    const std::string tool_file = toolFileLookedLike(text);
+    if (!tool_file.empty()) {
+      message.append("this looks like ")
+          .append(tool_file)
+          .append(" sent alone; send the tool's files together, as multipart/form-data parts (curl -F "
+                  "f=@cameras.txt -F f=@images.txt, or -F f=@bundle.out -F f=@list.txt) or in a JSON envelope");
+      return invalidArgument(message);
+    }
+    return invalidArgument(message.append(
+        "a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", \"images.txt\"}} or "
+        "{\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text, or those files as multipart/form-data "
+        "parts"));
   } catch (const json::exception&) {
     return invalidArgument(source + ": not valid JSON (a number is out of range)");
   }
@@ -637,6 +692,56 @@ StatusOr<CameraUpload> parseCameraUpload(std::string_view text, std::string_view
   }
   PATINA_ASSIGN_OR_RETURN(CameraRig rig, cameraRigFromJson(document, source));
   return CameraUpload{std::move(rig), "patina"};
+}
+
+StatusOr<std::string> cameraUploadFromFiles(const std::vector<std::pair<std::string, std::string>>& files) {
+  static const std::set<std::string> kColmap = {"cameras.txt", "images.txt", "points3D.txt"};
+  static const std::set<std::string> kBundler = {"bundle.out", "list.txt"};
+  std::set<std::string> names;
+  std::string listed;
+  for (const auto& [name, text] : files) {
+    listed.append(listed.empty() ? "" : ", ").append(printable(name));
+    if (!names.insert(name).second) return invalidArgument("file " + printable(name) + " is sent twice");
+  }
+  // `what`, then what a registration is.
+  auto refuse = [](std::string what) {
+    what.append(
+        " (a registration is cameras.txt + images.txt (+ points3D.txt) of COLMAP, bundle.out + list.txt of Bundler, "
+        "or one Patina .json)");
+    return invalidArgument(what);
+  };
+  if (files.empty()) return refuse("no files");
+  const bool json_file = files.size() == 1 && files[0].first.size() > 5 && files[0].first.ends_with(".json");
+  if (json_file) return files[0].second;
+  std::string tool;
+  for (const std::string& name : names) {
+    const char* of = kColmap.count(name) ? "colmap" : kBundler.count(name) ? "bundler" : nullptr;
+    if (!of) return refuse(std::string("unknown file ").append(printable(name)).append(" among ").append(listed));
+    if (!tool.empty() && tool != of) return refuse(std::string("COLMAP and Bundler files mixed: ").append(listed));
+    tool = of;
+  }
+  const std::vector<std::string> required = tool == "colmap" ? std::vector<std::string>{"cameras.txt", "images.txt"}
+                                                             : std::vector<std::string>{"bundle.out", "list.txt"};
+  for (const std::string& name : required) {
+    if (!names.count(name)) return refuse(std::string(name).append(" is missing (got ").append(listed).append(")"));
+  }
+  json envelope = json::object();
+  for (const auto& [name, text] : files) {
+    if (name != "points3D.txt") envelope[tool][name] = text;
+  }
+  try {
+    return envelope.dump();
+  } catch (const json::type_error&) {
+    // Which file: the first whose text alone does not dump.
+    for (const auto& [name, text] : files) {
+      try {
+        (void)json(text).dump();
+      } catch (const json::type_error&) {
+        return invalidArgument(printable(name) + ": not UTF-8 text");
+      }
+    }
+    return invalidArgument("the files are not UTF-8 text");
+  }
 }
 
 }  // namespace patina::protocol

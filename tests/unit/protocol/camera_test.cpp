@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "camera_text.h"
 
@@ -248,13 +250,71 @@ TEST(Camera, anUploadEnvelopeCarriesColmapAndBundlerFilesByName) {
   EXPECT_EQ(message(R"({"bundler":{"bundle.out":7,"list.txt":""}})"),
             "cameras: bundler.bundle.out must be the file's text");
   EXPECT_EQ(message(R"({"colmap":["cameras.txt"]})"), "cameras: colmap must be an object of file texts");
-  EXPECT_EQ(message("# Bundle file v0.3"),
+  EXPECT_EQ(message("IMG_1.jpg 0 500"),
             "cameras: not valid JSON (byte 1): a registration is Patina JSON, or {\"colmap\": {\"cameras.txt\", "
-            "\"images.txt\"}} or {\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text");
+            "\"images.txt\"}} or {\"bundler\": {\"bundle.out\", \"list.txt\"}} with the files' text, or those files "
+            "as multipart/form-data parts");
+  // One of a tool's files sent alone, as a new user might: the answer says how to send them.
+  const std::string alone =
+      " sent alone; send the tool's files together, as multipart/form-data parts (curl -F f=@cameras.txt -F "
+      "f=@images.txt, or -F f=@bundle.out -F f=@list.txt) or in a JSON envelope";
+  EXPECT_EQ(message("# Bundle file v0.3\n1 0\n"),
+            "cameras: not valid JSON (byte 1): this looks like Bundler's bundle.out" + alone);
+  EXPECT_EQ(message(colmap.cameras), "cameras: not valid JSON (byte 1): this looks like COLMAP's cameras.txt" + alone);
+  EXPECT_EQ(message("1 PINHOLE 100 80 90 90 50 40\n"),
+            "cameras: not valid JSON (byte 3): this looks like COLMAP's cameras.txt" + alone);
+  EXPECT_EQ(message("1 1 0 0 0 0 0 5 1 a.png\n\n"),
+            "cameras: not valid JSON (byte 3): this looks like COLMAP's images.txt" + alone);
   // An error inside a file names it and its line, and nothing on a server's disk.
   const std::string bad = message(
       R"({"colmap":{"cameras.txt":"1 PINHOLE 100 80 90 90 50 40\n","images.txt":"1 1 0 0 0 0 0 x 1 a.png\n\n"}})");
   EXPECT_EQ(bad.rfind("images.txt: line 1", 0), 0u) << bad;
+}
+
+// Issue 17: a registration sent as its files (multipart parts, by file name) becomes the
+// envelope parseCameraUpload reads; points3D.txt is dropped, a Patina .json passes as it is, and
+// a set of files that is no registration is refused naming them.
+TEST(Camera, registrationFilesBecomeTheEnvelopeOfTheirTool) {
+  const CameraRig rig = referenceRig();
+  const ColmapText colmap = writeColmap(rig);
+  auto envelope = cameraUploadFromFiles(
+      {{"images.txt", colmap.images}, {"cameras.txt", colmap.cameras}, {"points3D.txt", "1 0 0 0 255 0 0 0.5\n"}});
+  ASSERT_TRUE(envelope.isOk()) << envelope.status().toString();
+  EXPECT_EQ(nlohmann::json::parse(*envelope),
+            (nlohmann::json{{"colmap", {{"cameras.txt", colmap.cameras}, {"images.txt", colmap.images}}}}));
+  auto from_files = parseCameraUpload(*envelope, "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_files.isOk()) << from_files.status().toString();
+  EXPECT_EQ(from_files->format, "colmap");
+  EXPECT_EQ(from_files->rig.cameras, parseColmapCameras(colmap.cameras, colmap.images)->cameras);
+
+  const testsupport::BundlerText bundler = testsupport::writeBundler(rig);
+  envelope = cameraUploadFromFiles({{"bundle.out", bundler.bundle}, {"list.txt", bundler.list}});
+  ASSERT_TRUE(envelope.isOk()) << envelope.status().toString();
+  auto from_bundler = parseCameraUpload(*envelope, "cameras", sizesOf(rig));
+  ASSERT_TRUE(from_bundler.isOk()) << from_bundler.status().toString();
+  EXPECT_EQ(from_bundler->format, "bundler");
+  expectSameRig(from_bundler->rig, rig, 0.0);  // exact numbers, exact sign flips
+
+  const std::string json_text = cameraRigToJson(rig).dump();
+  EXPECT_EQ(cameraUploadFromFiles({{"rig.json", json_text}}).value(), json_text);
+
+  auto message = [](const std::vector<std::pair<std::string, std::string>>& files) {
+    auto made = cameraUploadFromFiles(files);
+    return made.isOk() ? std::string("accepted") : made.status().message();
+  };
+  const std::string expected =
+      " (a registration is cameras.txt + images.txt (+ points3D.txt) of COLMAP, bundle.out + list.txt of Bundler, or "
+      "one Patina .json)";
+  EXPECT_EQ(message({}), "no files" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}}), "images.txt is missing (got cameras.txt)" + expected);
+  EXPECT_EQ(message({{"bundle.out", ""}, {"images.txt", ""}}),
+            "COLMAP and Bundler files mixed: bundle.out, images.txt" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"images.txt", ""}, {"project.ini", ""}}),
+            "unknown file project.ini among cameras.txt, images.txt, project.ini" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"cameras.txt", ""}}), "file cameras.txt is sent twice");
+  EXPECT_EQ(message({{"a.json", "{}"}, {"list.txt", ""}}), "unknown file a.json among a.json, list.txt" + expected);
+  EXPECT_EQ(message({{"cameras.txt", ""}, {"images.txt", "1 1 0 0 0 0 0 5 1 caf\xe9.png\n"}}),
+            "images.txt: not UTF-8 text");
 }
 
 TEST(Camera, colmapReadsEveryPinholeModel) {
@@ -353,7 +413,7 @@ TEST(Camera, rejectsSizeMismatches) {
   BundlerText bundler = writeBundler(referenceRig());
   StatusOr<CameraRig> list = parseBundlerCameras(bundler.bundle, "IMG_0001.jpg\n", sizesOf(referenceRig()));
   ASSERT_FALSE(list.isOk());
-  EXPECT_EQ(list.status().message(), "bundle.out: 4 cameras, but the image list has 1 images");
+  EXPECT_EQ(list.status().message(), "bundle.out: line 2: 4 cameras, but the image list (list.txt) has 1 images");
 }
 
 TEST(Camera, rejectsMalformedColmapImages) {
@@ -371,7 +431,7 @@ TEST(Camera, rejectsMalformedColmapImages) {
             "images.txt: line 1: image 1 (a.png): QW QX QY QZ TX TY TZ: \"zero\" is not a number");
   StatusOr<CameraRig> twice = parseColmapCameras(cameras, "1 1 0 0 0 0 0 5 1 a.png\n\n2 1 0 0 0 0 0 6 1 a.png\n\n");
   ASSERT_FALSE(twice.isOk());
-  EXPECT_EQ(twice.status().message(), "images.txt: camera 1 (a.png): image name appears twice");
+  EXPECT_EQ(twice.status().message(), "images.txt: line 3: camera 1 (a.png): image name appears twice (also line 1)");
 }
 
 TEST(Camera, rejectsMalformedBundler) {
@@ -382,20 +442,36 @@ TEST(Camera, rejectsMalformedBundler) {
   EXPECT_EQ(header.status().message(), "bundle.out: line 1: expected \"# Bundle file v0.3\"");
   StatusOr<CameraRig> truncated = parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n", "a.jpg\n", anySize);
   ASSERT_FALSE(truncated.isOk());
-  EXPECT_EQ(truncated.status().message(), "bundle.out: camera 0 (a.jpg): file ends inside the camera");
+  EXPECT_EQ(truncated.status().message(),
+            "bundle.out: camera 0 (a.jpg): file ends after line 4, inside the camera (expected R row 2)");
   StatusOr<CameraRig> nan =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 nan 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(nan.isOk());
-  EXPECT_EQ(nan.status().message(), "bundle.out: camera 0 (a.jpg): intrinsics are not finite (NaN or infinity)");
+  EXPECT_EQ(nan.status().message(),
+            "bundle.out: camera 0 (a.jpg): lines 3-7: intrinsics are not finite (NaN or infinity)");
   StatusOr<CameraRig> skew =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0.1 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n", anySize);
   ASSERT_FALSE(skew.isOk());
-  EXPECT_EQ(skew.status().message(), "bundle.out: camera 0 (a.jpg): rotation is not orthonormal (|R R^T - I| = 0.1)");
+  EXPECT_EQ(skew.status().message(),
+            "bundle.out: camera 0 (a.jpg): lines 3-7: rotation is not orthonormal (|R R^T - I| = 0.1)");
   StatusOr<CameraRig> nosize =
       parseBundlerCameras("# Bundle file v0.3\n1 0\n500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n", "a.jpg\n",
                           [](std::string_view) { return std::optional<std::array<int, 2>>(); });
   ASSERT_FALSE(nosize.isOk());
   EXPECT_EQ(nosize.status().message(), "bundle.out: camera 0 (a.jpg): image size unknown (the photo is missing)");
+  auto message = [&](std::string_view bundle, std::string_view list) {
+    auto rig = parseBundlerCameras(bundle, list, anySize);
+    return rig.isOk() ? std::string("accepted") : rig.status().message();
+  };
+  EXPECT_EQ(message("# Bundle file v0.3\n\n", ""),
+            "bundle.out: file ends after line 1 (expected \"<num_cameras> <num_points>\")");
+  EXPECT_EQ(message("# Bundle file v0.3\n\n1 0 7\n", "a.jpg\n"),
+            "bundle.out: line 3: expected \"<num_cameras> <num_points>\", got 3 fields");
+  const std::string camera = "500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 -5\n";
+  EXPECT_EQ(message("# Bundle file v0.3\n2 0\n" + camera + camera, "a.jpg\n\nb.jpg 0 500\na.jpg\n"),
+            "bundle.out: line 2: 2 cameras, but the image list (list.txt) has 3 images");
+  EXPECT_EQ(message("# Bundle file v0.3\n2 0\n" + camera + camera, "a.jpg\n\na.jpg 0 500\n"),
+            "list.txt: line 3: camera 1 (a.jpg): image name appears twice (also line 1)");
 }
 
 TEST(Camera, staffWeightAndCorrectionRoundTripAndAreValidated) {
