@@ -69,10 +69,17 @@ set(patina_bake_sources
   src/print/srgb_byte.cpp
   src/print/print_renderer.cpp
   src/cli_print.cpp
+  # --- exports (GLB of a cut, 3D Tiles 1.1 of the DAG; issue 16) ---
+  src/export/cut_mesh.cpp
+  src/export/glb_writer.cpp
+  src/export/glb_export.cpp
+  src/export/tileset_writer.cpp
+  src/cli_export.cpp
   # --- worker (job loop) ---
   src/worker/job_heartbeat.cpp
   src/worker/job_runner.cpp
   src/worker/print_job_runner.cpp
+  src/worker/export_job_runner.cpp
   src/cli_worker.cpp
 )
 add_library(patina_bake_lib STATIC ${patina_bake_sources})
@@ -92,3 +99,5 @@ target_link_libraries(patina_bake_lib PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OI
 add_executable(patina-bake src/main.cpp)
 target_link_libraries(patina-bake PRIVATE patina_bake_lib)
 patina_set_warnings(patina-bake)
+# The Patina version an export names in its provenance (asset.extras.patina.patinaVersion).
+set_source_files_properties(src/export/glb_export.cpp PROPERTIES COMPILE_DEFINITIONS "PATINA_VERSION=\"${PROJECT_VERSION}\"")

@@ -21,6 +21,7 @@ packages=(
   libtinygltf-dev                                # glTF 2.0 / GLB input (bake-worker/src/ingest)
   libzip-dev                                     # ZIP uploads of a scan made of several files
   blender                                        # headless importer/exporter: outside check of GLB input and export
+  python3-numpy                                  # what blender's glTF importer needs (Debian does not pull it in)
   libsqlite3-dev sqlite3
   libpq-dev postgresql-15                        # PostgreSQL catalog (libpq) and the server its tests start
   libssl-dev zlib1g-dev
@@ -72,3 +73,5 @@ npm_ci() {
 # Web client packages; the outside OpenAPI tools of tests/contract/ (Redocly, Stoplight Prism).
 npm_ci web-client
 npm_ci tests/contract
+# The outside readers of the exports (tests/export/: glTF-Validator, three.js, loaders.gl, CesiumJS).
+npm_ci tests/export

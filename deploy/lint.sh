@@ -93,7 +93,7 @@ if ! wanted eslint; then
 elif [ ! -x "$eslint" ]; then
   echo "lint: $eslint is missing (deploy/install-deps.sh runs npm ci in web-client/)" >&2
   failed+=(eslint)
-elif "$eslint" --max-warnings 0 -c web-client/eslint.config.js web-client/src web-client/*.js tests/web tests/e2e tests/integration/*.js tests/contract; then
+elif "$eslint" --max-warnings 0 -c web-client/eslint.config.js web-client/src web-client/*.js tests/web tests/e2e tests/integration/*.js tests/contract tests/export/*.js; then
   echo "lint: eslint clean ($((SECONDS - t)) s)"
 else
   failed+=(eslint)

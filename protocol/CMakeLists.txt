@@ -11,6 +11,7 @@ add_library(patina_protocol STATIC
   src/layout.cpp
   src/color_edit.cpp
   src/print_request.cpp
+  src/model_export.cpp
   src/model_requests.cpp
   src/token_requests.cpp
   src/upload_requests.cpp

@@ -12,6 +12,7 @@ set(patina_server_route_sources
   src/annotation_routes.cpp
   src/color_routes.cpp
   src/print_routes.cpp
+  src/export_routes.cpp
   src/job_routes.cpp
   src/chunk_routes.cpp
   src/version_routes.cpp

@@ -2,8 +2,8 @@
 # add_test); an area appears here once it exists.
 foreach(area
     support unit/protocol unit/blobstore unit/catalog unit/ingest unit/pipeline unit/hierarchy unit/lighting unit/server unit/color
-    unit/sun unit/deviation unit/print
-    hard-cases integration fuzz e2e web bench)
+    unit/sun unit/deviation unit/print unit/export
+    hard-cases integration fuzz e2e web bench export)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

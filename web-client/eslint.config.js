@@ -17,7 +17,8 @@ export default [
   },
   {
     basePath: root,
-    files: ['web-client/src/**/*.js', 'web-client/*.js', 'tests/web/**/*.js', 'tests/e2e/**/*.js', 'tests/integration/*.js', 'tests/contract/*.js'],
+    files: ['web-client/src/**/*.js', 'web-client/*.js', 'tests/web/**/*.js', 'tests/e2e/**/*.js', 'tests/integration/*.js', 'tests/contract/*.js',
+      'tests/export/*.js'],
     ...js.configs.recommended,
     languageOptions: {
       ecmaVersion: 2024,
@@ -61,7 +62,7 @@ export default [
   {
     // End-to-end tests run under Node and pass functions to page.evaluate(), which run in Chromium.
     basePath: root,
-    files: ['tests/e2e/**/*.js', 'tests/integration/*.js'],
+    files: ['tests/e2e/**/*.js', 'tests/integration/*.js', 'tests/export/*.js'],
     languageOptions: { globals: { ...globals.node, ...globals.browser } },
   },
 ];

@@ -52,6 +52,10 @@ const std::vector<Command> kCommands = {
      runBakeCommand},
     {"print", "print --model M --request R.json --out DIR [--threads N] [--single-rays]  (a technical print)",
      runPrintCommand},
+    {"export",
+     "export --model M --out F.glb [--error E] [--threads N] [--draco-speed S]  (GLB of the cut at error E)\n"
+     "           | --model M --tiles --out DIR  (3D Tiles 1.1 tileset of the whole DAG)",
+     runExportCommand},
     {"worker",
      "worker --data DIR [--catalog URL] [--worker-id ID] [--lease-ms N] [--exit-when-idle]  (also: patina-bake --data DIR)",
      runWorkerCommand},

@@ -29,6 +29,7 @@ int runGenerateCommand(const Args& args);        // generate --kind K --triangle
 int runGeneratePhotosCommand(const Args& args);  // generate-photos --out DIR (relief + photos + cameras)
 int runBakeCommand(const Args& args);            // bake --mesh F --scene S.json --out model.sqlite
 int runPrintCommand(const Args& args);           // print --model M --request R.json --out DIR
+int runExportCommand(const Args& args);          // export --model M --out F.glb [--error E] | --tiles --out DIR
 int runWorkerCommand(const Args& args);          // --data DIR (the worker loop)
 
 int runCli(int argc, char** argv);

@@ -1228,6 +1228,22 @@ Status PostgresCatalog::completePrint(std::int64_t job_id, const std::string& wo
   return s.commit();
 }
 
+Status PostgresCatalog::completeJob(std::int64_t job_id, const std::string& worker, const std::string& stage,
+                                    const std::string& stages_json) {
+  std::lock_guard lock(mutex_);
+  PgSession s(*this);
+  PATINA_ASSIGN_OR_RETURN(Result done,
+                          s.exec("cannot finish job",
+                                 "UPDATE jobs SET state = 'done', stage = $1, progress = 1, stages = $2, "
+                                 "worker = '', lease_until_ms = 0, error = '', updated_ms = $3 "
+                                 "WHERE id = $4 AND state = 'running' AND worker = $5",
+                                 Params().add(stage).add(stages_json).add(nowMs()).add(job_id).add(worker)));
+  if (done.affected() != 1) {
+    return protocol::failedPrecondition("job " + std::to_string(job_id) + " is not leased by " + worker);
+  }
+  return Status::ok();
+}
+
 StatusOr<Layout> PostgresCatalog::layout(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);

@@ -863,6 +863,21 @@ Status SqliteCatalog::completePrint(std::int64_t job_id, const std::string& work
   return tx.commit();
 }
 
+Status SqliteCatalog::completeJob(std::int64_t job_id, const std::string& worker, const std::string& stage,
+                                  const std::string& stages_json) {
+  std::lock_guard lock(mutex_);
+  Statement done(db_,
+                 "UPDATE jobs SET state = 'done', stage = ?, progress = 1, stages = ?, worker = '', "
+                 "lease_until_ms = 0, error = '', updated_ms = ? WHERE id = ? AND state = 'running' AND worker = ?");
+  done.bind(1, stage).bind(2, stages_json).bind(3, nowMs()).bind(4, job_id).bind(5, worker);
+  done.step();
+  if (done.failed()) return done.error("cannot finish job");
+  if (sqlite3_changes(db_) != 1) {
+    return protocol::failedPrecondition("job " + std::to_string(job_id) + " is not leased by " + worker);
+  }
+  return Status::ok();
+}
+
 StatusOr<Layout> SqliteCatalog::layout(std::int64_t model_id) {
   std::lock_guard lock(mutex_);
   Statement s(db_, std::string("SELECT ") + kLayoutColumns + " FROM layouts WHERE model_id = ?");

@@ -2,6 +2,7 @@
 #include "route_helpers.h"
 
 #include "http_util.h"
+#include "patina/protocol/model_export.h"
 #include "patina/protocol/print_request.h"
 #include "server_context.h"
 
@@ -55,9 +56,13 @@ std::string versionBase(std::int64_t model_id, int number) {
 
 std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id) {
   auto jobs = server.catalog->listJobs(model.id);
-  // A model's state is that of its bakes: print jobs (issue 14) render a published version.
+  // A model's state is that of its bakes: print jobs (issue 14) and exports (issue 16) read a
+  // published version.
   if (jobs.isOk()) {
-    std::erase_if(*jobs, [](const catalog::Job& j) { return protocol::PrintJobInputs::isPrintJob(j.inputs_json); });
+    std::erase_if(*jobs, [](const catalog::Job& j) {
+      return protocol::PrintJobInputs::isPrintJob(j.inputs_json) ||
+             protocol::ExportJobInputs::isExportJob(j.inputs_json);
+    });
   }
   if (jobs.isOk() && !jobs->empty()) {
     const catalog::Job& last = jobs->back();

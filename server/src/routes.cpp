@@ -63,6 +63,7 @@ void registerApiRoutes(Router& router) {
   registerAnnotationRoutes(router);
   registerJobRoutes(router);
   registerPrintRoutes(router);
+  registerExportRoutes(router);
   registerTokenRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));
   // The heavy routes, rate limited per token and per client address (RateLimiter): uploads of

@@ -17,6 +17,7 @@ void registerAnnotationRoutes(Router& router);  // annotation_routes.cpp: hot sp
 void registerColorRoutes(Router& router);       // color_routes.cpp: colour report, adjustments
 void registerJobRoutes(Router& router);         // job_routes.cpp: /api/jobs/{job}
 void registerPrintRoutes(Router& router);       // print_routes.cpp: technical prints and their files
+void registerExportRoutes(Router& router);      // export_routes.cpp: export.glb, 3D Tiles of a version
 void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
 void registerVersionRoutes(Router& router);     // version_routes.cpp: version list, make one current
 void registerTokenRoutes(Router& router);       // token_routes.cpp: /api/tokens, /api/audit (admin)

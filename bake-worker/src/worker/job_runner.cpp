@@ -22,10 +22,12 @@
 #include "cli.h"
 #include "patina/blobstore/blob_store.h"
 #include "patina/protocol/job_inputs.h"
+#include "patina/protocol/model_export.h"
 #include "patina/protocol/model_file_format.h"
 #include "patina/protocol/print_request.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/stage_report.h"
+#include "worker/export_job_runner.h"
 #include "worker/job_heartbeat.h"
 #include "worker/print_job_runner.h"
 
@@ -314,6 +316,12 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   // A technical print (worker/print_job_runner.h) rather than a bake.
   if (protocol::PrintJobInputs::isPrintJob(job.inputs_json)) {
     PATINA_RETURN_IF_ERROR(runPrintJob(catalog, blobs, options, job, stop));
+    return true;
+  }
+
+  // An export of a published version (worker/export_job_runner.h).
+  if (protocol::ExportJobInputs::isExportJob(job.inputs_json)) {
+    PATINA_RETURN_IF_ERROR(runExportJob(catalog, blobs, options, job, stop));
     return true;
   }
 

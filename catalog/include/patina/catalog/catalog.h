@@ -341,6 +341,13 @@ class Catalog : public JobQueue {
   virtual protocol::Status completePrint(std::int64_t job_id, const std::string& worker, const std::string& files_json,
                                          const std::string& stages_json) = 0;
 
+  // --- jobs that publish nothing and have no row of their own ---
+  // The worker holding job `job_id`'s lease finishes it: done at `stage` (no version), in one
+  // statement. An export (protocol/model_export.h) is one: its inputs name the files it wrote.
+  // failedPrecondition "job 7 is not leased by W" otherwise.
+  virtual protocol::Status completeJob(std::int64_t job_id, const std::string& worker, const std::string& stage,
+                                       const std::string& stages_json) = 0;
+
   // --- layouts ---
   virtual protocol::StatusOr<Layout> layout(std::int64_t model_id) = 0;  // revision 0 when none stored
   virtual protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,

@@ -96,6 +96,8 @@ class SqliteCatalog final : public Catalog {
   protocol::StatusOr<Print> printOfJob(std::int64_t job_id) override;
   protocol::Status completePrint(std::int64_t job_id, const std::string& worker, const std::string& files_json,
                                  const std::string& stages_json) override;
+  protocol::Status completeJob(std::int64_t job_id, const std::string& worker, const std::string& stage,
+                               const std::string& stages_json) override;
   protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,
                                        std::optional<std::int64_t> expected_revision) override;
 
