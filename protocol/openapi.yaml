@@ -46,6 +46,8 @@ tags:
     description: bake jobs
   - name: prints
     description: technical prints (orthographic TIFF at a stated scale, sections, SVG profiles)
+  - name: exports
+    description: "a published version in formats other tools read: a GLB of a cut, a 3D Tiles 1.1 tileset (docs/export.md)"
   - name: admin
     description: token lifecycle and the audit log (DESIGN.md "Staff and admin"), admin tokens only
   - name: uploads
@@ -1040,6 +1042,86 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/export.glb:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: getExportGlb
+      tags: [exports]
+      summary: "the cut at geometric error E of a published version as one Draco-compressed GLB (viewer*): 202 with its export job until a worker has written it"
+      description: |
+        DESIGN.md "Inspection tools", issue 16 (docs/export.md): the cut the viewer draws at error E
+        with no view and no budget (web-client/src/core/CutSelector.js), positions in metres with
+        the origin in the node translation, COLOR_0 and the baked attributes (_COVERAGE, _AO,
+        _SH<j>, _DEVIATION), units and provenance in asset.extras.patina. The server never decodes
+        geometry: the first request queues an export job (every error naming the same cut shares
+        it), later ones answer 202 while it runs, then the file, immutable. A failed export job
+        answers 500 with its error.
+      security: [{}, {bearer: []}]
+      parameters:
+        - name: error
+          in: query
+          description: the geometric error in model units, >= 0 (default 0, the full-resolution scan)
+          schema: {type: number, minimum: 0}
+        - name: version
+          in: query
+          description: a published version number (default the current one)
+          schema: {type: integer, minimum: 1}
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the GLB (Content-Disposition names a download file)
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            model/gltf-binary:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "202": {$ref: "#/components/responses/ExportPending"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/tiles/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+      - name: name
+        in: path
+        required: true
+        description: "tileset.json or a tile's content n<node>.glb (the URIs tileset.json names)"
+        schema: {type: string}
+    get:
+      operationId: getTile
+      tags: [exports]
+      summary: "the version as a 3D Tiles 1.1 tileset (viewer*): tileset.json (202 with its export job until written) and its GLB tiles"
+      description: |
+        Issue 16 (docs/export.md): one tile per node of the patch DAG, REPLACE refinement,
+        geometricError and bounding spheres from the nodes (metres), the content the node's patches
+        as a GLB; for a georeferenced site the root transform is east-north-up at the scene's
+        sun.latitude/longitude. The first GET of tileset.json queues the export job; a tile is
+        404 until tileset.json exists (the worker writes it last).
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: the file, immutable
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            application/json:
+              schema: {type: object}
+            model/gltf-binary:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "202": {$ref: "#/components/responses/ExportPending"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/prints/{pid}/files/{name}:
     parameters:
       - {$ref: "#/components/parameters/PrintId"}
@@ -1517,6 +1599,22 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
+    ExportPending:
+      description: "the export job that writes the file is queued or running: ask again (Retry-After)"
+      headers:
+        Retry-After:
+          description: whole seconds to wait before asking again
+          schema: {type: integer, minimum: 1}
+      content:
+        application/json:
+          schema:
+            type: object
+            required: [job, state, progress, export]
+            properties:
+              job: {type: integer, description: "the export job (GET /api/jobs/{job}, staff)"}
+              state: {type: string, enum: [queued, running]}
+              progress: {type: number, minimum: 0, maximum: 1}
+              export: {type: string, enum: [glb, 3dtiles]}
     BadRequest:
       description: invalid request (the message names the field or header and why)
       content:

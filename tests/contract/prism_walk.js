@@ -441,6 +441,23 @@ async function walkEverything(w, photos) {
   await w.call('GET /api/prints/{pid}/files/{name}', print.files.json, 200);
   await w.call('GET /api/prints/{pid}/files/{name}', `/api/prints/${queued.print.id}/files/other.tif`, 404);
   await w.call('GET /api/prints/{pid}/files/{name}', print.files.json, 403, { token: 'viewer' });
+
+  // --- exports of the baked sphere (issue 16): 202 with the job, then the file ---
+  const glbUrl = `/api/models/${model.id}/export.glb`;
+  await w.call('GET /api/models/{id}/export.glb', `${glbUrl}?error=-1`, 400, { via: 'lenient', token: null });
+  await w.call('GET /api/models/{id}/export.glb', `/api/models/${m}/export.glb`, 404, { token: null });
+  await w.call('GET /api/models/{id}/export.glb', `${glbUrl}?version=99`, 404, { token: null });
+  await w.call('GET /api/models/{id}/export.glb', `/api/models/${inputs.id}/export.glb`, 409);
+  const glbJob = (await w.call('GET /api/models/{id}/export.glb', `${glbUrl}?error=0`, 202, { token: null })).json;
+  await w.waitJob(glbJob.job);
+  await w.call('GET /api/models/{id}/export.glb', `${glbUrl}?error=0`, 200, { token: null });
+  const tilesUrl = `/api/models/${model.id}/versions/1/tiles`;
+  await w.call('GET /api/models/{id}/versions/{version}/tiles/{name}', `${tilesUrl}/n0.glb`, 404, { token: null });
+  const tilesJob = (await w.call('GET /api/models/{id}/versions/{version}/tiles/{name}', `${tilesUrl}/tileset.json`, 202, { token: null })).json;
+  await w.waitJob(tilesJob.job);
+  await w.call('GET /api/models/{id}/versions/{version}/tiles/{name}', `${tilesUrl}/tileset.json`, 200, { token: null });
+  await w.call('GET /api/models/{id}/versions/{version}/tiles/{name}', `${tilesUrl}/n0.glb`, 200, { token: null });
+  await w.call('GET /api/models/{id}/versions/{version}/tiles/{name}', `${tilesUrl}/other.txt`, 404, { token: null });
 }
 
 async function main() {

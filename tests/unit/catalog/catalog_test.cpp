@@ -643,6 +643,27 @@ TEST_P(CatalogTest, aPrintIsQueuedWithItsJobAndCompletedByTheLeaseHolder) {
   EXPECT_EQ(catalog->model(1)->current_version, version->id);
 }
 
+// Exports (issue 16): a job that publishes nothing and has no row of its own, finished by the
+// worker holding its lease at the stage it names.
+TEST_P(CatalogTest, aJobIsCompletedWithoutAVersionByTheLeaseHolder) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->enqueueJob(1, R"({"export":{"format":"3dtiles"}})").isOk());
+  EXPECT_EQ(catalog->completeJob(1, "w", "export", "[]").message(), "job 1 is not leased by w");
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  EXPECT_EQ(catalog->completeJob(1, "other", "export", "[]").message(), "job 1 is not leased by other");
+  ASSERT_TRUE(catalog->completeJob(1, "w", "export", R"([{"name":"export"}])").isOk());
+  auto job = catalog->job(1);
+  EXPECT_EQ(job->state, JobState::kDone);
+  EXPECT_EQ(job->stage, "export");
+  EXPECT_EQ(job->progress, 1);
+  EXPECT_EQ(job->stages_json, R"([{"name":"export"}])");
+  EXPECT_EQ(job->worker, "");
+  EXPECT_FALSE(job->version_id.has_value());
+  EXPECT_FALSE(catalog->model(1)->current_version.has_value());
+  EXPECT_EQ(catalog->completeJob(1, "w", "export", "[]").message(), "job 1 is not leased by w");
+}
+
 TEST_P(CatalogTest, sweepLeavesUnnamedFilesYoungerThanTheGraceAlone) {
   auto catalog = openCatalog();
   ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
