@@ -2,8 +2,8 @@
 // GET …/versions/{v}/tiles/tileset.json, read by tools Patina does not control:
 //  - every GLB passes the Khronos glTF-Validator (npm gltf-validator) with 0 errors;
 //  - three.js GLTFLoader with DRACOLoader loads it in Node with the triangle count of the cut
-//    (computed here with the web client's own CutSelector, not the exporter's) and the model's
-//    bounds in metres;
+//    (computed here with the web client's own CutSelector, not the exporter's), the model's
+//    bounds in metres and, for a model coloured from photos, COLOR_0;
 //  - Blender's glTF importer (Debian blender, headless) reads it with the same count;
 //  - every tile GLB of the 3D Tiles export of igea validates; loaders.gl's Tiles3DLoader reads the
 //    tileset with one tile per node, the node spheres and errors (metres);
@@ -41,8 +41,8 @@ const chromiumPath = process.env.PATINA_CHROMIUM ?? '/usr/bin/chromium';
 const work = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-export-'));
 const model = path.join(work, 'igea');
 const tilesDir = path.join(work, 'tiles');
-const glbs = [];  // {name, file, error, summary}
-let index;        // the version's index.json
+const glbs = [];  // {name, file, error, summary, index}
+let index;        // igea's index.json
 
 function run(args) {
   return JSON.parse(execFileSync(bake, args, { encoding: 'utf8', maxBuffer: 1 << 26 }));
@@ -50,8 +50,8 @@ function run(args) {
 
 // The triangles of the cut at `error` as the viewer's cut selection draws it with every chunk
 // resident, no budget, and every node's error seen at full size.
-function clientCutTriangles(error) {
-  const patchIndex = PatchIndex.parse(index, 'index.json');
+function clientCutTriangles(error, of = index) {
+  const patchIndex = PatchIndex.parse(of, 'index.json');
   const selector = new CutSelector(patchIndex, { targetError: error, triangleBudget: Infinity, gpuBudget: Infinity });
   const view = { intersectsSphere: () => true, projectedError: (e) => e };
   return selector.select(view, () => true).triangles;
@@ -70,8 +70,19 @@ before(() => {
   for (const [name, error] of [['finest', 0], ['middle', errors[Math.floor(errors.length / 2)]],
     ['coarsest', errors[errors.length - 1]]]) {
     const file = path.join(work, `${name}.glb`);
-    glbs.push({ name, file, error, summary: run(['export', '--model', model, '--error', String(error), '--out', file]) });
+    glbs.push({ name, file, error, index, summary: run(['export', '--model', model, '--error', String(error), '--out', file]) });
   }
+  // A model with baked colour (a relief photographed six times, colour from the photos), for COLOR_0.
+  const photos = path.join(work, 'photos');
+  execFileSync(bake, ['generate-photos', '--out', photos, '--side', '64', '--shots', '6', '--size', '160x120'], { stdio: 'pipe' });
+  const colourScene = path.join(work, 'colour.json');
+  fs.writeFileSync(colourScene, JSON.stringify({ version: 1, kind: 'object', effects: { color: {} } }));
+  const coloured = path.join(work, 'coloured');
+  execFileSync(bake, ['bake', '--mesh', path.join(photos, 'relief.ply'), '--photos', photos, '--cameras',
+    path.join(photos, 'cameras.json'), '--scene', colourScene, '--out', coloured], { stdio: ['ignore', 'ignore', 'pipe'] });
+  const colourFile = path.join(work, 'colour.glb');
+  glbs.push({ name: 'colour', file: colourFile, error: 0, index: JSON.parse(fs.readFileSync(path.join(coloured, 'index.json'), 'utf8')),
+    summary: run(['export', '--model', coloured, '--out', colourFile]) });
   run(['export', '--model', model, '--tiles', '--out', tilesDir]);
 });
 
@@ -109,7 +120,23 @@ test('three.js GLTFLoader with DRACOLoader loads each GLB with the cut\'s triang
       triangles += o.geometry.index.count / 3;
       for (const name of Object.keys(o.geometry.attributes)) attributes.add(name);
     });
-    assert.equal(triangles, clientCutTriangles(g.error), `${g.name}: triangles`);
+    assert.equal(triangles, clientCutTriangles(g.error, g.index), `${g.name}: triangles`);
+    const extras = gltf.parser.json.asset.extras.patina;
+    assert.equal(extras.cut.triangles, triangles);
+    assert.match(extras.patinaVersion, /^\d+\.\d+/);
+    if (g.name === 'colour') {
+      // COLOR_0 (three's `color`): linear RGB in [0, 1] from the photos, not the no-data grey everywhere.
+      let colour = null;
+      gltf.scene.traverse((o) => { if (o.isMesh) colour = o.geometry.attributes.color; });
+      assert.ok(colour && colour.normalized && colour.itemSize === 3, 'COLOR_0 is a normalised VEC3');
+      assert.ok(attributes.has('_coverage'), '_COVERAGE');
+      const values = new Set();
+      for (let i = 0; i < colour.count; ++i) values.add(colour.getX(i).toFixed(3));
+      assert.ok(values.size > 10, `COLOR_0 varies (${values.size} distinct reds)`);
+      assert.equal(extras.units, 'mm');
+      assert.equal(extras.metresPerUnit, 0.001);
+      continue;
+    }
     if (g.name === 'finest') assert.equal(triangles, index.triangles, 'the finest cut is the whole scan');
     for (const name of ['position', 'normal', '_ao', '_sh0', '_sh3']) assert.ok(attributes.has(name), `${g.name}: ${name}`);
     // Bounds in metres (units "m": the index's bounds, plus its origin), within the grid's step.
@@ -128,11 +155,8 @@ test('three.js GLTFLoader with DRACOLoader loads each GLB with the cut\'s triang
         assert.ok(box.max[axis] - box.min[axis] > 0.9 * (hi - lo), `${g.name}: ${axis} extent`);
       }
     }
-    const extras = gltf.parser.json.asset.extras.patina;
     assert.equal(extras.units, 'm');
     assert.equal(extras.metresPerUnit, 1);
-    assert.equal(extras.cut.triangles, triangles);
-    assert.match(extras.patinaVersion, /^\d+\.\d+/);
   }
 });
 
@@ -165,7 +189,7 @@ test('Blender\'s glTF importer (headless) reads each GLB with the same triangle 
     const line = (out.stdout ?? '').split('\n').find((l) => l.startsWith('PATINA_RESULT '));
     assert.ok(line, `${g.name}: blender printed no result\n${out.stdout}\n${out.stderr}`);
     assert.equal(JSON.parse(line.slice('PATINA_RESULT '.length)).triangles, g.summary.triangles, g.name);
-    assert.equal(g.summary.triangles, clientCutTriangles(g.error), g.name);
+    assert.equal(g.summary.triangles, clientCutTriangles(g.error, g.index), g.name);
   }
 });
 
