@@ -63,14 +63,14 @@ Status writeFile(const fs::path& file, const std::string& bytes) {
 std::string tileContentName(std::uint32_t node_id) { return "n" + std::to_string(node_id) + ".glb"; }
 
 M4 eastNorthUpToEcef(double latitude_deg, double longitude_deg) {
-  constexpr double a = 6378137.0;          // WGS84 semi-major axis, metres
-  constexpr double e2 = 6.69437999014e-3;  // first eccentricity squared
+  constexpr double kSemiMajorAxis = 6378137.0;         // WGS84 semi-major axis, metres
+  constexpr double kEccentricity2 = 6.69437999014e-3;  // first eccentricity squared
   const double phi = latitude_deg * std::numbers::pi / 180.0;
   const double lambda = longitude_deg * std::numbers::pi / 180.0;
   const double sp = std::sin(phi), cp = std::cos(phi), sl = std::sin(lambda), cl = std::cos(lambda);
-  const double n = a / std::sqrt(1.0 - e2 * sp * sp);
+  const double n = kSemiMajorAxis / std::sqrt(1.0 - kEccentricity2 * sp * sp);
   const V3 east{-sl, cl, 0}, north{-sp * cl, -sp * sl, cp}, up{cp * cl, cp * sl, sp};
-  const V3 at{n * cp * cl, n * cp * sl, n * (1.0 - e2) * sp};
+  const V3 at{n * cp * cl, n * cp * sl, n * (1.0 - kEccentricity2) * sp};
   return {east[0], east[1], east[2], 0, north[0], north[1], north[2], 0,
           up[0],   up[1],   up[2],   0, at[0],    at[1],    at[2],    1};
 }
