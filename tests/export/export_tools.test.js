@@ -8,7 +8,8 @@
 //  - every tile GLB of the 3D Tiles export of igea validates; loaders.gl's Tiles3DLoader reads the
 //    tileset with one tile per node, the node spheres and errors (metres);
 //  - CesiumJS in Debian's Chromium loads it from 127.0.0.1, refines to the finest tiles when the
-//    camera is close (tile-load events of the leaves counted), with no console errors.
+//    camera is close (tile-load events of the leaves counted), with no console errors; a
+//    georeferenced site's tileset stands at its scene's latitude and longitude.
 // Environment: PATINA_BAKE (patina-bake), PATINA_BLENDER_DRACO (the Draco decoder library for
 // Blender's importer, tests/export/blender_draco.cpp), PATINA_DATA (../shared/data), PATINA_CHROMIUM.
 /* global Cesium */
@@ -41,6 +42,8 @@ const chromiumPath = process.env.PATINA_CHROMIUM ?? '/usr/bin/chromium';
 const work = fs.mkdtempSync(path.join(os.tmpdir(), 'patina-export-'));
 const model = path.join(work, 'igea');
 const tilesDir = path.join(work, 'tiles');
+const siteTilesDir = path.join(work, 'site-tiles');
+const site = { latitude: 37.9715, longitude: 23.7267 };
 const glbs = [];  // {name, file, error, summary, index}
 let index;        // igea's index.json
 
@@ -84,6 +87,17 @@ before(() => {
   glbs.push({ name: 'colour', file: colourFile, error: 0, index: JSON.parse(fs.readFileSync(path.join(coloured, 'index.json'), 'utf8')),
     summary: run(['export', '--model', coloured, '--out', colourFile]) });
   run(['export', '--model', model, '--tiles', '--out', tilesDir]);
+  // A georeferenced site (kind "site" with a sun at the Parthenon): its tileset's root transform
+  // is east-north-up there.
+  const sitePly = path.join(work, 'site.ply');
+  execFileSync(bake, ['generate', '--kind', 'relief', '--triangles', '5000', '--out', sitePly], { stdio: 'pipe' });
+  const siteScene = path.join(work, 'site.json');
+  fs.writeFileSync(siteScene, JSON.stringify({ version: 1, kind: 'site', units: 'm', up: '+z',
+    effects: { sun: { latitude: site.latitude, longitude: site.longitude, steps: 2 } } }));
+  execFileSync(bake, ['bake', '--mesh', sitePly, '--scene', siteScene, '--out', path.join(work, 'site')],
+    { stdio: ['ignore', 'ignore', 'pipe'] });
+  assert.equal(run(['export', '--model', path.join(work, 'site'), '--tiles', '--out', siteTilesDir]).georeferenced, true);
+  site.index = JSON.parse(fs.readFileSync(path.join(work, 'site', 'index.json'), 'utf8'));
 });
 
 after(() => fs.rmSync(work, { recursive: true, force: true }));
@@ -243,6 +257,13 @@ window.loads = []; window.failures = [];
     const timer = setTimeout(() => { r(); resolve('timeout'); }, 90000);
     const r = tileset.allTilesLoaded.addEventListener(() => { clearTimeout(timer); r(); resolve('loaded'); });
   });
+  // The georeferenced site, as its tileset places itself: where its centre lies on the globe.
+  window.siteCentre = async () => {
+    const siteTiles = await Cesium.Cesium3DTileset.fromUrl('/site/tileset.json');
+    const c = Cesium.Cartographic.fromCartesian(siteTiles.boundingSphere.center);
+    return { latitude: Cesium.Math.toDegrees(c.latitude), longitude: Cesium.Math.toDegrees(c.longitude), height: c.height,
+      radius: siteTiles.boundingSphere.radius };
+  };
   window.ready = true;
 })().catch((e) => { console.error('setup failed: ' + e.message); });
 </script></body></html>`;
@@ -250,7 +271,7 @@ window.loads = []; window.failures = [];
 // A static server on 127.0.0.1 for the tileset and Cesium's build.
 const cesiumBuild = path.join(here, 'node_modules/cesium/Build/Cesium');
 function serveStatic() {
-  const roots = { '/tiles/': tilesDir, '/cesium/': cesiumBuild };
+  const roots = { '/tiles/': tilesDir, '/site/': siteTilesDir, '/cesium/': cesiumBuild };
   const types = { '.json': 'application/json', '.glb': 'model/gltf-binary', '.js': 'text/javascript',
     '.css': 'text/css', '.wasm': 'application/wasm', '.html': 'text/html' };
   const server = http.createServer((req, res) => {
@@ -350,6 +371,18 @@ test('CesiumJS in Chromium loads the igea tileset and refines to the finest tile
     assert.deepEqual(failures, []);
     assert.ok(leaves > 0, `finest tiles loaded when zoomed in (${leaves} of ${loads.length} loads)`);
     assert.ok(loads.length > far, 'zooming in loaded more tiles');
+    // The site tileset stands where its scene says: the box's horizontal centre at the site's
+    // latitude and longitude, model z = 0 at height 0, +y north (northAzimuthDeg 0). Its bounding
+    // sphere's centre is the root node's sphere, so it lies that far east, north and up of it.
+    const centre = await page.evaluate(() => window.siteCentre());
+    const [sx, sy, sz] = site.index.nodes[site.index.roots[0]].sphere;
+    const east = sx - (site.index.bounds.min[0] + site.index.bounds.max[0]) / 2;  // both relative to the origin
+    const north = sy - (site.index.bounds.min[1] + site.index.bounds.max[1]) / 2;
+    const metresPerDegree = 111320;  // of latitude; of longitude times cos(latitude), within 0.5 % here
+    const gotNorth = (centre.latitude - site.latitude) * metresPerDegree;
+    const gotEast = (centre.longitude - site.longitude) * metresPerDegree * Math.cos(site.latitude * Math.PI / 180);
+    assert.ok(Math.abs(gotNorth - north) < 1 && Math.abs(gotEast - east) < 1, `${JSON.stringify(centre)} vs ${east} m east, ${north} m north`);
+    assert.ok(Math.abs(centre.height - (sz + site.index.origin[2])) < 1, `height ${centre.height} vs ${sz}`);
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
