@@ -5,14 +5,11 @@
 // for a file queues an export job (a worker writes it into the blob store under
 // exports/<model>/<version>/) and answers 202 with the job; later requests answer 202 while the
 // job runs, then serve the file, immutable. A failed export answers its job's error.
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <memory>
 #include <mutex>
 
+#include "patina/blobstore/blob_store.h"
 #include "patina/protocol/model_export.h"
 #include "patina/protocol/model_index.h"
 #include "route_helpers.h"
@@ -33,23 +30,27 @@ std::mutex& exportQueueMutex() {
   return mutex;
 }
 
-// The file under DATA/<key>, sent with sendfile; nullopt when it is absent.
+// The blob `key` through the server's blob store (sent with sendfile when the store is local
+// files); nullopt when there is no such blob.
 std::optional<Response> serveExportFile(RequestContext& ctx, const std::string& key, std::string_view content_type,
                                         const std::string& download_name = {}) {
-  const std::filesystem::path file = ctx.server.options.data_dir / key;
-  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-  struct stat info {};
-  if (fd < 0) return std::nullopt;
-  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
-    ::close(fd);
-    return std::nullopt;
-  }
-  auto owner = std::shared_ptr<const void>(nullptr, [fd](const void*) { ::close(fd); });
-  // An export's files are written once per (version, key): the key, size and write time name them.
+  auto info = ctx.server.blobs->stat(key);
+  if (!info.isOk()) return std::nullopt;
+  auto reader = ctx.server.blobs->open(key);
+  if (!reader.isOk()) return std::nullopt;
+  std::shared_ptr<const blobstore::BlobReader> blob = std::move(reader).value();
+  // An export's files are written once per (version, key): the key, size and commit time name them.
   const std::string etag =
-      "\"" + key + "-" + std::to_string(info.st_size) + "-" + std::to_string(info.st_mtim.tv_sec) + "\"";
-  const FileBody body{owner, fd, 0, std::uint64_t(info.st_size)};
-  Response res = immutableBody(ctx, etag, kImmutable, std::uint64_t(info.st_size), nullptr, &body, content_type);
+      "\"" + key + "-" + std::to_string(blob->size()) + "-" + std::to_string(info->modified_ms) + "\"";
+  Response res{http::status::ok, 11};
+  if (blob->localDescriptor() >= 0) {
+    const FileBody body{blob, blob->localDescriptor(), 0, blob->size()};
+    res = immutableBody(ctx, etag, kImmutable, blob->size(), nullptr, &body, content_type);
+  } else {
+    auto bytes = blob->read(0, blob->size());
+    if (!bytes.isOk()) return jsonError(bytes.status());
+    res = immutableBody(ctx, etag, kImmutable, bytes->size(), &*bytes, nullptr, content_type);
+  }
   if (!download_name.empty())
     res.set(http::field::content_disposition, "attachment; filename=\"" + download_name + "\"");
   return res;
@@ -163,7 +164,7 @@ Response getTile(RequestContext& ctx) {
     return jsonError(protocol::notFound("tiles: no file '" + name + "' (tileset.json or n<node>.glb)"));
   const std::string prefix = protocol::tilesPrefix(model.id, version->number);
   // A tile is served once its tileset is (the worker puts tileset.json last).
-  if (!std::filesystem::exists(ctx.server.options.data_dir / inputs.key()))
+  if (!ctx.server.blobs->stat(inputs.key()).isOk())
     return jsonError(protocol::notFound("tiles: version " + std::to_string(version->number) +
                                         " has no tileset yet (GET .../tiles/tileset.json exports it)"));
   if (auto served = serveExportFile(ctx, prefix + name, kGlbType)) return std::move(*served);
