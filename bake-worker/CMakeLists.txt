@@ -68,6 +68,7 @@ set(patina_bake_sources
   src/print/section_profile.cpp
   src/print/srgb_byte.cpp
   src/print/print_renderer.cpp
+  src/print/thumbnail.cpp
   src/cli_print.cpp
   # --- worker (job loop) ---
   src/worker/job_heartbeat.cpp

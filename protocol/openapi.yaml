@@ -126,12 +126,107 @@ paths:
       tags: [models]
       summary: one model (viewer*)
       security: [{}, {bearer: []}]
+      description: >-
+        A private model answers an anonymous client 401 with error code "private" (and nothing else
+        about it), so the viewer can offer to sign in; every data route of a private model answers
+        an anonymous client 404, as for a model that does not exist.
       responses:
         "200":
           description: the model
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Model"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+    patch:
+      operationId: patchModel
+      tags: [models]
+      summary: rename a model and/or make it public or private (staff)
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                name: {type: string, minLength: 1, maxLength: 200, description: no control characters}
+                visibility: {type: string, enum: [public, private]}
+      responses:
+        "200":
+          description: the model as changed
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Model"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+    delete:
+      operationId: deleteModel
+      tags: [models]
+      summary: delete a model (staff)
+      description: >-
+        Its versions, jobs, prints, hot spots, layout, bake cache and the uploads no other model
+        names go; an upload another model uses stays. The catalog rows go first, in one
+        transaction, then the files; what an interrupted delete leaves is swept. The id is never
+        given to another model.
+      security: [{bearer: []}]
+      responses:
+        "204": {description: deleted}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/thumbnail.png:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+    get:
+      operationId: getThumbnail
+      tags: [models]
+      summary: the current version's thumbnail (viewer*); ETag, revalidated (no-cache)
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: a 256 x 256 PNG (grey or RGB) rendered by the worker at publish
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            image/png:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "304": {$ref: "#/components/responses/NotModified"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/versions/{version}/thumbnail.png:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - {$ref: "#/components/parameters/VersionNumber"}
+    get:
+      operationId: getVersionThumbnail
+      tags: [versions]
+      summary: a published version's thumbnail (viewer*); strong ETag, immutable
+      security: [{}, {bearer: []}]
+      parameters:
+        - {$ref: "#/components/parameters/IfNoneMatch"}
+      responses:
+        "200":
+          description: a 256 x 256 PNG (grey or RGB)
+          headers:
+            ETag: {$ref: "#/components/headers/ETag"}
+            Cache-Control: {$ref: "#/components/headers/CacheControl"}
+          content:
+            image/png:
+              schema: {$ref: "#/components/schemas/Binary"}
+        "304": {$ref: "#/components/responses/NotModified"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "500": {$ref: "#/components/responses/Internal"}
@@ -1721,6 +1816,8 @@ components:
         id: {type: integer}
         name: {type: string}
         public: {type: boolean}
+        visibility: {type: string, enum: [public, private], description: "the same as public, as PATCH names it"}
+        thumbnail: {type: string, nullable: true, description: "URL of the current version's thumbnail (immutable), null when it has none"}
         state: {type: string, enum: [empty, queued, running, ready, failed]}
         version: {type: integer, nullable: true, description: the current version number}
         job: {type: integer, nullable: true, description: the latest job}

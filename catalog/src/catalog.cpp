@@ -142,6 +142,22 @@ StatusOr<std::unique_ptr<Catalog>> openCatalog(const std::string& url) {
   return protocol::invalidArgument("catalog: unsupported URL " + url + " (want sqlite:PATH or postgresql://...)");
 }
 
+std::vector<std::string> contentHashesIn(std::string_view inputs_json) {
+  std::vector<std::string> out;
+  auto hex = [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); };
+  for (std::size_t at = inputs_json.find('"'); at != std::string_view::npos; at = inputs_json.find('"', at + 1)) {
+    if (at + 65 >= inputs_json.size() || inputs_json[at + 65] != '"') continue;
+    std::string_view candidate = inputs_json.substr(at + 1, 64);
+    if (std::all_of(candidate.begin(), candidate.end(), hex)) {
+      out.emplace_back(candidate);
+      at += 65;  // the closing quote is not the next string's opening one
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 std::string defaultCatalogUrl(const std::filesystem::path& data_dir) {
   return "sqlite:" + (data_dir / "patina.sqlite").string();
 }

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <set>
 #include <utility>
 
 #include "catalog_rows.h"
@@ -154,6 +155,14 @@ CREATE TABLE audit (
   route TEXT NOT NULL,
   target TEXT NOT NULL DEFAULT '',
   status INTEGER NOT NULL
+);
+)sql",
+    // 4 -> 5: model management (issue 19): the ids of deleted models (identity columns never reuse
+    // an id; the table keeps both catalogs' schemas alike and records when a model went).
+    R"sql(
+CREATE TABLE deleted_models (
+  id BIGINT PRIMARY KEY,
+  deleted_ms BIGINT NOT NULL
 );
 )sql",
 };
@@ -662,6 +671,94 @@ Status PostgresCatalog::setModelInputs(std::int64_t id, const std::string& input
   return setModelText(id, "UPDATE models SET inputs = $1, updated_ms = $2 WHERE id = $3", inputs_json);
 }
 
+StatusOr<Model> PostgresCatalog::updateModel(std::int64_t id, const ModelPatch& patch) {
+  std::lock_guard lock(mutex_);
+  PgSession s(*this);
+  Params params;
+  if (patch.name) {
+    params.add(*patch.name);
+  } else {
+    params.addNull();
+  }
+  if (patch.is_public) {
+    params.add(*patch.is_public);
+  } else {
+    params.addNull();
+  }
+  params.add(nowMs()).add(id);
+  return s.row<Model>("cannot update model",
+                      returning("UPDATE models SET name = coalesce($1::text, name), "
+                                "is_public = coalesce($2::boolean, is_public), updated_ms = $3 WHERE id = $4",
+                                kModelColumns),
+                      params, "model " + std::to_string(id) + " not found");
+}
+
+StatusOr<DeletedModel> PostgresCatalog::deleteModel(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  PgSession s(*this);
+  PATINA_RETURN_IF_ERROR(s.begin());
+  // Every model row locked: no other model's inputs change (take an upload) while this one's
+  // uploads are weighed.
+  PATINA_RETURN_IF_ERROR(s.exec("cannot lock models", "SELECT id FROM models ORDER BY id FOR UPDATE").status());
+  DeletedModel out;
+  PATINA_ASSIGN_OR_RETURN(
+      out.model, s.row<Model>("cannot read model", selectFrom(kModelColumns, "models WHERE id = $1"), Params().add(id),
+                              "model " + std::to_string(id) + " not found"));
+  std::set<std::string> mine, others;
+  for (const std::string& sha : contentHashesIn(out.model.inputs_json)) mine.insert(sha);
+  PATINA_ASSIGN_OR_RETURN(Result jobs,
+                          s.exec("cannot read jobs", "SELECT inputs FROM jobs WHERE model_id = $1", Params().add(id)));
+  for (int i = 0; i < jobs.rows(); ++i) {
+    for (const std::string& sha : contentHashesIn(jobs.text(i, 0))) mine.insert(sha);
+  }
+  PATINA_ASSIGN_OR_RETURN(Result other, s.exec("cannot read inputs",
+                                               "SELECT inputs FROM models WHERE id <> $1 "
+                                               "UNION ALL SELECT inputs FROM jobs WHERE model_id <> $1",
+                                               Params().add(id)));
+  for (int i = 0; i < other.rows(); ++i) {
+    for (const std::string& sha : contentHashesIn(other.text(i, 0))) others.insert(sha);
+  }
+  PATINA_ASSIGN_OR_RETURN(
+      Result versions, s.exec("cannot list versions", "SELECT path FROM versions WHERE model_id = $1 ORDER BY number",
+                              Params().add(id)));
+  for (int i = 0; i < versions.rows(); ++i) out.version_paths.push_back(versions.text(i, 0));
+  PATINA_ASSIGN_OR_RETURN(
+      Result prints,
+      s.exec("cannot list prints", "SELECT id FROM prints WHERE model_id = $1 ORDER BY id", Params().add(id)));
+  for (int i = 0; i < prints.rows(); ++i) out.print_ids.push_back(prints.int64(i, 0));
+  // The rows, children before parents (versions and jobs name each other).
+  const char* const deletes[] = {
+      "UPDATE models SET current_version = NULL WHERE id = $1",
+      "DELETE FROM prints WHERE model_id = $1",
+      "UPDATE jobs SET version_id = NULL WHERE model_id = $1",
+      "DELETE FROM versions WHERE model_id = $1",
+      "DELETE FROM jobs WHERE model_id = $1",
+      "DELETE FROM hotspots WHERE model_id = $1",
+      "DELETE FROM layouts WHERE model_id = $1",
+      "DELETE FROM models WHERE id = $1",
+  };
+  for (const char* sql : deletes) {
+    PATINA_RETURN_IF_ERROR(s.exec("cannot delete model " + std::to_string(id), sql, Params().add(id)).status());
+  }
+  for (const std::string& sha : mine) {
+    if (others.count(sha)) continue;
+    PATINA_RETURN_IF_ERROR(s.exec("cannot delete uploads",
+                                  "DELETE FROM uploads WHERE sha256 = $1 AND state = 'complete' AND created_ms <= $2",
+                                  Params().add(sha).add(out.model.updated_ms))
+                               .status());
+    PATINA_ASSIGN_OR_RETURN(
+        Result left, s.exec("cannot read uploads", "SELECT 1 FROM uploads WHERE sha256 = $1", Params().add(sha)));
+    if (left.rows() == 0) out.freed_uploads.push_back(sha);
+  }
+  PATINA_RETURN_IF_ERROR(s.exec("cannot record deleted model",
+                                "INSERT INTO deleted_models (id, deleted_ms) VALUES ($1, $2) "
+                                "ON CONFLICT (id) DO UPDATE SET deleted_ms = EXCLUDED.deleted_ms",
+                                Params().add(id).add(nowMs()))
+                             .status());
+  PATINA_RETURN_IF_ERROR(s.commit());
+  return out;
+}
+
 Status PostgresCatalog::setModelText(std::int64_t id, const char* update, const std::string& value) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);
@@ -1003,9 +1100,21 @@ StatusOr<int> PostgresCatalog::sweepOrphanFiles(blobstore::BlobStore& blobs, con
     return r.rows() > 0;
   };
   OrphanQueries queries{
-      named, live, [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = $1", sha); },
+      named,
+      live,
+      [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = $1", sha); },
       [&](const std::string& id) {
         return upload_query("SELECT 1 FROM uploads WHERE id = $1 AND state = 'partial'", id);
+      },
+      [&](std::int64_t model_id) -> StatusOr<bool> {
+        PATINA_ASSIGN_OR_RETURN(
+            Result r, s.exec("cannot read models", "SELECT 1 FROM models WHERE id = $1", Params().add(model_id)));
+        return r.rows() > 0;
+      },
+      [&](std::int64_t print_id) -> StatusOr<bool> {
+        PATINA_ASSIGN_OR_RETURN(
+            Result r, s.exec("cannot read prints", "SELECT 1 FROM prints WHERE id = $1", Params().add(print_id)));
+        return r.rows() > 0;
       }};
   PATINA_ASSIGN_OR_RETURN(int removed, sweepOrphans(blobs, scratch_dir, queries, grace_ms));
   PATINA_RETURN_IF_ERROR(s.commit());

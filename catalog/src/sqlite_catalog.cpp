@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 
 #include <limits>
+#include <set>
 #include <system_error>
 #include <utility>
 
@@ -137,6 +138,15 @@ CREATE TABLE audit (
   status INTEGER NOT NULL
 );
 )sql",
+    // 4 -> 5: model management (issue 19): the ids of deleted models, so that no later model gets
+    // one (an INTEGER PRIMARY KEY reuses the highest id once its row is gone, and a browser may
+    // hold a deleted model's immutable URLs).
+    R"sql(
+CREATE TABLE deleted_models (
+  id INTEGER PRIMARY KEY,
+  deleted_ms INTEGER NOT NULL
+);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration per schema version");
 
@@ -202,6 +212,7 @@ StatusOr<std::unique_ptr<SqliteCatalog>> SqliteCatalog::openAtVersion(const std:
     return sqliteError(db, "cannot configure " + file.string());
   }
   PATINA_RETURN_IF_ERROR(catalog->migrate(version));
+  catalog->schema_ = version;
   return catalog;
 }
 
@@ -247,9 +258,12 @@ int SqliteCatalog::schemaVersion() {
 StatusOr<Model> SqliteCatalog::createModel(const std::string& name, const std::string& scene_json, bool is_public) {
   std::lock_guard lock(mutex_);
   std::int64_t now = nowMs();
-  Statement s(db_, std::string("INSERT INTO models (name, scene, is_public, created_ms, updated_ms) "
-                               "VALUES (?, ?, ?, ?, ?) RETURNING ") +
-                       kModelColumns);
+  // The id past every model there is or was (deleted_models, from schema 5): ids are never reused.
+  const char* const next_id = schema_ >= 5 ? "max(coalesce((SELECT max(id) FROM models), 0), "
+                                             "coalesce((SELECT max(id) FROM deleted_models), 0)) + 1"
+                                           : "coalesce((SELECT max(id) FROM models), 0) + 1";
+  Statement s(db_, std::string("INSERT INTO models (id, name, scene, is_public, created_ms, updated_ms) VALUES (") +
+                       next_id + ", ?, ?, ?, ?, ?) RETURNING " + kModelColumns);
   s.bind(1, name).bind(2, scene_json).bind(3, is_public ? 1 : 0).bind(4, now).bind(5, now);
   if (!s.step()) return s.error("cannot create model");
   return readRow<Model>(s);
@@ -272,6 +286,94 @@ Status SqliteCatalog::setModelScene(std::int64_t id, const std::string& scene_js
 
 Status SqliteCatalog::setModelInputs(std::int64_t id, const std::string& inputs_json) {
   return setModelText(id, "UPDATE models SET inputs = ?, updated_ms = ? WHERE id = ?", inputs_json);
+}
+
+StatusOr<Model> SqliteCatalog::updateModel(std::int64_t id, const ModelPatch& patch) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("UPDATE models SET name = coalesce(?, name), is_public = coalesce(?, is_public), "
+                               "updated_ms = ? WHERE id = ? RETURNING ") +
+                       kModelColumns);
+  if (patch.name) {
+    s.bind(1, *patch.name);
+  } else {
+    s.bindNull(1);
+  }
+  s.bind(2, patch.is_public ? std::optional<std::int64_t>(*patch.is_public ? 1 : 0) : std::nullopt);
+  s.bind(3, nowMs()).bind(4, id);
+  if (s.step()) return readRow<Model>(s);
+  if (s.failed()) return s.error("cannot update model");
+  return protocol::notFound("model " + std::to_string(id) + " not found");
+}
+
+StatusOr<DeletedModel> SqliteCatalog::deleteModel(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  PATINA_RETURN_IF_ERROR(tx.begin());
+  DeletedModel out;
+  PATINA_ASSIGN_OR_RETURN(out.model, rowById<Model>(db_, "models", kModelColumns, "model", id));
+  // The content hashes this model's inputs and jobs name, and those any other model's do.
+  std::set<std::string> mine, others;
+  for (const std::string& sha : contentHashesIn(out.model.inputs_json)) mine.insert(sha);
+  {
+    Statement jobs(db_, "SELECT inputs FROM jobs WHERE model_id = ?");
+    jobs.bind(1, id);
+    while (jobs.step()) {
+      for (const std::string& sha : contentHashesIn(jobs.text(0))) mine.insert(sha);
+    }
+    if (jobs.failed()) return jobs.error("cannot read jobs");
+    Statement other(db_,
+                    "SELECT inputs FROM models WHERE id <> ?1 UNION ALL SELECT inputs FROM jobs WHERE model_id <> ?1");
+    other.bind(1, id);
+    while (other.step()) {
+      for (const std::string& sha : contentHashesIn(other.text(0))) others.insert(sha);
+    }
+    if (other.failed()) return other.error("cannot read inputs");
+  }
+  {
+    Statement versions(db_, "SELECT path FROM versions WHERE model_id = ? ORDER BY number");
+    versions.bind(1, id);
+    while (versions.step()) out.version_paths.push_back(versions.text(0));
+    if (versions.failed()) return versions.error("cannot list versions");
+    Statement prints(db_, "SELECT id FROM prints WHERE model_id = ? ORDER BY id");
+    prints.bind(1, id);
+    while (prints.step()) out.print_ids.push_back(prints.int64(0));
+    if (prints.failed()) return prints.error("cannot list prints");
+  }
+  // The rows, children before parents (versions and jobs name each other).
+  const char* const deletes[] = {
+      "UPDATE models SET current_version = NULL WHERE id = ?",
+      "DELETE FROM prints WHERE model_id = ?",
+      "UPDATE jobs SET version_id = NULL WHERE model_id = ?",
+      "DELETE FROM versions WHERE model_id = ?",
+      "DELETE FROM jobs WHERE model_id = ?",
+      "DELETE FROM hotspots WHERE model_id = ?",
+      "DELETE FROM layouts WHERE model_id = ?",
+      "DELETE FROM models WHERE id = ?",
+  };
+  for (const char* sql : deletes) {
+    Statement d(db_, sql);
+    d.bind(1, id);
+    d.step();
+    if (d.failed()) return d.error("cannot delete model " + std::to_string(id));
+  }
+  for (const std::string& sha : mine) {
+    if (others.count(sha)) continue;
+    Statement d(db_, "DELETE FROM uploads WHERE sha256 = ? AND state = 'complete' AND created_ms <= ?");
+    d.bind(1, sha).bind(2, out.model.updated_ms);
+    d.step();
+    if (d.failed()) return d.error("cannot delete uploads");
+    Statement left(db_, "SELECT 1 FROM uploads WHERE sha256 = ?");
+    left.bind(1, sha);
+    const bool kept = left.step();
+    if (left.failed()) return left.error("cannot read uploads");
+    if (!kept) out.freed_uploads.push_back(sha);
+  }
+  Statement tomb(db_, "INSERT OR REPLACE INTO deleted_models (id, deleted_ms) VALUES (?, ?)");
+  tomb.bind(1, id).bind(2, nowMs());
+  tomb.step();
+  if (tomb.failed()) return tomb.error("cannot record deleted model");
+  PATINA_RETURN_IF_ERROR(tx.commit());
+  return out;
 }
 
 Status SqliteCatalog::setModelText(std::int64_t id, const char* update, const std::string& value) {
@@ -610,6 +712,13 @@ StatusOr<int> SqliteCatalog::sweepOrphanFiles(blobstore::BlobStore& blobs, const
     if (s.failed()) return s.error("cannot read jobs");
     return found;
   };
+  auto rowExists = [&](const char* sql, std::int64_t value) -> StatusOr<bool> {
+    Statement s(db_, sql);
+    s.bind(1, value);
+    bool found = s.step();
+    if (s.failed()) return s.error("cannot read rows");
+    return found;
+  };
   auto upload_query = [&](const char* sql, const std::string& value) -> StatusOr<bool> {
     Statement s(db_, sql);
     s.bind(1, value);
@@ -618,10 +727,14 @@ StatusOr<int> SqliteCatalog::sweepOrphanFiles(blobstore::BlobStore& blobs, const
     return found;
   };
   OrphanQueries queries{
-      named, live, [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = ?", sha); },
+      named,
+      live,
+      [&](const std::string& sha) { return upload_query("SELECT 1 FROM uploads WHERE sha256 = ?", sha); },
       [&](const std::string& id) {
         return upload_query("SELECT 1 FROM uploads WHERE id = ? AND state = 'partial'", id);
-      }};
+      },
+      [&](std::int64_t model_id) { return rowExists("SELECT 1 FROM models WHERE id = ?", model_id); },
+      [&](std::int64_t print_id) { return rowExists("SELECT 1 FROM prints WHERE id = ?", print_id); }};
   PATINA_ASSIGN_OR_RETURN(int removed, sweepOrphans(blobs, scratch_dir, queries, grace_ms));
   PATINA_RETURN_IF_ERROR(tx.commit());
   return removed;

@@ -126,6 +126,35 @@ protocol::StatusOr<int> sweepOrphans(blobstore::BlobStore& blobs, const fs::path
     if (owned || !old(blob.modified_ms)) continue;
     if (blobs.removePending(blob.key).isOk()) ++removed;
   }
+  // cache/model<id>/…, images/<id>/… of models that are gone, prints/<id>/… of prints that are
+  // gone: what a model delete interrupted between its transaction and its removals left.
+  struct OwnedPrefix {
+    const char* prefix;
+    const std::function<protocol::StatusOr<bool>(std::int64_t)>* exists;
+  };
+  const OwnedPrefix owned_prefixes[] = {
+      {"cache/model", &queries.model_exists}, {"images/", &queries.model_exists}, {"prints/", &queries.print_exists}};
+  for (const OwnedPrefix& owned : owned_prefixes) {
+    if (!*owned.exists) continue;
+    PATINA_ASSIGN_OR_RETURN(std::vector<blobstore::BlobInfo> blobs_there, blobs.list(owned.prefix));
+    std::map<std::int64_t, bool> known;
+    const std::size_t start = std::string_view(owned.prefix).size();
+    for (const blobstore::BlobInfo& blob : blobs_there) {
+      const std::size_t end = blob.key.find('/', start);
+      if (end == std::string::npos || end == start || end - start > 18) continue;
+      const std::string digits = blob.key.substr(start, end - start);
+      if (digits.find_first_not_of("0123456789") != std::string::npos) continue;
+      const std::int64_t id = std::stoll(digits);
+      auto it = known.find(id);
+      if (it == known.end()) {
+        PATINA_ASSIGN_OR_RETURN(bool exists, (*owned.exists)(id));
+        it = known.emplace(id, exists).first;
+      }
+      if (it->second || !old(blob.modified_ms)) continue;
+      if (blobs.remove(blob.key).isOk()) ++removed;
+    }
+  }
+
   PATINA_ASSIGN_OR_RETURN(int abandoned, blobs.sweepAbandonedWrites(grace_ms));
   removed += abandoned;
 

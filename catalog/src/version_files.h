@@ -36,6 +36,10 @@ struct OrphanQueries {
   std::function<protocol::StatusOr<bool>(const std::string&)> upload_stored;
   // A partial upload row has this id.
   std::function<protocol::StatusOr<bool>(const std::string&)> upload_partial;
+  // A model row has this id (cache/model<id>/, images/<id>/ are its).
+  std::function<protocol::StatusOr<bool>(std::int64_t)> model_exists;
+  // A print row has this id (prints/<id>/ are its files).
+  std::function<protocol::StatusOr<bool>(std::int64_t)> print_exists;
 };
 // The sweep of Catalog::sweepOrphanFiles through `blobs` (and the local scratch folder): removes
 // what the queries say no row owns, once older than `grace_ms`. Returns how many were removed

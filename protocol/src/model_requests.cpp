@@ -53,6 +53,28 @@ StatusOr<ModelCreateRequest> ModelCreateRequest::fromJson(const json& body, cons
   return request;
 }
 
+StatusOr<ModelPatchRequest> ModelPatchRequest::fromJson(const json& body, const std::string& path) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(body, path));
+  PATINA_RETURN_IF_ERROR(refuseUnknown(body, path, {"name", "visibility"}));
+  if (!body.contains("name") && !body.contains("visibility")) {
+    return invalidArgument(path + ": needs \"name\" or \"visibility\"");
+  }
+  ModelPatchRequest request;
+  if (body.contains("name")) {
+    PATINA_ASSIGN_OR_RETURN(std::string name,
+                            displayNameFromJson(body["name"], jf::member(path, "name"), kModelNameMaxChars));
+    request.name = std::move(name);
+  }
+  if (body.contains("visibility")) {
+    const json& v = body["visibility"];
+    if (!v.is_string() || (v != "public" && v != "private")) {
+      return invalidArgument(jf::member(path, "visibility") + ": must be \"public\" or \"private\"");
+    }
+    request.is_public = v == "public";
+  }
+  return request;
+}
+
 StatusOr<BakeRequest> BakeRequest::fromJson(const json& body, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(body, path));
   PATINA_RETURN_IF_ERROR(refuseUnknown(body, path, {"scene"}));

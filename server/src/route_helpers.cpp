@@ -21,8 +21,17 @@ std::optional<Response> requireRole(const RequestContext& ctx, Role role) {
 }
 
 std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model) {
-  if (model.is_public) return std::nullopt;
-  return requireRole(ctx, Role::kViewer);
+  if (model.is_public || ctx.token) return std::nullopt;
+  return jsonError(protocol::notFound("model " + std::to_string(model.id) + " not found"));
+}
+
+Response privateModel(std::int64_t model_id) {
+  return jsonError(http::status::unauthorized, "private",
+                   "model " + std::to_string(model_id) + " is private: sign in with a viewer token");
+}
+
+std::string_view immutableCacheControl(bool is_public) {
+  return is_public ? "public, max-age=31536000, immutable" : "private, max-age=31536000, immutable";
 }
 
 // The JSON body of a buffered route: Content-Type, UTF-8, syntax and "must be an object".

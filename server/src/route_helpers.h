@@ -27,8 +27,16 @@ struct ServerContext;
 
 // 401 without a token, 403 with a lower role; nullopt when the caller may go on.
 std::optional<Response> requireRole(const RequestContext& ctx, catalog::Role role);
-// requireRole(kViewer) for a private model; nullopt for a public one.
+// For a private model without a token: 404 "model 7 not found", the answer a model that does not
+// exist gets, so no data route tells an anonymous client that a private model is there (only GET
+// /api/models/{id} does, privateModel(), so the viewer can offer to sign in). nullopt for a
+// public model or any valid token (every role may view).
 std::optional<Response> requireViewable(const RequestContext& ctx, const catalog::Model& model);
+// 401 {"error": {"code": "private", "message": "model 7 is private: sign in with a viewer token"}}.
+Response privateModel(std::int64_t model_id);
+// Cache-Control of a model's immutable answers: "public, …" for a public model, "private, …"
+// for a private one (no shared cache may keep them).
+std::string_view immutableCacheControl(bool is_public);
 
 // Request bodies are read by their protocol/ types (model_requests.h, upload_requests.h, hotspot.h,
 // layout.h, color_edit.h), never field by field here.

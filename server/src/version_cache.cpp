@@ -1,6 +1,9 @@
 // VersionCache: published versions opened once, their chunks kept up to a byte budget.
 #include "version_cache.h"
 
+#include <algorithm>
+#include <chrono>
+
 #include "http_util.h"
 
 namespace patina::server {
@@ -8,12 +11,34 @@ namespace patina::server {
 namespace fs = std::filesystem;
 using protocol::StatusOr;
 
+namespace {
+std::int64_t steadyMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
 StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catalog, const fs::path& data_dir,
                                                          std::int64_t model_id, int number) {
+  const std::int64_t now = steadyMs();
+  std::shared_ptr<OpenVersion> known;
   {
     std::lock_guard lock(mutex_);
     auto it = versions_.find({model_id, number});
-    if (it != versions_.end()) return it->second;
+    if (it != versions_.end()) known = it->second;
+  }
+  if (known) {
+    std::int64_t checked = known->checked_ms.load();
+    // One caller re-reads the row; the others answer from what was known until it has.
+    if (now - checked < kVisibilityRecheckMs || !known->checked_ms.compare_exchange_strong(checked, now)) return known;
+    auto model = catalog.model(model_id);
+    if (model.isOk()) {
+      known->is_public = model->is_public;
+      return known;
+    }
+    if (model.status().code() != protocol::StatusCode::kNotFound) return known;  // the catalog is away: keep serving
+    forgetModel(model_id);
+    return model.status();
   }
   PATINA_ASSIGN_OR_RETURN(catalog::Model model, catalog.model(model_id));
   PATINA_ASSIGN_OR_RETURN(catalog::Version version, catalog.versionByNumber(model_id, number));
@@ -22,12 +47,34 @@ StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catal
   open->model_id = model_id;
   open->number = number;
   open->is_public = model.is_public;
+  open->checked_ms = now;
   open->index_etag = strongEtag(catalog::sha256Hex(file->indexJson()));
   open->index_gzip = gzipCompress(file->indexJson());
   open->file = std::move(file);
   std::lock_guard lock(mutex_);
   auto [it, inserted] = versions_.emplace(std::make_pair(model_id, number), open);
   return it->second;
+}
+
+void VersionCache::setVisibility(std::int64_t model_id, bool is_public) {
+  std::lock_guard lock(mutex_);
+  for (auto it = versions_.lower_bound({model_id, 0}); it != versions_.end() && it->first.first == model_id; ++it) {
+    it->second->is_public = is_public;
+  }
+}
+
+void VersionCache::forgetModel(std::int64_t model_id) {
+  std::lock_guard lock(mutex_);
+  auto it = versions_.lower_bound({model_id, 0});
+  while (it != versions_.end() && it->first.first == model_id) {
+    std::size_t bytes = 0;
+    {
+      std::shared_lock chunks(it->second->chunks_mutex);
+      for (const auto& [node, chunk] : it->second->chunks) bytes += chunk.bytes->size();
+    }
+    cached_bytes_ -= std::min(bytes, cached_bytes_.load());
+    it = versions_.erase(it);
+  }
 }
 
 StatusOr<catalog::Chunk> VersionCache::chunk(OpenVersion& version, std::int64_t node_id) {

@@ -16,12 +16,18 @@
 
 namespace patina::server {
 
+// How old (ms) the model row behind an open version may be before get() reads it again: a
+// visibility change or a delete made through another server sharing the catalog reaches this
+// one's open versions within this time (through this server: at once, setVisibility/forgetModel).
+inline constexpr std::int64_t kVisibilityRecheckMs = 1000;
+
 // One published version, opened once and kept: index (and its gzip), ETag, and chunks cached
 // in memory up to a byte budget shared by all versions.
 struct OpenVersion {
   std::int64_t model_id = 0;
   int number = 0;
-  bool is_public = true;  // the model's visibility (not changeable through the API)
+  std::atomic<bool> is_public{true};        // the model's visibility (PATCH /api/models/{id} changes it)
+  std::atomic<std::int64_t> checked_ms{0};  // steady-clock ms when the model row was last read
   std::unique_ptr<catalog::ModelFile> file;
   std::string index_etag;
   std::string index_gzip;
@@ -35,7 +41,13 @@ class VersionCache {
   // The version `number` of `model_id`, opened from DATA/<path>.
   protocol::StatusOr<std::shared_ptr<OpenVersion>> get(catalog::Catalog& catalog, const std::filesystem::path& data_dir,
                                                        std::int64_t model_id, int number);
+  // The model row is read again when the entry is older than kVisibilityRecheckMs: a model that
+  // became private answers as private, one that is gone is dropped (notFound "model 7 not found").
   protocol::StatusOr<catalog::Chunk> chunk(OpenVersion& version, std::int64_t node_id);
+  // PATCH through this server: every open version of the model takes the new visibility now.
+  void setVisibility(std::int64_t model_id, bool is_public);
+  // DELETE through this server: the model's open versions are closed (their chunks freed).
+  void forgetModel(std::int64_t model_id);
 
  private:
   std::mutex mutex_;

@@ -239,8 +239,9 @@ bool WebSocketSession::prepareChunk(std::int64_t id, const std::string& url, int
     return false;
   }
   if (!(*version)->is_public && !token_) {
-    status = 401;
-    error = "this model needs a viewer token";
+    // As for a model that is not there (route_helpers.h requireViewable).
+    status = 404;
+    error = "model " + std::to_string(*model_id) + " not found";
     return false;
   }
   auto chunk = server_.versions->chunk(**version, *node);

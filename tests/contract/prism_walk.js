@@ -184,6 +184,22 @@ async function walkEverything(w, photos) {
   await w.call('GET /api/models/{id}', `/api/models/${m}`, 404);
   await w.call('GET /api/models/{id}', `/api/models/${hidden.id}`, 401, { token: null });
   await w.call('GET /api/models/{id}', `/api/models/${hidden.id}`, 200, { token: 'viewer' });
+  // --- model management (issue 19): rename, visibility, delete, thumbnails ---
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 200, { body: { name: 'private (renamed)' } });
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 400, { via: 'lenient', body: { visibility: 'secret' } });
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 400, { via: 'lenient', body: {} });
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 403, { token: 'viewer', body: { name: 'x' } });
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 401, { token: null, body: { name: 'x' } });
+  await w.call('PATCH /api/models/{id}', `/api/models/${m}`, 404, { body: { name: 'x' } });
+  await w.call('PATCH /api/models/{id}', `/api/models/${hidden.id}`, 415, { via: 'lenient', body: 'name=x', type: 'text/plain' });
+  await w.call('GET /api/models/{id}/thumbnail.png', `/api/models/${hidden.id}/thumbnail.png`, 404, { token: null });
+  await w.call('GET /api/models/{id}/thumbnail.png', `/api/models/${hidden.id}/thumbnail.png`, 404, { token: 'viewer' });
+  await w.call('GET /api/models/{id}/versions/{version}/thumbnail.png', `/api/models/${hidden.id}/versions/1/thumbnail.png`, 404, { token: 'viewer' });
+  const doomedModel = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'doomed', scene: empty } })).json;
+  await w.call('DELETE /api/models/{id}', `/api/models/${doomedModel.id}`, 403, { token: 'viewer' });
+  await w.call('DELETE /api/models/{id}', `/api/models/${doomedModel.id}`, 401, { token: null });
+  await w.call('DELETE /api/models/{id}', `/api/models/${doomedModel.id}`, 204);
+  await w.call('DELETE /api/models/{id}', `/api/models/${doomedModel.id}`, 404);
 
   // bake before any mesh: 409
   await w.call('POST /api/models/{id}/bake', `/api/models/${model.id}/bake`, 409);
@@ -328,7 +344,7 @@ async function walkEverything(w, photos) {
   await w.call('GET /api/models/{id}/color', `/api/models/${model.id}/color`, 200, { token: null });
   await w.call('GET /api/models/{id}/color', `/api/models/${inputs.id}/color`, 200, { token: null });
   await w.call('GET /api/models/{id}/color', `/api/models/${m}/color`, 404, { token: null });
-  await w.call('GET /api/models/{id}/color', `/api/models/${hidden.id}/color`, 401, { token: null });
+  await w.call('GET /api/models/{id}/color', `/api/models/${hidden.id}/color`, 404, { token: null });
   const colorImage = `/api/models/${inputs.id}/color/images/p1.png`;
   await w.call('PUT /api/models/{id}/color/images/{name}', colorImage, 409, { body: { weight: 0.5 } });
   await w.call('PUT /api/models/{id}/color/images/{name}', `/api/models/${inputs.id}/color/images/nope.png`, 404, { body: { weight: 0.5 } });
@@ -399,7 +415,7 @@ async function walkEverything(w, photos) {
   const img = await w.call('GET /api/models/{id}/images/{name}', imageUrl, 200, { token: null });
   await w.call('GET /api/models/{id}/images/{name}', imageUrl, 304, { token: null, headers: { 'If-None-Match': img.headers.get('etag') } });
   await w.call('GET /api/models/{id}/images/{name}', `${iu}/${'0'.repeat(64)}.png`, 404, { token: null });
-  await w.call('GET /api/models/{id}/images/{name}', `/api/models/${hidden.id}/images/${'0'.repeat(64)}.png`, 401, { token: null });
+  await w.call('GET /api/models/{id}/images/{name}', `/api/models/${hidden.id}/images/${'0'.repeat(64)}.png`, 404, { token: null });
 
   // --- the layout ---
   const lu = `/api/models/${model.id}/layout`;

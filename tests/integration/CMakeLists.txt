@@ -152,3 +152,13 @@ patina_add_server_test(NAME staff_integration_test
   TIMEOUT 120
   DEPENDS patina-server
   POSTGRES)
+
+# Issue 19 item 3: model management (rename, visibility, delete with shared uploads kept,
+# thumbnails rendered at publish).
+patina_add_server_test(NAME manage_integration_test
+  SOURCES manage_integration_test.cpp
+  LIBS patina_bake_lib ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY}
+  LABELS integration server
+  TIMEOUT 300
+  DEPENDS patina-server patina-bake
+  POSTGRES)

@@ -26,6 +26,7 @@
 #include "patina/protocol/print_request.h"
 #include "patina/protocol/scene.h"
 #include "patina/protocol/stage_report.h"
+#include "print/thumbnail.h"
 #include "worker/job_heartbeat.h"
 #include "worker/print_job_runner.h"
 
@@ -132,12 +133,23 @@ StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, bl
     const std::string key = "models/" + std::to_string(job.model_id) + "/" + std::to_string(next);
     const std::string pack_key = key + "/" + protocol::kModelPackChunksFile;
     const std::string index_key = key + "/" + protocol::kModelPackIndexFile;
+    const std::string thumbnail_key = key + "/" + protocol::kModelPackThumbnailFile;
     // The pack first: a folder whose index is there is complete.
     Status pack = blobs.putFile(pack_key, folder / protocol::kModelPackChunksFile, true);
     if (pack.code() == protocol::StatusCode::kFailedPrecondition) continue;
     PATINA_RETURN_IF_ERROR(pack);
+    // The thumbnail, when it was rendered, before the index (the keys are this publisher's).
+    std::error_code thumbnail_there;
+    if (fs::is_regular_file(folder / protocol::kModelPackThumbnailFile, thumbnail_there)) {
+      Status thumbnail = blobs.putFile(thumbnail_key, folder / protocol::kModelPackThumbnailFile);
+      if (!thumbnail.isOk()) {
+        (void)blobs.remove(pack_key);
+        return thumbnail;
+      }
+    }
     Status index = blobs.putFile(index_key, folder / protocol::kModelPackIndexFile, true);
     if (!index.isOk()) {
+      (void)blobs.remove(thumbnail_key);
       (void)blobs.remove(pack_key);
       if (index.code() == protocol::StatusCode::kFailedPrecondition) continue;
       return index;
@@ -153,6 +165,7 @@ StatusOr<catalog::Version> publishThroughBlobStore(catalog::Catalog& catalog, bl
       return published;
     }
     (void)blobs.remove(index_key);
+    (void)blobs.remove(thumbnail_key);
     (void)blobs.remove(pack_key);
     // Another publisher's version took the number between our read and our commit. The staged
     // copy is gone, so the job is retried (an ioError is retryable; the bake cache makes it cheap).
@@ -355,6 +368,14 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   Status outcome = Status::ok();
   std::error_code ec;
   if (result.isOk() && !lost() && !stop) {
+    // The version's thumbnail (print/thumbnail.h), published with it. A model the renderer cannot
+    // frame is published without one (the API answers 404 for it), with the reason logged.
+    if (fs::is_regular_file(prepared->inputs.out / protocol::kModelPackIndexFile, ec)) {
+      auto thumbnail = renderThumbnail(prepared->inputs.out, prepared->inputs.out / protocol::kModelPackThumbnailFile);
+      if (!thumbnail.isOk()) {
+        std::cerr << "patina-bake: job " << job.id << ": no thumbnail: " << thumbnail.status().message() << "\n";
+      }
+    }
     auto published =
         publishThroughBlobStore(catalog, blobs, options, job, prepared->inputs.out, reportsJson(result.value()));
     if (!published.isOk() && published.status().code() == protocol::StatusCode::kFailedPrecondition) {

@@ -184,15 +184,16 @@ TEST_P(CatalogTest, opensEmptyStoreAtLatestSchema) {
   EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
   std::string dump = this->dump();
   if (onPostgres()) {
-    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n4\n");
-    for (const char* table :
-         {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints", "audit"}) {
+    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n4\n5\n");
+    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints",
+                              "audit", "deleted_models"}) {
       EXPECT_NE(dump.find(std::string(table) + "\n"), std::string::npos) << table;
     }
   } else {
     EXPECT_EQ(pragmaText(file_, "PRAGMA user_version"), std::to_string(patina::catalog::kSchemaVersion));
     EXPECT_EQ(pragmaText(file_, "PRAGMA journal_mode"), "wal");
-    for (const char* table : {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints"}) {
+    for (const char* table :
+         {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints", "deleted_models"}) {
       EXPECT_NE(dump.find(std::string(table) + ": CREATE TABLE"), std::string::npos) << table;
     }
   }
@@ -567,6 +568,92 @@ TEST_P(CatalogTest, layoutRevisionsGuardAgainstLostUpdates) {
   EXPECT_EQ(stale.status().message(), "layout of model 1 changed (revision 1)");
   EXPECT_EQ(catalog->putLayout(1, "{\"panels\":[2]}", 1)->revision, 2);
   EXPECT_EQ(catalog->layout(1)->document_json, "{\"panels\":[2]}");
+}
+
+// Issue 19 item 3: PATCH /api/models/{id}'s catalog side.
+TEST_P(CatalogTest, updateModelRenamesAndChangesVisibilityKeepingWhatItIsNotGiven) {
+  auto catalog = openCatalog();
+  auto model = catalog->createModel("Minerva", "{}", true);
+  ASSERT_TRUE(model.isOk());
+  auto renamed = catalog->updateModel(model->id, {.name = "Minerva (Arezzo)", .is_public = std::nullopt});
+  ASSERT_TRUE(renamed.isOk()) << renamed.status().toString();
+  EXPECT_EQ(renamed->name, "Minerva (Arezzo)");
+  EXPECT_TRUE(renamed->is_public);
+  auto hidden = catalog->updateModel(model->id, {.name = std::nullopt, .is_public = false});
+  ASSERT_TRUE(hidden.isOk());
+  EXPECT_EQ(hidden->name, "Minerva (Arezzo)");
+  EXPECT_FALSE(hidden->is_public);
+  EXPECT_FALSE(catalog->model(model->id)->is_public);
+  EXPECT_EQ(catalog->updateModel(999, {.name = "x", .is_public = std::nullopt}).status().message(),
+            "model 999 not found");
+}
+
+// Issue 19 item 3: DELETE /api/models/{id}'s catalog side: every row of the model in one
+// transaction, the uploads only it names, and its id never given again.
+TEST_P(CatalogTest, deleteModelRemovesItsRowsAndTheUploadsOnlyItNamesAndNeverReusesItsId) {
+  auto catalog = openCatalog();
+  const std::string shared(64, 'a'), own(64, 'b'), in_flight(64, 'c');
+  auto keep = catalog->createModel("keep", "{}", true);
+  auto gone = catalog->createModel("gone", "{}", false);
+  ASSERT_TRUE(keep.isOk() && gone.isOk());
+  ASSERT_TRUE(catalog->recordCompleteUpload(shared, 4, "shared.ply").isOk());
+  ASSERT_TRUE(catalog->recordCompleteUpload(own, 4, "own.ply").isOk());
+  ASSERT_TRUE(catalog->setModelInputs(keep->id, R"({"mesh":{"sha256":")" + shared + R"("}})").isOk());
+  ASSERT_TRUE(catalog->setModelInputs(gone->id, R"({"mesh":{"sha256":")" + own + R"("}})").isOk());
+  // An older job of the doomed model named the shared upload, a hot spot and a layout are its.
+  auto job = catalog->enqueueJob(gone->id, R"({"mesh":{"sha256":")" + shared + R"("}})");
+  ASSERT_TRUE(job.isOk());
+  ASSERT_TRUE(catalog->claimJob("w", 60000)->has_value());
+  fs::create_directories(dir_ / "models" / std::to_string(gone->id) / "1");
+  ASSERT_TRUE(
+      catalog->publishVersion(job->id, "w", dir_, dir_ / "models" / std::to_string(gone->id) / "1", "[]").isOk());
+  auto version = catalog->listVersions(gone->id)->at(0);
+  ASSERT_TRUE(catalog->createPrint(gone->id, version.id, "{}", R"({"print":{}})").isOk());
+  patina::catalog::Hotspot spot;
+  spot.model_id = gone->id;
+  spot.title = "nose";
+  ASSERT_TRUE(catalog->createHotspot(spot).isOk());
+  ASSERT_TRUE(catalog->putLayout(gone->id, "{}", std::nullopt).isOk());
+  // Another upload of the doomed model's bytes, recorded after its last update: on its way into
+  // some other model, so its row stays.
+  catalog->setClock([] { return std::int64_t(4102444800000); });  // 2100-01-01
+  ASSERT_TRUE(catalog->recordCompleteUpload(own, 4, "again.ply").isOk());
+  ASSERT_TRUE(catalog->recordCompleteUpload(in_flight, 4, "unrelated.ply").isOk());
+
+  auto deleted = catalog->deleteModel(gone->id);
+  ASSERT_TRUE(deleted.isOk()) << deleted.status().toString();
+  EXPECT_EQ(deleted->model.name, "gone");
+  EXPECT_EQ(deleted->version_paths, std::vector<std::string>{"models/" + std::to_string(gone->id) + "/1"});
+  EXPECT_EQ(deleted->print_ids.size(), 1u);
+  EXPECT_TRUE(deleted->freed_uploads.empty()) << "the later row of the same bytes keeps them";
+  EXPECT_EQ(catalog->model(gone->id).status().code(), patina::protocol::StatusCode::kNotFound);
+  EXPECT_TRUE(catalog->listVersions(gone->id)->empty());
+  EXPECT_TRUE(catalog->listJobs(gone->id)->empty());
+  EXPECT_TRUE(catalog->listHotspots(gone->id)->empty());
+  EXPECT_EQ(catalog->layout(gone->id)->revision, 0);
+  EXPECT_EQ(catalog->print(deleted->print_ids[0]).status().code(), patina::protocol::StatusCode::kNotFound);
+  EXPECT_TRUE(catalog->model(keep->id).isOk());
+  EXPECT_EQ(catalog->deleteModel(gone->id).status().message(), "model " + std::to_string(gone->id) + " not found");
+
+  // Deleting the kept model frees the shared upload (no one else names it now).
+  auto second = catalog->deleteModel(keep->id);
+  ASSERT_TRUE(second.isOk());
+  EXPECT_EQ(second->freed_uploads, std::vector<std::string>{shared});
+  // The highest id was deleted; the next model still gets a new one.
+  auto next = catalog->createModel("next", "{}", true);
+  ASSERT_TRUE(next.isOk());
+  EXPECT_GT(next->id, gone->id);
+  EXPECT_GT(next->id, keep->id);
+}
+
+TEST(ContentHashes, areTheQuoted64HexStringsOfAnInputsText) {
+  const std::string a(64, 'a'), b = std::string(63, '0') + "f";
+  EXPECT_EQ(patina::catalog::contentHashesIn(R"({"mesh":{"sha256":")" + a + R"("},"photos":{"p.jpg":")" + b +
+                                             R"(","q.jpg":")" + a + R"("}})"),
+            (std::vector<std::string>{b, a}));
+  EXPECT_TRUE(patina::catalog::contentHashesIn(R"({"x":")" + std::string(64, 'A') + R"("})").empty());
+  EXPECT_TRUE(patina::catalog::contentHashesIn(R"({"x":")" + std::string(65, 'a') + R"("})").empty());
+  EXPECT_TRUE(patina::catalog::contentHashesIn("").empty());
 }
 
 TEST_P(CatalogTest, resumableUploadOffsetsMoveOnlyFromTheStoredOffset) {

@@ -61,7 +61,9 @@ TEST_F(ServerHttpTest, modelListsItsPublishedVersionAndHidesPrivateModels) {
   EXPECT_EQ(get("/api/models", as(viewer_)).json()["models"].size(), 2u);
   auto hidden = get("/api/models/" + std::to_string(hidden_));
   EXPECT_EQ(hidden.status, 401);
-  EXPECT_EQ(hidden.json()["error"]["message"], "this route needs a viewer token");
+  EXPECT_EQ(hidden.json()["error"]["code"], "private");
+  EXPECT_EQ(hidden.json()["error"]["message"],
+            "model " + std::to_string(hidden_) + " is private: sign in with a viewer token");
   EXPECT_EQ(get("/api/models/" + std::to_string(hidden_), as(viewer_)).status, 200);
   EXPECT_EQ(get("/api/models/999").json()["error"]["message"], "model 999 not found");
 }
@@ -176,8 +178,9 @@ TEST_F(ServerHttpTest, aPrivateVersionIsNeverServedFromTheCacheWithoutAToken) {
   for (int i = 0; i < 2; ++i) {
     EXPECT_EQ(get(base + "index.json", as(viewer_)).status, 200);
     EXPECT_EQ(get(base + "nodes/0", as(viewer_)).body, chunkBytes(0));
-    EXPECT_EQ(get(base + "index.json").status, 401);
-    EXPECT_EQ(get(base + "nodes/0").status, 401);
+    // As for a model that is not there (route_helpers.h requireViewable).
+    EXPECT_EQ(get(base + "index.json").status, 404);
+    EXPECT_EQ(get(base + "nodes/0").status, 404);
   }
 }
 

@@ -37,7 +37,7 @@ namespace patina::catalog {
 
 // The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
 // patina_schema.version after migrations).
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
 const char* roleName(Role role);                          // "viewer" | "staff" | "admin"
@@ -142,6 +142,26 @@ struct AuditEntry {
   int status = 0;
 };
 
+// What PATCH /api/models/{id} changes (DESIGN.md "Staff and admin"); an absent member is kept.
+struct ModelPatch {
+  std::optional<std::string> name;
+  std::optional<bool> is_public;
+};
+
+// What Catalog::deleteModel removed from the catalog, so the caller can remove the files after
+// the transaction (catalog first, then files: an interrupted delete leaves only files no row
+// names, which sweepOrphanFiles removes).
+struct DeletedModel {
+  Model model;                             // the row as it was
+  std::vector<std::string> version_paths;  // versions.path of every version (relative to DATA)
+  std::vector<std::int64_t> print_ids;     // its prints (files under prints/<id>/)
+  std::vector<std::string> freed_uploads;  // sha256 of uploads no upload row has any more
+};
+
+// The content hashes (64 lower-case hex characters in quotes) an inputs JSON text names: the
+// uploads a model or a job refers to (mesh, photos, cameras, probes, colour images).
+std::vector<std::string> contentHashesIn(std::string_view inputs_json);
+
 struct Hotspot {
   std::int64_t id = 0;
   std::int64_t model_id = 0;
@@ -227,6 +247,9 @@ class JobQueue {
   //  - blobs uploads/<sha256> that no upload row has (a server killed between storing the bytes
   //    and recording them), and pending blobs uploads/partial/<name> that are not a partial
   //    upload row's (a PUT cut off by a crash; a tus upload deleted or never recorded);
+  //  - blobs cache/model<id>/... and images/<id>/... of models that no longer exist, and
+  //    prints/<id>/... of prints that no longer exist (a delete interrupted between its
+  //    transaction and its file removals);
   //  - the store's abandoned writes (BlobStore::sweepAbandonedWrites);
   //  - folders <scratch_dir>/job<id> of jobs that are not running under a live lease (a killed
   //    worker's partial bake; the worker's local scratch, docs/blob_store.md "Staging").
@@ -265,6 +288,17 @@ class Catalog : public JobQueue {
   virtual protocol::StatusOr<std::vector<Model>> listModels() = 0;  // by id
   virtual protocol::Status setModelScene(std::int64_t id, const std::string& scene_json) = 0;
   virtual protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json) = 0;
+  // Renames and/or changes the visibility of model `id` (bumps updated_ms); notFound "model 7 not
+  // found". The name's rules are the table's (1 to 200 characters; the server checks more).
+  virtual protocol::StatusOr<Model> updateModel(std::int64_t id, const ModelPatch& patch) = 0;
+  // Deletes model `id` and every row that is only its, in one transaction: its versions, jobs,
+  // prints, hot spots and layout, and the upload rows of the content hashes its inputs (and its
+  // jobs' inputs) name that no other model's inputs or jobs name — except rows recorded after the
+  // model was last updated (another upload of the same bytes, on its way into another model).
+  // The model's id is never given to a later model (ids are not reused: a browser may keep a
+  // deleted model's immutable URLs). No file is touched: the caller removes the files DeletedModel
+  // lists. notFound "model 7 not found".
+  virtual protocol::StatusOr<DeletedModel> deleteModel(std::int64_t id) = 0;
 
   // --- versions ---
   virtual protocol::StatusOr<Version> version(std::int64_t version_id) = 0;

@@ -47,6 +47,8 @@ class PostgresCatalog final : public Catalog {
   protocol::StatusOr<std::vector<Model>> listModels() override;
   protocol::Status setModelScene(std::int64_t id, const std::string& scene_json) override;
   protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json) override;
+  protocol::StatusOr<Model> updateModel(std::int64_t id, const ModelPatch& patch) override;
+  protocol::StatusOr<DeletedModel> deleteModel(std::int64_t id) override;
 
   protocol::StatusOr<Version> version(std::int64_t version_id) override;
   protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number) override;

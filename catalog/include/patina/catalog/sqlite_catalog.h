@@ -36,6 +36,8 @@ class SqliteCatalog final : public Catalog {
   protocol::StatusOr<std::vector<Model>> listModels() override;
   protocol::Status setModelScene(std::int64_t id, const std::string& scene_json) override;
   protocol::Status setModelInputs(std::int64_t id, const std::string& inputs_json) override;
+  protocol::StatusOr<Model> updateModel(std::int64_t id, const ModelPatch& patch) override;
+  protocol::StatusOr<DeletedModel> deleteModel(std::int64_t id) override;
 
   protocol::StatusOr<Version> version(std::int64_t version_id) override;
   protocol::StatusOr<Version> versionByNumber(std::int64_t model_id, int number) override;
@@ -108,6 +110,7 @@ class SqliteCatalog final : public Catalog {
 
   std::filesystem::path file_;
   sqlite3* db_ = nullptr;
+  int schema_ = kSchemaVersion;  // the version it was opened at (openAtVersion: an older one)
   std::mutex mutex_;
 };
 

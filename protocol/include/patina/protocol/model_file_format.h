@@ -22,6 +22,10 @@ inline constexpr const char* kModelPackFormat = "patina-model/2";
 // index's own URL.
 inline constexpr const char* kModelPackIndexFile = "index.json";
 inline constexpr const char* kModelPackChunksFile = "chunks.pack";
+// The version's thumbnail (issue 19): a kThumbnailSide² RGB PNG the worker renders at publish,
+// next to the index; a version without one (published before, or its render failed) has none.
+inline constexpr const char* kModelPackThumbnailFile = "thumbnail.png";
+inline constexpr int kThumbnailSide = 256;
 
 // The tables of a patina-model/1 file:
 //   meta(key, value)             'format' = kModelFileFormat, 'index' = the model index JSON

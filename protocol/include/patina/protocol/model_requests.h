@@ -3,6 +3,7 @@
 //
 //   POST /api/models             {"name": "Minerva", "scene"?: {scene.h}, "public"?: true}
 //   POST /api/models/{id}/bake   {"scene"?: {scene.h}}
+//   PATCH /api/models/{id}       {"name"?: "Minerva", "visibility"?: "public" | "private"}
 //
 // Both readers are safe for untrusted input and never throw: unknown members are refused
 // (`model.owner: unknown field`), the scene is read by sceneFromJson (its messages name
@@ -37,6 +38,17 @@ struct ModelCreateRequest {
 
   // Checked in this order: unknown members, name, scene, public. `path` names the body ("model").
   static StatusOr<ModelCreateRequest> fromJson(const nlohmann::json& body, const std::string& path = "model");
+};
+
+// PATCH /api/models/{id} (DESIGN.md "Staff and admin"): a new name and/or visibility. Checked in
+// this order: unknown members (`model.owner: unknown field`), at least one member (`model: needs
+// "name" or "visibility"`), name (displayNameFromJson), visibility (`model.visibility: must be
+// "public" or "private"`).
+struct ModelPatchRequest {
+  std::optional<std::string> name;
+  std::optional<bool> is_public;
+
+  static StatusOr<ModelPatchRequest> fromJson(const nlohmann::json& body, const std::string& path = "model");
 };
 
 // POST /api/models/{id}/bake (an empty body is no request document: bake as stored).
