@@ -33,6 +33,14 @@ if(NODE AND PATINA_BUILD_WEB AND TARGET patina-server AND TARGET patina-bake)
   set_tests_properties(e2e.viewer_tools PROPERTIES
     TIMEOUT 420 LABELS "e2e;web" RUN_SERIAL TRUE
     ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+  # Issue 19 item 3: thumbnails in the model list, rename / make private / delete on the staff
+  # page, the "private" page a signed-out visitor gets.
+  add_test(NAME e2e.model_management
+    COMMAND ${NODE} --test --test-reporter=spec --test-concurrency=1 ${CMAKE_CURRENT_SOURCE_DIR}/model_management.test.js
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(e2e.model_management PROPERTIES
+    TIMEOUT 300 LABELS "e2e;web" RUN_SERIAL TRUE
+    ENVIRONMENT "PATINA_SERVER=$<TARGET_FILE:patina-server>;PATINA_WEB_DIST=${PROJECT_SOURCE_DIR}/web-client/dist;PATINA_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
   # Issue 15 items 1 and 6: the compare view (linked cameras, unlinking, swipe, two versions, a
   # layout's pairing, bad sides named on the page) and the mini-view's dummy.
   add_test(NAME e2e.compare

@@ -75,10 +75,11 @@ StatusOr<ThumbnailResult> renderThumbnail(const fs::path& model, const fs::path&
   request.extent = std::array<double, 2>{side, side};
   request.mm_per_pixel = side / double(protocol::kThumbnailSide) * *mm_per_unit;
   request.samples = 4;
+  // Without colour, Lambert of the normals: AO alone is near white on open surfaces at this size
+  // and shows little of the form.
   const bool color = surface.hasAttribute("color"), ao = surface.hasAttribute("ao");
   request.style = color && ao ? protocol::PrintStyle::kColorAo
                   : color     ? protocol::PrintStyle::kColor
-                  : ao        ? protocol::PrintStyle::kAo
                               : protocol::PrintStyle::kLambert;
 
   // The renderer writes a folder (print TIFF, preview PNG, sidecar); at this size its preview

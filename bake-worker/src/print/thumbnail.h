@@ -2,7 +2,8 @@
 // renderer (print_renderer.h: orthographic rays through Embree, 2x2 samples a pixel) from a
 // three-quarter view — from the front, the right and above (the index's y is up, -z looks at the
 // front) — of the version's full-resolution surface, framed on its silhouette with a margin, and
-// shaded with what the version has: colour and AO, colour, AO, or else Lambert of the normals.
+// shaded with what the version has: colour and AO, colour, or else Lambert of the normals (AO
+// alone is near white on open surfaces at this size and shows little of the form).
 #pragma once
 
 #include <filesystem>
@@ -13,7 +14,7 @@
 namespace patina::bake {
 
 struct ThumbnailResult {
-  std::string style;  // the print style it was shaded with ("color+ao", "color", "ao", "lambert")
+  std::string style;  // the print style it was shaded with ("color+ao", "color", "lambert")
   int width = 0, height = 0;
   double seconds = 0;
 };

@@ -1,5 +1,6 @@
-// The model list page (/): GET /api/models, one row per model with a link to its viewer (and,
-// with a token in session storage, to its staff page: versions, layout, hot spots).
+// The model list page (/): GET /api/models, one row per model with its thumbnail (the current
+// version's, rendered by the worker at publish), a link to its viewer (and, with a token in
+// session storage, to its staff page: name, visibility, delete, versions, layout, hot spots).
 import { ApiClient } from './ApiClient.js';
 
 export class ModelList {
@@ -16,7 +17,7 @@ export class ModelList {
       body.replaceChildren(...models.map((m) => this.row_(m)));
       if (models.length === 0) {
         const tr = document.createElement('tr');
-        tr.innerHTML = '<td colspan="4">No models yet.</td>';
+        tr.innerHTML = '<td colspan="5">No models yet.</td>';
         body.append(tr);
       }
     } catch (e) {
@@ -28,11 +29,21 @@ export class ModelList {
 
   row_(m) {
     const tr = document.createElement('tr');
+    tr.dataset.model = String(m.id);
+    const picture = document.createElement('td');
+    picture.className = 'thumbnail-cell';
+    if (m.thumbnail) picture.append(this.thumbnail_(m));
     const name = document.createElement('td');
     const link = document.createElement('a');
     link.href = `/view/${encodeURIComponent(m.id)}`;
     link.textContent = m.name ?? `model ${m.id}`;
     name.append(link);
+    if (m.visibility === 'private' || m.public === false) {
+      const badge = document.createElement('span');
+      badge.className = 'private-badge';
+      badge.textContent = 'private';
+      name.append(' ', badge);
+    }
     if (this.api.token) {
       const staff = document.createElement('a');
       staff.href = `/staff.html?model=${encodeURIComponent(m.id)}`;
@@ -45,7 +56,26 @@ export class ModelList {
       td.textContent = String(t);
       return td;
     });
-    tr.append(name, ...cells);
+    tr.append(picture, name, ...cells);
     return tr;
+  }
+
+  /** The thumbnail (an immutable URL): a plain image for a public model; a private one's is read
+   * with the page's credentials and shown from a blob. */
+  thumbnail_(m) {
+    const img = document.createElement('img');
+    img.className = 'thumbnail';
+    img.width = 64;
+    img.height = 64;
+    img.alt = '';
+    img.loading = 'lazy';
+    if (m.public !== false) {
+      img.src = m.thumbnail;
+    } else {
+      this.api.get(m.thumbnail).then(async (response) => {
+        if (response.ok) img.src = URL.createObjectURL(await response.blob());
+      }, () => {});
+    }
+    return img;
   }
 }

@@ -1,4 +1,6 @@
 // The staff page of one model (/staff.html?model=ID), with the staff token from session storage:
+// - the model (PATCH /api/models/{id}): rename it, make it public or private; delete it (DELETE,
+//   after a confirm(): its versions, prints and the uploads no other model uses go);
 // - versions (GET /api/models/{id}/versions): date, scene, bake stats, a link that opens each in
 //   the viewer (/view/ID?version=V) and "Make current" (POST …/versions/{v}/current: roll back or
 //   forward);
@@ -36,6 +38,9 @@ export class StaffPage {
       this.api.setToken(form.elements.token.value.trim());
       this.load();
     };
+    this.$('.manage-rename').onclick = () => this.patchModel({ name: this.$('.manage-name').value });
+    this.$('.manage-visibility-save').onclick = () => this.patchModel({ visibility: this.$('.manage-visibility').value });
+    this.$('.manage-delete').onclick = () => this.deleteModel();
     this.$('.layout-save').onclick = () => this.saveLayout();
     this.$('.layout-reload').onclick = () => this.loadLayout();
     if (!this.modelId) {
@@ -50,12 +55,43 @@ export class StaffPage {
     this.$('.error').hidden = true;
     try {
       const model = await this.api.json(`/api/models/${encodeURIComponent(this.modelId)}`);
-      this.$('.model-name').textContent = model.name ?? `model ${this.modelId}`;
+      this.showModel_(model);
     } catch (e) {
       this.showError('.error', e.message);
       return;
     }
     await Promise.all([this.loadVersions(), this.loadLayout(), this.loadHotspots()]);
+  }
+
+  // --- the model: name, visibility, delete ---
+
+  showModel_(model) {
+    this.$('.model-name').textContent = model.name ?? `model ${this.modelId}`;
+    this.$('.manage-name').value = model.name ?? '';
+    this.$('.manage-visibility').value = model.visibility ?? (model.public === false ? 'private' : 'public');
+    this.$('.manage-state').textContent = `${model.visibility === 'private' ? 'Private' : 'Public'} · ${model.state ?? ''}${model.version ? ` · version ${model.version}` : ''}`;
+  }
+
+  async patchModel(change) {
+    this.showError('.manage-error', null);
+    const response = await this.api.send('PATCH', `/api/models/${encodeURIComponent(this.modelId)}`, change);
+    if (!response.ok) {
+      this.showError('.manage-error', await this.api.errorText(response));
+      return;
+    }
+    this.showModel_(await response.json());
+  }
+
+  async deleteModel() {
+    this.showError('.manage-error', null);
+    const name = this.$('.manage-name').value || `model ${this.modelId}`;
+    if (!confirm(`Delete "${name}" with all its versions, prints and the uploads no other model uses? This cannot be undone.`)) return;
+    const response = await this.api.send('DELETE', `/api/models/${encodeURIComponent(this.modelId)}`);
+    if (!response.ok) {
+      this.showError('.manage-error', await this.api.errorText(response));
+      return;
+    }
+    location.assign('/');
   }
 
   showError(sel, message) {

@@ -4,7 +4,7 @@
 // versions, anything else the model list — and loads only that page's code. The viewer's
 // data (model, index, root chunks, Draco workers) starts loading here, before the viewer's
 // bundle (three.js) is fetched and parsed (ViewerHeadStart.js).
-import { compareMarkup, listMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+import { compareMarkup, listMarkup, privateMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
 import { ViewerHeadStart } from './ViewerHeadStart.js';
 
 const path = location.pathname;
@@ -23,7 +23,12 @@ async function route() {
     headStart.createContext(document.querySelector('canvas.main'));
     const { Viewer } = await import('./Viewer.js');
     const viewer = new Viewer(document.querySelector('.viewer'));
-    await viewer.open(headStart);
+    try {
+      await viewer.open(headStart);
+    } catch (e) {
+      if (!isPrivateModel(e)) throw e;
+      showPrivatePage();
+    }
   } else if (page === 'compare') {
     const { ComparePage } = await import('./ComparePage.js');
     await new ComparePage(document.querySelector('.compare')).start();
@@ -37,6 +42,18 @@ async function route() {
     const { ModelList } = await import('./ModelList.js');
     await new ModelList(document.querySelector('main')).load();
   }
+}
+
+/** GET /api/models/{id} answered 401 "private" (ApiClient/worker messages: "<path>: 401 private: …"). */
+function isPrivateModel(error) {
+  return /^\/api\/models\/[^/:]+: 401 private:/.test(error?.message ?? '');
+}
+
+function showPrivatePage() {
+  document.title = 'Patina — private model';
+  document.body.innerHTML = privateMarkup;
+  const link = document.querySelector('.private-model .sign-in');
+  link.href = `/signin.html?next=${encodeURIComponent(location.pathname + location.search)}`;
 }
 
 route().catch((e) => {

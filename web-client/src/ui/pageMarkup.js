@@ -7,7 +7,18 @@ export const listMarkup = `
   <main class="page">
     <h2>Models</h2>
     <p class="error" hidden></p>
-    <table class="models"><thead><tr><th>name</th><th>state</th><th>version</th><th>attributes</th></tr></thead><tbody></tbody></table>
+    <table class="models"><thead><tr><th></th><th>name</th><th>state</th><th>version</th><th>attributes</th></tr></thead><tbody></tbody></table>
+  </main>
+`;
+
+// /view/{id} of a private model for a visitor who may not see it (GET /api/models/{id} answered
+// 401 "private"): says so and offers to sign in, instead of a viewer that failed.
+export const privateMarkup = `
+  <header><h1>Patina</h1><a href="/">Models</a></header>
+  <main class="page private-model">
+    <h2>This model is private</h2>
+    <p>Sign in with a viewer token (or better) to see it.</p>
+    <p><a class="sign-in" href="/signin.html">Sign in</a></p>
   </main>
 `;
 
@@ -88,6 +99,17 @@ export const staffMarkup = `
       <button type="submit">Use token</button>
     </form>
     <p class="error" hidden></p>
+    <section class="manage-area">
+      <h3>Model</h3>
+      <p><label>Name <input class="manage-name" size="40" maxlength="200"></label> <button class="manage-rename" type="button">Rename</button></p>
+      <p><label>Visibility <select class="manage-visibility">
+        <option value="public">public: anyone can view it</option>
+        <option value="private">private: a viewer token is needed</option>
+      </select></label> <button class="manage-visibility-save" type="button">Save visibility</button></p>
+      <p><button class="manage-delete danger" type="button">Delete model…</button></p>
+      <p class="manage-state"></p>
+      <p class="manage-error error" hidden></p>
+    </section>
     <section class="versions-area">
       <h3>Versions</h3>
       <table class="versions"><thead><tr><th>version</th><th>baked</th><th>scene</th><th>stats</th><th></th></tr></thead><tbody></tbody></table>
