@@ -21,6 +21,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <thread>
 
 #include "generate/generate.h"
 #include "patina/blobstore/blob_store.h"
@@ -197,7 +198,21 @@ TEST_F(ManageIntegrationTest, renameAndVisibilityAreCheckedAndAPrivateModelIsRea
   // Public again: anonymous clients read it.
   ASSERT_EQ(api(http::verb::patch, modelPath(id), staff_, json{{"visibility", "public"}}.dump()).status, 200);
   EXPECT_EQ(api(http::verb::get, modelPath(id)).status, 200);
-  EXPECT_EQ(api(http::verb::get, chunk_url).status, 200);
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(api(http::verb::get, chunk_url).status, 200);
+
+  // Made private by another server sharing the catalog (here: the catalog written directly):
+  // this server, whose caches hold the model's open version and its anonymous answers, stops
+  // serving them once it re-reads the model (kVisibilityRecheckMs, 1 s).
+  auto catalog = patina::testsupport::openCatalogFor(dir_.path());
+  ASSERT_TRUE(catalog.isOk());
+  ASSERT_TRUE((*catalog)->updateModel(id, {.name = std::nullopt, .is_public = false}).isOk());
+  int status = 200;
+  for (int tries = 0; tries < 300 && status == 200; ++tries) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    status = api(http::verb::get, chunk_url).status;
+  }
+  EXPECT_EQ(status, 404) << "another server's change reaches the caches";
+  EXPECT_EQ(api(http::verb::get, index_url).status, 404);
 }
 
 TEST_F(ManageIntegrationTest, everyPublishedVersionHasAThumbnailThatIsAPngOfTheRightSizeAndNotBlank) {

@@ -15,6 +15,7 @@
 
 #include <random>
 #include <set>
+#include <thread>
 
 #include "multinode_cluster.h"
 #include "patina/catalog/catalog.h"
@@ -475,6 +476,60 @@ TEST_P(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLe
   EXPECT_EQ(allowed.status, 206);
   EXPECT_EQ(allowed.body, expected.substr(0, 100));
   EXPECT_TRUE(isNginxFileEtag(allowed.header("etag"))) << allowed.header("etag");
+  expectConsistent();
+}
+
+// Model management through nginx (issue 19 item 3): a public model's pack is served by nginx
+// itself to anonymous clients; made private through one server, anonymous clients stop getting
+// its bytes through nginx once nginx's 10 s "visible" memory ends (and from the other server
+// within its 1 s recheck), while a token still gets them; deleted, its URLs are 404 everywhere and
+// its files are gone.
+TEST_P(MultinodeTest, aModelMadePrivateOrDeletedThroughOneServerIsRefusedToAnonymousClientsThroughNginx) {
+  const std::int64_t model = createModel(nginx_.port(), "soon-private");
+  ASSERT_EQ(patina::catalog::jobStateName(watchJob(putMesh(nginx_.port(), model, kBunny)).last.state),
+            std::string("done"));
+  const std::string path = "/api/models/" + std::to_string(model);
+  const std::string pack_url = path + "/versions/1/chunks.pack";
+  const std::map<std::string, std::string> range = {{"Range", "bytes=0-99"}};
+  auto anonymous = httpRequest(nginx_.port(), http::verb::get, pack_url, "", range);
+  ASSERT_EQ(anonymous.status, 206);
+  EXPECT_TRUE(isNginxFileEtag(anonymous.header("etag"))) << "nginx served the file itself";
+  ASSERT_EQ(httpRequest(servers_[1].port(), http::verb::get, pack_url, "", range).status, 206);
+
+  auto patched = httpRequest(servers_[0].port(), http::verb::patch, path, json{{"visibility", "private"}}.dump(),
+                             auth({{"Content-Type", "application/json"}}));
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  EXPECT_EQ(httpRequest(servers_[0].port(), http::verb::get, pack_url, "", range).status, 404) << "at once";
+  int other = 206, through_nginx = 206;
+  for (int tries = 0; tries < 300 && (other != 404 || through_nginx != 404); ++tries) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    other = httpRequest(servers_[1].port(), http::verb::get, pack_url, "", range).status;
+    through_nginx = httpRequest(nginx_.port(), http::verb::get, pack_url, "", range).status;
+  }
+  EXPECT_EQ(other, 404) << "the other server re-read the model";
+  EXPECT_EQ(through_nginx, 404) << "nginx asked the servers again";
+  auto allowed = httpRequest(nginx_.port(), http::verb::get, pack_url, "", auth(range));
+  EXPECT_EQ(allowed.status, 206);
+  EXPECT_EQ(httpRequest(nginx_.port(), http::verb::get, path).json()["error"]["code"], "private");
+
+  ASSERT_EQ(httpRequest(nginx_.port(), http::verb::delete_, path, "", auth()).status, 204);
+  // The server that deleted it answers 404 at once; the other one, which may have the version
+  // open (its descriptor outlives the file), once it re-reads the model.
+  auto refusedEverywhere = [&] {
+    for (const auto& server : servers_) {
+      if (httpRequest(server.port(), http::verb::get, pack_url, "", auth(range)).status != 404) return false;
+    }
+    return true;
+  };
+  bool refused = refusedEverywhere();
+  for (int tries = 0; tries < 300 && !refused; ++tries) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    refused = refusedEverywhere();
+  }
+  EXPECT_TRUE(refused) << "both servers answer 404 for the deleted model's pack";
+  EXPECT_EQ(httpRequest(nginx_.port(), http::verb::get, pack_url, "", auth(range)).status, 404);
+  EXPECT_EQ(httpRequest(nginx_.port(), http::verb::get, path, "", auth()).status, 404);
+  EXPECT_EQ(filesUnder(data_ / "models" / std::to_string(model)).size(), 0u);
   expectConsistent();
 }
 
