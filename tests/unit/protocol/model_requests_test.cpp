@@ -25,6 +25,37 @@ TEST(ModelCreateRequest, readsNameSceneAndVisibility) {
   EXPECT_FALSE(request->is_public);
 }
 
+// PATCH /api/models/{id} (issue 19 item 3).
+TEST(ModelPatchRequest, readsNameAndVisibilityAndKeepsWhatIsAbsent) {
+  auto both = ModelPatchRequest::fromJson({{"name", "Minerva (Arezzo)"}, {"visibility", "private"}});
+  ASSERT_TRUE(both.isOk()) << both.status().message();
+  EXPECT_EQ(both->name, "Minerva (Arezzo)");
+  EXPECT_EQ(both->is_public, false);
+  auto name = ModelPatchRequest::fromJson({{"name", "igea"}});
+  ASSERT_TRUE(name.isOk());
+  EXPECT_FALSE(name->is_public.has_value());
+  auto visibility = ModelPatchRequest::fromJson({{"visibility", "public"}});
+  ASSERT_TRUE(visibility.isOk());
+  EXPECT_FALSE(visibility->name.has_value());
+  EXPECT_EQ(visibility->is_public, true);
+}
+
+TEST(ModelPatchRequest, rejectsEachBadMemberNamingItsPath) {
+  auto refused = [](const json& body) {
+    auto request = ModelPatchRequest::fromJson(body);
+    EXPECT_FALSE(request.isOk()) << body.dump();
+    return request.isOk() ? std::string() : request.status().message();
+  };
+  EXPECT_EQ(refused(json::object()), R"(model: needs "name" or "visibility")");
+  EXPECT_EQ(refused({{"public", false}}), "model.public: unknown field");
+  EXPECT_EQ(refused({{"name", ""}}), "model.name: must have 1 to 200 characters");
+  EXPECT_EQ(refused({{"name", "a\tb"}}), "model.name: must not contain control characters");
+  EXPECT_EQ(refused({{"name", 7}}), "model.name: must be a string");
+  EXPECT_EQ(refused({{"visibility", "hidden"}}), R"(model.visibility: must be "public" or "private")");
+  EXPECT_EQ(refused({{"visibility", true}}), R"(model.visibility: must be "public" or "private")");
+  EXPECT_EQ(refused(json::array()).rfind("model: must be an object", 0), 0u);
+}
+
 TEST(ModelCreateRequest, withoutASceneTakesTheObjectPresetAndIsPublic) {
   auto request = ModelCreateRequest::fromJson({{"name", "igea"}});
   ASSERT_TRUE(request.isOk()) << request.status().message();

@@ -87,7 +87,10 @@ TEST_F(AnnotationRoutesTest, imageUploadRejectsNonImagesOversizedFilesAndLowerRo
   EXPECT_EQ(absent.json()["error"]["message"], "image '" + missing + "' not found");
   EXPECT_EQ(get(modelPath() + "/images/patina.sqlite").status, 404);
   EXPECT_EQ(get(modelPath() + "/images/" + std::string(64, 'a') + ".gif").status, 404);
-  EXPECT_EQ(get("/api/models/" + std::to_string(hidden_) + "/images/" + missing).status, 401);
+  // A private model's data, anonymously: as for a model that is not there (requireViewable).
+  auto hidden = get("/api/models/" + std::to_string(hidden_) + "/images/" + missing);
+  EXPECT_EQ(hidden.status, 404);
+  EXPECT_EQ(hidden.json()["error"]["message"], "model " + std::to_string(hidden_) + " not found");
   // A hot-spot image target names an uploaded image or an http(s) URL, nothing else.
   json spot = {{"position", {0, 0, 1}}, {"title", "x"}, {"kind", "image"}, {"target", "/etc/passwd"}};
   auto bad = httpRequest(server_.port(), http::verb::post, modelPath() + "/hotspots", spot.dump(), staffJson());
