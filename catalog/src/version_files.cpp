@@ -126,14 +126,16 @@ protocol::StatusOr<int> sweepOrphans(blobstore::BlobStore& blobs, const fs::path
     if (owned || !old(blob.modified_ms)) continue;
     if (blobs.removePending(blob.key).isOk()) ++removed;
   }
-  // cache/model<id>/…, images/<id>/… of models that are gone, prints/<id>/… of prints that are
-  // gone: what a model delete interrupted between its transaction and its removals left.
+  // cache/model<id>/…, images/<id>/…, exports/<id>/… of models that are gone, prints/<id>/… of
+  // prints that are gone: what a model delete interrupted between its transaction and its removals left.
   struct OwnedPrefix {
     const char* prefix;
     const std::function<protocol::StatusOr<bool>(std::int64_t)>* exists;
   };
-  const OwnedPrefix owned_prefixes[] = {
-      {"cache/model", &queries.model_exists}, {"images/", &queries.model_exists}, {"prints/", &queries.print_exists}};
+  const OwnedPrefix owned_prefixes[] = {{"cache/model", &queries.model_exists},
+                                        {"images/", &queries.model_exists},
+                                        {"exports/", &queries.model_exists},
+                                        {"prints/", &queries.print_exists}};
   for (const OwnedPrefix& owned : owned_prefixes) {
     if (!*owned.exists) continue;
     PATINA_ASSIGN_OR_RETURN(std::vector<blobstore::BlobInfo> blobs_there, blobs.list(owned.prefix));

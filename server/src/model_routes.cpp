@@ -148,7 +148,8 @@ Response deleteModel(RequestContext& ctx) {
   }
   removeBlobsUnder(server, "cache/model" + std::to_string(id) + "/", failures);
   removeBlobsUnder(server, "images/" + std::to_string(id) + "/", failures);
-  removeBlobsUnder(server, "models/" + std::to_string(id) + "/", failures);  // unpublished leftovers
+  removeBlobsUnder(server, "exports/" + std::to_string(id) + "/", failures);  // GLB / 3D Tiles exports
+  removeBlobsUnder(server, "models/" + std::to_string(id) + "/", failures);   // unpublished leftovers
   for (std::int64_t print : deleted.print_ids) {
     removeBlobsUnder(server, "prints/" + std::to_string(print) + "/", failures);
   }

@@ -288,6 +288,9 @@ TEST_F(ManageIntegrationTest, deletingAModelFreesItsFilesButKeepsAnUploadAnother
   const std::string gone_chunk = firstChunkUrl(gone, "");
   ASSERT_EQ(api(http::verb::get, gone_chunk).status, 200);  // open in the server's caches
 
+  patina::blobstore::LocalBlobStore blobs(dir_.path());
+  const std::string export_key = "exports/" + std::to_string(gone) + "/3/glb/cut-0.5.glb";
+  ASSERT_TRUE(blobs.putBytes(export_key, "glTF").isOk());
   EXPECT_EQ(api(http::verb::delete_, modelPath(gone), viewer_).status, 403);
   EXPECT_EQ(api(http::verb::delete_, modelPath(gone)).status, 401);
   HttpResult deleted = api(http::verb::delete_, modelPath(gone), staff_);
@@ -299,6 +302,7 @@ TEST_F(ManageIntegrationTest, deletingAModelFreesItsFilesButKeepsAnUploadAnother
   EXPECT_EQ(api(http::verb::get, gone_chunk).status, 404);
   EXPECT_TRUE(filesUnder(gone_models).empty());
   EXPECT_TRUE(filesUnder("cache/model" + std::to_string(gone)).empty());
+  EXPECT_TRUE(filesUnder("exports/" + std::to_string(gone)).empty());
   EXPECT_FALSE(fs::exists(dir_.path() / "uploads" / own_sha));
   EXPECT_TRUE(fs::exists(dir_.path() / "uploads" / shared_sha));
   EXPECT_EQ(readFile(dir_.path() / "uploads" / shared_sha), shared);
@@ -328,6 +332,12 @@ TEST_F(ManageIntegrationTest, aDeleteCutOffAfterItsTransactionLeavesOnlyFilesThe
   ASSERT_TRUE(catalog.isOk());
   // The one upload (its file name is its hash).
   const std::string sha = (*fs::directory_iterator(dir_.path() / "uploads")).path().filename().string();
+  // An export of it (docs/export.md keys) and a hot-spot image, as the server would have stored them.
+  patina::blobstore::LocalBlobStore blobs(dir_.path());
+  const std::string export_key = "exports/" + std::to_string(id) + "/1/glb/cut-0.5.glb";
+  const std::string image_key = "images/" + std::to_string(id) + "/" + std::string(64, 'a') + ".png";
+  ASSERT_TRUE(blobs.putBytes(export_key, "glTF").isOk());
+  ASSERT_TRUE(blobs.putBytes(image_key, "png").isOk());
   // The transaction alone (the server killed right after it): rows gone, files still there.
   auto deleted = (*catalog)->deleteModel(id);
   ASSERT_TRUE(deleted.isOk()) << deleted.status().toString();
@@ -342,6 +352,8 @@ TEST_F(ManageIntegrationTest, aDeleteCutOffAfterItsTransactionLeavesOnlyFilesThe
   EXPECT_TRUE(filesUnder("models/" + std::to_string(id)).empty());
   EXPECT_TRUE(filesUnder("cache/model" + std::to_string(id)).empty());
   EXPECT_FALSE(fs::exists(dir_.path() / "uploads" / sha));
+  EXPECT_FALSE(fs::exists(dir_.path() / export_key));
+  EXPECT_FALSE(fs::exists(dir_.path() / image_key));
   EXPECT_EQ(api(http::verb::get, modelPath(id)).status, 404);
 }
 

@@ -247,7 +247,7 @@ class JobQueue {
   //  - blobs uploads/<sha256> that no upload row has (a server killed between storing the bytes
   //    and recording them), and pending blobs uploads/partial/<name> that are not a partial
   //    upload row's (a PUT cut off by a crash; a tus upload deleted or never recorded);
-  //  - blobs cache/model<id>/... and images/<id>/... of models that no longer exist, and
+  //  - blobs cache/model<id>/..., images/<id>/... and exports/<id>/... of models that no longer exist, and
   //    prints/<id>/... of prints that no longer exist (a delete interrupted between its
   //    transaction and its file removals);
   //  - the store's abandoned writes (BlobStore::sweepAbandonedWrites);
