@@ -68,6 +68,7 @@ set(patina_bake_sources
   src/print/section_profile.cpp
   src/print/srgb_byte.cpp
   src/print/print_renderer.cpp
+  src/print/thumbnail.cpp
   src/cli_print.cpp
   # --- exports (GLB of a cut, 3D Tiles 1.1 of the DAG; issue 16) ---
   src/export/cut_mesh.cpp

@@ -20,7 +20,6 @@ namespace patina::server {
 
 namespace {
 
-constexpr std::string_view kImmutable = "public, max-age=31536000, immutable";
 constexpr std::string_view kGlbType = "model/gltf-binary";
 
 // Finding the job of an export and queueing one are one step per server process, so two
@@ -32,8 +31,8 @@ std::mutex& exportQueueMutex() {
 
 // The blob `key` through the server's blob store (sent with sendfile when the store is local
 // files); nullopt when there is no such blob.
-std::optional<Response> serveExportFile(RequestContext& ctx, const std::string& key, std::string_view content_type,
-                                        const std::string& download_name = {}) {
+std::optional<Response> serveExportFile(RequestContext& ctx, bool is_public, const std::string& key,
+                                        std::string_view content_type, const std::string& download_name = {}) {
   auto info = ctx.server.blobs->stat(key);
   if (!info.isOk()) return std::nullopt;
   auto reader = ctx.server.blobs->open(key);
@@ -45,11 +44,11 @@ std::optional<Response> serveExportFile(RequestContext& ctx, const std::string& 
   Response res{http::status::ok, 11};
   if (blob->localDescriptor() >= 0) {
     const FileBody body{blob, blob->localDescriptor(), 0, blob->size()};
-    res = immutableBody(ctx, etag, kImmutable, blob->size(), nullptr, &body, content_type);
+    res = immutableBody(ctx, etag, immutableCacheControl(is_public), blob->size(), nullptr, &body, content_type);
   } else {
     auto bytes = blob->read(0, blob->size());
     if (!bytes.isOk()) return jsonError(bytes.status());
-    res = immutableBody(ctx, etag, kImmutable, bytes->size(), &*bytes, nullptr, content_type);
+    res = immutableBody(ctx, etag, immutableCacheControl(is_public), bytes->size(), &*bytes, nullptr, content_type);
   }
   if (!download_name.empty())
     res.set(http::field::content_disposition, "attachment; filename=\"" + download_name + "\"");
@@ -57,12 +56,12 @@ std::optional<Response> serveExportFile(RequestContext& ctx, const std::string& 
 }
 
 // Serves the export `inputs` names, or queues it / reports its job.
-Response serveOrQueue(RequestContext& ctx, const protocol::ExportJobInputs& inputs, std::string_view content_type,
-                      const std::string& download_name = {}) {
+Response serveOrQueue(RequestContext& ctx, bool is_public, const protocol::ExportJobInputs& inputs,
+                      std::string_view content_type, const std::string& download_name = {}) {
   const std::string key = inputs.key();
-  if (auto served = serveExportFile(ctx, key, content_type, download_name)) return std::move(*served);
+  if (auto served = serveExportFile(ctx, is_public, key, content_type, download_name)) return std::move(*served);
   std::lock_guard lock(exportQueueMutex());
-  if (auto served = serveExportFile(ctx, key, content_type, download_name)) return std::move(*served);
+  if (auto served = serveExportFile(ctx, is_public, key, content_type, download_name)) return std::move(*served);
   PATINA_TRY_HTTP(std::vector<catalog::Job> jobs, ctx.server.catalog->listJobs(inputs.model));
   const std::string wanted = inputs.toJson().dump();
   std::optional<catalog::Job> last;
@@ -132,7 +131,7 @@ Response getExportGlb(RequestContext& ctx) {
   inputs.model = model.id;
   inputs.version = version.number;
   inputs.file = version.path;
-  return serveOrQueue(ctx, inputs, kGlbType,
+  return serveOrQueue(ctx, model.is_public, inputs, kGlbType,
                       "model-" + std::to_string(model.id) + "-v" + std::to_string(version.number) + "-e" +
                           protocol::shortestDecimal(inputs.error) + ".glb");
 }
@@ -159,7 +158,7 @@ Response getTile(RequestContext& ctx) {
   inputs.version = version->number;
   inputs.file = version->path;
   const std::string& name = ctx.params.at(2);
-  if (name == "tileset.json") return serveOrQueue(ctx, inputs, "application/json");
+  if (name == "tileset.json") return serveOrQueue(ctx, model.is_public, inputs, "application/json");
   if (!isTileContentName(name))
     return jsonError(protocol::notFound("tiles: no file '" + name + "' (tileset.json or n<node>.glb)"));
   const std::string prefix = protocol::tilesPrefix(model.id, version->number);
@@ -167,7 +166,7 @@ Response getTile(RequestContext& ctx) {
   if (!ctx.server.blobs->stat(inputs.key()).isOk())
     return jsonError(protocol::notFound("tiles: version " + std::to_string(version->number) +
                                         " has no tileset yet (GET .../tiles/tileset.json exports it)"));
-  if (auto served = serveExportFile(ctx, prefix + name, kGlbType)) return std::move(*served);
+  if (auto served = serveExportFile(ctx, model.is_public, prefix + name, kGlbType)) return std::move(*served);
   return jsonError(
       protocol::notFound("tiles: version " + std::to_string(version->number) + " has no tile '" + name + "'"));
 }
