@@ -9,6 +9,11 @@ info:
     412/428 preconditions, 413 too large, 415 content type, 416 range, 426 upgrade required,
     500 internal). Tokens are `Authorization: Bearer <token>`; roles viewer < staff < admin.
     A token that is given must be known, on every route, public ones included (else 401).
+    The web pages sign in instead (POST /api/session): the HttpOnly `patina_session` cookie then
+    authenticates every route as its token. A write with that cookie must carry `X-CSRF-Token`
+    (the `patina_csrf` cookie's value) and any request with it an Origin of this server, else
+    403 naming why; a cookie of a revoked or expired token is 401 (and cleared), one of an ended
+    session is no credential. Bearer requests need neither.
     "viewer*" routes are open for public models and need a viewer token for private ones.
     JSON responses are gzip-compressed when the client accepts it.
 
@@ -1198,6 +1203,62 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/session:
+    post:
+      operationId: signIn
+      tags: [admin]
+      summary: sign in — exchange a token for a session cookie (the web pages)
+      description: |
+        Sets `patina_session` (HttpOnly; SameSite=Strict; Path=/) and `patina_csrf` (readable by
+        the page, sent back as X-CSRF-Token on writes), both `Secure` when the request came over
+        TLS (`--trust-proxy` and X-Forwarded-Proto https). The session lasts `--session-hours`
+        (12) and never past its token's expiry; revoking the token ends it. Refused from another
+        Origin (403).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [token]
+              properties:
+                token: {type: string, minLength: 1, maxLength: 1024}
+      responses:
+        "204":
+          description: signed in; the cookies are set
+          headers:
+            Set-Cookie:
+              description: "patina_session=…; Path=/; SameSite=Strict; HttpOnly[; Secure] and patina_csrf=…; Path=/; SameSite=Strict[; Secure]"
+              schema: {type: string}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+    get:
+      operationId: whoAmI
+      tags: [admin]
+      summary: who is signed in (by the session cookie or a bearer token)
+      security: [{session: []}, {bearer: []}]
+      responses:
+        "200":
+          description: the caller
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/SessionInfo"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+    delete:
+      operationId: signOut
+      tags: [admin]
+      summary: sign out — the session ends (its WebSockets close) and both cookies are cleared
+      security: [{}, {session: []}, {bearer: []}]
+      responses:
+        "204": {description: "signed out (also when there was no session); Set-Cookie with Max-Age=0"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/uploads:
     options:
       operationId: tusDiscover
@@ -1347,19 +1408,20 @@ paths:
       tags: [service]
       summary: WebSocket (upgrade); job push and prioritised chunk requests
       description: |
-        Token via Authorization or ?token=. Client text messages:
+        Authenticated by the upgrade's session cookie (the web pages; the Origin must be this
+        server's, else 403) or Authorization header, or by a first message
+        {"type":"auth","token":T} (API clients), answered {"type":"auth","role","label"}; a wrong
+        token there, an auth message that is not the first, and a token in the URL (?token=, no
+        longer accepted) close the socket with 1008 and the reason. A socket whose token is
+        revoked or expires, or whose sign-in session ends, closes with 1008 within a second.
+        Client text messages:
         {"type":"subscribe","job":N} (staff), {"type":"unsubscribe","job":N},
         {"type":"request","id":R,"url":"/api/models/1/versions/1/nodes/7","priority":P},
         {"type":"cancel","id":R}. Server: {"type":"job","job":Job} on every change;
         chunks as binary messages [u32 little-endian header length][header JSON
         {"type":"chunk","id","url","etag","bytes"}][chunk bytes]; failures as
         {"type":"error","id","status","message"}. Highest priority first; one message in flight.
-      security: [{}, {bearer: []}]
-      parameters:
-        - name: token
-          in: query
-          description: the bearer token, for browsers (which cannot set headers on a WebSocket)
-          schema: {type: string}
+      security: [{}, {session: []}, {bearer: []}]
       responses:
         "101": {description: switching protocols}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -1447,6 +1509,11 @@ paths:
         "404": {$ref: "#/components/responses/WebClientMissing"}
 components:
   securitySchemes:
+    session:
+      type: apiKey
+      in: cookie
+      name: patina_session
+      description: "the sign-in session cookie of POST /api/session; writes also need the X-CSRF-Token header"
     bearer:
       type: http
       scheme: bearer
@@ -1618,7 +1685,7 @@ components:
             token: {type: string, description: "the secret, shown this once"}
     AuditEntry:
       type: object
-      required: [id, at, token, tokenId, method, route, target, status]
+      required: [id, at, token, tokenId, method, route, target, status, client]
       properties:
         id: {type: integer}
         at: {type: integer, description: ms since the epoch}
@@ -1628,6 +1695,17 @@ components:
         route: {type: string, example: "/api/models/{id}/bake"}
         target: {type: string, description: "the route's path parameters joined by '/', e.g. \"7\""}
         status: {type: integer, description: the status answered}
+        client: {type: string, description: "the client's address (X-Forwarded-For's last with --trust-proxy); \"\" for rows before it was kept"}
+    SessionInfo:
+      type: object
+      required: [id, label, role, expires, tokenExpires, via]
+      properties:
+        id: {type: integer, description: the token's id}
+        label: {type: string}
+        role: {type: string, enum: [viewer, staff, admin]}
+        expires: {type: integer, nullable: true, description: "ms since the epoch: when the session ends (by cookie) or the token expires (bearer; null: never)"}
+        tokenExpires: {type: integer, nullable: true, description: "ms since the epoch; null: never"}
+        via: {type: string, enum: [cookie, bearer]}
     Binary:
       type: string
       format: binary

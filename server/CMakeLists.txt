@@ -16,6 +16,8 @@ set(patina_server_route_sources
   src/chunk_routes.cpp
   src/version_routes.cpp
   src/token_routes.cpp
+  src/session_routes.cpp
+  src/session_cookie.cpp
   src/token_guard.cpp
   src/rate_limiter.cpp
   src/version_cache.cpp

@@ -1,5 +1,6 @@
-// Five pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload, /compare?left=ID[@v]&right=ID[@v];
-// and /staff.html?model=ID, the staff page of one model: versions, layout, hot spots), one
+// Seven pages (DESIGN.md "HTTP API v1": GET /, /view/{id}, /upload, /compare?left=ID[@v]&right=ID[@v];
+// /staff.html?model=ID, the staff page of one model: versions, layout, hot spots; /signin.html,
+// sign-in with a token for the session cookie; /tokens.html, the admins' token page), one
 // bundle each, sharing chunks. Absolute asset URLs (base '/') so /view/{id} resolves them. The Draco worker is an
 // ES-module worker; its wasm is emitted as an asset and fetched once by the pool.
 import { defineConfig } from 'vite';
@@ -19,14 +20,15 @@ function earlyWorkerScript(workerUrl) {
   // ?version=V opens that version's index directly (ViewerHeadStart.js versionIndexPath)
   var id = m ? encodeURIComponent(decodeURIComponent(m[1])) : null, version = m && !index ? q.get('version') : null;
   if (version) index = '/api/models/' + id + '/versions/' + encodeURIComponent(version) + '/index.json';
-  var token = sessionStorage.getItem('patina.token'), worker = new Worker('${workerUrl}', { type: 'module' });
+  // No token here: the worker's same-origin fetches carry the sign-in session cookie.
+  var worker = new Worker('${workerUrl}', { type: 'module' });
   var early = window.patinaEarly = { worker: worker, messages: [],
     modelUrl: m && !index ? new URL('/api/models/' + id, location.href).href : null,
-    indexUrl: index ? new URL(index, location.href).href : null, token: token || '' };
+    indexUrl: index ? new URL(index, location.href).href : null };
   performance.mark('patina:earlyWorker');
   worker.onmessage = function (e) { early.messages.push(e.data); };
   worker.postMessage({ type: 'headStart', job: 0, modelUrl: early.modelUrl, indexUrl: early.indexUrl,
-    headers: token ? { Authorization: 'Bearer ' + token } : {} });
+    headers: {} });
 })();`;
 }
 
@@ -58,8 +60,9 @@ function viewerPreloads() {
 
 // The pages other than index.html are the same HTML (appMain.js routes by path): one file on disk,
 // index.html, and an entry per page name whose source it is, so Vite emits view.html, upload.html,
-// staff.html and compare.html beside it (each with its own preloads: viewerPreloads above).
-const kPages = ['view', 'upload', 'staff', 'compare'];
+// staff.html, compare.html, signin.html and tokens.html beside it (each with its own preloads:
+// viewerPreloads above).
+const kPages = ['view', 'upload', 'staff', 'compare', 'signin', 'tokens'];
 function pageEntries() {
   const page = (id) => kPages.find((name) => id === resolve(import.meta.dirname, `${name}.html`));
   return {

@@ -124,6 +124,18 @@ StatusOr<std::pair<std::string, Token>> Catalog::createToken(Role role, const st
   return std::make_pair(secret, token);
 }
 
+StatusOr<Catalog::NewSession> Catalog::createSession(std::int64_t token_id, std::int64_t expires_ms) {
+  NewSession created;
+  created.secret = randomHex(32);
+  created.csrf = randomHex(24);
+  if (created.secret.size() != 64 || created.csrf.size() != 48) {
+    return protocol::internalError("catalog: no random bytes for a session");
+  }
+  PATINA_ASSIGN_OR_RETURN(created.session,
+                          insertSession(sha256Hex(created.secret), sha256Hex(created.csrf), token_id, expires_ms));
+  return created;
+}
+
 StatusOr<std::unique_ptr<Catalog>> Catalog::open(const std::filesystem::path& file) {
   PATINA_ASSIGN_OR_RETURN(std::unique_ptr<SqliteCatalog> opened, SqliteCatalog::open(file));
   return std::unique_ptr<Catalog>(std::move(opened));

@@ -48,9 +48,12 @@ inline auto fields(Token& t) {
   return std::tie(t.id, t.role, t.label, t.created_ms, t.expires_ms, t.last_used_ms, t.revoked_ms);
 }
 
-inline constexpr const char* kAuditColumns = "id, at_ms, token_id, token_label, method, route, target, status";
+inline constexpr const char* kSessionColumns = "id, token_id, csrf_sha256, created_ms, expires_ms";
+inline auto fields(Session& s) { return std::tie(s.id, s.token_id, s.csrf_sha256, s.created_ms, s.expires_ms); }
+
+inline constexpr const char* kAuditColumns = "id, at_ms, token_id, token_label, method, route, target, status, client";
 inline auto fields(AuditEntry& a) {
-  return std::tie(a.id, a.at_ms, a.token_id, a.token_label, a.method, a.route, a.target, a.status);
+  return std::tie(a.id, a.at_ms, a.token_id, a.token_label, a.method, a.route, a.target, a.status, a.client);
 }
 
 inline constexpr const char* kHotspotColumns =

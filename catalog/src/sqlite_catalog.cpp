@@ -137,6 +137,20 @@ CREATE TABLE audit (
   status INTEGER NOT NULL
 );
 )sql",
+    // 4 -> 5: sign-in sessions of the web pages, each of one token, and the client address of
+    // an audited write (issue 19).
+    R"sql(
+CREATE TABLE sessions (
+  id INTEGER PRIMARY KEY,
+  hash TEXT NOT NULL UNIQUE,
+  token_id INTEGER NOT NULL REFERENCES tokens(id),
+  csrf_sha256 TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  expires_ms INTEGER NOT NULL
+);
+CREATE INDEX sessions_expiry ON sessions(expires_ms);
+ALTER TABLE audit ADD COLUMN client TEXT NOT NULL DEFAULT '';
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration per schema version");
 
@@ -687,12 +701,66 @@ Status SqliteCatalog::touchToken(std::int64_t id, std::int64_t at_ms) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// sign-in sessions
+
+StatusOr<Session> SqliteCatalog::insertSession(const std::string& secret_sha256, const std::string& csrf_sha256,
+                                               std::int64_t token_id, std::int64_t expires_ms) {
+  std::lock_guard lock(mutex_);
+  const std::int64_t now = nowMs();
+  Transaction tx(db_);
+  PATINA_RETURN_IF_ERROR(tx.begin());
+  Statement prune(db_, "DELETE FROM sessions WHERE expires_ms <= ?");
+  prune.bind(1, now);
+  prune.step();
+  if (prune.failed()) return prune.error("cannot remove ended sessions");
+  Statement s(db_, "INSERT INTO sessions (hash, token_id, csrf_sha256, created_ms, expires_ms) "
+                   "SELECT ?, id, ?, ?, ? FROM tokens WHERE id = ? RETURNING " +
+                       std::string(kSessionColumns));
+  s.bind(1, secret_sha256).bind(2, csrf_sha256).bind(3, now).bind(4, expires_ms).bind(5, token_id);
+  if (!s.step()) {
+    if (s.failed()) return s.error("cannot store session");
+    return protocol::notFound("token " + std::to_string(token_id) + " not found");
+  }
+  Session session = readRow<Session>(s);
+  s.reset();
+  PATINA_RETURN_IF_ERROR(tx.commit());
+  return session;
+}
+
+StatusOr<std::pair<Session, Token>> SqliteCatalog::sessionBySecret(const std::string& secret) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT ") + kSessionColumns + " FROM sessions WHERE hash = ? AND expires_ms > ?");
+  s.bind(1, sha256Hex(secret)).bind(2, nowMs());
+  if (!s.step()) {
+    if (s.failed()) return s.error("cannot read sessions");
+    return protocol::notFound("unknown session");
+  }
+  Session session = readRow<Session>(s);
+  Statement t(db_, std::string("SELECT ") + kTokenColumns + " FROM tokens WHERE id = ?");
+  t.bind(1, session.token_id);
+  if (!t.step()) {
+    if (t.failed()) return t.error("cannot read tokens");
+    return protocol::notFound("unknown session");
+  }
+  return std::make_pair(session, readRow<Token>(t));
+}
+
+Status SqliteCatalog::endSession(const std::string& secret) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "DELETE FROM sessions WHERE hash = ?");
+  s.bind(1, sha256Hex(secret));
+  s.step();
+  if (s.failed()) return s.error("cannot end session");
+  return Status::ok();
+}
+
+// ---------------------------------------------------------------------------------------------
 // audit log
 
 StatusOr<AuditEntry> SqliteCatalog::recordAudit(const AuditEntry& entry) {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "INSERT INTO audit (at_ms, token_id, token_label, method, route, target, status) "
-                   "VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING " +
+  Statement s(db_, "INSERT INTO audit (at_ms, token_id, token_label, method, route, target, status, client) "
+                   "VALUES (?, ?, ?, ?, ?, ?, ?, ?) RETURNING " +
                        std::string(kAuditColumns));
   s.bind(1, entry.at_ms != 0 ? entry.at_ms : nowMs())
       .bind(2, entry.token_id)
@@ -700,7 +768,8 @@ StatusOr<AuditEntry> SqliteCatalog::recordAudit(const AuditEntry& entry) {
       .bind(4, entry.method)
       .bind(5, entry.route)
       .bind(6, entry.target)
-      .bind(7, static_cast<std::int64_t>(entry.status));
+      .bind(7, static_cast<std::int64_t>(entry.status))
+      .bind(8, entry.client);
   if (!s.step()) return s.error("cannot record audit entry");
   return readRow<AuditEntry>(s);
 }

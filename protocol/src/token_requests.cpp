@@ -36,4 +36,16 @@ StatusOr<TokenCreateRequest> TokenCreateRequest::fromJson(const json& body, cons
   return request;
 }
 
+StatusOr<SessionCreateRequest> SessionCreateRequest::fromJson(const json& body, const std::string& path) {
+  PATINA_RETURN_IF_ERROR(jf::requireObject(body, path));
+  for (const auto& [key, value] : body.items()) {
+    if (key != "token") return invalidArgument(jf::member(path, key) + ": unknown field");
+  }
+  const json token = body.contains("token") ? body["token"] : json();
+  if (!token.is_string() || token.get<std::string>().empty() || token.get<std::string>().size() > 1024) {
+    return invalidArgument(jf::member(path, "token") + ": must be a non-empty string of at most 1024 characters");
+  }
+  return SessionCreateRequest{token.get<std::string>()};
+}
+
 }  // namespace patina::protocol

@@ -26,6 +26,7 @@ json WsClientMessage::toJson() const {
     case Type::kSubscribe: return {{"type", "subscribe"}, {"job", job}};
     case Type::kUnsubscribe: return {{"type", "unsubscribe"}, {"job", job}};
     case Type::kRequest: return {{"type", "request"}, {"id", id}, {"url", url}, {"priority", priority}};
+    case Type::kAuth: return {{"type", "auth"}, {"token", token}};
     case Type::kCancel: break;
   }
   return {{"type", "cancel"}, {"id", id}};
@@ -62,10 +63,22 @@ WsClientMessageResult wsClientMessageFromJson(const json& document) {
     message.id = document["id"].get<std::int64_t>();
     return accepted(std::move(message));
   }
+  if (type == "auth") {
+    if (!document.contains("token") || !document["token"].is_string() || document["token"].get<std::string>().empty()) {
+      return refused(nullptr, "auth needs a token string");
+    }
+    message.type = WsClientMessage::Type::kAuth;
+    message.token = document["token"].get<std::string>();
+    return accepted(std::move(message));
+  }
   return refused(nullptr, "unknown message type '" + type + "'");
 }
 
 json WsError::toJson() const { return {{"type", "error"}, {"id", id}, {"status", status}, {"message", message}}; }
+
+std::string wsAuthAcceptedText(std::string_view role, std::string_view label) {
+  return json{{"type", "auth"}, {"role", role}, {"label", label}}.dump();
+}
 
 std::string wsJobUpdateText(std::string_view job_json) {
   std::string text = R"({"type":"job","job":)";

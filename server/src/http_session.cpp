@@ -15,6 +15,7 @@
 #include "error_boundary.h"
 #include "patina/catalog/catalog_errors.h"
 #include "server_context.h"
+#include "session_cookie.h"
 #include "websocket_session.h"
 
 namespace patina::server {
@@ -200,10 +201,19 @@ void HttpSession::dispatch() {
       if (auto entry = server_.responses->find(*path, gzip)) return writeCached(std::move(entry));
     }
   }
-  ctx_ =
-      std::make_unique<RequestContext>(RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}, {}});
+  ctx_ = std::make_unique<RequestContext>(
+      RequestContext{server_, header, *path, parseQuery(raw_query), {}, {}, {}, {}, {}, {}, false, {}});
 
-  // Authentication: a bearer token, when given, must be known.
+  // Who the client is, and whether it came over TLS (a trusted proxy's X-Forwarded-* headers).
+  {
+    beast::error_code ec;
+    auto remote = stream_.socket().remote_endpoint(ec);
+    ctx_->client = clientAddress(header, server_.options.trust_proxy, ec ? "unknown" : remote.address().to_string());
+    ctx_->secure = cameOverTls(header, server_.options.trust_proxy);
+  }
+  const bool is_ws = *path == "/api/ws" && websocket::is_upgrade(header);
+  std::optional<std::string> ws_refusal;
+  // Authentication: a bearer token, when given, must be known; else the sign-in session cookie.
   auto auth = header[http::field::authorization];
   std::string secret;
   if (!auth.empty()) {
@@ -214,7 +224,13 @@ void HttpSession::dispatch() {
     }
     secret = std::move(*bearer);
   } else if (*path == "/api/ws" && ctx_->query.count("token")) {
-    secret = ctx_->query["token"];  // browsers cannot set headers on a WebSocket
+    // Tokens in URLs end up in logs and histories: refused, with the way that replaced it.
+    ws_refusal = "a token in the URL is refused: send {\"type\":\"auth\",\"token\":...} as the first message";
+  } else if (auto cookie =
+                 path->starts_with("/api/") ? cookieValue(header[http::field::cookie], kSessionCookie) : std::nullopt) {
+    // (the web client's files need no sign-in: a dead cookie must not stand between a visitor
+    // and the sign-in page)
+    if (auto refused = authenticateSession(*cookie)) return respond(std::move(*refused), has_body);
   }
   if (!secret.empty()) {
     auto token = server_.catalog->authenticate(secret);
@@ -230,14 +246,15 @@ void HttpSession::dispatch() {
     server_.tokens->noteUse(*token, now);
   }
 
-  if (*path == "/api/ws" && websocket::is_upgrade(header)) {
+  if (is_ws) {
     stream_.expires_never();
     {
       std::lock_guard lock(server_.sessions_mutex);
       server_.idle_closers.erase(session_id_);
       session_id_ = 0;
     }
-    auto ws = std::make_shared<WebSocketSession>(std::move(stream_), server_, ctx_->token);
+    auto ws = std::make_shared<WebSocketSession>(std::move(stream_), server_,
+                                                 WebSocketSession::Auth{ctx_->token, ctx_->session, ws_refusal});
     ws->run(header_parser_->release(), std::move(buffer_));
     return;
   }
@@ -247,9 +264,10 @@ void HttpSession::dispatch() {
     Response res{http::status::no_content, 11};
     if (!server_.options.cors_origin.empty()) {
       res.set(http::field::access_control_allow_methods, "GET, HEAD, POST, PUT, PATCH, DELETE, OPTIONS");
-      res.set(http::field::access_control_allow_headers,
-              "Authorization, Range, Content-Type, If-Match, If-None-Match, Tus-Resumable, Upload-Length, "
-              "Upload-Offset, Upload-Metadata");
+      res.set(
+          http::field::access_control_allow_headers,
+          "Authorization, X-CSRF-Token, Range, Content-Type, If-Match, If-None-Match, Tus-Resumable, Upload-Length, "
+          "Upload-Offset, Upload-Metadata");
       res.set(http::field::access_control_max_age, "600");
     }
     return respond(std::move(res), has_body);
@@ -277,9 +295,7 @@ void HttpSession::dispatch() {
   // Rate limits of the heavy routes: per client address, and per token when there is one.
   if (route_->heavy && server_.limiter->enabled()) {
     std::vector<std::string> keys;
-    beast::error_code ec;
-    auto remote = stream_.socket().remote_endpoint(ec);
-    keys.push_back("addr:" + (ec ? std::string("unknown") : remote.address().to_string()));
+    keys.push_back("addr:" + ctx_->client);
     if (ctx_->token) keys.push_back("token:" + std::to_string(ctx_->token->id));
     if (int wait_s = server_.limiter->take(keys); wait_s > 0) {
       Response res = jsonError(http::status::too_many_requests, "resource_exhausted",
@@ -322,6 +338,51 @@ void HttpSession::dispatch() {
   }
   if (beast::iequals(header[http::field::expect], "100-continue")) return doContinue();
   startBody();
+}
+
+// A request with the session cookie `secret`: an unknown or ended session leaves it anonymous (a
+// stale cookie does not break public pages); a live one authenticates it as its token, unless the
+// token is revoked or expired (401), the request comes from another origin (403) or it is a write
+// without the session's X-CSRF-Token (403). POST /api/session carries its own token and is exempt
+// from the CSRF check (not from the Origin check). Returns the refusal, if any.
+std::optional<Response> HttpSession::authenticateSession(const std::string& secret) {
+  const auto& header = ctx_->header;
+  ctx_->session_secret = secret;
+  auto found = server_.catalog->sessionBySecret(secret);
+  if (!found.isOk()) {
+    if (catalog::isUnavailable(found.status())) return jsonError(found.status());
+    return std::nullopt;
+  }
+  auto& [session, token] = *found;
+  const std::int64_t now = server_.catalog->nowMs();
+  if (auto refused = token.refusalAt(now)) {
+    Response res = jsonError(http::status::unauthorized, "unauthorized", *refused);
+    res.insert(http::field::set_cookie, clearSessionCookie(ctx_->secure));
+    res.insert(http::field::set_cookie, clearCsrfCookie(ctx_->secure));
+    return res;
+  }
+  ctx_->token = token;  // from here on the audit row names it, refused or not
+  if (!isSameOrigin(header, server_.options.trust_proxy, server_.options.cors_origin)) {
+    return jsonError(http::status::forbidden, "forbidden",
+                     "a request with the session cookie from another origin is refused (Origin: " +
+                         std::string(header[http::field::origin]) + ")");
+  }
+  const http::verb method = header.method();
+  const bool write = method != http::verb::get && method != http::verb::head && method != http::verb::options;
+  if (write && !(method == http::verb::post && ctx_->path == "/api/session")) {
+    auto csrf = header[kCsrfHeader];
+    if (csrf.empty()) {
+      return jsonError(http::status::forbidden, "forbidden",
+                       "a write authenticated by the session cookie needs the X-CSRF-Token header (the patina_csrf "
+                       "cookie's value)");
+    }
+    if (catalog::sha256Hex(std::string_view(csrf.data(), csrf.size())) != session.csrf_sha256) {
+      return jsonError(http::status::forbidden, "forbidden", "X-CSRF-Token does not match the session");
+    }
+  }
+  ctx_->session = session;
+  server_.tokens->noteUse(token, now);
+  return std::nullopt;
 }
 
 void HttpSession::doContinue() {
@@ -431,13 +492,15 @@ void HttpSession::onStreamBody(beast::error_code ec, std::size_t) {
   respond(std::move(res), false);
 }
 
-// A GET or HEAD whose answer depends on nothing but the path and Accept-Encoding: no token, no
-// Range or conditional header, no body, HTTP/1.1 keep-alive on a server that is not stopping.
+// A GET or HEAD whose answer depends on nothing but the path and Accept-Encoding: no token (bearer
+// or session cookie), no Range or conditional header, no body, HTTP/1.1 keep-alive on a server
+// that is not stopping.
 bool HttpSession::isPlainImmutableGet(bool has_body) const {
   const auto& h = header_parser_->get();
   return (h.method() == http::verb::get || h.method() == http::verb::head) && !has_body && h.version() == 11 &&
          keep_alive_ && !server_.shutting_down && h[http::field::authorization].empty() &&
-         h[http::field::range].empty() && h[http::field::if_none_match].empty() && h[http::field::if_range].empty();
+         !cookieValue(h[http::field::cookie], kSessionCookie) && h[http::field::range].empty() &&
+         h[http::field::if_none_match].empty() && h[http::field::if_range].empty();
 }
 
 // The body of a 200 answer of the index or chunk route, to keep in the response cache: a chunk's
@@ -495,6 +558,7 @@ void HttpSession::audit(int status) {
   entry.route = route->pattern;
   for (const std::string& p : params) entry.target += (entry.target.empty() ? "" : "/") + p;
   entry.status = status;
+  entry.client = ctx_->client;
   auto recorded = server_.catalog->recordAudit(entry);
   if (!recorded.isOk()) {
     std::cerr << "patina-server: cannot record audit entry for " << entry.method << " " << ctx_->path << ": "

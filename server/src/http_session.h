@@ -42,6 +42,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void doStreamBody();
   void onStreamBody(boost::beast::error_code ec, std::size_t n);
   bool isPlainImmutableGet(bool has_body) const;
+  std::optional<Response> authenticateSession(const std::string& secret);
   std::shared_ptr<const std::string> sharedBodyOf(const Response& res) const;
   void writeCached(std::shared_ptr<const ImmutableResponseCache::Entry> entry);
   // `finalized`: finalizeResponse already ran (and keep-alive was decided as for a cached answer).

@@ -33,6 +33,11 @@ struct RequestContext {
   std::string body;                     // buffered routes only
   std::optional<catalog::Token> token;  // the authenticated caller, if any
   std::optional<FileBody> file_body;    // set by a route whose body is a file range (HttpSession)
+  // How the caller authenticated: by the session cookie (its session is set) or a bearer token.
+  std::optional<catalog::Session> session;
+  std::string session_secret;  // the patina_session cookie's value, when one came
+  bool secure = false;         // the request came over TLS (a trusted proxy's X-Forwarded-Proto)
+  std::string client;          // the client's address (a trusted proxy's X-Forwarded-For, else the peer)
 };
 
 // Receives a streamed request body. write() is called with each piece in order; finish() once

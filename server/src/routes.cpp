@@ -64,6 +64,7 @@ void registerApiRoutes(Router& router) {
   registerJobRoutes(router);
   registerPrintRoutes(router);
   registerTokenRoutes(router);
+  registerSessionRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));
   // The heavy routes, rate limited per token and per client address (RateLimiter): uploads of
   // whole files, the start of a resumable upload, bakes and prints. A resumable upload's PATCHes

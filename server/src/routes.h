@@ -20,6 +20,7 @@ void registerPrintRoutes(Router& router);       // print_routes.cpp: technical p
 void registerChunkRoutes(Router& router);       // chunk_routes.cpp: index.json and chunks
 void registerVersionRoutes(Router& router);     // version_routes.cpp: version list, make one current
 void registerTokenRoutes(Router& router);       // token_routes.cpp: /api/tokens, /api/audit (admin)
+void registerSessionRoutes(Router& router);     // session_routes.cpp: /api/session (sign-in cookie)
 // All API v1 routes (the above, /api/health and /api/ws without upgrade; routes.cpp).
 void registerApiRoutes(Router& router);
 

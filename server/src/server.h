@@ -45,6 +45,12 @@ struct ServerOptions {
   // `rate_per_minute` requests a minute on average, bursts of `rate_burst`; 0 turns them off.
   double rate_per_minute = 60;
   double rate_burst = 20;
+  // Behind a reverse proxy (deploy/nginx): trust its X-Forwarded-Proto (https -> the session
+  // cookies are Secure) and X-Forwarded-For (its last address is the client for rate limits and
+  // the audit log). Off: both headers are ignored and the peer address is the client.
+  bool trust_proxy = false;
+  // How long a sign-in session (POST /api/session) lasts; never past its token's expiry.
+  std::int64_t session_ms = 12 * 3600 * 1000;
 };
 
 class Server {

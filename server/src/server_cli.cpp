@@ -1,13 +1,17 @@
 // patina-server's command line:
 //   patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
 //                 [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...
-//                 [--rate-per-minute N] [--rate-burst N]
+//                 [--rate-per-minute N] [--rate-burst N] [--trust-proxy] [--session-hours N]
 //   patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]
+//                              [--expires DURATION|ISO]
 // Exit codes: 0 ok, 64 usage, 65 invalid argument, 74 I/O error (e.g. the port is taken).
 #include <signal.h>
 
+#include <time.h>
+
 #include <charconv>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,12 +38,32 @@ void usage(std::ostream& out) {
   out << "usage: patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N]\n"
          "                     [--web DIR] [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
          "                     [--rate-per-minute N (heavy routes, per token and per address; 0: off)] [--rate-burst N]\n"
+         "                     [--trust-proxy (X-Forwarded-Proto/-For of a reverse proxy)] [--session-hours N]\n"
          "       patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]\n"
+         "                                  [--expires 30d|12h|90m|3600s|2027-01-31|2027-01-31T18:00:00Z]\n"
          "--catalog: sqlite:PATH (default sqlite:DATA/patina.sqlite) or postgresql://...\n";
 }
 
+// When a token made at `now_ms` stops authenticating: a duration from now (a positive whole number
+// and a unit s, m, h or d: "30d") or a UTC date or time in ISO 8601 ("2027-01-31",
+// "2027-01-31T18:00:00Z"); nullopt when `text` is neither.
+std::optional<std::int64_t> parseExpiry(const std::string& text, std::int64_t now_ms) {
+  long long n = 0;
+  if (text.size() >= 2 && parseNumber(text.substr(0, text.size() - 1), n) && n > 0 && n <= 100LL * 366 * 86400) {
+    const char unit = text.back();
+    const long long seconds = unit == 's' ? 1 : unit == 'm' ? 60 : unit == 'h' ? 3600 : unit == 'd' ? 86400 : 0;
+    if (seconds != 0 && n * seconds <= 100LL * 366 * 86400) return now_ms + n * seconds * 1000;
+  }
+  struct tm tm {};
+  const char* end = nullptr;
+  if (text.size() == 10) end = strptime(text.c_str(), "%Y-%m-%d", &tm);
+  else if (text.size() == 20 && text.back() == 'Z') end = strptime(text.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  if (end == nullptr || *end != '\0') return std::nullopt;
+  return static_cast<std::int64_t>(timegm(&tm)) * 1000;
+}
+
 int tokenCreate(const std::vector<std::string>& args) {
-  std::string data, role_name, label, catalog_url;
+  std::string data, role_name, label, catalog_url, expires;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (i + 1 >= args.size()) {
       usage(std::cerr);
@@ -49,6 +73,7 @@ int tokenCreate(const std::vector<std::string>& args) {
     else if (args[i] == "--role") role_name = args[++i];
     else if (args[i] == "--label") label = args[++i];
     else if (args[i] == "--catalog") catalog_url = args[++i];
+    else if (args[i] == "--expires") expires = args[++i];
     else {
       usage(std::cerr);
       return kExitUsage;
@@ -61,7 +86,21 @@ int tokenCreate(const std::vector<std::string>& args) {
   }
   auto opened = catalog::openCatalog(catalog_url.empty() ? catalog::defaultCatalogUrl(data) : catalog_url);
   if (!opened.isOk()) return exitFor(opened.status());
-  auto created = opened.value()->createToken(*role, label);
+  std::optional<std::int64_t> expires_ms;
+  if (!expires.empty()) {
+    const std::int64_t now = opened.value()->nowMs();
+    expires_ms = parseExpiry(expires, now);
+    if (!expires_ms) {
+      std::cerr << "patina-server: --expires " << expires
+                << ": want a duration (30d, 12h, 90m, 3600s) or a UTC date (2027-01-31, 2027-01-31T18:00:00Z)\n";
+      return kExitUsage;
+    }
+    if (*expires_ms <= now) {
+      std::cerr << "patina-server: --expires " << expires << ": must lie in the future\n";
+      return 65;
+    }
+  }
+  auto created = opened.value()->createToken(*role, label, expires_ms);
   if (!created.isOk()) return exitFor(created.status());
   std::cout << created->first << "\n";
   return 0;
@@ -81,6 +120,10 @@ int runServerCli(int argc, char** argv) {
   ServerOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
+    if (a == "--trust-proxy") {
+      options.trust_proxy = true;
+      continue;
+    }
     if (i + 1 >= args.size()) {
       std::cerr << "patina-server: " << a << " needs a value\n";
       usage(std::cerr);
@@ -112,6 +155,8 @@ int runServerCli(int argc, char** argv) {
       options.rate_per_minute = static_cast<double>(n);
     else if (a == "--rate-burst" && parseNumber(v, n) && n >= 1 && n <= 1000000)
       options.rate_burst = static_cast<double>(n);
+    else if (a == "--session-hours" && parseNumber(v, n) && n >= 1 && n <= 24 * 366)
+      options.session_ms = static_cast<std::int64_t>(n) * 3600 * 1000;
     else {
       std::cerr << "patina-server: bad argument " << a << " " << v << "\n";
       usage(std::cerr);

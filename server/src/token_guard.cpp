@@ -25,6 +25,22 @@ void TokenGuard::noteRevoked(std::int64_t id) {
   revoked_.insert(id);
 }
 
+void TokenGuard::noteSessionEnded(const catalog::Session& session, std::int64_t now_ms) {
+  std::lock_guard lock(mutex_);
+  // Forget the ones that would have ended by now anyway: the map holds live sessions only.
+  for (auto it = ended_sessions_.begin(); it != ended_sessions_.end();) {
+    it = it->second <= now_ms ? ended_sessions_.erase(it) : std::next(it);
+  }
+  if (session.expires_ms > now_ms) ended_sessions_[session.id] = session.expires_ms;
+}
+
+std::optional<std::string> TokenGuard::sessionRefusal(const catalog::Session& session, std::int64_t now_ms) {
+  if (now_ms >= session.expires_ms) return std::string("session expired");
+  std::lock_guard lock(mutex_);
+  if (ended_sessions_.count(session.id)) return std::string("signed out");
+  return std::nullopt;
+}
+
 std::optional<std::string> TokenGuard::refusal(const catalog::Token& token, std::int64_t now_ms) {
   if (auto refused = token.refusalAt(now_ms)) return refused;
   bool refresh = false;

@@ -89,7 +89,8 @@ Response listAudit(RequestContext& ctx) {
                    {"method", a.method},
                    {"route", a.route},
                    {"target", a.target},
-                   {"status", a.status}});
+                   {"status", a.status},
+                   {"client", a.client}});
   }
   return jsonResponse(http::status::ok, out);
 }

@@ -7,6 +7,7 @@
 
 #include "error_boundary.h"
 #include "http_session.h"
+#include "patina/catalog/catalog_errors.h"
 #include "patina/protocol/ws_messages.h"
 #include "server_context.h"
 
@@ -17,9 +18,9 @@ namespace net = boost::asio;
 namespace websocket = beast::websocket;
 using nlohmann::json;
 
-WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, ServerContext& server,
-                                   std::optional<catalog::Token> token)
-    : ws_(std::move(stream)), server_(server), token_(std::move(token)), token_timer_(ws_.get_executor()) {}
+WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, ServerContext& server, Auth auth)
+    : ws_(std::move(stream)), server_(server), token_(std::move(auth.token)), sign_in_(std::move(auth.session)),
+      refusal_(std::move(auth.refusal)), token_timer_(ws_.get_executor()) {}
 
 namespace {
 constexpr int kTokenCheckMs = 250;
@@ -76,8 +77,14 @@ void WebSocketSession::scheduleTokenCheck() {
   token_timer_.async_wait([weak = weak_from_this()](beast::error_code ec) {
     auto self = weak.lock();
     if (ec || !self || self->closed_) return;
-    if (auto refused = self->server_.tokens->refusal(*self->token_, self->server_.catalog->nowMs())) {
+    const std::int64_t now = self->server_.catalog->nowMs();
+    if (auto refused = self->server_.tokens->refusal(*self->token_, now)) {
       return self->closeWithReason(websocket::close_code::policy_error, *refused);
+    }
+    if (self->sign_in_) {
+      if (auto ended = self->server_.tokens->sessionRefusal(*self->sign_in_, now)) {
+        return self->closeWithReason(websocket::close_code::policy_error, *ended);
+      }
     }
     self->scheduleTokenCheck();
   });
@@ -85,6 +92,9 @@ void WebSocketSession::scheduleTokenCheck() {
 
 void WebSocketSession::onAccept(beast::error_code ec) {
   if (ec) return fail(ec, "websocket accept");
+  if (refusal_) {
+    return closeWithReason(websocket::close_code::policy_error, *refusal_);  // reads until the client's close frame
+  }
   if (token_) scheduleTokenCheck();
   doRead();
 }
@@ -142,6 +152,7 @@ void WebSocketSession::sendText(std::string text) {
 }
 
 void WebSocketSession::handleMessage(const std::string& text) {
+  if (closed_) return;  // closing: what still arrives is not answered
   const std::size_t max_depth = server_.options.limits.json_depth;
   if (!jsonDepthWithin(text, max_depth)) {
     return sendError(nullptr, 400, "message: nests deeper than the limit of " + std::to_string(max_depth) + " levels");
@@ -151,6 +162,12 @@ void WebSocketSession::handleMessage(const std::string& text) {
   if (!parsed.message) return sendError(parsed.refusal->id, 400, parsed.refusal->message);
   const protocol::WsClientMessage& msg = *parsed.message;
   using Type = protocol::WsClientMessage::Type;
+  const bool first = first_message_;
+  first_message_ = false;
+  if (msg.type == Type::kAuth) {
+    if (!first) return closeWithReason(websocket::close_code::policy_error, "auth must be the first message");
+    return authenticate(msg.token);
+  }
   if (msg.type == Type::kSubscribe || msg.type == Type::kUnsubscribe) {
     const std::int64_t job = msg.job;
     if (msg.type == Type::kUnsubscribe) {
@@ -194,6 +211,22 @@ void WebSocketSession::handleMessage(const std::string& text) {
     pending_.erase(it->second);
     pending_by_id_.erase(it);
   }
+}
+
+void WebSocketSession::authenticate(const std::string& secret) {
+  auto token = server_.catalog->authenticate(secret);
+  if (!token.isOk()) {
+    return closeWithReason(catalog::isUnavailable(token.status()) ? websocket::close_code::try_again_later
+                                                                  : websocket::close_code::policy_error,
+                           catalog::isUnavailable(token.status()) ? "catalog unavailable" : "unknown token");
+  }
+  const std::int64_t now = server_.catalog->nowMs();
+  if (auto refused = token->refusalAt(now)) return closeWithReason(websocket::close_code::policy_error, *refused);
+  token_ = *token;
+  sign_in_.reset();  // the socket is now the token's, not the cookie's session
+  server_.tokens->noteUse(*token_, now);
+  sendText(protocol::wsAuthAcceptedText(catalog::roleName(token_->role), token_->label));
+  scheduleTokenCheck();
 }
 
 void WebSocketSession::onJobChanged(std::int64_t job_id, const std::string& job_json) {

@@ -7,6 +7,11 @@
 // Chunks come back as one binary message each: a 4-byte little-endian length L, L bytes of
 // JSON header {"type":"chunk","id":R,"url":...,"etag":...,"bytes":N}, then the N chunk bytes.
 // Failures: text {"type":"error","id":R|null,"status":S,"message":...}.
+// Authentication: the upgrade's session cookie (the web pages) or bearer header, or a first
+// message {"type":"auth","token":T} (API clients; answered {"type":"auth","role","label"}). A
+// wrong token in it, an auth message that is not the first, and a token in the URL close the
+// socket with code 1008 and the reason. A session with a token re-checks it every 250 ms: once
+// the token is revoked or expired, or its sign-in session ended, it closes with 1008 and why.
 // Requests wait in a priority queue (highest priority first, FIFO among equals) and only one
 // message is in flight at a time, so a slow client holds at most one message plus its bounded
 // request queue: server memory does not grow with a client's slowness. The message in flight
@@ -40,7 +45,14 @@ struct ServerContext;
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
-  WebSocketSession(boost::beast::tcp_stream&& stream, ServerContext& server, std::optional<catalog::Token> token);
+  // How the upgrade authenticated: its token (bearer or cookie), the sign-in session when by
+  // cookie, or why the socket is to be closed as soon as it opens.
+  struct Auth {
+    std::optional<catalog::Token> token;
+    std::optional<catalog::Session> session;
+    std::optional<std::string> refusal;
+  };
+  WebSocketSession(boost::beast::tcp_stream&& stream, ServerContext& server, Auth auth);
   ~WebSocketSession();
   void run(boost::beast::http::request<boost::beast::http::empty_body> request, boost::beast::flat_buffer buffer);
 
@@ -62,12 +74,17 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // expired, the session is closed with code 1008 (policy violation) and the reason.
   void scheduleTokenCheck();
   void closeWithReason(boost::beast::websocket::close_code code, const std::string& reason);
+  // {"type":"auth","token":T}: authenticates the socket as T, or closes it with the reason.
+  void authenticate(const std::string& secret);
 
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   boost::beast::flat_buffer read_buffer_;
   http::request<http::empty_body> request_;
   ServerContext& server_;
   std::optional<catalog::Token> token_;
+  std::optional<catalog::Session> sign_in_;  // the cookie's session, when it authenticated so
+  std::optional<std::string> refusal_;       // close at once with this reason
+  bool first_message_ = true;                // no message has been read yet
   boost::asio::steady_timer token_timer_;
   std::uint64_t session_id_ = 0;
   bool writing_ = false;

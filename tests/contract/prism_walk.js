@@ -164,6 +164,24 @@ async function walkEverything(w, photos) {
   await w.call('GET /api/ws', '/api/ws', 426, { token: null });
   await w.call('GET /api/ws', '/api/ws', 401, { token: 'bad' });
 
+  // --- sign-in (the web pages' session cookie) ---
+  const session = { token: w.tokens.staff };
+  await w.call('POST /api/session', '/api/session', 204, { token: null, body: session });
+  await w.call('POST /api/session', '/api/session', 401, { token: null, body: { token: 'pt_not_a_token_at_all_000000' } });
+  await w.call('POST /api/session', '/api/session', 400, { via: 'lenient', token: null, body: { token: '' } });
+  await w.call('POST /api/session', '/api/session', 403, { token: null, body: session, headers: { Origin: 'https://evil.example' } });
+  await w.call('POST /api/session', '/api/session', 415, { via: 'lenient', token: null, body: '{}', type: 'text/plain' });
+  // The cookies, from the server itself (what a proxy does with Set-Cookie is not under test).
+  const signedIn = await fetch(`${w.server.url}/api/session`, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(session) });
+  const cookies = Object.fromEntries(signedIn.headers.getSetCookie().map((c) => c.split(';')[0].split('=')));
+  const cookie = `patina_session=${cookies.patina_session}; patina_csrf=${cookies.patina_csrf}`;
+  await w.call('GET /api/session', '/api/session', 200, { token: null, headers: { Cookie: cookie } });
+  await w.call('GET /api/session', '/api/session', 200);
+  await w.call('GET /api/session', '/api/session', 401, { via: 'lenient', token: null });
+  await w.call('GET /api/session', '/api/session', 403, { token: null, headers: { Cookie: cookie, Origin: 'https://evil.example' } });
+  await w.call('DELETE /api/session', '/api/session', 403, { token: null, headers: { Cookie: cookie } });
+  await w.call('DELETE /api/session', '/api/session', 204, { token: null, headers: { Cookie: cookie, 'X-CSRF-Token': cookies.patina_csrf } });
+
   // --- models ---
   const model = (await w.call('POST /api/models', '/api/models', 201, { body: { name: 'sphere', scene: empty } })).json;
   await w.call('POST /api/models', '/api/models', 400, { body: { name: 'moon', scene: { version: 1, kind: 'object', effects: { ambientOcclusion: { rays: -1 } } } } });

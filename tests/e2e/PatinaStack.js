@@ -222,6 +222,16 @@ export async function openPage(browser, viewport = { width: 960, height: 640 }, 
   return page;
 }
 
+/**
+ * Signs the page's browser context in with `token` (default the server's admin token): POST
+ * /api/session through the context's own request API, whose cookie jar is the browser's, so the
+ * pages then carry the session cookie as after signing in on /signin.html.
+ */
+export async function signIn(page, server, token = server.token) {
+  const r = await page.context().request.post(`${server.url}/api/session`, { data: { token } });
+  if (r.status() !== 204) throw new Error(`sign-in answered ${r.status()}: ${await r.text()}`);
+}
+
 export function artifact(name) {
   fs.mkdirSync(paths.artifacts, { recursive: true });
   return path.join(paths.artifacts, name);

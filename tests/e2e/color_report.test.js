@@ -9,7 +9,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -39,8 +39,8 @@ async function waitDone(page, what) {
 
 test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', async () => {
   const page = await openPage(browser, { width: 1200, height: 900 });
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'relief with photos');
   await page.selectOption('select[name=kind]', 'object');
   await page.uncheck('input[name=ambientOcclusion]');
@@ -102,6 +102,7 @@ test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', asy
 
   // staff coming back later: /upload?model=ID shows the same table without a new upload
   const later = await openPage(browser, { width: 1200, height: 900 });
+  await signIn(later, server);
   await later.goto(`${server.url}/upload?model=${modelId}`);
   await later.waitForSelector('.color-report:not([hidden]) tr[data-photo="shot_3.png"]', { timeout: 10000 });
   assert.equal(await later.locator('tr[data-photo="shot_3.png"] td.weight').textContent(), '×0.5');
@@ -114,6 +115,7 @@ test('uploadPageShowsThePhotoTableAfterAColourBakeAndHalvingAWeightRebakes', asy
 // photos chosen, or a mesh that carries vertex colours — so a plain scan never bakes all "no data".
 test('uploadPageOffersColourOnlyWithPhotosOrAColouredScan', async () => {
   const page = await openPage(browser);
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
   await page.selectOption('select[name=kind]', 'object');
   const colour = page.locator('input[name=color]');
@@ -135,7 +137,6 @@ test('uploadPageOffersColourOnlyWithPhotosOrAColouredScan', async () => {
   await page.setInputFiles('input[name=photos]', [path.join(photoDir, 'shot_0.png')]);
   assert.deepEqual(await state(), { checked: true, disabled: false, hint: false }, 'photos chosen');
   // photos without their cameras: the page says so before uploading anything
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'photos without cameras');
   await page.click('button[type=submit]');
   await page.waitForSelector('.progress-area > p.error:not([hidden])');

@@ -11,7 +11,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, lookStatistics, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, lookStatistics, openPage, paths, requireFiles, waitIdle, signIn } from './PatinaStack.js';
 import { kDefaultLook, kLegacyLook } from '../../web-client/src/render/ModelRenderer.js';
 
 let server;
@@ -112,7 +112,7 @@ test('aYUpObjOpensUprightTheScenesUpTurnsItAndStaffStoreTheCurrentView', async (
 
   const page = await openPage(browser, { width: 800, height: 600 });
   await page.goto(`${server.url}/view/${yUp.model.id}`);
-  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
+  await signIn(page, server);
   await page.reload();
   await waitIdle(page, 60000);
   const index = await page.evaluate(() => ({ up: window.patinaViewer.index.up, source: window.patinaViewer.index.upSource }));

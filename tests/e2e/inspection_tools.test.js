@@ -7,7 +7,7 @@
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import path from 'node:path';
-import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -40,7 +40,7 @@ after(async () => {
 async function staffPage() {
   const page = await openPage(browser);
   await page.goto(`${server.url}/`);
-  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
+  await signIn(page, server);
   return page;
 }
 

@@ -10,7 +10,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, paths, requireFiles, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -44,8 +44,8 @@ const fieldError = (page, name) => page.locator(`.field-error[data-field="${name
 
 test('uploadPageBakesASiteAtTheLatitudeAndDateEntered', async () => {
   const page = await openPage(browser, { width: 1200, height: 1000 });
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'relief at Athens');
   assert.equal(await page.locator('fieldset.site').isHidden(), true, 'no site fields for the object preset');
   await page.selectOption('select[name=kind]', 'site');
@@ -120,8 +120,8 @@ test('uploadPageBakesASiteAtTheLatitudeAndDateEntered', async () => {
 
 test('uploadPageShowsTheServersRefusalBesideTheField', async () => {
   const page = await openPage(browser, { width: 1200, height: 1000 });
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'refused site');
   await page.selectOption('select[name=kind]', 'site');
   await page.setInputFiles('input[name=mesh]', relief);

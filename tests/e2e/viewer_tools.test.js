@@ -10,7 +10,7 @@ import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { PatinaServer, artifact, launchChromium, openPage, paths, readCanvas, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, paths, readCanvas, requireFiles, waitIdle, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -34,7 +34,7 @@ async function viewer(query = '', onRequest = null) {
   const page = await openPage(browser);
   if (onRequest) page.on('request', onRequest);
   await page.goto(`${server.url}/`);
-  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
+  await signIn(page, server);
   await page.goto(`${server.url}/view/${model.id}${query ? `?${query}` : ''}`);
   await waitIdle(page, 90000);
   // the mini-view inset is not part of the pixels measured here (and the frame without it drawn

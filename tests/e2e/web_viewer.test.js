@@ -6,7 +6,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle } from './PatinaStack.js';
+import { PatinaServer, artifact, canvasStatistics, launchChromium, openPage, paths, requireFiles, waitIdle, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -129,7 +129,7 @@ test('hotSpotMarkersAreDrawnAndOpenTheirPanel', async () => {
   await page.screenshot({ path: artifact('viewer-igea-hotspot.png') });
 
   // staff place one by clicking the loaded surface
-  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
+  await signIn(page, server);
   await page.reload();
   await waitIdle(page);
   await page.waitForFunction(() => window.patinaViewer.hotSpots?.list.length === 1, null, { timeout: 5000 });
@@ -184,8 +184,8 @@ test('shRelightingFollowsTheLightDirection', async () => {
 
 test('uploadPageUploadsTheBunnyShowsProgressAndEndsWithAWorkingLink', async () => {
   const page = await openPage(browser);
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'bunny e2e');
   await page.selectOption('select[name=kind]', 'print');
   await page.fill('input[name=aoRays]', '8');
@@ -238,13 +238,13 @@ test('uploadPageResumesAnInterruptedUploadAfterAReload', async () => {
     if (r.method() === 'PATCH') patches.push(Number(r.headers()['upload-offset']));
     if (r.method() === 'POST' && /\/api\/(models|uploads)$/.test(new URL(r.url()).pathname)) creations.push(r.url());
   });
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
   await page.setInputFiles('input[name=mesh]', file);
   const lastModified = await page.locator('input[name=mesh]').evaluate((i) => i.files[0].lastModified);
-  await page.evaluate(({ token, state }) => {
-    sessionStorage.setItem('patina.token', token);
+  await page.evaluate(({ state }) => {
     sessionStorage.setItem('patina.upload', JSON.stringify(state));
-  }, { token: server.token, state: { model: model.id, key: `stanford-bunny.obj:${size}:${lastModified}`, location } });
+  }, { state: { model: model.id, key: `stanford-bunny.obj:${size}:${lastModified}`, location } });
   await page.reload();
   await page.waitForSelector('.resume:not([hidden])');
   assert.match(await page.locator('.resume').textContent(), /stanford-bunny\.obj was interrupted/);
@@ -308,8 +308,8 @@ test('uploadPageShowsTheErrorOfAFailedBake', async () => {
   const broken = path.join(fs.mkdtempSync(path.join(os.tmpdir(), 'patina-e2e-')), 'broken.ply');
   fs.writeFileSync(broken, 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n2\n');
   const page = await openPage(browser);
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'broken');
   await page.selectOption('select[name=kind]', 'print');
   await page.setInputFiles('input[name=mesh]', broken);

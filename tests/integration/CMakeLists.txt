@@ -152,3 +152,12 @@ patina_add_server_test(NAME staff_integration_test
   TIMEOUT 120
   DEPENDS patina-server
   POSTGRES)
+
+# Issue 19 item 2: sign-in for the web pages (session cookie, CSRF, Origin, logout, --trust-proxy),
+# cookie and first-message WebSocket authentication.
+patina_add_server_test(NAME session_integration_test
+  SOURCES session_integration_test.cpp
+  LABELS integration server
+  TIMEOUT 120
+  DEPENDS patina-server
+  POSTGRES)

@@ -200,7 +200,9 @@ inline HttpResult httpRequest(unsigned short port, http::verb method, const std:
   for (const auto& f : parser.get()) {
     std::string name(f.name_string());
     for (auto& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    out.headers[name] = std::string(f.value());
+    // A repeated header (Set-Cookie) keeps every value, one a line.
+    auto [it, inserted] = out.headers.emplace(name, std::string(f.value()));
+    if (!inserted) it->second += "\n" + std::string(f.value());
   }
   out.body = parser.get().body();
   beast::error_code ec;
@@ -275,16 +277,31 @@ class WsClient {
  public:
   // `receive_buffer_bytes` > 0 sets SO_RCVBUF before connecting: a client that reads nothing
   // then holds little in its kernel buffers, so the server's send queue fills up quickly.
-  WsClient(unsigned short port, const std::string& token = "", int receive_buffer_bytes = 0) : ws_(ioc_) {
+  // With a `token`, the socket authenticates by a first message {"type":"auth","token":...} and
+  // waits for its answer. `headers` go on the upgrade request (Cookie, Origin).
+  WsClient(unsigned short port, const std::string& token = "", int receive_buffer_bytes = 0,
+           const std::map<std::string, std::string>& headers = {})
+      : ws_(ioc_) {
     auto& socket = beast::get_lowest_layer(ws_).socket();
     socket.open(tcp::v4());
     if (receive_buffer_bytes > 0) socket.set_option(net::socket_base::receive_buffer_size(receive_buffer_bytes));
     beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
     beast::get_lowest_layer(ws_).expires_never();
-    std::string target = "/api/ws";
-    if (!token.empty()) target += "?token=" + token;
-    ws_.handshake("127.0.0.1", target);
+    ws_.set_option(websocket::stream_base::decorator([headers](websocket::request_type& req) {
+      for (const auto& [k, v] : headers) req.set(k, v);
+    }));
+    ws_.handshake(handshake_response_, "127.0.0.1", "/api/ws");
+    if (!token.empty()) {
+      send({{"type", "auth"}, {"token", token}});
+      Message answer = read();
+      if (answer.header.value("type", "") != "auth") {
+        throw std::runtime_error("WebSocket auth refused: " + answer.header.dump());
+      }
+      role_ = answer.header.value("role", "");
+    }
   }
+  // The role the auth message's answer named ("" without a token).
+  const std::string& role() const { return role_; }
   void send(const nlohmann::json& message) {
     ws_.text(true);
     ws_.write(net::buffer(message.dump()));
@@ -330,6 +347,8 @@ class WsClient {
   }
   // The close frame the server sent (code 0 and no reason when none came).
   websocket::close_reason closeReason() const { return ws_.reason(); }
+  // The answer to the upgrade (101).
+  const websocket::response_type& handshakeResponse() const { return handshake_response_; }
 
  private:
   Message decode(const std::string& data) const {
@@ -349,6 +368,8 @@ class WsClient {
  private:
   net::io_context ioc_;
   websocket::stream<beast::tcp_stream> ws_;
+  websocket::response_type handshake_response_;
+  std::string role_;
 };
 
 // Polls GET /api/jobs/{id} until the job is in a final state (or `timeout`); returns the last JSON.

@@ -184,9 +184,9 @@ TEST_P(CatalogTest, opensEmptyStoreAtLatestSchema) {
   EXPECT_EQ(catalog->schemaVersion(), patina::catalog::kSchemaVersion);
   std::string dump = this->dump();
   if (onPostgres()) {
-    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n4\n");
+    EXPECT_EQ(pgQuery(url_, "SELECT version FROM schema_migrations ORDER BY version"), "1\n2\n3\n4\n5\n");
     for (const char* table :
-         {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints", "audit"}) {
+         {"models", "versions", "uploads", "jobs", "tokens", "hotspots", "layouts", "prints", "audit", "sessions"}) {
       EXPECT_NE(dump.find(std::string(table) + "\n"), std::string::npos) << table;
     }
   } else {
@@ -521,6 +521,42 @@ TEST_P(CatalogTest, tokensAreStoredHashedAndAuthenticate) {
   EXPECT_EQ(catalog->authenticate(secret + "x").status().message(), "unknown token");
   EXPECT_EQ(catalog->ensureToken("short", Role::kAdmin, "").status().message(),
             "token must have at least 16 characters");
+}
+
+TEST_P(CatalogTest, sessionsAreStoredHashedBelongToTheirTokenAndEnd) {
+  auto catalog = openCatalog();
+  std::int64_t now = 1'000'000;
+  catalog->setClock([&] { return now; });
+  auto token = catalog->createToken(Role::kStaff, "desk");
+  ASSERT_TRUE(token.isOk());
+  auto created = catalog->createSession(token->second.id, now + 5000);
+  ASSERT_TRUE(created.isOk()) << created.status().toString();
+  EXPECT_EQ(created->secret.size(), 64u);
+  EXPECT_EQ(created->csrf.size(), 48u);
+  EXPECT_EQ(created->session.csrf_sha256, patina::catalog::sha256Hex(created->csrf));
+  EXPECT_EQ(created->session.expires_ms, now + 5000);
+  std::string dump = this->dump();
+  EXPECT_EQ(dump.find(created->secret), std::string::npos) << "only hashes are stored";
+  EXPECT_EQ(dump.find(created->csrf), std::string::npos) << "only hashes are stored";
+  auto found = catalog->sessionBySecret(created->secret);
+  ASSERT_TRUE(found.isOk()) << found.status().toString();
+  EXPECT_EQ(found->first.id, created->session.id);
+  EXPECT_EQ(found->second.label, "desk");
+  EXPECT_EQ(catalog->sessionBySecret(created->secret + "x").status().message(), "unknown session");
+  // Revoking the token shows in the session's token (the server refuses it then).
+  ASSERT_TRUE(catalog->revokeToken(token->second.id).isOk());
+  EXPECT_EQ(catalog->sessionBySecret(created->secret)->second.refusalAt(now), "token revoked");
+  // Logout ends it; ending an unknown session is no error.
+  ASSERT_TRUE(catalog->endSession(created->secret).isOk());
+  EXPECT_EQ(catalog->sessionBySecret(created->secret).status().message(), "unknown session");
+  EXPECT_TRUE(catalog->endSession("nothing").isOk());
+  // A session ends at its expiry; a session of no token is refused.
+  auto other = catalog->createToken(Role::kViewer, "visitor");
+  auto brief = catalog->createSession(other->second.id, now + 100);
+  ASSERT_TRUE(brief.isOk());
+  now += 100;
+  EXPECT_EQ(catalog->sessionBySecret(brief->secret).status().message(), "unknown session");
+  EXPECT_EQ(catalog->createSession(424242, now + 1000).status().message(), "token 424242 not found");
 }
 
 TEST_P(CatalogTest, namesWithSqlMetacharactersAreStoredVerbatim) {

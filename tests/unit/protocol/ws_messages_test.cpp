@@ -26,7 +26,8 @@ TEST(WsClientMessage, readsEveryTypeAndWritesItBack) {
       {{"type", "subscribe"}, {"job", 7}},
       {{"type", "unsubscribe"}, {"job", 7}},
       {{"type", "request"}, {"id", 3}, {"url", "/api/models/1/versions/1/nodes/0"}, {"priority", 2.5}},
-      {{"type", "cancel"}, {"id", 3}}};
+      {{"type", "cancel"}, {"id", 3}},
+      {{"type", "auth"}, {"token", "pt_secret"}}};
   for (const json& m : messages) EXPECT_EQ(read(m).toJson(), m);
   const WsClientMessage request = read(messages[2]);
   EXPECT_EQ(request.type, WsClientMessage::Type::kRequest);
@@ -53,6 +54,9 @@ TEST(WsClientMessage, refusalsCarryTheServersMessagesAndTheIdToEcho) {
   EXPECT_EQ(refusal({{"type", "request"}, {"id", "nine"}, {"url", "/x"}}).id, "nine");
   EXPECT_TRUE(refusal({{"type", "request"}, {"url", "/x"}}).id.is_null());
   EXPECT_EQ(refusal({{"type", "cancel"}, {"id", 1.5}}).message, "cancel needs an integer id");
+  EXPECT_EQ(refusal({{"type", "auth"}}).message, "auth needs a token string");
+  EXPECT_EQ(refusal({{"type", "auth"}, {"token", ""}}).message, "auth needs a token string");
+  EXPECT_EQ(refusal({{"type", "auth"}, {"token", 7}}).message, "auth needs a token string");
   EXPECT_EQ(refusal({{"type", "bogus"}}).message, "unknown message type 'bogus'");
   EXPECT_TRUE(refusal({{"type", "bogus"}}).id.is_null());
 }
@@ -62,6 +66,7 @@ TEST(WsServerMessages, errorsJobUpdatesAndChunkFramesHaveTheirExactBytes) {
             R"({"id":4,"message":"not a chunk URL","status":404,"type":"error"})");
   EXPECT_EQ((WsError{nullptr, 400, "x"}).toJson().dump(), R"({"id":null,"message":"x","status":400,"type":"error"})");
   EXPECT_EQ(wsJobUpdateText(R"({"id":1})"), R"({"type":"job","job":{"id":1}})");
+  EXPECT_EQ(wsAuthAcceptedText("staff", "Curator"), R"({"label":"Curator","role":"staff","type":"auth"})");
   const WsChunkHeader header{3, "/api/models/1/versions/1/nodes/0", "\"abc\"", 120};
   const std::string json_text =
       R"({"bytes":120,"etag":"\"abc\"","id":3,"type":"chunk","url":"/api/models/1/versions/1/nodes/0"})";

@@ -201,7 +201,7 @@ export class HotSpots {
       go.onclick = () => this.onSwitchModel(h.target);
       this.panel.append(go);
     }
-    if (this.api.token) {
+    if (this.api.signedIn) {
       const del = document.createElement('button');
       del.textContent = 'Delete';
       del.onclick = async () => {

@@ -1,5 +1,5 @@
 // The model list page (/): GET /api/models, one row per model with a link to its viewer (and,
-// with a token in session storage, to its staff page: versions, layout, hot spots).
+// signed in (the session cookie), to its staff page: versions, layout, hot spots).
 import { ApiClient } from './ApiClient.js';
 
 export class ModelList {
@@ -33,7 +33,7 @@ export class ModelList {
     link.href = `/view/${encodeURIComponent(m.id)}`;
     link.textContent = m.name ?? `model ${m.id}`;
     name.append(link);
-    if (this.api.token) {
+    if (this.api.signedIn) {
       const staff = document.createElement('a');
       staff.href = `/staff.html?model=${encodeURIComponent(m.id)}`;
       staff.className = 'staff-link';

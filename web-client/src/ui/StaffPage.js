@@ -1,4 +1,5 @@
-// The staff page of one model (/staff.html?model=ID), with the staff token from session storage:
+// The staff page of one model (/staff.html?model=ID), for signed-in staff (the session cookie; a
+// signed-out visitor is sent to /signin.html and back):
 // - versions (GET /api/models/{id}/versions): date, scene, bake stats, a link that opens each in
 //   the viewer (/view/ID?version=V) and "Make current" (POST …/versions/{v}/current: roll back or
 //   forward);
@@ -29,13 +30,8 @@ export class StaffPage {
   }
 
   async start() {
-    const form = this.$('.token-form');
-    form.elements.token.value = this.api.token;
-    form.onsubmit = (e) => {
-      e.preventDefault();
-      this.api.setToken(form.elements.token.value.trim());
-      this.load();
-    };
+    const me = await this.api.requireSignIn('staff');
+    this.$('.signed-in').textContent = `Signed in as ${me.label} (${me.role})`;
     this.$('.layout-save').onclick = () => this.saveLayout();
     this.$('.layout-reload').onclick = () => this.loadLayout();
     if (!this.modelId) {

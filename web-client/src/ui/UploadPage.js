@@ -1,4 +1,5 @@
-// The upload page (/upload) for archive staff: token (session storage), scene preset and its
+// The upload page (/upload) for archive staff, signed in (the session cookie; a signed-out visitor
+// is sent to /signin.html and back): scene preset and its
 // effects, files; creates the model (POST /api/models), uploads the mesh with a byte progress
 // bar, then follows the bake job stage by stage (WebSocket push, polling GET /api/jobs/{job} as
 // the fallback) until it is done — then links to the viewer — or failed, showing its error.
@@ -64,9 +65,11 @@ export class UploadPage {
     this.stageBars = new Map();
   }
 
-  start() {
+  /** Staff only: a signed-out visitor is sent to the sign-in page and back (ApiClient.requireSignIn). */
+  async start() {
+    const me = await this.api.requireSignIn('staff');
+    this.root.querySelector('.signed-in').textContent = `Signed in as ${me.label} (${me.role})`;
     const f = this.form.elements;
-    f.token.value = this.api.token;
     this.scanHasColour = false;
     f.kind.onchange = () => this.applyPreset_();
     f.color.onchange = () => this.showPhotos_();
@@ -238,7 +241,6 @@ export class UploadPage {
 
   async submit_() {
     const f = this.form.elements;
-    this.api.setToken(f.token.value.trim());
     const file = f.mesh.files[0];
     if (!file) throw new Error('choose a mesh file');
     if (f.color.checked && f.photos.files.length > 0 && !f.cameras.files[0]) {
@@ -311,7 +313,7 @@ export class UploadPage {
     return new Promise((resolve, reject) => {
       const xhr = new XMLHttpRequest();
       xhr.open('PATCH', location);
-      for (const [k, v] of Object.entries(this.api.headers())) xhr.setRequestHeader(k, v);
+      for (const [k, v] of Object.entries(this.api.headers({}, 'PATCH'))) xhr.setRequestHeader(k, v);
       xhr.setRequestHeader('Tus-Resumable', '1.0.0');
       xhr.setRequestHeader('Upload-Offset', String(from));
       xhr.setRequestHeader('Content-Type', 'application/offset+octet-stream');
@@ -354,8 +356,7 @@ export class UploadPage {
     try {
       const url = new URL('/api/ws', location.href);
       url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
-      if (this.api.token) url.searchParams.set('token', this.api.token);
-      const ws = new WebSocket(url);
+      const ws = new WebSocket(url); // the session cookie authenticates it
       ws.onopen = () => {
         state.live = true;
         ws.send(JSON.stringify({ type: 'subscribe', job: jobId }));
@@ -473,8 +474,6 @@ export class UploadPage {
 
   /** One staff adjustment: PUT it, then follow the re-bake (only bakeColor re-runs). */
   async adjustPhoto_(modelId, photo, body) {
-    const f = this.form.elements;
-    if (f.token.value.trim()) this.api.setToken(f.token.value.trim());
     for (const b of this.root.querySelectorAll('.photos-table button')) b.disabled = true;
     const r = await this.api.send('PUT', `/api/models/${encodeURIComponent(modelId)}/color/images/${encodeURIComponent(photo)}`, body);
     if (!r.ok) {

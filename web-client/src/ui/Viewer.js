@@ -223,7 +223,6 @@ export class Viewer {
     if (this.params.get('transport') === 'http' || this.params.get('index')) return;
     const url = new URL('/api/ws', location.href);
     url.protocol = url.protocol === 'https:' ? 'wss:' : 'ws:';
-    if (this.api.token) url.searchParams.set('token', this.api.token);
     const socket = new WebSocketChunkTransport({ url: url.href });
     if (await socket.connect()) {
       this.socket = socket;
@@ -543,7 +542,7 @@ export class Viewer {
     };
     if (f.deviation) this.setupDeviation_();
     const place = $('.place');
-    place.hidden = !this.api.token || !this.modelId;
+    place.hidden = !this.api.signedIn || !this.modelId;
     place.onclick = () => {
       this.placing = !this.placing;
       place.classList.toggle('active', this.placing);

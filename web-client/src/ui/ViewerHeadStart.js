@@ -99,7 +99,7 @@ export class ViewerHeadStart {
       index.reject(e);
       return;
     }
-    const adopted = Boolean(early && early.modelUrl === modelUrl && early.indexUrl === indexUrl && early.token === (api.token || ''));
+    const adopted = Boolean(early && early.modelUrl === modelUrl && early.indexUrl === indexUrl);
     this.pool.headStart({ modelUrl, indexUrl, headers: api.headers() }, {
       model: (record) => {
         markTime('model');

@@ -84,7 +84,7 @@ export class ViewerLayout {
     // staff: "Use current view" stores the trackball's view as the initial camera
     const save = $('.save-view');
     if (save) {
-      save.hidden = !v.api.token || !v.modelId || v.params.get('index') !== null || this.kiosk !== null;
+      save.hidden = !v.api.signedIn || !v.modelId || v.params.get('index') !== null || this.kiosk !== null;
       save.onclick = () => this.saveInitialView().then(() => (save.textContent = 'Use current view ✓'), (e) => v.reportError_(e.message));
     }
   }

@@ -91,7 +91,7 @@ export class ViewerTools {
       $('.measure-toggle').classList.toggle('active', this.measure.active);
     };
     const printButton = $('.print-open');
-    printButton.hidden = !v.api.token || !v.modelId || v.params.get('index') !== null;
+    printButton.hidden = !v.api.signedIn || !v.modelId || v.params.get('index') !== null;
     this.print = new PrintDialog(this);
     printButton.onclick = () => (this.print.open ? this.print.close() : this.print.show());
     this.overlay = document.createElementNS(kSvg, 'svg');

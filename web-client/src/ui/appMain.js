@@ -1,14 +1,15 @@
 // The one entry of every page: routes by path — /view/{id} (or view.html) the viewer, /upload
 // the upload page, /staff.html?model=ID the staff page of a model (versions, layout, hot spots),
+// /signin.html the sign-in page, /tokens.html the admins' token page,
 // /compare?left=ID[@v]&right=ID[@v] (or compare.html) the compare view of two models or
 // versions, anything else the model list — and loads only that page's code. The viewer's
 // data (model, index, root chunks, Draco workers) starts loading here, before the viewer's
 // bundle (three.js) is fetched and parsed (ViewerHeadStart.js).
-import { compareMarkup, listMarkup, staffMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
+import { compareMarkup, listMarkup, signInMarkup, staffMarkup, tokensMarkup, uploadMarkup, viewerMarkup } from './pageMarkup.js';
 import { ViewerHeadStart } from './ViewerHeadStart.js';
 
 const path = location.pathname;
-const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan', staff: 'Patina — staff', compare: 'Patina — compare' };
+const titles = { list: 'Patina — models', viewer: 'Patina — viewer', upload: 'Patina — upload a scan', staff: 'Patina — staff', compare: 'Patina — compare', signin: 'Patina — sign in', tokens: 'Patina — tokens' };
 
 async function route() {
   let page = 'list';
@@ -16,9 +17,11 @@ async function route() {
   else if (path === '/upload' || path.endsWith('/upload.html')) page = 'upload';
   else if (path.endsWith('/staff.html')) page = 'staff';
   else if (path === '/compare' || path.endsWith('/compare.html')) page = 'compare';
+  else if (path.endsWith('/signin.html')) page = 'signin';
+  else if (path.endsWith('/tokens.html')) page = 'tokens';
   const headStart = page === 'viewer' ? new ViewerHeadStart() : null;
   document.title = titles[page];
-  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup, staff: staffMarkup, compare: compareMarkup }[page];
+  document.body.innerHTML = { list: listMarkup, viewer: viewerMarkup, upload: uploadMarkup, staff: staffMarkup, compare: compareMarkup, signin: signInMarkup, tokens: tokensMarkup }[page];
   if (page === 'viewer') {
     headStart.createContext(document.querySelector('canvas.main'));
     const { Viewer } = await import('./Viewer.js');
@@ -30,9 +33,15 @@ async function route() {
   } else if (page === 'staff') {
     const { StaffPage } = await import('./StaffPage.js');
     await new StaffPage(document.querySelector('main.staff')).start();
+  } else if (page === 'signin') {
+    const { SignInPage } = await import('./SignInPage.js');
+    await new SignInPage(document.querySelector('main.signin')).start();
+  } else if (page === 'tokens') {
+    const { TokenPage } = await import('./TokenPage.js');
+    await new TokenPage(document.querySelector('main.tokens')).start();
   } else if (page === 'upload') {
     const { UploadPage } = await import('./UploadPage.js');
-    new UploadPage(document.querySelector('main.upload')).start();
+    await new UploadPage(document.querySelector('main.upload')).start();
   } else {
     const { ModelList } = await import('./ModelList.js');
     await new ModelList(document.querySelector('main')).load();

@@ -80,13 +80,10 @@ export const compareMarkup = `
 `;
 
 export const staffMarkup = `
-  <header><h1>Patina</h1><a href="/">Models</a><a class="viewer-link" href="#">Viewer</a></header>
+  <header><h1>Patina</h1><a href="/">Models</a><a class="viewer-link" href="#">Viewer</a><a class="session-link" href="/signin.html">Sign-in</a></header>
   <main class="page staff">
     <h2 class="model-name">Model</h2>
-    <form class="token-form">
-      <input name="token" type="password" autocomplete="off" size="48" placeholder="Staff token (kept for this tab only)">
-      <button type="submit">Use token</button>
-    </form>
+    <p class="signed-in"></p>
     <p class="error" hidden></p>
     <section class="versions-area">
       <h3>Versions</h3>
@@ -108,14 +105,11 @@ export const staffMarkup = `
 `;
 
 export const uploadMarkup = `
-  <header><h1>Patina</h1><a href="/">Models</a></header>
+  <header><h1>Patina</h1><a href="/">Models</a><a class="session-link" href="/signin.html">Sign-in</a></header>
   <main class="page upload">
     <h2>Upload a scan</h2>
+    <p class="signed-in"></p>
     <form>
-      <fieldset>
-        <legend>Staff token</legend>
-        <input name="token" type="password" autocomplete="off" size="48" placeholder="Bearer token (kept for this tab only)">
-      </fieldset>
       <fieldset>
         <legend>Model</legend>
         <label>Name <input name="name" required size="32"></label>
@@ -199,5 +193,47 @@ export const uploadMarkup = `
       </table>
       <p class="color-error error" hidden></p>
     </section>
+  </main>
+`;
+
+// The sign-in page (/signin.html): a token for the session cookie; who is signed in; sign out.
+export const signInMarkup = `
+  <header><h1>Patina</h1><a href="/">Models</a><a href="/upload">Upload a scan</a><a class="tokens-link" href="/tokens.html" hidden>Tokens</a></header>
+  <main class="page signin">
+    <h2>Sign in</h2>
+    <p class="why" hidden></p>
+    <section class="who" hidden>
+      <p class="who-line"></p>
+      <p><button class="sign-out" type="button">Sign out</button> <a class="next-link" hidden>Back to the page you were on</a></p>
+    </section>
+    <form class="signin-form">
+      <label>Token <input name="token" type="password" autocomplete="off" size="56" required placeholder="pt_… (from an admin or patina-server token create)"></label>
+      <button type="submit">Sign in</button>
+    </form>
+    <p class="error" hidden></p>
+  </main>
+`;
+
+// The admins' token page (/tokens.html): create (the secret shown once), list, revoke.
+export const tokensMarkup = `
+  <header><h1>Patina</h1><a href="/">Models</a><a class="session-link" href="/signin.html">Sign-in</a></header>
+  <main class="page tokens">
+    <h2>Tokens</h2>
+    <p class="signed-in"></p>
+    <form class="create-token">
+      <fieldset>
+        <legend>New token</legend>
+        <label>Label <input name="label" required maxlength="200" size="32" placeholder="Reading room"></label>
+        <label>Role <select name="role"><option value="viewer">viewer</option><option value="staff" selected>staff</option><option value="admin">admin</option></select></label>
+        <label>Expires <input name="expires" type="datetime-local"> <small>(empty: never)</small></label>
+        <button type="submit">Create</button>
+      </fieldset>
+    </form>
+    <section class="new-secret" hidden>
+      <p>The new token, shown this once (only its hash is kept): copy it now.</p>
+      <p><input class="secret" readonly size="60"> <button class="copy-secret" type="button">Copy</button> <span class="copied" hidden>copied</span></p>
+    </section>
+    <p class="error" hidden></p>
+    <table class="listing token-list"><thead><tr><th>id</th><th>label</th><th>role</th><th>created</th><th>last used</th><th>expires</th><th>state</th><th></th></tr></thead><tbody></tbody></table>
   </main>
 `;

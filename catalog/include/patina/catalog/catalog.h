@@ -37,7 +37,7 @@ namespace patina::catalog {
 
 // The schema version a freshly opened catalog has (SQLite user_version / PostgreSQL
 // patina_schema.version after migrations).
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 enum class Role { kViewer = 1, kStaff = 2, kAdmin = 3 };  // ordered: viewer < staff < admin
 const char* roleName(Role role);                          // "viewer" | "staff" | "admin"
@@ -129,6 +129,18 @@ struct Token {
   std::optional<std::string> refusalAt(std::int64_t now_ms) const;
 };
 
+// A sign-in session of the web pages (DESIGN.md "Staff and admin"): a token exchanged for a
+// cookie. Only SHA-256 hashes of its secret (the cookie) and its CSRF token are stored; it belongs
+// to one token, so revoking or expiring that token ends it (sessionBySecret returns the token,
+// whose Token::refusalAt tells). It ends itself at `expires_ms`.
+struct Session {
+  std::int64_t id = 0;
+  std::int64_t token_id = 0;
+  std::string csrf_sha256;  // SHA-256 hex of the CSRF token writes must carry
+  std::int64_t created_ms = 0;
+  std::int64_t expires_ms = 0;
+};
+
 // One audited write (DESIGN.md "Staff and admin"): who (the token, or none for anonymous), when,
 // the method and route pattern, the resource the route's parameters name, and the status answered.
 struct AuditEntry {
@@ -140,6 +152,7 @@ struct AuditEntry {
   std::string route;   // "/api/models/{id}/bake"
   std::string target;  // the route's parameters joined by '/', e.g. "7"
   int status = 0;
+  std::string client;  // the client's address ("" when not known)
 };
 
 struct Hotspot {
@@ -311,6 +324,21 @@ class Catalog : public JobQueue {
   // Records that token `id` was used at `at_ms` (the server coalesces calls).
   virtual protocol::Status touchToken(std::int64_t id, std::int64_t at_ms) = 0;
 
+  // --- sign-in sessions (only SHA-256 hashes of the secret and the CSRF token are stored) ---
+  struct NewSession {
+    std::string secret;  // the cookie's value, shown once
+    std::string csrf;    // the CSRF token cookie-authenticated writes carry
+    Session session;
+  };
+  // Starts a session for token `token_id` that ends at `expires_ms`; removes sessions that have
+  // ended. notFound "token 7 not found" when there is no such token.
+  protocol::StatusOr<NewSession> createSession(std::int64_t token_id, std::int64_t expires_ms);
+  // The session whose hash matches `secret` and its token (which may be revoked or expired:
+  // Token::refusalAt tells); notFound "unknown session" when there is none or it has ended.
+  virtual protocol::StatusOr<std::pair<Session, Token>> sessionBySecret(const std::string& secret) = 0;
+  // Ends the session whose hash matches `secret` (logout); ok when there was none.
+  virtual protocol::Status endSession(const std::string& secret) = 0;
+
   // --- audit log ---
   // Appends `entry` (its id is assigned; at_ms 0 means now). Returns the stored row.
   virtual protocol::StatusOr<AuditEntry> recordAudit(const AuditEntry& entry) = 0;
@@ -348,6 +376,9 @@ class Catalog : public JobQueue {
 
  protected:
   Catalog();
+  // Stores a session by the hashes of its secret and CSRF token (createSession makes them).
+  virtual protocol::StatusOr<Session> insertSession(const std::string& secret_sha256, const std::string& csrf_sha256,
+                                                    std::int64_t token_id, std::int64_t expires_ms) = 0;
 
  private:
   std::function<std::int64_t()> now_ms_;

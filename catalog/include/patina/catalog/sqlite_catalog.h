@@ -78,6 +78,8 @@ class SqliteCatalog final : public Catalog {
   protocol::StatusOr<std::vector<Token>> listTokens() override;
   protocol::StatusOr<Token> revokeToken(std::int64_t id) override;
   protocol::Status touchToken(std::int64_t id, std::int64_t at_ms) override;
+  protocol::StatusOr<std::pair<Session, Token>> sessionBySecret(const std::string& secret) override;
+  protocol::Status endSession(const std::string& secret) override;
   protocol::StatusOr<AuditEntry> recordAudit(const AuditEntry& entry) override;
   protocol::StatusOr<std::vector<AuditEntry>> listAudit(int limit, std::optional<std::int64_t> before_id) override;
 
@@ -98,6 +100,10 @@ class SqliteCatalog final : public Catalog {
                                  const std::string& stages_json) override;
   protocol::StatusOr<Layout> putLayout(std::int64_t model_id, const std::string& document_json,
                                        std::optional<std::int64_t> expected_revision) override;
+
+ protected:
+  protocol::StatusOr<Session> insertSession(const std::string& secret_sha256, const std::string& csrf_sha256,
+                                            std::int64_t token_id, std::int64_t expires_ms) override;
 
  private:
   SqliteCatalog(std::filesystem::path file, sqlite3* db);

@@ -2,11 +2,14 @@
 // web-client/src/core/WebSocketChunkTransport.js and ui/UploadPage.js speak them).
 //
 // Client -> server, text frames of JSON:
+//   {"type": "auth", "token": T}           authenticate (API clients; only as the first message;
+//                                          browsers use the session cookie of the upgrade)
 //   {"type": "subscribe",   "job": N}      push the job on every change (staff)
 //   {"type": "unsubscribe", "job": N}
 //   {"type": "request", "id": R, "url": "/api/models/1/versions/1/nodes/7", "priority"?: P}
 //   {"type": "cancel",  "id": R}           drop a request that has not been sent yet
 // Server -> client:
+//   text   {"type": "auth", "role": "viewer"|"staff"|"admin", "label": L}   the auth message's answer
 //   text   {"type": "job", "job": { GET /api/jobs/{job} }}
 //   text   {"type": "error", "id": R | null, "status": S, "message": M}
 //   binary uint32 little-endian L, L bytes of JSON {"type": "chunk", "id": R, "url", "etag",
@@ -16,7 +19,8 @@
 // are ignored, and a `priority` that is not a number is 0 (the forms the server has always
 // accepted). Refusals carry the status the server answers with (400) and, for a request, the id
 // to echo: `message is not a JSON object with a type`, `job: must be an integer`, `request needs
-// an integer id and a url`, `cancel needs an integer id`, `unknown message type 'x'`.
+// an integer id and a url`, `cancel needs an integer id`, `auth needs a token string`, `unknown
+// message type 'x'`.
 #pragma once
 
 #include <cstdint>
@@ -30,13 +34,14 @@ namespace patina::protocol {
 
 // A message from the client.
 struct WsClientMessage {
-  enum class Type { kSubscribe, kUnsubscribe, kRequest, kCancel };
+  enum class Type { kSubscribe, kUnsubscribe, kRequest, kCancel, kAuth };
 
   Type type = Type::kRequest;
   std::int64_t job = 0;  // subscribe, unsubscribe
   std::int64_t id = 0;   // request, cancel: the client's request id
   std::string url;       // request: a chunk URL (the server checks it)
   double priority = 0;   // request: higher first
+  std::string token;     // auth: the token's secret
 
   nlohmann::json toJson() const;
 };
@@ -62,6 +67,9 @@ struct WsError {
 
   nlohmann::json toJson() const;
 };
+
+// {"type": "auth", "role": role, "label": label}: the answer to an accepted auth message.
+std::string wsAuthAcceptedText(std::string_view role, std::string_view label);
 
 // {"type": "job", "job": <job_json>} where `job_json` is the GET /api/jobs/{job} document's text.
 std::string wsJobUpdateText(std::string_view job_json);
