@@ -7,11 +7,15 @@
 // refused with a reason.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include "server_harness.h"
 
+namespace fs = std::filesystem;
 using namespace patina::testing;
 using nlohmann::json;
 
@@ -345,6 +349,43 @@ TEST_F(SessionIntegrationTest, behindATrustedProxyCookiesAreSecureOverTlsAndTheF
   headers["Origin"] = "https://archive.example";
   headers["X-Forwarded-Host"] = "archive.example";
   EXPECT_EQ(request(http::verb::post, "/api/models", headers, json{{"name", "Proxied"}}.dump()).status, 201);
+}
+
+// `patina-server token create ARGS...`: its exit status and what it printed (stdout, then stderr).
+std::pair<int, std::string> tokenCreate(const fs::path& data_dir, const std::string& args) {
+  std::string command = binaryPath("patina-server").string() + " token create --data " + data_dir.string() +
+                        " --catalog '" + patina::testsupport::catalogUrlFor(data_dir) + "' " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string out;
+  char buffer[256];
+  while (pipe != nullptr && fgets(buffer, sizeof buffer, pipe) != nullptr) out += buffer;
+  int status = pipe != nullptr ? pclose(pipe) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+TEST_F(SessionIntegrationTest, tokenCreateOnTheCommandLineTakesAnExpiryAsADurationOrAUtcDate) {
+  start();
+  auto [rc, secret] = tokenCreate(dir_.path(), "--role viewer --label Visit --expires 2h");
+  ASSERT_EQ(rc, 0) << secret;
+  while (!secret.empty() && secret.back() == '\n') secret.pop_back();
+  auto [rc2, dated] = tokenCreate(dir_.path(), "--role staff --label Dated --expires 2099-01-31T18:00:00Z");
+  ASSERT_EQ(rc2, 0) << dated;
+  HttpResult list = request(http::verb::get, "/api/tokens", {{"Authorization", "Bearer " + admin_}});
+  ASSERT_EQ(list.status, 200);
+  std::map<std::string, json> by_label;
+  for (const json& t : list.json()) by_label[t["label"]] = t;
+  const std::int64_t in_two_hours = nowMs() + 2 * 3600 * 1000;
+  EXPECT_NEAR(static_cast<double>(by_label["Visit"]["expires"].get<std::int64_t>()), static_cast<double>(in_two_hours),
+              60'000.0);
+  EXPECT_EQ(by_label["Dated"]["expires"], std::int64_t{4073565600000});  // 2099-01-31T18:00:00Z
+  EXPECT_EQ(signIn(secret).answer.status, 204) << "the new token signs in";
+
+  auto [bad_rc, bad] = tokenCreate(dir_.path(), "--role viewer --expires soon");
+  EXPECT_EQ(bad_rc, 64);
+  EXPECT_NE(bad.find("--expires soon: want a duration (30d, 12h, 90m, 3600s) or a UTC date"), std::string::npos) << bad;
+  auto [past_rc, past] = tokenCreate(dir_.path(), "--role viewer --expires 2001-01-01");
+  EXPECT_EQ(past_rc, 65);
+  EXPECT_NE(past.find("--expires 2001-01-01: must lie in the future"), std::string::npos) << past;
 }
 
 }  // namespace

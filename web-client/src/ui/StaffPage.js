@@ -215,9 +215,9 @@ export class StaffPage {
 
   /** Uploads an image for a hot spot; returns the URL the server serves it at. */
   async uploadImage(file) {
-    const response = await fetch(`/api/models/${encodeURIComponent(this.modelId)}/images`, {
+    const response = await this.api.get(`/api/models/${encodeURIComponent(this.modelId)}/images`, {
       method: 'POST',
-      headers: this.api.headers({ 'Content-Type': file.type || 'application/octet-stream' }),
+      headers: { 'Content-Type': file.type || 'application/octet-stream' },
       body: file,
     });
     if (!response.ok) throw new Error(`image ${file.name}: ${await this.api.errorText(response)}`);
