@@ -475,6 +475,24 @@ TEST_P(MultinodeTest, aPrivateModelsPackIsServedByNginxOnlyToAClientTheServersLe
   EXPECT_EQ(allowed.status, 206);
   EXPECT_EQ(allowed.body, expected.substr(0, 100));
   EXPECT_TRUE(isNginxFileEtag(allowed.header("etag"))) << allowed.header("etag");
+  // Signed in through nginx (issue 19), the session cookie lets nginx serve it too; the yes it
+  // remembers is the session's, never reused for a visitor without one.
+  auto signed_in = httpRequest(nginx_.port(), http::verb::post, "/api/session", json{{"token", token_}}.dump(),
+                               {{"Content-Type", "application/json"}});
+  ASSERT_EQ(signed_in.status, 204) << signed_in.body;
+  std::string cookie;
+  std::istringstream lines(signed_in.header("set-cookie"));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.starts_with("patina_session=")) cookie = line.substr(0, line.find(';'));
+  }
+  ASSERT_FALSE(cookie.empty()) << signed_in.header("set-cookie");
+  auto by_cookie =
+      httpRequest(nginx_.port(), http::verb::get, pack_url, "", {{"Range", "bytes=0-99"}, {"Cookie", cookie}});
+  EXPECT_EQ(by_cookie.status, 206);
+  EXPECT_EQ(by_cookie.body, expected.substr(0, 100));
+  EXPECT_TRUE(isNginxFileEtag(by_cookie.header("etag"))) << by_cookie.header("etag");
+  auto after = httpRequest(nginx_.port(), http::verb::get, pack_url, "", range);
+  EXPECT_GE(after.status, 400) << "an anonymous visitor right after a signed-in one is still refused";
   expectConsistent();
 }
 
