@@ -65,6 +65,7 @@ void registerApiRoutes(Router& router) {
   registerPrintRoutes(router);
   registerExportRoutes(router);
   registerTokenRoutes(router);
+  registerSessionRoutes(router);
   router.add(bodiless(http::verb::get, "/api/ws", websocketWithoutUpgrade));
   // The heavy routes, rate limited per token and per client address (RateLimiter): uploads of
   // whole files, the start of a resumable upload, bakes and prints. A resumable upload's PATCHes

@@ -6,7 +6,7 @@
 // page deletes the other after a confirm.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { PatinaServer, artifact, launchChromium, openPage, requireFiles } from './PatinaStack.js';
+import { PatinaServer, artifact, launchChromium, openPage, requireFiles, signIn } from './PatinaStack.js';
 
 let server;
 let browser;
@@ -31,8 +31,8 @@ after(async () => {
 
 async function staffPage() {
   const page = await openPage(browser);
+  await signIn(page, server);
   await page.goto(`${server.url}/`);
-  await page.evaluate((token) => sessionStorage.setItem('patina.token', token), server.token);
   return page;
 }
 

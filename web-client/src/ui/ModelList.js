@@ -1,6 +1,6 @@
 // The model list page (/): GET /api/models, one row per model with its thumbnail (the current
-// version's, rendered by the worker at publish), a link to its viewer (and, with a token in
-// session storage, to its staff page: name, visibility, delete, versions, layout, hot spots).
+// version's, rendered by the worker at publish), a link to its viewer (and, signed in (the session
+// cookie), to its staff page: name, visibility, delete, versions, layout, hot spots).
 import { ApiClient } from './ApiClient.js';
 
 export class ModelList {
@@ -44,7 +44,7 @@ export class ModelList {
       badge.textContent = 'private';
       name.append(' ', badge);
     }
-    if (this.api.token) {
+    if (this.api.signedIn) {
       const staff = document.createElement('a');
       staff.href = `/staff.html?model=${encodeURIComponent(m.id)}`;
       staff.className = 'staff-link';

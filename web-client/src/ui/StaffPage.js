@@ -1,4 +1,5 @@
-// The staff page of one model (/staff.html?model=ID), with the staff token from session storage:
+// The staff page of one model (/staff.html?model=ID), for signed-in staff (the session cookie; a
+// signed-out visitor is sent to /signin.html and back):
 // - the model (PATCH /api/models/{id}): rename it, make it public or private; delete it (DELETE,
 //   after a confirm(): its versions, prints and the uploads no other model uses go);
 // - versions (GET /api/models/{id}/versions): date, scene, bake stats, a link that opens each in
@@ -31,13 +32,8 @@ export class StaffPage {
   }
 
   async start() {
-    const form = this.$('.token-form');
-    form.elements.token.value = this.api.token;
-    form.onsubmit = (e) => {
-      e.preventDefault();
-      this.api.setToken(form.elements.token.value.trim());
-      this.load();
-    };
+    const me = await this.api.requireSignIn('staff');
+    this.$('.signed-in').textContent = `Signed in as ${me.label} (${me.role})`;
     this.$('.manage-rename').onclick = () => this.patchModel({ name: this.$('.manage-name').value });
     this.$('.manage-visibility-save').onclick = () => this.patchModel({ visibility: this.$('.manage-visibility').value });
     this.$('.manage-delete').onclick = () => this.deleteModel();
@@ -255,9 +251,9 @@ export class StaffPage {
 
   /** Uploads an image for a hot spot; returns the URL the server serves it at. */
   async uploadImage(file) {
-    const response = await fetch(`/api/models/${encodeURIComponent(this.modelId)}/images`, {
+    const response = await this.api.get(`/api/models/${encodeURIComponent(this.modelId)}/images`, {
       method: 'POST',
-      headers: this.api.headers({ 'Content-Type': file.type || 'application/octet-stream' }),
+      headers: { 'Content-Type': file.type || 'application/octet-stream' },
       body: file,
     });
     if (!response.ok) throw new Error(`image ${file.name}: ${await this.api.errorText(response)}`);
