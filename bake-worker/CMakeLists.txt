@@ -52,6 +52,7 @@ set(patina_bake_sources
   src/stages/encode_sky.cpp
   # --- colour (bakeColor: photo colour mapping) ---
   src/color/color_space.cpp
+  src/color/scan_color.cpp
   src/color/photo_image.cpp
   src/color/view_maps.cpp
   src/color/color_mapping.cpp

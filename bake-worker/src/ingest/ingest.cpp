@@ -14,10 +14,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <map>
+#include <memory>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "color/scan_color.h"
 #include "ingest/obj_reader.h"
 #include "ingest/ply_reader.h"
 #include "ingest/stl_reader.h"
@@ -181,11 +185,139 @@ Vec3d chooseOrigin(const Vec3d& lo, const Vec3d& hi) {
   return {std::round(c[0]), std::round(c[1]), std::round(c[2])};
 }
 
+// A file the scan names (`ref`, untrusted, relative to the folder `base` inside asset_dir),
+// resolved inside asset_dir: absolute names and names climbing out of it are refused.
+StatusOr<std::filesystem::path> resolveReference(const std::filesystem::path& asset_dir,
+                                                 const std::filesystem::path& base, std::string ref,
+                                                 const std::string& where, const std::string& what) {
+  namespace fs = std::filesystem;
+  std::replace(ref.begin(), ref.end(), '\\', '/');  // Windows exporters write textures\a.png
+  const std::string label = where + ": " + what + " " + quoteToken(ref);
+  if (ref.empty()) return protocol::invalidArgument(label + ": empty file name");
+  if (ref.find('\0') != std::string::npos) return protocol::invalidArgument(label + ": NUL in the file name");
+  if (ref[0] == '/' || (ref.size() > 1 && ref[1] == ':')) {
+    return protocol::invalidArgument(label + ": an absolute path (the scan's files must be relative to it)");
+  }
+  const fs::path rel = (base / fs::path(ref)).lexically_normal();
+  if (rel.empty() || *rel.begin() == "..") {
+    return protocol::invalidArgument(label + ": outside the upload (names may not climb out of its folder)");
+  }
+  const fs::path full = asset_dir / rel;
+  std::error_code ec;
+  if (!fs::exists(full, ec)) return protocol::notFound(label + ": no such file in the upload");
+  if (!fs::is_regular_file(full, ec)) return protocol::invalidArgument(label + ": not a regular file");
+  return full;
+}
+
+StatusOr<std::string> readSmallFile(const std::filesystem::path& file, const std::string& label) {
+  constexpr std::uintmax_t kMaxBytes = std::uintmax_t{64} << 20;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(file, ec);
+  if (ec) return protocol::ioError(label + ": cannot read: " + ec.message());
+  if (size > kMaxBytes) return protocol::invalidArgument(label + ": more than 64 MiB");
+  std::ifstream in(file, std::ios::binary);
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(size))) return protocol::ioError(label + ": cannot read");
+  return bytes;
+}
+
+// The scan's textures, read and turned into per-vertex colour (color/scan_color.h). The OBJ
+// material libraries give each material its map_Kd; a reader may have named textures already.
+StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& name, const IngestOptions& options,
+                                       const std::filesystem::path& asset_dir) {
+  namespace fs = std::filesystem;
+  ScanTexturing& tex = parsed.texturing;
+  const fs::path mesh_name = fs::path(name).filename();
+  // OBJ: mtllib files, each material's map_Kd relative to its library's folder.
+  std::map<std::string, fs::path> texture_base;  // material name -> folder of its texture, inside asset_dir
+  for (const auto& [library, line] : tex.material_libraries) {
+    PATINA_ASSIGN_OR_RETURN(fs::path file,
+                            resolveReference(asset_dir, {}, library, mesh_name.string() + ": " + line, "mtllib"));
+    const std::string mtl_name = fs::relative(file, asset_dir).string();
+    PATINA_ASSIGN_OR_RETURN(std::string bytes, readSmallFile(file, mtl_name));
+    PATINA_ASSIGN_OR_RETURN(std::vector<MtlMaterial> entries, readMtl(bytes, mtl_name));
+    for (const MtlMaterial& entry : entries) {
+      for (ScanMaterial& material : tex.materials) {
+        if (material.name != entry.name || !material.texture.empty() || entry.map_kd.empty()) continue;
+        material.texture = entry.map_kd;
+        material.defined_at = mtl_name + ": line " + std::to_string(entry.map_kd_line);
+        texture_base[material.name] = fs::relative(file, asset_dir).parent_path();
+      }
+    }
+  }
+  // A scan whose texture coordinates name no texture (Spot: an OBJ without mtllib, its PNG
+  // beside it) takes the only image of its folder; with several the choice is not ours to guess.
+  const bool named_any =
+      std::any_of(tex.materials.begin(), tex.materials.end(), [](const ScanMaterial& m) { return !m.texture.empty(); });
+  if (!named_any && tex.hasUvs()) {
+    std::vector<std::string> found;
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(asset_dir, ec)) {
+      std::string ext = entry.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      if (!entry.is_regular_file(ec)) continue;
+      for (const char* known : {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr"}) {
+        if (ext == known) found.push_back(entry.path().filename().string());
+      }
+    }
+    std::sort(found.begin(), found.end());
+    if (found.size() > 1) {
+      std::string list;
+      for (const std::string& f : found) list += (list.empty() ? "" : ", ") + f;
+      return protocol::invalidArgument(mesh_name.string() +
+                                       ": the scan has texture coordinates but names no texture (no mtllib / "
+                                       "map_Kd), and the upload holds several images (" +
+                                       list + "): add the material library that says which is its texture");
+    }
+    if (found.size() == 1) {
+      tex.materials.assign(1, {"", found[0], "the only image beside " + mesh_name.string()});
+      tex.triangle_material.assign(parsed.mesh.triangles.size(), 0);
+    }
+  }
+  std::vector<const color::PhotoImage*> images(tex.materials.size(), nullptr);
+  std::vector<std::string> names(tex.materials.size());
+  std::map<fs::path, std::unique_ptr<color::PhotoImage>> loaded;
+  bool any = false;
+  for (std::size_t m = 0; m < tex.materials.size(); ++m) {
+    const ScanMaterial& material = tex.materials[m];
+    if (material.texture.empty()) continue;
+    const std::string keyword = material.defined_at.find(".mtl") != std::string::npos ? "map_Kd" : "texture";
+    PATINA_ASSIGN_OR_RETURN(fs::path file, resolveReference(asset_dir, texture_base[material.name], material.texture,
+                                                            material.defined_at, keyword));
+    auto& image = loaded[file];
+    if (!image) {
+      auto read = color::readPhoto(file);
+      if (!read.isOk()) {
+        return protocol::Status(read.status().code(), material.defined_at + ": " + keyword + " " +
+                                                          quoteToken(material.texture) +
+                                                          ": cannot read the image: " + read.status().message());
+      }
+      image = std::make_unique<color::PhotoImage>(std::move(read).value());
+    }
+    images[m] = image.get();
+    names[m] = material.texture;
+    any = true;
+  }
+  if (!any || !tex.hasUvs()) return nlohmann::json(nullptr);
+  color::ScanColors colors = color::colorsFromTextures(parsed.mesh, tex, images, names, options.threads);
+  parsed.mesh.colors = std::move(colors.colors);
+  colors.colors.clear();
+  return colors.toJson();
+}
+
 StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes, const std::string& name,
-                                    const IngestOptions& options, Clock::time_point t0, double parse_seconds) {
+                                    const IngestOptions& options, Clock::time_point t0, double parse_seconds,
+                                    const std::filesystem::path& asset_dir) {
   IngestResult result;
   IngestReport& r = result.report;
   Mesh& mesh = parsed.mesh;
+  if (mesh.hasColors()) r.color_source = "vertex";
+  if (options.read_textures && !asset_dir.empty()) {
+    PATINA_ASSIGN_OR_RETURN(r.texture, applyTextures(parsed, name, options, asset_dir));
+    if (!r.texture.is_null()) r.color_source = "texture";
+  }
+  parsed.texturing = {};
   r.file = name;
   r.format = parsed.format;
   r.file_bytes = file_bytes;
@@ -287,6 +419,7 @@ ReadOptions readOptionsFor(const IngestOptions& options) {
   ReadOptions ro;
   ro.keep_normals = options.keep_normals;
   ro.keep_colors = options.keep_colors;
+  ro.keep_texturing = options.read_textures;
   return ro;
 }
 
@@ -306,6 +439,8 @@ nlohmann::json IngestReport::toJson() const {
       {"boundaryEdges", boundary_edges},
       {"normals", has_normals},
       {"colors", has_colors},
+      {"colorSource", color_source.empty() ? nlohmann::json(nullptr) : nlohmann::json(color_source)},
+      {"texture", texture},
       {"bounds", {{"min", bbox_min}, {"max", bbox_max}}},
       {"origin", origin},
       {"parseSeconds", parse_seconds},
@@ -316,7 +451,7 @@ nlohmann::json IngestReport::toJson() const {
 StatusOr<IngestResult> ingestMeshBytes(std::string_view bytes, const std::string& name, const IngestOptions& options) {
   const auto t0 = Clock::now();
   PATINA_ASSIGN_OR_RETURN(ParsedMesh parsed, readAny(bytes, name, readOptionsFor(options)));
-  return finishIngest(std::move(parsed), bytes.size(), name, options, t0, secondsSince(t0));
+  return finishIngest(std::move(parsed), bytes.size(), name, options, t0, secondsSince(t0), options.asset_dir);
 }
 
 StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const IngestOptions& options) {
@@ -334,7 +469,9 @@ StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const Inges
   }();
   if (!parsed.isOk()) return parsed.status();
   const double parse_seconds = secondsSince(t0);
-  return finishIngest(std::move(parsed).value(), size, name, options, t0, parse_seconds);
+  const std::filesystem::path asset_dir = options.asset_dir.empty() ? file.parent_path() : options.asset_dir;
+  return finishIngest(std::move(parsed).value(), size, name, options, t0, parse_seconds,
+                      asset_dir.empty() ? std::filesystem::path(".") : asset_dir);
 }
 
 }  // namespace patina::bake

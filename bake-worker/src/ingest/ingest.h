@@ -21,7 +21,7 @@
 #include <filesystem>
 #include <string>
 
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 
 #include "mesh/mesh.h"
 #include "patina/protocol/status.h"
@@ -40,6 +40,12 @@ struct IngestOptions {
   bool keep_colors = true;           // per-vertex colours from the file, when it has them
   bool remove_unreferenced = false;  // compact away vertices no triangle uses (still counted)
   bool count_non_manifold = true;    // the edge pass (O(triangles), bounded extra memory)
+  // Where the scan's other files are (OBJ mtllib files, their map_Kd textures, PLY TextureFile):
+  // every reference must resolve inside this folder. Empty: ingestMesh uses the mesh file's
+  // folder; ingestMeshBytes reads no texture (the report says so).
+  std::filesystem::path asset_dir;
+  bool read_textures = true;  // false: texture coordinates are read and dropped
+  int threads = 0;            // for the texture transfer (0 = all cores)
 };
 
 struct IngestReport {
@@ -56,6 +62,10 @@ struct IngestReport {
   std::uint64_t boundary_edges = 0;      // edges used by exactly one triangle
   bool has_normals = false;
   bool has_colors = false;
+  // Where the colours came from: "" (none), "vertex" (the file's vertex colours) or "texture"
+  // (color/scan_color.h: per-vertex from the scan's textures; `texture` then holds the loss).
+  std::string color_source;
+  nlohmann::json texture;   // ScanColors::toJson(), or null
   Vec3d bbox_min{0, 0, 0};  // world units, over the vertices of the returned mesh
   Vec3d bbox_max{0, 0, 0};
   Vec3d origin{0, 0, 0};     // Mesh::origin
@@ -64,7 +74,7 @@ struct IngestReport {
 
   // {"file","format","bytes","vertices","triangles","droppedFaces":{"repeatedIndex","zeroArea"},
   //  "weldedVertices","unreferencedVertices","nonManifoldEdges","boundaryEdges","normals",
-  //  "colors","bounds":{"min":[x,y,z],"max":[x,y,z]},"origin":[x,y,z],"parseSeconds","seconds"}
+  //  "colors","colorSource","texture","bounds":{"min":[x,y,z],"max":[x,y,z]},"origin":[x,y,z],"parseSeconds","seconds"}
   nlohmann::json toJson() const;
 };
 
@@ -73,7 +83,11 @@ struct IngestResult {
   IngestReport report;
 };
 
-// Reads, validates and repairs `file`. Errors: kNotFound (no such file), kIoError (unreadable),
+// Reads, validates and repairs `file`, and turns its texture (OBJ mtllib + usemtl + map_Kd, PLY
+// comment TextureFile) into per-vertex colour. A texture or material library the scan names
+// that is missing, unreadable or outside asset_dir is an error naming it (kNotFound /
+// kInvalidArgument "<mtl>: line <n>: map_Kd <file>: ..."), never a silently grey model.
+// Errors: kNotFound (no such file), kIoError (unreadable),
 // kUnsupported (not PLY/OBJ/STL, or a PLY property type Patina does not read), kInvalidArgument
 // (everything malformed, see above), kResourceExhausted (more than 2^32-1 vertices).
 protocol::StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const IngestOptions& options = {});

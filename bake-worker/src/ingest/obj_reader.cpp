@@ -2,6 +2,8 @@
 // exactly, then one parsing pass with std::from_chars. No per-line strings or streams.
 #include "ingest/obj_reader.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -13,6 +15,8 @@ using protocol::Status;
 using protocol::StatusOr;
 
 constexpr std::uint32_t kNoNormal = std::numeric_limits<std::uint32_t>::max();
+// More materials (or mtllib files) than this in one OBJ is no scan: refused, bounding memory.
+constexpr std::size_t kMaxMaterials = 4096;
 
 const char* findEol(const char* p, const char* end) {
   const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
@@ -96,11 +100,61 @@ class ObjParser {
     if (isKeyword(p, eol, "v")) return vertex(p + 1, eol);
     if (isKeyword(p, eol, "f")) return face(p + 1, eol);
     if (isKeyword(p, eol, "vn")) return normal(p + 2, eol);
-    if (isKeyword(p, eol, "vt")) {
-      ++texcoord_count_;
-      return Status::ok();
+    if (isKeyword(p, eol, "vt")) return texcoord(p + 2, eol);
+    if (isKeyword(p, eol, "usemtl")) return useMaterial(p + 6, eol);
+    if (isKeyword(p, eol, "mtllib")) return materialLibrary(p + 6, eol);
+    return Status::ok();  // g, o, s, l, p, free-form statements: not geometry we keep
+  }
+
+  Status texcoord(const char* p, const char* eol) {
+    ++texcoord_count_;
+    if (!options_.keep_texturing) return Status::ok();
+    double v[3] = {0, 0, 0};
+    std::string_view bad;
+    const int n = numbers(p, eol, v, 3, bad);
+    if (n < 0) return fail("bad number " + quoteToken(bad));
+    if (n < 1) return fail("texture coordinate without values");
+    if (!std::isfinite(v[0]) || !std::isfinite(v[1])) return fail("texture coordinate is not finite");
+    out_.texturing.uvs.push_back({static_cast<float>(v[0]), static_cast<float>(v[1])});
+    return Status::ok();
+  }
+
+  // `usemtl name`: the faces after it use that material (looked up in the mtllib files by ingest).
+  Status useMaterial(const char* p, const char* eol) {
+    if (!options_.keep_texturing) return Status::ok();
+    p = skipBlanks(p, eol);
+    const char* e = eol;
+    while (e > p && isBlank(e[-1])) --e;
+    const std::string name(p, static_cast<std::size_t>(e - p));
+    std::vector<ScanMaterial>& materials = out_.texturing.materials;
+    for (std::size_t i = 0; i < materials.size(); ++i) {
+      if (materials[i].name == name) {
+        material_ = static_cast<std::uint32_t>(i);
+        return Status::ok();
+      }
     }
-    return Status::ok();  // g, o, s, usemtl, mtllib, l, p, free-form statements: not geometry we keep
+    if (materials.size() >= kMaxMaterials) {
+      return fail("more than " + std::to_string(kMaxMaterials) + " materials");
+    }
+    material_ = static_cast<std::uint32_t>(materials.size());
+    materials.push_back({name, "", ""});
+    return Status::ok();
+  }
+
+  Status materialLibrary(const char* p, const char* eol) {
+    if (!options_.keep_texturing) return Status::ok();
+    while (true) {
+      p = skipBlanks(p, eol);
+      if (p == eol) return Status::ok();
+      const char* e = p;
+      while (e < eol && !isBlank(*e)) ++e;
+      if (out_.texturing.material_libraries.size() >= kMaxMaterials) {
+        return fail("more than " + std::to_string(kMaxMaterials) + " material libraries");
+      }
+      out_.texturing.material_libraries.emplace_back(std::string(p, static_cast<std::size_t>(e - p)),
+                                                     "line " + std::to_string(line_));
+      p = e;
+    }
   }
 
   // Reads up to `max` numbers; returns how many, or -1 on a malformed token.
@@ -172,6 +226,7 @@ class ObjParser {
 
   Status face(const char* p, const char* eol) {
     corners_.clear();
+    corner_uvs_.clear();
     bool every_corner_has_normal = true;
     const std::uint64_t nv = out_.mesh.positions.size();
     while (true) {
@@ -204,10 +259,9 @@ class ObjParser {
       if (!present[0]) return fail("face corner without a vertex index");
       std::uint32_t v = 0;
       PATINA_RETURN_IF_ERROR(resolve(refs[0], nv, "vertex", v));
-      if (present[1]) {
-        std::uint32_t t = 0;
-        PATINA_RETURN_IF_ERROR(resolve(refs[1], texcoord_count_, "texture coordinate", t));
-      }
+      std::uint32_t uv = kNoUv;
+      if (present[1]) PATINA_RETURN_IF_ERROR(resolve(refs[1], texcoord_count_, "texture coordinate", uv));
+      if (!options_.keep_texturing) uv = kNoUv;
       if (present[2]) {
         std::uint32_t n = 0;
         PATINA_RETURN_IF_ERROR(resolve(refs[2], normal_count_, "normal", n));
@@ -220,6 +274,7 @@ class ObjParser {
         every_corner_has_normal = false;
       }
       corners_.push_back(v);
+      corner_uvs_.push_back(uv);
     }
     if (corners_.size() < 3) {
       return fail("face with " + std::to_string(corners_.size()) + " vertices (a face needs at least 3)");
@@ -230,11 +285,28 @@ class ObjParser {
     }
     std::vector<Triangle>& tris = out_.mesh.triangles;
     for (std::size_t k = 2; k < corners_.size(); ++k) tris.push_back({corners_[0], corners_[k - 1], corners_[k]});
+    if (options_.keep_texturing) {
+      ScanTexturing& tex = out_.texturing;
+      const std::size_t before = tris.size() - (corners_.size() - 2);  // triangles before this face
+      const bool any_uv = std::any_of(corner_uvs_.begin(), corner_uvs_.end(), [](auto u) { return u != kNoUv; });
+      if (any_uv || !tex.corner_uv.empty()) {
+        tex.corner_uv.resize(before, {kNoUv, kNoUv, kNoUv});
+        for (std::size_t k = 2; k < corners_.size(); ++k)
+          tex.corner_uv.push_back({corner_uvs_[0], corner_uvs_[k - 1], corner_uvs_[k]});
+      }
+      if (material_ != kNoMaterial || !tex.triangle_material.empty()) {
+        tex.triangle_material.resize(before, kNoMaterial);
+        tex.triangle_material.resize(tris.size(), material_);
+      }
+    }
     return Status::ok();
   }
 
   void finish() {
     Mesh& m = out_.mesh;
+    ScanTexturing& tex = out_.texturing;
+    if (!tex.corner_uv.empty()) tex.corner_uv.resize(m.triangles.size(), {kNoUv, kNoUv, kNoUv});
+    if (!tex.triangle_material.empty()) tex.triangle_material.resize(m.triangles.size(), kNoMaterial);
     if (options_.keep_colors && all_vertices_colored_ && colors_.size() == m.positions.size() && !colors_.empty()) {
       m.colors = std::move(colors_);
     }
@@ -260,6 +332,8 @@ class ObjParser {
   bool all_vertices_colored_ = true;
   bool all_corners_have_normals_ = true;
   std::vector<std::uint32_t> corners_;
+  std::vector<std::uint32_t> corner_uvs_;
+  std::uint32_t material_ = kNoMaterial;  // the last usemtl
 };
 
 }  // namespace
@@ -267,6 +341,47 @@ class ObjParser {
 StatusOr<ParsedMesh> readObj(std::string_view bytes, const std::string& name, const ReadOptions& options) {
   ObjParser parser(bytes, name, options);
   return parser.run();
+}
+
+StatusOr<std::vector<MtlMaterial>> readMtl(std::string_view bytes, const std::string& name) {
+  std::vector<MtlMaterial> out;
+  const char* p = bytes.data();
+  const char* end = p + bytes.size();
+  std::uint64_t line = 0;
+  while (p < end) {
+    const char* eol = findEol(p, end);
+    ++line;
+    const char* e = eol;
+    if (e > p && e[-1] == '\r') --e;
+    while (e > p && isBlank(e[-1])) --e;
+    const char* s = skipBlanks(p, e);
+    p = eol + 1;
+    if (s == e || *s == '#') continue;
+    for (const char* q = s; q < e; ++q) {
+      if (*q == 0)
+        return protocol::invalidArgument(name + ": line " + std::to_string(line) + ": NUL byte (not an MTL file)");
+    }
+    if (isKeyword(s, e, "newmtl")) {
+      if (out.size() >= kMaxMaterials) {
+        return protocol::invalidArgument(name + ": line " + std::to_string(line) + ": more than " +
+                                         std::to_string(kMaxMaterials) + " materials");
+      }
+      const char* n = skipBlanks(s + 6, e);
+      out.push_back({std::string(n, static_cast<std::size_t>(e - n)), "", line});
+    } else if (isKeyword(s, e, "map_Kd")) {
+      if (out.empty()) {
+        return protocol::invalidArgument(name + ": line " + std::to_string(line) + ": map_Kd before any newmtl");
+      }
+      // Options (-s 1 1 1, -clamp on, ...) come first; the file name is the last token.
+      const char* t = e;
+      while (t > s && !isBlank(t[-1])) --t;
+      if (t <= s + 6)
+        return protocol::invalidArgument(name + ": line " + std::to_string(line) + ": map_Kd without a file");
+      out.back().map_kd = std::string(t, static_cast<std::size_t>(e - t));
+      out.back().map_kd_line = line;
+    }
+  }
+  return out;
 }
 
 bool looksLikeObj(std::string_view bytes) {

@@ -1,12 +1,15 @@
 // Wavefront OBJ reader: `v x y z [w]` (and MeshLab's `v x y z r g b` vertex colours), `vn`,
 // `vt`, and `f` with the v, v/vt, v//vn and v/vt/vn corner forms, negative (relative) indices,
-// polygons fan triangulated. Groups, objects, smoothing groups, materials, lines, points and
-// free-form statements are ignored. Normals are kept when every face corner names one.
+// polygons fan triangulated, `mtllib` and `usemtl` (ParsedMesh::texturing: each face's material
+// and corner texture coordinates; ingest reads the MTL files and their map_Kd textures). Groups,
+// objects, smoothing groups, lines, points and free-form statements are ignored. Normals are
+// kept when every face corner names one.
 // Safe for untrusted input; errors are "<name>: line <n>: <reason>" with 1-based lines.
 #pragma once
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "ingest/parsed_mesh.h"
 
@@ -17,5 +20,16 @@ protocol::StatusOr<ParsedMesh> readObj(std::string_view bytes, const std::string
 
 // True when the first statement of `bytes` (skipping blank and comment lines) is an OBJ one.
 bool looksLikeObj(std::string_view bytes);
+
+// One `newmtl` of an MTL file: its name and the diffuse texture (`map_Kd`, the last token of
+// the statement, options before it skipped; "" when none) with the line naming it.
+struct MtlMaterial {
+  std::string name;
+  std::string map_kd;
+  std::uint64_t map_kd_line = 0;
+};
+
+// Parses an MTL file (only what colour needs: newmtl and map_Kd). Errors name the line.
+protocol::StatusOr<std::vector<MtlMaterial>> readMtl(std::string_view bytes, const std::string& name);
 
 }  // namespace patina::bake

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
@@ -13,11 +14,38 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <utility>
+#include <vector>
 
 #include "mesh/mesh.h"
 #include "patina/protocol/status.h"
 
 namespace patina::bake {
+
+// The scan's texturing as a reader found it: a side channel next to the Mesh (which stays
+// position-indexed), read by ingest to turn a texture into per-vertex colour
+// (color/scan_color.h) and then dropped. Texture coordinates follow OBJ's convention (v = 0 at
+// the bottom row of the image); glTF readers flip v. Texture names are as the file wrote them,
+// resolved by ingest inside the upload folder, never by a reader.
+struct ScanMaterial {
+  std::string name;        // OBJ usemtl / glTF material name ("" when the file names none)
+  std::string texture;     // map_Kd / TextureFile / baseColorTexture image; "" = no texture
+  std::string defined_at;  // where `texture` was named, for messages ("spot.mtl line 4")
+};
+
+inline constexpr std::uint32_t kNoUv = 0xffffffffu;
+inline constexpr std::uint32_t kNoMaterial = 0xffffffffu;
+
+struct ScanTexturing {
+  std::vector<std::array<float, 2>> uvs;                // the file's texture coordinates
+  std::vector<std::array<std::uint32_t, 3>> corner_uv;  // per triangle, per corner: index in uvs or kNoUv
+  std::vector<std::uint32_t> triangle_material;         // per triangle: index in materials or kNoMaterial
+  std::vector<ScanMaterial> materials;
+  // OBJ `mtllib` names in file order, with the line naming them ("line 3"): ingest reads them.
+  std::vector<std::pair<std::string, std::string>> material_libraries;
+
+  bool hasUvs() const { return !corner_uv.empty(); }
+};
 
 // Reader output. Positions are relative to mesh.origin, a provisional origin picked from the
 // first vertex; ingest moves it to the final one (ingest.h). The bounding box is exact, in
@@ -26,13 +54,15 @@ struct ParsedMesh {
   Mesh mesh;
   Vec3d bbox_min{0, 0, 0};
   Vec3d bbox_max{0, 0, 0};
-  std::string format;    // "ply-ascii", "obj", "stl-binary", ...
-  bool is_soup = false;  // every triangle has its own three vertices (STL)
+  std::string format;       // "ply-ascii", "obj", "stl-binary", ...
+  bool is_soup = false;     // every triangle has its own three vertices (STL)
+  ScanTexturing texturing;  // empty unless the file has texture coordinates or materials
 };
 
 struct ReadOptions {
   bool keep_normals = true;
   bool keep_colors = true;
+  bool keep_texturing = true;  // texture coordinates and materials (ParsedMesh::texturing)
   // Called now and then with the number of leading input bytes the reader will not read again,
   // so a memory-mapped caller can drop those pages (peak memory stays near the mesh size).
   std::function<void(std::size_t)> consumed;

@@ -6,3 +6,10 @@ patina_add_gtest(NAME color_unit_tests
   TIMEOUT 240)
 # photo_image_test writes its inputs (16-bit TIFF, EXR, EXIF orientation) with OpenImageIO itself.
 target_link_libraries(color_unit_tests PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
+# Colour from the scan (issue 16): Spot's texture onto its vertices, materials, texture errors.
+patina_add_gtest(NAME scan_color_test
+  SOURCES scan_color_test.cpp
+  LIBS patina_bake_lib
+  LABELS color ingest
+  TIMEOUT 120)
+target_link_libraries(scan_color_test PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
