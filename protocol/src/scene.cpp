@@ -198,7 +198,19 @@ Status readColorImages(const json& value, const std::string& path, std::map<std:
 
 Status readColor(const json& value, const std::string& path, ColorEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks", "images"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks", "images", "source"}, "field"));
+  if (auto source = value.find("source"); source != value.end() && !source->is_null()) {
+    const std::string field = child(path, "source");
+    if (!source->is_string()) return fieldError(field, "\"photos\" or \"scan\"", *source);
+    const auto& name = source->get_ref<const std::string&>();
+    if (name == "photos") {
+      out.source = ColorSource::kPhotos;
+    } else if (name == "scan") {
+      out.source = ColorSource::kScan;
+    } else {
+      return fieldError(field, "\"photos\" or \"scan\"", *source);
+    }
+  }
   if (auto images = value.find("images"); images != value.end()) {
     PATINA_RETURN_IF_ERROR(readColorImages(*images, child(path, "images"), out.images));
   }
@@ -494,6 +506,15 @@ json colorImageAdjustmentToJson(const ColorImageAdjustment& adjustment) {
   return entry;
 }
 
+const char* colorSourceName(ColorSource source) {
+  switch (source) {
+    case ColorSource::kPhotos: return "photos";
+    case ColorSource::kScan: return "scan";
+    case ColorSource::kAuto: break;
+  }
+  return "auto";
+}
+
 json colorImagesToJson(const std::map<std::string, ColorImageAdjustment>& images) {
   json out = json::object();
   for (const auto& [name, adjustment] : images) out[name] = colorImageAdjustmentToJson(adjustment);
@@ -598,6 +619,7 @@ json sceneToJson(const Scene& scene) {
     json masks = json::array();
     for (ColorMask m : scene.color->masks) masks.push_back(colorMaskName(m));
     effects["color"] = {{"masks", masks}};
+    if (scene.color->source != ColorSource::kAuto) effects["color"]["source"] = colorSourceName(scene.color->source);
     // Only what staff changed: an absent member is its default (scene.h ColorImageAdjustment).
     if (!scene.color->images.empty()) {
       effects["color"]["images"] = colorImagesToJson(scene.color->images);

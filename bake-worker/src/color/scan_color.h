@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "color/photo_image.h"
+#include "hierarchy/hierarchy.h"
 #include "ingest/parsed_mesh.h"
 #include "mesh/mesh.h"
 
@@ -60,6 +61,18 @@ struct ScanColors {
 ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
                               const std::vector<const PhotoImage*>& images,
                               const std::vector<std::string>& texture_names, int threads = 0);
+
+// The scan colour of every node of the DAG, coarse ones included, so every level shows the
+// same colour: a finest node's vertices keep their full-resolution colour (PatchNode::colors);
+// a coarser node's vertex takes the area-weighted mean (linear RGB) of the full-resolution
+// surface the node replaces: the vertices of the finest nodes under it that are nearest to this
+// vertex among the node's (a Voronoi footprint; each weighted by a third of its incident
+// triangle area), within the longest edge of the coarse vertex, so a part of a finest node that
+// another parent replaces does not bleed in. Straight from the finest level, not level by level,
+// so the footprints do not drift as levels stack. A vertex no finest vertex falls to keeps its
+// own colour. Result: per node (by id), per vertex, sRGB8 with alpha 255. Requires
+// dag.has_colors (node colours).
+std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads = 0);
 
 // The texture's linear colour at OBJ-convention uv (v up), bilinear, wrapped: what the transfer
 // samples and what the tests compare against.

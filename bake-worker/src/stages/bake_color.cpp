@@ -3,11 +3,14 @@
 // Based on: thesis ch. 3 (Callieri 2008), §3.3-3.6: masked weighted blending with a per-image
 // quality report. Runs only when the scene has `color` (planStages).
 //
-// Sources, in order: registered photos (BakeInputs::photos_dir + cameras); without photos, the
-// scan's own per-vertex colours when the mesh has them (coverage 255 = "scanner colour"). With
-// neither there is nothing to map: the stage fails naming what is missing rather than publishing
-// a model whose every vertex is "no data" (issue 16), and photos without their registration (or
-// a registration without photos) fail the same way. No colour is ever invented.
+// Sources (scene effects.color.source): "photos" = the registered photos (BakeInputs::photos_dir
+// + cameras); "scan" = the scan's own colour (its vertex colours, or its texture turned into
+// per-vertex colour at ingest), coverage 255 = "scanner colour", coarse nodes the area-weighted
+// mean of what they replace (color/scan_color.h); absent = photos when the model has them, else
+// the scan's colour. With neither there is nothing to map: the stage fails naming what is
+// missing rather than publishing a model whose every vertex is "no data" (issue 16), and photos
+// without their registration (or a registration without photos) fail the same way. No colour is
+// ever invented.
 // Staff adjustments from the report (scene effects.color.images, by photo file name: weight
 // x1/2 or x1/4, exclusion, an accepted correction) are applied here and recorded per image in
 // the metrics, so each version's report says what it was baked with.
@@ -21,6 +24,7 @@
 
 #include "color/camera_files.h"
 #include "color/color_mapping.h"
+#include "color/scan_color.h"
 #include "lighting/dag_vertices.h"
 #include "patina/protocol/stage_report.h"
 #include "raycast/shared_ray_scene.h"
@@ -176,45 +180,90 @@ std::vector<protocol::ColorReportImage> reportImages(
   return out;
 }
 
+// The scan's own colour (vertex colours, or the texture ingest turned into them) on every node:
+// full resolution on the finest, the area-weighted mean of what they replace on the coarser
+// ones (color/scan_color.h levelScanColors); coverage 255 = "scanner colour".
+nlohmann::json bakeScanColor(BakeState& state) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<std::vector<Rgba8>> colors = color::levelScanColors(state.dag, state.settings.threads);
+  std::uint64_t points = 0;
+  forEachNode(
+      state.dag,
+      [&](PatchNode& node) {
+        const std::vector<Rgba8>& c = colors[node.id];
+        VertexAttribute attribute;
+        attribute.name = "color";
+        attribute.type = AttributeType::kUint8;
+        attribute.components = 4;
+        attribute.data.resize(c.size() * 4);
+        for (std::size_t i = 0; i < c.size(); ++i) {
+          for (int k = 0; k < 3; ++k) attribute.data[i * 4 + std::size_t(k)] = c[i][std::size_t(k)];
+          attribute.data[i * 4 + 3] = kScannerCoverage;
+        }
+        attribute.encoding = {{"encoding", "srgb8+coverage"},
+                              {"normalized", true},
+                              {"source", "scan"},
+                              {"coverage", "photos contributing (0 = no data, 255 = scanner colour)"}};
+        node.attributes.push_back(std::move(attribute));
+      },
+      state.settings.threads);
+  for (const PatchNode& node : state.dag.nodes) {
+    if (node.level == 0) points += node.vertexCount();
+  }
+  nlohmann::json report = {{"source", "scan"},
+                           {"photos", 0},
+                           {"points", points},
+                           {"coveredPoints", points},
+                           {"coarseLevels", "area-weighted mean of what each node replaces"},
+                           {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  // The loss of the texture transfer, per texture (ingest measured it: color/scan_color.h).
+  if (state.ingest_report.is_object()) {
+    const auto colour = state.ingest_report.find("colorSource");
+    if (colour != state.ingest_report.end() && colour->is_string()) report["scanColor"] = *colour;
+    const auto texture = state.ingest_report.find("texture");
+    if (texture != state.ingest_report.end() && texture->is_object()) report["texture"] = *texture;
+  }
+  return report;
+}
+
 }  // namespace
 
 nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   const protocol::Scene& scene_doc = state.inputs->scene;
   if (!scene_doc.color) throw StageError(protocol::failedPrecondition("the scene has no color effect"));
-  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
-  std::vector<float> rgbc(points.positions.size() * 4, 0.0f);
-
   const BakeInputs& inputs = *state.inputs;
-  if (inputs.photos_dir && !inputs.cameras) {
+  const protocol::ColorSource source = scene_doc.color->source;
+  if (source != protocol::ColorSource::kScan && inputs.photos_dir && !inputs.cameras) {
     throw StageError(
         protocol::failedPrecondition("effects.color: the model has photos but no camera registration: upload one (PUT "
                                      "/api/models/{id}/cameras, or --cameras) to map them"));
   }
-  if (!inputs.photos_dir && inputs.cameras) {
+  if (source != protocol::ColorSource::kScan && !inputs.photos_dir && inputs.cameras) {
     throw StageError(protocol::failedPrecondition(
         "effects.color: the model has a camera registration but no photos: upload the photos it names (PUT "
         "/api/models/{id}/photos/{name}, or --photos)"));
   }
-  if (!inputs.photos_dir) {
-    if (!state.mesh.hasColors()) {
-      throw StageError(protocol::failedPrecondition(
-          "effects.color: nothing to map: the model has no photos and the scan has no vertex colours; upload "
-          "photos with their cameras, or bake without the color effect"));
-    }
-    for (std::size_t i = 0; i < points.source.size(); ++i) {
-      const Rgba8& c = state.mesh.colors[points.source[i]];
-      rgbc[i * 4] = c[0];
-      rgbc[i * 4 + 1] = c[1];
-      rgbc[i * 4 + 2] = c[2];
-      rgbc[i * 4 + 3] = kScannerCoverage;
-    }
-    attachColor(state.dag, points, rgbc, "scan", state.settings.threads);
-    return {{"source", "scan"},
-            {"photos", 0},
-            {"points", points.positions.size()},
-            {"coveredPoints", points.positions.size()}};
+  const bool has_photos = inputs.photos_dir.has_value();
+  const bool has_scan_color = state.dag.has_colors;
+  if (source == protocol::ColorSource::kPhotos && !has_photos) {
+    throw StageError(protocol::failedPrecondition(
+        "effects.color.source \"photos\": the model has no photos; upload them with their cameras (PUT "
+        "/api/models/{id}/photos/{name}), or use source \"scan\"" +
+        std::string(has_scan_color ? " (the scan has its own colour)" : "")));
   }
-
+  if (source == protocol::ColorSource::kScan || (source == protocol::ColorSource::kAuto && !has_photos)) {
+    if (!has_scan_color) {
+      throw StageError(protocol::failedPrecondition(
+          std::string(source == protocol::ColorSource::kScan ? "effects.color.source \"scan\"" : "effects.color") +
+          ": nothing to map: " + (has_photos ? "" : "the model has no photos and ") +
+          "the scan has no colour (no vertex colours, no texture); upload " +
+          (has_photos ? "a scan with colour, or use the photos" : "photos with their cameras") +
+          ", or bake without the color effect"));
+    }
+    return bakeScanColor(state);
+  }
+  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+  std::vector<float> rgbc(points.positions.size() * 4, 0.0f);
   auto rig = color::loadCameraRig(*inputs.cameras, *inputs.photos_dir);
   if (!rig.isOk()) throw StageError(rig.status());
   const std::vector<RigPhoto> rig_photos =

@@ -178,10 +178,9 @@ TEST_F(BakeColorTest, nothingToMapFailsTheStageNamingTheMissingInput) {
     const char* message;
   };
   const BakeInputs with_photos = inputs(R"({"effects":{"color":{}}})", true);
-  for (const Case& c :
-       {Case{false, false, "nothing to map: the model has no photos and the scan has no vertex colours"},
-        Case{true, false, "the model has photos but no camera registration"},
-        Case{false, true, "the model has a camera registration but no photos"}}) {
+  for (const Case& c : {Case{false, false, "nothing to map: the model has no photos and the scan has no colour"},
+                        Case{true, false, "the model has photos but no camera registration"},
+                        Case{false, true, "the model has a camera registration but no photos"}}) {
     BakeInputs in = inputs(R"({"effects":{"color":{}}})", false);
     if (c.photos) in.photos_dir = with_photos.photos_dir;
     if (c.cameras) in.cameras = with_photos.cameras;

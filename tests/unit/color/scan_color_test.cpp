@@ -12,6 +12,8 @@
 #include "color/scan_color.h"
 #include "ingest/ingest.h"
 #include "ingest/obj_reader.h"
+#include "patina/protocol/scene.h"
+#include "stages/stages.h"
 
 namespace patina::bake::color {
 namespace {
@@ -205,6 +207,163 @@ TEST(ScanColor, UntexturedMeshHasNoColourSource) {
   EXPECT_FALSE(r->mesh.hasColors());
   EXPECT_EQ(r->report.color_source, "");
   EXPECT_TRUE(r->report.toJson()["colorSource"].is_null());
+}
+
+// The bakeColor stage on Spot with no photos: the scan's colour on every node; the finest nodes
+// carry the transferred colour itself, and every coarser level, seen region by region, keeps the
+// colour of the full-resolution surface it replaces (area-weighted mean, ΔE*ab within 3).
+struct SpotBake {
+  IngestResult ingested;
+  BakeState state;
+  BakeInputs inputs;
+  nlohmann::json metrics;
+  std::string error;
+};
+
+std::unique_ptr<SpotBake> bakeSpot(const std::string& scene, bool with_photos_dir = false) {
+  auto run = std::make_unique<SpotBake>();
+  auto ingested = ingestMesh(kSpot / "spot_triangulated.obj");
+  EXPECT_TRUE(ingested.isOk()) << ingested.status().message();
+  if (!ingested.isOk()) return run;
+  run->ingested = std::move(ingested).value();
+  auto parsed = protocol::parseScene(scene);
+  EXPECT_TRUE(parsed.isOk());
+  run->inputs.scene = *parsed;
+  run->inputs.mesh = kSpot / "spot_triangulated.obj";
+  if (with_photos_dir) run->inputs.photos_dir = kSpot;
+  run->state.inputs = &run->inputs;
+  run->state.mesh = run->ingested.mesh;
+  run->state.ingest_report = run->ingested.report.toJson();
+  HierarchyOptions h;
+  h.max_cell_triangles = 1024;  // several levels on Spot's 5,856 triangles
+  h.root_triangles = 256;
+  auto dag = buildPatchDag(run->state.mesh, h);
+  EXPECT_TRUE(dag.isOk());
+  run->state.dag = std::move(dag).value();
+  BakeObserver observer;
+  StageContext context("bakeColor", observer);
+  try {
+    run->metrics = bakeColor(run->state, context);
+  } catch (const StageError& e) {
+    run->error = e.status().message();
+  }
+  return run;
+}
+
+Rgb colorOf(const VertexAttribute& a, std::size_t v) {
+  return {srgb8ToLinear(a.data[v * 4]), srgb8ToLinear(a.data[v * 4 + 1]), srgb8ToLinear(a.data[v * 4 + 2])};
+}
+
+const VertexAttribute& colorAttribute(const PatchNode& node) {
+  for (const VertexAttribute& a : node.attributes) {
+    if (a.name == "color") return a;
+  }
+  throw std::runtime_error("node " + std::to_string(node.id) + " has no color");
+}
+
+TEST(ScanColorBake, SpotWithoutPhotosShowsItsTextureAtEveryLevel) {
+  ASSERT_TRUE(fs::exists(kSpot / "spot_triangulated.obj")) << kSpot << " is missing (../shared/data)";
+  auto run = bakeSpot(R"({"effects":{"color":{}}})");
+  ASSERT_EQ(run->error, "");
+  EXPECT_EQ(run->metrics["source"], "scan");
+  EXPECT_EQ(run->metrics["scanColor"], "texture");
+  ASSERT_EQ(run->metrics["texture"]["textures"].size(), 1u);
+  EXPECT_EQ(run->metrics["texture"]["textures"][0]["file"], "spot_texture.png");
+  const Mesh& mesh = run->ingested.mesh;
+  const PatchDag& dag = run->state.dag;
+  int top = 0;
+  for (const PatchNode& node : dag.nodes) top = std::max(top, node.level);
+  ASSERT_GE(top, 2) << "Spot should give several levels with 1024-triangle cells";
+
+  // Regions: a 3 x 3 x 3 grid over the bounding box; a triangle belongs to its centroid's cell
+  // (coarse triangles straddle cells, so finer grids measure where centroids fall more than
+  // colour: on a 4^3 grid the root's mean is 3.8 with this transfer, 6.2 with point colours).
+  Vec3f lo = mesh.positions[0], hi = mesh.positions[0];
+  for (const Vec3f& p : mesh.positions) {
+    for (int k = 0; k < 3; ++k) {
+      lo[std::size_t(k)] = std::min(lo[std::size_t(k)], p[std::size_t(k)]);
+      hi[std::size_t(k)] = std::max(hi[std::size_t(k)], p[std::size_t(k)]);
+    }
+  }
+  constexpr int kCells = 3;
+  auto cellOf = [&](const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+    int cell = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double centroid = (double(a[std::size_t(k)]) + b[std::size_t(k)] + c[std::size_t(k)]) / 3.0;
+      const double f = (centroid - lo[std::size_t(k)]) / (double(hi[std::size_t(k)]) - lo[std::size_t(k)]);
+      cell = cell * kCells + std::clamp(static_cast<int>(f * kCells), 0, kCells - 1);
+    }
+    return cell;
+  };
+  auto areaOf = [](const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+    const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
+    const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
+    const double x = uy * vz - uz * vy, y = uz * vx - ux * vz, z = ux * vy - uy * vx;
+    return 0.5 * std::sqrt(x * x + y * y + z * z);
+  };
+  using Sums = std::map<int, std::array<double, 4>>;
+  auto add = [](Sums& sums, int cell, double area, const Rgb& a, const Rgb& b, const Rgb& c) {
+    auto& s = sums[cell];
+    for (int k = 0; k < 3; ++k)
+      s[std::size_t(k)] += area * (a[std::size_t(k)] + b[std::size_t(k)] + c[std::size_t(k)]) / 3.0;
+    s[3] += area;
+  };
+  // The reference: the full-resolution colour (the texture transfer), per region.
+  Sums full;
+  for (const Triangle& t : mesh.triangles) {
+    const Vec3f &a = mesh.positions[t[0]], &b = mesh.positions[t[1]], &c = mesh.positions[t[2]];
+    add(full, cellOf(a, b, c), areaOf(a, b, c), linearOf(mesh.colors[t[0]]), linearOf(mesh.colors[t[1]]),
+        linearOf(mesh.colors[t[2]]));
+  }
+  // Each level's whole surface (the union of its nodes' triangles), per region.
+  std::vector<Sums> levels(std::size_t(top) + 1);
+  for (const PatchNode& node : dag.nodes) {
+    const VertexAttribute& a = colorAttribute(node);
+    EXPECT_EQ(a.encoding["source"], "scan");
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      ASSERT_EQ(a.data[v * 4 + 3], 255) << "scanner colour coverage";
+      if (node.level == 0) {
+        ASSERT_EQ((std::array<std::uint8_t, 3>{a.data[v * 4], a.data[v * 4 + 1], a.data[v * 4 + 2]}),
+                  (std::array<std::uint8_t, 3>{mesh.colors[node.source_vertices[v]][0],
+                                               mesh.colors[node.source_vertices[v]][1],
+                                               mesh.colors[node.source_vertices[v]][2]}))
+            << "finest nodes carry the full-resolution colour";
+      }
+    }
+    for (const Triangle16& t : node.triangles) {
+      const Vec3f &p = node.positions[t[0]], &q = node.positions[t[1]], &r = node.positions[t[2]];
+      add(levels[std::size_t(node.level)], cellOf(p, q, r), areaOf(p, q, r), colorOf(a, t[0]), colorOf(a, t[1]),
+          colorOf(a, t[2]));
+    }
+  }
+  for (int level = 1; level <= top; ++level) {
+    double worst = 0, total = 0, weight = 0;
+    for (const auto& [cell, s] : levels[std::size_t(level)]) {
+      const auto it = full.find(cell);
+      if (it == full.end() || it->second[3] < 0.02 * s[3] || s[3] < 1e-4) continue;  // a sliver of the region
+      const auto& f = it->second;
+      const Rgb coarse{float(s[0] / s[3]), float(s[1] / s[3]), float(s[2] / s[3])};
+      const Rgb reference{float(f[0] / f[3]), float(f[1] / f[3]), float(f[2] / f[3])};
+      worst = std::max(worst, deltaE76(coarse, reference));
+      total += s[3] * deltaE76(coarse, reference);
+      weight += s[3];
+    }
+    ASSERT_GT(weight, 0);
+    // Measured: mean 0.7 (level 1) to 2.5 (the 256-triangle root); worst region 2.2 to 5.8.
+    EXPECT_LE(total / weight, 3.0) << "level " << level
+                                   << ": area-weighted mean over regions of ΔE*ab against the full-resolution area "
+                                      "mean (worst region "
+                                   << worst << ")";
+  }
+}
+
+TEST(ScanColorBake, SourceScanUsesTheScanEvenWithPhotosAndPhotosWithoutPhotosFails) {
+  auto scan = bakeSpot(R"({"effects":{"color":{"source":"scan"}}})", true);
+  EXPECT_EQ(scan->error, "");
+  EXPECT_EQ(scan->metrics["source"], "scan");
+  auto photos = bakeSpot(R"({"effects":{"color":{"source":"photos"}}})");
+  EXPECT_NE(photos->error.find("effects.color.source \"photos\": the model has no photos"), std::string::npos)
+      << photos->error;
 }
 
 }  // namespace

@@ -509,6 +509,22 @@ TEST(Scene, deviationRejectionsNameTheJsonPath) {
             "scene.effects.deviation.scale: unknown field (expected one of reference, maxDistance, align)");
 }
 
+// --- effects.color.source: photos or the scan's own colour (issue 16 item 2) ---
+TEST(Scene, colorSourceIsPhotosOrScanAndAbsentStaysAbsent) {
+  EXPECT_EQ(parsed(withEffect(R"("color":{})")).color->source, ColorSource::kAuto);
+  EXPECT_EQ(parsed(withEffect(R"("color":{"source":null})")).color->source, ColorSource::kAuto);
+  const Scene scan = parsed(withEffect(R"("color":{"source":"scan"})"));
+  EXPECT_EQ(scan.color->source, ColorSource::kScan);
+  EXPECT_EQ(sceneToJson(scan)["effects"]["color"]["source"], "scan");
+  EXPECT_EQ(parsed(sceneToJson(scan).dump()).color->source, ColorSource::kScan);
+  EXPECT_EQ(parsed(withEffect(R"("color":{"source":"photos"})")).color->source, ColorSource::kPhotos);
+  EXPECT_FALSE(sceneToJson(parsed(withEffect(R"("color":{})")))["effects"]["color"].contains("source"));
+  EXPECT_EQ(rejection(withEffect(R"("color":{"source":"texture"})")),
+            R"(scene.effects.color.source: must be "photos" or "scan", got "texture")");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"source":1})")),
+            R"(scene.effects.color.source: must be "photos" or "scan", got 1)");
+}
+
 }  // namespace
 // Issue 15 item 7: the up axis
 TEST(Scene, upTakesAnAxisNameOrAVectorAndRoundTrips) {

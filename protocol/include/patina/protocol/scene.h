@@ -49,7 +49,15 @@ inline constexpr double kMaxCorrectionMagnitude = 1000.0;  // |entry| of a corre
 // PUT /api/models/{id}/photos/{name}).
 bool isPhotoName(std::string_view name);
 
+// Where bakeColor takes colour from (issue 16): absent (kAuto) = the photos when the model has
+// them, else the scan's own colour (vertex colours, or its texture turned into per-vertex
+// colour at ingest) when it has any; "photos" / "scan" insist, and the stage fails naming what
+// is missing rather than falling back.
+enum class ColorSource { kAuto, kPhotos, kScan };
+const char* colorSourceName(ColorSource source);  // "auto", "photos", "scan"
+
 struct ColorEffect {
+  ColorSource source = ColorSource::kAuto;  // absent stays absent in the canonical JSON
   // Kept in enum order without duplicates (the canonical form); empty = plain average.
   std::vector<ColorMask> masks{ColorMask::kAngle, ColorMask::kDepth, ColorMask::kBorder};
   // By photo name; never holds an all-default entry (parsing drops them, the canonical JSON
