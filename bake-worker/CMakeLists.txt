@@ -79,7 +79,7 @@ set(patina_bake_sources
 add_library(patina_bake_lib STATIC ${patina_bake_sources})
 target_include_directories(patina_bake_lib PUBLIC src)
 target_link_libraries(patina_bake_lib
-  PUBLIC patina_protocol patina_catalog patina_blobstore patina_skyprobe
+  PUBLIC patina_protocol patina_scan_archive patina_catalog patina_blobstore patina_skyprobe
   PRIVATE draco::draco OpenMeshCore embree meshoptimizer::meshoptimizer
           SQLite::SQLite3 OpenSSL::Crypto Threads::Threads)
 patina_set_warnings(patina_bake_lib)

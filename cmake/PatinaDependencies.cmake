@@ -11,3 +11,9 @@ find_package(OpenImageIO REQUIRED)
 find_package(meshoptimizer REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(OpenSSL REQUIRED)                    # SHA-256 for content addressing and token hashes
+# Debian libzip-dev: scans uploaded as one ZIP (issue 16). By library file: Debian's libzip CMake
+# package also imports the zipcmp/zipmerge tools of libzip-tools and fails without them.
+find_library(PATINA_LIBZIP_LIBRARY zip REQUIRED)
+find_path(PATINA_LIBZIP_INCLUDE_DIR zip.h REQUIRED)
+# Debian libtinygltf-dev: glTF 2.0 / GLB scan input (header-only; its stb_image / json come with it).
+find_path(PATINA_TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)

@@ -36,7 +36,7 @@ add_library(patina_server_lib STATIC
 target_include_directories(patina_server_lib PUBLIC src)
 target_compile_definitions(patina_server_lib PRIVATE PATINA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(patina_server_lib
-  PUBLIC patina_protocol patina_catalog patina_blobstore Boost::headers Threads::Threads
+  PUBLIC patina_protocol patina_scan_archive patina_catalog patina_blobstore Boost::headers Threads::Threads
   PRIVATE patina_skyprobe SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB)
 patina_set_warnings(patina_server_lib)
 

@@ -26,7 +26,7 @@ endforeach()
 # item 1): the server's route sources are compiled in, so they carry the instrumentation.
 patina_add_fuzzer(NAME route_fuzzer SOURCES route_fuzzer.cpp ${PATINA_SERVER_ROUTE_SOURCES}
   INCLUDES ${PROJECT_SOURCE_DIR}/server/src
-  LIBS patina_protocol patina_catalog patina_blobstore patina_skyprobe Boost::headers Threads::Threads SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB
+  LIBS patina_protocol patina_scan_archive patina_catalog patina_blobstore patina_skyprobe Boost::headers Threads::Threads SQLite::SQLite3 OpenSSL::Crypto ZLIB::ZLIB
   SECONDS 60 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/route)
 if(TARGET route_fuzzer)
   target_compile_definitions(route_fuzzer PRIVATE PATINA_VERSION="${PROJECT_VERSION}")

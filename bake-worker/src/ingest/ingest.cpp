@@ -228,11 +228,18 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   namespace fs = std::filesystem;
   ScanTexturing& tex = parsed.texturing;
   const fs::path mesh_name = fs::path(name).filename();
+  // The mesh's own folder inside asset_dir: where its references resolve from.
+  std::error_code rel_ec;
+  fs::path mesh_dir = fs::path(name).parent_path().empty()
+                          ? fs::path()
+                          : fs::relative(fs::absolute(fs::path(name).parent_path()), fs::absolute(asset_dir), rel_ec);
+  if (rel_ec || mesh_dir == ".") mesh_dir.clear();
+  if (!mesh_dir.empty() && *mesh_dir.begin() == "..") mesh_dir.clear();
   // OBJ: mtllib files, each material's map_Kd relative to its library's folder.
   std::map<std::string, fs::path> texture_base;  // material name -> folder of its texture, inside asset_dir
   for (const auto& [library, line] : tex.material_libraries) {
     PATINA_ASSIGN_OR_RETURN(fs::path file,
-                            resolveReference(asset_dir, {}, library, mesh_name.string() + ": " + line, "mtllib"));
+                            resolveReference(asset_dir, mesh_dir, library, mesh_name.string() + ": " + line, "mtllib"));
     const std::string mtl_name = fs::relative(file, asset_dir).string();
     PATINA_ASSIGN_OR_RETURN(std::string bytes, readSmallFile(file, mtl_name));
     PATINA_ASSIGN_OR_RETURN(std::vector<MtlMaterial> entries, readMtl(bytes, mtl_name));
@@ -252,7 +259,7 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   if (!named_any && tex.hasUvs()) {
     std::vector<std::string> found;
     std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(asset_dir, ec)) {
+    for (const auto& entry : fs::directory_iterator(asset_dir / mesh_dir, ec)) {
       std::string ext = entry.path().extension().string();
       std::transform(ext.begin(), ext.end(), ext.begin(),
                      [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -272,6 +279,7 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
     }
     if (found.size() == 1) {
       tex.materials.assign(1, {"", found[0], "the only image beside " + mesh_name.string()});
+      texture_base[""] = mesh_dir;
       tex.triangle_material.assign(parsed.mesh.triangles.size(), 0);
     }
   }

@@ -2,15 +2,80 @@
 // full-resolution Mesh every later stage works on. A mesh without normals gets the area-weighted
 // ones (computeVertexNormals): buildHierarchy stores them in the chunks, and the colour and
 // lighting stages shade with the same normals.
-#include "ingest/ingest.h"
-#include "hierarchy/hierarchy.h"
+//
+// A scan of several files arrives as one ZIP (protocol/scan_archive.h): it is unpacked, with the
+// archive rules (traversal names, symlinks, zip-bomb limits), into a private temporary folder,
+// its one mesh is ingested with that folder as the place its textures and material libraries
+// resolve in, and the folder is removed: after ingest the texture lives on as vertex colour.
+#include <unistd.h>
 
+#include <fstream>
+
+#include "hierarchy/hierarchy.h"
+#include "ingest/ingest.h"
+#include "patina/protocol/scan_archive.h"
 #include "stages/stages.h"
 
 namespace patina::bake {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool isZip(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char head[4] = {0, 0, 0, 0};
+  in.read(head, 4);
+  return in.gcount() == 4 && protocol::looksLikeZip(std::string_view(head, 4));
+}
+
+// A folder removed when the stage ends, however it ends.
+class TempFolder {
+ public:
+  explicit TempFolder(const std::string& tag) {
+    std::error_code ec;
+    path_ = fs::temp_directory_path(ec) / ("patina-scan-" + std::to_string(::getpid()) + "-" + tag + "-" +
+                                           std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    fs::remove_all(path_, ec);
+  }
+  TempFolder(const TempFolder&) = delete;
+  TempFolder& operator=(const TempFolder&) = delete;
+  ~TempFolder() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+protocol::StatusOr<IngestResult> ingestInput(const fs::path& mesh) {
+  if (!isZip(mesh)) return ingestMesh(mesh);
+  const std::string name = mesh.filename().string();
+  TempFolder folder("unzip");
+  PATINA_ASSIGN_OR_RETURN(std::vector<protocol::ScanArchiveEntry> entries,
+                          protocol::unpackScanArchive(mesh, name, folder.path()));
+  PATINA_ASSIGN_OR_RETURN(std::string entry, protocol::scanArchiveMesh(entries, name));
+  IngestOptions options;
+  options.asset_dir = folder.path();
+  auto result = ingestMesh(folder.path() / entry, options);
+  if (!result.isOk()) {
+    // Messages name the archive and the entry, not the private folder.
+    std::string message = result.status().message();
+    const std::string root = folder.path().string() + "/";
+    for (std::size_t at = message.find(root); at != std::string::npos; at = message.find(root)) {
+      message.replace(at, root.size(), "");
+    }
+    return protocol::Status(result.status().code(), name + ": " + message);
+  }
+  result->report.file = name + ": " + entry;
+  return result;
+}
+
+}  // namespace
 
 nlohmann::json ingestStage(BakeState& state, const StageContext& context) {
-  auto result = ingestMesh(state.inputs->mesh);
+  auto result = ingestInput(state.inputs->mesh);
   if (!result.isOk()) throw StageError(result.status());
   state.mesh = std::move(result->mesh);
   if (!state.mesh.hasNormals()) state.mesh.normals = computeVertexNormals(state.mesh);

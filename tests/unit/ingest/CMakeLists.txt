@@ -10,3 +10,9 @@ add_dependencies(ingest_test patina-bake)
 # Only the libraries the ingest code uses are loaded (patina_bake_lib's link interface carries
 # OpenImageIO & co., whose loading costs ~0.5 s per test process on the 2-core machine).
 target_link_options(ingest_test PRIVATE LINKER:--as-needed)
+# A scan as one ZIP (issue 16): unpacking rules, Spot zipped, errors naming the entry.
+patina_add_gtest(NAME scan_archive_test
+  SOURCES scan_archive_test.cpp
+  LIBS patina_bake_lib patina_scan_archive ${PATINA_LIBZIP_LIBRARY}
+  LABELS ingest
+  TIMEOUT 120)
