@@ -150,9 +150,17 @@ paths:
           schema: {type: string, default: mesh, maxLength: 100}
       requestBody:
         required: true
-        description: the whole file (PLY, OBJ or STL), streamed to disk
+        description: >-
+          the whole file (PLY, OBJ or STL; sniffed from its bytes), streamed to disk; or a scan of
+          several files (OBJ + MTL + textures, PLY + TextureFile) as one ZIP, checked when the body
+          ends (400 naming the entry for traversal names, symlinks, zip-bomb ratios or sizes, no or
+          several meshes; nothing is stored)
         content:
           application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/zip:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/x-zip-compressed:
             schema: {$ref: "#/components/schemas/Binary"}
           model/ply:
             schema: {$ref: "#/components/schemas/Binary"}

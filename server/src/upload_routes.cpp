@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "patina/protocol/camera.h"
+#include "patina/protocol/scan_archive.h"
 #include "patina/protocol/upload_requests.h"
 #include "patina/skyprobe/probe_image.h"
 #include "route_helpers.h"
@@ -97,6 +98,61 @@ class ProbeCheckFile {
   std::ofstream out_;
 };
 
+// A mesh upload that is a ZIP (a scan of several files, issue 16) is checked when it ends with
+// the worker's own rules (protocol/scan_archive.h: traversal names, symlinks, zip-bomb limits,
+// exactly one mesh), so a bad archive is a 400 naming the entry and nothing is stored. The body
+// is copied to a temporary file as it streams, only once its first bytes say "ZIP".
+class ScanZipCheck {
+ public:
+  ~ScanZipCheck() {
+    out_.close();
+    std::error_code ec;
+    if (!path_.empty()) fs::remove(path_, ec);
+  }
+  ScanZipCheck() = default;
+  ScanZipCheck(const ScanZipCheck&) = delete;
+  ScanZipCheck& operator=(const ScanZipCheck&) = delete;
+
+  Status write(const char* data, std::size_t size) {
+    if (!decided_) {
+      head_.append(data, size);  // the first bytes, until there are 4 to sniff
+      if (head_.size() < 4) return Status::ok();
+      decided_ = true;
+      if (!protocol::looksLikeZip(head_)) return Status::ok();
+      std::random_device random;
+      path_ =
+          fs::temp_directory_path() / ("patina-scan-" + std::to_string(random()) + std::to_string(random()) + ".zip");
+      out_.open(path_, std::ios::binary | std::ios::trunc);
+      out_.write(head_.data(), static_cast<std::streamsize>(head_.size()));
+      head_.clear();
+    } else if (!path_.empty()) {
+      out_.write(data, static_cast<std::streamsize>(size));
+    }
+    if (!path_.empty() && !out_)
+      return protocol::ioError("cannot write the archive's temporary file " + path_.string());
+    return Status::ok();
+  }
+
+  // OK when the upload is no ZIP, or a ZIP that passes; else invalidArgument naming the entry.
+  Status check(const std::string& name) {
+    if (path_.empty()) return Status::ok();
+    out_.close();
+    if (out_.fail()) return protocol::ioError("cannot write the archive's temporary file " + path_.string());
+    return checkFile(path_, name);
+  }
+
+  static Status checkFile(const fs::path& file, const std::string& name) {
+    PATINA_ASSIGN_OR_RETURN(auto entries, protocol::checkScanArchive(file, name));
+    return protocol::scanArchiveMesh(entries, name).status();
+  }
+
+ private:
+  bool decided_ = false;
+  std::string head_;
+  fs::path path_;
+  std::ofstream out_;
+};
+
 // ---------------------------------------------------------------------------------------------
 // Streamed bodies
 
@@ -121,6 +177,7 @@ class PutUploadSink : public BodySink {
       text_.append(data, size);
     }
     if (probe_file_) PATINA_RETURN_IF_ERROR(probe_file_->write(data, size));
+    if (kind_ == Kind::kMesh) PATINA_RETURN_IF_ERROR(zip_check_.write(data, size));
     return upload_->write(data, size);
   }
   void abort() override { upload_->abort(); }
@@ -141,6 +198,13 @@ class PutUploadSink : public BodySink {
       }
       registration = std::move(checked).value();
       name_ = "cameras.json";  // what the worker reads: the registration as uploaded (JSON)
+    }
+    if (kind_ == Kind::kMesh) {
+      Status archive = zip_check_.check(name_);
+      if (!archive.isOk()) {
+        upload_->abort();
+        return jsonError(archive);
+      }
     }
     json probe;
     if (kind_ == Kind::kProbe) {
@@ -189,6 +253,7 @@ class PutUploadSink : public BodySink {
   std::string probe_time_;                      // a sky probe's local time, from its name
   std::unique_ptr<ProbeCheckFile> probe_file_;  // a sky probe's bytes, to check them
   std::string text_;                            // a camera registration's bytes
+  ScanZipCheck zip_check_;                      // a mesh that is a ZIP: its copy, to check
 };
 
 // A tus PATCH: appends to the upload's pending blob at the stored offset; the catalog offset
@@ -280,6 +345,30 @@ Response attachUpload(RequestContext& ctx) {
   json out = {{"upload", {{"id", upload.id}, {"sha256", upload.sha256}, {"size", upload.length}}}};
   using As = protocol::AttachRequest::As;
   if (request.as == As::kMesh) {
+    // A tus upload of a ZIP scan is checked when attached (it is stored already; a bad one is
+    // not attached).
+    {
+      PATINA_TRY_HTTP(auto reader, ctx.server.blobs->open(uploadKey(upload.sha256)));
+      PATINA_TRY_HTTP(std::string head, reader->read(0, std::min<std::uint64_t>(4, reader->size())));
+      if (protocol::looksLikeZip(head)) {
+        const std::string zip_name = request.meshFileName(upload.filename);
+        std::optional<fs::path> local = ctx.server.blobs->localPath(uploadKey(upload.sha256));
+        ScanZipCheck copy;
+        if (!local) {
+          constexpr std::uint64_t kBlock = 1u << 20;
+          for (std::uint64_t at = 0; at < reader->size(); at += kBlock) {
+            PATINA_TRY_HTTP(std::string bytes, reader->read(at, std::min(kBlock, reader->size() - at)));
+            Status written = copy.write(bytes.data(), bytes.size());
+            if (!written.isOk()) return jsonError(written);
+          }
+          Status checked = copy.check(zip_name);
+          if (!checked.isOk()) return jsonError(checked);
+        } else {
+          Status checked = ScanZipCheck::checkFile(*local, zip_name);
+          if (!checked.isOk()) return jsonError(checked);
+        }
+      }
+    }
     PATINA_TRY_HTTP(auto job, attachMesh(ctx.server, model, upload.sha256, static_cast<std::uint64_t>(upload.length),
                                          request.meshFileName(upload.filename)));
     out["job"] = job.id;
@@ -312,9 +401,10 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
   std::string name, probe_time;
   if (kind == PutUploadSink::Kind::kMesh) {
     if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("model/") && !ct.starts_with("text/plain") &&
-        ct != "application/sla") {
+        ct != "application/sla" && ct != "application/zip" && ct != "application/x-zip-compressed") {
       return jsonError(http::status::unsupported_media_type, "unsupported",
-                       "a mesh is sent as application/octet-stream, model/* or text/plain");
+                       "a mesh is sent as application/octet-stream, model/*, text/plain or (a scan of several "
+                       "files) application/zip");
     }
     name = ctx.query.count("filename") ? ctx.query["filename"] : "mesh";
     if (!isSafeName(name)) {

@@ -8,7 +8,8 @@ patina_add_gtest(NAME server_unit_test
   TIMEOUT 60)
 patina_add_gtest(NAME server_http_test
   SOURCES server_http_test.cpp security_test.cpp request_hardening_test.cpp pack_serving_test.cpp version_routes_test.cpp annotation_routes_test.cpp
-  LIBS patina_catalog patina_test_postgres SQLite::SQLite3 Boost::headers Threads::Threads ZLIB::ZLIB
+          scan_upload_test.cpp
+  LIBS patina_catalog patina_test_postgres SQLite::SQLite3 Boost::headers Threads::Threads ZLIB::ZLIB ${PATINA_LIBZIP_LIBRARY}
   LABELS unit server
   TIMEOUT 120)
 target_include_directories(server_http_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)

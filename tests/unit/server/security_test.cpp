@@ -158,7 +158,7 @@ TEST_F(SecurityTest, hostileRequestsAre4xxAndLeaveTheCatalogUnchanged) {
        as(staff_, {{"Content-Type", "text/plain"}}), 415, "expected Content-Type: application/json"},
       {"JSON as a mesh", http::verb::put, m + "/mesh?filename=a.ply", "{}",
        as(staff_, {{"Content-Type", "application/json"}}), 415,
-       "a mesh is sent as application/octet-stream, model/* or text/plain"},
+       "a mesh is sent as application/octet-stream, model/*, text/plain or (a scan of several files) application/zip"},
       {"traversal in a mesh file name", http::verb::put, m + "/mesh?filename=../../x.ply", "ply",
        as(staff_, {{"Content-Type", "application/octet-stream"}}), 400,
        "filename: must be a file name of letters, digits, '.', '-', '_'"},

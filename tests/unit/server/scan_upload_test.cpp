@@ -1,0 +1,59 @@
+// A scan uploaded as one ZIP (issue 16): PUT /api/models/{id}/mesh checks the archive when the
+// body ends, with the worker's rules (protocol/scan_archive.h); a bad one is a 400 naming the
+// entry and nothing is stored.
+#include <zip.h>
+
+#include "server_fixture.h"
+
+namespace patina::testing {
+namespace {
+
+std::string zipBytes(const fs::path& dir, const std::vector<std::pair<std::string, std::string>>& entries) {
+  const fs::path file = dir / "made.zip";
+  int error = 0;
+  zip_t* z = zip_open(file.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
+  EXPECT_NE(z, nullptr);
+  for (const auto& [name, bytes] : entries) {
+    zip_source_t* src = zip_source_buffer(z, bytes.data(), bytes.size(), 0);
+    EXPECT_GE(zip_file_add(z, name.c_str(), src, ZIP_FL_ENC_UTF_8), 0) << name;
+  }
+  EXPECT_EQ(zip_close(z), 0);
+  std::ifstream in(file, std::ios::binary);
+  std::string out{std::istreambuf_iterator<char>(in), {}};
+  fs::remove(file);
+  return out;
+}
+
+class ScanUploadTest : public ServerFixture {};
+
+TEST_F(ScanUploadTest, badArchivesAreRefusedNamingTheEntryAndNothingIsStored) {
+  startServer();
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  const std::string zeros(std::size_t{32} << 20, '\0');
+  struct Case {
+    std::string bytes;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {zipBytes(dir_.path(), {{"scan.obj", obj}, {"../evil.png", "x"}}),
+       "scan.zip: entry '../evil.png': a name climbing out of the archive"},
+      {zipBytes(dir_.path(), {{"scan.obj", obj}, {"zeros.bin", zeros}}), "scan.zip: entry 'zeros.bin': "},
+      {zipBytes(dir_.path(), {{"a.obj", obj}, {"b.obj", obj}}), "scan.zip: several meshes in the archive"},
+  };
+  for (const Case& c : cases) {
+    auto r = httpRequest(server_.port(), http::verb::put, modelPath() + "/mesh?filename=scan.zip", c.bytes,
+                         {{"Authorization", "Bearer " + staff_}, {"Content-Type", "application/zip"}});
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_NE(r.body.find(c.message), std::string::npos) << r.body;
+    EXPECT_FALSE(fs::exists(dir_.path() / "uploads" / catalog::sha256Hex(c.bytes)))
+        << "a refused archive is not stored";
+  }
+  const std::string good = zipBytes(dir_.path(), {{"scan/scan.obj", obj}, {"scan/notes.txt", "fine"}});
+  auto r = httpRequest(server_.port(), http::verb::put, modelPath() + "/mesh?filename=scan.zip", good,
+                       {{"Authorization", "Bearer " + staff_}, {"Content-Type", "application/zip"}});
+  EXPECT_EQ(r.status, 202) << r.body;
+  EXPECT_TRUE(fs::exists(dir_.path() / "uploads" / catalog::sha256Hex(good)));
+}
+
+}  // namespace
+}  // namespace patina::testing
