@@ -46,7 +46,7 @@ std::optional<PlyType> parseType(std::string_view s) {
 }
 
 // What a vertex property is used for.
-enum class Role : std::uint8_t { kSkip, kX, kY, kZ, kNx, kNy, kNz, kRed, kGreen, kBlue, kAlpha, kIndices };
+enum class Role : std::uint8_t { kSkip, kX, kY, kZ, kNx, kNy, kNz, kRed, kGreen, kBlue, kAlpha, kU, kV, kIndices };
 
 struct PlyProperty {
   std::string name;
@@ -71,6 +71,9 @@ struct PlyHeader {
   PlyEncoding encoding = PlyEncoding::kAscii;
   std::vector<PlyElement> elements;
   std::size_t data_offset = 0;
+  // `comment TextureFile <name>` (MeshLab, VCG): the texture its texture coordinates index.
+  std::string texture_file;
+  std::size_t texture_line = 0;
 };
 
 std::vector<std::string_view> splitWords(std::string_view line) {
@@ -97,6 +100,9 @@ Role vertexRole(std::string_view n) {
   if (n == "green" || n == "g" || n == "diffuse_green") return Role::kGreen;
   if (n == "blue" || n == "b" || n == "diffuse_blue") return Role::kBlue;
   if (n == "alpha" || n == "a" || n == "diffuse_alpha") return Role::kAlpha;
+  // Per-vertex texture coordinates, by the names MeshLab, Blender and VCG write.
+  if (n == "u" || n == "s" || n == "texture_u" || n == "texture_s") return Role::kU;
+  if (n == "v" || n == "t" || n == "texture_v" || n == "texture_t") return Role::kV;
   return Role::kSkip;
 }
 
@@ -124,6 +130,16 @@ StatusOr<PlyHeader> parseHeader(std::string_view bytes, const std::string& name)
     }
     const std::vector<std::string_view> w = splitWords(line);
     if (w.empty()) continue;
+    if (w[0] == "comment" && w.size() >= 3 && w[1] == "TextureFile" && header.texture_file.empty()) {
+      // The name is the rest of the line (it may hold blanks).
+      const std::size_t at = line.find("TextureFile") + 11;
+      std::string_view rest = line.substr(at);
+      while (!rest.empty() && isBlank(rest.front())) rest.remove_prefix(1);
+      while (!rest.empty() && isBlank(rest.back())) rest.remove_suffix(1);
+      header.texture_file = std::string(rest);
+      header.texture_line = line_number;
+      continue;
+    }
     if (w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "end_header") {
       if (!saw_format) return fail("end_header before a format line");
@@ -293,13 +309,18 @@ class MeshBuilder {
   Status beginVertices(const PlyElement& e, const ReadOptions& options, std::uint64_t reserve) {
     bool n[3] = {false, false, false};
     bool c[4] = {false, false, false, false};
+    bool uv[2] = {false, false};
     for (const PlyProperty& p : e.properties) {
+      if (p.role == Role::kU) uv[0] = true;
+      if (p.role == Role::kV) uv[1] = true;
       if (p.role >= Role::kNx && p.role <= Role::kNz) n[static_cast<int>(p.role) - static_cast<int>(Role::kNx)] = true;
       if (p.role >= Role::kRed && p.role <= Role::kAlpha)
         c[static_cast<int>(p.role) - static_cast<int>(Role::kRed)] = true;
     }
     want_normals_ = options.keep_normals && n[0] && n[1] && n[2];
     want_colors_ = options.keep_colors && c[0] && c[1] && c[2];
+    want_uvs_ = options.keep_texturing && uv[0] && uv[1];
+    if (want_uvs_) out_.texturing.uvs.reserve(reserve);
     out_.mesh.positions.reserve(reserve);
     if (want_normals_) out_.mesh.normals.reserve(reserve);
     if (want_colors_) out_.mesh.colors.reserve(reserve);
@@ -308,8 +329,17 @@ class MeshBuilder {
 
   bool wantNormals() const { return want_normals_; }
   bool wantColors() const { return want_colors_; }
+  bool wantUvs() const { return want_uvs_; }
 
-  Status addVertex(std::uint64_t i, const double* xyz, const float* normal, const Rgba8& color) {
+  Status addVertex(std::uint64_t i, const double* xyz, const float* normal, const Rgba8& color,
+                   const float* uv = nullptr) {
+    if (want_uvs_ && uv != nullptr) {
+      if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) {
+        return protocol::invalidArgument(name_ + ": vertex " + std::to_string(i) +
+                                         ": texture coordinate is not finite");
+      }
+      out_.texturing.uvs.push_back({uv[0], uv[1]});
+    }
     if (const char* bad = positions_.add(xyz[0], xyz[1], xyz[2])) {
       const double v = xyz[bad[0] - 'x'];
       return protocol::invalidArgument(name_ + ": vertex " + std::to_string(i) + ": coordinate " + bad + " is " +
@@ -341,6 +371,7 @@ class MeshBuilder {
   PositionSink positions_;
   bool want_normals_ = false;
   bool want_colors_ = false;
+  bool want_uvs_ = false;
 };
 
 // Strip -> triangles. Triangle k of a run (k = 0, 1, ...) is (s[k], s[k+1], s[k+2]) for even k
@@ -444,7 +475,8 @@ class BinaryPlyReader {
     Rgba8 color{0, 0, 0, 255};
     // Fast path for what scanners and our generator write: little-endian float positions and
     // normals, uchar colours; values are copied, not converted through double per property.
-    const bool native_layout = !swap_ && std::all_of(slots.begin(), slots.end(), [](const Slot& s) {
+    float uv[2] = {0, 0};
+    const bool native_layout = !swap_ && !b_.wantUvs() && std::all_of(slots.begin(), slots.end(), [](const Slot& s) {
       const bool is_color = s.role >= Role::kRed && s.role <= Role::kAlpha;
       return is_color ? s.type == PlyType::kUint8 : s.type == PlyType::kFloat32;
     });
@@ -494,10 +526,12 @@ class BinaryPlyReader {
           case Role::kGreen: color[1] = toColorByte(v, s.type); break;
           case Role::kBlue: color[2] = toColorByte(v, s.type); break;
           case Role::kAlpha: color[3] = toColorByte(v, s.type); break;
+          case Role::kU: uv[0] = static_cast<float>(v); break;
+          case Role::kV: uv[1] = static_cast<float>(v); break;
           default: break;
         }
       }
-      PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color));
+      PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color, uv));
       if ((i & 0x3ffff) == 0) progress();
     }
     return Status::ok();
@@ -696,6 +730,7 @@ class AsciiPlyReader {
     double xyz[3] = {0, 0, 0};
     float normal[3] = {0, 0, 0};
     Rgba8 color{0, 0, 0, 255};
+    float uv[2] = {0, 0};
     std::string_view token;
     for (std::uint64_t i = 0; i < e.count; ++i) {
       for (const PlyProperty& prop : e.properties) {
@@ -715,6 +750,8 @@ class AsciiPlyReader {
             case Role::kGreen: color[1] = toColorByte(v, prop.type); break;
             case Role::kBlue: color[2] = toColorByte(v, prop.type); break;
             case Role::kAlpha: color[3] = toColorByte(v, prop.type); break;
+            case Role::kU: uv[0] = static_cast<float>(v); break;
+            case Role::kV: uv[1] = static_cast<float>(v); break;
             default: break;
           }
           continue;
@@ -749,7 +786,7 @@ class AsciiPlyReader {
         }
         if (indices && e.kind == ElementKind::kFace) b_.addPolygon(polygon.data(), polygon.size());
       }
-      if (e.kind == ElementKind::kVertex) PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color));
+      if (e.kind == ElementKind::kVertex) PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color, uv));
       if ((i & 0x3ffff) == 0 && options_.consumed) options_.consumed(static_cast<std::size_t>(p_ - begin_));
     }
     return Status::ok();
@@ -786,6 +823,18 @@ StatusOr<ParsedMesh> readPly(std::string_view bytes, const std::string& name, co
         header.encoding == PlyEncoding::kBinaryLittleEndian ? "ply-binary-little-endian" : "ply-binary-big-endian";
     BinaryPlyReader reader(bytes, header, name, options, builder);
     PATINA_RETURN_IF_ERROR(reader.read(header));
+  }
+  // Per-vertex texture coordinates: every corner uses its vertex's; the texture is the header's
+  // TextureFile (ingest resolves it beside the PLY; without one, the only image there).
+  ScanTexturing& tex = out.texturing;
+  if (!tex.uvs.empty() && tex.uvs.size() == out.mesh.positions.size()) {
+    tex.corner_uv.assign(out.mesh.triangles.begin(), out.mesh.triangles.end());
+    if (!header.texture_file.empty()) {
+      tex.materials.push_back({"", header.texture_file, name + ": header line " + std::to_string(header.texture_line)});
+      tex.triangle_material.assign(out.mesh.triangles.size(), 0);
+    }
+  } else {
+    tex = {};
   }
   return out;
 }

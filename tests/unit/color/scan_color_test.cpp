@@ -209,6 +209,52 @@ TEST(ScanColor, UntexturedMeshHasNoColourSource) {
   EXPECT_TRUE(r->report.toJson()["colorSource"].is_null());
 }
 
+// PLY: vertex colours are kept; per-vertex texture coordinates with `comment TextureFile` take
+// the texture; a TextureFile that is not there is an error naming the header line.
+TEST(ScanColor, PlyVertexColoursAreKept) {
+  TempDir dir;
+  writeText(
+      dir.path() / "c.ply",
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n0 0 0 200 10 20\n1 0 0 30 210 40\n0 1 0 50 60 220\n3 0 1 2\n");
+  auto r = ingestMesh(dir.path() / "c.ply");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.color_source, "vertex");
+  ASSERT_EQ(r->mesh.colors.size(), 3u);
+  EXPECT_EQ(r->mesh.colors[0], (Rgba8{200, 10, 20, 255}));
+  EXPECT_EQ(r->mesh.colors[1], (Rgba8{30, 210, 40, 255}));
+  EXPECT_EQ(r->mesh.colors[2], (Rgba8{50, 60, 220, 255}));
+}
+
+TEST(ScanColor, PlyTextureFileAndTextureCoordinates) {
+  TempDir dir;
+  writeSolid(dir.path() / "green.png", {0, 1, 0});
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\ncomment TextureFile green.png\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nproperty float s\nproperty float t\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  std::string body;
+  auto put = [&body](const auto& v) { body.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
+  const float vertices[3][5] = {{0, 0, 0, 0.1f, 0.1f}, {1, 0, 0, 0.9f, 0.1f}, {0, 1, 0, 0.1f, 0.9f}};
+  for (const auto& v : vertices) {
+    for (float f : v) put(f);
+  }
+  put(std::uint8_t{3});
+  for (std::int32_t i : {0, 1, 2}) put(i);
+  writeText(dir.path() / "t.ply", header + body);
+  auto r = ingestMesh(dir.path() / "t.ply");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.color_source, "texture");
+  for (const Rgba8& c : r->mesh.colors) EXPECT_EQ(c, (Rgba8{0, 255, 0, 255}));
+  fs::remove(dir.path() / "green.png");
+  auto missing = ingestMesh(dir.path() / "t.ply");
+  ASSERT_FALSE(missing.isOk());
+  EXPECT_NE(missing.status().message().find("t.ply: header line 3: texture 'green.png': no such file in the upload"),
+            std::string::npos)
+      << missing.status().message();
+}
+
 // The bakeColor stage on Spot with no photos: the scan's colour on every node; the finest nodes
 // carry the transferred colour itself, and every coarser level, seen region by region, keeps the
 // colour of the full-resolution surface it replaces (area-weighted mean, ΔE*ab within 3).
