@@ -56,6 +56,36 @@ export async function registrationBody(files) {
   return files[0];
 }
 
+/**
+ * The entry names of a ZIP file, from its central directory (found through the end-of-central-
+ * directory record in the last 64 KiB + 22 bytes); [] when there is none (ZIP64 included).
+ */
+export async function zipEntryNames(file) {
+  const tailSize = Math.min(file.size, 65557);
+  const tail = new DataView(await file.slice(file.size - tailSize).arrayBuffer());
+  let eocd = -1;
+  for (let i = tailSize - 22; i >= 0; i--) {
+    if (tail.getUint32(i, true) === 0x06054b50) { eocd = i; break; }
+  }
+  if (eocd < 0) return [];
+  const count = tail.getUint16(eocd + 10, true);
+  const size = tail.getUint32(eocd + 12, true);
+  const offset = tail.getUint32(eocd + 16, true);
+  if (offset === 0xffffffff || offset + size > file.size) return [];
+  const dir = new DataView(await file.slice(offset, offset + size).arrayBuffer());
+  const names = [];
+  const decoder = new TextDecoder();
+  for (let at = 0, n = 0; n < count && at + 46 <= dir.byteLength; n++) {
+    if (dir.getUint32(at, true) !== 0x02014b50) break;
+    const nameLength = dir.getUint16(at + 28, true);
+    const extra = dir.getUint16(at + 30, true);
+    const comment = dir.getUint16(at + 32, true);
+    names.push(decoder.decode(new Uint8Array(dir.buffer, dir.byteOffset + at + 46, Math.min(nameLength, dir.byteLength - at - 46))));
+    at += 46 + nameLength + extra + comment;
+  }
+  return names;
+}
+
 export class UploadPage {
   constructor(root) {
     this.root = root;
@@ -183,7 +213,7 @@ export class UploadPage {
 
   /**
    * Colour is offered only when there is something to map (issue 16): photos are chosen, or the
-   * chosen mesh carries vertex colours. Otherwise the box is off and disabled with a hint, so the
+   * chosen mesh carries vertex colours (or is a ZIP holding its texture). Otherwise the box is off and disabled with a hint, so the
    * default "object" preset never bakes a model whose every vertex is "no data".
    */
   updateColour_() {
@@ -197,11 +227,21 @@ export class UploadPage {
     this.showPhotos_();
   }
 
-  /** Reads the head of the chosen mesh: PLY colour properties, or OBJ `v x y z r g b` lines. */
+  /**
+   * Reads the head of the chosen mesh: PLY colour properties, or OBJ `v x y z r g b` lines; for a
+   * ZIP of the scan (issue 16), its directory: an image beside the mesh is the scan's texture.
+   */
   async sniffMesh_() {
     const file = this.form.elements.mesh.files[0];
     this.scanHasColour = false;
     if (file) {
+      const magic = new Uint8Array(await file.slice(0, 4).arrayBuffer());
+      if (magic[0] === 0x50 && magic[1] === 0x4b && magic[2] === 3 && magic[3] === 4) {
+        const names = await zipEntryNames(file);
+        this.scanHasColour = names.some((n) => /\.(png|jpe?g|tiff?|exr)$/i.test(n));
+        this.updateColour_();
+        return;
+      }
       const head = await file.slice(0, 256 * 1024).text();
       if (head.startsWith('ply')) {
         const end = head.indexOf('end_header');

@@ -128,7 +128,7 @@ export const uploadMarkup = `
         </label>
         <div class="effects">
           <label><input type="checkbox" name="color"> colour (from the photos, else the scan's own)</label>
-          <span class="color-hint" hidden>colour needs photos with their cameras, or a scan with vertex colours</span>
+          <span class="color-hint" hidden>colour needs photos with their cameras, or a scan with vertex colours or a texture (a ZIP of the scan with its texture)</span>
           <span class="photos masks">weight masks
             <label><input type="checkbox" name="maskAngle" checked> angle</label>
             <label><input type="checkbox" name="maskDepth" checked> depth</label>
@@ -175,7 +175,7 @@ export const uploadMarkup = `
       </fieldset>
       <fieldset>
         <legend>Files</legend>
-        <label>Mesh (PLY / OBJ / STL) <input name="mesh" type="file" accept=".ply,.obj,.stl" required></label>
+        <label>Mesh (PLY / OBJ / STL, or a ZIP of the scan with its textures) <input name="mesh" type="file" accept=".ply,.obj,.stl,.zip" required></label>
         <label>Photos <input name="photos" type="file" multiple accept="image/*,.exr,.tif,.tiff"></label>
         <label>Cameras (Patina JSON, COLMAP cameras.txt + images.txt, or Bundler bundle.out + list.txt) <input name="cameras" type="file" multiple accept=".json,.txt,.out"></label>
       </fieldset>
