@@ -67,3 +67,10 @@ target_link_libraries(print_bench PRIVATE patina_bake_lib ${PATINA_PRINT_BENCH_O
 patina_set_warnings(print_bench)
 set_target_properties(print_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end technical prints ---
+
+# --- scan colour (issue 16): tests/bench/scan_color_bench.cpp ---
+add_executable(scan_color_bench scan_color_bench.cpp)
+target_link_libraries(scan_color_bench PRIVATE patina_bake_lib)
+patina_set_warnings(scan_color_bench)
+set_target_properties(scan_color_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# --- end scan colour ---
