@@ -96,8 +96,30 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
   PATINA_ASSIGN_OR_RETURN(std::string mesh_sha, knownOrHashed(inputs.mesh_sha256, inputs.mesh));
   std::string ext = inputs.mesh.extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  const std::string mesh_text = "patina-bake-cache/" + std::to_string(kBakeCacheFormat) + "\ncode " + codeIdentity() +
-                                "\nmesh " + mesh_sha + " " + ext;
+  std::string mesh_text = "patina-bake-cache/" + std::to_string(kBakeCacheFormat) + "\ncode " + codeIdentity() +
+                          "\nmesh " + mesh_sha + " " + ext;
+  // The scan's other files (issue 16: textures and material libraries beside the mesh, read by
+  // ingest into vertex colour): their names and bytes join the mesh's key, so a new texture
+  // re-runs ingest. A ZIP scan carries them in its own bytes. Only the mesh's own folder,
+  // top level, by extension (a photo or camera file is never an asset: they live in photos_dir).
+  {
+    std::vector<fs::path> assets;
+    std::error_code ec;
+    const fs::path folder = inputs.mesh.parent_path().empty() ? fs::path(".") : inputs.mesh.parent_path();
+    for (const auto& f : fs::directory_iterator(folder, ec)) {
+      std::string e = f.path().extension().string();
+      for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (f.path() == inputs.mesh || !f.is_regular_file(ec)) continue;
+      for (const char* known : {".mtl", ".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr"}) {
+        if (e == known) assets.push_back(f.path());
+      }
+    }
+    std::sort(assets.begin(), assets.end());
+    for (const fs::path& a : assets) {
+      PATINA_ASSIGN_OR_RETURN(std::string sha, fileSha256(a));
+      mesh_text.append("\nasset ").append(a.filename().string()).append(" ").append(sha);
+    }
+  }
   std::string hierarchy_key;
   const nlohmann::json effects = protocol::sceneToJson(inputs.scene)["effects"];
   for (const StageSpec* e : plan) {
