@@ -191,6 +191,48 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/scan-files/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: "the file's name as the mesh names it (an OBJ's mtllib, an MTL's map_Kd, a PLY's TextureFile); letters, digits, '.', '-', '_'"
+        schema: {type: string, maxLength: 100}
+    put:
+      operationId: putScanFile
+      tags: [models]
+      summary: upload one of the scan's other files (staff), staged beside the mesh at bake time
+      description: >-
+        A texture or material library of a scan uploaded file by file (issue 16; a ZIP mesh upload
+        carries them instead). The next bake's ingest resolves the mesh's references among these
+        files; one the mesh names that is not here fails the bake naming it.
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        description: the file, streamed to disk
+        content:
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/png:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/jpeg:
+            schema: {$ref: "#/components/schemas/Binary"}
+          text/plain:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
+        "201":
+          description: stored as one of the scan's files
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StoredUpload"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/photos/{name}:
     parameters:
       - {$ref: "#/components/parameters/ModelId"}

@@ -206,6 +206,7 @@ json JobInputs::toJson() const {
   json out = json::object();
   if (mesh) out["mesh"] = uploadJson(*mesh);
   if (!photos.empty()) out["photos"] = photos;
+  if (!scan_files.empty()) out["scanFiles"] = scan_files;
   if (cameras) out["cameras"] = uploadJson(*cameras);
   if (!probes.empty()) {
     json list = json::object();
@@ -229,7 +230,7 @@ std::map<std::string, std::string> JobInputs::files() const {
 StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string& path) {
   PATINA_RETURN_IF_ERROR(jf::requireObject(document, path));
   PATINA_RETURN_IF_ERROR(
-      jf::checkFields(document, path, {"mesh", "photos", "cameras", "probes", "scene", "reference"}));
+      jf::checkFields(document, path, {"mesh", "photos", "cameras", "probes", "scene", "reference", "scanFiles"}));
   JobInputs inputs;
   if (document.contains("mesh")) {
     UploadRef mesh;
@@ -242,6 +243,17 @@ StatusOr<JobInputs> JobInputs::fromJson(const json& document, const std::string&
     for (const auto& [name, sha] : document["photos"].items()) {
       if (name.empty()) return invalidArgument(at + "[\"\"]: a photo name must not be empty");
       PATINA_RETURN_IF_ERROR(readSha(sha, jf::member(at, name), inputs.photos[name]));
+    }
+  }
+  if (document.contains("scanFiles")) {
+    const std::string at = jf::member(path, "scanFiles");
+    PATINA_RETURN_IF_ERROR(jf::requireObject(document["scanFiles"], at));
+    for (const auto& [name, sha] : document["scanFiles"].items()) {
+      if (name.empty() || name[0] == '.' || name.find('/') != std::string::npos ||
+          name.find('\\') != std::string::npos) {
+        return invalidArgument(jf::member(at, name) + ": must be a plain file name");
+      }
+      PATINA_RETURN_IF_ERROR(readSha(sha, jf::member(at, name), inputs.scan_files[name]));
     }
   }
   if (document.contains("cameras")) {

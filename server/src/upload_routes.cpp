@@ -159,7 +159,7 @@ class ScanZipCheck {
 // PUT of a whole file: hashed while streamed, then attached to the model.
 class PutUploadSink : public BodySink {
  public:
-  enum class Kind { kMesh, kPhoto, kCameras, kProbe };
+  enum class Kind { kMesh, kPhoto, kCameras, kProbe, kScanFile };
   PutUploadSink(std::unique_ptr<StreamingUpload> upload, Kind kind, std::int64_t model_id, std::string name,
                 std::string probe_time = "")
       : upload_(std::move(upload)), kind_(kind), model_id_(model_id), name_(std::move(name)),
@@ -232,6 +232,8 @@ class PutUploadSink : public BodySink {
     protocol::JobInputs inputs = modelInputs(*model);
     if (kind_ == Kind::kPhoto) {
       inputs.photos[name_] = upload_->sha256();
+    } else if (kind_ == Kind::kScanFile) {
+      inputs.scan_files[name_] = upload_->sha256();
     } else if (kind_ == Kind::kProbe) {
       inputs.probes[name_] = protocol::SkyProbeRef{upload_->sha256(), probe_time_};
     } else {
@@ -417,6 +419,13 @@ std::variant<Response, std::unique_ptr<BodySink>> openPut(RequestContext& ctx, P
     name = ctx.params.at(1);
     if (!isSafeName(name)) {
       return jsonError(protocol::invalidArgument("photo name: must be a file name of letters, digits, '.', '-', '_'"));
+    }
+  } else if (kind == PutUploadSink::Kind::kScanFile) {
+    // A scan's texture or material library (issue 16): any bytes; ingest reads them at bake time.
+    name = ctx.params.at(1);
+    if (!isSafeName(name)) {
+      return jsonError(
+          protocol::invalidArgument("scan file name: must be a file name of letters, digits, '.', '-', '_'"));
     }
   } else if (kind == PutUploadSink::Kind::kProbe) {
     if (!ct.empty() && ct != "application/octet-stream" && !ct.starts_with("image/")) {
@@ -615,6 +624,8 @@ void registerUploadRoutes(Router& router) {
                       [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kMesh); }));
   router.add(streamed(verb::put, "/api/models/{id}/photos/{name}",
                       [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kPhoto); }));
+  router.add(streamed(verb::put, "/api/models/{id}/scan-files/{name}",
+                      [](RequestContext& ctx) { return openPut(ctx, PutUploadSink::Kind::kScanFile); }));
   router.add(streamed(verb::put, "/api/models/{id}/cameras",
                       [](RequestContext& c) { return openPut(c, PutUploadSink::Kind::kCameras); }));
   router.add(bodiless(verb::get, "/api/models/{id}/probes", listProbes));

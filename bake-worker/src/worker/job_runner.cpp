@@ -217,7 +217,23 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   fs::create_directories(prepared.staging, ec);
   if (ec) return protocol::ioError("cannot create " + prepared.staging.string() + ": " + ec.message());
   // The pipeline names the mesh in its messages: give it the client's file name.
-  fs::path link = prepared.staging / safeFileName(inputs.mesh->filename.value_or("mesh"));
+  // A scan uploaded file by file (scanFiles: its textures and material libraries) is staged in
+  // its own folder, the mesh beside its files, where ingest resolves the names it gives.
+  fs::path mesh_dir = prepared.staging;
+  if (!inputs.scan_files.empty()) {
+    mesh_dir = prepared.staging / "scan";
+    fs::create_directories(mesh_dir, ec);
+    if (ec) return protocol::ioError("cannot create " + mesh_dir.string() + ": " + ec.message());
+    for (const auto& [name, file_sha] : inputs.scan_files) {
+      PATINA_ASSIGN_OR_RETURN(bool found, stageUpload(blobs, file_sha, mesh_dir / safeFileName(name)));
+      if (!found) {
+        std::string message = what;
+        message.append("scan file ").append(name).append(" is missing");
+        return protocol::notFound(message);
+      }
+    }
+  }
+  fs::path link = mesh_dir / safeFileName(inputs.mesh->filename.value_or("mesh"));
   PATINA_ASSIGN_OR_RETURN(bool mesh_found, stageUpload(blobs, sha, link));
   if (!mesh_found) return protocol::notFound(what + "upload " + sha + " is missing");
   prepared.inputs.mesh = link;

@@ -59,8 +59,9 @@ TEST(JobInputs, rejectsMalformedDocumentsNamingThePath) {
   auto message = [](const std::string& text) { return JobInputs::parse(text).status().message(); };
   EXPECT_EQ(message("nope"), "inputs: not valid JSON");
   EXPECT_EQ(message("[]"), "inputs: must be an object, got []");
-  EXPECT_EQ(message("{\"meshes\":{}}"),
-            "inputs.meshes: unknown field (expected one of mesh, photos, cameras, probes, scene, reference)");
+  EXPECT_EQ(
+      message("{\"meshes\":{}}"),
+      "inputs.meshes: unknown field (expected one of mesh, photos, cameras, probes, scene, reference, scanFiles)");
   EXPECT_EQ(message("{\"mesh\":{\"sha256\":\"abc\"}}"),
             "inputs.mesh.sha256: must be a SHA-256 (64 lower-case hex digits), got \"abc\"");
   EXPECT_EQ(message("{\"mesh\":{\"filename\":\"a.ply\"}}"), "inputs.mesh.sha256: missing");
@@ -204,6 +205,22 @@ TEST(SkyProbeManifest, roundTripsSortedByTimeAndRefusesBadEntriesNamingThem) {
     ASSERT_FALSE(parsed.isOk()) << text;
     EXPECT_EQ(parsed.status().message(), message);
   }
+}
+
+// Issue 16: a scan's other files uploaded by name.
+TEST(JobInputs, scanFilesRoundTripAndNamesArePlain) {
+  auto parsed =
+      JobInputs::parse(R"({"scanFiles":{"spot.mtl":")" + kSha + R"(","spot_texture.png":")" + kSha2 + R"("}})");
+  ASSERT_TRUE(parsed.isOk()) << parsed.status().toString();
+  EXPECT_EQ(parsed->scan_files.at("spot.mtl"), kSha);
+  EXPECT_EQ(parsed->scan_files.at("spot_texture.png"), kSha2);
+  auto again = JobInputs::parse(parsed->toJsonText());
+  ASSERT_TRUE(again.isOk());
+  EXPECT_EQ(again->scan_files, parsed->scan_files);
+  EXPECT_FALSE(JobInputs::parse("{}")->toJson().contains("scanFiles"));
+  auto bad = JobInputs::parse(R"({"scanFiles":{"../x.png":")" + kSha + R"("}})");
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find("must be a plain file name"), std::string::npos) << bad.status().message();
 }
 
 }  // namespace

@@ -55,5 +55,20 @@ TEST_F(ScanUploadTest, badArchivesAreRefusedNamingTheEntryAndNothingIsStored) {
   EXPECT_TRUE(fs::exists(dir_.path() / "uploads" / catalog::sha256Hex(good)));
 }
 
+TEST_F(ScanUploadTest, scanFilesAreStoredByName) {
+  startServer();
+  const std::string mtl = "newmtl a\nmap_Kd tex.png\n";
+  auto r = httpRequest(server_.port(), http::verb::put, modelPath() + "/scan-files/scan.mtl", mtl,
+                       {{"Authorization", "Bearer " + staff_}, {"Content-Type", "text/plain"}});
+  EXPECT_EQ(r.status, 201) << r.body;
+  EXPECT_TRUE(fs::exists(dir_.path() / "uploads" / catalog::sha256Hex(mtl)));
+  auto bad = httpRequest(server_.port(), http::verb::put, modelPath() + "/scan-files/..%2fx.png", "x",
+                         {{"Authorization", "Bearer " + staff_}});
+  EXPECT_EQ(bad.status, 400) << bad.body;
+  auto viewer = httpRequest(server_.port(), http::verb::put, modelPath() + "/scan-files/a.png", "x",
+                            {{"Authorization", "Bearer " + viewer_}});
+  EXPECT_EQ(viewer.status, 403) << viewer.body;
+}
+
 }  // namespace
 }  // namespace patina::testing

@@ -7,6 +7,7 @@
 //    "photos":  {"IMG_0001.jpg": "<64 hex>", ...},
 //    "cameras": {"sha256": "<64 hex>", "filename": "cameras.json"},
 //    "probes":  {"0630.exr": {"sha256": "<64 hex>", "time": "06:30"}, ...},
+//    "scanFiles": {"spot_texture.png": "<64 hex>", "spot.mtl": "<64 hex>", ...},
 //    "scene":   { the canonical scene document (scene.h) },
 //    "reference": {"model": 3, "version": 2, "file": "models/3/2.sqlite"}}
 //
@@ -14,6 +15,10 @@
 // name, each with the local time of its capture ("HH:MM" on sun.timeZone's clock, [00:00, 24:00],
 // no two the same): the server takes the time from the name (skyProbeTime), the worker stages
 // the files with a probes.json manifest for encodeSky when the scene's sky.probes is "upload".
+//
+// `scanFiles` are the scan's other files uploaded by name (PUT /api/models/{id}/scan-files/{name},
+// issue 16: its textures and material libraries); the worker stages them beside the mesh, where
+// ingest resolves the names the mesh gives. (A ZIP mesh carries its files in itself.)
 //
 // `reference` is written only into a job whose scene has effects.deviation: the server resolves
 // the scene's reference (model, version or the current one) when it queues the bake, checks the
@@ -92,9 +97,10 @@ struct JobInputs {
   std::optional<UploadRef> mesh;
   std::map<std::string, std::string> photos;  // photo name -> sha256
   std::optional<UploadRef> cameras;
-  std::map<std::string, SkyProbeRef> probes;  // probe file name -> probe
-  std::optional<Scene> scene;                 // present in a job's inputs, absent in a model's
-  std::optional<ReferenceVersion> reference;  // a job whose scene has effects.deviation
+  std::map<std::string, SkyProbeRef> probes;      // probe file name -> probe
+  std::map<std::string, std::string> scan_files;  // file name -> sha256 (scanFiles)
+  std::optional<Scene> scene;                     // present in a job's inputs, absent in a model's
+  std::optional<ReferenceVersion> reference;      // a job whose scene has effects.deviation
 
   // The named version files the job's stages read (the bake worker's BakeInputs::files, by the
   // names its stage table declares): "reference" -> reference->file. Paths are relative to DATA.
