@@ -19,7 +19,7 @@ using namespace patina::bake;
 int main(int argc, char** argv) {
   const fs::path dir = argc > 1 ? fs::path(argv[1]) : fs::path("/tmp/patina-scan-bench");
   const int runs = argc > 2 ? std::atoi(argv[2]) : 3;
-  const int n = argc > 3 ? std::atoi(argv[3]) : 708;        // n x n vertices: 2 (n-1)^2 ~ 1M triangles
+  const int n = argc > 3 ? std::atoi(argv[3]) : 708;       // n x n vertices: 2 (n-1)^2 ~ 1M triangles
   const int atlas = argc > 4 ? std::atoi(argv[4]) : 8192;  // atlas side, texels
   fs::create_directories(dir);
   if (!fs::exists(dir / "atlas.png")) {
