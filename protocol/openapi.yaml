@@ -252,9 +252,17 @@ paths:
           schema: {type: string, default: mesh, maxLength: 100}
       requestBody:
         required: true
-        description: the whole file (PLY, OBJ or STL), streamed to disk
+        description: >-
+          the whole file (PLY, OBJ or STL; sniffed from its bytes), streamed to disk; or a scan of
+          several files (OBJ + MTL + textures, PLY + TextureFile) as one ZIP, checked when the body
+          ends (400 naming the entry for traversal names, symlinks, zip-bomb ratios or sizes, no or
+          several meshes; nothing is stored)
         content:
           application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/zip:
+            schema: {$ref: "#/components/schemas/Binary"}
+          application/x-zip-compressed:
             schema: {$ref: "#/components/schemas/Binary"}
           model/ply:
             schema: {$ref: "#/components/schemas/Binary"}
@@ -284,6 +292,48 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "500": {$ref: "#/components/responses/Internal"}
+  /api/models/{id}/scan-files/{name}:
+    parameters:
+      - {$ref: "#/components/parameters/ModelId"}
+      - name: name
+        in: path
+        required: true
+        description: "the file's name as the mesh names it (an OBJ's mtllib, an MTL's map_Kd, a PLY's TextureFile); letters, digits, '.', '-', '_'"
+        schema: {type: string, maxLength: 100}
+    put:
+      operationId: putScanFile
+      tags: [models]
+      summary: upload one of the scan's other files (staff), staged beside the mesh at bake time
+      description: >-
+        A texture or material library of a scan uploaded file by file (issue 16; a ZIP mesh upload
+        carries them instead). The next bake's ingest resolves the mesh's references among these
+        files; one the mesh names that is not here fails the bake naming it.
+      security: [{bearer: []}]
+      requestBody:
+        required: true
+        description: the file, streamed to disk
+        content:
+          application/octet-stream:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/png:
+            schema: {$ref: "#/components/schemas/Binary"}
+          image/jpeg:
+            schema: {$ref: "#/components/schemas/Binary"}
+          text/plain:
+            schema: {$ref: "#/components/schemas/Binary"}
+      responses:
+        "429": {$ref: "#/components/responses/TooManyRequests"}
+        "201":
+          description: stored as one of the scan's files
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/StoredUpload"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/photos/{name}:
     parameters:
