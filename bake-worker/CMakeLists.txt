@@ -59,6 +59,7 @@ set(patina_bake_sources
   src/color/synthetic_photos.cpp
   src/color/camera_files.cpp
   src/color/color_correction.cpp
+  src/color/harmonization.cpp
   src/stages/bake_color.cpp
   # --- inspection (bakeDeviation: deviation maps) ---
   src/stages/bake_deviation.cpp

@@ -198,7 +198,15 @@ Status readColorImages(const json& value, const std::string& path, std::map<std:
 
 Status readColor(const json& value, const std::string& path, ColorEffect& out) {
   PATINA_RETURN_IF_ERROR(requireObject(value, path));
-  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"masks", "images"}, "field"));
+  PATINA_RETURN_IF_ERROR(checkFields(
+      value, path, {"masks", "images", "blend", "outlierDeltaE", "harmonize", "depthNormalization", "flagDeltaE"},
+      "field"));
+  PATINA_RETURN_IF_ERROR(readChoice(value, path, "blend", {"robust", "mean"}, out.blend));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "outlierDeltaE", 1, 100, Upper::kInclusive, out.outlier_delta_e));
+  PATINA_RETURN_IF_ERROR(readBool(value, path, "harmonize", out.harmonize));
+  PATINA_RETURN_IF_ERROR(
+      readChoice(value, path, "depthNormalization", {"capped", "photo", "set"}, out.depth_normalization));
+  PATINA_RETURN_IF_ERROR(readNumber(value, path, "flagDeltaE", 1, 100, Upper::kInclusive, out.flag_delta_e));
   if (auto images = value.find("images"); images != value.end()) {
     PATINA_RETURN_IF_ERROR(readColorImages(*images, child(path, "images"), out.images));
   }
@@ -602,6 +610,16 @@ json sceneToJson(const Scene& scene) {
     if (!scene.color->images.empty()) {
       effects["color"]["images"] = colorImagesToJson(scene.color->images);
     }
+    // The accuracy knobs only when not at their defaults, so that existing scenes keep their bytes.
+    const ColorEffect defaults;
+    json& color = effects["color"];
+    if (scene.color->blend != defaults.blend) color["blend"] = scene.color->blend;
+    if (scene.color->outlier_delta_e != defaults.outlier_delta_e) color["outlierDeltaE"] = scene.color->outlier_delta_e;
+    if (scene.color->harmonize != defaults.harmonize) color["harmonize"] = scene.color->harmonize;
+    if (scene.color->depth_normalization != defaults.depth_normalization) {
+      color["depthNormalization"] = scene.color->depth_normalization;
+    }
+    if (scene.color->flag_delta_e != defaults.flag_delta_e) color["flagDeltaE"] = scene.color->flag_delta_e;
   }
   if (const auto& ao = scene.ambient_occlusion) {
     effects["ambientOcclusion"] = {{"rays", ao->rays},

@@ -12,7 +12,13 @@
 // it does not grow with the number or the size of the photos.
 //
 // Based on: Callieri 2008 (thesis) §3.3 (masked blending function), §3.4 (weighting masks),
-// §3.5 (per-vertex application), §3.6 (per-image quality report).
+// §3.5 (per-vertex application), §3.6 (per-image quality report). Issue 17: the robust blend is
+// an M-estimate by iteratively reweighted least squares (Holland & Welsch 1977) with Tukey's
+// biweight (Beaton & Tukey 1974), started from the weighted median; the harmonisation is the
+// gain compensation of Brown & Lowe 2007 (IJCV, §6), solved in the log domain (harmonization.h).
+// With the robust blend or the harmonisation on, a second pass over the packed images gathers
+// every point's samples (in chunks of sample_bytes) and estimates its colour from them; the
+// quality report is computed from those samples too.
 #pragma once
 
 #include <cstdint>
@@ -27,6 +33,7 @@
 
 #include "color/color_correction.h"
 #include "color/color_space.h"
+#include "color/harmonization.h"
 #include "color/packed_view_store.h"
 #include "color/view_maps.h"
 #include "mesh/mesh.h"
@@ -50,6 +57,20 @@ enum class BlendMode {
   kBestSingle,    // baseline: the colour of the single highest-weight sample
 };
 
+// How the samples of one point are combined (kWeightedMean mode; issue 17 item 1).
+enum class BlendEstimator {
+  kMean,    // the thesis's weighted mean (§3.3)
+  kRobust,  // weights re-computed against the consensus: Tukey biweight IRLS in CIELAB
+};
+
+// The depth mask is min(1, (z_ref / z)^2) (§3.4.2); the choice of z_ref (issue 17 item 3):
+enum class DepthNormalization {
+  kSet,     // the nearest depth over the whole image set (the thesis): close-ups weigh 10-20x more
+  kPhoto,   // each photo's own nearest depth: every photo's nearest point has weight 1
+  kCapped,  // the median over photos of each photo's median depth: photos nearer than a typical
+            // one are capped at 1, farther ones fall off as (z_ref / z)^2
+};
+
 struct ColorMappingOptions {
   MaskOptions masks;
   BlendMode mode = BlendMode::kWeightedMean;
@@ -58,8 +79,23 @@ struct ColorMappingOptions {
   // point's view angle theta (a grazing surface changes depth quickly across one pixel).
   double depth_tolerance = 1e-3;
   // Quality report: an image is flagged when its colour coherence (weighted mean ΔE*ab between
-  // its samples and the blended colours) exceeds both this and twice the median over images.
+  // its samples and the blended colours) exceeds both this and twice the median over images,
+  // or when its coherence after harmonisation exceeds flag_delta_e whatever the others do (a set
+  // where every photo disagrees: misnamed photos, a registration of another mesh).
   double coherence_threshold = 5.0;
+  double flag_delta_e = 10.0;
+  // Photo-consistent blending: Tukey's biweight on the ΔE*ab between a sample and the point's
+  // consensus, scale c = max(outlier_delta_e, 4.685 * 1.4826 * weighted MAD); samples beyond c
+  // get weight 0. Starts from the weighted per-channel median in CIELAB.
+  BlendEstimator estimator = BlendEstimator::kRobust;
+  double outlier_delta_e = 10.0;
+  int robust_iterations = 3;
+  // Global harmonisation (harmonization.h): one gain per photo and channel before blending.
+  bool harmonize = true;
+  DepthNormalization depth_normalization = DepthNormalization::kCapped;
+  // The robust blend and the harmonisation gather each point's samples: at most this many
+  // bytes of them at once (24 B a sample; points are processed in chunks beyond it).
+  std::size_t sample_bytes = std::size_t{256} << 20;
   int threads = 0;
   // Out-of-core (§3.7): the packed tiles kept in memory at most (the rest spill to per-image
   // files under temp_dir, default the system temporary directory), and their size in pixels.
@@ -75,8 +111,17 @@ struct ImageQuality {
   std::uint64_t points = 0;                                // points this image contributes to (weight > 0)
   double mean_weight = 0, min_weight = 0, max_weight = 0;  // over those samples
   double weight_scale = 1.0;
-  double coherence = 0;  // weighted mean ΔE*ab, image sample vs blended colour
+  double coherence = 0;  // weighted mean ΔE*ab, image sample vs blended colour (flagged above twice the median)
+  double harmonised_coherence = 0;  // the same after its harmonisation gain (flagged above flag_delta_e)
   bool flagged = false;
+  std::vector<std::string> reasons;     // why flagged, one sentence each
+  std::array<double, 3> gain{1, 1, 1};  // the harmonisation gain applied to its samples
+  double outlier_fraction = 0;          // share of its sample weight the robust blend rejected
+  double depth_reference = 0;           // z_ref of its depth mask
+  // A flagged photo whose colours agree far better with another camera's pose: that camera's
+  // image name, the coherence there and at its own pose (on the same sampled points).
+  std::optional<std::string> better_camera;
+  double better_coherence = 0, own_coherence = 0;
   // For a flagged image: the proposed correction toward the blended colours (§3.6), with its
   // condition number; never applied by the bake itself.
   std::optional<ColorCorrection> correction;
@@ -98,9 +143,13 @@ struct ColorMapping {
   double seconds_decode_work = 0;  // decoding itself (a background thread: overlaps the rest)
   double seconds_blend = 0;        // projection, visibility, sampling, accumulation
   double seconds_report = 0;
-  double z_near = 0;              // nearest depth over the image set (depth mask)
-  PackedViewStats cache;          // the packed tiles' LRU: hits, misses, evictions, spills
-  nlohmann::json toJson() const;  // stage metrics (no per-point data)
+  double seconds_samples = 0;  // robust blend / harmonisation: gathering samples, estimating
+  double seconds_harmonize = 0;
+  double z_near = 0;                            // nearest depth over the image set (depth mask)
+  std::optional<nlohmann::json> harmonization;  // HarmonizationResult::toJson() when it ran
+  std::vector<std::string> warnings;            // set-wide trouble (every photo flagged ...)
+  PackedViewStats cache;                        // the packed tiles' LRU: hits, misses, evictions, spills
+  nlohmann::json toJson() const;                // stage metrics (no per-point data)
 };
 
 // Maps the photos onto the points (mesh frame: positions relative to `origin`, the same frame

@@ -294,16 +294,54 @@ std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, in
   return shots;
 }
 
-PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot, int threads) {
+void lightUnevenly(std::vector<SyntheticShot>& shots, const Mesh& mesh, const std::vector<std::size_t>& close_ups,
+                   double close_factor, std::uint64_t seed) {
+  Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  Vec3f hi{-lo[0], -lo[1], -lo[2]};
+  for (const Vec3f& p : mesh.positions) {
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], p[c]);
+      hi[c] = std::max(hi[c], p[c]);
+    }
+  }
+  const Vec3f centre{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  for (std::size_t i = 0; i < shots.size(); ++i) {
+    SyntheticShot& shot = shots[i];
+    shot.exposure = std::exp(std::log(0.6) + unit(rng) * (std::log(1.6) - std::log(0.6)));
+    for (int c = 0; c < 3; ++c) shot.white_balance[c] = static_cast<float>(0.85 + 0.3 * unit(rng));
+    shot.light = normalized(Vec3f{static_cast<float>(2 * unit(rng) - 1), static_cast<float>(2 * unit(rng) - 1),
+                                  static_cast<float>(2 * unit(rng) - 1)});
+    shot.light_strength = 0.35;
+    if (std::find(close_ups.begin(), close_ups.end(), i) == close_ups.end()) continue;
+    protocol::Camera& cam = shot.camera;
+    const auto& r = cam.rotation;
+    // Centre C = -R^T t; moved toward the mesh's centre; t = -R C.
+    std::array<double, 3> eye{};
+    for (int c = 0; c < 3; ++c) {
+      eye[static_cast<std::size_t>(c)] = -(r[static_cast<std::size_t>(c)] * cam.translation[0] +
+                                           r[static_cast<std::size_t>(3 + c)] * cam.translation[1] +
+                                           r[static_cast<std::size_t>(6 + c)] * cam.translation[2]);
+    }
+    for (int c = 0; c < 3; ++c) {
+      eye[static_cast<std::size_t>(c)] = centre[c] + close_factor * (eye[static_cast<std::size_t>(c)] - centre[c]);
+    }
+    for (int row = 0; row < 3; ++row) {
+      cam.translation[static_cast<std::size_t>(row)] =
+          -(r[static_cast<std::size_t>(3 * row)] * eye[0] + r[static_cast<std::size_t>(3 * row + 1)] * eye[1] +
+            r[static_cast<std::size_t>(3 * row + 2)] * eye[2]);
+    }
+    shot.exposure = 0.5;
+    shot.light = {static_cast<float>(r[6]), static_cast<float>(r[7]), static_cast<float>(r[8])};  // from behind
+  }
+}
+
+Sphere occluderSphere(const TexturedMesh& textured, const SyntheticShot& shot) {
+  // A sphere a third of the way from the camera, off the optical axis.
   const protocol::Camera& cam = shot.camera;
   const MeshCamera camera(cam, textured.mesh.origin);
-  PhotoImage photo;
-  photo.width = cam.width;
-  photo.height = cam.height;
-  photo.rgb.assign(photo.pixelCount() * 3, 0.0f);
-  if (shot.occluder) photo.alpha.assign(photo.pixelCount(), 1.0f);
   const Vec3f eye = camera.center();
-  // The occluder: a sphere a third of the way from the camera, off the optical axis.
   const auto& rot = cam.rotation;
   const Vec3f forward{static_cast<float>(rot[6]), static_cast<float>(rot[7]), static_cast<float>(rot[8])};
   const Vec3f right{static_cast<float>(rot[0]), static_cast<float>(rot[1]), static_cast<float>(rot[2])};
@@ -312,9 +350,25 @@ PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const
   target /= static_cast<float>(std::max<std::size_t>(1, textured.mesh.positions.size()));
   const float sphere_distance = target / 3;
   const float sphere_radius = sphere_distance * 0.12f;
-  const Vec3f sphere{eye[0] + sphere_distance * forward[0] + 0.8f * sphere_radius * right[0],
-                     eye[1] + sphere_distance * forward[1] + 0.8f * sphere_radius * right[1],
-                     eye[2] + sphere_distance * forward[2] + 0.8f * sphere_radius * right[2]};
+  return {{eye[0] + sphere_distance * forward[0] + 0.8f * sphere_radius * right[0],
+           eye[1] + sphere_distance * forward[1] + 0.8f * sphere_radius * right[1],
+           eye[2] + sphere_distance * forward[2] + 0.8f * sphere_radius * right[2]},
+          sphere_radius};
+}
+
+PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot, int threads) {
+  const protocol::Camera& cam = shot.camera;
+  const MeshCamera camera(cam, textured.mesh.origin);
+  PhotoImage photo;
+  photo.width = cam.width;
+  photo.height = cam.height;
+  photo.rgb.assign(photo.pixelCount() * 3, 0.0f);
+  const bool stencil = shot.occluder && shot.occluder_stencil;
+  if (stencil) photo.alpha.assign(photo.pixelCount(), 1.0f);
+  const Vec3f eye = camera.center();
+  const Sphere occluder = occluderSphere(textured, shot);
+  const Vec3f sphere = occluder.centre;
+  const float sphere_radius = occluder.radius;
   const Rgb background{0.04f, 0.05f, 0.06f};
   const Rgb occluder_color{0.85f, 0.08f, 0.05f};
   const std::size_t w = static_cast<std::size_t>(cam.width);
@@ -365,7 +419,7 @@ PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const
           photo.rgb[i * 3 + static_cast<std::size_t>(c)] =
               sum[c] / samples * static_cast<float>(shot.exposure) * shot.white_balance[c];
         }
-        if (shot.occluder) photo.alpha[i] = covered / static_cast<float>(samples);
+        if (stencil) photo.alpha[i] = covered / static_cast<float>(samples);
       }
     }
   });

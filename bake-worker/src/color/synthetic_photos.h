@@ -44,11 +44,12 @@ Rgb reliefAlbedo(float x, float y);
 
 struct SyntheticShot {
   protocol::Camera camera;
-  double exposure = 1.0;       // multiplies linear colour
-  Rgb white_balance{1, 1, 1};  // per-channel gain
-  double blur_sigma = 0;       // Gaussian blur in pixels (out of focus)
-  bool occluder = false;       // a sphere in front of the object, alpha = 0 there
-  Vec3f light{0, 0, 1};        // shading 1 + light_strength * (n . light)
+  double exposure = 1.0;         // multiplies linear colour
+  Rgb white_balance{1, 1, 1};    // per-channel gain
+  double blur_sigma = 0;         // Gaussian blur in pixels (out of focus)
+  bool occluder = false;         // a sphere in front of the object, alpha = 0 there
+  bool occluder_stencil = true;  // false: the sphere is not marked in alpha (no alpha channel)
+  Vec3f light{0, 0, 1};          // shading 1 + light_strength * (n . light)
   double light_strength = 0.1;
   double noise_sigma = 0.01;  // Gaussian, in sRGB units, before 8-bit rounding
   std::uint64_t seed = 1;
@@ -62,8 +63,23 @@ struct SyntheticShot {
 std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, int height, const Vec3f& up,
                                       double elevation_deg, double distance, double k1, double k2, std::uint64_t seed);
 
+// The occluding sphere of a shot (mesh frame): centre and radius.
+struct Sphere {
+  Vec3f centre;
+  float radius;
+};
+Sphere occluderSphere(const TexturedMesh& textured, const SyntheticShot& shot);
+
+// Lighting that changes between shots, as outdoors or with moving lamps (issue 17): every shot
+// gets an exposure (log-uniform in [0.6, 1.6]), a colour cast (up to ±15% per channel) and a
+// directional light of strength 0.35, all drawn from `seed`; the shots listed in `close_ups`
+// move to `close_factor` of their distance from the mesh's centre and are the darkest ones
+// (exposure 0.5, lit from behind the object).
+void lightUnevenly(std::vector<SyntheticShot>& shots, const Mesh& mesh, const std::vector<std::size_t>& close_ups,
+                   double close_factor, std::uint64_t seed);
+
 // Renders one shot (supersample x supersample rays per pixel through the distorted camera). Alpha is present only for
-// a shot with an occluder.
+// a shot with a stencilled occluder.
 PhotoImage renderShot(const TexturedMesh& textured, const RayScene& scene, const SyntheticShot& shot, int threads);
 
 // Renders every shot into `dir` as shot_<i>.png and writes `dir`/cameras.json (Patina JSON);

@@ -230,6 +230,14 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
 
   color::ColorMappingOptions options;
   options.masks.masks = scene_doc.color->masks;
+  const protocol::ColorEffect& knobs = *scene_doc.color;
+  options.estimator = knobs.blend == "mean" ? color::BlendEstimator::kMean : color::BlendEstimator::kRobust;
+  options.outlier_delta_e = knobs.outlier_delta_e;
+  options.harmonize = knobs.harmonize;
+  options.depth_normalization = knobs.depth_normalization == "set"     ? color::DepthNormalization::kSet
+                                : knobs.depth_normalization == "photo" ? color::DepthNormalization::kPhoto
+                                                                       : color::DepthNormalization::kCapped;
+  options.flag_delta_e = knobs.flag_delta_e;
   options.threads = state.settings.threads;
   options.on_progress = [&](double f) { context.progress(f); };
   options.cancelled = [&] { return context.cancelled(); };
@@ -268,6 +276,9 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   nlohmann::json masks = nlohmann::json::array();
   for (protocol::ColorMask m : scene_doc.color->masks) masks.push_back(protocol::colorMaskName(m));
   report.summary["masks"] = masks;
+  report.summary["blend"] = knobs.blend;
+  report.summary["harmonize"] = knobs.harmonize;
+  report.summary["depthNormalization"] = knobs.depth_normalization;
   return report.toJson();
 }
 

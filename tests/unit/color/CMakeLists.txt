@@ -1,6 +1,6 @@
 # Unit and ground-truth tests of the colour bake (bake-worker/src/color, stage bakeColor).
 patina_add_gtest(NAME color_unit_tests
-  SOURCES color_space_test.cpp view_maps_test.cpp color_mapping_test.cpp bake_color_test.cpp color_correction_test.cpp photo_image_test.cpp camera_files_test.cpp
+  SOURCES robust_blend_test.cpp color_space_test.cpp view_maps_test.cpp color_mapping_test.cpp bake_color_test.cpp color_correction_test.cpp photo_image_test.cpp camera_files_test.cpp
   LIBS patina_bake_lib
   LABELS color
   TIMEOUT 240)

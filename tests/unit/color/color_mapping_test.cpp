@@ -95,9 +95,15 @@ class ColorMappingTest : public ::testing::Test {
 PhotoSet* ColorMappingTest::relief_ = nullptr;
 PhotoSet* ColorMappingTest::spot_ = nullptr;
 
+// The thesis's blend (weighted mean, no harmonisation, depth mask normalised over the set): these
+// tests are about the masks and the report of ch. 3; the parts of issue 17 (on by default) are
+// tested in robust_blend_test.cpp.
 ColorMapping run(const PhotoSet& set, std::vector<ColorMask> masks, BlendMode mode = BlendMode::kWeightedMean,
                  const std::vector<ColorPhoto>& photos = {}) {
   ColorMappingOptions options;
+  options.estimator = BlendEstimator::kMean;
+  options.harmonize = false;
+  options.depth_normalization = DepthNormalization::kSet;
   options.masks.masks = std::move(masks);
   options.mode = mode;
   options.threads = 2;

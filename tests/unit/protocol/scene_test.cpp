@@ -111,6 +111,36 @@ TEST(Scene, masksAreCanonicalisedToEnumOrder) {
   EXPECT_TRUE(none.color->masks.empty());
 }
 
+// Issue 17: the colour blend's accuracy knobs, absent from the canonical JSON at their defaults.
+TEST(Scene, colorAccuracyKnobsParseAndStayOutOfTheCanonicalJsonAtTheirDefaults) {
+  const Scene defaults = parsed(withEffect(R"("color":{})"));
+  EXPECT_EQ(defaults.color->blend, "robust");
+  EXPECT_TRUE(defaults.color->harmonize);
+  EXPECT_EQ(defaults.color->depth_normalization, "capped");
+  EXPECT_EQ(defaults.color->outlier_delta_e, 10.0);
+  EXPECT_EQ(defaults.color->flag_delta_e, 10.0);
+  EXPECT_EQ(sceneToJson(defaults)["effects"]["color"].dump(), R"({"masks":["angle","depth","border"]})");
+  const Scene s = parsed(withEffect(
+      R"("color":{"blend":"mean","outlierDeltaE":20,"harmonize":false,"depthNormalization":"set","flagDeltaE":15})"));
+  EXPECT_EQ(s.color->blend, "mean");
+  EXPECT_FALSE(s.color->harmonize);
+  EXPECT_EQ(s.color->depth_normalization, "set");
+  EXPECT_EQ(s.color->outlier_delta_e, 20.0);
+  EXPECT_EQ(s.color->flag_delta_e, 15.0);
+  EXPECT_EQ(
+      sceneToJson(s)["effects"]["color"].dump(),
+      R"({"blend":"mean","depthNormalization":"set","flagDeltaE":15.0,"harmonize":false,"masks":["angle","depth","border"],"outlierDeltaE":20.0})");
+  EXPECT_EQ(*sceneFromJson(sceneToJson(s)), s);
+  EXPECT_EQ(rejection(withEffect(R"("color":{"blend":"median"})")),
+            R"(scene.effects.color.blend: must be one of "robust", "mean", got "median")");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"depthNormalization":"nearest"})")),
+            R"(scene.effects.color.depthNormalization: must be one of "capped", "photo", "set", got "nearest")");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"outlierDeltaE":0.5})")),
+            "scene.effects.color.outlierDeltaE: must be a number in [1, 100], got 0.5");
+  EXPECT_EQ(rejection(withEffect(R"("color":{"harmonize":"yes"})")),
+            R"(scene.effects.color.harmonize: must be a boolean, got "yes")");
+}
+
 TEST(Scene, canonicalJsonRoundTrips) {
   for (
       const char* text :

@@ -55,6 +55,17 @@ struct ColorEffect {
   // By photo name; never holds an all-default entry (parsing drops them, the canonical JSON
   // omits them and every default member), so undoing an adjustment restores the same JSON.
   std::map<std::string, ColorImageAdjustment> images;
+  // Accuracy knobs of issue 17 (protocol/README.md; absent from the canonical JSON at their
+  // defaults). blend: "robust" (Tukey IRLS against the consensus) or "mean" (the thesis's
+  // weighted mean); outlierDeltaE: the robust blend's smallest rejection scale (ΔE*ab);
+  // harmonize: one gain per photo and channel solved jointly before blending;
+  // depthNormalization: "capped", "photo" or "set" (the depth mask's reference depth);
+  // flagDeltaE: the report flags a photo whose coherence after harmonisation exceeds it.
+  std::string blend = "robust";
+  double outlier_delta_e = 10.0;
+  bool harmonize = true;
+  std::string depth_normalization = "capped";
+  double flag_delta_e = 10.0;
   friend bool operator==(const ColorEffect&, const ColorEffect&) = default;
 };
 
