@@ -1664,7 +1664,7 @@ components:
           type: object
           additionalProperties: false
           properties:
-            color: {type: object, description: "masks, and the staff adjustments of each photo (images)"}
+            color: {type: object, description: "masks, the staff adjustments of each photo (images), and the accuracy knobs blend, outlierDeltaE, harmonize, depthNormalization, flagDeltaE (protocol/README.md)"}
             ambientOcclusion: {type: object, description: "rays, maxDistance, obscurance, bounces"}
             shOcclusion: {type: object, description: "order, rays, bounces"}
             sun: {type: object, description: "latitude, longitude, date, timeZone, steps, northAzimuthDeg, startTime, endTime"}
@@ -2036,7 +2036,7 @@ components:
         state: {type: string, enum: [empty, queued, running, ready, failed]}
         job: {type: integer, nullable: true, description: the latest job}
         adjustments: {type: object, description: "effects.color.images of the current scene, by photo name"}
-        report: {type: object, nullable: true, description: "bakeColor metrics (points, coveredPoints, seconds*) without images"}
+        report: {type: object, nullable: true, description: "bakeColor metrics (points, coveredPoints, seconds*, blend, harmonize, depthNormalization, harmonization, warnings) without images"}
         images:
           type: array
           items:
@@ -2053,7 +2053,19 @@ components:
               excluded: {type: boolean}
               adjusted: {type: boolean, description: the scene has an entry for this photo}
               coherenceDeltaE: {type: number, description: weighted mean ΔE*ab of its samples against the blend}
+              harmonisedCoherenceDeltaE: {type: number, description: "the same after its harmonisation gain (flagged above effects.color.flagDeltaE)"}
               flagged: {type: boolean}
+              reasons: {type: array, items: {type: string}, description: "why it is flagged, one sentence each (empty when not)"}
+              gain: {type: array, items: {type: number}, description: "the harmonisation gain applied to its samples, per linear RGB channel"}
+              outlierFraction: {type: number, description: "share of its sample weight the robust blend set aside"}
+              depthReference: {type: number, description: "z_ref of its depth mask, model units"}
+              betterCamera:
+                type: object
+                description: "present when its colours agree far better with another camera's pose (a misassigned photo)"
+                properties:
+                  camera: {type: string, description: "that camera's image name"}
+                  coherenceDeltaE: {type: number}
+                  ownCoherenceDeltaE: {type: number}
               appliedCorrection: {type: array, nullable: true, items: {type: array, items: {type: number}}, description: 4x4 XYZ matrix applied to its pixels}
               correction:
                 type: object

@@ -249,6 +249,10 @@ std::vector<CameraDepth> cameraDepths(std::span<const Vec3f> positions, const st
   return out;
 }
 
+// The robust blend's starting median: samples lighter than this fraction of a point's heaviest
+// sample (a silhouette's border ramp, a grazing view) get no vote.
+constexpr double kVoteWeight = 0.01;
+
 // A linear channel at or above this is taken as clipped (an 8-bit 255 read through the bilinear
 // footprint and noise: 0.98-1.0).
 constexpr float kClippedLevel = 0.98f;
@@ -274,7 +278,7 @@ double weightedMedianOf(std::array<std::pair<double, double>, 64>& v, std::size_
 }
 
 // The colour of one point from its samples: the weighted mean, or the robust M-estimate
-// (Tukey biweight IRLS on ΔE*ab, from the weighted per-channel median in CIELAB). `rho`
+// (Tukey biweight IRLS on ΔE*ab, from the per-channel median in CIELAB). `rho`
 // receives each sample's robust weight in [0, 1] (1 for the mean).
 Rgb estimateColor(std::span<const PointSample> samples, const std::vector<Lab>& lab, const ColorMappingOptions& options,
                   std::vector<double>& rho) {
@@ -289,12 +293,17 @@ Rgb estimateColor(std::span<const PointSample> samples, const std::vector<Lab>& 
     const WeightedMean acc = mean();
     return {static_cast<float>(acc.mean[0]), static_cast<float>(acc.mean[1]), static_cast<float>(acc.mean[2])};
   }
-  // Start: the weighted median of L*, a*, b* separately (of the first 64 samples at most).
+  // Start: the median of L*, a*, b* separately over the samples (the first 64 at most), one vote
+  // per photo among those weighing at least kVoteWeight of the heaviest: a weighted median lets
+  // one heavy sample (a close, frontal photo with an occluder in front) outvote all the others.
   std::array<std::pair<double, double>, 64> v;
   const std::size_t mm = std::min<std::size_t>(m, v.size());
+  double heaviest = 0;
+  for (std::size_t j = 0; j < mm; ++j) heaviest = std::max(heaviest, samples[j].weight);
+  auto vote = [&](std::size_t j) { return samples[j].weight >= kVoteWeight * heaviest ? 1.0 : 0.0; };
   Lab centre;
   for (int c = 0; c < 3; ++c) {
-    for (std::size_t j = 0; j < mm; ++j) v[j] = {lab[j][static_cast<std::size_t>(c)], samples[j].weight};
+    for (std::size_t j = 0; j < mm; ++j) v[j] = {lab[j][static_cast<std::size_t>(c)], vote(j)};
     centre[static_cast<std::size_t>(c)] = weightedMedianOf(v, mm);
   }
   WeightedMean acc;
@@ -302,10 +311,10 @@ Rgb estimateColor(std::span<const PointSample> samples, const std::vector<Lab>& 
     std::array<double, 64> r{};
     for (std::size_t j = 0; j < mm; ++j) {
       r[j] = deltaE76(lab[j], centre);
-      v[j] = {r[j], samples[j].weight};
+      v[j] = {r[j], vote(j)};
     }
     const double mad = weightedMedianOf(v, mm);
-    const double scale = std::max(options.outlier_delta_e, 4.685 * 1.4826 * mad);
+    const double scale = std::clamp(4.685 * 1.4826 * mad, options.outlier_delta_e, 3 * options.outlier_delta_e);
     double kept = 0;
     for (std::size_t j = 0; j < m; ++j) {
       const double u = (j < mm ? r[j] : deltaE76(lab[j], centre)) / scale;

@@ -225,10 +225,12 @@ HarmonizationResult solveHarmonization(const std::vector<std::vector<Harmonizati
       break;
     }
     // Residuals (log domain, Euclidean over the channels) of the harmonised samples against
-    // each point's weighted median (per channel: an occluder's samples do not move it), then
-    // Tukey weights for the next sums.
-    std::vector<std::pair<double, double>> residuals;
-    std::vector<std::vector<double>> r(data.size());
+    // each point's weighted median (per channel: an occluder's samples do not move it), less
+    // their photo's weighted median deviation (so that a gain the plain solve got wrong — an
+    // occluder over a third of a photo pulls it — does not make every sample of that photo an
+    // outlier), then Tukey weights for the next sums.
+    std::vector<std::vector<std::array<double, 3>>> deviation(data.size());
+    std::vector<std::array<std::vector<std::pair<double, double>>, 3>> per_photo(images);
     std::vector<std::pair<double, double>> values;
     for (std::size_t i = 0; i < data.size(); ++i) {
       std::array<double, 3> centre{};
@@ -240,13 +242,29 @@ HarmonizationResult solveHarmonization(const std::vector<std::vector<Harmonizati
         centre[c] = weightedMedian(values);
       }
       for (const Entry& e : data[i]) {
-        double d2 = 0;
+        std::array<double, 3> d{};
         for (std::size_t c = 0; c < 3; ++c) {
-          const double y = std::log(std::max<double>(e.color[c], kMinLuminance)) + a[e.image][c];
-          d2 += (y - centre[c]) * (y - centre[c]);
+          d[c] = std::log(std::max<double>(e.color[c], kMinLuminance)) + a[e.image][c] - centre[c];
+          per_photo[e.image][c].emplace_back(d[c], e.weight);
         }
+        deviation[i].push_back(d);
+      }
+    }
+    std::vector<std::array<double, 3>> offset(images, {0.0, 0.0, 0.0});
+    for (std::size_t k = 0; k < images; ++k) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        if (!per_photo[k][c].empty()) offset[k][c] = weightedMedian(per_photo[k][c]);
+      }
+    }
+    std::vector<std::pair<double, double>> residuals;
+    std::vector<std::vector<double>> r(data.size());
+    for (std::size_t i = 0; i < data.size(); ++i) {
+      for (std::size_t j = 0; j < data[i].size(); ++j) {
+        const auto& o = offset[data[i][j].image];
+        double d2 = 0;
+        for (std::size_t c = 0; c < 3; ++c) d2 += (deviation[i][j][c] - o[c]) * (deviation[i][j][c] - o[c]);
         r[i].push_back(std::sqrt(d2));
-        residuals.emplace_back(std::sqrt(d2), e.weight);
+        residuals.emplace_back(std::sqrt(d2), data[i][j].weight);
       }
     }
     const double scale = std::max(0.15, 4.685 * 1.4826 * weightedMedian(residuals));

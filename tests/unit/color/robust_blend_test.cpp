@@ -358,5 +358,109 @@ TEST(Harmonization, recoversRelativeGainsDespiteOutliersAndReportsWhatItFixed) {
   EXPECT_NE(j["fixed"].get<std::string>().find("median photo"), std::string::npos);
 }
 
+// --- photos rendered by an outside renderer: Blender (Cycles), headless -------------------------
+
+TEST(BlenderPhotos, spotRenderedByCyclesUnderChangingLightAndWithAnOccluder) {
+  if (std::system("blender --version > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "blender is not installed (deploy/install-deps.sh installs it)";
+  }
+  const fs::path data = fs::path(PATINA_SHARED_DATA) / "spot";
+  auto loaded = loadTexturedObj(data / "spot_triangulated.obj", data / "spot_texture.png");
+  ASSERT_TRUE(loaded.isOk()) << loaded.status().toString();
+  const TexturedMesh& spot = *loaded;
+  RayScene scene(spot.mesh);
+  // 12 cameras around the cow (no lens distortion: Blender's pinhole), each lit differently:
+  // the gains of lightUnevenly (exposure x colour cast); shot 3 has a red sphere in front.
+  std::vector<SyntheticShot> shots = orbitShots(spot.mesh, 12, 320, 240, {0, 1, 0}, 15, 2.6, 0, 0, 11);
+  lightUnevenly(shots, spot.mesh, {}, 1.0, 5);
+  nlohmann::json spec = {{"cameras", nlohmann::json::array()}, {"shots", nlohmann::json::array()}};
+  protocol::CameraRig all_cameras;
+  for (const char* variant : {"clean_", "occluded_"}) {
+    protocol::CameraRig& rig = all_cameras;
+    for (std::size_t k = 0; k < shots.size(); ++k) {
+      protocol::Camera camera = shots[k].camera;
+      camera.image = variant + camera.image;
+      rig.cameras.push_back(camera);
+      nlohmann::json shot = {
+          {"gain",
+           {shots[k].exposure * shots[k].white_balance[0], shots[k].exposure * shots[k].white_balance[1],
+            shots[k].exposure * shots[k].white_balance[2]}},
+          {"occluder", nullptr}};
+      if (k == 3 && std::string(variant) == "occluded_") {
+        const Sphere s = occluderSphere(spot, shots[k]);
+        shot["occluder"] = {{"centre", {s.centre[0], s.centre[1], s.centre[2]}}, {"radius", s.radius}};
+      }
+      spec["shots"].push_back(shot);
+    }
+  }
+  spec["cameras"] = protocol::cameraRigToJson(all_cameras)["cameras"];
+  const fs::path dir = processDir() / "blender";
+  fs::create_directories(dir);
+  std::ofstream(dir / "shots.json") << spec.dump();
+  const std::string command = "blender -b --python-exit-code 1 -P '" +
+                              (fs::path(PATINA_SOURCE_DIR) / "tests/unit/color/blender_photos.py").string() + "' -- '" +
+                              (data / "spot_triangulated.obj").string() + "' '" + (data / "spot_texture.png").string() +
+                              "' '" + (dir / "shots.json").string() + "' '" + dir.string() + "' > '" +
+                              (dir / "blender.log").string() + "' 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << "blender failed: see " << (dir / "blender.log");
+  auto rig = protocol::parsePatinaCameras(protocol::cameraRigToJson(all_cameras).dump());
+  ASSERT_TRUE(rig.isOk()) << rig.status().toString();
+  std::vector<ColorPhoto> clean, occluded;
+  for (std::size_t k = 0; k < rig->cameras.size(); ++k) {
+    (k < shots.size() ? clean : occluded).push_back({rig->cameras[k], dir / rig->cameras[k].image, 1.0, std::nullopt});
+  }
+  auto mapWith = [&](const std::vector<ColorPhoto>& photos, ColorMappingOptions options) {
+    auto m = mapPhotoColors(scene, spot.mesh.origin, spot.mesh.positions, spot.mesh.normals, photos, options);
+    EXPECT_TRUE(m.isOk()) << m.status().toString();
+    return m.isOk() ? std::move(*m) : ColorMapping{};
+  };
+  ColorMappingOptions best = legacy();
+  best.mode = BlendMode::kBestSingle;
+  const ColorMapping average = mapWith(clean, legacy({})), single = mapWith(clean, best),
+                     thesis = mapWith(clean, legacy()), blend = mapWith(clean, defaults());
+  const ColorMapping occluded_blend = mapWith(occluded, defaults()), occluded_thesis = mapWith(occluded, legacy());
+  const std::vector<const ColorMapping*> all{&average, &single, &thesis, &blend, &occluded_blend, &occluded_thesis};
+  // The occluder's region (lines of sight to camera 3 through the sphere).
+  const Sphere sphere = occluderSphere(spot, shots[3]);
+  const Vec3f eye = MeshCamera(shots[3].camera, spot.mesh.origin).center();
+  auto inRegion = [&](std::size_t i) {
+    const Vec3f& p = spot.mesh.positions[i];
+    double len2 = 0, dot = 0, dist2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      len2 += (p[c] - eye[c]) * (p[c] - eye[c]);
+      dot += (sphere.centre[c] - eye[c]) * (p[c] - eye[c]);
+    }
+    const double t = std::clamp(dot / len2, 0.0, 1.0);
+    for (int c = 0; c < 3; ++c) {
+      const double x = eye[c] + t * (p[c] - eye[c]) - sphere.centre[c];
+      dist2 += x * x;
+    }
+    // A consensus needs a majority: where only one other photo sees the point besides the
+    // occluded one, no blend can tell which of the two is right.
+    return dist2 < 0.9 * sphere.radius * sphere.radius && blend.coverage[i] >= 3;
+  };
+  auto error = [&](const ColorMapping& m, bool region) {
+    double sum = 0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < m.colors.size(); ++i) {
+      bool covered = true;
+      for (const ColorMapping* other : all) covered = covered && other->coverage[i] > 0;
+      if (!covered || (region && !inRegion(i))) continue;
+      sum += deltaE76(m.colors[i], spot.truth[i]);
+      ++count;
+    }
+    EXPECT_GT(count, region ? 30u : 1000u);
+    return count ? sum / static_cast<double>(count) : 0;
+  };
+  std::printf("[ blender ] changing light: plain average %.2f, best single photo %.2f, thesis blend %.2f, "
+              "robust + harmonised %.2f; occluder region: robust %.2f vs %.2f without it, thesis blend %.2f\n",
+              error(average, false), error(single, false), error(thesis, false), error(blend, false),
+              error(occluded_blend, true), error(blend, true), error(occluded_thesis, true));
+  EXPECT_LT(error(blend, false), error(average, false));
+  EXPECT_LT(error(blend, false), error(single, false));
+  EXPECT_LT(error(blend, false), error(thesis, false));
+  EXPECT_LE(error(occluded_blend, true), 1.5 * error(blend, true));
+}
+
 }  // namespace
 }  // namespace patina::bake::color

@@ -58,7 +58,8 @@ struct ColorReportImage {
   std::string photo;                             // the photo's name: the key of effects.color.images
   std::optional<ProposedCorrection> correction;  // the proposal, when the bake made one
   // The photo's quality figures as bakeColor measured them (image, points, meanWeight,
-  // minWeight, maxWeight, weightScale, coherenceDeltaE, flagged, seconds, weight, excluded,
+  // minWeight, maxWeight, weightScale, coherenceDeltaE, harmonisedCoherenceDeltaE, flagged,
+  // reasons, gain, outlierFraction, depthReference, betterCamera, seconds, weight, excluded,
   // adjusted, appliedCorrection): shown to staff, not acted on.
   nlohmann::json figures = nlohmann::json::object();
 };
