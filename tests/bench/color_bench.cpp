@@ -239,11 +239,11 @@ int robust() {
     configs.push_back({"+ harmonised", h});
     ColorMappingOptions both = r;
     both.harmonize = true;
-    configs.push_back({"+ robust + harmonised, depth per set", both});
+    configs.push_back({"+ robust + harmonised, depth per set (default)", both});
     both.depth_normalization = DepthNormalization::kPhoto;
     configs.push_back({"+ robust + harmonised, depth per photo", both});
     both.depth_normalization = DepthNormalization::kCapped;
-    configs.push_back({"+ robust + harmonised, depth capped (default)", both});
+    configs.push_back({"+ robust + harmonised, depth capped", both});
   }
   for (const std::string set : {"relief-even", "relief-uneven", "relief-occluded", "spot-even"}) {
     TexturedMesh textured;
@@ -344,14 +344,12 @@ int robust() {
       std::printf(" %.2f vs %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", f[0], stats(*single, false, true)[0],
                   m.seconds_masks, m.seconds_blend, m.seconds_samples, m.seconds_report, totals[k]);
     }
-    const auto a = stats(results.back(), false, false);
+    const auto a = stats(results[4], false, false);
     std::printf("(%.0f vertices covered by every blend; most frontal photo %s; ", a[2],
                 photos[frontal].camera.image.c_str());
-    if (results.back().harmonization) {
-      std::printf("harmonisation %s)\n", results.back().harmonization->dump().c_str());
-    }
+    if (results[4].harmonization) std::printf("harmonisation %s)\n", results[4].harmonization->dump().c_str());
     std::printf("report (default blend):\n");
-    for (const ImageQuality& q : results.back().images) {
+    for (const ImageQuality& q : results[4].images) {
       std::printf("  %s: coherence %.2f, after harmonisation %.2f, outliers %.3f, gain %.3f %.3f %.3f%s\n",
                   q.image.c_str(), q.coherence, q.harmonised_coherence, q.outlier_fraction, q.gain[0], q.gain[1],
                   q.gain[2], q.flagged ? "  FLAGGED" : "");

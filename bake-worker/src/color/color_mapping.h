@@ -14,8 +14,9 @@
 // Based on: Callieri 2008 (thesis) §3.3 (masked blending function), §3.4 (weighting masks),
 // §3.5 (per-vertex application), §3.6 (per-image quality report). Issue 17: the robust blend is
 // an M-estimate by iteratively reweighted least squares (Holland & Welsch 1977) with Tukey's
-// biweight (Beaton & Tukey 1974), started from the weighted median; the harmonisation is the
-// gain compensation of Brown & Lowe 2007 (IJCV, §6), solved in the log domain (harmonization.h).
+// biweight (Beaton & Tukey 1974), started from the per-channel median (one vote per photo);
+// the harmonisation is the gain compensation of Brown & Lowe 2007 (IJCV, §6), solved in the
+// log domain (harmonization.h).
 // With the robust blend or the harmonisation on, a second pass over the packed images gathers
 // every point's samples (in chunks of sample_bytes) and estimates its colour from them; the
 // quality report is computed from those samples too.
@@ -85,14 +86,15 @@ struct ColorMappingOptions {
   double coherence_threshold = 5.0;
   double flag_delta_e = 10.0;
   // Photo-consistent blending: Tukey's biweight on the ΔE*ab between a sample and the point's
-  // consensus, scale c = max(outlier_delta_e, 4.685 * 1.4826 * weighted MAD); samples beyond c
-  // get weight 0. Starts from the weighted per-channel median in CIELAB.
+  // consensus, scale c = 4.685 * 1.4826 * MAD clamped to [outlier_delta_e, 3 outlier_delta_e];
+  // samples beyond c get weight 0. Starts from the per-channel median in CIELAB with one vote
+  // per photo (samples under 1% of the point's heaviest do not vote).
   BlendEstimator estimator = BlendEstimator::kRobust;
   double outlier_delta_e = 10.0;
   int robust_iterations = 3;
   // Global harmonisation (harmonization.h): one gain per photo and channel before blending.
   bool harmonize = true;
-  DepthNormalization depth_normalization = DepthNormalization::kCapped;
+  DepthNormalization depth_normalization = DepthNormalization::kSet;
   // The robust blend and the harmonisation gather each point's samples: at most this many
   // bytes of them at once (24 B a sample; points are processed in chunks beyond it).
   std::size_t sample_bytes = std::size_t{256} << 20;

@@ -234,9 +234,9 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   options.estimator = knobs.blend == "mean" ? color::BlendEstimator::kMean : color::BlendEstimator::kRobust;
   options.outlier_delta_e = knobs.outlier_delta_e;
   options.harmonize = knobs.harmonize;
-  options.depth_normalization = knobs.depth_normalization == "set"     ? color::DepthNormalization::kSet
+  options.depth_normalization = knobs.depth_normalization == "capped"  ? color::DepthNormalization::kCapped
                                 : knobs.depth_normalization == "photo" ? color::DepthNormalization::kPhoto
-                                                                       : color::DepthNormalization::kCapped;
+                                                                       : color::DepthNormalization::kSet;
   options.flag_delta_e = knobs.flag_delta_e;
   options.threads = state.settings.threads;
   options.on_progress = [&](double f) { context.progress(f); };

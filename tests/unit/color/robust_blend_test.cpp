@@ -1,8 +1,8 @@
 // Issue 17: photo sets of a textured object that real campaigns make hard — lighting that
 // changes between shots (with dark close-ups), an occluder in front of the object that is not
 // in the mesh, misnamed photos, cameras in another axis convention — rendered by the synthetic
-// generator (synthetic_photos.h) and mapped with the robust blend, the harmonisation and the
-// capped depth mask (the defaults) against the thesis's blend (legacy()) and the baselines.
+// generator (synthetic_photos.h) and by Blender, mapped with the robust blend and the
+// harmonisation (the defaults) against the thesis's blend (legacy()) and the baselines.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -140,7 +140,7 @@ TEST_F(RobustBlendTest, underChangingLightTheBlendBeatsThePlainAverageAndTheMost
   const double e_average = meanError(all, average), e_thesis = meanError(all, thesis), e_blend = meanError(all, blend),
                e_single = meanError(all, single);
   std::printf("[ uneven  ] plain average %.2f, thesis blend %.2f, most frontal photo (%s) %.2f, "
-              "robust + harmonised + capped %.2f\n",
+              "robust + harmonised %.2f\n",
               e_average, e_thesis, set.photos[frontal].camera.image.c_str(), e_single, e_blend);
   EXPECT_LT(e_blend, e_average);
   EXPECT_LT(e_blend, e_single);
@@ -169,6 +169,7 @@ TEST_F(RobustBlendTest, theDepthMaskNoLongerLetsCloseUpsDominate) {
   ColorMappingOptions set_wide = defaults(), photo = defaults(), capped = defaults();
   set_wide.depth_normalization = DepthNormalization::kSet;
   photo.depth_normalization = DepthNormalization::kPhoto;
+  capped.depth_normalization = DepthNormalization::kCapped;
   const ColorMapping a = map(set.photos, set_wide), b = map(set.photos, photo), c = map(set.photos, capped);
   // Normalised over the set, a far photo's nearest point weighs (z_close / z_far)^2 of a
   // close-up's; capped, both reach 1.

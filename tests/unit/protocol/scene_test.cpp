@@ -116,20 +116,20 @@ TEST(Scene, colorAccuracyKnobsParseAndStayOutOfTheCanonicalJsonAtTheirDefaults) 
   const Scene defaults = parsed(withEffect(R"("color":{})"));
   EXPECT_EQ(defaults.color->blend, "robust");
   EXPECT_TRUE(defaults.color->harmonize);
-  EXPECT_EQ(defaults.color->depth_normalization, "capped");
+  EXPECT_EQ(defaults.color->depth_normalization, "set");
   EXPECT_EQ(defaults.color->outlier_delta_e, 10.0);
   EXPECT_EQ(defaults.color->flag_delta_e, 10.0);
   EXPECT_EQ(sceneToJson(defaults)["effects"]["color"].dump(), R"({"masks":["angle","depth","border"]})");
   const Scene s = parsed(withEffect(
-      R"("color":{"blend":"mean","outlierDeltaE":20,"harmonize":false,"depthNormalization":"set","flagDeltaE":15})"));
+      R"("color":{"blend":"mean","outlierDeltaE":20,"harmonize":false,"depthNormalization":"capped","flagDeltaE":15})"));
   EXPECT_EQ(s.color->blend, "mean");
   EXPECT_FALSE(s.color->harmonize);
-  EXPECT_EQ(s.color->depth_normalization, "set");
+  EXPECT_EQ(s.color->depth_normalization, "capped");
   EXPECT_EQ(s.color->outlier_delta_e, 20.0);
   EXPECT_EQ(s.color->flag_delta_e, 15.0);
   EXPECT_EQ(
       sceneToJson(s)["effects"]["color"].dump(),
-      R"({"blend":"mean","depthNormalization":"set","flagDeltaE":15.0,"harmonize":false,"masks":["angle","depth","border"],"outlierDeltaE":20.0})");
+      R"({"blend":"mean","depthNormalization":"capped","flagDeltaE":15.0,"harmonize":false,"masks":["angle","depth","border"],"outlierDeltaE":20.0})");
   EXPECT_EQ(*sceneFromJson(sceneToJson(s)), s);
   EXPECT_EQ(rejection(withEffect(R"("color":{"blend":"median"})")),
             R"(scene.effects.color.blend: must be one of "robust", "mean", got "median")");

@@ -59,12 +59,12 @@ struct ColorEffect {
   // defaults). blend: "robust" (Tukey IRLS against the consensus) or "mean" (the thesis's
   // weighted mean); outlierDeltaE: the robust blend's smallest rejection scale (ΔE*ab);
   // harmonize: one gain per photo and channel solved jointly before blending;
-  // depthNormalization: "capped", "photo" or "set" (the depth mask's reference depth);
+  // depthNormalization: "set" (the thesis), "photo" or "capped" (the depth mask's reference depth);
   // flagDeltaE: the report flags a photo whose coherence after harmonisation exceeds it.
   std::string blend = "robust";
   double outlier_delta_e = 10.0;
   bool harmonize = true;
-  std::string depth_normalization = "capped";
+  std::string depth_normalization = "set";
   double flag_delta_e = 10.0;
   friend bool operator==(const ColorEffect&, const ColorEffect&) = default;
 };
