@@ -273,6 +273,7 @@ int robust() {
       }
     }
     std::vector<ColorPhoto> photos;
+    photos.reserve(shots.size());
     for (const SyntheticShot& shot : shots) photos.push_back({shot.camera, dir / shot.camera.image, 1.0, std::nullopt});
     // The occluder's region: points whose line of sight to camera 3 passes inside the sphere.
     std::vector<std::uint8_t> region(textured.mesh.vertexCount(), 0);

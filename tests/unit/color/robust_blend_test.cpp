@@ -410,7 +410,7 @@ TEST(BlenderPhotos, spotRenderedByCyclesUnderChangingLightAndWithAnOccluder) {
   for (std::size_t k = 0; k < rig->cameras.size(); ++k) {
     (k < shots.size() ? clean : occluded).push_back({rig->cameras[k], dir / rig->cameras[k].image, 1.0, std::nullopt});
   }
-  auto mapWith = [&](const std::vector<ColorPhoto>& photos, ColorMappingOptions options) {
+  auto mapWith = [&](const std::vector<ColorPhoto>& photos, const ColorMappingOptions& options) {
     auto m = mapPhotoColors(scene, spot.mesh.origin, spot.mesh.positions, spot.mesh.normals, photos, options);
     EXPECT_TRUE(m.isOk()) << m.status().toString();
     return m.isOk() ? std::move(*m) : ColorMapping{};
