@@ -27,6 +27,7 @@ set(patina_bake_sources
   # --- hierarchy (buildHierarchy, encodePatches, publish) ---
   src/hierarchy/hierarchy.cpp
   src/hierarchy/cell_spill.cpp
+  src/hierarchy/node_store.cpp
   src/hierarchy/patch_encoder.cpp
   src/hierarchy/model_writer.cpp
   src/hierarchy/triangle_distance.cpp

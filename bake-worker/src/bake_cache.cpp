@@ -1,6 +1,8 @@
 // The bake cache: see bake_cache.h.
 #include "bake_cache.h"
 
+#include "failpoint.h"
+
 #include <openssl/evp.h>
 
 #include <algorithm>
@@ -195,15 +197,50 @@ StatusOr<std::string> pathSha256(const fs::path& path) {
 }
 
 // --- payloads ---
-// hierarchy: metrics, origin[3] f64, has_colors u8, roots, stats (3 u64, i32, array u64, f64),
-//            u32 node count, per node: id u32, level i32, positions, normals, colors,
-//            source_vertices, triangles, patches, attributes, error f64, sphere[4] f64,
-//            children, parents. Arrays are u64 count + raw elements.
+// hierarchy: records, each u64 length + bytes: first the header (metrics, origin[3] f64,
+//            has_colors u8, roots, stats (3 u64, i32, array u64, f64), u32 node count, u8 has
+//            finest bounds, bounds[2][3] f32), then one per node (id u32, level i32, positions,
+//            normals, colors, source_vertices, triangles, patches, attributes, error f64,
+//            sphere[4] f64, children, parents). Arrays are u64 count + raw elements.
 // stage:     metrics, index members (JSON text), u32 node count, per node: u32 vertex count,
 //            attributes (u32 count, each name, type u8, components i32, data, encoding JSON).
 // metrics:   metrics.
 
-std::vector<std::uint8_t> encodeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag) {
+namespace {
+
+Status emitRecord(const PayloadSink& sink, const std::vector<std::uint8_t>& record) {
+  const std::uint64_t size = record.size();
+  PATINA_RETURN_IF_ERROR(sink(std::span(reinterpret_cast<const std::uint8_t*>(&size), sizeof size)));
+  return sink(record);
+}
+
+// One length-prefixed record of a source; false when cut short.
+bool readRecord(PayloadSource& source, std::vector<std::uint8_t>& record) {
+  std::uint64_t size = 0;
+  if (!source.read(&size, sizeof size) || size > source.remaining()) return false;
+  record.resize(std::size_t(size));
+  return source.read(record.data(), record.size());
+}
+
+class SpanSource : public PayloadSource {
+ public:
+  explicit SpanSource(std::span<const std::uint8_t> bytes) : bytes_(bytes) {}
+  bool read(void* out, std::size_t size) override {
+    if (bytes_.size() - at_ < size) return false;
+    std::memcpy(out, bytes_.data() + at_, size);
+    at_ += size;
+    return true;
+  }
+  std::uint64_t remaining() const override { return bytes_.size() - at_; }
+
+ private:
+  std::span<const std::uint8_t> bytes_;
+  std::size_t at_ = 0;
+};
+
+}  // namespace
+
+Status writeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag, const PayloadSink& sink) {
   Writer w;
   w.text(metrics.dump());
   w.pod(dag.origin);
@@ -216,65 +253,122 @@ std::vector<std::uint8_t> encodeHierarchyEntry(const nlohmann::json& metrics, co
   w.array(dag.stats.triangles_per_level);
   w.pod(dag.stats.seconds);
   w.pod(std::uint32_t(dag.nodes.size()));
-  for (const PatchNode& n : dag.nodes) {
-    w.pod(n.id);
-    w.pod(std::int32_t(n.level));
-    w.array(n.positions);
-    w.array(n.normals);
-    w.array(n.colors);
-    w.array(n.source_vertices);
-    w.array(n.triangles);
-    w.array(n.patches);
-    writeAttributes(w, n.attributes);
-    w.pod(n.error);
-    w.pod(n.sphere);
-    w.array(n.children);
-    w.array(n.parents);
+  w.pod(std::uint8_t(dag.finest_bounds.has_value()));
+  w.pod(dag.finest_bounds.value_or(std::array<Vec3f, 2>{}));
+  PATINA_RETURN_IF_ERROR(emitRecord(sink, w.bytes));
+  for (const PatchNode& stored : dag.nodes) {
+    PatchNode loaded;
+    const PatchNode* n = &stored;
+    if (dag.streamed()) {
+      loaded = stored;
+      try {
+        dag.loadGeometry(loaded);
+      } catch (const std::exception& e) {
+        return protocol::ioError(std::string("hierarchy entry: ") + e.what());
+      }
+      n = &loaded;
+    }
+    w.bytes.clear();
+    w.pod(n->id);
+    w.pod(std::int32_t(n->level));
+    w.array(n->positions);
+    w.array(n->normals);
+    w.array(n->colors);
+    w.array(n->source_vertices);
+    w.array(n->triangles);
+    w.array(n->patches);
+    writeAttributes(w, n->attributes);
+    w.pod(n->error);
+    w.pod(n->sphere);
+    w.array(n->children);
+    w.array(n->parents);
+    PATINA_RETURN_IF_ERROR(emitRecord(sink, w.bytes));
   }
-  return std::move(w.bytes);
+  return Status::ok();
 }
 
-Status decodeHierarchyEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics, PatchDag& dag) {
-  Reader r(payload);
+std::vector<std::uint8_t> encodeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag) {
+  std::vector<std::uint8_t> out;
+  const Status written = writeHierarchyEntry(metrics, dag, [&](std::span<const std::uint8_t> piece) {
+    out.insert(out.end(), piece.begin(), piece.end());
+    return Status::ok();
+  });
+  if (!written.isOk()) throw std::runtime_error(written.message());
+  return out;
+}
+
+Status readHierarchyEntry(PayloadSource& source, nlohmann::json& metrics, PatchDag& dag, const fs::path* spill_dir) {
+  std::vector<std::uint8_t> record;
+  if (!readRecord(source, record)) return bad("hierarchy entry: header cut short");
+  Reader r(record);
   PatchDag out;
-  std::uint8_t colors = 0;
+  std::uint8_t colors = 0, has_bounds = 0;
   std::int32_t levels = 0;
   std::uint32_t nodes = 0;
+  std::array<Vec3f, 2> bounds{};
   if (!r.json(metrics) || !r.pod(out.origin) || !r.pod(colors) || !r.array(out.roots) ||
       !r.pod(out.stats.input_triangles) || !r.pod(out.stats.stored_triangles) || !r.pod(out.stats.stored_vertices) ||
-      !r.pod(levels) || !r.array(out.stats.triangles_per_level) || !r.pod(out.stats.seconds) || !r.pod(nodes)) {
+      !r.pod(levels) || !r.array(out.stats.triangles_per_level) || !r.pod(out.stats.seconds) || !r.pod(nodes) ||
+      !r.pod(has_bounds) || !r.pod(bounds) || !r.atEnd()) {
     return bad("hierarchy entry: header cut short");
   }
   out.has_colors = colors != 0;
   out.stats.levels = levels;
-  if (nodes > payload.size()) return bad("hierarchy entry: node count " + std::to_string(nodes) + " too large");
+  if (has_bounds) out.finest_bounds = bounds;
+  // Every node record is at least its 8-byte length.
+  if (nodes > source.remaining() / 8) return bad("hierarchy entry: node count " + std::to_string(nodes) + " too large");
+  if (spill_dir) {
+    try {
+      out.geometry = std::make_shared<RecordStore>(*spill_dir, "nodes");
+    } catch (const std::runtime_error& e) {
+      return protocol::ioError(std::string("hierarchy entry: ") + e.what());
+    }
+  }
   out.nodes.resize(nodes);
   for (std::uint32_t i = 0; i < nodes; ++i) {
+    const std::string where = "hierarchy entry: node " + std::to_string(i);
+    if (!readRecord(source, record)) return bad(where + ": cut short");
+    Reader nr(record);
     PatchNode& n = out.nodes[i];
     std::int32_t level = 0;
-    if (!r.pod(n.id) || !r.pod(level) || !r.array(n.positions) || !r.array(n.normals) || !r.array(n.colors) ||
-        !r.array(n.source_vertices) || !r.array(n.triangles) || !r.array(n.patches) ||
-        !readAttributes(r, n.attributes) || !r.pod(n.error) || !r.pod(n.sphere) || !r.array(n.children) ||
-        !r.array(n.parents)) {
-      return bad("hierarchy entry: node " + std::to_string(i) + ": cut short");
+    if (!nr.pod(n.id) || !nr.pod(level) || !nr.array(n.positions) || !nr.array(n.normals) || !nr.array(n.colors) ||
+        !nr.array(n.source_vertices) || !nr.array(n.triangles) || !nr.array(n.patches) ||
+        !readAttributes(nr, n.attributes) || !nr.pod(n.error) || !nr.pod(n.sphere) || !nr.array(n.children) ||
+        !nr.array(n.parents) || !nr.atEnd()) {
+      return bad(where + ": cut short");
     }
     n.level = level;
     const std::size_t v = n.positions.size();
     if (n.id != i || (n.normals.size() != v && !n.normals.empty()) || (n.colors.size() != v && !n.colors.empty()) ||
-        n.source_vertices.size() != v) {
-      return bad("hierarchy entry: node " + std::to_string(i) + ": inconsistent sizes");
+        n.source_vertices.size() != v || v > 65535) {
+      return bad(where + ": inconsistent sizes");
     }
     for (const Triangle16& t : n.triangles)
       for (const std::uint16_t k : t)
-        if (k >= v) return bad("hierarchy entry: node " + std::to_string(i) + ": vertex index out of range");
+        if (k >= v) return bad(where + ": vertex index out of range");
     for (const VertexAttribute& a : n.attributes)
-      if (!attributeFits(a, v)) return bad("hierarchy entry: node " + std::to_string(i) + ": attribute size");
+      if (!attributeFits(a, v)) return bad(where + ": attribute size");
+    n.vertex_count = static_cast<std::uint32_t>(v);
+    n.triangle_count = static_cast<std::uint32_t>(n.triangles.size());
+    if (out.geometry) {
+      try {
+        out.geometry->put(i, encodeNodeGeometry(n));
+      } catch (const std::runtime_error& e) {
+        return protocol::ioError(where + ": " + e.what());
+      }
+      out.releaseGeometry(n);
+    }
   }
   for (const std::uint32_t root : out.roots)
     if (root >= nodes) return bad("hierarchy entry: root out of range");
-  if (!r.atEnd()) return bad("hierarchy entry: trailing bytes");
+  if (source.remaining() != 0) return bad("hierarchy entry: trailing bytes");
   dag = std::move(out);
   return Status::ok();
+}
+
+Status decodeHierarchyEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics, PatchDag& dag) {
+  SpanSource source(payload);
+  return readHierarchyEntry(source, metrics, dag, nullptr);
 }
 
 std::vector<std::uint8_t> encodeStageEntry(const nlohmann::json& metrics, const StageOutputs& outputs) {
@@ -377,13 +471,6 @@ std::string checkHeader(const blobstore::BlobReader& blob, const std::string& na
   return "";
 }
 
-// PATINA_FAILPOINT=bakeCache.midWrite: the process dies (SIGKILL) halfway through writing an
-// entry, for the crash test of the cache (tests/integration/publish_crash_test.cpp).
-void failpoint(const char* name) {
-  const char* armed = std::getenv("PATINA_FAILPOINT");
-  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
-}
-
 }  // namespace
 
 bool BakeCache::probe(std::string_view stage, std::string_view key, std::string* why) const {
@@ -413,6 +500,105 @@ StatusOr<std::vector<std::uint8_t>> BakeCache::read(std::string_view stage, std:
   sha.update(payload.data(), payload.size());
   if (sha.digest() != std::to_array(h.sha)) return bad(name + ": checksum mismatch");
   return payload;
+}
+
+namespace {
+
+// A verified payload read from its blob in blocks.
+class BlobSource : public PayloadSource {
+ public:
+  BlobSource(std::unique_ptr<blobstore::BlobReader> blob, std::uint64_t offset, std::uint64_t size)
+      : blob_(std::move(blob)), at_(offset), end_(offset + size) {}
+  bool read(void* out, std::size_t size) override {
+    auto* p = static_cast<std::uint8_t*>(out);
+    while (size > 0) {
+      if (used_ == buffer_.size()) {
+        if (at_ == end_) return false;
+        auto block = blob_->read(at_, std::min<std::uint64_t>(kBlock, end_ - at_));
+        if (!block.isOk()) return false;
+        buffer_.assign(block->begin(), block->end());
+        at_ += buffer_.size();
+        used_ = 0;
+      }
+      const std::size_t n = std::min(size, buffer_.size() - used_);
+      std::memcpy(p, buffer_.data() + used_, n);
+      used_ += n;
+      p += n;
+      size -= n;
+    }
+    return true;
+  }
+  std::uint64_t remaining() const override { return end_ - at_ + (buffer_.size() - used_); }
+
+ private:
+  static constexpr std::uint64_t kBlock = 1 << 20;
+  std::unique_ptr<blobstore::BlobReader> blob_;
+  std::uint64_t at_, end_;
+  std::vector<std::uint8_t> buffer_;
+  std::size_t used_ = 0;
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<PayloadSource>> BakeCache::openPayload(std::string_view stage, std::string_view key) const {
+  const std::string name = entryName(stage, key);
+  auto blob = store_.open(prefix_ + name);
+  if (!blob.isOk()) return protocol::notFound("absent");
+  Header h{};
+  const std::string reason = checkHeader(**blob, name, h);
+  if (!reason.empty()) return bad(reason);
+  Sha256 sha;
+  for (std::uint64_t at = 0; at < h.payload;) {
+    auto block = (*blob)->read(sizeof(Header) + at, std::min<std::uint64_t>(1 << 20, h.payload - at));
+    if (!block.isOk() || block->empty()) return bad(name + ": truncated");
+    sha.update(block->data(), block->size());
+    at += block->size();
+  }
+  if (sha.digest() != std::to_array(h.sha)) return bad(name + ": checksum mismatch");
+  return std::unique_ptr<PayloadSource>(
+      std::make_unique<BlobSource>(std::move(blob).value(), sizeof(Header), h.payload));
+}
+
+Status BakeCache::stageStream(std::string_view stage, std::string_view key,
+                              const std::function<Status(const PayloadSink&)>& produce) {
+  const std::string name = entryName(stage, key);
+  auto failed = [&](const Status& st) { return protocol::Status(st.code(), where_ + ": " + st.message()); };
+  Header h{};
+  std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.format = kBakeCacheFormat;
+  {
+    Sha256 sha;
+    std::uint64_t size = 0;
+    PATINA_RETURN_IF_ERROR(produce([&](std::span<const std::uint8_t> piece) {
+      sha.update(piece.data(), piece.size());
+      size += piece.size();
+      return Status::ok();
+    }));
+    h.payload = size;
+    const auto digest = sha.digest();
+    std::memcpy(h.sha, digest.data(), digest.size());
+  }
+  auto writer = store_.create(prefix_ + name);
+  if (!writer.isOk()) return failed(writer.status());
+  Status written = (*writer)->write(&h, sizeof h);
+  std::uint64_t done = 0;
+  bool halfway = false;
+  if (written.isOk()) {
+    written = produce([&](std::span<const std::uint8_t> piece) {
+      if (!halfway && done >= h.payload / 2) {
+        halfway = true;
+        failpoint("bakeCache.midWrite");
+      }
+      done += piece.size();
+      return (*writer)->write(piece.data(), piece.size());
+    });
+  }
+  if (written.isOk() && done != h.payload)
+    written = protocol::internalError(name + ": the payload changed while written");
+  if (!written.isOk()) return failed(written);  // the writer aborts: nothing is left
+  pending_.emplace_back(name, std::move(writer).value());
+  used_.insert(name);
+  return Status::ok();
 }
 
 Status BakeCache::stage(std::string_view stage, std::string_view key, std::span<const std::uint8_t> payload) {

@@ -18,6 +18,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <set>
 #include <span>
 #include <string>
@@ -31,8 +33,9 @@
 
 namespace patina::bake {
 
-// Bumped with every change of the entry header or a payload layout.
-inline constexpr std::uint32_t kBakeCacheFormat = 1;
+// Bumped with every change of the entry header or a payload layout (2: the hierarchy entry in
+// length-prefixed records, streamed node by node).
+inline constexpr std::uint32_t kBakeCacheFormat = 2;
 inline constexpr std::size_t kBakeCacheHeaderBytes = 56;
 
 // Lowercase hex SHA-256 of a file's bytes, read in 1 MiB blocks (memory independent of size).
@@ -53,7 +56,20 @@ struct StageOutputs {
   nlohmann::json index_extensions = nlohmann::json::object();
 };
 
+// Receives a payload piece by piece.
+using PayloadSink = std::function<protocol::Status(std::span<const std::uint8_t>)>;
+// Where a payload is read from in order; read() is false when fewer than `size` bytes are left.
+class PayloadSource {
+ public:
+  virtual ~PayloadSource() = default;
+  virtual bool read(void* out, std::size_t size) = 0;
+  virtual std::uint64_t remaining() const = 0;
+};
+
 // Payload layouts. `metrics` (the stage's report metrics) travels with every entry.
+// The hierarchy entry piece by piece (one node record at a time: a streamed DAG is read back
+// from its store, never held), and whole.
+protocol::Status writeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag, const PayloadSink& sink);
 std::vector<std::uint8_t> encodeHierarchyEntry(const nlohmann::json& metrics, const PatchDag& dag);
 std::vector<std::uint8_t> encodeStageEntry(const nlohmann::json& metrics, const StageOutputs& outputs);
 std::vector<std::uint8_t> encodeMetricsEntry(const nlohmann::json& metrics);
@@ -61,6 +77,10 @@ std::vector<std::uint8_t> encodeMetricsEntry(const nlohmann::json& metrics);
 // kInvalidArgument "<what>: <reason>" rather than trust it. decodeStageEntry checks the
 // attributes against `dag` (same node count, data size = vertices x components x type size).
 protocol::Status decodeHierarchyEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics, PatchDag& dag);
+// The same from a source, one node at a time; with `spill_dir` the DAG comes back streamed (its
+// geometry in a new store in that folder, "" = $TMPDIR), else in memory.
+protocol::Status readHierarchyEntry(PayloadSource& source, nlohmann::json& metrics, PatchDag& dag,
+                                    const std::filesystem::path* spill_dir);
 protocol::Status decodeStageEntry(std::span<const std::uint8_t> payload, const PatchDag& dag, nlohmann::json& metrics,
                                   StageOutputs& outputs);
 protocol::Status decodeMetricsEntry(std::span<const std::uint8_t> payload, nlohmann::json& metrics);
@@ -89,9 +109,16 @@ class BakeCache {
   // "<name>: truncated (N of M bytes)", "<name>: not a bake cache entry", "<name>: format
   // version V, expected 1", "<name>: checksum mismatch".
   protocol::StatusOr<std::vector<std::uint8_t>> read(std::string_view stage, std::string_view key) const;
+  // The verified payload as a source read in 1 MiB blocks (memory independent of its size): the
+  // checksum is checked in a first pass over the blob. Errors as read()'s.
+  protocol::StatusOr<std::unique_ptr<PayloadSource>> openPayload(std::string_view stage, std::string_view key) const;
   // Writes the entry through a BlobWriter; it becomes visible at commit(). Errors: the store's
   // status as "<where()>: <key>: <reason>" (the caller goes on without it).
   protocol::Status stage(std::string_view stage, std::string_view key, std::span<const std::uint8_t> payload);
+  // stage() for a payload too large to hold: `produce` is called twice, to checksum the payload
+  // and to write it, and must give the same bytes both times.
+  protocol::Status stageStream(std::string_view stage, std::string_view key,
+                               const std::function<protocol::Status(const PayloadSink&)>& produce);
   // Marks an existing entry as used by this bake (kept by commit()).
   void keep(std::string_view stage, std::string_view key);
   // After a successful bake: commits the pending entries, then removes every other entry

@@ -184,9 +184,15 @@ StageOutputs outputsSince(const BakeState& state, const StateMark& mark) {
   return out;
 }
 
-// Loads a stage's cached result into the state; the Status says why not (a miss).
+// Loads a stage's cached result into the state; the Status says why not (a miss). The hierarchy
+// comes back streamed, one node at a time into a new spill (never the whole entry in memory).
 protocol::Status loadStage(const StageSpec& e, const BakeCache& cache, const std::string& key, BakeState& state,
                            nlohmann::json& metrics) {
+  if (reuseOf(e) == Reuse::kHierarchy) {
+    PATINA_ASSIGN_OR_RETURN(std::unique_ptr<PayloadSource> source, cache.openPayload(e.name, key));
+    const fs::path spill = spillFolderOf(state);
+    return readHierarchyEntry(*source, metrics, state.dag, &spill);
+  }
   PATINA_ASSIGN_OR_RETURN(std::vector<std::uint8_t> payload, cache.read(e.name, key));
   switch (reuseOf(e)) {
     case Reuse::kIngest: {
@@ -195,7 +201,7 @@ protocol::Status loadStage(const StageSpec& e, const BakeCache& cache, const std
       state.ingest_report = metrics;
       return protocol::Status::ok();
     }
-    case Reuse::kHierarchy: return decodeHierarchyEntry(payload, metrics, state.dag);
+    case Reuse::kHierarchy: break;  // streamed: loadHierarchy
     case Reuse::kAttributes: {
       StageOutputs outputs;
       PATINA_RETURN_IF_ERROR(decodeStageEntry(payload, state.dag, metrics, outputs));
@@ -215,7 +221,7 @@ std::vector<std::uint8_t> encodeStage(const StageSpec& e, const BakeState& state
                                       const StateMark& mark) {
   switch (reuseOf(e)) {
     case Reuse::kIngest: return encodeMetricsEntry(metrics);
-    case Reuse::kHierarchy: return encodeHierarchyEntry(metrics, state.dag);
+    case Reuse::kHierarchy: break;  // streamed: StageCache::keep
     case Reuse::kAttributes: return encodeStageEntry(metrics, outputsSince(state, mark));
     case Reuse::kNever: break;
   }
@@ -272,7 +278,14 @@ class StageCache {
   void keep(const StageSpec& e, const BakeState& state, const StateMark& mark, nlohmann::json& metrics) {
     const std::string name(e.name);
     if (cache_ && reuseOf(e) != Reuse::kNever && keys_.count(name)) {
-      protocol::Status written = cache_->stage(e.name, keys_[name], encodeStage(e, state, metrics, mark));
+      // The hierarchy is written node by node from its spill (writeHierarchyEntry), twice: to
+      // checksum it, then to store it.
+      protocol::Status written = reuseOf(e) == Reuse::kHierarchy
+                                     ? cache_->stageStream(e.name, keys_[name],
+                                                           [&](const PayloadSink& sink) {
+                                                             return writeHierarchyEntry(metrics, state.dag, sink);
+                                                           })
+                                     : cache_->stage(e.name, keys_[name], encodeStage(e, state, metrics, mark));
       if (!written.isOk()) metrics["cacheWriteError"] = written.message();
     }
     if (misses_.count(name)) metrics["cacheMiss"] = misses_[name];
@@ -297,6 +310,14 @@ struct RaySceneRelease {
 };
 
 }  // namespace
+
+fs::path spillFolderOf(const BakeState& state) {
+  if (!state.settings.hierarchy.temp_dir.empty()) return state.settings.hierarchy.temp_dir;
+  std::error_code ec;
+  if (state.inputs && state.inputs->out.has_parent_path() && fs::is_directory(state.inputs->out.parent_path(), ec))
+    return state.inputs->out.parent_path();
+  return {};
+}
 
 std::vector<std::string> planStages(const protocol::Scene& scene) {
   std::vector<std::string> names;

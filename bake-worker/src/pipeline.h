@@ -101,16 +101,26 @@ struct BakeState {
   // freed by runBake after the last stage that reads it (kStageTable `reads`).
   Mesh mesh;
   nlohmann::json ingest_report;  // ingest: IngestReport::toJson()
-  PatchDag dag;                  // buildHierarchy; bake stages attach attributes
+  // buildHierarchy: streamed (PatchDag::geometry: the nodes' geometry in a spill, read back one
+  // node at a time); bake stages attach attributes with forEachNode.
+  PatchDag dag;
   // Extra top-level members of the index (e.g. "sky"), added by bake stages; encodePatches
   // merges them into the index it builds.
   nlohmann::json index_extensions = nlohmann::json::object();
   // encodePatches: one chunk per node (concatenated standalone Draco bitstreams) and the index
   // (read back from what the encoder wrote, so a bake never publishes an index that does not read).
+  // The chunks are streamed to `chunk_store` (by node id) as they are encoded; `chunks` holds
+  // them only when a caller encodes in memory itself.
   std::vector<std::vector<std::uint8_t>> chunks;
+  std::shared_ptr<RecordStore> chunk_store;
   protocol::ModelIndex index;
   std::vector<StageReport> reports;  // runBake: the stages run so far
 };
+
+// The folder of a bake's anonymous spill files (the hierarchy's levels, the streamed DAG, the
+// chunks): settings.hierarchy.temp_dir when set, else the output's folder (the disk that will
+// hold the model) when it exists, else "" ($TMPDIR, else /tmp).
+std::filesystem::path spillFolderOf(const BakeState& state);
 
 // What a stage sees besides the state: its name, progress and cancellation.
 class StageContext {

@@ -14,27 +14,24 @@ namespace patina::bake::spill {
 
 namespace fs = std::filesystem;
 
-TempFolder::TempFolder(const fs::path& parent) {
-  fs::path base = parent;
-  if (base.empty()) {
-    const char* tmp = std::getenv("TMPDIR");
-    base = tmp && *tmp ? fs::path(tmp) : fs::path("/tmp");
+fs::path spillFolder(const fs::path& dir) {
+  if (!dir.empty()) return dir;
+  const char* tmp = std::getenv("TMPDIR");
+  return tmp && *tmp ? fs::path(tmp) : fs::path("/tmp");
+}
+
+File::File(const fs::path& folder, const std::string& name) {
+  const fs::path dir = spillFolder(folder);
+  name_ = (dir / name).string();
+  // O_TMPFILE: the file never has a name, so a kill at any point leaves nothing behind.
+  fd_ = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd_ < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
+    // No O_TMPFILE on this file system: a unique name, unlinked at once.
+    std::string pattern = (dir / ("." + name + "-XXXXXX")).string();
+    fd_ = ::mkostemp(pattern.data(), O_CLOEXEC);
+    if (fd_ >= 0) ::unlink(pattern.c_str());
   }
-  std::string pattern = (base / "patina-hierarchy-XXXXXX").string();
-  if (!::mkdtemp(pattern.data()))
-    throw std::runtime_error("cannot create a temporary folder in " + base.string() + ": " + std::strerror(errno));
-  path_ = pattern;
-}
-
-TempFolder::~TempFolder() {
-  std::error_code ec;
-  fs::remove_all(path_, ec);
-}
-
-File::File(const fs::path& folder, const std::string& name) : name_((folder / name).string()) {
-  fd_ = ::open(name_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd_ < 0) throw std::runtime_error("cannot create " + name_ + ": " + std::strerror(errno));
-  ::unlink(name_.c_str());  // anonymous from now on: gone when closed, whatever happens
+  if (fd_ < 0) throw std::runtime_error("cannot create a spill file in " + dir.string() + ": " + std::strerror(errno));
 }
 
 File::~File() {

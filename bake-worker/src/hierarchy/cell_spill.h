@@ -4,9 +4,9 @@
 // A cell is the list of its blocks; reading it back gives the cell's distinct vertices and its
 // triangles. The simplified output of a node is one more block, in the next spill.
 //
-// Files are created in a private temporary folder and unlinked as soon as they are open, so
-// nothing is left on disk when the build returns, fails or is cancelled (or the process dies);
-// the folder itself is removed by TempFolder's destructor.
+// Files are anonymous from the start (O_TMPFILE in the spill folder; where the file system has
+// none, a unique name unlinked right after it is opened), so nothing is left on disk when the
+// build returns, fails or is cancelled, or when the process is killed at any point.
 //
 // Based on: Cignoni et al. 2005, "Batched Multi Triangulation" §4 (out-of-core construction:
 // cells streamed to disk, loaded one at a time); Ponchio's nxsbuild (temporary cell files).
@@ -46,22 +46,12 @@ struct Extent {
   std::uint64_t size = 0;
 };
 
-// A private folder `patina-hierarchy-XXXXXX` under `parent` (empty: $TMPDIR, else /tmp), removed
-// with everything in it by the destructor. Throws std::runtime_error when it cannot be made.
-class TempFolder {
- public:
-  explicit TempFolder(const std::filesystem::path& parent);
-  ~TempFolder();
-  TempFolder(const TempFolder&) = delete;
-  TempFolder& operator=(const TempFolder&) = delete;
-  const std::filesystem::path& path() const { return path_; }
+// The folder spill files go to: `dir`, or when empty $TMPDIR, else /tmp.
+std::filesystem::path spillFolder(const std::filesystem::path& dir);
 
- private:
-  std::filesystem::path path_;
-};
-
-// An anonymous (created and unlinked) file in `folder`, appended to by many threads at once.
-// Throws std::runtime_error on an I/O error (with the errno text).
+// An anonymous file in `folder` (spillFolder(folder)), appended to by many threads at once; it
+// has no name on disk at any time it holds data. Throws std::runtime_error "cannot create a
+// spill file in <folder>: <reason>" and on an I/O error (with the errno text).
 class File {
  public:
   File(const std::filesystem::path& folder, const std::string& name);

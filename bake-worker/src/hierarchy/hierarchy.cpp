@@ -18,6 +18,7 @@
 #include <malloc.h>
 #include <meshoptimizer.h>
 
+#include "failpoint.h"
 #include "hierarchy/cell_spill.h"
 #include "hierarchy/triangle_distance.h"
 #include "parallel_for.h"
@@ -231,7 +232,9 @@ void splitCell(const spill::CellGeometry& cell, const std::vector<Vec3f>& centro
 
 struct NodeResult {
   PatchNode node;
-  spill::Extent output;  // the simplified triangles (one block of the level's output spill)
+  spill::Extent geometry;       // the node's record in the DAG's store (options.spill_nodes)
+  std::array<Vec3f, 2> bounds;  // of the node's vertices
+  spill::Extent output;         // the simplified triangles (one block of the level's output spill)
   std::uint64_t output_triangles = 0;
   double simplify_error = 0;  // sampled Hausdorff(output, node triangles)
 };
@@ -386,6 +389,8 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
     ++node.patches.back().triangle_count;
   }
   node.patches.shrink_to_fit();
+  node.vertex_count = static_cast<std::uint32_t>(node.positions.size());
+  node.triangle_count = static_cast<std::uint32_t>(node.triangles.size());
   if (!simplify) return result;
 
   LocalTriangles out = simplifyCell(node.positions, node.normals, local_tris, options);
@@ -423,6 +428,44 @@ NodeResult processNode(const spill::CellGeometry& cell, std::vector<std::uint32_
   return result;
 }
 
+// What the build keeps of a finished node once it is out of the simplifier: its own bounding
+// sphere (the children's spheres are added when the DAG is complete), the bounds of its
+// vertices, and with a store its geometry written there and dropped from memory.
+void finishNode(NodeResult& result, RecordStore* store) {
+  PatchNode& node = result.node;
+  double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                  std::numeric_limits<double>::max()};
+  double hi[3] = {-lo[0], -lo[1], -lo[2]};
+  Vec3f flo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  Vec3f fhi{-flo[0], -flo[1], -flo[2]};
+  for (const Vec3f& p : node.positions)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min<double>(lo[k], p[k]);
+      hi[k] = std::max<double>(hi[k], p[k]);
+      flo[k] = std::min(flo[k], p[k]);
+      fhi[k] = std::max(fhi[k], p[k]);
+    }
+  result.bounds = {flo, fhi};
+  double center[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+  double r2 = 0;
+  for (const Vec3f& p : node.positions) {
+    double dx = p[0] - center[0], dy = p[1] - center[1], dz = p[2] - center[2];
+    r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
+  }
+  // Float positions are exact; the radius is widened by a few ulp so it really contains them.
+  node.sphere = {center[0], center[1], center[2], std::sqrt(r2) * (1 + 1e-6)};
+  if (store == nullptr) return;
+  const std::vector<std::uint8_t> record = encodeNodeGeometry(node);
+  result.geometry = store->append(record.data(), record.size());
+  static std::atomic<int> spilled{0};
+  if (++spilled == 8) failpoint("buildHierarchy.nodeSpilled");
+  std::vector<Vec3f>().swap(node.positions);
+  std::vector<Vec3f>().swap(node.normals);
+  std::vector<Rgba8>().swap(node.colors);
+  std::vector<std::uint32_t>().swap(node.source_vertices);
+  std::vector<Triangle16>().swap(node.triangles);
+}
+
 }  // namespace
 
 std::string HierarchyOptions::cacheKey() const {
@@ -456,15 +499,16 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     return std::clamp<std::size_t>(options.spill_buffer_bytes / (100 * std::max<std::size_t>(cells, 1)), 64, 8192);
   };
 
-  std::optional<spill::TempFolder> temp;
+  // Spill files are anonymous (cell_spill.h): nothing to clean up on any way out.
+  const std::filesystem::path& folder = options.temp_dir;
+  std::unique_ptr<spill::File> cells_file;
   try {
-    temp.emplace(options.temp_dir);
+    cells_file = std::make_unique<spill::File>(folder, "level0.cells");
+    if (options.spill_nodes) dag.geometry = std::make_shared<RecordStore>(folder, "nodes");
   } catch (const std::runtime_error& e) {
     return protocol::ioError(std::string("buildHierarchy: ") + e.what());
   }
-  const spill::TempFolder& folder = *temp;
   try {
-    std::unique_ptr<spill::File> cells_file = std::make_unique<spill::File>(folder.path(), "level0.cells");
     std::vector<std::vector<spill::Extent>> cell_blocks;
     KdPartition partition;
 
@@ -512,9 +556,11 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
     if (options.on_input_released) options.on_input_released();
     malloc_trim(0);
 
-    std::vector<PatchNode> nodes;          // by temporary id: finest level first
-    std::vector<double> simplify_error;    // by temporary id
-    std::vector<std::size_t> level_start;  // temporary id of each level's first node
+    std::vector<PatchNode> nodes;                // by temporary id: finest level first
+    std::vector<double> simplify_error;          // by temporary id
+    std::vector<spill::Extent> geometry;         // by temporary id: the node's record (spill_nodes)
+    std::optional<std::array<Vec3f, 2>> finest;  // bounds of the finest level's vertices
+    std::vector<std::size_t> level_start;        // temporary id of each level's first node
     std::size_t level_size = dag.stats.input_triangles;
     const double work_total = 2.0 * static_cast<double>(level_size);
     double work_done = 0;
@@ -526,7 +572,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       const std::size_t sample_stride = std::max<std::size_t>(
           1, static_cast<std::size_t>(static_cast<double>(level_size) * options.simplify_ratio / samples_max));
       std::unique_ptr<spill::File> output;
-      if (!last) output = std::make_unique<spill::File>(folder.path(), "level" + std::to_string(level) + ".out");
+      if (!last) output = std::make_unique<spill::File>(folder, "level" + std::to_string(level) + ".out");
       std::vector<CellResult> results(cell_blocks.size());
       std::atomic<std::size_t> cells_done{0};
       std::mutex progress_mutex;
@@ -555,9 +601,11 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
           splitCell(cell, centroids, all, 0, all.size(), leaf.path, level, options, parts, stamp, mark);
         }
         std::vector<std::uint32_t> local(cell.vertices.size());
-        for (auto& part : parts)
+        for (auto& part : parts) {
           results[c].nodes.push_back(processNode(cell, std::move(part), level, !last, colors, options, output.get(),
                                                  sample_stride, results[c].sample, local));
+          finishNode(results[c].nodes.back(), dag.geometry.get());
+        }
         std::size_t done = ++cells_done;
         if (options.on_progress && (done % 8 == 0 || done == cell_blocks.size())) {
           std::lock_guard<std::mutex> lock(progress_mutex);
@@ -579,6 +627,14 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
         for (NodeResult& nr : r.nodes) {
           nr.node.id = static_cast<std::uint32_t>(nodes.size());
           simplify_error.push_back(nr.simplify_error);
+          geometry.push_back(nr.geometry);
+          if (level == 0) {
+            if (!finest) finest = nr.bounds;
+            for (int k = 0; k < 3; ++k) {
+              (*finest)[0][k] = std::min((*finest)[0][k], nr.bounds[0][k]);
+              (*finest)[1][k] = std::max((*finest)[1][k], nr.bounds[1][k]);
+            }
+          }
           outputs.push_back(nr.output);
           output_size += nr.output_triangles;
           nodes.push_back(std::move(nr.node));
@@ -600,7 +656,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
                       : KdPartition(sample, static_cast<double>(output_size) / std::max<std::size_t>(sample.size(), 1),
                                     next_level, options);
       std::vector<Vec3f>().swap(sample);
-      cells_file = std::make_unique<spill::File>(folder.path(), "level" + std::to_string(next_level) + ".cells");
+      cells_file = std::make_unique<spill::File>(folder, "level" + std::to_string(next_level) + ".cells");
       std::vector<std::unique_ptr<spill::Router>> routers;
       routers.reserve(static_cast<std::size_t>(route_threads));
       for (int r = 0; r < route_threads; ++r)
@@ -657,6 +713,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       for (Patch& p : node.patches)
         if (p.child != kSinkNode) p.child = final_id[p.child];
       h[node.id] = simplify_error[t];
+      if (dag.geometry) dag.geometry->place(node.id, geometry[t]);
       dag.nodes[node.id] = std::move(node);
     }
     nodes.clear();
@@ -672,33 +729,21 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
       double error = 0;
       for (std::uint32_t c : node.children) error = std::max(error, dag.nodes[c].error + h[c]);
       node.error = error;
-      double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
-                      std::numeric_limits<double>::max()};
-      double hi[3] = {-lo[0], -lo[1], -lo[2]};
-      for (const Vec3f& p : node.positions)
-        for (int k = 0; k < 3; ++k) {
-          lo[k] = std::min<double>(lo[k], p[k]);
-          hi[k] = std::max<double>(hi[k], p[k]);
-        }
-      double center[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
-      double r2 = 0;
-      for (const Vec3f& p : node.positions) {
-        double dx = p[0] - center[0], dy = p[1] - center[1], dz = p[2] - center[2];
-        r2 = std::max(r2, dx * dx + dy * dy + dz * dz);
-      }
-      // Float positions are exact; the radius is widened by a few ulp so it really contains them.
-      double r = std::sqrt(r2) * (1 + 1e-6);
+      // The node's own sphere (finishNode), widened to contain its children's.
+      const double center[3] = {node.sphere[0], node.sphere[1], node.sphere[2]};
+      double r = node.sphere[3];
       for (std::uint32_t c : node.children) {
         const auto& s = dag.nodes[c].sphere;
         double dx = s[0] - center[0], dy = s[1] - center[1], dz = s[2] - center[2];
         r = std::max(r, std::sqrt(dx * dx + dy * dy + dz * dz) + s[3]);
       }
       node.sphere = {center[0], center[1], center[2], r};
-      dag.stats.stored_triangles += node.triangles.size();
-      dag.stats.stored_vertices += node.positions.size();
+      dag.stats.stored_triangles += node.triangleCount();
+      dag.stats.stored_vertices += node.vertexCount();
     }
     for (const PatchNode& node : dag.nodes)
       if (node.parents.empty()) dag.roots.push_back(node.id);
+    dag.finest_bounds = finest;
     dag.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (options.on_progress) options.on_progress(1.0);
     return dag;
@@ -707,8 +752,30 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
   }
 }
 
+void PatchDag::loadGeometry(PatchNode& node) const {
+  if (!geometry) return;
+  const std::vector<std::uint8_t> record = geometry->read(node.id);
+  if (!decodeNodeGeometry(record, node) || node.positions.size() != node.vertex_count ||
+      node.triangles.size() != node.triangle_count)
+    throw std::runtime_error("node " + std::to_string(node.id) + ": malformed geometry record");
+}
+
+void PatchDag::releaseGeometry(PatchNode& node) const {
+  if (!geometry) return;
+  std::vector<Vec3f>().swap(node.positions);
+  std::vector<Vec3f>().swap(node.normals);
+  std::vector<Rgba8>().swap(node.colors);
+  std::vector<std::uint32_t>().swap(node.source_vertices);
+  std::vector<Triangle16>().swap(node.triangles);
+}
+
 void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads) {
-  parallelForEach(dag.nodes.size(), resolveThreads(threads), [&](std::size_t i) { visit(dag.nodes[i]); });
+  parallelForEach(dag.nodes.size(), resolveThreads(threads), [&](std::size_t i) {
+    PatchNode& node = dag.nodes[i];
+    dag.loadGeometry(node);
+    visit(node);
+    dag.releaseGeometry(node);
+  });
 }
 
 protocol::Status validateCut(const PatchDag& dag, const std::vector<bool>& selected) {

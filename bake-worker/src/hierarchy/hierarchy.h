@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -30,6 +31,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hierarchy/node_store.h"
 #include "mesh/mesh.h"
 #include "patina/protocol/status.h"
 
@@ -90,9 +92,13 @@ struct PatchNode {
   std::array<double, 4> sphere{0, 0, 0, 0};
   std::vector<std::uint32_t> children;  // distinct non-sink children, ascending
   std::vector<std::uint32_t> parents;   // ascending
+  // The node's vertex and triangle counts, set by the builder: they stay when the geometry above
+  // is in the DAG's store and not loaded (PatchDag::geometry).
+  std::uint32_t vertex_count = 0;
+  std::uint32_t triangle_count = 0;
 
-  std::size_t vertexCount() const { return positions.size(); }
-  std::size_t triangleCount() const { return triangles.size(); }
+  std::size_t vertexCount() const { return positions.empty() ? vertex_count : positions.size(); }
+  std::size_t triangleCount() const { return triangles.empty() ? triangle_count : triangles.size(); }
 };
 
 struct HierarchyOptions {
@@ -116,6 +122,10 @@ struct HierarchyOptions {
   std::uint32_t partition_samples = 1u << 20;
   // Memory for the per-cell write buffers of each (of up to 2) routing threads.
   std::size_t spill_buffer_bytes = std::size_t{24} << 20;
+  // Streamed output (issue 20): each finished node's geometry goes to an anonymous file in
+  // temp_dir (PatchDag::geometry) as soon as it is built, so the returned DAG holds only the
+  // nodes' metadata; the bytes of every node are the same either way.
+  bool spill_nodes = false;
   // Called once, on the calling thread, as soon as the build has read all it needs from the
   // input mesh (after the finest level is spilled, before any simplification): the caller may
   // free the mesh then; buildPatchDag does not touch it again.
@@ -126,7 +136,7 @@ struct HierarchyOptions {
 
   // The options that shape the DAG, as canonical JSON text: the bake cache's hierarchy key
   // (pipeline.cpp). Every field above that changes the result is in it; threads, temp_dir,
-  // spill_buffer_bytes and the callbacks are not (the build gives the same bytes whatever they are).
+  // spill_buffer_bytes, spill_nodes and the callbacks are not (the build gives the same bytes whatever they are).
   std::string cacheKey() const;
 };
 
@@ -149,6 +159,21 @@ struct PatchDag {
   std::vector<std::uint32_t> roots;
   HierarchyStats stats;
   bool has_colors = false;
+  // Streamed form: when set, every node's positions, normals, colors, source_vertices and
+  // triangles are its record in this store (encodeNodeGeometry) and empty in `nodes`, which then
+  // hold the metadata (patches, counts, error, sphere, children, parents) and the attributes the
+  // bake stages attached. forEachNode and loadGeometry load a node's geometry back.
+  std::shared_ptr<RecordStore> geometry;
+  // Bounds of the finest level's vertices (relative to origin), set by the builder; absent for a
+  // DAG made by hand, when positionGridFor computes them from the nodes.
+  std::optional<std::array<Vec3f, 2>> finest_bounds;
+
+  bool streamed() const { return geometry != nullptr; }
+  // Fills node's geometry from the store (a no-op for an in-memory DAG). Throws
+  // std::runtime_error "node <id>: malformed geometry record" on a bad record.
+  void loadGeometry(PatchNode& node) const;
+  // Drops a node's loaded geometry again (a no-op for an in-memory DAG).
+  void releaseGeometry(PatchNode& node) const;
 };
 
 // Builds the DAG of `mesh` (which must have >= 1 triangle and fewer than 2^32 vertices), out of
@@ -166,7 +191,9 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh);
 
 // Calls visit(node) once for every node, on up to `threads` threads (0 = all cores); `visit` may
-// change the node's `attributes` (nothing else) and must be thread-safe across nodes.
+// change the node's `attributes` (nothing else) and must be thread-safe across nodes. For a
+// streamed DAG the node's geometry is loaded for the call and dropped after it (one node per
+// thread in memory).
 void forEachNode(PatchDag& dag, const std::function<void(PatchNode&)>& visit, int threads = 0);
 
 // The nodes to draw for a selection: `selected[id]` says whether node id is in the cut. Returns

@@ -12,6 +12,7 @@
 #include <draco/mesh/mesh.h>
 #include <draco/metadata/geometry_metadata.h>
 
+#include "failpoint.h"
 #include "parallel_for.h"
 #include "patina/protocol/model_index.h"
 
@@ -140,10 +141,14 @@ Vec3f snapToGrid(const PositionGrid& grid, const Vec3f& p) {
           grid.origin[2] + static_cast<float>(q[2]) * delta};
 }
 
-PositionGrid positionGridFor(const PatchDag& dag, int bits) {
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+namespace {
+
+// Bounds of the finest level's vertices: the builder's, else computed from the nodes (a DAG made
+// by hand). Empty (lo > hi) when there are none.
+std::array<Vec3f, 2> finestBounds(const PatchDag& dag) {
+  if (dag.finest_bounds) return *dag.finest_bounds;
+  Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  Vec3f hi{-lo[0], -lo[1], -lo[2]};
   for (const PatchNode& node : dag.nodes)
     if (node.level == 0)
       for (const Vec3f& p : node.positions)
@@ -151,6 +156,13 @@ PositionGrid positionGridFor(const PatchDag& dag, int bits) {
           lo[k] = std::min(lo[k], p[k]);
           hi[k] = std::max(hi[k], p[k]);
         }
+  return {lo, hi};
+}
+
+}  // namespace
+
+PositionGrid positionGridFor(const PatchDag& dag, int bits) {
+  const auto [lo, hi] = finestBounds(dag);
   PositionGrid grid;
   grid.bits = bits;
   if (lo[0] > hi[0]) return grid;
@@ -204,7 +216,16 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   NodeEncoder encoder{dag, encoding, grid};
 
   EncodedModel model;
-  model.chunks.resize(dag.nodes.size());
+  if (encoding.spill_chunks) {
+    try {
+      model.chunk_store = std::make_shared<RecordStore>(encoding.chunk_dir, "chunks");
+    } catch (const std::runtime_error& e) {
+      return protocol::ioError(std::string("encodePatches: ") + e.what());
+    }
+  } else {
+    model.chunks.resize(dag.nodes.size());
+  }
+  std::vector<std::uint64_t> chunk_bytes(dag.nodes.size(), 0);
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> ranges(dag.nodes.size());  // offset, size
   // One node per chunk (bake::parallelFor); an encoder failure stops the loop as an exception.
   struct EncodeFailure {
@@ -225,14 +246,33 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
     finished = parallelFor(dag.nodes.size(), options, [&](const ParallelChunk& c) {
       std::vector<std::int32_t>& remap = remaps[c.worker];
       if (remap.empty()) remap.assign(65536, -1);
-      const PatchNode& node = dag.nodes[c.begin];
-      std::vector<std::uint8_t>& chunk = model.chunks[c.begin];
+      const PatchNode* stored = &dag.nodes[c.begin];
+      PatchNode loaded;
+      if (dag.streamed()) {
+        // The node's geometry from the store, for this call only.
+        loaded.id = stored->id;
+        loaded.vertex_count = stored->vertex_count;
+        loaded.triangle_count = stored->triangle_count;
+        loaded.patches = stored->patches;
+        loaded.attributes = stored->attributes;
+        dag.loadGeometry(loaded);
+        stored = &loaded;
+      }
+      const PatchNode& node = *stored;
+      std::vector<std::uint8_t> spilled;
+      std::vector<std::uint8_t>& chunk = model.chunk_store ? spilled : model.chunks[c.begin];
       for (const Patch& patch : node.patches) {
         auto bytes = encoder.encodePatch(node, patch, remap);
         if (!bytes.isOk()) throw EncodeFailure{bytes.status()};
         ranges[c.begin].push_back(
             {static_cast<std::uint32_t>(chunk.size()), static_cast<std::uint32_t>(bytes->size())});
         chunk.insert(chunk.end(), bytes->begin(), bytes->end());
+      }
+      chunk_bytes[c.begin] = chunk.size();
+      if (model.chunk_store) {
+        model.chunk_store->put(c.begin, chunk);
+        static std::atomic<int> spilled{0};
+        if (++spilled == 8) failpoint("encodePatches.chunkSpilled");
       }
     });
   } catch (const EncodeFailure& failure) {
@@ -266,13 +306,12 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
   std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
                            std::numeric_limits<double>::max()};
   std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
+  if (const auto [flo, fhi] = finestBounds(dag); flo[0] <= fhi[0])
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = flo[k];
+      hi[k] = fhi[k];
+    }
   for (const PatchNode& node : dag.nodes) {
-    if (node.level == 0)
-      for (const Vec3f& p : node.positions)
-        for (int k = 0; k < 3; ++k) {
-          lo[k] = std::min<double>(lo[k], p[k]);
-          hi[k] = std::max<double>(hi[k], p[k]);
-        }
     protocol::IndexNode entry;
     entry.id = node.id;
     entry.level = node.level;
@@ -280,7 +319,7 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
     entry.sphere = node.sphere;
     entry.triangles = node.triangleCount();
     entry.vertices = static_cast<std::uint32_t>(node.vertexCount());
-    entry.bytes = model.chunks[node.id].size();
+    entry.bytes = chunk_bytes[node.id];
     entry.url = "nodes/" + std::to_string(node.id);
     entry.children = node.children;
     for (std::size_t k = 0; k < node.patches.size(); ++k) {
@@ -293,7 +332,7 @@ protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const Patch
       entry.patches.push_back(patch);
     }
     index.nodes.push_back(std::move(entry));
-    model.bytes += model.chunks[node.id].size();
+    model.bytes += chunk_bytes[node.id];
   }
   index.bounds_min = lo;
   index.bounds_max = hi;

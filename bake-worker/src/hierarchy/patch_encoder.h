@@ -16,7 +16,9 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -28,10 +30,14 @@
 namespace patina::bake {
 
 struct PatchEncoding {
-  int position_bits = 16;                   // 10..30
-  int normal_bits = 10;                     // 4..30 (octahedral)
-  int draco_level = 7;                      // 0..10; Draco encoder/decoder speed = 10 - level
-  int threads = 0;                          // 0 = all cores
+  int position_bits = 16;  // 10..30
+  int normal_bits = 10;    // 4..30 (octahedral)
+  int draco_level = 7;     // 0..10; Draco encoder/decoder speed = 10 - level
+  int threads = 0;         // 0 = all cores
+  // Streamed output (issue 20): each node's chunk goes to an anonymous file in chunk_dir (empty:
+  // $TMPDIR, else /tmp) as soon as it is encoded (EncodedModel::chunk_store) instead of memory.
+  bool spill_chunks = false;
+  std::filesystem::path chunk_dir;
   std::function<void(double)> on_progress;  // fraction of nodes encoded, from worker threads
   std::function<bool()> cancelled;          // true stops the encode: kFailedPrecondition("bake cancelled")
 };
@@ -53,11 +59,13 @@ std::array<std::int32_t, 3> quantizePosition(const PositionGrid& grid, const Vec
 // origin and range maps them back to exactly q.
 Vec3f snapToGrid(const PositionGrid& grid, const Vec3f& p);
 
-// The grid covering every vertex of every node.
+// The grid covering every vertex of every node (of the finest level: every other vertex is one of
+// them), from dag.finest_bounds when the builder set them.
 PositionGrid positionGridFor(const PatchDag& dag, int bits);
 
 struct EncodedModel {
-  std::vector<std::vector<std::uint8_t>> chunks;  // by node id
+  std::vector<std::vector<std::uint8_t>> chunks;  // by node id (empty with spill_chunks)
+  std::shared_ptr<RecordStore> chunk_store;       // by node id (with spill_chunks)
   // The model index (protocol/model_index.h: protocol::ModelIndex, built as that type and
   // written with its toJson); urls are "nodes/<id>". Later stages add extensions (encodeSky's
   // "sky") to this JSON before publish.
@@ -66,7 +74,8 @@ struct EncodedModel {
   std::uint64_t bytes = 0;
 };
 
-// Encodes every patch of every node. Errors: kInvalidArgument for out-of-range options or node
+// Encodes every patch of every node; a streamed DAG (PatchDag::geometry) is read back one node per
+// thread, and the chunks are the same bytes either way. Errors: kInvalidArgument for out-of-range options or node
 // attributes that differ between nodes / have the wrong data size; kInternal when Draco fails;
 // kFailedPrecondition("bake cancelled") when encoding.cancelled() says so.
 protocol::StatusOr<EncodedModel> encodePatchDag(const PatchDag& dag, const PatchEncoding& encoding,

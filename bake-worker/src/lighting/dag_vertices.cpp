@@ -13,7 +13,17 @@ DagVertices collectDagVertices(const PatchDag& dag, const Mesh& mesh) {
   const std::size_t n = mesh.positions.size();
   std::vector<Vec3f> normal_of(n, Vec3f{0, 0, 0});
   std::vector<std::uint8_t> used(n, 0);
-  for (const PatchNode& node : dag.nodes) {
+  PatchNode loaded;  // a streamed DAG's node, read back one at a time
+  for (const PatchNode& stored : dag.nodes) {
+    const PatchNode* read = &stored;
+    if (dag.streamed()) {
+      loaded.id = stored.id;
+      loaded.vertex_count = stored.vertex_count;
+      loaded.triangle_count = stored.triangle_count;
+      dag.loadGeometry(loaded);
+      read = &loaded;
+    }
+    const PatchNode& node = *read;
     for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
       const std::uint32_t s = node.source_vertices[i];
       if (s >= n) {

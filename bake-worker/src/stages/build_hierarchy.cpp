@@ -16,10 +16,9 @@ nlohmann::json buildHierarchy(BakeState& state, const StageContext& context) {
   if (options.threads == 0) options.threads = state.settings.threads;
   // Spill files next to the output (the disk that will hold the model) unless told otherwise;
   // when that folder does not exist, $TMPDIR (publish then reports the missing folder).
-  std::error_code ec;
-  if (options.temp_dir.empty() && state.inputs && state.inputs->out.has_parent_path() &&
-      std::filesystem::is_directory(state.inputs->out.parent_path(), ec))
-    options.temp_dir = state.inputs->out.parent_path();
+  options.temp_dir = spillFolderOf(state);
+  // Streamed output: each node's geometry goes to the spill as it is built (issue 20).
+  options.spill_nodes = true;
   const bool release = context.releasesMesh();
   const std::size_t mesh_vertices = state.mesh.vertexCount();
   if (release) {

@@ -12,6 +12,9 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   encoding.normal_bits = state.settings.normal_bits;
   encoding.draco_level = state.settings.draco_level;
   encoding.threads = state.settings.threads;
+  // Streamed: each node's chunk goes to a spill as soon as it is encoded; publish copies them.
+  encoding.spill_chunks = true;
+  encoding.chunk_dir = spillFolderOf(state);
   encoding.on_progress = [&](double f) { context.progress(f); };
   encoding.cancelled = [&] { return context.cancelled(); };
   // "An effect that is absent is not stored": without the colour effect the scan's own colours
@@ -35,6 +38,7 @@ nlohmann::json encodePatches(BakeState& state, const StageContext& context) {
   const auto up = from_scene ? *scene_up : protocol::defaultUpForFormat(format);
   state.index.extensions["up"] = {{"vector", up}, {"source", from_scene ? "scene" : "format"}};
   state.chunks = std::move(model->chunks);
+  state.chunk_store = std::move(model->chunk_store);
   context.progress(1.0);
   const double triangles = static_cast<double>(state.dag.stats.input_triangles);
   return {{"bytes", model->bytes},

@@ -13,7 +13,11 @@ nlohmann::json publish(BakeState& state, const StageContext& context) {
   ModelFileContents contents;
   contents.index = state.index;
   contents.scene = protocol::sceneToJson(state.inputs->scene);
-  contents.chunks = &state.chunks;
+  if (state.chunk_store) {
+    contents.chunk_store = state.chunk_store.get();
+  } else {
+    contents.chunks = &state.chunks;
+  }
   for (const StageReport& r : state.reports) {
     contents.stats.push_back(protocol::StageRecord{r.name, 1.0, r.seconds, r.metrics, r.reused}.toJson());
   }
@@ -32,7 +36,7 @@ nlohmann::json publish(BakeState& state, const StageContext& context) {
     bytes = std::filesystem::file_size(state.inputs->out, ec);
     if (ec) bytes = 0;
   }
-  return {{"file", state.inputs->out.string()}, {"bytes", bytes}, {"nodes", state.chunks.size()}};
+  return {{"file", state.inputs->out.string()}, {"bytes", bytes}, {"nodes", state.index.nodes.size()}};
 }
 
 }  // namespace patina::bake

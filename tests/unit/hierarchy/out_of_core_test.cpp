@@ -1,7 +1,7 @@
-// The out-of-core build (cell_spill.h): spill files live in a private folder that is gone after
-// success, failure and cancellation; a level partitioned on a sample of its centroids (cells
-// over a limit split again in memory) still gives a sound DAG; the input mesh may be freed once
-// the build says it has spilled it.
+// The out-of-core build (cell_spill.h): spill files are anonymous files in the spill folder, so
+// it holds no name during a build, after success, failure and cancellation (nor after a kill); a level partitioned on a
+// sample of its centroids (cells over a limit split again in memory) still gives a sound DAG; the input mesh may be
+// freed once the build says it has spilled it.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -26,6 +26,18 @@ fs::path freshFolder(const std::string& name) {
 
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+// Open descriptors of this process on files in `dir` (anonymous ones included: their link reads
+// "<dir>/#<inode> (deleted)").
+std::size_t openFilesIn(const fs::path& dir) {
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator("/proc/self/fd")) {
+    std::error_code ec;
+    const std::string target = fs::read_symlink(e.path(), ec).string();
+    if (!ec && target.rfind(dir.string() + "/", 0) == 0) ++n;
+  }
+  return n;
 }
 
 HierarchyOptions smallCells(const fs::path& dir) {
@@ -55,22 +67,29 @@ void expectSound(const Mesh& m, const PatchDag& dag, std::uint32_t max_triangles
   }
 }
 
-TEST(OutOfCore, SpillFolderIsGoneAfterABuild) {
-  const fs::path dir = freshFolder("success");
-  Mesh m = testing::makeHeightField(100, 60);
-  std::atomic<int> seen_folders{0};
-  HierarchyOptions o = smallCells(dir);
-  // While the build runs its private folder exists (and holds no named file: spills are unlinked).
-  o.on_progress = [&](double) {
-    for (const auto& e : fs::directory_iterator(dir)) {
-      if (e.path().filename().string().rfind("patina-hierarchy-", 0) == 0 && entries(e.path()) == 0) seen_folders = 1;
-    }
-  };
-  auto dag = buildPatchDag(m, o);
-  ASSERT_TRUE(dag.isOk()) << dag.status().message();
-  EXPECT_EQ(seen_folders.load(), 1);
-  EXPECT_EQ(entries(dir), 0u);
-  fs::remove_all(dir);
+TEST(OutOfCore, SpillFilesNeverHaveANameInTheFolder) {
+  for (const bool spill_nodes : {false, true}) {
+    const fs::path dir = freshFolder(spill_nodes ? "streamed" : "success");
+    Mesh m = testing::makeHeightField(100, 60);
+    std::atomic<std::size_t> open_spills{0}, named{0};
+    HierarchyOptions o = smallCells(dir);
+    o.spill_nodes = spill_nodes;
+    // While the build runs its spill files are open in the folder, and none has a name there.
+    o.on_progress = [&](double) {
+      open_spills = std::max(open_spills.load(), openFilesIn(dir));
+      named = std::max(named.load(), entries(dir));
+    };
+    auto dag = buildPatchDag(m, o);
+    ASSERT_TRUE(dag.isOk()) << dag.status().message();
+    EXPECT_GE(open_spills.load(), spill_nodes ? 2u : 1u);
+    EXPECT_EQ(named.load(), 0u);
+    EXPECT_EQ(entries(dir), 0u);
+    // The streamed DAG's store stays open (and nameless) as long as the DAG lives.
+    EXPECT_EQ(openFilesIn(dir), spill_nodes ? 1u : 0u);
+    dag = protocol::invalidArgument("dropped");
+    EXPECT_EQ(openFilesIn(dir), 0u);
+    fs::remove_all(dir);
+  }
 }
 
 TEST(OutOfCore, SpillFolderIsGoneAfterACancellationMidBuild) {
@@ -107,7 +126,7 @@ TEST(OutOfCore, AMissingTemporaryFolderIsAnError) {
   ASSERT_FALSE(dag.isOk());
   EXPECT_EQ(dag.status().code(), protocol::StatusCode::kIoError);
   EXPECT_EQ(dag.status().message(),
-            "buildHierarchy: cannot create a temporary folder in /nonexistent/patina: No such file or directory");
+            "buildHierarchy: cannot create a spill file in /nonexistent/patina: No such file or directory");
 }
 
 // 60,000 triangles on 3,000 sampled centroids (weight 20): split planes are estimates, cells over

@@ -111,6 +111,55 @@ TEST(GoldenVectors, encoderReproducesTheCheckedInIndexAndChunksByteForByte) {
   }
 }
 
+// The streamed pipeline (issue 20): the DAG's geometry in a spill, the attribute attached through
+// forEachNode, the chunks streamed to a spill and published from it. The checked-in vectors were
+// made by the in-memory code before streaming existed; every byte must still match.
+TEST(GoldenVectors, theStreamedBuildEncodeAndPublishReproduceTheGoldenBytes) {
+  HierarchyOptions options;
+  options.max_cell_triangles = 512;
+  options.root_triangles = 256;
+  options.threads = 2;
+  options.spill_nodes = true;
+  auto dag = buildPatchDag(goldenMesh(), options);
+  ASSERT_TRUE(dag.isOk()) << dag.status().toString();
+  ASSERT_TRUE(dag->streamed());
+  forEachNode(*dag, [](PatchNode& node) {
+    VertexAttribute tag;
+    tag.name = "nodeTag";
+    tag.type = AttributeType::kUint16;
+    tag.components = 1;
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      tag.data.push_back(static_cast<std::uint8_t>(node.id & 0xff));
+      tag.data.push_back(static_cast<std::uint8_t>(node.id >> 8));
+    }
+    tag.encoding = {{"encoding", "node-id"}};
+    node.attributes.push_back(std::move(tag));
+  });
+  PatchEncoding encoding;
+  encoding.threads = 2;
+  encoding.spill_chunks = true;
+  auto model = encodePatchDag(*dag, encoding, "mm");
+  ASSERT_TRUE(model.isOk()) << model.status().toString();
+  ASSERT_NE(model->chunk_store, nullptr);
+  EXPECT_EQ(model->index.dump(), readFile(kGolden / "index.json"));
+  ASSERT_EQ(model->chunk_store->count(), model->index["nodes"].size());
+  for (std::size_t id = 0; id < model->chunk_store->count(); ++id) {
+    const std::vector<std::uint8_t> chunk = model->chunk_store->read(id);
+    EXPECT_TRUE(readFile(kGolden / "nodes" / std::to_string(id)) == std::string(chunk.begin(), chunk.end()))
+        << "chunk of node " << id << " differs";
+  }
+  const fs::path written = fs::path(::testing::TempDir()) / "golden-streamed-pack";
+  fs::remove_all(written);
+  ModelFileContents contents;
+  contents.index = *protocol::ModelIndex::fromJson(model->index);
+  contents.scene = nullptr;
+  contents.chunk_store = model->chunk_store.get();
+  ASSERT_TRUE(writeModelFile(written, contents).isOk());
+  EXPECT_EQ(readFile(written / "index.json"), readFile(kGolden / "pack" / "index.json"));
+  EXPECT_TRUE(readFile(written / "chunks.pack") == readFile(kGolden / "pack" / "chunks.pack"));
+  fs::remove_all(written);
+}
+
 TEST(GoldenVectors, protocolReadsTheGoldenIndexAndWritesBackTheSameBytes) {
   const std::string text = readFile(kGolden / "index.json");
   auto index = protocol::ModelIndex::parse(text);
