@@ -317,9 +317,16 @@ protocol::Status writeModelFile(const std::filesystem::path& out, const ModelFil
   if (out.extension() != ".sqlite") {
     protocol::Status status = writePack(tmp, out, contents);
     if (status.isOk()) {
-      // A folder is not renamed over another: a leftover of an earlier attempt goes first.
-      std::filesystem::remove_all(out, ec);
-      std::filesystem::rename(tmp, out, ec);
+      // A folder is not renamed over another: an existing one (an earlier bake of this target) is
+      // swapped with the new one atomically, so `out` is always one whole version, and then
+      // removed under the temporary name; where the exchange is not supported it goes first.
+      if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, out.c_str(), RENAME_EXCHANGE) == 0) {
+        std::filesystem::remove_all(tmp, ec);
+        ec.clear();
+      } else {
+        std::filesystem::remove_all(out, ec);
+        std::filesystem::rename(tmp, out, ec);
+      }
       if (ec) status = protocol::ioError(out.string() + ": cannot rename into place: " + ec.message());
     }
     if (!status.isOk()) {

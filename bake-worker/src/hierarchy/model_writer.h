@@ -9,7 +9,9 @@
 // `out` that is renamed to `out`: on failure nothing is left at `out`, and a kill while the files
 // are written leaves nothing at all. (Where the file system has no O_TMPFILE the files are
 // written in the temporary folder itself.) A temporary of a writer that was killed (its process
-// is gone) is removed by the next write into the same folder. The stage
+// is gone) is removed by the next write into the same folder. An existing `out` is replaced by
+// an atomic exchange (renameat2 RENAME_EXCHANGE), so readers and kills see the old or the new
+// version, whole. The stage
 // statistics are not part of the folder (a static server would publish them): the job keeps them.
 //
 // `patina-model/1` (`out` ending in ".sqlite", kept for offline bakes and old tools):

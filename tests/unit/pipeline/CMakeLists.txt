@@ -25,3 +25,12 @@ patina_add_gtest(NAME job_runner_unit_tests
   LIBS patina_bake_lib patina_catalog
   LABELS pipeline worker
   TIMEOUT 120)
+
+# Issue 20: the streamed bake publishes the in-memory path's bytes; a patina-bake killed at any
+# point of the stream (failpoints and timed SIGKILLs) leaves no partial version or temporary file.
+patina_add_gtest(NAME stream_publish_tests
+  SOURCES stream_publish_test.cpp
+  LIBS patina_bake_lib
+  LABELS pipeline publish
+  TIMEOUT 300)
+add_dependencies(stream_publish_tests patina-bake)
