@@ -62,25 +62,43 @@ nlohmann::json HierarchyStats::toJson() const {
 }
 
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh) {
-  std::vector<Vec3d> sum(mesh.positions.size(), Vec3d{0, 0, 0});
-  for (const Triangle& t : mesh.triangles) {
-    const Vec3f& a = mesh.positions[t[0]];
-    const Vec3f& b = mesh.positions[t[1]];
-    const Vec3f& c = mesh.positions[t[2]];
-    double ab[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
-    double ac[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
-    // Cross product = 2 * area * unit normal: area weighting for free.
-    double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
-    for (std::uint32_t v : t)
-      for (int k = 0; k < 3; ++k) sum[v][k] += n[k];
-  }
-  std::vector<Vec3f> normals(sum.size());
-  for (std::size_t i = 0; i < sum.size(); ++i) {
-    double len = std::sqrt(sum[i][0] * sum[i][0] + sum[i][1] * sum[i][1] + sum[i][2] * sum[i][2]);
-    if (len > 0 && std::isfinite(len)) {
-      normals[i] = {float(sum[i][0] / len), float(sum[i][1] / len), float(sum[i][2] / len)};
-    } else {
-      normals[i] = {0, 0, 1};
+  // The double sums of a quarter of the vertices at a time (at least 4M vertices: one pass below
+  // that): 6 bytes per vertex beside the result instead of 24, for four passes over the triangles.
+  const std::size_t nv = mesh.positions.size();
+  return computeVertexNormals(mesh, std::max<std::size_t>((nv + 3) / 4, std::size_t{1} << 22));
+}
+
+std::vector<Vec3f> computeVertexNormals(const Mesh& mesh, std::size_t block) {
+  // Each vertex's sum gathers the same terms in the same order as a single pass would, so the
+  // normals are bit for bit the same whatever the block.
+  const std::size_t nv = mesh.positions.size();
+  block = std::max<std::size_t>(block, 1);
+  std::vector<Vec3f> normals(nv);
+  std::vector<Vec3d> sum;
+  for (std::size_t lo = 0; lo < nv; lo += block) {
+    const std::size_t hi = std::min(nv, lo + block);
+    sum.assign(hi - lo, Vec3d{0, 0, 0});
+    for (const Triangle& t : mesh.triangles) {
+      if ((t[0] < lo || t[0] >= hi) && (t[1] < lo || t[1] >= hi) && (t[2] < lo || t[2] >= hi)) continue;
+      const Vec3f& a = mesh.positions[t[0]];
+      const Vec3f& b = mesh.positions[t[1]];
+      const Vec3f& c = mesh.positions[t[2]];
+      double ab[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+      double ac[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+      // Cross product = 2 * area * unit normal: area weighting for free.
+      double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+      for (std::uint32_t v : t)
+        if (v >= lo && v < hi)
+          for (int k = 0; k < 3; ++k) sum[v - lo][k] += n[k];
+    }
+    for (std::size_t i = lo; i < hi; ++i) {
+      const Vec3d& s = sum[i - lo];
+      double len = std::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+      if (len > 0 && std::isfinite(len)) {
+        normals[i] = {float(s[0] / len), float(s[1] / len), float(s[2] / len)};
+      } else {
+        normals[i] = {0, 0, 1};
+      }
     }
   }
   return normals;

@@ -188,7 +188,11 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 
 // Area-weighted unit vertex normals of `mesh` (accumulated in double); (0, 0, 1) for vertices
 // no non-degenerate triangle uses. Used when the input has no normals.
+// Computed for blocks of vertices at a time (a quarter of them, at least 4M), so the double sums
+// take 6 bytes per vertex, not 24 (issue 20: ingest's peak).
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh);
+// The same with `block_vertices` per pass over the triangles; the result does not depend on it.
+std::vector<Vec3f> computeVertexNormals(const Mesh& mesh, std::size_t block_vertices);
 
 // Calls visit(node) once for every node, on up to `threads` threads (0 = all cores); `visit` may
 // change the node's `attributes` (nothing else) and must be thread-safe across nodes. For a

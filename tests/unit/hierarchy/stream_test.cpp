@@ -5,6 +5,7 @@
 // forms and reloads into the streamed form.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 
 #include "bake_cache.h"
@@ -167,6 +168,20 @@ TEST(StreamedDag, TheCacheEntryIsTheSameBytesAndReloadsStreamed) {
   EXPECT_EQ(a->chunks, b->chunks);
   EXPECT_EQ(a->index.dump(), b->index.dump());
   fs::remove_all(dir);
+}
+
+// Issue 20 (ingest's peak): the normals computed a block of vertices at a time are bit for bit
+// those of one pass.
+TEST(StreamedDag, BlockedVertexNormalsAreTheSameBitsAsOnePass) {
+  Mesh m = reliefWithColours();
+  m.normals.clear();
+  const std::vector<Vec3f> one = computeVertexNormals(m, m.positions.size());
+  for (const std::size_t block : {std::size_t{97}, std::size_t{997}, m.positions.size() / 4 + 1}) {
+    const std::vector<Vec3f> blocked = computeVertexNormals(m, block);
+    ASSERT_EQ(blocked.size(), one.size());
+    EXPECT_EQ(std::memcmp(blocked.data(), one.data(), one.size() * sizeof(Vec3f)), 0) << "block " << block;
+  }
+  EXPECT_EQ(computeVertexNormals(m), one);
 }
 
 }  // namespace
