@@ -96,7 +96,7 @@ Status Server::start() {
     auto seeded = ctx.catalog->ensureToken(admin, catalog::Role::kAdmin, "PATINA_ADMIN_TOKEN");
     if (!seeded.isOk()) return seeded.status();
   }
-  ctx.versions = std::make_unique<VersionCache>(512u << 20);
+  ctx.versions = std::make_unique<VersionCache>(512u << 20, ctx.options.open_versions);
   // Bodies here are mostly the version cache's own chunk buffers (shared, not copied).
   ctx.responses = std::make_unique<ImmutableResponseCache>(512u << 20);
   ctx.jobs = std::make_unique<JobWatcher>(*ctx.catalog);

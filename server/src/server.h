@@ -45,6 +45,8 @@ struct ServerOptions {
   // `rate_per_minute` requests a minute on average, bursts of `rate_burst`; 0 turns them off.
   double rate_per_minute = 60;
   double rate_burst = 20;
+  // Published versions kept open at once (VersionCache): a descriptor and the index each.
+  std::size_t open_versions = 128;
 };
 
 class Server {

@@ -1,7 +1,7 @@
 // patina-server's command line:
 //   patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
 //                 [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...
-//                 [--rate-per-minute N] [--rate-burst N]
+//                 [--rate-per-minute N] [--rate-burst N] [--open-versions N]
 //   patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]
 // Exit codes: 0 ok, 64 usage, 65 invalid argument, 74 I/O error (e.g. the port is taken).
 #include <signal.h>
@@ -34,6 +34,7 @@ void usage(std::ostream& out) {
   out << "usage: patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N]\n"
          "                     [--web DIR] [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
          "                     [--rate-per-minute N (heavy routes, per token and per address; 0: off)] [--rate-burst N]\n"
+         "                     [--open-versions N (published versions kept open at once; default 128)]\n"
          "       patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]\n"
          "--catalog: sqlite:PATH (default sqlite:DATA/patina.sqlite) or postgresql://...\n";
 }
@@ -112,6 +113,8 @@ int runServerCli(int argc, char** argv) {
       options.rate_per_minute = static_cast<double>(n);
     else if (a == "--rate-burst" && parseNumber(v, n) && n >= 1 && n <= 1000000)
       options.rate_burst = static_cast<double>(n);
+    else if (a == "--open-versions" && parseNumber(v, n) && n >= 1 && n <= 100000)
+      options.open_versions = static_cast<std::size_t>(n);
     else {
       std::cerr << "patina-server: bad argument " << a << " " << v << "\n";
       usage(std::cerr);

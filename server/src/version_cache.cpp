@@ -1,6 +1,8 @@
 // VersionCache: published versions opened once, their chunks kept up to a byte budget.
 #include "version_cache.h"
 
+#include <algorithm>
+
 #include "http_util.h"
 
 namespace patina::server {
@@ -13,7 +15,10 @@ StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catal
   {
     std::lock_guard lock(mutex_);
     auto it = versions_.find({model_id, number});
-    if (it != versions_.end()) return it->second;
+    if (it != versions_.end()) {
+      it->second.used = ++tick_;
+      return it->second.version;
+    }
   }
   PATINA_ASSIGN_OR_RETURN(catalog::Model model, catalog.model(model_id));
   PATINA_ASSIGN_OR_RETURN(catalog::Version version, catalog.versionByNumber(model_id, number));
@@ -26,8 +31,29 @@ StatusOr<std::shared_ptr<OpenVersion>> VersionCache::get(catalog::Catalog& catal
   open->index_gzip = gzipCompress(file->indexJson());
   open->file = std::move(file);
   std::lock_guard lock(mutex_);
-  auto [it, inserted] = versions_.emplace(std::make_pair(model_id, number), open);
-  return it->second;
+  auto [it, inserted] = versions_.emplace(std::make_pair(model_id, number), Entry{open, 0});
+  it->second.used = ++tick_;
+  std::shared_ptr<OpenVersion> out = it->second.version;
+  evictLocked();
+  return out;
+}
+
+void VersionCache::evictLocked() {
+  while (versions_.size() > max_open_) {
+    auto oldest = versions_.begin();
+    for (auto it = versions_.begin(); it != versions_.end(); ++it) {
+      if (it->second.used < oldest->second.used) oldest = it;
+    }
+    std::shared_ptr<OpenVersion> gone = std::move(oldest->second.version);
+    versions_.erase(oldest);
+    // Its chunks leave the budget now; the file closes when the last request holding it ends.
+    std::unique_lock chunks_lock(gone->chunks_mutex);
+    gone->evicted = true;
+    std::size_t bytes = 0;
+    for (const auto& [id, chunk] : gone->chunks) bytes += chunk.bytes->size();
+    gone->chunks.clear();
+    cached_bytes_ -= std::min(bytes, cached_bytes_.load());
+  }
 }
 
 StatusOr<catalog::Chunk> VersionCache::chunk(OpenVersion& version, std::int64_t node_id) {
@@ -41,7 +67,7 @@ StatusOr<catalog::Chunk> VersionCache::chunk(OpenVersion& version, std::int64_t 
   // are read from the file each time instead.
   if (cached_bytes_.load() + chunk.bytes->size() <= budget_) {
     std::unique_lock lock(version.chunks_mutex);
-    if (version.chunks.emplace(node_id, chunk).second) cached_bytes_ += chunk.bytes->size();
+    if (!version.evicted && version.chunks.emplace(node_id, chunk).second) cached_bytes_ += chunk.bytes->size();
   }
   return chunk;
 }

@@ -1,5 +1,5 @@
 // The published versions the server has opened (OpenVersion), kept with their chunks in
-// memory up to a byte budget (VersionCache).
+// memory up to a byte budget, at most a number of them open at once (VersionCache).
 #pragma once
 
 #include <atomic>
@@ -27,20 +27,35 @@ struct OpenVersion {
   std::string index_gzip;
   std::shared_mutex chunks_mutex;
   std::unordered_map<std::int64_t, catalog::Chunk> chunks;
+  bool evicted = false;  // left the cache (under chunks_mutex): its chunks are no longer kept
 };
 
+// At most `max_open` versions stay open (a descriptor, the index and its gzip, cached chunks
+// each): past that the least recently used one is closed once its last request is done (it is
+// opened again when asked for). Without the bound every version ever served stayed open, one
+// descriptor each, until the server ran out of them (the soak, tests/soak/soak_test.cpp).
 class VersionCache {
  public:
-  explicit VersionCache(std::size_t chunk_budget_bytes) : budget_(chunk_budget_bytes) {}
+  explicit VersionCache(std::size_t chunk_budget_bytes, std::size_t max_open = 128)
+      : budget_(chunk_budget_bytes), max_open_(max_open == 0 ? 1 : max_open) {}
   // The version `number` of `model_id`, opened from DATA/<path>.
   protocol::StatusOr<std::shared_ptr<OpenVersion>> get(catalog::Catalog& catalog, const std::filesystem::path& data_dir,
                                                        std::int64_t model_id, int number);
   protocol::StatusOr<catalog::Chunk> chunk(OpenVersion& version, std::int64_t node_id);
 
  private:
+  struct Entry {
+    std::shared_ptr<OpenVersion> version;
+    std::uint64_t used = 0;  // tick_ at the last get()
+  };
+  // Drops the least recently used entries past max_open_ (under mutex_).
+  void evictLocked();
+
   std::mutex mutex_;
-  std::map<std::pair<std::int64_t, int>, std::shared_ptr<OpenVersion>> versions_;
+  std::map<std::pair<std::int64_t, int>, Entry> versions_;
+  std::uint64_t tick_ = 0;
   std::size_t budget_;
+  std::size_t max_open_;
   std::atomic<std::size_t> cached_bytes_{0};
 };
 

@@ -7,7 +7,7 @@ patina_add_gtest(NAME server_unit_test
   LABELS unit server
   TIMEOUT 60)
 patina_add_gtest(NAME server_http_test
-  SOURCES server_http_test.cpp security_test.cpp request_hardening_test.cpp pack_serving_test.cpp version_routes_test.cpp annotation_routes_test.cpp
+  SOURCES server_http_test.cpp security_test.cpp request_hardening_test.cpp pack_serving_test.cpp version_routes_test.cpp annotation_routes_test.cpp open_versions_test.cpp
   LIBS patina_catalog patina_test_postgres SQLite::SQLite3 Boost::headers Threads::Threads ZLIB::ZLIB
   LABELS unit server
   TIMEOUT 120)
