@@ -3,7 +3,7 @@
 foreach(area
     support unit/protocol unit/blobstore unit/catalog unit/ingest unit/pipeline unit/hierarchy unit/lighting unit/server unit/color
     unit/sun unit/deviation unit/print
-    hard-cases integration fuzz e2e web bench)
+    hard-cases integration soak fuzz e2e web bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
