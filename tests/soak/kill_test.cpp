@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <optional>
 #include <random>
 
 #include "soak_support.h"
@@ -139,21 +140,20 @@ class KillTest : public ::testing::Test {
   void resume(const TusUpload& upload) {
     auto head = httpRequest(server_.port(), http::verb::head, "/api/uploads/" + upload.id, "", tusHeaders(staff_));
     ASSERT_EQ(head.status, 200) << upload.id;
-    json state = head.json();
-    if (state.value("state", "") == "partial") {
-      const std::size_t offset = std::stoull(head.header("upload-offset"));
-      ASSERT_LE(offset, upload.bytes.size());
+    const std::size_t offset = std::stoull(head.header("upload-offset"));
+    ASSERT_LE(offset, upload.bytes.size());
+    if (offset < upload.bytes.size()) {
       auto rest = httpRequest(
           server_.port(), http::verb::patch, "/api/uploads/" + upload.id, upload.bytes.substr(offset),
           tusHeaders(staff_,
                      {{"Upload-Offset", std::to_string(offset)}, {"Content-Type", "application/offset+octet-stream"}}));
       ASSERT_EQ(rest.status, 204) << upload.id << ": " << rest.body;
-      head = httpRequest(server_.port(), http::verb::head, "/api/uploads/" + upload.id, "", tusHeaders(staff_));
-      state = head.json();
     }
-    ASSERT_EQ(state.value("state", ""), "complete") << upload.id;
-    EXPECT_EQ(state.value("sha256", ""), patina::catalog::sha256Hex(upload.bytes)) << "upload " << upload.id;
-    EXPECT_EQ(readFile(dir_.path() / "uploads" / state.value("sha256", "")), upload.bytes) << "upload " << upload.id;
+    const auto row = queryRows(dir_.path(), "SELECT state, sha256 FROM uploads WHERE id = '" + upload.id + "'");
+    ASSERT_EQ(row.size(), 1u) << upload.id;
+    ASSERT_EQ(row[0][0], "complete") << upload.id;
+    EXPECT_EQ(row[0][1], patina::catalog::sha256Hex(upload.bytes)) << "upload " << upload.id;
+    EXPECT_EQ(readFile(dir_.path() / "uploads" / row[0][1]), upload.bytes) << "upload " << upload.id;
   }
 
   // The server killed while a whole-file PUT streams: no upload is recorded, no job queued.
@@ -175,51 +175,115 @@ class KillTest : public ::testing::Test {
   }
 
   // A bake killed at a random point: `victim` 0 the worker, 1 the server (its worker stops on
-  // the parent's death), 2 both. The kill lands at a random delay after the job reaches
-  // `stage` (publish included); a bake that ends first is not a kill and is not counted.
+  // the parent's death), 2 both. The kill lands at a random time between the job's start and
+  // the expected end of its bake (the last bake's duration), so in any stage, publish included;
+  // a bake that ends first is not a kill and is not counted.
   void bakeKilled(int victim) {
-    static const char* kStages[] = {"ingest", "buildHierarchy", "encodePatches", "publish"};
-    const std::string stage = kStages[rng_() % 4];
-    const std::int64_t model = createModel("bake " + std::to_string(iteration_));
-    const std::string mesh = generatedPly(dir_.path(), "relief", 20000 + rng_() % 40000, iteration_ + 1);
-    auto put = httpRequest(server_.port(), http::verb::put,
-                           "/api/models/" + std::to_string(model) + "/mesh?filename=relief.ply", mesh,
-                           bearer(staff_, {{"Content-Type", "application/octet-stream"}}));
-    ASSERT_EQ(put.status, 202) << put.body;
-    const std::int64_t job = put.json()["job"];
-    jobs_.push_back(job);
-    const auto delay = std::chrono::milliseconds(rng_() % (stage == std::string("publish") ? 20 : 400));
-    bool reached = false;
-    for (int i = 0; i < 6000 && !reached; ++i) {
-      json state =
-          httpRequest(server_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", bearer(staff_)).json();
-      if (state.value("state", "") != "running" && state.value("state", "") != "queued") break;
-      reached = state.value("state", "") == "running" && state.value("stage", "") == stage;
-      if (!reached) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const auto [model, job] = queueBake();
+    const auto started = waitUntilRunning(job);
+    if (!started) {
+      finishBake(model, job);
+      return;
     }
-    if (!reached) {
+    const auto at = *started + std::chrono::milliseconds(rng_() % std::max<long long>(1, last_bake_ms_));
+    std::string stage;
+    while (std::chrono::steady_clock::now() < at) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    json state =
+        httpRequest(server_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", bearer(staff_)).json();
+    if (state.value("state", "") != "running") {
       ++missed_;
     } else {
-      std::this_thread::sleep_for(delay);
+      stage = state.value("stage", "");
       if (victim == 0) {
         pid_t worker = waitForWorker();
         if (worker > 0 && ::kill(worker, SIGKILL) == 0) ++kills_;
       } else {
         killServer(victim == 2);
       }
-      ++killed_stage_[stage];
+      ++killed_stage_[stage.empty() ? "claimed" : stage];
     }
+    const auto took = finishBake(model, job);
+    if (stage.empty() && took > 0) last_bake_ms_ = took;  // a bake left alone: how long one takes
+  }
+
+  // A worker that dies by itself (PATINA_FAILPOINT: SIGKILL) between the publish's steps or
+  // halfway through writing a bake-cache entry; the server, started with the failpoint armed, is
+  // then killed too and restarted without it, so the retry runs to the end.
+  void workerDiesAtFailpoint() {
+    static const char* kPoints[] = {"publish.afterBlobs", "publish.afterCommit", "bakeCache.midWrite"};
+    const std::string point = kPoints[rng_() % 3];
+    server_.stop(SIGKILL);
+    ::setenv("PATINA_FAILPOINT", point.c_str(), 1);
+    start();
+    ::unsetenv("PATINA_FAILPOINT");
+    const pid_t first = waitForWorker();
+    const auto [model, job] = queueBake();
+    // The worker dies at the failpoint (after the commit the job is already done then).
+    bool died = false;
+    std::optional<std::chrono::steady_clock::time_point> ended;
+    for (int i = 0; i < 6000 && !died; ++i) {
+      auto workers = workerPids(server_);
+      died = ::kill(first, 0) != 0 || (workers.size() == 1 && workers[0] != first);
+      if (died) break;
+      json state =
+          httpRequest(server_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", bearer(staff_)).json();
+      const std::string s = state.value("state", "");
+      if (!ended && s != "running" && s != "queued") ended = std::chrono::steady_clock::now();
+      if (ended && std::chrono::steady_clock::now() - *ended > std::chrono::seconds(3)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    EXPECT_TRUE(died) << "the worker did not die at " << point;
+    if (died) {
+      ++kills_;
+      ++killed_stage_["failpoint " + point];
+    }
+    killServer(false);
+    // Killed after its commit, the worker leaves a done job and its scratch: no retry claims the
+    // job, so the sweep of the next claim removes the scratch (checked after the next bake).
+    finishBake(model, job, point != "publish.afterCommit");
+  }
+
+  // A new model with a generated relief PUT: the model and its bake job.
+  std::pair<std::int64_t, std::int64_t> queueBake() {
+    const std::int64_t model = createModel("bake " + std::to_string(iteration_));
+    const std::string mesh = generatedPly(dir_.path(), "relief", 20000 + rng_() % 40000, iteration_ + 1);
+    auto put = httpRequest(server_.port(), http::verb::put,
+                           "/api/models/" + std::to_string(model) + "/mesh?filename=relief.ply", mesh,
+                           bearer(staff_, {{"Content-Type", "application/octet-stream"}}));
+    EXPECT_EQ(put.status, 202) << put.body;
+    const std::int64_t job = put.json().value("job", std::int64_t{0});
+    jobs_.push_back(job);
+    return {model, job};
+  }
+
+  // When a worker took the job (nullopt when it ended or never started within 30 s).
+  std::optional<std::chrono::steady_clock::time_point> waitUntilRunning(std::int64_t job) {
+    for (int i = 0; i < 6000; ++i) {
+      json state =
+          httpRequest(server_.port(), http::verb::get, "/api/jobs/" + std::to_string(job), "", bearer(staff_)).json();
+      if (state.value("state", "") == "running") return std::chrono::steady_clock::now();
+      if (state.value("state", "") != "queued") return std::nullopt;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return std::nullopt;
+  }
+
+  // Waits for the job's end: done with exactly one version (served), or failed with none; then,
+  // when `swept` (a claim came after the kill: the retry's), nothing is left behind. Returns the job's duration in ms.
+  long long finishBake(std::int64_t model, std::int64_t job, bool swept = true) {
+    const auto start = std::chrono::steady_clock::now();
     json done = waitForJob(server_.port(), staff_, job, std::chrono::seconds(180));
     const std::string state = done.value("state", "");
-    ASSERT_TRUE(state == "done" || state == "failed") << "job " << job << " never ended: " << done.dump();
+    EXPECT_TRUE(state == "done" || state == "failed") << "job " << job << " never ended: " << done.dump();
     const auto versions = queryRows(dir_.path(), "SELECT number FROM versions WHERE job_id = " + std::to_string(job));
     EXPECT_EQ(versions.size(), state == "done" ? 1u : 0u) << "job " << job << " is " << state;
-    if (state == "done") {
+    if (state == "done" && versions.size() == 1) {
       auto index = httpRequest(server_.port(), http::verb::get,
                                "/api/models/" + std::to_string(model) + "/versions/" + versions[0][0] + "/index.json");
       EXPECT_EQ(index.status, 200) << "the published version is served";
     }
-    checkOrphans("after the bake of job " + std::to_string(job));
+    if (swept) checkOrphans("after the bake of job " + std::to_string(job));
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start).count();
   }
 
   void checkConsistent(const std::string& when) {
@@ -240,6 +304,7 @@ class KillTest : public ::testing::Test {
   std::vector<TusUpload> tus_;
   std::vector<std::int64_t> jobs_;
   int kills_ = 0, missed_ = 0, iteration_ = 0;
+  long long last_bake_ms_ = 1500;
   std::map<std::string, int> killed_stage_;
 };
 
@@ -248,13 +313,14 @@ TEST_F(KillTest, randomKillsOfServerAndWorkersLoseNothingAndLeaveNothing) {
   while (kills_ < g_kills) {
     ++iteration_;
     const int before = kills_;
-    switch (rng_() % 6) {
+    switch (rng_() % 7) {
       case 0: serverKilledMidTusPatch(), ++scenarios["server mid tus PATCH"]; break;
       case 1: serverKilledMidPut(), ++scenarios["server mid PUT"]; break;
       case 2:
       case 3: bakeKilled(0), ++scenarios["worker mid bake"]; break;
       case 4: bakeKilled(1), ++scenarios["server mid bake"]; break;
-      default: bakeKilled(2), ++scenarios["server and worker mid bake"]; break;
+      case 5: bakeKilled(2), ++scenarios["server and worker mid bake"]; break;
+      default: workerDiesAtFailpoint(), ++scenarios["worker at a failpoint"]; break;
     }
     if (HasFatalFailure()) return;
     checkConsistent("iteration " + std::to_string(iteration_) + " (" + std::to_string(kills_ - before) + " kills)");
@@ -277,7 +343,7 @@ TEST_F(KillTest, randomKillsOfServerAndWorkersLoseNothingAndLeaveNothing) {
   std::printf("kills %d over %d iterations (%d bakes ended before the chosen point, not counted)\n", kills_, iteration_,
               missed_);
   for (const auto& [name, n] : scenarios) std::printf("  %-28s %d\n", name.c_str(), n);
-  for (const auto& [stage, n] : killed_stage_) std::printf("  bake killed in %-14s %d\n", stage.c_str(), n);
+  for (const auto& [stage, n] : killed_stage_) std::printf("  bake killed in %-30s %d\n", stage.c_str(), n);
   std::printf("tus uploads %zu (all resumed and hashed), bakes %zu\n", tus_.size(), jobs_.size());
   EXPECT_GE(kills_, g_kills);
 }
