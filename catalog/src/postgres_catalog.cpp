@@ -821,6 +821,13 @@ StatusOr<std::vector<Job>> PostgresCatalog::listJobs(std::int64_t model_id) {
                      Params().add(model_id));
 }
 
+StatusOr<std::vector<Job>> PostgresCatalog::listRecentJobs(std::int64_t model_id, int limit) {
+  std::lock_guard lock(mutex_);
+  PgSession s(*this);
+  return s.rows<Job>("cannot list jobs", selectFrom(kJobColumns, "jobs WHERE model_id = $1 ORDER BY id DESC LIMIT $2"),
+                     Params().add(model_id).add(static_cast<std::int64_t>(limit)));
+}
+
 StatusOr<std::optional<Job>> PostgresCatalog::claimJob(const std::string& worker, std::int64_t lease_ms) {
   std::lock_guard lock(mutex_);
   PgSession s(*this);

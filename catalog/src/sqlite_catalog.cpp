@@ -440,6 +440,13 @@ StatusOr<std::vector<Job>> SqliteCatalog::listJobs(std::int64_t model_id) {
   return allRows<Job>(s, "cannot list jobs");
 }
 
+StatusOr<std::vector<Job>> SqliteCatalog::listRecentJobs(std::int64_t model_id, int limit) {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, std::string("SELECT ") + kJobColumns + " FROM jobs WHERE model_id = ? ORDER BY id DESC LIMIT ?");
+  s.bind(1, model_id).bind(2, static_cast<std::int64_t>(limit));
+  return allRows<Job>(s, "cannot list jobs");
+}
+
 StatusOr<std::optional<Job>> SqliteCatalog::claimJob(const std::string& worker, std::int64_t lease_ms) {
   std::lock_guard lock(mutex_);
   std::int64_t now = nowMs();

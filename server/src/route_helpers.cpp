@@ -1,6 +1,8 @@
 // What the route handlers share (route_helpers.h).
 #include "route_helpers.h"
 
+#include <algorithm>
+
 #include "http_util.h"
 #include "patina/protocol/print_request.h"
 #include "server_context.h"
@@ -54,13 +56,20 @@ std::string versionBase(std::int64_t model_id, int number) {
 }
 
 std::string modelState(ServerContext& server, const catalog::Model& model, std::optional<std::int64_t>& job_id) {
-  auto jobs = server.catalog->listJobs(model.id);
-  // A model's state is that of its bakes: print jobs (issue 14) render a published version.
-  if (jobs.isOk()) {
-    std::erase_if(*jobs, [](const catalog::Job& j) { return protocol::PrintJobInputs::isPrintJob(j.inputs_json); });
+  // The newest jobs only: reading every job made each model list slower with every re-bake (the
+  // soak's p99 grew tenfold in 20 minutes). Only when all of them are prints is the rest read.
+  constexpr int kRecent = 16;
+  auto jobs = server.catalog->listRecentJobs(model.id, kRecent);
+  auto isPrint = [](const catalog::Job& j) { return protocol::PrintJobInputs::isPrintJob(j.inputs_json); };
+  if (jobs.isOk() && jobs->size() == static_cast<std::size_t>(kRecent) &&
+      std::all_of(jobs->begin(), jobs->end(), isPrint)) {
+    jobs = server.catalog->listJobs(model.id);
+    if (jobs.isOk()) std::reverse(jobs->begin(), jobs->end());
   }
+  // A model's state is that of its bakes: print jobs (issue 14) render a published version.
+  if (jobs.isOk()) std::erase_if(*jobs, isPrint);
   if (jobs.isOk() && !jobs->empty()) {
-    const catalog::Job& last = jobs->back();
+    const catalog::Job& last = jobs->front();
     job_id = last.id;
     if (last.state == catalog::JobState::kQueued || last.state == catalog::JobState::kRunning) {
       return catalog::jobStateName(last.state);

@@ -422,6 +422,27 @@ TEST_P(CatalogTest, twoProcessesClaimingNeverShareAJob) {
   }
 }
 
+// A model's state reads only its newest jobs (server/src/route_helpers.cpp modelState): newest
+// first, at most `limit`, another model's never.
+TEST_P(CatalogTest, listRecentJobsGivesTheNewestFirstUpToTheLimit) {
+  auto catalog = openCatalog();
+  ASSERT_TRUE(catalog->createModel("m", "{}", true).isOk());
+  ASSERT_TRUE(catalog->createModel("other", "{}", true).isOk());
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 5; ++i) {
+    ids.push_back(catalog->enqueueJob(1, "{}")->id);
+    ASSERT_TRUE(catalog->enqueueJob(2, "{}").isOk());
+  }
+  auto recent = catalog->listRecentJobs(1, 3);
+  ASSERT_TRUE(recent.isOk()) << recent.status().toString();
+  ASSERT_EQ(recent->size(), 3u);
+  EXPECT_EQ((*recent)[0].id, ids[4]);
+  EXPECT_EQ((*recent)[1].id, ids[3]);
+  EXPECT_EQ((*recent)[2].id, ids[2]);
+  EXPECT_EQ(catalog->listRecentJobs(1, 10)->size(), 5u);
+  EXPECT_TRUE(catalog->listRecentJobs(3, 10)->empty());
+}
+
 TEST_P(CatalogTest, expiredLeaseIsRetriedThenFailsAfterMaxAttempts) {
   auto catalog = openCatalog();
   std::int64_t now = 1'000'000;

@@ -189,6 +189,9 @@ class JobQueue {
                                              int max_attempts = 3) = 0;
   virtual protocol::StatusOr<Job> job(std::int64_t id) = 0;  // notFound "job 7 not found"
   virtual protocol::StatusOr<std::vector<Job>> listJobs(std::int64_t model_id) = 0;
+  // The model's newest `limit` jobs, newest first: what a model's state needs, read in time that
+  // does not grow with the model's history (listJobs does: every re-bake adds a row).
+  virtual protocol::StatusOr<std::vector<Job>> listRecentJobs(std::int64_t model_id, int limit) = 0;
   // Claims the oldest queued job, or a running one whose lease expired (a dead worker's), for
   // `worker` until now + lease_ms; counts an attempt. A job whose lease expired after its last
   // allowed attempt becomes failed instead. Returns nullopt when nothing is claimable. Two

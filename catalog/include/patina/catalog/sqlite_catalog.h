@@ -55,6 +55,7 @@ class SqliteCatalog final : public Catalog {
                                      int max_attempts = 3) override;
   protocol::StatusOr<Job> job(std::int64_t id) override;
   protocol::StatusOr<std::vector<Job>> listJobs(std::int64_t model_id) override;
+  protocol::StatusOr<std::vector<Job>> listRecentJobs(std::int64_t model_id, int limit) override;
   protocol::StatusOr<std::optional<Job>> claimJob(const std::string& worker, std::int64_t lease_ms) override;
   protocol::Status heartbeat(std::int64_t job_id, const std::string& worker, std::int64_t lease_ms,
                              const std::string& stage, double progress, const std::string& stages_json) override;
