@@ -181,6 +181,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/photos/{name}:
@@ -222,6 +223,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/cameras:
@@ -290,6 +292,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/probes:
@@ -375,6 +378,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
     delete:
@@ -543,6 +547,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/versions/{version}/index.json:
@@ -889,6 +894,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/images/{name}:
     parameters:
@@ -1322,6 +1328,7 @@ paths:
               schema: {$ref: "#/components/schemas/Error"}
         "412": {$ref: "#/components/responses/TusVersionMismatch"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "500": {$ref: "#/components/responses/Internal"}
     delete:
       operationId: tusDelete
@@ -1558,6 +1565,11 @@ components:
         Tus-Version:
           required: true
           schema: {type: string, enum: [1.0.0]}
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    InsufficientStorage:
+      description: "the disk is full (code insufficient_storage; the message names the file and ENOSPC): nothing was recorded, a tus upload keeps the offset it had stored; the same request may succeed once there is room"
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

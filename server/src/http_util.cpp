@@ -3,7 +3,9 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
+#include <cstring>
 
 #include <nlohmann/json.hpp>
 
@@ -38,7 +40,17 @@ Response jsonError(http::status status, std::string_view code, std::string_view 
   return jsonResponse(status, body);
 }
 
+bool isOutOfSpace(const protocol::Status& status) {
+  const std::string& m = status.message();
+  return m.find(std::strerror(ENOSPC)) != std::string::npos || m.find(std::strerror(EDQUOT)) != std::string::npos ||
+         m.find("database or disk is full") != std::string::npos;  // SQLite's SQLITE_FULL
+}
+
 Response jsonError(const protocol::Status& status) {
+  if (!status.isOk() && isOutOfSpace(status)) {
+    // The disk is full: nothing is wrong with the request, it may succeed once there is room.
+    return jsonError(http::status::insufficient_storage, "insufficient_storage", status.message());
+  }
   if (catalog::isUnavailable(status)) {
     // The catalog's database is restarting or unreachable: the same request succeeds once it is
     // back (the catalog reconnects with a backoff of at most 5 s), so 503, not 500.

@@ -25,6 +25,9 @@ http::status httpStatusFor(protocol::StatusCode code);
 
 // `{"error":{"code":"<code>","message":"<message>"}}` with the given status.
 Response jsonError(http::status status, std::string_view code, std::string_view message);
+// True when `status` reports a full disk (the blob store's ENOSPC / EDQUOT, SQLite's SQLITE_FULL):
+// jsonError answers it 507 Insufficient Storage, whatever its class.
+bool isOutOfSpace(const protocol::Status& status);
 // The Status's class mapped by httpStatusFor(); a catalog that cannot reach its database
 // (catalog::isUnavailable) answers 503 {"code":"unavailable"} with Retry-After:
 // kCatalogRetryAfterSeconds instead.

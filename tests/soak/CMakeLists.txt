@@ -17,3 +17,4 @@ endfunction()
 
 patina_add_soak_test(soak_test 300)
 patina_add_soak_test(kill_test 300)
+patina_add_soak_test(disk_full_test 240)

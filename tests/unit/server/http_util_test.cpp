@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cerrno>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
 using namespace patina::server;
 
 TEST(HttpUtil, parseRangeResolvesTheThreeForms) {
@@ -98,4 +103,21 @@ TEST(HttpUtil, jsonDepthWithinCountsArraysAndObjectsOutsideStrings) {
   EXPECT_TRUE(jsonDepthWithin(std::string(64, '[') + std::string(64, ']'), 64));
   EXPECT_FALSE(jsonDepthWithin(std::string(65, '[') + std::string(65, ']'), 64));
   EXPECT_TRUE(jsonDepthWithin("", 0));
+}
+
+// A full disk is 507 Insufficient Storage whatever the Status's class (the blob store reports
+// ENOSPC as resource_exhausted, an fsync as io_error, SQLite as its own text); a size limit
+// stays 413.
+TEST(HttpUtil, aFullDiskIs507AndASizeLimitStays413) {
+  using patina::protocol::ioError;
+  using patina::protocol::resourceExhausted;
+  const std::string enospc = std::string("uploads/partial/put-1: cannot write: ") + std::strerror(ENOSPC);
+  Response full = jsonError(resourceExhausted(enospc));
+  EXPECT_EQ(full.result_int(), 507);
+  EXPECT_EQ(nlohmann::json::parse(full.body())["error"]["code"], "insufficient_storage");
+  EXPECT_EQ(nlohmann::json::parse(full.body())["error"]["message"], enospc);
+  EXPECT_EQ(jsonError(ioError(std::string("cannot fsync: ") + std::strerror(EDQUOT))).result_int(), 507);
+  EXPECT_EQ(jsonError(ioError("catalog: database or disk is full")).result_int(), 507);
+  EXPECT_EQ(jsonError(resourceExhausted("upload exceeds the limit of 10 bytes")).result_int(), 413);
+  EXPECT_EQ(jsonError(ioError("cannot open x")).result_int(), 500);
 }
