@@ -16,5 +16,5 @@ function(patina_add_soak_test name timeout)
 endfunction()
 
 patina_add_soak_test(soak_test 300)
-patina_add_soak_test(kill_test 300)
+patina_add_soak_test(kill_test 480)
 patina_add_soak_test(disk_full_test 240)

@@ -54,7 +54,7 @@ class DiskFullTest : public ::testing::Test {
   }
 
   void TearDown() override {
-    server_.stop(SIGKILL);
+    server_.stop(SIGTERM);  // its workers stop first: none writes after the unmount
     if (mounted_) ::umount2(root_.path().c_str(), MNT_DETACH);
   }
 

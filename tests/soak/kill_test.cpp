@@ -44,6 +44,10 @@ class KillTest : public ::testing::Test {
     start();
   }
 
+  // A graceful stop: the server stops its workers before it exits, so none writes into the data
+  // directory after TempDir removed it.
+  void TearDown() override { server_.stop(SIGTERM); }
+
   void start() {
     server_.start(dir_.path(), {"--workers",         "1",
                                 "--rate-per-minute", "0",
@@ -313,7 +317,8 @@ TEST_F(KillTest, randomKillsOfServerAndWorkersLoseNothingAndLeaveNothing) {
   while (kills_ < g_kills) {
     ++iteration_;
     const int before = kills_;
-    switch (rng_() % 7) {
+    // Every kind once first (so ctest's short run covers each), then at random.
+    switch (iteration_ <= 7 ? iteration_ - 1 : static_cast<int>(rng_() % 7)) {
       case 0: serverKilledMidTusPatch(), ++scenarios["server mid tus PATCH"]; break;
       case 1: serverKilledMidPut(), ++scenarios["server mid PUT"]; break;
       case 2:

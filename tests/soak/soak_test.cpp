@@ -105,6 +105,10 @@ class SoakTest : public ::testing::Test {
                                 "--open-versions", "8"});
   }
 
+  // A graceful stop: the server stops its workers before it exits, so none writes into the data
+  // directory after TempDir removed it.
+  void TearDown() override { server_.stop(SIGTERM); }
+
   // One request, timed; an answer outside `expected` (or no answer) is a failure.
   HttpResult request(const char* what, http::verb method, const std::string& target, std::set<int> expected,
                      const std::string& body = "", const std::map<std::string, std::string>& headers = {},
