@@ -291,6 +291,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/scan-files/{name}:
@@ -374,6 +375,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/cameras:
@@ -456,6 +458,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/probes:
@@ -541,6 +544,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
     delete:
@@ -709,6 +713,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/versions/{version}/index.json:
@@ -1055,6 +1060,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "500": {$ref: "#/components/responses/Internal"}
   /api/models/{id}/images/{name}:
     parameters:
@@ -1624,6 +1630,7 @@ paths:
               schema: {$ref: "#/components/schemas/Error"}
         "412": {$ref: "#/components/responses/TusVersionMismatch"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
         "500": {$ref: "#/components/responses/Internal"}
     delete:
       operationId: tusDelete
@@ -1882,6 +1889,11 @@ components:
         Tus-Version:
           required: true
           schema: {type: string, enum: [1.0.0]}
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    InsufficientStorage:
+      description: "the disk is full (code insufficient_storage; the message names the file and ENOSPC): nothing was recorded, a tus upload keeps the offset it had stored; the same request may succeed once there is room"
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

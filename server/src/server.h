@@ -51,6 +51,8 @@ struct ServerOptions {
   bool trust_proxy = false;
   // How long a sign-in session (POST /api/session) lasts; never past its token's expiry.
   std::int64_t session_ms = 12 * 3600 * 1000;
+  // Published versions kept open at once (VersionCache): a descriptor and the index each.
+  std::size_t open_versions = 128;
 };
 
 class Server {

@@ -2,6 +2,7 @@
 //   patina-server --data DIR [--catalog URL] [--port P] [--bind ADDR] [--workers N] [--web DIR] [--threads N]
 //                 [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...
 //                 [--rate-per-minute N] [--rate-burst N] [--trust-proxy] [--session-hours N]
+//                 [--open-versions N]
 //   patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]
 //                              [--expires DURATION|ISO]
 // Exit codes: 0 ok, 64 usage, 65 invalid argument, 74 I/O error (e.g. the port is taken).
@@ -39,6 +40,7 @@ void usage(std::ostream& out) {
          "                     [--web DIR] [--threads N] [--cors ORIGIN] [--max-upload-bytes N] [--worker-arg ARG]...\n"
          "                     [--rate-per-minute N (heavy routes, per token and per address; 0: off)] [--rate-burst N]\n"
          "                     [--trust-proxy (X-Forwarded-Proto/-For of a reverse proxy)] [--session-hours N]\n"
+         "                     [--open-versions N (published versions kept open at once; default 128)]\n"
          "       patina-server token create --data DIR [--catalog URL] --role viewer|staff|admin [--label L]\n"
          "                                  [--expires 30d|12h|90m|3600s|2027-01-31|2027-01-31T18:00:00Z]\n"
          "--catalog: sqlite:PATH (default sqlite:DATA/patina.sqlite) or postgresql://...\n";
@@ -157,6 +159,8 @@ int runServerCli(int argc, char** argv) {
       options.rate_burst = static_cast<double>(n);
     else if (a == "--session-hours" && parseNumber(v, n) && n >= 1 && n <= 24 * 366)
       options.session_ms = static_cast<std::int64_t>(n) * 3600 * 1000;
+    else if (a == "--open-versions" && parseNumber(v, n) && n >= 1 && n <= 100000)
+      options.open_versions = static_cast<std::size_t>(n);
     else {
       std::cerr << "patina-server: bad argument " << a << " " << v << "\n";
       usage(std::cerr);
