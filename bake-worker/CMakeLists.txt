@@ -54,6 +54,7 @@ set(patina_bake_sources
   # --- colour (bakeColor: photo colour mapping) ---
   src/color/color_space.cpp
   src/color/scan_color.cpp
+  src/color/scan_color_levels.cpp
   src/color/photo_image.cpp
   src/color/view_maps.cpp
   src/color/color_mapping.cpp

@@ -44,6 +44,30 @@ void require(bool ok, const char* what) {
   }
 }
 
+// The fuzzed model with its inputs, a hot spot, a layout and a job; made again when an input
+// deleted it (DELETE /api/models/{id}), so every route keeps reaching its body handling.
+void makeModel(Fixture& f) {
+  ServerContext& ctx = f.context;
+  auto model = ctx.catalog->createModel("fuzz", R"({"version":1,"kind":"object"})", true);
+  require(model.isOk(), "model");
+  f.model = model->id;
+  require(
+      ctx.catalog
+          ->setModelInputs(f.model, R"({"mesh":{"sha256":"00","size":1,"filename":"m.ply"},"photos":{"p.jpg":"00"}})")
+          .isOk(),
+      "inputs");
+  catalog::Hotspot h;
+  h.model_id = f.model;
+  h.title = "fuzz";
+  auto hotspot = ctx.catalog->createHotspot(h);
+  require(hotspot.isOk(), "hotspot");
+  f.hotspot = hotspot->id;
+  require(ctx.catalog->putLayout(f.model, R"({"version":1})", 0).isOk(), "layout");
+  auto job = ctx.catalog->enqueueJob(f.model, "{}");
+  require(job.isOk(), "job");
+  f.job = job->id;
+}
+
 // Built once and never destroyed (still reachable at exit, so LeakSanitizer is quiet).
 Fixture& fixture() {
   static Fixture* f = [] {
@@ -69,24 +93,7 @@ Fixture& fixture() {
     require(staff.isOk() && viewer.isOk(), "tokens");
     fx->staff = staff->second;
     fx->viewer = viewer->second;
-    auto model = ctx.catalog->createModel("fuzz", R"({"version":1,"kind":"object"})", true);
-    require(model.isOk(), "model");
-    fx->model = model->id;
-    require(ctx.catalog
-                ->setModelInputs(fx->model,
-                                 R"({"mesh":{"sha256":"00","size":1,"filename":"m.ply"},"photos":{"p.jpg":"00"}})")
-                .isOk(),
-            "inputs");
-    catalog::Hotspot h;
-    h.model_id = fx->model;
-    h.title = "fuzz";
-    auto hotspot = ctx.catalog->createHotspot(h);
-    require(hotspot.isOk(), "hotspot");
-    fx->hotspot = hotspot->id;
-    require(ctx.catalog->putLayout(fx->model, R"({"version":1})", 0).isOk(), "layout");
-    auto job = ctx.catalog->enqueueJob(fx->model, "{}");
-    require(job.isOk(), "job");
-    fx->job = job->id;
+    makeModel(*fx);
     auto upload = ctx.catalog->recordCompleteUpload(std::string(64, 'a'), 1, "mesh.ply");
     require(upload.isOk(), "upload");
     fx->upload = upload->id;
@@ -130,6 +137,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // What an earlier input deleted or finished is made again, so every route keeps reaching
   // its body handling: the hot spot (DELETE), the partial tus upload (DELETE, or a PATCH that
   // completed it).
+  if (!server.catalog->model(f.model).isOk()) makeModel(f);
   if (!server.catalog->hotspot(f.model, f.hotspot).isOk()) {
     catalog::Hotspot h;
     h.model_id = f.model;

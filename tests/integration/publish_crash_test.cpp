@@ -68,9 +68,11 @@ class PublishCrashTest : public ::testing::Test {
     return out;
   }
 
+  // A published version's files: the pack, the index and the thumbnail the worker renders at
+  // publish (issue 19), which goes up before the index.
   std::set<std::string> versionFiles(int number) const {
     const std::string folder = "models/" + std::to_string(model_) + "/" + std::to_string(number) + "/";
-    return {folder + "chunks.pack", folder + "index.json"};
+    return {folder + "chunks.pack", folder + "index.json", folder + "thumbnail.png"};
   }
 
   // The model's versions, and that each is served.

@@ -262,8 +262,8 @@ TEST_F(ServerIntegrationTest, sigkillWorkerMidBakeRetriesAndPublishesExactlyOneV
   EXPECT_EQ(done["attempts"], 2);
   auto versions = patina::testsupport::openCatalogFor(dir_.path()).value()->listVersions(model);
   ASSERT_EQ(versions->size(), 1u);
-  // One patina-model/2 version: its index.json and chunks.pack.
-  EXPECT_EQ(countFiles(dir_.path() / "models"), 2) << "exactly one published version's two files";
+  // One patina-model/2 version: its index.json, chunks.pack and the thumbnail rendered at publish.
+  EXPECT_EQ(countFiles(dir_.path() / "models"), 3) << "exactly one published version's three files";
   EXPECT_TRUE(fs::exists(dir_.path() / versions->front().path));
   EXPECT_EQ(countFiles(dir_.path() / "staging"), 0) << "no orphan staging files";
   auto m = httpRequest(server_.port(), http::verb::get, "/api/models/" + std::to_string(model)).json();
@@ -334,9 +334,9 @@ TEST_F(ServerIntegrationTest, malformedMeshFailsWithTheIngestMessageAndThePrevio
     std::int64_t job = putMesh(model, bytes, name);
     json failed = waitForJob(server_.port(), staff_, job);
     ASSERT_EQ(failed["state"], "failed") << failed.dump();
-    // The message is ingest's own, for the file as the worker named it.
-    fs::path as_named = dir_.path() / "staging" / ("job" + std::to_string(job)) / name;
-    auto expected = patina::bake::ingestMeshBytes(bytes, as_named.string());
+    // The message is ingest's own, for the file as the user named it (no server path: the worker
+    // strips its staging folder from what the job reports).
+    auto expected = patina::bake::ingestMeshBytes(bytes, name);
     ASSERT_FALSE(expected.isOk());
     EXPECT_EQ(failed["error"], "ingest: " + expected.status().message()) << name;
     EXPECT_EQ(failed["attempts"], 1) << "bad input is not retried";
@@ -345,7 +345,7 @@ TEST_F(ServerIntegrationTest, malformedMeshFailsWithTheIngestMessageAndThePrevio
     EXPECT_EQ(m["index"], index_url);
     EXPECT_EQ(httpRequest(server_.port(), http::verb::get, index_url).status, 200);
   }
-  EXPECT_EQ(countFiles(dir_.path() / "models"), 2) << "the first version's index.json and chunks.pack only";
+  EXPECT_EQ(countFiles(dir_.path() / "models"), 3) << "the first version's index.json, chunks.pack and thumbnail only";
 }
 
 TEST_F(ServerIntegrationTest, cancellingARunningBakeStopsItWithoutPublishing) {

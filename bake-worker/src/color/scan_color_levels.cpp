@@ -1,0 +1,178 @@
+// levelScanColors (color/scan_color.h): the scan's colour on the coarse nodes, each vertex the
+// area-weighted mean of the finest vertices it stands for. Apart from the texture transfer so
+// that the readers (and their fuzzers) do not link the hierarchy.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <unordered_map>
+
+#include "color/color_space.h"
+#include "color/scan_color.h"
+#include "parallel_for.h"
+
+namespace patina::bake::color {
+namespace {
+
+// Nearest-vertex queries on one node's vertices: a uniform grid of cell `cell`.
+class VertexGrid {
+ public:
+  VertexGrid(const std::vector<Vec3f>& points, double cell) : points_(points), cell_(cell > 0 ? cell : 1) {
+    for (std::uint32_t i = 0; i < points.size(); ++i) cells_[key(cellOf(points[i]))].push_back(i);
+  }
+
+  // The nearest point within `radius` of p, or UINT32_MAX.
+  std::uint32_t nearest(const Vec3f& p, double radius) const {
+    const auto c = cellOf(p);
+    const int reach = static_cast<int>(std::ceil(radius / cell_));
+    std::uint32_t best = UINT32_MAX;
+    double best_d2 = radius * radius;
+    for (int dx = -reach; dx <= reach; ++dx) {
+      for (int dy = -reach; dy <= reach; ++dy) {
+        for (int dz = -reach; dz <= reach; ++dz) {
+          auto it = cells_.find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
+          if (it == cells_.end()) continue;
+          for (std::uint32_t i : it->second) {
+            const double x = double(points_[i][0]) - p[0], y = double(points_[i][1]) - p[1],
+                         z = double(points_[i][2]) - p[2];
+            const double d2 = x * x + y * y + z * z;
+            if (d2 <= best_d2) {
+              best_d2 = d2;
+              best = i;
+            }
+          }
+        }
+      }
+    }
+    return best;
+  }
+
+ private:
+  std::array<std::int64_t, 3> cellOf(const Vec3f& p) const {
+    return {static_cast<std::int64_t>(std::floor(p[0] / cell_)), static_cast<std::int64_t>(std::floor(p[1] / cell_)),
+            static_cast<std::int64_t>(std::floor(p[2] / cell_))};
+  }
+  static std::uint64_t key(const std::array<std::int64_t, 3>& c) {
+    return (static_cast<std::uint64_t>(c[0]) * 0x9E3779B185EBCA87ull) ^
+           (static_cast<std::uint64_t>(c[1]) * 0xC2B2AE3D27D4EB4Full) ^
+           (static_cast<std::uint64_t>(c[2]) * 0x165667B19E3779F9ull);
+  }
+  const std::vector<Vec3f>& points_;
+  double cell_;
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+};
+
+double distance(const Vec3f& a, const Vec3f& b) {
+  const double x = double(a[0]) - b[0], y = double(a[1]) - b[1], z = double(a[2]) - b[2];
+  return std::sqrt(x * x + y * y + z * z);
+}
+
+// A third of each vertex's incident triangle area, and its longest incident edge, in `node`.
+void vertexAreas(const PatchNode& node, std::vector<double>& area, std::vector<double>& longest) {
+  area.assign(node.vertexCount(), 0);
+  longest.assign(node.vertexCount(), 0);
+  for (const Triangle16& t : node.triangles) {
+    const Vec3f& a = node.positions[t[0]];
+    const Vec3f& b = node.positions[t[1]];
+    const Vec3f& c = node.positions[t[2]];
+    const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
+    const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
+    const double x = uy * vz - uz * vy, y = uz * vx - ux * vz, z = ux * vy - uy * vx;
+    const double third = std::sqrt(x * x + y * y + z * z) / 6.0;
+    const double ab = distance(a, b), bc = distance(b, c), ca = distance(c, a);
+    for (int k = 0; k < 3; ++k) area[t[std::size_t(k)]] += third;
+    longest[t[0]] = std::max({longest[t[0]], ab, ca});
+    longest[t[1]] = std::max({longest[t[1]], ab, bc});
+    longest[t[2]] = std::max({longest[t[2]], bc, ca});
+  }
+}
+
+// The finest-level nodes under `node` (through its children, each once).
+std::vector<std::uint32_t> finestBelow(const PatchDag& dag, const PatchNode& node) {
+  std::vector<std::uint32_t> out, stack(node.children.begin(), node.children.end());
+  std::vector<bool> seen(dag.nodes.size(), false);
+  while (!stack.empty()) {
+    const std::uint32_t id = stack.back();
+    stack.pop_back();
+    if (seen[id]) continue;
+    seen[id] = true;
+    const PatchNode& n = dag.nodes[id];
+    if (n.children.empty()) {
+      out.push_back(id);
+    } else {
+      stack.insert(stack.end(), n.children.begin(), n.children.end());
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads) {
+  const std::size_t n = dag.nodes.size();
+  std::vector<std::vector<Rgb>> linear(n);  // per node, per vertex
+  int top = 0;
+  for (const PatchNode& node : dag.nodes) top = std::max(top, node.level);
+  for (int level = 0; level <= top; ++level) {
+    std::vector<std::size_t> ids;
+    for (const PatchNode& node : dag.nodes) {
+      if (node.level == level) ids.push_back(node.id);
+    }
+    // A node with its geometry: a streamed DAG keeps it in its record store (loaded here one
+    // node at a time per thread), an in-memory one in the node itself.
+    auto withGeometry = [&dag](std::size_t id) {
+      PatchNode copy = dag.nodes[id];
+      copy.attributes.clear();
+      dag.loadGeometry(copy);
+      return copy;
+    };
+    parallelForEach(ids.size(), threads, [&](std::size_t i) {
+      const PatchNode node = withGeometry(ids[i]);
+      std::vector<Rgb>& out = linear[node.id];
+      out.resize(node.vertexCount());
+      for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+        const Rgba8& c = node.colors.at(v);
+        out[v] = {srgb8ToLinear(c[0]), srgb8ToLinear(c[1]), srgb8ToLinear(c[2])};
+      }
+      if (node.children.empty() || node.vertexCount() == 0) return;
+      std::vector<double> area, longest;
+      vertexAreas(node, area, longest);
+      std::vector<double> sorted = longest;
+      std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+      const double grid_cell = std::max(sorted[sorted.size() / 2], 1e-12);
+      const VertexGrid grid(node.positions, grid_cell);
+      const double reach = *std::max_element(longest.begin(), longest.end());
+      std::vector<std::array<double, 4>> sum(node.vertexCount(), {0, 0, 0, 0});
+      std::vector<double> child_area, child_longest;
+      for (std::uint32_t c : finestBelow(dag, node)) {
+        const PatchNode child = withGeometry(c);
+        vertexAreas(child, child_area, child_longest);
+        for (std::size_t u = 0; u < child.vertexCount(); ++u) {
+          if (child_area[u] <= 0) continue;
+          std::uint32_t v = grid.nearest(child.positions[u], grid_cell * 1.5);
+          if (v == UINT32_MAX) v = grid.nearest(child.positions[u], reach);
+          if (v == UINT32_MAX || distance(node.positions[v], child.positions[u]) > longest[v]) continue;
+          const Rgba8& col = child.colors[u];
+          const Rgb lin{srgb8ToLinear(col[0]), srgb8ToLinear(col[1]), srgb8ToLinear(col[2])};
+          for (int ch = 0; ch < 3; ++ch) sum[v][std::size_t(ch)] += child_area[u] * lin[std::size_t(ch)];
+          sum[v][3] += child_area[u];
+        }
+      }
+      for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+        if (sum[v][3] <= 0) continue;
+        out[v] = {float(sum[v][0] / sum[v][3]), float(sum[v][1] / sum[v][3]), float(sum[v][2] / sum[v][3])};
+      }
+    });
+  }
+  std::vector<std::vector<Rgba8>> result(n);
+  for (std::size_t id = 0; id < n; ++id) {
+    result[id].reserve(linear[id].size());
+    for (const Rgb& c : linear[id])
+      result[id].push_back({linearToSrgb8(c[0]), linearToSrgb8(c[1]), linearToSrgb8(c[2]), 255});
+  }
+  return result;
+}
+
+}  // namespace patina::bake::color
