@@ -192,8 +192,8 @@ test('uploadPageSendsAColmapModelAsItsFilesWhateverTheSizeOfPoints3D', async () 
   const files = writeColmapModel(colmapDir, cameras, 65 << 20);
   assert.ok(fs.statSync(files[2]).size > 64 << 20);
   const page = await openPage(browser, { width: 1200, height: 900 });
+  await signIn(page, server);
   await page.goto(`${server.url}/upload`);
-  await page.fill('input[name=token]', server.token);
   await page.fill('input[name=name]', 'relief with a COLMAP model');
   await page.selectOption('select[name=kind]', 'object');
   await page.uncheck('input[name=ambientOcclusion]');

@@ -263,7 +263,7 @@ test('aColourBakeWithNothingToMapFailsNamingWhatIsMissing', async () => {
   // issue 16: no photos and a scan without vertex colours: the bake fails, it publishes no all-"no data" model
   await assert.rejects(
     server.bake('bunny nothing to map', path.join(paths.shared, 'stanford-bunny.obj'), { version: 1, kind: 'object', effects: { color: {} } }),
-    /bake of bunny nothing to map failed: .*effects\.color: nothing to map: the model has no photos and the scan has no vertex colours/);
+    /bake of bunny nothing to map failed: .*effects\.color: nothing to map: the model has no photos and the scan has no colour \(no vertex colours, no texture\)/);
 });
 
 test('verticesNoPhotoSawShowTheNoDataTintWhichToggles', async () => {

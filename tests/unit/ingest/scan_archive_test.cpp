@@ -35,7 +35,7 @@ class ScanArchiveTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
 
   fs::path zip(const std::string& name, const std::vector<Entry>& entries) {
-    const fs::path file = dir_ / name;
+    fs::path file = dir_ / name;
     int error = 0;
     zip_t* z = zip_open(file.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &error);
     EXPECT_NE(z, nullptr);

@@ -251,7 +251,9 @@ TEST_F(PrintTest, compressionChangesTheFileNotThePixels) {
   std::map<std::string, std::uintmax_t> bytes;
   std::map<std::string, Image> images;
   for (const std::string level : {"zip:1", "zip:9", "none", "default"}) {
-    const std::string request = level == "default" ? base + "}" : base + R"(,"compression":")" + level + "\"}";
+    std::string request = base;
+    if (level != "default") request.append(R"(,"compression":")").append(level).append("\"");
+    request += "}";
     const fs::path out = *dir_ / ("compression-" + level.substr(0, 3) + level.substr(level.size() - 1));
     auto printed = print(*dir_ / "calibration", request, out);
     ASSERT_TRUE(printed.isOk()) << level << ": " << printed.status().message();
