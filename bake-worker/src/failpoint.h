@@ -15,8 +15,8 @@
 namespace patina::bake {
 
 inline void failpoint(const char* name) {
-  static const char* const armed = std::getenv("PATINA_FAILPOINT");
-  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
+  static const char* const kArmed = std::getenv("PATINA_FAILPOINT");
+  if (kArmed != nullptr && std::strcmp(kArmed, name) == 0) ::raise(SIGKILL);
 }
 
 }  // namespace patina::bake

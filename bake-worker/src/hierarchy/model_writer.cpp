@@ -148,7 +148,9 @@ protocol::Status writeAll(int fd, const std::uint8_t* data, std::size_t size, co
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       std::string reason = n < 0 ? std::strerror(errno) : "no space written";
-      return protocol::ioError(out.string() + ": cannot write " + file + ": " + reason);
+      std::string message = out.string();
+      message.append(": cannot write ").append(file).append(": ").append(reason);
+      return protocol::ioError(message);
     }
     done += static_cast<std::size_t>(n);
   }

@@ -51,7 +51,7 @@ fs::path writeRelief(const fs::path& dir, std::uint64_t triangles) {
   g.seed = 5;
   auto mesh = generateMesh(g);
   EXPECT_TRUE(mesh.isOk()) << mesh.status().message();
-  const fs::path file = dir / "relief.ply";
+  fs::path file = dir / "relief.ply";
   EXPECT_TRUE(writePly(*mesh, file).isOk());
   return file;
 }
