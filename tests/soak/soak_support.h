@@ -25,6 +25,14 @@
 
 namespace patina::soak {
 
+// The parts appended into one string (no temporaries per `+`).
+template <typename... Parts>
+std::string concat(const Parts&... parts) {
+  std::string out;
+  (out.append(parts), ...);
+  return out;
+}
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 namespace http = testing::http;
@@ -216,10 +224,10 @@ inline DataDirReport checkDataDir(const fs::path& data_dir, const std::set<std::
       named.insert(key);
       const std::string bytes = testing::readFile(data_dir / key);
       if (!fs::exists(data_dir / key)) {
-        report.broken.push_back("upload " + id + ": " + key + " is missing");
+        report.broken.push_back(concat("upload ", id, ": ", key, " is missing"));
       } else if (static_cast<std::int64_t>(bytes.size()) != length || catalog::sha256Hex(bytes) != row[4]) {
-        report.broken.push_back("upload " + id + ": " + key + " has " + std::to_string(bytes.size()) +
-                                " bytes that do not hash to its name (length " + row[2] + ")");
+        report.broken.push_back(concat("upload ", id, ": ", key, " has ", std::to_string(bytes.size()),
+                                       " bytes that do not hash to its name (length ", row[2], ")"));
       }
     } else {
       const std::string key = ".pending/uploads/partial/" + id;
@@ -227,10 +235,10 @@ inline DataDirReport checkDataDir(const fs::path& data_dir, const std::set<std::
       std::error_code ec;
       const auto size = fs::file_size(data_dir / key, ec);
       if (ec) {
-        report.broken.push_back("partial upload " + id + ": " + key + " is missing");
+        report.broken.push_back(concat("partial upload ", id, ": ", key, " is missing"));
       } else if (static_cast<std::int64_t>(size) < offset || static_cast<std::int64_t>(size) > length) {
-        report.broken.push_back("partial upload " + id + ": " + key + " has " + std::to_string(size) +
-                                " bytes, offset " + row[3] + ", length " + row[2]);
+        report.broken.push_back(concat("partial upload ", id, ": ", key, " has ", std::to_string(size),
+                                       " bytes, offset ", row[3], ", length ", row[2]));
       }
     }
   }

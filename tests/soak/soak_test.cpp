@@ -21,6 +21,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <mutex>
@@ -78,7 +79,7 @@ class Gate {
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  std::size_t i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+  std::size_t i = static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)));
   return v[std::min(i, v.size() - 1)];
 }
 
@@ -110,7 +111,7 @@ class SoakTest : public ::testing::Test {
   void TearDown() override { server_.stop(SIGTERM); }
 
   // One request, timed; an answer outside `expected` (or no answer) is a failure.
-  HttpResult request(const char* what, http::verb method, const std::string& target, std::set<int> expected,
+  HttpResult request(const char* what, http::verb method, const std::string& target, const std::set<int>& expected,
                      const std::string& body = "", const std::map<std::string, std::string>& headers = {},
                      std::vector<double>* latencies = nullptr) {
     const auto start = std::chrono::steady_clock::now();
