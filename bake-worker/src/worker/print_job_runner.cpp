@@ -3,14 +3,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <csignal>
-#include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "failpoint.h"
 #include "patina/blobstore/blob_store.h"
 #include "patina/protocol/print_request.h"
 #include "patina/protocol/stage_report.h"
@@ -27,13 +25,6 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kStage = "print";
-
-// PATINA_FAILPOINT=print.afterBand: the worker dies (SIGKILL) after its first band, for the
-// killed-mid-print test (tests/integration/print_job_test.cpp).
-void failpoint(const char* name) {
-  const char* armed = std::getenv("PATINA_FAILPOINT");
-  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
-}
 
 std::string stagesJson(double fraction, double seconds, const json& metrics) {
   std::vector<protocol::StageRecord> records = {{kStage, fraction, seconds, std::nullopt, std::nullopt}};
@@ -73,7 +64,7 @@ Status runPrintJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, const
   int bands = 0;
   print_options.progress = [&](double f) {
     fraction = f;
-    if (++bands == 1) failpoint("print.afterBand");
+    if (++bands == 1) failpoint("print.afterBand");  // PATINA_FAILPOINT: tests/integration/print_job_test.cpp
   };
   const fs::path out = staging / "print";
   protocol::StatusOr<PrintResult> result = protocol::internalError("print did not run");
