@@ -55,6 +55,73 @@ TEST_F(ScanUploadTest, badArchivesAreRefusedNamingTheEntryAndNothingIsStored) {
   EXPECT_TRUE(fs::exists(dir_.path() / "uploads" / catalog::sha256Hex(good)));
 }
 
+// A ZIP that came by tus (stored as a plain upload: tus knows nothing of meshes) gets the same
+// archive checks when it is attached as the mesh: a bad one is a 400 naming the entry, and it is
+// not attached: no job, the model's inputs unchanged. A good one is attached and queued.
+TEST_F(ScanUploadTest, aTusUploadedZipIsCheckedWhenAttachedAsTheMesh) {
+  startServer();
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  auto tus = [&](const std::string& bytes) {
+    auto created = httpRequest(server_.port(), http::verb::post, "/api/uploads", "",
+                               {{"Authorization", "Bearer " + staff_},
+                                {"Tus-Resumable", "1.0.0"},
+                                {"Upload-Length", std::to_string(bytes.size())}});
+    EXPECT_EQ(created.status, 201) << created.body;
+    const std::string id = created.json().value("id", std::string());
+    auto patched = httpRequest(server_.port(), http::verb::patch, "/api/uploads/" + id, bytes,
+                               {{"Authorization", "Bearer " + staff_},
+                                {"Tus-Resumable", "1.0.0"},
+                                {"Upload-Offset", "0"},
+                                {"Content-Type", "application/offset+octet-stream"}});
+    EXPECT_EQ(patched.status, 204) << patched.body;
+    return id;
+  };
+  auto attach = [&](const std::string& upload) {
+    return httpRequest(server_.port(), http::verb::post, modelPath() + "/attach",
+                       nlohmann::json{{"upload", upload}, {"as", "mesh"}, {"filename", "scan.zip"}}.dump(),
+                       {{"Authorization", "Bearer " + staff_}, {"Content-Type", "application/json"}});
+  };
+  auto openCatalog = [&] {
+    auto opened = catalog::Catalog::open(dir_.path() / "patina.sqlite");
+    EXPECT_TRUE(opened.isOk()) << opened.status().toString();
+    return std::move(opened).value();
+  };
+  std::size_t jobs_before = 0;
+  std::string inputs_before;
+  {
+    auto cat = openCatalog();
+    jobs_before = cat->listJobs(model_)->size();
+    inputs_before = cat->model(model_)->inputs_json;
+  }
+  const std::string zeros(std::size_t{32} << 20, '\0');
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {zipBytes(dir_.path(), {{"scan.obj", obj}, {"../evil.png", "x"}}),
+       "scan.zip: entry '../evil.png': a name climbing out of the archive"},
+      {zipBytes(dir_.path(), {{"scan.obj", obj}, {"/etc/evil.png", "x"}}), "scan.zip: entry '/etc/evil.png': "},
+      {zipBytes(dir_.path(), {{"scan.obj", obj}, {"zeros.bin", zeros}}), "scan.zip: entry 'zeros.bin': "},
+      {zipBytes(dir_.path(), {{"notes.txt", "no mesh"}}), "scan.zip: "},
+  };
+  for (const auto& [bytes, message] : bad) {
+    const std::string upload = tus(bytes);
+    auto r = attach(upload);
+    EXPECT_EQ(r.status, 400) << r.body;
+    EXPECT_NE(r.body.find(message), std::string::npos) << r.body;
+    EXPECT_FALSE(r.json().contains("job")) << r.body;
+  }
+  {
+    auto cat = openCatalog();
+    EXPECT_EQ(cat->listJobs(model_)->size(), jobs_before) << "a refused archive queues no bake";
+    EXPECT_EQ(cat->model(model_)->inputs_json, inputs_before) << "a refused archive is not attached";
+  }
+  const std::string good = zipBytes(dir_.path(), {{"scan/scan.obj", obj}, {"scan/notes.txt", "fine"}});
+  auto r = attach(tus(good));
+  EXPECT_EQ(r.status, 202) << r.body;
+  EXPECT_TRUE(r.json().contains("job")) << r.body;
+  auto cat = openCatalog();
+  EXPECT_EQ(cat->listJobs(model_)->size(), jobs_before + 1);
+  EXPECT_NE(cat->model(model_)->inputs_json.find(catalog::sha256Hex(good)), std::string::npos);
+}
+
 TEST_F(ScanUploadTest, scanFilesAreStoredByName) {
   startServer();
   const std::string mtl = "newmtl a\nmap_Kd tex.png\n";
