@@ -69,6 +69,19 @@ int samplesPerSide(const PhotoImage& image, const std::array<std::array<float, 2
   return std::clamp(static_cast<int>(std::ceil(longest)), kMinSamplesPerSide, kMaxSamplesPerSide);
 }
 
+// What colours a material's triangles: the texture times the factor, or the factor alone.
+struct Source {
+  const PhotoImage* image = nullptr;
+  Rgb factor{1, 1, 1};
+  bool active = false;
+  Rgb sample(float u, float v) const {
+    if (image == nullptr) return factor;
+    Rgb c = sampleTexture(*image, u, v);
+    for (int k = 0; k < 3; ++k) c[std::size_t(k)] *= factor[std::size_t(k)];
+    return c;
+  }
+};
+
 }  // namespace
 
 Rgb sampleTexture(const PhotoImage& image, float u, float v) {
@@ -109,7 +122,7 @@ nlohmann::json ScanColors::toJson() const {
                     {"triangles", t.triangles},
                     {"deltaE", {{"mean", t.mean_delta_e}, {"p95", t.p95_delta_e}, {"max", t.max_delta_e}}}});
   }
-  return {{"source", "texture"},
+  return {{"source", textures.empty() ? "material" : "texture"},
           {"texturedVertices", textured_vertices},
           {"untexturedVertices", untextured_vertices},
           {"seconds", seconds},
@@ -132,15 +145,34 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
     if (added) out.textures.push_back({texture_names[m], images[m]->width, images[m]->height, 0, 0, 0, 0});
     material_texture[m] = it->second;
   }
-  auto imageOf = [&](std::size_t t) -> const PhotoImage* {
-    if (texturing.corner_uv.empty() || t >= texturing.triangle_material.size()) return nullptr;
+  // What colours each material: its image times its factor (MTL Kd), or the factor alone.
+  std::vector<Source> sources(images.size());
+  for (std::size_t m = 0; m < images.size(); ++m) {
+    Source& src = sources[m];
+    src.image = images[m];
+    if (m < texturing.materials.size() && texturing.materials[m].has_factor) {
+      const auto& f = texturing.materials[m].factor;
+      src.factor = {f[0], f[1], f[2]};
+      src.active = true;
+    }
+    if (src.image != nullptr) src.active = true;
+  }
+  auto sourceOf = [&](std::size_t t) -> const Source* {
+    if (t >= texturing.triangle_material.size()) return nullptr;
     const std::uint32_t m = texturing.triangle_material[t];
-    if (m == kNoMaterial || m >= images.size()) return nullptr;
+    if (m == kNoMaterial || m >= sources.size() || !sources[m].active) return nullptr;
+    if (sources[m].image == nullptr) return &sources[m];  // a flat colour needs no UVs
+    if (texturing.corner_uv.empty()) return nullptr;
     const auto& c = texturing.corner_uv[t];
     if (c[0] == kNoUv || c[1] == kNoUv || c[2] == kNoUv) return nullptr;
-    return images[m];
+    return &sources[m];
+  };
+  auto imageOf = [&](std::size_t t) -> const PhotoImage* {
+    const Source* src = sourceOf(t);
+    return src != nullptr ? src->image : nullptr;
   };
   auto uvsOf = [&](std::size_t t) {
+    if (imageOf(t) == nullptr) return std::array<std::array<float, 2>, 3>{};
     const auto& c = texturing.corner_uv[t];
     return std::array<std::array<float, 2>, 3>{texturing.uvs[c[0]], texturing.uvs[c[1]], texturing.uvs[c[2]]};
   };
@@ -154,19 +186,19 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
   parallel.grain = 256;
   parallelFor(nt, parallel, [&](const ParallelChunk& chunk) {
     for (std::size_t t = chunk.begin; t < chunk.end; ++t) {
-      const PhotoImage* image = imageOf(t);
-      if (image == nullptr) continue;
+      const Source* src = sourceOf(t);
+      if (src == nullptr) continue;
       const auto uv = uvsOf(t);
       for (int k = 0; k < 3; ++k) {
-        corner_point[t * 3 + std::size_t(k)] = sampleTexture(*image, uv[std::size_t(k)][0], uv[std::size_t(k)][1]);
+        corner_point[t * 3 + std::size_t(k)] = src->sample(uv[std::size_t(k)][0], uv[std::size_t(k)][1]);
       }
-      const int n = samplesPerSide(*image, uv);
+      const int n = src->image != nullptr ? samplesPerSide(*src->image, uv) : kMinSamplesPerSide;
       const double weight = area3d(mesh, mesh.triangles[t]) / (double(n) * n);
       std::array<double, 12> acc{};
       forEachSample(n, [&](double b0, double b1, double b2) {
         const float u = static_cast<float>(b0 * uv[0][0] + b1 * uv[1][0] + b2 * uv[2][0]);
         const float v = static_cast<float>(b0 * uv[0][1] + b1 * uv[1][1] + b2 * uv[2][1]);
-        const Rgb c = sampleTexture(*image, u, v);
+        const Rgb c = src->sample(u, v);
         double b[3] = {b0, b1, b2};
         for (double& x : b) x = std::max(0.0, x - kInner);  // the tent over the inner third
         for (int k = 0; k < 3; ++k) {
@@ -187,7 +219,7 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
   std::vector<std::array<double, 4>> sum(nv, {0, 0, 0, 0});
   std::vector<std::array<double, 4>> point(nv, {0, 0, 0, 0});  // fallback for zero-area footprints
   for (std::size_t t = 0; t < nt; ++t) {
-    if (imageOf(t) == nullptr) continue;
+    if (sourceOf(t) == nullptr) continue;
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t v = mesh.triangles[t][std::size_t(k)];
       for (int ch = 0; ch < 4; ++ch) sum[v][std::size_t(ch)] += corner_sum[t * 3 + std::size_t(k)][std::size_t(ch)];
@@ -233,7 +265,8 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
       Acc& a = accs[chunk.worker];
       for (std::size_t t = chunk.begin; t < chunk.end; ++t) {
         const PhotoImage* image = imageOf(t);
-        if (image == nullptr) continue;
+        if (image == nullptr) continue;  // the loss is the textures'; a flat colour loses nothing
+        const Source& src = sources[texturing.triangle_material[t]];
         const std::size_t tex = material_texture[texturing.triangle_material[t]];
         const auto uv = uvsOf(t);
         const Triangle& tri = mesh.triangles[t];
@@ -244,7 +277,7 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
         forEachSample(n, [&](double b0, double b1, double b2) {
           const float u = static_cast<float>(b0 * uv[0][0] + b1 * uv[1][0] + b2 * uv[2][0]);
           const float v = static_cast<float>(b0 * uv[0][1] + b1 * uv[1][1] + b2 * uv[2][1]);
-          const Rgb texel = sampleTexture(*image, u, v);
+          const Rgb texel = src.sample(u, v);
           Rgb drawn{};
           for (int ch = 0; ch < 3; ++ch) {
             const double s = b0 * out.colors[tri[0]][std::size_t(ch)] + b1 * out.colors[tri[1]][std::size_t(ch)] +

@@ -57,7 +57,10 @@ struct ScanColors {
 
 // One image per material of `texturing` (nullptr for an untextured material) and the names the
 // scan gave them (texture_names[m], for the report). `mesh` must have the triangles the
-// texturing describes (same count). Untextured vertices keep mesh.colors when it has them.
+// texturing describes (same count). A material's factor (ScanMaterial::factor, MTL Kd)
+// multiplies its texture, or is its flat colour when it has no image (such triangles need no
+// texture coordinates and add no loss entry). Untextured vertices keep mesh.colors when it has
+// them.
 ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
                               const std::vector<const PhotoImage*>& images,
                               const std::vector<std::string>& texture_names, int threads = 0);

@@ -240,22 +240,31 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   for (const auto& [library, line] : tex.material_libraries) {
     PATINA_ASSIGN_OR_RETURN(fs::path file,
                             resolveReference(asset_dir, mesh_dir, library, mesh_name.string() + ": " + line, "mtllib"));
-    const std::string mtl_name = fs::relative(file, asset_dir).string();
+    // Lexically, not fs::relative: that resolves symbolic links, and the worker stages named scan
+    // files as links into the upload store, whose folder is not the scan's.
+    const fs::path mtl_rel = file.lexically_relative(asset_dir);
+    const std::string mtl_name = mtl_rel.string();
     PATINA_ASSIGN_OR_RETURN(std::string bytes, readSmallFile(file, mtl_name));
     PATINA_ASSIGN_OR_RETURN(std::vector<MtlMaterial> entries, readMtl(bytes, mtl_name));
     for (const MtlMaterial& entry : entries) {
       for (ScanMaterial& material : tex.materials) {
-        if (material.name != entry.name || !material.texture.empty() || entry.map_kd.empty()) continue;
+        // the first library that defines a material gives it its texture and Kd
+        if (material.name != entry.name || !material.texture.empty() || material.has_factor) continue;
+        if (entry.map_kd.empty() && !entry.has_kd) continue;
         material.texture = entry.map_kd;
-        material.defined_at = mtl_name + ": line " + std::to_string(entry.map_kd_line);
-        texture_base[material.name] = fs::relative(file, asset_dir).parent_path();
+        material.factor = entry.kd;
+        material.has_factor = entry.has_kd;
+        material.defined_at =
+            mtl_name + ": line " + std::to_string(entry.map_kd.empty() ? entry.kd_line : entry.map_kd_line);
+        texture_base[material.name] = mtl_rel.parent_path();
       }
     }
   }
   // A scan whose texture coordinates name no texture (Spot: an OBJ without mtllib, its PNG
   // beside it) takes the only image of its folder; with several the choice is not ours to guess.
-  const bool named_any =
-      std::any_of(tex.materials.begin(), tex.materials.end(), [](const ScanMaterial& m) { return !m.texture.empty(); });
+  // A material library that gives a Kd but no map_Kd has said what the colour is: no guessing.
+  const bool named_any = std::any_of(tex.materials.begin(), tex.materials.end(),
+                                     [](const ScanMaterial& m) { return !m.texture.empty() || m.has_factor; });
   if (!named_any && tex.hasUvs()) {
     std::vector<std::string> found;
     std::error_code ec;
@@ -286,10 +295,14 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   std::vector<const color::PhotoImage*> images(tex.materials.size(), nullptr);
   std::vector<std::string> names(tex.materials.size());
   std::map<fs::path, std::unique_ptr<color::PhotoImage>> loaded;
-  bool any = false;
+  bool any_texture = false;
+  bool any_flat = false;
   for (std::size_t m = 0; m < tex.materials.size(); ++m) {
     const ScanMaterial& material = tex.materials[m];
-    if (material.texture.empty()) continue;
+    if (material.texture.empty()) {
+      any_flat = any_flat || material.has_factor;
+      continue;
+    }
     const std::string keyword = material.defined_at.find(".mtl") != std::string::npos ? "map_Kd" : "texture";
     PATINA_ASSIGN_OR_RETURN(fs::path file, resolveReference(asset_dir, texture_base[material.name], material.texture,
                                                             material.defined_at, keyword));
@@ -305,10 +318,11 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
     }
     images[m] = image.get();
     names[m] = material.texture;
-    any = true;
+    any_texture = true;
   }
-  if (!any || !tex.hasUvs()) return nlohmann::json(nullptr);
+  if (!any_flat && (!any_texture || !tex.hasUvs())) return nlohmann::json(nullptr);
   color::ScanColors colors = color::colorsFromTextures(parsed.mesh, tex, images, names, options.threads);
+  if (colors.textured_vertices == 0) return nlohmann::json(nullptr);  // no face uses a coloured material
   parsed.mesh.colors = std::move(colors.colors);
   colors.colors.clear();
   return colors.toJson();
@@ -323,7 +337,7 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
   if (mesh.hasColors()) r.color_source = "vertex";
   if (options.read_textures && !asset_dir.empty()) {
     PATINA_ASSIGN_OR_RETURN(r.texture, applyTextures(parsed, name, options, asset_dir));
-    if (!r.texture.is_null()) r.color_source = "texture";
+    if (!r.texture.is_null()) r.color_source = r.texture["textures"].empty() ? "material" : "texture";
   }
   parsed.texturing = {};
   r.file = name;

@@ -368,6 +368,48 @@ StatusOr<std::vector<MtlMaterial>> readMtl(std::string_view bytes, const std::st
       }
       const char* n = skipBlanks(s + 6, e);
       out.push_back({std::string(n, static_cast<std::size_t>(e - n)), "", line});
+    } else if (isKeyword(s, e, "Kd")) {
+      const std::string where = name + ": line " + std::to_string(line) + ": Kd";
+      if (out.empty()) return protocol::invalidArgument(where + " before any newmtl");
+      const char* q = skipBlanks(s + 2, e);
+      bool xyz = false;
+      if (isKeyword(q, e, "spectral")) {
+        return protocol::unsupported(where + " spectral: reflectance curve files are not read (give Kd r g b)");
+      }
+      if (isKeyword(q, e, "xyz")) {
+        xyz = true;
+        q = skipBlanks(q + 3, e);
+      }
+      double v[3] = {0, 0, 0};
+      int n = 0;
+      while (q < e) {
+        const char* t = q;
+        while (t < e && !isBlank(*t)) ++t;
+        if (n == 3) return protocol::invalidArgument(where + ": more than three values");
+        const char* got = parseDouble(q, t, v[n]);
+        if (got != t)
+          return protocol::invalidArgument(where + ": bad number " + quoteToken(std::string_view(q, t - q)));
+        if (!std::isfinite(v[n]) || v[n] < 0) {
+          return protocol::invalidArgument(where + ": " + quoteToken(std::string_view(q, t - q)) +
+                                           " is not a finite number >= 0");
+        }
+        ++n;
+        q = skipBlanks(t, e);
+      }
+      if (n == 0) return protocol::invalidArgument(where + " without a value");
+      if (n == 1) v[1] = v[2] = v[0];  // the spec: g and b default to r
+      if (n == 2) return protocol::invalidArgument(where + ": two values (give one, or three)");
+      if (xyz) {
+        // CIE XYZ (D65) to linear sRGB; a colour outside sRGB is clamped to it.
+        const double x = v[0], y = v[1], z = v[2];
+        v[0] = std::max(0.0, 3.2404542 * x - 1.5371385 * y - 0.4985314 * z);
+        v[1] = std::max(0.0, -0.9692660 * x + 1.8760108 * y + 0.0415560 * z);
+        v[2] = std::max(0.0, 0.0556434 * x - 0.2040259 * y + 1.0572252 * z);
+      }
+      MtlMaterial& m = out.back();
+      m.kd = {static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2])};
+      m.has_kd = true;
+      m.kd_line = line;
     } else if (isKeyword(s, e, "map_Kd")) {
       if (out.empty()) {
         return protocol::invalidArgument(name + ": line " + std::to_string(line) + ": map_Kd before any newmtl");

@@ -31,6 +31,11 @@ struct ScanMaterial {
   std::string name;        // OBJ usemtl / glTF material name ("" when the file names none)
   std::string texture;     // map_Kd / TextureFile / baseColorTexture image; "" = no texture
   std::string defined_at;  // where `texture` was named, for messages ("spot.mtl line 4")
+  // The material's diffuse factor (MTL `Kd`), linear RGB: it multiplies the texture, or is the
+  // material's flat colour when it has no texture. Without one the texture is taken as it is
+  // and an untextured material gives no colour.
+  std::array<float, 3> factor{1.0f, 1.0f, 1.0f};
+  bool has_factor = false;
 };
 
 inline constexpr std::uint32_t kNoUv = 0xffffffffu;

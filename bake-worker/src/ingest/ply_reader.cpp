@@ -46,7 +46,25 @@ std::optional<PlyType> parseType(std::string_view s) {
 }
 
 // What a vertex property is used for.
-enum class Role : std::uint8_t { kSkip, kX, kY, kZ, kNx, kNy, kNz, kRed, kGreen, kBlue, kAlpha, kU, kV, kIndices };
+// kTexcoord / kTexnumber are face properties (MeshLab's per-wedge UVs and texture index).
+enum class Role : std::uint8_t {
+  kSkip,
+  kX,
+  kY,
+  kZ,
+  kNx,
+  kNy,
+  kNz,
+  kRed,
+  kGreen,
+  kBlue,
+  kAlpha,
+  kU,
+  kV,
+  kIndices,
+  kTexcoord,
+  kTexnumber
+};
 
 struct PlyProperty {
   std::string name;
@@ -71,10 +89,17 @@ struct PlyHeader {
   PlyEncoding encoding = PlyEncoding::kAscii;
   std::vector<PlyElement> elements;
   std::size_t data_offset = 0;
-  // `comment TextureFile <name>` (MeshLab, VCG): the texture its texture coordinates index.
-  std::string texture_file;
-  std::size_t texture_line = 0;
+  // `comment TextureFile <name>` lines (MeshLab, VCG), in order: texture k is what a face with
+  // `texnumber` k uses (texture 0 without a texnumber).
+  struct TextureFile {
+    std::string name;
+    std::size_t line = 0;
+  };
+  std::vector<TextureFile> texture_files;
 };
+
+// More TextureFile comments than this is no scan: refused, bounding memory.
+constexpr std::size_t kMaxTextureFiles = 4096;
 
 std::vector<std::string_view> splitWords(std::string_view line) {
   std::vector<std::string_view> words;
@@ -130,14 +155,16 @@ StatusOr<PlyHeader> parseHeader(std::string_view bytes, const std::string& name)
     }
     const std::vector<std::string_view> w = splitWords(line);
     if (w.empty()) continue;
-    if (w[0] == "comment" && w.size() >= 3 && w[1] == "TextureFile" && header.texture_file.empty()) {
+    if (w[0] == "comment" && w.size() >= 3 && w[1] == "TextureFile") {
+      if (header.texture_files.size() >= kMaxTextureFiles) {
+        return fail("more than " + std::to_string(kMaxTextureFiles) + " TextureFile comments");
+      }
       // The name is the rest of the line (it may hold blanks).
       const std::size_t at = line.find("TextureFile") + 11;
       std::string_view rest = line.substr(at);
       while (!rest.empty() && isBlank(rest.front())) rest.remove_prefix(1);
       while (!rest.empty() && isBlank(rest.back())) rest.remove_suffix(1);
-      header.texture_file = std::string(rest);
-      header.texture_line = line_number;
+      header.texture_files.push_back({std::string(rest), line_number});
       continue;
     }
     if (w[0] == "comment" || w[0] == "obj_info") continue;
@@ -211,6 +238,20 @@ StatusOr<PlyHeader> parseHeader(std::string_view bytes, const std::string& name)
                                        ": vertex index type must be an integer type");
         }
         prop.role = Role::kIndices;
+      }
+      if (e.kind == ElementKind::kFace && prop.is_list && prop.name == "texcoord") {
+        if (!isFloatType(prop.type)) {
+          return protocol::unsupported(name + ": header line " + std::to_string(line_number) +
+                                       ": texcoord type must be float or double");
+        }
+        prop.role = Role::kTexcoord;
+      }
+      if (e.kind == ElementKind::kFace && !prop.is_list && prop.name == "texnumber") {
+        if (isFloatType(prop.type)) {
+          return protocol::unsupported(name + ": header line " + std::to_string(line_number) +
+                                       ": texnumber type must be an integer type");
+        }
+        prop.role = Role::kTexnumber;
       }
       for (const PlyProperty& other : e.properties) {
         if (prop.role != Role::kSkip && other.role == prop.role) {
@@ -303,8 +344,9 @@ std::uint8_t toColorByte(double v, PlyType t) {
 // The part of reading that is the same for ASCII and binary: where values go.
 class MeshBuilder {
  public:
-  MeshBuilder(ParsedMesh& out, const std::string& name, std::uint64_t vertex_count)
-      : out_(out), name_(name), vertex_count_(vertex_count), positions_(out) {}
+  MeshBuilder(ParsedMesh& out, const std::string& name, std::uint64_t vertex_count, std::size_t texture_files)
+      : out_(out), name_(name), vertex_count_(vertex_count), texture_files_(texture_files), positions_(out),
+        first_face_(std::max<std::size_t>(1, texture_files), UINT64_MAX) {}
 
   Status beginVertices(const PlyElement& e, const ReadOptions& options, std::uint64_t reserve) {
     bool n[3] = {false, false, false};
@@ -361,6 +403,76 @@ class MeshBuilder {
     for (std::size_t k = 2; k < n; ++k) out_.mesh.triangles.push_back({v[0], v[k - 1], v[k]});
   }
 
+  // Before a face element: whether its records carry per-corner UVs (`texcoord`) and a texture
+  // index (`texnumber`) that are kept.
+  void beginFaces(const PlyElement& e, const ReadOptions& options) {
+    face_uvs_ = face_texnumber_ = false;
+    if (!options.keep_texturing) return;
+    for (const PlyProperty& p : e.properties) {
+      if (p.role == Role::kTexcoord) face_uvs_ = true;
+      if (p.role == Role::kTexnumber) face_texnumber_ = true;
+    }
+  }
+
+  // One face record, after all its properties: the polygon (indices range checked), its
+  // `texcoord` values (u v per corner, when the element has them) and `texnumber` (0 without).
+  Status addFace(const std::string& element, std::uint64_t i, const std::vector<std::uint32_t>& polygon,
+                 const std::vector<double>& texcoord, std::int64_t texnumber) {
+    const std::size_t n = polygon.size();
+    ScanTexturing& tex = out_.texturing;
+    std::vector<Triangle>& tris = out_.mesh.triangles;
+    const std::size_t first = tris.size();
+    if (face_uvs_) {
+      if (texcoord.size() != 2 * n) {
+        return protocol::invalidArgument(name_ + ": " + element + " " + std::to_string(i) + ": texcoord has " +
+                                         std::to_string(texcoord.size()) + " values for " + std::to_string(n) +
+                                         " corners (u and v per corner: " + std::to_string(2 * n) + ")");
+      }
+      for (double t : texcoord) {
+        if (!std::isfinite(t) || std::fabs(t) > 1e30) {
+          return protocol::invalidArgument(name_ + ": " + element + " " + std::to_string(i) +
+                                           ": texture coordinate is not finite");
+        }
+      }
+      if (face_uv_base_ + n > 0xfffffffeull) {
+        return protocol::resourceExhausted(name_ + ": " + element + " " + std::to_string(i) +
+                                           ": more than 4294967294 face texture coordinates");
+      }
+      tex.corner_uv.resize(first, {kNoUv, kNoUv, kNoUv});  // triangles from other elements have none
+      const auto base = static_cast<std::uint32_t>(face_uv_base_);
+      for (std::size_t k = 0; k < n; ++k) {
+        face_uv_values_.push_back({static_cast<float>(texcoord[2 * k]), static_cast<float>(texcoord[2 * k + 1])});
+      }
+      for (std::size_t k = 2; k < n; ++k) {
+        tex.corner_uv.push_back({base, base + static_cast<std::uint32_t>(k - 1), base + static_cast<std::uint32_t>(k)});
+      }
+      face_uv_base_ += n;
+    }
+    addPolygon(polygon.data(), n);
+    std::size_t texture = 0;
+    if (face_texnumber_) {
+      if (texnumber < 0 || static_cast<std::uint64_t>(texnumber) >= first_face_.size()) {
+        return protocol::invalidArgument(name_ + ": " + element + " " + std::to_string(i) + ": texnumber " +
+                                         std::to_string(texnumber) + " out of range (" +
+                                         (texture_files_ == 0
+                                              ? std::string("the header names no TextureFile")
+                                              : std::to_string(texture_files_) + " TextureFile comments") +
+                                         ")");
+      }
+      texture = static_cast<std::size_t>(texnumber);
+      tex.triangle_material.resize(first, kNoMaterial);
+      tex.triangle_material.resize(tris.size(), static_cast<std::uint32_t>(texture));
+    }
+    first_face_[texture] = std::min(first_face_[texture], i);
+    return Status::ok();
+  }
+
+  bool hasFaceUvs() const { return face_uv_base_ > 0; }
+  bool hasTexnumbers() const { return !out_.texturing.triangle_material.empty(); }
+  std::vector<std::array<float, 2>>& faceUvValues() { return face_uv_values_; }
+  // The first face using texture k (UINT64_MAX: none).
+  std::uint64_t firstFace(std::size_t k) const { return first_face_.at(k); }
+
   std::uint64_t vertexCount() const { return vertex_count_; }
   ParsedMesh& out() { return out_; }
 
@@ -368,10 +480,16 @@ class MeshBuilder {
   ParsedMesh& out_;
   const std::string& name_;
   std::uint64_t vertex_count_;
+  std::size_t texture_files_;
   PositionSink positions_;
   bool want_normals_ = false;
   bool want_colors_ = false;
   bool want_uvs_ = false;
+  bool face_uvs_ = false;
+  bool face_texnumber_ = false;
+  std::uint64_t face_uv_base_ = 0;
+  std::vector<std::array<float, 2>> face_uv_values_;  // per-wedge UVs (texcoord), kept apart from vertex UVs
+  std::vector<std::uint64_t> first_face_;             // per TextureFile (at least one): the first face using it
 };
 
 // Strip -> triangles. Triangle k of a run (k = 0, 1, ...) is (s[k], s[k+1], s[k+2]) for even k
@@ -549,11 +667,17 @@ class BinaryPlyReader {
       return readTriangleFacesFast(e, nv);
     }
     std::vector<std::uint32_t> polygon;
+    std::vector<double> texcoord;
+    if (!strips) b_.beginFaces(e, options_);
     StripAssembler strip(tris);
     for (std::uint64_t i = 0; i < e.count; ++i) {
+      polygon.clear();
+      texcoord.clear();
+      std::int64_t texnumber = 0;
       for (const PlyProperty& prop : e.properties) {
         if (!prop.is_list) {
           if (left() < typeSize(prop.type)) return truncated(name_, e, i);
+          if (prop.role == Role::kTexnumber && !strips) texnumber = loadInteger(p_, prop.type, swap_);
           p_ += typeSize(prop.type);
           continue;
         }
@@ -567,6 +691,10 @@ class BinaryPlyReader {
                                            std::to_string(n));
         }
         if (static_cast<std::uint64_t>(n) > left() / is) return truncated(name_, e, i);
+        if (prop.role == Role::kTexcoord && !strips) {
+          for (std::int64_t k = 0; k < n; ++k, p_ += is) texcoord.push_back(loadDouble(p_, prop.type, swap_));
+          continue;
+        }
         if (prop.role != Role::kIndices) {
           p_ += static_cast<std::size_t>(n) * is;
           continue;
@@ -590,15 +718,14 @@ class BinaryPlyReader {
             return protocol::invalidArgument(name_ + ": " + e.name + " " + std::to_string(i) + ": " +
                                              std::to_string(n) + " vertices (a face needs at least 3)");
           }
-          polygon.clear();
           for (std::int64_t k = 0; k < n; ++k, p_ += is) {
             const std::int64_t v = loadInteger(p_, prop.type, swap_);
             if (v < 0 || static_cast<std::uint64_t>(v) >= nv) return b_.badIndex(e.name, i, v);
             polygon.push_back(static_cast<std::uint32_t>(v));
           }
-          b_.addPolygon(polygon.data(), polygon.size());
         }
       }
+      if (!strips && !polygon.empty()) PATINA_RETURN_IF_ERROR(b_.addFace(e.name, i, polygon, texcoord, texnumber));
       if ((i & 0x3ffff) == 0) progress();
     }
     return Status::ok();
@@ -732,7 +859,13 @@ class AsciiPlyReader {
     Rgba8 color{0, 0, 0, 255};
     float uv[2] = {0, 0};
     std::string_view token;
+    std::vector<double> texcoord;
+    const bool face = e.kind == ElementKind::kFace;
+    if (face) b_.beginFaces(e, options_);
     for (std::uint64_t i = 0; i < e.count; ++i) {
+      polygon.clear();
+      texcoord.clear();
+      std::int64_t texnumber = 0;
       for (const PlyProperty& prop : e.properties) {
         double v = 0;
         Got g = number(prop.is_list ? prop.count_type : prop.type, v, token);
@@ -752,6 +885,7 @@ class AsciiPlyReader {
             case Role::kAlpha: color[3] = toColorByte(v, prop.type); break;
             case Role::kU: uv[0] = static_cast<float>(v); break;
             case Role::kV: uv[1] = static_cast<float>(v); break;
+            case Role::kTexnumber: texnumber = static_cast<std::int64_t>(v); break;
             default: break;
           }
           continue;
@@ -767,13 +901,13 @@ class AsciiPlyReader {
           return protocol::invalidArgument(name_ + ": " + e.name + " " + std::to_string(i) + ": " + std::to_string(n) +
                                            " vertices (a face needs at least 3)");
         }
-        polygon.clear();
-        strip.restart();
+        if (indices) strip.restart();
         for (std::uint64_t k = 0; k < n; ++k) {
           double iv = 0;
           g = number(prop.type, iv, token);
           if (g == Got::kEnd) return truncated(name_, e, i);
           if (g == Got::kBad) return badNumber(e, i, prop, token);
+          if (prop.role == Role::kTexcoord) texcoord.push_back(iv);
           if (!indices) continue;
           const std::int64_t index = static_cast<std::int64_t>(iv);
           if (e.kind == ElementKind::kTristrips && index == -1) {
@@ -784,8 +918,8 @@ class AsciiPlyReader {
           if (e.kind == ElementKind::kTristrips) strip.add(static_cast<std::uint32_t>(index));
           else polygon.push_back(static_cast<std::uint32_t>(index));
         }
-        if (indices && e.kind == ElementKind::kFace) b_.addPolygon(polygon.data(), polygon.size());
       }
+      if (face && !polygon.empty()) PATINA_RETURN_IF_ERROR(b_.addFace(e.name, i, polygon, texcoord, texnumber));
       if (e.kind == ElementKind::kVertex) PATINA_RETURN_IF_ERROR(b_.addVertex(i, xyz, normal, color, uv));
       if ((i & 0x3ffff) == 0 && options_.consumed) options_.consumed(static_cast<std::size_t>(p_ - begin_));
     }
@@ -813,7 +947,7 @@ StatusOr<ParsedMesh> readPly(std::string_view bytes, const std::string& name, co
                                        " vertices (at most 4294967295)");
   }
   ParsedMesh out;
-  MeshBuilder builder(out, name, vertex_count);
+  MeshBuilder builder(out, name, vertex_count, header.texture_files.size());
   if (header.encoding == PlyEncoding::kAscii) {
     out.format = "ply-ascii";
     AsciiPlyReader reader(bytes, header, name, options, builder);
@@ -824,17 +958,38 @@ StatusOr<ParsedMesh> readPly(std::string_view bytes, const std::string& name, co
     BinaryPlyReader reader(bytes, header, name, options, builder);
     PATINA_RETURN_IF_ERROR(reader.read(header));
   }
-  // Per-vertex texture coordinates: every corner uses its vertex's; the texture is the header's
-  // TextureFile (ingest resolves it beside the PLY; without one, the only image there).
+  // Texture coordinates: per face corner (`texcoord`, MeshLab's wedge UVs) when the faces have
+  // them, else per vertex (every corner uses its vertex's). Texture k is the k-th TextureFile
+  // comment (ingest resolves it beside the PLY; without one, the only image there); a face
+  // uses texture `texnumber`, or texture 0 without one.
   ScanTexturing& tex = out.texturing;
-  if (!tex.uvs.empty() && tex.uvs.size() == out.mesh.positions.size()) {
+  const std::size_t nt = out.mesh.triangles.size();
+  if (builder.hasFaceUvs()) {
+    tex.uvs = std::move(builder.faceUvValues());
+    tex.corner_uv.resize(nt, {kNoUv, kNoUv, kNoUv});
+  } else if (!tex.uvs.empty() && tex.uvs.size() == out.mesh.positions.size()) {
     tex.corner_uv.assign(out.mesh.triangles.begin(), out.mesh.triangles.end());
-    if (!header.texture_file.empty()) {
-      tex.materials.push_back({"", header.texture_file, name + ": header line " + std::to_string(header.texture_line)});
-      tex.triangle_material.assign(out.mesh.triangles.size(), 0);
-    }
   } else {
     tex = {};
+    return out;
+  }
+  if (!header.texture_files.empty()) {
+    const bool by_face = builder.hasTexnumbers();
+    if (by_face) tex.triangle_material.resize(nt, kNoMaterial);
+    else tex.triangle_material.assign(nt, 0);
+    for (std::size_t k = 0; k < header.texture_files.size(); ++k) {
+      const auto& file = header.texture_files[k];
+      // without texnumber every face uses texture 0; a texture no face uses is not read
+      const std::uint64_t first = by_face ? builder.firstFace(k) : (k == 0 && nt > 0 ? 0 : UINT64_MAX);
+      ScanMaterial material{"", first == UINT64_MAX ? "" : file.name,
+                            name + ": header line " + std::to_string(file.line)};
+      if (header.texture_files.size() > 1 || by_face) {
+        material.defined_at +=
+            " (TextureFile " + std::to_string(k) +
+            (first == UINT64_MAX ? ", used by no face)" : ", first used by face " + std::to_string(first) + ")");
+      }
+      tex.materials.push_back(std::move(material));
+    }
   }
   return out;
 }

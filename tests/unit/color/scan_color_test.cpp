@@ -12,6 +12,7 @@
 #include "color/scan_color.h"
 #include "ingest/ingest.h"
 #include "ingest/obj_reader.h"
+#include "ingest/ply_reader.h"
 #include "patina/protocol/scene.h"
 #include "stages/stages.h"
 
@@ -253,6 +254,231 @@ TEST(ScanColor, PlyTextureFileAndTextureCoordinates) {
   EXPECT_NE(missing.status().message().find("t.ply: header line 3: texture 'green.png': no such file in the upload"),
             std::string::npos)
       << missing.status().message();
+}
+
+// PLY as MeshLab writes a textured mesh: UVs per face corner (`property list uchar float
+// texcoord`), several `comment TextureFile` lines and a per-face `texnumber` picking one.
+// Vertices 0-2 are only on face 0 (texture 0, red), 3-5 only on face 1 (texture 1, blue); vertex
+// 6 is on both faces through its own corners (texcoords differ per face: a UV seam).
+const std::string kWedgeHeader =
+    "comment TextureFile red.png\ncomment TextureFile sub dir/blue.png\nelement vertex 7\nproperty float x\n"
+    "property float y\nproperty float z\nelement face 3\nproperty list uchar int vertex_indices\n"
+    "property list uchar float texcoord\nproperty int texnumber\nend_header\n";
+
+std::string wedgePlyAscii(int third_texnumber, const std::string& third_texcoord = "6 0.1 0.1 0.9 0.1 0.5 0.9") {
+  return "ply\nformat ascii 1.0\n" + kWedgeHeader +
+         "0 0 0\n1 0 0\n0 1 0\n3 0 0\n4 0 0\n3 1 0\n2 2 0\n"
+         "3 0 1 2 6 0.1 0.1 0.9 0.1 0.1 0.9 0\n"
+         "3 3 4 5 6 0.1 0.1 0.9 0.1 0.1 0.9 1\n"
+         "3 1 6 4 " +
+         third_texcoord + " " + std::to_string(third_texnumber) + "\n";
+}
+
+void writeWedgeTextures(const fs::path& dir) {
+  writeSolid(dir / "red.png", {1, 0, 0});
+  fs::create_directories(dir / "sub dir");
+  writeSolid(dir / "sub dir" / "blue.png", {0, 0, 1});
+}
+
+TEST(ScanColor, PlyPerFaceTexcoordsAndSeveralTextureFiles) {
+  TempDir dir;
+  writeWedgeTextures(dir.path());
+  // the third face: red and blue vertices joined by a blue face (texture 1)
+  writeText(dir.path() / "w.ply", wedgePlyAscii(1));
+  auto parsed = readPly(readAll(dir.path() / "w.ply"), "w.ply");
+  ASSERT_TRUE(parsed.isOk()) << parsed.status().message();
+  const ScanTexturing& tex = parsed->texturing;
+  ASSERT_EQ(tex.uvs.size(), 9u);  // one per face corner
+  ASSERT_EQ(tex.corner_uv.size(), 3u);
+  EXPECT_EQ(tex.corner_uv[2], (std::array<std::uint32_t, 3>{6, 7, 8}));
+  EXPECT_FLOAT_EQ(tex.uvs[8][0], 0.5f);
+  EXPECT_FLOAT_EQ(tex.uvs[8][1], 0.9f);
+  EXPECT_EQ(tex.triangle_material, (std::vector<std::uint32_t>{0, 1, 1}));
+  ASSERT_EQ(tex.materials.size(), 2u);
+  EXPECT_EQ(tex.materials[1].texture, "sub dir/blue.png");
+  EXPECT_EQ(tex.materials[1].defined_at, "w.ply: header line 4 (TextureFile 1, first used by face 1)");
+
+  auto r = ingestMesh(dir.path() / "w.ply");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.color_source, "texture");
+  const Mesh& mesh = r->mesh;
+  ASSERT_EQ(mesh.colors.size(), 7u);
+  for (int v : {0, 2}) EXPECT_EQ(mesh.colors[std::size_t(v)], (Rgba8{255, 0, 0, 255})) << v;
+  for (int v : {3, 5, 6}) EXPECT_EQ(mesh.colors[std::size_t(v)], (Rgba8{0, 0, 255, 255})) << v;
+  // vertex 1 is on the red face 0 and the blue face 2: the area-weighted mean of both sides
+  EXPECT_GT(mesh.colors[1][0], 100);
+  EXPECT_GT(mesh.colors[1][2], 100);
+  EXPECT_EQ(mesh.colors[1][1], 0);
+  const auto& textures = r->report.texture["textures"];
+  ASSERT_EQ(textures.size(), 2u);
+  EXPECT_EQ(textures[0]["file"], "red.png");
+  EXPECT_EQ(textures[0]["triangles"], 1);
+  EXPECT_EQ(textures[1]["file"], "sub dir/blue.png");
+  EXPECT_EQ(textures[1]["triangles"], 2);
+
+  // the same mesh as binary little-endian (the reader's other path), texture 0 on the third face
+  std::string body;
+  auto put = [&body](const auto& v) { body.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
+  const float positions[7][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {3, 0, 0}, {4, 0, 0}, {3, 1, 0}, {2, 2, 0}};
+  for (const auto& p : positions) {
+    for (float f : p) put(f);
+  }
+  const std::int32_t faces[3][3] = {{0, 1, 2}, {3, 4, 5}, {1, 6, 4}};
+  const std::int32_t texnumbers[3] = {0, 1, 0};
+  for (int f = 0; f < 3; ++f) {
+    put(std::uint8_t{3});
+    for (std::int32_t i : faces[f]) put(i);
+    put(std::uint8_t{6});
+    for (float t : {0.1f, 0.1f, 0.9f, 0.1f, 0.1f, 0.9f}) put(t);
+    put(texnumbers[f]);
+  }
+  writeText(dir.path() / "b.ply", "ply\nformat binary_little_endian 1.0\n" + kWedgeHeader + body);
+  auto binary = ingestMesh(dir.path() / "b.ply");
+  ASSERT_TRUE(binary.isOk()) << binary.status().message();
+  EXPECT_EQ(binary->mesh.colors[6], (Rgba8{255, 0, 0, 255}));  // only on the third face: red now
+  EXPECT_EQ(binary->mesh.colors[5], (Rgba8{0, 0, 255, 255}));
+  EXPECT_EQ(binary->report.texture["textures"][0]["triangles"], 2);
+}
+
+TEST(ScanColor, PlyPerFaceTexturingErrorsNameTheFaceAndFile) {
+  TempDir dir;
+  writeWedgeTextures(dir.path());
+  // texnumber beyond the TextureFile comments
+  writeText(dir.path() / "w.ply", wedgePlyAscii(2));
+  protocol::Status st = ingestError(dir.path() / "w.ply");
+  EXPECT_EQ(st.code(), protocol::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("w.ply: face 2: texnumber 2 out of range (2 TextureFile comments)"), std::string::npos)
+      << st.message();
+  writeText(dir.path() / "w.ply", wedgePlyAscii(-1));
+  st = ingestError(dir.path() / "w.ply");
+  EXPECT_NE(st.message().find("w.ply: face 2: texnumber -1 out of range"), std::string::npos) << st.message();
+  // a texcoord list that is not u, v per corner
+  writeText(dir.path() / "w.ply", wedgePlyAscii(0, "4 0.1 0.1 0.9 0.1"));
+  st = ingestError(dir.path() / "w.ply");
+  EXPECT_EQ(st.code(), protocol::StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("w.ply: face 2: texcoord has 4 values for 3 corners (u and v per corner: 6)"),
+            std::string::npos)
+      << st.message();
+  writeText(dir.path() / "w.ply", wedgePlyAscii(0, "6 0.1 0.1 0.9 nan 0.5 0.9"));
+  st = ingestError(dir.path() / "w.ply");
+  EXPECT_NE(st.message().find("w.ply: face 2: texture coordinate is not finite"), std::string::npos) << st.message();
+  // a texture that is not in the upload: the file, its header line and the first face using it
+  writeText(dir.path() / "w.ply", wedgePlyAscii(1));
+  fs::remove(dir.path() / "sub dir" / "blue.png");
+  st = ingestError(dir.path() / "w.ply");
+  EXPECT_EQ(st.code(), protocol::StatusCode::kNotFound);
+  EXPECT_NE(st.message().find("w.ply: header line 4 (TextureFile 1, first used by face 1): texture "
+                              "'sub dir/blue.png': no such file in the upload"),
+            std::string::npos)
+      << st.message();
+  // a TextureFile no face uses is not read, so its absence is no error
+  writeText(dir.path() / "w.ply", "ply\nformat ascii 1.0\n" + kWedgeHeader +
+                                      "0 0 0\n1 0 0\n0 1 0\n3 0 0\n4 0 0\n3 1 0\n2 2 0\n"
+                                      "3 0 1 2 6 0.1 0.1 0.9 0.1 0.1 0.9 0\n3 3 4 5 6 0.1 0.1 0.9 0.1 0.1 0.9 0\n"
+                                      "3 1 6 4 6 0.1 0.1 0.9 0.1 0.5 0.9 0\n");
+  auto unused = ingestMesh(dir.path() / "w.ply");
+  ASSERT_TRUE(unused.isOk()) << unused.status().message();
+  for (const Rgba8& c : unused->mesh.colors) EXPECT_EQ(c, (Rgba8{255, 0, 0, 255}));
+  // a texcoord of integers is refused in the header
+  writeText(dir.path() / "i.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 1\nproperty list uchar int vertex_indices\nproperty list uchar int texcoord\nend_header\n"
+            "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 6 0 0 1 0 0 1\n");
+  st = ingestError(dir.path() / "i.ply");
+  EXPECT_NE(st.message().find("i.ply: header line 9: texcoord type must be float or double"), std::string::npos)
+      << st.message();
+}
+
+// MTL Kd (the spec: map_Kd is multiplied by Kd; a material with Kd and no map_Kd has the flat
+// colour Kd), linear RGB. Three separate triangles so each vertex has one material.
+TEST(ScanColor, MtlKdMultipliesTheTextureOrIsTheFlatColour) {
+  TempDir dir;
+  writeSolid(dir.path() / "grey.png", {0.5f, 0.5f, 0.5f});
+  writeText(dir.path() / "m.mtl", "newmtl tinted\nKd 1 0.5 0.25\nmap_Kd grey.png\n"
+                                  "newmtl flat\nKa 1 1 1\nKd 0.2 0.4 0.8\n"
+                                  "newmtl grey\nKd 0.5\n"
+                                  "newmtl plain\nmap_Kd grey.png\n");
+  const std::string vertices = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 2 1 0\nv 4 0 0\nv 5 0 0\nv 4 1 0\n"
+                               "v 6 0 0\nv 7 0 0\nv 6 1 0\n";
+  writeText(dir.path() / "s.obj", "mtllib m.mtl\n" + vertices +
+                                      "vt 0.1 0.1\nvt 0.9 0.1\nvt 0.1 0.9\n"
+                                      "usemtl tinted\nf 1/1 2/2 3/3\nusemtl flat\nf 4 5 6\nusemtl grey\nf 7 8 9\n"
+                                      "usemtl plain\nf 10/1 11/2 12/3\n");
+  auto r = ingestMesh(dir.path() / "s.obj");
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.color_source, "texture");
+  const Mesh& mesh = r->mesh;
+  ASSERT_EQ(mesh.colors.size(), 12u);
+  const Rgba8 tinted{linearToSrgb8(0.5f), linearToSrgb8(0.25f), linearToSrgb8(0.125f), 255};
+  const Rgba8 flat{linearToSrgb8(0.2f), linearToSrgb8(0.4f), linearToSrgb8(0.8f), 255};
+  const Rgba8 grey{linearToSrgb8(0.5f), linearToSrgb8(0.5f), linearToSrgb8(0.5f), 255};
+  auto near = [](const Rgba8& a, const Rgba8& b) {
+    for (int k = 0; k < 4; ++k) {
+      if (std::abs(int(a[std::size_t(k)]) - int(b[std::size_t(k)])) > 1) return false;
+    }
+    return true;
+  };
+  for (int v = 0; v < 3; ++v) EXPECT_TRUE(near(mesh.colors[std::size_t(v)], tinted)) << v;
+  for (int v = 3; v < 6; ++v) EXPECT_TRUE(near(mesh.colors[std::size_t(v)], flat)) << v;
+  for (int v = 6; v < 9; ++v) EXPECT_TRUE(near(mesh.colors[std::size_t(v)], grey)) << v;
+  for (int v = 9; v < 12; ++v) EXPECT_TRUE(near(mesh.colors[std::size_t(v)], grey)) << v;  // no Kd: as is
+  // the loss is the textures' alone (one image, both textured materials)
+  const auto& textures = r->report.texture["textures"];
+  ASSERT_EQ(textures.size(), 1u);
+  EXPECT_EQ(textures[0]["triangles"], 2);
+  EXPECT_LT(textures[0]["deltaE"]["mean"].get<double>(), 1.0);
+
+  // no texture coordinates and no images at all: the flat colours alone
+  writeText(dir.path() / "f.obj",
+            "mtllib m.mtl\n" + vertices + "f 10 11 12\nusemtl flat\nf 1 2 3\nf 4 5 6\nusemtl grey\nf 7 8 9\n");
+  auto f = ingestMesh(dir.path() / "f.obj");
+  ASSERT_TRUE(f.isOk()) << f.status().message();
+  EXPECT_EQ(f->report.color_source, "material");
+  EXPECT_EQ(f->report.texture["source"], "material");
+  EXPECT_TRUE(f->report.texture["textures"].empty());
+  ASSERT_EQ(f->mesh.colors.size(), 12u);
+  EXPECT_TRUE(near(f->mesh.colors[0], flat));
+  EXPECT_TRUE(near(f->mesh.colors[5], flat));
+  EXPECT_TRUE(near(f->mesh.colors[8], grey));
+  EXPECT_EQ(f->mesh.colors[9], (Rgba8{128, 128, 128, 255}));  // a face with no material: the untextured grey
+
+  // a library no face's material uses gives no colour
+  writeText(dir.path() / "n.obj", "mtllib m.mtl\n" + vertices + "f 1 2 3\n");
+  auto none = ingestMesh(dir.path() / "n.obj");
+  ASSERT_TRUE(none.isOk()) << none.status().message();
+  EXPECT_EQ(none->report.color_source, "");
+  EXPECT_FALSE(none->mesh.hasColors());
+}
+
+TEST(ScanColor, MtlKdValuesAndErrorsNameTheLine) {
+  auto kd = [](const std::string& mtl) { return readMtl(mtl, "k.mtl"); };
+  auto one = kd("newmtl a\n  Kd   0.25\t\n");
+  ASSERT_TRUE(one.isOk()) << one.status().message();
+  ASSERT_EQ(one->size(), 1u);
+  EXPECT_TRUE((*one)[0].has_kd);
+  EXPECT_EQ((*one)[0].kd, (std::array<float, 3>{0.25f, 0.25f, 0.25f}));
+  EXPECT_EQ((*one)[0].kd_line, 2u);
+  auto xyz = kd("newmtl a\nKd xyz 0.9505 1.0 1.089\n");  // D65 white
+  ASSERT_TRUE(xyz.isOk()) << xyz.status().message();
+  for (float c : (*xyz)[0].kd) EXPECT_NEAR(c, 1.0f, 2e-3f);
+  auto none = kd("newmtl a\nmap_Kd t.png\n");
+  ASSERT_TRUE(none.isOk());
+  EXPECT_FALSE((*none)[0].has_kd);
+  const std::pair<std::string, std::string> bad[] = {
+      {"newmtl a\nKd -1 0 0\n", "k.mtl: line 2: Kd: '-1' is not a finite number >= 0"},
+      {"newmtl a\nKd 1 x 0\n", "k.mtl: line 2: Kd: bad number 'x'"},
+      {"newmtl a\nKd 1 0\n", "k.mtl: line 2: Kd: two values (give one, or three)"},
+      {"newmtl a\nKd 1 0 0 1\n", "k.mtl: line 2: Kd: more than three values"},
+      {"newmtl a\nKd\n", "k.mtl: line 2: Kd without a value"},
+      {"newmtl a\n\nKd inf 0 0\n", "k.mtl: line 3: Kd: 'inf' is not a finite number >= 0"},
+      {"Kd 1 1 1\nnewmtl a\n", "k.mtl: line 1: Kd before any newmtl"},
+      {"newmtl a\nKd spectral gold.rfl 1\n", "k.mtl: line 2: Kd spectral: reflectance curve files are not read"},
+  };
+  for (const auto& [mtl, message] : bad) {
+    auto r = kd(mtl);
+    ASSERT_FALSE(r.isOk()) << mtl;
+    EXPECT_NE(r.status().message().find(message), std::string::npos) << r.status().message();
+  }
 }
 
 // The bakeColor stage on Spot with no photos: the scan's colour on every node; the finest nodes
