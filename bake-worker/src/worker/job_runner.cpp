@@ -259,7 +259,24 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
   // A scan uploaded file by file (scanFiles: its textures and material libraries) is staged in
   // its own folder, the mesh beside its files, where ingest resolves the names it gives.
   fs::path mesh_dir = prepared.staging;
+  const std::string mesh_name = safeFileName(inputs.mesh->filename.value_or("mesh"));
   if (!inputs.scan_files.empty()) {
+    // Each file gets its own name in the folder: one under the mesh's (or two staged as one)
+    // would silently stand for the other.
+    std::map<std::string, std::string> staged_as;
+    for (const auto& [name, file_sha] : inputs.scan_files) {
+      const std::string safe = safeFileName(name);
+      if (safe == mesh_name) {
+        return protocol::invalidArgument(what + "scan file " + name +
+                                         " has the mesh's file name (the mesh is uploaded as the mesh, not as one "
+                                         "of its scan files)");
+      }
+      auto [it, added] = staged_as.emplace(safe, name);
+      if (!added) {
+        return protocol::invalidArgument(what + "scan files " + it->second + " and " + name + " are both staged as " +
+                                         safe);
+      }
+    }
     mesh_dir = prepared.staging / "scan";
     fs::create_directories(mesh_dir, ec);
     if (ec) return protocol::ioError("cannot create " + mesh_dir.string() + ": " + ec.message());
@@ -272,7 +289,7 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
       }
     }
   }
-  fs::path link = mesh_dir / safeFileName(inputs.mesh->filename.value_or("mesh"));
+  fs::path link = mesh_dir / mesh_name;
   PATINA_ASSIGN_OR_RETURN(bool mesh_found, stageUpload(blobs, sha, link));
   if (!mesh_found) return protocol::notFound(what + "upload " + sha + " is missing");
   prepared.inputs.mesh = link;

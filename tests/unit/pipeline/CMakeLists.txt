@@ -26,6 +26,13 @@ patina_add_gtest(NAME job_runner_unit_tests
   LABELS pipeline worker
   TIMEOUT 120)
 
+# Issue 16: a scan uploaded file by file is staged beside its mesh in the job's scratch folder.
+patina_add_gtest(NAME scan_staging_test
+  SOURCES scan_staging_test.cpp
+  LIBS patina_bake_lib patina_catalog
+  LABELS pipeline worker ingest
+  TIMEOUT 120)
+
 # Issue 20: the streamed bake publishes the in-memory path's bytes; a patina-bake killed at any
 # point of the stream (failpoints and timed SIGKILLs) leaves no partial version or temporary file.
 patina_add_gtest(NAME stream_publish_tests
