@@ -105,8 +105,16 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
     }
   };
   std::vector<std::array<float, 6>> boxes(triangles.size());  // per triangle: min xyz, max xyz
+  planes_.resize(triangles.size());
   for (std::size_t i = 0; i < triangles.size(); ++i) {
     const auto& t = triangles[i];
+    // As pointTriangleDistance2 computes them.
+    const D3 a = toD(positions[t[0]]);
+    const D3 ab = sub(toD(positions[t[1]]), a), ac = sub(toD(positions[t[2]]), a);
+    const D3 n{ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+    const double n2 = norm2(n);
+    const bool degenerate = n2 <= 1e-30 * std::max(norm2(ab), norm2(ac)) || n2 == 0;
+    planes_[i] = {a, n, degenerate ? 0.0 : n2};
     for (int k = 0; k < 3; ++k) {
       boxes[i][k] = std::min({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
       boxes[i][k + 3] = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
@@ -147,6 +155,7 @@ double TriangleGrid::distance(const Vec3f& p) {
   for (int k = 0; k < 3; ++k)
     c[k] = std::clamp(static_cast<int>(std::floor((p[k] - min_[k]) / cell_)), 0, dims_[k] - 1);
   double best2 = std::numeric_limits<double>::infinity();
+  const D3 pd = toD(p);
   // Warm start: consecutive queries are near each other (samples walk a mesh's triangles in
   // order), so the previous nearest triangle bounds this one's distance and lets the box test
   // below reject almost every other candidate. The minimum is over the same set either way.
@@ -157,6 +166,18 @@ double TriangleGrid::distance(const Vec3f& p) {
   }
   std::uint32_t nearest = last_;
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
+  // Squared distance from p to cell i's slab along axis k, widened by `slack` on each side. A
+  // triangle nearer to p than d has its nearest point in a cell nearer than d, and is referenced
+  // there (its box overlaps that cell), so cells at least best2 away are skipped whole: the
+  // minimum is over the same triangles. The slack (far above the rounding of the cell index)
+  // keeps the skip conservative.
+  const double slack = cell_ * 1e-6 + 1e-9 * std::max({std::abs(min_[0]), std::abs(min_[1]), std::abs(min_[2])});
+  auto axis2 = [&](int k, int i) {
+    const double lo = min_[k] + i * cell_ - slack;
+    const double hi = min_[k] + (i + 1) * cell_ + slack;
+    const double d = std::max({0.0, lo - p[k], double(p[k]) - hi});
+    return d * d;
+  };
   for (int r = 0; r <= max_ring; ++r) {
     std::array<int, 3> lo, hi;
     for (int k = 0; k < 3; ++k) {
@@ -164,7 +185,11 @@ double TriangleGrid::distance(const Vec3f& p) {
       hi[k] = std::min(dims_[k] - 1, c[k] + r);
     }
     for (int z = lo[2]; z <= hi[2]; ++z) {
+      const double dz2 = axis2(2, z);
+      if (dz2 >= best2) continue;
       for (int y = lo[1]; y <= hi[1]; ++y) {
+        const double dzy2 = dz2 + axis2(1, y);
+        if (dzy2 >= best2) continue;
         const bool inner_zy = std::abs(z - c[2]) < r && std::abs(y - c[1]) < r;
         for (int x = lo[0]; x <= hi[0]; ++x) {
           if (inner_zy && std::abs(x - c[0]) < r) {
@@ -172,6 +197,7 @@ double TriangleGrid::distance(const Vec3f& p) {
             x = c[0] + r - 1;
             continue;
           }
+          if (dzy2 + axis2(0, x) >= best2) continue;
           const std::size_t cell = (static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x;
           for (std::uint32_t i = cell_start_[cell]; i < cell_start_[cell + 1]; ++i) {
             // Box distance first (the cell's own copy of the box: no jump to the triangle's
@@ -186,6 +212,13 @@ double TriangleGrid::distance(const Vec3f& p) {
             std::uint32_t t = cell_triangles_[i];
             if (stamp_[t] == query_) continue;
             stamp_[t] = query_;
+            // The plane's distance: exactly the triangle's when p is over the face, else below
+            // it; the margin keeps a rounding difference from ever skipping the nearest.
+            const Plane& plane = planes_[t];
+            if (plane.n2 > 0) {
+              const double dist = dot(sub(pd, plane.a), plane.n);
+              if (dist * dist / plane.n2 > best2 * (1 + 1e-9)) continue;
+            }
             const auto& tri = triangles_[t];
             const double d2 = pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]);
             if (d2 < best2) {

@@ -33,6 +33,15 @@ class TriangleGrid {
   std::vector<std::uint32_t> cell_start_;  // dims product + 1
   std::vector<std::uint32_t> cell_triangles_;
   std::vector<std::array<float, 6>> cell_boxes_;  // the box (min xyz, max xyz) of each of cell_triangles_
+  // Per triangle, the terms pointTriangleDistance2 starts from (corner a, normal n = ab x ac, and
+  // |n|^2, 0 when degenerate), in the same double arithmetic: the distance to its plane is a
+  // lower bound on the distance to the triangle, and is that distance when p is over the face.
+  struct Plane {
+    std::array<double, 3> a;
+    std::array<double, 3> n;
+    double n2;
+  };
+  std::vector<Plane> planes_;
   std::vector<std::uint32_t> stamp_;
   std::uint32_t query_ = 0;
   std::uint32_t last_ =

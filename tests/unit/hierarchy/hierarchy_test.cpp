@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -44,6 +45,39 @@ TEST(TriangleGrid, AgreesWithBruteForce) {
     for (const auto& t : tris)
       brute = std::min(brute, pointTriangleDistance(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
     ASSERT_NEAR(grid.distance(p), brute, 1e-9) << i;
+  }
+}
+
+// The grid skips cells and triangles by lower bounds (cell slab, triangle box, triangle plane);
+// the answer must still be the exact minimum, bit for bit, for the queries the error sampling
+// makes: points on or just off the surface, one after another along it (warm start), and far.
+TEST(TriangleGrid, IsTheExactMinimumBitForBitNearAndOnTheSurface) {
+  Mesh m = testing::makeHeightField(40, 30, 3.0);
+  std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
+  TriangleGrid grid(m.positions, tris);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> w(0, 1), off(-0.05f, 0.05f), far(-60, 60);
+  auto brute = [&](const Vec3f& p) {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const auto& t : tris)
+      best2 = std::min(best2, pointTriangleDistance2(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    return std::sqrt(best2);
+  };
+  for (std::size_t i = 0; i < tris.size(); i += 3) {
+    const auto& t = tris[i];
+    float u = w(rng), v = w(rng);
+    if (u + v > 1) u = 1 - u, v = 1 - v;
+    Vec3f p;
+    for (int k = 0; k < 3; ++k)
+      p[k] = m.positions[t[0]][k] + u * (m.positions[t[1]][k] - m.positions[t[0]][k]) +
+             v * (m.positions[t[2]][k] - m.positions[t[0]][k]);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "on the surface, triangle " << i;
+    p[2] += off(rng);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "just off the surface, triangle " << i;
+  }
+  for (int i = 0; i < 200; ++i) {
+    const Vec3f p{far(rng), far(rng), far(rng)};
+    ASSERT_EQ(grid.distance(p), brute(p)) << "far point " << i;
   }
 }
 
