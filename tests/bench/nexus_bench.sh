@@ -48,7 +48,9 @@ run() {
   /usr/bin/time -f "%e %U %S %M" -o "$work/time.txt" "$@" >"$work/run.out" 2>"$work/run.err" ||
     { echo "nexus_bench: $tag failed: $*" >&2; tail -5 "$work/run.err" >&2; exit 1; }
   read -r wall user sys rss < "$work/time.txt"
-  echo "$tag $wall $(python3 -c "print($user + $sys)") $rss" >> "$work/runs.txt"
+  # The 1-minute load average as the run ends: the box is shared, and Nexus's 4 workers take a
+  # larger share of a loaded machine than Patina's one per core, so wall ratios move with it.
+  echo "$tag $wall $(python3 -c "print($user + $sys)") $rss $(cut -d' ' -f1 /proc/loadavg)" >> "$work/runs.txt"
 }
 
 echo '{"version":1,"kind":"object","units":"mm","effects":{}}' > "$work/geom.json"
@@ -78,11 +80,12 @@ for line in open(sys.argv[1]):
     if kind == "bytes":
         size[int(n)] = (int(f[1]), int(f[2]))
     else:
-        runs[(kind, int(n))].append((float(f[1]), float(f[2]), int(f[3])))
+        runs[(kind, int(n))].append((float(f[1]), float(f[2]), int(f[3]), float(f[4]) if len(f) > 4 else -1.0))
 print(f"medians of {sys.argv[2]} alternating runs each; wall and CPU (user+sys) seconds, peak RSS")
 print("| input (grid) | Patina wall | Patina CPU | Patina peak RSS | nxsbuild + nxscompress wall | Nexus CPU | Nexus peak RSS | Patina file / .nxz | speed-up (wall) | speed-up (CPU) |")
 print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 per_run = []
+loads = []
 for n in sorted({n for _, n in runs}):
     p = runs[("patina", n)]
     b = runs[("nxsbuild", n)]
@@ -97,5 +100,10 @@ for n in sorted({n for _, n in runs}):
     print(f"| {n/1e6:g}M | {pw:.2f} s | {pc:.2f} s | {pr/1024:.0f} MiB | {nw:.2f} s | {nc:.2f} s | {nr/1024:.0f} MiB | "
           f"{ps/1e6:.2f} / {ns/1e6:.2f} MB | {nw/pw:.2f}× | {nc/pc:.2f}× |")
     per_run.append(f"{n/1e6:g}M: " + ", ".join(f"{x[0]:.2f}/{y[0]+z[0]:.2f}" for x, y, z in zip(p, b, c)))
+    ls = [r[3] for r in p + b + c if r[3] >= 0]
+    if ls:
+        loads.append(f"{n/1e6:g}M: {min(ls):.1f}-{max(ls):.1f}")
 print("\nper run, Patina wall / Nexus wall (s):", "; ".join(per_run))
+if loads:
+    print("1-minute load average at the end of the runs:", "; ".join(loads))
 EOF
