@@ -145,8 +145,11 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
   }
 }
 
-double TriangleGrid::distance(const Vec3f& p) {
+double TriangleGrid::distance(const Vec3f& p, double enough) {
   if (triangles_.empty()) return std::numeric_limits<double>::infinity();
+  // Squared, a hair below enough^2, so that sqrt(best2) <= enough whatever the rounding; -1
+  // (never reached) without a limit.
+  const double enough2 = enough >= 0 ? enough * enough * (1 - 1e-12) : -1.0;
   if (++query_ == 0) {
     std::fill(stamp_.begin(), stamp_.end(), 0);
     query_ = 1;
@@ -163,6 +166,7 @@ double TriangleGrid::distance(const Vec3f& p) {
     stamp_[last_] = query_;
     const auto& tri = triangles_[last_];
     best2 = pointTriangleDistance2(p, positions_[tri[0]], positions_[tri[1]], positions_[tri[2]]);
+    if (best2 <= enough2) return std::sqrt(best2);  // the same nearest-so-far for the next query
   }
   std::uint32_t nearest = last_;
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
@@ -224,6 +228,10 @@ double TriangleGrid::distance(const Vec3f& p) {
             if (d2 < best2) {
               best2 = d2;
               nearest = t;
+              if (best2 <= enough2) {
+                last_ = nearest;
+                return std::sqrt(best2);
+              }
             }
           }
         }
@@ -267,9 +275,9 @@ double sampledHausdorff(const std::vector<Vec3f>& positions, const std::vector<s
   {
     TriangleGrid grid_b(positions, b);
     for (const auto& t : a) {
-      worst = std::max(worst, grid_b.distance(centroid(t)));
+      worst = std::max(worst, grid_b.distance(centroid(t), worst));
       for (int k = 0; k < edge_samples && k < 3; ++k)
-        worst = std::max(worst, grid_b.distance(midpoint(t[k], t[(k + 1) % 3])));
+        worst = std::max(worst, grid_b.distance(midpoint(t[k], t[(k + 1) % 3]), worst));
     }
   }
   {
@@ -282,9 +290,9 @@ double sampledHausdorff(const std::vector<Vec3f>& positions, const std::vector<s
       for (std::uint32_t v : t) {
         if (used_by_a[v] || done[v]) continue;
         done[v] = true;
-        worst = std::max(worst, grid_a.distance(positions[v]));
+        worst = std::max(worst, grid_a.distance(positions[v], worst));
       }
-      worst = std::max(worst, grid_a.distance(centroid(t)));
+      worst = std::max(worst, grid_a.distance(centroid(t), worst));
     }
   }
   return worst;

@@ -21,8 +21,11 @@ class TriangleGrid {
   // `positions` and `triangles` must outlive the grid; triangles index positions.
   TriangleGrid(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& triangles);
 
-  // Distance from p to the nearest triangle (infinity when there are none).
-  double distance(const Vec3f& p);
+  // Distance from p to the nearest triangle (infinity when there are none). With `enough` >= 0
+  // the search stops at the first triangle found at most `enough` away and returns its distance
+  // (<= enough) instead: for a maximum over queries (sampledHausdorff), a query that cannot
+  // raise the maximum so far need not find its nearest triangle, and the maximum is the same.
+  double distance(const Vec3f& p, double enough = -1);
 
  private:
   const std::vector<Vec3f>& positions_;
