@@ -81,6 +81,61 @@ TEST(TriangleGrid, IsTheExactMinimumBitForBitNearAndOnTheSurface) {
   }
 }
 
+// sampledHausdorff lets a sample stop at the first triangle within the error so far (it cannot
+// raise the maximum); the result must be the maximum of the exact distances, bit for bit.
+TEST(SampledHausdorff, IsTheMaximumOfExactDistancesBitForBit) {
+  const int n = 24;
+  Mesh m = testing::makeHeightField(n, n, 2.0);
+  std::vector<std::array<std::uint32_t, 3>> fine(m.triangles.begin(), m.triangles.end());
+  // A coarser triangulation over every second vertex of the same grid.
+  auto id = [&](int x, int y) { return static_cast<std::uint32_t>(y * (n + 1) + x); };
+  std::vector<std::array<std::uint32_t, 3>> coarse;
+  for (int y = 0; y + 2 <= n; y += 2)
+    for (int x = 0; x + 2 <= n; x += 2) {
+      coarse.push_back({id(x, y), id(x + 2, y), id(x + 2, y + 2)});
+      coarse.push_back({id(x, y), id(x + 2, y + 2), id(x, y + 2)});
+    }
+  auto exact = [&](const std::vector<std::array<std::uint32_t, 3>>& tris, const Vec3f& p) {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const auto& t : tris)
+      best2 = std::min(best2, pointTriangleDistance2(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    return std::sqrt(best2);
+  };
+  const auto& pos = m.positions;
+  auto centroid = [&](const std::array<std::uint32_t, 3>& t) {
+    Vec3f c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = static_cast<float>((static_cast<double>(pos[t[0]][k]) + pos[t[1]][k] + pos[t[2]][k]) / 3.0);
+    return c;
+  };
+  auto midpoint = [&](std::uint32_t i, std::uint32_t j) {
+    Vec3f c;
+    for (int k = 0; k < 3; ++k) c[k] = static_cast<float>(0.5 * (static_cast<double>(pos[i][k]) + pos[j][k]));
+    return c;
+  };
+  for (int edge_samples = 0; edge_samples <= 3; ++edge_samples) {
+    // sampledHausdorff's samples, each measured exactly.
+    double worst = 0;
+    for (const auto& t : coarse) {
+      worst = std::max(worst, exact(fine, centroid(t)));
+      for (int k = 0; k < edge_samples; ++k) worst = std::max(worst, exact(fine, midpoint(t[k], t[(k + 1) % 3])));
+    }
+    std::vector<bool> used(pos.size(), false), done(pos.size(), false);
+    for (const auto& t : coarse)
+      for (std::uint32_t v : t) used[v] = true;
+    for (const auto& t : fine) {
+      for (std::uint32_t v : t)
+        if (!used[v] && !done[v]) {
+          done[v] = true;
+          worst = std::max(worst, exact(coarse, pos[v]));
+        }
+      worst = std::max(worst, exact(coarse, centroid(t)));
+    }
+    EXPECT_GT(worst, 0.0);
+    EXPECT_EQ(sampledHausdorff(pos, coarse, fine, edge_samples), worst) << edge_samples << " edge samples";
+  }
+}
+
 TEST(SampledHausdorff, IsZeroForIdenticalSetsAndSeesARemovedPeak) {
   Mesh m = testing::makeHeightField(4, 4, 0.0);
   std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
