@@ -21,8 +21,11 @@ class TriangleGrid {
   // `positions` and `triangles` must outlive the grid; triangles index positions.
   TriangleGrid(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& triangles);
 
-  // Distance from p to the nearest triangle (infinity when there are none).
-  double distance(const Vec3f& p);
+  // Distance from p to the nearest triangle (infinity when there are none). With `enough` >= 0
+  // the search stops at the first triangle found at most `enough` away and returns its distance
+  // (<= enough) instead: for a maximum over queries (sampledHausdorff), a query that cannot
+  // raise the maximum so far need not find its nearest triangle, and the maximum is the same.
+  double distance(const Vec3f& p, double enough = -1);
 
  private:
   const std::vector<Vec3f>& positions_;
@@ -33,6 +36,15 @@ class TriangleGrid {
   std::vector<std::uint32_t> cell_start_;  // dims product + 1
   std::vector<std::uint32_t> cell_triangles_;
   std::vector<std::array<float, 6>> cell_boxes_;  // the box (min xyz, max xyz) of each of cell_triangles_
+  // Per triangle, the terms pointTriangleDistance2 starts from (corner a, normal n = ab x ac, and
+  // |n|^2, 0 when degenerate), in the same double arithmetic: the distance to its plane is a
+  // lower bound on the distance to the triangle, and is that distance when p is over the face.
+  struct Plane {
+    std::array<double, 3> a;
+    std::array<double, 3> n;
+    double n2;
+  };
+  std::vector<Plane> planes_;
   std::vector<std::uint32_t> stamp_;
   std::uint32_t query_ = 0;
   std::uint32_t last_ =

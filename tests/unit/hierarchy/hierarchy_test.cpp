@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -44,6 +45,94 @@ TEST(TriangleGrid, AgreesWithBruteForce) {
     for (const auto& t : tris)
       brute = std::min(brute, pointTriangleDistance(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
     ASSERT_NEAR(grid.distance(p), brute, 1e-9) << i;
+  }
+}
+
+// The grid skips cells and triangles by lower bounds (cell slab, triangle box, triangle plane);
+// the answer must still be the exact minimum, bit for bit, for the queries the error sampling
+// makes: points on or just off the surface, one after another along it (warm start), and far.
+TEST(TriangleGrid, IsTheExactMinimumBitForBitNearAndOnTheSurface) {
+  Mesh m = testing::makeHeightField(40, 30, 3.0);
+  std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
+  TriangleGrid grid(m.positions, tris);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> w(0, 1), off(-0.05f, 0.05f), far(-60, 60);
+  auto brute = [&](const Vec3f& p) {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const auto& t : tris)
+      best2 = std::min(best2, pointTriangleDistance2(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    return std::sqrt(best2);
+  };
+  for (std::size_t i = 0; i < tris.size(); i += 3) {
+    const auto& t = tris[i];
+    float u = w(rng), v = w(rng);
+    if (u + v > 1) u = 1 - u, v = 1 - v;
+    Vec3f p;
+    for (int k = 0; k < 3; ++k)
+      p[k] = m.positions[t[0]][k] + u * (m.positions[t[1]][k] - m.positions[t[0]][k]) +
+             v * (m.positions[t[2]][k] - m.positions[t[0]][k]);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "on the surface, triangle " << i;
+    p[2] += off(rng);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "just off the surface, triangle " << i;
+  }
+  for (int i = 0; i < 200; ++i) {
+    const Vec3f p{far(rng), far(rng), far(rng)};
+    ASSERT_EQ(grid.distance(p), brute(p)) << "far point " << i;
+  }
+}
+
+// sampledHausdorff lets a sample stop at the first triangle within the error so far (it cannot
+// raise the maximum); the result must be the maximum of the exact distances, bit for bit.
+TEST(SampledHausdorff, IsTheMaximumOfExactDistancesBitForBit) {
+  const int n = 24;
+  Mesh m = testing::makeHeightField(n, n, 2.0);
+  std::vector<std::array<std::uint32_t, 3>> fine(m.triangles.begin(), m.triangles.end());
+  // A coarser triangulation over every second vertex of the same grid.
+  auto id = [&](int x, int y) { return static_cast<std::uint32_t>(y * (n + 1) + x); };
+  std::vector<std::array<std::uint32_t, 3>> coarse;
+  for (int y = 0; y + 2 <= n; y += 2)
+    for (int x = 0; x + 2 <= n; x += 2) {
+      coarse.push_back({id(x, y), id(x + 2, y), id(x + 2, y + 2)});
+      coarse.push_back({id(x, y), id(x + 2, y + 2), id(x, y + 2)});
+    }
+  auto exact = [&](const std::vector<std::array<std::uint32_t, 3>>& tris, const Vec3f& p) {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const auto& t : tris)
+      best2 = std::min(best2, pointTriangleDistance2(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
+    return std::sqrt(best2);
+  };
+  const auto& pos = m.positions;
+  auto centroid = [&](const std::array<std::uint32_t, 3>& t) {
+    Vec3f c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = static_cast<float>((static_cast<double>(pos[t[0]][k]) + pos[t[1]][k] + pos[t[2]][k]) / 3.0);
+    return c;
+  };
+  auto midpoint = [&](std::uint32_t i, std::uint32_t j) {
+    Vec3f c;
+    for (int k = 0; k < 3; ++k) c[k] = static_cast<float>(0.5 * (static_cast<double>(pos[i][k]) + pos[j][k]));
+    return c;
+  };
+  for (int edge_samples = 0; edge_samples <= 3; ++edge_samples) {
+    // sampledHausdorff's samples, each measured exactly.
+    double worst = 0;
+    for (const auto& t : coarse) {
+      worst = std::max(worst, exact(fine, centroid(t)));
+      for (int k = 0; k < edge_samples; ++k) worst = std::max(worst, exact(fine, midpoint(t[k], t[(k + 1) % 3])));
+    }
+    std::vector<bool> used(pos.size(), false), done(pos.size(), false);
+    for (const auto& t : coarse)
+      for (std::uint32_t v : t) used[v] = true;
+    for (const auto& t : fine) {
+      for (std::uint32_t v : t)
+        if (!used[v] && !done[v]) {
+          done[v] = true;
+          worst = std::max(worst, exact(coarse, pos[v]));
+        }
+      worst = std::max(worst, exact(coarse, centroid(t)));
+    }
+    EXPECT_GT(worst, 0.0);
+    EXPECT_EQ(sampledHausdorff(pos, coarse, fine, edge_samples), worst) << edge_samples << " edge samples";
   }
 }
 
