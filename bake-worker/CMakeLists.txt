@@ -11,6 +11,7 @@ set(patina_bake_sources
   src/ingest/ply_reader.cpp
   src/ingest/obj_reader.cpp
   src/ingest/stl_reader.cpp
+  src/ingest/gltf_reader.cpp
   src/ingest/ingest.cpp
   src/generate/generate.cpp
   src/generate/calibration.cpp

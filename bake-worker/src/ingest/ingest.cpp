@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "color/scan_color.h"
+#include "ingest/gltf_reader.h"
 #include "ingest/obj_reader.h"
 #include "ingest/ply_reader.h"
 #include "ingest/stl_reader.h"
@@ -101,8 +102,9 @@ StatusOr<ParsedMesh> readAny(std::string_view bytes, const std::string& name, co
   if (looksLikeBinaryStl(bytes, false)) return readBinaryStl(bytes, name, options);
   if (looksLikeAsciiStl(bytes)) return readAsciiStl(bytes, name, options);
   if (looksLikeObj(bytes)) return readObj(bytes, name, options);
+  if (looksLikeGlb(bytes) || looksLikeGltfJson(bytes)) return readGltf(bytes, name, options);
   if (looksLikeBinaryStl(bytes, endsWithStl(name))) return readBinaryStl(bytes, name, options);
-  return protocol::unsupported(name + ": unknown format (not PLY, OBJ or STL)");
+  return protocol::unsupported(name + ": unknown format (not PLY, OBJ, STL or glTF)");
 }
 
 struct PositionKey {
@@ -209,16 +211,71 @@ StatusOr<std::filesystem::path> resolveReference(const std::filesystem::path& as
   return full;
 }
 
-StatusOr<std::string> readSmallFile(const std::filesystem::path& file, const std::string& label) {
-  constexpr std::uintmax_t kMaxBytes = std::uintmax_t{64} << 20;
+StatusOr<std::string> readFileUpTo(const std::filesystem::path& file, const std::string& label,
+                                   std::uintmax_t max_bytes) {
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(file, ec);
   if (ec) return protocol::ioError(label + ": cannot read: " + ec.message());
-  if (size > kMaxBytes) return protocol::invalidArgument(label + ": more than 64 MiB");
+  if (size > max_bytes) {
+    return protocol::invalidArgument(label + ": more than " + std::to_string(max_bytes >> 20) + " MiB");
+  }
   std::ifstream in(file, std::ios::binary);
   std::string bytes(static_cast<std::size_t>(size), '\0');
   if (!in.read(bytes.data(), static_cast<std::streamsize>(size))) return protocol::ioError(label + ": cannot read");
   return bytes;
+}
+
+StatusOr<std::string> readSmallFile(const std::filesystem::path& file, const std::string& label) {
+  return readFileUpTo(file, label, std::uintmax_t{64} << 20);
+}
+
+// The mesh's own folder inside asset_dir: where its references resolve from.
+std::filesystem::path meshDirIn(const std::string& name, const std::filesystem::path& asset_dir) {
+  namespace fs = std::filesystem;
+  std::error_code rel_ec;
+  fs::path mesh_dir = fs::path(name).parent_path().empty()
+                          ? fs::path()
+                          : fs::relative(fs::absolute(fs::path(name).parent_path()), fs::absolute(asset_dir), rel_ec);
+  if (rel_ec || mesh_dir == ".") mesh_dir.clear();
+  if (!mesh_dir.empty() && *mesh_dir.begin() == "..") mesh_dir.clear();
+  return mesh_dir;
+}
+
+// A reader's access to the scan's other files (glTF buffers): resolved inside asset_dir from
+// the mesh's folder, at most 4 GiB (a GLB's own limit).
+std::function<StatusOr<std::string>(const std::string&, const std::string&)> fileReaderFor(
+    const std::string& name, const std::filesystem::path& asset_dir) {
+  return [name, asset_dir](const std::string& uri, const std::string& where) -> StatusOr<std::string> {
+    PATINA_ASSIGN_OR_RETURN(std::filesystem::path file,
+                            resolveReference(asset_dir, meshDirIn(name, asset_dir), uri, where, "buffer"));
+    return readFileUpTo(file, where + ": buffer " + quoteToken(uri), std::uintmax_t{4} << 30);
+  };
+}
+
+// Reads a texture a glTF embeds (encoded bytes) through a private temporary file, so the
+// image goes through the same decoder and limits as every other texture.
+StatusOr<color::PhotoImage> readEmbeddedImage(const std::string& bytes, const std::string& label) {
+  std::string ext = ".png";
+  if (bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF &&
+      static_cast<unsigned char>(bytes[1]) == 0xD8) {
+    ext = ".jpg";
+  }
+  std::string pattern = (std::filesystem::temp_directory_path() / ("patina-embedded-XXXXXX" + ext)).string();
+  const int fd = mkstemps(pattern.data(), static_cast<int>(ext.size()));
+  if (fd < 0) return protocol::ioError(label + ": cannot create a temporary file: " + std::strerror(errno));
+  const std::filesystem::path file(pattern);
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n <= 0) break;
+    done += static_cast<std::size_t>(n);
+  }
+  close(fd);
+  StatusOr<color::PhotoImage> image =
+      done == bytes.size() ? color::readPhoto(file) : StatusOr<color::PhotoImage>(protocol::ioError("cannot write"));
+  std::error_code ec;
+  std::filesystem::remove(file, ec);
+  return image;
 }
 
 // The scan's textures, read and turned into per-vertex colour (color/scan_color.h). The OBJ
@@ -228,13 +285,7 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   namespace fs = std::filesystem;
   ScanTexturing& tex = parsed.texturing;
   const fs::path mesh_name = fs::path(name).filename();
-  // The mesh's own folder inside asset_dir: where its references resolve from.
-  std::error_code rel_ec;
-  fs::path mesh_dir = fs::path(name).parent_path().empty()
-                          ? fs::path()
-                          : fs::relative(fs::absolute(fs::path(name).parent_path()), fs::absolute(asset_dir), rel_ec);
-  if (rel_ec || mesh_dir == ".") mesh_dir.clear();
-  if (!mesh_dir.empty() && *mesh_dir.begin() == "..") mesh_dir.clear();
+  const fs::path mesh_dir = meshDirIn(name, asset_dir);
   // OBJ: mtllib files, each material's map_Kd relative to its library's folder.
   std::map<std::string, fs::path> texture_base;  // material name -> folder of its texture, inside asset_dir
   for (const auto& [library, line] : tex.material_libraries) {
@@ -256,7 +307,8 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   // beside it) takes the only image of its folder; with several the choice is not ours to guess.
   const bool named_any =
       std::any_of(tex.materials.begin(), tex.materials.end(), [](const ScanMaterial& m) { return !m.texture.empty(); });
-  if (!named_any && tex.hasUvs()) {
+  const bool names_its_images = parsed.format == "gltf" || parsed.format == "glb";
+  if (!named_any && tex.hasUvs() && !names_its_images) {
     std::vector<std::string> found;
     std::error_code ec;
     for (const auto& entry : fs::directory_iterator(asset_dir / mesh_dir, ec)) {
@@ -278,7 +330,10 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
                                        list + "): add the material library that says which is its texture");
     }
     if (found.size() == 1) {
-      tex.materials.assign(1, {"", found[0], "the only image beside " + mesh_name.string()});
+      ScanMaterial only;
+      only.texture = found[0];
+      only.defined_at = "the only image beside " + mesh_name.string();
+      tex.materials.assign(1, only);
       texture_base[""] = mesh_dir;
       tex.triangle_material.assign(parsed.mesh.triangles.size(), 0);
     }
@@ -286,14 +341,31 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
   std::vector<const color::PhotoImage*> images(tex.materials.size(), nullptr);
   std::vector<std::string> names(tex.materials.size());
   std::map<fs::path, std::unique_ptr<color::PhotoImage>> loaded;
+  std::vector<std::unique_ptr<color::PhotoImage>> owned;
   bool any = false;
   for (std::size_t m = 0; m < tex.materials.size(); ++m) {
     const ScanMaterial& material = tex.materials[m];
     if (material.texture.empty()) continue;
     const std::string keyword = material.defined_at.find(".mtl") != std::string::npos ? "map_Kd" : "texture";
-    PATINA_ASSIGN_OR_RETURN(fs::path file, resolveReference(asset_dir, texture_base[material.name], material.texture,
-                                                            material.defined_at, keyword));
-    auto& image = loaded[file];
+    std::unique_ptr<color::PhotoImage> own;  // an embedded or factored image, this material's alone
+    if (!material.embedded_image.empty()) {
+      auto read = readEmbeddedImage(material.embedded_image, material.defined_at);
+      if (!read.isOk()) {
+        return protocol::Status(read.status().code(), material.defined_at + ": " + material.texture +
+                                                          ": cannot read the image: " + read.status().message());
+      }
+      own = std::make_unique<color::PhotoImage>(std::move(read).value());
+    }
+    fs::path file;
+    if (!own) {
+      // glTF images resolve from the glTF's folder; OBJ map_Kd from its MTL's (texture_base).
+      const auto base = texture_base.find(material.name);
+      const fs::path from = base != texture_base.end() ? base->second : names_its_images ? mesh_dir : fs::path();
+      PATINA_ASSIGN_OR_RETURN(file, resolveReference(asset_dir, from, material.texture, material.defined_at, keyword));
+    }
+    const auto& factor = material.color_factor;
+    const bool factored = factor[0] != 1.0f || factor[1] != 1.0f || factor[2] != 1.0f;
+    auto& image = own ? own : loaded[file];
     if (!image) {
       auto read = color::readPhoto(file);
       if (!read.isOk()) {
@@ -303,7 +375,16 @@ StatusOr<nlohmann::json> applyTextures(ParsedMesh& parsed, const std::string& na
       }
       image = std::make_unique<color::PhotoImage>(std::move(read).value());
     }
-    images[m] = image.get();
+    if (factored) {  // glTF baseColorFactor: linear, multiplies the texture
+      if (!own) own = std::make_unique<color::PhotoImage>(*image);
+      for (std::size_t i = 0; i < own->rgb.size(); ++i) own->rgb[i] *= factor[i % 3];
+    }
+    if (own) {
+      images[m] = own.get();
+      owned.push_back(std::move(own));
+    } else {
+      images[m] = image.get();
+    }
     names[m] = material.texture;
     any = true;
   }
@@ -458,7 +539,9 @@ nlohmann::json IngestReport::toJson() const {
 
 StatusOr<IngestResult> ingestMeshBytes(std::string_view bytes, const std::string& name, const IngestOptions& options) {
   const auto t0 = Clock::now();
-  PATINA_ASSIGN_OR_RETURN(ParsedMesh parsed, readAny(bytes, name, readOptionsFor(options)));
+  ReadOptions ro = readOptionsFor(options);
+  if (!options.asset_dir.empty()) ro.read_file = fileReaderFor(name, options.asset_dir);
+  PATINA_ASSIGN_OR_RETURN(ParsedMesh parsed, readAny(bytes, name, ro));
   return finishIngest(std::move(parsed), bytes.size(), name, options, t0, secondsSince(t0), options.asset_dir);
 }
 
@@ -466,6 +549,8 @@ StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const Inges
   const auto t0 = Clock::now();
   const std::string name = file.string();
   std::uint64_t size = 0;
+  std::filesystem::path asset_dir = options.asset_dir.empty() ? file.parent_path() : options.asset_dir;
+  if (asset_dir.empty()) asset_dir = ".";
   // The mapping ends with the reader, before repairs allocate anything.
   StatusOr<ParsedMesh> parsed = [&]() -> StatusOr<ParsedMesh> {
     MappedFile mapped;
@@ -473,13 +558,12 @@ StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const Inges
     size = mapped.bytes().size();
     ReadOptions ro = readOptionsFor(options);
     ro.consumed = [&mapped](std::size_t n) { mapped.release(n); };
+    ro.read_file = fileReaderFor(name, asset_dir);
     return readAny(mapped.bytes(), name, ro);
   }();
   if (!parsed.isOk()) return parsed.status();
   const double parse_seconds = secondsSince(t0);
-  const std::filesystem::path asset_dir = options.asset_dir.empty() ? file.parent_path() : options.asset_dir;
-  return finishIngest(std::move(parsed).value(), size, name, options, t0, parse_seconds,
-                      asset_dir.empty() ? std::filesystem::path(".") : asset_dir);
+  return finishIngest(std::move(parsed).value(), size, name, options, t0, parse_seconds, asset_dir);
 }
 
 }  // namespace patina::bake

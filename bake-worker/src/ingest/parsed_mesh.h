@@ -31,6 +31,10 @@ struct ScanMaterial {
   std::string name;        // OBJ usemtl / glTF material name ("" when the file names none)
   std::string texture;     // map_Kd / TextureFile / baseColorTexture image; "" = no texture
   std::string defined_at;  // where `texture` was named, for messages ("spot.mtl line 4")
+  // The encoded image when the file embeds it (glTF bufferView or data: URI); `texture` is then
+  // a label for the report ("images[0] (embedded image/png)"), not a file name.
+  std::string embedded_image{};
+  std::array<float, 3> color_factor{1, 1, 1};  // linear RGB multiplying the texture (glTF baseColorFactor)
 };
 
 inline constexpr std::uint32_t kNoUv = 0xffffffffu;
@@ -66,6 +70,10 @@ struct ReadOptions {
   // Called now and then with the number of leading input bytes the reader will not read again,
   // so a memory-mapped caller can drop those pages (peak memory stays near the mesh size).
   std::function<void(std::size_t)> consumed;
+  // The scan's other files a reader needs for its geometry (glTF buffers with a `uri`): returns
+  // the bytes of `uri` (untrusted, as the file wrote it, percent-decoded), resolved by ingest
+  // inside the upload; `where` names the reference for messages. Unset: such files are refused.
+  std::function<protocol::StatusOr<std::string>(const std::string& uri, const std::string& where)> read_file;
 };
 
 // Coordinates beyond this are refused: no scan is a million kilometres (in mm) across, and

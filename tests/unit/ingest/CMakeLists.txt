@@ -16,3 +16,10 @@ patina_add_gtest(NAME scan_archive_test
   LIBS patina_bake_lib patina_scan_archive ${PATINA_LIBZIP_LIBRARY}
   LABELS ingest
   TIMEOUT 120)
+# glTF 2.0 / GLB input (issue 16): hand-built files, a Draco GLB from the exporter, the bad-input
+# errors, and Spot converted to GLB by Debian's Blender (headless) against the OBJ.
+patina_add_gtest(NAME gltf_test
+  SOURCES gltf_reader_test.cpp
+  LIBS patina_bake_lib nlohmann_json::nlohmann_json
+  LABELS ingest
+  TIMEOUT 300)

@@ -62,7 +62,7 @@ TEST(CliIngest, everyBadInputClassExitsWithItsCodeAndMessage) {
       {"cut.ply", truncated.str(), 65, "vertex 1: file truncated (header declares 3 vertex elements)"},
       {"lies.ply", plyHeader(3, 1, "ascii") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 2 1 0\n", 65,
        "data after the last element (the header counts do not match the data)"},
-      {"noise.dat", noise, 67, "unknown format (not PLY, OBJ or STL)"},
+      {"noise.dat", noise, 67, "unknown format (not PLY, OBJ, STL or glTF)"},
       {"empty.obj", "# nothing but vertices\nv 0 0 0\nv 1 0 0\n", 65,
        "no triangles (the file has 2 vertices and no faces)"},
       {"count.stl", stl.str(), 65, "triangle 1: file truncated (header declares 1000 triangles, the file holds 1)"},

@@ -82,13 +82,13 @@ TEST(Ingest, ingestRejectsRandomBytes) {
   auto r = ingestMeshBytes(noise, "noise.bin");
   ASSERT_FALSE(r.isOk());
   EXPECT_EQ(r.status().code(), StatusCode::kUnsupported);
-  EXPECT_EQ(r.status().message(), "noise.bin: unknown format (not PLY, OBJ or STL)");
+  EXPECT_EQ(r.status().message(), "noise.bin: unknown format (not PLY, OBJ, STL or glTF)");
 }
 
 TEST(Ingest, ingestRejectsTextThatIsNotAMesh) {
   auto r = ingestMeshBytes("hello, world\nthis is a letter\n", "letter.txt");
   ASSERT_FALSE(r.isOk());
-  EXPECT_EQ(r.status().message(), "letter.txt: unknown format (not PLY, OBJ or STL)");
+  EXPECT_EQ(r.status().message(), "letter.txt: unknown format (not PLY, OBJ, STL or glTF)");
 }
 
 TEST(Ingest, ingestRejectsEmptyAndMissingFiles) {
