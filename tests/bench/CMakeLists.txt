@@ -74,3 +74,8 @@ target_link_libraries(scan_color_bench PRIVATE patina_bake_lib)
 patina_set_warnings(scan_color_bench)
 set_target_properties(scan_color_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end scan colour ---
+# --- glTF input (issue 16): tests/bench/gltf_bench.cpp (GLB ingest MB/s, plain and Draco) ---
+add_executable(gltf_bench gltf_bench.cpp)
+target_link_libraries(gltf_bench PRIVATE patina_bake_lib)
+patina_set_warnings(gltf_bench)
+set_target_properties(gltf_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

@@ -8,6 +8,7 @@ set(patina_ingest_fuzz_sources
   ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/ply_reader.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/obj_reader.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/stl_reader.cpp
+  ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/gltf_reader.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/ingest.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/mesh/mesh_edges.cpp
   # the texture transfer ingest runs on a textured scan (ingestMesh only; the fuzzed
@@ -16,10 +17,10 @@ set(patina_ingest_fuzz_sources
   ${PROJECT_SOURCE_DIR}/bake-worker/src/color/color_space.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/color/photo_image.cpp
   ${PROJECT_SOURCE_DIR}/bake-worker/src/parallel_for.cpp)
-foreach(format ply obj stl mtl)
+foreach(format ply obj stl mtl gltf)
   patina_add_fuzzer(NAME ${format}_fuzz SOURCES ${format}_fuzz.cpp ${patina_ingest_fuzz_sources}
     INCLUDES ${PROJECT_SOURCE_DIR}/bake-worker/src
-    LIBS patina_protocol ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY} Threads::Threads
+    LIBS patina_protocol ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY} draco::draco Threads::Threads
     CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${format})
 endforeach()
 # Every API route through the real router and error boundary, with fuzzed bodies (issue 12

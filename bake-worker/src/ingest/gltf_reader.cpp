@@ -18,7 +18,6 @@
 #include <memory>
 #include <optional>
 #include <set>
-#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -530,6 +529,18 @@ class Reader {
                     return model_.meshes[std::size_t(in.mesh)].primitives[std::size_t(in.primitive)].attributes.count(
                                "COLOR_0") != 0;
                   });
+    // The weld table sized for every drawn vertex up front (at most 2^26 slots: beyond, it grows).
+    std::size_t expected = 0;
+    for (const Instance& in : instances) {
+      const auto& attrs = model_.meshes[std::size_t(in.mesh)].primitives[std::size_t(in.primitive)].attributes;
+      const auto pos = attrs.find("POSITION");
+      if (pos != attrs.end() && pos->second >= 0 && std::size_t(pos->second) < model_.accessors.size()) {
+        expected += std::min<std::size_t>(model_.accessors[std::size_t(pos->second)].count, std::size_t{1} << 25);
+      }
+    }
+    std::size_t slots = 1024;
+    while (slots < expected * 2 && slots < (std::size_t{1} << 26)) slots <<= 1;
+    table_.assign(slots, 0xffffffffu);
     for (const Instance& in : instances) PATINA_RETURN_IF_ERROR(primitive(in));
     if (out_.mesh.positions.empty()) return protocol::invalidArgument(n_ + "no triangles (the scene draws no mesh)");
     if (!any_uv_) out_.texturing = {};
@@ -690,17 +701,10 @@ class Reader {
         return protocol::invalidArgument(n_ + where + ": vertex " + std::to_string(i) + ": " + bad +
                                          " after the node transform is " + describeNonFinite(v));
       }
-      const Vec3f& stored = mesh.positions.back();
-      std::array<std::uint32_t, 3> key{};
-      for (int k = 0; k < 3; ++k) {
-        float f = stored[std::size_t(k)];
-        if (f == 0.0f) f = 0.0f;
-        std::memcpy(&key[std::size_t(k)], &f, 4);
-      }
       const std::uint32_t next = std::uint32_t(mesh.positions.size() - 1);
-      auto [it, inserted] = welded_.try_emplace(key, next);
-      if (!inserted) mesh.positions.pop_back();
-      local[i] = it->second;
+      const std::uint32_t same = weld(next);
+      if (same != next) mesh.positions.pop_back();
+      local[i] = same;
       if (mesh.positions.size() > std::size_t{0xfffffffe}) {
         return protocol::resourceExhausted(n_ + "more than 2^32-1 vertices");
       }
@@ -747,6 +751,11 @@ class Reader {
                                                     {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, 0},
                                                     {TINYGLTF_COMPONENT_TYPE_SHORT, 0},
                                                     {TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, 0}}));
+      if (p.data == nullptr && p.count > 0) {
+        // glTF reads such an accessor as zeros (for sparse values, which are not read): no geometry.
+        return protocol::invalidArgument(n_ + pw + ": accessor " + std::to_string(pos->second) +
+                                         " has no bufferView (every position would be 0)");
+      }
       count = p.count;
       PATINA_RETURN_IF_ERROR(addVertices(
           pw, count,
@@ -968,14 +977,49 @@ class Reader {
     return model_.meshes[std::size_t(in.mesh)].primitives[std::size_t(in.primitive)].indices >= 0;
   }
 
-  struct KeyHash {
-    std::size_t operator()(const std::array<std::uint32_t, 3>& k) const {
-      std::uint64_t h = (std::uint64_t(k[0]) * 0x9E3779B185EBCA87ull) ^ (std::uint64_t(k[1]) * 0xC2B2AE3D27D4EB4Full) ^
-                        (std::uint64_t(k[2]) * 0x165667B19E3779F9ull);
-      h ^= h >> 29;
-      return std::size_t(h * 0xBF58476D1CE4E5B9ull);
+  // Position bits (-0 as +0) and their hash, for the weld.
+  std::array<std::uint32_t, 3> keyOf(std::uint32_t v) const {
+    std::array<std::uint32_t, 3> key{};
+    for (int k = 0; k < 3; ++k) {
+      float f = out_.mesh.positions[v][std::size_t(k)];
+      if (f == 0.0f) f = 0.0f;
+      std::memcpy(&key[std::size_t(k)], &f, 4);
     }
-  };
+    return key;
+  }
+  static std::size_t hashOf(const std::array<std::uint32_t, 3>& k) {
+    std::uint64_t h = (std::uint64_t(k[0]) * 0x9E3779B185EBCA87ull) ^ (std::uint64_t(k[1]) * 0xC2B2AE3D27D4EB4Full) ^
+                      (std::uint64_t(k[2]) * 0x165667B19E3779F9ull);
+    h ^= h >> 29;
+    return std::size_t(h * 0xBF58476D1CE4E5B9ull);
+  }
+  // The first vertex at vertex v's position (v itself when it is new): an open-addressing table
+  // of vertex numbers, kept at most half full.
+  std::uint32_t weld(std::uint32_t v) {
+    constexpr std::uint32_t kEmpty = 0xffffffffu;
+    if ((std::size_t(welded_count_) + 1) * 2 > table_.size()) {
+      std::vector<std::uint32_t> bigger(std::max<std::size_t>(1024, table_.size() * 2), kEmpty);
+      for (std::uint32_t there : table_) {
+        if (there == kEmpty) continue;
+        std::size_t slot = hashOf(keyOf(there)) & (bigger.size() - 1);
+        while (bigger[slot] != kEmpty) slot = (slot + 1) & (bigger.size() - 1);
+        bigger[slot] = there;
+      }
+      table_ = std::move(bigger);
+    }
+    const auto key = keyOf(v);
+    std::size_t slot = hashOf(key) & (table_.size() - 1);
+    while (true) {
+      const std::uint32_t there = table_[slot];
+      if (there == kEmpty) {
+        table_[slot] = v;
+        ++welded_count_;
+        return v;
+      }
+      if (keyOf(there) == key) return there;
+      slot = (slot + 1) & (table_.size() - 1);
+    }
+  }
 
   const tinygltf::Model& model_;
   const json& doc_;
@@ -986,7 +1030,8 @@ class Reader {
   bool has_colors_ = false;
   bool any_uv_ = false;
   std::map<int, std::uint32_t> materials_;  // glTF material -> texturing.materials
-  std::unordered_map<std::array<std::uint32_t, 3>, std::uint32_t, KeyHash> welded_;
+  std::vector<std::uint32_t> table_;        // weld(): vertex numbers by position hash
+  std::uint32_t welded_count_ = 0;
 };
 
 }  // namespace
@@ -1003,6 +1048,7 @@ bool looksLikeGltfJson(std::string_view bytes) {
 
 StatusOr<ParsedMesh> readGltf(std::string_view bytes, const std::string& name, const ReadOptions& options) {
   const bool glb = looksLikeGlb(bytes);
+  if (bytes.size() > 0xffffffffu) return protocol::invalidArgument(name + ": more than 4 GiB (glTF's own limit)");
   std::string_view json_text = bytes;
   std::uint64_t bin_bytes = 0;
   if (glb) {

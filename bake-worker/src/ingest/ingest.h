@@ -1,9 +1,10 @@
-// Ingest: the first bake stage. Reads an untrusted mesh file (PLY, OBJ or STL, sniffed from its
+// Ingest: the first bake stage. Reads an untrusted mesh file (PLY, OBJ, STL or glTF/GLB, sniffed from its
 // bytes, not its name), validates it and returns the in-memory Mesh every later stage works on,
 // with a report of what was found and repaired. Safe for untrusted input: bad files give a
 // Status whose message is "<file>: <element> <n>: <reason>" (element = vertex/face/triangle
 // number, 0-based as the file's own indices count, or "line <n>", 1-based, for text formats),
-// and never an assertion or a crash. Fuzzed by tests/fuzz/{ply,obj,stl}_fuzz.cpp.
+// and never an assertion or a crash (glTF: "<file>: <JSON path>: <reason>", gltf_reader.h).
+// Fuzzed by tests/fuzz/{ply,obj,stl,gltf}_fuzz.cpp.
 //
 // What is repaired (and counted, not fatal): faces with a repeated vertex index and faces of
 // zero area are dropped; STL triangle soups are welded on exact positions. What is only
@@ -40,7 +41,8 @@ struct IngestOptions {
   bool keep_colors = true;           // per-vertex colours from the file, when it has them
   bool remove_unreferenced = false;  // compact away vertices no triangle uses (still counted)
   bool count_non_manifold = true;    // the edge pass (O(triangles), bounded extra memory)
-  // Where the scan's other files are (OBJ mtllib files, their map_Kd textures, PLY TextureFile):
+  // Where the scan's other files are (OBJ mtllib files, their map_Kd textures, PLY TextureFile,
+  // glTF buffers and images):
   // every reference must resolve inside this folder. Empty: ingestMesh uses the mesh file's
   // folder; ingestMeshBytes reads no texture (the report says so).
   std::filesystem::path asset_dir;
@@ -88,7 +90,7 @@ struct IngestResult {
 // that is missing, unreadable or outside asset_dir is an error naming it (kNotFound /
 // kInvalidArgument "<mtl>: line <n>: map_Kd <file>: ..."), never a silently grey model.
 // Errors: kNotFound (no such file), kIoError (unreadable),
-// kUnsupported (not PLY/OBJ/STL, or a PLY property type Patina does not read), kInvalidArgument
+// kUnsupported (not PLY/OBJ/STL/glTF, a PLY property type or glTF feature Patina does not read), kInvalidArgument
 // (everything malformed, see above), kResourceExhausted (more than 2^32-1 vertices).
 protocol::StatusOr<IngestResult> ingestMesh(const std::filesystem::path& file, const IngestOptions& options = {});
 

@@ -15,6 +15,7 @@
 #include "export/glb_writer.h"
 #include "ingest/ingest.h"
 #include "ingest_test_util.h"
+#include "patina/protocol/scan_archive.h"
 
 namespace patina::bake {
 namespace {
@@ -95,7 +96,15 @@ json triangle(int position, int indices = -1, int mode = -1) {
   return p;
 }
 
+// With PATINA_GLTF_CORPUS set, every GLB a test ingests is also written there: how the fuzzer's
+// seed corpus (tests/fuzz/corpus/gltf) was made.
 protocol::StatusOr<IngestResult> ingestGlb(const std::string& bytes, const std::string& name = "scan.glb") {
+  if (const char* corpus = std::getenv("PATINA_GLTF_CORPUS")) {
+    static int n = 0;
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::ofstream(fs::path(corpus) / (std::string(info->name()) + "-" + std::to_string(n++) + ".glb"), std::ios::binary)
+        << bytes;
+  }
   return ingestMeshBytes(bytes, name);
 }
 
@@ -286,6 +295,29 @@ TEST(Gltf, embeddedTextureTimesTheFactor) {
   const double ratio = color::srgb8ToLinear(meshes[1].colors[0][0]) / color::srgb8ToLinear(meshes[0].colors[0][0]);
   EXPECT_NEAR(ratio, 0.5, 0.03);
   EXPECT_EQ(meshes[1].colors[1][2], meshes[0].colors[1][2]);
+}
+
+TEST(Gltf, aZipOfGltfBinAndImageIsOneMesh) {
+  ScratchDir dir;
+  fs::create_directories(dir.path() / "in/textures");
+  writeRedBlue(dir.path() / "in/textures/tex.png");
+  Gltf g = texturedQuad({{"uri", "textures/tex.png"}});
+  json d = g.doc;
+  d["buffers"] = json::array({{{"byteLength", g.bin.size()}, {"uri", "scan.bin"}}});
+  dir.write("in/scan.bin", g.bin);
+  dir.write("in/scan.gltf", d.dump());
+  const std::string zip =
+      "cd '" + (dir.path() / "in").string() + "' && zip -q -r ../scan.zip scan.gltf scan.bin textures";
+  ASSERT_EQ(std::system(zip.c_str()), 0);
+  auto entries = protocol::unpackScanArchive(dir.path() / "scan.zip", "scan.zip", dir.path() / "out");
+  ASSERT_TRUE(entries.isOk()) << entries.status().message();
+  auto mesh = protocol::scanArchiveMesh(*entries, "scan.zip");
+  ASSERT_TRUE(mesh.isOk()) << mesh.status().message();
+  EXPECT_EQ(*mesh, "scan.gltf");
+  auto r = ingestMesh(dir.path() / "out" / *mesh);
+  ASSERT_TRUE(r.isOk()) << r.status().message();
+  EXPECT_EQ(r->report.color_source, "texture");
+  EXPECT_EQ(r->report.triangles, 2u);
 }
 
 TEST(Gltf, dracoGlbFromTheExporterIngestsToTheSameMesh) {

@@ -107,6 +107,7 @@ export class UploadPage {
     this.root.querySelector('.signed-in').textContent = `Signed in as ${me.label} (${me.role})`;
     const f = this.form.elements;
     this.scanHasColour = false;
+    this.meshIsGltf = false;
     f.kind.onchange = () => this.applyPreset_();
     f.color.onchange = () => this.showPhotos_();
     f.sun.onchange = () => this.updateSite_();
@@ -237,22 +238,39 @@ export class UploadPage {
   }
 
   /**
-   * Reads the head of the chosen mesh: PLY colour properties, or OBJ `v x y z r g b` lines; for a
-   * ZIP of the scan (issue 16), its directory: an image beside the mesh is the scan's texture.
+   * Reads the head of the chosen mesh: PLY colour properties, OBJ `v x y z r g b` lines, or a
+   * glTF/GLB's COLOR_0 or base colour texture; for a ZIP of the scan (issue 16), its directory: an
+   * image beside the mesh is the scan's texture.
    */
   async sniffMesh_() {
     const file = this.form.elements.mesh.files[0];
     this.scanHasColour = false;
+    this.meshIsGltf = false;
     if (file) {
       const magic = new Uint8Array(await file.slice(0, 4).arrayBuffer());
       if (magic[0] === 0x50 && magic[1] === 0x4b && magic[2] === 3 && magic[3] === 4) {
         const names = await zipEntryNames(file);
         this.scanHasColour = names.some((n) => /\.(png|jpe?g|tiff?|exr)$/i.test(n));
+        this.meshIsGltf = names.some((n) => /\.(gltf|glb)$/i.test(n));
+        this.updateColour_();
+        return;
+      }
+      // glTF / GLB: its JSON says whether a primitive has COLOR_0 or a material a base colour
+      // texture; glTF is in metres, so the scene says so (scene_()).
+      if (magic[0] === 0x67 && magic[1] === 0x6c && magic[2] === 0x54 && magic[3] === 0x46) {
+        const header = new DataView(await file.slice(12, 16).arrayBuffer());
+        const length = header.byteLength === 4 ? header.getUint32(0, true) : 0;
+        const text = await file.slice(20, 20 + Math.min(length, 64 * 1024 * 1024)).text();
+        this.meshIsGltf = true;
+        this.scanHasColour = /"(COLOR_0|baseColorTexture)"/.test(text);
         this.updateColour_();
         return;
       }
       const head = await file.slice(0, 256 * 1024).text();
-      if (head.startsWith('ply')) {
+      if (/^\s*\{/.test(head) && /\.gltf$/i.test(file.name)) {
+        this.meshIsGltf = true;
+        this.scanHasColour = /"(COLOR_0|baseColorTexture)"/.test(head);
+      } else if (head.startsWith('ply')) {
         const end = head.indexOf('end_header');
         this.scanHasColour = /\nproperty\s+\w+\s+(red|diffuse_red|r)\s*\r?\n/.test(head.slice(0, end < 0 ? undefined : end));
       } else if (/\.obj$/i.test(file.name)) {
@@ -282,7 +300,9 @@ export class UploadPage {
       effects.sun = sun;
     }
     if (f.sky.checked) effects.sky = {};
-    return { version: 1, kind: f.kind.value, effects };
+    const scene = { version: 1, kind: f.kind.value, effects };
+    if (this.meshIsGltf) scene.units = 'm'; // glTF's unit (bake-worker/src/ingest/gltf_reader.h)
+    return scene;
   }
 
   async submit_() {

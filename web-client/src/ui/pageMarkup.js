@@ -191,7 +191,7 @@ export const uploadMarkup = `
       </fieldset>
       <fieldset>
         <legend>Files</legend>
-        <label>Mesh (PLY / OBJ / STL, or a ZIP of the scan with its textures) <input name="mesh" type="file" accept=".ply,.obj,.stl,.zip" required></label>
+        <label>Mesh (PLY / OBJ / STL / glTF / GLB, or a ZIP of the scan with its textures and buffers) <input name="mesh" type="file" accept=".ply,.obj,.stl,.gltf,.glb,.zip" required></label>
         <label>Photos <input name="photos" type="file" multiple accept="image/*,.exr,.tif,.tiff"></label>
         <label>Cameras (Patina JSON, COLMAP cameras.txt + images.txt, or Bundler bundle.out + list.txt) <input name="cameras" type="file" multiple accept=".json,.txt,.out"></label>
       </fieldset>
