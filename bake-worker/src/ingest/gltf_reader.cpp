@@ -534,9 +534,11 @@ class Reader {
     for (const Instance& in : instances) {
       const auto& attrs = model_.meshes[std::size_t(in.mesh)].primitives[std::size_t(in.primitive)].attributes;
       const auto pos = attrs.find("POSITION");
-      if (pos != attrs.end() && pos->second >= 0 && std::size_t(pos->second) < model_.accessors.size()) {
-        expected += std::min<std::size_t>(model_.accessors[std::size_t(pos->second)].count, std::size_t{1} << 25);
-      }
+      if (pos == attrs.end() || pos->second < 0 || std::size_t(pos->second) >= model_.accessors.size()) continue;
+      const tinygltf::Accessor& a = model_.accessors[std::size_t(pos->second)];
+      if (a.bufferView < 0 || std::size_t(a.bufferView) >= model_.bufferViews.size()) continue;
+      // At most what the bytes hold (3 bytes: the smallest VEC3), whatever the count says.
+      expected += std::min<std::size_t>(a.count, model_.bufferViews[std::size_t(a.bufferView)].byteLength / 3 + 1);
     }
     std::size_t slots = 1024;
     while (slots < expected * 2 && slots < (std::size_t{1} << 26)) slots <<= 1;

@@ -481,6 +481,25 @@ TEST(GltfBadInput, nonFinitePositionsAndCycles) {
               "scan.glb: nodes[0]: reached twice (the node hierarchy must be a tree)");
 }
 
+TEST(GltfBadInput, positionsWithoutABufferViewAndSparseAccessors) {
+  Gltf g;
+  g.doc["accessors"].push_back({{"componentType", kFloat}, {"count", 3000000000u}, {"type", "VEC3"}});
+  g.scene({g.mesh({triangle(0)})});
+  g.view(std::vector<float>{0});  // a buffer, so the GLB has its BIN chunk
+  expectError(ingestGlb(g.glb()), StatusCode::kInvalidArgument,
+              "scan.glb: meshes[0].primitives[0].attributes.POSITION: accessor 0 has no bufferView (every position "
+              "would be 0)");
+  Gltf s;
+  const int p = s.positions({0, 0, 0, 1, 0, 0, 0, 1, 0});
+  const int idx = s.view(std::vector<std::uint32_t>{0});
+  const int val = s.view(std::vector<float>{0, 0, 1});
+  s.doc["accessors"][p]["sparse"] = {
+      {"count", 1}, {"indices", {{"bufferView", idx}, {"componentType", kU32}}}, {"values", {{"bufferView", val}}}};
+  s.scene({s.mesh({triangle(p)})});
+  expectError(ingestGlb(s.glb()), StatusCode::kUnsupported,
+              "scan.glb: meshes[0].primitives[0].attributes.POSITION: accessor 0 is sparse (not read)");
+}
+
 // --- Spot (OBJ + texture) converted to GLB by Blender, headless ---
 
 // Debian 12's blender 3.4 still says np.bool, which NumPy 1.24 removed: given back first (as
@@ -551,7 +570,8 @@ TEST(GltfSpot, blenderGlbIngestsToTheObjsTrianglesAndColours) {
   }
   EXPECT_EQ(matched, a.positions.size());
   const double mean = sum / double(std::max<std::size_t>(matched, 1));
-  std::printf("Spot OBJ vs Blender GLB: %zu vertices matched, mean dE*ab %.3f, max %.3f\n", matched, mean, worst);
+  std::printf("Spot OBJ vs Blender GLB: %llu triangles, %zu vertices matched, mean dE*ab %.3f, max %.3f\n",
+              static_cast<unsigned long long>(from_glb->report.triangles), matched, mean, worst);
   EXPECT_LT(mean, 0.5);
 }
 
