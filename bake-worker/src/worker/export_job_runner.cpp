@@ -2,7 +2,6 @@
 #include "worker/export_job_runner.h"
 
 #include <algorithm>
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <vector>
@@ -12,7 +11,6 @@
 #include "export/glb_export.h"
 #include "export/tileset_writer.h"
 #include "patina/protocol/model_export.h"
-#include "patina/protocol/stage_report.h"
 #include "worker/job_heartbeat.h"
 
 namespace patina::bake {
@@ -21,37 +19,14 @@ using protocol::Status;
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
-constexpr const char* kStage = "export";
-
-std::string stagesJson(double fraction, double seconds, const json& metrics) {
-  std::vector<protocol::StageRecord> records = {{kStage, fraction, seconds, std::nullopt, std::nullopt}};
-  if (!metrics.is_null()) records[0].metrics = metrics;
-  return protocol::stageRecordsToJson(records).dump();
-}
-
-}  // namespace
-
 Status runExportJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, const WorkerOptions& options,
                     const catalog::Job& job, const std::atomic<bool>& stop) {
   const std::string what = "job " + std::to_string(job.id) + ": ";
   auto inputs = protocol::ExportJobInputs::parse(job.inputs_json);
   if (!inputs.isOk()) return catalog.failJob(job.id, options.worker_id, what + inputs.status().message(), false);
-  const fs::path staging = stagingDir(job, options);
-  std::error_code ec;
-  fs::remove_all(staging, ec);
-  fs::create_directories(staging, ec);
-  if (ec) return catalog.failJob(job.id, options.worker_id, what + "cannot create " + staging.string(), true);
-
-  const auto started = std::chrono::steady_clock::now();
-  std::atomic<double> fraction{0.0};
-  JobHeartbeat heartbeat(catalog, job.id, options.worker_id, options.lease_ms, options.heartbeat_ms, [&] {
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    const double f = fraction.load();
-    return JobBeat{kStage, std::min(f, 0.999), stagesJson(f, seconds, json())};
-  });
-  auto lost = [&] { return heartbeat.lost(); };
+  SingleStageJob run(catalog, options, job, "export", stop);
+  if (auto ended = run.start()) return *ended;
+  const fs::path& staging = run.staging();
   const fs::path model = options.data_dir / inputs->file;
   const json provenance = exportProvenance({{"model", inputs->model}, {"version", inputs->version}});
 
@@ -78,8 +53,8 @@ Status runExportJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, cons
     } else {
       TilesetOptions tiles;
       tiles.provenance = provenance;
-      tiles.progress = [&](double f) { fraction = f; };
-      tiles.cancelled = [&] { return lost() || stop.load(); };
+      tiles.progress = [&](double f) { run.progress(f); };
+      tiles.cancelled = [&] { return run.cancelled(); };
       const fs::path dir = staging / "tiles";
       auto written = writeTileset(model, dir, tiles);
       if (!written.isOk()) {
@@ -101,40 +76,16 @@ Status runExportJob(catalog::Catalog& catalog, blobstore::BlobStore& blobs, cons
   } catch (const std::exception& e) {
     result = protocol::internalError(std::string("export threw: ") + e.what());
   }
-  heartbeat.stop();
-
-  Status outcome = Status::ok();
-  if (result.isOk() && !lost() && !stop) {
-    std::vector<std::string> put;
-    Status stored = Status::ok();
-    for (const auto& [key, file] : files) {
-      stored = blobs.putFile(key, file);
-      if (!stored.isOk()) break;
-      put.push_back(key);
-    }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    metrics["seconds"] = seconds;
-    metrics["key"] = inputs->key();
-    Status completed = stored.isOk()
-                           ? catalog.completeJob(job.id, options.worker_id, kStage, stagesJson(1.0, seconds, metrics))
-                           : stored;
-    if (!completed.isOk()) {
-      for (const std::string& key : put) (void)blobs.remove(key);
-      outcome = stored.isOk() ? completed
-                              : catalog.failJob(job.id, options.worker_id, "export: " + stored.message(),
-                                                stored.code() == protocol::StatusCode::kIoError);
-    }
-  } else if (lost()) {
-    // Cancelled, or another worker owns it now: leave the job alone.
-  } else if (stop) {
-    outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the export finished");
-  } else {
-    outcome = catalog.failJob(job.id, options.worker_id, "export: " + result.message(),
-                              result.code() == protocol::StatusCode::kIoError);
-  }
-  fs::remove_all(staging, ec);
-  if (!outcome.isOk() && outcome.code() != protocol::StatusCode::kFailedPrecondition) return outcome;
-  return Status::ok();
+  // A failed export's message says so ("export: ...").
+  if (!result.isOk()) result = Status(result.code(), "export: " + result.message());
+  return run.finish(result, [&] {
+    return run.putThenComplete(blobs, files, [&] {
+      const double seconds = run.seconds();
+      metrics["seconds"] = seconds;
+      metrics["key"] = inputs->key();
+      return catalog.completeJob(job.id, options.worker_id, "export", run.stagesJson(1.0, seconds, metrics));
+    });
+  });
 }
 
 }  // namespace patina::bake

@@ -6,9 +6,6 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
-#include <csignal>
-#include <cstdlib>
-#include <cstring>
 #include <exception>
 #include <fstream>
 #include <iostream>
@@ -20,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli.h"
+#include "failpoint.h"
 #include "patina/blobstore/blob_store.h"
 #include "patina/protocol/job_inputs.h"
 #include "patina/protocol/model_export.h"
@@ -112,13 +110,6 @@ std::string safeFileName(const std::string& name) {
 }
 
 bool isRetryable(const Status& status) { return status.code() == protocol::StatusCode::kIoError; }
-
-// PATINA_FAILPOINT=<name>: the worker dies here as if killed (SIGKILL), for the crash tests of
-// the publish protocol (tests/integration/publish_crash_test.cpp).
-void failpoint(const char* name) {
-  const char* armed = std::getenv("PATINA_FAILPOINT");
-  if (armed != nullptr && std::strcmp(armed, name) == 0) ::raise(SIGKILL);
-}
 
 // Publishing through the blob store (docs/blob_store.md "Publishing a version"): the version's
 // two files under models/<model>/<n>/ with commitIfAbsent (owning the keys is owning the
@@ -414,9 +405,12 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
   }
   heartbeat.stop();
 
-  Status outcome = Status::ok();
+  // A failure's message without this machine's paths.
+  const Status ended = result.isOk()
+                           ? Status::ok()
+                           : Status(result.status().code(), withoutLocalPaths(result.status().message(), job, options));
   std::error_code ec;
-  if (result.isOk() && !lost() && !stop) {
+  const Status outcome = endJob(catalog, job, options.worker_id, "bake", ended, lost(), stop.load(), [&] {
     // The version's thumbnail (print/thumbnail.h), published with it. A model the renderer cannot
     // frame is published without one (the API answers 404 for it), with the reason logged.
     if (fs::is_regular_file(prepared->inputs.out / protocol::kModelPackIndexFile, ec)) {
@@ -427,25 +421,16 @@ StatusOr<bool> runNextJob(catalog::Catalog& catalog, const WorkerOptions& option
     }
     auto published =
         publishThroughBlobStore(catalog, blobs, options, job, prepared->inputs.out, reportsJson(result.value()));
-    if (!published.isOk() && published.status().code() == protocol::StatusCode::kFailedPrecondition) {
-      outcome = published.status();  // the lease went elsewhere: that worker owns the job now
-    } else if (!published.isOk()) {
-      // Disk full, a quota, a write error: the job fails with the reason; nothing was published.
-      outcome = catalog.failJob(job.id, options.worker_id,
-                                withoutLocalPaths("publish: " + published.status().message(), job, options),
-                                isRetryable(published.status()));
+    if (published.isOk() || published.status().code() == protocol::StatusCode::kFailedPrecondition) {
+      return published.status();  // failedPrecondition: the lease went elsewhere, that worker owns the job now
     }
-  } else if (lost()) {
-    // Cancelled, or another worker owns it now: leave the job alone.
-  } else if (stop) {
-    // Told to stop (a server stop): not the job's fault, so it does not cost an attempt.
-    outcome = catalog.requeueJob(job.id, options.worker_id, "worker stopped before the bake finished");
-  } else {
-    outcome = catalog.failJob(job.id, options.worker_id, withoutLocalPaths(result.status().message(), job, options),
-                              isRetryable(result.status()));
-  }
+    // Disk full, a quota, a write error: the job fails with the reason; nothing was published.
+    return catalog.failJob(job.id, options.worker_id,
+                           withoutLocalPaths("publish: " + published.status().message(), job, options),
+                           isRetryable(published.status()));
+  });
   fs::remove_all(prepared->staging, ec);
-  if (!outcome.isOk() && outcome.code() != protocol::StatusCode::kFailedPrecondition) return outcome;
+  PATINA_RETURN_IF_ERROR(outcome);
   return true;
 }
 
