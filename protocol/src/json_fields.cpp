@@ -1,6 +1,7 @@
 // See json_fields.h.
 #include "json_fields.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -125,6 +126,45 @@ Status readNumbers(const json& value, const std::string& path, std::size_t n, do
 
 bool isSha256(std::string_view text) {
   return text.size() == 64 && text.find_first_not_of("0123456789abcdef") == std::string_view::npos;
+}
+
+StatusOr<json> parseDocument(std::string_view text, const std::string& path) {
+  json document = json::parse(text, nullptr, false);
+  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  return document;
+}
+
+bool isObjectWith(std::string_view text, std::string_view name) {
+  const json document = json::parse(text, nullptr, false);
+  return document.is_object() && document.contains(name);
+}
+
+Status readJobVersion(const json& value, const std::string& path, std::int64_t& model, int& version,
+                      std::string& file) {
+  PATINA_RETURN_IF_ERROR(requireObject(value, path));
+  PATINA_RETURN_IF_ERROR(checkFields(value, path, {"model", "version", "file"}));
+  for (const char* name : {"model", "version", "file"}) PATINA_RETURN_IF_ERROR(requireMember(value, path, name));
+  PATINA_RETURN_IF_ERROR(readInt(value["model"], member(path, "model"), 1, INT64_MAX, model));
+  std::int64_t number = 0;
+  PATINA_RETURN_IF_ERROR(readInt(value["version"], member(path, "version"), 1, INT32_MAX, number));
+  version = int(number);
+  const std::string file_path = member(path, "file");
+  PATINA_RETURN_IF_ERROR(readString(value["file"], file_path, file));
+  const std::string prefix = "models/" + std::to_string(model) + "/";
+  bool clean = file.starts_with(prefix) && file.size() > prefix.size();
+  std::size_t start = 0;
+  while (clean && start <= file.size()) {
+    const std::size_t end = std::min(file.find('/', start), file.size());
+    const std::string_view segment = std::string_view(file).substr(start, end - start);
+    clean = !segment.empty() && segment != "." && segment != "..";
+    start = end + 1;
+  }
+  if (!clean) return typeError(file_path, "a path under " + prefix + " without . or .. segments", value["file"]);
+  return Status::ok();
+}
+
+json jobVersionJson(std::int64_t model, int version, const std::string& file) {
+  return {{"model", model}, {"version", version}, {"file", file}};
 }
 
 }  // namespace patina::protocol::json_fields

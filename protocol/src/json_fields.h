@@ -1,4 +1,5 @@
-// Internal helpers of the protocol documents (job inputs, model index, stage reports): read one
+// Internal helpers of the protocol documents (job inputs, model index, stage reports, print and
+// export job inputs): read one
 // member of an untrusted JSON object with its JSON path in every message, the same message forms
 // as scene.cpp ("<path>: must be an integer in [0, 65535], got -1").
 #pragma once
@@ -42,5 +43,18 @@ Status readNumbers(const nlohmann::json& value, const std::string& path, std::si
 
 // A 64-digit lower-case hex SHA-256.
 bool isSha256(std::string_view text);
+
+// `text` as a JSON document; invalidArgument "<path>: not valid JSON" when it is not one.
+StatusOr<nlohmann::json> parseDocument(std::string_view text, const std::string& path);
+// True when `text` is a JSON object with a member `name` (which kind of job inputs it is).
+bool isObjectWith(std::string_view text, std::string_view name);
+
+// The published version a worker job (a print, an export) reads, the "version" member of its
+// inputs at `path`: {"model": m >= 1, "version": v >= 1, "file": "models/<m>/..."}, the file the
+// version's own (no empty, "." or ".." segment), never a path elsewhere (the worker opens it
+// under DATA). jobVersionJson writes the same object.
+Status readJobVersion(const nlohmann::json& value, const std::string& path, std::int64_t& model, int& version,
+                      std::string& file);
+nlohmann::json jobVersionJson(std::int64_t model, int version, const std::string& file);
 
 }  // namespace patina::protocol::json_fields

@@ -72,7 +72,7 @@ const char* exportFormatName(ExportFormat format) { return format == ExportForma
 json ExportJobInputs::toJson() const {
   json spec = {{"format", exportFormatName(format)}};
   if (format == ExportFormat::kGlb) spec["error"] = error;
-  return {{"export", spec}, {"version", {{"model", model}, {"version", version}, {"file", file}}}};
+  return {{"export", spec}, {"version", jf::jobVersionJson(model, version, file)}};
 }
 
 StatusOr<ExportJobInputs> ExportJobInputs::fromJson(const json& document, const std::string& path) {
@@ -99,42 +99,17 @@ StatusOr<ExportJobInputs> ExportJobInputs::fromJson(const json& document, const 
   } else {
     return jf::typeError(jf::member(spec_path, "format"), "one of glb, 3dtiles", spec["format"]);
   }
-  const std::string at = jf::member(path, "version");
-  const json& version = document["version"];
-  PATINA_RETURN_IF_ERROR(jf::requireObject(version, at));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(version, at, {"model", "version", "file"}));
-  for (const char* member : {"model", "version", "file"})
-    PATINA_RETURN_IF_ERROR(jf::requireMember(version, at, member));
-  PATINA_RETURN_IF_ERROR(jf::readInt(version["model"], jf::member(at, "model"), 1, INT64_MAX, inputs.model));
-  std::int64_t number = 0;
-  PATINA_RETURN_IF_ERROR(jf::readInt(version["version"], jf::member(at, "version"), 1, INT32_MAX, number));
-  inputs.version = int(number);
-  const std::string file_path = jf::member(at, "file");
-  PATINA_RETURN_IF_ERROR(jf::readString(version["file"], file_path, inputs.file));
-  // The version's own file, never a path elsewhere (the worker opens it under DATA).
-  const std::string prefix = "models/" + std::to_string(inputs.model) + "/";
-  bool clean = inputs.file.starts_with(prefix) && inputs.file.size() > prefix.size();
-  std::size_t start = 0;
-  while (clean && start <= inputs.file.size()) {
-    const std::size_t end = std::min(inputs.file.find('/', start), inputs.file.size());
-    const std::string_view segment = std::string_view(inputs.file).substr(start, end - start);
-    clean = !segment.empty() && segment != "." && segment != "..";
-    start = end + 1;
-  }
-  if (!clean) return jf::typeError(file_path, "a path under " + prefix + " without . or .. segments", version["file"]);
+  PATINA_RETURN_IF_ERROR(
+      jf::readJobVersion(document["version"], jf::member(path, "version"), inputs.model, inputs.version, inputs.file));
   return inputs;
 }
 
 StatusOr<ExportJobInputs> ExportJobInputs::parse(std::string_view text, const std::string& path) {
-  json document = json::parse(text, nullptr, false);
-  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  PATINA_ASSIGN_OR_RETURN(const json document, jf::parseDocument(text, path));
   return fromJson(document, path);
 }
 
-bool ExportJobInputs::isExportJob(std::string_view text) {
-  const json document = json::parse(text, nullptr, false);
-  return document.is_object() && document.contains("export");
-}
+bool ExportJobInputs::isExportJob(std::string_view text) { return jf::isObjectWith(text, "export"); }
 
 std::string ExportJobInputs::key() const {
   if (format == ExportFormat::kTiles) return tilesPrefix(model, version) + "tileset.json";

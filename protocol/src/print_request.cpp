@@ -236,8 +236,7 @@ std::string printCompressionName(int zip_level) {
 }
 
 StatusOr<PrintRequest> PrintRequest::parse(std::string_view text, const std::string& path) {
-  json document = json::parse(text, nullptr, false);
-  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  PATINA_ASSIGN_OR_RETURN(const json document, jf::parseDocument(text, path));
   return fromJson(document, path);
 }
 
@@ -286,7 +285,7 @@ StatusOr<PrintImageSize> PrintRequest::imageSize(const std::array<double, 2>& wi
 }
 
 json PrintJobInputs::toJson() const {
-  return {{"print", request.toJson()}, {"version", {{"model", model}, {"version", version}, {"file", file}}}};
+  return {{"print", request.toJson()}, {"version", jf::jobVersionJson(model, version, file)}};
 }
 
 StatusOr<PrintJobInputs> PrintJobInputs::fromJson(const json& document, const std::string& path) {
@@ -296,41 +295,17 @@ StatusOr<PrintJobInputs> PrintJobInputs::fromJson(const json& document, const st
   PATINA_RETURN_IF_ERROR(jf::requireMember(document, path, "version"));
   PrintJobInputs inputs;
   PATINA_ASSIGN_OR_RETURN(inputs.request, PrintRequest::fromJson(document["print"], jf::member(path, "print")));
-  const std::string at = jf::member(path, "version");
-  const json& version = document["version"];
-  PATINA_RETURN_IF_ERROR(jf::requireObject(version, at));
-  PATINA_RETURN_IF_ERROR(jf::checkFields(version, at, {"model", "version", "file"}));
-  for (const char* member : {"model", "version", "file"})
-    PATINA_RETURN_IF_ERROR(jf::requireMember(version, at, member));
-  PATINA_RETURN_IF_ERROR(jf::readInt(version["model"], jf::member(at, "model"), 1, INT64_MAX, inputs.model));
-  std::int64_t number = 0;
-  PATINA_RETURN_IF_ERROR(jf::readInt(version["version"], jf::member(at, "version"), 1, INT32_MAX, number));
-  inputs.version = int(number);
-  const std::string file_path = jf::member(at, "file");
-  PATINA_RETURN_IF_ERROR(jf::readString(version["file"], file_path, inputs.file));
-  const std::string prefix = "models/" + std::to_string(inputs.model) + "/";
-  bool clean = inputs.file.starts_with(prefix) && inputs.file.size() > prefix.size();
-  std::size_t start = 0;
-  while (clean && start <= inputs.file.size()) {
-    const std::size_t end = std::min(inputs.file.find('/', start), inputs.file.size());
-    const std::string_view segment = std::string_view(inputs.file).substr(start, end - start);
-    clean = !segment.empty() && segment != "." && segment != "..";
-    start = end + 1;
-  }
-  if (!clean) return jf::typeError(file_path, "a path under " + prefix + " without . or .. segments", version["file"]);
+  PATINA_RETURN_IF_ERROR(
+      jf::readJobVersion(document["version"], jf::member(path, "version"), inputs.model, inputs.version, inputs.file));
   return inputs;
 }
 
 StatusOr<PrintJobInputs> PrintJobInputs::parse(std::string_view text, const std::string& path) {
-  json document = json::parse(text, nullptr, false);
-  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  PATINA_ASSIGN_OR_RETURN(const json document, jf::parseDocument(text, path));
   return fromJson(document, path);
 }
 
-bool PrintJobInputs::isPrintJob(std::string_view text) {
-  const json document = json::parse(text, nullptr, false);
-  return document.is_object() && document.contains("print");
-}
+bool PrintJobInputs::isPrintJob(std::string_view text) { return jf::isObjectWith(text, "print"); }
 
 std::string PrintFiles::prefix(std::int64_t id) { return "prints/" + std::to_string(id) + "/"; }
 
@@ -383,8 +358,7 @@ StatusOr<PrintFiles> PrintFiles::fromJson(const nlohmann::json& document, std::i
 }
 
 StatusOr<PrintFiles> PrintFiles::parse(std::string_view text, std::int64_t id, const std::string& path) {
-  json document = json::parse(text, nullptr, false);
-  if (document.is_discarded()) return invalidArgument(path + ": not valid JSON");
+  PATINA_ASSIGN_OR_RETURN(const json document, jf::parseDocument(text, path));
   return fromJson(document, id, path);
 }
 
