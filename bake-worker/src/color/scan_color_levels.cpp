@@ -10,6 +10,7 @@
 
 #include "color/color_space.h"
 #include "color/scan_color.h"
+#include "hierarchy/node_store.h"
 #include "parallel_for.h"
 
 namespace patina::bake::color {
@@ -120,23 +121,18 @@ std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads
     for (const PatchNode& node : dag.nodes) {
       if (node.level == level) ids.push_back(node.id);
     }
-    // A node with its geometry: a streamed DAG keeps it in its record store (loaded here one
-    // node at a time per thread), an in-memory one in the node itself.
-    auto withGeometry = [&dag](std::size_t id) {
-      PatchNode copy = dag.nodes[id];
-      copy.attributes.clear();
-      dag.loadGeometry(copy);
-      return copy;
-    };
+    // Each node's geometry alone (loadNodeGeometry: from a streamed DAG's store one node at a
+    // time per thread, or copied from an in-memory one); its children from the DAG.
     parallelForEach(ids.size(), threads, [&](std::size_t i) {
-      const PatchNode node = withGeometry(ids[i]);
+      const PatchNode& stored = dag.nodes[ids[i]];
+      const PatchNode node = loadNodeGeometry(dag, stored.id);
       std::vector<Rgb>& out = linear[node.id];
       out.resize(node.vertexCount());
       for (std::size_t v = 0; v < node.vertexCount(); ++v) {
         const Rgba8& c = node.colors.at(v);
         out[v] = {srgb8ToLinear(c[0]), srgb8ToLinear(c[1]), srgb8ToLinear(c[2])};
       }
-      if (node.children.empty() || node.vertexCount() == 0) return;
+      if (stored.children.empty() || node.vertexCount() == 0) return;
       std::vector<double> area, longest;
       vertexAreas(node, area, longest);
       std::vector<double> sorted = longest;
@@ -146,8 +142,8 @@ std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads
       const double reach = *std::max_element(longest.begin(), longest.end());
       std::vector<std::array<double, 4>> sum(node.vertexCount(), {0, 0, 0, 0});
       std::vector<double> child_area, child_longest;
-      for (std::uint32_t c : finestBelow(dag, node)) {
-        const PatchNode child = withGeometry(c);
+      for (std::uint32_t c : finestBelow(dag, stored)) {
+        const PatchNode child = loadNodeGeometry(dag, c);
         vertexAreas(child, child_area, child_longest);
         for (std::size_t u = 0; u < child.vertexCount(); ++u) {
           if (child_area[u] <= 0) continue;

@@ -90,4 +90,23 @@ bool decodeNodeGeometry(std::span<const std::uint8_t> record, PatchNode& node) {
   return at == record.size();
 }
 
+PatchNode loadNodeGeometry(const PatchDag& dag, std::uint32_t id) {
+  const PatchNode& stored = dag.nodes.at(id);
+  PatchNode node;
+  node.id = stored.id;
+  node.level = stored.level;
+  node.vertex_count = stored.vertex_count;
+  node.triangle_count = stored.triangle_count;
+  if (dag.streamed()) {
+    dag.loadGeometry(node);
+  } else {
+    node.positions = stored.positions;
+    node.normals = stored.normals;
+    node.colors = stored.colors;
+    node.source_vertices = stored.source_vertices;
+    node.triangles = stored.triangles;
+  }
+  return node;
+}
+
 }  // namespace patina::bake

@@ -20,6 +20,7 @@
 namespace patina::bake {
 
 struct PatchNode;
+struct PatchDag;
 
 // Records (byte strings) by id in one anonymous spill file; thread-safe.
 class RecordStore {
@@ -52,5 +53,12 @@ class RecordStore {
 std::vector<std::uint8_t> encodeNodeGeometry(const PatchNode& node);
 // Fills those members of `node` from a record; false when the record is malformed.
 bool decodeNodeGeometry(std::span<const std::uint8_t> record, PatchNode& node);
+
+// Node `id`'s geometry and nothing else of it, for a reader that needs neither the attributes
+// the bake stages attached nor the rest of the node: a PatchNode with id, level, the counts and
+// the geometry members, read from the store for a streamed DAG (PatchDag::loadGeometry), copied
+// from dag.nodes[id] for an in-memory one. Throws std::runtime_error "node <id>: malformed
+// geometry record" on a bad record.
+PatchNode loadNodeGeometry(const PatchDag& dag, std::uint32_t id);
 
 }  // namespace patina::bake

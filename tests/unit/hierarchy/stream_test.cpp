@@ -11,6 +11,7 @@
 #include "bake_cache.h"
 #include "generate/generate.h"
 #include "hierarchy/hierarchy.h"
+#include "hierarchy/node_store.h"
 #include "hierarchy/patch_encoder.h"
 
 namespace patina::bake {
@@ -182,6 +183,37 @@ TEST(StreamedDag, BlockedVertexNormalsAreTheSameBitsAsOnePass) {
     EXPECT_EQ(std::memcmp(blocked.data(), one.data(), one.size() * sizeof(Vec3f)), 0) << "block " << block;
   }
   EXPECT_EQ(computeVertexNormals(m), one);
+}
+
+// loadNodeGeometry (node_store.h): a node's geometry alone, from the store of a streamed DAG or
+// copied from an in-memory one, the same either way; the attributes the stages attached, the
+// patches and the links stay behind.
+TEST(StreamedDag, LoadNodeGeometryReadsTheGeometryAloneFromEitherForm) {
+  const Mesh m = reliefWithColours();
+  auto memory = buildPatchDag(m, smallCells(false));
+  auto streamed = buildPatchDag(m, smallCells(true));
+  ASSERT_TRUE(memory.isOk() && streamed.isOk());
+  attachTag(*memory);
+  attachTag(*streamed);
+  ASSERT_EQ(memory->nodes.size(), streamed->nodes.size());
+  for (std::uint32_t id = 0; id < memory->nodes.size(); ++id) {
+    const PatchNode& a = memory->nodes[id];
+    for (const PatchDag* dag : {&*memory, &*streamed}) {
+      const PatchNode b = loadNodeGeometry(*dag, id);
+      const char* form = dag->streamed() ? "streamed" : "in memory";
+      EXPECT_EQ(b.id, id) << form;
+      EXPECT_EQ(b.level, a.level) << form;
+      EXPECT_EQ(a.positions, b.positions) << "node " << id << " " << form;
+      EXPECT_EQ(a.normals, b.normals) << "node " << id << " " << form;
+      EXPECT_EQ(a.colors, b.colors) << "node " << id << " " << form;
+      EXPECT_EQ(a.source_vertices, b.source_vertices) << "node " << id << " " << form;
+      EXPECT_EQ(a.triangles, b.triangles) << "node " << id << " " << form;
+      EXPECT_TRUE(b.attributes.empty() && b.patches.empty() && b.children.empty() && b.parents.empty())
+          << "node " << id << " " << form;
+    }
+    EXPECT_EQ(streamed->nodes[id].attributes.size(), 1u);  // the DAG keeps its own
+    EXPECT_TRUE(streamed->nodes[id].positions.empty());    // and stays streamed
+  }
 }
 
 }  // namespace
