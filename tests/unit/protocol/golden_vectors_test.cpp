@@ -45,27 +45,35 @@ Mesh goldenMesh() {
   return mesh;
 }
 
-// The golden model: the DAG of goldenMesh() with a "nodeTag" attribute (uint16, the node's id on
-// every vertex) so the client test can tell that attribute ids map to the right data.
-EncodedModel encodeGolden() {
+// The hierarchy of the golden model (the thread count does not change its bytes).
+HierarchyOptions goldenOptions(int threads) {
   HierarchyOptions options;
   options.max_cell_triangles = 512;
   options.root_triangles = 256;
-  options.threads = 1;
-  auto dag = buildPatchDag(goldenMesh(), options);
-  EXPECT_TRUE(dag.isOk()) << dag.status().toString();
-  for (PatchNode& node : dag->nodes) {
-    VertexAttribute tag;
-    tag.name = "nodeTag";
-    tag.type = AttributeType::kUint16;
-    tag.components = 1;
-    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
-      tag.data.push_back(static_cast<std::uint8_t>(node.id & 0xff));
-      tag.data.push_back(static_cast<std::uint8_t>(node.id >> 8));
-    }
-    tag.encoding = {{"encoding", "node-id"}};
-    node.attributes.push_back(std::move(tag));
+  options.threads = threads;
+  return options;
+}
+
+// The golden model's "nodeTag" attribute of `node`: uint16, the node's id on every vertex, so the
+// client test can tell that attribute ids map to the right data.
+VertexAttribute nodeTag(const PatchNode& node) {
+  VertexAttribute tag;
+  tag.name = "nodeTag";
+  tag.type = AttributeType::kUint16;
+  tag.components = 1;
+  for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+    tag.data.push_back(static_cast<std::uint8_t>(node.id & 0xff));
+    tag.data.push_back(static_cast<std::uint8_t>(node.id >> 8));
   }
+  tag.encoding = {{"encoding", "node-id"}};
+  return tag;
+}
+
+// The golden model: the DAG of goldenMesh() with the nodeTag attribute on every node.
+EncodedModel encodeGolden() {
+  auto dag = buildPatchDag(goldenMesh(), goldenOptions(1));
+  EXPECT_TRUE(dag.isOk()) << dag.status().toString();
+  for (PatchNode& node : dag->nodes) node.attributes.push_back(nodeTag(node));
   PatchEncoding encoding;
   encoding.threads = 1;
   auto model = encodePatchDag(*dag, encoding, "mm");
@@ -115,26 +123,12 @@ TEST(GoldenVectors, encoderReproducesTheCheckedInIndexAndChunksByteForByte) {
 // forEachNode, the chunks streamed to a spill and published from it. The checked-in vectors were
 // made by the in-memory code before streaming existed; every byte must still match.
 TEST(GoldenVectors, theStreamedBuildEncodeAndPublishReproduceTheGoldenBytes) {
-  HierarchyOptions options;
-  options.max_cell_triangles = 512;
-  options.root_triangles = 256;
-  options.threads = 2;
+  HierarchyOptions options = goldenOptions(2);
   options.spill_nodes = true;
   auto dag = buildPatchDag(goldenMesh(), options);
   ASSERT_TRUE(dag.isOk()) << dag.status().toString();
   ASSERT_TRUE(dag->streamed());
-  forEachNode(*dag, [](PatchNode& node) {
-    VertexAttribute tag;
-    tag.name = "nodeTag";
-    tag.type = AttributeType::kUint16;
-    tag.components = 1;
-    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
-      tag.data.push_back(static_cast<std::uint8_t>(node.id & 0xff));
-      tag.data.push_back(static_cast<std::uint8_t>(node.id >> 8));
-    }
-    tag.encoding = {{"encoding", "node-id"}};
-    node.attributes.push_back(std::move(tag));
-  });
+  forEachNode(*dag, [](PatchNode& node) { node.attributes.push_back(nodeTag(node)); });
   PatchEncoding encoding;
   encoding.threads = 2;
   encoding.spill_chunks = true;
