@@ -33,16 +33,7 @@ class DiskFullTest : public ::testing::Test {
     auto catalog = patina::testsupport::openCatalogFor(data_);
     ASSERT_TRUE(catalog.isOk());
     staff_ = catalog.value()->createToken(patina::catalog::Role::kStaff, "disk staff")->first;
-    server_.start(data_, {"--workers",         "1",
-                          "--rate-per-minute", "0",
-                          "--worker-arg",      "--lease-ms",
-                          "--worker-arg",      "1500",
-                          "--worker-arg",      "--heartbeat-ms",
-                          "--worker-arg",      "200",
-                          "--worker-arg",      "--poll-ms",
-                          "--worker-arg",      "50",
-                          "--worker-arg",      "--orphan-grace-ms",
-                          "--worker-arg",      "0"});
+    startFaultServer(server_, data_);
     // A published version 1 that must keep serving through everything below.
     model_ = createModel("full");
     auto put = putMesh(generatedPly(root_.path(), "relief", 3000, 1));
@@ -58,14 +49,7 @@ class DiskFullTest : public ::testing::Test {
     if (mounted_) ::umount2(root_.path().c_str(), MNT_DETACH);
   }
 
-  std::int64_t createModel(const std::string& name) {
-    auto created = httpRequest(
-        server_.port(), http::verb::post, "/api/models",
-        json{{"name", name}, {"scene", {{"version", 1}, {"kind", "object"}, {"effects", json::object()}}}}.dump(),
-        bearer(staff_, {{"Content-Type", "application/json"}}));
-    EXPECT_EQ(created.status, 201) << created.body;
-    return created.json().value("id", std::int64_t{0});
-  }
+  std::int64_t createModel(const std::string& name) { return patina::soak::createModel(server_, staff_, name); }
 
   std::string versionUrl(int v) const {
     return "/api/models/" + std::to_string(model_) + "/versions/" + std::to_string(v) + "/";

@@ -48,18 +48,7 @@ class KillTest : public ::testing::Test {
   // directory after TempDir removed it.
   void TearDown() override { server_.stop(SIGTERM); }
 
-  void start() {
-    server_.start(dir_.path(), {"--workers",         "1",
-                                "--rate-per-minute", "0",
-                                "--worker-arg",      "--lease-ms",
-                                "--worker-arg",      "1500",
-                                "--worker-arg",      "--heartbeat-ms",
-                                "--worker-arg",      "200",
-                                "--worker-arg",      "--poll-ms",
-                                "--worker-arg",      "50",
-                                "--worker-arg",      "--orphan-grace-ms",
-                                "--worker-arg",      "0"});
-  }
+  void start() { startFaultServer(server_, dir_.path()); }
 
   pid_t waitForWorker() {
     for (int i = 0; i < 1000; ++i) {
@@ -87,14 +76,7 @@ class KillTest : public ::testing::Test {
     start();
   }
 
-  std::int64_t createModel(const std::string& name) {
-    auto created = httpRequest(
-        server_.port(), http::verb::post, "/api/models",
-        json{{"name", name}, {"scene", {{"version", 1}, {"kind", "object"}, {"effects", json::object()}}}}.dump(),
-        bearer(staff_, {{"Content-Type", "application/json"}}));
-    EXPECT_EQ(created.status, 201) << created.body;
-    return created.json().value("id", std::int64_t{0});
-  }
+  std::int64_t createModel(const std::string& name) { return patina::soak::createModel(server_, staff_, name); }
 
   std::string randomBytes(std::size_t n) {
     std::string s(n, '\0');

@@ -1,10 +1,11 @@
 // What the soak and fault tests (tests/soak/) share: samples of a process's resources from
 // /proc, generated meshes as PLY bytes, tus uploads in pieces, and the check of a data directory
 // against its SQLite catalog (every row's files exist and are whole, no file is left that no row
-// names, no temporary is left). The tests run patina-server and its workers as real processes
-// through tests/integration/server_harness.h.
+// names, no temporary is left), and the fault tests' server and model set-up. The tests run patina-server and its
+// workers as real processes through tests/integration/server_harness.h.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -110,6 +111,34 @@ inline std::string generatedPly(const fs::path& scratch, const std::string& kind
 inline std::map<std::string, std::string> bearer(const std::string& token, std::map<std::string, std::string> h = {}) {
   h["Authorization"] = "Bearer " + token;
   return h;
+}
+
+// The server of the fault tests (kill_test, disk_full_test): one worker, no rate limit, and
+// leases, heartbeats and polls short enough that a killed worker's job is retried within seconds;
+// no orphan grace, so a dead publisher's leftovers are swept at once.
+inline void startFaultServer(testing::ServerProcess& server, const fs::path& data_dir) {
+  server.start(data_dir, {"--workers",         "1",
+                          "--rate-per-minute", "0",
+                          "--worker-arg",      "--lease-ms",
+                          "--worker-arg",      "1500",
+                          "--worker-arg",      "--heartbeat-ms",
+                          "--worker-arg",      "200",
+                          "--worker-arg",      "--poll-ms",
+                          "--worker-arg",      "50",
+                          "--worker-arg",      "--orphan-grace-ms",
+                          "--worker-arg",      "0"});
+}
+
+// A new object model named `name` (POST /api/models as `staff`); its id, or 0 after a failed
+// expectation naming the answer.
+inline std::int64_t createModel(const testing::ServerProcess& server, const std::string& staff,
+                                const std::string& name) {
+  auto created = testing::httpRequest(
+      server.port(), http::verb::post, "/api/models",
+      json{{"name", name}, {"scene", {{"version", 1}, {"kind", "object"}, {"effects", json::object()}}}}.dump(),
+      bearer(staff, {{"Content-Type", "application/json"}}));
+  EXPECT_EQ(created.status, 201) << created.body;
+  return created.json().value("id", std::int64_t{0});
 }
 
 inline std::map<std::string, std::string> tusHeaders(const std::string& token,
