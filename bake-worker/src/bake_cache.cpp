@@ -471,29 +471,34 @@ std::string checkHeader(const blobstore::BlobReader& blob, const std::string& na
   return "";
 }
 
+// The entry `name` (blob `key`) opened, its header read into `h` and checked: notFound "absent"
+// when there is no such blob, bad(reason) when its header is wrong. What probe, read and
+// openPayload start with.
+StatusOr<std::unique_ptr<blobstore::BlobReader>> openEntry(blobstore::BlobStore& store, const std::string& key,
+                                                           const std::string& name, Header& h) {
+  auto blob = store.open(key);
+  if (!blob.isOk()) return protocol::notFound("absent");
+  const std::string reason = checkHeader(**blob, name, h);
+  if (!reason.empty()) return bad(reason);
+  return std::move(blob).value();
+}
+
 }  // namespace
 
 bool BakeCache::probe(std::string_view stage, std::string_view key, std::string* why) const {
   const std::string name = entryName(stage, key);
-  auto blob = store_.open(prefix_ + name);
-  if (!blob.isOk()) {
-    if (why) *why = "absent";
-    return false;
-  }
   Header h{};
-  const std::string reason = checkHeader(**blob, name, h);
-  if (why) *why = reason;
-  return reason.empty();
+  const auto entry = openEntry(store_, prefix_ + name, name, h);
+  if (why) *why = entry.status().message();  // "" when it is fine
+  return entry.isOk();
 }
 
 StatusOr<std::vector<std::uint8_t>> BakeCache::read(std::string_view stage, std::string_view key) const {
   const std::string name = entryName(stage, key);
-  auto blob = store_.open(prefix_ + name);
-  if (!blob.isOk()) return protocol::notFound("absent");
   Header h{};
-  const std::string reason = checkHeader(**blob, name, h);
-  if (!reason.empty()) return bad(reason);
-  auto bytes = (*blob)->read(sizeof(Header), h.payload);
+  PATINA_ASSIGN_OR_RETURN(const std::unique_ptr<blobstore::BlobReader> blob,
+                          openEntry(store_, prefix_ + name, name, h));
+  auto bytes = blob->read(sizeof(Header), h.payload);
   if (!bytes.isOk()) return bad(name + ": truncated");
   std::vector<std::uint8_t> payload(bytes->begin(), bytes->end());
   Sha256 sha;
@@ -542,21 +547,17 @@ class BlobSource : public PayloadSource {
 
 StatusOr<std::unique_ptr<PayloadSource>> BakeCache::openPayload(std::string_view stage, std::string_view key) const {
   const std::string name = entryName(stage, key);
-  auto blob = store_.open(prefix_ + name);
-  if (!blob.isOk()) return protocol::notFound("absent");
   Header h{};
-  const std::string reason = checkHeader(**blob, name, h);
-  if (!reason.empty()) return bad(reason);
+  PATINA_ASSIGN_OR_RETURN(std::unique_ptr<blobstore::BlobReader> blob, openEntry(store_, prefix_ + name, name, h));
   Sha256 sha;
   for (std::uint64_t at = 0; at < h.payload;) {
-    auto block = (*blob)->read(sizeof(Header) + at, std::min<std::uint64_t>(1 << 20, h.payload - at));
+    auto block = blob->read(sizeof(Header) + at, std::min<std::uint64_t>(1 << 20, h.payload - at));
     if (!block.isOk() || block->empty()) return bad(name + ": truncated");
     sha.update(block->data(), block->size());
     at += block->size();
   }
   if (sha.digest() != std::to_array(h.sha)) return bad(name + ": checksum mismatch");
-  return std::unique_ptr<PayloadSource>(
-      std::make_unique<BlobSource>(std::move(blob).value(), sizeof(Header), h.payload));
+  return std::unique_ptr<PayloadSource>(std::make_unique<BlobSource>(std::move(blob), sizeof(Header), h.payload));
 }
 
 Status BakeCache::stageStream(std::string_view stage, std::string_view key,
