@@ -3,6 +3,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -176,30 +177,44 @@ TileGroups groupByTile(const MeshCamera& camera, std::span<const Vec3f> position
   return groups;
 }
 
+// A projected point's 2x2 pixels (xs, ys) with their bilinear weights (bw), and the depth band
+// around the point's depth z within which a pixel sees the same surface (tolerance, widened by
+// the pixel's footprint at that depth): what samplePoint and samplePosePair read.
+struct Footprint {
+  std::array<int, 4> xs, ys;
+  std::array<double, 4> bw;
+  double z, tolerance;
+};
+Footprint bilinearFootprint(const Projection& pr, int w, int h, double f, double depth_tolerance) {
+  int x0, y0;
+  double fu, fv;
+  footprint(pr, w, h, x0, y0, fu, fv);
+  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+  const double ax = fu - x0, ay = fv - y0;
+  return {{x0, x1, x0, x1},
+          {y0, y0, y1, y1},
+          {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay},
+          pr.z,
+          pr.z * (depth_tolerance + 2.0 * pr.tan_theta / f)};
+}
+
 // The sample of a projected point from its tile (which holds the whole 2x2 footprint): the
 // 2x2 pixels around the point; any nearer surface hides it; pixels of a farther surface
 // (across a silhouette) do not contribute to its sample.
 bool samplePoint(const Projection& pr, const PackedTile& tile, int w, int h, double f, double depth_tolerance,
                  Sample& out) {
-  int x0, y0;
-  double fu, fv;
-  footprint(pr, w, h, x0, y0, fu, fv);
-  const double z = pr.z;
-  const double tolerance = z * (depth_tolerance + 2.0 * pr.tan_theta / f);
-  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-  const double ax = fu - x0, ay = fv - y0;
-  const int xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
-  const double bw[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  const Footprint fp = bilinearFootprint(pr, w, h, f, depth_tolerance);
+  const double z = fp.z, tolerance = fp.tolerance;
   double weight = 0, bsum = 0;
   std::array<double, 3> color{0, 0, 0};
   for (int q = 0; q < 4; ++q) {
-    const PackedPixel& px = tile.at(xs[q], ys[q]);
+    const PackedPixel& px = tile.at(fp.xs[q], fp.ys[q]);
     const double zq = px.depth;
     if (!std::isfinite(zq)) continue;
     if (zq < z - tolerance) return false;
     if (zq > z + tolerance) continue;
-    const double wq = bw[q] * px.weight();
-    bsum += bw[q];
+    const double wq = fp.bw[q] * px.weight();
+    bsum += fp.bw[q];
     weight += wq;
     for (int ch = 0; ch < 3; ++ch) color[ch] += wq * px.rgb[ch];
   }
@@ -338,25 +353,18 @@ Rgb estimateColor(std::span<const PointSample> samples, const std::vector<Lab>& 
 // test of the quality report. False when the point is hidden there or the photo has no data.
 bool samplePosePair(const Projection& pr, const PackedTile& pose_tile, const PackedTile& color_tile, int w, int h,
                     double f, double depth_tolerance, Sample& out) {
-  int x0, y0;
-  double fu, fv;
-  footprint(pr, w, h, x0, y0, fu, fv);
-  const double z = pr.z;
-  const double tolerance = z * (depth_tolerance + 2.0 * pr.tan_theta / f);
-  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-  const double ax = fu - x0, ay = fv - y0;
-  const int xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
-  const double bw[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+  const Footprint fp = bilinearFootprint(pr, w, h, f, depth_tolerance);
+  const double z = fp.z, tolerance = fp.tolerance;
   double weight = 0;
   std::array<double, 3> color{0, 0, 0};
   for (int q = 0; q < 4; ++q) {
-    const PackedPixel& px = pose_tile.at(xs[q], ys[q]);
+    const PackedPixel& px = pose_tile.at(fp.xs[q], fp.ys[q]);
     if (!std::isfinite(px.depth)) continue;
     if (px.depth < z - tolerance) return false;
     if (px.depth > z + tolerance) continue;
-    const PackedPixel& cp = color_tile.at(xs[q], ys[q]);
+    const PackedPixel& cp = color_tile.at(fp.xs[q], fp.ys[q]);
     if (!(cp.scaled_weight > 0)) continue;  // the photo holds no usable colour there
-    const double wq = bw[q] * std::max(px.weight(), 1e-30);
+    const double wq = fp.bw[q] * std::max(px.weight(), 1e-30);
     weight += wq;
     for (int ch = 0; ch < 3; ++ch) color[ch] += wq * cp.rgb[ch];
   }

@@ -1,6 +1,7 @@
 #include "color/synthetic_photos.h"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -96,6 +97,19 @@ void gaussianBlur(std::vector<float>& rgb, int width, int height, double sigma) 
       }
     }
   }
+}
+
+// The smallest box around the mesh's vertices: {lo, hi}.
+std::array<Vec3f, 2> bounds(const Mesh& mesh) {
+  Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  Vec3f hi{-lo[0], -lo[1], -lo[2]};
+  for (const Vec3f& p : mesh.positions) {
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], p[c]);
+      hi[c] = std::max(hi[c], p[c]);
+    }
+  }
+  return {lo, hi};
 }
 
 bool parseFloat(std::string_view token, float& out) {
@@ -231,14 +245,7 @@ TexturedMesh makeTexturedRelief(int side) {
 
 std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, int height, const Vec3f& up_axis,
                                       double elevation_deg, double distance, double k1, double k2, std::uint64_t seed) {
-  Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
-  Vec3f hi{-lo[0], -lo[1], -lo[2]};
-  for (const Vec3f& p : mesh.positions) {
-    for (int c = 0; c < 3; ++c) {
-      lo[c] = std::min(lo[c], p[c]);
-      hi[c] = std::max(hi[c], p[c]);
-    }
-  }
+  const auto [lo, hi] = bounds(mesh);
   const Vec3f centre{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
   const float radius = 0.5f * std::sqrt(dot(sub(hi, lo), sub(hi, lo)));
   const Vec3f up = normalized(up_axis);
@@ -296,14 +303,7 @@ std::vector<SyntheticShot> orbitShots(const Mesh& mesh, int count, int width, in
 
 void lightUnevenly(std::vector<SyntheticShot>& shots, const Mesh& mesh, const std::vector<std::size_t>& close_ups,
                    double close_factor, std::uint64_t seed) {
-  Vec3f lo{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
-  Vec3f hi{-lo[0], -lo[1], -lo[2]};
-  for (const Vec3f& p : mesh.positions) {
-    for (int c = 0; c < 3; ++c) {
-      lo[c] = std::min(lo[c], p[c]);
-      hi[c] = std::max(hi[c], p[c]);
-    }
-  }
+  const auto [lo, hi] = bounds(mesh);
   const Vec3f centre{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0, 1);
