@@ -103,7 +103,7 @@ Status SingleStageJob::putThenComplete(blobstore::BlobStore& blobs,
     if (!stored.isOk()) break;
     put.push_back(key);
   }
-  const Status completed = stored.isOk() ? complete() : stored;
+  Status completed = stored.isOk() ? complete() : stored;
   if (completed.isOk()) return completed;
   for (const std::string& key : put) (void)blobs.remove(key);
   // A store failure fails the job with the reason; a catalog answer (the lease went elsewhere:
@@ -117,7 +117,7 @@ Status SingleStageJob::putThenComplete(blobstore::BlobStore& blobs,
 
 Status SingleStageJob::finish(const Status& result, const std::function<Status()>& publish) {
   if (heartbeat_) heartbeat_->stop();
-  const Status outcome = endJob(catalog_, job_, options_.worker_id, stage_, result, lost(), stop_.load(), publish);
+  Status outcome = endJob(catalog_, job_, options_.worker_id, stage_, result, lost(), stop_.load(), publish);
   std::error_code ec;
   fs::remove_all(staging_, ec);
   return outcome;
