@@ -39,6 +39,7 @@ set(patina_bake_sources
   src/lighting/occlusion_transfer.cpp
   src/lighting/attribute_encoding.cpp
   src/lighting/dag_vertices.cpp
+  src/lighting/block_tracing.cpp
   src/raycast/shared_ray_scene.cpp
   src/stages/bake_ambient_occlusion.cpp
   src/stages/bake_sh_occlusion.cpp

@@ -23,6 +23,10 @@ constexpr const char* kBakeUsage =
     "usage: patina-bake bake --mesh F [--photos DIR --cameras F] --scene S.json --out DIR|model.sqlite\n"
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
     "       [--threads N] [--cache DIR] [--reference REF] [--probes DIR] [--quiet]\n"
+    "       [--block-triangles N] [--halo-factor X] [--far-triangles N]\n"
+    "  --block-triangles N  AO / SH / sun traced by blocks of N finest triangles (0: one BVH of the\n"
+    "               whole mesh); --halo-factor X the near field's reach in far-level node errors;\n"
+    "               --far-triangles N the far field's level budget (lighting/block_tracing.h)\n"
     "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"
     "               writes a patina-model/1 file\n"
     "  --cache DIR  bake cache folder: a re-bake reruns only the stages whose inputs changed\n"
@@ -48,7 +52,8 @@ bool parseInt(const std::string& text, int lo, int hi, int& out) {
 int runBakeCommand(const Args& args) {
   std::set<std::string> with_value = {"--mesh",           "--scene",         "--out",         "--photos",
                                       "--cameras",        "--position-bits", "--normal-bits", "--draco-level",
-                                      "--cell-triangles", "--threads",       "--cache"};
+                                      "--cell-triangles", "--threads",       "--cache",       "--block-triangles",
+                                      "--halo-factor",    "--far-triangles"};
   // The named input files of the stages (BakeInputs::files), e.g. --reference.
   const std::vector<std::string> input_files = stageInputFileNames();
   for (const std::string& name : input_files) with_value.insert("--" + name);
@@ -81,6 +86,27 @@ int runBakeCommand(const Args& args) {
                    std::to_string(o.hi) + "], got '" + it->second + "'");
   }
   settings.hierarchy.max_cell_triangles = static_cast<std::uint32_t>(cell_triangles);
+  for (const char* name : {"--block-triangles", "--far-triangles"}) {
+    const auto it = a.values.find(name);
+    if (it == a.values.end()) continue;
+    int value = 0;
+    if (!parseInt(it->second, 0, 2'000'000'000, value))
+      return usage(std::string(name) + " must be an integer in [0, 2000000000], got '" + it->second + "'");
+    if (std::string(name) == "--block-triangles") settings.lighting_blocks.block_triangles = std::uint32_t(value);
+    if (std::string(name) == "--far-triangles") settings.lighting_blocks.far_triangles = std::uint64_t(value);
+  }
+  if (const auto it = a.values.find("--halo-factor"); it != a.values.end()) {
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(it->second, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != it->second.size() || !(value > 0 && value <= 1e6))
+      return usage("--halo-factor must be a number in (0, 1e6], got '" + it->second + "'");
+    settings.lighting_blocks.halo_factor = value;
+  }
 
   BakeInputs inputs;
   inputs.mesh = a.values.at("--mesh");

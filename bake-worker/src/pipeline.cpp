@@ -139,6 +139,8 @@ protocol::StatusOr<std::map<std::string, std::string>> cacheKeys(const BakeInput
       const auto it = effects.find(effect);
       text.append("\n").append(effect).append(" ").append(it == effects.end() ? std::string("absent") : it->dump());
     }
+    if ((e->reads & kTracesByBlocks) && settings.lighting_blocks.block_triangles > 0)
+      text.append("\nlighting ").append(settings.lighting_blocks.cacheKey());
     if ((e->reads & kReadsPhotos) && inputs.photos_dir && inputs.cameras) {
       std::vector<fs::path> photos;
       std::error_code ec;
@@ -381,7 +383,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   // Whether a planned stage from position `from` on that will run (not be loaded) reads `what`.
   auto readFrom = [&](std::size_t from, unsigned what) {
     for (std::size_t j = from; j < plan.size(); ++j)
-      if ((plan[j]->reads & what) && !cache.loadable(*plan[j])) return true;
+      if ((stageReads(*plan[j], settings) & what) && !cache.loadable(*plan[j])) return true;
     return false;
   };
   auto readLater = [&](std::size_t i, unsigned what) { return readFrom(i + 1, what); };
@@ -412,7 +414,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
   };
   // Runs a stage that was not loaded, and keeps its result in the cache (as a pending entry).
   auto runAndKeep = [&](const StageSpec& e, std::size_t position, StageReport& report) -> protocol::Status {
-    StageContext context(e.name, observer, (e.reads & kReadsMesh) && !readLater(position, kReadsMesh));
+    StageContext context(e.name, observer, (stageReads(e, settings) & kReadsMesh) && !readLater(position, kReadsMesh));
     const StateMark mark = reuseOf(e) == Reuse::kAttributes ? markState(state) : StateMark{};
     PATINA_ASSIGN_OR_RETURN(report.metrics, runStage(e, context));
     if (e.produces == StageProduct::kMesh) mesh_loaded = true;
@@ -434,7 +436,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
     if (!report.reused) {
       // A stage that needs the mesh after all (its entry failed to load, or the mesh was freed
       // when it was expected to load): produce it now and replace the mesh stage's report.
-      if ((e.reads & kReadsMesh) && !mesh_loaded) {
+      if ((stageReads(e, settings) & kReadsMesh) && !mesh_loaded) {
         for (std::size_t m = 0; m < i; ++m) {
           const StageSpec& producer = *plan[m];
           if (producer.produces != StageProduct::kMesh) continue;

@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hierarchy/hierarchy.h"
+#include "lighting/block_tracing.h"
 #include "mesh/mesh.h"
 #include "patina/protocol/model_index.h"
 #include "patina/protocol/scene.h"
@@ -91,6 +92,9 @@ struct BakeSettings {
   int normal_bits = 10;    // octahedral, 4..30
   int draco_level = 7;     // 0 (fastest) .. 10 (smallest); Draco speed = 10 - level
   int threads = 0;         // 0 = all cores
+  // AO, SH occlusion and sun shadows by spatial blocks of the DAG (lighting/block_tracing.h);
+  // block_triangles 0 = one BVH over state.mesh.
+  lighting::BlockSettings lighting_blocks;
 };
 
 // What the stages share. Every field is filled by the stage named in its comment.

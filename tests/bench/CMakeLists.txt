@@ -10,6 +10,11 @@ target_link_libraries(lighting_bench PRIVATE patina_bake_lib embree Threads::Thr
 target_compile_definitions(lighting_bench PRIVATE PATINA_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
 patina_set_warnings(lighting_bench)
 set_target_properties(lighting_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# Bakes by blocks (issue 20): tests/bench/block_bench.cpp, error vs time vs memory.
+add_executable(block_bench block_bench.cpp)
+target_link_libraries(block_bench PRIVATE patina_bake_lib embree Threads::Threads)
+patina_set_warnings(block_bench)
+set_target_properties(block_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 # --- end lighting ---
 
 # --- ingest (issue 2): tests/bench/ingest_bench.cpp, driven by tests/bench/ingest_bench.sh ---

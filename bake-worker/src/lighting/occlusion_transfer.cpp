@@ -4,6 +4,7 @@
 #include "lighting/occlusion_transfer.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -26,14 +27,14 @@ struct DirectionTable;
 
 struct Pass {
   const RayScene* scene;
-  const Mesh* mesh;
   std::span<const Vec3f> positions;
   std::span<const Vec3f> normals;
   std::span<const std::uint64_t> ids;  // empty: hash position + normal
   bool index_ids = false;              // use the point index as its id (full-res passes)
   const TransferOptions* options;
-  int components;                      // 1 or 4/9
-  const std::vector<float>* previous;  // per full-res vertex, `components` each; null = none
+  int components;                   // 1 or 4/9
+  std::span<const float> previous;  // per vertex id (RayScene::triangleVertexIds), `components` each
+  bool has_previous = false;
   float tfar;
   float dmax;  // obscurance distance
   const DirectionTable* table = nullptr;
@@ -144,7 +145,7 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
     for (int j = 0; j < c; ++j) acc[j] += weight * double(y[j]);
   };
 
-  const bool need_hits = o.obscurance || (pass.previous != nullptr && has_normal);
+  const bool need_hits = o.obscurance || (pass.has_previous && has_normal);
   if (!need_hits) {
     s.occluded.resize(k);
     pass.scene->occludedFan(origin, s.directions, tnear, pass.tfar, s.occluded);
@@ -154,7 +155,6 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
   } else {
     s.hits.resize(k);
     pass.scene->intersectFan(origin, s.directions, tnear, pass.tfar, s.hits);
-    const Mesh& mesh = *pass.mesh;
     for (std::uint32_t i = 0; i < k; ++i) {
       const RayHit& h = s.hits[i];
       if (!h.hit) {
@@ -166,11 +166,11 @@ void shadePoint(const Pass& pass, std::size_t index, Scratch& s) {
         continue;
       }
       // Bounce gather: light re-emitted by the hit point, E_prev interpolated.
-      const Triangle& tri = mesh.triangles[h.triangle];
+      const std::array<std::uint32_t, 3> tri = pass.scene->triangleVertexIds(h.triangle);
       const double w0 = 1.0 - double(h.u) - double(h.v), w1 = h.u, w2 = h.v;
-      const float* e0 = pass.previous->data() + std::size_t(tri[0]) * c;
-      const float* e1 = pass.previous->data() + std::size_t(tri[1]) * c;
-      const float* e2 = pass.previous->data() + std::size_t(tri[2]) * c;
+      const float* e0 = pass.previous.data() + std::size_t(tri[0]) * c;
+      const float* e1 = pass.previous.data() + std::size_t(tri[1]) * c;
+      const float* e2 = pass.previous.data() + std::size_t(tri[2]) * c;
       for (int j = 0; j < c; ++j) {
         acc[j] += double(o.albedo) * (w0 * e0[j] + w1 * e1[j] + w2 * e2[j]);
       }
@@ -243,8 +243,9 @@ std::uint64_t tracedRayCount(std::size_t query_points, std::size_t full_resoluti
   return k * (std::uint64_t(query_points) + std::uint64_t(full_passes) * full_resolution_vertices);
 }
 
-std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution, const SurfacePoints& points,
-                                   const TransferOptions& options, const ProgressCallback& progress) {
+namespace {
+
+void validate(const SurfacePoints& points, const TransferOptions& options) {
   const std::span<const Vec3f> positions = points.positions;
   const std::span<const Vec3f> normals = points.normals;
   if (options.rays < 1 || options.rays > (1 << 20)) {
@@ -271,18 +272,31 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
     throw std::invalid_argument("computeTransfer: " + std::to_string(positions.size()) + " positions but " +
                                 std::to_string(normals.size()) + " normals");
   }
-  const int components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
-  const int threads = resolveThreads(options.threads);
+}
+
+Pass basePass(const RayScene& scene, const TransferOptions& options) {
   Pass base{};
   base.scene = &scene;
-  base.mesh = &full_resolution;
   base.options = &options;
-  base.components = components;
+  base.components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
   base.tfar = options.max_distance ? *options.max_distance : kInfinity;
   base.dmax = options.obscurance_distance > 0.0f ? options.obscurance_distance
               : options.max_distance             ? *options.max_distance
                                                  : 0.1f * scene.diagonal();
   if (!(base.dmax > 0.0f)) base.dmax = 1.0f;
+  return base;
+}
+
+}  // namespace
+
+std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution, const SurfacePoints& points,
+                                   const TransferOptions& options, const ProgressCallback& progress) {
+  validate(points, options);
+  const std::span<const Vec3f> positions = points.positions;
+  const std::span<const Vec3f> normals = points.normals;
+  const int components = options.sh_order < 0 ? 1 : shCoefficientCount(options.sh_order);
+  const int threads = resolveThreads(options.threads);
+  Pass base = basePass(scene, options);
   const DirectionTable table(std::uint32_t(options.rays));
   base.table = &table;
 
@@ -305,7 +319,8 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
       pass.positions = full_resolution.positions;
       pass.normals = full_normals;
       pass.index_ids = true;
-      pass.previous = b == 0 ? nullptr : &previous;
+      pass.previous = previous;
+      pass.has_previous = b > 0;
       pass.out = &current;
       const double n = double(full_resolution.positions.size());
       if (!runPass(pass, threads, progress, span_of(done), span_of(done + n))) return {};
@@ -318,9 +333,27 @@ std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resol
   pass.positions = positions;
   pass.normals = normals;
   pass.ids = points.ids;
-  pass.previous = full_passes > 0 ? &previous : nullptr;
+  pass.previous = previous;
+  pass.has_previous = full_passes > 0;
   pass.out = &result;
   if (!runPass(pass, threads, progress, span_of(done), 1.0)) return {};
+  return result;
+}
+
+std::vector<float> shadePass(const RayScene& scene, const SurfacePoints& points, const TransferOptions& options,
+                             std::span<const float> previous, const ProgressCallback& progress) {
+  validate(points, options);
+  Pass pass = basePass(scene, options);
+  const DirectionTable table(std::uint32_t(options.rays));
+  pass.table = &table;
+  std::vector<float> result(points.positions.size() * std::size_t(pass.components));
+  pass.positions = points.positions;
+  pass.normals = points.normals;
+  pass.ids = points.ids;
+  pass.previous = previous;
+  pass.has_previous = !previous.empty() && !options.obscurance;
+  pass.out = &result;
+  if (!runPass(pass, resolveThreads(options.threads), progress, 0.0, 1.0)) return {};
   return result;
 }
 

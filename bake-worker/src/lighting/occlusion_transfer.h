@@ -70,6 +70,15 @@ using ProgressCallback = std::function<bool(double fraction)>;
 std::vector<float> computeTransfer(const RayScene& scene, const Mesh& full_resolution, const SurfacePoints& points,
                                    const TransferOptions& options, const ProgressCallback& progress = {});
 
+// One pass of computeTransfer over `points` alone (what a block of a blocked bake traces,
+// block_tracing.h): the direct term when `previous` is empty, else the bounce gather with
+// `previous` holding `components` values per vertex id (RayScene::triangleVertexIds: the
+// full-resolution vertex index), the previous bounce of every vertex a hit can land on.
+// computeTransfer(..) with bounces b equals b + 1 such passes over all full-resolution vertices
+// (ids = indices) of which the last is taken at the query points. Obscurance ignores `previous`.
+std::vector<float> shadePass(const RayScene& scene, const SurfacePoints& points, const TransferOptions& options,
+                             std::span<const float> previous, const ProgressCallback& progress = {});
+
 // Convenience: scalar AO / obscurance / bounced irradiance per point (sh_order forced to -1).
 std::vector<float> computeAmbientOcclusion(const RayScene& scene, const Mesh& full_resolution,
                                            const SurfacePoints& points, TransferOptions options,

@@ -70,6 +70,20 @@ struct RayScene::Impl {
     fillLocalRay(o, ray.direction, ray.tnear, ray.tfar, r);
   }
 
+  std::shared_ptr<const RayScene> far;  // far field, traced beyond far_from
+  float far_from = 0.0f;
+  std::vector<std::uint32_t> vertex_ids;
+
+  // This scene's own triangles only (the public queries add the far field).
+  bool occluded(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const;
+  RayHit intersect(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const;
+  void occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const;
+  void intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const;
+  void occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                   std::span<std::uint8_t> occluded_out) const;
+  void intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                    std::span<RayHit> hits_out) const;
+
   RayHit readHit(const RTCRayHit& rh) const {
     RayHit hit;
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return hit;
@@ -116,7 +130,10 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
       hi[a] = std::max(hi[a], double(p[a]));
     }
   }
-  if (n > 0) {
+  if (options.frame) {
+    s.centre = options.frame->centre;
+    s.diagonal = options.frame->diagonal;
+  } else if (n > 0) {
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a) {
       s.centre[a] = 0.5 * (lo[a] + hi[a]);
@@ -128,9 +145,17 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
   for (std::size_t i = 0; i < n; ++i) s.toLocal(mesh.positions[i], s.local[i].data());
   s.triangles = mesh.triangles;
 
+  if (!options.vertex_ids.empty() && options.vertex_ids.size() != n) {
+    throw std::invalid_argument("RayScene: " + std::to_string(options.vertex_ids.size()) + " vertex ids for " +
+                                std::to_string(n) + " vertices");
+  }
+  s.vertex_ids = options.vertex_ids;
+  s.far = options.far_field;
+  s.far_from = options.far_field_from;
+
   double edge_sum = 0.0;
   std::size_t edge_count = 0;
-  for (const Triangle& t : mesh.triangles) {
+  for (const Triangle& t : options.frame ? std::span<const Triangle>() : std::span<const Triangle>(mesh.triangles)) {
     for (int e = 0; e < 3; ++e) {
       const Vec3f& a = mesh.positions[t[e]];
       const Vec3f& b = mesh.positions[t[(e + 1) % 3]];
@@ -142,7 +167,7 @@ RayScene::RayScene(const Mesh& mesh, const RaySceneOptions& options) : impl_(std
       }
     }
   }
-  s.mean_edge = edge_count > 0 ? float(edge_sum / double(edge_count)) : 0.0f;
+  s.mean_edge = options.frame ? options.frame->mean_edge : edge_count > 0 ? float(edge_sum / double(edge_count)) : 0.0f;
 
   // Shared buffers: the copies kept for normals are the ones Embree reads (no duplicate).
   padForEmbree(s.local);
@@ -155,48 +180,40 @@ RayScene::~RayScene() = default;
 RayScene::RayScene(RayScene&&) noexcept = default;
 RayScene& RayScene::operator=(RayScene&&) noexcept = default;
 
-bool RayScene::occluded(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+bool RayScene::Impl::occluded(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay r;
-  impl_->fillRay(Ray{origin, direction, tnear, tfar}, r);
-  rtcOccluded1(impl_->scene, &context, &r);
+  fillRay(Ray{origin, direction, tnear, tfar}, r);
+  rtcOccluded1(scene, &context, &r);
   return r.tfar < 0.0f;  // Embree sets tfar to -inf on a hit
 }
 
-RayHit RayScene::intersect(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+RayHit RayScene::Impl::intersect(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
-  impl_->fillRay(Ray{origin, direction, tnear, tfar}, rh.ray);
+  fillRay(Ray{origin, direction, tnear, tfar}, rh.ray);
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(impl_->scene, &context, &rh);
-  return impl_->readHit(rh);
+  rtcIntersect1(scene, &context, &rh);
+  return readHit(rh);
 }
 
-void RayScene::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const {
-  if (rays.size() != occluded_out.size()) {
-    throw std::invalid_argument("RayScene::occludedBatch: " + std::to_string(rays.size()) + " rays but " +
-                                std::to_string(occluded_out.size()) + " outputs");
-  }
+void RayScene::Impl::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const {
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay chunk[kStreamChunk];
   for (std::size_t start = 0; start < rays.size(); start += kStreamChunk) {
     const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, rays.size() - start));
-    for (unsigned i = 0; i < m; ++i) impl_->fillRay(rays[start + i], chunk[i]);
-    rtcOccluded1M(impl_->scene, &context, chunk, m, sizeof(RTCRay));
+    for (unsigned i = 0; i < m; ++i) fillRay(rays[start + i], chunk[i]);
+    rtcOccluded1M(scene, &context, chunk, m, sizeof(RTCRay));
     for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
   }
 }
 
-void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const {
-  if (rays.size() != hits_out.size()) {
-    throw std::invalid_argument("RayScene::intersectBatch: " + std::to_string(rays.size()) + " rays but " +
-                                std::to_string(hits_out.size()) + " outputs");
-  }
+void RayScene::Impl::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const {
   ScopedFlushDenormals ftz;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
@@ -204,12 +221,116 @@ void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_
   for (std::size_t start = 0; start < rays.size(); start += kStreamChunk) {
     const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, rays.size() - start));
     for (unsigned i = 0; i < m; ++i) {
-      impl_->fillRay(rays[start + i], chunk[i].ray);
+      fillRay(rays[start + i], chunk[i].ray);
       chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
       chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     }
-    rtcIntersect1M(impl_->scene, &context, chunk.data(), m, sizeof(RTCRayHit));
-    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = impl_->readHit(chunk[i]);
+    rtcIntersect1M(scene, &context, chunk.data(), m, sizeof(RTCRayHit));
+    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = readHit(chunk[i]);
+  }
+}
+
+void RayScene::Impl::occludedFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                                 std::span<std::uint8_t> occluded_out) const {
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  float o[3];
+  toLocal(origin, o);
+  RTCRay chunk[kStreamChunk];
+  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
+    for (unsigned i = 0; i < m; ++i) {
+      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i]);
+    }
+    rtcOccluded1M(scene, &context, chunk, m, sizeof(RTCRay));
+    for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
+  }
+}
+
+void RayScene::Impl::intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
+                                  std::span<RayHit> hits_out) const {
+  ScopedFlushDenormals ftz;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  float o[3];
+  toLocal(origin, o);
+  std::vector<RTCRayHit> chunk(std::min<std::size_t>(kStreamChunk, directions.size()));
+  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
+    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
+    for (unsigned i = 0; i < m; ++i) {
+      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i].ray);
+      chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect1M(scene, &context, chunk.data(), m, sizeof(RTCRayHit));
+    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = readHit(chunk[i]);
+  }
+}
+
+bool RayScene::occluded(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+  const Impl& s = *impl_;
+  if (!s.far) return s.occluded(origin, direction, tnear, tfar);
+  if (s.occluded(origin, direction, tnear, std::min(tfar, s.far_from))) return true;
+  return tfar > s.far_from && s.far->occluded(origin, direction, std::max(tnear, s.far_from), tfar);
+}
+
+RayHit RayScene::intersect(const Vec3f& origin, const Vec3f& direction, float tnear, float tfar) const {
+  const Impl& s = *impl_;
+  if (!s.far) return s.intersect(origin, direction, tnear, tfar);
+  RayHit hit = s.intersect(origin, direction, tnear, std::min(tfar, s.far_from));
+  if (hit.hit || !(tfar > s.far_from)) return hit;
+  hit = s.far->intersect(origin, direction, std::max(tnear, s.far_from), tfar);
+  if (hit.hit) hit.triangle += std::uint32_t(s.triangles.size());
+  return hit;
+}
+
+void RayScene::occludedBatch(std::span<const Ray> rays, std::span<std::uint8_t> occluded_out) const {
+  if (rays.size() != occluded_out.size()) {
+    throw std::invalid_argument("RayScene::occludedBatch: " + std::to_string(rays.size()) + " rays but " +
+                                std::to_string(occluded_out.size()) + " outputs");
+  }
+  const Impl& s = *impl_;
+  if (!s.far) return s.occludedBatch(rays, occluded_out);
+  std::vector<Ray> near(rays.begin(), rays.end());
+  for (Ray& r : near) r.tfar = std::min(r.tfar, s.far_from);
+  s.occludedBatch(near, occluded_out);
+  std::vector<Ray> far;
+  std::vector<std::size_t> which;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    if (occluded_out[i] || !(rays[i].tfar > s.far_from)) continue;
+    far.push_back(rays[i]);
+    far.back().tnear = std::max(rays[i].tnear, s.far_from);
+    which.push_back(i);
+  }
+  std::vector<std::uint8_t> far_out(far.size());
+  s.far->occludedBatch(far, far_out);
+  for (std::size_t j = 0; j < which.size(); ++j) occluded_out[which[j]] = far_out[j];
+}
+
+void RayScene::intersectBatch(std::span<const Ray> rays, std::span<RayHit> hits_out) const {
+  if (rays.size() != hits_out.size()) {
+    throw std::invalid_argument("RayScene::intersectBatch: " + std::to_string(rays.size()) + " rays but " +
+                                std::to_string(hits_out.size()) + " outputs");
+  }
+  const Impl& s = *impl_;
+  if (!s.far) return s.intersectBatch(rays, hits_out);
+  std::vector<Ray> near(rays.begin(), rays.end());
+  for (Ray& r : near) r.tfar = std::min(r.tfar, s.far_from);
+  s.intersectBatch(near, hits_out);
+  std::vector<Ray> far;
+  std::vector<std::size_t> which;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    if (hits_out[i].hit || !(rays[i].tfar > s.far_from)) continue;
+    far.push_back(rays[i]);
+    far.back().tnear = std::max(rays[i].tnear, s.far_from);
+    which.push_back(i);
+  }
+  std::vector<RayHit> far_out(far.size());
+  s.far->intersectBatch(far, far_out);
+  for (std::size_t j = 0; j < which.size(); ++j) {
+    hits_out[which[j]] = far_out[j];
+    if (far_out[j].hit) hits_out[which[j]].triangle += std::uint32_t(s.triangles.size());
   }
 }
 
@@ -219,20 +340,23 @@ void RayScene::occludedFan(const Vec3f& origin, std::span<const Vec3f> direction
     throw std::invalid_argument("RayScene::occludedFan: " + std::to_string(directions.size()) + " directions but " +
                                 std::to_string(occluded_out.size()) + " outputs");
   }
-  ScopedFlushDenormals ftz;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  float o[3];
-  impl_->toLocal(origin, o);
-  RTCRay chunk[kStreamChunk];
-  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
-    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
-    for (unsigned i = 0; i < m; ++i) {
-      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i]);
-    }
-    rtcOccluded1M(impl_->scene, &context, chunk, m, sizeof(RTCRay));
-    for (unsigned i = 0; i < m; ++i) occluded_out[start + i] = chunk[i].tfar < 0.0f ? 1 : 0;
+  const Impl& s = *impl_;
+  if (!s.far) return s.occludedFan(origin, directions, tnear, tfar, occluded_out);
+  s.occludedFan(origin, directions, tnear, std::min(tfar, s.far_from), occluded_out);
+  if (!(tfar > s.far_from)) return;
+  thread_local std::vector<Vec3f> far;
+  thread_local std::vector<std::uint32_t> which;
+  thread_local std::vector<std::uint8_t> far_out;
+  far.clear();
+  which.clear();
+  for (std::size_t i = 0; i < directions.size(); ++i) {
+    if (occluded_out[i]) continue;
+    far.push_back(directions[i]);
+    which.push_back(std::uint32_t(i));
   }
+  far_out.resize(far.size());
+  s.far->occludedFan(origin, far, std::max(tnear, s.far_from), tfar, far_out);
+  for (std::size_t j = 0; j < which.size(); ++j) occluded_out[which[j]] = far_out[j];
 }
 
 void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directions, float tnear, float tfar,
@@ -241,21 +365,25 @@ void RayScene::intersectFan(const Vec3f& origin, std::span<const Vec3f> directio
     throw std::invalid_argument("RayScene::intersectFan: " + std::to_string(directions.size()) + " directions but " +
                                 std::to_string(hits_out.size()) + " outputs");
   }
-  ScopedFlushDenormals ftz;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  float o[3];
-  impl_->toLocal(origin, o);
-  std::vector<RTCRayHit> chunk(std::min<std::size_t>(kStreamChunk, directions.size()));
-  for (std::size_t start = 0; start < directions.size(); start += kStreamChunk) {
-    const unsigned m = unsigned(std::min<std::size_t>(kStreamChunk, directions.size() - start));
-    for (unsigned i = 0; i < m; ++i) {
-      fillLocalRay(o, directions[start + i], tnear, tfar, chunk[i].ray);
-      chunk[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      chunk[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    }
-    rtcIntersect1M(impl_->scene, &context, chunk.data(), m, sizeof(RTCRayHit));
-    for (unsigned i = 0; i < m; ++i) hits_out[start + i] = impl_->readHit(chunk[i]);
+  const Impl& s = *impl_;
+  if (!s.far) return s.intersectFan(origin, directions, tnear, tfar, hits_out);
+  s.intersectFan(origin, directions, tnear, std::min(tfar, s.far_from), hits_out);
+  if (!(tfar > s.far_from)) return;
+  thread_local std::vector<Vec3f> far;
+  thread_local std::vector<std::uint32_t> which;
+  thread_local std::vector<RayHit> far_out;
+  far.clear();
+  which.clear();
+  for (std::size_t i = 0; i < directions.size(); ++i) {
+    if (hits_out[i].hit) continue;
+    far.push_back(directions[i]);
+    which.push_back(std::uint32_t(i));
+  }
+  far_out.resize(far.size());
+  s.far->intersectFan(origin, far, std::max(tnear, s.far_from), tfar, far_out);
+  for (std::size_t j = 0; j < which.size(); ++j) {
+    hits_out[which[j]] = far_out[j];
+    if (far_out[j].hit) hits_out[which[j]].triangle += std::uint32_t(s.triangles.size());
   }
 }
 
@@ -272,6 +400,20 @@ Vec3f RayScene::offsetOrigin(const Vec3f& point, const Vec3f& unit_normal) const
 }
 
 float RayScene::meanEdgeLength() const { return impl_->mean_edge; }
+RaySceneFrame RayScene::frame() const { return {impl_->centre, impl_->mean_edge, impl_->diagonal}; }
+
+std::array<std::uint32_t, 3> RayScene::triangleVertexIds(std::uint32_t triangle) const {
+  const Impl& s = *impl_;
+  if (triangle >= s.triangles.size()) {
+    if (s.far && triangle - s.triangles.size() < s.far->triangleCount()) {
+      return s.far->triangleVertexIds(std::uint32_t(triangle - s.triangles.size()));
+    }
+    throw std::out_of_range("RayScene::triangleVertexIds: triangle " + std::to_string(triangle) + " out of range");
+  }
+  const Triangle& t = s.triangles[triangle];
+  if (s.vertex_ids.empty()) return {t[0], t[1], t[2]};
+  return {s.vertex_ids[t[0]], s.vertex_ids[t[1]], s.vertex_ids[t[2]]};
+}
 float RayScene::diagonal() const { return impl_->diagonal; }
 std::size_t RayScene::triangleCount() const { return impl_->triangles.size(); }
 const Vec3d& RayScene::meshOrigin() const { return impl_->mesh_origin; }

@@ -10,14 +10,29 @@
 // should run with FTZ/DAZ on (ScopedFlushDenormals); the batch queries set it themselves.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
+#include <vector>
 
 #include "mesh/mesh.h"
 
 namespace patina::bake {
+
+class RayScene;
+
+// The numbers a scene's queries depend on besides its triangles: the re-centring point (mesh
+// frame, double) and the model's mean edge and diagonal (rayEpsilon, obscurance's default
+// distance). A block of a larger model (lighting/block_tracing.h) takes the whole model's, so a
+// vertex gets the same ray origins in every block and in the single-BVH bake.
+struct RaySceneFrame {
+  Vec3d centre{0.0, 0.0, 0.0};
+  float mean_edge = 0.0f;
+  float diagonal = 0.0f;
+};
 
 struct RaySceneOptions {
   // COMPACT mode: ~72 B/triangle and no build peak instead of ~84 B (+~135 B peak), a few
@@ -25,6 +40,17 @@ struct RaySceneOptions {
   bool compact = false;
   // Threads Embree may use for the BVH build; 0 = all hardware threads.
   int build_threads = 0;
+  // The frame to use instead of the mesh's own (bounding-box centre, mean edge, diagonal).
+  std::optional<RaySceneFrame> frame;
+  // Per mesh vertex, the id triangleVertexIds reports (e.g. the full-resolution vertex a block's
+  // vertex is); empty: the vertex index. Size must equal the vertex count (else invalid_argument).
+  std::vector<std::uint32_t> vertex_ids;
+  // Far field (lighting/block_tracing.h): every query traces this scene's triangles for t in
+  // [tnear, min(tfar, far_field_from)] and, where that misses, `far_field` for t in
+  // [max(tnear, far_field_from), tfar]. Hits on the far field report triangle index
+  // triangleCount() + its own index. The far scene must be in the same mesh frame.
+  std::shared_ptr<const RayScene> far_field;
+  float far_field_from = 0.0f;
 };
 
 // One ray in the mesh frame. `direction` need not be unit length; distances are in units of
@@ -86,11 +112,16 @@ class RayScene {
   float rayEpsilon(const Vec3f& point) const;
   Vec3f offsetOrigin(const Vec3f& point, const Vec3f& unit_normal) const;
 
-  // Mean edge length of the non-degenerate triangles (world units); 0 for an empty mesh.
+  // Mean edge length of the non-degenerate triangles (world units); 0 for an empty mesh (or the
+  // frame's, when one was given).
   float meanEdgeLength() const;
+  RaySceneFrame frame() const;
+  // The ids (RaySceneOptions::vertex_ids, else indices) of the vertices of hit triangle
+  // `triangle` (RayHit::triangle, far-field hits included). Throws std::out_of_range.
+  std::array<std::uint32_t, 3> triangleVertexIds(std::uint32_t triangle) const;
   // Length of the bounding-box diagonal (world units); 0 for an empty mesh.
   float diagonal() const;
-  std::size_t triangleCount() const;
+  std::size_t triangleCount() const;  // this scene's own triangles (not the far field's)
   const Vec3d& meshOrigin() const;
 
  private:

@@ -8,7 +8,11 @@
 #include <algorithm>
 #include <bit>
 #include <chrono>
+#include <functional>
+#include <optional>
+#include <stdexcept>
 
+#include "lighting/block_tracing.h"
 #include "lighting/dag_vertices.h"
 #include "raycast/shared_ray_scene.h"
 #include "stages/stages.h"
@@ -41,19 +45,72 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
     steps_up += s.up;
   }
 
-  const lighting::TracingSetup tracing = lighting::prepareTracing(state.dag, state.mesh);
-  const RayScene& scene = *tracing.scene;
-  const double build_seconds = tracing.build_seconds;
-  const lighting::DagVertices& points = tracing.points;
-  const auto t1 = std::chrono::steady_clock::now();
-  const std::vector<std::uint32_t> masks =
-      sun::computeSunMasks(scene, points.positions, points.normals, steps, state.settings.threads,
-                           [&](double f) { return context.progressAndContinue(f); });
-  const double trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   const int words32 = sun::sunMaskWords(effect.steps);
-  if (masks.size() != points.positions.size() * std::size_t(words32)) {
-    throw StageError(protocol::failedPrecondition("bake cancelled"));
+  const auto progress = [&](double f) { return context.progressAndContinue(f); };
+  const bool blocked = state.settings.lighting_blocks.block_triangles > 0;
+  // Single BVH: masks per DAG point; blocked: per full-resolution vertex.
+  std::vector<std::uint32_t> masks;
+  std::vector<std::uint8_t> shaded;  // blocked: which vertices a block shaded
+  std::uint64_t rays = 0;
+  std::size_t vertices = 0;
+  double build_seconds = 0, trace_seconds = 0;
+  nlohmann::json block_metrics;
+  std::optional<lighting::TracingSetup> tracing;
+  auto countRays = [&](std::span<const Vec3f> normals) {
+    for (const Vec3f& n : normals) {
+      for (const sun::SunStepDirection& s : steps)
+        rays +=
+            s.up && double(n[0]) * s.direction[0] + double(n[1]) * s.direction[1] + double(n[2]) * s.direction[2] > 0.0;
+    }
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  if (blocked) {
+    lighting::BlockTracer tracer(state.dag, state.settings.lighting_blocks, std::nullopt, state.settings.threads);
+    masks.assign(tracer.vertexCount() * std::size_t(words32), 0u);
+    shaded.assign(tracer.vertexCount(), 0);
+    const bool finished = tracer.forEachBlock(
+        [&](const RayScene& scene, const lighting::BlockPoints& points,
+            const std::function<bool(double)>& block_progress) {
+          const std::vector<std::uint32_t> block = sun::computeSunMasks(scene, points.positions, points.normals, steps,
+                                                                        state.settings.threads, block_progress);
+          if (block.size() != points.positions.size() * std::size_t(words32)) return false;
+          for (std::size_t i = 0; i < points.ids.size(); ++i) {
+            std::copy_n(block.data() + i * words32, words32, masks.data() + points.ids[i] * words32);
+            shaded[points.ids[i]] = 1;
+          }
+          vertices += points.positions.size();
+          countRays(points.normals);
+          return true;
+        },
+        progress);
+    if (!finished) throw StageError(protocol::failedPrecondition("bake cancelled"));
+    build_seconds = tracer.buildSeconds();
+    trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() - build_seconds;
+    block_metrics = tracer.metrics();
+  } else {
+    tracing = lighting::prepareTracing(state.dag, state.mesh);
+    build_seconds = tracing->build_seconds;
+    const lighting::DagVertices& points = tracing->points;
+    const auto t1 = std::chrono::steady_clock::now();
+    masks = sun::computeSunMasks(*tracing->scene, points.positions, points.normals, steps, state.settings.threads,
+                                 progress);
+    trace_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (masks.size() != points.positions.size() * std::size_t(words32)) {
+      throw StageError(protocol::failedPrecondition("bake cancelled"));
+    }
+    vertices = points.positions.size();
+    countRays(points.normals);
   }
+  // The mask slot of a node's vertex.
+  const auto slot = [&](const PatchNode& node, std::size_t i) -> std::size_t {
+    const std::uint32_t s = node.source_vertices[i];
+    if (!blocked) return tracing->points.point_of_source[s];
+    if (s >= shaded.size() || !shaded[s]) {
+      throw std::runtime_error("node " + std::to_string(node.id) + ": vertex " + std::to_string(s) +
+                               " was not shaded by any block");
+    }
+    return s;
+  };
 
   const nlohmann::json schedule_json = sun::scheduleToJson(effect, schedule);
   const int words = (effect.steps + kBitsPerWord - 1) / kBitsPerWord;  // uint16 words
@@ -71,7 +128,7 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
           attribute.data.resize(node.vertexCount() * std::size_t(piece_words) * 2);
           std::uint8_t* out = attribute.data.data();
           for (std::size_t i = 0; i < node.vertexCount(); ++i) {
-            const std::uint32_t p = points.point_of_source[node.source_vertices[i]];
+            const std::size_t p = slot(node, i);
             for (int w = 0; w < piece_words; ++w) {
               // uint16 word k = bits 16k..16k+15 = half (k % 2) of 32-bit word k / 2.
               const int k = first_word + w;
@@ -92,28 +149,25 @@ nlohmann::json bakeSunShadows(BakeState& state, const StageContext& context) {
       },
       state.settings.threads);
 
-  std::uint64_t lit = 0, rays = 0;
+  std::uint64_t lit = 0;
   for (const std::uint32_t m : masks) lit += std::uint64_t(std::popcount(m));
-  for (std::size_t p = 0; p < points.positions.size(); ++p) {
-    const Vec3f& n = points.normals[p];
-    for (const sun::SunStepDirection& s : steps)
-      rays +=
-          s.up && double(n[0]) * s.direction[0] + double(n[1]) * s.direction[1] + double(n[2]) * s.direction[2] > 0.0;
-  }
-  const double up_samples = double(points.positions.size()) * steps_up;
-  return {{"vertices", points.positions.size()},
-          {"steps", effect.steps},
-          {"words", words},  // uint16 per vertex
-          {"attributes", pieces},
-          {"stepsSunUp", steps_up},
-          {"daylightMinutes", {schedule.daylight_begin_minutes, schedule.daylight_end_minutes}},
-          {"polarDay", schedule.polar_day},
-          {"polarNight", schedule.polar_night},
-          {"rays", rays},
-          {"bvhSeconds", build_seconds},
-          {"traceSeconds", trace_seconds},
-          {"raysPerSecond", trace_seconds > 0 ? double(rays) / trace_seconds : 0.0},
-          {"litFraction", up_samples > 0 ? double(lit) / up_samples : 0.0}};
+  const double up_samples = double(vertices) * steps_up;
+  nlohmann::json metrics = {{"vertices", vertices},
+                            {"steps", effect.steps},
+                            {"words", words},  // uint16 per vertex
+                            {"attributes", pieces},
+                            {"stepsSunUp", steps_up},
+                            {"daylightMinutes", {schedule.daylight_begin_minutes, schedule.daylight_end_minutes}},
+                            {"polarDay", schedule.polar_day},
+                            {"polarNight", schedule.polar_night},
+                            {"rays", rays},
+                            {"bvhSeconds", build_seconds},
+                            {"traceSeconds", trace_seconds},
+                            {"raysPerSecond", trace_seconds > 0 ? double(rays) / trace_seconds : 0.0},
+                            {"litFraction", up_samples > 0 ? double(lit) / up_samples : 0.0},
+                            {"blocked", blocked}};
+  if (blocked) metrics["blocks"] = block_metrics;
+  return metrics;
 }
 
 }  // namespace patina::bake

@@ -24,6 +24,9 @@ enum StageReads : unsigned {
   kReadsMesh = 1u << 0,    // state.mesh, the full-resolution mesh ingest produces
   kReadsBvh = 1u << 1,     // sharedRayScene(state.mesh), built by the first stage that asks
   kReadsPhotos = 1u << 2,  // inputs->photos_dir + inputs->cameras (their hashes join its cache key)
+  // Traces by blocks of the DAG when BakeSettings::lighting_blocks.block_triangles > 0: then it
+  // reads neither the mesh nor the BVH (stageReads), and the block settings join its cache key.
+  kTracesByBlocks = 1u << 3,
 };
 
 // What a stage produces into the BakeState; it also says what the bake cache keeps of it.
@@ -67,19 +70,19 @@ inline constexpr StageSpec kStageTable[] = {
     {"bakeAmbientOcclusion",
      bakeAmbientOcclusion,
      [](const protocol::Scene& s) { return s.ambient_occlusion.has_value(); },
-     kReadsMesh | kReadsBvh,
+     kReadsMesh | kReadsBvh | kTracesByBlocks,
      StageProduct::kAttributes,
      {"ambientOcclusion"}},
     {"bakeShOcclusion",
      bakeShOcclusion,
      [](const protocol::Scene& s) { return s.sh_occlusion.has_value(); },
-     kReadsMesh | kReadsBvh,
+     kReadsMesh | kReadsBvh | kTracesByBlocks,
      StageProduct::kAttributes,
      {"shOcclusion"}},
     {"bakeSunShadows",
      bakeSunShadows,
      [](const protocol::Scene& s) { return s.sun.has_value(); },
-     kReadsMesh | kReadsBvh,
+     kReadsMesh | kReadsBvh | kTracesByBlocks,
      StageProduct::kAttributes,
      {"sun"}},
     {"bakeDeviation",
@@ -99,6 +102,13 @@ inline constexpr StageSpec kStageTable[] = {
     {"encodePatches", encodePatches, stage_table_detail::always, kReadsNothing, StageProduct::kModel, {}},
     {"publish", publish, stage_table_detail::always, kReadsNothing, StageProduct::kFile, {}},
 };
+
+// What `spec` reads under `settings` (kTracesByBlocks drops the mesh and the BVH when blocked).
+constexpr unsigned stageReads(const StageSpec& spec, const BakeSettings& settings) {
+  if ((spec.reads & kTracesByBlocks) && settings.lighting_blocks.block_triangles > 0)
+    return spec.reads & ~unsigned(kReadsMesh | kReadsBvh);
+  return spec.reads;
+}
 
 // The row named `name`, or nullptr.
 constexpr const StageSpec* findStage(std::string_view name) {

@@ -6,3 +6,10 @@ patina_add_gtest(NAME lighting_test
   LIBS patina_bake_lib patina_catalog draco::draco
   LABELS lighting
   TIMEOUT 120)
+
+# Bakes by blocks (issue 20): blocked AO / SH / sun against the single BVH on igea and a relief.
+patina_add_gtest(NAME lighting_blocks_test
+  SOURCES block_tracing_test.cpp
+  LIBS patina_bake_lib draco::draco
+  LABELS lighting
+  TIMEOUT 300)
