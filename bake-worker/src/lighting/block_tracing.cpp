@@ -32,15 +32,6 @@ void withGeometry(const PatchDag& dag, std::uint32_t id, Fn&& fn) {
   fn(static_cast<const PatchNode&>(loaded));
 }
 
-std::uint64_t spread10(std::uint64_t v) {
-  v &= 0x3ff;
-  v = (v | (v << 16)) & 0x30000ff;
-  v = (v | (v << 8)) & 0x300f00f;
-  v = (v | (v << 4)) & 0x30c30c3;
-  v = (v | (v << 2)) & 0x9249249;
-  return v;
-}
-
 // Appends the node's triangles (and vertices, named by their full-resolution index) to `mesh`.
 void appendNode(const PatchNode& node, Mesh& mesh, std::vector<std::uint32_t>& ids) {
   const std::uint32_t base = std::uint32_t(mesh.positions.size());
@@ -174,29 +165,40 @@ BlockTracer::BlockTracer(const PatchDag& dag, const BlockSettings& settings, std
     halo_ = float(std::max(settings.halo_factor * far_error_, 4.0 * double(frame_.mean_edge)));
   }
 
-  // Blocks: finest nodes along a Morton curve of their sphere centres, cut by triangle count.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-  for (const std::uint32_t id : finest_) {
-    const auto& s = dag.nodes[id].sphere;
-    std::uint64_t key = 0;
-    for (int a = 0; a < 3; ++a) {
-      const double extent = hi[a] - lo[a];
-      const double t = extent > 0 ? (s[a] - lo[a]) / extent : 0.0;
-      key |= spread10(std::uint64_t(std::clamp(t, 0.0, 1.0) * 1023.0)) << a;
+  // Blocks: a kd split of the finest nodes' sphere centres (longest axis, at the triangle-weighted
+  // median) until a part has at most block_triangles, so each block's box is compact.
+  std::vector<std::uint32_t> order = finest_;
+  const std::function<void(std::size_t, std::size_t)> split = [&](std::size_t begin, std::size_t end) {
+    std::uint64_t triangles = 0;
+    Box box = emptyBox();
+    for (std::size_t i = begin; i < end; ++i) {
+      triangles += dag.nodes[order[i]].triangleCount();
+      const auto& c = dag.nodes[order[i]].sphere;
+      grow(box, Vec3f{float(c[0]), float(c[1]), float(c[2])});
     }
-    keyed.push_back({key, id});
-  }
-  std::sort(keyed.begin(), keyed.end());
-  std::uint64_t in_block = 0;
-  for (const auto& [key, id] : keyed) {
-    const std::uint64_t t = dag.nodes[id].triangleCount();
-    if (blocks_.empty() || (in_block > 0 && in_block + t > settings.block_triangles)) {
-      blocks_.emplace_back();
-      in_block = 0;
+    if (end - begin == 1 || triangles <= settings.block_triangles) {
+      blocks_.emplace_back(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end));
+      return;
     }
-    blocks_.back().push_back(id);
-    in_block += t;
-  }
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (box[1][a] - box[0][a] > box[1][axis] - box[0][axis]) axis = a;
+    std::sort(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
+              [&](std::uint32_t x, std::uint32_t y) {
+                const double cx = dag.nodes[x].sphere[axis], cy = dag.nodes[y].sphere[axis];
+                return cx != cy ? cx < cy : x < y;
+              });
+    std::uint64_t half = 0;
+    std::size_t mid = begin;
+    while (mid < end - 1 && half + dag.nodes[order[mid]].triangleCount() <= triangles / 2) {
+      half += dag.nodes[order[mid]].triangleCount();
+      ++mid;
+    }
+    if (mid == begin) ++mid;
+    split(begin, mid);
+    split(mid, end);
+  };
+  split(0, order.size());
   std::vector<std::uint32_t> index_of(dag.nodes.size(), 0);
   for (std::size_t i = 0; i < finest_.size(); ++i) index_of[finest_[i]] = std::uint32_t(i);
   for (const auto& block : blocks_) {

@@ -1,8 +1,8 @@
 // Bakes by blocks (issue 20 item 2): the tracing stages (AO, SH occlusion, sun shadows) shade
 // the model a spatial block at a time instead of over one BVH of the whole full-resolution mesh.
 //
-// A block is a run of finest-level DAG nodes (sorted along a Morton curve of their sphere
-// centres) of at most `block_triangles` triangles. Its rays see
+// A block is a set of finest-level DAG nodes of at most `block_triangles` triangles, from a kd
+// split of their sphere centres (compact boxes: the halo ring is small beside the block). Its rays see
 //   * near field: the full-resolution triangles (of the finest nodes, loaded from the DAG's
 //     node store, never from state.mesh) whose boxes meet the block's box grown by `halo`,
 //     traced for t in [0, halo];
