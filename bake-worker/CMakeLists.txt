@@ -12,6 +12,7 @@ set(patina_bake_sources
   src/ingest/obj_reader.cpp
   src/ingest/stl_reader.cpp
   src/ingest/ingest.cpp
+  src/ingest/streamed_ply.cpp
   src/generate/generate.cpp
   src/generate/calibration.cpp
   src/generate/temple.cpp

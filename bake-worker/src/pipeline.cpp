@@ -393,6 +393,7 @@ protocol::StatusOr<std::vector<StageReport>> runBake(const BakeInputs& inputs, c
     if (mesh_loaded && !readLater(i, kReadsMesh)) {
       releaseSharedRayScene(state.mesh);
       state.mesh = Mesh{};
+      state.streamed_mesh.reset();
       malloc_trim(0);
       mesh_loaded = false;
     }

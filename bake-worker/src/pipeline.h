@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -37,6 +38,8 @@ class BlobStore;
 }  // namespace patina::blobstore
 
 namespace patina::bake {
+
+class StreamedMesh;  // ingest/streamed_ply.h
 
 struct BakeInputs {
   std::filesystem::path mesh;
@@ -100,6 +103,10 @@ struct BakeState {
   // ingest: the full-resolution mesh, with area-weighted normals when the file had none;
   // freed by runBake after the last stage that reads it (kStageTable `reads`).
   Mesh mesh;
+  // ingest, instead of `mesh` when buildHierarchy is the mesh's only reader and the file is a
+  // binary PLY (ingest/streamed_ply.h): the mesh in anonymous memory-mapped files, which
+  // buildHierarchy routes into its finest level and frees (issue 20: no whole Mesh in memory).
+  std::shared_ptr<StreamedMesh> streamed_mesh;
   nlohmann::json ingest_report;  // ingest: IngestReport::toJson()
   // buildHierarchy: streamed (PatchDag::geometry: the nodes' geometry in a spill, read back one
   // node at a time); bake stages attach attributes with forEachNode.

@@ -69,39 +69,84 @@ std::vector<Vec3f> computeVertexNormals(const Mesh& mesh) {
 }
 
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh, std::size_t block) {
+  std::vector<Vec3f> normals(mesh.positions.size());
+  computeVertexNormals(viewOf(mesh), block, [&](std::size_t lo, const std::vector<Vec3f>& part) {
+    std::copy(part.begin(), part.end(), normals.begin() + static_cast<std::ptrdiff_t>(lo));
+  });
+  return normals;
+}
+
+void computeVertexNormals(const MeshView& mesh, std::size_t block,
+                          const std::function<void(std::size_t, const std::vector<Vec3f>&)>& sink) {
   // Each vertex's sum gathers the same terms in the same order as a single pass would, so the
   // normals are bit for bit the same whatever the block.
-  const std::size_t nv = mesh.positions.size();
+  const std::size_t nv = mesh.vertex_count;
+  const std::size_t nt = mesh.triangle_count;
   block = std::max<std::size_t>(block, 1);
-  std::vector<Vec3f> normals(nv);
+  // The smallest and largest vertex of each run of kRun triangles: scans number vertices
+  // coherently, so a block's pass visits few runs.
+  constexpr std::size_t kRun = 4096;
+  std::vector<std::array<std::uint32_t, 2>> run_range;
+  if (nv > block) {
+    run_range.resize((nt + kRun - 1) / kRun);
+    for (std::size_t r = 0; r < run_range.size(); ++r) {
+      std::uint32_t lo_v = 0xffffffffu, hi_v = 0;
+      for (std::size_t i = r * kRun, e = std::min(nt, (r + 1) * kRun); i < e; ++i) {
+        const Triangle& t = mesh.triangles[i];
+        lo_v = std::min({lo_v, t[0], t[1], t[2]});
+        hi_v = std::max({hi_v, t[0], t[1], t[2]});
+      }
+      run_range[r] = {lo_v, hi_v};
+      if ((r & 0x3ff) == 0x3ff && mesh.release_pages) mesh.release_pages();
+    }
+  }
+  std::vector<Vec3f> normals;
   std::vector<Vec3d> sum;
   for (std::size_t lo = 0; lo < nv; lo += block) {
     const std::size_t hi = std::min(nv, lo + block);
     sum.assign(hi - lo, Vec3d{0, 0, 0});
-    for (const Triangle& t : mesh.triangles) {
-      if ((t[0] < lo || t[0] >= hi) && (t[1] < lo || t[1] >= hi) && (t[2] < lo || t[2] >= hi)) continue;
-      const Vec3f& a = mesh.positions[t[0]];
-      const Vec3f& b = mesh.positions[t[1]];
-      const Vec3f& c = mesh.positions[t[2]];
-      double ab[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
-      double ac[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
-      // Cross product = 2 * area * unit normal: area weighting for free.
-      double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
-      for (std::uint32_t v : t)
-        if (v >= lo && v < hi)
-          for (int k = 0; k < 3; ++k) sum[v - lo][k] += n[k];
+    for (std::size_t r = 0, runs = (nt + kRun - 1) / kRun; r < runs; ++r) {
+      if (!run_range.empty() && (run_range[r][1] < lo || run_range[r][0] >= hi)) continue;
+      if ((r & 0x3ff) == 0x3ff && mesh.release_pages) mesh.release_pages();
+      for (std::size_t i = r * kRun, e = std::min(nt, (r + 1) * kRun); i < e; ++i) {
+        const Triangle& t = mesh.triangles[i];
+        if ((t[0] < lo || t[0] >= hi) && (t[1] < lo || t[1] >= hi) && (t[2] < lo || t[2] >= hi)) continue;
+        const Vec3f& a = mesh.positions[t[0]];
+        const Vec3f& b = mesh.positions[t[1]];
+        const Vec3f& c = mesh.positions[t[2]];
+        double ab[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+        double ac[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+        // Cross product = 2 * area * unit normal: area weighting for free.
+        double n[3] = {ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0]};
+        for (std::uint32_t v : t)
+          if (v >= lo && v < hi)
+            for (int k = 0; k < 3; ++k) sum[v - lo][k] += n[k];
+      }
     }
+    normals.resize(hi - lo);
     for (std::size_t i = lo; i < hi; ++i) {
       const Vec3d& s = sum[i - lo];
       double len = std::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
       if (len > 0 && std::isfinite(len)) {
-        normals[i] = {float(s[0] / len), float(s[1] / len), float(s[2] / len)};
+        normals[i - lo] = {float(s[0] / len), float(s[1] / len), float(s[2] / len)};
       } else {
-        normals[i] = {0, 0, 1};
+        normals[i - lo] = {0, 0, 1};
       }
     }
+    sink(lo, normals);
   }
-  return normals;
+}
+
+MeshView viewOf(const Mesh& mesh) {
+  MeshView view;
+  view.origin = mesh.origin;
+  view.positions = mesh.positions.data();
+  view.vertex_count = mesh.positions.size();
+  view.normals = mesh.hasNormals() ? mesh.normals.data() : nullptr;
+  view.colors = mesh.hasColors() ? mesh.colors.data() : nullptr;
+  view.triangles = mesh.triangles.data();
+  view.triangle_count = mesh.triangles.size();
+  return view;
 }
 
 namespace {
@@ -504,8 +549,12 @@ std::string HierarchyOptions::cacheKey() const {
 }
 
 protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options) {
+  return buildPatchDag(viewOf(mesh), options);
+}
+
+protocol::StatusOr<PatchDag> buildPatchDag(const MeshView& mesh, const HierarchyOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  if (mesh.triangles.empty()) return protocol::invalidArgument("buildHierarchy: the mesh has no triangles");
+  if (mesh.triangle_count == 0) return protocol::invalidArgument("buildHierarchy: the mesh has no triangles");
   if (options.max_node_vertices < 3 || options.max_node_vertices > 65535)
     return protocol::invalidArgument("buildHierarchy: max_node_vertices must be in [3, 65535]");
   if (options.max_cell_triangles < 1 || options.root_triangles < 1)
@@ -516,8 +565,8 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 
   PatchDag dag;
   dag.origin = mesh.origin;
-  dag.has_colors = mesh.hasColors();
-  dag.stats.input_triangles = mesh.triangles.size();
+  dag.has_colors = mesh.colors != nullptr;
+  dag.stats.input_triangles = mesh.triangle_count;
   const bool colors = dag.has_colors;
   const std::size_t samples_max = std::max<std::uint32_t>(options.partition_samples, 1);
   // Routing threads: each has its own cell buffers (memory: spill_buffer_bytes each).
@@ -541,10 +590,20 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 
     // --- the finest level: the input mesh, partitioned and spilled --------------------------
     {
-      const std::size_t n = mesh.triangles.size();
+      const std::size_t n = mesh.triangle_count;
       std::vector<Vec3f> computed_normals;
-      if (!mesh.hasNormals()) computed_normals = computeVertexNormals(mesh);
-      const std::vector<Vec3f>& normals = mesh.hasNormals() ? mesh.normals : computed_normals;
+      if (mesh.normals == nullptr) {
+        computed_normals.resize(mesh.vertex_count);
+        computeVertexNormals(mesh, std::max<std::size_t>((mesh.vertex_count + 3) / 4, std::size_t{1} << 22),
+                             [&](std::size_t lo, const std::vector<Vec3f>& part) {
+                               std::copy(part.begin(), part.end(),
+                                         computed_normals.begin() + static_cast<std::ptrdiff_t>(lo));
+                             });
+      }
+      const Vec3f* normals = mesh.normals != nullptr ? mesh.normals : computed_normals.data();
+      auto release_pages = [&] {
+        if (mesh.release_pages) mesh.release_pages();
+      };
       if (n > options.root_triangles) {
         const std::size_t stride = (n + samples_max - 1) / samples_max;
         std::vector<Vec3f> sample;
@@ -552,7 +611,9 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
         for (std::size_t i = 0; i < n; i += stride) {
           const Triangle& t = mesh.triangles[i];
           sample.push_back(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
+          if ((sample.size() & 0xfffff) == 0) release_pages();
         }
+        release_pages();
         partition = KdPartition(sample, static_cast<double>(n) / sample.size(), 0, options);
       }
       auto vertex = [&](std::uint32_t v) {
@@ -567,6 +628,7 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
         const std::size_t b = n * r / routers.size(), e = n * (r + 1) / routers.size();
         for (std::size_t i = b; i < e; ++i) {
           if ((i & 0xffff) == 0 && cancelled()) throw StageCancelled{};
+          if ((i & 0x3fffff) == 0x3fffff) release_pages();
           const Triangle& t = mesh.triangles[i];
           const std::uint32_t cell =
               partition.cellOf(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));

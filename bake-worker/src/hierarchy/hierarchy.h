@@ -186,6 +186,27 @@ struct PatchDag {
 // std::runtime_error on an internal failure or a spill I/O error (the folder is removed either way).
 protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOptions& options = {});
 
+// The finest level's input as plain arrays: a Mesh's vectors (viewOf), or the memory-mapped
+// files of a streamed ingest (ingest/streamed_ply.h), so the build needs no whole Mesh in memory
+// (issue 20 item 4). The build reads it only until on_input_released.
+struct MeshView {
+  Vec3d origin{0, 0, 0};
+  const Vec3f* positions = nullptr;
+  std::size_t vertex_count = 0;
+  const Vec3f* normals = nullptr;  // nullptr: the area-weighted ones are computed
+  const Rgba8* colors = nullptr;   // nullptr: no colours
+  const Triangle* triangles = nullptr;
+  std::size_t triangle_count = 0;
+  // Called now and then (from several threads at once) while the arrays are read: the owner of
+  // memory-mapped arrays drops their resident pages, which fault back in from the page cache
+  // when read again, so file-backed RSS stays bounded. May be empty.
+  std::function<void()> release_pages;
+};
+MeshView viewOf(const Mesh& mesh);
+// The same build over a view: the bytes of the DAG are those of buildPatchDag(mesh) for the
+// mesh the view shows.
+protocol::StatusOr<PatchDag> buildPatchDag(const MeshView& input, const HierarchyOptions& options = {});
+
 // Area-weighted unit vertex normals of `mesh` (accumulated in double); (0, 0, 1) for vertices
 // no non-degenerate triangle uses. Used when the input has no normals.
 // Computed for blocks of vertices at a time (a quarter of them, at least 4M), so the double sums
@@ -193,6 +214,12 @@ protocol::StatusOr<PatchDag> buildPatchDag(const Mesh& mesh, const HierarchyOpti
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh);
 // The same with `block_vertices` per pass over the triangles; the result does not depend on it.
 std::vector<Vec3f> computeVertexNormals(const Mesh& mesh, std::size_t block_vertices);
+// The same over a view, handed out a block of vertices at a time: sink(first vertex, normals of
+// [first, first + normals.size())), blocks in order; only one block is in memory at a time.
+// Passes over the triangles skip runs of 4096 whose vertices all lie outside the block (the
+// result does not change: a skipped triangle has no corner in it).
+void computeVertexNormals(const MeshView& mesh, std::size_t block_vertices,
+                          const std::function<void(std::size_t, const std::vector<Vec3f>&)>& sink);
 
 // Calls visit(node) once for every node, on up to `threads` threads (0 = all cores); `visit` may
 // change the node's `attributes` (nothing else) and must be thread-safe across nodes. For a

@@ -7,6 +7,7 @@
 #include <malloc.h>
 
 #include "hierarchy/hierarchy.h"
+#include "ingest/streamed_ply.h"
 #include "stages/stages.h"
 
 namespace patina::bake {
@@ -20,18 +21,21 @@ nlohmann::json buildHierarchy(BakeState& state, const StageContext& context) {
   // Streamed output: each node's geometry goes to the spill as it is built (issue 20).
   options.spill_nodes = true;
   const bool release = context.releasesMesh();
-  const std::size_t mesh_vertices = state.mesh.vertexCount();
+  // A streamed ingest's arrays (ingest/streamed_ply.h) when it made them, else the Mesh.
+  const MeshView input = state.streamed_mesh ? state.streamed_mesh->view() : viewOf(state.mesh);
+  const std::size_t mesh_vertices = input.vertex_count;
   if (release) {
     // No later stage reads the full-resolution mesh (runBake says): it is dead once the build
     // has spilled it.
     options.on_input_released = [&state] {
       state.mesh = Mesh{};
+      state.streamed_mesh.reset();
       malloc_trim(0);
     };
   }
   options.on_progress = [&](double f) { context.progress(f); };
   options.cancelled = [&] { return context.cancelled(); };
-  auto dag = buildPatchDag(state.mesh, options);
+  auto dag = buildPatchDag(input, options);
   if (!dag.isOk()) throw StageError(dag.status());
   state.dag = std::move(dag).value();
   nlohmann::json metrics = state.dag.stats.toJson();

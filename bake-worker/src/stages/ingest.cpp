@@ -13,7 +13,9 @@
 
 #include "hierarchy/hierarchy.h"
 #include "ingest/ingest.h"
+#include "ingest/streamed_ply.h"
 #include "patina/protocol/scan_archive.h"
+#include "stages/stage_table.h"
 #include "stages/stages.h"
 
 namespace patina::bake {
@@ -72,9 +74,33 @@ protocol::StatusOr<IngestResult> ingestInput(const fs::path& mesh) {
   return result;
 }
 
+// Whether buildHierarchy is the only stage of this bake's scene that reads the full-resolution
+// mesh: then it needs no in-memory Mesh, only arrays it can route from (a geometry-only bake).
+bool onlyTheHierarchyReadsTheMesh(const BakeState& state) {
+  for (const StageSpec& s : kStageTable)
+    if ((s.reads & kReadsMesh) && s.name != "buildHierarchy" && s.enabled(state.inputs->scene)) return false;
+  return true;
+}
+
 }  // namespace
 
 nlohmann::json ingestStage(BakeState& state, const StageContext& context) {
+  // Streamed (issue 20 item 4): a binary PLY goes into memory-mapped anonymous files next to the
+  // bake's other spills, never into a whole Mesh; any other file (or layout) takes the in-memory
+  // path below.
+  state.streamed_mesh.reset();
+  if (onlyTheHierarchyReadsTheMesh(state) && !isZip(state.inputs->mesh)) {
+    auto streamed = ingestStreamedPly(state.inputs->mesh, spillFolderOf(state));
+    if (!streamed.isOk()) throw StageError(streamed.status());
+    if (streamed->mesh) {
+      state.mesh = Mesh{};
+      state.streamed_mesh = std::move(streamed->mesh);
+      state.ingest_report = streamed->report.toJson();
+      state.ingest_report["streamed"] = true;
+      context.progress(1.0);
+      return state.ingest_report;
+    }
+  }
   auto result = ingestInput(state.inputs->mesh);
   if (!result.isOk()) throw StageError(result.status());
   state.mesh = std::move(result->mesh);

@@ -34,3 +34,11 @@ patina_add_gtest(NAME stream_publish_tests
   LABELS pipeline publish
   TIMEOUT 300)
 add_dependencies(stream_publish_tests patina-bake)
+
+# Issue 20 item 4: the streamed binary-PLY ingest gives the in-memory ingest's mesh, report and
+# errors, and a geometry-only bake routed from it publishes the in-memory path's bytes.
+patina_add_gtest(NAME streamed_ingest_tests
+  SOURCES streamed_ingest_test.cpp
+  LIBS patina_bake_lib
+  LABELS pipeline ingest
+  TIMEOUT 300)
