@@ -611,7 +611,8 @@ protocol::StatusOr<PatchDag> buildPatchDag(const MeshView& mesh, const Hierarchy
         for (std::size_t i = 0; i < n; i += stride) {
           const Triangle& t = mesh.triangles[i];
           sample.push_back(centroid(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]]));
-          if ((sample.size() & 0xfffff) == 0) release_pages();
+          // Every page of the arrays is touched at a small stride: drop them every 4M triangles.
+          if ((i / (std::size_t{1} << 22)) != ((i + stride) / (std::size_t{1} << 22))) release_pages();
         }
         release_pages();
         partition = KdPartition(sample, static_cast<double>(n) / sample.size(), 0, options);
