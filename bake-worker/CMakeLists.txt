@@ -13,6 +13,7 @@ set(patina_bake_sources
   src/ingest/stl_reader.cpp
   src/ingest/gltf_reader.cpp
   src/ingest/ingest.cpp
+  src/ingest/streamed_ply.cpp
   src/generate/generate.cpp
   src/generate/calibration.cpp
   src/generate/temple.cpp
