@@ -75,10 +75,12 @@ protocol::StatusOr<IngestResult> ingestInput(const fs::path& mesh) {
 }
 
 // Whether buildHierarchy is the only stage of this bake's scene that reads the full-resolution
-// mesh: then it needs no in-memory Mesh, only arrays it can route from (a geometry-only bake).
+// mesh: then it needs no in-memory Mesh, only arrays it can route from (a geometry-only bake, or
+// one whose AO / SH / sun trace by blocks from the node store: stageReads).
 bool onlyTheHierarchyReadsTheMesh(const BakeState& state) {
   for (const StageSpec& s : kStageTable)
-    if ((s.reads & kReadsMesh) && s.name != "buildHierarchy" && s.enabled(state.inputs->scene)) return false;
+    if ((stageReads(s, state.settings) & kReadsMesh) && s.name != "buildHierarchy" && s.enabled(state.inputs->scene))
+      return false;
   return true;
 }
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -262,6 +263,51 @@ TEST(StreamedIngest, aGeometryOnlyBakePublishesTheInMemoryPathsBytes) {
     const std::string expected(model->chunks[id].begin(), model->chunks[id].end());
     EXPECT_TRUE(pack.substr(offset, expected.size()) == expected) << "chunk of node " << id << " differs";
   }
+}
+
+// With AO and SH traced by blocks from the node store (stageReads drops their mesh), the bake
+// of a binary PLY is streamed too, and publishes the bytes of the in-memory path: the same
+// relief given as an OBJ (shortest round-trip decimals, so the same floats), which the streamed
+// reader does not take.
+TEST(StreamedIngest, aBlockedAoBakeIsStreamedAndPublishesTheInMemoryPathsBytes) {
+  Scratch s("ao");
+  GenerateOptions g;
+  g.kind = "relief";
+  g.triangles = 20000;
+  g.seed = 5;
+  auto mesh = generateMesh(g);
+  ASSERT_TRUE(mesh.isOk()) << mesh.status().message();
+  ASSERT_TRUE(writePly(*mesh, s.dir / "relief.ply").isOk());
+  ASSERT_TRUE(writeObj(*mesh, s.dir / "relief.obj").isOk());
+  auto scene = protocol::parseScene(
+      R"({"version":1,"kind":"object","units":"mm","up":"+y","effects":{"ambientOcclusion":{"rays":16},)"
+      R"("shOcclusion":{"order":1,"rays":16}}})");
+  ASSERT_TRUE(scene.isOk()) << scene.status().message();
+  BakeSettings settings;
+  settings.hierarchy.max_cell_triangles = 2000;
+  settings.hierarchy.root_triangles = 500;
+  settings.lighting_blocks.block_triangles = 5000;  // several blocks, a halo and a far field
+  settings.lighting_blocks.far_triangles = 2000;
+  settings.threads = 2;
+  std::map<std::string, std::string> published;
+  for (const char* name : {"relief.ply", "relief.obj"}) {
+    BakeInputs inputs;
+    inputs.mesh = s.dir / name;
+    inputs.scene = *scene;
+    inputs.out = s.dir / "published" / name;
+    auto reports = runBake(inputs, BakeObserver{}, settings);
+    ASSERT_TRUE(reports.isOk()) << name << ": " << reports.status().message();
+    ASSERT_EQ((*reports)[0].name, "ingest");
+    EXPECT_EQ((*reports)[0].metrics.value("streamed", false), std::string(name) == "relief.ply")
+        << name << ": " << (*reports)[0].metrics.dump();
+    published[name] = readFile(inputs.out / "chunks.pack");
+    ASSERT_FALSE(published[name].empty()) << name;
+    auto index = nlohmann::json::parse(readFile(inputs.out / "index.json"));
+    bool has_ao = false;
+    for (const auto& a : index.at("attributes")) has_ao = has_ao || a.value("name", "") == "ao";
+    EXPECT_TRUE(has_ao) << name << ": " << index.at("attributes").dump();
+  }
+  EXPECT_TRUE(published["relief.ply"] == published["relief.obj"]) << "the streamed bake's chunks differ";
 }
 
 }  // namespace
