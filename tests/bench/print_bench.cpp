@@ -221,20 +221,21 @@ int main(int argc, char** argv) {
       ScopedFlushDenormals ftz;
       std::uint64_t local = 0;
       OrthoPacket packet;
-      OrthoHits out;
+      preparePacket(packet, {0.0f, 0.0f, -1.0f});
+      RTCRay16& ray = packet.rays.ray;
       for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
         for (std::uint64_t bc = 0; bc < (pw + 3) / 4; ++bc) {
           for (int i = 0; i < kPacketSize; ++i) {
             const std::uint64_t col = bc * 4 + std::uint64_t(i % 4), row = br * 4 + std::uint64_t(i / 4);
-            packet.valid[i] = col < pw && row < ph;
-            packet.ox[i] = float(cx + (double(col) + 0.5 - 0.5 * double(pw)) * pixel);
-            packet.oy[i] = float(cy + (0.5 * double(ph) - double(row) - 0.5) * pixel);
-            packet.oz[i] = z0;
-            packet.tnear[i] = 0.0f;
-            packet.tfar[i] = 3.0e38f;
+            packet.valid[i] = col < pw && row < ph ? -1 : 0;
+            ray.org_x[i] = float(cx + (double(col) + 0.5 - 0.5 * double(pw)) * pixel);
+            ray.org_y[i] = float(cy + (0.5 * double(ph) - double(row) - 0.5) * pixel);
+            ray.org_z[i] = z0;
+            ray.tnear[i] = 0.0f;
+            ray.tfar[i] = 3.0e38f;
           }
-          scene.intersect16(packet, {0.0f, 0.0f, -1.0f}, out);
-          for (int i = 0; i < kPacketSize; ++i) local += out.hit[i] ? 1 : 0;
+          scene.intersect16(packet);
+          for (int i = 0; i < kPacketSize; ++i) local += packet.rays.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID ? 1 : 0;
         }
       }
       hits += local;

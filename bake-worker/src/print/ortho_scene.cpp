@@ -2,8 +2,6 @@
 // the same choices as every tracer; FTZ/DAZ in every tracing thread.
 #include "print/ortho_scene.h"
 
-#include <embree3/rtcore.h>
-
 #include <optional>
 #include <vector>
 
@@ -29,67 +27,62 @@ OrthoScene::OrthoScene(const PrintSurface& surface, int threads) : impl_(std::ma
 
 OrthoScene::~OrthoScene() = default;
 
-void OrthoScene::intersect16(const OrthoPacket& packet, const std::array<float, 3>& direction, OrthoHits& hits) const {
-  alignas(64) RTCRayHit16 rays;
-  alignas(64) std::array<int, kPacketSize> valid{};
+void preparePacket(OrthoPacket& packet, const std::array<float, 3>& direction) {
+  RTCRay16& r = packet.rays.ray;
   for (int i = 0; i < kPacketSize; ++i) {
-    valid[i] = packet.valid[i] ? -1 : 0;
-    rays.ray.org_x[i] = packet.ox[i];
-    rays.ray.org_y[i] = packet.oy[i];
-    rays.ray.org_z[i] = packet.oz[i];
-    rays.ray.dir_x[i] = direction[0];
-    rays.ray.dir_y[i] = direction[1];
-    rays.ray.dir_z[i] = direction[2];
-    rays.ray.tnear[i] = packet.tnear[i];
-    rays.ray.tfar[i] = packet.tfar[i];
-    rays.ray.time[i] = 0.0f;
-    rays.ray.mask[i] = 0xFFFFFFFFu;
-    rays.ray.id[i] = unsigned(i);
-    rays.ray.flags[i] = 0;
-    rays.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rays.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid.data(), impl_->scene, &context, &rays);
-  for (int i = 0; i < kPacketSize; ++i) {
-    hits.hit[i] = packet.valid[i] && rays.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    if (!hits.hit[i]) continue;
-    hits.t[i] = rays.ray.tfar[i];
-    hits.u[i] = rays.hit.u[i];
-    hits.v[i] = rays.hit.v[i];
-    hits.triangle[i] = rays.hit.primID[i];
+    packet.valid[i] = 0;
+    r.org_x[i] = r.org_y[i] = r.org_z[i] = 0.0f;
+    r.tnear[i] = 0.0f;
+    r.tfar[i] = 0.0f;
+    r.dir_x[i] = direction[0];
+    r.dir_y[i] = direction[1];
+    r.dir_z[i] = direction[2];
+    r.time[i] = 0.0f;
+    r.mask[i] = 0xFFFFFFFFu;
+    r.id[i] = unsigned(i);
+    r.flags[i] = 0;
+    packet.rays.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    packet.rays.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
 }
 
-void OrthoScene::intersect1Each(const OrthoPacket& packet, const std::array<float, 3>& direction,
-                                OrthoHits& hits) const {
+void OrthoScene::intersect16(OrthoPacket& packet) const {
+  // Embree writes the hit of a ray that hits and leaves the others: every lane starts as a miss.
+  for (int i = 0; i < kPacketSize; ++i) packet.rays.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect16(packet.valid.data(), impl_->scene, &context, &packet.rays);
+}
+
+void OrthoScene::intersect1Each(OrthoPacket& packet) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  RTCRay16& r = packet.rays.ray;
+  RTCHit16& h = packet.rays.hit;
   for (int i = 0; i < kPacketSize; ++i) {
-    hits.hit[i] = false;
-    if (!packet.valid[i]) continue;
+    h.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    if (packet.valid[i] == 0) continue;
     RTCRayHit ray{};
-    ray.ray.org_x = packet.ox[i];
-    ray.ray.org_y = packet.oy[i];
-    ray.ray.org_z = packet.oz[i];
-    ray.ray.dir_x = direction[0];
-    ray.ray.dir_y = direction[1];
-    ray.ray.dir_z = direction[2];
-    ray.ray.tnear = packet.tnear[i];
-    ray.ray.tfar = packet.tfar[i];
+    ray.ray.org_x = r.org_x[i];
+    ray.ray.org_y = r.org_y[i];
+    ray.ray.org_z = r.org_z[i];
+    ray.ray.dir_x = r.dir_x[i];
+    ray.ray.dir_y = r.dir_y[i];
+    ray.ray.dir_z = r.dir_z[i];
+    ray.ray.tnear = r.tnear[i];
+    ray.ray.tfar = r.tfar[i];
     ray.ray.mask = 0xFFFFFFFFu;
     ray.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     ray.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(impl_->scene, &context, &ray);
     if (ray.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-    hits.hit[i] = true;
-    hits.t[i] = ray.ray.tfar;
-    hits.u[i] = ray.hit.u;
-    hits.v[i] = ray.hit.v;
-    hits.triangle[i] = ray.hit.primID;
+    r.tfar[i] = ray.ray.tfar;
+    h.u[i] = ray.hit.u;
+    h.v[i] = ray.hit.v;
+    h.primID[i] = ray.hit.primID;
+    h.geomID[i] = ray.hit.geomID;
   }
 }
 

@@ -4,6 +4,8 @@
 // (relative to the index origin). After construction every const member is thread-safe.
 #pragma once
 
+#include <embree3/rtcore.h>
+
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -14,17 +16,19 @@ namespace patina::bake {
 
 inline constexpr int kPacketSize = 16;
 
-// 16 rays of one direction: origins and per-ray [tnear, tfar]; `valid[i]` false skips ray i.
+// 16 rays of one direction in Embree's own layout, so the caller writes each ray's fields once
+// where rtcIntersect16 reads them (no copy in or out). Set up once with preparePacket (direction,
+// time, mask, id, flags); then per trace the caller writes `valid` (-1: trace, 0: skip) and, for
+// the valid rays, rays.ray.org_x/y/z, tnear and tfar. After intersect16, ray i hit where
+// rays.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID: its distance in rays.ray.tfar[i], its triangle
+// in rays.hit.primID[i], barycentrics in rays.hit.u/v[i]. A skipped ray never hits.
 struct OrthoPacket {
-  alignas(64) std::array<float, kPacketSize> ox{}, oy{}, oz{}, tnear{}, tfar{};
-  std::array<bool, kPacketSize> valid{};
+  alignas(64) RTCRayHit16 rays;
+  alignas(64) std::array<int, kPacketSize> valid{};
 };
 
-struct OrthoHits {
-  std::array<bool, kPacketSize> hit{};
-  std::array<float, kPacketSize> t{}, u{}, v{};
-  std::array<std::uint32_t, kPacketSize> triangle{};
-};
+// Fills the fields every trace of `packet` shares.
+void preparePacket(OrthoPacket& packet, const std::array<float, 3>& direction);
 
 class OrthoScene {
  public:
@@ -35,10 +39,10 @@ class OrthoScene {
   OrthoScene(const OrthoScene&) = delete;
   OrthoScene& operator=(const OrthoScene&) = delete;
 
-  // The closest hits of the packet's rays along `direction` (rtcIntersect16).
-  void intersect16(const OrthoPacket& packet, const std::array<float, 3>& direction, OrthoHits& hits) const;
+  // The closest hits of the packet's valid rays (rtcIntersect16, coherent).
+  void intersect16(OrthoPacket& packet) const;
   // The same rays one at a time (rtcIntersect1 with the coherent flag): the benchmark's baseline.
-  void intersect1Each(const OrthoPacket& packet, const std::array<float, 3>& direction, OrthoHits& hits) const;
+  void intersect1Each(OrthoPacket& packet) const;
 
  private:
   struct Impl;

@@ -430,10 +430,13 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   // bit-identical to it: t_start x direction, and per column centre + x right.
   const V3 start_along = {frame.t_start * frame.direction[0], frame.t_start * frame.direction[1],
                           frame.t_start * frame.direction[2]};
-  std::vector<std::array<double, 3>> column_right(strata == 1 ? width : 0);
-  for (std::uint64_t col = 0; col < column_right.size(); ++col) {
-    const double x = -0.5 * frame.window_w + (double(col) + 0.5) * frame.pixel;
-    for (std::size_t c = 0; c < 3; ++c) column_right[col][c] = frame.center[c] + x * frame.right[c];
+  // Per coordinate (so a packet's 4 columns are 4 neighbouring doubles), padded by a packet's
+  // width past the last column so a packet at the right edge reads inside.
+  std::array<std::vector<double>, 3> column_right;
+  for (std::size_t c = 0; c < 3; ++c) column_right[c].resize(strata == 1 ? width + 4 : 0);
+  for (std::uint64_t col = 0; col < column_right[0].size(); ++col) {
+    const double x = -0.5 * frame.window_w + (double(std::min(col, width - 1)) + 0.5) * frame.pixel;
+    for (std::size_t c = 0; c < 3; ++c) column_right[c][col] = frame.center[c] + x * frame.right[c];
   }
   const std::array<float, 3> background =
       request.style == PrintStyle::kNormal ? std::array<float, 3>{0, 0, 0} : kBackgroundRgb;
@@ -454,6 +457,29 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   const bool any_cut = !clips.empty() && request.style != PrintStyle::kDepth;
   std::array<std::uint8_t, 3> outline_bytes{};
   for (std::size_t ch = 0; ch < 3; ++ch) outline_bytes[ch] = srgb.encode(kOutlineRgb[ch]);
+  // A pixel's bytes from its samples: the summed shades (`n` samples, `hit_count` of them on the
+  // surface or a cut, `height_sum` their heights for the depth style).
+  auto resolvePixel = [&](const std::array<float, 3>& sum, float height_sum, int hit_count, int n, std::uint8_t* p)
+      __attribute__((always_inline)) {
+    if (request.style == PrintStyle::kDepth) {
+      std::uint16_t q = 0;  // no surface
+      if (2 * hit_count >= n) {
+        const double h = height_sum / float(hit_count);
+        const double unit = (h - frame.height_min) / (frame.height_max - frame.height_min);
+        q = std::uint16_t(1 + std::lround(std::clamp(unit, 0.0, 1.0) * 65534.0));
+      }
+      std::memcpy(p, &q, 2);
+    } else if (request.style == PrintStyle::kNormal) {
+      for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = unitToByte(0.5f * (sum[ch] / float(n)) + 0.5f);
+    } else if (layout.channels == 3) {
+      for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = srgb.encode(sum[ch] / float(n));
+    } else {
+      p[0] = srgb.encode(sum[0] / float(n));
+    }
+  };
+  // A one-sample pixel that hits nothing.
+  std::array<std::uint8_t, 3> background_bytes{};
+  resolvePixel(background, 0.0f, 0, 1, background_bytes.data());
 
   // Writes one band's tiles; the error, or "".
   auto write_band = [&](const std::vector<std::uint8_t>& image, std::int64_t y0) -> std::string {
@@ -476,23 +502,29 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     const auto band_started = Clock::now();
     const std::int64_t y0 = std::int64_t(b) * kPrintTile;
     const std::int64_t y1 = std::min<std::int64_t>(y0 + kPrintTile, std::int64_t(height));
-    const std::int64_t ya = std::max<std::int64_t>(0, y0 - kOutlinePixels);
-    const std::int64_t yb = std::min<std::int64_t>(std::int64_t(height), y1 + kOutlinePixels);
+    // The rows above and below the band are traced only for the cut's outline.
+    const std::int64_t halo = any_cut ? kOutlinePixels : 0;
+    const std::int64_t ya = std::max<std::int64_t>(0, y0 - halo);
+    const std::int64_t yb = std::min<std::int64_t>(std::int64_t(height), y1 + halo);
     std::fill(band.begin(), band.end(), 0);
-    std::fill(cut.begin(), cut.end(), 0);
+    if (any_cut) std::fill(cut.begin(), cut.end(), 0);  // else never written: zero as allocated
     const std::size_t block_rows = std::size_t((yb - ya + block - 1) / block);
     ParallelOptions parallel;
     parallel.threads = options.threads;
     parallel.cancelled = options.cancelled;
-    // The rows of one chunk, with the strata a compile-time constant (the same arithmetic, without
-    // the loops and divisions over a run-time count).
-    auto trace = [&]<int strata>(const ParallelChunk& chunk) {
+    // The rows of one chunk, with the strata and whether any plane clips compile-time constants
+    // (the same arithmetic, without the loops, divisions and branches over run-time values).
+    auto trace = [&]<int strata, bool kClips>(const ParallelChunk& chunk) {
       constexpr int kBlock = 4 / strata;
       ScopedFlushDenormals ftz;
       OrthoPacket packet;
-      OrthoHits hits;
+      preparePacket(packet, direction);
+      RTCRay16& ray = packet.rays.ray;
+      const RTCHit16& hit = packet.rays.hit;
       std::array<Shaded, kPacketSize> shaded{};
       std::array<bool, kPacketSize> plane_start{};
+      Shaded one;
+      const auto t_span = float(frame.t_start + frame.t_end);
       std::uint64_t traced = 0;
       for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
         const std::int64_t row0 = ya + std::int64_t(br) * kBlock;
@@ -504,71 +536,116 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             for (std::size_t c = 0; c < 3; ++c) row_up[std::size_t(sy)][c] = y * frame.up[c];
           }
         }
+        const std::int64_t rows_here = std::min<std::int64_t>(kBlock, yb - row0);
         for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += kBlock) {
+          const std::int64_t cols_here = std::min<std::int64_t>(kBlock, std::int64_t(width) - col0);
           // The 4 x 4 samples of `kBlock` x `kBlock` pixels: ray k = (sy * 4 + sx).
-          for (int k = 0; k < kPacketSize; ++k) {
-            const int sx = k % 4, sy = k / 4;
-            const std::int64_t col = col0 + sx / strata, row = row0 + sy / strata;
-            const int stratum_x = sx % strata, stratum_y = sy % strata;
-            packet.valid[std::size_t(k)] = col < std::int64_t(width) && row < yb;
-            plane_start[std::size_t(k)] = false;
-            if (!packet.valid[std::size_t(k)]) continue;
-            V3 origin{};
-            if (strata == 1) {
-              // The same sums as below in the same order: (centre + x right) + y up - t_start direction.
-              const std::array<double, 3>& across = column_right[std::size_t(col)];
-              for (std::size_t c = 0; c < 3; ++c) origin[c] = across[c] + row_up[std::size_t(sy)][c] - start_along[c];
-            } else {
-              const auto sample = std::uint64_t(stratum_y * strata + stratum_x);
-              const double jx = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2);
-              const double jy = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2 + 1);
-              const double x = -0.5 * frame.window_w + (double(col) + (stratum_x + jx) / strata) * frame.pixel;
-              const double y = 0.5 * frame.window_h - (double(row) + (stratum_y + jy) / strata) * frame.pixel;
-              for (std::size_t c = 0; c < 3; ++c) {
-                origin[c] = frame.center[c] + x * frame.right[c] + y * frame.up[c] - start_along[c];
+          if constexpr (strata == 1 && !kClips) {
+            // One sample per pixel and no plane: every ray of the packet spans the whole view. The
+            // origins are the same sums as below, in the same order, rounded once to float.
+            const double* across[3] = {column_right[0].data() + col0, column_right[1].data() + col0,
+                                       column_right[2].data() + col0};
+            for (int sy = 0; sy < 4; ++sy) {
+              const V3& up_term = row_up[std::size_t(sy)];
+              for (int sx = 0; sx < 4; ++sx) {
+                const int k = sy * 4 + sx;
+                ray.org_x[k] = float(across[0][sx] + up_term[0] - start_along[0]);
+                ray.org_y[k] = float(across[1][sx] + up_term[1] - start_along[1]);
+                ray.org_z[k] = float(across[2][sx] + up_term[2] - start_along[2]);
               }
             }
-            double tnear = 0, tfar = frame.t_start + frame.t_end;
-            for (const Clip& clip : clips) {
-              const double f0 = dot(sub(origin, clip.point), clip.normal), dn = clip.along;
-              if (dn > 0) {
-                tfar = std::min(tfar, -f0 / dn);
-              } else if (dn < 0) {
-                const double t = -f0 / dn;
-                if (t > tnear) {
-                  tnear = t;
-                  plane_start[std::size_t(k)] = true;
+            for (int k = 0; k < kPacketSize; ++k) {
+              packet.valid[std::size_t(k)] = k % 4 < cols_here && k / 4 < rows_here ? -1 : 0;
+              ray.tnear[k] = 0.0f;
+              ray.tfar[k] = t_span;
+            }
+            traced += std::uint64_t(cols_here * rows_here);
+          } else {
+            for (int k = 0; k < kPacketSize; ++k) {
+              const int sx = k % 4, sy = k / 4;
+              const std::int64_t col = col0 + sx / strata, row = row0 + sy / strata;
+              const int stratum_x = sx % strata, stratum_y = sy % strata;
+              const bool valid = col < std::int64_t(width) && row < yb;
+              packet.valid[std::size_t(k)] = valid ? -1 : 0;
+              plane_start[std::size_t(k)] = false;
+              if (!valid) continue;
+              V3 origin{};
+              if (strata == 1) {
+                // The same sums as below in the same order: (centre + x right) + y up - t_start direction.
+                for (std::size_t c = 0; c < 3; ++c) {
+                  origin[c] = column_right[c][std::size_t(col)] + row_up[std::size_t(sy)][c] - start_along[c];
                 }
-              } else if (f0 > 0) {
-                tfar = -1;  // wholly on the removed side
+              } else {
+                const auto sample = std::uint64_t(stratum_y * strata + stratum_x);
+                const double jx = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2);
+                const double jy = hashUnit(std::uint64_t(col), std::uint64_t(row), sample * 2 + 1);
+                const double x = -0.5 * frame.window_w + (double(col) + (stratum_x + jx) / strata) * frame.pixel;
+                const double y = 0.5 * frame.window_h - (double(row) + (stratum_y + jy) / strata) * frame.pixel;
+                for (std::size_t c = 0; c < 3; ++c) {
+                  origin[c] = frame.center[c] + x * frame.right[c] + y * frame.up[c] - start_along[c];
+                }
               }
+              double tnear = 0, tfar = frame.t_start + frame.t_end;
+              if constexpr (kClips) {
+                for (const Clip& clip : clips) {
+                  const double f0 = dot(sub(origin, clip.point), clip.normal), dn = clip.along;
+                  if (dn > 0) {
+                    tfar = std::min(tfar, -f0 / dn);
+                  } else if (dn < 0) {
+                    const double t = -f0 / dn;
+                    if (t > tnear) {
+                      tnear = t;
+                      plane_start[std::size_t(k)] = true;
+                    }
+                  } else if (f0 > 0) {
+                    tfar = -1;  // wholly on the removed side
+                  }
+                }
+              }
+              if (!(tfar > tnear)) {
+                packet.valid[std::size_t(k)] = 0;
+                continue;
+              }
+              ray.org_x[k] = float(origin[0]);
+              ray.org_y[k] = float(origin[1]);
+              ray.org_z[k] = float(origin[2]);
+              ray.tnear[k] = float(tnear);
+              ray.tfar[k] = float(tfar);
+              ++traced;
             }
-            if (!(tfar > tnear)) {
-              packet.valid[std::size_t(k)] = false;
-              continue;
-            }
-            packet.ox[std::size_t(k)] = float(origin[0]);
-            packet.oy[std::size_t(k)] = float(origin[1]);
-            packet.oz[std::size_t(k)] = float(origin[2]);
-            packet.tnear[std::size_t(k)] = float(tnear);
-            packet.tfar[std::size_t(k)] = float(tfar);
-            ++traced;
           }
-          if (options.packets) scene.intersect16(packet, direction, hits);
-          else scene.intersect1Each(packet, direction, hits);
+          if (options.packets) scene.intersect16(packet);
+          else scene.intersect1Each(packet);
+          if constexpr (strata == 1 && !kClips) {
+            // Each ray is its pixel: shaded and encoded straight into the band (no cut coverage:
+            // nothing is cut).
+            for (int k = 0; k < kPacketSize; ++k) {
+              const int sx = k % 4, sy = k / 4;
+              if (sx >= cols_here || sy >= rows_here) continue;
+              std::uint8_t* p =
+                  band.data() + (std::size_t(row0 + sy - y0) * band_w + std::size_t(col0 + sx)) * pixel_bytes;
+              if (hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+                for (std::size_t i = 0; i < pixel_bytes; ++i) p[i] = background_bytes[i];
+                continue;
+              }
+              shader.shade(hit.primID[k], hit.u[k], hit.v[k], frame.t_start - double(ray.tfar[k]), one);
+              resolvePixel(one.rgb, one.rgb[0], 1, 1, p);
+            }
+            continue;
+          }
           for (int k = 0; k < kPacketSize; ++k) {
             const auto i = std::size_t(k);
             Shaded& out = shaded[i];
-            if (!packet.valid[i] || !hits.hit[i]) {
+            if (packet.valid[i] == 0 || hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
               out.kind = SampleKind::kBackground;
               continue;
             }
-            if (plane_start[i] && backFacing(hits.triangle[i])) {
+            if (kClips && plane_start[i] && backFacing(hit.primID[k])) {
               // The first hit beyond the plane is a back face: the ray starts inside the solid.
               out.kind = SampleKind::kCut;
-              out.rgb[0] = float(frame.t_start - double(packet.tnear[i]));
+              out.rgb[0] = float(frame.t_start - double(ray.tnear[k]));
             } else {
-              shader.shade(hits.triangle[i], hits.u[i], hits.v[i], frame.t_start - double(hits.t[i]), out);
+              shader.shade(hit.primID[k], hit.u[k], hit.v[k], frame.t_start - double(ray.tfar[k]), out);
             }
           }
           // Resolve the block's pixels.
@@ -601,25 +678,10 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
                   for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += (*value)[ch];
                 }
               }
-              const int n = strata * strata;
+              constexpr int n = strata * strata;
               cut_row[col] = std::uint8_t((cut_count * 255 + n / 2) / n);
               if (!in_band) continue;
-              std::uint8_t* p = image_row + std::size_t(col) * pixel_bytes;
-              if (request.style == PrintStyle::kDepth) {
-                std::uint16_t q = 0;  // no surface
-                if (2 * hit_count >= n) {
-                  const double h = height_sum / hit_count;
-                  const double unit = (h - frame.height_min) / (frame.height_max - frame.height_min);
-                  q = std::uint16_t(1 + std::lround(std::clamp(unit, 0.0, 1.0) * 65534.0));
-                }
-                std::memcpy(p, &q, 2);
-              } else if (request.style == PrintStyle::kNormal) {
-                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = unitToByte(0.5f * (sum[ch] / float(n)) + 0.5f);
-              } else if (layout.channels == 3) {
-                for (std::size_t ch = 0; ch < 3; ++ch) p[ch] = srgb.encode(sum[ch] / float(n));
-              } else {
-                p[0] = srgb.encode(sum[0] / float(n));
-              }
+              resolvePixel(sum, height_sum, hit_count, n, image_row + std::size_t(col) * pixel_bytes);
             }
           }
         }
@@ -627,9 +689,10 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       rays += traced;
     };
     const bool complete = parallelFor(block_rows, parallel, [&](const ParallelChunk& chunk) {
-      if (strata == 1) trace.operator()<1>(chunk);
-      else if (strata == 2) trace.operator()<2>(chunk);
-      else trace.operator()<4>(chunk);
+      if (strata == 1 && clips.empty()) trace.operator()<1, false>(chunk);
+      else if (strata == 1) trace.operator()<1, true>(chunk);
+      else if (strata == 2) trace.operator()<2, true>(chunk);
+      else trace.operator()<4, true>(chunk);
     });
     if (!complete) return protocol::failedPrecondition("print cancelled");
     // The cut faces' outline, the scale bar and the preview, in parallel over the groups of rows

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace patina::bake {
 
@@ -29,6 +30,13 @@ SrgbByteTable::SrgbByteTable() {
   for (std::uint32_t i = 0; i < kBuckets; ++i) {
     while (threshold_[b + 1] <= i << kBucketShift) ++b;
     start_[i] = std::uint8_t(b);
+  }
+  // encode() takes kMaxSteps steps from a bucket's start: no bucket may hold more thresholds.
+  for (int code = 1; code + kMaxSteps < 256; ++code) {
+    if ((threshold_[std::size_t(code)] >> kBucketShift) ==
+        (threshold_[std::size_t(code + kMaxSteps)] >> kBucketShift)) {
+      throw std::logic_error("SrgbByteTable: more than kMaxSteps thresholds in one bucket");
+    }
   }
 }
 

@@ -8,7 +8,8 @@
 //                               over the float bit patterns of [0, 1] (the curve is monotone
 //                               there; a test checks every float around every threshold and a
 //                               stride of all the others), and a bucket table on the top bits
-//                               that leaves at most a step or two of search.
+//                               that leaves at most kMaxSteps steps of search (checked when
+//                               the table is built).
 // NaN and every value <= 0 give 0, values >= 1 give 255, as the libm code does on x86-64.
 #pragma once
 
@@ -41,7 +42,9 @@ class SrgbByteTable {
     if (c >= 1.0f) return 255;
     const auto bits = std::bit_cast<std::uint32_t>(c);
     unsigned b = start_[bits >> kBucketShift];
-    while (bits >= threshold_[b + 1]) ++b;
+    // A fixed number of steps without a branch (a data-dependent loop mispredicted on every
+    // shade near a bucket's threshold); past the code the steps add nothing (the thresholds rise).
+    for (int step = 0; step < kMaxSteps; ++step) b += bits >= threshold_[b + 1] ? 1u : 0u;
     return std::uint8_t(b);
   }
   // The smallest float whose code is >= b, for b in [1, 255] (the test probes around them).
@@ -51,6 +54,7 @@ class SrgbByteTable {
   static constexpr std::uint32_t kOneBits = 0x3F800000u;  // 1.0f
   static constexpr int kBucketShift = 17;                 // 8128 buckets over [0, 1)
   static constexpr std::uint32_t kBuckets = kOneBits >> kBucketShift;
+  static constexpr int kMaxSteps = 2;           // thresholds in one bucket, at most (the constructor checks)
   std::array<std::uint32_t, 257> threshold_{};  // [256]: a sentinel above every float below 1
   std::array<std::uint8_t, kBuckets> start_{};  // the code of each bucket's first float
 };
