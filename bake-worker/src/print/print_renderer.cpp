@@ -176,7 +176,7 @@ class Shader {
     out.kind = SampleKind::kSurface;
     switch (style_) {
       case PrintStyle::kAo: {
-        const float ao = kGreyAlbedo * interpolate(s_.ao, t, w);
+        const float ao = aoValue(triangle, u, v);
         out.rgb = {ao, ao, ao};
         break;
       }
@@ -190,8 +190,7 @@ class Shader {
         break;
       }
       case PrintStyle::kLambert: {
-        const F3 n = shadingNormal(t, w);
-        const float lit = kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * std::max(0.0f, dotf(n, light_)));
+        const float lit = lambertValue(triangle, u, v);
         out.rgb = {lit, lit, lit};
         break;
       }
@@ -202,6 +201,16 @@ class Shader {
       }
       case PrintStyle::kDepth: out.rgb = {float(height), 0, 0}; break;
     }
+  }
+  // The grey of the ao and lambert styles alone (what shade writes into each channel).
+  [[gnu::always_inline]] float aoValue(std::uint32_t triangle, float u, float v) const {
+    const Triangle& t = s_.triangles[triangle];
+    return kGreyAlbedo * interpolate(s_.ao, t, {1.0f - u - v, u, v});
+  }
+  [[gnu::always_inline]] float lambertValue(std::uint32_t triangle, float u, float v) const {
+    const Triangle& t = s_.triangles[triangle];
+    const F3 n = shadingNormal(t, {1.0f - u - v, u, v});
+    return kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * std::max(0.0f, dotf(n, light_)));
   }
 
  private:
@@ -477,6 +486,9 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       p[0] = srgb.encode(sum[0] / float(n));
     }
   };
+  // One 8-bit grey channel shaded by aoValue / lambertValue: the one-sample path's two passes.
+  const bool grey_fast = layout.channels == 1 && !layout.sixteen &&
+                         (request.style == PrintStyle::kAo || request.style == PrintStyle::kLambert);
   // A one-sample pixel that hits nothing.
   std::array<std::uint8_t, 3> background_bytes{};
   resolvePixel(background, 0.0f, 0, 1, background_bytes.data());
@@ -618,7 +630,31 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           else scene.intersect1Each(packet);
           if constexpr (strata == 1 && !kClips) {
             // Each ray is its pixel: shaded and encoded straight into the band (no cut coverage:
-            // nothing is cut).
+            // nothing is cut). A one-channel grey (ao, lambert) in two passes: the 16 greys (a
+            // miss or a skipped lane: the background's), then the 16 bytes, so the lanes' dependent
+            // loads overlap and the style is chosen once a packet, not once a ray. The same
+            // floats and the same byte (encode(x / 1.0f) is encode(x)).
+            if (grey_fast) {
+              alignas(64) std::array<float, kPacketSize> grey;
+              if (request.style == PrintStyle::kAo) {
+                for (int k = 0; k < kPacketSize; ++k) {
+                  grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
+                                             ? background[0]
+                                             : shader.aoValue(hit.primID[k], hit.u[k], hit.v[k]);
+                }
+              } else {
+                for (int k = 0; k < kPacketSize; ++k) {
+                  grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
+                                             ? background[0]
+                                             : shader.lambertValue(hit.primID[k], hit.u[k], hit.v[k]);
+                }
+              }
+              for (int sy = 0; sy < rows_here; ++sy) {
+                std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
+                for (int sx = 0; sx < cols_here; ++sx) p[sx] = srgb.encode(grey[std::size_t(sy * 4 + sx)]);
+              }
+              continue;
+            }
             for (int k = 0; k < kPacketSize; ++k) {
               const int sx = k % 4, sy = k / 4;
               if (sx >= cols_here || sy >= rows_here) continue;
