@@ -738,11 +738,17 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     ParallelOptions finish;
     finish.threads = options.threads;
     parallelFor(std::size_t(g1 - g0), finish, [&](const ParallelChunk& chunk) {
+      const std::size_t channels = std::size_t(layout.channels);
+      const std::size_t step = layout.sixteen ? 2 : channels;
+      // The group's column sums (each channel of each column over the group's rows in this band).
+      std::vector<std::uint32_t> column_sum(std::size_t(width) * channels);
       for (std::size_t g = chunk.begin; g < chunk.end; ++g) {
         const std::int64_t group = g0 + std::int64_t(g);
         float* preview_row = preview_sum.data() + std::size_t(group) * preview_w * std::size_t(layout.channels);
         std::uint32_t* count_row = preview_count.data() + std::size_t(group) * preview_w;
-        for (std::int64_t row = std::max(y0, group * f); row < std::min(y1, (group + 1) * f); ++row) {
+        std::fill(column_sum.begin(), column_sum.end(), 0u);
+        const std::int64_t group_y0 = std::max(y0, group * f), group_y1 = std::min(y1, (group + 1) * f);
+        for (std::int64_t row = group_y0; row < group_y1; ++row) {
           std::uint8_t* image_row = band.data() + std::size_t(row - y0) * band_w * pixel_bytes;
           const bool bar_row = bar.enabled && row >= bar.y0 && row < bar.y1;
           if (any_cut || bar_row) {
@@ -775,22 +781,27 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
               }
             }
           }
-          // Preview accumulation (the high byte of a 16-bit value). The float sums are of whole
-          // bytes, at most 400 x 255 per preview pixel (a 40,000 px side is a factor of 20),
-          // so they are exact in any order: each row's run of `factor` pixels is summed in
-          // integers first.
-          const std::size_t channels = std::size_t(layout.channels);
-          const std::size_t step = layout.sixteen ? 2 : channels;
+          // Preview accumulation (the high byte of a 16-bit value) into the column sums: one
+          // add a byte, in a loop the compiler vectorises.
           const std::uint8_t* first = image_row + (layout.sixteen ? 1 : 0);
-          for (std::size_t pc = 0; pc < preview_w; ++pc) {
-            const std::size_t c0 = pc * std::size_t(f), c1 = std::min<std::size_t>(width, c0 + std::size_t(f));
-            for (std::size_t ch = 0; ch < channels; ++ch) {
-              std::uint32_t run = 0;
-              for (std::size_t col = c0; col < c1; ++col) run += first[col * step + ch];
-              preview_row[pc * channels + ch] += float(run);
-            }
-            count_row[pc] += std::uint32_t(c1 - c0);
+          if (step == channels) {
+            for (std::size_t i = 0; i < column_sum.size(); ++i) column_sum[i] += first[i];
+          } else {
+            for (std::size_t col = 0; col < std::size_t(width); ++col) column_sum[col] += first[col * step];
           }
+        }
+        // The float sums are of whole bytes, at most 400 x 255 per preview pixel (a 40,000 px
+        // side is a factor of 20), so they are exact in any order: each group's `factor` x
+        // rows block of pixels is summed in integers first.
+        const auto rows = std::uint32_t(group_y1 - group_y0);
+        for (std::size_t pc = 0; pc < preview_w; ++pc) {
+          const std::size_t c0 = pc * std::size_t(f), c1 = std::min<std::size_t>(width, c0 + std::size_t(f));
+          for (std::size_t ch = 0; ch < channels; ++ch) {
+            std::uint32_t run = 0;
+            for (std::size_t col = c0; col < c1; ++col) run += column_sum[col * channels + ch];
+            preview_row[pc * channels + ch] += float(run);
+          }
+          count_row[pc] += std::uint32_t(c1 - c0) * rows;
         }
       }
     });
