@@ -23,6 +23,13 @@ foreach(format ply obj stl mtl gltf)
     LIBS patina_protocol ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY} draco::draco Threads::Threads
     CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${format})
 endforeach()
+# The streamed binary-PLY ingest (issue 20 item 4) against the in-memory ingest of the same
+# bytes: instrumented itself, the rest (the in-memory reference, the normals) from the library.
+patina_add_fuzzer(NAME streamed_ply_fuzz
+  SOURCES streamed_ply_fuzz.cpp ${PROJECT_SOURCE_DIR}/bake-worker/src/ingest/streamed_ply.cpp
+  INCLUDES ${PROJECT_SOURCE_DIR}/bake-worker/src
+  LIBS patina_bake_lib
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/streamed_ply)
 # Every API route through the real router and error boundary, with fuzzed bodies (issue 12
 # item 1): the server's route sources are compiled in, so they carry the instrumentation.
 patina_add_fuzzer(NAME route_fuzzer SOURCES route_fuzzer.cpp ${PATINA_SERVER_ROUTE_SOURCES}
