@@ -66,7 +66,9 @@ TEST(RebakeIntegrationTest, aBakeWithOnlyAoRaysChangedReusesTheRestAndPublishesA
   ASSERT_EQ(bake.status, 202) << bake.body;
   json second = waitForJob(server.port(), staff, bake.json()["job"]);
   ASSERT_EQ(second["state"], "done") << second.dump();
-  EXPECT_EQ(reusedStages(second), (std::map<std::string, bool>{{"ingest", false},
+  // The ingest is reused too: AO traces by blocks from the cached hierarchy, so no stage of the
+  // re-bake reads the full-resolution mesh.
+  EXPECT_EQ(reusedStages(second), (std::map<std::string, bool>{{"ingest", true},
                                                                {"buildHierarchy", true},
                                                                {"bakeAmbientOcclusion", false},
                                                                {"encodePatches", false},

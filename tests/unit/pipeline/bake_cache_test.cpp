@@ -182,7 +182,9 @@ TEST_F(BakeCacheTest, changingOnlyAoRaysReusesTheHierarchyAndShAndRerunsOnlyAo) 
 
   auto second = runBake(inputs(kAo32AndSh, "b.sqlite"), {});
   ASSERT_TRUE(second.isOk()) << second.status().message();
-  EXPECT_EQ(reusedOf(*second), (std::map<std::string, bool>{{"ingest", false},
+  // Nor is the ingest re-run: AO and SH trace by blocks from the cached hierarchy's node store,
+  // so no stage of the re-bake reads the full-resolution mesh.
+  EXPECT_EQ(reusedOf(*second), (std::map<std::string, bool>{{"ingest", true},
                                                             {"buildHierarchy", true},
                                                             {"bakeAmbientOcclusion", false},
                                                             {"bakeShOcclusion", true},

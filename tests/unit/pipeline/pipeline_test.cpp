@@ -275,8 +275,9 @@ TEST_F(PipelineTest, BakeCommandWritesTheModel) {
 }
 
 // The stage table decides who frees the full-resolution mesh: buildHierarchy may drop it during
-// the build only when no later stage that runs reads it (a geometry-only bake), never when an
-// attribute stage traces it next.
+// the build only when no later stage that runs reads it — a geometry-only bake, or one whose AO
+// traces by blocks from the node store (the default) — never when an attribute stage traces it
+// next (AO with one whole-mesh BVH, lighting_blocks.block_triangles = 0).
 TEST_F(PipelineTest, TheMeshIsReleasedDuringTheBuildOnlyWhenNoLaterStageReadsIt) {
   auto geometry = runBake(geometryOnly(), {});
   ASSERT_TRUE(geometry.isOk()) << geometry.status().message();
@@ -287,7 +288,15 @@ TEST_F(PipelineTest, TheMeshIsReleasedDuringTheBuildOnlyWhenNoLaterStageReadsIt)
   ao.scene.ambient_occlusion = protocol::AmbientOcclusionEffect{};
   ao.scene.ambient_occlusion->rays = 4;
   ao.scene.sky = protocol::SkyEffect{};  // reads no mesh: does not keep it alive
-  auto lit = runBake(ao, {});
+  auto blocked = runBake(ao, {});
+  ASSERT_TRUE(blocked.isOk()) << blocked.status().message();
+  EXPECT_EQ((*blocked)[1].metrics["inputMeshReleased"], true);
+  EXPECT_EQ((*blocked)[2].name, "bakeAmbientOcclusion");
+  EXPECT_EQ((*blocked)[2].metrics["vertices"].get<std::size_t>() > 0, true);
+
+  BakeSettings single;
+  single.lighting_blocks.block_triangles = 0;
+  auto lit = runBake(ao, {}, single);
   ASSERT_TRUE(lit.isOk()) << lit.status().message();
   EXPECT_EQ((*lit)[1].metrics["inputMeshReleased"], false);
   EXPECT_EQ((*lit)[2].name, "bakeAmbientOcclusion");
