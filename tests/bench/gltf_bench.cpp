@@ -26,7 +26,7 @@
 
 namespace fs = std::filesystem;
 using namespace patina::bake;
-using json = nlohmann::json;
+using Json = nlohmann::json;
 
 namespace {
 
@@ -60,7 +60,7 @@ std::string plainGlb(const CutMesh& m) {
   const std::size_t idx_at = bin.size();
   append(bin, idx);
   const std::size_t n = m.positions.size();
-  json doc = {
+  Json doc = {
       {"asset", {{"version", "2.0"}}},
       {"scene", 0},
       {"scenes", {{{"nodes", {0}}}}},
@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
   GlbFrame frame;
   frame.metres_per_unit = 1;
   frame.grid = {16, {0, 0, -0.01}, n * 0.001, n * 0.001 / 65535};
-  auto draco = encodeGlb(m, frame, json::object());
+  auto draco = encodeGlb(m, frame, Json::object());
   if (!draco.isOk()) {
     std::fprintf(stderr, "%s\n", draco.status().message().c_str());
     return 1;

@@ -25,17 +25,17 @@ fs::path folderOfThisProcess() {
 }
 
 const fs::path& folder() {
-  static const fs::path dir = [] {
+  static const fs::path kDir = [] {
     fs::path d = folderOfThisProcess();
     fs::create_directories(d);
-    // Removed at exit (rebuilt from the pid: `dir` itself is destroyed before this runs).
+    // Removed at exit (rebuilt from the pid: `kDir` itself is destroyed before this runs).
     std::atexit([] {
       std::error_code ec;
       fs::remove_all(folderOfThisProcess(), ec);
     });
     return d;
   }();
-  return dir;
+  return kDir;
 }
 
 template <typename T>

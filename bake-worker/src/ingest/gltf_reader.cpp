@@ -37,7 +37,7 @@ namespace {
 
 using protocol::Status;
 using protocol::StatusOr;
-using json = nlohmann::json;
+using Json = nlohmann::json;
 
 constexpr std::uint32_t kGlbMagic = 0x46546C67;  // "glTF"
 constexpr std::uint32_t kChunkJson = 0x4E4F534A;
@@ -132,12 +132,12 @@ std::string badUri(const std::string& decoded) {
   return "";
 }
 
-bool isUint(const json& j) { return j.is_number_unsigned() || (j.is_number_integer() && j.get<std::int64_t>() >= 0); }
+bool isUint(const Json& j) { return j.is_number_unsigned() || (j.is_number_integer() && j.get<std::int64_t>() >= 0); }
 
 // What tinygltf cannot be trusted with, checked on the raw JSON: the version, required
 // extensions, buffer and image URIs (external buffers are read here, through read_file) and
 // bufferView ranges against their buffers' declared lengths.
-Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_t bin_bytes, const ReadOptions& options,
+Status precheck(const Json& doc, const std::string& name, bool glb, std::uint64_t bin_bytes, const ReadOptions& options,
                 std::map<std::string, std::string>& files) {
   const std::string n = name + ": ";
   if (!doc.is_object()) return protocol::invalidArgument(n + "not glTF (the JSON is not an object)");
@@ -151,7 +151,7 @@ Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_
   }
   if (auto req = doc.find("extensionsRequired"); req != doc.end() && req->is_array()) {
     for (std::size_t i = 0; i < req->size(); ++i) {
-      const json& e = (*req)[i];
+      const Json& e = (*req)[i];
       const std::string ext = e.is_string() ? e.get<std::string>() : e.dump();
       if (ext == "KHR_draco_mesh_compression" || ext == "KHR_mesh_quantization" || ext == "KHR_materials_unlit")
         continue;
@@ -163,7 +163,7 @@ Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_
   std::vector<std::uint64_t> buffer_bytes;
   if (auto buffers = doc.find("buffers"); buffers != doc.end() && buffers->is_array()) {
     for (std::size_t i = 0; i < buffers->size(); ++i) {
-      const json& b = (*buffers)[i];
+      const Json& b = (*buffers)[i];
       const std::string where = "buffers[" + std::to_string(i) + "]";
       if (!b.is_object() || !b.contains("byteLength") || !isUint(b["byteLength"]) ||
           b["byteLength"].get<std::uint64_t>() == 0) {
@@ -185,7 +185,9 @@ Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_
       if (isDataUri(uri)) continue;
       const std::string decoded = percentDecode(uri);
       if (const std::string why = badUri(decoded); !why.empty()) {
-        return protocol::invalidArgument(n + where + ".uri: " + quoteToken(decoded) + ": " + why);
+        std::string message = n + where;
+        message.append(".uri: ").append(quoteToken(decoded)).append(": ").append(why);
+        return protocol::invalidArgument(message);
       }
       if (!options.read_file) {
         return protocol::invalidArgument(n + where + ".uri: " + quoteToken(decoded) +
@@ -204,7 +206,7 @@ Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_
   }
   if (auto views = doc.find("bufferViews"); views != doc.end() && views->is_array()) {
     for (std::size_t i = 0; i < views->size(); ++i) {
-      const json& v = (*views)[i];
+      const Json& v = (*views)[i];
       const std::string where = n + "bufferViews[" + std::to_string(i) + "]";
       if (!v.is_object() || !v.contains("buffer") || !isUint(v["buffer"])) {
         return protocol::invalidArgument(where + ".buffer: missing or not an index");
@@ -233,14 +235,16 @@ Status precheck(const json& doc, const std::string& name, bool glb, std::uint64_
   }
   if (auto images = doc.find("images"); images != doc.end() && images->is_array()) {
     for (std::size_t i = 0; i < images->size(); ++i) {
-      const json& im = (*images)[i];
+      const Json& im = (*images)[i];
       if (!im.is_object() || !im.contains("uri") || !im["uri"].is_string()) continue;
       const std::string uri = im["uri"].get<std::string>();
       if (isDataUri(uri)) continue;
       const std::string decoded = percentDecode(uri);
       if (const std::string why = badUri(decoded); !why.empty()) {
-        return protocol::invalidArgument(n + "images[" + std::to_string(i) + "].uri: " + quoteToken(decoded) + ": " +
-                                         why);
+        std::string message = n;
+        message.append("images[").append(std::to_string(i)).append("].uri: ").append(quoteToken(decoded));
+        message.append(": ").append(why);
+        return protocol::invalidArgument(message);
       }
     }
   }
@@ -455,7 +459,7 @@ struct AccessorView {
 
 class Reader {
  public:
-  Reader(const tinygltf::Model& model, const json& doc, const std::string& name, const ReadOptions& options,
+  Reader(const tinygltf::Model& model, const Json& doc, const std::string& name, const ReadOptions& options,
          ParsedMesh& out)
       : model_(model), doc_(doc), n_(name + ": "), options_(options), out_(out), sink_(out) {}
 
@@ -740,9 +744,9 @@ class Reader {
     std::vector<Rgba8> colors;
     std::size_t count = 0;
 
-    const json* draco = nullptr;
+    const Json* draco = nullptr;
     if (auto ext = prim.extensions.find("KHR_draco_mesh_compression"); ext != prim.extensions.end()) {
-      const json& p = doc_["meshes"][std::size_t(in.mesh)]["primitives"][std::size_t(in.primitive)];
+      const Json& p = doc_["meshes"][std::size_t(in.mesh)]["primitives"][std::size_t(in.primitive)];
       draco = &p["extensions"]["KHR_draco_mesh_compression"];
     }
     if (draco != nullptr) {
@@ -827,7 +831,7 @@ class Reader {
     return addTriangles(where, in, mode, mat, textured, local, corners, uvs, colors, count);
   }
 
-  Status readDraco(const json& ext, const std::string& where, const Instance& in, int mode, bool textured,
+  Status readDraco(const Json& ext, const std::string& where, const Instance& in, int mode, bool textured,
                    const std::string& uv_name, const MaterialUse& mat, std::vector<std::uint32_t>& local,
                    std::vector<std::uint32_t>& corners, std::vector<std::array<float, 2>>& uvs,
                    std::vector<Rgba8>& colors, std::size_t& count) {
@@ -859,7 +863,7 @@ class Reader {
     const std::unique_ptr<draco::Mesh> dm = std::move(decoded).value();
     auto attribute = [&](const char* semantic, int components, const draco::PointAttribute*& found) -> Status {
       found = nullptr;
-      const json& attrs = ext["attributes"];
+      const Json& attrs = ext["attributes"];
       if (!attrs.contains(semantic)) return Status::ok();
       if (!isUint(attrs[semantic]))
         return protocol::invalidArgument(n_ + where + ".attributes." + semantic + ": not an id");
@@ -961,7 +965,7 @@ class Reader {
     if (mode == TINYGLTF_MODE_TRIANGLES) {
       if (n % 3 != 0) {
         return protocol::invalidArgument(n_ + where + ": " + std::to_string(n) +
-                                         (prim_indexed(in) ? " indices" : " vertices") + ", not a multiple of 3");
+                                         (primIndexed(in) ? " indices" : " vertices") + ", not a multiple of 3");
       }
       for (std::size_t i = 0; i + 2 < n; i += 3) emit(corners[i], corners[i + 1], corners[i + 2]);
     } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
@@ -978,7 +982,7 @@ class Reader {
     return Status::ok();
   }
 
-  bool prim_indexed(const Instance& in) const {
+  bool primIndexed(const Instance& in) const {
     return model_.meshes[std::size_t(in.mesh)].primitives[std::size_t(in.primitive)].indices >= 0;
   }
 
@@ -1027,7 +1031,7 @@ class Reader {
   }
 
   const tinygltf::Model& model_;
-  const json& doc_;
+  const Json& doc_;
   const std::string n_;
   const ReadOptions& options_;
   ParsedMesh& out_;
@@ -1061,7 +1065,7 @@ StatusOr<ParsedMesh> readGltf(std::string_view bytes, const std::string& name, c
     const std::size_t next = 20 + json_text.size();
     if (next + 8 <= bytes.size()) bin_bytes = le32(bytes.data() + next);
   }
-  const json doc = json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/false);
+  const Json doc = Json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) {
     return protocol::invalidArgument(name + ": not glTF (" + (glb ? "the GLB's JSON chunk" : "the file") +
                                      " is not valid JSON)");
@@ -1073,14 +1077,14 @@ StatusOr<ParsedMesh> readGltf(std::string_view bytes, const std::string& name, c
   // primitive has (its indices are in the Draco stream): it sees the document without them.
   std::string patched;
   {
-    json copy;
+    Json copy;
     bool strip = false;
     if (auto meshes = doc.find("meshes"); meshes != doc.end() && meshes->is_array()) {
       for (std::size_t m = 0; m < meshes->size(); ++m) {
-        const json& mesh = (*meshes)[m];
+        const Json& mesh = (*meshes)[m];
         if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
         for (std::size_t q = 0; q < mesh["primitives"].size(); ++q) {
-          const json& prim = mesh["primitives"][q];
+          const Json& prim = mesh["primitives"][q];
           if (!prim.is_object() || !prim.contains("indices") || !prim.contains("extensions") ||
               !prim["extensions"].is_object() || !prim["extensions"].contains("KHR_draco_mesh_compression"))
             continue;

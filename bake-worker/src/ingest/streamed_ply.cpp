@@ -399,23 +399,23 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
   const std::string_view bytes = input.bytes();
   const std::optional<Layout> found = streamableLayout(bytes);
   if (!found) return result;
-  const Layout& L = *found;
+  const Layout& layout = *found;
   const fs::path folder = spill::spillFolder(spill_dir);
   auto mesh = std::make_unique<StreamedMesh>();
   IngestReport& r = result.report;
   r.file = name;
   r.format = "ply-binary-little-endian";
   r.file_bytes = bytes.size();
-  const bool keep_normals = options.keep_normals && L.has_normals;
-  const bool keep_colors = options.keep_colors && L.has_colors;
+  const bool keep_normals = options.keep_normals && layout.has_normals;
+  const bool keep_colors = options.keep_colors && layout.has_colors;
 
   // --- vertices: positions (relative to the provisional origin, as PositionSink), the file's
   // normals and colours, the exact bounds in double.
-  const char* p = bytes.data() + L.data_offset;
+  const char* p = bytes.data() + layout.data_offset;
   const char* const end = bytes.data() + bytes.size();
   auto left = [&] { return static_cast<std::size_t>(end - p); };
-  const std::uint64_t nv = L.vertex_count;
-  if (nv > left() / L.stride) return truncated(name, "vertex", nv, left() / L.stride);
+  const std::uint64_t nv = layout.vertex_count;
+  if (nv > left() / layout.stride) return truncated(name, "vertex", nv, left() / layout.stride);
   PATINA_ASSIGN_OR_RETURN(mesh->positions, makeArray(folder, "positions", nv * sizeof(Vec3f)));
   PATINA_ASSIGN_OR_RETURN(mesh->normals, makeArray(folder, "normals", nv * sizeof(Vec3f)));
   if (keep_colors) {
@@ -427,14 +427,14 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
   Vec3d origin{0, 0, 0};
   {
     Writer wp(mesh->positions), wn(mesh->normals), wc(mesh->colors);
-    for (std::uint64_t i = 0; i < nv; ++i, p += L.stride) {
+    for (std::uint64_t i = 0; i < nv; ++i, p += layout.stride) {
       double xyz[3];
       for (int k = 0; k < 3; ++k) {
-        if (L.xyz_double) {
-          std::memcpy(&xyz[k], p + L.off_xyz[k], 8);
+        if (layout.xyz_double) {
+          std::memcpy(&xyz[k], p + layout.off_xyz[k], 8);
         } else {
           float f;
-          std::memcpy(&f, p + L.off_xyz[k], 4);
+          std::memcpy(&f, p + layout.off_xyz[k], 4);
           xyz[k] = f;
         }
       }
@@ -456,11 +456,11 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
       positions[i] = {static_cast<float>(xyz[0] - origin[0]), static_cast<float>(xyz[1] - origin[1]),
                       static_cast<float>(xyz[2] - origin[2])};
       if (keep_normals)
-        for (int k = 0; k < 3; ++k) std::memcpy(&normals[i][k], p + L.off_n[k], 4);
+        for (int k = 0; k < 3; ++k) std::memcpy(&normals[i][k], p + layout.off_n[k], 4);
       if (keep_colors) {
         Rgba8 c{0, 0, 0, 255};
         for (int k = 0; k < 4; ++k)
-          if (L.has_c[k]) c[k] = static_cast<std::uint8_t>(p[L.off_c[k]]);
+          if (layout.has_c[k]) c[k] = static_cast<std::uint8_t>(p[layout.off_c[k]]);
         colors[i] = c;
       }
       if ((i & 0xfffff) == 0xfffff) {
@@ -475,7 +475,7 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
 
   // --- faces: range checks, fan triangulation, the degenerate drops (on the provisional floats,
   // as finishIngest tests them), the used vertices.
-  const std::uint64_t nf = L.face_count;
+  const std::uint64_t nf = layout.face_count;
   if (nf > left()) return truncated(name, "face", nf, left());
   // At most one triangle per 4 bytes of face data (an n-gon is 1 + 4n bytes, n - 2 triangles).
   const std::size_t max_triangles = left() / 4 + 1;
@@ -522,8 +522,9 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
                                          " vertices (a face needs at least 3)");
       for (std::size_t k = 0; k < n; ++k) {
         if (polygon[k] >= nv) {
-          const std::int64_t v = L.signed_indices ? static_cast<std::int64_t>(static_cast<std::int32_t>(polygon[k]))
-                                                  : static_cast<std::int64_t>(polygon[k]);
+          const std::int64_t v = layout.signed_indices
+                                     ? static_cast<std::int64_t>(static_cast<std::int32_t>(polygon[k]))
+                                     : static_cast<std::int64_t>(polygon[k]);
           return protocol::invalidArgument(name + ": face " + std::to_string(i) + ": vertex index " +
                                            std::to_string(v) + " out of range (" + std::to_string(nv) + " vertices)");
         }

@@ -714,10 +714,10 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
                   for (std::size_t ch = 0; ch < 3; ++ch) sum[ch] += (*value)[ch];
                 }
               }
-              constexpr int n = strata * strata;
-              cut_row[col] = std::uint8_t((cut_count * 255 + n / 2) / n);
+              constexpr int kStrata2 = strata * strata;
+              cut_row[col] = std::uint8_t((cut_count * 255 + kStrata2 / 2) / kStrata2);
               if (!in_band) continue;
-              resolvePixel(sum, height_sum, hit_count, n, image_row + std::size_t(col) * pixel_bytes);
+              resolvePixel(sum, height_sum, hit_count, kStrata2, image_row + std::size_t(col) * pixel_bytes);
             }
           }
         }

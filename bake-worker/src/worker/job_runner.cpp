@@ -258,14 +258,18 @@ StatusOr<PreparedJob> prepareJob(const catalog::Job& job, const WorkerOptions& o
     for (const auto& [name, file_sha] : inputs.scan_files) {
       const std::string safe = safeFileName(name);
       if (safe == mesh_name) {
-        return protocol::invalidArgument(what + "scan file " + name +
-                                         " has the mesh's file name (the mesh is uploaded as the mesh, not as one "
-                                         "of its scan files)");
+        std::string message = what;
+        message.append("scan file ")
+            .append(name)
+            .append(" has the mesh's file name (the mesh is uploaded as the mesh, not as one of its scan files)");
+        return protocol::invalidArgument(message);
       }
       auto [it, added] = staged_as.emplace(safe, name);
       if (!added) {
-        return protocol::invalidArgument(what + "scan files " + it->second + " and " + name + " are both staged as " +
-                                         safe);
+        std::string message = what;
+        message.append("scan files ").append(it->second).append(" and ").append(name);
+        message.append(" are both staged as ").append(safe);
+        return protocol::invalidArgument(message);
       }
     }
     mesh_dir = prepared.staging / "scan";

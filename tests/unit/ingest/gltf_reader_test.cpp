@@ -20,7 +20,7 @@
 namespace patina::bake {
 namespace {
 
-using json = nlohmann::json;
+using Json = nlohmann::json;
 using protocol::StatusCode;
 using testing::ScratchDir;
 namespace fs = std::filesystem;
@@ -29,7 +29,7 @@ constexpr int kFloat = 5126, kU8 = 5121, kU16 = 5123, kU32 = 5125;
 
 // A glTF document with one buffer, built view by view.
 struct Gltf {
-  json doc = {{"asset", {{"version", "2.0"}}}};
+  Json doc = {{"asset", {{"version", "2.0"}}}};
   std::string bin;
 
   template <typename T>
@@ -41,27 +41,27 @@ struct Gltf {
     return int(doc["bufferViews"].size()) - 1;
   }
   int accessor(int view, int component, std::size_t count, const char* type, bool normalized = false) {
-    json a = {{"bufferView", view}, {"componentType", component}, {"count", count}, {"type", type}};
+    Json a = {{"bufferView", view}, {"componentType", component}, {"count", count}, {"type", type}};
     if (normalized) a["normalized"] = true;
     doc["accessors"].push_back(a);
     return int(doc["accessors"].size()) - 1;
   }
   int positions(const std::vector<float>& xyz) { return accessor(view(xyz), kFloat, xyz.size() / 3, "VEC3"); }
   // A mesh of one primitive per entry and a node drawing it; returns the node.
-  int mesh(const std::vector<json>& primitives, const json& node_extra = json::object()) {
+  int mesh(const std::vector<Json>& primitives, const Json& node_extra = Json::object()) {
     doc["meshes"].push_back({{"primitives", primitives}});
-    json node = node_extra;
+    Json node = node_extra;
     node["mesh"] = doc["meshes"].size() - 1;
     doc["nodes"].push_back(node);
     return int(doc["nodes"].size()) - 1;
   }
   void scene(const std::vector<int>& roots) {
-    doc["scenes"] = json::array({{{"nodes", roots}}});
+    doc["scenes"] = Json::array({{{"nodes", roots}}});
     doc["scene"] = 0;
   }
   std::string glb() {
-    json d = doc;
-    if (!bin.empty()) d["buffers"] = json::array({{{"byteLength", bin.size()}}});
+    Json d = doc;
+    if (!bin.empty()) d["buffers"] = Json::array({{{"byteLength", bin.size()}}});
     std::string j = d.dump();
     while (j.size() % 4 != 0) j.push_back(' ');
     std::string b = bin;
@@ -82,15 +82,15 @@ struct Gltf {
   }
   // .gltf + .bin in `dir`; returns the .gltf.
   fs::path files(const ScratchDir& dir, const std::string& name, const std::string& bin_uri = "scan.bin") {
-    json d = doc;
-    d["buffers"] = json::array({{{"byteLength", bin.size()}, {"uri", bin_uri}}});
+    Json d = doc;
+    d["buffers"] = Json::array({{{"byteLength", bin.size()}, {"uri", bin_uri}}});
     dir.write("scan.bin", bin);
     return dir.write(name, d.dump(1));
   }
 };
 
-json triangle(int position, int indices = -1, int mode = -1) {
-  json p = {{"attributes", {{"POSITION", position}}}};
+Json triangle(int position, int indices = -1, int mode = -1) {
+  Json p = {{"attributes", {{"POSITION", position}}}};
   if (indices >= 0) p["indices"] = indices;
   if (mode >= 0) p["mode"] = mode;
   return p;
@@ -175,7 +175,7 @@ TEST(Gltf, mergesPrimitivesAndConvertsStripsAndFans) {
   const int i32 = g.accessor(g.view(std::vector<std::uint32_t>{1, 3, 2}), kU32, 3, "SCALAR");
   g.doc["scene"] = 0;
   g.doc["scenes"] =
-      json::array({{{"nodes",
+      Json::array({{{"nodes",
                      {g.mesh({triangle(quad, -1, 5), triangle(fan, -1, 6)}),
                       g.mesh({triangle(quad, i8), triangle(quad, i32)}, {{"translation", {0, 0, 2}}})}}}});
   auto r = ingestGlb(g.glb());
@@ -215,8 +215,8 @@ TEST(Gltf, keepsColor0AsSrgbTimesTheBaseColorFactor) {
                            "VEC4", true);
   const int p2 = g.positions({0, 0, 1, 1, 0, 1, 0, 1, 1});
   const int cf = g.accessor(g.view(std::vector<float>{0.5f, 0.5f, 0.5f, 1, 1, 1, 0, 0, 0}), kFloat, 3, "VEC3");
-  g.doc["materials"] = json::array({{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 0.5, 1, 1}}}}}});
-  json a = triangle(p), b = triangle(p2), plain = triangle(g.positions({0, 0, 2, 1, 0, 2, 0, 1, 2}));
+  g.doc["materials"] = Json::array({{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 0.5, 1, 1}}}}}});
+  Json a = triangle(p), b = triangle(p2), plain = triangle(g.positions({0, 0, 2, 1, 0, 2, 0, 1, 2}));
   a["attributes"]["COLOR_0"] = c;
   b["attributes"]["COLOR_0"] = cf;
   b["material"] = 0;
@@ -236,17 +236,17 @@ TEST(Gltf, keepsColor0AsSrgbTimesTheBaseColorFactor) {
 }
 
 // A textured quad: TEXCOORD_0 over a 2x2 image whose left column is red and right is blue.
-Gltf texturedQuad(const json& image, const std::vector<double>& factor = {1, 1, 1, 1}) {
+Gltf texturedQuad(const Json& image, const std::vector<double>& factor = {1, 1, 1, 1}) {
   Gltf g;
   const int p = g.positions({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0});
   const int uv =
       g.accessor(g.view(std::vector<float>{0.25f, 0.5f, 0.75f, 0.5f, 0.75f, 0.5f, 0.25f, 0.5f}), kFloat, 4, "VEC2");
   const int i = g.accessor(g.view(std::vector<std::uint16_t>{0, 1, 2, 0, 2, 3}), kU16, 6, "SCALAR");
-  g.doc["images"] = json::array({image});
-  g.doc["textures"] = json::array({{{"source", 0}}});
+  g.doc["images"] = Json::array({image});
+  g.doc["textures"] = Json::array({{{"source", 0}}});
   g.doc["materials"] =
-      json::array({{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"baseColorFactor", factor}}}}});
-  json prim = triangle(p, i);
+      Json::array({{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"baseColorFactor", factor}}}}});
+  Json prim = triangle(p, i);
   prim["attributes"]["TEXCOORD_0"] = uv;
   prim["material"] = 0;
   g.scene({g.mesh({prim})});
@@ -282,7 +282,7 @@ TEST(Gltf, embeddedTextureTimesTheFactor) {
   const std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::vector<Mesh> meshes;
   for (double factor : {1.0, 0.5}) {
-    Gltf g = texturedQuad(json::object(), {factor, 1, 1, 1});
+    Gltf g = texturedQuad(Json::object(), {factor, 1, 1, 1});
     const int view = g.view(std::vector<char>(png.begin(), png.end()));
     g.doc["images"][0] = {{"bufferView", view}, {"mimeType", "image/png"}};
     auto r = ingestMesh(dir.write("scan.glb", g.glb()));
@@ -302,8 +302,8 @@ TEST(Gltf, aZipOfGltfBinAndImageIsOneMesh) {
   fs::create_directories(dir.path() / "in/textures");
   writeRedBlue(dir.path() / "in/textures/tex.png");
   Gltf g = texturedQuad({{"uri", "textures/tex.png"}});
-  json d = g.doc;
-  d["buffers"] = json::array({{{"byteLength", g.bin.size()}, {"uri", "scan.bin"}}});
+  Json d = g.doc;
+  d["buffers"] = Json::array({{{"byteLength", g.bin.size()}, {"uri", "scan.bin"}}});
   dir.write("in/scan.bin", g.bin);
   dir.write("in/scan.gltf", d.dump());
   const std::string zip =
@@ -340,7 +340,7 @@ TEST(Gltf, dracoGlbFromTheExporterIngestsToTheSameMesh) {
   GlbFrame frame;
   frame.metres_per_unit = 1;
   frame.grid = {16, {0, 0, -1}, 16, 16.0 / 65535};
-  auto glb = encodeGlb(mesh, frame, json::object());
+  auto glb = encodeGlb(mesh, frame, Json::object());
   ASSERT_TRUE(glb.isOk()) << glb.status().message();
   auto r = ingestGlb(glb->bytes);
   ASSERT_TRUE(r.isOk()) << r.status().message();
@@ -418,8 +418,8 @@ TEST(GltfBadInput, missingBufferAndImageFiles) {
   expectError(ingestMesh(b), StatusCode::kNotFound,
               b.string() + ": images[0].uri: texture 'gone.png': no such file in the upload");
   // Bytes with no upload folder: an external buffer cannot be read.
-  json d = g.doc;
-  d["buffers"] = json::array({{{"byteLength", g.bin.size()}, {"uri", "scan.bin"}}});
+  Json d = g.doc;
+  d["buffers"] = Json::array({{{"byteLength", g.bin.size()}, {"uri", "scan.bin"}}});
   expectError(ingestMeshBytes(d.dump(), "m.gltf"), StatusCode::kInvalidArgument,
               "m.gltf: buffers[0].uri: 'scan.bin': an external buffer, and no upload folder to read it from");
 }
@@ -504,7 +504,7 @@ TEST(GltfBadInput, positionsWithoutABufferViewAndSparseAccessors) {
 
 // Debian 12's blender 3.4 still says np.bool, which NumPy 1.24 removed: given back first (as
 // tests/export does). The OBJ names no material: the script gives it one with the texture.
-const char* kBlenderScript = R"(
+const char* const kBlenderScript = R"(
 import bpy, sys
 import numpy
 if not hasattr(numpy, 'bool'): numpy.bool = bool

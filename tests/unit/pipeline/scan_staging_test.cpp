@@ -40,15 +40,15 @@ std::string slurp(const fs::path& file) {
 std::string gridObj() {
   std::ostringstream o;
   o << "mtllib scan.mtl\n";
-  constexpr int n = 8;
-  for (int y = 0; y <= n; ++y) {
-    for (int x = 0; x <= n; ++x)
-      o << "v " << x << ' ' << y << " 0\nvt " << double(x) / n << ' ' << double(y) / n << '\n';
+  constexpr int kSide = 8;
+  for (int y = 0; y <= kSide; ++y) {
+    for (int x = 0; x <= kSide; ++x)
+      o << "v " << x << ' ' << y << " 0\nvt " << double(x) / kSide << ' ' << double(y) / kSide << '\n';
   }
   o << "usemtl skin\n";
-  for (int y = 0; y < n; ++y) {
-    for (int x = 0; x < n; ++x) {
-      const int a = y * (n + 1) + x + 1, b = a + 1, c = a + n + 1, d = c + 1;
+  for (int y = 0; y < kSide; ++y) {
+    for (int x = 0; x < kSide; ++x) {
+      const int a = y * (kSide + 1) + x + 1, b = a + 1, c = a + kSide + 1, d = c + 1;
       o << "f " << a << '/' << a << ' ' << b << '/' << b << ' ' << d << '/' << d << '\n';
       o << "f " << a << '/' << a << ' ' << d << '/' << d << ' ' << c << '/' << c << '\n';
     }
@@ -90,7 +90,7 @@ class ScanStagingTest : public ::testing::Test {
 
   // Stores `bytes` as the upload uploads/<sha256>, as the server does; returns the hash.
   std::string store(const std::string& bytes) {
-    const std::string sha = catalog::sha256Hex(bytes);
+    std::string sha = catalog::sha256Hex(bytes);
     std::ofstream(data_ / "uploads" / sha, std::ios::binary) << bytes;
     return sha;
   }

@@ -67,7 +67,7 @@ TEST_F(ScanUploadTest, aTusUploadedZipIsCheckedWhenAttachedAsTheMesh) {
                                 {"Tus-Resumable", "1.0.0"},
                                 {"Upload-Length", std::to_string(bytes.size())}});
     EXPECT_EQ(created.status, 201) << created.body;
-    const std::string id = created.json().value("id", std::string());
+    std::string id = created.json().value("id", std::string());
     auto patched = httpRequest(server_.port(), http::verb::patch, "/api/uploads/" + id, bytes,
                                {{"Authorization", "Bearer " + staff_},
                                 {"Tus-Resumable", "1.0.0"},
