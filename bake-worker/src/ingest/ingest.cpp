@@ -25,6 +25,7 @@
 #include "ingest/gltf_reader.h"
 #include "ingest/obj_reader.h"
 #include "ingest/ply_reader.h"
+#include "ingest/repairs.h"
 #include "ingest/stl_reader.h"
 #include "mesh/mesh_edges.h"
 
@@ -170,21 +171,6 @@ std::uint64_t weldExact(Mesh& mesh) {
   if (mesh.hasNormals()) mesh.normals.resize(next);
   if (mesh.hasColors()) mesh.colors.resize(next);
   return welded;
-}
-
-bool zeroArea(const Mesh& mesh, const Triangle& t) {
-  const Vec3f& a = mesh.positions[t[0]];
-  const Vec3f& b = mesh.positions[t[1]];
-  const Vec3f& c = mesh.positions[t[2]];
-  const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
-  const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
-  return uy * vz - uz * vy == 0.0 && uz * vx - ux * vz == 0.0 && ux * vy - uy * vx == 0.0;
-}
-
-Vec3d chooseOrigin(const Vec3d& lo, const Vec3d& hi) {
-  const Vec3d c{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
-  if (std::max({std::fabs(c[0]), std::fabs(c[1]), std::fabs(c[2])}) <= 1024.0) return {0, 0, 0};
-  return {std::round(c[0]), std::round(c[1]), std::round(c[2])};
 }
 
 // A file the scan names (`ref`, untrusted, relative to the folder `base` inside asset_dir),
@@ -431,7 +417,7 @@ StatusOr<IngestResult> finishIngest(ParsedMesh parsed, std::uint64_t file_bytes,
   for (const Triangle& t : mesh.triangles) {
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
       ++r.dropped_repeated_index;
-    } else if (zeroArea(mesh, t)) {
+    } else if (zeroArea(mesh.positions.data(), t)) {
       ++r.dropped_zero_area;
     } else {
       mesh.triangles[kept++] = t;

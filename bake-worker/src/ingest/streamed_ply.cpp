@@ -20,6 +20,7 @@
 
 #include "hierarchy/cell_spill.h"
 #include "ingest/parsed_mesh.h"
+#include "ingest/repairs.h"
 
 namespace patina::bake {
 namespace {
@@ -289,23 +290,6 @@ class Writer {
   const StreamedMesh::Array& a_;
   std::size_t released_ = 0;
 };
-
-// ---- the repairs' helpers: the same arithmetic as ingest.cpp's --------------------------------
-
-bool zeroArea(const Vec3f* positions, const Triangle& t) {
-  const Vec3f& a = positions[t[0]];
-  const Vec3f& b = positions[t[1]];
-  const Vec3f& c = positions[t[2]];
-  const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
-  const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
-  return uy * vz - uz * vy == 0.0 && uz * vx - ux * vz == 0.0 && ux * vy - uy * vx == 0.0;
-}
-
-Vec3d chooseOrigin(const Vec3d& lo, const Vec3d& hi) {
-  const Vec3d c{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
-  if (std::max({std::fabs(c[0]), std::fabs(c[1]), std::fabs(c[2])}) <= 1024.0) return {0, 0, 0};
-  return {std::round(c[0]), std::round(c[1]), std::round(c[2])};
-}
 
 // The edge census (mesh_edges.h) out of core: for each range of vertices, the edges whose
 // smaller end lies in it, as sorted (small, large) keys; runs of 4096 triangles whose vertices
