@@ -22,6 +22,40 @@ double pointSegmentDistance2(const D3& p, const D3& a, const D3& b) {
   return norm2(sub(p, q));
 }
 
+// Whether the triangle (v0, v1, v2) meets the axis-aligned box of centre c and half-size h: the
+// separating-axis test of Akenine-Möller 2001 ("Fast 3D Triangle-Box Overlap Testing": the box's
+// 3 face normals, the triangle's normal and the 9 edge cross products). Conservative only as far
+// as the caller grows h; exact otherwise up to rounding.
+bool triangleMeetsBox(const D3& v0w, const D3& v1w, const D3& v2w, const D3& c, const D3& h) {
+  const D3 v0 = sub(v0w, c), v1 = sub(v1w, c), v2 = sub(v2w, c);
+  const D3 e[3] = {sub(v1, v0), sub(v2, v1), sub(v0, v2)};
+  const D3* v[3] = {&v0, &v1, &v2};
+  // The 9 axes box-axis x edge: a_k x e = for k = x: (0, -e_z, e_y), and so on.
+  for (const D3& ed : e) {
+    for (int k = 0; k < 3; ++k) {
+      D3 axis{0, 0, 0};
+      const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+      axis[k1] = -ed[k2];
+      axis[k2] = ed[k1];
+      double lo = std::numeric_limits<double>::max(), hi = -lo;
+      for (const D3* q : v) {
+        const double d = dot(*q, axis);
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+      const double r = h[k1] * std::abs(axis[k1]) + h[k2] * std::abs(axis[k2]);
+      if (lo > r || hi < -r) return false;
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (std::min({v0[k], v1[k], v2[k]}) > h[k] || std::max({v0[k], v1[k], v2[k]}) < -h[k]) return false;
+  }
+  const D3 n{e[0][1] * e[1][2] - e[0][2] * e[1][1], e[0][2] * e[1][0] - e[0][0] * e[1][2],
+             e[0][0] * e[1][1] - e[0][1] * e[1][0]};
+  const double r = h[0] * std::abs(n[0]) + h[1] * std::abs(n[1]) + h[2] * std::abs(n[2]);
+  return std::abs(dot(n, v0)) <= r;
+}
+
 }  // namespace
 
 double pointTriangleDistance(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c) {
@@ -120,28 +154,47 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
       boxes[i][k + 3] = std::max({positions[t[0]][k], positions[t[1]][k], positions[t[2]][k]});
     }
   }
-  std::vector<std::uint32_t> counts(cell_count + 1, 0);
-  std::array<int, 3> c0, c1;
-  for (const auto& t : triangles) {
+  // A triangle is referenced in every cell it meets, not in every cell of its box: a long or
+  // slanted triangle's box spans up to all 8n cells while the triangle meets O(its area + its
+  // perimeter) of them, and coarse nodes of flat regions are made of such triangles (the box
+  // rule held 6M references, 143 MB, for one 32K-triangle node of a 20M relief). The cells are
+  // grown by a slack far above rounding, so a triangle is referenced in every cell that holds
+  // one of its points, which is all distance() relies on; the minimum, and with it every error
+  // the build computes, is the same. Triangles whose box spans few cells skip the test.
+  constexpr int kTestAbove = 8;  // box cells
+  const double grow = cell_ * (0.5 + 1e-6) + 1e-9 * std::max({std::abs(min_[0]), std::abs(min_[1]), std::abs(min_[2])});
+  const D3 half{grow, grow, grow};
+  auto forEachCell = [&](std::uint32_t i, auto&& visit) {
+    std::array<int, 3> c0, c1;
+    const auto& t = triangles[i];
     cellRange(t, c0, c1);
+    const std::size_t span = static_cast<std::size_t>(c1[0] - c0[0] + 1) * (c1[1] - c0[1] + 1) * (c1[2] - c0[2] + 1);
+    const bool test = span > kTestAbove;
+    const D3 a = toD(positions[t[0]]), b = toD(positions[t[1]]), c = toD(positions[t[2]]);
     for (int z = c0[2]; z <= c1[2]; ++z)
       for (int y = c0[1]; y <= c1[1]; ++y)
-        for (int x = c0[0]; x <= c1[0]; ++x) ++counts[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x];
-  }
+        for (int x = c0[0]; x <= c1[0]; ++x) {
+          if (test) {
+            const D3 centre{min_[0] + (x + 0.5) * cell_, min_[1] + (y + 0.5) * cell_, min_[2] + (z + 0.5) * cell_};
+            if (!triangleMeetsBox(a, b, c, centre, half)) continue;
+          }
+          visit((static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x);
+        }
+  };
+  std::vector<std::uint32_t> counts(cell_count + 1, 0);
+  for (std::uint32_t i = 0; i < triangles.size(); ++i)
+    forEachCell(i, [&](std::size_t cell_index) { ++counts[cell_index]; });
   cell_start_.assign(cell_count + 1, 0);
   for (std::size_t i = 0; i < cell_count; ++i) cell_start_[i + 1] = cell_start_[i] + counts[i];
   cell_triangles_.resize(cell_start_[cell_count]);
   cell_boxes_.resize(cell_start_[cell_count]);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::uint32_t i = 0; i < triangles.size(); ++i) {
-    cellRange(triangles[i], c0, c1);
-    for (int z = c0[2]; z <= c1[2]; ++z)
-      for (int y = c0[1]; y <= c1[1]; ++y)
-        for (int x = c0[0]; x <= c1[0]; ++x) {
-          const std::uint32_t slot = fill[(static_cast<std::size_t>(z) * dims_[1] + y) * dims_[0] + x]++;
-          cell_triangles_[slot] = i;
-          cell_boxes_[slot] = boxes[i];
-        }
+    forEachCell(i, [&](std::size_t cell_index) {
+      const std::uint32_t slot = fill[cell_index]++;
+      cell_triangles_[slot] = i;
+      cell_boxes_[slot] = boxes[i];
+    });
   }
 }
 

@@ -27,6 +27,9 @@ class TriangleGrid {
   // raise the maximum so far need not find its nearest triangle, and the maximum is the same.
   double distance(const Vec3f& p, double enough = -1);
 
+  // Triangle references over all cells (each triangle is referenced in every cell it meets).
+  std::size_t references() const { return cell_triangles_.size(); }
+
  private:
   const std::vector<Vec3f>& positions_;
   const std::vector<std::array<std::uint32_t, 3>>& triangles_;

@@ -81,6 +81,59 @@ TEST(TriangleGrid, IsTheExactMinimumBitForBitNearAndOnTheSurface) {
   }
 }
 
+// What a coarse node of a flat region looks like: many small triangles and some long slivers
+// and large slanted triangles across the whole node. Referencing a triangle in every cell of its
+// box put O(triangles x cells) references in the grid (6M, 143 MB, for one 32K-triangle node of a
+// 20M relief; the 1.9 GB spike of the 100M build); each triangle is now referenced only in the
+// cells it meets. The count must stay a small multiple of the triangles and the answers exact.
+TEST(TriangleGrid, LongSliversAndLargeTrianglesKeepTheReferencesLinearAndTheAnswerExact) {
+  Mesh m = testing::makeHeightField(120, 120, 0.5);
+  std::vector<Vec3f> positions = m.positions;
+  std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-60, 60), hz(-1, 1);
+  const std::size_t small = tris.size();
+  for (int i = 0; i < 20; ++i) {
+    // A sliver from one side of the field to the other, and a large triangle tilted out of it.
+    const auto base = static_cast<std::uint32_t>(positions.size());
+    const float x0 = u(rng), y0 = u(rng), x1 = u(rng), y1 = u(rng);
+    positions.push_back({x0, y0, hz(rng)});
+    positions.push_back({x1, y1, hz(rng)});
+    positions.push_back({x1 + 0.01f, y1 + 0.02f, hz(rng)});
+    tris.push_back({base, base + 1, base + 2});
+    positions.push_back({u(rng), u(rng), 4 * hz(rng)});
+    positions.push_back({u(rng), u(rng), 4 * hz(rng)});
+    positions.push_back({u(rng), u(rng), 4 * hz(rng)});
+    tris.push_back({base + 3, base + 4, base + 5});
+  }
+  TriangleGrid grid(positions, tris);
+  // The box rule gives 199,333 references here (6.9 per triangle), the cells met 87,275 (3.0).
+  EXPECT_LT(grid.references(), 4 * tris.size()) << small << " small triangles, " << tris.size() - small << " large";
+  auto brute = [&](const Vec3f& p) {
+    double best2 = std::numeric_limits<double>::infinity();
+    for (const auto& t : tris)
+      best2 = std::min(best2, pointTriangleDistance2(p, positions[t[0]], positions[t[1]], positions[t[2]]));
+    return std::sqrt(best2);
+  };
+  std::uniform_real_distribution<float> w(0, 1), off(-0.3f, 0.3f);
+  for (std::size_t i = 0; i < tris.size(); i += 7) {
+    const auto& t = tris[i];
+    float a = w(rng), b = w(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    Vec3f p;
+    for (int k = 0; k < 3; ++k)
+      p[k] = positions[t[0]][k] + a * (positions[t[1]][k] - positions[t[0]][k]) +
+             b * (positions[t[2]][k] - positions[t[0]][k]);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "on triangle " << i;
+    p[2] += off(rng);
+    ASSERT_EQ(grid.distance(p), brute(p)) << "off triangle " << i;
+  }
+  for (int i = 0; i < 300; ++i) {
+    const Vec3f p{u(rng), u(rng), 3 * hz(rng)};
+    ASSERT_EQ(grid.distance(p), brute(p)) << "in the box " << i;
+  }
+}
+
 // sampledHausdorff lets a sample stop at the first triangle within the error so far (it cannot
 // raise the maximum); the result must be the maximum of the exact distances, bit for bit.
 TEST(SampledHausdorff, IsTheMaximumOfExactDistancesBitForBit) {
