@@ -33,6 +33,26 @@ TEST(PointTriangleDistance, MatchesClosedForms) {
   EXPECT_NEAR(pointTriangleDistance({2, 0, 0}, a, b, b), 1.0, 1e-6);           // degenerate
 }
 
+// The exact nearest distance over every triangle, and a uniform point on triangle t (two draws of w).
+double bruteDistance(const std::vector<Vec3f>& positions, const std::vector<std::array<std::uint32_t, 3>>& tris,
+                     const Vec3f& p) {
+  double best2 = std::numeric_limits<double>::infinity();
+  for (const auto& t : tris)
+    best2 = std::min(best2, pointTriangleDistance2(p, positions[t[0]], positions[t[1]], positions[t[2]]));
+  return std::sqrt(best2);
+}
+
+Vec3f randomPointOn(const std::vector<Vec3f>& positions, const std::array<std::uint32_t, 3>& t, std::mt19937& rng,
+                    std::uniform_real_distribution<float>& w) {
+  float u = w(rng), v = w(rng);
+  if (u + v > 1) u = 1 - u, v = 1 - v;
+  Vec3f p;
+  for (int k = 0; k < 3; ++k)
+    p[k] = positions[t[0]][k] + u * (positions[t[1]][k] - positions[t[0]][k]) +
+           v * (positions[t[2]][k] - positions[t[0]][k]);
+  return p;
+}
+
 TEST(TriangleGrid, AgreesWithBruteForce) {
   Mesh m = testing::makeHeightField(30, 20, 2.0);
   std::vector<std::array<std::uint32_t, 3>> tris(m.triangles.begin(), m.triangles.end());
@@ -57,20 +77,9 @@ TEST(TriangleGrid, IsTheExactMinimumBitForBitNearAndOnTheSurface) {
   TriangleGrid grid(m.positions, tris);
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> w(0, 1), off(-0.05f, 0.05f), far(-60, 60);
-  auto brute = [&](const Vec3f& p) {
-    double best2 = std::numeric_limits<double>::infinity();
-    for (const auto& t : tris)
-      best2 = std::min(best2, pointTriangleDistance2(p, m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]));
-    return std::sqrt(best2);
-  };
+  auto brute = [&](const Vec3f& p) { return bruteDistance(m.positions, tris, p); };
   for (std::size_t i = 0; i < tris.size(); i += 3) {
-    const auto& t = tris[i];
-    float u = w(rng), v = w(rng);
-    if (u + v > 1) u = 1 - u, v = 1 - v;
-    Vec3f p;
-    for (int k = 0; k < 3; ++k)
-      p[k] = m.positions[t[0]][k] + u * (m.positions[t[1]][k] - m.positions[t[0]][k]) +
-             v * (m.positions[t[2]][k] - m.positions[t[0]][k]);
+    Vec3f p = randomPointOn(m.positions, tris[i], rng, w);
     ASSERT_EQ(grid.distance(p), brute(p)) << "on the surface, triangle " << i;
     p[2] += off(rng);
     ASSERT_EQ(grid.distance(p), brute(p)) << "just off the surface, triangle " << i;
@@ -109,21 +118,10 @@ TEST(TriangleGrid, LongSliversAndLargeTrianglesKeepTheReferencesLinearAndTheAnsw
   TriangleGrid grid(positions, tris);
   // The box rule gives 199,333 references here (6.9 per triangle), the cells met 87,275 (3.0).
   EXPECT_LT(grid.references(), 4 * tris.size()) << small << " small triangles, " << tris.size() - small << " large";
-  auto brute = [&](const Vec3f& p) {
-    double best2 = std::numeric_limits<double>::infinity();
-    for (const auto& t : tris)
-      best2 = std::min(best2, pointTriangleDistance2(p, positions[t[0]], positions[t[1]], positions[t[2]]));
-    return std::sqrt(best2);
-  };
+  auto brute = [&](const Vec3f& p) { return bruteDistance(positions, tris, p); };
   std::uniform_real_distribution<float> w(0, 1), off(-0.3f, 0.3f);
   for (std::size_t i = 0; i < tris.size(); i += 7) {
-    const auto& t = tris[i];
-    float a = w(rng), b = w(rng);
-    if (a + b > 1) a = 1 - a, b = 1 - b;
-    Vec3f p;
-    for (int k = 0; k < 3; ++k)
-      p[k] = positions[t[0]][k] + a * (positions[t[1]][k] - positions[t[0]][k]) +
-             b * (positions[t[2]][k] - positions[t[0]][k]);
+    Vec3f p = randomPointOn(positions, tris[i], rng, w);
     ASSERT_EQ(grid.distance(p), brute(p)) << "on triangle " << i;
     p[2] += off(rng);
     ASSERT_EQ(grid.distance(p), brute(p)) << "off triangle " << i;
