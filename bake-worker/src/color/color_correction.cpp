@@ -60,6 +60,9 @@ void jacobiEigen(std::array<std::array<double, N>, N> a, std::array<double, N>& 
   for (int k = 0; k < N; ++k) e[k] = a[k][k];
 }
 
+// The fit from the weighted means and the normalised centred scatter (A) and cross (B) terms.
+ColorCorrection solveCorrection(const Vec3& ms, const Vec3& mt, const Mat3& a, const Mat3& b);
+
 }  // namespace
 
 nlohmann::json ColorCorrection::toJson() const {
@@ -117,6 +120,12 @@ ColorCorrection proposeColorCorrection(std::span<const Rgb> source, std::span<co
       }
     }
   }
+  return solveCorrection(ms, mt, a, b);
+}
+
+namespace {
+ColorCorrection solveCorrection(const Vec3& ms, const Vec3& mt, const Mat3& a, const Mat3& b) {
+  ColorCorrection out;
   Vec3 e;
   Mat3 v;
   jacobiEigen<3>(a, e, v);
@@ -195,6 +204,73 @@ ColorCorrection proposeColorCorrection(std::span<const Rgb> source, std::span<co
     }
   }
   return out;
+}
+}  // namespace
+
+void CorrectionMoments::add(const Rgb& source, const Rgb& target, double w) {
+  if (!(w > 0) || !std::isfinite(w)) return;
+  ++used_;
+  total_ += w;
+  const double f = w / total_;
+  const Vec3 s = toXyz(source), t = toXyz(target);
+  Vec3 ds0, dt0, ds1;
+  for (int c = 0; c < 3; ++c) {
+    ds0[c] = s[c] - ms_[c];
+    dt0[c] = t[c] - mt_[c];
+    ms_[c] += f * ds0[c];
+    mt_[c] += f * dt0[c];
+    ds1[c] = s[c] - ms_[c];
+  }
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      a_[r][c] += w * ds0[r] * ds1[c];
+      b_[r][c] += w * dt0[r] * ds1[c];
+    }
+  }
+}
+
+void CorrectionMoments::merge(const CorrectionMoments& o) {
+  if (o.used_ == 0) return;
+  if (used_ == 0) {
+    *this = o;
+    return;
+  }
+  const double total = total_ + o.total_;
+  const double f = o.total_ / total, cross = total_ * o.total_ / total;
+  Vec3 ds, dt;
+  for (int c = 0; c < 3; ++c) {
+    ds[c] = o.ms_[c] - ms_[c];
+    dt[c] = o.mt_[c] - mt_[c];
+  }
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      a_[r][c] += o.a_[r][c] + cross * ds[r] * ds[c];
+      b_[r][c] += o.b_[r][c] + cross * dt[r] * ds[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    ms_[c] += f * ds[c];
+    mt_[c] += f * dt[c];
+  }
+  total_ = total;
+  used_ += o.used_;
+}
+
+ColorCorrection CorrectionMoments::propose() const {
+  if (used_ < kMinCorrectionSamples) {
+    ColorCorrection out;
+    out.reason = "too few samples (" + std::to_string(used_) + ", need " + std::to_string(kMinCorrectionSamples) + ")";
+    out.condition = std::numeric_limits<double>::infinity();
+    return out;
+  }
+  Mat3 a, b;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      a[r][c] = a_[r][c] / total_;
+      b[r][c] = b_[r][c] / total_;
+    }
+  }
+  return solveCorrection(ms_, mt_, a, b);
 }
 
 Rgb applyColorCorrection(const ColorCorrection& k, const Rgb& rgb) {

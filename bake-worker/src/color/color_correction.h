@@ -39,6 +39,24 @@ struct ColorCorrection {
 ColorCorrection proposeColorCorrection(std::span<const Rgb> source, std::span<const Rgb> target,
                                        std::span<const double> weights);
 
+// The same fit from moments gathered one sample at a time and merged across blocks of points
+// (the colour bake by blocks, issue 20: no image's samples are kept). Weighted means and
+// centred co-moments are updated as in West 1979 (mean += w/W (x - mean), C += w dx dx'^T) and
+// merged as Chan, Golub & LeVeque 1979; propose() equals proposeColorCorrection of the same
+// samples up to rounding (the two-pass sums there, the running ones here).
+class CorrectionMoments {
+ public:
+  void add(const Rgb& source, const Rgb& target, double weight);
+  void merge(const CorrectionMoments& other);
+  ColorCorrection propose() const;
+
+ private:
+  double total_ = 0;
+  std::size_t used_ = 0;
+  std::array<double, 3> ms_{0, 0, 0}, mt_{0, 0, 0};
+  std::array<std::array<double, 3>, 3> a_{}, b_{};  // sum w ds ds^T, sum w dt ds^T (centred)
+};
+
 // Applies M (XYZ) to a linear RGB colour.
 Rgb applyColorCorrection(const ColorCorrection& correction, const Rgb& rgb);
 

@@ -37,6 +37,7 @@
 #include "color/harmonization.h"
 #include "color/packed_view_store.h"
 #include "color/view_maps.h"
+#include "lighting/block_tracing.h"
 #include "mesh/mesh.h"
 #include "patina/protocol/camera.h"
 #include "patina/protocol/status.h"
@@ -135,6 +136,7 @@ struct ColorMapping {
   std::vector<Rgb> colors;             // linear RGB per point; {0,0,0} where uncovered
   std::vector<std::uint8_t> coverage;  // contributing images per point (<= 255); 0 = no data
   std::vector<ImageQuality> images;    // one per photo, in input order
+  std::uint64_t points = 0;            // points mapped (by blocks: colors and coverage stay empty)
   std::uint64_t covered_points = 0;
   double seconds_masks = 0;        // decode, undistort, depth/angle maps, weight masks:
   double seconds_decode = 0;       //   of which waiting for photo decoding,
@@ -162,6 +164,30 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
                                                 std::span<const Vec3f> positions, std::span<const Vec3f> normals,
                                                 const std::vector<ColorPhoto>& photos,
                                                 const ColorMappingOptions& options);
+
+// Colour mapping by blocks (issue 20 item 3): the same mapping over the blocks of `tracer`
+// (lighting/block_tracing.h, planned with max_distance 0: no halo, no far field), so neither the
+// whole mesh, nor one BVH of it, nor per-point arrays of the whole model are held:
+//   1. blocks outer, photos inner: each block's BVH is built once and every photo's rays through
+//      the projection of the block's box are traced against it; a pixel keeps the nearest hit
+//      over the blocks (exact: the depth map is the minimum over blocks of each block's nearest
+//      surface) in a file per photo under the packed store's directory (8 B a pixel, read and
+//      written a rectangle at a time through the page cache);
+//   2. photos: decoded, undistorted, weighted and packed exactly as mapPhotoColors does, their
+//      maps read back from those files;
+//   3. the harmonisation's sampled points (every (n / 20,000)-th point in vertex order, as
+//      mapPhotoColors samples them) against every packed photo, then the global gain solve;
+//   4. blocks outer, photos inner: each block's points are projected, sampled and blended (the
+//      robust estimate from their gathered samples, in chunks of sample_bytes); the quality
+//      report's sums and every image's correction moments are accumulated per block.
+// sink(points, colors, coverage) receives each block's result (colours linear, coverage <= 255).
+// The colours equal mapPhotoColors' on the same points up to ties between equally near
+// triangles in the depth maps; ColorMapping::colors and coverage stay empty.
+using BlockColors = std::function<void(const lighting::BlockPoints& points, std::span<const Rgb> colors,
+                                       std::span<const std::uint8_t> coverage)>;
+protocol::StatusOr<ColorMapping> mapPhotoColorsByBlocks(lighting::BlockTracer& tracer, const Vec3d& origin,
+                                                        const std::vector<ColorPhoto>& photos,
+                                                        const ColorMappingOptions& options, const BlockColors& sink);
 
 // The running weighted mean of one point, accurate over weights spanning 1e-30..1 and beyond:
 // West's incremental update in double (mean += (w / W) (c - mean)); the result is a convex

@@ -1,6 +1,7 @@
 #include "lighting/block_tracing.h"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -125,7 +126,11 @@ BlockTracer::BlockTracer(const PatchDag& dag, const BlockSettings& settings, std
         }
       }
       node_boxes_.push_back(box);
-      for (const std::uint32_t s : node.source_vertices) vertex_count_ = std::max<std::size_t>(vertex_count_, s + 1u);
+      for (const std::uint32_t s : node.source_vertices) {
+        vertex_count_ = std::max<std::size_t>(vertex_count_, s + 1u);
+        if (s / 64 >= used_bits_.size()) used_bits_.resize(s / 64 + 1, 0);
+        used_bits_[s / 64] |= std::uint64_t{1} << (s % 64);
+      }
       for (const Triangle16& t : node.triangles) {
         for (int e = 0; e < 3; ++e) {
           const Vec3f& a = node.positions[t[e]];
@@ -139,6 +144,11 @@ BlockTracer::BlockTracer(const PatchDag& dag, const BlockSettings& settings, std
         }
       }
     });
+  }
+  rank_base_.resize(used_bits_.size());
+  for (std::size_t w = 0; w < used_bits_.size(); ++w) {
+    rank_base_[w] = point_count_;
+    point_count_ += std::size_t(std::popcount(used_bits_[w]));
   }
   double d2 = 0;
   for (int a = 0; a < 3; ++a) {
@@ -232,7 +242,41 @@ std::shared_ptr<const RayScene> BlockTracer::farField() {
   return far_;
 }
 
-bool BlockTracer::forEachBlock(const Visit& visit, const std::function<bool(double)>& progress) {
+std::uint64_t BlockTracer::pointRank(std::uint64_t id) const {
+  const std::size_t w = std::size_t(id / 64);
+  if (w >= used_bits_.size()) return point_count_;
+  const std::uint64_t below = used_bits_[w] & ((std::uint64_t{1} << (id % 64)) - 1);
+  return rank_base_[w] + std::uint64_t(std::popcount(below));
+}
+
+BlockPoints BlockTracer::blockPoints(std::size_t b, std::vector<std::uint8_t>& shaded) const {
+  BlockPoints points;
+  points.block = b;
+  points.box = block_boxes_[b];
+  for (const std::uint32_t id : blocks_[b]) {
+    withGeometry(dag_, id, [&](const PatchNode& node) {
+      for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
+        const std::uint32_t s = node.source_vertices[i];
+        if (shaded[s]) continue;
+        shaded[s] = 1;
+        points.positions.push_back(node.positions[i]);
+        points.normals.push_back(i < node.normals.size() ? node.normals[i] : Vec3f{0, 0, 0});
+        points.ids.push_back(s);
+      }
+    });
+  }
+  return points;
+}
+
+bool BlockTracer::forEachBlockPoints(const std::function<bool(const BlockPoints&)>& visit) {
+  std::vector<std::uint8_t> shaded(vertex_count_, 0);
+  for (std::size_t b = 0; b < blocks_.size(); ++b) {
+    if (!visit(blockPoints(b, shaded))) return false;
+  }
+  return true;
+}
+
+bool BlockTracer::forEachBlock(const Visit& visit, const std::function<bool(double)>& progress, bool empty_blocks) {
   std::vector<std::uint8_t> shaded(vertex_count_, 0);
   std::uint64_t total = 0, done = 0;
   for (const auto& block : blocks_)
@@ -242,19 +286,7 @@ bool BlockTracer::forEachBlock(const Visit& visit, const std::function<bool(doub
     std::uint64_t own = 0;
     for (const std::uint32_t id : blocks_[b]) own += dag_.nodes[id].triangleCount();
     // The block's own points first (its nodes in block order), then the near field.
-    BlockPoints points;
-    for (const std::uint32_t id : blocks_[b]) {
-      withGeometry(dag_, id, [&](const PatchNode& node) {
-        for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
-          const std::uint32_t s = node.source_vertices[i];
-          if (shaded[s]) continue;
-          shaded[s] = 1;
-          points.positions.push_back(node.positions[i]);
-          points.normals.push_back(i < node.normals.size() ? node.normals[i] : Vec3f{0, 0, 0});
-          points.ids.push_back(s);
-        }
-      });
-    }
+    const BlockPoints points = blockPoints(b, shaded);
     std::optional<RayScene> scene;
     {
       Mesh mesh;
@@ -298,7 +330,7 @@ bool BlockTracer::forEachBlock(const Visit& visit, const std::function<bool(doub
     const std::function<bool(double)> block_progress = [&](double f) {
       return !progress || progress(lo + (hi - lo) * f);
     };
-    if (!points.positions.empty() && !visit(*scene, points, block_progress)) return false;
+    if ((empty_blocks || !points.positions.empty()) && !visit(*scene, points, block_progress)) return false;
     done += own;
     if (progress && !progress(hi)) return false;
   }

@@ -22,6 +22,7 @@
 // halo is maxDistance and there is no far field (exact).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -51,11 +52,14 @@ struct BlockSettings {
 };
 
 // The points of one block to shade (mesh frame): positions, unit normals and full-resolution
-// vertex indices (ids).
+// vertex indices (ids); `block` is its index in the plan and `box` the box of the vertices of
+// its own finest nodes (every triangle it owns lies inside).
 struct BlockPoints {
   std::vector<Vec3f> positions;
   std::vector<Vec3f> normals;
   std::vector<std::uint64_t> ids;
+  std::size_t block = 0;
+  std::array<Vec3f, 2> box{};
 };
 
 class BlockTracer {
@@ -71,8 +75,18 @@ class BlockTracer {
   // progress) where `progress` maps the block's own fraction into the whole sweep's and returns
   // false to cancel, then frees the scene. Each vertex is in exactly one block's points.
   // Returns false when visit returned false.
+  // With `empty_blocks`, a block whose vertices were all shaded by earlier blocks is visited
+  // too (with no points): a depth map needs every block's triangles, not only new vertices.
   using Visit = std::function<bool(const RayScene&, const BlockPoints&, const std::function<bool(double)>& progress)>;
-  bool forEachBlock(const Visit& visit, const std::function<bool(double)>& progress = {});
+  bool forEachBlock(const Visit& visit, const std::function<bool(double)>& progress = {}, bool empty_blocks = false);
+  // The same blocks and points (each vertex in exactly one block, the same one as forEachBlock
+  // gives it) without building any scene: for passes that only read the points.
+  bool forEachBlockPoints(const std::function<bool(const BlockPoints&)>& visit);
+
+  // Points are the full-resolution vertices the finest nodes use; a point's rank is its index
+  // among them in ascending vertex order (lighting/dag_vertices.h DagVertices order).
+  std::size_t pointCount() const { return point_count_; }
+  std::uint64_t pointRank(std::uint64_t id) const;
 
   // One past the largest full-resolution vertex index the finest nodes use.
   std::size_t vertexCount() const { return vertex_count_; }
@@ -84,6 +98,8 @@ class BlockTracer {
 
  private:
   std::shared_ptr<const RayScene> farField();
+  // The block's points (vertices not yet in `shaded`, which it marks), in block order.
+  BlockPoints blockPoints(std::size_t b, std::vector<std::uint8_t>& shaded) const;
   const PatchDag& dag_;
   BlockSettings settings_;
   int threads_;
@@ -93,6 +109,9 @@ class BlockTracer {
   std::vector<std::uint32_t> finest_;
   std::vector<std::array<Vec3f, 2>> node_boxes_;  // per finest_ entry: its vertices' box
   std::size_t vertex_count_ = 0;
+  std::vector<std::uint64_t> used_bits_;  // bit per vertex id: some finest node uses it
+  std::vector<std::uint64_t> rank_base_;  // per word of used_bits_: used ids before it
+  std::size_t point_count_ = 0;
   float halo_ = std::numeric_limits<float>::infinity();
   int far_level_ = -1;  // -1: no far field
   double far_error_ = 0;

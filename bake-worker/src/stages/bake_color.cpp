@@ -19,12 +19,15 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <set>
+#include <span>
 
 #include "color/camera_files.h"
 #include "color/color_mapping.h"
 #include "color/scan_color.h"
+#include "lighting/block_tracing.h"
 #include "lighting/dag_vertices.h"
 #include "patina/protocol/stage_report.h"
 #include "raycast/shared_ray_scene.h"
@@ -38,20 +41,17 @@ constexpr std::uint8_t kScannerCoverage = 255;
 // A registration whose photos cover fewer than 1 / kMinCoveredFraction of the vertices fails.
 constexpr std::size_t kMinCoveredFraction = 100;
 
-void attachColor(PatchDag& dag, const lighting::DagVertices& points, const std::vector<float>& rgbc, const char* source,
-                 int threads) {
+// Attaches `color` (RGB8 + coverage, data_of(node) in node vertex order) to every node.
+void attachColorAttribute(PatchDag& dag, const std::function<std::vector<std::uint8_t>(const PatchNode&)>& data_of,
+                          const char* source, int threads) {
   forEachNode(
       dag,
       [&](PatchNode& node) {
-        const std::vector<float> values = lighting::nodeValues(node, points, rgbc, 4);
         VertexAttribute attribute;
         attribute.name = "color";
         attribute.type = AttributeType::kUint8;
         attribute.components = 4;
-        attribute.data.resize(values.size());
-        for (std::size_t i = 0; i < values.size(); ++i) {
-          attribute.data[i] = static_cast<std::uint8_t>(std::lround(std::clamp(values[i], 0.0f, 255.0f)));
-        }
+        attribute.data = data_of(node);
         attribute.encoding = {{"encoding", "srgb8+coverage"},
                               {"normalized", true},
                               {"source", source},
@@ -262,8 +262,6 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
     }
     return bakeScanColor(state);
   }
-  const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
-  std::vector<float> rgbc(points.positions.size() * 4, 0.0f);
   auto rig = color::loadCameraRig(*inputs.cameras, *inputs.photos_dir);
   if (!rig.isOk()) throw StageError(rig.status());
   const std::vector<RigPhoto> rig_photos =
@@ -272,10 +270,6 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   for (const RigPhoto& p : rig_photos) {
     if (!p.excluded) photos.push_back(p.photo);
   }
-
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
-  const double build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   color::ColorMappingOptions options;
   options.masks.masks = scene_doc.color->masks;
@@ -290,28 +284,86 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   options.threads = state.settings.threads;
   options.on_progress = [&](double f) { context.progress(f); };
   options.cancelled = [&] { return context.cancelled(); };
-  auto mapping = color::mapPhotoColors(*scene, state.mesh.origin, points.positions, points.normals, photos, options);
-  if (!mapping.isOk()) throw StageError(mapping.status());
+
   // Photos that (almost) all miss the model are a registration in another convention far more
   // often than a real campaign (issue 17): fail naming it rather than publish "no data".
-  const std::size_t covered = static_cast<std::size_t>(
-      std::count_if(mapping->coverage.begin(), mapping->coverage.end(), [](auto c) { return c > 0; }));
-  if (!photos.empty() && covered * kMinCoveredFraction < points.positions.size()) {
-    throw StageError(protocol::failedPrecondition(
-        "effects.color: the " + std::to_string(photos.size()) + " photos see " + std::to_string(covered) + " of " +
-        std::to_string(points.positions.size()) +
-        " vertices: the cameras probably use another axis convention (Patina's, COLMAP's and OpenCV's: x right, "
-        "y down, z forward; an OpenGL / Blender camera looks down -z with y up: flip its y and z axes) or another "
-        "unit or origin than the mesh"));
-  }
-  for (std::size_t i = 0; i < points.positions.size(); ++i) {
-    for (int c = 0; c < 3; ++c) {
-      rgbc[i * 4 + static_cast<std::size_t>(c)] =
-          mapping->coverage[i] ? color::linearToSrgb8(mapping->colors[i][c]) : 0.0f;
+  auto checkCoverage = [&](std::size_t covered, std::size_t total) {
+    if (!photos.empty() && covered * kMinCoveredFraction < total) {
+      throw StageError(protocol::failedPrecondition(
+          "effects.color: the " + std::to_string(photos.size()) + " photos see " + std::to_string(covered) + " of " +
+          std::to_string(total) +
+          " vertices: the cameras probably use another axis convention (Patina's, COLMAP's and OpenCV's: x right, "
+          "y down, z forward; an OpenGL / Blender camera looks down -z with y up: flip its y and z axes) or another "
+          "unit or origin than the mesh"));
     }
-    rgbc[i * 4 + 3] = std::min<float>(mapping->coverage[i], 254);  // 255 is reserved for scanner colour
+  };
+  // sRGB8 + coverage of one point (255 is reserved for scanner colour).
+  auto encode = [](const color::Rgb& c, std::uint8_t coverage, float* out) {
+    for (int k = 0; k < 3; ++k) out[k] = coverage ? color::linearToSrgb8(c[k]) : 0.0f;
+    out[3] = std::min<float>(coverage, 254);
+  };
+
+  const bool blocked = state.settings.lighting_blocks.block_triangles > 0;
+  double build_seconds = 0;
+  nlohmann::json block_metrics;
+  protocol::StatusOr<color::ColorMapping> mapping = protocol::internalError("colour mapping did not run");
+  if (blocked) {
+    // By blocks of the DAG (issue 20 item 3): neither state.mesh nor one BVH of it; the result
+    // is kept per full-resolution vertex, 4 B each.
+    lighting::BlockTracer tracer(state.dag, state.settings.lighting_blocks, 0.0f, state.settings.threads);
+    std::vector<std::array<std::uint8_t, 4>> by_vertex(tracer.vertexCount(), {0, 0, 0, 0});
+    mapping = color::mapPhotoColorsByBlocks(tracer, state.dag.origin, photos, options,
+                                            [&](const lighting::BlockPoints& points, std::span<const color::Rgb> colors,
+                                                std::span<const std::uint8_t> coverage) {
+                                              for (std::size_t i = 0; i < points.ids.size(); ++i) {
+                                                float v[4];
+                                                encode(colors[i], coverage[i], v);
+                                                for (int k = 0; k < 4; ++k) {
+                                                  by_vertex[points.ids[i]][std::size_t(k)] = static_cast<std::uint8_t>(
+                                                      std::lround(std::clamp(v[k], 0.0f, 255.0f)));
+                                                }
+                                              }
+                                            });
+    if (!mapping.isOk()) throw StageError(mapping.status());
+    checkCoverage(mapping->covered_points, tracer.pointCount());
+    build_seconds = tracer.buildSeconds();
+    block_metrics = tracer.metrics();
+    attachColorAttribute(
+        state.dag,
+        [&](const PatchNode& node) {
+          std::vector<std::uint8_t> data(node.source_vertices.size() * 4);
+          for (std::size_t i = 0; i < node.source_vertices.size(); ++i) {
+            std::copy_n(by_vertex.at(node.source_vertices[i]).data(), 4, data.data() + i * 4);
+          }
+          return data;
+        },
+        "photos", state.settings.threads);
+  } else {
+    const lighting::DagVertices points = lighting::collectDagVertices(state.dag, state.mesh);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::shared_ptr<const RayScene> scene = sharedRayScene(state.mesh);
+    build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    mapping = color::mapPhotoColors(*scene, state.mesh.origin, points.positions, points.normals, photos, options);
+    if (!mapping.isOk()) throw StageError(mapping.status());
+    const std::size_t covered = static_cast<std::size_t>(
+        std::count_if(mapping->coverage.begin(), mapping->coverage.end(), [](auto c) { return c > 0; }));
+    checkCoverage(covered, points.positions.size());
+    std::vector<float> rgbc(points.positions.size() * 4, 0.0f);
+    for (std::size_t i = 0; i < points.positions.size(); ++i) {
+      encode(mapping->colors[i], mapping->coverage[i], &rgbc[i * 4]);
+    }
+    attachColorAttribute(
+        state.dag,
+        [&](const PatchNode& node) {
+          const std::vector<float> values = lighting::nodeValues(node, points, rgbc, 4);
+          std::vector<std::uint8_t> data(values.size());
+          for (std::size_t i = 0; i < values.size(); ++i) {
+            data[i] = static_cast<std::uint8_t>(std::lround(std::clamp(values[i], 0.0f, 255.0f)));
+          }
+          return data;
+        },
+        "photos", state.settings.threads);
   }
-  attachColor(state.dag, points, rgbc, "photos", state.settings.threads);
 
   // The colour report (protocol/stage_report.h ColorReport): the server reads it back.
   protocol::ColorReport report;
@@ -322,6 +374,8 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
   report.summary["photos"] = photos.size();
   report.summary["excludedPhotos"] = rig_photos.size() - photos.size();
   report.summary["secondsBvh"] = build_seconds;
+  report.summary["blocked"] = blocked;
+  if (blocked) report.summary["blocks"] = block_metrics;
   nlohmann::json masks = nlohmann::json::array();
   for (protocol::ColorMask m : scene_doc.color->masks) masks.push_back(protocol::colorMaskName(m));
   report.summary["masks"] = masks;

@@ -25,7 +25,8 @@ enum StageReads : unsigned {
   kReadsBvh = 1u << 1,     // sharedRayScene(state.mesh), built by the first stage that asks
   kReadsPhotos = 1u << 2,  // inputs->photos_dir + inputs->cameras (their hashes join its cache key)
   // Traces by blocks of the DAG when BakeSettings::lighting_blocks.block_triangles > 0: then it
-  // reads neither the mesh nor the BVH (stageReads), and the block settings join its cache key.
+  // reads neither the mesh nor the BVH (stageReads), and the block settings join its cache key
+  // (AO / SH / sun, and the photo colour mapping: color/color_mapping.h mapPhotoColorsByBlocks).
   kTracesByBlocks = 1u << 3,
 };
 
@@ -64,7 +65,7 @@ inline constexpr StageSpec kStageTable[] = {
     {"bakeColor",
      bakeColor,
      [](const protocol::Scene& s) { return s.color.has_value(); },
-     kReadsMesh | kReadsBvh | kReadsPhotos,
+     kReadsMesh | kReadsBvh | kReadsPhotos | kTracesByBlocks,
      StageProduct::kAttributes,
      {"color"}},
     {"bakeAmbientOcclusion",

@@ -13,3 +13,11 @@ patina_add_gtest(NAME scan_color_test
   LABELS color ingest
   TIMEOUT 120)
 target_link_libraries(scan_color_test PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
+# Colour mapping by blocks (issue 20 item 3): bit-identical to the single BVH on a relief with
+# many blocks, independent of the thread count, no files left when cancelled, the stage without a mesh.
+patina_add_gtest(NAME color_blocks_test
+  SOURCES color_blocks_test.cpp
+  LIBS patina_bake_lib
+  LABELS color
+  TIMEOUT 300)
+target_link_libraries(color_blocks_test PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})

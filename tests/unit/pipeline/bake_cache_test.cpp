@@ -383,7 +383,9 @@ TEST_F(BakeCacheTest, aPhotoWeightChangeRerunsOnlyBakeColor) {
   EXPECT_EQ(report(*first, "bakeColor").metrics["source"], "photos");
   auto second = runBake(withPhotos(halved, "b.sqlite", true), {});
   ASSERT_TRUE(second.isOk()) << second.status().message();
-  EXPECT_EQ(reusedOf(*second), (std::map<std::string, bool>{{"ingest", false},
+  // The colour maps by blocks (issue 20 item 3) and AO traces by blocks: no stage reads the
+  // mesh, so the ingest is reused too.
+  EXPECT_EQ(reusedOf(*second), (std::map<std::string, bool>{{"ingest", true},
                                                             {"buildHierarchy", true},
                                                             {"bakeColor", false},
                                                             {"bakeAmbientOcclusion", true},
