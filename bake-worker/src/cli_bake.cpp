@@ -24,7 +24,7 @@ constexpr const char* kBakeUsage =
     "       [--position-bits 10..30] [--normal-bits 4..30] [--draco-level 0..10] [--cell-triangles N]\n"
     "       [--threads N] [--cache DIR] [--reference REF] [--probes DIR] [--quiet]\n"
     "       [--block-triangles N] [--halo-factor X] [--far-triangles N]\n"
-    "  --block-triangles N  AO / SH / sun traced by blocks of N finest triangles (0: one BVH of the\n"
+    "  --block-triangles N  AO / SH / sun / photo colour by blocks of N finest triangles (0: one BVH of the\n"
     "               whole mesh); --halo-factor X the near field's reach in far-level node errors;\n"
     "               --far-triangles N the far field's level budget (lighting/block_tracing.h)\n"
     "  --out DIR    a patina-model/2 folder (index.json + chunks.pack); a name ending in .sqlite\n"

@@ -95,7 +95,8 @@ struct BakeSettings {
   int normal_bits = 10;    // octahedral, 4..30
   int draco_level = 7;     // 0 (fastest) .. 10 (smallest); Draco speed = 10 - level
   int threads = 0;         // 0 = all cores
-  // AO, SH occlusion and sun shadows by spatial blocks of the DAG (lighting/block_tracing.h);
+  // AO, SH occlusion, sun shadows and the photo colour mapping by spatial blocks of the DAG
+  // (lighting/block_tracing.h, color/color_mapping.h mapPhotoColorsByBlocks);
   // block_triangles 0 = one BVH over state.mesh.
   lighting::BlockSettings lighting_blocks;
 };
