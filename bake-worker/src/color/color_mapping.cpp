@@ -1011,61 +1011,73 @@ static_assert(sizeof(MapPixel) == 8);
 constexpr std::uint32_t kInfBits = 0x7f800000u;
 float depthOf(const MapPixel& p) { return std::bit_cast<float>(p.depth_bits ^ kInfBits); }
 
-// The depth and angle map of each photo on disk while the blocks are traced, in the packed
-// store's private directory (removed with it on success, failure and cancellation alike). A
-// rectangle of rows is read, updated and written back at a time: the page cache holds them, not
-// the process.
+// The depth and angle maps of the photos on disk while the blocks are traced: one anonymous file
+// (O_TMPFILE in the packed store's directory; where the file system has none, a unique name
+// unlinked at once, as the hierarchy's spills), so nothing is left on disk however the bake ends,
+// a kill included. Photo k's map is the range at offset_[k], sparse until a block writes it; a
+// rectangle of rows is read, updated and written back at a time, so the page cache holds them,
+// not the process; a photo's range is released once its maps are read back.
 class MapFiles {
  public:
-  MapFiles(const std::filesystem::path& dir, const std::vector<MeshCamera>& cameras) : dir_(dir), cameras_(cameras) {}
-  std::filesystem::path path(std::size_t k) const { return dir_ / ("maps-" + std::to_string(k) + ".bin"); }
-
-  protocol::Status create(std::size_t k) {
-    const int fd = ::open(path(k).c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-    if (fd < 0) return ioFailure(k, "cannot create", errno);
-    const off_t size = static_cast<off_t>(bytes(k));
-    const int rc = ::ftruncate(fd, size);
-    const int error = errno;
-    ::close(fd);
-    return rc == 0 ? protocol::Status::ok() : ioFailure(k, "cannot size", error);
+  MapFiles(const std::filesystem::path& dir, const std::vector<MeshCamera>& cameras,
+           const std::vector<ColorPhoto>& photos)
+      : dir_(dir), cameras_(cameras), offset_(cameras.size() + 1, 0) {
+    for (std::size_t k = 0; k < cameras.size(); ++k) {
+      const std::uint64_t bytes = photos[k].weight_scale > 0 ? std::uint64_t(cameras[k].width()) *
+                                                                   std::uint64_t(cameras[k].height()) * sizeof(MapPixel)
+                                                             : 0;
+      offset_[k + 1] = offset_[k] + bytes;
+    }
+    fd_ = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+    if (fd_ < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
+      std::string pattern = (dir / ".maps-XXXXXX").string();
+      fd_ = ::mkostemp(pattern.data(), O_CLOEXEC);
+      if (fd_ >= 0) ::unlink(pattern.c_str());
+    }
+    if (fd_ < 0) {
+      status_ = failure("cannot create", errno);
+    } else if (::ftruncate(fd_, static_cast<off_t>(offset_.back())) != 0) {
+      status_ = failure("cannot size", errno);
+    }
   }
+  ~MapFiles() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  MapFiles(const MapFiles&) = delete;
+  MapFiles& operator=(const MapFiles&) = delete;
+  const protocol::Status& status() const { return status_; }
+
   // Rows [y0, y1) x columns [x0, x1) of photo k, row-major; write = false reads.
   protocol::Status rect(std::size_t k, int x0, int x1, int y0, int y1, std::vector<MapPixel>& pixels, bool write) {
-    const int fd = ::open(path(k).c_str(), (write ? O_WRONLY : O_RDONLY) | O_CLOEXEC);
-    if (fd < 0) return ioFailure(k, "cannot open", errno);
     const std::size_t w = static_cast<std::size_t>(x1 - x0);
     if (!write) pixels.resize(w * static_cast<std::size_t>(y1 - y0));
     const std::size_t width = static_cast<std::size_t>(cameras_[k].width());
     for (int y = y0; y < y1; ++y) {
       char* data = reinterpret_cast<char*>(pixels.data() + static_cast<std::size_t>(y - y0) * w);
       const std::size_t length = w * sizeof(MapPixel);
-      off_t offset =
-          static_cast<off_t>((static_cast<std::size_t>(y) * width + static_cast<std::size_t>(x0)) * sizeof(MapPixel));
+      off_t offset = static_cast<off_t>(
+          offset_[k] + (static_cast<std::size_t>(y) * width + static_cast<std::size_t>(x0)) * sizeof(MapPixel));
       for (std::size_t done = 0; done < length;) {
-        const ssize_t r =
-            write ? ::pwrite(fd, data + done, length - done, offset) : ::pread(fd, data + done, length - done, offset);
-        if (r <= 0) {
-          const int error = r < 0 ? errno : EIO;
-          if (r < 0 && error == EINTR) continue;
-          ::close(fd);
-          return ioFailure(k, write ? "cannot write" : "cannot read", error);
-        }
+        const ssize_t r = write ? ::pwrite(fd_, data + done, length - done, offset)
+                                : ::pread(fd_, data + done, length - done, offset);
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) return failure(write ? "cannot write" : "cannot read", r < 0 ? errno : EIO);
         done += static_cast<std::size_t>(r);
         offset += r;
       }
     }
-    ::close(fd);
     return protocol::Status::ok();
   }
-  // Photo k's whole maps (ViewMaps, as renderViewMaps gives them); the file is removed.
+  // Photo k's whole maps (ViewMaps, as renderViewMaps gives them); its range is released.
   protocol::StatusOr<ViewMaps> take(std::size_t k) {
     ViewMaps maps;
     maps.width = cameras_[k].width();
     maps.height = cameras_[k].height();
     std::vector<MapPixel> pixels;
     PATINA_RETURN_IF_ERROR(rect(k, 0, maps.width, 0, maps.height, pixels, false));
-    std::error_code ec;
-    std::filesystem::remove(path(k), ec);
+    // Best effort: the file goes with the store's directory anyway.
+    (void)::fallocate(fd_, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(offset_[k]),
+                      static_cast<off_t>(offset_[k + 1] - offset_[k]));
     maps.depth.resize(pixels.size());
     maps.cosine.resize(pixels.size());
     maps.min_depth = std::numeric_limits<float>::infinity();
@@ -1078,15 +1090,14 @@ class MapFiles {
   }
 
  private:
-  std::size_t bytes(std::size_t k) const {
-    return static_cast<std::size_t>(cameras_[k].width()) * static_cast<std::size_t>(cameras_[k].height()) *
-           sizeof(MapPixel);
-  }
-  protocol::Status ioFailure(std::size_t k, const char* what, int error) const {
-    return protocol::ioError(path(k).string() + ": " + what + " the depth-map file (" + std::strerror(error) + ")");
+  protocol::Status failure(const char* what, int error) const {
+    return protocol::ioError(dir_.string() + ": " + what + " the depth-map file (" + std::strerror(error) + ")");
   }
   std::filesystem::path dir_;
   const std::vector<MeshCamera>& cameras_;
+  std::vector<std::uint64_t> offset_;  // photo k's maps: [offset_[k], offset_[k + 1])
+  int fd_ = -1;
+  protocol::Status status_ = protocol::Status::ok();
 };
 
 // The undistorted pixels [x0, x1) x [y0, y1) whose centre rays can meet `box` (mesh frame): the
@@ -1193,10 +1204,8 @@ protocol::StatusOr<ColorMapping> mapPhotoColorsByBlocks(lighting::BlockTracer& t
   result.points = n;
   PackedViewStore store(options.temp_dir, options.cache_bytes, options.tile_size, images);
   if (!store.status().isOk()) return store.status();
-  MapFiles maps(store.directory(), cameras);
-  for (std::size_t k = 0; k < images; ++k) {
-    if (photos[k].weight_scale > 0) PATINA_RETURN_IF_ERROR(maps.create(k));
-  }
+  MapFiles maps(store.directory(), cameras, photos);
+  if (!maps.status().isOk()) return maps.status();
 
   // --- 1. blocks outer, photos inner: depth/angle maps, the cameras' depths, the sampled points ---
   const std::size_t sub_stride = std::max<std::size_t>(1, n / 20000);

@@ -171,10 +171,10 @@ protocol::StatusOr<ColorMapping> mapPhotoColors(const RayScene& scene, const Vec
 //   1. blocks outer, photos inner: each block's BVH is built once and every photo's rays through
 //      the projection of the block's box are traced against it; a pixel keeps the nearest hit
 //      over the blocks (exact: the depth map is the minimum over blocks of each block's nearest
-//      surface) in a file per photo under the packed store's directory (8 B a pixel, read and
-//      written a rectangle at a time through the page cache);
+//      surface) in one anonymous file (8 B a pixel per photo, read and written a rectangle at a
+//      time through the page cache; nothing is left on disk however the bake ends, a kill too);
 //   2. photos: decoded, undistorted, weighted and packed exactly as mapPhotoColors does, their
-//      maps read back from those files;
+//      maps read back from that file;
 //   3. the harmonisation's sampled points (every (n / 20,000)-th point in vertex order, as
 //      mapPhotoColors samples them) against every packed photo, then the global gain solve;
 //   4. blocks outer, photos inner: each block's points are projected, sampled and blended (the
