@@ -9,8 +9,9 @@
 
 #include <unistd.h>
 
+#include <bit>
 #include <cmath>
-#include <cstring>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -185,8 +186,10 @@ void expectSameColours(const ByVertex& a, const ByVertex& b) {
   for (std::size_t v = 0; v < a.colors.size(); ++v) {
     EXPECT_EQ(a.mapped[v], b.mapped[v]) << "vertex " << v;
     mapped += a.mapped[v];
-    const bool same =
-        a.coverage[v] == b.coverage[v] && std::memcmp(a.colors[v].data(), b.colors[v].data(), sizeof(Rgb)) == 0;
+    bool same = a.coverage[v] == b.coverage[v];
+    for (int c = 0; c < 3; ++c) {
+      same = same && std::bit_cast<std::uint32_t>(a.colors[v][c]) == std::bit_cast<std::uint32_t>(b.colors[v][c]);
+    }
     if (!same && differing++ < 5) {
       ADD_FAILURE() << "vertex " << v << ": coverage " << int(a.coverage[v]) << " vs " << int(b.coverage[v])
                     << ", colour " << a.colors[v][0] << " " << a.colors[v][1] << " " << a.colors[v][2] << " vs "
