@@ -1016,7 +1016,7 @@ float depthOf(const MapPixel& p) { return std::bit_cast<float>(p.depth_bits ^ kI
 // unlinked at once, as the hierarchy's spills), so nothing is left on disk however the bake ends,
 // a kill included. Photo k's map is the range at offset_[k], sparse until a block writes it; a
 // rectangle of rows is read, updated and written back at a time, so the page cache holds them,
-// not the process; a photo's range is released once its maps are read back.
+// not the process.
 class MapFiles {
  public:
   MapFiles(const std::filesystem::path& dir, const std::vector<MeshCamera>& cameras,
@@ -1068,16 +1068,15 @@ class MapFiles {
     }
     return protocol::Status::ok();
   }
-  // Photo k's whole maps (ViewMaps, as renderViewMaps gives them); its range is released.
+  // Photo k's whole maps (ViewMaps, as renderViewMaps gives them). Its range is not released
+  // here: truncating pages the kernel is writing back waits for them (seconds per photo on a busy
+  // disk); the file goes at once when the mapping ends.
   protocol::StatusOr<ViewMaps> take(std::size_t k) {
     ViewMaps maps;
     maps.width = cameras_[k].width();
     maps.height = cameras_[k].height();
     std::vector<MapPixel> pixels;
     PATINA_RETURN_IF_ERROR(rect(k, 0, maps.width, 0, maps.height, pixels, false));
-    // Best effort: the file goes with the store's directory anyway.
-    (void)::fallocate(fd_, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(offset_[k]),
-                      static_cast<off_t>(offset_[k + 1] - offset_[k]));
     maps.depth.resize(pixels.size());
     maps.cosine.resize(pixels.size());
     maps.min_depth = std::numeric_limits<float>::infinity();
