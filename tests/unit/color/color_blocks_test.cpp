@@ -4,7 +4,8 @@
 // is an exact minimum over the blocks, and every per-point computation sees the same samples in
 // the same order), the harmonisation gains too, and the quality report agrees to rounding; the
 // blocked result does not depend on the thread count; a cancelled mapping leaves no files; and
-// the bakeColor stage by blocks needs no state.mesh and attaches the single path's bytes.
+// the bakeColor stage by blocks needs no state.mesh and attaches the single path's bytes; a
+// swapped pair of photos is named by the misassignment test as by the single BVH.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -250,6 +251,35 @@ TEST_F(ColorBlocksTest, blockedColoursEqualTheSingleBvhBitForBit) {
     }
     if (variant == 0) EXPECT_TRUE(many.mapping.harmonization.has_value());
   }
+}
+
+// The misassignment test of the report by blocks: two photos swapped between their cameras are
+// each named with the other's camera, as the single BVH names them.
+TEST_F(ColorBlocksTest, aSwappedPairOfPhotosIsNamedByBlocksAsByTheSingleBvh) {
+  const Fixture& f = fixture();
+  std::vector<ColorPhoto> swapped = f.photos;
+  std::swap(swapped[0].file, swapped[4].file);
+  auto runBoth = [&](const ColorMappingOptions& options) {
+    const Mesh& mesh = f.textured.mesh;
+    const lighting::DagVertices points = lighting::collectDagVertices(f.dag, mesh);
+    RayScene scene(mesh);
+    auto one = mapPhotoColors(scene, mesh.origin, points.positions, points.normals, swapped, options);
+    lighting::BlockTracer tracer(f.dag, smallBlocks(), 0.0f, options.threads);
+    auto many = mapPhotoColorsByBlocks(
+        tracer, f.dag.origin, swapped, options,
+        [](const lighting::BlockPoints&, std::span<const Rgb>, std::span<const std::uint8_t>) {});
+    EXPECT_TRUE(one.isOk()) << one.status().toString();
+    EXPECT_TRUE(many.isOk()) << many.status().toString();
+    if (!one.isOk() || !many.isOk()) return std::make_pair(ColorMapping{}, ColorMapping{});
+    return std::make_pair(std::move(*one), std::move(*many));
+  };
+  const auto [one, many] = runBoth(optionsFor(0, 2));
+  ASSERT_EQ(many.images.size(), swapped.size());
+  expectSameReport(one, many);
+  ASSERT_TRUE(many.images[0].better_camera.has_value());
+  ASSERT_TRUE(many.images[4].better_camera.has_value());
+  EXPECT_EQ(*many.images[0].better_camera, "shot_4.png");
+  EXPECT_EQ(*many.images[4].better_camera, "shot_0.png");
 }
 
 TEST_F(ColorBlocksTest, blockedMappingDoesNotDependOnTheThreadCount) {
