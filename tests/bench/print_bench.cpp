@@ -1,11 +1,13 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
 //   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] [--calibration]
+//               [--no-single]
 // M is a published version (units mm).
 // 1. rays/s: the same front print of the whole model (default window), N px wide (4000), in style S
 //    (lambert; the model must have the attribute the style reads), traced
 //    in packets of 16 (rtcIntersect16, what prints use) and with one rtcIntersect1 per ray in the
-//    same coherent order; and the bare Embree loop: the same number of parallel rays over the
+//    same coherent order (left out with --no-single: it takes 3-4 times the packets' time and is
+//    not part of the ratio); and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
 //    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against;
 //    each case also states its CPU seconds (every thread; the print's include its BVH build, preview
@@ -117,7 +119,7 @@ int main(int argc, char** argv) {
   double width_px = 4000;
   std::string style = "lambert";
   std::string compression = "zip";  // the print request's default
-  bool calibration = false;
+  bool calibration = false, single = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--check-srgb") {
@@ -143,6 +145,10 @@ int main(int argc, char** argv) {
       calibration = true;
       continue;
     }
+    if (a == "--no-single") {
+      single = false;
+      continue;
+    }
     if (i + 1 >= argc) break;
     if (a == "--model") model = argv[++i];
     else if (a == "--threads") threads = std::stoi(argv[++i]);
@@ -153,7 +159,7 @@ int main(int argc, char** argv) {
   }
   if (model.empty()) {
     std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] "
-                 "[--calibration]\n";
+                 "[--calibration] [--no-single]\n";
     return 64;
   }
   fs::create_directories(dir);
@@ -172,6 +178,7 @@ int main(int argc, char** argv) {
   std::uint64_t whole_width = 0, whole_height = 0;
   double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;
   for (bool packets : {true, false}) {
+    if (!packets && !single) break;
     PrintOptions options;
     options.threads = threads;
     options.packets = packets;
