@@ -109,3 +109,6 @@ target_link_libraries(patina-bake PRIVATE patina_bake_lib)
 patina_set_warnings(patina-bake)
 # The Patina version an export names in its provenance (asset.extras.patina.patinaVersion).
 set_source_files_properties(src/export/glb_export.cpp PROPERTIES COMPILE_DEFINITIONS "PATINA_VERSION=\"${PROJECT_VERSION}\"")
+# The print's shading has a scalar path and an SSE path that must give the same floats: no fused
+# multiply-adds in either (baseline x86-64 has none; this keeps an -march=... build the same).
+set_source_files_properties(src/print/print_renderer.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -1,6 +1,7 @@
 // Technical prints: see print_renderer.h.
 #include "print/print_renderer.h"
 
+#include <emmintrin.h>  // SSE2, part of x86-64: the one-sample grey path, 4 lanes at a time
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -10,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <future>
 #include <limits>
@@ -202,20 +204,78 @@ class Shader {
       case PrintStyle::kDepth: out.rgb = {float(height), 0, 0}; break;
     }
   }
-  // The grey of the ao and lambert styles alone (what shade writes into each channel).
-  [[gnu::always_inline]] float aoValue(std::uint32_t triangle, float u, float v) const {
+  using F3 = std::array<float, 3>;
+  using Corners = std::array<Vec3f, 3>;  // a triangle's three vertex normals
+  // The grey of the ao and lambert styles alone (what shade writes into each channel), from the
+  // triangle's corner values (aoCorners, normalCorners) and the hit's barycentrics: a packet whose
+  // 16 rays all hit one triangle loads the corners once for all of them (the same arithmetic).
+  F3 aoCorners(std::uint32_t triangle) const {
     const Triangle& t = s_.triangles[triangle];
-    return kGreyAlbedo * interpolate(s_.ao, t, {1.0f - u - v, u, v});
+    return {s_.ao[t[0]], s_.ao[t[1]], s_.ao[t[2]]};
+  }
+  Corners normalCorners(std::uint32_t triangle) const { return normalCorners(s_.triangles[triangle]); }
+  Corners normalCorners(const Triangle& t) const { return {s_.normals[t[0]], s_.normals[t[1]], s_.normals[t[2]]}; }
+  [[gnu::always_inline]] static float aoGrey(const F3& corners, float u, float v) {
+    return kGreyAlbedo * interpolate(corners, {1.0f - u - v, u, v});
+  }
+  [[gnu::always_inline]] float lambertGrey(const Corners& corners, float u, float v) const {
+    const F3 n = shadingNormal(corners, {1.0f - u - v, u, v});
+    return kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * std::max(0.0f, dotf(n, light_)));
+  }
+  [[gnu::always_inline]] float aoValue(std::uint32_t triangle, float u, float v) const {
+    return aoGrey(aoCorners(triangle), u, v);
+  }
+  // The 16 greys of a packet whose rays all hit `triangle` (barycentrics u[k], v[k], 16-byte
+  // aligned), 4 rays at a time: the corners loaded once, then aoGrey's / lambertGrey's IEEE
+  // single operations in their order (SSE's add, mul, div and sqrt round as the scalar ones do),
+  // so the same floats. lambertGrey16 writes nothing and returns false when a ray's interpolated
+  // normal has no length (the scalar path turns that one to the viewer).
+  void aoGrey16(std::uint32_t triangle, const float* u, const float* v, float* grey) const {
+    const F3 c = aoCorners(triangle);
+    const __m128 c0 = _mm_set1_ps(c[0]), c1 = _mm_set1_ps(c[1]), c2 = _mm_set1_ps(c[2]);
+    const __m128 one = _mm_set1_ps(1.0f), albedo = _mm_set1_ps(kGreyAlbedo);
+    for (int j = 0; j < 16; j += 4) {
+      const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
+      const __m128 w0 = _mm_sub_ps(_mm_sub_ps(one, uu), vv);
+      const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_mul_ps(w0, c0), _mm_mul_ps(uu, c1)), _mm_mul_ps(vv, c2));
+      _mm_store_ps(grey + j, _mm_mul_ps(albedo, sum));
+    }
+  }
+  bool lambertGrey16(std::uint32_t triangle, const float* u, const float* v, float* grey) const {
+    const Corners n = normalCorners(triangle);
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    std::array<__m128, 4> out{};
+    for (int j = 0; j < 16; j += 4) {
+      const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
+      const std::array<__m128, 3> w = {_mm_sub_ps(_mm_sub_ps(one, uu), vv), uu, vv};
+      std::array<__m128, 3> m = {zero, zero, zero};  // shadingNormal's n, from {0, 0, 0}
+      for (std::size_t k = 0; k < 3; ++k) {
+        for (std::size_t c = 0; c < 3; ++c) m[c] = _mm_add_ps(m[c], _mm_mul_ps(w[k], _mm_set1_ps(n[k][c])));
+      }
+      const __m128 length2 = dot4(m, m);
+      if (_mm_movemask_ps(_mm_cmpgt_ps(length2, zero)) != 0xF) return false;
+      const __m128 toward = _mm_cmpgt_ps(dot4(m, splat(direction_)), zero);  // seen from behind: turn it
+      const __m128 sign = _mm_or_ps(_mm_and_ps(toward, _mm_set1_ps(-1.0f)), _mm_andnot_ps(toward, one));
+      const __m128 scale = _mm_div_ps(sign, _mm_sqrt_ps(length2));
+      for (__m128& c : m) c = _mm_mul_ps(c, scale);
+      const __m128 lit = _mm_max_ps(dot4(m, splat(light_)), zero);  // std::max(0, x): x > 0 ? x : 0
+      out[std::size_t(j / 4)] =
+          _mm_mul_ps(_mm_set1_ps(kGreyAlbedo),
+                     _mm_add_ps(_mm_set1_ps(kAmbientLambert), _mm_mul_ps(_mm_set1_ps(1.0f - kAmbientLambert), lit)));
+    }
+    for (int j = 0; j < 16; j += 4) _mm_store_ps(grey + j, out[std::size_t(j / 4)]);
+    return true;
   }
   [[gnu::always_inline]] float lambertValue(std::uint32_t triangle, float u, float v) const {
-    const Triangle& t = s_.triangles[triangle];
-    const F3 n = shadingNormal(t, {1.0f - u - v, u, v});
-    return kGreyAlbedo * (kAmbientLambert + (1.0f - kAmbientLambert) * std::max(0.0f, dotf(n, light_)));
+    return lambertGrey(normalCorners(triangle), u, v);
   }
 
  private:
+  [[gnu::always_inline]] static float interpolate(const F3& corners, const std::array<float, 3>& w) {
+    return w[0] * corners[0] + w[1] * corners[1] + w[2] * corners[2];
+  }
   static float interpolate(const std::vector<float>& values, const Triangle& t, const std::array<float, 3>& w) {
-    return w[0] * values[t[0]] + w[1] * values[t[1]] + w[2] * values[t[2]];
+    return interpolate({values[t[0]], values[t[1]], values[t[2]]}, w);
   }
   std::array<float, 3> colour(const Triangle& t, const std::array<float, 3>& w) const {
     std::array<float, 3> sum{0, 0, 0};
@@ -230,15 +290,22 @@ class Shader {
     for (float& c : sum) c /= weight;
     return sum;
   }
-  using F3 = std::array<float, 3>;
   static float dotf(const F3& a, const F3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  // dotf of 4 vectors at a time (components in lanes), in dotf's order.
+  static __m128 dot4(const std::array<__m128, 3>& a, const std::array<__m128, 3>& b) {
+    return _mm_add_ps(_mm_add_ps(_mm_mul_ps(a[0], b[0]), _mm_mul_ps(a[1], b[1])), _mm_mul_ps(a[2], b[2]));
+  }
+  static std::array<__m128, 3> splat(const F3& a) { return {_mm_set1_ps(a[0]), _mm_set1_ps(a[1]), _mm_set1_ps(a[2])}; }
   // The interpolated normal, turned toward the viewer (an open scan seen from behind). In float:
   // a shade is an 8-bit sRGB byte in the end, and float's 24 bits move a byte only where the
   // double result sat within ~1e-7 of a rounding threshold (docs/benchmarks.md "Print rays/s").
   [[gnu::always_inline]] F3 shadingNormal(const Triangle& t, const std::array<float, 3>& w) const {
+    return shadingNormal(normalCorners(t), w);
+  }
+  [[gnu::always_inline]] F3 shadingNormal(const Corners& corners, const std::array<float, 3>& w) const {
     F3 n{0, 0, 0};
     for (std::size_t k = 0; k < 3; ++k) {
-      for (std::size_t c = 0; c < 3; ++c) n[c] += w[k] * s_.normals[t[k]][c];
+      for (std::size_t c = 0; c < 3; ++c) n[c] += w[k] * corners[k][c];
     }
     const float length2 = dotf(n, n);
     if (!(length2 > 0)) return {-direction_[0], -direction_[1], -direction_[2]};
@@ -518,7 +585,18 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     const std::int64_t halo = any_cut ? kOutlinePixels : 0;
     const std::int64_t ya = std::max<std::int64_t>(0, y0 - halo);
     const std::int64_t yb = std::min<std::int64_t>(std::int64_t(height), y1 + halo);
-    std::fill(band.begin(), band.end(), 0);
+    if (strata == 1 && clips.empty()) {
+      // The one-sample path without planes writes every pixel of the image in the band's rows:
+      // only the tiles' padding (right of the image, below its last row) is cleared.
+      const std::size_t row_bytes = band_w * pixel_bytes, image_bytes = std::size_t(width) * pixel_bytes;
+      for (std::int64_t row = 0; row < y1 - y0; ++row) {
+        std::fill_n(band.begin() + std::ptrdiff_t(std::size_t(row) * row_bytes + image_bytes), row_bytes - image_bytes,
+                    0);
+      }
+      std::fill(band.begin() + std::ptrdiff_t(std::size_t(y1 - y0) * row_bytes), band.end(), 0);
+    } else {
+      std::fill(band.begin(), band.end(), 0);
+    }
     if (any_cut) std::fill(cut.begin(), cut.end(), 0);  // else never written: zero as allocated
     const std::size_t block_rows = std::size_t((yb - ya + block - 1) / block);
     ParallelOptions parallel;
@@ -538,6 +616,85 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       Shaded one;
       const auto t_span = float(frame.t_start + frame.t_end);
       std::uint64_t traced = 0;
+      std::array<OrthoPacket, 2> pair;  // the one-sample path's packet being traced and the one being shaded
+      if constexpr (strata == 1 && !kClips) {
+        for (OrthoPacket& p : pair) preparePacket(p, direction);
+      }
+      // One-sample packets without planes: each ray is its pixel, shaded and encoded straight into
+      // the band rows row0.. (no cut coverage: nothing is cut).
+      auto shadePixels = [&](const OrthoPacket& done, std::int64_t row0, std::int64_t col0, std::int64_t cols_here,
+                             std::int64_t rows_here) __attribute__((always_inline)) {
+        const RTCRay16& ray = done.rays.ray;
+        const RTCHit16& hit = done.rays.hit;
+        // Each ray is its pixel: shaded and encoded straight into the band (no cut coverage:
+        // nothing is cut). A one-channel grey (ao, lambert) in two passes: the 16 greys (a
+        // miss or a skipped lane: the background's), then the 16 bytes, so the lanes' dependent
+        // loads overlap and the style is chosen once a packet, not once a ray. The same
+        // floats and the same byte (encode(x / 1.0f) is encode(x)).
+        if (grey_fast) {
+          alignas(16) std::array<float, kPacketSize> grey;
+          // Rays that all hit one triangle (most packets of a print whose triangles span
+          // several pixels) read its corners once and are shaded 4 at a time: the same floats.
+          const __m128i first = _mm_set1_epi32(int(hit.primID[0])), miss = _mm_set1_epi32(-1);
+          __m128i on_first = _mm_set1_epi32(-1);
+          for (int j = 0; j < kPacketSize; j += 4) {
+            const __m128i prim = _mm_load_si128(reinterpret_cast<const __m128i*>(hit.primID + j));
+            const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(hit.geomID + j));
+            on_first =
+                _mm_and_si128(on_first, _mm_andnot_si128(_mm_cmpeq_epi32(geom, miss), _mm_cmpeq_epi32(prim, first)));
+          }
+          const bool one_triangle = _mm_movemask_epi8(on_first) == 0xFFFF;
+          const bool ao = request.style == PrintStyle::kAo;
+          if (!one_triangle || !(ao ? (shader.aoGrey16(hit.primID[0], hit.u, hit.v, grey.data()), true)
+                                    : shader.lambertGrey16(hit.primID[0], hit.u, hit.v, grey.data()))) {
+            for (int k = 0; k < kPacketSize; ++k) {
+              grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID ? background[0]
+                                     : ao ? shader.aoValue(hit.primID[k], hit.u[k], hit.v[k])
+                                          : shader.lambertValue(hit.primID[k], hit.u[k], hit.v[k]);
+            }
+          }
+          // The encoding is monotone (rising thresholds), so when the least and the greatest
+          // grey of the packet (no NaN among them) give one byte, every grey gives it: one byte
+          // for the 16 (a packet of paper, or of one smooth shade) instead of 16 look-ups.
+          __m128 lo = _mm_load_ps(grey.data()), hi = lo, nan = _mm_cmpunord_ps(lo, lo);
+          for (int j = 4; j < kPacketSize; j += 4) {
+            const __m128 g = _mm_load_ps(grey.data() + j);
+            lo = _mm_min_ps(lo, g);
+            hi = _mm_max_ps(hi, g);
+            nan = _mm_or_ps(nan, _mm_cmpunord_ps(g, g));
+          }
+          lo = _mm_min_ps(lo, _mm_movehl_ps(lo, lo));
+          lo = _mm_min_ss(lo, _mm_shuffle_ps(lo, lo, 1));
+          hi = _mm_max_ps(hi, _mm_movehl_ps(hi, hi));
+          hi = _mm_max_ss(hi, _mm_shuffle_ps(hi, hi, 1));
+          const std::uint8_t low = srgb.encode(_mm_cvtss_f32(lo));
+          if (_mm_movemask_ps(nan) == 0 && low == srgb.encode(_mm_cvtss_f32(hi))) {
+            const std::uint32_t four = 0x01010101u * low;
+            for (int sy = 0; sy < rows_here; ++sy) {
+              std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
+              if (cols_here == 4) std::memcpy(p, &four, 4);
+              else std::memset(p, low, std::size_t(cols_here));
+            }
+            return;
+          }
+          for (int sy = 0; sy < rows_here; ++sy) {
+            std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
+            for (int sx = 0; sx < cols_here; ++sx) p[sx] = srgb.encode(grey[std::size_t(sy * 4 + sx)]);
+          }
+          return;
+        }
+        for (int k = 0; k < kPacketSize; ++k) {
+          const int sx = k % 4, sy = k / 4;
+          if (sx >= cols_here || sy >= rows_here) continue;
+          std::uint8_t* p = band.data() + (std::size_t(row0 + sy - y0) * band_w + std::size_t(col0 + sx)) * pixel_bytes;
+          if (hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+            for (std::size_t i = 0; i < pixel_bytes; ++i) p[i] = background_bytes[i];
+            continue;
+          }
+          shader.shade(hit.primID[k], hit.u[k], hit.v[k], frame.t_start - double(ray.tfar[k]), one);
+          resolvePixel(one.rgb, one.rgb[0], 1, 1, p);
+        }
+      };
       for (std::size_t br = chunk.begin; br < chunk.end; ++br) {
         const std::int64_t row0 = ya + std::int64_t(br) * kBlock;
         // The rows' terms of the ray origins (y * up), for each of the packet's 4 sample rows.
@@ -549,29 +706,46 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           }
         }
         const std::int64_t rows_here = std::min<std::int64_t>(kBlock, yb - row0);
+        std::int64_t in_row = 0;  // packets of this block row traced so far (the one-sample path)
         for (std::int64_t col0 = 0; col0 < std::int64_t(width); col0 += kBlock) {
           const std::int64_t cols_here = std::min<std::int64_t>(kBlock, std::int64_t(width) - col0);
           // The 4 x 4 samples of `kBlock` x `kBlock` pixels: ray k = (sy * 4 + sx).
           if constexpr (strata == 1 && !kClips) {
+            // Packet n is traced while packet n - 1 is shaded: its hits were written a whole trace
+            // earlier, so reading them does not wait on rtcIntersect16's vector stores, and its
+            // dependent loads overlap the next trace. Each pixel is written once, so the order of
+            // the packets does not matter.
+            OrthoPacket& now = pair[std::size_t(in_row % 2)];
+            RTCRay16& ray = now.rays.ray;
             // One sample per pixel and no plane: every ray of the packet spans the whole view. The
             // origins are the same sums as below, in the same order, rounded once to float.
-            const double* across[3] = {column_right[0].data() + col0, column_right[1].data() + col0,
-                                       column_right[2].data() + col0};
-            for (int sy = 0; sy < 4; ++sy) {
-              const V3& up_term = row_up[std::size_t(sy)];
-              for (int sx = 0; sx < 4; ++sx) {
-                const int k = sy * 4 + sx;
-                ray.org_x[k] = float(across[0][sx] + up_term[0] - start_along[0]);
-                ray.org_y[k] = float(across[1][sx] + up_term[1] - start_along[1]);
-                ray.org_z[k] = float(across[2][sx] + up_term[2] - start_along[2]);
+            // Two columns a lane pair (SSE2 doubles), the conversion to float as float(double).
+            float* origin[3] = {ray.org_x, ray.org_y, ray.org_z};
+            for (std::size_t c = 0; c < 3; ++c) {
+              const double* across = column_right[c].data() + col0;
+              const __m128d left = _mm_loadu_pd(across), right = _mm_loadu_pd(across + 2);
+              const __m128d start = _mm_set1_pd(start_along[c]);
+              for (int sy = 0; sy < 4; ++sy) {
+                const __m128d up_term = _mm_set1_pd(row_up[std::size_t(sy)][c]);
+                const __m128 l = _mm_cvtpd_ps(_mm_sub_pd(_mm_add_pd(left, up_term), start));
+                const __m128 r = _mm_cvtpd_ps(_mm_sub_pd(_mm_add_pd(right, up_term), start));
+                _mm_store_ps(origin[c] + sy * 4, _mm_movelh_ps(l, r));
               }
             }
-            for (int k = 0; k < kPacketSize; ++k) {
-              packet.valid[std::size_t(k)] = k % 4 < cols_here && k / 4 < rows_here ? -1 : 0;
-              ray.tnear[k] = 0.0f;
-              ray.tfar[k] = t_span;
+            const __m128i columns = _mm_cmplt_epi32(_mm_setr_epi32(0, 1, 2, 3), _mm_set1_epi32(int(cols_here)));
+            const __m128 near = _mm_setzero_ps(), far = _mm_set1_ps(t_span);
+            for (int sy = 0; sy < 4; ++sy) {
+              _mm_store_si128(reinterpret_cast<__m128i*>(now.valid.data() + sy * 4),
+                              sy < rows_here ? columns : _mm_setzero_si128());
+              _mm_store_ps(ray.tnear + sy * 4, near);
+              _mm_store_ps(ray.tfar + sy * 4, far);
             }
             traced += std::uint64_t(cols_here * rows_here);
+            if (options.packets) scene.intersect16(now);
+            else scene.intersect1Each(now);
+            if (in_row > 0) shadePixels(pair[std::size_t((in_row - 1) % 2)], row0, col0 - 4, 4, rows_here);
+            ++in_row;
+            continue;
           } else {
             for (int k = 0; k < kPacketSize; ++k) {
               const int sx = k % 4, sy = k / 4;
@@ -628,47 +802,6 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           }
           if (options.packets) scene.intersect16(packet);
           else scene.intersect1Each(packet);
-          if constexpr (strata == 1 && !kClips) {
-            // Each ray is its pixel: shaded and encoded straight into the band (no cut coverage:
-            // nothing is cut). A one-channel grey (ao, lambert) in two passes: the 16 greys (a
-            // miss or a skipped lane: the background's), then the 16 bytes, so the lanes' dependent
-            // loads overlap and the style is chosen once a packet, not once a ray. The same
-            // floats and the same byte (encode(x / 1.0f) is encode(x)).
-            if (grey_fast) {
-              alignas(64) std::array<float, kPacketSize> grey;
-              if (request.style == PrintStyle::kAo) {
-                for (int k = 0; k < kPacketSize; ++k) {
-                  grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
-                                             ? background[0]
-                                             : shader.aoValue(hit.primID[k], hit.u[k], hit.v[k]);
-                }
-              } else {
-                for (int k = 0; k < kPacketSize; ++k) {
-                  grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID
-                                             ? background[0]
-                                             : shader.lambertValue(hit.primID[k], hit.u[k], hit.v[k]);
-                }
-              }
-              for (int sy = 0; sy < rows_here; ++sy) {
-                std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
-                for (int sx = 0; sx < cols_here; ++sx) p[sx] = srgb.encode(grey[std::size_t(sy * 4 + sx)]);
-              }
-              continue;
-            }
-            for (int k = 0; k < kPacketSize; ++k) {
-              const int sx = k % 4, sy = k / 4;
-              if (sx >= cols_here || sy >= rows_here) continue;
-              std::uint8_t* p =
-                  band.data() + (std::size_t(row0 + sy - y0) * band_w + std::size_t(col0 + sx)) * pixel_bytes;
-              if (hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
-                for (std::size_t i = 0; i < pixel_bytes; ++i) p[i] = background_bytes[i];
-                continue;
-              }
-              shader.shade(hit.primID[k], hit.u[k], hit.v[k], frame.t_start - double(ray.tfar[k]), one);
-              resolvePixel(one.rgb, one.rgb[0], 1, 1, p);
-            }
-            continue;
-          }
           for (int k = 0; k < kPacketSize; ++k) {
             const auto i = std::size_t(k);
             Shaded& out = shaded[i];
@@ -719,6 +852,12 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
               if (!in_band) continue;
               resolvePixel(sum, height_sum, hit_count, kStrata2, image_row + std::size_t(col) * pixel_bytes);
             }
+          }
+        }
+        if constexpr (strata == 1 && !kClips) {
+          if (in_row > 0) {  // the row's last packet
+            const std::int64_t last = (in_row - 1) * 4;
+            shadePixels(pair[std::size_t((in_row - 1) % 2)], row0, last, std::int64_t(width) - last, rows_here);
           }
         }
       }
