@@ -9,9 +9,12 @@
 //    same coherent order (left out with --no-single: it takes 3-4 times the packets' time and is
 //    not part of the ratio); and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
-//    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against;
+//    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against
+//    (printOverBareCpu: its CPU without its BVH build, as ever; printOverBareCpuBothBuilds: with it,
+//    as the print's CPU has its own);
 //    each case also states its CPU seconds (every thread; the print's include its BVH build, preview
-//    and sidecar), and the ratio is given per wall second and per CPU second;
+//    and sidecar) and the print its TIFF's compression and bytes (--compression C: what each zip
+//    level trades), and the ratio is given per wall second and per CPU second;
 // 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
 //    seconds and the error of the step edges found in the image, subpixel, along rows crossing
 //    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
@@ -190,6 +193,8 @@ int main(int argc, char** argv) {
       std::cerr << printed.status().message() << "\n";
       return 1;
     }
+    // The TIFF's bytes: what the compression level trades against the write's CPU.
+    const auto tiff_bytes = fs::file_size(out / kPrintTiff);
     whole_width = printed->sidecar["image"]["width"];
     whole_height = printed->sidecar["image"]["height"];
     if (packets) {
@@ -204,7 +209,9 @@ int main(int argc, char** argv) {
                       {"traceSeconds", printed->trace_seconds},
                       {"raysPerSecond", double(printed->rays) / printed->trace_seconds},
                       {"seconds", printed->seconds},
-                      {"cpuSeconds", cpu}}
+                      {"cpuSeconds", cpu},
+                      {"compression", printed->sidecar["image"]["compression"]},
+                      {"tiffBytes", tiff_bytes}}
                      .dump()
               << std::endl;
     fs::remove_all(out);
@@ -217,9 +224,11 @@ int main(int argc, char** argv) {
     const double cx = 0.5 * (surface->lo[0] + surface->hi[0]), cy = 0.5 * (surface->lo[1] + surface->hi[1]);
     const float z0 = float(surface->hi[2] + 1.0);
     const auto t0 = std::chrono::steady_clock::now();
+    const double build_cpu0 = cpuSeconds();
     OrthoScene scene(*surface, threads);
     const auto t1 = std::chrono::steady_clock::now();
     const double cpu0 = cpuSeconds();
+    const double build_cpu = cpu0 - build_cpu0;
     std::atomic<std::uint64_t> hits{0};
     const std::size_t block_rows = (ph + 3) / 4;
     ParallelOptions parallel;
@@ -257,12 +266,18 @@ int main(int argc, char** argv) {
                       {"traceSeconds", trace},
                       {"raysPerSecond", double(pw * ph) / trace},
                       {"buildSeconds", std::chrono::duration<double>(t1 - t0).count()},
+                      {"buildCpuSeconds", build_cpu},
                       {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
     std::cout << json{{"case", "ratio"},
                       {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)},
-                      {"printOverBareCpu", packet_rays_per_cpu_second / (double(pw * ph) / cpu)}}
+                      {"printOverBareCpu", packet_rays_per_cpu_second / (double(pw * ph) / cpu)},
+                      // Both sides with their BVH build (the print's CPU has its own; the bare
+                      // loop's cpuSeconds leave it out): the steadier reading on a large model,
+                      // where the build is a large part of either.
+                      {"printOverBareCpuBothBuilds",
+                       packet_rays_per_cpu_second / (double(pw * ph) / (cpu + build_cpu))}}
                      .dump()
               << std::endl;
   }
