@@ -636,13 +636,23 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           // Rays that all hit one triangle (most packets of a print whose triangles span
           // several pixels) read its corners once and are shaded 4 at a time: the same floats.
           const __m128i first = _mm_set1_epi32(int(hit.primID[0])), miss = _mm_set1_epi32(-1);
-          __m128i on_first = _mm_set1_epi32(-1);
+          __m128i on_first = _mm_set1_epi32(-1), missed = on_first;
           for (int j = 0; j < kPacketSize; j += 4) {
             const __m128i prim = _mm_load_si128(reinterpret_cast<const __m128i*>(hit.primID + j));
             const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(hit.geomID + j));
-            on_first =
-                _mm_and_si128(on_first, _mm_andnot_si128(_mm_cmpeq_epi32(geom, miss), _mm_cmpeq_epi32(prim, first)));
+            const __m128i miss_here = _mm_cmpeq_epi32(geom, miss);
+            on_first = _mm_and_si128(on_first, _mm_andnot_si128(miss_here, _mm_cmpeq_epi32(prim, first)));
+            missed = _mm_and_si128(missed, miss_here);
           }
+          const auto fill = [&](std::uint8_t byte) {
+            const std::uint32_t four = 0x01010101u * byte;
+            for (int sy = 0; sy < rows_here; ++sy) {
+              std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
+              if (cols_here == 4) std::memcpy(p, &four, 4);
+              else std::memset(p, byte, std::size_t(cols_here));
+            }
+          };
+          if (_mm_movemask_epi8(missed) == 0xFFFF) return fill(background_bytes[0]);  // all paper
           const bool one_triangle = _mm_movemask_epi8(on_first) == 0xFFFF;
           const bool ao = request.style == PrintStyle::kAo;
           if (!one_triangle || !(ao ? (shader.aoGrey16(hit.primID[0], hit.u, hit.v, grey.data()), true)
@@ -668,15 +678,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           hi = _mm_max_ps(hi, _mm_movehl_ps(hi, hi));
           hi = _mm_max_ss(hi, _mm_shuffle_ps(hi, hi, 1));
           const std::uint8_t low = srgb.encode(_mm_cvtss_f32(lo));
-          if (_mm_movemask_ps(nan) == 0 && low == srgb.encode(_mm_cvtss_f32(hi))) {
-            const std::uint32_t four = 0x01010101u * low;
-            for (int sy = 0; sy < rows_here; ++sy) {
-              std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
-              if (cols_here == 4) std::memcpy(p, &four, 4);
-              else std::memset(p, low, std::size_t(cols_here));
-            }
-            return;
-          }
+          if (_mm_movemask_ps(nan) == 0 && low == srgb.encode(_mm_cvtss_f32(hi))) return fill(low);
           for (int sy = 0; sy < rows_here; ++sy) {
             std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
             for (int sx = 0; sx < cols_here; ++sx) p[sx] = srgb.encode(grey[std::size_t(sy * 4 + sx)]);
