@@ -1,13 +1,8 @@
 #include "color/packed_view_store.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <system_error>
 
 namespace patina::bake::color {
@@ -16,8 +11,6 @@ namespace {
 std::uint64_t keyOf(std::size_t image, std::size_t tile) {
   return (static_cast<std::uint64_t>(image) << 32) | static_cast<std::uint64_t>(tile);
 }
-
-std::atomic<std::uint64_t> g_store_counter{0};
 
 }  // namespace
 
@@ -34,29 +27,20 @@ nlohmann::json PackedViewStats::toJson() const {
           {"peakResidentBytes", peak_resident_bytes}};
 }
 
-PackedViewStore::PackedViewStore(const std::filesystem::path& parent, std::size_t limit_bytes, int tile_size,
+PackedViewStore::PackedViewStore(const std::filesystem::path& folder, std::size_t limit_bytes, int tile_size,
                                  std::size_t images)
     : limit_bytes_(limit_bytes), tile_size_(std::max(8, tile_size)), images_(images) {
   stats_.limit_bytes = limit_bytes;
+  directory_ = spill::spillFolder(folder);
   std::error_code ec;
-  const std::filesystem::path base = parent.empty() ? std::filesystem::temp_directory_path(ec) : parent;
-  directory_ = base / ("patina-color-" + std::to_string(::getpid()) + "-" + std::to_string(g_store_counter++));
-  if (ec || !std::filesystem::create_directories(directory_, ec) || ec) {
-    status_ = protocol::ioError(directory_.string() + ": cannot create the packed-image directory" +
-                                (ec ? " (" + ec.message() + ")" : std::string(" (it exists)")));
+  if (!std::filesystem::is_directory(directory_, ec)) {
+    status_ = protocol::ioError(directory_.string() + ": cannot hold the packed images (" +
+                                (ec ? ec.message() : std::string("not a directory")) + ")");
     directory_.clear();
   }
 }
 
-PackedViewStore::~PackedViewStore() {
-  for (Image& image : images_) {
-    if (image.fd >= 0) ::close(image.fd);
-  }
-  if (!directory_.empty()) {
-    std::error_code ec;
-    std::filesystem::remove_all(directory_, ec);
-  }
-}
+PackedViewStore::~PackedViewStore() = default;
 
 protocol::Status PackedViewStore::addImage(std::size_t index, const ViewMaps& maps, const UndistortedPhoto& photo,
                                            const std::vector<double>& weights, double weight_scale, int threads) {
@@ -149,28 +133,14 @@ bool PackedViewStore::spillLocked(std::uint64_t key, const PackedTile& tile) {
     if (io_error_.empty()) io_error_ = status_.message();
     return false;
   }
-  const std::filesystem::path file = directory_ / ("image-" + std::to_string(key >> 32) + ".packed");
-  if (image.fd < 0) {
-    image.fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-    if (image.fd < 0) {
-      if (io_error_.empty()) io_error_ = file.string() + ": cannot create (" + std::strerror(errno) + ")";
-      return false;
-    }
+  try {
+    if (!image.file)
+      image.file = std::make_unique<spill::File>(directory_, "patina-color-image-" + std::to_string(key >> 32));
+    image.offset[k] = static_cast<std::int64_t>(image.file->append(tile.pixels.data(), tile.bytes()).offset);
+  } catch (const std::runtime_error& e) {
+    if (io_error_.empty()) io_error_ = std::string("packed image ") + std::to_string(key >> 32) + ": " + e.what();
+    return false;
   }
-  const char* bytes = reinterpret_cast<const char*>(tile.pixels.data());
-  std::size_t done = 0;
-  while (done < tile.bytes()) {
-    const ssize_t n =
-        ::pwrite(image.fd, bytes + done, tile.bytes() - done, image.size + static_cast<std::int64_t>(done));
-    if (n <= 0) {
-      if (n < 0 && errno == EINTR) continue;
-      if (io_error_.empty()) io_error_ = file.string() + ": cannot write a tile (" + std::strerror(errno) + ")";
-      return false;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  image.offset[k] = image.size;
-  image.size += static_cast<std::int64_t>(tile.bytes());
   ++stats_.tiles_written;
   stats_.bytes_written += tile.bytes();
   return true;
@@ -190,7 +160,7 @@ std::shared_ptr<const PackedTile> PackedViewStore::tile(std::size_t index, int t
     return it->second->tile;
   }
   ++stats_.misses;
-  if (image.offset[k] < 0 || image.fd < 0) {
+  if (image.offset[k] < 0 || !image.file) {
     if (io_error_.empty())
       io_error_ = "packed image " + std::to_string(index) + ": tile " + std::to_string(k) + " was lost";
     return nullptr;
@@ -202,20 +172,11 @@ std::shared_ptr<const PackedTile> PackedViewStore::tile(std::size_t index, int t
   tile->width = shape[2];
   tile->height = shape[3];
   tile->pixels.resize(static_cast<std::size_t>(tile->width) * static_cast<std::size_t>(tile->height));
-  char* bytes = reinterpret_cast<char*>(tile->pixels.data());
-  std::size_t done = 0;
-  while (done < tile->bytes()) {
-    const ssize_t n =
-        ::pread(image.fd, bytes + done, tile->bytes() - done, image.offset[k] + static_cast<std::int64_t>(done));
-    if (n <= 0) {
-      if (n < 0 && errno == EINTR) continue;
-      if (io_error_.empty()) {
-        io_error_ = (directory_ / ("image-" + std::to_string(index) + ".packed")).string() + ": cannot read a tile (" +
-                    (n == 0 ? std::string("short file") : std::string(std::strerror(errno))) + ")";
-      }
-      return nullptr;
-    }
-    done += static_cast<std::size_t>(n);
+  try {
+    image.file->read({static_cast<std::uint64_t>(image.offset[k]), tile->bytes()}, tile->pixels.data());
+  } catch (const std::runtime_error& e) {
+    if (io_error_.empty()) io_error_ = "packed image " + std::to_string(index) + ": " + e.what();
+    return nullptr;
   }
   stats_.bytes_read += tile->bytes();
   insertLocked(key, tile);

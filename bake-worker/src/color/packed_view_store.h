@@ -4,12 +4,13 @@
 // one LRU cache with a byte limit shared by all images. Tiles that hold no surface (every depth
 // infinite) are not stored at all.
 //
-// The cache writes back: a tile goes to its image's packed file (one file per image, in a
-// private temporary directory) only when it is evicted, and is read back from there on a
-// later miss. So a photo set whose packed data fits under the limit never touches the disk,
-// and a larger one keeps at most `limit_bytes` of tiles resident (plus one tile per thread in
-// use): peak memory does not depend on the number or size of the photos. The directory and its
-// files are removed by the destructor — on success, on error and on cancellation alike.
+// The cache writes back: a tile goes to its image's packed file (one file per image) only when
+// it is evicted, and is read back from there on a later miss. So a photo set whose packed data
+// fits under the limit never touches the disk, and a larger one keeps at most `limit_bytes` of
+// tiles resident (plus one tile per thread in use): peak memory does not depend on the number or
+// size of the photos. The files are anonymous from the start (spill::File: O_TMPFILE in the
+// folder, else a unique name unlinked at once), so nothing is left on disk on success, error or
+// cancellation, nor when the process is killed at any point.
 //
 // Each tile carries a one-pixel apron on its right and bottom edges (a tile of size T stores
 // (T+1) x (T+1) pixels), so the 2x2 bilinear footprint of any point whose top-left pixel lies
@@ -30,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "color/view_maps.h"
+#include "hierarchy/cell_spill.h"
 #include "patina/protocol/status.h"
 
 namespace patina::bake::color {
@@ -70,14 +72,14 @@ struct PackedViewStats {
 
 class PackedViewStore {
  public:
-  // Creates a private directory under `parent` (empty: the system temporary directory) for the
-  // packed files. `limit_bytes` bounds the resident tiles; `tile_size` >= 8.
-  PackedViewStore(const std::filesystem::path& parent, std::size_t limit_bytes, int tile_size, std::size_t images);
-  ~PackedViewStore();  // closes and removes every packed file and the directory
+  // Packed files go to `folder` (empty: $TMPDIR, else /tmp). `limit_bytes` bounds the resident
+  // tiles; `tile_size` >= 8.
+  PackedViewStore(const std::filesystem::path& folder, std::size_t limit_bytes, int tile_size, std::size_t images);
+  ~PackedViewStore();  // closes every packed file (they have no name: nothing to remove)
   PackedViewStore(const PackedViewStore&) = delete;
   PackedViewStore& operator=(const PackedViewStore&) = delete;
 
-  // The directory's creation status (kIoError naming it when it could not be created).
+  // kIoError naming the folder when it is not a directory (nothing could be spilled there).
   const protocol::Status& status() const { return status_; }
   const std::filesystem::path& directory() const { return directory_; }
   int tileSize() const { return tile_size_; }
@@ -105,8 +107,7 @@ class PackedViewStore {
     std::vector<std::int64_t> offset;       // file offset of each tile, -1 = not on disk
     std::vector<std::uint8_t> stored;       // 1 = the tile has surface (in cache or on disk)
     std::vector<std::array<int, 4>> shape;  // x0, y0, width, height of each stored tile
-    int fd = -1;
-    std::int64_t size = 0;
+    std::unique_ptr<spill::File> file;      // created at the image's first spilled tile
   };
   void insertLocked(std::uint64_t key, std::shared_ptr<const PackedTile> tile);
   void evictLocked();

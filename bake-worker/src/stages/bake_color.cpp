@@ -282,6 +282,8 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
                                                                        : color::DepthNormalization::kSet;
   options.flag_delta_e = knobs.flag_delta_e;
   options.threads = state.settings.threads;
+  // The packed tiles and the maps by blocks spill next to the output, as the hierarchy's do.
+  options.temp_dir = spillFolderOf(state);
   options.on_progress = [&](double f) { context.progress(f); };
   options.cancelled = [&] { return context.cancelled(); };
 

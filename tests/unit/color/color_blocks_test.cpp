@@ -294,6 +294,20 @@ TEST_F(ColorBlocksTest, blockedMappingDoesNotDependOnTheThreadCount) {
   }
 }
 
+// The maps and packed files are anonymous (O_TMPFILE, or unlinked at once): the ones this
+// process has open in `dir`, from /proc/self/fd ("dir/#inode (deleted)").
+std::size_t filesOpenIn(const fs::path& dir) {
+  std::size_t count = 0;
+  std::error_code ec;
+  const std::string prefix = fs::weakly_canonical(dir, ec).string() + "/";
+  for (const auto& entry : fs::directory_iterator("/proc/self/fd", ec)) {
+    std::error_code link_ec;
+    const std::string target = fs::read_symlink(entry.path(), link_ec).string();
+    count += !link_ec && target.rfind(prefix, 0) == 0;
+  }
+  return count;
+}
+
 TEST_F(ColorBlocksTest, cancellingLeavesNoTemporaryFiles) {
   const Fixture& f = fixture();
   const fs::path temp = processDir() / "temp";
@@ -306,7 +320,7 @@ TEST_F(ColorBlocksTest, cancellingLeavesNoTemporaryFiles) {
     int checks = 0;
     bool saw_files = false;
     options.cancelled = [&] {
-      if (!fs::is_empty(temp)) saw_files = true;
+      if (filesOpenIn(temp) > 0) saw_files = true;
       return ++checks >= after;
     };
     lighting::BlockTracer tracer(f.dag, smallBlocks(), 0.0f, 2);
@@ -316,8 +330,9 @@ TEST_F(ColorBlocksTest, cancellingLeavesNoTemporaryFiles) {
     ASSERT_FALSE(m.isOk());
     EXPECT_EQ(m.status().message(), "bake cancelled");
     EXPECT_GE(checks, after);
-    EXPECT_TRUE(saw_files);  // the maps were on disk while it ran
-    EXPECT_TRUE(fs::is_empty(temp)) << fs::begin(fs::directory_iterator(temp))->path();
+    EXPECT_TRUE(saw_files);            // the maps were on disk while it ran,
+    EXPECT_EQ(filesOpenIn(temp), 0u);  // are closed,
+    EXPECT_TRUE(fs::is_empty(temp)) << fs::begin(fs::directory_iterator(temp))->path();  // and never had a name
   }
 }
 

@@ -299,11 +299,17 @@ TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
 
 // --- out-of-core (§3.7): packed per-image tiles through a bounded LRU ------------------------
 
+// The packed files are anonymous (O_TMPFILE, or unlinked at once): the ones this process has
+// open in `dir`, from /proc/self/fd ("dir/#inode (deleted)").
 std::size_t filesUnder(const fs::path& dir) {
   std::size_t count = 0;
   std::error_code ec;
-  if (!fs::exists(dir, ec)) return 0;
-  for (const auto& entry : fs::recursive_directory_iterator(dir, ec)) count += entry.is_regular_file();
+  const std::string prefix = fs::weakly_canonical(dir, ec).string() + "/";
+  for (const auto& entry : fs::directory_iterator("/proc/self/fd", ec)) {
+    std::error_code link_ec;
+    const std::string target = fs::read_symlink(entry.path(), link_ec).string();
+    count += !link_ec && target.rfind(prefix, 0) == 0;
+  }
   return count;
 }
 
@@ -359,8 +365,9 @@ TEST_F(ColorMappingTest, aTinyTileCacheGivesExactlyTheColoursOfAnUnboundedOne) {
   EXPECT_GT(b->cache.bytes_read, 0u);
   EXPECT_LE(b->cache.peak_resident_bytes, 17u * 17u * sizeof(PackedPixel));
   EXPECT_GT(b->cache.empty_tiles, 0u);  // the sky around the relief is not stored
-  EXPECT_GT(files_seen, 0u);            // packed files existed while mapping...
-  EXPECT_EQ(entriesUnder(temp), 0u);    // ...and are gone with their directory on success
+  EXPECT_GT(files_seen, 0u);            // packed files were open while mapping...
+  EXPECT_EQ(filesUnder(temp), 0u);      // ...and are closed on success,
+  EXPECT_EQ(entriesUnder(temp), 0u);    // with never a name in the folder
   const nlohmann::json metrics = b->toJson();
   EXPECT_EQ(metrics["packedTiles"]["evictions"], b->cache.evictions);
   EXPECT_EQ(metrics["packedTiles"]["limitBytes"], 1);
@@ -407,7 +414,7 @@ TEST(PackedViewStore, reportsAnUnusableDirectory) {
   std::ofstream(file) << "x";
   PackedViewStore store(file, 1, 16, 1);
   EXPECT_EQ(store.status().code(), protocol::StatusCode::kIoError);
-  EXPECT_EQ(store.status().message().rfind((file / "patina-color-").string(), 0), 0u) << store.status().message();
+  EXPECT_EQ(store.status().message(), file.string() + ": cannot hold the packed images (not a directory)");
   std::error_code ec;
   fs::remove(file, ec);
 }

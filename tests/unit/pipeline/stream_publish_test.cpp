@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -200,6 +201,56 @@ TEST(StreamedBake, aKilledBakeLeavesNoPartialVersionAndNoTemporaryFiles) {
   }
   ASSERT_EQ(waitBake(startBake(mesh, scene, out, "")), 0);
   EXPECT_EQ(entries(folder), std::vector<std::string>{"v"});
+}
+
+// The photo colour stage by blocks spills its depth/angle maps and packed tiles next to the
+// output too (anonymous files: bake-worker/src/color/packed_view_store.h): a colour bake killed
+// at moments spread over it, its colour stage included, leaves nothing in the output's folder or
+// in $TMPDIR but the version and, rarely, a temporary of whole files.
+TEST(StreamedBake, aKilledColourBakeByBlocksLeavesNoTemporaryFiles) {
+  Scratch s("kill_color");
+  const fs::path photos = s.dir / "photos", tmp = s.dir / "tmp";
+  fs::create_directories(tmp);
+  const std::string generate = patinaBake().string() + " generate-photos --out " + photos.string() +
+                               " --side 160 --shots 6 --size 320x240 > /dev/null 2>&1";
+  ASSERT_EQ(std::system(generate.c_str()), 0) << generate;
+  const fs::path scene = s.dir / "color.json";
+  std::ofstream(scene) << R"({"version":1,"kind":"object","units":"mm","effects":{"color":{}}})";
+  const fs::path folder = s.dir / "published", out = folder / "v";
+  auto start = [&] {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::setenv("TMPDIR", tmp.c_str(), 1);
+      const int null = ::open("/dev/null", O_WRONLY);
+      ::dup2(null, 1);
+      ::dup2(null, 2);
+      const std::string bin = patinaBake().string(), m = (photos / "relief.ply").string(), p = photos.string(),
+                        c = (photos / "cameras.json").string(), sc = scene.string(), o = out.string();
+      ::execl(bin.c_str(), bin.c_str(), "bake", "--mesh", m.c_str(), "--photos", p.c_str(), "--cameras", c.c_str(),
+              "--scene", sc.c_str(), "--out", o.c_str(), "--threads", "2", "--cell-triangles", "4096",
+              "--block-triangles", "8192", "--quiet", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    return pid;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(waitBake(start()), 0);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(completeVersion(out));
+  EXPECT_EQ(entries(folder), std::vector<std::string>{"v"});
+  EXPECT_EQ(entries(tmp), std::vector<std::string>{});
+  for (const double at : {0.1, 0.3, 0.5, 0.6, 0.7, 0.8, 0.9}) {
+    const pid_t pid = start();
+    std::this_thread::sleep_for(std::chrono::duration<double>(at * seconds));
+    ::kill(pid, SIGKILL);
+    waitBake(pid);
+    ASSERT_TRUE(completeVersion(out)) << "killed at " << at;
+    for (const std::string& name : entries(folder)) {
+      if (name == "v") continue;
+      EXPECT_EQ(name.rfind(".v.tmp-", 0), 0u) << name << " left by a kill at " << at;
+    }
+    EXPECT_EQ(entries(tmp), std::vector<std::string>{}) << "killed at " << at;
+  }
 }
 
 }  // namespace
