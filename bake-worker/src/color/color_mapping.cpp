@@ -236,14 +236,17 @@ struct CameraDepth {
   double nearest = std::numeric_limits<double>::infinity();
   double median = std::numeric_limits<double>::infinity();
 };
-std::vector<CameraDepth> cameraDepths(std::span<const Vec3f> positions, const std::vector<MeshCamera>& cameras,
-                                      int threads) {
-  std::vector<CameraDepth> out(cameras.size());
-  const std::size_t stride = std::max<std::size_t>(1, positions.size() / 20000);
+// The nearest depth of `positions` in each camera's frustum (min into depths[k].nearest) and the
+// depths of the points is_sampled(i) says (appended to sampled[k]); finishCameraDepths turns the
+// latter into each camera's median. The single mapping gathers all points at once, the mapping
+// by blocks one block at a time.
+template <typename IsSampled>
+void gatherCameraDepths(std::span<const Vec3f> positions, const std::vector<MeshCamera>& cameras, int threads,
+                        IsSampled&& is_sampled, std::vector<CameraDepth>& depths,
+                        std::vector<std::vector<double>>& sampled) {
   std::mutex mutex;
   for (std::size_t k = 0; k < cameras.size(); ++k) {
     const MeshCamera& camera = cameras[k];
-    std::vector<double> sampled;
     parallelFor(positions.size(), threads, [&](std::size_t begin, std::size_t end) {
       double local = std::numeric_limits<double>::infinity();
       std::vector<double> local_sampled;
@@ -253,18 +256,33 @@ std::vector<CameraDepth> cameraDepths(std::span<const Vec3f> positions, const st
         const auto uv = camera.undistortedPixel(pc);
         if (uv[0] < 0 || uv[1] < 0 || uv[0] > camera.width() || uv[1] > camera.height()) continue;
         local = std::min(local, pc[2]);
-        if (i % stride == 0) local_sampled.push_back(pc[2]);
+        if (is_sampled(i)) local_sampled.push_back(pc[2]);
       }
       std::lock_guard<std::mutex> lock(mutex);
-      out[k].nearest = std::min(out[k].nearest, local);
-      sampled.insert(sampled.end(), local_sampled.begin(), local_sampled.end());
+      depths[k].nearest = std::min(depths[k].nearest, local);
+      sampled[k].insert(sampled[k].end(), local_sampled.begin(), local_sampled.end());
     });
-    if (!sampled.empty()) {
-      std::nth_element(sampled.begin(), sampled.begin() + static_cast<std::ptrdiff_t>(sampled.size() / 2),
-                       sampled.end());
-      out[k].median = sampled[sampled.size() / 2];
-    }
   }
+}
+
+void finishCameraDepths(std::vector<std::vector<double>>& sampled, std::vector<CameraDepth>& depths) {
+  for (std::size_t k = 0; k < depths.size(); ++k) {
+    std::vector<double>& v = sampled[k];
+    if (v.empty()) continue;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    depths[k].median = v[v.size() / 2];
+  }
+  sampled = {};
+}
+
+std::vector<CameraDepth> cameraDepths(std::span<const Vec3f> positions, const std::vector<MeshCamera>& cameras,
+                                      int threads) {
+  std::vector<CameraDepth> out(cameras.size());
+  std::vector<std::vector<double>> sampled(cameras.size());
+  const std::size_t stride = std::max<std::size_t>(1, positions.size() / 20000);
+  gatherCameraDepths(
+      positions, cameras, threads, [&](std::size_t i) { return i % stride == 0; }, out, sampled);
+  finishCameraDepths(sampled, out);
   return out;
 }
 
@@ -1224,25 +1242,9 @@ protocol::StatusOr<ColorMapping> mapPhotoColorsByBlocks(lighting::BlockTracer& t
           if (ranks[i] % sub_stride == 0) sub.push_back({ranks[i], points.positions[i], points.normals[i]});
         }
         // The nearest depth in each camera's frustum and the sampled depths (cameraDepths).
-        std::mutex mutex;
-        for (std::size_t k = 0; k < images; ++k) {
-          const MeshCamera& camera = cameras[k];
-          parallelFor(points.positions.size(), options.threads, [&](std::size_t begin, std::size_t end) {
-            double local = std::numeric_limits<double>::infinity();
-            std::vector<double> local_sampled;
-            for (std::size_t i = begin; i < end; ++i) {
-              const auto pc = camera.toCamera(points.positions[i]);
-              if (!(pc[2] > 0)) continue;
-              const auto uv = camera.undistortedPixel(pc);
-              if (uv[0] < 0 || uv[1] < 0 || uv[0] > camera.width() || uv[1] > camera.height()) continue;
-              local = std::min(local, pc[2]);
-              if (ranks[i] % sub_stride == 0) local_sampled.push_back(pc[2]);
-            }
-            std::lock_guard<std::mutex> lock(mutex);
-            depths[k].nearest = std::min(depths[k].nearest, local);
-            sampled_depths[k].insert(sampled_depths[k].end(), local_sampled.begin(), local_sampled.end());
-          });
-        }
+        gatherCameraDepths(
+            points.positions, cameras, options.threads, [&](std::size_t i) { return ranks[i] % sub_stride == 0; },
+            depths, sampled_depths);
         for (std::size_t k = 0; k < images; ++k) {
           if (photos[k].weight_scale <= 0) continue;
           int x0, x1, y0, y1;
@@ -1262,13 +1264,7 @@ protocol::StatusOr<ColorMapping> mapPhotoColorsByBlocks(lighting::BlockTracer& t
   if (!traced) return protocol::failedPrecondition("bake cancelled");
   rect = {};
   result.seconds_raycast = secondsSince(t_maps);
-  for (std::size_t k = 0; k < images; ++k) {
-    std::vector<double>& v = sampled_depths[k];
-    if (v.empty()) continue;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    depths[k].median = v[v.size() / 2];
-  }
-  sampled_depths = {};
+  finishCameraDepths(sampled_depths, depths);
   const DepthSetup depth = depthSetup(std::move(depths));
   result.z_near = depth.z_near;
   std::sort(sub.begin(), sub.end(), [](const SubPoint& a, const SubPoint& b) { return a.rank < b.rank; });
