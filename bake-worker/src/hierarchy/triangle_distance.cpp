@@ -128,6 +128,7 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
   }
   cell_ = cell;
   min_ = lo;
+  slack_ = cell_ * 1e-6 + 1e-9 * std::max({std::abs(min_[0]), std::abs(min_[1]), std::abs(min_[2])});
   for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, static_cast<int>(std::ceil((hi[k] - lo[k]) / cell)));
   const std::size_t cell_count = static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2];
   auto cellRange = [&](const std::array<std::uint32_t, 3>& t, std::array<int, 3>& c0, std::array<int, 3>& c1) {
@@ -162,7 +163,7 @@ TriangleGrid::TriangleGrid(const std::vector<Vec3f>& positions,
   // one of its points, which is all distance() relies on; the minimum, and with it every error
   // the build computes, is the same. Triangles whose box spans few cells skip the test.
   constexpr int kTestAbove = 8;  // box cells
-  const double grow = cell_ * (0.5 + 1e-6) + 1e-9 * std::max({std::abs(min_[0]), std::abs(min_[1]), std::abs(min_[2])});
+  const double grow = 0.5 * cell_ + slack_;
   const D3 half{grow, grow, grow};
   auto forEachCell = [&](std::uint32_t i, auto&& visit) {
     std::array<int, 3> c0, c1;
@@ -223,15 +224,14 @@ double TriangleGrid::distance(const Vec3f& p, double enough) {
   }
   std::uint32_t nearest = last_;
   const int max_ring = std::max({dims_[0], dims_[1], dims_[2]});
-  // Squared distance from p to cell i's slab along axis k, widened by `slack` on each side. A
+  // Squared distance from p to cell i's slab along axis k, widened by `slack_` on each side. A
   // triangle nearer to p than d has its nearest point in a cell nearer than d, and is referenced
-  // there (its box overlaps that cell), so cells at least best2 away are skipped whole: the
+  // there (it meets that cell), so cells at least best2 away are skipped whole: the
   // minimum is over the same triangles. The slack (far above the rounding of the cell index)
   // keeps the skip conservative.
-  const double slack = cell_ * 1e-6 + 1e-9 * std::max({std::abs(min_[0]), std::abs(min_[1]), std::abs(min_[2])});
   auto axis2 = [&](int k, int i) {
-    const double lo = min_[k] + i * cell_ - slack;
-    const double hi = min_[k] + (i + 1) * cell_ + slack;
+    const double lo = min_[k] + i * cell_ - slack_;
+    const double hi = min_[k] + (i + 1) * cell_ + slack_;
     const double d = std::max({0.0, lo - p[k], double(p[k]) - hi});
     return d * d;
   };

@@ -35,6 +35,8 @@ class TriangleGrid {
   const std::vector<std::array<std::uint32_t, 3>>& triangles_;
   std::array<double, 3> min_{0, 0, 0};
   double cell_ = 1;
+  // Cells' widening in the culling tests (far above the rounding of a cell index or bound).
+  double slack_ = 0;
   std::array<int, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_;  // dims product + 1
   std::vector<std::uint32_t> cell_triangles_;
