@@ -65,6 +65,7 @@ int runPrintCommand(const Args& args) {
       {"sceneSeconds", printed->scene_seconds},
       {"seconds", printed->seconds},
       {"traceSeconds", printed->trace_seconds},
+      {"traceCpuSeconds", printed->trace_cpu_seconds},
       {"raysPerSecond", printed->trace_seconds > 0 ? double(printed->rays) / printed->trace_seconds : 0.0},
   };
   std::cout << summary.dump(2) << "\n";

@@ -1,7 +1,7 @@
 // Technical-print benchmark (issue 14; docs/benchmarks.md "Technical prints"). Not a test:
 // prints one JSON object per case.
 //   print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] [--calibration]
-//               [--no-single]
+//               [--no-single] [--rounds R]
 // M is a published version (units mm).
 // 1. rays/s: the same front print of the whole model (default window), N px wide (4000), in style S
 //    (lambert; the model must have the attribute the style reads), traced
@@ -10,11 +10,14 @@
 //    not part of the ratio); and the bare Embree loop: the same number of parallel rays over the
 //    same window, in the same 4 x 4 packets on the same threads, through the same OrthoScene,
 //    with nothing else (no shading, no image, no file) — what the renderer's overhead is read against
-//    (printOverBareCpu: its CPU without its BVH build, as ever; printOverBareCpuBothBuilds: with it,
-//    as the print's CPU has its own);
-//    each case also states its CPU seconds (every thread; the print's include its BVH build, preview
-//    and sidecar) and the print its TIFF's compression and bytes (--compression C: what each zip
-//    level trades), and the ratio is given per wall second and per CPU second;
+//    (printBandsOverBareCpu: rays per CPU second of the print's bands — ray set-up, trace, shade,
+//    encode, the tiles compressed and written — against the bare loop's; printOverBareCpu: the whole
+//    print's CPU, its BVH build, preview PNG and sidecar too, against the bare loop without its
+//    build; printOverBareCpuBothBuilds: the bare loop with its build);
+//    each case also states its CPU seconds (every thread) and the print its TIFF's compression and
+//    bytes (--compression C: what each zip level trades), and the ratio is given per wall second and
+//    per CPU second; --rounds R alternates print and bare loop R times and ends with the least CPU
+//    of each side over the rounds and their ratios (the single-ray print only in the first round);
 // 2. with --calibration (M baked from `patina-bake generate --kind calibration`): samples 1/4/16:
 //    seconds and the error of the step edges found in the image, subpixel, along rows crossing
 //    the block's vertical edges at x = 0, 30, 60, 90 (four windows, shifted so the edges fall
@@ -123,6 +126,7 @@ int main(int argc, char** argv) {
   std::string style = "lambert";
   std::string compression = "zip";  // the print request's default
   bool calibration = false, single = true;
+  int rounds = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--check-srgb") {
@@ -159,10 +163,11 @@ int main(int argc, char** argv) {
     else if (a == "--width-px") width_px = std::stod(argv[++i]);
     else if (a == "--style") style = argv[++i];
     else if (a == "--compression") compression = argv[++i];
+    else if (a == "--rounds") rounds = std::max(1, std::stoi(argv[++i]));
   }
   if (model.empty()) {
     std::cerr << "usage: print_bench --model M [--threads T] [--dir D] [--width-px N] [--style S] [--compression C] "
-                 "[--calibration] [--no-single]\n";
+                 "[--calibration] [--no-single] [--rounds R]\n";
     return 64;
   }
   fs::create_directories(dir);
@@ -178,47 +183,59 @@ int main(int argc, char** argv) {
   const json whole = {
       {"view", "front"}, {"mmPerPixel", model_width / width_px}, {"style", style}, {"compression", compression}};
   const patina::protocol::PrintRequest whole_request = *patina::protocol::PrintRequest::fromJson(whole);
-  std::uint64_t whole_width = 0, whole_height = 0;
-  double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0;
-  for (bool packets : {true, false}) {
-    if (!packets && !single) break;
-    PrintOptions options;
-    options.threads = threads;
-    options.packets = packets;
-    const fs::path out = dir / ("rays-" + std::to_string(run++));
-    const double cpu0 = cpuSeconds();
-    auto printed = renderPrint(*surface, whole_request, out, options);
-    const double cpu = cpuSeconds() - cpu0;
-    if (!printed.isOk()) {
-      std::cerr << printed.status().message() << "\n";
-      return 1;
+  // The least CPU seconds of each side over the rounds (a round's CPU scatters by up to 40 % on
+  // the shared machine, and only what neither side's neighbours slowed down compares).
+  struct Least {
+    double print = 1e300, print_bands = 1e300, bare = 1e300, bare_build = 1e300;
+  } least;
+  std::uint64_t print_rays = 0, bare_rays = 0;
+  for (int round = 0; round < rounds; ++round) {
+    std::uint64_t whole_width = 0, whole_height = 0;
+    double packet_rays_per_second = 0, packet_rays_per_cpu_second = 0, packet_rays_per_band_cpu_second = 0;
+    for (bool packets : {true, false}) {
+      if (!packets && (!single || round > 0)) break;
+      PrintOptions options;
+      options.threads = threads;
+      options.packets = packets;
+      const fs::path out = dir / ("rays-" + std::to_string(run++));
+      const double cpu0 = cpuSeconds();
+      auto printed = renderPrint(*surface, whole_request, out, options);
+      const double cpu = cpuSeconds() - cpu0;
+      if (!printed.isOk()) {
+        std::cerr << printed.status().message() << "\n";
+        return 1;
+      }
+      // The TIFF's bytes: what the compression level trades against the write's CPU.
+      const auto tiff_bytes = fs::file_size(out / kPrintTiff);
+      whole_width = printed->sidecar["image"]["width"];
+      whole_height = printed->sidecar["image"]["height"];
+      if (packets) {
+        packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
+        packet_rays_per_cpu_second = double(printed->rays) / cpu;
+        packet_rays_per_band_cpu_second = double(printed->rays) / printed->trace_cpu_seconds;
+        print_rays = printed->rays;
+        least.print = std::min(least.print, cpu);
+        least.print_bands = std::min(least.print_bands, printed->trace_cpu_seconds);
+      }
+      std::cout << json{{"case", packets ? "print, rtcIntersect16 packets" : "print, rtcIntersect1 coherent loop"},
+                        {"round", round},
+                        {"width", printed->sidecar["image"]["width"]},
+                        {"height", printed->sidecar["image"]["height"]},
+                        {"triangles", surface->triangles.size()},
+                        {"rays", printed->rays},
+                        {"traceSeconds", printed->trace_seconds},
+                        {"raysPerSecond", double(printed->rays) / printed->trace_seconds},
+                        {"seconds", printed->seconds},
+                        {"cpuSeconds", cpu},
+                        {"bandsCpuSeconds", printed->trace_cpu_seconds},
+                        {"compression", printed->sidecar["image"]["compression"]},
+                        {"tiffBytes", tiff_bytes}}
+                       .dump()
+                << std::endl;
+      fs::remove_all(out);
     }
-    // The TIFF's bytes: what the compression level trades against the write's CPU.
-    const auto tiff_bytes = fs::file_size(out / kPrintTiff);
-    whole_width = printed->sidecar["image"]["width"];
-    whole_height = printed->sidecar["image"]["height"];
-    if (packets) {
-      packet_rays_per_second = double(printed->rays) / printed->trace_seconds;
-      packet_rays_per_cpu_second = double(printed->rays) / cpu;
-    }
-    std::cout << json{{"case", packets ? "print, rtcIntersect16 packets" : "print, rtcIntersect1 coherent loop"},
-                      {"width", printed->sidecar["image"]["width"]},
-                      {"height", printed->sidecar["image"]["height"]},
-                      {"triangles", surface->triangles.size()},
-                      {"rays", printed->rays},
-                      {"traceSeconds", printed->trace_seconds},
-                      {"raysPerSecond", double(printed->rays) / printed->trace_seconds},
-                      {"seconds", printed->seconds},
-                      {"cpuSeconds", cpu},
-                      {"compression", printed->sidecar["image"]["compression"]},
-                      {"tiffBytes", tiff_bytes}}
-                     .dump()
-              << std::endl;
-    fs::remove_all(out);
-  }
-  // 1b. The bare loop: rays from the front over the print's window (box centre, the print's
-  // pixel and size), packets of 4 x 4 pixels, block rows across the threads.
-  {
+    // 1b. The bare loop: rays from the front over the print's window (box centre, the print's
+    // pixel and size), packets of 4 x 4 pixels, block rows across the threads.
     const std::uint64_t pw = whole_width, ph = whole_height;
     const double pixel = model_width / width_px;
     const double cx = 0.5 * (surface->lo[0] + surface->hi[0]), cy = 0.5 * (surface->lo[1] + surface->hi[1]);
@@ -258,7 +275,11 @@ int main(int argc, char** argv) {
     });
     const auto t2 = std::chrono::steady_clock::now();
     const double trace = std::chrono::duration<double>(t2 - t1).count(), cpu = cpuSeconds() - cpu0;
+    bare_rays = pw * ph;
+    least.bare = std::min(least.bare, cpu);
+    least.bare_build = std::min(least.bare_build, build_cpu);
     std::cout << json{{"case", "bare rtcIntersect16 loop (no shading, no image)"},
+                      {"round", round},
                       {"width", pw},
                       {"height", ph},
                       {"rays", pw * ph},
@@ -270,14 +291,37 @@ int main(int argc, char** argv) {
                       {"cpuSeconds", cpu}}
                      .dump()
               << std::endl;
+    const double bare_per_cpu = double(pw * ph) / cpu;
     std::cout << json{{"case", "ratio"},
+                      {"round", round},
                       {"printOverBare", packet_rays_per_second / (double(pw * ph) / trace)},
-                      {"printOverBareCpu", packet_rays_per_cpu_second / (double(pw * ph) / cpu)},
+                      // The print's bands (set-up, trace, shade, encode, tiles written) against
+                      // the bare loop: rays per CPU second of tracing on both sides.
+                      {"printBandsOverBareCpu", packet_rays_per_band_cpu_second / bare_per_cpu},
+                      // The whole print's CPU (its BVH build, bands, preview PNG, sidecar).
+                      {"printOverBareCpu", packet_rays_per_cpu_second / bare_per_cpu},
                       // Both sides with their BVH build (the print's CPU has its own; the bare
                       // loop's cpuSeconds leave it out): the steadier reading on a large model,
                       // where the build is a large part of either.
                       {"printOverBareCpuBothBuilds",
                        packet_rays_per_cpu_second / (double(pw * ph) / (cpu + build_cpu))}}
+                     .dump()
+              << std::endl;
+  }
+  if (rounds > 1) {
+    // Least against least: each side's cleanest round.
+    const double bare_per_cpu = double(bare_rays) / least.bare;
+    std::cout << json{{"case", "least of rounds"},
+                      {"rounds", rounds},
+                      {"style", style},
+                      {"printCpuSeconds", least.print},
+                      {"printBandsCpuSeconds", least.print_bands},
+                      {"bareCpuSeconds", least.bare},
+                      {"bareBuildCpuSeconds", least.bare_build},
+                      {"printBandsOverBareCpu", (double(print_rays) / least.print_bands) / bare_per_cpu},
+                      {"printOverBareCpu", (double(print_rays) / least.print) / bare_per_cpu},
+                      {"printOverBareCpuBothBuilds",
+                       (double(print_rays) / least.print) / (double(bare_rays) / (least.bare + least.bare_build))}}
                      .dump()
               << std::endl;
   }

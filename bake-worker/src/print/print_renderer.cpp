@@ -2,6 +2,7 @@
 #include "print/print_renderer.h"
 
 #include <emmintrin.h>  // SSE2, part of x86-64: the one-sample grey path, 4 lanes at a time
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -146,6 +147,17 @@ StatusOr<Frame> makeFrame(const PrintSurface& surface, const PrintRequest& reque
   if (!(f.height_max > f.height_min)) f.height_max = f.height_min + 1.0;
   return f;
 }
+
+// CPU seconds of the process so far (every thread, user + system).
+double processCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// The preview's zlib level: 3 of OpenImageIO's default 6 halves its write (0.75 -> 0.40 s for a
+// 1,329 x 1,700 RGB preview of a colour print) for 10 % more bytes (docs/benchmarks.md).
+constexpr int kPreviewPngLevel = 3;
 
 // One sample's outcome.
 enum class SampleKind : std::uint8_t { kBackground, kSurface, kCut };
@@ -499,7 +511,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   std::vector<std::uint8_t> cut(band_w * band_rows);  // cut coverage, 0..255
   std::atomic<std::uint64_t> rays{0};
   const std::uint64_t bands = (height + kPrintTile - 1) / kPrintTile;
-  double trace_seconds = 0;
+  double trace_seconds = 0, trace_cpu_seconds = 0;
 
   // Per-print terms of the ray origins, each the product the general expression
   // centre + x right + y up - t_start direction forms, so a one-sample print's rays are
@@ -579,6 +591,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     std::vector<std::uint8_t>& band = band_images[write_behind ? b % 2 : 0];
     if (cancelled()) return protocol::failedPrecondition("print cancelled");
     const auto band_started = Clock::now();
+    const double band_cpu_started = processCpuSeconds();
     const std::int64_t y0 = std::int64_t(b) * kPrintTile;
     const std::int64_t y1 = std::min<std::int64_t>(y0 + kPrintTile, std::int64_t(height));
     // The rows above and below the band are traced only for the cut's outline.
@@ -955,12 +968,15 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
       return protocol::ioError(error);
     }
     trace_seconds += std::chrono::duration<double>(Clock::now() - band_started).count();
+    trace_cpu_seconds += processCpuSeconds() - band_cpu_started;
     if (options.progress) options.progress(0.95 * double(b + 1) / double(bands));
   }
   {
     const auto last_started = Clock::now();
+    const double last_cpu_started = processCpuSeconds();
     if (std::string error = finish_writing(); !error.empty()) return protocol::ioError(error);
     trace_seconds += std::chrono::duration<double>(Clock::now() - last_started).count();
+    trace_cpu_seconds += processCpuSeconds() - last_cpu_started;
   }
   if (!tiff->close()) return protocol::ioError("print: closing " + tiff_path.string() + ": " + tiff->geterror());
 
@@ -976,6 +992,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
     const fs::path preview_path = partial / kPrintPreview;
     std::unique_ptr<OIIO::ImageOutput> png = OIIO::ImageOutput::create(preview_path.string());
     OIIO::ImageSpec preview_spec(int(preview_w), int(preview_h), layout.channels, OIIO::TypeDesc::UINT8);
+    preview_spec.attribute("png:compressionLevel", kPreviewPngLevel);
     if (!png || !png->open(preview_path.string(), preview_spec) ||
         !png->write_image(OIIO::TypeDesc::UINT8, pixels.data()) || !png->close()) {
       return protocol::ioError("print: cannot write " + preview_path.string());
@@ -1065,6 +1082,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   result.rays = rays.load();
   result.scene_seconds = scene_seconds;
   result.trace_seconds = trace_seconds;
+  result.trace_cpu_seconds = trace_cpu_seconds;
   result.seconds = std::chrono::duration<double>(Clock::now() - started).count();
   return result;
 }

@@ -57,6 +57,9 @@ struct PrintResult {
   std::uint64_t rays = 0;
   double scene_seconds = 0;  // building the BVH
   double trace_seconds = 0;  // tracing and shading (the bands), without the scene build
+  // The bands' CPU seconds (the process's, every thread: user + system): the print's rays per
+  // second of work, steadier than trace_seconds on a shared machine (print_bench's ratio).
+  double trace_cpu_seconds = 0;
   double seconds = 0;        // all of it
 };
 
