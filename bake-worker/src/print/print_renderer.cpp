@@ -219,8 +219,7 @@ class Shader {
   using F3 = std::array<float, 3>;
   using Corners = std::array<Vec3f, 3>;  // a triangle's three vertex normals
   // The grey of the ao and lambert styles alone (what shade writes into each channel), from the
-  // triangle's corner values (aoCorners, normalCorners) and the hit's barycentrics: a packet whose
-  // 16 rays all hit one triangle loads the corners once for all of them (the same arithmetic).
+  // triangle's corner values (aoCorners, normalCorners) and the hit's barycentrics.
   F3 aoCorners(std::uint32_t triangle) const {
     const Triangle& t = s_.triangles[triangle];
     return {s_.ao[t[0]], s_.ao[t[1]], s_.ao[t[2]]};
@@ -237,46 +236,23 @@ class Shader {
   [[gnu::always_inline]] float aoValue(std::uint32_t triangle, float u, float v) const {
     return aoGrey(aoCorners(triangle), u, v);
   }
-  // The 16 greys of a packet whose rays all hit `triangle` (barycentrics u[k], v[k], 16-byte
-  // aligned), 4 rays at a time: the corners loaded once, then aoGrey's / lambertGrey's IEEE
-  // single operations in their order (SSE's add, mul, div and sqrt round as the scalar ones do),
-  // so the same floats. lambertGrey16 writes nothing and returns false when a ray's interpolated
-  // normal has no length (the scalar path turns that one to the viewer).
-  void aoGrey16(std::uint32_t triangle, const float* u, const float* v, float* grey) const {
-    const F3 c = aoCorners(triangle);
-    const __m128 c0 = _mm_set1_ps(c[0]), c1 = _mm_set1_ps(c[1]), c2 = _mm_set1_ps(c[2]);
-    const __m128 one = _mm_set1_ps(1.0f), albedo = _mm_set1_ps(kGreyAlbedo);
-    for (int j = 0; j < 16; j += 4) {
-      const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
-      const __m128 w0 = _mm_sub_ps(_mm_sub_ps(one, uu), vv);
-      const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_mul_ps(w0, c0), _mm_mul_ps(uu, c1)), _mm_mul_ps(vv, c2));
-      _mm_store_ps(grey + j, _mm_mul_ps(albedo, sum));
+  // The 16 greys of a packet (ray k on triangle[k] at u[k], v[k], 16-byte aligned; a ray whose
+  // geometry[k] is invalid missed: the `paper` grey), 4 rays at a time in SSE with aoGrey's /
+  // lambertGrey's IEEE single operations in their order (SSE's add, mul, div and sqrt round as
+  // the scalar ones do), so the same floats. The corners have a lane a ray: the same in every lane
+  // for a packet whose rays all hit one triangle (`one_triangle`: loaded once), each lane its own
+  // triangle's for a packet across triangles or partly on the paper. A packet where a hit's
+  // interpolated normal has no length is shaded by lambertValue, ray by ray (which turns that one
+  // to the viewer).
+  using Lanes = std::array<__m128, 3>;  // 3 values (corners or components), 4 rays a vector
+  void grey16(bool one_triangle, const std::uint32_t* triangle, const std::uint32_t* geometry, const float* u,
+              const float* v, float paper, float* grey) const {
+    const bool ok = style_ == PrintStyle::kAo ? grey16As<true>(one_triangle, triangle, geometry, u, v, paper, grey)
+                                              : grey16As<false>(one_triangle, triangle, geometry, u, v, paper, grey);
+    if (ok) return;
+    for (int k = 0; k < kPacketSize; ++k) {
+      grey[k] = geometry[k] == RTC_INVALID_GEOMETRY_ID ? paper : lambertValue(triangle[k], u[k], v[k]);
     }
-  }
-  bool lambertGrey16(std::uint32_t triangle, const float* u, const float* v, float* grey) const {
-    const Corners n = normalCorners(triangle);
-    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
-    std::array<__m128, 4> out{};
-    for (int j = 0; j < 16; j += 4) {
-      const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
-      const std::array<__m128, 3> w = {_mm_sub_ps(_mm_sub_ps(one, uu), vv), uu, vv};
-      std::array<__m128, 3> m = {zero, zero, zero};  // shadingNormal's n, from {0, 0, 0}
-      for (std::size_t k = 0; k < 3; ++k) {
-        for (std::size_t c = 0; c < 3; ++c) m[c] = _mm_add_ps(m[c], _mm_mul_ps(w[k], _mm_set1_ps(n[k][c])));
-      }
-      const __m128 length2 = dot4(m, m);
-      if (_mm_movemask_ps(_mm_cmpgt_ps(length2, zero)) != 0xF) return false;
-      const __m128 toward = _mm_cmpgt_ps(dot4(m, splat(direction_)), zero);  // seen from behind: turn it
-      const __m128 sign = _mm_or_ps(_mm_and_ps(toward, _mm_set1_ps(-1.0f)), _mm_andnot_ps(toward, one));
-      const __m128 scale = _mm_div_ps(sign, _mm_sqrt_ps(length2));
-      for (__m128& c : m) c = _mm_mul_ps(c, scale);
-      const __m128 lit = _mm_max_ps(dot4(m, splat(light_)), zero);  // std::max(0, x): x > 0 ? x : 0
-      out[std::size_t(j / 4)] =
-          _mm_mul_ps(_mm_set1_ps(kGreyAlbedo),
-                     _mm_add_ps(_mm_set1_ps(kAmbientLambert), _mm_mul_ps(_mm_set1_ps(1.0f - kAmbientLambert), lit)));
-    }
-    for (int j = 0; j < 16; j += 4) _mm_store_ps(grey + j, out[std::size_t(j / 4)]);
-    return true;
   }
   [[gnu::always_inline]] float lambertValue(std::uint32_t triangle, float u, float v) const {
     return lambertGrey(normalCorners(triangle), u, v);
@@ -308,6 +284,87 @@ class Shader {
     return _mm_add_ps(_mm_add_ps(_mm_mul_ps(a[0], b[0]), _mm_mul_ps(a[1], b[1])), _mm_mul_ps(a[2], b[2]));
   }
   static std::array<__m128, 3> splat(const F3& a) { return {_mm_set1_ps(a[0]), _mm_set1_ps(a[1]), _mm_set1_ps(a[2])}; }
+  template <bool kAo>
+  bool grey16As(bool one_triangle, const std::uint32_t* triangle, const std::uint32_t* geometry, const float* u,
+                const float* v, float paper, float* grey) const {
+    // A corner value of 4 rays: lane i from triangle `lanes[i]`'s corner k.
+    const auto gather = [&](const std::array<const Triangle*, 4>& lanes, std::size_t k, auto&& value) {
+      return _mm_setr_ps(value((*lanes[0])[k]), value((*lanes[1])[k]), value((*lanes[2])[k]), value((*lanes[3])[k]));
+    };
+    const auto ao = [&](std::uint32_t vertex) { return s_.ao[vertex]; };
+    std::array<Lanes, 3> corners{};  // [corner][component]; ao: corners[k][0]
+    const auto load = [&](const std::array<const Triangle*, 4>& lanes) {
+      for (std::size_t k = 0; k < 3; ++k) {
+        if constexpr (kAo) {
+          corners[k][0] = gather(lanes, k, ao);
+        } else {
+          for (std::size_t c = 0; c < 3; ++c) {
+            corners[k][c] = gather(lanes, k, [&](std::uint32_t vertex) { return s_.normals[vertex][c]; });
+          }
+        }
+      }
+    };
+    // A missed lane reads the first hit's triangle (any triangle: its grey is replaced by the
+    // paper's; primID is not set on a miss).
+    int first_hit = 0;
+    while (first_hit < kPacketSize && geometry[first_hit] == RTC_INVALID_GEOMETRY_ID) ++first_hit;
+    if (first_hit == kPacketSize) {
+      std::fill_n(grey, kPacketSize, paper);
+      return true;
+    }
+    const Triangle& first = s_.triangles[triangle[first_hit]];
+    if (one_triangle) load({&first, &first, &first, &first});
+    std::array<__m128, 4> out{};
+    const __m128i miss = _mm_set1_epi32(-1);
+    for (int j = 0; j < kPacketSize; j += 4) {
+      // The lanes that hit.
+      const __m128 hit = _mm_castsi128_ps(_mm_andnot_si128(
+          _mm_cmpeq_epi32(_mm_load_si128(reinterpret_cast<const __m128i*>(geometry + j)), miss), miss));
+      if (!one_triangle) {
+        std::array<const Triangle*, 4> lanes{};
+        for (int i = 0; i < 4; ++i) {
+          lanes[std::size_t(i)] = geometry[j + i] == RTC_INVALID_GEOMETRY_ID ? &first : &s_.triangles[triangle[j + i]];
+        }
+        load(lanes);
+      }
+      const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
+      __m128 g;
+      if constexpr (kAo) {
+        g = aoGrey4({corners[0][0], corners[1][0], corners[2][0]}, uu, vv);
+      } else {
+        __m128 live;
+        g = lambertGrey4(corners, uu, vv, live);
+        if (_mm_movemask_ps(_mm_or_ps(live, _mm_cmpeq_ps(hit, _mm_setzero_ps()))) != 0xF) return false;
+      }
+      out[std::size_t(j / 4)] = _mm_or_ps(_mm_and_ps(hit, g), _mm_andnot_ps(hit, _mm_set1_ps(paper)));
+    }
+    for (int j = 0; j < kPacketSize; j += 4) _mm_store_ps(grey + j, out[std::size_t(j / 4)]);
+    return true;
+  }
+  // aoGrey of 4 rays: the corners' AO (a lane a ray), the barycentrics.
+  [[gnu::always_inline]] static __m128 aoGrey4(const Lanes& c, __m128 uu, __m128 vv) {
+    const __m128 w0 = _mm_sub_ps(_mm_sub_ps(_mm_set1_ps(1.0f), uu), vv);
+    const __m128 sum = _mm_add_ps(_mm_add_ps(_mm_mul_ps(w0, c[0]), _mm_mul_ps(uu, c[1])), _mm_mul_ps(vv, c[2]));
+    return _mm_mul_ps(_mm_set1_ps(kGreyAlbedo), sum);
+  }
+  // lambertGrey of 4 rays; `live`: the lanes whose interpolated normal has a length.
+  [[gnu::always_inline]] __m128 lambertGrey4(const std::array<Lanes, 3>& n, __m128 uu, __m128 vv, __m128& live) const {
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    const std::array<__m128, 3> w = {_mm_sub_ps(_mm_sub_ps(one, uu), vv), uu, vv};
+    std::array<__m128, 3> m = {zero, zero, zero};  // shadingNormal's n, from {0, 0, 0}
+    for (std::size_t k = 0; k < 3; ++k) {
+      for (std::size_t c = 0; c < 3; ++c) m[c] = _mm_add_ps(m[c], _mm_mul_ps(w[k], n[k][c]));
+    }
+    const __m128 length2 = dot4(m, m);
+    live = _mm_cmpgt_ps(length2, zero);
+    const __m128 toward = _mm_cmpgt_ps(dot4(m, splat(direction_)), zero);  // seen from behind: turn it
+    const __m128 sign = _mm_or_ps(_mm_and_ps(toward, _mm_set1_ps(-1.0f)), _mm_andnot_ps(toward, one));
+    const __m128 scale = _mm_div_ps(sign, _mm_sqrt_ps(length2));
+    for (__m128& c : m) c = _mm_mul_ps(c, scale);
+    const __m128 lit = _mm_max_ps(dot4(m, splat(light_)), zero);  // std::max(0, x): x > 0 ? x : 0
+    return _mm_mul_ps(_mm_set1_ps(kGreyAlbedo),
+                      _mm_add_ps(_mm_set1_ps(kAmbientLambert), _mm_mul_ps(_mm_set1_ps(1.0f - kAmbientLambert), lit)));
+  }
   // The interpolated normal, turned toward the viewer (an open scan seen from behind). In float:
   // a shade is an 8-bit sRGB byte in the end, and float's 24 bits move a byte only where the
   // double result sat within ~1e-7 of a rounding threshold (docs/benchmarks.md "Print rays/s").
@@ -666,16 +723,8 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
             }
           };
           if (_mm_movemask_epi8(missed) == 0xFFFF) return fill(background_bytes[0]);  // all paper
-          const bool one_triangle = _mm_movemask_epi8(on_first) == 0xFFFF;
-          const bool ao = request.style == PrintStyle::kAo;
-          if (!one_triangle || !(ao ? (shader.aoGrey16(hit.primID[0], hit.u, hit.v, grey.data()), true)
-                                    : shader.lambertGrey16(hit.primID[0], hit.u, hit.v, grey.data()))) {
-            for (int k = 0; k < kPacketSize; ++k) {
-              grey[std::size_t(k)] = hit.geomID[k] == RTC_INVALID_GEOMETRY_ID ? background[0]
-                                     : ao ? shader.aoValue(hit.primID[k], hit.u[k], hit.v[k])
-                                          : shader.lambertValue(hit.primID[k], hit.u[k], hit.v[k]);
-            }
-          }
+          shader.grey16(_mm_movemask_epi8(on_first) == 0xFFFF, hit.primID, hit.geomID, hit.u, hit.v, background[0],
+                        grey.data());
           // The encoding is monotone (rising thresholds), so when the least and the greatest
           // grey of the packet (no NaN among them) give one byte, every grey gives it: one byte
           // for the 16 (a packet of paper, or of one smooth shade) instead of 16 look-ups.
