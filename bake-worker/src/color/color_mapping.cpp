@@ -1,8 +1,6 @@
 #include "color/color_mapping.h"
 
-#include <fcntl.h>
 #include <malloc.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -11,10 +9,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <future>
 #include <limits>
 #include <mutex>
+#include <optional>
+#include <stdexcept>
+
+#include "hierarchy/cell_spill.h"
 
 namespace patina::bake::color {
 namespace {
@@ -1029,40 +1030,29 @@ static_assert(sizeof(MapPixel) == 8);
 constexpr std::uint32_t kInfBits = 0x7f800000u;
 float depthOf(const MapPixel& p) { return std::bit_cast<float>(p.depth_bits ^ kInfBits); }
 
-// The depth and angle maps of the photos on disk while the blocks are traced: one anonymous file
-// (O_TMPFILE in the packed store's directory; where the file system has none, a unique name
-// unlinked at once, as the hierarchy's spills), so nothing is left on disk however the bake ends,
-// a kill included. Photo k's map is the range at offset_[k], sparse until a block writes it; a
-// rectangle of rows is read, updated and written back at a time, so the page cache holds them,
-// not the process.
+// The depth and angle maps of the photos on disk while the blocks are traced: one anonymous
+// spill file (spill::File, as the hierarchy's and the packed store's: O_TMPFILE in the packed
+// store's directory, or a unique name unlinked at once), so nothing is left on disk however the
+// bake ends, a kill included. Photo k's map is the range at offset_[k], sparse until a block
+// writes it; a rectangle of rows is read, updated and written back at a time, so the page cache
+// holds them, not the process.
 class MapFiles {
  public:
   MapFiles(const std::filesystem::path& dir, const std::vector<MeshCamera>& cameras,
            const std::vector<ColorPhoto>& photos)
-      : dir_(dir), cameras_(cameras), offset_(cameras.size() + 1, 0) {
+      : cameras_(cameras), offset_(cameras.size() + 1, 0) {
     for (std::size_t k = 0; k < cameras.size(); ++k) {
       const std::uint64_t bytes = photos[k].weight_scale > 0 ? std::uint64_t(cameras[k].width()) *
                                                                    std::uint64_t(cameras[k].height()) * sizeof(MapPixel)
                                                              : 0;
       offset_[k + 1] = offset_[k] + bytes;
     }
-    fd_ = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-    if (fd_ < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
-      std::string pattern = (dir / ".maps-XXXXXX").string();
-      fd_ = ::mkostemp(pattern.data(), O_CLOEXEC);
-      if (fd_ >= 0) ::unlink(pattern.c_str());
-    }
-    if (fd_ < 0) {
-      status_ = failure("cannot create", errno);
-    } else if (::ftruncate(fd_, static_cast<off_t>(offset_.back())) != 0) {
-      status_ = failure("cannot size", errno);
+    try {
+      file_.emplace(dir, "maps", offset_.back());
+    } catch (const std::runtime_error& e) {
+      status_ = failure(e);
     }
   }
-  ~MapFiles() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  MapFiles(const MapFiles&) = delete;
-  MapFiles& operator=(const MapFiles&) = delete;
   const protocol::Status& status() const { return status_; }
 
   // Rows [y0, y1) x columns [x0, x1) of photo k, row-major; write = false reads.
@@ -1070,19 +1060,20 @@ class MapFiles {
     const std::size_t w = static_cast<std::size_t>(x1 - x0);
     if (!write) pixels.resize(w * static_cast<std::size_t>(y1 - y0));
     const std::size_t width = static_cast<std::size_t>(cameras_[k].width());
-    for (int y = y0; y < y1; ++y) {
-      char* data = reinterpret_cast<char*>(pixels.data() + static_cast<std::size_t>(y - y0) * w);
-      const std::size_t length = w * sizeof(MapPixel);
-      off_t offset = static_cast<off_t>(
-          offset_[k] + (static_cast<std::size_t>(y) * width + static_cast<std::size_t>(x0)) * sizeof(MapPixel));
-      for (std::size_t done = 0; done < length;) {
-        const ssize_t r = write ? ::pwrite(fd_, data + done, length - done, offset)
-                                : ::pread(fd_, data + done, length - done, offset);
-        if (r < 0 && errno == EINTR) continue;
-        if (r <= 0) return failure(write ? "cannot write" : "cannot read", r < 0 ? errno : EIO);
-        done += static_cast<std::size_t>(r);
-        offset += r;
+    try {
+      for (int y = y0; y < y1; ++y) {
+        MapPixel* row = pixels.data() + static_cast<std::size_t>(y - y0) * w;
+        const spill::Extent extent{
+            offset_[k] + (static_cast<std::size_t>(y) * width + static_cast<std::size_t>(x0)) * sizeof(MapPixel),
+            w * sizeof(MapPixel)};
+        if (write) {
+          file_->write(extent, row);
+        } else {
+          file_->read(extent, row);
+        }
       }
+    } catch (const std::runtime_error& e) {
+      return failure(e);
     }
     return protocol::Status::ok();
   }
@@ -1107,13 +1098,12 @@ class MapFiles {
   }
 
  private:
-  protocol::Status failure(const char* what, int error) const {
-    return protocol::ioError(dir_.string() + ": " + what + " the depth-map file (" + std::strerror(error) + ")");
+  static protocol::Status failure(const std::runtime_error& e) {
+    return protocol::ioError(std::string("depth-map file: ") + e.what());
   }
-  std::filesystem::path dir_;
   const std::vector<MeshCamera>& cameras_;
   std::vector<std::uint64_t> offset_;  // photo k's maps: [offset_[k], offset_[k + 1])
-  int fd_ = -1;
+  std::optional<spill::File> file_;
   protocol::Status status_ = protocol::Status::ok();
 };
 

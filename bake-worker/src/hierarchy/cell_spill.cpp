@@ -20,7 +20,25 @@ fs::path spillFolder(const fs::path& dir) {
   return tmp && *tmp ? fs::path(tmp) : fs::path("/tmp");
 }
 
-File::File(const fs::path& folder, const std::string& name) {
+namespace {
+
+// Moves `size` bytes by pread/pwrite calls (`io(done)` moves from byte `done` on), retrying an
+// interrupted call; a call that moves nothing is an I/O error, reported with the errno text.
+template <typename Io>
+void transferAll(std::size_t size, const char* verb, const std::string& name, Io io) {
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t n = io(done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0)
+      throw std::runtime_error(std::string("cannot ") + verb + " the spill file " + name + ": " +
+                               std::strerror(n < 0 ? errno : EIO));
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+}  // namespace
+
+File::File(const fs::path& folder, const std::string& name, std::uint64_t reserved) {
   const fs::path dir = spillFolder(folder);
   name_ = (dir / name).string();
   // O_TMPFILE: the file never has a name, so a kill at any point leaves nothing behind.
@@ -32,6 +50,12 @@ File::File(const fs::path& folder, const std::string& name) {
     if (fd_ >= 0) ::unlink(pattern.c_str());
   }
   if (fd_ < 0) throw std::runtime_error("cannot create a spill file in " + dir.string() + ": " + std::strerror(errno));
+  if (reserved > 0 && ::ftruncate(fd_, static_cast<off_t>(reserved)) != 0) {
+    const int error = errno;
+    ::close(fd_);  // the destructor does not run for a constructor that throws
+    throw std::runtime_error("cannot size the spill file " + name_ + ": " + std::strerror(error));
+  }
+  end_ = reserved;
 }
 
 File::~File() {
@@ -40,26 +64,29 @@ File::~File() {
 
 Extent File::append(const void* data, std::size_t size) {
   const std::uint64_t offset = end_.fetch_add(size);
-  const char* p = static_cast<const char*>(data);
-  std::size_t done = 0;
-  while (done < size) {
-    ssize_t n = ::pwrite(fd_, p + done, size - done, static_cast<off_t>(offset + done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw std::runtime_error("cannot write the spill file " + name_ + ": " + std::strerror(errno));
-    done += static_cast<std::size_t>(n);
-  }
+  writeAt(offset, data, size);
   return {offset, size};
+}
+
+void File::write(const Extent& extent, const void* data) {
+  // Past the end, a write would land where a concurrent append puts its bytes.
+  if (extent.offset + extent.size > end_.load())
+    throw std::runtime_error("cannot write past the end of the spill file " + name_);
+  writeAt(extent.offset, data, extent.size);
+}
+
+void File::writeAt(std::uint64_t offset, const void* data, std::size_t size) {
+  const char* p = static_cast<const char*>(data);
+  transferAll(size, "write", name_, [&](std::size_t done) {
+    return ::pwrite(fd_, p + done, size - done, static_cast<off_t>(offset + done));
+  });
 }
 
 void File::read(const Extent& extent, void* out) const {
   char* p = static_cast<char*>(out);
-  std::size_t done = 0;
-  while (done < extent.size) {
-    ssize_t n = ::pread(fd_, p + done, extent.size - done, static_cast<off_t>(extent.offset + done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw std::runtime_error("cannot read the spill file " + name_ + ": " + std::strerror(errno));
-    done += static_cast<std::size_t>(n);
-  }
+  transferAll(extent.size, "read", name_, [&](std::size_t done) {
+    return ::pread(fd_, p + done, extent.size - done, static_cast<off_t>(extent.offset + done));
+  });
 }
 
 Extent writeBlock(File& file, const std::vector<Vertex>& vertices, const std::vector<Triangle>& triangles) {

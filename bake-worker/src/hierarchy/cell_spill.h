@@ -50,20 +50,26 @@ struct Extent {
 std::filesystem::path spillFolder(const std::filesystem::path& dir);
 
 // An anonymous file in `folder` (spillFolder(folder)), appended to by many threads at once; it
-// has no name on disk at any time it holds data. Throws std::runtime_error "cannot create a
-// spill file in <folder>: <reason>" and on an I/O error (with the errno text).
+// has no name on disk at any time it holds data. It starts as `reserved` zero bytes, the extent
+// {0, reserved}: a hole that takes no disk space until written, for a caller that lays out its
+// records in advance and fills them with write() (the colour mapping's depth maps). Throws
+// std::runtime_error "cannot create a spill file in <folder>: <reason>", "cannot size the spill
+// file <folder>/<name>: <reason>", and on an I/O error (with the errno text).
 class File {
  public:
-  File(const std::filesystem::path& folder, const std::string& name);
+  File(const std::filesystem::path& folder, const std::string& name, std::uint64_t reserved = 0);
   ~File();
   File(const File&) = delete;
   File& operator=(const File&) = delete;
 
-  Extent append(const void* data, std::size_t size);  // thread-safe
-  void read(const Extent& extent, void* out) const;   // thread-safe
+  Extent append(const void* data, std::size_t size);   // thread-safe
+  void write(const Extent& extent, const void* data);  // thread-safe; within [0, size()) only
+  void read(const Extent& extent, void* out) const;    // thread-safe
   std::uint64_t size() const { return end_.load(); }
 
  private:
+  void writeAt(std::uint64_t offset, const void* data, std::size_t size);
+
   int fd_ = -1;
   std::string name_;
   std::atomic<std::uint64_t> end_{0};

@@ -4,9 +4,12 @@
 // freed once the build says it has spilled it.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <set>
+#include <stdexcept>
+#include <string>
 
 #include "dag_checks.h"
 #include "hierarchy/cell_spill.h"
@@ -202,6 +205,35 @@ TEST(CellSpill, BlocksOfACellReadBackAsOneDeduplicatedCell) {
     EXPECT_EQ(cell.triangles[2].source, 13u);
     EXPECT_EQ(cell.vertices[2].position[0], 7.0f);
     EXPECT_EQ(router.triangles(1), 3u);
+  }
+  fs::remove_all(dir);
+}
+
+// A file made with reserved bytes (the colour mapping's depth maps): they read as zeros until
+// written in place, appends go after them, and a write past the end is refused.
+TEST(CellSpill, ReservedBytesReadAsZerosUntilWrittenInPlace) {
+  const fs::path dir = freshFolder("reserved");
+  {
+    spill::File file(dir, "maps", 64);
+    EXPECT_EQ(entries(dir), 0u);
+    EXPECT_EQ(file.size(), 64u);
+    std::array<std::uint8_t, 8> bytes{};
+    bytes.fill(0xff);
+    file.read({56, 8}, bytes.data());
+    EXPECT_EQ(bytes, (std::array<std::uint8_t, 8>{}));
+    const std::array<std::uint8_t, 8> written{1, 2, 3, 4, 5, 6, 7, 8};
+    file.write({16, 8}, written.data());
+    file.read({16, 8}, bytes.data());
+    EXPECT_EQ(bytes, written);
+    const spill::Extent appended = file.append(written.data(), written.size());
+    EXPECT_EQ(appended.offset, 64u);
+    EXPECT_EQ(file.size(), 72u);
+    try {
+      file.write({68, 8}, written.data());
+      ADD_FAILURE() << "a write past the end was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()), "cannot write past the end of the spill file " + (dir / "maps").string());
+    }
   }
   fs::remove_all(dir);
 }
