@@ -14,9 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <sstream>
 
 #include "color/color_mapping.h"
 #include "color/synthetic_photos.h"
@@ -27,22 +25,18 @@
 #include "pipeline.h"
 #include "raycast/ray_scene.h"
 #include "stages/stages.h"
+#include "test_files.h"
 
 namespace patina::bake::color {
 namespace {
 
 namespace fs = std::filesystem;
 using protocol::ColorMask;
+using testsupport::filesOpenIn;
+using testsupport::readFile;
 
 fs::path processDir() {
   return fs::path(PATINA_BINARY_DIR) / "test-data" / ("color-blocks-" + std::to_string(::getpid()));
-}
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // The relief, its photos, and its DAG in the streamed form runBake builds (several levels).
@@ -292,20 +286,6 @@ TEST_F(ColorBlocksTest, blockedMappingDoesNotDependOnTheThreadCount) {
     // The report too, bit for bit: its sums merge in an order fixed by the blocks and the tiles.
     EXPECT_EQ(withoutSeconds(a.mapping.toJson()), withoutSeconds(b.mapping.toJson()));
   }
-}
-
-// The maps and packed files are anonymous (O_TMPFILE, or unlinked at once): the ones this
-// process has open in `dir`, from /proc/self/fd ("dir/#inode (deleted)").
-std::size_t filesOpenIn(const fs::path& dir) {
-  std::size_t count = 0;
-  std::error_code ec;
-  const std::string prefix = fs::weakly_canonical(dir, ec).string() + "/";
-  for (const auto& entry : fs::directory_iterator("/proc/self/fd", ec)) {
-    std::error_code link_ec;
-    const std::string target = fs::read_symlink(entry.path(), link_ec).string();
-    count += !link_ec && target.rfind(prefix, 0) == 0;
-  }
-  return count;
 }
 
 TEST_F(ColorBlocksTest, cancellingLeavesNoTemporaryFiles) {

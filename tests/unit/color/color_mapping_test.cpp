@@ -11,24 +11,19 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <sstream>
 
 #include <unistd.h>
 
 #include "color/synthetic_photos.h"
+#include "test_files.h"
 
 namespace patina::bake::color {
 namespace {
 
 using protocol::ColorMask;
 namespace fs = std::filesystem;
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testsupport::filesOpenIn;
+using testsupport::readFile;
 
 struct PhotoSet {
   TexturedMesh textured;
@@ -299,20 +294,6 @@ TEST_F(ColorMappingTest, rejectsAPhotoWhoseSizeDiffersFromItsCamera) {
 
 // --- out-of-core (§3.7): packed per-image tiles through a bounded LRU ------------------------
 
-// The packed files are anonymous (O_TMPFILE, or unlinked at once): the ones this process has
-// open in `dir`, from /proc/self/fd ("dir/#inode (deleted)").
-std::size_t filesUnder(const fs::path& dir) {
-  std::size_t count = 0;
-  std::error_code ec;
-  const std::string prefix = fs::weakly_canonical(dir, ec).string() + "/";
-  for (const auto& entry : fs::directory_iterator("/proc/self/fd", ec)) {
-    std::error_code link_ec;
-    const std::string target = fs::read_symlink(entry.path(), link_ec).string();
-    count += !link_ec && target.rfind(prefix, 0) == 0;
-  }
-  return count;
-}
-
 std::size_t entriesUnder(const fs::path& dir) {
   std::size_t count = 0;
   std::error_code ec;
@@ -335,10 +316,10 @@ TEST_F(ColorMappingTest, aTinyTileCacheGivesExactlyTheColoursOfAnUnboundedOne) {
   tiny.cache_bytes = 1;  // one tile resident at a time: every other access goes to the packed files
   tiny.tile_size = 16;   // and a different tiling: the apron makes the footprint the same
   std::size_t files_seen = 0;
-  tiny.on_progress = [&](double) { files_seen = std::max(files_seen, filesUnder(temp)); };
+  tiny.on_progress = [&](double) { files_seen = std::max(files_seen, filesOpenIn(temp)); };
   auto a = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, unbounded);
   ASSERT_TRUE(a.isOk()) << a.status().toString();
-  EXPECT_EQ(filesUnder(temp), 0u);
+  EXPECT_EQ(filesOpenIn(temp), 0u);
   auto b = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, tiny);
   ASSERT_TRUE(b.isOk()) << b.status().toString();
   ASSERT_EQ(a->colors.size(), b->colors.size());
@@ -366,7 +347,7 @@ TEST_F(ColorMappingTest, aTinyTileCacheGivesExactlyTheColoursOfAnUnboundedOne) {
   EXPECT_LE(b->cache.peak_resident_bytes, 17u * 17u * sizeof(PackedPixel));
   EXPECT_GT(b->cache.empty_tiles, 0u);  // the sky around the relief is not stored
   EXPECT_GT(files_seen, 0u);            // packed files were open while mapping...
-  EXPECT_EQ(filesUnder(temp), 0u);      // ...and are closed on success,
+  EXPECT_EQ(filesOpenIn(temp), 0u);     // ...and are closed on success,
   EXPECT_EQ(entriesUnder(temp), 0u);    // with never a name in the folder
   const nlohmann::json metrics = b->toJson();
   EXPECT_EQ(metrics["packedTiles"]["evictions"], b->cache.evictions);
@@ -385,7 +366,7 @@ TEST_F(ColorMappingTest, packedFilesAreRemovedOnFailureAndCancellation) {
   std::size_t files_seen = 0, progress_calls = 0;
   options.on_progress = [&](double) {
     ++progress_calls;
-    files_seen = std::max(files_seen, filesUnder(temp));
+    files_seen = std::max(files_seen, filesOpenIn(temp));
   };
   options.cancelled = [&] { return progress_calls >= 3; };
   auto cancelled = mapPhotoColors(*relief().scene, mesh.origin, mesh.positions, mesh.normals, relief().photos, options);

@@ -14,11 +14,13 @@
 #include "dag_checks.h"
 #include "hierarchy/cell_spill.h"
 #include "hierarchy/hierarchy.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
 
 namespace fs = std::filesystem;
+using testsupport::filesOpenIn;
 
 fs::path freshFolder(const std::string& name) {
   fs::path dir = fs::temp_directory_path() / ("patina_ooc_" + name + "_" + std::to_string(::getpid()));
@@ -29,18 +31,6 @@ fs::path freshFolder(const std::string& name) {
 
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
-}
-
-// Open descriptors of this process on files in `dir` (anonymous ones included: their link reads
-// "<dir>/#<inode> (deleted)").
-std::size_t openFilesIn(const fs::path& dir) {
-  std::size_t n = 0;
-  for (const auto& e : fs::directory_iterator("/proc/self/fd")) {
-    std::error_code ec;
-    const std::string target = fs::read_symlink(e.path(), ec).string();
-    if (!ec && target.rfind(dir.string() + "/", 0) == 0) ++n;
-  }
-  return n;
 }
 
 HierarchyOptions smallCells(const fs::path& dir) {
@@ -79,7 +69,7 @@ TEST(OutOfCore, SpillFilesNeverHaveANameInTheFolder) {
     o.spill_nodes = spill_nodes;
     // While the build runs its spill files are open in the folder, and none has a name there.
     o.on_progress = [&](double) {
-      open_spills = std::max(open_spills.load(), openFilesIn(dir));
+      open_spills = std::max(open_spills.load(), filesOpenIn(dir));
       named = std::max(named.load(), entries(dir));
     };
     auto dag = buildPatchDag(m, o);
@@ -88,9 +78,9 @@ TEST(OutOfCore, SpillFilesNeverHaveANameInTheFolder) {
     EXPECT_EQ(named.load(), 0u);
     EXPECT_EQ(entries(dir), 0u);
     // The streamed DAG's store stays open (and nameless) as long as the DAG lives.
-    EXPECT_EQ(openFilesIn(dir), spill_nodes ? 1u : 0u);
+    EXPECT_EQ(filesOpenIn(dir), spill_nodes ? 1u : 0u);
     dag = protocol::invalidArgument("dropped");
-    EXPECT_EQ(openFilesIn(dir), 0u);
+    EXPECT_EQ(filesOpenIn(dir), 0u);
     fs::remove_all(dir);
   }
 }

@@ -13,7 +13,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -24,11 +23,13 @@
 #include "ingest/ingest.h"
 #include "pipeline.h"
 #include "stages/stages.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
 
 namespace fs = std::filesystem;
+using testsupport::readFile;
 
 struct Scratch {
   fs::path dir;
@@ -39,11 +40,6 @@ struct Scratch {
   }
   ~Scratch() { fs::remove_all(dir); }
 };
-
-std::string readFile(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 fs::path writeRelief(const fs::path& dir, std::uint64_t triangles) {
   GenerateOptions g;

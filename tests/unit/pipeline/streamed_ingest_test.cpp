@@ -8,7 +8,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <map>
 
 #include <nlohmann/json.hpp>
@@ -19,11 +18,13 @@
 #include "ingest/ingest.h"
 #include "ingest/streamed_ply.h"
 #include "pipeline.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
 
 namespace fs = std::filesystem;
+using testsupport::readFile;
 
 struct Scratch {
   fs::path dir;
@@ -35,11 +36,6 @@ struct Scratch {
   }
   ~Scratch() { fs::remove_all(dir); }
 };
-
-std::string readFile(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 void writeFile(const fs::path& file, const std::string& bytes) {
   std::ofstream(file, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));

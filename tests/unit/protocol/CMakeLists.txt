@@ -15,3 +15,4 @@ patina_add_gtest(NAME golden_vectors_test
   SOURCES golden_vectors_test.cpp
   LIBS patina_bake_lib patina_protocol
   LABELS protocol golden)
+target_include_directories(golden_vectors_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

@@ -8,15 +8,17 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "camera_text.h"
+#include "test_files.h"
 
 namespace patina::protocol {
 namespace {
+
+using testsupport::readFile;
 
 using Mat3 = std::array<double, 9>;
 
@@ -135,13 +137,6 @@ std::filesystem::path writeFile(const std::string& name, const std::string& text
   std::filesystem::create_directories(dir);
   std::ofstream(dir / name, std::ios::binary) << text;
   return dir / name;
-}
-
-std::string readFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 TEST(Camera, threeFormatsOfTheSameRigAgreeTo1e9) {

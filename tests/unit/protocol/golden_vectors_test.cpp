@@ -9,17 +9,18 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 
 #include "hierarchy/hierarchy.h"
 #include "hierarchy/model_writer.h"
 #include "hierarchy/patch_encoder.h"
 #include "patina/protocol/model_index.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
 
 namespace fs = std::filesystem;
+using testsupport::readFile;
 
 const fs::path kGolden = fs::path(PATINA_SOURCE_DIR) / "tests" / "golden";
 
@@ -79,11 +80,6 @@ EncodedModel encodeGolden() {
   auto model = encodePatchDag(*dag, encoding, "mm");
   EXPECT_TRUE(model.isOk()) << model.status().toString();
   return std::move(model).value();
-}
-
-std::string readFile(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 void writeFile(const fs::path& file, const std::string& bytes) {
