@@ -19,6 +19,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <set>
@@ -127,6 +128,10 @@ std::vector<RigPhoto> adjustPhotos(const protocol::CameraRig& rig, const std::fi
   }
   return out;
 }
+
+// One channel of the colour attribute (sRGB8 or coverage, as a float: a vertex's own, or
+// interpolated between vertices) as the byte it stores: rounded to the nearest, clamped to 0..255.
+std::uint8_t attributeByte(float v) { return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 255.0f))); }
 
 // The proposal of bakeColor as the colour report carries it (protocol/stage_report.h).
 protocol::ProposedCorrection proposedCorrection(const color::ColorCorrection& c) {
@@ -321,8 +326,7 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
                                                 float v[4];
                                                 encode(colors[i], coverage[i], v);
                                                 for (int k = 0; k < 4; ++k) {
-                                                  by_vertex[points.ids[i]][std::size_t(k)] = static_cast<std::uint8_t>(
-                                                      std::lround(std::clamp(v[k], 0.0f, 255.0f)));
+                                                  by_vertex[points.ids[i]][std::size_t(k)] = attributeByte(v[k]);
                                                 }
                                               }
                                             });
@@ -360,7 +364,7 @@ nlohmann::json bakeColor(BakeState& state, const StageContext& context) {
           const std::vector<float> values = lighting::nodeValues(node, points, rgbc, 4);
           std::vector<std::uint8_t> data(values.size());
           for (std::size_t i = 0; i < values.size(); ++i) {
-            data[i] = static_cast<std::uint8_t>(std::lround(std::clamp(values[i], 0.0f, 255.0f)));
+            data[i] = attributeByte(values[i]);
           }
           return data;
         },
