@@ -4,18 +4,23 @@
 // freed once the build says it has spilled it.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <set>
+#include <stdexcept>
+#include <string>
 
 #include "dag_checks.h"
 #include "hierarchy/cell_spill.h"
 #include "hierarchy/hierarchy.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
 
 namespace fs = std::filesystem;
+using testsupport::filesOpenIn;
 
 fs::path freshFolder(const std::string& name) {
   fs::path dir = fs::temp_directory_path() / ("patina_ooc_" + name + "_" + std::to_string(::getpid()));
@@ -26,18 +31,6 @@ fs::path freshFolder(const std::string& name) {
 
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
-}
-
-// Open descriptors of this process on files in `dir` (anonymous ones included: their link reads
-// "<dir>/#<inode> (deleted)").
-std::size_t openFilesIn(const fs::path& dir) {
-  std::size_t n = 0;
-  for (const auto& e : fs::directory_iterator("/proc/self/fd")) {
-    std::error_code ec;
-    const std::string target = fs::read_symlink(e.path(), ec).string();
-    if (!ec && target.rfind(dir.string() + "/", 0) == 0) ++n;
-  }
-  return n;
 }
 
 HierarchyOptions smallCells(const fs::path& dir) {
@@ -76,7 +69,7 @@ TEST(OutOfCore, SpillFilesNeverHaveANameInTheFolder) {
     o.spill_nodes = spill_nodes;
     // While the build runs its spill files are open in the folder, and none has a name there.
     o.on_progress = [&](double) {
-      open_spills = std::max(open_spills.load(), openFilesIn(dir));
+      open_spills = std::max(open_spills.load(), filesOpenIn(dir));
       named = std::max(named.load(), entries(dir));
     };
     auto dag = buildPatchDag(m, o);
@@ -85,9 +78,9 @@ TEST(OutOfCore, SpillFilesNeverHaveANameInTheFolder) {
     EXPECT_EQ(named.load(), 0u);
     EXPECT_EQ(entries(dir), 0u);
     // The streamed DAG's store stays open (and nameless) as long as the DAG lives.
-    EXPECT_EQ(openFilesIn(dir), spill_nodes ? 1u : 0u);
+    EXPECT_EQ(filesOpenIn(dir), spill_nodes ? 1u : 0u);
     dag = protocol::invalidArgument("dropped");
-    EXPECT_EQ(openFilesIn(dir), 0u);
+    EXPECT_EQ(filesOpenIn(dir), 0u);
     fs::remove_all(dir);
   }
 }
@@ -202,6 +195,35 @@ TEST(CellSpill, BlocksOfACellReadBackAsOneDeduplicatedCell) {
     EXPECT_EQ(cell.triangles[2].source, 13u);
     EXPECT_EQ(cell.vertices[2].position[0], 7.0f);
     EXPECT_EQ(router.triangles(1), 3u);
+  }
+  fs::remove_all(dir);
+}
+
+// A file made with reserved bytes (the colour mapping's depth maps): they read as zeros until
+// written in place, appends go after them, and a write past the end is refused.
+TEST(CellSpill, ReservedBytesReadAsZerosUntilWrittenInPlace) {
+  const fs::path dir = freshFolder("reserved");
+  {
+    spill::File file(dir, "maps", 64);
+    EXPECT_EQ(entries(dir), 0u);
+    EXPECT_EQ(file.size(), 64u);
+    std::array<std::uint8_t, 8> bytes{};
+    bytes.fill(0xff);
+    file.read({56, 8}, bytes.data());
+    EXPECT_EQ(bytes, (std::array<std::uint8_t, 8>{}));
+    const std::array<std::uint8_t, 8> written{1, 2, 3, 4, 5, 6, 7, 8};
+    file.write({16, 8}, written.data());
+    file.read({16, 8}, bytes.data());
+    EXPECT_EQ(bytes, written);
+    const spill::Extent appended = file.append(written.data(), written.size());
+    EXPECT_EQ(appended.offset, 64u);
+    EXPECT_EQ(file.size(), 72u);
+    try {
+      file.write({68, 8}, written.data());
+      ADD_FAILURE() << "a write past the end was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()), "cannot write past the end of the spill file " + (dir / "maps").string());
+    }
   }
   fs::remove_all(dir);
 }
