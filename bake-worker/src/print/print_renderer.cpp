@@ -159,6 +159,24 @@ double processCpuSeconds() {
 // 1,329 x 1,700 RGB preview of a colour print) for 10 % more bytes (docs/benchmarks.md).
 constexpr int kPreviewPngLevel = 3;
 
+// The TIFF's zip predictor by style. Horizontal differencing (OpenImageIO's default) pays where
+// neighbouring pixels differ by small steps, as lambert's smooth shading of a scan, normal maps
+// and heights do; an AO or colour print varies from pixel to pixel (the bake's noise, the
+// photos' texture) or not at all (the paper, flat faces), and without the predictor its zip
+// takes 10-34 % less CPU for -9 .. +6 % of the bytes (docs/benchmarks.md "The TIFF's predictor").
+enum class TiffPredictor : int { kNone = 1, kHorizontal = 2 };
+TiffPredictor predictorOf(PrintStyle style) {
+  switch (style) {
+    case PrintStyle::kAo:
+    case PrintStyle::kColor:
+    case PrintStyle::kColorAo: return TiffPredictor::kNone;
+    case PrintStyle::kLambert:
+    case PrintStyle::kNormal:
+    case PrintStyle::kDepth: return TiffPredictor::kHorizontal;
+  }
+  return TiffPredictor::kHorizontal;
+}
+
 // One sample's outcome.
 enum class SampleKind : std::uint8_t { kBackground, kSurface, kCut };
 
@@ -516,6 +534,7 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   spec.tile_width = kPrintTile;
   spec.tile_height = kPrintTile;
   spec.attribute("compression", request.zip_level > 0 ? protocol::printCompressionName(request.zip_level) : "none");
+  if (request.zip_level > 0) spec.attribute("tiff:Predictor", int(predictorOf(request.style)));
   const float pixels_per_cm = float(10.0 / request.mm_per_pixel);
   spec.attribute("XResolution", pixels_per_cm);
   spec.attribute("YResolution", pixels_per_cm);
