@@ -60,7 +60,7 @@ struct PrintResult {
   // The bands' CPU seconds (the process's, every thread: user + system): the print's rays per
   // second of work, steadier than trace_seconds on a shared machine (print_bench's ratio).
   double trace_cpu_seconds = 0;
-  double seconds = 0;        // all of it
+  double seconds = 0;  // all of it
 };
 
 // Renders `request` of `surface` into the folder `out`, which must not exist: the files are
