@@ -715,15 +715,14 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
                              std::int64_t rows_here) __attribute__((always_inline)) {
         const RTCRay16& ray = done.rays.ray;
         const RTCHit16& hit = done.rays.hit;
-        // Each ray is its pixel: shaded and encoded straight into the band (no cut coverage:
-        // nothing is cut). A one-channel grey (ao, lambert) in two passes: the 16 greys (a
-        // miss or a skipped lane: the background's), then the 16 bytes, so the lanes' dependent
-        // loads overlap and the style is chosen once a packet, not once a ray. The same
-        // floats and the same byte (encode(x / 1.0f) is encode(x)).
+        // A one-channel grey (ao, lambert) in two passes: the 16 greys (a miss or a skipped
+        // lane: the background's), then the 16 bytes, so the lanes' dependent loads overlap and
+        // the style is chosen once a packet, not once a ray. The same floats and the same byte
+        // (encode(x / 1.0f) is encode(x)).
         if (grey_fast) {
           alignas(16) std::array<float, kPacketSize> grey;
-          // Rays that all hit one triangle (most packets of a print whose triangles span
-          // several pixels) read its corners once and are shaded 4 at a time: the same floats.
+          // Whether the rays all hit one triangle (most packets of a print whose triangles span
+          // several pixels: grey16 reads its corners once) or all missed.
           const __m128i first = _mm_set1_epi32(int(hit.primID[0])), miss = _mm_set1_epi32(-1);
           __m128i on_first = _mm_set1_epi32(-1), missed = on_first;
           for (int j = 0; j < kPacketSize; j += 4) {
