@@ -38,17 +38,20 @@ void transferAll(std::size_t size, const char* verb, const std::string& name, Io
 
 }  // namespace
 
+int openAnonymousFile(const fs::path& dir, const std::string& name) {
+  int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
+    std::string pattern = (dir / ("." + name + "-XXXXXX")).string();
+    fd = ::mkostemp(pattern.data(), O_CLOEXEC);
+    if (fd >= 0) ::unlink(pattern.c_str());
+  }
+  return fd;
+}
+
 File::File(const fs::path& folder, const std::string& name, std::uint64_t reserved) {
   const fs::path dir = spillFolder(folder);
   name_ = (dir / name).string();
-  // O_TMPFILE: the file never has a name, so a kill at any point leaves nothing behind.
-  fd_ = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-  if (fd_ < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
-    // No O_TMPFILE on this file system: a unique name, unlinked at once.
-    std::string pattern = (dir / ("." + name + "-XXXXXX")).string();
-    fd_ = ::mkostemp(pattern.data(), O_CLOEXEC);
-    if (fd_ >= 0) ::unlink(pattern.c_str());
-  }
+  fd_ = openAnonymousFile(dir, name);
   if (fd_ < 0) throw std::runtime_error("cannot create a spill file in " + dir.string() + ": " + std::strerror(errno));
   if (reserved > 0 && ::ftruncate(fd_, static_cast<off_t>(reserved)) != 0) {
     const int error = errno;

@@ -49,6 +49,11 @@ struct Extent {
 // The folder spill files go to: `dir`, or when empty $TMPDIR, else /tmp.
 std::filesystem::path spillFolder(const std::filesystem::path& dir);
 
+// Opens a read-write file in `dir` that has no name on disk at any time: O_TMPFILE, or on a file
+// system without it a unique `.<name>-XXXXXX` unlinked at once (so a kill at any point leaves
+// nothing behind). Returns the descriptor, or -1 with errno set.
+int openAnonymousFile(const std::filesystem::path& dir, const std::string& name);
+
 // An anonymous file in `folder` (spillFolder(folder)), appended to by many threads at once; it
 // has no name on disk at any time it holds data. It starts as `reserved` zero bytes, the extent
 // {0, reserved}: a hole that takes no disk space until written, for a caller that lays out its

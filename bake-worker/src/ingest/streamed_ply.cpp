@@ -199,12 +199,7 @@ std::optional<Layout> streamableLayout(std::string_view bytes) {
 // not a SIGBUS later), mapped shared read-write.
 StatusOr<StreamedMesh::Array> makeArray(const fs::path& folder, const std::string& what, std::size_t bytes) {
   StreamedMesh::Array a;
-  a.fd = ::open(folder.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-  if (a.fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
-    std::string pattern = (folder / (".ingest-" + what + "-XXXXXX")).string();
-    a.fd = ::mkostemp(pattern.data(), O_CLOEXEC);
-    if (a.fd >= 0) ::unlink(pattern.c_str());
-  }
+  a.fd = spill::openAnonymousFile(folder, "ingest-" + what);
   if (a.fd < 0)
     return protocol::ioError("ingest: cannot create a spill file in " + folder.string() + ": " + std::strerror(errno));
   const std::size_t size = std::max<std::size_t>(bytes, 1);
@@ -466,12 +461,7 @@ StatusOr<StreamedIngest> ingestStreamedPly(const fs::path& file, const fs::path&
   {
     // The bound is reserved lazily: map it, reserve blocks as the cursor reaches them.
     StreamedMesh::Array& t = mesh->triangle_array;
-    t.fd = ::open(folder.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-    if (t.fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {
-      std::string pattern = (folder / ".ingest-triangles-XXXXXX").string();
-      t.fd = ::mkostemp(pattern.data(), O_CLOEXEC);
-      if (t.fd >= 0) ::unlink(pattern.c_str());
-    }
+    t.fd = spill::openAnonymousFile(folder, "ingest-triangles");
     if (t.fd < 0)
       return protocol::ioError("ingest: cannot create a spill file in " + folder.string() + ": " +
                                std::strerror(errno));
