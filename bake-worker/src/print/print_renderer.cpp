@@ -163,7 +163,8 @@ constexpr int kPreviewPngLevel = 3;
 // neighbouring pixels differ by small steps, as lambert's smooth shading of a scan, normal maps
 // and heights do; an AO or colour print varies from pixel to pixel (the bake's noise, the
 // photos' texture) or not at all (the paper, flat faces), and without the predictor its zip
-// takes 10-34 % less CPU for -9 .. +6 % of the bytes (docs/benchmarks.md "The TIFF's predictor").
+// takes 14-25 % less CPU for -9 .. +6 % of the bytes; a relief's lambert grows by 34 % without
+// it (docs/benchmarks.md, "Alternated rounds, the bands' ratio, the TIFF's predictor ...").
 enum class TiffPredictor : int { kNone = 1, kHorizontal = 2 };
 TiffPredictor predictorOf(PrintStyle style) {
   switch (style) {
