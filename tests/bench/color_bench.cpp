@@ -19,6 +19,7 @@
 
 #include "color/color_mapping.h"
 #include "color/synthetic_photos.h"
+#include "process_cpu.h"
 
 using namespace patina::bake;
 using namespace patina::bake::color;
@@ -29,12 +30,6 @@ namespace {
 
 double seconds(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
-double cpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec / 1e6 + u.ru_stime.tv_sec + u.ru_stime.tv_usec / 1e6;
 }
 
 double peakRssMiB() {
@@ -372,7 +367,7 @@ struct SpeedCase {
 
 int speedRun(const SpeedCase& c, const TexturedMesh& textured, const std::vector<ColorPhoto>& photos, bool legacy) {
   const double rss_before = peakRssMiB();
-  const double cpu_before = cpuSeconds();
+  const double cpu_before = processCpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   RayScene scene(textured.mesh, RaySceneOptions{c.compact, 0});
   const double bvh = seconds(t0);
@@ -387,7 +382,7 @@ int speedRun(const SpeedCase& c, const TexturedMesh& textured, const std::vector
     return 1;
   }
   const double total = seconds(t0);
-  const double cpu_mapping = cpuSeconds() - cpu_before;
+  const double cpu_mapping = processCpuSeconds() - cpu_before;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const double megapixels = static_cast<double>(c.photos) * c.width * c.height / 1e6;

@@ -7,7 +7,6 @@
 // all of ingestMesh (the repairs and the edge census too); CPU seconds are the figure to compare
 // on a shared machine (the reader alone: readGltf over the bytes in memory).
 //   build/bench/gltf_bench [folder] [runs] [grid]
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -23,20 +22,13 @@
 #include "export/glb_writer.h"
 #include "ingest/gltf_reader.h"
 #include "ingest/ingest.h"
+#include "process_cpu.h"
 
 namespace fs = std::filesystem;
 using namespace patina::bake;
 using Json = nlohmann::json;
 
 namespace {
-
-// This process's CPU seconds (user + system): the machine is shared, so wall time is not the
-// figure to compare.
-double cpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 template <typename T>
 void append(std::string& bin, const std::vector<T>& v) {
@@ -131,9 +123,9 @@ int main(int argc, char** argv) {
     const double mb = double(fs::file_size(dir / name)) / 1e6;
     for (int r = 0; r < runs; ++r) {
       const auto t0 = std::chrono::steady_clock::now();
-      const double c0 = cpuSeconds();
+      const double c0 = processCpuSeconds();
       auto result = ingestMesh(dir / name);
-      const double cpu = cpuSeconds() - c0;
+      const double cpu = processCpuSeconds() - c0;
       const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (!result.isOk()) {
         std::fprintf(stderr, "%s\n", result.status().message().c_str());
@@ -143,9 +135,9 @@ int main(int argc, char** argv) {
       // The reader alone (tinygltf + gltf_reader over bytes in memory), in CPU seconds.
       std::ifstream in(dir / name, std::ios::binary);
       const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      const double r0 = cpuSeconds();
+      const double r0 = processCpuSeconds();
       auto parsed = readGltf(bytes, name);
-      const double reader_cpu = cpuSeconds() - r0;
+      const double reader_cpu = processCpuSeconds() - r0;
       if (!parsed.isOk()) return 1;
       std::printf("%s run %d: %llu triangles, %llu vertices, %.1f MB parsed in %.2f s wall (%.1f MB/s), ingest total "
                   "%.2f s wall, %.2f s CPU; the reader alone %.2f s CPU (%.1f MB/s per CPU second)\n",

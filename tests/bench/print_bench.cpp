@@ -26,7 +26,6 @@
 //    |edge - true| in pixels, mean and max over the rows.
 // 3. print_bench --check-srgb: the sRGB byte table (print/srgb_byte.h) against the pow + lround code
 //    it replaced, for every float in [0, 1] (1,065,353,217 of them); prints the mismatches (0).
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -50,6 +49,7 @@
 #include "print/print_renderer.h"
 #include "print/print_surface.h"
 #include "print/srgb_byte.h"
+#include "process_cpu.h"
 #include "raycast/ray_scene.h"
 
 namespace fs = std::filesystem;
@@ -57,14 +57,6 @@ using namespace patina::bake;
 using nlohmann::json;
 
 namespace {
-
-// CPU seconds of the process so far (every thread, user + system): under the shared machine's
-// load a one-thread case's rays per CPU second is steadier than its rays per wall second.
-double cpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 float linear(float srgb) { return srgb <= 0.04045f ? srgb / 12.92f : std::pow((srgb + 0.055f) / 1.055f, 2.4f); }
 
@@ -198,9 +190,9 @@ int main(int argc, char** argv) {
       options.threads = threads;
       options.packets = packets;
       const fs::path out = dir / ("rays-" + std::to_string(run++));
-      const double cpu0 = cpuSeconds();
+      const double cpu0 = processCpuSeconds();
       auto printed = renderPrint(*surface, whole_request, out, options);
-      const double cpu = cpuSeconds() - cpu0;
+      const double cpu = processCpuSeconds() - cpu0;
       if (!printed.isOk()) {
         std::cerr << printed.status().message() << "\n";
         return 1;
@@ -241,10 +233,10 @@ int main(int argc, char** argv) {
     const double cx = 0.5 * (surface->lo[0] + surface->hi[0]), cy = 0.5 * (surface->lo[1] + surface->hi[1]);
     const float z0 = float(surface->hi[2] + 1.0);
     const auto t0 = std::chrono::steady_clock::now();
-    const double build_cpu0 = cpuSeconds();
+    const double build_cpu0 = processCpuSeconds();
     OrthoScene scene(*surface, threads);
     const auto t1 = std::chrono::steady_clock::now();
-    const double cpu0 = cpuSeconds();
+    const double cpu0 = processCpuSeconds();
     const double build_cpu = cpu0 - build_cpu0;
     std::atomic<std::uint64_t> hits{0};
     const std::size_t block_rows = (ph + 3) / 4;
@@ -274,7 +266,7 @@ int main(int argc, char** argv) {
       hits += local;
     });
     const auto t2 = std::chrono::steady_clock::now();
-    const double trace = std::chrono::duration<double>(t2 - t1).count(), cpu = cpuSeconds() - cpu0;
+    const double trace = std::chrono::duration<double>(t2 - t1).count(), cpu = processCpuSeconds() - cpu0;
     bare_rays = pw * ph;
     least.bare = std::min(least.bare, cpu);
     least.bare_build = std::min(least.bare_build, build_cpu);

@@ -8,7 +8,6 @@
 // midpoint) pair where the sun is up and the normal faces it, the share whose exact visibility
 // differs from the nearest step's (the client shows the step), and the mean |exact - average of
 // the two neighbours| (a client blending the two steps' masks).
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -25,6 +24,7 @@
 #include "ingest/ingest.h"
 #include "lighting/occlusion_transfer.h"
 #include "pipeline.h"
+#include "process_cpu.h"
 #include "raycast/ray_scene.h"
 #include "stages/stages.h"
 #include "sun/solar_position.h"
@@ -36,11 +36,6 @@ using namespace patina::bake;
 namespace {
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-double cpuNow() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 std::string arg(int argc, char** argv, const char* name, const char* fallback) {
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], name) == 0) return argv[i + 1];
@@ -135,10 +130,10 @@ int main(int argc, char** argv) {
     nlohmann::json metrics;
     for (int rep = 0; rep < reps; ++rep) {
       state.dag = pristine;
-      const double c0 = cpuNow(), t0 = now();
+      const double c0 = processCpuSeconds(), t0 = now();
       metrics = bakeSunShadows(state, StageContext("bakeSunShadows", observer));
       best_wall = std::min(best_wall, now() - t0);
-      best_cpu = std::min(best_cpu, cpuNow() - c0);
+      best_cpu = std::min(best_cpu, processCpuSeconds() - c0);
       const double t1 = now();
       (void)encodeSky(state, StageContext("encodeSky", observer));
       sky_wall = std::min(sky_wall, now() - t1);

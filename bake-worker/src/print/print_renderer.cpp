@@ -2,7 +2,6 @@
 #include "print/print_renderer.h"
 
 #include <emmintrin.h>  // SSE2, part of x86-64: the one-sample grey path, 4 lanes at a time
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
@@ -24,6 +23,7 @@
 #include "print/ortho_scene.h"
 #include "print/section_profile.h"
 #include "print/srgb_byte.h"
+#include "process_cpu.h"
 #include "raycast/ray_scene.h"
 
 namespace patina::bake {
@@ -146,13 +146,6 @@ StatusOr<Frame> makeFrame(const PrintSurface& surface, const PrintRequest& reque
   f.height_max = -near;
   if (!(f.height_max > f.height_min)) f.height_max = f.height_min + 1.0;
   return f;
-}
-
-// CPU seconds of the process so far (every thread, user + system).
-double processCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 // The preview's zlib level: 3 of OpenImageIO's default 6 halves its write (0.75 -> 0.40 s for a
