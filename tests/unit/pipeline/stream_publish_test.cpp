@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -126,20 +128,32 @@ TEST(StreamedBake, publishesTheBytesOfTheInMemoryPathWithAnAttributeStage) {
 
 fs::path patinaBake() { return fs::path(PATINA_BINARY_DIR) / "bin" / "patina-bake"; }
 
-// Starts `patina-bake bake` of `mesh` into `out` (PATINA_FAILPOINT=failpoint when given).
-pid_t startBake(const fs::path& mesh, const fs::path& scene, const fs::path& out, const std::string& failpoint) {
+// Starts `patina-bake bake ARGS --threads 2 --cell-triangles 4096 --quiet`, quiet, with the
+// variables `env` set.
+pid_t startBake(const std::vector<std::string>& args, const std::vector<std::pair<std::string, std::string>>& env) {
+  std::vector<std::string> argv = {patinaBake().string(), "bake"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  argv.insert(argv.end(), {"--threads", "2", "--cell-triangles", "4096", "--quiet"});
+  std::vector<char*> pointers;
+  for (std::string& a : argv) pointers.push_back(a.data());
+  pointers.push_back(nullptr);
   const pid_t pid = ::fork();
   if (pid == 0) {
-    if (!failpoint.empty()) ::setenv("PATINA_FAILPOINT", failpoint.c_str(), 1);
+    for (const auto& [name, value] : env) ::setenv(name.c_str(), value.c_str(), 1);
     const int null = ::open("/dev/null", O_WRONLY);
     ::dup2(null, 1);
     ::dup2(null, 2);
-    const std::string bin = patinaBake().string(), m = mesh.string(), sc = scene.string(), o = out.string();
-    ::execl(bin.c_str(), bin.c_str(), "bake", "--mesh", m.c_str(), "--scene", sc.c_str(), "--out", o.c_str(),
-            "--threads", "2", "--cell-triangles", "4096", "--quiet", static_cast<char*>(nullptr));
+    ::execv(pointers[0], pointers.data());
     ::_exit(127);
   }
   return pid;
+}
+
+// Starts `patina-bake bake` of `mesh` into `out` (PATINA_FAILPOINT=failpoint when given).
+pid_t startBake(const fs::path& mesh, const fs::path& scene, const fs::path& out, const std::string& failpoint) {
+  std::vector<std::pair<std::string, std::string>> env;
+  if (!failpoint.empty()) env.emplace_back("PATINA_FAILPOINT", failpoint);
+  return startBake({"--mesh", mesh.string(), "--scene", scene.string(), "--out", out.string()}, env);
 }
 
 int waitBake(pid_t pid) {
@@ -214,20 +228,10 @@ TEST(StreamedBake, aKilledColourBakeByBlocksLeavesNoTemporaryFiles) {
   std::ofstream(scene) << R"({"version":1,"kind":"object","units":"mm","effects":{"color":{}}})";
   const fs::path folder = s.dir / "published", out = folder / "v";
   auto start = [&] {
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::setenv("TMPDIR", tmp.c_str(), 1);
-      const int null = ::open("/dev/null", O_WRONLY);
-      ::dup2(null, 1);
-      ::dup2(null, 2);
-      const std::string bin = patinaBake().string(), m = (photos / "relief.ply").string(), p = photos.string(),
-                        c = (photos / "cameras.json").string(), sc = scene.string(), o = out.string();
-      ::execl(bin.c_str(), bin.c_str(), "bake", "--mesh", m.c_str(), "--photos", p.c_str(), "--cameras", c.c_str(),
-              "--scene", sc.c_str(), "--out", o.c_str(), "--threads", "2", "--cell-triangles", "4096",
-              "--block-triangles", "8192", "--quiet", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    return pid;
+    return startBake({"--mesh", (photos / "relief.ply").string(), "--photos", photos.string(), "--cameras",
+                      (photos / "cameras.json").string(), "--scene", scene.string(), "--out", out.string(),
+                      "--block-triangles", "8192"},
+                     {{"TMPDIR", tmp.string()}});
   };
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(waitBake(start()), 0);
