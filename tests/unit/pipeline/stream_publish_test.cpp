@@ -135,6 +135,7 @@ pid_t startBake(const std::vector<std::string>& args, const std::vector<std::pai
   argv.insert(argv.end(), args.begin(), args.end());
   argv.insert(argv.end(), {"--threads", "2", "--cell-triangles", "4096", "--quiet"});
   std::vector<char*> pointers;
+  pointers.reserve(argv.size() + 1);
   for (std::string& a : argv) pointers.push_back(a.data());
   pointers.push_back(nullptr);
   const pid_t pid = ::fork();
