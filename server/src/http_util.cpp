@@ -41,9 +41,14 @@ Response jsonError(http::status status, std::string_view code, std::string_view 
 }
 
 bool isOutOfSpace(const protocol::Status& status) {
+  // Only a failure of the store itself, whose message ends with the system's (or SQLite's) words:
+  // a message may quote the caller's input ("model[\"...\"]: unknown field"), and a request
+  // whose field name reads "database or disk is full" is a 400, not a full disk.
+  using protocol::StatusCode;
+  if (status.code() != StatusCode::kIoError && status.code() != StatusCode::kResourceExhausted) return false;
   const std::string& m = status.message();
-  return m.find(std::strerror(ENOSPC)) != std::string::npos || m.find(std::strerror(EDQUOT)) != std::string::npos ||
-         m.find("database or disk is full") != std::string::npos;  // SQLite's SQLITE_FULL
+  return m.ends_with(std::strerror(ENOSPC)) || m.ends_with(std::strerror(EDQUOT)) ||
+         m.ends_with("database or disk is full");  // SQLite's SQLITE_FULL
 }
 
 Response jsonError(const protocol::Status& status) {

@@ -105,9 +105,9 @@ TEST(HttpUtil, jsonDepthWithinCountsArraysAndObjectsOutsideStrings) {
   EXPECT_TRUE(jsonDepthWithin("", 0));
 }
 
-// A full disk is 507 Insufficient Storage whatever the Status's class (the blob store reports
-// ENOSPC as resource_exhausted, an fsync as io_error, SQLite as its own text); a size limit
-// stays 413.
+// A full disk is 507 Insufficient Storage from either class a store's failure has (the blob
+// store reports ENOSPC as resource_exhausted, an fsync as io_error, SQLite as its own text); a
+// size limit stays 413.
 TEST(HttpUtil, aFullDiskIs507AndASizeLimitStays413) {
   using patina::protocol::ioError;
   using patina::protocol::resourceExhausted;
@@ -120,4 +120,19 @@ TEST(HttpUtil, aFullDiskIs507AndASizeLimitStays413) {
   EXPECT_EQ(jsonError(ioError("catalog: database or disk is full")).result_int(), 507);
   EXPECT_EQ(jsonError(resourceExhausted("upload exceeds the limit of 10 bytes")).result_int(), 413);
   EXPECT_EQ(jsonError(ioError("cannot open x")).result_int(), 500);
+}
+
+// The words of a full disk inside a message that quotes the caller (a field's name, a file's
+// name) are not a full disk: the route fuzzer's input {"scenedatabase or disk is full": ...}
+// was answered 507 where its field is unknown (400).
+TEST(HttpUtil, theWordsOfAFullDiskInTheCallersInputAreNot507) {
+  using patina::protocol::invalidArgument;
+  using patina::protocol::ioError;
+  using patina::protocol::notFound;
+  EXPECT_EQ(jsonError(invalidArgument("model[\"scenedatabase or disk is full\"]: unknown field")).result_int(), 400);
+  EXPECT_EQ(jsonError(invalidArgument(std::string("name: ") + std::strerror(ENOSPC))).result_int(), 400);
+  EXPECT_EQ(jsonError(notFound(std::string("photos/") + std::strerror(EDQUOT))).result_int(), 404);
+  EXPECT_EQ(
+      jsonError(ioError(std::string("cannot open ") + std::strerror(ENOSPC) + ".ply: Permission denied")).result_int(),
+      500);
 }
