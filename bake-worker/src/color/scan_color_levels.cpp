@@ -5,8 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <map>
-#include <unordered_map>
+#include <utility>
 
 #include "color/color_space.h"
 #include "color/scan_color.h"
@@ -16,52 +15,106 @@
 namespace patina::bake::color {
 namespace {
 
-// Nearest-vertex queries on one node's vertices: a uniform grid of cell `cell`.
+// Nearest-vertex queries on one node's vertices: a uniform grid of cell `cell`, its cells in one
+// open-addressing table over the vertex ids sorted by cell. A query searches shells of cells
+// outward from the query's cell and stops once no unsearched cell can hold a nearer vertex, so it
+// costs what the distance to the nearest vertex costs, not what the radius allows (the radius
+// was a cube of cells probed whole: 125 hash look-ups a query at 1.5 cells, and (2 r + 1)^3 for
+// the longest edge of a coarse node, which made a 1M-triangle scan's coarse colours take 149 s).
 class VertexGrid {
  public:
   VertexGrid(const std::vector<Vec3f>& points, double cell) : points_(points), cell_(cell > 0 ? cell : 1) {
-    for (std::uint32_t i = 0; i < points.size(); ++i) cells_[key(cellOf(points[i]))].push_back(i);
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
+    for (std::uint32_t i = 0; i < points.size(); ++i) keyed[i] = {key(cellOf(points[i])), i};
+    std::sort(keyed.begin(), keyed.end());
+    order_.resize(keyed.size());
+    std::size_t runs = 0;
+    for (std::size_t i = 0; i < keyed.size(); ++i) {
+      order_[i] = keyed[i].second;
+      if (i == 0 || keyed[i].first != keyed[i - 1].first) ++runs;
+    }
+    std::size_t size = 16;
+    while (size < 2 * runs) size *= 2;
+    mask_ = size - 1;
+    slots_.assign(size, Slot{});
+    for (std::size_t begin = 0; begin < keyed.size();) {
+      std::size_t end = begin + 1;
+      while (end < keyed.size() && keyed[end].first == keyed[begin].first) ++end;
+      std::size_t at = slotOf(keyed[begin].first);
+      while (slots_[at].end != 0) at = (at + 1) & mask_;
+      slots_[at] = {keyed[begin].first, std::uint32_t(begin), std::uint32_t(end)};
+      begin = end;
+    }
   }
 
-  // The nearest point within `radius` of p, or UINT32_MAX.
+  // The nearest point within `radius` of p (the lowest id among equally near ones), or UINT32_MAX.
   std::uint32_t nearest(const Vec3f& p, double radius) const {
     const auto c = cellOf(p);
-    const int reach = static_cast<int>(std::ceil(radius / cell_));
+    const auto reach = static_cast<std::int64_t>(std::ceil(radius / cell_));
     std::uint32_t best = UINT32_MAX;
     double best_d2 = radius * radius;
-    for (int dx = -reach; dx <= reach; ++dx) {
-      for (int dy = -reach; dy <= reach; ++dy) {
-        for (int dz = -reach; dz <= reach; ++dz) {
-          auto it = cells_.find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
-          if (it == cells_.end()) continue;
-          for (std::uint32_t i : it->second) {
-            const double x = double(points_[i][0]) - p[0], y = double(points_[i][1]) - p[1],
-                         z = double(points_[i][2]) - p[2];
-            const double d2 = x * x + y * y + z * z;
-            if (d2 <= best_d2) {
-              best_d2 = d2;
-              best = i;
-            }
+    const auto visit = [&](std::int64_t dx, std::int64_t dy, std::int64_t dz) {
+      const Slot* slot = find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
+      if (slot == nullptr) return;
+      for (std::uint32_t k = slot->begin; k < slot->end; ++k) {
+        const std::uint32_t i = order_[k];
+        const double x = double(points_[i][0]) - p[0], y = double(points_[i][1]) - p[1],
+                     z = double(points_[i][2]) - p[2];
+        const double d2 = x * x + y * y + z * z;
+        if (d2 < best_d2 || (d2 == best_d2 && i < best)) {
+          best_d2 = d2;
+          best = i;
+        }
+      }
+    };
+    for (std::int64_t r = 0; r <= reach; ++r) {
+      // The shell of cells at Chebyshev distance r from p's cell.
+      for (std::int64_t dx = -r; dx <= r; ++dx) {
+        for (std::int64_t dy = -r; dy <= r; ++dy) {
+          if (dx == -r || dx == r || dy == -r || dy == r) {
+            for (std::int64_t dz = -r; dz <= r; ++dz) visit(dx, dy, dz);
+          } else {
+            visit(dx, dy, -r);
+            if (r > 0) visit(dx, dy, r);
           }
         }
       }
+      // Every unsearched cell is at least r cells from p (p lies inside its own cell).
+      const double searched = double(r) * cell_;
+      if (best != UINT32_MAX && best_d2 < searched * searched) break;
     }
     return best;
   }
 
  private:
+  struct Slot {
+    std::uint64_t key = 0;
+    std::uint32_t begin = 0, end = 0;  // end 0: empty
+  };
   std::array<std::int64_t, 3> cellOf(const Vec3f& p) const {
     return {static_cast<std::int64_t>(std::floor(p[0] / cell_)), static_cast<std::int64_t>(std::floor(p[1] / cell_)),
             static_cast<std::int64_t>(std::floor(p[2] / cell_))};
   }
+  // Distinct cells may share a key: their vertices are then searched together, which costs a
+  // few distance tests and changes no answer (every candidate's distance is measured).
   static std::uint64_t key(const std::array<std::int64_t, 3>& c) {
     return (static_cast<std::uint64_t>(c[0]) * 0x9E3779B185EBCA87ull) ^
            (static_cast<std::uint64_t>(c[1]) * 0xC2B2AE3D27D4EB4Full) ^
            (static_cast<std::uint64_t>(c[2]) * 0x165667B19E3779F9ull);
   }
+  std::size_t slotOf(std::uint64_t k) const { return std::size_t((k ^ (k >> 31)) * 0xBF58476D1CE4E5B9ull >> 20) & mask_; }
+  const Slot* find(std::uint64_t k) const {
+    for (std::size_t at = slotOf(k);; at = (at + 1) & mask_) {
+      const Slot& slot = slots_[at];
+      if (slot.end == 0) return nullptr;
+      if (slot.key == k) return &slot;
+    }
+  }
   const std::vector<Vec3f>& points_;
   double cell_;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+  std::vector<std::uint32_t> order_;  // vertex ids sorted by cell key, then id
+  std::vector<Slot> slots_;
+  std::size_t mask_ = 0;
 };
 
 double distance(const Vec3f& a, const Vec3f& b) {
@@ -140,15 +193,35 @@ std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads
       const double grid_cell = std::max(sorted[sorted.size() / 2], 1e-12);
       const VertexGrid grid(node.positions, grid_cell);
       const double reach = *std::max_element(longest.begin(), longest.end());
+      const double radius = std::max(grid_cell * 1.5, reach);
+      // No vertex of the node is within `reach` of a finest vertex outside its bounds grown by
+      // it: the parts of shared finest nodes that other parents replace are skipped unsearched.
+      std::array<double, 3> low{}, high{};
+      for (std::size_t a = 0; a < 3; ++a) low[a] = high[a] = node.positions[0][a];
+      for (const Vec3f& q : node.positions) {
+        for (std::size_t a = 0; a < 3; ++a) {
+          low[a] = std::min(low[a], double(q[a]));
+          high[a] = std::max(high[a], double(q[a]));
+        }
+      }
+      for (std::size_t a = 0; a < 3; ++a) {
+        low[a] -= reach;
+        high[a] += reach;
+      }
+      const auto near_node = [&](const Vec3f& q) {
+        for (std::size_t a = 0; a < 3; ++a) {
+          if (double(q[a]) < low[a] || double(q[a]) > high[a]) return false;
+        }
+        return true;
+      };
       std::vector<std::array<double, 4>> sum(node.vertexCount(), {0, 0, 0, 0});
       std::vector<double> child_area, child_longest;
       for (std::uint32_t c : finestBelow(dag, stored)) {
         const PatchNode child = loadNodeGeometry(dag, c);
         vertexAreas(child, child_area, child_longest);
         for (std::size_t u = 0; u < child.vertexCount(); ++u) {
-          if (child_area[u] <= 0) continue;
-          std::uint32_t v = grid.nearest(child.positions[u], grid_cell * 1.5);
-          if (v == UINT32_MAX) v = grid.nearest(child.positions[u], reach);
+          if (child_area[u] <= 0 || !near_node(child.positions[u])) continue;
+          const std::uint32_t v = grid.nearest(child.positions[u], radius);
           if (v == UINT32_MAX || distance(node.positions[v], child.positions[u]) > longest[v]) continue;
           const Rgba8& col = child.colors[u];
           const Rgb lin{srgb8ToLinear(col[0]), srgb8ToLinear(col[1]), srgb8ToLinear(col[2])};
