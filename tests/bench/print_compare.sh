@@ -32,6 +32,11 @@ requests=(
   "$colour|{\"view\":\"front\",\"mmPerPixel\":0.07,\"style\":\"ao\"}"
   "$colour|{\"view\":{\"direction\":[0.2,0.3,-0.9],\"up\":[0,1,0]},\"mmPerPixel\":0.09,\"style\":\"lambert\"}"
   "$colour|{\"view\":\"front\",\"mmPerPixel\":0.2,\"style\":\"color+ao\"}"
+  "$colour|{\"view\":\"front\",\"mmPerPixel\":0.11,\"style\":\"color\"}"
+  "$colour|{\"view\":{\"direction\":[0.2,0.3,-0.9],\"up\":[0,1,0]},\"mmPerPixel\":0.09,\"style\":\"color\"}"
+  "$colour|{\"view\":{\"direction\":[-0.4,0.1,-0.9],\"up\":[0,1,0]},\"mmPerPixel\":0.13,\"style\":\"color+ao\"}"
+  "$colour|{\"view\":\"front\",\"mmPerPixel\":0.2,\"style\":\"color\",\"samples\":4}"
+  "$colour|{\"view\":\"front\",\"mmPerPixel\":0.2,\"style\":\"color+ao\",\"sections\":[{\"point\":[0,0,4],\"normal\":[0,0.3,1]}]}"
 )
 passed=0 failed=0 n=0
 for spec in "${requests[@]}"; do

@@ -269,6 +269,65 @@ class Shader {
   [[gnu::always_inline]] float lambertValue(std::uint32_t triangle, float u, float v) const {
     return lambertGrey(normalCorners(triangle), u, v);
   }
+  // The 16 linear colours of a packet for the color and color+ao styles (what shade writes; a
+  // missed ray: `paper`), channel by channel into rgb[channel][ray] (16-byte aligned), 4 rays at
+  // a time in SSE with colour()'s and shade()'s IEEE single operations in their order, each lane
+  // gathering its own triangle's corners. A corner without coverage adds +0 where colour() skips
+  // it: the same floats (the sums start at +0 and never become -0).
+  void colour16(const std::uint32_t* triangle, const std::uint32_t* geometry, const float* u, const float* v,
+                const F3& paper, std::array<std::array<float, kPacketSize>, 3>& rgb) const {
+    int first_hit = 0;
+    while (first_hit < kPacketSize && geometry[first_hit] == RTC_INVALID_GEOMETRY_ID) ++first_hit;
+    const __m128i miss = _mm_set1_epi32(-1), zero_i = _mm_setzero_si128();
+    const __m128 one = _mm_set1_ps(1.0f), zero = _mm_setzero_ps();
+    for (int j = 0; j < kPacketSize; j += 4) {
+      const __m128 hit = _mm_castsi128_ps(_mm_andnot_si128(
+          _mm_cmpeq_epi32(_mm_load_si128(reinterpret_cast<const __m128i*>(geometry + j)), miss), miss));
+      std::array<__m128, 3> out{};
+      if (_mm_movemask_ps(hit) != 0) {
+        // A missed lane reads the first hit's triangle (its colour is replaced by the paper's).
+        std::array<const Triangle*, 4> lanes{};
+        for (std::size_t i = 0; i < 4; ++i) {
+          const int k = j + int(i);
+          lanes[i] = &s_.triangles[triangle[geometry[k] == RTC_INVALID_GEOMETRY_ID ? first_hit : k]];
+        }
+        const __m128 uu = _mm_load_ps(u + j), vv = _mm_load_ps(v + j);
+        const std::array<__m128, 3> w = {_mm_sub_ps(_mm_sub_ps(one, uu), vv), uu, vv};
+        std::array<__m128, 3> sum = {zero, zero, zero};
+        __m128 weight = zero;
+        for (std::size_t k = 0; k < 3; ++k) {
+          std::array<const Rgba8*, 4> c{};
+          for (std::size_t i = 0; i < 4; ++i) c[i] = &s_.colors[(*lanes[i])[k]];
+          const __m128i alpha = _mm_setr_epi32((*c[0])[3], (*c[1])[3], (*c[2])[3], (*c[3])[3]);
+          const __m128 covered = _mm_castsi128_ps(_mm_andnot_si128(_mm_cmpeq_epi32(alpha, zero_i), miss));
+          for (std::size_t ch = 0; ch < 3; ++ch) {
+            const __m128 linear = _mm_setr_ps(srgb_lut_[(*c[0])[ch]], srgb_lut_[(*c[1])[ch]], srgb_lut_[(*c[2])[ch]],
+                                              srgb_lut_[(*c[3])[ch]]);
+            sum[ch] = _mm_add_ps(sum[ch], _mm_and_ps(covered, _mm_mul_ps(w[k], linear)));
+          }
+          weight = _mm_add_ps(weight, _mm_and_ps(covered, w[k]));
+        }
+        const __m128 has_colour = _mm_cmpgt_ps(weight, _mm_set1_ps(1e-6f));
+        for (std::size_t ch = 0; ch < 3; ++ch) {
+          out[ch] = _mm_or_ps(_mm_and_ps(has_colour, _mm_div_ps(sum[ch], weight)),
+                              _mm_andnot_ps(has_colour, _mm_set1_ps(kNoColourRgb[ch])));
+        }
+        if (style_ == PrintStyle::kColorAo) {
+          const auto corner_ao = [&](std::size_t k) {
+            return _mm_setr_ps(s_.ao[(*lanes[0])[k]], s_.ao[(*lanes[1])[k]], s_.ao[(*lanes[2])[k]],
+                               s_.ao[(*lanes[3])[k]]);
+          };
+          const __m128 ao = _mm_add_ps(_mm_add_ps(_mm_mul_ps(w[0], corner_ao(0)), _mm_mul_ps(w[1], corner_ao(1))),
+                                       _mm_mul_ps(w[2], corner_ao(2)));
+          for (__m128& c : out) c = _mm_mul_ps(c, ao);
+        }
+      }
+      for (std::size_t ch = 0; ch < 3; ++ch) {
+        const __m128 shade = _mm_or_ps(_mm_and_ps(hit, out[ch]), _mm_andnot_ps(hit, _mm_set1_ps(paper[ch])));
+        _mm_store_ps(rgb[ch].data() + j, shade);
+      }
+    }
+  }
 
  private:
   [[gnu::always_inline]] static float interpolate(const F3& corners, const std::array<float, 3>& w) {
@@ -638,6 +697,8 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
   // One 8-bit grey channel shaded by aoValue / lambertValue: the one-sample path's two passes.
   const bool grey_fast = layout.channels == 1 && !layout.sixteen &&
                          (request.style == PrintStyle::kAo || request.style == PrintStyle::kLambert);
+  // Three 8-bit channels of colour (color, color+ao) shaded by colour16.
+  const bool colour_fast = request.style == PrintStyle::kColor || request.style == PrintStyle::kColorAo;
   // A one-sample pixel that hits nothing.
   std::array<std::uint8_t, 3> background_bytes{};
   resolvePixel(background, 0.0f, 0, 1, background_bytes.data());
@@ -756,6 +817,21 @@ StatusOr<PrintResult> renderPrint(const PrintSurface& surface, const PrintReques
           for (int sy = 0; sy < rows_here; ++sy) {
             std::uint8_t* p = band.data() + std::size_t(row0 + sy - y0) * band_w + std::size_t(col0);
             for (int sx = 0; sx < cols_here; ++sx) p[sx] = srgb.encode(grey[std::size_t(sy * 4 + sx)]);
+          }
+          return;
+        }
+        if (colour_fast) {
+          // The colour styles: the 16 colours in SSE, then the 48 bytes (encode(x / 1.0f) is encode(x)).
+          alignas(16) std::array<std::array<float, kPacketSize>, 3> rgb;
+          shader.colour16(hit.primID, hit.geomID, hit.u, hit.v, background, rgb);
+          for (int sy = 0; sy < rows_here; ++sy) {
+            std::uint8_t* p = band.data() + (std::size_t(row0 + sy - y0) * band_w + std::size_t(col0)) * 3;
+            for (int sx = 0; sx < cols_here; ++sx, p += 3) {
+              const auto k = std::size_t(sy * 4 + sx);
+              p[0] = srgb.encode(rgb[0][k]);
+              p[1] = srgb.encode(rgb[1][k]);
+              p[2] = srgb.encode(rgb[2][k]);
+            }
           }
           return;
         }

@@ -52,9 +52,9 @@ class SrgbByteTable {
 
  private:
   static constexpr std::uint32_t kOneBits = 0x3F800000u;  // 1.0f
-  static constexpr int kBucketShift = 17;                 // 8128 buckets over [0, 1)
+  static constexpr int kBucketShift = 16;                 // 16256 buckets over [0, 1)
   static constexpr std::uint32_t kBuckets = kOneBits >> kBucketShift;
-  static constexpr int kMaxSteps = 2;           // thresholds in one bucket, at most (the constructor checks)
+  static constexpr int kMaxSteps = 1;           // thresholds in one bucket, at most (the constructor checks)
   std::array<std::uint32_t, 257> threshold_{};  // [256]: a sentinel above every float below 1
   std::array<std::uint8_t, kBuckets> start_{};  // the code of each bucket's first float
 };
