@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <utility>
 
 #include "color/color_space.h"
@@ -15,15 +16,13 @@
 namespace patina::bake::color {
 namespace {
 
-// Nearest-vertex queries on one node's vertices: a uniform grid of cell `cell`, its cells in one
-// open-addressing table over the vertex ids sorted by cell. A query searches shells of cells
-// outward from the query's cell and stops once no unsearched cell can hold a nearer vertex, so it
-// costs what the distance to the nearest vertex costs, not what the radius allows (the radius
-// was a cube of cells probed whole: 125 hash look-ups a query at 1.5 cells, and (2 r + 1)^3 for
-// the longest edge of a coarse node, which made a 1M-triangle scan's coarse colours take 149 s).
-class VertexGrid {
+// Nearest-vertex search on a uniform grid of cell `cell`: its cells in one open-addressing table
+// over the vertex ids sorted by cell. A search visits shells of cells outward from the query's
+// cell and stops once no unsearched cell can hold a nearer vertex, so it costs what the distance
+// to the nearest vertex costs, not what the radius allows.
+class CellTable {
  public:
-  VertexGrid(const std::vector<Vec3f>& points, double cell) : points_(points), cell_(cell > 0 ? cell : 1) {
+  CellTable(const std::vector<Vec3f>& points, double cell) : points_(points), cell_(cell) {
     std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
     for (std::uint32_t i = 0; i < points.size(); ++i) keyed[i] = {key(cellOf(points[i])), i};
     std::sort(keyed.begin(), keyed.end());
@@ -47,11 +46,15 @@ class VertexGrid {
     }
   }
 
-  // The nearest point within `radius` of p (the lowest id among equally near ones), or UINT32_MAX.
-  std::uint32_t nearest(const Vec3f& p, double radius) const {
+  struct Found {
+    std::uint32_t id = UINT32_MAX;  // the nearest within the radius (the lowest id among equally near ones)
+    bool settled = false;           // false: the search stopped at max_shell before it could tell
+  };
+  // The nearest point within `radius` of p, searching at most `max_shell` shells.
+  Found nearest(const Vec3f& p, double radius, std::int64_t max_shell) const {
     const auto c = cellOf(p);
     const auto reach = static_cast<std::int64_t>(std::ceil(radius / cell_));
-    std::uint32_t best = UINT32_MAX;
+    Found found;
     double best_d2 = radius * radius;
     const auto visit = [&](std::int64_t dx, std::int64_t dy, std::int64_t dz) {
       const Slot* slot = find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
@@ -61,13 +64,13 @@ class VertexGrid {
         const double x = double(points_[i][0]) - p[0], y = double(points_[i][1]) - p[1],
                      z = double(points_[i][2]) - p[2];
         const double d2 = x * x + y * y + z * z;
-        if (d2 < best_d2 || (d2 == best_d2 && i < best)) {
+        if (d2 < best_d2 || (d2 == best_d2 && i < found.id)) {
           best_d2 = d2;
-          best = i;
+          found.id = i;
         }
       }
     };
-    for (std::int64_t r = 0; r <= reach; ++r) {
+    for (std::int64_t r = 0; r <= std::min(reach, max_shell); ++r) {
       // The shell of cells at Chebyshev distance r from p's cell.
       for (std::int64_t dx = -r; dx <= r; ++dx) {
         for (std::int64_t dy = -r; dy <= r; ++dy) {
@@ -81,9 +84,12 @@ class VertexGrid {
       }
       // Every unsearched cell is at least r cells from p (p lies inside its own cell).
       const double searched = double(r) * cell_;
-      if (best != UINT32_MAX && best_d2 < searched * searched) break;
+      if ((found.id != UINT32_MAX && best_d2 < searched * searched) || r == reach) {
+        found.settled = true;
+        break;
+      }
     }
-    return best;
+    return found;
   }
 
  private:
@@ -102,7 +108,9 @@ class VertexGrid {
            (static_cast<std::uint64_t>(c[1]) * 0xC2B2AE3D27D4EB4Full) ^
            (static_cast<std::uint64_t>(c[2]) * 0x165667B19E3779F9ull);
   }
-  std::size_t slotOf(std::uint64_t k) const { return std::size_t((k ^ (k >> 31)) * 0xBF58476D1CE4E5B9ull >> 20) & mask_; }
+  std::size_t slotOf(std::uint64_t k) const {
+    return std::size_t((k ^ (k >> 31)) * 0xBF58476D1CE4E5B9ull >> 20) & mask_;
+  }
   const Slot* find(std::uint64_t k) const {
     for (std::size_t at = slotOf(k);; at = (at + 1) & mask_) {
       const Slot& slot = slots_[at];
@@ -115,6 +123,32 @@ class VertexGrid {
   std::vector<std::uint32_t> order_;  // vertex ids sorted by cell key, then id
   std::vector<Slot> slots_;
   std::size_t mask_ = 0;
+};
+
+// Nearest-vertex queries on one node's vertices: a grid of cell `cell` (about an edge: most
+// queries settle within its first shell) and one kCoarse times coarser for the queries it does
+// not settle in kFineShells shells. A simplified node's vertices are sparse where its surface is
+// flat, and there the nearest vertex lies several fine cells away: on a 10M-triangle relief 21 %
+// of the queries searched 3-12 shells of fine cells, mostly empty, 86 % of the cells probed.
+// Both grids answer the same nearest (the lowest id among equally near ones), so which one
+// settles a query changes nothing. (1 fine shell and 3x: bakeColor 29.6 s on that relief at one
+// thread; 1 and 4x 31.9 s, 2 and 4x 36.5 s, 2 and 6x 33.5 s, every one byte-identical.)
+class VertexGrid {
+ public:
+  VertexGrid(const std::vector<Vec3f>& points, double cell)
+      : fine_(points, cell > 0 ? cell : 1), coarse_(points, kCoarse * (cell > 0 ? cell : 1)) {}
+
+  // The nearest point within `radius` of p (the lowest id among equally near ones), or UINT32_MAX.
+  std::uint32_t nearest(const Vec3f& p, double radius) const {
+    const CellTable::Found near = fine_.nearest(p, radius, kFineShells);
+    if (near.settled) return near.id;
+    return coarse_.nearest(p, radius, std::numeric_limits<std::int64_t>::max()).id;
+  }
+
+ private:
+  static constexpr double kCoarse = 3;
+  static constexpr std::int64_t kFineShells = 1;
+  CellTable fine_, coarse_;
 };
 
 double distance(const Vec3f& a, const Vec3f& b) {

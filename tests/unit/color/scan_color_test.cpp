@@ -3,6 +3,8 @@
 // outside the upload or ambiguous.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -10,6 +12,8 @@
 #include "color/color_space.h"
 #include "color/photo_image.h"
 #include "color/scan_color.h"
+#include "generate/generate.h"
+#include "hierarchy/hierarchy.h"
 #include "ingest/ingest.h"
 #include "ingest/obj_reader.h"
 #include "ingest/ply_reader.h"
@@ -636,6 +640,107 @@ TEST(ScanColorBake, SourceScanUsesTheScanEvenWithPhotosAndPhotosWithoutPhotosFai
   auto photos = bakeSpot(R"({"effects":{"color":{"source":"photos"}}})");
   EXPECT_NE(photos->error.find("effects.color.source \"photos\": the model has no photos"), std::string::npos)
       << photos->error;
+}
+
+// The coarse levels' scan colour (levelScanColors) against a brute-force reference of what
+// scan_color.h says it is: each finest vertex under a coarse node goes to the nearest of the
+// node's vertices (the lowest id among equally near ones, searched over all of them), if within
+// that vertex's longest edge, weighted by a third of its incident area. Equal bytes at every
+// vertex of every node, so the grid's shell search, its bounds and its coarser second table
+// (used where the nearest vertex lies more than a cell away; the test checks that some lie more
+// than two) drop nothing and find nothing else.
+TEST(ScanColorLevels, CoarseColoursEqualABruteForceNearestVertexReference) {
+  GenerateOptions generate;
+  generate.kind = "relief";
+  generate.triangles = 20000;
+  auto mesh = generateMesh(generate);
+  ASSERT_TRUE(mesh.isOk()) << mesh.status().toString();
+  HierarchyOptions options;
+  options.max_cell_triangles = 1024;  // several levels
+  options.root_triangles = 256;
+  auto built = buildPatchDag(*mesh, options);
+  ASSERT_TRUE(built.isOk()) << built.status().toString();
+  const PatchDag& dag = *built;
+  ASSERT_TRUE(dag.has_colors);
+  const std::vector<std::vector<Rgba8>> colors = levelScanColors(dag, 2);
+  ASSERT_EQ(colors.size(), dag.nodes.size());
+
+  const auto d2 = [](const Vec3f& a, const Vec3f& b) {
+    const double x = double(a[0]) - b[0], y = double(a[1]) - b[1], z = double(a[2]) - b[2];
+    return x * x + y * y + z * z;
+  };
+  const auto areas = [&](const PatchNode& node, std::vector<double>& area, std::vector<double>& longest) {
+    area.assign(node.vertexCount(), 0);
+    longest.assign(node.vertexCount(), 0);
+    for (const Triangle16& t : node.triangles) {
+      const Vec3f &a = node.positions[t[0]], &b = node.positions[t[1]], &c = node.positions[t[2]];
+      const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
+      const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
+      const double x = uy * vz - uz * vy, y = uz * vx - ux * vz, z = ux * vy - uy * vx;
+      const double third = std::sqrt(x * x + y * y + z * z) / 6.0;
+      const double ab = std::sqrt(d2(a, b)), bc = std::sqrt(d2(b, c)), ca = std::sqrt(d2(c, a));
+      for (std::size_t k = 0; k < 3; ++k) area[t[k]] += third;
+      longest[t[0]] = std::max({longest[t[0]], ab, ca});
+      longest[t[1]] = std::max({longest[t[1]], ab, bc});
+      longest[t[2]] = std::max({longest[t[2]], bc, ca});
+    }
+  };
+  std::size_t coarse_vertices = 0, coloured = 0, far_queries = 0;
+  int top = 0;
+  for (const PatchNode& node : dag.nodes) {
+    top = std::max(top, node.level);
+    ASSERT_EQ(colors[node.id].size(), node.vertexCount()) << "node " << node.id;
+    std::vector<std::array<double, 4>> sum(node.vertexCount(), {0, 0, 0, 0});
+    if (!node.children.empty()) {
+      std::vector<double> area, longest;
+      areas(node, area, longest);
+      std::vector<double> sorted = longest;
+      std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+      const double cell = sorted[sorted.size() / 2];
+      std::vector<std::uint32_t> finest, stack(node.children.begin(), node.children.end());
+      std::vector<bool> seen(dag.nodes.size(), false);
+      while (!stack.empty()) {
+        const std::uint32_t id = stack.back();
+        stack.pop_back();
+        if (seen[id]) continue;
+        seen[id] = true;
+        if (dag.nodes[id].children.empty()) finest.push_back(id);
+        stack.insert(stack.end(), dag.nodes[id].children.begin(), dag.nodes[id].children.end());
+      }
+      std::sort(finest.begin(), finest.end());
+      for (std::uint32_t c : finest) {
+        const PatchNode& child = dag.nodes[c];
+        std::vector<double> child_area, child_longest;
+        areas(child, child_area, child_longest);
+        for (std::size_t u = 0; u < child.vertexCount(); ++u) {
+          if (child_area[u] <= 0) continue;
+          std::uint32_t best = 0;
+          for (std::uint32_t v = 1; v < node.vertexCount(); ++v) {
+            if (d2(node.positions[v], child.positions[u]) < d2(node.positions[best], child.positions[u])) best = v;
+          }
+          const double distance = std::sqrt(d2(node.positions[best], child.positions[u]));
+          if (distance > 2 * cell && distance <= longest[best]) ++far_queries;
+          if (distance > longest[best]) continue;
+          const Rgba8& col = child.colors[u];
+          for (std::size_t ch = 0; ch < 3; ++ch) sum[best][ch] += child_area[u] * srgb8ToLinear(col[ch]);
+          sum[best][3] += child_area[u];
+        }
+      }
+    }
+    for (std::size_t v = 0; v < node.vertexCount(); ++v) {
+      Rgb linear{srgb8ToLinear(node.colors[v][0]), srgb8ToLinear(node.colors[v][1]), srgb8ToLinear(node.colors[v][2])};
+      if (!node.children.empty()) ++coarse_vertices;
+      if (sum[v][3] > 0) {
+        ++coloured;
+        for (std::size_t ch = 0; ch < 3; ++ch) linear[ch] = float(sum[v][ch] / sum[v][3]);
+      }
+      const Rgba8 expected{linearToSrgb8(linear[0]), linearToSrgb8(linear[1]), linearToSrgb8(linear[2]), 255};
+      ASSERT_EQ(colors[node.id][v], expected) << "node " << node.id << " (level " << node.level << ") vertex " << v;
+    }
+  }
+  EXPECT_GE(top, 2) << "the relief should give several levels";
+  EXPECT_GT(coloured, coarse_vertices * 9 / 10) << "most coarse vertices take the finest surface's colour";
+  EXPECT_GT(far_queries, 0u) << "no nearest vertex lay two cells away: the coarse table is untested";
 }
 
 }  // namespace
