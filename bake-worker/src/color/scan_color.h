@@ -77,6 +77,12 @@ ScanColors colorsFromTextures(const Mesh& mesh, const ScanTexturing& texturing,
 // dag.has_colors (node colours).
 std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads = 0);
 
+// What levelScanColors weighs and reaches with, for a node of the DAG: a third of each vertex's
+// incident triangle area, and its longest incident edge.
+void vertexAreas(const PatchNode& node, std::vector<double>& area, std::vector<double>& longest);
+// The finest-level nodes under `node` (through its children, each once), by id.
+std::vector<std::uint32_t> finestBelow(const PatchDag& dag, const PatchNode& node);
+
 // The texture's linear colour at OBJ-convention uv (v up), bilinear, wrapped: what the transfer
 // samples and what the tests compare against.
 Rgb sampleTexture(const PhotoImage& image, float u, float v);

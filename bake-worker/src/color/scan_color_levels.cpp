@@ -156,7 +156,8 @@ double distance(const Vec3f& a, const Vec3f& b) {
   return std::sqrt(x * x + y * y + z * z);
 }
 
-// A third of each vertex's incident triangle area, and its longest incident edge, in `node`.
+}  // namespace
+
 void vertexAreas(const PatchNode& node, std::vector<double>& area, std::vector<double>& longest) {
   area.assign(node.vertexCount(), 0);
   longest.assign(node.vertexCount(), 0);
@@ -176,7 +177,6 @@ void vertexAreas(const PatchNode& node, std::vector<double>& area, std::vector<d
   }
 }
 
-// The finest-level nodes under `node` (through its children, each once).
 std::vector<std::uint32_t> finestBelow(const PatchDag& dag, const PatchNode& node) {
   std::vector<std::uint32_t> out, stack(node.children.begin(), node.children.end());
   std::vector<bool> seen(dag.nodes.size(), false);
@@ -195,8 +195,6 @@ std::vector<std::uint32_t> finestBelow(const PatchDag& dag, const PatchNode& nod
   std::sort(out.begin(), out.end());
   return out;
 }
-
-}  // namespace
 
 std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads) {
   const std::size_t n = dag.nodes.size();

@@ -669,22 +669,6 @@ TEST(ScanColorLevels, CoarseColoursEqualABruteForceNearestVertexReference) {
     const double x = double(a[0]) - b[0], y = double(a[1]) - b[1], z = double(a[2]) - b[2];
     return x * x + y * y + z * z;
   };
-  const auto areas = [&](const PatchNode& node, std::vector<double>& area, std::vector<double>& longest) {
-    area.assign(node.vertexCount(), 0);
-    longest.assign(node.vertexCount(), 0);
-    for (const Triangle16& t : node.triangles) {
-      const Vec3f &a = node.positions[t[0]], &b = node.positions[t[1]], &c = node.positions[t[2]];
-      const double ux = double(b[0]) - a[0], uy = double(b[1]) - a[1], uz = double(b[2]) - a[2];
-      const double vx = double(c[0]) - a[0], vy = double(c[1]) - a[1], vz = double(c[2]) - a[2];
-      const double x = uy * vz - uz * vy, y = uz * vx - ux * vz, z = ux * vy - uy * vx;
-      const double third = std::sqrt(x * x + y * y + z * z) / 6.0;
-      const double ab = std::sqrt(d2(a, b)), bc = std::sqrt(d2(b, c)), ca = std::sqrt(d2(c, a));
-      for (std::size_t k = 0; k < 3; ++k) area[t[k]] += third;
-      longest[t[0]] = std::max({longest[t[0]], ab, ca});
-      longest[t[1]] = std::max({longest[t[1]], ab, bc});
-      longest[t[2]] = std::max({longest[t[2]], bc, ca});
-    }
-  };
   std::size_t coarse_vertices = 0, coloured = 0, far_queries = 0;
   int top = 0;
   for (const PatchNode& node : dag.nodes) {
@@ -693,25 +677,15 @@ TEST(ScanColorLevels, CoarseColoursEqualABruteForceNearestVertexReference) {
     std::vector<std::array<double, 4>> sum(node.vertexCount(), {0, 0, 0, 0});
     if (!node.children.empty()) {
       std::vector<double> area, longest;
-      areas(node, area, longest);
+      vertexAreas(node, area, longest);
       std::vector<double> sorted = longest;
       std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
       const double cell = sorted[sorted.size() / 2];
-      std::vector<std::uint32_t> finest, stack(node.children.begin(), node.children.end());
-      std::vector<bool> seen(dag.nodes.size(), false);
-      while (!stack.empty()) {
-        const std::uint32_t id = stack.back();
-        stack.pop_back();
-        if (seen[id]) continue;
-        seen[id] = true;
-        if (dag.nodes[id].children.empty()) finest.push_back(id);
-        stack.insert(stack.end(), dag.nodes[id].children.begin(), dag.nodes[id].children.end());
-      }
-      std::sort(finest.begin(), finest.end());
-      for (std::uint32_t c : finest) {
+      // The areas and the finest nodes as levelScanColors takes them; the nearest vertex by brute force.
+      for (std::uint32_t c : finestBelow(dag, node)) {
         const PatchNode& child = dag.nodes[c];
         std::vector<double> child_area, child_longest;
-        areas(child, child_area, child_longest);
+        vertexAreas(child, child_area, child_longest);
         for (std::size_t u = 0; u < child.vertexCount(); ++u) {
           if (child_area[u] <= 0) continue;
           std::uint32_t best = 0;
