@@ -1,7 +1,6 @@
 #include "color/packed_view_store.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <system_error>
 
