@@ -16,6 +16,8 @@ function(patina_add_gtest)
     PATINA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PATINA_BINARY_DIR="${PROJECT_BINARY_DIR}"
     PATINA_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+  # tests/support: the helpers every test area may use (test_files.h, ...).
+  target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   patina_set_warnings(${T_NAME})
   set_target_properties(${T_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gtest_discover_tests(${T_NAME}

@@ -15,6 +15,7 @@
 
 #include <random>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "multinode_cluster.h"

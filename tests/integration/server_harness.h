@@ -27,7 +27,6 @@
 #include <functional>
 #include <map>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -36,6 +35,7 @@
 #include <nlohmann/json.hpp>
 
 #include "test_catalog.h"
+#include "test_files.h"
 
 extern char** environ;
 
@@ -210,12 +210,7 @@ inline HttpResult httpRequest(unsigned short port, http::verb method, const std:
   return out;
 }
 
-inline std::string readFile(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using patina::testsupport::readFile;
 
 // Sends raw bytes, then reads whatever comes back until the server closes or `timeout` passes
 // (then the connection is dropped, like a client that gives up). Async reads under run_for:

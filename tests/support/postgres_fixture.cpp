@@ -16,9 +16,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <system_error>
 #include <vector>
+
+#include "test_files.h"
 
 extern char** environ;
 
@@ -86,13 +87,6 @@ int freeLoopbackPort() {
   }
   ::close(fd);
   return port;
-}
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream out;
-  out << in.rdbuf();
-  return out.str();
 }
 
 // An initdb'd cluster to copy (initdb costs seconds, a copy milliseconds); built once per

@@ -6,7 +6,6 @@ patina_add_gtest(NAME color_unit_tests
   TIMEOUT 240)
 # photo_image_test writes its inputs (16-bit TIFF, EXR, EXIF orientation) with OpenImageIO itself.
 target_link_libraries(color_unit_tests PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
-target_include_directories(color_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 # Colour from the scan (issue 16): Spot's texture onto its vertices, materials, texture errors.
 patina_add_gtest(NAME scan_color_test
   SOURCES scan_color_test.cpp
@@ -22,4 +21,3 @@ patina_add_gtest(NAME color_blocks_test
   LABELS color
   TIMEOUT 300)
 target_link_libraries(color_blocks_test PRIVATE ${PATINA_OIIO_LIBRARY} ${PATINA_OIIO_UTIL_LIBRARY})
-target_include_directories(color_blocks_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

@@ -19,6 +19,7 @@
 #include "ingest/ply_reader.h"
 #include "patina/protocol/scene.h"
 #include "stages/stages.h"
+#include "test_files.h"
 
 namespace patina::bake::color {
 namespace {
@@ -26,11 +27,6 @@ namespace {
 namespace fs = std::filesystem;
 
 const fs::path kSpot = fs::path(PATINA_SOURCE_DIR) / "../shared/data/spot";
-
-std::string readAll(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 void writeText(const fs::path& file, const std::string& text) {
   std::ofstream out(file, std::ios::binary);
@@ -84,7 +80,7 @@ TEST(ScanColor, SpotVerticesMatchTheTextureAtTheirUv) {
   EXPECT_EQ(report.texture["untexturedVertices"], 0);
 
   // The reference: the texture at each wedge's UV, averaged over a vertex's wedges.
-  const std::string bytes = readAll(obj);
+  const std::string bytes = testsupport::readFile(obj);
   auto parsed = readObj(bytes, "spot.obj");
   ASSERT_TRUE(parsed.isOk());
   auto texture = readPhoto(kSpot / "spot_texture.png");
@@ -289,7 +285,7 @@ TEST(ScanColor, PlyPerFaceTexcoordsAndSeveralTextureFiles) {
   writeWedgeTextures(dir.path());
   // the third face: red and blue vertices joined by a blue face (texture 1)
   writeText(dir.path() / "w.ply", wedgePlyAscii(1));
-  auto parsed = readPly(readAll(dir.path() / "w.ply"), "w.ply");
+  auto parsed = readPly(testsupport::readFile(dir.path() / "w.ply"), "w.ply");
   ASSERT_TRUE(parsed.isOk()) << parsed.status().message();
   const ScanTexturing& tex = parsed->texturing;
   ASSERT_EQ(tex.uvs.size(), 9u);  // one per face corner

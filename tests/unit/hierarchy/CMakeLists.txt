@@ -4,4 +4,3 @@ patina_add_gtest(NAME hierarchy_unit_tests
   LIBS patina_bake_lib draco::draco
   LABELS hierarchy
   TIMEOUT 120)
-target_include_directories(hierarchy_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

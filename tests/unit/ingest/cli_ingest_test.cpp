@@ -99,7 +99,7 @@ TEST(CliGenerate, writesADeterministicPlyThatIngests) {
   const auto summary = nlohmann::json::parse(g1.out);
   const auto g2 = runPatinaBake("generate --kind grid --triangles 20000 --seed 4 --out " + quoted(out2), dir);
   ASSERT_EQ(g2.exit_code, 0) << g2.err;
-  EXPECT_EQ(testing::slurp(out1), testing::slurp(out2));
+  EXPECT_EQ(testing::readFile(out1), testing::readFile(out2));
   const auto ingest = runPatinaBake("ingest --mesh " + quoted(out1), dir);
   ASSERT_EQ(ingest.exit_code, 0) << ingest.err;
   const auto report = nlohmann::json::parse(ingest.out);

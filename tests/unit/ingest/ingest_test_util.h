@@ -12,11 +12,12 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "test_files.h"
 
 namespace patina::bake::testing {
 
@@ -85,12 +86,7 @@ struct RunResult {
   std::string err;
 };
 
-inline std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using patina::testsupport::readFile;
 
 inline fs::path patinaBake() { return fs::path(PATINA_BINARY_DIR) / "bin" / "patina-bake"; }
 
@@ -103,8 +99,8 @@ inline RunResult runPatinaBake(const std::string& args, const ScratchDir& dir) {
   RunResult r;
   const int status = std::system(cmd.c_str());
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
+  r.out = readFile(out);
+  r.err = readFile(err);
   return r;
 }
 

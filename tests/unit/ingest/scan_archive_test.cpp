@@ -12,6 +12,7 @@
 
 #include "patina/protocol/scan_archive.h"
 #include "stages/stages.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
@@ -51,11 +52,6 @@ class ScanArchiveTest : public ::testing::Test {
     return file;
   }
 
-  static std::string readAll(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), {}};
-  }
-
   // The ingest stage on `mesh`: its report, or the message it failed with.
   static std::pair<nlohmann::json, std::string> ingest(const fs::path& mesh, Mesh* out = nullptr) {
     BakeInputs inputs;
@@ -80,9 +76,10 @@ const std::string kTriangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 
 TEST_F(ScanArchiveTest, SpotZippedIngestsWithItsTexture) {
   ASSERT_TRUE(fs::exists(kSpot / "spot_triangulated.obj")) << kSpot << " is missing (../shared/data)";
-  const fs::path archive = zip("spot.zip", {{"spot/", ""},
-                                            {"spot/spot_triangulated.obj", readAll(kSpot / "spot_triangulated.obj")},
-                                            {"spot/spot_texture.png", readAll(kSpot / "spot_texture.png")}});
+  const fs::path archive =
+      zip("spot.zip", {{"spot/", ""},
+                       {"spot/spot_triangulated.obj", testsupport::readFile(kSpot / "spot_triangulated.obj")},
+                       {"spot/spot_texture.png", testsupport::readFile(kSpot / "spot_texture.png")}});
   Mesh mesh;
   auto [report, error] = ingest(archive, &mesh);
   ASSERT_EQ(error, "");

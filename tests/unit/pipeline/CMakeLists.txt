@@ -41,7 +41,6 @@ patina_add_gtest(NAME stream_publish_tests
   LABELS pipeline publish
   TIMEOUT 300)
 add_dependencies(stream_publish_tests patina-bake)
-target_include_directories(stream_publish_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 # Issue 20 item 4: the streamed binary-PLY ingest gives the in-memory ingest's mesh, report and
 # errors, and a geometry-only bake routed from it publishes the in-memory path's bytes.
@@ -50,4 +49,3 @@ patina_add_gtest(NAME streamed_ingest_tests
   LIBS patina_bake_lib
   LABELS pipeline ingest
   TIMEOUT 300)
-target_include_directories(streamed_ingest_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

@@ -22,6 +22,7 @@
 #include "patina/catalog/model_file.h"
 #include "patina/protocol/scene.h"
 #include "pipeline.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
@@ -35,13 +36,6 @@ constexpr const char* kAo32AndSh =
     R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":32},"shOcclusion":{"order":1,"rays":16}}})";
 constexpr const char* kAoOnly =
     R"({"version":1,"kind":"object","units":"mm","effects":{"ambientOcclusion":{"rays":16}}})";
-
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Every node's chunk and the index of a published model file.
 struct Published {
@@ -155,7 +149,8 @@ class BakeCacheTest : public ::testing::Test {
   std::map<std::string, std::string> cacheFiles() const {
     std::map<std::string, std::string> out;
     std::error_code ec;
-    for (const auto& e : fs::directory_iterator(cache(), ec)) out[e.path().filename().string()] = slurp(e.path());
+    for (const auto& e : fs::directory_iterator(cache(), ec))
+      out[e.path().filename().string()] = testsupport::readFile(e.path());
     return out;
   }
   std::set<std::string> cacheStages() const {

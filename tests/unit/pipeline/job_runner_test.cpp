@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -20,6 +19,7 @@
 #include "patina/protocol/job_inputs.h"
 #include "patina/protocol/scene.h"
 #include "pipeline.h"
+#include "test_files.h"
 
 namespace patina::bake {
 namespace {
@@ -28,23 +28,17 @@ namespace fs = std::filesystem;
 
 constexpr const char* kScene = R"({"version":1,"kind":"object","units":"mm","effects":{}})";
 
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Every file of a published version (a patina-model/2 folder or a patina-model/1 file) by its
 // path inside it, with its bytes.
 std::map<std::string, std::string> versionFiles(const fs::path& version) {
   std::map<std::string, std::string> out;
   if (!fs::is_directory(version)) {
-    if (fs::exists(version)) out[""] = slurp(version);
+    if (fs::exists(version)) out[""] = testsupport::readFile(version);
     return out;
   }
   for (const auto& entry : fs::recursive_directory_iterator(version)) {
-    if (entry.is_regular_file()) out[fs::relative(entry.path(), version).string()] = slurp(entry.path());
+    if (entry.is_regular_file())
+      out[fs::relative(entry.path(), version).string()] = testsupport::readFile(entry.path());
   }
   return out;
 }
@@ -78,7 +72,7 @@ class JobRunnerFailureTest : public ::testing::Test {
     ASSERT_TRUE(mesh.isOk()) << mesh.status().toString();
     const fs::path ply = data_ / "relief.ply";
     ASSERT_TRUE(writePly(*mesh, ply).isOk());
-    const std::string bytes = slurp(ply);
+    const std::string bytes = testsupport::readFile(ply);
     mesh_sha_ = catalog::sha256Hex(bytes);
     fs::rename(ply, data_ / "uploads" / mesh_sha_);
 

@@ -19,6 +19,7 @@
 #include "patina/protocol/job_inputs.h"
 #include "patina/protocol/scene.h"
 #include "pipeline.h"
+#include "test_files.h"
 #include "worker/job_runner.h"
 
 namespace patina::bake {
@@ -28,13 +29,6 @@ namespace fs = std::filesystem;
 
 constexpr const char* kScanScene =
     R"({"version":1,"kind":"object","units":"mm","effects":{"color":{"source":"scan"}}})";
-
-std::string slurp(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // An 8 x 8 grid of quads in z = 0 with texture coordinates, material `skin` from scan.mtl.
 std::string gridObj() {
@@ -79,7 +73,7 @@ class ScanStagingTest : public ::testing::Test {
     for (int i = 0; i < 64; ++i) image.rgb.insert(image.rgb.end(), {0.0f, 0.5f, 1.0f});
     const fs::path png = data_ / "tex.png";
     ASSERT_TRUE(color::writePhoto(image, png).isOk());
-    png_ = slurp(png);
+    png_ = testsupport::readFile(png);
     fs::remove(png);
   }
 
@@ -155,7 +149,7 @@ TEST_F(ScanStagingTest, namedScanFilesAreStagedBesideTheMeshInTheJobsPrivateFold
   backend.bake = [&](const BakeInputs& bake_inputs, const BakeObserver& observer) {
     mesh = bake_inputs.mesh;
     for (const auto& entry : fs::directory_iterator(mesh.parent_path())) {
-      staged[entry.path().filename().string()] = slurp(entry.path());
+      staged[entry.path().filename().string()] = testsupport::readFile(entry.path());
     }
     auto result = realBackend().bake(bake_inputs, observer);
     if (result.isOk()) reports = *result;

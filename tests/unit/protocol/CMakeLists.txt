@@ -7,7 +7,6 @@ patina_add_gtest(NAME protocol_unit_tests
           model_requests_test.cpp upload_requests_test.cpp ws_messages_test.cpp
   LIBS patina_protocol
   LABELS protocol)
-target_include_directories(protocol_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 # The golden vectors of tests/golden/ (the C++ half; tests/web/golden_vectors.test.js is the other):
 # the encoder must reproduce them byte for byte.
@@ -15,4 +14,3 @@ patina_add_gtest(NAME golden_vectors_test
   SOURCES golden_vectors_test.cpp
   LIBS patina_bake_lib patina_protocol
   LABELS protocol golden)
-target_include_directories(golden_vectors_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
