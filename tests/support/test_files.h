@@ -1,7 +1,7 @@
-// Files as the unit tests look at them: a whole file's bytes, and how many files this process
-// holds open in a folder (anonymous ones included), for the tests that check a stage leaves no
-// temporary file behind (tests/unit/color, tests/unit/hierarchy, tests/unit/pipeline,
-// tests/unit/protocol).
+// Files as the tests look at them: a whole file's bytes (every test area; patina_add_gtest puts
+// tests/support on each test's include path), and how many files this process holds open in a
+// folder (anonymous ones included), for the tests that check a stage leaves no temporary file
+// behind (tests/unit/color, tests/unit/hierarchy, tests/unit/pipeline, tests/unit/protocol).
 #pragma once
 
 #include <cstddef>
