@@ -224,8 +224,8 @@ std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads
       std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
       const double grid_cell = std::max(sorted[sorted.size() / 2], 1e-12);
       const VertexGrid grid(node.positions, grid_cell);
+      // No vertex is taken farther than its longest edge, so none farther than the longest of all.
       const double reach = *std::max_element(longest.begin(), longest.end());
-      const double radius = std::max(grid_cell * 1.5, reach);
       // No vertex of the node is within `reach` of a finest vertex outside its bounds grown by
       // it: the parts of shared finest nodes that other parents replace are skipped unsearched.
       std::array<double, 3> low{}, high{};
@@ -253,7 +253,7 @@ std::vector<std::vector<Rgba8>> levelScanColors(const PatchDag& dag, int threads
         vertexAreas(child, child_area, child_longest);
         for (std::size_t u = 0; u < child.vertexCount(); ++u) {
           if (child_area[u] <= 0 || !near_node(child.positions[u])) continue;
-          const std::uint32_t v = grid.nearest(child.positions[u], radius);
+          const std::uint32_t v = grid.nearest(child.positions[u], reach);
           if (v == UINT32_MAX || distance(node.positions[v], child.positions[u]) > longest[v]) continue;
           const Rgba8& col = child.colors[u];
           const Rgb lin{srgb8ToLinear(col[0]), srgb8ToLinear(col[1]), srgb8ToLinear(col[2])};
